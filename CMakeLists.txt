@@ -1,0 +1,36 @@
+cmake_minimum_required(VERSION 3.25)
+project(retex VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "OpenCL-portable toolkit for texture transfer, synthesis and retexturing")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(RETEX_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(RETEX_BUILD_BENCH "Build retex-bench" ON)
+option(RETEX_WERROR "Treat warnings as errors" OFF)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(RetexDependencies)
+include(RetexWarnings)
+include(EmbedResources)
+
+# Every .cl/.clh under kernels/ is embedded into lib/cl at build time.
+set(RETEX_KERNEL_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/kernels)
+set(RETEX_SAMPLE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/apps/retex/sample)
+
+add_subdirectory(lib)
+add_subdirectory(apps/retex)
+
+if(RETEX_BUILD_TESTS)
+  enable_testing()
+  include(RetexTesting)
+  add_subdirectory(tests)
+endif()
+if(RETEX_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

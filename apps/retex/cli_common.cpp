@@ -1,0 +1,40 @@
+#include "cli_common.h"
+
+#include "core/log.h"
+
+namespace retex::app {
+
+void addCommonFlags(CLI::App* cmd, CommonFlags& flags) {
+  cmd->add_option("--device", flags.device, "OpenCL device: auto|cpu|gpu|P:D|name substring (env RETEX_DEVICE)");
+  cmd->add_option("--seed", flags.seed, "Random seed (same seed, same result)");
+  cmd->add_flag("--quiet", flags.quiet, "Only warnings and errors; no progress");
+  cmd->add_flag("--json", flags.json, "Print the summary as JSON on stdout");
+}
+
+void applyCommonFlags(const CommonFlags& flags) { setQuiet(flags.quiet); }
+
+std::shared_ptr<cl::Context> openContext(const CommonFlags& flags) {
+  if (!flags.device.empty()) return cl::Context::create(flags.device, "--device");
+  std::string source;
+  std::string spec = cl::defaultDeviceSpec(&source);
+  return cl::Context::create(spec, source == "RETEX_DEVICE" ? "RETEX_DEVICE" : "--device");
+}
+
+nlohmann::json deviceJson(const cl::DeviceInfo& d) {
+  return {{"id", d.id()},
+          {"platform", d.platform_name},
+          {"platform_version", d.platform_version},
+          {"name", d.name},
+          {"vendor", d.vendor},
+          {"type", d.type},
+          {"driver_version", d.driver_version},
+          {"device_version", d.device_version},
+          {"opencl_c_version", d.opencl_c_version},
+          {"compute_units", d.compute_units},
+          {"global_mem_bytes", d.global_mem},
+          {"max_alloc_bytes", d.max_alloc},
+          {"local_mem_bytes", d.local_mem},
+          {"max_work_group_size", d.max_work_group}};
+}
+
+}  // namespace retex::app

@@ -1,0 +1,10 @@
+#pragma once
+// One function per command; main.cpp calls each to register it.
+#include <CLI/CLI.hpp>
+
+namespace retex::app {
+
+void addDevicesCommand(CLI::App& app);
+void addDemoCommand(CLI::App& app);
+
+}  // namespace retex::app

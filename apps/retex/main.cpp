@@ -1,0 +1,44 @@
+// retex <command> [options]. Exit codes: 0 success, 1 runtime failure, 2 bad input.
+#include <cstdio>
+#include <iostream>
+
+#include "commands.h"
+#include "core/error.h"
+#include "core/log.h"
+
+namespace {
+
+// "error: <what> (<file/flag>)", further lines of detail after it.
+int reportError(const std::exception& e) {
+  std::fprintf(stderr, "error: %s\n", e.what());
+  return retex::exitCodeFor(e);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"retex: real textures on things (OpenCL texture transfer, synthesis, retexturing)", "retex"};
+  app.set_version_flag("--version", std::string("retex ") + RETEX_VERSION);
+  app.require_subcommand(1);
+  app.footer("Run 'retex <command> --help' for a command's options and an example.");
+  retex::app::addDevicesCommand(app);
+  retex::app::addDemoCommand(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "error: %s (command line; see 'retex --help')\n", e.what());
+    return 2;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "error: out of host memory\n");
+    return 1;
+  } catch (const std::exception& e) {
+    return reportError(e);
+  }
+  return 0;
+}

@@ -1,0 +1,39 @@
+#pragma once
+// Benchmark harness: each case prints one JSON object per line with the kernel's
+// median device time, the C++ twin's median time, the matching OpenCV call's time,
+// their ratios, and bytes moved -> GB/s for memory-bound kernels.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "cl/context.h"
+
+namespace retex::bench {
+
+struct BenchConfig {
+  int reps = 10;             // kernel repetitions (median reported)
+  int twin_reps = 3;         // twin / OpenCV repetitions
+  std::vector<int> sizes{512, 2048};  // square image sides
+  std::string filter;        // run only cases whose name contains this
+};
+
+struct Case {
+  std::string name;
+  // Runs the case at side `n`, returns the JSON record.
+  std::function<nlohmann::json(cl::Context&, int n, const BenchConfig&)> run;
+};
+
+// Median of repeated timings (ms) of `fn`.
+double medianMs(int reps, const std::function<void()>& fn);
+// Median device time (ms) of the kernel launches `launch` returns.
+double medianKernelMs(int reps, const std::function<::cl::Event()>& launch);
+// The standard record: name, size, device, kernel/twin/opencv ms, ratios, GB/s.
+nlohmann::json record(const std::string& name, int w, int h, int channels, const cl::Context& ctx, double kernel_ms,
+                      double twin_ms, double opencv_ms, double bytes_moved);
+
+std::vector<Case> imgprocCases();
+
+}  // namespace retex::bench

@@ -1,0 +1,44 @@
+#pragma once
+// OpenCL errors carry the error's name (CL_OUT_OF_RESOURCES), the failing call and
+// its file:line. Allocation failures become retex::OutOfMemory.
+#include <source_location>
+#include <string>
+
+#include "cl/opencl.h"
+#include "core/error.h"
+
+namespace retex::cl {
+
+// "CL_INVALID_VALUE" etc.; "CL_UNKNOWN_ERROR(<code>)" for codes outside the 1.2 set.
+std::string errorName(cl_int code);
+
+// An OpenCL call failed. message: "<call> failed: <CL_NAME> at file:line".
+class ClError : public Error {
+ public:
+  ClError(cl_int code, const std::string& call, std::source_location loc = std::source_location::current());
+  cl_int code() const { return code_; }
+
+ private:
+  cl_int code_;
+};
+
+// A program failed to compile; the message carries the kernel name, defines and build log.
+class BuildError : public Error {
+ public:
+  BuildError(const std::string& kernel, const std::string& options, const std::string& log);
+  const std::string& buildLog() const { return log_; }
+
+ private:
+  std::string log_;
+};
+
+// No OpenCL platform/device at all (runtime problem, exit 1).
+class NoDeviceError : public Error {
+ public:
+  using Error::Error;
+};
+
+// Throws ClError (or OutOfMemory for allocation failures) when `code` != CL_SUCCESS.
+void check(cl_int code, const char* call, std::source_location loc = std::source_location::current());
+
+}  // namespace retex::cl

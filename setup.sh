@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# retex bootstrap: installs missing Debian 12 packages, builds Release, then runs
+#   ./setup.sh demo   -> `retex demo` on the bundled sample (outputs in ./out/demo)
+#   ./setup.sh test   -> the whole CTest suite
+#   ./setup.sh build  -> only install + build
+# Works as root on a fresh Debian 12 machine (uses sudo when not root).
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+BUILD="${RETEX_BUILD_DIR:-$ROOT/build}"
+JOBS="${RETEX_JOBS:-$(nproc)}"
+MODE="${1:-build}"
+shift || true
+
+# Build tools and every library the project links, by Debian package name.
+PACKAGES=(
+  build-essential cmake pkg-config
+  pocl-opencl-icd ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers clinfo
+  libopencv-dev libeigen3-dev libopenmesh-dev libopenexr-dev
+  catch2 libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev libtinygltf-dev
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "[setup] installing: ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+echo "[setup] configuring and building (Release) in $BUILD"
+cmake -S "$ROOT" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build "$BUILD" -j "$JOBS"
+
+case "$MODE" in
+  build) ;;
+  demo)
+    # Outputs go to ./out/demo relative to the directory the command was run from.
+    "$BUILD/apps/retex/retex" demo "$@"
+    ;;
+  test)
+    ctest --test-dir "$BUILD" --output-on-failure -j "$JOBS" "$@"
+    ;;
+  *)
+    echo "usage: ./setup.sh [build|demo|test] [extra args]" >&2
+    exit 2
+    ;;
+esac

@@ -1,0 +1,241 @@
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "io/image.h"
+#include "io_test_util.h"
+#include "support/test_support.h"
+
+using namespace retex;
+using namespace retex::io;
+using retex::test::freshTempDir;
+using retex::test::readBytes;
+using retex::test::writeBytes;
+
+namespace {
+
+// A 7x5 RGB float image with distinct, exactly representable 8-bit values per channel.
+cv::Mat gradientRgb(int channels = 3) {
+  cv::Mat img(5, 7, CV_32FC(channels));
+  for (int y = 0; y < img.rows; ++y) {
+    for (int x = 0; x < img.cols; ++x) {
+      float* p = img.ptr<float>(y) + x * channels;
+      p[0] = float(x * 30) / 255.0f;  // R
+      p[1] = float(y * 50) / 255.0f;  // G
+      if (channels >= 3) p[2] = float(200 - x * 10) / 255.0f;  // B
+      if (channels == 4) p[3] = float(100 + x * 20) / 255.0f;  // A
+    }
+  }
+  return img;
+}
+
+double maxAbsDiff(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_INF); }
+
+}  // namespace
+
+TEST_CASE("PNG round trip keeps RGB order and 8-bit values", "[io][image]") {
+  const auto dir = freshTempDir("io_png_rgb");
+  const cv::Mat img = gradientRgb();
+  writeImage(dir / "a.png", img);
+  // On disk the file is an ordinary BGR PNG: pixel (0,6) has R=180, G=0, B=140.
+  const cv::Mat raw = cv::imread((dir / "a.png").string(), cv::IMREAD_UNCHANGED);
+  REQUIRE(raw.type() == CV_8UC3);
+  CHECK(raw.at<cv::Vec3b>(0, 6) == cv::Vec3b(140, 0, 180));
+  const cv::Mat back = readImage(dir / "a.png");
+  REQUIRE(back.type() == CV_32FC3);
+  CHECK(maxAbsDiff(back, img) < 1e-6);
+  // No temporary sibling left behind.
+  size_t files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
+  CHECK(files == 1);
+}
+
+TEST_CASE("readImage converts an OpenCV BGR file to RGB", "[io][image]") {
+  const auto dir = freshTempDir("io_bgr");
+  cv::Mat bgr(2, 2, CV_8UC3, cv::Scalar(10, 20, 250));  // B=10 G=20 R=250
+  REQUIRE(cv::imwrite((dir / "b.png").string(), bgr));
+  const cv::Mat rgb = readImage(dir / "b.png");
+  const auto p = rgb.at<cv::Vec3f>(1, 1);
+  CHECK(p[0] == Approx(250.0 / 255.0));
+  CHECK(p[1] == Approx(20.0 / 255.0));
+  CHECK(p[2] == Approx(10.0 / 255.0));
+}
+
+TEST_CASE("16-bit PNG and TIFF keep 16-bit precision", "[io][image]") {
+  const auto dir = freshTempDir("io_16bit");
+  cv::Mat img(3, 4, CV_32FC3);
+  cv::randu(img, 0.0f, 1.0f);
+  ImageWriteOptions opt;
+  opt.sixteen_bit = true;
+  for (const char* name : {"a.png", "a.tif"}) {
+    writeImage(dir / name, img, opt);
+    CHECK(cv::imread((dir / name).string(), cv::IMREAD_UNCHANGED).depth() == CV_16U);
+    const cv::Mat back = readImage(dir / name);
+    CHECK(maxAbsDiff(back, img) <= 0.5 / 65535.0 + 1e-7);
+  }
+  writeImage(dir / "b.tiff", img);  // 8-bit by default
+  CHECK(maxAbsDiff(readImage(dir / "b.tiff"), img) <= 0.5 / 255.0 + 1e-6);
+  CHECK(maxAbsDiff(readImage(dir / "b.tiff"), img) > 0.5 / 65535.0);
+}
+
+TEST_CASE("writeImage accepts 8-bit input and clamps floats", "[io][image]") {
+  const auto dir = freshTempDir("io_8u");
+  cv::Mat u8(2, 3, CV_8UC1, cv::Scalar(51));
+  writeImage(dir / "g.png", u8);
+  const cv::Mat g = readImage(dir / "g.png");
+  REQUIRE(g.type() == CV_32FC1);
+  CHECK(g.at<float>(1, 2) == Approx(0.2));
+  cv::Mat f(1, 2, CV_32FC1);
+  f.at<float>(0, 0) = -3.0f;
+  f.at<float>(0, 1) = 7.0f;
+  writeImage(dir / "c.png", f);
+  const cv::Mat c = readImage(dir / "c.png");
+  CHECK(c.at<float>(0, 0) == 0.0f);
+  CHECK(c.at<float>(0, 1) == 1.0f);
+}
+
+TEST_CASE("alpha handling and forced channel counts", "[io][image]") {
+  const auto dir = freshTempDir("io_alpha");
+  const cv::Mat rgba = gradientRgb(4);
+  writeImage(dir / "a.png", rgba);
+  const cv::Mat kept = readImage(dir / "a.png");
+  REQUIRE(kept.type() == CV_32FC4);
+  CHECK(maxAbsDiff(kept, rgba) < 1e-6);
+
+  ImageReadOptions drop;
+  drop.keep_alpha = false;
+  const cv::Mat rgb = readImage(dir / "a.png", drop);
+  REQUIRE(rgb.type() == CV_32FC3);
+  CHECK(rgb.at<cv::Vec3f>(2, 3)[0] == Approx(rgba.at<cv::Vec4f>(2, 3)[0]));
+
+  ImageReadOptions gray;
+  gray.channels = 1;
+  const cv::Mat g = readImage(dir / "a.png", gray);
+  REQUIRE(g.type() == CV_32FC1);
+  const auto p = rgba.at<cv::Vec4f>(4, 6);
+  CHECK(g.at<float>(4, 6) == Approx(0.299 * p[0] + 0.587 * p[1] + 0.114 * p[2]).margin(2e-3));
+
+  writeImage(dir / "g.png", g);
+  const cv::Mat g1 = readImage(dir / "g.png");
+  CHECK(g1.channels() == 1);  // grayscale file -> 1 channel
+  ImageReadOptions four;
+  four.channels = 4;
+  const cv::Mat g4 = readImage(dir / "g.png", four);
+  REQUIRE(g4.type() == CV_32FC4);
+  CHECK(g4.at<cv::Vec4f>(1, 1)[3] == 1.0f);
+  CHECK(g4.at<cv::Vec4f>(1, 1)[0] == g4.at<cv::Vec4f>(1, 1)[2]);
+  ImageReadOptions three;
+  three.channels = 3;
+  CHECK(readImage(dir / "g.png", three).type() == CV_32FC3);
+}
+
+TEST_CASE("JPEG round trip is close and drops alpha", "[io][image]") {
+  const auto dir = freshTempDir("io_jpeg");
+  cv::Mat img(16, 16, CV_32FC3, cv::Scalar(0.8, 0.4, 0.1));  // R G B
+  writeImage(dir / "a.jpg", img);
+  const cv::Mat back = readImage(dir / "a.jpg");
+  REQUIRE(back.type() == CV_32FC3);
+  const auto p = back.at<cv::Vec3f>(8, 8);
+  CHECK(p[0] == Approx(0.8).margin(0.03));
+  CHECK(p[1] == Approx(0.4).margin(0.03));
+  CHECK(p[2] == Approx(0.1).margin(0.03));
+  writeImage(dir / "b.jpeg", gradientRgb(4));
+  CHECK(readImage(dir / "b.jpeg").channels() == 3);
+}
+
+TEST_CASE("EXR through readImage/writeImage keeps float values unclamped", "[io][image][exr]") {
+  const auto dir = freshTempDir("io_img_exr");
+  cv::Mat img = gradientRgb();
+  img.at<cv::Vec3f>(0, 0) = cv::Vec3f(2.5f, -1.0f, 100.0f);
+  writeImage(dir / "a.exr", img);
+  const cv::Mat back = readImage(dir / "a.exr");
+  REQUIRE(back.type() == CV_32FC3);
+  CHECK(maxAbsDiff(back, img) == 0.0);
+}
+
+TEST_CASE("readImage rejects bad files with InvalidInput naming the path", "[io][image]") {
+  const auto dir = freshTempDir("io_bad_images");
+  writeImage(dir / "good.png", gradientRgb());
+  writeImage(dir / "good.jpg", gradientRgb());
+  const std::string png = readBytes(dir / "good.png");
+  const std::string jpg = readBytes(dir / "good.jpg");
+
+  REQUIRE_INVALID_INPUT(readImage(dir / "missing.png"), "does not exist");
+  REQUIRE_INVALID_INPUT(readImage(dir), "directory");
+  writeBytes(dir / "empty.png", "");
+  REQUIRE_INVALID_INPUT(readImage(dir / "empty.png"), "empty");
+  writeBytes(dir / "text.png", "this is not an image\n");
+  REQUIRE_INVALID_INPUT(readImage(dir / "text.png"), "not a recognised image");
+  writeBytes(dir / "trunc.png", png.substr(0, png.size() / 2));
+  REQUIRE_INVALID_INPUT(readImage(dir / "trunc.png"), "truncated PNG");
+  writeBytes(dir / "trunc.jpg", jpg.substr(0, jpg.size() / 2));
+  REQUIRE_INVALID_INPUT(readImage(dir / "trunc.jpg"), "truncated JPEG");
+  // A PNG header followed by garbage, with an IEND so only the decoder can tell.
+  writeBytes(dir / "garbage.png", png.substr(0, 16) + std::string(200, '\x5a') + "IEND");
+  REQUIRE_INVALID_INPUT(readImage(dir / "garbage.png"), "corrupt");
+  try {
+    readImage(dir / "trunc.png");
+  } catch (const InvalidInput& e) {
+    CHECK(e.subject() == (dir / "trunc.png").string());
+  }
+  ImageReadOptions bad;
+  bad.channels = 2;
+  REQUIRE_THROWS_AS(readImage(dir / "good.png", bad), InvalidArgument);
+}
+
+TEST_CASE("writeImage rejects unknown extensions and bad images", "[io][image]") {
+  const auto dir = freshTempDir("io_bad_write");
+  REQUIRE_INVALID_INPUT(writeImage(dir / "a.gif", gradientRgb()), "unsupported image extension");
+  CHECK_FALSE(fs::exists(dir / "a.gif"));
+  REQUIRE_THROWS_AS(writeImage(dir / "a.png", cv::Mat()), InvalidArgument);
+  REQUIRE_THROWS_AS(writeImage(dir / "a.png", cv::Mat(2, 2, CV_32FC2)), InvalidArgument);
+  ImageWriteOptions opt;
+  opt.jpeg_quality = 0;
+  REQUIRE_THROWS_AS(writeImage(dir / "a.jpg", gradientRgb(), opt), InvalidArgument);
+  CHECK(fs::is_empty(dir));
+}
+
+TEST_CASE("readMask uses alpha when present, else luminance", "[io][image][mask]") {
+  const auto dir = freshTempDir("io_mask");
+  // Alpha mask: opaque left half, colour irrelevant.
+  cv::Mat rgba(4, 6, CV_32FC4, cv::Scalar(0, 0, 0, 0));
+  rgba(cv::Rect(0, 0, 3, 4)).setTo(cv::Scalar(0.1, 0.1, 0.1, 1.0));
+  writeImage(dir / "alpha.png", rgba);
+  const cv::Mat m = readMask(dir / "alpha.png");
+  REQUIRE(m.type() == CV_8UC1);
+  CHECK(cv::countNonZero(m) == 12);
+  CHECK(m.at<uchar>(0, 0) == 255);
+  CHECK(m.at<uchar>(0, 5) == 0);
+
+  // Gray mask: bright pixels are set.
+  cv::Mat gray(4, 6, CV_8UC1, cv::Scalar(0));
+  gray.at<uchar>(1, 1) = 200;
+  gray.at<uchar>(2, 2) = 100;  // below 0.5
+  writeImage(dir / "gray.png", gray);
+  const cv::Mat g = readMask(dir / "gray.png");
+  CHECK(cv::countNonZero(g) == 1);
+  CHECK(g.at<uchar>(1, 1) == 255);
+
+  // Opaque RGBA (constant alpha): luminance decides.
+  cv::Mat opaque(4, 6, CV_32FC4, cv::Scalar(0, 0, 0, 1));
+  opaque.at<cv::Vec4f>(3, 4) = cv::Vec4f(1, 1, 1, 1);
+  writeImage(dir / "opaque.png", opaque);
+  CHECK(cv::countNonZero(readMask(dir / "opaque.png")) == 1);
+
+  writeImage(dir / "black.png", cv::Mat(3, 3, CV_8UC3, cv::Scalar(0, 0, 0)));
+  REQUIRE_INVALID_INPUT(readMask(dir / "black.png"), "mask is empty");
+  REQUIRE_INVALID_INPUT(readMask(dir / "none.png"), "does not exist");
+}
+
+TEST_CASE("real photos decode", "[io][image][data]") {
+  RETEX_REQUIRE_DATA(data, "photos/skimage_coffee.png");
+  const cv::Mat img = readImage(data / "photos/skimage_coffee.png");
+  CHECK(img.type() == CV_32FC3);
+  CHECK(img.cols > 100);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(img.reshape(1), &lo, &hi);
+  CHECK(lo >= 0.0);
+  CHECK(hi <= 1.0);
+  if (fs::exists(data / "photos/opencv_fruits.jpg")) {
+    CHECK(readImage(data / "photos/opencv_fruits.jpg").channels() == 3);
+  }
+}
