@@ -18,6 +18,9 @@ PACKAGES=(
   pocl-opencl-icd ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers clinfo
   libopencv-dev libeigen3-dev libopenmesh-dev libopenexr-dev
   catch2 libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev libtinygltf-dev
+  # Debian's ImathTargets.cmake (pulled in by OpenEXR's config) names the PyImath library
+  # that this package ships; without it every configure prints a missing-file warning.
+  python3-imath
 )
 
 missing=()

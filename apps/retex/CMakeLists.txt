@@ -5,8 +5,10 @@ retex_embed_blobs(RETEX_SAMPLE_BLOBS retex::sample::detail ${RETEX_SAMPLE_DIR} $
 add_executable(retex
   main.cpp
   cli_common.cpp
+  cmd_convert.cpp
   cmd_demo.cpp
   cmd_devices.cpp
+  cmd_info.cpp
   sample.cpp
   ${RETEX_SAMPLE_BLOBS})
 target_include_directories(retex PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

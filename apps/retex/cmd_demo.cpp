@@ -99,9 +99,9 @@ cv::Mat labPreview(const cv::Mat& lab) {
 void runDemo(const CommonFlags& flags, const DemoOptions& options) {
   applyCommonFlags(flags);
   const fs::path out = fs::absolute(options.out_dir);
+  auto ctx = openContext(flags);  // before creating anything: a bad --device leaves no empty output dir
   ensureDirectory(out);
   Summary summary("demo");
-  auto ctx = openContext(flags);
   summary.json()["device"] = deviceJson(ctx->info());
   summary.json()["inputs"] = {{"sample", "pello_permissive/photo.png (bundled, see apps/retex/sample/ATTRIBUTION.md)"}};
   summary.json()["options"] = {{"seed", flags.seed}, {"out_dir", out.string()}};

@@ -15,8 +15,13 @@ void addDevicesCommand(CLI::App& app) {
   cmd->callback([flags] {
     applyCommonFlags(*flags);
     auto devices = cl::listDevices();
-    std::string spec = flags->device.empty() ? cl::defaultDeviceSpec() : flags->device;
-    const cl::DeviceInfo& chosen = cl::selectDevice(devices, spec, flags->device.empty() ? "RETEX_DEVICE" : "--device");
+    std::string source = "--device";
+    std::string spec = flags->device;
+    if (spec.empty()) {
+      spec = cl::defaultDeviceSpec(&source);
+      if (source != "RETEX_DEVICE") source = "--device";
+    }
+    const cl::DeviceInfo& chosen = cl::selectDevice(devices, spec, source);
     const cl::DeviceInfo& autod = cl::selectDevice(devices, "auto");
     if (flags->json) {
       nlohmann::json j;

@@ -6,5 +6,7 @@ namespace retex::app {
 
 void addDevicesCommand(CLI::App& app);
 void addDemoCommand(CLI::App& app);
+void addInfoCommand(CLI::App& app);
+void addConvertCommand(CLI::App& app);
 
 }  // namespace retex::app

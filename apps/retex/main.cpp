@@ -23,6 +23,8 @@ int main(int argc, char** argv) {
   app.footer("Run 'retex <command> --help' for a command's options and an example.");
   retex::app::addDevicesCommand(app);
   retex::app::addDemoCommand(app);
+  retex::app::addInfoCommand(app);
+  retex::app::addConvertCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -32,6 +34,11 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
+    // CLI11 checks "a subcommand is required" before unexpected words: name the unknown command.
+    if (app.get_subcommands().empty() && argc > 1 && argv[1][0] != '-') {
+      std::fprintf(stderr, "error: unknown command '%s' (command line; see 'retex --help')\n", argv[1]);
+      return 2;
+    }
     std::fprintf(stderr, "error: %s (command line; see 'retex --help')\n", e.what());
     return 2;
   } catch (const std::bad_alloc&) {

@@ -5,6 +5,7 @@
 //          channel order Y, Cb, Cr (OpenCV's COLOR_RGB2YCrCb stores Y, Cr, Cb).
 // Twin: lib/imgproc/color_ref.cpp.
 #include "common/image.clh"
+#include "common/math.clh"
 
 #define LAB_XN 0.950456f
 #define LAB_ZN 1.088754f
@@ -15,7 +16,7 @@ inline float srgb_to_linear(float c) {
 #ifdef LINEAR_RGB
   return c;
 #else
-  return c <= 0.04045f ? c / 12.92f : pow((c + 0.055f) / 1.055f, 2.4f);
+  return c <= 0.04045f ? c / 12.92f : rt_powr((c + 0.055f) / 1.055f, 2.4f);
 #endif
 }
 
@@ -23,11 +24,11 @@ inline float linear_to_srgb(float c) {
 #ifdef LINEAR_RGB
   return c;
 #else
-  return c <= 0.0031308f ? 12.92f * c : 1.055f * pow(c, 1.0f / 2.4f) - 0.055f;
+  return c <= 0.0031308f ? 12.92f * c : 1.055f * rt_powr(c, 1.0f / 2.4f) - 0.055f;
 #endif
 }
 
-inline float lab_f(float t) { return t > LAB_EPS ? cbrt(t) : LAB_KAPPA * t + 4.0f / 29.0f; }
+inline float lab_f(float t) { return t > LAB_EPS ? rt_cbrt(t) : LAB_KAPPA * t + 4.0f / 29.0f; }
 inline float lab_finv(float f) { return f > 6.0f / 29.0f ? f * f * f : (f - 4.0f / 29.0f) / LAB_KAPPA; }
 
 __kernel void rgb_to_lab(__global const float* src, __global float* dst, int w, int h) {

@@ -9,12 +9,17 @@ __constant float kTap[5] = {1.0f / 16, 4.0f / 16, 6.0f / 16, 4.0f / 16, 1.0f / 1
 __kernel void pyr_down(__global const float* src, int sw, int sh, __global float* dst, int dw, int dh) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= dw || y >= dh) return;
+  // Border handling once per pixel (10 index computations), not once per tap (50).
+  int xs[5], ys[5];
+  for (int i = 0; i < 5; ++i) {
+    xs[i] = reflect101(2 * x + i - 2, sw);
+    ys[i] = reflect101(2 * y + i - 2, sh);
+  }
   float4 acc = (float4)(0.0f);
-  for (int j = -2; j <= 2; ++j) {
-    const int sy = reflect101(2 * y + j, sh);
+  for (int j = 0; j < 5; ++j) {
     float4 row = (float4)(0.0f);
-    for (int i = -2; i <= 2; ++i) row += kTap[i + 2] * load_px(src, sw, reflect101(2 * x + i, sw), sy);
-    acc += kTap[j + 2] * row;
+    for (int i = 0; i < 5; ++i) row += kTap[i] * load_px(src, sw, xs[i], ys[j]);
+    acc += kTap[j] * row;
   }
   store_px(dst, dw, x, y, acc);
 }

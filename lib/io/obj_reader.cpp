@@ -224,8 +224,7 @@ class ObjParser {
         for (size_t c = data_.face_start[f]; c < data_.face_start[f + 1]; ++c) {
           const int i = corners[c];
           if (i >= 0 && static_cast<size_t>(i) >= count) {
-            fail(face_lines_[f], fmt::format("{} index {} out of range ({} {}s in the file)", what, i + 1, count,
-                                             what));
+            fail(face_lines_[f], fmt::format("{} index {} out of range ({} in the file)", what, i + 1, count));
           }
         }
       }

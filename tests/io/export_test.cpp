@@ -1,5 +1,8 @@
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
 #include <tiny_gltf.h>
@@ -265,4 +268,43 @@ TEST_CASE("real meshes export to OBJ and GLB", "[io][export][data]") {
   CHECK(back.part_names == spider.part_names);
   CHECK(back.faceCount() == spider.faceCount());
   CHECK(back.has_uvs);
+}
+
+TEST_CASE("an exported GLB imports in Blender with its parts as materials and its UVs and texture",
+          "[io][export][gltf][blender]") {
+  // Blender is not a build dependency: this runs where it is installed (or RETEX_BLENDER names it).
+  std::string blender;
+  if (const char* env = std::getenv("RETEX_BLENDER"); env && *env) blender = env;
+  else if (retex::test::runCommand("command -v blender").exit_code == 0) blender = "blender";
+  if (blender.empty()) {
+    WARN("SKIPPED: blender not installed (apt-get install blender, or set RETEX_BLENDER)");
+    return;
+  }
+  const auto dir = freshTempDir("export_blender");
+  const Mesh cube = cubeMesh();
+  exportGlb(dir / "cube.glb", cube, cubeMaterials());
+  // Debian 12's Blender 3.4 glTF importer still uses np.bool, which numpy 1.24 removed.
+  std::ofstream(dir / "check.py") << "import numpy as np\n"
+                                     "if not hasattr(np, 'bool'): np.bool = bool\n"
+                                     "import bpy, sys\n"
+                                     "bpy.ops.wm.read_factory_settings(use_empty=True)\n"
+                                     "res = bpy.ops.import_scene.gltf(filepath=sys.argv[-1])\n"
+                                     "m = [o for o in bpy.context.scene.objects if o.type == 'MESH'][0].data\n"
+                                     "print('RESULT', res.pop(), len(m.materials), len(m.uv_layers), len(bpy.data.images),"
+                                     " len(m.polygons), flush=True)\n";
+  auto r = retex::test::runCommand(blender + " -b --factory-startup -P '" + (dir / "check.py").string() + "' -- '" +
+                                   (dir / "cube.glb").string() + "'");
+  INFO(r.out << r.err);
+  REQUIRE(r.exit_code == 0);
+  auto at = r.out.find("RESULT ");
+  REQUIRE(at != std::string::npos);
+  std::istringstream line(r.out.substr(at + 7));
+  std::string status;
+  int materials = 0, uv_layers = 0, images = 0, polygons = 0;
+  line >> status >> materials >> uv_layers >> images >> polygons;
+  CHECK(status == "FINISHED");
+  CHECK(materials == 2);
+  CHECK(uv_layers == 1);
+  CHECK(images == 1);
+  CHECK(polygons == static_cast<int>(cube.faceCount()));
 }

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <vector>
 
 namespace retex::test {
 
@@ -24,12 +25,30 @@ std::optional<fs::path> dataDir() {
   return std::nullopt;
 }
 
+namespace {
+// Removes this process's temp dirs at exit (keep them with RETEX_KEEP_TEST_TMP=1).
+struct TempDirRegistry {
+  std::vector<fs::path> dirs;
+  ~TempDirRegistry() {
+    const char* keep = std::getenv("RETEX_KEEP_TEST_TMP");
+    if (keep && std::string(keep) == "1") return;
+    std::error_code ec;
+    for (const auto& d : dirs) fs::remove_all(d, ec);
+  }
+};
+TempDirRegistry& registry() {
+  static TempDirRegistry r;
+  return r;
+}
+}  // namespace
+
 fs::path freshTempDir(const std::string& tag) {
   static std::atomic<int> counter{0};
   fs::path dir = binaryDir() / "test-tmp" /
                  (tag + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
   fs::remove_all(dir);
   fs::create_directories(dir);
+  registry().dirs.push_back(dir);
   return dir;
 }
 

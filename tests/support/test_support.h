@@ -16,7 +16,8 @@ fs::path sourceDir();
 fs::path binaryDir();
 // ../shared/data relative to the repo root, or $RETEX_DATA_DIR; nullopt when absent.
 std::optional<fs::path> dataDir();
-// A fresh, empty directory unique to this call, under the build tree.
+// A fresh, empty directory unique to this call, under the build tree; removed when the
+// test process exits (RETEX_KEEP_TEST_TMP=1 keeps it for inspection).
 fs::path freshTempDir(const std::string& tag);
 
 struct CommandResult {
