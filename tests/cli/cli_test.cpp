@@ -34,16 +34,6 @@ CommandResult retexIn(const fs::path& dir, const std::string& args) {
   return runCommand("cd " + quote(dir) + " && " + quote(retexBinary()) + " " + args);
 }
 
-void writeBytes(const fs::path& path, std::string_view bytes) {
-  std::ofstream out(path, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  REQUIRE(out.good());
-}
-
-std::string readBytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 std::string firstLine(const std::string& s) { return s.substr(0, s.find('\n')); }
 
@@ -564,6 +554,60 @@ TEST_CASE("the quiet flag suppresses info log lines", "[cli]") {
   REQUIRE(quiet.exit_code == 0);
   CHECK(quiet.err.find("[retex] info:") == std::string::npos);
   CHECK(fs::is_regular_file(f.dir / "b.exr"));
+}
+
+TEST_CASE("RETEX_PROFILE prints per-kernel device times at exit", "[cli]") {
+  const fs::path work = freshTempDir("cli_profile");
+  auto r = runCommand("cd " + quote(work) + " && RETEX_PROFILE=1 " + quote(retexBinary()) + " demo --quiet");
+  INFO("stderr: " << r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.err.find("retex profile (device time per kernel)") != std::string::npos);
+  for (const char* k : {"pyr_down", "pyr_up", "remap_bilinear", "rgb_to_lab", "ycbcr_to_rgb"}) {
+    CAPTURE(k);
+    CHECK(r.err.find(k) != std::string::npos);
+  }
+  auto quiet = retexIn(work, "demo --quiet -o again");
+  CHECK(quiet.err.find("retex profile") == std::string::npos);  // off unless asked for
+}
+
+TEST_CASE("a kernel that fails to build is a runtime failure carrying the build log", "[cli]") {
+  const fs::path work = freshTempDir("cli_buildfail");
+  const fs::path kernels = work / "kernels";
+  fs::copy(sourceDir() / "kernels", kernels, fs::copy_options::recursive);
+  {
+    std::ofstream broken(kernels / "imgproc" / "pyramid.cl", std::ios::app);
+    broken << "\n__kernel void oops(__global float* a) { a[0] = not_declared_anywhere; }\n";
+  }
+  auto r = runCommand("cd " + quote(work) + " && RETEX_CL_CACHE=0 RETEX_KERNEL_DIR=" + quote(kernels) + " " +
+                      quote(retexBinary()) + " demo --quiet");
+  INFO("stderr: " << r.err);
+  CHECK(r.exit_code == 1);
+  // (PoCL's compiler prints its own "N error generated." line first.)
+  CHECK(r.err.find("error: OpenCL program 'imgproc/pyramid' failed to build with options [-cl-std=CL1.2 -DCH=4]") !=
+        std::string::npos);
+  CHECK(r.err.find("not_declared_anywhere") != std::string::npos);  // the build log
+  CHECK(r.err.find("pyramid.cl") != std::string::npos);             // #line markers name the file
+  CHECK_FALSE(fs::exists(work / "out" / "demo" / "summary.json"));
+}
+
+TEST_CASE("progress is drawn on a terminal and never when stderr is a file or with --quiet", "[cli]") {
+  const fs::path work = freshTempDir("cli_progress");
+  auto plain = retexIn(work, "demo -o a");
+  REQUIRE(plain.exit_code == 0);
+  CHECK(plain.err.find('\r') == std::string::npos);  // not a TTY: no progress line
+  // `script` gives the command a pseudo-terminal; its transcript shows what a user would see.
+  if (runCommand("command -v script").exit_code != 0) {
+    WARN("SKIPPED the TTY half: util-linux `script` not installed");
+    return;
+  }
+  auto tty = runCommand("cd " + quote(work) + " && script -qec " + quote(retexBinary().string() + " demo -o b") +
+                        " /dev/null");
+  REQUIRE(tty.exit_code == 0);
+  CHECK(tty.out.find("\rdemo [") != std::string::npos);
+  auto tty_quiet = runCommand("cd " + quote(work) + " && script -qec " +
+                              quote(retexBinary().string() + " demo --quiet -o c") + " /dev/null");
+  REQUIRE(tty_quiet.exit_code == 0);
+  CHECK(tty_quiet.out.find("\rdemo [") == std::string::npos);
 }
 
 }  // namespace retex::test

@@ -1,5 +1,5 @@
 #pragma once
-// Helpers for the lib/io tests: writing fixture files and generated meshes.
+// Helpers for the lib/io tests: generated meshes (file helpers are in support/test_support.h).
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -7,19 +7,9 @@
 
 #include "core/error.h"
 #include "io/mesh.h"
+#include "support/test_support.h"
 
 namespace retex::test {
-
-// Writes `bytes` to `path` verbatim (fixtures only; not atomic).
-inline void writeBytes(const std::filesystem::path& path, std::string_view bytes) {
-  std::ofstream out(path, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
-
-inline std::string readBytes(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 // A unit cube [0,1]^3 made of 6 quads (12 triangles after loading), two parts:
 // "caps" (z = 0 and z = 1) and "sides". Every quad maps to its own UV square

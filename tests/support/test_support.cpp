@@ -52,8 +52,14 @@ fs::path freshTempDir(const std::string& tag) {
   return dir;
 }
 
-static std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
+void writeBytes(const fs::path& path, std::string_view bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  REQUIRE(out.good());
+}
+
+std::string readBytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
@@ -66,8 +72,8 @@ CommandResult runCommand(const std::string& command_line) {
   int status = std::system(full.c_str());
   CommandResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = slurp(out);
-  r.err = slurp(err);
+  r.out = readBytes(out);
+  r.err = readBytes(err);
   fs::remove_all(dir);
   return r;
 }

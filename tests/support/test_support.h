@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include <catch2/catch.hpp>
 
@@ -19,6 +20,10 @@ std::optional<fs::path> dataDir();
 // A fresh, empty directory unique to this call, under the build tree; removed when the
 // test process exits (RETEX_KEEP_TEST_TMP=1 keeps it for inspection).
 fs::path freshTempDir(const std::string& tag);
+
+// Writes / reads a whole file as raw bytes (test fixtures; writeBytes REQUIREs success).
+void writeBytes(const fs::path& path, std::string_view bytes);
+std::string readBytes(const fs::path& path);
 
 struct CommandResult {
   int exit_code = -1;
