@@ -4,9 +4,11 @@ include_guard(GLOBAL)
 
 macro(retex_require found what package)
   if(NOT ${found})
+    # Indented lines are printed as they are (CMake word-wraps the rest).
     message(FATAL_ERROR
-      "retex: ${what} not found. Install it with:  apt-get install ${package}\n"
-      "(or run ./setup.sh, which installs every dependency)")
+      "retex: ${what} not found. Install it with:\n"
+      "    apt-get install ${package}\n"
+      "or run ./setup.sh, which installs every dependency.")
   endif()
 endmacro()
 

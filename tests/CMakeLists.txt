@@ -12,3 +12,14 @@ foreach(module core cl io imgproc cli)
     add_subdirectory(${module})
   endif()
 endforeach()
+
+# Configure-time check: a missing dependency names its Debian package.
+foreach(dep "TinyGLTF:libtinygltf-dev" "OpenEXR:libopenexr-dev" "OpenMesh:libopenmesh-dev")
+  string(REPLACE ":" ";" pair ${dep})
+  list(GET pair 0 package)
+  list(GET pair 1 debian)
+  add_test(NAME "configure without ${package} names ${debian}"
+    COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+            -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/missing-${package} -DPACKAGE=${package} -DDEBIAN=${debian}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/missing_dependency.cmake)
+endforeach()
