@@ -1,6 +1,8 @@
-# Layers, bottom to top (each depends only on those above it in this list):
-#   core -> cl -> io -> imgproc
-add_subdirectory(core)
-add_subdirectory(cl)
-add_subdirectory(io)
-add_subdirectory(imgproc)
+# Layers, bottom to top (each depends only on layers listed before it):
+#   core -> cl -> io -> imgproc -> geom -> synth -> ...
+# (io does not use cl; see docs/architecture.md)
+foreach(module core cl io imgproc geom solve synth video vision)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
+    add_subdirectory(${module})
+  endif()
+endforeach()
