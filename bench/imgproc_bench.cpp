@@ -1,4 +1,6 @@
 // Benchmarks for lib/imgproc: pyramid, remap, colour conversions.
+#include <algorithm>
+
 #include <opencv2/imgproc.hpp>
 
 #include "bench.h"
@@ -12,6 +14,19 @@ namespace retex::bench {
 namespace {
 
 constexpr int kChannels = 3;
+
+// Median over `reps` of the summed device times of several launches (after one warm-up).
+double medianKernelMsSum(int reps, const std::function<std::vector<::cl::Event>()>& launch) {
+  for (auto& e : launch()) e.wait();
+  std::vector<double> t;
+  for (int i = 0; i < reps; ++i) {
+    double sum = 0;
+    for (auto& e : launch()) sum += cl::eventMs(e);
+    t.push_back(sum);
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
 
 // Per-pixel kernels read the source and write the destination once.
 double bytesOf(int w, int h, int in_ch, int out_w, int out_h, int out_ch) {
@@ -52,29 +67,40 @@ std::vector<Case> imgprocCases() {
                      cv::Mat img = test::randomImage({n, n}, kChannels, 1);
                      auto d = cl::DeviceImage::upload(ctx, img);
                      cv::Size o = pyrDownSize(img.size());
-                     cl::DeviceImage out(ctx, o.width, o.height, kChannels);
-                     auto k = ctx.kernel("imgproc/pyramid", "pyr_down", {{"CH", std::to_string(kChannels)}});
-                     double km = medianKernelMs(cfg.reps, [&] {
-                       return ctx.run(k, {size_t(o.width), size_t(o.height)}, d, n, n, out, o.width, o.height);
+                     cl::DeviceImage tmp(ctx, o.width, n, kChannels), out(ctx, o.width, o.height, kChannels);
+                     const cl::Defines defs{{"CH", std::to_string(kChannels)}};
+                     auto rows = ctx.kernel("imgproc/pyramid", "pyr_down_rows", defs);
+                     auto cols = ctx.kernel("imgproc/pyramid", "pyr_down_cols", defs);
+                     double km = medianKernelMsSum(cfg.reps, [&] {
+                       return std::vector<::cl::Event>{
+                           ctx.run(rows, {size_t(o.width), size_t(n)}, d, n, n, tmp, o.width),
+                           ctx.run(cols, {size_t(o.width), size_t(o.height)}, tmp, o.width, n, out, o.height)};
                      });
                      double tm = medianMs(cfg.twin_reps, [&] { (void)ref::pyrDown(img); });
                      cv::Mat dst;
                      double om = medianMs(cfg.twin_reps, [&] { cv::pyrDown(img, dst); });
+                     // source and destination once; the row pass's temporary is written and read once more
                      return record("pyr_down", n, n, kChannels, ctx, km, tm, om,
-                                   bytesOf(n, n, kChannels, o.width, o.height, kChannels));
+                                   bytesOf(n, n, kChannels, o.width, o.height, kChannels) +
+                                       2.0 * 4.0 * o.width * n * kChannels);
                    }});
   cases.push_back({"pyr_up", [](cl::Context& ctx, int n, const BenchConfig& cfg) {
                      int s = n / 2;
                      cv::Mat img = test::randomImage({s, s}, kChannels, 1);
                      auto d = cl::DeviceImage::upload(ctx, img);
-                     cl::DeviceImage out(ctx, n, n, kChannels);
-                     auto k = ctx.kernel("imgproc/pyramid", "pyr_up", {{"CH", std::to_string(kChannels)}});
-                     double km = medianKernelMs(
-                         cfg.reps, [&] { return ctx.run(k, {size_t(n), size_t(n)}, d, s, s, out, n, n); });
+                     cl::DeviceImage tmp(ctx, n, s, kChannels), out(ctx, n, n, kChannels);
+                     const cl::Defines defs{{"CH", std::to_string(kChannels)}};
+                     auto rows = ctx.kernel("imgproc/pyramid", "pyr_up_rows", defs);
+                     auto cols = ctx.kernel("imgproc/pyramid", "pyr_up_cols", defs);
+                     double km = medianKernelMsSum(cfg.reps, [&] {
+                       return std::vector<::cl::Event>{ctx.run(rows, {size_t(n), size_t(s)}, d, s, s, tmp, n),
+                                                       ctx.run(cols, {size_t(n), size_t(n)}, tmp, n, s, out, n)};
+                     });
                      double tm = medianMs(cfg.twin_reps, [&] { (void)ref::pyrUp(img); });
                      cv::Mat dst;
                      double om = medianMs(cfg.twin_reps, [&] { cv::pyrUp(img, dst); });
-                     return record("pyr_up", n, n, kChannels, ctx, km, tm, om, bytesOf(s, s, kChannels, n, n, kChannels));
+                     return record("pyr_up", n, n, kChannels, ctx, km, tm, om,
+                                   bytesOf(s, s, kChannels, n, n, kChannels) + 2.0 * 4.0 * n * s * kChannels);
                    }});
   cases.push_back({"remap_bilinear", [](cl::Context& ctx, int n, const BenchConfig& cfg) {
                      cv::Mat img = test::randomImage({n, n}, kChannels, 1);

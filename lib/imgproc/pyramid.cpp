@@ -37,10 +37,14 @@ void checkPyrUpSize(cv::Size src, cv::Size dst) {
 
 cl::DeviceImage pyrDown(const cl::DeviceImage& src) {
   cl::Context& ctx = src.context();
-  cv::Size d = pyrDownSize(src.size());
+  const cv::Size d = pyrDownSize(src.size());
+  const int sw = src.width(), sh = src.height();
+  cl::DeviceImage tmp(ctx, d.width, sh, src.channels());
   cl::DeviceImage dst(ctx, d.width, d.height, src.channels());
-  auto k = ctx.kernel("imgproc/pyramid", "pyr_down", channelDefines(src));
-  ctx.run(k, {size_t(d.width), size_t(d.height)}, src, src.width(), src.height(), dst, d.width, d.height);
+  auto rows = ctx.kernel("imgproc/pyramid", "pyr_down_rows", channelDefines(src));
+  auto cols = ctx.kernel("imgproc/pyramid", "pyr_down_cols", channelDefines(src));
+  ctx.run(rows, {size_t(d.width), size_t(sh)}, src, sw, sh, tmp, d.width);
+  ctx.run(cols, {size_t(d.width), size_t(d.height)}, tmp, d.width, sh, dst, d.height);
   return dst;
 }
 
@@ -48,10 +52,13 @@ cl::DeviceImage pyrUp(const cl::DeviceImage& src, cv::Size dst_size) {
   cl::Context& ctx = src.context();
   if (dst_size.area() == 0) dst_size = {2 * src.width(), 2 * src.height()};
   checkPyrUpSize(src.size(), dst_size);
-  cl::DeviceImage dst(ctx, dst_size.width, dst_size.height, src.channels());
-  auto k = ctx.kernel("imgproc/pyramid", "pyr_up", channelDefines(src));
-  ctx.run(k, {size_t(dst_size.width), size_t(dst_size.height)}, src, src.width(), src.height(), dst,
-          dst_size.width, dst_size.height);
+  const int sw = src.width(), sh = src.height(), dw = dst_size.width, dh = dst_size.height;
+  cl::DeviceImage tmp(ctx, dw, sh, src.channels());
+  cl::DeviceImage dst(ctx, dw, dh, src.channels());
+  auto rows = ctx.kernel("imgproc/pyramid", "pyr_up_rows", channelDefines(src));
+  auto cols = ctx.kernel("imgproc/pyramid", "pyr_up_cols", channelDefines(src));
+  ctx.run(rows, {size_t(dw), size_t(sh)}, src, sw, sh, tmp, dw);
+  ctx.run(cols, {size_t(dw), size_t(dh)}, tmp, dw, sh, dst, dh);
   return dst;
 }
 

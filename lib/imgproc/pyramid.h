@@ -21,6 +21,7 @@ void checkPyrUpSize(cv::Size src, cv::Size dst);
 cv::Size pyrDownSize(cv::Size size);
 
 // One reduction step on the device: blur with [1 4 6 4 1]/16 (both axes), keep even pixels.
+// Runs as two separable launches (rows, then columns) through a temporary image.
 cl::DeviceImage pyrDown(const cl::DeviceImage& src);
 // One expansion step to `dst_size` (default 2x; each side within 1 of 2x the source).
 cl::DeviceImage pyrUp(const cl::DeviceImage& src, cv::Size dst_size = {});

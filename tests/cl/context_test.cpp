@@ -81,8 +81,8 @@ TEST_CASE("an allocation beyond the device's limit is a clear OutOfMemory", "[cl
 
 TEST_CASE("kernel(): cached kernels, unknown function names are clear errors", "[cl][kernel]") {
   auto& ctx = testContext();
-  auto k1 = ctx.kernel("imgproc/pyramid", "pyr_down", {{"CH", "1"}});
-  auto k2 = ctx.kernel("imgproc/pyramid", "pyr_down", {{"CH", "1"}});
+  auto k1 = ctx.kernel("imgproc/pyramid", "pyr_down_rows", {{"CH", "1"}});
+  auto k2 = ctx.kernel("imgproc/pyramid", "pyr_down_rows", {{"CH", "1"}});
   CHECK(k1() == k2());
   CHECK_THROWS_WITH(ctx.kernel("imgproc/pyramid", "no_such_fn", {{"CH", "1"}}),
                     Catch::Contains("kernel function 'no_such_fn' not found"));
@@ -112,10 +112,10 @@ TEST_CASE("RETEX_KERNEL_DIR loads kernels from disk instead of the embedded copy
   }
   ::unsetenv("RETEX_KERNEL_DIR");
   // Back to the embedded kernel.
-  auto k = ctx.kernel("imgproc/pyramid", "pyr_down", {{"CH", "1"}});
+  auto k = ctx.kernel("imgproc/pyramid", "pyr_down_rows", {{"CH", "1"}});
   std::string name;
   k.getInfo(CL_KERNEL_FUNCTION_NAME, &name);
-  CHECK(name.find("pyr_down") == 0);
+  CHECK(name.find("pyr_down_rows") == 0);
 }
 
 TEST_CASE("the profiler records per-kernel event times", "[cl][kernel]") {
