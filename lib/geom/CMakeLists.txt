@@ -1,0 +1,7 @@
+# lib/geom: cameras and views, the OpenCL rasterizer (kernels/geom/) and its C++ twins.
+add_library(retex_geom
+  camera.cpp
+  views.cpp
+  raster.cpp raster_ref.cpp)
+target_link_libraries(retex_geom PUBLIC retex_cl retex_io)
+retex_warnings(retex_geom)
