@@ -1,0 +1,217 @@
+// PatchMatch nearest-neighbour fields (Barnes et al. 2009) in a parallel form.
+// Twin: lib/synth/patchmatch_ref.cpp (same passes, same hash-based random numbers,
+// same summation order, so both give the same field on the same features).
+//
+// Features: NF4 float4 per pixel (colour in CIELab + guide channels scaled by
+// sqrt(guide_weight), zero padded), rows tightly packed. A patch is PATCH_SIZE x
+// PATCH_SIZE pixels centred on a pixel. Source patches lie fully inside the source
+// (centres in [R, sw-1-R] x [R, sh-1-R], R = PATCH_SIZE / 2) and must be marked in
+// `valid` (1 byte per source pixel); target patches sample the target with clamped
+// (replicated) coordinates, so every target pixel has one.
+// The field: match[i] = source patch centre (x, y) of target pixel i, (-1, -1) outside
+// the target mask; dist[i] = SSD over the patch of the features.
+//
+// Defines: PATCH_SIZE (odd, 3..15), NF4 (1 or 2).
+#include "common/random.clh"
+
+#pragma OPENCL FP_CONTRACT OFF
+
+#ifndef PATCH_SIZE
+#define PATCH_SIZE 7
+#endif
+#ifndef NF4
+#define NF4 1
+#endif
+#define PR (PATCH_SIZE / 2)
+#define PATCH_ELEMS (PATCH_SIZE * PATCH_SIZE * NF4)
+
+// Copies target pixel (x, y)'s patch (clamped coordinates) into private memory.
+inline void load_target_patch(__global const float4* tf, int tw, int th, int x, int y, float4* tp) {
+  int k = 0;
+  for (int dy = -PR; dy <= PR; ++dy) {
+    const int ty = clamp(y + dy, 0, th - 1);
+    for (int dx = -PR; dx <= PR; ++dx) {
+      const int tx = clamp(x + dx, 0, tw - 1);
+      __global const float4* p = tf + ((size_t)ty * tw + tx) * NF4;
+      for (int f = 0; f < NF4; ++f) tp[k++] = p[f];
+    }
+  }
+}
+
+// SSD between the cached target patch and the source patch centred at (cx, cy), one
+// patch row at a time as 16/8/4-float vectors (horizontal sums in a fixed order, so the
+// twin reproduces them); stops after a row once the total reaches `best` (the caller
+// only accepts sums strictly below `best`, so the result is the same as the full sum's).
+inline float hsum4(float4 v) { return (v.x + v.z) + (v.y + v.w); }
+inline float hsum8(float8 v) { return hsum4(v.lo + v.hi); }
+inline float hsum16(float16 v) { return hsum8(v.lo + v.hi); }
+
+#define ROW_FLOATS (PATCH_SIZE * NF4 * 4)
+
+inline float patch_ssd(const float4* tp, __global const float4* sf, int sw, int cx, int cy, float best) {
+  float acc = 0.0f;
+  const float* t = (const float*)tp;
+  for (int dy = -PR; dy <= PR; ++dy, t += ROW_FLOATS) {
+    __global const float* row = (__global const float*)(sf + ((size_t)(cy + dy) * sw + (cx - PR)) * NF4);
+    float rs = 0.0f;
+    int j = 0;
+    for (; j + 16 <= ROW_FLOATS; j += 16) {
+      const float16 d = vload16(0, t + j) - vload16(0, row + j);
+      rs += hsum16(d * d);
+    }
+    if (j + 8 <= ROW_FLOATS) {
+      const float8 d = vload8(0, t + j) - vload8(0, row + j);
+      rs += hsum8(d * d);
+      j += 8;
+    }
+    if (j + 4 <= ROW_FLOATS) {
+      const float4 d = vload4(0, t + j) - vload4(0, row + j);
+      rs += hsum4(d * d);
+    }
+    acc += rs;
+    if (acc >= best) return acc;
+  }
+  return acc;
+}
+
+inline bool usable(int cx, int cy, int sw, int sh, __global const uchar* valid) {
+  return cx >= PR && cy >= PR && cx <= sw - 1 - PR && cy <= sh - 1 - PR && valid[(size_t)cy * sw + cx] != 0;
+}
+
+// Packs CH-channel colour (its first CC channels) and GCH-channel guide (times
+// gscale) into NF4 float4 features per pixel, zero padded.
+// Defines: CH (1..4), CC (1..CH), GCH (0..4), NF4.
+#ifdef CH
+__kernel void pm_pack(__global const float* color, __global const float* guide, float gscale, int w, int h,
+                      __global float* feat) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= w || y >= h) return;
+  const size_t i = (size_t)y * w + x;
+  __global float* out = feat + i * (4 * NF4);
+  for (int f = 0; f < 4 * NF4; ++f) out[f] = 0.0f;
+  for (int c = 0; c < CC; ++c) out[c] = color[i * CH + c];
+#if GCH > 0
+  for (int c = 0; c < GCH; ++c) out[CC + c] = guide[i * GCH + c] * gscale;
+#endif
+}
+#endif
+
+// Initial field: `init` (clamped into the centre range) where given and usable,
+// else a random usable centre valid_list[hash % n_valid]; then its distance.
+__kernel void pm_init(__global const float4* tf, int tw, int th, __global const float4* sf, int sw, int sh,
+                      __global const uchar* valid, __global const int* valid_list, int n_valid,
+                      __global const uchar* tmask, int use_tmask, __global const int2* init, int use_init,
+                      __global int2* match, __global float* dist, uint seed) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= tw || y >= th) return;
+  const size_t i = (size_t)y * tw + x;
+  if (use_tmask && tmask[i] == 0) {
+    match[i] = (int2)(-1, -1);
+    dist[i] = 0.0f;
+    return;
+  }
+  int2 c = (int2)(-1, -1);
+  if (use_init) {
+    const int2 m = init[i];
+    const int2 cm = (int2)(clamp(m.x, PR, sw - 1 - PR), clamp(m.y, PR, sh - 1 - PR));
+    if (m.x >= 0 && usable(cm.x, cm.y, sw, sh, valid)) c = cm;
+  }
+  if (c.x < 0) {
+    const int v = valid_list[rt_below(rt_hash4(seed, (uint)x, (uint)y, 0xffffffffU), (uint)n_valid)];
+    c = (int2)(v % sw, v / sw);
+  }
+  float4 tp[PATCH_ELEMS];
+  load_target_patch(tf, tw, th, x, y, tp);
+  match[i] = c;
+  dist[i] = patch_ssd(tp, sf, sw, c.x, c.y, INFINITY);
+}
+
+// One parallel pass: every target pixel reads the field of the previous pass
+// (match_in/dist_in) and writes its own entry of match_out/dist_out.
+//   Propagation (jump > 0): the neighbours at distance `jump` left, right, up, down
+//   propose their match shifted back by the jump (in that order).
+//   Random search: n_random samples around the current best, uniform in the window of
+//   half-size r clipped to the centre range, r = radius, radius/2, ... (>= 1), then
+//   n_local more with r = local_radius, local_radius/2, ...
+// A candidate replaces the best only if it is usable and strictly better.
+__kernel void pm_pass(__global const float4* tf, int tw, int th, __global const float4* sf, int sw, int sh,
+                      __global const uchar* valid, __global const int2* match_in, __global const float* dist_in,
+                      __global int2* match_out, __global float* dist_out, int jump, int radius, int n_random,
+                      int local_radius, int n_local, uint seed, int pass) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= tw || y >= th) return;
+  const size_t i = (size_t)y * tw + x;
+  int2 best = match_in[i];
+  float bd = dist_in[i];
+  if (best.x < 0) {  // outside the target mask
+    match_out[i] = best;
+    dist_out[i] = bd;
+    return;
+  }
+  float4 tp[PATCH_ELEMS];
+  load_target_patch(tf, tw, th, x, y, tp);
+  if (jump > 0) {
+    for (int k = 0; k < 4; ++k) {
+      const int dx = k == 0 ? -jump : (k == 1 ? jump : 0);
+      const int dy = k == 2 ? -jump : (k == 3 ? jump : 0);
+      const int nx = x + dx, ny = y + dy;
+      if (nx < 0 || ny < 0 || nx >= tw || ny >= th) continue;
+      const int2 m = match_in[(size_t)ny * tw + nx];
+      if (m.x < 0) continue;
+      const int cx = m.x - dx, cy = m.y - dy;
+      if ((cx == best.x && cy == best.y) || !usable(cx, cy, sw, sh, valid)) continue;
+      const float d = patch_ssd(tp, sf, sw, cx, cy, bd);
+      if (d < bd) {
+        bd = d;
+        best = (int2)(cx, cy);
+      }
+    }
+  }
+  for (int s = 0; s < n_random + n_local; ++s) {
+    const int r = s < n_random ? radius >> s : local_radius >> (s - n_random);
+    if (r < 1) continue;
+    const int lox = max(PR, best.x - r), hix = min(sw - 1 - PR, best.x + r);
+    const int loy = max(PR, best.y - r), hiy = min(sh - 1 - PR, best.y + r);
+    const uint h = (uint)(pass * 64 + s * 2);
+    const int cx = lox + (int)rt_below(rt_hash4(seed, (uint)x, (uint)y, h), (uint)(hix - lox + 1));
+    const int cy = loy + (int)rt_below(rt_hash4(seed, (uint)x, (uint)y, h + 1u), (uint)(hiy - loy + 1));
+    if ((cx == best.x && cy == best.y) || !usable(cx, cy, sw, sh, valid)) continue;
+    const float d = patch_ssd(tp, sf, sw, cx, cy, bd);
+    if (d < bd) {
+      bd = d;
+      best = (int2)(cx, cy);
+    }
+  }
+  match_out[i] = best;
+  dist_out[i] = bd;
+}
+
+// Exact nearest neighbour by brute force: every usable source centre in row-major
+// order, the first strict minimum wins. Pixels outside the target mask get (-1, -1), 0.
+__kernel void pm_exact(__global const float4* tf, int tw, int th, __global const float4* sf, int sw, int sh,
+                       __global const uchar* valid, __global const uchar* tmask, int use_tmask,
+                       __global int2* match, __global float* dist) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= tw || y >= th) return;
+  const size_t i = (size_t)y * tw + x;
+  if (use_tmask && tmask[i] == 0) {
+    match[i] = (int2)(-1, -1);
+    dist[i] = 0.0f;
+    return;
+  }
+  float4 tp[PATCH_ELEMS];
+  load_target_patch(tf, tw, th, x, y, tp);
+  int2 best = (int2)(-1, -1);
+  float bd = INFINITY;
+  for (int cy = PR; cy <= sh - 1 - PR; ++cy)
+    for (int cx = PR; cx <= sw - 1 - PR; ++cx) {
+      if (valid[(size_t)cy * sw + cx] == 0) continue;
+      const float d = patch_ssd(tp, sf, sw, cx, cy, bd);
+      if (d < bd) {
+        bd = d;
+        best = (int2)(cx, cy);
+      }
+    }
+  match[i] = best;
+  dist[i] = bd;
+}

@@ -1,0 +1,275 @@
+#include "synth/patchmatch.h"
+
+#include <cmath>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+#include "imgproc/color.h"
+#include "synth/patchmatch_detail.h"
+
+namespace retex {
+
+void PatchMatchOptions::check() const {
+  RETEX_CHECK_ARG(patch_size >= 3 && patch_size <= 15 && patch_size % 2 == 1, "patch_size",
+                  "patch_size must be odd and in [3, 15], got {}", patch_size);
+  RETEX_CHECK_ARG(iterations >= 0 && iterations <= 1000, "iterations", "iterations must be in [0, 1000], got {}",
+                  iterations);
+  RETEX_CHECK_ARG(std::isfinite(guide_weight) && guide_weight >= 0.0f, "guide_weight",
+                  "guide_weight must be finite and >= 0, got {}", guide_weight);
+  RETEX_CHECK_ARG(max_jump >= 1 && max_jump <= (1 << 20) && (max_jump & (max_jump - 1)) == 0, "max_jump",
+                  "max_jump must be a power of two >= 1, got {}", max_jump);
+  RETEX_CHECK_ARG(search_radius >= 0, "search_radius", "search_radius must be >= 0, got {}", search_radius);
+  RETEX_CHECK_ARG(local_radius >= 0, "local_radius", "local_radius must be >= 0, got {}", local_radius);
+}
+
+namespace detail {
+
+FeatureLayout checkProblem(const PatchProblem& p, const PatchMatchOptions& o) {
+  RETEX_CHECK_INPUT(p.source.channels > 0 && p.target.channels > 0, "image", "PatchMatch needs a source and a target");
+  RETEX_CHECK_INPUT(p.source.size.width >= o.patch_size && p.source.size.height >= o.patch_size, "source",
+                    "source {}x{} is smaller than the {}x{} patch", p.source.size.width, p.source.size.height,
+                    o.patch_size, o.patch_size);
+  RETEX_CHECK_INPUT(p.source.channels == p.target.channels, "target",
+                    "source and target channel counts differ ({} vs {})", p.source.channels, p.target.channels);
+  FeatureLayout layout;
+  if (o.convert_to_lab) {
+    RETEX_CHECK_INPUT(p.source.channels == 3 || p.source.channels == 4, "source",
+                      "Lab conversion needs 3 or 4 channels, got {}", p.source.channels);
+    layout.colour = 3;
+  } else {
+    layout.colour = p.source.channels;
+  }
+  RETEX_CHECK_INPUT((p.source_guide.channels > 0) == (p.target_guide.channels > 0), "guide",
+                    "give both a source and a target guide, or neither");
+  if (p.source_guide.channels > 0) {
+    RETEX_CHECK_INPUT(p.source_guide.size == p.source.size, "source_guide", "source guide {}x{} differs from source {}x{}",
+                      p.source_guide.size.width, p.source_guide.size.height, p.source.size.width, p.source.size.height);
+    RETEX_CHECK_INPUT(p.target_guide.size == p.target.size, "target_guide", "target guide {}x{} differs from target {}x{}",
+                      p.target_guide.size.width, p.target_guide.size.height, p.target.size.width, p.target.size.height);
+    RETEX_CHECK_INPUT(p.source_guide.channels == p.target_guide.channels, "target_guide",
+                      "guide channel counts differ ({} vs {})", p.source_guide.channels, p.target_guide.channels);
+    layout.guide = p.source_guide.channels;
+  }
+  const int total = layout.colour + layout.guide;
+  RETEX_CHECK_INPUT(total <= 8, "guide", "colour + guide channels must be at most 8, got {}", total);
+  layout.nf4 = (total + 3) / 4;
+  if (p.source_mask.channels > 0)
+    RETEX_CHECK_INPUT(p.source_mask.size == p.source.size && p.source_mask.channels == 1, "source_mask",
+                      "source mask must be 1 channel of the source's size");
+  if (p.target_mask.channels > 0)
+    RETEX_CHECK_INPUT(p.target_mask.size == p.target.size && p.target_mask.channels == 1, "target_mask",
+                      "target mask must be 1 channel of the target's size");
+  return layout;
+}
+
+}  // namespace detail
+
+std::vector<PatchMatchPass> patchMatchSchedule(const PatchMatchOptions& options, cv::Size source) {
+  options.check();
+  const int r0 = options.search_radius > 0 ? options.search_radius : std::max(source.width, source.height);
+  int n_random = 0, n_local = 0;
+  for (int r = r0; r >= 1; r /= 2) ++n_random;
+  for (int r = options.local_radius; r >= 1; r /= 2) ++n_local;
+  std::vector<PatchMatchPass> passes;
+  for (int it = 0; it < options.iterations; ++it)
+    for (int k = options.max_jump; k >= 1; k /= 2) passes.push_back({k, r0, n_random, options.local_radius, n_local});
+  return passes;
+}
+
+cv::Mat usableCentres(const cv::Mat& source_mask, cv::Size source, int patch_size) {
+  const int r = patch_size / 2;
+  cv::Mat usable = cv::Mat::zeros(source, CV_8UC1);
+  if (source_mask.empty()) {
+    if (source.width > 2 * r && source.height > 2 * r)
+      usable(cv::Rect(r, r, source.width - 2 * r, source.height - 2 * r)).setTo(1);
+    return usable;
+  }
+  // Summed-area table of unusable pixels: a patch is usable when its sum is 0.
+  cv::Mat bad(source, CV_8UC1);
+  for (int y = 0; y < source.height; ++y)
+    for (int x = 0; x < source.width; ++x) bad.at<uchar>(y, x) = source_mask.at<float>(y, x) > 0.5f ? 0 : 1;
+  cv::Mat sat;
+  cv::integral(bad, sat, CV_32S);
+  for (int y = r; y < source.height - r; ++y)
+    for (int x = r; x < source.width - r; ++x) {
+      const int s = sat.at<int>(y + r + 1, x + r + 1) - sat.at<int>(y - r, x + r + 1) - sat.at<int>(y + r + 1, x - r) +
+                    sat.at<int>(y - r, x - r);
+      usable.at<uchar>(y, x) = s == 0 ? 1 : 0;
+    }
+  return usable;
+}
+
+std::vector<int> usableCentreList(const cv::Mat& usable) {
+  std::vector<int> list;
+  for (int y = 0; y < usable.rows; ++y)
+    for (int x = 0; x < usable.cols; ++x)
+      if (usable.at<uchar>(y, x)) list.push_back(y * usable.cols + x);
+  RETEX_CHECK_INPUT(!list.empty(), "source_mask", "the source mask leaves no usable patch");
+  return list;
+}
+
+double NnfMat::meanDistance() const {
+  double sum = 0;
+  std::size_t n = 0;
+  for (int y = 0; y < match.rows; ++y)
+    for (int x = 0; x < match.cols; ++x)
+      if (match.at<cv::Vec2i>(y, x)[0] >= 0) {
+        sum += distance.at<float>(y, x);
+        ++n;
+      }
+  return n ? sum / double(n) : 0.0;
+}
+
+double NnfMat::sameMatchFraction(const NnfMat& other) const {
+  RETEX_CHECK(match.size() == other.match.size(), "sameMatchFraction: field sizes differ");
+  std::size_t same = 0, n = 0;
+  for (int y = 0; y < match.rows; ++y)
+    for (int x = 0; x < match.cols; ++x) {
+      const cv::Vec2i a = match.at<cv::Vec2i>(y, x), b = other.match.at<cv::Vec2i>(y, x);
+      if (a[0] < 0) continue;
+      ++n;
+      same += a == b;
+    }
+  return n ? double(same) / double(n) : 1.0;
+}
+
+NnfMat Nnf::download() const {
+  NnfMat m;
+  m.match.create(height, width, CV_32SC2);
+  match.read(m.match.data, std::size_t(width) * height * sizeof(cl_int2));
+  m.distance = distance.download();
+  return m;
+}
+
+Nnf Nnf::upload(cl::Context& ctx, const NnfMat& nnf) {
+  RETEX_CHECK_INPUT(nnf.match.type() == CV_32SC2 && nnf.distance.type() == CV_32FC1 &&
+                        nnf.match.size() == nnf.distance.size() && nnf.match.isContinuous(),
+                    "nnf", "an NNF needs a continuous CV_32SC2 match and a CV_32FC1 distance of the same size");
+  Nnf d;
+  d.width = nnf.match.cols;
+  d.height = nnf.match.rows;
+  d.match = cl::Buffer(ctx, std::size_t(d.width) * d.height * sizeof(cl_int2));
+  d.match.write(nnf.match.data, d.match.bytes());
+  d.distance = cl::DeviceImage::upload(ctx, nnf.distance);
+  return d;
+}
+
+namespace {
+
+cl::Buffer uploadBytes(cl::Context& ctx, const void* data, std::size_t bytes) {
+  cl::Buffer b(ctx, std::max<std::size_t>(bytes, 1));
+  if (bytes) b.write(data, bytes);
+  return b;
+}
+
+// Features of one image on the device (see kernels/synth/patchmatch.cl).
+cl::Buffer deviceFeatures(const cl::DeviceImage& image, const cl::DeviceImage& guide, const PatchMatchOptions& options,
+                          const detail::FeatureLayout& layout) {
+  cl::Context& ctx = image.context();
+  cl::DeviceImage colour = options.convert_to_lab ? convertColor(image, ColorConversion::RgbToLab) : image;
+  cl::Buffer feat(ctx, image.pixels() * 16 * layout.nf4);
+  cl::Defines defs{{"CH", std::to_string(colour.channels())},
+                   {"CC", std::to_string(layout.colour)},
+                   {"GCH", std::to_string(layout.guide)},
+                   {"NF4", std::to_string(layout.nf4)}};
+  auto k = ctx.kernel("synth/patchmatch", "pm_pack", defs);
+  const cl::Buffer& g = layout.guide > 0 ? guide.buffer() : colour.buffer();
+  ctx.run(k, {std::size_t(image.width()), std::size_t(image.height())}, colour, g,
+          std::sqrt(options.guide_weight), image.width(), image.height(), feat);
+  return feat;
+}
+
+cv::Mat targetMaskBytes(const cv::Mat& mask) {
+  cv::Mat m(mask.size(), CV_8UC1);
+  for (int y = 0; y < mask.rows; ++y)
+    for (int x = 0; x < mask.cols; ++x) m.at<uchar>(y, x) = mask.at<float>(y, x) > 0.5f ? 1 : 0;
+  return m;
+}
+
+// Everything the field kernels need, on the device.
+struct DeviceProblem {
+  cl::Buffer sf, tf, usable, list, tmask;
+  int n_valid = 0, use_tmask = 0;
+  cl::Defines defines;
+};
+
+DeviceProblem prepare(const cl::DeviceImage& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
+                      const PatchMatchInputs& inputs, bool need_list) {
+  options.check();
+  const detail::FeatureLayout layout = detail::checkProblem(
+      {detail::shapeOf(source), detail::shapeOf(target), detail::shapeOf(inputs.source_guide),
+       detail::shapeOf(inputs.target_guide), detail::shapeOf(inputs.source_mask), detail::shapeOf(inputs.target_mask)},
+      options);
+  cl::Context& ctx = source.context();
+  DeviceProblem p;
+  p.sf = deviceFeatures(source, inputs.source_guide, options, layout);
+  p.tf = deviceFeatures(target, inputs.target_guide, options, layout);
+  cv::Mat usable = usableCentres(inputs.source_mask.empty() ? cv::Mat() : inputs.source_mask.download(),
+                                 source.size(), options.patch_size);
+  std::vector<int> list = usableCentreList(usable);  // throws if none
+  p.usable = uploadBytes(ctx, usable.data, usable.total());
+  p.n_valid = int(list.size());
+  if (need_list) p.list = uploadBytes(ctx, list.data(), list.size() * sizeof(int));
+  if (!inputs.target_mask.empty()) {
+    cv::Mat t = targetMaskBytes(inputs.target_mask.download());
+    p.tmask = uploadBytes(ctx, t.data, t.total());
+    p.use_tmask = 1;
+  } else {
+    p.tmask = cl::Buffer(ctx, 1);
+  }
+  p.defines = {{"PATCH_SIZE", std::to_string(options.patch_size)}, {"NF4", std::to_string(layout.nf4)}};
+  return p;
+}
+
+Nnf emptyField(cl::Context& ctx, int w, int h) {
+  Nnf n;
+  n.width = w;
+  n.height = h;
+  n.match = cl::Buffer(ctx, std::size_t(w) * h * sizeof(cl_int2));
+  n.distance = cl::DeviceImage(ctx, w, h, 1);
+  return n;
+}
+
+}  // namespace
+
+Nnf patchmatch(const cl::DeviceImage& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
+               Rng& rng, const PatchMatchInputs& inputs, const Nnf* initial) {
+  DeviceProblem p = prepare(source, target, options, inputs, true);
+  if (initial)
+    RETEX_CHECK_INPUT(initial->width == target.width() && initial->height == target.height(), "initial",
+                      "initial field {}x{} differs from target {}x{}", initial->width, initial->height, target.width(),
+                      target.height());
+  const std::uint32_t seed = rng.nextU32();
+  cl::Context& ctx = source.context();
+  const int sw = source.width(), sh = source.height(), tw = target.width(), th = target.height();
+  const cl::Range range{std::size_t(tw), std::size_t(th)};
+  Nnf a = emptyField(ctx, tw, th), b = emptyField(ctx, tw, th);
+  cl::Buffer dummy;
+  if (!initial) dummy = cl::Buffer(ctx, sizeof(cl_int2));
+  auto init = ctx.kernel("synth/patchmatch", "pm_init", p.defines);
+  ctx.run(init, range, p.tf, tw, th, p.sf, sw, sh, p.usable, p.list, p.n_valid, p.tmask, p.use_tmask,
+          initial ? initial->match : dummy, initial ? 1 : 0, a.match, a.distance, seed);
+  auto pass = ctx.kernel("synth/patchmatch", "pm_pass", p.defines);
+  int index = 0;
+  for (const PatchMatchPass& s : patchMatchSchedule(options, source.size())) {
+    ctx.run(pass, range, p.tf, tw, th, p.sf, sw, sh, p.usable, a.match, a.distance, b.match, b.distance, s.jump,
+            s.radius, s.n_random, s.local_radius, s.n_local, seed, index++);
+    std::swap(a, b);
+  }
+  return a;
+}
+
+Nnf exactNnf(const cl::DeviceImage& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
+             const PatchMatchInputs& inputs) {
+  DeviceProblem p = prepare(source, target, options, inputs, false);
+  cl::Context& ctx = source.context();
+  const int tw = target.width(), th = target.height();
+  Nnf out = emptyField(ctx, tw, th);
+  auto k = ctx.kernel("synth/patchmatch", "pm_exact", p.defines);
+  ctx.run(k, {std::size_t(tw), std::size_t(th)}, p.tf, tw, th, p.sf, source.width(), source.height(), p.usable,
+          p.tmask, p.use_tmask, out.match, out.distance);
+  return out;
+}
+
+}  // namespace retex

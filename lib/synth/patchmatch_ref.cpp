@@ -1,0 +1,255 @@
+// C++ twin of kernels/synth/patchmatch.cl: the same passes, the same hash-based random
+// numbers and the same summation order (this file is compiled with -ffp-contract=off),
+// so on the same features it produces the same field as the kernels.
+#include <cmath>
+#include <limits>
+
+#include "core/hash.h"
+#include "imgproc/color.h"
+#include "synth/patchmatch.h"
+#include "synth/patchmatch_detail.h"
+
+namespace retex::ref {
+
+namespace {
+
+struct Features {
+  const float* data = nullptr;  // 4 * nf4 floats per pixel
+  int w = 0, h = 0, nf = 4;     // nf = floats per pixel
+  const float* px(int x, int y) const { return data + (std::size_t(y) * w + x) * nf; }
+};
+
+struct Problem {
+  cv::Mat sfm, tfm, usable, tmask;  // features (kept alive), usable centres, target mask bytes (may be empty)
+  Features sf, tf;
+  std::vector<int> list;
+  int r = 3, patch = 7;
+};
+
+cv::Mat maskBytes(const cv::Mat& mask) {
+  cv::Mat m(mask.size(), CV_8UC1);
+  for (int y = 0; y < mask.rows; ++y)
+    for (int x = 0; x < mask.cols; ++x) m.at<uchar>(y, x) = mask.at<float>(y, x) > 0.5f ? 1 : 0;
+  return m;
+}
+
+cv::Mat asFloat(const cv::Mat& m) { return m.empty() ? m : cl::toFloatMat(m); }
+
+Problem prepare(const cv::Mat& source_in, const cv::Mat& target_in, const PatchMatchOptions& options,
+                const PatchMatchInputs& inputs_in) {
+  options.check();
+  const cv::Mat source = asFloat(source_in), target = asFloat(target_in);
+  const PatchMatchInputs inputs{asFloat(inputs_in.source_guide), asFloat(inputs_in.target_guide),
+                                asFloat(inputs_in.source_mask), asFloat(inputs_in.target_mask)};
+  using detail::shapeOf;
+  const detail::FeatureLayout layout = detail::checkProblem(
+      {shapeOf(source), shapeOf(target), shapeOf(inputs.source_guide), shapeOf(inputs.target_guide),
+       shapeOf(inputs.source_mask), shapeOf(inputs.target_mask)},
+      options);
+  Problem p;
+  p.sfm = patchFeatures(source, inputs.source_guide, options, layout.nf4);
+  p.tfm = patchFeatures(target, inputs.target_guide, options, layout.nf4);
+  p.sf = {p.sfm.ptr<float>(), source.cols, source.rows, 4 * layout.nf4};
+  p.tf = {p.tfm.ptr<float>(), target.cols, target.rows, 4 * layout.nf4};
+  p.usable = usableCentres(inputs.source_mask, source.size(), options.patch_size);
+  p.list = usableCentreList(p.usable);
+  if (!inputs.target_mask.empty()) p.tmask = maskBytes(inputs.target_mask);
+  p.patch = options.patch_size;
+  p.r = options.patch_size / 2;
+  return p;
+}
+
+// load_target_patch
+std::vector<float> targetPatch(const Problem& p, int x, int y) {
+  std::vector<float> tp;
+  tp.reserve(std::size_t(p.patch) * p.patch * p.tf.nf);
+  for (int dy = -p.r; dy <= p.r; ++dy) {
+    const int ty = std::clamp(y + dy, 0, p.tf.h - 1);
+    for (int dx = -p.r; dx <= p.r; ++dx) {
+      const float* q = p.tf.px(std::clamp(x + dx, 0, p.tf.w - 1), ty);
+      tp.insert(tp.end(), q, q + p.tf.nf);
+    }
+  }
+  return tp;
+}
+
+// The kernel's horizontal sums (hsum4/8/16 in patchmatch.cl), in the same order.
+float hsum4(const float* v) { return (v[0] + v[2]) + (v[1] + v[3]); }
+float hsum8(const float* v) {
+  const float h[4] = {v[0] + v[4], v[1] + v[5], v[2] + v[6], v[3] + v[7]};
+  return hsum4(h);
+}
+float hsum16(const float* v) {
+  float h[8];
+  for (int i = 0; i < 8; ++i) h[i] = v[i] + v[i + 8];
+  return hsum8(h);
+}
+
+// Squared differences of n floats, summed as the kernel's float<n> code does.
+template <int N>
+float chunkSsd(const float* t, const float* s) {
+  float d[N];
+  for (int i = 0; i < N; ++i) d[i] = (t[i] - s[i]) * (t[i] - s[i]);
+  return N == 16 ? hsum16(d) : N == 8 ? hsum8(d) : hsum4(d);
+}
+
+// patch_ssd: per patch row, 16/8/4-float chunks, row sum added to the total, then the
+// early exit once the total reaches `best`.
+float patchSsd(const Problem& p, const std::vector<float>& tp, int cx, int cy, float best) {
+  float acc = 0.0f;
+  const int row_floats = p.patch * p.sf.nf;
+  const float* t = tp.data();
+  for (int dy = -p.r; dy <= p.r; ++dy, t += row_floats) {
+    const float* s = p.sf.px(cx - p.r, cy + dy);
+    float rs = 0.0f;
+    int j = 0;
+    for (; j + 16 <= row_floats; j += 16) rs += chunkSsd<16>(t + j, s + j);
+    if (j + 8 <= row_floats) {
+      rs += chunkSsd<8>(t + j, s + j);
+      j += 8;
+    }
+    if (j + 4 <= row_floats) rs += chunkSsd<4>(t + j, s + j);
+    acc += rs;
+    if (acc >= best) return acc;
+  }
+  return acc;
+}
+
+bool usable(const Problem& p, int cx, int cy) {
+  return cx >= p.r && cy >= p.r && cx <= p.sf.w - 1 - p.r && cy <= p.sf.h - 1 - p.r && p.usable.at<uchar>(cy, cx);
+}
+
+bool maskedOut(const Problem& p, int x, int y) { return !p.tmask.empty() && p.tmask.at<uchar>(y, x) == 0; }
+
+NnfMat emptyField(cv::Size s) { return {cv::Mat(s, CV_32SC2), cv::Mat(s, CV_32FC1)}; }
+
+}  // namespace
+
+cv::Mat patchFeatures(const cv::Mat& image_in, const cv::Mat& guide_in, const PatchMatchOptions& options, int nf4) {
+  const cv::Mat image = asFloat(image_in), guide = asFloat(guide_in);
+  cv::Mat colour = options.convert_to_lab ? convertColor(image, ColorConversion::RgbToLab) : image;
+  const int cc = options.convert_to_lab ? 3 : image.channels(), ch = colour.channels();
+  const int gch = guide.empty() ? 0 : guide.channels();
+  const float gscale = std::sqrt(options.guide_weight);
+  cv::Mat feat = cv::Mat::zeros(image.size(), CV_32FC(4 * nf4));
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x) {
+      float* out = feat.ptr<float>(y) + std::size_t(x) * 4 * nf4;
+      const float* c = colour.ptr<float>(y) + std::size_t(x) * ch;
+      for (int k = 0; k < cc; ++k) out[k] = c[k];
+      if (gch) {
+        const float* g = guide.ptr<float>(y) + std::size_t(x) * gch;
+        for (int k = 0; k < gch; ++k) out[cc + k] = g[k] * gscale;
+      }
+    }
+  return feat;
+}
+
+NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatchOptions& options, Rng& rng,
+                  const PatchMatchInputs& inputs, const NnfMat* initial) {
+  Problem p = prepare(source, target, options, inputs);
+  if (initial)
+    RETEX_CHECK_INPUT(initial->match.size() == target.size() && initial->match.type() == CV_32SC2, "initial",
+                      "initial field must be CV_32SC2 of the target's size");
+  const std::uint32_t seed = rng.nextU32();
+  const int tw = target.cols, th = target.rows, sw = source.cols, sh = source.rows, r = p.r;
+  NnfMat a = emptyField(target.size()), b = emptyField(target.size());
+  // pm_init
+  for (int y = 0; y < th; ++y)
+    for (int x = 0; x < tw; ++x) {
+      if (maskedOut(p, x, y)) {
+        a.match.at<cv::Vec2i>(y, x) = {-1, -1};
+        a.distance.at<float>(y, x) = 0.0f;
+        continue;
+      }
+      cv::Vec2i c{-1, -1};
+      if (initial) {
+        const cv::Vec2i m = initial->match.at<cv::Vec2i>(y, x);
+        const cv::Vec2i cm{std::clamp(m[0], r, sw - 1 - r), std::clamp(m[1], r, sh - 1 - r)};
+        if (m[0] >= 0 && usable(p, cm[0], cm[1])) c = cm;
+      }
+      if (c[0] < 0) {
+        const int v = p.list[hashBelow(hash32x4(seed, x, y, 0xffffffffU), std::uint32_t(p.list.size()))];
+        c = {v % sw, v / sw};
+      }
+      a.match.at<cv::Vec2i>(y, x) = c;
+      a.distance.at<float>(y, x) = patchSsd(p, targetPatch(p, x, y), c[0], c[1], std::numeric_limits<float>::infinity());
+    }
+  // pm_pass, one per schedule entry (Jacobi: read a, write b)
+  int index = 0;
+  for (const PatchMatchPass& s : patchMatchSchedule(options, source.size())) {
+    for (int y = 0; y < th; ++y)
+      for (int x = 0; x < tw; ++x) {
+        cv::Vec2i best = a.match.at<cv::Vec2i>(y, x);
+        float bd = a.distance.at<float>(y, x);
+        if (best[0] >= 0) {
+          const std::vector<float> tp = targetPatch(p, x, y);
+          auto tryCandidate = [&](int cx, int cy) {
+            if ((cx == best[0] && cy == best[1]) || !usable(p, cx, cy)) return;
+            const float d = patchSsd(p, tp, cx, cy, bd);
+            if (d < bd) {
+              bd = d;
+              best = {cx, cy};
+            }
+          };
+          if (s.jump > 0) {
+            const int dxs[4] = {-s.jump, s.jump, 0, 0}, dys[4] = {0, 0, -s.jump, s.jump};
+            for (int k = 0; k < 4; ++k) {
+              const int nx = x + dxs[k], ny = y + dys[k];
+              if (nx < 0 || ny < 0 || nx >= tw || ny >= th) continue;
+              const cv::Vec2i m = a.match.at<cv::Vec2i>(ny, nx);
+              if (m[0] < 0) continue;
+              tryCandidate(m[0] - dxs[k], m[1] - dys[k]);
+            }
+          }
+          for (int k = 0; k < s.n_random + s.n_local; ++k) {
+            const int rad = k < s.n_random ? s.radius >> k : s.local_radius >> (k - s.n_random);
+            if (rad < 1) continue;
+            const int lox = std::max(r, best[0] - rad), hix = std::min(sw - 1 - r, best[0] + rad);
+            const int loy = std::max(r, best[1] - rad), hiy = std::min(sh - 1 - r, best[1] + rad);
+            const std::uint32_t h = std::uint32_t(index * 64 + k * 2);
+            const int cx = lox + int(hashBelow(hash32x4(seed, x, y, h), std::uint32_t(hix - lox + 1)));
+            const int cy = loy + int(hashBelow(hash32x4(seed, x, y, h + 1u), std::uint32_t(hiy - loy + 1)));
+            tryCandidate(cx, cy);
+          }
+        }
+        b.match.at<cv::Vec2i>(y, x) = best;
+        b.distance.at<float>(y, x) = bd;
+      }
+    std::swap(a, b);
+    ++index;
+  }
+  return a;
+}
+
+NnfMat exactNnf(const cv::Mat& source, const cv::Mat& target, const PatchMatchOptions& options,
+                const PatchMatchInputs& inputs) {
+  Problem p = prepare(source, target, options, inputs);
+  NnfMat out = emptyField(target.size());
+  const int r = p.r;
+  cv::parallel_for_(cv::Range(0, target.rows), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y)
+      for (int x = 0; x < target.cols; ++x) {
+        cv::Vec2i best{-1, -1};
+        float bd = 0.0f;
+        if (!maskedOut(p, x, y)) {
+          bd = std::numeric_limits<float>::infinity();
+          const std::vector<float> tp = targetPatch(p, x, y);
+          for (int cy = r; cy <= source.rows - 1 - r; ++cy)
+            for (int cx = r; cx <= source.cols - 1 - r; ++cx) {
+              if (!p.usable.at<uchar>(cy, cx)) continue;
+              const float d = patchSsd(p, tp, cx, cy, bd);
+              if (d < bd) {
+                bd = d;
+                best = {cx, cy};
+              }
+            }
+        }
+        out.match.at<cv::Vec2i>(y, x) = best;
+        out.distance.at<float>(y, x) = bd;
+      }
+  });
+  return out;
+}
+
+}  // namespace retex::ref

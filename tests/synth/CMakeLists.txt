@@ -1,0 +1,3 @@
+retex_add_test(NAME synth_tests
+  SOURCES patchmatch_test.cpp metrics_test.cpp
+  LIBS retex_synth retex_io)
