@@ -35,5 +35,7 @@ nlohmann::json record(const std::string& name, int w, int h, int channels, const
                       double twin_ms, double opencv_ms, double bytes_moved);
 
 std::vector<Case> imgprocCases();
+std::vector<Case> geomCases();
+std::vector<Case> synthCases();
 
 }  // namespace retex::bench

@@ -67,7 +67,10 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     auto ctx = retex::cl::Context::create(device, "--device");
-    for (const auto& c : imgprocCases()) {
+    std::vector<Case> cases = imgprocCases();
+    for (auto& c : geomCases()) cases.push_back(std::move(c));
+    for (auto& c : synthCases()) cases.push_back(std::move(c));
+    for (const auto& c : cases) {
       if (!cfg.filter.empty() && c.name.find(cfg.filter) == std::string::npos) continue;
       for (int n : cfg.sizes) std::cout << c.run(*ctx, n, cfg).dump() << std::endl;
     }

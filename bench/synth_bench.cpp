@@ -1,0 +1,69 @@
+// Benchmarks for lib/synth: PatchMatch (n² target from an n² source, 7×7, 5 iterations).
+#include <algorithm>
+
+#include "bench.h"
+#include "synth/patchmatch.h"
+#include "synth/synth_support.h"  // tests/synth/synth_support.h
+
+namespace retex::bench {
+
+namespace {
+
+constexpr int kTwinSide = 192;  // the single-threaded twin runs at most at this size; its time is scaled
+
+// Wall time of one whole patchmatch() call (Lab conversion, feature packing, usable-centre
+// map, init and all passes), device finished.
+double patchmatchMs(cl::Context& ctx, const cv::Mat& source, const cv::Mat& target, const PatchMatchOptions& o,
+                    int reps, double* mean_distance) {
+  const auto ds = cl::DeviceImage::upload(ctx, source), dt = cl::DeviceImage::upload(ctx, target);
+  Rng warm(1);
+  (void)patchmatch(ds, dt, o, warm);  // program builds
+  ctx.finish();
+  Nnf last;
+  const double ms = medianMs(reps, [&] {
+    Rng rng(1);
+    last = patchmatch(ds, dt, o, rng);
+    ctx.finish();
+  });
+  if (mean_distance) *mean_distance = last.download().meanDistance();
+  return ms;
+}
+
+}  // namespace
+
+std::vector<Case> synthCases() {
+  std::vector<Case> cases;
+  cases.push_back({"patchmatch", [](cl::Context& ctx, int n, const BenchConfig& cfg) {
+                     const cv::Mat tex = test::generatedTexture({2 * n, n}, 1);
+                     const cv::Mat source = tex(cv::Rect(0, 0, n, n)).clone(), target = tex(cv::Rect(n, 0, n, n)).clone();
+                     PatchMatchOptions o;  // 7x7, 5 iterations, Lab
+                     double kernel_mean = 0;
+                     const double km = patchmatchMs(ctx, source, target, o, std::min(cfg.reps, 3), &kernel_mean);
+                     // Twin at a smaller size, scaled by target pixels (cost is linear in them, and
+                     // grows only with log2 of the source side through the random-search radii).
+                     const int t = std::min(n, kTwinSide);
+                     const cv::Mat ts = source(cv::Rect(0, 0, t, t)).clone(), tt = target(cv::Rect(0, 0, t, t)).clone();
+                     NnfMat twin_field;
+                     const double tm_small = medianMs(cfg.twin_reps, [&] {
+                       Rng rng(1);
+                       twin_field = ref::patchmatch(ts, tt, o, rng);
+                     });
+                     const double scale = double(n) * n / (double(t) * t);
+                     double small_kernel_mean = 0;
+                     (void)patchmatchMs(ctx, ts, tt, o, 1, &small_kernel_mean);
+                     auto j = record("patchmatch", n, n, 3, ctx, km, tm_small * scale, 0, 0);
+                     j["patch_size"] = o.patch_size;
+                     j["iterations"] = o.iterations;
+                     j["timing"] = "kernel_ms: wall time of the whole patchmatch() call (Lab, packing, all passes)";
+                     j["twin_size"] = t;
+                     j["twin_ms_measured"] = tm_small;
+                     j["twin_ms_scaled_by"] = scale;
+                     j["mean_distance_kernel"] = kernel_mean;
+                     j["mean_distance_kernel_at_twin_size"] = small_kernel_mean;
+                     j["mean_distance_twin_at_twin_size"] = twin_field.meanDistance();
+                     return j;
+                   }});
+  return cases;
+}
+
+}  // namespace retex::bench
