@@ -9,8 +9,9 @@ add_executable(retex
   cmd_demo.cpp
   cmd_devices.cpp
   cmd_info.cpp
+  cmd_render.cpp
   sample.cpp
   ${RETEX_SAMPLE_BLOBS})
 target_include_directories(retex PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(retex PRIVATE retex_imgproc retex_io CLI11::CLI11)
+target_link_libraries(retex PRIVATE retex_imgproc retex_geom retex_io CLI11::CLI11)
 retex_warnings(retex)

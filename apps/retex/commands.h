@@ -8,5 +8,6 @@ void addDevicesCommand(CLI::App& app);
 void addDemoCommand(CLI::App& app);
 void addInfoCommand(CLI::App& app);
 void addConvertCommand(CLI::App& app);
+void addRenderCommand(CLI::App& app);
 
 }  // namespace retex::app

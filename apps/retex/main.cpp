@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   retex::app::addDemoCommand(app);
   retex::app::addInfoCommand(app);
   retex::app::addConvertCommand(app);
+  retex::app::addRenderCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

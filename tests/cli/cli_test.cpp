@@ -13,62 +13,12 @@
 #include "io/exr.h"
 #include "io/image.h"
 #include "io/mesh_io.h"
+#include "cli_support.h"
 #include "support/test_support.h"
 
 namespace retex::test {
 
 namespace {
-
-std::string quote(const fs::path& p) {
-  std::string q(1, '\'');  // built up piecewise: g++ 12 warns (-Wrestrict, a false positive) on "'" + string
-  q += p.string();
-  q += '\'';
-  return q;
-}
-
-// Runs `retex <args>` (args are passed to the shell as written).
-CommandResult retex(const std::string& args) { return runCommand(quote(retexBinary()) + " " + args); }
-
-// Runs `retex <args>` with the working directory `dir`.
-CommandResult retexIn(const fs::path& dir, const std::string& args) {
-  return runCommand("cd " + quote(dir) + " && " + quote(retexBinary()) + " " + args);
-}
-
-
-std::string firstLine(const std::string& s) { return s.substr(0, s.find('\n')); }
-
-bool startsWith(const std::string& s, std::string_view prefix) { return s.rfind(prefix, 0) == 0; }
-
-nlohmann::json parseJson(const std::string& text) {
-  nlohmann::json j;
-  REQUIRE_NOTHROW(j = nlohmann::json::parse(text));
-  return j;
-}
-
-// Names in `dir` (not recursive), for "nothing was written" checks.
-std::set<std::string> listDir(const fs::path& dir) {
-  std::set<std::string> names;
-  for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
-  return names;
-}
-
-// Files anywhere under `dir` whose name starts with '.' (left-over temporaries).
-std::vector<std::string> hiddenFiles(const fs::path& dir) {
-  std::vector<std::string> out;
-  for (const auto& e : fs::recursive_directory_iterator(dir))
-    if (startsWith(e.path().filename().string(), ".")) out.push_back(e.path().string());
-  return out;
-}
-
-// The checks every bad-input run must pass: exit 2, one "error: ... (<subject>...)" line first.
-void requireBadInput(const CommandResult& r, const std::string& subject, const std::string& needle) {
-  INFO("stdout: " << r.out);
-  INFO("stderr: " << r.err);
-  CHECK(r.exit_code == 2);
-  CHECK(startsWith(r.err, "error: "));
-  CHECK(firstLine(r.err).find("(" + subject) != std::string::npos);
-  CHECK(r.err.find(needle) != std::string::npos);
-}
 
 // A 16x12 RGB gradient with a blue ramp (8-bit exact values).
 cv::Mat testImage() {
@@ -119,7 +69,7 @@ Fixtures goodFixtures(const std::string& tag) {
 TEST_CASE("retex --help lists every command and --version prints the version", "[cli]") {
   auto help = retex("--help");
   CHECK(help.exit_code == 0);
-  for (const char* cmd : {"devices", "demo", "info", "convert"}) {
+  for (const char* cmd : {"devices", "demo", "info", "convert", "render"}) {
     INFO(cmd);
     CHECK(help.out.find(std::string("  ") + cmd) != std::string::npos);
   }
@@ -129,7 +79,7 @@ TEST_CASE("retex --help lists every command and --version prints the version", "
 }
 
 TEST_CASE("every subcommand has --help with an example and the common flags", "[cli]") {
-  for (const char* cmd : {"devices", "demo", "info", "convert"}) {
+  for (const char* cmd : {"devices", "demo", "info", "convert", "render"}) {
     INFO(cmd);
     auto r = retex(std::string(cmd) + " --help");
     CHECK(r.exit_code == 0);

@@ -1,0 +1,291 @@
+// retex render: rasterize a mesh from a camera file or one of the 60 standard views,
+// to a shaded preview PNG or a multi-channel EXR of per-pixel maps (AOVs).
+//
+// PNG: Lambert shading with a headlight along the camera's viewing direction,
+// |dot(n, view)| with the interpolated normal (winding is often inconsistent), each
+// part tinted by a fixed palette, alpha 1 where the mesh covers the pixel, 0 elsewhere.
+// EXR: channels depth (camera z, +inf where nothing is hit), normal.X/Y/Z (interpolated,
+// mesh coordinates), part, face (-1 where nothing is hit), u, v (0 where nothing is hit,
+// and everywhere for a mesh without UVs, with a warning), plus alpha (1 hit / 0 miss).
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <iterator>
+#include <limits>
+#include <set>
+#include <sstream>
+#include <string>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "core/summary.h"
+#include "geom/camera.h"
+#include "geom/raster.h"
+#include "geom/views.h"
+#include "io/exr.h"
+#include "io/image.h"
+#include "io/mesh_io.h"
+
+namespace retex::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::vector<std::string> kAllAovs = {"depth", "normal", "part", "face", "uv"};
+
+struct RenderOptions {
+  std::string mesh;            // --mesh: input mesh (.obj .ply .off)
+  std::string camera;          // --camera: camera JSON file (exclusive with --view)
+  int view = 0;                // --view: standard view index 0..59
+  bool view_given = false;     // --view was on the command line
+  std::string size;            // --size: "WxH" (empty: the camera's size, or 512x512 for --view)
+  bool orthographic = false;   // --orthographic: parallel projection for --view
+  std::string output;          // -o: output .png (shaded preview) or .exr (AOV channels)
+  std::string aov;             // --aov: comma list of depth,normal,part,face,uv for .exr (empty: all)
+  // Throws InvalidInput naming the flag for missing / conflicting / malformed values.
+  void check() const;
+};
+
+bool isPng(const fs::path& p) {
+  std::string e = p.extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return e == ".png";
+}
+
+// "WxH" -> (W, H), each in 1..16384; otherwise InvalidInput naming --size.
+std::pair<int, int> parseSize(const std::string& text) {
+  const size_t x = text.find_first_of("xX");
+  auto number = [&](const std::string& s) {
+    RETEX_CHECK_INPUT(!s.empty() && s.size() <= 6 && s.find_first_not_of("0123456789") == std::string::npos,
+                      "--size", "size must be WxH with positive integers, got '{}'", text);
+    return std::stoi(s);
+  };
+  RETEX_CHECK_INPUT(x != std::string::npos, "--size", "size must be WxH, got '{}'", text);
+  const int w = number(text.substr(0, x)), h = number(text.substr(x + 1));
+  RETEX_CHECK_INPUT(w >= 1 && h >= 1 && w <= 16384 && h <= 16384, "--size",
+                    "size must be between 1x1 and 16384x16384, got '{}'", text);
+  return {w, h};
+}
+
+// The --aov list as a set of names from kAllAovs (empty text: all of them).
+std::set<std::string> parseAovs(const std::string& text) {
+  if (text.empty()) return {kAllAovs.begin(), kAllAovs.end()};
+  std::set<std::string> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    RETEX_CHECK_INPUT(std::find(kAllAovs.begin(), kAllAovs.end(), item) != kAllAovs.end(), "--aov",
+                      "unknown AOV '{}' (known: depth, normal, part, face, uv)", item);
+    out.insert(item);
+  }
+  RETEX_CHECK_INPUT(!out.empty(), "--aov", "no AOV named");
+  return out;
+}
+
+void RenderOptions::check() const {
+  RETEX_CHECK_INPUT(!mesh.empty(), "--mesh", "a mesh is required");
+  RETEX_CHECK_INPUT(!output.empty(), "-o", "an output file is required");
+  RETEX_CHECK_INPUT(camera.empty() == view_given, "--camera", "give exactly one of --camera and --view");
+  if (view_given)
+    RETEX_CHECK_INPUT(view >= 0 && view < geom::kViewCount, "--view", "view must be 0..{}, got {}",
+                      geom::kViewCount - 1, view);
+  RETEX_CHECK_INPUT(!(orthographic && !camera.empty()), "--orthographic",
+                    "--orthographic applies to --view (a camera file says \"orthographic\": true itself)");
+  const fs::path out(output);
+  RETEX_CHECK_INPUT(isPng(out) || io::isExrPath(out), "-o", "output must be .png (preview) or .exr (AOVs)");
+  RETEX_CHECK_INPUT(aov.empty() || io::isExrPath(out), "-o", "--aov needs an .exr output");
+  if (!size.empty()) parseSize(size);
+  parseAovs(aov);
+}
+
+// The camera scaled to a new image size (K rows scaled by the size ratios).
+geom::Camera resized(geom::Camera cam, int width, int height) {
+  const double sx = double(width) / cam.width, sy = double(height) / cam.height;
+  for (int c = 0; c < 3; ++c) {
+    cam.K(0, c) *= sx;
+    cam.K(1, c) *= sy;
+  }
+  cam.width = width;
+  cam.height = height;
+  return cam;
+}
+
+// A fixed palette of distinguishable tints (RGB in [0,1]) for part ids.
+cv::Vec3f partColor(int part) {
+  static const cv::Vec3f kPalette[] = {{0.90f, 0.60f, 0.35f}, {0.45f, 0.65f, 0.90f}, {0.55f, 0.85f, 0.45f},
+                                       {0.90f, 0.45f, 0.55f}, {0.75f, 0.60f, 0.90f}, {0.95f, 0.85f, 0.40f},
+                                       {0.40f, 0.85f, 0.80f}, {0.80f, 0.80f, 0.80f}};
+  const int n = int(std::size(kPalette));
+  return kPalette[((part % n) + n) % n];
+}
+
+cv::Mat shadedPreview(const geom::RasterMaps& maps, const geom::Camera& cam) {
+  const cv::Vec3f view(cv::Vec3d(cam.forward()));
+  cv::Mat rgba(maps.depth.size(), CV_32FC4, cv::Scalar(0, 0, 0, 0));
+  for (int y = 0; y < rgba.rows; ++y)
+    for (int x = 0; x < rgba.cols; ++x) {
+      const int part = maps.part.at<int>(y, x);
+      if (maps.face.at<int>(y, x) < 0) continue;
+      const cv::Vec3f n = maps.normal.at<cv::Vec3f>(y, x);
+      const float shade = 0.15f + 0.85f * std::min(1.0f, std::abs(n.dot(view)));
+      const cv::Vec3f c = partColor(part) * shade;
+      rgba.at<cv::Vec4f>(y, x) = {c[0], c[1], c[2], 1.0f};
+    }
+  return rgba;
+}
+
+// The AOV channels (plus alpha) as one CV_32FC(n) image and its channel names.
+std::pair<cv::Mat, std::vector<std::string>> aovImage(const geom::RasterMaps& maps, const std::set<std::string>& aovs) {
+  std::vector<cv::Mat> planes;
+  std::vector<std::string> names;
+  auto add = [&](const std::string& name, const cv::Mat& plane) {
+    names.push_back(name);
+    planes.push_back(plane);
+  };
+  cv::Mat alpha;
+  cv::Mat(maps.face >= 0).convertTo(alpha, CV_32F, 1.0 / 255.0);
+  if (aovs.count("depth")) add("depth", maps.depth);
+  if (aovs.count("normal")) {
+    std::vector<cv::Mat> n;
+    cv::split(maps.normal, n);
+    add("normal.X", n[0]);
+    add("normal.Y", n[1]);
+    add("normal.Z", n[2]);
+  }
+  cv::Mat tmp;
+  if (aovs.count("part")) {
+    maps.part.convertTo(tmp, CV_32F);
+    add("part", tmp.clone());
+  }
+  if (aovs.count("face")) {
+    maps.face.convertTo(tmp, CV_32F);
+    add("face", tmp.clone());
+  }
+  if (aovs.count("uv")) {
+    if (maps.uv.empty()) {
+      add("u", cv::Mat::zeros(maps.depth.size(), CV_32F));
+      add("v", cv::Mat::zeros(maps.depth.size(), CV_32F));
+    } else {
+      std::vector<cv::Mat> uv;
+      cv::split(maps.uv, uv);
+      add("u", uv[0]);
+      add("v", uv[1]);
+    }
+  }
+  add("alpha", alpha);
+  cv::Mat merged;
+  cv::merge(planes, merged);
+  return {merged, names};
+}
+
+void runRender(const CommonFlags& flags, const RenderOptions& options) {
+  applyCommonFlags(flags);
+  options.check();
+  const fs::path out(options.output);
+  const std::set<std::string> aovs = parseAovs(options.aov);
+  Summary summary("render");
+  Stopwatch total;
+
+  // Inputs first (bad input before any device work or output).
+  Stopwatch sw;
+  const io::Mesh mesh = io::readMesh(options.mesh);
+  summary.addTiming("load_mesh", sw.ms());
+  if (!io::isManifold(mesh))
+    log().warn("mesh is not manifold ({}); rendering it as is ({})", io::manifoldReport(mesh), options.mesh);
+  const bool png = isPng(out);
+  if (!png && aovs.count("uv") && !mesh.has_uvs)
+    log().warn("mesh has no UVs: channels u and v are written as 0 ({})", options.mesh);
+
+  geom::Camera cam;
+  if (!options.camera.empty()) {
+    cam = geom::readCamera(options.camera);
+    if (!options.size.empty()) {
+      const auto [w, h] = parseSize(options.size);
+      cam = resized(cam, w, h);
+    }
+  } else {
+    geom::ViewOptions vo;
+    if (!options.size.empty()) std::tie(vo.width, vo.height) = parseSize(options.size);
+    vo.orthographic = options.orthographic;
+    cam = geom::viewCamera(mesh, options.view, vo);
+  }
+  cam.check("camera");
+
+  auto ctx = openContext(flags);
+  sw = Stopwatch();
+  const geom::RasterMaps maps = geom::rasterize(*ctx, mesh, cam);
+  summary.addTiming("rasterize", sw.ms());
+  const double coverage = double(maps.coveredPixels()) / (double(cam.width) * cam.height);
+
+  sw = Stopwatch();
+  std::vector<std::string> channels;
+  if (png) {
+    io::writeImage(out, shadedPreview(maps, cam));
+  } else {
+    auto [pixels, names] = aovImage(maps, aovs);
+    io::writeExr(out, pixels, names);
+    channels = names;
+  }
+  summary.addTiming("write", sw.ms());
+  summary.addTiming("total", total.ms());
+
+  auto& j = summary.json();
+  j["mesh"] = {{"file", options.mesh},
+               {"faces", mesh.faceCount()},
+               {"vertices", mesh.vertexCount()},
+               {"parts", mesh.part_names},
+               {"has_uvs", mesh.has_uvs},
+               {"manifold", io::isManifold(mesh)}};
+  j["camera"] = geom::cameraToJson(cam);
+  if (options.view_given) j["view"] = options.view;
+  j["width"] = cam.width;
+  j["height"] = cam.height;
+  j["coverage"] = coverage;
+  j["device"] = deviceJson(ctx->info());
+  j["output"] = out.string();
+  if (!png) j["channels"] = channels;
+  log().info("rendered {} ({}x{}, coverage {:.1f}%)", out.string(), cam.width, cam.height, 100 * coverage);
+  if (flags.json)
+    std::cout << j.dump(2) << "\n";
+  else
+    fmt::print("retex render: wrote {} ({}x{}, coverage {:.1f}%)\n", out.string(), cam.width, cam.height,
+               100 * coverage);
+}
+
+}  // namespace
+
+void addRenderCommand(CLI::App& app) {
+  auto flags = std::make_shared<CommonFlags>();
+  auto options = std::make_shared<RenderOptions>();
+  CLI::App* cmd =
+      app.add_subcommand("render", "Render a mesh to a shaded preview PNG or an EXR of depth/normal/part/face/uv maps")
+          ->footer(
+              "Example:\n  retex render --mesh chair.obj --view 7 -o chair_v7.png\n"
+              "  retex render --mesh chair.obj --camera camera.json -o maps.exr --aov depth,normal,part\n"
+              "  retex render --mesh chair.obj --view 0 --size 1024x768 --orthographic -o ortho.exr");
+  addCommonFlags(cmd, *flags);
+  cmd->add_option("--mesh", options->mesh, "Input mesh (.obj .ply .off)")->required();
+  cmd->add_option("--camera", options->camera, "Camera JSON file (K, R, t, width, height)");
+  CLI::Option* view = cmd->add_option("--view", options->view, "Standard view 0..59 (truncated icosahedron around the mesh)");
+  cmd->add_option("--size", options->size, "Image size WxH (default: the camera's, or 512x512 for --view)");
+  cmd->add_flag("--orthographic", options->orthographic, "With --view: parallel projection");
+  cmd->add_option("-o,--output", options->output, "Output .png (shaded preview) or .exr (AOV channels)")
+      ->required();
+  cmd->add_option("--aov", options->aov, "EXR channels: comma list of depth,normal,part,face,uv (default all)");
+  cmd->callback([flags, options, view] {
+    options->view_given = view->count() > 0;
+    runRender(*flags, *options);
+  });
+}
+
+}  // namespace retex::app
