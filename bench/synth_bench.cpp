@@ -1,8 +1,10 @@
-// Benchmarks for lib/synth: PatchMatch (n² target from an n² source, 7×7, 5 iterations).
+// Benchmarks for lib/synth: PatchMatch (n² target from an n² source, 7×7, 5 iterations);
+// quilting (n² output from a 256² exemplar, 64-px blocks, overlap 10).
 #include <algorithm>
 
 #include "bench.h"
 #include "synth/patchmatch.h"
+#include "synth/quilt.h"
 #include "synth/synth_support.h"  // tests/synth/synth_support.h
 
 namespace retex::bench {
@@ -61,6 +63,34 @@ std::vector<Case> synthCases() {
                      j["mean_distance_kernel"] = kernel_mean;
                      j["mean_distance_kernel_at_twin_size"] = small_kernel_mean;
                      j["mean_distance_twin_at_twin_size"] = twin_field.meanDistance();
+                     return j;
+                   }});
+  cases.push_back({"quilt", [](cl::Context& ctx, int n, const BenchConfig& cfg) {
+                     const cv::Mat ex = test::generatedTexture({256, 256}, 2);
+                     QuiltOptions o;
+                     o.block_size = 64;
+                     o.overlap = 10;
+                     (void)quilt(ctx, ex, {128, 128}, o);  // program build
+                     QuiltResult last;
+                     const double km = medianMs(std::min(cfg.reps, 3), [&] { last = quilt(ctx, ex, {n, n}, o); });
+                     // Twin: the same driver with the C++ SSD; its cost is linear in the blocks, so it
+                     // runs at a smaller size and is scaled by the block count.
+                     const int t = std::min(n, 512);
+                     QuiltResult twin;
+                     const double tm_small = medianMs(cfg.twin_reps, [&] { twin = ref::quilt(ex, {t, t}, o); });
+                     QuiltResult small_kernel = quilt(ctx, ex, {t, t}, o);
+                     const double scale = double(last.blocks.size()) / double(twin.blocks.size());
+                     auto j = record("quilt", n, n, 3, ctx, km, tm_small * scale, 0, 0);
+                     j["exemplar"] = 256;
+                     j["block_size"] = o.block_size;
+                     j["overlap"] = o.overlap;
+                     j["blocks"] = last.blocks.size();
+                     j["timing"] = "kernel_ms: wall time of the whole quilt() call (all SSD launches, cuts, pastes on the host)";
+                     j["twin_size"] = t;
+                     j["twin_ms_measured"] = tm_small;
+                     j["twin_ms_scaled_by"] = scale;
+                     j["twin_same_as_kernel_at_twin_size"] = cv::norm(twin.image, small_kernel.image, cv::NORM_INF) == 0.0;
+                     j["tiling_share"] = last.tilingShare(ex.size());
                      return j;
                    }});
   return cases;

@@ -1,3 +1,3 @@
 retex_add_test(NAME synth_tests
-  SOURCES patchmatch_test.cpp metrics_test.cpp
+  SOURCES patchmatch_test.cpp metrics_test.cpp quilt_test.cpp
   LIBS retex_synth retex_io)
