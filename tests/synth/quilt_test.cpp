@@ -188,7 +188,7 @@ TEST_CASE("quilt produces a 4096 square output", "[kernel][synth][slow]") {
   const cv::Vec2i c = r.source.at<cv::Vec2i>(4095, 4095);
   CHECK(r.image.at<cv::Vec3f>(4095, 4095) == ex.at<cv::Vec3f>(c[1], c[0]));
   CHECK(r.tilingShare(ex.size()) < 0.3);
-  CHECK(s < 30.0);
+  // Speed is measured in bench/ (retex-bench --filter quilt), not asserted here.
 }
 
 TEST_CASE("quilt options and inputs are checked", "[synth]") {
