@@ -86,6 +86,14 @@ double cutCost(const cv::Mat& error, const std::vector<int>& path) {
 
 namespace detail {
 
+void checkQuiltTarget(const cv::Mat& ex, const cv::Mat& target, int overlap_left, int overlap_top) {
+  RETEX_CHECK_INPUT(target.type() == CV_32FC3 && target.rows == target.cols && target.rows >= 1 &&
+                        target.rows <= std::min(ex.rows, ex.cols),
+                    "target", "the target must be a square CV_32FC3 block that fits in the exemplar");
+  RETEX_CHECK_INPUT(overlap_left >= 0 && overlap_top >= 0 && overlap_left <= target.rows && overlap_top <= target.rows,
+                    "overlap", "overlaps must be in [0, block]");
+}
+
 cv::Mat quiltExemplar(const cv::Mat& exemplar) {
   RETEX_CHECK_INPUT(!exemplar.empty(), "exemplar", "the exemplar is empty");
   RETEX_CHECK_INPUT(exemplar.channels() == 3 || exemplar.channels() == 4, "exemplar",
@@ -232,11 +240,7 @@ struct DeviceQuilt {
 cv::Mat quiltErrorMap(cl::Context& ctx, const cv::Mat& exemplar, const cv::Mat& target, int overlap_left,
                       int overlap_top) {
   const cv::Mat ex = detail::quiltExemplar(exemplar);
-  RETEX_CHECK_INPUT(target.type() == CV_32FC3 && target.rows == target.cols && target.rows >= 1 &&
-                        target.rows <= std::min(ex.rows, ex.cols),
-                    "target", "the target must be a square CV_32FC3 block that fits in the exemplar");
-  RETEX_CHECK_INPUT(overlap_left >= 0 && overlap_top >= 0 && overlap_left <= target.rows && overlap_top <= target.rows,
-                    "overlap", "overlaps must be in [0, block]");
+  detail::checkQuiltTarget(ex, target, overlap_left, overlap_top);
   DeviceQuilt d(ctx, ex, target.rows);
   return d(target.isContinuous() ? target : target.clone(), overlap_left, overlap_top);
 }

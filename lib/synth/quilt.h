@@ -99,6 +99,9 @@ using QuiltErrorFn = std::function<cv::Mat(const cv::Mat&, int, int)>;
 QuiltResult quiltWith(const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options, const QuiltErrorFn& error);
 // Exemplar as contiguous CV_32FC3 (drops alpha); InvalidInput for other channel counts.
 cv::Mat quiltExemplar(const cv::Mat& exemplar);
+// The quiltErrorMap inputs check shared by wrapper and twin: `target` a square CV_32FC3
+// block that fits in `ex`, overlaps in [0, block]; InvalidInput otherwise.
+void checkQuiltTarget(const cv::Mat& ex, const cv::Mat& target, int overlap_left, int overlap_top);
 }  // namespace detail
 
 }  // namespace retex

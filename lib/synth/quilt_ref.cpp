@@ -9,11 +9,7 @@ namespace retex::ref {
 
 cv::Mat quiltErrorMap(const cv::Mat& exemplar, const cv::Mat& target, int overlap_left, int overlap_top) {
   const cv::Mat ex = detail::quiltExemplar(exemplar);
-  RETEX_CHECK_INPUT(target.type() == CV_32FC3 && target.rows == target.cols && target.rows >= 1 &&
-                        target.rows <= std::min(ex.rows, ex.cols),
-                    "target", "the target must be a square CV_32FC3 block that fits in the exemplar");
-  RETEX_CHECK_INPUT(overlap_left >= 0 && overlap_top >= 0 && overlap_left <= target.rows && overlap_top <= target.rows,
-                    "overlap", "overlaps must be in [0, block]");
+  detail::checkQuiltTarget(ex, target, overlap_left, overlap_top);
   const int block = target.rows, nx = ex.cols - block + 1, ny = ex.rows - block + 1;
   // Planes, as the kernel sees them.
   std::vector<cv::Mat> ep, tp;
