@@ -78,6 +78,17 @@ inline bool usable(int cx, int cy, int sw, int sh, __global const uchar* valid) 
   return cx >= PR && cy >= PR && cx <= sw - 1 - PR && cy <= sh - 1 - PR && valid[(size_t)cy * sw + cx] != 0;
 }
 
+// Tests source centre (cx, cy) against the current best; a strictly smaller distance wins.
+inline void try_candidate(const float4* tp, __global const float4* sf, int sw, int sh, __global const uchar* valid,
+                          int cx, int cy, int2* best, float* bd) {
+  if ((cx == best->x && cy == best->y) || !usable(cx, cy, sw, sh, valid)) return;
+  const float d = patch_ssd(tp, sf, sw, cx, cy, *bd);
+  if (d < *bd) {
+    *bd = d;
+    *best = (int2)(cx, cy);
+  }
+}
+
 // Packs CH-channel colour (its first CC channels) and GCH-channel guide (times
 // gscale) into NF4 float4 features per pixel, zero padded.
 // Defines: CH (1..4), CC (1..CH), GCH (0..4), NF4.
@@ -158,13 +169,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
       if (nx < 0 || ny < 0 || nx >= tw || ny >= th) continue;
       const int2 m = match_in[(size_t)ny * tw + nx];
       if (m.x < 0) continue;
-      const int cx = m.x - dx, cy = m.y - dy;
-      if ((cx == best.x && cy == best.y) || !usable(cx, cy, sw, sh, valid)) continue;
-      const float d = patch_ssd(tp, sf, sw, cx, cy, bd);
-      if (d < bd) {
-        bd = d;
-        best = (int2)(cx, cy);
-      }
+      try_candidate(tp, sf, sw, sh, valid, m.x - dx, m.y - dy, &best, &bd);
     }
   }
   for (int s = 0; s < n_random + n_local; ++s) {
@@ -175,12 +180,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
     const uint h = (uint)(pass * 64 + s * 2);
     const int cx = lox + (int)rt_below(rt_hash4(seed, (uint)x, (uint)y, h), (uint)(hix - lox + 1));
     const int cy = loy + (int)rt_below(rt_hash4(seed, (uint)x, (uint)y, h + 1u), (uint)(hiy - loy + 1));
-    if ((cx == best.x && cy == best.y) || !usable(cx, cy, sw, sh, valid)) continue;
-    const float d = patch_ssd(tp, sf, sw, cx, cy, bd);
-    if (d < bd) {
-      bd = d;
-      best = (int2)(cx, cy);
-    }
+    try_candidate(tp, sf, sw, sh, valid, cx, cy, &best, &bd);
   }
   match_out[i] = best;
   dist_out[i] = bd;
