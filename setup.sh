@@ -21,6 +21,8 @@ PACKAGES=(
   # Debian's ImathTargets.cmake (pulled in by OpenEXR's config) names the PyImath library
   # that this package ships; without it every configure prints a missing-file warning.
   python3-imath
+  # CGAL's 2D constrained Delaunay triangulation meshes the retexturing region (Guo et al. §3.1).
+  libcgal-dev
 )
 
 missing=()

@@ -1,7 +1,7 @@
 # Layers, bottom to top (each depends only on layers listed before it):
-#   core -> cl -> io -> imgproc -> geom -> synth -> ...
+#   core -> cl -> io -> imgproc -> geom -> solve -> synth -> video -> vision -> pipelines
 # (io does not use cl; see docs/architecture.md)
-foreach(module core cl io imgproc geom solve synth video vision)
+foreach(module core cl io imgproc geom solve synth video vision pipelines)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

@@ -7,7 +7,7 @@ target_compile_definitions(retex_test_support PUBLIC
   RETEX_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}")
 retex_warnings(retex_test_support)
 
-foreach(module core cl io imgproc geom solve synth video vision cli)
+foreach(module core cl io imgproc geom solve synth video vision pipelines cli)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()
