@@ -1,0 +1,19 @@
+# lib/pipelines/retexture: image retexturing after Guo et al. (TVCG 2008) §3, one file per stage.
+find_package(CGAL QUIET CONFIG)
+retex_require(CGAL_FOUND "CGAL 5 (2D constrained Delaunay triangulation)" "libcgal-dev")
+add_library(retex_retexture
+  roi.cpp
+  mesh.cpp
+  normals.cpp
+  parameterize.cpp
+  poisson.cpp
+  lighting.cpp
+  uv_field.cpp
+  retexture.cpp)
+target_include_directories(retex_retexture PUBLIC ${PROJECT_SOURCE_DIR}/lib)
+target_link_libraries(retex_retexture PUBLIC retex_imgproc retex_io Eigen3::Eigen PRIVATE CGAL::CGAL)
+if(TARGET retex_solve)
+  target_link_libraries(retex_retexture PUBLIC retex_solve)
+  target_compile_definitions(retex_retexture PUBLIC RETEX_HAVE_SOLVE=1)
+endif()
+retex_warnings(retex_retexture)

@@ -1,0 +1,56 @@
+#pragma once
+// Image retexturing (Guo et al., "Mesh-guided optimized retexturing for image and video",
+// TVCG 2008, §3): ROI -> feature mesh -> normals -> stretch-based parameterization ->
+// Poisson refinement -> per-pixel texture-coordinate field -> texture + lighting transfer.
+// The field is texture-independent: compute it once, apply any texture (applyTexture).
+#include <map>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "cl/context.h"
+#include "pipelines/retexture/lighting.h"
+#include "pipelines/retexture/mesh.h"
+#include "pipelines/retexture/normals.h"
+#include "pipelines/retexture/parameterize.h"
+#include "pipelines/retexture/poisson.h"
+#include "pipelines/retexture/roi.h"
+#include "pipelines/retexture/uv_field.h"
+
+namespace retex::retexture {
+
+struct RetextureOptions {
+  MeshOptions mesh;                // §3.1 mesh generation
+  ShadingOptions shading;          // shape-from-shading (used when no normal map is given)
+  ParameterizeOptions parameterize;  // §3.2 stretch-based parameterization
+  PoissonSolveOptions poisson;     // §3.3 refinement solve
+  bool refine = true;              // false: the field is the mesh interpolation only (no Poisson step)
+  double texture_scale = 1.0;      // texture magnification: one texture pixel covers this many field units, > 0
+  double luminance_mix = 0.9;      // m of §3.4: Y = (1 - m) Y_texture + m Y_image, 0..1
+  void check() const;              // throws InvalidArgument naming the field
+};
+
+struct UvFieldResult {
+  cv::Mat field;                     // CV_32FC2 (u, v), NaN outside the solved domain
+  cv::Mat normals;                   // CV_32FC3 normals used
+  RoiMesh mesh;                      // the feature mesh
+  std::vector<cv::Point2d> mesh_uv;  // parameterized node coordinates (texture pixels)
+  ParameterizeReport parameterize;
+  PoissonSolveReport poisson;
+  double coverage = 0;               // fraction of ROI pixels with a finite field
+  std::map<std::string, double> timings_ms;  // per stage
+};
+
+// Computes the texture-coordinate field of `roi` (CV_8UC1) in `image` (CV_32FC3 RGB).
+// `normals`: CV_32FC3 camera-frame unit normals, or empty for shape-from-shading.
+// `roi_subject` names the ROI's flag/file in InvalidInput errors ("ROI too small to mesh").
+UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::Mat& roi, const cv::Mat& normals,
+                             const RetextureOptions& options, const std::string& roi_subject = "--mask");
+
+// The retextured photo: `texture` (CV_32FC3) sampled through `field` at 1/texture_scale,
+// lighting transferred with luminance_mix, the photo unchanged where the field is NaN.
+cv::Mat applyTexture(cl::Context& ctx, const cv::Mat& image, const cv::Mat& field, const cv::Mat& texture,
+                     const RetextureOptions& options);
+
+}  // namespace retex::retexture
