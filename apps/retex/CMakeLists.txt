@@ -15,3 +15,5 @@ add_executable(retex
 target_include_directories(retex PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(retex PRIVATE retex_imgproc retex_geom retex_io CLI11::CLI11)
 retex_warnings(retex)
+# retex uv (per-part UV charts).
+target_sources(retex PRIVATE cmd_uv.cpp)

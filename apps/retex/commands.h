@@ -9,5 +9,6 @@ void addDemoCommand(CLI::App& app);
 void addInfoCommand(CLI::App& app);
 void addConvertCommand(CLI::App& app);
 void addRenderCommand(CLI::App& app);
+void addUvCommand(CLI::App& app);
 
 }  // namespace retex::app

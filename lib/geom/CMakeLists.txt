@@ -6,3 +6,6 @@ add_library(retex_geom
   raster.cpp raster_ref.cpp)
 target_link_libraries(retex_geom PUBLIC retex_cl retex_io)
 retex_warnings(retex_geom)
+# Per-part UV charts (host code, Eigen sparse solvers).
+target_sources(retex_geom PRIVATE uv_charts.cpp)
+target_link_libraries(retex_geom PRIVATE Eigen3::Eigen)
