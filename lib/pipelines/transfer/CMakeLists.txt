@@ -1,0 +1,10 @@
+# lib/pipelines/transfer: texture transfer from a photo to a segmented shape
+# (Wang et al. 2016), one file per stage. Host-side stages on OpenCV / Eigen; renders go
+# through the geom rasterizer.
+add_library(retex_transfer
+  view.cpp
+  patches.cpp
+  register.cpp)
+target_link_libraries(retex_transfer PUBLIC retex_geom opencv_imgproc opencv_features2d opencv_objdetect opencv_flann
+  PRIVATE Eigen3::Eigen)
+retex_warnings(retex_transfer)

@@ -1,0 +1,155 @@
+#pragma once
+// Generated scenes shared by the transfer stage tests: box-built meshes with parts, a
+// cylinder, photos synthesized from rasterized maps (texture by UV, Lambert shading).
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "geom/camera.h"
+#include "geom/raster.h"
+#include "io/mesh.h"
+
+namespace retex::test {
+
+struct Box {
+  std::string name;
+  cv::Vec3f lo, hi;
+};
+
+// Boxes (each one part, 4 vertices per side so normals are the side's), outward winding.
+// UVs are world coordinates along the side's two axes (1 UV unit = 1 world unit).
+inline io::Mesh boxesMesh(const std::vector<Box>& boxes) {
+  io::MeshData d;
+  for (size_t b = 0; b < boxes.size(); ++b) {
+    d.part_names.push_back(boxes[b].name);
+    const cv::Vec3f lo = boxes[b].lo, hi = boxes[b].hi;
+    for (int axis = 0; axis < 3; ++axis)
+      for (int sign : {1, -1}) {
+        const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+        const int base = int(d.positions.size());
+        const int su[4] = {0, 1, 1, 0}, sv[4] = {0, 0, 1, 1};
+        for (int i = 0; i < 4; ++i) {
+          OpenMesh::Vec3f p;
+          p[axis] = sign > 0 ? hi[axis] : lo[axis];
+          p[u] = su[i] ? hi[u] : lo[u];
+          p[v] = sv[i] ? hi[v] : lo[v];
+          d.positions.push_back(p);
+          d.uvs.push_back({p[u], p[v]});
+        }
+        std::vector<int> q = sign > 0 ? std::vector<int>{0, 1, 2, 3} : std::vector<int>{0, 3, 2, 1};
+        std::vector<int> a{base + q[0], base + q[1], base + q[2]}, c{base + q[0], base + q[2], base + q[3]};
+        d.addFace(a, int(b), a);
+        d.addFace(c, int(b), c);
+      }
+  }
+  return io::buildMesh(d, {}, "boxes");
+}
+
+// A Z-up chair: seat, back, four legs (mirror pairs across x and y).
+inline io::Mesh chairMesh() {
+  const float l = 0.04f;
+  return boxesMesh({{"seat", {-0.25f, -0.25f, 0.40f}, {0.25f, 0.25f, 0.48f}},
+                    {"back", {-0.25f, 0.19f, 0.48f}, {0.25f, 0.25f, 0.95f}},
+                    {"leg_a", {-0.25f, -0.25f, 0.0f}, {-0.25f + l, -0.25f + l, 0.40f}},
+                    {"leg_b", {0.25f - l, -0.25f, 0.0f}, {0.25f, -0.25f + l, 0.40f}},
+                    {"leg_c", {-0.25f, 0.25f - l, 0.0f}, {-0.25f + l, 0.25f, 0.40f}},
+                    {"leg_d", {0.25f - l, 0.25f - l, 0.0f}, {0.25f, 0.25f, 0.40f}}});
+}
+
+// Open cylinder side (radius r, z in [0, h], `segments` facets) plus a top cap, parts
+// "side" and "cap". UVs: (angle * r, z) on the side, (x, y) on the cap.
+inline io::Mesh cylinderMesh(float r, float h, int segments) {
+  io::MeshData d;
+  d.part_names = {"side", "cap"};
+  for (int s = 0; s <= segments; ++s) {
+    const double a = 2 * CV_PI * s / segments;
+    for (int k = 0; k < 2; ++k) {
+      d.positions.push_back({float(r * std::cos(a)), float(r * std::sin(a)), k * h});
+      d.uvs.push_back({float(a * r), k * h});
+    }
+  }
+  for (int s = 0; s < segments; ++s) {
+    const int i = 2 * s;
+    std::vector<int> a{i, i + 2, i + 3}, b{i, i + 3, i + 1};
+    d.addFace(a, 0, a);
+    d.addFace(b, 0, b);
+  }
+  const int c = int(d.positions.size());
+  d.positions.push_back({0, 0, h});
+  d.uvs.push_back({0, 0});
+  for (int s = 0; s < segments; ++s) {
+    const int base = int(d.positions.size());
+    for (int k = 0; k < 2; ++k) {
+      const double a = 2 * CV_PI * (s + k) / segments;
+      d.positions.push_back({float(r * std::cos(a)), float(r * std::sin(a)), h});
+      d.uvs.push_back({float(r * std::cos(a)), float(r * std::sin(a))});
+    }
+    std::vector<int> f{c, base, base + 1};
+    d.addFace(f, 1, f);
+  }
+  return io::buildMesh(d, {}, "cylinder");
+}
+
+// Bilinear, wrap-around lookup of an RGB float texture at texel coordinates (x, y).
+inline cv::Vec3f sampleWrap(const cv::Mat& tex, double x, double y) {
+  const int W = tex.cols, H = tex.rows;
+  const double fx = std::floor(x), fy = std::floor(y);
+  const double ax = x - fx, ay = y - fy;
+  auto at = [&](long xi, long yi) {
+    xi %= W;
+    yi %= H;
+    if (xi < 0) xi += W;
+    if (yi < 0) yi += H;
+    return tex.at<cv::Vec3f>(int(yi), int(xi));
+  };
+  const long x0 = long(fx), y0 = long(fy);
+  return (1 - ay) * ((1 - ax) * at(x0, y0) + ax * at(x0 + 1, y0)) + ay * ((1 - ax) * at(x0, y0 + 1) + ax * at(x0 + 1, y0 + 1));
+}
+
+// Albedo image: the texture at UV * texels_per_uv (wrapping), black off the mesh.
+inline cv::Mat albedoFromUv(const geom::RasterMaps& maps, const cv::Mat& texture, double texels_per_uv) {
+  cv::Mat out(maps.depth.size(), CV_32FC3, cv::Scalar::all(0));
+  for (int y = 0; y < out.rows; ++y)
+    for (int x = 0; x < out.cols; ++x) {
+      if (maps.face.at<int>(y, x) < 0) continue;
+      const cv::Vec2f uv = maps.uv.at<cv::Vec2f>(y, x);
+      out.at<cv::Vec3f>(y, x) = sampleWrap(texture, uv[0] * texels_per_uv, uv[1] * texels_per_uv);
+    }
+  return out;
+}
+
+// Lambert shading ambient + (1 - ambient) |n.l| (l in mesh coordinates, unit).
+inline cv::Mat lambert(const geom::RasterMaps& maps, cv::Vec3f light, float ambient = 0.25f) {
+  cv::Mat out(maps.depth.size(), CV_32FC1, cv::Scalar(0));
+  for (int y = 0; y < out.rows; ++y)
+    for (int x = 0; x < out.cols; ++x)
+      if (maps.face.at<int>(y, x) >= 0)
+        out.at<float>(y, x) = ambient + (1 - ambient) * std::abs(maps.normal.at<cv::Vec3f>(y, x).dot(light));
+  return out;
+}
+
+inline cv::Mat checkerboard(int size, int check) {
+  cv::Mat t(size, size, CV_32FC3);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) t.at<cv::Vec3f>(y, x) = cv::Vec3f::all(((x / check + y / check) % 2) ? 0.9f : 0.1f);
+  return t;
+}
+
+// The same camera with its rotation changed by `degrees` about camera axis `axis`, orbiting `center`.
+inline geom::Camera orbit(const geom::Camera& c, const cv::Vec3d& center, int axis, double degrees) {
+  cv::Vec3d v(0, 0, 0);
+  v[axis] = degrees * CV_PI / 180;
+  cv::Matx33d D;
+  cv::Rodrigues(v, D);
+  geom::Camera o = c;
+  const cv::Vec3d cc = c.toCamera(center);
+  o.R = D * c.R;
+  o.t = cc - o.R * center;
+  return o;
+}
+
+}  // namespace retex::test

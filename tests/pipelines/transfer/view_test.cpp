@@ -1,0 +1,105 @@
+// Stage 1: view estimation and shape retrieval by HOG distance.
+#include <catch2/catch.hpp>
+
+#include "geom/views.h"
+#include "io/image.h"
+#include "io/mesh_io.h"
+#include "pipelines/transfer/view.h"
+#include "pipelines/transfer/transfer_fixtures.h"
+#include "support/cl_support.h"
+#include "support/test_support.h"
+
+namespace retex::test {
+
+namespace {
+
+// A shaded "photo" (per-part grey levels x Lambert) and its mask, seen by `camera`.
+std::pair<cv::Mat, cv::Mat> photoOf(const io::Mesh& mesh, const geom::Camera& camera) {
+  const geom::RasterMaps maps = geom::rasterize(testContext(), mesh, camera);
+  cv::Vec3f l(-0.3f, -0.5f, 0.8f);
+  l /= cv::norm(l);
+  const cv::Mat shade = lambert(maps, l);
+  cv::Mat photo(maps.depth.size(), CV_32FC3, cv::Scalar::all(0));
+  for (int y = 0; y < photo.rows; ++y)
+    for (int x = 0; x < photo.cols; ++x) {
+      const int p = maps.part.at<int>(y, x);
+      if (p < 0) continue;
+      const float albedo = 0.35f + 0.1f * float(p % 4);
+      photo.at<cv::Vec3f>(y, x) = cv::Vec3f(0.9f, 0.7f, 0.5f) * (albedo * shade.at<float>(y, x));
+    }
+  return {photo, maps.face >= 0};
+}
+
+}  // namespace
+
+TEST_CASE("view estimation recovers a camera between the standard views", "[pipeline]") {
+  const io::Mesh chair = chairMesh();
+  transfer::ViewEstimationOptions opt;
+  geom::ViewOptions vo;
+  vo.width = vo.height = 256;
+  vo.fov_degrees = opt.fov_degrees;
+  vo.up = opt.up;
+  const geom::BoundingSphere sphere = geom::boundingSphere(chair);
+  for (int view : {7, 40}) {
+    // 9 degrees of yaw and 6 of pitch away from the standard view, off-centre in the frame.
+    geom::Camera truth = orbit(orbit(geom::viewCamera(chair, view, vo), sphere.center, 1, 9.0), sphere.center, 0, 6.0);
+    truth.K(0, 2) += 12;
+    const auto [photo, mask] = photoOf(chair, truth);
+    const transfer::ViewEstimate est = transfer::estimateView(testContext(), chair, mask, photo, opt);
+    const double err = transfer::rotationErrorDegrees(est.camera, truth);
+    CAPTURE(view, est.view_index, est.view_distance, est.distance, err, est.silhouette_iou);
+    CHECK(est.distance <= est.view_distance);
+    CHECK(err < 6.0);
+    CHECK(est.silhouette_iou > 0.85);
+    CHECK(est.camera.width == 256);
+  }
+}
+
+TEST_CASE("view estimation rejects an empty mask", "[pipeline]") {
+  const io::Mesh chair = chairMesh();
+  cv::Mat mask = cv::Mat::zeros(64, 64, CV_8UC1);
+  CHECK_THROWS_AS(transfer::estimateView(testContext(), chair, mask, cv::Mat(), {}), InvalidInput);
+  transfer::ViewEstimationOptions bad;
+  bad.hog_size = 30;
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
+}
+
+TEST_CASE("shape retrieval picks the photographed mesh from a collection folder", "[pipeline]") {
+  const fs::path dir = freshTempDir("transfer_retrieval");
+  const io::Mesh chair = chairMesh();
+  io::writeMesh(dir / "a_cylinder.obj", cylinderMesh(0.3f, 0.9f, 32));
+  io::writeMesh(dir / "b_chair.obj", chair);
+  io::writeMesh(dir / "c_slab.obj", boxesMesh({{"slab", {-0.5f, -0.3f, 0.0f}, {0.5f, 0.3f, 0.2f}}}));
+  geom::ViewOptions vo;
+  vo.width = vo.height = 200;
+  vo.up = {0, 0, 1};
+  const geom::Camera truth = orbit(geom::viewCamera(chair, 20, vo), geom::boundingSphere(chair).center, 1, 10.0);
+  const auto [photo, mask] = photoOf(chair, truth);
+  const transfer::RetrievalResult r = transfer::retrieveShapeFromFolder(testContext(), dir, mask, photo);
+  REQUIRE(r.meshes.size() == 3);
+  CAPTURE(r.distances[0], r.distances[1], r.distances[2]);
+  CHECK(r.meshes[r.best].filename() == "b_chair.obj");
+  CHECK_THROWS_AS(transfer::retrieveShapeFromFolder(testContext(), dir / "missing", mask, photo), InvalidInput);
+}
+
+TEST_CASE("view estimation on the ground-truth product photos", "[pipeline][data]") {
+  RETEX_REQUIRE_DATA(data, "transfer_scenes/pello");
+  for (const char* scene : {"pello", "red_chair"}) {
+    const fs::path dir = data / "transfer_scenes" / scene;
+    const cv::Mat rgba = io::readImage(dir / "photo.png", {.channels = 4});
+    cv::Mat photo, alpha;
+    cv::cvtColor(rgba, photo, cv::COLOR_RGBA2RGB);
+    cv::extractChannel(rgba, alpha, 3);
+    const cv::Mat mask = alpha > 0.5f;
+    const io::Mesh proxy = io::readMesh(dir / "proxy.obj");
+    const geom::Camera truth = geom::readCamera(dir / "camera.json");
+    const transfer::ViewEstimate est = transfer::estimateView(testContext(), proxy, mask, photo, {});
+    const double err = transfer::rotationErrorDegrees(est.camera, truth);
+    CAPTURE(scene, est.view_index, est.view_distance, est.distance, err, est.silhouette_iou);
+    WARN(scene << ": rotation error " << err << " deg, IoU " << est.silhouette_iou);
+    CHECK(err < 12.0);
+    CHECK(est.silhouette_iou > 0.7);  // measured 0.87 (pello) and 0.75 (red_chair): the proxy is rescaled per axis
+  }
+}
+
+}  // namespace retex::test
