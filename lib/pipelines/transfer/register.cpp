@@ -21,6 +21,9 @@ void RegistrationOptions::check() const {
                   edge_blur);
   RETEX_CHECK_ARG(canny_low >= 0 && canny_high >= canny_low, "canny_low",
                   "Canny thresholds must satisfy 0 <= low <= high, got {} and {}", canny_low, canny_high);
+  RETEX_CHECK_ARG(contrast_std > 0 && contrast_std <= 0.5, "contrast_std", "contrast_std must be in (0, 0.5], got {}",
+                  contrast_std);
+  RETEX_CHECK_ARG(min_std > 0, "min_std", "min_std must be > 0, got {}", min_std);
   RETEX_CHECK_ARG(window >= 2, "window", "window must be >= 2, got {}", window);
   RETEX_CHECK_ARG(window_tolerance > 0, "window_tolerance", "window_tolerance must be > 0, got {}", window_tolerance);
   RETEX_CHECK_ARG(min_success_fraction > 0 && min_success_fraction <= 1, "min_success_fraction",
@@ -70,7 +73,8 @@ Energy energyOf(const PreparedPatch& a, const PreparedPatch& b, const cv::Matx23
   if (e.overlap < 0.5 * o.min_overlap || n == 0) return e;
   cv::Mat d = a.edges - g;
   d = d.mul(d);
-  const double rms = std::sqrt(cv::sum(d.mul(both, 1.0 / 255))[0] / n);
+  d.setTo(0, both == 0);
+  const double rms = std::sqrt(cv::sum(d)[0] / n);
   e.energy = rms + o.lambda * e.overlap;
   return e;
 }
@@ -107,7 +111,13 @@ PreparedPatch preparePatch(const cv::Mat& image, const cv::Mat& mask, const Regi
   p.area = cv::countNonZero(p.mask);
   cv::Mat gray, gray8, inner, canny;
   cv::cvtColor(image, gray, cv::COLOR_RGB2GRAY);
-  gray.convertTo(gray8, CV_8U, 255.0);
+  // Contrast normalization inside the mask (mean 0.5, std contrast_std, gain capped), so
+  // low-contrast materials (wood grain: std 6/255) still give SIFT features and Canny
+  // edges, and a shading ratio between two patches does not change either.
+  cv::Scalar mean, sd;
+  cv::meanStdDev(gray, mean, sd, p.mask);
+  const double gain = o.contrast_std / std::max(sd[0], o.min_std);
+  gray.convertTo(gray8, CV_8U, 255.0 * gain, 255.0 * (0.5 - gain * mean[0]));
   cv::erode(p.mask, inner, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
   if (cv::countNonZero(inner) > 0) {
     auto sift = cv::SIFT::create(o.sift_features);

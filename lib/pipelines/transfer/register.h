@@ -2,7 +2,8 @@
 // Stage 3 of the photo -> shape transfer (Wang et al. 2016, §4.1): correspondences between
 // rectified patches.
 //
-// Per patch: OpenCV SIFT keypoints and descriptors on its grey image (inside its mask), and
+// Per patch: the grey image, contrast-normalized inside the mask (mean 0.5, std
+// contrast_std); OpenCV SIFT keypoints and descriptors on it (inside the mask), and
 // G = Canny edges blurred by a 15x15 Gaussian (scaled so an isolated edge line peaks at 1).
 //
 // registerPair(a, b): every SIFT feature of b is matched to its `matches_per_feature` (20)
@@ -37,7 +38,9 @@ struct RegistrationOptions {
   int matches_per_feature = 20;       // nearest features of the other patch tried per feature (>= 1)
   double lambda = -0.1;               // weight of the overlap fraction A in E_r (finite)
   int edge_blur = 15;                 // Gaussian kernel side of G (odd, >= 1)
-  double canny_low = 30, canny_high = 90; // Canny hysteresis thresholds on the 8-bit grey patch (0 <= low <= high)
+  double contrast_std = 0.16;         // grey patches are normalized to this standard deviation (of [0, 1]) before SIFT / Canny, (0, 0.5]
+  double min_std = 0.01;              // ... dividing by at least this std (caps the gain on flat patches), > 0
+  double canny_low = 40, canny_high = 100; // Canny hysteresis thresholds on the normalized 8-bit grey patch (0 <= low <= high)
   int window = 6;                     // success-test cell side, texels (>= 2)
   double window_tolerance = 0.1;      // cell agrees when |a - k b| / |a| is below this (> 0)
   double min_success_fraction = 0.6;  // fraction of agreeing cells for success, (0, 1]
