@@ -1,5 +1,6 @@
 #include "cli_common.h"
 
+#include "core/error.h"
 #include "core/log.h"
 
 namespace retex::app {
@@ -18,6 +19,20 @@ std::shared_ptr<cl::Context> openContext(const CommonFlags& flags) {
   std::string source;
   std::string spec = cl::defaultDeviceSpec(&source);
   return cl::Context::create(spec, source == "RETEX_DEVICE" ? "RETEX_DEVICE" : "--device");
+}
+
+std::pair<int, int> parseSizeFlag(const std::string& text, const std::string& flag) {
+  const size_t x = text.find_first_of("xX");
+  auto number = [&](const std::string& s) {
+    RETEX_CHECK_INPUT(!s.empty() && s.size() <= 6 && s.find_first_not_of("0123456789") == std::string::npos, flag,
+                      "size must be WxH with positive integers, got '{}'", text);
+    return std::stoi(s);
+  };
+  RETEX_CHECK_INPUT(x != std::string::npos, flag, "size must be WxH, got '{}'", text);
+  const int w = number(text.substr(0, x)), h = number(text.substr(x + 1));
+  RETEX_CHECK_INPUT(w >= 1 && h >= 1 && w <= 16384 && h <= 16384, flag,
+                    "size must be between 1x1 and 16384x16384, got '{}'", text);
+  return {w, h};
 }
 
 nlohmann::json deviceJson(const cl::DeviceInfo& d) {

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -24,6 +25,8 @@ void addCommonFlags(CLI::App* cmd, CommonFlags& flags);
 void applyCommonFlags(const CommonFlags& flags);
 // The OpenCL context for --device (or RETEX_DEVICE / auto).
 std::shared_ptr<cl::Context> openContext(const CommonFlags& flags);
+// "WxH" -> (W, H), each side 1..16384; otherwise InvalidInput naming `flag`.
+std::pair<int, int> parseSizeFlag(const std::string& text, const std::string& flag);
 // JSON description of a device (for `devices` and summaries).
 nlohmann::json deviceJson(const cl::DeviceInfo& d);
 

@@ -10,5 +10,7 @@ void addInfoCommand(CLI::App& app);
 void addConvertCommand(CLI::App& app);
 void addRenderCommand(CLI::App& app);
 void addUvCommand(CLI::App& app);
+void addSynthCommand(CLI::App& app);
+void addRetextureCommand(CLI::App& app);
 
 }  // namespace retex::app

@@ -27,6 +27,8 @@ int main(int argc, char** argv) {
   retex::app::addConvertCommand(app);
   retex::app::addRenderCommand(app);
   retex::app::addUvCommand(app);
+  retex::app::addSynthCommand(app);
+  retex::app::addRetextureCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
