@@ -1,0 +1,199 @@
+// OpenCL multigrid solver: levels built on the host once, every cycle on the device
+// (kernels/solve/multigrid.cl); only the coarsest level (<= coarsest_cells cells) and the
+// per-cycle scalars (norms, dot products) travel to the host.
+#include <chrono>
+#include <cmath>
+
+#include "cl/buffer.h"
+#include "core/error.h"
+#include "solve/multigrid_detail.h"
+
+namespace retex::solve {
+namespace {
+
+using namespace detail;
+
+constexpr const char* kFile = "solve/multigrid";
+
+class DeviceOps : public CycleOps {
+ public:
+  DeviceOps(cl::Context& ctx, const std::vector<Level>& levels, const CoarseSolver& coarse)
+      : ctx_(ctx), L(levels), coarse_(coarse) {
+    for (const Level& lv : L) {
+      const std::size_t n = lv.cells();
+      e.emplace_back(ctx, n * 4);
+      b.emplace_back(ctx, n * 4);
+      kind.emplace_back(ctx, n);
+      kind.back().write(lv.kind.data, n);
+      if (lv.fine) {
+        op.emplace_back(ctx, n);
+        op.back().write(lv.code.data, n);
+      } else {
+        op.emplace_back(ctx, n * 16);
+        op.back().write(lv.coef.data, n * 16);
+      }
+    }
+    scratch_ = cl::Buffer(ctx, L[0].cells() * 4);
+    host_b_.resize(L.back().cells());
+    host_e_.resize(L.back().cells());
+  }
+  ::cl::Kernel k(const char* name) { return ctx_.kernel(kFile, name); }
+  cl::Range range(const Level& lv) const { return {std::size_t(lv.w), std::size_t(lv.h)}; }
+
+  void smooth(int l, int color, bool zg) override {
+    const Level& lv = L[l];
+    auto kern = k(lv.fine ? "mg_smooth_fine" : "mg_smooth_coarse");
+    ctx_.run(kern, {std::size_t((lv.w + 1) / 2), std::size_t(lv.h)}, op[l], e[l], b[l], lv.w, lv.h, color,
+             int(zg));
+    bytes += smoothBytes(lv);
+  }
+  void zero(int l) override { e[l].fillZero(); }
+  void residualRestrict(int l) override {
+    const Level &f = L[l], &c = L[l + 1];
+    auto res = k(f.fine ? "mg_residual_fine" : "mg_residual_coarse");
+    ctx_.run(res, range(f), op[l], e[l], b[l], scratch_, f.w, f.h);
+    auto rst = k("mg_restrict");
+    ctx_.run(rst, range(c), scratch_, kind[l], f.w, f.h, kind[l + 1], b[l + 1], c.w, c.h);
+    bytes += residualBytes(f) + restrictBytes(f, c);
+  }
+  void prolong(int l) override {
+    const Level &f = L[l], &c = L[l + 1];
+    auto kern = k("mg_prolong");
+    ctx_.run(kern, range(f), e[l + 1], kind[l + 1], c.w, c.h, kind[l], e[l], f.w, f.h);
+    bytes += prolongBytes(f, c);
+  }
+  void coarseSolve(int l) override {
+    b[l].read(host_b_.data(), host_b_.size() * 4);
+    coarse_.solve(host_b_.data(), host_e_.data());
+    e[l].write(host_e_.data(), host_e_.size() * 4);
+    bytes += 8.0 * double(L[l].cells());
+  }
+
+  cl::Context& ctx_;
+  const std::vector<Level>& L;
+  const CoarseSolver& coarse_;
+  std::vector<cl::Buffer> e, b, kind, op;
+  cl::Buffer scratch_;
+  std::vector<float> host_b_, host_e_;
+  double bytes = 0;
+};
+
+// Sums of float partials in double.
+double sumPartials(const cl::Buffer& buf, std::size_t n, int stride, int component) {
+  std::vector<float> v(n * stride);
+  buf.read(v.data(), v.size() * 4);
+  double s = 0;
+  for (std::size_t i = 0; i < n; ++i) s += v[i * stride + component];
+  return s;
+}
+
+}  // namespace
+
+MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv::Mat& x,
+                             const MultigridOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  options.check();
+  Prepared P = prepare(problem);
+  std::vector<Level> levels = buildLevels(P.kind, options.coarsest_cells);
+  CoarseSolver coarse(levels.back());
+  MultigridReport rep;
+  rep.levels = int(levels.size());
+  rep.unknowns = P.unknowns;
+  rep.pinned = P.pinned;
+  DeviceOps ops(ctx, levels, coarse);
+  const Level& fine = levels[0];
+  const int w = fine.w, h = fine.h, n = int(fine.cells());
+  const bool mixed = options.mixed_precision;
+
+  cl::Buffer xh(ctx, std::size_t(n) * 4), xl(ctx, std::size_t(n) * 4), rhs(ctx, std::size_t(n) * 4);
+  xh.write(P.value.data, std::size_t(n) * 4);
+  xl.fillZero();
+  rhs.write(P.rhs.data, std::size_t(n) * 4);
+  cl::Buffer zeros(ctx, std::size_t(n) * 4), pvec(ctx, std::size_t(n) * 4), qvec(ctx, std::size_t(n) * 4),
+      rold(ctx, std::size_t(n) * 4);
+  zeros.fillZero();
+  pvec.fillZero();
+
+  auto resid = ctx.kernel(kFile, "mg_outer_residual");
+  const ::cl::NDRange local = ctx.localSize(resid, {std::size_t(w), std::size_t(h)});
+  const std::size_t lx = local[0], ly = local[1];
+  const std::size_t gx = (w + lx - 1) / lx, gy = (h + ly - 1) / ly;
+  cl::Buffer partial(ctx, gx * gy * 4);
+  auto dot = ctx.kernel(kFile, "mg_dot2");
+  const std::size_t dl = ctx.localSize(dot, {std::size_t(n), 1})[0];
+  const std::size_t dg = (n + dl - 1) / dl;
+  cl::Buffer dpartial(ctx, dg * 8);
+  auto correct = ctx.kernel(kFile, "mg_outer_correct");
+  auto axpy = ctx.kernel(kFile, "mg_axpy");
+  auto applyA = ctx.kernel(kFile, "mg_residual_fine");
+  rep.setup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  auto residual = [&]() -> double {
+    cl_uint i = 0;
+    for (const cl::Buffer* bf : {&ops.op[0], &xh, &xl, &rhs, &ops.b[0]})
+      ctx.setArg(resid, i++, *bf);
+    ctx.setArg(resid, i++, w);
+    ctx.setArg(resid, i++, h);
+    ctx.setArg(resid, i++, int(mixed));
+    cl::check(resid.setArg(i++, ::cl::Local(lx * ly * 4)), "clSetKernelArg");
+    ctx.setArg(resid, i++, partial);
+    cl::check(ctx.queue().enqueueNDRangeKernel(resid, ::cl::NullRange, ::cl::NDRange(gx * lx, gy * ly), local),
+              "clEnqueueNDRangeKernel");
+    rep.bytes_moved += outerResidualBytes(fine, mixed);
+    return std::sqrt(sumPartials(partial, gx * gy, 1, 0));
+  };
+  auto dots = [&](const cl::Buffer& a, const cl::Buffer& bb, const cl::Buffer& c) {
+    cl_uint i = 0;
+    ctx.setArg(dot, i++, a);
+    ctx.setArg(dot, i++, bb);
+    ctx.setArg(dot, i++, c);
+    ctx.setArg(dot, i++, n);
+    cl::check(dot.setArg(i++, ::cl::Local(dl * 8)), "clSetKernelArg");
+    ctx.setArg(dot, i++, dpartial);
+    cl::check(ctx.queue().enqueueNDRangeKernel(dot, ::cl::NullRange, ::cl::NDRange(dg * dl), ::cl::NDRange(dl)),
+              "clEnqueueNDRangeKernel");
+    rep.bytes_moved += 12.0 * n;
+    return std::pair{sumPartials(dpartial, dg, 2, 0), sumPartials(dpartial, dg, 2, 1)};
+  };
+
+  const double norm0 = residual();
+  rep.relative_residual = norm0 == 0 ? 0.0 : 1.0;
+  double rz_old = 0;
+  while (norm0 > 0 && rep.cycles < options.max_cycles && rep.relative_residual > options.tolerance) {
+    cycle(ops, rep.levels, 0, true, options.cycle, options);
+    float alpha = 1.f;
+    const cl::Buffer* step = &ops.e[0];
+    if (options.krylov) {
+      // r = b[0] (the residual the cycle was given), z = e[0].
+      auto [rz, zrold] = dots(ops.e[0], ops.b[0], rold);
+      const double beta = rz_old > 0 ? std::max(0.0, (rz - zrold) / rz_old) : 0.0;
+      rz_old = rz;
+      ctx.run(axpy, {std::size_t(n), 1}, ops.e[0], pvec, float(beta), n);
+      rold.copyFrom(ops.b[0]);
+      ctx.run(applyA, {std::size_t(w), std::size_t(h)}, ops.op[0], pvec, zeros, qvec, w, h);  // q = -A p
+      auto [pq, pr] = dots(pvec, qvec, ops.b[0]);
+      alpha = -pq > 0 ? float(pr / -pq) : 1.f;
+      step = &pvec;
+      rep.bytes_moved += 12.0 * n + 8.0 * n + residualBytes(fine);
+    }
+    ctx.run(correct, {std::size_t(n), 1}, ops.op[0], xh, xl, *step, alpha, n, int(mixed));
+    rep.bytes_moved += outerCorrectBytes(fine, mixed);
+    ++rep.cycles;
+    rep.relative_residual = residual() / norm0;
+    rep.history.push_back(rep.relative_residual);
+    if (!std::isfinite(rep.relative_residual)) throw Error("multigrid diverged: residual is not finite");
+  }
+  rep.bytes_moved += ops.bytes;
+  cv::Mat hi(h, w, CV_32FC1), lo(h, w, CV_32FC1);
+  xh.read(hi.data, std::size_t(n) * 4);
+  xl.read(lo.data, std::size_t(n) * 4);
+  cv::Mat xd, ld;
+  hi.convertTo(xd, CV_64FC1);
+  lo.convertTo(ld, CV_64FC1);
+  xd += ld;
+  x = options.double_output ? finishSolutionDouble(P, xd) : finishSolution(P, xd);
+  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return rep;
+}
+
+}  // namespace retex::solve

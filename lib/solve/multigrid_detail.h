@@ -1,0 +1,110 @@
+#pragma once
+// Internals shared by the OpenCL wrapper (multigrid.cpp), the C++ twin (multigrid_ref.cpp)
+// and the kernel-vs-twin tests: the level hierarchy, the coarsest-level direct solver and
+// the twin of every kernel of kernels/solve/multigrid.cl (same operations in the same order).
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "solve/multigrid.h"
+
+namespace retex::solve::detail {
+
+// Finest-level cell code (one byte): which 4-neighbours are in the domain, and whether the
+// cell itself is an unknown. Fixed and outside cells have no unknown bit; fixed neighbours
+// are in-domain neighbours (they hold their value in x and 0 in a correction).
+constexpr std::uint8_t kN = 1, kS = 2, kW = 4, kE = 8, kUnknown = 16;
+// Cell kinds of the prepared problem.
+constexpr std::uint8_t kOutside = 0, kFree = 1, kFixed = 2;
+
+// Weight of a coarse face = kCoarseScale * (sum of the fine face weights crossing it). 1/2 is the
+// finite-volume scaling of the 2D graph Laplacian under 2x2 coarsening (the face has two fine
+// edges, the cell centres are twice as far apart).
+constexpr float kCoarseScale = 0.5f;
+
+// The problem after checks and pinning.
+struct Prepared {
+  cv::Mat kind;   // CV_8UC1: kOutside / kFree / kFixed (pinned pixels are kFixed)
+  cv::Mat rhs;    // CV_32FC1 (0 where empty)
+  cv::Mat value;  // CV_32FC1 Dirichlet values and initial guess (0 where empty)
+  int unknowns = 0, pinned = 0;
+};
+Prepared prepare(const PoissonProblem& problem);
+
+// One grid level. Every level has a kind mask (kOutside / kFree / kFixed); a coarse cell is
+// fixed if any child is fixed, else free if any child is free. Level 0 (fine) stores the cell
+// code; coarser levels store float4 coefficients (wE, wS, diag, 0): the weight of the east /
+// south face (kCoarseScale x the fine face weights crossing it; faces between two in-domain
+// cells) and the diagonal (sum of the four face weights, 0 at cells that are not free).
+// Corrections are 0 at fixed cells, so a face to a fixed neighbour is a Dirichlet coupling.
+struct Level {
+  int w = 0, h = 0;
+  bool fine = false;
+  cv::Mat code;     // CV_8UC1 (fine only)
+  cv::Mat coef;     // CV_32FC4 (coarse only)
+  cv::Mat kind;     // CV_8UC1: kOutside / kFree / kFixed
+  int unknowns = 0;
+  std::size_t cells() const { return std::size_t(w) * std::size_t(h); }
+};
+cv::Size coarseSize(cv::Size fine);  // ((w + 1) / 2, (h + 1) / 2)
+Level fineLevel(const cv::Mat& kind);
+Level coarsen(const Level& fine);
+std::vector<Level> buildLevels(const cv::Mat& kind, int coarsest_cells);
+
+// Sparse Cholesky of one level's operator (the coarsest), factorized once.
+class CoarseSolver {
+ public:
+  explicit CoarseSolver(const Level& level);
+  ~CoarseSolver();
+  // x = A^-1 b on the unknown cells, 0 elsewhere; b and x hold level.cells() floats.
+  void solve(const float* b, float* x) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// ---- twins of the kernels (float32) -------------------------------------------------
+// One red (color 0: (x + y) even) or black (color 1) Gauss-Seidel half-sweep, in place.
+// zero_guess (color 0 only): x is taken as 0 and every cell not updated is written 0.
+void smoothRef(const Level& level, cv::Mat& x, const cv::Mat& b, int color, bool zero_guess);
+// r = b - A x at unknowns, 0 elsewhere.
+void residualRef(const Level& level, const cv::Mat& x, const cv::Mat& b, cv::Mat& r);
+// bc = R r (full weighting, R = P^T), 0 at coarse cells that are not unknown.
+void restrictRef(const Level& fine, const Level& coarse, const cv::Mat& r, cv::Mat& bc);
+// xf += P ec at the fine unknowns (bilinear, renormalized over the unknown coarse cells).
+void prolongRef(const Level& fine, const Level& coarse, const cv::Mat& ec, cv::Mat& xf);
+
+// Modelled device bytes of each kernel on a level of `cells` cells (docs/kernels.md).
+double smoothBytes(const Level& level);    // one half-sweep
+double residualBytes(const Level& level);  // residual of a level into the scratch
+double restrictBytes(const Level& fine, const Level& coarse);
+double prolongBytes(const Level& fine, const Level& coarse);
+double outerResidualBytes(const Level& fine, bool mixed);
+double outerCorrectBytes(const Level& fine, bool mixed);
+double outerKrylovBytes(const Level& fine);  // dot products, p update, q = A p
+
+// The cycle recursion shared by the device solver and the twin: level l holds a correction
+// e_l and a right-hand side b_l (level 0: the outer residual).
+struct CycleOps {
+  virtual ~CycleOps() = default;
+  virtual void smooth(int l, int color, bool zero_guess) = 0;  // one half-sweep of e_l
+  virtual void zero(int l) = 0;                                // e_l = 0
+  virtual void residualRestrict(int l) = 0;                    // b_{l+1} = R (b_l - A_l e_l)
+  virtual void prolong(int l) = 0;                             // e_l += P e_{l+1}
+  virtual void coarseSolve(int l) = 0;                         // e_l = A_l^-1 b_l (the last level)
+};
+// One cycle of `type` on level l (of `levels`), starting from e_l = 0 when zero_guess.
+void cycle(CycleOps& ops, int levels, int l, bool zero_guess, MultigridOptions::Cycle type,
+           const MultigridOptions& options);
+
+// Residual b - A x of the prepared problem in double at unknowns (x: CV_64FC1, fixed cells
+// hold their values), 0 elsewhere; returns the 2-norm.
+double residualDouble(const Prepared& p, const cv::Mat& x, cv::Mat* r = nullptr);
+// The output convention: CV_32FC1, NaN outside the domain.
+cv::Mat finishSolution(const Prepared& p, const cv::Mat& x);
+cv::Mat finishSolutionDouble(const Prepared& p, const cv::Mat& x);  // CV_64FC1, NaN outside
+
+}  // namespace retex::solve::detail

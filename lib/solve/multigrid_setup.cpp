@@ -1,0 +1,382 @@
+// Problem checks, singular-component pinning, the level hierarchy, the coarsest-level
+// sparse Cholesky, the Eigen direct solve and the double-precision residual.
+#include <cmath>
+#include <limits>
+
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "solve/multigrid_detail.h"
+
+namespace retex::solve {
+
+void PoissonProblem::check() const {
+  RETEX_CHECK_ARG(!domain.empty(), "domain", "Poisson domain is empty (no image)");
+  RETEX_CHECK_ARG(domain.type() == CV_8UC1, "domain", "Poisson domain must be CV_8UC1, got type {}", domain.type());
+  const cv::Size s = domain.size();
+  auto same = [&](const cv::Mat& m, const char* name, int type) {
+    if (m.empty()) return;
+    RETEX_CHECK_ARG(m.type() == type, name, "Poisson {} must be {}, got type {}", name,
+                    type == CV_8UC1 ? "CV_8UC1" : "CV_32FC1", m.type());
+    RETEX_CHECK_ARG(m.size() == s, name, "Poisson {} is {}x{} but the domain is {}x{}", name, m.cols, m.rows,
+                    s.width, s.height);
+  };
+  same(fixed, "fixed", CV_8UC1);
+  same(rhs, "rhs", CV_32FC1);
+  same(value, "value", CV_32FC1);
+  RETEX_CHECK_ARG(cv::countNonZero(domain) > 0, "domain", "Poisson domain has no pixel inside ({}x{} all zero)",
+                  s.width, s.height);
+  if (!fixed.empty()) {
+    cv::Mat outside;
+    cv::bitwise_and(fixed != 0, domain == 0, outside);
+    RETEX_CHECK_ARG(cv::countNonZero(outside) == 0, "fixed", "{} fixed pixels lie outside the domain",
+                    cv::countNonZero(outside));
+  }
+  auto finite = [&](const cv::Mat& m, const char* name) {
+    if (m.empty()) return;
+    RETEX_CHECK_ARG(cv::checkRange(m, true, nullptr, -1e30, 1e30), name, "Poisson {} holds NaN or infinite values",
+                    name);
+  };
+  finite(rhs, "rhs");
+  // value may be NaN outside the domain (a previous solution): only the domain matters.
+  if (!value.empty()) {
+    cv::Mat v = value.clone();
+    v.setTo(0, domain == 0);
+    finite(v, "value");
+  }
+}
+
+void MultigridOptions::check() const {
+  RETEX_CHECK_ARG(pre_smooth >= 0 && pre_smooth <= 20, "pre_smooth", "pre_smooth must be in [0, 20], got {}",
+                  pre_smooth);
+  RETEX_CHECK_ARG(post_smooth >= 0 && post_smooth <= 20, "post_smooth", "post_smooth must be in [0, 20], got {}",
+                  post_smooth);
+  RETEX_CHECK_ARG(pre_smooth + post_smooth >= 1, "pre_smooth", "pre_smooth + post_smooth must be >= 1");
+  RETEX_CHECK_ARG(max_cycles >= 1 && max_cycles <= 1000, "max_cycles", "max_cycles must be in [1, 1000], got {}",
+                  max_cycles);
+  RETEX_CHECK_ARG(tolerance > 0 && tolerance < 1, "tolerance", "tolerance must be in (0, 1), got {}", tolerance);
+  RETEX_CHECK_ARG(coarsest_cells >= 1, "coarsest_cells", "coarsest_cells must be >= 1, got {}", coarsest_cells);
+}
+
+namespace detail {
+
+Prepared prepare(const PoissonProblem& problem) {
+  problem.check();
+  const cv::Size s = problem.size();
+  Prepared p;
+  p.kind = cv::Mat(s, CV_8UC1, cv::Scalar(kOutside));
+  p.kind.setTo(kFree, problem.domain != 0);
+  if (!problem.fixed.empty()) p.kind.setTo(kFixed, problem.fixed != 0);
+  p.rhs = problem.rhs.empty() ? cv::Mat::zeros(s, CV_32FC1) : problem.rhs.clone();
+  p.value = problem.value.empty() ? cv::Mat::zeros(s, CV_32FC1) : problem.value.clone();
+  p.value.setTo(0, problem.domain == 0);
+  p.rhs.setTo(0, p.kind != kFree);
+  // Pin the first pixel (raster order) of every 4-connected component without a fixed pixel.
+  cv::Mat labels;
+  int n = cv::connectedComponents(problem.domain != 0, labels, 4, CV_32S);
+  std::vector<char> has_fixed(n, 0);
+  std::vector<cv::Point> first(n, cv::Point(-1, -1));
+  for (int y = 0; y < s.height; ++y) {
+    const int* l = labels.ptr<int>(y);
+    const std::uint8_t* k = p.kind.ptr<std::uint8_t>(y);
+    for (int x = 0; x < s.width; ++x) {
+      if (l[x] == 0) continue;
+      if (k[x] == kFixed) has_fixed[l[x]] = 1;
+      if (first[l[x]].x < 0) first[l[x]] = {x, y};
+    }
+  }
+  for (int c = 1; c < n; ++c)
+    if (!has_fixed[c]) {
+      p.kind.at<std::uint8_t>(first[c]) = kFixed;
+      p.rhs.at<float>(first[c]) = 0;
+      ++p.pinned;
+    }
+  p.unknowns = cv::countNonZero(p.kind == kFree);
+  return p;
+}
+
+cv::Size coarseSize(cv::Size s) { return {(s.width + 1) / 2, (s.height + 1) / 2}; }
+
+Level fineLevel(const cv::Mat& kind) {
+  Level L;
+  L.w = kind.cols;
+  L.h = kind.rows;
+  L.fine = true;
+  L.code = cv::Mat::zeros(kind.size(), CV_8UC1);
+  L.kind = kind.clone();
+  for (int y = 0; y < L.h; ++y)
+    for (int x = 0; x < L.w; ++x) {
+      if (kind.at<std::uint8_t>(y, x) != kFree) continue;
+      auto in = [&](int xx, int yy) {
+        return xx >= 0 && yy >= 0 && xx < L.w && yy < L.h && kind.at<std::uint8_t>(yy, xx) != kOutside;
+      };
+      std::uint8_t c = kUnknown;
+      if (in(x, y - 1)) c |= kN;
+      if (in(x, y + 1)) c |= kS;
+      if (in(x - 1, y)) c |= kW;
+      if (in(x + 1, y)) c |= kE;
+      L.code.at<std::uint8_t>(y, x) = c;
+      ++L.unknowns;
+    }
+  return L;
+}
+
+namespace {
+
+// Weight of the face to the east / south neighbour when both cells are free (0 otherwise).
+float freeFaceE(const Level& L, int x, int y) {
+  if (x + 1 >= L.w || L.kind.at<std::uint8_t>(y, x) != kFree || L.kind.at<std::uint8_t>(y, x + 1) != kFree) return 0.f;
+  return L.fine ? 1.f : L.coef.at<cv::Vec4f>(y, x)[0];
+}
+float freeFaceS(const Level& L, int x, int y) {
+  if (y + 1 >= L.h || L.kind.at<std::uint8_t>(y, x) != kFree || L.kind.at<std::uint8_t>(y + 1, x) != kFree) return 0.f;
+  return L.fine ? 1.f : L.coef.at<cv::Vec4f>(y, x)[1];
+}
+
+// A Dirichlet coupling d seen from the coarse cell's centre, half a child spacing further
+// away: the child's resistance 1/d in series with a half-cell strip of resistance 1/2.
+float lifted(float d) { return d / (1.f + 0.5f * d); }
+
+// Dirichlet coupling of a free cell to the coarse level: fine cells sum their faces to fixed
+// neighbours one by one (each of weight 1), coarse cells carry theirs in coef[3].
+float coarseDirichlet(const Level& L, int x, int y) {
+  if (!L.fine) return lifted(L.coef.at<cv::Vec4f>(y, x)[3]);
+  float d = 0;
+  auto fixedAt = [&](int xx, int yy) {
+    return xx >= 0 && yy >= 0 && xx < L.w && yy < L.h && L.kind.at<std::uint8_t>(yy, xx) == kFixed;
+  };
+  // A fixed neighbour in the same 2x2 block lies half a child spacing from the coarse centre
+  // (coupling 1 / 0.5), one in another block one and a half (coupling 1 / 1.5 = lifted(1)).
+  for (auto [dx, dy] : {std::pair{0, -1}, {0, 1}, {-1, 0}, {1, 0}})
+    if (fixedAt(x + dx, y + dy)) d += ((x + dx) / 2 == x / 2 && (y + dy) / 2 == y / 2) ? 2.f : 1.f / 1.5f;
+  return d;
+}
+
+}  // namespace
+
+Level coarsen(const Level& f) {
+  Level c;
+  const cv::Size cs = coarseSize({f.w, f.h});
+  c.w = cs.width;
+  c.h = cs.height;
+  c.fine = false;
+  c.coef = cv::Mat(cs, CV_32FC4, cv::Scalar::all(0));
+  c.kind = cv::Mat::zeros(cs, CV_8UC1);
+  for (int y = 0; y < f.h; ++y)
+    for (int x = 0; x < f.w; ++x) {
+      const std::uint8_t k = f.kind.at<std::uint8_t>(y, x);
+      if (k == kOutside) continue;
+      const int cx = x / 2, cy = y / 2;
+      std::uint8_t& ck = c.kind.at<std::uint8_t>(cy, cx);
+      // free if any child is free, else fixed if any child is fixed
+      if (k == kFree) ck = kFree;
+      else if (ck == kOutside) ck = kFixed;
+      if (k != kFree) continue;
+      cv::Vec4f& w = c.coef.at<cv::Vec4f>(cy, cx);
+      if (x & 1) w[0] += kCoarseScale * freeFaceE(f, x, y);  // the east face (the west child's is internal)
+      if (y & 1) w[1] += kCoarseScale * freeFaceS(f, x, y);
+      w[3] += coarseDirichlet(f, x, y);
+    }
+  for (int y = 0; y < c.h; ++y)
+    for (int x = 0; x < c.w; ++x) {
+      cv::Vec4f& w = c.coef.at<cv::Vec4f>(y, x);
+      if (c.kind.at<std::uint8_t>(y, x) != kFree) continue;
+      ++c.unknowns;
+      const float wW = x > 0 ? c.coef.at<cv::Vec4f>(y, x - 1)[0] : 0.f;
+      const float wN = y > 0 ? c.coef.at<cv::Vec4f>(y - 1, x)[1] : 0.f;
+      w[2] = w[0] + w[1] + wW + wN + w[3];
+    }
+  return c;
+}
+
+std::vector<Level> buildLevels(const cv::Mat& kind, int coarsest_cells) {
+  std::vector<Level> levels;
+  levels.push_back(fineLevel(kind));
+  while (levels.back().cells() > std::size_t(coarsest_cells) && (levels.back().w > 1 || levels.back().h > 1))
+    levels.push_back(coarsen(levels.back()));
+  return levels;
+}
+
+// ---- coarsest-level direct solver ----------------------------------------------------
+struct CoarseSolver::Impl {
+  std::vector<int> index;  // cell -> unknown index or -1
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
+  int n = 0;
+};
+
+// Assembles the operator of `L` on its free cells: off-diagonals to free neighbours, the
+// diagonal as the kernels use it (fine: in-domain neighbour count; coarse: coef[2]).
+static Eigen::SparseMatrix<double> assemble(const Level& L, std::vector<int>& index) {
+  index.assign(L.cells(), -1);
+  int n = 0;
+  for (int y = 0; y < L.h; ++y)
+    for (int x = 0; x < L.w; ++x)
+      if (L.kind.at<std::uint8_t>(y, x) == kFree) index[std::size_t(y) * L.w + x] = n++;
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(std::size_t(n) * 5);
+  auto idx = [&](int x, int y) { return index[std::size_t(y) * L.w + x]; };
+  for (int y = 0; y < L.h; ++y)
+    for (int x = 0; x < L.w; ++x) {
+      const int i = idx(x, y);
+      if (i < 0) continue;
+      if (x + 1 < L.w && idx(x + 1, y) >= 0) t.emplace_back(i, idx(x + 1, y), -double(freeFaceE(L, x, y)));
+      if (y + 1 < L.h && idx(x, y + 1) >= 0) t.emplace_back(i, idx(x, y + 1), -double(freeFaceS(L, x, y)));
+      if (x > 0 && idx(x - 1, y) >= 0) t.emplace_back(i, idx(x - 1, y), -double(freeFaceE(L, x - 1, y)));
+      if (y > 0 && idx(x, y - 1) >= 0) t.emplace_back(i, idx(x, y - 1), -double(freeFaceS(L, x, y - 1)));
+      double diag;
+      if (L.fine) {
+        const std::uint8_t c = L.code.at<std::uint8_t>(y, x);
+        diag = double((c & kN ? 1 : 0) + (c & kS ? 1 : 0) + (c & kW ? 1 : 0) + (c & kE ? 1 : 0));
+      } else {
+        diag = L.coef.at<cv::Vec4f>(y, x)[2];
+      }
+      t.emplace_back(i, i, diag);
+    }
+  Eigen::SparseMatrix<double> A(n, n);
+  A.setFromTriplets(t.begin(), t.end());
+  return A;
+}
+
+CoarseSolver::CoarseSolver(const Level& level) : impl_(std::make_unique<Impl>()) {
+  Eigen::SparseMatrix<double> A = assemble(level, impl_->index);
+  impl_->n = int(A.rows());
+  if (impl_->n == 0) return;
+  impl_->ldlt.compute(A);
+  RETEX_CHECK(impl_->ldlt.info() == Eigen::Success, "multigrid: coarsest-level factorization failed ({} unknowns)",
+              impl_->n);
+}
+
+CoarseSolver::~CoarseSolver() = default;
+
+void CoarseSolver::solve(const float* b, float* x) const {
+  const std::size_t cells = impl_->index.size();
+  if (impl_->n == 0) {
+    std::fill(x, x + cells, 0.f);
+    return;
+  }
+  Eigen::VectorXd rhs(impl_->n);
+  for (std::size_t c = 0; c < cells; ++c)
+    if (impl_->index[c] >= 0) rhs[impl_->index[c]] = b[c];
+  Eigen::VectorXd sol = impl_->ldlt.solve(rhs);
+  for (std::size_t c = 0; c < cells; ++c) x[c] = impl_->index[c] >= 0 ? float(sol[impl_->index[c]]) : 0.f;
+}
+
+// ---- bytes model ---------------------------------------------------------------------
+// Each array a kernel touches counts once per launch (rows of neighbours stay in cache).
+static double opBytes(const Level& L) { return L.fine ? 1.0 : 16.0; }  // code byte or float4 coef
+double smoothBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 2); }  // op, x, b, write half of x
+double residualBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 4); }
+double restrictBytes(const Level& f, const Level& c) { return double(f.cells()) * (4 + 1) + double(c.cells()) * (1 + 4); }
+double prolongBytes(const Level& f, const Level& c) { return double(f.cells()) * (1 + 4 + 4) + double(c.cells()) * 5; }
+double outerResidualBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 4 : 0) + 4 + 4); }
+double outerKrylovBytes(const Level& f) { return double(f.cells()) * (4 * 3 + 4 * 2 + 1 + 4 + 4 + 4); }
+double outerCorrectBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 8 : 4) + 4); }
+
+double residualDouble(const Prepared& p, const cv::Mat& x, cv::Mat* r) {
+  const int w = p.kind.cols, h = p.kind.rows;
+  if (r) *r = cv::Mat::zeros(p.kind.size(), CV_64FC1);
+  double sum = 0;
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* k = p.kind.ptr<std::uint8_t>(y);
+    const double* xr = x.ptr<double>(y);
+    for (int xx = 0; xx < w; ++xx) {
+      if (k[xx] != kFree) continue;
+      double ax = 0;
+      auto nb = [&](int qx, int qy) {
+        if (qx < 0 || qy < 0 || qx >= w || qy >= h || p.kind.at<std::uint8_t>(qy, qx) == kOutside) return;
+        ax += xr[xx] - x.at<double>(qy, qx);
+      };
+      nb(xx, y - 1);
+      nb(xx, y + 1);
+      nb(xx - 1, y);
+      nb(xx + 1, y);
+      const double res = double(p.rhs.at<float>(y, xx)) - ax;
+      if (r) r->at<double>(y, xx) = res;
+      sum += res * res;
+    }
+  }
+  return std::sqrt(sum);
+}
+
+cv::Mat finishSolution(const Prepared& p, const cv::Mat& x) {
+  cv::Mat out;
+  x.convertTo(out, CV_32FC1);
+  out.setTo(std::numeric_limits<float>::quiet_NaN(), p.kind == kOutside);
+  return out;
+}
+
+cv::Mat finishSolutionDouble(const Prepared& p, const cv::Mat& x) {
+  cv::Mat out;
+  x.convertTo(out, CV_64FC1);
+  out.setTo(std::numeric_limits<double>::quiet_NaN(), p.kind == kOutside);
+  return out;
+}
+
+}  // namespace detail
+
+cv::Mat solvePoissonDirect(const PoissonProblem& problem) {
+  using namespace detail;
+  Prepared p = prepare(problem);
+  Level L = fineLevel(p.kind);  // the fine operator of the original problem
+  std::vector<int> index;
+  Eigen::SparseMatrix<double> A = assemble(L, index);
+  // b' = b + couplings to Dirichlet neighbours.
+  Eigen::VectorXd b(A.rows());
+  const int w = L.w, h = L.h;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const int i = index[std::size_t(y) * w + x];
+      if (i < 0) continue;
+      double v = p.rhs.at<float>(y, x);
+      auto nb = [&](int qx, int qy) {
+        if (qx < 0 || qy < 0 || qx >= w || qy >= h) return;
+        if (p.kind.at<std::uint8_t>(qy, qx) == kFixed) v += p.value.at<float>(qy, qx);
+      };
+      nb(x, y - 1);
+      nb(x, y + 1);
+      nb(x - 1, y);
+      nb(x + 1, y);
+      b[i] = v;
+    }
+  cv::Mat xd;
+  p.value.convertTo(xd, CV_64FC1);
+  if (A.rows() > 0) {
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
+    RETEX_CHECK(ldlt.info() == Eigen::Success, "direct Poisson solve: factorization failed");
+    Eigen::VectorXd s = ldlt.solve(b);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        if (int i = index[std::size_t(y) * w + x]; i >= 0) xd.at<double>(y, x) = s[i];
+  }
+  return finishSolution(p, xd);
+}
+
+double relativeResidual(const PoissonProblem& problem, const cv::Mat& x, const cv::Mat& x0) {
+  using namespace detail;
+  Prepared p = prepare(problem);
+  auto toDouble = [&](const cv::Mat& m) {
+    cv::Mat d;
+    if (m.empty())
+      d = cv::Mat::zeros(p.kind.size(), CV_64FC1);
+    else {
+      RETEX_CHECK_ARG(m.size() == p.kind.size() && m.channels() == 1, "x", "relativeResidual: x must be {}x{} single-channel",
+                      p.kind.cols, p.kind.rows);
+      m.convertTo(d, CV_64FC1);
+    }
+    d.setTo(0, p.kind == kOutside);
+    // Dirichlet pixels hold their values whatever x says.
+    cv::Mat v;
+    p.value.convertTo(v, CV_64FC1);
+    v.copyTo(d, p.kind == kFixed);
+    return d;
+  };
+  const double num = residualDouble(p, toDouble(x));
+  const double den = residualDouble(p, toDouble(x0));
+  if (num == 0) return 0.0;
+  if (den == 0) return std::numeric_limits<double>::infinity();
+  return num / den;
+}
+
+}  // namespace retex::solve
