@@ -1,0 +1,305 @@
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "solve/multigrid.h"
+#include "solve/multigrid_detail.h"
+#include "support/cl_support.h"
+#include "support/test_support.h"
+
+namespace retex::test {
+
+using namespace retex::solve;
+using namespace retex::solve::detail;
+
+namespace {
+
+// An irregular problem: holes, a slit, the domain touching the image border, scattered
+// Dirichlet points holding a tilted plane plus noise (coordinate-like values up to ~n).
+PoissonProblem irregularProblem(cv::Size s, std::uint64_t seed, double fixed_density = 1.0 / 400) {
+  PoissonProblem p;
+  cv::RNG rng(seed);
+  p.domain = cv::Mat(s, CV_8UC1, cv::Scalar(255));
+  const int n = std::max(s.width, s.height);
+  for (int i = 0; i < 30; ++i)
+    cv::circle(p.domain, {rng.uniform(0, s.width), rng.uniform(0, s.height)}, std::max(1, rng.uniform(n / 80, n / 15 + 2)),
+               0, -1);
+  if (s.width > 8 && s.height > 8) cv::rectangle(p.domain, {s.width / 3, 0}, {s.width / 3 + 2, s.height * 2 / 3}, 0, -1);
+  if (cv::countNonZero(p.domain) == 0) p.domain.at<std::uint8_t>(0, 0) = 255;
+  p.fixed = cv::Mat::zeros(s, CV_8UC1);
+  p.value = cv::Mat::zeros(s, CV_32FC1);
+  const int count = std::max(1, int(s.area() * fixed_density));
+  for (int i = 0; i < count; ++i) {
+    int x = rng.uniform(0, s.width), y = rng.uniform(0, s.height);
+    if (!p.domain.at<std::uint8_t>(y, x)) continue;
+    p.fixed.at<std::uint8_t>(y, x) = 1;
+    p.value.at<float>(y, x) = float(x + 0.3 * y + rng.uniform(-2.0, 2.0));
+  }
+  p.rhs = cv::Mat(s, CV_32FC1);
+  rng.fill(p.rhs, cv::RNG::UNIFORM, -0.05, 0.05);
+  return p;
+}
+
+cv::Mat download(const cl::Buffer& b, int w, int h) {
+  cv::Mat m(h, w, CV_32FC1);
+  b.read(m.data, m.total() * 4);
+  return m;
+}
+
+cl::Buffer upload(cl::Context& ctx, const cv::Mat& m) {
+  cl::Buffer b(ctx, m.total() * m.elemSize());
+  b.write(m.data, m.total() * m.elemSize());
+  return b;
+}
+
+double relDiff(const cv::Mat& a, const cv::Mat& b) {
+  return maxAbsDiff(a, b) / std::max(1.0, cv::norm(b, cv::NORM_INF));
+}
+
+}  // namespace
+
+TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel][solve]") {
+  auto& ctx = testContext();
+  for (cv::Size s : {cv::Size(1, 1), cv::Size(17, 13), cv::Size(33, 1), cv::Size(1, 29), cv::Size(257, 131),
+                     cv::Size(1031, 777)}) {
+    CAPTURE(s.width, s.height, ctx.info().name);
+    PoissonProblem p = irregularProblem(s, 7 + s.area(), 0.01);
+    Prepared P = prepare(p);
+    std::vector<Level> L = buildLevels(P.kind, 1);  // down to one cell: every level kind is exercised
+    for (std::size_t l = 0; l < L.size(); ++l) {
+      const Level& lv = L[l];
+      CAPTURE(l, lv.w, lv.h);
+      cl::Buffer op = lv.fine ? upload(ctx, lv.code) : upload(ctx, lv.coef), kind = upload(ctx, lv.kind);
+      cv::Mat v = randomImage({lv.w, lv.h}, 1, 3 + l, -1, 1), b = randomImage({lv.w, lv.h}, 1, 5 + l, -1, 1);
+      for (int y = 0; y < lv.h; ++y)
+        for (int x = 0; x < lv.w; ++x)
+          if (lv.kind.at<std::uint8_t>(y, x) != kFree) v.at<float>(y, x) = 0;
+      const std::string suffix = lv.fine ? "_fine" : "_coarse";
+      // smoother: zero-guess red, black, red
+      {
+        cl::Buffer dv = upload(ctx, v), db = upload(ctx, b);
+        cv::Mat t = v.clone();
+        auto k = ctx.kernel("solve/multigrid", "mg_smooth" + suffix);
+        int step = 0;
+        for (auto [color, zg] : {std::pair{0, 1}, {1, 0}, {0, 0}}) {
+          ctx.run(k, {std::size_t((lv.w + 1) / 2), std::size_t(lv.h)}, op, dv, db, lv.w, lv.h, color, zg);
+          smoothRef(lv, t, b, color, zg != 0);
+          CAPTURE(step++);
+          CHECK(relDiff(download(dv, lv.w, lv.h), t) <= 1e-5);
+        }
+      }
+      // residual
+      {
+        cl::Buffer dv = upload(ctx, v), db = upload(ctx, b), dr(ctx, lv.cells() * 4);
+        auto k = ctx.kernel("solve/multigrid", "mg_residual" + suffix);
+        ctx.run(k, {std::size_t(lv.w), std::size_t(lv.h)}, op, dv, db, dr, lv.w, lv.h);
+        cv::Mat t;
+        residualRef(lv, v, b, t);
+        CHECK(relDiff(download(dr, lv.w, lv.h), t) <= 1e-5);
+      }
+      if (l + 1 < L.size()) {
+        const Level& c = L[l + 1];
+        cl::Buffer ckind = upload(ctx, c.kind);
+        // restriction
+        cl::Buffer dr = upload(ctx, b), dbc(ctx, c.cells() * 4);
+        auto rk = ctx.kernel("solve/multigrid", "mg_restrict");
+        ctx.run(rk, {std::size_t(c.w), std::size_t(c.h)}, dr, kind, lv.w, lv.h, ckind, dbc, c.w, c.h);
+        cv::Mat bz = b.clone();
+        for (int y = 0; y < lv.h; ++y)
+          for (int x = 0; x < lv.w; ++x)
+            if (lv.kind.at<std::uint8_t>(y, x) != kFree) bz.at<float>(y, x) = 0;
+        cv::Mat tb;
+        restrictRef(lv, c, b, tb);
+        CHECK(relDiff(download(dbc, c.w, c.h), tb) <= 1e-5);
+        // prolongation
+        cv::Mat ec = randomImage({c.w, c.h}, 1, 9 + l, -1, 1);
+        for (int y = 0; y < c.h; ++y)
+          for (int x = 0; x < c.w; ++x)
+            if (c.kind.at<std::uint8_t>(y, x) != kFree) ec.at<float>(y, x) = 0;
+        cl::Buffer dec = upload(ctx, ec), dv = upload(ctx, v);
+        auto pk = ctx.kernel("solve/multigrid", "mg_prolong");
+        ctx.run(pk, {std::size_t(lv.w), std::size_t(lv.h)}, dec, ckind, c.w, c.h, kind, dv, lv.w, lv.h);
+        cv::Mat tv = v.clone();
+        prolongRef(lv, c, ec, tv);
+        CHECK(relDiff(download(dv, lv.w, lv.h), tv) <= 1e-5);
+      }
+    }
+  }
+}
+
+TEST_CASE("multigrid levels: coarse cells follow their children, faces keep the masked operator", "[solve]") {
+  cv::Mat kind(4, 5, CV_8UC1, cv::Scalar(kFree));
+  kind.at<std::uint8_t>(0, 0) = kOutside;
+  kind.at<std::uint8_t>(3, 4) = kFixed;
+  Level f = fineLevel(kind);
+  Level c = coarsen(f);
+  REQUIRE(c.w == 3);
+  REQUIRE(c.h == 2);
+  CHECK(c.kind.at<std::uint8_t>(0, 0) == kFree);  // 3 of 4 children free
+  CHECK(c.kind.at<std::uint8_t>(1, 2) == kFree);  // children (4, 2) free and (4, 3) fixed
+  const cv::Vec4f k00 = c.coef.at<cv::Vec4f>(0, 0), k12 = c.coef.at<cv::Vec4f>(1, 2);
+  CHECK(k00[0] == 1.0f);  // two fine faces cross the east face: 0.5 * 2
+  CHECK(k00[1] == 1.0f);
+  CHECK(k12[3] == 2.0f);  // Dirichlet sibling half a child spacing from the centre: 1 / 0.5
+  CHECK(k12[2] == k12[3] + c.coef.at<cv::Vec4f>(1, 1)[0] + c.coef.at<cv::Vec4f>(0, 2)[1]);
+  PoissonProblem solid;
+  solid.domain = cv::Mat(4, 5, CV_8UC1, cv::Scalar(1));
+  solid.fixed = cv::Mat::zeros(4, 5, CV_8UC1);
+  solid.fixed.at<std::uint8_t>(3, 4) = 1;
+  CHECK(prepare(solid).pinned == 0);
+  solid.fixed.setTo(0);
+  CHECK(prepare(solid).pinned == 1);
+}
+
+TEST_CASE("multigrid V-cycles cut the residual on a 1024^2 irregular masked problem", "[pipeline][solve]") {
+  auto& ctx = testContext();
+  PoissonProblem p = irregularProblem({1024, 1024}, 42);
+  MultigridOptions o;
+  o.max_cycles = 8;
+  o.tolerance = 1e-12;
+  cv::Mat x;
+  MultigridReport r = solvePoisson(ctx, p, x, o);
+  REQUIRE(r.cycles == 8);
+  std::string h;
+  for (double v : r.history) h += std::to_string(v) + " ";
+  CAPTURE(h, r.levels);
+  // At least 5x per cycle on average over the first five cycles (to ~1e-4); later cycles
+  // slow down (float32 Krylov vectors), but no cycle may lose ground.
+  CHECK(r.history[4] <= std::pow(0.2, 5));
+  for (std::size_t i = 1; i < r.history.size(); ++i) CHECK(r.history[i] < r.history[i - 1]);
+  const double check = relativeResidual(p, x, p.value);
+  CHECK(check == Approx(r.relative_residual).epsilon(0.5));
+}
+
+TEST_CASE("multigrid matches the Eigen direct solve on a 128^2 problem", "[pipeline][solve]") {
+  auto& ctx = testContext();
+  PoissonProblem p = irregularProblem({128, 128}, 5, 1.0 / 200);
+  cv::Mat direct = solvePoissonDirect(p);
+  double lo, hi;
+  cv::Mat finite = direct.clone();
+  cv::patchNaNs(finite, 0);
+  cv::minMaxLoc(finite, &lo, &hi, nullptr, nullptr, p.domain != 0);
+  const double range = hi - lo;
+  for (auto cyc : {MultigridOptions::Cycle::V, MultigridOptions::Cycle::F}) {
+    MultigridOptions o;
+    o.cycle = cyc;
+    o.tolerance = 1e-8;
+    o.coarsest_cells = 64;
+    cv::Mat x, xt;
+    MultigridReport r = solvePoisson(ctx, p, x, o);
+    MultigridReport rt = ref::solvePoisson(p, xt, o);
+    CAPTURE(int(cyc), r.cycles, rt.cycles, r.relative_residual, range);
+    CHECK(r.relative_residual <= 1e-8);
+    CHECK(rt.relative_residual <= 1e-8);
+    cv::Mat d = cv::abs(x - direct), dt = cv::abs(xt - direct);
+    cv::patchNaNs(d, 0);
+    cv::patchNaNs(dt, 0);
+    CHECK(cv::norm(d, cv::NORM_INF) <= 1e-4 * range);
+    CHECK(cv::norm(dt, cv::NORM_INF) <= 1e-4 * range);
+    CHECK(std::isnan(x.at<float>(0, 128 / 3 + 1)) == (p.domain.at<std::uint8_t>(0, 128 / 3 + 1) == 0));
+  }
+}
+
+TEST_CASE("mixed precision reaches 1e-6 where float32 alone stalls", "[pipeline][solve]") {
+  auto& ctx = testContext();
+  // Coordinate-sized values (up to ~5000) and a small right-hand side: float32 residuals
+  // carry rounding noise far above 1e-6 of the initial residual.
+  PoissonProblem p = irregularProblem({256, 256}, 9);
+  p.value *= 20.0;
+  MultigridOptions o;
+  o.max_cycles = 30;
+  cv::Mat x;
+  MultigridReport mixed = solvePoisson(ctx, p, x, o);
+  o.double_output = true;
+  MultigridReport mixed_d = solvePoisson(ctx, p, x, o);
+  CHECK(mixed.relative_residual <= 1e-6);
+  CHECK(relativeResidual(p, x, p.value) <= 2e-6);  // measured independently, in double
+  o.mixed_precision = false;
+  o.double_output = false;
+  cv::Mat xf;
+  MultigridReport single = solvePoisson(ctx, p, xf, o);
+  CAPTURE(mixed.cycles, mixed_d.cycles, single.relative_residual, single.cycles);
+  CHECK(relativeResidual(p, xf, p.value) > 1e-6);
+}
+
+TEST_CASE("F-cycle converges at least as fast as the V-cycle (kernel and twin)", "[pipeline][solve]") {
+  auto& ctx = testContext();
+  PoissonProblem p = irregularProblem({300, 200}, 11);
+  MultigridOptions o;
+  o.tolerance = 1e-6;
+  o.coarsest_cells = 16;
+  cv::Mat x;
+  MultigridReport v = solvePoisson(ctx, p, x, o);
+  o.cycle = MultigridOptions::Cycle::F;
+  MultigridReport f = solvePoisson(ctx, p, x, o);
+  cv::Mat xt;
+  MultigridReport ft = ref::solvePoisson(p, xt, o);
+  CAPTURE(v.cycles, f.cycles, ft.cycles);
+  CHECK(f.relative_residual <= 1e-6);
+  CHECK(ft.relative_residual <= 1e-6);
+  CHECK(f.cycles <= v.cycles);
+  CHECK(std::abs(f.cycles - ft.cycles) <= 2);
+}
+
+TEST_CASE("singular components (no fixed pixel) are pinned, never NaN", "[pipeline][solve]") {
+  auto& ctx = testContext();
+  PoissonProblem p;
+  p.domain = cv::Mat::zeros(64, 80, CV_8UC1);
+  cv::rectangle(p.domain, {0, 0}, {30, 63}, 255, -1);   // touches three borders, no Dirichlet
+  cv::circle(p.domain, {60, 30}, 12, 255, -1);          // a second component, no Dirichlet
+  p.rhs = cv::Mat::zeros(64, 80, CV_32FC1);
+  // compatible right-hand side on each component (zero sum): a dipole
+  p.rhs.at<float>(10, 10) = 1;
+  p.rhs.at<float>(50, 20) = -1;
+  p.rhs.at<float>(25, 55) = 0.5f;
+  p.rhs.at<float>(35, 65) = -0.5f;
+  cv::Mat x, xt;
+  MultigridReport r = solvePoisson(ctx, p, x, {});
+  MultigridReport rt = ref::solvePoisson(p, xt, {});
+  CHECK(r.pinned == 2);
+  CHECK(rt.pinned == 2);
+  CHECK(r.relative_residual <= 1e-6);
+  cv::Mat direct = solvePoissonDirect(p);
+  cv::Mat d = cv::abs(x - direct);
+  bool nan_inside = false;
+  for (int y = 0; y < 64; ++y)
+    for (int xx = 0; xx < 80; ++xx)
+      if (p.domain.at<std::uint8_t>(y, xx) && !std::isfinite(x.at<float>(y, xx))) nan_inside = true;
+  CHECK_FALSE(nan_inside);
+  cv::patchNaNs(d, 0);
+  CHECK(cv::norm(d, cv::NORM_INF) <= 1e-3);
+  // the pinned pixel keeps its initial value (0): the first pixel in raster order
+  CHECK(x.at<float>(0, 0) == 0.0f);
+}
+
+TEST_CASE("bad Poisson input throws InvalidArgument naming the field", "[solve]") {
+  auto& ctx = testContext();
+  cv::Mat x;
+  PoissonProblem p;
+  p.domain = cv::Mat::zeros(16, 16, CV_8UC1);
+  CHECK_THROWS_AS(solvePoisson(ctx, p, x), InvalidArgument);  // empty domain
+  p.domain.setTo(255);
+  p.rhs = cv::Mat::zeros(15, 16, CV_32FC1);
+  try {
+    solvePoisson(ctx, p, x);
+    FAIL("size mismatch accepted");
+  } catch (const InvalidArgument& e) {
+    CHECK(e.subject() == "rhs");
+  }
+  p.rhs = cv::Mat();
+  p.value = cv::Mat::zeros(16, 16, CV_64FC1);
+  CHECK_THROWS_AS(ref::solvePoisson(p, x), InvalidArgument);
+  p.value = cv::Mat();
+  p.fixed = cv::Mat::ones(16, 16, CV_8UC1);
+  p.domain.at<std::uint8_t>(3, 3) = 0;
+  CHECK_THROWS_AS(solvePoissonDirect(p), InvalidArgument);  // fixed outside the domain
+  PoissonProblem empty;
+  CHECK_THROWS_AS(relativeResidual(empty, x, x), InvalidArgument);
+  MultigridOptions o;
+  o.tolerance = 0;
+  p.fixed = cv::Mat();
+  CHECK_THROWS_AS(solvePoisson(ctx, p, x, o), InvalidArgument);
+}
+
+}  // namespace retex::test
