@@ -1,6 +1,7 @@
 // Benchmarks for lib/synth: PatchMatch (n² target from an n² source, 7×7, 5 iterations);
 // quilting (n² output from a 256² exemplar, 64-px blocks, overlap 10).
 #include <algorithm>
+#include <ctime>
 
 #include "bench.h"
 #include "synth/patchmatch.h"
@@ -72,7 +73,10 @@ std::vector<Case> synthCases() {
                      o.overlap = 10;
                      (void)quilt(ctx, ex, {128, 128}, o);  // program build
                      QuiltResult last;
-                     const double km = medianMs(std::min(cfg.reps, 3), [&] { last = quilt(ctx, ex, {n, n}, o); });
+                     const std::clock_t c0 = std::clock();
+                     const int reps = std::min(cfg.reps, 3);
+                     const double km = medianMs(reps, [&] { last = quilt(ctx, ex, {n, n}, o); });
+                     const double cpu_ms = 1000.0 * double(std::clock() - c0) / CLOCKS_PER_SEC / reps;
                      // Twin: the same driver with the C++ SSD; its cost is linear in the blocks, so it
                      // runs at a smaller size and is scaled by the block count.
                      const int t = std::min(n, 512);
@@ -82,6 +86,7 @@ std::vector<Case> synthCases() {
                      const double scale = double(last.blocks.size()) / double(twin.blocks.size());
                      auto j = record("quilt", n, n, 3, ctx, km, tm_small * scale, 0, 0);
                      j["exemplar"] = 256;
+                     j["kernel_cpu_ms"] = cpu_ms;  // process CPU time (all threads) per call: robust to a busy machine
                      j["block_size"] = o.block_size;
                      j["overlap"] = o.overlap;
                      j["blocks"] = last.blocks.size();

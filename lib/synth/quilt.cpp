@@ -217,8 +217,9 @@ struct DeviceQuilt {
   ::cl::Kernel kernel;
 
   DeviceQuilt(cl::Context& c, const cv::Mat& exemplar, int b) : ctx(&c), ew(exemplar.cols), eh(exemplar.rows), block(b) {
-    ex = cl::Buffer(c, exemplar.total() * 3 * sizeof(float));
-    ex.write(planar(exemplar).data, ex.bytes());
+    // 16 floats of padding: a run's last lanes may read past the last row (kernels/synth/quilt.cl).
+    ex = cl::Buffer(c, (exemplar.total() * 3 + 16) * sizeof(float));
+    ex.write(planar(exemplar).data, exemplar.total() * 3 * sizeof(float));
     tgt = cl::Buffer(c, std::size_t(b) * b * 3 * sizeof(float));
     err = cl::Buffer(c, std::size_t(ew - b + 1) * (eh - b + 1) * sizeof(float));
     kernel = c.kernel("synth/quilt", "quilt_overlap_ssd");
@@ -228,7 +229,7 @@ struct DeviceQuilt {
                 "quiltErrorMap: target must be a continuous CV_32FC3 block");
     const int nx = ew - block + 1, ny = eh - block + 1;
     tgt.write(planar(target).data, tgt.bytes());
-    ctx->run(kernel, {std::size_t(nx), std::size_t(ny)}, ex, ew, eh, tgt, block, ol, ot, err, nx, ny);
+    ctx->run(kernel, {std::size_t((nx + 15) / 16), std::size_t(ny)}, ex, ew, eh, tgt, block, ol, ot, err, nx, ny);
     cv::Mat out(ny, nx, CV_32FC1);
     err.read(out.data, err.bytes());
     return out;
