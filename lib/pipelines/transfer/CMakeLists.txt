@@ -4,7 +4,8 @@
 add_library(retex_transfer
   view.cpp
   patches.cpp
-  register.cpp)
+  register.cpp
+  illumination.cpp)
 target_link_libraries(retex_transfer PUBLIC retex_geom opencv_imgproc opencv_features2d opencv_objdetect opencv_flann
   PRIVATE Eigen3::Eigen)
 retex_warnings(retex_transfer)

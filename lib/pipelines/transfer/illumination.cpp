@@ -1,0 +1,244 @@
+#include "pipelines/transfer/illumination.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include <Eigen/Dense>
+
+#include "core/error.h"
+
+namespace retex::transfer {
+
+void IlluminationOptions::check() const {
+  RETEX_CHECK_ARG(rounds >= 1 && rounds <= 100, "rounds", "rounds must be in [1, 100], got {}", rounds);
+  RETEX_CHECK_ARG(solver_iterations >= 1, "solver_iterations", "solver_iterations must be >= 1, got {}",
+                  solver_iterations);
+  RETEX_CHECK_ARG(regularization >= 0 && std::isfinite(regularization), "regularization",
+                  "regularization must be >= 0, got {}", regularization);
+  RETEX_CHECK_ARG(min_intensity >= 0 && min_intensity < 1, "min_intensity", "min_intensity must be in [0, 1), got {}",
+                  min_intensity);
+  RETEX_CHECK_ARG(min_shading > 0 && std::isfinite(min_shading), "min_shading", "min_shading must be > 0, got {}",
+                  min_shading);
+  RETEX_CHECK_ARG(max_pairs >= 1, "max_pairs", "max_pairs must be >= 1, got {}", max_pairs);
+}
+
+cv::Mat srgbToLinear(const cv::Mat& srgb) {
+  cv::Mat out = srgb.clone();
+  RETEX_CHECK(out.depth() == CV_32F, "srgbToLinear needs a float image");
+  out.forEach<float>([](float& v, const int*) {
+    v = v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
+  });
+  return out;
+}
+
+cv::Mat linearToSrgb(const cv::Mat& linear) {
+  cv::Mat out = linear.clone();
+  RETEX_CHECK(out.depth() == CV_32F, "linearToSrgb needs a float image");
+  out.forEach<float>([](float& v, const int*) {
+    v = v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
+  });
+  return out;
+}
+
+std::vector<double> projectToSimplex(const std::vector<double>& v) {
+  // Sort-based projection (Held et al. 1974; Duchi et al. 2008).
+  std::vector<double> u = v;
+  std::sort(u.begin(), u.end(), std::greater<>());
+  double css = 0, theta = 0;
+  for (size_t i = 0; i < u.size(); ++i) {
+    css += u[i];
+    const double t = (css - 1.0) / double(i + 1);
+    if (u[i] - t > 0) theta = t;
+  }
+  std::vector<double> out(v.size());
+  for (size_t i = 0; i < v.size(); ++i) out[i] = std::max(0.0, v[i] - theta);
+  return out;
+}
+
+namespace {
+
+// min x^T A x on the simplex, FISTA with restart, from x0.
+Eigen::VectorXd solveSimplex(const Eigen::MatrixXd& A, const Eigen::VectorXd& x0, int iterations) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A, Eigen::EigenvaluesOnly);
+  const double L = 2.0 * std::max(es.eigenvalues().maxCoeff(), 1e-300);
+  auto proj = [](const Eigen::VectorXd& v) {
+    const std::vector<double> p = projectToSimplex(std::vector<double>(v.data(), v.data() + v.size()));
+    return Eigen::Map<const Eigen::VectorXd>(p.data(), Eigen::Index(p.size())).eval();
+  };
+  auto f = [&](const Eigen::VectorXd& x) { return x.dot(A * x); };
+  Eigen::VectorXd x = proj(x0), y = x;
+  double t = 1, fx = f(x);
+  for (int it = 0; it < iterations; ++it) {
+    const Eigen::VectorXd xn = proj(y - (2.0 / L) * (A * y));
+    const double fn = f(xn);
+    if (fn > fx) {  // restart the momentum
+      y = x;
+      t = 1;
+      continue;
+    }
+    const double tn = (1 + std::sqrt(1 + 4 * t * t)) / 2;
+    y = xn + ((t - 1) / tn) * (xn - x);
+    if ((xn - x).lpNorm<Eigen::Infinity>() < 1e-12) {
+      x = xn;
+      break;
+    }
+    x = xn;
+    fx = fn;
+    t = tn;
+  }
+  return x;
+}
+
+}  // namespace
+
+IlluminationEstimate estimateIllumination(const cv::Mat& photo, const std::vector<cv::Mat>& basis,
+                                          const cv::Mat& coverage, const std::vector<PixelPair>& pairs,
+                                          const IlluminationOptions& o) {
+  o.check();
+  RETEX_CHECK_INPUT(!photo.empty() && photo.type() == CV_32FC3, "photo", "photo must be an RGB float image");
+  RETEX_CHECK_INPUT(!basis.empty(), "basis", "the shading basis is empty");
+  for (const cv::Mat& b : basis)
+    RETEX_CHECK_INPUT(b.size() == photo.size() && b.type() == CV_32FC1, "basis",
+                      "every shading basis image must be CV_32FC1 of the photo's size");
+  RETEX_CHECK_INPUT(coverage.size() == photo.size() && coverage.type() == CV_8UC1, "coverage",
+                    "coverage must be CV_8UC1 of the photo's size");
+  const int K = int(basis.size());
+  const cv::Mat lin = srgbToLinear(photo);
+  const cv::Rect frame(0, 0, photo.cols, photo.rows);
+
+  std::vector<PixelPair> use;
+  for (const PixelPair& pq : pairs) {
+    if (!frame.contains(pq.a) || !frame.contains(pq.b) || pq.a == pq.b) continue;
+    if (!coverage.at<uchar>(pq.a) || !coverage.at<uchar>(pq.b)) continue;
+    const cv::Vec3f ia = lin.at<cv::Vec3f>(pq.a), ib = lin.at<cv::Vec3f>(pq.b);
+    bool ok = true;
+    for (int c = 0; c < 3; ++c) ok = ok && ia[c] >= o.min_intensity && ib[c] >= o.min_intensity;
+    if (ok) use.push_back(pq);
+  }
+  if (int(use.size()) > o.max_pairs) {
+    std::vector<PixelPair> sub;
+    for (int i = 0; i < o.max_pairs; ++i) sub.push_back(use[size_t(double(i) * use.size() / o.max_pairs)]);
+    use.swap(sub);
+  }
+  RETEX_CHECK_INPUT(!use.empty(), "pairs", "no usable pixel pair (covered, inside the photo, not black) for the illumination");
+  const int n = int(use.size());
+  Eigen::MatrixXd Bp(n, K), Bq(n, K), Ip(n, 3), Iq(n, 3);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < K; ++k) {
+      Bp(i, k) = basis[k].at<float>(use[i].a);
+      Bq(i, k) = basis[k].at<float>(use[i].b);
+    }
+    const cv::Vec3f ia = lin.at<cv::Vec3f>(use[i].a), ib = lin.at<cv::Vec3f>(use[i].b);
+    for (int c = 0; c < 3; ++c) {
+      Ip(i, c) = ia[c];
+      Iq(i, c) = ib[c];
+    }
+  }
+  const Eigen::VectorXd uniform = Eigen::VectorXd::Constant(K, 1.0 / K);
+  auto energyOf = [&](int c, const Eigen::VectorXd& x) {
+    const Eigen::ArrayXd sp = (Bp * x).array().max(o.min_shading), sq = (Bq * x).array().max(o.min_shading);
+    const Eigen::ArrayXd rp = Ip.col(c).array() / sp, rq = Iq.col(c).array() / sq;
+    return (((rp - rq) / ((rp + rq) / 2)).square()).sum();
+  };
+
+  IlluminationEstimate out;
+  out.pairs_used = n;
+  for (int c = 0; c < 3; ++c) {
+    out.energy_uniform += energyOf(c, uniform) / n;
+    Eigen::VectorXd x = uniform;
+    for (int round = 0; round < o.rounds; ++round) {
+      const Eigen::ArrayXd sp = (Bp * x).array().max(o.min_shading), sq = (Bq * x).array().max(o.min_shading);
+      const Eigen::ArrayXd w = 4.0 / (Ip.col(c).array() * sq + Iq.col(c).array() * sp).square();
+      // Rows of V scaled by sqrt(w / n): Q = V^T V.
+      const Eigen::MatrixXd V =
+          ((Bq.array().colwise() * Ip.col(c).array() - Bp.array().colwise() * Iq.col(c).array()).colwise() *
+           (w / double(n)).sqrt())
+              .matrix();
+      Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(K, K);
+      Q.selfadjointView<Eigen::Lower>().rankUpdate(V.transpose());
+      Q = Q.selfadjointView<Eigen::Lower>();
+      const double mu = o.regularization * Q.trace() / K;
+      Q.diagonal().array() += mu;
+      const Eigen::VectorXd xn = solveSimplex(Q, x, o.solver_iterations);
+      // The quadratic model is only valid near x (weights from x; a light dark at both
+      // pixels of many pairs costs nothing in it): step towards its minimizer as far as
+      // the true relative energy keeps falling (backtracking on the segment, which stays
+      // on the simplex).
+      const double e0 = energyOf(c, x);
+      bool moved = false;
+      for (double t = 1.0; t >= 1.0 / 128 && !moved; t /= 2) {
+        const Eigen::VectorXd xt = x + t * (xn - x);
+        if (energyOf(c, xt) < e0) {
+          x = xt;
+          moved = true;
+        }
+      }
+      if (!moved) break;
+    }
+    out.energy += energyOf(c, x) / n;
+    out.coefficients[c].assign(x.data(), x.data() + K);
+  }
+
+  out.shading = cv::Mat(photo.size(), CV_32FC3, cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()));
+  out.reflectance = cv::Mat(photo.size(), CV_32FC3, cv::Scalar::all(0));
+  for (int y = 0; y < photo.rows; ++y)
+    for (int xx = 0; xx < photo.cols; ++xx) {
+      if (!coverage.at<uchar>(y, xx)) continue;
+      cv::Vec3f s(0, 0, 0);
+      for (int k = 0; k < K; ++k) {
+        const float b = basis[k].at<float>(y, xx);
+        for (int c = 0; c < 3; ++c) s[c] += float(out.coefficients[c][k]) * b;
+      }
+      out.shading.at<cv::Vec3f>(y, xx) = s;
+      const cv::Vec3f i = lin.at<cv::Vec3f>(y, xx);
+      for (int c = 0; c < 3; ++c) out.reflectance.at<cv::Vec3f>(y, xx)[c] = i[c] / std::max(s[c], float(o.min_shading));
+    }
+  return out;
+}
+
+nlohmann::json lightsToJson(const IlluminationEstimate& e, const std::vector<cv::Vec3f>& directions,
+                            double min_coefficient) {
+  const size_t K = e.coefficients[0].size();
+  RETEX_CHECK(directions.size() == K, "lightsToJson: {} directions for {} coefficients", directions.size(), K);
+  std::vector<size_t> idx;
+  for (size_t k = 0; k < K; ++k)
+    if (std::max({e.coefficients[0][k], e.coefficients[1][k], e.coefficients[2][k]}) > min_coefficient)
+      idx.push_back(k);
+  auto total = [&](size_t k) { return e.coefficients[0][k] + e.coefficients[1][k] + e.coefficients[2][k]; };
+  std::stable_sort(idx.begin(), idx.end(), [&](size_t a, size_t b) { return total(a) > total(b); });
+  nlohmann::json lights = nlohmann::json::array();
+  for (size_t k : idx)
+    lights.push_back({{"index", k},
+                      {"direction", {directions[k][0], directions[k][1], directions[k][2]}},
+                      {"rgb", {e.coefficients[0][k], e.coefficients[1][k], e.coefficients[2][k]}}});
+  return {{"basis_size", K}, {"lights", lights}, {"pairs", e.pairs_used},
+          {"energy", e.energy}, {"energy_uniform", e.energy_uniform}};
+}
+
+std::vector<PixelPair> pairsFromRegistrations(const std::vector<Patch>& patches, const RegistrationGraph& graph,
+                                              int stride) {
+  RETEX_CHECK_ARG(stride >= 1, "stride", "stride must be >= 1, got {}", stride);
+  std::vector<PixelPair> out;
+  for (const Registration& r : graph.pairs) {
+    if (!r.success) continue;
+    RETEX_CHECK(r.a >= 0 && r.b >= 0 && r.a < int(patches.size()) && r.b < int(patches.size()),
+                "registration refers to patch {} / {} of {}", r.a, r.b, patches.size());
+    const Patch& pa = patches[r.a];
+    const Patch& pb = patches[r.b];
+    for (int y = 0; y < pb.mask.rows; y += stride)
+      for (int x = 0; x < pb.mask.cols; x += stride) {
+        if (!pb.mask.at<uchar>(y, x)) continue;
+        const cv::Matx23d& T = r.transform;
+        const int ax = int(std::lround(T(0, 0) * x + T(0, 1) * y + T(0, 2)));
+        const int ay = int(std::lround(T(1, 0) * x + T(1, 1) * y + T(1, 2)));
+        if (ax < 0 || ay < 0 || ax >= pa.mask.cols || ay >= pa.mask.rows || !pa.mask.at<uchar>(ay, ax)) continue;
+        const cv::Vec2f sa = pa.source.at<cv::Vec2f>(ay, ax), sb = pb.source.at<cv::Vec2f>(y, x);
+        out.push_back({cv::Point(int(std::lround(sa[0])), int(std::lround(sa[1]))),
+                       cv::Point(int(std::lround(sb[0])), int(std::lround(sb[1])))});
+      }
+  }
+  return out;
+}
+
+}  // namespace retex::transfer

@@ -1,0 +1,87 @@
+#pragma once
+// Stage 5 of the photo -> shape transfer (Wang et al. 2016, §4.3): illumination estimation.
+//
+// Model: in linear RGB, I(p) = R(p) * S(p) per channel, S = Σ_k c_k B_k with B_k the K
+// shading basis images (geom/shading.h: one directional light each) and, per channel,
+// c ≥ 0, Σ_k c_k = 1. Pixel pairs (p, q) that show the same material point (from the
+// registered patches: pairsFromRegistrations) must have equal reflectance I / S.
+//
+// Energy (Eq. 3 of the paper, in its relative form): per channel
+//   E(c) = Σ_(p,q) ((I_p / S_p - I_q / S_q) / ((I_p / S_p + I_q / S_q) / 2))²
+//        = Σ_(p,q) ω_pq (I_p S_q - I_q S_p)²,   ω_pq = 4 / (I_p S_q + I_q S_p)².
+// Departure from the paper: Eq. 3 as printed, Σ (I_p/S_p - I_q/S_q)², is smallest when S is
+// large everywhere (every reflectance shrinks towards 0); dividing by the pair's mean
+// reflectance makes the residual independent of the shading's overall scale. With ω
+// fixed, E is a quadratic form c^T Q c (Q = Σ ω v v^T, v_k = I_p B_k(q) - I_q B_k(p)),
+// so the solve is iteratively reweighted: ω from the current S (round 0: the uniform mix
+// c = 1/K), then
+//   c* = argmin c^T (Q + μ I) c  subject to c ≥ 0, Σ c = 1
+// by accelerated projected gradient (FISTA, step 1/λ_max, Euclidean projection onto the
+// simplex; Eigen), and c moves towards c* by the longest of the steps 1, 1/2, ... 1/128 that
+// lowers the true relative energy (the quadratic model alone would jump to lights that are
+// dark at both pixels of many pairs, which it does not penalize); rounds stop when no step helps. μ = regularization × trace(Q) / K is a small ridge towards the uniform mix
+// for directions the pairs do not constrain.
+//
+// The photo is sRGB-encoded ([0, 1]); it is linearized (srgbToLinear) before anything is divided.
+#include <array>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "pipelines/transfer/patches.h"
+#include "pipelines/transfer/register.h"
+
+namespace retex::transfer {
+
+struct IlluminationOptions {
+  int rounds = 8;                 // reweighting rounds (round 0 weighs by the uniform mix), >= 1
+  int solver_iterations = 3000;   // projected-gradient iterations per round and channel, >= 1
+  double regularization = 1e-2;   // ridge μ relative to trace(Q) / K, >= 0 (docs/transfer.md: measured choice)
+  double min_intensity = 0.005;   // pairs with a linear channel value below this at either pixel are skipped, >= 0
+  double min_shading = 1e-3;      // reflectance is I / max(S, min_shading) (S also floored in the weights), > 0
+  int max_pairs = 200000;         // at most this many pairs are used (an even subsample), >= 1
+  void check() const;             // throws InvalidArgument naming the field
+};
+
+// Two photo pixels (column x, row y) believed to show the same reflectance.
+struct PixelPair {
+  cv::Point a, b;
+};
+
+struct IlluminationEstimate {
+  std::array<std::vector<double>, 3> coefficients;  // c_k per channel (R, G, B), each on the simplex
+  cv::Mat shading;          // CV_32FC3 linear S on the photo grid; NaN where the basis does not cover
+  cv::Mat reflectance;      // CV_32FC3 linear I / S (0 where not covered)
+  double energy_uniform = 0;  // E (summed over channels, per pair) of the uniform mix c = 1/K
+  double energy = 0;          // E of the estimate, same normalization
+  int pairs_used = 0;
+};
+
+// `photo` CV_32FC3 sRGB in [0, 1]; `basis` K ≥ 1 CV_32FC1 linear shading images of the
+// photo's size; `coverage` CV_8UC1 (non-zero where S is defined); pairs inside the photo.
+// InvalidInput for size/type mismatches or when no usable pair remains.
+IlluminationEstimate estimateIllumination(const cv::Mat& photo, const std::vector<cv::Mat>& basis,
+                                          const cv::Mat& coverage, const std::vector<PixelPair>& pairs,
+                                          const IlluminationOptions& options = {});
+
+// The fitted lights: {"basis_size": K, "lights": [{"index": k, "direction": [x,y,z],
+// "rgb": [c_R, c_G, c_B]}, ...]} for every k with a channel coefficient above
+// min_coefficient, strongest (by c_R + c_G + c_B) first. `directions` has K entries.
+nlohmann::json lightsToJson(const IlluminationEstimate& estimate, const std::vector<cv::Vec3f>& directions,
+                            double min_coefficient = 1e-3);
+
+// Photo pixel pairs from the successful registrations: every `stride`-th texel of patch b
+// (in its mask) with its image under the registration's transform inside patch a's mask,
+// each texel taken back to its photo pixel through the patches' source maps.
+std::vector<PixelPair> pairsFromRegistrations(const std::vector<Patch>& patches, const RegistrationGraph& graph,
+                                              int stride = 2);
+
+// sRGB transfer function (IEC 61966-2-1), element-wise on any float image, and its inverse.
+cv::Mat srgbToLinear(const cv::Mat& srgb);
+cv::Mat linearToSrgb(const cv::Mat& linear);
+
+// Euclidean projection of v onto the probability simplex {x ≥ 0, Σ x = 1}.
+std::vector<double> projectToSimplex(const std::vector<double>& v);
+
+}  // namespace retex::transfer

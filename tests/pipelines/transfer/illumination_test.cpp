@@ -1,0 +1,216 @@
+// Stage 5: illumination estimation from same-reflectance pixel pairs on a shading basis.
+#include <catch2/catch.hpp>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "geom/mesh_fixtures.h"
+#include "geom/shading.h"
+#include "geom/views.h"
+#include "io/image.h"
+#include "io/mesh_io.h"
+#include "pipelines/transfer/illumination.h"
+#include "pipelines/transfer/transfer_fixtures.h"
+#include "support/cl_support.h"
+#include "support/test_support.h"
+
+namespace retex::test {
+
+namespace {
+
+double pearson(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0, n = 0;
+  for (int y = 0; y < a.rows; ++y)
+    for (int x = 0; x < a.cols; ++x) {
+      if (!mask.at<uchar>(y, x)) continue;
+      const double u = a.at<float>(y, x), v = b.at<float>(y, x);
+      if (!std::isfinite(u) || !std::isfinite(v)) continue;
+      sa += u, sb += v, saa += u * u, sbb += v * v, sab += u * v, n += 1;
+    }
+  const double cov = sab / n - sa / n * sb / n;
+  return cov / std::sqrt((saa / n - sa * sa / n / n) * (sbb / n - sb * sb / n / n));
+}
+
+cv::Mat luminance(const cv::Mat& rgb) {
+  cv::Mat g;
+  cv::cvtColor(rgb, g, cv::COLOR_RGB2GRAY);
+  return g;
+}
+
+// Relative L1 error of `x` against `albedo` after the best per-channel scale.
+double reflectanceError(const cv::Mat& x, const cv::Mat& albedo, const cv::Mat& mask) {
+  double err = 0, norm = 0;
+  for (int c = 0; c < 3; ++c) {
+    double xa = 0, xx = 0;
+    for (int y = 0; y < x.rows; ++y)
+      for (int i = 0; i < x.cols; ++i)
+        if (mask.at<uchar>(y, i)) {
+          const double u = x.at<cv::Vec3f>(y, i)[c], v = albedo.at<cv::Vec3f>(y, i)[c];
+          xa += u * v;
+          xx += u * u;
+        }
+    const double s = xa / xx;
+    for (int y = 0; y < x.rows; ++y)
+      for (int i = 0; i < x.cols; ++i)
+        if (mask.at<uchar>(y, i)) {
+          err += std::abs(s * x.at<cv::Vec3f>(y, i)[c] - albedo.at<cv::Vec3f>(y, i)[c]);
+          norm += std::abs(albedo.at<cv::Vec3f>(y, i)[c]);
+        }
+  }
+  return err / norm;
+}
+
+struct SphereScene {
+  geom::RasterMaps maps;
+  geom::ShadingBasis basis;
+  cv::Mat albedo, label, mask;
+};
+
+// A UV sphere with a repeated three-colour cell pattern (16 x 8 cells over the UV square).
+SphereScene sphereScene() {
+  SphereScene s;
+  const io::Mesh sphere = sphereMesh(48, 96);
+  geom::ViewOptions vo;
+  vo.width = vo.height = 160;
+  const geom::Camera cam = geom::viewCamera(sphere, 3, vo);
+  s.maps = geom::rasterize(testContext(), sphere, cam);
+  geom::ShadingOptions so;
+  so.lights = 100;
+  so.shadows = false;  // a convex sphere casts no shadow on itself
+  s.basis = geom::renderShadingBasis(testContext(), sphere, cam, so);
+  const cv::Vec3f colors[3] = {{0.7f, 0.3f, 0.2f}, {0.2f, 0.5f, 0.7f}, {0.8f, 0.8f, 0.6f}};
+  s.albedo = cv::Mat(s.maps.depth.size(), CV_32FC3, cv::Scalar::all(0));
+  s.label = cv::Mat(s.maps.depth.size(), CV_8UC1, cv::Scalar(255));
+  for (int y = 0; y < s.albedo.rows; ++y)
+    for (int x = 0; x < s.albedo.cols; ++x) {
+      if (s.maps.face.at<int>(y, x) < 0) continue;
+      const cv::Vec2f uv = s.maps.uv.at<cv::Vec2f>(y, x);
+      const int l = (int(uv[0] * 16) + 2 * int(uv[1] * 8)) % 3;
+      s.label.at<uchar>(y, x) = uchar(l);
+      s.albedo.at<cv::Vec3f>(y, x) = colors[l];
+    }
+  s.mask = s.maps.face >= 0;
+  return s;
+}
+
+// Random pairs of pixels with the same cell colour, away from cell borders.
+std::vector<transfer::PixelPair> samePairs(const cv::Mat& label, int count, std::uint64_t seed) {
+  std::vector<std::vector<cv::Point>> by(3);
+  for (int y = 1; y + 1 < label.rows; ++y)
+    for (int x = 1; x + 1 < label.cols; ++x) {
+      const uchar l = label.at<uchar>(y, x);
+      if (l > 2) continue;
+      bool inner = true;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) inner = inner && label.at<uchar>(y + dy, x + dx) == l;
+      if (inner) by[l].push_back({x, y});
+    }
+  cv::RNG rng(seed);
+  std::vector<transfer::PixelPair> out;
+  for (int i = 0; i < count; ++i) {
+    const auto& v = by[i % 3];
+    out.push_back({v[rng.uniform(0, int(v.size()))], v[rng.uniform(0, int(v.size()))]});
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("simplex projection", "[pipeline]") {
+  const std::vector<double> p = transfer::projectToSimplex({0.5, 2.0, -1.0, 0.1});
+  CHECK(p[0] + p[1] + p[2] + p[3] == Approx(1.0));
+  CHECK(p[1] == Approx(1.0));
+  const std::vector<double> q = transfer::projectToSimplex({0.2, 0.3, 0.5});
+  CHECK(q[0] == Approx(0.2));
+  CHECK(q[2] == Approx(0.5));
+  const cv::Mat v(1, 3, CV_32FC1, cv::Scalar(0.3f));
+  CHECK(transfer::linearToSrgb(transfer::srgbToLinear(v)).at<float>(0, 1) == Approx(0.3f).epsilon(1e-5));
+}
+
+TEST_CASE("illumination estimation recovers known lights on a textured sphere", "[pipeline]") {
+  const SphereScene s = sphereScene();
+  const int K = int(s.basis.images.size());
+  // Pick two visible basis lights: the brightest on the object and one ~60-100 degrees from it.
+  std::vector<double> mean(K);
+  for (int k = 0; k < K; ++k) mean[k] = cv::mean(s.basis.images[k], s.mask)[0];
+  const int k1 = int(std::max_element(mean.begin(), mean.end()) - mean.begin());
+  int k2 = -1;
+  for (int k = 0; k < K; ++k) {
+    const double c = s.basis.directions[k].dot(s.basis.directions[k1]);
+    if (c < 0.5 && c > -0.2 && mean[k] > 0.2 && (k2 < 0 || mean[k] > mean[k2])) k2 = k;
+  }
+  REQUIRE(k2 >= 0);
+  // Coloured lights: warm key, cool fill; per channel the weights sum to 1.
+  const double w1[3] = {0.8, 0.65, 0.5};
+  cv::Mat shading(s.albedo.size(), CV_32FC3, cv::Scalar::all(0));
+  for (int y = 0; y < shading.rows; ++y)
+    for (int x = 0; x < shading.cols; ++x)
+      for (int c = 0; c < 3; ++c)
+        shading.at<cv::Vec3f>(y, x)[c] =
+            float(w1[c] * s.basis.images[k1].at<float>(y, x) + (1 - w1[c]) * s.basis.images[k2].at<float>(y, x));
+  const cv::Mat photo = transfer::linearToSrgb(s.albedo.mul(shading));
+  const auto pairs = samePairs(s.label, 10000, 7);
+  const transfer::IlluminationEstimate e =
+      transfer::estimateIllumination(photo, s.basis.images, s.basis.coverage, pairs);
+  cv::Mat lit = s.mask & (luminance(shading) > 0.02f);
+  const double r = pearson(luminance(e.shading), luminance(shading), lit);
+  const double err_ours = reflectanceError(e.reflectance, s.albedo, lit);
+  const double err_raw = reflectanceError(transfer::srgbToLinear(photo), s.albedo, lit);
+  CAPTURE(k1, k2, r, err_ours, err_raw, e.energy, e.energy_uniform, e.pairs_used, e.coefficients[0][k1],
+          e.coefficients[0][k2]);
+  WARN("in-basis lights: shading Pearson " << r << ", reflectance error " << err_ours << " vs raw " << err_raw);
+  CHECK(r >= 0.9);
+  CHECK(err_ours < 0.5 * err_raw);
+  CHECK(e.energy < e.energy_uniform);
+  for (int c = 0; c < 3; ++c) {
+    double sum = 0;
+    for (double v : e.coefficients[c]) {
+      CHECK(v >= 0);
+      sum += v;
+    }
+    CHECK(sum == Approx(1.0).epsilon(1e-6));
+  }
+  const nlohmann::json j = transfer::lightsToJson(e, s.basis.directions);
+  REQUIRE(!j["lights"].empty());
+  CHECK(j["basis_size"] == K);
+  CHECK(j["lights"][0]["rgb"].size() == 3);
+}
+
+TEST_CASE("illumination estimation approximates an off-basis light with ambient", "[pipeline]") {
+  const SphereScene s = sphereScene();
+  cv::Vec3f l(0.35f, -0.8f, 0.45f);
+  l /= cv::norm(l);
+  const cv::Mat S1 = lambert(s.maps, l, 0.0f);
+  cv::Mat shading(s.albedo.size(), CV_32FC3, cv::Scalar::all(0));
+  for (int y = 0; y < shading.rows; ++y)
+    for (int x = 0; x < shading.cols; ++x) {
+      // Back-facing normals get no light (the sphere's outward normals; lambert takes |n.l|).
+      const float d = s.maps.normal.at<cv::Vec3f>(y, x).dot(l);
+      const float v = 0.15f + 0.85f * (d > 0 ? S1.at<float>(y, x) : 0.0f);
+      shading.at<cv::Vec3f>(y, x) = cv::Vec3f::all(s.mask.at<uchar>(y, x) ? v : 0.0f);
+    }
+  const cv::Mat photo = transfer::linearToSrgb(s.albedo.mul(shading));
+  const transfer::IlluminationEstimate e =
+      transfer::estimateIllumination(photo, s.basis.images, s.basis.coverage, samePairs(s.label, 10000, 11));
+  const double r = pearson(luminance(e.shading), luminance(shading), s.mask);
+  const double err_ours = reflectanceError(e.reflectance, s.albedo, s.mask);
+  const double err_raw = reflectanceError(transfer::srgbToLinear(photo), s.albedo, s.mask);
+  CAPTURE(r, err_ours, err_raw);
+  WARN("off-basis light + ambient: shading Pearson " << r << ", reflectance error " << err_ours << " vs raw "
+                                                     << err_raw);
+  CHECK(r >= 0.9);
+  CHECK(err_ours < err_raw);
+}
+
+TEST_CASE("illumination estimation rejects bad inputs", "[pipeline]") {
+  cv::Mat photo(8, 8, CV_32FC3, cv::Scalar::all(0.5)), cov(8, 8, CV_8UC1, cv::Scalar(255));
+  std::vector<cv::Mat> basis{cv::Mat(8, 8, CV_32FC1, cv::Scalar(1))};
+  CHECK_THROWS_AS(transfer::estimateIllumination(photo, basis, cov, {}), InvalidInput);
+  CHECK_THROWS_AS(transfer::estimateIllumination(photo, {cv::Mat(4, 4, CV_32FC1)}, cov, {{{0, 0}, {1, 1}}}),
+                  InvalidInput);
+  transfer::IlluminationOptions bad;
+  bad.rounds = 0;
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
+}
+
+}  // namespace retex::test
