@@ -34,7 +34,7 @@ struct UvCommandOptions {
   double texels_per_unit = 0;   // --texels-per-unit: texels per unit surface length (0: automatic)
   int atlas_size = 1024;        // --atlas-size: target atlas side when --texels-per-unit is 0
   std::string up = "0,1,0";     // --up: 3D direction mapped to +v
-  std::string forward = "0,0,1";// --forward: used on faces nearly perpendicular to up
+  std::string forward;          // --forward: used on faces nearly perpendicular to up (empty: automatic)
   double angle_limit = 66;      // --angle-limit: chart growth angle limit in degrees
   int margin = 2;               // --margin: texels between charts
   std::string preview;          // --preview: optional PNG of the UV layout
@@ -97,7 +97,7 @@ geom::UvChartOptions chartOptions(const UvCommandOptions& c, std::uint64_t seed)
   o.texels_per_unit = c.texels_per_unit;
   o.auto_atlas_size = c.atlas_size;
   o.up = parseVec3(c.up, "--up");
-  o.forward = parseVec3(c.forward, "--forward");
+  if (!c.forward.empty()) o.forward = parseVec3(c.forward, "--forward");
   o.angle_limit_deg = c.angle_limit;
   o.margin = c.margin;
   o.seed = seed;
@@ -173,7 +173,7 @@ void runUv(const CommonFlags& flags, const UvCommandOptions& options) {
   j["options"] = {{"texels_per_unit", options.texels_per_unit},
                   {"atlas_size", options.atlas_size},
                   {"up", {co.up[0], co.up[1], co.up[2]}},
-                  {"forward", {co.forward[0], co.forward[1], co.forward[2]}},
+                  {"forward", {co.forwardDirection()[0], co.forwardDirection()[1], co.forwardDirection()[2]}},
                   {"angle_limit_deg", co.angle_limit_deg},
                   {"margin", co.margin},
                   {"seed", flags.seed}};
@@ -223,8 +223,8 @@ void addUvCommand(CLI::App& app) {
   cmd->add_option("--atlas-size", options->atlas_size, "Target atlas side in texels when --texels-per-unit is 0 (16..16384)")
       ->capture_default_str();
   cmd->add_option("--up", options->up, "3D up direction x,y,z, mapped to +v")->capture_default_str();
-  cmd->add_option("--forward", options->forward, "Direction x,y,z used where a face is nearly perpendicular to up")
-      ->capture_default_str();
+  cmd->add_option("--forward", options->forward,
+                  "Direction x,y,z used where a face is nearly perpendicular to up (default +z, or -y when up is z)");
   cmd->add_option("--angle-limit", options->angle_limit, "Chart angle limit in degrees (1..89)")->capture_default_str();
   cmd->add_option("--margin", options->margin, "Empty texels between charts and to the border (0..64)")
       ->capture_default_str();

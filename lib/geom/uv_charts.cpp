@@ -482,7 +482,8 @@ void orient(const Geometry& g, DoneChart& d, const UvChartOptions& o, Rng& rng) 
   const auto& p = d.param;
   const size_t m = c.faces.size();
   const V3 up = o.up / cv::norm(o.up);
-  V3 fwd = o.forward - o.forward.dot(up) * up;
+  const V3 f0 = o.forwardDirection();
+  V3 fwd = f0 - f0.dot(up) * up;
   fwd /= cv::norm(fwd);
   const double cos_fallback = std::cos(rad(o.up_fallback_deg));
   std::vector<double> phi(m), wgt(m);
@@ -620,9 +621,9 @@ void UvChartOptions::check() const {
   RETEX_CHECK_ARG(auto_atlas_size >= 16 && auto_atlas_size <= 16384, "auto_atlas_size",
                   "auto atlas size must be 16..16384, got {}", auto_atlas_size);
   RETEX_CHECK_ARG(finite3(up) && cv::norm(up) > 1e-12, "up", "up must be a finite non-zero vector");
-  RETEX_CHECK_ARG(finite3(forward) && cv::norm(forward) > 1e-12, "forward",
-                  "forward must be a finite non-zero vector");
-  RETEX_CHECK_ARG(cv::norm(up.cross(forward)) / (cv::norm(up) * cv::norm(forward)) > std::sin(rad(10)), "forward",
+  RETEX_CHECK_ARG(finite3(forward), "forward", "forward must be a finite vector (or 0 for automatic)");
+  const V3 fw = forwardDirection();
+  RETEX_CHECK_ARG(cv::norm(up.cross(fw)) / (cv::norm(up) * cv::norm(fw)) > std::sin(rad(10)), "forward",
                   "forward must not be (nearly) parallel to up");
   RETEX_CHECK_ARG(angle_limit_deg >= 1 && angle_limit_deg <= 89, "angle_limit_deg",
                   "angle limit must be 1..89 degrees, got {}", angle_limit_deg);
@@ -639,6 +640,13 @@ void UvChartOptions::check() const {
   RETEX_CHECK_ARG(max_atlas_size >= 16 && max_atlas_size <= 65536, "max_atlas_size",
                   "max atlas size must be 16..65536, got {}", max_atlas_size);
   RETEX_CHECK_ARG(std::isfinite(degenerate_area) && degenerate_area >= 0, "degenerate_area", "must be >= 0");
+}
+
+cv::Vec3d UvChartOptions::forwardDirection() const {
+  if (cv::norm(forward) > 1e-12) return forward;
+  const double ul = cv::norm(up);
+  const bool up_is_z = ul > 0 && std::abs(up[2]) / ul > std::cos(rad(10));
+  return up_is_z ? V3(0, -1, 0) : V3(0, 0, 1);
 }
 
 double UvAtlas::meanAngleDistortion() const {

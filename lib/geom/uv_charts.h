@@ -58,7 +58,8 @@ struct UvChartOptions {
   double texels_per_unit = 0;        // texels per unit surface length (> 0), or 0: chosen so the atlas is about auto_atlas_size texels wide
   int auto_atlas_size = 1024;        // target atlas side for texels_per_unit = 0 (16..16384)
   cv::Vec3d up{0, 1, 0};             // 3D up direction mapped to +v (finite, non-zero)
-  cv::Vec3d forward{0, 0, 1};        // used instead of up on faces nearly perpendicular to up (finite, not parallel to up)
+  cv::Vec3d forward{0, 0, 0};        // used instead of up on faces nearly perpendicular to up (finite, not parallel to up); 0 = +z, or -y when up is within 10° of ±z
+  cv::Vec3d forwardDirection() const;  // forward, or the automatic choice when it is 0
   double angle_limit_deg = 66;       // chart growth: max angle between a face normal and the chart's seed / mean normal (1..89)
   double up_fallback_deg = 15;       // faces whose normal is within this angle of ±up use forward (0..60)
   double ransac_inlier_deg = 20;     // RANSAC inlier threshold on the per-face rotation angles (0..90]

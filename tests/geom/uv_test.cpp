@@ -273,7 +273,7 @@ TEST_CASE("uv charts: a plane is one undistorted chart with up along +v", "[uv]"
   CHECK(atlas.degenerate_faces == 0);
   CHECK(atlas.empty_parts.empty());
   checkAtlas(mesh, atlas, o.margin, 1e-4);
-  CHECK(maxUpError(mesh, atlas, o.up, o.forward) < 0.5);
+  CHECK(maxUpError(mesh, atlas, o.up, o.forwardDirection()) < 0.5);
   for (const char* stage : {"segment", "parameterize", "orient", "pack", "write"}) CHECK(atlas.timings_ms.count(stage));
 }
 
@@ -295,7 +295,7 @@ TEST_CASE("uv charts: an open cylinder unfolds without distortion, its axis alon
     CHECK(c.inlier_area_fraction > 0.99);
   }
   checkAtlas(mesh, atlas, o.margin, 1e-3);
-  CHECK(maxUpError(mesh, atlas, o.up, o.forward) < 5.0);
+  CHECK(maxUpError(mesh, atlas, o.up, o.forwardDirection()) < 5.0);
 }
 
 TEST_CASE("uv charts: a box splits into its six sides, up to +v, forward on top and bottom", "[uv]") {
@@ -313,14 +313,14 @@ TEST_CASE("uv charts: a box splits into its six sides, up to +v, forward on top 
     CHECK(c.up_error_deg < 0.5);
   }
   checkAtlas(mesh, atlas, o.margin, 1e-4);
-  CHECK(maxUpError(mesh, atlas, o.up, o.forward) < 5.0);
+  CHECK(maxUpError(mesh, atlas, o.up, o.forwardDirection()) < 5.0);
   // A different up (z) and forward (x): still aligned.
   io::Mesh m2 = boxMesh(1.0, 0.6, 0.8, 4);
   o.up = {0, 0, 1};
   o.forward = {1, 0, 0};
   const geom::UvAtlas a2 = geom::computeUvCharts(m2, o);
   CHECK(a2.charts.size() == 6);
-  CHECK(maxUpError(m2, a2, o.up, o.forward) < 5.0);
+  CHECK(maxUpError(m2, a2, o.up, o.forwardDirection()) < 5.0);
 }
 
 TEST_CASE("uv charts: the 24-vertex cube fixture with one part per side", "[uv]") {
@@ -333,7 +333,7 @@ TEST_CASE("uv charts: the 24-vertex cube fixture with one part per side", "[uv]"
   for (const auto& c : atlas.charts) parts.insert(c.part);
   CHECK(parts.size() == 6);
   checkAtlas(mesh, atlas, o.margin, 1e-4);
-  CHECK(maxUpError(mesh, atlas, o.up, o.forward) < 5.0);
+  CHECK(maxUpError(mesh, atlas, o.up, o.forwardDirection()) < 5.0);
 }
 
 TEST_CASE("uv charts: inconsistent winding is made consistent inside a chart", "[uv]") {
@@ -347,7 +347,7 @@ TEST_CASE("uv charts: inconsistent winding is made consistent inside a chart", "
   CHECK(reversed > 0);  // some faces had to be reversed
   CHECK(atlas.charts[0].angle_distortion < 1e-4);
   checkAtlas(mesh, atlas, o.margin, 1e-4);
-  CHECK(maxUpError(mesh, atlas, o.up, o.forward) < 1.0);
+  CHECK(maxUpError(mesh, atlas, o.up, o.forwardDirection()) < 1.0);
 }
 
 TEST_CASE("uv charts: degenerate faces collapse to a point, empty parts are listed", "[uv]") {
@@ -447,6 +447,14 @@ TEST_CASE("uv charts: bad options and meshes are rejected", "[uv]") {
   rejects([](auto& o) { o.up = {0, 0, 0}; }, "up");
   rejects([](auto& o) { o.up = {0, std::nan(""), 0}; }, "up");
   rejects([](auto& o) { o.forward = {0, 2, 0}; }, "forward");
+  rejects([](auto& o) { o.forward = {0, 0, std::nan("")}; }, "forward");
+  {
+    geom::UvChartOptions o;  // automatic forward: +z, or -y for a z up
+    CHECK(o.forwardDirection() == cv::Vec3d(0, 0, 1));
+    o.up = {0, 0, 2};
+    CHECK(o.forwardDirection() == cv::Vec3d(0, -1, 0));
+    CHECK_NOTHROW(o.check());
+  }
   rejects([](auto& o) { o.angle_limit_deg = 0; }, "angle_limit_deg");
   rejects([](auto& o) { o.angle_limit_deg = 90; }, "angle_limit_deg");
   rejects([](auto& o) { o.margin = -1; }, "margin");
