@@ -5,7 +5,8 @@ add_library(retex_transfer
   view.cpp
   patches.cpp
   register.cpp
-  illumination.cpp)
+  illumination.cpp
+  trust.cpp)
 target_link_libraries(retex_transfer PUBLIC retex_geom opencv_imgproc opencv_features2d opencv_objdetect opencv_flann
   PRIVATE Eigen3::Eigen)
 retex_warnings(retex_transfer)
