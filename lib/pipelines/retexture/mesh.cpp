@@ -189,6 +189,8 @@ RoiMesh buildMesh(const cv::Mat& image, const cv::Mat& roi, const std::string& s
   for (const auto& p : feature_points) free_points.emplace_back(p.x, p.y);
   for (const auto& p : fill_points) free_points.emplace_back(p.x, p.y);
   cdt.insert(free_points.begin(), free_points.end());
+  RETEX_CHECK_INPUT(cdt.dimension() == 2, subject,
+                    "ROI too small to mesh: its points are collinear (a region one pixel thin or a few pixels)");
   markDomains(cdt);
 
   RoiMesh mesh;

@@ -1,0 +1,270 @@
+// retex retexture image: replace the texture of a photo region so that it follows the
+// unknown surface and keeps the photo's shading (Guo et al. 2008, §3).
+//
+//   ROI (--mask, or --rect through GrabCut) -> CGAL constrained Delaunay feature mesh ->
+//   normals (--normals EXR, else shape-from-shading) -> stretch-based parameterization
+//   (Newton) -> Poisson refinement (per-pixel texture coordinates) -> texture sampled
+//   through the field, lighting transferred in YCbCr (--luminance-mix).
+// --save-uv writes the texture-independent field; --uv applies a texture to a saved one
+// without recomputing anything.
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "core/error.h"
+#include "core/fs.h"
+#include "core/log.h"
+#include "core/summary.h"
+#include "io/exr.h"
+#include "io/image.h"
+#include "pipelines/retexture/retexture.h"
+
+namespace retex::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace rt = retexture;
+
+struct RetextureImageOptions {
+  std::string image;         // --image: the photo
+  std::string mask;          // --mask: ROI mask image (same size as the photo)
+  std::string rect;          // --rect: x,y,w,h rectangle turned into a mask by GrabCut
+  std::string texture;       // --texture: the new texture (tiled)
+  std::string normals;       // --normals: camera-frame normal map EXR (X,Y,Z or R,G,B); else shape-from-shading
+  double texture_scale = 1;  // --texture-scale: texture magnification
+  double luminance_mix = 0.9;  // --luminance-mix: m of Y = (1-m) Y_texture + m Y_image
+  std::string save_uv;       // --save-uv: write the texture-coordinate field (EXR u, v)
+  std::string uv;            // --uv: apply the texture to a saved field instead of computing one
+  std::string keep;          // --keep-intermediates: directory for the intermediates
+  double mesh_spacing = 10;  // --mesh-spacing: largest distance between mesh points (pixels)
+  std::string light;         // --light: x,y,z direction towards the light for shape-from-shading
+  std::string output;        // -o: output image
+  void check() const;
+};
+
+void RetextureImageOptions::check() const {
+  RETEX_CHECK_INPUT(!image.empty(), "--image", "an input image is required");
+  RETEX_CHECK_INPUT(!texture.empty(), "--texture", "a texture is required");
+  RETEX_CHECK_INPUT(!output.empty(), "-o", "an output file is required");
+  RETEX_CHECK_INPUT(io::isImageExtension(output) && !io::isExrPath(output), "-o",
+                    "output must be .png, .jpg or .tif");
+  RETEX_CHECK_INPUT(save_uv.empty() || uv.empty(), "--save-uv", "give at most one of --save-uv and --uv");
+  RETEX_CHECK_INPUT(mask.empty() || rect.empty(), "--mask", "give at most one of --mask and --rect");
+  if (uv.empty()) RETEX_CHECK_INPUT(!mask.empty() || !rect.empty(), "--mask", "give --mask or --rect (or --uv)");
+  RETEX_CHECK_INPUT(save_uv.empty() || io::isExrPath(save_uv), "--save-uv", "the UV field must be an .exr file");
+  RETEX_CHECK_INPUT(texture_scale > 0 && texture_scale <= 1000, "--texture-scale",
+                    "texture scale must be in (0, 1000], got {}", texture_scale);
+  RETEX_CHECK_INPUT(luminance_mix >= 0 && luminance_mix <= 1, "--luminance-mix",
+                    "luminance mix must be in [0, 1], got {}", luminance_mix);
+  RETEX_CHECK_INPUT(mesh_spacing >= 2 && mesh_spacing <= 1000, "--mesh-spacing",
+                    "mesh spacing must be 2..1000 pixels, got {}", mesh_spacing);
+  RETEX_CHECK_INPUT(uv.empty() || normals.empty(), "--normals", "--normals has no use with --uv (nothing is recomputed)");
+}
+
+cv::Vec3d parseLight(const std::string& text) {
+  std::vector<double> v;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      size_t used = 0;
+      v.push_back(std::stod(item, &used));
+      RETEX_CHECK_INPUT(used == item.size(), "--light", "light must be x,y,z, got '{}'", text);
+    } catch (const std::logic_error&) {
+      throw InvalidInput(fmt::format("light must be x,y,z, got '{}'", text), "--light");
+    }
+  }
+  RETEX_CHECK_INPUT(v.size() == 3, "--light", "light must be x,y,z, got '{}'", text);
+  cv::Vec3d l(v[0], v[1], v[2]);
+  RETEX_CHECK_INPUT(cv::norm(l) > 1e-9 && std::isfinite(cv::norm(l)), "--light", "light must be a non-zero vector");
+  l /= cv::norm(l);
+  RETEX_CHECK_INPUT(l[2] < 0, "--light", "light must come from the camera side (z < 0, camera frame), got '{}'", text);
+  return l;
+}
+
+// Runs a file read; its InvalidInput is re-raised with the flag as subject and the file in the message.
+template <typename Fn>
+auto readFor(const std::string& flag, Fn&& fn) {
+  try {
+    return fn();
+  } catch (const InvalidInput& e) {
+    if (e.subject().rfind("--", 0) == 0) throw;  // already names a flag
+    throw InvalidInput(e.subject().empty() ? e.message() : fmt::format("{}: {}", e.subject(), e.message()), flag);
+  }
+}
+
+cv::Mat maskFromField(const cv::Mat& field) {
+  cv::Mat m(field.size(), CV_8UC1, cv::Scalar(0));
+  for (int y = 0; y < field.rows; ++y)
+    for (int x = 0; x < field.cols; ++x) {
+      const cv::Vec2f p = field.at<cv::Vec2f>(y, x);
+      if (std::isfinite(p[0]) && std::isfinite(p[1])) m.at<unsigned char>(y, x) = 255;
+    }
+  return m;
+}
+
+void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o) {
+  applyCommonFlags(flags);
+  o.check();
+  Summary summary("retexture image");
+  Stopwatch total, sw;
+
+  // Every input is read and checked before any device work or output.
+  io::ImageReadOptions rgb;
+  rgb.channels = 3;
+  rgb.keep_alpha = false;
+  const cv::Mat image = readFor("--image", [&] { return io::readImage(o.image, rgb); });
+  const cv::Mat texture = readFor("--texture", [&] { return io::readImage(o.texture, rgb); });
+  rt::RetextureOptions opt;
+  opt.texture_scale = o.texture_scale;
+  opt.luminance_mix = o.luminance_mix;
+  opt.mesh.max_spacing = o.mesh_spacing;
+  opt.mesh.feature_spacing = std::min(opt.mesh.feature_spacing, o.mesh_spacing);
+  if (!o.light.empty()) opt.shading.light = parseLight(o.light);
+  opt.check();
+
+  cv::Mat roi, field, normals;
+  std::uint64_t seed = flags.seed;
+  if (!o.mask.empty()) {
+    const cv::Mat m = readFor("--mask", [&] { return io::readImage(o.mask); });
+    roi = rt::roiFromMask(m.channels() == 1 ? m : [&] {
+      cv::Mat g;
+      std::vector<cv::Mat> planes;
+      cv::split(m, planes);
+      // Alpha when it varies, else the first channel (a gray or RGB mask).
+      if (m.channels() == 4) {
+        double lo, hi;
+        cv::minMaxLoc(planes[3], &lo, &hi);
+        if (lo != hi) return planes[3];
+      }
+      return planes[0];
+    }(), image.size(), "--mask");
+  } else if (!o.rect.empty()) {
+    const cv::Rect r = rt::parseRect(o.rect, "--rect");
+    roi = rt::roiFromRect(image, r, seed, "--rect");
+  }
+  if (!o.uv.empty()) {
+    field = readFor("--uv", [&] { return rt::loadUvField(o.uv, image.size(), "--uv"); });
+    if (!roi.empty()) field.setTo(cv::Scalar(NAN, NAN), ~roi);
+  }
+  if (!o.normals.empty()) normals = readFor("--normals", [&] { return rt::readNormalMap(o.normals, image.size(), roi, "--normals"); });
+  summary.addTiming("load", sw.ms());
+
+  auto ctx = openContext(flags);
+  nlohmann::json& j = summary.json();
+  rt::UvFieldResult result;
+  const bool compute = o.uv.empty();
+  if (compute) {
+    const std::string subject = o.mask.empty() ? "--rect" : "--mask";
+    result = rt::computeUvField(*ctx, image, roi, normals, opt, subject);
+    field = result.field;
+    for (const auto& [stage, ms] : result.timings_ms) summary.addTiming(stage, ms);
+    j["mesh"] = {{"vertices", result.mesh.vertices.size()},
+                 {"triangles", result.mesh.triangles.size()},
+                 {"feature_points", result.mesh.feature_points}};
+    j["normals"] = o.normals.empty() ? "shape-from-shading" : o.normals;
+    j["parameterize"] = {{"newton_steps", result.parameterize.iterations},
+                         {"initial_energy", result.parameterize.initial_energy},
+                         {"energy", result.parameterize.energy},
+                         {"flipped_triangles", result.parameterize.flipped},
+                         {"mean_relative_stretch", result.parameterize.mean_relative_stretch}};
+    j["poisson"] = {{"solver", result.poisson.solver},
+                    {"cycles", result.poisson.cycles},
+                    {"relative_residual", result.poisson.relative_residual}};
+    summary.addQuality("coverage", result.coverage);
+  }
+  sw.reset();
+  const cv::Mat out = rt::applyTexture(*ctx, image, field, texture, opt);
+  summary.addTiming("apply_texture", sw.ms());
+
+  // Outputs, each written atomically.
+  sw.reset();
+  io::writeImage(o.output, out);
+  summary.addOutput("image", o.output);
+  if (!o.save_uv.empty()) {
+    rt::saveUvField(o.save_uv, field);
+    summary.addOutput("uv", o.save_uv);
+  }
+  if (!o.keep.empty()) {
+    const fs::path dir(o.keep);
+    ensureDirectory(dir);
+    const cv::Mat valid = roi.empty() ? maskFromField(field) : roi;
+    io::writeImage(dir / "roi.png", valid);
+    rt::saveUvField((dir / "uv.exr").string(), field);
+    if (compute) {
+      io::writeImage(dir / "mesh_overlay.png", rt::meshOverlay(image, result.mesh));
+      io::writeImage(dir / "mesh_texture_space.png",
+                     rt::textureSpacePreview(result.mesh, result.mesh_uv, cv::Size(std::max(256, image.cols),
+                                                                                   std::max(256, image.rows))));
+      io::writeExr(dir / "normals.exr", result.normals, {"X", "Y", "Z"});
+      io::writeImage(dir / "normals.png", rt::normalPreview(result.normals, roi));
+    }
+    summary.addTiming("write", sw.ms());
+    summary.addTiming("total", total.ms());
+    summary.write(dir / "summary.json");
+  } else {
+    summary.addTiming("write", sw.ms());
+    summary.addTiming("total", total.ms());
+  }
+  j["image"] = o.image;
+  j["texture"] = o.texture;
+  j["width"] = image.cols;
+  j["height"] = image.rows;
+  j["texture_scale"] = o.texture_scale;
+  j["luminance_mix"] = o.luminance_mix;
+  j["uv_source"] = compute ? "computed" : o.uv;
+  j["device"] = deviceJson(ctx->info());
+  j["output"] = o.output;
+  if (flags.json)
+    std::cout << j.dump(2) << "\n";
+  else
+    fmt::print("retex retexture image: wrote {} ({}x{}{})\n", o.output, image.cols, image.rows,
+               compute ? fmt::format(", {} mesh vertices, coverage {:.1f}%", result.mesh.vertices.size(),
+                                     100 * result.coverage)
+                       : std::string(", texture applied to a saved UV field"));
+}
+
+}  // namespace
+
+void addRetextureCommand(CLI::App& app) {
+  CLI::App* group = app.add_subcommand("retexture", "Replace the texture of a photo region (Guo et al. 2008)");
+  group->require_subcommand(1);
+  auto flags = std::make_shared<CommonFlags>();
+  auto o = std::make_shared<RetextureImageOptions>();
+  CLI::App* cmd =
+      group->add_subcommand("image", "Retexture a region of one image, following its surface and keeping its shading")
+          ->footer(
+              "Example:\n"
+              "  retex retexture image --image photo.png --mask sofa.png --texture fabric.png -o out.png\n"
+              "  retex retexture image --image photo.png --rect 40,30,200,160 --texture t.png --save-uv uv.exr -o a.png\n"
+              "  retex retexture image --image photo.png --uv uv.exr --texture other.png --texture-scale 2 -o b.png\n"
+              "  retex retexture image --image photo.png --mask m.png --normals n.exr --texture t.png "
+              "--keep-intermediates work -o c.png");
+  addCommonFlags(cmd, *flags);
+  cmd->add_option("--image", o->image, "Input photo (.png .jpg .tif .exr)")->required();
+  cmd->add_option("--mask", o->mask, "Region of interest: mask image of the photo's size (nonzero / alpha = inside)");
+  cmd->add_option("--rect", o->rect, "Region of interest: x,y,w,h rectangle around the object (GrabCut)");
+  cmd->add_option("--texture", o->texture, "The new texture (tiled over the surface)")->required();
+  cmd->add_option("--normals", o->normals,
+                  "Normal map EXR (channels X,Y,Z or R,G,B; camera frame x right, y down, z forward, z < 0 facing the "
+                  "camera); default: shape-from-shading");
+  cmd->add_option("--texture-scale", o->texture_scale, "Texture magnification (2 = textons twice as large)")->capture_default_str();
+  cmd->add_option("--luminance-mix", o->luminance_mix, "m in Y = (1-m) Y_texture + m Y_image")->capture_default_str();
+  cmd->add_option("--save-uv", o->save_uv, "Write the texture-coordinate field (EXR channels u, v; NaN outside)");
+  cmd->add_option("--uv", o->uv, "Apply the texture to a saved field (no mesh, normals or solve)");
+  cmd->add_option("--keep-intermediates", o->keep,
+                  "Directory for roi.png, mesh_overlay.png, mesh_texture_space.png, normals.exr/.png, uv.exr, summary.json");
+  cmd->add_option("--mesh-spacing", o->mesh_spacing, "Largest distance between mesh points (pixels)")->capture_default_str();
+  cmd->add_option("--light", o->light, "Shape-from-shading light direction x,y,z (camera frame; default 0,0,-1)");
+  cmd->add_option("-o,--output", o->output, "Output image (.png .jpg .tif)")->required();
+  cmd->callback([flags, o] { runRetextureImage(*flags, *o); });
+}
+
+}  // namespace retex::app
