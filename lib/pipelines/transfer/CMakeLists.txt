@@ -5,6 +5,7 @@ add_library(retex_transfer
   view.cpp
   patches.cpp
   register.cpp
+  grouping.cpp
   illumination.cpp
   trust.cpp)
 target_link_libraries(retex_transfer PUBLIC retex_geom opencv_imgproc opencv_features2d opencv_objdetect opencv_flann
