@@ -3,3 +3,5 @@ target_include_directories(retex-bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PRO
 target_link_libraries(retex-bench PRIVATE retex_imgproc retex_geom retex_synth retex_io CLI11::CLI11 opencv_imgproc)
 retex_warnings(retex-bench)
 target_compile_definitions(retex-bench PRIVATE RETEX_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# UV charting (lib/geom/uv_charts, host code).
+target_sources(retex-bench PRIVATE uv_bench.cpp)

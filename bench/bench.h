@@ -36,6 +36,7 @@ nlohmann::json record(const std::string& name, int w, int h, int channels, const
 
 std::vector<Case> imgprocCases();
 std::vector<Case> geomCases();
+std::vector<Case> uvCases();
 std::vector<Case> synthCases();
 
 }  // namespace retex::bench

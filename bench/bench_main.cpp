@@ -69,6 +69,7 @@ int main(int argc, char** argv) {
     auto ctx = retex::cl::Context::create(device, "--device");
     std::vector<Case> cases = imgprocCases();
     for (auto& c : geomCases()) cases.push_back(std::move(c));
+    for (auto& c : uvCases()) cases.push_back(std::move(c));
     for (auto& c : synthCases()) cases.push_back(std::move(c));
     for (const auto& c : cases) {
       if (!cfg.filter.empty() && c.name.find(cfg.filter) == std::string::npos) continue;
