@@ -6,6 +6,8 @@ add_library(retex_geom
   raster.cpp raster_ref.cpp)
 target_link_libraries(retex_geom PUBLIC retex_cl retex_io)
 retex_warnings(retex_geom)
+# Shading basis and textured rendering (kernels/geom/shade.cl, textured.cl) with their twins.
+target_sources(retex_geom PRIVATE shading.cpp shading_ref.cpp textured.cpp textured_ref.cpp)
 # Per-part UV charts (host code, Eigen sparse solvers).
 target_sources(retex_geom PRIVATE uv_charts.cpp)
 target_link_libraries(retex_geom PRIVATE Eigen3::Eigen)

@@ -3,3 +3,5 @@ retex_add_test(NAME geom_tests
   LIBS retex_geom)
 # Per-part UV charts (lib/geom/uv_charts).
 retex_add_test(NAME geom_uv_tests SOURCES uv_test.cpp LIBS retex_geom)
+# Shading basis and textured rendering / export round trips (lib/geom/shading, textured).
+retex_add_test(NAME geom_shade_tests SOURCES shading_test.cpp textured_test.cpp LIBS retex_geom TinyGLTF::TinyGLTF)

@@ -1,0 +1,228 @@
+#include "geom/shading.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "cl/buffer.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "geom/raster_detail.h"
+
+namespace retex::geom {
+
+std::vector<cv::Vec3f> wangLightDirections(int n) {
+  RETEX_CHECK_ARG(n >= 1, "lights", "the number of lights must be at least 1, got {}", n);
+  const double pi = 3.14159265358979323846;
+  std::vector<cv::Vec3f> dirs;
+  dirs.reserve(size_t(n));
+  for (int k = 1; k <= n; ++k) {
+    const double u = std::asin(1.0 - (2.0 * k - 1.0) / n);
+    const double v = u * std::sqrt(n * pi);
+    dirs.emplace_back(float(std::cos(u) * std::cos(v)), float(std::cos(u) * std::sin(v)), float(std::sin(u)));
+  }
+  return dirs;
+}
+
+void ShadingOptions::check() const {
+  RETEX_CHECK_ARG(lights >= 1 && lights <= 10000, "lights", "lights must be in 1..10000, got {}", lights);
+  RETEX_CHECK_ARG(std::isfinite(light_distance) && light_distance >= 0, "light_distance",
+                  "light_distance must be 0 (directional) or a positive distance, got {}", light_distance);
+  RETEX_CHECK_ARG(shadow_map_size >= 16 && shadow_map_size <= 8192, "shadow_map_size",
+                  "shadow_map_size must be in 16..8192, got {}", shadow_map_size);
+  RETEX_CHECK_ARG(ao_directions >= 1 && ao_directions <= 4096, "ao_directions",
+                  "ao_directions must be in 1..4096, got {}", ao_directions);
+  RETEX_CHECK_ARG(std::isfinite(shadow_bias) && shadow_bias >= 0, "shadow_bias",
+                  "shadow_bias must be finite and >= 0, got {}", shadow_bias);
+  RETEX_CHECK_ARG(std::isfinite(shadow_slope_bias) && shadow_slope_bias >= 0, "shadow_slope_bias",
+                  "shadow_slope_bias must be finite and >= 0, got {}", shadow_slope_bias);
+}
+
+int ShadingBasis::blackCount() const { return int(std::count(black.begin(), black.end(), true)); }
+
+cv::Mat toGamma(const cv::Mat& linear, float gamma) {
+  RETEX_CHECK_ARG(gamma > 0 && std::isfinite(gamma), "gamma", "gamma must be positive, got {}", gamma);
+  RETEX_CHECK_ARG(linear.depth() == CV_32F, "linear", "toGamma takes a CV_32F image");
+  cv::Mat out = linear.clone();
+  const float inv = 1.0f / gamma;
+  cv::Mat flat = out.reshape(1);  // shares out's data (a clone is continuous)
+  flat.forEach<float>([inv](float& v, const int*) {
+    v = v > 0.0f ? (v < 1.0f ? std::pow(v, inv) : 1.0f) : 0.0f;  // also NaN -> 0
+  });
+  return out;
+}
+
+cv::Mat skyShading(const ShadingBasis& basis) {
+  RETEX_CHECK_ARG(!basis.images.empty(), "basis", "skyShading needs at least one image");
+  cv::Mat sum = cv::Mat::zeros(basis.images[0].size(), CV_32FC1);
+  for (const cv::Mat& im : basis.images) sum += im;
+  sum *= 4.0 / double(basis.images.size());
+  return cv::min(sum, 1.0);
+}
+
+namespace detail {
+
+LightRig lightRig(const std::vector<float>& p) {
+  RETEX_CHECK_INPUT(!p.empty(), "mesh", "mesh has no faces");
+  cv::Vec3d lo(p[0], p[1], p[2]), hi = lo;
+  for (size_t i = 0; i + 2 < p.size(); i += 3)
+    for (int j = 0; j < 3; ++j) {
+      lo[j] = std::min(lo[j], double(p[i + j]));
+      hi[j] = std::max(hi[j], double(p[i + j]));
+    }
+  LightRig rig;
+  rig.center = 0.5 * (lo + hi);
+  rig.radius = 0.5 * cv::norm(hi - lo);
+  RETEX_CHECK_INPUT(std::isfinite(rig.radius) && rig.radius > 0, "mesh", "mesh has zero or non-finite extent");
+  return rig;
+}
+
+namespace {
+constexpr double kFrame = 1.02;  // the bounding sphere grown by 2% fills the shadow map
+cv::Vec3d upFor(const cv::Vec3d& dir) { return std::abs(dir[1]) < 0.9 * cv::norm(dir) ? cv::Vec3d(0, 1, 0) : cv::Vec3d(1, 0, 0); }
+}  // namespace
+
+Camera directionalShadowCamera(const LightRig& rig, const cv::Vec3f& dir, int size) {
+  const cv::Vec3d d = cv::normalize(cv::Vec3d(dir));
+  const double r = rig.radius * kFrame;
+  Camera c = lookAt(rig.center + 2.0 * r * d, rig.center, upFor(d));
+  c.orthographic = true;
+  c.width = c.height = size;
+  const double f = size / (2.0 * r);
+  c.K = cv::Matx33d(f, 0, size / 2.0, 0, f, size / 2.0, 0, 0, 1);
+  return c;
+}
+
+Camera pointShadowCamera(const LightRig& rig, const cv::Vec3f& pos, int size) {
+  const cv::Vec3d p(pos);
+  const double dist = cv::norm(p - rig.center);
+  const double r = rig.radius * kFrame;
+  RETEX_CHECK_ARG(dist > r, "light_distance",
+                  "a point light must lie outside the mesh's bounding sphere (radius {:.6g}, light at {:.6g})", r, dist);
+  Camera c = lookAt(p, rig.center, upFor(rig.center - p));
+  c.width = c.height = size;
+  const double f = (size / 2.0) / std::tan(std::asin(r / dist));
+  c.K = cv::Matx33d(f, 0, size / 2.0, 0, f, size / 2.0, 0, 0, 1);
+  return c;
+}
+
+}  // namespace detail
+
+namespace {
+
+cl_float4 f4(float a, float b, float c, float d) { return cl_float4{{a, b, c, d}}; }
+
+struct CamArgs {
+  cl_float4 r0, r1, r2, k;
+  float skew;
+};
+CamArgs camArgs(const Camera& cam) {
+  const detail::CameraF f = detail::cameraF(cam);
+  return {f4(f.r[0][0], f.r[0][1], f.r[0][2], f.r[0][3]), f4(f.r[1][0], f.r[1][1], f.r[1][2], f.r[1][3]),
+          f4(f.r[2][0], f.r[2][1], f.r[2][2], f.r[2][3]), f4(f.k[0], f.k[1], f.k[2], f.k[3]), f.skew};
+}
+
+void warnBlack(const ShadingBasis& b) {
+  const int n = b.blackCount();
+  if (n == 0) return;
+  std::string list;
+  for (size_t i = 0; i < b.black.size(); ++i)
+    if (b.black[i]) list += (list.empty() ? "" : ", ") + std::to_string(i);
+  log().warn("shading basis: {} of {} images are fully black over the mesh (lights {})", n, b.black.size(), list);
+}
+
+}  // namespace
+
+namespace detail {
+// Flags images that are 0 on every covered pixel (all of them when nothing is covered).
+void flagBlack(ShadingBasis& b) {
+  b.black.assign(b.images.size(), true);
+  for (size_t i = 0; i < b.images.size(); ++i) {
+    double hi = 0;
+    if (cv::countNonZero(b.coverage) > 0) cv::minMaxLoc(b.images[i], nullptr, &hi, nullptr, nullptr, b.coverage);
+    b.black[i] = !(hi > 0);
+  }
+  warnBlack(b);
+}
+}  // namespace detail
+
+ShadingBasis renderShadingBasis(cl::Context& ctx, const DeviceMesh& mesh, const Camera& camera,
+                                const ShadingOptions& options) {
+  options.check();
+  camera.check();
+  std::vector<float> positions(size_t(mesh.faces) * 9);
+  mesh.positions.read(positions.data(), positions.size() * sizeof(float));
+  const detail::LightRig rig = detail::lightRig(positions);
+  const int w = camera.width, h = camera.height, s = options.shadow_map_size;
+  const size_t npix = size_t(w) * h;
+
+  RasterOptions depth_only;
+  depth_only.attributes = false;
+  const DeviceRaster view = rasterize(mesh, camera);
+  cl::Buffer pos(ctx, npix * 3 * sizeof(float)), nrm(ctx, npix * 3 * sizeof(float)),
+      fnm(ctx, npix * 3 * sizeof(float));
+  const CamArgs ca = camArgs(camera);
+  const cl::Range image{size_t(w), size_t(h)};
+  auto prep = ctx.kernel("geom/shade", "shade_prepare", {{"ORTHO", camera.orthographic ? "1" : "0"}});
+  ctx.run(prep, image, w, h, ca.r0, ca.r1, ca.r2, ca.k, ca.skew, view.face, view.depth, view.normal,
+          view.face_normal, pos, nrm, fnm);
+
+  ShadingBasis basis;
+  cv::Mat face(h, w, CV_32SC1);
+  view.face.read(face.ptr(), npix * sizeof(int));
+  basis.coverage = face >= 0;
+
+  cl::Buffer ao(ctx, npix * sizeof(float));
+  if (options.ambient_occlusion) {
+    cl::Buffer den(ctx, npix * sizeof(float));
+    ao.fillZero();
+    den.fillZero();
+    auto acc = ctx.kernel("geom/shade", "shade_ao_accum");
+    for (const cv::Vec3f& d : wangLightDirections(options.ao_directions)) {
+      const Camera sc = detail::directionalShadowCamera(rig, d, s);
+      const DeviceRaster sm = rasterize(mesh, sc, depth_only);
+      const CamArgs la = camArgs(sc);
+      ctx.run(acc, image, w, h, view.face, pos, nrm, fnm, f4(d[0], d[1], d[2], 0), la.r0, la.r1, la.r2, la.k,
+              sm.depth, s, options.shadow_bias, options.shadow_slope_bias, ao, den);
+    }
+    auto fin = ctx.kernel("geom/shade", "shade_ao_finish");
+    ctx.run(fin, {npix, 1}, static_cast<cl_int>(npix), ao, den);
+    basis.ambient_occlusion.create(h, w, CV_32FC1);
+    ao.read(basis.ambient_occlusion.ptr(), npix * sizeof(float));
+  }
+
+  auto shade = ctx.kernel("geom/shade", "shade_light");
+  cl::Buffer out(ctx, npix * sizeof(float));
+  const bool point = options.light_distance > 0;
+  for (const cv::Vec3f& d : wangLightDirections(options.lights)) {
+    const cv::Vec3f p = point ? cv::Vec3f(cv::Vec3d(rig.center) + double(options.light_distance) * cv::Vec3d(d)) : d;
+    const Camera sc = point ? detail::pointShadowCamera(rig, p, s) : detail::directionalShadowCamera(rig, d, s);
+    const CamArgs la = camArgs(sc);
+    const cl_float4 light = f4(p[0], p[1], p[2], point ? 1.0f : 0.0f);
+    const cl_int lortho = point ? 0 : 1, use_ao = options.ambient_occlusion ? 1 : 0;
+    if (options.shadows) {
+      const DeviceRaster sm = rasterize(mesh, sc, depth_only);
+      ctx.run(shade, image, w, h, view.face, pos, nrm, fnm, light, cl_int(1), la.r0, la.r1, la.r2, la.k, lortho,
+              sm.depth, s, options.shadow_bias, options.shadow_slope_bias, use_ao, ao, out);
+    } else {
+      ctx.run(shade, image, w, h, view.face, pos, nrm, fnm, light, cl_int(0), la.r0, la.r1, la.r2, la.k, lortho,
+              ao, s, options.shadow_bias, options.shadow_slope_bias, use_ao, ao, out);
+    }
+    cv::Mat im(h, w, CV_32FC1);
+    out.read(im.ptr(), npix * sizeof(float));
+    basis.images.push_back(im);
+    basis.directions.push_back(p);
+  }
+  detail::flagBlack(basis);
+  return basis;
+}
+
+ShadingBasis renderShadingBasis(cl::Context& ctx, const io::Mesh& mesh, const Camera& camera,
+                                const ShadingOptions& options) {
+  options.check();
+  return renderShadingBasis(ctx, DeviceMesh::upload(ctx, mesh), camera, options);
+}
+
+}  // namespace retex::geom
