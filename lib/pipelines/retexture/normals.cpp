@@ -122,12 +122,12 @@ void checkNormals(cv::Mat& normals, const cv::Mat& roi, const std::string& subje
       cv::Vec3f& n = normals.at<cv::Vec3f>(r, c);
       const bool inside = roi.at<unsigned char>(r, c) != 0;
       const bool finite = std::isfinite(n[0]) && std::isfinite(n[1]) && std::isfinite(n[2]);
-      if (!inside) {
-        if (!finite) n = cv::Vec3f(0, 0, -1);
+      const float len = finite ? float(cv::norm(n)) : 0.0f;
+      if (!inside && (!finite || len <= 1e-6f)) {
+        n = cv::Vec3f(0, 0, -1);  // outside the ROI anything unusable is replaced
         continue;
       }
       RETEX_CHECK_INPUT(finite, subject, "normal map has NaN/inf at pixel ({}, {}) inside the ROI", c, r);
-      const float len = float(cv::norm(n));
       RETEX_CHECK_INPUT(len > 1e-6f, subject, "normal map has a zero vector at pixel ({}, {}) inside the ROI", c, r);
       n /= len;
       if (n[2] > 0) n = -n;  // the visible side faces the camera

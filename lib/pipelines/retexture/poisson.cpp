@@ -132,21 +132,24 @@ UvProblem buildUvProblem(const cv::Mat& roi, const cv::Mat& offsets, const RoiMe
 }
 
 double relativeResidual(const ScalarPoisson& problem, const cv::Mat& x) {
+  // |b - A x| over the free pixels, relative to the right-hand side the free unknowns see:
+  // b plus the Dirichlet neighbours' values (the system with the fixed pixels eliminated).
   double rr = 0, bb = 0;
   const cv::Size size = problem.domain.size();
   for (int y = 0; y < size.height; ++y)
     for (int c = 0; c < size.width; ++c) {
       if (!problem.domain.at<unsigned char>(y, c) || problem.fixed.at<unsigned char>(y, c)) continue;
-      double ax = 0;
+      double ax = 0, b = problem.rhs.at<float>(y, c);
       const double xp = x.at<float>(y, c);
       for (int k = 0; k < 4; ++k) {
         const int qx = c + kDx[k], qy = y + kDy[k];
         if (qx < 0 || qy < 0 || qx >= size.width || qy >= size.height || !problem.domain.at<unsigned char>(qy, qx))
           continue;
         ax += xp - x.at<float>(qy, qx);
+        if (problem.fixed.at<unsigned char>(qy, qx)) b += problem.value.at<float>(qy, qx);
       }
-      const double b = problem.rhs.at<float>(y, c);
-      rr += (b - ax) * (b - ax);
+      const double r = problem.rhs.at<float>(y, c) - ax;
+      rr += r * r;
       bb += b * b;
     }
   return std::sqrt(rr / std::max(bb, 1e-300));

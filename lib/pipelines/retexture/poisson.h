@@ -60,7 +60,8 @@ struct PoissonSolveReport {
   double seconds = 0;
 };
 
-// Relative residual |b - A x| / max(|b|, |A x0|) of x on the problem's free pixels.
+// Relative residual of x on the free pixels: |b - A x| / |b_eff|, b_eff = b plus the values of
+// Dirichlet neighbours (the right-hand side once the fixed pixels are eliminated).
 double relativeResidual(const ScalarPoisson& problem, const cv::Mat& x);
 
 // Eigen sparse direct solve (SimplicialLDLT) of one problem: CV_32FC1, NaN outside the domain.
