@@ -3,8 +3,9 @@
 //
 // Level 0 (fine) stores one code byte per cell: bits N S W E = that neighbour is in the
 // domain (free or fixed), bit 4 = the cell is free (an unknown). Coarse levels store
-// float4 (wE, wS, diag, d): east / south face weights and the diagonal; kind bytes
-// (0 outside, 1 free, 2 fixed) drive the transfers. Corrections are 0 at non-free cells.
+// float4 (wE, wS, diag, d): east / south face weights and the diagonal. Transfer bytes
+// (bits 0-1: kind 0 outside, 1 free, 2 fixed; bits 4-6: which coarse side cells of the
+// bilinear stencil are in the domain) drive the transfers. Corrections are 0 at non-free cells.
 #pragma OPENCL FP_CONTRACT OFF
 
 #define KN 1
@@ -15,69 +16,73 @@
 
 inline int popcount4(uint c) { return (int)((c & 1u) + ((c >> 1) & 1u) + ((c >> 2) & 1u) + ((c >> 3) & 1u)); }
 
-inline float fine_sum(__global const uchar* code, __global const float* v, int w, int x, int y, uint c) {
-  const size_t i = (size_t)y * w + x;
+// Neighbour sums with clamped indices and 0/1 weights: every load is in bounds and
+// contiguous across work-items (PoCL vectorizes them); absent neighbours add 0.
+inline float fine_sum(__global const float* v, int w, size_t i, uint c) {
+  const size_t iN = (c & KN) ? i - w : i, iS = (c & KS) ? i + w : i;
+  const size_t iW = (c & KW) ? i - 1 : i, iE = (c & KE) ? i + 1 : i;
   float s = 0.0f;
-  if (c & KN) s += v[i - w];
-  if (c & KS) s += v[i + w];
-  if (c & KW) s += v[i - 1];
-  if (c & KE) s += v[i + 1];
+  s += (float)(c & 1u) * v[iN];
+  s += (float)((c >> 1) & 1u) * v[iS];
+  s += (float)((c >> 2) & 1u) * v[iW];
+  s += (float)((c >> 3) & 1u) * v[iE];
   return s;
 }
 
-inline float coarse_sum(__global const float4* coef, __global const float* v, int w, int h, int x, int y) {
-  const size_t i = (size_t)y * w + x;
+inline float coarse_sum(__global const float4* coef, __global const float* v, int w, int h, int x, int y, size_t i) {
+  const size_t iN = y > 0 ? i - w : i, iS = y + 1 < h ? i + w : i;
+  const size_t iW = x > 0 ? i - 1 : i, iE = x + 1 < w ? i + 1 : i;
   const float4 k = coef[i];
+  const float wN = y > 0 ? coef[iN].y : 0.0f, wS = y + 1 < h ? k.y : 0.0f;
+  const float wW = x > 0 ? coef[iW].x : 0.0f, wE = x + 1 < w ? k.x : 0.0f;
   float s = 0.0f;
-  if (y > 0) s += coef[i - w].y * v[i - w];
-  if (y + 1 < h) s += k.y * v[i + w];
-  if (x > 0) s += coef[i - 1].x * v[i - 1];
-  if (x + 1 < w) s += k.x * v[i + 1];
+  s += wN * v[iN];
+  s += wS * v[iS];
+  s += wW * v[iW];
+  s += wE * v[iE];
   return s;
 }
 
-// Red (color 0, (x + y) even) or black half-sweep, in place. The launch covers ((w + 1) / 2, h):
-// work-item gx owns the pair of cells (2gx, 2gx + 1) and updates the one of `color`;
-// with zero_guess the iterate is taken as 0 and the other cell of the pair is written 0.
+// Red (color 0, (x + y) even) or black half-sweep, in place (a cell of one colour reads only
+// cells of the other). With zero_guess the iterate is taken as 0 and every cell not updated is
+// written 0 (this replaces clearing the correction before the first sweep).
 __kernel void mg_smooth_fine(__global const uchar* code, __global float* v, __global const float* b, int w, int h,
                              int color, int zero_guess) {
-  const int gx = get_global_id(0), y = get_global_id(1);
-  if (2 * gx >= w || y >= h) return;
-  const int x = 2 * gx + ((color + y) & 1);
-  const int other = x ^ 1;
-  if (zero_guess && other < w) v[(size_t)y * w + other] = 0.0f;
-  if (x >= w) return;
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= w || y >= h) return;
   const size_t i = (size_t)y * w + x;
   const uint c = code[i];
-  if (!(c & KFREE)) {
+  if (((x + y) & 1) != color || !(c & KFREE)) {
     if (zero_guess) v[i] = 0.0f;
     return;
   }
-  const float s = zero_guess ? 0.0f : fine_sum(code, v, w, x, y, c);
+  const float s = zero_guess ? 0.0f : fine_sum(v, w, i, c);
   v[i] = (b[i] + s) / (float)popcount4(c);
 }
 
 __kernel void mg_smooth_coarse(__global const float4* coef, __global float* v, __global const float* b, int w,
                                int h, int color, int zero_guess) {
-  const int gx = get_global_id(0), y = get_global_id(1);
-  if (2 * gx >= w || y >= h) return;
-  const int x = 2 * gx + ((color + y) & 1);
-  const int other = x ^ 1;
-  if (zero_guess && other < w) v[(size_t)y * w + other] = 0.0f;
-  if (x >= w) return;
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= w || y >= h) return;
   const size_t i = (size_t)y * w + x;
   const float diag = coef[i].z;
-  if (!(diag > 0.0f)) {
+  if (((x + y) & 1) != color || !(diag > 0.0f)) {
     if (zero_guess) v[i] = 0.0f;
     return;
   }
-  const float s = zero_guess ? 0.0f : coarse_sum(coef, v, w, h, x, y);
+  const float s = zero_guess ? 0.0f : coarse_sum(coef, v, w, h, x, y, i);
   v[i] = (b[i] + s) / diag;
 }
 
-// r = b - A v at free cells, 0 elsewhere.
+// Normalization of a fine cell's bilinear stencil from its transfer byte (bits 4, 5, 6).
+inline float transfer_norm(uint t) {
+  return (float)(9 + 3 * (int)((t >> 4) & 1u) + 3 * (int)((t >> 5) & 1u) + (int)((t >> 6) & 1u));
+}
+
+// r = b - A v at free cells, 0 elsewhere; with scaled != 0, r / transfer_norm(tcode) (the
+// first step of the restriction, fused here).
 __kernel void mg_residual_fine(__global const uchar* code, __global const float* v, __global const float* b,
-                               __global float* r, int w, int h) {
+                               __global float* r, int w, int h, __global const uchar* tcode, int scaled) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= w || y >= h) return;
   const size_t i = (size_t)y * w + x;
@@ -86,12 +91,13 @@ __kernel void mg_residual_fine(__global const uchar* code, __global const float*
     r[i] = 0.0f;
     return;
   }
-  const float s = fine_sum(code, v, w, x, y, c);
-  r[i] = b[i] - ((float)popcount4(c) * v[i] - s);
+  const float s = fine_sum(v, w, i, c);
+  const float res = b[i] - ((float)popcount4(c) * v[i] - s);
+  r[i] = scaled ? res / transfer_norm(tcode[i]) : res;
 }
 
 __kernel void mg_residual_coarse(__global const float4* coef, __global const float* v, __global const float* b,
-                                 __global float* r, int w, int h) {
+                                 __global float* r, int w, int h, __global const uchar* tcode, int scaled) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= w || y >= h) return;
   const size_t i = (size_t)y * w + x;
@@ -100,60 +106,54 @@ __kernel void mg_residual_coarse(__global const float4* coef, __global const flo
     r[i] = 0.0f;
     return;
   }
-  const float s = coarse_sum(coef, v, w, h, x, y);
-  r[i] = b[i] - (diag * v[i] - s);
+  const float s = coarse_sum(coef, v, w, h, x, y, i);
+  const float res = b[i] - (diag * v[i] - s);
+  r[i] = scaled ? res / transfer_norm(tcode[i]) : res;
 }
 
-inline int in_domain(__global const uchar* kind, int w, int h, int x, int y) {
-  return x >= 0 && y >= 0 && x < w && y < h && kind[(size_t)y * w + x] != 0;
-}
+__constant float kW1[4] = {1.0f, 3.0f, 3.0f, 1.0f};
 
-// Full weighting bc = P^T r: coarse cell (cx, cy) gathers the free fine cells of its 4x4
-// neighbourhood with their bilinear weights (9, 3, 3, 1) / (sum over in-domain coarse cells).
-__kernel void mg_restrict(__global const float* r, __global const uchar* fkind, int fw, int fh,
-                          __global const uchar* ckind, __global float* bc, int cw, int ch) {
+// Full weighting bc = P^T r from the scaled residual sc (0 at non-free fine cells): the fixed
+// tensor stencil (1 3 3 1) x (1 3 3 1) over the 4x4 fine cells around coarse cell (cx, cy).
+__kernel void mg_restrict(__global const float* sc, int fw, int fh, __global const uchar* ckind, __global float* bc,
+                          int cw, int ch) {
   const int cx = get_global_id(0), cy = get_global_id(1);
   if (cx >= cw || cy >= ch) return;
   float acc = 0.0f;
-  if (ckind[(size_t)cy * cw + cx] == 1) {
-    for (int fy = 2 * cy - 1; fy <= 2 * cy + 2; ++fy)
-      for (int fx = 2 * cx - 1; fx <= 2 * cx + 2; ++fx) {
-        if (fx < 0 || fy < 0 || fx >= fw || fy >= fh || fkind[(size_t)fy * fw + fx] != 1) continue;
-        const int px = fx >> 1, py = fy >> 1;
-        const int sx = (fx & 1) ? px + 1 : px - 1, sy = (fy & 1) ? py + 1 : py - 1;
-        const int norm = 9 + (in_domain(ckind, cw, ch, sx, py) ? 3 : 0) + (in_domain(ckind, cw, ch, px, sy) ? 3 : 0) +
-                         (in_domain(ckind, cw, ch, sx, sy) ? 1 : 0);
-        const int wt = (cx == px ? 3 : 1) * (cy == py ? 3 : 1);
-        acc += ((float)wt / (float)norm) * r[(size_t)fy * fw + fx];
+  if ((ckind[(size_t)cy * cw + cx] & 3u) == 1u) {
+    for (int j = 0; j < 4; ++j) {
+      const int fy = 2 * cy - 1 + j;
+      if (fy < 0 || fy >= fh) continue;
+      float row = 0.0f;
+      for (int i = 0; i < 4; ++i) {
+        const int fx = 2 * cx - 1 + i;
+        if (fx < 0 || fx >= fw) continue;
+        row += kW1[i] * sc[(size_t)fy * fw + fx];
       }
+      acc += kW1[j] * row;
+    }
   }
   bc[(size_t)cy * cw + cx] = acc;
 }
 
-// vf += P ec at free fine cells (bilinear, renormalized over the in-domain coarse cells).
-__kernel void mg_prolong(__global const float* ec, __global const uchar* ckind, int cw, int ch,
-                         __global const uchar* fkind, __global float* vf, int fw, int fh) {
+// vf += P ec at free fine cells: bilinear (9, 3, 3, 1) over the in-domain coarse cells
+// (transfer byte bits), renormalized; corrections are 0 at non-free coarse cells.
+__kernel void mg_prolong(__global const float* ec, int cw, int ch, __global const uchar* tf, __global float* vf, int fw,
+                         int fh) {
   const int fx = get_global_id(0), fy = get_global_id(1);
   if (fx >= fw || fy >= fh) return;
   const size_t i = (size_t)fy * fw + fx;
-  if (fkind[i] != 1) return;
+  const uint t = tf[i];
+  if ((t & 3u) != 1u) return;
   const int px = fx >> 1, py = fy >> 1;
-  const int sx = (fx & 1) ? px + 1 : px - 1, sy = (fy & 1) ? py + 1 : py - 1;
-  float num = 9.0f * ec[(size_t)py * cw + px];
-  int norm = 9;
-  if (in_domain(ckind, cw, ch, sx, py)) {
-    num += 3.0f * ec[(size_t)py * cw + sx];
-    norm += 3;
-  }
-  if (in_domain(ckind, cw, ch, px, sy)) {
-    num += 3.0f * ec[(size_t)sy * cw + px];
-    norm += 3;
-  }
-  if (in_domain(ckind, cw, ch, sx, sy)) {
-    num += ec[(size_t)sy * cw + sx];
-    norm += 1;
-  }
-  vf[i] += num / (float)norm;
+  const int ax = (t >> 4) & 1u, ay = (t >> 5) & 1u, axy = (t >> 6) & 1u;
+  const int sx = ax ? ((fx & 1) ? px + 1 : px - 1) : px, sy = ay ? ((fy & 1) ? py + 1 : py - 1) : py;
+  const int dx = axy ? ((fx & 1) ? px + 1 : px - 1) : px, dy = axy ? ((fy & 1) ? py + 1 : py - 1) : py;
+  const float ex = ax ? ec[(size_t)py * cw + sx] : 0.0f;
+  const float ey = ay ? ec[(size_t)sy * cw + px] : 0.0f;
+  const float exy = axy ? ec[(size_t)dy * cw + dx] : 0.0f;
+  const float num = ((9.0f * ec[(size_t)py * cw + px] + 3.0f * ex) + 3.0f * ey) + exy;
+  vf[i] += num / transfer_norm(t);
 }
 
 // ---- outer loop: float-float iterate (xh + xl) ---------------------------------------
@@ -195,7 +195,7 @@ __kernel void mg_outer_residual(__global const uchar* code, __global const float
         const float2 u = two_sum(b[i], -S);
         res = u.x + (u.y - E);
       } else {
-        const float s = fine_sum(code, xh, w, x, y, c);
+        const float s = fine_sum(xh, w, i, c);
         res = b[i] - ((float)popcount4(c) * xh[i] - s);
       }
     }

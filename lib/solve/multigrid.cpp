@@ -19,12 +19,14 @@ class DeviceOps : public CycleOps {
  public:
   DeviceOps(cl::Context& ctx, const std::vector<Level>& levels, const CoarseSolver& coarse)
       : ctx_(ctx), L(levels), coarse_(coarse) {
-    for (const Level& lv : L) {
+    for (std::size_t l = 0; l < L.size(); ++l) {
+      const Level& lv = L[l];
       const std::size_t n = lv.cells();
       e.emplace_back(ctx, n * 4);
       b.emplace_back(ctx, n * 4);
       kind.emplace_back(ctx, n);
-      kind.back().write(lv.kind.data, n);
+      const cv::Mat t = l + 1 < L.size() ? transferCode(lv, L[l + 1]) : lv.kind;
+      kind.back().write(t.data, n);
       if (lv.fine) {
         op.emplace_back(ctx, n);
         op.back().write(lv.code.data, n);
@@ -43,23 +45,22 @@ class DeviceOps : public CycleOps {
   void smooth(int l, int color, bool zg) override {
     const Level& lv = L[l];
     auto kern = k(lv.fine ? "mg_smooth_fine" : "mg_smooth_coarse");
-    ctx_.run(kern, {std::size_t((lv.w + 1) / 2), std::size_t(lv.h)}, op[l], e[l], b[l], lv.w, lv.h, color,
-             int(zg));
+    ctx_.run(kern, range(lv), op[l], e[l], b[l], lv.w, lv.h, color, int(zg));
     bytes += smoothBytes(lv);
   }
   void zero(int l) override { e[l].fillZero(); }
   void residualRestrict(int l) override {
     const Level &f = L[l], &c = L[l + 1];
     auto res = k(f.fine ? "mg_residual_fine" : "mg_residual_coarse");
-    ctx_.run(res, range(f), op[l], e[l], b[l], scratch_, f.w, f.h);
+    ctx_.run(res, range(f), op[l], e[l], b[l], scratch_, f.w, f.h, kind[l], 1);  // residual / stencil norm
     auto rst = k("mg_restrict");
-    ctx_.run(rst, range(c), scratch_, kind[l], f.w, f.h, kind[l + 1], b[l + 1], c.w, c.h);
+    ctx_.run(rst, range(c), scratch_, f.w, f.h, kind[l + 1], b[l + 1], c.w, c.h);
     bytes += residualBytes(f) + restrictBytes(f, c);
   }
   void prolong(int l) override {
     const Level &f = L[l], &c = L[l + 1];
     auto kern = k("mg_prolong");
-    ctx_.run(kern, range(f), e[l + 1], kind[l + 1], c.w, c.h, kind[l], e[l], f.w, f.h);
+    ctx_.run(kern, range(f), e[l + 1], c.w, c.h, kind[l], e[l], f.w, f.h);
     bytes += prolongBytes(f, c);
   }
   void coarseSolve(int l) override {
@@ -170,7 +171,7 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
       rz_old = rz;
       ctx.run(axpy, {std::size_t(n), 1}, ops.e[0], pvec, float(beta), n);
       rold.copyFrom(ops.b[0]);
-      ctx.run(applyA, {std::size_t(w), std::size_t(h)}, ops.op[0], pvec, zeros, qvec, w, h);  // q = -A p
+      ctx.run(applyA, {std::size_t(w), std::size_t(h)}, ops.op[0], pvec, zeros, qvec, w, h, ops.kind[0], 0);  // q = -A p
       auto [pq, pr] = dots(pvec, qvec, ops.b[0]);
       alpha = -pq > 0 ? float(pr / -pq) : 1.f;
       step = &pvec;

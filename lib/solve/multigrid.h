@@ -88,6 +88,15 @@ MultigridReport solvePoisson(const PoissonProblem& problem, cv::Mat& x, const Mu
 // Reference direct solve (Eigen SimplicialLDLT on the unknowns, in double), CV_32FC1 with NaN
 // outside the domain. For tests and benchmarks (memory grows like n log n).
 cv::Mat solvePoissonDirect(const PoissonProblem& problem);
+// Reference iterative solve for benchmarks: Eigen ConjugateGradient with an IncompleteCholesky
+// preconditioner, in double, from x0 = value, to ||b - A x|| / ||b|| <= tolerance (Eigen's
+// criterion; with x0 = 0 at the free pixels this is the same ratio as MultigridOptions').
+struct EigenCGReport {
+  int iterations = 0;
+  double error = 0;                                               // Eigen's final relative residual
+  double assemble_seconds = 0, setup_seconds = 0, solve_seconds = 0;  // matrix, preconditioner, iterations
+};
+cv::Mat solvePoissonEigenCG(const PoissonProblem& problem, double tolerance, EigenCGReport* report = nullptr);
 // ||b - A x||_2 / ||b - A x0||_2 over the unknown pixels, in double (0 when x is exact,
 // +inf when only the initial residual is 0). x and x0 are CV_32FC1 or CV_64FC1 (x0 empty = 0).
 double relativeResidual(const PoissonProblem& problem, const cv::Mat& x, const cv::Mat& x0);

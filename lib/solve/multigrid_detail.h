@@ -72,7 +72,14 @@ class CoarseSolver {
 void smoothRef(const Level& level, cv::Mat& x, const cv::Mat& b, int color, bool zero_guess);
 // r = b - A x at unknowns, 0 elsewhere.
 void residualRef(const Level& level, const cv::Mat& x, const cv::Mat& b, cv::Mat& r);
-// bc = R r (full weighting, R = P^T), 0 at coarse cells that are not unknown.
+// The restriction in two steps (as on the device): each free fine cell's residual divided by
+// its prolongation normalization (9 + 3 + 3 + 1 over the in-domain coarse cells), then the
+// fixed 4x4 tensor stencil (1 3 3 1) x (1 3 3 1) gathered at every free coarse cell.
+cv::Mat restrictScaleRef(const Level& fine, const Level& coarse, const cv::Mat& r);
+// Device transfer byte of each cell of `fine`: bits 0-1 its kind, bits 4 / 5 / 6 = the coarse
+// side cells (x side, y side, diagonal) of its bilinear stencil are in the domain.
+cv::Mat transferCode(const Level& fine, const Level& coarse);
+// bc = R r (full weighting, R = P^T), 0 at coarse cells that are not free.
 void restrictRef(const Level& fine, const Level& coarse, const cv::Mat& r, cv::Mat& bc);
 // xf += P ec at the fine unknowns (bilinear, renormalized over the unknown coarse cells).
 void prolongRef(const Level& fine, const Level& coarse, const cv::Mat& ec, cv::Mat& xf);

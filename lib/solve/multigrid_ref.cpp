@@ -74,22 +74,41 @@ void residualRef(const Level& L, const cv::Mat& v, const cv::Mat& b, cv::Mat& r)
     }
 }
 
+cv::Mat restrictScaleRef(const Level& f, const Level& c, const cv::Mat& r) {
+  cv::Mat sc(f.h, f.w, CV_32FC1);
+  for (int fy = 0; fy < f.h; ++fy)
+    for (int fx = 0; fx < f.w; ++fx) {
+      if (!isFree(f, fx, fy)) {
+        sc.at<float>(fy, fx) = 0.f;
+        continue;
+      }
+      const int px = fx >> 1, py = fy >> 1;                                          // parent
+      const int sx = (fx & 1) ? px + 1 : px - 1, sy = (fy & 1) ? py + 1 : py - 1;  // bilinear sides
+      const int norm = 9 + (inDomain(c, sx, py) ? 3 : 0) + (inDomain(c, px, sy) ? 3 : 0) + (inDomain(c, sx, sy) ? 1 : 0);
+      sc.at<float>(fy, fx) = r.at<float>(fy, fx) / float(norm);
+    }
+  return sc;
+}
+
 void restrictRef(const Level& f, const Level& c, const cv::Mat& r, cv::Mat& bc) {
+  const cv::Mat sc = restrictScaleRef(f, c, r);
   bc.create(c.h, c.w, CV_32FC1);
+  static const float kW1[4] = {1.f, 3.f, 3.f, 1.f};
   for (int cy = 0; cy < c.h; ++cy)
     for (int cx = 0; cx < c.w; ++cx) {
       float acc = 0.f;
       if (isFree(c, cx, cy)) {
-        for (int fy = 2 * cy - 1; fy <= 2 * cy + 2; ++fy)
-          for (int fx = 2 * cx - 1; fx <= 2 * cx + 2; ++fx) {
-            if (fx < 0 || fy < 0 || fx >= f.w || fy >= f.h || !isFree(f, fx, fy)) continue;
-            const int px = fx >> 1, py = fy >> 1;                              // parent
-            const int sx = (fx & 1) ? px + 1 : px - 1, sy = (fy & 1) ? py + 1 : py - 1;  // bilinear sides
-            const int norm = 9 + (inDomain(c, sx, py) ? 3 : 0) + (inDomain(c, px, sy) ? 3 : 0) +
-                             (inDomain(c, sx, sy) ? 1 : 0);
-            const int wt = (cx == px ? 3 : 1) * (cy == py ? 3 : 1);
-            acc += (float(wt) / float(norm)) * r.at<float>(fy, fx);
+        for (int j = 0; j < 4; ++j) {
+          const int fy = 2 * cy - 1 + j;
+          if (fy < 0 || fy >= f.h) continue;
+          float row = 0.f;
+          for (int i = 0; i < 4; ++i) {
+            const int fx = 2 * cx - 1 + i;
+            if (fx < 0 || fx >= f.w) continue;
+            row += kW1[i] * sc.at<float>(fy, fx);
           }
+          acc += kW1[j] * row;
+        }
       }
       bc.at<float>(cy, cx) = acc;
     }
@@ -101,20 +120,12 @@ void prolongRef(const Level& f, const Level& c, const cv::Mat& ec, cv::Mat& xf) 
       if (!isFree(f, fx, fy)) continue;
       const int px = fx >> 1, py = fy >> 1;
       const int sx = (fx & 1) ? px + 1 : px - 1, sy = (fy & 1) ? py + 1 : py - 1;
-      float num = 9.f * ec.at<float>(py, px);
-      int norm = 9;
-      if (inDomain(c, sx, py)) {
-        num += 3.f * ec.at<float>(py, sx);
-        norm += 3;
-      }
-      if (inDomain(c, px, sy)) {
-        num += 3.f * ec.at<float>(sy, px);
-        norm += 3;
-      }
-      if (inDomain(c, sx, sy)) {
-        num += ec.at<float>(sy, sx);
-        norm += 1;
-      }
+      const bool ax = inDomain(c, sx, py), ay = inDomain(c, px, sy), axy = inDomain(c, sx, sy);
+      // corrections are 0 at non-free coarse cells; out-of-grid sides read the parent with weight 0
+      const float ex = ax ? ec.at<float>(py, sx) : 0.f, ey = ay ? ec.at<float>(sy, px) : 0.f,
+                  exy = axy ? ec.at<float>(sy, sx) : 0.f;
+      const float num = ((9.f * ec.at<float>(py, px) + 3.f * ex) + 3.f * ey) + exy;
+      const int norm = 9 + (ax ? 3 : 0) + (ay ? 3 : 0) + (axy ? 1 : 0);
       xf.at<float>(fy, fx) += num / float(norm);
     }
 }

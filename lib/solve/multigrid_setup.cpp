@@ -1,8 +1,10 @@
 // Problem checks, singular-component pinning, the level hierarchy, the coarsest-level
 // sparse Cholesky, the Eigen direct solve and the double-precision residual.
+#include <chrono>
 #include <cmath>
 #include <limits>
 
+#include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <opencv2/imgproc.hpp>
@@ -266,10 +268,12 @@ void CoarseSolver::solve(const float* b, float* x) const {
 // ---- bytes model ---------------------------------------------------------------------
 // Each array a kernel touches counts once per launch (rows of neighbours stay in cache).
 static double opBytes(const Level& L) { return L.fine ? 1.0 : 16.0; }  // code byte or float4 coef
-double smoothBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 2); }  // op, x, b, write half of x
-double residualBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 4); }
-double restrictBytes(const Level& f, const Level& c) { return double(f.cells()) * (4 + 1) + double(c.cells()) * (1 + 4); }
-double prolongBytes(const Level& f, const Level& c) { return double(f.cells()) * (1 + 4 + 4) + double(c.cells()) * 5; }
+// op, x read, b read, x written (cache lines hold both colours: the whole array moves)
+double smoothBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 4); }
+// op, x, b, transfer byte read, scaled residual written
+double residualBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 1 + 4); }
+double restrictBytes(const Level& f, const Level& c) { return double(f.cells()) * 4 + double(c.cells()) * (1 + 4); }
+double prolongBytes(const Level& f, const Level& c) { return double(f.cells()) * (1 + 4 + 4) + double(c.cells()) * 4; }
 double outerResidualBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 4 : 0) + 4 + 4); }
 double outerKrylovBytes(const Level& f) { return double(f.cells()) * (4 * 3 + 4 * 2 + 1 + 4 + 4 + 4); }
 double outerCorrectBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 8 : 4) + 4); }
@@ -307,6 +311,20 @@ cv::Mat finishSolution(const Prepared& p, const cv::Mat& x) {
   return out;
 }
 
+cv::Mat transferCode(const Level& f, const Level& c) {
+  cv::Mat t = f.kind.clone();
+  auto in = [&](int x, int y) {
+    return x >= 0 && y >= 0 && x < c.w && y < c.h && c.kind.at<std::uint8_t>(y, x) != kOutside;
+  };
+  for (int fy = 0; fy < f.h; ++fy)
+    for (int fx = 0; fx < f.w; ++fx) {
+      const int px = fx >> 1, py = fy >> 1;
+      const int sx = (fx & 1) ? px + 1 : px - 1, sy = (fy & 1) ? py + 1 : py - 1;
+      t.at<std::uint8_t>(fy, fx) |= std::uint8_t((in(sx, py) ? 16 : 0) | (in(px, sy) ? 32 : 0) | (in(sx, sy) ? 64 : 0));
+    }
+  return t;
+}
+
 cv::Mat finishSolutionDouble(const Prepared& p, const cv::Mat& x) {
   cv::Mat out;
   x.convertTo(out, CV_64FC1);
@@ -316,18 +334,29 @@ cv::Mat finishSolutionDouble(const Prepared& p, const cv::Mat& x) {
 
 }  // namespace detail
 
-cv::Mat solvePoissonDirect(const PoissonProblem& problem) {
-  using namespace detail;
-  Prepared p = prepare(problem);
-  Level L = fineLevel(p.kind);  // the fine operator of the original problem
+namespace {
+
+// The linear system on the free pixels: A (the masked 5-point operator) and b (rhs plus the
+// couplings to Dirichlet neighbours).
+struct System {
+  detail::Prepared p;
   std::vector<int> index;
-  Eigen::SparseMatrix<double> A = assemble(L, index);
-  // b' = b + couplings to Dirichlet neighbours.
-  Eigen::VectorXd b(A.rows());
+  Eigen::SparseMatrix<double> A;
+  Eigen::VectorXd b;
+};
+
+System buildSystem(const PoissonProblem& problem) {
+  using namespace detail;
+  System S;
+  S.p = prepare(problem);
+  const Prepared& p = S.p;
+  Level L = fineLevel(p.kind);
+  S.A = assemble(L, S.index);
+  S.b.resize(S.A.rows());
   const int w = L.w, h = L.h;
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
-      const int i = index[std::size_t(y) * w + x];
+      const int i = S.index[std::size_t(y) * w + x];
       if (i < 0) continue;
       double v = p.rhs.at<float>(y, x);
       auto nb = [&](int qx, int qy) {
@@ -338,19 +367,55 @@ cv::Mat solvePoissonDirect(const PoissonProblem& problem) {
       nb(x, y + 1);
       nb(x - 1, y);
       nb(x + 1, y);
-      b[i] = v;
+      S.b[i] = v;
     }
+  return S;
+}
+
+cv::Mat scatter(const System& S, const Eigen::VectorXd& sol) {
   cv::Mat xd;
-  p.value.convertTo(xd, CV_64FC1);
-  if (A.rows() > 0) {
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
-    RETEX_CHECK(ldlt.info() == Eigen::Success, "direct Poisson solve: factorization failed");
-    Eigen::VectorXd s = ldlt.solve(b);
-    for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x)
-        if (int i = index[std::size_t(y) * w + x]; i >= 0) xd.at<double>(y, x) = s[i];
+  S.p.value.convertTo(xd, CV_64FC1);
+  const int w = S.p.kind.cols;
+  for (int y = 0; y < S.p.kind.rows; ++y)
+    for (int x = 0; x < w; ++x)
+      if (int i = S.index[std::size_t(y) * w + x]; i >= 0) xd.at<double>(y, x) = sol[i];
+  return detail::finishSolution(S.p, xd);
+}
+
+}  // namespace
+
+cv::Mat solvePoissonDirect(const PoissonProblem& problem) {
+  System S = buildSystem(problem);
+  if (S.A.rows() == 0) return scatter(S, Eigen::VectorXd());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(S.A);
+  RETEX_CHECK(ldlt.info() == Eigen::Success, "direct Poisson solve: factorization failed");
+  return scatter(S, ldlt.solve(S.b));
+}
+
+cv::Mat solvePoissonEigenCG(const PoissonProblem& problem, double tolerance, EigenCGReport* report) {
+  const auto t0 = std::chrono::steady_clock::now();
+  System S = buildSystem(problem);
+  EigenCGReport rep;
+  Eigen::VectorXd sol = Eigen::VectorXd::Zero(S.A.rows());
+  if (S.A.rows() > 0) {
+    const auto t1 = std::chrono::steady_clock::now();
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper,
+                             Eigen::IncompleteCholesky<double>>
+        cg;
+    cg.setTolerance(tolerance);
+    cg.setMaxIterations(100000);
+    cg.compute(S.A);
+    const auto t2 = std::chrono::steady_clock::now();
+    sol = cg.solve(S.b);
+    const auto t3 = std::chrono::steady_clock::now();
+    rep.iterations = int(cg.iterations());
+    rep.error = cg.error();
+    rep.assemble_seconds = std::chrono::duration<double>(t1 - t0).count();
+    rep.setup_seconds = std::chrono::duration<double>(t2 - t1).count();
+    rep.solve_seconds = std::chrono::duration<double>(t3 - t2).count();
   }
-  return finishSolution(p, xd);
+  if (report) *report = rep;
+  return scatter(S, sol);
 }
 
 double relativeResidual(const PoissonProblem& problem, const cv::Mat& x, const cv::Mat& x0) {

@@ -5,6 +5,7 @@
 #include "core/error.h"
 #include "solve/multigrid.h"
 #include "solve/multigrid_detail.h"
+#include "solve/poisson_fixture.h"
 #include "support/cl_support.h"
 #include "support/test_support.h"
 
@@ -15,30 +16,8 @@ using namespace retex::solve::detail;
 
 namespace {
 
-// An irregular problem: holes, a slit, the domain touching the image border, scattered
-// Dirichlet points holding a tilted plane plus noise (coordinate-like values up to ~n).
 PoissonProblem irregularProblem(cv::Size s, std::uint64_t seed, double fixed_density = 1.0 / 400) {
-  PoissonProblem p;
-  cv::RNG rng(seed);
-  p.domain = cv::Mat(s, CV_8UC1, cv::Scalar(255));
-  const int n = std::max(s.width, s.height);
-  for (int i = 0; i < 30; ++i)
-    cv::circle(p.domain, {rng.uniform(0, s.width), rng.uniform(0, s.height)}, std::max(1, rng.uniform(n / 80, n / 15 + 2)),
-               0, -1);
-  if (s.width > 8 && s.height > 8) cv::rectangle(p.domain, {s.width / 3, 0}, {s.width / 3 + 2, s.height * 2 / 3}, 0, -1);
-  if (cv::countNonZero(p.domain) == 0) p.domain.at<std::uint8_t>(0, 0) = 255;
-  p.fixed = cv::Mat::zeros(s, CV_8UC1);
-  p.value = cv::Mat::zeros(s, CV_32FC1);
-  const int count = std::max(1, int(s.area() * fixed_density));
-  for (int i = 0; i < count; ++i) {
-    int x = rng.uniform(0, s.width), y = rng.uniform(0, s.height);
-    if (!p.domain.at<std::uint8_t>(y, x)) continue;
-    p.fixed.at<std::uint8_t>(y, x) = 1;
-    p.value.at<float>(y, x) = float(x + 0.3 * y + rng.uniform(-2.0, 2.0));
-  }
-  p.rhs = cv::Mat(s, CV_32FC1);
-  rng.fill(p.rhs, cv::RNG::UNIFORM, -0.05, 0.05);
-  return p;
+  return irregularPoissonProblem(s, seed, fixed_density);
 }
 
 cv::Mat download(const cl::Buffer& b, int w, int h) {
@@ -70,7 +49,8 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
     for (std::size_t l = 0; l < L.size(); ++l) {
       const Level& lv = L[l];
       CAPTURE(l, lv.w, lv.h);
-      cl::Buffer op = lv.fine ? upload(ctx, lv.code) : upload(ctx, lv.coef), kind = upload(ctx, lv.kind);
+      const cv::Mat tcode = l + 1 < L.size() ? transferCode(lv, L[l + 1]) : lv.kind;
+      cl::Buffer op = lv.fine ? upload(ctx, lv.code) : upload(ctx, lv.coef), kind = upload(ctx, tcode);
       cv::Mat v = randomImage({lv.w, lv.h}, 1, 3 + l, -1, 1), b = randomImage({lv.w, lv.h}, 1, 5 + l, -1, 1);
       for (int y = 0; y < lv.h; ++y)
         for (int x = 0; x < lv.w; ++x)
@@ -83,7 +63,7 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
         auto k = ctx.kernel("solve/multigrid", "mg_smooth" + suffix);
         int step = 0;
         for (auto [color, zg] : {std::pair{0, 1}, {1, 0}, {0, 0}}) {
-          ctx.run(k, {std::size_t((lv.w + 1) / 2), std::size_t(lv.h)}, op, dv, db, lv.w, lv.h, color, zg);
+          ctx.run(k, {std::size_t(lv.w), std::size_t(lv.h)}, op, dv, db, lv.w, lv.h, color, zg);
           smoothRef(lv, t, b, color, zg != 0);
           CAPTURE(step++);
           CHECK(relDiff(download(dv, lv.w, lv.h), t) <= 1e-5);
@@ -93,22 +73,23 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
       {
         cl::Buffer dv = upload(ctx, v), db = upload(ctx, b), dr(ctx, lv.cells() * 4);
         auto k = ctx.kernel("solve/multigrid", "mg_residual" + suffix);
-        ctx.run(k, {std::size_t(lv.w), std::size_t(lv.h)}, op, dv, db, dr, lv.w, lv.h);
+        ctx.run(k, {std::size_t(lv.w), std::size_t(lv.h)}, op, dv, db, dr, lv.w, lv.h, kind, 0);
         cv::Mat t;
         residualRef(lv, v, b, t);
         CHECK(relDiff(download(dr, lv.w, lv.h), t) <= 1e-5);
+        if (l + 1 < L.size()) {  // fused first step of the restriction
+          ctx.run(k, {std::size_t(lv.w), std::size_t(lv.h)}, op, dv, db, dr, lv.w, lv.h, kind, 1);
+          CHECK(relDiff(download(dr, lv.w, lv.h), restrictScaleRef(lv, L[l + 1], t)) <= 1e-5);
+        }
       }
       if (l + 1 < L.size()) {
         const Level& c = L[l + 1];
-        cl::Buffer ckind = upload(ctx, c.kind);
-        // restriction
-        cl::Buffer dr = upload(ctx, b), dbc(ctx, c.cells() * 4);
+        const cv::Mat ctcode = l + 2 < L.size() ? transferCode(c, L[l + 2]) : c.kind;
+        cl::Buffer ckind = upload(ctx, ctcode);
+        // restriction (from the scaled residual)
+        cl::Buffer dr = upload(ctx, restrictScaleRef(lv, c, b)), dbc(ctx, c.cells() * 4);
         auto rk = ctx.kernel("solve/multigrid", "mg_restrict");
-        ctx.run(rk, {std::size_t(c.w), std::size_t(c.h)}, dr, kind, lv.w, lv.h, ckind, dbc, c.w, c.h);
-        cv::Mat bz = b.clone();
-        for (int y = 0; y < lv.h; ++y)
-          for (int x = 0; x < lv.w; ++x)
-            if (lv.kind.at<std::uint8_t>(y, x) != kFree) bz.at<float>(y, x) = 0;
+        ctx.run(rk, {std::size_t(c.w), std::size_t(c.h)}, dr, lv.w, lv.h, ckind, dbc, c.w, c.h);
         cv::Mat tb;
         restrictRef(lv, c, b, tb);
         CHECK(relDiff(download(dbc, c.w, c.h), tb) <= 1e-5);
@@ -119,7 +100,7 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
             if (c.kind.at<std::uint8_t>(y, x) != kFree) ec.at<float>(y, x) = 0;
         cl::Buffer dec = upload(ctx, ec), dv = upload(ctx, v);
         auto pk = ctx.kernel("solve/multigrid", "mg_prolong");
-        ctx.run(pk, {std::size_t(lv.w), std::size_t(lv.h)}, dec, ckind, c.w, c.h, kind, dv, lv.w, lv.h);
+        ctx.run(pk, {std::size_t(lv.w), std::size_t(lv.h)}, dec, c.w, c.h, kind, dv, lv.w, lv.h);
         cv::Mat tv = v.clone();
         prolongRef(lv, c, ec, tv);
         CHECK(relDiff(download(dv, lv.w, lv.h), tv) <= 1e-5);

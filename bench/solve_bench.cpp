@@ -1,0 +1,85 @@
+// Benchmarks for lib/solve: the multigrid Poisson solver on irregular masked domains to a
+// relative residual of 1e-6, side by side with its C++ twin, Eigen's ConjugateGradient
+// (IncompleteCholesky) and cv::seamlessClone (a Poisson solve of the same size), against a
+// measured device copy bandwidth.
+#include <opencv2/photo.hpp>
+
+#include "bench.h"
+#include "cl/buffer.h"
+#include "solve/multigrid.h"
+#include "solve/poisson_fixture.h"
+
+namespace retex::bench {
+
+namespace {
+
+// Device copy bandwidth (GB/s, read + write) of a clEnqueueCopyBuffer of `bytes`.
+double copyBandwidth(cl::Context& ctx, std::size_t bytes, int reps) {
+  cl::Buffer a(ctx, bytes), b(ctx, bytes);
+  a.fillZero();
+  b.fillZero();
+  ctx.finish();
+  double ms = medianKernelMs(reps, [&] {
+    ::cl::Event ev;
+    cl::check(ctx.queue().enqueueCopyBuffer(a.get(), b.get(), 0, 0, bytes, nullptr, &ev), "clEnqueueCopyBuffer");
+    return ev;
+  });
+  return 2.0 * double(bytes) / (ms * 1e-3) / 1e9;
+}
+
+Case multigridCase(const std::string& name, solve::MultigridOptions::Cycle cycle) {
+  return {name, [=](cl::Context& ctx, int n, const BenchConfig& cfg) {
+            solve::PoissonProblem p = test::irregularPoissonProblem({n, n}, 42);
+            solve::MultigridOptions o;
+            o.cycle = cycle;
+            o.tolerance = 1e-6;
+            cv::Mat x;
+            (void)solve::solvePoisson(ctx, p, x, o);  // warm-up: program build
+            std::vector<solve::MultigridReport> runs;
+            for (int i = 0; i < std::max(1, cfg.reps / 3); ++i) runs.push_back(solve::solvePoisson(ctx, p, x, o));
+            std::sort(runs.begin(), runs.end(), [](auto& a, auto& b) { return a.seconds < b.seconds; });
+            const solve::MultigridReport r = runs[runs.size() / 2];
+            const double check = solve::relativeResidual(p, x, p.value);
+            cv::Mat xt;
+            solve::MultigridReport rt;
+            const double twin_ms = medianMs(1, [&] { rt = solve::ref::solvePoisson(p, xt, o); });
+            solve::EigenCGReport cg;
+            (void)solve::solvePoissonEigenCG(p, 1e-6, &cg);
+            // cv::seamlessClone: a Poisson blend of an n x n 3-channel image over the same mask
+            // (minus a 1-pixel frame, which seamlessClone requires).
+            cv::Mat src(n, n, CV_8UC3), dst(n, n, CV_8UC3), out, mask = p.domain.clone();
+            cv::randu(src, 0, 255);
+            cv::randu(dst, 0, 255);
+            cv::rectangle(mask, {0, 0}, {n - 1, n - 1}, 0, 1);
+            const double clone_ms = medianMs(1, [&] { cv::seamlessClone(src, dst, mask, {n / 2, n / 2}, out, cv::NORMAL_CLONE); });
+            const double copy_gbs = copyBandwidth(ctx, std::size_t(n) * n * 4, cfg.reps);
+            const double solve_s = r.seconds - r.setup_seconds;
+            nlohmann::json j = record(name, n, n, 1, ctx, r.seconds * 1e3, twin_ms, clone_ms, 0);
+            j["opencv"] = "seamlessClone NORMAL_CLONE 8UC3";
+            j["unknowns"] = r.unknowns;
+            j["levels"] = r.levels;
+            j["cycles"] = r.cycles;
+            j["relative_residual"] = r.relative_residual;
+            j["relative_residual_check"] = check;
+            j["setup_ms"] = r.setup_seconds * 1e3;
+            j["solve_ms"] = solve_s * 1e3;
+            j["bytes_per_unknown_per_cycle"] = r.bytes_moved / double(r.unknowns) / std::max(1, r.cycles);
+            j["kernel_gb_per_s"] = r.bytes_moved / solve_s / 1e9;
+            j["copy_gb_per_s"] = copy_gbs;
+            j["twin_cycles"] = rt.cycles;
+            j["eigen_cg_iterations"] = cg.iterations;
+            j["eigen_cg_setup_ms"] = (cg.assemble_seconds + cg.setup_seconds) * 1e3;
+            j["eigen_cg_solve_ms"] = cg.solve_seconds * 1e3;
+            j["eigen_cg_over_kernel"] = (cg.assemble_seconds + cg.setup_seconds + cg.solve_seconds) / r.seconds;
+            return j;
+          }};
+}
+
+}  // namespace
+
+std::vector<Case> solveCases() {
+  return {multigridCase("multigrid_v", solve::MultigridOptions::Cycle::V),
+          multigridCase("multigrid_f", solve::MultigridOptions::Cycle::F)};
+}
+
+}  // namespace retex::bench
