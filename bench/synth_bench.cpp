@@ -17,18 +17,20 @@ constexpr int kTwinSide = 192;  // the single-threaded twin runs at most at this
 // Wall time of one whole patchmatch() call (Lab conversion, feature packing, usable-centre
 // map, init and all passes), device finished.
 double patchmatchMs(cl::Context& ctx, const cv::Mat& source, const cv::Mat& target, const PatchMatchOptions& o,
-                    int reps, double* mean_distance) {
+                    int reps, double* mean_distance, double* cpu_ms = nullptr) {
   const auto ds = cl::DeviceImage::upload(ctx, source), dt = cl::DeviceImage::upload(ctx, target);
   Rng warm(1);
   (void)patchmatch(ds, dt, o, warm);  // program builds
   ctx.finish();
   Nnf last;
+  const std::clock_t c0 = std::clock();
   const double ms = medianMs(reps, [&] {
     Rng rng(1);
     last = patchmatch(ds, dt, o, rng);
     ctx.finish();
   });
   if (mean_distance) *mean_distance = last.download().meanDistance();
+  if (cpu_ms) *cpu_ms = 1000.0 * double(std::clock() - c0) / CLOCKS_PER_SEC / reps;
   return ms;
 }
 
@@ -40,8 +42,8 @@ std::vector<Case> synthCases() {
                      const cv::Mat tex = test::generatedTexture({2 * n, n}, 1);
                      const cv::Mat source = tex(cv::Rect(0, 0, n, n)).clone(), target = tex(cv::Rect(n, 0, n, n)).clone();
                      PatchMatchOptions o;  // 7x7, 5 iterations, Lab
-                     double kernel_mean = 0;
-                     const double km = patchmatchMs(ctx, source, target, o, std::min(cfg.reps, 3), &kernel_mean);
+                     double kernel_mean = 0, cpu_ms = 0;
+                     const double km = patchmatchMs(ctx, source, target, o, std::min(cfg.reps, 3), &kernel_mean, &cpu_ms);
                      // Twin at a smaller size, scaled by target pixels (cost is linear in them, and
                      // grows only with log2 of the source side through the random-search radii).
                      const int t = std::min(n, kTwinSide);
@@ -56,6 +58,7 @@ std::vector<Case> synthCases() {
                      (void)patchmatchMs(ctx, ts, tt, o, 1, &small_kernel_mean);
                      auto j = record("patchmatch", n, n, 3, ctx, km, tm_small * scale, 0, 0);
                      j["patch_size"] = o.patch_size;
+                     j["kernel_cpu_ms"] = cpu_ms;  // process CPU time (all threads) per call: robust to a busy machine
                      j["iterations"] = o.iterations;
                      j["timing"] = "kernel_ms: wall time of the whole patchmatch() call (Lab, packing, all passes)";
                      j["twin_size"] = t;

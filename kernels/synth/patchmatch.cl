@@ -78,15 +78,92 @@ inline bool usable(int cx, int cy, int sw, int sh, __global const uchar* valid) 
   return cx >= PR && cy >= PR && cx <= sw - 1 - PR && cy <= sh - 1 - PR && valid[(size_t)cy * sw + cx] != 0;
 }
 
+// Lower-bound filter. Every pixel has a patch descriptor: per feature channel, the
+// patch's projection onto the four lowest separable DCT-II basis patches (orthonormal:
+// DC and first cosine along x and y), NF4 float16 per pixel (lanes: basis k00, k01, k10,
+// k11, each a float4 over the channels), and norm = (r, s): r = the norm of the rest of
+// the patch (sqrt(energy - |projection|^2)), s = sqrt(1e-5 * energy), a bound on the
+// rounding in r and in the projection. For patches a, b:
+//   lb = |P a - P b|^2 + (r_a - r_b)^2 <= SSD(a, b)
+// (orthogonal projection, triangle inequality on the rest). A candidate is skipped
+// without computing its SSD when lb > (sqrt(best) + s_a + s_b)^2 + s_a^2 + s_b^2: its
+// true SSD then exceeds `best` even allowing for float rounding, so the filter never
+// changes the result, only skips work.
+inline bool below_bound(__global const float16* sdesc, __global const float2* snorm, size_t ci, const float16* td,
+                        float2 tn, float bd) {
+  if (bd == INFINITY) return true;
+  float lb = 0.0f;
+  for (int f = 0; f < NF4; ++f) {
+    const float16 d = sdesc[ci * NF4 + f] - td[f];
+    lb += hsum16(d * d);
+  }
+  const float2 sn = snorm[ci];
+  const float dr = sn.x - tn.x;
+  lb += dr * dr;
+  const float b = sqrt(bd) + sn.y + tn.y;
+  return lb <= b * b + sn.y * sn.y + tn.y * tn.y;
+}
+
 // Tests source centre (cx, cy) against the current best; a strictly smaller distance wins.
-inline void try_candidate(const float4* tp, __global const float4* sf, int sw, int sh, __global const uchar* valid,
-                          int cx, int cy, int2* best, float* bd) {
+inline void try_candidate(const float4* tp, const float16* td, float2 tn, __global const float4* sf,
+                          __global const float16* sdesc, __global const float2* snorm, int sw, int sh,
+                          __global const uchar* valid, int cx, int cy, int2* best, float* bd) {
   if ((cx == best->x && cy == best->y) || !usable(cx, cy, sw, sh, valid)) return;
+  if (!below_bound(sdesc, snorm, (size_t)cy * sw + cx, td, tn, *bd)) return;
   const float d = patch_ssd(tp, sf, sw, cx, cy, *bd);
   if (d < *bd) {
     *bd = d;
     *best = (int2)(cx, cy);
   }
+}
+
+// Descriptor, first half: per pixel and float4 of features, the clamped row of the
+// patch projected on the DC and first-cosine weights (wts[0..P), wts[P..2P)) and its
+// energy: tmp[(i * NF4 + f) * 3 + {0, 1, 2}].
+__kernel void pm_desc_rows(__global const float4* feat, int w, int h, __global const float* wts,
+                           __global float4* tmp) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= w || y >= h) return;
+  const size_t i = (size_t)y * w + x;
+  for (int f = 0; f < NF4; ++f) {
+    float4 c0 = (float4)(0.0f), c1 = c0, e = c0;
+    for (int k = 0; k < PATCH_SIZE; ++k) {
+      const float4 v = feat[((size_t)y * w + clamp(x + k - PR, 0, w - 1)) * NF4 + f];
+      c0 += wts[k] * v;
+      c1 += wts[PATCH_SIZE + k] * v;
+      e += v * v;
+    }
+    tmp[(i * NF4 + f) * 3 + 0] = c0;
+    tmp[(i * NF4 + f) * 3 + 1] = c1;
+    tmp[(i * NF4 + f) * 3 + 2] = e;
+  }
+}
+
+// Descriptor, second half: the same weights down the column (clamped rows), giving the
+// four basis projections, and the norms (r, s) described above.
+__kernel void pm_desc_cols(__global const float4* tmp, int w, int h, __global const float* wts,
+                           __global float16* desc, __global float2* norm) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= w || y >= h) return;
+  const size_t i = (size_t)y * w + x;
+  float energy = 0.0f, proj = 0.0f;
+  for (int f = 0; f < NF4; ++f) {
+    float4 k00 = (float4)(0.0f), k01 = k00, k10 = k00, k11 = k00, e = k00;
+    for (int k = 0; k < PATCH_SIZE; ++k) {
+      const size_t j = ((size_t)clamp(y + k - PR, 0, h - 1) * w + x) * NF4 + f;
+      const float4 a0 = tmp[j * 3 + 0], a1 = tmp[j * 3 + 1];
+      k00 += wts[k] * a0;
+      k01 += wts[k] * a1;
+      k10 += wts[PATCH_SIZE + k] * a0;
+      k11 += wts[PATCH_SIZE + k] * a1;
+      e += tmp[j * 3 + 2];
+    }
+    const float16 d = (float16)(k00, k01, k10, k11);
+    desc[i * NF4 + f] = d;
+    energy += hsum4(e);
+    proj += hsum16(d * d);
+  }
+  norm[i] = (float2)(sqrt(max(energy - proj, 0.0f)), sqrt(1e-5f * energy));
 }
 
 // Packs CH-channel colour (its first CC channels) and GCH-channel guide (times
@@ -146,7 +223,8 @@ __kernel void pm_init(__global const float4* tf, int tw, int th, __global const 
 //   n_local more with r = local_radius, local_radius/2, ...
 // A candidate replaces the best only if it is usable and strictly better.
 __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const float4* sf, int sw, int sh,
-                      __global const uchar* valid, __global const int2* match_in, __global const float* dist_in,
+                      __global const float16* tdesc, __global const float2* tnorm, __global const float16* sdesc,
+                      __global const float2* snorm, __global const uchar* valid, __global const int2* match_in, __global const float* dist_in,
                       __global int2* match_out, __global float* dist_out, int jump, int radius, int n_random,
                       int local_radius, int n_local, uint seed, int pass) {
   const int x = get_global_id(0), y = get_global_id(1);
@@ -161,6 +239,9 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
   }
   float4 tp[PATCH_ELEMS];
   load_target_patch(tf, tw, th, x, y, tp);
+  float16 td[NF4];
+  for (int f = 0; f < NF4; ++f) td[f] = tdesc[i * NF4 + f];
+  const float2 tn = tnorm[i];
   if (jump > 0) {
     for (int k = 0; k < 4; ++k) {
       const int dx = k == 0 ? -jump : (k == 1 ? jump : 0);
@@ -169,7 +250,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
       if (nx < 0 || ny < 0 || nx >= tw || ny >= th) continue;
       const int2 m = match_in[(size_t)ny * tw + nx];
       if (m.x < 0) continue;
-      try_candidate(tp, sf, sw, sh, valid, m.x - dx, m.y - dy, &best, &bd);
+      try_candidate(tp, td, tn, sf, sdesc, snorm, sw, sh, valid, m.x - dx, m.y - dy, &best, &bd);
     }
   }
   for (int s = 0; s < n_random + n_local; ++s) {
@@ -180,7 +261,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
     const uint h = (uint)(pass * 64 + s * 2);
     const int cx = lox + (int)rt_below(rt_hash4(seed, (uint)x, (uint)y, h), (uint)(hix - lox + 1));
     const int cy = loy + (int)rt_below(rt_hash4(seed, (uint)x, (uint)y, h + 1u), (uint)(hiy - loy + 1));
-    try_candidate(tp, sf, sw, sh, valid, cx, cy, &best, &bd);
+    try_candidate(tp, td, tn, sf, sdesc, snorm, sw, sh, valid, cx, cy, &best, &bd);
   }
   match_out[i] = best;
   dist_out[i] = bd;
@@ -189,7 +270,8 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
 // Exact nearest neighbour by brute force: every usable source centre in row-major
 // order, the first strict minimum wins. Pixels outside the target mask get (-1, -1), 0.
 __kernel void pm_exact(__global const float4* tf, int tw, int th, __global const float4* sf, int sw, int sh,
-                       __global const uchar* valid, __global const uchar* tmask, int use_tmask,
+                       __global const float16* tdesc, __global const float2* tnorm, __global const float16* sdesc,
+                       __global const float2* snorm, __global const uchar* valid, __global const uchar* tmask, int use_tmask,
                        __global int2* match, __global float* dist) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= tw || y >= th) return;
@@ -201,11 +283,15 @@ __kernel void pm_exact(__global const float4* tf, int tw, int th, __global const
   }
   float4 tp[PATCH_ELEMS];
   load_target_patch(tf, tw, th, x, y, tp);
+  float16 td[NF4];
+  for (int f = 0; f < NF4; ++f) td[f] = tdesc[i * NF4 + f];
+  const float2 tn = tnorm[i];
   int2 best = (int2)(-1, -1);
   float bd = INFINITY;
   for (int cy = PR; cy <= sh - 1 - PR; ++cy)
     for (int cx = PR; cx <= sw - 1 - PR; ++cx) {
       if (valid[(size_t)cy * sw + cx] == 0) continue;
+      if (!below_bound(sdesc, snorm, (size_t)cy * sw + cx, td, tn, bd)) continue;
       const float d = patch_ssd(tp, sf, sw, cx, cy, bd);
       if (d < bd) {
         bd = d;

@@ -25,6 +25,16 @@ void PatchMatchOptions::check() const {
 
 namespace detail {
 
+std::vector<float> descriptorWeights(int patch) {
+  std::vector<float> w(std::size_t(2 * patch));
+  const double n = patch;
+  for (int k = 0; k < patch; ++k) {
+    w[std::size_t(k)] = float(1.0 / std::sqrt(n));
+    w[std::size_t(patch + k)] = float(std::sqrt(2.0 / n) * std::cos(M_PI * (2.0 * k + 1.0) / (2.0 * n)));
+  }
+  return w;
+}
+
 FeatureLayout checkProblem(const PatchProblem& p, const PatchMatchOptions& o) {
   RETEX_CHECK_INPUT(p.source.channels > 0 && p.target.channels > 0, "image", "PatchMatch needs a source and a target");
   RETEX_CHECK_INPUT(p.source.size.width >= o.patch_size && p.source.size.height >= o.patch_size, "source",
@@ -187,9 +197,31 @@ cv::Mat targetMaskBytes(const cv::Mat& mask) {
   return m;
 }
 
+// Patch descriptors of one image's features (pm_desc_rows + pm_desc_cols).
+struct DeviceDescriptors {
+  cl::Buffer desc, norm;
+};
+
+DeviceDescriptors deviceDescriptors(cl::Context& ctx, const cl::Buffer& feat, int w, int h, int patch, int nf4,
+                                    const cl::Defines& defines) {
+  const std::vector<float> wts = detail::descriptorWeights(patch);
+  cl::Buffer wb(ctx, wts.size() * sizeof(float));
+  wb.write(wts.data(), wb.bytes());
+  const std::size_t n = std::size_t(w) * h;
+  cl::Buffer tmp(ctx, n * nf4 * 3 * 16);
+  DeviceDescriptors d{cl::Buffer(ctx, n * nf4 * 64), cl::Buffer(ctx, n * 8)};
+  const cl::Range range{std::size_t(w), std::size_t(h)};
+  auto rows = ctx.kernel("synth/patchmatch", "pm_desc_rows", defines);
+  auto cols = ctx.kernel("synth/patchmatch", "pm_desc_cols", defines);
+  ctx.run(rows, range, feat, w, h, wb, tmp);
+  ctx.run(cols, range, tmp, w, h, wb, d.desc, d.norm);
+  return d;
+}
+
 // Everything the field kernels need, on the device.
 struct DeviceProblem {
   cl::Buffer sf, tf, usable, list, tmask;
+  DeviceDescriptors sd, td;
   int n_valid = 0, use_tmask = 0;
   cl::Defines defines;
 };
@@ -219,6 +251,8 @@ DeviceProblem prepare(const cl::DeviceImage& source, const cl::DeviceImage& targ
     p.tmask = cl::Buffer(ctx, 1);
   }
   p.defines = {{"PATCH_SIZE", std::to_string(options.patch_size)}, {"NF4", std::to_string(layout.nf4)}};
+  p.sd = deviceDescriptors(ctx, p.sf, source.width(), source.height(), options.patch_size, layout.nf4, p.defines);
+  p.td = deviceDescriptors(ctx, p.tf, target.width(), target.height(), options.patch_size, layout.nf4, p.defines);
   return p;
 }
 
@@ -253,7 +287,7 @@ Nnf patchmatch(const cl::DeviceImage& source, const cl::DeviceImage& target, con
   auto pass = ctx.kernel("synth/patchmatch", "pm_pass", p.defines);
   int index = 0;
   for (const PatchMatchPass& s : patchMatchSchedule(options, source.size())) {
-    ctx.run(pass, range, p.tf, tw, th, p.sf, sw, sh, p.usable, a.match, a.distance, b.match, b.distance, s.jump,
+    ctx.run(pass, range, p.tf, tw, th, p.sf, sw, sh, p.td.desc, p.td.norm, p.sd.desc, p.sd.norm, p.usable, a.match, a.distance, b.match, b.distance, s.jump,
             s.radius, s.n_random, s.local_radius, s.n_local, seed, index++);
     std::swap(a, b);
   }
@@ -267,7 +301,8 @@ Nnf exactNnf(const cl::DeviceImage& source, const cl::DeviceImage& target, const
   const int tw = target.width(), th = target.height();
   Nnf out = emptyField(ctx, tw, th);
   auto k = ctx.kernel("synth/patchmatch", "pm_exact", p.defines);
-  ctx.run(k, {std::size_t(tw), std::size_t(th)}, p.tf, tw, th, p.sf, source.width(), source.height(), p.usable,
+  ctx.run(k, {std::size_t(tw), std::size_t(th)}, p.tf, tw, th, p.sf, source.width(), source.height(), p.td.desc,
+          p.td.norm, p.sd.desc, p.sd.norm, p.usable,
           p.tmask, p.use_tmask, out.match, out.distance);
   return out;
 }

@@ -1,5 +1,7 @@
 #pragma once
 // Internal to lib/synth: input validation shared by the PatchMatch wrapper and twin.
+#include <vector>
+
 #include <opencv2/core.hpp>
 
 #include "synth/patchmatch.h"
@@ -26,6 +28,10 @@ inline ImageShape shapeOf(const cv::Mat& m) { return m.empty() ? ImageShape{} : 
 inline ImageShape shapeOf(const cl::DeviceImage& m) {
   return m.empty() ? ImageShape{} : ImageShape{m.size(), m.channels()};
 }
+
+// The descriptor weights of the lower-bound filter (kernels/synth/patchmatch.cl): the
+// orthonormal DCT-II DC row (patch values) followed by the first cosine row.
+std::vector<float> descriptorWeights(int patch);
 
 // Validates sizes and channel counts (InvalidInput naming the image) and returns the layout.
 FeatureLayout checkProblem(const PatchProblem& p, const PatchMatchOptions& options);

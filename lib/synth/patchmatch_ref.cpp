@@ -19,9 +19,82 @@ struct Features {
   const float* px(int x, int y) const { return data + (std::size_t(y) * w + x) * nf; }
 };
 
+// Patch descriptors of the lower-bound filter (pm_desc_rows / pm_desc_cols): per pixel
+// 16 * nf4 projections and the norms (r, s); see kernels/synth/patchmatch.cl.
+struct Descriptors {
+  std::vector<float> desc;  // 16 * nf4 per pixel
+  std::vector<float> norm;  // (r, s) per pixel
+};
+
+Descriptors describe(const Features& f, int patch) {
+  const std::vector<float> w = detail::descriptorWeights(patch);
+  const int r = patch / 2, nf = f.nf, nf4 = nf / 4;
+  const std::size_t n = std::size_t(f.w) * f.h;
+  // Rows: per pixel and float, c0, c1, energy.
+  std::vector<float> tmp(n * nf * 3);
+  for (int y = 0; y < f.h; ++y)
+    for (int x = 0; x < f.w; ++x)
+      for (int c = 0; c < nf; ++c) {
+        float c0 = 0, c1 = 0, e = 0;
+        for (int k = 0; k < patch; ++k) {
+          const float v = f.px(std::clamp(x + k - r, 0, f.w - 1), y)[c];
+          c0 += w[std::size_t(k)] * v;
+          c1 += w[std::size_t(patch + k)] * v;
+          e += v * v;
+        }
+        float* t = &tmp[((std::size_t(y) * f.w + x) * nf + c) * 3];
+        t[0] = c0;
+        t[1] = c1;
+        t[2] = e;
+      }
+  Descriptors d{std::vector<float>(n * 16 * nf4), std::vector<float>(n * 2)};
+  for (int y = 0; y < f.h; ++y)
+    for (int x = 0; x < f.w; ++x) {
+      const std::size_t i = std::size_t(y) * f.w + x;
+      double energy = 0, proj = 0;
+      for (int c = 0; c < nf; ++c) {
+        float k00 = 0, k01 = 0, k10 = 0, k11 = 0, e = 0;
+        for (int k = 0; k < patch; ++k) {
+          const float* t = &tmp[((std::size_t(std::clamp(y + k - r, 0, f.h - 1)) * f.w + x) * nf + c) * 3];
+          k00 += w[std::size_t(k)] * t[0];
+          k01 += w[std::size_t(k)] * t[1];
+          k10 += w[std::size_t(patch + k)] * t[0];
+          k11 += w[std::size_t(patch + k)] * t[1];
+          e += t[2];
+        }
+        // Lane order of the kernel's float16 per float4 group: k00[4], k01[4], k10[4], k11[4].
+        float* out = &d.desc[i * 16 * nf4 + std::size_t(c / 4) * 16];
+        out[c % 4] = k00;
+        out[4 + c % 4] = k01;
+        out[8 + c % 4] = k10;
+        out[12 + c % 4] = k11;
+        energy += e;
+        proj += double(k00) * k00 + double(k01) * k01 + double(k10) * k10 + double(k11) * k11;
+      }
+      d.norm[2 * i] = float(std::sqrt(std::max(energy - proj, 0.0)));
+      d.norm[2 * i + 1] = float(std::sqrt(1e-5 * energy));
+    }
+  return d;
+}
+
+// below_bound: false when the candidate's SSD certainly exceeds `bd` (skip it).
+bool belowBound(const Descriptors& s, std::size_t si, const Descriptors& t, std::size_t ti, int nf4, float bd) {
+  if (std::isinf(bd)) return true;
+  double lb = 0;
+  const float* a = &s.desc[si * 16 * nf4];
+  const float* b = &t.desc[ti * 16 * nf4];
+  for (int k = 0; k < 16 * nf4; ++k) lb += double(a[k] - b[k]) * (a[k] - b[k]);
+  const double sa = s.norm[2 * si + 1], sb = t.norm[2 * ti + 1];
+  const double dr = double(s.norm[2 * si]) - t.norm[2 * ti];
+  lb += dr * dr;
+  const double bound = std::sqrt(double(bd)) + sa + sb;
+  return lb <= bound * bound + sa * sa + sb * sb;
+}
+
 struct Problem {
   cv::Mat sfm, tfm, usable, tmask;  // features (kept alive), usable centres, target mask bytes (may be empty)
   Features sf, tf;
+  Descriptors sd, td;
   std::vector<int> list;
   int r = 3, patch = 7;
 };
@@ -56,6 +129,8 @@ Problem prepare(const cv::Mat& source_in, const cv::Mat& target_in, const PatchM
   if (!inputs.target_mask.empty()) p.tmask = maskBytes(inputs.target_mask);
   p.patch = options.patch_size;
   p.r = options.patch_size / 2;
+  p.sd = describe(p.sf, p.patch);
+  p.td = describe(p.tf, p.patch);
   return p;
 }
 
@@ -184,8 +259,10 @@ NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatch
         float bd = a.distance.at<float>(y, x);
         if (best[0] >= 0) {
           const std::vector<float> tp = targetPatch(p, x, y);
+          const std::size_t ti = std::size_t(y) * tw + x;
           auto tryCandidate = [&](int cx, int cy) {
             if ((cx == best[0] && cy == best[1]) || !usable(p, cx, cy)) return;
+            if (!belowBound(p.sd, std::size_t(cy) * sw + cx, p.td, ti, p.sf.nf / 4, bd)) return;
             const float d = patchSsd(p, tp, cx, cy, bd);
             if (d < bd) {
               bd = d;
@@ -235,9 +312,11 @@ NnfMat exactNnf(const cv::Mat& source, const cv::Mat& target, const PatchMatchOp
         if (!maskedOut(p, x, y)) {
           bd = std::numeric_limits<float>::infinity();
           const std::vector<float> tp = targetPatch(p, x, y);
+          const std::size_t ti = std::size_t(y) * target.cols + x;
           for (int cy = r; cy <= source.rows - 1 - r; ++cy)
             for (int cx = r; cx <= source.cols - 1 - r; ++cx) {
               if (!p.usable.at<uchar>(cy, cx)) continue;
+              if (!belowBound(p.sd, std::size_t(cy) * source.cols + cx, p.td, ti, p.sf.nf / 4, bd)) continue;
               const float d = patchSsd(p, tp, cx, cy, bd);
               if (d < bd) {
                 bd = d;
