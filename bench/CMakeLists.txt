@@ -1,6 +1,6 @@
-add_executable(retex-bench bench_main.cpp imgproc_bench.cpp geom_bench.cpp synth_bench.cpp)
+add_executable(retex-bench bench_main.cpp imgproc_bench.cpp geom_bench.cpp synth_bench.cpp solve_bench.cpp)
 target_include_directories(retex-bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(retex-bench PRIVATE retex_imgproc retex_geom retex_synth retex_io CLI11::CLI11 opencv_imgproc)
+target_link_libraries(retex-bench PRIVATE retex_imgproc retex_geom retex_synth retex_solve retex_io CLI11::CLI11 opencv_imgproc opencv_photo)
 retex_warnings(retex-bench)
 target_compile_definitions(retex-bench PRIVATE RETEX_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # UV charting (lib/geom/uv_charts, host code).

@@ -38,5 +38,6 @@ std::vector<Case> imgprocCases();
 std::vector<Case> geomCases();
 std::vector<Case> uvCases();
 std::vector<Case> synthCases();
+std::vector<Case> solveCases();
 
 }  // namespace retex::bench

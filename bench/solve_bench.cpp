@@ -2,6 +2,8 @@
 // relative residual of 1e-6, side by side with its C++ twin, Eigen's ConjugateGradient
 // (IncompleteCholesky) and cv::seamlessClone (a Poisson solve of the same size), against a
 // measured device copy bandwidth.
+#include <cstdlib>
+
 #include <opencv2/photo.hpp>
 
 #include "bench.h"
@@ -43,15 +45,19 @@ Case multigridCase(const std::string& name, solve::MultigridOptions::Cycle cycle
             cv::Mat xt;
             solve::MultigridReport rt;
             const double twin_ms = medianMs(1, [&] { rt = solve::ref::solvePoisson(p, xt, o); });
+            // RETEX_BENCH_SOLVE_REFS=0 skips the (slow) Eigen CG and seamlessClone references.
+            const char* refs_env = std::getenv("RETEX_BENCH_SOLVE_REFS");
+            const bool refs = !(refs_env && std::string(refs_env) == "0");
             solve::EigenCGReport cg;
-            (void)solve::solvePoissonEigenCG(p, 1e-6, &cg);
+            if (refs) (void)solve::solvePoissonEigenCG(p, 1e-6, &cg);
             // cv::seamlessClone: a Poisson blend of an n x n 3-channel image over the same mask
             // (minus a 1-pixel frame, which seamlessClone requires).
             cv::Mat src(n, n, CV_8UC3), dst(n, n, CV_8UC3), out, mask = p.domain.clone();
             cv::randu(src, 0, 255);
             cv::randu(dst, 0, 255);
             cv::rectangle(mask, {0, 0}, {n - 1, n - 1}, 0, 1);
-            const double clone_ms = medianMs(1, [&] { cv::seamlessClone(src, dst, mask, {n / 2, n / 2}, out, cv::NORMAL_CLONE); });
+            const double clone_ms =
+                refs ? medianMs(1, [&] { cv::seamlessClone(src, dst, mask, {n / 2, n / 2}, out, cv::NORMAL_CLONE); }) : 0;
             const double copy_gbs = copyBandwidth(ctx, std::size_t(n) * n * 4, cfg.reps);
             const double solve_s = r.seconds - r.setup_seconds;
             nlohmann::json j = record(name, n, n, 1, ctx, r.seconds * 1e3, twin_ms, clone_ms, 0);
@@ -67,6 +73,7 @@ Case multigridCase(const std::string& name, solve::MultigridOptions::Cycle cycle
             j["kernel_gb_per_s"] = r.bytes_moved / solve_s / 1e9;
             j["copy_gb_per_s"] = copy_gbs;
             j["twin_cycles"] = rt.cycles;
+            if (!refs) return j;
             j["eigen_cg_iterations"] = cg.iterations;
             j["eigen_cg_setup_ms"] = (cg.assemble_seconds + cg.setup_seconds) * 1e3;
             j["eigen_cg_solve_ms"] = cg.solve_seconds * 1e3;
