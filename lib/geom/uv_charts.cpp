@@ -265,6 +265,98 @@ void project(const Geometry& g, const ChartFaces& c, ChartParam& p) {
   p.uv = p.projection;
 }
 
+// LSCM (Levy et al. 2002): least-squares conformal map with the two projection vertices
+// farthest apart along the projection's longer axis pinned at their projected positions.
+// Per triangle, sqrt(area) * (J00 - J11) and sqrt(area) * (J01 + J10) (J = the 2x2
+// Jacobian, linear in the unknown UVs) are the residuals. Returns false (uv unchanged) when
+// the solve fails or a triangle flips.
+bool lscm(ChartParam& p) {
+  const int n = int(p.verts.size());
+  const int T = int(p.tris.size());
+  if (n < 3) return true;
+  int lo = 0, hi = 0;
+  {
+    V2 a(HUGE_VAL, HUGE_VAL), b(-HUGE_VAL, -HUGE_VAL);
+    for (const V2& q : p.projection)
+      for (int d = 0; d < 2; ++d) {
+        a[d] = std::min(a[d], q[d]);
+        b[d] = std::max(b[d], q[d]);
+      }
+    const int axis = b[0] - a[0] >= b[1] - a[1] ? 0 : 1;
+    for (int l = 0; l < n; ++l) {
+      if (p.projection[l][axis] < p.projection[lo][axis]) lo = l;
+      if (p.projection[l][axis] > p.projection[hi][axis]) hi = l;
+    }
+    if (lo == hi) return false;
+  }
+  // Unknown index of (vertex l, coordinate c), -1 for pinned.
+  std::vector<int> col(size_t(2 * n), -1);
+  int unknowns = 0;
+  for (int l = 0; l < n; ++l)
+    if (l != lo && l != hi) {
+      col[size_t(2 * l)] = unknowns++;
+      col[size_t(2 * l + 1)] = unknowns++;
+    }
+  std::vector<Eigen::Triplet<double>> trip;
+  std::vector<double> rhs;
+  int row = 0;
+  for (int t = 0; t < T; ++t) {
+    const V2 x1 = p.local[t][1] - p.local[t][0], x2 = p.local[t][2] - p.local[t][0];
+    const double dx = x1[0] * x2[1] - x2[0] * x1[1];
+    if (!(std::abs(dx) > 0)) continue;
+    const double w = std::sqrt(p.area[t]);
+    // Xi = X^-1; J = U Xi with U = [u1 - u0, u2 - u0].
+    const double xi00 = x2[1] / dx, xi01 = -x2[0] / dx, xi10 = -x1[1] / dx, xi11 = x1[0] / dx;
+    // d J_ij / d u_k,i for corners k = 0, 1, 2: coefficient of (u_k - u_0) terms.
+    const double c0[3] = {-(xi00 + xi10), xi00, xi10};  // for J_i0
+    const double c1[3] = {-(xi01 + xi11), xi01, xi11};  // for J_i1
+    // Row A: J00 - J11 = sum_k c0[k] s_k - c1[k] t_k; Row B: J01 + J10 = sum_k c1[k] s_k + c0[k] t_k.
+    double ra = 0, rb = 0;
+    for (int k = 0; k < 3; ++k) {
+      const int l = p.tris[t][k];
+      const double as = w * c0[k], at = -w * c1[k], bs = w * c1[k], bt = w * c0[k];
+      const int cs = col[size_t(2 * l)], ct = col[size_t(2 * l + 1)];
+      if (cs >= 0) {
+        trip.emplace_back(row, cs, as);
+        trip.emplace_back(row + 1, cs, bs);
+      } else {
+        ra -= as * p.projection[l][0];
+        rb -= bs * p.projection[l][0];
+      }
+      if (ct >= 0) {
+        trip.emplace_back(row, ct, at);
+        trip.emplace_back(row + 1, ct, bt);
+      } else {
+        ra -= at * p.projection[l][1];
+        rb -= bt * p.projection[l][1];
+      }
+    }
+    rhs.push_back(ra);
+    rhs.push_back(rb);
+    row += 2;
+  }
+  if (unknowns == 0) return true;
+  Eigen::SparseMatrix<double> A(row, unknowns);
+  A.setFromTriplets(trip.begin(), trip.end());
+  const Eigen::Map<const Eigen::VectorXd> b(rhs.data(), row);
+  const Eigen::SparseMatrix<double> AtA = A.transpose() * A;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(AtA);
+  if (solver.info() != Eigen::Success) return false;
+  const Eigen::VectorXd x = solver.solve(A.transpose() * b);
+  std::vector<V2> uv(static_cast<size_t>(n));
+  for (int l = 0; l < n; ++l) {
+    const int cs = col[size_t(2 * l)];
+    uv[size_t(l)] = cs < 0 ? p.projection[size_t(l)] : V2(x[cs], x[cs + 1]);
+    if (!std::isfinite(uv[size_t(l)][0]) || !std::isfinite(uv[size_t(l)][1])) return false;
+  }
+  for (int t = 0; t < T; ++t) {
+    const V2 a = uv[size_t(p.tris[t][1])] - uv[size_t(p.tris[t][0])], c = uv[size_t(p.tris[t][2])] - uv[size_t(p.tris[t][0])];
+    if (cross2(a, c) <= 0) return false;
+  }
+  p.uv = std::move(uv);
+  return true;
+}
+
 // ARAP (Liu et al. 2008): local best rotation per triangle, global cotangent Laplacian solve.
 // Returns false (uv unchanged) when the system cannot be factored.
 bool arap(ChartParam& p, int iterations) {
@@ -719,7 +811,9 @@ UvAtlas computeUvCharts(io::Mesh& mesh, const UvChartOptions& o) {
     DoneChart d;
     d.param = setupChart(g, c, local_of);
     project(g, c, d.param);
-    if (!arap(d.param, o.arap_iterations)) d.param.uv = d.param.projection;
+    if (o.init == UvChartOptions::Init::lscm && !lscm(d.param)) d.param.uv = d.param.projection;
+    const std::vector<V2> start = d.param.uv;
+    if (!arap(d.param, o.arap_iterations)) d.param.uv = start;
     auto accept = [&](const std::vector<V2>& uv, Quality& q, double& scale) {
       Quality q1 = evaluate(d.param, uv, 1.0);
       scale = q1.area_uv > 0 ? std::sqrt(q1.area_3d / q1.area_uv) : 1.0;

@@ -15,8 +15,10 @@
 //               neither breaks charts nor flips UV triangles.
 //  2. parameterize: the chart is projected onto the plane of its mean normal (no triangle
 //               flips: every oriented face normal is within the angle limit < 90° of it),
-//               then refined by ARAP (Liu et al. 2008, local/global with cotangent weights,
-//               SimplicialLDLT factored once per chart). ARAP keeps lengths, hence the
+//               LSCM (Levy et al. 2002) with the projection's two extreme vertices pinned
+//               starts from there (the projection is kept where LSCM flips a triangle), then
+//               ARAP (Liu et al. 2008, local/global with cotangent weights, SimplicialLDLT
+//               factored once per chart) refines it. ARAP keeps lengths, hence the
 //               texel scale. A chart whose result has a flipped triangle, overlaps itself,
 //               or exceeds the distortion bounds is cut in two across its longer UV axis
 //               (connected pieces re-parameterized, recursively; one triangle always fits).
@@ -64,7 +66,9 @@ struct UvChartOptions {
   double up_fallback_deg = 15;       // faces whose normal is within this angle of ±up use forward (0..60)
   double ransac_inlier_deg = 20;     // RANSAC inlier threshold on the per-face rotation angles (0..90]
   int ransac_iterations = 64;        // RANSAC hypotheses per chart (>= 1)
-  int arap_iterations = 12;          // ARAP local/global iterations (0 = keep the projection)
+  enum class Init { projection, lscm };
+  Init init = Init::lscm;            // ARAP start: LSCM (conformal, two pinned vertices; the projection where LSCM flips) or the planar projection (flip-free)
+  int arap_iterations = 12;          // ARAP local/global iterations (0 = keep the initialization)
   double max_angle_distortion = 0.25;// split a chart whose area-weighted mean |log(s1/s2)| exceeds this (> 0)
   double max_area_distortion = 0.25; // split a chart whose area-weighted mean |log(s1 s2)| (before its global rescale) exceeds this (> 0)
   bool check_overlap = true;         // split charts whose UV triangles overlap each other (rasterized at texel scale)

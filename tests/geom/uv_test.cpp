@@ -491,4 +491,70 @@ TEST_CASE("uv charts on real meshes: every face gets UVs, bounded distortion, no
   }
 }
 
+TEST_CASE("uv charts: RANSAC aligns the larger area of a folded chart, not the average", "[uv]") {
+  // A 2 x 2 sheet in the plane z = 0, folded by 75 degrees about the line through
+  // (0.4 b) along a = (1,1,0)/sqrt2 (b = (-1,1,0)/sqrt2): 70% of the area stays flat (A), 30%
+  // rises (B). One chart (angle limit 80). Unfolded, up = +y maps to directions 30.5 degrees
+  // apart in A and B (more than the 20-degree inlier threshold): RANSAC must align A exactly
+  // (a plain area-weighted mean would leave A about 9 degrees off).
+  const double s2 = std::sqrt(0.5), fold = 75 * kPi / 180, b0 = 0.4;
+  const V3 a(s2, s2, 0), b(-s2, s2, 0), z(0, 0, 1);
+  io::MeshData d;
+  const int n = 20;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      const double al = -1 + 2.0 * i / n, be = -1 + 2.0 * j / n;
+      const V3 p = be <= b0 + 1e-9 ? al * a + be * b
+                                   : al * a + (b0 + (be - b0) * std::cos(fold)) * b + (be - b0) * std::sin(fold) * z;
+      d.positions.push_back(OpenMesh::Vec3f(float(p[0]), float(p[1]), float(p[2])));
+    }
+  auto id = [&](int i, int j) { return j * (n + 1) + i; };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      d.addFace({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      d.addFace({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  io::Mesh mesh = io::buildMesh(d, {}, "fold");
+  geom::UvChartOptions o;
+  o.angle_limit_deg = 80;
+  o.texels_per_unit = 50;
+  const geom::UvAtlas atlas = geom::computeUvCharts(mesh, o);
+  REQUIRE(atlas.charts.size() == 1);
+  CHECK(atlas.charts[0].angle_distortion < 1e-3);
+  CHECK(atlas.charts[0].inlier_area_fraction == Approx(0.7).margin(0.01));
+  double worst_a = 0, min_b = 180;
+  for (const FaceUv& f : faceUvs(mesh)) {
+    V3 nrm = (f.p[1] - f.p[0]).cross(f.p[2] - f.p[0]);
+    nrm /= cv::norm(nrm);
+    const V3 up(0, 1, 0);
+    const V2 dir = mapDirection(f, up - up.dot(nrm) * nrm, atlas.width, atlas.height);
+    const double err = std::abs(std::atan2(dir[0], dir[1])) * 180 / kPi;
+    if (std::abs(nrm[2]) > 0.999)
+      worst_a = std::max(worst_a, err);
+    else
+      min_b = std::min(min_b, err);
+  }
+  CHECK(worst_a < 1.0);
+  CHECK(min_b > 25.0);
+  checkAtlas(mesh, atlas, o.margin, 1e-3);
+}
+
+TEST_CASE("uv charts: the projection initialization also unfolds developable meshes exactly", "[uv]") {
+  for (int which = 0; which < 2; ++which) {
+    CAPTURE(which);
+    io::Mesh mesh = which == 0 ? cylinderMesh(0.5, 1.5, 48, 6) : boxMesh(1.0, 0.6, 0.8, 4);
+    geom::UvChartOptions o;
+    o.init = geom::UvChartOptions::Init::projection;
+    o.texels_per_unit = 64;
+    const geom::UvAtlas atlas = geom::computeUvCharts(mesh, o);
+    for (const auto& c : atlas.charts) {
+      CAPTURE(c.faces, c.angle_distortion, c.area_distortion);
+      CHECK(c.angle_distortion < 1e-3);
+      CHECK(c.area_distortion < 1e-3);
+    }
+    checkAtlas(mesh, atlas, o.margin, 1e-3);
+    CHECK(maxUpError(mesh, atlas, o.up, o.forwardDirection()) < 5.0);
+  }
+}
+
 }  // namespace retex::test
