@@ -243,8 +243,41 @@ __kernel void mg_dot2(__global const float* a, __global const float* b, __global
   if (lid == 0) partial[get_group_id(0)] = scratch[0];
 }
 
-// p = z + beta * p.
-__kernel void mg_axpy(__global const float* z, __global float* p, float beta, int n) {
-  const int i = get_global_id(0);
-  if (i < n) p[i] = z[i] + beta * p[i];
+// Conjugate-gradient direction and its operator product in one pass: p' = z + beta * p
+// (written), q = A p' (not stored: evaluated from p' at the five stencil cells), and
+// per-group partial sums (p'.q, p'.r). Launched over (w, h) with an explicit local size.
+__kernel void mg_krylov_apply(__global const uchar* code, __global const float* z, __global const float* p,
+                              __global float* pout, __global const float* r, float beta, int w, int h,
+                              __local float2* scratch, __global float2* partial) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  const int lid = get_local_id(1) * get_local_size(0) + get_local_id(0);
+  float2 acc = (float2)(0.0f);
+  if (x < w && y < h) {
+    const size_t i = (size_t)y * w + x;
+    const uint c = code[i];
+    if (c & KFREE) {
+      const size_t iN = (c & KN) ? i - w : i, iS = (c & KS) ? i + w : i;
+      const size_t iW = (c & KW) ? i - 1 : i, iE = (c & KE) ? i + 1 : i;
+      // neighbours that are fixed have z = p = 0, so p' = 0 there as well
+      const float pc = z[i] + beta * p[i];
+      float s = 0.0f;
+      s += (float)(c & 1u) * (z[iN] + beta * p[iN]);
+      s += (float)((c >> 1) & 1u) * (z[iS] + beta * p[iS]);
+      s += (float)((c >> 2) & 1u) * (z[iW] + beta * p[iW]);
+      s += (float)((c >> 3) & 1u) * (z[iE] + beta * p[iE]);
+      const float q = (float)popcount4(c) * pc - s;
+      acc = (float2)(pc * q, pc * r[i]);
+      pout[i] = pc;
+    } else {
+      pout[i] = 0.0f;
+    }
+  }
+  scratch[lid] = acc;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  const int n = get_local_size(0) * get_local_size(1);
+  for (int s = n / 2; s > 0; s >>= 1) {
+    if (lid < s) scratch[lid] += scratch[lid + s];
+    barrier(CLK_LOCAL_MEM_FENCE);
+  }
+  if (lid == 0) partial[get_group_id(1) * get_num_groups(0) + get_group_id(0)] = scratch[0];
 }

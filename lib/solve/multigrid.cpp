@@ -110,10 +110,9 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   xh.write(P.value.data, std::size_t(n) * 4);
   xl.fillZero();
   rhs.write(P.rhs.data, std::size_t(n) * 4);
-  cl::Buffer zeros(ctx, std::size_t(n) * 4), pvec(ctx, std::size_t(n) * 4), qvec(ctx, std::size_t(n) * 4),
-      rold(ctx, std::size_t(n) * 4);
-  zeros.fillZero();
+  cl::Buffer pvec(ctx, std::size_t(n) * 4), rold(ctx, std::size_t(n) * 4);
   pvec.fillZero();
+  rold.fillZero();
 
   auto resid = ctx.kernel(kFile, "mg_outer_residual");
   const ::cl::NDRange local = ctx.localSize(resid, {std::size_t(w), std::size_t(h)});
@@ -125,8 +124,8 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   const std::size_t dg = (n + dl - 1) / dl;
   cl::Buffer dpartial(ctx, dg * 8);
   auto correct = ctx.kernel(kFile, "mg_outer_correct");
-  auto axpy = ctx.kernel(kFile, "mg_axpy");
-  auto applyA = ctx.kernel(kFile, "mg_residual_fine");
+  auto kapply = ctx.kernel(kFile, "mg_krylov_apply");
+  cl::Buffer kpartial(ctx, gx * gy * 8), pnext(ctx, std::size_t(n) * 4);
   rep.setup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   auto residual = [&]() -> double {
@@ -153,7 +152,6 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
     ctx.setArg(dot, i++, dpartial);
     cl::check(ctx.queue().enqueueNDRangeKernel(dot, ::cl::NullRange, ::cl::NDRange(dg * dl), ::cl::NDRange(dl)),
               "clEnqueueNDRangeKernel");
-    rep.bytes_moved += 12.0 * n;
     return std::pair{sumPartials(dpartial, dg, 2, 0), sumPartials(dpartial, dg, 2, 1)};
   };
 
@@ -169,13 +167,26 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
       auto [rz, zrold] = dots(ops.e[0], ops.b[0], rold);
       const double beta = rz_old > 0 ? std::max(0.0, (rz - zrold) / rz_old) : 0.0;
       rz_old = rz;
-      ctx.run(axpy, {std::size_t(n), 1}, ops.e[0], pvec, float(beta), n);
+      // p' = z + beta p and q = A p' in one pass (ping-pong p buffers), with p'.q and p'.r
+      cl_uint i = 0;
+      ctx.setArg(kapply, i++, ops.op[0]);
+      ctx.setArg(kapply, i++, ops.e[0]);
+      ctx.setArg(kapply, i++, pvec);
+      ctx.setArg(kapply, i++, pnext);
+      ctx.setArg(kapply, i++, ops.b[0]);
+      ctx.setArg(kapply, i++, float(beta));
+      ctx.setArg(kapply, i++, w);
+      ctx.setArg(kapply, i++, h);
+      cl::check(kapply.setArg(i++, ::cl::Local(lx * ly * 8)), "clSetKernelArg");
+      ctx.setArg(kapply, i++, kpartial);
+      cl::check(ctx.queue().enqueueNDRangeKernel(kapply, ::cl::NullRange, ::cl::NDRange(gx * lx, gy * ly), local),
+                "clEnqueueNDRangeKernel");
+      std::swap(pvec, pnext);
       rold.copyFrom(ops.b[0]);
-      ctx.run(applyA, {std::size_t(w), std::size_t(h)}, ops.op[0], pvec, zeros, qvec, w, h, ops.kind[0], 0);  // q = -A p
-      auto [pq, pr] = dots(pvec, qvec, ops.b[0]);
-      alpha = -pq > 0 ? float(pr / -pq) : 1.f;
+      const double pq = sumPartials(kpartial, gx * gy, 2, 0), pr = sumPartials(kpartial, gx * gy, 2, 1);
+      alpha = pq > 0 ? float(pr / pq) : 1.f;
       step = &pvec;
-      rep.bytes_moved += 12.0 * n + 8.0 * n + residualBytes(fine);
+      rep.bytes_moved += outerKrylovBytes(fine);
     }
     ctx.run(correct, {std::size_t(n), 1}, ops.op[0], xh, xl, *step, alpha, n, int(mixed));
     rep.bytes_moved += outerCorrectBytes(fine, mixed);
