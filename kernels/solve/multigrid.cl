@@ -74,6 +74,74 @@ __kernel void mg_smooth_coarse(__global const float4* coef, __global float* v, _
   v[i] = (b[i] + s) / diag;
 }
 
+// One full red-black sweep in a single pass (the two half-sweeps above, same arithmetic):
+// each work-group loads its tile of the old iterate with a 2-cell halo into local memory,
+// updates the red cells of the tile and a 1-cell halo there, then the black cells of the tile,
+// and writes the tile to vout (ping-pong: vout != vin, so neighbouring groups read old values).
+// `tile` holds (lx + 4) * (ly + 4) floats. COARSE selects the float4-coefficient operator.
+#define SWEEP_BODY(OPERATOR_SUM, DIAG, FREE)                                                        \
+  const int lx = get_local_size(0), ly = get_local_size(1);                                        \
+  const int ox = get_group_id(0) * lx - 2, oy = get_group_id(1) * ly - 2;                          \
+  const int tw = lx + 4, th = ly + 4, nt = lx * ly;                                                \
+  const int lid = get_local_id(1) * lx + get_local_id(0);                                          \
+  for (int k = lid; k < tw * th; k += nt) {                                                        \
+    const int gx = ox + k % tw, gy = oy + k / tw;                                                  \
+    tile[k] = (!zero_guess && gx >= 0 && gy >= 0 && gx < w && gy < h) ? vin[(size_t)gy * w + gx] : 0.0f; \
+  }                                                                                                \
+  barrier(CLK_LOCAL_MEM_FENCE);                                                                    \
+  for (int k = lid; k < (tw - 2) * (th - 2); k += nt) {                                            \
+    const int tx = 1 + k % (tw - 2), ty = 1 + k / (tw - 2);                                        \
+    const int x = ox + tx, y = oy + ty;                                                            \
+    if (x < 0 || y < 0 || x >= w || y >= h || ((x + y) & 1) != 0) continue;                        \
+    const size_t i = (size_t)y * w + x;                                                            \
+    const int t = ty * tw + tx;                                                                    \
+    if (!(FREE)) continue;                                                                         \
+    tile[t] = (b[i] + (OPERATOR_SUM)) / (DIAG);                                                    \
+  }                                                                                                \
+  barrier(CLK_LOCAL_MEM_FENCE);                                                                    \
+  {                                                                                                \
+    const int x = get_global_id(0), y = get_global_id(1);                                          \
+    if (x < w && y < h) {                                                                          \
+      const size_t i = (size_t)y * w + x;                                                          \
+      const int t = (get_local_id(1) + 2) * tw + get_local_id(0) + 2;                              \
+      float out = tile[t];                                                                         \
+      if (((x + y) & 1) == 1 && (FREE)) out = (b[i] + (OPERATOR_SUM)) / (DIAG);                    \
+      vout[i] = out;                                                                               \
+    }                                                                                              \
+  }
+
+inline float fine_tile_sum(__local const float* tile, int t, int tw, uint c) {
+  float s = 0.0f;
+  s += (float)(c & 1u) * tile[t - tw];
+  s += (float)((c >> 1) & 1u) * tile[t + tw];
+  s += (float)((c >> 2) & 1u) * tile[t - 1];
+  s += (float)((c >> 3) & 1u) * tile[t + 1];
+  return s;
+}
+
+inline float coarse_tile_sum(__global const float4* coef, __local const float* tile, int t, int tw, int w, int h,
+                             int x, int y, size_t i) {
+  const float4 k = coef[i];
+  const float wN = y > 0 ? coef[i - w].y : 0.0f, wS = y + 1 < h ? k.y : 0.0f;
+  const float wW = x > 0 ? coef[i - 1].x : 0.0f, wE = x + 1 < w ? k.x : 0.0f;
+  float s = 0.0f;
+  s += wN * tile[t - tw];
+  s += wS * tile[t + tw];
+  s += wW * tile[t - 1];
+  s += wE * tile[t + 1];
+  return s;
+}
+
+__kernel void mg_sweep_fine(__global const uchar* code, __global const float* vin, __global float* vout,
+                            __global const float* b, int w, int h, int zero_guess, __local float* tile) {
+  SWEEP_BODY(fine_tile_sum(tile, t, tw, code[i]), (float)popcount4(code[i]), code[i] & KFREE)
+}
+
+__kernel void mg_sweep_coarse(__global const float4* coef, __global const float* vin, __global float* vout,
+                              __global const float* b, int w, int h, int zero_guess, __local float* tile) {
+  SWEEP_BODY(coarse_tile_sum(coef, tile, t, tw, w, h, x, y, i), coef[i].z, coef[i].z > 0.0f)
+}
+
 // Normalization of a fine cell's bilinear stencil from its transfer byte (bits 4, 5, 6).
 inline float transfer_norm(uint t) {
   return (float)(9 + 3 * (int)((t >> 4) & 1u) + 3 * (int)((t >> 5) & 1u) + (int)((t >> 6) & 1u));

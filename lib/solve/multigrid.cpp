@@ -23,6 +23,7 @@ class DeviceOps : public CycleOps {
       const Level& lv = L[l];
       const std::size_t n = lv.cells();
       e.emplace_back(ctx, n * 4);
+      e2.emplace_back(ctx, n * 4);
       b.emplace_back(ctx, n * 4);
       kind.emplace_back(ctx, n);
       const cv::Mat t = l + 1 < L.size() ? transferCode(lv, L[l + 1]) : lv.kind;
@@ -47,6 +48,25 @@ class DeviceOps : public CycleOps {
     auto kern = k(lv.fine ? "mg_smooth_fine" : "mg_smooth_coarse");
     ctx_.run(kern, range(lv), op[l], e[l], b[l], lv.w, lv.h, color, int(zg));
     bytes += smoothBytes(lv);
+  }
+  void sweep(int l, bool zg) override {
+    const Level& lv = L[l];
+    auto kern = k(lv.fine ? "mg_sweep_fine" : "mg_sweep_coarse");
+    const ::cl::NDRange local = ctx_.localSize(kern, range(lv));
+    const std::size_t lx = local[0], ly = local[1];
+    cl_uint i = 0;
+    ctx_.setArg(kern, i++, op[l]);
+    ctx_.setArg(kern, i++, e[l]);
+    ctx_.setArg(kern, i++, e2[l]);
+    ctx_.setArg(kern, i++, b[l]);
+    ctx_.setArg(kern, i++, lv.w);
+    ctx_.setArg(kern, i++, lv.h);
+    ctx_.setArg(kern, i++, int(zg));
+    cl::check(kern.setArg(i++, ::cl::Local((lx + 4) * (ly + 4) * 4)), "clSetKernelArg");
+    const ::cl::NDRange global((lv.w + lx - 1) / lx * lx, (lv.h + ly - 1) / ly * ly);
+    cl::check(ctx_.queue().enqueueNDRangeKernel(kern, ::cl::NullRange, global, local), "clEnqueueNDRangeKernel");
+    std::swap(e[l], e2[l]);
+    bytes += sweepBytes(lv);
   }
   void zero(int l) override { e[l].fillZero(); }
   void residualRestrict(int l) override {
@@ -73,7 +93,7 @@ class DeviceOps : public CycleOps {
   cl::Context& ctx_;
   const std::vector<Level>& L;
   const CoarseSolver& coarse_;
-  std::vector<cl::Buffer> e, b, kind, op;
+  std::vector<cl::Buffer> e, e2, b, kind, op;  // e2: the other half of e's ping-pong
   cl::Buffer scratch_;
   std::vector<float> host_b_, host_e_;
   double bytes = 0;

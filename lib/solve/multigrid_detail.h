@@ -86,6 +86,7 @@ void prolongRef(const Level& fine, const Level& coarse, const cv::Mat& ec, cv::M
 
 // Modelled device bytes of each kernel on a level of `cells` cells (docs/kernels.md).
 double smoothBytes(const Level& level);    // one half-sweep
+double sweepBytes(const Level& level);     // one fused red-black sweep
 double residualBytes(const Level& level);  // residual of a level into the scratch
 double restrictBytes(const Level& fine, const Level& coarse);
 double prolongBytes(const Level& fine, const Level& coarse);
@@ -98,6 +99,11 @@ double outerKrylovBytes(const Level& fine);  // dot products, p update, q = A p
 struct CycleOps {
   virtual ~CycleOps() = default;
   virtual void smooth(int l, int color, bool zero_guess) = 0;  // one half-sweep of e_l
+  // One red then black sweep (the device fuses it into one pass).
+  virtual void sweep(int l, bool zero_guess) {
+    smooth(l, 0, zero_guess);
+    smooth(l, 1, false);
+  }
   virtual void zero(int l) = 0;                                // e_l = 0
   virtual void residualRestrict(int l) = 0;                    // b_{l+1} = R (b_l - A_l e_l)
   virtual void prolong(int l) = 0;                             // e_l += P e_{l+1}

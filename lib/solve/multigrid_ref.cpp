@@ -142,8 +142,7 @@ void cycle(CycleOps& ops, int levels, int l, bool zero_guess, MultigridOptions::
     z = false;
   }
   for (int s = 0; s < o.pre_smooth; ++s) {
-    ops.smooth(l, 0, z);
-    ops.smooth(l, 1, false);
+    ops.sweep(l, z);
     z = false;
   }
   ops.residualRestrict(l);
@@ -151,10 +150,7 @@ void cycle(CycleOps& ops, int levels, int l, bool zero_guess, MultigridOptions::
   if (type == MultigridOptions::Cycle::F && l + 1 < levels - 1)
     cycle(ops, levels, l + 1, false, MultigridOptions::Cycle::V, o);
   ops.prolong(l);
-  for (int s = 0; s < o.post_smooth; ++s) {
-    ops.smooth(l, 0, false);
-    ops.smooth(l, 1, false);
-  }
+  for (int s = 0; s < o.post_smooth; ++s) ops.sweep(l, false);
 }
 
 namespace {

@@ -270,6 +270,7 @@ void CoarseSolver::solve(const float* b, float* x) const {
 static double opBytes(const Level& L) { return L.fine ? 1.0 : 16.0; }  // code byte or float4 coef
 // op, x read, b read, x written (cache lines hold both colours: the whole array moves)
 double smoothBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 4); }
+double sweepBytes(const Level& L) { return smoothBytes(L); }  // fused: one read of each array, one write
 // op, x, b, transfer byte read, scaled residual written
 double residualBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 1 + 4); }
 double restrictBytes(const Level& f, const Level& c) { return double(f.cells()) * 4 + double(c.cells()) * (1 + 4); }

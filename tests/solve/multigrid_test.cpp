@@ -69,6 +69,28 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
           CHECK(relDiff(download(dv, lv.w, lv.h), t) <= 1e-5);
         }
       }
+      // fused red-black sweep (ping-pong), zero guess then from v
+      for (int zg : {1, 0}) {
+        cl::Buffer dv = upload(ctx, v), dout(ctx, lv.cells() * 4), db = upload(ctx, b);
+        auto k = ctx.kernel("solve/multigrid", "mg_sweep" + suffix);
+        const ::cl::NDRange local = ctx.localSize(k, {std::size_t(lv.w), std::size_t(lv.h)});
+        cl_uint a = 0;
+        ctx.setArg(k, a++, op);
+        ctx.setArg(k, a++, dv);
+        ctx.setArg(k, a++, dout);
+        ctx.setArg(k, a++, db);
+        ctx.setArg(k, a++, lv.w);
+        ctx.setArg(k, a++, lv.h);
+        ctx.setArg(k, a++, zg);
+        REQUIRE(k.setArg(a++, ::cl::Local((local[0] + 4) * (local[1] + 4) * 4)) == CL_SUCCESS);
+        const ::cl::NDRange global((lv.w + local[0] - 1) / local[0] * local[0], (lv.h + local[1] - 1) / local[1] * local[1]);
+        REQUIRE(ctx.queue().enqueueNDRangeKernel(k, ::cl::NullRange, global, local) == CL_SUCCESS);
+        cv::Mat t = v.clone();
+        smoothRef(lv, t, b, 0, zg != 0);
+        smoothRef(lv, t, b, 1, false);
+        CAPTURE(zg);
+        CHECK(relDiff(download(dout, lv.w, lv.h), t) <= 1e-5);
+      }
       // residual
       {
         cl::Buffer dv = upload(ctx, v), db = upload(ctx, b), dr(ctx, lv.cells() * 4);
