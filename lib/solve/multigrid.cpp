@@ -15,6 +15,16 @@ using namespace detail;
 
 constexpr const char* kFile = "solve/multigrid";
 
+// Enqueues with an explicit local size (kernels with local memory) and records the event
+// for RETEX_PROFILE like Context::launch.
+void enqueue(cl::Context& ctx, ::cl::Kernel& k, const ::cl::NDRange& global, const ::cl::NDRange& local,
+             const char* name) {
+  ::cl::Event ev;
+  cl::check(ctx.queue().enqueueNDRangeKernel(k, ::cl::NullRange, global, local, nullptr, &ev),
+            "clEnqueueNDRangeKernel");
+  if (ctx.profiler().enabled()) ctx.profiler().record(name, ev);
+}
+
 class DeviceOps : public CycleOps {
  public:
   DeviceOps(cl::Context& ctx, const std::vector<Level>& levels, const CoarseSolver& coarse)
@@ -64,7 +74,7 @@ class DeviceOps : public CycleOps {
     ctx_.setArg(kern, i++, int(zg));
     cl::check(kern.setArg(i++, ::cl::Local((lx + 4) * (ly + 4) * 4)), "clSetKernelArg");
     const ::cl::NDRange global((lv.w + lx - 1) / lx * lx, (lv.h + ly - 1) / ly * ly);
-    cl::check(ctx_.queue().enqueueNDRangeKernel(kern, ::cl::NullRange, global, local), "clEnqueueNDRangeKernel");
+    enqueue(ctx_, kern, global, local, lv.fine ? "mg_sweep_fine" : "mg_sweep_coarse");
     std::swap(e[l], e2[l]);
     bytes += sweepBytes(lv);
   }
@@ -157,8 +167,7 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
     ctx.setArg(resid, i++, int(mixed));
     cl::check(resid.setArg(i++, ::cl::Local(lx * ly * 4)), "clSetKernelArg");
     ctx.setArg(resid, i++, partial);
-    cl::check(ctx.queue().enqueueNDRangeKernel(resid, ::cl::NullRange, ::cl::NDRange(gx * lx, gy * ly), local),
-              "clEnqueueNDRangeKernel");
+    enqueue(ctx, resid, ::cl::NDRange(gx * lx, gy * ly), local, "mg_outer_residual");
     rep.bytes_moved += outerResidualBytes(fine, mixed);
     return std::sqrt(sumPartials(partial, gx * gy, 1, 0));
   };
@@ -170,8 +179,7 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
     ctx.setArg(dot, i++, n);
     cl::check(dot.setArg(i++, ::cl::Local(dl * 8)), "clSetKernelArg");
     ctx.setArg(dot, i++, dpartial);
-    cl::check(ctx.queue().enqueueNDRangeKernel(dot, ::cl::NullRange, ::cl::NDRange(dg * dl), ::cl::NDRange(dl)),
-              "clEnqueueNDRangeKernel");
+    enqueue(ctx, dot, ::cl::NDRange(dg * dl), ::cl::NDRange(dl), "mg_dot2");
     return std::pair{sumPartials(dpartial, dg, 2, 0), sumPartials(dpartial, dg, 2, 1)};
   };
 
@@ -199,8 +207,7 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
       ctx.setArg(kapply, i++, h);
       cl::check(kapply.setArg(i++, ::cl::Local(lx * ly * 8)), "clSetKernelArg");
       ctx.setArg(kapply, i++, kpartial);
-      cl::check(ctx.queue().enqueueNDRangeKernel(kapply, ::cl::NullRange, ::cl::NDRange(gx * lx, gy * ly), local),
-                "clEnqueueNDRangeKernel");
+      enqueue(ctx, kapply, ::cl::NDRange(gx * lx, gy * ly), local, "mg_krylov_apply");
       std::swap(pvec, pnext);
       rold.copyFrom(ops.b[0]);
       const double pq = sumPartials(kpartial, gx * gy, 2, 0), pr = sumPartials(kpartial, gx * gy, 2, 1);

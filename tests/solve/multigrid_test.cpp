@@ -206,10 +206,13 @@ TEST_CASE("multigrid matches the Eigen direct solve on a 128^2 problem", "[pipel
 
 TEST_CASE("mixed precision reaches 1e-6 where float32 alone stalls", "[pipeline][solve]") {
   auto& ctx = testContext();
-  // Coordinate-sized values (up to ~5000) and a small right-hand side: float32 residuals
-  // carry rounding noise far above 1e-6 of the initial residual.
+  // Coordinate-sized values (~300) and an initial guess close to the solution (the plane the
+  // Dirichlet points sample): the initial residual is small against x, and float32 residuals
+  // carry rounding noise (~eps * 4 |x|) far above 1e-6 of it.
   PoissonProblem p = irregularProblem({256, 256}, 9);
-  p.value *= 20.0;
+  for (int y = 0; y < 256; ++y)
+    for (int x = 0; x < 256; ++x)
+      if (!p.fixed.at<std::uint8_t>(y, x)) p.value.at<float>(y, x) = float(x + 0.3 * y);
   MultigridOptions o;
   o.max_cycles = 30;
   cv::Mat x;
@@ -217,13 +220,15 @@ TEST_CASE("mixed precision reaches 1e-6 where float32 alone stalls", "[pipeline]
   o.double_output = true;
   MultigridReport mixed_d = solvePoisson(ctx, p, x, o);
   CHECK(mixed.relative_residual <= 1e-6);
-  CHECK(relativeResidual(p, x, p.value) <= 2e-6);  // measured independently, in double
+  CHECK(mixed_d.relative_residual <= 1e-6);
+  CHECK(relativeResidual(p, x, p.value) <= 1e-6);  // measured independently, in double, on the CV_64F x
   o.mixed_precision = false;
   o.double_output = false;
   cv::Mat xf;
   MultigridReport single = solvePoisson(ctx, p, xf, o);
   CAPTURE(mixed.cycles, mixed_d.cycles, single.relative_residual, single.cycles);
-  CHECK(relativeResidual(p, xf, p.value) > 1e-6);
+  CHECK(single.relative_residual > 1e-5);  // stalls (2.5e-4 on PoCL)
+  CHECK(relativeResidual(p, xf, p.value) > 1e-5);
 }
 
 TEST_CASE("F-cycle converges at least as fast as the V-cycle (kernel and twin)", "[pipeline][solve]") {
