@@ -291,15 +291,17 @@ TEST_CASE("poisson: offsets of the normal and the refinement reproduce a tilted 
   mg.use_multigrid = true;
   const cv::Mat field_mg = rt::solveUv(testContext(), p, mg, &rep);
   CHECK(rep.solver == "multigrid");
-  double range_lo, range_hi;
-  cv::minMaxIdx(field.reshape(1), &range_lo, &range_hi, nullptr, nullptr, roi.reshape(1, 1).t());
-  double diff = 0;
+  double range_lo = 1e30, range_hi = -1e30, diff = 0;
   for (int y = 0; y < roi.rows; ++y)
     for (int x = 0; x < roi.cols; ++x)
-      if (roi.at<unsigned char>(y, x))
-        diff = std::max(diff, double(cv::norm(field.at<cv::Vec2f>(y, x) - field_mg.at<cv::Vec2f>(y, x), cv::NORM_INF)));
-  CAPTURE(diff);
-  CHECK(diff < 1e-4 * std::max(1.0, range_hi - range_lo) + 1e-3);
+      if (roi.at<unsigned char>(y, x)) {
+        const cv::Vec2f a = field.at<cv::Vec2f>(y, x);
+        range_lo = std::min({range_lo, double(a[0]), double(a[1])});
+        range_hi = std::max({range_hi, double(a[0]), double(a[1])});
+        diff = std::max(diff, double(cv::norm(a - field_mg.at<cv::Vec2f>(y, x), cv::NORM_INF)));
+      }
+  CAPTURE(diff, range_hi - range_lo);
+  CHECK(diff < 1e-4 * (range_hi - range_lo));
 #endif
 }
 
