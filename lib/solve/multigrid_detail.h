@@ -45,6 +45,7 @@ struct Level {
   cv::Mat code;     // CV_8UC1 (fine only)
   cv::Mat coef;     // CV_32FC4 (coarse only)
   cv::Mat kind;     // CV_8UC1: kOutside / kFree / kFixed
+  cv::Mat dpoint;   // CV_32FC1 (coarse only, host side): the point-like part of the Dirichlet coupling
   int unknowns = 0;
   std::size_t cells() const { return std::size_t(w) * std::size_t(h); }
 };

@@ -137,23 +137,31 @@ float freeFaceS(const Level& L, int x, int y) {
   return L.fine ? 1.f : L.coef.at<cv::Vec4f>(y, x)[1];
 }
 
-// A Dirichlet coupling d seen from the coarse cell's centre, half a child spacing further
-// away: the child's resistance 1/d in series with a half-cell strip of resistance 1/2.
-float lifted(float d) { return d / (1.f + 0.5f * d); }
+// A Dirichlet coupling d seen from the coarse cell's centre: the child's resistance 1/d in
+// series with the extra resistance rho of going up one level.
+float lifted(float d, float rho) { return d / (1.f + rho * d); }
 
-// Dirichlet coupling of a free cell to the coarse level: fine cells sum their faces to fixed
-// neighbours one by one (each of weight 1), coarse cells carry theirs in coef[3].
-float coarseDirichlet(const Level& L, int x, int y) {
-  if (!L.fine) return lifted(L.coef.at<cv::Vec4f>(y, x)[3]);
-  float d = 0;
+// Dirichlet couplings of a free cell seen from its coarse cell, split into wall-like (from fixed
+// pixels with a fixed 4-neighbour) and point-like (isolated fixed pixels) parts.
+std::pair<float, float> coarseDirichlet(const Level& L, int x, int y) {
+  // Walls: each level puts half a cell in series (1D spreading). Points: the 2D spreading
+  // resistance of a point grows by ln(2) / (2 pi) per doubling of the scale.
+  constexpr float rho_point = 0.6931472f / 6.2831853f;
+  if (!L.fine) return {lifted(L.coef.at<cv::Vec4f>(y, x)[3], 0.5f), lifted(L.dpoint.at<float>(y, x), rho_point)};
+  float dw = 0, dp = 0;
   auto fixedAt = [&](int xx, int yy) {
     return xx >= 0 && yy >= 0 && xx < L.w && yy < L.h && L.kind.at<std::uint8_t>(yy, xx) == kFixed;
   };
   // A fixed neighbour in the same 2x2 block lies half a child spacing from the coarse centre
-  // (coupling 1 / 0.5), one in another block one and a half (coupling 1 / 1.5 = lifted(1)).
-  for (auto [dx, dy] : {std::pair{0, -1}, {0, 1}, {-1, 0}, {1, 0}})
-    if (fixedAt(x + dx, y + dy)) d += ((x + dx) / 2 == x / 2 && (y + dy) / 2 == y / 2) ? 2.f : 1.f / 1.5f;
-  return d;
+  // (coupling 1 / 0.5), one in another block one and a half (coupling 1 / 1.5).
+  for (auto [dx, dy] : {std::pair{0, -1}, {0, 1}, {-1, 0}, {1, 0}}) {
+    const int qx = x + dx, qy = y + dy;
+    if (!fixedAt(qx, qy)) continue;
+    const float c = (qx / 2 == x / 2 && qy / 2 == y / 2) ? 2.f : 1.f / 1.5f;
+    const bool isolated = !fixedAt(qx - 1, qy) && !fixedAt(qx + 1, qy) && !fixedAt(qx, qy - 1) && !fixedAt(qx, qy + 1);
+    (isolated ? dp : dw) += c;
+  }
+  return {dw, dp};
 }
 
 }  // namespace
@@ -166,6 +174,7 @@ Level coarsen(const Level& f) {
   c.fine = false;
   c.coef = cv::Mat(cs, CV_32FC4, cv::Scalar::all(0));
   c.kind = cv::Mat::zeros(cs, CV_8UC1);
+  c.dpoint = cv::Mat::zeros(cs, CV_32FC1);
   for (int y = 0; y < f.h; ++y)
     for (int x = 0; x < f.w; ++x) {
       const std::uint8_t k = f.kind.at<std::uint8_t>(y, x);
@@ -179,7 +188,9 @@ Level coarsen(const Level& f) {
       cv::Vec4f& w = c.coef.at<cv::Vec4f>(cy, cx);
       if (x & 1) w[0] += kCoarseScale * freeFaceE(f, x, y);  // the east face (the west child's is internal)
       if (y & 1) w[1] += kCoarseScale * freeFaceS(f, x, y);
-      w[3] += coarseDirichlet(f, x, y);
+      const auto [dw, dp] = coarseDirichlet(f, x, y);
+      w[3] += dw;
+      c.dpoint.at<float>(cy, cx) += dp;
     }
   for (int y = 0; y < c.h; ++y)
     for (int x = 0; x < c.w; ++x) {
@@ -188,7 +199,7 @@ Level coarsen(const Level& f) {
       ++c.unknowns;
       const float wW = x > 0 ? c.coef.at<cv::Vec4f>(y, x - 1)[0] : 0.f;
       const float wN = y > 0 ? c.coef.at<cv::Vec4f>(y - 1, x)[1] : 0.f;
-      w[2] = w[0] + w[1] + wW + wN + w[3];
+      w[2] = w[0] + w[1] + wW + wN + w[3] + c.dpoint.at<float>(y, x);
     }
   return c;
 }

@@ -144,8 +144,10 @@ TEST_CASE("multigrid levels: coarse cells follow their children, faces keep the 
   const cv::Vec4f k00 = c.coef.at<cv::Vec4f>(0, 0), k12 = c.coef.at<cv::Vec4f>(1, 2);
   CHECK(k00[0] == 1.0f);  // two fine faces cross the east face: 0.5 * 2
   CHECK(k00[1] == 1.0f);
-  CHECK(k12[3] == 2.0f);  // Dirichlet sibling half a child spacing from the centre: 1 / 0.5
-  CHECK(k12[2] == k12[3] + c.coef.at<cv::Vec4f>(1, 1)[0] + c.coef.at<cv::Vec4f>(0, 2)[1]);
+  // an isolated fixed sibling half a child spacing from the centre: point coupling 1 / 0.5
+  CHECK(k12[3] == 0.0f);
+  CHECK(c.dpoint.at<float>(1, 2) == 2.0f);
+  CHECK(k12[2] == 2.0f + c.coef.at<cv::Vec4f>(1, 1)[0] + c.coef.at<cv::Vec4f>(0, 2)[1]);
   PoissonProblem solid;
   solid.domain = cv::Mat(4, 5, CV_8UC1, cv::Scalar(1));
   solid.fixed = cv::Mat::zeros(4, 5, CV_8UC1);
@@ -167,9 +169,12 @@ TEST_CASE("multigrid V-cycles cut the residual on a 1024^2 irregular masked prob
   std::string h;
   for (double v : r.history) h += std::to_string(v) + " ";
   CAPTURE(h, r.levels);
-  // At least 5x per cycle on average over the first five cycles (to ~1e-4); later cycles
-  // slow down (float32 Krylov vectors), but no cycle may lose ground.
-  CHECK(r.history[4] <= std::pow(0.2, 5));
+  // Each of the first four cycles cuts the residual at least 5x and so does the mean over all
+  // eight (later single cycles are slower, 2-6x: thin obstacles narrower than a coarse cell);
+  // no cycle may lose ground.
+  CHECK(r.history[0] <= 0.2);
+  for (std::size_t i = 1; i < 4; ++i) CHECK(r.history[i] <= 0.2 * r.history[i - 1]);
+  CHECK(r.history.back() <= std::pow(0.2, r.cycles));
   for (std::size_t i = 1; i < r.history.size(); ++i) CHECK(r.history[i] < r.history[i - 1]);
   const double check = relativeResidual(p, x, p.value);
   CHECK(check == Approx(r.relative_residual).epsilon(0.5));
