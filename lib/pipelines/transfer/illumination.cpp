@@ -136,10 +136,14 @@ IlluminationEstimate estimateIllumination(const cv::Mat& photo, const std::vecto
     }
   }
   const Eigen::VectorXd uniform = Eigen::VectorXd::Constant(K, 1.0 / K);
+  // A pair with a pixel the mix leaves (nearly) unlit cannot explain its intensity: it costs
+  // the largest relative residual, 4 (otherwise a mix dark at both pixels of many pairs would
+  // look like flat shading, I / floor, and cost nothing).
   auto energyOf = [&](int c, const Eigen::VectorXd& x) {
-    const Eigen::ArrayXd sp = (Bp * x).array().max(o.min_shading), sq = (Bq * x).array().max(o.min_shading);
-    const Eigen::ArrayXd rp = Ip.col(c).array() / sp, rq = Iq.col(c).array() / sq;
-    return (((rp - rq) / ((rp + rq) / 2)).square()).sum();
+    const Eigen::ArrayXd sp = Bp * x, sq = Bq * x;
+    const Eigen::ArrayXd rp = Ip.col(c).array() / sp.max(o.min_shading), rq = Iq.col(c).array() / sq.max(o.min_shading);
+    const Eigen::ArrayXd e = ((rp - rq) / ((rp + rq) / 2)).square();
+    return (sp.min(sq) < o.min_shading).select(Eigen::ArrayXd::Constant(e.size(), 4.0), e).sum();
   };
 
   IlluminationEstimate out;

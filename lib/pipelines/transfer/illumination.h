@@ -39,7 +39,7 @@ struct IlluminationOptions {
   int solver_iterations = 3000;   // projected-gradient iterations per round and channel, >= 1
   double regularization = 1e-2;   // ridge μ relative to trace(Q) / K, >= 0 (docs/transfer.md: measured choice)
   double min_intensity = 0.005;   // pairs with a linear channel value below this at either pixel are skipped, >= 0
-  double min_shading = 1e-3;      // reflectance is I / max(S, min_shading) (S also floored in the weights), > 0
+  double min_shading = 0.01;      // a pair with S below this at a pixel costs the maximum (4); reflectance is I / max(S, min_shading), > 0
   int max_pairs = 200000;         // at most this many pairs are used (an even subsample), >= 1
   void check() const;             // throws InvalidArgument naming the field
 };

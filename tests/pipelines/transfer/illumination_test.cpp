@@ -1,6 +1,9 @@
 // Stage 5: illumination estimation from same-reflectance pixel pairs on a shading basis.
 #include <catch2/catch.hpp>
 
+#include <array>
+#include <map>
+
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
@@ -211,6 +214,88 @@ TEST_CASE("illumination estimation rejects bad inputs", "[pipeline]") {
   transfer::IlluminationOptions bad;
   bad.rounds = 0;
   CHECK_THROWS_AS(bad.check(), InvalidArgument);
+}
+
+}  // namespace retex::test
+
+namespace retex::test {
+
+// Same-reflectance pairs from the scene's true albedo (photo / true shading, linear): pixels
+// more than 20 px apart whose albedo agrees within 2% per channel. This isolates stage 5 on
+// real path-traced shading (soft shadows, interreflection, point lights, a rescaled proxy
+// for the basis) from the quality of the patch correspondences.
+std::vector<transfer::PixelPair> albedoPairs(const cv::Mat& albedo, const cv::Mat& eval, int count, std::uint64_t seed) {
+  std::map<std::array<int, 3>, std::vector<cv::Point>> bins;
+  for (int y = 0; y < albedo.rows; ++y)
+    for (int x = 0; x < albedo.cols; ++x) {
+      if (!eval.at<uchar>(y, x)) continue;
+      const cv::Vec3f a = albedo.at<cv::Vec3f>(y, x);
+      if (std::min({a[0], a[1], a[2]}) < 0.02f) continue;
+      std::array<int, 3> key;
+      for (int c = 0; c < 3; ++c) key[size_t(c)] = int(std::floor(std::log(a[c]) / 0.02));
+      bins[key].push_back({x, y});
+    }
+  std::vector<const std::vector<cv::Point>*> usable;
+  for (const auto& [k, v] : bins)
+    if (v.size() >= 2) usable.push_back(&v);
+  cv::RNG rng(seed);
+  std::vector<transfer::PixelPair> out;
+  for (int tries = 0; tries < 20 * count && int(out.size()) < count && !usable.empty(); ++tries) {
+    const auto& v = *usable[size_t(rng.uniform(0, int(usable.size())))];
+    const cv::Point a = v[size_t(rng.uniform(0, int(v.size())))], b = v[size_t(rng.uniform(0, int(v.size())))];
+    if (cv::norm(a - b) > 20) out.push_back({a, b});
+  }
+  return out;
+}
+
+// HIDDEN ([.]): a measurement that FAILS today and is recorded in docs/transfer.md (on these
+// scenes even the uniform mix of the proxy's basis divides the photo into a worse reflectance
+// than the raw photo; the estimate does not beat it). Run it by name to reproduce the figures.
+TEST_CASE("illumination on the ground-truth product photos against the true shading", "[.][pipeline][data]") {
+  RETEX_REQUIRE_DATA(data, "transfer_scenes/pello");
+  for (const char* scene : {"pello", "red_chair"}) {
+    const fs::path dir = data / "transfer_scenes" / scene;
+    const cv::Mat rgba = io::readImage(dir / "photo.png", {.channels = 4});
+    cv::Mat photo, alpha;
+    cv::cvtColor(rgba, photo, cv::COLOR_RGBA2RGB);
+    cv::extractChannel(rgba, alpha, 3);
+    const cv::Mat mask = alpha > 0.5f;
+    const cv::Mat true_shading =
+        transfer::srgbToLinear(io::readImage(dir / "shading.png", {.channels = 3, .keep_alpha = false}));
+    const io::Mesh proxy = io::readMesh(dir / "proxy.obj");
+    const geom::Camera camera = geom::readCamera(dir / "camera.json");
+    const geom::ShadingBasis basis = geom::renderShadingBasis(testContext(), proxy, camera);
+    // The white-albedo render clips at 1 on most lit surfaces: only unclipped pixels carry
+    // the true shading (and a true albedo).
+    cv::Mat shading_max;
+    cv::reduce(true_shading.reshape(1, int(true_shading.total())), shading_max, 1, cv::REDUCE_MAX);
+    shading_max = shading_max.reshape(1, true_shading.rows);
+    // Diffuse textured parts only (the untextured chrome is specular, outside the Lambertian
+    // basis), away from the silhouette (the proxy is rescaled, so its edges miss the photo's).
+    const geom::RasterMaps maps = geom::rasterize(testContext(), proxy, camera, {.attributes = false});
+    const nlohmann::json sj = nlohmann::json::parse(readBytes(dir / "scene.json"));
+    cv::Mat diffuse = cv::Mat::zeros(photo.size(), CV_8UC1);
+    for (const auto& [name, part] : sj["parts"].items())
+      if (!part["texture"].is_null() && proxy.findPart(name) >= 0) diffuse |= maps.part == proxy.findPart(name);
+    cv::Mat object = mask & (basis.coverage != 0) & diffuse;
+    cv::erode(object, object, cv::getStructuringElement(cv::MORPH_RECT, {7, 7}));
+    const cv::Mat eval = object & (luminance(true_shading) > 0.01f) & (shading_max < 0.97f);
+    const cv::Mat albedo = transfer::srgbToLinear(photo) / (true_shading + cv::Scalar::all(1e-6));
+    const std::vector<transfer::PixelPair> pairs = albedoPairs(albedo, eval, 20000, 5);
+    const transfer::IlluminationEstimate e = transfer::estimateIllumination(photo, basis.images, basis.coverage, pairs);
+    cv::Mat uniform(photo.size(), CV_32FC1, cv::Scalar(0));
+    for (const cv::Mat& b : basis.images) uniform += b / double(basis.images.size());
+    const double r = pearson(luminance(e.shading), luminance(true_shading), eval);
+    const double r_uniform = pearson(uniform, luminance(true_shading), eval);
+    const double err_ours = reflectanceError(e.reflectance, albedo, eval);
+    const double err_raw = reflectanceError(transfer::srgbToLinear(photo), albedo, eval);
+    const nlohmann::json lights = transfer::lightsToJson(e, basis.directions, 0.02);
+    CAPTURE(scene, pairs.size(), e.pairs_used, r, r_uniform, err_ours, err_raw, lights.dump());
+    WARN(scene << ": " << e.pairs_used << " albedo pairs; shading Pearson " << r << " (uniform mix " << r_uniform
+               << "), reflectance error " << err_ours << " vs raw " << err_raw << "; lights " << lights["lights"].dump());
+    CHECK(r > r_uniform);
+    CHECK(err_ours < err_raw);
+  }
 }
 
 }  // namespace retex::test
