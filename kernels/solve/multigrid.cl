@@ -233,33 +233,34 @@ inline float2 two_sum(float a, float b) {
 }
 
 // r = b - A x for the original problem (fixed cells hold their values in xh, xl = 0), in
-// float-float when mixed (else float), rounded to float; partial[group] = sum of r^2.
+// float-float when mixed (else float), rounded to float.
 __kernel void mg_outer_residual(__global const uchar* code, __global const float* xh, __global const float* xl,
-                                __global const float* b, __global float* r, int w, int h, int mixed,
-                                __local float* scratch, __global float* partial) {
+                                __global const float* b, __global float* r, int w, int h, int mixed) {
   const int x = get_global_id(0), y = get_global_id(1);
-  const int lid = get_local_id(1) * get_local_size(0) + get_local_id(0);
   float res = 0.0f;
   if (x < w && y < h) {
     const size_t i = (size_t)y * w + x;
     const uint c = code[i];
     if (c & KFREE) {
       if (mixed) {
-        // sum over in-domain neighbours of (x_p - x_q), each difference exact as (s, e)
+        // sum over in-domain neighbours of (x_p - x_q), each difference exact as (s, e); an
+        // absent neighbour is replaced by the cell itself, whose difference is exactly 0
         float S = 0.0f, E = 0.0f;
         const float ph = xh[i], pl = xl[i];
-        size_t q[4];
-        int n = 0;
-        if (c & KN) q[n++] = i - w;
-        if (c & KS) q[n++] = i + w;
-        if (c & KW) q[n++] = i - 1;
-        if (c & KE) q[n++] = i + 1;
-        for (int k = 0; k < n; ++k) {
-          const float2 d = two_sum(ph, -xh[q[k]]);
-          const float2 t = two_sum(S, d.x);
-          S = t.x;
-          E += t.y + d.y + (pl - xl[q[k]]);
-        }
+        const size_t q0 = (c & KN) ? i - w : i, q1 = (c & KS) ? i + w : i;
+        const size_t q2 = (c & KW) ? i - 1 : i, q3 = (c & KE) ? i + 1 : i;
+#define RETEX_FF_TERM(q)                        \
+  {                                             \
+    const float2 d = two_sum(ph, -xh[q]);       \
+    const float2 t = two_sum(S, d.x);           \
+    S = t.x;                                    \
+    E += t.y + d.y + (pl - xl[q]);              \
+  }
+        RETEX_FF_TERM(q0)
+        RETEX_FF_TERM(q1)
+        RETEX_FF_TERM(q2)
+        RETEX_FF_TERM(q3)
+#undef RETEX_FF_TERM
         const float2 u = two_sum(b[i], -S);
         res = u.x + (u.y - E);
       } else {
@@ -269,14 +270,6 @@ __kernel void mg_outer_residual(__global const uchar* code, __global const float
     }
     r[i] = res;
   }
-  scratch[lid] = res * res;
-  barrier(CLK_LOCAL_MEM_FENCE);
-  const int n = get_local_size(0) * get_local_size(1);
-  for (int s = n / 2; s > 0; s >>= 1) {
-    if (lid < s) scratch[lid] += scratch[lid + s];
-    barrier(CLK_LOCAL_MEM_FENCE);
-  }
-  if (lid == 0) partial[get_group_id(1) * get_num_groups(0) + get_group_id(0)] = scratch[0];
 }
 
 // x += alpha * e at free cells (float-float when mixed).
@@ -296,56 +289,43 @@ __kernel void mg_outer_correct(__global const uchar* code, __global float* xh, _
   }
 }
 
-// partial[group] = (sum a*b, sum a*c) over the group's elements (c may equal b).
-__kernel void mg_dot2(__global const float* a, __global const float* b, __global const float* c, int n,
-                      __local float2* scratch, __global float2* partial) {
-  const int i = get_global_id(0), lid = get_local_id(0);
-  float2 v = (float2)(0.0f);
-  if (i < n) v = (float2)(a[i] * b[i], a[i] * c[i]);
-  scratch[lid] = v;
-  barrier(CLK_LOCAL_MEM_FENCE);
-  for (int s = get_local_size(0) / 2; s > 0; s >>= 1) {
-    if (lid < s) scratch[lid] += scratch[lid + s];
-    barrier(CLK_LOCAL_MEM_FENCE);
-  }
-  if (lid == 0) partial[get_group_id(0)] = scratch[0];
+// partial[k] = (sum a*b, sum a*c) over elements [k * chunk, (k + 1) * chunk) (c may equal b),
+// summed serially by one work-item: no work-group barriers (PoCL runs barrier kernels far
+// slower than plain ones). The host sums the partials in double.
+__kernel void mg_dot2(__global const float* a, __global const float* b, __global const float* c, int n, int chunk,
+                      __global float2* partial) {
+  const int k = get_global_id(0);
+  const int lo = k * chunk;
+  if (lo >= n) return;
+  const int hi = min(n, lo + chunk);
+  float2 acc = (float2)(0.0f);
+  for (int i = lo; i < hi; ++i) acc += (float2)(a[i] * b[i], a[i] * c[i]);
+  partial[k] = acc;
 }
 
-// Conjugate-gradient direction and its operator product in one pass: p' = z + beta * p
-// (written), q = A p' (not stored: evaluated from p' at the five stencil cells), and
-// per-group partial sums (p'.q, p'.r). Launched over (w, h) with an explicit local size.
+// Conjugate-gradient direction and its operator product in one pass: p' = z + beta * p and
+// q = A p', evaluated from p' at the five stencil cells (both written; mg_dot2 then forms
+// p'.q and p'.r).
 __kernel void mg_krylov_apply(__global const uchar* code, __global const float* z, __global const float* p,
-                              __global float* pout, __global const float* r, float beta, int w, int h,
-                              __local float2* scratch, __global float2* partial) {
+                              __global float* pout, __global float* q, float beta, int w, int h) {
   const int x = get_global_id(0), y = get_global_id(1);
-  const int lid = get_local_id(1) * get_local_size(0) + get_local_id(0);
-  float2 acc = (float2)(0.0f);
-  if (x < w && y < h) {
-    const size_t i = (size_t)y * w + x;
-    const uint c = code[i];
-    if (c & KFREE) {
-      const size_t iN = (c & KN) ? i - w : i, iS = (c & KS) ? i + w : i;
-      const size_t iW = (c & KW) ? i - 1 : i, iE = (c & KE) ? i + 1 : i;
-      // neighbours that are fixed have z = p = 0, so p' = 0 there as well
-      const float pc = z[i] + beta * p[i];
-      float s = 0.0f;
-      s += (float)(c & 1u) * (z[iN] + beta * p[iN]);
-      s += (float)((c >> 1) & 1u) * (z[iS] + beta * p[iS]);
-      s += (float)((c >> 2) & 1u) * (z[iW] + beta * p[iW]);
-      s += (float)((c >> 3) & 1u) * (z[iE] + beta * p[iE]);
-      const float q = (float)popcount4(c) * pc - s;
-      acc = (float2)(pc * q, pc * r[i]);
-      pout[i] = pc;
-    } else {
-      pout[i] = 0.0f;
-    }
+  if (x >= w || y >= h) return;
+  const size_t i = (size_t)y * w + x;
+  const uint c = code[i];
+  if (!(c & KFREE)) {
+    pout[i] = 0.0f;
+    q[i] = 0.0f;
+    return;
   }
-  scratch[lid] = acc;
-  barrier(CLK_LOCAL_MEM_FENCE);
-  const int n = get_local_size(0) * get_local_size(1);
-  for (int s = n / 2; s > 0; s >>= 1) {
-    if (lid < s) scratch[lid] += scratch[lid + s];
-    barrier(CLK_LOCAL_MEM_FENCE);
-  }
-  if (lid == 0) partial[get_group_id(1) * get_num_groups(0) + get_group_id(0)] = scratch[0];
+  const size_t iN = (c & KN) ? i - w : i, iS = (c & KS) ? i + w : i;
+  const size_t iW = (c & KW) ? i - 1 : i, iE = (c & KE) ? i + 1 : i;
+  // fixed neighbours have z = p = 0, so p' = 0 there as well
+  const float pc = z[i] + beta * p[i];
+  float s = 0.0f;
+  s += (float)(c & 1u) * (z[iN] + beta * p[iN]);
+  s += (float)((c >> 1) & 1u) * (z[iS] + beta * p[iS]);
+  s += (float)((c >> 2) & 1u) * (z[iW] + beta * p[iW]);
+  s += (float)((c >> 3) & 1u) * (z[iE] + beta * p[iE]);
+  pout[i] = pc;
+  q[i] = (float)popcount4(c) * pc - s;
 }

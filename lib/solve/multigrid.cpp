@@ -60,6 +60,7 @@ class DeviceOps : public CycleOps {
     bytes += smoothBytes(lv);
   }
   void sweep(int l, bool zg) override {
+    if (!fused_) return CycleOps::sweep(l, zg);
     const Level& lv = L[l];
     auto kern = k(lv.fine ? "mg_sweep_fine" : "mg_sweep_coarse");
     const ::cl::NDRange local = ctx_.localSize(kern, range(lv));
@@ -103,6 +104,7 @@ class DeviceOps : public CycleOps {
   cl::Context& ctx_;
   const std::vector<Level>& L;
   const CoarseSolver& coarse_;
+  bool fused_ = false;
   std::vector<cl::Buffer> e, e2, b, kind, op;  // e2: the other half of e's ping-pong
   cl::Buffer scratch_;
   std::vector<float> host_b_, host_e_;
@@ -132,6 +134,7 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   rep.unknowns = P.unknowns;
   rep.pinned = P.pinned;
   DeviceOps ops(ctx, levels, coarse);
+  ops.fused_ = options.fused_sweeps;
   const Level& fine = levels[0];
   const int w = fine.w, h = fine.h, n = int(fine.cells());
   const bool mixed = options.mixed_precision;
@@ -145,42 +148,25 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   rold.fillZero();
 
   auto resid = ctx.kernel(kFile, "mg_outer_residual");
-  const ::cl::NDRange local = ctx.localSize(resid, {std::size_t(w), std::size_t(h)});
-  const std::size_t lx = local[0], ly = local[1];
-  const std::size_t gx = (w + lx - 1) / lx, gy = (h + ly - 1) / ly;
-  cl::Buffer partial(ctx, gx * gy * 4);
   auto dot = ctx.kernel(kFile, "mg_dot2");
-  const std::size_t dl = ctx.localSize(dot, {std::size_t(n), 1})[0];
-  const std::size_t dg = (n + dl - 1) / dl;
+  constexpr int kChunk = 1024;  // elements per dot-product partial sum
+  const std::size_t dg = (std::size_t(n) + kChunk - 1) / kChunk;
   cl::Buffer dpartial(ctx, dg * 8);
   auto correct = ctx.kernel(kFile, "mg_outer_correct");
   auto kapply = ctx.kernel(kFile, "mg_krylov_apply");
-  cl::Buffer kpartial(ctx, gx * gy * 8), pnext(ctx, std::size_t(n) * 4);
+  cl::Buffer pnext(ctx, std::size_t(n) * 4), qvec(ctx, std::size_t(n) * 4);
   rep.setup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  auto residual = [&]() -> double {
-    cl_uint i = 0;
-    for (const cl::Buffer* bf : {&ops.op[0], &xh, &xl, &rhs, &ops.b[0]})
-      ctx.setArg(resid, i++, *bf);
-    ctx.setArg(resid, i++, w);
-    ctx.setArg(resid, i++, h);
-    ctx.setArg(resid, i++, int(mixed));
-    cl::check(resid.setArg(i++, ::cl::Local(lx * ly * 4)), "clSetKernelArg");
-    ctx.setArg(resid, i++, partial);
-    enqueue(ctx, resid, ::cl::NDRange(gx * lx, gy * ly), local, "mg_outer_residual");
-    rep.bytes_moved += outerResidualBytes(fine, mixed);
-    return std::sqrt(sumPartials(partial, gx * gy, 1, 0));
-  };
+  // (a.b, a.c) over the finest level, float partial sums of kChunk elements added in double.
   auto dots = [&](const cl::Buffer& a, const cl::Buffer& bb, const cl::Buffer& c) {
-    cl_uint i = 0;
-    ctx.setArg(dot, i++, a);
-    ctx.setArg(dot, i++, bb);
-    ctx.setArg(dot, i++, c);
-    ctx.setArg(dot, i++, n);
-    cl::check(dot.setArg(i++, ::cl::Local(dl * 8)), "clSetKernelArg");
-    ctx.setArg(dot, i++, dpartial);
-    enqueue(ctx, dot, ::cl::NDRange(dg * dl), ::cl::NDRange(dl), "mg_dot2");
+    ctx.run(dot, {dg, 1}, a, bb, c, n, kChunk, dpartial);
+    rep.bytes_moved += (&bb == &c ? 8.0 : 12.0) * n;
     return std::pair{sumPartials(dpartial, dg, 2, 0), sumPartials(dpartial, dg, 2, 1)};
+  };
+  auto residual = [&]() -> double {
+    ctx.run(resid, {std::size_t(w), std::size_t(h)}, ops.op[0], xh, xl, rhs, ops.b[0], w, h, int(mixed));
+    rep.bytes_moved += outerResidualBytes(fine, mixed);
+    return std::sqrt(dots(ops.b[0], ops.b[0], ops.b[0]).first);
   };
 
   const double norm0 = residual();
@@ -195,25 +181,14 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
       auto [rz, zrold] = dots(ops.e[0], ops.b[0], rold);
       const double beta = rz_old > 0 ? std::max(0.0, (rz - zrold) / rz_old) : 0.0;
       rz_old = rz;
-      // p' = z + beta p and q = A p' in one pass (ping-pong p buffers), with p'.q and p'.r
-      cl_uint i = 0;
-      ctx.setArg(kapply, i++, ops.op[0]);
-      ctx.setArg(kapply, i++, ops.e[0]);
-      ctx.setArg(kapply, i++, pvec);
-      ctx.setArg(kapply, i++, pnext);
-      ctx.setArg(kapply, i++, ops.b[0]);
-      ctx.setArg(kapply, i++, float(beta));
-      ctx.setArg(kapply, i++, w);
-      ctx.setArg(kapply, i++, h);
-      cl::check(kapply.setArg(i++, ::cl::Local(lx * ly * 8)), "clSetKernelArg");
-      ctx.setArg(kapply, i++, kpartial);
-      enqueue(ctx, kapply, ::cl::NDRange(gx * lx, gy * ly), local, "mg_krylov_apply");
+      // p' = z + beta p and q = A p' in one pass (ping-pong p buffers), then p'.q and p'.r
+      ctx.run(kapply, {std::size_t(w), std::size_t(h)}, ops.op[0], ops.e[0], pvec, pnext, qvec, float(beta), w, h);
       std::swap(pvec, pnext);
       rold.copyFrom(ops.b[0]);
-      const double pq = sumPartials(kpartial, gx * gy, 2, 0), pr = sumPartials(kpartial, gx * gy, 2, 1);
+      const auto [pq, pr] = dots(pvec, qvec, ops.b[0]);
       alpha = pq > 0 ? float(pr / pq) : 1.f;
       step = &pvec;
-      rep.bytes_moved += outerKrylovBytes(fine);
+      rep.bytes_moved += outerKrylovBytes(fine);  // copy and krylov_apply (the dots count themselves)
     }
     ctx.run(correct, {std::size_t(n), 1}, ops.op[0], xh, xl, *step, alpha, n, int(mixed));
     rep.bytes_moved += outerCorrectBytes(fine, mixed);

@@ -58,6 +58,10 @@ struct MultigridOptions {
   // Dirichlet points poorly (docs/kernels.md); off = the plain stationary cycle.
   bool krylov = true;
   int coarsest_cells = 4096;
+  // One pass per red-black sweep (local-memory tile with a 2-cell halo) instead of two
+  // half-sweep passes: half the traffic, but on PoCL CPU devices work-group barriers make it
+  // several times slower, so it is off by default (results are identical either way).
+  bool fused_sweeps = false;
   bool double_output = false;   // x comes back CV_64FC1 (the full-precision iterate) instead of CV_32FC1    // coarsen while a level has more cells than this (>= 1); the last level is solved directly
   void check() const;
 };

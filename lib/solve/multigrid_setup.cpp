@@ -286,9 +286,10 @@ double sweepBytes(const Level& L) { return smoothBytes(L); }  // fused: one read
 double residualBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 1 + 4); }
 double restrictBytes(const Level& f, const Level& c) { return double(f.cells()) * 4 + double(c.cells()) * (1 + 4); }
 double prolongBytes(const Level& f, const Level& c) { return double(f.cells()) * (1 + 4 + 4) + double(c.cells()) * 4; }
-double outerResidualBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 4 : 0) + 4 + 4); }
-// dot2 (z, r, r_old: 12), copy r -> r_old (8), krylov_apply (code, z, p, r read, p written: 17)
-double outerKrylovBytes(const Level& f) { return double(f.cells()) * (12 + 8 + 17); }
+double outerResidualBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 4 : 0) + 4 + 4); }  // + its norm pass
+// copy r -> r_old (8), krylov_apply (code, z, p read; p', q written: 17); the two dot passes
+// (12 each) are counted where they run
+double outerKrylovBytes(const Level& f) { return double(f.cells()) * (8 + 17); }
 double outerCorrectBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 8 : 4) + 4); }
 
 double residualDouble(const Prepared& p, const cv::Mat& x, cv::Mat* r) {

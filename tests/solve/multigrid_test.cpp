@@ -206,6 +206,14 @@ TEST_CASE("multigrid matches the Eigen direct solve on a 128^2 problem", "[pipel
     CHECK(cv::norm(d, cv::NORM_INF) <= 1e-4 * range);
     CHECK(cv::norm(dt, cv::NORM_INF) <= 1e-4 * range);
     CHECK(std::isnan(x.at<float>(0, 128 / 3 + 1)) == (p.domain.at<std::uint8_t>(0, 128 / 3 + 1) == 0));
+    // the fused one-pass sweeps compute the same cycle
+    o.fused_sweeps = true;
+    cv::Mat xfused;
+    MultigridReport rf = solvePoisson(ctx, p, xfused, o);
+    CHECK(rf.cycles == r.cycles);
+    cv::Mat dfu = cv::abs(xfused - x);
+    cv::patchNaNs(dfu, 0);
+    CHECK(cv::norm(dfu, cv::NORM_INF) <= 1e-6 * range);
   }
 }
 
