@@ -8,3 +8,9 @@ add_dependencies(cli_uv_tests retex)
 retex_add_test(NAME cli_retexture_tests SOURCES retexture_test.cpp LIBS retex_io)
 target_include_directories(cli_retexture_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/retexture)
 add_dependencies(cli_retexture_tests retex)
+# `retex inpaint` end to end.
+retex_add_test(NAME cli_inpaint_tests SOURCES inpaint_test.cpp LIBS retex_io)
+add_dependencies(cli_inpaint_tests retex)
+# `retex synth` (quilt, optimize) end to end.
+retex_add_test(NAME cli_synth_tests SOURCES synth_test.cpp LIBS retex_io retex_cl opencv_imgproc)
+add_dependencies(cli_synth_tests retex)
