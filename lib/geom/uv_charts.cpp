@@ -811,9 +811,6 @@ UvAtlas computeUvCharts(io::Mesh& mesh, const UvChartOptions& o) {
     DoneChart d;
     d.param = setupChart(g, c, local_of);
     project(g, c, d.param);
-    if (o.init == UvChartOptions::Init::lscm && !lscm(d.param)) d.param.uv = d.param.projection;
-    const std::vector<V2> start = d.param.uv;
-    if (!arap(d.param, o.arap_iterations)) d.param.uv = start;
     auto accept = [&](const std::vector<V2>& uv, Quality& q, double& scale) {
       Quality q1 = evaluate(d.param, uv, 1.0);
       scale = q1.area_uv > 0 ? std::sqrt(q1.area_3d / q1.area_uv) : 1.0;
@@ -823,16 +820,20 @@ UvAtlas computeUvCharts(io::Mesh& mesh, const UvChartOptions& o) {
       if (o.check_overlap && c.faces.size() > 1 && selfOverlaps(d.param, uv, scale * tpu)) return false;
       return true;
     };
-    bool ok = accept(d.param.uv, d.quality, d.scale);
+    // Candidates in order until one passes: ARAP from the chosen start (LSCM or the
+    // projection), ARAP from the other start, the bare projection.
+    bool ok = false;
+    const bool lscm_first = o.init == UvChartOptions::Init::lscm;
+    for (const bool use_lscm : {lscm_first, !lscm_first}) {
+      d.param.uv = d.param.projection;
+      if (use_lscm && !lscm(d.param)) continue;  // LSCM flipped a triangle
+      const std::vector<V2> start = d.param.uv;
+      if (!arap(d.param, o.arap_iterations)) d.param.uv = start;
+      if ((ok = accept(d.param.uv, d.quality, d.scale))) break;
+    }
     if (!ok && o.arap_iterations > 0) {
-      Quality qp;
-      double sp = 1;
-      if (accept(d.param.projection, qp, sp)) {
-        d.param.uv = d.param.projection;
-        d.quality = qp;
-        d.scale = sp;
-        ok = true;
-      }
+      d.param.uv = d.param.projection;
+      ok = accept(d.param.uv, d.quality, d.scale);
     }
     if (!ok && c.faces.size() > 1) {
       auto pieces = bisect(g, c, d.param, scratch_face);
