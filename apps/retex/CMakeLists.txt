@@ -10,6 +10,7 @@ add_executable(retex
   cmd_devices.cpp
   cmd_info.cpp
   cmd_render.cpp
+  cmd_inpaint.cpp
   cmd_synth.cpp
   sample.cpp
   ${RETEX_SAMPLE_BLOBS})

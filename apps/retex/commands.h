@@ -9,6 +9,7 @@ void addDemoCommand(CLI::App& app);
 void addInfoCommand(CLI::App& app);
 void addConvertCommand(CLI::App& app);
 void addRenderCommand(CLI::App& app);
+void addInpaintCommand(CLI::App& app);
 void addUvCommand(CLI::App& app);
 void addSynthCommand(CLI::App& app);
 void addRetextureCommand(CLI::App& app);

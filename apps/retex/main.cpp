@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   retex::app::addInfoCommand(app);
   retex::app::addConvertCommand(app);
   retex::app::addRenderCommand(app);
+  retex::app::addInpaintCommand(app);
   retex::app::addUvCommand(app);
   retex::app::addSynthCommand(app);
   retex::app::addRetextureCommand(app);

@@ -1,0 +1,96 @@
+// End-to-end tests of `retex inpaint`: a fill with intermediates, --help, and bad inputs
+// (exit 2, "error: ... (<file or flag>)", nothing written).
+#include <opencv2/imgproc.hpp>
+
+#include "cli_support.h"
+#include "io/exr.h"
+#include "io/image.h"
+#include "support/test_support.h"
+
+namespace retex::test {
+
+namespace {
+
+// A 64x48 structured test image (8-bit values, so the PNG round trip is exact) and a
+// blob mask touching the right border.
+void writeInputs(const fs::path& dir) {
+  cv::Mat img(48, 64, CV_8UC3);
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x)
+      img.at<cv::Vec3b>(y, x) = {uchar((x * 37 + y * 11) % 200 + 20), uchar(128 + 100 * std::sin(0.5 * x)),
+                                 uchar((y * 23) % 180 + 40)};
+  io::writeImage(dir / "image.png", img);
+  cv::Mat mask = cv::Mat::zeros(48, 64, CV_8UC1);
+  cv::circle(mask, {52, 24}, 9, cv::Scalar(255), cv::FILLED);
+  mask(cv::Rect(56, 10, 8, 6)).setTo(255);
+  io::writeImage(dir / "mask.png", mask);
+  io::writeImage(dir / "empty_mask.png", cv::Mat::zeros(48, 64, CV_8UC1));
+  io::writeImage(dir / "small_mask.png", cv::Mat(47, 64, CV_8UC1, cv::Scalar(255)));
+  writeBytes(dir / "broken.png", "not a png");
+}
+
+}  // namespace
+
+TEST_CASE("retex inpaint fills the mask and keeps every other pixel", "[cli]") {
+  const fs::path dir = freshTempDir("inpaint_ok");
+  writeInputs(dir);
+  const CommandResult r = retexIn(dir, "inpaint --image image.png --mask mask.png -o out.png --seed 3 --json "
+                                       "--keep-intermediates steps");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto j = parseJson(r.out);
+  CHECK(j["width"] == 64);
+  CHECK(j["height"] == 48);
+  CHECK(j["hole_share"].get<double>() > 0.05);
+  io::ImageReadOptions ro;
+  ro.channels = 3;
+  const cv::Mat in = io::readImage(dir / "image.png", ro), out = io::readImage(dir / "out.png", ro);
+  const cv::Mat mask = io::readMask(dir / "mask.png");
+  REQUIRE(out.size() == in.size());
+  int changed_known = 0, changed_hole = 0;
+  for (int y = 0; y < in.rows; ++y)
+    for (int x = 0; x < in.cols; ++x) {
+      const bool diff = in.at<cv::Vec3f>(y, x) != out.at<cv::Vec3f>(y, x);
+      (mask.at<uchar>(y, x) ? changed_hole : changed_known) += diff;
+    }
+  CHECK(changed_known == 0);
+  CHECK(changed_hole > 0);
+  // Intermediates: one EXR per level and the NNF.
+  CHECK(fs::exists(dir / "steps" / "scale_0.exr"));
+  const io::ExrImage nnf = io::readExr(dir / "steps" / "nnf.exr");
+  CHECK(nnf.width() == 64);
+  CHECK(nnf.channelIndex("match.x") >= 0);
+  CHECK(nnf.channelIndex("distance") >= 0);
+  CHECK(hiddenFiles(dir).empty());
+  // Same seed, same output.
+  const CommandResult again = retexIn(dir, "inpaint --image image.png --mask mask.png -o out2.png --seed 3 --quiet");
+  REQUIRE(again.exit_code == 0);
+  CHECK(readBytes(dir / "out.png") == readBytes(dir / "out2.png"));
+}
+
+TEST_CASE("retex inpaint --help shows an example", "[cli]") {
+  const CommandResult r = retex("inpaint --help");
+  CHECK(r.exit_code == 0);
+  CHECK(r.out.find("Example:") != std::string::npos);
+  CHECK(r.out.find("--mask") != std::string::npos);
+  CHECK(r.out.find("--keep-intermediates") != std::string::npos);
+}
+
+TEST_CASE("retex inpaint rejects bad input with exit 2 and writes nothing", "[cli]") {
+  const fs::path dir = freshTempDir("inpaint_bad");
+  writeInputs(dir);
+  const auto before = listDir(dir);
+  auto run = [&](const std::string& args) { return retexIn(dir, "inpaint " + args + " -o out.png --keep-intermediates k"); };
+  requireBadInput(run("--image image.png --mask small_mask.png"), "small_mask.png", "differs from the image");
+  requireBadInput(run("--image image.png --mask empty_mask.png"), "empty_mask.png", "empty");
+  requireBadInput(run("--image broken.png --mask mask.png"), "broken.png", "");
+  requireBadInput(run("--image missing.png --mask mask.png"), "missing.png", "");
+  requireBadInput(run("--image image.png --mask broken.png"), "broken.png", "");
+  requireBadInput(run("--image image.png --mask mask.png --source missing.png"), "missing.png", "");
+  requireBadInput(run("--image image.png --mask mask.png --patch 4"), "--patch", "odd");
+  const CommandResult ext = retexIn(dir, "inpaint --image image.png --mask mask.png -o out.xyz");
+  requireBadInput(ext, "-o", "extension");
+  CHECK(listDir(dir) == before);
+}
+
+}  // namespace retex::test
