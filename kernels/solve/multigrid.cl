@@ -187,18 +187,27 @@ __kernel void mg_restrict(__global const float* sc, int fw, int fh, __global con
                           int cw, int ch) {
   const int cx = get_global_id(0), cy = get_global_id(1);
   if (cx >= cw || cy >= ch) return;
+  // rows / columns outside the fine grid read a clamped cell with weight 0 (adds exactly 0)
   float acc = 0.0f;
   if ((ckind[(size_t)cy * cw + cx] & 3u) == 1u) {
+    int fxs[4];
+    float wx[4];
+    for (int i = 0; i < 4; ++i) {
+      const int fx = 2 * cx - 1 + i;
+      const int in = fx >= 0 && fx < fw;
+      fxs[i] = in ? fx : 2 * cx;
+      wx[i] = in ? kW1[i] : 0.0f;
+    }
     for (int j = 0; j < 4; ++j) {
       const int fy = 2 * cy - 1 + j;
-      if (fy < 0 || fy >= fh) continue;
+      const int in = fy >= 0 && fy < fh;
+      __global const float* row_p = sc + (size_t)(in ? fy : 2 * cy) * fw;
       float row = 0.0f;
-      for (int i = 0; i < 4; ++i) {
-        const int fx = 2 * cx - 1 + i;
-        if (fx < 0 || fx >= fw) continue;
-        row += kW1[i] * sc[(size_t)fy * fw + fx];
-      }
-      acc += kW1[j] * row;
+      row += wx[0] * row_p[fxs[0]];
+      row += wx[1] * row_p[fxs[1]];
+      row += wx[2] * row_p[fxs[2]];
+      row += wx[3] * row_p[fxs[3]];
+      acc += (in ? kW1[j] : 0.0f) * row;
     }
   }
   bc[(size_t)cy * cw + cx] = acc;
