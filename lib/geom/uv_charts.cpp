@@ -775,7 +775,7 @@ UvAtlas computeUvCharts(io::Mesh& mesh, const UvChartOptions& o) {
   const size_t F = g.faces.size();
   atlas.texels_per_unit =
       o.texels_per_unit > 0 ? o.texels_per_unit : 0.7 * o.auto_atlas_size / std::sqrt(g.total_area);
-  const double tpu = atlas.texels_per_unit;
+  double tpu = atlas.texels_per_unit;
 
   // 1. Segment each part.
   std::vector<std::vector<int>> part_faces(size_t(mesh.partCount()));
@@ -864,52 +864,65 @@ UvAtlas computeUvCharts(io::Mesh& mesh, const UvChartOptions& o) {
   const int m = o.margin;
   std::vector<std::pair<int, int>> rects(done.size());
   std::vector<V2> lo(done.size());
-  double rect_area = 0;
-  int max_w = 1;
-  for (size_t i = 0; i < done.size(); ++i) {
-    V2 a(HUGE_VAL, HUGE_VAL), b(-HUGE_VAL, -HUGE_VAL);
-    for (const V2& q : done[i].param.uv)
-      for (int k = 0; k < 2; ++k) {
-        a[k] = std::min(a[k], q[k]);
-        b[k] = std::max(b[k], q[k]);
-      }
-    lo[i] = a;
-    // Extents a hair over an integer (rounding) do not get a whole extra texel column.
-    const double wd = std::ceil(b[0] - a[0] - 1e-3), ht = std::ceil(b[1] - a[1] - 1e-3);
-    RETEX_CHECK_ARG(wd + 2 * m <= o.max_atlas_size && ht + 2 * m <= o.max_atlas_size, "texels_per_unit",
-                    "a chart would be {}x{} texels, more than max_atlas_size {}; lower texels per unit", wd, ht,
-                    o.max_atlas_size);
-    rects[i] = {std::max(1, int(wd)) + m, std::max(1, int(ht)) + m};
-    rect_area += double(rects[i].first) * rects[i].second;
-    max_w = std::max(max_w, rects[i].first);
-  }
-  RETEX_CHECK_ARG(std::sqrt(rect_area) <= 1.5 * o.max_atlas_size, "texels_per_unit",
-                  "the atlas would need about {:.0f}² texels, more than max_atlas_size {}; lower texels per unit",
-                  std::sqrt(rect_area), o.max_atlas_size);
-  std::vector<size_t> order(done.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-    return rects[a].second != rects[b].second ? rects[a].second > rects[b].second : rects[a].first > rects[b].first;
-  });
-  std::vector<std::pair<int, int>> pos, best_pos;
+  std::vector<std::pair<int, int>> best_pos;
   int best_w = 0, best_h = 0;
-  const int w0 = std::max(max_w, int(std::ceil(std::sqrt(rect_area))));
-  for (int k = 0; k < 16; ++k) {
-    const int inner_w = int(std::ceil(w0 * (1.0 + 0.05 * k)));
-    const int inner_h = skylinePack(rects, order, inner_w, pos);
-    // Trim the width to what is used.
-    int used_w = 0;
-    for (size_t i = 0; i < rects.size(); ++i) used_w = std::max(used_w, pos[i].first + rects[i].first);
-    const int W = m + std::max(used_w, 1), H = m + std::max(inner_h, 1);
-    const bool better = best_w == 0 || std::max(W, H) < std::max(best_w, best_h) ||
-                        (std::max(W, H) == std::max(best_w, best_h) && double(W) * H < double(best_w) * best_h);
-    if (better) {
-      best_w = W;
-      best_h = H;
-      best_pos = pos;
+  // With an automatic texel scale, the charts are rescaled (margins are not) until the atlas
+  // side is within [0.9, 1.05] of auto_atlas_size: packing waste is only known after packing.
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    double rect_area = 0;
+    int max_w = 1;
+    for (size_t i = 0; i < done.size(); ++i) {
+      V2 a(HUGE_VAL, HUGE_VAL), b(-HUGE_VAL, -HUGE_VAL);
+      for (const V2& q : done[i].param.uv)
+        for (int k = 0; k < 2; ++k) {
+          a[k] = std::min(a[k], q[k]);
+          b[k] = std::max(b[k], q[k]);
+        }
+      lo[i] = a;
+      // Extents a hair over an integer (rounding) do not get a whole extra texel column.
+      const double wd = std::ceil(b[0] - a[0] - 1e-3), ht = std::ceil(b[1] - a[1] - 1e-3);
+      RETEX_CHECK_ARG(wd + 2 * m <= o.max_atlas_size && ht + 2 * m <= o.max_atlas_size, "texels_per_unit",
+                      "a chart would be {}x{} texels, more than max_atlas_size {}; lower texels per unit", wd, ht,
+                      o.max_atlas_size);
+      rects[i] = {std::max(1, int(wd)) + m, std::max(1, int(ht)) + m};
+      rect_area += double(rects[i].first) * rects[i].second;
+      max_w = std::max(max_w, rects[i].first);
     }
-    if (inner_h <= inner_w) break;  // wide enough: wider strips only get emptier
+    RETEX_CHECK_ARG(std::sqrt(rect_area) <= 1.5 * o.max_atlas_size, "texels_per_unit",
+                    "the atlas would need about {:.0f}² texels, more than max_atlas_size {}; lower texels per unit",
+                    std::sqrt(rect_area), o.max_atlas_size);
+    std::vector<size_t> order(done.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+      return rects[a].second != rects[b].second ? rects[a].second > rects[b].second : rects[a].first > rects[b].first;
+    });
+    std::vector<std::pair<int, int>> pos;
+    best_w = best_h = 0;
+    const int w0 = std::max(max_w, int(std::ceil(std::sqrt(rect_area))));
+    for (int k = 0; k < 16; ++k) {
+      const int inner_w = int(std::ceil(w0 * (1.0 + 0.05 * k)));
+      const int inner_h = skylinePack(rects, order, inner_w, pos);
+      // Trim the width to what is used.
+      int used_w = 0;
+      for (size_t i = 0; i < rects.size(); ++i) used_w = std::max(used_w, pos[i].first + rects[i].first);
+      const int W = m + std::max(used_w, 1), H = m + std::max(inner_h, 1);
+      const bool better = best_w == 0 || std::max(W, H) < std::max(best_w, best_h) ||
+                          (std::max(W, H) == std::max(best_w, best_h) && double(W) * H < double(best_w) * best_h);
+      if (better) {
+        best_w = W;
+        best_h = H;
+        best_pos = pos;
+      }
+      if (inner_h <= inner_w) break;  // wide enough: wider strips only get emptier
+    }
+    const double side = std::max(best_w, best_h), target = o.auto_atlas_size;
+    if (o.texels_per_unit > 0 || attempt == 7 || (side <= 1.05 * target && side >= 0.9 * target)) break;
+    const double f = std::clamp(target / side, 0.25, 4.0);
+    for (auto& d : done)
+      for (V2& q : d.param.uv) q *= f;
+    tpu *= f;
   }
+  atlas.texels_per_unit = tpu;
   RETEX_CHECK_ARG(best_w <= o.max_atlas_size && best_h <= o.max_atlas_size, "texels_per_unit",
                   "the atlas would be {}x{} texels, more than max_atlas_size {}; lower texels per unit", best_w,
                   best_h, o.max_atlas_size);

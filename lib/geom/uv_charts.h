@@ -57,7 +57,7 @@
 namespace retex::geom {
 
 struct UvChartOptions {
-  double texels_per_unit = 0;        // texels per unit surface length (> 0), or 0: chosen so the atlas is about auto_atlas_size texels wide
+  double texels_per_unit = 0;        // texels per unit surface length (> 0), or 0: chosen so the atlas's longer side is within [0.9, 1.05] x auto_atlas_size (charts rescaled after packing, up to 8 tries)
   int auto_atlas_size = 1024;        // target atlas side for texels_per_unit = 0 (16..16384)
   cv::Vec3d up{0, 1, 0};             // 3D up direction mapped to +v (finite, non-zero)
   cv::Vec3d forward{0, 0, 0};        // used instead of up on faces nearly perpendicular to up (finite, not parallel to up); 0 = +z, or -y when up is within 10° of ±z

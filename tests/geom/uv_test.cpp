@@ -410,8 +410,8 @@ TEST_CASE("uv charts: automatic texel scale, determinism and the atlas size limi
   io::Mesh a = cylinderMesh(0.5, 1.5, 32, 4), b = cylinderMesh(0.5, 1.5, 32, 4);
   const geom::UvAtlas ra = geom::computeUvCharts(a, o), rb = geom::computeUvCharts(b, o);
   CHECK(ra.texels_per_unit > 0);
-  CHECK(std::max(ra.width, ra.height) > 128);
-  CHECK(std::max(ra.width, ra.height) < 512);
+  CHECK(std::max(ra.width, ra.height) >= 0.9 * 256);
+  CHECK(std::max(ra.width, ra.height) <= 1.05 * 256);
   CHECK(ra.width == rb.width);
   CHECK(ra.height == rb.height);
   const auto ua = faceUvs(a), ub = faceUvs(b);
@@ -487,6 +487,8 @@ TEST_CASE("uv charts on real meshes: every face gets UVs, bounded distortion, no
       CHECK(c.flipped == 0);
     }
     CHECK(atlas.degenerate_faces < mesh.faceCount() / 20 + 1);
+    CHECK(std::max(atlas.width, atlas.height) >= 0.9 * 1024);  // the automatic texel scale hits the target
+    CHECK(std::max(atlas.width, atlas.height) <= 1.05 * 1024);
     checkAtlas(mesh, atlas, o.margin, 1e-3, 0.0);  // many small charts: margins dominate the fill
   }
 }
