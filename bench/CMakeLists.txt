@@ -5,3 +5,6 @@ retex_warnings(retex-bench)
 target_compile_definitions(retex-bench PRIVATE RETEX_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # UV charting (lib/geom/uv_charts, host code).
 target_sources(retex-bench PRIVATE uv_bench.cpp)
+# Photo -> shape transfer (lib/pipelines/transfer): pruned patch registration, view estimation.
+target_sources(retex-bench PRIVATE transfer_bench.cpp)
+target_link_libraries(retex-bench PRIVATE retex_transfer)

@@ -39,5 +39,6 @@ std::vector<Case> geomCases();
 std::vector<Case> uvCases();
 std::vector<Case> synthCases();
 std::vector<Case> solveCases();
+std::vector<Case> transferCases();  // bench/transfer_bench.cpp
 
 }  // namespace retex::bench
