@@ -73,6 +73,9 @@ std::vector<Case> transferCases() {
                      j["candidate_pairs"] = g.candidate_pairs;
                      j["tried_pairs"] = g.tried_pairs;
                      j["successes"] = g.successes;
+                     int cross = 0;  // successes between patches of different materials (i % 4)
+                     for (const auto& r : g.pairs) cross += r.success && r.a % 4 != r.b % 4;
+                     j["cross_material_successes"] = cross;
                      return j;
                    }});
   cases.push_back({"transfer_view_estimation", [](cl::Context& ctx, int n, const BenchConfig&) {
