@@ -131,6 +131,84 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
   }
 }
 
+TEST_CASE("outer-loop kernels match their twins on odd sizes", "[kernel][solve]") {
+  auto& ctx = testContext();
+  for (cv::Size s : {cv::Size(1, 1), cv::Size(17, 13), cv::Size(33, 1), cv::Size(1, 29), cv::Size(257, 131),
+                     cv::Size(1031, 777)}) {
+    CAPTURE(s.width, s.height, ctx.info().name);
+    PoissonProblem p = irregularProblem(s, 3 + s.area(), 0.01);
+    Prepared P = prepare(p);
+    const Level fine = fineLevel(P.kind);
+    const int w = s.width, h = s.height, n = int(s.area());
+    // x = hi + lo: coordinate-sized smooth values (a plane at ~1000 plus small noise) with a
+    // small low part; fixed cells hold their values
+    cv::Mat hi = randomImage(s, 1, 17, 0, 0.01f), lo = randomImage(s, 1, 19, -1e-5f, 1e-5f);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) hi.at<float>(y, x) += float(1000 + x + 0.3 * y);
+    P.value.copyTo(hi, P.kind == kFixed);
+    lo.setTo(0, P.kind != kFree);
+    cv::Mat xd, lod;
+    hi.convertTo(xd, CV_64FC1);
+    lo.convertTo(lod, CV_64FC1);
+    xd += lod;
+    cl::Buffer code = upload(ctx, fine.code), dh = upload(ctx, hi), dl = upload(ctx, lo), db = upload(ctx, P.rhs),
+               dr(ctx, std::size_t(n) * 4);
+    auto res = ctx.kernel("solve/multigrid", "mg_outer_residual");
+    // mixed: the float-float residual rounds the double residual
+    ctx.run(res, {std::size_t(w), std::size_t(h)}, code, dh, dl, db, dr, w, h, 1);
+    cv::Mat rd;
+    residualDouble(P, xd, &rd);
+    cv::Mat rdf;
+    rd.convertTo(rdf, CV_32FC1);
+    const double ff_err = maxAbsDiff(download(dr, w, h), rdf);
+    CHECK(ff_err <= 1e-6 * std::max(1.0, cv::norm(rdf, cv::NORM_INF)));
+    // float: the level residual twin on x = hi
+    ctx.run(res, {std::size_t(w), std::size_t(h)}, code, dh, dl, db, dr, w, h, 0);
+    cv::Mat rf;
+    residualRef(fine, hi, P.rhs, rf);
+    CHECK(relDiff(download(dr, w, h), rf) <= 1e-5);
+    if (n > 1000) CHECK(maxAbsDiff(rf, rdf) > 10 * ff_err);  // float alone is far off (ulp of 1000 ~ 6e-5)
+    // correction x += alpha e in float-float
+    cv::Mat e = randomImage(s, 1, 23, -1, 1);
+    e.setTo(0, P.kind != kFree);
+    cl::Buffer de = upload(ctx, e);
+    auto cor = ctx.kernel("solve/multigrid", "mg_outer_correct");
+    ctx.run(cor, {std::size_t(n), 1}, code, dh, dl, de, 0.75f, n, 1);
+    cv::Mat nh = download(dh, w, h), nl = download(dl, w, h), got, gl, ed;
+    nh.convertTo(got, CV_64FC1);
+    nl.convertTo(gl, CV_64FC1);
+    got += gl;
+    e.convertTo(ed, CV_64FC1);
+    cv::Mat expect = xd + double(0.75f) * ed;
+    CHECK(cv::norm(got, expect, cv::NORM_INF) <= 1e-9 * 1000);
+    // CG step: p' = z + beta p, q = A p'; then the two dot products
+    cv::Mat z = randomImage(s, 1, 29, -1, 1), pv = randomImage(s, 1, 31, -1, 1);
+    z.setTo(0, P.kind != kFree);
+    pv.setTo(0, P.kind != kFree);
+    cl::Buffer dz = upload(ctx, z), dp = upload(ctx, pv), dpo(ctx, std::size_t(n) * 4), dq(ctx, std::size_t(n) * 4);
+    auto ka = ctx.kernel("solve/multigrid", "mg_krylov_apply");
+    ctx.run(ka, {std::size_t(w), std::size_t(h)}, code, dz, dp, dpo, dq, 0.5f, w, h);
+    cv::Mat pt = z + 0.5f * pv, qt, zero = cv::Mat::zeros(s, CV_32FC1);
+    residualRef(fine, pt, zero, qt);
+    qt = -qt;
+    CHECK(relDiff(download(dpo, w, h), pt) <= 1e-6);
+    CHECK(relDiff(download(dq, w, h), qt) <= 1e-5);
+    auto dot = ctx.kernel("solve/multigrid", "mg_dot2");
+    const int chunk = 64, groups = (n + chunk - 1) / chunk;
+    cl::Buffer part(ctx, std::size_t(groups) * 8);
+    ctx.run(dot, {std::size_t(groups), 1}, dz, dp, dz, n, chunk, part);
+    std::vector<cv::Vec2f> pr(groups);
+    part.read(pr.data(), pr.size() * 8);
+    double a = 0, b = 0;
+    for (auto v : pr) {
+      a += v[0];
+      b += v[1];
+    }
+    CHECK(a == Approx(z.dot(pv)).epsilon(1e-4).margin(1e-4));
+    CHECK(b == Approx(z.dot(z)).epsilon(1e-4).margin(1e-4));
+  }
+}
+
 TEST_CASE("multigrid levels: coarse cells follow their children, faces keep the masked operator", "[solve]") {
   cv::Mat kind(4, 5, CV_8UC1, cv::Scalar(kFree));
   kind.at<std::uint8_t>(0, 0) = kOutside;
