@@ -108,20 +108,22 @@ Level fineLevel(const cv::Mat& kind) {
   L.fine = true;
   L.code = cv::Mat::zeros(kind.size(), CV_8UC1);
   L.kind = kind.clone();
-  for (int y = 0; y < L.h; ++y)
+  for (int y = 0; y < L.h; ++y) {
+    const std::uint8_t* k = kind.ptr<std::uint8_t>(y);
+    const std::uint8_t* up = y > 0 ? kind.ptr<std::uint8_t>(y - 1) : nullptr;
+    const std::uint8_t* down = y + 1 < L.h ? kind.ptr<std::uint8_t>(y + 1) : nullptr;
+    std::uint8_t* code = L.code.ptr<std::uint8_t>(y);
     for (int x = 0; x < L.w; ++x) {
-      if (kind.at<std::uint8_t>(y, x) != kFree) continue;
-      auto in = [&](int xx, int yy) {
-        return xx >= 0 && yy >= 0 && xx < L.w && yy < L.h && kind.at<std::uint8_t>(yy, xx) != kOutside;
-      };
+      if (k[x] != kFree) continue;
       std::uint8_t c = kUnknown;
-      if (in(x, y - 1)) c |= kN;
-      if (in(x, y + 1)) c |= kS;
-      if (in(x - 1, y)) c |= kW;
-      if (in(x + 1, y)) c |= kE;
-      L.code.at<std::uint8_t>(y, x) = c;
+      if (up && up[x] != kOutside) c |= kN;
+      if (down && down[x] != kOutside) c |= kS;
+      if (x > 0 && k[x - 1] != kOutside) c |= kW;
+      if (x + 1 < L.w && k[x + 1] != kOutside) c |= kE;
+      code[x] = c;
       ++L.unknowns;
     }
+  }
   return L;
 }
 
