@@ -289,6 +289,17 @@ TEST_CASE("illumination on the ground-truth product photos against the true shad
     const double r_uniform = pearson(uniform, luminance(true_shading), eval);
     const double err_ours = reflectanceError(e.reflectance, albedo, eval);
     const double err_raw = reflectanceError(transfer::srgbToLinear(photo), albedo, eval);
+    {
+      std::vector<float> ratio;
+      const cv::Mat tl = luminance(true_shading);
+      for (int y = 0; y < eval.rows; ++y)
+        for (int x = 0; x < eval.cols; ++x)
+          if (eval.at<uchar>(y, x)) ratio.push_back(uniform.at<float>(y, x) / tl.at<float>(y, x));
+      std::sort(ratio.begin(), ratio.end());
+      auto q = [&](double f) { return ratio[size_t(f * (ratio.size() - 1))]; };
+      WARN(scene << ": uniform-mix / true shading quantiles 1% " << q(0.01) << " 10% " << q(0.1) << " 50% " << q(0.5)
+                 << " 90% " << q(0.9) << " 99% " << q(0.99) << " over " << ratio.size() << " px");
+    }
     const nlohmann::json lights = transfer::lightsToJson(e, basis.directions, 0.02);
     CAPTURE(scene, pairs.size(), e.pairs_used, r, r_uniform, err_ours, err_raw, lights.dump());
     WARN(scene << ": " << e.pairs_used << " albedo pairs; shading Pearson " << r << " (uniform mix " << r_uniform
