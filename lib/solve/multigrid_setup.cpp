@@ -329,15 +329,20 @@ cv::Mat finishSolution(const Prepared& p, const cv::Mat& x) {
 
 cv::Mat transferCode(const Level& f, const Level& c) {
   cv::Mat t = f.kind.clone();
-  auto in = [&](int x, int y) {
-    return x >= 0 && y >= 0 && x < c.w && y < c.h && c.kind.at<std::uint8_t>(y, x) != kOutside;
-  };
-  for (int fy = 0; fy < f.h; ++fy)
+  for (int fy = 0; fy < f.h; ++fy) {
+    const int py = fy >> 1, sy = (fy & 1) ? py + 1 : py - 1;
+    const std::uint8_t* parent_row = c.kind.ptr<std::uint8_t>(py);
+    const std::uint8_t* side_row = sy >= 0 && sy < c.h ? c.kind.ptr<std::uint8_t>(sy) : nullptr;
+    std::uint8_t* out = t.ptr<std::uint8_t>(fy);
     for (int fx = 0; fx < f.w; ++fx) {
-      const int px = fx >> 1, py = fy >> 1;
-      const int sx = (fx & 1) ? px + 1 : px - 1, sy = (fy & 1) ? py + 1 : py - 1;
-      t.at<std::uint8_t>(fy, fx) |= std::uint8_t((in(sx, py) ? 16 : 0) | (in(px, sy) ? 32 : 0) | (in(sx, sy) ? 64 : 0));
+      const int px = fx >> 1, sx = (fx & 1) ? px + 1 : px - 1;
+      const bool sx_ok = sx >= 0 && sx < c.w;
+      const bool ax = sx_ok && parent_row[sx] != kOutside;
+      const bool ay = side_row && side_row[px] != kOutside;
+      const bool axy = sx_ok && side_row && side_row[sx] != kOutside;
+      out[fx] |= std::uint8_t((ax ? 16 : 0) | (ay ? 32 : 0) | (axy ? 64 : 0));
     }
+  }
   return t;
 }
 
