@@ -19,9 +19,12 @@
 //               starts from there (the projection is kept where LSCM flips a triangle), then
 //               ARAP (Liu et al. 2008, local/global with cotangent weights, SimplicialLDLT
 //               factored once per chart) refines it. ARAP keeps lengths, hence the
-//               texel scale. A chart whose result has a flipped triangle, overlaps itself,
-//               or exceeds the distortion bounds is cut in two across its longer UV axis
-//               (connected pieces re-parameterized, recursively; one triangle always fits).
+//               texel scale. A chart whose result has a flipped triangle, overlaps itself
+//               (texel centres covered twice at the final texel scale; charts over 16M
+//               texels skip this check), or exceeds the distortion bounds first tries ARAP
+//               from the other start, then the bare projection, and is otherwise cut in two
+//               across its longer projected axis (connected pieces re-parameterized,
+//               recursively; one triangle always fits).
 //  3. scale:    each chart is scaled so its UV area equals its 3D area × texels_per_unit²
 //               (texel units).
 //  4. orient:   per face, `up` is projected into the face plane and mapped through the
