@@ -35,7 +35,7 @@ inline int round_i(float v) { return (int)floor(v + 0.5f); }
 
 // Coarsest level: random valid (bin-matching) exemplar pixels.
 __kernel void pixel_init(__global int2* s, int w, int h, int ew, int eh, int m, __global const int* tgt_bin,
-                         __global const int* bin_start, __global const int* bin_pixels, uint seed, int level) {
+                         __global const int* bin_start, __global const int* bin_pixels, int block, uint seed, int level) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= w || y >= h) return;
   const uint h0 = rt_hash4(seed, (uint)x, (uint)y, pixel_draw(level, 255, 255, 0));
@@ -48,8 +48,18 @@ __kernel void pixel_init(__global int2* s, int w, int h, int ew, int eh, int m, 
   ex = e % ew;
   ey = e / ew;
 #else
-  ex = m + (int)rt_below(h0, (uint)(ew - 2 * m));
-  ey = m + (int)rt_below(h1, (uint)(eh - 2 * m));
+  if (block > 0) {
+    // Blocks of `block` pixels copied from random exemplar offsets (coherent start).
+    const int bx = x / block, by = y / block;
+    const uint g0 = rt_hash4(seed, (uint)bx, (uint)by, pixel_draw(level, 255, 254, 0));
+    const uint g1 = rt_hash4(seed, (uint)bx, (uint)by, pixel_draw(level, 255, 254, 1));
+    const int tw = min(block, ew - 2 * m), th = min(block, eh - 2 * m);
+    ex = min(m + (int)rt_below(g0, (uint)(ew - 2 * m - tw + 1)) + (x - bx * block), ew - 1 - m);
+    ey = min(m + (int)rt_below(g1, (uint)(eh - 2 * m - th + 1)) + (y - by * block), eh - 1 - m);
+  } else {
+    ex = m + (int)rt_below(h0, (uint)(ew - 2 * m));
+    ey = m + (int)rt_below(h1, (uint)(eh - 2 * m));
+  }
 #endif
   s[y * w + x] = (int2)(ex, ey);
 }
@@ -93,7 +103,8 @@ __kernel void pixel_correct(__global const int2* in, __global int2* out, int w, 
                             __global const float2* tgt_frame, __global const int* ex_bin, __global const int* tgt_bin,
                             __global const int* bin_start, __global const int* bin_pixels,
                             __global const float2* offsets, int n, __global const float* proj,
-                            __global const float* mean, uint seed, int level, int pass, int sub, int n_random) {
+                            __global const float* mean, float kappa_scale, uint seed, int level, int pass, int sub,
+                            int n_random) {
   const int x = ox0 + (int)get_global_id(0) * g, y = oy0 + (int)get_global_id(1) * g;
   if (x >= w || y >= h) return;
   const int p = y * w + x;
@@ -130,7 +141,7 @@ __kernel void pixel_correct(__global const int2* in, __global int2* out, int w, 
   int best = -1;
   float best_d = INFINITY;
 #if CONTROL
-#define PIXEL_EVAL(cand_expr)                                 \
+#define PIXEL_EVAL(cand_expr, scale)                          \
   {                                                           \
     const int cand = (cand_expr);                             \
     if (ex_bin[cand] == tbin) {                               \
@@ -140,6 +151,7 @@ __kernel void pixel_correct(__global const int2* in, __global int2* out, int w, 
         const float t = acc[d] - f[d];                        \
         dist += t * t;                                        \
       }                                                       \
+      dist *= (scale);                                        \
       if (dist < best_d) {                                    \
         best_d = dist;                                        \
         best = cand;                                          \
@@ -147,7 +159,7 @@ __kernel void pixel_correct(__global const int2* in, __global int2* out, int w, 
     }                                                         \
   }
 #else
-#define PIXEL_EVAL(cand_expr)                                 \
+#define PIXEL_EVAL(cand_expr, scale)                          \
   {                                                           \
     const int cand = (cand_expr);                             \
     __global const float* f = ex_feat + cand * DIMS;          \
@@ -156,6 +168,7 @@ __kernel void pixel_correct(__global const int2* in, __global int2* out, int w, 
       const float t = acc[d] - f[d];                          \
       dist += t * t;                                          \
     }                                                         \
+    dist *= (scale);                                          \
     if (dist < best_d) {                                      \
       best_d = dist;                                          \
       best = cand;                                            \
@@ -163,7 +176,7 @@ __kernel void pixel_correct(__global const int2* in, __global int2* out, int w, 
   }
 #endif
   const int2 cur = in[p];
-  PIXEL_EVAL(cur.y * ew + cur.x);
+  PIXEL_EVAL(cur.y * ew + cur.x, 1.0f);
   for (int dy = -1; dy <= 1; ++dy)
     for (int dx = -1; dx <= 1; ++dx) {
       if (dx == 0 && dy == 0) continue;
@@ -185,17 +198,18 @@ __kernel void pixel_correct(__global const int2* in, __global int2* out, int w, 
       cx = clamp(cx, m, ew - 1 - m);
       cy = clamp(cy, m, eh - 1 - m);
       __global const int* set = sim + (cy * ew + cx) * k;
-      for (int j = 0; j < k; ++j) PIXEL_EVAL(set[j]);
+      PIXEL_EVAL(set[0], 1.0f);
+      for (int j = 1; j < k; ++j) PIXEL_EVAL(set[j], kappa_scale);
     }
   for (int r = 0; r < n_random; ++r) {
     const uint h0 = rt_hash4(seed, (uint)x, (uint)y, pixel_draw(level, pass, sub, 2 * r));
 #if CONTROL
     const int start = bin_start[tbin], count = bin_start[tbin + 1] - start;
-    PIXEL_EVAL(bin_pixels[start + (int)rt_below(h0, (uint)count)]);
+    PIXEL_EVAL(bin_pixels[start + (int)rt_below(h0, (uint)count)], kappa_scale);
 #else
     const uint h1 = rt_hash4(seed, (uint)x, (uint)y, pixel_draw(level, pass, sub, 2 * r + 1));
     const int cx = m + (int)rt_below(h0, (uint)(ew - 2 * m)), cy = m + (int)rt_below(h1, (uint)(eh - 2 * m));
-    PIXEL_EVAL(cy * ew + cx);
+    PIXEL_EVAL(cy * ew + cx, kappa_scale);
 #endif
   }
   if (best >= 0) out[p] = (int2)(best % ew, best / ew);

@@ -52,12 +52,12 @@ class DeviceBackend final : public detail::PixelBackend {
     }
   }
 
-  void init(int level, std::uint32_t seed) override {
+  void init(int level, std::uint32_t seed, int block) override {
     const PixelLevelPlan& L = plan_.levels[level];
     DeviceLevel& d = levels_[level];
     const int w = L.tgt_size.width, h = L.tgt_size.height;
     ctx_.run(k_init_, {std::size_t(w), std::size_t(h)}, d.s, w, h, L.ex_size.width, L.ex_size.height, L.margin,
-             d.tgt_bin, d.bin_start, d.bin_pixels, cl_uint(seed), level);
+             d.tgt_bin, d.bin_start, d.bin_pixels, block, cl_uint(seed), level);
   }
 
   void upsample(int level, std::uint32_t seed, float jitter) override {
@@ -70,7 +70,7 @@ class DeviceBackend final : public detail::PixelBackend {
              L.ex_size.height, L.margin, P.ex_size.width, pd.ex_frame, pd.tgt_frame, jitter, cl_uint(seed), level);
   }
 
-  void correct(int level, int pass, int sub, int g, std::uint32_t seed, int n_random) override {
+  void correct(int level, int pass, int sub, int g, std::uint32_t seed, int n_random, float kappa_scale) override {
     const PixelLevelPlan& L = plan_.levels[level];
     DeviceLevel& d = levels_[level];
     const int w = L.tgt_size.width, h = L.tgt_size.height, ox0 = sub % g, oy0 = sub / g;
@@ -79,7 +79,7 @@ class DeviceBackend final : public detail::PixelBackend {
     const std::size_t gx = std::size_t((w - ox0 + g - 1) / g), gy = std::size_t((h - oy0 + g - 1) / g);
     ctx_.run(k_corr_, {gx, gy}, d.tmp, d.s, w, h, ox0, oy0, g, d.ex_lab, d.ex_feat, d.sim, plan_.k, L.ex_size.width,
              L.ex_size.height, L.margin, d.ex_frame, d.tgt_frame, d.ex_bin, d.tgt_bin, d.bin_start, d.bin_pixels,
-             d.offsets, int(L.offsets.size()), d.proj, d.mean, cl_uint(seed), level, pass, sub, n_random);
+             d.offsets, int(L.offsets.size()), d.proj, d.mean, kappa_scale, cl_uint(seed), level, pass, sub, n_random);
   }
 
   cv::Mat coords(int level) override {

@@ -60,11 +60,14 @@ struct PixelSynthOptions {
   int passes = 2;                                   // correction passes per finer level, 0..16
   int coarse_passes = 4;                            // correction passes at the coarsest level, 1..32
   int sub_grid = 2;                                 // sub-passes of a pass: sub_grid² interleaved grids, 1..4
-  int k = 5;                                        // k-coherence set size per exemplar pixel (1 = plain coherence), 1..16
+  int k = 4;                                        // k-coherence set size per exemplar pixel (1 = plain coherence), 1..16
   int pca_dims = 8;                                 // PCA dimensions of neighbourhood vectors: 4, 8, 12 or 16
   int random_candidates = 1;                        // random exemplar pixels tried per pixel and pass, 0..8
-  float jitter = 1.0f;                              // jitter amplitude (exemplar pixels) after each upsampling, 0..8
+  float jitter = 0.0f;                              // per-pixel jitter amplitude (exemplar pixels) after each upsampling, 0..8
   int min_separation = 3;                           // similarity-set members lie >= this far (Chebyshev) from the pixel and each other, 0..16
+  float init_block = 0.45f;                         // coarsest level starts as tiles copied from random exemplar offsets, tile side = this x the
+                                                    // coarsest exemplar's valid side (0 = random pixels), 0..1; ignored with control maps
+  float kappa = 8.0f;                               // coherence bias: non-coherent candidates' distance x (1 + kappa), >= 0
   int control_bins = 32;                            // control-map bins over [0, 1], 1..256
   bool rotate_by_control = true;                    // with control maps: align neighbourhood frames with the control gradients
   void check() const;                               // throws InvalidArgument naming the field
@@ -141,9 +144,12 @@ inline std::uint32_t pixelDraw(int level, int pass, int sub, int draw) {
 class PixelBackend {
  public:
   virtual ~PixelBackend() = default;
-  virtual void init(int level, std::uint32_t seed) = 0;                  // coarsest level: random coordinates
+  // Coarsest level: random coordinates (per pixel, or per block x block tile; control maps: per pixel from the bin).
+  virtual void init(int level, std::uint32_t seed, int block) = 0;
   virtual void upsample(int level, std::uint32_t seed, float jitter) = 0; // from level + 1 to level
-  virtual void correct(int level, int pass, int sub, int sub_grid, std::uint32_t seed, int n_random) = 0;
+  // kappa_scale multiplies the distance of non-coherent candidates (similarity-set members, random ones).
+  virtual void correct(int level, int pass, int sub, int sub_grid, std::uint32_t seed, int n_random,
+                       float kappa_scale) = 0;
   virtual cv::Mat coords(int level) = 0;                                  // CV_32SC2 current coordinates
 };
 

@@ -51,6 +51,10 @@ void PixelSynthOptions::check() const {
                   "jitter must be in [0, 8], got {}", jitter);
   RETEX_CHECK_ARG(min_separation >= 0 && min_separation <= 16, "min_separation",
                   "min_separation must be in [0, 16], got {}", min_separation);
+  RETEX_CHECK_ARG(std::isfinite(init_block) && init_block >= 0.0f && init_block <= 1.0f, "init_block",
+                  "init_block must be in [0, 1], got {}", init_block);
+  RETEX_CHECK_ARG(std::isfinite(kappa) && kappa >= 0.0f && kappa <= 100.0f, "kappa", "kappa must be in [0, 100], got {}",
+                  kappa);
   RETEX_CHECK_ARG(control_bins >= 1 && control_bins <= 256, "control_bins", "control_bins must be in [1, 256], got {}",
                   control_bins);
 }
@@ -66,11 +70,13 @@ class KdTree {
     if (!idx_.empty()) build(0, int(idx_.size()));
   }
 
-  // Up to n nearest points to q (ascending distance, ties by id) that `accept`.
+  // Up to n nearest points to q (ascending distance, ties by id) that `accept`, visiting at
+  // most max_leaves leaves (nearest side first): approximate beyond that, deterministic.
   template <typename Accept>
-  std::vector<std::pair<float, int>> nearest(const float* q, int n, Accept accept) const {
+  std::vector<std::pair<float, int>> nearest(const float* q, int n, Accept accept, int max_leaves) const {
     std::vector<std::pair<float, int>> heap;  // max-heap
-    if (!idx_.empty()) search(0, q, n, heap, accept);
+    int leaves = max_leaves;
+    if (!idx_.empty()) search(0, q, n, heap, accept, leaves);
     std::sort_heap(heap.begin(), heap.end());
     return heap;
   }
@@ -114,9 +120,11 @@ class KdTree {
   }
 
   template <typename Accept>
-  void search(int node, const float* q, int n, std::vector<std::pair<float, int>>& heap, Accept& accept) const {
+  void search(int node, const float* q, int n, std::vector<std::pair<float, int>>& heap, Accept& accept,
+              int& leaves) const {
     const Node& nd = nodes_[node];
     if (nd.dim < 0) {
+      --leaves;
       for (int i = nd.lo; i < nd.hi; ++i) {
         const int id = idx_[i];
         if (!accept(id)) continue;
@@ -137,8 +145,9 @@ class KdTree {
     }
     const float diff = q[nd.dim] - nd.split;
     const int first = diff < 0 ? nd.left : nd.right, second = diff < 0 ? nd.right : nd.left;
-    search(first, q, n, heap, accept);
-    if (int(heap.size()) < n || diff * diff <= heap.front().first) search(second, q, n, heap, accept);
+    search(first, q, n, heap, accept, leaves);
+    if (leaves > 0 && (int(heap.size()) < n || diff * diff <= heap.front().first))
+      search(second, q, n, heap, accept, leaves);
   }
 
   const float* p_;
@@ -366,10 +375,10 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
       for (int j = 0; j < len; ++j) mean[j] += raw[std::size_t(i) * len + j];
     L.mean.resize(len);
     for (int j = 0; j < len; ++j) L.mean[j] = float(mean[j] / double(valid.size()));
-    // PCA of the weighted, centred vectors (at most ~16k rows sampled).
+    // PCA of the weighted, centred vectors (at most ~8k rows sampled).
     const int dims = std::min(o.pca_dims, len);
     L.dims = o.pca_dims;
-    const std::size_t stride = std::max<std::size_t>(1, valid.size() / 16384);
+    const std::size_t stride = std::max<std::size_t>(1, valid.size() / 4096);
     const int rows = int((valid.size() + stride - 1) / stride);
     cv::Mat data(rows, len, CV_32F);
     for (int r = 0; r < rows; ++r) {
@@ -440,7 +449,7 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
         KdTree tree(L.ex_feat.data(), L.dims, g);
         for (int i : g) {
           const auto nn =
-              tree.nearest(&L.ex_feat[std::size_t(i) * L.dims], 3 * o.k, [&](int c) { return far_enough(c, i); });
+              tree.nearest(&L.ex_feat[std::size_t(i) * L.dims], 3 * o.k, [&](int c) { return far_enough(c, i); }, 24);
           int m = 1;
           for (const auto& [dist, c] : nn) {
             if (m >= o.k) break;
@@ -477,14 +486,17 @@ PixelSynthResult runPixelSynth(const PixelPlan& plan, const PixelSynthOptions& o
   for (int l = levels - 1; l >= 0; --l) {
     int passes = o.passes;
     if (l == levels - 1) {
-      backend.init(l, seed);
+      const PixelLevelPlan& c = plan.levels[l];
+      const int side = std::min(c.ex_size.width, c.ex_size.height) - 2 * c.margin;
+      const int block = o.init_block > 0.0f ? std::max(2, int(std::lround(o.init_block * float(side)))) : 0;
+      backend.init(l, seed, block);
       passes = o.coarse_passes;
     } else {
       backend.upsample(l, seed, o.jitter);
     }
     const int n_random = plan.control ? std::max(1, o.random_candidates) : o.random_candidates;
     for (int p = 0; p < passes; ++p)
-      for (int s = 0; s < o.sub_grid * o.sub_grid; ++s) backend.correct(l, p, s, o.sub_grid, seed, n_random);
+      for (int s = 0; s < o.sub_grid * o.sub_grid; ++s) backend.correct(l, p, s, o.sub_grid, seed, n_random, 1.0f + o.kappa);
     if (on_level && l > 0) {
       PixelLevel lv;
       lv.level = l;

@@ -27,7 +27,7 @@ class RefBackend final : public detail::PixelBackend {
  public:
   explicit RefBackend(const PixelPlan& plan) : plan_(plan), s_(plan.levels.size()) {}
 
-  void init(int level, std::uint32_t seed) override {
+  void init(int level, std::uint32_t seed, int block) override {
     const PixelLevelPlan& L = plan_.levels[level];
     cv::Mat& s = s_[level];
     s.create(L.tgt_size, CV_32SC2);
@@ -43,6 +43,13 @@ class RefBackend final : public detail::PixelBackend {
           const int e = L.bin_pixels[start + int(hashBelow(h0, count))];
           ex = e % ew;
           ey = e / ew;
+        } else if (block > 0) {
+          const int bx = x / block, by = y / block;
+          const std::uint32_t g0 = hash32x4(seed, bx, by, detail::pixelDraw(level, 255, 254, 0));
+          const std::uint32_t g1 = hash32x4(seed, bx, by, detail::pixelDraw(level, 255, 254, 1));
+          const int tw = std::min(block, ew - 2 * m), th = std::min(block, eh - 2 * m);
+          ex = std::min(m + int(hashBelow(g0, ew - 2 * m - tw + 1)) + (x - bx * block), ew - 1 - m);
+          ey = std::min(m + int(hashBelow(g1, eh - 2 * m - th + 1)) + (y - by * block), eh - 1 - m);
         } else {
           ex = m + int(hashBelow(h0, ew - 2 * m));
           ey = m + int(hashBelow(h1, eh - 2 * m));
@@ -86,7 +93,8 @@ class RefBackend final : public detail::PixelBackend {
       }
   }
 
-  void correct(int level, int pass, int sub, int sub_grid, std::uint32_t seed, int n_random) override {
+  void correct(int level, int pass, int sub, int sub_grid, std::uint32_t seed, int n_random,
+               float kappa_scale) override {
     const PixelLevelPlan& L = plan_.levels[level];
     cv::Mat& s = s_[level];
     const cv::Mat in = s.clone();
@@ -127,7 +135,7 @@ class RefBackend final : public detail::PixelBackend {
         const int tbin = plan_.control ? L.tgt_bin[p] : 0;
         int best = -1;
         float best_d = std::numeric_limits<float>::infinity();
-        auto eval = [&](int cand) {
+        auto eval = [&](int cand, float scale) {
           if (plan_.control && L.ex_bin[cand] != tbin) return;
           const float* f = &L.ex_feat[std::size_t(cand) * D];
           float dist = 0.0f;
@@ -135,13 +143,14 @@ class RefBackend final : public detail::PixelBackend {
             const float t = acc[d] - f[d];
             dist += t * t;
           }
+          dist *= scale;
           if (dist < best_d) {
             best_d = dist;
             best = cand;
           }
         };
         const cv::Vec2i cur = in.at<cv::Vec2i>(y, x);
-        eval(cur[1] * ew + cur[0]);
+        eval(cur[1] * ew + cur[0], 1.0f);
         for (int dy = -1; dy <= 1; ++dy)
           for (int dx = -1; dx <= 1; ++dx) {
             if (dx == 0 && dy == 0) continue;
@@ -163,17 +172,18 @@ class RefBackend final : public detail::PixelBackend {
             cx = clampi(cx, m, ew - 1 - m);
             cy = clampi(cy, m, eh - 1 - m);
             const int* set = &L.sim[(std::size_t(cy) * ew + cx) * k];
-            for (int j = 0; j < k; ++j) eval(set[j]);
+            eval(set[0], 1.0f);
+            for (int j = 1; j < k; ++j) eval(set[j], kappa_scale);
           }
         for (int r = 0; r < n_random; ++r) {
           const std::uint32_t h0 = hash32x4(seed, x, y, detail::pixelDraw(level, pass, sub, 2 * r));
           if (plan_.control) {
             const int start = L.bin_start[tbin], count = L.bin_start[tbin + 1] - start;
-            eval(L.bin_pixels[start + int(hashBelow(h0, count))]);
+            eval(L.bin_pixels[start + int(hashBelow(h0, count))], kappa_scale);
           } else {
             const std::uint32_t h1 = hash32x4(seed, x, y, detail::pixelDraw(level, pass, sub, 2 * r + 1));
             const int cx = m + int(hashBelow(h0, ew - 2 * m)), cy = m + int(hashBelow(h1, eh - 2 * m));
-            eval(cy * ew + cx);
+            eval(cy * ew + cx, kappa_scale);
           }
         }
         if (best >= 0) s.at<cv::Vec2i>(y, x) = {best % ew, best / ew};
