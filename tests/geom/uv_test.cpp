@@ -15,6 +15,7 @@
 
 #include "core/error.h"
 #include "geom/uv_charts.h"
+#include "io/export.h"
 #include "io/mesh_io.h"
 #include "mesh_fixtures.h"
 #include "support/test_support.h"
@@ -557,6 +558,34 @@ TEST_CASE("uv charts: the projection initialization also unfolds developable mes
     checkAtlas(mesh, atlas, o.margin, 1e-3);
     CHECK(maxUpError(mesh, atlas, o.up, o.forwardDirection()) < 5.0);
   }
+}
+
+TEST_CASE("uv charts: the OBJ and GLB exporters carry the chart UVs", "[uv]") {
+  io::Mesh mesh = boxMesh(1.0, 0.6, 0.8, 2);
+  geom::UvChartOptions o;
+  o.texels_per_unit = 32;
+  (void)geom::computeUvCharts(mesh, o);
+  const fs::path dir = freshTempDir("uv_export");
+  io::exportObj(dir / "box.obj", mesh, io::defaultMaterials(mesh));
+  const io::Mesh back = io::readMesh(dir / "box.obj");
+  REQUIRE(back.has_uvs);
+  REQUIRE(back.faceCount() == mesh.faceCount());
+  const auto a = faceUvs(mesh), b = faceUvs(back);
+  double worst = 0;
+  size_t matched = 0;
+  for (size_t f = 0; f < a.size(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      // Same face order; corners may start at another vertex: match by position.
+      for (int l = 0; l < 3; ++l)
+        if (cv::norm(a[f].p[k] - b[f].p[l]) < 1e-6) {
+          worst = std::max(worst, cv::norm(a[f].uv[k] - b[f].uv[l]));
+          ++matched;
+        }
+    }
+  CHECK(matched == 3 * a.size());
+  CHECK(worst < 1e-5);
+  io::exportGlb(dir / "box.glb", mesh, io::defaultMaterials(mesh));
+  CHECK(readBytes(dir / "box.glb").find("TEXCOORD_0") != std::string::npos);
 }
 
 }  // namespace retex::test
