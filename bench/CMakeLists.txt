@@ -8,3 +8,6 @@ target_sources(retex-bench PRIVATE uv_bench.cpp)
 # Photo -> shape transfer (lib/pipelines/transfer): pruned patch registration, view estimation.
 target_sources(retex-bench PRIVATE transfer_bench.cpp)
 target_link_libraries(retex-bench PRIVATE retex_transfer)
+# Texture optimization and completion (bench/em_bench.cpp); shift-map from opencv_xphoto (libopencv-contrib-dev).
+target_sources(retex-bench PRIVATE em_bench.cpp)
+target_link_libraries(retex-bench PRIVATE opencv_xphoto)

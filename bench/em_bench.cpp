@@ -1,0 +1,309 @@
+// Benchmarks for texture optimization and completion (lib/synth/vote, optimize, inpaint):
+//   em_vote          voting kernel vs its twin (n² target, 7x7 patches, 3 channels)
+//   em_step          one EM step (PatchMatch 1 iteration + vote) kernel vs twin at min(n, 192)²
+//   optimize         512² from a 256² exemplar, whole synthesizeTexture() call (n is ignored)
+//   inpaint          1024² with a 20% hole, whole inpaint() call, beside cv::inpaint (Telea) and
+//                    cv::xphoto::inpaint (shift-map), each with PSNR / coherence / sharpness (n ignored)
+//   optimize_quality 2x upscales of the real textures (short side 128), mean BDS and time (n ignored)
+//   inpaint_quality  real images and textures (longer side 192) with square and blob holes:
+//                    retex vs Telea vs shift-map figures (n ignored)
+//   guided           384² two-region guided synthesis from a 384x192 source of two real textures:
+//                    time, region fidelity, per-region BDS (n ignored)
+// Run the fixed-size cases with --sizes 512 (they ignore n).
+#include <chrono>
+#include <ctime>
+#include <filesystem>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/photo.hpp>
+#include <opencv2/xphoto.hpp>
+
+#include "bench.h"
+#include "io/image.h"
+#include "synth/inpaint.h"
+#include "synth/metrics.h"
+#include "synth/optimize.h"
+#include "synth/synth_support.h"  // tests/synth/synth_support.h
+#include "synth/vote.h"
+
+namespace retex::bench {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path dataDir() { return fs::path(RETEX_BENCH_SOURCE_DIR).parent_path() / "shared" / "data"; }
+
+double wallMs(const std::function<void()>& fn) {
+  const auto t0 = std::chrono::steady_clock::now();
+  fn();
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+NnfMat randomField(cv::Size target, cv::Size s, int p, std::uint64_t seed) {
+  cv::RNG rng(seed);
+  const int r = p / 2;
+  NnfMat f;
+  f.match.create(target, CV_32SC2);
+  f.distance.create(target, CV_32FC1);
+  for (int y = 0; y < target.height; ++y)
+    for (int x = 0; x < target.width; ++x) {
+      f.match.at<cv::Vec2i>(y, x) = {rng.uniform(r, s.width - r), rng.uniform(r, s.height - r)};
+      f.distance.at<float>(y, x) = rng.uniform(0.0f, 20000.0f);
+    }
+  return f;
+}
+
+cv::Mat blobMask(cv::Size size, cv::Rect area, std::uint64_t seed) {
+  cv::Mat m = cv::Mat::zeros(size, CV_8UC1);
+  cv::RNG rng(seed);
+  const int rmax = std::max(2, std::min(area.width, area.height) / 3);
+  for (int i = 0; i < 7; ++i) {
+    const cv::Point c(area.x + rng.uniform(rmax / 2, std::max(rmax / 2 + 1, area.width - rmax / 2)),
+                      area.y + rng.uniform(rmax / 2, std::max(rmax / 2 + 1, area.height - rmax / 2)));
+    cv::circle(m, c, rng.uniform(rmax / 2, rmax + 1), cv::Scalar(255), cv::FILLED);
+  }
+  return m;
+}
+
+// The three completions of one image/mask: retex, Telea (radius 3), shift-map.
+struct Compared {
+  cv::Mat retex, telea, shiftmap;
+  double retex_ms = 0, telea_ms = 0, shiftmap_ms = 0;
+};
+
+Compared complete(cl::Context& ctx, const cv::Mat& img, const cv::Mat& mask, bool with_shiftmap) {
+  Compared c;
+  c.retex_ms = wallMs([&] { c.retex = inpaint(ctx, img, mask, {}, 1).image; });
+  cv::Mat u8, out;
+  img.convertTo(u8, CV_8UC3, 255.0);
+  c.telea_ms = wallMs([&] { cv::inpaint(u8, mask, out, 3, cv::INPAINT_TELEA); });
+  out.convertTo(c.telea, CV_32FC3, 1.0 / 255.0);
+  if (with_shiftmap) {
+    // Shift-map wants Lab and a mask of the *valid* pixels.
+    cv::Mat lab, valid = mask == 0, res, rgb;
+    cv::cvtColor(img, lab, cv::COLOR_RGB2Lab);
+    c.shiftmap_ms = wallMs([&] { cv::xphoto::inpaint(lab, valid, res, cv::xphoto::INPAINT_SHIFTMAP); });
+    cv::cvtColor(res, rgb, cv::COLOR_Lab2RGB);
+    c.shiftmap = rgb;
+  }
+  return c;
+}
+
+nlohmann::json qualityJson(const InpaintQuality& q) {
+  return {{"psnr", q.psnr}, {"coherence", q.coherence}, {"sharpness", q.sharpness}, {"known_unchanged", q.known_unchanged}};
+}
+
+}  // namespace
+
+std::vector<Case> emCases() {
+  std::vector<Case> cases;
+  cases.push_back({"em_vote", [](cl::Context& ctx, int n, const BenchConfig& cfg) {
+                     const cv::Mat src = test::randomImage({256, 256}, 3, 1);
+                     const NnfMat f = randomField({n, n}, src.size(), 7, 2);
+                     const cl::DeviceImage ds = cl::DeviceImage::upload(ctx, src);
+                     const Nnf df = Nnf::upload(ctx, f);
+                     VoteOptions o;
+                     (void)vote(ds, df, o);
+                     ctx.finish();
+                     const double km = medianMs(cfg.reps, [&] {
+                       (void)vote(ds, df, o);
+                       ctx.finish();
+                     });
+                     const int t = std::min(n, 512);
+                     const NnfMat ft = randomField({t, t}, src.size(), 7, 2);
+                     const double tm = medianMs(cfg.twin_reps, [&] { (void)ref::vote(src, ft, o); }) * double(n) * n / (double(t) * t);
+                     // Reads per pixel: 49 matches + weights and 49 source pixels; one write.
+                     const double bytes = double(n) * n * (49.0 * (8 + 4 + 12) + 12);
+                     auto j = record("em_vote", n, n, 3, ctx, km, tm, 0, bytes);
+                     j["timing"] = "kernel_ms: wall time of vote() (weights + vote launches), device finished";
+                     j["twin_size"] = t;
+                     return j;
+                   }});
+  cases.push_back({"em_step", [](cl::Context& ctx, int n, const BenchConfig& cfg) {
+                     const int t = std::min(n, 192);
+                     const cv::Mat tex = test::generatedTexture({2 * t, t}, 3);
+                     const cv::Mat src = tex(cv::Rect(0, 0, t, t)).clone(), tgt = tex(cv::Rect(t, 0, t, t)).clone();
+                     PatchMatchOptions pm;
+                     pm.iterations = 1;
+                     pm.max_jump = 4;
+                     VoteOptions vo;
+                     const cl::DeviceImage ds = cl::DeviceImage::upload(ctx, src), dt = cl::DeviceImage::upload(ctx, tgt);
+                     auto step = [&] {
+                       Rng rng(1);
+                       const Nnf f = patchmatch(ds, dt, pm, rng);
+                       (void)vote(ds, f, vo);
+                       ctx.finish();
+                     };
+                     step();
+                     const double km = medianMs(std::min(cfg.reps, 5), step);
+                     const double tm = medianMs(cfg.twin_reps, [&] {
+                       Rng rng(1);
+                       const NnfMat f = ref::patchmatch(src, tgt, pm, rng);
+                       (void)ref::vote(src, f, vo);
+                     });
+                     auto j = record("em_step", t, t, 3, ctx, km, tm, 0, 0);
+                     j["timing"] = "one EM step: patchmatch (1 iteration, jumps 4,2,1) + vote, kernel vs twin at the same size";
+                     return j;
+                   }});
+  cases.push_back({"optimize", [](cl::Context& ctx, int, const BenchConfig& cfg) {
+                     cv::Mat ex;
+                     std::string name = "generated";
+                     const fs::path stone = dataDir() / "textures" / "gimp_stone33.png";
+                     if (fs::exists(stone)) {
+                       io::ImageReadOptions ro;
+                       ro.channels = 3;
+                       cv::resize(io::readImage(stone, ro), ex, {256, 256}, 0, 0, cv::INTER_AREA);
+                       name = "gimp_stone33.png at 256x256";
+                     } else {
+                       ex = test::generatedTexture({256, 256}, 4);
+                     }
+                     (void)synthesizeTexture(ctx, ex, {512, 512}, {}, 1);  // kernel cache
+                     OptimizeResult r;
+                     const std::clock_t c0 = std::clock();
+                     const int reps = std::min(cfg.reps, 3);
+                     const double km = medianMs(reps, [&] { r = synthesizeTexture(ctx, ex, {512, 512}, {}, 1); });
+                     const double cpu = 1000.0 * double(std::clock() - c0) / CLOCKS_PER_SEC / reps;
+                     const BdsResult b = bidirectionalSimilarity(ctx, r.image, ex);
+                     auto j = record("optimize", 512, 512, 3, ctx, km, 0, 0, 0);
+                     j.erase("twin_ms");
+                     j.erase("twin_over_kernel");
+                     j["exemplar"] = name;
+                     j["kernel_cpu_ms"] = cpu;
+                     j["levels"] = r.scales.size();
+                     j["bds"] = b.bds;
+                     j["coherence"] = b.coherence;
+                     j["completeness"] = b.completeness;
+                     j["tiling_share"] = b.tiling_share;
+                     j["timing"] = "kernel_ms: whole synthesizeTexture() call; the twin ratio of its steps is em_step";
+                     return j;
+                   }});
+  cases.push_back({"inpaint", [](cl::Context& ctx, int, const BenchConfig&) {
+                     cv::Mat img;
+                     const fs::path photo = dataDir() / "photos" / "mate_wood_plank.jpg";
+                     io::ImageReadOptions ro;
+                     ro.channels = 3;
+                     if (fs::exists(photo))
+                       cv::resize(io::readImage(photo, ro), img, {1024, 1024}, 0, 0, cv::INTER_AREA);
+                     else
+                       img = test::generatedTexture({1024, 1024}, 5);
+                     cv::Mat mask = cv::Mat::zeros(img.size(), CV_8UC1);
+                     mask(cv::Rect(282, 282, 458, 458)).setTo(255);  // 458² = 20.0% of 1024²
+                     (void)inpaint(ctx, img(cv::Rect(0, 0, 256, 256)).clone(), mask(cv::Rect(200, 200, 256, 256)).clone(), {}, 1);
+                     const Compared c = complete(ctx, img, mask, true);
+                     auto j = record("inpaint", 1024, 1024, 3, ctx, c.retex_ms, 0, c.telea_ms, 0);
+                     j.erase("twin_ms");
+                     j.erase("twin_over_kernel");
+                     j["image"] = fs::exists(photo) ? "mate_wood_plank.jpg at 1024x1024" : "generated";
+                     j["hole_share"] = double(cv::countNonZero(mask)) / double(mask.total());
+                     j["telea_ms"] = c.telea_ms;
+                     j["shiftmap_ms"] = c.shiftmap_ms;
+                     j["retex"] = qualityJson(inpaintQuality(ctx, c.retex, img, mask));
+                     j["telea"] = qualityJson(inpaintQuality(ctx, c.telea, img, mask));
+                     j["shiftmap"] = qualityJson(inpaintQuality(ctx, c.shiftmap, img, mask));
+                     j["timing"] = "kernel_ms: whole inpaint() call; opencv_ms: cv::inpaint Telea r=3 (8-bit); shiftmap_ms: cv::xphoto::inpaint SHIFTMAP (Lab float)";
+                     return j;
+                   }});
+  cases.push_back({"optimize_quality", [](cl::Context& ctx, int, const BenchConfig&) {
+                     nlohmann::json j{{"name", "optimize_quality"}};
+                     if (!fs::exists(dataDir() / "textures")) return j;
+                     const auto tex = test::realTextures(dataDir(), 128);
+                     (void)synthesizeTexture(ctx, tex[0].second, {64, 64}, {}, 1);
+                     double bds = 0, ms = 0, share = 0;
+                     nlohmann::json per = nlohmann::json::array();
+                     for (const auto& [name, t] : tex) {
+                       OptimizeResult r;
+                       const double m = wallMs([&] { r = synthesizeTexture(ctx, t, {2 * t.cols, 2 * t.rows}, {}, 1); });
+                       const BdsResult b = bidirectionalSimilarity(ctx, r.image, t);
+                       per.push_back({{"texture", name}, {"bds", b.bds}, {"ms", m}, {"tiling_share", b.tiling_share}});
+                       bds += b.bds;
+                       ms += m;
+                       share = std::max(share, b.tiling_share);
+                     }
+                     j["textures"] = tex.size();
+                     j["mean_bds"] = bds / double(tex.size());
+                     j["mean_ms"] = ms / double(tex.size());
+                     j["max_tiling_share"] = share;
+                     j["per_texture"] = per;
+                     j["device"] = ctx.info().name;
+                     return j;
+                   }});
+  cases.push_back({"inpaint_quality", [](cl::Context& ctx, int, const BenchConfig&) {
+                     nlohmann::json j{{"name", "inpaint_quality"}};
+                     if (!fs::exists(dataDir() / "photos")) return j;
+                     io::ImageReadOptions ro;
+                     ro.channels = 3;
+                     double sums[3][3] = {};
+                     int n = 0;
+                     bool unchanged = true;
+                     for (const char* file : {"photos/opencv_fruits.jpg", "photos/opencv_building.jpg",
+                                              "photos/skimage_coffee.png", "photos/mate_wood_plank.jpg",
+                                              "textures/gimp_stone33.png", "textures/skimage_gravel.png",
+                                              "textures/skimage_brick.png", "textures/qt3d_walnut_512.png"}) {
+                       cv::Mat im = io::readImage(dataDir() / file, ro), img;
+                       const double f = 192.0 / std::max(im.cols, im.rows);
+                       cv::resize(im, img, {}, f, f, cv::INTER_AREA);
+                       for (int kind = 0; kind < 2; ++kind) {
+                         const int side = std::min(img.cols, img.rows) / 4;
+                         const cv::Rect area(img.cols / 2 - side / 2, img.rows / 2 - side / 2, side, side);
+                         cv::Mat mask = cv::Mat::zeros(img.size(), CV_8UC1);
+                         if (kind == 0)
+                           mask(area).setTo(255);
+                         else
+                           mask = blobMask(img.size(), area, 17);
+                         const Compared c = complete(ctx, img, mask, true);
+                         const cv::Mat* outs[3] = {&c.retex, &c.telea, &c.shiftmap};
+                         for (int m = 0; m < 3; ++m) {
+                           const InpaintQuality q = inpaintQuality(ctx, *outs[m], img, mask);
+                           sums[m][0] += q.psnr;
+                           sums[m][1] += q.coherence;
+                           sums[m][2] += q.sharpness;
+                           if (m == 0) unchanged = unchanged && q.known_unchanged;
+                         }
+                         ++n;
+                       }
+                     }
+                     const char* names[3] = {"retex", "telea", "shiftmap"};
+                     for (int m = 0; m < 3; ++m)
+                       j[names[m]] = {{"psnr", sums[m][0] / n}, {"coherence", sums[m][1] / n}, {"sharpness", sums[m][2] / n}};
+                     j["retex"]["known_unchanged"] = unchanged;
+                     j["cases"] = n;
+                     j["holes"] = "centred square of 1/4 the shorter side, and a blob of 7 discs in the same box";
+                     return j;
+                   }});
+  cases.push_back({"guided", [](cl::Context& ctx, int, const BenchConfig&) {
+                     nlohmann::json j{{"name", "guided"}};
+                     if (!fs::exists(dataDir() / "textures")) return j;
+                     const auto tex = test::realTextures(dataDir(), 192);
+                     auto pick = [&](const std::string& want) {
+                       for (const auto& [nm, m] : tex)
+                         if (nm == want) return m(cv::Rect(0, 0, 192, 192)).clone();
+                       return cv::Mat();
+                     };
+                     nlohmann::json per = nlohmann::json::array();
+                     for (auto [na, nb] : {std::pair<std::string, std::string>{"gimp_brick.png", "gimp_marble1.png"},
+                                           {"gimp_bark.png", "gimp_granite1.png"},
+                                           {"skimage_brick.png", "skimage_gravel.png"}}) {
+                       const cv::Mat a = pick(na), b = pick(nb);
+                       cv::Mat source, sl = cv::Mat::zeros(192, 384, CV_8UC1), tl = cv::Mat::zeros(384, 384, CV_8UC1);
+                       cv::hconcat(a, b, source);
+                       sl(cv::Rect(192, 0, 192, 192)).setTo(1);
+                       tl(cv::Rect(0, 192, 384, 192)).setTo(1);  // top half from A, bottom half from B
+                       (void)synthesizeTexture(ctx, source, {64, 64}, {}, 1, sl, tl(cv::Rect(0, 160, 64, 64)).clone());
+                       OptimizeResult r;
+                       const double ms = wallMs([&] { r = synthesizeTexture(ctx, source, {384, 384}, {}, 1, sl, tl); });
+                       const double fid = guideFidelity(r.nnf, sl, tl);
+                       const BdsResult ba = bidirectionalSimilarity(ctx, r.image(cv::Rect(0, 0, 384, 192)), a);
+                       const BdsResult bb = bidirectionalSimilarity(ctx, r.image(cv::Rect(0, 192, 384, 192)), b);
+                       per.push_back({{"a", na}, {"b", nb}, {"ms", ms}, {"fidelity", fid}, {"bds_a", ba.bds},
+                                      {"bds_b", bb.bds}, {"mean_region_bds", 0.5 * (ba.bds + bb.bds)}});
+                     }
+                     j["pairs"] = per;
+                     j["device"] = ctx.info().name;
+                     j["setup"] = "source 384x192 = [A | B], target 384x384 top half A, bottom half B, default guide weight";
+                     return j;
+                   }});
+  return cases;
+}
+
+}  // namespace retex::bench
