@@ -11,3 +11,6 @@ target_link_libraries(retex-bench PRIVATE retex_transfer)
 # Texture optimization and completion (bench/em_bench.cpp); shift-map from opencv_xphoto (libopencv-contrib-dev).
 target_sources(retex-bench PRIVATE em_bench.cpp)
 target_link_libraries(retex-bench PRIVATE opencv_xphoto)
+# Image retexturing (lib/pipelines/retexture): whole pipeline and UV-field application.
+target_sources(retex-bench PRIVATE retexture_bench.cpp)
+target_link_libraries(retex-bench PRIVATE retex_retexture)

@@ -39,6 +39,7 @@ std::vector<Case> geomCases();
 std::vector<Case> uvCases();
 std::vector<Case> synthCases();
 std::vector<Case> solveCases();
+std::vector<Case> retextureCases();  // bench/retexture_bench.cpp
 std::vector<Case> emCases();  // bench/em_bench.cpp
 std::vector<Case> transferCases();  // bench/transfer_bench.cpp
 

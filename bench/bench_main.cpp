@@ -72,6 +72,7 @@ int main(int argc, char** argv) {
     for (auto& c : uvCases()) cases.push_back(std::move(c));
     for (auto& c : synthCases()) cases.push_back(std::move(c));
     for (auto& c : solveCases()) cases.push_back(std::move(c));
+    for (auto& c : retextureCases()) cases.push_back(std::move(c));
     for (auto& c : emCases()) cases.push_back(std::move(c));
     for (auto& c : transferCases()) cases.push_back(std::move(c));
     for (const auto& c : cases) {

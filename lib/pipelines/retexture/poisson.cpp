@@ -155,53 +155,65 @@ double relativeResidual(const ScalarPoisson& problem, const cv::Mat& x) {
   return std::sqrt(rr / std::max(bb, 1e-300));
 }
 
-cv::Mat solveScalarDirect(const ScalarPoisson& problem) {
-  const cv::Size size = problem.domain.size();
+namespace {
+
+// Eigen SimplicialLDLT of the shared matrix, one solve per problem (all with the same domain and fixed pixels).
+std::vector<cv::Mat> solveDirect(const std::vector<const ScalarPoisson*>& problems) {
+  const ScalarPoisson& first = *problems.front();
+  const cv::Size size = first.domain.size();
   cv::Mat index(size, CV_32SC1, cv::Scalar(-1));
   int n = 0;
   for (int y = 0; y < size.height; ++y)
     for (int x = 0; x < size.width; ++x)
-      if (problem.domain.at<unsigned char>(y, x) && !problem.fixed.at<unsigned char>(y, x)) index.at<int>(y, x) = n++;
-  cv::Mat out(size, CV_32FC1, cv::Scalar(kNaN));
-  for (int y = 0; y < size.height; ++y)
-    for (int x = 0; x < size.width; ++x)
-      if (problem.domain.at<unsigned char>(y, x) && problem.fixed.at<unsigned char>(y, x))
-        out.at<float>(y, x) = problem.value.at<float>(y, x);
+      if (first.domain.at<unsigned char>(y, x) && !first.fixed.at<unsigned char>(y, x)) index.at<int>(y, x) = n++;
+  std::vector<cv::Mat> out;
+  for (const ScalarPoisson* p : problems) {
+    cv::Mat o(size, CV_32FC1, cv::Scalar(kNaN));
+    for (int y = 0; y < size.height; ++y)
+      for (int x = 0; x < size.width; ++x)
+        if (p->domain.at<unsigned char>(y, x) && p->fixed.at<unsigned char>(y, x)) o.at<float>(y, x) = p->value.at<float>(y, x);
+    out.push_back(o);
+  }
   if (n == 0) return out;
   std::vector<Eigen::Triplet<double>> trip;
   trip.reserve(size_t(n) * 5);
-  Eigen::VectorXd b(n);
+  Eigen::MatrixXd b(n, long(problems.size()));
   for (int y = 0; y < size.height; ++y)
     for (int x = 0; x < size.width; ++x) {
       const int i = index.at<int>(y, x);
       if (i < 0) continue;
-      double diag = 0, rhs = problem.rhs.at<float>(y, x);
-      for (int k = 0; k < 4; ++k) {
-        const int qx = x + kDx[k], qy = y + kDy[k];
-        if (qx < 0 || qy < 0 || qx >= size.width || qy >= size.height || !problem.domain.at<unsigned char>(qy, qx))
+      double diag = 0;
+      for (size_t k = 0; k < problems.size(); ++k) b(i, long(k)) = problems[k]->rhs.at<float>(y, x);
+      for (int d = 0; d < 4; ++d) {
+        const int qx = x + kDx[d], qy = y + kDy[d];
+        if (qx < 0 || qy < 0 || qx >= size.width || qy >= size.height || !first.domain.at<unsigned char>(qy, qx))
           continue;
         diag += 1;
         const int j = index.at<int>(qy, qx);
         if (j >= 0)
           trip.emplace_back(i, j, -1.0);
-        else
-          rhs += problem.value.at<float>(qy, qx);  // Dirichlet neighbour moves to the right-hand side
+        else  // a Dirichlet neighbour moves to the right-hand side
+          for (size_t k = 0; k < problems.size(); ++k) b(i, long(k)) += problems[k]->value.at<float>(qy, qx);
       }
       trip.emplace_back(i, i, diag);
-      b[i] = rhs;
     }
   Eigen::SparseMatrix<double> A(n, n);
   A.setFromTriplets(trip.begin(), trip.end());
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
   RETEX_CHECK(solver.info() == Eigen::Success, "Poisson direct solve: factorization failed ({} unknowns)", n);
-  const Eigen::VectorXd sol = solver.solve(b);
+  const Eigen::MatrixXd sol = solver.solve(b);
   for (int y = 0; y < size.height; ++y)
     for (int x = 0; x < size.width; ++x) {
       const int i = index.at<int>(y, x);
-      if (i >= 0) out.at<float>(y, x) = float(sol[i]);
+      if (i >= 0)
+        for (size_t k = 0; k < problems.size(); ++k) out[k].at<float>(y, x) = float(sol(i, long(k)));
     }
   return out;
 }
+
+}  // namespace
+
+cv::Mat solveScalarDirect(const ScalarPoisson& problem) { return solveDirect({&problem}).front(); }
 
 cv::Mat solveUv(cl::Context& ctx, const UvProblem& problem, const PoissonSolveOptions& options,
                 PoissonSolveReport* report) {
@@ -231,8 +243,9 @@ cv::Mat solveUv(cl::Context& ctx, const UvProblem& problem, const PoissonSolveOp
 #endif
   {
     (void)ctx;
-    u = solveScalarDirect(problem.u);
-    v = solveScalarDirect(problem.v);
+    const std::vector<cv::Mat> uv = solveDirect({&problem.u, &problem.v});  // one factorization for both
+    u = uv[0];
+    v = uv[1];
     rep.solver = "eigen-ldlt";
   }
   rep.relative_residual = std::max(relativeResidual(problem.u, u), relativeResidual(problem.v, v));
