@@ -256,19 +256,21 @@ __kernel void mg_outer_residual(__global const uchar* code, __global const float
         // absent neighbour is replaced by the cell itself, whose difference is exactly 0
         float S = 0.0f, E = 0.0f;
         const float ph = xh[i], pl = xl[i];
-        const size_t q0 = (c & KN) ? i - w : i, q1 = (c & KS) ? i + w : i;
-        const size_t q2 = (c & KW) ? i - 1 : i, q3 = (c & KE) ? i + 1 : i;
-#define RETEX_FF_TERM(q)                        \
+        // int offsets from the cell (0 = the cell itself) keep the loads vectorizable
+        const int o0 = (c & KN) ? -w : 0, o1 = (c & KS) ? w : 0, o2 = (c & KW) ? -1 : 0, o3 = (c & KE) ? 1 : 0;
+        __global const float* hp = xh + i;
+        __global const float* lp = xl + i;
+#define RETEX_FF_TERM(o)                        \
   {                                             \
-    const float2 d = two_sum(ph, -xh[q]);       \
+    const float2 d = two_sum(ph, -hp[o]);       \
     const float2 t = two_sum(S, d.x);           \
     S = t.x;                                    \
-    E += t.y + d.y + (pl - xl[q]);              \
+    E += t.y + d.y + (pl - lp[o]);              \
   }
-        RETEX_FF_TERM(q0)
-        RETEX_FF_TERM(q1)
-        RETEX_FF_TERM(q2)
-        RETEX_FF_TERM(q3)
+        RETEX_FF_TERM(o0)
+        RETEX_FF_TERM(o1)
+        RETEX_FF_TERM(o2)
+        RETEX_FF_TERM(o3)
 #undef RETEX_FF_TERM
         const float2 u = two_sum(b[i], -S);
         res = u.x + (u.y - E);
