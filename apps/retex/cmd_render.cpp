@@ -7,6 +7,17 @@
 // EXR: channels depth (camera z, +inf where nothing is hit), normal.X/Y/Z (interpolated,
 // mesh coordinates), part, face (-1 where nothing is hit), u, v (0 where nothing is hit,
 // and everywhere for a mesh without UVs, with a warning), plus alpha (1 hit / 0 miss).
+//
+// --texture T: the mesh's UVs look up the atlas T (bilinear, lib/geom/textured.h). PNG: the
+// textured preview (headlight, or the shading basis with --lights); EXR: adds R, G, B.
+// --lights N: the shading basis of N lights (Wang et al. §4.3, lib/geom/shading.h, cast
+// shadows unless --no-shadows). PNG: the preview lit by the basis as a uniform sky
+// (skyShading), gamma-encoded (colour * sky^(1/2.2), which is the correct result for a
+// gamma-2.2 colour); EXR: adds one linear channel per light, shading.000 ... (and ao).
+//
+// Bad meshes: empty or non-finite coordinates -> exit 2 from the loader; non-manifold,
+// degenerate (dropped at load, or zero area: not drawn) faces, and missing parts (no part
+// groups, or parts without faces) -> a warning each, and the mesh is rendered as it is.
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -22,6 +33,7 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "cli_common.h"
 #include "commands.h"
@@ -30,6 +42,8 @@
 #include "core/summary.h"
 #include "geom/camera.h"
 #include "geom/raster.h"
+#include "geom/shading.h"
+#include "geom/textured.h"
 #include "geom/views.h"
 #include "io/exr.h"
 #include "io/image.h"
@@ -52,6 +66,11 @@ struct RenderOptions {
   bool orthographic = false;   // --orthographic: parallel projection for --view
   std::string output;          // -o: output .png (shaded preview) or .exr (AOV channels)
   std::string aov;             // --aov: comma list of depth,normal,part,face,uv for .exr (empty: all)
+  std::string texture;         // --texture: texture atlas image for the mesh's UVs (empty: none)
+  int lights = 0;              // --lights: number of shading-basis lights (0: no basis)
+  bool lights_given = false;   // --lights was on the command line
+  bool no_shadows = false;     // --no-shadows: shading basis without cast shadows
+  bool ambient_occlusion = false;  // --ambient-occlusion: multiply the basis by ambient occlusion
   // Throws InvalidInput naming the flag for missing / conflicting / malformed values.
   void check() const;
 };
@@ -106,6 +125,38 @@ void RenderOptions::check() const {
   RETEX_CHECK_INPUT(aov.empty() || io::isExrPath(out), "-o", "--aov needs an .exr output");
   if (!size.empty()) parseSize(size);
   parseAovs(aov);
+  if (lights_given)
+    RETEX_CHECK_INPUT(lights >= 1 && lights <= 10000, "--lights", "lights must be in 1..10000, got {}", lights);
+  RETEX_CHECK_INPUT(lights > 0 || !(no_shadows || ambient_occlusion), "--lights",
+                    "--no-shadows and --ambient-occlusion need --lights N");
+}
+
+// Warnings for meshes that render with a defined but possibly unexpected result.
+void warnAboutMesh(const io::Mesh& mesh, const std::string& path) {
+  if (!io::isManifold(mesh))
+    log().warn("mesh is not manifold ({}); rendering it as is ({})", io::manifoldReport(mesh), path);
+  if (mesh.stats.degenerate_faces_dropped > 0)
+    log().warn("{} degenerate faces (repeated vertices) were dropped at load ({})",
+               mesh.stats.degenerate_faces_dropped, path);
+  size_t zero_area = 0;
+  for (auto f : mesh.tri.faces()) {
+    auto h = mesh.tri.halfedge_handle(f);
+    const auto a = mesh.tri.point(mesh.tri.to_vertex_handle(h));
+    h = mesh.tri.next_halfedge_handle(h);
+    const auto b = mesh.tri.point(mesh.tri.to_vertex_handle(h));
+    h = mesh.tri.next_halfedge_handle(h);
+    const auto c = mesh.tri.point(mesh.tri.to_vertex_handle(h));
+    zero_area += ((b - a) % (c - a)).sqrnorm() == 0.0f;
+  }
+  if (zero_area > 0) log().warn("{} faces have zero area and are not drawn ({})", zero_area, path);
+  if (mesh.partCount() == 1 && mesh.part_names[0] == "default")
+    log().warn("mesh has no part groups: every face is part 0 \"default\" ({})", path);
+  std::vector<std::string> empty;
+  const auto counts = mesh.partFaceCounts();
+  for (size_t i = 0; i < counts.size(); ++i)
+    if (counts[i] == 0) empty.push_back(mesh.part_names[i]);
+  if (!empty.empty())
+    log().warn("{} parts have no faces and do not appear ({}): {}", empty.size(), path, fmt::join(empty, ", "));
 }
 
 // The camera scaled to a new image size (K rows scaled by the size ratios).
@@ -129,7 +180,8 @@ cv::Vec3f partColor(int part) {
   return kPalette[((part % n) + n) % n];
 }
 
-cv::Mat shadedPreview(const geom::RasterMaps& maps, const geom::Camera& cam) {
+// Part-tinted preview: headlight |dot(n, view)|, or `sky` (gamma-encoded basis shading) when given.
+cv::Mat shadedPreview(const geom::RasterMaps& maps, const geom::Camera& cam, const cv::Mat& sky = cv::Mat()) {
   const cv::Vec3f view(cv::Vec3d(cam.forward()));
   cv::Mat rgba(maps.depth.size(), CV_32FC4, cv::Scalar(0, 0, 0, 0));
   for (int y = 0; y < rgba.rows; ++y)
@@ -137,7 +189,8 @@ cv::Mat shadedPreview(const geom::RasterMaps& maps, const geom::Camera& cam) {
       const int part = maps.part.at<int>(y, x);
       if (maps.face.at<int>(y, x) < 0) continue;
       const cv::Vec3f n = maps.normal.at<cv::Vec3f>(y, x);
-      const float shade = 0.15f + 0.85f * std::min(1.0f, std::abs(n.dot(view)));
+      const float shade =
+          sky.empty() ? 0.15f + 0.85f * std::min(1.0f, std::abs(n.dot(view))) : sky.at<float>(y, x);
       const cv::Vec3f c = partColor(part) * shade;
       rgba.at<cv::Vec4f>(y, x) = {c[0], c[1], c[2], 1.0f};
     }
@@ -145,7 +198,10 @@ cv::Mat shadedPreview(const geom::RasterMaps& maps, const geom::Camera& cam) {
 }
 
 // The AOV channels (plus alpha) as one CV_32FC(n) image and its channel names.
-std::pair<cv::Mat, std::vector<std::string>> aovImage(const geom::RasterMaps& maps, const std::set<std::string>& aovs) {
+// `extra` planes (CV_32FC1, named by extra_names) go after the AOVs, before alpha.
+std::pair<cv::Mat, std::vector<std::string>> aovImage(const geom::RasterMaps& maps, const std::set<std::string>& aovs,
+                                                      const std::vector<cv::Mat>& extra = {},
+                                                      const std::vector<std::string>& extra_names = {}) {
   std::vector<cv::Mat> planes;
   std::vector<std::string> names;
   auto add = [&](const std::string& name, const cv::Mat& plane) {
@@ -182,6 +238,7 @@ std::pair<cv::Mat, std::vector<std::string>> aovImage(const geom::RasterMaps& ma
       add("v", uv[1]);
     }
   }
+  for (int i = 0; i < int(extra.size()); ++i) add(extra_names[size_t(i)], extra[size_t(i)]);
   add("alpha", alpha);
   cv::Mat merged;
   cv::merge(planes, merged);
@@ -200,8 +257,12 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
   Stopwatch sw;
   const io::Mesh mesh = io::readMesh(options.mesh);
   summary.addTiming("load_mesh", sw.ms());
-  if (!io::isManifold(mesh))
-    log().warn("mesh is not manifold ({}); rendering it as is ({})", io::manifoldReport(mesh), options.mesh);
+  cv::Mat texture;
+  if (!options.texture.empty()) {
+    RETEX_CHECK_INPUT(mesh.has_uvs, options.mesh, "mesh has no UVs, so --texture cannot be applied");
+    texture = geom::textureRgba(io::readImage(options.texture));
+  }
+  warnAboutMesh(mesh, options.mesh);
   const bool png = isPng(out);
   if (!png && aovs.count("uv") && !mesh.has_uvs)
     log().warn("mesh has no UVs: channels u and v are written as 0 ({})", options.mesh);
@@ -223,16 +284,59 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
 
   auto ctx = openContext(flags);
   sw = Stopwatch();
-  const geom::RasterMaps maps = geom::rasterize(*ctx, mesh, cam);
+  const geom::DeviceMesh dmesh = geom::DeviceMesh::upload(*ctx, mesh);
+  const geom::RasterMaps maps = geom::rasterize(dmesh, cam).download();
   summary.addTiming("rasterize", sw.ms());
   const double coverage = double(maps.coveredPixels()) / (double(cam.width) * cam.height);
+
+  geom::ShadingBasis basis;
+  cv::Mat sky;  // gamma-encoded uniform-sky shading of the basis (PNG)
+  if (options.lights > 0) {
+    sw = Stopwatch();
+    geom::ShadingOptions so;
+    so.lights = options.lights;
+    so.shadows = !options.no_shadows;
+    so.ambient_occlusion = options.ambient_occlusion;
+    basis = geom::renderShadingBasis(*ctx, dmesh, cam, so);
+    sky = geom::toGamma(geom::skyShading(basis));
+    summary.addTiming("shading_basis", sw.ms());
+  }
+  cv::Mat textured;
+  if (!texture.empty()) {
+    sw = Stopwatch();
+    geom::TexturedOptions to;
+    if (png && !sky.empty()) {
+      to.shading = geom::TexturedShading::image;
+      to.shading_image = sky;
+    }
+    textured = geom::renderTextured(*ctx, dmesh, cam, texture, to);
+    summary.addTiming("textured", sw.ms());
+  }
 
   sw = Stopwatch();
   std::vector<std::string> channels;
   if (png) {
-    io::writeImage(out, shadedPreview(maps, cam));
+    io::writeImage(out, textured.empty() ? shadedPreview(maps, cam, sky) : textured);
   } else {
-    auto [pixels, names] = aovImage(maps, aovs);
+    std::vector<cv::Mat> extra;
+    std::vector<std::string> extra_names;
+    if (!textured.empty()) {
+      std::vector<cv::Mat> rgba;
+      cv::split(textured, rgba);
+      for (int c = 0; c < 3; ++c) {
+        extra.push_back(rgba[size_t(c)]);
+        extra_names.push_back(std::string(1, "RGB"[c]));
+      }
+    }
+    for (size_t i = 0; i < basis.images.size(); ++i) {
+      extra.push_back(basis.images[i]);
+      extra_names.push_back(fmt::format("shading.{:03d}", i));
+    }
+    if (!basis.ambient_occlusion.empty()) {
+      extra.push_back(basis.ambient_occlusion);
+      extra_names.push_back("ao");
+    }
+    auto [pixels, names] = aovImage(maps, aovs, extra, extra_names);
     io::writeExr(out, pixels, names);
     channels = names;
   }
@@ -254,6 +358,16 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
   j["device"] = deviceJson(ctx->info());
   j["output"] = out.string();
   if (!png) j["channels"] = channels;
+  if (!options.texture.empty()) j["texture"] = options.texture;
+  if (options.lights > 0) {
+    j["lights"] = options.lights;
+    std::vector<int> black;
+    for (size_t i = 0; i < basis.black.size(); ++i)
+      if (basis.black[i]) black.push_back(int(i));
+    j["black_lights"] = black;
+    j["shadows"] = !options.no_shadows;
+    j["ambient_occlusion"] = options.ambient_occlusion;
+  }
   log().info("rendered {} ({}x{}, coverage {:.1f}%)", out.string(), cam.width, cam.height, 100 * coverage);
   if (flags.json)
     std::cout << j.dump(2) << "\n";
@@ -272,7 +386,9 @@ void addRenderCommand(CLI::App& app) {
           ->footer(
               "Example:\n  retex render --mesh chair.obj --view 7 -o chair_v7.png\n"
               "  retex render --mesh chair.obj --camera camera.json -o maps.exr --aov depth,normal,part\n"
-              "  retex render --mesh chair.obj --view 0 --size 1024x768 --orthographic -o ortho.exr");
+              "  retex render --mesh chair.obj --view 0 --size 1024x768 --orthographic -o ortho.exr\n"
+              "  retex render --mesh chair_uv.obj --view 7 --texture atlas.png --lights 100 -o textured.png\n"
+              "  retex render --mesh chair.obj --view 7 --lights 100 -o basis.exr --aov depth,normal");
   addCommonFlags(cmd, *flags);
   cmd->add_option("--mesh", options->mesh, "Input mesh (.obj .ply .off)")->required();
   cmd->add_option("--camera", options->camera, "Camera JSON file (K, R, t, width, height)");
@@ -282,8 +398,14 @@ void addRenderCommand(CLI::App& app) {
   cmd->add_option("-o,--output", options->output, "Output .png (shaded preview) or .exr (AOV channels)")
       ->required();
   cmd->add_option("--aov", options->aov, "EXR channels: comma list of depth,normal,part,face,uv (default all)");
-  cmd->callback([flags, options, view] {
+  cmd->add_option("--texture", options->texture, "Texture atlas (PNG...) for the mesh's UVs: textured preview / R,G,B channels");
+  CLI::Option* lights = cmd->add_option("--lights", options->lights,
+                  "Shading basis of N lights (Wang et al.): PNG lit by all of them, EXR channels shading.000...");
+  cmd->add_flag("--no-shadows", options->no_shadows, "With --lights: no cast shadows");
+  cmd->add_flag("--ambient-occlusion", options->ambient_occlusion, "With --lights: multiply by ambient occlusion (EXR adds ao)");
+  cmd->callback([flags, options, view, lights] {
     options->view_given = view->count() > 0;
+    options->lights_given = lights->count() > 0;
     runRender(*flags, *options);
   });
 }

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
@@ -148,6 +149,11 @@ TEST_CASE("render rejects bad views, sizes, meshes and cameras with exit 2 and w
   writeBytes(dir / "cube.obj", kRenderCubeObj);
   writeBytes(dir / "nan.obj", "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
   writeBytes(dir / "empty.obj", "# nothing\n");
+  writeBytes(dir / "inf.obj", "v 0 0 0\nv 1 0 0\nv 0 inf 0\nf 1 2 3\n");
+  writeBytes(dir / "faceless.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+  writeBytes(dir / "nouv.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  io::writeImage(dir / "tex.png", cv::Mat(4, 4, CV_32FC3, cv::Scalar(1, 0, 0)));
+  writeBytes(dir / "corrupt.png", "\x89PNG garbage");
   writeBytes(dir / "corrupt.json", "{\"width\": 10, \"height\": ");
   writeBytes(dir / "top.json", kTopCameraJson);
   const auto before = listDir(dir);
@@ -170,6 +176,18 @@ TEST_CASE("render rejects bad views, sizes, meshes and cameras with exit 2 and w
       {"--mesh cube.obj --view 1 -o out.png --aov depth", "-o", ".exr"},
       {"--mesh cube.obj --view 1 -o out.exr --aov depth,albedo", "--aov", "albedo"},
       {"--mesh cube.obj --view 1 -o out.jpg", "-o", ".png"},
+      {"--mesh inf.obj --view 1 -o out.png", "inf.obj", "non-finite"},
+      {"--mesh faceless.obj --view 1 -o out.png", "faceless.obj", "no"},
+      {"--mesh cube.obj --view 100 --lights 4 -o out.exr", "--view", "0..59"},
+      {"--mesh cube.obj --view abc -o out.png", "command line", "--view"},
+      {"--mesh cube.obj --view 1 --lights 0 -o out.png", "--lights", "1..10000"},
+      {"--mesh cube.obj --view 1 --lights -3 -o out.png", "--lights", "1..10000"},
+      {"--mesh cube.obj --view 1 --lights 20000 -o out.exr", "--lights", "1..10000"},
+      {"--mesh cube.obj --view 1 --no-shadows -o out.png", "--lights", "need --lights"},
+      {"--mesh cube.obj --view 1 --texture missing.png -o out.png", "missing.png", ""},
+      {"--mesh cube.obj --view 1 --texture corrupt.png -o out.png", "corrupt.png", ""},
+      {"--mesh nouv.obj --view 1 --texture tex.png -o out.png", "nouv.obj", "no UVs"},
+      {"--mesh nan.obj --view 1 --lights 3 --texture tex.png -o out.png", "nan.obj", "non-finite"},
   };
   for (const auto& c : cases) {
     CAPTURE(c.args);
@@ -220,6 +238,90 @@ TEST_CASE("render the bundled sample proxy with its camera: coverage and overlap
   // Measured 0.862 (proxy.obj is the true mesh scaled x0.93, y1.07, z1.04, so it cannot be
   // exact); the bound leaves a small margin below that.
   CHECK(iou > 0.83);
+}
+
+TEST_CASE("render with --texture and --lights: textured preview, shading basis channels, sky-lit preview",
+          "[cli][render]") {
+  const fs::path dir = freshTempDir("render_texture");
+  writeBytes(dir / "cube.obj", kRenderCubeObj);
+  // Left half red, right half blue: every UV of the cube is in [0,1], so both show up.
+  cv::Mat tex(16, 16, CV_32FC3, cv::Scalar(1, 0, 0));
+  tex(cv::Rect(8, 0, 8, 16)).setTo(cv::Scalar(0, 0, 1));
+  io::writeImage(dir / "tex.png", tex);
+
+  auto r = retexIn(dir, "render --mesh cube.obj --view 0 --size 80x60 --texture tex.png -o tex_out.png --json --quiet");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(parseJson(r.out)["texture"] == "tex.png");
+  const cv::Mat t = io::readImage(dir / "tex_out.png");
+  REQUIRE(t.channels() == 4);
+  std::vector<cv::Mat> c;
+  cv::split(t, c);
+  const cv::Mat covered = c[3] > 0.5;
+  CHECK(cv::countNonZero(covered) > 500);
+  CHECK(cv::countNonZero(c[1] > 0.01f) == 0);  // no green anywhere: only texture colours
+  CHECK(cv::countNonZero((c[0] > 0.1f) & covered) > 50);
+  CHECK(cv::countNonZero((c[2] > 0.1f) & covered) > 50);
+
+  auto b = retexIn(dir, "render --mesh cube.obj --view 0 --size 80x60 --lights 6 -o basis.exr --aov depth --json --quiet");
+  INFO(b.err);
+  REQUIRE(b.exit_code == 0);
+  const nlohmann::json j = parseJson(b.out);
+  CHECK(j["lights"] == 6);
+  CHECK(j["timings_ms"].contains("shading_basis"));
+  const io::ExrImage exr = io::readExr(dir / "basis.exr");
+  const std::set<std::string> names(exr.channels.begin(), exr.channels.end());
+  CHECK(names == std::set<std::string>{"alpha", "depth", "shading.000", "shading.001", "shading.002", "shading.003",
+                                       "shading.004", "shading.005"});
+  const cv::Mat alpha = exr.channel("alpha");
+  int lit = 0;
+  for (int i = 0; i < 6; ++i) {
+    const cv::Mat s = exr.channel(fmt::format("shading.{:03d}", i));
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(s, &lo, &hi);
+    CHECK(lo >= 0.0);
+    CHECK(hi <= 1.0);
+    CHECK(cv::countNonZero((s != 0.0f) & (alpha == 0.0f)) == 0);  // 0 off the mesh
+    lit += hi > 0;
+  }
+  CHECK(lit >= 2);  // a spiral of 6 lights lights the visible sides from several directions
+  CHECK(j["black_lights"].size() == size_t(6 - lit));
+
+  auto ao = retexIn(dir, "render --mesh cube.obj --view 3 --size 40x30 --lights 2 --ambient-occlusion --no-shadows "
+                         "--texture tex.png -o ao.exr --aov part --quiet");
+  INFO(ao.err);
+  REQUIRE(ao.exit_code == 0);
+  const std::vector<std::string> aon = io::readExr(dir / "ao.exr").channels;
+  CHECK(std::set<std::string>(aon.begin(), aon.end()) ==
+        std::set<std::string>{"alpha", "part", "R", "G", "B", "shading.000", "shading.001", "ao"});
+
+  auto sky = retexIn(dir, "render --mesh cube.obj --view 0 --size 80x60 --lights 20 --texture tex.png -o sky.png --quiet");
+  INFO(sky.err);
+  REQUIRE(sky.exit_code == 0);
+  const cv::Mat s = io::readImage(dir / "sky.png");
+  std::vector<cv::Mat> sc;
+  cv::split(s, sc);
+  CHECK(cv::countNonZero(sc[3] > 0.5) == cv::countNonZero(covered));  // same view, same coverage
+  CHECK(cv::countNonZero(sc[1] > 0.01f) == 0);
+}
+
+TEST_CASE("render warns on degenerate and zero-area faces and on a mesh without parts, and renders it",
+          "[cli][render]") {
+  const fs::path dir = freshTempDir("render_degenerate");
+  // No groups; face 2 repeats a vertex (dropped at load), face 3 is collinear (zero area).
+  writeBytes(dir / "bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\nf 1 2 4\n");
+  auto r = retexIn(dir, "render --mesh bad.obj --view 0 --size 64x64 -o bad.exr --aov part,face --json");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.err.find("degenerate faces") != std::string::npos);
+  CHECK(r.err.find("zero area") != std::string::npos);
+  CHECK(r.err.find("no part groups") != std::string::npos);
+  const io::ExrImage maps = io::readExr(dir / "bad.exr");
+  const cv::Mat alpha = maps.channel("alpha"), part = maps.channel("part"), face = maps.channel("face");
+  CHECK(cv::countNonZero(alpha) > 0);
+  // Defined behaviour: every covered pixel is part 0 and the non-degenerate face 0.
+  CHECK(cv::countNonZero((alpha == 1.0f) & (part != 0.0f)) == 0);
+  CHECK(cv::countNonZero((alpha == 1.0f) & (face != 0.0f)) == 0);
 }
 
 }  // namespace retex::test
