@@ -12,6 +12,10 @@
 #define ORTHO 0
 #endif
 
+#ifndef RT_INT64
+#define RT_INT64 0
+#endif
+
 #define RT_EMPTY 0xffffffffu
 
 // Order-preserving map float -> uint (for atomic_min on depths of any sign).
@@ -180,6 +184,44 @@ __kernel void raster_face(__global const float* pos, int nfaces, float4 r0, floa
       if (depth_key(depth_at(&t, ray_xy(k, skew, px, py))) == zkey[i]) atomic_min(face + i, (uint)f);
     }
 }
+
+#if RT_INT64
+// One-pass variant (devices with cl_khr_int64_extended_atomics): a 64-bit key
+// (depth key << 32 | face id) per pixel; its atom_min is the nearest depth and, on an exact
+// tie, the smallest face id: the same winner as raster_depth + raster_face, in one loop.
+#pragma OPENCL EXTENSION cl_khr_int64_base_atomics : enable
+#pragma OPENCL EXTENSION cl_khr_int64_extended_atomics : enable
+
+__kernel void raster_clear64(__global ulong* zf, int npix) {
+  const int i = get_global_id(0);
+  if (i >= npix) return;
+  zf[i] = 0xfffffffffffffffful;
+}
+
+__kernel void raster_depth_face(__global const float* pos, int nfaces, float4 r0, float4 r1, float4 r2, float4 k,
+                                float skew, float znear, int w, int h, __global ulong* zf) {
+  const int f = get_global_id(0);
+  if (f >= nfaces) return;
+  Tri t;
+  if (!setup(pos, f, r0, r1, r2, k, skew, znear, w, h, &t)) return;
+  for (int y = t.y0; y <= t.y1; ++y)
+    for (int x = t.x0; x <= t.x1; ++x) {
+      const float px = (float)x + 0.5f, py = (float)y + 0.5f;
+      if (!covers(&t, px, py)) continue;
+      const ulong key = ((ulong)depth_key(depth_at(&t, ray_xy(k, skew, px, py))) << 32) | (ulong)(uint)f;
+      atom_min(zf + (size_t)y * w + x, key);
+    }
+}
+
+// Splits the 64-bit keys into the depth-key and face buffers the resolve passes read.
+__kernel void raster_split64(__global const ulong* zf, int npix, __global uint* zkey, __global uint* face) {
+  const int i = get_global_id(0);
+  if (i >= npix) return;
+  const ulong v = zf[i];
+  zkey[i] = (uint)(v >> 32);
+  face[i] = (uint)v;
+}
+#endif
 
 // Pass 3 (depth only): depth (+inf where empty) and part (-1).
 __kernel void raster_resolve_depth(__global const int* parts, int w, int h, __global const uint* zkey,

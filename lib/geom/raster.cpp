@@ -20,6 +20,11 @@ void checkRasterInputs(const Camera& camera, const RasterOptions& options) {
   RETEX_CHECK_INPUT(camera.width <= 65536 && camera.height <= 65536, "camera",
                     "raster size {}x{} is too large (at most 65536 per side)", camera.width, camera.height);
 }
+bool hasInt64Atomics(cl::Context& ctx) {
+  const std::string ext = ctx.device().getInfo<CL_DEVICE_EXTENSIONS>();
+  return ext.find("cl_khr_int64_base_atomics") != std::string::npos &&
+         ext.find("cl_khr_int64_extended_atomics") != std::string::npos;
+}
 }  // namespace detail
 
 MeshCorners flattenCorners(const io::Mesh& mesh) {
@@ -106,7 +111,8 @@ DeviceRaster rasterize(const DeviceMesh& mesh, const Camera& camera, const Raste
   const cl_float4 r1{{cf.r[1][0], cf.r[1][1], cf.r[1][2], cf.r[1][3]}};
   const cl_float4 r2{{cf.r[2][0], cf.r[2][1], cf.r[2][2], cf.r[2][3]}};
   const cl_float4 k{{cf.k[0], cf.k[1], cf.k[2], cf.k[3]}};
-  const cl::Defines defs{{"ORTHO", camera.orthographic ? "1" : "0"}};
+  const bool int64 = options.int64_atomics && detail::hasInt64Atomics(ctx);
+  const cl::Defines defs{{"ORTHO", camera.orthographic ? "1" : "0"}, {"RT_INT64", int64 ? "1" : "0"}};
 
   DeviceRaster out;
   out.width = w;
@@ -117,13 +123,24 @@ DeviceRaster rasterize(const DeviceMesh& mesh, const Camera& camera, const Raste
   out.part = cl::Buffer(ctx, npix * sizeof(cl_int));
   out.depth = cl::DeviceImage(ctx, w, h, 1);
 
-  auto clear = ctx.kernel("geom/raster", "raster_clear", defs);
-  ctx.run(clear, {npix, 1}, zkey, out.face, static_cast<cl_int>(npix));
-  auto kd = ctx.kernel("geom/raster", "raster_depth", defs);
   const size_t nf = size_t(mesh.faces);
-  ctx.run(kd, {nf, 1}, mesh.positions, mesh.faces, r0, r1, r2, k, cf.skew, options.near_plane, w, h, zkey);
-  auto kf = ctx.kernel("geom/raster", "raster_face", defs);
-  ctx.run(kf, {nf, 1}, mesh.positions, mesh.faces, r0, r1, r2, k, cf.skew, options.near_plane, w, h, zkey, out.face);
+  if (int64) {
+    cl::Buffer zf(ctx, npix * sizeof(cl_ulong));
+    auto clear = ctx.kernel("geom/raster", "raster_clear64", defs);
+    ctx.run(clear, {npix, 1}, zf, static_cast<cl_int>(npix));
+    auto kdf = ctx.kernel("geom/raster", "raster_depth_face", defs);
+    ctx.run(kdf, {nf, 1}, mesh.positions, mesh.faces, r0, r1, r2, k, cf.skew, options.near_plane, w, h, zf);
+    auto split = ctx.kernel("geom/raster", "raster_split64", defs);
+    ctx.run(split, {npix, 1}, zf, static_cast<cl_int>(npix), zkey, out.face);
+  } else {
+    auto clear = ctx.kernel("geom/raster", "raster_clear", defs);
+    ctx.run(clear, {npix, 1}, zkey, out.face, static_cast<cl_int>(npix));
+    auto kd = ctx.kernel("geom/raster", "raster_depth", defs);
+    ctx.run(kd, {nf, 1}, mesh.positions, mesh.faces, r0, r1, r2, k, cf.skew, options.near_plane, w, h, zkey);
+    auto kf = ctx.kernel("geom/raster", "raster_face", defs);
+    ctx.run(kf, {nf, 1}, mesh.positions, mesh.faces, r0, r1, r2, k, cf.skew, options.near_plane, w, h, zkey,
+            out.face);
+  }
   const cl::Range image{size_t(w), size_t(h)};
   if (!options.attributes) {
     auto kr = ctx.kernel("geom/raster", "raster_resolve_depth", defs);

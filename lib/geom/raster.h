@@ -25,6 +25,9 @@
 // of its clipped bounding box and atomic_min's an order-preserving uint key of the
 // depth; (3) the same loop again atomic_min's the face id where its key equals the
 // stored one; (4) one work item per pixel computes the attributes of the winner.
+// Where the device has 64-bit atomics (cl_khr_int64_extended_atomics, e.g. PoCL, most
+// GPUs) steps 2-3 are one loop: atom_min of (depth key << 32 | face id), which picks the
+// same winner, so the triangle loop runs once instead of twice.
 // Cost: steps 2-3 are O(sum of triangle bounding-box areas) on one work item per
 // triangle, so a mesh of a few huge triangles (e.g. a 12-triangle cube filling a 4096²
 // image) serializes on a handful of work items; meshes of many small triangles spread
@@ -43,6 +46,7 @@ namespace retex::geom {
 struct RasterOptions {
   float near_plane = 1e-4f;  // camera z below which geometry is clipped away (world units, > 0)
   bool attributes = true;    // false: only depth, face and part are computed (shadow maps, visibility)
+  bool int64_atomics = true; // one 64-bit atomic z-buffer pass where the device has cl_khr_int64_extended_atomics (false: always two 32-bit passes; results are identical)
   void check() const;        // throws InvalidArgument naming the field
 };
 

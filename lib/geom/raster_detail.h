@@ -30,4 +30,7 @@ inline CameraF cameraF(const Camera& c) {
 // pixel indices and float pixel centres stay exact (sides <= 2^22 would do; we take 2^16).
 void checkRasterInputs(const Camera& camera, const RasterOptions& options);
 
+// The device offers 64-bit atom_min (cl_khr_int64_base_atomics + extended_atomics).
+bool hasInt64Atomics(cl::Context& ctx);
+
 }  // namespace retex::geom::detail
