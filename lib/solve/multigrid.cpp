@@ -184,11 +184,12 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
       // p' = z + beta p and q = A p' in one pass (ping-pong p buffers), then p'.q and p'.r
       ctx.run(kapply, {std::size_t(w), std::size_t(h)}, ops.op[0], ops.e[0], pvec, pnext, qvec, float(beta), w, h);
       std::swap(pvec, pnext);
-      rold.copyFrom(ops.b[0]);
       const auto [pq, pr] = dots(pvec, qvec, ops.b[0]);
       alpha = pq > 0 ? float(pr / pq) : 1.f;
+      // keep r as r_old by swapping buffers (the next outer residual overwrites b[0] anyway)
+      std::swap(rold, ops.b[0]);
       step = &pvec;
-      rep.bytes_moved += outerKrylovBytes(fine);  // copy and krylov_apply (the dots count themselves)
+      rep.bytes_moved += outerKrylovBytes(fine);  // krylov_apply (the dots count themselves)
     }
     ctx.run(correct, {std::size_t(n), 1}, ops.op[0], xh, xl, *step, alpha, n, int(mixed));
     rep.bytes_moved += outerCorrectBytes(fine, mixed);

@@ -289,9 +289,9 @@ double residualBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 
 double restrictBytes(const Level& f, const Level& c) { return double(f.cells()) * 4 + double(c.cells()) * (1 + 4); }
 double prolongBytes(const Level& f, const Level& c) { return double(f.cells()) * (1 + 4 + 4) + double(c.cells()) * 4; }
 double outerResidualBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 4 : 0) + 4 + 4); }  // + its norm pass
-// copy r -> r_old (8), krylov_apply (code, z, p read; p', q written: 17); the two dot passes
-// (12 each) are counted where they run
-double outerKrylovBytes(const Level& f) { return double(f.cells()) * (8 + 17); }
+// krylov_apply (code, z, p read; p', q written: 17); the two dot passes (12 each) are
+// counted where they run; r_old is kept by swapping buffers, not copied
+double outerKrylovBytes(const Level& f) { return double(f.cells()) * 17; }
 double outerCorrectBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 8 : 4) + 4); }
 
 double residualDouble(const Prepared& p, const cv::Mat& x, cv::Mat* r) {
