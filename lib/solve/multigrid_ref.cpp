@@ -245,7 +245,7 @@ MultigridReport solvePoisson(const PoissonProblem& problem, cv::Mat& x, const Mu
       const double pq = -pd.dot(q);
       const double alpha = pq > 0 ? pd.dot(rcur) / pq : 1.0;
       zd = alpha * pd;
-      bytes_krylov += outerKrylovBytes(fine);
+      bytes_krylov += outerKrylovBytes(fine) + 24.0 * double(fine.cells());  // + the two dot passes
     }
     if (options.mixed_precision) {
       for (int y = 0; y < fine.h; ++y)
@@ -257,6 +257,9 @@ MultigridReport solvePoisson(const PoissonProblem& problem, cv::Mat& x, const Mu
           if (isFree(fine, xx, y)) xf.at<float>(y, xx) += float(zd.at<double>(y, xx));
     }
     ++rep.cycles;
+    // the device's correction and residual (+ norm) passes, so both report the same model
+    bytes_krylov += outerCorrectBytes(fine, options.mixed_precision) +
+                    outerResidualBytes(fine, options.mixed_precision) + 8.0 * double(fine.cells());
     rep.relative_residual = residual() / norm0;
     rep.history.push_back(rep.relative_residual);
     if (!std::isfinite(rep.relative_residual)) throw Error("multigrid (twin) diverged: residual is not finite");
