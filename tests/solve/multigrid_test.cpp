@@ -256,6 +256,20 @@ TEST_CASE("multigrid V-cycles cut the residual on a 1024^2 irregular masked prob
   for (std::size_t i = 1; i < r.history.size(); ++i) CHECK(r.history[i] < r.history[i - 1]);
   const double check = relativeResidual(p, x, p.value);
   CHECK(check == Approx(r.relative_residual).epsilon(0.5));
+  // The F-cycle cuts the residual at least 5x in every cycle, with and without the CG
+  // acceleration (measured: 9-28x with, ~7x steady without).
+  o.cycle = MultigridOptions::Cycle::F;
+  o.max_cycles = 6;
+  for (bool krylov : {true, false}) {
+    o.krylov = krylov;
+    MultigridReport f = solvePoisson(ctx, p, x, o);
+    std::string fh;
+    for (double v : f.history) fh += std::to_string(v) + " ";
+    CAPTURE(krylov, fh);
+    REQUIRE(f.cycles == 6);
+    CHECK(f.history[0] <= 0.2);
+    for (std::size_t i = 1; i < f.history.size(); ++i) CHECK(f.history[i] <= 0.2 * f.history[i - 1]);
+  }
 }
 
 TEST_CASE("multigrid matches the Eigen direct solve on a 128^2 problem", "[pipeline][solve]") {
