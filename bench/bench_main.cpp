@@ -75,9 +75,11 @@ int main(int argc, char** argv) {
     for (auto& c : retextureCases()) cases.push_back(std::move(c));
     for (auto& c : emCases()) cases.push_back(std::move(c));
     for (auto& c : transferCases()) cases.push_back(std::move(c));
+    for (auto& c : pixelCases()) cases.push_back(std::move(c));
     for (const auto& c : cases) {
       if (!cfg.filter.empty() && c.name.find(cfg.filter) == std::string::npos) continue;
-      for (int n : cfg.sizes) std::cout << c.run(*ctx, n, cfg).dump() << std::endl;
+      for (int n : cfg.sizes)
+        if (const nlohmann::json j = c.run(*ctx, n, cfg); !j.is_null()) std::cout << j.dump() << std::endl;
     }
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";

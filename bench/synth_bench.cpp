@@ -1,9 +1,17 @@
 // Benchmarks for lib/synth: PatchMatch (n² target from an n² source, 7×7, 5 iterations);
 // quilting (n² output from a 256² exemplar, 64-px blocks, overlap 10).
 #include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <optional>
+
+#include <fmt/format.h>
 #include <ctime>
 
 #include "bench.h"
+#include "io/image.h"
+#include "synth/metrics.h"
 #include "synth/patchmatch.h"
 #include "synth/quilt.h"
 #include "synth/synth_support.h"  // tests/synth/synth_support.h
@@ -32,6 +40,65 @@ double patchmatchMs(cl::Context& ctx, const cv::Mat& source, const cv::Mat& targ
   if (mean_distance) *mean_distance = last.download().meanDistance();
   if (cpu_ms) *cpu_ms = 1000.0 * double(std::clock() - c0) / CLOCKS_PER_SEC / reps;
   return ms;
+}
+
+// Path of the `retex` binary next to this bench (build/apps/retex/retex).
+std::filesystem::path retexBinary() {
+  return std::filesystem::canonical("/proc/self/exe").parent_path().parent_path() / "apps" / "retex" / "retex";
+}
+
+// The issue's anchor protocol: each real texture in <data>/textures scaled (area) so its
+// shorter side is 96, 128 or 192 px (cycling) and cropped to at most 192 px, then
+// `retex synth` run as a whole process for a 2x output, with default settings, after one
+// warm-up run (kernel cache); time = wall time of the process; quality = the
+// bidirectional patch distance (7x7, CIELab RMS) of the output against the exemplar.
+nlohmann::json anchorRun(cl::Context& ctx, const std::string& method) {
+  std::filesystem::path data_dir = std::getenv("RETEX_DATA_DIR") ? std::getenv("RETEX_DATA_DIR")
+                                                                   : RETEX_BENCH_SOURCE_DIR "/../shared/data";
+  const std::optional<std::filesystem::path> data =
+      std::filesystem::is_directory(data_dir / "textures") ? std::optional(data_dir) : std::nullopt;
+  if (!data) return {{"name", "synth_anchor_" + method}, {"skipped", "no ../shared/data"}};
+  const auto dir = std::filesystem::temp_directory_path() / ("retex-anchor-" + method);
+  std::filesystem::create_directories(dir);
+  const int sides[3] = {96, 128, 192};
+  nlohmann::json per = nlohmann::json::array();
+  double sum_ms = 0, sum_bds = 0;
+  int k = 0;
+  std::vector<std::pair<std::string, cv::Mat>> textures;
+  for (int side : sides)
+    for (auto& t : test::realTextures(*data, side)) textures.push_back(std::move(t));
+  for (std::size_t i = 0; i < textures.size(); ++i) {
+    if (int(i / (textures.size() / 3)) != int(i % 3)) continue;  // each texture once, at cycling sides
+    const cv::Mat ex = textures[i].second(cv::Rect(0, 0, std::min(192, textures[i].second.cols),
+                                                    std::min(192, textures[i].second.rows)))
+                           .clone();
+    const auto ex_path = dir / ("ex" + std::to_string(k) + ".png"), out = dir / ("out" + std::to_string(k) + ".png");
+    io::writeImage(ex_path, ex);
+    const std::string cmd = fmt::format("'{}' synth --quiet --method {} --exemplar '{}' --size {}x{} -o '{}' > /dev/null",
+                                        retexBinary().string(), method, ex_path.string(), 2 * ex.cols, 2 * ex.rows,
+                                        out.string());
+    if (k == 0 && std::system(cmd.c_str()) != 0) return {{"name", "synth_anchor_" + method}, {"error", cmd}};  // warm-up
+    const auto t0 = std::chrono::steady_clock::now();
+    const int rc = std::system(cmd.c_str());
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (rc != 0) return {{"name", "synth_anchor_" + method}, {"error", cmd}};
+    const BdsResult b = bidirectionalSimilarity(ctx, io::readImage(out, {3, false}), ex);
+    per.push_back({{"texture", textures[i].first},
+                   {"exemplar", std::to_string(ex.cols) + "x" + std::to_string(ex.rows)},
+                   {"process_ms", ms},
+                   {"bds", b.bds},
+                   {"tiling_share", b.tiling_share}});
+    sum_ms += ms;
+    sum_bds += b.bds;
+    ++k;
+  }
+  return {{"name", "synth_anchor_" + method},
+          {"device", ctx.info().name},
+          {"textures", k},
+          {"mean_process_ms", sum_ms / std::max(k, 1)},
+          {"mean_bds", sum_bds / std::max(k, 1)},
+          {"anchors", "IPOL quilting 1.9 s / BDS 1.45; Resynthesizer 1.4 s / BDS 1.36 (target: BDS below both, time <= 1/3 of 1.4 s)"},
+          {"per_texture", per}};
 }
 
 }  // namespace
@@ -101,6 +168,12 @@ std::vector<Case> synthCases() {
                      j["tiling_share"] = last.tilingShare(ex.size());
                      return j;
                    }});
+  // The anchor comparison of issue 3 item 7 (sizes are fixed by the protocol: run once).
+  for (const std::string method : {"quilt", "optimize"})
+    cases.push_back({"synth_anchor_" + method, [method](cl::Context& ctx, int n, const BenchConfig& cfg) {
+                       if (!cfg.sizes.empty() && n != cfg.sizes.front()) return nlohmann::json{};
+                       return anchorRun(ctx, method);
+                     }});
   return cases;
 }
 
