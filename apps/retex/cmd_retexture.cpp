@@ -36,6 +36,7 @@ struct RetextureImageOptions {
   std::string image;         // --image: the photo
   std::string mask;          // --mask: ROI mask image (same size as the photo)
   std::string rect;          // --rect: x,y,w,h rectangle turned into a mask by GrabCut
+  std::string scribbles;     // --scribbles: RGB image, red strokes = object, blue = background (GrabCut)
   std::string texture;       // --texture: the new texture (tiled)
   std::string normals;       // --normals: camera-frame normal map EXR (X,Y,Z or R,G,B); else shape-from-shading
   double texture_scale = 1;  // --texture-scale: texture magnification
@@ -56,8 +57,11 @@ void RetextureImageOptions::check() const {
   RETEX_CHECK_INPUT(io::isImageExtension(output) && !io::isExrPath(output), "-o",
                     "output must be .png, .jpg or .tif");
   RETEX_CHECK_INPUT(save_uv.empty() || uv.empty(), "--save-uv", "give at most one of --save-uv and --uv");
-  RETEX_CHECK_INPUT(mask.empty() || rect.empty(), "--mask", "give at most one of --mask and --rect");
-  if (uv.empty()) RETEX_CHECK_INPUT(!mask.empty() || !rect.empty(), "--mask", "give --mask or --rect (or --uv)");
+  RETEX_CHECK_INPUT(int(!mask.empty()) + int(!rect.empty()) + int(!scribbles.empty()) <= 1, "--mask",
+                    "give at most one of --mask, --rect and --scribbles");
+  if (uv.empty())
+    RETEX_CHECK_INPUT(!mask.empty() || !rect.empty() || !scribbles.empty(), "--mask",
+                      "give --mask, --rect or --scribbles (or --uv)");
   RETEX_CHECK_INPUT(save_uv.empty() || io::isExrPath(save_uv), "--save-uv", "the UV field must be an .exr file");
   RETEX_CHECK_INPUT(texture_scale > 0 && texture_scale <= 1000, "--texture-scale",
                     "texture scale must be in (0, 1000], got {}", texture_scale);
@@ -149,6 +153,9 @@ void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o)
   } else if (!o.rect.empty()) {
     const cv::Rect r = rt::parseRect(o.rect, "--rect");
     roi = rt::roiFromRect(image, r, seed, "--rect");
+  } else if (!o.scribbles.empty()) {
+    const cv::Mat s = readFor("--scribbles", [&] { return io::readImage(o.scribbles, rgb); });
+    roi = rt::roiFromScribbles(image, s, seed, "--scribbles");
   }
   if (!o.uv.empty()) {
     field = readFor("--uv", [&] { return rt::loadUvField(o.uv, image.size(), "--uv"); });
@@ -162,7 +169,7 @@ void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o)
   rt::UvFieldResult result;
   const bool compute = o.uv.empty();
   if (compute) {
-    const std::string subject = o.mask.empty() ? "--rect" : "--mask";
+    const std::string subject = !o.mask.empty() ? "--mask" : !o.rect.empty() ? "--rect" : "--scribbles";
     result = rt::computeUvField(*ctx, image, roi, normals, opt, subject);
     field = result.field;
     for (const auto& [stage, ms] : result.timings_ms) summary.addTiming(stage, ms);
@@ -251,6 +258,9 @@ void addRetextureCommand(CLI::App& app) {
   cmd->add_option("--image", o->image, "Input photo (.png .jpg .tif .exr)")->required();
   cmd->add_option("--mask", o->mask, "Region of interest: mask image of the photo's size (nonzero / alpha = inside)");
   cmd->add_option("--rect", o->rect, "Region of interest: x,y,w,h rectangle around the object (GrabCut)");
+  cmd->add_option("--scribbles", o->scribbles,
+                  "Region of interest: RGB image of the photo's size, red strokes on the object, blue on the background "
+                  "(GrabCut)");
   cmd->add_option("--texture", o->texture, "The new texture (tiled over the surface)")->required();
   cmd->add_option("--normals", o->normals,
                   "Normal map EXR (channels X,Y,Z or R,G,B; camera frame x right, y down, z forward, z < 0 facing the "

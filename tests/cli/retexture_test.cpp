@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "cli_support.h"
 #include "io/exr.h"
@@ -120,6 +121,21 @@ TEST_CASE("retexture image: --rect through GrabCut and --normals as X,Y,Z or R,G
   const double inter = cv::countNonZero(roi & sc.roi), uni = cv::countNonZero(roi | sc.roi);
   CHECK(inter / uni > 0.8);
 
+  // Scribbles: red across the cylinder, blue along the image border (background).
+  cv::Mat scrib(sc.roi.size(), CV_32FC3, cv::Scalar(0, 0, 0));
+  cv::line(scrib, cv::Point(20, 48), cv::Point(108, 48), cv::Scalar(1, 0, 0), 3);
+  cv::line(scrib, cv::Point(64, 10), cv::Point(64, 86), cv::Scalar(1, 0, 0), 3);
+  cv::rectangle(scrib, cv::Rect(0, 0, 128, 3), cv::Scalar(0, 0, 1), cv::FILLED);
+  cv::rectangle(scrib, cv::Rect(0, 93, 128, 3), cv::Scalar(0, 0, 1), cv::FILLED);
+  cv::rectangle(scrib, cv::Rect(0, 0, 4, 96), cv::Scalar(0, 0, 1), cv::FILLED);
+  cv::rectangle(scrib, cv::Rect(124, 0, 4, 96), cv::Scalar(0, 0, 1), cv::FILLED);
+  io::writeImage(dir / "scribbles.png", scrib);
+  auto s = retexIn(dir, kBase + "--scribbles scribbles.png --keep-intermediates work_s -o s.png");
+  INFO(s.err);
+  REQUIRE(s.exit_code == 0);
+  const cv::Mat sroi = io::readMask(dir / "work_s" / "roi.png");
+  CHECK(double(cv::countNonZero(sroi & sc.roi)) / cv::countNonZero(sroi | sc.roi) > 0.8);
+
   auto n = retexIn(dir, kBase + "--mask mask.png --normals normals.exr -o n.png --json");
   INFO(n.err);
   REQUIRE(n.exit_code == 0);
@@ -173,6 +189,8 @@ TEST_CASE("retexture image: bad input exits 2 with the flag named and writes not
       {"--image photo.png --texture texture.png -o o.png", "--mask", "--rect"},
       {"--image photo.png --texture texture.png --rect 0,0,0,0 -o o.png", "--rect", "not inside"},
       {"--image photo.png --texture texture.png --uv broken.png -o o.png", "--uv", "broken.png"},
+      {"--image photo.png --texture texture.png --scribbles texture.png -o o.png", "--scribbles", "scribble"},
+      {"--image photo.png --texture texture.png --mask mask.png --rect 1,1,20,20 -o o.png", "--mask", "at most one"},
       {"--image photo.png --texture texture.png --mask mask.png --luminance-mix 1.5 -o o.png", "--luminance-mix",
        "[0, 1]"},
   };

@@ -64,6 +64,47 @@ cv::Mat roiFromRect(const cv::Mat& image, const cv::Rect& rect, std::uint64_t se
   return roi;
 }
 
+namespace {
+cv::Mat toBgr8(const cv::Mat& image) {
+  cv::Mat rgb3 = image, bgr8;
+  if (image.channels() == 4) cv::cvtColor(image, rgb3, cv::COLOR_RGBA2RGB);
+  if (image.channels() == 1) cv::cvtColor(image, rgb3, cv::COLOR_GRAY2RGB);
+  rgb3.convertTo(bgr8, CV_8UC3, 255.0);
+  cv::cvtColor(bgr8, bgr8, cv::COLOR_RGB2BGR);
+  return bgr8;
+}
+}  // namespace
+
+cv::Mat roiFromScribbles(const cv::Mat& image, const cv::Mat& scribbles, std::uint64_t seed, const std::string& subject,
+                         const RoiOptions& options) {
+  options.check();
+  RETEX_CHECK_INPUT(scribbles.size() == image.size() && scribbles.type() == CV_32FC3, subject,
+                    "scribbles must be an RGB image of the photo's size ({}x{})", image.cols, image.rows);
+  cv::Mat labels(image.size(), CV_8UC1, cv::Scalar(cv::GC_PR_BGD));
+  int fg = 0, bg = 0;
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x) {
+      const cv::Vec3f c = scribbles.at<cv::Vec3f>(y, x);
+      if (c[0] > 0.5f && c[1] < 0.3f && c[2] < 0.3f) {
+        labels.at<unsigned char>(y, x) = cv::GC_FGD;
+        ++fg;
+      } else if (c[2] > 0.5f && c[0] < 0.3f && c[1] < 0.3f) {
+        labels.at<unsigned char>(y, x) = cv::GC_BGD;
+        ++bg;
+      }
+    }
+  RETEX_CHECK_INPUT(fg > 0, subject, "no foreground (red) scribble");
+  RETEX_CHECK_INPUT(bg > 0, subject, "no background (blue) scribble");
+  cv::Mat bgd, fgd;
+  cv::setRNGSeed(int(seed & 0x7fffffff));
+  cv::grabCut(toBgr8(image), labels, cv::Rect(), bgd, fgd, options.grabcut_iterations, cv::GC_INIT_WITH_MASK);
+  cv::Mat roi = (labels == cv::GC_FGD) | (labels == cv::GC_PR_FGD);
+  const int n = cv::countNonZero(roi);
+  RETEX_CHECK_INPUT(n >= options.min_pixels, subject, "ROI too small to mesh: GrabCut kept {} pixels (at least {})",
+                    n, options.min_pixels);
+  return roi;
+}
+
 cv::Rect parseRect(const std::string& text, const std::string& subject) {
   std::vector<int> v;
   std::stringstream ss(text);

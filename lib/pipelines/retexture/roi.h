@@ -26,6 +26,13 @@ cv::Mat roiFromMask(const cv::Mat& mask, cv::Size image_size, const std::string&
 cv::Mat roiFromRect(const cv::Mat& image, const cv::Rect& rect, std::uint64_t seed, const std::string& subject,
                     const RoiOptions& options = {});
 
+// GrabCut from scribbles: `scribbles` (CV_32FC3 RGB of the image's size) marks foreground
+// where red dominates (r > 0.5, g and b < 0.3) and background where blue dominates; every
+// other pixel starts as "probably background". No foreground scribble, another size, or a
+// result smaller than options.min_pixels is InvalidInput(subject).
+cv::Mat roiFromScribbles(const cv::Mat& image, const cv::Mat& scribbles, std::uint64_t seed, const std::string& subject,
+                         const RoiOptions& options = {});
+
 // "x,y,w,h" -> cv::Rect; malformed text is InvalidInput(subject).
 cv::Rect parseRect(const std::string& text, const std::string& subject);
 

@@ -59,6 +59,20 @@ TEST_CASE("roi: mask checks and GrabCut from a rectangle", "[pipeline][retexture
   CHECK(iou > 0.9);
   CHECK(cv::norm(got, rt::roiFromRect(img, cv::Rect(30, 15, 100, 90), 1, "--rect"), cv::NORM_INF) == 0);
   CHECK_THROWS_AS(rt::roiFromRect(img, cv::Rect(150, 100, 40, 40), 1, "--rect"), InvalidInput);
+
+  // Scribbles: a red stroke on the disk, a blue one on the background.
+  cv::Mat scrib(img.size(), CV_32FC3, cv::Scalar(0, 0, 0));
+  cv::line(scrib, cv::Point(70, 60), cv::Point(90, 60), cv::Scalar(1, 0, 0), 3);
+  cv::line(scrib, cv::Point(5, 5), cv::Point(150, 110), cv::Scalar(0, 0, 1), 3);
+  cv::line(scrib, cv::Point(5, 110), cv::Point(30, 5), cv::Scalar(0, 0, 1), 3);
+  scrib.setTo(cv::Scalar(0, 0, 0), truth);  // no blue stroke on the disk
+  cv::line(scrib, cv::Point(70, 60), cv::Point(90, 60), cv::Scalar(1, 0, 0), 3);
+  const cv::Mat by_scribbles = rt::roiFromScribbles(img, scrib, 1, "--scribbles");
+  const double iou_s = double(cv::countNonZero(by_scribbles & truth)) / cv::countNonZero(by_scribbles | truth);
+  CAPTURE(iou_s);
+  CHECK(iou_s > 0.9);
+  CHECK_THROWS_AS(rt::roiFromScribbles(img, cv::Mat(img.size(), CV_32FC3, cv::Scalar(0, 0, 1)), 1, "--scribbles"),
+                  InvalidInput);
 }
 
 TEST_CASE("mesh: constrained Delaunay respects the ROI boundary, holes and components", "[pipeline][retexture]") {
