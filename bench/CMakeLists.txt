@@ -14,3 +14,5 @@ target_link_libraries(retex-bench PRIVATE opencv_xphoto)
 # Image retexturing (lib/pipelines/retexture): whole pipeline and UV-field application.
 target_sources(retex-bench PRIVATE retexture_bench.cpp)
 target_link_libraries(retex-bench PRIVATE retex_retexture)
+# Pixel-based synthesis (lib/synth/pixel): issue 4 sizes and real-texture BDS.
+target_sources(retex-bench PRIVATE pixel_bench.cpp)

@@ -29,6 +29,11 @@ struct PixelSynthFlags {
   std::string target_control;      // --target-control: control map of the output (EXR/PNG)
   std::string orientation;         // --orientation: orientation field of the output (EXR)
   std::string extra;               // free for the implementation (e.g. neighbourhood shape)
+  std::string shape = "square";    // --shape: fine-level neighbourhood shape: square | lshaped | rect5x3
+  int passes = 2;                  // --passes: correction passes per finer level
+  int coherence_k = 4;             // --coherence-k: k-coherence set size
+  int control_bins = 32;           // --control-bins: bins of the control value
+  bool sequential = false;         // --sequential: exact sequential Wei-Levoy (small sizes only)
 };
 
 // Registers the --method pixel flags on the `synth` subcommand.

@@ -65,7 +65,7 @@ struct PixelSynthOptions {
   int random_candidates = 1;                        // random exemplar pixels tried per pixel and pass, 0..8
   float jitter = 0.0f;                              // per-pixel jitter amplitude (exemplar pixels) after each upsampling, 0..8
   int min_separation = 3;                           // similarity-set members lie >= this far (Chebyshev) from the pixel and each other, 0..16
-  float init_block = 0.45f;                         // coarsest level starts as tiles copied from random exemplar offsets, tile side = this x the
+  float init_block = 0.7f;                          // coarsest level starts as tiles copied from random exemplar offsets, tile side = this x the
                                                     // coarsest exemplar's valid side (0 = random pixels), 0..1; ignored with control maps
   float kappa = 8.0f;                               // coherence bias: non-coherent candidates' distance x (1 + kappa), >= 0
   int control_bins = 32;                            // control-map bins over [0, 1], 1..256

@@ -14,3 +14,6 @@ add_dependencies(cli_inpaint_tests retex)
 # `retex synth` (quilt, optimize) end to end.
 retex_add_test(NAME cli_synth_tests SOURCES synth_test.cpp LIBS retex_io retex_cl opencv_imgproc)
 add_dependencies(cli_synth_tests retex)
+# retex synth --method pixel (issue 4).
+retex_add_test(NAME cli_pixel_tests SOURCES synth_pixel_test.cpp LIBS retex_io)
+add_dependencies(cli_pixel_tests retex)
