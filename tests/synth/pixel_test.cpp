@@ -311,7 +311,7 @@ TEST_CASE("pixel synthesis options and inputs are checked", "[synth]") {
   CHECK_THROWS_AS(pixelSynth(ctx, ex, {40, 40}, {}, rng, orient), InvalidInput);
 }
 
-TEST_CASE("pixel synthesis BDS figures on real textures", "[kernel][synth][data]") {
+TEST_CASE("pixel synthesis BDS figures on real textures", "[kernel][synth][data][slow]") {
   RETEX_REQUIRE_DATA(data, "textures");
   auto& ctx = testContext();
   double sum = 0, worst_share = 0;
