@@ -7,6 +7,7 @@ add_executable(retex
   cli_common.cpp
   cmd_convert.cpp
   cmd_demo.cpp
+  demo_pipelines.cpp
   cmd_devices.cpp
   cmd_info.cpp
   cmd_render.cpp

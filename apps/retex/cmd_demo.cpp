@@ -1,8 +1,9 @@
 // retex demo: the main job on the bundled sample (apps/retex/sample/pello_permissive).
-// Until the first pipeline lands it runs every kernel that exists on the sample photo:
-// Gaussian pyramid down/up, CIELab and YCbCr round trips, bilinear remapping
-// (perspective and swirl), each checked against its C++ twin, and writes the
-// outputs, previews and summary.json into ./out/demo (or -o DIR).
+// It runs the image kernels on the sample photo (Gaussian pyramid down/up, CIELab and
+// YCbCr round trips, bilinear remapping), each checked against its C++ twin, then the
+// pipelines (demo_pipelines.cpp: texture synthesis, completion, image retexturing, UV
+// charts, textured rendering and export), and writes the outputs, previews and
+// summary.json into ./out/demo (or -o DIR).
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -20,6 +21,7 @@
 #include "imgproc/pyramid.h"
 #include "imgproc/resample.h"
 #include "io/image.h"
+#include "demo_pipelines.h"
 #include "sample.h"
 
 namespace retex::app {
@@ -107,7 +109,7 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
   summary.json()["options"] = {{"seed", flags.seed}, {"out_dir", out.string()}};
   log().info("demo on {} -> {}", ctx->info().label(), out.string());
 
-  Progress progress("demo", 4);
+  Progress progress("demo", 5);
   auto save = [&](const std::string& role, const std::string& file, const cv::Mat& img) {
     io::writeImage(out / file, img);
     summary.addOutput(role, file);
@@ -171,6 +173,8 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
     summary.addQuality("remap_kernel_vs_twin_max_abs", diff);
   }
   progress.advance();
+  runDemoPipelines(*ctx, photo, flags.seed, out, summary, save);
+  progress.advance();
   ctx->finish();
   summary.addOutput("summary", "summary.json");
   summary.write(out / "summary.json");
@@ -184,10 +188,14 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
     std::printf("retex demo: wrote %zu files to %s\n", summary.json()["outputs"].size(), out.string().c_str());
     std::printf("  device: %s\n", ctx->info().label().c_str());
     for (auto it = summary.json()["timings_ms"].begin(); it != summary.json()["timings_ms"].end(); ++it)
-      std::printf("  %-8s %8.1f ms\n", it.key().c_str(), it.value().get<double>());
+      std::printf("  %-16s %8.1f ms\n", it.key().c_str(), it.value().get<double>());
     std::printf("  kernel vs twin (max abs): pyramid %.2g, lab %.2g, ycbcr %.2g, remap %.2g\n",
                 q["pyramid_kernel_vs_twin_max_abs"].get<double>(), q["lab_kernel_vs_twin_max_abs"].get<double>(),
                 q["ycbcr_kernel_vs_twin_max_abs"].get<double>(), q["remap_kernel_vs_twin_max_abs"].get<double>());
+    std::printf("  quilt BDS %.2f, optimize BDS %.2f, inpaint PSNR %.1f dB, retexture coverage %.1f%%, %d UV charts\n",
+                q["quilt_bds"].get<double>(), q["optimize_bds"].get<double>(), q["inpaint_psnr_db"].get<double>(),
+                100 * q["retexture_field_coverage"].get<double>(), int(q["uv_charts"].get<double>()));
+    std::printf("  look at: synth_quilt.png retexture.png inpaint.png render_novel_view.png shape.glb\n");
     std::printf("  summary: %s\n", (out / "summary.json").string().c_str());
   }
 }

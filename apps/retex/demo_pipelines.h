@@ -1,0 +1,25 @@
+#pragma once
+// The pipeline stages of `retex demo` (demo_pipelines.cpp).
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "cl/context.h"
+#include "core/summary.h"
+
+namespace retex::app {
+
+namespace fs = std::filesystem;
+
+// Writes a preview image into the demo folder and lists it in the summary.
+using DemoSave = std::function<void(const std::string& role, const std::string& file, const cv::Mat& image)>;
+
+// Runs synthesis, completion, retexturing, UV charting, textured rendering and export on
+// the bundled sample photo (RGBA, alpha = the chair), writing into `out`.
+void runDemoPipelines(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out,
+                      Summary& summary, const DemoSave& save);
+
+}  // namespace retex::app
