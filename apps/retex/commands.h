@@ -13,5 +13,6 @@ void addInpaintCommand(CLI::App& app);
 void addUvCommand(CLI::App& app);
 void addSynthCommand(CLI::App& app);
 void addRetextureCommand(CLI::App& app);
+void addTransferCommand(CLI::App& app);
 
 }  // namespace retex::app

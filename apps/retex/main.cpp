@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   retex::app::addUvCommand(app);
   retex::app::addSynthCommand(app);
   retex::app::addRetextureCommand(app);
+  retex::app::addTransferCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

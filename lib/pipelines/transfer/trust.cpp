@@ -81,7 +81,12 @@ TrustResult trustableRegions(const std::vector<PreparedPatch>& patches, const Tr
     for (int cx = 0; cx < cw; ++cx) {
       const cv::Rect cell(cx * o.window, cy * o.window, o.window, o.window);
       const bool inside = cv::countNonZero(ref.mask(cell)) == cell.area();
-      if (!inside) continue;
+      if (!inside) {
+        // No registration can vote on a cell the mask cuts (votes need whole cells): its
+        // in-mask texels follow the uncovered rule, as the margins below do.
+        if (o.uncovered_trusted) out.trusted(cell).setTo(255);
+        continue;
+      }
       ++out.cells;
       std::vector<float>& v = votes[size_t(cy * cw + cx)];
       bool trusted = o.uncovered_trusted;

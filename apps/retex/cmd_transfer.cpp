@@ -1,0 +1,141 @@
+// retex transfer: texture transfer from a photo of an object (background removed) to a
+// similar part-segmented shape (Wang et al. 2016 §4; lib/pipelines/transfer/pipeline.h).
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "io/image.h"
+#include "io/mesh_io.h"
+#include "pipelines/transfer/pipeline.h"
+
+namespace retex::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct TransferCommandOptions {
+  std::string image;               // --image
+  std::string shape;               // --shape
+  std::string camera;              // --camera
+  std::string output;              // -o
+  int texture_size = 2048;         // --texture-size
+  std::string keep_intermediates;  // --keep-intermediates
+  std::string up = "0,0,1";        // --up
+  int lights = 100;                // --lights
+  int patch_grid = 50;             // --patch-grid
+};
+
+cv::Vec3d parseUp(const std::string& text) {
+  std::stringstream ss(text);
+  std::string item;
+  std::vector<double> v;
+  while (std::getline(ss, item, ',')) {
+    size_t used = 0;
+    double x = 0;
+    try {
+      x = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    RETEX_CHECK_INPUT(used > 0 && std::isfinite(x), "--up", "expected three numbers x,y,z, got '{}'", text);
+    v.push_back(x);
+  }
+  RETEX_CHECK_INPUT(v.size() == 3, "--up", "expected three numbers x,y,z, got '{}'", text);
+  const cv::Vec3d r(v[0], v[1], v[2]);
+  RETEX_CHECK_INPUT(cv::norm(r) > 1e-12, "--up", "direction must not be zero");
+  return r;
+}
+
+std::string flagOf(const std::string& subject) {
+  if (subject == "image" || subject == "mask") return "--image";
+  if (subject == "shape" || subject == "mesh") return "--shape";
+  if (subject == "camera") return "--camera";
+  if (subject == "output") return "-o";
+  if (subject == "texture_size" || subject == "size") return "--texture-size";
+  if (subject == "lights") return "--lights";
+  if (subject == "grid") return "--patch-grid";
+  if (subject == "up") return "--up";
+  return subject;
+}
+
+void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& c) {
+  applyCommonFlags(flags);
+  RETEX_CHECK_INPUT(!c.output.empty(), "-o", "an output folder is required");
+  RETEX_CHECK_INPUT(c.texture_size >= 16 && c.texture_size <= 16384, "--texture-size", "must be 16..16384, got {}",
+                    c.texture_size);
+  RETEX_CHECK_INPUT(c.lights >= 1 && c.lights <= 10000, "--lights", "must be 1..10000, got {}", c.lights);
+  RETEX_CHECK_INPUT(c.patch_grid >= 1 && c.patch_grid <= 1000, "--patch-grid", "must be 1..1000, got {}", c.patch_grid);
+  transfer::TransferOptions o;
+  o.texture_size = c.texture_size;
+  o.up = parseUp(c.up);
+  o.view.up = o.up;
+  o.seed = flags.seed;
+  o.shading.lights = c.lights;
+  o.patches.grid = c.patch_grid;
+  o.keep_intermediates = c.keep_intermediates;
+  o.inputs = {{"image", c.image}, {"shape", c.shape}, {"camera", c.camera.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.camera)}};
+
+  const cv::Mat photo = io::readImage(c.image);
+  RETEX_CHECK_INPUT(photo.channels() == 3 || photo.channels() == 4, "--image", "photo must be RGB or RGBA, got {} channel(s)",
+                    photo.channels());
+  const io::Mesh mesh = io::readMesh(c.shape);
+  std::unique_ptr<geom::Camera> cam;
+  if (!c.camera.empty()) cam = std::make_unique<geom::Camera>(geom::readCamera(c.camera));
+  auto ctx = openContext(flags);
+  transfer::TransferResult r;
+  try {
+    r = transfer::runTransfer(*ctx, photo, mesh, cam.get(), o, c.output);
+  } catch (const InvalidInput& e) {  // InvalidArgument (an options field) included
+    throw InvalidInput(e.message(), flagOf(e.subject()));
+  }
+  nlohmann::json j = r.summary;
+  j["device"] = deviceJson(ctx->info());
+  if (flags.json)
+    std::cout << j.dump(2) << "\n";
+  else
+    fmt::print("retex transfer: wrote {} ({} patches, {} material groups, {:.1f} texels per unit{})\n", c.output,
+               r.patches, r.groups, r.texels_per_unit, r.camera_estimated ? ", camera estimated" : "");
+}
+
+}  // namespace
+
+void addTransferCommand(CLI::App& app) {
+  auto flags = std::make_shared<CommonFlags>();
+  auto options = std::make_shared<TransferCommandOptions>();
+  CLI::App* cmd =
+      app.add_subcommand("transfer",
+                         "Transfer the textures of a photographed object onto a similar part-segmented shape "
+                         "(Wang et al. 2016)")
+          ->footer(
+              "Example:\n  retex transfer --image chair_photo.png --shape chair.obj -o out/chair/\n"
+              "  retex transfer --image photo.png --shape S.obj --camera camera.json --texture-size 1024 \\\n"
+              "      --keep-intermediates out/stages/ -o out/chair/\n"
+              "Writes shape.glb, shape.obj (+ .mtl, atlas PNG), textures/group_<k>.png, textures/groups.json,\n"
+              "illumination.json, shading.exr, camera.json, renders/estimated_view.png, renders/novel_view.png,\n"
+              "summary.json (see docs/transfer.md).");
+  addCommonFlags(cmd, *flags);
+  cmd->add_option("--image", options->image, "Photo of the object with the background removed (alpha, or a uniform background)")
+      ->required();
+  cmd->add_option("--shape", options->shape, "Part-segmented shape S similar to the object (.obj .ply .off)")->required();
+  cmd->add_option("--camera", options->camera, "Camera JSON of the photo for S (default: estimated by a HOG view search)");
+  cmd->add_option("-o,--output", options->output, "Output folder")->required();
+  cmd->add_option("--texture-size", options->texture_size, "Side of each material group's base texture (default 2048)");
+  cmd->add_option("--keep-intermediates", options->keep_intermediates, "Folder for every stage's intermediate results");
+  cmd->add_option("--up", options->up, "Mesh up direction x,y,z (UV up; shown up in the photo), default 0,0,1");
+  cmd->add_option("--lights", options->lights, "Lights of the shading basis (default 100)");
+  cmd->add_option("--patch-grid", options->patch_grid, "Seeds per side of the patch grid (default 50)");
+  cmd->callback([flags, options] { runTransferCommand(*flags, *options); });
+}
+
+}  // namespace retex::app

@@ -1,0 +1,67 @@
+#pragma once
+// Stage 6, second half, of the photo -> shape transfer (Wang et al. 2016, §4.4): the base
+// texture of one material group.
+//
+//  1. Reference: the group's patch with the largest mask area (the reference of
+//     trustableRegions, which registers every other patch of the group onto it).
+//  2. Reflectance of the reference: the estimated linear shading S (stage 5, photo grid) is
+//     resampled onto the rectified texels through the patch's source map; the photo texels
+//     are linearized (undo sRGB), divided by S / mean(S over the patch) (so the shading's
+//     variation is removed and the patch keeps its mean brightness: I = R·S is invariant
+//     under R·a, S/a, and this picks the a that keeps the photo's exposure), clamped to
+//     [0, 1] and encoded back to sRGB.
+//  3. Holes: texels outside the patch's mask, untrusted 20x20 cells and texels where S is
+//     undefined (NaN) or below min_shading are filled by `inpaint` (synth/inpaint.h) from the
+//     trusted texels. When the completion engine refuses (no known patch left), the hole is
+//     filled with the mean colour of the known texels and a warning is logged.
+//  4. The filled exemplar is quilted (synth/quilt.h, Efros & Freeman; not a tiling) into a
+//     size x size texture.
+// A group without patches (plain) gets a size x size image of its plain colour.
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "cl/context.h"
+#include "pipelines/transfer/grouping.h"
+#include "pipelines/transfer/patches.h"
+#include "pipelines/transfer/register.h"
+#include "pipelines/transfer/trust.h"
+#include "synth/inpaint.h"
+#include "synth/quilt.h"
+
+namespace retex::transfer {
+
+struct BaseTextureOptions {
+  int size = 2048;             // side of the base texture (16..16384)
+  double min_shading = 0.02;   // texels whose (mean-normalized) shading is below this are holes (> 0)
+  TrustOptions trust;          // trustable regions of the reference
+  InpaintOptions inpaint;      // hole filling
+  QuiltOptions quilt;          // synthesis (its seed is replaced by the caller's seed)
+  void check() const;          // throws InvalidArgument naming the field
+};
+
+struct BaseTexture {
+  bool plain = false;            // plain-colour group (no patch)
+  cv::Vec3f plain_color{0, 0, 0};
+  int reference_patch = -1;      // index into the patch list (-1 when plain)
+  cv::Mat reflectance;           // CV_32FC3 sRGB reflectance of the reference (before filling)
+  cv::Mat hole;                  // CV_8UC1 texels that were filled (255)
+  cv::Mat exemplar;              // CV_32FC3 the filled reflectance (quilting's exemplar)
+  cv::Mat texture;               // CV_32FC3 sRGB base texture, size x size
+  TrustResult trust;             // trustable regions of the reference
+  double hole_fraction = 0;      // filled texels / exemplar texels
+  bool inpaint_fallback = false; // the hole was filled with the mean colour
+  double tiling_share = 0;       // QuiltResult::tilingShare of the synthesis (1 = a plain tiling)
+};
+
+// `patches` / `prepared` of the whole photo (same order), `group` from groupMaterials,
+// `shading` the CV_32FC3 linear shading on the photo grid (NaN where undefined).
+BaseTexture buildBaseTexture(cl::Context& ctx, const MaterialGroup& group, const std::vector<Patch>& patches,
+                             const std::vector<PreparedPatch>& prepared, const cv::Mat& shading,
+                             const BaseTextureOptions& options, std::uint64_t seed);
+
+// The reflectance of one rectified patch (step 2 above); `valid` gets 255 where S was usable.
+cv::Mat patchReflectance(const Patch& patch, const cv::Mat& shading, double min_shading, cv::Mat& valid);
+
+}  // namespace retex::transfer

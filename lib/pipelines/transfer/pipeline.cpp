@@ -1,0 +1,516 @@
+#include "pipelines/transfer/pipeline.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <unistd.h>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "core/log.h"
+#include "core/summary.h"
+#include "geom/raster.h"
+#include "geom/textured.h"
+#include "geom/uv_charts.h"
+#include "io/exr.h"
+#include "io/export.h"
+#include "io/image.h"
+#include "pipelines/transfer/trust.h"
+
+namespace retex::transfer {
+
+namespace {
+
+using nlohmann::json;
+
+json vec3(const cv::Vec3d& v) { return json::array({v[0], v[1], v[2]}); }
+
+void writeJson(const fs::path& path, const json& j) { writeFileAtomic(path, j.dump(2) + "\n"); }
+
+// Removes the temporary folder unless released (a failed run leaves nothing behind).
+struct TempDir {
+  fs::path path;
+  bool released = false;
+  ~TempDir() {
+    if (released || path.empty()) return;
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+fs::path normalizedDir(const fs::path& p) {
+  fs::path n = p.lexically_normal();
+  if (n.filename().empty()) n = n.parent_path();
+  return n;
+}
+
+// Linear shading -> a factor for the sRGB texture of the textured renderer (mean 1).
+cv::Mat renderFactor(const cv::Mat& shading) {
+  cv::Mat gray(shading.size(), CV_32FC1, cv::Scalar(0));
+  double sum = 0, n = 0;
+  for (int y = 0; y < shading.rows; ++y)
+    for (int x = 0; x < shading.cols; ++x) {
+      const cv::Vec3f s = shading.at<cv::Vec3f>(y, x);
+      const float g = 0.2126f * s[0] + 0.7152f * s[1] + 0.0722f * s[2];
+      if (std::isfinite(g) && g > 0) {
+        gray.at<float>(y, x) = g;
+        sum += g;
+        n += 1;
+      }
+    }
+  if (n > 0) gray *= 1.0 / (sum / n);
+  cv::Mat f;
+  cv::pow(cv::max(gray, 0.0), 1.0 / 2.2, f);
+  return f;
+}
+
+// The texel density of the photo when no patch gives one: f / median depth of S.
+double cameraDensity(const geom::Camera& cam, const geom::RasterMaps& maps) {
+  std::vector<float> d;
+  for (int y = 0; y < maps.depth.rows; ++y)
+    for (int x = 0; x < maps.depth.cols; ++x)
+      if (maps.face.at<int>(y, x) >= 0) d.push_back(maps.depth.at<float>(y, x));
+  if (d.empty()) return 100;
+  std::nth_element(d.begin(), d.begin() + long(d.size() / 2), d.end());
+  if (cam.orthographic) return cam.K(0, 0);
+  return cam.K(0, 0) / std::max(1e-6, double(d[d.size() / 2]));
+}
+
+// The atlas: every chart's rectangle (plus the margin) filled from its part's group texture,
+// wrapping, with the chart's +v = the texture's up (row 0 at the top).
+cv::Mat buildAtlas(const geom::UvAtlas& atlas, const std::vector<int>& group_of_part,
+                   const std::vector<BaseTexture>& textures, int margin) {
+  cv::Mat out(std::max(1, atlas.height), std::max(1, atlas.width), CV_32FC3, cv::Scalar::all(0.5));
+  for (const geom::UvChart& c : atlas.charts) {
+    const cv::Mat& tex = textures[size_t(group_of_part[size_t(c.part)])].texture;
+    const int N = tex.cols, M = tex.rows;
+    for (int y = std::max(0, c.y - margin); y < std::min(atlas.height, c.y + c.height + margin); ++y)
+      for (int x = std::max(0, c.x - margin); x < std::min(atlas.width, c.x + c.width + margin); ++x) {
+        int tx = (x - c.x) % N, ty = (y - c.y) % M;
+        if (tx < 0) tx += N;
+        if (ty < 0) ty += M;
+        out.at<cv::Vec3f>(atlas.height - 1 - y, x) = tex.at<cv::Vec3f>(M - 1 - ty, tx);
+      }
+  }
+  return out;
+}
+
+// Uniform mix of the basis when no pixel pair constrains the lights.
+IlluminationEstimate uniformIllumination(const cv::Mat& photo, const geom::ShadingBasis& basis) {
+  IlluminationEstimate e;
+  const size_t K = basis.images.size();
+  for (auto& c : e.coefficients) c.assign(K, 1.0 / double(K));
+  cv::Mat s(photo.size(), CV_32FC1, cv::Scalar(0));
+  for (const cv::Mat& b : basis.images) s += b / double(K);
+  e.shading = cv::Mat(photo.size(), CV_32FC3, cv::Scalar::all(std::numeric_limits<double>::quiet_NaN()));
+  e.reflectance = cv::Mat(photo.size(), CV_32FC3, cv::Scalar::all(0));
+  const cv::Mat lin = srgbToLinear(photo);
+  for (int y = 0; y < s.rows; ++y)
+    for (int x = 0; x < s.cols; ++x) {
+      if (!basis.coverage.at<uchar>(y, x)) continue;
+      const float v = s.at<float>(y, x);
+      e.shading.at<cv::Vec3f>(y, x) = cv::Vec3f::all(v);
+      e.reflectance.at<cv::Vec3f>(y, x) = lin.at<cv::Vec3f>(y, x) / std::max(v, 0.01f);
+    }
+  return e;
+}
+
+cv::Mat previewOf(const cv::Mat& single, double scale) {
+  cv::Mat p;
+  single.convertTo(p, CV_32F, scale);
+  cv::Mat m;
+  cv::cvtColor(cv::min(cv::max(p, 0.0), 1.0), m, cv::COLOR_GRAY2RGB);
+  return m;
+}
+
+}  // namespace
+
+void TransferOptions::check() const {
+  RETEX_CHECK_ARG(texture_size >= 16 && texture_size <= 16384, "texture_size", "must be 16..16384, got {}",
+                  texture_size);
+  RETEX_CHECK_ARG(std::isfinite(cv::norm(up)) && cv::norm(up) > 1e-12, "up", "up must be finite and non-zero");
+  RETEX_CHECK_ARG(min_camera_overlap >= 0 && min_camera_overlap <= 1, "min_camera_overlap", "must be in [0, 1]");
+  RETEX_CHECK_ARG(background_tolerance > 0 && background_tolerance < 1, "background_tolerance", "must be in (0, 1)");
+  view.check();
+  patches.check();
+  registration.check();
+  grouping.check();
+  shading.check();
+  illumination.check();
+  BaseTextureOptions b = base;
+  b.size = texture_size;
+  b.check();
+}
+
+cv::Mat objectMask(const cv::Mat& photo, double tolerance) {
+  RETEX_CHECK_INPUT(!photo.empty() && (photo.channels() == 3 || photo.channels() == 4), "image",
+                    "photo must be RGB or RGBA");
+  std::vector<cv::Mat> ch;
+  cv::split(photo, ch);
+  cv::Mat mask;
+  if (photo.channels() == 4) {
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(ch[3], &lo, &hi);
+    if (hi - lo > 1e-6) mask = ch[3] > 0.5f;
+  }
+  if (mask.empty()) {
+    // Uniform background: the border's median colour.
+    std::vector<cv::Vec3f> border;
+    for (int x = 0; x < photo.cols; ++x)
+      for (int y : {0, photo.rows - 1}) border.push_back({ch[0].at<float>(y, x), ch[1].at<float>(y, x), ch[2].at<float>(y, x)});
+    for (int y = 1; y + 1 < photo.rows; ++y)
+      for (int x : {0, photo.cols - 1}) border.push_back({ch[0].at<float>(y, x), ch[1].at<float>(y, x), ch[2].at<float>(y, x)});
+    cv::Vec3f bg;
+    for (int c = 0; c < 3; ++c) {
+      std::vector<float> v;
+      for (const auto& b : border) v.push_back(b[c]);
+      std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+      bg[c] = v[v.size() / 2];
+    }
+    auto dist = [&](const cv::Vec3f& p) {
+      return std::max({std::abs(p[0] - bg[0]), std::abs(p[1] - bg[1]), std::abs(p[2] - bg[2])});
+    };
+    size_t near = 0;
+    for (const auto& b : border) near += dist(b) <= tolerance;
+    RETEX_CHECK_INPUT(double(near) >= 0.95 * double(border.size()), "image",
+                      "the photo has no alpha channel and its background is not uniform ({:.0f}% of the border "
+                      "matches its median colour): give a photo with the background removed (alpha)",
+                      100.0 * double(near) / double(border.size()));
+    mask = cv::Mat(photo.size(), CV_8UC1, cv::Scalar(0));
+    for (int y = 0; y < photo.rows; ++y)
+      for (int x = 0; x < photo.cols; ++x)
+        if (dist({ch[0].at<float>(y, x), ch[1].at<float>(y, x), ch[2].at<float>(y, x)}) > 1.5 * tolerance)
+          mask.at<uchar>(y, x) = 255;
+    cv::morphologyEx(mask, mask, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  }
+  RETEX_CHECK_INPUT(cv::countNonZero(mask) > 0, "image", "the photo's object mask is empty");
+  return mask;
+}
+
+TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::Mesh& mesh_in,
+                           const geom::Camera* camera, const TransferOptions& options, const fs::path& out_dir_in) {
+  options.check();
+  Summary summary("transfer");
+  Stopwatch total, sw;
+  TransferResult result;
+
+  // ---- inputs (everything checked before anything is written) ----
+  RETEX_CHECK_INPUT(!photo_in.empty(), "image", "photo is empty");
+  const int min_side = int(std::ceil(std::sqrt(double(options.patches.min_area) + 1)));
+  RETEX_CHECK_INPUT(std::min(photo_in.cols, photo_in.rows) >= min_side, "image",
+                    "photo is {}x{}, smaller than one patch ({} px per side for more than {} px)", photo_in.cols,
+                    photo_in.rows, min_side, options.patches.min_area);
+  const cv::Mat mask = objectMask(photo_in, options.background_tolerance);
+  cv::Mat photo;
+  {
+    std::vector<cv::Mat> ch;
+    cv::split(photo_in, ch);
+    ch.resize(3);
+    cv::merge(ch, photo);
+    photo.convertTo(photo, CV_32FC3);
+  }
+  io::Mesh mesh = mesh_in;
+  RETEX_CHECK_INPUT(mesh.faceCount() > 0, "shape", "the shape has no faces");
+  if (mesh.partCount() == 1)
+    log().warn("the shape has no part segmentation: it is treated as one part ('{}'), one material", mesh.part_names[0]);
+  const fs::path out_dir = normalizedDir(out_dir_in);
+  RETEX_CHECK_INPUT(!out_dir.empty(), "output", "an output folder is required");
+  bool replace = false;
+  if (fs::exists(out_dir)) {
+    RETEX_CHECK_INPUT(fs::is_directory(out_dir), "output", "'{}' exists and is not a folder", out_dir.string());
+    const bool empty = fs::is_empty(out_dir);
+    RETEX_CHECK_INPUT(empty || fs::exists(out_dir / "summary.json"), "output",
+                      "'{}' exists, is not empty and is not a previous transfer output", out_dir.string());
+    replace = !empty;
+  }
+  summary.addTiming("inputs", sw.ms());
+
+  // ---- 1. camera ----
+  sw.reset();
+  geom::Camera cam;
+  json view_json;
+  if (camera) {
+    cam = *camera;
+    cam.check("camera");
+    RETEX_CHECK_INPUT(cam.width == photo.cols && cam.height == photo.rows, "camera",
+                      "camera is {}x{} but the photo is {}x{}", cam.width, cam.height, photo.cols, photo.rows);
+  } else {
+    ViewEstimationOptions vo = options.view;
+    vo.up = options.up;
+    const ViewEstimate ve = estimateView(ctx, mesh, mask, photo, vo);
+    cam = ve.camera;
+    result.camera_estimated = true;
+    view_json = {{"view_index", ve.view_index},
+                 {"distance", ve.distance},
+                 {"silhouette_iou", ve.silhouette_iou},
+                 {"rotation_from_view_degrees", ve.rotation_from_view_degrees}};
+  }
+  summary.addTiming("camera", sw.ms());
+  result.camera = cam;
+
+  // ---- rasterize S under the camera ----
+  sw.reset();
+  const geom::DeviceMesh dmesh = geom::DeviceMesh::upload(ctx, mesh);
+  const geom::RasterMaps maps = geom::rasterize(dmesh, cam).download();
+  summary.addTiming("rasterize", sw.ms());
+  const cv::Mat covered = maps.face >= 0;
+  const double mask_px = cv::countNonZero(mask);
+  const double overlap = cv::countNonZero(covered & mask) / mask_px;
+  RETEX_CHECK_INPUT(overlap >= options.min_camera_overlap, "camera",
+                    "the shape covers only {:.1f}% of the photo's object under this camera (at least {:.0f}% needed): "
+                    "the camera misses the object",
+                    100 * overlap, 100 * options.min_camera_overlap);
+
+  // ---- the output folder (temporary sibling) ----
+  TempDir tmp;
+  tmp.path = out_dir.parent_path() / fmt::format(".{}.tmp-{}", out_dir.filename().string(), ::getpid());
+  if (tmp.path.parent_path().empty()) tmp.path = fs::path(".") / tmp.path;
+  {
+    std::error_code ec;
+    fs::remove_all(tmp.path, ec);
+  }
+  ensureDirectory(tmp.path / "textures");
+  ensureDirectory(tmp.path / "renders");
+  const fs::path keep = options.keep_intermediates;
+  if (!keep.empty()) ensureDirectory(keep);
+  if (!keep.empty()) {
+    io::writeImage(keep / "mask.png", mask);
+    io::writeImage(keep / "coverage.png", covered);
+  }
+
+  // ---- 2. patches ----
+  sw.reset();
+  const PatchSet ps = extractPatches(photo, mask, maps, cam, options.patches);
+  summary.addTiming("patches", sw.ms());
+  result.patches = int(ps.patches.size());
+  if (ps.patches.empty()) log().warn("no planar patch was found on the photo: every material group gets a plain colour");
+
+  // ---- 3. registration ----
+  sw.reset();
+  std::vector<PreparedPatch> prepared;
+  for (const Patch& p : ps.patches) prepared.push_back(preparePatch(p.image, p.mask, options.registration));
+  const RegistrationGraph graph = registerPatches(prepared, options.registration);
+  summary.addTiming("registration", sw.ms());
+  result.registrations = graph.tried_pairs;
+  result.successes = graph.successes;
+
+  // ---- 4. grouping ----
+  sw.reset();
+  const Grouping grouping = groupMaterials(mesh, ps.patches, graph, photo, mask, maps.part, options.grouping);
+  summary.addTiming("grouping", sw.ms());
+  result.groups = int(grouping.groups.size());
+
+  // ---- 5. illumination ----
+  sw.reset();
+  const geom::ShadingBasis basis = geom::renderShadingBasis(ctx, dmesh, cam, options.shading);
+  summary.addTiming("shading_basis", sw.ms());
+  sw.reset();
+  const std::vector<PixelPair> pairs = pairsFromRegistrations(ps.patches, graph);
+  IlluminationEstimate illum;
+  bool illum_fallback = false;
+  try {
+    illum = estimateIllumination(photo, basis.images, basis.coverage, pairs, options.illumination);
+  } catch (const InvalidInput& e) {
+    log().warn("illumination: {} -- using the uniform mix of the basis lights", e.message());
+    illum = uniformIllumination(photo, basis);
+    illum_fallback = true;
+  }
+  summary.addTiming("illumination", sw.ms());
+
+  // ---- 6. trustable regions, hole filling, base textures ----
+  sw.reset();
+  BaseTextureOptions bo = options.base;
+  bo.size = options.texture_size;
+  std::vector<BaseTexture> textures;
+  for (size_t k = 0; k < grouping.groups.size(); ++k)
+    textures.push_back(
+        buildBaseTexture(ctx, grouping.groups[k], ps.patches, prepared, illum.shading, bo, options.seed + 101 * k));
+  summary.addTiming("base_textures", sw.ms());
+
+  // ---- 7. UVs and the atlas ----
+  sw.reset();
+  double tpu = ps.texels_per_unit > 0 ? ps.texels_per_unit : cameraDensity(cam, maps);
+  geom::UvChartOptions uo;
+  uo.texels_per_unit = tpu;
+  uo.up = options.up;
+  uo.seed = options.seed;
+  io::Mesh uv_mesh = mesh;
+  geom::UvAtlas atlas;
+  try {
+    atlas = geom::computeUvCharts(uv_mesh, uo);
+  } catch (const InvalidArgument& e) {
+    if (e.subject() != "texels_per_unit") throw;
+    // The photo is so dense that the atlas would be too large: halve until it fits.
+    log().warn("UV atlas at {:.1f} texels per unit exceeds {} texels; lowering the density", tpu, uo.max_atlas_size);
+    for (;;) {
+      uo.texels_per_unit *= 0.5;
+      try {
+        atlas = geom::computeUvCharts(uv_mesh, uo);
+        break;
+      } catch (const InvalidArgument& e2) {
+        if (e2.subject() != "texels_per_unit" || uo.texels_per_unit < 1) throw;
+      }
+    }
+  }
+  result.texels_per_unit = atlas.texels_per_unit;
+  const cv::Mat atlas_image = buildAtlas(atlas, grouping.group_of_part, textures, uo.margin);
+  summary.addTiming("uv_atlas", sw.ms());
+
+  // ---- 8. outputs ----
+  sw.reset();
+  std::vector<io::Material> materials = io::defaultMaterials(uv_mesh);
+  for (auto& m : materials) m.texture = atlas_image;
+  io::exportObj(tmp.path / "shape.obj", uv_mesh, materials);
+  io::exportGlb(tmp.path / "shape.glb", uv_mesh, materials);
+  json groups = json::array();
+  for (size_t k = 0; k < grouping.groups.size(); ++k) {
+    const MaterialGroup& g = grouping.groups[k];
+    const std::string name = fmt::format("group_{}.png", k);
+    io::writeImage(tmp.path / "textures" / name, textures[k].texture);
+    json parts = json::array();
+    for (int p : g.parts) parts.push_back(mesh.part_names[size_t(p)]);
+    json plain = nullptr;
+    if (textures[k].plain) plain = json::array({g.plain_color[0], g.plain_color[1], g.plain_color[2]});
+    groups.push_back({{"id", int(k)},
+                      {"texture", name},
+                      {"parts", parts},
+                      {"up", vec3(options.up / cv::norm(options.up))},
+                      {"up_source", "mesh"},
+                      {"texels_per_unit", atlas.texels_per_unit},
+                      {"plain_color", plain},
+                      {"patches", g.patches.size()},
+                      {"reference_patch", textures[k].reference_patch},
+                      {"trusted_cells", textures[k].trust.trusted_cells},
+                      {"cells", textures[k].trust.cells},
+                      {"hole_fraction", textures[k].hole_fraction},
+                      {"tiling_share", textures[k].tiling_share}});
+  }
+  writeJson(tmp.path / "textures" / "groups.json", json{{"groups", groups}});
+  json lights = lightsToJson(illum, basis.directions);
+  lights["coefficients"] = {{"R", illum.coefficients[0]}, {"G", illum.coefficients[1]}, {"B", illum.coefficients[2]}};
+  lights["energy"] = illum.energy;
+  lights["energy_uniform"] = illum.energy_uniform;
+  lights["pairs_used"] = illum.pairs_used;
+  lights["fallback_uniform"] = illum_fallback;
+  writeJson(tmp.path / "illumination.json", lights);
+  io::writeExr(tmp.path / "shading.exr", illum.shading, {"R", "G", "B"});
+  geom::writeCamera(tmp.path / "camera.json", cam);
+  {
+    const geom::DeviceMesh duv = geom::DeviceMesh::upload(ctx, uv_mesh);
+    geom::TexturedOptions to;
+    to.shading = geom::TexturedShading::image;
+    to.shading_image = renderFactor(illum.shading);
+    io::writeImage(tmp.path / "renders" / "estimated_view.png", geom::renderTextured(ctx, duv, cam, atlas_image, to));
+    geom::ViewOptions vo;
+    vo.width = cam.width;
+    vo.height = cam.height;
+    vo.up = options.up;
+    const std::vector<geom::Camera> turn = geom::turntableCameras(uv_mesh, 8, 20.0, vo);
+    geom::TexturedOptions tn;
+    tn.shading = geom::TexturedShading::light;
+    io::writeImage(tmp.path / "renders" / "novel_view.png", geom::renderTextured(ctx, duv, turn[3], atlas_image, tn));
+  }
+  summary.addTiming("write", sw.ms());
+
+  // ---- intermediates ----
+  if (!keep.empty()) {
+    ensureDirectory(keep / "patches");
+    json pj = json::array();
+    for (size_t i = 0; i < ps.patches.size(); ++i) {
+      const Patch& p = ps.patches[i];
+      io::writeImage(keep / "patches" / fmt::format("patch_{:03d}.png", i), p.image);
+      io::writeImage(keep / "patches" / fmt::format("patch_{:03d}_mask.png", i), p.mask);
+      pj.push_back({{"index", i},
+                    {"square", {p.square.x, p.square.y, p.square.width, p.square.height}},
+                    {"part", p.part},
+                    {"normal", vec3(p.normal)},
+                    {"area_world", p.area_world}});
+    }
+    writeJson(keep / "patches.json",
+              {{"patches", pj}, {"seeds", ps.seeds}, {"grown", ps.grown}, {"texels_per_unit", ps.texels_per_unit}});
+    json rj = json::array();
+    for (const Registration& r : graph.pairs)
+      rj.push_back({{"a", r.a},
+                    {"b", r.b},
+                    {"angle_degrees", r.angle_degrees},
+                    {"energy", std::isfinite(r.energy) ? json(r.energy) : json(nullptr)},
+                    {"overlap", r.overlap},
+                    {"agreeing", r.agreeing},
+                    {"success", r.success}});
+    writeJson(keep / "registrations.json", {{"pairs", rj},
+                                           {"candidate_pairs", graph.candidate_pairs},
+                                           {"tried_pairs", graph.tried_pairs},
+                                           {"successes", graph.successes}});
+    json gj = json::array();
+    for (const MaterialGroup& g : grouping.groups)
+      gj.push_back({{"parts", g.parts}, {"patches", g.patches}, {"plain", g.plain}});
+    json reasons = json::object();
+    for (int p = 0; p < mesh.partCount(); ++p) reasons[mesh.part_names[size_t(p)]] = grouping.reason[size_t(p)];
+    writeJson(keep / "grouping.json", {{"groups", gj}, {"reason", reasons}});
+    ensureDirectory(keep / "shading_basis");
+    io::writeImage(keep / "shading_basis" / "sky.png", previewOf(geom::toGamma(geom::skyShading(basis)), 1.0));
+    for (size_t k = 0; k < basis.images.size(); k += std::max<size_t>(1, basis.images.size() / 8))
+      io::writeImage(keep / "shading_basis" / fmt::format("light_{:03d}.png", k), previewOf(basis.images[k], 1.0));
+    io::writeImage(keep / "estimated_shading.png", geom::toGamma(cv::max(illum.shading, 0.0)));
+    ensureDirectory(keep / "base");
+    for (size_t k = 0; k < textures.size(); ++k) {
+      if (textures[k].plain) continue;
+      io::writeImage(keep / "base" / fmt::format("group_{}_reflectance.png", k), textures[k].reflectance);
+      io::writeImage(keep / "base" / fmt::format("group_{}_hole.png", k), textures[k].hole);
+      io::writeImage(keep / "base" / fmt::format("group_{}_exemplar.png", k), textures[k].exemplar);
+    }
+    io::writeImage(keep / "uv_layout.png", geom::uvLayoutImage(uv_mesh, atlas));
+  }
+
+  // ---- summary, then the rename ----
+  json& j = summary.json();
+  j["inputs"] = options.inputs;
+  j["options"] = {{"texture_size", options.texture_size},
+                  {"up", vec3(options.up)},
+                  {"seed", options.seed},
+                  {"lights", options.shading.lights},
+                  {"patch_grid", options.patches.grid},
+                  {"keep_intermediates", options.keep_intermediates}};
+  j["device"] = {{"name", ctx.info().name}, {"platform", ctx.info().platform_name}, {"type", ctx.info().type}};
+  j["camera"] = geom::cameraToJson(cam);
+  j["camera_estimated"] = result.camera_estimated;
+  if (!view_json.is_null()) j["view_estimation"] = view_json;
+  j["figures"] = {{"photo_width", photo.cols},
+                  {"photo_height", photo.rows},
+                  {"object_pixels", mask_px},
+                  {"camera_overlap", overlap},
+                  {"seeds", ps.seeds},
+                  {"patches", result.patches},
+                  {"candidate_pairs", graph.candidate_pairs},
+                  {"tried_pairs", graph.tried_pairs},
+                  {"successful_registrations", graph.successes},
+                  {"groups", result.groups},
+                  {"pixel_pairs", pairs.size()},
+                  {"illumination_energy", illum.energy},
+                  {"illumination_energy_uniform", illum.energy_uniform},
+                  {"texels_per_unit", atlas.texels_per_unit},
+                  {"atlas_width", atlas.width},
+                  {"atlas_height", atlas.height},
+                  {"uv_charts", atlas.charts.size()}};
+  summary.addTiming("total", total.ms());
+  summary.write(tmp.path / "summary.json");
+  result.summary = j;
+
+  fs::path old;
+  if (replace) {
+    old = out_dir.parent_path() / fmt::format(".{}.old-{}", out_dir.filename().string(), ::getpid());
+    if (old.parent_path().empty()) old = fs::path(".") / old;
+    fs::rename(out_dir, old);
+  } else if (fs::exists(out_dir)) {
+    fs::remove(out_dir);  // empty
+  }
+  fs::rename(tmp.path, out_dir);
+  tmp.released = true;
+  if (!old.empty()) fs::remove_all(old);
+  return result;
+}
+
+}  // namespace retex::transfer

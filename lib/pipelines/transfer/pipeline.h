@@ -1,0 +1,79 @@
+#pragma once
+// The whole photo -> shape transfer (Wang et al. 2016 §4) for one photo, chaining the
+// stages of this module (docs/transfer.md):
+//   object mask (alpha, or a uniform background) -> camera (given, or estimateView) ->
+//   geom::rasterize -> extractPatches -> preparePatch -> registerPatches -> groupMaterials ->
+//   geom::renderShadingBasis -> pairsFromRegistrations -> estimateIllumination ->
+//   per group: trustableRegions + buildBaseTexture (inpaint, quilt) ->
+//   geom::computeUvCharts (texels_per_unit = the rectification density, `up`) ->
+//   atlas (each chart filled from its group's base texture, wrapping) -> export + renders.
+//
+// Output layout (issue 7, item 9), written into a temporary sibling of out_dir that is
+// renamed onto out_dir at the end (a failed run leaves no partial out_dir):
+//   shape.glb, shape.obj + shape.mtl + shape_<part>.png (the atlas, one copy per part:
+//   io::exportObj writes one PNG per part material), textures/group_<k>.png,
+//   textures/groups.json, illumination.json, shading.exr (R,G,B, NaN off S), camera.json,
+//   renders/estimated_view.png, renders/novel_view.png, summary.json.
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "cl/context.h"
+#include "geom/camera.h"
+#include "geom/shading.h"
+#include "io/mesh.h"
+#include "pipelines/transfer/base_texture.h"
+#include "pipelines/transfer/grouping.h"
+#include "pipelines/transfer/illumination.h"
+#include "pipelines/transfer/patches.h"
+#include "pipelines/transfer/register.h"
+#include "pipelines/transfer/view.h"
+
+namespace retex::transfer {
+
+namespace fs = std::filesystem;
+
+struct TransferOptions {
+  int texture_size = 2048;          // side of every base texture (16..16384)
+  cv::Vec3d up{0, 0, 1};            // mesh up direction: UV charts map it to +v (and the view search shows it up)
+  double min_camera_overlap = 0.05; // the camera must put S on at least this fraction of the photo's object pixels
+  double background_tolerance = 0.08; // uniform-background mask: border pixels within this (max |ΔRGB|) of their median are background
+  std::uint64_t seed = 0;
+  ViewEstimationOptions view;
+  PatchOptions patches;
+  RegistrationOptions registration;
+  GroupingOptions grouping;
+  geom::ShadingOptions shading;
+  IlluminationOptions illumination;
+  BaseTextureOptions base;          // base.size is replaced by texture_size
+  std::string keep_intermediates;   // "" = none; else a folder for every stage's intermediate
+  nlohmann::json inputs;            // recorded in summary.json as "inputs" (file names)
+  void check() const;               // throws InvalidArgument naming the field
+};
+
+// The object mask of a photo (CV_8UC1 0/255): alpha > 0.5 when the photo has a
+// non-constant alpha channel; else, when at least 95% of the border pixels lie within
+// `tolerance` of their median colour (a uniform background), the pixels farther than
+// 1.5 x tolerance from it (opened by 3x3). InvalidInput (subject "image") otherwise, or
+// when the mask is empty.
+cv::Mat objectMask(const cv::Mat& photo, double tolerance = 0.08);
+
+struct TransferResult {
+  geom::Camera camera;
+  bool camera_estimated = false;
+  int patches = 0, groups = 0, registrations = 0, successes = 0;
+  double texels_per_unit = 0;
+  nlohmann::json summary;           // the summary.json written
+};
+
+// `photo`: RGB or RGBA float image in [0, 1] (sRGB); `camera`: the photo's camera or null
+// (estimated). InvalidInput with subjects "image", "shape", "camera", "output" for bad
+// input, before anything is written.
+TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo, const io::Mesh& mesh, const geom::Camera* camera,
+                           const TransferOptions& options, const fs::path& out_dir);
+
+}  // namespace retex::transfer

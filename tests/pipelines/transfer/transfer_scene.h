@@ -1,0 +1,88 @@
+#pragma once
+// A generated photo -> shape transfer scene shared by the pipeline and CLI tests: the
+// part-segmented chair of transfer_fixtures.h (Z-up, UVs = world lengths on each side),
+// textured with a real texture (../shared/data/textures, when present) or a generated
+// weave, Lambert-lit by one light plus ambient in linear RGB, seen by a known camera.
+#include <cmath>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+#include "geom/camera.h"
+#include "geom/raster.h"
+#include "io/image.h"
+#include "pipelines/transfer/illumination.h"
+#include "pipelines/transfer/transfer_fixtures.h"
+#include "support/cl_support.h"
+#include "support/test_support.h"
+
+namespace retex::test {
+
+struct TransferScene {
+  io::Mesh mesh;
+  geom::Camera camera;
+  cv::Mat texture;        // CV_32FC3 sRGB true texture (texels_per_uv texels per world unit)
+  double texels_per_uv = 0;
+  cv::Mat photo;          // CV_32FC4 sRGB RGBA (alpha = coverage)
+  bool real_texture = false;
+};
+
+// The true texture: a 96x96 crop of gimp_burlap.png (a fabric) when the shared data is
+// present, else a generated two-colour weave with noise.
+inline cv::Mat sceneTexture(bool& real) {
+  real = false;
+  if (auto d = dataDir()) {
+    const fs::path p = *d / "textures" / "gimp_burlap.png";
+    if (fs::exists(p)) {
+      cv::Mat t = io::readImage(p, {3, false});
+      cv::Mat c = t(cv::Rect(0, 0, std::min(t.cols, 192), std::min(t.rows, 192))).clone();
+      cv::resize(c, c, {96, 96}, 0, 0, cv::INTER_AREA);
+      real = true;
+      return c;
+    }
+  }
+  cv::Mat t(96, 96, CV_32FC3);
+  cv::RNG rng(5);
+  for (int y = 0; y < t.rows; ++y)
+    for (int x = 0; x < t.cols; ++x) {
+      const bool warp = ((x / 6) + (y / 6)) % 2 == 0;
+      const float n = float(rng.uniform(-0.05, 0.05));
+      t.at<cv::Vec3f>(y, x) = warp ? cv::Vec3f(0.62f + n, 0.45f + n, 0.28f + n) : cv::Vec3f(0.38f + n, 0.26f + n, 0.15f + n);
+    }
+  return t;
+}
+
+inline geom::Camera sceneCamera(int size) {
+  geom::Camera c = geom::lookAt({1.0, -1.5, 1.7}, {0, 0, 0.45}, {0, 0, 1});
+  const double f = 0.5 * size / std::tan(0.5 * 32.0 * CV_PI / 180);
+  c.K = cv::Matx33d(f, 0, size / 2.0, 0, f, size / 2.0, 0, 0, 1);
+  c.width = c.height = size;
+  return c;
+}
+
+inline TransferScene transferScene(int size = 256) {
+  TransferScene s;
+  s.mesh = chairMesh();
+  s.camera = sceneCamera(size);
+  s.texture = sceneTexture(s.real_texture);
+  s.texels_per_uv = 120;  // 96 texels = 0.8 world units: a few repeats per side, features a few photo pixels wide
+  const geom::RasterMaps maps = geom::rasterize(testContext(), s.mesh, s.camera);
+  cv::Vec3f light(0.3f, -0.5f, 0.8f);
+  light /= float(cv::norm(light));
+  const cv::Mat shade = lambert(maps, light, 0.3f);
+  const cv::Mat albedo = transfer::srgbToLinear(albedoFromUv(maps, s.texture, s.texels_per_uv));
+  cv::Mat lit(albedo.size(), CV_32FC3);
+  for (int y = 0; y < lit.rows; ++y)
+    for (int x = 0; x < lit.cols; ++x) lit.at<cv::Vec3f>(y, x) = albedo.at<cv::Vec3f>(y, x) * shade.at<float>(y, x);
+  const cv::Mat srgb = transfer::linearToSrgb(lit);
+  std::vector<cv::Mat> ch;
+  cv::split(srgb, ch);
+  cv::Mat alpha;
+  cv::Mat cov = maps.face >= 0;
+  cov.convertTo(alpha, CV_32F, 1.0 / 255);
+  ch.push_back(alpha);
+  cv::merge(ch, s.photo);
+  return s;
+}
+
+}  // namespace retex::test
