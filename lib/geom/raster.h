@@ -27,7 +27,8 @@
 // stored one; (4) one work item per pixel computes the attributes of the winner.
 // Where the device has 64-bit atomics (cl_khr_int64_extended_atomics, e.g. PoCL, most
 // GPUs) steps 2-3 are one loop: atom_min of (depth key << 32 | face id), which picks the
-// same winner, so the triangle loop runs once instead of twice.
+// same winner, so the triangle loop runs once instead of twice (RasterOptions::int64_atomics;
+// off by default: on the 2-core PoCL CPU it measured no faster, see bench/README.md).
 // Cost: steps 2-3 are O(sum of triangle bounding-box areas) on one work item per
 // triangle, so a mesh of a few huge triangles (e.g. a 12-triangle cube filling a 4096²
 // image) serializes on a handful of work items; meshes of many small triangles spread
@@ -46,7 +47,7 @@ namespace retex::geom {
 struct RasterOptions {
   float near_plane = 1e-4f;  // camera z below which geometry is clipped away (world units, > 0)
   bool attributes = true;    // false: only depth, face and part are computed (shadow maps, visibility)
-  bool int64_atomics = true; // one 64-bit atomic z-buffer pass where the device has cl_khr_int64_extended_atomics (false: always two 32-bit passes; results are identical)
+  bool int64_atomics = false; // true: one 64-bit atomic z-buffer pass where the device has cl_khr_int64_extended_atomics (results are identical; no gain measured on PoCL CPU, so off by default)
   void check() const;        // throws InvalidArgument naming the field
 };
 

@@ -92,14 +92,16 @@ TEST_CASE("Rasterizer's one-pass 64-bit and two-pass 32-bit z-buffers give ident
   const io::Mesh soup = triangleSoup(500, 23);
   const auto corners = geom::flattenCorners(soup);
   const auto dmesh = geom::DeviceMesh::upload(ctx, corners);
-  geom::RasterOptions two;
+  geom::RasterOptions one, two;
+  one.int64_atomics = true;  // used where the device has 64-bit atomics (else two passes as well)
   two.int64_atomics = false;
   for (cv::Size s : {cv::Size(1, 1), cv::Size(33, 1), cv::Size(1, 29), cv::Size(257, 131)})
     for (bool ortho : {false, true}) {
       CAPTURE(s.width, s.height, ortho);
       const geom::Camera cam = viewOf(soup, 9, s.width, s.height, ortho);
+      compareWithTwin(ctx, dmesh, corners, cam, one);
       compareWithTwin(ctx, dmesh, corners, cam, two);
-      const auto a = geom::rasterize(dmesh, cam).download(), b = geom::rasterize(dmesh, cam, two).download();
+      const auto a = geom::rasterize(dmesh, cam, one).download(), b = geom::rasterize(dmesh, cam, two).download();
       CHECK(cv::countNonZero(a.face != b.face) == 0);
       CHECK(cv::countNonZero(a.depth != b.depth) == 0);  // +inf == +inf where empty
     }
