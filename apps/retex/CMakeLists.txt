@@ -19,10 +19,7 @@ target_include_directories(retex PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(retex PRIVATE retex_imgproc retex_geom retex_synth retex_io CLI11::CLI11)
 retex_warnings(retex)
 # Method families of `retex synth` built in their own files (see synth_cli.h).
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/synth_pixel_cli.cpp)
-  target_sources(retex PRIVATE synth_pixel_cli.cpp)
-  target_compile_definitions(retex PRIVATE RETEX_HAVE_PIXEL_SYNTH=1)
-endif()
+target_sources(retex PRIVATE synth_pixel_cli.cpp)
 # retex uv (per-part UV charts).
 target_sources(retex PRIVATE cmd_uv.cpp)
 # retex retexture (image retexturing, lib/pipelines/retexture).

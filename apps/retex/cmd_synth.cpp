@@ -21,10 +21,7 @@
 #include "io/exr.h"
 #include "io/image.h"
 #include "synth/metrics.h"
-#if __has_include("synth/optimize.h")
 #include "synth/optimize.h"
-#define RETEX_HAVE_OPTIMIZE 1
-#endif
 #include "synth/quilt.h"
 #include "synth_cli.h"
 
@@ -165,9 +162,6 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
       io::writeExr(keep / "source.exr", merged, {"x", "y"});
     }
   } else if (flags.method == "optimize") {
-#ifndef RETEX_HAVE_OPTIMIZE
-    throw Error("texture optimization is not in this build");
-#else
     OptimizeOptions oo;
     oo.patch_size = flags.patch;
     if (flags.guide_weight_given) oo.guide_weight = flags.guide_weight;
@@ -184,7 +178,6 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
       for (size_t i = 0; i < r.scales.size(); ++i) writeIntermediate(keep, fmt::format("scale_{}.png", i), r.scales[i]);
       writeNnf(keep / "nnf.exr", r.nnf);
     }
-#endif
   } else {
     j["pixel"] = runPixelSynth(*ctx, req, pixel);
   }
@@ -217,13 +210,6 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
 }
 
 }  // namespace
-
-#ifndef RETEX_HAVE_PIXEL_SYNTH
-void addPixelSynthOptions(CLI::App&, PixelSynthFlags&) {}
-nlohmann::json runPixelSynth(cl::Context&, const SynthRequest&, const PixelSynthFlags&) {
-  throw Error("pixel synthesis is not in this build");
-}
-#endif
 
 void addSynthCommand(CLI::App& app) {
   auto req = std::make_shared<SynthRequest>();
