@@ -34,6 +34,7 @@ struct TransferCommandOptions {
   std::string up = "0,0,1";        // --up
   int lights = 100;                // --lights
   int patch_grid = 50;             // --patch-grid
+  int shadow_map_size = 1024;      // --shadow-map-size
 };
 
 cv::Vec3d parseUp(const std::string& text) {
@@ -65,6 +66,7 @@ std::string flagOf(const std::string& subject) {
   if (subject == "texture_size" || subject == "size") return "--texture-size";
   if (subject == "lights") return "--lights";
   if (subject == "grid") return "--patch-grid";
+  if (subject == "shadow_map_size") return "--shadow-map-size";
   if (subject == "up") return "--up";
   return subject;
 }
@@ -83,6 +85,7 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
   o.seed = flags.seed;
   o.shading.lights = c.lights;
   o.patches.grid = c.patch_grid;
+  o.shading.shadow_map_size = c.shadow_map_size;
   o.keep_intermediates = c.keep_intermediates;
   o.inputs = {{"image", c.image}, {"shape", c.shape}, {"camera", c.camera.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.camera)}};
 
@@ -135,6 +138,7 @@ void addTransferCommand(CLI::App& app) {
   cmd->add_option("--up", options->up, "Mesh up direction x,y,z (UV up; shown up in the photo), default 0,0,1");
   cmd->add_option("--lights", options->lights, "Lights of the shading basis (default 100)");
   cmd->add_option("--patch-grid", options->patch_grid, "Seeds per side of the patch grid (default 50)");
+  cmd->add_option("--shadow-map-size", options->shadow_map_size, "Shadow-map side of the shading basis (default 1024)");
   cmd->callback([flags, options] { runTransferCommand(*flags, *options); });
 }
 

@@ -17,3 +17,7 @@ add_dependencies(cli_synth_tests retex)
 # retex synth --method pixel (issue 4).
 retex_add_test(NAME cli_pixel_tests SOURCES synth_pixel_test.cpp LIBS retex_io)
 add_dependencies(cli_pixel_tests retex)
+# `retex transfer` end to end (its scene comes from tests/pipelines/transfer).
+retex_add_test(NAME cli_transfer_tests SOURCES transfer_test.cpp LIBS retex_transfer)
+target_include_directories(cli_transfer_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/transfer)
+add_dependencies(cli_transfer_tests retex)

@@ -1,0 +1,123 @@
+// End-to-end tests of `retex transfer`: --help, a run on a tiny generated chair scene
+// (known camera), a shape without parts (one part, warning), and the bad inputs
+// (exit 2, `error: ... (<flag>)`, nothing written).
+#include <catch2/catch.hpp>
+
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "cli_support.h"
+#include "geom/camera.h"
+#include "io/image.h"
+#include "io/mesh_io.h"
+#include "support/test_support.h"
+#include "transfer_scene.h"
+
+namespace retex::test {
+
+namespace {
+
+const char* kFast = " --texture-size 128 --lights 36 --shadow-map-size 256 --patch-grid 20 --quiet";
+
+fs::path writeTransferScene(const fs::path& dir, int size = 160) {
+  const TransferScene s = transferScene(size);
+  io::writeImage(dir / "photo.png", s.photo);
+  io::writeMesh(dir / "chair.obj", s.mesh);
+  geom::writeCamera(dir / "camera.json", s.camera);
+  return dir;
+}
+
+}  // namespace
+
+TEST_CASE("cli transfer: --help shows an example", "[cli]") {
+  const CommandResult r = retex("transfer --help");
+  CHECK(r.exit_code == 0);
+  CHECK(r.out.find("Example:") != std::string::npos);
+  CHECK(r.out.find("--image") != std::string::npos);
+  CHECK(r.out.find("--keep-intermediates") != std::string::npos);
+}
+
+TEST_CASE("cli transfer: writes the output layout", "[cli]") {
+  const fs::path dir = writeTransferScene(freshTempDir("cli_transfer"));
+  const CommandResult r = retexIn(dir, std::string("transfer --image photo.png --shape chair.obj --camera camera.json "
+                                                   "--keep-intermediates stages -o out/ --json") + kFast);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const nlohmann::json j = parseJson(r.out);
+  CHECK(j["command"] == "transfer");
+  CHECK(j["timings_ms"].contains("total"));
+  CHECK(j["figures"]["patches"].get<int>() > 0);
+  for (const char* f : {"shape.glb", "shape.obj", "shape.mtl", "textures/group_0.png", "textures/groups.json",
+                        "illumination.json", "shading.exr", "camera.json", "renders/estimated_view.png",
+                        "renders/novel_view.png", "summary.json"}) {
+    INFO(f);
+    CHECK(fs::exists(dir / "out" / f));
+  }
+  CHECK(fs::exists(dir / "stages" / "grouping.json"));
+  CHECK(io::readImage(dir / "out" / "textures" / "group_0.png").cols == 128);
+  CHECK(hiddenFiles(dir).empty());
+  // A second run replaces the previous output.
+  const CommandResult again = retexIn(dir, std::string("transfer --image photo.png --shape chair.obj --camera camera.json "
+                                                       "-o out") + kFast);
+  CHECK(again.exit_code == 0);
+  CHECK(hiddenFiles(dir).empty());
+  CHECK(fs::exists(dir / "out" / "summary.json"));
+}
+
+TEST_CASE("cli transfer: a shape without parts is one part, with a warning", "[cli]") {
+  const fs::path dir = writeTransferScene(freshTempDir("cli_transfer_noparts"), 128);
+  // The same chair as one OBJ without groups.
+  {
+    const io::Mesh m = io::readMesh(dir / "chair.obj");
+    std::ofstream obj(dir / "plain.obj");
+    for (auto v : m.tri.vertices()) {
+      const auto p = m.tri.point(v);
+      obj << "v " << p[0] << " " << p[1] << " " << p[2] << "\n";
+    }
+    for (auto f : m.tri.faces()) {
+      obj << "f";
+      for (auto v : m.tri.fv_range(f)) obj << " " << v.idx() + 1;
+      obj << "\n";
+    }
+  }
+  const CommandResult r = retexIn(dir, std::string("transfer --image photo.png --shape plain.obj --camera camera.json "
+                                                   "-o out") + kFast);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.err.find("no part segmentation") != std::string::npos);
+  std::ifstream in(dir / "out" / "textures" / "groups.json");
+  const nlohmann::json g = nlohmann::json::parse(in);
+  CHECK(g["groups"].size() == 1);
+}
+
+TEST_CASE("cli transfer: bad inputs are rejected and write nothing", "[cli]") {
+  const fs::path dir = writeTransferScene(freshTempDir("cli_transfer_bad"), 128);
+  const std::string base = " --shape chair.obj -o out" + std::string(kFast);
+  SECTION("photo without alpha on a non-uniform background") {
+    cv::Mat noisy(128, 128, CV_32FC3);
+    cv::randu(noisy, 0, 1);
+    io::writeImage(dir / "noisy.png", noisy);
+    requireBadInput(retexIn(dir, "transfer --image noisy.png --camera camera.json" + base), "--image", "background");
+  }
+  SECTION("photo smaller than a patch") {
+    io::writeImage(dir / "tiny.png", cv::Mat(12, 12, CV_32FC4, cv::Scalar(0.5, 0.5, 0.5, 1)));
+    requireBadInput(retexIn(dir, "transfer --image tiny.png" + base), "--image", "smaller than one patch");
+  }
+  SECTION("camera that misses the object") {
+    geom::Camera c = geom::readCamera(dir / "camera.json");
+    c.t += cv::Vec3d(5, 0, 0);
+    geom::writeCamera(dir / "away.json", c);
+    requireBadInput(retexIn(dir, "transfer --image photo.png --camera away.json" + base), "--camera", "misses");
+  }
+  SECTION("bad texture size") {
+    requireBadInput(retexIn(dir, "transfer --image photo.png --camera camera.json --shape chair.obj -o out "
+                                 "--texture-size 8"),
+                    "--texture-size", "16..16384");
+  }
+  CHECK(!fs::exists(dir / "out"));
+  CHECK(hiddenFiles(dir).empty());
+}
+
+}  // namespace retex::test
