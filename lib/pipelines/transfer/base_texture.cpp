@@ -87,6 +87,7 @@ BaseTexture buildBaseTexture(cl::Context& ctx, const MaterialGroup& group, const
   const Patch& ref = patches[size_t(out.reference_patch)];
   cv::Mat valid;
   out.reflectance = patchReflectance(ref, shading, options.min_shading, valid);
+  if (!options.correct_illumination) out.reflectance = ref.image.clone();  // naive baseline: same holes, raw texels
   cv::Mat known = valid & out.trust.trusted;
   out.hole = known == 0;
   const int holes = cv::countNonZero(out.hole);

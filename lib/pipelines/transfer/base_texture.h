@@ -35,6 +35,7 @@ namespace retex::transfer {
 struct BaseTextureOptions {
   int size = 2048;             // side of the base texture (16..16384)
   double min_shading = 0.02;   // texels whose (mean-normalized) shading is below this are holes (> 0)
+  bool correct_illumination = true; // false: the naive baseline (the photo's texels as they are, no division by S)
   TrustOptions trust;          // trustable regions of the reference
   InpaintOptions inpaint;      // hole filling
   QuiltOptions quilt;          // synthesis (its seed is replaced by the caller's seed)

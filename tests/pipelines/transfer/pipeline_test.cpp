@@ -133,6 +133,41 @@ TEST_CASE("transfer: whole chain on a generated chair writes the output layout",
   CHECK(ours.bds < 0.9 * other_bds.bds);
 }
 
+// Measurement for docs/transfer.md (hidden: two whole runs): ours against the naive
+// baseline (the photo's texels without illumination correction) under a point light.
+TEST_CASE("transfer: base texture against the naive baseline under a point light", "[pipeline][.measure]") {
+  const TransferScene s = transferScene(256, true);
+  double bds[2] = {0, 0}, raw_err[2] = {0, 0};
+  for (int naive = 0; naive < 2; ++naive) {
+    const fs::path out = freshTempDir("transfer_measure") / "out";
+    transfer::TransferOptions o = smallOptions();
+    o.base.correct_illumination = naive == 0;
+    transfer::runTransfer(testContext(), s.photo, s.mesh, &s.camera, o, out);
+    std::ifstream in(out / "textures" / "groups.json");
+    const nlohmann::json g = nlohmann::json::parse(in);
+    for (const auto& grp : g["groups"])
+      for (const auto& p : grp["parts"])
+        if (p == "seat") {
+          const double tpu = grp["texels_per_unit"];
+          cv::Mat truth2, truth;
+          cv::repeat(s.texture, 2, 2, truth2);
+          cv::resize(truth2, truth, {}, tpu / s.texels_per_uv, tpu / s.texels_per_uv, cv::INTER_AREA);
+          const cv::Mat rec = io::readImage(out / "textures" / grp["texture"].get<std::string>(), {3, false});
+          const cv::Mat crop = rec(cv::Rect(0, 0, 80, 80)).clone();
+          bds[naive] = bidirectionalSimilarity(testContext(), gainMatched(crop, truth), truth).bds;
+          // Brightness variation the texture keeps: std of 16x16 block means / mean.
+          cv::Mat small;
+          cv::resize(rec, small, {16, 16}, 0, 0, cv::INTER_AREA);
+          cv::Scalar m, sd;
+          cv::meanStdDev(small.reshape(1), m, sd);
+          raw_err[naive] = sd[0] / m[0];
+        }
+  }
+  WARN("point light: seat BDS ours " << bds[0] << " naive " << bds[1] << "; low-frequency brightness variation ours "
+                                      << raw_err[0] << " naive " << raw_err[1]);
+  CHECK(bds[0] > 0);
+}
+
 TEST_CASE("transfer: bad inputs are InvalidInput and write nothing", "[pipeline]") {
   const TransferScene s = transferScene(128);
   const fs::path dir = freshTempDir("transfer_bad");

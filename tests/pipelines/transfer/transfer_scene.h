@@ -60,7 +60,9 @@ inline geom::Camera sceneCamera(int size) {
   return c;
 }
 
-inline TransferScene transferScene(int size = 256) {
+// point_light: a point light 0.6 above the seat's front corner instead of the directional
+// light (shading varies across every face, so dividing by S matters within a patch).
+inline TransferScene transferScene(int size = 256, bool point_light = false) {
   TransferScene s;
   s.mesh = chairMesh();
   s.camera = sceneCamera(size);
@@ -69,7 +71,21 @@ inline TransferScene transferScene(int size = 256) {
   const geom::RasterMaps maps = geom::rasterize(testContext(), s.mesh, s.camera);
   cv::Vec3f light(0.3f, -0.5f, 0.8f);
   light /= float(cv::norm(light));
-  const cv::Mat shade = lambert(maps, light, 0.3f);
+  cv::Mat shade = lambert(maps, light, 0.3f);
+  if (point_light) {
+    const cv::Vec3d lp(0.2, -0.3, 1.0);
+    for (int y = 0; y < shade.rows; ++y)
+      for (int x = 0; x < shade.cols; ++x) {
+        if (maps.face.at<int>(y, x) < 0) continue;
+        const cv::Vec3d P = s.camera.unproject(x + 0.5, y + 0.5, maps.depth.at<float>(y, x));
+        cv::Vec3d L = lp - P;
+        const double d2 = L.dot(L);
+        L /= std::sqrt(d2);
+        const cv::Vec3f n = maps.normal.at<cv::Vec3f>(y, x);
+        const double c = std::abs(n[0] * L[0] + n[1] * L[1] + n[2] * L[2]);
+        shade.at<float>(y, x) = float(std::min(1.0, 0.1 + 0.35 * c / d2));
+      }
+  }
   const cv::Mat albedo = transfer::srgbToLinear(albedoFromUv(maps, s.texture, s.texels_per_uv));
   cv::Mat lit(albedo.size(), CV_32FC3);
   for (int y = 0; y < lit.rows; ++y)
