@@ -219,7 +219,13 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
         dimg = vote(dsrc, nnf, copy, &dimg, &vmask);
       }
       current = dimg.download();
-      if (options.blend) blendSeam(current, continuation, hole[l]);
+      if (options.blend) {
+        blendSeam(current, continuation, hole[l]);
+        // The added offset can overshoot the colour range where the continuation and the
+        // ring disagree strongly; images are [0, 1] (known pixels are restored below).
+        cv::max(current, 0.0, current);
+        cv::min(current, 1.0, current);
+      }
     } else {
       current = dimg.download();
     }

@@ -21,6 +21,8 @@ void PatchMatchOptions::check() const {
                   "max_jump must be a power of two >= 1, got {}", max_jump);
   RETEX_CHECK_ARG(search_radius >= 0, "search_radius", "search_radius must be >= 0, got {}", search_radius);
   RETEX_CHECK_ARG(local_radius >= 0, "local_radius", "local_radius must be >= 0, got {}", local_radius);
+  RETEX_CHECK_ARG(wide_search_passes >= 0, "wide_search_passes", "wide_search_passes must be >= 0, got {}",
+                  wide_search_passes);
 }
 
 namespace detail {
@@ -82,8 +84,13 @@ std::vector<PatchMatchPass> patchMatchSchedule(const PatchMatchOptions& options,
   for (int r = r0; r >= 1; r /= 2) ++n_random;
   for (int r = options.local_radius; r >= 1; r /= 2) ++n_local;
   std::vector<PatchMatchPass> passes;
-  for (int it = 0; it < options.iterations; ++it)
-    for (int k = options.max_jump; k >= 1; k /= 2) passes.push_back({k, r0, n_random, options.local_radius, n_local});
+  for (int it = 0; it < options.iterations; ++it) {
+    int pass = 0;
+    for (int k = options.max_jump; k >= 1; k /= 2, ++pass) {
+      const bool wide = options.wide_search_passes == 0 || pass < options.wide_search_passes;
+      passes.push_back({k, r0, wide ? n_random : 0, options.local_radius, n_local});
+    }
+  }
   return passes;
 }
 

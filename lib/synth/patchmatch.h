@@ -4,7 +4,9 @@
 // jump-flood propagation passes (each pixel tries the matches of its 4 neighbours at
 // distance k, shifted back by k, for k = max_jump, max_jump/2, ..., 1: 5 passes by
 // default), each pass also doing a random search with halving radius around the
-// pixel's current best (radius = source size, /2, ..., 1, then local_radius, /2, ..., 1).
+// pixel's current best: the first `wide_search_passes` passes of an iteration sample
+// radius = source size, /2, ..., 1, then local_radius, /2, ..., 1; the later passes
+// (short jumps, where neighbours mostly refine) only the local radii.
 // Every pass reads the previous pass's field and writes a new one (Jacobi style),
 // so the result does not depend on the order work-items run in.
 //
@@ -36,6 +38,8 @@ struct PatchMatchOptions {
   int max_jump = 16;            // propagation distances of an iteration: max_jump, max_jump/2, ..., 1 (power of two)
   int search_radius = 0;        // random search of every pass: radius, radius/2, ..., 1; 0 = max(source width, height)
   int local_radius = 4;         // then local refinement samples at local_radius, local_radius/2, ..., 1 (0 = none)
+  int wide_search_passes = 2;   // passes per iteration (the first ones) that also do the wide random search; the others
+                                // only propagate and refine locally; 0 = every pass (>= 0)
   void check() const;           // throws InvalidArgument naming the field
 };
 
