@@ -66,7 +66,7 @@ TEST_CASE("cli transfer: writes the output layout", "[cli]") {
   CHECK(fs::exists(dir / "out" / "summary.json"));
 }
 
-TEST_CASE("cli transfer: a shape without parts is one part, with a warning", "[cli]") {
+TEST_CASE("cli transfer: a shape without parts is one part, with a warning; camera estimated", "[cli]") {
   const fs::path dir = writeTransferScene(freshTempDir("cli_transfer_noparts"), 128);
   // The same chair as one OBJ without groups.
   {
@@ -82,14 +82,17 @@ TEST_CASE("cli transfer: a shape without parts is one part, with a warning", "[c
       obj << "\n";
     }
   }
-  const CommandResult r = retexIn(dir, std::string("transfer --image photo.png --shape plain.obj --camera camera.json "
-                                                   "-o out") + kFast);
+  // No --camera: the view is estimated (HOG search over the 60 standard views).
+  const CommandResult r = retexIn(dir, std::string("transfer --image photo.png --shape plain.obj -o out --json") + kFast);
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   CHECK(r.err.find("no part segmentation") != std::string::npos);
   std::ifstream in(dir / "out" / "textures" / "groups.json");
   const nlohmann::json g = nlohmann::json::parse(in);
   CHECK(g["groups"].size() == 1);
+  const nlohmann::json j = parseJson(r.out);
+  CHECK(j["camera_estimated"] == true);
+  CHECK(j["view_estimation"]["silhouette_iou"].get<double>() > 0.6);
 }
 
 TEST_CASE("cli transfer: bad inputs are rejected and write nothing", "[cli]") {
