@@ -137,11 +137,11 @@ std::vector<Case> geomCases() {
   cases.push_back({"raster_torus_1m", [](cl::Context& ctx, int n, const BenchConfig& cfg) {
                      return rasterCase("raster_torus_1m", ctx, torus1m(), n, cfg);
                    }});
-  // The same with the two 32-bit atomic passes (devices without 64-bit atomics), for comparison.
-  cases.push_back({"raster_torus_1m_2pass", [](cl::Context& ctx, int n, const BenchConfig& cfg) {
+  // The same with the one-pass 64-bit atomic z-buffer (RasterOptions::int64_atomics), for comparison.
+  cases.push_back({"raster_torus_1m_int64", [](cl::Context& ctx, int n, const BenchConfig& cfg) {
                      geom::RasterOptions ro;
-                     ro.int64_atomics = false;
-                     return rasterCase("raster_torus_1m_2pass", ctx, torus1m(), n, cfg, ro);
+                     ro.int64_atomics = true;
+                     return rasterCase("raster_torus_1m_int64", ctx, torus1m(), n, cfg, ro);
                    }});
   cases.push_back({"raster_real_mesh", [](cl::Context& ctx, int n, const BenchConfig& cfg) {
                      const auto data = benchDataDir();
