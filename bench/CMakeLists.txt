@@ -5,14 +5,14 @@ retex_warnings(retex-bench)
 target_compile_definitions(retex-bench PRIVATE RETEX_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # UV charting (lib/geom/uv_charts, host code).
 target_sources(retex-bench PRIVATE uv_bench.cpp)
-# Photo -> shape transfer (lib/pipelines/transfer): pruned patch registration, view estimation.
-target_sources(retex-bench PRIVATE transfer_bench.cpp)
-target_link_libraries(retex-bench PRIVATE retex_transfer)
 # Texture optimization and completion (bench/em_bench.cpp); shift-map from opencv_xphoto (libopencv-contrib-dev).
 target_sources(retex-bench PRIVATE em_bench.cpp)
 target_link_libraries(retex-bench PRIVATE opencv_xphoto)
 # Image retexturing (lib/pipelines/retexture): whole pipeline and UV-field application.
 target_sources(retex-bench PRIVATE retexture_bench.cpp)
 target_link_libraries(retex-bench PRIVATE retex_retexture)
+# Photo -> shape transfer (lib/pipelines/transfer): pruned patch registration, view estimation.
+target_sources(retex-bench PRIVATE transfer_bench.cpp)
+target_link_libraries(retex-bench PRIVATE retex_transfer)
 # Pixel-based synthesis (lib/synth/pixel): issue 4 sizes and real-texture BDS.
 target_sources(retex-bench PRIVATE pixel_bench.cpp)

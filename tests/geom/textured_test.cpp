@@ -65,7 +65,9 @@ io::Mesh meshFromGlb(const tinygltf::Model& m) {
   io::MeshData d;
   for (const auto& prim : m.meshes.at(0).primitives) {
     const int part = int(d.part_names.size());
-    d.part_names.push_back("p" + std::to_string(part));
+    std::string name = std::to_string(part);
+    name.insert(name.begin(), 'p');
+    d.part_names.push_back(name);
     const int base = int(d.positions.size());
     const int pa = prim.attributes.at("POSITION"), ta = prim.attributes.at("TEXCOORD_0");
     const size_t n = m.accessors[size_t(pa)].count;

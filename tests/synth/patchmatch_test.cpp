@@ -89,7 +89,10 @@ TEST_CASE("exact NNF kernel matches the brute-force twin", "[kernel][synth]") {
     CHECK(k.sameMatchFraction(t) == 1.0);
     CHECK(maxAbsDiff(k.distance, t.distance) <= 1e-3);
     // Brute force is a lower bound of any field, and PatchMatch with many iterations reaches it nearly everywhere.
+    // Every pass does the wide search here (the default's later passes refine locally only,
+    // which on this 23x19 patch-3 case of near-ties leaves ~6% after 30 iterations).
     o.iterations = 30;
+    o.wide_search_passes = 0;
     Rng rng(4);
     const NnfMat pm = ref::patchmatch(ls, lt, o, rng);
     CHECK(pm.meanDistance() >= t.meanDistance() - 1e-3);

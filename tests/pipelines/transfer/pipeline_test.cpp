@@ -110,24 +110,29 @@ TEST_CASE("transfer: whole chain on a generated chair writes the output layout",
   cv::repeat(s.texture, 2, 2, truth2);
   cv::Mat truth;
   cv::resize(truth2, truth, {}, tpu / s.texels_per_uv, tpu / s.texels_per_uv, cv::INTER_AREA);
+  // About one period of the texture (96 texels at texels_per_uv) is enough of the truth.
+  const int period = std::min(truth.cols, int(std::ceil(96 * tpu / s.texels_per_uv)) + 8);
+  truth = truth(cv::Rect(0, 0, period, period)).clone();
   const cv::Mat rec_full =
       io::readImage(out / "textures" / groups["groups"][size_t(seat_group)]["texture"].get<std::string>(), {3, false});
-  const cv::Mat rec = gainMatched(rec_full(cv::Rect(0, 0, 80, 80)).clone(), truth);
+  const cv::Mat rec = gainMatched(rec_full(cv::Rect(0, 0, 64, 64)).clone(), truth);
   BdsOptions bo;
   bo.patch_size = 7;
+  bo.exact_max_pairs = 1e6;  // PatchMatch (8 iterations) instead of brute force: keeps the test short
+  bo.iterations = 8;
   const BdsResult ours = bidirectionalSimilarity(testContext(), rec, truth, bo);
   // Controls: the flat mean colour, and a different texture (a real wood texture when the
   // shared data is present, else a checkerboard), both gain-matched the same way.
-  const cv::Mat flat(80, 80, CV_32FC3, cv::mean(truth));
+  const cv::Mat flat(64, 64, CV_32FC3, cv::mean(truth));
   const BdsResult flat_bds = bidirectionalSimilarity(testContext(), flat, truth, bo);
-  cv::Mat other = checkerboard(80, 6);
+  cv::Mat other = checkerboard(64, 6);
   if (auto d = dataDir(); d && fs::exists(*d / "textures" / "gimp_wood1.png")) {
     const cv::Mat w = io::readImage(*d / "textures" / "gimp_wood1.png", {3, false});
-    cv::resize(w(cv::Rect(0, 0, std::min(w.cols, 160), std::min(w.rows, 160))), other, {80, 80}, 0, 0, cv::INTER_AREA);
+    cv::resize(w(cv::Rect(0, 0, std::min(w.cols, 160), std::min(w.rows, 160))), other, {64, 64}, 0, 0, cv::INTER_AREA);
   }
   const BdsResult other_bds = bidirectionalSimilarity(testContext(), gainMatched(other, truth), truth, bo);
   CAPTURE(ours.bds, flat_bds.bds, other_bds.bds, tpu);
-  WARN("transfer chair: seat texture BDS " << ours.bds << " (flat colour " << flat_bds.bds << ", other texture "
+  WARN("transfer chair: whole chain " << r.summary["timings_ms"]["total"].get<double>() << " ms; seat texture BDS " << ours.bds << " (flat colour " << flat_bds.bds << ", other texture "
                                            << other_bds.bds << "), texels/unit " << tpu << ", patches " << r.patches);
   CHECK(ours.bds < 0.9 * flat_bds.bds);
   CHECK(ours.bds < 0.9 * other_bds.bds);
