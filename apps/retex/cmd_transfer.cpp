@@ -17,6 +17,7 @@
 #include "io/image.h"
 #include "io/mesh_io.h"
 #include "pipelines/transfer/pipeline.h"
+#include "pipelines/transfer/propagate.h"
 
 namespace retex::app {
 
@@ -111,7 +112,81 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
                r.patches, r.groups, r.texels_per_unit, r.camera_estimated ? ", camera estimated" : "");
 }
 
+struct PropagateCommandOptions {
+  std::string from;                 // --from
+  std::vector<std::string> shapes;  // --shapes
+  std::string output;               // -o
+  bool absolute_scale = false;      // --absolute-scale
+};
+
+void runPropagateCommand(const CommonFlags& flags, const PropagateCommandOptions& c) {
+  applyCommonFlags(flags);
+  RETEX_CHECK_INPUT(!c.output.empty(), "-o", "an output folder is required");
+  RETEX_CHECK_INPUT(!c.shapes.empty(), "--shapes", "at least one mesh is required");
+  transfer::TransferOutput from;
+  try {
+    from = transfer::loadTransferOutput(c.from);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(e.message(), "--from");
+  }
+  // Every mesh is read (and checked) before anything is computed or written.
+  std::vector<io::Mesh> meshes;
+  meshes.reserve(c.shapes.size());
+  for (const std::string& path : c.shapes) {
+    meshes.push_back(io::readMesh(path));
+    RETEX_CHECK_INPUT(meshes.back().faceCount() > 0, path, "the mesh has no faces");
+  }
+  std::vector<transfer::NamedMesh> named;
+  for (size_t i = 0; i < meshes.size(); ++i)
+    named.push_back({fs::path(c.shapes[i]).stem().string(), c.shapes[i], &meshes[i]});
+  transfer::PropagateOptions o;
+  o.absolute_scale = c.absolute_scale;
+  o.seed = flags.seed;
+  auto ctx = openContext(flags);
+  nlohmann::json j;
+  try {
+    j = transfer::runPropagate(*ctx, from, named, o, c.output);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(e.message(), e.subject() == "output" ? "-o" : e.subject() == "shapes" ? "--shapes" : e.subject());
+  }
+  j["device"] = deviceJson(ctx->info());
+  if (flags.json) {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  for (const auto& m : j["meshes"]) {
+    std::string parts;
+    for (const auto& p : m["parts"])
+      parts += fmt::format("{}{}->group {} ({})", parts.empty() ? "" : ", ", p["part"].get<std::string>(),
+                           p["group"].get<int>(), p["by"].get<std::string>());
+    fmt::print("retex propagate: {} -> {}/{} [{}] in {:.0f} ms\n", m["source"].get<std::string>(), c.output,
+               m["folder"].get<std::string>(), parts, m["total_ms"].get<double>());
+  }
+}
+
 }  // namespace
+
+void addPropagateCommand(CLI::App& app) {
+  auto flags = std::make_shared<CommonFlags>();
+  auto options = std::make_shared<PropagateCommandOptions>();
+  CLI::App* cmd =
+      app.add_subcommand("propagate",
+                         "Carry the textures of a `retex transfer` output over to other meshes of a co-aligned "
+                         "collection (Wang et al. 2016 §5)")
+          ->footer(
+              "Example:\n  retex propagate --from out/chair/ --shapes chairs/a.obj chairs/b.obj -o out/collection/\n"
+              "Writes OUT/<mesh stem>/ with shape.glb, shape.obj (+ .mtl, atlas PNG), parts.json (the material\n"
+              "group of each part, matched by name or else by position and size), camera.json,\n"
+              "renders/estimated_view.png, renders/novel_view.png and summary.json; OUT/summary.json lists all.");
+  addCommonFlags(cmd, *flags);
+  cmd->add_option("--from", options->from, "Output folder of `retex transfer`")->required();
+  cmd->add_option("--shapes", options->shapes, "Meshes of the collection (.obj .ply .off), co-aligned with the shape")
+      ->required();
+  cmd->add_option("-o,--output", options->output, "Output folder (one subfolder per mesh)")->required();
+  cmd->add_flag("--absolute-scale", options->absolute_scale,
+                "Keep the shape's texels per unit (default: scaled by the object size ratio)");
+  cmd->callback([flags, options] { runPropagateCommand(*flags, *options); });
+}
 
 void addTransferCommand(CLI::App& app) {
   auto flags = std::make_shared<CommonFlags>();

@@ -14,5 +14,6 @@ void addUvCommand(CLI::App& app);
 void addSynthCommand(CLI::App& app);
 void addRetextureCommand(CLI::App& app);
 void addTransferCommand(CLI::App& app);
+void addPropagateCommand(CLI::App& app);
 
 }  // namespace retex::app

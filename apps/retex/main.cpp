@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   retex::app::addSynthCommand(app);
   retex::app::addRetextureCommand(app);
   retex::app::addTransferCommand(app);
+  retex::app::addPropagateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,6 +1,8 @@
 #include "pipelines/transfer/grouping.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <map>
 #include <numeric>
 
@@ -14,11 +16,40 @@ void GroupingOptions::check() const {
   RETEX_CHECK_ARG(min_successes >= 1, "min_successes", "min_successes must be >= 1, got {}", min_successes);
   RETEX_CHECK_ARG(thin_radius > 0 && std::isfinite(thin_radius), "thin_radius", "thin_radius must be > 0, got {}",
                   thin_radius);
+  RETEX_CHECK_ARG(join_min_color_overlap >= 0 && join_min_color_overlap <= 1, "join_min_color_overlap",
+                  "join_min_color_overlap must be in [0, 1], got {}", join_min_color_overlap);
   symmetry.check();
   adjacency.check();
 }
 
 namespace {
+
+// Histogram intersection (0..1) of the CIELab colours of the pixels of `a` and of `b`:
+// 8 bins of L over [0, 100], 12 of a and of b over [-48, 48] (clamped), each histogram
+// normalized to sum 1.
+double labHistogramIntersection(const cv::Mat& lab, const cv::Mat& a, const cv::Mat& b) {
+  auto hist = [&](const cv::Mat& m) {
+    std::vector<double> h(8 * 12 * 12, 0.0);
+    double n = 0;
+    for (int y = 0; y < m.rows; ++y)
+      for (int x = 0; x < m.cols; ++x) {
+        if (!m.at<uchar>(y, x)) continue;
+        const cv::Vec3f c = lab.at<cv::Vec3f>(y, x);
+        const int l = std::clamp(int(c[0] / 12.5f), 0, 7);
+        const int ca = std::clamp(int(std::floor((c[1] + 48.f) / 8.f)), 0, 11);
+        const int cb = std::clamp(int(std::floor((c[2] + 48.f) / 8.f)), 0, 11);
+        h[size_t((l * 12 + ca) * 12 + cb)] += 1;
+        n += 1;
+      }
+    if (n > 0)
+      for (double& v : h) v /= n;
+    return h;
+  };
+  const std::vector<double> ha = hist(a), hb = hist(b);
+  double s = 0;
+  for (size_t i = 0; i < ha.size(); ++i) s += std::min(ha[i], hb[i]);
+  return s;
+}
 
 struct UnionFind {
   std::vector<int> parent;
@@ -90,6 +121,8 @@ Grouping groupMaterials(const io::Mesh& mesh, const std::vector<Patch>& patches,
   for (int p = 0; p < n; ++p) final_root[size_t(p)] = uf.find(p);
   std::map<int, cv::Vec3f> plain_color;  // by root
   const cv::Mat obj = mask != 0;
+  cv::Mat lab;
+  cv::cvtColor(cv::min(cv::max(photo, 0.0), 1.0), lab, cv::COLOR_RGB2Lab);
   for (int root = 0; root < n; ++root) {
     if (uf.find(root) != root || largest[size_t(root)] >= 0) continue;
     cv::Mat vis = cv::Mat::zeros(photo.size(), CV_8UC1);
@@ -136,6 +169,25 @@ Grouping groupMaterials(const io::Mesh& mesh, const std::vector<Patch>& patches,
         if (target < 0 || patches[largest[size_t(r)]].square.area() > patches[largest[size_t(target)]].square.area())
           target = r;
       if (visible > 0) why = "largest";
+    }
+    if (visible > 0 && o.join_min_color_overlap > 0) {
+      // The target's colours: the photo inside its patches' squares (the material as
+      // registered), else its visible pixels.
+      cv::Mat target_vis = cv::Mat::zeros(photo.size(), CV_8UC1);
+      for (const Patch& pt : patches)
+        if (uf.find(pt.part) == target) target_vis(pt.square & cv::Rect(0, 0, photo.cols, photo.rows)).setTo(255);
+      target_vis &= obj;
+      if (cv::countNonZero(target_vis) == 0) {
+        for (int p = 0; p < n; ++p)
+          if (uf.find(p) == target) target_vis |= (part_map == p);
+        target_vis &= obj;
+      }
+      const double agree = cv::countNonZero(target_vis) > 0 ? labHistogramIntersection(lab, vis, target_vis) : 1.0;
+      if (agree < o.join_min_color_overlap) {
+        plain_color[root] = meanColor(vis);
+        for (int p : members[size_t(root)]) g.reason[size_t(p)] = "unlike";
+        continue;
+      }
     }
     for (int p : members[size_t(root)]) {
       final_root[size_t(p)] = target;

@@ -13,7 +13,12 @@
 //       is the silhouette-to-silhouette correspondence here, see docs/transfer.md), reason "thin";
 //     - otherwise large: joins, among the patched groups it touches (geom::partAdjacency),
 //       the one with the largest patch; touching none, the patched group with the largest
-//       patch overall; reason "adjacent" / "largest".
+//       patch overall; reason "adjacent" / "largest". Beyond the paper: a visible part joins
+//       only when its colours agree with the target group's: the intersection of the two
+//       CIELab histograms (8 L x 12 a x 12 b bins) of its visible pixels and of the photo
+//       inside the target's patch squares is at least join_min_color_overlap; otherwise it
+//       becomes a plain-colour group, reason "unlike" (a wooden frame next to a patterned
+//       cushion must not take the cushion's texture, as the paper's rule would give it).
 //     With no patched group at all every part becomes a plain-colour group (invisible parts:
 //     the mean colour of the whole mask).
 #include <string>
@@ -31,6 +36,7 @@ namespace retex::transfer {
 struct GroupingOptions {
   int min_successes = 1;                 // successful registrations between two parts' patches that merge them (>= 1)
   double thin_radius = 10.0;             // a patchless part is thin when no disc of this radius (px) fits in its visible pixels (> 0)
+  double join_min_color_overlap = 0.3;   // colour-histogram intersection a large visible patchless part needs to join a group (0 = no check)
   bool use_symmetry = true;              // mirror-symmetric parts start in one group
   geom::SymmetryOptions symmetry;        // how mirror pairs are found
   geom::PartAdjacencyOptions adjacency;  // how touching parts are found
@@ -48,7 +54,7 @@ struct MaterialGroup {
 struct Grouping {
   std::vector<MaterialGroup> groups;   // ordered by their smallest part id
   std::vector<int> group_of_part;      // group index per part
-  std::vector<std::string> reason;     // per part: "patched", "mirror", "registered", "thin", "adjacent", "largest", "invisible", "plain"
+  std::vector<std::string> reason;     // per part: "patched", "mirror", "registered", "thin", "adjacent", "largest", "unlike", "invisible", "plain"
 };
 
 // `patches` / `graph` from stages 2-3 (graph indices refer to `patches`); `photo` CV_32FC3,

@@ -18,6 +18,7 @@
 #include "io/exr.h"
 #include "io/export.h"
 #include "io/image.h"
+#include "pipelines/transfer/output.h"
 #include "pipelines/transfer/trust.h"
 
 namespace retex::transfer {
@@ -30,43 +31,6 @@ json vec3(const cv::Vec3d& v) { return json::array({v[0], v[1], v[2]}); }
 
 void writeJson(const fs::path& path, const json& j) { writeFileAtomic(path, j.dump(2) + "\n"); }
 
-// Removes the temporary folder unless released (a failed run leaves nothing behind).
-struct TempDir {
-  fs::path path;
-  bool released = false;
-  ~TempDir() {
-    if (released || path.empty()) return;
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
-
-fs::path normalizedDir(const fs::path& p) {
-  fs::path n = p.lexically_normal();
-  if (n.filename().empty()) n = n.parent_path();
-  return n;
-}
-
-// Linear shading -> a factor for the sRGB texture of the textured renderer (mean 1).
-cv::Mat renderFactor(const cv::Mat& shading) {
-  cv::Mat gray(shading.size(), CV_32FC1, cv::Scalar(0));
-  double sum = 0, n = 0;
-  for (int y = 0; y < shading.rows; ++y)
-    for (int x = 0; x < shading.cols; ++x) {
-      const cv::Vec3f s = shading.at<cv::Vec3f>(y, x);
-      const float g = 0.2126f * s[0] + 0.7152f * s[1] + 0.0722f * s[2];
-      if (std::isfinite(g) && g > 0) {
-        gray.at<float>(y, x) = g;
-        sum += g;
-        n += 1;
-      }
-    }
-  if (n > 0) gray *= 1.0 / (sum / n);
-  cv::Mat f;
-  cv::pow(cv::max(gray, 0.0), 1.0 / 2.2, f);
-  return f;
-}
-
 // The texel density of the photo when no patch gives one: f / median depth of S.
 double cameraDensity(const geom::Camera& cam, const geom::RasterMaps& maps) {
   std::vector<float> d;
@@ -77,25 +41,6 @@ double cameraDensity(const geom::Camera& cam, const geom::RasterMaps& maps) {
   std::nth_element(d.begin(), d.begin() + long(d.size() / 2), d.end());
   if (cam.orthographic) return cam.K(0, 0);
   return cam.K(0, 0) / std::max(1e-6, double(d[d.size() / 2]));
-}
-
-// The atlas: every chart's rectangle (plus the margin) filled from its part's group texture,
-// wrapping, with the chart's +v = the texture's up (row 0 at the top).
-cv::Mat buildAtlas(const geom::UvAtlas& atlas, const std::vector<int>& group_of_part,
-                   const std::vector<BaseTexture>& textures, int margin) {
-  cv::Mat out(std::max(1, atlas.height), std::max(1, atlas.width), CV_32FC3, cv::Scalar::all(0.5));
-  for (const geom::UvChart& c : atlas.charts) {
-    const cv::Mat& tex = textures[size_t(group_of_part[size_t(c.part)])].texture;
-    const int N = tex.cols, M = tex.rows;
-    for (int y = std::max(0, c.y - margin); y < std::min(atlas.height, c.y + c.height + margin); ++y)
-      for (int x = std::max(0, c.x - margin); x < std::min(atlas.width, c.x + c.width + margin); ++x) {
-        int tx = (x - c.x) % N, ty = (y - c.y) % M;
-        if (tx < 0) tx += N;
-        if (ty < 0) ty += M;
-        out.at<cv::Vec3f>(atlas.height - 1 - y, x) = tex.at<cv::Vec3f>(M - 1 - ty, tx);
-      }
-  }
-  return out;
 }
 
 // Uniform mix of the basis when no pixel pair constrains the lights.
@@ -216,16 +161,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   RETEX_CHECK_INPUT(mesh.faceCount() > 0, "shape", "the shape has no faces");
   if (mesh.partCount() == 1)
     log().warn("the shape has no part segmentation: it is treated as one part ('{}'), one material", mesh.part_names[0]);
-  const fs::path out_dir = normalizedDir(out_dir_in);
-  RETEX_CHECK_INPUT(!out_dir.empty(), "output", "an output folder is required");
-  bool replace = false;
-  if (fs::exists(out_dir)) {
-    RETEX_CHECK_INPUT(fs::is_directory(out_dir), "output", "'{}' exists and is not a folder", out_dir.string());
-    const bool empty = fs::is_empty(out_dir);
-    RETEX_CHECK_INPUT(empty || fs::exists(out_dir / "summary.json"), "output",
-                      "'{}' exists, is not empty and is not a previous transfer output", out_dir.string());
-    replace = !empty;
-  }
+  StagedDir staged(out_dir_in, "output");
   summary.addTiming("inputs", sw.ms());
 
   // ---- 1. camera ----
@@ -265,15 +201,9 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
                     100 * overlap, 100 * options.min_camera_overlap);
 
   // ---- the output folder (temporary sibling) ----
-  TempDir tmp;
-  tmp.path = out_dir.parent_path() / fmt::format(".{}.tmp-{}", out_dir.filename().string(), ::getpid());
-  if (tmp.path.parent_path().empty()) tmp.path = fs::path(".") / tmp.path;
-  {
-    std::error_code ec;
-    fs::remove_all(tmp.path, ec);
-  }
-  ensureDirectory(tmp.path / "textures");
-  ensureDirectory(tmp.path / "renders");
+  const fs::path tmp_dir = staged.create();
+  ensureDirectory(tmp_dir / "textures");
+  ensureDirectory(tmp_dir / "renders");
   const fs::path keep = options.keep_intermediates;
   if (!keep.empty()) ensureDirectory(keep);
   if (!keep.empty()) {
@@ -338,38 +268,21 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   uo.up = options.up;
   uo.seed = options.seed;
   io::Mesh uv_mesh = mesh;
-  geom::UvAtlas atlas;
-  try {
-    atlas = geom::computeUvCharts(uv_mesh, uo);
-  } catch (const InvalidArgument& e) {
-    if (e.subject() != "texels_per_unit") throw;
-    // The photo is so dense that the atlas would be too large: halve until it fits.
-    log().warn("UV atlas at {:.1f} texels per unit exceeds {} texels; lowering the density", tpu, uo.max_atlas_size);
-    for (;;) {
-      uo.texels_per_unit *= 0.5;
-      try {
-        atlas = geom::computeUvCharts(uv_mesh, uo);
-        break;
-      } catch (const InvalidArgument& e2) {
-        if (e2.subject() != "texels_per_unit" || uo.texels_per_unit < 1) throw;
-      }
-    }
-  }
+  const geom::UvAtlas atlas = chartsThatFit(uv_mesh, uo);
   result.texels_per_unit = atlas.texels_per_unit;
-  const cv::Mat atlas_image = buildAtlas(atlas, grouping.group_of_part, textures, uo.margin);
+  std::vector<cv::Mat> group_images;
+  for (const BaseTexture& t : textures) group_images.push_back(t.texture);
+  const cv::Mat atlas_image = buildAtlas(atlas, grouping.group_of_part, group_images, uo.margin);
   summary.addTiming("uv_atlas", sw.ms());
 
   // ---- 8. outputs ----
   sw.reset();
-  std::vector<io::Material> materials = io::defaultMaterials(uv_mesh);
-  for (auto& m : materials) m.texture = atlas_image;
-  io::exportObj(tmp.path / "shape.obj", uv_mesh, materials);
-  io::exportGlb(tmp.path / "shape.glb", uv_mesh, materials);
+  exportTexturedShape(tmp_dir, uv_mesh, atlas_image);
   json groups = json::array();
   for (size_t k = 0; k < grouping.groups.size(); ++k) {
     const MaterialGroup& g = grouping.groups[k];
     const std::string name = fmt::format("group_{}.png", k);
-    io::writeImage(tmp.path / "textures" / name, textures[k].texture);
+    io::writeImage(tmp_dir / "textures" / name, textures[k].texture);
     json parts = json::array();
     for (int p : g.parts) parts.push_back(mesh.part_names[size_t(p)]);
     json plain = nullptr;
@@ -388,22 +301,22 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
                       {"hole_fraction", textures[k].hole_fraction},
                       {"tiling_share", textures[k].tiling_share}});
   }
-  writeJson(tmp.path / "textures" / "groups.json", json{{"groups", groups}});
+  writeJson(tmp_dir / "textures" / "groups.json", json{{"groups", groups}});
   json lights = lightsToJson(illum, basis.directions);
   lights["coefficients"] = {{"R", illum.coefficients[0]}, {"G", illum.coefficients[1]}, {"B", illum.coefficients[2]}};
   lights["energy"] = illum.energy;
   lights["energy_uniform"] = illum.energy_uniform;
   lights["pairs_used"] = illum.pairs_used;
   lights["fallback_uniform"] = illum_fallback;
-  writeJson(tmp.path / "illumination.json", lights);
-  io::writeExr(tmp.path / "shading.exr", illum.shading, {"R", "G", "B"});
-  geom::writeCamera(tmp.path / "camera.json", cam);
+  writeJson(tmp_dir / "illumination.json", lights);
+  io::writeExr(tmp_dir / "shading.exr", illum.shading, {"R", "G", "B"});
+  geom::writeCamera(tmp_dir / "camera.json", cam);
   {
     const geom::DeviceMesh duv = geom::DeviceMesh::upload(ctx, uv_mesh);
     geom::TexturedOptions to;
     to.shading = geom::TexturedShading::image;
     to.shading_image = renderFactor(illum.shading);
-    io::writeImage(tmp.path / "renders" / "estimated_view.png", geom::renderTextured(ctx, duv, cam, atlas_image, to));
+    io::writeImage(tmp_dir / "renders" / "estimated_view.png", geom::renderTextured(ctx, duv, cam, atlas_image, to));
     geom::ViewOptions vo;
     vo.width = cam.width;
     vo.height = cam.height;
@@ -411,7 +324,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
     const std::vector<geom::Camera> turn = geom::turntableCameras(uv_mesh, 8, 20.0, vo);
     geom::TexturedOptions tn;
     tn.shading = geom::TexturedShading::light;
-    io::writeImage(tmp.path / "renders" / "novel_view.png", geom::renderTextured(ctx, duv, turn[3], atlas_image, tn));
+    io::writeImage(tmp_dir / "renders" / "novel_view.png", geom::renderTextured(ctx, duv, turn[3], atlas_image, tn));
   }
   summary.addTiming("write", sw.ms());
 
@@ -496,20 +409,10 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
                   {"atlas_height", atlas.height},
                   {"uv_charts", atlas.charts.size()}};
   summary.addTiming("total", total.ms());
-  summary.write(tmp.path / "summary.json");
+  summary.write(tmp_dir / "summary.json");
   result.summary = j;
 
-  fs::path old;
-  if (replace) {
-    old = out_dir.parent_path() / fmt::format(".{}.old-{}", out_dir.filename().string(), ::getpid());
-    if (old.parent_path().empty()) old = fs::path(".") / old;
-    fs::rename(out_dir, old);
-  } else if (fs::exists(out_dir)) {
-    fs::remove(out_dir);  // empty
-  }
-  fs::rename(tmp.path, out_dir);
-  tmp.released = true;
-  if (!old.empty()) fs::remove_all(old);
+  staged.commit();
   return result;
 }
 

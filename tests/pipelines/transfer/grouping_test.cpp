@@ -102,15 +102,24 @@ TEST_CASE("without successful registrations patched parts stay apart; a large pa
     CHECK(g.group_of_part[0] != g.group_of_part[1]);
   }
   {
-    // Only the seat has patches: the back is large and patchless and touches the seat.
+    // Only the seat has patches: the back is large and patchless, touches the seat and has
+    // its colour, so it joins; the legs count as large too now and touch the seat, but their
+    // colour differs (near-black against the seat's brown): plain colours of their own.
     transfer::GroupingOptions opt;
-    opt.thin_radius = 3;  // the legs count as large too now: they touch the seat as well
+    opt.thin_radius = 3;
     const std::vector<transfer::Patch> patches{patchOn(0, 40)};
     const transfer::Grouping g = transfer::groupMaterials(s.mesh, patches, {}, s.photo, s.mask, s.part, opt);
     CAPTURE(g.reason[1], g.reason[2]);
     CHECK(g.reason[1] == "adjacent");
     CHECK(g.group_of_part[1] == g.group_of_part[0]);
-    CHECK(g.group_of_part[2] == g.group_of_part[0]);
+    CHECK(g.reason[2] == "unlike");
+    CHECK(g.group_of_part[2] != g.group_of_part[0]);
+    REQUIRE(g.groups[size_t(g.group_of_part[2])].plain);
+    CHECK(cv::norm(g.groups[size_t(g.group_of_part[2])].plain_color - s.colors[2]) < 0.02);
+    // Without the colour check the paper's rule joins them to the seat.
+    opt.join_min_color_overlap = 0;
+    const transfer::Grouping paper = transfer::groupMaterials(s.mesh, patches, {}, s.photo, s.mask, s.part, opt);
+    CHECK(paper.group_of_part[2] == paper.group_of_part[0]);
   }
   {
     // No patch anywhere: every part is a plain colour.

@@ -1,0 +1,150 @@
+#include "pipelines/transfer/output.h"
+
+#include <algorithm>
+#include <cmath>
+#include <unistd.h>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "core/log.h"
+#include "geom/views.h"
+#include "io/export.h"
+
+namespace retex::transfer {
+
+namespace {
+
+fs::path normalizedDir(const fs::path& p) {
+  fs::path n = p.lexically_normal();
+  if (n.filename().empty()) n = n.parent_path();
+  return n;
+}
+
+fs::path sibling(const fs::path& dir, const std::string& tag) {
+  fs::path s = dir.parent_path() / fmt::format(".{}.{}-{}", dir.filename().string(), tag, ::getpid());
+  if (s.parent_path().empty()) s = fs::path(".") / s;
+  return s;
+}
+
+}  // namespace
+
+StagedDir::StagedDir(const fs::path& out_dir, const std::string& subject, const std::string& marker)
+    : out_dir_(normalizedDir(out_dir)) {
+  RETEX_CHECK_INPUT(!out_dir_.empty(), subject, "an output folder is required");
+  if (fs::exists(out_dir_)) {
+    RETEX_CHECK_INPUT(fs::is_directory(out_dir_), subject, "'{}' exists and is not a folder", out_dir_.string());
+    const bool empty = fs::is_empty(out_dir_);
+    RETEX_CHECK_INPUT(empty || fs::exists(out_dir_ / marker), subject,
+                      "'{}' exists, is not empty and is not a previous output (no {})", out_dir_.string(), marker);
+    replace_ = !empty;
+  }
+}
+
+StagedDir::~StagedDir() {
+  if (committed_ || tmp_.empty()) return;
+  std::error_code ec;
+  fs::remove_all(tmp_, ec);
+}
+
+const fs::path& StagedDir::create() {
+  if (!tmp_.empty()) return tmp_;
+  tmp_ = sibling(out_dir_, "tmp");
+  std::error_code ec;
+  fs::remove_all(tmp_, ec);
+  ensureDirectory(tmp_);
+  return tmp_;
+}
+
+void StagedDir::commit() {
+  create();
+  fs::path old;
+  if (replace_ && fs::exists(out_dir_)) {
+    old = sibling(out_dir_, "old");
+    std::error_code ec;
+    fs::remove_all(old, ec);
+    fs::rename(out_dir_, old);
+  } else if (fs::exists(out_dir_)) {
+    fs::remove(out_dir_);  // an empty folder
+  }
+  fs::rename(tmp_, out_dir_);
+  committed_ = true;
+  if (!old.empty()) {
+    std::error_code ec;
+    fs::remove_all(old, ec);
+  }
+}
+
+geom::UvAtlas chartsThatFit(io::Mesh& mesh, geom::UvChartOptions options) {
+  for (bool warned = false;;) {
+    try {
+      return geom::computeUvCharts(mesh, options);
+    } catch (const InvalidArgument& e) {
+      if (e.subject() != "texels_per_unit" || options.texels_per_unit < 1) throw;
+      if (!warned)
+        log().warn("UV atlas at {:.1f} texels per unit exceeds {} texels; lowering the density",
+                   options.texels_per_unit, options.max_atlas_size);
+      warned = true;
+      options.texels_per_unit *= 0.5;
+    }
+  }
+}
+
+cv::Mat buildAtlas(const geom::UvAtlas& atlas, const std::vector<int>& group_of_part,
+                   const std::vector<cv::Mat>& textures, int margin) {
+  cv::Mat out(std::max(1, atlas.height), std::max(1, atlas.width), CV_32FC3, cv::Scalar::all(0.5));
+  for (const geom::UvChart& c : atlas.charts) {
+    const cv::Mat& tex = textures.at(size_t(group_of_part.at(size_t(c.part))));
+    const int N = tex.cols, M = tex.rows;
+    for (int y = std::max(0, c.y - margin); y < std::min(atlas.height, c.y + c.height + margin); ++y)
+      for (int x = std::max(0, c.x - margin); x < std::min(atlas.width, c.x + c.width + margin); ++x) {
+        int tx = (x - c.x) % N, ty = (y - c.y) % M;
+        if (tx < 0) tx += N;
+        if (ty < 0) ty += M;
+        out.at<cv::Vec3f>(atlas.height - 1 - y, x) = tex.at<cv::Vec3f>(M - 1 - ty, tx);
+      }
+  }
+  return out;
+}
+
+cv::Mat renderFactor(const cv::Mat& shading) {
+  cv::Mat gray(shading.size(), CV_32FC1, cv::Scalar(0));
+  double sum = 0, n = 0;
+  for (int y = 0; y < shading.rows; ++y)
+    for (int x = 0; x < shading.cols; ++x) {
+      const cv::Vec3f s = shading.at<cv::Vec3f>(y, x);
+      const float g = 0.2126f * s[0] + 0.7152f * s[1] + 0.0722f * s[2];
+      if (std::isfinite(g) && g > 0) {
+        gray.at<float>(y, x) = g;
+        sum += g;
+        n += 1;
+      }
+    }
+  if (n > 0) gray *= 1.0 / (sum / n);
+  cv::Mat f;
+  cv::pow(cv::max(gray, 0.0), 1.0 / 2.2, f);
+  return f;
+}
+
+void exportTexturedShape(const fs::path& dir, const io::Mesh& uv_mesh, const cv::Mat& atlas_image) {
+  std::vector<io::Material> materials = io::defaultMaterials(uv_mesh);
+  for (auto& m : materials) m.texture = atlas_image;
+  io::exportObj(dir / "shape.obj", uv_mesh, materials);
+  io::exportGlb(dir / "shape.glb", uv_mesh, materials);
+}
+
+geom::Camera reframedCamera(const geom::Camera& reference, const io::Mesh& reference_mesh, const io::Mesh& mesh) {
+  const geom::BoundingSphere a = geom::boundingSphere(reference_mesh), b = geom::boundingSphere(mesh);
+  const double s = b.radius / a.radius;
+  geom::Camera c = reference;
+  const cv::Vec3d eye = b.center + (reference.center() - a.center) * s;
+  c.t = -(c.R * eye);
+  if (c.orthographic) {
+    c.K(0, 0) /= s;
+    c.K(1, 1) /= s;
+  }
+  return c;
+}
+
+}  // namespace retex::transfer

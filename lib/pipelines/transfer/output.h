@@ -1,0 +1,67 @@
+#pragma once
+// Pieces shared by `retex transfer` (pipeline.h) and `retex propagate` (propagate.h):
+// the staged output folder, the per-part UV charts at a texel density that fits the atlas
+// limit, the texture atlas filled from the material groups' base textures, and the
+// textured exports and renders.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "cl/context.h"
+#include "geom/camera.h"
+#include "geom/uv_charts.h"
+#include "io/mesh.h"
+
+namespace retex::transfer {
+
+namespace fs = std::filesystem;
+
+// An output folder written in a temporary sibling (".<name>.tmp-<pid>") and renamed onto
+// its final path by commit(); destroyed uncommitted, it removes the temporary folder, so
+// a failed run leaves nothing behind and a previous output stays as it was.
+class StagedDir {
+ public:
+  // Checks `out_dir` before any work: it must be absent, an empty folder, or a previous
+  // output (a folder holding `marker`), which commit() replaces. InvalidInput naming
+  // `subject` otherwise.
+  StagedDir(const fs::path& out_dir, const std::string& subject, const std::string& marker = "summary.json");
+  ~StagedDir();
+  StagedDir(const StagedDir&) = delete;
+  StagedDir& operator=(const StagedDir&) = delete;
+  // Creates the temporary folder (once) and returns it: everything is written in there.
+  const fs::path& create();
+  const fs::path& finalPath() const { return out_dir_; }
+  // Renames the temporary folder onto the final path (replacing a previous output).
+  void commit();
+
+ private:
+  fs::path out_dir_, tmp_;
+  bool replace_ = false, committed_ = false;
+};
+
+// geom::computeUvCharts at `texels_per_unit`; when the atlas would exceed the size limit
+// the density is halved (with a warning) until it fits.
+geom::UvAtlas chartsThatFit(io::Mesh& mesh, geom::UvChartOptions options);
+
+// The atlas image: every chart's rectangle (plus `margin`) filled from the base texture
+// of its part's group (`group_of_part[part]` indexes `textures`), wrapping, with the
+// chart's +v along the texture's up (row 0 at the top). RGB CV_32FC3.
+cv::Mat buildAtlas(const geom::UvAtlas& atlas, const std::vector<int>& group_of_part,
+                   const std::vector<cv::Mat>& textures, int margin);
+
+// Linear RGB shading -> the factor the textured renderer applies to the sRGB atlas
+// (luminance, mean 1 over covered pixels, gamma 1/2.2). CV_32FC1.
+cv::Mat renderFactor(const cv::Mat& shading);
+
+// Writes dir/shape.obj (+ shape.mtl and the atlas PNG per part material) and dir/shape.glb.
+void exportTexturedShape(const fs::path& dir, const io::Mesh& uv_mesh, const cv::Mat& atlas_image);
+
+// A camera for `mesh` that sees it from the side `reference` saw `reference_mesh` from:
+// the same intrinsics and orientation, the eye at the same direction from the bounding-
+// sphere centre and at a distance scaled by the two radii (so the mesh fills the frame as
+// the reference did).
+geom::Camera reframedCamera(const geom::Camera& reference, const io::Mesh& reference_mesh, const io::Mesh& mesh);
+
+}  // namespace retex::transfer
