@@ -16,62 +16,98 @@
 
 inline int popcount4(uint c) { return (int)((c & 1u) + ((c >> 1) & 1u) + ((c >> 2) & 1u) + ((c >> 3) & 1u)); }
 
-// Neighbour sums with clamped indices and 0/1 weights: every load is in bounds and
-// contiguous across work-items (PoCL vectorizes them); absent neighbours add 0.
-inline float fine_sum(__global const float* v, int w, size_t i, uint c) {
-  const size_t iN = (c & KN) ? i - w : i, iS = (c & KS) ? i + w : i;
-  const size_t iW = (c & KW) ? i - 1 : i, iE = (c & KE) ? i + 1 : i;
-  float s = 0.0f;
-  s += (float)(c & 1u) * v[iN];
-  s += (float)((c >> 1) & 1u) * v[iS];
-  s += (float)((c >> 2) & 1u) * v[iW];
-  s += (float)((c >> 3) & 1u) * v[iE];
-  return s;
-}
+// ---- row-segment launch -----------------------------------------------------------
+// The per-cell kernels below run one work-item per row segment of `seg` cells (global size
+// (ceil(w / seg), h)) and loop over the segment: PoCL's CPU device vectorizes such
+// contiguous inner loops (8 floats per instruction), where one work-item per cell ran about
+// 10x slower (docs/kernels.md). Rows above / below are clamped row pointers (their weights are
+// 0 at the grid border); the first and last cell of a row are peeled so that the inner loop
+// has no index clamping. The body (the macro's argument) sees x, xw / xe (west / east index, clamped) and hw / he (1 when
+// that neighbour is inside the grid, else 0).
+#define SEG_BEGIN                                           \
+  const int y = get_global_id(1);                           \
+  const int x0 = get_global_id(0) * seg;                    \
+  if (y >= h || x0 >= w) return;                            \
+  const int x1 = min(w, x0 + seg);                          \
+  const size_t r0 = (size_t)y * w;                          \
+  const size_t rN = y > 0 ? r0 - w : r0, rS = y + 1 < h ? r0 + w : r0;
 
-inline float coarse_sum(__global const float4* coef, __global const float* v, int w, int h, int x, int y, size_t i) {
-  const size_t iN = y > 0 ? i - w : i, iS = y + 1 < h ? i + w : i;
-  const size_t iW = x > 0 ? i - 1 : i, iE = x + 1 < w ? i + 1 : i;
-  const float4 k = coef[i];
-  const float wN = y > 0 ? coef[iN].y : 0.0f, wS = y + 1 < h ? k.y : 0.0f;
-  const float wW = x > 0 ? coef[iW].x : 0.0f, wE = x + 1 < w ? k.x : 0.0f;
-  float s = 0.0f;
-  s += wN * v[iN];
-  s += wS * v[iS];
-  s += wW * v[iW];
-  s += wE * v[iE];
-  return s;
-}
-
-// Red (color 0, (x + y) even) or black half-sweep, in place (a cell of one colour reads only
-// cells of the other). With zero_guess the iterate is taken as 0 and every cell not updated is
-// written 0 (this replaces clearing the correction before the first sweep).
-__kernel void mg_smooth_fine(__global const uchar* code, __global float* v, __global const float* b, int w, int h,
-                             int color, int zero_guess) {
-  const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= w || y >= h) return;
-  const size_t i = (size_t)y * w + x;
-  const uint c = code[i];
-  if (((x + y) & 1) != color || !(c & KFREE)) {
-    if (zero_guess) v[i] = 0.0f;
-    return;
+#define ROW_LOOP(...)                                                         \
+  {                                                                           \
+    int x = x0;                                                               \
+    if (x == 0) {                                                             \
+      const int xw = 0, xe = w > 1 ? 1 : 0;                                   \
+      const int hw = 0, he = w > 1;                                           \
+      __VA_ARGS__;                                                                   \
+      ++x;                                                                    \
+    }                                                                         \
+    const int xb = min(x1, w - 1);                                            \
+    for (; x < xb; ++x) {                                                     \
+      const int xw = x - 1, xe = x + 1;                                       \
+      const int hw = 1, he = 1;                                               \
+      __VA_ARGS__;                                                                   \
+    }                                                                         \
+    if (x < x1) {                                                             \
+      const int xw = x - 1, xe = x;                                           \
+      const int hw = 1, he = 0;                                               \
+      __VA_ARGS__;                                                                   \
+    }                                                                         \
   }
-  const float s = zero_guess ? 0.0f : fine_sum(v, w, i, c);
-  v[i] = (b[i] + s) / (float)popcount4(c);
+
+// Fine operator at cell x of the row: neighbour sum (0/1 weights from the code bits; absent
+// neighbours read a clamped cell with weight 0, which adds exactly 0).
+#define FINE_SUM(v, c)                                          \
+  ((((0.0f + (float)((c) & 1u) * (v)[rN + x]) + (float)(((c) >> 1) & 1u) * (v)[rS + x]) + \
+    (float)(((c) >> 2) & 1u) * (v)[r0 + xw]) + (float)(((c) >> 3) & 1u) * (v)[r0 + xe])
+
+// Coarse operator: weights wN (south weight of the cell above), wS, wW (east weight of the
+// cell to the west), wE; 0 outside the grid.
+#define COARSE_SUM(coef, v)                                                              \
+  ((((0.0f + (y > 0 ? coef[rN + x].y : 0.0f) * (v)[rN + x]) +                            \
+     (y + 1 < h ? coef[r0 + x].y : 0.0f) * (v)[rS + x]) +                                \
+    (hw ? coef[r0 + xw].x : 0.0f) * (v)[r0 + xw]) +                                      \
+   (he ? coef[r0 + x].x : 0.0f) * (v)[r0 + xe])
+
+// Red (color 0, (x + y) even) or black half-sweep from vin into vout (ping-pong: cells not
+// updated are copied). The result equals the in-place half-sweep (a cell of one colour reads
+// only cells of the other). With zero_guess the iterate is taken as 0 (vin is not read) and
+// every cell not updated is written 0 (this replaces clearing the correction first).
+__kernel void mg_smooth_fine(__global const uchar* restrict code, __global const float* restrict vin,
+                             __global float* restrict vout, __global const float* restrict b, int w, int h, int color,
+                             int zero_guess, int seg) {
+  SEG_BEGIN
+  if (zero_guess) {
+    ROW_LOOP({
+      const uint c = code[r0 + x];
+      const float nv = b[r0 + x] / (float)popcount4(c);
+      vout[r0 + x] = (((x + y) & 1) == color && (c & KFREE)) ? nv : 0.0f;
+    })
+  } else {
+    ROW_LOOP({
+      const uint c = code[r0 + x];
+      const float nv = (b[r0 + x] + FINE_SUM(vin, c)) / (float)popcount4(c);
+      vout[r0 + x] = (((x + y) & 1) == color && (c & KFREE)) ? nv : vin[r0 + x];
+    })
+  }
 }
 
-__kernel void mg_smooth_coarse(__global const float4* coef, __global float* v, __global const float* b, int w,
-                               int h, int color, int zero_guess) {
-  const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= w || y >= h) return;
-  const size_t i = (size_t)y * w + x;
-  const float diag = coef[i].z;
-  if (((x + y) & 1) != color || !(diag > 0.0f)) {
-    if (zero_guess) v[i] = 0.0f;
-    return;
+__kernel void mg_smooth_coarse(__global const float4* restrict coef, __global const float* restrict vin,
+                               __global float* restrict vout, __global const float* restrict b, int w, int h,
+                               int color, int zero_guess, int seg) {
+  SEG_BEGIN
+  if (zero_guess) {
+    ROW_LOOP({
+      const float diag = coef[r0 + x].z;
+      const float nv = b[r0 + x] / diag;
+      vout[r0 + x] = (((x + y) & 1) == color && diag > 0.0f) ? nv : 0.0f;
+    })
+  } else {
+    ROW_LOOP({
+      const float diag = coef[r0 + x].z;
+      const float nv = (b[r0 + x] + COARSE_SUM(coef, vin)) / diag;
+      vout[r0 + x] = (((x + y) & 1) == color && diag > 0.0f) ? nv : vin[r0 + x];
+    })
   }
-  const float s = zero_guess ? 0.0f : coarse_sum(coef, v, w, h, x, y, i);
-  v[i] = (b[i] + s) / diag;
 }
 
 // One full red-black sweep in a single pass (the two half-sweeps above, same arithmetic):
@@ -149,88 +185,127 @@ inline float transfer_norm(uint t) {
 
 // r = b - A v at free cells, 0 elsewhere; with scaled != 0, r / transfer_norm(tcode) (the
 // first step of the restriction, fused here).
-__kernel void mg_residual_fine(__global const uchar* code, __global const float* v, __global const float* b,
-                               __global float* r, int w, int h, __global const uchar* tcode, int scaled) {
-  const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= w || y >= h) return;
-  const size_t i = (size_t)y * w + x;
-  const uint c = code[i];
-  if (!(c & KFREE)) {
-    r[i] = 0.0f;
-    return;
-  }
-  const float s = fine_sum(v, w, i, c);
-  const float res = b[i] - ((float)popcount4(c) * v[i] - s);
-  r[i] = scaled ? res / transfer_norm(tcode[i]) : res;
+__kernel void mg_residual_fine(__global const uchar* restrict code, __global const float* restrict v,
+                               __global const float* restrict b, __global float* restrict r, int w, int h,
+                               __global const uchar* restrict tcode, int scaled, int seg) {
+  SEG_BEGIN
+  ROW_LOOP({
+    const uint c = code[r0 + x];
+    const float res = b[r0 + x] - ((float)popcount4(c) * v[r0 + x] - FINE_SUM(v, c));
+    const float out = scaled ? res / transfer_norm(tcode[r0 + x]) : res;
+    r[r0 + x] = (c & KFREE) ? out : 0.0f;
+  })
 }
 
-__kernel void mg_residual_coarse(__global const float4* coef, __global const float* v, __global const float* b,
-                                 __global float* r, int w, int h, __global const uchar* tcode, int scaled) {
-  const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= w || y >= h) return;
-  const size_t i = (size_t)y * w + x;
-  const float diag = coef[i].z;
-  if (!(diag > 0.0f)) {
-    r[i] = 0.0f;
-    return;
-  }
-  const float s = coarse_sum(coef, v, w, h, x, y, i);
-  const float res = b[i] - (diag * v[i] - s);
-  r[i] = scaled ? res / transfer_norm(tcode[i]) : res;
+__kernel void mg_residual_coarse(__global const float4* restrict coef, __global const float* restrict v,
+                                 __global const float* restrict b, __global float* restrict r, int w, int h,
+                                 __global const uchar* restrict tcode, int scaled, int seg) {
+  SEG_BEGIN
+  ROW_LOOP({
+    const float diag = coef[r0 + x].z;
+    const float res = b[r0 + x] - (diag * v[r0 + x] - COARSE_SUM(coef, v));
+    const float out = scaled ? res / transfer_norm(tcode[r0 + x]) : res;
+    r[r0 + x] = diag > 0.0f ? out : 0.0f;
+  })
 }
-
-__constant float kW1[4] = {1.0f, 3.0f, 3.0f, 1.0f};
 
 // Full weighting bc = P^T r from the scaled residual sc (0 at non-free fine cells): the fixed
 // tensor stencil (1 3 3 1) x (1 3 3 1) over the 4x4 fine cells around coarse cell (cx, cy).
-__kernel void mg_restrict(__global const float* sc, int fw, int fh, __global const uchar* ckind, __global float* bc,
-                          int cw, int ch) {
-  const int cx = get_global_id(0), cy = get_global_id(1);
-  if (cx >= cw || cy >= ch) return;
-  // rows / columns outside the fine grid read a clamped cell with weight 0 (adds exactly 0)
-  float acc = 0.0f;
-  if ((ckind[(size_t)cy * cw + cx] & 3u) == 1u) {
-    int fxs[4];
-    float wx[4];
-    for (int i = 0; i < 4; ++i) {
-      const int fx = 2 * cx - 1 + i;
-      const int in = fx >= 0 && fx < fw;
-      fxs[i] = in ? fx : 2 * cx;
-      wx[i] = in ? kW1[i] : 0.0f;
-    }
-    for (int j = 0; j < 4; ++j) {
-      const int fy = 2 * cy - 1 + j;
-      const int in = fy >= 0 && fy < fh;
-      __global const float* row_p = sc + (size_t)(in ? fy : 2 * cy) * fw;
-      float row = 0.0f;
-      row += wx[0] * row_p[fxs[0]];
-      row += wx[1] * row_p[fxs[1]];
-      row += wx[2] * row_p[fxs[2]];
-      row += wx[3] * row_p[fxs[3]];
-      acc += (in ? kW1[j] : 0.0f) * row;
-    }
+// Fine rows / columns outside the grid read a clamped cell with weight 0 (adds exactly 0).
+// Row segments of the coarse grid (w, h = coarse size).
+__kernel void mg_restrict(__global const float* restrict sc, int fw, int fh, __global const uchar* restrict ckind,
+                          __global float* restrict bc, int w, int h, int seg) {
+  SEG_BEGIN
+  const int fy0 = 2 * y - 1;
+  __global const float* rows[4];
+  float wy[4];
+  for (int j = 0; j < 4; ++j) {
+    const int fy = fy0 + j;
+    const int in = fy >= 0 && fy < fh;
+    rows[j] = sc + (size_t)(in ? fy : 2 * y) * fw;
+    wy[j] = in ? (j == 0 || j == 3 ? 1.0f : 3.0f) : 0.0f;
   }
-  bc[(size_t)cy * cw + cx] = acc;
+  __global const float* q0 = rows[0];
+  __global const float* q1 = rows[1];
+  __global const float* q2 = rows[2];
+  __global const float* q3 = rows[3];
+  const float wy0 = wy[0], wy1 = wy[1], wy2 = wy[2], wy3 = wy[3];
+#define RESTRICT_ROW(q, fxa, fxb, fxc, fxd, wa, wd) \
+  ((((0.0f + (wa) * (q)[fxa]) + 3.0f * (q)[fxb]) + 3.0f * (q)[fxc]) + (wd) * (q)[fxd])
+#define RESTRICT_CELL(fxa, fxb, fxc, fxd, wa, wd)                                                                \
+  {                                                                                                                \
+    float acc = 0.0f;                                                                                              \
+    acc += wy0 * RESTRICT_ROW(q0, fxa, fxb, fxc, fxd, wa, wd);                                                     \
+    acc += wy1 * RESTRICT_ROW(q1, fxa, fxb, fxc, fxd, wa, wd);                                                     \
+    acc += wy2 * RESTRICT_ROW(q2, fxa, fxb, fxc, fxd, wa, wd);                                                     \
+    acc += wy3 * RESTRICT_ROW(q3, fxa, fxb, fxc, fxd, wa, wd);                                                     \
+    bc[r0 + x] = (ckind[r0 + x] & 3u) == 1u ? acc : 0.0f;                                                          \
+  }
+  int x = x0;
+  // columns 2x - 1 .. 2x + 2; the first (x = 0) and the ones reaching past the fine grid are
+  // clamped to column 2x with weight 0 (a coarse column always has fine column 2x)
+  for (; x < x1 && (x == 0 || 2 * x + 2 >= fw); ++x) {
+    const int fa = x > 0 ? 2 * x - 1 : 2 * x, fc = 2 * x + 1 < fw ? 2 * x + 1 : 2 * x, fd = 2 * x + 2 < fw ? 2 * x + 2 : 2 * x;
+    const float wa = x > 0 ? 1.0f : 0.0f, wc = 2 * x + 1 < fw ? 3.0f : 0.0f, wd = 2 * x + 2 < fw ? 1.0f : 0.0f;
+    float acc = 0.0f;
+#define RESTRICT_ROW_E(q) ((((0.0f + wa * (q)[fa]) + 3.0f * (q)[2 * x]) + wc * (q)[fc]) + wd * (q)[fd])
+    acc += wy0 * RESTRICT_ROW_E(q0);
+    acc += wy1 * RESTRICT_ROW_E(q1);
+    acc += wy2 * RESTRICT_ROW_E(q2);
+    acc += wy3 * RESTRICT_ROW_E(q3);
+#undef RESTRICT_ROW_E
+    bc[r0 + x] = (ckind[r0 + x] & 3u) == 1u ? acc : 0.0f;
+  }
+  const int xb = min(x1, (fw - 2) / 2);  // 2x + 2 <= fw - 1
+  for (; x < xb; ++x) RESTRICT_CELL(2 * x - 1, 2 * x, 2 * x + 1, 2 * x + 2, 1.0f, 1.0f)
+  for (; x < x1; ++x) {
+    const int fa = x > 0 ? 2 * x - 1 : 2 * x, fc = 2 * x + 1 < fw ? 2 * x + 1 : 2 * x, fd = 2 * x + 2 < fw ? 2 * x + 2 : 2 * x;
+    const float wa = x > 0 ? 1.0f : 0.0f, wc = 2 * x + 1 < fw ? 3.0f : 0.0f, wd = 2 * x + 2 < fw ? 1.0f : 0.0f;
+    float acc = 0.0f;
+#define RESTRICT_ROW_E(q) ((((0.0f + wa * (q)[fa]) + 3.0f * (q)[2 * x]) + wc * (q)[fc]) + wd * (q)[fd])
+    acc += wy0 * RESTRICT_ROW_E(q0);
+    acc += wy1 * RESTRICT_ROW_E(q1);
+    acc += wy2 * RESTRICT_ROW_E(q2);
+    acc += wy3 * RESTRICT_ROW_E(q3);
+#undef RESTRICT_ROW_E
+    bc[r0 + x] = (ckind[r0 + x] & 3u) == 1u ? acc : 0.0f;
+  }
+#undef RESTRICT_CELL
+#undef RESTRICT_ROW
 }
 
 // vf += P ec at free fine cells: bilinear (9, 3, 3, 1) over the in-domain coarse cells
-// (transfer byte bits), renormalized; corrections are 0 at non-free coarse cells.
-__kernel void mg_prolong(__global const float* ec, int cw, int ch, __global const uchar* tf, __global float* vf, int fw,
-                         int fh) {
-  const int fx = get_global_id(0), fy = get_global_id(1);
-  if (fx >= fw || fy >= fh) return;
-  const size_t i = (size_t)fy * fw + fx;
-  const uint t = tf[i];
-  if ((t & 3u) != 1u) return;
-  const int px = fx >> 1, py = fy >> 1;
-  const int ax = (t >> 4) & 1u, ay = (t >> 5) & 1u, axy = (t >> 6) & 1u;
-  const int sx = ax ? ((fx & 1) ? px + 1 : px - 1) : px, sy = ay ? ((fy & 1) ? py + 1 : py - 1) : py;
-  const int dx = axy ? ((fx & 1) ? px + 1 : px - 1) : px, dy = axy ? ((fy & 1) ? py + 1 : py - 1) : py;
-  const float ex = ax ? ec[(size_t)py * cw + sx] : 0.0f;
-  const float ey = ay ? ec[(size_t)sy * cw + px] : 0.0f;
-  const float exy = axy ? ec[(size_t)dy * cw + dx] : 0.0f;
-  const float num = ((9.0f * ec[(size_t)py * cw + px] + 3.0f * ex) + 3.0f * ey) + exy;
-  vf[i] += num / transfer_norm(t);
+// (transfer byte bits), renormalized; corrections are 0 at non-free coarse cells. Row
+// segments of the fine grid (w, h = fine size); ec rows: the parent row and the side row.
+__kernel void mg_prolong(__global const float* restrict ec, int cw, int ch, __global const uchar* restrict tf,
+                         __global float* restrict vf, int w, int h, int seg) {
+  SEG_BEGIN
+  const int py = y >> 1, sy = (y & 1) ? py + 1 : py - 1;
+  __global const float* ep = ec + (size_t)py * cw;
+  __global const float* es = ec + (size_t)(sy >= 0 && sy < ch ? sy : py) * cw;
+#define PROLONG_CELL(SX)                                                                  \
+  {                                                                                       \
+    const uint t = tf[r0 + x];                                                            \
+    const int px = x >> 1, sx = (SX);                                                     \
+    const int ax = (t >> 4) & 1u, ay = (t >> 5) & 1u, axy = (t >> 6) & 1u;                \
+    const float ex = ax ? ep[sx] : 0.0f, ey = ay ? es[px] : 0.0f, exy = axy ? es[sx] : 0.0f; \
+    const float num = ((9.0f * ep[px] + 3.0f * ex) + 3.0f * ey) + exy;                    \
+    const float add = num / transfer_norm(t);                                             \
+    vf[r0 + x] = (t & 3u) == 1u ? vf[r0 + x] + add : vf[r0 + x];                          \
+  }
+  // side column px -+ 1, clamped to px where it leaves the coarse grid (its bit is 0 there)
+  int x = x0;
+  for (; x < x1 && (x < 2 || (x >> 1) + 1 >= cw); ++x) {
+    const int px = x >> 1, s = (x & 1) ? px + 1 : px - 1;
+    PROLONG_CELL(s >= 0 && s < cw ? s : px)
+  }
+  const int xb = min(x1, 2 * (cw - 1));
+  for (; x < xb; ++x) PROLONG_CELL((x & 1) ? (x >> 1) + 1 : (x >> 1) - 1)
+  for (; x < x1; ++x) {
+    const int px = x >> 1, s = (x & 1) ? px + 1 : px - 1;
+    PROLONG_CELL(s >= 0 && s < cw ? s : px)
+  }
+#undef PROLONG_CELL
 }
 
 // ---- outer loop: float-float iterate (xh + xl) ---------------------------------------
@@ -241,62 +316,68 @@ inline float2 two_sum(float a, float b) {
   return (float2)(s, e);
 }
 
+#define RETEX_FF_TERM(bit, idx)                                 \
+  {                                                             \
+    const float qh = (c & (bit)) ? xh[idx] : ph;                \
+    const float ql = (c & (bit)) ? xl[idx] : pl;                \
+    const float2 d = two_sum(ph, -qh);                          \
+    const float2 t = two_sum(S, d.x);                           \
+    S = t.x;                                                    \
+    E += t.y + d.y + (pl - ql);                                 \
+  }
+
 // r = b - A x for the original problem (fixed cells hold their values in xh, xl = 0), in
 // float-float when mixed (else float), rounded to float.
-__kernel void mg_outer_residual(__global const uchar* code, __global const float* xh, __global const float* xl,
-                                __global const float* b, __global float* r, int w, int h, int mixed) {
-  const int x = get_global_id(0), y = get_global_id(1);
-  float res = 0.0f;
-  if (x < w && y < h) {
-    const size_t i = (size_t)y * w + x;
-    const uint c = code[i];
-    if (c & KFREE) {
-      if (mixed) {
-        // sum over in-domain neighbours of (x_p - x_q), each difference exact as (s, e); an
-        // absent neighbour is replaced by the cell itself, whose difference is exactly 0
-        float S = 0.0f, E = 0.0f;
-        const float ph = xh[i], pl = xl[i];
-        // int offsets from the cell (0 = the cell itself) keep the loads vectorizable
-        const int o0 = (c & KN) ? -w : 0, o1 = (c & KS) ? w : 0, o2 = (c & KW) ? -1 : 0, o3 = (c & KE) ? 1 : 0;
-        __global const float* hp = xh + i;
-        __global const float* lp = xl + i;
-#define RETEX_FF_TERM(o)                        \
-  {                                             \
-    const float2 d = two_sum(ph, -hp[o]);       \
-    const float2 t = two_sum(S, d.x);           \
-    S = t.x;                                    \
-    E += t.y + d.y + (pl - lp[o]);              \
-  }
-        RETEX_FF_TERM(o0)
-        RETEX_FF_TERM(o1)
-        RETEX_FF_TERM(o2)
-        RETEX_FF_TERM(o3)
-#undef RETEX_FF_TERM
-        const float2 u = two_sum(b[i], -S);
-        res = u.x + (u.y - E);
-      } else {
-        const float s = fine_sum(xh, w, i, c);
-        res = b[i] - ((float)popcount4(c) * xh[i] - s);
-      }
-    }
-    r[i] = res;
+__kernel void mg_outer_residual(__global const uchar* restrict code, __global const float* restrict xh,
+                                __global const float* restrict xl, __global const float* restrict b,
+                                __global float* restrict r, int w, int h, int mixed, int seg) {
+  SEG_BEGIN
+  if (mixed) {
+    ROW_LOOP({
+      const uint c = code[r0 + x];
+      // sum over in-domain neighbours of (x_p - x_q), each difference exact as (s, e); an
+      // absent neighbour is replaced by the cell itself, whose difference is exactly 0
+      float S = 0.0f, E = 0.0f;
+      const float ph = xh[r0 + x], pl = xl[r0 + x];
+      RETEX_FF_TERM(KN, rN + x)
+      RETEX_FF_TERM(KS, rS + x)
+      RETEX_FF_TERM(KW, r0 + xw)
+      RETEX_FF_TERM(KE, r0 + xe)
+      const float2 u = two_sum(b[r0 + x], -S);
+      r[r0 + x] = (c & KFREE) ? u.x + (u.y - E) : 0.0f;
+    })
+  } else {
+    ROW_LOOP({
+      const uint c = code[r0 + x];
+      const float res = b[r0 + x] - ((float)popcount4(c) * xh[r0 + x] - FINE_SUM(xh, c));
+      r[r0 + x] = (c & KFREE) ? res : 0.0f;
+    })
   }
 }
 
-// x += alpha * e at free cells (float-float when mixed).
-__kernel void mg_outer_correct(__global const uchar* code, __global float* xh, __global float* xl,
-                               __global const float* e, float alpha, int n, int mixed) {
-  const int i = get_global_id(0);
-  if (i >= n || !(code[i] & KFREE)) return;
-  const float d = alpha * e[i];
+// x += alpha * e at free cells (float-float when mixed); chunks of `seg` cells per work-item.
+__kernel void mg_outer_correct(__global const uchar* restrict code, __global float* restrict xh,
+                               __global float* restrict xl, __global const float* restrict e, float alpha, int n,
+                               int mixed, int seg) {
+  const int lo = get_global_id(0) * seg;
+  if (lo >= n) return;
+  const int hi = min(n, lo + seg);
   if (mixed) {
-    const float2 s = two_sum(xh[i], d);
-    const float lo = s.y + xl[i];
-    const float hi = s.x + lo;
-    xh[i] = hi;
-    xl[i] = lo - (hi - s.x);
+    for (int i = lo; i < hi; ++i) {
+      const int fr = (code[i] & KFREE) != 0;
+      const float d = alpha * e[i];
+      const float2 s = two_sum(xh[i], d);
+      const float l = s.y + xl[i];
+      const float hv = s.x + l;
+      const float lv = l - (hv - s.x);
+      xh[i] = fr ? hv : xh[i];
+      xl[i] = fr ? lv : xl[i];
+    }
   } else {
-    xh[i] += d;
+    for (int i = lo; i < hi; ++i) {
+      const float nv = xh[i] + alpha * e[i];
+      xh[i] = (code[i] & KFREE) ? nv : xh[i];
+    }
   }
 }
 
@@ -316,27 +397,21 @@ __kernel void mg_dot2(__global const float* a, __global const float* b, __global
 
 // Conjugate-gradient direction and its operator product in one pass: p' = z + beta * p and
 // q = A p', evaluated from p' at the five stencil cells (both written; mg_dot2 then forms
-// p'.q and p'.r).
-__kernel void mg_krylov_apply(__global const uchar* code, __global const float* z, __global const float* p,
-                              __global float* pout, __global float* q, float beta, int w, int h) {
-  const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= w || y >= h) return;
-  const size_t i = (size_t)y * w + x;
-  const uint c = code[i];
-  if (!(c & KFREE)) {
-    pout[i] = 0.0f;
-    q[i] = 0.0f;
-    return;
-  }
-  const size_t iN = (c & KN) ? i - w : i, iS = (c & KS) ? i + w : i;
-  const size_t iW = (c & KW) ? i - 1 : i, iE = (c & KE) ? i + 1 : i;
-  // fixed neighbours have z = p = 0, so p' = 0 there as well
-  const float pc = z[i] + beta * p[i];
-  float s = 0.0f;
-  s += (float)(c & 1u) * (z[iN] + beta * p[iN]);
-  s += (float)((c >> 1) & 1u) * (z[iS] + beta * p[iS]);
-  s += (float)((c >> 2) & 1u) * (z[iW] + beta * p[iW]);
-  s += (float)((c >> 3) & 1u) * (z[iE] + beta * p[iE]);
-  pout[i] = pc;
-  q[i] = (float)popcount4(c) * pc - s;
+// p'.q and p'.r). Fixed neighbours have z = p = 0, so p' = 0 there as well.
+__kernel void mg_krylov_apply(__global const uchar* restrict code, __global const float* restrict z,
+                              __global const float* restrict p, __global float* restrict pout,
+                              __global float* restrict q, float beta, int w, int h, int seg) {
+  SEG_BEGIN
+  ROW_LOOP({
+    const uint c = code[r0 + x];
+    const float pc = z[r0 + x] + beta * p[r0 + x];
+    float s = 0.0f;
+    s += (float)(c & 1u) * (z[rN + x] + beta * p[rN + x]);
+    s += (float)((c >> 1) & 1u) * (z[rS + x] + beta * p[rS + x]);
+    s += (float)((c >> 2) & 1u) * (z[r0 + xw] + beta * p[r0 + xw]);
+    s += (float)((c >> 3) & 1u) * (z[r0 + xe] + beta * p[r0 + xe]);
+    const int fr = (c & KFREE) != 0;
+    pout[r0 + x] = fr ? pc : 0.0f;
+    q[r0 + x] = fr ? (float)popcount4(c) * pc - s : 0.0f;
+  })
 }

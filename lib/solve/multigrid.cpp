@@ -52,11 +52,14 @@ class DeviceOps : public CycleOps {
   }
   ::cl::Kernel k(const char* name) { return ctx_.kernel(kFile, name); }
   cl::Range range(const Level& lv) const { return {std::size_t(lv.w), std::size_t(lv.h)}; }
+  cl::Range rows(const Level& lv) const { return rowRange(lv.w, lv.h); }
 
+  // Half-sweeps ping-pong between e and e2 (the result equals the in-place sweep).
   void smooth(int l, int color, bool zg) override {
     const Level& lv = L[l];
     auto kern = k(lv.fine ? "mg_smooth_fine" : "mg_smooth_coarse");
-    ctx_.run(kern, range(lv), op[l], e[l], b[l], lv.w, lv.h, color, int(zg));
+    ctx_.run(kern, rows(lv), op[l], e[l], e2[l], b[l], lv.w, lv.h, color, int(zg), kSegment);
+    std::swap(e[l], e2[l]);
     bytes += smoothBytes(lv);
   }
   void sweep(int l, bool zg) override {
@@ -83,15 +86,15 @@ class DeviceOps : public CycleOps {
   void residualRestrict(int l) override {
     const Level &f = L[l], &c = L[l + 1];
     auto res = k(f.fine ? "mg_residual_fine" : "mg_residual_coarse");
-    ctx_.run(res, range(f), op[l], e[l], b[l], scratch_, f.w, f.h, kind[l], 1);  // residual / stencil norm
+    ctx_.run(res, rows(f), op[l], e[l], b[l], scratch_, f.w, f.h, kind[l], 1, kSegment);  // residual / stencil norm
     auto rst = k("mg_restrict");
-    ctx_.run(rst, range(c), scratch_, f.w, f.h, kind[l + 1], b[l + 1], c.w, c.h);
+    ctx_.run(rst, rows(c), scratch_, f.w, f.h, kind[l + 1], b[l + 1], c.w, c.h, kSegment);
     bytes += residualBytes(f) + restrictBytes(f, c);
   }
   void prolong(int l) override {
     const Level &f = L[l], &c = L[l + 1];
     auto kern = k("mg_prolong");
-    ctx_.run(kern, range(f), e[l + 1], c.w, c.h, kind[l], e[l], f.w, f.h);
+    ctx_.run(kern, rows(f), e[l + 1], c.w, c.h, kind[l], e[l], f.w, f.h, kSegment);
     bytes += prolongBytes(f, c);
   }
   void coarseSolve(int l) override {
@@ -164,7 +167,7 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
     return std::pair{sumPartials(dpartial, dg, 2, 0), sumPartials(dpartial, dg, 2, 1)};
   };
   auto residual = [&]() -> double {
-    ctx.run(resid, {std::size_t(w), std::size_t(h)}, ops.op[0], xh, xl, rhs, ops.b[0], w, h, int(mixed));
+    ctx.run(resid, rowRange(w, h), ops.op[0], xh, xl, rhs, ops.b[0], w, h, int(mixed), kSegment);
     rep.bytes_moved += outerResidualBytes(fine, mixed);
     return std::sqrt(dots(ops.b[0], ops.b[0], ops.b[0]).first);
   };
@@ -182,7 +185,7 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
       const double beta = rz_old > 0 ? std::max(0.0, (rz - zrold) / rz_old) : 0.0;
       rz_old = rz;
       // p' = z + beta p and q = A p' in one pass (ping-pong p buffers), then p'.q and p'.r
-      ctx.run(kapply, {std::size_t(w), std::size_t(h)}, ops.op[0], ops.e[0], pvec, pnext, qvec, float(beta), w, h);
+      ctx.run(kapply, rowRange(w, h), ops.op[0], ops.e[0], pvec, pnext, qvec, float(beta), w, h, kSegment);
       std::swap(pvec, pnext);
       const auto [pq, pr] = dots(pvec, qvec, ops.b[0]);
       alpha = pq > 0 ? float(pr / pq) : 1.f;
@@ -191,7 +194,7 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
       step = &pvec;
       rep.bytes_moved += outerKrylovBytes(fine);  // krylov_apply (the dots count themselves)
     }
-    ctx.run(correct, {std::size_t(n), 1}, ops.op[0], xh, xl, *step, alpha, n, int(mixed));
+    ctx.run(correct, {(std::size_t(n) + kChunk - 1) / kChunk, 1}, ops.op[0], xh, xl, *step, alpha, n, int(mixed), kChunk);
     rep.bytes_moved += outerCorrectBytes(fine, mixed);
     ++rep.cycles;
     rep.relative_residual = residual() / norm0;

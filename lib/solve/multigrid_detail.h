@@ -85,6 +85,13 @@ void restrictRef(const Level& fine, const Level& coarse, const cv::Mat& r, cv::M
 // xf += P ec at the fine unknowns (bilinear, renormalized over the unknown coarse cells).
 void prolongRef(const Level& fine, const Level& coarse, const cv::Mat& ec, cv::Mat& xf);
 
+// The per-cell kernels run one work-item per row segment of kSegment cells (kernels/solve/
+// multigrid.cl): launch them over rowRange(w, h) with kSegment as their last argument.
+constexpr int kSegment = 128;
+inline cl::Range rowRange(int w, int h) {
+  return {std::size_t((w + kSegment - 1) / kSegment), std::size_t(h)};
+}
+
 // Modelled device bytes of each kernel on a level of `cells` cells (docs/kernels.md).
 double smoothBytes(const Level& level);    // one half-sweep
 double sweepBytes(const Level& level);     // one fused red-black sweep

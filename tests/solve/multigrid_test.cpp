@@ -63,7 +63,9 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
         auto k = ctx.kernel("solve/multigrid", "mg_smooth" + suffix);
         int step = 0;
         for (auto [color, zg] : {std::pair{0, 1}, {1, 0}, {0, 0}}) {
-          ctx.run(k, {std::size_t(lv.w), std::size_t(lv.h)}, op, dv, db, lv.w, lv.h, color, zg);
+          cl::Buffer out(ctx, lv.cells() * 4);
+          ctx.run(k, rowRange(lv.w, lv.h), op, dv, out, db, lv.w, lv.h, color, zg, kSegment);
+          std::swap(dv, out);
           smoothRef(lv, t, b, color, zg != 0);
           CAPTURE(step++);
           CHECK(relDiff(download(dv, lv.w, lv.h), t) <= 1e-5);
@@ -95,12 +97,12 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
       {
         cl::Buffer dv = upload(ctx, v), db = upload(ctx, b), dr(ctx, lv.cells() * 4);
         auto k = ctx.kernel("solve/multigrid", "mg_residual" + suffix);
-        ctx.run(k, {std::size_t(lv.w), std::size_t(lv.h)}, op, dv, db, dr, lv.w, lv.h, kind, 0);
+        ctx.run(k, rowRange(lv.w, lv.h), op, dv, db, dr, lv.w, lv.h, kind, 0, kSegment);
         cv::Mat t;
         residualRef(lv, v, b, t);
         CHECK(relDiff(download(dr, lv.w, lv.h), t) <= 1e-5);
         if (l + 1 < L.size()) {  // fused first step of the restriction
-          ctx.run(k, {std::size_t(lv.w), std::size_t(lv.h)}, op, dv, db, dr, lv.w, lv.h, kind, 1);
+          ctx.run(k, rowRange(lv.w, lv.h), op, dv, db, dr, lv.w, lv.h, kind, 1, kSegment);
           CHECK(relDiff(download(dr, lv.w, lv.h), restrictScaleRef(lv, L[l + 1], t)) <= 1e-5);
         }
       }
@@ -111,7 +113,7 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
         // restriction (from the scaled residual)
         cl::Buffer dr = upload(ctx, restrictScaleRef(lv, c, b)), dbc(ctx, c.cells() * 4);
         auto rk = ctx.kernel("solve/multigrid", "mg_restrict");
-        ctx.run(rk, {std::size_t(c.w), std::size_t(c.h)}, dr, lv.w, lv.h, ckind, dbc, c.w, c.h);
+        ctx.run(rk, rowRange(c.w, c.h), dr, lv.w, lv.h, ckind, dbc, c.w, c.h, kSegment);
         cv::Mat tb;
         restrictRef(lv, c, b, tb);
         CHECK(relDiff(download(dbc, c.w, c.h), tb) <= 1e-5);
@@ -122,7 +124,7 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
             if (c.kind.at<std::uint8_t>(y, x) != kFree) ec.at<float>(y, x) = 0;
         cl::Buffer dec = upload(ctx, ec), dv = upload(ctx, v);
         auto pk = ctx.kernel("solve/multigrid", "mg_prolong");
-        ctx.run(pk, {std::size_t(lv.w), std::size_t(lv.h)}, dec, c.w, c.h, kind, dv, lv.w, lv.h);
+        ctx.run(pk, rowRange(lv.w, lv.h), dec, c.w, c.h, kind, dv, lv.w, lv.h, kSegment);
         cv::Mat tv = v.clone();
         prolongRef(lv, c, ec, tv);
         CHECK(relDiff(download(dv, lv.w, lv.h), tv) <= 1e-5);
@@ -155,7 +157,7 @@ TEST_CASE("outer-loop kernels match their twins on odd sizes", "[kernel][solve]"
                dr(ctx, std::size_t(n) * 4);
     auto res = ctx.kernel("solve/multigrid", "mg_outer_residual");
     // mixed: the float-float residual rounds the double residual
-    ctx.run(res, {std::size_t(w), std::size_t(h)}, code, dh, dl, db, dr, w, h, 1);
+    ctx.run(res, rowRange(w, h), code, dh, dl, db, dr, w, h, 1, kSegment);
     cv::Mat rd;
     residualDouble(P, xd, &rd);
     cv::Mat rdf;
@@ -163,7 +165,7 @@ TEST_CASE("outer-loop kernels match their twins on odd sizes", "[kernel][solve]"
     const double ff_err = maxAbsDiff(download(dr, w, h), rdf);
     CHECK(ff_err <= 1e-6 * std::max(1.0, cv::norm(rdf, cv::NORM_INF)));
     // float: the level residual twin on x = hi
-    ctx.run(res, {std::size_t(w), std::size_t(h)}, code, dh, dl, db, dr, w, h, 0);
+    ctx.run(res, rowRange(w, h), code, dh, dl, db, dr, w, h, 0, kSegment);
     cv::Mat rf;
     residualRef(fine, hi, P.rhs, rf);
     CHECK(relDiff(download(dr, w, h), rf) <= 1e-5);
@@ -173,7 +175,7 @@ TEST_CASE("outer-loop kernels match their twins on odd sizes", "[kernel][solve]"
     e.setTo(0, P.kind != kFree);
     cl::Buffer de = upload(ctx, e);
     auto cor = ctx.kernel("solve/multigrid", "mg_outer_correct");
-    ctx.run(cor, {std::size_t(n), 1}, code, dh, dl, de, 0.75f, n, 1);
+    ctx.run(cor, {std::size_t(n + 63) / 64, 1}, code, dh, dl, de, 0.75f, n, 1, 64);
     cv::Mat nh = download(dh, w, h), nl = download(dl, w, h), got, gl, ed;
     nh.convertTo(got, CV_64FC1);
     nl.convertTo(gl, CV_64FC1);
@@ -187,7 +189,7 @@ TEST_CASE("outer-loop kernels match their twins on odd sizes", "[kernel][solve]"
     pv.setTo(0, P.kind != kFree);
     cl::Buffer dz = upload(ctx, z), dp = upload(ctx, pv), dpo(ctx, std::size_t(n) * 4), dq(ctx, std::size_t(n) * 4);
     auto ka = ctx.kernel("solve/multigrid", "mg_krylov_apply");
-    ctx.run(ka, {std::size_t(w), std::size_t(h)}, code, dz, dp, dpo, dq, 0.5f, w, h);
+    ctx.run(ka, rowRange(w, h), code, dz, dp, dpo, dq, 0.5f, w, h, kSegment);
     cv::Mat pt = z + 0.5f * pv, qt, zero = cv::Mat::zeros(s, CV_32FC1);
     residualRef(fine, pt, zero, qt);
     qt = -qt;
