@@ -123,4 +123,73 @@ TEST_CASE("cli transfer: bad inputs are rejected and write nothing", "[cli]") {
   CHECK(hiddenFiles(dir).empty());
 }
 
+TEST_CASE("cli propagate: carries a transfer output to other meshes", "[cli]") {
+  const fs::path dir = writeTransferScene(freshTempDir("cli_propagate"), 128);
+  REQUIRE(retexIn(dir, std::string("transfer --image photo.png --shape chair.obj --camera camera.json -o out") + kFast)
+              .exit_code == 0);
+  // Two meshes of the "collection": the chair scaled, and the chair with other part names.
+  {
+    io::Mesh m = io::readMesh(dir / "chair.obj");
+    for (auto v : m.tri.vertices()) m.tri.set_point(v, m.tri.point(v) * 1.5f);
+    io::writeMesh(dir / "big.obj", m);
+    for (auto& n : m.part_names) n = "piece_" + n;
+    io::writeMesh(dir / "other.obj", m);
+  }
+  const CommandResult r = retexIn(dir, "propagate --from out --shapes big.obj other.obj -o coll --json --quiet");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const nlohmann::json j = parseJson(r.out);
+  REQUIRE(j["meshes"].size() == 2);
+  for (const char* name : {"big", "other"})
+    for (const char* f : {"shape.glb", "shape.obj", "shape.mtl", "parts.json", "summary.json", "renders/estimated_view.png",
+                          "renders/novel_view.png"}) {
+      INFO(name << "/" << f);
+      CHECK(fs::exists(dir / "coll" / name / f));
+    }
+  CHECK(j["meshes"][0]["parts"][0]["by"] == "name");
+  CHECK(j["meshes"][1]["parts"][0]["by"] == "position");
+  CHECK(j["meshes"][1]["parts"][0]["matched_part"] == j["meshes"][0]["parts"][0]["part"]);
+  CHECK(hiddenFiles(dir).empty());
+  // Plain output names where the results are.
+  const CommandResult text = retexIn(dir, "propagate --from out --shapes big.obj -o coll --quiet");
+  CHECK(text.exit_code == 0);
+  CHECK(text.out.find("coll/big") != std::string::npos);
+  CHECK_FALSE(fs::exists(dir / "coll" / "other"));  // replaced by the new run
+}
+
+TEST_CASE("cli propagate: bad inputs are rejected and write nothing", "[cli]") {
+  const fs::path dir = writeTransferScene(freshTempDir("cli_propagate_bad"), 128);
+  REQUIRE(retexIn(dir, std::string("transfer --image photo.png --shape chair.obj --camera camera.json -o out") + kFast)
+              .exit_code == 0);
+  fs::create_directories(dir / "sub");
+  fs::copy_file(dir / "chair.obj", dir / "sub" / "chair.obj");
+  SECTION("--from is not a transfer output") {
+    requireBadInput(retexIn(dir, "propagate --from sub --shapes chair.obj -o coll"), "--from", "not a transfer output");
+  }
+  SECTION("a mesh file that does not exist") {
+    const CommandResult r = retexIn(dir, "propagate --from out --shapes missing.obj -o coll");
+    CHECK(r.exit_code == 2);
+    CHECK(r.err.find("missing.obj") != std::string::npos);
+  }
+  SECTION("an empty mesh") {
+    std::ofstream(dir / "empty.obj") << "# nothing\n";
+    const CommandResult r = retexIn(dir, "propagate --from out --shapes empty.obj -o coll");
+    CHECK(r.exit_code == 2);
+    CHECK(r.err.find("error:") != std::string::npos);
+  }
+  SECTION("two meshes with the same stem") {
+    requireBadInput(retexIn(dir, "propagate --from out --shapes chair.obj sub/chair.obj -o coll"), "--shapes",
+                    "same folder");
+  }
+  SECTION("an output folder with other files") {
+    fs::create_directories(dir / "coll");
+    std::ofstream(dir / "coll" / "notes.txt") << "mine";
+    requireBadInput(retexIn(dir, "propagate --from out --shapes chair.obj -o coll"), "-o", "not a previous output");
+    CHECK(fs::exists(dir / "coll" / "notes.txt"));
+    fs::remove_all(dir / "coll");
+  }
+  CHECK(!fs::exists(dir / "coll"));
+  CHECK(hiddenFiles(dir).empty());
+}
+
 }  // namespace retex::test
