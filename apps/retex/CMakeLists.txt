@@ -26,5 +26,5 @@ target_sources(retex PRIVATE cmd_uv.cpp)
 target_sources(retex PRIVATE cmd_retexture.cpp)
 target_link_libraries(retex PRIVATE retex_retexture)
 # retex transfer (photo -> shape texture transfer, lib/pipelines/transfer).
-target_sources(retex PRIVATE cmd_transfer.cpp)
+target_sources(retex PRIVATE cmd_transfer.cpp demo_transfer.cpp)
 target_link_libraries(retex PRIVATE retex_transfer)

@@ -2,8 +2,9 @@
 // It runs the image kernels on the sample photo (Gaussian pyramid down/up, CIELab and
 // YCbCr round trips, bilinear remapping), each checked against its C++ twin, then the
 // pipelines (demo_pipelines.cpp: texture synthesis, completion, image retexturing, UV
-// charts, textured rendering and export), and writes the outputs, previews and
-// summary.json into ./out/demo (or -o DIR).
+// charts, textured rendering and export), then the main job (demo_transfer.cpp: photo ->
+// shape texture transfer and propagation to a generated collection), and writes the
+// outputs, previews and summary.json into ./out/demo (or -o DIR).
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -109,7 +110,7 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
   summary.json()["options"] = {{"seed", flags.seed}, {"out_dir", out.string()}};
   log().info("demo on {} -> {}", ctx->info().label(), out.string());
 
-  Progress progress("demo", 5);
+  Progress progress("demo", 6);
   auto save = [&](const std::string& role, const std::string& file, const cv::Mat& img) {
     io::writeImage(out / file, img);
     summary.addOutput(role, file);
@@ -175,6 +176,8 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
   progress.advance();
   runDemoPipelines(*ctx, photo, flags.seed, out, summary, save);
   progress.advance();
+  runDemoTransfer(*ctx, photo, flags.seed, out, summary);
+  progress.advance();
   ctx->finish();
   summary.addOutput("summary", "summary.json");
   summary.write(out / "summary.json");
@@ -195,7 +198,13 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
     std::printf("  quilt BDS %.2f, optimize BDS %.2f, inpaint PSNR %.1f dB, retexture coverage %.1f%%, %d UV charts\n",
                 q["quilt_bds"].get<double>(), q["optimize_bds"].get<double>(), q["inpaint_psnr_db"].get<double>(),
                 100 * q["retexture_field_coverage"].get<double>(), int(q["uv_charts"].get<double>()));
-    std::printf("  look at: synth_quilt.png retexture.png inpaint.png render_novel_view.png shape.glb\n");
+    std::printf("  transfer: %d patches, %d material groups, %.0f texels per unit; propagated to %d meshes "
+                "(at most %.0f ms each)\n",
+                int(q["transfer_patches"].get<double>()), int(q["transfer_material_groups"].get<double>()),
+                q["transfer_texels_per_unit"].get<double>(), int(q["propagate_meshes"].get<double>()),
+                summary.json()["propagate_max_ms_per_mesh"].get<double>());
+    std::printf("  look at: transfer/renders/estimated_view.png transfer/shape.glb propagate/*/renders/novel_view.png\n"
+                "           synth_quilt.png retexture.png inpaint.png render_novel_view.png\n");
     std::printf("  summary: %s\n", (out / "summary.json").string().c_str());
   }
 }

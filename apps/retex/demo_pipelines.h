@@ -22,4 +22,10 @@ using DemoSave = std::function<void(const std::string& role, const std::string& 
 void runDemoPipelines(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out,
                       Summary& summary, const DemoSave& save);
 
+// The main job (demo_transfer.cpp): photo -> shape transfer of the sample into
+// out/transfer/, then propagation to two generated variants of the proxy (written to
+// out/collection/) into out/propagate/.
+void runDemoTransfer(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out,
+                     Summary& summary);
+
 }  // namespace retex::app

@@ -195,6 +195,17 @@ TEST_CASE("retex demo writes its outputs and a summary, deterministically", "[cl
     ++twins;
   }
   CHECK(twins >= 4);
+  // The main job: the photo -> shape transfer and its propagation to the generated collection.
+  for (const char* f : {"transfer/shape.glb", "transfer/textures/groups.json", "transfer/illumination.json",
+                        "transfer/shading.exr", "transfer/renders/estimated_view.png", "collection/wide.obj",
+                        "collection/tapered.obj", "propagate/summary.json", "propagate/wide/shape.glb",
+                        "propagate/tapered/renders/novel_view.png"}) {
+    INFO(f);
+    CHECK(fs::exists(out / f));
+  }
+  CHECK(s["quality"]["transfer_material_groups"].get<double>() >= 1);
+  CHECK(s["quality"]["propagate_meshes"].get<double>() == 2);
+  CHECK(first.out.find("transfer/renders/estimated_view.png") != std::string::npos);
   REQUIRE(s["outputs"].is_object());
   CHECK(s["outputs"].size() >= 8);
   for (auto it = s["outputs"].begin(); it != s["outputs"].end(); ++it) {
