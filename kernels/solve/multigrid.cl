@@ -2,8 +2,8 @@
 // Twin: lib/solve/multigrid_ref.cpp (same float operations in the same order).
 //
 // Level 0 (fine) stores one code byte per cell: bits N S W E = that neighbour is in the
-// domain (free or fixed), bit 4 = the cell is free (an unknown). Coarse levels store
-// float4 (wE, wS, diag, d): east / south face weights and the diagonal. Transfer bytes
+// domain (free or fixed), bit 4 = the cell is free (an unknown). Coarse levels store three
+// float planes (wE, wS, diag): east / south face weights and the diagonal. Transfer bytes
 // (bits 0-1: kind 0 outside, 1 free, 2 fixed; bits 4-6: which coarse side cells of the
 // bilinear stencil are in the domain) drive the transfers. Corrections are 0 at non-free cells.
 #pragma OPENCL FP_CONTRACT OFF
@@ -61,12 +61,23 @@ inline int popcount4(uint c) { return (int)((c & 1u) + ((c >> 1) & 1u) + ((c >> 
     (float)(((c) >> 2) & 1u) * (v)[r0 + xw]) + (float)(((c) >> 3) & 1u) * (v)[r0 + xe])
 
 // Coarse operator: weights wN (south weight of the cell above), wS, wW (east weight of the
-// cell to the west), wE; 0 outside the grid.
-#define COARSE_SUM(coef, v)                                                              \
-  ((((0.0f + (y > 0 ? coef[rN + x].y : 0.0f) * (v)[rN + x]) +                            \
-     (y + 1 < h ? coef[r0 + x].y : 0.0f) * (v)[rS + x]) +                                \
-    (hw ? coef[r0 + xw].x : 0.0f) * (v)[r0 + xw]) +                                      \
-   (he ? coef[r0 + x].x : 0.0f) * (v)[r0 + xe])
+// cell to the west), wE; 0 outside the grid (weights are >= 0 and finite: w * 1 = w, w * 0 = +0,
+// the same sums as selecting them).
+#define COARSE_SUM(v)                                                                    \
+  ((((0.0f + (mN * cS[rN + x]) * (v)[rN + x]) + (mS * cS[r0 + x]) * (v)[rS + x]) +        \
+    ((float)hw * cE[r0 + xw]) * (v)[r0 + xw]) +                                          \
+   ((float)he * cE[r0 + x]) * (v)[r0 + xe])
+// The coarse operator's three planes of w * h floats: east weight, south weight, diagonal.
+#define COARSE_PLANES                                              \
+  __global const float* restrict cE = coef;                        \
+  __global const float* restrict cS = coef + (size_t)w * h;        \
+  __global const float* restrict cD = coef + 2 * (size_t)w * h;
+// Row masks of the coarse operator (1 where the row above / below is inside the grid). Every
+// load above is unconditional (clamped, weight 0): conditional loads keep the compiler from
+// vectorizing the loop.
+#define COARSE_ROW_MASKS                                          \
+  const float mN = y > 0 ? 1.0f : 0.0f, mS = y + 1 < h ? 1.0f : 0.0f; \
+  COARSE_PLANES
 
 // Red (color 0, (x + y) even) or black half-sweep from vin into vout (ping-pong: cells not
 // updated are copied). The result equals the in-place half-sweep (a cell of one colour reads
@@ -86,26 +97,29 @@ __kernel void mg_smooth_fine(__global const uchar* restrict code, __global const
     ROW_LOOP({
       const uint c = code[r0 + x];
       const float nv = (b[r0 + x] + FINE_SUM(vin, c)) / (float)popcount4(c);
-      vout[r0 + x] = (((x + y) & 1) == color && (c & KFREE)) ? nv : vin[r0 + x];
+      const float old = vin[r0 + x];
+      vout[r0 + x] = (((x + y) & 1) == color && (c & KFREE)) ? nv : old;
     })
   }
 }
 
-__kernel void mg_smooth_coarse(__global const float4* restrict coef, __global const float* restrict vin,
+__kernel void mg_smooth_coarse(__global const float* restrict coef, __global const float* restrict vin,
                                __global float* restrict vout, __global const float* restrict b, int w, int h,
                                int color, int zero_guess, int seg) {
   SEG_BEGIN
+  COARSE_ROW_MASKS
   if (zero_guess) {
     ROW_LOOP({
-      const float diag = coef[r0 + x].z;
+      const float diag = cD[r0 + x];
       const float nv = b[r0 + x] / diag;
       vout[r0 + x] = (((x + y) & 1) == color && diag > 0.0f) ? nv : 0.0f;
     })
   } else {
     ROW_LOOP({
-      const float diag = coef[r0 + x].z;
-      const float nv = (b[r0 + x] + COARSE_SUM(coef, vin)) / diag;
-      vout[r0 + x] = (((x + y) & 1) == color && diag > 0.0f) ? nv : vin[r0 + x];
+      const float diag = cD[r0 + x];
+      const float nv = (b[r0 + x] + COARSE_SUM(vin)) / diag;
+      const float old = vin[r0 + x];
+      vout[r0 + x] = (((x + y) & 1) == color && diag > 0.0f) ? nv : old;
     })
   }
 }
@@ -114,7 +128,7 @@ __kernel void mg_smooth_coarse(__global const float4* restrict coef, __global co
 // each work-group loads its tile of the old iterate with a 2-cell halo into local memory,
 // updates the red cells of the tile and a 1-cell halo there, then the black cells of the tile,
 // and writes the tile to vout (ping-pong: vout != vin, so neighbouring groups read old values).
-// `tile` holds (lx + 4) * (ly + 4) floats. COARSE selects the float4-coefficient operator.
+// `tile` holds (lx + 4) * (ly + 4) floats. COARSE selects the coefficient-plane operator.
 #define SWEEP_BODY(OPERATOR_SUM, DIAG, FREE)                                                        \
   const int lx = get_local_size(0), ly = get_local_size(1);                                        \
   const int ox = get_group_id(0) * lx - 2, oy = get_group_id(1) * ly - 2;                          \
@@ -155,11 +169,10 @@ inline float fine_tile_sum(__local const float* tile, int t, int tw, uint c) {
   return s;
 }
 
-inline float coarse_tile_sum(__global const float4* coef, __local const float* tile, int t, int tw, int w, int h,
-                             int x, int y, size_t i) {
-  const float4 k = coef[i];
-  const float wN = y > 0 ? coef[i - w].y : 0.0f, wS = y + 1 < h ? k.y : 0.0f;
-  const float wW = x > 0 ? coef[i - 1].x : 0.0f, wE = x + 1 < w ? k.x : 0.0f;
+inline float coarse_tile_sum(__global const float* cE, __global const float* cS, __local const float* tile, int t,
+                             int tw, int w, int h, int x, int y, size_t i) {
+  const float wN = y > 0 ? cS[i - w] : 0.0f, wS = y + 1 < h ? cS[i] : 0.0f;
+  const float wW = x > 0 ? cE[i - 1] : 0.0f, wE = x + 1 < w ? cE[i] : 0.0f;
   float s = 0.0f;
   s += wN * tile[t - tw];
   s += wS * tile[t + tw];
@@ -173,9 +186,10 @@ __kernel void mg_sweep_fine(__global const uchar* code, __global const float* vi
   SWEEP_BODY(fine_tile_sum(tile, t, tw, code[i]), (float)popcount4(code[i]), code[i] & KFREE)
 }
 
-__kernel void mg_sweep_coarse(__global const float4* coef, __global const float* vin, __global float* vout,
+__kernel void mg_sweep_coarse(__global const float* coef, __global const float* vin, __global float* vout,
                               __global const float* b, int w, int h, int zero_guess, __local float* tile) {
-  SWEEP_BODY(coarse_tile_sum(coef, tile, t, tw, w, h, x, y, i), coef[i].z, coef[i].z > 0.0f)
+  COARSE_PLANES
+  SWEEP_BODY(coarse_tile_sum(cE, cS, tile, t, tw, w, h, x, y, i), cD[i], cD[i] > 0.0f)
 }
 
 // Normalization of a fine cell's bilinear stencil from its transfer byte (bits 4, 5, 6).
@@ -192,19 +206,22 @@ __kernel void mg_residual_fine(__global const uchar* restrict code, __global con
   ROW_LOOP({
     const uint c = code[r0 + x];
     const float res = b[r0 + x] - ((float)popcount4(c) * v[r0 + x] - FINE_SUM(v, c));
-    const float out = scaled ? res / transfer_norm(tcode[r0 + x]) : res;
+    const float tn = transfer_norm(tcode[r0 + x]);
+    const float out = scaled ? res / tn : res;
     r[r0 + x] = (c & KFREE) ? out : 0.0f;
   })
 }
 
-__kernel void mg_residual_coarse(__global const float4* restrict coef, __global const float* restrict v,
+__kernel void mg_residual_coarse(__global const float* restrict coef, __global const float* restrict v,
                                  __global const float* restrict b, __global float* restrict r, int w, int h,
                                  __global const uchar* restrict tcode, int scaled, int seg) {
   SEG_BEGIN
+  COARSE_ROW_MASKS
   ROW_LOOP({
-    const float diag = coef[r0 + x].z;
-    const float res = b[r0 + x] - (diag * v[r0 + x] - COARSE_SUM(coef, v));
-    const float out = scaled ? res / transfer_norm(tcode[r0 + x]) : res;
+    const float diag = cD[r0 + x];
+    const float res = b[r0 + x] - (diag * v[r0 + x] - COARSE_SUM(v));
+    const float tn = transfer_norm(tcode[r0 + x]);
+    const float out = scaled ? res / tn : res;
     r[r0 + x] = diag > 0.0f ? out : 0.0f;
   })
 }
@@ -283,24 +300,42 @@ __kernel void mg_prolong(__global const float* restrict ec, int cw, int ch, __gl
   const int py = y >> 1, sy = (y & 1) ? py + 1 : py - 1;
   __global const float* ep = ec + (size_t)py * cw;
   __global const float* es = ec + (size_t)(sy >= 0 && sy < ch ? sy : py) * cw;
+// Absent sides (bit 0) read a clamped cell with weight 0: 0 * e adds exactly 0 (e finite),
+// the same sums as skipping them.
 #define PROLONG_CELL(SX)                                                                  \
   {                                                                                       \
     const uint t = tf[r0 + x];                                                            \
     const int px = x >> 1, sx = (SX);                                                     \
-    const int ax = (t >> 4) & 1u, ay = (t >> 5) & 1u, axy = (t >> 6) & 1u;                \
-    const float ex = ax ? ep[sx] : 0.0f, ey = ay ? es[px] : 0.0f, exy = axy ? es[sx] : 0.0f; \
-    const float num = ((9.0f * ep[px] + 3.0f * ex) + 3.0f * ey) + exy;                    \
+    const float ax = (float)((t >> 4) & 1u), ay = (float)((t >> 5) & 1u), axy = (float)((t >> 6) & 1u); \
+    const float num = ((9.0f * ep[px] + 3.0f * (ax * ep[sx])) + 3.0f * (ay * es[px])) + axy * es[sx]; \
     const float add = num / transfer_norm(t);                                             \
-    vf[r0 + x] = (t & 3u) == 1u ? vf[r0 + x] + add : vf[r0 + x];                          \
+    const float old = vf[r0 + x];                                                         \
+    vf[r0 + x] = (t & 3u) == 1u ? old + add : old;                                        \
   }
-  // side column px -+ 1, clamped to px where it leaves the coarse grid (its bit is 0 there)
+  // side column px -+ 1 (even / odd x), clamped to px where it leaves the coarse grid (its
+  // bit is 0 there). Interior: 8 fine cells (4 coarse columns) per step in explicit float8
+  // (parent and side values are shuffles of 8 consecutive coarse cells); the rest cell by cell.
   int x = x0;
   for (; x < x1 && (x < 2 || (x >> 1) + 1 >= cw); ++x) {
     const int px = x >> 1, s = (x & 1) ? px + 1 : px - 1;
     PROLONG_CELL(s >= 0 && s < cw ? s : px)
   }
-  const int xb = min(x1, 2 * (cw - 1));
-  for (; x < xb; ++x) PROLONG_CELL((x & 1) ? (x >> 1) + 1 : (x >> 1) - 1)
+  if (!(x & 1)) {
+    const uint8 pmask = (uint8)(1, 1, 2, 2, 3, 3, 4, 4), smask = (uint8)(0, 2, 1, 3, 2, 4, 3, 5);
+    for (; x + 8 <= x1 && (x >> 1) + 6 < cw; x += 8) {
+      const int px = x >> 1;
+      const float8 E = vload8(0, ep + px - 1), S = vload8(0, es + px - 1);
+      const float8 pe = shuffle(E, pmask), se = shuffle(E, smask), ps = shuffle(S, pmask), ss = shuffle(S, smask);
+      const uint8 t = convert_uint8(vload8(0, tf + r0 + x));
+      const float8 ax = convert_float8((t >> 4) & 1u), ay = convert_float8((t >> 5) & 1u),
+                   axy = convert_float8((t >> 6) & 1u);
+      const float8 num = ((9.0f * pe + 3.0f * (ax * se)) + 3.0f * (ay * ps)) + axy * ss;
+      const float8 nrm = ((9.0f + 3.0f * ax) + 3.0f * ay) + axy;
+      const float8 old = vload8(0, vf + r0 + x);
+      const int8 fr = convert_int8((t & 3u) == (uint8)(1u));
+      vstore8(select(old, old + num / nrm, fr), 0, vf + r0 + x);
+    }
+  }
   for (; x < x1; ++x) {
     const int px = x >> 1, s = (x & 1) ? px + 1 : px - 1;
     PROLONG_CELL(s >= 0 && s < cw ? s : px)
@@ -318,8 +353,9 @@ inline float2 two_sum(float a, float b) {
 
 #define RETEX_FF_TERM(bit, idx)                                 \
   {                                                             \
-    const float qh = (c & (bit)) ? xh[idx] : ph;                \
-    const float ql = (c & (bit)) ? xl[idx] : pl;                \
+    const float lh = xh[idx], ll = xl[idx];                     \
+    const float qh = (c & (bit)) ? lh : ph;                     \
+    const float ql = (c & (bit)) ? ll : pl;                     \
     const float2 d = two_sum(ph, -qh);                          \
     const float2 t = two_sum(S, d.x);                           \
     S = t.x;                                                    \
@@ -365,33 +401,44 @@ __kernel void mg_outer_correct(__global const uchar* restrict code, __global flo
   if (mixed) {
     for (int i = lo; i < hi; ++i) {
       const int fr = (code[i] & KFREE) != 0;
+      const float oh = xh[i], ol = xl[i];
       const float d = alpha * e[i];
-      const float2 s = two_sum(xh[i], d);
-      const float l = s.y + xl[i];
+      const float2 s = two_sum(oh, d);
+      const float l = s.y + ol;
       const float hv = s.x + l;
       const float lv = l - (hv - s.x);
-      xh[i] = fr ? hv : xh[i];
-      xl[i] = fr ? lv : xl[i];
+      xh[i] = fr ? hv : oh;
+      xl[i] = fr ? lv : ol;
     }
   } else {
     for (int i = lo; i < hi; ++i) {
-      const float nv = xh[i] + alpha * e[i];
-      xh[i] = (code[i] & KFREE) ? nv : xh[i];
+      const float oh = xh[i];
+      const float nv = oh + alpha * e[i];
+      xh[i] = (code[i] & KFREE) ? nv : oh;
     }
   }
 }
 
 // partial[k] = (sum a*b, sum a*c) over elements [k * chunk, (k + 1) * chunk) (c may equal b),
-// summed serially by one work-item: no work-group barriers (PoCL runs barrier kernels far
-// slower than plain ones). The host sums the partials in double.
-__kernel void mg_dot2(__global const float* a, __global const float* b, __global const float* c, int n, int chunk,
-                      __global float2* partial) {
+// summed by one work-item in 8 float lanes (explicit float8: the compiler does not reorder a
+// scalar float sum into vector lanes), no work-group barriers (PoCL runs barrier kernels far
+// slower than plain ones). chunk is a multiple of 8. The host sums the partials in double.
+__kernel void mg_dot2(__global const float* restrict a, __global const float* restrict b,
+                      __global const float* restrict c, int n, int chunk, __global float2* restrict partial) {
   const int k = get_global_id(0);
   const int lo = k * chunk;
   if (lo >= n) return;
   const int hi = min(n, lo + chunk);
-  float2 acc = (float2)(0.0f);
-  for (int i = lo; i < hi; ++i) acc += (float2)(a[i] * b[i], a[i] * c[i]);
+  float8 ab = (float8)(0.0f), ac = (float8)(0.0f);
+  int i = lo;
+  for (; i + 8 <= hi; i += 8) {
+    const float8 va = vload8(0, a + i);
+    ab += va * vload8(0, b + i);
+    ac += va * vload8(0, c + i);
+  }
+  float2 acc = (float2)(((ab.s0 + ab.s1) + (ab.s2 + ab.s3)) + ((ab.s4 + ab.s5) + (ab.s6 + ab.s7)),
+                        ((ac.s0 + ac.s1) + (ac.s2 + ac.s3)) + ((ac.s4 + ac.s5) + (ac.s6 + ac.s7)));
+  for (; i < hi; ++i) acc += (float2)(a[i] * b[i], a[i] * c[i]);
   partial[k] = acc;
 }
 

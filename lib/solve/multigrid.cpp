@@ -3,6 +3,7 @@
 // per-cycle scalars (norms, dot products) travel to the host.
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "cl/buffer.h"
 #include "core/error.h"
@@ -42,8 +43,9 @@ class DeviceOps : public CycleOps {
         op.emplace_back(ctx, n);
         op.back().write(lv.code.data, n);
       } else {
-        op.emplace_back(ctx, n * 16);
-        op.back().write(lv.coef.data, n * 16);
+        const cv::Mat planes = coarsePlanes(lv);
+        op.emplace_back(ctx, n * 12);
+        op.back().write(planes.data, n * 12);
       }
     }
     scratch_ = cl::Buffer(ctx, L[0].cells() * 4);
@@ -114,13 +116,16 @@ class DeviceOps : public CycleOps {
   double bytes = 0;
 };
 
-// Sums of float partials in double.
-double sumPartials(const cl::Buffer& buf, std::size_t n, int stride, int component) {
-  std::vector<float> v(n * stride);
+// Sums of float2 partials in double (one read).
+std::pair<double, double> sumPartials(const cl::Buffer& buf, std::size_t n) {
+  std::vector<float> v(n * 2);
   buf.read(v.data(), v.size() * 4);
-  double s = 0;
-  for (std::size_t i = 0; i < n; ++i) s += v[i * stride + component];
-  return s;
+  double s0 = 0, s1 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    s0 += v[2 * i];
+    s1 += v[2 * i + 1];
+  }
+  return {s0, s1};
 }
 
 }  // namespace
@@ -164,7 +169,7 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   auto dots = [&](const cl::Buffer& a, const cl::Buffer& bb, const cl::Buffer& c) {
     ctx.run(dot, {dg, 1}, a, bb, c, n, kChunk, dpartial);
     rep.bytes_moved += (&bb == &c ? 8.0 : 12.0) * n;
-    return std::pair{sumPartials(dpartial, dg, 2, 0), sumPartials(dpartial, dg, 2, 1)};
+    return sumPartials(dpartial, dg);
   };
   auto residual = [&]() -> double {
     ctx.run(resid, rowRange(w, h), ops.op[0], xh, xl, rhs, ops.b[0], w, h, int(mixed), kSegment);
@@ -202,14 +207,25 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
     if (!std::isfinite(rep.relative_residual)) throw Error("multigrid diverged: residual is not finite");
   }
   rep.bytes_moved += ops.bytes;
+  // x = hi + lo (in double), NaN outside the domain, in one pass (finishSolution's convention)
   cv::Mat hi(h, w, CV_32FC1), lo(h, w, CV_32FC1);
   xh.read(hi.data, std::size_t(n) * 4);
   xl.read(lo.data, std::size_t(n) * 4);
-  cv::Mat xd, ld;
-  hi.convertTo(xd, CV_64FC1);
-  lo.convertTo(ld, CV_64FC1);
-  xd += ld;
-  x = options.double_output ? finishSolutionDouble(P, xd) : finishSolution(P, xd);
+  x.create(h, w, options.double_output ? CV_64FC1 : CV_32FC1);
+  for (int y = 0; y < h; ++y) {
+    const float* hr = hi.ptr<float>(y);
+    const float* lr = lo.ptr<float>(y);
+    const std::uint8_t* k = P.kind.ptr<std::uint8_t>(y);
+    if (options.double_output) {
+      double* o = x.ptr<double>(y);
+      for (int i = 0; i < w; ++i)
+        o[i] = k[i] == kOutside ? std::numeric_limits<double>::quiet_NaN() : double(hr[i]) + double(lr[i]);
+    } else {
+      float* o = x.ptr<float>(y);
+      for (int i = 0; i < w; ++i)
+        o[i] = k[i] == kOutside ? std::numeric_limits<float>::quiet_NaN() : float(double(hr[i]) + double(lr[i]));
+    }
+  }
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;
 }

@@ -49,6 +49,9 @@ struct Level {
   int unknowns = 0;
   std::size_t cells() const { return std::size_t(w) * std::size_t(h); }
 };
+// The device form of a coarse level's operator: the planes wE, wS, diag of `coef` stacked
+// (CV_32FC1, 3h x w; the host-only fourth component stays on the host).
+cv::Mat coarsePlanes(const Level& level);
 cv::Size coarseSize(cv::Size fine);  // ((w + 1) / 2, (h + 1) / 2)
 Level fineLevel(const cv::Mat& kind);
 Level coarsen(const Level& fine);

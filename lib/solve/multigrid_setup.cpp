@@ -99,6 +99,22 @@ Prepared prepare(const PoissonProblem& problem) {
   return p;
 }
 
+cv::Mat coarsePlanes(const Level& L) {
+  cv::Mat planes(3 * L.h, L.w, CV_32FC1);
+  for (int y = 0; y < L.h; ++y) {
+    const cv::Vec4f* c = L.coef.ptr<cv::Vec4f>(y);
+    float* e = planes.ptr<float>(y);
+    float* s = planes.ptr<float>(L.h + y);
+    float* d = planes.ptr<float>(2 * L.h + y);
+    for (int x = 0; x < L.w; ++x) {
+      e[x] = c[x][0];
+      s[x] = c[x][1];
+      d[x] = c[x][2];
+    }
+  }
+  return planes;
+}
+
 cv::Size coarseSize(cv::Size s) { return {(s.width + 1) / 2, (s.height + 1) / 2}; }
 
 Level fineLevel(const cv::Mat& kind) {
@@ -280,7 +296,7 @@ void CoarseSolver::solve(const float* b, float* x) const {
 
 // ---- bytes model ---------------------------------------------------------------------
 // Each array a kernel touches counts once per launch (rows of neighbours stay in cache).
-static double opBytes(const Level& L) { return L.fine ? 1.0 : 16.0; }  // code byte or float4 coef
+static double opBytes(const Level& L) { return L.fine ? 1.0 : 12.0; }  // code byte or the three coef planes
 // op, x read, b read, x written (cache lines hold both colours: the whole array moves)
 double smoothBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 4); }
 double sweepBytes(const Level& L) { return smoothBytes(L); }  // fused: one read of each array, one write

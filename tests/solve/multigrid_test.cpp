@@ -50,7 +50,7 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
       const Level& lv = L[l];
       CAPTURE(l, lv.w, lv.h);
       const cv::Mat tcode = l + 1 < L.size() ? transferCode(lv, L[l + 1]) : lv.kind;
-      cl::Buffer op = lv.fine ? upload(ctx, lv.code) : upload(ctx, lv.coef), kind = upload(ctx, tcode);
+      cl::Buffer op = lv.fine ? upload(ctx, lv.code) : upload(ctx, coarsePlanes(lv)), kind = upload(ctx, tcode);
       cv::Mat v = randomImage({lv.w, lv.h}, 1, 3 + l, -1, 1), b = randomImage({lv.w, lv.h}, 1, 5 + l, -1, 1);
       for (int y = 0; y < lv.h; ++y)
         for (int x = 0; x < lv.w; ++x)
