@@ -193,23 +193,39 @@ Level coarsen(const Level& f) {
   c.coef = cv::Mat(cs, CV_32FC4, cv::Scalar::all(0));
   c.kind = cv::Mat::zeros(cs, CV_8UC1);
   c.dpoint = cv::Mat::zeros(cs, CV_32FC1);
-  for (int y = 0; y < f.h; ++y)
+  // Row pointers; the Dirichlet lookup only where a coupling exists (a fixed 4-neighbour on the
+  // fine level, a nonzero coupling on coarser ones): it adds exactly 0 everywhere else.
+  for (int y = 0; y < f.h; ++y) {
+    const std::uint8_t* kr = f.kind.ptr<std::uint8_t>(y);
+    const std::uint8_t* ku = y > 0 ? f.kind.ptr<std::uint8_t>(y - 1) : nullptr;
+    const std::uint8_t* kd = y + 1 < f.h ? f.kind.ptr<std::uint8_t>(y + 1) : nullptr;
+    const cv::Vec4f* fc = f.fine ? nullptr : f.coef.ptr<cv::Vec4f>(y);
+    const float* fdp = f.fine ? nullptr : f.dpoint.ptr<float>(y);
+    std::uint8_t* ckr = c.kind.ptr<std::uint8_t>(y / 2);
+    cv::Vec4f* cc = c.coef.ptr<cv::Vec4f>(y / 2);
+    float* cdp = c.dpoint.ptr<float>(y / 2);
     for (int x = 0; x < f.w; ++x) {
-      const std::uint8_t k = f.kind.at<std::uint8_t>(y, x);
+      const std::uint8_t k = kr[x];
       if (k == kOutside) continue;
-      const int cx = x / 2, cy = y / 2;
-      std::uint8_t& ck = c.kind.at<std::uint8_t>(cy, cx);
+      const int cx = x / 2;
+      std::uint8_t& ck = ckr[cx];
       // free if any child is free, else fixed if any child is fixed
       if (k == kFree) ck = kFree;
       else if (ck == kOutside) ck = kFixed;
       if (k != kFree) continue;
-      cv::Vec4f& w = c.coef.at<cv::Vec4f>(cy, cx);
-      if (x & 1) w[0] += kCoarseScale * freeFaceE(f, x, y);  // the east face (the west child's is internal)
-      if (y & 1) w[1] += kCoarseScale * freeFaceS(f, x, y);
+      cv::Vec4f& w = cc[cx];
+      // the east face (the west child's is internal); faces between two free cells
+      if ((x & 1) && x + 1 < f.w && kr[x + 1] == kFree) w[0] += kCoarseScale * (f.fine ? 1.f : fc[x][0]);
+      if ((y & 1) && kd && kd[x] == kFree) w[1] += kCoarseScale * (f.fine ? 1.f : fc[x][1]);
+      const bool coupled = f.fine ? ((ku && ku[x] == kFixed) || (kd && kd[x] == kFixed) || (x > 0 && kr[x - 1] == kFixed) ||
+                                     (x + 1 < f.w && kr[x + 1] == kFixed))
+                                  : (fc[x][3] != 0.f || fdp[x] != 0.f);
+      if (!coupled) continue;
       const auto [dw, dp] = coarseDirichlet(f, x, y);
       w[3] += dw;
-      c.dpoint.at<float>(cy, cx) += dp;
+      cdp[cx] += dp;
     }
+  }
   for (int y = 0; y < c.h; ++y)
     for (int x = 0; x < c.w; ++x) {
       cv::Vec4f& w = c.coef.at<cv::Vec4f>(y, x);
