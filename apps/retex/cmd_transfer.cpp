@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
 
 #include "cli_common.h"
 #include "commands.h"
@@ -28,6 +29,7 @@ namespace fs = std::filesystem;
 struct TransferCommandOptions {
   std::string image;               // --image
   std::string shape;               // --shape
+  std::string collection;          // --collection (instead of --shape: retrieve S)
   std::string camera;              // --camera
   std::string output;              // -o
   int texture_size = 2048;         // --texture-size
@@ -62,6 +64,7 @@ cv::Vec3d parseUp(const std::string& text) {
 std::string flagOf(const std::string& subject) {
   if (subject == "image" || subject == "mask") return "--image";
   if (subject == "shape" || subject == "mesh") return "--shape";
+  if (subject == "collection") return "--collection";
   if (subject == "camera") return "--camera";
   if (subject == "output") return "-o";
   if (subject == "texture_size" || subject == "size") return "--texture-size";
@@ -93,10 +96,38 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
   const cv::Mat photo = io::readImage(c.image);
   RETEX_CHECK_INPUT(photo.channels() == 3 || photo.channels() == 4, "--image", "photo must be RGB or RGBA, got {} channel(s)",
                     photo.channels());
-  const io::Mesh mesh = io::readMesh(c.shape);
+  RETEX_CHECK_INPUT(c.shape.empty() != c.collection.empty(), c.shape.empty() ? "--shape" : "--collection",
+                    "give either --shape S or --collection DIR (the most similar shape is retrieved)");
   std::unique_ptr<geom::Camera> cam;
   if (!c.camera.empty()) cam = std::make_unique<geom::Camera>(geom::readCamera(c.camera));
   auto ctx = openContext(flags);
+  std::string shape_path = c.shape;
+  if (!c.collection.empty()) {
+    // Wang et al. Fig. 4: the collection's shape whose best standard view is closest to the photo.
+    cv::Mat mask;
+    try {
+      mask = transfer::objectMask(photo, o.background_tolerance);
+    } catch (const InvalidInput& e) {
+      throw InvalidInput(e.message(), "--image");
+    }
+    cv::Mat rgb = photo;
+    if (photo.channels() == 4) cv::cvtColor(photo, rgb, cv::COLOR_RGBA2RGB);
+    transfer::RetrievalResult rr;
+    try {
+      rr = transfer::retrieveShapeFromFolder(*ctx, c.collection, mask, rgb, o.view);
+    } catch (const InvalidInput& e) {
+      throw InvalidInput(e.message(), e.subject() == c.collection || e.subject() == "collection" ? "--collection" : e.subject());
+    }
+    shape_path = rr.meshes[size_t(rr.best)].string();
+    nlohmann::json cands = nlohmann::json::array();
+    for (size_t i = 0; i < rr.meshes.size(); ++i)
+      cands.push_back({{"mesh", rr.meshes[i].string()}, {"distance", rr.distances[i]}, {"best_view", rr.best_views[i]}});
+    o.inputs["collection"] = c.collection;
+    o.inputs["retrieval"] = {{"chosen", shape_path}, {"candidates", cands}};
+    log().info("retrieved {} from {} ({} shapes)", shape_path, c.collection, rr.meshes.size());
+  }
+  o.inputs["shape"] = shape_path;
+  const io::Mesh mesh = io::readMesh(shape_path);
   transfer::TransferResult r;
   try {
     r = transfer::runTransfer(*ctx, photo, mesh, cam.get(), o, c.output);
@@ -197,6 +228,7 @@ void addTransferCommand(CLI::App& app) {
                          "(Wang et al. 2016)")
           ->footer(
               "Example:\n  retex transfer --image chair_photo.png --shape chair.obj -o out/chair/\n"
+              "  retex transfer --image photo.png --collection chairs/ -o out/chair/\n"
               "  retex transfer --image photo.png --shape S.obj --camera camera.json --texture-size 1024 \\\n"
               "      --keep-intermediates out/stages/ -o out/chair/\n"
               "Writes shape.glb, shape.obj (+ .mtl, atlas PNG), textures/group_<k>.png, textures/groups.json,\n"
@@ -205,7 +237,10 @@ void addTransferCommand(CLI::App& app) {
   addCommonFlags(cmd, *flags);
   cmd->add_option("--image", options->image, "Photo of the object with the background removed (alpha, or a uniform background)")
       ->required();
-  cmd->add_option("--shape", options->shape, "Part-segmented shape S similar to the object (.obj .ply .off)")->required();
+  cmd->add_option("--shape", options->shape, "Part-segmented shape S similar to the object (.obj .ply .off)");
+  cmd->add_option("--collection", options->collection,
+                  "Instead of --shape: a folder of shapes; the one most similar to the photo (HOG over the 60 "
+                  "views) is used");
   cmd->add_option("--camera", options->camera, "Camera JSON of the photo for S (default: estimated by a HOG view search)");
   cmd->add_option("-o,--output", options->output, "Output folder")->required();
   cmd->add_option("--texture-size", options->texture_size, "Side of each material group's base texture (default 2048)");

@@ -123,6 +123,41 @@ TEST_CASE("cli transfer: bad inputs are rejected and write nothing", "[cli]") {
   CHECK(hiddenFiles(dir).empty());
 }
 
+TEST_CASE("cli transfer: --collection retrieves the most similar shape", "[cli]") {
+  const fs::path dir = writeTransferScene(freshTempDir("cli_transfer_collection"), 128);
+  fs::create_directories(dir / "shapes");
+  fs::copy_file(dir / "chair.obj", dir / "shapes" / "chair.obj");
+  {
+    // A tall, thin tower and a flat slab: unlike the photographed chair.
+    io::Mesh m = io::readMesh(dir / "chair.obj");
+    io::Mesh tower = m, slab = m;
+    for (auto v : tower.tri.vertices()) {
+      const auto p = tower.tri.point(v);
+      tower.tri.set_point(v, {p[0] * 0.3f, p[1] * 0.3f, p[2] * 2.5f});
+    }
+    for (auto v : slab.tri.vertices()) {
+      const auto p = slab.tri.point(v);
+      slab.tri.set_point(v, {p[0] * 2.0f, p[1] * 2.0f, p[2] * 0.15f});
+    }
+    io::writeMesh(dir / "shapes" / "a_tower.obj", tower);
+    io::writeMesh(dir / "shapes" / "z_slab.obj", slab);
+  }
+  const CommandResult r =
+      retexIn(dir, std::string("transfer --image photo.png --collection shapes -o out --json") + kFast);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const nlohmann::json j = parseJson(r.out);
+  CHECK(j["inputs"]["retrieval"]["chosen"].get<std::string>().find("chair.obj") != std::string::npos);
+  CHECK(j["inputs"]["retrieval"]["candidates"].size() == 3);
+  CHECK(fs::exists(dir / "out" / "shape.glb"));
+  // Exactly one of --shape / --collection; a missing folder.
+  requireBadInput(retexIn(dir, "transfer --image photo.png --shape chair.obj --collection shapes -o o2"),
+                  "--collection", "either --shape");
+  requireBadInput(retexIn(dir, "transfer --image photo.png -o o2"), "--shape", "either --shape");
+  requireBadInput(retexIn(dir, "transfer --image photo.png --collection nowhere -o o2"), "--collection", "does not exist");
+  CHECK_FALSE(fs::exists(dir / "o2"));
+}
+
 TEST_CASE("cli propagate: carries a transfer output to other meshes", "[cli]") {
   const fs::path dir = writeTransferScene(freshTempDir("cli_propagate"), 128);
   REQUIRE(retexIn(dir, std::string("transfer --image photo.png --shape chair.obj --camera camera.json -o out") + kFast)
