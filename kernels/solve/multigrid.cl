@@ -124,6 +124,113 @@ __kernel void mg_smooth_coarse(__global const float* restrict coef, __global con
   }
 }
 
+// ---- one red-black sweep of the fine level in one pass, without barriers ---------------
+// One work-item per band of `band` rows, full row width. The red half-sweep of rows
+// y0 - 1 .. y1 (the band and one halo row each side, clamped to the grid) goes into a ring
+// of three rows (`ring`: 3 * w floats per band, global scratch that stays in cache); the black
+// half-sweep of row y reads the ring rows y - 1, y, y + 1 and writes vout. Every loop reads one
+// set of arrays and writes another, so the compiler vectorizes it; the arithmetic per cell is
+// that of mg_smooth_fine (color 0, then color 1), so the result equals the two half-sweeps.
+// Halo rows are recomputed by both bands that need them (never written to vout).
+
+// red half-sweep of row yy (from vin, or from 0 with zero_guess) into dst
+inline void red_row(__global const uchar* restrict code, __global const float* restrict vin,
+                    __global const float* restrict b, __global float* restrict dst, int w, int h, int yy,
+                    int zero_guess) {
+  const size_t r0 = (size_t)yy * w;
+  const size_t rN = yy > 0 ? r0 - w : r0, rS = yy + 1 < h ? r0 + w : r0;
+  __global const uchar* restrict cr = code + r0;
+  __global const float* restrict br = b + r0;
+  const int par = yy & 1;  // red cells: (x + yy) even
+  if (zero_guess) {
+    for (int x = 0; x < w; ++x) {
+      const uint c = cr[x];
+      const float nv = br[x] / (float)popcount4(c);
+      dst[x] = (((x + par) & 1) == 0 && (c & KFREE)) ? nv : 0.0f;
+    }
+    return;
+  }
+  const int x0 = 0, x1 = w;
+  ROW_LOOP({
+    const uint c = cr[x];
+    const float nv = (br[x] + FINE_SUM(vin, c)) / (float)popcount4(c);
+    const float old = vin[r0 + x];
+    dst[x] = (((x + par) & 1) == 0 && (c & KFREE)) ? nv : old;
+  })
+}
+
+// black half-sweep of row yy from the red rows up / mid / dn (clamped at the grid border: the
+// code bits give them weight 0) into vout
+inline void black_row(__global const uchar* restrict code, __global const float* restrict up,
+                      __global const float* restrict mid, __global const float* restrict dn,
+                      __global const float* restrict b, __global float* restrict vout, int w, int yy) {
+  const size_t r0 = (size_t)yy * w;
+  __global const uchar* restrict cr = code + r0;
+  __global const float* restrict br = b + r0;
+  __global float* restrict out = vout + r0;
+  const int par = yy & 1;
+#define BLACK_CELL(xw, xe)                                                                               \
+  {                                                                                                      \
+    const uint c = cr[x];                                                                                \
+    const float s = (((0.0f + (float)(c & 1u) * up[x]) + (float)((c >> 1) & 1u) * dn[x]) +               \
+                     (float)((c >> 2) & 1u) * mid[xw]) + (float)((c >> 3) & 1u) * mid[xe];               \
+    const float nv = (br[x] + s) / (float)popcount4(c);                                                  \
+    const float old = mid[x];                                                                            \
+    out[x] = (((x + par) & 1) == 1 && (c & KFREE)) ? nv : old;                                           \
+  }
+  int x = 0;
+  {
+    BLACK_CELL(0, w > 1 ? 1 : 0)
+  }
+  // interior in explicit float8 (the compiler does not vectorize this loop by itself): x odd
+  // at the start, so the colour pattern of the 8 lanes is the same at every step
+  x = 1;
+  {
+    const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7);
+    const int8 black = ((lane + (int8)(x + par)) & 1) == (int8)(1);
+    for (; x + 8 < w; x += 8) {
+      const uint8 c = convert_uint8(vload8(0, cr + x));
+      const float8 s = (((0.0f + convert_float8(c & 1u) * vload8(0, up + x)) +
+                         convert_float8((c >> 1) & 1u) * vload8(0, dn + x)) +
+                        convert_float8((c >> 2) & 1u) * vload8(0, mid + x - 1)) +
+                       convert_float8((c >> 3) & 1u) * vload8(0, mid + x + 1);
+      const float8 d = convert_float8(convert_int8(c & 1u) + convert_int8((c >> 1) & 1u) +
+                                      convert_int8((c >> 2) & 1u) + convert_int8((c >> 3) & 1u));
+      const float8 nv = (vload8(0, br + x) + s) / d;
+      const int8 upd = black & ((c & (uint8)(KFREE)) != (uint8)(0u));
+      vstore8(select(vload8(0, mid + x), nv, upd), 0, out + x);
+    }
+  }
+  for (; x < w - 1; ++x) BLACK_CELL(x - 1, x + 1)
+  if (w > 1) {
+    x = w - 1;
+    BLACK_CELL(x - 1, x)
+  }
+#undef BLACK_CELL
+}
+
+__kernel void mg_sweep_rows_fine(__global const uchar* restrict code, __global const float* restrict vin,
+                                 __global float* restrict vout, __global const float* restrict b, int w, int h,
+                                 int zero_guess, int band, __global float* restrict ring) {
+  const int k = get_global_id(0);
+  const int y0 = k * band;
+  if (y0 >= h) return;
+  const int y1 = min(h, y0 + band);
+  __global float* restrict rg = ring + (size_t)k * 3 * w;
+  // ring slot of row yy: (yy - y0 + 1) % 3 (row y0 - 1 in slot 0)
+#define RING(yy) (rg + (size_t)(((yy) - y0 + 1) % 3) * w)
+  if (y0 > 0) red_row(code, vin, b, RING(y0 - 1), w, h, y0 - 1, zero_guess);
+  red_row(code, vin, b, RING(y0), w, h, y0, zero_guess);
+  for (int y = y0; y < y1; ++y) {
+    if (y + 1 < h) red_row(code, vin, b, RING(y + 1), w, h, y + 1, zero_guess);
+    // rows outside the grid: the row itself (weight 0)
+    __global const float* up = y > 0 ? RING(y - 1) : RING(y);
+    __global const float* dn = y + 1 < h ? RING(y + 1) : RING(y);
+    black_row(code, up, RING(y), dn, b, vout, w, y);
+  }
+#undef RING
+}
+
 // One full red-black sweep in a single pass (the two half-sweeps above, same arithmetic):
 // each work-group loads its tile of the old iterate with a 2-cell halo into local memory,
 // updates the red cells of the tile and a 1-cell halo there, then the black cells of the tile,

@@ -49,6 +49,7 @@ class DeviceOps : public CycleOps {
       }
     }
     scratch_ = cl::Buffer(ctx, L[0].cells() * 4);
+    ring_ = cl::Buffer(ctx, ringFloats(L[0].w, L[0].h) * 4);
     host_b_.resize(L.back().cells());
     host_e_.resize(L.back().cells());
   }
@@ -65,8 +66,26 @@ class DeviceOps : public CycleOps {
     bytes += smoothBytes(lv);
   }
   void sweep(int l, bool zg) override {
-    if (!fused_) return CycleOps::sweep(l, zg);
     const Level& lv = L[l];
+    if (!fused_ && lv.fine) {  // one pass, no barriers (mg_sweep_rows_fine)
+      auto kern = k("mg_sweep_rows_fine");
+      cl_uint i = 0;
+      ctx_.setArg(kern, i++, op[l]);
+      ctx_.setArg(kern, i++, e[l]);
+      ctx_.setArg(kern, i++, e2[l]);
+      ctx_.setArg(kern, i++, b[l]);
+      ctx_.setArg(kern, i++, lv.w);
+      ctx_.setArg(kern, i++, lv.h);
+      ctx_.setArg(kern, i++, int(zg));
+      ctx_.setArg(kern, i++, kBand);
+      ctx_.setArg(kern, i++, ring_);
+      // no explicit work-group size: a few hundred work-items, the device spreads them
+      enqueue(ctx_, kern, ::cl::NDRange(bands(lv.h)), ::cl::NullRange, "mg_sweep_rows_fine");
+      std::swap(e[l], e2[l]);
+      bytes += sweepBytes(lv);
+      return;
+    }
+    if (!fused_) return CycleOps::sweep(l, zg);
     auto kern = k(lv.fine ? "mg_sweep_fine" : "mg_sweep_coarse");
     const ::cl::NDRange local = ctx_.localSize(kern, range(lv));
     const std::size_t lx = local[0], ly = local[1];
@@ -111,7 +130,7 @@ class DeviceOps : public CycleOps {
   const CoarseSolver& coarse_;
   bool fused_ = false;
   std::vector<cl::Buffer> e, e2, b, kind, op;  // e2: the other half of e's ping-pong
-  cl::Buffer scratch_;
+  cl::Buffer scratch_, ring_;
   std::vector<float> host_b_, host_e_;
   double bytes = 0;
 };

@@ -95,6 +95,12 @@ inline cl::Range rowRange(int w, int h) {
   return {std::size_t((w + kSegment - 1) / kSegment), std::size_t(h)};
 }
 
+// mg_sweep_rows_fine (one red-black sweep of the fine level in one pass): one work-item per
+// band of kBand rows, a ring of 3 rows per band in a scratch buffer of ringFloats floats.
+constexpr int kBand = 16;
+inline std::size_t bands(int h, int band = kBand) { return std::size_t((h + band - 1) / band); }
+inline std::size_t ringFloats(int w, int h, int band = kBand) { return bands(h, band) * 3 * std::size_t(w); }
+
 // Modelled device bytes of each kernel on a level of `cells` cells (docs/kernels.md).
 double smoothBytes(const Level& level);    // one half-sweep
 double sweepBytes(const Level& level);     // one fused red-black sweep

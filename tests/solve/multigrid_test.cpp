@@ -93,6 +93,33 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
         CAPTURE(zg);
         CHECK(relDiff(download(dout, lv.w, lv.h), t) <= 1e-5);
       }
+      // one-pass row-band sweep of the fine level: equals a red then a black half-sweep
+      if (lv.fine) {
+        for (int band : {kBand, 1, 3}) {
+          for (int zg : {1, 0}) {
+            cl::Buffer dv = upload(ctx, v), dout(ctx, lv.cells() * 4), db = upload(ctx, b),
+                       ring(ctx, ringFloats(lv.w, lv.h, band) * 4);
+            auto k = ctx.kernel("solve/multigrid", "mg_sweep_rows_fine");
+            cl_uint a = 0;
+            ctx.setArg(k, a++, op);
+            ctx.setArg(k, a++, dv);
+            ctx.setArg(k, a++, dout);
+            ctx.setArg(k, a++, db);
+            ctx.setArg(k, a++, lv.w);
+            ctx.setArg(k, a++, lv.h);
+            ctx.setArg(k, a++, zg);
+            ctx.setArg(k, a++, band);
+            ctx.setArg(k, a++, ring);
+            REQUIRE(ctx.queue().enqueueNDRangeKernel(k, ::cl::NullRange, ::cl::NDRange(bands(lv.h, band)),
+                                                     ::cl::NullRange) == CL_SUCCESS);
+            cv::Mat t = v.clone();
+            smoothRef(lv, t, b, 0, zg != 0);
+            smoothRef(lv, t, b, 1, false);
+            CAPTURE(band, zg);
+            CHECK(relDiff(download(dout, lv.w, lv.h), t) <= 1e-5);
+          }
+        }
+      }
       // residual
       {
         cl::Buffer dv = upload(ctx, v), db = upload(ctx, b), dr(ctx, lv.cells() * 4);
