@@ -30,24 +30,25 @@ void PoissonProblem::check() const {
   same(value, "value", CV_32FC1);
   RETEX_CHECK_ARG(cv::countNonZero(domain) > 0, "domain", "Poisson domain has no pixel inside ({}x{} all zero)",
                   s.width, s.height);
-  if (!fixed.empty()) {
-    cv::Mat outside;
-    cv::bitwise_and(fixed != 0, domain == 0, outside);
-    RETEX_CHECK_ARG(cv::countNonZero(outside) == 0, "fixed", "{} fixed pixels lie outside the domain",
-                    cv::countNonZero(outside));
+  // One pass over the rows: fixed pixels outside the domain, non-finite rhs anywhere, non-finite
+  // value inside the domain (value may be NaN outside: a previous solution).
+  int fixed_outside = 0;
+  bool rhs_bad = false, value_bad = false;
+  auto bad = [](float v) { return !(v >= -1e30f && v <= 1e30f); };  // NaN, inf or beyond +-1e30
+  for (int y = 0; y < s.height; ++y) {
+    const std::uint8_t* d = domain.ptr<std::uint8_t>(y);
+    const std::uint8_t* f = fixed.empty() ? nullptr : fixed.ptr<std::uint8_t>(y);
+    const float* r = rhs.empty() ? nullptr : rhs.ptr<float>(y);
+    const float* v = value.empty() ? nullptr : value.ptr<float>(y);
+    for (int x = 0; x < s.width; ++x) {
+      if (f && f[x] && !d[x]) ++fixed_outside;
+      if (r && bad(r[x])) rhs_bad = true;
+      if (v && d[x] && bad(v[x])) value_bad = true;
+    }
   }
-  auto finite = [&](const cv::Mat& m, const char* name) {
-    if (m.empty()) return;
-    RETEX_CHECK_ARG(cv::checkRange(m, true, nullptr, -1e30, 1e30), name, "Poisson {} holds NaN or infinite values",
-                    name);
-  };
-  finite(rhs, "rhs");
-  // value may be NaN outside the domain (a previous solution): only the domain matters.
-  if (!value.empty()) {
-    cv::Mat v = value.clone();
-    v.setTo(0, domain == 0);
-    finite(v, "value");
-  }
+  RETEX_CHECK_ARG(fixed_outside == 0, "fixed", "{} fixed pixels lie outside the domain", fixed_outside);
+  RETEX_CHECK_ARG(!rhs_bad, "rhs", "Poisson rhs holds NaN or infinite values");
+  RETEX_CHECK_ARG(!value_bad, "value", "Poisson value holds NaN or infinite values");
 }
 
 void MultigridOptions::check() const {
@@ -68,16 +69,31 @@ Prepared prepare(const PoissonProblem& problem) {
   problem.check();
   const cv::Size s = problem.size();
   Prepared p;
-  p.kind = cv::Mat(s, CV_8UC1, cv::Scalar(kOutside));
-  p.kind.setTo(kFree, problem.domain != 0);
-  if (!problem.fixed.empty()) p.kind.setTo(kFixed, problem.fixed != 0);
-  p.rhs = problem.rhs.empty() ? cv::Mat::zeros(s, CV_32FC1) : problem.rhs.clone();
-  p.value = problem.value.empty() ? cv::Mat::zeros(s, CV_32FC1) : problem.value.clone();
-  p.value.setTo(0, problem.domain == 0);
-  p.rhs.setTo(0, p.kind != kFree);
+  // kind, rhs (0 where not free) and value (0 outside the domain) in one pass
+  p.kind.create(s, CV_8UC1);
+  p.rhs.create(s, CV_32FC1);
+  p.value.create(s, CV_32FC1);
+  cv::Mat inside(s, CV_8UC1);
+  for (int y = 0; y < s.height; ++y) {
+    const std::uint8_t* d = problem.domain.ptr<std::uint8_t>(y);
+    const std::uint8_t* f = problem.fixed.empty() ? nullptr : problem.fixed.ptr<std::uint8_t>(y);
+    const float* r = problem.rhs.empty() ? nullptr : problem.rhs.ptr<float>(y);
+    const float* v = problem.value.empty() ? nullptr : problem.value.ptr<float>(y);
+    std::uint8_t* k = p.kind.ptr<std::uint8_t>(y);
+    std::uint8_t* in = inside.ptr<std::uint8_t>(y);
+    float* pr = p.rhs.ptr<float>(y);
+    float* pv = p.value.ptr<float>(y);
+    for (int x = 0; x < s.width; ++x) {
+      const std::uint8_t kk = !d[x] ? kOutside : (f && f[x]) ? kFixed : kFree;
+      k[x] = kk;
+      in[x] = d[x] ? 255 : 0;
+      pr[x] = kk == kFree && r ? r[x] : 0.f;
+      pv[x] = kk != kOutside && v ? v[x] : 0.f;
+    }
+  }
   // Pin the first pixel (raster order) of every 4-connected component without a fixed pixel.
   cv::Mat labels;
-  int n = cv::connectedComponents(problem.domain != 0, labels, 4, CV_32S);
+  int n = cv::connectedComponents(inside, labels, 4, CV_32S);
   std::vector<char> has_fixed(n, 0);
   std::vector<cv::Point> first(n, cv::Point(-1, -1));
   for (int y = 0; y < s.height; ++y) {
