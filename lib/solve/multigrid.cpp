@@ -48,7 +48,6 @@ class DeviceOps : public CycleOps {
         op.back().write(planes.data, n * 12);
       }
     }
-    scratch_ = cl::Buffer(ctx, L[0].cells() * 4);
     ring_ = cl::Buffer(ctx, ringFloats(L[0].w, L[0].h) * 4);
     host_b_.resize(L.back().cells());
     host_e_.resize(L.back().cells());
@@ -107,9 +106,10 @@ class DeviceOps : public CycleOps {
   void residualRestrict(int l) override {
     const Level &f = L[l], &c = L[l + 1];
     auto res = k(f.fine ? "mg_residual_fine" : "mg_residual_coarse");
-    ctx_.run(res, rows(f), op[l], e[l], b[l], scratch_, f.w, f.h, kind[l], 1, kSegment);  // residual / stencil norm
+    // the scaled residual goes to e2[l] (e's ping-pong partner, free between sweeps)
+    ctx_.run(res, rows(f), op[l], e[l], b[l], e2[l], f.w, f.h, kind[l], 1, kSegment);  // residual / stencil norm
     auto rst = k("mg_restrict");
-    ctx_.run(rst, rows(c), scratch_, f.w, f.h, kind[l + 1], b[l + 1], c.w, c.h, kSegment);
+    ctx_.run(rst, rows(c), e2[l], f.w, f.h, kind[l + 1], b[l + 1], c.w, c.h, kSegment);
     bytes += residualBytes(f) + restrictBytes(f, c);
   }
   void prolong(int l) override {
@@ -130,7 +130,7 @@ class DeviceOps : public CycleOps {
   const CoarseSolver& coarse_;
   bool fused_ = false;
   std::vector<cl::Buffer> e, e2, b, kind, op;  // e2: the other half of e's ping-pong
-  cl::Buffer scratch_, ring_;
+  cl::Buffer ring_;
   std::vector<float> host_b_, host_e_;
   double bytes = 0;
 };
@@ -181,7 +181,7 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   cl::Buffer dpartial(ctx, dg * 8);
   auto correct = ctx.kernel(kFile, "mg_outer_correct");
   auto kapply = ctx.kernel(kFile, "mg_krylov_apply");
-  cl::Buffer pnext(ctx, std::size_t(n) * 4), qvec(ctx, std::size_t(n) * 4);
+  cl::Buffer qvec(ctx, std::size_t(n) * 4);
   rep.setup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   // (a.b, a.c) over the finest level, float partial sums of kChunk elements added in double.
@@ -209,8 +209,9 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
       const double beta = rz_old > 0 ? std::max(0.0, (rz - zrold) / rz_old) : 0.0;
       rz_old = rz;
       // p' = z + beta p and q = A p' in one pass (ping-pong p buffers), then p'.q and p'.r
-      ctx.run(kapply, rowRange(w, h), ops.op[0], ops.e[0], pvec, pnext, qvec, float(beta), w, h, kSegment);
-      std::swap(pvec, pnext);
+      // p' goes to e2[0] (free after the cycle), which then becomes p
+      ctx.run(kapply, rowRange(w, h), ops.op[0], ops.e[0], pvec, ops.e2[0], qvec, float(beta), w, h, kSegment);
+      std::swap(pvec, ops.e2[0]);
       const auto [pq, pr] = dots(pvec, qvec, ops.b[0]);
       alpha = pq > 0 ? float(pr / pq) : 1.f;
       // keep r as r_old by swapping buffers (the next outer residual overwrites b[0] anyway)
