@@ -231,6 +231,100 @@ __kernel void mg_sweep_rows_fine(__global const uchar* restrict code, __global c
 #undef RING
 }
 
+// The same one-pass sweep for a coarse level (three coefficient planes).
+inline void red_row_coarse(__global const float* restrict coef, __global const float* restrict vin,
+                           __global const float* restrict b, __global float* restrict dst, int w, int h, int yy,
+                           int zero_guess) {
+  const int y = yy;
+  const size_t r0 = (size_t)yy * w;
+  const size_t rN = yy > 0 ? r0 - w : r0, rS = yy + 1 < h ? r0 + w : r0;
+  COARSE_ROW_MASKS
+  __global const float* restrict br = b + r0;
+  const int par = yy & 1;
+  if (zero_guess) {
+    for (int x = 0; x < w; ++x) {
+      const float diag = cD[r0 + x];
+      const float nv = br[x] / diag;
+      dst[x] = (((x + par) & 1) == 0 && diag > 0.0f) ? nv : 0.0f;
+    }
+    return;
+  }
+  const int x0 = 0, x1 = w;
+  ROW_LOOP({
+    const float diag = cD[r0 + x];
+    const float nv = (br[x] + COARSE_SUM(vin)) / diag;
+    const float old = vin[r0 + x];
+    dst[x] = (((x + par) & 1) == 0 && diag > 0.0f) ? nv : old;
+  })
+}
+
+inline void black_row_coarse(__global const float* restrict coef, __global const float* restrict up,
+                             __global const float* restrict mid, __global const float* restrict dn,
+                             __global const float* restrict b, __global float* restrict vout, int w, int h, int yy) {
+  const int y = yy;
+  const size_t r0 = (size_t)yy * w;
+  const size_t rN = yy > 0 ? r0 - w : r0;
+  COARSE_ROW_MASKS
+  __global const float* restrict br = b + r0;
+  __global float* restrict out = vout + r0;
+  const int par = yy & 1;
+#define BLACK_CELL_C(xw, xe, hw, he)                                                                  \
+  {                                                                                                   \
+    const float diag = cD[r0 + x];                                                                    \
+    const float s = ((((0.0f + (mN * cS[rN + x]) * up[x]) + (mS * cS[r0 + x]) * dn[x]) +              \
+                      ((float)(hw) * cE[r0 + (xw)]) * mid[xw]) +                                      \
+                     ((float)(he) * cE[r0 + x]) * mid[xe]);                                           \
+    const float nv = (br[x] + s) / diag;                                                              \
+    const float old = mid[x];                                                                         \
+    out[x] = (((x + par) & 1) == 1 && diag > 0.0f) ? nv : old;                                        \
+  }
+  int x = 0;
+  {
+    BLACK_CELL_C(0, w > 1 ? 1 : 0, 0, w > 1)
+  }
+  x = 1;
+  {
+    const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7);
+    const int8 black = ((lane + (int8)(x + par)) & 1) == (int8)(1);
+    for (; x + 8 < w; x += 8) {
+      const float8 diag = vload8(0, cD + r0 + x);
+      const float8 s = ((((0.0f + (mN * vload8(0, cS + rN + x)) * vload8(0, up + x)) +
+                          (mS * vload8(0, cS + r0 + x)) * vload8(0, dn + x)) +
+                         (1.0f * vload8(0, cE + r0 + x - 1)) * vload8(0, mid + x - 1)) +
+                        (1.0f * vload8(0, cE + r0 + x)) * vload8(0, mid + x + 1));
+      const float8 nv = (vload8(0, br + x) + s) / diag;
+      const int8 upd = black & (diag > (float8)(0.0f));
+      vstore8(select(vload8(0, mid + x), nv, upd), 0, out + x);
+    }
+  }
+  for (; x < w - 1; ++x) BLACK_CELL_C(x - 1, x + 1, 1, 1)
+  if (w > 1) {
+    x = w - 1;
+    BLACK_CELL_C(x - 1, x, 1, 0)
+  }
+#undef BLACK_CELL_C
+}
+
+__kernel void mg_sweep_rows_coarse(__global const float* restrict coef, __global const float* restrict vin,
+                                   __global float* restrict vout, __global const float* restrict b, int w, int h,
+                                   int zero_guess, int band, __global float* restrict ring) {
+  const int k = get_global_id(0);
+  const int y0 = k * band;
+  if (y0 >= h) return;
+  const int y1 = min(h, y0 + band);
+  __global float* restrict rg = ring + (size_t)k * 3 * w;
+#define RING(yy) (rg + (size_t)(((yy) - y0 + 1) % 3) * w)
+  if (y0 > 0) red_row_coarse(coef, vin, b, RING(y0 - 1), w, h, y0 - 1, zero_guess);
+  red_row_coarse(coef, vin, b, RING(y0), w, h, y0, zero_guess);
+  for (int y = y0; y < y1; ++y) {
+    if (y + 1 < h) red_row_coarse(coef, vin, b, RING(y + 1), w, h, y + 1, zero_guess);
+    __global const float* up = y > 0 ? RING(y - 1) : RING(y);
+    __global const float* dn = y + 1 < h ? RING(y + 1) : RING(y);
+    black_row_coarse(coef, up, RING(y), dn, b, vout, w, h, y);
+  }
+#undef RING
+}
+
 // One full red-black sweep in a single pass (the two half-sweeps above, same arithmetic):
 // each work-group loads its tile of the old iterate with a 2-cell halo into local memory,
 // updates the red cells of the tile and a 1-cell halo there, then the black cells of the tile,

@@ -48,7 +48,7 @@ class DeviceOps : public CycleOps {
         op.back().write(planes.data, n * 12);
       }
     }
-    ring_ = cl::Buffer(ctx, ringFloats(L[0].w, L[0].h) * 4);
+    ring_ = cl::Buffer(ctx, ringFloats(L[0].w, L[0].h) * 4);  // the largest level's; coarser ones use less
     host_b_.resize(L.back().cells());
     host_e_.resize(L.back().cells());
   }
@@ -66,8 +66,9 @@ class DeviceOps : public CycleOps {
   }
   void sweep(int l, bool zg) override {
     const Level& lv = L[l];
-    if (!fused_ && lv.fine) {  // one pass, no barriers (mg_sweep_rows_fine)
-      auto kern = k("mg_sweep_rows_fine");
+    if (!fused_) {  // one pass, no barriers (mg_sweep_rows_*)
+      const char* name = lv.fine ? "mg_sweep_rows_fine" : "mg_sweep_rows_coarse";
+      auto kern = k(name);
       cl_uint i = 0;
       ctx_.setArg(kern, i++, op[l]);
       ctx_.setArg(kern, i++, e[l]);
@@ -79,12 +80,11 @@ class DeviceOps : public CycleOps {
       ctx_.setArg(kern, i++, kBand);
       ctx_.setArg(kern, i++, ring_);
       // no explicit work-group size: a few hundred work-items, the device spreads them
-      enqueue(ctx_, kern, ::cl::NDRange(bands(lv.h)), ::cl::NullRange, "mg_sweep_rows_fine");
+      enqueue(ctx_, kern, ::cl::NDRange(bands(lv.h)), ::cl::NullRange, name);
       std::swap(e[l], e2[l]);
       bytes += sweepBytes(lv);
       return;
     }
-    if (!fused_) return CycleOps::sweep(l, zg);
     auto kern = k(lv.fine ? "mg_sweep_fine" : "mg_sweep_coarse");
     const ::cl::NDRange local = ctx_.localSize(kern, range(lv));
     const std::size_t lx = local[0], ly = local[1];

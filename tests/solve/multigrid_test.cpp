@@ -93,13 +93,13 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
         CAPTURE(zg);
         CHECK(relDiff(download(dout, lv.w, lv.h), t) <= 1e-5);
       }
-      // one-pass row-band sweep of the fine level: equals a red then a black half-sweep
-      if (lv.fine) {
+      // one-pass row-band sweep: equals a red then a black half-sweep
+      {
         for (int band : {kBand, 1, 3}) {
           for (int zg : {1, 0}) {
             cl::Buffer dv = upload(ctx, v), dout(ctx, lv.cells() * 4), db = upload(ctx, b),
                        ring(ctx, ringFloats(lv.w, lv.h, band) * 4);
-            auto k = ctx.kernel("solve/multigrid", "mg_sweep_rows_fine");
+            auto k = ctx.kernel("solve/multigrid", "mg_sweep_rows" + suffix);
             cl_uint a = 0;
             ctx.setArg(k, a++, op);
             ctx.setArg(k, a++, dv);
