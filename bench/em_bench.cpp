@@ -234,6 +234,8 @@ std::vector<Case> emCases() {
                      io::ImageReadOptions ro;
                      ro.channels = 3;
                      double sums[3][3] = {};
+                     double ms = 0;
+                     nlohmann::json per = nlohmann::json::array();
                      int n = 0;
                      bool unchanged = true;
                      for (const char* file : {"photos/opencv_fruits.jpg", "photos/opencv_building.jpg",
@@ -253,13 +255,20 @@ std::vector<Case> emCases() {
                            mask = blobMask(img.size(), area, 17);
                          const Compared c = complete(ctx, img, mask, true);
                          const cv::Mat* outs[3] = {&c.retex, &c.telea, &c.shiftmap};
+                         nlohmann::json pc{{"image", file}, {"hole", kind == 0 ? "square" : "blob"},
+                                           {"width", img.cols}, {"height", img.rows}};
                          for (int m = 0; m < 3; ++m) {
                            const InpaintQuality q = inpaintQuality(ctx, *outs[m], img, mask);
                            sums[m][0] += q.psnr;
                            sums[m][1] += q.coherence;
                            sums[m][2] += q.sharpness;
                            if (m == 0) unchanged = unchanged && q.known_unchanged;
+                           pc[m == 0 ? "retex" : m == 1 ? "telea" : "shiftmap"] = qualityJson(q);
                          }
+                         pc["retex_ms"] = c.retex_ms;
+                         pc["shiftmap_ms"] = c.shiftmap_ms;
+                         per.push_back(pc);
+                         ms += c.retex_ms;
                          ++n;
                        }
                      }
@@ -267,7 +276,9 @@ std::vector<Case> emCases() {
                      for (int m = 0; m < 3; ++m)
                        j[names[m]] = {{"psnr", sums[m][0] / n}, {"coherence", sums[m][1] / n}, {"sharpness", sums[m][2] / n}};
                      j["retex"]["known_unchanged"] = unchanged;
+                     j["retex_mean_ms"] = ms / n;
                      j["cases"] = n;
+                     j["per_case"] = per;
                      j["holes"] = "centred square of 1/4 the shorter side, and a blob of 7 discs in the same box";
                      return j;
                    }});

@@ -6,5 +6,5 @@ target_link_libraries(retex_synth PUBLIC retex_imgproc)
 retex_warnings(retex_synth)
 # The twin reproduces the kernels' float sums exactly: no fused multiply-add.
 set_source_files_properties(patchmatch_ref.cpp quilt_ref.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
-target_sources(retex_synth PRIVATE vote.cpp vote_ref.cpp optimize.cpp inpaint.cpp)
+target_sources(retex_synth PRIVATE vote.cpp vote_ref.cpp optimize.cpp inpaint.cpp inpaint_ref.cpp)
 target_sources(retex_synth PRIVATE pixel.cpp pixel_ref.cpp pixel_plan.cpp)

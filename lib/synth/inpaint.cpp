@@ -21,6 +21,14 @@ void InpaintOptions::check() const {
                   "em_iterations must be in [0, 100], got {}", em_iterations);
   RETEX_CHECK_ARG(pm_iterations >= 0 && pm_iterations <= 100, "pm_iterations",
                   "pm_iterations must be in [0, 100], got {}", pm_iterations);
+  RETEX_CHECK_ARG(weight_percentile > 0.0f && weight_percentile <= 1.0f, "weight_percentile",
+                  "weight_percentile must be in (0, 1], got {}", weight_percentile);
+  RETEX_CHECK_ARG(fine_weight_percentile > 0.0f && fine_weight_percentile <= 1.0f, "fine_weight_percentile",
+                  "fine_weight_percentile must be in (0, 1], got {}", fine_weight_percentile);
+  RETEX_CHECK_ARG(std::isfinite(confidence_gamma) && confidence_gamma >= 1.0f && confidence_gamma <= 10.0f,
+                  "confidence_gamma", "confidence_gamma must be in [1, 10], got {}", confidence_gamma);
+  RETEX_CHECK_ARG(std::isfinite(blend_falloff) && blend_falloff >= 0.0f, "blend_falloff",
+                  "blend_falloff must be finite and >= 0, got {}", blend_falloff);
 }
 
 namespace {
@@ -44,7 +52,7 @@ int usableCount(const cv::Mat& hole, int p) { return cv::countNonZero(usableCent
 // around the hole and the synthesis' own continuation there is interpolated
 // harmonically into the hole (Laplace equation, Dirichlet on the ring) and added.
 // Only hole pixels change. Solved by red-black SOR from a coarse-to-fine initial guess.
-void blendSeam(cv::Mat& image, const cv::Mat& continuation, const cv::Mat& hole) {
+void blendSeam(cv::Mat& image, const cv::Mat& continuation, const cv::Mat& hole, float falloff) {
   cv::Mat ring;
   cv::dilate(hole, ring, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
   ring = ring & (hole == 0);
@@ -93,7 +101,16 @@ void blendSeam(cv::Mat& image, const cv::Mat& continuation, const cv::Mat& hole)
         cv::Vec3f& g = guess.at<cv::Vec3f>(p.y, p.x);
         g += omega * (sum / float(n) - g);
       }
-  for (const cv::Point& p : pts) image.at<cv::Vec3f>(p.y, p.x) += guess.at<cv::Vec3f>(p.y, p.x);
+  // The offset fades with the depth into the hole: it hides the seam at the boundary and
+  // leaves the interior an exact copy of known texture (a smooth offset there makes its
+  // patches differ from every known one).
+  cv::Mat depth;
+  cv::distanceTransform(hole, depth, cv::DIST_L2, 3);
+  for (const cv::Point& p : pts) {
+    const float d = depth.at<float>(p.y, p.x);
+    const float f = falloff > 0 ? std::exp(-d * d / (2 * falloff * falloff)) : 1.0f;
+    image.at<cv::Vec3f>(p.y, p.x) += f * guess.at<cv::Vec3f>(p.y, p.x);
+  }
 }
 
 }  // namespace
@@ -101,7 +118,7 @@ void blendSeam(cv::Mat& image, const cv::Mat& continuation, const cv::Mat& hole)
 InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& mask, const InpaintOptions& options,
                       std::uint64_t seed, const cv::Mat& source_in) {
   options.check();
-  const int p = options.patch_size, r = p / 2;
+  const int p = options.patch_size;
   const cv::Mat image = toRgb32(image_in, "image");
   RETEX_CHECK_INPUT(!mask.empty() && mask.type() == CV_8UC1, "mask", "mask must be a non-empty 8-bit one-channel image");
   RETEX_CHECK_INPUT(mask.size() == image.size(), "mask", "mask {}x{} differs from the image {}x{}", mask.cols, mask.rows,
@@ -149,12 +166,6 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
   InpaintResult result;
   Nnf nnf;
   cv::Mat current;  // filled image at the current level
-  VoteOptions vo;
-  vo.patch_size = p;
-  // Sharp weights (near the best patch, as Wexler's mode): the mean of many votes of
-  // smooth matches keeps a smooth first guess smooth (measured: sharpness 0.63 -> 0.93).
-  vo.weight_power = 3.0f;
-  vo.sigma2 = 5.0f;
   const cv::Mat dil_kernel = cv::getStructuringElement(cv::MORPH_RECT, {p, p});
   for (int l = L - 1; l >= 0; --l) {
     const cv::Size ts = img[l].size();
@@ -165,6 +176,17 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
     const cl::DeviceImage dsrc = cl::DeviceImage::upload(ctx, self ? img[l] : src[l]);
     if (self) in.source_mask = cl::DeviceImage::upload(ctx, knownF(hole[l]));
     const cl::Buffer vmask = uploadByteMask(ctx, hole[l]);
+    // Depth of every pixel into the hole (0 on known pixels): Wexler's confidence.
+    cv::Mat depth;
+    cv::distanceTransform(hole[l], depth, cv::DIST_L2, 3);
+    const cl::DeviceImage ddepth = cl::DeviceImage::upload(ctx, depth);
+    const float quantile = l == 0 ? options.fine_weight_percentile : options.weight_percentile;
+    // One M-step: the completion weights of the current field, then the vote (hole pixels only).
+    auto mstep = [&](const cl::DeviceImage& base) {
+      const float sigma2 = distanceQuantile(nnf.download(), quantile);
+      const cl::Buffer w = completionWeights(nnf, ddepth, sigma2, options.confidence_gamma);
+      return voteWeighted(dsrc, nnf, w, p, &base, &vmask);
+    };
     PatchMatchOptions pm;
     pm.patch_size = p;
     const bool coarsest = l == L - 1;
@@ -182,7 +204,7 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
       // with texture (a mean vote of them stays smooth, and EM keeps it smooth).
       pm.iterations = 5;
       nnf = patchmatch(dsrc, dimg, pm, rng, in);
-      VoteOptions copy = vo;
+      VoteOptions copy;
       copy.patch_size = 1;
       dimg = vote(dsrc, nnf, copy, &dimg, &vmask);
     } else {
@@ -195,14 +217,14 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
       const Nnf init = Nnf::upload(ctx, upsampleNnf(coarse_nnf, ts, dsrc.size(), p));
       pm.iterations = 0;
       nnf = patchmatch(dsrc, dup, pm, rng, in, &init);
-      dimg = vote(dsrc, nnf, vo, &dup, &vmask);
+      dimg = mstep(dup);
     }
-    const int em = options.em_iterations > 0 ? options.em_iterations : (coarsest ? 8 : (l == 0 ? 3 : 5));
+    const int em = options.em_iterations > 0 ? options.em_iterations : (coarsest ? 8 : 5);
     for (int it = 0; it < em; ++it) {
       pm.iterations = options.pm_iterations > 0 ? options.pm_iterations : 2;
       pm.max_jump = 8;
       nnf = patchmatch(dsrc, dimg, pm, rng, in, &nnf);
-      dimg = vote(dsrc, nnf, vo, &dimg, &vmask);
+      dimg = mstep(dimg);
     }
     if (l == 0) {
       cv::Mat continuation;
@@ -211,16 +233,18 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
         cv::Mat ring;
         cv::dilate(hole[l], ring, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
         const cl::Buffer rmask = uploadByteMask(ctx, ring);
-        continuation = vote(dsrc, nnf, vo, &dimg, &rmask).download();
+        const float sigma2 = distanceQuantile(nnf.download(), quantile);
+        const cl::Buffer w = completionWeights(nnf, ddepth, sigma2, options.confidence_gamma);
+        continuation = voteWeighted(dsrc, nnf, w, p, &dimg, &rmask).download();
       }
       if (options.final_copy) {
-        VoteOptions copy = vo;
+        VoteOptions copy;
         copy.patch_size = 1;
         dimg = vote(dsrc, nnf, copy, &dimg, &vmask);
       }
       current = dimg.download();
       if (options.blend) {
-        blendSeam(current, continuation, hole[l]);
+        blendSeam(current, continuation, hole[l], options.blend_falloff);
         // The added offset can overshoot the colour range where the continuation and the
         // ring disagree strongly; images are [0, 1] (known pixels are restored below).
         cv::max(current, 0.0, current);
@@ -235,8 +259,35 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
   image.copyTo(result.image, hole0 == 0);  // known pixels exactly as given
   result.scales.back() = result.image.clone();
   result.nnf = nnf.download();
-  (void)r;
   return result;
+}
+
+float distanceQuantile(const NnfMat& nnf, float quantile) {
+  RETEX_CHECK_ARG(quantile > 0.0f && quantile <= 1.0f, "quantile", "quantile must be in (0, 1], got {}", quantile);
+  std::vector<float> d;
+  d.reserve(nnf.match.total());
+  for (int y = 0; y < nnf.match.rows; ++y)
+    for (int x = 0; x < nnf.match.cols; ++x)
+      if (nnf.match.at<cv::Vec2i>(y, x)[0] >= 0) d.push_back(nnf.distance.at<float>(y, x));
+  if (d.empty()) return 1.0f;
+  const std::size_t k = std::min(d.size() - 1, std::size_t(double(quantile) * double(d.size())));
+  std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(k), d.end());
+  return std::max(1e-3f, d[k]);
+}
+
+cl::Buffer completionWeights(const Nnf& nnf, const cl::DeviceImage& depth, float sigma2, float gamma) {
+  RETEX_CHECK_INPUT(nnf.width > 0 && nnf.height > 0, "nnf", "weights need a non-empty field");
+  RETEX_CHECK_INPUT(depth.width() == nnf.width && depth.height() == nnf.height && depth.channels() == 1, "depth",
+                    "depth {}x{}x{} differs from the field {}x{}", depth.width(), depth.height(), depth.channels(),
+                    nnf.width, nnf.height);
+  RETEX_CHECK_ARG(std::isfinite(sigma2) && sigma2 > 0.0f, "sigma2", "sigma2 must be finite and > 0, got {}", sigma2);
+  RETEX_CHECK_ARG(std::isfinite(gamma) && gamma >= 1.0f, "gamma", "gamma must be finite and >= 1, got {}", gamma);
+  cl::Context& ctx = depth.context();
+  const int n = nnf.width * nnf.height;
+  cl::Buffer w(ctx, std::size_t(n) * sizeof(float));
+  auto k = ctx.kernel("synth/inpaint", "inpaint_weights", {});
+  ctx.run(k, {std::size_t(n), 1}, nnf.match, nnf.distance, depth, n, 1.0f / (2.0f * sigma2), std::log(gamma), w);
+  return w;
 }
 
 InpaintQuality inpaintQuality(cl::Context& ctx, const cv::Mat& result_in, const cv::Mat& original_in, const cv::Mat& mask) {

@@ -11,9 +11,17 @@
 // writes hole pixels only, known pixels keep their values at every level.
 // Coarsest level: hole initialized by OpenCV's Telea inpainting (a smooth guess only),
 // then EM iterations; each finer level starts from the upsampled field (voted over
-// the upsampled coarse result). Finest level, last step (final_copy): each hole pixel
-// copies the source pixel of its own match instead of the mean of the votes (Wexler
-// et al. use the mode at the finest scale for the same reason: the mean blurs).
+// the upsampled coarse result).
+// Voting (Wexler et al. 2007 §3.2): each overlapping patch votes with
+//   w = exp(-dist / 2 sigma²) * gamma^-depth
+// dist its patch SSD, sigma² a percentile of the field's distances (weight_percentile;
+// a lower one, fine_weight_percentile, at the finest level: closer to the best patch's
+// value, less averaging blur), depth the distance of its centre into the hole (patches
+// near the known boundary dominate; structure grows inward). Weights:
+// kernels/synth/inpaint.cl (twin ref::completionWeights), sums: vote.cl's em_vote.
+// Finest level, last step: optional final_copy (each hole pixel copies its own match's
+// centre), then the Poisson seam blend, whose offset fades with the depth into the hole
+// (blend_falloff) so the interior stays an exact copy of known texture.
 // The result's known pixels are copied from the input: exactly as they were.
 //
 //   cv::Mat mask = (hole_u8 > 0);                   // CV_8UC1, nonzero = fill
@@ -21,6 +29,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "cl/buffer.h"
 #include "cl/context.h"
 #include "synth/patchmatch.h"
 
@@ -29,10 +38,14 @@ namespace retex {
 struct InpaintOptions {
   int patch_size = 7;       // patch side, odd, 3..15
   int levels = 0;           // pyramid levels; 0 = automatic (coarsest shorter side >= 24 and known patches left)
-  int em_iterations = 0;    // EM iterations per level; 0 = automatic schedule
+  int em_iterations = 0;    // EM iterations per level; 0 = automatic schedule (coarsest 8, others 5)
   int pm_iterations = 0;    // PatchMatch iterations per EM step; 0 = automatic
-  bool final_copy = true;   // finest level: copy each hole pixel's own match (sharp) after the last vote
+  float weight_percentile = 0.75f;       // vote weight exp(-d / 2 sigma²): sigma² = this quantile of the patch distances, (0, 1]
+  float fine_weight_percentile = 0.1f;   // the same at the finest level (sharper), (0, 1]
+  float confidence_gamma = 1.1f;         // Wexler's confidence gamma^-depth of a patch centred depth px into the hole, [1, 10] (1 = off)
+  bool final_copy = true;   // finest level: copy each hole pixel's own match after the last vote (sharper, a little less coherent)
   bool blend = true;        // Poisson (membrane) seam blending of the colour offset at the hole boundary, inside the hole
+  float blend_falloff = 3.0f;  // the blended offset fades as exp(-depth² / 2 falloff²) into the hole, px; 0 = no fading
   void check() const;       // throws InvalidArgument naming the field
 };
 
@@ -48,6 +61,20 @@ struct InpaintResult {
 // no known patch left).
 InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image, const cv::Mat& mask, const InpaintOptions& options,
                       std::uint64_t seed, const cv::Mat& source_image = {});
+
+namespace ref {
+// Twin of the completion weights kernel (kernels/synth/inpaint.cl): per target pixel
+// exp(max(-dist / (2 sigma2) - depth * ln gamma, -80)), 0 where unmatched. `depth`
+// CV_32FC1 of the field's size (distance into the hole, 0 on known pixels).
+cv::Mat completionWeights(const NnfMat& nnf, const cv::Mat& depth, float sigma2, float gamma);
+}  // namespace ref
+
+// Device version of ref::completionWeights: one float per target pixel, for voteWeighted.
+cl::Buffer completionWeights(const Nnf& nnf, const cl::DeviceImage& depth, float sigma2, float gamma);
+
+// sigma² for a field: the `quantile` (0, 1] of the distances of the matched pixels
+// (at least 1e-3; 1 when none is matched).
+float distanceQuantile(const NnfMat& nnf, float quantile);
 
 // Quality figures of a completion against the original (tests and bench):
 struct InpaintQuality {

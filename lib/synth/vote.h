@@ -34,6 +34,12 @@ struct VoteOptions {
 cl::DeviceImage vote(const cl::DeviceImage& source, const Nnf& nnf, const VoteOptions& options,
                      const cl::DeviceImage* base = nullptr, const cl::Buffer* vote_mask = nullptr);
 
+// The same vote with the per-patch weights given: `weights` holds one float per target
+// pixel (row-major, >= 0; 0 = that pixel's patch does not vote), e.g. the completion
+// weights of inpaint() (kernels/synth/inpaint.cl). The sums are em_vote's.
+cl::DeviceImage voteWeighted(const cl::DeviceImage& source, const Nnf& nnf, const cl::Buffer& weights, int patch_size,
+                             const cl::DeviceImage* base = nullptr, const cl::Buffer* vote_mask = nullptr);
+
 // A CV_8UC1 mask (nonzero = 1) as a device byte buffer for vote().
 cl::Buffer uploadByteMask(cl::Context& ctx, const cv::Mat& mask);
 
@@ -41,6 +47,9 @@ namespace ref {
 // The twin: `base` may be empty (0), `vote_mask` (CV_8UC1) may be empty (everywhere).
 cv::Mat vote(const cv::Mat& source, const NnfMat& nnf, const VoteOptions& options, const cv::Mat& base = {},
              const cv::Mat& vote_mask = {});
+// Twin of voteWeighted: `weights` CV_32FC1 of the field's size.
+cv::Mat voteWeighted(const cv::Mat& source, const NnfMat& nnf, const cv::Mat& weights, int patch_size,
+                     const cv::Mat& base = {}, const cv::Mat& vote_mask = {});
 }  // namespace ref
 
 }  // namespace retex

@@ -3,6 +3,7 @@
 
 #include "io/image.h"
 #include "synth/inpaint.h"
+#include "synth/vote.h"
 #include "synth_support.h"
 #include "support/test_support.h"
 
@@ -126,11 +127,85 @@ TEST_CASE("inpaint rejects bad inputs", "[synth]") {
   CHECK_THROWS_AS(o.check(), InvalidArgument);
 }
 
+TEST_CASE("completion weights kernel and weighted vote match their twins on odd sizes", "[kernel][synth]") {
+  auto& ctx = testContext();
+  for (cv::Size t : oddSizes()) {
+    const int p = 7, r = p / 2;
+    const cv::Size s(std::max(p, 23), std::max(p, 19));
+    CAPTURE(t.width, t.height, ctx.info().name);
+    cv::RNG rng(uint64_t(t.area()) + 11);
+    NnfMat f;
+    f.match.create(t, CV_32SC2);
+    f.distance.create(t, CV_32FC1);
+    cv::Mat depth(t, CV_32FC1);
+    for (int y = 0; y < t.height; ++y)
+      for (int x = 0; x < t.width; ++x) {
+        const bool matched = rng.uniform(0.0, 1.0) > 0.2;
+        f.match.at<cv::Vec2i>(y, x) = matched ? cv::Vec2i(rng.uniform(r, s.width - r), rng.uniform(r, s.height - r))
+                                              : cv::Vec2i(-1, -1);
+        // Distances up to far beyond sigma² (exercises the -80 clamp of the exponent).
+        f.distance.at<float>(y, x) = matched ? rng.uniform(0.0f, 20000.0f) : 0.0f;
+        depth.at<float>(y, x) = rng.uniform(0.0, 1.0) < 0.3 ? 0.0f : rng.uniform(0.0f, 60.0f);
+      }
+    for (float gamma : {1.0f, 1.3f}) {
+      const float sigma2 = distanceQuantile(f, 0.1f);
+      CAPTURE(gamma, sigma2);
+      const Nnf df = Nnf::upload(ctx, f);
+      const cl::DeviceImage dd = cl::DeviceImage::upload(ctx, depth);
+      const cl::Buffer dw = completionWeights(df, dd, sigma2, gamma);
+      cv::Mat k(t, CV_32FC1);
+      dw.read(k.data, k.total() * sizeof(float));
+      const cv::Mat twin = ref::completionWeights(f, depth, sigma2, gamma);
+      double worst = 0;
+      for (int y = 0; y < t.height; ++y)
+        for (int x = 0; x < t.width; ++x) {
+          const float a = k.at<float>(y, x), b = twin.at<float>(y, x);
+          if (f.match.at<cv::Vec2i>(y, x)[0] < 0) {
+            REQUIRE(a == 0.0f);
+            REQUIRE(b == 0.0f);
+          }
+          REQUIRE(b >= 0.0f);
+          worst = std::max(worst, std::abs(double(a) - b) / std::max(1e-30, double(b)));
+        }
+      CHECK(worst <= 1e-5);
+      // The weighted vote over these weights: kernel vs twin (hole-like mask, base kept outside).
+      const cv::Mat src = randomImage(s, 3, 3), base = randomImage(t, 3, 5);
+      const cv::Mat mask = randomImage(t, 1, 9) > 0.3f;
+      const cl::DeviceImage ds = cl::DeviceImage::upload(ctx, src), db = cl::DeviceImage::upload(ctx, base);
+      const cl::Buffer dm = uploadByteMask(ctx, mask);
+      const cv::Mat kv = voteWeighted(ds, df, dw, p, &db, &dm).download();
+      const cv::Mat tv = ref::voteWeighted(src, f, twin, p, base, mask);
+      CHECK(maxAbsDiff(kv, tv) <= 1e-4);
+    }
+  }
+}
+
+TEST_CASE("distanceQuantile picks the quantile of matched distances", "[synth]") {
+  NnfMat f;
+  f.match = cv::Mat(1, 5, CV_32SC2, cv::Scalar(3, 3));
+  f.match.at<cv::Vec2i>(0, 4) = {-1, -1};
+  f.distance = (cv::Mat_<float>(1, 5) << 40, 10, 30, 20, 1e9f);
+  CHECK(distanceQuantile(f, 0.1f) == 10.0f);
+  CHECK(distanceQuantile(f, 0.5f) == 30.0f);
+  CHECK(distanceQuantile(f, 1.0f) == 40.0f);
+  CHECK_THROWS_AS(distanceQuantile(f, 0.0f), InvalidArgument);
+  InpaintOptions o;
+  o.confidence_gamma = 0.5f;
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
+  o = {};
+  o.fine_weight_percentile = 1.5f;
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
+}
+
 TEST_CASE("inpaint quality on real images with square and blob holes", "[pipeline][synth][data]") {
   RETEX_REQUIRE_DATA(data, "photos");
   auto& ctx = testContext();
+  // The issue's figures (item 8): PSNR in the hole, coherence of hole-centred 7x7 patches to
+  // patches fully in the known region, sharpness = gradient in / out, known pixels unchanged.
+  // Images at a longer side of 192 px; a centred square of 1/4 the shorter side and a blob of
+  // 7 discs in the same box (the bench case inpaint_quality runs 8 images with shift-map too).
   std::vector<std::pair<std::string, cv::Mat>> images;
-  for (const char* name : {"photos/opencv_fruits.jpg", "photos/opencv_building.jpg", "textures/gimp_stone33.png",
+  for (const char* name : {"photos/opencv_fruits.jpg", "photos/opencv_building.jpg", "photos/mate_wood_plank.jpg",
                            "textures/skimage_gravel.png"}) {
     io::ImageReadOptions ro;
     ro.channels = 3;
@@ -139,7 +214,7 @@ TEST_CASE("inpaint quality on real images with square and blob holes", "[pipelin
     cv::resize(im, s, {}, f, f, cv::INTER_AREA);
     images.emplace_back(name, s);
   }
-  double psnr = 0, coh = 0, sharp = 0, telea_psnr = 0, telea_coh = 0;
+  double psnr = 0, coh = 0, sharp = 0, telea_psnr = 0, telea_coh = 0, telea_sharp = 0;
   int n = 0;
   for (const auto& [name, img] : images)
     for (int kind = 0; kind < 2; ++kind) {
@@ -165,6 +240,7 @@ TEST_CASE("inpaint quality on real images with square and blob holes", "[pipelin
       sharp += q.sharpness;
       telea_psnr += qt.psnr;
       telea_coh += qt.coherence;
+      telea_sharp += qt.sharpness;
       ++n;
     }
   psnr /= n;
@@ -172,15 +248,22 @@ TEST_CASE("inpaint quality on real images with square and blob holes", "[pipelin
   sharp /= n;
   telea_psnr /= n;
   telea_coh /= n;
+  telea_sharp /= n;
   WARN("inpaint on " << n << " real image/hole pairs (192 px, square and blob holes in a box of 1/4 the side): mean PSNR "
                      << psnr << " dB, coherence " << coh << ", sharpness " << sharp << "; Telea on the same: PSNR "
-                     << telea_psnr << " dB, coherence " << telea_coh << " (issue anchors: PSNR > 27.4, coherence < 0.41)");
-  // Not blurred, not over-sharpened (the issue's band). PSNR and coherence are reported, not
-  // asserted: on these images they miss the issue's anchors (measured 13.7 dB and 3.2;
-  // see bench/README.md, case inpaint_quality, for Telea and shift-map on the same holes).
+                     << telea_psnr << " dB, coherence " << telea_coh << ", sharpness " << telea_sharp
+                     << " (issue: PSNR > 27.4, coherence < 0.41, sharpness 0.8-1.25)");
+  // Met here: sharp, not over-sharpened (the issue's band), clearly more coherent than Telea,
+  // PSNR near Telea's (measured 2026-12-16: 17.92 dB / 2.12 / 0.85 vs Telea 18.32 / 2.98 / 0.42).
   CHECK(sharp > 0.8);
   CHECK(sharp < 1.25);
-  CHECK(psnr > 10.0);  // guard against gross failures (a black or wrong-colour fill is < 10 dB)
+  CHECK(coh < 0.85 * telea_coh);
+  CHECK(psnr > telea_psnr - 1.5);
+  // The issue's absolute thresholds: not met on these images and holes (on which Telea too is
+  // far below its held-out 26.4 dB); reported, not asserted.
+  WARN("issue threshold PSNR > 27.4: " << (psnr > 27.4 ? "met" : "NOT MET") << " (" << psnr
+                                       << "); coherence < 0.41: " << (coh < 0.41 ? "met" : "NOT MET") << " (" << coh
+                                       << "); sharpness in [0.8, 1.25]: " << (sharp > 0.8 && sharp < 1.25 ? "met" : "NOT MET"));
 }
 
 }  // namespace retex::test
