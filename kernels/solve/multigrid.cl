@@ -593,9 +593,12 @@ __kernel void mg_outer_residual(__global const uchar* restrict code, __global co
 }
 
 // x += alpha * e at free cells (float-float when mixed); chunks of `seg` cells per work-item.
+// With update_r, also the recursive residual rout = rin - alpha * q (q = A e; 0 at cells that
+// are not free), which replaces the float-float residual on most cycles.
 __kernel void mg_outer_correct(__global const uchar* restrict code, __global float* restrict xh,
                                __global float* restrict xl, __global const float* restrict e, float alpha, int n,
-                               int mixed, int seg) {
+                               int mixed, int seg, __global const float* restrict q, __global const float* restrict rin,
+                               __global float* restrict rout, int update_r) {
   const int lo = get_global_id(0) * seg;
   if (lo >= n) return;
   const int hi = min(n, lo + seg);
@@ -618,6 +621,11 @@ __kernel void mg_outer_correct(__global const uchar* restrict code, __global flo
       xh[i] = (code[i] & KFREE) ? nv : oh;
     }
   }
+  if (update_r)
+    for (int i = lo; i < hi; ++i) {
+      const float nr = rin[i] - alpha * q[i];
+      rout[i] = (code[i] & KFREE) ? nr : 0.0f;
+    }
 }
 
 // partial[k] = (sum a*b, sum a*c) over elements [k * chunk, (k + 1) * chunk) (c may equal b),

@@ -79,8 +79,9 @@ class DeviceOps : public CycleOps {
       ctx_.setArg(kern, i++, int(zg));
       ctx_.setArg(kern, i++, kBand);
       ctx_.setArg(kern, i++, ring_);
-      // no explicit work-group size: a few hundred work-items, the device spreads them
-      enqueue(ctx_, kern, ::cl::NDRange(bands(lv.h)), ::cl::NullRange, name);
+      // one work-item per work-group: a few hundred bands, which the device spreads over its
+      // cores (left to itself PoCL puts them all in one group, on one core)
+      enqueue(ctx_, kern, ::cl::NDRange(bands(lv.h)), ::cl::NDRange(1), name);
       std::swap(e[l], e2[l]);
       bytes += sweepBytes(lv);
       return;
@@ -219,10 +220,20 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
       step = &pvec;
       rep.bytes_moved += outerKrylovBytes(fine);  // krylov_apply (the dots count themselves)
     }
-    ctx.run(correct, {(std::size_t(n) + kChunk - 1) / kChunk, 1}, ops.op[0], xh, xl, *step, alpha, n, int(mixed), kChunk);
-    rep.bytes_moved += outerCorrectBytes(fine, mixed);
+    // with a recursive cycle, b[0] = r_old - alpha q in the same pass (r_old: the residual this
+    // cycle was given, swapped into rold above)
+    const bool recursive = recursiveResidual(options, rep.cycles);
+    ctx.run(correct, {(std::size_t(n) + kChunk - 1) / kChunk, 1}, ops.op[0], xh, xl, *step, alpha, n, int(mixed), kChunk,
+            qvec, rold, ops.b[0], int(recursive));
+    rep.bytes_moved += outerCorrectBytes(fine, mixed) + (recursive ? outerRecursiveBytes(fine) : 0.0);
     ++rep.cycles;
-    rep.relative_residual = residual() / norm0;
+    if (recursive) {
+      rep.relative_residual = std::sqrt(dots(ops.b[0], ops.b[0], ops.b[0]).first) / norm0;
+      // converged by the recursive estimate: confirm with the true residual
+      if (rep.relative_residual <= options.tolerance) rep.relative_residual = residual() / norm0;
+    } else {
+      rep.relative_residual = residual() / norm0;
+    }
     rep.history.push_back(rep.relative_residual);
     if (!std::isfinite(rep.relative_residual)) throw Error("multigrid diverged: residual is not finite");
   }

@@ -57,6 +57,11 @@ struct MultigridOptions {
   // cycle per iteration). Stabilizes the cycle where the coarse operators represent isolated
   // Dirichlet points poorly (docs/kernels.md); off = the plain stationary cycle.
   bool krylov = true;
+  // With krylov: the float-float (twin: double) residual b - A x is evaluated on every this many
+  // cycles, on the last allowed cycle and whenever the recursive residual reaches the tolerance
+  // (so the reported residual is always a true one); the cycles between update r -= alpha A p in
+  // float32 (A p is the CG step's q). 1 = the true residual every cycle. 1..1000.
+  int true_residual_every = 4;
   int coarsest_cells = 4096;
   // One pass per red-black sweep (local-memory tile with a 2-cell halo) instead of two
   // half-sweep passes: half the traffic, but on PoCL CPU devices work-group barriers make it

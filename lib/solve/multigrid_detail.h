@@ -111,6 +111,15 @@ double outerResidualBytes(const Level& fine, bool mixed);
 double outerCorrectBytes(const Level& fine, bool mixed);
 double outerKrylovBytes(const Level& fine);  // dot products, p update, q = A p
 
+// Whether cycle number `done + 1` (1-based) updates the residual recursively (r -= alpha A p)
+// instead of evaluating b - A x: only with krylov, never on every true_residual_every-th cycle
+// nor on the last allowed one. Shared by the device solver and the twin.
+inline bool recursiveResidual(const MultigridOptions& o, int done) {
+  const int c = done + 1;
+  return o.krylov && o.true_residual_every > 1 && c % o.true_residual_every != 0 && c < o.max_cycles;
+}
+double outerRecursiveBytes(const Level& fine);  // the r update in mg_outer_correct (q, r read, r written)
+
 // The cycle recursion shared by the device solver and the twin: level l holds a correction
 // e_l and a right-hand side b_l (level 0: the outer residual).
 struct CycleOps {

@@ -227,7 +227,7 @@ MultigridReport solvePoisson(const PoissonProblem& problem, cv::Mat& x, const Mu
   // Krylov acceleration (flexible preconditioned CG, Polak-Ribiere beta) in double.
   Prepared P0 = P;
   P0.rhs = cv::Mat(P.rhs.size(), CV_32FC1, cv::Scalar(0));  // a new buffer (P.rhs stays)
-  cv::Mat pd = cv::Mat::zeros(P.kind.size(), CV_64FC1), rold, zd;
+  cv::Mat pd = cv::Mat::zeros(P.kind.size(), CV_64FC1), rold, zd, rnext;
   double rz_old = 0;
   while (norm0 > 0 && rep.cycles < options.max_cycles && rep.relative_residual > options.tolerance) {
     cycle(ops, rep.levels, 0, true, options.cycle, options);
@@ -245,6 +245,7 @@ MultigridReport solvePoisson(const PoissonProblem& problem, cv::Mat& x, const Mu
       const double pq = -pd.dot(q);
       const double alpha = pq > 0 ? pd.dot(rcur) / pq : 1.0;
       zd = alpha * pd;
+      if (recursiveResidual(options, rep.cycles)) rnext = rcur + alpha * q;  // r - alpha A p
       bytes_krylov += outerKrylovBytes(fine) + 24.0 * double(fine.cells());  // + the two dot passes
     }
     if (options.mixed_precision) {
@@ -256,11 +257,21 @@ MultigridReport solvePoisson(const PoissonProblem& problem, cv::Mat& x, const Mu
         for (int xx = 0; xx < fine.w; ++xx)
           if (isFree(fine, xx, y)) xf.at<float>(y, xx) += float(zd.at<double>(y, xx));
     }
+    const bool recursive = recursiveResidual(options, rep.cycles);
     ++rep.cycles;
     // the device's correction and residual (+ norm) passes, so both report the same model
-    bytes_krylov += outerCorrectBytes(fine, options.mixed_precision) +
-                    outerResidualBytes(fine, options.mixed_precision) + 8.0 * double(fine.cells());
-    rep.relative_residual = residual() / norm0;
+    bytes_krylov += outerCorrectBytes(fine, options.mixed_precision) + 8.0 * double(fine.cells()) +
+                    (recursive ? outerRecursiveBytes(fine) : outerResidualBytes(fine, options.mixed_precision));
+    if (recursive) {
+      rnext.convertTo(ops.b[0], CV_32FC1);
+      rep.relative_residual = cv::norm(rnext, cv::NORM_L2) / norm0;
+      if (rep.relative_residual <= options.tolerance) {  // confirm with the true residual
+        rep.relative_residual = residual() / norm0;
+        bytes_krylov += outerResidualBytes(fine, options.mixed_precision) + 8.0 * double(fine.cells());
+      }
+    } else {
+      rep.relative_residual = residual() / norm0;
+    }
     rep.history.push_back(rep.relative_residual);
     if (!std::isfinite(rep.relative_residual)) throw Error("multigrid (twin) diverged: residual is not finite");
   }

@@ -60,6 +60,8 @@ void MultigridOptions::check() const {
   RETEX_CHECK_ARG(max_cycles >= 1 && max_cycles <= 1000, "max_cycles", "max_cycles must be in [1, 1000], got {}",
                   max_cycles);
   RETEX_CHECK_ARG(tolerance > 0 && tolerance < 1, "tolerance", "tolerance must be in (0, 1), got {}", tolerance);
+  RETEX_CHECK_ARG(true_residual_every >= 1 && true_residual_every <= 1000, "true_residual_every",
+                  "true_residual_every must be in [1, 1000], got {}", true_residual_every);
   RETEX_CHECK_ARG(coarsest_cells >= 1, "coarsest_cells", "coarsest_cells must be >= 1, got {}", coarsest_cells);
 }
 
@@ -340,6 +342,7 @@ double outerResidualBytes(const Level& f, bool mixed) { return double(f.cells())
 // krylov_apply (code, z, p read; p', q written: 17); the two dot passes (12 each) are
 // counted where they run; r_old is kept by swapping buffers, not copied
 double outerKrylovBytes(const Level& f) { return double(f.cells()) * 17; }
+double outerRecursiveBytes(const Level& f) { return double(f.cells()) * 12; }
 double outerCorrectBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 8 : 4) + 4); }
 
 double residualDouble(const Prepared& p, const cv::Mat& x, cv::Mat* r) {

@@ -202,7 +202,15 @@ TEST_CASE("outer-loop kernels match their twins on odd sizes", "[kernel][solve]"
     e.setTo(0, P.kind != kFree);
     cl::Buffer de = upload(ctx, e);
     auto cor = ctx.kernel("solve/multigrid", "mg_outer_correct");
-    ctx.run(cor, {std::size_t(n + 63) / 64, 1}, code, dh, dl, de, 0.75f, n, 1, 64);
+    // with the recursive residual update r_out = r_in - alpha q (here q = e)
+    cv::Mat rin = randomImage(s, 1, 37, -1, 1);
+    cl::Buffer drin = upload(ctx, rin), drout(ctx, std::size_t(n) * 4);
+    ctx.run(cor, {std::size_t(n + 63) / 64, 1}, code, dh, dl, de, 0.75f, n, 1, 64, de, drin, drout, 1);
+    {
+      cv::Mat expect_r = rin - 0.75f * e;
+      expect_r.setTo(0, P.kind != kFree);
+      CHECK(maxAbsDiff(download(drout, w, h), expect_r) <= 1e-6);
+    }
     cv::Mat nh = download(dh, w, h), nl = download(dl, w, h), got, gl, ed;
     nh.convertTo(got, CV_64FC1);
     nl.convertTo(gl, CV_64FC1);
