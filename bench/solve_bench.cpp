@@ -2,6 +2,7 @@
 // relative residual of 1e-6, side by side with its C++ twin, Eigen's ConjugateGradient
 // (IncompleteCholesky) and cv::seamlessClone (a Poisson solve of the same size), against a
 // measured device copy bandwidth.
+#include <ctime>
 #include <cstdlib>
 
 #include <opencv2/photo.hpp>
@@ -38,13 +39,21 @@ Case multigridCase(const std::string& name, solve::MultigridOptions::Cycle cycle
             cv::Mat x;
             (void)solve::solvePoisson(ctx, p, x, o);  // warm-up: program build
             std::vector<solve::MultigridReport> runs;
+            // process CPU time (all threads, PoCL's included): less sensitive to other processes'
+            // load than the wall time
+            const std::clock_t c0 = std::clock();
             for (int i = 0; i < std::max(1, cfg.reps / 3); ++i) runs.push_back(solve::solvePoisson(ctx, p, x, o));
+            const double cpu_ms = 1000.0 * double(std::clock() - c0) / CLOCKS_PER_SEC / double(runs.size());
             std::sort(runs.begin(), runs.end(), [](auto& a, auto& b) { return a.seconds < b.seconds; });
             const solve::MultigridReport r = runs[runs.size() / 2];
+            const double best_ms = runs.front().seconds * 1e3;
             const double check = solve::relativeResidual(p, x, p.value);
             cv::Mat xt;
             solve::MultigridReport rt;
-            const double twin_ms = medianMs(1, [&] { rt = solve::ref::solvePoisson(p, xt, o); });
+            // RETEX_BENCH_SOLVE_TWIN=0 skips the twin (several seconds at 2048^2).
+            const char* twin_env = std::getenv("RETEX_BENCH_SOLVE_TWIN");
+            const bool twin = !(twin_env && std::string(twin_env) == "0");
+            const double twin_ms = twin ? medianMs(1, [&] { rt = solve::ref::solvePoisson(p, xt, o); }) : 0;
             // RETEX_BENCH_SOLVE_REFS=0 skips the (slow) Eigen CG and seamlessClone references.
             const char* refs_env = std::getenv("RETEX_BENCH_SOLVE_REFS");
             const bool refs = !(refs_env && std::string(refs_env) == "0");
@@ -67,6 +76,9 @@ Case multigridCase(const std::string& name, solve::MultigridOptions::Cycle cycle
             j["cycles"] = r.cycles;
             j["relative_residual"] = r.relative_residual;
             j["relative_residual_check"] = check;
+            j["best_ms"] = best_ms;
+            j["runs"] = runs.size();
+            j["kernel_cpu_ms"] = cpu_ms;
             j["setup_ms"] = r.setup_seconds * 1e3;
             j["solve_ms"] = solve_s * 1e3;
             j["bytes_per_unknown_per_cycle"] = r.bytes_moved / double(r.unknowns) / std::max(1, r.cycles);

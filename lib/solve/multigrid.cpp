@@ -79,8 +79,8 @@ class DeviceOps : public CycleOps {
       ctx_.setArg(kern, i++, int(zg));
       ctx_.setArg(kern, i++, kBand);
       ctx_.setArg(kern, i++, ring_);
-      // one work-item per work-group: a few hundred bands, which the device spreads over its
-      // cores (left to itself PoCL puts them all in one group, on one core)
+      // one work-item per work-group: a few hundred bands for the device to spread over its
+      // cores (left to choose the group size, PoCL ran the fine sweep ~1.6x slower)
       enqueue(ctx_, kern, ::cl::NDRange(bands(lv.h)), ::cl::NDRange(1), name);
       std::swap(e[l], e2[l]);
       bytes += sweepBytes(lv);
