@@ -584,7 +584,8 @@ void orient(const Geometry& g, DoneChart& d, const UvChartOptions& o, Rng& rng) 
     std::array<int, 3> w = F.v;
     if (c.sign[i] < 0) std::swap(w[1], w[2]);
     const V3 n = F.n * double(c.sign[i]);
-    const V3 dir = std::abs(n.dot(up)) > cos_fallback ? fwd : up;
+    const bool use_fwd = std::abs(n.dot(up)) > cos_fallback;
+    const V3 dir = use_fwd ? fwd : up;
     V3 t = dir - dir.dot(n) * n;  // projected into the face plane
     const double tl = cv::norm(t);
     wgt[i] = tl > 1e-9 ? F.area : 0.0;
@@ -597,7 +598,10 @@ void orient(const Geometry& g, DoneChart& d, const UvChartOptions& o, Rng& rng) 
     const auto& x = p.local[i];
     const V2 u0 = p.uv[p.tris[i][0]], u1 = p.uv[p.tris[i][1]], u2 = p.uv[p.tris[i][2]];
     const V2 du = uv_detail::applyJacobian(x[1] - x[0], x[2] - x[0], u1 - u0, u2 - u0, xl);
-    phi[i] = kPi / 2 - std::atan2(du[1], du[0]);
+    // A per-part texture rotation puts +v that angle counter-clockwise from the mapped direction.
+    const std::vector<double>& extra = use_fwd ? o.part_forward_rotation_deg : o.part_rotation_deg;
+    const double a = (c.part >= 0 && size_t(c.part) < extra.size()) ? rad(extra[size_t(c.part)]) : 0.0;
+    phi[i] = kPi / 2 - std::atan2(du[1], du[0]) - a;
   }
   const double total = std::accumulate(wgt.begin(), wgt.end(), 0.0);
   d.rotation = 0;
@@ -714,6 +718,10 @@ void UvChartOptions::check() const {
                   "auto atlas size must be 16..16384, got {}", auto_atlas_size);
   RETEX_CHECK_ARG(finite3(up) && cv::norm(up) > 1e-12, "up", "up must be a finite non-zero vector");
   RETEX_CHECK_ARG(finite3(forward), "forward", "forward must be a finite vector (or 0 for automatic)");
+  for (double r : part_rotation_deg)
+    RETEX_CHECK_ARG(std::isfinite(r), "part_rotation_deg", "every part's texture rotation must be finite");
+  for (double r : part_forward_rotation_deg)
+    RETEX_CHECK_ARG(std::isfinite(r), "part_forward_rotation_deg", "every part's texture rotation must be finite");
   const V3 fw = forwardDirection();
   RETEX_CHECK_ARG(cv::norm(up.cross(fw)) / (cv::norm(up) * cv::norm(fw)) > std::sin(rad(10)), "forward",
                   "forward must not be (nearly) parallel to up");

@@ -33,7 +33,10 @@
 //               over those directions (inlier threshold ransac_inlier_deg), refined by the
 //               inliers' area-weighted circular mean, gives the chart's rotation that maps
 //               them to +v. Every chart of a part is rotated by its own RANSAC (the paper has
-//               one chart per part; with several, each is aligned the same way).
+//               one chart per part; with several, each is aligned the same way). With
+//               part_rotation_deg[part] = α (part_forward_rotation_deg for faces that use
+//               forward) each face's direction votes for +v lying α counter-clockwise from it
+//               (a texture whose pattern is rotated against the object's up).
 //  5. pack:     bounding rectangles (axis-aligned after the rotation, which must not change
 //               again) sorted by height, skyline bottom-left packing, `margin` texels
 //               between charts and to the atlas border; the atlas width is chosen near
@@ -65,6 +68,9 @@ struct UvChartOptions {
   cv::Vec3d up{0, 1, 0};             // 3D up direction mapped to +v (finite, non-zero)
   cv::Vec3d forward{0, 0, 0};        // used instead of up on faces nearly perpendicular to up (finite, not parallel to up); 0 = +z, or -y when up is within 10° of ±z
   cv::Vec3d forwardDirection() const;  // forward, or the automatic choice when it is 0
+  std::vector<double> part_rotation_deg; // optional, per part id: +v lies this angle (degrees) counter-clockwise (seen from the
+                                         // side the faces' winding points to) from the mapped up, e.g. a material group's texture rotation; missing = 0
+  std::vector<double> part_forward_rotation_deg; // the same for faces that map `forward` (nearly perpendicular to up)
   double angle_limit_deg = 66;       // chart growth: max angle between a face normal and the chart's seed / mean normal (1..89)
   double up_fallback_deg = 15;       // faces whose normal is within this angle of ±up use forward (0..60)
   double ransac_inlier_deg = 20;     // RANSAC inlier threshold on the per-face rotation angles (0..90]

@@ -278,6 +278,35 @@ TEST_CASE("uv charts: a plane is one undistorted chart with up along +v", "[uv]"
   for (const char* stage : {"segment", "parameterize", "orient", "pack", "write"}) CHECK(atlas.timings_ms.count(stage));
 }
 
+TEST_CASE("uv charts: a per-part texture rotation turns +v against the mapped up", "[uv]") {
+  for (double alpha : {30.0, -75.0}) {
+    io::Mesh mesh = planeMesh(2.0, 1.0, 20, 10);
+    geom::UvChartOptions o;
+    o.texels_per_unit = 50;
+    o.part_rotation_deg = {alpha};
+    const geom::UvAtlas atlas = geom::computeUvCharts(mesh, o);
+    REQUIRE(atlas.charts.size() == 1);
+    checkAtlas(mesh, atlas, o.margin, 1e-4);
+    // The mapped up lies alpha clockwise from +v (so +v is alpha counter-clockwise from it).
+    double lo = 1e9, hi = -1e9;
+    for (const FaceUv& f : faceUvs(mesh)) {
+      V3 n = (f.p[1] - f.p[0]).cross(f.p[2] - f.p[0]);
+      n /= cv::norm(n);
+      const V3 t = o.up - o.up.dot(n) * n;
+      const V2 d = mapDirection(f, t, atlas.width, atlas.height);
+      const double a = std::atan2(d[0], d[1]) * 180 / kPi;
+      lo = std::min(lo, a);
+      hi = std::max(hi, a);
+    }
+    CAPTURE(alpha, lo, hi);
+    CHECK(lo > alpha - 0.5);
+    CHECK(hi < alpha + 0.5);
+  }
+  geom::UvChartOptions bad;
+  bad.part_rotation_deg = {std::nan("")};
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
+}
+
 TEST_CASE("uv charts: an open cylinder unfolds without distortion, its axis along +v", "[uv]") {
   io::Mesh mesh = cylinderMesh(0.5, 1.5, 48, 6);
   geom::UvChartOptions o;

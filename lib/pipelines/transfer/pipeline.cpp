@@ -85,6 +85,7 @@ void TransferOptions::check() const {
   grouping.check();
   shading.check();
   illumination.check();
+  orientation.check();
   BaseTextureOptions b = base;
   b.size = texture_size;
   b.check();
@@ -267,6 +268,16 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   uo.texels_per_unit = tpu;
   uo.up = options.up;
   uo.seed = options.seed;
+  std::vector<GroupOrientation> orient;
+  for (size_t k = 0; k < grouping.groups.size(); ++k)
+    orient.push_back(groupOrientation(grouping.groups[k], ps.patches, textures[k], options.up, options.orientation));
+  uo.part_rotation_deg.assign(size_t(mesh.partCount()), 0.0);
+  uo.part_forward_rotation_deg.assign(size_t(mesh.partCount()), 0.0);
+  for (int p = 0; p < mesh.partCount(); ++p) {
+    const GroupOrientation& go = orient[size_t(grouping.group_of_part[size_t(p)])];
+    uo.part_rotation_deg[size_t(p)] = go.up.rotation_deg;
+    uo.part_forward_rotation_deg[size_t(p)] = go.forward.rotation_deg;
+  }
   io::Mesh uv_mesh = mesh;
   const geom::UvAtlas atlas = chartsThatFit(uv_mesh, uo);
   result.texels_per_unit = atlas.texels_per_unit;
@@ -291,7 +302,13 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
                       {"texture", name},
                       {"parts", parts},
                       {"up", vec3(options.up / cv::norm(options.up))},
-                      {"up_source", "mesh"},
+                      {"texture_rotation_degrees", orient[k].up.rotation_deg},
+                      {"texture_rotation_forward_degrees", orient[k].forward.rotation_deg},
+                      {"up_source", orient[k].up.source},
+                      {"forward_source", orient[k].forward.source},
+                      {"orientation_voters", orient[k].voters},
+                      {"patch_rotations_degrees", {{"up", orient[k].up.patch_rotation_deg},
+                                                   {"forward", orient[k].forward.patch_rotation_deg}}},
                       {"texels_per_unit", atlas.texels_per_unit},
                       {"plain_color", plain},
                       {"patches", g.patches.size()},

@@ -5,7 +5,8 @@
 //   geom::rasterize -> extractPatches -> preparePatch -> registerPatches -> groupMaterials ->
 //   geom::renderShadingBasis -> pairsFromRegistrations -> estimateIllumination ->
 //   per group: trustableRegions + buildBaseTexture (inpaint, quilt) ->
-//   geom::computeUvCharts (texels_per_unit = the rectification density, `up`) ->
+//   per group: groupOrientation (texture up from the registered patches, RANSAC) ->
+//   geom::computeUvCharts (texels_per_unit = the rectification density, each part's group up) ->
 //   atlas (each chart filled from its group's base texture, wrapping) -> export + renders.
 //
 // Output layout (issue 7, item 9), written into a temporary sibling of out_dir that is
@@ -29,6 +30,7 @@
 #include "pipelines/transfer/base_texture.h"
 #include "pipelines/transfer/grouping.h"
 #include "pipelines/transfer/illumination.h"
+#include "pipelines/transfer/orientation.h"
 #include "pipelines/transfer/patches.h"
 #include "pipelines/transfer/register.h"
 #include "pipelines/transfer/view.h"
@@ -50,6 +52,7 @@ struct TransferOptions {
   geom::ShadingOptions shading;
   IlluminationOptions illumination;
   BaseTextureOptions base;          // base.size is replaced by texture_size
+  OrientationOptions orientation;   // each group's texture up from its registered patches (else `up`)
   std::string keep_intermediates;   // "" = none; else a folder for every stage's intermediate
   nlohmann::json inputs;            // recorded in summary.json as "inputs" (file names)
   void check() const;               // throws InvalidArgument naming the field

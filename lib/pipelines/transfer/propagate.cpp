@@ -120,6 +120,10 @@ TransferOutput loadTransferOutput(const fs::path& dir) {
       RETEX_CHECK_INPUT(std::isfinite(t.texels_per_unit) && t.texels_per_unit > 0, subject,
                         "groups.json: texels_per_unit of group {} must be > 0", t.id);
       t.plain = g.contains("plain_color") && !g["plain_color"].is_null();
+      t.rotation_deg = g.value("texture_rotation_degrees", 0.0);
+      t.forward_rotation_deg = g.value("texture_rotation_forward_degrees", 0.0);
+      RETEX_CHECK_INPUT(std::isfinite(t.rotation_deg) && std::isfinite(t.forward_rotation_deg), subject,
+                        "groups.json: texture rotations of group {} must be finite", t.id);
       const int index = int(out.groups.size());
       for (const std::string& name : t.parts) {
         const int p = out.shape.findPart(name);
@@ -219,6 +223,12 @@ PropagateResult propagateToShape(cl::Context& ctx, const TransferOutput& from, c
   uo.texels_per_unit = from.texels_per_unit * scale;
   uo.up = from.up;
   uo.seed = options.seed;
+  uo.part_rotation_deg.assign(size_t(mesh_in.partCount()), 0.0);
+  uo.part_forward_rotation_deg.assign(size_t(mesh_in.partCount()), 0.0);
+  for (const PartMatch& m : r.parts) {
+    uo.part_rotation_deg[size_t(m.part)] = from.groups[size_t(m.group)].rotation_deg;
+    uo.part_forward_rotation_deg[size_t(m.part)] = from.groups[size_t(m.group)].forward_rotation_deg;
+  }
   io::Mesh uv_mesh = mesh_in;
   const geom::UvAtlas atlas = chartsThatFit(uv_mesh, uo);
   r.texels_per_unit = atlas.texels_per_unit;

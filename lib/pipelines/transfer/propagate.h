@@ -11,6 +11,8 @@
 //  2. parameterize: per-part UV charts (geom::computeUvCharts) with each chart's dominant
 //     up-direction found by area-weighted RANSAC of the projected up vector (20°; forward
 //     on faces perpendicular to up) and rotated to +v, the texture's up, as on S. The
+//     charts of a part are turned by its group's texture rotations (texture_rotation_degrees
+//     and texture_rotation_forward_degrees of groups.json), as on S. The
 //     texel density is S's scaled by radius(S) / radius(M) (bounding spheres), so a texture
 //     covers the same fraction of a larger or smaller object; `absolute_scale` keeps S's.
 //  3. atlas: every chart filled from its group's base texture (wrapping), as on S.
@@ -41,6 +43,8 @@ struct GroupTexture {
   std::vector<std::string> parts;    // S's part names
   cv::Vec3d up{0, 0, 1};
   double texels_per_unit = 0;
+  double rotation_deg = 0;           // texture_rotation_degrees: the texture's turn against the chart up (orientation.h)
+  double forward_rotation_deg = 0;   // texture_rotation_forward_degrees: the same on faces that map forward
   bool plain = false;                // a plain-colour group (its texture is that colour)
 };
 

@@ -70,8 +70,9 @@ io::Mesh transformed(const io::Mesh& m, const cv::Vec3f& scale, const std::vecto
 }
 
 // Area-weighted mean angle (degrees) between the UV image of the 3D up (projected into each
-// face) and +v, over the faces of `part` that are within 60° of vertical.
-double upErrorDeg(const io::Mesh& m, int part, const cv::Vec3d& up) {
+// face) and +v, over the faces of `part` that are within 60° of vertical; UVs are scaled to
+// texels by the atlas size (w, h) first (angles in normalized UV space are not texel angles).
+double upErrorDeg(const io::Mesh& m, int part, const cv::Vec3d& up, double aw = 1, double ah = 1) {
   double sum = 0, area = 0;
   for (auto f : m.tri.faces()) {
     if (m.partOf(f) != part) continue;
@@ -81,7 +82,7 @@ double upErrorDeg(const io::Mesh& m, int part, const cv::Vec3d& up) {
       const auto q = m.tri.point(m.tri.to_vertex_handle(h));
       const auto t = m.tri.texcoord2D(h);
       p.push_back({q[0], q[1], q[2]});
-      uv.push_back({t[0], t[1]});
+      uv.push_back({t[0] * aw, t[1] * ah});
     }
     const cv::Vec3d e1 = p[1] - p[0], e2 = p[2] - p[0], n = e1.cross(e2);
     const double a = 0.5 * cv::norm(n);
@@ -194,6 +195,25 @@ TEST_CASE("propagate: meshes get oriented, scaled UVs and the groups' textures; 
   transfer::runPropagate(ctx, from, {{"big", "big.obj", &big}}, {}, root / "out");
   CHECK(fs::exists(root / "out" / "big"));
   CHECK_FALSE(fs::exists(root / "out" / "renamed"));
+}
+
+TEST_CASE("propagate: a group's texture rotation carries over to the new mesh", "[pipeline]") {
+  auto& ctx = testContext();
+  const fs::path root = freshTempDir("propagate_rotation");
+  const fs::path dir = writeTransferOutput(root / "from");
+  json g = readJson(dir / "textures" / "groups.json");
+  g["groups"][0]["texture_rotation_degrees"] = 40.0;
+  writeFileAtomic(dir / "textures" / "groups.json", g.dump(2));
+  const transfer::TransferOutput from = transfer::loadTransferOutput(dir);
+  CHECK(from.groups[0].rotation_deg == Approx(40));
+  const io::Mesh m = transformed(chairMesh(), {1.2f, 1.0f, 1.0f});
+  transfer::runPropagate(ctx, from, {{"m", "m.obj", &m}}, {}, root / "out");
+  const io::Mesh out = io::readMesh(root / "out" / "m" / "shape.obj");
+  const json fig = readJson(root / "out" / "m" / "summary.json")["figures"];
+  const double w = fig["atlas_width"].get<double>(), h = fig["atlas_height"].get<double>();
+  // The back's up now lies 40° from +v (and the legs, group 1, keep it along +v).
+  CHECK(upErrorDeg(out, 1, {0, 0, 1}, w, h) == Approx(40).margin(1));
+  CHECK(upErrorDeg(out, 2, {0, 0, 1}, w, h) < 1);
 }
 
 TEST_CASE("propagate: bad inputs are InvalidInput and write nothing", "[pipeline]") {

@@ -62,11 +62,12 @@ inline geom::Camera sceneCamera(int size) {
 
 // point_light: a point light 0.6 above the seat's front corner instead of the directional
 // light (shading varies across every face, so dividing by S matters within a patch).
-inline TransferScene transferScene(int size = 256, bool point_light = false) {
+// texture: replaces the default texture when given (CV_32FC3 sRGB).
+inline TransferScene transferScene(int size = 256, bool point_light = false, const cv::Mat& texture = {}) {
   TransferScene s;
   s.mesh = chairMesh();
   s.camera = sceneCamera(size);
-  s.texture = sceneTexture(s.real_texture);
+  s.texture = texture.empty() ? sceneTexture(s.real_texture) : texture;
   s.texels_per_uv = 120;  // 96 texels = 0.8 world units: a few repeats per side, features a few photo pixels wide
   const geom::RasterMaps maps = geom::rasterize(testContext(), s.mesh, s.camera);
   cv::Vec3f light(0.3f, -0.5f, 0.8f);
