@@ -369,7 +369,7 @@ TEST_CASE("mixed precision reaches 1e-6 where float32 alone stalls", "[pipeline]
   cv::Mat xf;
   MultigridReport single = solvePoisson(ctx, p, xf, o);
   CAPTURE(mixed.cycles, mixed_d.cycles, single.relative_residual, single.cycles);
-  CHECK(single.relative_residual > 1e-5);  // stalls (2.5e-4 on PoCL)
+  CHECK(single.relative_residual > 1e-5);  // stalls (2.2e-4 on PoCL)
   CHECK(relativeResidual(p, xf, p.value) > 1e-5);
 }
 
