@@ -82,19 +82,7 @@ bool isPng(const fs::path& p) {
 }
 
 // "WxH" -> (W, H), each in 1..16384; otherwise InvalidInput naming --size.
-std::pair<int, int> parseSize(const std::string& text) {
-  const size_t x = text.find_first_of("xX");
-  auto number = [&](const std::string& s) {
-    RETEX_CHECK_INPUT(!s.empty() && s.size() <= 6 && s.find_first_not_of("0123456789") == std::string::npos,
-                      "--size", "size must be WxH with positive integers, got '{}'", text);
-    return std::stoi(s);
-  };
-  RETEX_CHECK_INPUT(x != std::string::npos, "--size", "size must be WxH, got '{}'", text);
-  const int w = number(text.substr(0, x)), h = number(text.substr(x + 1));
-  RETEX_CHECK_INPUT(w >= 1 && h >= 1 && w <= 16384 && h <= 16384, "--size",
-                    "size must be between 1x1 and 16384x16384, got '{}'", text);
-  return {w, h};
-}
+std::pair<int, int> parseSize(const std::string& text) { return parseSizeFlag(text, "--size"); }
 
 // The --aov list as a set of names from kAllAovs (empty text: all of them).
 std::set<std::string> parseAovs(const std::string& text) {
