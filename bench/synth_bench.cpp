@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 #include <ctime>
+#include <sys/resource.h>
 
 #include "bench.h"
 #include "io/image.h"
@@ -50,8 +51,18 @@ std::filesystem::path retexBinary() {
 // The anchor protocol: each real texture in <data>/textures scaled (area) so its
 // shorter side is 96, 128 or 192 px (cycling) and cropped to at most 192 px, then
 // `retex synth` run as a whole process for a 2x output, with default settings, after one
-// warm-up run (kernel cache); time = wall time of the process; quality = the
-// bidirectional patch distance (7x7, CIELab RMS) of the output against the exemplar.
+// warm-up run (kernel cache); time = wall time of the process (and its CPU time, user +
+// sys, from the children's rusage: less sensitive to a busy machine); quality = the
+// bidirectional patch distance (7x7, CIELab RMS) of the output against the exemplar
+// (the float exemplar, before its 8-bit PNG, as the protocol's reference).
+// RETEX_ANCHOR_ARGS (optional) is appended to every command line (for parameter studies;
+// the anchors themselves are judged with default settings).
+double childCpuMs() {
+  rusage u{};
+  getrusage(RUSAGE_CHILDREN, &u);
+  return 1e3 * (double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec));
+}
+
 nlohmann::json anchorRun(cl::Context& ctx, const std::string& method) {
   std::filesystem::path data_dir = std::getenv("RETEX_DATA_DIR") ? std::getenv("RETEX_DATA_DIR")
                                                                    : RETEX_BENCH_SOURCE_DIR "/../shared/data";
@@ -62,7 +73,9 @@ nlohmann::json anchorRun(cl::Context& ctx, const std::string& method) {
   std::filesystem::create_directories(dir);
   const int sides[3] = {96, 128, 192};
   nlohmann::json per = nlohmann::json::array();
-  double sum_ms = 0, sum_bds = 0;
+  const char* extra_env = std::getenv("RETEX_ANCHOR_ARGS");
+  const std::string extra = extra_env ? extra_env : "";
+  double sum_ms = 0, sum_cpu = 0, sum_bds = 0, sum_coh = 0, sum_comp = 0, max_tiling = 0;
   int k = 0;
   std::vector<std::pair<std::string, cv::Mat>> textures;
   for (int side : sides)
@@ -74,29 +87,43 @@ nlohmann::json anchorRun(cl::Context& ctx, const std::string& method) {
                            .clone();
     const auto ex_path = dir / ("ex" + std::to_string(k) + ".png"), out = dir / ("out" + std::to_string(k) + ".png");
     io::writeImage(ex_path, ex);
-    const std::string cmd = fmt::format("'{}' synth --quiet --method {} --exemplar '{}' --size {}x{} -o '{}' > /dev/null",
+    const std::string cmd = fmt::format("'{}' synth --quiet --method {} --exemplar '{}' --size {}x{} -o '{}' {} > /dev/null",
                                         retexBinary().string(), method, ex_path.string(), 2 * ex.cols, 2 * ex.rows,
-                                        out.string());
+                                        out.string(), extra);
     if (k == 0 && std::system(cmd.c_str()) != 0) return {{"name", "synth_anchor_" + method}, {"error", cmd}};  // warm-up
+    const double cpu0 = childCpuMs();
     const auto t0 = std::chrono::steady_clock::now();
     const int rc = std::system(cmd.c_str());
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double cpu = childCpuMs() - cpu0;
     if (rc != 0) return {{"name", "synth_anchor_" + method}, {"error", cmd}};
     const BdsResult b = bidirectionalSimilarity(ctx, io::readImage(out, {3, false}), ex);
     per.push_back({{"texture", textures[i].first},
                    {"exemplar", std::to_string(ex.cols) + "x" + std::to_string(ex.rows)},
                    {"process_ms", ms},
+                   {"process_cpu_ms", cpu},
                    {"bds", b.bds},
+                   {"coherence", b.coherence},
+                   {"completeness", b.completeness},
                    {"tiling_share", b.tiling_share}});
     sum_ms += ms;
+    sum_cpu += cpu;
     sum_bds += b.bds;
+    sum_coh += b.coherence;
+    sum_comp += b.completeness;
+    max_tiling = std::max(max_tiling, b.tiling_share);
     ++k;
   }
   return {{"name", "synth_anchor_" + method},
           {"device", ctx.info().name},
           {"textures", k},
+          {"extra_args", extra},
           {"mean_process_ms", sum_ms / std::max(k, 1)},
+          {"mean_process_cpu_ms", sum_cpu / std::max(k, 1)},
           {"mean_bds", sum_bds / std::max(k, 1)},
+          {"mean_coherence", sum_coh / std::max(k, 1)},
+          {"mean_completeness", sum_comp / std::max(k, 1)},
+          {"max_tiling_share", max_tiling},
           {"anchors", "IPOL quilting 1.9 s / BDS 1.45; Resynthesizer 1.4 s / BDS 1.36 (target: BDS below both, time <= 1/3 of 1.4 s)"},
           {"per_texture", per}};
 }

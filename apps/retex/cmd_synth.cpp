@@ -231,7 +231,7 @@ void addSynthCommand(CLI::App& app) {
   cmd->add_option("--keep-intermediates", req->keep_intermediates,
                   "Directory for per-scale results and the NNF / source map (EXR)");
   cmd->add_flag("--metrics", flags->metrics, "Also compute the bidirectional patch distance and tiling share");
-  cmd->add_option("--block", flags->block, "quilt: block side in pixels (default: min(64, exemplar side / 4))");
+  cmd->add_option("--block", flags->block, "quilt: block side in pixels (default: min(64, exemplar side / 2))");
   cmd->add_option("--overlap", flags->overlap, "quilt: overlap in pixels (default: block / 6)");
   cmd->add_option("--tolerance", flags->tolerance, "quilt: candidate tolerance over the best error (default 0.1)");
   cmd->add_option("--patch", flags->patch, "optimize: patch side, odd (default 7)");

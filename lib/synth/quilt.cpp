@@ -6,6 +6,8 @@
 #include <map>
 #include <string>
 
+#include <opencv2/imgproc.hpp>
+
 #include "cl/buffer.h"
 #include "cl/device_image.h"
 #include "core/error.h"
@@ -23,6 +25,10 @@ void QuiltOptions::check() const {
                   tolerance);
   RETEX_CHECK_ARG(std::isfinite(error_floor) && error_floor >= 0.0f, "error_floor",
                   "error_floor must be finite and >= 0, got {}", error_floor);
+  RETEX_CHECK_ARG(std::isfinite(usage_slack) && usage_slack >= 0.0f, "usage_slack",
+                  "usage_slack must be finite and >= 0, got {}", usage_slack);
+  RETEX_CHECK_ARG(max_offset_share > 0.0f && max_offset_share <= 1.0f, "max_offset_share",
+                  "max_offset_share must be in (0, 1], got {}", max_offset_share);
 }
 
 QuiltGeometry quiltGeometry(cv::Size exemplar, const QuiltOptions& o) {
@@ -31,7 +37,7 @@ QuiltGeometry quiltGeometry(cv::Size exemplar, const QuiltOptions& o) {
   RETEX_CHECK_INPUT(side >= 2, "exemplar", "the exemplar {}x{} is too small to quilt (at least 2x2)", exemplar.width,
                     exemplar.height);
   QuiltGeometry g;
-  g.block = o.block_size > 0 ? o.block_size : std::min(side, std::min(64, std::max(8, side / 4)));
+  g.block = o.block_size > 0 ? o.block_size : std::min(side, std::min(64, std::max(8, side / 2)));
   RETEX_CHECK_INPUT(g.block <= side, "block_size", "block_size {} is larger than the exemplar {}x{}", g.block,
                     exemplar.width, exemplar.height);
   g.overlap = o.overlap > 0 ? o.overlap : std::max(1, g.block / 6);
@@ -131,6 +137,13 @@ QuiltResult quiltWith(const cv::Mat& ex, cv::Size size, const QuiltOptions& opti
   result.geometry = g;
   result.blocks.reserve(std::size_t(nbx) * nby);
   cv::Mat target(B, B, CV_32FC3), keep(B, B, CV_8UC1);
+  // How often each exemplar pixel has been copied into the output, and how many output
+  // pixels each exemplar offset (mod the exemplar size) holds.
+  cv::Mat coverage = cv::Mat::zeros(ex.size(), CV_32FC1), coverage_sat;
+  std::vector<double> offset_count(ex.total(), 0.0);
+  auto offsetIndex = [&](int dx, int dy) {
+    return std::size_t((dy % ex.rows + ex.rows) % ex.rows) * std::size_t(ex.cols) + std::size_t((dx % ex.cols + ex.cols) % ex.cols);
+  };
   for (int by = 0; by < nby; ++by)
     for (int bx = 0; bx < nbx; ++bx) {
       const int x0 = bx * step, y0 = by * step;
@@ -150,11 +163,55 @@ QuiltResult quiltWith(const cv::Mat& ex, cv::Size size, const QuiltOptions& opti
         const double n_values = 3.0 * (double(ot) * B + double(ol) * (B - ot));
         const double floor = double(options.error_floor) * options.error_floor * n_values;
         const double limit = (1.0 + options.tolerance) * std::max(double(best), floor);
+        // A position whose exemplar offset (mod the exemplar size) already has so many
+        // output pixels that this block would take it past max_offset_share is left out.
+        const double offset_cap = double(options.max_offset_share) * double(size.area()) - double(B) * B;
+        auto overCap = [&](int cx, int cy) {
+          return options.max_offset_share < 1.0f && offset_count[offsetIndex(cx - x0, cy - y0)] > offset_cap;
+        };
         std::vector<int> cand;
         for (int y = 0; y < ncy; ++y) {
           const float* row = err.ptr<float>(y);
           for (int x = 0; x < ncx; ++x)
-            if (double(row[x]) <= limit) cand.push_back(y * ncx + x);
+            if (double(row[x]) <= limit && !overCap(x, y)) cand.push_back(y * ncx + x);
+        }
+        if (cand.empty()) {  // every candidate is over the cap: the best position that is not
+          int bi = -1;
+          float be = std::numeric_limits<float>::infinity();
+          for (int y = 0; y < ncy; ++y) {
+            const float* row = err.ptr<float>(y);
+            for (int x = 0; x < ncx; ++x)
+              if (!overCap(x, y) && (bi < 0 || row[x] < be)) {
+                bi = y * ncx + x;
+                be = row[x];
+              }
+          }
+          if (bi < 0)  // (cannot happen with max_offset_share >= 1 / blocks; kept for safety)
+            for (int y = 0; y < ncy && bi < 0; ++y)
+              for (int x = 0; x < ncx; ++x)
+                if (double(err.ptr<float>(y)[x]) <= limit) {
+                  bi = y * ncx + x;
+                  break;
+                }
+          cand.push_back(bi);
+        }
+        if (options.prefer_unused && cand.size() > 1) {
+          // Keep the candidates whose block has been copied least so far (sum of the
+          // exemplar's use counts over the block, within usage_slack * block² of the
+          // least), then draw among them.
+          cv::integral(coverage, coverage_sat, CV_64F);
+          std::vector<double> used(cand.size());
+          double least = std::numeric_limits<double>::infinity();
+          for (std::size_t c = 0; c < cand.size(); ++c) {
+            const int cx = cand[c] % ncx, cy = cand[c] / ncx;
+            used[c] = coverage_sat.at<double>(cy + B, cx + B) - coverage_sat.at<double>(cy, cx + B) -
+                      coverage_sat.at<double>(cy + B, cx) + coverage_sat.at<double>(cy, cx);
+            least = std::min(least, used[c]);
+          }
+          std::size_t n = 0;
+          for (std::size_t c = 0; c < cand.size(); ++c)
+            if (used[c] <= least + double(options.usage_slack) * B * B) cand[n++] = cand[c];
+          cand.resize(n);
         }
         const int pick = cand[std::size_t(rng.uniformInt(0, int(cand.size()) - 1))];
         ex0 = pick % ncx;
@@ -188,6 +245,10 @@ QuiltResult quiltWith(const cv::Mat& ex, cv::Size size, const QuiltOptions& opti
           if (!k[x]) {
             out[x] = in[x];
             src[x] = {ex0 + x, ey0 + y};
+            if (x0 + x < size.width && y0 + y < size.height) {  // (the canvas' margin is cropped away)
+              coverage.at<float>(ey0 + y, ex0 + x) += 1.0f;
+              offset_count[offsetIndex(ex0 - x0, ey0 - y0)] += 1.0;
+            }
           }
       }
       result.blocks.push_back({x0, y0, ex0, ey0});

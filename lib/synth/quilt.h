@@ -6,6 +6,16 @@
 // (kernels/synth/quilt.cl, one work item per candidate position); the host takes the best
 // error e* and picks uniformly (retex::Rng) among the row-major list of candidates with
 //   error <= (1 + tolerance) * max(e*, error_floor² * 3 * overlap pixels).
+// Two refinements of the draw (both keep the paper's candidate set as the pool):
+//  - prefer_unused: among the candidates, only those whose exemplar block has been copied
+//    least so far (the sum of per-pixel use counts over the block, within usage_slack ×
+//    block² of the least) are drawn from, so the output reuses the whole exemplar instead
+//    of the same well-matching regions (its completeness, the reverse half of the
+//    bidirectional distance, improves most; measured in docs/architecture.md);
+//  - max_offset_share: a position whose exemplar offset (source − output, modulo the
+//    exemplar size) would then hold more than this share of the output pixels is left out
+//    (if that leaves no candidate, the best remaining position is taken), so periodic
+//    exemplars, whose good matches repeat at one offset, cannot turn into a tiling.
 // The block is then pasted behind a minimum-error boundary cut found by dynamic
 // programming: a top-to-bottom path through the left overlap's per-pixel error, a
 // left-to-right path through the top overlap's; in the L case a pixel takes the new block
@@ -36,10 +46,13 @@
 namespace retex {
 
 struct QuiltOptions {
-  int block_size = 0;          // block side in pixels, >= 2; 0 = auto: min(64, max(8, exemplar min side / 4)), at most the min side
+  int block_size = 0;          // block side in pixels, >= 2; 0 = auto: min(64, max(8, exemplar min side / 2)), at most the min side
   int overlap = 0;             // overlap of neighbouring blocks in pixels, 1..block_size-1; 0 = auto: max(1, block / 6)
   float tolerance = 0.1f;      // candidates with error <= (1 + tolerance) * best are drawn uniformly, >= 0
   float error_floor = 0.02f;   // RMS error per value (RGB in [0,1]) always accepted as a candidate, >= 0 (0 = paper's rule)
+  bool prefer_unused = true;   // draw only among the candidates whose exemplar block was copied least so far
+  float usage_slack = 0.1f;    // ... within this many uses per block pixel of the least used candidate, >= 0
+  float max_offset_share = 0.2f;  // largest share of output pixels at one exemplar offset (mod its size), in (0, 1]
   std::uint64_t seed = 1;      // seed of the first-block and candidate draws
   void check() const;          // throws InvalidArgument naming the field
 };

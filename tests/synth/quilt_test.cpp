@@ -129,16 +129,17 @@ TEST_CASE("quilt output is not a tiling of a generated exemplar", "[kernel][synt
   const cv::Mat ex = generatedTexture({96, 96}, 9);
   const QuiltResult r = quilt(ctx, ex, {192, 192});  // default options
   CAPTURE(r.geometry.block, r.geometry.overlap);
-  CHECK(r.geometry.block == 24);
-  CHECK(r.geometry.overlap == 4);
+  CHECK(r.geometry.block == 48);  // half the exemplar side
+  CHECK(r.geometry.overlap == 8);  // a sixth of the block
   const double share = r.tilingShare(ex.size());
   CAPTURE(share);
   CHECK(share < 0.3);
   CHECK(share > 0.0);
   // The metric's tiling share (nearest exemplar patch, 7x7 Lab) agrees: no tiling, and
-  // the quilt is far closer to the exemplar than noise would be.
-  const cv::Mat small = r.image(cv::Rect(0, 0, 96, 96)).clone();
-  const BdsResult b = bidirectionalSimilarity(ctx, small, ex);
+  // the quilt is far closer to the exemplar than noise would be. (Over the whole output:
+  // a 96² crop holds only a few 48² blocks, so one block and its continuation would
+  // already be a third of it.)
+  const BdsResult b = bidirectionalSimilarity(ctx, r.image, ex);
   CAPTURE(b.tiling_share, b.coherence, b.bds);
   CHECK(b.tiling_share < 0.3);
   CHECK(b.coherence < 5.0);
@@ -148,6 +149,38 @@ TEST_CASE("quilt output is not a tiling of a generated exemplar", "[kernel][synt
   for (int y = 0; y < 192; ++y)
     for (int x = 0; x < 192; ++x) tiled.source.at<cv::Vec2i>(y, x) = {x % 96, y % 96};
   CHECK(tiled.tilingShare(ex.size()) == 1.0);
+}
+
+TEST_CASE("quilt reuses the whole exemplar and caps the share of one offset", "[synth]") {
+  // Share of exemplar pixels that were copied into the output at least once.
+  auto used = [](const QuiltResult& r, cv::Size ex) {
+    cv::Mat hit = cv::Mat::zeros(ex, CV_8UC1);
+    for (int y = 0; y < r.source.rows; ++y)
+      for (int x = 0; x < r.source.cols; ++x) {
+        const cv::Vec2i s = r.source.at<cv::Vec2i>(y, x);
+        hit.at<uchar>(s[1], s[0]) = 1;
+      }
+    return double(cv::countNonZero(hit)) / double(ex.area());
+  };
+  const cv::Mat ex = generatedTexture({64, 64}, 5);
+  double plain = 0, preferring = 0;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    QuiltOptions o;
+    o.seed = seed;
+    preferring += used(ref::quilt(ex, {128, 128}, o), ex.size());
+    o.prefer_unused = false;
+    plain += used(ref::quilt(ex, {128, 128}, o), ex.size());
+  }
+  CAPTURE(plain / 3, preferring / 3);
+  CHECK(preferring > 1.03 * plain);  // measured 0.80 vs 0.75
+  // A periodic exemplar (a 16-pixel pattern repeated 4 x 4 times) matches itself
+  // perfectly at many positions of one offset; the cap keeps any offset under 20%.
+  const cv::Mat cell = generatedTexture({16, 16}, 6);
+  cv::Mat periodic;
+  cv::repeat(cell, 4, 4, periodic);
+  const QuiltResult r = ref::quilt(periodic, {128, 128});
+  CAPTURE(r.geometry.block);
+  CHECK(r.tilingShare(periodic.size()) <= 0.2 + 1e-12);
 }
 
 TEST_CASE("quilt output is not a tiling of real textures", "[kernel][synth][data]") {
@@ -208,6 +241,14 @@ TEST_CASE("quilt options and inputs are checked", "[synth]") {
   CHECK_THROWS_AS(o.check(), InvalidArgument);
   o = {};
   o.error_floor = std::numeric_limits<float>::quiet_NaN();
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
+  o = {};
+  o.usage_slack = -1.0f;
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
+  o = {};
+  o.max_offset_share = 0.0f;
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
+  o.max_offset_share = 1.5f;
   CHECK_THROWS_AS(o.check(), InvalidArgument);
 
   const cv::Mat ex = generatedTexture({20, 16}, 11);
