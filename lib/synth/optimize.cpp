@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "imgproc/pyramid.h"
+#include "synth/quilt.h"
 
 namespace retex {
 
@@ -18,6 +19,8 @@ void OptimizeOptions::check() const {
                   "em_iterations must be in [0, 100], got {}", em_iterations);
   RETEX_CHECK_ARG(pm_iterations >= 0 && pm_iterations <= 100, "pm_iterations",
                   "pm_iterations must be in [0, 100], got {}", pm_iterations);
+  RETEX_CHECK_ARG(quilt_init_iterations <= 100, "quilt_init_iterations",
+                  "quilt_init_iterations must be at most 100, got {}", quilt_init_iterations);
   RETEX_CHECK_ARG(std::isfinite(guide_weight), "guide_weight", "guide_weight must be finite, got {}", guide_weight);
 }
 
@@ -191,6 +194,39 @@ OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar_in, c
   // (a mean-shift-like mode); measured on real textures: lower BDS (docs/architecture.md).
   vo.weight_power = 3.0f;
   vo.sigma2 = 5.0f;
+  // Unguided: start at the finest level from an image quilt (its source map is a
+  // coherent field), then refine it by EM there.
+  const int quilt_em = options.quilt_init_iterations;
+  if (!guided && quilt_em >= 0) {
+    QuiltOptions qo;
+    qo.seed = seed;
+    const QuiltResult q = quilt(ctx, exemplar, size, qo);
+    NnfMat f;
+    f.match.create(size, CV_32SC2);
+    f.distance = cv::Mat::zeros(size, CV_32FC1);
+    const int r = p / 2;
+    for (int y = 0; y < size.height; ++y)
+      for (int x = 0; x < size.width; ++x) {
+        const cv::Vec2i m = q.source.at<cv::Vec2i>(y, x);
+        f.match.at<cv::Vec2i>(y, x) = {std::clamp(m[0], r, exemplar.cols - 1 - r), std::clamp(m[1], r, exemplar.rows - 1 - r)};
+      }
+    image = cl::DeviceImage::upload(ctx, q.image);
+    const Nnf init = Nnf::upload(ctx, f);
+    PatchMatchOptions pm;
+    pm.patch_size = p;
+    pm.iterations = 0;
+    nnf = patchmatch(ex[0], image, pm, rng, {}, &init);
+    for (int it = 0; it < quilt_em; ++it) {
+      pm.iterations = options.pm_iterations > 0 ? options.pm_iterations : 1;
+      pm.max_jump = 4;
+      nnf = patchmatch(ex[0], image, pm, rng, {}, &nnf);
+      image = vote(ex[0], nnf, vo, &image);
+    }
+    result.scales.push_back(image.download());
+    result.image = result.scales.back();
+    result.nnf = nnf.download();
+    return result;
+  }
   for (int l = L - 1; l >= 0; --l) {
     const cl::DeviceImage& src = ex[l];
     const cv::Size ts = out_size[l];

@@ -9,6 +9,13 @@
 // to the exemplar level (started from the previous field: PatchMatch's `initial`) and
 // votes the new field into the next image.
 //
+// Unguided synthesis by default (quilt_init_iterations >= 0) starts instead at full size
+// from an image quilt (lib/synth/quilt.h, default options, same seed): its source map,
+// clamped into the patch-centre range, is the first field and the quilt the first image;
+// then quilt_init_iterations EM iterations (PatchMatch with jumps 4..1, then the vote).
+// Measured with the anchor protocol (bench synth_anchor_optimize): mean BDS 1.09 against
+// 2.11 for the coarse-to-fine start from a block collage, at a fifth of the time.
+//
 // Guided synthesis: source and target each carry a guide (1-4 channels, exemplar and
 // output size: a label map, region masks, any float field). Both guides are scaled
 // together, per channel, to [0, 1] (a label map with labels 0..K-1 becomes k/(K-1)), and
@@ -37,6 +44,8 @@ struct OptimizeOptions {
   int em_iterations = 0;     // EM iterations per level; 0 = automatic schedule
   int pm_iterations = 0;     // PatchMatch iterations per EM step; 0 = automatic
   float guide_weight = -1;   // weight of guides; < 0 = default that reaches region fidelity >= 0.95
+  int quilt_init_iterations = 1;  // unguided: start from an image quilt at full size and run this many EM
+                                  // iterations on it (0 = the quilt itself); < 0 = the coarse-to-fine start
   void check() const;
 };
 
