@@ -44,13 +44,17 @@ TEST_CASE("upsampleNnf doubles matches with parity and clamps into the centre ra
 TEST_CASE("synthesizeTexture: sizes, range, levels, determinism per seed", "[pipeline][synth]") {
   auto& ctx = testContext();
   const cv::Mat ex = generatedTexture({64, 64}, 3);
+  OptimizeOptions coarse_to_fine;
+  coarse_to_fine.quilt_init_iterations = -1;
+  for (const OptimizeOptions& o : {OptimizeOptions{}, coarse_to_fine})
   for (cv::Size s : {cv::Size(1, 1), cv::Size(33, 1), cv::Size(17, 13), cv::Size(100, 70)}) {
-    CAPTURE(s);
-    const OptimizeResult r = synthesizeTexture(ctx, ex, s, {}, 5);
+    CAPTURE(s, o.quilt_init_iterations);
+    const OptimizeResult r = synthesizeTexture(ctx, ex, s, o, 5);
     REQUIRE(r.image.size() == s);
     REQUIRE(r.image.type() == CV_32FC3);
     REQUIRE(r.nnf.match.size() == s);
-    CHECK(int(r.scales.size()) == autoLevels(ex.size(), 7));
+    // The quilt start works at full size only; the coarse-to-fine start on every level.
+    CHECK(int(r.scales.size()) == (o.quilt_init_iterations >= 0 ? 1 : autoLevels(ex.size(), 7)));
     double lo, hi;
     cv::minMaxLoc(r.image.reshape(1), &lo, &hi);
     CHECK(lo >= 0.0);
