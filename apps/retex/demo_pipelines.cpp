@@ -17,10 +17,10 @@
 
 #include "core/log.h"
 #include "geom/camera.h"
+#include "pipelines/transfer/output.h"
 #include "geom/textured.h"
 #include "geom/uv_charts.h"
 #include "geom/views.h"
-#include "io/export.h"
 #include "io/mesh_io.h"
 #include "pipelines/retexture/retexture.h"
 #include "sample.h"
@@ -137,10 +137,7 @@ void runDemoPipelines(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t
     turntable.up = {0, 0, 1};
     save("textured proxy from a novel view (turntable frame 3 of 8, 20 degrees up)", "render_novel_view.png",
          geom::renderTextured(ctx, mesh, geom::turntableCameras(mesh, 8, 20.0, turntable)[3], texture));
-    std::vector<io::Material> materials = io::defaultMaterials(mesh);
-    for (auto& m : materials) m.texture = texture;
-    io::exportObj(out / "shape.obj", mesh, materials);
-    io::exportGlb(out / "shape.glb", mesh, materials);
+    transfer::exportTexturedShape(out, mesh, texture);
     summary.addOutput("textured proxy mesh (OBJ)", "shape.obj");
     summary.addOutput("textured proxy mesh (glTF binary)", "shape.glb");
   }

@@ -33,17 +33,16 @@ cv::Vec3d patchTextureUp(const Patch& patch, double theta) {
   return n > 1e-12 ? u / n : u;
 }
 
-double patchTextureRotationDeg(const Patch& patch, double theta, const cv::Vec3d& mesh_up, bool* uses_forward) {
+double patchTextureRotationDeg(const Patch& patch, double theta, const geom::UvChartOptions& charts,
+                               bool* uses_forward) {
   const cv::Vec3d u = patchTextureUp(patch, theta);
   // Camera-facing normal: axis_x (image right) x axis_y (image down) points away from the camera.
   cv::Vec3d n = -patch.axis_x.cross(patch.axis_y);
   n /= std::max(1e-300, cv::norm(n));
-  const cv::Vec3d up = mesh_up / cv::norm(mesh_up);
-  geom::UvChartOptions uo;
-  uo.up = up;
-  const bool fwd = std::abs(n.dot(up)) > std::cos(uo.up_fallback_deg * kPi / 180);
+  const cv::Vec3d up = charts.up / cv::norm(charts.up);
+  const bool fwd = std::abs(n.dot(up)) > std::cos(charts.up_fallback_deg * kPi / 180);
   if (uses_forward) *uses_forward = fwd;
-  const cv::Vec3d dir = fwd ? uo.forwardDirection() : up;
+  const cv::Vec3d dir = fwd ? charts.forwardDirection() : up;
   cv::Vec3d r = dir - dir.dot(n) * n;
   r /= std::max(1e-300, cv::norm(r));
   return std::atan2(r.cross(u).dot(n), r.dot(u)) * 180 / kPi;
@@ -95,10 +94,10 @@ KindRotation vote(const std::vector<double>& alpha, const std::vector<double>& a
 }  // namespace
 
 GroupOrientation groupOrientation(const MaterialGroup& group, const std::vector<Patch>& patches,
-                                  const BaseTexture& texture, const cv::Vec3d& mesh_up,
+                                  const BaseTexture& texture, const geom::UvChartOptions& charts,
                                   const OrientationOptions& options) {
   options.check();
-  RETEX_CHECK_ARG(cv::norm(mesh_up) > 1e-12, "mesh_up", "the mesh up must be non-zero");
+  charts.check();
   GroupOrientation out;
   if (!options.enabled || texture.plain || texture.reference_patch < 0) return out;
   std::vector<double> alpha[2], area[2];  // [0] up kind, [1] forward kind
@@ -107,7 +106,7 @@ GroupOrientation groupOrientation(const MaterialGroup& group, const std::vector<
     const Patch& p = patches[size_t(patch_index)];
     if (cv::norm(p.axis_x.cross(p.axis_y)) < 1e-12) return;
     bool fwd = false;
-    const double a = patchTextureRotationDeg(p, theta, mesh_up, &fwd);
+    const double a = patchTextureRotationDeg(p, theta, charts, &fwd);
     alpha[fwd ? 1 : 0].push_back(a);
     area[fwd ? 1 : 0].push_back(std::max(1e-12, p.area_world));
     ++out.voters;

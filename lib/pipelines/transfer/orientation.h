@@ -32,6 +32,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "geom/uv_charts.h"
 #include "pipelines/transfer/base_texture.h"
 #include "pipelines/transfer/grouping.h"
 #include "pipelines/transfer/patches.h"
@@ -64,12 +65,16 @@ struct GroupOrientation {
 cv::Vec3d patchTextureUp(const Patch& patch, double theta);
 
 // α_i of one patch: the signed angle (degrees, counter-clockwise about the patch's
-// camera-facing normal) from the chart direction for `mesh_up` to the patch's texture up;
-// `uses_forward` says which kind the patch is.
-double patchTextureRotationDeg(const Patch& patch, double theta, const cv::Vec3d& mesh_up, bool* uses_forward = nullptr);
+// camera-facing normal) from the direction the charts built with `charts` map to +v there
+// (its up, or its forward on planes within up_fallback_deg of perpendicular to up) to the
+// patch's texture up; `uses_forward` says which kind the patch is.
+double patchTextureRotationDeg(const Patch& patch, double theta, const geom::UvChartOptions& charts,
+                               bool* uses_forward = nullptr);
 
+// `charts`: the options the group's UV charts are built with (their up, forward and
+// fallback angle decide what each α is measured against).
 GroupOrientation groupOrientation(const MaterialGroup& group, const std::vector<Patch>& patches,
-                                  const BaseTexture& texture, const cv::Vec3d& mesh_up,
+                                  const BaseTexture& texture, const geom::UvChartOptions& charts,
                                   const OrientationOptions& options = {});
 
 }  // namespace retex::transfer

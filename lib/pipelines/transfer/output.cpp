@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "geom/textured.h"
 #include "geom/views.h"
 #include "io/export.h"
 
@@ -145,6 +146,20 @@ geom::Camera reframedCamera(const geom::Camera& reference, const io::Mesh& refer
     c.K(1, 1) /= s;
   }
   return c;
+}
+
+geom::Camera novelViewCamera(const io::Mesh& mesh, int width, int height, const cv::Vec3d& up) {
+  geom::ViewOptions vo;
+  vo.width = width;
+  vo.height = height;
+  vo.up = up;
+  return geom::turntableCameras(mesh, 8, 20.0, vo)[3];
+}
+
+nlohmann::json vec3Json(const cv::Vec3d& v) { return nlohmann::json::array({v[0], v[1], v[2]}); }
+
+nlohmann::json deviceSummary(const cl::Context& ctx) {
+  return {{"name", ctx.info().name}, {"platform", ctx.info().platform_name}, {"type", ctx.info().type}};
 }
 
 }  // namespace retex::transfer

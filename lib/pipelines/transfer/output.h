@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
 #include "cl/context.h"
@@ -63,5 +64,13 @@ void exportTexturedShape(const fs::path& dir, const io::Mesh& uv_mesh, const cv:
 // sphere centre and at a distance scaled by the two radii (so the mesh fills the frame as
 // the reference did).
 geom::Camera reframedCamera(const geom::Camera& reference, const io::Mesh& reference_mesh, const io::Mesh& mesh);
+
+// The novel view both outputs render: turntable frame 3 of 8, 20° above the horizontal,
+// around `up`, at width x height.
+geom::Camera novelViewCamera(const io::Mesh& mesh, int width, int height, const cv::Vec3d& up);
+
+// [x, y, z] for summaries, and the device a run used ({name, platform, type}).
+nlohmann::json vec3Json(const cv::Vec3d& v);
+nlohmann::json deviceSummary(const cl::Context& ctx);
 
 }  // namespace retex::transfer

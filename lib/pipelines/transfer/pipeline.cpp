@@ -27,8 +27,6 @@ namespace {
 
 using nlohmann::json;
 
-json vec3(const cv::Vec3d& v) { return json::array({v[0], v[1], v[2]}); }
-
 void writeJson(const fs::path& path, const json& j) { writeFileAtomic(path, j.dump(2) + "\n"); }
 
 // The texel density of the photo when no patch gives one: f / median depth of S.
@@ -270,7 +268,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   uo.seed = options.seed;
   std::vector<GroupOrientation> orient;
   for (size_t k = 0; k < grouping.groups.size(); ++k)
-    orient.push_back(groupOrientation(grouping.groups[k], ps.patches, textures[k], options.up, options.orientation));
+    orient.push_back(groupOrientation(grouping.groups[k], ps.patches, textures[k], uo, options.orientation));
   uo.part_rotation_deg.assign(size_t(mesh.partCount()), 0.0);
   uo.part_forward_rotation_deg.assign(size_t(mesh.partCount()), 0.0);
   for (int p = 0; p < mesh.partCount(); ++p) {
@@ -301,7 +299,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
     groups.push_back({{"id", int(k)},
                       {"texture", name},
                       {"parts", parts},
-                      {"up", vec3(options.up / cv::norm(options.up))},
+                      {"up", vec3Json(options.up / cv::norm(options.up))},
                       {"texture_rotation_degrees", orient[k].up.rotation_deg},
                       {"texture_rotation_forward_degrees", orient[k].forward.rotation_deg},
                       {"up_source", orient[k].up.source},
@@ -334,14 +332,11 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
     to.shading = geom::TexturedShading::image;
     to.shading_image = renderFactor(illum.shading);
     io::writeImage(tmp_dir / "renders" / "estimated_view.png", geom::renderTextured(ctx, duv, cam, atlas_image, to));
-    geom::ViewOptions vo;
-    vo.width = cam.width;
-    vo.height = cam.height;
-    vo.up = options.up;
-    const std::vector<geom::Camera> turn = geom::turntableCameras(uv_mesh, 8, 20.0, vo);
     geom::TexturedOptions tn;
     tn.shading = geom::TexturedShading::light;
-    io::writeImage(tmp_dir / "renders" / "novel_view.png", geom::renderTextured(ctx, duv, turn[3], atlas_image, tn));
+    io::writeImage(tmp_dir / "renders" / "novel_view.png",
+                   geom::renderTextured(ctx, duv, novelViewCamera(uv_mesh, cam.width, cam.height, options.up),
+                                        atlas_image, tn));
   }
   summary.addTiming("write", sw.ms());
 
@@ -356,7 +351,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
       pj.push_back({{"index", i},
                     {"square", {p.square.x, p.square.y, p.square.width, p.square.height}},
                     {"part", p.part},
-                    {"normal", vec3(p.normal)},
+                    {"normal", vec3Json(p.normal)},
                     {"area_world", p.area_world}});
     }
     writeJson(keep / "patches.json",
@@ -399,12 +394,12 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   json& j = summary.json();
   j["inputs"] = options.inputs;
   j["options"] = {{"texture_size", options.texture_size},
-                  {"up", vec3(options.up)},
+                  {"up", vec3Json(options.up)},
                   {"seed", options.seed},
                   {"lights", options.shading.lights},
                   {"patch_grid", options.patches.grid},
                   {"keep_intermediates", options.keep_intermediates}};
-  j["device"] = {{"name", ctx.info().name}, {"platform", ctx.info().platform_name}, {"type", ctx.info().type}};
+  j["device"] = deviceSummary(ctx);
   j["camera"] = geom::cameraToJson(cam);
   j["camera_estimated"] = result.camera_estimated;
   if (!view_json.is_null()) j["view_estimation"] = view_json;

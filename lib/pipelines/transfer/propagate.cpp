@@ -28,8 +28,6 @@ namespace {
 
 using nlohmann::json;
 
-json vec3(const cv::Vec3d& v) { return json::array({v[0], v[1], v[2]}); }
-
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   return s;
@@ -255,12 +253,9 @@ PropagateResult propagateToShape(cl::Context& ctx, const TransferOutput& from, c
   geom::TexturedOptions lit;
   lit.shading = geom::TexturedShading::light;
   io::writeImage(out_dir / "renders" / "estimated_view.png", geom::renderTextured(ctx, dm, cam, atlas_image, lit));
-  geom::ViewOptions vo;
-  vo.width = from.camera.width;
-  vo.height = from.camera.height;
-  vo.up = from.up;
-  const std::vector<geom::Camera> turn = geom::turntableCameras(uv_mesh, 8, 20.0, vo);
-  io::writeImage(out_dir / "renders" / "novel_view.png", geom::renderTextured(ctx, dm, turn[3], atlas_image, lit));
+  io::writeImage(out_dir / "renders" / "novel_view.png",
+                 geom::renderTextured(ctx, dm, novelViewCamera(uv_mesh, from.camera.width, from.camera.height, from.up),
+                                      atlas_image, lit));
   geom::writeCamera(out_dir / "camera.json", cam);
   json parts = json::array();
   for (const PartMatch& m : r.parts)
@@ -277,7 +272,7 @@ PropagateResult propagateToShape(cl::Context& ctx, const TransferOutput& from, c
   j["name"] = name;
   j["from"] = from.dir.string();
   j["parts"] = parts;
-  j["options"] = {{"absolute_scale", options.absolute_scale}, {"seed", options.seed}, {"up", vec3(from.up)}};
+  j["options"] = {{"absolute_scale", options.absolute_scale}, {"seed", options.seed}, {"up", vec3Json(from.up)}};
   j["figures"] = {{"texels_per_unit", atlas.texels_per_unit},
                   {"source_texels_per_unit", from.texels_per_unit},
                   {"scale", scale},
@@ -324,7 +319,7 @@ json runPropagate(cl::Context& ctx, const TransferOutput& from, const std::vecto
   Summary summary("propagate");
   summary.json()["from"] = from.dir.string();
   summary.json()["meshes"] = list;
-  summary.json()["device"] = {{"name", ctx.info().name}, {"platform", ctx.info().platform_name}, {"type", ctx.info().type}};
+  summary.json()["device"] = deviceSummary(ctx);
   summary.addTiming("total", total.ms());
   summary.write(tmp / "summary.json");
   staged.commit();

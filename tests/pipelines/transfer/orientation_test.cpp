@@ -19,6 +19,12 @@ namespace {
 
 // A patch on a wall (normal -y, facing a camera on the -y side) whose image axes are the
 // wall's axes rotated by `roll` degrees (a camera rolled about its axis).
+geom::UvChartOptions chartsWithUp(const cv::Vec3d& up) {
+  geom::UvChartOptions o;
+  o.up = up;
+  return o;
+}
+
 transfer::Patch wallPatch(double roll) {
   transfer::Patch p;
   const double r = roll * CV_PI / 180;
@@ -74,16 +80,16 @@ double variationAlong(const io::Mesh& m, const cv::Mat& atlas, int part, const c
 TEST_CASE("orientation: a patch's texture rotation against the chart up", "[pipeline]") {
   // Unrolled camera: the texture's up is the wall's up, α = 0; rolled cameras give the roll
   // back with the sign that turns the texture to where the photo has it.
-  CHECK(transfer::patchTextureRotationDeg(wallPatch(0), 0.0, {0, 0, 1}) == Approx(0).margin(1e-9));
-  CHECK(transfer::patchTextureRotationDeg(wallPatch(30), 0.0, {0, 0, 1}) == Approx(-30).margin(1e-9));
-  CHECK(transfer::patchTextureRotationDeg(wallPatch(-50), 0.0, {0, 0, 1}) == Approx(50).margin(1e-9));
+  CHECK(transfer::patchTextureRotationDeg(wallPatch(0), 0.0, chartsWithUp({0, 0, 1})) == Approx(0).margin(1e-9));
+  CHECK(transfer::patchTextureRotationDeg(wallPatch(30), 0.0, chartsWithUp({0, 0, 1})) == Approx(-30).margin(1e-9));
+  CHECK(transfer::patchTextureRotationDeg(wallPatch(-50), 0.0, chartsWithUp({0, 0, 1})) == Approx(50).margin(1e-9));
   // Registered onto the reference by a rotation θ (its texels -> the reference's), the
   // patch sees the reference's texture up turned by R(-θ): counter-clockwise on the wall.
-  CHECK(transfer::patchTextureRotationDeg(wallPatch(0), 20 * CV_PI / 180, {0, 0, 1}) == Approx(20).margin(1e-9));
+  CHECK(transfer::patchTextureRotationDeg(wallPatch(0), 20 * CV_PI / 180, chartsWithUp({0, 0, 1})) == Approx(20).margin(1e-9));
   bool fwd = true;
-  transfer::patchTextureRotationDeg(wallPatch(10), 0.0, {0, 0, 1}, &fwd);
+  transfer::patchTextureRotationDeg(wallPatch(10), 0.0, chartsWithUp({0, 0, 1}), &fwd);
   CHECK_FALSE(fwd);
-  transfer::patchTextureRotationDeg(wallPatch(10), 0.0, {0, 1, 0}, &fwd);  // the wall is perpendicular to this up
+  transfer::patchTextureRotationDeg(wallPatch(10), 0.0, chartsWithUp({0, 1, 0}), &fwd);  // the wall is perpendicular to this up
   CHECK(fwd);
 }
 
