@@ -64,19 +64,26 @@ class DeviceOps : public CycleOps {
     std::swap(e[l], e2[l]);
     bytes += smoothBytes(lv);
   }
+  // The arguments both sweep kernel families start with (operator, source and destination
+  // iterate, right-hand side, size, zero-guess flag); returns the next argument index.
+  cl_uint setSweepArgs(::cl::Kernel& kern, int l, bool zg) {
+    const Level& lv = L[l];
+    cl_uint i = 0;
+    ctx_.setArg(kern, i++, op[l]);
+    ctx_.setArg(kern, i++, e[l]);
+    ctx_.setArg(kern, i++, e2[l]);
+    ctx_.setArg(kern, i++, b[l]);
+    ctx_.setArg(kern, i++, lv.w);
+    ctx_.setArg(kern, i++, lv.h);
+    ctx_.setArg(kern, i++, int(zg));
+    return i;
+  }
   void sweep(int l, bool zg) override {
     const Level& lv = L[l];
     if (!fused_) {  // one pass, no barriers (mg_sweep_rows_*)
       const char* name = lv.fine ? "mg_sweep_rows_fine" : "mg_sweep_rows_coarse";
       auto kern = k(name);
-      cl_uint i = 0;
-      ctx_.setArg(kern, i++, op[l]);
-      ctx_.setArg(kern, i++, e[l]);
-      ctx_.setArg(kern, i++, e2[l]);
-      ctx_.setArg(kern, i++, b[l]);
-      ctx_.setArg(kern, i++, lv.w);
-      ctx_.setArg(kern, i++, lv.h);
-      ctx_.setArg(kern, i++, int(zg));
+      cl_uint i = setSweepArgs(kern, l, zg);
       ctx_.setArg(kern, i++, kBand);
       ctx_.setArg(kern, i++, ring_);
       // one work-item per work-group: a few hundred bands for the device to spread over its
@@ -89,14 +96,7 @@ class DeviceOps : public CycleOps {
     auto kern = k(lv.fine ? "mg_sweep_fine" : "mg_sweep_coarse");
     const ::cl::NDRange local = ctx_.localSize(kern, range(lv));
     const std::size_t lx = local[0], ly = local[1];
-    cl_uint i = 0;
-    ctx_.setArg(kern, i++, op[l]);
-    ctx_.setArg(kern, i++, e[l]);
-    ctx_.setArg(kern, i++, e2[l]);
-    ctx_.setArg(kern, i++, b[l]);
-    ctx_.setArg(kern, i++, lv.w);
-    ctx_.setArg(kern, i++, lv.h);
-    ctx_.setArg(kern, i++, int(zg));
+    cl_uint i = setSweepArgs(kern, l, zg);
     cl::check(kern.setArg(i++, ::cl::Local((lx + 4) * (ly + 4) * 4)), "clSetKernelArg");
     const ::cl::NDRange global((lv.w + lx - 1) / lx * lx, (lv.h + ly - 1) / ly * ly);
     enqueue(ctx_, kern, global, local, lv.fine ? "mg_sweep_fine" : "mg_sweep_coarse");
