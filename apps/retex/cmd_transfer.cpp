@@ -163,10 +163,7 @@ void runPropagateCommand(const CommonFlags& flags, const PropagateCommandOptions
   // Every mesh is read (and checked) before anything is computed or written.
   std::vector<io::Mesh> meshes;
   meshes.reserve(c.shapes.size());
-  for (const std::string& path : c.shapes) {
-    meshes.push_back(io::readMesh(path));
-    RETEX_CHECK_INPUT(meshes.back().faceCount() > 0, path, "the mesh has no faces");
-  }
+  for (const std::string& path : c.shapes) meshes.push_back(io::readMesh(path));  // InvalidInput(path) for a mesh without faces
   std::vector<transfer::NamedMesh> named;
   for (size_t i = 0; i < meshes.size(); ++i)
     named.push_back({fs::path(c.shapes[i]).stem().string(), c.shapes[i], &meshes[i]});
