@@ -36,6 +36,15 @@ Case multigridCase(const std::string& name, solve::MultigridOptions::Cycle cycle
             solve::MultigridOptions o;
             o.cycle = cycle;
             o.tolerance = 1e-6;
+            // RETEX_BENCH_MG_PRE / _POST / _TRUE_EVERY override the smoothing sweeps and the
+            // true-residual cadence (for experiments; the figures in bench/README.md use the defaults).
+            auto envInt = [](const char* name, int fallback) {
+              const char* v = std::getenv(name);
+              return v && *v ? std::atoi(v) : fallback;
+            };
+            o.pre_smooth = envInt("RETEX_BENCH_MG_PRE", o.pre_smooth);
+            o.post_smooth = envInt("RETEX_BENCH_MG_POST", o.post_smooth);
+            o.true_residual_every = envInt("RETEX_BENCH_MG_TRUE_EVERY", o.true_residual_every);
             cv::Mat x;
             (void)solve::solvePoisson(ctx, p, x, o);  // warm-up: program build
             std::vector<solve::MultigridReport> runs;
@@ -85,6 +94,11 @@ Case multigridCase(const std::string& name, solve::MultigridOptions::Cycle cycle
             j["kernel_gb_per_s"] = r.bytes_moved / solve_s / 1e9;
             j["copy_gb_per_s"] = copy_gbs;
             j["twin_cycles"] = rt.cycles;
+            j["pre_smooth"] = o.pre_smooth;
+            j["post_smooth"] = o.post_smooth;
+            std::string hist;
+            for (double v : r.history) hist += fmt::format("{:.2e} ", v);
+            j["history"] = hist;
             if (!refs) return j;
             j["eigen_cg_iterations"] = cg.iterations;
             j["eigen_cg_setup_ms"] = (cg.assemble_seconds + cg.setup_seconds) * 1e3;

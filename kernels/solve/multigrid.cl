@@ -16,6 +16,22 @@
 
 inline int popcount4(uint c) { return (int)((c & 1u) + ((c >> 1) & 1u) + ((c >> 2) & 1u) + ((c >> 3) & 1u)); }
 
+// (sum a*b, sum a*c) over one row of n floats (c may equal b), in 8 float lanes (explicit
+// float8: the compiler does not reorder a scalar float sum into vector lanes).
+inline float2 row_dot2(__global const float* a, __global const float* b, __global const float* c, int n) {
+  float8 ab = (float8)(0.0f), ac = (float8)(0.0f);
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const float8 va = vload8(0, a + i);
+    ab += va * vload8(0, b + i);
+    ac += va * vload8(0, c + i);
+  }
+  float2 acc = (float2)(((ab.s0 + ab.s1) + (ab.s2 + ab.s3)) + ((ab.s4 + ab.s5) + (ab.s6 + ab.s7)),
+                        ((ac.s0 + ac.s1) + (ac.s2 + ac.s3)) + ((ac.s4 + ac.s5) + (ac.s6 + ac.s7)));
+  for (; i < n; ++i) acc += (float2)(a[i] * b[i], a[i] * c[i]);
+  return acc;
+}
+
 // ---- row-segment launch -----------------------------------------------------------
 // The per-cell kernels below run one work-item per row segment of `seg` cells (global size
 // (ceil(w / seg), h)) and loop over the segment: PoCL's CPU device vectorizes such
@@ -209,9 +225,13 @@ inline void black_row(__global const uchar* restrict code, __global const float*
 #undef BLACK_CELL
 }
 
+// With dots (the last sweep of a cycle on the fine level, whose output is the preconditioned
+// residual z and whose b is the residual r the cycle was given): partial[y] = (z.r, z.rold) over
+// row y, the dot products of the Polak-Ribiere beta, formed while the row is in cache.
 __kernel void mg_sweep_rows_fine(__global const uchar* restrict code, __global const float* restrict vin,
                                  __global float* restrict vout, __global const float* restrict b, int w, int h,
-                                 int zero_guess, int band, __global float* restrict ring) {
+                                 int zero_guess, int band, __global float* restrict ring,
+                                 __global const float* restrict rold, __global float2* restrict partial, int dots) {
   const int k = get_global_id(0);
   const int y0 = k * band;
   if (y0 >= h) return;
@@ -227,6 +247,10 @@ __kernel void mg_sweep_rows_fine(__global const uchar* restrict code, __global c
     __global const float* up = y > 0 ? RING(y - 1) : RING(y);
     __global const float* dn = y + 1 < h ? RING(y + 1) : RING(y);
     black_row(code, up, RING(y), dn, b, vout, w, y);
+    if (dots) {
+      const size_t r0 = (size_t)y * w;
+      partial[y] = row_dot2(vout + r0, b + r0, rold + r0, w);
+    }
   }
 #undef RING
 }
@@ -545,12 +569,25 @@ __kernel void mg_prolong(__global const float* restrict ec, int cw, int ch, __gl
 }
 
 // ---- outer loop: float-float iterate (xh + xl) ---------------------------------------
+// The outer-loop kernels run one work-item per band of `band` rows (global size ceil(h / band))
+// and write one float2 partial sum per row (the host adds them in double), so the dot products
+// and norms the loop needs come out of the passes that produce their operands.
 inline float2 two_sum(float a, float b) {
   const float s = a + b;
   const float bb = s - a;
   const float e = (a - (s - bb)) + (b - bb);
   return (float2)(s, e);
 }
+
+#define BAND_BEGIN                     \
+  const int k = get_global_id(0);      \
+  const int yb0 = k * band;            \
+  if (yb0 >= h) return;                \
+  const int yb1 = min(h, yb0 + band);
+
+#define ROW_POINTERS(yy)                 \
+  const size_t r0 = (size_t)(yy) * w;    \
+  const size_t rN = (yy) > 0 ? r0 - w : r0, rS = (yy) + 1 < h ? r0 + w : r0;
 
 #define RETEX_FF_TERM(bit, idx)                                 \
   {                                                             \
@@ -564,110 +601,165 @@ inline float2 two_sum(float a, float b) {
   }
 
 // r = b - A x for the original problem (fixed cells hold their values in xh, xl = 0), in
-// float-float when mixed (else float), rounded to float.
+// float-float when mixed (else float), rounded to float; partial[y].x = the row's sum of r^2.
 __kernel void mg_outer_residual(__global const uchar* restrict code, __global const float* restrict xh,
                                 __global const float* restrict xl, __global const float* restrict b,
-                                __global float* restrict r, int w, int h, int mixed, int seg) {
-  SEG_BEGIN
-  if (mixed) {
-    ROW_LOOP({
-      const uint c = code[r0 + x];
+                                __global float* restrict r, int w, int h, int mixed, int band,
+                                __global float2* restrict partial) {
+  BAND_BEGIN
+  for (int y = yb0; y < yb1; ++y) {
+    ROW_POINTERS(y)
+    const int x0 = 0, x1 = w;
+    if (mixed) {
       // sum over in-domain neighbours of (x_p - x_q), each difference exact as (s, e); an
       // absent neighbour is replaced by the cell itself, whose difference is exactly 0
-      float S = 0.0f, E = 0.0f;
-      const float ph = xh[r0 + x], pl = xl[r0 + x];
-      RETEX_FF_TERM(KN, rN + x)
-      RETEX_FF_TERM(KS, rS + x)
-      RETEX_FF_TERM(KW, r0 + xw)
-      RETEX_FF_TERM(KE, r0 + xe)
-      const float2 u = two_sum(b[r0 + x], -S);
-      r[r0 + x] = (c & KFREE) ? u.x + (u.y - E) : 0.0f;
-    })
-  } else {
-    ROW_LOOP({
-      const uint c = code[r0 + x];
-      const float res = b[r0 + x] - ((float)popcount4(c) * xh[r0 + x] - FINE_SUM(xh, c));
-      r[r0 + x] = (c & KFREE) ? res : 0.0f;
-    })
+#define FF_CELL(xw, xe)                                 \
+  {                                                     \
+    const uint c = code[r0 + x];                        \
+    float S = 0.0f, E = 0.0f;                           \
+    const float ph = xh[r0 + x], pl = xl[r0 + x];       \
+    RETEX_FF_TERM(KN, rN + x)                           \
+    RETEX_FF_TERM(KS, rS + x)                           \
+    RETEX_FF_TERM(KW, r0 + (xw))                        \
+    RETEX_FF_TERM(KE, r0 + (xe))                        \
+    const float2 u = two_sum(b[r0 + x], -S);            \
+    r[r0 + x] = (c & KFREE) ? u.x + (u.y - E) : 0.0f;   \
+  }
+      int x = 0;
+      FF_CELL(0, w > 1 ? 1 : 0)
+      // interior in explicit float8 (the same operations lane by lane; the compiler does not
+      // vectorize the scalar loop)
+      for (x = 1; x + 8 < w; x += 8) {
+        const uint8 c = convert_uint8(vload8(0, code + r0 + x));
+        const float8 ph = vload8(0, xh + r0 + x), pl = vload8(0, xl + r0 + x);
+        float8 S = (float8)(0.0f), E = (float8)(0.0f);
+#define FF_TERM8(bit, idx)                                                      \
+  {                                                                             \
+    const int8 m = (c & (uint8)(bit)) != (uint8)(0u);                           \
+    const float8 qh = select(ph, vload8(0, xh + (idx)), m);                     \
+    const float8 ql = select(pl, vload8(0, xl + (idx)), m);                     \
+    const float8 dx = ph - qh;                                                  \
+    const float8 dbb = dx - ph;                                                 \
+    const float8 dy = (ph - (dx - dbb)) + (-qh - dbb);                          \
+    const float8 tx = S + dx;                                                   \
+    const float8 tbb = tx - S;                                                  \
+    const float8 ty = (S - (tx - tbb)) + (dx - tbb);                            \
+    S = tx;                                                                     \
+    E += ty + dy + (pl - ql);                                                   \
+  }
+        FF_TERM8(KN, rN + x)
+        FF_TERM8(KS, rS + x)
+        FF_TERM8(KW, r0 + x - 1)
+        FF_TERM8(KE, r0 + x + 1)
+#undef FF_TERM8
+        const float8 bv = vload8(0, b + r0 + x);
+        const float8 ux = bv + -S;
+        const float8 ubb = ux - bv;
+        const float8 uy = (bv - (ux - ubb)) + (-S - ubb);
+        const int8 fr = (c & (uint8)(KFREE)) != (uint8)(0u);
+        vstore8(select((float8)(0.0f), ux + (uy - E), fr), 0, r + r0 + x);
+      }
+      for (; x < w - 1; ++x) FF_CELL(x - 1, x + 1)
+      if (w > 1) {
+        x = w - 1;
+        FF_CELL(x - 1, x)
+      }
+#undef FF_CELL
+    } else {
+      ROW_LOOP({
+        const uint c = code[r0 + x];
+        const float res = b[r0 + x] - ((float)popcount4(c) * xh[r0 + x] - FINE_SUM(xh, c));
+        r[r0 + x] = (c & KFREE) ? res : 0.0f;
+      })
+    }
+    partial[y] = row_dot2(r + r0, r + r0, r + r0, w);
   }
 }
 
-// x += alpha * e at free cells (float-float when mixed); chunks of `seg` cells per work-item.
-// With update_r, also the recursive residual rout = rin - alpha * q (q = A e; 0 at cells that
-// are not free), which replaces the float-float residual on most cycles.
-__kernel void mg_outer_correct(__global const uchar* restrict code, __global float* restrict xh,
-                               __global float* restrict xl, __global const float* restrict e, float alpha, int n,
-                               int mixed, int seg, __global const float* restrict q, __global const float* restrict rin,
-                               __global float* restrict rout, int update_r) {
-  const int lo = get_global_id(0) * seg;
-  if (lo >= n) return;
-  const int hi = min(n, lo + seg);
-  if (mixed) {
-    for (int i = lo; i < hi; ++i) {
-      const int fr = (code[i] & KFREE) != 0;
-      const float oh = xh[i], ol = xl[i];
-      const float d = alpha * e[i];
-      const float2 s = two_sum(oh, d);
-      const float l = s.y + ol;
-      const float hv = s.x + l;
-      const float lv = l - (hv - s.x);
-      xh[i] = fr ? hv : oh;
-      xl[i] = fr ? lv : ol;
-    }
-  } else {
-    for (int i = lo; i < hi; ++i) {
-      const float oh = xh[i];
-      const float nv = oh + alpha * e[i];
-      xh[i] = (code[i] & KFREE) ? nv : oh;
-    }
+// Conjugate-gradient direction: p' = z + beta * p at free cells (0 elsewhere; z = p = 0 at cells
+// that are not free) into pout, and partial[y] = (p'.A p', p'.r) over the row. A p' is evaluated
+// from p' at the five stencil cells into `scratch` (one row per band, stays in cache; the update
+// pass evaluates it again rather than storing it).
+__kernel void mg_cg_direction(__global const uchar* restrict code, __global const float* restrict z,
+                              __global const float* restrict p, __global float* restrict pout,
+                              __global const float* restrict r, float beta, int w, int h, int band,
+                              __global float* restrict scratch, __global float2* restrict partial) {
+  BAND_BEGIN
+  __global float* restrict qs = scratch + (size_t)k * w;
+  for (int y = yb0; y < yb1; ++y) {
+    ROW_POINTERS(y)
+    const int x0 = 0, x1 = w;
+    ROW_LOOP({
+      const uint c = code[r0 + x];
+      const float pc = z[r0 + x] + beta * p[r0 + x];
+      float s = 0.0f;
+      s += (float)(c & 1u) * (z[rN + x] + beta * p[rN + x]);
+      s += (float)((c >> 1) & 1u) * (z[rS + x] + beta * p[rS + x]);
+      s += (float)((c >> 2) & 1u) * (z[r0 + xw] + beta * p[r0 + xw]);
+      s += (float)((c >> 3) & 1u) * (z[r0 + xe] + beta * p[r0 + xe]);
+      const int fr = (c & KFREE) != 0;
+      pout[r0 + x] = fr ? pc : 0.0f;
+      qs[x] = fr ? (float)popcount4(c) * pc - s : 0.0f;
+    })
+    partial[y] = row_dot2(pout + r0, qs, r + r0, w);
   }
-  if (update_r)
-    for (int i = lo; i < hi; ++i) {
-      const float nr = rin[i] - alpha * q[i];
-      rout[i] = (code[i] & KFREE) ? nr : 0.0f;
+}
+
+// The step: x += alpha * p at free cells (float-float when mixed). With update_r, also the
+// recursive residual rout = rin - alpha * A p (A p from p at the five stencil cells, the same
+// floats mg_cg_direction formed; 0 at cells that are not free), which replaces the float-float
+// residual on most cycles, and partial[y].x = the row's sum of rout^2.
+__kernel void mg_cg_update(__global const uchar* restrict code, __global float* restrict xh,
+                           __global float* restrict xl, __global const float* restrict pd, float alpha, int w,
+                           int h, int mixed, __global const float* restrict rin, __global float* restrict rout,
+                           int update_r, int band, __global float2* restrict partial) {
+  BAND_BEGIN
+  for (int y = yb0; y < yb1; ++y) {
+    ROW_POINTERS(y)
+    if (mixed) {
+      for (int x = 0; x < w; ++x) {
+        const int fr = (code[r0 + x] & KFREE) != 0;
+        const float oh = xh[r0 + x], ol = xl[r0 + x];
+        const float d = alpha * pd[r0 + x];
+        const float2 s = two_sum(oh, d);
+        const float l = s.y + ol;
+        const float hv = s.x + l;
+        const float lv = l - (hv - s.x);
+        xh[r0 + x] = fr ? hv : oh;
+        xl[r0 + x] = fr ? lv : ol;
+      }
+    } else {
+      for (int x = 0; x < w; ++x) {
+        const float oh = xh[r0 + x];
+        const float nv = oh + alpha * pd[r0 + x];
+        xh[r0 + x] = (code[r0 + x] & KFREE) ? nv : oh;
+      }
     }
+    if (!update_r) continue;
+    const int x0 = 0, x1 = w;
+    ROW_LOOP({
+      const uint c = code[r0 + x];
+      float s = 0.0f;
+      s += (float)(c & 1u) * pd[rN + x];
+      s += (float)((c >> 1) & 1u) * pd[rS + x];
+      s += (float)((c >> 2) & 1u) * pd[r0 + xw];
+      s += (float)((c >> 3) & 1u) * pd[r0 + xe];
+      const float q = (float)popcount4(c) * pd[r0 + x] - s;
+      const float nr = rin[r0 + x] - alpha * q;
+      rout[r0 + x] = (c & KFREE) ? nr : 0.0f;
+    })
+    partial[y] = row_dot2(rout + r0, rout + r0, rout + r0, w);
+  }
 }
 
 // partial[k] = (sum a*b, sum a*c) over elements [k * chunk, (k + 1) * chunk) (c may equal b),
-// summed by one work-item in 8 float lanes (explicit float8: the compiler does not reorder a
-// scalar float sum into vector lanes), no work-group barriers (PoCL runs barrier kernels far
-// slower than plain ones). chunk is a multiple of 8. The host sums the partials in double.
+// summed by one work-item in 8 float lanes (no work-group barriers: PoCL runs barrier kernels
+// far slower than plain ones). chunk is a multiple of 8. The host sums the partials in double.
+// Used where no producing pass can form the dot products (post_smooth = 0, fused_sweeps).
 __kernel void mg_dot2(__global const float* restrict a, __global const float* restrict b,
                       __global const float* restrict c, int n, int chunk, __global float2* restrict partial) {
   const int k = get_global_id(0);
   const int lo = k * chunk;
   if (lo >= n) return;
-  const int hi = min(n, lo + chunk);
-  float8 ab = (float8)(0.0f), ac = (float8)(0.0f);
-  int i = lo;
-  for (; i + 8 <= hi; i += 8) {
-    const float8 va = vload8(0, a + i);
-    ab += va * vload8(0, b + i);
-    ac += va * vload8(0, c + i);
-  }
-  float2 acc = (float2)(((ab.s0 + ab.s1) + (ab.s2 + ab.s3)) + ((ab.s4 + ab.s5) + (ab.s6 + ab.s7)),
-                        ((ac.s0 + ac.s1) + (ac.s2 + ac.s3)) + ((ac.s4 + ac.s5) + (ac.s6 + ac.s7)));
-  for (; i < hi; ++i) acc += (float2)(a[i] * b[i], a[i] * c[i]);
-  partial[k] = acc;
-}
-
-// Conjugate-gradient direction and its operator product in one pass: p' = z + beta * p and
-// q = A p', evaluated from p' at the five stencil cells (both written; mg_dot2 then forms
-// p'.q and p'.r). Fixed neighbours have z = p = 0, so p' = 0 there as well.
-__kernel void mg_krylov_apply(__global const uchar* restrict code, __global const float* restrict z,
-                              __global const float* restrict p, __global float* restrict pout,
-                              __global float* restrict q, float beta, int w, int h, int seg) {
-  SEG_BEGIN
-  ROW_LOOP({
-    const uint c = code[r0 + x];
-    const float pc = z[r0 + x] + beta * p[r0 + x];
-    float s = 0.0f;
-    s += (float)(c & 1u) * (z[rN + x] + beta * p[rN + x]);
-    s += (float)((c >> 1) & 1u) * (z[rS + x] + beta * p[rS + x]);
-    s += (float)((c >> 2) & 1u) * (z[r0 + xw] + beta * p[r0 + xw]);
-    s += (float)((c >> 3) & 1u) * (z[r0 + xe] + beta * p[r0 + xe]);
-    const int fr = (c & KFREE) != 0;
-    pout[r0 + x] = fr ? pc : 0.0f;
-    q[r0 + x] = fr ? (float)popcount4(c) * pc - s : 0.0f;
-  })
+  partial[k] = row_dot2(a + lo, b + lo, c + lo, min(n, lo + chunk) - lo);
 }

@@ -62,7 +62,7 @@ class DeviceOps : public CycleOps {
     auto kern = k(lv.fine ? "mg_smooth_fine" : "mg_smooth_coarse");
     ctx_.run(kern, rows(lv), op[l], e[l], e2[l], b[l], lv.w, lv.h, color, int(zg), kSegment);
     std::swap(e[l], e2[l]);
-    bytes += smoothBytes(lv);
+    bytes += smoothBytes(lv, zg);
   }
   // The arguments both sweep kernel families start with (operator, source and destination
   // iterate, right-hand side, size, zero-guess flag); returns the next argument index.
@@ -86,11 +86,18 @@ class DeviceOps : public CycleOps {
       cl_uint i = setSweepArgs(kern, l, zg);
       ctx_.setArg(kern, i++, kBand);
       ctx_.setArg(kern, i++, ring_);
+      // the fine level's last sweep of the cycle forms (z.r, z.rold) for the outer loop
+      const bool dots = lv.fine && dots_in_sweep_ && --fine_sweeps_left_ == 0;
+      if (lv.fine) {
+        ctx_.setArg(kern, i++, *rold_);
+        ctx_.setArg(kern, i++, *partial_);
+        ctx_.setArg(kern, i++, int(dots));
+      }
       // one work-item per work-group: a few hundred bands for the device to spread over its
       // cores (left to choose the group size, PoCL ran the fine sweep ~1.6x slower)
       enqueue(ctx_, kern, ::cl::NDRange(bands(lv.h)), ::cl::NDRange(1), name);
       std::swap(e[l], e2[l]);
-      bytes += sweepBytes(lv);
+      bytes += sweepBytes(lv, zg) + (dots ? 4.0 * double(lv.cells()) : 0.0);
       return;
     }
     auto kern = k(lv.fine ? "mg_sweep_fine" : "mg_sweep_coarse");
@@ -101,7 +108,7 @@ class DeviceOps : public CycleOps {
     const ::cl::NDRange global((lv.w + lx - 1) / lx * lx, (lv.h + ly - 1) / ly * ly);
     enqueue(ctx_, kern, global, local, lv.fine ? "mg_sweep_fine" : "mg_sweep_coarse");
     std::swap(e[l], e2[l]);
-    bytes += sweepBytes(lv);
+    bytes += sweepBytes(lv, zg);
   }
   void zero(int l) override { e[l].fillZero(); }
   void residualRestrict(int l) override {
@@ -130,6 +137,12 @@ class DeviceOps : public CycleOps {
   const std::vector<Level>& L;
   const CoarseSolver& coarse_;
   bool fused_ = false;
+  // the outer loop's (z.r, z.rold) come from the fine level's last sweep (not with fused_
+  // sweeps or without post-smoothing: then a separate mg_dot2 pass forms them)
+  bool dots_in_sweep_ = false;
+  int fine_sweeps_left_ = 0;  // set before each cycle to pre_smooth + post_smooth
+  const cl::Buffer* rold_ = nullptr;
+  const cl::Buffer* partial_ = nullptr;  // one float2 per fine row
   std::vector<cl::Buffer> e, e2, b, kind, op;  // e2: the other half of e's ping-pong
   cl::Buffer ring_;
   std::vector<float> host_b_, host_e_;
@@ -176,59 +189,72 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   rold.fillZero();
 
   auto resid = ctx.kernel(kFile, "mg_outer_residual");
+  auto direction = ctx.kernel(kFile, "mg_cg_direction");
+  auto update = ctx.kernel(kFile, "mg_cg_update");
   auto dot = ctx.kernel(kFile, "mg_dot2");
-  constexpr int kChunk = 1024;  // elements per dot-product partial sum
+  // one float2 partial sum per fine row (and per kChunk elements for mg_dot2)
+  constexpr int kChunk = 1024;
   const std::size_t dg = (std::size_t(n) + kChunk - 1) / kChunk;
-  cl::Buffer dpartial(ctx, dg * 8);
-  auto correct = ctx.kernel(kFile, "mg_outer_correct");
-  auto kapply = ctx.kernel(kFile, "mg_krylov_apply");
-  cl::Buffer qvec(ctx, std::size_t(n) * 4);
+  cl::Buffer partial(ctx, std::max<std::size_t>(std::size_t(h), dg) * 8);
+  cl::Buffer qrow(ctx, bands(h) * std::size_t(w) * 4);  // mg_cg_direction's A p' rows
+  const ::cl::NDRange band_range(bands(h));
+  ops.dots_in_sweep_ = !options.fused_sweeps && options.post_smooth > 0 && options.krylov;
+  ops.rold_ = &rold;
+  ops.partial_ = &partial;
   rep.setup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  // (a.b, a.c) over the finest level, float partial sums of kChunk elements added in double.
-  auto dots = [&](const cl::Buffer& a, const cl::Buffer& bb, const cl::Buffer& c) {
-    ctx.run(dot, {dg, 1}, a, bb, c, n, kChunk, dpartial);
-    rep.bytes_moved += (&bb == &c ? 8.0 : 12.0) * n;
-    return sumPartials(dpartial, dg);
+  auto launchBands = [&](::cl::Kernel& kern, const char* name, auto&&... args) {
+    cl_uint i = 0;
+    (ctx.setArg(kern, i++, args), ...);
+    enqueue(ctx, kern, band_range, ::cl::NDRange(1), name);
   };
+  auto rowSums = [&]() { return sumPartials(partial, std::size_t(h)); };
   auto residual = [&]() -> double {
-    ctx.run(resid, rowRange(w, h), ops.op[0], xh, xl, rhs, ops.b[0], w, h, int(mixed), kSegment);
+    launchBands(resid, "mg_outer_residual", ops.op[0], xh, xl, rhs, ops.b[0], w, h, int(mixed), kBand, partial);
     rep.bytes_moved += outerResidualBytes(fine, mixed);
-    return std::sqrt(dots(ops.b[0], ops.b[0], ops.b[0]).first);
+    return std::sqrt(rowSums().first);
   };
 
   const double norm0 = residual();
   rep.relative_residual = norm0 == 0 ? 0.0 : 1.0;
   double rz_old = 0;
   while (norm0 > 0 && rep.cycles < options.max_cycles && rep.relative_residual > options.tolerance) {
+    ops.fine_sweeps_left_ = options.pre_smooth + options.post_smooth;
     cycle(ops, rep.levels, 0, true, options.cycle, options);
-    float alpha = 1.f;
-    const cl::Buffer* step = &ops.e[0];
+    const bool recursive = recursiveResidual(options, rep.cycles);
     if (options.krylov) {
-      // r = b[0] (the residual the cycle was given), z = e[0].
-      auto [rz, zrold] = dots(ops.e[0], ops.b[0], rold);
+      // r = b[0] (the residual the cycle was given), z = e[0]; (z.r, z.rold) from the last sweep
+      std::pair<double, double> zr;
+      if (ops.dots_in_sweep_) {
+        zr = rowSums();
+      } else {
+        ctx.run(dot, {dg, 1}, ops.e[0], ops.b[0], rold, n, kChunk, partial);
+        rep.bytes_moved += 12.0 * n;
+        zr = sumPartials(partial, dg);
+      }
+      const auto [rz, zrold] = zr;
       const double beta = rz_old > 0 ? std::max(0.0, (rz - zrold) / rz_old) : 0.0;
       rz_old = rz;
-      // p' = z + beta p and q = A p' in one pass (ping-pong p buffers), then p'.q and p'.r
-      // p' goes to e2[0] (free after the cycle), which then becomes p
-      ctx.run(kapply, rowRange(w, h), ops.op[0], ops.e[0], pvec, ops.e2[0], qvec, float(beta), w, h, kSegment);
+      // p' = z + beta p into e2[0] (free after the cycle), which then becomes p; (p'.A p', p'.r)
+      launchBands(direction, "mg_cg_direction", ops.op[0], ops.e[0], pvec, ops.e2[0], ops.b[0], float(beta), w, h,
+                  kBand, qrow, partial);
       std::swap(pvec, ops.e2[0]);
-      const auto [pq, pr] = dots(pvec, qvec, ops.b[0]);
-      alpha = pq > 0 ? float(pr / pq) : 1.f;
-      // keep r as r_old by swapping buffers (the next outer residual overwrites b[0] anyway)
+      const auto [pq, pr] = rowSums();
+      const float alpha = pq > 0 ? float(pr / pq) : 1.f;
+      // keep r as r_old by swapping buffers (the update or the next outer residual overwrites b[0])
       std::swap(rold, ops.b[0]);
-      step = &pvec;
-      rep.bytes_moved += outerKrylovBytes(fine);  // krylov_apply (the dots count themselves)
+      rep.bytes_moved += outerDirectionBytes(fine);
+      // x += alpha p'; with a recursive cycle also b[0] = r_old - alpha A p' and its norm
+      launchBands(update, "mg_cg_update", ops.op[0], xh, xl, pvec, alpha, w, h, int(mixed), rold, ops.b[0],
+                  int(recursive), kBand, partial);
+    } else {
+      launchBands(update, "mg_cg_update", ops.op[0], xh, xl, ops.e[0], 1.0f, w, h, int(mixed), rold, ops.b[0], 0,
+                  kBand, partial);
     }
-    // with a recursive cycle, b[0] = r_old - alpha q in the same pass (r_old: the residual this
-    // cycle was given, swapped into rold above)
-    const bool recursive = recursiveResidual(options, rep.cycles);
-    ctx.run(correct, {(std::size_t(n) + kChunk - 1) / kChunk, 1}, ops.op[0], xh, xl, *step, alpha, n, int(mixed), kChunk,
-            qvec, rold, ops.b[0], int(recursive));
-    rep.bytes_moved += outerCorrectBytes(fine, mixed) + (recursive ? outerRecursiveBytes(fine) : 0.0);
+    rep.bytes_moved += outerUpdateBytes(fine, mixed, options.krylov && recursive);
     ++rep.cycles;
-    if (recursive) {
-      rep.relative_residual = std::sqrt(dots(ops.b[0], ops.b[0], ops.b[0]).first) / norm0;
+    if (options.krylov && recursive) {
+      rep.relative_residual = std::sqrt(rowSums().first) / norm0;
       // converged by the recursive estimate: confirm with the true residual
       if (rep.relative_residual <= options.tolerance) rep.relative_residual = residual() / norm0;
     } else {

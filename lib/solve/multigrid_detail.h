@@ -101,15 +101,17 @@ constexpr int kBand = 16;
 inline std::size_t bands(int h, int band = kBand) { return std::size_t((h + band - 1) / band); }
 inline std::size_t ringFloats(int w, int h, int band = kBand) { return bands(h, band) * 3 * std::size_t(w); }
 
-// Modelled device bytes of each kernel on a level of `cells` cells (docs/kernels.md).
-double smoothBytes(const Level& level);    // one half-sweep
-double sweepBytes(const Level& level);     // one fused red-black sweep
+// Modelled device bytes of each kernel on a level of `cells` cells (docs/kernels.md). A
+// zero-guess sweep does not read the old iterate.
+double smoothBytes(const Level& level, bool zero_guess = false);  // one half-sweep
+double sweepBytes(const Level& level, bool zero_guess = false);   // one fused red-black sweep
 double residualBytes(const Level& level);  // residual of a level into the scratch
 double restrictBytes(const Level& fine, const Level& coarse);
 double prolongBytes(const Level& fine, const Level& coarse);
-double outerResidualBytes(const Level& fine, bool mixed);
-double outerCorrectBytes(const Level& fine, bool mixed);
-double outerKrylovBytes(const Level& fine);  // dot products, p update, q = A p
+double outerResidualBytes(const Level& fine, bool mixed);  // mg_outer_residual (its norm included)
+double outerDirectionBytes(const Level& fine);             // mg_cg_direction (p', its two dot products)
+// mg_cg_update: x += alpha p (float-float when mixed); recursive: also r = r_old - alpha A p and its norm
+double outerUpdateBytes(const Level& fine, bool mixed, bool recursive);
 
 // Whether cycle number `done + 1` (1-based) updates the residual recursively (r -= alpha A p)
 // instead of evaluating b - A x: only with krylov, never on every true_residual_every-th cycle
@@ -118,7 +120,6 @@ inline bool recursiveResidual(const MultigridOptions& o, int done) {
   const int c = done + 1;
   return o.krylov && o.true_residual_every > 1 && c % o.true_residual_every != 0 && c < o.max_cycles;
 }
-double outerRecursiveBytes(const Level& fine);  // the r update in mg_outer_correct (q, r read, r written)
 
 // The cycle recursion shared by the device solver and the twin: level l holds a correction
 // e_l and a right-hand side b_l (level 0: the outer residual).

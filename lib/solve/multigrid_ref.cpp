@@ -165,7 +165,13 @@ class HostOps : public CycleOps {
   }
   void smooth(int l, int color, bool zg) override {
     smoothRef(L[l], e[l], b[l], color, zg);
-    bytes += smoothBytes(L[l]);
+    bytes += smoothBytes(L[l], zg);
+  }
+  // the device's one-pass sweep, for the same bytes model
+  void sweep(int l, bool zg) override {
+    smoothRef(L[l], e[l], b[l], 0, zg);
+    smoothRef(L[l], e[l], b[l], 1, false);
+    bytes += sweepBytes(L[l], zg) + (L[l].fine && --fine_sweeps_left == 0 ? 4.0 * double(L[l].cells()) : 0.0);
   }
   void zero(int l) override { e[l].setTo(0); }
   void residualRestrict(int l) override {
@@ -186,6 +192,7 @@ class HostOps : public CycleOps {
   std::vector<cv::Mat> e, b;
   cv::Mat r_;
   double bytes = 0;
+  int fine_sweeps_left = 0;  // the last fine sweep of a cycle also forms (z.r, z.rold) on the device
 };
 
 }  // namespace
@@ -222,7 +229,7 @@ MultigridReport solvePoisson(const PoissonProblem& problem, cv::Mat& x, const Mu
     return cv::norm(ops.b[0], cv::NORM_L2);
   };
   const double norm0 = residual();
-  double bytes_krylov = 0;
+  double bytes_krylov = outerResidualBytes(fine, options.mixed_precision);  // the initial residual
   rep.relative_residual = norm0 == 0 ? 0.0 : 1.0;
   // Krylov acceleration (flexible preconditioned CG, Polak-Ribiere beta) in double.
   Prepared P0 = P;
@@ -230,10 +237,12 @@ MultigridReport solvePoisson(const PoissonProblem& problem, cv::Mat& x, const Mu
   cv::Mat pd = cv::Mat::zeros(P.kind.size(), CV_64FC1), rold, zd, rnext;
   double rz_old = 0;
   while (norm0 > 0 && rep.cycles < options.max_cycles && rep.relative_residual > options.tolerance) {
+    ops.fine_sweeps_left = options.krylov && options.post_smooth > 0 ? options.pre_smooth + options.post_smooth : -1;
     cycle(ops, rep.levels, 0, true, options.cycle, options);
     ops.e[0].convertTo(zd, CV_64FC1);
     cv::Mat rcur;
     ops.b[0].convertTo(rcur, CV_64FC1);  // the residual the cycle was given
+    const bool recursive = recursiveResidual(options, rep.cycles);
     if (options.krylov) {
       const double rz = rcur.dot(zd);
       const double beta = rz_old > 0 && !rold.empty() ? std::max(0.0, zd.dot(rcur - rold) / rz_old) : 0.0;
@@ -245,8 +254,8 @@ MultigridReport solvePoisson(const PoissonProblem& problem, cv::Mat& x, const Mu
       const double pq = -pd.dot(q);
       const double alpha = pq > 0 ? pd.dot(rcur) / pq : 1.0;
       zd = alpha * pd;
-      if (recursiveResidual(options, rep.cycles)) rnext = rcur + alpha * q;  // r - alpha A p
-      bytes_krylov += outerKrylovBytes(fine) + 24.0 * double(fine.cells());  // + the two dot passes
+      if (recursive) rnext = rcur + alpha * q;  // r - alpha A p
+      bytes_krylov += outerDirectionBytes(fine) + (options.post_smooth > 0 ? 0.0 : 12.0 * double(fine.cells()));
     }
     if (options.mixed_precision) {
       for (int y = 0; y < fine.h; ++y)
@@ -257,17 +266,16 @@ MultigridReport solvePoisson(const PoissonProblem& problem, cv::Mat& x, const Mu
         for (int xx = 0; xx < fine.w; ++xx)
           if (isFree(fine, xx, y)) xf.at<float>(y, xx) += float(zd.at<double>(y, xx));
     }
-    const bool recursive = recursiveResidual(options, rep.cycles);
     ++rep.cycles;
-    // the device's correction and residual (+ norm) passes, so both report the same model
-    bytes_krylov += outerCorrectBytes(fine, options.mixed_precision) + 8.0 * double(fine.cells()) +
-                    (recursive ? outerRecursiveBytes(fine) : outerResidualBytes(fine, options.mixed_precision));
+    // the device's update and residual passes, so both report the same model
+    bytes_krylov += outerUpdateBytes(fine, options.mixed_precision, recursive) +
+                    (recursive ? 0.0 : outerResidualBytes(fine, options.mixed_precision));
     if (recursive) {
       rnext.convertTo(ops.b[0], CV_32FC1);
       rep.relative_residual = cv::norm(rnext, cv::NORM_L2) / norm0;
       if (rep.relative_residual <= options.tolerance) {  // confirm with the true residual
         rep.relative_residual = residual() / norm0;
-        bytes_krylov += outerResidualBytes(fine, options.mixed_precision) + 8.0 * double(fine.cells());
+        bytes_krylov += outerResidualBytes(fine, options.mixed_precision);
       }
     } else {
       rep.relative_residual = residual() / norm0;

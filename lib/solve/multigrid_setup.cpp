@@ -332,18 +332,20 @@ void CoarseSolver::solve(const float* b, float* x) const {
 // Each array a kernel touches counts once per launch (rows of neighbours stay in cache).
 static double opBytes(const Level& L) { return L.fine ? 1.0 : 12.0; }  // code byte or the three coef planes
 // op, x read, b read, x written (cache lines hold both colours: the whole array moves)
-double smoothBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 4); }
-double sweepBytes(const Level& L) { return smoothBytes(L); }  // fused: one read of each array, one write
+double smoothBytes(const Level& L, bool zg) { return double(L.cells()) * (opBytes(L) + (zg ? 0 : 4) + 4 + 4); }
+double sweepBytes(const Level& L, bool zg) { return smoothBytes(L, zg); }  // one pass: each array read once, one write
 // op, x, b, transfer byte read, scaled residual written
 double residualBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 1 + 4); }
 double restrictBytes(const Level& f, const Level& c) { return double(f.cells()) * 4 + double(c.cells()) * (1 + 4); }
 double prolongBytes(const Level& f, const Level& c) { return double(f.cells()) * (1 + 4 + 4) + double(c.cells()) * 4; }
-double outerResidualBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 4 : 0) + 4 + 4); }  // + its norm pass
-// krylov_apply (code, z, p read; p', q written: 17); the two dot passes (12 each) are
-// counted where they run; r_old is kept by swapping buffers, not copied
-double outerKrylovBytes(const Level& f) { return double(f.cells()) * 17; }
-double outerRecursiveBytes(const Level& f) { return double(f.cells()) * 12; }
-double outerCorrectBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 8 : 4) + 4); }
+// code, x (hi + lo when mixed), b read; r written (its row norms leave from cache)
+double outerResidualBytes(const Level& f, bool mixed) { return double(f.cells()) * (1 + 4 + (mixed ? 4 : 0) + 4 + 4); }
+// code, z, p, r read; p' written
+double outerDirectionBytes(const Level& f) { return double(f.cells()) * 17; }
+// code, p read; x read and written; recursive: r_old read, r written
+double outerUpdateBytes(const Level& f, bool mixed, bool recursive) {
+  return double(f.cells()) * (1 + 4 + (mixed ? 16 : 8) + (recursive ? 8 : 0));
+}
 
 double residualDouble(const Prepared& p, const cv::Mat& x, cv::Mat* r) {
   const int w = p.kind.cols, h = p.kind.rows;

@@ -110,13 +110,32 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
             ctx.setArg(k, a++, zg);
             ctx.setArg(k, a++, band);
             ctx.setArg(k, a++, ring);
+            // the fine sweep also forms (z.r, z.rold) per row: here rold = v
+            cl::Buffer part(ctx, std::size_t(lv.h) * 8);
+            if (lv.fine) {
+              ctx.setArg(k, a++, dv);
+              ctx.setArg(k, a++, part);
+              ctx.setArg(k, a++, 1);
+            }
             REQUIRE(ctx.queue().enqueueNDRangeKernel(k, ::cl::NullRange, ::cl::NDRange(bands(lv.h, band)),
                                                      ::cl::NullRange) == CL_SUCCESS);
             cv::Mat t = v.clone();
             smoothRef(lv, t, b, 0, zg != 0);
             smoothRef(lv, t, b, 1, false);
             CAPTURE(band, zg);
-            CHECK(relDiff(download(dout, lv.w, lv.h), t) <= 1e-5);
+            const cv::Mat got = download(dout, lv.w, lv.h);
+            CHECK(relDiff(got, t) <= 1e-5);
+            if (lv.fine) {
+              std::vector<cv::Vec2f> pr(lv.h);
+              part.read(pr.data(), pr.size() * 8);
+              double zr = 0, zo = 0;
+              for (auto q : pr) {
+                zr += q[0];
+                zo += q[1];
+              }
+              CHECK(zr == Approx(got.dot(b)).epsilon(1e-4).margin(1e-4));
+              CHECK(zo == Approx(got.dot(v)).epsilon(1e-4).margin(1e-4));
+            }
           }
         }
       }
@@ -183,64 +202,80 @@ TEST_CASE("outer-loop kernels match their twins on odd sizes", "[kernel][solve]"
     cl::Buffer code = upload(ctx, fine.code), dh = upload(ctx, hi), dl = upload(ctx, lo), db = upload(ctx, P.rhs),
                dr(ctx, std::size_t(n) * 4);
     auto res = ctx.kernel("solve/multigrid", "mg_outer_residual");
-    // mixed: the float-float residual rounds the double residual
-    ctx.run(res, rowRange(w, h), code, dh, dl, db, dr, w, h, 1, kSegment);
+    const ::cl::NDRange brange(bands(h));
+    cl::Buffer part(ctx, std::size_t(std::max(h, n / 64 + 1)) * 8);
+    auto rowSums = [&](std::size_t count) {
+      std::vector<cv::Vec2f> pr(count);
+      part.read(pr.data(), pr.size() * 8);
+      std::pair<double, double> acc{0, 0};
+      for (auto v : pr) {
+        acc.first += v[0];
+        acc.second += v[1];
+      }
+      return acc;
+    };
+    auto launch = [&](::cl::Kernel& k, auto&&... args) {
+      cl_uint i = 0;
+      (ctx.setArg(k, i++, args), ...);
+      REQUIRE(ctx.queue().enqueueNDRangeKernel(k, ::cl::NullRange, brange, ::cl::NDRange(1)) == CL_SUCCESS);
+    };
+    // mixed: the float-float residual rounds the double residual; its row norms sum to ||r||^2
+    launch(res, code, dh, dl, db, dr, w, h, 1, kBand, part);
     cv::Mat rd;
     residualDouble(P, xd, &rd);
     cv::Mat rdf;
     rd.convertTo(rdf, CV_32FC1);
-    const double ff_err = maxAbsDiff(download(dr, w, h), rdf);
+    const cv::Mat rgot = download(dr, w, h);
+    const double ff_err = maxAbsDiff(rgot, rdf);
     CHECK(ff_err <= 1e-6 * std::max(1.0, cv::norm(rdf, cv::NORM_INF)));
+    CHECK(rowSums(h).first == Approx(rgot.dot(rgot)).epsilon(1e-5).margin(1e-6));
     // float: the level residual twin on x = hi
-    ctx.run(res, rowRange(w, h), code, dh, dl, db, dr, w, h, 0, kSegment);
+    launch(res, code, dh, dl, db, dr, w, h, 0, kBand, part);
     cv::Mat rf;
     residualRef(fine, hi, P.rhs, rf);
     CHECK(relDiff(download(dr, w, h), rf) <= 1e-5);
     if (n > 1000) CHECK(maxAbsDiff(rf, rdf) > 10 * ff_err);  // float alone is far off (ulp of 1000 ~ 6e-5)
-    // correction x += alpha e in float-float
-    cv::Mat e = randomImage(s, 1, 23, -1, 1);
-    e.setTo(0, P.kind != kFree);
-    cl::Buffer de = upload(ctx, e);
-    auto cor = ctx.kernel("solve/multigrid", "mg_outer_correct");
-    // with the recursive residual update r_out = r_in - alpha q (here q = e)
-    cv::Mat rin = randomImage(s, 1, 37, -1, 1);
-    cl::Buffer drin = upload(ctx, rin), drout(ctx, std::size_t(n) * 4);
-    ctx.run(cor, {std::size_t(n + 63) / 64, 1}, code, dh, dl, de, 0.75f, n, 1, 64, de, drin, drout, 1);
+    // CG direction: p' = z + beta p, (p'.A p', p'.r)
+    cv::Mat z = randomImage(s, 1, 29, -1, 1), pv = randomImage(s, 1, 31, -1, 1), rr = randomImage(s, 1, 37, -1, 1);
+    z.setTo(0, P.kind != kFree);
+    pv.setTo(0, P.kind != kFree);
+    cl::Buffer dz = upload(ctx, z), dp = upload(ctx, pv), dpo(ctx, std::size_t(n) * 4), drr = upload(ctx, rr),
+               scratch(ctx, bands(h) * std::size_t(w) * 4);
+    auto dir = ctx.kernel("solve/multigrid", "mg_cg_direction");
+    launch(dir, code, dz, dp, dpo, drr, 0.5f, w, h, kBand, scratch, part);
+    cv::Mat pt = z + 0.5f * pv, qt, zero = cv::Mat::zeros(s, CV_32FC1);
+    residualRef(fine, pt, zero, qt);
+    qt = -qt;  // A p'
+    CHECK(relDiff(download(dpo, w, h), pt) <= 1e-6);
     {
-      cv::Mat expect_r = rin - 0.75f * e;
+      const auto [pq, pr] = rowSums(h);
+      CHECK(pq == Approx(pt.dot(qt)).epsilon(1e-4).margin(1e-4));
+      CHECK(pr == Approx(pt.dot(rr)).epsilon(1e-4).margin(1e-4));
+    }
+    // update x += alpha p' in float-float, with the recursive residual r_out = r_in - alpha A p'
+    auto upd = ctx.kernel("solve/multigrid", "mg_cg_update");
+    cl::Buffer drout(ctx, std::size_t(n) * 4);
+    launch(upd, code, dh, dl, dpo, 0.75f, w, h, 1, drr, drout, 1, kBand, part);
+    {
+      cv::Mat expect_r = rr - 0.75f * qt;
       expect_r.setTo(0, P.kind != kFree);
-      CHECK(maxAbsDiff(download(drout, w, h), expect_r) <= 1e-6);
+      const cv::Mat got_r = download(drout, w, h);
+      CHECK(maxAbsDiff(got_r, expect_r) <= 1e-5);
+      CHECK(rowSums(h).first == Approx(got_r.dot(got_r)).epsilon(1e-5).margin(1e-6));
     }
     cv::Mat nh = download(dh, w, h), nl = download(dl, w, h), got, gl, ed;
     nh.convertTo(got, CV_64FC1);
     nl.convertTo(gl, CV_64FC1);
     got += gl;
-    e.convertTo(ed, CV_64FC1);
+    pt.setTo(0, P.kind != kFree);
+    pt.convertTo(ed, CV_64FC1);
     cv::Mat expect = xd + double(0.75f) * ed;
     CHECK(cv::norm(got, expect, cv::NORM_INF) <= 1e-9 * 1000);
-    // CG step: p' = z + beta p, q = A p'; then the two dot products
-    cv::Mat z = randomImage(s, 1, 29, -1, 1), pv = randomImage(s, 1, 31, -1, 1);
-    z.setTo(0, P.kind != kFree);
-    pv.setTo(0, P.kind != kFree);
-    cl::Buffer dz = upload(ctx, z), dp = upload(ctx, pv), dpo(ctx, std::size_t(n) * 4), dq(ctx, std::size_t(n) * 4);
-    auto ka = ctx.kernel("solve/multigrid", "mg_krylov_apply");
-    ctx.run(ka, rowRange(w, h), code, dz, dp, dpo, dq, 0.5f, w, h, kSegment);
-    cv::Mat pt = z + 0.5f * pv, qt, zero = cv::Mat::zeros(s, CV_32FC1);
-    residualRef(fine, pt, zero, qt);
-    qt = -qt;
-    CHECK(relDiff(download(dpo, w, h), pt) <= 1e-6);
-    CHECK(relDiff(download(dq, w, h), qt) <= 1e-5);
+    // the stand-alone dot product pass
     auto dot = ctx.kernel("solve/multigrid", "mg_dot2");
     const int chunk = 64, groups = (n + chunk - 1) / chunk;
-    cl::Buffer part(ctx, std::size_t(groups) * 8);
     ctx.run(dot, {std::size_t(groups), 1}, dz, dp, dz, n, chunk, part);
-    std::vector<cv::Vec2f> pr(groups);
-    part.read(pr.data(), pr.size() * 8);
-    double a = 0, b = 0;
-    for (auto v : pr) {
-      a += v[0];
-      b += v[1];
-    }
+    const auto [a, b] = rowSums(groups);
     CHECK(a == Approx(z.dot(pv)).epsilon(1e-4).margin(1e-4));
     CHECK(b == Approx(z.dot(z)).epsilon(1e-4).margin(1e-4));
   }
