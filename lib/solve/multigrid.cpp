@@ -184,9 +184,9 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   xh.write(P.value.data, std::size_t(n) * 4);
   xl.fillZero();
   rhs.write(P.rhs.data, std::size_t(n) * 4);
+  // p and r_old need no clearing: the first cycle's direction reads p = z with beta = 0
+  // (z + 0 z = z), and r_old is only read from the second cycle on (after the swap below)
   cl::Buffer pvec(ctx, std::size_t(n) * 4), rold(ctx, std::size_t(n) * 4);
-  pvec.fillZero();
-  rold.fillZero();
 
   auto resid = ctx.kernel(kFile, "mg_outer_residual");
   auto direction = ctx.kernel(kFile, "mg_cg_direction");
@@ -236,8 +236,8 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
       const double beta = rz_old > 0 ? std::max(0.0, (rz - zrold) / rz_old) : 0.0;
       rz_old = rz;
       // p' = z + beta p into e2[0] (free after the cycle), which then becomes p; (p'.A p', p'.r)
-      launchBands(direction, "mg_cg_direction", ops.op[0], ops.e[0], pvec, ops.e2[0], ops.b[0], float(beta), w, h,
-                  kBand, qrow, partial);
+      launchBands(direction, "mg_cg_direction", ops.op[0], ops.e[0], rep.cycles == 0 ? ops.e[0] : pvec, ops.e2[0],
+                  ops.b[0], float(beta), w, h, kBand, qrow, partial);
       std::swap(pvec, ops.e2[0]);
       const auto [pq, pr] = rowSums();
       const float alpha = pq > 0 ? float(pr / pq) : 1.f;

@@ -1,5 +1,6 @@
 // Problem checks, singular-component pinning, the level hierarchy, the coarsest-level
 // sparse Cholesky, the Eigen direct solve and the double-precision residual.
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -30,22 +31,29 @@ void PoissonProblem::check() const {
   same(value, "value", CV_32FC1);
   RETEX_CHECK_ARG(cv::countNonZero(domain) > 0, "domain", "Poisson domain has no pixel inside ({}x{} all zero)",
                   s.width, s.height);
-  // One pass over the rows: fixed pixels outside the domain, non-finite rhs anywhere, non-finite
-  // value inside the domain (value may be NaN outside: a previous solution).
-  int fixed_outside = 0;
-  bool rhs_bad = false, value_bad = false;
+  // One pass over the rows (in parallel stripes): fixed pixels outside the domain, non-finite
+  // rhs anywhere, non-finite value inside the domain (value may be NaN outside: a previous solution).
+  std::atomic<int> fixed_outside{0};
+  std::atomic<bool> rhs_bad{false}, value_bad{false};
   auto bad = [](float v) { return !(v >= -1e30f && v <= 1e30f); };  // NaN, inf or beyond +-1e30
-  for (int y = 0; y < s.height; ++y) {
-    const std::uint8_t* d = domain.ptr<std::uint8_t>(y);
-    const std::uint8_t* f = fixed.empty() ? nullptr : fixed.ptr<std::uint8_t>(y);
-    const float* r = rhs.empty() ? nullptr : rhs.ptr<float>(y);
-    const float* v = value.empty() ? nullptr : value.ptr<float>(y);
-    for (int x = 0; x < s.width; ++x) {
-      if (f && f[x] && !d[x]) ++fixed_outside;
-      if (r && bad(r[x])) rhs_bad = true;
-      if (v && d[x] && bad(v[x])) value_bad = true;
+  cv::parallel_for_(cv::Range(0, s.height), [&](const cv::Range& rows) {
+    int fo = 0;
+    bool rb = false, vb = false;
+    for (int y = rows.start; y < rows.end; ++y) {
+      const std::uint8_t* d = domain.ptr<std::uint8_t>(y);
+      const std::uint8_t* f = fixed.empty() ? nullptr : fixed.ptr<std::uint8_t>(y);
+      const float* r = rhs.empty() ? nullptr : rhs.ptr<float>(y);
+      const float* v = value.empty() ? nullptr : value.ptr<float>(y);
+      for (int x = 0; x < s.width; ++x) {
+        if (f && f[x] && !d[x]) ++fo;
+        if (r && bad(r[x])) rb = true;
+        if (v && d[x] && bad(v[x])) vb = true;
+      }
     }
-  }
+    fixed_outside += fo;
+    if (rb) rhs_bad = true;
+    if (vb) value_bad = true;
+  });
   RETEX_CHECK_ARG(fixed_outside == 0, "fixed", "{} fixed pixels lie outside the domain", fixed_outside);
   RETEX_CHECK_ARG(!rhs_bad, "rhs", "Poisson rhs holds NaN or infinite values");
   RETEX_CHECK_ARG(!value_bad, "value", "Poisson value holds NaN or infinite values");
@@ -71,65 +79,88 @@ Prepared prepare(const PoissonProblem& problem) {
   problem.check();
   const cv::Size s = problem.size();
   Prepared p;
-  // kind, rhs (0 where not free) and value (0 outside the domain) in one pass
+  // kind, rhs (0 where not free) and value (0 outside the domain) in one pass (parallel stripes)
   p.kind.create(s, CV_8UC1);
   p.rhs.create(s, CV_32FC1);
   p.value.create(s, CV_32FC1);
-  cv::Mat inside(s, CV_8UC1);
-  for (int y = 0; y < s.height; ++y) {
-    const std::uint8_t* d = problem.domain.ptr<std::uint8_t>(y);
-    const std::uint8_t* f = problem.fixed.empty() ? nullptr : problem.fixed.ptr<std::uint8_t>(y);
-    const float* r = problem.rhs.empty() ? nullptr : problem.rhs.ptr<float>(y);
-    const float* v = problem.value.empty() ? nullptr : problem.value.ptr<float>(y);
-    std::uint8_t* k = p.kind.ptr<std::uint8_t>(y);
-    std::uint8_t* in = inside.ptr<std::uint8_t>(y);
-    float* pr = p.rhs.ptr<float>(y);
-    float* pv = p.value.ptr<float>(y);
-    for (int x = 0; x < s.width; ++x) {
-      const std::uint8_t kk = !d[x] ? kOutside : (f && f[x]) ? kFixed : kFree;
-      k[x] = kk;
-      in[x] = d[x] ? 255 : 0;
-      pr[x] = kk == kFree && r ? r[x] : 0.f;
-      pv[x] = kk != kOutside && v ? v[x] : 0.f;
+  std::atomic<int> free_cells{0};
+  cv::parallel_for_(cv::Range(0, s.height), [&](const cv::Range& rows) {
+    int nf = 0;
+    for (int y = rows.start; y < rows.end; ++y) {
+      const std::uint8_t* d = problem.domain.ptr<std::uint8_t>(y);
+      const std::uint8_t* f = problem.fixed.empty() ? nullptr : problem.fixed.ptr<std::uint8_t>(y);
+      const float* r = problem.rhs.empty() ? nullptr : problem.rhs.ptr<float>(y);
+      const float* v = problem.value.empty() ? nullptr : problem.value.ptr<float>(y);
+      std::uint8_t* k = p.kind.ptr<std::uint8_t>(y);
+      float* pr = p.rhs.ptr<float>(y);
+      float* pv = p.value.ptr<float>(y);
+      for (int x = 0; x < s.width; ++x) {
+        const std::uint8_t kk = !d[x] ? kOutside : (f && f[x]) ? kFixed : kFree;
+        k[x] = kk;
+        nf += kk == kFree;
+        pr[x] = kk == kFree && r ? r[x] : 0.f;
+        pv[x] = kk != kOutside && v ? v[x] : 0.f;
+      }
     }
-  }
+    free_cells += nf;
+  });
   // Pin the first pixel (raster order) of every 4-connected component without a fixed pixel.
   cv::Mat labels;
-  int n = cv::connectedComponents(inside, labels, 4, CV_32S);
-  std::vector<char> has_fixed(n, 0);
-  std::vector<cv::Point> first(n, cv::Point(-1, -1));
-  for (int y = 0; y < s.height; ++y) {
-    const int* l = labels.ptr<int>(y);
-    const std::uint8_t* k = p.kind.ptr<std::uint8_t>(y);
-    for (int x = 0; x < s.width; ++x) {
-      if (l[x] == 0) continue;
-      if (k[x] == kFixed) has_fixed[l[x]] = 1;
-      if (first[l[x]].x < 0) first[l[x]] = {x, y};
+  const int n = cv::connectedComponents(problem.domain, labels, 4, CV_32S);
+  // per stripe of rows: which components hold a fixed pixel, and each one's first pixel
+  const int stripes = std::max(1, std::min(s.height, 2 * cv::getNumThreads()));
+  std::vector<std::vector<char>> has_fixed(stripes);
+  std::vector<std::vector<std::int64_t>> first(stripes);
+  cv::parallel_for_(cv::Range(0, stripes), [&](const cv::Range& r) {
+    for (int st = r.start; st < r.end; ++st) {
+      std::vector<char>& hf = has_fixed[st];
+      std::vector<std::int64_t>& fi = first[st];
+      hf.assign(n, 0);
+      fi.assign(n, -1);
+      const int y0 = int(std::int64_t(s.height) * st / stripes), y1 = int(std::int64_t(s.height) * (st + 1) / stripes);
+      for (int y = y0; y < y1; ++y) {
+        const int* l = labels.ptr<int>(y);
+        const std::uint8_t* k = p.kind.ptr<std::uint8_t>(y);
+        for (int x = 0; x < s.width; ++x) {
+          if (l[x] == 0) continue;
+          if (k[x] == kFixed) hf[l[x]] = 1;
+          if (fi[l[x]] < 0) fi[l[x]] = std::int64_t(y) * s.width + x;
+        }
+      }
     }
+  });
+  for (int c = 1; c < n; ++c) {
+    bool fixed = false;
+    std::int64_t at = -1;
+    for (int st = 0; st < stripes; ++st) {  // stripes in raster order: the first one seen wins
+      fixed = fixed || has_fixed[st][c];
+      if (at < 0) at = first[st][c];
+    }
+    if (fixed) continue;
+    const cv::Point q(int(at % s.width), int(at / s.width));
+    p.kind.at<std::uint8_t>(q) = kFixed;
+    p.rhs.at<float>(q) = 0;
+    ++p.pinned;
   }
-  for (int c = 1; c < n; ++c)
-    if (!has_fixed[c]) {
-      p.kind.at<std::uint8_t>(first[c]) = kFixed;
-      p.rhs.at<float>(first[c]) = 0;
-      ++p.pinned;
-    }
-  p.unknowns = cv::countNonZero(p.kind == kFree);
+  p.unknowns = free_cells - p.pinned;  // every pinned pixel was free
   return p;
 }
 
 cv::Mat coarsePlanes(const Level& L) {
   cv::Mat planes(3 * L.h, L.w, CV_32FC1);
-  for (int y = 0; y < L.h; ++y) {
-    const cv::Vec4f* c = L.coef.ptr<cv::Vec4f>(y);
-    float* e = planes.ptr<float>(y);
-    float* s = planes.ptr<float>(L.h + y);
-    float* d = planes.ptr<float>(2 * L.h + y);
-    for (int x = 0; x < L.w; ++x) {
-      e[x] = c[x][0];
-      s[x] = c[x][1];
-      d[x] = c[x][2];
+  cv::parallel_for_(cv::Range(0, L.h), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const cv::Vec4f* c = L.coef.ptr<cv::Vec4f>(y);
+      float* e = planes.ptr<float>(y);
+      float* s = planes.ptr<float>(L.h + y);
+      float* d = planes.ptr<float>(2 * L.h + y);
+      for (int x = 0; x < L.w; ++x) {
+        e[x] = c[x][0];
+        s[x] = c[x][1];
+        d[x] = c[x][2];
+      }
     }
-  }
+  });
   return planes;
 }
 
@@ -140,24 +171,33 @@ Level fineLevel(const cv::Mat& kind) {
   L.w = kind.cols;
   L.h = kind.rows;
   L.fine = true;
-  L.code = cv::Mat::zeros(kind.size(), CV_8UC1);
+  L.code.create(kind.size(), CV_8UC1);
   L.kind = kind.clone();
-  for (int y = 0; y < L.h; ++y) {
-    const std::uint8_t* k = kind.ptr<std::uint8_t>(y);
-    const std::uint8_t* up = y > 0 ? kind.ptr<std::uint8_t>(y - 1) : nullptr;
-    const std::uint8_t* down = y + 1 < L.h ? kind.ptr<std::uint8_t>(y + 1) : nullptr;
-    std::uint8_t* code = L.code.ptr<std::uint8_t>(y);
-    for (int x = 0; x < L.w; ++x) {
-      if (k[x] != kFree) continue;
-      std::uint8_t c = kUnknown;
-      if (up && up[x] != kOutside) c |= kN;
-      if (down && down[x] != kOutside) c |= kS;
-      if (x > 0 && k[x - 1] != kOutside) c |= kW;
-      if (x + 1 < L.w && k[x + 1] != kOutside) c |= kE;
-      code[x] = c;
-      ++L.unknowns;
+  std::atomic<int> unknowns{0};
+  cv::parallel_for_(cv::Range(0, L.h), [&](const cv::Range& rows) {
+    int nu = 0;
+    for (int y = rows.start; y < rows.end; ++y) {
+      const std::uint8_t* k = kind.ptr<std::uint8_t>(y);
+      const std::uint8_t* up = y > 0 ? kind.ptr<std::uint8_t>(y - 1) : nullptr;
+      const std::uint8_t* down = y + 1 < L.h ? kind.ptr<std::uint8_t>(y + 1) : nullptr;
+      std::uint8_t* code = L.code.ptr<std::uint8_t>(y);
+      for (int x = 0; x < L.w; ++x) {
+        if (k[x] != kFree) {
+          code[x] = 0;
+          continue;
+        }
+        std::uint8_t c = kUnknown;
+        if (up && up[x] != kOutside) c |= kN;
+        if (down && down[x] != kOutside) c |= kS;
+        if (x > 0 && k[x - 1] != kOutside) c |= kW;
+        if (x + 1 < L.w && k[x + 1] != kOutside) c |= kE;
+        code[x] = c;
+        ++nu;
+      }
     }
-  }
+    unknowns += nu;
+  });
+  L.unknowns = unknowns;
   return L;
 }
 
@@ -212,47 +252,62 @@ Level coarsen(const Level& f) {
   c.kind = cv::Mat::zeros(cs, CV_8UC1);
   c.dpoint = cv::Mat::zeros(cs, CV_32FC1);
   // Row pointers; the Dirichlet lookup only where a coupling exists (a fixed 4-neighbour on the
-  // fine level, a nonzero coupling on coarser ones): it adds exactly 0 everywhere else.
-  for (int y = 0; y < f.h; ++y) {
-    const std::uint8_t* kr = f.kind.ptr<std::uint8_t>(y);
-    const std::uint8_t* ku = y > 0 ? f.kind.ptr<std::uint8_t>(y - 1) : nullptr;
-    const std::uint8_t* kd = y + 1 < f.h ? f.kind.ptr<std::uint8_t>(y + 1) : nullptr;
-    const cv::Vec4f* fc = f.fine ? nullptr : f.coef.ptr<cv::Vec4f>(y);
-    const float* fdp = f.fine ? nullptr : f.dpoint.ptr<float>(y);
-    std::uint8_t* ckr = c.kind.ptr<std::uint8_t>(y / 2);
-    cv::Vec4f* cc = c.coef.ptr<cv::Vec4f>(y / 2);
-    float* cdp = c.dpoint.ptr<float>(y / 2);
-    for (int x = 0; x < f.w; ++x) {
-      const std::uint8_t k = kr[x];
-      if (k == kOutside) continue;
-      const int cx = x / 2;
-      std::uint8_t& ck = ckr[cx];
-      // free if any child is free, else fixed if any child is fixed
-      if (k == kFree) ck = kFree;
-      else if (ck == kOutside) ck = kFixed;
-      if (k != kFree) continue;
-      cv::Vec4f& w = cc[cx];
-      // the east face (the west child's is internal); faces between two free cells
-      if ((x & 1) && x + 1 < f.w && kr[x + 1] == kFree) w[0] += kCoarseScale * (f.fine ? 1.f : fc[x][0]);
-      if ((y & 1) && kd && kd[x] == kFree) w[1] += kCoarseScale * (f.fine ? 1.f : fc[x][1]);
-      const bool coupled = f.fine ? ((ku && ku[x] == kFixed) || (kd && kd[x] == kFixed) || (x > 0 && kr[x - 1] == kFixed) ||
-                                     (x + 1 < f.w && kr[x + 1] == kFixed))
-                                  : (fc[x][3] != 0.f || fdp[x] != 0.f);
-      if (!coupled) continue;
-      const auto [dw, dp] = coarseDirichlet(f, x, y);
-      w[3] += dw;
-      cdp[cx] += dp;
+  // fine level, a nonzero coupling on coarser ones): it adds exactly 0 everywhere else. Parallel
+  // over coarse rows (each one gathers its two fine rows in order, so the sums do not depend on
+  // the stripes).
+  cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& crows) {
+    for (int y = 2 * crows.start; y < std::min(f.h, 2 * crows.end); ++y) {
+      const std::uint8_t* kr = f.kind.ptr<std::uint8_t>(y);
+      const std::uint8_t* ku = y > 0 ? f.kind.ptr<std::uint8_t>(y - 1) : nullptr;
+      const std::uint8_t* kd = y + 1 < f.h ? f.kind.ptr<std::uint8_t>(y + 1) : nullptr;
+      const cv::Vec4f* fc = f.fine ? nullptr : f.coef.ptr<cv::Vec4f>(y);
+      const float* fdp = f.fine ? nullptr : f.dpoint.ptr<float>(y);
+      std::uint8_t* ckr = c.kind.ptr<std::uint8_t>(y / 2);
+      cv::Vec4f* cc = c.coef.ptr<cv::Vec4f>(y / 2);
+      float* cdp = c.dpoint.ptr<float>(y / 2);
+      for (int x = 0; x < f.w; ++x) {
+        const std::uint8_t k = kr[x];
+        if (k == kOutside) continue;
+        const int cx = x / 2;
+        std::uint8_t& ck = ckr[cx];
+        // free if any child is free, else fixed if any child is fixed
+        if (k == kFree) ck = kFree;
+        else if (ck == kOutside) ck = kFixed;
+        if (k != kFree) continue;
+        cv::Vec4f& w = cc[cx];
+        // the east face (the west child's is internal); faces between two free cells
+        if ((x & 1) && x + 1 < f.w && kr[x + 1] == kFree) w[0] += kCoarseScale * (f.fine ? 1.f : fc[x][0]);
+        if ((y & 1) && kd && kd[x] == kFree) w[1] += kCoarseScale * (f.fine ? 1.f : fc[x][1]);
+        const bool coupled = f.fine ? ((ku && ku[x] == kFixed) || (kd && kd[x] == kFixed) ||
+                                       (x > 0 && kr[x - 1] == kFixed) || (x + 1 < f.w && kr[x + 1] == kFixed))
+                                    : (fc[x][3] != 0.f || fdp[x] != 0.f);
+        if (!coupled) continue;
+        const auto [dw, dp] = coarseDirichlet(f, x, y);
+        w[3] += dw;
+        cdp[cx] += dp;
+      }
     }
-  }
-  for (int y = 0; y < c.h; ++y)
-    for (int x = 0; x < c.w; ++x) {
-      cv::Vec4f& w = c.coef.at<cv::Vec4f>(y, x);
-      if (c.kind.at<std::uint8_t>(y, x) != kFree) continue;
-      ++c.unknowns;
-      const float wW = x > 0 ? c.coef.at<cv::Vec4f>(y, x - 1)[0] : 0.f;
-      const float wN = y > 0 ? c.coef.at<cv::Vec4f>(y - 1, x)[1] : 0.f;
-      w[2] = w[0] + w[1] + wW + wN + w[3] + c.dpoint.at<float>(y, x);
+  });
+  std::atomic<int> unknowns{0};
+  cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& rows) {
+    int nu = 0;
+    for (int y = rows.start; y < rows.end; ++y) {
+      cv::Vec4f* row = c.coef.ptr<cv::Vec4f>(y);
+      const cv::Vec4f* above = y > 0 ? c.coef.ptr<cv::Vec4f>(y - 1) : nullptr;
+      const std::uint8_t* kr = c.kind.ptr<std::uint8_t>(y);
+      const float* dp = c.dpoint.ptr<float>(y);
+      for (int x = 0; x < c.w; ++x) {
+        if (kr[x] != kFree) continue;
+        ++nu;
+        cv::Vec4f& w = row[x];
+        const float wW = x > 0 ? row[x - 1][0] : 0.f;
+        const float wN = above ? above[x][1] : 0.f;
+        w[2] = w[0] + w[1] + wW + wN + w[3] + dp[x];
+      }
     }
+    unknowns += nu;
+  });
+  c.unknowns = unknowns;
   return c;
 }
 
@@ -381,21 +436,24 @@ cv::Mat finishSolution(const Prepared& p, const cv::Mat& x) {
 }
 
 cv::Mat transferCode(const Level& f, const Level& c) {
-  cv::Mat t = f.kind.clone();
-  for (int fy = 0; fy < f.h; ++fy) {
-    const int py = fy >> 1, sy = (fy & 1) ? py + 1 : py - 1;
-    const std::uint8_t* parent_row = c.kind.ptr<std::uint8_t>(py);
-    const std::uint8_t* side_row = sy >= 0 && sy < c.h ? c.kind.ptr<std::uint8_t>(sy) : nullptr;
-    std::uint8_t* out = t.ptr<std::uint8_t>(fy);
-    for (int fx = 0; fx < f.w; ++fx) {
-      const int px = fx >> 1, sx = (fx & 1) ? px + 1 : px - 1;
-      const bool sx_ok = sx >= 0 && sx < c.w;
-      const bool ax = sx_ok && parent_row[sx] != kOutside;
-      const bool ay = side_row && side_row[px] != kOutside;
-      const bool axy = sx_ok && side_row && side_row[sx] != kOutside;
-      out[fx] |= std::uint8_t((ax ? 16 : 0) | (ay ? 32 : 0) | (axy ? 64 : 0));
+  cv::Mat t(f.h, f.w, CV_8UC1);
+  cv::parallel_for_(cv::Range(0, f.h), [&](const cv::Range& rows) {
+    for (int fy = rows.start; fy < rows.end; ++fy) {
+      const int py = fy >> 1, sy = (fy & 1) ? py + 1 : py - 1;
+      const std::uint8_t* parent_row = c.kind.ptr<std::uint8_t>(py);
+      const std::uint8_t* side_row = sy >= 0 && sy < c.h ? c.kind.ptr<std::uint8_t>(sy) : nullptr;
+      const std::uint8_t* kind = f.kind.ptr<std::uint8_t>(fy);
+      std::uint8_t* out = t.ptr<std::uint8_t>(fy);
+      for (int fx = 0; fx < f.w; ++fx) {
+        const int px = fx >> 1, sx = (fx & 1) ? px + 1 : px - 1;
+        const bool sx_ok = sx >= 0 && sx < c.w;
+        const bool ax = sx_ok && parent_row[sx] != kOutside;
+        const bool ay = side_row && side_row[px] != kOutside;
+        const bool axy = sx_ok && side_row && side_row[sx] != kOutside;
+        out[fx] = std::uint8_t(kind[fx] | (ax ? 16 : 0) | (ay ? 32 : 0) | (axy ? 64 : 0));
+      }
     }
-  }
+  });
   return t;
 }
 
