@@ -140,24 +140,28 @@ __kernel void mg_smooth_coarse(__global const float* restrict coef, __global con
   }
 }
 
-// ---- one red-black sweep of the fine level in one pass, without barriers ---------------
-// One work-item per band of `band` rows, full row width. The red half-sweep of rows
-// y0 - 1 .. y1 (the band and one halo row each side, clamped to the grid) goes into a ring
-// of three rows (`ring`: 3 * w floats per band, global scratch that stays in cache); the black
-// half-sweep of row y reads the ring rows y - 1, y, y + 1 and writes vout. Every loop reads one
-// set of arrays and writes another, so the compiler vectorizes it; the arithmetic per cell is
-// that of mg_smooth_fine (color 0, then color 1), so the result equals the two half-sweeps.
-// Halo rows are recomputed by both bands that need them (never written to vout).
+// ---- smoothing passes: row pipelines without barriers -----------------------------------
+// One pass runs up to `sweeps` red-black sweeps of a level (optionally after adding the
+// prolonged coarse correction) as a pipeline of row stages: stage s produces row r from rows
+// r - 1, r, r + 1 of stage s - 1 (stage 0 reads vin). Each stage holds its last three rows in a
+// ring (global scratch per band that stays in cache); only the last stage writes vout. One
+// work-item per band of `band` rows, full row width; each stage also recomputes the halo rows
+// the next stages need (S - 1 - s rows on each side of the band for stage s of S), so bands are
+// independent (no barriers, no races). Every row function reads one set of arrays and writes
+// another; the arithmetic per cell is that of mg_smooth_* / mg_prolong, so a pass equals the
+// separate launches (and the twin).
 
-// red half-sweep of row yy (from vin, or from 0 with zero_guess) into dst
-inline void red_row(__global const uchar* restrict code, __global const float* restrict vin,
-                    __global const float* restrict b, __global float* restrict dst, int w, int h, int yy,
-                    int zero_guess) {
+// Half-sweep of colour `color` (0 red: (x + yy) even) of fine row yy from the source rows up /
+// mid / dn (clamped at the grid border: the code bits give them weight 0) into dst; with
+// zero_guess the source is 0 (not read) and cells not updated are written 0.
+inline void half_row_fine(__global const uchar* restrict code, __global const float* restrict b,
+                          __global const float* restrict up, __global const float* restrict mid,
+                          __global const float* restrict dn, __global float* restrict dst, int w, int yy,
+                          int color, int zero_guess) {
   const size_t r0 = (size_t)yy * w;
-  const size_t rN = yy > 0 ? r0 - w : r0, rS = yy + 1 < h ? r0 + w : r0;
   __global const uchar* restrict cr = code + r0;
   __global const float* restrict br = b + r0;
-  const int par = yy & 1;  // red cells: (x + yy) even
+  const int par = (yy + color) & 1;  // cell x is updated when (x + par) is even
   if (zero_guess) {
     for (int x = 0; x < w; ++x) {
       const uint c = cr[x];
@@ -166,44 +170,25 @@ inline void red_row(__global const uchar* restrict code, __global const float* r
     }
     return;
   }
-  const int x0 = 0, x1 = w;
-  ROW_LOOP({
-    const uint c = cr[x];
-    const float nv = (br[x] + FINE_SUM(vin, c)) / (float)popcount4(c);
-    const float old = vin[r0 + x];
-    dst[x] = (((x + par) & 1) == 0 && (c & KFREE)) ? nv : old;
-  })
-}
-
-// black half-sweep of row yy from the red rows up / mid / dn (clamped at the grid border: the
-// code bits give them weight 0) into vout
-inline void black_row(__global const uchar* restrict code, __global const float* restrict up,
-                      __global const float* restrict mid, __global const float* restrict dn,
-                      __global const float* restrict b, __global float* restrict vout, int w, int yy) {
-  const size_t r0 = (size_t)yy * w;
-  __global const uchar* restrict cr = code + r0;
-  __global const float* restrict br = b + r0;
-  __global float* restrict out = vout + r0;
-  const int par = yy & 1;
-#define BLACK_CELL(xw, xe)                                                                               \
+#define HALF_CELL(xw, xe)                                                                                \
   {                                                                                                      \
     const uint c = cr[x];                                                                                \
     const float s = (((0.0f + (float)(c & 1u) * up[x]) + (float)((c >> 1) & 1u) * dn[x]) +               \
                      (float)((c >> 2) & 1u) * mid[xw]) + (float)((c >> 3) & 1u) * mid[xe];               \
     const float nv = (br[x] + s) / (float)popcount4(c);                                                  \
     const float old = mid[x];                                                                            \
-    out[x] = (((x + par) & 1) == 1 && (c & KFREE)) ? nv : old;                                           \
+    dst[x] = (((x + par) & 1) == 0 && (c & KFREE)) ? nv : old;                                           \
   }
   int x = 0;
   {
-    BLACK_CELL(0, w > 1 ? 1 : 0)
+    HALF_CELL(0, w > 1 ? 1 : 0)
   }
   // interior in explicit float8 (the compiler does not vectorize this loop by itself): x odd
   // at the start, so the colour pattern of the 8 lanes is the same at every step
   x = 1;
   {
     const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7);
-    const int8 black = ((lane + (int8)(x + par)) & 1) == (int8)(1);
+    const int8 upd_colour = ((lane + (int8)(x + par)) & 1) == (int8)(0);
     for (; x + 8 < w; x += 8) {
       const uint8 c = convert_uint8(vload8(0, cr + x));
       const float8 s = (((0.0f + convert_float8(c & 1u) * vload8(0, up + x)) +
@@ -213,58 +198,29 @@ inline void black_row(__global const uchar* restrict code, __global const float*
       const float8 d = convert_float8(convert_int8(c & 1u) + convert_int8((c >> 1) & 1u) +
                                       convert_int8((c >> 2) & 1u) + convert_int8((c >> 3) & 1u));
       const float8 nv = (vload8(0, br + x) + s) / d;
-      const int8 upd = black & ((c & (uint8)(KFREE)) != (uint8)(0u));
-      vstore8(select(vload8(0, mid + x), nv, upd), 0, out + x);
+      const int8 upd = upd_colour & ((c & (uint8)(KFREE)) != (uint8)(0u));
+      vstore8(select(vload8(0, mid + x), nv, upd), 0, dst + x);
     }
   }
-  for (; x < w - 1; ++x) BLACK_CELL(x - 1, x + 1)
+  for (; x < w - 1; ++x) HALF_CELL(x - 1, x + 1)
   if (w > 1) {
     x = w - 1;
-    BLACK_CELL(x - 1, x)
+    HALF_CELL(x - 1, x)
   }
-#undef BLACK_CELL
+#undef HALF_CELL
 }
 
-// With dots (the last sweep of a cycle on the fine level, whose output is the preconditioned
-// residual z and whose b is the residual r the cycle was given): partial[y] = (z.r, z.rold) over
-// row y, the dot products of the Polak-Ribiere beta, formed while the row is in cache.
-__kernel void mg_sweep_rows_fine(__global const uchar* restrict code, __global const float* restrict vin,
-                                 __global float* restrict vout, __global const float* restrict b, int w, int h,
-                                 int zero_guess, int band, __global float* restrict ring,
-                                 __global const float* restrict rold, __global float2* restrict partial, int dots) {
-  const int k = get_global_id(0);
-  const int y0 = k * band;
-  if (y0 >= h) return;
-  const int y1 = min(h, y0 + band);
-  __global float* restrict rg = ring + (size_t)k * 3 * w;
-  // ring slot of row yy: (yy - y0 + 1) % 3 (row y0 - 1 in slot 0)
-#define RING(yy) (rg + (size_t)(((yy) - y0 + 1) % 3) * w)
-  if (y0 > 0) red_row(code, vin, b, RING(y0 - 1), w, h, y0 - 1, zero_guess);
-  red_row(code, vin, b, RING(y0), w, h, y0, zero_guess);
-  for (int y = y0; y < y1; ++y) {
-    if (y + 1 < h) red_row(code, vin, b, RING(y + 1), w, h, y + 1, zero_guess);
-    // rows outside the grid: the row itself (weight 0)
-    __global const float* up = y > 0 ? RING(y - 1) : RING(y);
-    __global const float* dn = y + 1 < h ? RING(y + 1) : RING(y);
-    black_row(code, up, RING(y), dn, b, vout, w, y);
-    if (dots) {
-      const size_t r0 = (size_t)y * w;
-      partial[y] = row_dot2(vout + r0, b + r0, rold + r0, w);
-    }
-  }
-#undef RING
-}
-
-// The same one-pass sweep for a coarse level (three coefficient planes).
-inline void red_row_coarse(__global const float* restrict coef, __global const float* restrict vin,
-                           __global const float* restrict b, __global float* restrict dst, int w, int h, int yy,
-                           int zero_guess) {
+// The same for a coarse row (three coefficient planes; mN / mS: the row above / below exists).
+inline void half_row_coarse(__global const float* restrict coef, __global const float* restrict b,
+                            __global const float* restrict up, __global const float* restrict mid,
+                            __global const float* restrict dn, __global float* restrict dst, int w, int h,
+                            int yy, int color, int zero_guess) {
   const int y = yy;
   const size_t r0 = (size_t)yy * w;
-  const size_t rN = yy > 0 ? r0 - w : r0, rS = yy + 1 < h ? r0 + w : r0;
+  const size_t rN = yy > 0 ? r0 - w : r0;
   COARSE_ROW_MASKS
   __global const float* restrict br = b + r0;
-  const int par = yy & 1;
+  const int par = (yy + color) & 1;
   if (zero_guess) {
     for (int x = 0; x < w; ++x) {
       const float diag = cD[r0 + x];
@@ -273,26 +229,7 @@ inline void red_row_coarse(__global const float* restrict coef, __global const f
     }
     return;
   }
-  const int x0 = 0, x1 = w;
-  ROW_LOOP({
-    const float diag = cD[r0 + x];
-    const float nv = (br[x] + COARSE_SUM(vin)) / diag;
-    const float old = vin[r0 + x];
-    dst[x] = (((x + par) & 1) == 0 && diag > 0.0f) ? nv : old;
-  })
-}
-
-inline void black_row_coarse(__global const float* restrict coef, __global const float* restrict up,
-                             __global const float* restrict mid, __global const float* restrict dn,
-                             __global const float* restrict b, __global float* restrict vout, int w, int h, int yy) {
-  const int y = yy;
-  const size_t r0 = (size_t)yy * w;
-  const size_t rN = yy > 0 ? r0 - w : r0;
-  COARSE_ROW_MASKS
-  __global const float* restrict br = b + r0;
-  __global float* restrict out = vout + r0;
-  const int par = yy & 1;
-#define BLACK_CELL_C(xw, xe, hw, he)                                                                  \
+#define HALF_CELL_C(xw, xe, hw, he)                                                                   \
   {                                                                                                   \
     const float diag = cD[r0 + x];                                                                    \
     const float s = ((((0.0f + (mN * cS[rN + x]) * up[x]) + (mS * cS[r0 + x]) * dn[x]) +              \
@@ -300,16 +237,16 @@ inline void black_row_coarse(__global const float* restrict coef, __global const
                      ((float)(he) * cE[r0 + x]) * mid[xe]);                                           \
     const float nv = (br[x] + s) / diag;                                                              \
     const float old = mid[x];                                                                         \
-    out[x] = (((x + par) & 1) == 1 && diag > 0.0f) ? nv : old;                                        \
+    dst[x] = (((x + par) & 1) == 0 && diag > 0.0f) ? nv : old;                                        \
   }
   int x = 0;
   {
-    BLACK_CELL_C(0, w > 1 ? 1 : 0, 0, w > 1)
+    HALF_CELL_C(0, w > 1 ? 1 : 0, 0, w > 1)
   }
   x = 1;
   {
     const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7);
-    const int8 black = ((lane + (int8)(x + par)) & 1) == (int8)(1);
+    const int8 upd_colour = ((lane + (int8)(x + par)) & 1) == (int8)(0);
     for (; x + 8 < w; x += 8) {
       const float8 diag = vload8(0, cD + r0 + x);
       const float8 s = ((((0.0f + (mN * vload8(0, cS + rN + x)) * vload8(0, up + x)) +
@@ -317,36 +254,129 @@ inline void black_row_coarse(__global const float* restrict coef, __global const
                          (1.0f * vload8(0, cE + r0 + x - 1)) * vload8(0, mid + x - 1)) +
                         (1.0f * vload8(0, cE + r0 + x)) * vload8(0, mid + x + 1));
       const float8 nv = (vload8(0, br + x) + s) / diag;
-      const int8 upd = black & (diag > (float8)(0.0f));
-      vstore8(select(vload8(0, mid + x), nv, upd), 0, out + x);
+      const int8 upd = upd_colour & (diag > (float8)(0.0f));
+      vstore8(select(vload8(0, mid + x), nv, upd), 0, dst + x);
     }
   }
-  for (; x < w - 1; ++x) BLACK_CELL_C(x - 1, x + 1, 1, 1)
+  for (; x < w - 1; ++x) HALF_CELL_C(x - 1, x + 1, 1, 1)
   if (w > 1) {
     x = w - 1;
-    BLACK_CELL_C(x - 1, x, 1, 0)
+    HALF_CELL_C(x - 1, x, 1, 0)
   }
-#undef BLACK_CELL_C
+#undef HALF_CELL_C
 }
 
-__kernel void mg_sweep_rows_coarse(__global const float* restrict coef, __global const float* restrict vin,
-                                   __global float* restrict vout, __global const float* restrict b, int w, int h,
-                                   int zero_guess, int band, __global float* restrict ring) {
-  const int k = get_global_id(0);
-  const int y0 = k * band;
-  if (y0 >= h) return;
-  const int y1 = min(h, y0 + band);
-  __global float* restrict rg = ring + (size_t)k * 3 * w;
-#define RING(yy) (rg + (size_t)(((yy) - y0 + 1) % 3) * w)
-  if (y0 > 0) red_row_coarse(coef, vin, b, RING(y0 - 1), w, h, y0 - 1, zero_guess);
-  red_row_coarse(coef, vin, b, RING(y0), w, h, y0, zero_guess);
-  for (int y = y0; y < y1; ++y) {
-    if (y + 1 < h) red_row_coarse(coef, vin, b, RING(y + 1), w, h, y + 1, zero_guess);
-    __global const float* up = y > 0 ? RING(y - 1) : RING(y);
-    __global const float* dn = y + 1 < h ? RING(y + 1) : RING(y);
-    black_row_coarse(coef, up, RING(y), dn, b, vout, w, h, y);
+// Normalization of a fine cell's bilinear stencil from its transfer byte (bits 4, 5, 6).
+inline float transfer_norm(uint t) {
+  return (float)(9 + 3 * (int)((t >> 4) & 1u) + 3 * (int)((t >> 5) & 1u) + (int)((t >> 6) & 1u));
+}
+
+// Cells x0 .. x1 - 1 of row y: dst = vin + P ec at free cells (bilinear (9, 3, 3, 1) over the
+// in-domain coarse cells, from the transfer bytes tf of the row, renormalized), vin elsewhere.
+// dst may be vin (in place). Corrections are 0 at non-free coarse cells; absent sides (bit 0)
+// read a clamped cell with weight 0: 0 * e adds exactly 0 (e finite), the same sums as skipping them.
+inline void prolong_row(__global const float* restrict ec, int cw, int ch, __global const uchar* restrict tf,
+                        __global const float* vin, __global float* dst, int y, int x0, int x1) {
+  const int py = y >> 1, sy = (y & 1) ? py + 1 : py - 1;
+  __global const float* ep = ec + (size_t)py * cw;
+  __global const float* es = ec + (size_t)(sy >= 0 && sy < ch ? sy : py) * cw;
+#define PROLONG_CELL(SX)                                                                  \
+  {                                                                                       \
+    const uint t = tf[x];                                                                 \
+    const int px = x >> 1, sx = (SX);                                                     \
+    const float ax = (float)((t >> 4) & 1u), ay = (float)((t >> 5) & 1u), axy = (float)((t >> 6) & 1u); \
+    const float num = ((9.0f * ep[px] + 3.0f * (ax * ep[sx])) + 3.0f * (ay * es[px])) + axy * es[sx]; \
+    const float add = num / transfer_norm(t);                                             \
+    const float old = vin[x];                                                             \
+    dst[x] = (t & 3u) == 1u ? old + add : old;                                            \
   }
-#undef RING
+  // side column px -+ 1 (even / odd x), clamped to px where it leaves the coarse grid (its
+  // bit is 0 there). Interior: 8 fine cells (4 coarse columns) per step in explicit float8
+  // (parent and side values are shuffles of 8 consecutive coarse cells); the rest cell by cell.
+  int x = x0;
+  for (; x < x1 && (x < 2 || (x >> 1) + 1 >= cw); ++x) {
+    const int px = x >> 1, s = (x & 1) ? px + 1 : px - 1;
+    PROLONG_CELL(s >= 0 && s < cw ? s : px)
+  }
+  if (!(x & 1)) {
+    const uint8 pmask = (uint8)(1, 1, 2, 2, 3, 3, 4, 4), smask = (uint8)(0, 2, 1, 3, 2, 4, 3, 5);
+    for (; x + 8 <= x1 && (x >> 1) + 6 < cw; x += 8) {
+      const int px = x >> 1;
+      const float8 E = vload8(0, ep + px - 1), S = vload8(0, es + px - 1);
+      const float8 pe = shuffle(E, pmask), se = shuffle(E, smask), ps = shuffle(S, pmask), ss = shuffle(S, smask);
+      const uint8 t = convert_uint8(vload8(0, tf + x));
+      const float8 ax = convert_float8((t >> 4) & 1u), ay = convert_float8((t >> 5) & 1u),
+                   axy = convert_float8((t >> 6) & 1u);
+      const float8 num = ((9.0f * pe + 3.0f * (ax * se)) + 3.0f * (ay * ps)) + axy * ss;
+      const float8 nrm = ((9.0f + 3.0f * ax) + 3.0f * ay) + axy;
+      const float8 old = vload8(0, vin + x);
+      const int8 fr = convert_int8((t & 3u) == (uint8)(1u));
+      vstore8(select(old, old + num / nrm, fr), 0, dst + x);
+    }
+  }
+  for (; x < x1; ++x) {
+    const int px = x >> 1, s = (x & 1) ? px + 1 : px - 1;
+    PROLONG_CELL(s >= 0 && s < cw ? s : px)
+  }
+#undef PROLONG_CELL
+}
+
+// The pass: with prolong, stage 0 is vin + P ec (ec: the coarse correction, cw x ch; tf: this
+// level's transfer bytes); then 2 * sweeps half-sweeps red, black, red, ... (the first from 0
+// with zero_guess). ring: 3 * (stages - 1) * w floats per band. With dots (the fine level's last
+// pass of a cycle, whose output is the preconditioned residual z and whose b is the residual r
+// the cycle was given): partial[y] = (z.r, z.rold) over each output row, formed while it is in cache.
+#define SMOOTH_ROWS_BODY(HALF_ROW)                                                                         \
+  const int k = get_global_id(0);                                                                          \
+  const int y0 = k * band;                                                                                 \
+  if (y0 >= h) return;                                                                                     \
+  const int y1 = min(h, y0 + band);                                                                        \
+  const int S = 2 * sweeps + prolong;                                                                      \
+  __global float* restrict rg = ring + (size_t)k * 3 * (S - 1) * w;                                        \
+  for (int j = y0 - (S - 1); j <= y1 - 1 + (S - 1); ++j) {                                                 \
+    for (int s = 0; s < S; ++s) {                                                                          \
+      const int r = j - s, ext = S - 1 - s;                                                                \
+      if (r < max(0, y0 - ext) || r > min(h - 1, y1 - 1 + ext)) continue;                                  \
+      __global float* dst = s == S - 1 ? vout + (size_t)r * w : rg + ((size_t)s * 3 + r % 3) * w;          \
+      if (prolong && s == 0) {                                                                             \
+        prolong_row(ec, cw, ch, tf + (size_t)r * w, vin + (size_t)r * w, dst, r, 0, w);                    \
+        continue;                                                                                          \
+      }                                                                                                    \
+      const int ru = max(r - 1, 0), rd = min(r + 1, h - 1);                                                \
+      /* the source: vin (row index) or the previous stage's ring (slot row % 3) */                       \
+      __global const float* src = s == 0 ? vin : rg + (size_t)(s - 1) * 3 * w;                            \
+      __global const float* up = s == 0 ? src + (size_t)ru * w : src + (size_t)(ru % 3) * w;              \
+      __global const float* mid = s == 0 ? src + (size_t)r * w : src + (size_t)(r % 3) * w;               \
+      __global const float* dn = s == 0 ? src + (size_t)rd * w : src + (size_t)(rd % 3) * w;              \
+      const int hs = s - prolong;                                                                          \
+      HALF_ROW(up, mid, dn, dst, r, hs & 1, zero_guess && hs == 0);                                        \
+    }                                                                                                      \
+    const int ro = j - (S - 1);                                                                            \
+    if (dots && ro >= y0 && ro < y1) {                                                                     \
+      const size_t o = (size_t)ro * w;                                                                     \
+      partial[ro] = row_dot2(vout + o, b + o, rold + o, w);                                                \
+    }                                                                                                      \
+  }
+
+__kernel void mg_smooth_rows_fine(__global const uchar* restrict code, __global const float* restrict vin,
+                                  __global float* restrict vout, __global const float* restrict b, int w, int h,
+                                  int zero_guess, int sweeps, int prolong, __global const float* restrict ec, int cw,
+                                  int ch, __global const uchar* restrict tf, int band, __global float* restrict ring,
+                                  __global const float* restrict rold, __global float2* restrict partial, int dots) {
+#define HALF_ROW_FINE(up, mid, dn, dst, r, color, zg) half_row_fine(code, b, up, mid, dn, dst, w, r, color, zg)
+  SMOOTH_ROWS_BODY(HALF_ROW_FINE)
+#undef HALF_ROW_FINE
+}
+
+__kernel void mg_smooth_rows_coarse(__global const float* restrict coef, __global const float* restrict vin,
+                                    __global float* restrict vout, __global const float* restrict b, int w, int h,
+                                    int zero_guess, int sweeps, int prolong, __global const float* restrict ec,
+                                    int cw, int ch, __global const uchar* restrict tf, int band,
+                                    __global float* restrict ring, __global const float* restrict rold,
+                                    __global float2* restrict partial, int dots) {
+#define HALF_ROW_COARSE(up, mid, dn, dst, r, color, zg) half_row_coarse(coef, b, up, mid, dn, dst, w, h, r, color, zg)
+  SMOOTH_ROWS_BODY(HALF_ROW_COARSE)
+#undef HALF_ROW_COARSE
 }
 
 // One full red-black sweep in a single pass (the two half-sweeps above, same arithmetic):
@@ -415,11 +445,6 @@ __kernel void mg_sweep_coarse(__global const float* coef, __global const float* 
                               __global const float* b, int w, int h, int zero_guess, __local float* tile) {
   COARSE_PLANES
   SWEEP_BODY(coarse_tile_sum(cE, cS, tile, t, tw, w, h, x, y, i), cD[i], cD[i] > 0.0f)
-}
-
-// Normalization of a fine cell's bilinear stencil from its transfer byte (bits 4, 5, 6).
-inline float transfer_norm(uint t) {
-  return (float)(9 + 3 * (int)((t >> 4) & 1u) + 3 * (int)((t >> 5) & 1u) + (int)((t >> 6) & 1u));
 }
 
 // r = b - A v at free cells, 0 elsewhere; with scaled != 0, r / transfer_norm(tcode) (the
@@ -516,56 +541,12 @@ __kernel void mg_restrict(__global const float* restrict sc, int fw, int fh, __g
 #undef RESTRICT_ROW
 }
 
-// vf += P ec at free fine cells: bilinear (9, 3, 3, 1) over the in-domain coarse cells
-// (transfer byte bits), renormalized; corrections are 0 at non-free coarse cells. Row
-// segments of the fine grid (w, h = fine size); ec rows: the parent row and the side row.
+// vf += P ec at free fine cells (prolong_row, in place). Row segments of the fine grid (w, h =
+// fine size). Used where no smoothing pass follows (post_smooth = 0, fused_sweeps).
 __kernel void mg_prolong(__global const float* restrict ec, int cw, int ch, __global const uchar* restrict tf,
-                         __global float* restrict vf, int w, int h, int seg) {
+                         __global float* vf, int w, int h, int seg) {
   SEG_BEGIN
-  const int py = y >> 1, sy = (y & 1) ? py + 1 : py - 1;
-  __global const float* ep = ec + (size_t)py * cw;
-  __global const float* es = ec + (size_t)(sy >= 0 && sy < ch ? sy : py) * cw;
-// Absent sides (bit 0) read a clamped cell with weight 0: 0 * e adds exactly 0 (e finite),
-// the same sums as skipping them.
-#define PROLONG_CELL(SX)                                                                  \
-  {                                                                                       \
-    const uint t = tf[r0 + x];                                                            \
-    const int px = x >> 1, sx = (SX);                                                     \
-    const float ax = (float)((t >> 4) & 1u), ay = (float)((t >> 5) & 1u), axy = (float)((t >> 6) & 1u); \
-    const float num = ((9.0f * ep[px] + 3.0f * (ax * ep[sx])) + 3.0f * (ay * es[px])) + axy * es[sx]; \
-    const float add = num / transfer_norm(t);                                             \
-    const float old = vf[r0 + x];                                                         \
-    vf[r0 + x] = (t & 3u) == 1u ? old + add : old;                                        \
-  }
-  // side column px -+ 1 (even / odd x), clamped to px where it leaves the coarse grid (its
-  // bit is 0 there). Interior: 8 fine cells (4 coarse columns) per step in explicit float8
-  // (parent and side values are shuffles of 8 consecutive coarse cells); the rest cell by cell.
-  int x = x0;
-  for (; x < x1 && (x < 2 || (x >> 1) + 1 >= cw); ++x) {
-    const int px = x >> 1, s = (x & 1) ? px + 1 : px - 1;
-    PROLONG_CELL(s >= 0 && s < cw ? s : px)
-  }
-  if (!(x & 1)) {
-    const uint8 pmask = (uint8)(1, 1, 2, 2, 3, 3, 4, 4), smask = (uint8)(0, 2, 1, 3, 2, 4, 3, 5);
-    for (; x + 8 <= x1 && (x >> 1) + 6 < cw; x += 8) {
-      const int px = x >> 1;
-      const float8 E = vload8(0, ep + px - 1), S = vload8(0, es + px - 1);
-      const float8 pe = shuffle(E, pmask), se = shuffle(E, smask), ps = shuffle(S, pmask), ss = shuffle(S, smask);
-      const uint8 t = convert_uint8(vload8(0, tf + r0 + x));
-      const float8 ax = convert_float8((t >> 4) & 1u), ay = convert_float8((t >> 5) & 1u),
-                   axy = convert_float8((t >> 6) & 1u);
-      const float8 num = ((9.0f * pe + 3.0f * (ax * se)) + 3.0f * (ay * ps)) + axy * ss;
-      const float8 nrm = ((9.0f + 3.0f * ax) + 3.0f * ay) + axy;
-      const float8 old = vload8(0, vf + r0 + x);
-      const int8 fr = convert_int8((t & 3u) == (uint8)(1u));
-      vstore8(select(old, old + num / nrm, fr), 0, vf + r0 + x);
-    }
-  }
-  for (; x < x1; ++x) {
-    const int px = x >> 1, s = (x & 1) ? px + 1 : px - 1;
-    PROLONG_CELL(s >= 0 && s < cw ? s : px)
-  }
-#undef PROLONG_CELL
+  prolong_row(ec, cw, ch, tf + r0, vf + r0, vf + r0, y, x0, x1);
 }
 
 // ---- outer loop: float-float iterate (xh + xl) ---------------------------------------

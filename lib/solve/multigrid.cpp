@@ -48,7 +48,9 @@ class DeviceOps : public CycleOps {
         op.back().write(planes.data, n * 12);
       }
     }
-    ring_ = cl::Buffer(ctx, ringFloats(L[0].w, L[0].h) * 4);  // the largest level's; coarser ones use less
+    std::size_t ring = 1;  // the largest pass's (a post-smoothing pass of kMaxPassSweeps with the prolongation)
+    for (const Level& lv : L) ring = std::max(ring, passRingFloats(lv.w, lv.h, passBand(lv.h), kMaxPassSweeps, true));
+    ring_ = cl::Buffer(ctx, ring * 4);
     host_b_.resize(L.back().cells());
     host_e_.resize(L.back().cells());
   }
@@ -78,26 +80,37 @@ class DeviceOps : public CycleOps {
     ctx_.setArg(kern, i++, int(zg));
     return i;
   }
+  // One smoothing pass (mg_smooth_rows_*): e_l (+ P e_{l+1} with prolong) -> `sweeps` sweeps.
+  void smoothPass(int l, const SmoothPass& pass, bool dots) {
+    const Level& lv = L[l];
+    const char* name = lv.fine ? "mg_smooth_rows_fine" : "mg_smooth_rows_coarse";
+    auto kern = k(name);
+    const int band = passBand(lv.h);
+    const bool pro = pass.prolong;
+    cl_uint i = setSweepArgs(kern, l, pass.zero_guess);
+    ctx_.setArg(kern, i++, pass.sweeps);
+    ctx_.setArg(kern, i++, int(pro));
+    ctx_.setArg(kern, i++, pro ? e[l + 1] : e[l]);  // ec (not read without prolong)
+    ctx_.setArg(kern, i++, pro ? L[l + 1].w : 1);
+    ctx_.setArg(kern, i++, pro ? L[l + 1].h : 1);
+    ctx_.setArg(kern, i++, kind[l]);  // transfer bytes
+    ctx_.setArg(kern, i++, band);
+    ctx_.setArg(kern, i++, ring_);
+    ctx_.setArg(kern, i++, rold_ ? *rold_ : b[l]);  // not read without dots
+    ctx_.setArg(kern, i++, partial_ ? *partial_ : ring_);
+    ctx_.setArg(kern, i++, int(dots));
+    // one work-item per work-group: tens of bands for the device to spread over its cores
+    // (left to choose the group size, PoCL ran the fine sweep ~1.6x slower)
+    enqueue(ctx_, kern, ::cl::NDRange(bands(lv.h, band)), ::cl::NDRange(1), name);
+    std::swap(e[l], e2[l]);
+    bytes += smoothPassBytes(lv, pro ? &L[l + 1] : nullptr, pass, dots);
+  }
   void sweep(int l, bool zg) override {
     const Level& lv = L[l];
-    if (!fused_) {  // one pass, no barriers (mg_sweep_rows_*)
-      const char* name = lv.fine ? "mg_sweep_rows_fine" : "mg_sweep_rows_coarse";
-      auto kern = k(name);
-      cl_uint i = setSweepArgs(kern, l, zg);
-      ctx_.setArg(kern, i++, kBand);
-      ctx_.setArg(kern, i++, ring_);
-      // the fine level's last sweep of the cycle forms (z.r, z.rold) for the outer loop
-      const bool dots = lv.fine && dots_in_sweep_ && --fine_sweeps_left_ == 0;
-      if (lv.fine) {
-        ctx_.setArg(kern, i++, *rold_);
-        ctx_.setArg(kern, i++, *partial_);
-        ctx_.setArg(kern, i++, int(dots));
-      }
-      // one work-item per work-group: a few hundred bands for the device to spread over its
-      // cores (left to choose the group size, PoCL ran the fine sweep ~1.6x slower)
-      enqueue(ctx_, kern, ::cl::NDRange(bands(lv.h)), ::cl::NDRange(1), name);
-      std::swap(e[l], e2[l]);
-      bytes += sweepBytes(lv, zg) + (dots ? 4.0 * double(lv.cells()) : 0.0);
+    if (!fused_) {
+      SmoothPass pass;
+      pass.zero_guess = zg;
+      smoothPass(l, pass, false);
       return;
     }
     auto kern = k(lv.fine ? "mg_sweep_fine" : "mg_sweep_coarse");
@@ -109,6 +122,17 @@ class DeviceOps : public CycleOps {
     enqueue(ctx_, kern, global, local, lv.fine ? "mg_sweep_fine" : "mg_sweep_coarse");
     std::swap(e[l], e2[l]);
     bytes += sweepBytes(lv, zg);
+  }
+  void presmooth(int l, int sweeps, bool zg) override {
+    if (fused_) return CycleOps::presmooth(l, sweeps, zg);
+    for (const SmoothPass& pass : smoothPasses(sweeps, zg, false)) smoothPass(l, pass, false);
+  }
+  void postsmooth(int l, int sweeps) override {
+    if (fused_ || sweeps == 0) return CycleOps::postsmooth(l, sweeps);
+    const std::vector<SmoothPass> passes = smoothPasses(sweeps, false, true);
+    // the fine level's last pass of the cycle forms (z.r, z.rold) for the outer loop
+    for (std::size_t i = 0; i < passes.size(); ++i)
+      smoothPass(l, passes[i], l == 0 && dots_in_sweep_ && i + 1 == passes.size());
   }
   void zero(int l) override { e[l].fillZero(); }
   void residualRestrict(int l) override {
@@ -137,10 +161,9 @@ class DeviceOps : public CycleOps {
   const std::vector<Level>& L;
   const CoarseSolver& coarse_;
   bool fused_ = false;
-  // the outer loop's (z.r, z.rold) come from the fine level's last sweep (not with fused_
-  // sweeps or without post-smoothing: then a separate mg_dot2 pass forms them)
+  // the outer loop's (z.r, z.rold) come from the fine level's last smoothing pass (not with
+  // fused_ sweeps or without post-smoothing: then a separate mg_dot2 pass forms them)
   bool dots_in_sweep_ = false;
-  int fine_sweeps_left_ = 0;  // set before each cycle to pre_smooth + post_smooth
   const cl::Buffer* rold_ = nullptr;
   const cl::Buffer* partial_ = nullptr;  // one float2 per fine row
   std::vector<cl::Buffer> e, e2, b, kind, op;  // e2: the other half of e's ping-pong
@@ -219,7 +242,6 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   rep.relative_residual = norm0 == 0 ? 0.0 : 1.0;
   double rz_old = 0;
   while (norm0 > 0 && rep.cycles < options.max_cycles && rep.relative_residual > options.tolerance) {
-    ops.fine_sweeps_left_ = options.pre_smooth + options.post_smooth;
     cycle(ops, rep.levels, 0, true, options.cycle, options);
     const bool recursive = recursiveResidual(options, rep.cycles);
     if (options.krylov) {

@@ -2,6 +2,7 @@
 // Internals shared by the OpenCL wrapper (multigrid.cpp), the C++ twin (multigrid_ref.cpp)
 // and the kernel-vs-twin tests: the level hierarchy, the coarsest-level direct solver and
 // the twin of every kernel of kernels/solve/multigrid.cl (same operations in the same order).
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -95,16 +96,31 @@ inline cl::Range rowRange(int w, int h) {
   return {std::size_t((w + kSegment - 1) / kSegment), std::size_t(h)};
 }
 
-// mg_sweep_rows_fine (one red-black sweep of the fine level in one pass): one work-item per
-// band of kBand rows, a ring of 3 rows per band in a scratch buffer of ringFloats floats.
-constexpr int kBand = 16;
+// mg_smooth_rows_* (smoothing passes): one work-item per band of passBand(h) rows; each pass
+// runs up to kMaxPassSweeps red-black sweeps (after the prolongation, in a post-smoothing pass),
+// with a ring of 3 rows per intermediate stage and band in a scratch buffer.
+constexpr int kBand = 16;  // rows per band of the outer-loop kernels
+constexpr int kMaxPassSweeps = 2;
 inline std::size_t bands(int h, int band = kBand) { return std::size_t((h + band - 1) / band); }
-inline std::size_t ringFloats(int w, int h, int band = kBand) { return bands(h, band) * 3 * std::size_t(w); }
+inline int passBand(int h) { return std::max(8, std::min(64, h / 32)); }
+// scratch floats of one pass of `sweeps` sweeps (+ the prolongation stage) on a w x h level
+inline std::size_t passRingFloats(int w, int h, int band, int sweeps, bool prolong) {
+  return bands(h, band) * 3 * std::size_t(2 * sweeps + (prolong ? 1 : 0) - 1) * std::size_t(w);
+}
+struct SmoothPass {
+  int sweeps = 1;           // red-black sweeps in the pass (1..kMaxPassSweeps)
+  bool zero_guess = false;  // the first half-sweep starts from 0
+  bool prolong = false;     // stage 0 adds the prolonged coarse correction
+};
+// How `sweeps` sweeps of one level split into passes (shared by the device and the twin's bytes).
+std::vector<SmoothPass> smoothPasses(int sweeps, bool zero_guess, bool prolong);
 
 // Modelled device bytes of each kernel on a level of `cells` cells (docs/kernels.md). A
 // zero-guess sweep does not read the old iterate.
 double smoothBytes(const Level& level, bool zero_guess = false);  // one half-sweep
-double sweepBytes(const Level& level, bool zero_guess = false);   // one fused red-black sweep
+double sweepBytes(const Level& level, bool zero_guess = false);   // one red-black sweep in one pass
+// one smoothing pass (coarse: the level below, for the prolongation's reads); dots: + r_old
+double smoothPassBytes(const Level& level, const Level* coarse, const SmoothPass& pass, bool dots);
 double residualBytes(const Level& level);  // residual of a level into the scratch
 double restrictBytes(const Level& fine, const Level& coarse);
 double prolongBytes(const Level& fine, const Level& coarse);
@@ -130,6 +146,17 @@ struct CycleOps {
   virtual void sweep(int l, bool zero_guess) {
     smooth(l, 0, zero_guess);
     smooth(l, 1, false);
+  }
+  // `sweeps` (>= 1) sweeps of e_l before the coarse correction (the device runs them in
+  // passes of several sweeps each)
+  virtual void presmooth(int l, int sweeps, bool zero_guess) {
+    for (int s = 0; s < sweeps; ++s) sweep(l, zero_guess && s == 0);
+  }
+  // e_l += P e_{l+1}, then `sweeps` (>= 0) sweeps (the device fuses the prolongation into the
+  // first pass)
+  virtual void postsmooth(int l, int sweeps) {
+    prolong(l);
+    for (int s = 0; s < sweeps; ++s) sweep(l, false);
   }
   virtual void zero(int l) = 0;                                // e_l = 0
   virtual void residualRestrict(int l) = 0;                    // b_{l+1} = R (b_l - A_l e_l)

@@ -136,21 +136,13 @@ void cycle(CycleOps& ops, int levels, int l, bool zero_guess, MultigridOptions::
     ops.coarseSolve(l);
     return;
   }
-  bool z = zero_guess;
-  if (o.pre_smooth == 0 && z) {
-    ops.zero(l);
-    z = false;
-  }
-  for (int s = 0; s < o.pre_smooth; ++s) {
-    ops.sweep(l, z);
-    z = false;
-  }
+  if (o.pre_smooth == 0 && zero_guess) ops.zero(l);
+  if (o.pre_smooth > 0) ops.presmooth(l, o.pre_smooth, zero_guess);
   ops.residualRestrict(l);
   cycle(ops, levels, l + 1, true, type, o);
   if (type == MultigridOptions::Cycle::F && l + 1 < levels - 1)
     cycle(ops, levels, l + 1, false, MultigridOptions::Cycle::V, o);
-  ops.prolong(l);
-  for (int s = 0; s < o.post_smooth; ++s) ops.sweep(l, false);
+  ops.postsmooth(l, o.post_smooth);
 }
 
 namespace {
@@ -167,11 +159,29 @@ class HostOps : public CycleOps {
     smoothRef(L[l], e[l], b[l], color, zg);
     bytes += smoothBytes(L[l], zg);
   }
-  // the device's one-pass sweep, for the same bytes model
-  void sweep(int l, bool zg) override {
-    smoothRef(L[l], e[l], b[l], 0, zg);
-    smoothRef(L[l], e[l], b[l], 1, false);
-    bytes += sweepBytes(L[l], zg) + (L[l].fine && --fine_sweeps_left == 0 ? 4.0 * double(L[l].cells()) : 0.0);
+  // the device's smoothing passes (for the same bytes model), computed sweep by sweep
+  void presmooth(int l, int sweeps, bool zg) override {
+    for (const SmoothPass& pass : smoothPasses(sweeps, zg, false)) {
+      for (int s = 0; s < pass.sweeps; ++s) {
+        smoothRef(L[l], e[l], b[l], 0, pass.zero_guess && s == 0);
+        smoothRef(L[l], e[l], b[l], 1, false);
+      }
+      bytes += smoothPassBytes(L[l], nullptr, pass, false);
+    }
+  }
+  void postsmooth(int l, int sweeps) override {
+    prolongRef(L[l], L[l + 1], e[l + 1], e[l]);
+    if (sweeps == 0) bytes += prolongBytes(L[l], L[l + 1]);
+    const std::vector<SmoothPass> passes = smoothPasses(sweeps, false, true);
+    for (std::size_t i = 0; i < passes.size(); ++i) {
+      for (int s = 0; s < passes[i].sweeps; ++s) {
+        smoothRef(L[l], e[l], b[l], 0, false);
+        smoothRef(L[l], e[l], b[l], 1, false);
+      }
+      // the fine level's last pass also forms (z.r, z.rold) on the device
+      const bool dots = l == 0 && dots_in_last_pass && i + 1 == passes.size();
+      bytes += smoothPassBytes(L[l], &L[l + 1], passes[i], dots);
+    }
   }
   void zero(int l) override { e[l].setTo(0); }
   void residualRestrict(int l) override {
@@ -192,7 +202,7 @@ class HostOps : public CycleOps {
   std::vector<cv::Mat> e, b;
   cv::Mat r_;
   double bytes = 0;
-  int fine_sweeps_left = 0;  // the last fine sweep of a cycle also forms (z.r, z.rold) on the device
+  bool dots_in_last_pass = false;  // the device forms (z.r, z.rold) in the fine level's last pass
 };
 
 }  // namespace
@@ -213,6 +223,7 @@ MultigridReport solvePoisson(const PoissonProblem& problem, cv::Mat& x, const Mu
   rep.pinned = P.pinned;
   rep.setup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   HostOps ops(levels, coarse);
+  ops.dots_in_last_pass = options.krylov && options.post_smooth > 0;
   const Level& fine = levels[0];
 
   cv::Mat xd, xf;  // double iterate (mixed) or float iterate
@@ -237,7 +248,6 @@ MultigridReport solvePoisson(const PoissonProblem& problem, cv::Mat& x, const Mu
   cv::Mat pd = cv::Mat::zeros(P.kind.size(), CV_64FC1), rold, zd, rnext;
   double rz_old = 0;
   while (norm0 > 0 && rep.cycles < options.max_cycles && rep.relative_residual > options.tolerance) {
-    ops.fine_sweeps_left = options.krylov && options.post_smooth > 0 ? options.pre_smooth + options.post_smooth : -1;
     cycle(ops, rep.levels, 0, true, options.cycle, options);
     ops.e[0].convertTo(zd, CV_64FC1);
     cv::Mat rcur;

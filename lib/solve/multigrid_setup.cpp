@@ -389,6 +389,26 @@ static double opBytes(const Level& L) { return L.fine ? 1.0 : 12.0; }  // code b
 // op, x read, b read, x written (cache lines hold both colours: the whole array moves)
 double smoothBytes(const Level& L, bool zg) { return double(L.cells()) * (opBytes(L) + (zg ? 0 : 4) + 4 + 4); }
 double sweepBytes(const Level& L, bool zg) { return smoothBytes(L, zg); }  // one pass: each array read once, one write
+// op, b, the old iterate (not with zero_guess) read, the result written; with the prolongation
+// also the transfer byte and the coarse correction; with dots r_old
+double smoothPassBytes(const Level& L, const Level* coarse, const SmoothPass& pass, bool dots) {
+  double b = double(L.cells()) * (opBytes(L) + 4 + 4 + (pass.zero_guess ? 0 : 4) + (pass.prolong ? 1 : 0) + (dots ? 4 : 0));
+  if (pass.prolong && coarse) b += 4.0 * double(coarse->cells());
+  return b;
+}
+
+std::vector<SmoothPass> smoothPasses(int sweeps, bool zero_guess, bool prolong) {
+  std::vector<SmoothPass> passes;
+  for (int done = 0; done < sweeps;) {
+    SmoothPass p;
+    p.sweeps = std::min(kMaxPassSweeps, sweeps - done);
+    p.zero_guess = zero_guess && done == 0;
+    p.prolong = prolong && done == 0;
+    passes.push_back(p);
+    done += p.sweeps;
+  }
+  return passes;
+}
 // op, x, b, transfer byte read, scaled residual written
 double residualBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 1 + 4); }
 double restrictBytes(const Level& f, const Level& c) { return double(f.cells()) * 4 + double(c.cells()) * (1 + 4); }

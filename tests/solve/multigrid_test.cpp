@@ -93,51 +93,68 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
         CAPTURE(zg);
         CHECK(relDiff(download(dout, lv.w, lv.h), t) <= 1e-5);
       }
-      // one-pass row-band sweep: equals a red then a black half-sweep
+      // smoothing pass (row pipeline): equals the prolongation (post-smoothing passes) and then
+      // `sweeps` red then black half-sweeps
       {
-        for (int band : {kBand, 1, 3}) {
-          for (int zg : {1, 0}) {
-            cl::Buffer dv = upload(ctx, v), dout(ctx, lv.cells() * 4), db = upload(ctx, b),
-                       ring(ctx, ringFloats(lv.w, lv.h, band) * 4);
-            auto k = ctx.kernel("solve/multigrid", "mg_sweep_rows" + suffix);
-            cl_uint a = 0;
-            ctx.setArg(k, a++, op);
-            ctx.setArg(k, a++, dv);
-            ctx.setArg(k, a++, dout);
-            ctx.setArg(k, a++, db);
-            ctx.setArg(k, a++, lv.w);
-            ctx.setArg(k, a++, lv.h);
-            ctx.setArg(k, a++, zg);
-            ctx.setArg(k, a++, band);
-            ctx.setArg(k, a++, ring);
-            // the fine sweep also forms (z.r, z.rold) per row: here rold = v
-            cl::Buffer part(ctx, std::size_t(lv.h) * 8);
-            if (lv.fine) {
+        cv::Mat ec;  // a coarse correction, 0 at non-free coarse cells
+        if (l + 1 < L.size()) {
+          const Level& c = L[l + 1];
+          ec = randomImage({c.w, c.h}, 1, 11 + l, -1, 1);
+          ec.setTo(0, c.kind != kFree);
+        }
+        for (int band : {passBand(lv.h), 1, 3})
+          for (int sweeps : {1, 2})
+            for (int mode : {0, 1, 2}) {  // zero guess, from v, prolongation + from v
+              if (mode == 2 && ec.empty()) continue;
+              const int zg = mode == 0, pro = mode == 2;
+              cl::Buffer dv = upload(ctx, v), dout(ctx, lv.cells() * 4), db = upload(ctx, b),
+                         ring(ctx, passRingFloats(lv.w, lv.h, band, sweeps, pro) * 4 + 4),
+                         dec = pro ? upload(ctx, ec) : upload(ctx, v);
+              auto k = ctx.kernel("solve/multigrid", "mg_smooth_rows" + suffix);
+              // the fine level's pass also forms (z.r, z.rold) per row: here rold = v
+              cl::Buffer part(ctx, std::size_t(lv.h) * 8);
+              cl_uint a = 0;
+              ctx.setArg(k, a++, op);
+              ctx.setArg(k, a++, dv);
+              ctx.setArg(k, a++, dout);
+              ctx.setArg(k, a++, db);
+              ctx.setArg(k, a++, lv.w);
+              ctx.setArg(k, a++, lv.h);
+              ctx.setArg(k, a++, zg);
+              ctx.setArg(k, a++, sweeps);
+              ctx.setArg(k, a++, pro);
+              ctx.setArg(k, a++, dec);
+              ctx.setArg(k, a++, pro ? L[l + 1].w : 1);
+              ctx.setArg(k, a++, pro ? L[l + 1].h : 1);
+              ctx.setArg(k, a++, kind);
+              ctx.setArg(k, a++, band);
+              ctx.setArg(k, a++, ring);
               ctx.setArg(k, a++, dv);
               ctx.setArg(k, a++, part);
-              ctx.setArg(k, a++, 1);
-            }
-            REQUIRE(ctx.queue().enqueueNDRangeKernel(k, ::cl::NullRange, ::cl::NDRange(bands(lv.h, band)),
-                                                     ::cl::NullRange) == CL_SUCCESS);
-            cv::Mat t = v.clone();
-            smoothRef(lv, t, b, 0, zg != 0);
-            smoothRef(lv, t, b, 1, false);
-            CAPTURE(band, zg);
-            const cv::Mat got = download(dout, lv.w, lv.h);
-            CHECK(relDiff(got, t) <= 1e-5);
-            if (lv.fine) {
-              std::vector<cv::Vec2f> pr(lv.h);
-              part.read(pr.data(), pr.size() * 8);
-              double zr = 0, zo = 0;
-              for (auto q : pr) {
-                zr += q[0];
-                zo += q[1];
+              ctx.setArg(k, a++, int(lv.fine));
+              REQUIRE(ctx.queue().enqueueNDRangeKernel(k, ::cl::NullRange, ::cl::NDRange(bands(lv.h, band)),
+                                                       ::cl::NullRange) == CL_SUCCESS);
+              cv::Mat t = v.clone();
+              if (pro) prolongRef(lv, L[l + 1], ec, t);
+              for (int sw = 0; sw < sweeps; ++sw) {
+                smoothRef(lv, t, b, 0, zg != 0 && sw == 0);
+                smoothRef(lv, t, b, 1, false);
               }
-              CHECK(zr == Approx(got.dot(b)).epsilon(1e-4).margin(1e-4));
-              CHECK(zo == Approx(got.dot(v)).epsilon(1e-4).margin(1e-4));
+              CAPTURE(band, sweeps, mode);
+              const cv::Mat got = download(dout, lv.w, lv.h);
+              CHECK(relDiff(got, t) <= 1e-5);
+              if (lv.fine) {
+                std::vector<cv::Vec2f> pr(lv.h);
+                part.read(pr.data(), pr.size() * 8);
+                double zr = 0, zo = 0;
+                for (auto q : pr) {
+                  zr += q[0];
+                  zo += q[1];
+                }
+                CHECK(zr == Approx(got.dot(b)).epsilon(1e-4).margin(1e-4));
+                CHECK(zo == Approx(got.dot(v)).epsilon(1e-4).margin(1e-4));
+              }
             }
-          }
-        }
       }
       // residual
       {
