@@ -12,7 +12,8 @@ add_library(retex_transfer
   orientation.cpp
   output.cpp
   pipeline.cpp
-  propagate.cpp)
+  propagate.cpp
+  evaluate.cpp)
 target_link_libraries(retex_transfer PUBLIC retex_geom retex_synth retex_io opencv_imgproc opencv_features2d opencv_objdetect opencv_flann
   PRIVATE Eigen3::Eigen)
 retex_warnings(retex_transfer)

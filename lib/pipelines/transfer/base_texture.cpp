@@ -78,11 +78,13 @@ BaseTexture buildBaseTexture(cl::Context& ctx, const MaterialGroup& group, const
     return out;
   }
   std::vector<PreparedPatch> members;
+  std::vector<double> photo_pixels;
   for (int i : group.patches) {
     RETEX_CHECK_INPUT(i >= 0 && i < int(patches.size()), "group", "patch index {} out of range", i);
     members.push_back(prepared[size_t(i)]);
+    photo_pixels.push_back(double(patches[size_t(i)].square.area()));
   }
-  out.trust = trustableRegions(members, options.trust);
+  out.trust = trustableRegions(members, options.trust, photo_pixels);
   out.reference_patch = group.patches[size_t(out.trust.reference)];
   const Patch& ref = patches[size_t(out.reference_patch)];
   cv::Mat valid;

@@ -2,8 +2,12 @@
 // Stage 6, second half, of the photo -> shape transfer (Wang et al. 2016, §4.4): the base
 // texture of one material group.
 //
-//  1. Reference: the group's patch with the largest mask area (the reference of
-//     trustableRegions, which registers every other patch of the group onto it).
+//  1. Reference: the group's patch sampled from the most photo pixels (its square's area;
+//     ties by rectified mask area) — the reference of trustableRegions, which registers
+//     every other patch of the group onto it. "Largest" is taken in the photo: on the
+//     ground-truth PELLO scene the largest rectified patch was the seat seen at a grazing
+//     angle (31² photo pixels stretched to 33×77 texels, blurred), the largest in the photo
+//     the backrest (43²).
 //  2. Reflectance of the reference: the estimated linear shading S (stage 5, photo grid) is
 //     resampled onto the rectified texels through the patch's source map; the photo texels
 //     are linearized (undo sRGB), divided by S / mean(S over the patch) (so the shading's

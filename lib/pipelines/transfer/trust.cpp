@@ -17,13 +17,19 @@ void TrustOptions::check() const {
   registration.check();
 }
 
-TrustResult trustableRegions(const std::vector<PreparedPatch>& patches, const TrustOptions& o) {
+TrustResult trustableRegions(const std::vector<PreparedPatch>& patches, const TrustOptions& o,
+                             const std::vector<double>& photo_pixels) {
   o.check();
   RETEX_CHECK_INPUT(!patches.empty(), "group", "a material group needs at least one patch");
+  RETEX_CHECK_INPUT(photo_pixels.empty() || photo_pixels.size() == patches.size(), "patches",
+                    "photo_pixels must be empty or have one entry per patch");
   TrustResult out;
   out.reference = 0;
+  auto key = [&](int i) {
+    return std::make_pair(photo_pixels.empty() ? 0.0 : photo_pixels[size_t(i)], double(patches[size_t(i)].area));
+  };
   for (int i = 1; i < int(patches.size()); ++i)
-    if (patches[i].area > patches[out.reference].area) out.reference = i;
+    if (key(i) > key(out.reference)) out.reference = i;
   const PreparedPatch& ref = patches[out.reference];
   const int cw = ref.image.cols / o.window, ch = ref.image.rows / o.window;
   std::vector<std::vector<float>> votes(size_t(std::max(0, cw * ch)));

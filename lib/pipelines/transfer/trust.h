@@ -40,7 +40,13 @@ struct TrustResult {
 };
 
 // `patches` are the group's prepared patches; the reference is the one with the largest
-// mask area (first on ties). InvalidInput when the list is empty.
-TrustResult trustableRegions(const std::vector<PreparedPatch>& patches, const TrustOptions& options = {});
+// mask area (first on ties) unless photo_pixels says otherwise. InvalidInput when the list
+// is empty.
+// `photo_pixels` (optional, one per patch): the photo pixels each patch was sampled from;
+// when given, the reference is the patch with the most of them (the most photo evidence;
+// a foreshortened patch, e.g. a seat seen at a grazing angle, has a large rectified area
+// of upsampled, blurred texels), ties broken by the rectified area.
+TrustResult trustableRegions(const std::vector<PreparedPatch>& patches, const TrustOptions& options = {},
+                             const std::vector<double>& photo_pixels = {});
 
 }  // namespace retex::transfer

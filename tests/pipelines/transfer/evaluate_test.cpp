@@ -1,0 +1,287 @@
+// Texture recovery figures (evaluate.h) and issue 7 item 11: ours against the naive
+// direct-projection baseline on the ground-truth product photos and on the project's scene.
+#include <catch2/catch.hpp>
+
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "geom/camera.h"
+#include "io/image.h"
+#include "io/mesh_io.h"
+#include "pipelines/transfer/evaluate.h"
+#include "pipelines/transfer/pipeline.h"
+#include "transfer_scene.h"
+
+namespace retex::test {
+
+namespace {
+
+nlohmann::json readJson(const fs::path& p) {
+  std::ifstream in(p);
+  REQUIRE(in.good());
+  return nlohmann::json::parse(in);
+}
+
+// A real tileable texture when the shared data is present, else a generated weave.
+cv::Mat someTexture() {
+  if (auto d = dataDir(); d && fs::exists(*d / "textures" / "blender_archimesh_fabric_diffuse.png"))
+    return io::readImage(*d / "textures" / "blender_archimesh_fabric_diffuse.png", {3, false});
+  cv::Mat t(128, 128, CV_32FC3);
+  for (int y = 0; y < t.rows; ++y)
+    for (int x = 0; x < t.cols; ++x) {
+      const bool a = ((x / 16) + (y / 32)) % 2 == 0;
+      t.at<cv::Vec3f>(y, x) = a ? cv::Vec3f(0.7f, 0.6f, 0.5f) : cv::Vec3f(0.3f, 0.25f, 0.2f);
+    }
+  return t;
+}
+
+// The truth rotated counter-clockwise on screen by `deg` and magnified by `f`.
+cv::Mat transformed(const transfer::TruthFrame& truth, double deg, double f, int n) {
+  return transfer::truthImage(truth, deg, f, n);
+}
+
+struct MethodFigures {
+  std::string method, material;
+  transfer::RecoveryFigures f;
+};
+
+}  // namespace
+
+TEST_CASE("evaluate: the autocorrelation search recovers a known rotation and scale", "[pipeline]") {
+  const cv::Mat tex = someTexture();
+  const transfer::TruthFrame truth = transfer::truthAtDensity(tex, 1.0, 160.0 / tex.cols);  // a 160² tile
+  for (const auto& [deg, f] : std::vector<std::pair<double, double>>{{0, 1}, {30, 1}, {-60, 1.25}, {12, 0.8}}) {
+    const cv::Mat img = transformed(truth, deg, f, 120);
+    double match = 0;
+    const cv::Vec2d r = transfer::autocorrelationSimilarity(img, truth, 36, 0.5, 2.0, &match);
+    CAPTURE(deg, f, r[0], r[1], match);
+    CHECK(r[0] == Approx(f).epsilon(0.04));
+    double d = std::fmod(r[1] - deg + 270.0, 180.0) - 90.0;  // modulo 180
+    CHECK(std::abs(d) < 2.5);
+    CHECK(match > 0.8);
+  }
+}
+
+TEST_CASE("evaluate: figures of the truth itself, a rotated copy and a wrong claim", "[pipeline]") {
+  const cv::Mat tex = someTexture();
+  const transfer::TruthFrame truth = transfer::truthAtDensity(tex, 1.0, 128.0 / tex.cols);
+  transfer::RecoveryOptions o;
+  o.crop = 64;
+  o.bds.exact_max_pairs = 0;  // PatchMatch: keeps the test short
+  o.bds.iterations = 8;
+  const transfer::RecoveryFigures same = transfer::measureRecovery(testContext(), transformed(truth, 0, 1, 96), truth, 0, o);
+  CAPTURE(same.symmetry_deg);
+  CHECK(same.scale_error < 0.03);
+  CHECK(same.orientation_error_deg < 2);
+  // A copy rotated by 40° that claims that rotation (α = -40: its top lies 40° clockwise
+  // of up, so on the surface the pattern stands upright): right orientation, low BDS.
+  const transfer::RecoveryFigures rotated_claimed =
+      transfer::measureRecovery(testContext(), transformed(truth, 40, 1, 96), truth, -40, o);
+  CAPTURE(rotated_claimed.orientation_deg, rotated_claimed.match);
+  CHECK(rotated_claimed.orientation_error_deg < 2.5);
+  // The same copy claiming no rotation: 40° off, and a higher BDS (the truth is compared upright).
+  const transfer::RecoveryFigures rotated_unclaimed =
+      transfer::measureRecovery(testContext(), transformed(truth, 40, 1, 96), truth, 0, o);
+  CAPTURE(rotated_unclaimed.orientation_deg);
+  CHECK(std::abs(rotated_unclaimed.orientation_error_deg - std::min(40.0, same.symmetry_deg - 40)) < 2.5);
+  CHECK(rotated_unclaimed.bds > rotated_claimed.bds);
+  // Scale: a copy at 1.3 times the size.
+  const transfer::RecoveryFigures big = transfer::measureRecovery(testContext(), transformed(truth, 0, 1.3, 96), truth, 0, o);
+  CHECK(big.scale_ratio == Approx(1.3).epsilon(0.04));
+  CHECK(big.bds > same.bds);
+  CAPTURE(same.bds, rotated_claimed.bds, rotated_unclaimed.bds, big.bds);
+
+  CHECK_THROWS_AS(transfer::measureRecovery(testContext(), cv::Mat(10, 10, CV_32FC3, cv::Scalar::all(0.5)), truth, 0, o),
+                  InvalidInput);
+  CHECK_THROWS_AS(transfer::truthAtDensity(cv::Mat(), 1, 1), InvalidInput);
+  o.crop = 8;
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
+}
+
+}  // namespace retex::test
+
+namespace retex::test {
+
+namespace {
+
+// One scene's figures: ours (runTransfer with default options, base textures 512²) and the
+// naive baseline, for every material whose true texture is known.
+std::vector<MethodFigures> sceneFigures(const std::string& name, const cv::Mat& photo, const io::Mesh& proxy,
+                                        const geom::Camera& cam, const std::map<std::string, std::pair<cv::Mat, double>>& truths,
+                                        const cv::Vec3d& up) {
+  const fs::path dir = freshTempDir("transfer_gt_" + name), out = dir / "out";
+  transfer::TransferOptions o;
+  o.texture_size = 512;
+  o.up = up;
+  o.keep_intermediates = (dir / "stages").string();
+  transfer::runTransfer(testContext(), photo, proxy, &cam, o, out);
+  const nlohmann::json groups = readJson(out / "textures" / "groups.json");
+  const nlohmann::json patches = readJson(dir / "stages" / "patches.json")["patches"];
+  const geom::RasterMaps maps = geom::rasterize(testContext(), proxy, cam);
+  const cv::Mat mask = transfer::objectMask(photo);
+  cv::Mat rgb;
+  if (photo.channels() == 4)
+    cv::cvtColor(photo, rgb, cv::COLOR_RGBA2RGB);
+  else
+    rgb = photo;
+  std::vector<MethodFigures> all;
+  for (const auto& g : groups["groups"]) {
+    for (const auto& pn : g["parts"]) {
+      const std::string part = pn.get<std::string>();
+      auto t = truths.find(part);
+      if (t == truths.end()) continue;
+      const double density = g["texels_per_unit"];
+      std::vector<int> ids;
+      for (size_t i = 0; i < proxy.part_names.size(); ++i)
+        if (proxy.part_names[i] == part) ids.push_back(int(i));
+      const transfer::NaiveTexture naive = transfer::naiveBaseTexture(rgb, mask, maps, ids, up);
+      transfer::RecoveryOptions ro;
+      ro.crop = naive.image.empty() ? 96 : std::min(96, naive.image.cols);
+      // Ours is judged against the truth on the face its base texture came from (the
+      // reference patch's), the baseline against the truth under its square.
+      cv::Vec3d ref_normal = up;
+      cv::Mat ours;
+      if (g["plain_color"].is_null()) {
+        ours = io::readImage(out / "textures" / g["texture"].get<std::string>(), {3, false});
+        for (const auto& p : patches)
+          if (p["index"] == g["reference_patch"])
+            ref_normal = {p["normal"][0].get<double>(), p["normal"][1].get<double>(), p["normal"][2].get<double>()};
+      } else {
+        const auto& c = g["plain_color"];
+        ours = cv::Mat(ro.crop, ro.crop, CV_32FC3, cv::Scalar(c[0].get<double>(), c[1].get<double>(), c[2].get<double>()));
+      }
+      const cv::Vec3d tn = std::abs(ref_normal.dot(up)) > 0.95 ? (naive.image.empty() ? cv::Vec3d(0, -1, 0) : naive.normal) : ref_normal;
+      const transfer::TruthFrame truth = transfer::boxProjectedTruth(t->second.first, t->second.second, density, tn, up);
+      const double alpha = g["texture_rotation_degrees"];
+      if (const char* dump = std::getenv("RETEX_EVAL_DUMP")) {
+        const fs::path dd = fs::path(dump) / (name + "_" + part);
+        fs::create_directories(dd);
+        io::writeImage(dd / "ours.png", ours(cv::Rect(0, 0, std::min(ours.cols, 256), std::min(ours.rows, 256))));
+        io::writeImage(dd / "truth.png", transfer::truthImage(truth, 0, 1, 96));
+        if (!naive.image.empty()) io::writeImage(dd / "naive.png", naive.image);
+        // truth | ours | naive at one texel scale (each 96² at most, 3× nearest).
+        auto panel = [](const cv::Mat& m) {
+          cv::Mat c = m(cv::Rect(0, 0, std::min(m.cols, 96), std::min(m.rows, 96))).clone(), big;
+          cv::Mat padded(96, 96, CV_32FC3, cv::Scalar(1, 0, 1));
+          c.copyTo(padded(cv::Rect(0, 0, c.cols, c.rows)));
+          cv::resize(padded, big, {}, 3, 3, cv::INTER_NEAREST);
+          return big;
+        };
+        cv::Mat row;
+        cv::hconcat(std::vector<cv::Mat>{panel(transfer::truthImage(truth, 0, 1, 96)), panel(ours),
+                                          naive.image.empty() ? panel(ours * 0) : panel(naive.image)},
+                    row);
+        io::writeImage(dd / "compare.png", row);
+      }
+      all.push_back({"ours", part, transfer::measureRecovery(testContext(), ours, truth, alpha, ro)});
+      if (!naive.image.empty()) {
+        const transfer::TruthFrame nt = transfer::boxProjectedTruth(t->second.first, t->second.second, density, naive.normal, up);
+        all.push_back({"naive", part, transfer::measureRecovery(testContext(), naive.image, nt, 0, ro)});
+      }
+      for (size_t k = all.size() - (naive.image.empty() ? 1 : 2); k < all.size(); ++k) {
+        const auto& f = all[k].f;
+        WARN(name << " " << part << " " << all[k].method << ": BDS " << f.bds << " (coh " << f.coherence << ", comp "
+                  << f.completeness << "), scale ratio " << f.scale_ratio << ", orientation " << f.orientation_deg
+                  << " deg (mod " << f.symmetry_deg << "), match " << f.match << ", crop " << f.crop << ", density "
+                  << density << ", alpha " << alpha);
+      }
+    }
+  }
+  return all;
+}
+
+// The project's ground-truth scene: the box chair of transfer_fixtures.h textured by box
+// projection in object space (as the Blender scenes: texture up = +z on vertical faces,
+// unmirrored seen from outside), `tpu` texels per unit, lit in linear RGB by a directional
+// light (0.3 ambient) and a point light above the seat's front corner, seen by the test
+// camera; S is a *different* mesh: the same chair scaled by (0.94, 1.06, 1.05).
+struct ProjectScene {
+  io::Mesh truth_mesh, proxy;
+  geom::Camera camera;
+  cv::Mat photo;  // RGBA float sRGB
+};
+
+ProjectScene projectScene(const cv::Mat& texture, double tpu, int size) {
+  ProjectScene s;
+  s.truth_mesh = chairMesh();
+  s.proxy = chairMesh();
+  for (auto v : s.proxy.tri.vertices()) {
+    auto p = s.proxy.tri.point(v);
+    s.proxy.tri.set_point(v, {p[0] * 0.94f, p[1] * 1.06f, p[2] * 1.05f});
+  }
+  s.camera = sceneCamera(size);
+  const geom::RasterMaps maps = geom::rasterize(testContext(), s.truth_mesh, s.camera);
+  cv::Vec3f light(0.3f, -0.5f, 0.8f);
+  light /= float(cv::norm(light));
+  const cv::Mat shade = lambert(maps, light, 0.3f);
+  const cv::Mat lin = transfer::srgbToLinear(texture);
+  const cv::Vec3d lp(0.2, -0.3, 1.0);
+  cv::Mat lit(maps.depth.size(), CV_32FC3, cv::Scalar::all(0)), alpha(maps.depth.size(), CV_32F, cv::Scalar(0));
+  for (int y = 0; y < lit.rows; ++y)
+    for (int x = 0; x < lit.cols; ++x) {
+      if (maps.face.at<int>(y, x) < 0) continue;
+      const cv::Vec3d X = s.camera.unproject(x + 0.5, y + 0.5, maps.depth.at<float>(y, x));
+      const cv::Vec3f n = maps.face_normal.at<cv::Vec3f>(y, x);
+      const int ax = std::abs(n[0]) >= std::abs(n[1]) && std::abs(n[0]) >= std::abs(n[2]) ? 0
+                     : std::abs(n[1]) >= std::abs(n[2])                                  ? 1
+                                                                                         : 2;
+      double u, v;  // right and up of the face seen from outside
+      if (ax == 0) u = n[0] > 0 ? X[1] : -X[1], v = X[2];
+      else if (ax == 1) u = n[1] > 0 ? -X[0] : X[0], v = X[2];
+      else u = X[0], v = n[2] > 0 ? X[1] : -X[1];
+      cv::Vec3d L = lp - X;
+      const double d2 = L.dot(L);
+      L /= std::sqrt(d2);
+      const double point = 0.25 * std::abs(n[0] * L[0] + n[1] * L[1] + n[2] * L[2]) / d2;
+      lit.at<cv::Vec3f>(y, x) = sampleWrap(lin, u * tpu, -v * tpu) * float(0.8 * shade.at<float>(y, x) + point);
+      alpha.at<float>(y, x) = 1;
+    }
+  std::vector<cv::Mat> ch;
+  cv::split(transfer::linearToSrgb(lit), ch);
+  ch.push_back(alpha);
+  cv::merge(ch, s.photo);
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("evaluate: ours against the naive baseline on the project's scene", "[pipeline]") {
+  bool real = false;
+  cv::Mat tex = sceneTexture(real);
+  if (auto d = dataDir(); d && fs::exists(*d / "textures" / "blender_archimesh_fabric_diffuse.png")) {
+    tex = io::readImage(*d / "textures" / "blender_archimesh_fabric_diffuse.png", {3, false});
+    real = true;
+  }
+  const double tpu = real ? 1.0 * tex.cols / 0.6 : 120;  // a 512² texture repeats every 0.6 units
+  const ProjectScene s = projectScene(tex, tpu, 384);
+  if (std::getenv("RETEX_EVAL_DUMP")) io::writeImage(fs::path(std::getenv("RETEX_EVAL_DUMP")) / "project_photo.png", s.photo);
+  std::map<std::string, std::pair<cv::Mat, double>> truths;
+  for (const char* part : {"seat", "back"}) truths[part] = {tex, tpu};
+  sceneFigures("project", s.photo, s.proxy, s.camera, truths, {0, 0, 1});
+}
+
+TEST_CASE("evaluate: ours against the naive baseline on the ground-truth product photos", "[pipeline][data]") {
+  const auto d = dataDir();
+  if (!d || !fs::exists(*d / "transfer_scenes" / "pello")) {
+    WARN("skipped: ../shared/data/transfer_scenes is absent");
+    return;
+  }
+  for (const std::string name : {"pello", "red_chair", "pello_permissive"}) {
+    const fs::path dir = *d / "transfer_scenes" / name;
+    const nlohmann::json scene = readJson(dir / "scene.json");
+    std::map<std::string, std::pair<cv::Mat, double>> truths;
+    for (const auto& [part, p] : scene["parts"].items())
+      if (!p["texture"].is_null())
+        truths[part] = {io::readImage(*d / "textures" / p["texture"].get<std::string>(), {3, false}),
+                        p["texels_per_unit"].get<double>()};
+    const cv::Mat photo = io::readImage(dir / "photo.png", {4, true});
+    const io::Mesh proxy = io::readMesh(dir / "proxy.obj");
+    const geom::Camera cam = geom::readCamera(dir / "camera.json");
+    sceneFigures(name, photo, proxy, cam, truths, {0, 0, 1});
+  }
+}
+
+}  // namespace retex::test
