@@ -449,54 +449,59 @@ __kernel void mg_sweep_coarse(__global const float* coef, __global const float* 
 
 // r = b - A v at free cells, 0 elsewhere; with scaled != 0, r / transfer_norm(tcode) (the
 // first step of the restriction, fused here).
-__kernel void mg_residual_fine(__global const uchar* restrict code, __global const float* restrict v,
-                               __global const float* restrict b, __global float* restrict r, int w, int h,
-                               __global const uchar* restrict tcode, int scaled, int seg) {
-  SEG_BEGIN
+// Cells x0 .. x1 - 1 of row y: dst = b - A v at free cells, 0 elsewhere (dst: the row's
+// output); with scaled, divided by transfer_norm(tcode) (the first step of the restriction).
+inline void residual_row_fine(__global const uchar* restrict code, __global const float* restrict v,
+                              __global const float* restrict b, __global const uchar* restrict tcode,
+                              __global float* restrict dst, int w, int h, int y, int x0, int x1, int scaled) {
+  const size_t r0 = (size_t)y * w;
+  const size_t rN = y > 0 ? r0 - w : r0, rS = y + 1 < h ? r0 + w : r0;
   ROW_LOOP({
     const uint c = code[r0 + x];
     const float res = b[r0 + x] - ((float)popcount4(c) * v[r0 + x] - FINE_SUM(v, c));
     const float tn = transfer_norm(tcode[r0 + x]);
     const float out = scaled ? res / tn : res;
-    r[r0 + x] = (c & KFREE) ? out : 0.0f;
+    dst[x] = (c & KFREE) ? out : 0.0f;
   })
 }
 
-__kernel void mg_residual_coarse(__global const float* restrict coef, __global const float* restrict v,
-                                 __global const float* restrict b, __global float* restrict r, int w, int h,
-                                 __global const uchar* restrict tcode, int scaled, int seg) {
-  SEG_BEGIN
+inline void residual_row_coarse(__global const float* restrict coef, __global const float* restrict v,
+                                __global const float* restrict b, __global const uchar* restrict tcode,
+                                __global float* restrict dst, int w, int h, int y, int x0, int x1, int scaled) {
+  const size_t r0 = (size_t)y * w;
+  const size_t rN = y > 0 ? r0 - w : r0, rS = y + 1 < h ? r0 + w : r0;
   COARSE_ROW_MASKS
   ROW_LOOP({
     const float diag = cD[r0 + x];
     const float res = b[r0 + x] - (diag * v[r0 + x] - COARSE_SUM(v));
     const float tn = transfer_norm(tcode[r0 + x]);
     const float out = scaled ? res / tn : res;
-    r[r0 + x] = diag > 0.0f ? out : 0.0f;
+    dst[x] = diag > 0.0f ? out : 0.0f;
   })
 }
 
-// Full weighting bc = P^T r from the scaled residual sc (0 at non-free fine cells): the fixed
-// tensor stencil (1 3 3 1) x (1 3 3 1) over the 4x4 fine cells around coarse cell (cx, cy).
-// Fine rows / columns outside the grid read a clamped cell with weight 0 (adds exactly 0).
-// Row segments of the coarse grid (w, h = coarse size).
-__kernel void mg_restrict(__global const float* restrict sc, int fw, int fh, __global const uchar* restrict ckind,
-                          __global float* restrict bc, int w, int h, int seg) {
+__kernel void mg_residual_fine(__global const uchar* restrict code, __global const float* restrict v,
+                               __global const float* restrict b, __global float* restrict r, int w, int h,
+                               __global const uchar* restrict tcode, int scaled, int seg) {
   SEG_BEGIN
-  const int fy0 = 2 * y - 1;
-  __global const float* rows[4];
-  float wy[4];
-  for (int j = 0; j < 4; ++j) {
-    const int fy = fy0 + j;
-    const int in = fy >= 0 && fy < fh;
-    rows[j] = sc + (size_t)(in ? fy : 2 * y) * fw;
-    wy[j] = in ? (j == 0 || j == 3 ? 1.0f : 3.0f) : 0.0f;
-  }
-  __global const float* q0 = rows[0];
-  __global const float* q1 = rows[1];
-  __global const float* q2 = rows[2];
-  __global const float* q3 = rows[3];
-  const float wy0 = wy[0], wy1 = wy[1], wy2 = wy[2], wy3 = wy[3];
+  residual_row_fine(code, v, b, tcode, r + r0, w, h, y, x0, x1, scaled);
+}
+
+__kernel void mg_residual_coarse(__global const float* restrict coef, __global const float* restrict v,
+                                 __global const float* restrict b, __global float* restrict r, int w, int h,
+                                 __global const uchar* restrict tcode, int scaled, int seg) {
+  SEG_BEGIN
+  residual_row_coarse(coef, v, b, tcode, r + r0, w, h, y, x0, x1, scaled);
+}
+
+// Full weighting bc = P^T r from the scaled residual (0 at non-free fine cells): the fixed
+// tensor stencil (1 3 3 1) x (1 3 3 1) over the 4x4 fine cells around coarse cell (cx, cy).
+// restrict_row: cells x0 .. x1 - 1 of coarse row y (out, ck: that row of bc and of the coarse
+// transfer bytes) from the fine rows 2y - 1 .. 2y + 2 (q0..q3, weights wy0..wy3; a row outside
+// the fine grid is given as row 2y with weight 0, which adds exactly 0); fw: fine width.
+inline void restrict_row(__global const float* q0, __global const float* q1, __global const float* q2,
+                         __global const float* q3, float wy0, float wy1, float wy2, float wy3,
+                         __global const uchar* restrict ck, __global float* restrict out, int fw, int x0, int x1) {
 #define RESTRICT_ROW(q, fxa, fxb, fxc, fxd, wa, wd) \
   ((((0.0f + (wa) * (q)[fxa]) + 3.0f * (q)[fxb]) + 3.0f * (q)[fxc]) + (wd) * (q)[fxd])
 #define RESTRICT_CELL(fxa, fxb, fxc, fxd, wa, wd)                                                                \
@@ -506,7 +511,7 @@ __kernel void mg_restrict(__global const float* restrict sc, int fw, int fh, __g
     acc += wy1 * RESTRICT_ROW(q1, fxa, fxb, fxc, fxd, wa, wd);                                                     \
     acc += wy2 * RESTRICT_ROW(q2, fxa, fxb, fxc, fxd, wa, wd);                                                     \
     acc += wy3 * RESTRICT_ROW(q3, fxa, fxb, fxc, fxd, wa, wd);                                                     \
-    bc[r0 + x] = (ckind[r0 + x] & 3u) == 1u ? acc : 0.0f;                                                          \
+    out[x] = (ck[x] & 3u) == 1u ? acc : 0.0f;                                                                      \
   }
   int x = x0;
   // columns 2x - 1 .. 2x + 2; the first (x = 0) and the ones reaching past the fine grid are
@@ -521,7 +526,7 @@ __kernel void mg_restrict(__global const float* restrict sc, int fw, int fh, __g
     acc += wy2 * RESTRICT_ROW_E(q2);
     acc += wy3 * RESTRICT_ROW_E(q3);
 #undef RESTRICT_ROW_E
-    bc[r0 + x] = (ckind[r0 + x] & 3u) == 1u ? acc : 0.0f;
+    out[x] = (ck[x] & 3u) == 1u ? acc : 0.0f;
   }
   const int xb = min(x1, (fw - 2) / 2);  // 2x + 2 <= fw - 1
   for (; x < xb; ++x) RESTRICT_CELL(2 * x - 1, 2 * x, 2 * x + 1, 2 * x + 2, 1.0f, 1.0f)
@@ -535,10 +540,70 @@ __kernel void mg_restrict(__global const float* restrict sc, int fw, int fh, __g
     acc += wy2 * RESTRICT_ROW_E(q2);
     acc += wy3 * RESTRICT_ROW_E(q3);
 #undef RESTRICT_ROW_E
-    bc[r0 + x] = (ckind[r0 + x] & 3u) == 1u ? acc : 0.0f;
+    out[x] = (ck[x] & 3u) == 1u ? acc : 0.0f;
   }
 #undef RESTRICT_CELL
 #undef RESTRICT_ROW
+}
+
+// Row segments of the coarse grid (w, h = coarse size) from the scaled residual sc.
+__kernel void mg_restrict(__global const float* restrict sc, int fw, int fh, __global const uchar* restrict ckind,
+                          __global float* restrict bc, int w, int h, int seg) {
+  SEG_BEGIN
+  __global const float* rows[4];
+  float wy[4];
+  for (int j = 0; j < 4; ++j) {
+    const int fy = 2 * y - 1 + j;
+    const int in = fy >= 0 && fy < fh;
+    rows[j] = sc + (size_t)(in ? fy : 2 * y) * fw;
+    wy[j] = in ? (j == 0 || j == 3 ? 1.0f : 3.0f) : 0.0f;
+  }
+  restrict_row(rows[0], rows[1], rows[2], rows[3], wy[0], wy[1], wy[2], wy[3], ckind + r0, bc + r0, fw, x0, x1);
+}
+
+// The residual and the restriction in one pass: one work-item per band of `band` coarse rows
+// (w, h: the fine level; cw, ch: the coarse one); the scaled residual rows 2y - 1 .. 2y + 2 a
+// coarse row y needs are kept in a ring of 4 rows (ring: 4 * w floats per band; the first row
+// of a band is recomputed by the band above).
+#define RESIDUAL_RESTRICT_BODY(RES_ROW)                                                               \
+  const int k = get_global_id(0);                                                                     \
+  const int cy0 = k * band;                                                                           \
+  if (cy0 >= ch) return;                                                                              \
+  const int cy1 = min(ch, cy0 + band);                                                                \
+  __global float* restrict rg = ring + (size_t)k * 4 * w;                                             \
+  int next = max(0, 2 * cy0 - 1); /* the next fine row to evaluate */                                 \
+  for (int cy = cy0; cy < cy1; ++cy) {                                                                \
+    for (; next <= min(h - 1, 2 * cy + 2); ++next) RES_ROW(rg + (size_t)(next % 4) * w, next);        \
+    __global const float* q[4];                                                                       \
+    float wy[4];                                                                                      \
+    for (int j = 0; j < 4; ++j) {                                                                     \
+      const int fy = 2 * cy - 1 + j;                                                                  \
+      const int in = fy >= 0 && fy < h;                                                               \
+      q[j] = rg + (size_t)((in ? fy : 2 * cy) % 4) * w;                                               \
+      wy[j] = in ? (j == 0 || j == 3 ? 1.0f : 3.0f) : 0.0f;                                           \
+    }                                                                                                 \
+    const size_t c0 = (size_t)cy * cw;                                                                \
+    restrict_row(q[0], q[1], q[2], q[3], wy[0], wy[1], wy[2], wy[3], ckind + c0, bc + c0, w, 0, cw);  \
+  }
+
+__kernel void mg_residual_restrict_fine(__global const uchar* restrict code, __global const float* restrict v,
+                                        __global const float* restrict b, int w, int h,
+                                        __global const uchar* restrict tcode, __global const uchar* restrict ckind,
+                                        __global float* restrict bc, int cw, int ch, int band,
+                                        __global float* restrict ring) {
+#define RES_ROW_FINE(dst, fy) residual_row_fine(code, v, b, tcode, dst, w, h, fy, 0, w, 1)
+  RESIDUAL_RESTRICT_BODY(RES_ROW_FINE)
+#undef RES_ROW_FINE
+}
+
+__kernel void mg_residual_restrict_coarse(__global const float* restrict coef, __global const float* restrict v,
+                                          __global const float* restrict b, int w, int h,
+                                          __global const uchar* restrict tcode, __global const uchar* restrict ckind,
+                                          __global float* restrict bc, int cw, int ch, int band,
+                                          __global float* restrict ring) {
+#define RES_ROW_COARSE(dst, fy) residual_row_coarse(coef, v, b, tcode, dst, w, h, fy, 0, w, 1)
+  RESIDUAL_RESTRICT_BODY(RES_ROW_COARSE)
+#undef RES_ROW_COARSE
 }
 
 // vf += P ec at free fine cells (prolong_row, in place). Row segments of the fine grid (w, h =

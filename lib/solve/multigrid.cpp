@@ -49,7 +49,11 @@ class DeviceOps : public CycleOps {
       }
     }
     std::size_t ring = 1;  // the largest pass's (a post-smoothing pass of kMaxPassSweeps with the prolongation)
-    for (const Level& lv : L) ring = std::max(ring, passRingFloats(lv.w, lv.h, passBand(lv.h), kMaxPassSweeps, true));
+    for (std::size_t l = 0; l < L.size(); ++l) {
+      const Level& lv = L[l];
+      ring = std::max(ring, passRingFloats(lv.w, lv.h, passBand(lv.h), kMaxPassSweeps, true));
+      if (l + 1 < L.size()) ring = std::max(ring, restrictRingFloats(lv.w, L[l + 1].h, passBand(L[l + 1].h)));
+    }
     ring_ = cl::Buffer(ctx, ring * 4);
     host_b_.resize(L.back().cells());
     host_e_.resize(L.back().cells());
@@ -135,14 +139,28 @@ class DeviceOps : public CycleOps {
       smoothPass(l, passes[i], l == 0 && dots_in_sweep_ && i + 1 == passes.size());
   }
   void zero(int l) override { e[l].fillZero(); }
+  // b_{l+1} = R (b_l - A_l e_l) in one pass (mg_residual_restrict_*: bands of coarse rows, the
+  // scaled residual rows in a ring)
   void residualRestrict(int l) override {
     const Level &f = L[l], &c = L[l + 1];
-    auto res = k(f.fine ? "mg_residual_fine" : "mg_residual_coarse");
-    // the scaled residual goes to e2[l] (e's ping-pong partner, free between sweeps)
-    ctx_.run(res, rows(f), op[l], e[l], b[l], e2[l], f.w, f.h, kind[l], 1, kSegment);  // residual / stencil norm
-    auto rst = k("mg_restrict");
-    ctx_.run(rst, rows(c), e2[l], f.w, f.h, kind[l + 1], b[l + 1], c.w, c.h, kSegment);
-    bytes += residualBytes(f) + restrictBytes(f, c);
+    const char* name = f.fine ? "mg_residual_restrict_fine" : "mg_residual_restrict_coarse";
+    auto kern = k(name);
+    const int band = passBand(c.h);
+    cl_uint i = 0;
+    ctx_.setArg(kern, i++, op[l]);
+    ctx_.setArg(kern, i++, e[l]);
+    ctx_.setArg(kern, i++, b[l]);
+    ctx_.setArg(kern, i++, f.w);
+    ctx_.setArg(kern, i++, f.h);
+    ctx_.setArg(kern, i++, kind[l]);
+    ctx_.setArg(kern, i++, kind[l + 1]);
+    ctx_.setArg(kern, i++, b[l + 1]);
+    ctx_.setArg(kern, i++, c.w);
+    ctx_.setArg(kern, i++, c.h);
+    ctx_.setArg(kern, i++, band);
+    ctx_.setArg(kern, i++, ring_);
+    enqueue(ctx_, kern, ::cl::NDRange(bands(c.h, band)), ::cl::NDRange(1), name);
+    bytes += residualRestrictBytes(f, c);
   }
   void prolong(int l) override {
     const Level &f = L[l], &c = L[l + 1];

@@ -107,6 +107,8 @@ inline int passBand(int h) { return std::max(8, std::min(64, h / 32)); }
 inline std::size_t passRingFloats(int w, int h, int band, int sweeps, bool prolong) {
   return bands(h, band) * 3 * std::size_t(2 * sweeps + (prolong ? 1 : 0) - 1) * std::size_t(w);
 }
+// mg_residual_restrict_*: 4 fine rows (of width fw) per band of coarse rows (ch rows in all)
+inline std::size_t restrictRingFloats(int fw, int ch, int band) { return bands(ch, band) * 4 * std::size_t(fw); }
 struct SmoothPass {
   int sweeps = 1;           // red-black sweeps in the pass (1..kMaxPassSweeps)
   bool zero_guess = false;  // the first half-sweep starts from 0
@@ -123,6 +125,7 @@ double sweepBytes(const Level& level, bool zero_guess = false);   // one red-bla
 double smoothPassBytes(const Level& level, const Level* coarse, const SmoothPass& pass, bool dots);
 double residualBytes(const Level& level);  // residual of a level into the scratch
 double restrictBytes(const Level& fine, const Level& coarse);
+double residualRestrictBytes(const Level& fine, const Level& coarse);  // the fused pass
 double prolongBytes(const Level& fine, const Level& coarse);
 double outerResidualBytes(const Level& fine, bool mixed);  // mg_outer_residual (its norm included)
 double outerDirectionBytes(const Level& fine);             // mg_cg_direction (p', its two dot products)

@@ -187,7 +187,7 @@ class HostOps : public CycleOps {
   void residualRestrict(int l) override {
     residualRef(L[l], e[l], b[l], r_);
     restrictRef(L[l], L[l + 1], r_, b[l + 1]);
-    bytes += residualBytes(L[l]) + restrictBytes(L[l], L[l + 1]);
+    bytes += residualRestrictBytes(L[l], L[l + 1]);  // the device's fused pass
   }
   void prolong(int l) override {
     prolongRef(L[l], L[l + 1], e[l + 1], e[l]);

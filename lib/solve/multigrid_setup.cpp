@@ -411,6 +411,10 @@ std::vector<SmoothPass> smoothPasses(int sweeps, bool zero_guess, bool prolong) 
 }
 // op, x, b, transfer byte read, scaled residual written
 double residualBytes(const Level& L) { return double(L.cells()) * (opBytes(L) + 4 + 4 + 1 + 4); }
+// op, x, b, transfer byte of the fine level read; the coarse kind read and b written
+double residualRestrictBytes(const Level& f, const Level& c) {
+  return double(f.cells()) * (opBytes(f) + 4 + 4 + 1) + double(c.cells()) * (1 + 4);
+}
 double restrictBytes(const Level& f, const Level& c) { return double(f.cells()) * 4 + double(c.cells()) * (1 + 4); }
 double prolongBytes(const Level& f, const Level& c) { return double(f.cells()) * (1 + 4 + 4) + double(c.cells()) * 4; }
 // code, x (hi + lo when mixed), b read; r written (its row norms leave from cache)

@@ -173,6 +173,32 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
         const Level& c = L[l + 1];
         const cv::Mat ctcode = l + 2 < L.size() ? transferCode(c, L[l + 2]) : c.kind;
         cl::Buffer ckind = upload(ctx, ctcode);
+        // residual and restriction in one pass: equals restrictRef(residualRef)
+        for (int band : {passBand(c.h), 1, 3}) {
+          cl::Buffer dv = upload(ctx, v), db = upload(ctx, b), dbc(ctx, c.cells() * 4),
+                     ring(ctx, restrictRingFloats(lv.w, c.h, band) * 4);
+          auto k = ctx.kernel("solve/multigrid", "mg_residual_restrict" + suffix);
+          cl_uint a = 0;
+          ctx.setArg(k, a++, op);
+          ctx.setArg(k, a++, dv);
+          ctx.setArg(k, a++, db);
+          ctx.setArg(k, a++, lv.w);
+          ctx.setArg(k, a++, lv.h);
+          ctx.setArg(k, a++, kind);
+          ctx.setArg(k, a++, ckind);
+          ctx.setArg(k, a++, dbc);
+          ctx.setArg(k, a++, c.w);
+          ctx.setArg(k, a++, c.h);
+          ctx.setArg(k, a++, band);
+          ctx.setArg(k, a++, ring);
+          REQUIRE(ctx.queue().enqueueNDRangeKernel(k, ::cl::NullRange, ::cl::NDRange(bands(c.h, band)),
+                                                   ::cl::NullRange) == CL_SUCCESS);
+          cv::Mat rr, tb;
+          residualRef(lv, v, b, rr);
+          restrictRef(lv, c, rr, tb);
+          CAPTURE(band);
+          CHECK(relDiff(download(dbc, c.w, c.h), tb) <= 1e-5);
+        }
         // restriction (from the scaled residual)
         cl::Buffer dr = upload(ctx, restrictScaleRef(lv, c, b)), dbc(ctx, c.cells() * 4);
         auto rk = ctx.kernel("solve/multigrid", "mg_restrict");
