@@ -15,6 +15,14 @@
 #define KFREE 16
 
 inline int popcount4(uint c) { return (int)((c & 1u) + ((c >> 1) & 1u) + ((c >> 2) & 1u) + ((c >> 3) & 1u)); }
+// The fine smoother multiplies by the reciprocal of the neighbour count (1..4 at free cells)
+// instead of dividing by it (a division per cell was a large part of a half-sweep on the CPU
+// device); 1/3 is the float nearest to it, as in the twin.
+inline float inv_count(int n) { return n == 1 ? 1.0f : n == 2 ? 0.5f : n == 3 ? (1.0f / 3.0f) : 0.25f; }
+inline float8 inv_count8(int8 n) {
+  return select(select(select((float8)(0.25f), (float8)(1.0f / 3.0f), n == (int8)(3)), (float8)(0.5f), n == (int8)(2)),
+                (float8)(1.0f), n == (int8)(1));
+}
 
 // (sum a*b, sum a*c) over one row of n floats (c may equal b), in 8 float lanes (explicit
 // float8: the compiler does not reorder a scalar float sum into vector lanes).
@@ -106,13 +114,13 @@ __kernel void mg_smooth_fine(__global const uchar* restrict code, __global const
   if (zero_guess) {
     ROW_LOOP({
       const uint c = code[r0 + x];
-      const float nv = b[r0 + x] / (float)popcount4(c);
+      const float nv = b[r0 + x] * inv_count(popcount4(c));
       vout[r0 + x] = (((x + y) & 1) == color && (c & KFREE)) ? nv : 0.0f;
     })
   } else {
     ROW_LOOP({
       const uint c = code[r0 + x];
-      const float nv = (b[r0 + x] + FINE_SUM(vin, c)) / (float)popcount4(c);
+      const float nv = (b[r0 + x] + FINE_SUM(vin, c)) * inv_count(popcount4(c));
       const float old = vin[r0 + x];
       vout[r0 + x] = (((x + y) & 1) == color && (c & KFREE)) ? nv : old;
     })
@@ -165,7 +173,7 @@ inline void half_row_fine(__global const uchar* restrict code, __global const fl
   if (zero_guess) {
     for (int x = 0; x < w; ++x) {
       const uint c = cr[x];
-      const float nv = br[x] / (float)popcount4(c);
+      const float nv = br[x] * inv_count(popcount4(c));
       dst[x] = (((x + par) & 1) == 0 && (c & KFREE)) ? nv : 0.0f;
     }
     return;
@@ -175,7 +183,7 @@ inline void half_row_fine(__global const uchar* restrict code, __global const fl
     const uint c = cr[x];                                                                                \
     const float s = (((0.0f + (float)(c & 1u) * up[x]) + (float)((c >> 1) & 1u) * dn[x]) +               \
                      (float)((c >> 2) & 1u) * mid[xw]) + (float)((c >> 3) & 1u) * mid[xe];               \
-    const float nv = (br[x] + s) / (float)popcount4(c);                                                  \
+    const float nv = (br[x] + s) * inv_count(popcount4(c));                                              \
     const float old = mid[x];                                                                            \
     dst[x] = (((x + par) & 1) == 0 && (c & KFREE)) ? nv : old;                                           \
   }
@@ -195,9 +203,9 @@ inline void half_row_fine(__global const uchar* restrict code, __global const fl
                          convert_float8((c >> 1) & 1u) * vload8(0, dn + x)) +
                         convert_float8((c >> 2) & 1u) * vload8(0, mid + x - 1)) +
                        convert_float8((c >> 3) & 1u) * vload8(0, mid + x + 1);
-      const float8 d = convert_float8(convert_int8(c & 1u) + convert_int8((c >> 1) & 1u) +
-                                      convert_int8((c >> 2) & 1u) + convert_int8((c >> 3) & 1u));
-      const float8 nv = (vload8(0, br + x) + s) / d;
+      const int8 d = convert_int8(c & 1u) + convert_int8((c >> 1) & 1u) + convert_int8((c >> 2) & 1u) +
+                     convert_int8((c >> 3) & 1u);
+      const float8 nv = (vload8(0, br + x) + s) * inv_count8(d);
       const int8 upd = upd_colour & ((c & (uint8)(KFREE)) != (uint8)(0u));
       vstore8(select(vload8(0, mid + x), nv, upd), 0, dst + x);
     }
@@ -384,7 +392,7 @@ __kernel void mg_smooth_rows_coarse(__global const float* restrict coef, __globa
 // updates the red cells of the tile and a 1-cell halo there, then the black cells of the tile,
 // and writes the tile to vout (ping-pong: vout != vin, so neighbouring groups read old values).
 // `tile` holds (lx + 4) * (ly + 4) floats. COARSE selects the coefficient-plane operator.
-#define SWEEP_BODY(OPERATOR_SUM, DIAG, FREE)                                                        \
+#define SWEEP_BODY(OPERATOR_SUM, SCALE, FREE)                                                        \
   const int lx = get_local_size(0), ly = get_local_size(1);                                        \
   const int ox = get_group_id(0) * lx - 2, oy = get_group_id(1) * ly - 2;                          \
   const int tw = lx + 4, th = ly + 4, nt = lx * ly;                                                \
@@ -401,7 +409,7 @@ __kernel void mg_smooth_rows_coarse(__global const float* restrict coef, __globa
     const size_t i = (size_t)y * w + x;                                                            \
     const int t = ty * tw + tx;                                                                    \
     if (!(FREE)) continue;                                                                         \
-    tile[t] = (b[i] + (OPERATOR_SUM)) / (DIAG);                                                    \
+    tile[t] = SCALE(b[i] + (OPERATOR_SUM));                                                        \
   }                                                                                                \
   barrier(CLK_LOCAL_MEM_FENCE);                                                                    \
   {                                                                                                \
@@ -410,7 +418,7 @@ __kernel void mg_smooth_rows_coarse(__global const float* restrict coef, __globa
       const size_t i = (size_t)y * w + x;                                                          \
       const int t = (get_local_id(1) + 2) * tw + get_local_id(0) + 2;                              \
       float out = tile[t];                                                                         \
-      if (((x + y) & 1) == 1 && (FREE)) out = (b[i] + (OPERATOR_SUM)) / (DIAG);                    \
+      if (((x + y) & 1) == 1 && (FREE)) out = SCALE(b[i] + (OPERATOR_SUM));                        \
       vout[i] = out;                                                                               \
     }                                                                                              \
   }
@@ -438,13 +446,17 @@ inline float coarse_tile_sum(__global const float* cE, __global const float* cS,
 
 __kernel void mg_sweep_fine(__global const uchar* code, __global const float* vin, __global float* vout,
                             __global const float* b, int w, int h, int zero_guess, __local float* tile) {
-  SWEEP_BODY(fine_tile_sum(tile, t, tw, code[i]), (float)popcount4(code[i]), code[i] & KFREE)
+#define FINE_SCALE(v) ((v) * inv_count(popcount4(code[i])))
+  SWEEP_BODY(fine_tile_sum(tile, t, tw, code[i]), FINE_SCALE, code[i] & KFREE)
+#undef FINE_SCALE
 }
 
 __kernel void mg_sweep_coarse(__global const float* coef, __global const float* vin, __global float* vout,
                               __global const float* b, int w, int h, int zero_guess, __local float* tile) {
   COARSE_PLANES
-  SWEEP_BODY(coarse_tile_sum(cE, cS, tile, t, tw, w, h, x, y, i), cD[i], cD[i] > 0.0f)
+#define COARSE_SCALE(v) ((v) / cD[i])
+  SWEEP_BODY(coarse_tile_sum(cE, cS, tile, t, tw, w, h, x, y, i), COARSE_SCALE, cD[i] > 0.0f)
+#undef COARSE_SCALE
 }
 
 // r = b - A v at free cells, 0 elsewhere; with scaled != 0, r / transfer_norm(tcode) (the
