@@ -304,25 +304,36 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
     if (!std::isfinite(rep.relative_residual)) throw Error("multigrid diverged: residual is not finite");
   }
   rep.bytes_moved += ops.bytes;
-  // x = hi + lo (in double), NaN outside the domain, in one pass (finishSolution's convention)
-  cv::Mat hi(h, w, CV_32FC1), lo(h, w, CV_32FC1);
-  xh.read(hi.data, std::size_t(n) * 4);
-  xl.read(lo.data, std::size_t(n) * 4);
+  // x = hi + lo (in double), NaN outside the domain, in one pass (finishSolution's convention),
+  // read through mapped buffers (no host copies on a CPU device) in parallel row stripes
+  const std::size_t bytes = std::size_t(n) * 4;
+  cl_int err = CL_SUCCESS;
+  const float* hi = static_cast<const float*>(
+      ctx.queue().enqueueMapBuffer(xh.get(), CL_TRUE, CL_MAP_READ, 0, bytes, nullptr, nullptr, &err));
+  cl::check(err, "clEnqueueMapBuffer");
+  const float* lo = static_cast<const float*>(
+      ctx.queue().enqueueMapBuffer(xl.get(), CL_TRUE, CL_MAP_READ, 0, bytes, nullptr, nullptr, &err));
+  cl::check(err, "clEnqueueMapBuffer");
   x.create(h, w, options.double_output ? CV_64FC1 : CV_32FC1);
-  for (int y = 0; y < h; ++y) {
-    const float* hr = hi.ptr<float>(y);
-    const float* lr = lo.ptr<float>(y);
-    const std::uint8_t* k = P.kind.ptr<std::uint8_t>(y);
-    if (options.double_output) {
-      double* o = x.ptr<double>(y);
-      for (int i = 0; i < w; ++i)
-        o[i] = k[i] == kOutside ? std::numeric_limits<double>::quiet_NaN() : double(hr[i]) + double(lr[i]);
-    } else {
-      float* o = x.ptr<float>(y);
-      for (int i = 0; i < w; ++i)
-        o[i] = k[i] == kOutside ? std::numeric_limits<float>::quiet_NaN() : float(double(hr[i]) + double(lr[i]));
+  cv::parallel_for_(cv::Range(0, h), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const float* hr = hi + std::size_t(y) * w;
+      const float* lr = lo + std::size_t(y) * w;
+      const std::uint8_t* k = P.kind.ptr<std::uint8_t>(y);
+      if (options.double_output) {
+        double* o = x.ptr<double>(y);
+        for (int i = 0; i < w; ++i)
+          o[i] = k[i] == kOutside ? std::numeric_limits<double>::quiet_NaN() : double(hr[i]) + double(lr[i]);
+      } else {
+        float* o = x.ptr<float>(y);
+        for (int i = 0; i < w; ++i)
+          o[i] = k[i] == kOutside ? std::numeric_limits<float>::quiet_NaN() : float(double(hr[i]) + double(lr[i]));
+      }
     }
-  }
+  });
+  cl::check(ctx.queue().enqueueUnmapMemObject(xh.get(), const_cast<float*>(hi)), "clEnqueueUnmapMemObject");
+  cl::check(ctx.queue().enqueueUnmapMemObject(xl.get(), const_cast<float*>(lo)), "clEnqueueUnmapMemObject");
+  ctx.finish();
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;
 }
