@@ -2,8 +2,9 @@
 // Twin: lib/solve/multigrid_ref.cpp (same float operations in the same order).
 //
 // Level 0 (fine) stores one code byte per cell: bits N S W E = that neighbour is in the
-// domain (free or fixed), bit 4 = the cell is free (an unknown). Coarse levels store three
-// float planes (wE, wS, diag): east / south face weights and the diagonal. Transfer bytes
+// domain (free or fixed), bit 4 = the cell is free (an unknown). Coarse levels store four
+// float planes (wE, wS, diag, 1 / diag): east / south face weights, the diagonal (residuals)
+// and its reciprocal (smoothers); a kernel reads three of them. Transfer bytes
 // (bits 0-1: kind 0 outside, 1 free, 2 fixed; bits 4-6: which coarse side cells of the
 // bilinear stencil are in the domain) drive the transfers. Corrections are 0 at non-free cells.
 #pragma OPENCL FP_CONTRACT OFF
@@ -91,11 +92,14 @@ inline float2 row_dot2(__global const float* a, __global const float* b, __globa
   ((((0.0f + (mN * cS[rN + x]) * (v)[rN + x]) + (mS * cS[r0 + x]) * (v)[rS + x]) +        \
     ((float)hw * cE[r0 + xw]) * (v)[r0 + xw]) +                                          \
    ((float)he * cE[r0 + x]) * (v)[r0 + xe])
-// The coarse operator's three planes of w * h floats: east weight, south weight, diagonal.
+// The coarse operator's four planes of w * h floats: east weight, south weight, diagonal and
+// its reciprocal (0 where the diagonal is 0: cells that are not free), which the smoothers
+// multiply by instead of dividing by the diagonal.
 #define COARSE_PLANES                                              \
   __global const float* restrict cE = coef;                        \
   __global const float* restrict cS = coef + (size_t)w * h;        \
-  __global const float* restrict cD = coef + 2 * (size_t)w * h;
+  __global const float* restrict cD = coef + 2 * (size_t)w * h;    \
+  __global const float* restrict cI = coef + 3 * (size_t)w * h;
 // Row masks of the coarse operator (1 where the row above / below is inside the grid). Every
 // load above is unconditional (clamped, weight 0): conditional loads keep the compiler from
 // vectorizing the loop.
@@ -134,16 +138,16 @@ __kernel void mg_smooth_coarse(__global const float* restrict coef, __global con
   COARSE_ROW_MASKS
   if (zero_guess) {
     ROW_LOOP({
-      const float diag = cD[r0 + x];
-      const float nv = b[r0 + x] / diag;
-      vout[r0 + x] = (((x + y) & 1) == color && diag > 0.0f) ? nv : 0.0f;
+      const float inv = cI[r0 + x];
+      const float nv = b[r0 + x] * inv;
+      vout[r0 + x] = (((x + y) & 1) == color && inv > 0.0f) ? nv : 0.0f;
     })
   } else {
     ROW_LOOP({
-      const float diag = cD[r0 + x];
-      const float nv = (b[r0 + x] + COARSE_SUM(vin)) / diag;
+      const float inv = cI[r0 + x];
+      const float nv = (b[r0 + x] + COARSE_SUM(vin)) * inv;
       const float old = vin[r0 + x];
-      vout[r0 + x] = (((x + y) & 1) == color && diag > 0.0f) ? nv : old;
+      vout[r0 + x] = (((x + y) & 1) == color && inv > 0.0f) ? nv : old;
     })
   }
 }
@@ -231,21 +235,21 @@ inline void half_row_coarse(__global const float* restrict coef, __global const 
   const int par = (yy + color) & 1;
   if (zero_guess) {
     for (int x = 0; x < w; ++x) {
-      const float diag = cD[r0 + x];
-      const float nv = br[x] / diag;
-      dst[x] = (((x + par) & 1) == 0 && diag > 0.0f) ? nv : 0.0f;
+      const float inv = cI[r0 + x];
+      const float nv = br[x] * inv;
+      dst[x] = (((x + par) & 1) == 0 && inv > 0.0f) ? nv : 0.0f;
     }
     return;
   }
 #define HALF_CELL_C(xw, xe, hw, he)                                                                   \
   {                                                                                                   \
-    const float diag = cD[r0 + x];                                                                    \
+    const float inv = cI[r0 + x];                                                                     \
     const float s = ((((0.0f + (mN * cS[rN + x]) * up[x]) + (mS * cS[r0 + x]) * dn[x]) +              \
                       ((float)(hw) * cE[r0 + (xw)]) * mid[xw]) +                                      \
                      ((float)(he) * cE[r0 + x]) * mid[xe]);                                           \
-    const float nv = (br[x] + s) / diag;                                                              \
+    const float nv = (br[x] + s) * inv;                                                               \
     const float old = mid[x];                                                                         \
-    dst[x] = (((x + par) & 1) == 0 && diag > 0.0f) ? nv : old;                                        \
+    dst[x] = (((x + par) & 1) == 0 && inv > 0.0f) ? nv : old;                                         \
   }
   int x = 0;
   {
@@ -256,13 +260,13 @@ inline void half_row_coarse(__global const float* restrict coef, __global const 
     const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7);
     const int8 upd_colour = ((lane + (int8)(x + par)) & 1) == (int8)(0);
     for (; x + 8 < w; x += 8) {
-      const float8 diag = vload8(0, cD + r0 + x);
+      const float8 inv = vload8(0, cI + r0 + x);
       const float8 s = ((((0.0f + (mN * vload8(0, cS + rN + x)) * vload8(0, up + x)) +
                           (mS * vload8(0, cS + r0 + x)) * vload8(0, dn + x)) +
                          (1.0f * vload8(0, cE + r0 + x - 1)) * vload8(0, mid + x - 1)) +
                         (1.0f * vload8(0, cE + r0 + x)) * vload8(0, mid + x + 1));
-      const float8 nv = (vload8(0, br + x) + s) / diag;
-      const int8 upd = upd_colour & (diag > (float8)(0.0f));
+      const float8 nv = (vload8(0, br + x) + s) * inv;
+      const int8 upd = upd_colour & (inv > (float8)(0.0f));
       vstore8(select(vload8(0, mid + x), nv, upd), 0, dst + x);
     }
   }
@@ -454,8 +458,8 @@ __kernel void mg_sweep_fine(__global const uchar* code, __global const float* vi
 __kernel void mg_sweep_coarse(__global const float* coef, __global const float* vin, __global float* vout,
                               __global const float* b, int w, int h, int zero_guess, __local float* tile) {
   COARSE_PLANES
-#define COARSE_SCALE(v) ((v) / cD[i])
-  SWEEP_BODY(coarse_tile_sum(cE, cS, tile, t, tw, w, h, x, y, i), COARSE_SCALE, cD[i] > 0.0f)
+#define COARSE_SCALE(v) ((v) * cI[i])
+  SWEEP_BODY(coarse_tile_sum(cE, cS, tile, t, tw, w, h, x, y, i), COARSE_SCALE, cI[i] > 0.0f)
 #undef COARSE_SCALE
 }
 

@@ -44,8 +44,8 @@ class DeviceOps : public CycleOps {
         op.back().write(lv.code.data, n);
       } else {
         const cv::Mat planes = coarsePlanes(lv);
-        op.emplace_back(ctx, n * 12);
-        op.back().write(planes.data, n * 12);
+        op.emplace_back(ctx, n * 16);
+        op.back().write(planes.data, n * 16);
       }
     }
     std::size_t ring = 1;  // the largest pass's (a post-smoothing pass of kMaxPassSweeps with the prolongation)

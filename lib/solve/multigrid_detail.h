@@ -50,9 +50,11 @@ struct Level {
   int unknowns = 0;
   std::size_t cells() const { return std::size_t(w) * std::size_t(h); }
 };
-// The device form of a coarse level's operator: the planes wE, wS, diag of `coef` stacked
-// (CV_32FC1, 3h x w; the host-only fourth component stays on the host).
+// The device form of a coarse level's operator: the planes wE, wS, diag of `coef` and the
+// reciprocal diagonal stacked (CV_32FC1, 4h x w; the host-only fourth component of `coef`
+// stays on the host). Smoothers multiply by the reciprocal (0 where the diagonal is 0).
 cv::Mat coarsePlanes(const Level& level);
+inline float inverseDiagonal(float diag) { return diag > 0.f ? 1.f / diag : 0.f; }
 cv::Size coarseSize(cv::Size fine);  // ((w + 1) / 2, (h + 1) / 2)
 Level fineLevel(const cv::Mat& kind);
 Level coarsen(const Level& fine);

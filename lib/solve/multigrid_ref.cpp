@@ -13,7 +13,8 @@ namespace detail {
 namespace {
 
 int popcount4(std::uint8_t c) { return (c & 1) + ((c >> 1) & 1) + ((c >> 2) & 1) + ((c >> 3) & 1); }
-// The fine smoother multiplies by the reciprocal of the neighbour count (as the kernels do).
+// The smoothers multiply by the reciprocal of the diagonal (as the kernels do): on the fine level
+// the neighbour count's, on coarse levels the stored reciprocal plane's (inverseDiagonal).
 float invCount(int n) { return n == 1 ? 1.f : n == 2 ? 0.5f : n == 3 ? 1.f / 3.f : 0.25f; }
 
 // Sum of weight * neighbour and the diagonal of cell (x, y) (an unknown).
@@ -58,7 +59,7 @@ void smoothRef(const Level& L, cv::Mat& v, const cv::Mat& b, int color, bool zer
       } else {
         stencil(L, v, x, y, s, diag);
       }
-      v.at<float>(y, x) = L.fine ? (b.at<float>(y, x) + s) * invCount(int(diag)) : (b.at<float>(y, x) + s) / diag;
+      v.at<float>(y, x) = (b.at<float>(y, x) + s) * (L.fine ? invCount(int(diag)) : inverseDiagonal(diag));
     }
 }
 

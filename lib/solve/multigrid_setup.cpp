@@ -147,17 +147,19 @@ Prepared prepare(const PoissonProblem& problem) {
 }
 
 cv::Mat coarsePlanes(const Level& L) {
-  cv::Mat planes(3 * L.h, L.w, CV_32FC1);
+  cv::Mat planes(4 * L.h, L.w, CV_32FC1);
   cv::parallel_for_(cv::Range(0, L.h), [&](const cv::Range& rows) {
     for (int y = rows.start; y < rows.end; ++y) {
       const cv::Vec4f* c = L.coef.ptr<cv::Vec4f>(y);
       float* e = planes.ptr<float>(y);
       float* s = planes.ptr<float>(L.h + y);
       float* d = planes.ptr<float>(2 * L.h + y);
+      float* inv = planes.ptr<float>(3 * L.h + y);
       for (int x = 0; x < L.w; ++x) {
         e[x] = c[x][0];
         s[x] = c[x][1];
         d[x] = c[x][2];
+        inv[x] = inverseDiagonal(c[x][2]);
       }
     }
   });
