@@ -451,6 +451,38 @@ TEST_CASE("mixed precision reaches 1e-6 where float32 alone stalls", "[pipeline]
   CHECK(relativeResidual(p, xf, p.value) > 1e-5);
 }
 
+TEST_CASE("whole solves on odd sizes match the twin and the direct solve", "[pipeline][solve]") {
+  auto& ctx = testContext();
+  for (cv::Size s : {cv::Size(1, 29), cv::Size(33, 1), cv::Size(17, 13), cv::Size(257, 131), cv::Size(130, 67)}) {
+    for (int post : {2, 1, 3, 0}) {
+      CAPTURE(s.width, s.height, post, ctx.info().name);
+      PoissonProblem p = irregularProblem(s, 13 + s.area(), 0.02);
+      MultigridOptions o;
+      o.tolerance = 1e-7;
+      o.coarsest_cells = 16;  // several levels even on the small sizes
+      o.post_smooth = post;
+      o.pre_smooth = post == 0 ? 3 : 2;  // pre_smooth 2 + post 3 = two passes after the prolongation
+      o.max_cycles = 200;
+      cv::Mat x, xt;
+      MultigridReport r = solvePoisson(ctx, p, x, o);
+      MultigridReport rt = ref::solvePoisson(p, xt, o);
+      CAPTURE(r.cycles, rt.cycles, r.relative_residual, rt.relative_residual);
+      CHECK(r.relative_residual <= 1e-7);
+      CHECK(rt.relative_residual <= 1e-7);
+      CHECK(std::abs(r.cycles - rt.cycles) <= 2);
+      CHECK(r.bytes_moved == Approx(rt.bytes_moved).epsilon(0.25));
+      const cv::Mat direct = solvePoissonDirect(p);
+      double lo, hi;
+      cv::Mat finite = direct.clone();
+      cv::patchNaNs(finite, 0);
+      cv::minMaxLoc(finite, &lo, &hi, nullptr, nullptr, p.domain != 0);
+      cv::Mat d = cv::abs(x - direct);
+      cv::patchNaNs(d, 0);
+      CHECK(cv::norm(d, cv::NORM_INF) <= 1e-4 * std::max(1.0, hi - lo));
+    }
+  }
+}
+
 TEST_CASE("F-cycle converges at least as fast as the V-cycle (kernel and twin)", "[pipeline][solve]") {
   auto& ctx = testContext();
   PoissonProblem p = irregularProblem({300, 200}, 11);
