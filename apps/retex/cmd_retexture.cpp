@@ -46,6 +46,7 @@ struct RetextureImageOptions {
   std::string keep;          // --keep-intermediates: directory for the intermediates
   double mesh_spacing = 10;  // --mesh-spacing: largest distance between mesh points (pixels)
   std::string light;         // --light: x,y,z direction towards the light for shape-from-shading
+  std::vector<std::string> occlusions;  // --occlusion: x1,y1,x2,y2,...:distance self-occlusion boundaries (§5.1)
   std::string output;        // -o: output image
   void check() const;
 };
@@ -70,6 +71,45 @@ void RetextureImageOptions::check() const {
   RETEX_CHECK_INPUT(mesh_spacing >= 2 && mesh_spacing <= 1000, "--mesh-spacing",
                     "mesh spacing must be 2..1000 pixels, got {}", mesh_spacing);
   RETEX_CHECK_INPUT(uv.empty() || normals.empty(), "--normals", "--normals has no use with --uv (nothing is recomputed)");
+  RETEX_CHECK_INPUT(uv.empty() || occlusions.empty(), "--occlusion",
+                    "--occlusion has no use with --uv (nothing is recomputed)");
+}
+
+// "x1,y1,x2,y2,...:distance" -> a polyline in image pixels and its virtual distance (§5.1).
+rt::Occlusion parseOcclusion(const std::string& text) {
+  const std::string form = "occlusion must be x1,y1,x2,y2[,...]:distance";
+  const size_t colon = text.rfind(':');
+  RETEX_CHECK_INPUT(colon != std::string::npos, "--occlusion", "{} (a polyline, ':', the hidden length), got '{}'", form,
+                    text);
+  auto number = [&](const std::string& item) {
+    try {
+      size_t used = 0;
+      const double v = std::stod(item, &used);
+      RETEX_CHECK_INPUT(used == item.size() && std::isfinite(v), "--occlusion", "{}, got '{}'", form, text);
+      return v;
+    } catch (const std::logic_error&) {
+      throw InvalidInput(fmt::format("{}, got '{}'", form, text), "--occlusion");
+    }
+  };
+  rt::Occlusion o;
+  std::vector<double> v;
+  std::stringstream ss(text.substr(0, colon));
+  std::string item;
+  while (std::getline(ss, item, ',')) v.push_back(number(item));
+  RETEX_CHECK_INPUT(v.size() >= 4 && v.size() % 2 == 0, "--occlusion",
+                    "{}: at least two points, an even count of coordinates, got '{}'", form, text);
+  for (size_t i = 0; i < v.size(); i += 2) {
+    RETEX_CHECK_INPUT(std::abs(v[i]) < 1e6 && std::abs(v[i + 1]) < 1e6, "--occlusion",
+                      "occlusion point ({}, {}) is out of range", v[i], v[i + 1]);
+    o.polyline.emplace_back(v[i], v[i + 1]);
+  }
+  double length = 0;
+  for (size_t i = 1; i < o.polyline.size(); ++i) length += cv::norm(o.polyline[i] - o.polyline[i - 1]);
+  RETEX_CHECK_INPUT(length > 0, "--occlusion", "the occlusion polyline has zero length, got '{}'", text);
+  o.virtual_distance = number(text.substr(colon + 1));
+  RETEX_CHECK_INPUT(o.virtual_distance > 0 && o.virtual_distance < 1e6, "--occlusion",
+                    "the virtual distance (hidden length, pixels) must be in (0, 1e6), got '{}'", text.substr(colon + 1));
+  return o;
 }
 
 cv::Vec3d parseLight(const std::string& text) {
@@ -132,6 +172,7 @@ void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o)
   opt.mesh.max_spacing = o.mesh_spacing;
   opt.mesh.feature_spacing = std::min(opt.mesh.feature_spacing, o.mesh_spacing);
   if (!o.light.empty()) opt.shading.light = parseLight(o.light);
+  for (const auto& text : o.occlusions) opt.parameterize.occlusions.push_back(parseOcclusion(text));
   opt.check();
 
   cv::Mat roi, field, normals;
@@ -164,6 +205,22 @@ void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o)
   if (!o.normals.empty()) normals = readFor("--normals", [&] { return rt::readNormalMap(o.normals, image.size(), roi, "--normals"); });
   summary.addTiming("load", sw.ms());
 
+  // Each occlusion polyline must pass through the region (sampled every half pixel).
+  for (size_t k = 0; k < opt.parameterize.occlusions.size() && !roi.empty(); ++k) {
+    const auto& line = opt.parameterize.occlusions[k].polyline;
+    bool inside = false;
+    for (size_t i = 0; i + 1 < line.size() && !inside; ++i) {
+      const int steps = std::max(1, int(std::ceil(2 * cv::norm(line[i + 1] - line[i]))));
+      for (int s = 0; s <= steps && !inside; ++s) {
+        const cv::Point2d p = line[i] + (line[i + 1] - line[i]) * (double(s) / steps);
+        const int x = int(std::lround(p.x)), y = int(std::lround(p.y));
+        inside = x >= 0 && y >= 0 && x < roi.cols && y < roi.rows && roi.at<unsigned char>(y, x) != 0;
+      }
+    }
+    RETEX_CHECK_INPUT(inside, "--occlusion", "occlusion '{}' does not cut the region: it never enters the ROI",
+                      o.occlusions[k]);
+  }
+
   auto ctx = openContext(flags);
   nlohmann::json& j = summary.json();
   rt::UvFieldResult result;
@@ -171,6 +228,9 @@ void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o)
   if (compute) {
     const std::string subject = !o.mask.empty() ? "--mask" : !o.rect.empty() ? "--rect" : "--scribbles";
     result = rt::computeUvField(*ctx, image, roi, normals, opt, subject);
+    for (size_t k = 0; k < o.occlusions.size(); ++k)
+      RETEX_CHECK_INPUT(result.occlusion_points[k] > 0, "--occlusion",
+                        "occlusion '{}' does not cut the region: no mesh edge on it inside the ROI", o.occlusions[k]);
     field = result.field;
     for (const auto& [stage, ms] : result.timings_ms) summary.addTiming(stage, ms);
     j["mesh"] = {{"vertices", result.mesh.vertices.size()},
@@ -181,7 +241,11 @@ void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o)
                          {"initial_energy", result.parameterize.initial_energy},
                          {"energy", result.parameterize.energy},
                          {"flipped_triangles", result.parameterize.flipped},
-                         {"mean_relative_stretch", result.parameterize.mean_relative_stretch}};
+                         {"mean_relative_stretch", result.parameterize.mean_relative_stretch},
+                         {"occlusions", o.occlusions.size()},
+                         {"cut_edges", result.cut_edges},
+                         {"virtual_points", result.virtual_points},
+                         {"mean_virtual_gap", result.parameterize.mean_virtual_gap}};
     j["poisson"] = {{"solver", result.poisson.solver},
                     {"cycles", result.poisson.cycles},
                     {"relative_residual", result.poisson.relative_residual}};
@@ -253,7 +317,9 @@ void addRetextureCommand(CLI::App& app) {
               "  retex retexture image --image photo.png --rect 40,30,200,160 --texture t.png --save-uv uv.exr -o a.png\n"
               "  retex retexture image --image photo.png --uv uv.exr --texture other.png --texture-scale 2 -o b.png\n"
               "  retex retexture image --image photo.png --mask m.png --normals n.exr --texture t.png "
-              "--keep-intermediates work -o c.png");
+              "--keep-intermediates work -o c.png\n"
+              "  retex retexture image --image curtain.png --mask m.png --occlusion 120,0,118,90,124,200:40 "
+              "--texture t.png -o d.png");
   addCommonFlags(cmd, *flags);
   cmd->add_option("--image", o->image, "Input photo (.png .jpg .tif .exr)")->required();
   cmd->add_option("--mask", o->mask, "Region of interest: mask image of the photo's size (nonzero / alpha = inside)");
@@ -273,6 +339,10 @@ void addRetextureCommand(CLI::App& app) {
                   "Directory for roi.png, mesh_overlay.png, mesh_texture_space.png, normals.exr/.png, uv.exr, summary.json");
   cmd->add_option("--mesh-spacing", o->mesh_spacing, "Largest distance between mesh points (pixels)")->capture_default_str();
   cmd->add_option("--light", o->light, "Shape-from-shading light direction x,y,z (camera frame; default 0,0,-1)");
+  cmd->add_option("--occlusion", o->occlusions,
+                  "Self-occlusion boundary x1,y1,x2,y2[,...]:distance (image pixels; distance = the surface length "
+                  "hidden behind it): the texture jumps by that much across it (Guo et al. §5.1); repeatable")
+      ->allow_extra_args(false);  // one polyline per --occlusion
   cmd->add_option("-o,--output", o->output, "Output image (.png .jpg .tif)")->required();
   cmd->callback([flags, o] { runRetextureImage(*flags, *o); });
 }

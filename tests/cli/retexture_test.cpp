@@ -1,11 +1,13 @@
 // End-to-end tests of `retex retexture image`: a mask run with --save-uv and
 // --keep-intermediates, re-applying a texture through --uv, --rect (GrabCut), --normals
-// (X,Y,Z and R,G,B EXRs), --help, and every bad input (exit 2, message, nothing written).
+// (X,Y,Z and R,G,B EXRs), --occlusion (virtual points, §5.1) on a pleated sheet, --help, and
+// every bad input (exit 2, message, nothing written).
 #include <cmath>
 #include <set>
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -151,11 +153,68 @@ TEST_CASE("retexture image: --rect through GrabCut and --normals as X,Y,Z or R,G
   CHECK(cv::norm(io::readImage(dir / "n.png"), io::readImage(dir / "n2.png"), cv::NORM_INF) == 0);
 }
 
+TEST_CASE("retexture image --occlusion: the field jumps by the virtual distance across the boundary",
+          "[cli][retexture]") {
+  const fs::path dir = freshTempDir("retexture_cli_occlusion");
+  SceneSpec spec;
+  spec.kind = SurfaceKind::Pleat;
+  spec.width = 128;
+  spec.height = 96;
+  spec.roi_margin = 6;
+  spec.light = cv::normalize(cv::Vec3d(0.3, -0.4, -1));
+  spec.ambient = 0.1;
+  const Scene sc = renderScene(spec);
+  io::writeImage(dir / "photo.png", sc.image);
+  io::writeImage(dir / "mask.png", sc.roi);
+  io::writeImage(dir / "texture.png", stripeTexture());
+  io::writeExr(dir / "normals.exr", sc.normals, {"X", "Y", "Z"});
+  const double hidden = pleatHiddenLength(spec);                // 56.5 px
+  const double crease = (spec.width - 1) / 2.0 + spec.pleat_crease;  // image column of the crease (53.5)
+  // |field(x = crease + 4.5) - field(x = crease - 4.5)| averaged over the middle rows.
+  auto step = [&](const std::string& uv_file) {
+    const io::ExrImage uv = io::readExr(dir / uv_file);
+    const cv::Mat u = uv.channel("u"), v = uv.channel("v");
+    const int xl = int(crease - 4.5), xr = int(crease + 4.5 + 0.5);
+    double sum = 0;
+    int n = 0;
+    for (int y = 20; y < 76; ++y, ++n)
+      sum += std::hypot(u.at<float>(y, xr) - u.at<float>(y, xl), v.at<float>(y, xr) - v.at<float>(y, xl));
+    return sum / n;
+  };
+  const double continuous = 9.0 / std::cos(spec.pleat_tilt_deg * CV_PI / 180);  // 9 px of tilted surface
+  const std::string base = "retexture image --image photo.png --texture texture.png --mask mask.png "
+                           "--normals normals.exr --quiet ";
+  auto plain = retexIn(dir, base + "--save-uv plain.exr -o plain.png");
+  INFO(plain.err);
+  REQUIRE(plain.exit_code == 0);
+  const std::string occlusion = fmt::format("{},-10,{},110:{}", crease, crease, hidden);
+  auto r = retexIn(dir, base + "--occlusion " + occlusion + " --save-uv cut.exr --keep-intermediates work -o cut.png --json");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const nlohmann::json j = parseJson(r.out);
+  CHECK(j["parameterize"]["flipped_triangles"] == 0);
+  CHECK(j["parameterize"]["occlusions"] == 1);
+  CHECK(j["parameterize"]["virtual_points"].get<int>() >= 8);
+  CHECK(std::abs(j["parameterize"]["mean_virtual_gap"].get<double>() - hidden) < 0.02 * hidden);
+  CHECK(j["quality"]["coverage"].get<double>() > 0.95);
+  CHECK(fs::exists(dir / "work" / "mesh_texture_space.png"));
+  const double with = step("cut.exr"), without = step("plain.exr");
+  CAPTURE(hidden, continuous, with, without);
+  CHECK(std::abs(with - (hidden + continuous)) < 0.05 * hidden);
+  CHECK(std::abs(without - continuous) < 0.1 * hidden);
+  // Two boundaries in one run (the flag repeats); the second one cuts the lower half only.
+  auto two = retexIn(dir, base + "--occlusion " + occlusion + " --occlusion 90,110,90,60:10 -o two.png --json");
+  INFO(two.err);
+  REQUIRE(two.exit_code == 0);
+  CHECK(parseJson(two.out)["parameterize"]["occlusions"] == 2);
+  CHECK(parseJson(two.out)["parameterize"]["flipped_triangles"] == 0);
+}
+
 TEST_CASE("retexture image --help shows the flags and an example", "[cli][retexture]") {
   auto r = retex("retexture image --help");
   CHECK(r.exit_code == 0);
   for (const char* s : {"--mask", "--rect", "--texture", "--normals", "--texture-scale", "--luminance-mix", "--save-uv",
-                        "--uv", "--keep-intermediates", "Example:"})
+                        "--uv", "--keep-intermediates", "--occlusion", "Example:"})
     CHECK(r.out.find(s) != std::string::npos);
 }
 
@@ -193,6 +252,24 @@ TEST_CASE("retexture image: bad input exits 2 with the flag named and writes not
       {"--image photo.png --texture texture.png --mask mask.png --rect 1,1,20,20 -o o.png", "--mask", "at most one"},
       {"--image photo.png --texture texture.png --mask mask.png --luminance-mix 1.5 -o o.png", "--luminance-mix",
        "[0, 1]"},
+      {"--image photo.png --texture texture.png --mask mask.png --occlusion 10,10,60,60 -o o.png", "--occlusion",
+       "x1,y1,x2,y2"},
+      {"--image photo.png --texture texture.png --mask mask.png --occlusion 10,10,60:5 -o o.png", "--occlusion",
+       "at least two points"},
+      {"--image photo.png --texture texture.png --mask mask.png --occlusion 10,10,a,60:5 -o o.png", "--occlusion",
+       "x1,y1,x2,y2"},
+      {"--image photo.png --texture texture.png --mask mask.png --occlusion 10,10,60,60:0 -o o.png", "--occlusion",
+       "virtual distance"},
+      {"--image photo.png --texture texture.png --mask mask.png --occlusion 10,10,60,60:-4 -o o.png", "--occlusion",
+       "virtual distance"},
+      {"--image photo.png --texture texture.png --mask mask.png --occlusion 10,10,60,60:nan -o o.png", "--occlusion",
+       "x1,y1,x2,y2"},
+      {"--image photo.png --texture texture.png --mask mask.png --occlusion 10,10,10,10:5 -o o.png", "--occlusion",
+       "zero length"},
+      {"--image photo.png --texture texture.png --mask mask.png --occlusion 500,500,600,600:5 -o o.png", "--occlusion",
+       "does not cut the region"},
+      {"--image photo.png --texture texture.png --uv uv_in.exr --occlusion 10,10,60,60:5 -o o.png", "--occlusion",
+       "no use with --uv"},
   };
   for (const auto& c : cases) {
     CAPTURE(c.args);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -31,7 +32,9 @@ using Cdt = CGAL::Constrained_Delaunay_triangulation_2<K, Tds, CGAL::Exact_predi
 
 // CGAL's "mark domains": breadth-first from the infinite face, the nesting level grows by
 // one each time a constrained edge is crossed; odd levels are inside the contours.
-void markDomains(Cdt& cdt) {
+// `bounds(f, i)`: whether constrained edge i of f counts (cut polylines do not bound the ROI).
+template <typename Bounds>
+void markDomains(Cdt& cdt, Bounds&& bounds) {
   for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) f->info().nesting = -1;
   std::deque<Cdt::Face_handle> border{cdt.infinite_face()};
   int level = 0;
@@ -48,7 +51,7 @@ void markDomains(Cdt& cdt) {
         for (int i = 0; i < 3; ++i) {
           Cdt::Face_handle n = f->neighbor(i);
           if (n->info().nesting != -1) continue;
-          if (cdt.is_constrained({f, i}))
+          if (cdt.is_constrained({f, i}) && bounds(f, i))
             next.push_back(n);
           else
             queue.push_back(n);
@@ -67,6 +70,25 @@ bool inRoi(const cv::Mat& roi, double x, double y) {
 
 }  // namespace
 
+double distanceToPolyline(const cv::Point2d& p, const std::vector<cv::Point2d>& polyline) {
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i + 1 < polyline.size(); ++i) {
+    const cv::Point2d a = polyline[i], d = polyline[i + 1] - a;
+    const double dd = d.dot(d);
+    const double t = dd > 0 ? std::clamp((p - a).dot(d) / dd, 0.0, 1.0) : 0.0;
+    best = std::min(best, cv::norm(p - (a + t * d)));
+  }
+  if (polyline.size() == 1) best = cv::norm(p - polyline[0]);
+  return best;
+}
+
+bool segmentOnPolyline(const cv::Point2d& a, const cv::Point2d& b, const std::vector<cv::Point2d>& polyline,
+                       double tolerance) {
+  for (double t : {0.0, 0.25, 0.5, 0.75, 1.0})
+    if (distanceToPolyline(a + t * (b - a), polyline) > tolerance) return false;
+  return true;
+}
+
 void MeshOptions::check() const {
   RETEX_CHECK_ARG(max_spacing >= 2 && max_spacing <= 1000, "max_spacing", "max_spacing must be 2..1000, got {}",
                   max_spacing);
@@ -76,6 +98,17 @@ void MeshOptions::check() const {
                   "Canny thresholds must satisfy 0 <= low <= high <= 1000, got {} / {}", canny_low, canny_high);
   RETEX_CHECK_ARG(boundary_epsilon >= 0 && boundary_epsilon <= max_spacing, "boundary_epsilon",
                   "boundary_epsilon must be 0..max_spacing, got {}", boundary_epsilon);
+  for (const auto& line : cut_polylines) {
+    RETEX_CHECK_ARG(line.size() >= 2, "cut_polylines", "a cut polyline needs at least 2 points, got {}", line.size());
+    double length = 0;
+    for (size_t i = 0; i < line.size(); ++i) {
+      RETEX_CHECK_ARG(std::isfinite(line[i].x) && std::isfinite(line[i].y) && std::abs(line[i].x) < 1e6 &&
+                          std::abs(line[i].y) < 1e6,
+                      "cut_polylines", "cut polyline points must be finite pixel positions");
+      if (i) length += cv::norm(line[i] - line[i - 1]);
+    }
+    RETEX_CHECK_ARG(length > 0, "cut_polylines", "a cut polyline must have a non-zero length");
+  }
 }
 
 double RoiMesh::signedArea(int t) const {
@@ -124,6 +157,16 @@ RoiMesh buildMesh(const cv::Mat& image, const cv::Mat& roi, const std::string& s
       boundary_points.push_back(p);
       taken.at<unsigned char>(p) = 255;
     }
+  // Cut polylines: their pixels hold points too (no feature or grid point right next to them).
+  cv::Mat cut_pixels(roi.size(), CV_8UC1, cv::Scalar(0));
+  for (const auto& line : options.cut_polylines)
+    for (size_t i = 0; i + 1 < line.size(); ++i)
+      cv::line(cut_pixels, cv::Point(int(std::lround(line[i].x)), int(std::lround(line[i].y))),
+               cv::Point(int(std::lround(line[i + 1].x)), int(std::lround(line[i + 1].y))), cv::Scalar(255), 1,
+               cv::LINE_8);
+  taken |= cut_pixels;
+  cv::Mat cut_distance;  // distance to the nearest cut pixel (large without cuts)
+  cv::distanceTransform(~cut_pixels, cut_distance, cv::DIST_L2, 5);
   cv::Mat interior;
   cv::erode(roi, interior, cv::Mat(), cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
   if (options.features) {
@@ -152,6 +195,7 @@ RoiMesh buildMesh(const cv::Mat& image, const cv::Mat& roi, const std::string& s
     for (int y = 0; y < edges.rows; ++y)
       for (int x = 0; x < edges.cols; ++x) {
         if (!edges.at<unsigned char>(y, x) || near_boundary.at<float>(y, x) < cell) continue;
+        if (cut_distance.at<float>(y, x) < cell) continue;
         const cv::Point p(x, y);
         if (!farEnough(p)) continue;
         grid[{int(x / cell), int(y / cell)}].push_back(p);
@@ -185,13 +229,63 @@ RoiMesh buildMesh(const cv::Mat& image, const cv::Mat& roi, const std::string& s
       if (a != b) cdt.insert_constraint(a, b);
     }
   }
+  // Cut polylines, split so no piece is longer than max_spacing; split points next to a
+  // boundary point are left out (the user's own vertices are kept).
+  cv::Mat boundary_distance;
+  {
+    cv::Mat boundary_pixels(roi.size(), CV_8UC1, cv::Scalar(0));
+    for (const auto& p : boundary_points) boundary_pixels.at<unsigned char>(p) = 255;
+    cv::distanceTransform(~boundary_pixels, boundary_distance, cv::DIST_L2, 5);
+  }
+  auto nearBoundary = [&](const cv::Point2d& p) {
+    const int ix = int(std::lround(p.x)), iy = int(std::lround(p.y));
+    if (ix < 0 || iy < 0 || ix >= roi.cols || iy >= roi.rows) return false;
+    return boundary_distance.at<float>(iy, ix) < 0.5 * options.feature_spacing;
+  };
+  for (const auto& line : options.cut_polylines) {
+    std::vector<Cdt::Vertex_handle> vh;
+    for (size_t i = 0; i + 1 < line.size(); ++i) {
+      const cv::Point2d a = line[i], b = line[i + 1];
+      const int pieces = std::max(1, int(std::ceil(cv::norm(b - a) / options.max_spacing)));
+      for (int k = 0; k < pieces; ++k) {
+        const cv::Point2d p = a + (b - a) * (double(k) / pieces);
+        if (k > 0 && nearBoundary(p)) continue;
+        vh.push_back(cdt.insert(K::Point_2(p.x, p.y)));
+      }
+    }
+    vh.push_back(cdt.insert(K::Point_2(line.back().x, line.back().y)));
+    for (size_t i = 0; i + 1 < vh.size(); ++i)
+      if (vh[i] != vh[i + 1]) cdt.insert_constraint(vh[i], vh[i + 1]);
+  }
+  // A constrained edge only on a cut polyline does not bound the ROI.
+  auto onCut = [&](const cv::Point2d& a, const cv::Point2d& b) {
+    for (const auto& line : options.cut_polylines)
+      if (segmentOnPolyline(a, b, line)) return true;
+    return false;
+  };
+  std::vector<std::vector<cv::Point2d>> contour_lines;  // closed ROI polygons as polylines
+  for (const auto& poly : polygons) {
+    std::vector<cv::Point2d> l(poly.begin(), poly.end());
+    l.push_back(l.front());
+    contour_lines.emplace_back(std::move(l));
+  }
+  auto bounds = [&](Cdt::Face_handle f, int i) {
+    if (options.cut_polylines.empty()) return true;
+    const auto& p = f->vertex(cdt.cw(i))->point();
+    const auto& q = f->vertex(cdt.ccw(i))->point();
+    const cv::Point2d a(p.x(), p.y()), b(q.x(), q.y());
+    if (!onCut(a, b)) return true;
+    for (const auto& l : contour_lines)
+      if (segmentOnPolyline(a, b, l)) return true;
+    return false;
+  };
   std::vector<K::Point_2> free_points;
   for (const auto& p : feature_points) free_points.emplace_back(p.x, p.y);
   for (const auto& p : fill_points) free_points.emplace_back(p.x, p.y);
   cdt.insert(free_points.begin(), free_points.end());
   RETEX_CHECK_INPUT(cdt.dimension() == 2, subject,
                     "ROI too small to mesh: its points are collinear (a region one pixel thin or a few pixels)");
-  markDomains(cdt);
+  markDomains(cdt, bounds);
 
   RoiMesh mesh;
   std::map<Cdt::Vertex_handle, int> index;
@@ -222,7 +316,7 @@ RoiMesh buildMesh(const cv::Mat& image, const cv::Mat& roi, const std::string& s
     if (area < 0) std::swap(t[1], t[2]);
     mesh.triangles.push_back(t);
     for (int i = 0; i < 3; ++i)
-      if (cdt.is_constrained({f, i})) {
+      if (cdt.is_constrained({f, i}) && bounds(f, i)) {
         const int u = index[f->vertex(cdt.cw(i))], w = index[f->vertex(cdt.ccw(i))];
         mesh.boundary[size_t(u)] = mesh.boundary[size_t(w)] = 1;
       }

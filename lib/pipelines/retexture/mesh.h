@@ -4,7 +4,8 @@
 // spacing, and the ROI boundary (outer contours and holes, at boundary pixel centres),
 // triangulated by CGAL's 2D constrained Delaunay triangulation with the boundary as
 // constraints. Only triangles inside the ROI are kept (nesting level of the constrained
-// regions, and the centroid on a ROI pixel).
+// regions, and the centroid on a ROI pixel). Optional cut polylines (self-occlusion
+// boundaries, §5.1) are inserted as further constraint edges that do not bound the ROI.
 #include <string>
 #include <vector>
 
@@ -19,6 +20,7 @@ struct MeshOptions {
   double canny_high = 120.0;
   double boundary_epsilon = 1.0;  // Douglas-Peucker tolerance (pixels) when simplifying the ROI contours, >= 0
   bool features = true;           // false: no Canny points, only the spacing grid and the boundary
+  std::vector<std::vector<cv::Point2d>> cut_polylines;  // open polylines (image pixels, >= 2 points) made mesh edges, split to max_spacing
   void check() const;             // throws InvalidArgument naming the field
 };
 
@@ -39,6 +41,13 @@ RoiMesh buildMesh(const cv::Mat& image, const cv::Mat& roi, const std::string& s
 
 // The image with the mesh drawn over it (edges green, feature points red, boundary blue), RGB float.
 cv::Mat meshOverlay(const cv::Mat& image, const RoiMesh& mesh);
+
+// Distance (pixels) from p to the nearest segment of `polyline`.
+double distanceToPolyline(const cv::Point2d& p, const std::vector<cv::Point2d>& polyline);
+
+// True when segment a-b lies on `polyline`: its ends and three inner points within `tolerance` pixels of it.
+bool segmentOnPolyline(const cv::Point2d& a, const cv::Point2d& b, const std::vector<cv::Point2d>& polyline,
+                       double tolerance = 1e-3);
 
 // Signed area of triangle (a, b, c): ((b - a) x (c - a)) / 2.
 inline double signedArea(const cv::Point2d& a, const cv::Point2d& b, const cv::Point2d& c) {

@@ -2,6 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <limits>
+#include <set>
+#include <map>
+#include <numeric>
 
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
@@ -22,6 +27,20 @@ void ParameterizeOptions::check() const {
   for (const auto& k : key_vectors)
     RETEX_CHECK_ARG(k.scale > 0 && std::isfinite(k.scale), "key_vectors", "key vector scale must be > 0, got {}",
                     k.scale);
+  for (const auto& o : occlusions) {
+    RETEX_CHECK_ARG(o.polyline.size() >= 2, "occlusions", "an occlusion polyline needs at least 2 points, got {}",
+                    o.polyline.size());
+    double length = 0;
+    for (size_t i = 0; i < o.polyline.size(); ++i) {
+      RETEX_CHECK_ARG(std::isfinite(o.polyline[i].x) && std::isfinite(o.polyline[i].y) &&
+                          std::abs(o.polyline[i].x) < 1e6 && std::abs(o.polyline[i].y) < 1e6,
+                      "occlusions", "occlusion polyline points must be finite pixel positions");
+      if (i) length += cv::norm(o.polyline[i] - o.polyline[i - 1]);
+    }
+    RETEX_CHECK_ARG(length > 0, "occlusions", "an occlusion polyline must have a non-zero length");
+    RETEX_CHECK_ARG(o.virtual_distance > 0 && o.virtual_distance < 1e6, "occlusions",
+                    "virtual distance must be in (0, 1e6) pixels, got {}", o.virtual_distance);
+  }
 }
 
 namespace {
@@ -155,20 +174,229 @@ std::vector<cv::Point2d> alignRigid(const std::vector<cv::Point2d>& from, const 
   return out;
 }
 
+
+OcclusionCut cutOcclusions(const RoiMesh& mesh, const std::vector<double>& lengths, const ParameterizeOptions& options) {
+  options.check();
+  RETEX_CHECK(lengths.size() == mesh.edges.size(), "cutOcclusions: {} lengths for {} edges", lengths.size(),
+              mesh.edges.size());
+  OcclusionCut cut;
+  cut.mesh = mesh;
+  cut.lengths = lengths;
+  cut.source.resize(mesh.vertices.size());
+  std::iota(cut.source.begin(), cut.source.end(), 0);
+  cut.occlusion_points.assign(options.occlusions.size(), 0);
+  if (options.occlusions.empty()) return cut;
+
+  // 1. Mesh edges on a polyline: edge (i < j) -> occlusion index.
+  std::map<std::pair<int, int>, int> cut_of;
+  std::map<std::pair<int, int>, double> length_of;
+  for (size_t k = 0; k < mesh.edges.size(); ++k) {
+    const int i = mesh.edges[k][0], j = mesh.edges[k][1];
+    length_of[{std::min(i, j), std::max(i, j)}] = lengths[k];
+    for (size_t o = 0; o < options.occlusions.size(); ++o)
+      if (segmentOnPolyline(mesh.vertices[size_t(i)], mesh.vertices[size_t(j)], options.occlusions[o].polyline)) {
+        cut_of[{std::min(i, j), std::max(i, j)}] = int(o);
+        break;
+      }
+  }
+  cut.cut_edges = int(cut_of.size());
+  if (cut_of.empty()) return cut;
+  auto isCut = [&](int a, int b) { return cut_of.count({std::min(a, b), std::max(a, b)}) > 0; };
+
+  // 2. Per cut vertex, its triangles grouped into fans: two triangles around v are in one fan
+  //    when they share an edge (v, w) that is not cut. One fan: v stays one point.
+  std::vector<std::vector<int>> tris_of(mesh.vertices.size());
+  for (size_t t = 0; t < mesh.triangles.size(); ++t)
+    for (int c = 0; c < 3; ++c) tris_of[size_t(mesh.triangles[t][c])].push_back(int(t));
+  std::vector<std::vector<int>> cut_neighbours(mesh.vertices.size());
+  for (const auto& [e, o] : cut_of) {
+    cut_neighbours[size_t(e.first)].push_back(e.second);
+    cut_neighbours[size_t(e.second)].push_back(e.first);
+  }
+  // Which side of cut edge (a, b) triangle t lies on: +1 where (polyline direction) x (centroid -
+  // edge midpoint) > 0 (the original's side; "left" below), -1 the other (the virtual point's).
+  auto sideOf = [&](int a, int b, int t) {
+    const auto& poly = options.occlusions[size_t(cut_of.at({std::min(a, b), std::max(a, b)}))].polyline;
+    const cv::Point2d pa = mesh.vertices[size_t(a)], pb = mesh.vertices[size_t(b)], mid = 0.5 * (pa + pb);
+    // Direction of the polyline segment nearest to the edge midpoint.
+    cv::Point2d dir(1, 0);
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t s = 0; s + 1 < poly.size(); ++s) {
+      const double d = distanceToPolyline(mid, {poly[s], poly[s + 1]});
+      if (d < best && cv::norm(poly[s + 1] - poly[s]) > 0) best = d, dir = poly[s + 1] - poly[s];
+    }
+    cv::Point2d c(0, 0);
+    for (int k = 0; k < 3; ++k) c += mesh.vertices[size_t(mesh.triangles[size_t(t)][k])] / 3.0;
+    const cv::Point2d r = c - mid;
+    return dir.x * r.y - dir.y * r.x > 0 ? +1 : -1;
+  };
+  std::vector<int> left_copy(mesh.vertices.size(), -1), right_copy(mesh.vertices.size(), -1);
+  std::vector<cv::Point2d> right_dir(mesh.vertices.size());
+  for (int v = 0; v < int(mesh.vertices.size()); ++v) {
+    if (cut_neighbours[size_t(v)].empty()) continue;
+    const auto& tris = tris_of[size_t(v)];
+    std::vector<int> group(tris.size());
+    std::iota(group.begin(), group.end(), 0);
+    std::function<int(int)> find = [&](int g) { return group[size_t(g)] == g ? g : group[size_t(g)] = find(group[size_t(g)]); };
+    auto other = [&](int t, int w) {  // does triangle t hold edge (v, w)?
+      const auto& f = mesh.triangles[size_t(t)];
+      return f[0] == w || f[1] == w || f[2] == w;
+    };
+    for (size_t p = 0; p < tris.size(); ++p)
+      for (size_t q = p + 1; q < tris.size(); ++q) {
+        const auto& f = mesh.triangles[size_t(tris[p])];
+        for (int k = 0; k < 3; ++k) {
+          const int w = f[k];
+          if (w == v || !other(tris[q], w) || isCut(v, w)) continue;
+          group[size_t(find(int(p)))] = find(int(q));
+        }
+      }
+    std::map<int, int> copy_of_group;  // root -> vertex index
+    for (size_t p = 0; p < tris.size(); ++p) copy_of_group[find(int(p))] = -1;
+    if (copy_of_group.size() < 2) continue;
+    // The fan left of the first cut edge keeps v; every other fan gets a virtual point.
+    int left_root = -1, right_root = -1;
+    cv::Point2d dir;
+    for (int w : cut_neighbours[size_t(v)]) {
+      for (size_t p = 0; p < tris.size(); ++p) {
+        if (!other(tris[p], w)) continue;
+        (sideOf(v, w, tris[p]) > 0 ? left_root : right_root) = find(int(p));
+      }
+      if (left_root >= 0 && right_root >= 0 && left_root != right_root) {
+        const cv::Point2d t = mesh.vertices[size_t(w)] - mesh.vertices[size_t(v)];
+        dir = cv::Point2d(-t.y, t.x) / cv::norm(t);  // across the cut; oriented towards the right fan below
+        break;
+      }
+      left_root = right_root = -1;
+    }
+    if (left_root < 0) left_root = copy_of_group.begin()->first;
+    for (auto& [root, index] : copy_of_group) {
+      if (root == left_root) {
+        index = v;
+        continue;
+      }
+      index = int(cut.mesh.vertices.size());
+      cut.mesh.vertices.push_back(mesh.vertices[size_t(v)]);
+      cut.mesh.boundary.push_back(mesh.boundary[size_t(v)]);
+      cut.source.push_back(v);
+      ++cut.virtual_points;
+    }
+    for (size_t p = 0; p < tris.size(); ++p) {
+      auto& f = cut.mesh.triangles[size_t(tris[p])];
+      for (int k = 0; k < 3; ++k)
+        if (f[k] == v) f[k] = copy_of_group[find(int(p))];
+    }
+    if (right_root >= 0 && right_root != left_root) {
+      left_copy[size_t(v)] = v;
+      right_copy[size_t(v)] = copy_of_group[right_root];
+      right_dir[size_t(v)] = dir;
+    }
+  }
+
+  // 3. Edges of the split mesh (their lengths are the input edges'), then the virtual edges.
+  std::set<std::pair<int, int>> edges;
+  for (const auto& t : cut.mesh.triangles)
+    for (int i = 0; i < 3; ++i) {
+      const int a = t[i], b = t[(i + 1) % 3];
+      edges.insert({std::min(a, b), std::max(a, b)});
+    }
+  cut.mesh.edges.clear();
+  cut.lengths.clear();
+  for (const auto& [a, b] : edges) {
+    cut.mesh.edges.emplace_back(a, b);
+    const int sa = cut.source[size_t(a)], sb = cut.source[size_t(b)];
+    cut.lengths.push_back(length_of.at({std::min(sa, sb), std::max(sa, sb)}));
+  }
+  auto distanceAt = [&](int v) {
+    // The virtual distance of v's polyline, times the key-vector scale at v.
+    const int w = cut_neighbours[size_t(v)].front();
+    const double d = options.occlusions[size_t(cut_of.at({std::min(v, w), std::max(v, w)}))].virtual_distance;
+    return d * keyScale(options.key_vectors, options.key_power, mesh.vertices[size_t(v)]);
+  };
+  auto& ve = cut.virtual_edges;
+  for (int v = 0; v < int(mesh.vertices.size()); ++v) {
+    if (right_copy[size_t(v)] < 0) continue;
+    // Orient the start direction towards the right copy's triangles.
+    cv::Point2d c(0, 0);
+    int count = 0;
+    for (int t : tris_of[size_t(v)]) {
+      const auto& f = cut.mesh.triangles[size_t(t)];
+      if (f[0] != right_copy[size_t(v)] && f[1] != right_copy[size_t(v)] && f[2] != right_copy[size_t(v)]) continue;
+      for (int k = 0; k < 3; ++k) c += cut.mesh.vertices[size_t(f[k])];
+      count += 3;
+    }
+    cv::Point2d dir = right_dir[size_t(v)];
+    if (count > 0 && dir.dot(c / count - mesh.vertices[size_t(v)]) < 0) dir = -dir;
+    ve.pairs.emplace_back(left_copy[size_t(v)], right_copy[size_t(v)]);
+    ve.lengths.push_back(distanceAt(v));
+    const int w = cut_neighbours[size_t(v)].front();
+    ++cut.occlusion_points[size_t(cut_of.at({std::min(v, w), std::max(v, w)}))];
+    ve.directions.push_back(dir);
+  }
+  for (const auto& [e, o] : cut_of) {
+    const int a = e.first, b = e.second;
+    if (right_copy[size_t(a)] < 0 || right_copy[size_t(b)] < 0) continue;
+    const double d = 0.5 * (distanceAt(a) + distanceAt(b));
+    const double l = length_of.at(e);
+    const double diag = std::sqrt(d * d + l * l);
+    for (const auto& [p, q] : {std::pair{left_copy[size_t(a)], right_copy[size_t(b)]},
+                               std::pair{left_copy[size_t(b)], right_copy[size_t(a)]}}) {
+      ve.pairs.emplace_back(p, q);
+      ve.lengths.push_back(diag);
+      ve.directions.emplace_back(0, 0);  // diagonals: no start offset of their own
+    }
+  }
+  return cut;
+}
+
 std::vector<cv::Point2d> parameterize(const RoiMesh& mesh, const std::vector<double>& lengths,
-                                      const ParameterizeOptions& options, ParameterizeReport* report) {
+                                      const ParameterizeOptions& options, ParameterizeReport* report,
+                                      const VirtualEdges& virtual_edges) {
   options.check();
   RETEX_CHECK(lengths.size() == mesh.edges.size(), "parameterize: {} lengths for {} edges", lengths.size(),
               mesh.edges.size());
   const int n = int(mesh.vertices.size());
+  const size_t nv = virtual_edges.pairs.size();
+  RETEX_CHECK(virtual_edges.lengths.size() == nv && virtual_edges.directions.size() == nv,
+              "parameterize: virtual edges, lengths and directions differ in count");
+  for (size_t k = 0; k < nv; ++k)
+    RETEX_CHECK(virtual_edges.pairs[k][0] >= 0 && virtual_edges.pairs[k][1] >= 0 && virtual_edges.pairs[k][0] < n &&
+                    virtual_edges.pairs[k][1] < n && virtual_edges.lengths[k] > 0 &&
+                    std::isfinite(virtual_edges.lengths[k]),
+                "parameterize: virtual edge {} is out of range or has no positive length", k);
   Eigen::VectorXd x(2 * n);
   for (int i = 0; i < n; ++i) {
     x[2 * i] = mesh.vertices[size_t(i)].x;
     x[2 * i + 1] = mesh.vertices[size_t(i)].y;
   }
-  StretchEnergy energy{mesh.edges, lengths, {}};
+  // The virtual points start a fraction of a pixel into their side (at the original point a
+  // virtual edge has neither gradient nor curvature), less where that would flip a triangle.
+  if (nv > 0) {
+    const Eigen::VectorXd x0 = x;
+    for (double delta = 0.5; delta > 1e-4; delta *= 0.5) {
+      x = x0;
+      for (size_t k = 0; k < nv; ++k) {
+        const int j = virtual_edges.pairs[k][1];
+        x[2 * j] += delta * virtual_edges.directions[k].x;
+        x[2 * j + 1] += delta * virtual_edges.directions[k].y;
+      }
+      if (flippedTriangles(mesh, x) == 0) break;
+    }
+    if (flippedTriangles(mesh, x) > 0) x = x0;
+  }
   for (double l : lengths) RETEX_CHECK(l > 0 && std::isfinite(l), "parameterize: edge length {} is not positive", l);
-  energy.weights = flipWeights(mesh, x, options.flip_weight);
+  // Energy terms: the mesh edges, then the virtual edges (weight 1: they bound no triangle).
+  StretchEnergy energy{mesh.edges, lengths, {}};
+  for (size_t k = 0; k < nv; ++k) {
+    energy.edges.push_back(virtual_edges.pairs[k]);
+    energy.lengths.push_back(virtual_edges.lengths[k]);
+  }
+  auto weightsAt = [&](const Eigen::VectorXd& at) {
+    std::vector<double> w = flipWeights(mesh, at, options.flip_weight);
+    w.resize(energy.edges.size(), 1.0);
+    return w;
+  };
+  energy.weights = weightsAt(x);
   ParameterizeReport rep;
   Eigen::VectorXd grad;
   double e = energy.value(x, &grad);
@@ -179,12 +407,12 @@ std::vector<cv::Point2d> parameterize(const RoiMesh& mesh, const std::vector<dou
   for (int it = 0; it < options.max_iterations; ++it) {
     // Hessian with the r·I term clipped at r >= 0 (positive semi-definite).
     std::vector<Eigen::Triplet<double>> trip;
-    trip.reserve(mesh.edges.size() * 16 + size_t(2 * n));
+    trip.reserve(energy.edges.size() * 16 + size_t(2 * n));
     double diag_sum = 0;
-    for (size_t k = 0; k < mesh.edges.size(); ++k) {
-      const int i = mesh.edges[k][0], j = mesh.edges[k][1];
+    for (size_t k = 0; k < energy.edges.size(); ++k) {
+      const int i = energy.edges[k][0], j = energy.edges[k][1];
       const double dx = x[2 * i] - x[2 * j], dy = x[2 * i + 1] - x[2 * j + 1];
-      const double l2 = lengths[k] * lengths[k];
+      const double l2 = energy.lengths[k] * energy.lengths[k];
       const double r = std::max(0.0, dx * dx + dy * dy - l2);
       const double c = 4.0 * energy.weights[k] / l2;
       const double h[2][2] = {{c * (r + 2 * dx * dx), c * 2 * dx * dy}, {c * 2 * dx * dy, c * (r + 2 * dy * dy)}};
@@ -224,7 +452,7 @@ std::vector<cv::Point2d> parameterize(const RoiMesh& mesh, const std::vector<dou
         if (en <= e + 1e-4 * alpha * slope) {
           const double decrease = (e - en) / std::max(e, 1e-300);
           x = xn;
-          energy.weights = flipWeights(mesh, x, options.flip_weight);
+          energy.weights = weightsAt(x);
           e = energy.value(x, &grad);
           accepted = true;
           lambda = std::max(1e-9, lambda * (alpha == 1.0 ? 0.3 : 1.0));
@@ -245,6 +473,14 @@ std::vector<cv::Point2d> parameterize(const RoiMesh& mesh, const std::vector<dou
     stretch += std::abs(std::hypot(x[2 * i] - x[2 * j], x[2 * i + 1] - x[2 * j + 1]) / lengths[k] - 1.0);
   }
   rep.mean_relative_stretch = stretch / double(std::max<size_t>(1, mesh.edges.size()));
+  double gap = 0;
+  for (size_t k = 0; k < nv; ++k) {
+    if (virtual_edges.directions[k] == cv::Point2d(0, 0)) continue;  // diagonals
+    const int i = virtual_edges.pairs[k][0], j = virtual_edges.pairs[k][1];
+    gap += std::hypot(x[2 * i] - x[2 * j], x[2 * i + 1] - x[2 * j + 1]);
+    ++rep.virtual_pairs;
+  }
+  rep.mean_virtual_gap = rep.virtual_pairs ? gap / rep.virtual_pairs : 0;
   if (report) *report = rep;
   std::vector<cv::Point2d> uv(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) uv[size_t(i)] = {x[2 * i], x[2 * i + 1]};

@@ -1,6 +1,10 @@
 #include "pipelines/retexture/retexture.h"
 
 #include <chrono>
+#include <cmath>
+#include <map>
+
+#include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 
@@ -27,6 +31,46 @@ struct Clock {
     return ms;
   }
 };
+// The ROI less, for every pair of 4-neighbour pixels whose centres lie on the two sides of an
+// occlusion polyline segment a -> b, the one where (b - a) x (p - a) < 0, and less the pixels
+// of duplicated mesh vertices (two coordinates at one pixel): no 4-neighbour coupling of the
+// Poisson problem crosses a cut, and every pixel left keeps the side its centre is on.
+cv::Mat cutRoi(const cv::Mat& roi, const ParameterizeOptions& options, const RoiMesh& mesh) {
+  cv::Mat out = roi.clone();
+  auto cross = [](const cv::Point2d& u, const cv::Point2d& v) { return u.x * v.y - u.y * v.x; };
+  for (const auto& o : options.occlusions)
+    for (size_t i = 0; i + 1 < o.polyline.size(); ++i) {
+      const cv::Point2d a = o.polyline[i], b = o.polyline[i + 1], d = b - a;
+      if (d.dot(d) == 0) continue;
+      const int x0 = std::max(0, int(std::floor(std::min(a.x, b.x))) - 1);
+      const int x1 = std::min(roi.cols - 1, int(std::ceil(std::max(a.x, b.x))) + 1);
+      const int y0 = std::max(0, int(std::floor(std::min(a.y, b.y))) - 1);
+      const int y1 = std::min(roi.rows - 1, int(std::ceil(std::max(a.y, b.y))) + 1);
+      auto left = [&](const cv::Point2d& p) { return cross(d, p - a) >= 0; };
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x)
+          for (const cv::Point q : {cv::Point(x + 1, y), cv::Point(x, y + 1)}) {
+            if (q.x >= roi.cols || q.y >= roi.rows) continue;
+            const cv::Point2d pp(x, y), qq(q.x, q.y);
+            const bool lp = left(pp), lq = left(qq);
+            if (lp == lq) continue;
+            // Where the pixel step meets the segment's line: within the segment?
+            const double cp = cross(d, pp - a), cq = cross(d, qq - a);
+            const cv::Point2d hit = pp + (qq - pp) * (cp / (cp - cq));
+            const double t = (hit - a).dot(d) / d.dot(d);
+            if (t < 0 || t > 1) continue;
+            const cv::Point r = lp ? q : cv::Point(x, y);
+            out.at<unsigned char>(r) = 0;
+          }
+    }
+  std::map<std::pair<long, long>, int> at;
+  for (const auto& v : mesh.vertices) ++at[{std::lround(v.x), std::lround(v.y)}];
+  for (const auto& [p, count] : at)
+    if (count > 1 && p.first >= 0 && p.second >= 0 && p.first < roi.cols && p.second < roi.rows)
+      out.at<unsigned char>(int(p.second), int(p.first)) = 0;
+  return out;
+}
+
 }  // namespace
 
 UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::Mat& roi, const cv::Mat& normals,
@@ -36,7 +80,9 @@ UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::M
   RETEX_CHECK(roi.type() == CV_8UC1 && roi.size() == image.size(), "computeUvField: roi must be CV_8UC1 of the image size");
   UvFieldResult r;
   Clock clock;
-  r.mesh = buildMesh(image, roi, roi_subject, options.mesh);
+  MeshOptions mesh_options = options.mesh;
+  for (const auto& o : options.parameterize.occlusions) mesh_options.cut_polylines.push_back(o.polyline);
+  const RoiMesh mesh = buildMesh(image, roi, roi_subject, mesh_options);
   r.timings_ms["mesh"] = clock.lap();
   if (normals.empty()) {
     r.normals = shapeFromShading(image, roi, options.shading);
@@ -46,14 +92,24 @@ UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::M
     r.normals = normals.clone();
   }
   r.timings_ms["normals"] = clock.lap();
-  const std::vector<double> lengths = edgeLengths(r.mesh, r.normals, options.parameterize);
-  r.mesh_uv = parameterize(r.mesh, lengths, options.parameterize, &r.parameterize);
+  const std::vector<double> lengths = edgeLengths(mesh, r.normals, options.parameterize);
+  OcclusionCut cut = cutOcclusions(mesh, lengths, options.parameterize);
+  r.cut_edges = cut.cut_edges;
+  r.virtual_points = cut.virtual_points;
+  r.occlusion_points = cut.occlusion_points;
+  r.mesh = std::move(cut.mesh);
+  r.mesh_uv = parameterize(r.mesh, cut.lengths, options.parameterize, &r.parameterize, cut.virtual_edges);
   r.timings_ms["parameterize"] = clock.lap();
   if (options.refine) {
     const cv::Mat offsets = textureOffsets(r.normals, options.parameterize.max_slant_deg);
-    const UvProblem problem = buildUvProblem(roi, offsets, r.mesh, r.mesh_uv);
+    const cv::Mat domain = options.parameterize.occlusions.empty() ? roi : cutRoi(roi, options.parameterize, r.mesh);
+    const UvProblem problem = buildUvProblem(domain, offsets, r.mesh, r.mesh_uv);
     r.timings_ms["poisson_setup"] = clock.lap();
     r.field = solveUv(ctx, problem, options.poisson, &r.poisson);
+    if (!options.parameterize.occlusions.empty()) {  // the cut pixels: the mesh interpolation
+      const cv::Mat interp = interpolateMesh(r.mesh, r.mesh_uv, image.size());
+      interp.copyTo(r.field, roi & ~domain);
+    }
     r.timings_ms["poisson_solve"] = clock.lap();
   } else {
     r.field = interpolateMesh(r.mesh, r.mesh_uv, image.size());

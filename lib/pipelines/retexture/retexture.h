@@ -34,10 +34,13 @@ struct RetextureOptions {
 struct UvFieldResult {
   cv::Mat field;                     // CV_32FC2 (u, v), NaN outside the solved domain
   cv::Mat normals;                   // CV_32FC3 normals used
-  RoiMesh mesh;                      // the feature mesh
+  RoiMesh mesh;                      // the feature mesh (split along the occlusion polylines, §5.1)
   std::vector<cv::Point2d> mesh_uv;  // parameterized node coordinates (texture pixels)
   ParameterizeReport parameterize;
   PoissonSolveReport poisson;
+  int cut_edges = 0;                 // mesh edges on occlusion polylines
+  int virtual_points = 0;            // vertices duplicated along them
+  std::vector<int> occlusion_points;  // virtual points per occlusion (0: it cuts nothing)
   double coverage = 0;               // fraction of ROI pixels with a finite field
   std::map<std::string, double> timings_ms;  // per stage
 };
@@ -45,6 +48,9 @@ struct UvFieldResult {
 // Computes the texture-coordinate field of `roi` (CV_8UC1) in `image` (CV_32FC3 RGB).
 // `normals`: CV_32FC3 camera-frame unit normals, or empty for shape-from-shading.
 // `roi_subject` names the ROI's flag/file in InvalidInput errors ("ROI too small to mesh").
+// With options.parameterize.occlusions the polylines are also mesh constraints, the mesh is
+// cut along them, and the Poisson domain loses the pixels right of each polyline that have
+// a 4-neighbour on its left (they take the mesh interpolation), so the field jumps across them.
 UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::Mat& roi, const cv::Mat& normals,
                              const RetextureOptions& options, const std::string& roi_subject = "--mask");
 

@@ -1,7 +1,8 @@
 #pragma once
 // Ground-truth scenes for the retexturing tests and benchmarks, rendered analytically:
 // an orthographic camera looking down +z at a cylinder or a sinusoidally folded sheet
-// (optionally rotated in the image plane), textured by a checkerboard in the surface's
+// (optionally rotated in the image plane), or a pleated sheet whose fold hides a strip of
+// the surface behind its front layer (self-occlusion, Guo et al. §5.1), textured by a checkerboard in the surface's
 // arc-length coordinates, lit by a directional light (Lambert, optional ambient term).
 // Every pixel of the ROI has its true texture coordinates and true unit normal
 // (camera frame: x right, y down, z forward, facing the camera: z < 0).
@@ -16,7 +17,7 @@
 
 namespace retex::test {
 
-enum class SurfaceKind { Cylinder, Fold };
+enum class SurfaceKind { Cylinder, Fold, Pleat };
 
 struct SceneSpec {
   SurfaceKind kind = SurfaceKind::Cylinder;
@@ -26,6 +27,15 @@ struct SceneSpec {
   double max_angle_deg = 70;   // cylinder: visible half-angle kept in the ROI
   double amplitude = 14;       // fold: depth amplitude (pixels)
   double wavelength = 90;      // fold: period along x' (pixels)
+  // Pleat (a Z fold seen from the front): in the sheet's frame (x', z'), a front layer z' = 0
+  // for x' <= 0 (the crease at x' = 0), a middle layer back to (-pleat_back, pleat_depth),
+  // facing away, and a rear layer z' = pleat_depth for x' >= -pleat_back; the sheet is turned
+  // by pleat_tilt_deg about the image's y axis (foreshortening). Arc-length u is continuous
+  // on the surface, so the image shows a jump of pleatHiddenLength() across the crease.
+  double pleat_crease = -10;   // pleat: x' of the crease relative to the image centre (rotated frame, pixels)
+  double pleat_back = 30;      // pleat: how far the middle layer runs back (pixels)
+  double pleat_depth = 16;     // pleat: depth between front and rear layers (pixels)
+  double pleat_tilt_deg = 25;  // pleat: turn about the y axis, |tan| <= pleat_back / pleat_depth
   double roi_margin = 12;      // fold: ROI inset from the image border (pixels)
   double checker = 16;         // checkerboard period (texture pixels)
   cv::Vec3f albedo_a{0.9f, 0.85f, 0.8f}, albedo_b{0.25f, 0.3f, 0.35f};  // checker colours
@@ -49,6 +59,22 @@ inline SceneSpec weaklyTextured(SceneSpec s) {
   return s;
 }
 
+// Surface length hidden behind the pleat's crease: the middle layer plus the part of the
+// rear layer behind the front one.
+inline double pleatHiddenLength(const SceneSpec& s) {
+  const double t = std::tan(s.pleat_tilt_deg * CV_PI / 180);
+  return s.pleat_back + std::hypot(s.pleat_back, s.pleat_depth) - s.pleat_depth * t;
+}
+
+// The crease (the occluding boundary) as an image polyline from one side of the image to the other.
+inline std::vector<cv::Point2d> pleatBoundary(const SceneSpec& s) {
+  const double a = s.rotation_deg * CV_PI / 180, ca = std::cos(a), sa = std::sin(a);
+  const cv::Point2d c((s.width - 1) / 2.0, (s.height - 1) / 2.0), o = c + s.pleat_crease * cv::Point2d(ca, sa);
+  const double reach = double(s.width + s.height);
+  const cv::Point2d dir(-sa, ca);
+  return {o - reach * dir, o + reach * dir};
+}
+
 namespace detail {
 // Surface point at rotated image coordinates (xr, yr) relative to the centre: true (u, v)
 // and the normal in the rotated frame; false when outside the surface's visible part.
@@ -60,6 +86,18 @@ inline bool surfaceAt(const SceneSpec& s, const std::vector<double>& fold_s, dou
     const double phi = std::asin(sx);
     uv = {s.radius * phi, yr};
     n = {std::sin(phi), 0, -std::cos(phi)};
+    return true;
+  }
+  if (s.kind == SurfaceKind::Pleat) {
+    const double phi = s.pleat_tilt_deg * CV_PI / 180, c = std::cos(phi), sn = std::sin(phi);
+    const double x = xr - s.pleat_crease;
+    n = {-sn, 0, -c};  // front and rear layers face the camera; the middle layer is never seen
+    if (x <= 0) {
+      uv = {x / c, yr};  // front layer, arc length from the crease
+    } else {
+      const double xb = (x - s.pleat_depth * sn) / c;  // rear layer x'
+      uv = {std::hypot(s.pleat_back, s.pleat_depth) + s.pleat_back + xb, yr};
+    }
     return true;
   }
   const double k = 2 * CV_PI / s.wavelength;

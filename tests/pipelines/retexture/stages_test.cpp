@@ -258,6 +258,69 @@ TEST_CASE("parameterize: Newton recovers a cylinder's 3D edge lengths without fl
   CHECK(rightv > left);
 }
 
+TEST_CASE("parameterize: an occlusion cut (§5.1) ending inside the ROI opens a gap of the virtual distance, no flip",
+          "[pipeline][retexture]") {
+  cv::Mat roi(140, 160, CV_8UC1, cv::Scalar(0));
+  cv::rectangle(roi, cv::Rect(10, 10, 140, 120), cv::Scalar(255), cv::FILLED);
+  const cv::Mat img(roi.size(), CV_32FC3, cv::Scalar(0.5, 0.5, 0.5));
+  const cv::Mat normals(roi.size(), CV_32FC3, cv::Scalar(0, 0, -1));
+  const std::vector<cv::Point2d> line = {{80.3, -30}, {80.3, 60}, {95, 85}};  // from outside, bent, ends inside
+  rt::MeshOptions mo;
+  const rt::RoiMesh plain = rt::buildMesh(img, roi, "--mask", mo);
+  mo.cut_polylines = {line};
+  const rt::RoiMesh m = rt::buildMesh(img, roi, "--mask", mo);
+  // The cut does not change what is inside: same area, every triangle on the ROI.
+  CHECK(std::abs(triangleArea(m) - triangleArea(plain)) < 1e-6 * triangleArea(plain));
+  for (size_t t = 0; t < m.triangles.size(); ++t) CHECK(m.signedArea(int(t)) > 0);
+  rt::ParameterizeOptions po;
+  const double distance = 18;
+  po.occlusions = {{line, distance}};
+  const std::vector<double> l = rt::edgeLengths(m, normals, po);
+  const rt::OcclusionCut cut = rt::cutOcclusions(m, l, po);
+  CAPTURE(cut.cut_edges, cut.virtual_points, m.vertices.size(), cut.mesh.vertices.size());
+  CHECK(cut.cut_edges >= 7);                        // ~80 px of polyline inside, pieces of <= 10 px
+  CHECK(cut.virtual_points == cut.cut_edges);       // every cut vertex but the inner end is split
+  CHECK(cut.mesh.triangles.size() == m.triangles.size());
+  CHECK(cut.mesh.vertices.size() == m.vertices.size() + size_t(cut.virtual_points));
+  CHECK(cut.lengths.size() == cut.mesh.edges.size());
+  rt::ParameterizeReport rep;
+  const std::vector<cv::Point2d> uv = rt::parameterize(cut.mesh, cut.lengths, po, &rep, cut.virtual_edges);
+  CAPTURE(rep.iterations, rep.initial_energy, rep.energy, rep.mean_virtual_gap);
+  CHECK(rep.flipped == 0);
+  CHECK(rep.virtual_pairs == cut.virtual_points);
+  // Far from the inner end (y < 40), the pairs sit the virtual distance apart.
+  int far = 0;
+  for (size_t k = 0; k < cut.virtual_edges.pairs.size(); ++k) {
+    if (cut.virtual_edges.directions[k] == cv::Point2d(0, 0)) continue;
+    const int i = cut.virtual_edges.pairs[k][0], j = cut.virtual_edges.pairs[k][1];
+    if (cut.mesh.vertices[size_t(i)].y > 40) continue;
+    ++far;
+    CAPTURE(cut.mesh.vertices[size_t(i)], cv::norm(uv[size_t(i)] - uv[size_t(j)]));
+    CHECK(std::abs(cv::norm(uv[size_t(i)] - uv[size_t(j)]) - distance) < 0.2 * distance);
+  }
+  CHECK(far >= 3);
+  // Without the option the same mesh stays closed.
+  const rt::OcclusionCut none = rt::cutOcclusions(m, l, {});
+  CHECK(none.virtual_points == 0);
+  CHECK(none.mesh.vertices.size() == m.vertices.size());
+
+  // Bad options are rejected with the field's name.
+  rt::ParameterizeOptions bad;
+  bad.occlusions = {{{{1, 1}}, 5.0}};
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
+  bad.occlusions = {{{{1, 1}, {1, 1}}, 5.0}};
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
+  bad.occlusions = {{line, 0.0}};
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
+  bad.occlusions = {{line, std::nan("")}};
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
+  bad.occlusions = {{{{1, 1}, {std::nan(""), 3}}, 5.0}};
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
+  rt::MeshOptions bad_mesh;
+  bad_mesh.cut_polylines = {{{2, 2}}};
+  CHECK_THROWS_AS(bad_mesh.check(), InvalidArgument);
+}
+
 TEST_CASE("poisson: offsets of the normal and the refinement reproduce a tilted plane exactly", "[pipeline][retexture]") {
   // Identity for a fronto-parallel surface.
   cv::Mat flat(4, 4, CV_32FC3, cv::Scalar(0, 0, -1));
