@@ -208,7 +208,7 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
                              const MultigridOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   options.check();
-  Prepared P = prepare(problem);
+  Prepared P = prepare(problem, false);  // rhs and value go straight into the device buffers below
   std::vector<Level> levels = buildLevels(P.kind, options.coarsest_cells);
   CoarseSolver coarse(levels.back());
   MultigridReport rep;
@@ -222,9 +222,25 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   const bool mixed = options.mixed_precision;
 
   cl::Buffer xh(ctx, std::size_t(n) * 4), xl(ctx, std::size_t(n) * 4), rhs(ctx, std::size_t(n) * 4);
-  xh.write(P.value.data, std::size_t(n) * 4);
+  {
+    // the masked rhs and initial x written through mapped buffers in parallel row stripes (no
+    // host copies), pinned pixels as fixed
+    const std::size_t bytes = std::size_t(n) * 4;
+    cl_int err = CL_SUCCESS;
+    float* vh = static_cast<float*>(ctx.queue().enqueueMapBuffer(xh.get(), CL_TRUE, CL_MAP_WRITE_INVALIDATE_REGION, 0,
+                                                                 bytes, nullptr, nullptr, &err));
+    cl::check(err, "clEnqueueMapBuffer");
+    float* vr = static_cast<float*>(ctx.queue().enqueueMapBuffer(rhs.get(), CL_TRUE, CL_MAP_WRITE_INVALIDATE_REGION,
+                                                                 0, bytes, nullptr, nullptr, &err));
+    cl::check(err, "clEnqueueMapBuffer");
+    cv::parallel_for_(cv::Range(0, h), [&](const cv::Range& rows) {
+      for (int y = rows.start; y < rows.end; ++y)
+        maskValues(problem, P.kind, y, vr + std::size_t(y) * w, vh + std::size_t(y) * w);
+    });
+    cl::check(ctx.queue().enqueueUnmapMemObject(xh.get(), vh), "clEnqueueUnmapMemObject");
+    cl::check(ctx.queue().enqueueUnmapMemObject(rhs.get(), vr), "clEnqueueUnmapMemObject");
+  }
   xl.fillZero();
-  rhs.write(P.rhs.data, std::size_t(n) * 4);
   // p and r_old need no clearing: the first cycle's direction reads p = z with beta = 0
   // (z + 0 z = z), and r_old is only read from the second cycle on (after the swap below)
   cl::Buffer pvec(ctx, std::size_t(n) * 4), rold(ctx, std::size_t(n) * 4);

@@ -32,7 +32,11 @@ struct Prepared {
   cv::Mat value;  // CV_32FC1 Dirichlet values and initial guess (0 where empty)
   int unknowns = 0, pinned = 0;
 };
-Prepared prepare(const PoissonProblem& problem);
+// with_values = false leaves rhs and value empty (the device solver writes them into its
+// buffers itself, maskValues).
+Prepared prepare(const PoissonProblem& problem, bool with_values = true);
+// Row y of the prepared rhs / value: rhs at free cells (0 elsewhere), value in the domain (0 outside).
+void maskValues(const PoissonProblem& problem, const cv::Mat& kind, int y, float* rhs_row, float* value_row);
 
 // One grid level. Every level has a kind mask (kOutside / kFree / kFixed); a coarse cell is
 // fixed if any child is fixed, else free if any child is free. Level 0 (fine) stores the cell

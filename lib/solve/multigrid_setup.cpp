@@ -75,32 +75,39 @@ void MultigridOptions::check() const {
 
 namespace detail {
 
-Prepared prepare(const PoissonProblem& problem) {
+void maskValues(const PoissonProblem& problem, const cv::Mat& kind, int y, float* pr, float* pv) {
+  const float* r = problem.rhs.empty() ? nullptr : problem.rhs.ptr<float>(y);
+  const float* v = problem.value.empty() ? nullptr : problem.value.ptr<float>(y);
+  const std::uint8_t* k = kind.ptr<std::uint8_t>(y);
+  for (int x = 0; x < kind.cols; ++x) {
+    pr[x] = k[x] == kFree && r ? r[x] : 0.f;
+    pv[x] = k[x] != kOutside && v ? v[x] : 0.f;
+  }
+}
+
+Prepared prepare(const PoissonProblem& problem, bool with_values) {
   problem.check();
   const cv::Size s = problem.size();
   Prepared p;
   // kind, rhs (0 where not free) and value (0 outside the domain) in one pass (parallel stripes)
   p.kind.create(s, CV_8UC1);
-  p.rhs.create(s, CV_32FC1);
-  p.value.create(s, CV_32FC1);
+  if (with_values) {
+    p.rhs.create(s, CV_32FC1);
+    p.value.create(s, CV_32FC1);
+  }
   std::atomic<int> free_cells{0};
   cv::parallel_for_(cv::Range(0, s.height), [&](const cv::Range& rows) {
     int nf = 0;
     for (int y = rows.start; y < rows.end; ++y) {
       const std::uint8_t* d = problem.domain.ptr<std::uint8_t>(y);
       const std::uint8_t* f = problem.fixed.empty() ? nullptr : problem.fixed.ptr<std::uint8_t>(y);
-      const float* r = problem.rhs.empty() ? nullptr : problem.rhs.ptr<float>(y);
-      const float* v = problem.value.empty() ? nullptr : problem.value.ptr<float>(y);
       std::uint8_t* k = p.kind.ptr<std::uint8_t>(y);
-      float* pr = p.rhs.ptr<float>(y);
-      float* pv = p.value.ptr<float>(y);
       for (int x = 0; x < s.width; ++x) {
         const std::uint8_t kk = !d[x] ? kOutside : (f && f[x]) ? kFixed : kFree;
         k[x] = kk;
         nf += kk == kFree;
-        pr[x] = kk == kFree && r ? r[x] : 0.f;
-        pv[x] = kk != kOutside && v ? v[x] : 0.f;
       }
+      if (with_values) maskValues(problem, p.kind, y, p.rhs.ptr<float>(y), p.value.ptr<float>(y));
     }
     free_cells += nf;
   });
@@ -139,7 +146,7 @@ Prepared prepare(const PoissonProblem& problem) {
     if (fixed) continue;
     const cv::Point q(int(at % s.width), int(at / s.width));
     p.kind.at<std::uint8_t>(q) = kFixed;
-    p.rhs.at<float>(q) = 0;
+    if (with_values) p.rhs.at<float>(q) = 0;
     ++p.pinned;
   }
   p.unknowns = free_cells - p.pinned;  // every pinned pixel was free
