@@ -260,7 +260,21 @@ TEST_CASE("evaluate: ours against the naive baseline on the project's scene", "[
   if (std::getenv("RETEX_EVAL_DUMP")) io::writeImage(fs::path(std::getenv("RETEX_EVAL_DUMP")) / "project_photo.png", s.photo);
   std::map<std::string, std::pair<cv::Mat, double>> truths;
   for (const char* part : {"seat", "back"}) truths[part] = {tex, tpu};
-  sceneFigures("project", s.photo, s.proxy, s.camera, truths, {0, 0, 1});
+  const std::vector<MethodFigures> f = sceneFigures("project", s.photo, s.proxy, s.camera, truths, {0, 0, 1});
+  // The back (the part the baseline has a square on): ours wins on appearance and
+  // orientation; both are near the true scale (S is the chair rescaled by up to 6%).
+  const MethodFigures* ours = nullptr;
+  const MethodFigures* naive = nullptr;
+  for (const auto& m : f)
+    if (m.material == "back") (m.method == "ours" ? ours : naive) = &m;
+  REQUIRE(ours);
+  REQUIRE(naive);
+  CHECK(ours->f.bds < 0.8 * naive->f.bds);
+  CHECK(ours->f.orientation_error_deg < naive->f.orientation_error_deg);
+  CHECK(ours->f.scale_error < 0.08);
+  CHECK(naive->f.scale_error < 0.08);
+  for (const auto& m : f)
+    if (m.method == "ours") CHECK(m.f.orientation_error_deg < 4);
 }
 
 TEST_CASE("evaluate: ours against the naive baseline on the ground-truth product photos", "[pipeline][data]") {
@@ -280,7 +294,17 @@ TEST_CASE("evaluate: ours against the naive baseline on the ground-truth product
     const cv::Mat photo = io::readImage(dir / "photo.png", {4, true});
     const io::Mesh proxy = io::readMesh(dir / "proxy.obj");
     const geom::Camera cam = geom::readCamera(dir / "camera.json");
-    sceneFigures(name, photo, proxy, cam, truths, {0, 0, 1});
+    const std::vector<MethodFigures> f = sceneFigures(name, photo, proxy, cam, truths, {0, 0, 1});
+    // Every textured material that has patches: ours is better oriented than the baseline and
+    // within 20% of the true scale (docs/transfer.md lists where the baseline still wins).
+    for (const auto& m : f) {
+      if (m.method != "ours" || m.f.match < -1) continue;  // a plain colour has no scale or orientation
+      CAPTURE(name, m.material, m.f.scale_ratio, m.f.orientation_deg);
+      CHECK(m.f.scale_error < 0.2);
+      CHECK(m.f.orientation_error_deg < 5);
+      for (const auto& n : f)
+        if (n.method == "naive" && n.material == m.material) CHECK(m.f.orientation_error_deg < n.f.orientation_error_deg);
+    }
   }
 }
 
