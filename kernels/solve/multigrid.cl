@@ -174,8 +174,19 @@ inline void half_row_fine(__global const uchar* restrict code, __global const fl
   __global const uchar* restrict cr = code + r0;
   __global const float* restrict br = b + r0;
   const int par = (yy + color) & 1;  // cell x is updated when (x + par) is even
-  if (zero_guess) {
-    for (int x = 0; x < w; ++x) {
+  if (zero_guess) {  // explicit float8 (the compiler did not vectorize the plain loop)
+    int x = 0;
+    const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7);
+    const int8 upd_colour = ((lane + (int8)(par)) & 1) == (int8)(0);
+    for (; x + 8 <= w; x += 8) {
+      const uint8 c = convert_uint8(vload8(0, cr + x));
+      const int8 d = convert_int8(c & 1u) + convert_int8((c >> 1) & 1u) + convert_int8((c >> 2) & 1u) +
+                     convert_int8((c >> 3) & 1u);
+      const float8 nv = vload8(0, br + x) * inv_count8(d);
+      const int8 upd = upd_colour & ((c & (uint8)(KFREE)) != (uint8)(0u));
+      vstore8(select((float8)(0.0f), nv, upd), 0, dst + x);
+    }
+    for (; x < w; ++x) {
       const uint c = cr[x];
       const float nv = br[x] * inv_count(popcount4(c));
       dst[x] = (((x + par) & 1) == 0 && (c & KFREE)) ? nv : 0.0f;
@@ -233,8 +244,16 @@ inline void half_row_coarse(__global const float* restrict coef, __global const 
   COARSE_ROW_MASKS
   __global const float* restrict br = b + r0;
   const int par = (yy + color) & 1;
-  if (zero_guess) {
-    for (int x = 0; x < w; ++x) {
+  if (zero_guess) {  // explicit float8 (the compiler did not vectorize the plain loop)
+    int x = 0;
+    const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7);
+    const int8 upd_colour = ((lane + (int8)(par)) & 1) == (int8)(0);
+    for (; x + 8 <= w; x += 8) {
+      const float8 inv = vload8(0, cI + r0 + x);
+      const float8 nv = vload8(0, br + x) * inv;
+      vstore8(select((float8)(0.0f), nv, upd_colour & (inv > (float8)(0.0f))), 0, dst + x);
+    }
+    for (; x < w; ++x) {
       const float inv = cI[r0 + x];
       const float nv = br[x] * inv;
       dst[x] = (((x + par) & 1) == 0 && inv > 0.0f) ? nv : 0.0f;
