@@ -2,7 +2,8 @@
 // Twin: lib/solve/multigrid_ref.cpp (same float operations in the same order).
 //
 // Level 0 (fine) stores one code byte per cell: bits N S W E = that neighbour is in the
-// domain (free or fixed), bit 4 = the cell is free (an unknown). Coarse levels store four
+// domain (free or fixed), bit 4 = the cell is free (an unknown), bits 5-7 = the number of
+// in-domain neighbours (free cells only). Coarse levels store four
 // float planes (wE, wS, diag, 1 / diag): east / south face weights, the diagonal (residuals)
 // and its reciprocal (smoothers); a kernel reads three of them. Transfer bytes
 // (bits 0-1: kind 0 outside, 1 free, 2 fixed; bits 4-6: which coarse side cells of the
@@ -14,6 +15,7 @@
 #define KW 4
 #define KE 8
 #define KFREE 16
+#define KCOUNT_SHIFT 5
 
 inline int popcount4(uint c) { return (int)((c & 1u) + ((c >> 1) & 1u) + ((c >> 2) & 1u) + ((c >> 3) & 1u)); }
 // The fine smoother multiplies by the reciprocal of the neighbour count (1..4 at free cells)
@@ -180,9 +182,7 @@ inline void half_row_fine(__global const uchar* restrict code, __global const fl
     const int8 upd_colour = ((lane + (int8)(par)) & 1) == (int8)(0);
     for (; x + 8 <= w; x += 8) {
       const uint8 c = convert_uint8(vload8(0, cr + x));
-      const int8 d = convert_int8(c & 1u) + convert_int8((c >> 1) & 1u) + convert_int8((c >> 2) & 1u) +
-                     convert_int8((c >> 3) & 1u);
-      const float8 nv = vload8(0, br + x) * inv_count8(d);
+      const float8 nv = vload8(0, br + x) * inv_count8(convert_int8(c >> KCOUNT_SHIFT));
       const int8 upd = upd_colour & ((c & (uint8)(KFREE)) != (uint8)(0u));
       vstore8(select((float8)(0.0f), nv, upd), 0, dst + x);
     }
@@ -212,17 +212,29 @@ inline void half_row_fine(__global const uchar* restrict code, __global const fl
   {
     const int8 lane = (int8)(0, 1, 2, 3, 4, 5, 6, 7);
     const int8 upd_colour = ((lane + (int8)(x + par)) & 1) == (int8)(0);
-    for (; x + 8 < w; x += 8) {
-      const uint8 c = convert_uint8(vload8(0, cr + x));
-      const float8 s = (((0.0f + convert_float8(c & 1u) * vload8(0, up + x)) +
-                         convert_float8((c >> 1) & 1u) * vload8(0, dn + x)) +
-                        convert_float8((c >> 2) & 1u) * vload8(0, mid + x - 1)) +
-                       convert_float8((c >> 3) & 1u) * vload8(0, mid + x + 1);
-      const int8 d = convert_int8(c & 1u) + convert_int8((c >> 1) & 1u) + convert_int8((c >> 2) & 1u) +
-                     convert_int8((c >> 3) & 1u);
-      const float8 nv = (vload8(0, br + x) + s) * inv_count8(d);
-      const int8 upd = upd_colour & ((c & (uint8)(KFREE)) != (uint8)(0u));
-      vstore8(select(vload8(0, mid + x), nv, upd), 0, dst + x);
+    if (up != mid && dn != mid) {
+      // an interior row: the correction is exactly 0 at every cell that is not free (outside
+      // the domain or fixed), so the unmasked neighbour sum adds the same floats as the masked one
+      for (; x + 8 < w; x += 8) {
+        const uint8 c = convert_uint8(vload8(0, cr + x));
+        const float8 s = (((0.0f + vload8(0, up + x)) + vload8(0, dn + x)) + vload8(0, mid + x - 1)) +
+                         vload8(0, mid + x + 1);
+        const float8 nv = (vload8(0, br + x) + s) * inv_count8(convert_int8(c >> KCOUNT_SHIFT));
+        const int8 upd = upd_colour & ((c & (uint8)(KFREE)) != (uint8)(0u));
+        vstore8(select(vload8(0, mid + x), nv, upd), 0, dst + x);
+      }
+    } else {
+      // the first or last row of the grid: the row beyond is the row itself, masked by the code
+      for (; x + 8 < w; x += 8) {
+        const uint8 c = convert_uint8(vload8(0, cr + x));
+        const float8 s = (((0.0f + convert_float8(c & 1u) * vload8(0, up + x)) +
+                           convert_float8((c >> 1) & 1u) * vload8(0, dn + x)) +
+                          convert_float8((c >> 2) & 1u) * vload8(0, mid + x - 1)) +
+                         convert_float8((c >> 3) & 1u) * vload8(0, mid + x + 1);
+        const float8 nv = (vload8(0, br + x) + s) * inv_count8(convert_int8(c >> KCOUNT_SHIFT));
+        const int8 upd = upd_colour & ((c & (uint8)(KFREE)) != (uint8)(0u));
+        vstore8(select(vload8(0, mid + x), nv, upd), 0, dst + x);
+      }
     }
   }
   for (; x < w - 1; ++x) HALF_CELL(x - 1, x + 1)

@@ -13,10 +13,12 @@
 
 namespace retex::solve::detail {
 
-// Finest-level cell code (one byte): which 4-neighbours are in the domain, and whether the
-// cell itself is an unknown. Fixed and outside cells have no unknown bit; fixed neighbours
+// Finest-level cell code (one byte): which 4-neighbours are in the domain, whether the cell
+// itself is an unknown, and (bits 5-7, unknowns only) how many in-domain neighbours it has (the
+// diagonal, so the smoother needs no popcount). Fixed and outside cells are 0; fixed neighbours
 // are in-domain neighbours (they hold their value in x and 0 in a correction).
 constexpr std::uint8_t kN = 1, kS = 2, kW = 4, kE = 8, kUnknown = 16;
+constexpr int kCountShift = 5;
 // Cell kinds of the prepared problem.
 constexpr std::uint8_t kOutside = 0, kFree = 1, kFixed = 2;
 

@@ -200,7 +200,8 @@ Level fineLevel(const cv::Mat& kind) {
         if (down && down[x] != kOutside) c |= kS;
         if (x > 0 && k[x - 1] != kOutside) c |= kW;
         if (x + 1 < L.w && k[x + 1] != kOutside) c |= kE;
-        code[x] = c;
+        code[x] = std::uint8_t(c | (((c & kN ? 1 : 0) + (c & kS ? 1 : 0) + (c & kW ? 1 : 0) + (c & kE ? 1 : 0))
+                                    << kCountShift));
         ++nu;
       }
     }
