@@ -110,7 +110,7 @@ inline cl::Range rowRange(int w, int h) {
 constexpr int kBand = 16;  // rows per band of the outer-loop kernels
 constexpr int kMaxPassSweeps = 2;
 inline std::size_t bands(int h, int band = kBand) { return std::size_t((h + band - 1) / band); }
-inline int passBand(int h) { return std::max(8, std::min(64, h / 32)); }
+inline int passBand(int h) { return std::max(16, std::min(64, h / 8)); }
 // scratch floats of one pass of `sweeps` sweeps (+ the prolongation stage) on a w x h level
 inline std::size_t passRingFloats(int w, int h, int band, int sweeps, bool prolong) {
   return bands(h, band) * 3 * std::size_t(2 * sweeps + (prolong ? 1 : 0) - 1) * std::size_t(w);
