@@ -245,7 +245,7 @@ inline void half_row_fine(__global const uchar* restrict code, __global const fl
 #undef HALF_CELL
 }
 
-// The same for a coarse row (three coefficient planes; mN / mS: the row above / below exists).
+// The same for a coarse row (coefficient planes wE, wS, 1 / diag; mN / mS: the row above / below exists).
 inline void half_row_coarse(__global const float* restrict coef, __global const float* restrict b,
                             __global const float* restrict up, __global const float* restrict mid,
                             __global const float* restrict dn, __global float* restrict dst, int w, int h,
