@@ -566,6 +566,7 @@ struct DoneChart {
   double scale = 1;  // 3D units -> texels
   double rotation = 0;
   double up_error = 0, inlier_fraction = 0;
+  bool mirrored = false;  // u negated after the rotation (part_mirror)
 };
 
 // Rotation (radians) that maps the chart's per-face up (or forward) directions to +v.
@@ -600,7 +601,9 @@ void orient(const Geometry& g, DoneChart& d, const UvChartOptions& o, Rng& rng) 
     const V2 du = uv_detail::applyJacobian(x[1] - x[0], x[2] - x[0], u1 - u0, u2 - u0, xl);
     // A per-part texture rotation puts +v that angle counter-clockwise from the mapped direction.
     const std::vector<double>& extra = use_fwd ? o.part_forward_rotation_deg : o.part_rotation_deg;
-    const double a = (c.part >= 0 && size_t(c.part) < extra.size()) ? rad(extra[size_t(c.part)]) : 0.0;
+    // On a mirrored chart the rotation is meant as seen from the other side: negated here.
+    const double a = ((c.part >= 0 && size_t(c.part) < extra.size()) ? rad(extra[size_t(c.part)]) : 0.0) *
+                     (d.mirrored ? -1.0 : 1.0);
     phi[i] = kPi / 2 - std::atan2(du[1], du[0]) - a;
   }
   const double total = std::accumulate(wgt.begin(), wgt.end(), 0.0);
@@ -861,9 +864,12 @@ UvAtlas computeUvCharts(io::Mesh& mesh, const UvChartOptions& o) {
   sw.reset();
   Rng rng(o.seed);
   for (auto& d : done) {
+    const int part = d.faces.part;
+    d.mirrored = part >= 0 && size_t(part) < o.part_mirror.size() && o.part_mirror[size_t(part)] != 0;
     orient(g, d, o, rng);
     const double c = std::cos(d.rotation), s = std::sin(d.rotation);
-    for (V2& q : d.param.uv) q = V2(c * q[0] - s * q[1], s * q[0] + c * q[1]);
+    const double m = d.mirrored ? -1.0 : 1.0;
+    for (V2& q : d.param.uv) q = V2(m * (c * q[0] - s * q[1]), s * q[0] + c * q[1]);
   }
   atlas.timings_ms["orient"] = sw.ms();
 
@@ -973,7 +979,10 @@ UvAtlas computeUvCharts(io::Mesh& mesh, const UvChartOptions& o) {
     r.part = c.part;
     r.faces = int(c.faces.size());
     r.splits = c.splits;
-    const Quality q = evaluate(d.param, d.param.uv, 1.0 / tpu);
+    std::vector<V2> unmirrored = d.param.uv;  // the quality figures are those of the chart before its mirroring
+    if (d.mirrored)
+      for (V2& q : unmirrored) q[0] = -q[0];
+    const Quality q = evaluate(d.param, unmirrored, 1.0 / tpu);
     r.area_3d = q.area_3d;
     r.area_uv = q.area_uv * tpu * tpu;
     r.angle_distortion = q.angle;
@@ -983,6 +992,7 @@ UvAtlas computeUvCharts(io::Mesh& mesh, const UvChartOptions& o) {
     r.stretch_max = q.stretch_max;
     r.flipped = q.flipped;
     r.rotation_deg = deg(d.rotation);
+    r.mirrored = d.mirrored;
     r.up_error_deg = deg(d.up_error);
     r.inlier_area_fraction = d.inlier_fraction;
     r.x = m + best_pos[ci].first;

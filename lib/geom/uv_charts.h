@@ -71,6 +71,9 @@ struct UvChartOptions {
   std::vector<double> part_rotation_deg; // optional, per part id: +v lies this angle (degrees) counter-clockwise (seen from the
                                          // side the faces' winding points to) from the mapped up, e.g. a material group's texture rotation; missing = 0
   std::vector<double> part_forward_rotation_deg; // the same for faces that map `forward` (nearly perpendicular to up)
+  std::vector<char> part_mirror;     // optional, per part id: nonzero mirrors the part's charts (u -> -u after the rotation), so a
+                                     // part wound inward shows the texture unmirrored seen from outside; its rotations above are then
+                                     // meant as seen from the side opposite the winding; missing = 0
   double angle_limit_deg = 66;       // chart growth: max angle between a face normal and the chart's seed / mean normal (1..89)
   double up_fallback_deg = 15;       // faces whose normal is within this angle of ±up use forward (0..60)
   double ransac_inlier_deg = 20;     // RANSAC inlier threshold on the per-face rotation angles (0..90]
@@ -100,7 +103,8 @@ struct UvChart {
   double area_distortion = 0;        // mean |log(s1 s2)| after the chart's rescale (0 = area-preserving)
   double area_distortion_max = 0;    // max over faces
   double stretch_max = 1;            // max over faces of max(s1, 1/s2)
-  int flipped = 0;                   // faces with a negative Jacobian determinant
+  int flipped = 0;                   // faces with a negative Jacobian determinant (before part_mirror)
+  bool mirrored = false;             // part_mirror applied
   double rotation_deg = 0;           // rotation applied by the orientation step
   double up_error_deg = 0;           // area-weighted mean angle between the mapped up (or forward) and +v, over the RANSAC inliers
   double inlier_area_fraction = 0;   // area fraction of the faces within ransac_inlier_deg after rotation

@@ -307,6 +307,41 @@ TEST_CASE("uv charts: a per-part texture rotation turns +v against the mapped up
   CHECK_THROWS_AS(bad.check(), InvalidArgument);
 }
 
+TEST_CASE("uv charts: a mirrored part reverses its UVs' handedness and keeps +v against the mapped up", "[uv]") {
+  for (double alpha : {0.0, 30.0}) {
+    io::Mesh mesh = planeMesh(2.0, 1.0, 20, 10);
+    geom::UvChartOptions o;
+    o.texels_per_unit = 50;
+    o.part_rotation_deg = {alpha};
+    o.part_mirror = {1};
+    const geom::UvAtlas atlas = geom::computeUvCharts(mesh, o);
+    REQUIRE(atlas.charts.size() == 1);
+    CHECK(atlas.charts[0].mirrored);
+    CHECK(atlas.charts[0].flipped == 0);
+    CHECK(atlas.charts[0].angle_distortion < 1e-4);
+    double lo = 1e9, hi = -1e9;
+    int reversed = 0, faces = 0;
+    for (const FaceUv& f : faceUvs(mesh)) {
+      V3 n = (f.p[1] - f.p[0]).cross(f.p[2] - f.p[0]);
+      n /= cv::norm(n);
+      const V3 t = o.up - o.up.dot(n) * n;
+      // Seen from the side opposite the winding, the mapped up lies alpha clockwise from +v
+      // (mirrored: the angle measured from the winding side is -(-alpha)).
+      const V2 d = mapDirection(f, t, atlas.width, atlas.height);
+      const double a = std::atan2(d[0], d[1]) * 180 / kPi;
+      lo = std::min(lo, a);
+      hi = std::max(hi, a);
+      const V2 e1 = f.uv[1] - f.uv[0], e2 = f.uv[2] - f.uv[0];
+      reversed += e1[0] * e2[1] - e1[1] * e2[0] < 0;
+      ++faces;
+    }
+    CAPTURE(alpha, lo, hi);
+    CHECK(reversed == faces);  // every triangle wound the other way in UV
+    CHECK(lo > alpha - 0.5);
+    CHECK(hi < alpha + 0.5);
+  }
+}
+
 TEST_CASE("uv charts: an open cylinder unfolds without distortion, its axis along +v", "[uv]") {
   io::Mesh mesh = cylinderMesh(0.5, 1.5, 48, 6);
   geom::UvChartOptions o;

@@ -30,6 +30,27 @@ using nlohmann::json;
 void writeJson(const fs::path& path, const json& j) { writeFileAtomic(path, j.dump(2) + "\n"); }
 
 // The texel density of the photo when no patch gives one: f / median depth of S.
+}  // namespace
+
+std::vector<char> inwardWoundParts(const io::Mesh& mesh, const geom::RasterMaps& maps, const geom::Camera& cam) {
+  std::vector<double> inward(size_t(mesh.partCount()), 0.0), outward(size_t(mesh.partCount()), 0.0);
+  const cv::Vec3d c = cam.center();
+  for (int y = 0; y < maps.face.rows; ++y)
+    for (int x = 0; x < maps.face.cols; ++x) {
+      const int part = maps.part.at<int>(y, x);
+      if (maps.face.at<int>(y, x) < 0 || part < 0 || part >= mesh.partCount()) continue;
+      const cv::Vec3d X = cam.unproject(x + 0.5, y + 0.5, maps.depth.at<float>(y, x));
+      const cv::Vec3f n = maps.face_normal.at<cv::Vec3f>(y, x);
+      const double d = n[0] * (X[0] - c[0]) + n[1] * (X[1] - c[1]) + n[2] * (X[2] - c[2]);
+      (d > 0 ? inward : outward)[size_t(part)] += 1;
+    }
+  std::vector<char> out(size_t(mesh.partCount()), 0);
+  for (size_t p = 0; p < out.size(); ++p) out[p] = inward[p] > outward[p] ? 1 : 0;
+  return out;
+}
+
+namespace {
+
 double cameraDensity(const geom::Camera& cam, const geom::RasterMaps& maps) {
   std::vector<float> d;
   for (int y = 0; y < maps.depth.rows; ++y)
@@ -276,6 +297,12 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
     uo.part_rotation_deg[size_t(p)] = go.up.rotation_deg;
     uo.part_forward_rotation_deg[size_t(p)] = go.forward.rotation_deg;
   }
+  // Right direction (Wang §4.4's right-direction flip): the rectified patches, hence the
+  // base textures, are views from outside; a part whose visible faces are wound inward
+  // (winding normal away from the camera) would show its texture mirrored, so its charts
+  // are mirrored (docs/transfer.md, "Orientation").
+  if (options.right_direction) uo.part_mirror = inwardWoundParts(mesh, maps, cam);
+  uo.part_mirror.resize(size_t(mesh.partCount()), 0);
   io::Mesh uv_mesh = mesh;
   const geom::UvAtlas atlas = chartsThatFit(uv_mesh, uo);
   result.texels_per_unit = atlas.texels_per_unit;
@@ -292,8 +319,11 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
     const MaterialGroup& g = grouping.groups[k];
     const std::string name = fmt::format("group_{}.png", k);
     io::writeImage(tmp_dir / "textures" / name, textures[k].texture);
-    json parts = json::array();
-    for (int p : g.parts) parts.push_back(mesh.part_names[size_t(p)]);
+    json parts = json::array(), mirrored = json::array();
+    for (int p : g.parts) {
+      parts.push_back(mesh.part_names[size_t(p)]);
+      if (uo.part_mirror[size_t(p)]) mirrored.push_back(mesh.part_names[size_t(p)]);
+    }
     json plain = nullptr;
     if (textures[k].plain) plain = json::array({g.plain_color[0], g.plain_color[1], g.plain_color[2]});
     groups.push_back({{"id", int(k)},
@@ -304,6 +334,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
                       {"texture_rotation_forward_degrees", orient[k].forward.rotation_deg},
                       {"up_source", orient[k].up.source},
                       {"forward_source", orient[k].forward.source},
+                      {"mirrored_parts", mirrored},
                       {"orientation_voters", orient[k].voters},
                       {"patch_rotations_degrees", {{"up", orient[k].up.patch_rotation_deg},
                                                    {"forward", orient[k].forward.patch_rotation_deg}}},

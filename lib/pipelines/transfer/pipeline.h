@@ -25,6 +25,7 @@
 
 #include "cl/context.h"
 #include "geom/camera.h"
+#include "geom/raster.h"
 #include "geom/shading.h"
 #include "io/mesh.h"
 #include "pipelines/transfer/base_texture.h"
@@ -53,6 +54,7 @@ struct TransferOptions {
   IlluminationOptions illumination;
   BaseTextureOptions base;          // base.size is replaced by texture_size
   OrientationOptions orientation;   // each group's texture up from its registered patches (else `up`)
+  bool right_direction = true;      // mirror the charts of parts seen wound inward (inwardWoundParts); false: the winding decides
   std::string keep_intermediates;   // "" = none; else a folder for every stage's intermediate
   nlohmann::json inputs;            // recorded in summary.json as "inputs" (file names)
   void check() const;               // throws InvalidArgument naming the field
@@ -64,6 +66,11 @@ struct TransferOptions {
 // 1.5 x tolerance from it (opened by 3x3). InvalidInput (subject "image") otherwise, or
 // when the mask is empty.
 cv::Mat objectMask(const cv::Mat& photo, double tolerance = 0.08);
+
+// Per part of `mesh`: 1 when most of its pixels in `maps` (S rendered by `cam`) lie on
+// faces whose winding normal points away from the camera (the part is wound inward, so a
+// chart seen from its winding side is seen from inside), else 0 (also for unseen parts).
+std::vector<char> inwardWoundParts(const io::Mesh& mesh, const geom::RasterMaps& maps, const geom::Camera& cam);
 
 struct TransferResult {
   geom::Camera camera;

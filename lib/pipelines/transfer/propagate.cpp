@@ -151,6 +151,45 @@ TransferOutput loadTransferOutput(const fs::path& dir) {
   return out;
 }
 
+std::vector<char> inwardWoundParts(const io::Mesh& mesh) {
+  const int P = mesh.partCount();
+  std::vector<cv::Vec3d> centroid(size_t(P), cv::Vec3d(0, 0, 0));
+  std::vector<double> area(size_t(P), 0.0);
+  auto faceGeom = [&](auto f, cv::Vec3d& c, cv::Vec3d& n2) {
+    std::vector<cv::Vec3d> p;
+    for (auto v : f.vertices()) {
+      const auto q = mesh.tri.point(v);
+      p.push_back({q[0], q[1], q[2]});
+    }
+    c = (p[0] + p[1] + p[2]) / 3.0;
+    n2 = (p[1] - p[0]).cross(p[2] - p[0]);  // twice the area along the winding normal
+  };
+  for (auto f : mesh.tri.faces()) {
+    const int k = mesh.partOf(f);
+    if (k < 0 || k >= P) continue;
+    cv::Vec3d c, n2;
+    faceGeom(f, c, n2);
+    const double a = 0.5 * cv::norm(n2);
+    centroid[size_t(k)] += a * c;
+    area[size_t(k)] += a;
+  }
+  for (int k = 0; k < P; ++k)
+    if (area[size_t(k)] > 0) centroid[size_t(k)] /= area[size_t(k)];
+  std::vector<double> signed_sum(size_t(P), 0.0), abs_sum(size_t(P), 0.0);
+  for (auto f : mesh.tri.faces()) {
+    const int k = mesh.partOf(f);
+    if (k < 0 || k >= P) continue;
+    cv::Vec3d c, n2;
+    faceGeom(f, c, n2);
+    const double s = 0.5 * n2.dot(c - centroid[size_t(k)]);
+    signed_sum[size_t(k)] += s;
+    abs_sum[size_t(k)] += std::abs(s);
+  }
+  std::vector<char> out(size_t(P), 0);
+  for (int k = 0; k < P; ++k) out[size_t(k)] = abs_sum[size_t(k)] > 0 && signed_sum[size_t(k)] < -0.5 * abs_sum[size_t(k)];
+  return out;
+}
+
 std::vector<PartMatch> matchParts(const io::Mesh& source, const std::vector<int>& group_of_source_part,
                                   const io::Mesh& target) {
   RETEX_CHECK_INPUT(target.faceCount() > 0, "shape", "the mesh has no faces");
@@ -227,6 +266,7 @@ PropagateResult propagateToShape(cl::Context& ctx, const TransferOutput& from, c
     uo.part_rotation_deg[size_t(m.part)] = from.groups[size_t(m.group)].rotation_deg;
     uo.part_forward_rotation_deg[size_t(m.part)] = from.groups[size_t(m.group)].forward_rotation_deg;
   }
+  uo.part_mirror = inwardWoundParts(mesh_in);  // M has no photo: the winding against the part's own centroid
   io::Mesh uv_mesh = mesh_in;
   const geom::UvAtlas atlas = chartsThatFit(uv_mesh, uo);
   r.texels_per_unit = atlas.texels_per_unit;
@@ -264,7 +304,8 @@ PropagateResult propagateToShape(cl::Context& ctx, const TransferOutput& from, c
                      {"texture", from.groups[size_t(m.group)].file},
                      {"matched_part", from.shape.part_names[size_t(m.source_part)]},
                      {"by", m.by},
-                     {"distance", m.distance}});
+                     {"distance", m.distance},
+                     {"mirrored", uo.part_mirror[size_t(m.part)] != 0}});
   writeFileAtomic(out_dir / "parts.json", json{{"parts", parts}}.dump(2) + "\n");
   summary.addTiming("write", sw.ms());
 

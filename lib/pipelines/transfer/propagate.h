@@ -64,6 +64,12 @@ struct TransferOutput {
 // file, a group naming a part S does not have, or a part of S in no group.
 TransferOutput loadTransferOutput(const fs::path& dir);
 
+// Per part of M (no photo to tell the outside): 1 when the part's faces are wound inward
+// against its own area centroid, i.e. Σ area · n·(c_face − c_part) < −½ Σ |…| (three times
+// the signed volume for a closed part); 0 for outward and for flat or open parts the sum
+// cannot decide. Mirrors the part's charts like the transfer's right-direction flip.
+std::vector<char> inwardWoundParts(const io::Mesh& mesh);
+
 struct PartMatch {
   int part = 0;                      // part of M
   int source_part = -1;              // matched part of S

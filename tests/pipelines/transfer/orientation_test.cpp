@@ -37,7 +37,8 @@ transfer::Patch wallPatch(double roll) {
 
 // Mean |difference| of atlas samples one texel apart along a 3D direction, over the faces
 // of `part` whose normal is along `normal`: small along stripes, large across them.
-double variationAlong(const io::Mesh& m, const cv::Mat& atlas, int part, const cv::Vec3d& normal, const cv::Vec3d& dir3) {
+double variationAlong(const io::Mesh& m, const cv::Mat& atlas, int part, const cv::Vec3d& normal, const cv::Vec3d& dir3,
+                      double min_z = -1e30) {
   double sum = 0;
   int n = 0;
   for (auto f : m.tri.faces()) {
@@ -52,6 +53,7 @@ double variationAlong(const io::Mesh& m, const cv::Mat& atlas, int part, const c
     }
     const cv::Vec3d e1 = p[1] - p[0], e2 = p[2] - p[0], nn = e1.cross(e2);
     if (cv::norm(nn) < 1e-12 || std::abs(nn.dot(normal)) / cv::norm(nn) < 0.99) continue;
+    if ((p[0][2] + p[1][2] + p[2][2]) / 3 < min_z) continue;
     const cv::Matx22d G(e1.dot(e1), e1.dot(e2), e1.dot(e2), e2.dot(e2));
     const cv::Vec2d c = G.inv() * cv::Vec2d(dir3.dot(e1), dir3.dot(e2));
     cv::Vec2d d = c[0] * (t[1] - t[0]) + c[1] * (t[2] - t[0]);
@@ -128,6 +130,50 @@ TEST_CASE("orientation: photographed stripes run the same way on the transferred
   // stripes run obliquely (the rectified patches keep the camera's image axes).
   CHECK(ratio[1] < 1.0);
   CHECK(ratio[1] < 0.4 * ratio[0]);
+}
+
+TEST_CASE("orientation: a part wound inward gets mirrored charts, so its texture is not mirrored", "[pipeline]") {
+  // Diagonal stripes (chiral: a mirror turns "/" into "\\"). On the seat's top (UV = world
+  // x, y) they run along world (1, 1). S is the same chair with the seat wound inward.
+  cv::Mat stripes(96, 96, CV_32FC3);
+  for (int y = 0; y < 96; ++y)
+    for (int x = 0; x < 96; ++x)
+      stripes.at<cv::Vec3f>(y, x) = ((x + 960 - y) / 6) % 2 ? cv::Vec3f(0.85f, 0.8f, 0.7f) : cv::Vec3f(0.15f, 0.2f, 0.3f);
+  const TransferScene s = transferScene(256, false, stripes);
+  const io::Mesh inward = chairMesh({"seat"});
+  auto& ctx = testContext();
+  const geom::RasterMaps maps = geom::rasterize(ctx, inward, s.camera);
+  const std::vector<char> in = transfer::inwardWoundParts(inward, maps, s.camera);
+  CHECK(in[size_t(inward.findPart("seat"))] == 1);
+  CHECK(in[size_t(inward.findPart("back"))] == 0);
+  CHECK(transfer::inwardWoundParts(s.mesh, geom::rasterize(ctx, s.mesh, s.camera), s.camera)[size_t(s.mesh.findPart("seat"))] == 0);
+  double ratio[3] = {0, 0, 0};
+  for (int run = 0; run < 3; ++run) {  // 0: S wound outward; 1: inward, flip on; 2: inward, flip off
+    transfer::TransferOptions o;
+    o.texture_size = 256;
+    o.shading.lights = 36;
+    o.shading.shadow_map_size = 256;
+    o.patches.grid = 24;
+    o.seed = 5;
+    o.right_direction = run != 2;
+    const fs::path out = freshTempDir("mirror_" + std::to_string(run)) / "out";
+    transfer::runTransfer(ctx, s.photo, run == 0 ? s.mesh : inward, &s.camera, o, out);
+    const io::Mesh m = io::readMesh(out / "shape.obj");
+    const cv::Mat atlas = io::readImage(out / "shape_seat.png", {3, false});
+    const int seat = m.findPart("seat");
+    REQUIRE(seat >= 0);
+    // The seat's top only (the side the photo shows).
+    const double along = variationAlong(m, atlas, seat, {0, 0, 1}, cv::Vec3d(1, 1, 0) / std::sqrt(2.0), 0.44);
+    const double across = variationAlong(m, atlas, seat, {0, 0, 1}, cv::Vec3d(1, -1, 0) / std::sqrt(2.0), 0.44);
+    CAPTURE(run, along, across);
+    REQUIRE(across > 0);
+    ratio[run] = along / across;
+  }
+  WARN("diagonal stripes on the seat top: variation along / across the true stripes = " << ratio[0]
+       << " (S wound outward), " << ratio[1] << " (inward, right-direction flip), " << ratio[2] << " (inward, winding only)");
+  CHECK(ratio[0] < 0.7);
+  CHECK(ratio[1] < 0.7);
+  CHECK(ratio[2] > 1.0 / 0.7);
 }
 
 }  // namespace retex::test

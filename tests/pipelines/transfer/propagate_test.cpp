@@ -216,6 +216,23 @@ TEST_CASE("propagate: a group's texture rotation carries over to the new mesh", 
   CHECK(upErrorDeg(out, 2, {0, 0, 1}, w, h) < 1);
 }
 
+TEST_CASE("propagate: parts wound inward are found (and mirrored) without a photo", "[pipeline]") {
+  const io::Mesh chair = chairMesh({"seat", "leg_b"});
+  const std::vector<char> in = transfer::inwardWoundParts(chair);
+  REQUIRE(in.size() == chair.part_names.size());
+  for (size_t p = 0; p < in.size(); ++p) {
+    CAPTURE(chair.part_names[p]);
+    CHECK(in[p] == (chair.part_names[p] == "seat" || chair.part_names[p] == "leg_b" ? 1 : 0));
+  }
+  // A flat (one-sided) part cannot tell: never mirrored.
+  io::MeshData d;
+  d.part_names = {"sheet"};
+  d.positions = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  d.addFace({2, 1, 0}, 0);
+  d.addFace({3, 2, 0}, 0);
+  CHECK(transfer::inwardWoundParts(io::buildMesh(d, {}, "sheet"))[0] == 0);
+}
+
 TEST_CASE("propagate: bad inputs are InvalidInput and write nothing", "[pipeline]") {
   auto& ctx = testContext();
   const fs::path root = freshTempDir("propagate_bad");

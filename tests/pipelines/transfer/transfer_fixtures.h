@@ -11,6 +11,8 @@
 
 #include "geom/camera.h"
 #include "geom/raster.h"
+#include <algorithm>
+
 #include "io/mesh.h"
 
 namespace retex::test {
@@ -22,7 +24,8 @@ struct Box {
 
 // Boxes (each one part, 4 vertices per side so normals are the side's), outward winding.
 // UVs are world coordinates along the side's two axes (1 UV unit = 1 world unit).
-inline io::Mesh boxesMesh(const std::vector<Box>& boxes) {
+// `inward`: names of boxes whose faces are wound inward (normals pointing into the box).
+inline io::Mesh boxesMesh(const std::vector<Box>& boxes, const std::vector<std::string>& inward = {}) {
   io::MeshData d;
   for (size_t b = 0; b < boxes.size(); ++b) {
     d.part_names.push_back(boxes[b].name);
@@ -40,7 +43,8 @@ inline io::Mesh boxesMesh(const std::vector<Box>& boxes) {
           d.positions.push_back(p);
           d.uvs.push_back({p[u], p[v]});
         }
-        std::vector<int> q = sign > 0 ? std::vector<int>{0, 1, 2, 3} : std::vector<int>{0, 3, 2, 1};
+        const bool in = std::find(inward.begin(), inward.end(), boxes[b].name) != inward.end();
+        std::vector<int> q = (sign > 0) != in ? std::vector<int>{0, 1, 2, 3} : std::vector<int>{0, 3, 2, 1};
         std::vector<int> a{base + q[0], base + q[1], base + q[2]}, c{base + q[0], base + q[2], base + q[3]};
         d.addFace(a, int(b), a);
         d.addFace(c, int(b), c);
@@ -50,14 +54,15 @@ inline io::Mesh boxesMesh(const std::vector<Box>& boxes) {
 }
 
 // A Z-up chair: seat, back, four legs (mirror pairs across x and y).
-inline io::Mesh chairMesh() {
+inline io::Mesh chairMesh(const std::vector<std::string>& inward = {}) {
   const float l = 0.04f;
   return boxesMesh({{"seat", {-0.25f, -0.25f, 0.40f}, {0.25f, 0.25f, 0.48f}},
                     {"back", {-0.25f, 0.19f, 0.48f}, {0.25f, 0.25f, 0.95f}},
                     {"leg_a", {-0.25f, -0.25f, 0.0f}, {-0.25f + l, -0.25f + l, 0.40f}},
                     {"leg_b", {0.25f - l, -0.25f, 0.0f}, {0.25f, -0.25f + l, 0.40f}},
                     {"leg_c", {-0.25f, 0.25f - l, 0.0f}, {-0.25f + l, 0.25f, 0.40f}},
-                    {"leg_d", {0.25f - l, 0.25f - l, 0.0f}, {0.25f, 0.25f, 0.40f}}});
+                    {"leg_d", {0.25f - l, 0.25f - l, 0.0f}, {0.25f, 0.25f, 0.40f}}},
+                   inward);
 }
 
 // Open cylinder side (radius r, z in [0, h], `segments` facets) plus a top cap, parts
