@@ -12,6 +12,7 @@
 // Run the fixed-size cases with --sizes 512 (they ignore n).
 #include <chrono>
 #include <ctime>
+#include <cstdlib>
 #include <filesystem>
 
 #include <opencv2/imgproc.hpp>
@@ -300,6 +301,14 @@ std::vector<Case> emCases() {
                        cv::hconcat(a, b, source);
                        sl(cv::Rect(192, 0, 192, 192)).setTo(1);
                        tl(cv::Rect(0, 192, 384, 192)).setTo(1);  // top half from A, bottom half from B
+                       if (const char* dump = std::getenv("RETEX_BENCH_GUIDED_DUMP")) {
+                         // The inputs as files, for timing the whole `retex synth` process.
+                         const fs::path d = fs::path(dump) / (na.substr(0, na.size() - 4) + "_" + nb.substr(0, nb.size() - 4));
+                         fs::create_directories(d);
+                         io::writeImage(d / "source.png", source);
+                         io::writeImage(d / "source_guide.png", cv::Mat(sl * 255));
+                         io::writeImage(d / "target_guide.png", cv::Mat(tl * 255));
+                       }
                        (void)synthesizeTexture(ctx, source, {64, 64}, {}, 1, sl, tl(cv::Rect(0, 160, 64, 64)).clone());
                        OptimizeResult r;
                        const double ms = wallMs([&] { r = synthesizeTexture(ctx, source, {384, 384}, {}, 1, sl, tl); });

@@ -15,17 +15,58 @@
 // multiply and an add in 16-wide vectors. Each lane (position) keeps six partial sums,
 // one per channel and column parity (r0 r1 g0 g1 b0 b1, even / odd j within a row), each
 // summed in row-major overlap order; the SSD is ((r0 + r1) + (g0 + g1)) + (b0 + b1).
+//
+// Guide term (gch > 0 guide channels; gch = 0: none, the guide buffers are not read):
+// gsrc holds gch planes of ew × eh floats (+16 floats of padding), each the mean of the
+// guide over the cell × cell window at (x, y); gtgt the output block's ncell × ncell
+// cell means per channel. Each lane sums (gsrc[c][cy + i cell][cx + j cell] - gtgt[c][i][j])²
+// over c, then i, then j into one float g; err = ssd + g * gw and gerr = g * gw (gw: the
+// guide weight × cell², so the term approximates the block's per-pixel guide SSD).
+// guide_only = 1: only gerr is written (err untouched, no overlap SSD). Otherwise a
+// position whose guide part exceeds gskip gets err = FLT_MAX (no candidate), and a run
+// of 16 positions that all exceed it skips the overlap SSD.
 // All sizes are arguments: one program serves every input.
 
 #pragma OPENCL FP_CONTRACT OFF
 
 __kernel void quilt_overlap_ssd(__global const float* ex, int ew, int eh, __global const float* tgt, int block,
-                                int ov_left, int ov_top, __global float* err, int nx, int ny) {
+                                int ov_left, int ov_top, __global float* err, int nx, int ny,
+                                __global const float* gsrc, __global const float* gtgt, int gch, int cell, int ncell,
+                                float gw, __global float* gerr, int guide_only, float gskip) {
   const int cx0 = get_global_id(0) * 16, cy = get_global_id(1);
   if (cx0 >= nx || cy >= ny) return;
   const size_t eplane = (size_t)ew * eh, tplane = (size_t)block * block;
+  float16 gp = (float16)(0.0f);
+  if (gch > 0) {
+    float16 g = (float16)(0.0f);
+    for (int c = 0; c < gch; ++c)
+      for (int i = 0; i < ncell; ++i) {
+        __global const float* e = gsrc + (size_t)c * eplane + (size_t)(cy + i * cell) * ew + cx0;
+        __global const float* t = gtgt + (size_t)(c * ncell + i) * ncell;
+        for (int j = 0; j < ncell; ++j) {
+          const float16 d = vload16(0, e + j * cell) - t[j];
+          g += d * d;
+        }
+      }
+    gp = g * gw;
+  }
+  __global float* out = err + (size_t)cy * nx + cx0;
+  __global float* gout = gerr + (size_t)cy * nx + cx0;
+  const int lanes = min(16, nx - cx0);
+  if (gch > 0 && guide_only) {
+    if (lanes == 16) {
+      vstore16(gp, 0, gout);
+    } else {
+      float u[16];
+      vstore16(gp, 0, u);
+      for (int l = 0; l < lanes; ++l) gout[l] = u[l];
+    }
+    return;
+  }
+  const int16 skip = gch > 0 ? isgreater(gp, (float16)(gskip)) : (int16)(0);
   float16 r0 = (float16)(0.0f), r1 = r0, g0 = r0, g1 = r0, b0 = r0, b1 = r0;
-  for (int y = 0; y < block; ++y) {
+  const int nrows = all(skip) ? 0 : block;
+  for (int y = 0; y < nrows; ++y) {
     const int w = y < ov_top ? block : ov_left;
     __global const float* e = ex + (size_t)(cy + y) * ew + cx0;
     __global const float* t = tgt + (size_t)y * block;
@@ -53,13 +94,17 @@ __kernel void quilt_overlap_ssd(__global const float* ex, int ew, int eh, __glob
       b0 += d * d;
     }
   }
-  const float16 s = ((r0 + r1) + (g0 + g1)) + (b0 + b1);
-  __global float* out = err + (size_t)cy * nx + cx0;
-  if (cx0 + 16 <= nx) {
+  float16 s = ((r0 + r1) + (g0 + g1)) + (b0 + b1);
+  if (gch > 0) s = select(s + gp, (float16)(FLT_MAX), skip);
+  if (lanes == 16) {
     vstore16(s, 0, out);
+    if (gch > 0) vstore16(gp, 0, gout);
   } else {
-    float v[16];
+    float v[16], u[16];
     vstore16(s, 0, v);
-    for (int l = 0; l < nx - cx0; ++l) out[l] = v[l];
+    vstore16(gp, 0, u);
+    for (int l = 0; l < lanes; ++l) out[l] = v[l];
+    if (gch > 0)
+      for (int l = 0; l < lanes; ++l) gout[l] = u[l];
   }
 }

@@ -21,6 +21,8 @@ void OptimizeOptions::check() const {
                   "pm_iterations must be in [0, 100], got {}", pm_iterations);
   RETEX_CHECK_ARG(quilt_init_iterations <= 100, "quilt_init_iterations",
                   "quilt_init_iterations must be at most 100, got {}", quilt_init_iterations);
+  RETEX_CHECK_ARG(std::isfinite(quilt_guide_weight) && quilt_guide_weight >= 0, "quilt_guide_weight",
+                  "quilt_guide_weight must be finite and >= 0, got {}", quilt_guide_weight);
   RETEX_CHECK_ARG(std::isfinite(guide_weight), "guide_weight", "guide_weight must be finite, got {}", guide_weight);
 }
 
@@ -194,13 +196,30 @@ OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar_in, c
   // (a mean-shift-like mode); measured on real textures: lower BDS (docs/architecture.md).
   vo.weight_power = 3.0f;
   vo.sigma2 = 5.0f;
-  // Unguided: start at the finest level from an image quilt (its source map is a
-  // coherent field), then refine it by EM there.
+  // Start at the finest level from an image quilt (its source map is a coherent field;
+  // guided: a guided quilt), then refine it by EM there.
   const int quilt_em = options.quilt_init_iterations;
-  if (!guided && quilt_em >= 0) {
+  // The quilt's guide weight follows guide_weight (0 there: the quilt ignores the guides too).
+  const float qgw = options.quilt_guide_weight * (gw / kDefaultGuideWeight);
+  if (quilt_em >= 0) {
     QuiltOptions qo;
     qo.seed = seed;
-    const QuiltResult q = quilt(ctx, exemplar, size, qo);
+    QuiltResult q;
+    PatchMatchInputs in;
+    if (guided) {
+      // Guided quilt: the guide term keeps blocks of target region k from source region k.
+      QuiltGuides qg;
+      qg.source = sguide;
+      qg.target = tguide;
+      qg.weight = qgw;
+      // Blocks of half the unguided size: they follow the guide's region edges closer.
+      qo.block_size = std::min(std::min(exemplar.cols, exemplar.rows), std::max(8, quiltGeometry(exemplar.size(), qo).block / 2));
+      q = quilt(ctx, exemplar, size, qo, qg);
+      in.source_guide = cl::DeviceImage::upload(ctx, sguide);
+      in.target_guide = cl::DeviceImage::upload(ctx, tguide);
+    } else {
+      q = quilt(ctx, exemplar, size, qo);
+    }
     NnfMat f;
     f.match.create(size, CV_32SC2);
     f.distance = cv::Mat::zeros(size, CV_32FC1);
@@ -214,12 +233,13 @@ OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar_in, c
     const Nnf init = Nnf::upload(ctx, f);
     PatchMatchOptions pm;
     pm.patch_size = p;
+    pm.guide_weight = gw;
     pm.iterations = 0;
-    nnf = patchmatch(ex[0], image, pm, rng, {}, &init);
+    nnf = patchmatch(ex[0], image, pm, rng, in, &init);
     for (int it = 0; it < quilt_em; ++it) {
       pm.iterations = options.pm_iterations > 0 ? options.pm_iterations : 1;
       pm.max_jump = 4;
-      nnf = patchmatch(ex[0], image, pm, rng, {}, &nnf);
+      nnf = patchmatch(ex[0], image, pm, rng, in, &nnf);
       image = vote(ex[0], nnf, vo, &image);
     }
     result.scales.push_back(image.download());

@@ -21,7 +21,14 @@
 // together, per channel, to [0, 1] (a label map with labels 0..K-1 becomes k/(K-1)), and
 // downsampled (area) to every level; PatchMatch adds guide_weight × the squared guide
 // difference to the Lab patch SSD, so target region k takes its patches from source
-// region k (guideFidelity measures that).
+// region k (guideFidelity measures that). By default (quilt_init_iterations >= 0) guided
+// synthesis also starts at full size, from a guided quilt (lib/synth/quilt.h: a guide
+// term in every candidate's error, weight quilt_guide_weight × guide_weight / default,
+// blocks of half the unguided quilt's size, min 8) with the guides scaled as above; then
+// quilt_init_iterations EM iterations with the guides at full size. Measured (bench
+// `guided`, 384² from [A | B] 384×192, 6 pairs × 2 seeds): mean region BDS 1.51 against
+// 1.90 with 64-px blocks, 1.64 for the quilt alone, 1.49 with 2 EM iterations (+40% time);
+// the coarse-to-fine start gave 1.87–2.74 on the first three pairs at about twice the time.
 //
 //   OptimizeResult r = synthesizeTexture(ctx, exemplar, {512, 512}, OptimizeOptions{}, seed);
 //   OptimizeResult g = synthesizeTexture(ctx, exemplar, size, {}, seed, source_labels, target_labels);
@@ -44,8 +51,10 @@ struct OptimizeOptions {
   int em_iterations = 0;     // EM iterations per level; 0 = automatic schedule
   int pm_iterations = 0;     // PatchMatch iterations per EM step; 0 = automatic
   float guide_weight = -1;   // weight of guides; < 0 = default that reaches region fidelity >= 0.95
-  int quilt_init_iterations = 1;  // unguided: start from an image quilt at full size and run this many EM
-                                  // iterations on it (0 = the quilt itself); < 0 = the coarse-to-fine start
+  int quilt_init_iterations = 1;  // start from an image quilt at full size (guided: a guided quilt) and run this many
+                                  // EM iterations on it (0 = the quilt itself); < 0 = the coarse-to-fine start
+  float quilt_guide_weight = 10.0f;  // guided quilt: weight of the squared (normalized) guide difference per block
+                                     // pixel at the default guide_weight (it scales with guide_weight), >= 0
   void check() const;
 };
 

@@ -100,6 +100,18 @@ void checkQuiltTarget(const cv::Mat& ex, const cv::Mat& target, int overlap_left
                     "overlap", "overlaps must be in [0, block]");
 }
 
+void checkQuiltGuideTerm(const cv::Mat& ex, int block, const QuiltGuideTerm& g) {
+  RETEX_CHECK_INPUT(g.channels >= 1 && g.channels <= 4 && g.cell >= 1 && g.ncell >= 0 && g.ncell * g.cell <= block,
+                    "guide", "guide term: 1-4 channels, cell >= 1 and ncell * cell <= block");
+  RETEX_CHECK_INPUT(g.source_cells.type() == CV_32FC1 && g.source_cells.cols == ex.cols &&
+                        g.source_cells.rows == ex.rows * g.channels,
+                    "guide", "guide term: source cells must be CV_32FC1 planes of the exemplar's size");
+  RETEX_CHECK_INPUT(g.target_cells.type() == CV_32FC1 && g.target_cells.cols == g.ncell &&
+                        g.target_cells.rows == g.ncell * g.channels,
+                    "guide", "guide term: target cells must be CV_32FC1 planes of ncell x ncell");
+  RETEX_CHECK_INPUT(std::isfinite(g.weight) && g.weight >= 0.0f, "guide", "guide term: weight must be finite and >= 0");
+}
+
 cv::Mat quiltExemplar(const cv::Mat& exemplar) {
   RETEX_CHECK_INPUT(!exemplar.empty(), "exemplar", "the exemplar is empty");
   RETEX_CHECK_INPUT(exemplar.channels() == 3 || exemplar.channels() == 4, "exemplar",
@@ -114,6 +126,76 @@ cv::Mat quiltExemplar(const cv::Mat& exemplar) {
   return f.isContinuous() ? f : f.clone();
 }
 
+cv::Mat guideSourceCells(const cv::Mat& guide, int cell) {
+  const int ch = guide.channels(), w = guide.cols, h = guide.rows;
+  cv::Mat out = cv::Mat::zeros(h * ch, w, CV_32FC1);
+  std::vector<cv::Mat> planes;
+  cv::split(guide, planes);
+  const double inv = 1.0 / (double(cell) * cell);
+  for (int c = 0; c < ch; ++c) {
+    cv::Mat sat;
+    cv::integral(planes[std::size_t(c)], sat, CV_64F);
+    for (int y = 0; y + cell <= h; ++y) {
+      float* o = out.ptr<float>(c * h + y);
+      for (int x = 0; x + cell <= w; ++x)
+        o[x] = float((sat.at<double>(y + cell, x + cell) - sat.at<double>(y, x + cell) - sat.at<double>(y + cell, x) +
+                      sat.at<double>(y, x)) *
+                     inv);
+    }
+  }
+  return out;
+}
+
+cv::Mat guideTargetCells(const cv::Mat& block, int cell, int ncell) {
+  const int ch = block.channels();
+  cv::Mat out(ncell * ch, ncell, CV_32FC1);
+  std::vector<cv::Mat> planes;
+  cv::split(block, planes);
+  for (int c = 0; c < ch; ++c)
+    for (int i = 0; i < ncell; ++i)
+      for (int j = 0; j < ncell; ++j)
+        out.at<float>(c * ncell + i, j) =
+            float(cv::mean(planes[std::size_t(c)](cv::Rect(j * cell, i * cell, cell, cell)))[0]);
+  return out;
+}
+
+float guideSkipThreshold(const cv::Mat& guide_part, float margin) {
+  if (margin < 0) return std::numeric_limits<float>::infinity();
+  double lo;
+  cv::minMaxLoc(guide_part, &lo, nullptr);
+  return float(lo) + margin;
+}
+
+PreparedGuides prepareGuides(const QuiltGuides& guides, cv::Size exemplar, cv::Size size, const QuiltGeometry& g) {
+  RETEX_CHECK_INPUT(!guides.source.empty(), "source_guide", "the source guide is empty");
+  RETEX_CHECK_INPUT(!guides.target.empty(), "target_guide", "the target guide is empty");
+  RETEX_CHECK_INPUT(guides.source.size() == exemplar, "source_guide", "source guide {}x{} differs from the exemplar {}x{}",
+                    guides.source.cols, guides.source.rows, exemplar.width, exemplar.height);
+  RETEX_CHECK_INPUT(guides.target.size() == size, "target_guide", "target guide {}x{} differs from the output {}x{}",
+                    guides.target.cols, guides.target.rows, size.width, size.height);
+  RETEX_CHECK_INPUT(guides.source.channels() == guides.target.channels() && guides.source.channels() <= 4,
+                    "target_guide", "guides must have the same 1-4 channels ({} vs {})", guides.source.channels(),
+                    guides.target.channels());
+  RETEX_CHECK_ARG(std::isfinite(guides.weight) && guides.weight >= 0.0f, "guide_weight",
+                  "guide weight must be finite and >= 0, got {}", guides.weight);
+  RETEX_CHECK_ARG(guides.cell >= 0, "cell", "guide cell must be 0 (auto) or >= 1, got {}", guides.cell);
+  PreparedGuides p;
+  p.channels = guides.source.channels();
+  p.cell = guides.cell > 0 ? std::min(guides.cell, g.block) : std::max(1, g.block / 8);
+  p.ncell = g.block / p.cell;
+  p.weight = guides.weight * float(p.cell) * float(p.cell);
+  p.pixel_weight = guides.weight;
+  p.skip_margin = guides.skip < 0 ? -1.0f : guides.skip * guides.weight * float(g.block) * float(g.block);
+  p.source = cl::toFloatMat(guides.source);
+  const int B = g.block, step = g.step();
+  auto blocksFor = [&](int n) { return n <= B ? 1 : (n - B + step - 1) / step + 1; };
+  const int cw = (blocksFor(size.width) - 1) * step + B, ch = (blocksFor(size.height) - 1) * step + B;
+  cv::copyMakeBorder(cl::toFloatMat(guides.target), p.target, 0, ch - size.height, 0, cw - size.width,
+                     cv::BORDER_REPLICATE);
+  p.source_cells = guideSourceCells(p.source, p.cell);
+  return p;
+}
+
 namespace {
 float pixelError(const cv::Vec3f& a, const cv::Vec3f& b) {
   const float d0 = a[0] - b[0], d1 = a[1] - b[1], d2 = a[2] - b[2];
@@ -121,7 +203,8 @@ float pixelError(const cv::Vec3f& a, const cv::Vec3f& b) {
 }
 }  // namespace
 
-QuiltResult quiltWith(const cv::Mat& ex, cv::Size size, const QuiltOptions& options, const QuiltErrorFn& errorFn) {
+QuiltResult quiltWith(const cv::Mat& ex, cv::Size size, const QuiltOptions& options, const QuiltErrorFn& errorFn,
+                      const PreparedGuides* guides) {
   const QuiltGeometry g = quiltGeometry(ex.size(), options);
   RETEX_CHECK_INPUT(size.width >= 1 && size.height >= 1 && size.width <= 16384 && size.height <= 16384, "size",
                     "output size {}x{} must be 1..16384 on each side", size.width, size.height);
@@ -154,15 +237,26 @@ QuiltResult quiltWith(const cv::Mat& ex, cv::Size size, const QuiltOptions& opti
         ey0 = rng.uniformInt(0, ncy - 1);
       } else {
         canvas(cv::Rect(x0, y0, B, B)).copyTo(target);
-        const cv::Mat err = errorFn(target, ol, ot);
+        cv::Mat gpart;
+        const cv::Mat tcells =
+            guides ? guideTargetCells(guides->target(cv::Rect(x0, y0, B, B)), guides->cell, guides->ncell) : cv::Mat();
+        const cv::Mat err = errorFn(target, ol, ot, tcells, guides ? &gpart : nullptr);
         float best = std::numeric_limits<float>::infinity();
+        int best_at = 0;
         for (int y = 0; y < ncy; ++y) {
           const float* row = err.ptr<float>(y);
-          for (int x = 0; x < ncx; ++x) best = std::min(best, row[x]);
+          for (int x = 0; x < ncx; ++x)
+            if (row[x] < best) {
+              best = row[x];
+              best_at = y * ncx + x;
+            }
         }
+        // Guided: the tolerance applies to the colour (overlap) part of the best position.
+        const double gbest = guides ? double(gpart.ptr<float>(best_at / ncx)[best_at % ncx]) : 0.0;
+        const double obest = double(best) - gbest;
         const double n_values = 3.0 * (double(ot) * B + double(ol) * (B - ot));
         const double floor = double(options.error_floor) * options.error_floor * n_values;
-        const double limit = (1.0 + options.tolerance) * std::max(double(best), floor);
+        const double limit = gbest + (1.0 + options.tolerance) * std::max(obest, floor);
         // A position whose exemplar offset (mod the exemplar size) already has so many
         // output pixels that this block would take it past max_offset_share is left out.
         const double offset_cap = double(options.max_offset_share) * double(size.area()) - double(B) * B;
@@ -220,10 +314,24 @@ QuiltResult quiltWith(const cv::Mat& ex, cv::Size size, const QuiltOptions& opti
       // Minimum-error boundary cut: keep = 1 where the old output stays.
       keep.setTo(0);
       const cv::Mat eb = ex(cv::Rect(ex0, ey0, B, B));
+      // Guided: the per-pixel guide difference (times the weight) joins the cut's error.
+      cv::Mat gcut;
+      if (guides) {
+        const cv::Mat gs = guides->source(cv::Rect(ex0, ey0, B, B)), gt = guides->target(cv::Rect(x0, y0, B, B));
+        cv::Mat d = gs - gt;
+        d = d.mul(d);
+        if (guides->channels > 1) d = d.reshape(1, B * B);
+        if (guides->channels > 1) cv::reduce(d, d, 1, cv::REDUCE_SUM);
+        gcut = d.reshape(1, B) * double(guides->pixel_weight);
+      }
+      auto cutError = [&](int y, int x) {
+        const float e = pixelError(eb.at<cv::Vec3f>(y, x), target.at<cv::Vec3f>(y, x));
+        return guides ? e + gcut.at<float>(y, x) : e;
+      };
       if (ol > 0) {
         cv::Mat e(B, ol, CV_32FC1);
         for (int y = 0; y < B; ++y)
-          for (int x = 0; x < ol; ++x) e.at<float>(y, x) = pixelError(eb.at<cv::Vec3f>(y, x), target.at<cv::Vec3f>(y, x));
+          for (int x = 0; x < ol; ++x) e.at<float>(y, x) = cutError(y, x);
         const std::vector<int> path = minimumErrorCut(e);
         for (int y = 0; y < B; ++y)
           for (int x = 0; x < path[std::size_t(y)]; ++x) keep.at<uchar>(y, x) = 1;
@@ -231,7 +339,7 @@ QuiltResult quiltWith(const cv::Mat& ex, cv::Size size, const QuiltOptions& opti
       if (ot > 0) {
         cv::Mat e(B, ot, CV_32FC1);  // transposed: one row per block column
         for (int x = 0; x < B; ++x)
-          for (int y = 0; y < ot; ++y) e.at<float>(x, y) = pixelError(eb.at<cv::Vec3f>(y, x), target.at<cv::Vec3f>(y, x));
+          for (int y = 0; y < ot; ++y) e.at<float>(x, y) = cutError(y, x);
         const std::vector<int> path = minimumErrorCut(e);
         for (int x = 0; x < B; ++x)
           for (int y = 0; y < path[std::size_t(x)]; ++y) keep.at<uchar>(y, x) = 1;
@@ -273,26 +381,66 @@ cv::Mat planar(const cv::Mat& rgb) {
 
 struct DeviceQuilt {
   cl::Context* ctx = nullptr;
-  cl::Buffer ex, tgt, err;
-  int ew = 0, eh = 0, block = 0;
+  cl::Buffer ex, tgt, err, gsrc, gtgt, gerr;
+  int ew = 0, eh = 0, block = 0, gch = 0, cell = 1, ncell = 0;
+  float gw = 0, margin = -1;
   ::cl::Kernel kernel;
 
-  DeviceQuilt(cl::Context& c, const cv::Mat& exemplar, int b) : ctx(&c), ew(exemplar.cols), eh(exemplar.rows), block(b) {
+  // `source_cells`: guideSourceCells of the source guide (empty: unguided).
+  DeviceQuilt(cl::Context& c, const cv::Mat& exemplar, int b, const cv::Mat& source_cells = {}, int channels = 0,
+              int cell_ = 1, int ncell_ = 0, float weight = 0, float margin_ = -1)
+      : ctx(&c), ew(exemplar.cols), eh(exemplar.rows), block(b), gch(channels), cell(cell_), ncell(ncell_), gw(weight),
+        margin(margin_) {
     // 16 floats of padding: a run's last lanes may read past the last row (kernels/synth/quilt.cl).
     ex = cl::Buffer(c, (exemplar.total() * 3 + 16) * sizeof(float));
     ex.write(planar(exemplar).data, exemplar.total() * 3 * sizeof(float));
     tgt = cl::Buffer(c, std::size_t(b) * b * 3 * sizeof(float));
     err = cl::Buffer(c, std::size_t(ew - b + 1) * (eh - b + 1) * sizeof(float));
+    if (gch > 0) {
+      RETEX_CHECK(source_cells.type() == CV_32FC1 && source_cells.isContinuous() &&
+                      source_cells.total() == exemplar.total() * std::size_t(gch),
+                  "quilt: guide cells must be continuous CV_32FC1 planes of the exemplar's size");
+      gsrc = cl::Buffer(c, (source_cells.total() + 16) * sizeof(float));
+      gsrc.write(source_cells.data, source_cells.total() * sizeof(float));
+      gtgt = cl::Buffer(c, std::size_t(std::max(1, ncell * ncell * gch)) * sizeof(float));
+      gerr = cl::Buffer(c, err.bytes());
+    }
     kernel = c.kernel("synth/quilt", "quilt_overlap_ssd");
   }
-  cv::Mat operator()(const cv::Mat& target, int ol, int ot) {
+  cv::Mat operator()(const cv::Mat& target, int ol, int ot, const cv::Mat& tcells = {}, cv::Mat* gpart = nullptr) {
     RETEX_CHECK(target.type() == CV_32FC3 && target.rows == block && target.cols == block && target.isContinuous(),
                 "quiltErrorMap: target must be a continuous CV_32FC3 block");
     const int nx = ew - block + 1, ny = eh - block + 1;
     tgt.write(planar(target).data, tgt.bytes());
-    ctx->run(kernel, {std::size_t((nx + 15) / 16), std::size_t(ny)}, ex, ew, eh, tgt, block, ol, ot, err, nx, ny);
+    if (gch > 0) {
+      RETEX_CHECK(tcells.type() == CV_32FC1 && tcells.isContinuous() && tcells.total() == std::size_t(ncell * ncell * gch),
+                  "quiltErrorMap: target cells must be continuous CV_32FC1 planes of ncell x ncell");
+      if (ncell > 0) gtgt.write(tcells.data, tcells.total() * sizeof(float));
+      const cl::Range range{std::size_t((nx + 15) / 16), std::size_t(ny)};
+      float gskip = std::numeric_limits<float>::infinity();
+      if (margin >= 0) {  // first the guide parts alone, for the skip threshold
+        ctx->run(kernel, range, ex, ew, eh, tgt, block, ol, ot, err, nx, ny, gsrc, gtgt, gch, cell, ncell, gw, gerr, 1,
+                 gskip);
+        cv::Mat g(ny, nx, CV_32FC1);
+        gerr.read(g.data, gerr.bytes());
+        gskip = detail::guideSkipThreshold(g, margin);
+      }
+      ctx->run(kernel, range, ex, ew, eh, tgt, block, ol, ot, err, nx, ny, gsrc, gtgt, gch, cell, ncell, gw, gerr, 0,
+               gskip);
+    } else {
+      // (the guide buffers are unused with gch = 0: err stands in for them)
+      ctx->run(kernel, {std::size_t((nx + 15) / 16), std::size_t(ny)}, ex, ew, eh, tgt, block, ol, ot, err, nx, ny, err,
+               err, 0, 1, 0, 0.0f, err, 0, 0.0f);
+    }
     cv::Mat out(ny, nx, CV_32FC1);
     err.read(out.data, err.bytes());
+    if (gpart) {
+      gpart->create(ny, nx, CV_32FC1);
+      if (gch > 0)
+        gerr.read(gpart->data, gerr.bytes());
+      else
+        gpart->setTo(0);
+    }
     return out;
   }
 };
@@ -311,7 +459,29 @@ QuiltResult quilt(cl::Context& ctx, const cv::Mat& exemplar, cv::Size size, cons
   const cv::Mat ex = detail::quiltExemplar(exemplar);
   const QuiltGeometry g = quiltGeometry(ex.size(), options);
   DeviceQuilt d(ctx, ex, g.block);
-  return detail::quiltWith(ex, size, options, [&](const cv::Mat& t, int ol, int ot) { return d(t, ol, ot); });
+  return detail::quiltWith(ex, size, options,
+                           [&](const cv::Mat& t, int ol, int ot, const cv::Mat&, cv::Mat*) { return d(t, ol, ot); });
+}
+
+cv::Mat quiltErrorMap(cl::Context& ctx, const cv::Mat& exemplar, const cv::Mat& target, int overlap_left,
+                      int overlap_top, const detail::QuiltGuideTerm& guide, cv::Mat* guide_part) {
+  const cv::Mat ex = detail::quiltExemplar(exemplar);
+  detail::checkQuiltTarget(ex, target, overlap_left, overlap_top);
+  detail::checkQuiltGuideTerm(ex, target.rows, guide);
+  DeviceQuilt d(ctx, ex, target.rows, guide.source_cells, guide.channels, guide.cell, guide.ncell, guide.weight,
+                guide.skip_margin);
+  return d(target.isContinuous() ? target : target.clone(), overlap_left, overlap_top, guide.target_cells, guide_part);
+}
+
+QuiltResult quilt(cl::Context& ctx, const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options,
+                  const QuiltGuides& guides) {
+  const cv::Mat ex = detail::quiltExemplar(exemplar);
+  const QuiltGeometry g = quiltGeometry(ex.size(), options);
+  const detail::PreparedGuides pg = detail::prepareGuides(guides, ex.size(), size, g);
+  DeviceQuilt d(ctx, ex, g.block, pg.source_cells, pg.channels, pg.cell, pg.ncell, pg.weight, pg.skip_margin);
+  return detail::quiltWith(
+      ex, size, options,
+      [&](const cv::Mat& t, int ol, int ot, const cv::Mat& tc, cv::Mat* gp) { return d(t, ol, ot, tc, gp); }, &pg);
 }
 
 }  // namespace retex

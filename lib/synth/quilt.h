@@ -30,6 +30,19 @@
 // whole exemplar strips (verbatim tiling). The floor (RMS per value) lets any candidate
 // whose overlap matches that well compete; 0 gives the paper's rule.
 //
+// Guided quilting (QuiltGuides: a source guide of the exemplar's size and a target guide
+// of the output's, 1-4 float channels: label maps, region masks, any float field): each
+// candidate's error also gets weight x the squared guide difference between the
+// candidate's exemplar block and the output block, summed over a grid of cell x cell
+// means (cell = max(1, block / 8): an 8 x 8 grid for the default cell) and scaled by
+// cell², i.e. about the block's per-pixel guide SSD, so a block in target region k takes
+// a block from source region k. The tolerance applies to the colour part only: the
+// candidates are those with
+//   error <= g* + (1 + tolerance) * max(o*, error_floor² * 3 * overlap pixels)
+// where g* and o* are the guide and overlap parts of the best position (unguided: g* = 0,
+// the rule above). The boundary cut adds weight x the per-pixel squared guide difference
+// to the colour error, so the seam follows a guide edge inside the overlap.
+//
 // The output canvas covers whole blocks and is cropped to `size`; it lives on the host
 // (4096² × 3 floats = 192 MiB), the exemplar on the device.
 //
@@ -59,6 +72,15 @@ struct QuiltOptions {
 
 // The block size and overlap actually used for an exemplar (auto values resolved).
 // Throws InvalidInput when the block does not fit in the exemplar.
+struct QuiltGuides {
+  cv::Mat source;          // exemplar size, 1-4 channels (any depth; 8/16-bit read as [0,1] floats)
+  cv::Mat target;          // output size, the same channels
+  float weight = 10.0f;    // weight of the squared guide difference per block pixel, >= 0
+  int cell = 0;            // side of the cells whose means are compared; 0 = auto: max(1, block / 8)
+  float skip = 0.25f;      // positions whose guide part exceeds the least one by skip x weight x block² (a quarter of
+                           // the block mismatched by 1) are no candidates; their overlap SSD is skipped; < 0 = never
+};
+
 struct QuiltGeometry {
   int block = 0, overlap = 0;
   int step() const { return block - overlap; }
@@ -84,6 +106,10 @@ struct QuiltResult {
 // or 8/16-bit) on ctx's device. Throws InvalidInput for an empty or too small exemplar,
 // a bad size, or a block that does not fit.
 QuiltResult quilt(cl::Context& ctx, const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options = {});
+// Guided quilting (see above); InvalidInput names "source_guide" / "target_guide" for
+// guides of the wrong size or channel count.
+QuiltResult quilt(cl::Context& ctx, const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options,
+                  const QuiltGuides& guides);
 
 // Overlap SSD map on the device: for each exemplar position (x, y) in
 // [0, ew - block] × [0, eh - block], the SSD between exemplar block (x, y) and `target`
@@ -92,6 +118,34 @@ QuiltResult quilt(cl::Context& ctx, const cv::Mat& exemplar, cv::Size size, cons
 // Returns CV_32FC1 of (eh - block + 1) rows × (ew - block + 1) columns.
 cv::Mat quiltErrorMap(cl::Context& ctx, const cv::Mat& exemplar, const cv::Mat& target, int overlap_left,
                       int overlap_top);
+
+namespace detail {
+// The guide term of one error map: guide cell means of every exemplar position and of the
+// output block (prepared by guideSourceCells / guideTargetCells), compared cell by cell.
+struct QuiltGuideTerm {
+  cv::Mat source_cells;  // CV_32FC1, channels x eh rows of ew: mean of the cell x cell window at (x, y) (0 where it leaves)
+  cv::Mat target_cells;  // CV_32FC1, channels x ncell rows of ncell: the output block's cell means
+  int channels = 0, cell = 1, ncell = 0;
+  float weight = 0;      // per cell: the guide weight x cell²
+  // Positions whose guide part exceeds the least guide part over all positions by more than
+  // this are no candidates (error FLT_MAX; the kernel skips their overlap SSD); < 0 = none.
+  float skip_margin = -1;
+};
+// The skip threshold from a guide-part map: its minimum + margin (infinity for margin < 0).
+float guideSkipThreshold(const cv::Mat& guide_part, float margin);
+// Channel planes of a float guide stacked vertically, each the cell x cell window mean at
+// every (x, y) whose window fits (0 elsewhere).
+cv::Mat guideSourceCells(const cv::Mat& guide, int cell);
+// The ncell x ncell cell means of `block` (CV_32FC(k), at least ncell * cell square),
+// planes stacked.
+cv::Mat guideTargetCells(const cv::Mat& block, int cell, int ncell);
+}  // namespace detail
+
+// Guided overlap error map: quiltErrorMap's SSD plus the guide term's weight x the sum
+// over cells and channels of (source cell mean at (x + j cell, y + i cell) - target cell
+// (i, j))². `guide_part` (if given) receives the guide term alone.
+cv::Mat quiltErrorMap(cl::Context& ctx, const cv::Mat& exemplar, const cv::Mat& target, int overlap_left,
+                      int overlap_top, const detail::QuiltGuideTerm& guide, cv::Mat* guide_part = nullptr);
 
 // Minimum-error path through `error` (CV_32FC1, rows × cols) from the first row to the
 // last, moving at most one column per row: returns the column for each row. Ties go to
@@ -102,19 +156,37 @@ double cutCost(const cv::Mat& error, const std::vector<int>& path);
 
 namespace ref {
 cv::Mat quiltErrorMap(const cv::Mat& exemplar, const cv::Mat& target, int overlap_left, int overlap_top);
+cv::Mat quiltErrorMap(const cv::Mat& exemplar, const cv::Mat& target, int overlap_left, int overlap_top,
+                      const detail::QuiltGuideTerm& guide, cv::Mat* guide_part = nullptr);
 QuiltResult quilt(const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options = {});
+QuiltResult quilt(const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options, const QuiltGuides& guides);
 }  // namespace ref
 
 namespace detail {
-// Error-map provider for the shared driver: (target block, overlap_left, overlap_top) -> map.
-using QuiltErrorFn = std::function<cv::Mat(const cv::Mat&, int, int)>;
-// The quilting driver shared by the wrapper and the twin; `exemplar` is CV_32FC3.
-QuiltResult quiltWith(const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options, const QuiltErrorFn& error);
+// Error-map provider for the shared driver: (target block, overlap_left, overlap_top,
+// target cells or empty, guide part out) -> map.
+using QuiltErrorFn = std::function<cv::Mat(const cv::Mat&, int, int, const cv::Mat&, cv::Mat*)>;
+// Guides as the driver uses them: float, checked against the exemplar and output sizes.
+struct PreparedGuides {
+  cv::Mat source, target;  // CV_32FC(k); target padded (replicated) to the block canvas
+  cv::Mat source_cells;    // guideSourceCells(source, cell)
+  int channels = 0, cell = 1, ncell = 0;
+  float weight = 0;        // per cell (the guide weight x cell²), as QuiltGuideTerm::weight
+  float pixel_weight = 0;  // the guide weight (the boundary cut's per-pixel term)
+  float skip_margin = -1;  // QuiltGuideTerm::skip_margin: QuiltGuides::skip x weight x block²
+};
+PreparedGuides prepareGuides(const QuiltGuides& guides, cv::Size exemplar, cv::Size size, const QuiltGeometry& g);
+// The quilting driver shared by the wrapper and the twin; `exemplar` is CV_32FC3;
+// `guides` null for unguided quilting.
+QuiltResult quiltWith(const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options, const QuiltErrorFn& error,
+                      const PreparedGuides* guides = nullptr);
 // Exemplar as contiguous CV_32FC3 (drops alpha); InvalidInput for other channel counts.
 cv::Mat quiltExemplar(const cv::Mat& exemplar);
 // The quiltErrorMap inputs check shared by wrapper and twin: `target` a square CV_32FC3
 // block that fits in `ex`, overlaps in [0, block]; InvalidInput otherwise.
 void checkQuiltTarget(const cv::Mat& ex, const cv::Mat& target, int overlap_left, int overlap_top);
+// The guide term's check shared by wrapper and twin (sizes against ex and the block).
+void checkQuiltGuideTerm(const cv::Mat& ex, int block, const QuiltGuideTerm& g);
 }  // namespace detail
 
 }  // namespace retex

@@ -112,6 +112,12 @@ TEST_CASE("guided synthesis keeps regions apart on generated textures", "[pipeli
   const double fid = guideFidelity(r.nnf, t.source_labels, t.target_labels);
   CAPTURE(fid);
   CHECK(fid >= 0.95);
+  // Tiny exemplars (smaller than the guided quilt's 8-px minimum block) still work.
+  const cv::Mat tiny = generatedTexture({7, 7}, 6), tl = cv::Mat::zeros(9, 11, CV_8UC1);
+  cv::Mat sl = cv::Mat::zeros(7, 7, CV_8UC1);
+  sl.colRange(3, 7).setTo(1);
+  const OptimizeResult small = synthesizeTexture(ctx, tiny, {11, 9}, {}, 2, sl, tl);
+  CHECK(small.image.size() == cv::Size(11, 9));
   // Without the guide weight the regions are not respected.
   OptimizeOptions o;
   o.guide_weight = 0;

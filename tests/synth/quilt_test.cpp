@@ -1,5 +1,6 @@
 #include <chrono>
 #include <functional>
+#include <limits>
 
 #include <opencv2/imgproc.hpp>
 
@@ -65,6 +66,142 @@ TEST_CASE("quilt overlap SSD kernel matches its twin", "[kernel][synth]") {
   cv::minMaxLoc(k, &mn, nullptr, &at);
   CHECK(mn == 0.0);
   CHECK(at == cv::Point(11, 5));
+}
+
+TEST_CASE("guided quilt overlap SSD kernel matches its twin", "[kernel][synth]") {
+  auto& ctx = testContext();
+  struct Case {
+    cv::Size exemplar;
+    int block, channels, cell;
+    float margin;
+  };
+  // Odd sizes (runs of 16 positions that end inside a row), 1-4 guide channels, odd cells.
+  for (const Case& c : {Case{{17, 13}, 8, 1, 1, -1.0f}, Case{{67, 41}, 16, 2, 3, 2.0f}, Case{{131, 97}, 32, 3, 4, 0.5f},
+                        Case{{53, 29}, 11, 4, 2, 0.0f}, Case{{9, 9}, 9, 1, 9, 1.0f}}) {
+    const cv::Mat ex = generatedTexture(c.exemplar, 5);
+    const cv::Mat target = generatedTexture({c.block, c.block}, 6);
+    const cv::Mat sguide = randomImage(c.exemplar, c.channels, 11), tblock = randomImage({c.block, c.block}, c.channels, 12);
+    detail::QuiltGuideTerm g;
+    g.channels = c.channels;
+    g.cell = c.cell;
+    g.ncell = c.block / c.cell;
+    g.weight = 0.7f * float(c.cell * c.cell);
+    g.skip_margin = c.margin;
+    g.source_cells = detail::guideSourceCells(sguide, c.cell);
+    g.target_cells = detail::guideTargetCells(tblock, c.cell, g.ncell);
+    const int ov = std::max(1, c.block / 6);
+    for (auto [ol, ot] : {std::pair{ov, 0}, std::pair{0, ov}, std::pair{ov, ov}}) {
+      CAPTURE(c.exemplar, c.block, c.channels, c.cell, c.margin, ol, ot, ctx.info().name);
+      cv::Mat kg, tg;
+      const cv::Mat k = quiltErrorMap(ctx, ex, target, ol, ot, g, &kg), t = ref::quiltErrorMap(ex, target, ol, ot, g, &tg);
+      REQUIRE(k.size() == cv::Size(c.exemplar.width - c.block + 1, c.exemplar.height - c.block + 1));
+      REQUIRE(t.size() == k.size());
+      REQUIRE(kg.size() == k.size());
+      REQUIRE(tg.size() == k.size());
+      CHECK(maxAbsDiff(kg, tg) == 0.0);  // same order of float operations
+      const cv::Mat plain = ref::quiltErrorMap(ex, target, ol, ot);
+      double lo;
+      cv::minMaxLoc(tg, &lo, nullptr);
+      std::size_t skipped = 0;
+      double max_rel = 0;
+      for (int y = 0; y < k.rows; ++y)
+        for (int x = 0; x < k.cols; ++x) {
+          const float kv = k.at<float>(y, x), tv = t.at<float>(y, x);
+          const bool skip = c.margin >= 0 && tg.at<float>(y, x) > float(lo) + c.margin;
+          if (skip) {  // no candidate, on both sides
+            ++skipped;
+            CHECK(kv == std::numeric_limits<float>::max());
+            CHECK(tv == std::numeric_limits<float>::max());
+            continue;
+          }
+          max_rel = std::max(max_rel, std::abs(double(kv) - tv) / std::max(1e-6, double(tv)));
+          // The twin: the plain overlap SSD plus the guide part.
+          CHECK(tv == plain.at<float>(y, x) + tg.at<float>(y, x));
+        }
+      CHECK(max_rel <= 1e-5);
+      if (c.margin >= 0 && c.margin < 1.0f) CHECK(skipped > 0);
+      // The guide part is weight x the cell-mean SSD: check one position directly.
+      const int px = k.cols / 2, py = k.rows / 2;
+      double direct = 0;
+      std::vector<cv::Mat> sp, tp;
+      cv::split(sguide, sp);
+      cv::split(tblock, tp);
+      for (int ch = 0; ch < c.channels; ++ch)
+        for (int i = 0; i < g.ncell; ++i)
+          for (int j = 0; j < g.ncell; ++j) {
+            const cv::Rect cr(j * c.cell, i * c.cell, c.cell, c.cell);
+            const double d = cv::mean(sp[std::size_t(ch)](cr + cv::Point(px, py)))[0] - cv::mean(tp[std::size_t(ch)](cr))[0];
+            direct += d * d;
+          }
+      direct *= g.weight;
+      CHECK(std::abs(direct - tg.at<float>(py, px)) <= 1e-4 * std::max(1.0, direct));
+    }
+  }
+}
+
+TEST_CASE("guided quilt: kernel and twin agree, and blocks follow the guides", "[kernel][synth]") {
+  auto& ctx = testContext();
+  // Source [A | B] of two generated textures, labels 0 | 1; target labels: a disk of 1 in 0.
+  const cv::Mat a = generatedTexture({48, 40}, 21);
+  cv::Mat b, ex;
+  generatedTexture({48, 40}, 22).convertTo(b, CV_32F, 0.5, 0.4);
+  cv::hconcat(a, b, ex);
+  cv::Mat sl = cv::Mat::zeros(ex.size(), CV_32FC1);
+  sl(cv::Rect(48, 0, 48, 40)).setTo(1.0f);
+  const cv::Size size(93, 71);
+  cv::Mat tl = cv::Mat::zeros(size, CV_32FC1);
+  cv::circle(tl, {46, 35}, 25, cv::Scalar(1.0), cv::FILLED);
+  QuiltOptions o;
+  o.block_size = 12;
+  o.seed = 5;
+  QuiltGuides g;
+  g.source = sl;
+  g.target = tl;
+  const QuiltResult k = quilt(ctx, ex, size, o, g), t = ref::quilt(ex, size, o, g);
+  REQUIRE(k.blocks.size() == t.blocks.size());
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < k.blocks.size(); ++i)
+    same += k.blocks[i].ex == t.blocks[i].ex && k.blocks[i].ey == t.blocks[i].ey;
+  CHECK(same == k.blocks.size());
+  CHECK(maxAbsDiff(k.image, t.image) == 0.0);
+  // Region fidelity of the source map (pixels whose source label is their target label).
+  auto fidelity = [&](const QuiltResult& q) {
+    std::size_t n = 0;
+    for (int y = 0; y < size.height; ++y)
+      for (int x = 0; x < size.width; ++x) {
+        const cv::Vec2i s = q.source.at<cv::Vec2i>(y, x);
+        n += sl.at<float>(s[1], s[0]) == tl.at<float>(y, x);
+      }
+    return double(n) / double(size.area());
+  };
+  const double fid = fidelity(k), fid0 = fidelity(quilt(ctx, ex, size, o));
+  CAPTURE(fid, fid0);
+  WARN("guided quilt region fidelity " << fid << " (unguided " << fid0 << ")");
+  CHECK(fid >= 0.9);
+  CHECK(fid0 < 0.7);
+  // Float guides: a horizontal ramp in both; each output column draws from about its own
+  // source column fraction.
+  cv::Mat sr(ex.size(), CV_32FC1), tr(size, CV_32FC1);
+  for (int x = 0; x < ex.cols; ++x) sr.col(x).setTo(float(x) / (ex.cols - 1));
+  for (int x = 0; x < size.width; ++x) tr.col(x).setTo(float(x) / (size.width - 1));
+  g.source = sr;
+  g.target = tr;
+  const QuiltResult r = quilt(ctx, ex, size, o, g);
+  double err = 0;
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x)
+      err += std::abs(sr.at<float>(0, r.source.at<cv::Vec2i>(y, x)[0]) - tr.at<float>(0, x));
+  err /= double(size.area());
+  CAPTURE(err);
+  WARN("guided quilt, ramp guides: mean guide difference " << err);
+  CHECK(err < 0.08);
+  // Bad guides.
+  g.target = cv::Mat::zeros(size.height, size.width + 1, CV_32FC1);
+  CHECK_THROWS_AS(quilt(ctx, ex, size, o, g), InvalidInput);
+  g.target = cv::Mat::zeros(size, CV_32FC2);
+  CHECK_THROWS_AS(quilt(ctx, ex, size, o, g), InvalidInput);
+  g.source = cv::Mat();
+  CHECK_THROWS_AS(quilt(ctx, ex, size, o, g), InvalidInput);
 }
 
 TEST_CASE("quilt minimum-error cut is a valid minimum path", "[synth]") {
