@@ -8,6 +8,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/angles.h"
 #include "core/error.h"
 
 namespace retex::transfer {
@@ -83,13 +84,6 @@ float wrapSample(const cv::Mat& a, double x, double y) {
                ay * ((1 - ax) * at(x0, y0 + 1) + ax * at(x0 + 1, y0 + 1)));
 }
 
-double wrapPeriod(double deg, double period) {  // to (-period/2, period/2]
-  double a = std::fmod(deg, period);
-  if (a <= -period / 2) a += period;
-  if (a > period / 2) a -= period;
-  return a;
-}
-double wrap180(double deg) { return wrapPeriod(deg, 180); }
 
 cv::Mat centreCrop(const cv::Mat& img, int n) {
   return img(cv::Rect((img.cols - n) / 2, (img.rows - n) / 2, n, n)).clone();
@@ -219,7 +213,7 @@ cv::Vec2d autocorrelationSimilarity(const cv::Mat& image, const TruthFrame& trut
       if (sc > best) best = sc, bf = f, bphi = phi;
     }
   if (match) *match = best;
-  return {bf, wrap180(bphi)};
+  return {bf, wrapDegrees(bphi, 180)};
 }
 
 cv::Mat truthImage(const TruthFrame& truth, double rotation_deg, double scale, int n) {
@@ -278,7 +272,7 @@ RecoveryFigures measureRecovery(cl::Context& ctx, const cv::Mat& recovered, cons
   r.scale_ratio = fp[0];
   r.scale_error = std::abs(fp[0] - 1);
   r.symmetry_deg = truthSymmetryDeg(truth, R);
-  r.orientation_deg = wrapPeriod(claimed_rotation_deg + fp[1], r.symmetry_deg);
+  r.orientation_deg = wrapDegrees(claimed_rotation_deg + fp[1], r.symmetry_deg);
   r.orientation_error_deg = std::abs(r.orientation_deg);
   // The truth in the recovered frame at the claimed claims: rotated by -α, scale 1.
   const cv::Mat t = truthImage(truth, -claimed_rotation_deg, 1.0, n);

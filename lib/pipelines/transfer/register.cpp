@@ -8,6 +8,7 @@
 #include <opencv2/flann.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/angles.h"
 #include "core/error.h"
 
 namespace retex::transfer {
@@ -44,13 +45,6 @@ namespace {
 cv::Matx23d rigid(double degrees, double tx, double ty) {
   const double r = degrees * CV_PI / 180, c = std::cos(r), s = std::sin(r);
   return cv::Matx23d(c, -s, tx, s, c, ty);
-}
-
-double wrapDegrees(double a) {
-  a = std::fmod(a, 360.0);
-  if (a <= -180) a += 360;
-  if (a > 180) a -= 360;
-  return a;
 }
 
 cv::Point2d apply(const cv::Matx23d& T, const cv::Point2f& p) {
