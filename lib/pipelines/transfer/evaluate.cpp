@@ -89,16 +89,6 @@ cv::Mat centreCrop(const cv::Mat& img, int n) {
   return img(cv::Rect((img.cols - n) / 2, (img.rows - n) / 2, n, n)).clone();
 }
 
-cv::Mat gainMatched(const cv::Mat& img, const cv::Mat& ref) {
-  const cv::Scalar a = cv::mean(img), b = cv::mean(ref);
-  std::vector<cv::Mat> ch;
-  cv::split(img, ch);
-  for (int c = 0; c < 3; ++c) ch[size_t(c)] *= b[c] / std::max(1e-6, a[c]);
-  cv::Mat out;
-  cv::merge(ch, out);
-  return out;
-}
-
 // The native truth low-passed to the resolution of the frame (Gaussian, σ = 0.45 native
 // texels per frame texel, on a 3×3 tiling so the result still tiles) when that is coarser.
 cv::Mat lowPassedTruth(const TruthFrame& truth) {
@@ -112,6 +102,16 @@ cv::Mat lowPassedTruth(const TruthFrame& truth) {
 }
 
 }  // namespace
+
+cv::Mat gainMatched(const cv::Mat& img, const cv::Mat& ref) {
+  const cv::Scalar a = cv::mean(img), b = cv::mean(ref);
+  std::vector<cv::Mat> ch;
+  cv::split(img, ch);
+  for (int c = 0; c < 3; ++c) ch[size_t(c)] *= b[c] / std::max(1e-6, a[c]);
+  cv::Mat out;
+  cv::merge(ch, out);
+  return out;
+}
 
 void RecoveryOptions::check() const {
   RETEX_CHECK_ARG(crop >= 24, "crop", "the measured crop must be at least 24 texels, got {}", crop);

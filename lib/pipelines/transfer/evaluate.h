@@ -76,6 +76,10 @@ TruthFrame truthAtDensity(const cv::Mat& texture, double true_texels_per_unit, d
 TruthFrame boxProjectedTruth(const cv::Mat& texture, double true_texels_per_unit, double density, const cv::Vec3d& normal,
                              const cv::Vec3d& up);
 
+// `img` (RGB) with each channel scaled so its mean matches `ref`'s (I = R·S is invariant
+// under R·a, S/a: a photo gives the reflectance up to a gain per channel).
+cv::Mat gainMatched(const cv::Mat& img, const cv::Mat& ref);
+
 // An n×n image of the truth in its frame, rotated counter-clockwise on screen by
 // `rotation_deg` and magnified by `scale` about the image centre (wrapping; the native
 // texture low-passed to the frame's resolution first).

@@ -77,6 +77,17 @@ double variationAlong(const io::Mesh& m, const cv::Mat& atlas, int part, const c
   return n > 0 ? sum / n : 0;
 }
 
+// The small, fast transfer options both stripe tests run with.
+transfer::TransferOptions stripeOptions() {
+  transfer::TransferOptions o;
+  o.texture_size = 256;
+  o.shading.lights = 36;
+  o.shading.shadow_map_size = 256;
+  o.patches.grid = 24;
+  o.seed = 5;
+  return o;
+}
+
 }  // namespace
 
 TEST_CASE("orientation: a patch's texture rotation against the chart up", "[pipeline]") {
@@ -105,12 +116,7 @@ TEST_CASE("orientation: photographed stripes run the same way on the transferred
   auto& ctx = testContext();
   double ratio[2] = {0, 0};
   for (int enabled = 1; enabled >= 0; --enabled) {
-    transfer::TransferOptions o;
-    o.texture_size = 256;
-    o.shading.lights = 36;
-    o.shading.shadow_map_size = 256;
-    o.patches.grid = 24;
-    o.seed = 5;
+    transfer::TransferOptions o = stripeOptions();
     o.orientation.enabled = enabled == 1;
     const fs::path out = freshTempDir(enabled ? "orient_on" : "orient_off") / "out";
     transfer::runTransfer(ctx, s.photo, s.mesh, &s.camera, o, out);
@@ -149,12 +155,7 @@ TEST_CASE("orientation: a part wound inward gets mirrored charts, so its texture
   CHECK(transfer::inwardWoundParts(s.mesh, geom::rasterize(ctx, s.mesh, s.camera), s.camera)[size_t(s.mesh.findPart("seat"))] == 0);
   double ratio[3] = {0, 0, 0};
   for (int run = 0; run < 3; ++run) {  // 0: S wound outward; 1: inward, flip on; 2: inward, flip off
-    transfer::TransferOptions o;
-    o.texture_size = 256;
-    o.shading.lights = 36;
-    o.shading.shadow_map_size = 256;
-    o.patches.grid = 24;
-    o.seed = 5;
+    transfer::TransferOptions o = stripeOptions();
     o.right_direction = run != 2;
     const fs::path out = freshTempDir("mirror_" + std::to_string(run)) / "out";
     transfer::runTransfer(ctx, s.photo, run == 0 ? s.mesh : inward, &s.camera, o, out);

@@ -10,6 +10,7 @@
 #include "io/exr.h"
 #include "io/image.h"
 #include "io/mesh_io.h"
+#include "pipelines/transfer/evaluate.h"
 #include "pipelines/transfer/pipeline.h"
 #include "synth/metrics.h"
 #include "transfer_scene.h"
@@ -32,18 +33,6 @@ transfer::TransferOptions smallOptions() {
   o.patches.grid = 24;
   o.seed = 3;
   return o;
-}
-
-// `img` with each channel scaled so its mean matches `ref`'s (I = R S is invariant under
-// R a, S / a: the reflectance is known up to a gain).
-cv::Mat gainMatched(const cv::Mat& img, const cv::Mat& ref) {
-  const cv::Scalar a = cv::mean(img), b = cv::mean(ref);
-  std::vector<cv::Mat> ch;
-  cv::split(img, ch);
-  for (int c = 0; c < 3; ++c) ch[size_t(c)] *= b[c] / std::max(1e-6, a[c]);
-  cv::Mat out;
-  cv::merge(ch, out);
-  return out;
 }
 
 }  // namespace
@@ -115,7 +104,7 @@ TEST_CASE("transfer: whole chain on a generated chair writes the output layout",
   truth = truth(cv::Rect(0, 0, period, period)).clone();
   const cv::Mat rec_full =
       io::readImage(out / "textures" / groups["groups"][size_t(seat_group)]["texture"].get<std::string>(), {3, false});
-  const cv::Mat rec = gainMatched(rec_full(cv::Rect(0, 0, 64, 64)).clone(), truth);
+  const cv::Mat rec = transfer::gainMatched(rec_full(cv::Rect(0, 0, 64, 64)).clone(), truth);
   BdsOptions bo;
   bo.patch_size = 7;
   bo.exact_max_pairs = 1e6;  // PatchMatch (8 iterations) instead of brute force: keeps the test short
@@ -130,7 +119,7 @@ TEST_CASE("transfer: whole chain on a generated chair writes the output layout",
     const cv::Mat w = io::readImage(*d / "textures" / "gimp_wood1.png", {3, false});
     cv::resize(w(cv::Rect(0, 0, std::min(w.cols, 160), std::min(w.rows, 160))), other, {64, 64}, 0, 0, cv::INTER_AREA);
   }
-  const BdsResult other_bds = bidirectionalSimilarity(testContext(), gainMatched(other, truth), truth, bo);
+  const BdsResult other_bds = bidirectionalSimilarity(testContext(), transfer::gainMatched(other, truth), truth, bo);
   CAPTURE(ours.bds, flat_bds.bds, other_bds.bds, tpu);
   WARN("transfer chair: whole chain " << r.summary["timings_ms"]["total"].get<double>() << " ms; seat texture BDS " << ours.bds << " (flat colour " << flat_bds.bds << ", other texture "
                                            << other_bds.bds << "), texels/unit " << tpu << ", patches " << r.patches);
@@ -159,7 +148,7 @@ TEST_CASE("transfer: base texture against the naive baseline under a point light
           cv::resize(truth2, truth, {}, tpu / s.texels_per_uv, tpu / s.texels_per_uv, cv::INTER_AREA);
           const cv::Mat rec = io::readImage(out / "textures" / grp["texture"].get<std::string>(), {3, false});
           const cv::Mat crop = rec(cv::Rect(0, 0, 80, 80)).clone();
-          bds[naive] = bidirectionalSimilarity(testContext(), gainMatched(crop, truth), truth).bds;
+          bds[naive] = bidirectionalSimilarity(testContext(), transfer::gainMatched(crop, truth), truth).bds;
           // Brightness variation the texture keeps: std of 16x16 block means / mean.
           cv::Mat small;
           cv::resize(rec, small, {16, 16}, 0, 0, cv::INTER_AREA);
