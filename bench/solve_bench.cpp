@@ -46,14 +46,25 @@ Case multigridCase(const std::string& name, solve::MultigridOptions::Cycle cycle
             o.post_smooth = envInt("RETEX_BENCH_MG_POST", o.post_smooth);
             o.true_residual_every = envInt("RETEX_BENCH_MG_TRUE_EVERY", o.true_residual_every);
             cv::Mat x;
-            (void)solve::solvePoisson(ctx, p, x, o);  // warm-up: program build
-            std::vector<solve::MultigridReport> runs;
+            // The timed solves reuse their device buffers through a pool (as the retexturing's
+            // u and v solves do); solves with fresh buffers run interleaved with them for the
+            // `fresh_buffers_*` figures. The warm-up builds the programs and fills the pool.
+            cl::BufferPool pool;
+            (void)solve::solvePoisson(ctx, p, x, o, &pool);
+            std::vector<solve::MultigridReport> runs, fresh;
             // process CPU time (all threads, PoCL's included): less sensitive to other processes'
             // load than the wall time
-            const std::clock_t c0 = std::clock();
-            for (int i = 0; i < std::max(1, cfg.reps / 3); ++i) runs.push_back(solve::solvePoisson(ctx, p, x, o));
-            const double cpu_ms = 1000.0 * double(std::clock() - c0) / CLOCKS_PER_SEC / double(runs.size());
-            std::sort(runs.begin(), runs.end(), [](auto& a, auto& b) { return a.seconds < b.seconds; });
+            double cpu_s = 0;
+            for (int i = 0; i < std::max(1, cfg.reps / 3); ++i) {
+              fresh.push_back(solve::solvePoisson(ctx, p, x, o));
+              const std::clock_t c0 = std::clock();
+              runs.push_back(solve::solvePoisson(ctx, p, x, o, &pool));
+              cpu_s += double(std::clock() - c0) / CLOCKS_PER_SEC;
+            }
+            const double cpu_ms = 1000.0 * cpu_s / double(runs.size());
+            auto bySeconds = [](auto& a, auto& b) { return a.seconds < b.seconds; };
+            std::sort(runs.begin(), runs.end(), bySeconds);
+            std::sort(fresh.begin(), fresh.end(), bySeconds);
             const solve::MultigridReport r = runs[runs.size() / 2];
             const double best_ms = runs.front().seconds * 1e3;
             const double check = solve::relativeResidual(p, x, p.value);
@@ -89,6 +100,9 @@ Case multigridCase(const std::string& name, solve::MultigridOptions::Cycle cycle
             j["runs"] = runs.size();
             j["kernel_cpu_ms"] = cpu_ms;
             j["setup_ms"] = r.setup_seconds * 1e3;
+            j["fresh_buffers_ms"] = fresh[fresh.size() / 2].seconds * 1e3;
+            j["fresh_buffers_best_ms"] = fresh.front().seconds * 1e3;
+            j["fresh_buffers_setup_ms"] = fresh[fresh.size() / 2].setup_seconds * 1e3;
             j["solve_ms"] = solve_s * 1e3;
             j["bytes_per_unknown_per_cycle"] = r.bytes_moved / double(r.unknowns) / std::max(1, r.cycles);
             j["kernel_gb_per_s"] = r.bytes_moved / solve_s / 1e9;

@@ -2,7 +2,7 @@
 
 namespace retex::cl {
 
-Buffer::Buffer(Context& ctx, std::size_t bytes, cl_mem_flags flags) : ctx_(&ctx), bytes_(bytes) {
+Buffer::Buffer(Context& ctx, std::size_t bytes, cl_mem_flags flags) : ctx_(&ctx), bytes_(bytes), flags_(flags) {
   RETEX_CHECK(bytes > 0, "cannot allocate a zero-size device buffer");
   const auto& info = ctx.info();
   if (bytes > info.max_alloc || bytes > info.global_mem)
@@ -38,6 +38,27 @@ void Buffer::fillZero() {
 void Buffer::copyFrom(const Buffer& other) {
   RETEX_CHECK(other.bytes_ == bytes_, "buffer copy between sizes {} and {}", other.bytes_, bytes_);
   check(context().queue().enqueueCopyBuffer(other.buffer_, buffer_, 0, 0, bytes_), "clEnqueueCopyBuffer");
+}
+
+Buffer BufferPool::take(Context& ctx, std::size_t bytes, cl_mem_flags flags) {
+  const auto it = free_.find(Key{&ctx, flags, bytes});
+  if (it == free_.end()) return Buffer(ctx, bytes, flags);
+  Buffer b = std::move(it->second);
+  free_.erase(it);
+  held_ -= bytes;
+  return b;
+}
+
+void BufferPool::give(Buffer buffer) {
+  if (buffer.empty() || held_ + buffer.bytes() > capacity_) return;  // dropped: released with its last copy
+  held_ += buffer.bytes();
+  const Key key{&buffer.context(), buffer.flags(), buffer.bytes()};
+  free_.emplace(key, std::move(buffer));
+}
+
+void BufferPool::clear() {
+  free_.clear();
+  held_ = 0;
 }
 
 }  // namespace retex::cl

@@ -26,25 +26,48 @@ void enqueue(cl::Context& ctx, ::cl::Kernel& k, const ::cl::NDRange& global, con
   if (ctx.profiler().enabled()) ctx.profiler().record(name, ev);
 }
 
+// The device buffers of one solve: taken from `pool` when one is given and handed back to it
+// when the solve ends (also when it throws), so that the next solve of the same size reuses them.
+class Scratch {
+ public:
+  Scratch(cl::Context& ctx, cl::BufferPool* pool) : ctx_(ctx), pool_(pool) {}
+  Scratch(const Scratch&) = delete;
+  Scratch& operator=(const Scratch&) = delete;
+  ~Scratch() {
+    if (pool_)
+      for (cl::Buffer& b : taken_) pool_->give(std::move(b));
+  }
+  cl::Buffer get(std::size_t bytes) {
+    if (!pool_) return cl::Buffer(ctx_, bytes);
+    taken_.push_back(pool_->take(ctx_, bytes));
+    return taken_.back();
+  }
+
+ private:
+  cl::Context& ctx_;
+  cl::BufferPool* pool_;
+  std::vector<cl::Buffer> taken_;
+};
+
 class DeviceOps : public CycleOps {
  public:
-  DeviceOps(cl::Context& ctx, const std::vector<Level>& levels, const CoarseSolver& coarse)
+  DeviceOps(cl::Context& ctx, const std::vector<Level>& levels, const CoarseSolver& coarse, Scratch& scratch)
       : ctx_(ctx), L(levels), coarse_(coarse) {
     for (std::size_t l = 0; l < L.size(); ++l) {
       const Level& lv = L[l];
       const std::size_t n = lv.cells();
-      e.emplace_back(ctx, n * 4);
-      e2.emplace_back(ctx, n * 4);
-      b.emplace_back(ctx, n * 4);
-      kind.emplace_back(ctx, n);
+      e.push_back(scratch.get(n * 4));
+      e2.push_back(scratch.get(n * 4));
+      b.push_back(scratch.get(n * 4));
+      kind.push_back(scratch.get(n));
       const cv::Mat t = l + 1 < L.size() ? transferCode(lv, L[l + 1]) : lv.kind;
       kind.back().write(t.data, n);
       if (lv.fine) {
-        op.emplace_back(ctx, n);
+        op.push_back(scratch.get(n));
         op.back().write(lv.code.data, n);
       } else {
         const cv::Mat planes = coarsePlanes(lv);
-        op.emplace_back(ctx, n * 16);
+        op.push_back(scratch.get(n * 16));
         op.back().write(planes.data, n * 16);
       }
     }
@@ -54,7 +77,7 @@ class DeviceOps : public CycleOps {
       ring = std::max(ring, passRingFloats(lv.w, lv.h, passBand(lv.h), kMaxPassSweeps, true));
       if (l + 1 < L.size()) ring = std::max(ring, restrictRingFloats(lv.w, L[l + 1].h, passBand(L[l + 1].h)));
     }
-    ring_ = cl::Buffer(ctx, ring * 4);
+    ring_ = scratch.get(ring * 4);
     host_b_.resize(L.back().cells());
     host_e_.resize(L.back().cells());
   }
@@ -205,9 +228,10 @@ std::pair<double, double> sumPartials(const cl::Buffer& buf, std::size_t n) {
 }  // namespace
 
 MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv::Mat& x,
-                             const MultigridOptions& options) {
+                             const MultigridOptions& options, cl::BufferPool* pool) {
   const auto t0 = std::chrono::steady_clock::now();
   options.check();
+  Scratch scratch(ctx, pool);  // declared before every buffer user: hands the buffers back last
   Prepared P = prepare(problem, false);  // rhs and value go straight into the device buffers below
   std::vector<Level> levels = buildLevels(P.kind, options.coarsest_cells);
   CoarseSolver coarse(levels.back());
@@ -215,13 +239,14 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   rep.levels = int(levels.size());
   rep.unknowns = P.unknowns;
   rep.pinned = P.pinned;
-  DeviceOps ops(ctx, levels, coarse);
+  DeviceOps ops(ctx, levels, coarse, scratch);
   ops.fused_ = options.fused_sweeps;
   const Level& fine = levels[0];
   const int w = fine.w, h = fine.h, n = int(fine.cells());
   const bool mixed = options.mixed_precision;
 
-  cl::Buffer xh(ctx, std::size_t(n) * 4), xl(ctx, std::size_t(n) * 4), rhs(ctx, std::size_t(n) * 4);
+  cl::Buffer xh = scratch.get(std::size_t(n) * 4), xl = scratch.get(std::size_t(n) * 4),
+             rhs = scratch.get(std::size_t(n) * 4);
   {
     // the masked rhs and initial x written through mapped buffers in parallel row stripes (no
     // host copies), pinned pixels as fixed
@@ -243,7 +268,7 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   xl.fillZero();
   // p and r_old need no clearing: the first cycle's direction reads p = z with beta = 0
   // (z + 0 z = z), and r_old is only read from the second cycle on (after the swap below)
-  cl::Buffer pvec(ctx, std::size_t(n) * 4), rold(ctx, std::size_t(n) * 4);
+  cl::Buffer pvec = scratch.get(std::size_t(n) * 4), rold = scratch.get(std::size_t(n) * 4);
 
   auto resid = ctx.kernel(kFile, "mg_outer_residual");
   auto direction = ctx.kernel(kFile, "mg_cg_direction");
@@ -252,8 +277,8 @@ MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv
   // one float2 partial sum per fine row (and per kChunk elements for mg_dot2)
   constexpr int kChunk = 1024;
   const std::size_t dg = (std::size_t(n) + kChunk - 1) / kChunk;
-  cl::Buffer partial(ctx, std::max<std::size_t>(std::size_t(h), dg) * 8);
-  cl::Buffer qrow(ctx, bands(h) * std::size_t(w) * 4);  // mg_cg_direction's A p' rows
+  cl::Buffer partial = scratch.get(std::max<std::size_t>(std::size_t(h), dg) * 8);
+  cl::Buffer qrow = scratch.get(bands(h) * std::size_t(w) * 4);  // mg_cg_direction's A p' rows
   const ::cl::NDRange band_range(bands(h));
   ops.dots_in_sweep_ = !options.fused_sweeps && options.post_smooth > 0 && options.krylov;
   ops.rold_ = &rold;

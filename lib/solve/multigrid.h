@@ -31,6 +31,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "cl/buffer.h"
 #include "cl/context.h"
 
 namespace retex::solve {
@@ -85,8 +86,11 @@ struct MultigridReport {
 
 // Solves on ctx's device. `x` becomes CV_32FC1 (CV_64FC1 with double_output) of the problem's size: the solution on the
 // domain (fixed pixels keep value), NaN outside. Throws InvalidArgument on bad input.
+// `pool` (optional): the solve takes its device buffers from it and gives them back at the end,
+// so repeated solves of one size (u and v, frames) skip the allocation and first-touch page
+// faults (~50 bytes per pixel); the result is the same with or without it.
 MultigridReport solvePoisson(cl::Context& ctx, const PoissonProblem& problem, cv::Mat& x,
-                             const MultigridOptions& options = {});
+                             const MultigridOptions& options = {}, cl::BufferPool* pool = nullptr);
 
 namespace ref {
 // C++ twin: the same levels, smoother, transfers, coarse solve and cycles, on the host

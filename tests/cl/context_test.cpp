@@ -79,6 +79,44 @@ TEST_CASE("an allocation beyond the device's limit is a clear OutOfMemory", "[cl
   CHECK_THROWS_AS(small.write(four, 32), Error);  // overrun caught on the host
 }
 
+TEST_CASE("BufferPool hands back held buffers of the same size and respects its capacity", "[cl]") {
+  auto& ctx = testContext();
+  cl::BufferPool pool(1000);
+  cl::Buffer a = pool.take(ctx, 400);
+  const cl_mem a_mem = a.get()();
+  pool.give(a);
+  CHECK(pool.heldBytes() == 400);
+  CHECK(pool.heldBuffers() == 1);
+  // another size or other flags: a new buffer; the held one stays
+  cl::Buffer b = pool.take(ctx, 404);
+  CHECK(b.get()() != a_mem);
+  cl::Buffer ro = pool.take(ctx, 400, CL_MEM_READ_ONLY);
+  CHECK(ro.get()() != a_mem);
+  CHECK(pool.heldBuffers() == 1);
+  // the same size: the held buffer itself, usable
+  cl::Buffer c = pool.take(ctx, 400);
+  CHECK(c.get()() == a_mem);
+  CHECK(pool.heldBytes() == 0);
+  float v[100];
+  for (int i = 0; i < 100; ++i) v[i] = float(i);
+  c.write(v, sizeof v);
+  float back[100] = {};
+  c.read(back, sizeof back);
+  CHECK(back[99] == 99.f);
+  // beyond the capacity: dropped, not held
+  pool.give(c);
+  pool.give(b);
+  CHECK(pool.heldBytes() == 804);
+  pool.give(ro);  // 1204 > 1000
+  CHECK(pool.heldBytes() == 804);
+  CHECK(pool.heldBuffers() == 2);
+  pool.give(cl::Buffer());  // an empty handle is ignored
+  CHECK(pool.heldBuffers() == 2);
+  pool.clear();
+  CHECK(pool.heldBytes() == 0);
+  CHECK(pool.heldBuffers() == 0);
+}
+
 TEST_CASE("kernel(): cached kernels, unknown function names are clear errors", "[cl][kernel]") {
   auto& ctx = testContext();
   auto k1 = ctx.kernel("imgproc/pyramid", "pyr_down_rows", {{"CH", "1"}});

@@ -483,6 +483,48 @@ TEST_CASE("whole solves on odd sizes match the twin and the direct solve", "[pip
   }
 }
 
+TEST_CASE("solves through a buffer pool reuse its buffers and give the same results", "[pipeline][solve]") {
+  auto& ctx = testContext();
+  const cv::Size s(257, 131);
+  MultigridOptions o;
+  o.coarsest_cells = 16;
+  cl::BufferPool pool;
+  // a first problem leaves its values in the pooled buffers; the second, another domain and
+  // scale, must not see them
+  PoissonProblem a = irregularProblem(s, 5, 0.02);
+  a.rhs *= 1000.f;
+  cv::Mat xa;
+  (void)solvePoisson(ctx, a, xa, o, &pool);
+  const std::size_t held = pool.heldBytes(), buffers = pool.heldBuffers();
+  CHECK(buffers >= 12);  // per level e, e2, b, kind, op; the outer loop's vectors
+  CHECK(held >= std::size_t(s.area()) * 40);
+  PoissonProblem p = irregularProblem(s, 6, 0.02);
+  cv::Mat pooled, fresh;
+  const MultigridReport rp = solvePoisson(ctx, p, pooled, o, &pool);
+  const MultigridReport rf = solvePoisson(ctx, p, fresh, o);
+  CHECK(pool.heldBytes() == held);  // every buffer came from the pool and went back
+  CHECK(pool.heldBuffers() == buffers);
+  CHECK(rp.cycles == rf.cycles);
+  CHECK(rp.relative_residual == rf.relative_residual);
+  auto nanMask = [](const cv::Mat& m) {
+    cv::Mat k(m.size(), CV_8UC1);
+    for (int y = 0; y < m.rows; ++y)
+      for (int x = 0; x < m.cols; ++x) k.at<std::uint8_t>(y, x) = std::isnan(m.at<float>(y, x)) ? 255 : 0;
+    return k;
+  };
+  const cv::Mat nan_p = nanMask(pooled), nan_f = nanMask(fresh);
+  CHECK(cv::countNonZero(nan_p != nan_f) == 0);
+  CHECK(cv::countNonZero(nan_p) == s.area() - cv::countNonZero(p.domain));
+  cv::Mat d = cv::abs(pooled - fresh);
+  cv::patchNaNs(d, 0);
+  CHECK(cv::norm(d, cv::NORM_INF) == 0.0);
+  // another size takes new buffers and adds them to the pool
+  cv::Mat small;
+  const MultigridReport rs = solvePoisson(ctx, irregularProblem({65, 33}, 7, 0.02), small, o, &pool);
+  CHECK(rs.relative_residual <= o.tolerance);
+  CHECK(pool.heldBuffers() > buffers);
+}
+
 TEST_CASE("F-cycle converges at least as fast as the V-cycle (kernel and twin)", "[pipeline][solve]") {
   auto& ctx = testContext();
   PoissonProblem p = irregularProblem({300, 200}, 11);

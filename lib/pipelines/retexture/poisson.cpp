@@ -226,6 +226,7 @@ cv::Mat solveUv(cl::Context& ctx, const UvProblem& problem, const PoissonSolveOp
     solve::MultigridOptions mo;
     mo.tolerance = options.tolerance;
     mo.max_cycles = options.max_cycles;
+    cl::BufferPool pool;  // the v solve reuses the u solve's device buffers (same domain size)
     auto run = [&](const ScalarPoisson& sp, cv::Mat& x) {
       solve::PoissonProblem pp;
       pp.domain = sp.domain;
@@ -233,7 +234,7 @@ cv::Mat solveUv(cl::Context& ctx, const UvProblem& problem, const PoissonSolveOp
       pp.rhs = sp.rhs;
       pp.value = sp.value;
       x = sp.value.clone();
-      const solve::MultigridReport r = solve::solvePoisson(ctx, pp, x, mo);
+      const solve::MultigridReport r = solve::solvePoisson(ctx, pp, x, mo, &pool);
       rep.cycles += r.cycles;
     };
     run(problem.u, u);
