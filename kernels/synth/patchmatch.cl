@@ -11,7 +11,7 @@
 // The field: match[i] = source patch centre (x, y) of target pixel i, (-1, -1) outside
 // the target mask; dist[i] = SSD over the patch of the features.
 //
-// Defines: PATCH_SIZE (odd, 3..15), NF4 (1 or 2).
+// Defines: PATCH_SIZE (odd, 3..15), NF4 (1 or 2), SMASK (0: no source mask, 1: `valid` read).
 #include "common/random.clh"
 
 #pragma OPENCL FP_CONTRACT OFF
@@ -21,6 +21,9 @@
 #endif
 #ifndef NF4
 #define NF4 1
+#endif
+#ifndef SMASK
+#define SMASK 1
 #endif
 #define PR (PATCH_SIZE / 2)
 #define PATCH_ELEMS (PATCH_SIZE * PATCH_SIZE * NF4)
@@ -39,9 +42,12 @@ inline void load_target_patch(__global const float4* tf, int tw, int th, int x, 
 }
 
 // SSD between the cached target patch and the source patch centred at (cx, cy), one
-// patch row at a time as 16/8/4-float vectors (horizontal sums in a fixed order, so the
-// twin reproduces them); stops after a row once the total reaches `best` (the caller
-// only accepts sums strictly below `best`, so the result is the same as the full sum's).
+// patch row at a time: the row's 16/8/4-float chunks of squared differences folded
+// lane-wise into one float4 (16 -> 8 lanes, + the 8-chunk, 8 -> 4 lanes, + the
+// 4-chunk), added to a float4 total; after each row the total's horizontal sum is
+// compared with `best` and the SSD stops once it reaches it (the caller only accepts
+// sums strictly below `best`). One horizontal sum per row instead of one per chunk;
+// the twin repeats the same lane-wise order.
 inline float hsum4(float4 v) { return (v.x + v.z) + (v.y + v.w); }
 inline float hsum8(float8 v) { return hsum4(v.lo + v.hi); }
 inline float hsum16(float16 v) { return hsum8(v.lo + v.hi); }
@@ -49,33 +55,42 @@ inline float hsum16(float16 v) { return hsum8(v.lo + v.hi); }
 #define ROW_FLOATS (PATCH_SIZE * NF4 * 4)
 
 inline float patch_ssd(const float4* tp, __global const float4* sf, int sw, int cx, int cy, float best) {
-  float acc = 0.0f;
+  float4 acc = (float4)(0.0f);
   const float* t = (const float*)tp;
   for (int dy = -PR; dy <= PR; ++dy, t += ROW_FLOATS) {
     __global const float* row = (__global const float*)(sf + ((size_t)(cy + dy) * sw + (cx - PR)) * NF4);
-    float rs = 0.0f;
+    float8 r8 = (float8)(0.0f);
     int j = 0;
     for (; j + 16 <= ROW_FLOATS; j += 16) {
       const float16 d = vload16(0, t + j) - vload16(0, row + j);
-      rs += hsum16(d * d);
+      const float16 q = d * d;
+      r8 += q.lo + q.hi;
     }
     if (j + 8 <= ROW_FLOATS) {
       const float8 d = vload8(0, t + j) - vload8(0, row + j);
-      rs += hsum8(d * d);
+      r8 += d * d;
       j += 8;
     }
+    float4 r4 = r8.lo + r8.hi;
     if (j + 4 <= ROW_FLOATS) {
       const float4 d = vload4(0, t + j) - vload4(0, row + j);
-      rs += hsum4(d * d);
+      r4 += d * d;
     }
-    acc += rs;
-    if (acc >= best) return acc;
+    acc += r4;
+    const float total = hsum4(acc);
+    if (total >= best) return total;
   }
-  return acc;
+  return hsum4(acc);
 }
 
+// SMASK 0 (no source mask): every centre in the range is usable, so the `valid` map is
+// not read (one random byte load less per far candidate).
 inline bool usable(int cx, int cy, int sw, int sh, __global const uchar* valid) {
+#if SMASK
   return cx >= PR && cy >= PR && cx <= sw - 1 - PR && cy <= sh - 1 - PR && valid[(size_t)cy * sw + cx] != 0;
+#else
+  return cx >= PR && cy >= PR && cx <= sw - 1 - PR && cy <= sh - 1 - PR;
+#endif
 }
 
 // Lower-bound filter. Every pixel has a patch descriptor: per feature channel, the
@@ -105,11 +120,11 @@ inline bool below_bound(__global const float16* sdesc, __global const float2* sn
 }
 
 // Tests source centre (cx, cy) against the current best; a strictly smaller distance wins.
-inline void try_candidate(const float4* tp, const float16* td, float2 tn, __global const float4* sf,
-                          __global const float16* sdesc, __global const float2* snorm, int sw, int sh,
-                          __global const uchar* valid, int cx, int cy, int2* best, float* bd) {
+// (No lower-bound filter here: on PoCL the descriptor load of every candidate cost more
+// than the SSDs it skipped, 12.1 -> 8.9 s CPU for a 512² field; pm_exact keeps it.)
+inline void try_candidate(const float4* tp, __global const float4* sf, int sw, int sh, __global const uchar* valid,
+                          int cx, int cy, int2* best, float* bd) {
   if ((cx == best->x && cy == best->y) || !usable(cx, cy, sw, sh, valid)) return;
-  if (!below_bound(sdesc, snorm, (size_t)cy * sw + cx, td, tn, *bd)) return;
   const float d = patch_ssd(tp, sf, sw, cx, cy, *bd);
   if (d < *bd) {
     *bd = d;
@@ -223,8 +238,7 @@ __kernel void pm_init(__global const float4* tf, int tw, int th, __global const 
 //   n_local more with r = local_radius, local_radius/2, ...
 // A candidate replaces the best only if it is usable and strictly better.
 __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const float4* sf, int sw, int sh,
-                      __global const float16* tdesc, __global const float2* tnorm, __global const float16* sdesc,
-                      __global const float2* snorm, __global const uchar* valid, __global const int2* match_in, __global const float* dist_in,
+                      __global const uchar* valid, __global const int2* match_in, __global const float* dist_in,
                       __global int2* match_out, __global float* dist_out, int jump, int radius, int n_random,
                       int local_radius, int n_local, uint seed, int pass) {
   const int x = get_global_id(0), y = get_global_id(1);
@@ -239,9 +253,6 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
   }
   float4 tp[PATCH_ELEMS];
   load_target_patch(tf, tw, th, x, y, tp);
-  float16 td[NF4];
-  for (int f = 0; f < NF4; ++f) td[f] = tdesc[i * NF4 + f];
-  const float2 tn = tnorm[i];
   if (jump > 0) {
     for (int k = 0; k < 4; ++k) {
       const int dx = k == 0 ? -jump : (k == 1 ? jump : 0);
@@ -250,7 +261,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
       if (nx < 0 || ny < 0 || nx >= tw || ny >= th) continue;
       const int2 m = match_in[(size_t)ny * tw + nx];
       if (m.x < 0) continue;
-      try_candidate(tp, td, tn, sf, sdesc, snorm, sw, sh, valid, m.x - dx, m.y - dy, &best, &bd);
+      try_candidate(tp, sf, sw, sh, valid, m.x - dx, m.y - dy, &best, &bd);
     }
   }
   for (int s = 0; s < n_random + n_local; ++s) {
@@ -261,7 +272,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
     const uint h = (uint)(pass * 64 + s * 2);
     const int cx = lox + (int)rt_below(rt_hash4(seed, (uint)x, (uint)y, h), (uint)(hix - lox + 1));
     const int cy = loy + (int)rt_below(rt_hash4(seed, (uint)x, (uint)y, h + 1u), (uint)(hiy - loy + 1));
-    try_candidate(tp, td, tn, sf, sdesc, snorm, sw, sh, valid, cx, cy, &best, &bd);
+    try_candidate(tp, sf, sw, sh, valid, cx, cy, &best, &bd);
   }
   match_out[i] = best;
   dist_out[i] = bd;

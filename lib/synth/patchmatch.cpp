@@ -233,8 +233,9 @@ struct DeviceProblem {
   cl::Defines defines;
 };
 
+// need_list: the usable-centre list (pm_init); descriptors: the lower-bound filter's (pm_exact).
 DeviceProblem prepare(const cl::DeviceImage& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
-                      const PatchMatchInputs& inputs, bool need_list) {
+                      const PatchMatchInputs& inputs, bool need_list, bool descriptors) {
   options.check();
   const detail::FeatureLayout layout = detail::checkProblem(
       {detail::shapeOf(source), detail::shapeOf(target), detail::shapeOf(inputs.source_guide),
@@ -257,9 +258,13 @@ DeviceProblem prepare(const cl::DeviceImage& source, const cl::DeviceImage& targ
   } else {
     p.tmask = cl::Buffer(ctx, 1);
   }
-  p.defines = {{"PATCH_SIZE", std::to_string(options.patch_size)}, {"NF4", std::to_string(layout.nf4)}};
-  p.sd = deviceDescriptors(ctx, p.sf, source.width(), source.height(), options.patch_size, layout.nf4, p.defines);
-  p.td = deviceDescriptors(ctx, p.tf, target.width(), target.height(), options.patch_size, layout.nf4, p.defines);
+  p.defines = {{"PATCH_SIZE", std::to_string(options.patch_size)},
+               {"NF4", std::to_string(layout.nf4)},
+               {"SMASK", inputs.source_mask.empty() ? "0" : "1"}};
+  if (descriptors) {
+    p.sd = deviceDescriptors(ctx, p.sf, source.width(), source.height(), options.patch_size, layout.nf4, p.defines);
+    p.td = deviceDescriptors(ctx, p.tf, target.width(), target.height(), options.patch_size, layout.nf4, p.defines);
+  }
   return p;
 }
 
@@ -276,7 +281,7 @@ Nnf emptyField(cl::Context& ctx, int w, int h) {
 
 Nnf patchmatch(const cl::DeviceImage& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
                Rng& rng, const PatchMatchInputs& inputs, const Nnf* initial) {
-  DeviceProblem p = prepare(source, target, options, inputs, true);
+  DeviceProblem p = prepare(source, target, options, inputs, true, false);
   if (initial)
     RETEX_CHECK_INPUT(initial->width == target.width() && initial->height == target.height(), "initial",
                       "initial field {}x{} differs from target {}x{}", initial->width, initial->height, target.width(),
@@ -294,7 +299,7 @@ Nnf patchmatch(const cl::DeviceImage& source, const cl::DeviceImage& target, con
   auto pass = ctx.kernel("synth/patchmatch", "pm_pass", p.defines);
   int index = 0;
   for (const PatchMatchPass& s : patchMatchSchedule(options, source.size())) {
-    ctx.run(pass, range, p.tf, tw, th, p.sf, sw, sh, p.td.desc, p.td.norm, p.sd.desc, p.sd.norm, p.usable, a.match, a.distance, b.match, b.distance, s.jump,
+    ctx.run(pass, range, p.tf, tw, th, p.sf, sw, sh, p.usable, a.match, a.distance, b.match, b.distance, s.jump,
             s.radius, s.n_random, s.local_radius, s.n_local, seed, index++);
     std::swap(a, b);
   }
@@ -303,7 +308,7 @@ Nnf patchmatch(const cl::DeviceImage& source, const cl::DeviceImage& target, con
 
 Nnf exactNnf(const cl::DeviceImage& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
              const PatchMatchInputs& inputs) {
-  DeviceProblem p = prepare(source, target, options, inputs, false);
+  DeviceProblem p = prepare(source, target, options, inputs, false, true);
   cl::Context& ctx = source.context();
   const int tw = target.width(), th = target.height();
   Nnf out = emptyField(ctx, tw, th);

@@ -108,8 +108,9 @@ cv::Mat maskBytes(const cv::Mat& mask) {
 
 cv::Mat asFloat(const cv::Mat& m) { return m.empty() ? m : cl::toFloatMat(m); }
 
+// descriptors: the lower-bound filter's (exactNnf only; the passes evaluate every candidate).
 Problem prepare(const cv::Mat& source_in, const cv::Mat& target_in, const PatchMatchOptions& options,
-                const PatchMatchInputs& inputs_in) {
+                const PatchMatchInputs& inputs_in, bool descriptors) {
   options.check();
   const cv::Mat source = asFloat(source_in), target = asFloat(target_in);
   const PatchMatchInputs inputs{asFloat(inputs_in.source_guide), asFloat(inputs_in.target_guide),
@@ -129,8 +130,10 @@ Problem prepare(const cv::Mat& source_in, const cv::Mat& target_in, const PatchM
   if (!inputs.target_mask.empty()) p.tmask = maskBytes(inputs.target_mask);
   p.patch = options.patch_size;
   p.r = options.patch_size / 2;
-  p.sd = describe(p.sf, p.patch);
-  p.td = describe(p.tf, p.patch);
+  if (descriptors) {
+    p.sd = describe(p.sf, p.patch);
+    p.td = describe(p.tf, p.patch);
+  }
   return p;
 }
 
@@ -148,46 +151,45 @@ std::vector<float> targetPatch(const Problem& p, int x, int y) {
   return tp;
 }
 
-// The kernel's horizontal sums (hsum4/8/16 in patchmatch.cl), in the same order.
+// The kernel's horizontal sum (hsum4 in patchmatch.cl), in the same order.
 float hsum4(const float* v) { return (v[0] + v[2]) + (v[1] + v[3]); }
-float hsum8(const float* v) {
-  const float h[4] = {v[0] + v[4], v[1] + v[5], v[2] + v[6], v[3] + v[7]};
-  return hsum4(h);
-}
-float hsum16(const float* v) {
-  float h[8];
-  for (int i = 0; i < 8; ++i) h[i] = v[i] + v[i + 8];
-  return hsum8(h);
-}
 
-// Squared differences of n floats, summed as the kernel's float<n> code does.
-template <int N>
-float chunkSsd(const float* t, const float* s) {
-  float d[N];
-  for (int i = 0; i < N; ++i) d[i] = (t[i] - s[i]) * (t[i] - s[i]);
-  return N == 16 ? hsum16(d) : N == 8 ? hsum8(d) : hsum4(d);
-}
-
-// patch_ssd: per patch row, 16/8/4-float chunks, row sum added to the total, then the
-// early exit once the total reaches `best`.
+// patch_ssd: per patch row, the squared differences of the 16-float chunks folded into
+// 8 lanes (lane i + lane i + 8), + the 8-float chunk, folded into 4 lanes, + the 4-float
+// chunk; the row's 4 lanes added to the 4-lane total; early exit once the total's
+// horizontal sum reaches `best`. Lane-wise the same operations as the kernel.
 float patchSsd(const Problem& p, const std::vector<float>& tp, int cx, int cy, float best) {
-  float acc = 0.0f;
+  float acc[4] = {0, 0, 0, 0};
   const int row_floats = p.patch * p.sf.nf;
   const float* t = tp.data();
   for (int dy = -p.r; dy <= p.r; ++dy, t += row_floats) {
     const float* s = p.sf.px(cx - p.r, cy + dy);
-    float rs = 0.0f;
+    float r8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     int j = 0;
-    for (; j + 16 <= row_floats; j += 16) rs += chunkSsd<16>(t + j, s + j);
+    for (; j + 16 <= row_floats; j += 16)
+      for (int i = 0; i < 8; ++i) {
+        const float a = t[j + i] - s[j + i], b = t[j + i + 8] - s[j + i + 8];
+        r8[i] = r8[i] + (a * a + b * b);
+      }
     if (j + 8 <= row_floats) {
-      rs += chunkSsd<8>(t + j, s + j);
+      for (int i = 0; i < 8; ++i) {
+        const float a = t[j + i] - s[j + i];
+        r8[i] = r8[i] + a * a;
+      }
       j += 8;
     }
-    if (j + 4 <= row_floats) rs += chunkSsd<4>(t + j, s + j);
-    acc += rs;
-    if (acc >= best) return acc;
+    float r4[4];
+    for (int i = 0; i < 4; ++i) r4[i] = r8[i] + r8[i + 4];
+    if (j + 4 <= row_floats)
+      for (int i = 0; i < 4; ++i) {
+        const float a = t[j + i] - s[j + i];
+        r4[i] = r4[i] + a * a;
+      }
+    for (int i = 0; i < 4; ++i) acc[i] = acc[i] + r4[i];
+    const float total = hsum4(acc);
+    if (total >= best) return total;
   }
-  return acc;
+  return hsum4(acc);
 }
 
 bool usable(const Problem& p, int cx, int cy) {
@@ -222,7 +224,7 @@ cv::Mat patchFeatures(const cv::Mat& image_in, const cv::Mat& guide_in, const Pa
 
 NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatchOptions& options, Rng& rng,
                   const PatchMatchInputs& inputs, const NnfMat* initial) {
-  Problem p = prepare(source, target, options, inputs);
+  Problem p = prepare(source, target, options, inputs, false);
   if (initial)
     RETEX_CHECK_INPUT(initial->match.size() == target.size() && initial->match.type() == CV_32SC2, "initial",
                       "initial field must be CV_32SC2 of the target's size");
@@ -259,10 +261,8 @@ NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatch
         float bd = a.distance.at<float>(y, x);
         if (best[0] >= 0) {
           const std::vector<float> tp = targetPatch(p, x, y);
-          const std::size_t ti = std::size_t(y) * tw + x;
           auto tryCandidate = [&](int cx, int cy) {
             if ((cx == best[0] && cy == best[1]) || !usable(p, cx, cy)) return;
-            if (!belowBound(p.sd, std::size_t(cy) * sw + cx, p.td, ti, p.sf.nf / 4, bd)) return;
             const float d = patchSsd(p, tp, cx, cy, bd);
             if (d < bd) {
               bd = d;
@@ -301,7 +301,7 @@ NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatch
 
 NnfMat exactNnf(const cv::Mat& source, const cv::Mat& target, const PatchMatchOptions& options,
                 const PatchMatchInputs& inputs) {
-  Problem p = prepare(source, target, options, inputs);
+  Problem p = prepare(source, target, options, inputs, true);
   NnfMat out = emptyField(target.size());
   const int r = p.r;
   cv::parallel_for_(cv::Range(0, target.rows), [&](const cv::Range& rows) {
