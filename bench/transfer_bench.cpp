@@ -102,19 +102,6 @@ io::Mesh gridChair(int n, cv::Vec3f scale = {1, 1, 1}) {
   return io::buildMesh(d, {}, "grid chair");
 }
 
-// A two-colour weave with noise (the generated texture of the transfer tests).
-cv::Mat weaveTexture() {
-  cv::Mat t(96, 96, CV_32FC3);
-  cv::RNG rng(5);
-  for (int y = 0; y < t.rows; ++y)
-    for (int x = 0; x < t.cols; ++x) {
-      const bool warp = ((x / 6) + (y / 6)) % 2 == 0;
-      const float e = float(rng.uniform(-0.05, 0.05));
-      t.at<cv::Vec3f>(y, x) = warp ? cv::Vec3f(0.62f + e, 0.45f + e, 0.28f + e) : cv::Vec3f(0.38f + e, 0.26f + e, 0.15f + e);
-    }
-  return t;
-}
-
 }  // namespace
 
 std::vector<Case> transferCases() {
@@ -176,7 +163,7 @@ std::vector<Case> transferCases() {
                      cv::Vec3f light(0.3f, -0.5f, 0.8f);
                      light /= float(cv::norm(light));
                      const cv::Mat shade = test::lambert(maps, light, 0.3f);
-                     const cv::Mat albedo = transfer::srgbToLinear(test::albedoFromUv(maps, weaveTexture(), 120));
+                     const cv::Mat albedo = transfer::srgbToLinear(test::albedoFromUv(maps, test::weaveTexture(), 120));
                      cv::Mat lit(albedo.size(), CV_32FC3);
                      for (int y = 0; y < lit.rows; ++y)
                        for (int x = 0; x < lit.cols; ++x)

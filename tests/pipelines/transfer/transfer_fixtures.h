@@ -53,6 +53,20 @@ inline io::Mesh boxesMesh(const std::vector<Box>& boxes, const std::vector<std::
   return io::buildMesh(d, {}, "boxes");
 }
 
+// A generated 96x96 two-colour weave with noise (CV_32FC3 sRGB): the scenes' texture when
+// the shared data is absent, and the benchmarks'.
+inline cv::Mat weaveTexture() {
+  cv::Mat t(96, 96, CV_32FC3);
+  cv::RNG rng(5);
+  for (int y = 0; y < t.rows; ++y)
+    for (int x = 0; x < t.cols; ++x) {
+      const bool warp = ((x / 6) + (y / 6)) % 2 == 0;
+      const float n = float(rng.uniform(-0.05, 0.05));
+      t.at<cv::Vec3f>(y, x) = warp ? cv::Vec3f(0.62f + n, 0.45f + n, 0.28f + n) : cv::Vec3f(0.38f + n, 0.26f + n, 0.15f + n);
+    }
+  return t;
+}
+
 // A Z-up chair: seat, back, four legs (mirror pairs across x and y).
 inline io::Mesh chairMesh(const std::vector<std::string>& inward = {}) {
   const float l = 0.04f;

@@ -41,15 +41,7 @@ inline cv::Mat sceneTexture(bool& real) {
       return c;
     }
   }
-  cv::Mat t(96, 96, CV_32FC3);
-  cv::RNG rng(5);
-  for (int y = 0; y < t.rows; ++y)
-    for (int x = 0; x < t.cols; ++x) {
-      const bool warp = ((x / 6) + (y / 6)) % 2 == 0;
-      const float n = float(rng.uniform(-0.05, 0.05));
-      t.at<cv::Vec3f>(y, x) = warp ? cv::Vec3f(0.62f + n, 0.45f + n, 0.28f + n) : cv::Vec3f(0.38f + n, 0.26f + n, 0.15f + n);
-    }
-  return t;
+  return weaveTexture();
 }
 
 inline geom::Camera sceneCamera(int size) {
