@@ -563,32 +563,23 @@ inline void restrict_row(__global const float* q0, __global const float* q1, __g
   int x = x0;
   // columns 2x - 1 .. 2x + 2; the first (x = 0) and the ones reaching past the fine grid are
   // clamped to column 2x with weight 0 (a coarse column always has fine column 2x)
-  for (; x < x1 && (x == 0 || 2 * x + 2 >= fw); ++x) {
-    const int fa = x > 0 ? 2 * x - 1 : 2 * x, fc = 2 * x + 1 < fw ? 2 * x + 1 : 2 * x, fd = 2 * x + 2 < fw ? 2 * x + 2 : 2 * x;
-    const float wa = x > 0 ? 1.0f : 0.0f, wc = 2 * x + 1 < fw ? 3.0f : 0.0f, wd = 2 * x + 2 < fw ? 1.0f : 0.0f;
-    float acc = 0.0f;
-#define RESTRICT_ROW_E(q) ((((0.0f + wa * (q)[fa]) + 3.0f * (q)[2 * x]) + wc * (q)[fc]) + wd * (q)[fd])
-    acc += wy0 * RESTRICT_ROW_E(q0);
-    acc += wy1 * RESTRICT_ROW_E(q1);
-    acc += wy2 * RESTRICT_ROW_E(q2);
-    acc += wy3 * RESTRICT_ROW_E(q3);
-#undef RESTRICT_ROW_E
-    out[x] = (ck[x] & 3u) == 1u ? acc : 0.0f;
+#define RESTRICT_EDGE_CELL                                                                                         \
+  {                                                                                                                \
+    const int fa = x > 0 ? 2 * x - 1 : 2 * x, fc = 2 * x + 1 < fw ? 2 * x + 1 : 2 * x;                             \
+    const int fd = 2 * x + 2 < fw ? 2 * x + 2 : 2 * x;                                                             \
+    const float wa = x > 0 ? 1.0f : 0.0f, wc = 2 * x + 1 < fw ? 3.0f : 0.0f, wd = 2 * x + 2 < fw ? 1.0f : 0.0f;    \
+    float acc = 0.0f;                                                                                              \
+    acc += wy0 * ((((0.0f + wa * q0[fa]) + 3.0f * q0[2 * x]) + wc * q0[fc]) + wd * q0[fd]);                        \
+    acc += wy1 * ((((0.0f + wa * q1[fa]) + 3.0f * q1[2 * x]) + wc * q1[fc]) + wd * q1[fd]);                        \
+    acc += wy2 * ((((0.0f + wa * q2[fa]) + 3.0f * q2[2 * x]) + wc * q2[fc]) + wd * q2[fd]);                        \
+    acc += wy3 * ((((0.0f + wa * q3[fa]) + 3.0f * q3[2 * x]) + wc * q3[fc]) + wd * q3[fd]);                        \
+    out[x] = (ck[x] & 3u) == 1u ? acc : 0.0f;                                                                      \
   }
+  for (; x < x1 && (x == 0 || 2 * x + 2 >= fw); ++x) RESTRICT_EDGE_CELL
   const int xb = min(x1, (fw - 2) / 2);  // 2x + 2 <= fw - 1
   for (; x < xb; ++x) RESTRICT_CELL(2 * x - 1, 2 * x, 2 * x + 1, 2 * x + 2, 1.0f, 1.0f)
-  for (; x < x1; ++x) {
-    const int fa = x > 0 ? 2 * x - 1 : 2 * x, fc = 2 * x + 1 < fw ? 2 * x + 1 : 2 * x, fd = 2 * x + 2 < fw ? 2 * x + 2 : 2 * x;
-    const float wa = x > 0 ? 1.0f : 0.0f, wc = 2 * x + 1 < fw ? 3.0f : 0.0f, wd = 2 * x + 2 < fw ? 1.0f : 0.0f;
-    float acc = 0.0f;
-#define RESTRICT_ROW_E(q) ((((0.0f + wa * (q)[fa]) + 3.0f * (q)[2 * x]) + wc * (q)[fc]) + wd * (q)[fd])
-    acc += wy0 * RESTRICT_ROW_E(q0);
-    acc += wy1 * RESTRICT_ROW_E(q1);
-    acc += wy2 * RESTRICT_ROW_E(q2);
-    acc += wy3 * RESTRICT_ROW_E(q3);
-#undef RESTRICT_ROW_E
-    out[x] = (ck[x] & 3u) == 1u ? acc : 0.0f;
-  }
+  for (; x < x1; ++x) RESTRICT_EDGE_CELL
+#undef RESTRICT_EDGE_CELL
 #undef RESTRICT_CELL
 #undef RESTRICT_ROW
 }
