@@ -32,6 +32,14 @@ cl::Buffer upload(cl::Context& ctx, const cv::Mat& m) {
   return b;
 }
 
+// Sets `args` as the kernel's arguments 0, 1, ... in order; returns the next index.
+template <typename... Args>
+cl_uint setArgs(cl::Context& ctx, ::cl::Kernel& k, const Args&... args) {
+  cl_uint i = 0;
+  (ctx.setArg(k, i++, args), ...);
+  return i;
+}
+
 double relDiff(const cv::Mat& a, const cv::Mat& b) {
   return maxAbsDiff(a, b) / std::max(1.0, cv::norm(b, cv::NORM_INF));
 }
@@ -76,14 +84,7 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
         cl::Buffer dv = upload(ctx, v), dout(ctx, lv.cells() * 4), db = upload(ctx, b);
         auto k = ctx.kernel("solve/multigrid", "mg_sweep" + suffix);
         const ::cl::NDRange local = ctx.localSize(k, {std::size_t(lv.w), std::size_t(lv.h)});
-        cl_uint a = 0;
-        ctx.setArg(k, a++, op);
-        ctx.setArg(k, a++, dv);
-        ctx.setArg(k, a++, dout);
-        ctx.setArg(k, a++, db);
-        ctx.setArg(k, a++, lv.w);
-        ctx.setArg(k, a++, lv.h);
-        ctx.setArg(k, a++, zg);
+        cl_uint a = setArgs(ctx, k, op, dv, dout, db, lv.w, lv.h, zg);
         REQUIRE(k.setArg(a++, ::cl::Local((local[0] + 4) * (local[1] + 4) * 4)) == CL_SUCCESS);
         const ::cl::NDRange global((lv.w + local[0] - 1) / local[0] * local[0], (lv.h + local[1] - 1) / local[1] * local[1]);
         REQUIRE(ctx.queue().enqueueNDRangeKernel(k, ::cl::NullRange, global, local) == CL_SUCCESS);
@@ -113,25 +114,8 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
               auto k = ctx.kernel("solve/multigrid", "mg_smooth_rows" + suffix);
               // the fine level's pass also forms (z.r, z.rold) per row: here rold = v
               cl::Buffer part(ctx, std::size_t(lv.h) * 8);
-              cl_uint a = 0;
-              ctx.setArg(k, a++, op);
-              ctx.setArg(k, a++, dv);
-              ctx.setArg(k, a++, dout);
-              ctx.setArg(k, a++, db);
-              ctx.setArg(k, a++, lv.w);
-              ctx.setArg(k, a++, lv.h);
-              ctx.setArg(k, a++, zg);
-              ctx.setArg(k, a++, sweeps);
-              ctx.setArg(k, a++, pro);
-              ctx.setArg(k, a++, dec);
-              ctx.setArg(k, a++, pro ? L[l + 1].w : 1);
-              ctx.setArg(k, a++, pro ? L[l + 1].h : 1);
-              ctx.setArg(k, a++, kind);
-              ctx.setArg(k, a++, band);
-              ctx.setArg(k, a++, ring);
-              ctx.setArg(k, a++, dv);
-              ctx.setArg(k, a++, part);
-              ctx.setArg(k, a++, int(lv.fine));
+              setArgs(ctx, k, op, dv, dout, db, lv.w, lv.h, zg, sweeps, pro, dec, pro ? L[l + 1].w : 1,
+                      pro ? L[l + 1].h : 1, kind, band, ring, dv, part, int(lv.fine));
               REQUIRE(ctx.queue().enqueueNDRangeKernel(k, ::cl::NullRange, ::cl::NDRange(bands(lv.h, band)),
                                                        ::cl::NullRange) == CL_SUCCESS);
               cv::Mat t = v.clone();
@@ -178,19 +162,7 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
           cl::Buffer dv = upload(ctx, v), db = upload(ctx, b), dbc(ctx, c.cells() * 4),
                      ring(ctx, restrictRingFloats(lv.w, c.h, band) * 4);
           auto k = ctx.kernel("solve/multigrid", "mg_residual_restrict" + suffix);
-          cl_uint a = 0;
-          ctx.setArg(k, a++, op);
-          ctx.setArg(k, a++, dv);
-          ctx.setArg(k, a++, db);
-          ctx.setArg(k, a++, lv.w);
-          ctx.setArg(k, a++, lv.h);
-          ctx.setArg(k, a++, kind);
-          ctx.setArg(k, a++, ckind);
-          ctx.setArg(k, a++, dbc);
-          ctx.setArg(k, a++, c.w);
-          ctx.setArg(k, a++, c.h);
-          ctx.setArg(k, a++, band);
-          ctx.setArg(k, a++, ring);
+          setArgs(ctx, k, op, dv, db, lv.w, lv.h, kind, ckind, dbc, c.w, c.h, band, ring);
           REQUIRE(ctx.queue().enqueueNDRangeKernel(k, ::cl::NullRange, ::cl::NDRange(bands(c.h, band)),
                                                    ::cl::NullRange) == CL_SUCCESS);
           cv::Mat rr, tb;
