@@ -42,41 +42,35 @@ inline void load_target_patch(__global const float4* tf, int tw, int th, int x, 
 }
 
 // SSD between the cached target patch and the source patch centred at (cx, cy), one
-// patch row at a time: the row's 16/8/4-float chunks of squared differences folded
-// lane-wise into one float4 (16 -> 8 lanes, + the 8-chunk, 8 -> 4 lanes, + the
-// 4-chunk), added to a float4 total; after each row the total's horizontal sum is
-// compared with `best` and the SSD stops once it reaches it (the caller only accepts
-// sums strictly below `best`). One horizontal sum per row instead of one per chunk;
-// the twin repeats the same lane-wise order.
+// patch row at a time in float4 units (aligned loads: vloadn from a float pointer came
+// out as 8-byte pieces on PoCL): per row two float4 sums of squared differences (even
+// and odd units, two dependency chains), added to a float4 total; after each row the
+// total's horizontal sum is compared with `best` and the SSD stops once it reaches it
+// (the caller only accepts sums strictly below `best`). The twin repeats the same
+// lane-wise order.
 inline float hsum4(float4 v) { return (v.x + v.z) + (v.y + v.w); }
 inline float hsum8(float8 v) { return hsum4(v.lo + v.hi); }
 inline float hsum16(float16 v) { return hsum8(v.lo + v.hi); }
 
-#define ROW_FLOATS (PATCH_SIZE * NF4 * 4)
+#define ROW_UNITS (PATCH_SIZE * NF4)
 
 inline float patch_ssd(const float4* tp, __global const float4* sf, int sw, int cx, int cy, float best) {
   float4 acc = (float4)(0.0f);
-  const float* t = (const float*)tp;
-  for (int dy = -PR; dy <= PR; ++dy, t += ROW_FLOATS) {
-    __global const float* row = (__global const float*)(sf + ((size_t)(cy + dy) * sw + (cx - PR)) * NF4);
-    float8 r8 = (float8)(0.0f);
-    int j = 0;
-    for (; j + 16 <= ROW_FLOATS; j += 16) {
-      const float16 d = vload16(0, t + j) - vload16(0, row + j);
-      const float16 q = d * d;
-      r8 += q.lo + q.hi;
+  const float4* t = tp;
+  for (int dy = -PR; dy <= PR; ++dy, t += ROW_UNITS) {
+    __global const float4* row = sf + ((size_t)(cy + dy) * sw + (cx - PR)) * NF4;
+    float4 ra = (float4)(0.0f), rb = (float4)(0.0f);
+    int k = 0;
+    for (; k + 2 <= ROW_UNITS; k += 2) {
+      const float4 da = t[k] - row[k], db = t[k + 1] - row[k + 1];
+      ra += da * da;
+      rb += db * db;
     }
-    if (j + 8 <= ROW_FLOATS) {
-      const float8 d = vload8(0, t + j) - vload8(0, row + j);
-      r8 += d * d;
-      j += 8;
+    if (k < ROW_UNITS) {
+      const float4 da = t[k] - row[k];
+      ra += da * da;
     }
-    float4 r4 = r8.lo + r8.hi;
-    if (j + 4 <= ROW_FLOATS) {
-      const float4 d = vload4(0, t + j) - vload4(0, row + j);
-      r4 += d * d;
-    }
-    acc += r4;
+    acc += ra + rb;
     const float total = hsum4(acc);
     if (total >= best) return total;
   }

@@ -154,38 +154,29 @@ std::vector<float> targetPatch(const Problem& p, int x, int y) {
 // The kernel's horizontal sum (hsum4 in patchmatch.cl), in the same order.
 float hsum4(const float* v) { return (v[0] + v[2]) + (v[1] + v[3]); }
 
-// patch_ssd: per patch row, the squared differences of the 16-float chunks folded into
-// 8 lanes (lane i + lane i + 8), + the 8-float chunk, folded into 4 lanes, + the 4-float
-// chunk; the row's 4 lanes added to the 4-lane total; early exit once the total's
-// horizontal sum reaches `best`. Lane-wise the same operations as the kernel.
+// patch_ssd: per patch row, two 4-lane sums of squared differences (even and odd
+// float4 units of the row), their sum added to the 4-lane total; early exit once the
+// total's horizontal sum reaches `best`. Lane-wise the same operations as the kernel.
 float patchSsd(const Problem& p, const std::vector<float>& tp, int cx, int cy, float best) {
   float acc[4] = {0, 0, 0, 0};
-  const int row_floats = p.patch * p.sf.nf;
+  const int units = p.patch * p.sf.nf / 4;
   const float* t = tp.data();
-  for (int dy = -p.r; dy <= p.r; ++dy, t += row_floats) {
+  for (int dy = -p.r; dy <= p.r; ++dy, t += 4 * units) {
     const float* s = p.sf.px(cx - p.r, cy + dy);
-    float r8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-    int j = 0;
-    for (; j + 16 <= row_floats; j += 16)
-      for (int i = 0; i < 8; ++i) {
-        const float a = t[j + i] - s[j + i], b = t[j + i + 8] - s[j + i + 8];
-        r8[i] = r8[i] + (a * a + b * b);
-      }
-    if (j + 8 <= row_floats) {
-      for (int i = 0; i < 8; ++i) {
-        const float a = t[j + i] - s[j + i];
-        r8[i] = r8[i] + a * a;
-      }
-      j += 8;
-    }
-    float r4[4];
-    for (int i = 0; i < 4; ++i) r4[i] = r8[i] + r8[i + 4];
-    if (j + 4 <= row_floats)
+    float ra[4] = {0, 0, 0, 0}, rb[4] = {0, 0, 0, 0};
+    int k = 0;
+    for (; k + 2 <= units; k += 2)
       for (int i = 0; i < 4; ++i) {
-        const float a = t[j + i] - s[j + i];
-        r4[i] = r4[i] + a * a;
+        const float a = t[4 * k + i] - s[4 * k + i], b = t[4 * k + 4 + i] - s[4 * k + 4 + i];
+        ra[i] = ra[i] + a * a;
+        rb[i] = rb[i] + b * b;
       }
-    for (int i = 0; i < 4; ++i) acc[i] = acc[i] + r4[i];
+    if (k < units)
+      for (int i = 0; i < 4; ++i) {
+        const float a = t[4 * k + i] - s[4 * k + i];
+        ra[i] = ra[i] + a * a;
+      }
+    for (int i = 0; i < 4; ++i) acc[i] = acc[i] + (ra[i] + rb[i]);
     const float total = hsum4(acc);
     if (total >= best) return total;
   }
