@@ -166,9 +166,17 @@ std::vector<Case> emCases() {
                      const double km = medianMs(reps, [&] { r = synthesizeTexture(ctx, ex, {512, 512}, {}, 1); });
                      const double cpu = 1000.0 * double(std::clock() - c0) / CLOCKS_PER_SEC / reps;
                      const BdsResult b = bidirectionalSimilarity(ctx, r.image, ex);
-                     auto j = record("optimize", 512, 512, 3, ctx, km, 0, 0, 0);
-                     j.erase("twin_ms");
-                     j.erase("twin_over_kernel");
+                     // the twin: the same driver on the host twins (ref::synthesizeTexture, one thread)
+                     OptimizeResult rt;
+                     const double tm = cfg.twin_reps > 0
+                                           ? medianMs(cfg.twin_reps, [&] { rt = ref::synthesizeTexture(ex, {512, 512}, {}, 1); })
+                                           : 0.0;
+                     auto j = record("optimize", 512, 512, 3, ctx, km, tm, 0, 0);
+                     if (tm > 0) {
+                       cv::Mat d;
+                       cv::absdiff(r.image, rt.image, d);
+                       j["twin_mean_abs_diff"] = cv::mean(d.reshape(1))[0];
+                     }
                      j["exemplar"] = name;
                      j["kernel_cpu_ms"] = cpu;
                      j["levels"] = r.scales.size();
@@ -176,7 +184,7 @@ std::vector<Case> emCases() {
                      j["coherence"] = b.coherence;
                      j["completeness"] = b.completeness;
                      j["tiling_share"] = b.tiling_share;
-                     j["timing"] = "kernel_ms: whole synthesizeTexture() call; the twin ratio of its steps is em_step";
+                     j["timing"] = "kernel_ms: whole synthesizeTexture() call; twin_ms: ref::synthesizeTexture, the same driver on the host twins";
                      return j;
                    }});
   cases.push_back({"inpaint", [](cl::Context& ctx, int, const BenchConfig&) {

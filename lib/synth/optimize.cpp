@@ -144,18 +144,95 @@ cv::Mat toRgb32(const cv::Mat& image, const char* subject) {
   return f;
 }
 
-OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar_in, cv::Size size,
-                                 const OptimizeOptions& options, std::uint64_t seed, const cv::Mat& source_guide_in,
-                                 const cv::Mat& target_guide_in) {
+namespace {
+
+// The synthesis driver's two backends: the device (kernels) and the host twins (retex::ref,
+// the bench's baseline). Same calls, same random numbers, so the same algorithm.
+struct DeviceBackend {
+  using Image = cl::DeviceImage;
+  using Field = Nnf;
+  using Inputs = PatchMatchInputs;
+  cl::Context& ctx;
+  Image upload(const cv::Mat& m) const { return cl::DeviceImage::upload(ctx, m); }
+  cv::Mat download(const Image& i) const { return i.download(); }
+  Image down(const Image& i) const { return pyrDown(i); }
+  Image up(const Image& i, cv::Size s) const { return pyrUp(i, s); }
+  Image zeros(cv::Size s) const {
+    Image z(ctx, s.width, s.height, 3);
+    z.buffer().fillZero();
+    return z;
+  }
+  Field field(const NnfMat& f) const { return Nnf::upload(ctx, f); }
+  NnfMat fieldMat(const Field& f) const { return f.download(); }
+  Inputs guides(const cv::Mat& source, const cv::Mat& target) const {
+    Inputs in;
+    in.source_guide = upload(source);
+    in.target_guide = upload(target);
+    return in;
+  }
+  QuiltResult quilt(const cv::Mat& e, cv::Size s, const QuiltOptions& o, const QuiltGuides* g) const {
+    return g ? retex::quilt(ctx, e, s, o, *g) : retex::quilt(ctx, e, s, o);
+  }
+  Field match(const Image& s, const Image& t, const PatchMatchOptions& o, Rng& rng, const Inputs& in,
+              const Field* init) const {
+    return patchmatch(s, t, o, rng, in, init);
+  }
+  Image vote(const Image& s, const Field& f, const VoteOptions& o, const Image* base) const {
+    return retex::vote(s, f, o, base);
+  }
+};
+
+struct HostBackend {
+  using Image = cv::Mat;
+  using Field = NnfMat;
+  using Inputs = ref::PatchMatchInputs;
+  Image upload(const cv::Mat& m) const { return m.clone(); }
+  cv::Mat download(const Image& i) const { return i.clone(); }
+  Image down(const Image& i) const { return ref::pyrDown(i); }
+  Image up(const Image& i, cv::Size s) const { return ref::pyrUp(i, s); }
+  Image zeros(cv::Size s) const { return cv::Mat::zeros(s, CV_32FC3); }
+  Field field(const NnfMat& f) const { return f; }
+  NnfMat fieldMat(const Field& f) const { return f; }
+  Inputs guides(const cv::Mat& source, const cv::Mat& target) const {
+    Inputs in;
+    in.source_guide = source;
+    in.target_guide = target;
+    return in;
+  }
+  QuiltResult quilt(const cv::Mat& e, cv::Size s, const QuiltOptions& o, const QuiltGuides* g) const {
+    return g ? ref::quilt(e, s, o, *g) : ref::quilt(e, s, o);
+  }
+  Field match(const Image& s, const Image& t, const PatchMatchOptions& o, Rng& rng, const Inputs& in,
+              const Field* init) const {
+    return ref::patchmatch(s, t, o, rng, in, init);
+  }
+  Image vote(const Image& s, const Field& f, const VoteOptions& o, const Image* base) const {
+    return ref::vote(s, f, o, base ? *base : cv::Mat());
+  }
+};
+
+// Checks the inputs; the exemplar as CV_32FC3 and the guides normalized (empty unless guided).
+struct SynthesisInputs {
+  cv::Mat exemplar, sguide, tguide;
+  bool guided = false;
+  int levels = 0;
+};
+
+SynthesisInputs prepareSynthesis(const cv::Mat& exemplar_in, cv::Size size, const OptimizeOptions& options,
+                                 const cv::Mat& source_guide_in, const cv::Mat& target_guide_in) {
+  SynthesisInputs si;
   options.check();
   const int p = options.patch_size;
-  const cv::Mat exemplar = toRgb32(exemplar_in, "exemplar");
+  si.exemplar = toRgb32(exemplar_in, "exemplar");
+  const cv::Mat& exemplar = si.exemplar;
   RETEX_CHECK_INPUT(exemplar.cols >= p && exemplar.rows >= p, "exemplar", "exemplar {}x{} is smaller than the {}x{} patch",
                     exemplar.cols, exemplar.rows, p, p);
   RETEX_CHECK_INPUT(size.width >= 1 && size.height >= 1 && size.width <= 16384 && size.height <= 16384, "size",
                     "output size must be between 1x1 and 16384x16384, got {}x{}", size.width, size.height);
   const bool guided = !source_guide_in.empty() || !target_guide_in.empty();
-  cv::Mat sguide, tguide;
+  si.guided = guided;
+  cv::Mat& sguide = si.sguide;
+  cv::Mat& tguide = si.tguide;
   if (guided) {
     RETEX_CHECK_INPUT(!source_guide_in.empty(), "source_guide", "a target guide needs a source guide");
     RETEX_CHECK_INPUT(!target_guide_in.empty(), "target_guide", "a source guide needs a target guide");
@@ -171,16 +248,29 @@ OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar_in, c
     tguide = cl::toFloatMat(target_guide_in);
     normalizeGuides(sguide, tguide);
   }
-  const int levels = options.levels > 0 ? std::min(options.levels, autoLevels(exemplar.size(), p) + 8)
-                                        : autoLevels(exemplar.size(), p);
+  si.levels = options.levels > 0 ? std::min(options.levels, autoLevels(exemplar.size(), p) + 8)
+                                  : autoLevels(exemplar.size(), p);
+  return si;
+}
 
-  // Exemplar pyramid (device), output sizes, guides per level.
-  std::vector<cl::DeviceImage> ex{cl::DeviceImage::upload(ctx, exemplar)};
+template <class Backend>
+OptimizeResult synthesize(const Backend& B, const SynthesisInputs& si, cv::Size size, const OptimizeOptions& options,
+                          std::uint64_t seed) {
+  using Image = typename Backend::Image;
+  using Field = typename Backend::Field;
+  using Inputs = typename Backend::Inputs;
+  const int p = options.patch_size;
+  const cv::Mat& exemplar = si.exemplar;
+  const cv::Mat &sguide = si.sguide, &tguide = si.tguide;
+  const bool guided = si.guided;
+  const int levels = si.levels;
+  // Exemplar pyramid, output sizes, guides per level.
+  std::vector<Image> ex{B.upload(exemplar)};
   std::vector<cv::Size> out_size{size};
   for (int l = 1; l < levels; ++l) {
     const cv::Size next = pyrDownSize(ex.back().size());
     if (std::min(next.width, next.height) < p) break;  // explicit levels: never below the patch
-    ex.push_back(pyrDown(ex.back()));
+    ex.push_back(B.down(ex.back()));
     out_size.push_back(pyrDownSize(out_size.back()));
   }
   const int L = int(ex.size());
@@ -188,8 +278,8 @@ OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar_in, c
   const float gw = options.guide_weight < 0 ? kDefaultGuideWeight : options.guide_weight;
   Rng rng(seed);
   OptimizeResult result;
-  Nnf nnf;
-  cl::DeviceImage image;
+  Field nnf;
+  Image image;
   VoteOptions vo;
   vo.patch_size = p;
   // Sharper than Kwatra's r = 0.8 (weight_power 0.6): close to picking the best patch
@@ -205,7 +295,7 @@ OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar_in, c
     QuiltOptions qo;
     qo.seed = seed;
     QuiltResult q;
-    PatchMatchInputs in;
+    Inputs in;
     if (guided) {
       // Guided quilt: the guide term keeps blocks of target region k from source region k.
       QuiltGuides qg;
@@ -214,11 +304,10 @@ OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar_in, c
       qg.weight = qgw;
       // Blocks of half the unguided size: they follow the guide's region edges closer.
       qo.block_size = std::min(std::min(exemplar.cols, exemplar.rows), std::max(8, quiltGeometry(exemplar.size(), qo).block / 2));
-      q = quilt(ctx, exemplar, size, qo, qg);
-      in.source_guide = cl::DeviceImage::upload(ctx, sguide);
-      in.target_guide = cl::DeviceImage::upload(ctx, tguide);
+      q = B.quilt(exemplar, size, qo, &qg);
+      in = B.guides(sguide, tguide);
     } else {
-      q = quilt(ctx, exemplar, size, qo);
+      q = B.quilt(exemplar, size, qo, nullptr);
     }
     NnfMat f;
     f.match.create(size, CV_32SC2);
@@ -229,32 +318,29 @@ OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar_in, c
         const cv::Vec2i m = q.source.at<cv::Vec2i>(y, x);
         f.match.at<cv::Vec2i>(y, x) = {std::clamp(m[0], r, exemplar.cols - 1 - r), std::clamp(m[1], r, exemplar.rows - 1 - r)};
       }
-    image = cl::DeviceImage::upload(ctx, q.image);
-    const Nnf init = Nnf::upload(ctx, f);
+    image = B.upload(q.image);
+    const Field init = B.field(f);
     PatchMatchOptions pm;
     pm.patch_size = p;
     pm.guide_weight = gw;
     pm.iterations = 0;
-    nnf = patchmatch(ex[0], image, pm, rng, in, &init);
+    nnf = B.match(ex[0], image, pm, rng, in, &init);
     for (int it = 0; it < quilt_em; ++it) {
       pm.iterations = options.pm_iterations > 0 ? options.pm_iterations : 1;
       pm.max_jump = 4;
-      nnf = patchmatch(ex[0], image, pm, rng, in, &nnf);
-      image = vote(ex[0], nnf, vo, &image);
+      nnf = B.match(ex[0], image, pm, rng, in, &nnf);
+      image = B.vote(ex[0], nnf, vo, &image);
     }
-    result.scales.push_back(image.download());
+    result.scales.push_back(B.download(image));
     result.image = result.scales.back();
-    result.nnf = nnf.download();
+    result.nnf = B.fieldMat(nnf);
     return result;
   }
   for (int l = L - 1; l >= 0; --l) {
-    const cl::DeviceImage& src = ex[l];
+    const Image& src = ex[l];
     const cv::Size ts = out_size[l];
-    PatchMatchInputs in;
-    if (guided) {
-      in.source_guide = cl::DeviceImage::upload(ctx, resizedTo(sguide, src.size()));
-      in.target_guide = cl::DeviceImage::upload(ctx, resizedTo(tguide, ts));
-    }
+    Inputs in;
+    if (guided) in = B.guides(resizedTo(sguide, src.size()), resizedTo(tguide, ts));
     PatchMatchOptions pm;
     pm.patch_size = p;
     pm.guide_weight = gw;
@@ -264,22 +350,21 @@ OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar_in, c
       // field, each pixel copying its own match). Kwatra's start of random pixels
       // does not work with a PatchMatch E-step: noise matches the flattest patches
       // and the mean vote goes flat, and EM stays flat from there.
-      cl::DeviceImage zero(ctx, ts.width, ts.height, 3);
-      zero.buffer().fillZero();
-      const Nnf init = Nnf::upload(ctx, blockCollage(ts, src.size(), p, rng));
+      const Image zero = B.zeros(ts);
+      const Field init = B.field(blockCollage(ts, src.size(), p, rng));
       pm.iterations = 0;
-      nnf = patchmatch(src, zero, pm, rng, {}, &init);
+      nnf = B.match(src, zero, pm, rng, Inputs{}, &init);
       VoteOptions copy = vo;
       copy.patch_size = 1;
-      image = vote(src, nnf, copy);
+      image = B.vote(src, nnf, copy, nullptr);
     } else {
       // The coarse result upsampled gives PatchMatch's distances a meaningful target;
       // the upsampled field (validated, distances computed) is voted into the first image.
-      const cl::DeviceImage up = pyrUp(image, ts);
-      const Nnf init = Nnf::upload(ctx, upsampleNnf(nnf.download(), ts, src.size(), p));
+      const Image up = B.up(image, ts);
+      const Field init = B.field(upsampleNnf(B.fieldMat(nnf), ts, src.size(), p));
       pm.iterations = 0;
-      nnf = patchmatch(src, up, pm, rng, in, &init);
-      image = vote(src, nnf, vo, &up);
+      nnf = B.match(src, up, pm, rng, in, &init);
+      image = B.vote(src, nnf, vo, &up);
     }
     // Automatic schedule: more EM iterations where they are cheap (coarse levels).
     const int em = options.em_iterations > 0 ? options.em_iterations : (coarsest ? 5 : (l == 0 ? 2 : 3));
@@ -287,14 +372,30 @@ OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar_in, c
       const bool first = coarsest && it == 0;
       pm.iterations = options.pm_iterations > 0 ? options.pm_iterations : (first ? 3 : 1);
       pm.max_jump = first ? 16 : 4;
-      nnf = patchmatch(src, image, pm, rng, in, &nnf);
-      image = vote(src, nnf, vo, &image);
+      nnf = B.match(src, image, pm, rng, in, &nnf);
+      image = B.vote(src, nnf, vo, &image);
     }
-    result.scales.push_back(image.download());
+    result.scales.push_back(B.download(image));
   }
   result.image = result.scales.back();
-  result.nnf = nnf.download();
+  result.nnf = B.fieldMat(nnf);
   return result;
 }
+
+}  // namespace
+
+OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar, cv::Size size, const OptimizeOptions& options,
+                                 std::uint64_t seed, const cv::Mat& source_guide, const cv::Mat& target_guide) {
+  return synthesize(DeviceBackend{ctx}, prepareSynthesis(exemplar, size, options, source_guide, target_guide), size,
+                    options, seed);
+}
+
+namespace ref {
+OptimizeResult synthesizeTexture(const cv::Mat& exemplar, cv::Size size, const OptimizeOptions& options,
+                                 std::uint64_t seed, const cv::Mat& source_guide, const cv::Mat& target_guide) {
+  return synthesize(HostBackend{}, prepareSynthesis(exemplar, size, options, source_guide, target_guide), size,
+                    options, seed);
+}
+}  // namespace ref
 
 }  // namespace retex

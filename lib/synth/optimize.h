@@ -70,6 +70,13 @@ struct OptimizeResult {
 OptimizeResult synthesizeTexture(cl::Context& ctx, const cv::Mat& exemplar, cv::Size size, const OptimizeOptions& options,
                                  std::uint64_t seed, const cv::Mat& source_guide = {}, const cv::Mat& target_guide = {});
 
+namespace ref {
+// The C++ twin: the same driver on the host twins (ref::quilt, ref::patchmatch, ref::vote,
+// ref::pyrDown / pyrUp), the same random numbers; the benchmarks' baseline.
+OptimizeResult synthesizeTexture(const cv::Mat& exemplar, cv::Size size, const OptimizeOptions& options,
+                                 std::uint64_t seed, const cv::Mat& source_guide = {}, const cv::Mat& target_guide = {});
+}  // namespace ref
+
 // --- shared with inpaint and the tests ---
 
 // Levels the automatic schedule uses for an exemplar of `exemplar` size: halve while the

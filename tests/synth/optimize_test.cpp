@@ -72,6 +72,36 @@ TEST_CASE("synthesizeTexture: sizes, range, levels, determinism per seed", "[pip
   CHECK(maxAbsDiff(a.image, c.image) > 0.01);
 }
 
+TEST_CASE("synthesizeTexture matches its host twin (quilt start, coarse-to-fine, guided) on odd sizes", "[pipeline][synth]") {
+  auto& ctx = testContext();
+  const cv::Mat ex = generatedTexture({48, 40}, 21);
+  OptimizeOptions coarse_to_fine;
+  coarse_to_fine.quilt_init_iterations = -1;
+  for (const OptimizeOptions& o : {OptimizeOptions{}, coarse_to_fine})
+    for (cv::Size s : {cv::Size(1, 1), cv::Size(37, 23), cv::Size(70, 61)}) {
+      CAPTURE(s, o.quilt_init_iterations);
+      const OptimizeResult k = synthesizeTexture(ctx, ex, s, o, 7), t = ref::synthesizeTexture(ex, s, o, 7);
+      REQUIRE(t.image.size() == s);
+      REQUIRE(t.scales.size() == k.scales.size());
+      // The same algorithm and random numbers: the fields agree but for float-rounding ties
+      // (measured: all matches equal, images within 3e-8), which EM could carry to neighbours.
+      const double same = double(cv::countNonZero(cv::Mat(k.nnf.match.reshape(1) == t.nnf.match.reshape(1)))) /
+                          double(2 * s.area());
+      cv::Mat d;
+      cv::absdiff(k.image, t.image, d);
+      CAPTURE(same, cv::mean(d)[0]);
+      CHECK(same >= 0.98);
+      CHECK(cv::mean(d.reshape(1))[0] <= 1e-3);
+    }
+  const TwoRegions g = twoRegions(generatedTexture({32, 32}, 4), generatedTexture({32, 32}, 5), {45, 39});
+  const OptimizeResult k = synthesizeTexture(ctx, g.source, {45, 39}, {}, 3, g.source_labels, g.target_labels);
+  const OptimizeResult t = ref::synthesizeTexture(g.source, {45, 39}, {}, 3, g.source_labels, g.target_labels);
+  CHECK(guideFidelity(t.nnf, g.source_labels, g.target_labels) >= 0.95);
+  cv::Mat d;
+  cv::absdiff(k.image, t.image, d);
+  CHECK(cv::mean(d.reshape(1))[0] <= 1e-3);
+}
+
 TEST_CASE("synthesizeTexture output is far closer to the exemplar than its shuffled pixels", "[pipeline][synth]") {
   auto& ctx = testContext();
   const cv::Mat ex = generatedTexture({64, 64}, 9);
