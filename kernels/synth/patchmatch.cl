@@ -3,7 +3,8 @@
 // same summation order, so both give the same field on the same features).
 //
 // Features: NF4 float4 per pixel (colour in CIELab + guide channels scaled by
-// sqrt(guide_weight), zero padded), rows tightly packed. A patch is PATCH_SIZE x
+// sqrt(guide_weight), zero padded), rows tightly packed; the field kernels (pm_init,
+// pm_pass, pm_exact) take the target's with a replicated border (`tf`, from pm_pad). A patch is PATCH_SIZE x
 // PATCH_SIZE pixels centred on a pixel. Source patches lie fully inside the source
 // (centres in [R, sw-1-R] x [R, sh-1-R], R = PATCH_SIZE / 2) and must be marked in
 // `valid` (1 byte per source pixel); target patches sample the target with clamped
@@ -26,22 +27,24 @@
 #define SMASK 1
 #endif
 #define PR (PATCH_SIZE / 2)
-#define PATCH_ELEMS (PATCH_SIZE * PATCH_SIZE * NF4)
 
-// Copies target pixel (x, y)'s patch (clamped coordinates) into private memory.
-inline void load_target_patch(__global const float4* tf, int tw, int th, int x, int y, float4* tp) {
-  int k = 0;
-  for (int dy = -PR; dy <= PR; ++dy) {
-    const int ty = clamp(y + dy, 0, th - 1);
-    for (int dx = -PR; dx <= PR; ++dx) {
-      const int tx = clamp(x + dx, 0, tw - 1);
-      __global const float4* p = tf + ((size_t)ty * tw + tx) * NF4;
-      for (int f = 0; f < NF4; ++f) tp[k++] = p[f];
-    }
-  }
+// Target features with a replicated border of PR pixels ((tw + 2 PR) x (th + 2 PR),
+// pm_pad), so target pixel (x, y)'s clamped patch is the plain window whose top-left
+// is padded pixel (x, y): the passes read it in place, without a copy or clamping.
+#define TSTRIDE(tw) (((tw) + 2 * PR) * NF4)
+inline __global const float4* target_patch(__global const float4* tpad, int tw, int x, int y) {
+  return tpad + ((size_t)y * (tw + 2 * PR) + x) * NF4;
 }
 
-// SSD between the cached target patch and the source patch centred at (cx, cy), one
+__kernel void pm_pad(__global const float4* feat, int w, int h, __global float4* out) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  const int pw = w + 2 * PR;
+  if (x >= pw || y >= h + 2 * PR) return;
+  const int sx = clamp(x - PR, 0, w - 1), sy = clamp(y - PR, 0, h - 1);
+  for (int f = 0; f < NF4; ++f) out[((size_t)y * pw + x) * NF4 + f] = feat[((size_t)sy * w + sx) * NF4 + f];
+}
+
+// SSD between the target patch tp (rows tstride float4s apart) and the source patch centred at (cx, cy), one
 // patch row at a time in float4 units (aligned loads: vloadn from a float pointer came
 // out as 8-byte pieces on PoCL): per row two float4 sums of squared differences (even
 // and odd units, two dependency chains), added to a float4 total; after each row the
@@ -54,10 +57,11 @@ inline float hsum16(float16 v) { return hsum8(v.lo + v.hi); }
 
 #define ROW_UNITS (PATCH_SIZE * NF4)
 
-inline float patch_ssd(const float4* tp, __global const float4* sf, int sw, int cx, int cy, float best) {
+inline float patch_ssd(__global const float4* tp, int tstride, __global const float4* sf, int sw, int cx, int cy,
+                       float best) {
   float4 acc = (float4)(0.0f);
-  const float4* t = tp;
-  for (int dy = -PR; dy <= PR; ++dy, t += ROW_UNITS) {
+  __global const float4* t = tp;
+  for (int dy = -PR; dy <= PR; ++dy, t += tstride) {
     __global const float4* row = sf + ((size_t)(cy + dy) * sw + (cx - PR)) * NF4;
     float4 ra = (float4)(0.0f), rb = (float4)(0.0f);
     int k = 0;
@@ -116,10 +120,10 @@ inline bool below_bound(__global const float16* sdesc, __global const float2* sn
 // Tests source centre (cx, cy) against the current best; a strictly smaller distance wins.
 // (No lower-bound filter here: on PoCL the descriptor load of every candidate cost more
 // than the SSDs it skipped, 12.1 -> 8.9 s CPU for a 512² field; pm_exact keeps it.)
-inline void try_candidate(const float4* tp, __global const float4* sf, int sw, int sh, __global const uchar* valid,
-                          int cx, int cy, int2* best, float* bd) {
+inline void try_candidate(__global const float4* tp, int tstride, __global const float4* sf, int sw, int sh,
+                          __global const uchar* valid, int cx, int cy, int2* best, float* bd) {
   if ((cx == best->x && cy == best->y) || !usable(cx, cy, sw, sh, valid)) return;
-  const float d = patch_ssd(tp, sf, sw, cx, cy, *bd);
+  const float d = patch_ssd(tp, tstride, sf, sw, cx, cy, *bd);
   if (d < *bd) {
     *bd = d;
     *best = (int2)(cx, cy);
@@ -217,10 +221,10 @@ __kernel void pm_init(__global const float4* tf, int tw, int th, __global const 
     const int v = valid_list[rt_below(rt_hash4(seed, (uint)x, (uint)y, 0xffffffffU), (uint)n_valid)];
     c = (int2)(v % sw, v / sw);
   }
-  float4 tp[PATCH_ELEMS];
-  load_target_patch(tf, tw, th, x, y, tp);
+  __global const float4* tp = target_patch(tf, tw, x, y);
+  const int tstride = TSTRIDE(tw);
   match[i] = c;
-  dist[i] = patch_ssd(tp, sf, sw, c.x, c.y, INFINITY);
+  dist[i] = patch_ssd(tp, tstride, sf, sw, c.x, c.y, INFINITY);
 }
 
 // One parallel pass: every target pixel reads the field of the previous pass
@@ -245,8 +249,8 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
     dist_out[i] = bd;
     return;
   }
-  float4 tp[PATCH_ELEMS];
-  load_target_patch(tf, tw, th, x, y, tp);
+  __global const float4* tp = target_patch(tf, tw, x, y);
+  const int tstride = TSTRIDE(tw);
   if (jump > 0) {
     for (int k = 0; k < 4; ++k) {
       const int dx = k == 0 ? -jump : (k == 1 ? jump : 0);
@@ -255,7 +259,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
       if (nx < 0 || ny < 0 || nx >= tw || ny >= th) continue;
       const int2 m = match_in[(size_t)ny * tw + nx];
       if (m.x < 0) continue;
-      try_candidate(tp, sf, sw, sh, valid, m.x - dx, m.y - dy, &best, &bd);
+      try_candidate(tp, tstride, sf, sw, sh, valid, m.x - dx, m.y - dy, &best, &bd);
     }
   }
   for (int s = 0; s < n_random + n_local; ++s) {
@@ -266,7 +270,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
     const uint h = (uint)(pass * 64 + s * 2);
     const int cx = lox + (int)rt_below(rt_hash4(seed, (uint)x, (uint)y, h), (uint)(hix - lox + 1));
     const int cy = loy + (int)rt_below(rt_hash4(seed, (uint)x, (uint)y, h + 1u), (uint)(hiy - loy + 1));
-    try_candidate(tp, sf, sw, sh, valid, cx, cy, &best, &bd);
+    try_candidate(tp, tstride, sf, sw, sh, valid, cx, cy, &best, &bd);
   }
   match_out[i] = best;
   dist_out[i] = bd;
@@ -286,8 +290,8 @@ __kernel void pm_exact(__global const float4* tf, int tw, int th, __global const
     dist[i] = 0.0f;
     return;
   }
-  float4 tp[PATCH_ELEMS];
-  load_target_patch(tf, tw, th, x, y, tp);
+  __global const float4* tp = target_patch(tf, tw, x, y);
+  const int tstride = TSTRIDE(tw);
   float16 td[NF4];
   for (int f = 0; f < NF4; ++f) td[f] = tdesc[i * NF4 + f];
   const float2 tn = tnorm[i];
@@ -297,7 +301,7 @@ __kernel void pm_exact(__global const float4* tf, int tw, int th, __global const
     for (int cx = PR; cx <= sw - 1 - PR; ++cx) {
       if (valid[(size_t)cy * sw + cx] == 0) continue;
       if (!below_bound(sdesc, snorm, (size_t)cy * sw + cx, td, tn, bd)) continue;
-      const float d = patch_ssd(tp, sf, sw, cx, cy, bd);
+      const float d = patch_ssd(tp, tstride, sf, sw, cx, cy, bd);
       if (d < bd) {
         bd = d;
         best = (int2)(cx, cy);

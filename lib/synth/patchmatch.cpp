@@ -227,7 +227,7 @@ DeviceDescriptors deviceDescriptors(cl::Context& ctx, const cl::Buffer& feat, in
 
 // Everything the field kernels need, on the device.
 struct DeviceProblem {
-  cl::Buffer sf, tf, usable, list, tmask;
+  cl::Buffer sf, tf, tpad, usable, list, tmask;  // tpad: tf with a replicated border of patch_size / 2 (pm_pad)
   DeviceDescriptors sd, td;
   int n_valid = 0, use_tmask = 0;
   cl::Defines defines;
@@ -261,6 +261,10 @@ DeviceProblem prepare(const cl::DeviceImage& source, const cl::DeviceImage& targ
   p.defines = {{"PATCH_SIZE", std::to_string(options.patch_size)},
                {"NF4", std::to_string(layout.nf4)},
                {"SMASK", inputs.source_mask.empty() ? "0" : "1"}};
+  const int pr = options.patch_size / 2, pw = target.width() + 2 * pr, ph = target.height() + 2 * pr;
+  p.tpad = cl::Buffer(ctx, std::size_t(pw) * ph * 16 * layout.nf4);
+  auto pad = ctx.kernel("synth/patchmatch", "pm_pad", p.defines);
+  ctx.run(pad, {std::size_t(pw), std::size_t(ph)}, p.tf, target.width(), target.height(), p.tpad);
   if (descriptors) {
     p.sd = deviceDescriptors(ctx, p.sf, source.width(), source.height(), options.patch_size, layout.nf4, p.defines);
     p.td = deviceDescriptors(ctx, p.tf, target.width(), target.height(), options.patch_size, layout.nf4, p.defines);
@@ -294,12 +298,12 @@ Nnf patchmatch(const cl::DeviceImage& source, const cl::DeviceImage& target, con
   cl::Buffer dummy;
   if (!initial) dummy = cl::Buffer(ctx, sizeof(cl_int2));
   auto init = ctx.kernel("synth/patchmatch", "pm_init", p.defines);
-  ctx.run(init, range, p.tf, tw, th, p.sf, sw, sh, p.usable, p.list, p.n_valid, p.tmask, p.use_tmask,
+  ctx.run(init, range, p.tpad, tw, th, p.sf, sw, sh, p.usable, p.list, p.n_valid, p.tmask, p.use_tmask,
           initial ? initial->match : dummy, initial ? 1 : 0, a.match, a.distance, seed);
   auto pass = ctx.kernel("synth/patchmatch", "pm_pass", p.defines);
   int index = 0;
   for (const PatchMatchPass& s : patchMatchSchedule(options, source.size())) {
-    ctx.run(pass, range, p.tf, tw, th, p.sf, sw, sh, p.usable, a.match, a.distance, b.match, b.distance, s.jump,
+    ctx.run(pass, range, p.tpad, tw, th, p.sf, sw, sh, p.usable, a.match, a.distance, b.match, b.distance, s.jump,
             s.radius, s.n_random, s.local_radius, s.n_local, seed, index++);
     std::swap(a, b);
   }
@@ -313,7 +317,7 @@ Nnf exactNnf(const cl::DeviceImage& source, const cl::DeviceImage& target, const
   const int tw = target.width(), th = target.height();
   Nnf out = emptyField(ctx, tw, th);
   auto k = ctx.kernel("synth/patchmatch", "pm_exact", p.defines);
-  ctx.run(k, {std::size_t(tw), std::size_t(th)}, p.tf, tw, th, p.sf, source.width(), source.height(), p.td.desc,
+  ctx.run(k, {std::size_t(tw), std::size_t(th)}, p.tpad, tw, th, p.sf, source.width(), source.height(), p.td.desc,
           p.td.norm, p.sd.desc, p.sd.norm, p.usable,
           p.tmask, p.use_tmask, out.match, out.distance);
   return out;
