@@ -92,7 +92,12 @@ Compared complete(cl::Context& ctx, const cv::Mat& img, const cv::Mat& mask, boo
 }
 
 nlohmann::json qualityJson(const InpaintQuality& q) {
-  return {{"psnr", q.psnr}, {"coherence", q.coherence}, {"sharpness", q.sharpness}, {"known_unchanged", q.known_unchanged}};
+  return {{"psnr", q.psnr},
+          {"coherence", q.coherence},
+          {"coherence_seam", q.coherence_seam},
+          {"coherence_interior", q.coherence_interior},
+          {"sharpness", q.sharpness},
+          {"known_unchanged", q.known_unchanged}};
 }
 
 }  // namespace
@@ -242,15 +247,25 @@ std::vector<Case> emCases() {
                      if (!fs::exists(dataDir() / "photos")) return j;
                      io::ImageReadOptions ro;
                      ro.channels = 3;
-                     double sums[3][3] = {};
+                     double sums[3][5] = {};
                      double ms = 0;
                      nlohmann::json per = nlohmann::json::array();
                      int n = 0;
                      bool unchanged = true;
-                     for (const char* file : {"photos/opencv_fruits.jpg", "photos/opencv_building.jpg",
-                                              "photos/skimage_coffee.png", "photos/mate_wood_plank.jpg",
-                                              "textures/gimp_stone33.png", "textures/skimage_gravel.png",
-                                              "textures/skimage_brick.png", "textures/qt3d_walnut_512.png"}) {
+                     std::vector<std::string> files{"photos/opencv_fruits.jpg",    "photos/opencv_building.jpg",
+                                                    "photos/skimage_coffee.png",   "photos/mate_wood_plank.jpg",
+                                                    "textures/gimp_stone33.png",   "textures/skimage_gravel.png",
+                                                    "textures/skimage_brick.png",  "textures/qt3d_walnut_512.png"};
+                     if (const char* list = std::getenv("RETEX_BENCH_INPAINT_FILES")) {
+                       // Other images (comma-separated, relative to the data dir): held-out checks.
+                       files.clear();
+                       std::string rest = list;
+                       for (std::size_t at; !rest.empty(); rest = at == std::string::npos ? "" : rest.substr(at + 1)) {
+                         at = rest.find(',');
+                         if (const std::string f = rest.substr(0, at); !f.empty()) files.push_back(f);
+                       }
+                     }
+                     for (const std::string& file : files) {
                        cv::Mat im = io::readImage(dataDir() / file, ro), img;
                        const double f = 192.0 / std::max(im.cols, im.rows);
                        cv::resize(im, img, {}, f, f, cv::INTER_AREA);
@@ -263,6 +278,16 @@ std::vector<Case> emCases() {
                          else
                            mask = blobMask(img.size(), area, 17);
                          const Compared c = complete(ctx, img, mask, true);
+                         if (const char* dump = std::getenv("RETEX_BENCH_INPAINT_DUMP")) {
+                           // The inputs and the three completions as PNGs, for looking at.
+                           const std::string stem = fs::path(file).stem().string() + (kind == 0 ? "_square" : "_blob");
+                           fs::create_directories(dump);
+                           io::writeImage(fs::path(dump) / (stem + "_mask.png"), mask);
+                           io::writeImage(fs::path(dump) / (stem + "_original.png"), img);
+                           io::writeImage(fs::path(dump) / (stem + "_retex.png"), c.retex);
+                           io::writeImage(fs::path(dump) / (stem + "_telea.png"), c.telea);
+                           io::writeImage(fs::path(dump) / (stem + "_shiftmap.png"), c.shiftmap);
+                         }
                          const cv::Mat* outs[3] = {&c.retex, &c.telea, &c.shiftmap};
                          nlohmann::json pc{{"image", file}, {"hole", kind == 0 ? "square" : "blob"},
                                            {"width", img.cols}, {"height", img.rows}};
@@ -271,6 +296,8 @@ std::vector<Case> emCases() {
                            sums[m][0] += q.psnr;
                            sums[m][1] += q.coherence;
                            sums[m][2] += q.sharpness;
+                           sums[m][3] += q.coherence_seam;
+                           sums[m][4] += q.coherence_interior;
                            if (m == 0) unchanged = unchanged && q.known_unchanged;
                            pc[m == 0 ? "retex" : m == 1 ? "telea" : "shiftmap"] = qualityJson(q);
                          }
@@ -283,7 +310,11 @@ std::vector<Case> emCases() {
                      }
                      const char* names[3] = {"retex", "telea", "shiftmap"};
                      for (int m = 0; m < 3; ++m)
-                       j[names[m]] = {{"psnr", sums[m][0] / n}, {"coherence", sums[m][1] / n}, {"sharpness", sums[m][2] / n}};
+                       j[names[m]] = {{"psnr", sums[m][0] / n},
+                                      {"coherence", sums[m][1] / n},
+                                      {"sharpness", sums[m][2] / n},
+                                      {"coherence_seam", sums[m][3] / n},
+                                      {"coherence_interior", sums[m][4] / n}};
                      j["retex"]["known_unchanged"] = unchanged;
                      j["retex_mean_ms"] = ms / n;
                      j["cases"] = n;

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 #include <opencv2/imgproc.hpp>
+#include <opencv2/imgproc/detail/gcgraph.hpp>
 #include <opencv2/photo.hpp>
 
 #include "core/error.h"
@@ -29,6 +31,14 @@ void InpaintOptions::check() const {
                   "confidence_gamma", "confidence_gamma must be in [1, 10], got {}", confidence_gamma);
   RETEX_CHECK_ARG(std::isfinite(blend_falloff) && blend_falloff >= 0.0f, "blend_falloff",
                   "blend_falloff must be finite and >= 0, got {}", blend_falloff);
+  RETEX_CHECK_ARG(relabel_labels >= 1 && relabel_labels <= 4096, "relabel_labels",
+                  "relabel_labels must be in [1, 4096], got {}", relabel_labels);
+  RETEX_CHECK_ARG(relabel_cycles >= 1 && relabel_cycles <= 100, "relabel_cycles",
+                  "relabel_cycles must be in [1, 100], got {}", relabel_cycles);
+  RETEX_CHECK_ARG(std::isfinite(relabel_lambda) && relabel_lambda >= 0.0f, "relabel_lambda",
+                  "relabel_lambda must be finite and >= 0, got {}", relabel_lambda);
+  RETEX_CHECK_ARG(std::isfinite(min_coarse_depth) && min_coarse_depth >= 0.0f, "min_coarse_depth",
+                  "min_coarse_depth must be finite and >= 0, got {}", min_coarse_depth);
 }
 
 namespace {
@@ -113,6 +123,157 @@ void blendSeam(cv::Mat& image, const cv::Mat& continuation, const cv::Mat& hole,
   }
 }
 
+// Shift-map style relabelling of the finest field (Pritch et al. 2009; labels as in He
+// and Sun 2012, the dominant offsets): every hole pixel x takes a source position
+// x + o(x), o from a label set, minimizing by alpha-expansion (Boykov et al. 2001)
+//   sum_x  wd |L(x + o) - F(x)|²                                    stay near the EM result F
+//        + wk / p² sum over known y in x's patch |L(y + o) - L(y)|²   continue the known side
+//        + lambda sum over known 4-neighbours y |L(y + o) - L(y)|²
+//   + lambda sum over hole 4-neighbour pairs (x, y) with o(x) != o(y) of the seam cost
+//          |L(x + o(x)) - L(x + o(y))|² + |L(y + o(x)) - L(y + o(y))|²
+// L the Lab image (known pixels exact, hole = F). A label is valid at x when x + o is a
+// usable patch centre (its patch lies in the known region, so every term reads known
+// pixels). Starts from the field's own offsets; labels: the `labels` most frequent
+// offsets of the field. Returns the source positions (CV_32SC2, hole pixels set).
+cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& usable, const NnfMat& field, int p,
+                        float wd, float wk, float lambda, int n_labels, int cycles) {
+  const int w = lab.cols, h = lab.rows, r = p / 2;
+  auto L = [&](int x, int y) -> const cv::Vec3f& { return lab.at<cv::Vec3f>(y, x); };
+  auto d2 = [](const cv::Vec3f& a, const cv::Vec3f& b) {
+    const cv::Vec3f d = a - b;
+    return double(d.dot(d));
+  };
+  auto isKnown = [&](int x, int y) { return x >= 0 && y >= 0 && x < w && y < h && !hole.at<uchar>(y, x); };
+  std::vector<cv::Point> pts;
+  cv::Mat index(h, w, CV_32S, cv::Scalar(-1));
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (hole.at<uchar>(y, x)) {
+        index.at<int>(y, x) = int(pts.size());
+        pts.push_back({x, y});
+      }
+  const int n = int(pts.size());
+  cv::Mat near_known;
+  cv::dilate(hole == 0, near_known, cv::getStructuringElement(cv::MORPH_RECT, {p, p}));
+  // Current offsets.
+  std::vector<cv::Point> off(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    const cv::Vec2i m = field.match.at<cv::Vec2i>(pts[i].y, pts[i].x);
+    off[std::size_t(i)] = {m[0] - pts[i].x, m[1] - pts[i].y};
+  }
+  auto valid = [&](const cv::Point& q, const cv::Point& o) {
+    const int sx = q.x + o.x, sy = q.y + o.y;
+    return sx >= 0 && sy >= 0 && sx < w && sy < h && usable.at<uchar>(sy, sx);
+  };
+  const int dx4[4] = {-1, 1, 0, 0}, dy4[4] = {0, 0, -1, 1};
+  auto unary = [&](int i, const cv::Point& o) {
+    const cv::Point q = pts[std::size_t(i)];
+    double e = wd * d2(L(q.x + o.x, q.y + o.y), L(q.x, q.y));
+    if (near_known.at<uchar>(q.y, q.x)) {
+      double k = 0;
+      for (int dy = -r; dy <= r; ++dy)
+        for (int dx = -r; dx <= r; ++dx)
+          if (isKnown(q.x + dx, q.y + dy)) k += d2(L(q.x + o.x + dx, q.y + o.y + dy), L(q.x + dx, q.y + dy));
+      e += wk * k / double(p * p);
+      for (int k4 = 0; k4 < 4; ++k4)
+        if (isKnown(q.x + dx4[k4], q.y + dy4[k4]))
+          e += lambda * d2(L(q.x + o.x + dx4[k4], q.y + o.y + dy4[k4]), L(q.x + dx4[k4], q.y + dy4[k4]));
+    }
+    return e;
+  };
+  // Seam cost between pixel a (offset oa) and its neighbour b = a + d (offset ob).
+  auto pair = [&](const cv::Point& a, const cv::Point& d, const cv::Point& oa, const cv::Point& ob) {
+    if (oa == ob) return 0.0;
+    const cv::Point b = a + d;
+    return lambda * (d2(L(a.x + oa.x, a.y + oa.y), L(a.x + ob.x, a.y + ob.y)) +
+                     d2(L(b.x + oa.x, b.y + oa.y), L(b.x + ob.x, b.y + ob.y)));
+  };
+  // Hole edges (right and down neighbours).
+  std::vector<std::pair<int, int>> edges;
+  for (int i = 0; i < n; ++i) {
+    const cv::Point q = pts[std::size_t(i)];
+    if (q.x + 1 < w && index.at<int>(q.y, q.x + 1) >= 0) edges.push_back({i, index.at<int>(q.y, q.x + 1)});
+    if (q.y + 1 < h && index.at<int>(q.y + 1, q.x) >= 0) edges.push_back({i, index.at<int>(q.y + 1, q.x)});
+  }
+  auto energy = [&](const std::vector<cv::Point>& o) {
+    double e = 0;
+    for (int i = 0; i < n; ++i) e += unary(i, o[std::size_t(i)]);
+    for (const auto& [i, j] : edges)
+      e += pair(pts[std::size_t(i)], pts[std::size_t(j)] - pts[std::size_t(i)], o[std::size_t(i)], o[std::size_t(j)]);
+    return e;
+  };
+  // Label set: the most frequent offsets of the whole field (ties by value: deterministic).
+  std::map<std::pair<int, int>, int> hist;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const cv::Vec2i m = field.match.at<cv::Vec2i>(y, x);
+      if (m[0] >= 0) ++hist[{m[0] - x, m[1] - y}];
+    }
+  std::vector<std::pair<int, std::pair<int, int>>> ranked;
+  for (const auto& [o, c] : hist) ranked.push_back({-c, o});
+  std::sort(ranked.begin(), ranked.end());
+  if (int(ranked.size()) > n_labels) ranked.resize(std::size_t(n_labels));
+  double e_cur = energy(off);
+  const double inf = 1e12;
+  std::vector<double> c0(static_cast<std::size_t>(n)), c1(static_cast<std::size_t>(n));
+  std::vector<char> ok(static_cast<std::size_t>(n));
+  for (int cycle = 0; cycle < cycles; ++cycle) {
+    bool improved = false;
+    for (const auto& rk : ranked) {
+      const cv::Point alpha(rk.second.first, rk.second.second);
+      cv::detail::GCGraph<double> g(unsigned(n), unsigned(2 * edges.size() + 2));
+      for (int i = 0; i < n; ++i) {
+        g.addVtx();
+        c0[std::size_t(i)] = unary(i, off[std::size_t(i)]);
+        ok[std::size_t(i)] = off[std::size_t(i)] == alpha || valid(pts[std::size_t(i)], alpha);
+        c1[std::size_t(i)] = off[std::size_t(i)] == alpha ? c0[std::size_t(i)] : ok[std::size_t(i)] ? unary(i, alpha) : inf;
+      }
+      for (const auto& [i, j] : edges) {
+        const cv::Point a = pts[std::size_t(i)], d = pts[std::size_t(j)] - a;
+        const cv::Point fi = off[std::size_t(i)], fj = off[std::size_t(j)];
+        const bool vi = ok[std::size_t(i)] != 0, vj = ok[std::size_t(j)] != 0;
+        double A = pair(a, d, fi, fj);
+        const double B = vj ? pair(a, d, fi, alpha) : 0.0, C = vi ? pair(a, d, alpha, fj) : 0.0;
+        double K = B + C - A;
+        if (K < 0) {  // not submodular: truncate A (Rother et al. 2005)
+          A = B + C;
+          K = 0;
+        }
+        c0[std::size_t(i)] += A;  // constant A on the pair: charged to "keep" of i and
+        c1[std::size_t(i)] += C;  // C - A + A to "switch" of i (E = A + (C-A) xi - C xj + K (1-xi) xj)
+        c1[std::size_t(j)] -= C;
+        g.addEdges(i, j, K, 0.0);
+      }
+      if (edges.empty()) g.addEdges(0, 0, 0.0, 0.0);
+      for (int i = 0; i < n; ++i) {
+        const double m = std::min(c0[std::size_t(i)], c1[std::size_t(i)]);
+        g.addTermWeights(i, c1[std::size_t(i)] - m, c0[std::size_t(i)] - m);
+      }
+      g.maxFlow();
+      std::vector<cv::Point> next = off;
+      bool any = false;
+      for (int i = 0; i < n; ++i)
+        if (!g.inSourceSegment(i) && ok[std::size_t(i)] && next[std::size_t(i)] != alpha) {
+          next[std::size_t(i)] = alpha;
+          any = true;
+        }
+      if (!any) continue;
+      const double e_next = energy(next);
+      if (e_next < e_cur - 1e-9 * std::abs(e_cur)) {
+        off.swap(next);
+        e_cur = e_next;
+        improved = true;
+      }
+    }
+    if (!improved) break;
+  }
+  cv::Mat labels = field.match.clone();
+  for (int i = 0; i < n; ++i)
+    labels.at<cv::Vec2i>(pts[std::size_t(i)].y, pts[std::size_t(i)].x) = {pts[std::size_t(i)].x + off[std::size_t(i)].x,
+                                                                          pts[std::size_t(i)].y + off[std::size_t(i)].y};
+  return labels;
+}
+
 }  // namespace
 
 InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& mask, const InpaintOptions& options,
@@ -147,6 +308,15 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
     if (std::min(next.width, next.height) < min_side) break;
     cv::Mat nh = ref::pyrDown(holeF(hole.back())) > 1e-6f;
     if (self && usableCount(nh, p) < std::max(64, int(nh.total() / 50))) break;
+    if (options.levels == 0 && options.min_coarse_depth > 0) {
+      // A level whose hole is thinner than this is left out: its fill (Telea, then EM
+      // with patches as wide as the hole) is a blurrier start than one level finer.
+      cv::Mat dt;
+      cv::distanceTransform(nh, dt, cv::DIST_L2, 3);
+      double dmax = 0;
+      cv::minMaxLoc(dt, nullptr, &dmax);
+      if (dmax < double(options.min_coarse_depth)) break;
+    }
     cv::Mat ns;
     if (!self) {
       const cv::Size s2 = pyrDownSize(src.back().size());
@@ -219,7 +389,8 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
       nnf = patchmatch(dsrc, dup, pm, rng, in, &init);
       dimg = mstep(dup);
     }
-    const int em = options.em_iterations > 0 ? options.em_iterations : (coarsest ? 8 : 5);
+    const int em = options.em_iterations > 0 ? options.em_iterations
+                                             : (coarsest ? 8 : 5);
     for (int it = 0; it < em; ++it) {
       pm.iterations = options.pm_iterations > 0 ? options.pm_iterations : 2;
       pm.max_jump = 8;
@@ -228,7 +399,8 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
     }
     if (l == 0) {
       cv::Mat continuation;
-      if (options.blend) {
+      const bool relabel = options.relabel && self;
+      if (options.blend && !relabel) {
         // The synthesis' continuation onto the known ring (all votes, no mask).
         cv::Mat ring;
         cv::dilate(hole[l], ring, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
@@ -237,12 +409,51 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
         const cl::Buffer w = completionWeights(nnf, ddepth, sigma2, options.confidence_gamma);
         continuation = voteWeighted(dsrc, nnf, w, p, &dimg, &rmask).download();
       }
-      if (options.final_copy) {
-        VoteOptions copy;
-        copy.patch_size = 1;
-        dimg = vote(dsrc, nnf, copy, &dimg, &vmask);
+      if (relabel) {
+        // Shift-map style relabelling (expansionLabels), then each hole pixel copies its label.
+        current = dimg.download();
+        cv::Mat lab;
+        cv::cvtColor(current, lab, cv::COLOR_RGB2Lab);
+        NnfMat f = nnf.download();
+        const cv::Mat usable = usableCentres(knownF(hole[l]), ts, p);
+        const cv::Mat labels = expansionLabels(lab, hole[l], usable, f, p, 1.0f, 1.0f, options.relabel_lambda,
+                                               options.relabel_labels, options.relabel_cycles);
+        const cv::Mat base = current.clone();
+        for (int y = 0; y < ts.height; ++y)
+          for (int x = 0; x < ts.width; ++x)
+            if (hole[l].at<uchar>(y, x)) {
+              const cv::Vec2i s = labels.at<cv::Vec2i>(y, x);
+              current.at<cv::Vec3f>(y, x) = base.at<cv::Vec3f>(s[1], s[0]);
+            }
+        labels.copyTo(f.match, hole[l]);
+        nnf = Nnf::upload(ctx, f);
+        if (options.blend) {
+          // The copies' own continuation onto the known ring: mean over the hole 4-neighbours.
+          continuation = current.clone();
+          const int dx4[4] = {-1, 1, 0, 0}, dy4[4] = {0, 0, -1, 1};
+          for (int y = 0; y < ts.height; ++y)
+            for (int x = 0; x < ts.width; ++x) {
+              if (hole[l].at<uchar>(y, x)) continue;
+              cv::Vec3f sum(0, 0, 0);
+              int n = 0;
+              for (int k = 0; k < 4; ++k) {
+                const int hx = x + dx4[k], hy = y + dy4[k];
+                if (hx < 0 || hy < 0 || hx >= ts.width || hy >= ts.height || !hole[l].at<uchar>(hy, hx)) continue;
+                const cv::Vec2i s = labels.at<cv::Vec2i>(hy, hx);
+                sum += base.at<cv::Vec3f>(s[1] - dy4[k], s[0] - dx4[k]);
+                ++n;
+              }
+              if (n) continuation.at<cv::Vec3f>(y, x) = sum / float(n);
+            }
+        }
+      } else {
+        if (options.final_copy) {
+          VoteOptions copy;
+          copy.patch_size = 1;
+          dimg = vote(dsrc, nnf, copy, &dimg, &vmask);
+        }
+        current = dimg.download();
       }
-      current = dimg.download();
       if (options.blend) {
         blendSeam(current, continuation, hole[l], options.blend_falloff);
         // The added offset can overshoot the colour range where the continuation and the
@@ -336,15 +547,24 @@ InpaintQuality inpaintQuality(cl::Context& ctx, const cv::Mat& result_in, const 
   const double pairs = double(cv::countNonZero(centres)) * double(cv::countNonZero(usableCentres(knownF(hole), hole.size(), p)));
   Rng rng(1);
   const NnfMat f = (pairs <= 1e8 ? exactNnf(d, d, pm, pin) : patchmatch(d, d, pm, rng, pin)).download();
-  double sum = 0;
-  std::size_t m = 0;
+  cv::Mat inner;  // centres whose whole patch lies in the hole
+  cv::erode(hole, inner, cv::getStructuringElement(cv::MORPH_RECT, {p, p}), {-1, -1}, 1, cv::BORDER_CONSTANT, 0);
+  double sum = 0, sum_seam = 0;
+  std::size_t m = 0, m_seam = 0;
   for (int y = 0; y < f.match.rows; ++y)
     for (int x = 0; x < f.match.cols; ++x)
       if (f.match.at<cv::Vec2i>(y, x)[0] >= 0) {
-        sum += std::sqrt(double(f.distance.at<float>(y, x)) / double(p * p * 3));
+        const double e = std::sqrt(double(f.distance.at<float>(y, x)) / double(p * p * 3));
+        sum += e;
         ++m;
+        if (!inner.at<uchar>(y, x)) {
+          sum_seam += e;
+          ++m_seam;
+        }
       }
   q.coherence = m ? sum / double(m) : 0.0;
+  q.coherence_seam = m_seam ? sum_seam / double(m_seam) : 0.0;
+  q.coherence_interior = m > m_seam ? (sum - sum_seam) / double(m - m_seam) : 0.0;
   return q;
 }
 

@@ -19,9 +19,19 @@
 // value, less averaging blur), depth the distance of its centre into the hole (patches
 // near the known boundary dominate; structure grows inward). Weights:
 // kernels/synth/inpaint.cl (twin ref::completionWeights), sums: vote.cl's em_vote.
-// Finest level, last step: optional final_copy (each hole pixel copies its own match's
-// centre), then the Poisson seam blend, whose offset fades with the depth into the hole
-// (blend_falloff) so the interior stays an exact copy of known texture.
+// Levels (automatic): down to a coarsest shorter side >= 24 while known patches are left,
+// and no level whose hole is thinner than min_coarse_depth px (a hole a few pixels wide
+// at the coarsest level starts the pyramid from a blurrier guess).
+// Finest level, last step (self-completion): a shift-map style relabelling of the field
+// (Pritch et al. 2009, labels = the field's dominant offsets as in He & Sun 2012):
+// alpha-expansion graph cuts (OpenCV's GCGraph max-flow) choose per hole pixel one offset
+// among its own and the `relabel_labels` most frequent ones, trading closeness to the EM
+// result against Kwatra-style seam costs between differing neighbour offsets and against
+// known neighbours (relabel_lambda); each hole pixel then copies its label, so the fill is
+// made of coherent pieces of known texture. Without relabel (or with a source_image):
+// optional final_copy (each hole pixel copies its own match's centre). Then the Poisson
+// seam blend, whose offset fades with the depth into the hole (blend_falloff) so the
+// interior stays an exact copy of known texture.
 // The result's known pixels are copied from the input: exactly as they were.
 //
 //   cv::Mat mask = (hole_u8 > 0);                   // CV_8UC1, nonzero = fill
@@ -43,7 +53,12 @@ struct InpaintOptions {
   float weight_percentile = 0.75f;       // vote weight exp(-d / 2 sigma²): sigma² = this quantile of the patch distances, (0, 1]
   float fine_weight_percentile = 0.1f;   // the same at the finest level (sharper), (0, 1]
   float confidence_gamma = 1.1f;         // Wexler's confidence gamma^-depth of a patch centred depth px into the hole, [1, 10] (1 = off)
-  bool final_copy = true;   // finest level: copy each hole pixel's own match after the last vote (sharper, a little less coherent)
+  float min_coarse_depth = 6.0f;  // automatic levels: none whose hole is thinner (largest distance into it, px) than this; 0 = off
+  bool relabel = true;      // finest level, self-completion: shift-map style relabelling of the field (alpha-expansion), then copy
+  int relabel_labels = 32;  // labels of the relabelling: the field's most frequent offsets, >= 1
+  int relabel_cycles = 3;   // alpha-expansion cycles over the labels (stops early when none improves), >= 1
+  float relabel_lambda = 100.0f;  // weight of the seam costs against the stay-near-the-EM-result term, >= 0
+  bool final_copy = true;   // without relabel: copy each hole pixel's own match after the last vote (sharper, less coherent)
   bool blend = true;        // Poisson (membrane) seam blending of the colour offset at the hole boundary, inside the hole
   float blend_falloff = 3.0f;  // the blended offset fades as exp(-depth² / 2 falloff²) into the hole, px; 0 = no fading
   void check() const;       // throws InvalidArgument naming the field
@@ -80,6 +95,8 @@ float distanceQuantile(const NnfMat& nnf, float quantile);
 struct InpaintQuality {
   double psnr = 0;           // PSNR inside the hole (RGB in [0,1], peak 1)
   double coherence = 0;      // mean RMS Lab distance (7x7, 147 values) of hole-centred patches to the nearest patch fully in the known region
+  double coherence_seam = 0;      // the same over the hole-centred patches that contain known pixels (straddling the boundary)
+  double coherence_interior = 0;  // the same over those fully inside the hole
   double sharpness = 0;      // mean gradient magnitude inside the hole / outside
   bool known_unchanged = false;  // every known pixel bit-identical
 };

@@ -1,3 +1,5 @@
+#include <cmath>
+
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
 
@@ -103,6 +105,35 @@ TEST_CASE("inpaint fills a 40% hole", "[pipeline][synth]") {
   CHECK(q.sharpness < 1.5);
 }
 
+TEST_CASE("inpaint's relabelling makes the fill more coherent than the per-pixel copy", "[pipeline][synth]") {
+  auto& ctx = testContext();
+  const cv::Mat img = generatedTexture({96, 96}, 9);
+  cv::Mat mask = cv::Mat::zeros(img.size(), CV_8UC1);
+  mask(cv::Rect(30, 34, 30, 26)).setTo(255);
+  InpaintOptions copy;
+  copy.relabel = false;  // the previous finest step: each hole pixel copies its own match
+  const InpaintResult a = inpaint(ctx, img, mask, {}, 5), b = inpaint(ctx, img, mask, copy, 5);
+  const InpaintQuality qa = inpaintQuality(ctx, a.image, img, mask), qb = inpaintQuality(ctx, b.image, img, mask);
+  CAPTURE(qa.coherence, qa.coherence_interior, qb.coherence, qb.coherence_interior, qa.psnr, qb.psnr);
+  CHECK(qa.known_unchanged);
+  CHECK(qb.known_unchanged);
+  CHECK(qa.coherence_interior < qb.coherence_interior);
+  CHECK(qa.coherence < qb.coherence);
+  // The relabelled field is still a field of usable patches, and the fill copies it.
+  for (int y = 0; y < mask.rows; ++y)
+    for (int x = 0; x < mask.cols; ++x)
+      if (mask.at<uchar>(y, x)) {
+        const cv::Vec2i m = a.nnf.match.at<cv::Vec2i>(y, x);
+        REQUIRE(m[0] >= 3);
+        REQUIRE(m[1] >= 3);
+        CHECK(cv::countNonZero(mask(cv::Rect(m[0] - 3, m[1] - 3, 7, 7))) == 0);
+      }
+  // Coherence split: every hole-centred patch is a seam or an interior one.
+  CHECK(qa.coherence_seam >= 0);
+  CHECK(std::min(qa.coherence_seam, qa.coherence_interior) <= qa.coherence + 1e-9);
+  CHECK(std::max(qa.coherence_seam, qa.coherence_interior) >= qa.coherence - 1e-9);
+}
+
 TEST_CASE("inpaint from another source image", "[pipeline][synth]") {
   auto& ctx = testContext();
   const cv::Mat tex = generatedTexture({160, 64}, 8);
@@ -124,6 +155,15 @@ TEST_CASE("inpaint rejects bad inputs", "[synth]") {
   CHECK_THROWS_AS(inpaint(ctx, cv::Mat(), mask, {}, 1), InvalidInput);
   InpaintOptions o;
   o.patch_size = 2;
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
+  o = {};
+  o.relabel_labels = 0;
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
+  o = {};
+  o.relabel_lambda = -1.0f;
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
+  o = {};
+  o.min_coarse_depth = std::nanf("");
   CHECK_THROWS_AS(o.check(), InvalidArgument);
 }
 
@@ -254,11 +294,13 @@ TEST_CASE("inpaint quality on real images with square and blob holes", "[pipelin
                      << telea_psnr << " dB, coherence " << telea_coh << ", sharpness " << telea_sharp
                      << " (issue: PSNR > 27.4, coherence < 0.41, sharpness 0.8-1.25)");
   // Met here: sharp, not over-sharpened (the issue's band), clearly more coherent than Telea,
-  // PSNR near Telea's (measured 2026-12-16: 17.92 dB / 2.12 / 0.85 vs Telea 18.32 / 2.98 / 0.42).
+  // PSNR near Telea's (measured 2026-12-17 with the relabelling and the depth rule for the
+  // coarsest level: 17.97 dB / 1.69 / 0.85 vs Telea 18.32 / 2.98 / 0.42; before, 17.92 / 2.12 / 0.85).
   CHECK(sharp > 0.8);
   CHECK(sharp < 1.25);
-  CHECK(coh < 0.85 * telea_coh);
-  CHECK(psnr > telea_psnr - 1.5);
+  CHECK(coh < 0.65 * telea_coh);
+  CHECK(coh < 1.9);
+  CHECK(psnr > telea_psnr - 1.0);
   // The issue's absolute thresholds: not met on these images and holes (on which Telea too is
   // far below its held-out 26.4 dB); reported, not asserted.
   WARN("issue threshold PSNR > 27.4: " << (psnr > 27.4 ? "met" : "NOT MET") << " (" << psnr
