@@ -2,9 +2,12 @@
 // Twin: lib/synth/patchmatch_ref.cpp (same passes, same hash-based random numbers,
 // same summation order, so both give the same field on the same features).
 //
-// Features: NF4 float4 per pixel (colour in CIELab + guide channels scaled by
-// sqrt(guide_weight), zero padded), rows tightly packed; the field kernels (pm_init,
-// pm_pass, pm_exact) take the target's with a replicated border (`tf`, from pm_pad). A patch is PATCH_SIZE x
+// Features: NF4 half4 per pixel (colour in CIELab + guide channels scaled by
+// sqrt(guide_weight), zero padded, rounded to half precision: half the bytes of the
+// random source reads, which at 1 Mpx no longer fit the cache as floats), rows tightly
+// packed; the field kernels (pm_init,
+// pm_pass, pm_exact) take the target's as float4 with a replicated border (`tf`, from
+// pm_pad: the same values). A patch is PATCH_SIZE x
 // PATCH_SIZE pixels centred on a pixel. Source patches lie fully inside the source
 // (centres in [R, sw-1-R] x [R, sh-1-R], R = PATCH_SIZE / 2) and must be marked in
 // `valid` (1 byte per source pixel); target patches sample the target with clamped
@@ -36,12 +39,12 @@ inline __global const float4* target_patch(__global const float4* tpad, int tw, 
   return tpad + ((size_t)y * (tw + 2 * PR) + x) * NF4;
 }
 
-__kernel void pm_pad(__global const float4* feat, int w, int h, __global float4* out) {
+__kernel void pm_pad(__global const half* feat, int w, int h, __global float4* out) {
   const int x = get_global_id(0), y = get_global_id(1);
   const int pw = w + 2 * PR;
   if (x >= pw || y >= h + 2 * PR) return;
   const int sx = clamp(x - PR, 0, w - 1), sy = clamp(y - PR, 0, h - 1);
-  for (int f = 0; f < NF4; ++f) out[((size_t)y * pw + x) * NF4 + f] = feat[((size_t)sy * w + sx) * NF4 + f];
+  for (int f = 0; f < NF4; ++f) out[((size_t)y * pw + x) * NF4 + f] = vload_half4(((size_t)sy * w + sx) * NF4 + f, feat);
 }
 
 // SSD between the target patch tp (rows tstride float4s apart) and the source patch centred at (cx, cy), one
@@ -57,21 +60,21 @@ inline float hsum16(float16 v) { return hsum8(v.lo + v.hi); }
 
 #define ROW_UNITS (PATCH_SIZE * NF4)
 
-inline float patch_ssd(__global const float4* tp, int tstride, __global const float4* sf, int sw, int cx, int cy,
+inline float patch_ssd(__global const float4* tp, int tstride, __global const half* sf, int sw, int cx, int cy,
                        float best) {
   float4 acc = (float4)(0.0f);
   __global const float4* t = tp;
   for (int dy = -PR; dy <= PR; ++dy, t += tstride) {
-    __global const float4* row = sf + ((size_t)(cy + dy) * sw + (cx - PR)) * NF4;
+    const size_t row = ((size_t)(cy + dy) * sw + (cx - PR)) * NF4;  // in half4 units
     float4 ra = (float4)(0.0f), rb = (float4)(0.0f);
     int k = 0;
     for (; k + 2 <= ROW_UNITS; k += 2) {
-      const float4 da = t[k] - row[k], db = t[k + 1] - row[k + 1];
+      const float4 da = t[k] - vload_half4(row + k, sf), db = t[k + 1] - vload_half4(row + k + 1, sf);
       ra += da * da;
       rb += db * db;
     }
     if (k < ROW_UNITS) {
-      const float4 da = t[k] - row[k];
+      const float4 da = t[k] - vload_half4(row + k, sf);
       ra += da * da;
     }
     acc += ra + rb;
@@ -120,7 +123,7 @@ inline bool below_bound(__global const float16* sdesc, __global const float2* sn
 // Tests source centre (cx, cy) against the current best; a strictly smaller distance wins.
 // (No lower-bound filter here: on PoCL the descriptor load of every candidate cost more
 // than the SSDs it skipped, 12.1 -> 8.9 s CPU for a 512² field; pm_exact keeps it.)
-inline void try_candidate(__global const float4* tp, int tstride, __global const float4* sf, int sw, int sh,
+inline void try_candidate(__global const float4* tp, int tstride, __global const half* sf, int sw, int sh,
                           __global const uchar* valid, int cx, int cy, int2* best, float* bd) {
   if ((cx == best->x && cy == best->y) || !usable(cx, cy, sw, sh, valid)) return;
   const float d = patch_ssd(tp, tstride, sf, sw, cx, cy, *bd);
@@ -133,7 +136,7 @@ inline void try_candidate(__global const float4* tp, int tstride, __global const
 // Descriptor, first half: per pixel and float4 of features, the clamped row of the
 // patch projected on the DC and first-cosine weights (wts[0..P), wts[P..2P)) and its
 // energy: tmp[(i * NF4 + f) * 3 + {0, 1, 2}].
-__kernel void pm_desc_rows(__global const float4* feat, int w, int h, __global const float* wts,
+__kernel void pm_desc_rows(__global const half* feat, int w, int h, __global const float* wts,
                            __global float4* tmp) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= w || y >= h) return;
@@ -141,7 +144,7 @@ __kernel void pm_desc_rows(__global const float4* feat, int w, int h, __global c
   for (int f = 0; f < NF4; ++f) {
     float4 c0 = (float4)(0.0f), c1 = c0, e = c0;
     for (int k = 0; k < PATCH_SIZE; ++k) {
-      const float4 v = feat[((size_t)y * w + clamp(x + k - PR, 0, w - 1)) * NF4 + f];
+      const float4 v = vload_half4(((size_t)y * w + clamp(x + k - PR, 0, w - 1)) * NF4 + f, feat);
       c0 += wts[k] * v;
       c1 += wts[PATCH_SIZE + k] * v;
       e += v * v;
@@ -180,26 +183,26 @@ __kernel void pm_desc_cols(__global const float4* tmp, int w, int h, __global co
 }
 
 // Packs CH-channel colour (its first CC channels) and GCH-channel guide (times
-// gscale) into NF4 float4 features per pixel, zero padded.
+// gscale) into NF4 half4 features per pixel (round to nearest even), zero padded.
 // Defines: CH (1..4), CC (1..CH), GCH (0..4), NF4.
 #ifdef CH
 __kernel void pm_pack(__global const float* color, __global const float* guide, float gscale, int w, int h,
-                      __global float* feat) {
+                      __global half* feat) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= w || y >= h) return;
   const size_t i = (size_t)y * w + x;
-  __global float* out = feat + i * (4 * NF4);
-  for (int f = 0; f < 4 * NF4; ++f) out[f] = 0.0f;
-  for (int c = 0; c < CC; ++c) out[c] = color[i * CH + c];
+  __global half* out = feat + i * (4 * NF4);
+  for (int f = 0; f < 4 * NF4; ++f) vstore_half_rte(0.0f, f, out);
+  for (int c = 0; c < CC; ++c) vstore_half_rte(color[i * CH + c], c, out);
 #if GCH > 0
-  for (int c = 0; c < GCH; ++c) out[CC + c] = guide[i * GCH + c] * gscale;
+  for (int c = 0; c < GCH; ++c) vstore_half_rte(guide[i * GCH + c] * gscale, CC + c, out);
 #endif
 }
 #endif
 
 // Initial field: `init` (clamped into the centre range) where given and usable,
 // else a random usable centre valid_list[hash % n_valid]; then its distance.
-__kernel void pm_init(__global const float4* tf, int tw, int th, __global const float4* sf, int sw, int sh,
+__kernel void pm_init(__global const float4* tf, int tw, int th, __global const half* sf, int sw, int sh,
                       __global const uchar* valid, __global const int* valid_list, int n_valid,
                       __global const uchar* tmask, int use_tmask, __global const int2* init, int use_init,
                       __global int2* match, __global float* dist, uint seed) {
@@ -235,7 +238,7 @@ __kernel void pm_init(__global const float4* tf, int tw, int th, __global const 
 //   half-size r clipped to the centre range, r = radius, radius/2, ... (>= 1), then
 //   n_local more with r = local_radius, local_radius/2, ...
 // A candidate replaces the best only if it is usable and strictly better.
-__kernel void pm_pass(__global const float4* tf, int tw, int th, __global const float4* sf, int sw, int sh,
+__kernel void pm_pass(__global const float4* tf, int tw, int th, __global const half* sf, int sw, int sh,
                       __global const uchar* valid, __global const int2* match_in, __global const float* dist_in,
                       __global int2* match_out, __global float* dist_out, int jump, int radius, int n_random,
                       int local_radius, int n_local, uint seed, int pass) {
@@ -278,7 +281,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
 
 // Exact nearest neighbour by brute force: every usable source centre in row-major
 // order, the first strict minimum wins. Pixels outside the target mask get (-1, -1), 0.
-__kernel void pm_exact(__global const float4* tf, int tw, int th, __global const float4* sf, int sw, int sh,
+__kernel void pm_exact(__global const float4* tf, int tw, int th, __global const half* sf, int sw, int sh,
                        __global const float16* tdesc, __global const float2* tnorm, __global const float16* sdesc,
                        __global const float2* snorm, __global const uchar* valid, __global const uchar* tmask, int use_tmask,
                        __global int2* match, __global float* dist) {

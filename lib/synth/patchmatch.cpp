@@ -185,7 +185,7 @@ cl::Buffer deviceFeatures(const cl::DeviceImage& image, const cl::DeviceImage& g
                           const detail::FeatureLayout& layout) {
   cl::Context& ctx = image.context();
   cl::DeviceImage colour = options.convert_to_lab ? convertColor(image, ColorConversion::RgbToLab) : image;
-  cl::Buffer feat(ctx, image.pixels() * 16 * layout.nf4);
+  cl::Buffer feat(ctx, image.pixels() * 8 * layout.nf4);  // half4 per float4 of features
   cl::Defines defs{{"CH", std::to_string(colour.channels())},
                    {"CC", std::to_string(layout.colour)},
                    {"GCH", std::to_string(layout.guide)},

@@ -12,7 +12,8 @@
 //
 // Patch distance: SSD over a patch_size² patch of per-pixel features
 //   [colour in CIELab (or the channels as given) ..., sqrt(guide_weight) * guide ...],
-// i.e. SSD_colour + guide_weight * SSD_guide. Source patches lie fully inside the
+// i.e. SSD_colour + guide_weight * SSD_guide, each feature rounded to half precision
+// (round to nearest even; relative 2^-11) before the SSD, on the device and in the twin. Source patches lie fully inside the
 // source; target patches sample the target with clamped (replicated) coordinates, so
 // every target pixel, also near the border and in a 1x1 target, gets a match.
 //

@@ -193,6 +193,9 @@ NnfMat emptyField(cv::Size s) { return {cv::Mat(s, CV_32SC2), cv::Mat(s, CV_32FC
 
 }  // namespace
 
+// The value pm_pack stores (vstore_half_rte: round to nearest even) and the kernels read back.
+static float toHalfPrecision(float v) { return float(static_cast<_Float16>(v)); }
+
 cv::Mat patchFeatures(const cv::Mat& image_in, const cv::Mat& guide_in, const PatchMatchOptions& options, int nf4) {
   const cv::Mat image = asFloat(image_in), guide = asFloat(guide_in);
   cv::Mat colour = options.convert_to_lab ? convertColor(image, ColorConversion::RgbToLab) : image;
@@ -204,10 +207,10 @@ cv::Mat patchFeatures(const cv::Mat& image_in, const cv::Mat& guide_in, const Pa
     for (int x = 0; x < image.cols; ++x) {
       float* out = feat.ptr<float>(y) + std::size_t(x) * 4 * nf4;
       const float* c = colour.ptr<float>(y) + std::size_t(x) * ch;
-      for (int k = 0; k < cc; ++k) out[k] = c[k];
+      for (int k = 0; k < cc; ++k) out[k] = toHalfPrecision(c[k]);
       if (gch) {
         const float* g = guide.ptr<float>(y) + std::size_t(x) * gch;
-        for (int k = 0; k < gch; ++k) out[cc + k] = g[k] * gscale;
+        for (int k = 0; k < gch; ++k) out[cc + k] = toHalfPrecision(g[k] * gscale);
       }
     }
   return feat;
