@@ -280,7 +280,50 @@ RecoveryFigures measureRecovery(cl::Context& ctx, const cv::Mat& recovered, cons
   r.bds = b.bds;
   r.coherence = b.coherence;
   r.completeness = b.completeness;
+  r.bds_min = r.bds_max = r.bds;
   return r;
+}
+
+RecoveryFigures measureRecoveryOverCrops(cl::Context& ctx, const cv::Mat& recovered, const TruthFrame& truth,
+                                         double claimed_rotation_deg, const RecoveryOptions& options, int grid) {
+  options.check();
+  RETEX_CHECK_ARG(grid >= 1 && grid <= 16, "grid", "the crop grid must be 1..16 per side, got {}", grid);
+  if (recovered.empty()) throw InvalidInput("the recovered texture is empty", "recovered");
+  const int n = std::min({options.crop, recovered.cols, recovered.rows});
+  if (recovered.cols < 2 * n && recovered.rows < 2 * n)
+    return measureRecovery(ctx, recovered, truth, claimed_rotation_deg, options);
+  std::vector<RecoveryFigures> all;
+  for (int gy = 1; gy <= grid; ++gy)
+    for (int gx = 1; gx <= grid; ++gx) {
+      const int cx = gx * recovered.cols / (grid + 1), cy = gy * recovered.rows / (grid + 1);
+      const cv::Rect r(std::clamp(cx - n / 2, 0, recovered.cols - n), std::clamp(cy - n / 2, 0, recovered.rows - n), n, n);
+      all.push_back(measureRecovery(ctx, recovered(r).clone(), truth, claimed_rotation_deg, options));
+    }
+  auto median = [&](auto get) {
+    std::vector<double> v;
+    for (const RecoveryFigures& f : all) v.push_back(get(f));
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  RecoveryFigures m = all[0];
+  m.bds = median([](const RecoveryFigures& f) { return f.bds; });
+  m.coherence = median([](const RecoveryFigures& f) { return f.coherence; });
+  m.completeness = median([](const RecoveryFigures& f) { return f.completeness; });
+  m.scale_ratio = median([](const RecoveryFigures& f) { return f.scale_ratio; });
+  m.scale_error = std::abs(m.scale_ratio - 1);
+  const double err = median([](const RecoveryFigures& f) { return f.orientation_error_deg; });
+  for (const RecoveryFigures& f : all)
+    if (f.orientation_error_deg == err) {
+      m.orientation_deg = f.orientation_deg;
+      m.match = f.match;
+      m.symmetry_deg = f.symmetry_deg;
+      break;
+    }
+  m.orientation_error_deg = err;
+  m.crops = int(all.size());
+  m.bds_min = m.bds_max = all[0].bds;
+  for (const RecoveryFigures& f : all) m.bds_min = std::min(m.bds_min, f.bds), m.bds_max = std::max(m.bds_max, f.bds);
+  return m;
 }
 
 NaiveTexture naiveBaseTexture(const cv::Mat& photo_rgb, const cv::Mat& object_mask, const geom::RasterMaps& maps,

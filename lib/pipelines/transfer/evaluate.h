@@ -54,6 +54,8 @@ struct RecoveryFigures {
   double symmetry_deg = 180;       // the truth's rotational symmetry: 90 when it matches itself turned by 90° (truthSymmetryDeg), else 180
   double match = 0;                // Pearson correlation of the autocorrelations at (f, φ)
   int crop = 0;                    // side of the crop measured
+  int crops = 1;                   // crops the figures are medians over (measureRecoveryOverCrops)
+  double bds_min = 0, bds_max = 0; // the range of the BDS over those crops
 };
 
 // The truth in a surface frame: the native true texture (CV_32FC3 sRGB, tileable) and the
@@ -90,6 +92,17 @@ cv::Mat truthImage(const TruthFrame& truth, double rotation_deg, double scale, i
 // `claimed_rotation_deg`: α. InvalidInput when an image is too small or empty.
 RecoveryFigures measureRecovery(cl::Context& ctx, const cv::Mat& recovered, const TruthFrame& truth,
                                 double claimed_rotation_deg, const RecoveryOptions& options = {});
+
+// A synthesized texture measured over its extent: measureRecovery on grid x grid crops of
+// options.crop (or its smaller side) centred at (i / (grid + 1)) of the width and height,
+// i = 1..grid; each figure is the median over the crops (bds, coherence, completeness,
+// scale ratio, orientation error; orientation_deg and match those of the crop with the
+// median orientation error), bds_min / bds_max their BDS range. A texture no larger than
+// one crop (a photo square) gives measureRecovery's single figure. One centre crop of a
+// quilt is one sample of it: over the 3 x 3 crops of a 512² base texture the BDS spans up
+// to 1 and the orientation flips by 90° in some crops (docs/transfer.md).
+RecoveryFigures measureRecoveryOverCrops(cl::Context& ctx, const cv::Mat& recovered, const TruthFrame& truth,
+                                         double claimed_rotation_deg, const RecoveryOptions& options = {}, int grid = 3);
 
 // The scale ratio f and rotation φ (degrees, (-90, 90]) of `image` (CV_32FC3) relative to
 // the tileable `truth`, by the autocorrelation search above; `match` receives the Pearson
