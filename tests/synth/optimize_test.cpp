@@ -25,6 +25,13 @@ TwoRegions twoRegions(const cv::Mat& a, const cv::Mat& b, cv::Size target) {
   return t;
 }
 
+// The default options (quilt start) and the coarse-to-fine start.
+std::vector<OptimizeOptions> bothStarts() {
+  OptimizeOptions coarse_to_fine;
+  coarse_to_fine.quilt_init_iterations = -1;
+  return {OptimizeOptions{}, coarse_to_fine};
+}
+
 }  // namespace
 
 TEST_CASE("upsampleNnf doubles matches with parity and clamps into the centre range", "[synth]") {
@@ -44,9 +51,7 @@ TEST_CASE("upsampleNnf doubles matches with parity and clamps into the centre ra
 TEST_CASE("synthesizeTexture: sizes, range, levels, determinism per seed", "[pipeline][synth]") {
   auto& ctx = testContext();
   const cv::Mat ex = generatedTexture({64, 64}, 3);
-  OptimizeOptions coarse_to_fine;
-  coarse_to_fine.quilt_init_iterations = -1;
-  for (const OptimizeOptions& o : {OptimizeOptions{}, coarse_to_fine})
+  for (const OptimizeOptions& o : bothStarts())
   for (cv::Size s : {cv::Size(1, 1), cv::Size(33, 1), cv::Size(17, 13), cv::Size(100, 70)}) {
     CAPTURE(s, o.quilt_init_iterations);
     const OptimizeResult r = synthesizeTexture(ctx, ex, s, o, 5);
@@ -75,9 +80,7 @@ TEST_CASE("synthesizeTexture: sizes, range, levels, determinism per seed", "[pip
 TEST_CASE("synthesizeTexture matches its host twin (quilt start, coarse-to-fine, guided) on odd sizes", "[pipeline][synth]") {
   auto& ctx = testContext();
   const cv::Mat ex = generatedTexture({48, 40}, 21);
-  OptimizeOptions coarse_to_fine;
-  coarse_to_fine.quilt_init_iterations = -1;
-  for (const OptimizeOptions& o : {OptimizeOptions{}, coarse_to_fine})
+  for (const OptimizeOptions& o : bothStarts())
     for (cv::Size s : {cv::Size(1, 1), cv::Size(37, 23), cv::Size(70, 61)}) {
       CAPTURE(s, o.quilt_init_iterations);
       const OptimizeResult k = synthesizeTexture(ctx, ex, s, o, 7), t = ref::synthesizeTexture(ex, s, o, 7);
