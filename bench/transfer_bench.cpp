@@ -54,52 +54,18 @@ std::vector<transfer::PreparedPatch> syntheticPatches(int n) {
   return out;
 }
 
-// The test chair (transfer_fixtures.h chairMesh: seat, back, four legs) with every box side
-// an n x n grid of quads (2 n^2 triangles per side, 72 n^2 in all): the same surface, as many
-// triangles as a scanned or modelled product mesh. UVs = world lengths along the side's axes.
-// `scale` stretches the chair per axis (the collection's other members).
+// The test chair (transfer_fixtures.h chairBoxes: seat, back, four legs) with every box side
+// an n x n grid of quads (72 n^2 triangles in all): the same surface, as many triangles as a
+// scanned or modelled product mesh. `scale` stretches the chair per axis (the collection's
+// other members).
 io::Mesh gridChair(int n, cv::Vec3f scale = {1, 1, 1}) {
-  const float l = 0.04f;
-  const std::vector<test::Box> boxes{{"seat", {-0.25f, -0.25f, 0.40f}, {0.25f, 0.25f, 0.48f}},
-                                     {"back", {-0.25f, 0.19f, 0.48f}, {0.25f, 0.25f, 0.95f}},
-                                     {"leg_a", {-0.25f, -0.25f, 0.0f}, {-0.25f + l, -0.25f + l, 0.40f}},
-                                     {"leg_b", {0.25f - l, -0.25f, 0.0f}, {0.25f, -0.25f + l, 0.40f}},
-                                     {"leg_c", {-0.25f, 0.25f - l, 0.0f}, {-0.25f + l, 0.25f, 0.40f}},
-                                     {"leg_d", {0.25f - l, 0.25f - l, 0.0f}, {0.25f, 0.25f, 0.40f}}};
-  io::MeshData d;
-  for (size_t b = 0; b < boxes.size(); ++b) {
-    d.part_names.push_back(boxes[b].name);
-    cv::Vec3f lo = boxes[b].lo, hi = boxes[b].hi;
+  std::vector<test::Box> boxes = test::chairBoxes();
+  for (test::Box& b : boxes)
     for (int k = 0; k < 3; ++k) {
-      lo[k] *= scale[k];
-      hi[k] *= scale[k];
+      b.lo[k] *= scale[k];
+      b.hi[k] *= scale[k];
     }
-    for (int axis = 0; axis < 3; ++axis)
-      for (int sign : {1, -1}) {
-        const int u = (axis + 1) % 3, v = (axis + 2) % 3;
-        const int base = int(d.positions.size());
-        for (int j = 0; j <= n; ++j)
-          for (int i = 0; i <= n; ++i) {
-            OpenMesh::Vec3f q;
-            q[axis] = sign > 0 ? hi[axis] : lo[axis];
-            q[u] = lo[u] + (hi[u] - lo[u]) * float(i) / float(n);
-            q[v] = lo[v] + (hi[v] - lo[v]) * float(j) / float(n);
-            d.positions.push_back(q);
-            d.uvs.push_back({q[u], q[v]});
-          }
-        auto at = [&](int i, int j) { return base + j * (n + 1) + i; };
-        for (int j = 0; j < n; ++j)
-          for (int i = 0; i < n; ++i) {
-            // outward winding: (u, v) counter-clockwise seen from +axis on the + side
-            const int c0 = at(i, j), c1 = at(i + 1, j), c2 = at(i + 1, j + 1), c3 = at(i, j + 1);
-            std::vector<int> a = sign > 0 ? std::vector<int>{c0, c1, c2} : std::vector<int>{c0, c2, c1};
-            std::vector<int> c = sign > 0 ? std::vector<int>{c0, c2, c3} : std::vector<int>{c0, c3, c2};
-            d.addFace(a, int(b), a);
-            d.addFace(c, int(b), c);
-          }
-      }
-  }
-  return io::buildMesh(d, {}, "grid chair");
+  return test::boxesMesh(boxes, {}, n);
 }
 
 }  // namespace
@@ -155,26 +121,12 @@ std::vector<Case> transferCases() {
   // the woven chair rendered by the rasterizer, Lambert light + ambient (as in the tests).
   cases.push_back({"transfer_whole", [](cl::Context& ctx, int n, const BenchConfig&) {
                      const io::Mesh S = gridChair(27);  // 52 488 triangles
-                     geom::Camera cam = geom::lookAt({1.0, -1.5, 1.7}, {0, 0, 0.45}, {0, 0, 1});
-                     const double f = 0.5 * n / std::tan(0.5 * 32.0 * CV_PI / 180);
-                     cam.K = cv::Matx33d(f, 0, n / 2.0, 0, f, n / 2.0, 0, 0, 1);
-                     cam.width = cam.height = n;
+                     const geom::Camera cam = test::sceneCamera(n);
                      const geom::RasterMaps maps = geom::rasterize(ctx, S, cam);
                      cv::Vec3f light(0.3f, -0.5f, 0.8f);
                      light /= float(cv::norm(light));
-                     const cv::Mat shade = test::lambert(maps, light, 0.3f);
-                     const cv::Mat albedo = transfer::srgbToLinear(test::albedoFromUv(maps, test::weaveTexture(), 120));
-                     cv::Mat lit(albedo.size(), CV_32FC3);
-                     for (int y = 0; y < lit.rows; ++y)
-                       for (int x = 0; x < lit.cols; ++x)
-                         lit.at<cv::Vec3f>(y, x) = albedo.at<cv::Vec3f>(y, x) * shade.at<float>(y, x);
-                     std::vector<cv::Mat> ch;
-                     cv::split(transfer::linearToSrgb(lit), ch);
-                     cv::Mat alpha;
-                     cv::Mat(maps.face >= 0).convertTo(alpha, CV_32F, 1.0 / 255);
-                     ch.push_back(alpha);
-                     cv::Mat photo;
-                     cv::merge(ch, photo);
+                     const cv::Mat photo =
+                         test::shadedPhoto(maps, test::weaveTexture(), 120, test::lambert(maps, light, 0.3f));
                      const fs::path root = fs::temp_directory_path() / fmt::format("retex-bench-transfer-{}", n);
                      fs::remove_all(root);
                      transfer::TransferOptions to;

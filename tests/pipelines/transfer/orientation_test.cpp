@@ -78,15 +78,7 @@ double variationAlong(const io::Mesh& m, const cv::Mat& atlas, int part, const c
 }
 
 // The small, fast transfer options both stripe tests run with.
-transfer::TransferOptions stripeOptions() {
-  transfer::TransferOptions o;
-  o.texture_size = 256;
-  o.shading.lights = 36;
-  o.shading.shadow_map_size = 256;
-  o.patches.grid = 24;
-  o.seed = 5;
-  return o;
-}
+transfer::TransferOptions stripeOptions() { return smallTransferOptions(36, 5); }
 
 }  // namespace
 

@@ -25,15 +25,7 @@ nlohmann::json readJsonFile(const fs::path& p) {
   return nlohmann::json::parse(in);
 }
 
-transfer::TransferOptions smallOptions() {
-  transfer::TransferOptions o;
-  o.texture_size = 256;
-  o.shading.lights = 50;
-  o.shading.shadow_map_size = 256;
-  o.patches.grid = 24;
-  o.seed = 3;
-  return o;
-}
+transfer::TransferOptions smallOptions() { return smallTransferOptions(50, 3); }
 
 }  // namespace
 

@@ -14,6 +14,7 @@
 #include <algorithm>
 
 #include "io/mesh.h"
+#include "pipelines/transfer/illumination.h"
 
 namespace retex::test {
 
@@ -22,32 +23,43 @@ struct Box {
   cv::Vec3f lo, hi;
 };
 
-// Boxes (each one part, 4 vertices per side so normals are the side's), outward winding.
+// Boxes (each one part, each side its own vertices so normals are the side's), outward winding.
 // UVs are world coordinates along the side's two axes (1 UV unit = 1 world unit).
 // `inward`: names of boxes whose faces are wound inward (normals pointing into the box).
-inline io::Mesh boxesMesh(const std::vector<Box>& boxes, const std::vector<std::string>& inward = {}) {
+// `grid`: each side a grid x grid mesh of quads (2 grid^2 triangles per side); its vertices
+// run row by row in serpentine order, so grid 1 gives the 4 corners in the order (0,0), (1,0),
+// (1,1), (0,1).
+inline io::Mesh boxesMesh(const std::vector<Box>& boxes, const std::vector<std::string>& inward = {}, int grid = 1) {
   io::MeshData d;
+  const int n = grid;
   for (size_t b = 0; b < boxes.size(); ++b) {
     d.part_names.push_back(boxes[b].name);
     const cv::Vec3f lo = boxes[b].lo, hi = boxes[b].hi;
+    const bool in = std::find(inward.begin(), inward.end(), boxes[b].name) != inward.end();
     for (int axis = 0; axis < 3; ++axis)
       for (int sign : {1, -1}) {
         const int u = (axis + 1) % 3, v = (axis + 2) % 3;
         const int base = int(d.positions.size());
-        const int su[4] = {0, 1, 1, 0}, sv[4] = {0, 0, 1, 1};
-        for (int i = 0; i < 4; ++i) {
-          OpenMesh::Vec3f p;
-          p[axis] = sign > 0 ? hi[axis] : lo[axis];
-          p[u] = su[i] ? hi[u] : lo[u];
-          p[v] = sv[i] ? hi[v] : lo[v];
-          d.positions.push_back(p);
-          d.uvs.push_back({p[u], p[v]});
-        }
-        const bool in = std::find(inward.begin(), inward.end(), boxes[b].name) != inward.end();
-        std::vector<int> q = (sign > 0) != in ? std::vector<int>{0, 1, 2, 3} : std::vector<int>{0, 3, 2, 1};
-        std::vector<int> a{base + q[0], base + q[1], base + q[2]}, c{base + q[0], base + q[2], base + q[3]};
-        d.addFace(a, int(b), a);
-        d.addFace(c, int(b), c);
+        auto coord = [&](int k, int i) { return i == 0 ? lo[k] : i == n ? hi[k] : lo[k] + (hi[k] - lo[k]) * float(i) / float(n); };
+        for (int j = 0; j <= n; ++j)
+          for (int s = 0; s <= n; ++s) {
+            const int i = j % 2 == 0 ? s : n - s;
+            OpenMesh::Vec3f p;
+            p[axis] = sign > 0 ? hi[axis] : lo[axis];
+            p[u] = coord(u, i);
+            p[v] = coord(v, j);
+            d.positions.push_back(p);
+            d.uvs.push_back({p[u], p[v]});
+          }
+        auto at = [&](int i, int j) { return base + j * (n + 1) + (j % 2 == 0 ? i : n - i); };
+        for (int j = 0; j < n; ++j)
+          for (int i = 0; i < n; ++i) {
+            const int c[4] = {at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)};
+            std::vector<int> q = (sign > 0) != in ? std::vector<int>{0, 1, 2, 3} : std::vector<int>{0, 3, 2, 1};
+            std::vector<int> a{c[q[0]], c[q[1]], c[q[2]]}, e{c[q[0]], c[q[2]], c[q[3]]};
+            d.addFace(a, int(b), a);
+            d.addFace(e, int(b), e);
+          }
       }
   }
   return io::buildMesh(d, {}, "boxes");
@@ -68,16 +80,16 @@ inline cv::Mat weaveTexture() {
 }
 
 // A Z-up chair: seat, back, four legs (mirror pairs across x and y).
-inline io::Mesh chairMesh(const std::vector<std::string>& inward = {}) {
+inline std::vector<Box> chairBoxes() {
   const float l = 0.04f;
-  return boxesMesh({{"seat", {-0.25f, -0.25f, 0.40f}, {0.25f, 0.25f, 0.48f}},
-                    {"back", {-0.25f, 0.19f, 0.48f}, {0.25f, 0.25f, 0.95f}},
-                    {"leg_a", {-0.25f, -0.25f, 0.0f}, {-0.25f + l, -0.25f + l, 0.40f}},
-                    {"leg_b", {0.25f - l, -0.25f, 0.0f}, {0.25f, -0.25f + l, 0.40f}},
-                    {"leg_c", {-0.25f, 0.25f - l, 0.0f}, {-0.25f + l, 0.25f, 0.40f}},
-                    {"leg_d", {0.25f - l, 0.25f - l, 0.0f}, {0.25f, 0.25f, 0.40f}}},
-                   inward);
+  return {{"seat", {-0.25f, -0.25f, 0.40f}, {0.25f, 0.25f, 0.48f}},
+          {"back", {-0.25f, 0.19f, 0.48f}, {0.25f, 0.25f, 0.95f}},
+          {"leg_a", {-0.25f, -0.25f, 0.0f}, {-0.25f + l, -0.25f + l, 0.40f}},
+          {"leg_b", {0.25f - l, -0.25f, 0.0f}, {0.25f, -0.25f + l, 0.40f}},
+          {"leg_c", {-0.25f, 0.25f - l, 0.0f}, {-0.25f + l, 0.25f, 0.40f}},
+          {"leg_d", {0.25f - l, 0.25f - l, 0.0f}, {0.25f, 0.25f, 0.40f}}};
 }
+inline io::Mesh chairMesh(const std::vector<std::string>& inward = {}) { return boxesMesh(chairBoxes(), inward); }
 
 // Open cylinder side (radius r, z in [0, h], `segments` facets) plus a top cap, parts
 // "side" and "cap". UVs: (angle * r, z) on the side, (x, y) on the cap.
@@ -149,6 +161,33 @@ inline cv::Mat lambert(const geom::RasterMaps& maps, cv::Vec3f light, float ambi
       if (maps.face.at<int>(y, x) >= 0)
         out.at<float>(y, x) = ambient + (1 - ambient) * std::abs(maps.normal.at<cv::Vec3f>(y, x).dot(light));
   return out;
+}
+
+// The camera the generated scenes photograph the chair with (32° field of view, size x size).
+inline geom::Camera sceneCamera(int size) {
+  geom::Camera c = geom::lookAt({1.0, -1.5, 1.7}, {0, 0, 0.45}, {0, 0, 1});
+  const double f = 0.5 * size / std::tan(0.5 * 32.0 * CV_PI / 180);
+  c.K = cv::Matx33d(f, 0, size / 2.0, 0, f, size / 2.0, 0, 0, 1);
+  c.width = c.height = size;
+  return c;
+}
+
+// The photo of a rendered mesh: albedoFromUv(texture) in linear RGB times `shade` (CV_32FC1),
+// back to sRGB, alpha = coverage (CV_32FC4).
+inline cv::Mat shadedPhoto(const geom::RasterMaps& maps, const cv::Mat& texture, double texels_per_uv,
+                           const cv::Mat& shade) {
+  const cv::Mat albedo = transfer::srgbToLinear(albedoFromUv(maps, texture, texels_per_uv));
+  cv::Mat lit(albedo.size(), CV_32FC3);
+  for (int y = 0; y < lit.rows; ++y)
+    for (int x = 0; x < lit.cols; ++x) lit.at<cv::Vec3f>(y, x) = albedo.at<cv::Vec3f>(y, x) * shade.at<float>(y, x);
+  std::vector<cv::Mat> ch;
+  cv::split(transfer::linearToSrgb(lit), ch);
+  cv::Mat alpha;
+  cv::Mat(maps.face >= 0).convertTo(alpha, CV_32F, 1.0 / 255);
+  ch.push_back(alpha);
+  cv::Mat photo;
+  cv::merge(ch, photo);
+  return photo;
 }
 
 inline cv::Mat checkerboard(int size, int check) {

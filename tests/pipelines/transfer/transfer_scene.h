@@ -12,6 +12,7 @@
 #include "geom/raster.h"
 #include "io/image.h"
 #include "pipelines/transfer/illumination.h"
+#include "pipelines/transfer/pipeline.h"
 #include "pipelines/transfer/transfer_fixtures.h"
 #include "support/cl_support.h"
 #include "support/test_support.h"
@@ -44,12 +45,16 @@ inline cv::Mat sceneTexture(bool& real) {
   return weaveTexture();
 }
 
-inline geom::Camera sceneCamera(int size) {
-  geom::Camera c = geom::lookAt({1.0, -1.5, 1.7}, {0, 0, 0.45}, {0, 0, 1});
-  const double f = 0.5 * size / std::tan(0.5 * 32.0 * CV_PI / 180);
-  c.K = cv::Matx33d(f, 0, size / 2.0, 0, f, size / 2.0, 0, 0, 1);
-  c.width = c.height = size;
-  return c;
+// Small, fast transfer options for the generated scenes: 256² base textures, `lights` basis
+// lights with 256² shadow maps, a 24 x 24 seed grid.
+inline transfer::TransferOptions smallTransferOptions(int lights, std::uint64_t seed) {
+  transfer::TransferOptions o;
+  o.texture_size = 256;
+  o.shading.lights = lights;
+  o.shading.shadow_map_size = 256;
+  o.patches.grid = 24;
+  o.seed = seed;
+  return o;
 }
 
 // point_light: a point light 0.6 above the seat's front corner instead of the directional
@@ -79,18 +84,7 @@ inline TransferScene transferScene(int size = 256, bool point_light = false, con
         shade.at<float>(y, x) = float(std::min(1.0, 0.1 + 0.35 * c / d2));
       }
   }
-  const cv::Mat albedo = transfer::srgbToLinear(albedoFromUv(maps, s.texture, s.texels_per_uv));
-  cv::Mat lit(albedo.size(), CV_32FC3);
-  for (int y = 0; y < lit.rows; ++y)
-    for (int x = 0; x < lit.cols; ++x) lit.at<cv::Vec3f>(y, x) = albedo.at<cv::Vec3f>(y, x) * shade.at<float>(y, x);
-  const cv::Mat srgb = transfer::linearToSrgb(lit);
-  std::vector<cv::Mat> ch;
-  cv::split(srgb, ch);
-  cv::Mat alpha;
-  cv::Mat cov = maps.face >= 0;
-  cov.convertTo(alpha, CV_32F, 1.0 / 255);
-  ch.push_back(alpha);
-  cv::merge(ch, s.photo);
+  s.photo = shadedPhoto(maps, s.texture, s.texels_per_uv, shade);
   return s;
 }
 
