@@ -130,6 +130,15 @@ V2 mapDirection(const FaceUv& f, const V3& dir, int W, int H) {
   return a * t1 + b * t2;
 }
 
+// Signed angle (degrees, counter-clockwise positive as atan2(x, y)) from +v to `dir` projected
+// into the face plane and mapped to texels.
+double mappedAngleDeg(const FaceUv& f, const V3& dir, int W, int H) {
+  V3 n = (f.p[1] - f.p[0]).cross(f.p[2] - f.p[0]);
+  n /= cv::norm(n);
+  const V2 d = mapDirection(f, dir - dir.dot(n) * n, W, H);
+  return std::atan2(d[0], d[1]) * 180 / kPi;
+}
+
 double faceArea3d(const FaceUv& f) { return 0.5 * cv::norm((f.p[1] - f.p[0]).cross(f.p[2] - f.p[0])); }
 double faceAreaTexels(const FaceUv& f, int W, int H) {
   const V2 a((f.uv[1][0] - f.uv[0][0]) * W, (f.uv[1][1] - f.uv[0][1]) * H);
@@ -243,9 +252,7 @@ double maxUpError(const io::Mesh& mesh, const geom::UvAtlas& atlas, const V3& up
     if (cv::norm(n) == 0) continue;
     n /= cv::norm(n);
     const V3 dir = std::abs(n.dot(up)) > std::cos(fallback_deg * kPi / 180) ? forward : up;
-    const V3 t = dir - dir.dot(n) * n;
-    const V2 d = mapDirection(f, t, atlas.width, atlas.height);
-    worst = std::max(worst, std::abs(std::atan2(d[0], d[1])) * 180 / kPi);  // angle from +v
+    worst = std::max(worst, std::abs(mappedAngleDeg(f, dir, atlas.width, atlas.height)));
   }
   return worst;
 }
@@ -290,11 +297,7 @@ TEST_CASE("uv charts: a per-part texture rotation turns +v against the mapped up
     // The mapped up lies alpha clockwise from +v (so +v is alpha counter-clockwise from it).
     double lo = 1e9, hi = -1e9;
     for (const FaceUv& f : faceUvs(mesh)) {
-      V3 n = (f.p[1] - f.p[0]).cross(f.p[2] - f.p[0]);
-      n /= cv::norm(n);
-      const V3 t = o.up - o.up.dot(n) * n;
-      const V2 d = mapDirection(f, t, atlas.width, atlas.height);
-      const double a = std::atan2(d[0], d[1]) * 180 / kPi;
+      const double a = mappedAngleDeg(f, o.up, atlas.width, atlas.height);
       lo = std::min(lo, a);
       hi = std::max(hi, a);
     }
@@ -322,13 +325,9 @@ TEST_CASE("uv charts: a mirrored part reverses its UVs' handedness and keeps +v 
     double lo = 1e9, hi = -1e9;
     int reversed = 0, faces = 0;
     for (const FaceUv& f : faceUvs(mesh)) {
-      V3 n = (f.p[1] - f.p[0]).cross(f.p[2] - f.p[0]);
-      n /= cv::norm(n);
-      const V3 t = o.up - o.up.dot(n) * n;
       // Seen from the side opposite the winding, the mapped up lies alpha clockwise from +v
       // (mirrored: the angle measured from the winding side is -(-alpha)).
-      const V2 d = mapDirection(f, t, atlas.width, atlas.height);
-      const double a = std::atan2(d[0], d[1]) * 180 / kPi;
+      const double a = mappedAngleDeg(f, o.up, atlas.width, atlas.height);
       lo = std::min(lo, a);
       hi = std::max(hi, a);
       const V2 e1 = f.uv[1] - f.uv[0], e2 = f.uv[2] - f.uv[0];
@@ -593,9 +592,7 @@ TEST_CASE("uv charts: RANSAC aligns the larger area of a folded chart, not the a
   for (const FaceUv& f : faceUvs(mesh)) {
     V3 nrm = (f.p[1] - f.p[0]).cross(f.p[2] - f.p[0]);
     nrm /= cv::norm(nrm);
-    const V3 up(0, 1, 0);
-    const V2 dir = mapDirection(f, up - up.dot(nrm) * nrm, atlas.width, atlas.height);
-    const double err = std::abs(std::atan2(dir[0], dir[1])) * 180 / kPi;
+    const double err = std::abs(mappedAngleDeg(f, V3(0, 1, 0), atlas.width, atlas.height));
     if (std::abs(nrm[2]) > 0.999)
       worst_a = std::max(worst_a, err);
     else

@@ -22,6 +22,17 @@ double bruteForceCut(const cv::Mat& e, int y, int x) {
   return here + best;
 }
 
+// Kernel and twin quilts are the same: every block from the same exemplar position, the
+// images bit-identical.
+void checkSameQuilt(const QuiltResult& k, const QuiltResult& t) {
+  REQUIRE(k.blocks.size() == t.blocks.size());
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < k.blocks.size(); ++i)
+    same += k.blocks[i].ex == t.blocks[i].ex && k.blocks[i].ey == t.blocks[i].ey;
+  CHECK(same == k.blocks.size());
+  CHECK(maxAbsDiff(k.image, t.image) == 0.0);
+}
+
 }  // namespace
 
 TEST_CASE("quilt overlap SSD kernel matches its twin", "[kernel][synth]") {
@@ -158,12 +169,7 @@ TEST_CASE("guided quilt: kernel and twin agree, and blocks follow the guides", "
   g.source = sl;
   g.target = tl;
   const QuiltResult k = quilt(ctx, ex, size, o, g), t = ref::quilt(ex, size, o, g);
-  REQUIRE(k.blocks.size() == t.blocks.size());
-  std::size_t same = 0;
-  for (std::size_t i = 0; i < k.blocks.size(); ++i)
-    same += k.blocks[i].ex == t.blocks[i].ex && k.blocks[i].ey == t.blocks[i].ey;
-  CHECK(same == k.blocks.size());
-  CHECK(maxAbsDiff(k.image, t.image) == 0.0);
+  checkSameQuilt(k, t);
   // Region fidelity of the source map (pixels whose source label is their target label).
   auto fidelity = [&](const QuiltResult& q) {
     std::size_t n = 0;
@@ -241,12 +247,7 @@ TEST_CASE("quilt kernel and twin give the same quilt per seed", "[kernel][synth]
   o.seed = 42;
   const QuiltResult k = quilt(ctx, ex, {101, 77}, o), t = ref::quilt(ex, {101, 77}, o);
   REQUIRE(k.image.size() == cv::Size(101, 77));
-  REQUIRE(k.blocks.size() == t.blocks.size());
-  std::size_t same = 0;
-  for (std::size_t i = 0; i < k.blocks.size(); ++i)
-    same += k.blocks[i].ex == t.blocks[i].ex && k.blocks[i].ey == t.blocks[i].ey;
-  CHECK(same == k.blocks.size());
-  CHECK(maxAbsDiff(k.image, t.image) == 0.0);
+  checkSameQuilt(k, t);
   // Determinism: the same seed again gives the same quilt, another seed another one.
   const QuiltResult k2 = quilt(ctx, ex, {101, 77}, o);
   CHECK(maxAbsDiff(k.image, k2.image) == 0.0);
