@@ -29,7 +29,6 @@ using nlohmann::json;
 
 void writeJson(const fs::path& path, const json& j) { writeFileAtomic(path, j.dump(2) + "\n"); }
 
-// The texel density of the photo when no patch gives one: f / median depth of S.
 }  // namespace
 
 std::vector<char> inwardWoundParts(const io::Mesh& mesh, const geom::RasterMaps& maps, const geom::Camera& cam) {
@@ -51,6 +50,7 @@ std::vector<char> inwardWoundParts(const io::Mesh& mesh, const geom::RasterMaps&
 
 namespace {
 
+// The texel density of the photo when no patch gives one: f / median depth of S.
 double cameraDensity(const geom::Camera& cam, const geom::RasterMaps& maps) {
   std::vector<float> d;
   for (int y = 0; y < maps.depth.rows; ++y)

@@ -153,37 +153,36 @@ TransferOutput loadTransferOutput(const fs::path& dir) {
 
 std::vector<char> inwardWoundParts(const io::Mesh& mesh) {
   const int P = mesh.partCount();
+  // per face: its part, centroid and twice its area along the winding normal
+  struct FaceGeom {
+    int part;
+    cv::Vec3d c, n2;
+  };
+  std::vector<FaceGeom> faces;
+  faces.reserve(mesh.tri.n_faces());
   std::vector<cv::Vec3d> centroid(size_t(P), cv::Vec3d(0, 0, 0));
   std::vector<double> area(size_t(P), 0.0);
-  auto faceGeom = [&](auto f, cv::Vec3d& c, cv::Vec3d& n2) {
+  for (auto f : mesh.tri.faces()) {
+    const int k = mesh.partOf(f);
+    if (k < 0 || k >= P) continue;
     std::vector<cv::Vec3d> p;
     for (auto v : f.vertices()) {
       const auto q = mesh.tri.point(v);
       p.push_back({q[0], q[1], q[2]});
     }
-    c = (p[0] + p[1] + p[2]) / 3.0;
-    n2 = (p[1] - p[0]).cross(p[2] - p[0]);  // twice the area along the winding normal
-  };
-  for (auto f : mesh.tri.faces()) {
-    const int k = mesh.partOf(f);
-    if (k < 0 || k >= P) continue;
-    cv::Vec3d c, n2;
-    faceGeom(f, c, n2);
-    const double a = 0.5 * cv::norm(n2);
-    centroid[size_t(k)] += a * c;
+    const FaceGeom g{k, (p[0] + p[1] + p[2]) / 3.0, (p[1] - p[0]).cross(p[2] - p[0])};
+    const double a = 0.5 * cv::norm(g.n2);
+    centroid[size_t(k)] += a * g.c;
     area[size_t(k)] += a;
+    faces.push_back(g);
   }
   for (int k = 0; k < P; ++k)
     if (area[size_t(k)] > 0) centroid[size_t(k)] /= area[size_t(k)];
   std::vector<double> signed_sum(size_t(P), 0.0), abs_sum(size_t(P), 0.0);
-  for (auto f : mesh.tri.faces()) {
-    const int k = mesh.partOf(f);
-    if (k < 0 || k >= P) continue;
-    cv::Vec3d c, n2;
-    faceGeom(f, c, n2);
-    const double s = 0.5 * n2.dot(c - centroid[size_t(k)]);
-    signed_sum[size_t(k)] += s;
-    abs_sum[size_t(k)] += std::abs(s);
+  for (const FaceGeom& g : faces) {
+    const double s = 0.5 * g.n2.dot(g.c - centroid[size_t(g.part)]);
+    signed_sum[size_t(g.part)] += s;
+    abs_sum[size_t(g.part)] += std::abs(s);
   }
   std::vector<char> out(size_t(P), 0);
   for (int k = 0; k < P; ++k) out[size_t(k)] = abs_sum[size_t(k)] > 0 && signed_sum[size_t(k)] < -0.5 * abs_sum[size_t(k)];
