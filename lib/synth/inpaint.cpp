@@ -195,9 +195,11 @@ cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& 
     if (q.x + 1 < w && index.at<int>(q.y, q.x + 1) >= 0) edges.push_back({i, index.at<int>(q.y, q.x + 1)});
     if (q.y + 1 < h && index.at<int>(q.y + 1, q.x) >= 0) edges.push_back({i, index.at<int>(q.y + 1, q.x)});
   }
-  auto energy = [&](const std::vector<cv::Point>& o) {
+  // The energy of offsets o whose unary terms are u (unary(i, o[i]), computed once per pixel
+  // and offset: the expansion loop keeps them for the current and the alpha offsets).
+  auto energy = [&](const std::vector<cv::Point>& o, const std::vector<double>& u) {
     double e = 0;
-    for (int i = 0; i < n; ++i) e += unary(i, o[std::size_t(i)]);
+    for (int i = 0; i < n; ++i) e += u[std::size_t(i)];
     for (const auto& [i, j] : edges)
       e += pair(pts[std::size_t(i)], pts[std::size_t(j)] - pts[std::size_t(i)], o[std::size_t(i)], o[std::size_t(j)]);
     return e;
@@ -213,7 +215,9 @@ cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& 
   for (const auto& [o, c] : hist) ranked.push_back({-c, o});
   std::sort(ranked.begin(), ranked.end());
   if (int(ranked.size()) > n_labels) ranked.resize(std::size_t(n_labels));
-  double e_cur = energy(off);
+  std::vector<double> u_cur(static_cast<std::size_t>(n)), u_alpha(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) u_cur[std::size_t(i)] = unary(i, off[std::size_t(i)]);
+  double e_cur = energy(off, u_cur);
   const double inf = 1e12;
   std::vector<double> c0(static_cast<std::size_t>(n)), c1(static_cast<std::size_t>(n));
   std::vector<char> ok(static_cast<std::size_t>(n));
@@ -224,9 +228,12 @@ cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& 
       cv::detail::GCGraph<double> g(unsigned(n), unsigned(2 * edges.size() + 2));
       for (int i = 0; i < n; ++i) {
         g.addVtx();
-        c0[std::size_t(i)] = unary(i, off[std::size_t(i)]);
+        c0[std::size_t(i)] = u_cur[std::size_t(i)];
         ok[std::size_t(i)] = off[std::size_t(i)] == alpha || valid(pts[std::size_t(i)], alpha);
-        c1[std::size_t(i)] = off[std::size_t(i)] == alpha ? c0[std::size_t(i)] : ok[std::size_t(i)] ? unary(i, alpha) : inf;
+        u_alpha[std::size_t(i)] = off[std::size_t(i)] == alpha ? c0[std::size_t(i)]
+                                  : ok[std::size_t(i)]          ? unary(i, alpha)
+                                                                : inf;
+        c1[std::size_t(i)] = u_alpha[std::size_t(i)];
       }
       for (const auto& [i, j] : edges) {
         const cv::Point a = pts[std::size_t(i)], d = pts[std::size_t(j)] - a;
@@ -251,16 +258,19 @@ cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& 
       }
       g.maxFlow();
       std::vector<cv::Point> next = off;
+      std::vector<double> u_next = u_cur;
       bool any = false;
       for (int i = 0; i < n; ++i)
         if (!g.inSourceSegment(i) && ok[std::size_t(i)] && next[std::size_t(i)] != alpha) {
           next[std::size_t(i)] = alpha;
+          u_next[std::size_t(i)] = u_alpha[std::size_t(i)];
           any = true;
         }
       if (!any) continue;
-      const double e_next = energy(next);
+      const double e_next = energy(next, u_next);
       if (e_next < e_cur - 1e-9 * std::abs(e_cur)) {
         off.swap(next);
+        u_cur.swap(u_next);
         e_cur = e_next;
         improved = true;
       }
