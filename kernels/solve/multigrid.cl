@@ -309,9 +309,12 @@ inline void half_row_coarse(__global const float* restrict coef, __global const 
 #undef HALF_CELL_C
 }
 
-// Normalization of a fine cell's bilinear stencil from its transfer byte (bits 4, 5, 6).
+// Normalization of a fine cell's bilinear stencil from its transfer byte: 9 for the parent
+// unless the cell is detached (bit 3), 3 / 3 / 1 for the x side, y side and diagonal (bits 4-6).
+// An empty stencil (a group without a coarse cell) gives 1: nothing is added or restricted.
 inline float transfer_norm(uint t) {
-  return (float)(9 + 3 * (int)((t >> 4) & 1u) + 3 * (int)((t >> 5) & 1u) + (int)((t >> 6) & 1u));
+  return (float)max(1, 9 * (int)(((t >> 3) & 1u) ^ 1u) + 3 * (int)((t >> 4) & 1u) + 3 * (int)((t >> 5) & 1u) +
+                           (int)((t >> 6) & 1u));
 }
 
 // Cells x0 .. x1 - 1 of row y: dst = vin + P ec at free cells (bilinear (9, 3, 3, 1) over the
@@ -327,8 +330,9 @@ inline void prolong_row(__global const float* restrict ec, int cw, int ch, __glo
   {                                                                                       \
     const uint t = tf[x];                                                                 \
     const int px = x >> 1, sx = (SX);                                                     \
-    const float ax = (float)((t >> 4) & 1u), ay = (float)((t >> 5) & 1u), axy = (float)((t >> 6) & 1u); \
-    const float num = ((9.0f * ep[px] + 3.0f * (ax * ep[sx])) + 3.0f * (ay * es[px])) + axy * es[sx]; \
+    const float ap = (float)(((t >> 3) & 1u) ^ 1u), ax = (float)((t >> 4) & 1u), ay = (float)((t >> 5) & 1u); \
+    const float axy = (float)((t >> 6) & 1u);                                             \
+    const float num = ((9.0f * (ap * ep[px]) + 3.0f * (ax * ep[sx])) + 3.0f * (ay * es[px])) + axy * es[sx]; \
     const float add = num / transfer_norm(t);                                             \
     const float old = vin[x];                                                             \
     dst[x] = (t & 3u) == 1u ? old + add : old;                                            \
@@ -348,10 +352,10 @@ inline void prolong_row(__global const float* restrict ec, int cw, int ch, __glo
       const float8 E = vload8(0, ep + px - 1), S = vload8(0, es + px - 1);
       const float8 pe = shuffle(E, pmask), se = shuffle(E, smask), ps = shuffle(S, pmask), ss = shuffle(S, smask);
       const uint8 t = convert_uint8(vload8(0, tf + x));
-      const float8 ax = convert_float8((t >> 4) & 1u), ay = convert_float8((t >> 5) & 1u),
-                   axy = convert_float8((t >> 6) & 1u);
-      const float8 num = ((9.0f * pe + 3.0f * (ax * se)) + 3.0f * (ay * ps)) + axy * ss;
-      const float8 nrm = ((9.0f + 3.0f * ax) + 3.0f * ay) + axy;
+      const float8 ap = convert_float8(((t >> 3) & 1u) ^ 1u), ax = convert_float8((t >> 4) & 1u),
+                   ay = convert_float8((t >> 5) & 1u), axy = convert_float8((t >> 6) & 1u);
+      const float8 num = ((9.0f * (ap * pe) + 3.0f * (ax * se)) + 3.0f * (ay * ps)) + axy * ss;
+      const float8 nrm = fmax((float8)(1.0f), ((9.0f * ap + 3.0f * ax) + 3.0f * ay) + axy);
       const float8 old = vload8(0, vin + x);
       const int8 fr = convert_int8((t & 3u) == (uint8)(1u));
       vstore8(select(old, old + num / nrm, fr), 0, dst + x);
@@ -541,6 +545,25 @@ __kernel void mg_residual_coarse(__global const float* restrict coef, __global c
   residual_row_coarse(coef, v, b, tcode, r + r0, w, h, y, x0, x1, scaled);
 }
 
+// Whether a fine cell with transfer byte t has a coarse cell in the stencil slot (parent column
+// pc, parent row pr): the parent (bit 3 clear), the x side (bit 4), the y side (5), the diagonal (6).
+inline float stencil_slot(uint t, int pc, int pr) {
+  const uint bit = pc && pr ? (((t >> 3) & 1u) ^ 1u) : pr ? ((t >> 4) & 1u) : pc ? ((t >> 5) & 1u) : ((t >> 6) & 1u);
+  return (float)bit;
+}
+// One fine row's (1 3 3 1) sum for coarse column x with each cell's stencil mask (pr: the row is
+// one of the two middle rows of the window); columns off the fine grid are skipped.
+inline float restrict_masked_row(__global const float* q, __global const uchar* t, int pr, int fw, int x) {
+  float row = 0.0f;
+  for (int i = 0; i < 4; ++i) {
+    const int fx = 2 * x - 1 + i;
+    if (fx < 0 || fx >= fw) continue;
+    const int pc = i == 1 || i == 2;
+    row += ((pc ? 3.0f : 1.0f) * stencil_slot(t[fx], pc, pr)) * q[fx];
+  }
+  return row;
+}
+
 // Full weighting bc = P^T r from the scaled residual (0 at non-free fine cells): the fixed
 // tensor stencil (1 3 3 1) x (1 3 3 1) over the 4x4 fine cells around coarse cell (cx, cy).
 // restrict_row: cells x0 .. x1 - 1 of coarse row y (out, ck: that row of bc and of the coarse
@@ -548,7 +571,9 @@ __kernel void mg_residual_coarse(__global const float* restrict coef, __global c
 // the fine grid is given as row 2y with weight 0, which adds exactly 0); fw: fine width.
 inline void restrict_row(__global const float* q0, __global const float* q1, __global const float* q2,
                          __global const float* q3, float wy0, float wy1, float wy2, float wy3,
-                         __global const uchar* restrict ck, __global float* restrict out, int fw, int x0, int x1) {
+                         __global const uchar* restrict ck, __global float* restrict out, int fw, int x0, int x1,
+                         __global const uchar* t0, __global const uchar* t1, __global const uchar* t2,
+                         __global const uchar* t3) {
 #define RESTRICT_ROW(q, fxa, fxb, fxc, fxd, wa, wd) \
   ((((0.0f + (wa) * (q)[fxa]) + 3.0f * (q)[fxb]) + 3.0f * (q)[fxc]) + (wd) * (q)[fxd])
 #define RESTRICT_CELL(fxa, fxb, fxc, fxd, wa, wd)                                                                \
@@ -582,21 +607,36 @@ inline void restrict_row(__global const float* q0, __global const float* q1, __g
 #undef RESTRICT_EDGE_CELL
 #undef RESTRICT_CELL
 #undef RESTRICT_ROW
+  // Cells whose window holds a fine cell that leaves them out of its stencil (bit 2 of the
+  // coarse transfer byte, rare: thin obstacles, detached groups): each fine cell's weight is
+  // kept only where its transfer byte t0..t3 has this cell in the matching stencil slot.
+  for (x = x0; x < x1; ++x) {
+    if (!(ck[x] & 4u)) continue;
+    float acc = 0.0f;
+    acc += wy0 * restrict_masked_row(q0, t0, 0, fw, x);
+    acc += wy1 * restrict_masked_row(q1, t1, 1, fw, x);
+    acc += wy2 * restrict_masked_row(q2, t2, 1, fw, x);
+    acc += wy3 * restrict_masked_row(q3, t3, 0, fw, x);
+    out[x] = acc;
+  }
 }
 
 // Row segments of the coarse grid (w, h = coarse size) from the scaled residual sc.
-__kernel void mg_restrict(__global const float* restrict sc, int fw, int fh, __global const uchar* restrict ckind,
-                          __global float* restrict bc, int w, int h, int seg) {
+__kernel void mg_restrict(__global const float* restrict sc, int fw, int fh, __global const uchar* restrict tf,
+                          __global const uchar* restrict ckind, __global float* restrict bc, int w, int h, int seg) {
   SEG_BEGIN
   __global const float* rows[4];
+  __global const uchar* trows[4];
   float wy[4];
   for (int j = 0; j < 4; ++j) {
     const int fy = 2 * y - 1 + j;
     const int in = fy >= 0 && fy < fh;
     rows[j] = sc + (size_t)(in ? fy : 2 * y) * fw;
+    trows[j] = tf + (size_t)(in ? fy : 2 * y) * fw;
     wy[j] = in ? (j == 0 || j == 3 ? 1.0f : 3.0f) : 0.0f;
   }
-  restrict_row(rows[0], rows[1], rows[2], rows[3], wy[0], wy[1], wy[2], wy[3], ckind + r0, bc + r0, fw, x0, x1);
+  restrict_row(rows[0], rows[1], rows[2], rows[3], wy[0], wy[1], wy[2], wy[3], ckind + r0, bc + r0, fw, x0, x1,
+               trows[0], trows[1], trows[2], trows[3]);
 }
 
 // The residual and the restriction in one pass: one work-item per band of `band` coarse rows
@@ -613,15 +653,18 @@ __kernel void mg_restrict(__global const float* restrict sc, int fw, int fh, __g
   for (int cy = cy0; cy < cy1; ++cy) {                                                                \
     for (; next <= min(h - 1, 2 * cy + 2); ++next) RES_ROW(rg + (size_t)(next % 4) * w, next);        \
     __global const float* q[4];                                                                       \
+    __global const uchar* tq[4];                                                                      \
     float wy[4];                                                                                      \
     for (int j = 0; j < 4; ++j) {                                                                     \
       const int fy = 2 * cy - 1 + j;                                                                  \
       const int in = fy >= 0 && fy < h;                                                               \
       q[j] = rg + (size_t)((in ? fy : 2 * cy) % 4) * w;                                               \
+      tq[j] = tcode + (size_t)(in ? fy : 2 * cy) * w;                                                 \
       wy[j] = in ? (j == 0 || j == 3 ? 1.0f : 3.0f) : 0.0f;                                           \
     }                                                                                                 \
     const size_t c0 = (size_t)cy * cw;                                                                \
-    restrict_row(q[0], q[1], q[2], q[3], wy[0], wy[1], wy[2], wy[3], ckind + c0, bc + c0, w, 0, cw);  \
+    restrict_row(q[0], q[1], q[2], q[3], wy[0], wy[1], wy[2], wy[3], ckind + c0, bc + c0, w, 0, cw,   \
+                 tq[0], tq[1], tq[2], tq[3]);                                                         \
   }
 
 __kernel void mg_residual_restrict_fine(__global const uchar* restrict code, __global const float* restrict v,

@@ -60,8 +60,7 @@ class DeviceOps : public CycleOps {
       e2.push_back(scratch.get(n * 4));
       b.push_back(scratch.get(n * 4));
       kind.push_back(scratch.get(n));
-      const cv::Mat t = l + 1 < L.size() ? transferCode(lv, L[l + 1]) : lv.kind;
-      kind.back().write(t.data, n);
+      kind.back().write(lv.transfer.data, n);
       if (lv.fine) {
         op.push_back(scratch.get(n));
         op.back().write(lv.code.data, n);

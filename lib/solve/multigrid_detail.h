@@ -53,6 +53,7 @@ struct Level {
   cv::Mat coef;     // CV_32FC4 (coarse only)
   cv::Mat kind;     // CV_8UC1: kOutside / kFree / kFixed
   cv::Mat dpoint;   // CV_32FC1 (coarse only, host side): the point-like part of the Dirichlet coupling
+  cv::Mat transfer; // CV_8UC1 transfer bytes (kind | kTransfer* bits; see below)
   int unknowns = 0;
   std::size_t cells() const { return std::size_t(w) * std::size_t(h); }
 };
@@ -63,7 +64,13 @@ cv::Mat coarsePlanes(const Level& level);
 inline float inverseDiagonal(float diag) { return diag > 0.f ? 1.f / diag : 0.f; }
 cv::Size coarseSize(cv::Size fine);  // ((w + 1) / 2, (h + 1) / 2)
 Level fineLevel(const cv::Mat& kind);
-Level coarsen(const Level& fine);
+// Coarsening by 2x2 blocks that follows the domain's connectivity: the free children of a block
+// that are not connected inside it (a thin obstacle or a narrow gap crosses the block) are not
+// merged into one coarse unknown. The largest connected group stays with the block's cell; each
+// other group joins the 4-neighbouring block it is connected to (on its side of the obstacle):
+// its faces and Dirichlet couplings go to that cell and its correction comes from it. Writes
+// the fine level's transfer bits (relative to the returned level) to *fine_transfer.
+Level coarsen(const Level& fine, cv::Mat* fine_transfer = nullptr);
 std::vector<Level> buildLevels(const cv::Mat& kind, int coarsest_cells);
 
 // Sparse Cholesky of one level's operator (the coarsest), factorized once.
@@ -89,9 +96,29 @@ void residualRef(const Level& level, const cv::Mat& x, const cv::Mat& b, cv::Mat
 // its prolongation normalization (9 + 3 + 3 + 1 over the in-domain coarse cells), then the
 // fixed 4x4 tensor stencil (1 3 3 1) x (1 3 3 1) gathered at every free coarse cell.
 cv::Mat restrictScaleRef(const Level& fine, const Level& coarse, const cv::Mat& r);
-// Device transfer byte of each cell of `fine`: bits 0-1 its kind, bits 4 / 5 / 6 = the coarse
-// side cells (x side, y side, diagonal) of its bilinear stencil are in the domain.
-cv::Mat transferCode(const Level& fine, const Level& coarse);
+// Transfer byte of each cell (Level::transfer, built by buildLevels): bits 0-1 its kind;
+// relative to the next coarser level: bit 3 (kTransferDetached) = its correction does not come
+// from its parent (a detached group), bits 4 / 5 / 6 = the side cells (x side, y side, diagonal)
+// of its bilinear stencil take part (in the domain and connected to the cell's owner);
+// relative to the next finer level: bit 2 (kTransferMasked) = some fine cell of this cell's
+// 4x4 restriction window leaves this cell out of its stencil (the restriction masks it).
+constexpr std::uint8_t kTransferMasked = 4, kTransferDetached = 8, kTransferX = 16, kTransferY = 32,
+                       kTransferXY = 64;
+// Whether a fine cell with transfer byte t has the coarse cell in its stencil slot: the parent
+// (parent column and row), the x side (side column, parent row), the y side, or the diagonal.
+inline bool inStencil(std::uint8_t t, bool parent_col, bool parent_row) {
+  if (parent_col && parent_row) return !(t & kTransferDetached);
+  if (parent_row) return t & kTransferX;
+  if (parent_col) return t & kTransferY;
+  return t & kTransferXY;
+}
+// The bilinear weight total of a fine cell's stencil: 9 (parent) + 3 + 3 + 1 over its slots; 1
+// for a cell with an empty stencil (a group without a coarse cell: nothing is added or restricted).
+inline int transferNorm(std::uint8_t t) {
+  return std::max(1, ((t & kTransferDetached) ? 0 : 9) + ((t & kTransferX) ? 3 : 0) + ((t & kTransferY) ? 3 : 0) +
+                         ((t & kTransferXY) ? 1 : 0));
+}
+cv::Mat transferCode(const Level& fine, const Level& coarse);  // fine.transfer
 // bc = R r (full weighting, R = P^T), 0 at coarse cells that are not free.
 void restrictRef(const Level& fine, const Level& coarse, const cv::Mat& r, cv::Mat& bc);
 // xf += P ec at the fine unknowns (bilinear, renormalized over the unknown coarse cells).

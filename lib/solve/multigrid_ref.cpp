@@ -77,7 +77,7 @@ void residualRef(const Level& L, const cv::Mat& v, const cv::Mat& b, cv::Mat& r)
     }
 }
 
-cv::Mat restrictScaleRef(const Level& f, const Level& c, const cv::Mat& r) {
+cv::Mat restrictScaleRef(const Level& f, const Level&, const cv::Mat& r) {
   cv::Mat sc(f.h, f.w, CV_32FC1);
   for (int fy = 0; fy < f.h; ++fy)
     for (int fx = 0; fx < f.w; ++fx) {
@@ -85,9 +85,7 @@ cv::Mat restrictScaleRef(const Level& f, const Level& c, const cv::Mat& r) {
         sc.at<float>(fy, fx) = 0.f;
         continue;
       }
-      const int px = fx >> 1, py = fy >> 1;                                          // parent
-      const int sx = (fx & 1) ? px + 1 : px - 1, sy = (fy & 1) ? py + 1 : py - 1;  // bilinear sides
-      const int norm = 9 + (inDomain(c, sx, py) ? 3 : 0) + (inDomain(c, px, sy) ? 3 : 0) + (inDomain(c, sx, sy) ? 1 : 0);
+      const int norm = transferNorm(f.transfer.at<std::uint8_t>(fy, fx));
       sc.at<float>(fy, fx) = r.at<float>(fy, fx) / float(norm);
     }
   return sc;
@@ -108,7 +106,9 @@ void restrictRef(const Level& f, const Level& c, const cv::Mat& r, cv::Mat& bc) 
           for (int i = 0; i < 4; ++i) {
             const int fx = 2 * cx - 1 + i;
             if (fx < 0 || fx >= f.w) continue;
-            row += kW1[i] * sc.at<float>(fy, fx);
+            // R = P^T: a fine cell whose stencil leaves this cell out adds nothing
+            const bool in = inStencil(f.transfer.at<std::uint8_t>(fy, fx), i == 1 || i == 2, j == 1 || j == 2);
+            row += (in ? kW1[i] : 0.f) * sc.at<float>(fy, fx);
           }
           acc += kW1[j] * row;
         }
@@ -117,18 +117,19 @@ void restrictRef(const Level& f, const Level& c, const cv::Mat& r, cv::Mat& bc) 
     }
 }
 
-void prolongRef(const Level& f, const Level& c, const cv::Mat& ec, cv::Mat& xf) {
+void prolongRef(const Level& f, const Level&, const cv::Mat& ec, cv::Mat& xf) {
   for (int fy = 0; fy < f.h; ++fy)
     for (int fx = 0; fx < f.w; ++fx) {
       if (!isFree(f, fx, fy)) continue;
       const int px = fx >> 1, py = fy >> 1;
       const int sx = (fx & 1) ? px + 1 : px - 1, sy = (fy & 1) ? py + 1 : py - 1;
-      const bool ax = inDomain(c, sx, py), ay = inDomain(c, px, sy), axy = inDomain(c, sx, sy);
+      const std::uint8_t t = f.transfer.at<std::uint8_t>(fy, fx);
+      const bool ap = !(t & kTransferDetached), ax = t & kTransferX, ay = t & kTransferY, axy = t & kTransferXY;
       // corrections are 0 at non-free coarse cells; out-of-grid sides read the parent with weight 0
       const float ex = ax ? ec.at<float>(py, sx) : 0.f, ey = ay ? ec.at<float>(sy, px) : 0.f,
                   exy = axy ? ec.at<float>(sy, sx) : 0.f;
-      const float num = ((9.f * ec.at<float>(py, px) + 3.f * ex) + 3.f * ey) + exy;
-      const int norm = 9 + (ax ? 3 : 0) + (ay ? 3 : 0) + (axy ? 1 : 0);
+      const float num = (((ap ? 9.f : 0.f) * ec.at<float>(py, px) + 3.f * ex) + 3.f * ey) + exy;
+      const int norm = transferNorm(t);
       xf.at<float>(fy, fx) += num / float(norm);
     }
 }

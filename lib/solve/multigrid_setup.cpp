@@ -182,6 +182,7 @@ Level fineLevel(const cv::Mat& kind) {
   L.fine = true;
   L.code.create(kind.size(), CV_8UC1);
   L.kind = kind.clone();
+  L.transfer = kind.clone();
   std::atomic<int> unknowns{0};
   cv::parallel_for_(cv::Range(0, L.h), [&](const cv::Range& rows) {
     int nu = 0;
@@ -252,7 +253,92 @@ std::pair<float, float> coarseDirichlet(const Level& L, int x, int y) {
 
 }  // namespace
 
-Level coarsen(const Level& f) {
+namespace {
+
+// Whose coarse cell a fine cell's correction belongs to: its own block's (kOwnParent) or, for a
+// detached group, the 4-neighbouring block's it joins.
+// kOwnNone: a group with no face leaving its block (a whole component of the domain, or the
+// last piece of one, inside the block's children) has no coarse cell: merging it with another
+// group would tie two independent pieces to one coarse value; the smoother alone solves it.
+enum : std::uint8_t { kOwnParent = 0, kOwnW = 1, kOwnE = 2, kOwnN = 3, kOwnS = 4, kOwnNone = 5 };
+constexpr int kOwnDx[6] = {0, -1, 1, 0, 0, 0}, kOwnDy[6] = {0, 0, 0, -1, 1, 0};
+
+// Weight of the face from free cell (x, y) to its neighbour in direction d (kOwnW..kOwnS), 0
+// when either is not free or the neighbour is off the grid.
+float faceTo(const Level& L, int x, int y, int d) {
+  switch (d) {
+    case kOwnW: return x > 0 ? freeFaceE(L, x - 1, y) : 0.f;
+    case kOwnE: return freeFaceE(L, x, y);
+    case kOwnN: return y > 0 ? freeFaceS(L, x, y - 1) : 0.f;
+    default: return freeFaceS(L, x, y);
+  }
+}
+
+// The free children of block (cx, cy) in groups connected inside the block by nonzero faces.
+// group[k] for child k = (x offset) + 2 (y offset): -1 (not free) or the group's index; main:
+// the largest group (ties: the larger face weight leaving the block, then the first child).
+struct BlockGroups {
+  int group[4] = {-1, -1, -1, -1};
+  int groups = 0, main = -1;
+};
+BlockGroups blockGroups(const Level& f, int cx, int cy) {
+  BlockGroups g;
+  int parent[4] = {0, 1, 2, 3};
+  bool free_child[4];
+  for (int k = 0; k < 4; ++k) {
+    const int x = 2 * cx + (k & 1), y = 2 * cy + (k >> 1);
+    free_child[k] = x < f.w && y < f.h && f.kind.at<std::uint8_t>(y, x) == kFree;
+  }
+  auto root = [&](int k) {
+    while (parent[k] != k) k = parent[k];
+    return k;
+  };
+  auto join = [&](int a, int b, float w) {
+    if (free_child[a] && free_child[b] && w > 0.f) parent[root(b)] = root(a);
+  };
+  join(0, 1, freeFaceE(f, 2 * cx, 2 * cy));
+  join(2, 3, freeFaceE(f, 2 * cx, 2 * cy + 1));
+  join(0, 2, freeFaceS(f, 2 * cx, 2 * cy));
+  join(1, 3, freeFaceS(f, 2 * cx + 1, 2 * cy));
+  int index_of_root[4] = {-1, -1, -1, -1}, size[4] = {0, 0, 0, 0};
+  float out[4] = {0, 0, 0, 0};
+  for (int k = 0; k < 4; ++k) {
+    if (!free_child[k]) continue;
+    const int r = root(k);
+    if (index_of_root[r] < 0) index_of_root[r] = g.groups++;
+    const int gi = g.group[k] = index_of_root[r];
+    ++size[gi];
+    const int x = 2 * cx + (k & 1), y = 2 * cy + (k >> 1);
+    out[gi] += faceTo(f, x, y, (k & 1) ? kOwnE : kOwnW) + faceTo(f, x, y, (k >> 1) ? kOwnS : kOwnN);
+  }
+  for (int gi = 0; gi < g.groups; ++gi)
+    if (g.main < 0 || size[gi] > size[g.main] || (size[gi] == size[g.main] && out[gi] > out[g.main])) g.main = gi;
+  return g;
+}
+
+// Coarse cell (x, y) of c in the grid.
+bool inGrid(const Level& c, int x, int y) { return x >= 0 && y >= 0 && x < c.w && y < c.h; }
+std::uint8_t kindAt(const Level& c, int x, int y) { return inGrid(c, x, y) ? c.kind.at<std::uint8_t>(y, x) : kOutside; }
+// The coarse face between 4-adjacent cells a and b (0 unless both are free).
+float coarseFace(const Level& c, int ax, int ay, int bx, int by) {
+  if (kindAt(c, ax, ay) != kFree || kindAt(c, bx, by) != kFree) return 0.f;
+  if (ay == by) return c.coef.at<cv::Vec4f>(ay, std::min(ax, bx))[0];
+  return c.coef.at<cv::Vec4f>(std::min(ay, by), ax)[1];
+}
+float& coarseFaceRef(Level& c, int ax, int ay, int bx, int by) {
+  if (ay == by) return c.coef.at<cv::Vec4f>(ay, std::min(ax, bx))[0];
+  return c.coef.at<cv::Vec4f>(std::min(ay, by), ax)[1];
+}
+// A coarse cell b reached from the free cell a through their face (b fixed: a Dirichlet cell
+// the correction goes to 0 at).
+bool linked(const Level& c, int ax, int ay, int bx, int by) {
+  const std::uint8_t kb = kindAt(c, bx, by);
+  return kindAt(c, ax, ay) == kFree && (kb == kFixed || (kb == kFree && coarseFace(c, ax, ay, bx, by) > 0.f));
+}
+
+}  // namespace
+
+static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_transfer) {
   Level c;
   const cv::Size cs = coarseSize({f.w, f.h});
   c.w = cs.width;
@@ -261,15 +347,73 @@ Level coarsen(const Level& f) {
   c.coef = cv::Mat(cs, CV_32FC4, cv::Scalar::all(0));
   c.kind = cv::Mat::zeros(cs, CV_8UC1);
   c.dpoint = cv::Mat::zeros(cs, CV_32FC1);
+  // Groups (blockGroups): the main group's cells and, per fine cell, its owner.
+  cv::Mat own(f.h, f.w, CV_8UC1, cv::Scalar(kOwnParent));
+  cv::Mat main_group(f.h, f.w, CV_8UC1, cv::Scalar(0));
+  std::vector<std::vector<cv::Point>> detached_rows(c.h);
+  cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& crows) {
+    for (int cy = crows.start; cy < crows.end; ++cy)
+      for (int cx = 0; cx < c.w; ++cx) {
+        const BlockGroups g = blockGroups(f, cx, cy);
+        for (int k = 0; k < 4; ++k)
+          if (g.group[k] == g.main && g.main >= 0) main_group.at<std::uint8_t>(2 * cy + (k >> 1), 2 * cx + (k & 1)) = 1;
+      }
+  });
+  cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& crows) {
+    for (int cy = crows.start; cy < crows.end; ++cy)
+      for (int cx = 0; cx < c.w; ++cx) {
+        if (!keep.empty() && keep.at<std::uint8_t>(cy, cx)) continue;
+        const BlockGroups g = blockGroups(f, cx, cy);
+        for (int gi = 0; gi < g.groups; ++gi) {
+          if (gi == g.main) continue;
+          // the sides every child of the group has in its bilinear stencil
+          bool side[5] = {false, true, true, true, true};
+          for (int k = 0; k < 4; ++k) {
+            if (g.group[k] != gi) continue;
+            side[(k & 1) ? kOwnW : kOwnE] = false;
+            side[(k >> 1) ? kOwnN : kOwnS] = false;
+          }
+          int best = kOwnParent;
+          float best_w = 0.f, leaving = 0.f;
+          for (int k = 0; k < 4; ++k) {
+            if (g.group[k] != gi) continue;
+            const int x = 2 * cx + (k & 1), y = 2 * cy + (k >> 1);
+            leaving += faceTo(f, x, y, (k & 1) ? kOwnE : kOwnW) + faceTo(f, x, y, (k >> 1) ? kOwnS : kOwnN);
+          }
+          if (leaving == 0.f) best = kOwnNone;
+          for (int d = kOwnW; d <= kOwnS && best != kOwnNone; ++d) {
+            if (!side[d]) continue;
+            float w = 0.f;
+            for (int k = 0; k < 4; ++k) {
+              if (g.group[k] != gi) continue;
+              const int x = 2 * cx + (k & 1), y = 2 * cy + (k >> 1);
+              const int nx = x + kOwnDx[d], ny = y + kOwnDy[d];
+              const float fw = faceTo(f, x, y, d);
+              if (fw > 0.f && main_group.at<std::uint8_t>(ny, nx)) w += fw;
+            }
+            if (w > best_w) best = d, best_w = w;
+          }
+          if (best == kOwnParent) continue;
+          for (int k = 0; k < 4; ++k) {
+            if (g.group[k] != gi) continue;
+            const cv::Point p(2 * cx + (k & 1), 2 * cy + (k >> 1));
+            own.at<std::uint8_t>(p) = std::uint8_t(best);
+            detached_rows[cy].push_back(p);
+          }
+        }
+      }
+  });
   // Row pointers; the Dirichlet lookup only where a coupling exists (a fixed 4-neighbour on the
   // fine level, a nonzero coupling on coarser ones): it adds exactly 0 everywhere else. Parallel
   // over coarse rows (each one gathers its two fine rows in order, so the sums do not depend on
-  // the stripes).
+  // the stripes). Faces and couplings of detached cells are added after, in order.
   cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& crows) {
     for (int y = 2 * crows.start; y < std::min(f.h, 2 * crows.end); ++y) {
       const std::uint8_t* kr = f.kind.ptr<std::uint8_t>(y);
       const std::uint8_t* ku = y > 0 ? f.kind.ptr<std::uint8_t>(y - 1) : nullptr;
       const std::uint8_t* kd = y + 1 < f.h ? f.kind.ptr<std::uint8_t>(y + 1) : nullptr;
+      const std::uint8_t* orow = own.ptr<std::uint8_t>(y);
+      const std::uint8_t* odown = y + 1 < f.h ? own.ptr<std::uint8_t>(y + 1) : nullptr;
       const cv::Vec4f* fc = f.fine ? nullptr : f.coef.ptr<cv::Vec4f>(y);
       const float* fdp = f.fine ? nullptr : f.dpoint.ptr<float>(y);
       std::uint8_t* ckr = c.kind.ptr<std::uint8_t>(y / 2);
@@ -286,8 +430,10 @@ Level coarsen(const Level& f) {
         if (k != kFree) continue;
         cv::Vec4f& w = cc[cx];
         // the east face (the west child's is internal); faces between two free cells
-        if ((x & 1) && x + 1 < f.w && kr[x + 1] == kFree) w[0] += kCoarseScale * (f.fine ? 1.f : fc[x][0]);
-        if ((y & 1) && kd && kd[x] == kFree) w[1] += kCoarseScale * (f.fine ? 1.f : fc[x][1]);
+        if ((x & 1) && x + 1 < f.w && kr[x + 1] == kFree && !orow[x] && !orow[x + 1])
+          w[0] += kCoarseScale * (f.fine ? 1.f : fc[x][0]);
+        if ((y & 1) && kd && kd[x] == kFree && !orow[x] && !odown[x]) w[1] += kCoarseScale * (f.fine ? 1.f : fc[x][1]);
+        if (orow[x]) continue;
         const bool coupled = f.fine ? ((ku && ku[x] == kFixed) || (kd && kd[x] == kFixed) ||
                                        (x > 0 && kr[x - 1] == kFixed) || (x + 1 < f.w && kr[x + 1] == kFixed))
                                     : (fc[x][3] != 0.f || fdp[x] != 0.f);
@@ -298,6 +444,32 @@ Level coarsen(const Level& f) {
       }
     }
   });
+  // Detached cells: their Dirichlet couplings go to their owner, their faces across block
+  // boundaries join the face between the two owners (dropped where the owners are not
+  // 4-adjacent, internal where they are the same cell).
+  auto ownerOf = [&](int x, int y) {
+    const int d = own.at<std::uint8_t>(y, x);
+    return cv::Point(x / 2 + kOwnDx[d], y / 2 + kOwnDy[d]);
+  };
+  for (const auto& row : detached_rows)
+    for (const cv::Point p : row) {
+      if (own.at<std::uint8_t>(p) == kOwnNone) continue;
+      const cv::Point a = ownerOf(p.x, p.y);
+      const auto [dw, dp] = coarseDirichlet(f, p.x, p.y);
+      c.coef.at<cv::Vec4f>(a)[3] += dw;
+      c.dpoint.at<float>(a) += dp;
+      for (int d = kOwnW; d <= kOwnS; ++d) {
+        const int nx = p.x + kOwnDx[d], ny = p.y + kOwnDy[d];
+        if (nx / 2 == p.x / 2 && ny / 2 == p.y / 2) continue;  // inside the block: same group
+        const float fw = faceTo(f, p.x, p.y, d);
+        if (fw <= 0.f) continue;
+        // a face between two detached cells is added once, from the first in raster order
+        if (own.at<std::uint8_t>(ny, nx) != kOwnParent && (ny < p.y || (ny == p.y && nx < p.x))) continue;
+        const cv::Point b = ownerOf(nx, ny);
+        if (std::abs(a.x - b.x) + std::abs(a.y - b.y) != 1) continue;
+        coarseFaceRef(c, a.x, a.y, b.x, b.y) += kCoarseScale * fw;
+      }
+    }
   std::atomic<int> unknowns{0};
   cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& rows) {
     int nu = 0;
@@ -318,14 +490,133 @@ Level coarsen(const Level& f) {
     unknowns += nu;
   });
   c.unknowns = unknowns;
+  // Transfer bytes of the fine cells: which cells of each one's bilinear stencil take part.
+  // A side cell counts if the cell owning the fine cell reaches it through a nonzero coarse face
+  // (or it is fixed); the diagonal if a counted side reaches it; a detached cell drops its
+  // parent and keeps its owner (a side of its stencil) and the diagonal next to the owner.
+  cv::Mat t(f.h, f.w, CV_8UC1);
+  cv::parallel_for_(cv::Range(0, f.h), [&](const cv::Range& rows) {
+    for (int fy = rows.start; fy < rows.end; ++fy) {
+      const std::uint8_t* kind = f.kind.ptr<std::uint8_t>(fy);
+      std::uint8_t* out = t.ptr<std::uint8_t>(fy);
+      const int py = fy >> 1, sy = (fy & 1) ? py + 1 : py - 1;
+      for (int fx = 0; fx < f.w; ++fx) {
+        std::uint8_t bits = kind[fx];
+        if (kind[fx] == kFree) {
+          const int px = fx >> 1, sx = (fx & 1) ? px + 1 : px - 1;
+          const int d = own.at<std::uint8_t>(fy, fx);
+          bool ax = false, ay = false, axy = false, excluded = false;
+          if (d == kOwnParent) {
+            ax = linked(c, px, py, sx, py);
+            ay = linked(c, px, py, px, sy);
+            axy = kindAt(c, sx, sy) != kOutside &&
+                  ((ax && linked(c, sx, py, sx, sy)) || (ay && linked(c, px, sy, sx, sy)));
+          } else if (d == kOwnNone) {
+            excluded = true;  // no stencil at all: no correction, its residual goes nowhere
+          } else {
+            excluded = true;
+            if (d == kOwnW || d == kOwnE) {
+              ax = true;
+              axy = linked(c, sx, py, sx, sy);
+            } else {
+              ay = true;
+              axy = linked(c, px, sy, sx, sy);
+            }
+          }
+          bits = std::uint8_t(bits | (excluded ? kTransferDetached : 0) | (ax ? kTransferX : 0) |
+                              (ay ? kTransferY : 0) | (axy ? kTransferXY : 0));
+        }
+        out[fx] = bits;
+      }
+    }
+  });
+  // Coarse cells whose restriction must skip a fine cell of its 4x4 window (one whose stencil
+  // leaves this cell out): kTransferMasked.
+  c.transfer = c.kind.clone();
+  cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& rows) {
+    for (int cy = rows.start; cy < rows.end; ++cy)
+      for (int cx = 0; cx < c.w; ++cx) {
+        if (c.kind.at<std::uint8_t>(cy, cx) != kFree) continue;
+        bool masked = false;
+        for (int j = 0; j < 4 && !masked; ++j)
+          for (int i = 0; i < 4 && !masked; ++i) {
+            const int fx = 2 * cx - 1 + i, fy = 2 * cy - 1 + j;
+            if (fx < 0 || fy < 0 || fx >= f.w || fy >= f.h) continue;
+            const std::uint8_t b = t.at<std::uint8_t>(fy, fx);
+            if ((b & 3u) != kFree) continue;
+            masked = !inStencil(b, i == 1 || i == 2, j == 1 || j == 2);
+          }
+        if (masked) c.transfer.at<std::uint8_t>(cy, cx) |= kTransferMasked;
+      }
+  });
+  if (fine_transfer) *fine_transfer = t;
   return c;
+}
+
+namespace {
+
+// Coarse cells of components (connected through nonzero faces) with no Dirichlet coupling, as
+// a mask (empty when there are none). The fine level never has one (prepare pins them) and
+// merging 2x2 blocks cannot make one; moving detached groups can, where a dropped face was a
+// component's only link.
+cv::Mat floatingCells(const Level& c) {
+  const int n = int(c.cells());
+  std::vector<int> parent(n);
+  for (int i = 0; i < n; ++i) parent[i] = i;
+  auto root = [&](int i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  for (int y = 0; y < c.h; ++y)
+    for (int x = 0; x < c.w; ++x) {
+      if (c.kind.at<std::uint8_t>(y, x) != kFree) continue;
+      const cv::Vec4f& k = c.coef.at<cv::Vec4f>(y, x);
+      const int i = y * c.w + x;
+      if (k[0] > 0.f && x + 1 < c.w && c.kind.at<std::uint8_t>(y, x + 1) == kFree) parent[root(i + 1)] = root(i);
+      if (k[1] > 0.f && y + 1 < c.h && c.kind.at<std::uint8_t>(y + 1, x) == kFree) parent[root(i + c.w)] = root(i);
+    }
+  std::vector<char> coupled(n, 0);
+  for (int y = 0; y < c.h; ++y)
+    for (int x = 0; x < c.w; ++x)
+      if (c.kind.at<std::uint8_t>(y, x) == kFree &&
+          c.coef.at<cv::Vec4f>(y, x)[3] + c.dpoint.at<float>(y, x) > 0.f)
+        coupled[root(y * c.w + x)] = 1;
+  cv::Mat mask;
+  for (int y = 0; y < c.h; ++y)
+    for (int x = 0; x < c.w; ++x) {
+      if (c.kind.at<std::uint8_t>(y, x) != kFree || coupled[root(y * c.w + x)]) continue;
+      if (mask.empty()) mask = cv::Mat::zeros(c.h, c.w, CV_8UC1);
+      mask.at<std::uint8_t>(y, x) = 1;
+    }
+  return mask;
+}
+
+}  // namespace
+
+Level coarsen(const Level& f, cv::Mat* fine_transfer) {
+  // Blocks near a floating component keep their groups together; after a few rounds, all do.
+  cv::Mat keep;
+  for (int round = 0;; ++round) {
+    Level c = coarsenWith(f, keep, fine_transfer);
+    const cv::Mat floating = floatingCells(c);
+    if (floating.empty()) return c;
+    if (round == 3) return coarsenWith(f, cv::Mat(c.h, c.w, CV_8UC1, cv::Scalar(1)), fine_transfer);
+    cv::Mat grown;
+    cv::dilate(floating, grown, cv::Mat::ones(5, 5, CV_8UC1));
+    if (keep.empty()) keep = grown;
+    else cv::bitwise_or(keep, grown, keep);
+  }
 }
 
 std::vector<Level> buildLevels(const cv::Mat& kind, int coarsest_cells) {
   std::vector<Level> levels;
   levels.push_back(fineLevel(kind));
-  while (levels.back().cells() > std::size_t(coarsest_cells) && (levels.back().w > 1 || levels.back().h > 1))
-    levels.push_back(coarsen(levels.back()));
+  while (levels.back().cells() > std::size_t(coarsest_cells) && (levels.back().w > 1 || levels.back().h > 1)) {
+    cv::Mat t;
+    Level c = coarsen(levels.back(), &t);
+    cv::bitwise_or(levels.back().transfer, t, levels.back().transfer);
+    levels.push_back(std::move(c));
+  }
   return levels;
 }
 
@@ -469,27 +760,7 @@ cv::Mat finishSolution(const Prepared& p, const cv::Mat& x) {
   return out;
 }
 
-cv::Mat transferCode(const Level& f, const Level& c) {
-  cv::Mat t(f.h, f.w, CV_8UC1);
-  cv::parallel_for_(cv::Range(0, f.h), [&](const cv::Range& rows) {
-    for (int fy = rows.start; fy < rows.end; ++fy) {
-      const int py = fy >> 1, sy = (fy & 1) ? py + 1 : py - 1;
-      const std::uint8_t* parent_row = c.kind.ptr<std::uint8_t>(py);
-      const std::uint8_t* side_row = sy >= 0 && sy < c.h ? c.kind.ptr<std::uint8_t>(sy) : nullptr;
-      const std::uint8_t* kind = f.kind.ptr<std::uint8_t>(fy);
-      std::uint8_t* out = t.ptr<std::uint8_t>(fy);
-      for (int fx = 0; fx < f.w; ++fx) {
-        const int px = fx >> 1, sx = (fx & 1) ? px + 1 : px - 1;
-        const bool sx_ok = sx >= 0 && sx < c.w;
-        const bool ax = sx_ok && parent_row[sx] != kOutside;
-        const bool ay = side_row && side_row[px] != kOutside;
-        const bool axy = sx_ok && side_row && side_row[sx] != kOutside;
-        out[fx] = std::uint8_t(kind[fx] | (ax ? 16 : 0) | (ay ? 32 : 0) | (axy ? 64 : 0));
-      }
-    }
-  });
-  return t;
-}
+cv::Mat transferCode(const Level& f, const Level&) { return f.transfer; }
 
 cv::Mat finishSolutionDouble(const Prepared& p, const cv::Mat& x) {
   cv::Mat out;

@@ -48,6 +48,7 @@ double relDiff(const cv::Mat& a, const cv::Mat& b) {
 
 TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel][solve]") {
   auto& ctx = testContext();
+  int masked_cells = 0, detached_cells = 0;  // the connectivity paths of the transfers are exercised
   for (cv::Size s : {cv::Size(1, 1), cv::Size(17, 13), cv::Size(33, 1), cv::Size(1, 29), cv::Size(257, 131),
                      cv::Size(1031, 777)}) {
     CAPTURE(s.width, s.height, ctx.info().name);
@@ -57,7 +58,12 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
     for (std::size_t l = 0; l < L.size(); ++l) {
       const Level& lv = L[l];
       CAPTURE(l, lv.w, lv.h);
-      const cv::Mat tcode = l + 1 < L.size() ? transferCode(lv, L[l + 1]) : lv.kind;
+      for (int y = 0; y < lv.h; ++y)
+        for (int x = 0; x < lv.w; ++x) {
+          masked_cells += (lv.transfer.at<std::uint8_t>(y, x) & kTransferMasked) != 0;
+          detached_cells += (lv.transfer.at<std::uint8_t>(y, x) & kTransferDetached) != 0;
+        }
+      const cv::Mat tcode = lv.transfer;
       cl::Buffer op = lv.fine ? upload(ctx, lv.code) : upload(ctx, coarsePlanes(lv)), kind = upload(ctx, tcode);
       cv::Mat v = randomImage({lv.w, lv.h}, 1, 3 + l, -1, 1), b = randomImage({lv.w, lv.h}, 1, 5 + l, -1, 1);
       for (int y = 0; y < lv.h; ++y)
@@ -155,7 +161,7 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
       }
       if (l + 1 < L.size()) {
         const Level& c = L[l + 1];
-        const cv::Mat ctcode = l + 2 < L.size() ? transferCode(c, L[l + 2]) : c.kind;
+        const cv::Mat ctcode = c.transfer;
         cl::Buffer ckind = upload(ctx, ctcode);
         // residual and restriction in one pass: equals restrictRef(residualRef)
         for (int band : {passBand(c.h), 1, 3}) {
@@ -174,7 +180,7 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
         // restriction (from the scaled residual)
         cl::Buffer dr = upload(ctx, restrictScaleRef(lv, c, b)), dbc(ctx, c.cells() * 4);
         auto rk = ctx.kernel("solve/multigrid", "mg_restrict");
-        ctx.run(rk, rowRange(c.w, c.h), dr, lv.w, lv.h, ckind, dbc, c.w, c.h, kSegment);
+        ctx.run(rk, rowRange(c.w, c.h), dr, lv.w, lv.h, kind, ckind, dbc, c.w, c.h, kSegment);
         cv::Mat tb;
         restrictRef(lv, c, b, tb);
         CHECK(relDiff(download(dbc, c.w, c.h), tb) <= 1e-5);
@@ -192,6 +198,9 @@ TEST_CASE("multigrid component kernels match their twins on odd sizes", "[kernel
       }
     }
   }
+  CAPTURE(masked_cells, detached_cells);
+  CHECK(masked_cells > 0);
+  CHECK(detached_cells > 0);
 }
 
 TEST_CASE("outer-loop kernels match their twins on odd sizes", "[kernel][solve]") {
@@ -322,27 +331,78 @@ TEST_CASE("multigrid levels: coarse cells follow their children, faces keep the 
   CHECK(prepare(solid).pinned == 1);
 }
 
+TEST_CASE("coarsening keeps the two sides of a thin wall apart", "[solve]") {
+  // A one-pixel wall (fine column 5, rows 0-11) of a 16x16 domain: at level 2 the 2x2 block of
+  // level-1 columns 2 (fine 4-5: left of the wall) and 3 (fine 6-7: right) holds cells of both
+  // sides with no face between them. One side stays with the block, the other joins the block
+  // to the east (its side); the restriction of both coarse cells masks the moved cells.
+  cv::Mat kind(16, 16, CV_8UC1, cv::Scalar(kFree));
+  for (int y = 0; y < 12; ++y) kind.at<std::uint8_t>(y, 5) = kOutside;
+  kind.at<std::uint8_t>(15, 0) = kFixed;
+  kind.at<std::uint8_t>(0, 15) = kFixed;
+  std::vector<Level> L = buildLevels(kind, 1);
+  REQUIRE(L.size() >= 3);
+  const Level& l1 = L[1];
+  for (int y = 0; y < 6; ++y) {  // level-1 rows covered by the wall
+    CAPTURE(y);
+    const bool left = l1.transfer.at<std::uint8_t>(y, 2) & kTransferDetached;
+    const bool right = l1.transfer.at<std::uint8_t>(y, 3) & kTransferDetached;
+    CHECK(left != right);
+    CHECK(!(l1.transfer.at<std::uint8_t>(y, 1) & kTransferDetached));
+    // a moved cell's correction comes from its owner, the x side of its stencil
+    if (right) CHECK((l1.transfer.at<std::uint8_t>(y, 3) & kTransferX));
+    if (left) CHECK((l1.transfer.at<std::uint8_t>(y, 2) & kTransferX));
+  }
+  // the level-2 cells of block column 1 restrict with masks
+  CHECK((L[2].transfer.at<std::uint8_t>(0, 1) & kTransferMasked));
+  // the two sides are separated at level 2 where the wall runs: whichever of columns 1 / 2
+  // (left of the wall: column 0 and the kept side) the face crosses, one face of block row 0 is 0
+  const float f01 = L[2].coef.at<cv::Vec4f>(0, 0)[0], f12 = L[2].coef.at<cv::Vec4f>(0, 1)[0];
+  CHECK((f01 == 0.0f || f12 == 0.0f));
+  // and the solve converges
+  PoissonProblem p;
+  p.domain = kind != kOutside;
+  p.fixed = kind == kFixed;
+  p.value = cv::Mat::zeros(16, 16, CV_32FC1);
+  p.value.at<float>(15, 0) = 100.f;
+  MultigridOptions o;
+  o.coarsest_cells = 1;
+  cv::Mat x;
+  MultigridReport r = ref::solvePoisson(p, x, o);
+  CHECK(r.relative_residual <= o.tolerance);
+  const cv::Mat direct = solvePoissonDirect(p);
+  CHECK(cv::norm(x, direct, cv::NORM_INF, p.domain) <= 1e-3);
+}
+
 TEST_CASE("multigrid V-cycles cut the residual on a 1024^2 irregular masked problem", "[pipeline][solve]") {
   auto& ctx = testContext();
   PoissonProblem p = irregularProblem({1024, 1024}, 42);
   MultigridOptions o;
   o.max_cycles = 8;
   o.tolerance = 1e-12;
+  o.double_output = true;  // the float32 output alone rounds to ~1e-6 relative residual
   cv::Mat x;
   MultigridReport r = solvePoisson(ctx, p, x, o);
   REQUIRE(r.cycles == 8);
   std::string h;
   for (double v : r.history) h += std::to_string(v) + " ";
   CAPTURE(h, r.levels);
-  // Each of the first four cycles cuts the residual at least 5x and so does the mean over all
-  // eight (later single cycles are slower, 2-6x: thin obstacles narrower than a coarse cell);
-  // no cycle may lose ground.
+  // Every cycle cuts the residual at least 5x (measured 5.5-14x; before the coarsening followed
+  // the domain's connectivity, cycles 5-8 managed only 2-4x: the slit and the gaps between
+  // nearly touching holes were merged into coarse cells).
   CHECK(r.history[0] <= 0.2);
-  for (std::size_t i = 1; i < 4; ++i) CHECK(r.history[i] <= 0.2 * r.history[i - 1]);
-  CHECK(r.history.back() <= std::pow(0.2, r.cycles));
-  for (std::size_t i = 1; i < r.history.size(); ++i) CHECK(r.history[i] < r.history[i - 1]);
+  for (std::size_t i = 1; i < r.history.size(); ++i) CHECK(r.history[i] <= 0.2 * r.history[i - 1]);
   const double check = relativeResidual(p, x, p.value);
   CHECK(check == Approx(r.relative_residual).epsilon(0.5));
+  // The plain stationary V-cycle (no CG acceleration) converges too: at least 3x per cycle
+  // (measured 3.6-14x; before, its rate decayed to 0.57 by the tenth cycle).
+  o.krylov = false;
+  MultigridReport plain = solvePoisson(ctx, p, x, o);
+  std::string ph;
+  for (double v : plain.history) ph += std::to_string(v) + " ";
+  CAPTURE(ph);
+  for (std::size_t i = 1; i < plain.history.size(); ++i) CHECK(plain.history[i] <= 0.34 * plain.history[i - 1]);
+  o.krylov = true;
   // The F-cycle cuts the residual at least 5x in every cycle, with and without the CG
   // acceleration (measured: 9-28x with, ~7x steady without).
   o.cycle = MultigridOptions::Cycle::F;
