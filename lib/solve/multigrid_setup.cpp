@@ -338,7 +338,7 @@ bool linked(const Level& c, int ax, int ay, int bx, int by) {
 
 }  // namespace
 
-static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_transfer) {
+static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_transfer, int* dropped) {
   Level c;
   const cv::Size cs = coarseSize({f.w, f.h});
   c.w = cs.width;
@@ -347,21 +347,44 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
   c.coef = cv::Mat(cs, CV_32FC4, cv::Scalar::all(0));
   c.kind = cv::Mat::zeros(cs, CV_8UC1);
   c.dpoint = cv::Mat::zeros(cs, CV_32FC1);
-  // Groups (blockGroups): the main group's cells and, per fine cell, its owner.
+  // Groups (blockGroups): the main group's cells and, per fine cell, its owner. Most blocks are
+  // trivially connected (checked from the kinds and internal faces); only the others are split.
   cv::Mat own(f.h, f.w, CV_8UC1, cv::Scalar(kOwnParent));
-  cv::Mat main_group(f.h, f.w, CV_8UC1, cv::Scalar(0));
+  cv::Mat main_group;  // nonzero = free and in its block's main group
+  cv::compare(f.kind, kFree, main_group, cv::CMP_EQ);
   std::vector<std::vector<cv::Point>> detached_rows(c.h);
+  std::vector<std::vector<int>> split_rows(c.h);
   cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& crows) {
-    for (int cy = crows.start; cy < crows.end; ++cy)
+    for (int cy = crows.start; cy < crows.end; ++cy) {
+      const int y0 = 2 * cy, y1 = 2 * cy + 1;
+      const std::uint8_t* k0 = f.kind.ptr<std::uint8_t>(y0);
+      const std::uint8_t* k1 = y1 < f.h ? f.kind.ptr<std::uint8_t>(y1) : nullptr;
       for (int cx = 0; cx < c.w; ++cx) {
+        const int x0 = 2 * cx, x1 = 2 * cx + 1;
+        const bool has_x1 = x1 < f.w;
+        const bool fa = k0[x0] == kFree, fb = has_x1 && k0[x1] == kFree, fc = k1 && k1[x0] == kFree,
+                   fd = k1 && has_x1 && k1[x1] == kFree;
+        const int n = fa + fb + fc + fd;
+        if (n <= 1) continue;
+        bool connected = n >= 3 || !((fa && fd) || (fb && fc));  // any 3 cells of a 2x2 block touch
+        if (connected && !f.fine) {  // coarse faces may be 0 between free cells
+          const cv::Vec4f* c0 = f.coef.ptr<cv::Vec4f>(y0);
+          const cv::Vec4f* c1 = k1 ? f.coef.ptr<cv::Vec4f>(y1) : nullptr;
+          connected = (!(fa && fb) || c0[x0][0] > 0.f) && (!(fc && fd) || c1[x0][0] > 0.f) &&
+                      (!(fa && fc) || c0[x0][1] > 0.f) && (!(fb && fd) || c0[x1][1] > 0.f);
+        }
+        if (connected) continue;
         const BlockGroups g = blockGroups(f, cx, cy);
+        if (g.groups <= 1) continue;
+        split_rows[cy].push_back(cx);
         for (int k = 0; k < 4; ++k)
-          if (g.group[k] == g.main && g.main >= 0) main_group.at<std::uint8_t>(2 * cy + (k >> 1), 2 * cx + (k & 1)) = 1;
+          if (g.group[k] >= 0 && g.group[k] != g.main) main_group.at<std::uint8_t>(2 * cy + (k >> 1), 2 * cx + (k & 1)) = 0;
       }
+    }
   });
   cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& crows) {
     for (int cy = crows.start; cy < crows.end; ++cy)
-      for (int cx = 0; cx < c.w; ++cx) {
+      for (const int cx : split_rows[cy]) {
         if (!keep.empty() && keep.at<std::uint8_t>(cy, cx)) continue;
         const BlockGroups g = blockGroups(f, cx, cy);
         for (int gi = 0; gi < g.groups; ++gi) {
@@ -451,6 +474,7 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
     const int d = own.at<std::uint8_t>(y, x);
     return cv::Point(x / 2 + kOwnDx[d], y / 2 + kOwnDy[d]);
   };
+  int c_dropped = 0;
   for (const auto& row : detached_rows)
     for (const cv::Point p : row) {
       if (own.at<std::uint8_t>(p) == kOwnNone) continue;
@@ -466,10 +490,14 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
         // a face between two detached cells is added once, from the first in raster order
         if (own.at<std::uint8_t>(ny, nx) != kOwnParent && (ny < p.y || (ny == p.y && nx < p.x))) continue;
         const cv::Point b = ownerOf(nx, ny);
-        if (std::abs(a.x - b.x) + std::abs(a.y - b.y) != 1) continue;
+        if (std::abs(a.x - b.x) + std::abs(a.y - b.y) != 1) {
+          ++c_dropped;
+          continue;
+        }
         coarseFaceRef(c, a.x, a.y, b.x, b.y) += kCoarseScale * fw;
       }
     }
+  if (dropped) *dropped = c_dropped;
   std::atomic<int> unknowns{0};
   cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& rows) {
     int nu = 0;
@@ -494,37 +522,58 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
   // A side cell counts if the cell owning the fine cell reaches it through a nonzero coarse face
   // (or it is fixed); the diagonal if a counted side reaches it; a detached cell drops its
   // parent and keeps its owner (a side of its stencil) and the diagonal next to the owner.
+  // link: per coarse cell, bit d - 1 = linked() to its neighbour in direction d (kOwnW..kOwnS).
+  cv::Mat link(c.h, c.w, CV_8UC1);
+  cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      std::uint8_t* l = link.ptr<std::uint8_t>(y);
+      for (int x = 0; x < c.w; ++x) {
+        std::uint8_t bits = 0;
+        for (int d = kOwnW; d <= kOwnS; ++d)
+          if (linked(c, x, y, x + kOwnDx[d], y + kOwnDy[d])) bits |= std::uint8_t(1u << (d - 1));
+        l[x] = bits;
+      }
+    }
+  });
+  auto linkTo = [](std::uint8_t bits, int d) { return (bits >> (d - 1)) & 1u; };
   cv::Mat t(f.h, f.w, CV_8UC1);
+  std::vector<std::vector<cv::Point>> omitting_rows(f.h);  // free cells leaving a free coarse cell out
   cv::parallel_for_(cv::Range(0, f.h), [&](const cv::Range& rows) {
     for (int fy = rows.start; fy < rows.end; ++fy) {
       const std::uint8_t* kind = f.kind.ptr<std::uint8_t>(fy);
+      const std::uint8_t* orow = own.ptr<std::uint8_t>(fy);
       std::uint8_t* out = t.ptr<std::uint8_t>(fy);
       const int py = fy >> 1, sy = (fy & 1) ? py + 1 : py - 1;
+      const bool sy_in = sy >= 0 && sy < c.h;
+      const int dy = (fy & 1) ? kOwnS : kOwnN;
+      const std::uint8_t* lp = link.ptr<std::uint8_t>(py);
+      const std::uint8_t* ls = sy_in ? link.ptr<std::uint8_t>(sy) : nullptr;
+      const std::uint8_t* kp = c.kind.ptr<std::uint8_t>(py);
+      const std::uint8_t* ks = sy_in ? c.kind.ptr<std::uint8_t>(sy) : nullptr;
       for (int fx = 0; fx < f.w; ++fx) {
         std::uint8_t bits = kind[fx];
         if (kind[fx] == kFree) {
           const int px = fx >> 1, sx = (fx & 1) ? px + 1 : px - 1;
-          const int d = own.at<std::uint8_t>(fy, fx);
-          bool ax = false, ay = false, axy = false, excluded = false;
+          const bool sx_in = sx >= 0 && sx < c.w;
+          const int dx = (fx & 1) ? kOwnE : kOwnW;
+          const int d = orow[fx];
+          bool ax = false, ay = false, axy = false, excluded = d != kOwnParent;
           if (d == kOwnParent) {
-            ax = linked(c, px, py, sx, py);
-            ay = linked(c, px, py, px, sy);
-            axy = kindAt(c, sx, sy) != kOutside &&
-                  ((ax && linked(c, sx, py, sx, sy)) || (ay && linked(c, px, sy, sx, sy)));
-          } else if (d == kOwnNone) {
-            excluded = true;  // no stencil at all: no correction, its residual goes nowhere
-          } else {
-            excluded = true;
-            if (d == kOwnW || d == kOwnE) {
-              ax = true;
-              axy = linked(c, sx, py, sx, sy);
-            } else {
-              ay = true;
-              axy = linked(c, px, sy, sx, sy);
-            }
-          }
+            ax = linkTo(lp[px], dx);
+            ay = linkTo(lp[px], dy);
+            axy = sx_in && sy_in && ks[sx] != kOutside && ((ax && linkTo(lp[sx], dy)) || (ay && linkTo(ls[px], dx)));
+          } else if (d == kOwnW || d == kOwnE) {  // owner: the x side
+            ax = true;
+            axy = sy_in && linkTo(lp[sx], dy);
+          } else if (d != kOwnNone) {  // owner: the y side
+            ay = true;
+            axy = sx_in && linkTo(ls[px], dx);
+          }  // kOwnNone: no stencil at all: no correction, its residual goes nowhere
           bits = std::uint8_t(bits | (excluded ? kTransferDetached : 0) | (ax ? kTransferX : 0) |
                               (ay ? kTransferY : 0) | (axy ? kTransferXY : 0));
+          const bool omits = excluded || (sx_in && !ax && kp[sx] == kFree) || (sy_in && !ay && ks[px] == kFree) ||
+                             (sx_in && sy_in && !axy && ks[sx] == kFree);
+          if (omits) omitting_rows[fy].emplace_back(fx, fy);
         }
         out[fx] = bits;
       }
@@ -533,22 +582,17 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
   // Coarse cells whose restriction must skip a fine cell of its 4x4 window (one whose stencil
   // leaves this cell out): kTransferMasked.
   c.transfer = c.kind.clone();
-  cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& rows) {
-    for (int cy = rows.start; cy < rows.end; ++cy)
-      for (int cx = 0; cx < c.w; ++cx) {
-        if (c.kind.at<std::uint8_t>(cy, cx) != kFree) continue;
-        bool masked = false;
-        for (int j = 0; j < 4 && !masked; ++j)
-          for (int i = 0; i < 4 && !masked; ++i) {
-            const int fx = 2 * cx - 1 + i, fy = 2 * cy - 1 + j;
-            if (fx < 0 || fy < 0 || fx >= f.w || fy >= f.h) continue;
-            const std::uint8_t b = t.at<std::uint8_t>(fy, fx);
-            if ((b & 3u) != kFree) continue;
-            masked = !inStencil(b, i == 1 || i == 2, j == 1 || j == 2);
-          }
-        if (masked) c.transfer.at<std::uint8_t>(cy, cx) |= kTransferMasked;
+  for (const auto& row : omitting_rows)
+    for (const cv::Point p : row) {
+      const std::uint8_t b = t.at<std::uint8_t>(p);
+      const int px = p.x >> 1, py = p.y >> 1, sx = (p.x & 1) ? px + 1 : px - 1, sy = (p.y & 1) ? py + 1 : py - 1;
+      const int cxs[4] = {px, sx, px, sx}, cys[4] = {py, py, sy, sy};
+      for (int slot = 0; slot < 4; ++slot) {
+        const int cx = cxs[slot], cy = cys[slot];
+        if (kindAt(c, cx, cy) != kFree || inStencil(b, slot == 0 || slot == 2, slot < 2)) continue;
+        c.transfer.at<std::uint8_t>(cy, cx) |= kTransferMasked;
       }
-  });
+    }
   if (fine_transfer) *fine_transfer = t;
   return c;
 }
@@ -594,13 +638,17 @@ cv::Mat floatingCells(const Level& c) {
 }  // namespace
 
 Level coarsen(const Level& f, cv::Mat* fine_transfer) {
-  // Blocks near a floating component keep their groups together; after a few rounds, all do.
+  // Only a dropped face (between owners that are not 4-adjacent) can cut a component off its
+  // Dirichlet couplings. Blocks near a floating component keep their groups together; after a
+  // few rounds, all do.
   cv::Mat keep;
   for (int round = 0;; ++round) {
-    Level c = coarsenWith(f, keep, fine_transfer);
+    int dropped = 0;
+    Level c = coarsenWith(f, keep, fine_transfer, &dropped);
+    if (dropped == 0) return c;
     const cv::Mat floating = floatingCells(c);
     if (floating.empty()) return c;
-    if (round == 3) return coarsenWith(f, cv::Mat(c.h, c.w, CV_8UC1, cv::Scalar(1)), fine_transfer);
+    if (round == 3) return coarsenWith(f, cv::Mat(c.h, c.w, CV_8UC1, cv::Scalar(1)), fine_transfer, nullptr);
     cv::Mat grown;
     cv::dilate(floating, grown, cv::Mat::ones(5, 5, CV_8UC1));
     if (keep.empty()) keep = grown;
