@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <unordered_set>
 
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCholesky>
@@ -329,16 +330,11 @@ float& coarseFaceRef(Level& c, int ax, int ay, int bx, int by) {
   if (ay == by) return c.coef.at<cv::Vec4f>(ay, std::min(ax, bx))[0];
   return c.coef.at<cv::Vec4f>(std::min(ay, by), ax)[1];
 }
-// A coarse cell b reached from the free cell a through their face (b fixed: a Dirichlet cell
-// the correction goes to 0 at).
-bool linked(const Level& c, int ax, int ay, int bx, int by) {
-  const std::uint8_t kb = kindAt(c, bx, by);
-  return kindAt(c, ax, ay) == kFree && (kb == kFixed || (kb == kFree && coarseFace(c, ax, ay, bx, by) > 0.f));
-}
 
 }  // namespace
 
-static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_transfer, int* dropped) {
+static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_transfer,
+                         std::vector<cv::Point>* dropped) {
   Level c;
   const cv::Size cs = coarseSize({f.w, f.h});
   c.w = cs.width;
@@ -474,7 +470,6 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
     const int d = own.at<std::uint8_t>(y, x);
     return cv::Point(x / 2 + kOwnDx[d], y / 2 + kOwnDy[d]);
   };
-  int c_dropped = 0;
   for (const auto& row : detached_rows)
     for (const cv::Point p : row) {
       if (own.at<std::uint8_t>(p) == kOwnNone) continue;
@@ -491,13 +486,15 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
         if (own.at<std::uint8_t>(ny, nx) != kOwnParent && (ny < p.y || (ny == p.y && nx < p.x))) continue;
         const cv::Point b = ownerOf(nx, ny);
         if (std::abs(a.x - b.x) + std::abs(a.y - b.y) != 1) {
-          ++c_dropped;
+          if (dropped) {
+            dropped->push_back(a);
+            dropped->push_back(b);
+          }
           continue;
         }
         coarseFaceRef(c, a.x, a.y, b.x, b.y) += kCoarseScale * fw;
       }
     }
-  if (dropped) *dropped = c_dropped;
   std::atomic<int> unknowns{0};
   cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& rows) {
     int nu = 0;
@@ -522,15 +519,29 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
   // A side cell counts if the cell owning the fine cell reaches it through a nonzero coarse face
   // (or it is fixed); the diagonal if a counted side reaches it; a detached cell drops its
   // parent and keeps its owner (a side of its stencil) and the diagonal next to the owner.
-  // link: per coarse cell, bit d - 1 = linked() to its neighbour in direction d (kOwnW..kOwnS).
+  // link: per free coarse cell, bit d - 1 = it reaches its neighbour in direction d (kOwnW..kOwnS)
+  // through a nonzero face, or that neighbour is fixed (a Dirichlet cell the correction goes to 0 at).
   cv::Mat link(c.h, c.w, CV_8UC1);
   cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& rows) {
     for (int y = rows.start; y < rows.end; ++y) {
       std::uint8_t* l = link.ptr<std::uint8_t>(y);
+      const std::uint8_t* k = c.kind.ptr<std::uint8_t>(y);
+      const std::uint8_t* ku = y > 0 ? c.kind.ptr<std::uint8_t>(y - 1) : nullptr;
+      const std::uint8_t* kd = y + 1 < c.h ? c.kind.ptr<std::uint8_t>(y + 1) : nullptr;
+      const cv::Vec4f* w = c.coef.ptr<cv::Vec4f>(y);
+      const cv::Vec4f* wu = y > 0 ? c.coef.ptr<cv::Vec4f>(y - 1) : nullptr;
+      // the neighbour fixed, or free with a nonzero face (faces are 0 unless both are free)
+      auto to = [](std::uint8_t kn, float face) { return kn == kFixed || face > 0.f; };
       for (int x = 0; x < c.w; ++x) {
+        if (k[x] != kFree) {
+          l[x] = 0;
+          continue;
+        }
         std::uint8_t bits = 0;
-        for (int d = kOwnW; d <= kOwnS; ++d)
-          if (linked(c, x, y, x + kOwnDx[d], y + kOwnDy[d])) bits |= std::uint8_t(1u << (d - 1));
+        if (x > 0 && to(k[x - 1], w[x - 1][0])) bits |= 1u << (kOwnW - 1);
+        if (x + 1 < c.w && to(k[x + 1], w[x][0])) bits |= 1u << (kOwnE - 1);
+        if (ku && to(ku[x], wu[x][1])) bits |= 1u << (kOwnN - 1);
+        if (kd && to(kd[x], w[x][1])) bits |= 1u << (kOwnS - 1);
         l[x] = bits;
       }
     }
@@ -599,39 +610,38 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
 
 namespace {
 
-// Coarse cells of components (connected through nonzero faces) with no Dirichlet coupling, as
-// a mask (empty when there are none). The fine level never has one (prepare pins them) and
-// merging 2x2 blocks cannot make one; moving detached groups can, where a dropped face was a
-// component's only link.
-cv::Mat floatingCells(const Level& c) {
-  const int n = int(c.cells());
-  std::vector<int> parent(n);
-  for (int i = 0; i < n; ++i) parent[i] = i;
-  auto root = [&](int i) {
-    while (parent[i] != i) i = parent[i] = parent[parent[i]];
-    return i;
-  };
-  for (int y = 0; y < c.h; ++y)
-    for (int x = 0; x < c.w; ++x) {
-      if (c.kind.at<std::uint8_t>(y, x) != kFree) continue;
-      const cv::Vec4f& k = c.coef.at<cv::Vec4f>(y, x);
-      const int i = y * c.w + x;
-      if (k[0] > 0.f && x + 1 < c.w && c.kind.at<std::uint8_t>(y, x + 1) == kFree) parent[root(i + 1)] = root(i);
-      if (k[1] > 0.f && y + 1 < c.h && c.kind.at<std::uint8_t>(y + 1, x) == kFree) parent[root(i + c.w)] = root(i);
-    }
-  std::vector<char> coupled(n, 0);
-  for (int y = 0; y < c.h; ++y)
-    for (int x = 0; x < c.w; ++x)
-      if (c.kind.at<std::uint8_t>(y, x) == kFree &&
-          c.coef.at<cv::Vec4f>(y, x)[3] + c.dpoint.at<float>(y, x) > 0.f)
-        coupled[root(y * c.w + x)] = 1;
+// Coarse cells of components (connected through nonzero faces) with no Dirichlet coupling
+// among those holding one of `starts`, as a mask (empty when there are none). The fine level
+// never has one (prepare pins them) and merging 2x2 blocks cannot make one; moving detached
+// groups can, where a dropped face was a component's only link. Each search stops at the first
+// coupled cell it reaches (Dirichlet points are everywhere in a usual problem).
+cv::Mat floatingCells(const Level& c, const std::vector<cv::Point>& starts) {
   cv::Mat mask;
-  for (int y = 0; y < c.h; ++y)
-    for (int x = 0; x < c.w; ++x) {
-      if (c.kind.at<std::uint8_t>(y, x) != kFree || coupled[root(y * c.w + x)]) continue;
-      if (mask.empty()) mask = cv::Mat::zeros(c.h, c.w, CV_8UC1);
-      mask.at<std::uint8_t>(y, x) = 1;
+  std::unordered_set<int> seen_all;
+  for (const cv::Point s0 : starts) {
+    if (kindAt(c, s0.x, s0.y) != kFree || seen_all.count(s0.y * c.w + s0.x)) continue;
+    std::unordered_set<int> seen{s0.y * c.w + s0.x};
+    std::vector<cv::Point> stack{s0}, visited;
+    bool coupled = false;
+    while (!stack.empty() && !coupled) {
+      const cv::Point q = stack.back();
+      stack.pop_back();
+      visited.push_back(q);
+      const cv::Vec4f& k = c.coef.at<cv::Vec4f>(q);
+      if (k[3] + c.dpoint.at<float>(q) > 0.f) coupled = true;
+      for (int d = kOwnW; d <= kOwnS; ++d) {
+        const int nx = q.x + kOwnDx[d], ny = q.y + kOwnDy[d];
+        if (coarseFace(c, q.x, q.y, nx, ny) <= 0.f || !seen.insert(ny * c.w + nx).second) continue;
+        stack.emplace_back(nx, ny);
+      }
     }
+    if (coupled) continue;
+    if (mask.empty()) mask = cv::Mat::zeros(c.h, c.w, CV_8UC1);
+    for (const cv::Point q : visited) {
+      mask.at<std::uint8_t>(q) = 1;
+      seen_all.insert(q.y * c.w + q.x);
+    }
+  }
   return mask;
 }
 
@@ -643,10 +653,10 @@ Level coarsen(const Level& f, cv::Mat* fine_transfer) {
   // few rounds, all do.
   cv::Mat keep;
   for (int round = 0;; ++round) {
-    int dropped = 0;
+    std::vector<cv::Point> dropped;  // the owners at both ends of each dropped face
     Level c = coarsenWith(f, keep, fine_transfer, &dropped);
-    if (dropped == 0) return c;
-    const cv::Mat floating = floatingCells(c);
+    if (dropped.empty()) return c;
+    const cv::Mat floating = floatingCells(c, dropped);
     if (floating.empty()) return c;
     if (round == 3) return coarsenWith(f, cv::Mat(c.h, c.w, CV_8UC1, cv::Scalar(1)), fine_transfer, nullptr);
     cv::Mat grown;
