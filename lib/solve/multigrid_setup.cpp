@@ -378,6 +378,35 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
       }
     }
   });
+  // Where group gi of block (cx, cy) goes, given which fine cells are their blocks' main groups:
+  // kOwnNone (no face leaves the block), the neighbour on the side of all its children with the
+  // most face weight to that neighbour's main group, or kOwnParent (no such neighbour).
+  auto ownerFor = [&](const BlockGroups& g, int gi, int cx, int cy, const cv::Mat& mains) {
+    bool side[5] = {false, true, true, true, true};  // the sides every child has in its stencil
+    float leaving = 0.f;
+    for (int k = 0; k < 4; ++k) {
+      if (g.group[k] != gi) continue;
+      side[(k & 1) ? kOwnW : kOwnE] = false;
+      side[(k >> 1) ? kOwnN : kOwnS] = false;
+      const int x = 2 * cx + (k & 1), y = 2 * cy + (k >> 1);
+      leaving += faceTo(f, x, y, (k & 1) ? kOwnE : kOwnW) + faceTo(f, x, y, (k >> 1) ? kOwnS : kOwnN);
+    }
+    if (leaving == 0.f) return int(kOwnNone);
+    int best = kOwnParent;
+    float best_w = 0.f;
+    for (int d = kOwnW; d <= kOwnS; ++d) {
+      if (!side[d]) continue;
+      float w = 0.f;
+      for (int k = 0; k < 4; ++k) {
+        if (g.group[k] != gi) continue;
+        const int x = 2 * cx + (k & 1), y = 2 * cy + (k >> 1);
+        const float fw = faceTo(f, x, y, d);
+        if (fw > 0.f && mains.at<std::uint8_t>(y + kOwnDy[d], x + kOwnDx[d])) w += fw;
+      }
+      if (w > best_w) best = d, best_w = w;
+    }
+    return best;
+  };
   cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& crows) {
     for (int cy = crows.start; cy < crows.end; ++cy)
       for (const int cx : split_rows[cy]) {
@@ -385,33 +414,7 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
         const BlockGroups g = blockGroups(f, cx, cy);
         for (int gi = 0; gi < g.groups; ++gi) {
           if (gi == g.main) continue;
-          // the sides every child of the group has in its bilinear stencil
-          bool side[5] = {false, true, true, true, true};
-          for (int k = 0; k < 4; ++k) {
-            if (g.group[k] != gi) continue;
-            side[(k & 1) ? kOwnW : kOwnE] = false;
-            side[(k >> 1) ? kOwnN : kOwnS] = false;
-          }
-          int best = kOwnParent;
-          float best_w = 0.f, leaving = 0.f;
-          for (int k = 0; k < 4; ++k) {
-            if (g.group[k] != gi) continue;
-            const int x = 2 * cx + (k & 1), y = 2 * cy + (k >> 1);
-            leaving += faceTo(f, x, y, (k & 1) ? kOwnE : kOwnW) + faceTo(f, x, y, (k >> 1) ? kOwnS : kOwnN);
-          }
-          if (leaving == 0.f) best = kOwnNone;
-          for (int d = kOwnW; d <= kOwnS && best != kOwnNone; ++d) {
-            if (!side[d]) continue;
-            float w = 0.f;
-            for (int k = 0; k < 4; ++k) {
-              if (g.group[k] != gi) continue;
-              const int x = 2 * cx + (k & 1), y = 2 * cy + (k >> 1);
-              const int nx = x + kOwnDx[d], ny = y + kOwnDy[d];
-              const float fw = faceTo(f, x, y, d);
-              if (fw > 0.f && main_group.at<std::uint8_t>(ny, nx)) w += fw;
-            }
-            if (w > best_w) best = d, best_w = w;
-          }
+          const int best = ownerFor(g, gi, cx, cy, main_group);
           if (best == kOwnParent) continue;
           for (int k = 0; k < 4; ++k) {
             if (g.group[k] != gi) continue;
@@ -485,6 +488,21 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
         // a face between two detached cells is added once, from the first in raster order
         if (own.at<std::uint8_t>(ny, nx) != kOwnParent && (ny < p.y || (ny == p.y && nx < p.x))) continue;
         const cv::Point b = ownerOf(nx, ny);
+        if (std::abs(a.x - b.x) + std::abs(a.y - b.y) == 2 && a.x != b.x && a.y != b.y) {
+          // Diagonal owners: route the face through the common neighbour that neither end was
+          // detached from (the one a detached end left is across the obstacle from it).
+          const cv::Point pp(p.x / 2, p.y / 2), pg(nx / 2, ny / 2);
+          const bool g_moved = own.at<std::uint8_t>(ny, nx) != kOwnParent;
+          bool routed = false;
+          for (const cv::Point via : {cv::Point(a.x, b.y), cv::Point(b.x, a.y)}) {
+            if (via == pp || (g_moved && via == pg) || c.kind.at<std::uint8_t>(via) != kFree) continue;
+            coarseFaceRef(c, a.x, a.y, via.x, via.y) += kCoarseScale * fw;
+            coarseFaceRef(c, via.x, via.y, b.x, b.y) += kCoarseScale * fw;
+            routed = true;
+            break;
+          }
+          if (routed) continue;
+        }
         if (std::abs(a.x - b.x) + std::abs(a.y - b.y) != 1) {
           if (dropped) {
             dropped->push_back(a);

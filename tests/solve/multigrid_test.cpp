@@ -387,7 +387,7 @@ TEST_CASE("multigrid V-cycles cut the residual on a 1024^2 irregular masked prob
   std::string h;
   for (double v : r.history) h += std::to_string(v) + " ";
   CAPTURE(h, r.levels);
-  // Every cycle cuts the residual at least 5x (measured 5.5-14x; before the coarsening followed
+  // Every cycle cuts the residual at least 5x (measured 5.4-14x; before the coarsening followed
   // the domain's connectivity, cycles 5-8 managed only 2-4x: the slit and the gaps between
   // nearly touching holes were merged into coarse cells).
   CHECK(r.history[0] <= 0.2);
