@@ -2,7 +2,7 @@
 //   em_vote          voting kernel vs its twin (n² target, 7x7 patches, 3 channels)
 //   em_step          one EM step (PatchMatch 1 iteration + vote) kernel vs twin at min(n, 192)²
 //   optimize         512² from a 256² exemplar, whole synthesizeTexture() call (n is ignored)
-//   inpaint          1024² with a 20% hole, whole inpaint() call, beside cv::inpaint (Telea) and
+//   inpaint          1024² with a 20% hole, whole inpaint() call and its twin ref::inpaint, beside cv::inpaint (Telea) and
 //                    cv::xphoto::inpaint (shift-map), each with PSNR / coherence / sharpness (n ignored)
 //   optimize_quality 2x upscales of the real textures (short side 128), mean BDS and time (n ignored)
 //   inpaint_quality  real images and textures (longer side 192) with square and blob holes:
@@ -205,9 +205,21 @@ std::vector<Case> emCases() {
                      mask(cv::Rect(282, 282, 458, 458)).setTo(255);  // 458² = 20.0% of 1024²
                      (void)inpaint(ctx, img(cv::Rect(0, 0, 256, 256)).clone(), mask(cv::Rect(200, 200, 256, 256)).clone(), {}, 1);
                      const Compared c = complete(ctx, img, mask, true);
-                     auto j = record("inpaint", 1024, 1024, 3, ctx, c.retex_ms, 0, c.telea_ms, 0);
-                     j.erase("twin_ms");
-                     j.erase("twin_over_kernel");
+                     // The whole-pipeline twin (ref::inpaint: the same driver on the host twins,
+                     // one thread; several minutes at this size). RETEX_BENCH_INPAINT_TWIN=0 skips it.
+                     const char* twin_env = std::getenv("RETEX_BENCH_INPAINT_TWIN");
+                     const bool twin = !(twin_env && std::string(twin_env) == "0");
+                     cv::Mat twin_image;
+                     const double twin_ms = twin ? wallMs([&] { twin_image = ref::inpaint(img, mask, {}, 1).image; }) : 0.0;
+                     auto j = record("inpaint", 1024, 1024, 3, ctx, c.retex_ms, twin_ms, c.telea_ms, 0);
+                     if (twin) {
+                       cv::Mat d;
+                       cv::absdiff(twin_image, c.retex, d);
+                       j["twin_mean_abs_diff"] = cv::mean(d.reshape(1))[0];
+                     } else {
+                       j.erase("twin_ms");
+                       j.erase("twin_over_kernel");
+                     }
                      j["image"] = fs::exists(photo) ? "mate_wood_plank.jpg at 1024x1024" : "generated";
                      j["hole_share"] = double(cv::countNonZero(mask)) / double(mask.total());
                      j["telea_ms"] = c.telea_ms;
@@ -215,7 +227,7 @@ std::vector<Case> emCases() {
                      j["retex"] = qualityJson(inpaintQuality(ctx, c.retex, img, mask));
                      j["telea"] = qualityJson(inpaintQuality(ctx, c.telea, img, mask));
                      j["shiftmap"] = qualityJson(inpaintQuality(ctx, c.shiftmap, img, mask));
-                     j["timing"] = "kernel_ms: whole inpaint() call; opencv_ms: cv::inpaint Telea r=3 (8-bit); shiftmap_ms: cv::xphoto::inpaint SHIFTMAP (Lab float)";
+                     j["timing"] = "kernel_ms: whole inpaint() call; twin_ms: ref::inpaint, the same driver on the host twins; opencv_ms: cv::inpaint Telea r=3 (8-bit); shiftmap_ms: cv::xphoto::inpaint SHIFTMAP (Lab float)";
                      return j;
                    }});
   cases.push_back({"optimize_quality", [](cl::Context& ctx, int, const BenchConfig&) {

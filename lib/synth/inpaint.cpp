@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "imgproc/pyramid.h"
+#include "synth/backends.h"
 #include "synth/optimize.h"
 #include "synth/vote.h"
 
@@ -286,8 +287,13 @@ cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& 
 
 }  // namespace
 
-InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& mask, const InpaintOptions& options,
-                      std::uint64_t seed, const cv::Mat& source_in) {
+namespace {
+
+// The completion driver on a backend (synth/backends.h): the device, or the host twins.
+template <class B>
+InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& mask, const InpaintOptions& options,
+                          std::uint64_t seed, const cv::Mat& source_in) {
+  using Image = typename B::Image;
   options.check();
   const int p = options.patch_size;
   const cv::Mat image = toRgb32(image_in, "image");
@@ -344,33 +350,33 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
 
   Rng rng(seed);
   InpaintResult result;
-  Nnf nnf;
+  typename B::Field nnf;
   cv::Mat current;  // filled image at the current level
   const cv::Mat dil_kernel = cv::getStructuringElement(cv::MORPH_RECT, {p, p});
   for (int l = L - 1; l >= 0; --l) {
     const cv::Size ts = img[l].size();
     cv::Mat band;
     cv::dilate(hole[l], band, dil_kernel);
-    PatchMatchInputs in;
-    in.target_mask = cl::DeviceImage::upload(ctx, holeF(band));
-    const cl::DeviceImage dsrc = cl::DeviceImage::upload(ctx, self ? img[l] : src[l]);
-    if (self) in.source_mask = cl::DeviceImage::upload(ctx, knownF(hole[l]));
-    const cl::Buffer vmask = uploadByteMask(ctx, hole[l]);
+    typename B::Inputs in;
+    in.target_mask = be.upload(holeF(band));
+    const Image dsrc = be.upload(self ? img[l] : src[l]);
+    if (self) in.source_mask = be.upload(knownF(hole[l]));
+    const typename B::Mask vmask = be.byteMask(hole[l]);
     // Depth of every pixel into the hole (0 on known pixels): Wexler's confidence.
     cv::Mat depth;
     cv::distanceTransform(hole[l], depth, cv::DIST_L2, 3);
-    const cl::DeviceImage ddepth = cl::DeviceImage::upload(ctx, depth);
+    const Image ddepth = be.upload(depth);
     const float quantile = l == 0 ? options.fine_weight_percentile : options.weight_percentile;
     // One M-step: the completion weights of the current field, then the vote (hole pixels only).
-    auto mstep = [&](const cl::DeviceImage& base) {
-      const float sigma2 = distanceQuantile(nnf.download(), quantile);
-      const cl::Buffer w = completionWeights(nnf, ddepth, sigma2, options.confidence_gamma);
-      return voteWeighted(dsrc, nnf, w, p, &base, &vmask);
+    auto mstep = [&](const Image& base) {
+      const float sigma2 = distanceQuantile(be.fieldMat(nnf), quantile);
+      const typename B::Weights w = be.weights(nnf, ddepth, sigma2, options.confidence_gamma);
+      return be.voteWeighted(dsrc, nnf, w, p, base, vmask);
     };
     PatchMatchOptions pm;
     pm.patch_size = p;
     const bool coarsest = l == L - 1;
-    cl::DeviceImage dimg;
+    Image dimg;
     if (coarsest) {
       // A smooth first guess of the hole (Telea), 8-bit at the coarsest level only.
       cv::Mat u8, filled, back;
@@ -379,24 +385,24 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
       filled.convertTo(back, CV_32FC3, 1.0 / 255.0);
       current = img[l].clone();
       back.copyTo(current, hole[l]);
-      dimg = cl::DeviceImage::upload(ctx, current);
+      dimg = be.upload(current);
       // Matches of the smooth guess, each hole pixel copying its own match: a start
       // with texture (a mean vote of them stays smooth, and EM keeps it smooth).
       pm.iterations = 5;
-      nnf = patchmatch(dsrc, dimg, pm, rng, in);
+      nnf = be.match(dsrc, dimg, pm, rng, in, nullptr);
       VoteOptions copy;
       copy.patch_size = 1;
-      dimg = vote(dsrc, nnf, copy, &dimg, &vmask);
+      dimg = be.vote(dsrc, nnf, copy, dimg, vmask);
     } else {
       cv::Mat up;
       cv::pyrUp(current, up, ts);
       current = img[l].clone();
       up.copyTo(current, hole[l]);
-      const cl::DeviceImage dup = cl::DeviceImage::upload(ctx, current);
-      NnfMat coarse_nnf = nnf.download();
-      const Nnf init = Nnf::upload(ctx, upsampleNnf(coarse_nnf, ts, dsrc.size(), p));
+      const Image dup = be.upload(current);
+      const NnfMat coarse_nnf = be.fieldMat(nnf);
+      const typename B::Field init = be.field(upsampleNnf(coarse_nnf, ts, (self ? img[l] : src[l]).size(), p));
       pm.iterations = 0;
-      nnf = patchmatch(dsrc, dup, pm, rng, in, &init);
+      nnf = be.match(dsrc, dup, pm, rng, in, &init);
       dimg = mstep(dup);
     }
     const int em = options.em_iterations > 0 ? options.em_iterations
@@ -404,7 +410,8 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
     for (int it = 0; it < em; ++it) {
       pm.iterations = options.pm_iterations > 0 ? options.pm_iterations : 2;
       pm.max_jump = 8;
-      nnf = patchmatch(dsrc, dimg, pm, rng, in, &nnf);
+      const typename B::Field previous = nnf;
+      nnf = be.match(dsrc, dimg, pm, rng, in, &previous);
       dimg = mstep(dimg);
     }
     if (l == 0) {
@@ -414,17 +421,17 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
         // The synthesis' continuation onto the known ring (all votes, no mask).
         cv::Mat ring;
         cv::dilate(hole[l], ring, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
-        const cl::Buffer rmask = uploadByteMask(ctx, ring);
-        const float sigma2 = distanceQuantile(nnf.download(), quantile);
-        const cl::Buffer w = completionWeights(nnf, ddepth, sigma2, options.confidence_gamma);
-        continuation = voteWeighted(dsrc, nnf, w, p, &dimg, &rmask).download();
+        const typename B::Mask rmask = be.byteMask(ring);
+        const float sigma2 = distanceQuantile(be.fieldMat(nnf), quantile);
+        const typename B::Weights w = be.weights(nnf, ddepth, sigma2, options.confidence_gamma);
+        continuation = be.download(be.voteWeighted(dsrc, nnf, w, p, dimg, rmask));
       }
       if (relabel) {
         // Shift-map style relabelling (expansionLabels), then each hole pixel copies its label.
-        current = dimg.download();
+        current = be.download(dimg);
         cv::Mat lab;
         cv::cvtColor(current, lab, cv::COLOR_RGB2Lab);
-        NnfMat f = nnf.download();
+        NnfMat f = be.fieldMat(nnf);
         const cv::Mat usable = usableCentres(knownF(hole[l]), ts, p);
         const cv::Mat labels = expansionLabels(lab, hole[l], usable, f, p, 1.0f, 1.0f, options.relabel_lambda,
                                                options.relabel_labels, options.relabel_cycles);
@@ -436,7 +443,7 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
               current.at<cv::Vec3f>(y, x) = base.at<cv::Vec3f>(s[1], s[0]);
             }
         labels.copyTo(f.match, hole[l]);
-        nnf = Nnf::upload(ctx, f);
+        nnf = be.field(f);
         if (options.blend) {
           // The copies' own continuation onto the known ring: mean over the hole 4-neighbours.
           continuation = current.clone();
@@ -460,9 +467,9 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
         if (options.final_copy) {
           VoteOptions copy;
           copy.patch_size = 1;
-          dimg = vote(dsrc, nnf, copy, &dimg, &vmask);
+          dimg = be.vote(dsrc, nnf, copy, dimg, vmask);
         }
-        current = dimg.download();
+        current = be.download(dimg);
       }
       if (options.blend) {
         blendSeam(current, continuation, hole[l], options.blend_falloff);
@@ -472,16 +479,31 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image_in, const cv::Mat& 
         cv::min(current, 1.0, current);
       }
     } else {
-      current = dimg.download();
+      current = be.download(dimg);
     }
     result.scales.push_back(current.clone());
   }
   result.image = current;
   image.copyTo(result.image, hole0 == 0);  // known pixels exactly as given
   result.scales.back() = result.image.clone();
-  result.nnf = nnf.download();
+  result.nnf = be.fieldMat(nnf);
   return result;
 }
+
+}  // namespace
+
+InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image, const cv::Mat& mask, const InpaintOptions& options,
+                      std::uint64_t seed, const cv::Mat& source_image) {
+  return inpaintWith(synth_detail::DeviceBackend{ctx}, image, mask, options, seed, source_image);
+}
+
+namespace ref {
+InpaintResult inpaint(const cv::Mat& image, const cv::Mat& mask, const InpaintOptions& options, std::uint64_t seed,
+                      const cv::Mat& source_image) {
+  return inpaintWith(synth_detail::HostBackend{}, image, mask, options, seed, source_image);
+}
+}  // namespace ref
+
 
 float distanceQuantile(const NnfMat& nnf, float quantile) {
   RETEX_CHECK_ARG(quantile > 0.0f && quantile <= 1.0f, "quantile", "quantile must be in (0, 1], got {}", quantile);

@@ -78,6 +78,11 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image, const cv::Mat& mas
                       std::uint64_t seed, const cv::Mat& source_image = {});
 
 namespace ref {
+// The whole-pipeline twin: the same driver (levels, random numbers, EM schedule, relabelling,
+// blend) on the host twins of every kernel (ref::patchmatch, ref::vote, ref::voteWeighted,
+// ref::completionWeights, ref pyramids); the benchmarks' baseline. One thread, slow.
+InpaintResult inpaint(const cv::Mat& image, const cv::Mat& mask, const InpaintOptions& options, std::uint64_t seed,
+                      const cv::Mat& source_image = {});
 // Twin of the completion weights kernel (kernels/synth/inpaint.cl): per target pixel
 // exp(max(-dist / (2 sigma2) - depth * ln gamma, -80)), 0 where unmatched. `depth`
 // CV_32FC1 of the field's size (distance into the hole, 0 on known pixels).

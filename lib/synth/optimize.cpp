@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "imgproc/pyramid.h"
+#include "synth/backends.h"
 #include "synth/quilt.h"
 
 namespace retex {
@@ -146,70 +147,8 @@ cv::Mat toRgb32(const cv::Mat& image, const char* subject) {
 
 namespace {
 
-// The synthesis driver's two backends: the device (kernels) and the host twins (retex::ref,
-// the bench's baseline). Same calls, same random numbers, so the same algorithm.
-struct DeviceBackend {
-  using Image = cl::DeviceImage;
-  using Field = Nnf;
-  using Inputs = PatchMatchInputs;
-  cl::Context& ctx;
-  Image upload(const cv::Mat& m) const { return cl::DeviceImage::upload(ctx, m); }
-  cv::Mat download(const Image& i) const { return i.download(); }
-  Image down(const Image& i) const { return pyrDown(i); }
-  Image up(const Image& i, cv::Size s) const { return pyrUp(i, s); }
-  Image zeros(cv::Size s) const {
-    Image z(ctx, s.width, s.height, 3);
-    z.buffer().fillZero();
-    return z;
-  }
-  Field field(const NnfMat& f) const { return Nnf::upload(ctx, f); }
-  NnfMat fieldMat(const Field& f) const { return f.download(); }
-  Inputs guides(const cv::Mat& source, const cv::Mat& target) const {
-    Inputs in;
-    in.source_guide = upload(source);
-    in.target_guide = upload(target);
-    return in;
-  }
-  QuiltResult quilt(const cv::Mat& e, cv::Size s, const QuiltOptions& o, const QuiltGuides* g) const {
-    return g ? retex::quilt(ctx, e, s, o, *g) : retex::quilt(ctx, e, s, o);
-  }
-  Field match(const Image& s, const Image& t, const PatchMatchOptions& o, Rng& rng, const Inputs& in,
-              const Field* init) const {
-    return patchmatch(s, t, o, rng, in, init);
-  }
-  Image vote(const Image& s, const Field& f, const VoteOptions& o, const Image* base) const {
-    return retex::vote(s, f, o, base);
-  }
-};
-
-struct HostBackend {
-  using Image = cv::Mat;
-  using Field = NnfMat;
-  using Inputs = ref::PatchMatchInputs;
-  Image upload(const cv::Mat& m) const { return m.clone(); }
-  cv::Mat download(const Image& i) const { return i.clone(); }
-  Image down(const Image& i) const { return ref::pyrDown(i); }
-  Image up(const Image& i, cv::Size s) const { return ref::pyrUp(i, s); }
-  Image zeros(cv::Size s) const { return cv::Mat::zeros(s, CV_32FC3); }
-  Field field(const NnfMat& f) const { return f; }
-  NnfMat fieldMat(const Field& f) const { return f; }
-  Inputs guides(const cv::Mat& source, const cv::Mat& target) const {
-    Inputs in;
-    in.source_guide = source;
-    in.target_guide = target;
-    return in;
-  }
-  QuiltResult quilt(const cv::Mat& e, cv::Size s, const QuiltOptions& o, const QuiltGuides* g) const {
-    return g ? ref::quilt(e, s, o, *g) : ref::quilt(e, s, o);
-  }
-  Field match(const Image& s, const Image& t, const PatchMatchOptions& o, Rng& rng, const Inputs& in,
-              const Field* init) const {
-    return ref::patchmatch(s, t, o, rng, in, init);
-  }
-  Image vote(const Image& s, const Field& f, const VoteOptions& o, const Image* base) const {
-    return ref::vote(s, f, o, base ? *base : cv::Mat());
-  }
-};
+using synth_detail::DeviceBackend;
+using synth_detail::HostBackend;
 
 // Checks the inputs; the exemplar as CV_32FC3 and the guides normalized (empty unless guided).
 struct SynthesisInputs {

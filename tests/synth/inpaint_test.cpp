@@ -89,6 +89,48 @@ TEST_CASE("inpaint handles masks touching the border and corners", "[pipeline][s
   CHECK(zeros == 0);
 }
 
+TEST_CASE("inpaint matches its whole-pipeline twin on odd sizes", "[kernel][pipeline][synth]") {
+  auto& ctx = testContext();
+  // Odd sizes, holes touching the border, with and without the relabelling, and from another
+  // source image: the same driver on the device and on the host twins.
+  struct Case {
+    cv::Size size;
+    cv::Rect hole;
+    bool relabel;
+    bool other_source;
+  };
+  for (const Case& c : {Case{{33, 29}, {20, 0, 13, 11}, true, false}, Case{{61, 47}, {10, 12, 25, 20}, true, false},
+                        Case{{61, 47}, {0, 30, 30, 17}, false, false}, Case{{45, 37}, {12, 9, 20, 18}, true, true}}) {
+    CAPTURE(c.size, c.hole, c.relabel, c.other_source);
+    const cv::Mat img = generatedTexture(c.size, 11);
+    cv::Mat mask = blobMask(c.size, c.hole, 3);
+    mask(c.hole & cv::Rect(c.hole.x, c.hole.y, c.hole.width, 3)).setTo(255);
+    const cv::Mat source = c.other_source ? generatedTexture({40, 36}, 12) : cv::Mat();
+    InpaintOptions o;
+    o.relabel = c.relabel;
+    const InpaintResult k = inpaint(ctx, img, mask, o, 9, source), t = ref::inpaint(img, mask, o, 9, source);
+    REQUIRE(t.image.size() == c.size);
+    REQUIRE(t.scales.size() == k.scales.size());
+    CHECK(knownUnchanged(t.image, img, mask));
+    // The same algorithm and random numbers: the fields agree but for float-rounding ties,
+    // which EM can carry to neighbours.
+    const cv::Mat hole = mask != 0;
+    int same = 0, n = 0;
+    for (int y = 0; y < c.size.height; ++y)
+      for (int x = 0; x < c.size.width; ++x)
+        if (hole.at<uchar>(y, x)) {
+          ++n;
+          same += k.nnf.match.at<cv::Vec2i>(y, x) == t.nnf.match.at<cv::Vec2i>(y, x);
+        }
+    cv::Mat d;
+    cv::absdiff(k.image, t.image, d);
+    const double mean_hole_diff = cv::mean(d, hole)[0];
+    CAPTURE(same, n, mean_hole_diff);
+    CHECK(double(same) >= 0.95 * n);
+    CHECK(mean_hole_diff <= 1e-3);
+  }
+}
+
 TEST_CASE("inpaint fills a 40% hole", "[pipeline][synth]") {
   auto& ctx = testContext();
   const cv::Mat img = generatedTexture({128, 128}, 7);
