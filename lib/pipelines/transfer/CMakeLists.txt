@@ -9,6 +9,7 @@ add_library(retex_transfer
   illumination.cpp
   trust.cpp
   base_texture.cpp
+  exemplar.cpp
   orientation.cpp
   output.cpp
   pipeline.cpp

@@ -14,6 +14,7 @@ void BaseTextureOptions::check() const {
   RETEX_CHECK_ARG(size >= 16 && size <= 16384, "size", "base texture size must be 16..16384, got {}", size);
   RETEX_CHECK_ARG(min_shading > 0 && std::isfinite(min_shading), "min_shading", "must be > 0, got {}", min_shading);
   trust.check();
+  exemplar.check();
   inpaint.check();
   quilt.check();
 }
@@ -64,9 +65,36 @@ cv::Mat patchReflectance(const Patch& patch, const cv::Mat& shading, double min_
   return linearToSrgb(r);
 }
 
+double slowVariation(const cv::Mat& srgb, const cv::Mat& valid, double sigma) {
+  RETEX_CHECK_INPUT(srgb.type() == CV_32FC3 && valid.size() == srgb.size() && valid.type() == CV_8UC1, "reflectance",
+                    "needs a CV_32FC3 image and a CV_8UC1 mask of its size");
+  if (cv::countNonZero(valid) == 0) return 0;
+  std::vector<cv::Mat> ch;
+  cv::split(srgbToLinear(srgb), ch);
+  const cv::Mat lum = 0.2126 * ch[0] + 0.7152 * ch[1] + 0.0722 * ch[2];
+  cv::Mat m;
+  valid.convertTo(m, CV_32F, 1.0 / 255.0);
+  cv::Mat num, den;
+  cv::GaussianBlur(lum.mul(m), num, cv::Size(0, 0), sigma, sigma, cv::BORDER_CONSTANT);
+  cv::GaussianBlur(m, den, cv::Size(0, 0), sigma, sigma, cv::BORDER_CONSTANT);
+  double sum = 0, sum2 = 0, n = 0;
+  for (int y = 0; y < lum.rows; ++y)
+    for (int x = 0; x < lum.cols; ++x) {
+      if (!valid.at<uchar>(y, x) || !(den.at<float>(y, x) > 1e-6f)) continue;
+      const double v = double(num.at<float>(y, x)) / double(den.at<float>(y, x));
+      sum += v;
+      sum2 += v * v;
+      n += 1;
+    }
+  if (n == 0 || !(sum > 0)) return 0;
+  const double mean = sum / n;
+  return std::sqrt(std::max(0.0, sum2 / n - mean * mean)) / mean;
+}
+
 BaseTexture buildBaseTexture(cl::Context& ctx, const MaterialGroup& group, const std::vector<Patch>& patches,
                              const std::vector<PreparedPatch>& prepared, const cv::Mat& shading,
-                             const BaseTextureOptions& options, std::uint64_t seed) {
+                             const BaseTextureOptions& options, std::uint64_t seed,
+                             const SurfaceView& surface) {
   options.check();
   RETEX_CHECK_INPUT(patches.size() == prepared.size(), "patches", "patches and prepared patches differ in count");
   BaseTexture out;
@@ -86,11 +114,45 @@ BaseTexture buildBaseTexture(cl::Context& ctx, const MaterialGroup& group, const
   }
   out.trust = trustableRegions(members, options.trust, photo_pixels);
   out.reference_patch = group.patches[size_t(out.trust.reference)];
-  const Patch& ref = patches[size_t(out.reference_patch)];
+  const Patch* src = &patches[size_t(out.reference_patch)];
+  cv::Mat trusted = out.trust.trusted;
+  if (options.exemplar.enabled && surface.valid()) {
+    out.extension = extendExemplar(*src, surface, options.exemplar);
+    if (out.extension.used) {
+      // The group's patches registered onto the extension: its trustable cells.
+      std::vector<PreparedPatch> ext_members{preparePatch(out.extension.patch.image, out.extension.patch.mask,
+                                                          options.trust.registration)};
+      std::vector<double> ext_pixels{HUGE_VAL};
+      for (size_t i = 0; i < members.size(); ++i) {
+        ext_members.push_back(members[i]);
+        ext_pixels.push_back(photo_pixels[i]);
+      }
+      out.extension_trust = trustableRegions(ext_members, options.trust, ext_pixels);
+      trusted = out.extension_trust.trusted;
+      src = &out.extension.patch;
+    }
+  }
+  const Patch& ref = *src;
   cv::Mat valid;
   out.reflectance = patchReflectance(ref, shading, options.min_shading, valid);
-  if (!options.correct_illumination) out.reflectance = ref.image.clone();  // naive baseline: same holes, raw texels
-  cv::Mat known = valid & out.trust.trusted;
+  if (!options.correct_illumination) {
+    out.reflectance = ref.image.clone();  // naive baseline: same holes, raw texels
+    out.shading_divided = false;
+  } else if (options.validate_shading) {
+    // I = R S with R stationary: dividing by a right S flattens the exemplar's slow
+    // variation; one that makes it vary more than the photo itself is contradicted here.
+    const double sigma = std::max(2.0, std::min(ref.image.cols, ref.image.rows) / 6.0);
+    out.nonstationarity_corrected = slowVariation(out.reflectance, valid, sigma);
+    out.nonstationarity_photo = slowVariation(ref.image, valid, sigma);
+    if (out.nonstationarity_corrected > out.nonstationarity_photo) {
+      log().warn("material group with parts starting at {}: dividing by the estimated shading makes the exemplar less "
+                 "stationary ({:.3f} against the photo's {:.3f}); the photo's texels are used",
+                 group.parts.empty() ? -1 : group.parts[0], out.nonstationarity_corrected, out.nonstationarity_photo);
+      out.reflectance = ref.image.clone();
+      out.shading_divided = false;
+    }
+  }
+  cv::Mat known = valid & trusted;
   out.hole = known == 0;
   const int holes = cv::countNonZero(out.hole);
   out.hole_fraction = double(holes) / double(out.hole.total());

@@ -18,6 +18,16 @@
 //     undefined (NaN) or below min_shading are filled by `inpaint` (synth/inpaint.h) from the
 //     trusted texels. When the completion engine refuses (no known patch left), the hole is
 //     filled with the mean colour of the known texels and a warning is logged.
+//  2b. Validation of the shading (validate_shading): I = R·S with a stationary R, so a right
+//     S flattens the exemplar's slow variation (its local mean at a sixth of its side); when
+//     the divided exemplar varies more slowly-and-strongly than the photo's own texels
+//     (slowVariation), the estimate is contradicted on this material and the photo's texels
+//     are kept (warning; `shading_divided` false in groups.json).
+//  3b. A reference whose shorter side is below exemplar.min_side texels is replaced, as the
+//     exemplar's source, by its extension through S's flattened surface (exemplar.h) when
+//     a SurfaceView is given: same axes and density, several texture periods instead of
+//     one or two. Its reflectance, trust (the group's patches registered onto it) and holes
+//     follow steps 2 and 3; the orientation still comes from the reference's registrations.
 //  4. The filled exemplar is quilted (synth/quilt.h, Efros & Freeman; not a tiling) into a
 //     size x size texture.
 // A group without patches (plain) gets a size x size image of its plain colour.
@@ -27,6 +37,7 @@
 #include <opencv2/core.hpp>
 
 #include "cl/context.h"
+#include "pipelines/transfer/exemplar.h"
 #include "pipelines/transfer/grouping.h"
 #include "pipelines/transfer/patches.h"
 #include "pipelines/transfer/register.h"
@@ -40,7 +51,9 @@ struct BaseTextureOptions {
   int size = 2048;             // side of the base texture (16..16384)
   double min_shading = 0.02;   // texels whose (mean-normalized) shading is below this are holes (> 0)
   bool correct_illumination = true; // false: the naive baseline (the photo's texels as they are, no division by S)
+  bool validate_shading = true;     // keep the division by S only when it does not make the exemplar's slow variation (slowVariation, sigma = shorter side / 6) exceed the photo's
   TrustOptions trust;          // trustable regions of the reference
+  ExemplarOptions exemplar;    // a small reference extended through S's own flattening (exemplar.h); needs a SurfaceView
   InpaintOptions inpaint;      // hole filling
   QuiltOptions quilt;          // synthesis (its seed is replaced by the caller's seed)
   void check() const;          // throws InvalidArgument naming the field
@@ -58,13 +71,23 @@ struct BaseTexture {
   double hole_fraction = 0;      // filled texels / exemplar texels
   bool inpaint_fallback = false; // the hole was filled with the mean colour
   double tiling_share = 0;       // QuiltResult::tilingShare of the synthesis (1 = a plain tiling)
+  bool shading_divided = true;   // the exemplar is the photo divided by the estimated shading (false: the photo's texels, see validate_shading)
+  double nonstationarity_corrected = 0, nonstationarity_photo = 0;  // slowVariation of the divided and of the raw exemplar (0 when not measured)
+  ExtendedExemplar extension;    // the reference extended through the mesh (extension.used: it is the exemplar's source)
+  TrustResult extension_trust;   // trustable regions of the extension (the group's other patches registered onto it)
 };
 
 // `patches` / `prepared` of the whole photo (same order), `group` from groupMaterials,
 // `shading` the CV_32FC3 linear shading on the photo grid (NaN where undefined).
 BaseTexture buildBaseTexture(cl::Context& ctx, const MaterialGroup& group, const std::vector<Patch>& patches,
                              const std::vector<PreparedPatch>& prepared, const cv::Mat& shading,
-                             const BaseTextureOptions& options, std::uint64_t seed);
+                             const BaseTextureOptions& options, std::uint64_t seed,
+                             const SurfaceView& surface = {});
+
+// Slow variation of an exemplar: the coefficient of variation (std / mean) over the `valid`
+// texels of its linear luminance's local mean (Gaussian of `sigma` texels, normalized over
+// the valid texels). A stationary texture has little; shading left in adds to it.
+double slowVariation(const cv::Mat& srgb, const cv::Mat& valid, double sigma);
 
 // The reflectance of one rectified patch (step 2 above); `valid` gets 255 where S was usable.
 cv::Mat patchReflectance(const Patch& patch, const cv::Mat& shading, double min_shading, cv::Mat& valid);

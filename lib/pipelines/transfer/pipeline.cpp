@@ -50,6 +50,29 @@ std::vector<char> inwardWoundParts(const io::Mesh& mesh, const geom::RasterMaps&
 
 namespace {
 
+// groups.json's record of the reference's extension through the mesh (exemplar.h).
+json exemplarJson(const BaseTexture& t) {
+  const ExtendedExemplar& e = t.extension;
+  json j = {{"source", e.used ? "mesh" : "reference_patch"},
+            {"shading_divided", t.shading_divided},
+            {"slow_variation_divided", t.nonstationarity_corrected},
+            {"slow_variation_photo", t.nonstationarity_photo},
+            {"width", t.exemplar.cols},
+            {"height", t.exemplar.rows}};
+  if (e.region_faces > 0 || !e.reason.empty()) {
+    j["extension"] = {{"used", e.used},
+                      {"reason", e.reason},
+                      {"region_faces", e.region_faces},
+                      {"chart_faces", e.chart_faces},
+                      {"chart_angle_distortion", e.chart_angle_distortion},
+                      {"chart_area_distortion", e.chart_area_distortion},
+                      {"kept_texels", e.kept_texels},
+                      {"trusted_cells", t.extension_trust.trusted_cells},
+                      {"cells", t.extension_trust.cells}};
+  }
+  return j;
+}
+
 // The texel density of the photo when no patch gives one: f / median depth of S.
 double cameraDensity(const geom::Camera& cam, const geom::RasterMaps& maps) {
   std::vector<float> d;
@@ -274,10 +297,17 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   sw.reset();
   BaseTextureOptions bo = options.base;
   bo.size = options.texture_size;
+  SurfaceView surface;
+  surface.mesh = &mesh;
+  surface.maps = &maps;
+  surface.camera = &cam;
+  surface.photo = &photo;
+  surface.mask = &mask;
+  surface.texels_per_unit = ps.texels_per_unit;
   std::vector<BaseTexture> textures;
   for (size_t k = 0; k < grouping.groups.size(); ++k)
-    textures.push_back(
-        buildBaseTexture(ctx, grouping.groups[k], ps.patches, prepared, illum.shading, bo, options.seed + 101 * k));
+    textures.push_back(buildBaseTexture(ctx, grouping.groups[k], ps.patches, prepared, illum.shading, bo,
+                                        options.seed + 101 * k, surface));
   summary.addTiming("base_textures", sw.ms());
 
   // ---- 7. UVs and the atlas ----
@@ -345,7 +375,8 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
                       {"trusted_cells", textures[k].trust.trusted_cells},
                       {"cells", textures[k].trust.cells},
                       {"hole_fraction", textures[k].hole_fraction},
-                      {"tiling_share", textures[k].tiling_share}});
+                      {"tiling_share", textures[k].tiling_share},
+                      {"exemplar", exemplarJson(textures[k])}});
   }
   writeJson(tmp_dir / "textures" / "groups.json", json{{"groups", groups}});
   json lights = lightsToJson(illum, basis.directions);

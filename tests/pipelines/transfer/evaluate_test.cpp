@@ -130,6 +130,7 @@ std::vector<MethodFigures> sceneFigures(const std::string& name, const cv::Mat& 
   o.keep_intermediates = (dir / "stages").string();
   transfer::runTransfer(testContext(), photo, proxy, &cam, o, out);
   const nlohmann::json groups = readJson(out / "textures" / "groups.json");
+  if (std::getenv("RETEX_EVAL_DUMP")) WARN(name << " stage timings (ms): " << readJson(out / "summary.json").value("timings_ms", nlohmann::json()).dump());
   const nlohmann::json patches = readJson(dir / "stages" / "patches.json")["patches"];
   const geom::RasterMaps maps = geom::rasterize(testContext(), proxy, cam);
   const cv::Mat mask = transfer::objectMask(photo);
@@ -189,6 +190,10 @@ std::vector<MethodFigures> sceneFigures(const std::string& name, const cv::Mat& 
         // Diagnostic: the quilt's exemplar (the filled reference reflectance) measured alone.
         const fs::path ex = dir / "stages" / "base" / fmt::format("group_{}_exemplar.png", g["id"].get<int>());
         if (g["plain_color"].is_null() && fs::exists(ex)) {
+          fs::copy_file(ex, dd / "exemplar.png", fs::copy_options::overwrite_existing);
+          const fs::path rp = dir / "stages" / "patches" / fmt::format("patch_{:03d}.png", g["reference_patch"].get<int>());
+          if (fs::exists(rp)) fs::copy_file(rp, dd / "reference_patch.png", fs::copy_options::overwrite_existing);
+          WARN(name << " " << part << " exemplar record: " << g.value("exemplar", nlohmann::json()).dump());
           const cv::Mat e = io::readImage(ex, {3, false});
           if (std::min(e.cols, e.rows) >= 24) {
             transfer::RecoveryOptions eo = ro;
@@ -329,30 +334,28 @@ TEST_CASE("evaluate: ours against the naive baseline on the ground-truth product
     const geom::Camera cam = geom::readCamera(dir / "camera.json");
     const std::vector<MethodFigures> f = sceneFigures(name, photo, proxy, cam, truths, {0, 0, 1});
     // Ours over its base texture (median of 3 x 3 crops), the baseline on its photo square.
-    // Measured (docs/transfer.md): pello, ours wins every figure; pello_permissive, ours wins
-    // orientation and scale, BDS within 10%; red_chair (2 patches, a 38x31-texel exemplar,
-    // about 1.5 periods of the burlap) BDS within 10%, scale error under 35%, and its
-    // orientation is not asserted: the quilt of that exemplar flips its autocorrelation's
-    // axis by 90° in some crops (18° median today, 1.5–87° between builds of the hole filling).
+    // Measured (docs/transfer.md, 2026-12-17 07:00 UTC): ours wins every figure on every
+    // scene since small references are extended through the proxy's flattening (exemplar.h)
+    // and the shading division is kept only where it does not make the exemplar less
+    // stationary (base_texture.h): pello BDS 6.54 / 7.42, scale 1.001 / 2.006, orientation
+    // 0.3° / -8.5°; red_chair 7.59 / 7.80, 1.001 / 0.947, 2.8° / 8.8°; pello_permissive
+    // 6.15 / 6.25, 0.996 / 0.990, -0.7° / 8.3°.
+    int compared = 0;
     for (const auto& m : f) {
       if (m.method != "ours" || m.f.match < -1) continue;  // a plain colour has no scale or orientation
       CAPTURE(name, m.material, m.f.bds, m.f.scale_ratio, m.f.orientation_deg);
-      if (name != "red_chair") CHECK(m.f.orientation_error_deg < 5);
-      CHECK(m.f.scale_error < (name == "red_chair" ? 0.35 : 0.1));
+      CHECK(m.f.orientation_error_deg < 5);
+      CHECK(m.f.scale_error < 0.1);
       for (const auto& n : f) {
         if (n.method != "naive" || n.material != m.material) continue;
         CAPTURE(n.f.bds, n.f.scale_ratio, n.f.orientation_deg);
-        if (name == "pello") {
-          CHECK(m.f.bds < n.f.bds);
-        } else {
-          CHECK(m.f.bds < 1.1 * n.f.bds);
-        }
-        if (name != "red_chair") {
-          CHECK(m.f.orientation_error_deg < n.f.orientation_error_deg);
-          CHECK(m.f.scale_error < n.f.scale_error);
-        }
+        CHECK(m.f.bds < n.f.bds);
+        CHECK(m.f.orientation_error_deg < n.f.orientation_error_deg);
+        CHECK(m.f.scale_error < n.f.scale_error);
+        ++compared;
       }
     }
+    CHECK(compared >= 1);  // every scene has a textured material with a baseline square
   }
 }
 
