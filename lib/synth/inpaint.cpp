@@ -252,17 +252,24 @@ cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& 
         c1[std::size_t(j)] -= C;
         g.addEdges(i, j, K, 0.0);
       }
-      if (edges.empty()) g.addEdges(0, 0, 0.0, 0.0);
-      for (int i = 0; i < n; ++i) {
-        const double m = std::min(c0[std::size_t(i)], c1[std::size_t(i)]);
-        g.addTermWeights(i, c1[std::size_t(i)] - m, c0[std::size_t(i)] - m);
+      // Without any pair (isolated hole pixels) each pixel's choice is independent: the
+      // cheaper of keep (c0) and switch (c1). GCGraph cannot take a graph without edges.
+      std::vector<char> to_alpha(std::size_t(n), 0);
+      if (edges.empty()) {
+        for (int i = 0; i < n; ++i) to_alpha[std::size_t(i)] = c1[std::size_t(i)] < c0[std::size_t(i)];
+      } else {
+        for (int i = 0; i < n; ++i) {
+          const double m = std::min(c0[std::size_t(i)], c1[std::size_t(i)]);
+          g.addTermWeights(i, c1[std::size_t(i)] - m, c0[std::size_t(i)] - m);
+        }
+        g.maxFlow();
+        for (int i = 0; i < n; ++i) to_alpha[std::size_t(i)] = !g.inSourceSegment(i);
       }
-      g.maxFlow();
       std::vector<cv::Point> next = off;
       std::vector<double> u_next = u_cur;
       bool any = false;
       for (int i = 0; i < n; ++i)
-        if (!g.inSourceSegment(i) && ok[std::size_t(i)] && next[std::size_t(i)] != alpha) {
+        if (to_alpha[std::size_t(i)] && ok[std::size_t(i)] && next[std::size_t(i)] != alpha) {
           next[std::size_t(i)] = alpha;
           u_next[std::size_t(i)] = u_alpha[std::size_t(i)];
           any = true;

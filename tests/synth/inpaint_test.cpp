@@ -131,6 +131,23 @@ TEST_CASE("inpaint matches its whole-pipeline twin on odd sizes", "[kernel][pipe
   }
 }
 
+TEST_CASE("inpaint fills isolated single-pixel holes", "[pipeline][synth]") {
+  // No two hole pixels are neighbours, so the relabelling's graph has no pair edge (OpenCV's
+  // GCGraph cannot take that: each pixel's choice is made on its own).
+  auto& ctx = testContext();
+  const cv::Mat img = generatedTexture({40, 36}, 3);
+  for (int count : {1, 9}) {
+    CAPTURE(count);
+    cv::Mat mask = cv::Mat::zeros(img.size(), CV_8UC1);
+    for (int i = 0; i < count; ++i) mask.at<uchar>(4 + 3 * i, 6 + 3 * (i % 3) + 10 * (i % 2)) = 255;
+    const InpaintResult r = inpaint(ctx, img, mask, {}, 1);
+    CHECK(knownUnchanged(r.image, img, mask));
+    CHECK(finiteInRange(r.image));
+    const InpaintResult t = ref::inpaint(img, mask, {}, 1);
+    CHECK(knownUnchanged(t.image, img, mask));
+  }
+}
+
 TEST_CASE("inpaint fills a 40% hole", "[pipeline][synth]") {
   auto& ctx = testContext();
   const cv::Mat img = generatedTexture({128, 128}, 7);
