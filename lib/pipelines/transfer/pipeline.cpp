@@ -297,13 +297,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   sw.reset();
   BaseTextureOptions bo = options.base;
   bo.size = options.texture_size;
-  SurfaceView surface;
-  surface.mesh = &mesh;
-  surface.maps = &maps;
-  surface.camera = &cam;
-  surface.photo = &photo;
-  surface.mask = &mask;
-  surface.texels_per_unit = ps.texels_per_unit;
+  const SurfaceView surface{&mesh, &maps, &cam, &photo, &mask, ps.texels_per_unit};
   std::vector<BaseTexture> textures;
   for (size_t k = 0; k < grouping.groups.size(); ++k)
     textures.push_back(buildBaseTexture(ctx, grouping.groups[k], ps.patches, prepared, illum.shading, bo,

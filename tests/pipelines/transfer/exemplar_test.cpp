@@ -14,44 +14,11 @@
 
 namespace retex::test {
 
-namespace {
-
-// Mean run length of the thresholded checks of `image` along rows (true) or columns,
-// inside `mask` eroded by 2.
-double runLength(const cv::Mat& image, const cv::Mat& mask, bool rows) {
-  cv::Mat inner;
-  cv::erode(mask, inner, cv::Mat(), {-1, -1}, 2);
-  double length = 0, transitions = 0;
-  const int outer = rows ? image.rows : image.cols, n = rows ? image.cols : image.rows;
-  for (int a = 0; a < outer; ++a) {
-    int prev = -1;
-    for (int b = 0; b < n; ++b) {
-      const int y = rows ? a : b, x = rows ? b : a;
-      if (!inner.at<uchar>(y, x)) {
-        prev = -1;
-        continue;
-      }
-      const int v = image.at<cv::Vec3f>(y, x)[0] > 0.5f;
-      if (prev >= 0) {
-        length += 1;
-        transitions += v != prev;
-      }
-      prev = v;
-    }
-  }
-  return transitions > 0 ? length / transitions : 0.0;
-}
-
-}  // namespace
-
 TEST_CASE("exemplar: a small patch on a cylinder is extended isometrically through the mesh", "[pipeline]") {
   // A cylinder (r = 0.5) textured by arc length: checks of 4/64 = 0.0625 world units. η = 5°
   // bounds every planar patch across the curvature; the extension follows the surface.
   const io::Mesh cyl = cylinderMesh(0.5f, 0.5f, 128);
-  geom::Camera cam = geom::lookAt({2.2, 0.3, 1.0}, {0, 0, 0.25}, {0, 0, 1});
-  cam.width = cam.height = 448;
-  const double f = 224 / std::tan(16 * CV_PI / 180);
-  cam.K = cv::Matx33d(f, 0, 224, 0, f, 224, 0, 0, 1);
+  const geom::Camera cam = cylinderCamera();
   const geom::RasterMaps maps = geom::rasterize(testContext(), cyl, cam);
   const cv::Mat mask = maps.face >= 0;
   const cv::Mat photo = albedoFromUv(maps, checkerboard(32, 4), 64);
@@ -60,13 +27,7 @@ TEST_CASE("exemplar: a small patch on a cylinder is extended isometrically throu
   for (const auto& p : set.patches)
     if (p.part == 0 && (!ref || p.square.area() > ref->square.area())) ref = &p;
   REQUIRE(ref);
-  transfer::SurfaceView sv;
-  sv.mesh = &cyl;
-  sv.maps = &maps;
-  sv.camera = &cam;
-  sv.photo = &photo;
-  sv.mask = &mask;
-  sv.texels_per_unit = set.texels_per_unit;
+  const transfer::SurfaceView sv{&cyl, &maps, &cam, &photo, &mask, set.texels_per_unit};
   transfer::ExemplarOptions o;
   o.min_side = 1000;  // always extend here
   const transfer::ExtendedExemplar e = transfer::extendExemplar(*ref, sv, o);

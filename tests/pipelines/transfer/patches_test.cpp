@@ -74,10 +74,7 @@ TEST_CASE("patches on a box lie on single faces", "[pipeline]") {
 
 TEST_CASE("patches on a cylinder respect the normal threshold", "[pipeline]") {
   const io::Mesh cyl = cylinderMesh(0.5f, 0.5f, 128);
-  geom::Camera cam = geom::lookAt({2.2, 0.3, 1.0}, {0, 0, 0.25}, {0, 0, 1});
-  cam.width = cam.height = 448;
-  const double f = 224 / std::tan(16 * CV_PI / 180);
-  cam.K = cv::Matx33d(f, 0, 224, 0, f, 224, 0, 0, 1);
+  const geom::Camera cam = cylinderCamera();
   const Scene s = sceneOf(cyl, cam, checkerboard(32, 4), 64);
   transfer::PatchOptions opt;
   const transfer::PatchSet set = transfer::extractPatches(s.photo, s.mask, s.maps, s.camera, opt);
@@ -124,30 +121,7 @@ TEST_CASE("rectified patches of an oblique checkerboard plane have square checks
   CHECK(set.texels_per_unit == 160);
   const transfer::Patch& p = set.patches.front();
   // Mean run length of the thresholded checks along rows and along columns.
-  cv::Mat inner;
-  cv::erode(p.mask, inner, cv::Mat(), {-1, -1}, 2);
-  auto runLength = [&](bool rows) {
-    double length = 0, transitions = 0;
-    const int outer = rows ? p.image.rows : p.image.cols, n = rows ? p.image.cols : p.image.rows;
-    for (int a = 0; a < outer; ++a) {
-      int prev = -1;
-      for (int b = 0; b < n; ++b) {
-        const int y = rows ? a : b, x = rows ? b : a;
-        if (!inner.at<uchar>(y, x)) {
-          prev = -1;
-          continue;
-        }
-        const int v = p.image.at<cv::Vec3f>(y, x)[0] > 0.5f;
-        if (prev >= 0) {
-          length += 1;
-          transitions += v != prev;
-        }
-        prev = v;
-      }
-    }
-    return transitions > 0 ? length / transitions : 0.0;
-  };
-  const double along_x = runLength(true), along_y = runLength(false);
+  const double along_x = runLength(p.image, p.mask, true), along_y = runLength(p.image, p.mask, false);
   CAPTURE(p.square, p.image.size(), along_x, along_y);
   CHECK(along_x == Approx(20).epsilon(0.1));
   CHECK(along_y == Approx(20).epsilon(0.1));

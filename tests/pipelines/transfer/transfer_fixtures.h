@@ -125,6 +125,42 @@ inline io::Mesh cylinderMesh(float r, float h, int segments) {
   return io::buildMesh(d, {}, "cylinder");
 }
 
+// Mean run length of the thresholded checks of `image` along rows (true) or columns,
+// inside `mask` eroded by 2.
+inline double runLength(const cv::Mat& image, const cv::Mat& mask, bool rows) {
+  cv::Mat inner;
+  cv::erode(mask, inner, cv::Mat(), {-1, -1}, 2);
+  double length = 0, transitions = 0;
+  const int outer = rows ? image.rows : image.cols, n = rows ? image.cols : image.rows;
+  for (int a = 0; a < outer; ++a) {
+    int prev = -1;
+    for (int b = 0; b < n; ++b) {
+      const int y = rows ? a : b, x = rows ? b : a;
+      if (!inner.at<uchar>(y, x)) {
+        prev = -1;
+        continue;
+      }
+      const int v = image.at<cv::Vec3f>(y, x)[0] > 0.5f;
+      if (prev >= 0) {
+        length += 1;
+        transitions += v != prev;
+      }
+      prev = v;
+    }
+  }
+  return transitions > 0 ? length / transitions : 0.0;
+}
+
+// The view the cylinder tests share: 448² pixels, 32° field of view, from (2.2, 0.3, 1.0)
+// onto the cylinder's middle.
+inline geom::Camera cylinderCamera() {
+  geom::Camera cam = geom::lookAt({2.2, 0.3, 1.0}, {0, 0, 0.25}, {0, 0, 1});
+  cam.width = cam.height = 448;
+  const double f = 224 / std::tan(16 * CV_PI / 180);
+  cam.K = cv::Matx33d(f, 0, 224, 0, f, 224, 0, 0, 1);
+  return cam;
+}
+
 // Bilinear, wrap-around lookup of an RGB float texture at texel coordinates (x, y).
 inline cv::Vec3f sampleWrap(const cv::Mat& tex, double x, double y) {
   const int W = tex.cols, H = tex.rows;
