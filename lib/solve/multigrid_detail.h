@@ -93,8 +93,9 @@ void smoothRef(const Level& level, cv::Mat& x, const cv::Mat& b, int color, bool
 // r = b - A x at unknowns, 0 elsewhere.
 void residualRef(const Level& level, const cv::Mat& x, const cv::Mat& b, cv::Mat& r);
 // The restriction in two steps (as on the device): each free fine cell's residual divided by
-// its prolongation normalization (9 + 3 + 3 + 1 over the in-domain coarse cells), then the
-// fixed 4x4 tensor stencil (1 3 3 1) x (1 3 3 1) gathered at every free coarse cell.
+// its prolongation normalization (transferNorm of its transfer byte), then the 4x4 tensor
+// stencil (1 3 3 1) x (1 3 3 1) gathered at every free coarse cell, each fine cell counted only
+// where its stencil holds that cell (inStencil).
 cv::Mat restrictScaleRef(const Level& fine, const Level& coarse, const cv::Mat& r);
 // Transfer byte of each cell (Level::transfer, built by buildLevels): bits 0-1 its kind;
 // relative to the next coarser level: bit 3 (kTransferDetached) = its correction does not come
@@ -118,10 +119,9 @@ inline int transferNorm(std::uint8_t t) {
   return std::max(1, ((t & kTransferDetached) ? 0 : 9) + ((t & kTransferX) ? 3 : 0) + ((t & kTransferY) ? 3 : 0) +
                          ((t & kTransferXY) ? 1 : 0));
 }
-cv::Mat transferCode(const Level& fine, const Level& coarse);  // fine.transfer
 // bc = R r (full weighting, R = P^T), 0 at coarse cells that are not free.
 void restrictRef(const Level& fine, const Level& coarse, const cv::Mat& r, cv::Mat& bc);
-// xf += P ec at the fine unknowns (bilinear, renormalized over the unknown coarse cells).
+// xf += P ec at the fine unknowns (bilinear over the stencil cells its transfer byte keeps, renormalized).
 void prolongRef(const Level& fine, const Level& coarse, const cv::Mat& ec, cv::Mat& xf);
 
 // The per-cell kernels run one work-item per row segment of kSegment cells (kernels/solve/

@@ -38,10 +38,6 @@ inline void stencil(const Level& L, const cv::Mat& v, int x, int y, float& s, fl
 }
 
 inline bool isFree(const Level& L, int x, int y) { return L.kind.at<std::uint8_t>(y, x) == kFree; }
-// In the domain (free or fixed; corrections are 0 at fixed cells) and inside the grid.
-inline bool inDomain(const Level& L, int x, int y) {
-  return x >= 0 && y >= 0 && x < L.w && y < L.h && L.kind.at<std::uint8_t>(y, x) != kOutside;
-}
 
 }  // namespace
 

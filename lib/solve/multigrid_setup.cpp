@@ -281,6 +281,7 @@ float faceTo(const Level& L, int x, int y, int d) {
 struct BlockGroups {
   int group[4] = {-1, -1, -1, -1};
   int groups = 0, main = -1;
+  float out[4] = {0, 0, 0, 0};  // per group: the face weight leaving the block
 };
 BlockGroups blockGroups(const Level& f, int cx, int cy) {
   BlockGroups g;
@@ -302,7 +303,7 @@ BlockGroups blockGroups(const Level& f, int cx, int cy) {
   join(0, 2, freeFaceS(f, 2 * cx, 2 * cy));
   join(1, 3, freeFaceS(f, 2 * cx + 1, 2 * cy));
   int index_of_root[4] = {-1, -1, -1, -1}, size[4] = {0, 0, 0, 0};
-  float out[4] = {0, 0, 0, 0};
+  float* out = g.out;
   for (int k = 0; k < 4; ++k) {
     if (!free_child[k]) continue;
     const int r = root(k);
@@ -349,7 +350,7 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
   cv::Mat main_group;  // nonzero = free and in its block's main group
   cv::compare(f.kind, kFree, main_group, cv::CMP_EQ);
   std::vector<std::vector<cv::Point>> detached_rows(c.h);
-  std::vector<std::vector<int>> split_rows(c.h);
+  std::vector<std::vector<std::pair<int, BlockGroups>>> split_rows(c.h);  // (cx, its groups) of split blocks
   cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& crows) {
     for (int cy = crows.start; cy < crows.end; ++cy) {
       const int y0 = 2 * cy, y1 = 2 * cy + 1;
@@ -372,26 +373,23 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
         if (connected) continue;
         const BlockGroups g = blockGroups(f, cx, cy);
         if (g.groups <= 1) continue;
-        split_rows[cy].push_back(cx);
+        split_rows[cy].emplace_back(cx, g);
         for (int k = 0; k < 4; ++k)
           if (g.group[k] >= 0 && g.group[k] != g.main) main_group.at<std::uint8_t>(2 * cy + (k >> 1), 2 * cx + (k & 1)) = 0;
       }
     }
   });
-  // Where group gi of block (cx, cy) goes, given which fine cells are their blocks' main groups:
-  // kOwnNone (no face leaves the block), the neighbour on the side of all its children with the
-  // most face weight to that neighbour's main group, or kOwnParent (no such neighbour).
-  auto ownerFor = [&](const BlockGroups& g, int gi, int cx, int cy, const cv::Mat& mains) {
+  // Where group gi of block (cx, cy) goes: kOwnNone (no face leaves the block), the neighbour
+  // on the side of all its children with the most face weight to that neighbour's main group,
+  // or kOwnParent (no such neighbour).
+  auto ownerFor = [&](const BlockGroups& g, int gi, int cx, int cy) {
+    if (g.out[gi] == 0.f) return int(kOwnNone);
     bool side[5] = {false, true, true, true, true};  // the sides every child has in its stencil
-    float leaving = 0.f;
     for (int k = 0; k < 4; ++k) {
       if (g.group[k] != gi) continue;
       side[(k & 1) ? kOwnW : kOwnE] = false;
       side[(k >> 1) ? kOwnN : kOwnS] = false;
-      const int x = 2 * cx + (k & 1), y = 2 * cy + (k >> 1);
-      leaving += faceTo(f, x, y, (k & 1) ? kOwnE : kOwnW) + faceTo(f, x, y, (k >> 1) ? kOwnS : kOwnN);
     }
-    if (leaving == 0.f) return int(kOwnNone);
     int best = kOwnParent;
     float best_w = 0.f;
     for (int d = kOwnW; d <= kOwnS; ++d) {
@@ -401,7 +399,7 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
         if (g.group[k] != gi) continue;
         const int x = 2 * cx + (k & 1), y = 2 * cy + (k >> 1);
         const float fw = faceTo(f, x, y, d);
-        if (fw > 0.f && mains.at<std::uint8_t>(y + kOwnDy[d], x + kOwnDx[d])) w += fw;
+        if (fw > 0.f && main_group.at<std::uint8_t>(y + kOwnDy[d], x + kOwnDx[d])) w += fw;
       }
       if (w > best_w) best = d, best_w = w;
     }
@@ -409,12 +407,11 @@ static Level coarsenWith(const Level& f, const cv::Mat& keep, cv::Mat* fine_tran
   };
   cv::parallel_for_(cv::Range(0, c.h), [&](const cv::Range& crows) {
     for (int cy = crows.start; cy < crows.end; ++cy)
-      for (const int cx : split_rows[cy]) {
+      for (const auto& [cx, g] : split_rows[cy]) {
         if (!keep.empty() && keep.at<std::uint8_t>(cy, cx)) continue;
-        const BlockGroups g = blockGroups(f, cx, cy);
         for (int gi = 0; gi < g.groups; ++gi) {
           if (gi == g.main) continue;
-          const int best = ownerFor(g, gi, cx, cy, main_group);
+          const int best = ownerFor(g, gi, cx, cy);
           if (best == kOwnParent) continue;
           for (int k = 0; k < 4; ++k) {
             if (g.group[k] != gi) continue;
@@ -835,8 +832,6 @@ cv::Mat finishSolution(const Prepared& p, const cv::Mat& x) {
   out.setTo(std::numeric_limits<float>::quiet_NaN(), p.kind == kOutside);
   return out;
 }
-
-cv::Mat transferCode(const Level& f, const Level&) { return f.transfer; }
 
 cv::Mat finishSolutionDouble(const Prepared& p, const cv::Mat& x) {
   cv::Mat out;
