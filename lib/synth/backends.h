@@ -15,8 +15,6 @@
 
 namespace retex::synth_detail {
 
-// The synthesis driver's two backends: the device (kernels) and the host twins (retex::ref,
-// the bench's baseline). Same calls, same random numbers, so the same algorithm.
 struct DeviceBackend {
   using Image = cl::DeviceImage;
   using Field = Nnf;

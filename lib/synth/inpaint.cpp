@@ -374,12 +374,13 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     cv::distanceTransform(hole[l], depth, cv::DIST_L2, 3);
     const Image ddepth = be.upload(depth);
     const float quantile = l == 0 ? options.fine_weight_percentile : options.weight_percentile;
-    // One M-step: the completion weights of the current field, then the vote (hole pixels only).
-    auto mstep = [&](const Image& base) {
+    // The completion weights of the current field, then the vote where `mask` is set.
+    auto weightedVote = [&](const Image& base, const typename B::Mask& mask) {
       const float sigma2 = distanceQuantile(be.fieldMat(nnf), quantile);
       const typename B::Weights w = be.weights(nnf, ddepth, sigma2, options.confidence_gamma);
-      return be.voteWeighted(dsrc, nnf, w, p, base, vmask);
+      return be.voteWeighted(dsrc, nnf, w, p, base, mask);
     };
+    auto mstep = [&](const Image& base) { return weightedVote(base, vmask); };  // hole pixels only
     PatchMatchOptions pm;
     pm.patch_size = p;
     const bool coarsest = l == L - 1;
@@ -417,8 +418,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     for (int it = 0; it < em; ++it) {
       pm.iterations = options.pm_iterations > 0 ? options.pm_iterations : 2;
       pm.max_jump = 8;
-      const typename B::Field previous = nnf;
-      nnf = be.match(dsrc, dimg, pm, rng, in, &previous);
+      nnf = be.match(dsrc, dimg, pm, rng, in, &nnf);
       dimg = mstep(dimg);
     }
     if (l == 0) {
@@ -428,10 +428,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
         // The synthesis' continuation onto the known ring (all votes, no mask).
         cv::Mat ring;
         cv::dilate(hole[l], ring, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
-        const typename B::Mask rmask = be.byteMask(ring);
-        const float sigma2 = distanceQuantile(be.fieldMat(nnf), quantile);
-        const typename B::Weights w = be.weights(nnf, ddepth, sigma2, options.confidence_gamma);
-        continuation = be.download(be.voteWeighted(dsrc, nnf, w, p, dimg, rmask));
+        continuation = be.download(weightedVote(dimg, be.byteMask(ring)));
       }
       if (relabel) {
         // Shift-map style relabelling (expansionLabels), then each hole pixel copies its label.
@@ -510,7 +507,6 @@ InpaintResult inpaint(const cv::Mat& image, const cv::Mat& mask, const InpaintOp
   return inpaintWith(synth_detail::HostBackend{}, image, mask, options, seed, source_image);
 }
 }  // namespace ref
-
 
 float distanceQuantile(const NnfMat& nnf, float quantile) {
   RETEX_CHECK_ARG(quantile > 0.0f && quantile <= 1.0f, "quantile", "quantile must be in (0, 1], got {}", quantile);
