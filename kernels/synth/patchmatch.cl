@@ -66,18 +66,22 @@ inline float patch_ssd(__global const float4* tp, int tstride, __global const ha
   __global const float4* t = tp;
   for (int dy = -PR; dy <= PR; ++dy, t += tstride) {
     const size_t row = ((size_t)(cy + dy) * sw + (cx - PR)) * NF4;  // in half4 units
-    float4 ra = (float4)(0.0f), rb = (float4)(0.0f);
+    // Pairs of units as float8 (lo: even unit, hi: odd unit; one 8-lane source load and
+    // conversion per pair), the odd last unit into the even lanes.
+    __global const half* srow = sf + row * 4;
+    float8 r8 = (float8)(0.0f);
     int k = 0;
+#pragma unroll
     for (; k + 2 <= ROW_UNITS; k += 2) {
-      const float4 da = t[k] - vload_half4(row + k, sf), db = t[k + 1] - vload_half4(row + k + 1, sf);
-      ra += da * da;
-      rb += db * db;
+      const float8 d = (float8)(t[k], t[k + 1]) - vload_half8(0, srow + 4 * k);
+      r8 += d * d;
     }
+    float4 ra = r8.lo;
     if (k < ROW_UNITS) {
       const float4 da = t[k] - vload_half4(row + k, sf);
       ra += da * da;
     }
-    acc += ra + rb;
+    acc += ra + r8.hi;
     const float total = hsum4(acc);
     if (total >= best) return total;
   }
