@@ -259,6 +259,10 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
   __global const float4* tp = target_patch(tf, tw, x, y);
   const int tstride = TSTRIDE(tw);
   if (jump > 0) {
+    // A proposal equal to an earlier one of this pass is skipped: it was rejected or is
+    // the best already (the best only improves), so testing it again changes nothing.
+    int2 seen[4];
+    int n_seen = 0;
     for (int k = 0; k < 4; ++k) {
       const int dx = k == 0 ? -jump : (k == 1 ? jump : 0);
       const int dy = k == 2 ? -jump : (k == 3 ? jump : 0);
@@ -266,7 +270,12 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
       if (nx < 0 || ny < 0 || nx >= tw || ny >= th) continue;
       const int2 m = match_in[(size_t)ny * tw + nx];
       if (m.x < 0) continue;
-      try_candidate(tp, tstride, sf, sw, sh, valid, m.x - dx, m.y - dy, &best, &bd);
+      const int2 c = (int2)(m.x - dx, m.y - dy);
+      bool dup = false;
+      for (int j = 0; j < n_seen; ++j) dup = dup || (seen[j].x == c.x && seen[j].y == c.y);
+      if (dup) continue;
+      seen[n_seen++] = c;
+      try_candidate(tp, tstride, sf, sw, sh, valid, c.x, c.y, &best, &bd);
     }
   }
   for (int s = 0; s < n_random + n_local; ++s) {

@@ -1,6 +1,7 @@
 // C++ twin of kernels/synth/patchmatch.cl: the same passes, the same hash-based random
 // numbers and the same summation order (this file is compiled with -ffp-contract=off),
 // so on the same features it produces the same field as the kernels.
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -265,12 +266,17 @@ NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatch
           };
           if (s.jump > 0) {
             const int dxs[4] = {-s.jump, s.jump, 0, 0}, dys[4] = {0, 0, -s.jump, s.jump};
+            cv::Vec2i seen[4];  // proposals already tested in this pass (a repeat changes nothing)
+            int n_seen = 0;
             for (int k = 0; k < 4; ++k) {
               const int nx = x + dxs[k], ny = y + dys[k];
               if (nx < 0 || ny < 0 || nx >= tw || ny >= th) continue;
               const cv::Vec2i m = a.match.at<cv::Vec2i>(ny, nx);
               if (m[0] < 0) continue;
-              tryCandidate(m[0] - dxs[k], m[1] - dys[k]);
+              const cv::Vec2i c{m[0] - dxs[k], m[1] - dys[k]};
+              if (std::find(seen, seen + n_seen, c) != seen + n_seen) continue;
+              seen[n_seen++] = c;
+              tryCandidate(c[0], c[1]);
             }
           }
           for (int k = 0; k < s.n_random + s.n_local; ++k) {
