@@ -23,6 +23,9 @@ PACKAGES=(
   python3-imath
   # CGAL's 2D constrained Delaunay triangulation meshes the retexturing region (Guo et al. §3.1).
   libcgal-dev
+  # PNG / JPEG / TIFF I/O directly (lib/io/codecs.cpp) instead of through OpenCV's imgcodecs,
+  # whose GDAL dependency loads ~140 shared libraries (~0.1 s in every retex process).
+  libpng-dev libjpeg62-turbo-dev libtiff-dev
 )
 
 missing=()

@@ -19,6 +19,14 @@ retex_require(RETEX_CLHPP_INCLUDE "OpenCL C++ bindings (CL/opencl.hpp)" "opencl-
 
 find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs features2d calib3d video videoio photo)
 retex_require(OpenCV_FOUND "OpenCV 4" "libopencv-dev")
+# PNG / JPEG / TIFF files are read and written with these directly (lib/io/codecs.cpp):
+# OpenCV's imgcodecs loads GDAL and ~140 other shared libraries, ~0.1 s per process.
+find_package(PNG QUIET)
+retex_require(PNG_FOUND "libpng" "libpng-dev")
+find_package(JPEG QUIET)
+retex_require(JPEG_FOUND "libjpeg" "libjpeg62-turbo-dev")
+find_package(TIFF QUIET)
+retex_require(TIFF_FOUND "libtiff" "libtiff-dev")
 find_package(Eigen3 QUIET NO_MODULE)
 retex_require(Eigen3_FOUND "Eigen 3" "libeigen3-dev")
 find_package(OpenMesh QUIET)

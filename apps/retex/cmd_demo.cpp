@@ -9,7 +9,6 @@
 #include <cstdio>
 #include <iostream>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "cli_common.h"
@@ -38,13 +37,8 @@ double maxAbsDiff(const cv::Mat& a, const cv::Mat& b) {
 }
 
 cv::Mat decodeSample(const std::string& name) {
-  std::string_view bytes = sample::file(name);
-  cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data()));
-  cv::Mat bgra = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
-  RETEX_CHECK(!bgra.empty() && bgra.channels() == 4, "bundled sample {} is not an RGBA image", name);
-  cv::Mat rgba;
-  cv::cvtColor(bgra, rgba, cv::COLOR_BGRA2RGBA);
-  rgba.convertTo(rgba, CV_32F, 1.0 / 255.0);
+  const cv::Mat rgba = io::decodeImage(sample::file(name), "bundled sample " + name);
+  RETEX_CHECK(rgba.channels() == 4, "bundled sample {} is not an RGBA image", name);
   return rgba;
 }
 

@@ -7,11 +7,11 @@
 #include <sstream>
 #include <unordered_map>
 
-#include <opencv2/imgcodecs.hpp>
 #include <tiny_gltf.h>
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "io/codecs.h"
 #include "io/export.h"
 #include "io/image.h"
 
@@ -154,11 +154,9 @@ void exportGlb(const fs::path& glb_path, const Mesh& mesh, const std::vector<Mat
     gm.doubleSided = options.double_sided;
     if (c[3] < 1.0f || hasTranslucentAlpha(m.texture)) gm.alphaMode = "BLEND";
     if (!m.texture.empty()) {
-      std::vector<uchar> png;
-      if (!cv::imencode(".png", detail::textureForPng(m.texture, glb_path), png,
-                        {cv::IMWRITE_PNG_COMPRESSION, options.png_compression})) {
-        throw Error("PNG encoder failed for texture " + names[i], glb_path.string());
-      }
+      const std::string png_bytes =
+          detail::encodePng(detail::textureForPng(m.texture, glb_path), options.png_compression, glb_path);
+      const std::vector<uchar> png(png_bytes.begin(), png_bytes.end());
       if (sampler < 0) {
         tinygltf::Sampler s;
         s.magFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;

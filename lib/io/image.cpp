@@ -5,12 +5,12 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "io/codecs.h"
 #include "io/exr.h"
 #include "io/io_util.h"
 
@@ -121,8 +121,6 @@ cv::Mat toEncodable(const cv::Mat& rgb, int depth) {
     default: throw InvalidArgument(fmt::format("unsupported image depth {}", rgb.depth()), "image");
   }
   rgb.convertTo(scaled, depth, scale);  // saturating: clamps to [0, max]
-  if (scaled.channels() == 3) cv::cvtColor(scaled, scaled, cv::COLOR_RGB2BGR);
-  if (scaled.channels() == 4) cv::cvtColor(scaled, scaled, cv::COLOR_RGBA2BGRA);
   return scaled;
 }
 
@@ -153,39 +151,31 @@ cv::Mat applyChannelOptions(const cv::Mat& rgb_in, const ImageReadOptions& optio
 
 }  // namespace detail
 
+cv::Mat decodeImage(std::string_view bytes, const fs::path& subject, const ImageReadOptions& options) {
+  options.check();
+  RETEX_CHECK_INPUT(!bytes.empty(), subject.string(), "empty image data");
+  const Format format = sniff(bytes);
+  checkComplete(bytes, format, subject);
+  cv::Mat decoded;
+  switch (format) {
+    case Format::Png: decoded = detail::decodePng(bytes, subject); break;
+    case Format::Jpeg: decoded = detail::decodeJpeg(bytes, subject); break;  // EXIF orientation applied
+    case Format::Tiff: decoded = detail::decodeTiff(bytes, subject); break;
+    case Format::Exr:
+      throw InvalidInput("OpenEXR data can only be read from a file (readImage)", subject.string());
+    case Format::Other: throw InvalidInput("not a recognised image file (PNG, JPEG, TIFF or OpenEXR)", subject.string());
+  }
+  RETEX_CHECK_INPUT(!decoded.empty(), subject.string(), "corrupt or unsupported image file");
+  const int n = decoded.channels();
+  RETEX_CHECK_INPUT(n >= 1 && n <= 4, subject.string(), "unsupported channel count {}", n);
+  return detail::applyChannelOptions(detail::toFloatRgb(decoded), options, subject);
+}
+
 cv::Mat readImage(const fs::path& path, const ImageReadOptions& options) {
   options.check();
   const std::string bytes = detail::readInputFile(path);
-  const Format format = sniff(bytes);
-  if (format == Format::Exr) {
-    return detail::applyChannelOptions(fromExr(path), options, path);
-  }
-  checkComplete(bytes, format, path);
-
-  // JPEG: honour EXIF orientation (IMREAD_UNCHANGED would ignore it); keep gray as gray.
-  const int flags = format == Format::Jpeg ? (cv::IMREAD_ANYCOLOR | cv::IMREAD_ANYDEPTH)
-                                           : cv::IMREAD_UNCHANGED;
-  cv::Mat decoded;
-  try {
-    const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1,
-                         const_cast<char*>(bytes.data()));
-    decoded = cv::imdecode(buffer, flags);
-  } catch (const cv::Exception& e) {
-    throw InvalidInput(fmt::format("corrupt image file: {}", e.what()), path.string());
-  }
-  if (decoded.empty()) {
-    throw InvalidInput(format == Format::Other ? "not a recognised image file"
-                                               : "corrupt or unsupported image file",
-                       path.string());
-  }
-  const int n = decoded.channels();
-  RETEX_CHECK_INPUT(n >= 1 && n <= 4, path.string(), "unsupported channel count {}", n);
-  const int depth = decoded.depth();
-  RETEX_CHECK_INPUT(depth == CV_8U || depth == CV_16U || depth == CV_32F || depth == CV_64F,
-                    path.string(), "unsupported pixel depth (OpenCV depth {})", depth);
-  if (n == 3) cv::cvtColor(decoded, decoded, cv::COLOR_BGR2RGB);
-  if (n == 4) cv::cvtColor(decoded, decoded, cv::COLOR_BGRA2RGBA);
-  return detail::applyChannelOptions(detail::toFloatRgb(decoded), options, path);
+  if (sniff(bytes) == Format::Exr) return detail::applyChannelOptions(fromExr(path), options, path);
+  return decodeImage(bytes, path, options);
 }
 
 void writeImage(const fs::path& path, const cv::Mat& image, const ImageWriteOptions& options) {
@@ -212,36 +202,23 @@ void writeImage(const fs::path& path, const cv::Mat& image, const ImageWriteOpti
     return;
   }
 
-  std::vector<int> params;
-  int out_depth = CV_8U;
-  cv::Mat src = image;
-  if (ext == ".png") {
-    out_depth = options.sixteen_bit ? CV_16U : CV_8U;
-    params = {cv::IMWRITE_PNG_COMPRESSION, options.png_compression};
-  } else if (ext == ".jpg" || ext == ".jpeg") {
-    if (n == 4) {
-      log().warn("JPEG has no alpha channel; dropping it for {}", path.string());
-      cv::cvtColor(image, src, cv::COLOR_RGBA2RGB);
-    }
-    params = {cv::IMWRITE_JPEG_QUALITY, options.jpeg_quality};
-  } else if (ext == ".tif" || ext == ".tiff") {
-    out_depth = options.sixteen_bit ? CV_16U : CV_8U;
-  } else {
+  const bool jpeg = ext == ".jpg" || ext == ".jpeg";
+  const bool tiff = ext == ".tif" || ext == ".tiff";
+  if (ext != ".png" && !jpeg && !tiff) {
     throw InvalidInput(fmt::format("unsupported image extension '{}' (use .png, .jpg, .tif or .exr)",
                                    path.extension().string()),
                        path.string());
   }
-
-  const cv::Mat encodable = detail::toEncodable(src, out_depth);
-  std::vector<uchar> bytes;
-  try {
-    if (!cv::imencode(ext, encodable, bytes, params)) {
-      throw Error("image encoder failed", path.string());
-    }
-  } catch (const cv::Exception& e) {
-    throw Error(fmt::format("image encoder failed: {}", e.what()), path.string());
+  cv::Mat src = image;
+  if (jpeg && n == 4) {
+    log().warn("JPEG has no alpha channel; dropping it for {}", path.string());
+    cv::cvtColor(image, src, cv::COLOR_RGBA2RGB);
   }
-  writeFileAtomic(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+  const cv::Mat encodable = detail::toEncodable(src, !jpeg && options.sixteen_bit ? CV_16U : CV_8U);
+  const std::string bytes = jpeg ? detail::encodeJpeg(encodable, options.jpeg_quality, path)
+                            : tiff ? detail::encodeTiff(encodable, path)
+                                   : detail::encodePng(encodable, options.png_compression, path);
+  writeFileAtomic(path, bytes);
 }
 
 cv::Mat readMask(const fs::path& path) {

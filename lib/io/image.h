@@ -6,9 +6,11 @@
 // are divided by 255, 16-bit files by 65535; OpenEXR values are kept as stored).
 //
 // Formats come from the file name's extension: .png .jpg/.jpeg .tif/.tiff .exr
-// (OpenEXR goes through lib/io/exr.h, not OpenCV). Every bad input throws
+// (PNG, JPEG and TIFF through libpng, libjpeg-turbo and libtiff in lib/io/codecs.h,
+// OpenEXR through lib/io/exr.h; not OpenCV's imgcodecs). Every bad input throws
 // retex::InvalidInput with the path as subject; every output is written atomically.
 #include <filesystem>
+#include <string_view>
 
 #include <opencv2/core.hpp>
 
@@ -35,6 +37,9 @@ struct ImageWriteOptions {
 // truncated, corrupt or unrecognised file, and for an unsupported channel layout.
 cv::Mat readImage(const fs::path& path, const ImageReadOptions& options = {});
 
+// The same from image bytes in memory (PNG, JPEG or TIFF; `subject` names them in errors).
+cv::Mat decodeImage(std::string_view bytes, const fs::path& subject, const ImageReadOptions& options = {});
+
 // Writes `image` (CV_32F in [0,1] — clamped — or CV_8U / CV_16U; 1, 3 or 4 channels,
 // RGB(A) order) in the format given by the extension. Float data is quantized to
 // 8 bits (16 with options.sixteen_bit for PNG/TIFF); 8/16-bit data is converted when
@@ -56,7 +61,7 @@ namespace detail {
 // Converts an RGB(A)-order float/8/16-bit image to the project convention
 // (CV_32F, [0,1] for integer inputs); 2 channels = gray+alpha -> RGBA.
 cv::Mat toFloatRgb(const cv::Mat& rgb);
-// Float [0,1] (or 8/16-bit) RGB(A) image -> 8-bit (or 16-bit) BGR(A) ready for cv::imencode.
+// Float [0,1] (or 8/16-bit) RGB(A) image -> 8-bit (or 16-bit, `depth`) RGB(A) for the encoders (clamped).
 cv::Mat toEncodable(const cv::Mat& rgb, int depth);
 // Applies ImageReadOptions' channel rules to a float RGB(A) image.
 cv::Mat applyChannelOptions(const cv::Mat& rgb, const ImageReadOptions& options, const fs::path& subject);

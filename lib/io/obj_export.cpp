@@ -3,11 +3,11 @@
 #include <iterator>
 #include <set>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "io/codecs.h"
 #include "io/export.h"
 #include "io/image.h"
 #include "io/obj_detail.h"
@@ -76,12 +76,7 @@ cv::Mat textureForPng(const cv::Mat& texture, const fs::path& path) {
 namespace {
 
 std::string encodePng(const cv::Mat& texture, int compression, const fs::path& path) {
-  const cv::Mat bgr = detail::textureForPng(texture, path);
-  std::vector<uchar> bytes;
-  if (!cv::imencode(".png", bgr, bytes, {cv::IMWRITE_PNG_COMPRESSION, compression})) {
-    throw Error("PNG encoder failed", path.string());
-  }
-  return std::string(bytes.begin(), bytes.end());
+  return detail::encodePng(detail::textureForPng(texture, path), compression, path);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "io/codecs.h"
 #include "io/image.h"
 #include "io_test_util.h"
 #include "support/test_support.h"
@@ -238,4 +239,127 @@ TEST_CASE("real photos decode", "[io][image][data]") {
   if (fs::exists(data / "photos/opencv_fruits.jpg")) {
     CHECK(readImage(data / "photos/opencv_fruits.jpg").channels() == 3);
   }
+}
+
+namespace {
+
+// OpenCV's own decoding of a file, in the project convention (float, RGB(A) order).
+cv::Mat openCvRead(const fs::path& path) {
+  // JPEG: ANYCOLOR | ANYDEPTH, as UNCHANGED would ignore the EXIF orientation.
+  const bool jpeg = path.extension() == ".jpg";
+  cv::Mat m = cv::imread(path.string(), jpeg ? cv::IMREAD_ANYCOLOR | cv::IMREAD_ANYDEPTH : cv::IMREAD_UNCHANGED);
+  REQUIRE(!m.empty());
+  if (m.channels() == 3) cv::cvtColor(m, m, cv::COLOR_BGR2RGB);
+  if (m.channels() == 4) cv::cvtColor(m, m, cv::COLOR_BGRA2RGBA);
+  return detail::toFloatRgb(m);
+}
+
+}  // namespace
+
+TEST_CASE("the PNG, JPEG and TIFF codecs decode what OpenCV wrote as OpenCV does", "[io][image]") {
+  const auto dir = freshTempDir("io_codecs_vs_opencv");
+  cv::RNG rng(7);
+  struct Case {
+    std::string name;
+    int type;
+    std::vector<int> params;
+  };
+  const std::vector<Case> cases{{"g8.png", CV_8UC1, {}},         {"g16.png", CV_16UC1, {}},
+                                {"c16.png", CV_16UC3, {}},       {"c8a.png", CV_8UC4, {}},
+                                {"bilevel.png", CV_8UC1, {cv::IMWRITE_PNG_BILEVEL, 1}},
+                                {"c8.jpg", CV_8UC3, {cv::IMWRITE_JPEG_QUALITY, 80}},
+                                {"g8.jpg", CV_8UC1, {}},         {"g8.tif", CV_8UC1, {}},
+                                {"c16.tif", CV_16UC3, {}},       {"c8a.tif", CV_8UC4, {}},
+                                {"f32.tif", CV_32FC3, {}}};
+  for (const Case& c : cases) {
+    CAPTURE(c.name);
+    // Odd sizes, smooth content plus noise (JPEG blocks, PNG filters, TIFF strips all exercised).
+    cv::Mat img(37, 53, c.type);
+    rng.fill(img, cv::RNG::UNIFORM, 0, CV_MAT_DEPTH(c.type) == CV_16U ? 65535 : CV_MAT_DEPTH(c.type) == CV_32F ? 1 : 255);
+    if (c.name == "bilevel.png") img = (img > 127);
+    REQUIRE(cv::imwrite((dir / c.name).string(), img, c.params));
+    const cv::Mat ours = readImage(dir / c.name), theirs = openCvRead(dir / c.name);
+    REQUIRE(ours.size() == theirs.size());
+    REQUIRE(ours.channels() == theirs.channels());
+    CHECK(maxAbsDiff(ours, theirs) == 0.0);
+  }
+}
+
+TEST_CASE("files the codecs write decode in OpenCV to the same values", "[io][image]") {
+  const auto dir = freshTempDir("io_codecs_written");
+  for (int channels : {1, 3, 4}) {
+    const cv::Mat img = gradientRgb(channels == 1 ? 3 : channels);
+    cv::Mat src = img;
+    if (channels == 1) cv::cvtColor(img, src, cv::COLOR_RGB2GRAY);
+    for (const char* ext : {".png", ".tif"})
+      for (bool sixteen : {false, true}) {
+        const fs::path p = dir / (std::to_string(channels) + (sixteen ? "_16" : "_8") + ext);
+        ImageWriteOptions o;
+        o.sixteen_bit = sixteen;
+        writeImage(p, src, o);
+        CAPTURE(p.filename().string());
+        if (channels == 4 && std::string(ext) == ".tif") {
+          // OpenCV reads 8-bit RGBA TIFF through libtiff's RGBA interface, which premultiplies
+          // unassociated alpha; the file stores straight colour, as the tag says.
+          CHECK(maxAbsDiff(readImage(p), src) <= (sixteen ? 0.5 / 65535.0 : 0.5 / 255.0) + 1e-6);
+          continue;
+        }
+        const cv::Mat back = openCvRead(p);
+        CHECK(back.channels() == channels);
+        CHECK(maxAbsDiff(back, src) <= (sixteen ? 0.5 / 65535.0 : 0.5 / 255.0) + 1e-6);
+        CHECK(maxAbsDiff(readImage(p), back) == 0.0);
+      }
+  }
+  writeImage(dir / "c.jpg", gradientRgb());
+  CHECK(maxAbsDiff(readImage(dir / "c.jpg"), openCvRead(dir / "c.jpg")) == 0.0);
+}
+
+TEST_CASE("JPEG EXIF orientation is applied as OpenCV applies it", "[io][image]") {
+  const auto dir = freshTempDir("io_exif");
+  cv::Mat img(6, 10, CV_8UC3);
+  cv::RNG(3).fill(img, cv::RNG::UNIFORM, 0, 255);
+  std::vector<uchar> plain;
+  REQUIRE(cv::imencode(".jpg", img, plain, {cv::IMWRITE_JPEG_QUALITY, 100}));
+  for (int orientation = 1; orientation <= 8; ++orientation) {
+    // An APP1 segment right after SOI: "Exif\0\0", a little-endian TIFF header, IFD0 with
+    // one entry (0x0112 Orientation, SHORT, 1 value).
+    std::string app1("Exif\0\0", 6);
+    app1 += std::string("II*\0\x08\0\0\0", 8);
+    app1 += std::string("\x01\0", 2);
+    app1 += std::string("\x12\x01\x03\0\x01\0\0\0", 8);
+    app1 += char(orientation);
+    app1 += std::string("\0\0\0", 3);
+    app1 += std::string("\0\0\0\0", 4);
+    const std::size_t len = app1.size() + 2;
+    std::string bytes(reinterpret_cast<const char*>(plain.data()), 2);
+    bytes += "\xff\xe1";
+    bytes += char(len >> 8);
+    bytes += char(len & 0xff);
+    bytes += app1;
+    bytes.append(reinterpret_cast<const char*>(plain.data()) + 2, plain.size() - 2);
+    const fs::path p = dir / ("o" + std::to_string(orientation) + ".jpg");
+    writeBytes(p, bytes);
+    CAPTURE(orientation);
+    CHECK(detail::exifOrientation(app1) == orientation);
+    const cv::Mat ours = readImage(p), theirs = openCvRead(p);
+    REQUIRE(ours.size() == theirs.size());
+    CHECK(ours.size() == (orientation >= 5 ? cv::Size(6, 10) : cv::Size(10, 6)));
+    CHECK(maxAbsDiff(ours, theirs) == 0.0);
+  }
+}
+
+TEST_CASE("corrupt JPEG and TIFF data is rejected with InvalidInput", "[io][image]") {
+  const auto dir = freshTempDir("io_corrupt_codecs");
+  writeImage(dir / "good.jpg", gradientRgb());
+  writeImage(dir / "good.tif", gradientRgb());
+  const std::string jpg = readBytes(dir / "good.jpg"), tif = readBytes(dir / "good.tif");
+  // SOI, then garbage, then an EOI so only the decoder can tell.
+  writeBytes(dir / "garbage.jpg", jpg.substr(0, 4) + std::string(300, '\x5a') + "\xff\xd9");
+  REQUIRE_INVALID_INPUT(readImage(dir / "garbage.jpg"), "corrupt");
+  writeBytes(dir / "garbage.tif", tif.substr(0, 8) + std::string(64, '\x7f'));
+  REQUIRE_INVALID_INPUT(readImage(dir / "garbage.tif"), "corrupt");
+  writeBytes(dir / "header.tif", tif.substr(0, 4));
+  REQUIRE_INVALID_INPUT(readImage(dir / "header.tif"), "corrupt");
+  // decodeImage from memory names its subject.
+  REQUIRE_INVALID_INPUT(decodeImage(std::string_view("not an image"), "memory sample"), "not a recognised image");
 }
