@@ -277,9 +277,13 @@ std::vector<Case> emCases() {
                          if (const std::string f = rest.substr(0, at); !f.empty()) files.push_back(f);
                        }
                      }
+                     // Longer side the images are scaled to (RETEX_BENCH_INPAINT_SIDE, default 192).
+                     double side_px = 192.0;
+                     if (const char* e = std::getenv("RETEX_BENCH_INPAINT_SIDE")) side_px = std::max(32.0, std::atof(e));
+                     j["longer_side"] = side_px;
                      for (const std::string& file : files) {
                        cv::Mat im = io::readImage(dataDir() / file, ro), img;
-                       const double f = 192.0 / std::max(im.cols, im.rows);
+                       const double f = side_px / std::max(im.cols, im.rows);
                        cv::resize(im, img, {}, f, f, cv::INTER_AREA);
                        for (int kind = 0; kind < 2; ++kind) {
                          const int side = std::min(img.cols, img.rows) / 4;
