@@ -401,11 +401,29 @@ cv::Mat decodeTiff(std::string_view bytes, const fs::path& subject) {
   if (plain) {
     const int depth = bps == 8 ? CV_8U : bps == 16 ? CV_16U : CV_32F;
     cv::Mat img(int(h), int(w), CV_MAKETYPE(depth, spp));
-    RETEX_CHECK_INPUT(TIFFScanlineSize64(tif) == std::uint64_t(img.step[0]), subject.string(),
-                      "corrupt image file: TIFF scanline size");
-    for (std::uint32_t y = 0; y < h; ++y)
-      if (TIFFReadScanline(tif, img.ptr(int(y)), y, 0) < 0)
-        throw InvalidInput("corrupt image file: TIFF: " + tiffMessage("read error"), subject.string());
+    if (TIFFIsTiled(tif)) {
+      // Tiles: each decoded into a tile buffer and copied into place (edge tiles clipped).
+      std::uint32_t tw = 0, th = 0;
+      TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw);
+      TIFFGetField(tif, TIFFTAG_TILELENGTH, &th);
+      RETEX_CHECK_INPUT(tw > 0 && th > 0 && std::uint64_t(tw) * th <= kMaxPixels &&
+                            TIFFTileSize64(tif) == std::uint64_t(tw) * th * img.elemSize(),
+                        subject.string(), "corrupt image file: TIFF tile size");
+      cv::Mat tile(int(th), int(tw), img.type());
+      for (std::uint32_t ty = 0; ty < h; ty += th)
+        for (std::uint32_t tx = 0; tx < w; tx += tw) {
+          if (TIFFReadTile(tif, tile.data, tx, ty, 0, 0) < 0)
+            throw InvalidInput("corrupt image file: TIFF: " + tiffMessage("read error"), subject.string());
+          const cv::Rect r(int(tx), int(ty), int(std::min(tw, w - tx)), int(std::min(th, h - ty)));
+          tile(cv::Rect(0, 0, r.width, r.height)).copyTo(img(r));
+        }
+    } else {
+      RETEX_CHECK_INPUT(TIFFScanlineSize64(tif) == std::uint64_t(img.step[0]), subject.string(),
+                        "corrupt image file: TIFF scanline size");
+      for (std::uint32_t y = 0; y < h; ++y)
+        if (TIFFReadScanline(tif, img.ptr(int(y)), y, 0) < 0)
+          throw InvalidInput("corrupt image file: TIFF: " + tiffMessage("read error"), subject.string());
+    }
     if (photometric == PHOTOMETRIC_MINISWHITE && depth != CV_32F) {
       cv::Mat inverted;
       cv::bitwise_not(img, inverted);

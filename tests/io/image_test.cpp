@@ -1,6 +1,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <png.h>
+#include <tiffio.h>
+
 #include "io/codecs.h"
 #include "io/image.h"
 #include "io_test_util.h"
@@ -362,4 +365,99 @@ TEST_CASE("corrupt JPEG and TIFF data is rejected with InvalidInput", "[io][imag
   REQUIRE_INVALID_INPUT(readImage(dir / "header.tif"), "corrupt");
   // decodeImage from memory names its subject.
   REQUIRE_INVALID_INPUT(decodeImage(std::string_view("not an image"), "memory sample"), "not a recognised image");
+}
+
+namespace {
+
+// A PNG written with libpng directly (palette with transparency, or Adam7-interlaced RGB):
+// layouts OpenCV's writer does not produce.
+std::string libpngFile(bool palette, bool interlaced) {
+  std::string out;
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png_create_info_struct(png);
+  if (setjmp(png_jmpbuf(png))) return {};
+  png_set_write_fn(
+      png, &out, [](png_structp p, png_bytep d, png_size_t n) {
+        static_cast<std::string*>(png_get_io_ptr(p))->append(reinterpret_cast<const char*>(d), n);
+      },
+      nullptr);
+  const int w = 9, h = 7;
+  png_set_IHDR(png, info, w, h, 8, palette ? PNG_COLOR_TYPE_PALETTE : PNG_COLOR_TYPE_RGB,
+               interlaced ? PNG_INTERLACE_ADAM7 : PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
+               PNG_FILTER_TYPE_DEFAULT);
+  png_color colours[3] = {{255, 0, 0}, {0, 128, 0}, {10, 20, 250}};
+  png_byte alpha[3] = {255, 64, 0};
+  if (palette) {
+    png_set_PLTE(png, info, colours, 3);
+    png_set_tRNS(png, info, alpha, 3, nullptr);
+  }
+  png_write_info(png, info);
+  std::vector<png_byte> rows(std::size_t(w) * h * 3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      png_byte* px = &rows[(std::size_t(y) * w + x) * 3];
+      if (palette) {
+        px[0] = png_byte((x + y) % 3);
+      } else {
+        px[0] = png_byte(x * 20);
+        px[1] = png_byte(y * 30);
+        px[2] = png_byte(200 - x * 10);
+      }
+    }
+  std::vector<png_bytep> ptrs(h);
+  for (int y = 0; y < h; ++y) ptrs[std::size_t(y)] = &rows[std::size_t(y) * w * (palette ? 1 : 3)];
+  if (palette)  // one byte per pixel: repack
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) rows[std::size_t(y) * w + x] = png_byte((x + y) % 3);
+  png_write_image(png, ptrs.data());
+  png_write_end(png, nullptr);
+  png_destroy_write_struct(&png, &info);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("palette, transparent and interlaced PNGs and tiled TIFFs decode", "[io][image]") {
+  const auto dir = freshTempDir("io_png_tiff_layouts");
+  writeBytes(dir / "palette.png", libpngFile(true, false));
+  const cv::Mat pal = readImage(dir / "palette.png");
+  REQUIRE(pal.channels() == 4);  // tRNS -> alpha
+  CHECK(pal.at<cv::Vec4f>(0, 0) == cv::Vec4f(1, 0, 0, 1));
+  CHECK(pal.at<cv::Vec4f>(0, 1)[1] == Approx(128 / 255.0));
+  CHECK(pal.at<cv::Vec4f>(0, 1)[3] == Approx(64 / 255.0));
+  CHECK(pal.at<cv::Vec4f>(0, 2)[3] == 0.0f);
+  CHECK(maxAbsDiff(pal, openCvRead(dir / "palette.png")) == 0.0);
+  writeBytes(dir / "adam7.png", libpngFile(false, true));
+  const cv::Mat ad = readImage(dir / "adam7.png");
+  REQUIRE(ad.size() == cv::Size(9, 7));
+  CHECK(ad.at<cv::Vec3f>(6, 8)[0] == Approx(160 / 255.0));
+  CHECK(ad.at<cv::Vec3f>(6, 8)[1] == Approx(180 / 255.0));
+  CHECK(maxAbsDiff(ad, openCvRead(dir / "adam7.png")) == 0.0);
+
+  // 16-bit RGB in 16x16 tiles over a 37x21 image (edge tiles clipped).
+  cv::Mat img(21, 37, CV_16UC3);
+  cv::RNG(5).fill(img, cv::RNG::UNIFORM, 0, 65535);
+  const std::string path = (dir / "tiled.tif").string();
+  TIFF* tif = TIFFOpen(path.c_str(), "w");
+  REQUIRE(tif != nullptr);
+  TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, 37u);
+  TIFFSetField(tif, TIFFTAG_IMAGELENGTH, 21u);
+  TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, 3);
+  TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, 16);
+  TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_RGB);
+  TIFFSetField(tif, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+  TIFFSetField(tif, TIFFTAG_TILEWIDTH, 16u);
+  TIFFSetField(tif, TIFFTAG_TILELENGTH, 16u);
+  cv::Mat tile(16, 16, CV_16UC3);
+  for (int ty = 0; ty < 21; ty += 16)
+    for (int tx = 0; tx < 37; tx += 16) {
+      tile.setTo(0);
+      const cv::Rect r(tx, ty, std::min(16, 37 - tx), std::min(16, 21 - ty));
+      img(r).copyTo(tile(cv::Rect(0, 0, r.width, r.height)));
+      REQUIRE(TIFFWriteTile(tif, tile.data, std::uint32_t(tx), std::uint32_t(ty), 0, 0) >= 0);
+    }
+  TIFFClose(tif);
+  const cv::Mat back = readImage(dir / "tiled.tif");
+  REQUIRE(back.size() == img.size());
+  CHECK(maxAbsDiff(back, detail::toFloatRgb(img)) == 0.0);
 }
