@@ -347,13 +347,14 @@ cv::Mat decodeJpeg(std::string_view bytes, const fs::path& subject) {
   c.in = bytes;
   if (!jpegDecodeRaw(&c)) throw InvalidInput("corrupt image file: JPEG: " + c.error, subject.string());
   if (c.cmyk) {
-    // Adobe CMYK (stored inverted, as Photoshop writes it): R = C K / 255, ...
+    // Adobe CMYK (stored inverted, as Photoshop writes it): R ~ C K / 255, in OpenCV's
+    // integer form (K - ((255 - C) K >> 8)) so both decoders give the same values.
     cv::Mat rgb(c.image.size(), CV_8UC3);
     for (int y = 0; y < rgb.rows; ++y) {
       const uchar* s = c.image.ptr<uchar>(y);
       uchar* d = rgb.ptr<uchar>(y);
       for (int x = 0; x < rgb.cols; ++x, s += 4, d += 3)
-        for (int k = 0; k < 3; ++k) d[k] = uchar((s[k] * s[3] + 127) / 255);
+        for (int k = 0; k < 3; ++k) d[k] = uchar(s[3] - (((255 - s[k]) * s[3]) >> 8));
     }
     c.image = rgb;
   }

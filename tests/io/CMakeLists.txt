@@ -7,4 +7,4 @@ retex_add_test(NAME io_tests
     ply_off_test.cpp
     export_test.cpp
     robustness_test.cpp
-  LIBS retex_io OpenEXR::OpenEXR TinyGLTF::TinyGLTF PNG::PNG TIFF::TIFF)
+  LIBS retex_io OpenEXR::OpenEXR TinyGLTF::TinyGLTF PNG::PNG JPEG::JPEG TIFF::TIFF)

@@ -1,6 +1,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <cstdio>
+#include <cstdlib>
+
+#include <jpeglib.h>
 #include <png.h>
 #include <tiffio.h>
 
@@ -460,4 +464,38 @@ TEST_CASE("palette, transparent and interlaced PNGs and tiled TIFFs decode", "[i
   const cv::Mat back = readImage(dir / "tiled.tif");
   REQUIRE(back.size() == img.size());
   CHECK(maxAbsDiff(back, detail::toFloatRgb(img)) == 0.0);
+}
+
+TEST_CASE("CMYK JPEGs decode to RGB as OpenCV decodes them", "[io][image]") {
+  const auto dir = freshTempDir("io_cmyk");
+  const int w = 19, h = 11;
+  std::vector<unsigned char> cmyk(std::size_t(w) * h * 4);
+  cv::RNG rng(9);
+  for (auto& v : cmyk) v = static_cast<unsigned char>(rng.uniform(0, 256));
+  jpeg_compress_struct cinfo;
+  jpeg_error_mgr err;
+  cinfo.err = jpeg_std_error(&err);
+  jpeg_create_compress(&cinfo);
+  unsigned char* mem = nullptr;
+  unsigned long size = 0;
+  jpeg_mem_dest(&cinfo, &mem, &size);
+  cinfo.image_width = w;
+  cinfo.image_height = h;
+  cinfo.input_components = 4;
+  cinfo.in_color_space = JCS_CMYK;
+  jpeg_set_defaults(&cinfo);
+  jpeg_set_quality(&cinfo, 95, TRUE);
+  jpeg_start_compress(&cinfo, TRUE);
+  while (cinfo.next_scanline < cinfo.image_height) {
+    JSAMPROW row = &cmyk[std::size_t(cinfo.next_scanline) * w * 4];
+    jpeg_write_scanlines(&cinfo, &row, 1);
+  }
+  jpeg_finish_compress(&cinfo);
+  jpeg_destroy_compress(&cinfo);
+  writeBytes(dir / "cmyk.jpg", std::string(reinterpret_cast<const char*>(mem), size));
+  std::free(mem);
+  const cv::Mat ours = readImage(dir / "cmyk.jpg");
+  REQUIRE(ours.channels() == 3);
+  REQUIRE(ours.size() == cv::Size(w, h));
+  CHECK(maxAbsDiff(ours, openCvRead(dir / "cmyk.jpg")) == 0.0);
 }
