@@ -137,6 +137,14 @@ void jpegErrorExit(j_common_ptr cinfo) {
 }
 void jpegSilent(j_common_ptr) {}
 
+// The error manager of one libjpeg call: errors longjmp to err.jump, warnings are dropped.
+jpeg_error_mgr* jpegErrors(JpegError& err) {
+  jpeg_error_mgr* m = jpeg_std_error(&err.mgr);
+  err.mgr.error_exit = jpegErrorExit;
+  err.mgr.output_message = jpegSilent;
+  return m;
+}
+
 struct JpegContext {
   std::string_view in;
   cv::Mat image;
@@ -148,17 +156,18 @@ struct JpegContext {
   std::string error;
 };
 
+// After a longjmp: keeps the message and frees the (de)compressor.
+bool jpegFailed(JpegContext* c, const JpegError& err, j_common_ptr cinfo) {
+  c->error = err.message;
+  jpeg_destroy(cinfo);
+  return false;
+}
+
 bool jpegDecodeRaw(JpegContext* c) {
   jpeg_decompress_struct cinfo;
   JpegError err;
-  cinfo.err = jpeg_std_error(&err.mgr);
-  err.mgr.error_exit = jpegErrorExit;
-  err.mgr.output_message = jpegSilent;
-  if (setjmp(err.jump)) {
-    c->error = err.message;
-    jpeg_destroy_decompress(&cinfo);
-    return false;
-  }
+  cinfo.err = jpegErrors(err);
+  if (setjmp(err.jump)) return jpegFailed(c, err, reinterpret_cast<j_common_ptr>(&cinfo));
   jpeg_create_decompress(&cinfo);
   jpeg_mem_src(&cinfo, reinterpret_cast<const unsigned char*>(c->in.data()), static_cast<unsigned long>(c->in.size()));
   jpeg_save_markers(&cinfo, JPEG_APP0 + 1, 0xffff);
@@ -197,14 +206,8 @@ bool jpegDecodeRaw(JpegContext* c) {
 bool jpegEncodeRaw(JpegContext* c) {
   jpeg_compress_struct cinfo;
   JpegError err;
-  cinfo.err = jpeg_std_error(&err.mgr);
-  err.mgr.error_exit = jpegErrorExit;
-  err.mgr.output_message = jpegSilent;
-  if (setjmp(err.jump)) {
-    c->error = err.message;
-    jpeg_destroy_compress(&cinfo);
-    return false;
-  }
+  cinfo.err = jpegErrors(err);
+  if (setjmp(err.jump)) return jpegFailed(c, err, reinterpret_cast<j_common_ptr>(&cinfo));
   jpeg_create_compress(&cinfo);
   jpeg_mem_dest(&cinfo, &c->out, &c->out_size);
   cinfo.image_width = JDIMENSION(c->image.cols);
