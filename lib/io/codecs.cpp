@@ -289,6 +289,15 @@ TIFF* openMem(MemFile& f, const char* mode) {
 
 std::string tiffMessage(const char* fallback) { return tiff_error.empty() ? fallback : tiff_error; }
 
+// Reads a strip-organized image's scanlines into `img` (whose rows must be one scanline each).
+void readScanlines(TIFF* tif, cv::Mat& img, const fs::path& subject) {
+  RETEX_CHECK_INPUT(TIFFScanlineSize64(tif) == std::uint64_t(img.step[0]), subject.string(),
+                    "corrupt image file: TIFF scanline size");
+  for (int y = 0; y < img.rows; ++y)
+    if (TIFFReadScanline(tif, img.ptr(y), std::uint32_t(y), 0) < 0)
+      throw InvalidInput("corrupt image file: TIFF: " + tiffMessage("read error"), subject.string());
+}
+
 }  // namespace
 
 int exifOrientation(std::string_view app1) {
@@ -382,21 +391,16 @@ cv::Mat decodeTiff(std::string_view bytes, const fs::path& subject) {
   TIFFGetFieldDefaulted(tif, TIFFTAG_PLANARCONFIG, &planar);
   TIFFGetField(tif, TIFFTAG_PHOTOMETRIC, &photometric);
   RETEX_CHECK_INPUT(w > 0 && h > 0, subject.string(), "corrupt image file: TIFF without a size");
+  RETEX_CHECK_INPUT(std::uint64_t(w) * h <= kMaxPixels, subject.string(), "TIFF image {}x{} is too large", w, h);
   if (photometric == PHOTOMETRIC_LOGLUV && spp == 3) {
     // SGI LogLuv (what OpenCV writes for 3-channel float): libtiff decodes it to CIE XYZ floats.
-    RETEX_CHECK_INPUT(std::uint64_t(w) * h <= kMaxPixels, subject.string(), "TIFF image {}x{} is too large", w, h);
     TIFFSetField(tif, TIFFTAG_SGILOGDATAFMT, SGILOGDATAFMT_FLOAT);
     cv::Mat xyz(int(h), int(w), CV_32FC3);
-    RETEX_CHECK_INPUT(TIFFScanlineSize64(tif) == std::uint64_t(xyz.step[0]), subject.string(),
-                      "corrupt image file: TIFF scanline size");
-    for (std::uint32_t y = 0; y < h; ++y)
-      if (TIFFReadScanline(tif, xyz.ptr(int(y)), y, 0) < 0)
-        throw InvalidInput("corrupt image file: TIFF: " + tiffMessage("read error"), subject.string());
+    readScanlines(tif, xyz, subject);
     cv::Mat rgb;
     cv::cvtColor(xyz, rgb, cv::COLOR_XYZ2RGB);
     return rgb;
   }
-  RETEX_CHECK_INPUT(std::uint64_t(w) * h <= kMaxPixels, subject.string(), "TIFF image {}x{} is too large", w, h);
   const bool plain = planar == PLANARCONFIG_CONTIG && spp >= 1 && spp <= 4 &&
                      (photometric == PHOTOMETRIC_MINISBLACK || photometric == PHOTOMETRIC_MINISWHITE ||
                       photometric == PHOTOMETRIC_RGB) &&
@@ -422,11 +426,7 @@ cv::Mat decodeTiff(std::string_view bytes, const fs::path& subject) {
           tile(cv::Rect(0, 0, r.width, r.height)).copyTo(img(r));
         }
     } else {
-      RETEX_CHECK_INPUT(TIFFScanlineSize64(tif) == std::uint64_t(img.step[0]), subject.string(),
-                        "corrupt image file: TIFF scanline size");
-      for (std::uint32_t y = 0; y < h; ++y)
-        if (TIFFReadScanline(tif, img.ptr(int(y)), y, 0) < 0)
-          throw InvalidInput("corrupt image file: TIFF: " + tiffMessage("read error"), subject.string());
+      readScanlines(tif, img, subject);
     }
     if (photometric == PHOTOMETRIC_MINISWHITE && depth != CV_32F) {
       cv::Mat inverted;
@@ -453,10 +453,7 @@ cv::Mat decodeTiff(std::string_view bytes, const fs::path& subject) {
   const bool alpha = TIFFGetField(tif, TIFFTAG_EXTRASAMPLES, &extra, &extra_types) && extra > 0;
   if (alpha) return rgba;
   cv::Mat rgb;
-  std::vector<cv::Mat> planes;
-  cv::split(rgba, planes);
-  planes.pop_back();
-  cv::merge(planes, rgb);
+  cv::cvtColor(rgba, rgb, cv::COLOR_RGBA2RGB);
   return rgb;
 }
 

@@ -57,8 +57,9 @@ namespace detail {
 std::vector<std::string> exportMaterialNames(const Mesh& mesh, const std::vector<Material>& materials);
 // Checks the mesh/material pairing; throws InvalidArgument.
 void checkExportInputs(const Mesh& mesh, const std::vector<Material>& materials, const fs::path& path);
-// A texture as 8-bit BGR(A) ready for PNG encoding (gray is expanded to 3 channels).
-cv::Mat textureForPng(const cv::Mat& texture, const fs::path& path);
+// A texture encoded as an 8-bit RGB(A) PNG (gray is expanded to 3 channels); `path` names
+// it in errors.
+std::string texturePng(const cv::Mat& texture, int compression, const fs::path& path);
 }  // namespace detail
 
 }  // namespace retex::io

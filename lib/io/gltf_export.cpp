@@ -11,7 +11,6 @@
 
 #include "core/error.h"
 #include "core/fs.h"
-#include "io/codecs.h"
 #include "io/export.h"
 #include "io/image.h"
 
@@ -93,7 +92,7 @@ class GlbBuilder {
     return static_cast<int>(model_.accessors.size()) - 1;
   }
 
-  int addPngImage(const std::vector<uchar>& png, const std::string& name) {
+  int addPngImage(const std::string& png, const std::string& name) {
     tinygltf::Image image;
     image.name = name;
     image.mimeType = "image/png";
@@ -154,9 +153,7 @@ void exportGlb(const fs::path& glb_path, const Mesh& mesh, const std::vector<Mat
     gm.doubleSided = options.double_sided;
     if (c[3] < 1.0f || hasTranslucentAlpha(m.texture)) gm.alphaMode = "BLEND";
     if (!m.texture.empty()) {
-      const std::string png_bytes =
-          detail::encodePng(detail::textureForPng(m.texture, glb_path), options.png_compression, glb_path);
-      const std::vector<uchar> png(png_bytes.begin(), png_bytes.end());
+      const std::string png = detail::texturePng(m.texture, options.png_compression, glb_path);
       if (sampler < 0) {
         tinygltf::Sampler s;
         s.magFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;

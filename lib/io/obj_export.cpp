@@ -64,22 +64,13 @@ void checkExportInputs(const Mesh& mesh, const std::vector<Material>& materials,
   }
 }
 
-cv::Mat textureForPng(const cv::Mat& texture, const fs::path& path) {
-  (void)path;
+std::string texturePng(const cv::Mat& texture, int compression, const fs::path& path) {
   cv::Mat rgb = texture;
   if (rgb.channels() == 1) cv::cvtColor(texture, rgb, cv::COLOR_GRAY2RGB);
-  return toEncodable(rgb, CV_8U);
+  return encodePng(toEncodable(rgb, CV_8U), compression, path);
 }
 
 }  // namespace detail
-
-namespace {
-
-std::string encodePng(const cv::Mat& texture, int compression, const fs::path& path) {
-  return detail::encodePng(detail::textureForPng(texture, path), compression, path);
-}
-
-}  // namespace
 
 void exportObj(const fs::path& obj_path, const Mesh& mesh, const std::vector<Material>& materials,
                const ExportOptions& options) {
@@ -99,7 +90,7 @@ void exportObj(const fs::path& obj_path, const Mesh& mesh, const std::vector<Mat
                    c[3]);
     if (!m.texture.empty()) {
       const std::string png = fmt::format("{}_{}.png", stem, names[i]);
-      writeFileAtomic(dir / png, encodePng(m.texture, options.png_compression, dir / png));
+      writeFileAtomic(dir / png, detail::texturePng(m.texture, options.png_compression, dir / png));
       fmt::format_to(it, "map_Kd {}\n", png);
     }
   }
