@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <iostream>
+#include <limits>
 
 #include <CLI/CLI.hpp>
 
@@ -11,7 +12,9 @@
 
 namespace retex::bench {
 
+// reps <= 0: not measured, NaN (null in the JSON), fn not called.
 double medianMs(int reps, const std::function<void()>& fn) {
+  if (reps <= 0) return std::numeric_limits<double>::quiet_NaN();
   std::vector<double> t;
   for (int i = 0; i < reps; ++i) {
     auto a = std::chrono::steady_clock::now();
@@ -23,6 +26,7 @@ double medianMs(int reps, const std::function<void()>& fn) {
 }
 
 double medianKernelMs(int reps, const std::function<::cl::Event()>& launch) {
+  if (reps <= 0) return std::numeric_limits<double>::quiet_NaN();
   launch().wait();  // warm-up (program build, first-touch allocation)
   std::vector<double> t;
   for (int i = 0; i < reps; ++i) t.push_back(cl::eventMs(launch()));
@@ -62,8 +66,8 @@ int main(int argc, char** argv) {
   app.add_option("--device", device, "OpenCL device (auto|cpu|gpu|P:D|substring)");
   app.add_option("--filter", cfg.filter, "Only cases whose name contains this");
   app.add_option("--sizes", cfg.sizes, "Square image sides")->delimiter(',');
-  app.add_option("--reps", cfg.reps, "Kernel repetitions (median)");
-  app.add_option("--twin-reps", cfg.twin_reps, "Twin/OpenCV repetitions (median)");
+  app.add_option("--reps", cfg.reps, "Kernel repetitions (median)")->check(CLI::PositiveNumber);
+  app.add_option("--twin-reps", cfg.twin_reps, "Twin/OpenCV repetitions (median; 0 = twins not run, null in the JSON)")->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
   try {
     auto ctx = retex::cl::Context::create(device, "--device");
