@@ -56,7 +56,7 @@ __kernel void pm_pad(__global const half* feat, int w, int h, __global float4* o
 // lane-wise order.
 inline float hsum4(float4 v) { return (v.x + v.z) + (v.y + v.w); }
 inline float hsum8(float8 v) { return hsum4(v.lo + v.hi); }
-inline float hsum16(float16 v) { return hsum8(v.lo + v.hi); }
+// (No float16 function argument: on x86 without AVX-512 clang warns that it changes the ABI.)
 
 #define ROW_UNITS (PATCH_SIZE * NF4)
 
@@ -114,8 +114,8 @@ inline bool below_bound(__global const float16* sdesc, __global const float2* sn
   if (bd == INFINITY) return true;
   float lb = 0.0f;
   for (int f = 0; f < NF4; ++f) {
-    const float16 d = sdesc[ci * NF4 + f] - td[f];
-    lb += hsum16(d * d);
+    const float16 d = sdesc[ci * NF4 + f] - td[f], q = d * d;
+    lb += hsum8(q.lo + q.hi);
   }
   const float2 sn = snorm[ci];
   const float dr = sn.x - tn.x;
@@ -181,7 +181,8 @@ __kernel void pm_desc_cols(__global const float4* tmp, int w, int h, __global co
     const float16 d = (float16)(k00, k01, k10, k11);
     desc[i * NF4 + f] = d;
     energy += hsum4(e);
-    proj += hsum16(d * d);
+    const float16 q = d * d;
+    proj += hsum8(q.lo + q.hi);
   }
   norm[i] = (float2)(sqrt(max(energy - proj, 0.0f)), sqrt(1e-5f * energy));
 }
@@ -238,22 +239,30 @@ __kernel void pm_init(__global const float4* tf, int tw, int th, __global const 
 // (match_in/dist_in) and writes its own entry of match_out/dist_out.
 //   Propagation (jump > 0): the neighbours at distance `jump` left, right, up, down
 //   propose their match shifted back by the jump (in that order).
+//   stamp: per pixel 1 + the index of the last pass that changed its match (0: none
+//   since pm_init). repeat_of (>= 0): the latest earlier pass with the same jump. A
+//   neighbour whose stamp is <= repeat_of had the same match when that pass read it, so
+//   this pixel tested the same proposal then; its best only improved since, so the
+//   proposal cannot win now and is skipped (exact: the field is the same without it).
 //   Random search: n_random samples around the current best, uniform in the window of
 //   half-size r clipped to the centre range, r = radius, radius/2, ... (>= 1), then
 //   n_local more with r = local_radius, local_radius/2, ...
 // A candidate replaces the best only if it is usable and strictly better.
 __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const half* sf, int sw, int sh,
                       __global const uchar* valid, __global const int2* match_in, __global const float* dist_in,
-                      __global int2* match_out, __global float* dist_out, int jump, int radius, int n_random,
-                      int local_radius, int n_local, uint seed, int pass) {
+                      __global int2* match_out, __global float* dist_out, __global const int* stamp_in,
+                      __global int* stamp_out, int jump, int repeat_of, int radius, int n_random, int local_radius,
+                      int n_local, uint seed, int pass) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= tw || y >= th) return;
   const size_t i = (size_t)y * tw + x;
-  int2 best = match_in[i];
+  const int2 start = match_in[i];
+  int2 best = start;
   float bd = dist_in[i];
   if (best.x < 0) {  // outside the target mask
     match_out[i] = best;
     dist_out[i] = bd;
+    stamp_out[i] = stamp_in[i];
     return;
   }
   __global const float4* tp = target_patch(tf, tw, x, y);
@@ -268,6 +277,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
       const int dy = k == 2 ? -jump : (k == 3 ? jump : 0);
       const int nx = x + dx, ny = y + dy;
       if (nx < 0 || ny < 0 || nx >= tw || ny >= th) continue;
+      if (repeat_of >= 0 && stamp_in[(size_t)ny * tw + nx] <= repeat_of) continue;
       const int2 m = match_in[(size_t)ny * tw + nx];
       if (m.x < 0) continue;
       const int2 c = (int2)(m.x - dx, m.y - dy);
@@ -290,6 +300,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
   }
   match_out[i] = best;
   dist_out[i] = bd;
+  stamp_out[i] = (best.x != start.x || best.y != start.y) ? pass + 1 : stamp_in[i];
 }
 
 // Exact nearest neighbour by brute force: every usable source centre in row-major

@@ -88,9 +88,15 @@ std::vector<PatchMatchPass> patchMatchSchedule(const PatchMatchOptions& options,
     int pass = 0;
     for (int k = options.max_jump; k >= 1; k /= 2, ++pass) {
       const bool wide = options.wide_search_passes == 0 || pass < options.wide_search_passes;
-      passes.push_back({k, r0, wide ? n_random : 0, options.local_radius, n_local});
+      passes.push_back({k, r0, wide ? n_random : 0, options.local_radius, n_local, -1});
     }
   }
+  for (std::size_t p = 0; p < passes.size(); ++p)
+    for (std::size_t q = p; q-- > 0;)
+      if (passes[q].jump == passes[p].jump) {
+        passes[p].repeat_of = int(q);
+        break;
+      }
   return passes;
 }
 
@@ -301,11 +307,15 @@ Nnf patchmatch(const cl::DeviceImage& source, const cl::DeviceImage& target, con
   ctx.run(init, range, p.tpad, tw, th, p.sf, sw, sh, p.usable, p.list, p.n_valid, p.tmask, p.use_tmask,
           initial ? initial->match : dummy, initial ? 1 : 0, a.match, a.distance, seed);
   auto pass = ctx.kernel("synth/patchmatch", "pm_pass", p.defines);
+  // Per pixel 1 + the last pass that changed its match (0: unchanged since pm_init).
+  cl::Buffer stamp_a(ctx, std::size_t(tw) * th * sizeof(cl_int)), stamp_b(ctx, stamp_a.bytes());
+  stamp_a.fillZero();
   int index = 0;
   for (const PatchMatchPass& s : patchMatchSchedule(options, source.size())) {
-    ctx.run(pass, range, p.tpad, tw, th, p.sf, sw, sh, p.usable, a.match, a.distance, b.match, b.distance, s.jump,
-            s.radius, s.n_random, s.local_radius, s.n_local, seed, index++);
+    ctx.run(pass, range, p.tpad, tw, th, p.sf, sw, sh, p.usable, a.match, a.distance, b.match, b.distance, stamp_a,
+            stamp_b, s.jump, s.repeat_of, s.radius, s.n_random, s.local_radius, s.n_local, seed, index++);
     std::swap(a, b);
+    std::swap(stamp_a, stamp_b);
   }
   return a;
 }

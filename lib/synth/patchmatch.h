@@ -91,8 +91,11 @@ Nnf exactNnf(const cl::DeviceImage& source, const cl::DeviceImage& target, const
 
 // One pass of the schedule: propagation distance (0 = none); random search: n_random
 // samples from `radius` halving after each, then n_local from `local_radius` halving.
+// repeat_of: index of the latest earlier pass with the same jump (-1: none); the pass
+// skips proposals from neighbours whose match has not changed since that pass read it
+// (they were tested then and cannot win now; exact).
 struct PatchMatchPass {
-  int jump = 0, radius = 0, n_random = 0, local_radius = 0, n_local = 0;
+  int jump = 0, radius = 0, n_random = 0, local_radius = 0, n_local = 0, repeat_of = -1;
 };
 // All passes of all iterations, in order.
 std::vector<PatchMatchPass> patchMatchSchedule(const PatchMatchOptions& options, cv::Size source);
@@ -114,8 +117,11 @@ struct PatchMatchInputs {
 // Per-pixel features (CV_32FC4 or CV_32FC8), as the kernels see them.
 cv::Mat patchFeatures(const cv::Mat& image, const cv::Mat& guide, const PatchMatchOptions& options, int nf4);
 
+// schedule: the passes to run instead of patchMatchSchedule(options, source size) (tests:
+// e.g. the same passes with every repeat_of = -1, to show the repeat skip is exact).
 NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatchOptions& options, Rng& rng,
-                  const PatchMatchInputs& inputs = {}, const NnfMat* initial = nullptr);
+                  const PatchMatchInputs& inputs = {}, const NnfMat* initial = nullptr,
+                  const std::vector<PatchMatchPass>* schedule = nullptr);
 NnfMat exactNnf(const cv::Mat& source, const cv::Mat& target, const PatchMatchOptions& options,
                 const PatchMatchInputs& inputs = {});
 

@@ -218,7 +218,7 @@ cv::Mat patchFeatures(const cv::Mat& image_in, const cv::Mat& guide_in, const Pa
 }
 
 NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatchOptions& options, Rng& rng,
-                  const PatchMatchInputs& inputs, const NnfMat* initial) {
+                  const PatchMatchInputs& inputs, const NnfMat* initial, const std::vector<PatchMatchPass>* schedule) {
   Problem p = prepare(source, target, options, inputs, false);
   if (initial)
     RETEX_CHECK_INPUT(initial->match.size() == target.size() && initial->match.type() == CV_32SC2, "initial",
@@ -247,12 +247,16 @@ NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatch
       a.match.at<cv::Vec2i>(y, x) = c;
       a.distance.at<float>(y, x) = patchSsd(p, targetPatch(p, x, y), c[0], c[1], std::numeric_limits<float>::infinity());
     }
-  // pm_pass, one per schedule entry (Jacobi: read a, write b)
+  // pm_pass, one per schedule entry (Jacobi: read a, write b); stamp: 1 + the last pass
+  // that changed a pixel's match (0: none), for the repeat skip.
+  cv::Mat stamp_a = cv::Mat::zeros(target.size(), CV_32SC1), stamp_b(target.size(), CV_32SC1);
   int index = 0;
-  for (const PatchMatchPass& s : patchMatchSchedule(options, source.size())) {
+  const std::vector<PatchMatchPass> passes = schedule ? *schedule : patchMatchSchedule(options, source.size());
+  for (const PatchMatchPass& s : passes) {
     for (int y = 0; y < th; ++y)
       for (int x = 0; x < tw; ++x) {
-        cv::Vec2i best = a.match.at<cv::Vec2i>(y, x);
+        const cv::Vec2i start = a.match.at<cv::Vec2i>(y, x);
+        cv::Vec2i best = start;
         float bd = a.distance.at<float>(y, x);
         if (best[0] >= 0) {
           const std::vector<float> tp = targetPatch(p, x, y);
@@ -271,6 +275,7 @@ NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatch
             for (int k = 0; k < 4; ++k) {
               const int nx = x + dxs[k], ny = y + dys[k];
               if (nx < 0 || ny < 0 || nx >= tw || ny >= th) continue;
+              if (s.repeat_of >= 0 && stamp_a.at<int>(ny, nx) <= s.repeat_of) continue;  // tested then
               const cv::Vec2i m = a.match.at<cv::Vec2i>(ny, nx);
               if (m[0] < 0) continue;
               const cv::Vec2i c{m[0] - dxs[k], m[1] - dys[k]};
@@ -292,8 +297,10 @@ NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatch
         }
         b.match.at<cv::Vec2i>(y, x) = best;
         b.distance.at<float>(y, x) = bd;
+        stamp_b.at<int>(y, x) = best != start ? index + 1 : stamp_a.at<int>(y, x);
       }
     std::swap(a, b);
+    std::swap(stamp_a, stamp_b);
     ++index;
   }
   return a;

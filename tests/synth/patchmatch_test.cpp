@@ -64,6 +64,36 @@ TEST_CASE("patchmatch kernel matches its twin on odd sizes", "[kernel][synth]") 
   }
 }
 
+TEST_CASE("patchmatch's repeat skip leaves the field unchanged", "[synth]") {
+  // Each pass skips proposals from neighbours unchanged since the last pass with the same
+  // jump (patchmatch.h, PatchMatchPass::repeat_of). Run the twin with and without it.
+  const cv::Mat tex = generatedTexture({200, 160}, 5);
+  const Pair p = cropsOf(tex, {72, 60}, {65, 57});
+  cv::Mat tmask(p.target.size(), CV_32FC1, cv::Scalar(1.0f));
+  cv::circle(tmask, {30, 30}, 9, cv::Scalar(0.0f), -1);
+  for (const bool masked : {false, true}) {
+    PatchMatchOptions o;
+    o.iterations = 4;
+    ref::PatchMatchInputs in;
+    if (masked) in.target_mask = tmask;
+    std::vector<PatchMatchPass> plain = patchMatchSchedule(o, p.source.size());
+    int repeats = 0;
+    for (std::size_t i = 0; i < plain.size(); ++i) {
+      // Passes of one iteration: jumps 16, 8, 4, 2, 1; the same jump one iteration earlier.
+      CHECK(plain[i].repeat_of == (i >= 5 ? int(i) - 5 : -1));
+      repeats += plain[i].repeat_of >= 0;
+      plain[i].repeat_of = -1;
+    }
+    CHECK(repeats == 15);
+    Rng r1(3), r2(3);
+    const NnfMat skip = ref::patchmatch(p.source, p.target, o, r1, in);
+    const NnfMat all = ref::patchmatch(p.source, p.target, o, r2, in, nullptr, &plain);
+    CAPTURE(masked);
+    CHECK(skip.sameMatchFraction(all) == 1.0);
+    CHECK(cv::norm(skip.distance, all.distance, cv::NORM_INF) == 0.0);
+  }
+}
+
 TEST_CASE("patchmatch with Lab conversion on the device agrees with the twin", "[kernel][synth]") {
   auto& ctx = testContext();
   const Pair p = cropsOf(generatedTexture({120, 100}, 5), {64, 64}, {57, 43});
