@@ -56,7 +56,8 @@ struct InpaintOptions {
   float min_coarse_depth = 6.0f;  // automatic levels: none whose hole is thinner (largest distance into it, px) than this; 0 = off
   bool relabel = true;      // finest level, self-completion: shift-map style relabelling of the field (alpha-expansion), then copy
   int relabel_labels = 32;  // labels of the relabelling: the field's most frequent offsets, >= 1
-  int relabel_cycles = 3;   // alpha-expansion cycles over the labels (stops early when none improves), >= 1
+  int relabel_cycles = 2;   // alpha-expansion cycles over the labels (stops early when none improves), >= 1; a third
+                            // changed the 16 bench cases by < 0.001 in every figure (bench/README.md)
   float relabel_lambda = 100.0f;  // weight of the seam costs against the stay-near-the-EM-result term, >= 0
   bool final_copy = true;   // without relabel: copy each hole pixel's own match after the last vote (sharper, less coherent)
   bool blend = true;        // Poisson (membrane) seam blending of the colour offset at the hole boundary, inside the hole
