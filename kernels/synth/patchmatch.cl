@@ -124,17 +124,33 @@ inline bool below_bound(__global const float16* sdesc, __global const float2* sn
   return lb <= b * b + sn.y * sn.y + tn.y * tn.y;
 }
 
+// The bit of offset (dx, dy) from the best in the 5x5 window mask `tested`, 0 outside it.
+inline uint window_bit(int dx, int dy) {
+  return (abs(dx) <= 2 && abs(dy) <= 2) ? 1u << ((dy + 2) * 5 + (dx + 2)) : 0u;
+}
+
 // Tests source centre (cx, cy) against the current best; a strictly smaller distance wins.
+// `tested`: the centres of the 5x5 window around the current best that were tested (and
+// lost) while it was the best, one bit each; such a centre is not tested again (the same
+// SSD against the same best: it loses again, so the skip is exact). A new best restarts
+// the mask with the old best, which lost to it.
 // (No lower-bound filter here: on PoCL the descriptor load of every candidate cost more
 // than the SSDs it skipped, 12.1 -> 8.9 s CPU for a 512² field; pm_exact keeps it.)
 inline void try_candidate(__global const float4* tp, int tstride, __global const half* sf, int sw, int sh,
-                          __global const uchar* valid, int cx, int cy, int2* best, float* bd) {
-  if ((cx == best->x && cy == best->y) || !usable(cx, cy, sw, sh, valid)) return;
-  const float d = patch_ssd(tp, tstride, sf, sw, cx, cy, *bd);
-  if (d < *bd) {
-    *bd = d;
-    *best = (int2)(cx, cy);
+                          __global const uchar* valid, int cx, int cy, int2* best, float* bd, uint* tested) {
+  const int dx = cx - best->x, dy = cy - best->y;
+  const uint bit = window_bit(dx, dy);
+  if ((dx == 0 && dy == 0) || (*tested & bit) != 0u) return;
+  if (usable(cx, cy, sw, sh, valid)) {
+    const float d = patch_ssd(tp, tstride, sf, sw, cx, cy, *bd);
+    if (d < *bd) {
+      *bd = d;
+      *best = (int2)(cx, cy);
+      *tested = window_bit(-dx, -dy);
+      return;
+    }
   }
+  *tested |= bit;
 }
 
 // Descriptor, first half: per pixel and float4 of features, the clamped row of the
@@ -244,6 +260,8 @@ __kernel void pm_init(__global const float4* tf, int tw, int th, __global const 
 //   neighbour whose stamp is <= repeat_of had the same match when that pass read it, so
 //   this pixel tested the same proposal then; its best only improved since, so the
 //   proposal cannot win now and is skipped (exact: the field is the same without it).
+//   tested_io: per pixel the window mask of try_candidate for its current best (0 after
+//   pm_init), carried from pass to pass while the best stays.
 //   Random search: n_random samples around the current best, uniform in the window of
 //   half-size r clipped to the centre range, r = radius, radius/2, ... (>= 1), then
 //   n_local more with r = local_radius, local_radius/2, ...
@@ -251,7 +269,7 @@ __kernel void pm_init(__global const float4* tf, int tw, int th, __global const 
 __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const half* sf, int sw, int sh,
                       __global const uchar* valid, __global const int2* match_in, __global const float* dist_in,
                       __global int2* match_out, __global float* dist_out, __global const int* stamp_in,
-                      __global int* stamp_out, int jump, int repeat_of, int radius, int n_random, int local_radius,
+                      __global int* stamp_out, __global uint* tested_io, int jump, int repeat_of, int radius, int n_random, int local_radius,
                       int n_local, uint seed, int pass) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= tw || y >= th) return;
@@ -267,6 +285,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
   }
   __global const float4* tp = target_patch(tf, tw, x, y);
   const int tstride = TSTRIDE(tw);
+  uint tested = tested_io[i];  // this pixel's own entry only: read here, written at the end
   if (jump > 0) {
     // A proposal equal to an earlier one of this pass is skipped: it was rejected or is
     // the best already (the best only improves), so testing it again changes nothing.
@@ -285,7 +304,7 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
       for (int j = 0; j < n_seen; ++j) dup = dup || (seen[j].x == c.x && seen[j].y == c.y);
       if (dup) continue;
       seen[n_seen++] = c;
-      try_candidate(tp, tstride, sf, sw, sh, valid, c.x, c.y, &best, &bd);
+      try_candidate(tp, tstride, sf, sw, sh, valid, c.x, c.y, &best, &bd, &tested);
     }
   }
   for (int s = 0; s < n_random + n_local; ++s) {
@@ -296,8 +315,9 @@ __kernel void pm_pass(__global const float4* tf, int tw, int th, __global const 
     const uint h = (uint)(pass * 64 + s * 2);
     const int cx = lox + (int)rt_below(rt_hash4(seed, (uint)x, (uint)y, h), (uint)(hix - lox + 1));
     const int cy = loy + (int)rt_below(rt_hash4(seed, (uint)x, (uint)y, h + 1u), (uint)(hiy - loy + 1));
-    try_candidate(tp, tstride, sf, sw, sh, valid, cx, cy, &best, &bd);
+    try_candidate(tp, tstride, sf, sw, sh, valid, cx, cy, &best, &bd, &tested);
   }
+  tested_io[i] = tested;
   match_out[i] = best;
   dist_out[i] = bd;
   stamp_out[i] = (best.x != start.x || best.y != start.y) ? pass + 1 : stamp_in[i];

@@ -310,10 +310,13 @@ Nnf patchmatch(const cl::DeviceImage& source, const cl::DeviceImage& target, con
   // Per pixel 1 + the last pass that changed its match (0: unchanged since pm_init).
   cl::Buffer stamp_a(ctx, std::size_t(tw) * th * sizeof(cl_int)), stamp_b(ctx, stamp_a.bytes());
   stamp_a.fillZero();
+  // Per pixel the 5x5 window of centres around its best already tested (pm_pass).
+  cl::Buffer tested(ctx, std::size_t(tw) * th * sizeof(cl_uint));
+  tested.fillZero();
   int index = 0;
   for (const PatchMatchPass& s : patchMatchSchedule(options, source.size())) {
     ctx.run(pass, range, p.tpad, tw, th, p.sf, sw, sh, p.usable, a.match, a.distance, b.match, b.distance, stamp_a,
-            stamp_b, s.jump, s.repeat_of, s.radius, s.n_random, s.local_radius, s.n_local, seed, index++);
+            stamp_b, tested, s.jump, s.repeat_of, s.radius, s.n_random, s.local_radius, s.n_local, seed, index++);
     std::swap(a, b);
     std::swap(stamp_a, stamp_b);
   }

@@ -117,11 +117,13 @@ struct PatchMatchInputs {
 // Per-pixel features (CV_32FC4 or CV_32FC8), as the kernels see them.
 cv::Mat patchFeatures(const cv::Mat& image, const cv::Mat& guide, const PatchMatchOptions& options, int nf4);
 
-// schedule: the passes to run instead of patchMatchSchedule(options, source size) (tests:
-// e.g. the same passes with every repeat_of = -1, to show the repeat skip is exact).
+// For tests that show the two skips are exact (the field is the same without them):
+// schedule: the passes to run instead of patchMatchSchedule(options, source size), e.g.
+// with every repeat_of = -1; skip_tested = false: centres near the best are tested again
+// even when they already lost against the same best (the kernels always skip them).
 NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatchOptions& options, Rng& rng,
                   const PatchMatchInputs& inputs = {}, const NnfMat* initial = nullptr,
-                  const std::vector<PatchMatchPass>* schedule = nullptr);
+                  const std::vector<PatchMatchPass>* schedule = nullptr, bool skip_tested = true);
 NnfMat exactNnf(const cv::Mat& source, const cv::Mat& target, const PatchMatchOptions& options,
                 const PatchMatchInputs& inputs = {});
 

@@ -218,7 +218,8 @@ cv::Mat patchFeatures(const cv::Mat& image_in, const cv::Mat& guide_in, const Pa
 }
 
 NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatchOptions& options, Rng& rng,
-                  const PatchMatchInputs& inputs, const NnfMat* initial, const std::vector<PatchMatchPass>* schedule) {
+                  const PatchMatchInputs& inputs, const NnfMat* initial, const std::vector<PatchMatchPass>* schedule,
+                  bool skip_tested) {
   Problem p = prepare(source, target, options, inputs, false);
   if (initial)
     RETEX_CHECK_INPUT(initial->match.size() == target.size() && initial->match.type() == CV_32SC2, "initial",
@@ -250,6 +251,11 @@ NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatch
   // pm_pass, one per schedule entry (Jacobi: read a, write b); stamp: 1 + the last pass
   // that changed a pixel's match (0: none), for the repeat skip.
   cv::Mat stamp_a = cv::Mat::zeros(target.size(), CV_32SC1), stamp_b(target.size(), CV_32SC1);
+  // Per pixel the 5x5 window of centres around its best already tested (try_candidate).
+  std::vector<std::uint32_t> tested_all(std::size_t(tw) * th, 0u);
+  auto windowBit = [](int dx, int dy) {
+    return std::abs(dx) <= 2 && std::abs(dy) <= 2 ? std::uint32_t(1) << ((dy + 2) * 5 + (dx + 2)) : 0u;
+  };
   int index = 0;
   const std::vector<PatchMatchPass> passes = schedule ? *schedule : patchMatchSchedule(options, source.size());
   for (const PatchMatchPass& s : passes) {
@@ -260,13 +266,21 @@ NnfMat patchmatch(const cv::Mat& source, const cv::Mat& target, const PatchMatch
         float bd = a.distance.at<float>(y, x);
         if (best[0] >= 0) {
           const std::vector<float> tp = targetPatch(p, x, y);
+          std::uint32_t& tested = tested_all[std::size_t(y) * tw + x];
           auto tryCandidate = [&](int cx, int cy) {
-            if ((cx == best[0] && cy == best[1]) || !usable(p, cx, cy)) return;
-            const float d = patchSsd(p, tp, cx, cy, bd);
-            if (d < bd) {
-              bd = d;
-              best = {cx, cy};
+            const int dx = cx - best[0], dy = cy - best[1];
+            const std::uint32_t bit = windowBit(dx, dy);
+            if ((dx == 0 && dy == 0) || (skip_tested && (tested & bit))) return;
+            if (usable(p, cx, cy)) {
+              const float d = patchSsd(p, tp, cx, cy, bd);
+              if (d < bd) {
+                bd = d;
+                best = {cx, cy};
+                tested = windowBit(-dx, -dy);
+                return;
+              }
             }
+            tested |= bit;
           };
           if (s.jump > 0) {
             const int dxs[4] = {-s.jump, s.jump, 0, 0}, dys[4] = {0, 0, -s.jump, s.jump};

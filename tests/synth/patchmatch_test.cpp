@@ -64,9 +64,10 @@ TEST_CASE("patchmatch kernel matches its twin on odd sizes", "[kernel][synth]") 
   }
 }
 
-TEST_CASE("patchmatch's repeat skip leaves the field unchanged", "[synth]") {
+TEST_CASE("patchmatch's skips leave the field unchanged", "[synth]") {
   // Each pass skips proposals from neighbours unchanged since the last pass with the same
-  // jump (patchmatch.h, PatchMatchPass::repeat_of). Run the twin with and without it.
+  // jump (patchmatch.h, PatchMatchPass::repeat_of), and centres near the best that already
+  // lost against it. Run the twin with and without them.
   const cv::Mat tex = generatedTexture({200, 160}, 5);
   const Pair p = cropsOf(tex, {72, 60}, {65, 57});
   cv::Mat tmask(p.target.size(), CV_32FC1, cv::Scalar(1.0f));
@@ -85,12 +86,15 @@ TEST_CASE("patchmatch's repeat skip leaves the field unchanged", "[synth]") {
       plain[i].repeat_of = -1;
     }
     CHECK(repeats == 15);
-    Rng r1(3), r2(3);
+    Rng r1(3), r2(3), r3(3);
     const NnfMat skip = ref::patchmatch(p.source, p.target, o, r1, in);
-    const NnfMat all = ref::patchmatch(p.source, p.target, o, r2, in, nullptr, &plain);
+    const NnfMat no_repeat_skip = ref::patchmatch(p.source, p.target, o, r2, in, nullptr, &plain);
+    const NnfMat none = ref::patchmatch(p.source, p.target, o, r3, in, nullptr, &plain, false);
     CAPTURE(masked);
-    CHECK(skip.sameMatchFraction(all) == 1.0);
-    CHECK(cv::norm(skip.distance, all.distance, cv::NORM_INF) == 0.0);
+    CHECK(skip.sameMatchFraction(no_repeat_skip) == 1.0);
+    CHECK(cv::norm(skip.distance, no_repeat_skip.distance, cv::NORM_INF) == 0.0);
+    CHECK(skip.sameMatchFraction(none) == 1.0);
+    CHECK(cv::norm(skip.distance, none.distance, cv::NORM_INF) == 0.0);
   }
 }
 
