@@ -8,7 +8,11 @@
 // radius = source size, /2, ..., 1, then local_radius, /2, ..., 1; the later passes
 // (short jumps, where neighbours mostly refine) only the local radii.
 // Every pass reads the previous pass's field and writes a new one (Jacobi style),
-// so the result does not depend on the order work-items run in.
+// so the result does not depend on the order work-items run in. Candidates that cannot
+// win are not tested (exact: the field is the one the full test would give): a repeat of
+// an earlier proposal of the pass, a neighbour's proposal already tested in the last pass
+// with the same jump (the neighbour has not changed since), a centre near the best that
+// already lost against it (PatchMatchPass::repeat_of, kernels/synth/patchmatch.cl).
 //
 // Patch distance: SSD over a patch_size² patch of per-pixel features
 //   [colour in CIELab (or the channels as given) ..., sqrt(guide_weight) * guide ...],
