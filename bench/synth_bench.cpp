@@ -160,8 +160,7 @@ std::vector<Case> synthCases() {
                      j["twin_ms_scaled_by"] = scale;
                      j["mean_distance_kernel"] = kernel_mean;
                      j["mean_distance_kernel_at_twin_size"] = small_kernel_mean;
-                     if (cfg.twin_reps > 0) j["mean_distance_twin_at_twin_size"] = twin_field.meanDistance();
-                     else j["mean_distance_twin_at_twin_size"] = nullptr;  // twin not run
+                     j["mean_distance_twin_at_twin_size"] = twin_field.meanDistance();
                      return j;
                    }});
   cases.push_back({"quilt", [](cl::Context& ctx, int n, const BenchConfig& cfg) {
