@@ -12,7 +12,7 @@
 
 namespace retex::bench {
 
-// reps <= 0 (the CLI does not allow it): NaN (null in the JSON), fn not called.
+// reps <= 0 (--twin-reps 0): not measured, NaN (null in the JSON), fn not called.
 double medianMs(int reps, const std::function<void()>& fn) {
   if (reps <= 0) return std::numeric_limits<double>::quiet_NaN();
   std::vector<double> t;
@@ -67,7 +67,8 @@ int main(int argc, char** argv) {
   app.add_option("--filter", cfg.filter, "Only cases whose name contains this");
   app.add_option("--sizes", cfg.sizes, "Square image sides")->delimiter(',');
   app.add_option("--reps", cfg.reps, "Kernel repetitions (median)")->check(CLI::PositiveNumber);
-  app.add_option("--twin-reps", cfg.twin_reps, "Twin/OpenCV repetitions (median)")->check(CLI::PositiveNumber);
+  app.add_option("--twin-reps", cfg.twin_reps, "Twin/OpenCV repetitions (median; 0 = twins not run: their times and figures are null)")
+      ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
   try {
     auto ctx = retex::cl::Context::create(device, "--device");

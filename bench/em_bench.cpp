@@ -173,11 +173,9 @@ std::vector<Case> emCases() {
                      const BdsResult b = bidirectionalSimilarity(ctx, r.image, ex);
                      // the twin: the same driver on the host twins (ref::synthesizeTexture, one thread)
                      OptimizeResult rt;
-                     const double tm = cfg.twin_reps > 0
-                                           ? medianMs(cfg.twin_reps, [&] { rt = ref::synthesizeTexture(ex, {512, 512}, {}, 1); })
-                                           : 0.0;
+                     const double tm = medianMs(cfg.twin_reps, [&] { rt = ref::synthesizeTexture(ex, {512, 512}, {}, 1); });
                      auto j = record("optimize", 512, 512, 3, ctx, km, tm, 0, 0);
-                     if (tm > 0) {
+                     if (cfg.twin_reps > 0) {
                        cv::Mat d;
                        cv::absdiff(r.image, rt.image, d);
                        j["twin_mean_abs_diff"] = cv::mean(d.reshape(1))[0];

@@ -80,7 +80,8 @@ std::vector<Case> retextureCases() {
                      rt::saveUvField(path, sc.uv);  // the true field stands in for a computed one
                      (void)rt::applyTexture(ctx, sc.image, sc.uv, tex, opt);  // warm-up
                      cv::Mat field;
-                     const double load = medianMs(cfg.twin_reps, [&] { field = rt::loadUvField(path, sc.uv.size(), "--uv"); });
+                     // At least once: the kernel needs the field (--twin-reps 0 still loads it).
+                     const double load = medianMs(std::max(1, cfg.twin_reps), [&] { field = rt::loadUvField(path, sc.uv.size(), "--uv"); });
                      const double apply = medianMs(cfg.reps, [&] { (void)rt::applyTexture(ctx, sc.image, field, tex, opt); });
                      const double sample = medianMs(cfg.reps, [&] { (void)rt::sampleTexture(tex, field, 1.5); });
                      std::filesystem::remove_all(dir);

@@ -160,7 +160,10 @@ std::vector<Case> synthCases() {
                      j["twin_ms_scaled_by"] = scale;
                      j["mean_distance_kernel"] = kernel_mean;
                      j["mean_distance_kernel_at_twin_size"] = small_kernel_mean;
-                     j["mean_distance_twin_at_twin_size"] = twin_field.meanDistance();
+                     if (cfg.twin_reps > 0)
+                       j["mean_distance_twin_at_twin_size"] = twin_field.meanDistance();
+                     else
+                       j["mean_distance_twin_at_twin_size"] = nullptr;  // twin not run
                      return j;
                    }});
   cases.push_back({"quilt", [](cl::Context& ctx, int n, const BenchConfig& cfg) {
@@ -180,7 +183,7 @@ std::vector<Case> synthCases() {
                      QuiltResult twin;
                      const double tm_small = medianMs(cfg.twin_reps, [&] { twin = ref::quilt(ex, {t, t}, o); });
                      QuiltResult small_kernel = quilt(ctx, ex, {t, t}, o);
-                     const double scale = double(last.blocks.size()) / double(twin.blocks.size());
+                     const double scale = double(last.blocks.size()) / double(small_kernel.blocks.size());
                      auto j = record("quilt", n, n, 3, ctx, km, tm_small * scale, 0, 0);
                      j["exemplar"] = 256;
                      j["kernel_cpu_ms"] = cpu_ms;  // process CPU time (all threads) per call: robust to a busy machine
@@ -191,7 +194,10 @@ std::vector<Case> synthCases() {
                      j["twin_size"] = t;
                      j["twin_ms_measured"] = tm_small;
                      j["twin_ms_scaled_by"] = scale;
-                     j["twin_same_as_kernel_at_twin_size"] = cv::norm(twin.image, small_kernel.image, cv::NORM_INF) == 0.0;
+                     if (cfg.twin_reps > 0)
+                       j["twin_same_as_kernel_at_twin_size"] = cv::norm(twin.image, small_kernel.image, cv::NORM_INF) == 0.0;
+                     else
+                       j["twin_same_as_kernel_at_twin_size"] = nullptr;  // twin not run
                      j["tiling_share"] = last.tilingShare(ex.size());
                      return j;
                    }});
