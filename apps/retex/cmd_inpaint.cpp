@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "commands.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/progress.h"
 #include "core/summary.h"
 #include "io/exr.h"
 #include "io/image.h"
@@ -67,8 +69,18 @@ void runInpaint(const CommonFlags& common, InpaintFlags& f) {
   auto ctx = openContext(common);
   sw.reset();
   InpaintResult r;
+  // Progress on stderr (only on a terminal, not with --quiet): levels and EM iterations
+  // weighted by their pixels, then the relabelling.
+  std::optional<Progress> progress;
+  std::size_t shown = 0;
+  o.on_progress = [&](std::size_t done, std::size_t all) {
+    if (!progress) progress.emplace("inpaint", all);
+    progress->advance(done - shown);
+    shown = done;
+  };
   try {
     r = inpaint(*ctx, image, mask, o, common.seed, source);
+    if (progress) progress->finish();
   } catch (const InvalidInput& e) {
     // Name the flag of the input the library rejected.
     const std::string s = e.subject();

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <fmt/format.h>
@@ -17,6 +18,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/progress.h"
 #include "core/summary.h"
 #include "io/exr.h"
 #include "io/image.h"
@@ -146,7 +148,15 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
     RETEX_CHECK_INPUT(flags.tolerance >= 0, "--tolerance", "tolerance must be >= 0, got {}", flags.tolerance);
     RETEX_CHECK_INPUT(flags.block == 0 || (flags.block <= exemplar.cols && flags.block <= exemplar.rows), "--block",
                       "block {} does not fit the {}x{} exemplar", flags.block, exemplar.cols, exemplar.rows);
+    // Progress on stderr per placed block (only on a terminal, not with --quiet).
+    std::optional<Progress> progress;
+    qo.on_progress = [&](std::size_t done, std::size_t all) {
+      if (!progress) progress.emplace("quilt", all);
+      progress->advance();
+      (void)done;
+    };
     const QuiltResult r = quilt(*ctx, exemplar, {req.width, req.height}, qo);
+    if (progress) progress->finish();
     output = r.image;
     j["block"] = r.geometry.block;
     j["overlap"] = r.geometry.overlap;

@@ -354,6 +354,20 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     src.push_back(ns);
   }
   const int L = int(img.size());
+  const auto emIterations = [&](int l) { return options.em_iterations > 0 ? options.em_iterations : (l == L - 1 ? 8 : 5); };
+  // Progress units: a step at level l weighs its pixels (in 1024s, at least 1).
+  std::vector<std::size_t> unit(static_cast<std::size_t>(L));
+  std::size_t total_units = 0, done_units = 0;
+  for (int l = 0; l < L; ++l) {
+    unit[std::size_t(l)] = std::max<std::size_t>(1, img[std::size_t(l)].total() / 1024);
+    total_units += unit[std::size_t(l)] * std::size_t(1 + emIterations(l));
+  }
+  const bool relabels = options.relabel && self;
+  if (relabels) total_units += 3 * unit[0];
+  const auto stepDone = [&](std::size_t units) {
+    done_units += units;
+    if (options.on_progress) options.on_progress(done_units, total_units);
+  };
 
   Rng rng(seed);
   InpaintResult result;
@@ -413,17 +427,18 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
       nnf = be.match(dsrc, dup, pm, rng, in, &init);
       dimg = mstep(dup);
     }
-    const int em = options.em_iterations > 0 ? options.em_iterations
-                                             : (coarsest ? 8 : 5);
+    stepDone(unit[std::size_t(l)]);
+    const int em = emIterations(l);
     for (int it = 0; it < em; ++it) {
       pm.iterations = options.pm_iterations > 0 ? options.pm_iterations : 2;
       pm.max_jump = 8;
       nnf = be.match(dsrc, dimg, pm, rng, in, &nnf);
       dimg = mstep(dimg);
+      stepDone(unit[std::size_t(l)]);
     }
     if (l == 0) {
       cv::Mat continuation;
-      const bool relabel = options.relabel && self;
+      const bool relabel = relabels;
       if (options.blend && !relabel) {
         // The synthesis' continuation onto the known ring (all votes, no mask).
         cv::Mat ring;
@@ -448,6 +463,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
             }
         labels.copyTo(f.match, hole[l]);
         nnf = be.field(f);
+        stepDone(3 * unit[0]);
         if (options.blend) {
           // The copies' own continuation onto the known ring: mean over the hole 4-neighbours.
           continuation = current.clone();

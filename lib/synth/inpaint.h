@@ -36,7 +36,9 @@
 //
 //   cv::Mat mask = (hole_u8 > 0);                   // CV_8UC1, nonzero = fill
 //   InpaintResult r = inpaint(ctx, image, mask, InpaintOptions{}, seed);
+#include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "cl/buffer.h"
@@ -62,6 +64,11 @@ struct InpaintOptions {
   bool final_copy = true;   // without relabel: copy each hole pixel's own match after the last vote (sharper, less coherent)
   bool blend = true;        // Poisson (membrane) seam blending of the colour offset at the hole boundary, inside the hole
   float blend_falloff = 3.0f;  // the blended offset fades as exp(-depth² / 2 falloff²) into the hole, px; 0 = no fading
+  // Called after every step (a level's start, each EM iteration, the relabelling) with the
+  // work done and the total, in units that weigh each step by its level's pixels (the
+  // relabelling as three finest-level iterations); empty = not called. The CLI draws its
+  // progress line from it.
+  std::function<void(std::size_t done, std::size_t total)> on_progress;
   void check() const;       // throws InvalidArgument naming the field
 };
 

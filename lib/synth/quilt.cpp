@@ -360,6 +360,7 @@ QuiltResult quiltWith(const cv::Mat& ex, cv::Size size, const QuiltOptions& opti
           }
       }
       result.blocks.push_back({x0, y0, ex0, ey0});
+      if (options.on_progress) options.on_progress(result.blocks.size(), std::size_t(nbx) * nby);
     }
   result.image = canvas(cv::Rect(0, 0, size.width, size.height)).clone();
   result.source = source(cv::Rect(0, 0, size.width, size.height)).clone();

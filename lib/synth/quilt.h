@@ -48,6 +48,7 @@
 //
 // retex::ref::quilt is the twin: the same driver with the SSD search in plain C++ (same
 // summation order, -ffp-contract=off), so on the same seed both give the same quilt.
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <vector>
@@ -67,6 +68,9 @@ struct QuiltOptions {
   float usage_slack = 0.1f;    // ... within this many uses per block pixel of the least used candidate, >= 0
   float max_offset_share = 0.2f;  // largest share of output pixels at one exemplar offset (mod its size), in (0, 1]
   std::uint64_t seed = 1;      // seed of the first-block and candidate draws
+  // Called after each block with the blocks placed and their total; empty = not called
+  // (the CLI draws its progress line from it).
+  std::function<void(std::size_t done, std::size_t total)> on_progress;
   void check() const;          // throws InvalidArgument naming the field
 };
 

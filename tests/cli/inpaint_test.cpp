@@ -31,6 +31,28 @@ void writeInputs(const fs::path& dir) {
 
 }  // namespace
 
+TEST_CASE("retex inpaint draws progress on a terminal only", "[cli]") {
+  const fs::path dir = freshTempDir("inpaint_progress");
+  writeInputs(dir);
+  const CommandResult plain = retexIn(dir, "inpaint --image image.png --mask mask.png -o a.png");
+  INFO(plain.err);
+  REQUIRE(plain.exit_code == 0);
+  CHECK(plain.err.find('\r') == std::string::npos);  // stderr is a file: no progress line
+  if (runCommand("command -v script").exit_code != 0) {
+    WARN("SKIPPED the TTY half: util-linux `script` not installed");
+    return;
+  }
+  const std::string cmd = retexBinary().string() + " inpaint --image image.png --mask mask.png -o ";
+  const CommandResult tty = runCommand("cd " + quote(dir) + " && script -qec " + quote(cmd + "b.png") + " /dev/null");
+  REQUIRE(tty.exit_code == 0);
+  CHECK(tty.out.find("\rinpaint [") != std::string::npos);
+  const CommandResult quiet =
+      runCommand("cd " + quote(dir) + " && script -qec " + quote(cmd + "c.png --quiet") + " /dev/null");
+  REQUIRE(quiet.exit_code == 0);
+  CHECK(quiet.out.find("\rinpaint [") == std::string::npos);
+  CHECK(fs::exists(dir / "c.png"));
+}
+
 TEST_CASE("retex inpaint fills the mask and keeps every other pixel", "[cli]") {
   const fs::path dir = freshTempDir("inpaint_ok");
   writeInputs(dir);

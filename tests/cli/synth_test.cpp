@@ -72,6 +72,18 @@ TEST_CASE("retex synth quilts an exemplar with a JSON summary and intermediates"
               .exit_code == 0);
   CHECK(cv::norm(io::readImage(again), img, cv::NORM_INF) == 0.0);
   CHECK(cv::norm(io::readImage(other), img, cv::NORM_INF) > 0.0);
+  // On a terminal (util-linux `script` gives one) the blocks show as a progress line.
+  if (runCommand("command -v script").exit_code != 0) {
+    WARN("SKIPPED the progress check: util-linux `script` not installed");
+    return;
+  }
+  const CommandResult tty = runCommand("script -qec " +
+                                       quote(fmt::format("{} synth --exemplar {} --size 150x100 --block 24 -o {}",
+                                                         quote(retexBinary()), quote(ex), quote(dir / "tty.png"))) +
+                                       " /dev/null");
+  REQUIRE(tty.exit_code == 0);
+  CHECK(tty.out.find("\rquilt [") != std::string::npos);
+  CHECK(r.err.find('\r') == std::string::npos);  // stderr a file: none
 }
 
 TEST_CASE("retex synth optimizes, unguided and region-guided", "[cli][synth]") {

@@ -70,6 +70,32 @@ TEST_CASE("inpaint keeps known pixels exactly and fills an irregular hole", "[pi
   CHECK(maxAbsDiff(r.image, again.image) == 0);
 }
 
+TEST_CASE("inpaint reports its progress up to the total and is unchanged by it", "[pipeline][synth]") {
+  auto& ctx = testContext();
+  const cv::Mat img = generatedTexture({97, 83}, 2);
+  const cv::Mat mask = blobMask(img.size(), {30, 25, 40, 35}, 3);
+  for (const bool other_source : {false, true}) {
+    CAPTURE(other_source);
+    const cv::Mat source = other_source ? generatedTexture({64, 60}, 4) : cv::Mat();
+    InpaintOptions o;
+    std::vector<std::pair<std::size_t, std::size_t>> calls;
+    o.on_progress = [&](std::size_t done, std::size_t total) { calls.push_back({done, total}); };
+    const InpaintResult r = inpaint(ctx, img, mask, o, 1, source);
+    const InpaintResult plain = inpaint(ctx, img, mask, {}, 1, source);
+    CHECK(maxAbsDiff(r.image, plain.image) == 0);
+    // A level's start and its EM iterations (8 at the coarsest level, 5 at the others),
+    // and the relabelling when the image fills itself.
+    const std::size_t levels = r.scales.size();
+    CHECK(calls.size() == 9 + 6 * (levels - 1) + (other_source ? 0 : 1));
+    REQUIRE(!calls.empty());
+    for (std::size_t i = 0; i < calls.size(); ++i) {
+      CHECK(calls[i].second == calls[0].second);
+      if (i > 0) CHECK(calls[i].first > calls[i - 1].first);
+    }
+    CHECK(calls.back().first == calls.back().second);
+  }
+}
+
 TEST_CASE("inpaint handles masks touching the border and corners", "[pipeline][synth]") {
   auto& ctx = testContext();
   const cv::Mat img = generatedTexture({80, 64}, 5);

@@ -248,6 +248,15 @@ TEST_CASE("quilt kernel and twin give the same quilt per seed", "[kernel][synth]
   const QuiltResult k = quilt(ctx, ex, {101, 77}, o), t = ref::quilt(ex, {101, 77}, o);
   REQUIRE(k.image.size() == cv::Size(101, 77));
   checkSameQuilt(k, t);
+  {  // Progress: one call per placed block, up to the total, and the same quilt.
+    QuiltOptions po = o;
+    std::vector<std::pair<std::size_t, std::size_t>> calls;
+    po.on_progress = [&](std::size_t done, std::size_t total) { calls.push_back({done, total}); };
+    const QuiltResult kp = quilt(ctx, ex, {101, 77}, po);
+    CHECK(maxAbsDiff(k.image, kp.image) == 0.0);
+    REQUIRE(calls.size() == k.blocks.size());
+    for (std::size_t i = 0; i < calls.size(); ++i) CHECK(calls[i] == std::make_pair(i + 1, k.blocks.size()));
+  }
   // Determinism: the same seed again gives the same quilt, another seed another one.
   const QuiltResult k2 = quilt(ctx, ex, {101, 77}, o);
   CHECK(maxAbsDiff(k.image, k2.image) == 0.0);
