@@ -179,8 +179,17 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
                       "patch must be odd and in 3..15, got {}", flags.patch);
     RETEX_CHECK_INPUT(exemplar.cols >= flags.patch && exemplar.rows >= flags.patch, "--exemplar",
                       "the {}x{} exemplar is smaller than the {}-pixel patch", exemplar.cols, exemplar.rows, flags.patch);
+    // Progress on stderr (only on a terminal, not with --quiet): quilt blocks, EM iterations.
+    std::optional<Progress> progress;
+    std::size_t shown = 0;
+    oo.on_progress = [&](std::size_t done, std::size_t all) {
+      if (!progress) progress.emplace("optimize", all);
+      progress->advance(done - shown);
+      shown = done;
+    };
     const OptimizeResult r =
         synthesizeTexture(*ctx, exemplar, {req.width, req.height}, oo, req.common.seed, source_guide, target_guide);
+    if (progress) progress->finish();
     output = r.image;
     j["patch"] = flags.patch;
     j["levels"] = r.scales.size();

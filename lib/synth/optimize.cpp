@@ -230,9 +230,18 @@ OptimizeResult synthesize(const Backend& B, const SynthesisInputs& si, cv::Size 
   const int quilt_em = options.quilt_init_iterations;
   // The quilt's guide weight follows guide_weight (0 there: the quilt ignores the guides too).
   const float qgw = options.quilt_guide_weight * (gw / kDefaultGuideWeight);
+  const auto report = [&](std::size_t done, std::size_t total) {
+    if (options.on_progress) options.on_progress(done, total);
+  };
   if (quilt_em >= 0) {
     QuiltOptions qo;
     qo.seed = seed;
+    std::size_t quilt_blocks = 1;
+    if (options.on_progress)
+      qo.on_progress = [&](std::size_t done, std::size_t total) {
+        quilt_blocks = total;
+        report(done, total * std::size_t(1 + quilt_em));
+      };
     QuiltResult q;
     Inputs in;
     if (guided) {
@@ -269,12 +278,20 @@ OptimizeResult synthesize(const Backend& B, const SynthesisInputs& si, cv::Size 
       pm.max_jump = 4;
       nnf = B.match(ex[0], image, pm, rng, in, &nnf);
       image = B.vote(ex[0], nnf, vo, &image);
+      report(quilt_blocks * std::size_t(2 + it), quilt_blocks * std::size_t(1 + quilt_em));
     }
     result.scales.push_back(B.download(image));
     result.image = result.scales.back();
     result.nnf = B.fieldMat(nnf);
     return result;
   }
+  // Coarse-to-fine: a step at level l weighs its output pixels (in 1024s, at least 1).
+  const auto emIterations = [&](int l) {
+    return options.em_iterations > 0 ? options.em_iterations : (l == L - 1 ? 5 : (l == 0 ? 2 : 3));
+  };
+  std::size_t total_units = 0, done_units = 0;
+  const auto unit = [&](int l) { return std::max<std::size_t>(1, std::size_t(out_size[std::size_t(l)].area()) / 1024); };
+  for (int l = 0; l < L; ++l) total_units += unit(l) * std::size_t(1 + emIterations(l));
   for (int l = L - 1; l >= 0; --l) {
     const Image& src = ex[l];
     const cv::Size ts = out_size[l];
@@ -305,14 +322,18 @@ OptimizeResult synthesize(const Backend& B, const SynthesisInputs& si, cv::Size 
       nnf = B.match(src, up, pm, rng, in, &init);
       image = B.vote(src, nnf, vo, &up);
     }
+    done_units += unit(l);
+    report(done_units, total_units);
     // Automatic schedule: more EM iterations where they are cheap (coarse levels).
-    const int em = options.em_iterations > 0 ? options.em_iterations : (coarsest ? 5 : (l == 0 ? 2 : 3));
+    const int em = emIterations(l);
     for (int it = 0; it < em; ++it) {
       const bool first = coarsest && it == 0;
       pm.iterations = options.pm_iterations > 0 ? options.pm_iterations : (first ? 3 : 1);
       pm.max_jump = first ? 16 : 4;
       nnf = B.match(src, image, pm, rng, in, &nnf);
       image = B.vote(src, nnf, vo, &image);
+      done_units += unit(l);
+      report(done_units, total_units);
     }
     result.scales.push_back(B.download(image));
   }

@@ -32,7 +32,9 @@
 //
 //   OptimizeResult r = synthesizeTexture(ctx, exemplar, {512, 512}, OptimizeOptions{}, seed);
 //   OptimizeResult g = synthesizeTexture(ctx, exemplar, size, {}, seed, source_labels, target_labels);
+#include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "cl/context.h"
@@ -55,6 +57,10 @@ struct OptimizeOptions {
                                   // EM iterations on it (0 = the quilt itself); < 0 = the coarse-to-fine start
   float quilt_guide_weight = 10.0f;  // guided quilt: weight of the squared (normalized) guide difference per block
                                      // pixel at the default guide_weight (it scales with guide_weight), >= 0
+  // Called as the work goes on with the units done and their total; empty = not called.
+  // Quilt start: one unit per quilt block, each EM iteration on it as much as the whole
+  // quilt. Coarse-to-fine: a level's start and each EM iteration weighted by its pixels.
+  std::function<void(std::size_t done, std::size_t total)> on_progress;
   void check() const;
 };
 

@@ -84,6 +84,13 @@ TEST_CASE("retex synth quilts an exemplar with a JSON summary and intermediates"
   REQUIRE(tty.exit_code == 0);
   CHECK(tty.out.find("\rquilt [") != std::string::npos);
   CHECK(r.err.find('\r') == std::string::npos);  // stderr a file: none
+  const CommandResult tty_opt = runCommand(
+      "script -qec " +
+      quote(fmt::format("{} synth --exemplar {} --size 150x100 --method optimize -o {}", quote(retexBinary()),
+                        quote(ex), quote(dir / "tty_opt.png"))) +
+      " /dev/null");
+  REQUIRE(tty_opt.exit_code == 0);
+  CHECK(tty_opt.out.find("\roptimize [") != std::string::npos);
 }
 
 TEST_CASE("retex synth optimizes, unguided and region-guided", "[cli][synth]") {

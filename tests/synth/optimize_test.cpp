@@ -105,6 +105,27 @@ TEST_CASE("synthesizeTexture matches its host twin (quilt start, coarse-to-fine,
   CHECK(cv::mean(d.reshape(1))[0] <= 1e-3);
 }
 
+TEST_CASE("synthesizeTexture reports its progress up to the total and is unchanged by it", "[pipeline][synth]") {
+  auto& ctx = testContext();
+  const cv::Mat ex = generatedTexture({48, 40}, 6);
+  for (const int start : {1, 0, -1}) {  // quilt + 1 EM iteration, the quilt alone, coarse-to-fine
+    CAPTURE(start);
+    OptimizeOptions o;
+    o.quilt_init_iterations = start;
+    const OptimizeResult plain = synthesizeTexture(ctx, ex, {61, 53}, o, 5);
+    std::vector<std::pair<std::size_t, std::size_t>> calls;
+    o.on_progress = [&](std::size_t done, std::size_t total) { calls.push_back({done, total}); };
+    const OptimizeResult r = synthesizeTexture(ctx, ex, {61, 53}, o, 5);
+    CHECK(maxAbsDiff(r.image, plain.image) == 0);
+    REQUIRE(calls.size() >= 2);
+    for (std::size_t i = 0; i < calls.size(); ++i) {
+      CHECK(calls[i].second == calls[0].second);
+      if (i > 0) CHECK(calls[i].first > calls[i - 1].first);
+    }
+    CHECK(calls.back().first == calls.back().second);
+  }
+}
+
 TEST_CASE("synthesizeTexture output is far closer to the exemplar than its shuffled pixels", "[pipeline][synth]") {
   auto& ctx = testContext();
   const cv::Mat ex = generatedTexture({64, 64}, 9);
