@@ -3,8 +3,8 @@
 // pixels are written exactly as read; blending happens inside the mask only.
 #include <algorithm>
 #include <filesystem>
+#include <functional>
 #include <iostream>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -71,16 +71,11 @@ void runInpaint(const CommonFlags& common, InpaintFlags& f) {
   InpaintResult r;
   // Progress on stderr (only on a terminal, not with --quiet): levels and EM iterations
   // weighted by their pixels, then the relabelling.
-  std::optional<Progress> progress;
-  std::size_t shown = 0;
-  o.on_progress = [&](std::size_t done, std::size_t all) {
-    if (!progress) progress.emplace("inpaint", all);
-    progress->advance(done - shown);
-    shown = done;
-  };
+  ProgressFeed progress("inpaint");
+  o.on_progress = std::ref(progress);
   try {
     r = inpaint(*ctx, image, mask, o, common.seed, source);
-    if (progress) progress->finish();
+    progress.finish();
   } catch (const InvalidInput& e) {
     // Name the flag of the input the library rejected.
     const std::string s = e.subject();

@@ -5,9 +5,9 @@
 // All inputs are read and checked before any device work, and the output is written
 // atomically, so bad input leaves nothing behind.
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <memory>
-#include <optional>
 #include <string>
 
 #include <fmt/format.h>
@@ -149,14 +149,10 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
     RETEX_CHECK_INPUT(flags.block == 0 || (flags.block <= exemplar.cols && flags.block <= exemplar.rows), "--block",
                       "block {} does not fit the {}x{} exemplar", flags.block, exemplar.cols, exemplar.rows);
     // Progress on stderr per placed block (only on a terminal, not with --quiet).
-    std::optional<Progress> progress;
-    qo.on_progress = [&](std::size_t done, std::size_t all) {
-      if (!progress) progress.emplace("quilt", all);
-      progress->advance();
-      (void)done;
-    };
+    ProgressFeed progress("quilt");
+    qo.on_progress = std::ref(progress);
     const QuiltResult r = quilt(*ctx, exemplar, {req.width, req.height}, qo);
-    if (progress) progress->finish();
+    progress.finish();
     output = r.image;
     j["block"] = r.geometry.block;
     j["overlap"] = r.geometry.overlap;
@@ -180,16 +176,11 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
     RETEX_CHECK_INPUT(exemplar.cols >= flags.patch && exemplar.rows >= flags.patch, "--exemplar",
                       "the {}x{} exemplar is smaller than the {}-pixel patch", exemplar.cols, exemplar.rows, flags.patch);
     // Progress on stderr (only on a terminal, not with --quiet): quilt blocks, EM iterations.
-    std::optional<Progress> progress;
-    std::size_t shown = 0;
-    oo.on_progress = [&](std::size_t done, std::size_t all) {
-      if (!progress) progress.emplace("optimize", all);
-      progress->advance(done - shown);
-      shown = done;
-    };
+    ProgressFeed progress("optimize");
+    oo.on_progress = std::ref(progress);
     const OptimizeResult r =
         synthesizeTexture(*ctx, exemplar, {req.width, req.height}, oo, req.common.seed, source_guide, target_guide);
-    if (progress) progress->finish();
+    progress.finish();
     output = r.image;
     j["patch"] = flags.patch;
     j["levels"] = r.scales.size();

@@ -1,5 +1,6 @@
 #include "core/progress.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <unistd.h>
 
@@ -45,6 +46,16 @@ void Progress::draw(bool force) {
     std::fprintf(stderr, "\r%s %zu %.1fs", label_.c_str(), done_, secs);
   }
   std::fflush(stderr);
+}
+
+void ProgressFeed::operator()(std::size_t done, std::size_t total) {
+  if (!progress_) progress_.emplace(label_, total);
+  progress_->advance(done > shown_ ? done - shown_ : 0);
+  shown_ = std::max(shown_, done);
+}
+
+void ProgressFeed::finish() {
+  if (progress_) progress_->finish();
 }
 
 }  // namespace retex

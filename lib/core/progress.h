@@ -3,6 +3,7 @@
 // --quiet is off; otherwise every call is a no-op.
 #include <chrono>
 #include <cstddef>
+#include <optional>
 #include <string>
 
 namespace retex {
@@ -26,5 +27,22 @@ class Progress {
 
 // True when progress should be drawn: stderr is a terminal and not quiet.
 bool progressEnabled();
+
+// Draws a Progress from (done, total) calls, as the on_progress options of lib/synth
+// make them: the line starts at the first call with its total.
+//   ProgressFeed feed("inpaint");
+//   options.on_progress = std::ref(feed);
+//   ... run ...; feed.finish();
+class ProgressFeed {
+ public:
+  explicit ProgressFeed(std::string label) : label_(std::move(label)) {}
+  void operator()(std::size_t done, std::size_t total);
+  void finish();
+
+ private:
+  std::string label_;
+  std::optional<Progress> progress_;
+  std::size_t shown_ = 0;
+};
 
 }  // namespace retex
