@@ -60,8 +60,17 @@ struct MeshCorners {
   bool has_uvs = false;          // uvs came from the mesh (mesh.has_uvs)
   size_t faces() const { return parts.size(); }
 };
+// Corner normals: crease_deg < 0 takes each corner's vertex normal (the file's, or OpenMesh's
+// average over every face around the vertex). crease_deg >= 0 splits normals at creases
+// when the mesh has no file normals (mesh.has_normals false; file normals are kept): a
+// corner's normal is the corner-angle-weighted mean of the face normals of the faces around
+// its vertex reached from its own face without crossing a sharp edge (a boundary, or a
+// dihedral angle above crease_deg); 0 gives flat shading (face normals), 180 smooth.
+// Vertices are never duplicated (the normals are per corner).
 // Throws InvalidInput("mesh has no faces") for an empty mesh.
-MeshCorners flattenCorners(const io::Mesh& mesh);
+MeshCorners flattenCorners(const io::Mesh& mesh, double crease_deg = -1);
+// The corner normals above (9 floats per face, faces in mesh order) for crease_deg >= 0.
+std::vector<float> creaseCornerNormals(const io::Mesh& mesh, double crease_deg);
 
 // The mesh on the device, uploaded once for many renders (views, lights).
 struct DeviceMesh {
@@ -69,7 +78,7 @@ struct DeviceMesh {
   cl::Buffer parts;                    // int per face
   int faces = 0;
   bool has_uvs = false;
-  static DeviceMesh upload(cl::Context& ctx, const io::Mesh& mesh);
+  static DeviceMesh upload(cl::Context& ctx, const io::Mesh& mesh, double crease_deg = -1);  // flattenCorners' rule
   static DeviceMesh upload(cl::Context& ctx, const MeshCorners& corners);
   cl::Context& context() const { return positions.context(); }
 };

@@ -10,6 +10,7 @@ add_library(retex_transfer
   trust.cpp
   base_texture.cpp
   exemplar.cpp
+  stationarity.cpp
   orientation.cpp
   output.cpp
   pipeline.cpp

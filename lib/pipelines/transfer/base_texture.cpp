@@ -15,6 +15,7 @@ void BaseTextureOptions::check() const {
   RETEX_CHECK_ARG(min_shading > 0 && std::isfinite(min_shading), "min_shading", "must be > 0, got {}", min_shading);
   trust.check();
   exemplar.check();
+  stationarity.check();
   inpaint.check();
   quilt.check();
 }
@@ -132,6 +133,20 @@ BaseTexture buildBaseTexture(cl::Context& ctx, const MaterialGroup& group, const
       src = &out.extension.patch;
     }
   }
+  Patch cleaned;
+  if (options.stationarity.enabled && surface.valid()) {
+    const cv::Mat disc = discontinuityMap(*surface.maps, *surface.mask, options.stationarity);
+    out.stationarity = checkStationarity(*src, disc, options.stationarity);
+    out.stationarity_checked = true;
+    out.exemplar_before_check = src->image.size();
+    if (out.stationarity.action == "cropped") {
+      const cv::Rect r = out.stationarity.crop;
+      cleaned = cropPatch(*src, r, surface.texels_per_unit);
+      trusted = trusted(r).clone();
+      out.stationarity.contaminated = out.stationarity.contaminated(r).clone();
+      src = &cleaned;
+    }
+  }
   const Patch& ref = *src;
   cv::Mat valid;
   out.reflectance = patchReflectance(ref, shading, options.min_shading, valid);
@@ -153,7 +168,10 @@ BaseTexture buildBaseTexture(cl::Context& ctx, const MaterialGroup& group, const
     }
   }
   cv::Mat known = valid & trusted;
+  if (out.stationarity_checked && out.stationarity.action == "holes") known &= out.stationarity.contaminated == 0;
   out.hole = known == 0;
+  out.exemplar_source = ref.source.clone();
+  out.exemplar_known = known.clone();
   const int holes = cv::countNonZero(out.hole);
   out.hole_fraction = double(holes) / double(out.hole.total());
   out.exemplar = out.reflectance.clone();

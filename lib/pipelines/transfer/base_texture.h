@@ -28,6 +28,9 @@
 //     a SurfaceView is given: same axes and density, several texture periods instead of
 //     one or two. Its reflectance, trust (the group's patches registered onto it) and holes
 //     follow steps 2 and 3; the orientation still comes from the reference's registrations.
+//  3c. The exemplar (reference or extension) is checked to be texture (stationarity.h):
+//     texels near S's discontinuities or with an outlying local mean are cropped away or
+//     become holes.
 //  4. The filled exemplar is quilted (synth/quilt.h, Efros & Freeman; not a tiling) into a
 //     size x size texture.
 // A group without patches (plain) gets a size x size image of its plain colour.
@@ -41,6 +44,7 @@
 #include "pipelines/transfer/grouping.h"
 #include "pipelines/transfer/patches.h"
 #include "pipelines/transfer/register.h"
+#include "pipelines/transfer/stationarity.h"
 #include "pipelines/transfer/trust.h"
 #include "synth/inpaint.h"
 #include "synth/quilt.h"
@@ -54,6 +58,7 @@ struct BaseTextureOptions {
   bool validate_shading = true;     // keep the division by S only when it does not make the exemplar's slow variation (slowVariation, sigma = shorter side / 6) exceed the photo's
   TrustOptions trust;          // trustable regions of the reference
   ExemplarOptions exemplar;    // a small reference extended through S's own flattening (exemplar.h); needs a SurfaceView
+  StationarityOptions stationarity; // the exemplar checked to be texture, cropped or holed where not (stationarity.h); needs a SurfaceView
   InpaintOptions inpaint;      // hole filling
   QuiltOptions quilt;          // synthesis (its seed is replaced by the caller's seed)
   void check() const;          // throws InvalidArgument naming the field
@@ -75,6 +80,11 @@ struct BaseTexture {
   double nonstationarity_corrected = 0, nonstationarity_photo = 0;  // slowVariation of the divided and of the raw exemplar (0 when not measured)
   ExtendedExemplar extension;    // the reference extended through the mesh (extension.used: it is the exemplar's source)
   TrustResult extension_trust;   // trustable regions of the extension (the group's other patches registered onto it)
+  bool stationarity_checked = false;
+  StationarityCheck stationarity; // what the check found and did (action "cropped": the exemplar is its crop)
+  cv::Size exemplar_before_check; // the exemplar's size before the check
+  cv::Mat exemplar_source;        // CV_32FC2 photo coordinates of each exemplar texel (the patch's source map)
+  cv::Mat exemplar_known;         // CV_8UC1 texels taken from the photo (255); the rest were filled
 };
 
 // `patches` / `prepared` of the whole photo (same order), `group` from groupMaterials,

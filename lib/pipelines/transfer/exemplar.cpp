@@ -55,8 +55,35 @@ struct Tri {
   Vec3 n;      // unit face normal
 };
 
-// Largest hole-free square of `known` (nearest `centre` among the largest), then widened
-// one row / column at a time while hole-free, up to an aspect of 2.
+// Per texel of a source map (photo coordinates per texel, -1 outside): the smaller singular
+// value of its Jacobian (photo pixels per texel along the worst direction), by central
+// differences where the neighbours are mapped, one-sided at an edge; NaN where unknown.
+cv::Mat photoResolution(const cv::Mat& source, const cv::Mat& keep) {
+  cv::Mat out(source.size(), CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  auto ok = [&](int x, int y) { return x >= 0 && y >= 0 && x < source.cols && y < source.rows && keep.at<uchar>(y, x); };
+  for (int y = 0; y < source.rows; ++y)
+    for (int x = 0; x < source.cols; ++x) {
+      if (!ok(x, y)) continue;
+      cv::Vec2f dx, dy;
+      if (ok(x + 1, y) && ok(x - 1, y)) dx = (source.at<cv::Vec2f>(y, x + 1) - source.at<cv::Vec2f>(y, x - 1)) * 0.5f;
+      else if (ok(x + 1, y)) dx = source.at<cv::Vec2f>(y, x + 1) - source.at<cv::Vec2f>(y, x);
+      else if (ok(x - 1, y)) dx = source.at<cv::Vec2f>(y, x) - source.at<cv::Vec2f>(y, x - 1);
+      else continue;
+      if (ok(x, y + 1) && ok(x, y - 1)) dy = (source.at<cv::Vec2f>(y + 1, x) - source.at<cv::Vec2f>(y - 1, x)) * 0.5f;
+      else if (ok(x, y + 1)) dy = source.at<cv::Vec2f>(y + 1, x) - source.at<cv::Vec2f>(y, x);
+      else if (ok(x, y - 1)) dy = source.at<cv::Vec2f>(y, x) - source.at<cv::Vec2f>(y - 1, x);
+      else continue;
+      // Singular values of [dx dy]: sqrt of the eigenvalues of its Gram matrix.
+      const double a = dx.dot(dx), b = dx.dot(dy), c = dy.dot(dy);
+      const double tr = a + c, det = a * c - b * b;
+      const double disc = std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
+      out.at<float>(y, x) = float(std::sqrt(std::max(0.0, 0.5 * tr - disc)));
+    }
+  return out;
+}
+
+}  // namespace
+
 cv::Rect largestKnownRect(const cv::Mat& known, cv::Point2d centre) {
   const cv::Mat holes = (known == 0) / 255;  // 0 / 1, 8-bit
   cv::Mat integral;
@@ -109,35 +136,6 @@ cv::Rect largestKnownRect(const cv::Mat& known, cv::Point2d centre) {
   }
   return best;
 }
-
-// Per texel of a source map (photo coordinates per texel, -1 outside): the smaller singular
-// value of its Jacobian (photo pixels per texel along the worst direction), by central
-// differences where the neighbours are mapped, one-sided at an edge; NaN where unknown.
-cv::Mat photoResolution(const cv::Mat& source, const cv::Mat& keep) {
-  cv::Mat out(source.size(), CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
-  auto ok = [&](int x, int y) { return x >= 0 && y >= 0 && x < source.cols && y < source.rows && keep.at<uchar>(y, x); };
-  for (int y = 0; y < source.rows; ++y)
-    for (int x = 0; x < source.cols; ++x) {
-      if (!ok(x, y)) continue;
-      cv::Vec2f dx, dy;
-      if (ok(x + 1, y) && ok(x - 1, y)) dx = (source.at<cv::Vec2f>(y, x + 1) - source.at<cv::Vec2f>(y, x - 1)) * 0.5f;
-      else if (ok(x + 1, y)) dx = source.at<cv::Vec2f>(y, x + 1) - source.at<cv::Vec2f>(y, x);
-      else if (ok(x - 1, y)) dx = source.at<cv::Vec2f>(y, x) - source.at<cv::Vec2f>(y, x - 1);
-      else continue;
-      if (ok(x, y + 1) && ok(x, y - 1)) dy = (source.at<cv::Vec2f>(y + 1, x) - source.at<cv::Vec2f>(y - 1, x)) * 0.5f;
-      else if (ok(x, y + 1)) dy = source.at<cv::Vec2f>(y + 1, x) - source.at<cv::Vec2f>(y, x);
-      else if (ok(x, y - 1)) dy = source.at<cv::Vec2f>(y, x) - source.at<cv::Vec2f>(y - 1, x);
-      else continue;
-      // Singular values of [dx dy]: sqrt of the eigenvalues of its Gram matrix.
-      const double a = dx.dot(dx), b = dx.dot(dy), c = dy.dot(dy);
-      const double tr = a + c, det = a * c - b * b;
-      const double disc = std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
-      out.at<float>(y, x) = float(std::sqrt(std::max(0.0, 0.5 * tr - disc)));
-    }
-  return out;
-}
-
-}  // namespace
 
 ExtendedExemplar extendExemplar(const Patch& ref, const SurfaceView& s, const ExemplarOptions& o) {
   o.check();

@@ -82,6 +82,11 @@ struct ExtendedExemplar {
   std::string reason;           // why it was not used (empty when used)
 };
 
+// The largest square of `known` (CV_8UC1) without a zero texel, nearest `centre` among the
+// largest, then widened one row / column at a time while hole-free, up to an aspect of 2.
+// Empty when `known` has no non-zero texel.
+cv::Rect largestKnownRect(const cv::Mat& known, cv::Point2d centre);
+
 // The extension of `reference` (a rectified patch of `surface`'s photo) through the mesh.
 ExtendedExemplar extendExemplar(const Patch& reference, const SurfaceView& surface,
                                 const ExemplarOptions& options = {});

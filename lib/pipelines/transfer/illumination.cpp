@@ -5,6 +5,7 @@
 #include <numeric>
 
 #include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 
@@ -21,6 +22,12 @@ void IlluminationOptions::check() const {
   RETEX_CHECK_ARG(min_shading > 0 && std::isfinite(min_shading), "min_shading", "min_shading must be > 0, got {}",
                   min_shading);
   RETEX_CHECK_ARG(max_pairs >= 1, "max_pairs", "max_pairs must be >= 1, got {}", max_pairs);
+  RETEX_CHECK_ARG(std::isfinite(stationarity_sigma) && stationarity_sigma >= 0, "stationarity_sigma",
+                  "stationarity_sigma must be >= 0, got {}", stationarity_sigma);
+  RETEX_CHECK_ARG(stationarity_pairs >= 0, "stationarity_pairs", "stationarity_pairs must be >= 0, got {}",
+                  stationarity_pairs);
+  RETEX_CHECK_ARG(region_erode >= 0, "region_erode", "region_erode must be >= 0, got {}", region_erode);
+  RETEX_CHECK_ARG(clip_level > 0 && clip_level <= 1, "clip_level", "clip_level must be in (0, 1], got {}", clip_level);
 }
 
 cv::Mat srgbToLinear(const cv::Mat& srgb) {
@@ -90,11 +97,157 @@ Eigen::VectorXd solveSimplex(const Eigen::MatrixXd& A, const Eigen::VectorXd& x0
   return x;
 }
 
+// Normalized Gaussian convolution of `img` (CV_32FC1) inside `weight` (CV_32FC1 0/1).
+cv::Mat localMean(const cv::Mat& img, const cv::Mat& weight, const cv::Mat& weight_blur, double sigma) {
+  cv::Mat num;
+  cv::GaussianBlur(img.mul(weight), num, cv::Size(0, 0), sigma, sigma, cv::BORDER_CONSTANT);
+  cv::Mat out;
+  cv::divide(num, cv::max(weight_blur, 1e-6), out);
+  return out;
+}
+
+// Stationarity rows: for every region, sampled pixels with the local means (inside the
+// region) of the linear photo and of every basis image; `set` = the region's index.
+struct LocalRows {
+  std::vector<cv::Vec3f> i;
+  std::vector<std::vector<float>> b;  // K values per row
+  std::vector<int> set;
+};
+
+LocalRows stationarityRows(const cv::Mat& lin, const cv::Mat& srgb, const std::vector<cv::Mat>& basis,
+                           const cv::Mat& coverage, const cv::Mat& regions, const IlluminationOptions& o) {
+  LocalRows rows;
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(regions, &lo, &hi);
+  if (hi < 0 || o.stationarity_pairs == 0) return rows;
+  std::vector<cv::Mat> srgb_ch;
+  cv::split(srgb, srgb_ch);
+  const cv::Mat unclipped = (srgb_ch[0] < o.clip_level) & (srgb_ch[1] < o.clip_level) & (srgb_ch[2] < o.clip_level);
+  std::vector<cv::Mat> lin_ch;
+  cv::split(lin, lin_ch);
+  const double sigma = o.stationarity_sigma;
+  std::vector<cv::Mat> masks;
+  std::vector<std::vector<cv::Point>> pixels;
+  size_t total = 0;
+  for (int g = 0; g <= int(hi); ++g) {
+    cv::Mat m = (regions == g) & (coverage != 0);
+    if (o.region_erode > 0)
+      cv::erode(m, m, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * o.region_erode + 1, 2 * o.region_erode + 1}));
+    m &= unclipped;
+    std::vector<cv::Point> px;
+    cv::findNonZero(m, px);
+    total += px.size();
+    masks.push_back(m);
+    pixels.push_back(std::move(px));
+  }
+  if (total == 0) return rows;
+  cv::RNG rng(o.seed ^ 0x5eed5eedULL);
+  const size_t K = basis.size();
+  for (size_t g = 0; g < masks.size(); ++g) {
+    std::vector<cv::Point> px = pixels[g];
+    const int want = int(std::ceil(double(o.stationarity_pairs) * double(px.size()) / double(total)));
+    if (px.size() < 2 || want < 2) continue;
+    if (int(px.size()) > want) {  // a seeded subsample (partial Fisher-Yates)
+      for (int k = 0; k < want; ++k) std::swap(px[size_t(k)], px[size_t(k + rng.uniform(0, int(px.size()) - k))]);
+      px.resize(size_t(want));
+    }
+    cv::Mat w, wb;
+    masks[g].convertTo(w, CV_32F, 1.0 / 255.0);
+    cv::GaussianBlur(w, wb, cv::Size(0, 0), sigma, sigma, cv::BORDER_CONSTANT);
+    std::array<cv::Mat, 3> li;
+    for (int c = 0; c < 3; ++c) li[size_t(c)] = localMean(lin_ch[size_t(c)], w, wb, sigma);
+    const size_t first = rows.i.size();
+    for (const cv::Point& a : px) {
+      rows.i.push_back({li[0].at<float>(a), li[1].at<float>(a), li[2].at<float>(a)});
+      rows.b.emplace_back(K);
+      rows.set.push_back(int(g));
+    }
+    for (size_t k = 0; k < K; ++k) {
+      const cv::Mat bk = localMean(basis[k], w, wb, sigma);
+      for (size_t r = 0; r < px.size(); ++r) rows.b[first + r][k] = bk.at<float>(px[r]);
+    }
+  }
+  return rows;
+}
+
+// Same-reflectance sets with a free gain each (used when regions are given): rows i with
+// linear intensity I_i (one channel), basis values B_i and set j(i); minimizes
+//   E(c, a) = Σ_i (1 - a_j(i) S_i / I_i)² / n,   S = B c,  c >= 0,  Σ c = 1,
+// alternating the closed-form gains a_j = Σ (S/I) / Σ (S/I)² with a non-negative
+// least-squares step for c (FISTA on the normal equations, ridge μ = regularization ×
+// trace / K towards 0), then rescaling c onto the simplex (the gains absorb the scale).
+// The residual is relative to I and bounded by 1 where the basis is dark: a mix that
+// leaves lit pixels black pays for them instead of dividing by a floor.
+Eigen::VectorXd solveGains(const Eigen::MatrixXd& B, const Eigen::VectorXd& I, const std::vector<int>& set, int sets,
+                           const IlluminationOptions& o, double* energy, double* energy_uniform) {
+  const Eigen::Index n = B.rows(), K = B.cols();
+  const Eigen::VectorXd uniform = Eigen::VectorXd::Constant(K, 1.0 / double(K));
+  const Eigen::ArrayXd inv = I.array().inverse();
+  auto gainsOf = [&](const Eigen::VectorXd& c) {
+    const Eigen::ArrayXd r = (B * c).array() * inv;  // S / I
+    std::vector<double> num(size_t(sets), 0.0), den(size_t(sets), 0.0);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      num[size_t(set[size_t(i)])] += r(i);
+      den[size_t(set[size_t(i)])] += r(i) * r(i);
+    }
+    std::vector<double> a(size_t(sets), 0.0);
+    for (size_t j = 0; j < a.size(); ++j) a[j] = den[j] > 1e-300 ? num[j] / den[j] : 0.0;
+    return a;
+  };
+  auto energyOf = [&](const Eigen::VectorXd& c) {
+    const std::vector<double> a = gainsOf(c);
+    const Eigen::ArrayXd r = (B * c).array() * inv;
+    double e = 0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double d = 1.0 - a[size_t(set[size_t(i)])] * r(i);
+      e += d * d;
+    }
+    return e / double(n);
+  };
+  *energy_uniform = energyOf(uniform);
+  Eigen::VectorXd c = uniform;
+  double e_prev = *energy_uniform;
+  for (int round = 0; round < 4 * o.rounds; ++round) {
+    const std::vector<double> a = gainsOf(c);
+    Eigen::VectorXd scale(n);
+    for (Eigen::Index i = 0; i < n; ++i) scale(i) = a[size_t(set[size_t(i)])] * inv(i);
+    const Eigen::MatrixXd A = B.array().colwise() * scale.array();
+    Eigen::MatrixXd Q = A.transpose() * A;
+    const Eigen::VectorXd q = A.transpose() * Eigen::VectorXd::Ones(n);
+    Q.diagonal().array() += o.regularization * Q.trace() / double(K);
+    const double L = std::max(1e-300, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Q, Eigen::EigenvaluesOnly)
+                                          .eigenvalues()
+                                          .maxCoeff());
+    Eigen::VectorXd x = c, y = c;
+    double t = 1;
+    for (int it = 0; it < o.solver_iterations; ++it) {
+      const Eigen::VectorXd xn = (y - (Q * y - q) / L).cwiseMax(0.0);
+      const double tn = (1 + std::sqrt(1 + 4 * t * t)) / 2;
+      y = xn + ((t - 1) / tn) * (xn - x);
+      const double step = (xn - x).lpNorm<Eigen::Infinity>();
+      x = xn;
+      t = tn;
+      if (step < 1e-12) break;
+    }
+    const double sum = x.sum();
+    if (!(sum > 0)) break;
+    x /= sum;
+    const double e = energyOf(x);
+    if (!(e < e_prev)) break;
+    const bool converged = e_prev - e < 1e-7;
+    c = x;
+    e_prev = e;
+    if (converged) break;
+  }
+  *energy = e_prev;
+  return c;
+}
+
 }  // namespace
 
 IlluminationEstimate estimateIllumination(const cv::Mat& photo, const std::vector<cv::Mat>& basis,
                                           const cv::Mat& coverage, const std::vector<PixelPair>& pairs,
-                                          const IlluminationOptions& o) {
+                                          const IlluminationOptions& o, const cv::Mat& regions) {
   o.check();
   RETEX_CHECK_INPUT(!photo.empty() && photo.type() == CV_32FC3, "photo", "photo must be an RGB float image");
   RETEX_CHECK_INPUT(!basis.empty(), "basis", "the shading basis is empty");
@@ -121,10 +274,27 @@ IlluminationEstimate estimateIllumination(const cv::Mat& photo, const std::vecto
     for (int i = 0; i < o.max_pairs; ++i) sub.push_back(use[size_t(double(i) * use.size() / o.max_pairs)]);
     use.swap(sub);
   }
-  RETEX_CHECK_INPUT(!use.empty(), "pairs", "no usable pixel pair (covered, inside the photo, not black) for the illumination");
-  const int n = int(use.size());
+  LocalRows local;
+  const bool with_regions = !regions.empty() && o.stationarity_sigma > 0;
+  if (with_regions) {
+    RETEX_CHECK_INPUT(regions.size() == photo.size() && regions.type() == CV_32SC1, "regions",
+                      "regions must be CV_32SC1 of the photo's size");
+    local = stationarityRows(lin, photo, basis, coverage, regions, o);
+    LocalRows kept;  // the same intensity floor as the exact pairs
+    for (size_t i = 0; i < local.i.size(); ++i) {
+      if (std::min({local.i[i][0], local.i[i][1], local.i[i][2]}) < o.min_intensity) continue;
+      kept.i.push_back(local.i[i]);
+      kept.b.push_back(std::move(local.b[i]));
+      kept.set.push_back(local.set[i]);
+    }
+    local = std::move(kept);
+  }
+  const int n_exact = int(use.size()), n_local = int(local.i.size());
+  RETEX_CHECK_INPUT(n_exact + n_local > 0, "pairs",
+                    "no usable pixel pair (covered, inside the photo, not black) for the illumination");
+  const int n = n_exact;
   Eigen::MatrixXd Bp(n, K), Bq(n, K), Ip(n, 3), Iq(n, 3);
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < n_exact; ++i) {
     for (int k = 0; k < K; ++k) {
       Bp(i, k) = basis[k].at<float>(use[i].a);
       Bq(i, k) = basis[k].at<float>(use[i].b);
@@ -147,8 +317,35 @@ IlluminationEstimate estimateIllumination(const cv::Mat& photo, const std::vecto
   };
 
   IlluminationEstimate out;
-  out.pairs_used = n;
-  for (int c = 0; c < 3; ++c) {
+  out.pairs_used = n_exact + n_local;
+  out.stationarity_pairs = n_local;
+  if (with_regions) {
+    // Rows: both pixels of every exact pair (a set each), then the regions' samples (a set
+    // per region).
+    const int rows = 2 * n_exact + n_local;
+    Eigen::MatrixXd B(rows, K);
+    B << Bp, Bq, Eigen::MatrixXd::Zero(n_local, K);
+    std::vector<int> set_of(static_cast<size_t>(rows), 0);
+    for (int i = 0; i < n_exact; ++i) set_of[size_t(i)] = set_of[size_t(n_exact + i)] = i;
+    int sets = n_exact, max_region = -1;
+    for (int j = 0; j < n_local; ++j) {
+      for (int k = 0; k < K; ++k) B(2 * n_exact + j, k) = local.b[size_t(j)][size_t(k)];
+      set_of[size_t(2 * n_exact + j)] = n_exact + local.set[size_t(j)];
+      max_region = std::max(max_region, local.set[size_t(j)]);
+    }
+    sets += max_region + 1;
+    for (int c = 0; c < 3; ++c) {
+      Eigen::VectorXd I(rows);
+      I << Ip.col(c), Iq.col(c), Eigen::VectorXd::Zero(n_local);
+      for (int j = 0; j < n_local; ++j) I(2 * n_exact + j) = local.i[size_t(j)][c];
+      double e = 0, eu = 0;
+      const Eigen::VectorXd x = solveGains(B, I, set_of, sets, o, &e, &eu);
+      out.energy += e;
+      out.energy_uniform += eu;
+      out.coefficients[c].assign(x.data(), x.data() + K);
+    }
+  }
+  for (int c = 0; c < 3 && !with_regions; ++c) {
     out.energy_uniform += energyOf(c, uniform) / n;
     Eigen::VectorXd x = uniform;
     for (int round = 0; round < o.rounds; ++round) {

@@ -59,6 +59,14 @@ json exemplarJson(const BaseTexture& t) {
             {"slow_variation_photo", t.nonstationarity_photo},
             {"width", t.exemplar.cols},
             {"height", t.exemplar.rows}};
+  if (t.stationarity_checked)
+    j["stationarity"] = {{"action", t.stationarity.action},
+                         {"texels", t.stationarity.texels},
+                         {"near_discontinuity", t.stationarity.near_discontinuity},
+                         {"inhomogeneous", t.stationarity.inhomogeneous},
+                         {"before", {t.exemplar_before_check.width, t.exemplar_before_check.height}},
+                         {"crop", {t.stationarity.crop.x, t.stationarity.crop.y, t.stationarity.crop.width,
+                                   t.stationarity.crop.height}}};
   if (e.region_faces > 0 || !e.reason.empty()) {
     j["extension"] = {{"used", e.used},
                       {"reason", e.reason},
@@ -126,6 +134,14 @@ void TransferOptions::check() const {
   registration.check();
   grouping.check();
   shading.check();
+  RETEX_CHECK_ARG(std::isfinite(light_distance_radii) && (light_distance_radii == 0 || light_distance_radii > 1),
+                  "light_distance_radii", "must be 0 (directional) or above 1 (outside the bounding sphere), got {}",
+                  light_distance_radii);
+  RETEX_CHECK_ARG(basis_normals == "auto" || basis_normals == "flat" || basis_normals == "crease" ||
+                      basis_normals == "vertex",
+                  "basis_normals", "must be auto, flat, crease or vertex, got '{}'", basis_normals);
+  RETEX_CHECK_ARG(crease_angle_deg >= 0 && crease_angle_deg <= 180, "crease_angle_deg", "must be in [0, 180], got {}",
+                  crease_angle_deg);
   illumination.check();
   orientation.check();
   BaseTextureOptions b = base;
@@ -277,21 +293,61 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   result.groups = int(grouping.groups.size());
 
   // ---- 5. illumination ----
-  sw.reset();
-  const geom::ShadingBasis basis = geom::renderShadingBasis(ctx, dmesh, cam, options.shading);
-  summary.addTiming("shading_basis", sw.ms());
-  sw.reset();
+  // Material regions for the stationarity pairs: the photo's object pixels labelled by the
+  // group of S's part under them.
+  cv::Mat regions(photo.size(), CV_32SC1, cv::Scalar(-1));
+  for (int y = 0; y < regions.rows; ++y)
+    for (int x = 0; x < regions.cols; ++x) {
+      const int part = maps.part.at<int>(y, x);
+      if (!mask.at<uchar>(y, x) || maps.face.at<int>(y, x) < 0 || part < 0 || part >= mesh.partCount()) continue;
+      regions.at<int>(y, x) = grouping.group_of_part[size_t(part)];
+    }
+  geom::ShadingOptions so = options.shading;
+  if (so.light_distance == 0 && options.light_distance_radii > 0) {
+    const auto [lo, hi] = mesh.bounds();
+    so.light_distance = float(options.light_distance_radii * 0.5 * (hi - lo).norm());
+  }
+  std::vector<std::pair<std::string, double>> normal_modes;  // (name, crease angle for flattenCorners)
+  if (options.basis_normals == "auto" || options.basis_normals == "flat") normal_modes.push_back({"flat", 0.0});
+  if (options.basis_normals == "auto" || options.basis_normals == "crease")
+    normal_modes.push_back({"crease", options.crease_angle_deg});
+  if (options.basis_normals == "vertex") normal_modes.push_back({"vertex", -1.0});
   const std::vector<PixelPair> pairs = pairsFromRegistrations(ps.patches, graph);
+  geom::ShadingBasis basis;
   IlluminationEstimate illum;
   bool illum_fallback = false;
-  try {
-    illum = estimateIllumination(photo, basis.images, basis.coverage, pairs, options.illumination);
-  } catch (const InvalidInput& e) {
-    log().warn("illumination: {} -- using the uniform mix of the basis lights", e.message());
-    illum = uniformIllumination(photo, basis);
-    illum_fallback = true;
+  std::string basis_normals_used;
+  json normal_energies = json::object();
+  IlluminationOptions io_opts = options.illumination;
+  io_opts.seed = options.seed;
+  double shading_basis_ms = 0, illumination_ms = 0;
+  for (const auto& [mode, crease] : normal_modes) {
+    sw.reset();
+    const geom::DeviceMesh bmesh = geom::DeviceMesh::upload(ctx, mesh, crease);
+    geom::ShadingBasis b = geom::renderShadingBasis(ctx, bmesh, cam, so);
+    shading_basis_ms += sw.ms();
+    sw.reset();
+    try {
+      IlluminationEstimate e = estimateIllumination(photo, b.images, b.coverage, pairs, io_opts, regions);
+      normal_energies[mode] = e.energy;
+      if (basis_normals_used.empty() || illum_fallback || e.energy < illum.energy) {
+        illum = std::move(e);
+        basis = std::move(b);
+        basis_normals_used = mode;
+        illum_fallback = false;
+      }
+    } catch (const InvalidInput& e) {
+      if (!basis_normals_used.empty()) continue;
+      log().warn("illumination: {} -- using the uniform mix of the basis lights", e.message());
+      illum = uniformIllumination(photo, b);
+      basis = std::move(b);
+      basis_normals_used = mode;
+      illum_fallback = true;
+    }
+    illumination_ms += sw.ms();
   }
-  summary.addTiming("illumination", sw.ms());
+  summary.addTiming("shading_basis", shading_basis_ms);
+  summary.addTiming("illumination", illumination_ms);
 
   // ---- 6. trustable regions, hole filling, base textures ----
   sw.reset();
@@ -379,6 +435,10 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   lights["energy_uniform"] = illum.energy_uniform;
   lights["pairs_used"] = illum.pairs_used;
   lights["fallback_uniform"] = illum_fallback;
+  lights["stationarity_pairs"] = illum.stationarity_pairs;
+  lights["basis_normals"] = basis_normals_used;
+  lights["basis_normal_energies"] = normal_energies;
+  lights["light_distance"] = so.light_distance;
   writeJson(tmp_dir / "illumination.json", lights);
   io::writeExr(tmp_dir / "shading.exr", illum.shading, {"R", "G", "B"});
   geom::writeCamera(tmp_dir / "camera.json", cam);
@@ -442,6 +502,15 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
       io::writeImage(keep / "base" / fmt::format("group_{}_reflectance.png", k), textures[k].reflectance);
       io::writeImage(keep / "base" / fmt::format("group_{}_hole.png", k), textures[k].hole);
       io::writeImage(keep / "base" / fmt::format("group_{}_exemplar.png", k), textures[k].exemplar);
+      if (!textures[k].exemplar_source.empty()) {
+        std::vector<cv::Mat> sc;
+        cv::split(textures[k].exemplar_source, sc);
+        cv::Mat known;
+        textures[k].exemplar_known.convertTo(known, CV_32F, 1.0 / 255.0);
+        cv::Mat packed;
+        cv::merge(std::vector<cv::Mat>{sc[0], sc[1], known}, packed);
+        io::writeExr(keep / "base" / fmt::format("group_{}_exemplar_source.exr", k), packed, {"X", "Y", "known"});
+      }
     }
     io::writeImage(keep / "uv_layout.png", geom::uvLayoutImage(uv_mesh, atlas));
   }

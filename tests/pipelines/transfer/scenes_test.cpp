@@ -1,0 +1,267 @@
+// The transfer on the ground-truth scenes (issue 17): shared ones and the repo's own.
+#include <catch2/catch.hpp>
+
+#include <set>
+#include <sstream>
+
+#include <Eigen/Dense>
+
+#include "geom/raster.h"
+#include "geom/shading.h"
+#include "pipelines/transfer/gt_scenes.h"
+#include "support/cl_support.h"
+
+namespace retex::test {
+
+namespace {
+
+// min ||B c - s||² over c >= 0 (FISTA, projected), B n x K.
+Eigen::VectorXd nnls(const Eigen::MatrixXd& B, const Eigen::VectorXd& s, int iterations = 3000) {
+  const Eigen::MatrixXd A = B.transpose() * B;
+  const Eigen::VectorXd b = B.transpose() * s;
+  const double L = std::max(1e-300, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(A, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff());
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(B.cols()), y = x;
+  double t = 1;
+  for (int it = 0; it < iterations; ++it) {
+    const Eigen::VectorXd xn = (y - (A * y - b) / L).cwiseMax(0.0);
+    const double tn = (1 + std::sqrt(1 + 4 * t * t)) / 2;
+    y = xn + ((t - 1) / tn) * (xn - x);
+    x = xn;
+    t = tn;
+  }
+  return x;
+}
+
+double oracleFit(const geom::ShadingBasis& basis, const cv::Mat& truth, const cv::Mat& eval, cv::Mat* fit = nullptr) {
+  std::vector<cv::Point> px;
+  for (int y = 0; y < eval.rows; ++y)
+    for (int x = 0; x < eval.cols; ++x)
+      if (eval.at<uchar>(y, x)) px.push_back({x, y});
+  const int K = int(basis.images.size());
+  const bool amb = !std::getenv("RETEX_ORACLE_NOAMB");
+  Eigen::MatrixXd B(px.size(), K + (amb ? 1 : 0));
+  Eigen::VectorXd s(px.size());
+  for (size_t i = 0; i < px.size(); ++i) {
+    for (int k = 0; k < K; ++k) B(long(i), k) = basis.images[size_t(k)].at<float>(px[i]);
+    if (amb) B(long(i), K) = 1.0;  // ambient
+    s(long(i)) = truth.at<float>(px[i]);
+  }
+  const Eigen::VectorXd c = nnls(B, s);
+  cv::Mat f(truth.size(), CV_32F, cv::Scalar(0));
+  for (size_t i = 0; i < px.size(); ++i) f.at<float>(px[i]) = float(B.row(long(i)).dot(c));
+  if (fit) *fit = f;
+  return pearsonOver(f, truth, eval);
+}
+
+}  // namespace
+
+TEST_CASE("scenes: oracle fits of the shading basis to the true shading", "[.][data]") {
+  const char* only = std::getenv("RETEX_SCENE");
+  for (const fs::path& dir : gtSceneDirs()) {
+    if (only && dir.filename() != only) continue;
+    auto s = loadGtScene(dir);
+    if (!s) continue;
+    for (int which = 0; which < 2; ++which) {
+      const io::Mesh& mesh = which ? s->proxy : s->truth_mesh;
+      const geom::RasterMaps maps = geom::rasterize(testContext(), mesh, s->camera, {.attributes = false});
+      cv::Mat eval = s->mask & (maps.face >= 0);
+      cv::erode(eval, eval, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
+      for (float dist : {-4.0f}) {
+        geom::MeshCorners corners = geom::flattenCorners(mesh);
+        if (dist < 0) {  // flat: face normals at every corner
+          for (size_t f = 0; f < corners.faces(); ++f) {
+            const float* p = &corners.positions[9 * f];
+            cv::Vec3f a(p[3] - p[0], p[4] - p[1], p[5] - p[2]), b(p[6] - p[0], p[7] - p[1], p[8] - p[2]);
+            cv::Vec3f n = a.cross(b);
+            n /= std::max(1e-20f, float(cv::norm(n)));
+            for (int c = 0; c < 3; ++c)
+              for (int j = 0; j < 3; ++j) corners.normals[9 * f + 3 * size_t(c) + size_t(j)] = n[j];
+          }
+        }
+        const geom::DeviceMesh dm = geom::DeviceMesh::upload(testContext(), corners);
+        geom::ShadingOptions so;
+        if (dist != 0) {
+          double r = 0;
+          // light distance in bounding radii
+          cv::Vec3f lo(1e9, 1e9, 1e9), hi(-1e9, -1e9, -1e9);
+          for (auto v : mesh.tri.vertices()) {
+            auto p = mesh.tri.point(v);
+            for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], p[c]), hi[c] = std::max(hi[c], p[c]);
+          }
+          r = cv::norm(hi - lo) / 2;
+          so.light_distance = dist <= -999 ? 0.0f : float(std::abs(dist) * r);
+        }
+        const geom::ShadingBasis basis = geom::renderShadingBasis(testContext(), dm, s->camera, so);
+        cv::Mat uniform(s->photo.size(), CV_32F, cv::Scalar(0));
+        for (const cv::Mat& b : basis.images) uniform += b;
+        const double r_uni = pearsonOver(uniform, s->true_shading, eval);
+        const double r_fit = oracleFit(basis, s->true_shading, eval);
+        WARN(s->name << (which ? " proxy" : " truth") << " light_distance " << so.light_distance << (dist < 0 ? " flat" : "") << ": oracle Pearson " << r_fit
+                     << ", uniform " << r_uni << ", px " << cv::countNonZero(eval));
+      }
+    }
+  }
+}
+
+}  // namespace retex::test
+
+#include "pipelines/transfer/evaluate.h"
+#include "pipelines/transfer/pipeline.h"
+
+namespace retex::test {
+
+namespace {
+
+nlohmann::json readJsonFile(const fs::path& p) { return nlohmann::json::parse(readBytes(p)); }
+
+cv::Mat lumOf(const cv::Mat& rgb) {
+  std::vector<cv::Mat> ch;
+  cv::split(rgb, ch);
+  return 0.2126 * ch[0] + 0.7152 * ch[1] + 0.0722 * ch[2];
+}
+
+struct PartFigures {
+  std::string part, material;
+  bool plain = false;
+  transfer::RecoveryFigures ours, ideal, naive;
+  bool has_naive = false;
+};
+
+struct SceneFigures {
+  double shading_r = 0;        // Pearson of the estimated shading's luminance with the truth's on the object
+  int groups = 0, pure_groups = 0, divided = 0, textured = 0;
+  double dark_share = 0;       // estimated-view render pixels > 30% darker than the photo (both blurred σ 2 px)
+  std::string normals;
+  std::vector<PartFigures> parts;
+};
+
+SceneFigures transferFigures(const GtScene& s, const transfer::TransferOptions& base, const std::string& tag) {
+  const fs::path dir = freshTempDir("scene_" + s.name + tag), out = dir / "out";
+  transfer::TransferOptions o = base;
+  o.keep_intermediates = (dir / "stages").string();
+  transfer::runTransfer(testContext(), s.photo, s.proxy, &s.camera, o, out);
+  SceneFigures f;
+  const geom::RasterMaps maps = geom::rasterize(testContext(), s.proxy, s.camera);
+  cv::Mat eval = s.mask & (maps.face >= 0);
+  cv::erode(eval, eval, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
+  const io::ExrImage est = io::readExr(out / "shading.exr");
+  cv::Mat est_rgb;
+  cv::merge(std::vector<cv::Mat>{est.channel("R"), est.channel("G"), est.channel("B")}, est_rgb);
+  f.shading_r = pearsonOver(lumOf(est_rgb), s.true_shading, eval);
+  f.normals = readJsonFile(out / "illumination.json").value("basis_normals", "");
+  // Render against photo.
+  {
+    cv::Mat render = io::readImage(out / "renders" / "estimated_view.png", {3, false}), photo_rgb;
+    cv::cvtColor(s.photo, photo_rgb, cv::COLOR_RGBA2RGB);
+    cv::Mat a = lumOf(render), b = lumOf(photo_rgb);
+    cv::GaussianBlur(a, a, {0, 0}, 2);
+    cv::GaussianBlur(b, b, {0, 0}, 2);
+    double dark = 0, n = 0;
+    for (int y = 0; y < a.rows; ++y)
+      for (int x = 0; x < a.cols; ++x)
+        if (eval.at<uchar>(y, x)) {
+          n += 1;
+          dark += a.at<float>(y, x) < 0.7f * b.at<float>(y, x);
+        }
+    f.dark_share = n > 0 ? dark / n : 0;
+  }
+  const nlohmann::json groups = readJsonFile(out / "textures" / "groups.json");
+  const nlohmann::json patches = readJsonFile(dir / "stages" / "patches.json")["patches"];
+  cv::Mat rgb;
+  cv::cvtColor(s.photo, rgb, cv::COLOR_RGBA2RGB);
+  const cv::Vec3d up(0, 0, 1);
+  for (const auto& g : groups["groups"]) {
+    ++f.groups;
+    std::set<std::string> mats;
+    for (const auto& pn : g["parts"]) mats.insert(s.material_of.at(s.proxy_to_true.at(pn.get<std::string>())));
+    f.pure_groups += mats.size() == 1;
+    const bool plain = !g["plain_color"].is_null();
+    if (!plain) {
+      ++f.textured;
+      f.divided += g["exemplar"].value("shading_divided", false);
+    }
+    for (const auto& pn : g["parts"]) {
+      const std::string part = pn.get<std::string>(), true_part = s.proxy_to_true.at(part);
+      auto t = s.truths.find(true_part);
+      if (t == s.truths.end()) continue;
+      PartFigures pf;
+      pf.part = part;
+      pf.material = t->first;
+      pf.plain = plain;
+      const double density = g["texels_per_unit"];
+      std::vector<int> ids;
+      for (size_t i = 0; i < s.proxy.part_names.size(); ++i)
+        if (s.proxy.part_names[i] == part) ids.push_back(int(i));
+      const transfer::NaiveTexture naive = transfer::naiveBaseTexture(rgb, s.mask, maps, ids, up);
+      transfer::RecoveryOptions ro;
+      ro.crop = naive.image.empty() ? 96 : std::min(96, naive.image.cols);
+      cv::Vec3d ref_normal = up;
+      cv::Mat ours;
+      if (!plain) {
+        ours = io::readImage(out / "textures" / g["texture"].get<std::string>(), {3, false});
+        for (const auto& p : patches)
+          if (p["index"] == g["reference_patch"])
+            ref_normal = {p["normal"][0].get<double>(), p["normal"][1].get<double>(), p["normal"][2].get<double>()};
+      } else {
+        const auto& c = g["plain_color"];
+        ours = cv::Mat(ro.crop, ro.crop, CV_32FC3, cv::Scalar(c[0].get<double>(), c[1].get<double>(), c[2].get<double>()));
+      }
+      const cv::Vec3d tn =
+          std::abs(ref_normal.dot(up)) > 0.95 ? (naive.image.empty() ? cv::Vec3d(0, -1, 0) : naive.normal) : ref_normal;
+      const transfer::TruthFrame truth = transfer::boxProjectedTruth(t->second.first, t->second.second, density, tn, up);
+      const double alpha = g["texture_rotation_degrees"];
+      pf.ours = transfer::measureRecoveryOverCrops(testContext(), ours, truth, alpha, ro);
+      // The ideal: a shifted crop of the truth itself, in the same frame.
+      const cv::Mat big = transfer::truthImage(truth, 0, 1, 3 * ro.crop);
+      const cv::Mat ideal = big(cv::Rect(ro.crop / 2 + 7, ro.crop / 3 + 3, ro.crop, ro.crop)).clone();
+      pf.ideal = transfer::measureRecovery(testContext(), ideal, truth, 0, ro);
+      if (!naive.image.empty()) {
+        const transfer::TruthFrame nt =
+            transfer::boxProjectedTruth(t->second.first, t->second.second, density, naive.normal, up);
+        pf.naive = transfer::measureRecovery(testContext(), naive.image, nt, 0, ro);
+        pf.has_naive = true;
+      }
+      f.parts.push_back(pf);
+    }
+  }
+  return f;
+}
+
+void report(const GtScene& s, const SceneFigures& f, const std::string& tag) {
+  std::ostringstream os;
+  os << s.name << (s.holdout ? " [holdout]" : "") << " " << tag << ": shading r " << f.shading_r << " (" << f.normals
+     << "), groups " << f.groups << " pure " << f.pure_groups << ", divided " << f.divided << "/" << f.textured
+     << ", dark share " << f.dark_share;
+  for (const auto& p : f.parts)
+    os << "\n   " << p.part << " (" << p.material << (p.plain ? ", plain" : "") << "): BDS " << p.ours.bds << " ideal "
+       << p.ideal.bds << " ratio " << p.ours.bds / std::max(1e-9, p.ideal.bds) << " naive "
+       << (p.has_naive ? std::to_string(p.naive.bds) : "-") << "; scale " << p.ours.scale_ratio << " orient "
+       << p.ours.orientation_deg << " (mod " << p.ours.symmetry_deg << ")";
+  WARN(os.str());
+}
+
+}  // namespace
+
+TEST_CASE("scenes: transfer figures on every ground-truth scene", "[.][data]") {
+  const char* only = std::getenv("RETEX_SCENE");
+  for (const fs::path& dir : gtSceneDirs()) {
+    if (only && dir.filename() != only) continue;
+    auto s = loadGtScene(dir);
+    if (!s) continue;
+    if (s->holdout && !std::getenv("RETEX_INCLUDE_HOLDOUT")) continue;  // measured only by the asserting tests
+    if (std::getenv("RETEX_USE_TRUE_MESH")) {
+      s->proxy = s->truth_mesh;
+      s->proxy_to_true.clear();
+      for (const std::string& n : s->proxy.part_names) s->proxy_to_true[n] = n;
+    }
+    transfer::TransferOptions o;
+    o.texture_size = 512;
+    if (const char* n = std::getenv("RETEX_BASIS_NORMALS")) o.basis_normals = n;
+    if (const char* n = std::getenv("RETEX_LIGHT_RADII")) o.light_distance_radii = std::atof(n);
+    if (const char* n = std::getenv("RETEX_STAT_SIGMA")) o.illumination.stationarity_sigma = std::atof(n);
+    if (const char* n = std::getenv("RETEX_ILLUM_REG")) o.illumination.regularization = std::atof(n);
+    report(*s, transferFigures(*s, o, ""), "");
+  }
+}
+
+}  // namespace retex::test
