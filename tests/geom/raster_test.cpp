@@ -286,3 +286,99 @@ TEST_CASE("RasterOptions and inputs are checked", "[geom]") {
 }
 
 }  // namespace retex::test
+
+namespace retex::test {
+
+namespace {
+
+// A closed cylinder sharing its vertices: `segments` side quads (z in [0, 1], radius 1)
+// and two fan caps around centre vertices.
+io::Mesh closedCylinder(int segments) {
+  io::MeshData d;
+  const double pi = 3.14159265358979323846;
+  for (int z = 0; z <= 1; ++z)
+    for (int s = 0; s < segments; ++s)
+      d.positions.push_back({float(std::cos(2 * pi * s / segments)), float(std::sin(2 * pi * s / segments)), float(z)});
+  const int bottom = int(d.positions.size()), top = bottom + 1;
+  d.positions.push_back({0, 0, 0});
+  d.positions.push_back({0, 0, 1});
+  for (int s = 0; s < segments; ++s) {
+    const int a = s, b = (s + 1) % segments, c = segments + b, e = segments + s;
+    d.addFace({a, b, c});
+    d.addFace({a, c, e});
+    d.addFace({bottom, b, a});
+    d.addFace({top, e, c});
+  }
+  return io::buildMesh(d, {}, "cylinder");
+}
+
+// An 8-vertex closed cube [-1, 1]^3, outward winding.
+io::Mesh closedCube() {
+  io::MeshData d;
+  for (int i = 0; i < 8; ++i) d.positions.push_back({i & 1 ? 1.f : -1.f, i & 2 ? 1.f : -1.f, i & 4 ? 1.f : -1.f});
+  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& q : quads) {
+    d.addFace({q[0], q[1], q[2]});
+    d.addFace({q[0], q[2], q[3]});
+  }
+  return io::buildMesh(d, {}, "cube8");
+}
+
+cv::Vec3f cornerNormal(const std::vector<float>& n, size_t face, int corner) {
+  return {n[9 * face + 3 * size_t(corner)], n[9 * face + 3 * size_t(corner) + 1], n[9 * face + 3 * size_t(corner) + 2]};
+}
+
+}  // namespace
+
+TEST_CASE("crease-angle corner normals: exact on a cube, smooth sides and sharp caps on a cylinder", "[geom]") {
+  const io::Mesh cube = closedCube();
+  REQUIRE(io::isManifold(cube));
+  const geom::MeshCorners flat = geom::flattenCorners(cube, 30);
+  const geom::MeshCorners old = geom::flattenCorners(cube);
+  CHECK(cube.vertexCount() == 8);
+  size_t f = 0;
+  double worst_old = 1;
+  for (auto fh : cube.tri.faces()) {
+    const auto fn = cube.tri.normal(fh);
+    for (int c = 0; c < 3; ++c) {
+      const cv::Vec3f n = cornerNormal(flat.normals, f, c);
+      CAPTURE(f, c, n);
+      CHECK(n.dot(cv::Vec3f(fn[0], fn[1], fn[2])) == Approx(1).margin(1e-6));
+      const cv::Vec3f o = cornerNormal(old.normals, f, c);
+      worst_old = std::min(worst_old, double(o.dot(cv::Vec3f(fn[0], fn[1], fn[2]))));
+    }
+    ++f;
+  }
+  CHECK(worst_old < 0.8);  // the averaged vertex normals are far from the faces'
+  // 180°: one smooth wedge per vertex, the same normal at every corner of a vertex.
+  const std::vector<float> smooth = geom::creaseCornerNormals(cube, 180);
+  CHECK(cornerNormal(smooth, 0, 0).dot(cornerNormal(flat.normals, 0, 0)) < 0.99);
+
+  const io::Mesh cyl = closedCylinder(24);  // 15° between side faces
+  REQUIRE(io::isManifold(cyl));
+  const std::vector<float> n = geom::creaseCornerNormals(cyl, 30);
+  const std::vector<float> pos = geom::flattenCorners(cyl).positions;
+  f = 0;
+  for (auto fh : cyl.tri.faces()) {
+    const auto fn = cyl.tri.normal(fh);
+    for (int c = 0; c < 3; ++c) {
+      const cv::Vec3f cn = cornerNormal(n, f, c);
+      CAPTURE(f, c, cn);
+      CHECK(cv::norm(cn) == Approx(1).margin(1e-5));
+      if (std::abs(fn[2]) > 0.99) {
+        CHECK(std::abs(cn[2]) == Approx(1).margin(1e-5));  // caps: flat
+      } else {
+        // Sides: smooth, so the corner's normal is radial at its vertex (the mean of the
+        // two side quads there), not the face normal; no cap mixed in.
+        cv::Vec3f radial(pos[9 * f + 3 * size_t(c)], pos[9 * f + 3 * size_t(c) + 1], 0);
+        radial /= float(cv::norm(radial));
+        CHECK(std::abs(cn[2]) < 1e-5);
+        CHECK(cn.dot(radial) == Approx(1).margin(1e-4));
+      }
+    }
+    ++f;
+  }
+  CHECK_THROWS_AS(geom::creaseCornerNormals(cyl, -1), InvalidArgument);
+}
+
+}  // namespace retex::test

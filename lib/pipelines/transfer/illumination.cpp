@@ -28,6 +28,12 @@ void IlluminationOptions::check() const {
                   stationarity_pairs);
   RETEX_CHECK_ARG(region_erode >= 0, "region_erode", "region_erode must be >= 0, got {}", region_erode);
   RETEX_CHECK_ARG(clip_level > 0 && clip_level <= 1, "clip_level", "clip_level must be in (0, 1], got {}", clip_level);
+  double start_sum = 0;
+  for (double v : start) {
+    RETEX_CHECK_ARG(std::isfinite(v) && v >= 0, "start", "start coefficients must be finite and >= 0");
+    start_sum += v;
+  }
+  RETEX_CHECK_ARG(start.empty() || start_sum > 0, "start", "start coefficients must not all be 0");
 }
 
 cv::Mat srgbToLinear(const cv::Mat& srgb) {
@@ -179,7 +185,7 @@ LocalRows stationarityRows(const cv::Mat& lin, const cv::Mat& srgb, const std::v
 // The residual is relative to I and bounded by 1 where the basis is dark: a mix that
 // leaves lit pixels black pays for them instead of dividing by a floor.
 Eigen::VectorXd solveGains(const Eigen::MatrixXd& B, const Eigen::VectorXd& I, const std::vector<int>& set, int sets,
-                           const IlluminationOptions& o, double* energy, double* energy_uniform) {
+                           const IlluminationOptions& o, double* energy, double* energy_uniform, double* energy_start) {
   const Eigen::Index n = B.rows(), K = B.cols();
   const Eigen::VectorXd uniform = Eigen::VectorXd::Constant(K, 1.0 / double(K));
   const Eigen::ArrayXd inv = I.array().inverse();
@@ -206,7 +212,12 @@ Eigen::VectorXd solveGains(const Eigen::MatrixXd& B, const Eigen::VectorXd& I, c
   };
   *energy_uniform = energyOf(uniform);
   Eigen::VectorXd c = uniform;
-  double e_prev = *energy_uniform;
+  if (!o.start.empty()) {
+    c = Eigen::Map<const Eigen::VectorXd>(o.start.data(), K);
+    c /= c.sum();
+  }
+  double e_prev = energyOf(c);
+  *energy_start = e_prev;
   for (int round = 0; round < 4 * o.rounds; ++round) {
     const std::vector<double> a = gainsOf(c);
     Eigen::VectorXd scale(n);
@@ -227,7 +238,7 @@ Eigen::VectorXd solveGains(const Eigen::MatrixXd& B, const Eigen::VectorXd& I, c
       const double step = (xn - x).lpNorm<Eigen::Infinity>();
       x = xn;
       t = tn;
-      if (step < 1e-12) break;
+      if (step < 1e-9 * std::max(1e-300, x.lpNorm<Eigen::Infinity>())) break;
     }
     const double sum = x.sum();
     if (!(sum > 0)) break;
@@ -257,6 +268,8 @@ IlluminationEstimate estimateIllumination(const cv::Mat& photo, const std::vecto
   RETEX_CHECK_INPUT(coverage.size() == photo.size() && coverage.type() == CV_8UC1, "coverage",
                     "coverage must be CV_8UC1 of the photo's size");
   const int K = int(basis.size());
+  RETEX_CHECK_ARG(o.start.empty() || int(o.start.size()) == K, "start", "start has {} coefficients for {} basis images",
+                  o.start.size(), K);
   const cv::Mat lin = srgbToLinear(photo);
   const cv::Rect frame(0, 0, photo.cols, photo.rows);
 
@@ -338,9 +351,10 @@ IlluminationEstimate estimateIllumination(const cv::Mat& photo, const std::vecto
       Eigen::VectorXd I(rows);
       I << Ip.col(c), Iq.col(c), Eigen::VectorXd::Zero(n_local);
       for (int j = 0; j < n_local; ++j) I(2 * n_exact + j) = local.i[size_t(j)][c];
-      double e = 0, eu = 0;
-      const Eigen::VectorXd x = solveGains(B, I, set_of, sets, o, &e, &eu);
+      double e = 0, eu = 0, es = 0;
+      const Eigen::VectorXd x = solveGains(B, I, set_of, sets, o, &e, &eu, &es);
       out.energy += e;
+      out.energy_start += es;
       out.energy_uniform += eu;
       out.coefficients[c].assign(x.data(), x.data() + K);
     }

@@ -52,6 +52,7 @@ struct IlluminationOptions {
   int region_erode = 2;           // each region is eroded by this many pixels first (the proxy's outline misses the photo's), >= 0
   double clip_level = 0.98;       // photo pixels with an sRGB channel at or above this are clipped: left out of the local means, (0, 1]
   std::uint64_t seed = 0;         // draws the stationarity pairs
+  std::vector<double> start;      // K coefficients (>= 0, any sum) the gain solver starts from, every channel; empty = the uniform mix
   void check() const;             // throws InvalidArgument naming the field
 };
 
@@ -68,6 +69,7 @@ struct IlluminationEstimate {
   double energy = 0;          // E of the estimate, same normalization
   int pairs_used = 0;
   int stationarity_pairs = 0; // of pairs_used, the stationarity pairs
+  double energy_start = 0;    // E at the gain solver's start (options.start, else the uniform mix), summed over channels
 };
 
 // `photo` CV_32FC3 sRGB in [0, 1]; `basis` K ≥ 1 CV_32FC1 linear shading images of the

@@ -140,8 +140,8 @@ void TransferOptions::check() const {
   RETEX_CHECK_ARG(basis_normals == "auto" || basis_normals == "flat" || basis_normals == "crease" ||
                       basis_normals == "vertex",
                   "basis_normals", "must be auto, flat, crease or vertex, got '{}'", basis_normals);
-  RETEX_CHECK_ARG(crease_angle_deg >= 0 && crease_angle_deg <= 180, "crease_angle_deg", "must be in [0, 180], got {}",
-                  crease_angle_deg);
+  RETEX_CHECK_ARG(crease_angle_deg == -1 || (crease_angle_deg >= 0 && crease_angle_deg <= 180), "crease_angle_deg",
+                  "must be in [0, 180] (or -1: vertex normals), got {}", crease_angle_deg);
   illumination.check();
   orientation.check();
   BaseTextureOptions b = base;
@@ -248,7 +248,9 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
 
   // ---- rasterize S under the camera ----
   sw.reset();
-  const geom::DeviceMesh dmesh = geom::DeviceMesh::upload(ctx, mesh);
+  // Crease-angle corner normals (S has no file normals in OBJ without vn): averaging across
+  // a table's 90° edges bends every face's interpolated normal, and no planar patch grows.
+  const geom::DeviceMesh dmesh = geom::DeviceMesh::upload(ctx, mesh, options.crease_angle_deg);
   const geom::RasterMaps maps = geom::rasterize(dmesh, cam).download();
   summary.addTiming("rasterize", sw.ms());
   const cv::Mat covered = maps.face >= 0;

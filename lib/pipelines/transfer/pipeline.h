@@ -57,7 +57,7 @@ struct TransferOptions {
   // illumination energy is lower; "flat", "crease" (split at crease_angle_deg), "vertex"
   // (OpenMesh's vertex normals, the old rule).
   std::string basis_normals = "auto";
-  double crease_angle_deg = 30;     // crease of the "crease" normals (degrees, [0, 180])
+  double crease_angle_deg = 30;     // crease of S's corner normals for the raster maps (patches) and the "crease" basis (degrees, [0, 180]); -1: OpenMesh's vertex normals everywhere (the old rule)
   IlluminationOptions illumination;
   BaseTextureOptions base;          // base.size is replaced by texture_size
   OrientationOptions orientation;   // each group's texture up from its registered patches (else `up`)

@@ -26,6 +26,7 @@ struct GtScene {
   fs::path dir;
   bool holdout = false;           // kept out of every tuning decision (reported separately)
   bool shared = false;            // one of ../shared/data/transfer_scenes
+  bool has_truth_data = false;    // the true textures and mesh were found in ../shared/data
   nlohmann::json json;            // scene.json
   cv::Mat photo;                  // CV_32FC4 sRGB RGBA
   cv::Mat mask;                   // CV_8UC1 alpha > 0.5
@@ -67,8 +68,10 @@ inline std::optional<fs::path> sharedMesh(const std::string& file) {
 }
 
 // Loads a scene; nullopt (with a WARN) when the shared data it needs (textures, the true
-// mesh) is absent.
-inline std::optional<GtScene> loadGtScene(const fs::path& dir) {
+// mesh) is absent, unless allow_without_shared (then truths and truth_mesh stay empty and
+// has_truth_data is false: the photo, proxy, camera, true shading and materials are the
+// repo's own).
+inline std::optional<GtScene> loadGtScene(const fs::path& dir, bool allow_without_shared = false) {
   GtScene s;
   s.dir = dir;
   s.name = dir.filename().string();
@@ -76,7 +79,7 @@ inline std::optional<GtScene> loadGtScene(const fs::path& dir) {
   s.holdout = s.json.value("holdout", false);
   auto d = dataDir();
   s.shared = d && fs::exists(*d / "transfer_scenes") && fs::equivalent(dir.parent_path(), *d / "transfer_scenes");
-  if (!d) {
+  if (!d && !allow_without_shared) {
     WARN("SKIPPED scene " << s.name << ": ../shared/data (true textures and meshes) not found");
     return std::nullopt;
   }
@@ -87,14 +90,16 @@ inline std::optional<GtScene> loadGtScene(const fs::path& dir) {
     }
     const std::string tex = p["texture"].get<std::string>();
     s.material_of[part] = tex;
-    s.truths[part] = {io::readImage(*d / "textures" / tex, {3, false}), p["texels_per_unit"].get<double>()};
+    if (d && fs::exists(*d / "textures" / tex))
+      s.truths[part] = {io::readImage(*d / "textures" / tex, {3, false}), p["texels_per_unit"].get<double>()};
   }
   const auto tm = sharedMesh(s.json["mesh"].get<std::string>());
-  if (!tm) {
+  if (!tm && !allow_without_shared) {
     WARN("SKIPPED scene " << s.name << ": true mesh " << s.json["mesh"] << " not found in ../shared/data/meshes");
     return std::nullopt;
   }
-  s.truth_mesh = io::readMesh(*tm);
+  if (tm) s.truth_mesh = io::readMesh(*tm);
+  s.has_truth_data = tm.has_value() && s.truths.size() + 0 > 0;
   s.proxy = io::readMesh(dir / "proxy.obj");
   s.camera = geom::readCamera(dir / "camera.json");
   s.photo = io::readImage(dir / "photo.png", {4, true});

@@ -5,9 +5,12 @@
 #include <sstream>
 
 #include <Eigen/Dense>
+#include <fmt/format.h>
 
 #include "geom/raster.h"
 #include "geom/shading.h"
+#include "pipelines/transfer/evaluate.h"
+#include "pipelines/transfer/pipeline.h"
 #include "pipelines/transfer/gt_scenes.h"
 #include "support/cl_support.h"
 
@@ -104,9 +107,6 @@ TEST_CASE("scenes: oracle fits of the shading basis to the true shading", "[.][d
 }
 
 }  // namespace retex::test
-
-#include "pipelines/transfer/evaluate.h"
-#include "pipelines/transfer/pipeline.h"
 
 namespace retex::test {
 
@@ -260,7 +260,178 @@ TEST_CASE("scenes: transfer figures on every ground-truth scene", "[.][data]") {
     if (const char* n = std::getenv("RETEX_LIGHT_RADII")) o.light_distance_radii = std::atof(n);
     if (const char* n = std::getenv("RETEX_STAT_SIGMA")) o.illumination.stationarity_sigma = std::atof(n);
     if (const char* n = std::getenv("RETEX_ILLUM_REG")) o.illumination.regularization = std::atof(n);
+    if (const char* n = std::getenv("RETEX_CREASE")) o.crease_angle_deg = std::atof(n);
+    if (std::getenv("RETEX_NO_STATIONARITY_CHECK")) o.base.stationarity.enabled = false;
     report(*s, transferFigures(*s, o, ""), "");
+  }
+}
+
+}  // namespace retex::test
+
+namespace retex::test {
+
+namespace {
+
+// The checks every repo scene must pass (issue 17, items 2 and 4), with the figures of
+// item 5 printed. Needs only the repo's own scene files (no ../shared/data).
+void sceneChecks(const std::string& name) {
+  const fs::path dir = sourceDir() / "tests" / "data" / "transfer_scenes" / name;
+  REQUIRE(fs::exists(dir / "scene.json"));
+  auto s = loadGtScene(dir, true);
+  REQUIRE(s);
+  const fs::path tmp = freshTempDir("scene_check_" + name), out = tmp / "out";
+  transfer::TransferOptions o;
+  o.texture_size = 256;  // the size changes only the extent (docs/transfer.md)
+  o.keep_intermediates = (tmp / "stages").string();
+  transfer::runTransfer(testContext(), s->photo, s->proxy, &s->camera, o, out);
+  CAPTURE(name);
+
+  // Item 2: no exemplar texel taken from the photo lies within 3 px of a depth
+  // discontinuity of S (4-neighbour depth step > 2% of the nearer depth, or S's silhouette),
+  // computed here independently of the pipeline's own map.
+  const geom::RasterMaps maps = geom::rasterize(testContext(), s->proxy, s->camera, {.attributes = false});
+  cv::Mat jump(maps.depth.size(), CV_8UC1, cv::Scalar(0));
+  for (int y = 0; y < jump.rows; ++y)
+    for (int x = 0; x < jump.cols; ++x)
+      for (const cv::Point d : {cv::Point(1, 0), cv::Point(0, 1)}) {
+        const int x1 = x + d.x, y1 = y + d.y;
+        if (x1 >= jump.cols || y1 >= jump.rows) continue;
+        const bool c0 = maps.face.at<int>(y, x) >= 0, c1 = maps.face.at<int>(y1, x1) >= 0;
+        bool edge = c0 != c1;
+        if (c0 && c1) {
+          const float d0 = maps.depth.at<float>(y, x), d1 = maps.depth.at<float>(y1, x1);
+          edge = std::abs(d0 - d1) > 0.02f * std::min(d0, d1);
+        }
+        if (edge) jump.at<uchar>(y, x) = jump.at<uchar>(y1, x1) = 255;
+      }
+  cv::dilate(jump, jump, cv::getStructuringElement(cv::MORPH_ELLIPSE, {7, 7}));
+  const nlohmann::json groups = readJsonFile(out / "textures" / "groups.json");
+  int exemplars = 0;
+  for (const auto& g : groups["groups"]) {
+    if (!g["plain_color"].is_null()) continue;
+    const fs::path src = tmp / "stages" / "base" / fmt::format("group_{}_exemplar_source.exr", g["id"].get<int>());
+    REQUIRE(fs::exists(src));
+    const io::ExrImage ex = io::readExr(src);
+    const cv::Mat X = ex.channel("X"), Y = ex.channel("Y"), known = ex.channel("known");
+    int bad = 0, taken = 0;
+    for (int y = 0; y < X.rows; ++y)
+      for (int x = 0; x < X.cols; ++x) {
+        if (known.at<float>(y, x) < 0.5f || X.at<float>(y, x) < 0) continue;
+        ++taken;
+        const int px = int(std::floor(X.at<float>(y, x))), py = int(std::floor(Y.at<float>(y, x)));
+        for (int dy = 0; dy <= 1; ++dy)
+          for (int dx = 0; dx <= 1; ++dx) {
+            const cv::Point p(px + dx, py + dy);
+            if (p.x >= 0 && p.y >= 0 && p.x < jump.cols && p.y < jump.rows && jump.at<uchar>(p)) {
+              ++bad;
+              dx = dy = 2;
+            }
+          }
+      }
+    ++exemplars;
+    CAPTURE(g["id"].get<int>(), g["exemplar"].dump(), taken);
+    CHECK(taken > 0);
+    CHECK(bad == 0);
+  }
+
+  // Item 4: every group holds parts of one true material. Parts the photo does not show
+  // (grouping reason "invisible") join the group with the largest patch (the paper's rule):
+  // nothing in the photo says what they are made of, so they are not counted.
+  const nlohmann::json reasons = readJsonFile(tmp / "stages" / "grouping.json")["reason"];
+  for (const auto& g : groups["groups"]) {
+    std::set<std::string> mats;
+    for (const auto& pn : g["parts"])
+      if (reasons.value(pn.get<std::string>(), "") != "invisible")
+        mats.insert(s->material_of.at(s->proxy_to_true.at(pn.get<std::string>())));
+    CAPTURE(g["parts"].dump());
+    CHECK(mats.size() <= 1);
+  }
+
+  // Item 5's figure (printed; docs/transfer.md has the table): the estimated shading against
+  // the true one on the object.
+  cv::Mat eval = s->mask & (maps.face >= 0);
+  cv::erode(eval, eval, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
+  const io::ExrImage est = io::readExr(out / "shading.exr");
+  cv::Mat est_rgb;
+  cv::merge(std::vector<cv::Mat>{est.channel("R"), est.channel("G"), est.channel("B")}, est_rgb);
+  const double r = pearsonOver(lumOf(est_rgb), s->true_shading, eval);
+  const nlohmann::json il = readJsonFile(out / "illumination.json");
+  int divided = 0, textured = 0;
+  for (const auto& g : groups["groups"])
+    if (g["plain_color"].is_null()) {
+      ++textured;
+      divided += g["exemplar"].value("shading_divided", false);
+    }
+  WARN(name << (s->holdout ? " [holdout]" : "") << ": shading Pearson " << r << " (" << il.value("basis_normals", "")
+            << " normals), division kept on " << divided << " of " << textured << " textured groups, " << exemplars
+            << " exemplars checked");
+}
+
+}  // namespace
+
+#define RETEX_SCENE_CHECK(scene)                                                                         \
+  TEST_CASE("scenes: " scene ": exemplars are texture and groups follow materials", "[pipeline][scenes]") { \
+    sceneChecks(scene);                                                                                  \
+  }
+
+RETEX_SCENE_CHECK("stefan_parquet")
+RETEX_SCENE_CHECK("torsby_brick")
+RETEX_SCENE_CHECK("rolling_java")
+RETEX_SCENE_CHECK("stool_woods")
+RETEX_SCENE_CHECK("lack_diamond")
+RETEX_SCENE_CHECK("desk_granite")
+RETEX_SCENE_CHECK("red_chair_as_pello")
+RETEX_SCENE_CHECK("kitchen_walnut")
+RETEX_SCENE_CHECK("holdout_stefan_brick")
+RETEX_SCENE_CHECK("holdout_torsby_diamond")
+
+}  // namespace retex::test
+
+namespace retex::test {
+
+// Diagnostic: is the illumination estimate limited by its solver (a local minimum) or by its
+// energy (the truth is not its minimum)? The oracle's coefficients (the best non-negative fit
+// of the true shading) against the estimate from the uniform mix and from the oracle.
+TEST_CASE("scenes: illumination estimate against the oracle", "[.][data]") {
+  const char* only = std::getenv("RETEX_SCENE");
+  for (const fs::path& dir : gtSceneDirs()) {
+    if (only && dir.filename() != only) continue;
+    auto s = loadGtScene(dir);
+    if (!s || s->holdout) continue;
+    for (int which = 0; which < 2; ++which) {
+      const io::Mesh& mesh = which ? s->proxy : s->truth_mesh;
+      const geom::RasterMaps maps = geom::rasterize(testContext(), mesh, s->camera, {.attributes = false});
+      geom::ShadingOptions so;
+      const auto [lo, hi] = mesh.bounds();
+      so.light_distance = float(4 * 0.5 * (hi - lo).norm());
+      const geom::DeviceMesh dm = geom::DeviceMesh::upload(testContext(), mesh, 0.0);
+      const geom::ShadingBasis basis = geom::renderShadingBasis(testContext(), dm, s->camera, so);
+      cv::Mat eval = s->mask & (maps.face >= 0);
+      cv::erode(eval, eval, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
+      cv::Mat fit;
+      std::vector<cv::Point> px;
+      cv::findNonZero(eval, px);
+      const int K = int(basis.images.size());
+      Eigen::MatrixXd B(px.size(), K);
+      Eigen::VectorXd t(px.size());
+      for (size_t i = 0; i < px.size(); ++i) {
+        for (int k = 0; k < K; ++k) B(long(i), k) = basis.images[size_t(k)].at<float>(px[i]);
+        t(long(i)) = s->true_shading.at<float>(px[i]);
+      }
+      const Eigen::VectorXd cstar = nnls(B, t);
+      cv::Mat regions(maps.part.size(), CV_32SC1, cv::Scalar(-1));
+      maps.part.copyTo(regions, s->mask);
+      cv::Mat photo;
+      cv::cvtColor(s->photo, photo, cv::COLOR_RGBA2RGB);
+      transfer::IlluminationOptions io;
+      const transfer::IlluminationEstimate a = transfer::estimateIllumination(photo, basis.images, basis.coverage, {}, io, regions);
+      io.start.assign(cstar.data(), cstar.data() + K);
+      const transfer::IlluminationEstimate b = transfer::estimateIllumination(photo, basis.images, basis.coverage, {}, io, regions);
+      WARN(s->name << (which ? " proxy" : " truth") << ": from uniform r " << pearsonOver(lumOf(a.shading), s->true_shading, eval)
+                   << " E " << a.energy << " (E uniform " << a.energy_uniform << "); from oracle r "
+                   << pearsonOver(lumOf(b.shading), s->true_shading, eval) << " E " << b.energy << " (E oracle "
+                   << b.energy_start << ")");
+    }
   }
 }
 
