@@ -188,13 +188,28 @@ Eigen::VectorXd solveGains(const Eigen::MatrixXd& B, const Eigen::VectorXd& I, c
                            const IlluminationOptions& o, double* energy, double* energy_uniform, double* energy_start) {
   const Eigen::Index n = B.rows(), K = B.cols();
   const Eigen::VectorXd uniform = Eigen::VectorXd::Constant(K, 1.0 / double(K));
-  const Eigen::ArrayXd inv = I.array().inverse();
+  // Row weights: 1 / I_i (pixel-relative residuals) or 1 / the set's mean I (set-relative).
+  Eigen::ArrayXd w(n);
+  if (o.pixel_relative_residual) {
+    w = I.array().inverse();
+  } else {
+    std::vector<double> sum(size_t(sets), 0.0), cnt(size_t(sets), 0.0);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      sum[size_t(set[size_t(i)])] += I(i);
+      cnt[size_t(set[size_t(i)])] += 1;
+    }
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const size_t j = size_t(set[size_t(i)]);
+      w(i) = cnt[j] / std::max(1e-300, sum[j]);
+    }
+  }
+  const Eigen::ArrayXd w2 = w.square();
   auto gainsOf = [&](const Eigen::VectorXd& c) {
-    const Eigen::ArrayXd r = (B * c).array() * inv;  // S / I
+    const Eigen::ArrayXd S = (B * c).array();
     std::vector<double> num(size_t(sets), 0.0), den(size_t(sets), 0.0);
     for (Eigen::Index i = 0; i < n; ++i) {
-      num[size_t(set[size_t(i)])] += r(i);
-      den[size_t(set[size_t(i)])] += r(i) * r(i);
+      num[size_t(set[size_t(i)])] += w2(i) * I(i) * S(i);
+      den[size_t(set[size_t(i)])] += w2(i) * S(i) * S(i);
     }
     std::vector<double> a(size_t(sets), 0.0);
     for (size_t j = 0; j < a.size(); ++j) a[j] = den[j] > 1e-300 ? num[j] / den[j] : 0.0;
@@ -202,10 +217,10 @@ Eigen::VectorXd solveGains(const Eigen::MatrixXd& B, const Eigen::VectorXd& I, c
   };
   auto energyOf = [&](const Eigen::VectorXd& c) {
     const std::vector<double> a = gainsOf(c);
-    const Eigen::ArrayXd r = (B * c).array() * inv;
+    const Eigen::ArrayXd S = (B * c).array();
     double e = 0;
     for (Eigen::Index i = 0; i < n; ++i) {
-      const double d = 1.0 - a[size_t(set[size_t(i)])] * r(i);
+      const double d = w(i) * (I(i) - a[size_t(set[size_t(i)])] * S(i));
       e += d * d;
     }
     return e / double(n);
@@ -221,10 +236,10 @@ Eigen::VectorXd solveGains(const Eigen::MatrixXd& B, const Eigen::VectorXd& I, c
   for (int round = 0; round < 4 * o.rounds; ++round) {
     const std::vector<double> a = gainsOf(c);
     Eigen::VectorXd scale(n);
-    for (Eigen::Index i = 0; i < n; ++i) scale(i) = a[size_t(set[size_t(i)])] * inv(i);
+    for (Eigen::Index i = 0; i < n; ++i) scale(i) = a[size_t(set[size_t(i)])] * w(i);
     const Eigen::MatrixXd A = B.array().colwise() * scale.array();
     Eigen::MatrixXd Q = A.transpose() * A;
-    const Eigen::VectorXd q = A.transpose() * Eigen::VectorXd::Ones(n);
+    const Eigen::VectorXd q = A.transpose() * (w * I.array()).matrix();
     Q.diagonal().array() += o.regularization * Q.trace() / double(K);
     const double L = std::max(1e-300, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Q, Eigen::EigenvaluesOnly)
                                           .eigenvalues()

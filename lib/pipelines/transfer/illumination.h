@@ -52,6 +52,7 @@ struct IlluminationOptions {
   int region_erode = 2;           // each region is eroded by this many pixels first (the proxy's outline misses the photo's), >= 0
   double clip_level = 0.98;       // photo pixels with an sRGB channel at or above this are clipped: left out of the local means, (0, 1]
   std::uint64_t seed = 0;         // draws the stationarity pairs
+  bool pixel_relative_residual = true; // gain solver residuals relative to each pixel's intensity (true) or to its set's mean (false, measured: docs/transfer.md)
   std::vector<double> start;      // K coefficients (>= 0, any sum) the gain solver starts from, every channel; empty = the uniform mix
   void check() const;             // throws InvalidArgument naming the field
 };

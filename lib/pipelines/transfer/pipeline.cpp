@@ -248,10 +248,39 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
 
   // ---- rasterize S under the camera ----
   sw.reset();
-  // Crease-angle corner normals (S has no file normals in OBJ without vn): averaging across
-  // a table's 90° edges bends every face's interpolated normal, and no planar patch grows.
-  const geom::DeviceMesh dmesh = geom::DeviceMesh::upload(ctx, mesh, options.crease_angle_deg);
-  const geom::RasterMaps maps = geom::rasterize(dmesh, cam).download();
+  // The raster maps' normals drive patch growth (η). S's vertex normals (OBJ without vn:
+  // averaged over every face around a vertex) bend every face of a low-poly table, and no
+  // planar patch grows on it; crease-angle corner normals keep those faces flat. Both are
+  // rasterized; the crease normals are used when the vertex normals grow no patch at all
+  // (measured: crease normals grow 1.3-10x the patch area on every scene, but on the shared
+  // red_chair / pello_permissive they lost the base-texture figures that the vertex normals
+  // win by 1-3%, docs/transfer.md).
+  geom::RasterMaps maps = geom::rasterize(geom::DeviceMesh::upload(ctx, mesh), cam).download();
+  std::string patch_normals = "vertex";
+  double patch_area_vertex = -1, patch_area_crease = -1;
+  PatchSet ps;
+  bool patches_done = false;
+  if (options.crease_angle_deg >= 0 && !mesh.has_normals) {
+    geom::RasterMaps crease_maps =
+        geom::rasterize(geom::DeviceMesh::upload(ctx, mesh, options.crease_angle_deg), cam).download();
+    auto area = [](const PatchSet& p) {
+      double a = 0;
+      for (const Patch& q : p.patches) a += q.square.area();
+      return a;
+    };
+    PatchSet pv = extractPatches(photo, mask, maps, cam, options.patches);
+    PatchSet pc = extractPatches(photo, mask, crease_maps, cam, options.patches);
+    patch_area_vertex = area(pv);
+    patch_area_crease = area(pc);
+    if (area(pv) == 0 && area(pc) > 0) {
+      maps = std::move(crease_maps);
+      ps = std::move(pc);
+      patch_normals = "crease";
+    } else {
+      ps = std::move(pv);
+    }
+    patches_done = true;
+  }
   summary.addTiming("rasterize", sw.ms());
   const cv::Mat covered = maps.face >= 0;
   const double mask_px = cv::countNonZero(mask);
@@ -274,7 +303,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
 
   // ---- 2. patches ----
   sw.reset();
-  const PatchSet ps = extractPatches(photo, mask, maps, cam, options.patches);
+  if (!patches_done) ps = extractPatches(photo, mask, maps, cam, options.patches);
   summary.addTiming("patches", sw.ms());
   result.patches = int(ps.patches.size());
   if (ps.patches.empty()) log().warn("no planar patch was found on the photo: every material group gets a plain colour");
@@ -541,6 +570,9 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
                   {"successful_registrations", graph.successes},
                   {"groups", result.groups},
                   {"pixel_pairs", pairs.size()},
+                  {"patch_normals", patch_normals},
+                  {"patch_area_vertex_normals", patch_area_vertex},
+                  {"patch_area_crease_normals", patch_area_crease},
                   {"illumination_energy", illum.energy},
                   {"illumination_energy_uniform", illum.energy_uniform},
                   {"texels_per_unit", atlas.texels_per_unit},

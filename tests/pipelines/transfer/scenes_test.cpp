@@ -424,6 +424,8 @@ TEST_CASE("scenes: illumination estimate against the oracle", "[.][data]") {
       cv::Mat photo;
       cv::cvtColor(s->photo, photo, cv::COLOR_RGBA2RGB);
       transfer::IlluminationOptions io;
+      io.pixel_relative_residual = std::getenv("RETEX_PIXEL_RELATIVE") != nullptr;
+      if (const char* n = std::getenv("RETEX_STAT_SIGMA")) io.stationarity_sigma = std::atof(n);
       const transfer::IlluminationEstimate a = transfer::estimateIllumination(photo, basis.images, basis.coverage, {}, io, regions);
       io.start.assign(cstar.data(), cstar.data() + K);
       const transfer::IlluminationEstimate b = transfer::estimateIllumination(photo, basis.images, basis.coverage, {}, io, regions);
