@@ -12,6 +12,7 @@
 #include "geom/views.h"
 #include "io/image.h"
 #include "io/mesh_io.h"
+#include "pipelines/transfer/gt_scenes.h"
 #include "pipelines/transfer/illumination.h"
 #include "pipelines/transfer/transfer_fixtures.h"
 #include "support/cl_support.h"
@@ -21,18 +22,7 @@ namespace retex::test {
 
 namespace {
 
-double pearson(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
-  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0, n = 0;
-  for (int y = 0; y < a.rows; ++y)
-    for (int x = 0; x < a.cols; ++x) {
-      if (!mask.at<uchar>(y, x)) continue;
-      const double u = a.at<float>(y, x), v = b.at<float>(y, x);
-      if (!std::isfinite(u) || !std::isfinite(v)) continue;
-      sa += u, sb += v, saa += u * u, sbb += v * v, sab += u * v, n += 1;
-    }
-  const double cov = sab / n - sa / n * sb / n;
-  return cov / std::sqrt((saa / n - sa * sa / n / n) * (sbb / n - sb * sb / n / n));
-}
+double pearson(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) { return pearsonOver(a, b, mask); }
 
 cv::Mat luminance(const cv::Mat& rgb) {
   cv::Mat g;
