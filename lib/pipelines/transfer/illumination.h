@@ -2,7 +2,7 @@
 // Stage 5 of the photo -> shape transfer (Wang et al. 2016, §4.3): illumination estimation.
 //
 // Model: in linear RGB, I(p) = R(p) * S(p) per channel, S = Σ_k c_k B_k with B_k the K
-// shading basis images (geom/shading.h: one directional light each) and, per channel,
+// shading basis images (geom/shading.h: one light each, directional or point) and, per channel,
 // c ≥ 0, Σ_k c_k = 1. Pixel pairs (p, q) that show the same material point (from the
 // registered patches: pairsFromRegistrations) must have equal reflectance I / S.
 //
@@ -21,6 +21,18 @@
 // lowers the true relative energy (the quadratic model alone would jump to lights that are
 // dark at both pixels of many pairs, which it does not penalize); rounds stop when no step helps. μ = regularization × trace(Q) / K is a small ridge towards the uniform mix
 // for directions the pairs do not constrain.
+//
+// With a region map (the transfer's default since issue 17), a second solver replaces the
+// one above: every registered pair is a same-reflectance set of two pixels, and every
+// material region is one set of sampled pixels carrying the local means (inside the region)
+// of the linear photo and of every basis image (a stationary texture has the same
+// local-mean reflectance everywhere on its material). Each set j has a free gain a_j:
+//   E(c, a) = Σ_i (w_i (I_i - a_j(i) S_i))² / n,  w_i = 1 / I_i (pixel_relative_residual)
+//             or 1 / the set's mean I,
+// solved by alternating the closed-form gains with a non-negative least-squares step for c
+// (FISTA on the normal equations, ridge regularization × trace / K towards 0), c rescaled
+// onto the simplex each round (solveGains in illumination.cpp; docs/transfer.md §5 has the
+// measurements that chose it).
 //
 // The photo is sRGB-encoded ([0, 1]); it is linearized (srgbToLinear) before anything is divided.
 #include <array>
