@@ -135,7 +135,8 @@ BaseTexture buildBaseTexture(cl::Context& ctx, const MaterialGroup& group, const
   }
   Patch cleaned;
   if (options.stationarity.enabled && surface.valid()) {
-    const cv::Mat disc = discontinuityMap(*surface.maps, *surface.mask, options.stationarity);
+    const cv::Mat disc = surface.discontinuities ? *surface.discontinuities
+                                                 : discontinuityMap(*surface.maps, *surface.mask, options.stationarity);
     out.stationarity = checkStationarity(*src, disc, options.stationarity);
     out.stationarity_checked = true;
     out.exemplar_before_check = src->image.size();

@@ -67,6 +67,7 @@ struct SurfaceView {
   const cv::Mat* photo = nullptr;          // CV_32FC3, the values patches were rectified from
   const cv::Mat* mask = nullptr;           // CV_8UC1 object mask
   double texels_per_unit = 0;              // the patches' rectification density
+  const cv::Mat* discontinuities = nullptr; // stationarity.h's discontinuityMap of maps / mask, shared by the groups (null: computed where needed)
   bool valid() const { return mesh && maps && camera && photo && mask && texels_per_unit > 0; }
 };
 

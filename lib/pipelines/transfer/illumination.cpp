@@ -178,12 +178,13 @@ LocalRows stationarityRows(const cv::Mat& lin, const cv::Mat& srgb, const std::v
 
 // Same-reflectance sets with a free gain each (used when regions are given): rows i with
 // linear intensity I_i (one channel), basis values B_i and set j(i); minimizes
-//   E(c, a) = Σ_i (1 - a_j(i) S_i / I_i)² / n,   S = B c,  c >= 0,  Σ c = 1,
-// alternating the closed-form gains a_j = Σ (S/I) / Σ (S/I)² with a non-negative
-// least-squares step for c (FISTA on the normal equations, ridge μ = regularization ×
-// trace / K towards 0), then rescaling c onto the simplex (the gains absorb the scale).
-// The residual is relative to I and bounded by 1 where the basis is dark: a mix that
-// leaves lit pixels black pays for them instead of dividing by a floor.
+//   E(c, a) = Σ_i (w_i (I_i - a_j(i) S_i))² / n,   S = B c,  c >= 0,  Σ c = 1,
+// w_i = 1 / I_i (pixel_relative_residual) or 1 / the set's mean I, alternating the
+// closed-form gains a_j = Σ w² I S / Σ w² S² with a non-negative least-squares step for c
+// (FISTA on the normal equations, ridge μ = regularization × trace / K towards 0), then
+// rescaling c onto the simplex (the gains absorb the scale). The residual is relative and
+// bounded where the basis is dark: a mix that leaves lit pixels black pays for them
+// instead of dividing by a floor.
 Eigen::VectorXd solveGains(const Eigen::MatrixXd& B, const Eigen::VectorXd& I, const std::vector<int>& set, int sets,
                            const IlluminationOptions& o, double* energy, double* energy_uniform, double* energy_start) {
   const Eigen::Index n = B.rows(), K = B.cols();

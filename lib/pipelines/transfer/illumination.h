@@ -54,16 +54,16 @@ struct IlluminationOptions {
   double min_intensity = 0.005;   // pairs with a linear channel value below this at either pixel are skipped, >= 0
   double min_shading = 0.01;      // a pair with S below this at a pixel costs the maximum (4); reflectance is I / max(S, min_shading), > 0
   int max_pairs = 200000;         // at most this many pairs are used (an even subsample), >= 1
-  // Stationarity pairs (beyond the paper, used when a region map is given): the local mean
-  // of a stationary texture is the same everywhere on its material, so two pixels of one
-  // material region have equal *local-mean* reflectance. Pairs of such pixels compare the
-  // local means of the photo and of every basis image (normalized Gaussian convolution
+  // Stationarity sets (beyond the paper, used when a region map is given): the local mean
+  // of a stationary texture is the same everywhere on its material, so the pixels of one
+  // material region have equal *local-mean* reflectance. Sampled pixels of each region carry
+  // the local means of the photo and of every basis image (normalized Gaussian convolution
   // inside the region, so neither the background nor another material leaks in).
-  double stationarity_sigma = 8;  // σ of the local mean in photo pixels (about a texture period); 0 = no stationarity pairs
-  int stationarity_pairs = 40000; // such pairs drawn in all (split over the regions by their pixel counts), >= 0
+  double stationarity_sigma = 8;  // σ of the local mean in photo pixels (about a texture period); 0 = no stationarity sets
+  int stationarity_pairs = 40000; // pixels sampled in all (split over the regions by their pixel counts), >= 0
   int region_erode = 2;           // each region is eroded by this many pixels first (the proxy's outline misses the photo's), >= 0
   double clip_level = 0.98;       // photo pixels with an sRGB channel at or above this are clipped: left out of the local means, (0, 1]
-  std::uint64_t seed = 0;         // draws the stationarity pairs
+  std::uint64_t seed = 0;         // draws the stationarity samples
   bool pixel_relative_residual = true; // gain solver residuals relative to each pixel's intensity (true) or to its set's mean (false, measured: docs/transfer.md)
   std::vector<double> start;      // K coefficients (>= 0, any sum) the gain solver starts from, every channel; empty = the uniform mix
   void check() const;             // throws InvalidArgument naming the field
@@ -81,14 +81,15 @@ struct IlluminationEstimate {
   double energy_uniform = 0;  // E (summed over channels, per pair) of the uniform mix c = 1/K
   double energy = 0;          // E of the estimate, same normalization
   int pairs_used = 0;
-  int stationarity_pairs = 0; // of pairs_used, the stationarity pairs
+  int stationarity_pairs = 0; // of pairs_used, the stationarity samples (pixels of the region sets)
   double energy_start = 0;    // E at the gain solver's start (options.start, else the uniform mix), summed over channels
 };
 
 // `photo` CV_32FC3 sRGB in [0, 1]; `basis` K ≥ 1 CV_32FC1 linear shading images of the
 // photo's size; `coverage` CV_8UC1 (non-zero where S is defined); pairs inside the photo.
 // `regions` (optional) CV_32SC1 of the photo's size: a material label per pixel (-1 none);
-// when given and options.stationarity_sigma > 0, stationarity pairs join `pairs`.
+// when given and options.stationarity_sigma > 0, the regions' stationarity sets join `pairs`
+// and the gain solver runs (header comment).
 // InvalidInput for size/type mismatches or when no usable pair remains.
 IlluminationEstimate estimateIllumination(const cv::Mat& photo, const std::vector<cv::Mat>& basis,
                                           const cv::Mat& coverage, const std::vector<PixelPair>& pairs,

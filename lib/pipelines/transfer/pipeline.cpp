@@ -250,37 +250,11 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   sw.reset();
   // The raster maps' normals drive patch growth (η). S's vertex normals (OBJ without vn:
   // averaged over every face around a vertex) bend every face of a low-poly table, and no
-  // planar patch grows on it; crease-angle corner normals keep those faces flat. Both are
-  // rasterized; the crease normals are used when the vertex normals grow no patch at all
-  // (measured: crease normals grow 1.3-10x the patch area on every scene, but on the shared
-  // red_chair / pello_permissive they lost the base-texture figures that the vertex normals
-  // win by 1-3%, docs/transfer.md).
+  // planar patch grows on it; crease-angle corner normals keep those faces flat. They are
+  // used when the vertex normals grow no patch at all (measured: crease normals grow
+  // 1.3-10x the patch area on every scene, but on the shared red_chair / pello_permissive
+  // they lost the base-texture figures that the vertex normals win by 1-3%, docs/transfer.md).
   geom::RasterMaps maps = geom::rasterize(geom::DeviceMesh::upload(ctx, mesh), cam).download();
-  std::string patch_normals = "vertex";
-  double patch_area_vertex = -1, patch_area_crease = -1;
-  PatchSet ps;
-  bool patches_done = false;
-  if (options.crease_angle_deg >= 0 && !mesh.has_normals) {
-    geom::RasterMaps crease_maps =
-        geom::rasterize(geom::DeviceMesh::upload(ctx, mesh, options.crease_angle_deg), cam).download();
-    auto area = [](const PatchSet& p) {
-      double a = 0;
-      for (const Patch& q : p.patches) a += q.square.area();
-      return a;
-    };
-    PatchSet pv = extractPatches(photo, mask, maps, cam, options.patches);
-    PatchSet pc = extractPatches(photo, mask, crease_maps, cam, options.patches);
-    patch_area_vertex = area(pv);
-    patch_area_crease = area(pc);
-    if (area(pv) == 0 && area(pc) > 0) {
-      maps = std::move(crease_maps);
-      ps = std::move(pc);
-      patch_normals = "crease";
-    } else {
-      ps = std::move(pv);
-    }
-    patches_done = true;
-  }
   summary.addTiming("rasterize", sw.ms());
   const cv::Mat covered = maps.face >= 0;
   const double mask_px = cv::countNonZero(mask);
@@ -303,7 +277,26 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
 
   // ---- 2. patches ----
   sw.reset();
-  if (!patches_done) ps = extractPatches(photo, mask, maps, cam, options.patches);
+  auto patchArea = [](const PatchSet& p) {
+    double a = 0;
+    for (const Patch& q : p.patches) a += q.square.area();
+    return a;
+  };
+  PatchSet ps = extractPatches(photo, mask, maps, cam, options.patches);
+  std::string patch_normals = "vertex";
+  const double patch_area_vertex = patchArea(ps);
+  double patch_area_crease = -1;  // -1: not tried
+  if (ps.patches.empty() && options.crease_angle_deg >= 0 && !mesh.has_normals) {
+    geom::RasterMaps crease_maps =
+        geom::rasterize(geom::DeviceMesh::upload(ctx, mesh, options.crease_angle_deg), cam).download();
+    PatchSet pc = extractPatches(photo, mask, crease_maps, cam, options.patches);
+    patch_area_crease = patchArea(pc);
+    if (!pc.patches.empty()) {
+      maps = std::move(crease_maps);
+      ps = std::move(pc);
+      patch_normals = "crease";
+    }
+  }
   summary.addTiming("patches", sw.ms());
   result.patches = int(ps.patches.size());
   if (ps.patches.empty()) log().warn("no planar patch was found on the photo: every material group gets a plain colour");
@@ -324,7 +317,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   result.groups = int(grouping.groups.size());
 
   // ---- 5. illumination ----
-  // Material regions for the stationarity pairs: the photo's object pixels labelled by the
+  // Material regions for the stationarity sets: the photo's object pixels labelled by the
   // group of S's part under them.
   cv::Mat regions(photo.size(), CV_32SC1, cv::Scalar(-1));
   for (int y = 0; y < regions.rows; ++y)
@@ -352,9 +345,19 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   IlluminationOptions io_opts = options.illumination;
   io_opts.seed = options.seed;
   double shading_basis_ms = 0, illumination_ms = 0;
+  std::vector<std::pair<std::string, std::vector<float>>> tried;  // (mode, corner normals) rendered so far
   for (const auto& [mode, crease] : normal_modes) {
     sw.reset();
-    const geom::DeviceMesh bmesh = geom::DeviceMesh::upload(ctx, mesh, crease);
+    geom::MeshCorners corners = geom::flattenCorners(mesh, crease);
+    // Modes with the same corner normals (file normals; a mesh whose creases are all sharper
+    // than the crease angle) give the same basis and estimate: rendered once.
+    auto same = std::find_if(tried.begin(), tried.end(), [&](const auto& t) { return t.second == corners.normals; });
+    if (same != tried.end()) {
+      if (normal_energies.contains(same->first)) normal_energies[mode] = normal_energies[same->first];
+      continue;
+    }
+    tried.push_back({mode, corners.normals});
+    const geom::DeviceMesh bmesh = geom::DeviceMesh::upload(ctx, corners);
     geom::ShadingBasis b = geom::renderShadingBasis(ctx, bmesh, cam, so);
     shading_basis_ms += sw.ms();
     sw.reset();
@@ -384,7 +387,10 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   sw.reset();
   BaseTextureOptions bo = options.base;
   bo.size = options.texture_size;
-  const SurfaceView surface{&mesh, &maps, &cam, &photo, &mask, ps.texels_per_unit};
+  cv::Mat discontinuities;  // S's discontinuities for every group's stationarity check
+  if (bo.stationarity.enabled) discontinuities = discontinuityMap(maps, mask, bo.stationarity);
+  SurfaceView surface{&mesh, &maps, &cam, &photo, &mask, ps.texels_per_unit};
+  if (!discontinuities.empty()) surface.discontinuities = &discontinuities;
   std::vector<BaseTexture> textures;
   for (size_t k = 0; k < grouping.groups.size(); ++k)
     textures.push_back(buildBaseTexture(ctx, grouping.groups[k], ps.patches, prepared, illum.shading, bo,

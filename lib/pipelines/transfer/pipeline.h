@@ -53,7 +53,7 @@ struct TransferOptions {
   geom::ShadingOptions shading;     // the basis (its light_distance, when 0, is replaced by light_distance_radii)
   double light_distance_radii = 4;  // basis lights are point lights this many bounding radii (half S's bounding-box diagonal) from its centre; 0 = directional (the paper's "far" lights). Measured, docs/transfer.md
   // Normals of the shading basis (S has none of its own in OBJ files without vn): "auto"
-  // renders the basis with flat and with crease-angle normals and keeps the one whose
+  // renders the basis with flat and with crease-angle normals (once when they coincide) and keeps the one whose
   // illumination energy is lower; "flat", "crease" (split at crease_angle_deg), "vertex"
   // (OpenMesh's vertex normals, the old rule).
   std::string basis_normals = "auto";

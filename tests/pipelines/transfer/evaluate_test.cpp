@@ -13,6 +13,7 @@
 #include "io/image.h"
 #include "io/mesh_io.h"
 #include "pipelines/transfer/evaluate.h"
+#include "pipelines/transfer/gt_scenes.h"
 #include "pipelines/transfer/pipeline.h"
 #include "transfer_scene.h"
 
@@ -145,29 +146,13 @@ std::vector<MethodFigures> sceneFigures(const std::string& name, const cv::Mat& 
       const std::string part = pn.get<std::string>();
       auto t = truths.find(part);
       if (t == truths.end()) continue;
-      const double density = g["texels_per_unit"];
-      std::vector<int> ids;
-      for (size_t i = 0; i < proxy.part_names.size(); ++i)
-        if (proxy.part_names[i] == part) ids.push_back(int(i));
-      const transfer::NaiveTexture naive = transfer::naiveBaseTexture(rgb, mask, maps, ids, up);
-      transfer::RecoveryOptions ro;
-      ro.crop = naive.image.empty() ? 96 : std::min(96, naive.image.cols);
-      // Ours is judged against the truth on the face its base texture came from (the
-      // reference patch's), the baseline against the truth under its square.
-      cv::Vec3d ref_normal = up;
-      cv::Mat ours;
-      if (g["plain_color"].is_null()) {
-        ours = io::readImage(out / "textures" / g["texture"].get<std::string>(), {3, false});
-        for (const auto& p : patches)
-          if (p["index"] == g["reference_patch"])
-            ref_normal = {p["normal"][0].get<double>(), p["normal"][1].get<double>(), p["normal"][2].get<double>()};
-      } else {
-        const auto& c = g["plain_color"];
-        ours = cv::Mat(ro.crop, ro.crop, CV_32FC3, cv::Scalar(c[0].get<double>(), c[1].get<double>(), c[2].get<double>()));
-      }
-      const cv::Vec3d tn = std::abs(ref_normal.dot(up)) > 0.95 ? (naive.image.empty() ? cv::Vec3d(0, -1, 0) : naive.normal) : ref_normal;
-      const transfer::TruthFrame truth = transfer::boxProjectedTruth(t->second.first, t->second.second, density, tn, up);
-      const double alpha = g["texture_rotation_degrees"];
+      const GroupAgainstTruth gt = groupAgainstTruth(g, patches, out, proxy, part, t->second.first, t->second.second,
+                                                     rgb, mask, maps, up);
+      const double density = gt.density, alpha = gt.alpha;
+      const transfer::NaiveTexture& naive = gt.naive;
+      const transfer::RecoveryOptions& ro = gt.ro;
+      const transfer::TruthFrame& truth = gt.truth;
+      const cv::Mat& ours = gt.ours;
       if (const char* dump = std::getenv("RETEX_EVAL_DUMP")) {
         const fs::path dd = fs::path(dump) / (name + "_" + part);
         fs::create_directories(dd);

@@ -13,10 +13,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "geom/camera.h"
+#include "geom/raster.h"
 #include "io/exr.h"
 #include "io/image.h"
 #include "io/mesh.h"
 #include "io/mesh_io.h"
+#include "pipelines/transfer/evaluate.h"
 #include "support/test_support.h"
 
 namespace retex::test {
@@ -99,7 +101,7 @@ inline std::optional<GtScene> loadGtScene(const fs::path& dir, bool allow_withou
     return std::nullopt;
   }
   if (tm) s.truth_mesh = io::readMesh(*tm);
-  s.has_truth_data = tm.has_value() && s.truths.size() + 0 > 0;
+  s.has_truth_data = tm.has_value() && !s.truths.empty();
   s.proxy = io::readMesh(dir / "proxy.obj");
   s.camera = geom::readCamera(dir / "camera.json");
   s.photo = io::readImage(dir / "photo.png", {4, true});
@@ -128,6 +130,49 @@ inline double pearsonOver(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mas
   const double cov = sab / n - sa / n * sb / n;
   const double va = saa / n - sa * sa / n / n, vb = sbb / n - sb * sb / n / n;
   return va > 0 && vb > 0 ? cov / std::sqrt(va * vb) : 0;
+}
+
+// One group's texture as the texture-recovery figures judge it (evaluate_test, scenes_test):
+// `ours` the group's base texture (a flat crop of its colour for a plain group), the truth
+// on the face its texture came from (the reference patch's; for a horizontal reference the
+// naive square's face, else -y), the naive baseline for the proxy part `part`, the crop size
+// (the naive square's side, at most 96) and the claimed rotation.
+struct GroupAgainstTruth {
+  cv::Mat ours;
+  transfer::TruthFrame truth;
+  transfer::NaiveTexture naive;
+  transfer::RecoveryOptions ro;
+  double alpha = 0, density = 0;
+};
+
+// `g` one entry of groups.json, `patches` patches.json's "patches", `out` the transfer's
+// output folder, `rgb` the photo (RGB), `maps` S rasterized by the camera.
+inline GroupAgainstTruth groupAgainstTruth(const nlohmann::json& g, const nlohmann::json& patches, const fs::path& out,
+                                           const io::Mesh& proxy, const std::string& part, const cv::Mat& true_texture,
+                                           double true_texels_per_unit, const cv::Mat& rgb, const cv::Mat& mask,
+                                           const geom::RasterMaps& maps, const cv::Vec3d& up) {
+  GroupAgainstTruth r;
+  r.density = g["texels_per_unit"];
+  std::vector<int> ids;
+  for (size_t i = 0; i < proxy.part_names.size(); ++i)
+    if (proxy.part_names[i] == part) ids.push_back(int(i));
+  r.naive = transfer::naiveBaseTexture(rgb, mask, maps, ids, up);
+  r.ro.crop = r.naive.image.empty() ? 96 : std::min(96, r.naive.image.cols);
+  cv::Vec3d ref_normal = up;
+  if (g["plain_color"].is_null()) {
+    r.ours = io::readImage(out / "textures" / g["texture"].get<std::string>(), {3, false});
+    for (const auto& p : patches)
+      if (p["index"] == g["reference_patch"])
+        ref_normal = {p["normal"][0].get<double>(), p["normal"][1].get<double>(), p["normal"][2].get<double>()};
+  } else {
+    const auto& c = g["plain_color"];
+    r.ours = cv::Mat(r.ro.crop, r.ro.crop, CV_32FC3, cv::Scalar(c[0].get<double>(), c[1].get<double>(), c[2].get<double>()));
+  }
+  const cv::Vec3d tn =
+      std::abs(ref_normal.dot(up)) > 0.95 ? (r.naive.image.empty() ? cv::Vec3d(0, -1, 0) : r.naive.normal) : ref_normal;
+  r.truth = transfer::boxProjectedTruth(true_texture, true_texels_per_unit, r.density, tn, up);
+  r.alpha = g["texture_rotation_degrees"];
+  return r;
 }
 
 }  // namespace retex::test

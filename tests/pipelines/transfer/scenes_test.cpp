@@ -35,72 +35,83 @@ Eigen::VectorXd nnls(const Eigen::MatrixXd& B, const Eigen::VectorXd& s, int ite
   return x;
 }
 
-double oracleFit(const geom::ShadingBasis& basis, const cv::Mat& truth, const cv::Mat& eval, cv::Mat* fit = nullptr) {
-  std::vector<cv::Point> px;
-  for (int y = 0; y < eval.rows; ++y)
-    for (int x = 0; x < eval.cols; ++x)
-      if (eval.at<uchar>(y, x)) px.push_back({x, y});
+// The K basis values at each pixel of `px` (one row per pixel).
+Eigen::MatrixXd basisRows(const geom::ShadingBasis& basis, const std::vector<cv::Point>& px) {
   const int K = int(basis.images.size());
-  const bool amb = !std::getenv("RETEX_ORACLE_NOAMB");
-  Eigen::MatrixXd B(px.size(), K + (amb ? 1 : 0));
-  Eigen::VectorXd s(px.size());
-  for (size_t i = 0; i < px.size(); ++i) {
+  Eigen::MatrixXd B(px.size(), K);
+  for (size_t i = 0; i < px.size(); ++i)
     for (int k = 0; k < K; ++k) B(long(i), k) = basis.images[size_t(k)].at<float>(px[i]);
-    if (amb) B(long(i), K) = 1.0;  // ambient
-    s(long(i)) = truth.at<float>(px[i]);
+  return B;
+}
+
+// `img` (CV_32FC1) at each pixel of `px`.
+Eigen::VectorXd valuesAt(const cv::Mat& img, const std::vector<cv::Point>& px) {
+  Eigen::VectorXd v(px.size());
+  for (size_t i = 0; i < px.size(); ++i) v(long(i)) = img.at<float>(px[i]);
+  return v;
+}
+
+// The scenes the hidden measuring tests loop over: every ground-truth scene whose shared
+// data is present, only $RETEX_SCENE when set, and without the held-out ones unless
+// $RETEX_INCLUDE_HOLDOUT is set (they are measured by the asserting [scenes] tests only).
+std::vector<GtScene> measuredScenes() {
+  const char* only = std::getenv("RETEX_SCENE");
+  std::vector<GtScene> out;
+  for (const fs::path& dir : gtSceneDirs()) {
+    if (only && dir.filename() != only) continue;
+    auto s = loadGtScene(dir);
+    if (!s || (s->holdout && !std::getenv("RETEX_INCLUDE_HOLDOUT"))) continue;
+    out.push_back(std::move(*s));
   }
-  const Eigen::VectorXd c = nnls(B, s);
+  return out;
+}
+
+// Pearson of the best non-negative fit of `truth` by the basis (+ a constant ambient column
+// unless RETEX_ORACLE_NOAMB) over `eval`.
+double oracleFit(const geom::ShadingBasis& basis, const cv::Mat& truth, const cv::Mat& eval) {
+  std::vector<cv::Point> px;
+  cv::findNonZero(eval, px);
+  const bool amb = !std::getenv("RETEX_ORACLE_NOAMB");
+  Eigen::MatrixXd B = basisRows(basis, px);
+  if (amb) {
+    B.conservativeResize(Eigen::NoChange, B.cols() + 1);
+    B.col(B.cols() - 1).setOnes();
+  }
+  const Eigen::VectorXd c = nnls(B, valuesAt(truth, px));
   cv::Mat f(truth.size(), CV_32F, cv::Scalar(0));
   for (size_t i = 0; i < px.size(); ++i) f.at<float>(px[i]) = float(B.row(long(i)).dot(c));
-  if (fit) *fit = f;
   return pearsonOver(f, truth, eval);
 }
 
 }  // namespace
 
 TEST_CASE("scenes: oracle fits of the shading basis to the true shading", "[.][data]") {
-  const char* only = std::getenv("RETEX_SCENE");
-  for (const fs::path& dir : gtSceneDirs()) {
-    if (only && dir.filename() != only) continue;
-    auto s = loadGtScene(dir);
-    if (!s) continue;
+  for (GtScene& scene : measuredScenes()) {
+    GtScene* s = &scene;
     for (int which = 0; which < 2; ++which) {
       const io::Mesh& mesh = which ? s->proxy : s->truth_mesh;
       const geom::RasterMaps maps = geom::rasterize(testContext(), mesh, s->camera, {.attributes = false});
       cv::Mat eval = s->mask & (maps.face >= 0);
       cv::erode(eval, eval, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
-      for (float dist : {-4.0f}) {
+      // Variants: (flat normals?, light distance in bounding radii, 0 = directional).
+      // Flat = face normals at every corner (the scenes are rendered flat-shaded), whatever
+      // the file says; otherwise the mesh's vertex normals (the old basis).
+      const std::vector<std::pair<bool, double>> variants = {{false, 0}, {true, 0}, {true, 3}, {true, 4}, {true, 5}};
+      const auto [lo, hi] = mesh.bounds();
+      const double radius = 0.5 * (hi - lo).norm();
+      for (const auto& [flat, radii] : variants) {
         geom::MeshCorners corners = geom::flattenCorners(mesh);
-        if (dist < 0) {  // flat: face normals at every corner
-          for (size_t f = 0; f < corners.faces(); ++f) {
-            const float* p = &corners.positions[9 * f];
-            cv::Vec3f a(p[3] - p[0], p[4] - p[1], p[5] - p[2]), b(p[6] - p[0], p[7] - p[1], p[8] - p[2]);
-            cv::Vec3f n = a.cross(b);
-            n /= std::max(1e-20f, float(cv::norm(n)));
-            for (int c = 0; c < 3; ++c)
-              for (int j = 0; j < 3; ++j) corners.normals[9 * f + 3 * size_t(c) + size_t(j)] = n[j];
-          }
-        }
-        const geom::DeviceMesh dm = geom::DeviceMesh::upload(testContext(), corners);
+        if (flat) corners.normals = geom::creaseCornerNormals(mesh, 0);
         geom::ShadingOptions so;
-        if (dist != 0) {
-          double r = 0;
-          // light distance in bounding radii
-          cv::Vec3f lo(1e9, 1e9, 1e9), hi(-1e9, -1e9, -1e9);
-          for (auto v : mesh.tri.vertices()) {
-            auto p = mesh.tri.point(v);
-            for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], p[c]), hi[c] = std::max(hi[c], p[c]);
-          }
-          r = cv::norm(hi - lo) / 2;
-          so.light_distance = dist <= -999 ? 0.0f : float(std::abs(dist) * r);
-        }
-        const geom::ShadingBasis basis = geom::renderShadingBasis(testContext(), dm, s->camera, so);
+        so.light_distance = float(radii * radius);
+        const geom::ShadingBasis basis =
+            geom::renderShadingBasis(testContext(), geom::DeviceMesh::upload(testContext(), corners), s->camera, so);
         cv::Mat uniform(s->photo.size(), CV_32F, cv::Scalar(0));
         for (const cv::Mat& b : basis.images) uniform += b;
-        const double r_uni = pearsonOver(uniform, s->true_shading, eval);
-        const double r_fit = oracleFit(basis, s->true_shading, eval);
-        WARN(s->name << (which ? " proxy" : " truth") << " light_distance " << so.light_distance << (dist < 0 ? " flat" : "") << ": oracle Pearson " << r_fit
-                     << ", uniform " << r_uni << ", px " << cv::countNonZero(eval));
+        WARN(s->name << (which ? " proxy" : " truth") << (flat ? " flat" : " vertex") << " normals, lights at "
+                     << (radii > 0 ? fmt::format("{:g} radii", radii) : std::string("infinity")) << ": oracle Pearson "
+                     << oracleFit(basis, s->true_shading, eval) << ", uniform mix "
+                     << pearsonOver(uniform, s->true_shading, eval) << ", px " << cv::countNonZero(eval));
       }
     }
   }
@@ -188,29 +199,13 @@ SceneFigures transferFigures(const GtScene& s, const transfer::TransferOptions& 
       pf.part = part;
       pf.material = t->first;
       pf.plain = plain;
-      const double density = g["texels_per_unit"];
-      std::vector<int> ids;
-      for (size_t i = 0; i < s.proxy.part_names.size(); ++i)
-        if (s.proxy.part_names[i] == part) ids.push_back(int(i));
-      const transfer::NaiveTexture naive = transfer::naiveBaseTexture(rgb, s.mask, maps, ids, up);
-      transfer::RecoveryOptions ro;
-      ro.crop = naive.image.empty() ? 96 : std::min(96, naive.image.cols);
-      cv::Vec3d ref_normal = up;
-      cv::Mat ours;
-      if (!plain) {
-        ours = io::readImage(out / "textures" / g["texture"].get<std::string>(), {3, false});
-        for (const auto& p : patches)
-          if (p["index"] == g["reference_patch"])
-            ref_normal = {p["normal"][0].get<double>(), p["normal"][1].get<double>(), p["normal"][2].get<double>()};
-      } else {
-        const auto& c = g["plain_color"];
-        ours = cv::Mat(ro.crop, ro.crop, CV_32FC3, cv::Scalar(c[0].get<double>(), c[1].get<double>(), c[2].get<double>()));
-      }
-      const cv::Vec3d tn =
-          std::abs(ref_normal.dot(up)) > 0.95 ? (naive.image.empty() ? cv::Vec3d(0, -1, 0) : naive.normal) : ref_normal;
-      const transfer::TruthFrame truth = transfer::boxProjectedTruth(t->second.first, t->second.second, density, tn, up);
-      const double alpha = g["texture_rotation_degrees"];
-      pf.ours = transfer::measureRecoveryOverCrops(testContext(), ours, truth, alpha, ro);
+      const GroupAgainstTruth gt = groupAgainstTruth(g, patches, out, s.proxy, part, t->second.first, t->second.second,
+                                                     rgb, s.mask, maps, up);
+      const double density = gt.density;
+      const transfer::NaiveTexture& naive = gt.naive;
+      const transfer::RecoveryOptions& ro = gt.ro;
+      const transfer::TruthFrame& truth = gt.truth;
+      pf.ours = transfer::measureRecoveryOverCrops(testContext(), gt.ours, truth, gt.alpha, ro);
       // The ideal: a shifted crop of the truth itself, in the same frame.
       const cv::Mat big = transfer::truthImage(truth, 0, 1, 3 * ro.crop);
       const cv::Mat ideal = big(cv::Rect(ro.crop / 2 + 7, ro.crop / 3 + 3, ro.crop, ro.crop)).clone();
@@ -243,12 +238,8 @@ void report(const GtScene& s, const SceneFigures& f, const std::string& tag) {
 }  // namespace
 
 TEST_CASE("scenes: transfer figures on every ground-truth scene", "[.][data]") {
-  const char* only = std::getenv("RETEX_SCENE");
-  for (const fs::path& dir : gtSceneDirs()) {
-    if (only && dir.filename() != only) continue;
-    auto s = loadGtScene(dir);
-    if (!s) continue;
-    if (s->holdout && !std::getenv("RETEX_INCLUDE_HOLDOUT")) continue;  // measured only by the asserting tests
+  for (GtScene& scene : measuredScenes()) {
+    GtScene* s = &scene;
     if (std::getenv("RETEX_USE_TRUE_MESH")) {
       s->proxy = s->truth_mesh;
       s->proxy_to_true.clear();
@@ -393,11 +384,8 @@ namespace retex::test {
 // energy (the truth is not its minimum)? The oracle's coefficients (the best non-negative fit
 // of the true shading) against the estimate from the uniform mix and from the oracle.
 TEST_CASE("scenes: illumination estimate against the oracle", "[.][data]") {
-  const char* only = std::getenv("RETEX_SCENE");
-  for (const fs::path& dir : gtSceneDirs()) {
-    if (only && dir.filename() != only) continue;
-    auto s = loadGtScene(dir);
-    if (!s || s->holdout) continue;
+  for (GtScene& scene : measuredScenes()) {
+    GtScene* s = &scene;
     for (int which = 0; which < 2; ++which) {
       const io::Mesh& mesh = which ? s->proxy : s->truth_mesh;
       const geom::RasterMaps maps = geom::rasterize(testContext(), mesh, s->camera, {.attributes = false});
@@ -408,17 +396,10 @@ TEST_CASE("scenes: illumination estimate against the oracle", "[.][data]") {
       const geom::ShadingBasis basis = geom::renderShadingBasis(testContext(), dm, s->camera, so);
       cv::Mat eval = s->mask & (maps.face >= 0);
       cv::erode(eval, eval, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
-      cv::Mat fit;
       std::vector<cv::Point> px;
       cv::findNonZero(eval, px);
       const int K = int(basis.images.size());
-      Eigen::MatrixXd B(px.size(), K);
-      Eigen::VectorXd t(px.size());
-      for (size_t i = 0; i < px.size(); ++i) {
-        for (int k = 0; k < K; ++k) B(long(i), k) = basis.images[size_t(k)].at<float>(px[i]);
-        t(long(i)) = s->true_shading.at<float>(px[i]);
-      }
-      const Eigen::VectorXd cstar = nnls(B, t);
+      const Eigen::VectorXd cstar = nnls(basisRows(basis, px), valuesAt(s->true_shading, px));
       cv::Mat regions(maps.part.size(), CV_32SC1, cv::Scalar(-1));
       maps.part.copyTo(regions, s->mask);
       cv::Mat photo;
