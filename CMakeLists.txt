@@ -13,6 +13,12 @@ endif()
 option(RETEX_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(RETEX_BUILD_BENCH "Build retex-bench" ON)
 option(RETEX_WERROR "Treat warnings as errors" OFF)
+# Sanitizers for the whole build, e.g. -DRETEX_SANITIZE=address,undefined (docs/testing.md).
+set(RETEX_SANITIZE "" CACHE STRING "Comma list of -fsanitize= checks for every target (empty: none)")
+if(RETEX_SANITIZE)
+  add_compile_options(-fsanitize=${RETEX_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=${RETEX_SANITIZE})
+endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(RetexDependencies)

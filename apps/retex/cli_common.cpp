@@ -2,6 +2,7 @@
 
 #include "core/error.h"
 #include "core/log.h"
+#include "core/memory.h"
 
 namespace retex::app {
 
@@ -30,8 +31,8 @@ std::pair<int, int> parseSizeFlag(const std::string& text, const std::string& fl
   };
   RETEX_CHECK_INPUT(x != std::string::npos, flag, "size must be WxH, got '{}'", text);
   const int w = number(text.substr(0, x)), h = number(text.substr(x + 1));
-  RETEX_CHECK_INPUT(w >= 1 && h >= 1 && w <= 16384 && h <= 16384, flag,
-                    "size must be between 1x1 and 16384x16384, got '{}'", text);
+  RETEX_CHECK_INPUT(w >= 1 && h >= 1 && w <= kMaxImageSide && h <= kMaxImageSide, flag,
+                    "size must be between 1x1 and {}x{}, got '{}'", kMaxImageSide, kMaxImageSide, text);
   return {w, h};
 }
 

@@ -50,16 +50,16 @@ void runConvert(const CommonFlags& flags, const ConvertOptions& options) {
                                    in.extension().string()),
                        in.string());
   }
+  std::error_code ec;
+  RETEX_CHECK_INPUT(!fs::is_directory(out, ec), out.string(),
+                    "the output is a folder; give a file name, e.g. '{}'", (out / in.filename()).string());
   const bool image_out = in_image && io::isImageExtension(out);
   const bool mesh_out = in_mesh && io::isMeshExtension(out) && !(options.textured && out_ext == ".obj");
   const bool export_out = in_mesh && (out_ext == ".glb" || (options.textured && out_ext == ".obj"));
   if (!image_out && !mesh_out && !export_out) {
     throw InvalidInput(fmt::format("cannot convert {} to {}", extensionOf(in), extensionOf(out)), out.string());
   }
-  std::error_code ec;
-  if (fs::exists(in, ec) && fs::exists(out, ec) && fs::equivalent(in, out, ec)) {
-    throw InvalidInput("output is the input file", out.string());
-  }
+  checkOutputSparesInputs(out, out.string(), {{in, "file"}});
 
   nlohmann::json summary = {{"input", in.string()}, {"output", out.string()}};
   std::vector<std::string> written{out.string()};
@@ -95,7 +95,7 @@ void runConvert(const CommonFlags& flags, const ConvertOptions& options) {
   summary["written"] = written;
   log().info("converted {} -> {}", in.string(), out.string());
   if (flags.json)
-    std::cout << summary.dump(2) << "\n";
+    std::cout << summary.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   else
     for (const auto& w : written) fmt::print("retex convert: wrote {}\n", w);
 }

@@ -179,7 +179,7 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
   progress.finish();
 
   if (flags.json) {
-    std::cout << summary.json().dump(2) << "\n";
+    std::cout << summary.json().dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   } else {
     const auto& q = summary.json()["quality"];
     std::printf("retex demo: wrote %zu files to %s\n", summary.json()["outputs"].size(), out.string().c_str());

@@ -29,7 +29,7 @@ void addDevicesCommand(CLI::App& app) {
       for (const auto& d : devices) j["devices"].push_back(deviceJson(d));
       j["auto"] = autod.id();
       j["selected"] = chosen.id();
-      std::cout << j.dump(2) << "\n";
+      std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
       return;
     }
     int last_platform = -1;

@@ -163,7 +163,7 @@ void addInfoCommand(CLI::App& app) {
       if (!flags->json) printInfo(j);
       all.push_back(std::move(j));
     }
-    if (flags->json) std::cout << nlohmann::json{{"files", all}}.dump(2) << "\n";
+    if (flags->json) std::cout << nlohmann::json{{"files", all}}.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   });
 }
 

@@ -13,6 +13,7 @@
 #include "cli_common.h"
 #include "commands.h"
 #include "core/error.h"
+#include "core/fs.h"
 #include "core/log.h"
 #include "core/progress.h"
 #include "core/summary.h"
@@ -44,6 +45,11 @@ void runInpaint(const CommonFlags& common, InpaintFlags& f) {
   if (!f.keep_intermediates.empty())
     RETEX_CHECK_INPUT(!fs::exists(f.keep_intermediates) || fs::is_directory(f.keep_intermediates),
                       "--keep-intermediates", "'{}' exists and is not a directory", f.keep_intermediates);
+  {
+    const std::vector<NamedPath> inputs{{f.image, "--image"}, {f.mask, "--mask"}, {f.source, "--source"}};
+    checkOutputSparesInputs(f.output, "-o", inputs);
+    checkOutputSparesInputs(f.keep_intermediates, "--keep-intermediates", inputs);
+  }
   InpaintOptions o = f.options;
   o.blend = !f.no_blend;
   try {
@@ -123,7 +129,7 @@ void runInpaint(const CommonFlags& common, InpaintFlags& f) {
   log().info("inpainted {} ({}x{}, hole {:.1f}%, {} levels)", f.output, image.cols, image.rows, 100 * hole_share,
              r.scales.size());
   if (common.json)
-    std::cout << j.dump(2) << "\n";
+    std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   else
     fmt::print("retex inpaint: wrote {} ({}x{}, hole {:.1f}%)\n", f.output, image.cols, image.rows, 100 * hole_share);
 }

@@ -38,7 +38,10 @@
 #include "cli_common.h"
 #include "commands.h"
 #include "core/error.h"
+#include "core/fs.h"
+#include "core/interrupt.h"
 #include "core/log.h"
+#include "core/memory.h"
 #include "core/summary.h"
 #include "geom/camera.h"
 #include "geom/raster.h"
@@ -159,6 +162,27 @@ geom::Camera resized(geom::Camera cam, int width, int height) {
   return cam;
 }
 
+// Host bytes per pixel of downloaded raster maps (depth, normal, part, face, uv) and their
+// device twins.
+constexpr std::uint64_t kMapBytesPerPixel = 2 * (4 + 12 + 4 + 4 + 8);
+
+// Side of the tiles a PNG preview is drawn in (RETEX_RENDER_TILE for tests, else 1024:
+// a tile's maps, host and device, are then ~100 MB).
+int tileSide() {
+  if (const char* env = std::getenv("RETEX_RENDER_TILE"); env && *env) return std::max(1, std::atoi(env));
+  return 1024;
+}
+
+// The part [x0, x0+w) x [y0, y0+h) of `cam`'s image as a camera of its own (the principal
+// point shifted): its pixels are exactly those of the full image.
+geom::Camera tileCamera(geom::Camera cam, int x0, int y0, int w, int h) {
+  cam.K(0, 2) -= x0;
+  cam.K(1, 2) -= y0;
+  cam.width = w;
+  cam.height = h;
+  return cam;
+}
+
 // A fixed palette of distinguishable tints (RGB in [0,1]) for part ids.
 cv::Vec3f partColor(int part) {
   static const cv::Vec3f kPalette[] = {{0.90f, 0.60f, 0.35f}, {0.45f, 0.65f, 0.90f}, {0.55f, 0.85f, 0.45f},
@@ -241,7 +265,8 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
   Summary summary("render");
   Stopwatch total;
 
-  // Inputs first (bad input before any device work or output).
+  // Inputs first (bad input before any device work or output); none may be overwritten.
+  checkOutputSparesInputs(out, "-o", {{options.mesh, "--mesh"}, {options.camera, "--camera"}, {options.texture, "--texture"}});
   Stopwatch sw;
   const io::Mesh mesh = io::readMesh(options.mesh);
   summary.addTiming("load_mesh", sw.ms());
@@ -270,63 +295,115 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
   }
   cam.check("camera");
 
+  // Memory before any is spent. A PNG without --lights is drawn in tiles of at most
+  // tileSide()^2 pixels into an 8-bit image, so its memory is the output's 4 bytes per
+  // pixel plus one tile's maps; EXR channels and shading bases hold whole images.
+  const std::uint64_t npix = std::uint64_t(cam.width) * std::uint64_t(cam.height);
+  double coverage = 0;
+  const bool tiled = png && options.lights == 0;
+  const int tile = tileSide();
+  {
+    std::uint64_t bytes = 0;
+    std::string what;
+    if (tiled) {
+      const std::uint64_t tpix = std::min<std::uint64_t>(npix, std::uint64_t(tile) * std::uint64_t(tile));
+      bytes = npix * 4 * 2 + tpix * (kMapBytesPerPixel + 2 * 16);
+      what = fmt::format("the {}x{} preview", cam.width, cam.height);
+    } else {
+      const std::uint64_t exr_channels = 9 + (texture.empty() ? 0 : 3) + std::uint64_t(options.lights) +
+                                         (options.ambient_occlusion ? 1 : 0);
+      bytes = npix * (kMapBytesPerPixel + 2 * 16 + std::uint64_t(options.lights) * 4 * 2 +
+                      (png ? 0 : exr_channels * 4 * 3));
+      what = fmt::format("rendering {}x{}{}", cam.width, cam.height,
+                         options.lights > 0 ? fmt::format(" with {} lights", options.lights) : std::string());
+    }
+    checkHostMemory(bytes, what, options.camera.empty() || !options.size.empty() ? "--size" : "--camera");
+  }
+
   auto ctx = openContext(flags);
   sw = Stopwatch();
   const geom::DeviceMesh dmesh = geom::DeviceMesh::upload(*ctx, mesh);
-  const geom::RasterMaps maps = geom::rasterize(dmesh, cam).download();
-  summary.addTiming("rasterize", sw.ms());
-  const double coverage = double(maps.coveredPixels()) / (double(cam.width) * cam.height);
-
-  geom::ShadingBasis basis;
-  cv::Mat sky;  // gamma-encoded uniform-sky shading of the basis (PNG)
-  if (options.lights > 0) {
-    sw = Stopwatch();
-    geom::ShadingOptions so;
-    so.lights = options.lights;
-    so.shadows = !options.no_shadows;
-    so.ambient_occlusion = options.ambient_occlusion;
-    basis = geom::renderShadingBasis(*ctx, dmesh, cam, so);
-    sky = geom::toGamma(geom::skyShading(basis));
-    summary.addTiming("shading_basis", sw.ms());
-  }
-  cv::Mat textured;
-  if (!texture.empty()) {
-    sw = Stopwatch();
-    geom::TexturedOptions to;
-    if (png && !sky.empty()) {
-      to.shading = geom::TexturedShading::image;
-      to.shading_image = sky;
-    }
-    textured = geom::renderTextured(*ctx, dmesh, cam, texture, to);
-    summary.addTiming("textured", sw.ms());
-  }
-
-  sw = Stopwatch();
   std::vector<std::string> channels;
-  if (png) {
-    io::writeImage(out, textured.empty() ? shadedPreview(maps, cam, sky) : textured);
-  } else {
-    std::vector<cv::Mat> extra;
-    std::vector<std::string> extra_names;
-    if (!textured.empty()) {
-      std::vector<cv::Mat> rgba;
-      cv::split(textured, rgba);
-      for (int c = 0; c < 3; ++c) {
-        extra.push_back(rgba[size_t(c)]);
-        extra_names.push_back(std::string(1, "RGB"[c]));
+  geom::ShadingBasis basis;
+  if (tiled) {
+    cv::Mat image(cam.height, cam.width, CV_8UC4);
+    std::uint64_t covered = 0;
+    double textured_ms = 0;
+    for (int y0 = 0; y0 < cam.height; y0 += tile)
+      for (int x0 = 0; x0 < cam.width; x0 += tile) {
+        const geom::Camera tc = tileCamera(cam, x0, y0, std::min(tile, cam.width - x0), std::min(tile, cam.height - y0));
+        const geom::RasterMaps maps = geom::rasterize(dmesh, tc).download();
+        covered += std::uint64_t(maps.coveredPixels());
+        cv::Mat rgba;
+        if (texture.empty()) {
+          rgba = shadedPreview(maps, tc);
+        } else {
+          Stopwatch ts;
+          rgba = geom::renderTextured(*ctx, dmesh, tc, texture, geom::TexturedOptions());
+          textured_ms += ts.ms();
+        }
+        rgba.convertTo(image(cv::Rect(x0, y0, tc.width, tc.height)), CV_8U, 255.0);  // as writeImage would
+        checkInterrupt();
       }
+    summary.addTiming("rasterize", sw.ms() - textured_ms);
+    if (!texture.empty()) summary.addTiming("textured", textured_ms);
+    coverage = double(covered) / double(npix);
+    sw = Stopwatch();
+    io::writeImage(out, image);
+  } else {
+    const geom::RasterMaps maps = geom::rasterize(dmesh, cam).download();
+    summary.addTiming("rasterize", sw.ms());
+    coverage = double(maps.coveredPixels()) / double(npix);
+
+    cv::Mat sky;  // gamma-encoded uniform-sky shading of the basis (PNG)
+    if (options.lights > 0) {
+      sw = Stopwatch();
+      geom::ShadingOptions so;
+      so.lights = options.lights;
+      so.shadows = !options.no_shadows;
+      so.ambient_occlusion = options.ambient_occlusion;
+      basis = geom::renderShadingBasis(*ctx, dmesh, cam, so);
+      sky = geom::toGamma(geom::skyShading(basis));
+      summary.addTiming("shading_basis", sw.ms());
     }
-    for (size_t i = 0; i < basis.images.size(); ++i) {
-      extra.push_back(basis.images[i]);
-      extra_names.push_back(fmt::format("shading.{:03d}", i));
+    cv::Mat textured;
+    if (!texture.empty()) {
+      sw = Stopwatch();
+      geom::TexturedOptions to;
+      if (png && !sky.empty()) {
+        to.shading = geom::TexturedShading::image;
+        to.shading_image = sky;
+      }
+      textured = geom::renderTextured(*ctx, dmesh, cam, texture, to);
+      summary.addTiming("textured", sw.ms());
     }
-    if (!basis.ambient_occlusion.empty()) {
-      extra.push_back(basis.ambient_occlusion);
-      extra_names.push_back("ao");
+
+    sw = Stopwatch();
+    if (png) {
+      io::writeImage(out, textured.empty() ? shadedPreview(maps, cam, sky) : textured);
+    } else {
+      std::vector<cv::Mat> extra;
+      std::vector<std::string> extra_names;
+      if (!textured.empty()) {
+        std::vector<cv::Mat> rgba;
+        cv::split(textured, rgba);
+        for (int c = 0; c < 3; ++c) {
+          extra.push_back(rgba[size_t(c)]);
+          extra_names.push_back(std::string(1, "RGB"[c]));
+        }
+      }
+      for (size_t i = 0; i < basis.images.size(); ++i) {
+        extra.push_back(basis.images[i]);
+        extra_names.push_back(fmt::format("shading.{:03d}", i));
+      }
+      if (!basis.ambient_occlusion.empty()) {
+        extra.push_back(basis.ambient_occlusion);
+        extra_names.push_back("ao");
+      }
+      auto [pixels, names] = aovImage(maps, aovs, extra, extra_names);
+      io::writeExr(out, pixels, names);
+      channels = names;
     }
-    auto [pixels, names] = aovImage(maps, aovs, extra, extra_names);
-    io::writeExr(out, pixels, names);
-    channels = names;
   }
   summary.addTiming("write", sw.ms());
   summary.addTiming("total", total.ms());
@@ -358,7 +435,7 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
   }
   log().info("rendered {} ({}x{}, coverage {:.1f}%)", out.string(), cam.width, cam.height, 100 * coverage);
   if (flags.json)
-    std::cout << j.dump(2) << "\n";
+    std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   else
     fmt::print("retex render: wrote {} ({}x{}, coverage {:.1f}%)\n", out.string(), cam.width, cam.height,
                100 * coverage);

@@ -157,6 +157,13 @@ cv::Mat maskFromField(const cv::Mat& field) {
 void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o) {
   applyCommonFlags(flags);
   o.check();
+  {
+    const std::vector<NamedPath> inputs{{o.image, "--image"},         {o.mask, "--mask"},     {o.scribbles, "--scribbles"},
+                                        {o.texture, "--texture"},     {o.normals, "--normals"}, {o.uv, "--uv"}};
+    checkOutputSparesInputs(o.output, "-o", inputs);
+    checkOutputSparesInputs(o.save_uv, "--save-uv", inputs);
+    checkOutputSparesInputs(o.keep, "--keep-intermediates", inputs);
+  }
   Summary summary("retexture image");
   Stopwatch total, sw;
 
@@ -294,7 +301,7 @@ void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o)
   j["device"] = deviceJson(ctx->info());
   j["output"] = o.output;
   if (flags.json)
-    std::cout << j.dump(2) << "\n";
+    std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   else
     fmt::print("retex retexture image: wrote {} ({}x{}{})\n", o.output, image.cols, image.rows,
                compute ? fmt::format(", {} mesh vertices, coverage {:.1f}%", result.mesh.vertices.size(),

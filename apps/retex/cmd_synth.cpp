@@ -94,6 +94,16 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
   RETEX_CHECK_INPUT(io::isImageExtension(req.output), "-o", "output must be an image file (.png, .jpg, .tif), got '{}'",
                     req.output);
   std::tie(req.width, req.height) = parseSizeFlag(flags.size, "--size");
+  {
+    const std::vector<NamedPath> inputs{{req.exemplar, "--exemplar"},
+                                        {flags.source_guide, "--source-guide"},
+                                        {flags.target_guide, "--target-guide"},
+                                        {pixel.exemplar_control, "--exemplar-control"},
+                                        {pixel.target_control, "--target-control"},
+                                        {pixel.orientation, "--orientation"}};
+    checkOutputSparesInputs(req.output, "-o", inputs);
+    checkOutputSparesInputs(req.keep_intermediates, "--keep-intermediates", inputs);
+  }
 
   // Inputs before any device work.
   Stopwatch sw;
@@ -189,17 +199,13 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
       writeNnf(keep / "nnf.exr", r.nnf);
     }
   } else {
-    j["pixel"] = runPixelSynth(*ctx, req, pixel);
+    j["pixel"] = runPixelSynth(*ctx, req, pixel, output);
   }
   summary.addTiming("synthesize", sw.ms());
 
-  if (!output.empty()) {
-    sw = Stopwatch();
-    io::writeImage(req.output, output);
-    summary.addTiming("write", sw.ms());
-  } else {
-    output = io::readImage(req.output, {3, false});
-  }
+  sw = Stopwatch();
+  io::writeImage(req.output, output);
+  summary.addTiming("write", sw.ms());
   if (flags.metrics) {
     sw = Stopwatch();
     const BdsResult b = bidirectionalSimilarity(*ctx, output, exemplar);
@@ -213,7 +219,7 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
   summary.addTiming("total", total.ms());
   j["output"] = req.output;
   if (req.common.json)
-    std::cout << j.dump(2) << "\n";
+    std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   else
     fmt::print("retex synth: wrote {} ({}x{}, {} from {}x{})\n", req.output, req.width, req.height, flags.method,
                exemplar.cols, exemplar.rows);

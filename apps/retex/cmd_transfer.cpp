@@ -14,6 +14,7 @@
 #include "cli_common.h"
 #include "commands.h"
 #include "core/error.h"
+#include "core/fs.h"
 #include "core/log.h"
 #include "io/image.h"
 #include "io/mesh_io.h"
@@ -38,6 +39,7 @@ struct TransferCommandOptions {
   int lights = 100;                // --lights
   int patch_grid = 50;             // --patch-grid
   int shadow_map_size = 1024;      // --shadow-map-size
+  bool clean = false;              // --clean
 };
 
 cv::Vec3d parseUp(const std::string& text) {
@@ -91,6 +93,12 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
   o.patches.grid = c.patch_grid;
   o.shading.shadow_map_size = c.shadow_map_size;
   o.keep_intermediates = c.keep_intermediates;
+  o.clean_output = c.clean;
+  // Nothing it reads may be overwritten or deleted by what it writes.
+  const std::vector<NamedPath> inputs{{c.image, "--image"}, {c.shape, "--shape"}, {c.collection, "--collection"},
+                                      {c.camera, "--camera"}};
+  checkOutputSparesInputs(c.output, "-o", inputs);
+  checkOutputSparesInputs(c.keep_intermediates, "--keep-intermediates", inputs);
   o.inputs = {{"image", c.image}, {"shape", c.shape}, {"camera", c.camera.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.camera)}};
 
   const cv::Mat photo = io::readImage(c.image);
@@ -137,7 +145,7 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
   nlohmann::json j = r.summary;
   j["device"] = deviceJson(ctx->info());
   if (flags.json)
-    std::cout << j.dump(2) << "\n";
+    std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   else
     fmt::print("retex transfer: wrote {} ({} patches, {} material groups, {:.1f} texels per unit{})\n", c.output,
                r.patches, r.groups, r.texels_per_unit, r.camera_estimated ? ", camera estimated" : "");
@@ -148,12 +156,16 @@ struct PropagateCommandOptions {
   std::vector<std::string> shapes;  // --shapes
   std::string output;               // -o
   bool absolute_scale = false;      // --absolute-scale
+  bool clean = false;               // --clean
 };
 
 void runPropagateCommand(const CommonFlags& flags, const PropagateCommandOptions& c) {
   applyCommonFlags(flags);
   RETEX_CHECK_INPUT(!c.output.empty(), "-o", "an output folder is required");
   RETEX_CHECK_INPUT(!c.shapes.empty(), "--shapes", "at least one mesh is required");
+  std::vector<NamedPath> inputs{{c.from, "--from"}};
+  for (const std::string& s : c.shapes) inputs.push_back({s, "--shapes"});
+  checkOutputSparesInputs(c.output, "-o", inputs);
   transfer::TransferOutput from;
   try {
     from = transfer::loadTransferOutput(c.from);
@@ -169,6 +181,7 @@ void runPropagateCommand(const CommonFlags& flags, const PropagateCommandOptions
     named.push_back({fs::path(c.shapes[i]).stem().string(), c.shapes[i], &meshes[i]});
   transfer::PropagateOptions o;
   o.absolute_scale = c.absolute_scale;
+  o.clean_output = c.clean;
   o.seed = flags.seed;
   auto ctx = openContext(flags);
   nlohmann::json j;
@@ -179,7 +192,7 @@ void runPropagateCommand(const CommonFlags& flags, const PropagateCommandOptions
   }
   j["device"] = deviceJson(ctx->info());
   if (flags.json) {
-    std::cout << j.dump(2) << "\n";
+    std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
     return;
   }
   for (const auto& m : j["meshes"]) {
@@ -213,6 +226,8 @@ void addPropagateCommand(CLI::App& app) {
   cmd->add_option("-o,--output", options->output, "Output folder (one subfolder per mesh)")->required();
   cmd->add_flag("--absolute-scale", options->absolute_scale,
                 "Keep the shape's texels per unit (default: scaled by the object size ratio)");
+  cmd->add_flag("--clean", options->clean,
+                "Empty a previous output folder first (default: add to it; other meshes' folders stay)");
   cmd->callback([flags, options] { runPropagateCommand(*flags, *options); });
 }
 
@@ -246,6 +261,8 @@ void addTransferCommand(CLI::App& app) {
   cmd->add_option("--lights", options->lights, "Lights of the shading basis (default 100)");
   cmd->add_option("--patch-grid", options->patch_grid, "Seeds per side of the patch grid (default 50)");
   cmd->add_option("--shadow-map-size", options->shadow_map_size, "Shadow-map side of the shading basis (default 1024)");
+  cmd->add_flag("--clean", options->clean,
+                "Empty a previous output folder first (default: its files are replaced by this run's, others stay)");
   cmd->callback([flags, options] { runTransferCommand(*flags, *options); });
 }
 

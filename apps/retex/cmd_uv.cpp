@@ -15,6 +15,7 @@
 #include "cli_common.h"
 #include "commands.h"
 #include "core/error.h"
+#include "core/fs.h"
 #include "core/log.h"
 #include "core/summary.h"
 #include "geom/uv_charts.h"
@@ -131,6 +132,8 @@ nlohmann::json chartJson(const geom::UvChart& c, const io::Mesh& mesh) {
 void runUv(const CommonFlags& flags, const UvCommandOptions& options) {
   applyCommonFlags(flags);
   const geom::UvChartOptions co = chartOptions(options, flags.seed);
+  checkOutputSparesInputs(options.output, "-o", {{options.mesh, "--mesh"}});
+  checkOutputSparesInputs(options.preview, "--preview", {{options.mesh, "--mesh"}});
   Summary summary("uv");
   Stopwatch total, sw;
   io::Mesh mesh = io::readMesh(options.mesh);
@@ -195,7 +198,7 @@ void runUv(const CommonFlags& flags, const UvCommandOptions& options) {
   log().info("uv: {} charts, atlas {}x{} texels at {:.4g} texels/unit", atlas.charts.size(), atlas.width, atlas.height,
              atlas.texels_per_unit);
   if (flags.json)
-    std::cout << j.dump(2) << "\n";
+    std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   else
     fmt::print("retex uv: wrote {} ({} charts, atlas {}x{} texels at {:.4g} texels/unit, mean angle distortion {:.4f}, "
                "mean area distortion {:.4f})\n",

@@ -4,6 +4,7 @@
 
 #include "commands.h"
 #include "core/error.h"
+#include "core/interrupt.h"
 #include "core/log.h"
 
 namespace {
@@ -17,6 +18,8 @@ int reportError(const std::exception& e) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // First, before any thread exists: SIGINT / SIGTERM stop the work cleanly (exit 130 / 143).
+  retex::installInterruptHandling();
   CLI::App app{"retex: real textures on things (OpenCL texture transfer, synthesis, retexturing)", "retex"};
   app.set_version_flag("--version", std::string("retex ") + RETEX_VERSION);
   app.require_subcommand(1);

@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "cli_common.h"
 
@@ -39,8 +40,9 @@ struct PixelSynthFlags {
 // Registers the --method pixel flags on the `synth` subcommand.
 void addPixelSynthOptions(CLI::App& synth, PixelSynthFlags& flags);
 // Runs pixel synthesis: reads inputs (InvalidInput naming the file/flag on bad input),
-// writes req.output atomically (and per-level PNGs under keep_intermediates), and returns
-// the method's summary fields (merged into the command's summary / --json output).
-nlohmann::json runPixelSynth(cl::Context& ctx, const SynthRequest& req, const PixelSynthFlags& flags);
+// sets `output` (the caller writes it, after its "synthesize" stage: an interruption point)
+// and the per-level PNGs under keep_intermediates, and returns the method's summary fields
+// (merged into the command's summary / --json output).
+nlohmann::json runPixelSynth(cl::Context& ctx, const SynthRequest& req, const PixelSynthFlags& flags, cv::Mat& output);
 
 }  // namespace retex::app

@@ -84,7 +84,7 @@ void addPixelSynthOptions(CLI::App& synth, PixelSynthFlags& f) {
   synth.add_flag("--sequential", f.sequential, "pixel: exact sequential Wei-Levoy on the host (small sizes only)");
 }
 
-nlohmann::json runPixelSynth(cl::Context& ctx, const SynthRequest& req, const PixelSynthFlags& f) {
+nlohmann::json runPixelSynth(cl::Context& ctx, const SynthRequest& req, const PixelSynthFlags& f, cv::Mat& output) {
   Stopwatch total;
   PixelSynthOptions o;
   o.levels = f.levels;
@@ -168,7 +168,7 @@ nlohmann::json runPixelSynth(cl::Context& ctx, const SynthRequest& req, const Pi
   }
   j["synthesis_ms"] = sw.ms();
   j["per_level"] = level_json;
-  io::writeImage(req.output, r.image);
+  output = r.image;
   j["total_ms"] = total.ms();
   return j;
 }

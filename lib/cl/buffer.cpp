@@ -1,18 +1,30 @@
 #include "cl/buffer.h"
 
+#include <algorithm>
+#include <cstdlib>
+
+#include "core/memory.h"
+
 namespace retex::cl {
 
 Buffer::Buffer(Context& ctx, std::size_t bytes, cl_mem_flags flags) : ctx_(&ctx), bytes_(bytes), flags_(flags) {
   RETEX_CHECK(bytes > 0, "cannot allocate a zero-size device buffer");
   const auto& info = ctx.info();
-  if (bytes > info.max_alloc || bytes > info.global_mem)
-    throw OutOfMemory(fmt::format("device buffer of {:.1f} MiB exceeds the device's limit of {:.1f} MiB per "
-                                  "allocation ({:.1f} MiB total) on {}",
-                                  bytes / 1048576.0, info.max_alloc / 1048576.0, info.global_mem / 1048576.0,
+  const std::uint64_t max_alloc = std::min<std::uint64_t>(info.max_alloc, info.global_mem);
+  if (bytes > max_alloc)
+    throw OutOfMemory(fmt::format("device buffer of {} exceeds the device's limit of {} per allocation ({} total) on {}",
+                                  formatBytes(bytes), formatBytes(info.max_alloc), formatBytes(info.global_mem),
                                   info.name));
+  // The running total against the memory limit (host memory on a CPU device); small
+  // buffers skip the /proc reads of the host check.
+  if (bytes >= (std::size_t(16) << 20) || std::getenv("RETEX_DEVICE_MEM_LIMIT"))
+    ctx.checkMemory(bytes, fmt::format("a device buffer of {}", formatBytes(bytes)));
   cl_int err = CL_SUCCESS;
   buffer_ = ::cl::Buffer(ctx.context(), flags, bytes, nullptr, &err);
   check(err, "clCreateBuffer");
+  auto live = ctx.liveCounter();
+  live->fetch_add(bytes);
+  tracked_ = std::shared_ptr<void>(nullptr, [live, bytes](void*) { live->fetch_sub(bytes); });
 }
 
 Context& Buffer::context() const {

@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <functional>
 #include <map>
+#include <memory>
 
 #include "cl/context.h"
 
@@ -29,6 +30,7 @@ class Buffer {
  private:
   Context* ctx_ = nullptr;
   ::cl::Buffer buffer_;
+  std::shared_ptr<void> tracked_;  // counts bytes_ in the Context's live bytes while a copy lives
   std::size_t bytes_ = 0;
   cl_mem_flags flags_ = CL_MEM_READ_WRITE;
 };

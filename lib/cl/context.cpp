@@ -9,6 +9,7 @@
 #include "cl/device_image.h"
 #include "cl/kernels.h"
 #include "core/log.h"
+#include "core/memory.h"
 
 namespace retex::cl {
 
@@ -197,7 +198,13 @@ static size_t roundUp(size_t v, size_t m) { return (v + m - 1) / m * m; }
   ::cl::NDRange g = global.y <= 1 ? ::cl::NDRange(roundUp(global.x, local[0]))
                                   : ::cl::NDRange(roundUp(global.x, local[0]), roundUp(global.y, local[1]));
   ::cl::Event ev;
-  check(queue_.enqueueNDRangeKernel(kernel, ::cl::NullRange, g, local, nullptr, &ev), "clEnqueueNDRangeKernel");
+  const cl_int err = queue_.enqueueNDRangeKernel(kernel, ::cl::NullRange, g, local, nullptr, &ev);
+  if (err != CL_SUCCESS || faultArmed("clEnqueueNDRangeKernel")) {
+    std::string fname;
+    kernel.getInfo(CL_KERNEL_FUNCTION_NAME, &fname);
+    while (!fname.empty() && fname.back() == '\0') fname.pop_back();
+    check(err, ("clEnqueueNDRangeKernel(" + fname + ")").c_str());
+  }
   if (profiler_.enabled()) {
     std::string fname;
     kernel.getInfo(CL_KERNEL_FUNCTION_NAME, &fname);
@@ -205,6 +212,39 @@ static size_t roundUp(size_t v, size_t m) { return (v + m - 1) / m * m; }
     profiler_.record(fname, ev);
   }
   return ev;
+}
+
+std::uint64_t Context::memoryLimit(std::string* what_limit) const {
+  std::uint64_t limit = info_.global_mem;
+  std::string what = "the device's global memory";
+  if (const char* env = std::getenv("RETEX_DEVICE_MEM_LIMIT"); env && *env) {
+    if (auto v = parseByteSize(env); v && *v < limit) {
+      limit = *v;
+      what = "RETEX_DEVICE_MEM_LIMIT";
+    }
+  }
+  if (info_.type == "CPU") {
+    const HostMemory host = availableHostMemory();
+    const std::uint64_t host_limit = host.available + liveBytes();  // live buffers are already host memory
+    if (host_limit < limit) {
+      limit = host_limit;
+      what = "host memory of the CPU device: " + host.limit;
+    }
+  }
+  if (what_limit) *what_limit = what;
+  return limit;
+}
+
+std::uint64_t Context::maxAllocation() const { return std::min<std::uint64_t>(info_.max_alloc, memoryLimit()); }
+
+void Context::checkMemory(std::uint64_t bytes, std::string_view what, const std::string& subject) const {
+  std::string bound;
+  const std::uint64_t limit = memoryLimit(&bound), live = liveBytes();
+  if (live + bytes > limit)
+    throw OutOfMemory(fmt::format("{} needs {} of device memory; {} available ({} in use, limit {}: {}) on {}", what,
+                                  formatBytes(bytes), formatBytes(limit > live ? limit - live : 0), formatBytes(live),
+                                  formatBytes(limit), bound, info_.name),
+                      subject);
 }
 
 void Context::finish() { check(queue_.finish(), "clFinish"); }

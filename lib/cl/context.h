@@ -8,8 +8,11 @@
 //
 // A Context outlives every Buffer/DeviceImage made from it. Not thread-safe: use one
 // Context per thread.
+#include <atomic>
+#include <cstdint>
 #include <map>
 #include <memory>
+#include <string_view>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -101,6 +104,20 @@ class Context {
   }
   void finish();
 
+  // Device memory checked before it is spent. The limit is the tightest of the device's
+  // global memory, RETEX_DEVICE_MEM_LIMIT (bytes, K/M/G; tests inject a small device with
+  // it) and, on a CPU device (its buffers are host memory), the host memory still
+  // available (core/memory.h). `what_limit` receives what bounds it.
+  std::uint64_t memoryLimit(std::string* what_limit = nullptr) const;
+  // The largest single allocation: max_alloc, and the memory limit.
+  std::uint64_t maxAllocation() const;
+  // Bytes held by this Context's live buffers.
+  std::uint64_t liveBytes() const { return live_->load(); }
+  // Throws OutOfMemory "<what> needs X of device memory; Y available (Z in use, limit L: <what bounds it>) on <device>"
+  // naming `subject` when `bytes` more would not fit.
+  void checkMemory(std::uint64_t bytes, std::string_view what, const std::string& subject = {}) const;
+  const std::shared_ptr<std::atomic<std::uint64_t>>& liveCounter() const { return live_; }
+
   Profiler& profiler() { return profiler_; }
   const ProgramCacheStats& cacheStats() const { return stats_; }
   DiskProgramCache& diskCache() { return disk_; }
@@ -126,6 +143,7 @@ class Context {
   std::unordered_map<std::string, ::cl::Kernel> kernels_;    // key + function -> kernel
   Profiler profiler_;
   ProgramCacheStats stats_;
+  std::shared_ptr<std::atomic<std::uint64_t>> live_ = std::make_shared<std::atomic<std::uint64_t>>(0);
 };
 
 }  // namespace retex::cl

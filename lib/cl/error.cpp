@@ -1,5 +1,8 @@
 #include "cl/error.h"
 
+#include <algorithm>
+#include <atomic>
+#include <cstdlib>
 #include <filesystem>
 
 namespace retex::cl {
@@ -87,7 +90,48 @@ BuildError::BuildError(const std::string& kernel, const std::string& options, co
     : Error("OpenCL program '" + kernel + "' failed to build with options [" + options + "]; build log:\n" + log),
       log_(log) {}
 
+namespace {
+
+struct Fault {
+  std::string call;
+  cl_int code = CL_SUCCESS;
+  long nth = 1;
+  std::atomic<long> seen{0};
+};
+
+Fault* parseFault() {
+  const char* env = std::getenv("RETEX_TEST_CL_FAULT");
+  if (!env || !*env) return nullptr;
+  std::string text(env);
+  auto* f = new Fault;
+  const size_t a = text.find(':');
+  if (a == std::string::npos) return nullptr;
+  f->call = text.substr(0, a);
+  std::string name = text.substr(a + 1);
+  if (const size_t b = name.find(':'); b != std::string::npos) {
+    f->nth = std::max(1L, std::atol(name.c_str() + b + 1));
+    name = name.substr(0, b);
+  }
+  for (cl_int c = 0; c >= -70 && f->code == CL_SUCCESS; --c)
+    if (errorName(c) == name) f->code = c;
+  if (f->code == CL_SUCCESS) return nullptr;
+  return f;
+}
+
+Fault* fault() {
+  static Fault* f = parseFault();
+  return f;
+}
+
+}  // namespace
+
+bool faultArmed(std::string_view call) {
+  const Fault* f = fault();
+  return f && call.substr(0, f->call.size()) == f->call;
+}
+
 void check(cl_int code, const char* call, std::source_location loc) {
+  if (code == CL_SUCCESS && faultArmed(call) && ++fault()->seen == fault()->nth) code = fault()->code;
   if (code == CL_SUCCESS) return;
   if (code == CL_MEM_OBJECT_ALLOCATION_FAILURE || code == CL_OUT_OF_HOST_MEMORY ||
       code == CL_OUT_OF_RESOURCES) {

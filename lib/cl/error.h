@@ -3,6 +3,7 @@
 // its file:line. Allocation failures become retex::OutOfMemory.
 #include <source_location>
 #include <string>
+#include <string_view>
 
 #include "cl/opencl.h"
 #include "core/error.h"
@@ -39,6 +40,11 @@ class NoDeviceError : public Error {
 };
 
 // Throws ClError (or OutOfMemory for allocation failures) when `code` != CL_SUCCESS.
+// Test hook: RETEX_TEST_CL_FAULT="<call>:<CL_ERROR_NAME>[:<n>]" makes the n-th (default:
+// the first) check of a call whose name starts with <call> fail with that error (after the
+// call really ran), so every device-fault path can be exercised on any device.
 void check(cl_int code, const char* call, std::source_location loc = std::source_location::current());
+// True when RETEX_TEST_CL_FAULT names `call` (callers that skip check() on success use it).
+bool faultArmed(std::string_view call);
 
 }  // namespace retex::cl

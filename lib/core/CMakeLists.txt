@@ -1,6 +1,8 @@
 add_library(retex_core
   error.cpp
   fs.cpp
+  interrupt.cpp
+  memory.cpp
   log.cpp
   progress.cpp
   rng.cpp

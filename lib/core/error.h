@@ -5,6 +5,7 @@
 #include <source_location>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 #include <fmt/format.h>
 
@@ -44,7 +45,15 @@ class OutOfMemory : public Error {
   using Error::Error;
 };
 
-// Exit code the CLI uses for this exception: 2 for bad input, 1 otherwise.
+// Text from a file made safe to quote in a message: control bytes, bytes of invalid UTF-8
+// and backslashes as \xNN escapes, cut to `max_chars` characters with "..." after.
+std::string sanitized(std::string_view text, std::size_t max_chars = 64);
+
+// True when `text` is valid UTF-8 (no overlong forms, surrogates or code points > U+10FFFF).
+bool validUtf8(std::string_view text);
+
+// Exit code the CLI uses for this exception: 2 for bad input, 128 + signal for
+// Interrupted (core/interrupt.h), 1 otherwise.
 int exitCodeFor(const std::exception& e);
 
 }  // namespace retex

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <unistd.h>
 
+#include "core/interrupt.h"
 #include "core/log.h"
 
 namespace retex {
@@ -21,6 +22,7 @@ Progress::~Progress() {
 void Progress::advance(std::size_t steps) {
   done_ += steps;
   draw(false);
+  checkInterrupt();
 }
 
 void Progress::finish() {
@@ -50,8 +52,9 @@ void Progress::draw(bool force) {
 
 void ProgressFeed::operator()(std::size_t done, std::size_t total) {
   if (!progress_) progress_.emplace(label_, total);
-  progress_->advance(done > shown_ ? done - shown_ : 0);
+  const std::size_t step = done > shown_ ? done - shown_ : 0;
   shown_ = std::max(shown_, done);
+  progress_->advance(step);
 }
 
 void ProgressFeed::finish() {

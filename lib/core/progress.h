@@ -13,7 +13,7 @@ class Progress {
   // `label`: what is being done; `total`: number of steps (0 = unknown).
   Progress(std::string label, std::size_t total);
   ~Progress();
-  void advance(std::size_t steps = 1);  // adds `steps` done and redraws (rate-limited)
+  void advance(std::size_t steps = 1);  // adds `steps` done and redraws (rate-limited); an interruption point (may throw Interrupted)
   void finish();                        // draws the final line and a newline
   bool visible() const { return visible_; }
 

@@ -1,6 +1,7 @@
 #include "core/summary.h"
 
 #include "core/fs.h"
+#include "core/interrupt.h"
 
 namespace retex {
 
@@ -12,7 +13,14 @@ Summary::Summary(std::string command) {
   j_["outputs"] = nlohmann::json::object();
 }
 
-void Summary::addTiming(const std::string& stage, double ms) { j_["timings_ms"][stage] = ms; }
+void Summary::addTiming(const std::string& stage, double ms) {
+  j_["timings_ms"][stage] = ms;
+  // Every stage's end is an interruption point ("<command>.<stage>", spaces as '_').
+  std::string point = j_["command"].get<std::string>() + "." + stage;
+  for (char& c : point)
+    if (c == ' ') c = '_';
+  stopPoint(point);
+}
 
 void Summary::addQuality(const std::string& name, double value) { j_["quality"][name] = value; }
 
@@ -20,12 +28,13 @@ void Summary::addOutput(const std::string& role, const std::filesystem::path& pa
   j_["outputs"][role] = path.string();
 }
 
-void Summary::write(const std::filesystem::path& path) const { writeFileAtomic(path, j_.dump(2) + "\n"); }
+void Summary::write(const std::filesystem::path& path) const { writeFileAtomic(path, j_.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n"); }
 
 ScopedStage::ScopedStage(Summary& summary, std::string stage)
     : summary_(summary), stage_(std::move(stage)), start_(std::chrono::steady_clock::now()) {}
 
-ScopedStage::~ScopedStage() { summary_.addTiming(stage_, elapsedMs()); }
+// Not addTiming(): a destructor must not throw Interrupted.
+ScopedStage::~ScopedStage() { summary_.json()["timings_ms"][stage_] = elapsedMs(); }
 
 double ScopedStage::elapsedMs() const {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_).count();

@@ -14,7 +14,8 @@ class Summary {
   explicit Summary(std::string command);
   nlohmann::json& json() { return j_; }
   const nlohmann::json& json() const { return j_; }
-  // Records the wall time of one stage in milliseconds under "timings_ms".
+  // Records the wall time of one stage in milliseconds under "timings_ms"; then the stage's
+  // end is a stopPoint("<command>.<stage>") (core/interrupt.h): it may throw Interrupted.
   void addTiming(const std::string& stage, double ms);
   // Records a quality figure under "quality".
   void addQuality(const std::string& name, double value);

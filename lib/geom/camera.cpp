@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "core/error.h"
+#include "core/memory.h"
 #include "core/fs.h"
 
 namespace retex::geom {
@@ -28,6 +29,9 @@ cv::Vec3d Camera::unproject(double u, double v, double depth) const {
 
 void Camera::check(const std::string& subject) const {
   RETEX_CHECK_INPUT(width > 0 && height > 0, subject, "camera size must be positive, got {}x{}", width, height);
+  RETEX_CHECK_INPUT(width <= kMaxImageSide && height <= kMaxImageSide, subject,
+                    "camera size {}x{} exceeds the largest supported side, {} pixels (the limit of --size)", width,
+                    height, kMaxImageSide);
   for (int i = 0; i < 9; ++i)
     RETEX_CHECK_INPUT(std::isfinite(K.val[i]) && std::isfinite(R.val[i]), subject, "camera K and R must be finite");
   for (int i = 0; i < 3; ++i) RETEX_CHECK_INPUT(std::isfinite(t[i]), subject, "camera t must be finite");

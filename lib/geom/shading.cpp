@@ -1,5 +1,7 @@
 #include "geom/shading.h"
 
+#include "core/memory.h"
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -157,6 +159,12 @@ ShadingBasis renderShadingBasis(cl::Context& ctx, const DeviceMesh& mesh, const 
   const detail::LightRig rig = detail::lightRig(positions);
   const int w = camera.width, h = camera.height, s = options.shadow_map_size;
   const size_t npix = size_t(w) * h;
+  // Memory before it is spent: one float image per light on the host, the view's maps and
+  // a shadow map on the device.
+  checkHostMemory(std::uint64_t(options.lights + 2) * npix * sizeof(float),
+                  fmt::format("the shading basis ({} lights at {}x{})", options.lights, w, h), "lights");
+  ctx.checkMemory(std::uint64_t(npix) * 16 * sizeof(float) + std::uint64_t(s) * s * 2 * sizeof(float),
+                  fmt::format("the shading basis at {}x{} with {}^2 shadow maps", w, h, s), "lights");
 
   RasterOptions depth_only;
   depth_only.attributes = false;

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include <jpeglib.h>
+#include <jerror.h>  // J_MESSAGE_CODE: the corrupt-data warning codes
 #include <png.h>
 #include <tiffio.h>
 
@@ -21,6 +22,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/memory.h"
 
 namespace retex::io::detail {
 
@@ -30,6 +32,35 @@ namespace {
 
 // Largest image a decoder allocates (pixels), against corrupt headers claiming gigapixels.
 constexpr std::uint64_t kMaxPixels = std::uint64_t(1) << 30;
+
+// Why a decoder must not allocate a w x h image (empty: it may). `raw` is the pixel data
+// the header declares, `ratio` the best compression the format can reach: a file
+// smaller than raw / ratio cannot hold the image (a corrupt or edited header). `decoded`
+// is what the decode allocates; readImage converts to float after (4 bytes a sample).
+// `oom` says which of the two it is. Called between setjmp and longjmp: no exceptions.
+std::string sizeProblem(std::uint64_t w, std::uint64_t h, std::uint64_t raw, std::uint64_t file_bytes, double ratio,
+                        std::uint64_t decoded, std::uint64_t samples, bool* oom) {
+  *oom = false;
+  if (double(raw) > double(file_bytes) * ratio + 4096) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "the header declares %llux%llu pixels (%.1f MiB of pixel data), more than a %llu-byte file can hold",
+                  static_cast<unsigned long long>(w), static_cast<unsigned long long>(h), double(raw) / 1048576.0,
+                  static_cast<unsigned long long>(file_bytes));
+    return buf;
+  }
+  const std::uint64_t need = decoded + samples * 4;
+  const HostMemory m = availableHostMemory();
+  if (need > m.available) {
+    *oom = true;
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "decoding the %llux%llu image needs %s of host memory; %s available (%s)",
+                  static_cast<unsigned long long>(w), static_cast<unsigned long long>(h), formatBytes(need).c_str(),
+                  formatBytes(m.available).c_str(), m.limit.c_str());
+    return buf;
+  }
+  return {};
+}
 
 bool littleEndianHost() {
   const std::uint16_t one = 1;
@@ -48,6 +79,8 @@ struct PngContext {
   std::vector<png_bytep> rows;
   int compression = 3;
   std::string error;
+  std::string refused;  // the header's size cannot be decoded (sizeProblem)
+  bool oom = false;
 };
 
 void pngError(png_structp png, png_const_charp message) {
@@ -82,6 +115,16 @@ bool pngDecodeRaw(PngContext* c) {
   int bit_depth = 0, color_type = 0;
   png_get_IHDR(png, info, &w, &h, &bit_depth, &color_type, nullptr, nullptr, nullptr);
   if (std::uint64_t(w) * h > kMaxPixels) png_error(png, "image too large");
+  {
+    const int file_channels = (color_type & PNG_COLOR_MASK_PALETTE) ? 1
+                              : ((color_type & PNG_COLOR_MASK_COLOR) ? 3 : 1) + ((color_type & PNG_COLOR_MASK_ALPHA) ? 1 : 0);
+    const std::uint64_t row = (std::uint64_t(w) * std::uint64_t(file_channels) * std::uint64_t(bit_depth) + 7) / 8 + 1;
+    const std::uint64_t out_channels = 4, out_bytes = bit_depth == 16 ? 2 : 1;  // at most, after expansion
+    // Deflate's best ratio is ~1032:1.
+    c->refused = sizeProblem(w, h, row * h, c->in.size(), 1100, std::uint64_t(w) * h * out_channels * out_bytes,
+                             std::uint64_t(w) * h * out_channels, &c->oom);
+    if (!c->refused.empty()) png_error(png, "refused");
+  }
   if (color_type == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
   if (color_type == PNG_COLOR_TYPE_GRAY && bit_depth < 8) png_set_expand_gray_1_2_4_to_8(png);
   if (png_get_valid(png, info, PNG_INFO_tRNS)) png_set_tRNS_to_alpha(png);
@@ -137,11 +180,32 @@ void jpegErrorExit(j_common_ptr cinfo) {
 }
 void jpegSilent(j_common_ptr) {}
 
+// libjpeg reports damaged data (a truncated file, a header whose size does not match the
+// data, bad Huffman codes) as warnings and goes on, filling the rest with grey: for an
+// input those are errors. Trace messages (level > 0) and other warnings stay silent.
+void jpegWarningsAreErrors(j_common_ptr cinfo, int msg_level) {
+  if (msg_level != -1) return;
+  switch (cinfo->err->msg_code) {
+    case JWRN_JPEG_EOF:
+    case JWRN_EXTRANEOUS_DATA:
+    case JWRN_HIT_MARKER:
+    case JWRN_MUST_RESYNC:
+    case JWRN_HUFF_BAD_CODE:
+    case JWRN_NOT_SEQUENTIAL:
+    case JWRN_BOGUS_PROGRESSION:
+      (*cinfo->err->error_exit)(cinfo);
+      break;
+    default:
+      break;
+  }
+}
+
 // The error manager of one libjpeg call: errors longjmp to err.jump, warnings are dropped.
 jpeg_error_mgr* jpegErrors(JpegError& err) {
   jpeg_error_mgr* m = jpeg_std_error(&err.mgr);
   err.mgr.error_exit = jpegErrorExit;
   err.mgr.output_message = jpegSilent;
+  err.mgr.emit_message = jpegWarningsAreErrors;
   return m;
 }
 
@@ -154,6 +218,8 @@ struct JpegContext {
   unsigned char* out = nullptr;  // encoder output (malloc'ed by jpeg_mem_dest)
   unsigned long out_size = 0;
   std::string error;
+  std::string refused;  // sizeProblem
+  bool oom = false;
 };
 
 // After a longjmp: keeps the message and frees the (de)compressor.
@@ -192,6 +258,18 @@ bool jpegDecodeRaw(JpegContext* c) {
   if (std::uint64_t(cinfo.output_width) * cinfo.output_height > kMaxPixels) {
     std::snprintf(err.message, sizeof err.message, "image too large");
     std::longjmp(err.jump, 1);
+  }
+  {
+    // JPEG's ratio has no useful bound (a flat progressive image is tiny); the damaged
+    // data of a lying header is caught by jpegWarningsAreErrors. Memory is checked here.
+    const std::uint64_t samples = std::uint64_t(cinfo.output_width) * cinfo.output_height * 3;
+    c->refused = sizeProblem(cinfo.output_width, cinfo.output_height, 0, c->in.size(), 1,
+                             std::uint64_t(cinfo.output_width) * cinfo.output_height * cinfo.output_components, samples,
+                             &c->oom);
+    if (!c->refused.empty()) {
+      std::snprintf(err.message, sizeof err.message, "%s", c->refused.c_str());
+      std::longjmp(err.jump, 1);
+    }
   }
   c->image.create(int(cinfo.output_height), int(cinfo.output_width), CV_8UC(cinfo.output_components));
   while (cinfo.output_scanline < cinfo.output_height) {
@@ -348,16 +426,22 @@ cv::Mat orient(const cv::Mat& image, int orientation) {
 cv::Mat decodePng(std::string_view bytes, const fs::path& subject) {
   PngContext c;
   c.in = bytes;
-  if (!pngDecodeRaw(&c))
+  if (!pngDecodeRaw(&c)) {
+    if (c.oom) throw OutOfMemory(c.refused, subject.string());
+    if (!c.refused.empty()) throw InvalidInput("corrupt image file: PNG: " + c.refused, subject.string());
     throw InvalidInput("corrupt image file: PNG: " + (c.error.empty() ? std::string("out of memory") : c.error),
                        subject.string());
+  }
   return c.image;
 }
 
 cv::Mat decodeJpeg(std::string_view bytes, const fs::path& subject) {
   JpegContext c;
   c.in = bytes;
-  if (!jpegDecodeRaw(&c)) throw InvalidInput("corrupt image file: JPEG: " + c.error, subject.string());
+  if (!jpegDecodeRaw(&c)) {
+    if (c.oom) throw OutOfMemory(c.refused, subject.string());
+    throw InvalidInput("corrupt image file: JPEG: " + c.error, subject.string());
+  }
   if (c.cmyk) {
     // Adobe CMYK (stored inverted, as Photoshop writes it): R ~ C K / 255, in OpenCV's
     // integer form (K - ((255 - C) K >> 8)) so both decoders give the same values.
@@ -392,6 +476,16 @@ cv::Mat decodeTiff(std::string_view bytes, const fs::path& subject) {
   TIFFGetField(tif, TIFFTAG_PHOTOMETRIC, &photometric);
   RETEX_CHECK_INPUT(w > 0 && h > 0, subject.string(), "corrupt image file: TIFF without a size");
   RETEX_CHECK_INPUT(std::uint64_t(w) * h <= kMaxPixels, subject.string(), "TIFF image {}x{} is too large", w, h);
+  {
+    // LZW (12-bit codes, strings of at most 4096 bytes) and deflate bound TIFF's ratio.
+    bool oom = false;
+    const std::uint64_t raw = (std::uint64_t(w) * spp * std::max<std::uint16_t>(bps, 1) + 7) / 8 * h;
+    const std::string problem = sizeProblem(w, h, raw, bytes.size(), 4096,
+                                            std::uint64_t(w) * h * std::max<std::uint64_t>(spp, 4) * 4,
+                                            std::uint64_t(w) * h * 4, &oom);
+    if (oom) throw OutOfMemory(problem, subject.string());
+    RETEX_CHECK_INPUT(problem.empty(), subject.string(), "corrupt image file: TIFF: {}", problem);
+  }
   if (photometric == PHOTOMETRIC_LOGLUV && spp == 3) {
     // SGI LogLuv (what OpenCV writes for 3-channel float): libtiff decodes it to CIE XYZ floats.
     TIFFSetField(tif, TIFFTAG_SGILOGDATAFMT, SGILOGDATAFMT_FLOAT);

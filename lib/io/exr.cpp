@@ -15,6 +15,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/memory.h"
 #include "io/image.h"
 #include "io/io_util.h"
 
@@ -60,6 +61,29 @@ void checkExrFile(const fs::path& path) {
                     "not an OpenEXR file (bad magic number)");
 }
 
+// A header that declares more pixels than the file can hold is a lie (a corrupt or edited
+// header), refused before the frame buffer is allocated: the pixel data, at the best ratio
+// its compression can reach, must fit in the file. Then the float image must fit in memory.
+void checkDeclaredSize(const Imf::Header& header, int64_t width, int64_t height, const fs::path& path) {
+  std::uint64_t bytes_per_pixel = 0, channels = 0;
+  for (auto it = header.channels().begin(); it != header.channels().end(); ++it, ++channels)
+    bytes_per_pixel += it.channel().type == Imf::HALF ? 2 : 4;
+  const std::uint64_t raw = std::uint64_t(width) * std::uint64_t(height) * bytes_per_pixel;
+  double ratio = 2048;  // ZIP / PIZ / PXR24 / B44 / DWA: deflate's limit is ~1032:1
+  switch (header.compression()) {
+    case Imf::NO_COMPRESSION: ratio = 1; break;
+    case Imf::RLE_COMPRESSION: ratio = 64; break;  // runs of at most 128 bytes in 2
+    default: break;
+  }
+  std::error_code ec;
+  const std::uint64_t file_bytes = fs::file_size(path, ec);
+  RETEX_CHECK_INPUT(ec || double(raw) <= double(file_bytes) * ratio + 4096, path.string(),
+                    "OpenEXR header declares {}x{} pixels ({} of pixel data), more than a {}-byte file can hold",
+                    width, height, formatBytes(raw), file_bytes);
+  checkHostMemory(std::uint64_t(width) * std::uint64_t(height) * channels * 4 * 2,
+                  fmt::format("decoding the {}x{} OpenEXR image", width, height), path.string());
+}
+
 }  // namespace
 
 ExrImage readExr(const fs::path& path) {
@@ -84,6 +108,7 @@ ExrImage readExr(const fs::path& path) {
     RETEX_CHECK_INPUT(width <= (1 << 20) && height <= (1 << 20) && width * height * n <= (int64_t(1) << 31),
                       path.string(), "OpenEXR image too large ({}x{}x{})", width, height, n);
     RETEX_CHECK_INPUT(file.isComplete(), path.string(), "truncated OpenEXR file (pixel data missing)");
+    checkDeclaredSize(header, width, height, path);
 
     image.pixels.create(static_cast<int>(height), static_cast<int>(width), CV_32FC(static_cast<int>(n)));
     Imf::FrameBuffer frame;

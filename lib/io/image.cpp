@@ -120,6 +120,7 @@ cv::Mat toEncodable(const cv::Mat& rgb, int depth) {
     case CV_64F: scale = max_out; break;
     default: throw InvalidArgument(fmt::format("unsupported image depth {}", rgb.depth()), "image");
   }
+  if (rgb.depth() == depth) return rgb;  // already encodable: no copy (a 16384^2 RGBA preview is 1 GiB)
   rgb.convertTo(scaled, depth, scale);  // saturating: clamps to [0, max]
   return scaled;
 }

@@ -69,6 +69,11 @@ class ObjParser {
     return line;
   }
 
+  // Names become part names, glTF / JSON strings and file names: they must be UTF-8.
+  void requireUtf8(size_t line, std::string_view name, const char* what) const {
+    if (!validUtf8(name)) fail(line, fmt::format("{} '{}' is not valid UTF-8", what, sanitized(name)));
+  }
+
   [[noreturn]] void fail(size_t line, const std::string& message) const {
     throw InvalidInput(message, lineSubject(subject_, line));
   }
@@ -93,15 +98,18 @@ class ObjParser {
         if (i > 1) name += ' ';
         name += tokens_[i];
       }
+      requireUtf8(line_no, name, "group name");
       group_ = name.empty() ? std::string("default") : name;
       current_part_ = -1;
     } else if (key == "o") {
       object_ = restOfLine(line);
+      requireUtf8(line_no, *object_, "object name");
       group_.reset();  // a new object: its groups (if any) follow
       if (object_->empty()) object_.reset();
       current_part_ = -1;
     } else if (key == "usemtl") {
       material_ = restOfLine(line);
+      requireUtf8(line_no, material_, "material name");
       if (current_part_ >= 0 && part_materials_[static_cast<size_t>(current_part_)].empty()) {
         part_materials_[static_cast<size_t>(current_part_)] = material_;
       }
@@ -119,10 +127,10 @@ class ObjParser {
     float value = 0;
     const std::string_view tok = tokens_[i];
     if (!detail::parseFloat(tok, value)) {
-      fail(line_no, fmt::format("invalid number '{}' in '{}' statement", tok, tokens_[0]));
+      fail(line_no, fmt::format("invalid number '{}' in '{}' statement", sanitized(tok), sanitized(tokens_[0])));
     }
     if (!std::isfinite(value)) {
-      fail(line_no, fmt::format("non-finite value '{}' in '{}' statement", tok, tokens_[0]));
+      fail(line_no, fmt::format("non-finite value '{}' in '{}' statement", sanitized(tok), sanitized(tokens_[0])));
     }
     return value;
   }
@@ -155,7 +163,7 @@ class ObjParser {
   // indices are range-checked after parsing (forward references are tolerated).
   int index(std::string_view tok, size_t defined, const char* what, size_t line_no) const {
     long long i = 0;
-    if (!detail::parseInt(tok, i)) fail(line_no, fmt::format("invalid {} index '{}'", what, tok));
+    if (!detail::parseInt(tok, i)) fail(line_no, fmt::format("invalid {} index '{}'", what, sanitized(tok)));
     if (i == 0) fail(line_no, fmt::format("{} index 0 is invalid (OBJ indices start at 1)", what));
     if (i < 0) {
       if (static_cast<unsigned long long>(-i) > defined) {
@@ -185,11 +193,11 @@ class ObjParser {
         if (s2 != std::string_view::npos) {
           ns = tok.substr(s2 + 1);
           if (ns.find('/') != std::string_view::npos || ns.empty()) {
-            fail(line_no, fmt::format("invalid face corner '{}'", tok));
+            fail(line_no, fmt::format("invalid face corner '{}'", sanitized(tok)));
           }
         }
       }
-      if (vs.empty()) fail(line_no, fmt::format("invalid face corner '{}' (no vertex index)", tok));
+      if (vs.empty()) fail(line_no, fmt::format("invalid face corner '{}' (no vertex index)", sanitized(tok)));
       corners_v_.push_back(index(vs, data_.positions.size(), "vertex", line_no));
       corners_t_.push_back(ts.empty() ? -1 : index(ts, data_.uvs.size(), "texture coordinate", line_no));
       corners_n_.push_back(ns.empty() ? -1 : index(ns, data_.normals.size(), "normal", line_no));

@@ -65,7 +65,7 @@ MeshData parseOff(std::string_view text, const fs::path& path) {
   if (key.substr(0, 1) == "4" || key.substr(0, 1) == "n") {
     throw InvalidInput("4D / n-dimensional OFF files are not supported", detail::lineSubject(path, line_no));
   }
-  RETEX_CHECK_INPUT(key == "OFF", detail::lineSubject(path, line_no), "not an OFF file (header '{}')", tok[0]);
+  RETEX_CHECK_INPUT(key == "OFF", detail::lineSubject(path, line_no), "not an OFF file (header '{}')", sanitized(tok[0]));
   (void)colour;  // colours are skipped by position
   if (tok.size() > 1 && tok[1] == "BINARY") throw InvalidInput("binary OFF files are not supported", subject);
 
@@ -85,8 +85,8 @@ MeshData parseOff(std::string_view text, const fs::path& path) {
   auto number = [&](std::string_view t, const char* what) {
     float v = 0;
     const std::string where = detail::lineSubject(path, line_no);
-    RETEX_CHECK_INPUT(detail::parseFloat(t, v), where, "invalid number '{}' in {}", t, what);
-    RETEX_CHECK_INPUT(std::isfinite(v), where, "non-finite value '{}' in {}", t, what);
+    RETEX_CHECK_INPUT(detail::parseFloat(t, v), where, "invalid number '{}' in {}", sanitized(t), what);
+    RETEX_CHECK_INPUT(std::isfinite(v), where, "non-finite value '{}' in {}", sanitized(t), what);
     return v;
   };
   for (size_t i = 0; i < nv; ++i) {
@@ -106,13 +106,13 @@ MeshData parseOff(std::string_view text, const fs::path& path) {
     RETEX_CHECK_INPUT(lines.next(tok, line_no), subject, "truncated OFF file: expected {} faces, found {}", nf, f);
     const std::string where = detail::lineSubject(path, line_no);
     size_t n = 0;
-    RETEX_CHECK_INPUT(detail::parseInt(tok[0], n), where, "invalid OFF face vertex count '{}'", tok[0]);
+    RETEX_CHECK_INPUT(detail::parseInt(tok[0], n), where, "invalid OFF face vertex count '{}'", sanitized(tok[0]));
     RETEX_CHECK_INPUT(n >= 3, where, "OFF face has {} vertices (need at least 3)", n);
     RETEX_CHECK_INPUT(tok.size() >= n + 1, where, "OFF face lists {} of {} vertex indices", tok.size() - 1, n);
     corners.clear();
     for (size_t k = 1; k <= n; ++k) {
       long long idx = -1;
-      RETEX_CHECK_INPUT(detail::parseInt(tok[k], idx), where, "invalid vertex index '{}'", tok[k]);
+      RETEX_CHECK_INPUT(detail::parseInt(tok[k], idx), where, "invalid vertex index '{}'", sanitized(tok[k]));
       RETEX_CHECK_INPUT(idx >= 0 && static_cast<size_t>(idx) < nv, where,
                         "face references vertex {} but there are {} vertices", idx, nv);
       corners.push_back(static_cast<int>(idx));

@@ -121,7 +121,7 @@ Header parseHeader(std::string_view bytes, const fs::path& path) {
       } else if (tok[1] == "binary_big_endian") {
         header.encoding = Encoding::BinaryBE;
       } else {
-        throw InvalidInput(fmt::format("unknown PLY format '{}'", tok[1]), where);
+        throw InvalidInput(fmt::format("unknown PLY format '{}'", sanitized(tok[1])), where);
       }
       have_format = true;
     } else if (key == "comment") {
@@ -130,7 +130,9 @@ Header parseHeader(std::string_view bytes, const fs::path& path) {
         long long id = 0;
         if (detail::parseInt(tok[2], id)) {
           const size_t after_id = static_cast<size_t>(tok[2].data() + tok[2].size() - line.data());
-          header.part_names[id] = std::string(detail::trim(line.substr(after_id)));
+          const std::string name(detail::trim(line.substr(after_id)));
+          RETEX_CHECK_INPUT(validUtf8(name), where, "PLY part name '{}' is not valid UTF-8", sanitized(name));
+          header.part_names[id] = name;
         }
       }
     } else if (key == "obj_info") {
@@ -138,8 +140,8 @@ Header parseHeader(std::string_view bytes, const fs::path& path) {
     } else if (key == "element") {
       RETEX_CHECK_INPUT(tok.size() == 3, where, "bad PLY element line");
       Element el;
-      el.name = std::string(tok[1]);
-      RETEX_CHECK_INPUT(detail::parseInt(tok[2], el.count), where, "bad PLY element count '{}'", tok[2]);
+      el.name = sanitized(tok[1]);  // only ever matched against ASCII names, and quoted in messages
+      RETEX_CHECK_INPUT(detail::parseInt(tok[2], el.count), where, "bad PLY element count '{}'", sanitized(tok[2]));
       header.elements.push_back(std::move(el));
     } else if (key == "property") {
       RETEX_CHECK_INPUT(!header.elements.empty(), where, "PLY property before any element");
@@ -147,19 +149,19 @@ Header parseHeader(std::string_view bytes, const fs::path& path) {
       if (tok.size() == 5 && tok[1] == "list") {
         p.is_list = true;
         RETEX_CHECK_INPUT(typeFromName(tok[2], p.count_type) && isInteger(p.count_type), where,
-                          "bad PLY list count type '{}'", tok[2]);
-        RETEX_CHECK_INPUT(typeFromName(tok[3], p.type), where, "unknown PLY type '{}'", tok[3]);
-        p.name = std::string(tok[4]);
+                          "bad PLY list count type '{}'", sanitized(tok[2]));
+        RETEX_CHECK_INPUT(typeFromName(tok[3], p.type), where, "unknown PLY type '{}'", sanitized(tok[3]));
+        p.name = sanitized(tok[4]);
       } else {
         RETEX_CHECK_INPUT(tok.size() == 3, where, "bad PLY property line");
-        RETEX_CHECK_INPUT(typeFromName(tok[1], p.type), where, "unknown PLY type '{}'", tok[1]);
-        p.name = std::string(tok[2]);
+        RETEX_CHECK_INPUT(typeFromName(tok[1], p.type), where, "unknown PLY type '{}'", sanitized(tok[1]));
+        p.name = sanitized(tok[2]);
       }
       header.elements.back().props.push_back(std::move(p));
     } else if (key == "end_header") {
       break;
     } else {
-      throw InvalidInput(fmt::format("unexpected PLY header line '{}'", line), where);
+      throw InvalidInput(fmt::format("unexpected PLY header line '{}'", sanitized(line)), where);
     }
   }
   header.header_lines = line_no;
@@ -226,11 +228,11 @@ class ValueReader {
     const std::string_view tok = data_.substr(start, pos_ - start);
     double v = 0;
     if (!detail::parseDouble(tok, v)) {
-      throw InvalidInput(fmt::format("invalid number '{}' in PLY element '{}'", tok, element_ ? element_->name : "?"),
+      throw InvalidInput(fmt::format("invalid number '{}' in PLY element '{}'", sanitized(tok), element_ ? sanitized(element_->name) : "?"),
                          where());
     }
     if (isInteger(type) && (!std::isfinite(v) || v != std::floor(v))) {
-      throw InvalidInput(fmt::format("expected an integer, got '{}' in PLY element '{}'", tok,
+      throw InvalidInput(fmt::format("expected an integer, got '{}' in PLY element '{}'", sanitized(tok),
                                      element_ ? element_->name : "?"),
                          where());
     }

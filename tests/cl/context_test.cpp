@@ -1,3 +1,4 @@
+#include <cstdlib>
 #include <fstream>
 
 #include "cl/buffer.h"
@@ -61,6 +62,35 @@ TEST_CASE("DeviceImage round-trips 1-4 channel images of every depth", "[cl]") {
   CHECK_THROWS_AS(cl::DeviceImage::upload(ctx, cv::Mat()), InvalidInput);
   CHECK_THROWS_AS(cl::DeviceImage::upload(ctx, cv::Mat(2, 2, CV_32FC(5))), InvalidInput);
   CHECK_THROWS_AS(cl::DeviceImage(ctx, 0, 4, 1), InvalidInput);
+}
+
+TEST_CASE("device memory: live bytes are counted and checked against RETEX_DEVICE_MEM_LIMIT", "[cl][hardening]") {
+  auto& ctx = testContext();
+  const std::uint64_t base = ctx.liveBytes();
+  {
+    cl::Buffer a(ctx, 1000);
+    cl::Buffer copy = a;  // shares the allocation: counted once
+    CHECK(ctx.liveBytes() == base + 1000);
+  }
+  CHECK(ctx.liveBytes() == base);
+  ::setenv("RETEX_DEVICE_MEM_LIMIT", "64K", 1);
+  std::string bound;
+  CHECK(ctx.memoryLimit(&bound) == 64u << 10);
+  CHECK(bound == "RETEX_DEVICE_MEM_LIMIT");
+  {
+    cl::Buffer a(ctx, 40 << 10);
+    try {
+      cl::Buffer b(ctx, 40 << 10);  // 80 KiB in all
+      FAIL("expected OutOfMemory");
+    } catch (const OutOfMemory& e) {
+      const std::string w = e.what();
+      CHECK(w.find("needs 40.0 KiB of device memory") != std::string::npos);
+      CHECK(w.find("in use") != std::string::npos);
+      CHECK(w.find("RETEX_DEVICE_MEM_LIMIT") != std::string::npos);
+    }
+  }
+  cl::Buffer again(ctx, 40 << 10);  // the first one was released
+  ::unsetenv("RETEX_DEVICE_MEM_LIMIT");
 }
 
 TEST_CASE("an allocation beyond the device's limit is a clear OutOfMemory", "[cl]") {

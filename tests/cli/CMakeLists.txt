@@ -21,3 +21,7 @@ add_dependencies(cli_pixel_tests retex)
 retex_add_test(NAME cli_transfer_tests SOURCES transfer_test.cpp LIBS retex_transfer)
 target_include_directories(cli_transfer_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/transfer)
 add_dependencies(cli_transfer_tests retex)
+# Hardening (issue 18): inputs kept, interruption, memory checks, lying files, device faults.
+retex_add_test(NAME cli_hardening_tests SOURCES hardening_test.cpp LIBS retex_transfer)
+target_include_directories(cli_hardening_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/transfer)
+add_dependencies(cli_hardening_tests retex)

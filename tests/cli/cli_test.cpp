@@ -347,7 +347,7 @@ TEST_CASE("convert rejects unsupported format pairs, naming the output", "[cli]"
                   "unsupported input file type '.bmp'");
   // Converting a file onto itself is refused and leaves it intact.
   const std::string before = readBytes(f.obj);
-  requireBadInput(retex("convert " + quote(f.obj) + " " + quote(f.obj)), f.obj.string(), "output is the input");
+  requireBadInput(retex("convert " + quote(f.obj) + " " + quote(f.obj)), f.obj.string(), "is the input file");
   CHECK(readBytes(f.obj) == before);
   CHECK(!fs::exists(out));
 }

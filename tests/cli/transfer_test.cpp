@@ -189,7 +189,7 @@ TEST_CASE("cli propagate: carries a transfer output to other meshes", "[cli]") {
   const CommandResult text = retexIn(dir, "propagate --from out --shapes big.obj -o coll --quiet");
   CHECK(text.exit_code == 0);
   CHECK(text.out.find("coll/big") != std::string::npos);
-  CHECK_FALSE(fs::exists(dir / "coll" / "other"));  // replaced by the new run
+  CHECK(fs::exists(dir / "coll" / "other"));  // kept: a run adds to a previous output (--clean empties it)
 }
 
 TEST_CASE("cli propagate: bad inputs are rejected and write nothing", "[cli]") {

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <unistd.h>
 
 #include <fmt/format.h>
 
@@ -14,68 +13,6 @@
 #include "io/export.h"
 
 namespace retex::transfer {
-
-namespace {
-
-fs::path normalizedDir(const fs::path& p) {
-  fs::path n = p.lexically_normal();
-  if (n.filename().empty()) n = n.parent_path();
-  return n;
-}
-
-fs::path sibling(const fs::path& dir, const std::string& tag) {
-  fs::path s = dir.parent_path() / fmt::format(".{}.{}-{}", dir.filename().string(), tag, ::getpid());
-  if (s.parent_path().empty()) s = fs::path(".") / s;
-  return s;
-}
-
-}  // namespace
-
-StagedDir::StagedDir(const fs::path& out_dir, const std::string& subject, const std::string& marker)
-    : out_dir_(normalizedDir(out_dir)) {
-  RETEX_CHECK_INPUT(!out_dir_.empty(), subject, "an output folder is required");
-  if (fs::exists(out_dir_)) {
-    RETEX_CHECK_INPUT(fs::is_directory(out_dir_), subject, "'{}' exists and is not a folder", out_dir_.string());
-    const bool empty = fs::is_empty(out_dir_);
-    RETEX_CHECK_INPUT(empty || fs::exists(out_dir_ / marker), subject,
-                      "'{}' exists, is not empty and is not a previous output (no {})", out_dir_.string(), marker);
-    replace_ = !empty;
-  }
-}
-
-StagedDir::~StagedDir() {
-  if (committed_ || tmp_.empty()) return;
-  std::error_code ec;
-  fs::remove_all(tmp_, ec);
-}
-
-const fs::path& StagedDir::create() {
-  if (!tmp_.empty()) return tmp_;
-  tmp_ = sibling(out_dir_, "tmp");
-  std::error_code ec;
-  fs::remove_all(tmp_, ec);
-  ensureDirectory(tmp_);
-  return tmp_;
-}
-
-void StagedDir::commit() {
-  create();
-  fs::path old;
-  if (replace_ && fs::exists(out_dir_)) {
-    old = sibling(out_dir_, "old");
-    std::error_code ec;
-    fs::remove_all(old, ec);
-    fs::rename(out_dir_, old);
-  } else if (fs::exists(out_dir_)) {
-    fs::remove(out_dir_);  // an empty folder
-  }
-  fs::rename(tmp_, out_dir_);
-  committed_ = true;
-  if (!old.empty()) {
-    std::error_code ec;
-    fs::remove_all(old, ec);
-  }
-}
 
 geom::UvAtlas chartsThatFit(io::Mesh& mesh, geom::UvChartOptions options) {
   for (bool warned = false;;) {

@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "cl/context.h"
+#include "core/fs.h"
 #include "geom/camera.h"
 #include "geom/uv_charts.h"
 #include "io/mesh.h"
@@ -19,28 +20,8 @@ namespace retex::transfer {
 
 namespace fs = std::filesystem;
 
-// An output folder written in a temporary sibling (".<name>.tmp-<pid>") and renamed onto
-// its final path by commit(); destroyed uncommitted, it removes the temporary folder, so
-// a failed run leaves nothing behind and a previous output stays as it was.
-class StagedDir {
- public:
-  // Checks `out_dir` before any work: it must be absent, an empty folder, or a previous
-  // output (a folder holding `marker`), which commit() replaces. InvalidInput naming
-  // `subject` otherwise.
-  StagedDir(const fs::path& out_dir, const std::string& subject, const std::string& marker = "summary.json");
-  ~StagedDir();
-  StagedDir(const StagedDir&) = delete;
-  StagedDir& operator=(const StagedDir&) = delete;
-  // Creates the temporary folder (once) and returns it: everything is written in there.
-  const fs::path& create();
-  const fs::path& finalPath() const { return out_dir_; }
-  // Renames the temporary folder onto the final path (replacing a previous output).
-  void commit();
+// The staged output folder lives in lib/core (core/fs.h).
 
- private:
-  fs::path out_dir_, tmp_;
-  bool replace_ = false, committed_ = false;
-};
 
 // geom::computeUvCharts at `texels_per_unit`; when the atlas would exceed the size limit
 // the density is halved (with a warning) until it fits.

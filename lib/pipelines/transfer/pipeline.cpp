@@ -27,7 +27,7 @@ namespace {
 
 using nlohmann::json;
 
-void writeJson(const fs::path& path, const json& j) { writeFileAtomic(path, j.dump(2) + "\n"); }
+void writeJson(const fs::path& path, const json& j) { writeFileAtomic(path, j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n"); }
 
 }  // namespace
 
@@ -220,7 +220,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   RETEX_CHECK_INPUT(mesh.faceCount() > 0, "shape", "the shape has no faces");
   if (mesh.partCount() == 1)
     log().warn("the shape has no part segmentation: it is treated as one part ('{}'), one material", mesh.part_names[0]);
-  StagedDir staged(out_dir_in, "output");
+  StagedDir staged(out_dir_in, "output", "summary.json", options.clean_output);
   summary.addTiming("inputs", sw.ms());
 
   // ---- 1. camera ----

@@ -63,6 +63,7 @@ struct TransferOptions {
   OrientationOptions orientation;   // each group's texture up from its registered patches (else `up`)
   bool right_direction = true;      // mirror the charts of parts seen wound inward (inwardWoundParts); false: the winding decides
   std::string keep_intermediates;   // "" = none; else a folder for every stage's intermediate
+  bool clean_output = false;        // a previous output folder is emptied, not merged into (StagedDir)
   nlohmann::json inputs;            // recorded in summary.json as "inputs" (file names)
   void check() const;               // throws InvalidArgument naming the field
 };

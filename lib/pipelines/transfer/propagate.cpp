@@ -305,7 +305,7 @@ PropagateResult propagateToShape(cl::Context& ctx, const TransferOutput& from, c
                      {"by", m.by},
                      {"distance", m.distance},
                      {"mirrored", uo.part_mirror[size_t(m.part)] != 0}});
-  writeFileAtomic(out_dir / "parts.json", json{{"parts", parts}}.dump(2) + "\n");
+  writeFileAtomic(out_dir / "parts.json", json{{"parts", parts}}.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
   summary.addTiming("write", sw.ms());
 
   json& j = summary.json();
@@ -340,11 +340,28 @@ json runPropagate(cl::Context& ctx, const TransferOutput& from, const std::vecto
     RETEX_CHECK_INPUT(names.insert(m.name).second, "shapes", "two meshes would write to the same folder '{}'", m.name);
     RETEX_CHECK_INPUT(m.mesh && m.mesh->faceCount() > 0, "shapes", "mesh '{}' has no faces", m.source);
   }
-  StagedDir staged(out_root, "output");
+  StagedDir staged(out_root, "output", "summary.json", options.clean_output);
+  // Adding to a previous output: its other meshes' folders stay, and so do their entries
+  // in the listing (a mesh written again is listed once, with its new figures).
+  json list = json::array();
+  if (staged.mergesIntoPrevious()) {
+    json previous;
+    try {
+      previous = json::parse(readFile(staged.finalPath() / "summary.json"));
+    } catch (const std::exception&) {
+      previous = json::object();
+    }
+    if (previous.is_object() && previous.value("command", "") == "propagate" && previous.contains("meshes") &&
+        previous["meshes"].is_array())
+      for (const json& m : previous["meshes"])
+        if (m.is_object() && m.contains("name") && m["name"].is_string() && m.contains("folder") &&
+            m["folder"].is_string() && !names.count(m["name"].get<std::string>()) &&
+            fs::is_directory(staged.finalPath() / m["folder"].get<std::string>()))
+          list.push_back(m);
+  }
   const fs::path tmp = staged.create();
   Stopwatch total;
   Progress progress("propagate", meshes.size());
-  json list = json::array();
   for (const NamedMesh& m : meshes) {
     const PropagateResult r = propagateToShape(ctx, from, *m.mesh, m.name, options, tmp / m.name);
     list.push_back({{"name", m.name},

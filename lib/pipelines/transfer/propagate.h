@@ -86,6 +86,7 @@ std::vector<PartMatch> matchParts(const io::Mesh& source, const std::vector<int>
 struct PropagateOptions {
   bool absolute_scale = false;       // keep S's texels per unit instead of scaling by the object size
   std::uint64_t seed = 0;            // UV RANSAC seed
+  bool clean_output = false;         // empty a previous output folder (default: add to it, keeping other meshes)
   void check() const {}
 };
 
