@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/memory.h"
 #include "core/progress.h"
 #include "core/summary.h"
 #include "io/exr.h"
@@ -64,6 +65,9 @@ void runInpaint(const CommonFlags& common, InpaintFlags& f) {
   io::ImageReadOptions ro;
   ro.channels = 3;
   const cv::Mat image = io::readImage(f.image, ro);
+  // A coarse bound of the completion's working images per pixel (pyramids, NNFs, votes, blend).
+  checkHostMemory(std::uint64_t(image.total()) * 160, fmt::format("completing the {}x{} image", image.cols, image.rows),
+                  "--image");
   const cv::Mat mask = io::readMask(f.mask);  // InvalidInput naming the file when empty or unreadable
   RETEX_CHECK_INPUT(mask.size() == image.size(), f.mask, "mask {}x{} differs from the image {}x{} (--mask)", mask.cols,
                     mask.rows, image.cols, image.rows);

@@ -18,6 +18,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/memory.h"
 #include "core/progress.h"
 #include "core/summary.h"
 #include "io/exr.h"
@@ -94,6 +95,13 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
   RETEX_CHECK_INPUT(io::isImageExtension(req.output), "-o", "output must be an image file (.png, .jpg, .tif), got '{}'",
                     req.output);
   std::tie(req.width, req.height) = parseSizeFlag(flags.size, "--size");
+  // A coarse bound of the working images per output pixel (float RGB planes, NNFs, votes,
+  // pyramids; on a CPU device the device's buffers are host memory too), checked first.
+  {
+    const std::uint64_t per_pixel = flags.method == "quilt" ? 48 : flags.method == "pixel" ? 96 : 160;
+    checkHostMemory(std::uint64_t(req.width) * std::uint64_t(req.height) * per_pixel,
+                    fmt::format("synthesizing {}x{} ({})", req.width, req.height, flags.method), "--size");
+  }
   {
     const std::vector<NamedPath> inputs{{req.exemplar, "--exemplar"},
                                         {flags.source_guide, "--source-guide"},

@@ -1,6 +1,11 @@
 // retex <command> [options]. Exit codes: 0 success, 1 runtime failure, 2 bad input.
+#include <algorithm>
 #include <cstdio>
+#include <string>
+#include <string_view>
 #include <iostream>
+
+#include <opencv2/core.hpp>
 
 #include "commands.h"
 #include "core/error.h"
@@ -9,9 +14,21 @@
 
 namespace {
 
-// "error: <what> (<file/flag>)", further lines of detail after it.
+// "error: <what> (<file/flag>)", further lines of detail after it. Each line is made safe
+// for a terminal (escape sequences, bytes of invalid UTF-8 from a file name or a file's
+// contents as \xNN; tabs of a build log and backslashes kept).
 int reportError(const std::exception& e) {
-  std::fprintf(stderr, "error: %s\n", e.what());
+  const std::string text = e.what();
+  std::string out;
+  for (size_t start = 0; start <= text.size();) {
+    const size_t nl = std::min(text.find('\n', start), text.size());
+    std::string line = retex::sanitized(std::string_view(text).substr(start, nl - start), 1 << 20, false);
+    for (size_t at; (at = line.find("\\x09")) != std::string::npos;) line.replace(at, 4, "\t");
+    out += line;
+    if (nl < text.size()) out += '\n';
+    start = nl + 1;
+  }
+  std::fprintf(stderr, "error: %s\n", out.c_str());
   return retex::exitCodeFor(e);
 }
 
@@ -52,7 +69,17 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "error: %s (command line; see 'retex --help')\n", e.what());
     return 2;
   } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "error: out of host memory\n");
+    std::fprintf(stderr, "error: out of host memory (an allocation failed; try a smaller input)\n");
+    return 1;
+  } catch (const cv::Exception& e) {
+    // OpenCV's own text is a multi-line dump naming its sources: say what it means.
+    if (e.code == cv::Error::StsNoMem) {
+      std::fprintf(stderr, "error: out of host memory (OpenCV could not allocate in %s; try a smaller input)\n",
+                   e.func.c_str());
+    } else {
+      std::fprintf(stderr, "error: internal error in OpenCV's %s: %s\n", e.func.c_str(),
+                   retex::sanitized(e.err, 200).c_str());
+    }
     return 1;
   } catch (const std::exception& e) {
     return reportError(e);

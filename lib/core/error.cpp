@@ -60,13 +60,13 @@ bool validUtf8(std::string_view text) {
   return true;
 }
 
-std::string sanitized(std::string_view text, std::size_t max_chars) {
+std::string sanitized(std::string_view text, std::size_t max_chars, bool escape_backslash) {
   std::string out;
   std::size_t chars = 0, i = 0;
   for (; i < text.size() && chars < max_chars; ++chars) {
     const unsigned char c = static_cast<unsigned char>(text[i]);
     const std::size_t n = utf8Length(text, i);
-    if (n == 0 || c < 0x20 || c == 0x7F || c == '\\') {
+    if (n == 0 || c < 0x20 || c == 0x7F || (escape_backslash && c == '\\')) {
       out += fmt::format("\\x{:02x}", c);
       ++i;
     } else {

@@ -46,8 +46,9 @@ class OutOfMemory : public Error {
 };
 
 // Text from a file made safe to quote in a message: control bytes, bytes of invalid UTF-8
-// and backslashes as \xNN escapes, cut to `max_chars` characters with "..." after.
-std::string sanitized(std::string_view text, std::size_t max_chars = 64);
+// and (unless `escape_backslash` is false) backslashes as \xNN escapes, cut to `max_chars`
+// characters with "..." after.
+std::string sanitized(std::string_view text, std::size_t max_chars = 64, bool escape_backslash = true);
 
 // True when `text` is valid UTF-8 (no overlong forms, surrogates or code points > U+10FFFF).
 bool validUtf8(std::string_view text);

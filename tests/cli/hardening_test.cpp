@@ -35,6 +35,12 @@ namespace retex::test {
 
 namespace {
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAsan = true;
+#else
+constexpr bool kAsan = false;
+#endif
+
 const char* kFast = " --texture-size 128 --lights 36 --shadow-map-size 256 --patch-grid 20 --quiet";
 const char* kTransfer = "transfer --image photo.png --shape chair.obj --camera camera.json";
 
@@ -356,6 +362,10 @@ TEST_CASE("hardening: a real SIGINT during a long synth stops it with 130 and no
 TEST_CASE("hardening: memory is checked before it is spent", "[cli][hardening]") {
   const fs::path dir = writeInputs("hard_memory");
   SECTION("a 16384^2 render under a 4 GiB address-space cap is a clear error, not an abort") {
+    if (kAsan) {
+      WARN("SKIPPED under AddressSanitizer: its shadow memory cannot live under ulimit -v");
+      return;
+    }
     const CommandResult r = runCommand("cd " + quote(dir) + " && ulimit -v 4194304 && " + quote(retexBinary()) +
                                        " render --mesh cube.obj --view 0 --size 16384x16384 --lights 8 -o big.exr --quiet");
     INFO(r.err);
@@ -374,6 +384,10 @@ TEST_CASE("hardening: memory is checked before it is spent", "[cli][hardening]")
     CHECK(r.err.find("RETEX_HOST_MEM_LIMIT") != std::string::npos);
   }
   SECTION("an 8192^2 PNG render of a small mesh stays under 1 GB") {
+    if (kAsan) {
+      WARN("SKIPPED under AddressSanitizer: its quarantine and shadow inflate the resident size");
+      return;
+    }
     const CommandResult r = runCommand("cd " + quote(dir) + " && /usr/bin/time -f 'maxrss_kb=%M' " +
                                        quote(retexBinary()) + " render --mesh cube.obj --view 0 --size 8192x8192 -o big.png --quiet");
     INFO(r.err);

@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/memory.h"
 #include "core/log.h"
 #include "core/summary.h"
 #include "geom/raster.h"
@@ -22,6 +23,16 @@
 #include "pipelines/transfer/trust.h"
 
 namespace retex::transfer {
+
+namespace {
+
+// Host bytes of `groups` base textures of side n, a coarse bound: the float RGB texture
+// plus quilting's working images and the 8-bit export, taken as 4x the texture.
+std::uint64_t baseTextureBytes(int n, std::size_t groups) {
+  return std::uint64_t(groups) * std::uint64_t(n) * std::uint64_t(n) * 12 * 4;
+}
+
+}  // namespace
 
 namespace {
 
@@ -221,6 +232,10 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   if (mesh.partCount() == 1)
     log().warn("the shape has no part segmentation: it is treated as one part ('{}'), one material", mesh.part_names[0]);
   StagedDir staged(out_dir_in, "output", "summary.json", options.clean_output);
+  // Memory before any is spent: at least one base texture of texture_size^2 (checked again
+  // per group at stage 6) and the shading basis at the photo's size (checked by the basis).
+  checkHostMemory(baseTextureBytes(options.texture_size, 1), fmt::format("a {}^2 base texture", options.texture_size),
+                  "texture_size");
   summary.addTiming("inputs", sw.ms());
 
   // ---- 1. camera ----
@@ -391,6 +406,8 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   if (bo.stationarity.enabled) discontinuities = discontinuityMap(maps, mask, bo.stationarity);
   SurfaceView surface{&mesh, &maps, &cam, &photo, &mask, ps.texels_per_unit};
   if (!discontinuities.empty()) surface.discontinuities = &discontinuities;
+  checkHostMemory(baseTextureBytes(bo.size, grouping.groups.size()),
+                  fmt::format("{} base textures of {}^2", grouping.groups.size(), bo.size), "texture_size");
   std::vector<BaseTexture> textures;
   for (size_t k = 0; k < grouping.groups.size(); ++k)
     textures.push_back(buildBaseTexture(ctx, grouping.groups[k], ps.patches, prepared, illum.shading, bo,
