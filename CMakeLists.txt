@@ -13,6 +13,7 @@ endif()
 option(RETEX_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(RETEX_BUILD_BENCH "Build retex-bench" ON)
 option(RETEX_WERROR "Treat warnings as errors" OFF)
+option(RETEX_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; sanitizers on everything)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(RetexDependencies)
@@ -22,6 +23,16 @@ include(EmbedResources)
 # Every .cl/.clh under kernels/ is embedded into lib/cl at build time.
 set(RETEX_KERNEL_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/kernels)
 set(RETEX_SAMPLE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/apps/retex/sample)
+
+if(RETEX_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "retex: RETEX_FUZZ=ON needs clang (-DCMAKE_CXX_COMPILER=clang++; Debian: clang libclang-rt-14-dev)")
+  endif()
+  # Every target (libraries included) gets coverage instrumentation and ASan+UBSan; UB aborts.
+  # The fuzz executables add -fsanitize=fuzzer at link (tests/fuzz/CMakeLists.txt).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 add_subdirectory(lib)
 add_subdirectory(apps/retex)
@@ -33,4 +44,7 @@ if(RETEX_BUILD_TESTS)
 endif()
 if(RETEX_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(RETEX_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -76,18 +76,18 @@ std::string errorName(cl_int code) {
   }
 }
 
-static std::string site(const std::source_location& loc) {
+static std::string site(const SourceLocation& loc) {
   return std::filesystem::path(loc.file_name()).filename().string() + ":" + std::to_string(loc.line());
 }
 
-ClError::ClError(cl_int code, const std::string& call, std::source_location loc)
+ClError::ClError(cl_int code, const std::string& call, SourceLocation loc)
     : Error(call + " failed: " + errorName(code) + " at " + site(loc), {}, loc), code_(code) {}
 
 BuildError::BuildError(const std::string& kernel, const std::string& options, const std::string& log)
     : Error("OpenCL program '" + kernel + "' failed to build with options [" + options + "]; build log:\n" + log),
       log_(log) {}
 
-void check(cl_int code, const char* call, std::source_location loc) {
+void check(cl_int code, const char* call, SourceLocation loc) {
   if (code == CL_SUCCESS) return;
   if (code == CL_MEM_OBJECT_ALLOCATION_FAILURE || code == CL_OUT_OF_HOST_MEMORY ||
       code == CL_OUT_OF_RESOURCES) {

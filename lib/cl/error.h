@@ -15,7 +15,7 @@ std::string errorName(cl_int code);
 // An OpenCL call failed. message: "<call> failed: <CL_NAME> at file:line".
 class ClError : public Error {
  public:
-  ClError(cl_int code, const std::string& call, std::source_location loc = std::source_location::current());
+  ClError(cl_int code, const std::string& call, SourceLocation loc = SourceLocation::current());
   cl_int code() const { return code_; }
 
  private:
@@ -39,6 +39,6 @@ class NoDeviceError : public Error {
 };
 
 // Throws ClError (or OutOfMemory for allocation failures) when `code` != CL_SUCCESS.
-void check(cl_int code, const char* call, std::source_location loc = std::source_location::current());
+void check(cl_int code, const char* call, SourceLocation loc = SourceLocation::current());
 
 }  // namespace retex::cl

@@ -16,7 +16,7 @@ static std::string compose(const std::string& message, const std::string& subjec
   return out;
 }
 
-Error::Error(std::string message, std::string subject, std::source_location loc)
+Error::Error(std::string message, std::string subject, SourceLocation loc)
     : std::runtime_error(compose(message, subject)),
       message_(std::move(message)),
       subject_(std::move(subject)),

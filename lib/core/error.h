@@ -5,10 +5,32 @@
 #include <source_location>
 #include <stdexcept>
 #include <string>
+#include <version>
 
 #include <fmt/format.h>
 
 namespace retex {
+
+// std::source_location, or (clang 14 on libstdc++ 12, which lacks
+// __builtin_source_location: the RETEX_FUZZ build) the same from the older builtins.
+#if defined(__cpp_lib_source_location)
+using SourceLocation = std::source_location;
+#else
+struct SourceLocation {
+  static constexpr SourceLocation current(const char* file = __builtin_FILE(), unsigned line = __builtin_LINE()) {
+    SourceLocation loc;
+    loc.file_ = file;
+    loc.line_ = line;
+    return loc;
+  }
+  constexpr const char* file_name() const { return file_; }
+  constexpr unsigned line() const { return line_; }
+
+ private:
+  const char* file_ = "";
+  unsigned line_ = 0;
+};
+#endif
 
 // Runtime failure. `what()` is "<message> (<subject>)" when a subject is set (the
 // subject goes after the message's first line; later lines are details);
@@ -16,7 +38,7 @@ namespace retex {
 class Error : public std::runtime_error {
  public:
   Error(std::string message, std::string subject = {},
-        std::source_location loc = std::source_location::current());
+        SourceLocation loc = SourceLocation::current());
   const std::string& message() const { return message_; }
   const std::string& subject() const { return subject_; }
   const std::string& where() const { return where_; }

@@ -2,12 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <stdexcept>
 #include <fstream>
 #include <set>
 
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIO.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfVersion.h>
@@ -62,46 +65,87 @@ void checkExrFile(const fs::path& path) {
 
 }  // namespace
 
+namespace {
+
+// An OpenEXR input stream over bytes in memory (decodeExr).
+class MemoryIStream : public Imf::IStream {
+ public:
+  MemoryIStream(std::string_view bytes, const std::string& name) : Imf::IStream(name.c_str()), bytes_(bytes) {}
+  bool read(char c[], int n) override {
+    if (n < 0 || static_cast<uint64_t>(n) > bytes_.size() - std::min<uint64_t>(pos_, bytes_.size()))
+      throw std::runtime_error("unexpected end of OpenEXR data");
+    std::memcpy(c, bytes_.data() + pos_, static_cast<size_t>(n));
+    pos_ += static_cast<uint64_t>(n);
+    return pos_ < bytes_.size();
+  }
+  uint64_t tellg() override { return pos_; }
+  void seekg(uint64_t pos) override { pos_ = pos; }
+
+ private:
+  std::string_view bytes_;
+  uint64_t pos_ = 0;
+};
+
+// Every channel of the first part of an open file (readExr / decodeExr).
+ExrImage readPixels(Imf::InputFile& file, const std::string& subject) {
+  ExrImage image;
+  const Imf::Header& header = file.header();
+  const Imath::Box2i dw = header.dataWindow();
+  const int64_t width = int64_t(dw.max.x) - dw.min.x + 1;
+  const int64_t height = int64_t(dw.max.y) - dw.min.y + 1;
+  RETEX_CHECK_INPUT(width > 0 && height > 0, subject, "OpenEXR data window is empty");
+  for (auto it = header.channels().begin(); it != header.channels().end(); ++it) {
+    RETEX_CHECK_INPUT(it.channel().xSampling == 1 && it.channel().ySampling == 1, subject,
+                      "OpenEXR channel '{}' is subsampled; not supported", it.name());
+    image.channels.emplace_back(it.name());
+  }
+  const int64_t n = static_cast<int64_t>(image.channels.size());
+  RETEX_CHECK_INPUT(n >= 1, subject, "OpenEXR file has no channels");
+  RETEX_CHECK_INPUT(n <= CV_CN_MAX, subject, "OpenEXR file has {} channels (at most {})", n, CV_CN_MAX);
+  RETEX_CHECK_INPUT(width <= (1 << 20) && height <= (1 << 20) && width * height * n <= (int64_t(1) << 31),
+                    subject, "OpenEXR image too large ({}x{}x{})", width, height, n);
+  RETEX_CHECK_INPUT(file.isComplete(), subject, "truncated OpenEXR file (pixel data missing)");
+
+  image.pixels.create(static_cast<int>(height), static_cast<int>(width), CV_32FC(static_cast<int>(n)));
+  Imf::FrameBuffer frame;
+  const size_t x_stride = sizeof(float) * static_cast<size_t>(n);
+  const size_t y_stride = image.pixels.step[0];
+  for (int64_t c = 0; c < n; ++c) {
+    float* base = image.pixels.ptr<float>() + c;
+    frame.insert(image.channels[static_cast<size_t>(c)], Imf::Slice::Make(Imf::FLOAT, base, dw, x_stride, y_stride));
+  }
+  file.setFrameBuffer(frame);
+  file.readPixels(dw.min.y, dw.max.y);
+  return image;
+}
+
+}  // namespace
+
 ExrImage readExr(const fs::path& path) {
   checkExrFile(path);
-  ExrImage image;
   try {
     Imf::InputFile file(path.c_str());
-    const Imf::Header& header = file.header();
-    const Imath::Box2i dw = header.dataWindow();
-    const int64_t width = int64_t(dw.max.x) - dw.min.x + 1;
-    const int64_t height = int64_t(dw.max.y) - dw.min.y + 1;
-    RETEX_CHECK_INPUT(width > 0 && height > 0, path.string(), "OpenEXR data window is empty");
-    for (auto it = header.channels().begin(); it != header.channels().end(); ++it) {
-      RETEX_CHECK_INPUT(it.channel().xSampling == 1 && it.channel().ySampling == 1, path.string(),
-                        "OpenEXR channel '{}' is subsampled; not supported", it.name());
-      image.channels.emplace_back(it.name());
-    }
-    const int64_t n = static_cast<int64_t>(image.channels.size());
-    RETEX_CHECK_INPUT(n >= 1, path.string(), "OpenEXR file has no channels");
-    RETEX_CHECK_INPUT(n <= CV_CN_MAX, path.string(), "OpenEXR file has {} channels (at most {})", n,
-                      CV_CN_MAX);
-    RETEX_CHECK_INPUT(width <= (1 << 20) && height <= (1 << 20) && width * height * n <= (int64_t(1) << 31),
-                      path.string(), "OpenEXR image too large ({}x{}x{})", width, height, n);
-    RETEX_CHECK_INPUT(file.isComplete(), path.string(), "truncated OpenEXR file (pixel data missing)");
-
-    image.pixels.create(static_cast<int>(height), static_cast<int>(width), CV_32FC(static_cast<int>(n)));
-    Imf::FrameBuffer frame;
-    const size_t x_stride = sizeof(float) * static_cast<size_t>(n);
-    const size_t y_stride = image.pixels.step[0];
-    for (int64_t c = 0; c < n; ++c) {
-      float* base = image.pixels.ptr<float>() + c;
-      frame.insert(image.channels[static_cast<size_t>(c)],
-                   Imf::Slice::Make(Imf::FLOAT, base, dw, x_stride, y_stride));
-    }
-    file.setFrameBuffer(frame);
-    file.readPixels(dw.min.y, dw.max.y);
+    return readPixels(file, path.string());
   } catch (const retex::Error&) {
     throw;
   } catch (const std::exception& e) {
     throw InvalidInput(fmt::format("corrupt OpenEXR file: {}", e.what()), path.string());
   }
-  return image;
+}
+
+ExrImage decodeExr(std::string_view bytes, const fs::path& subject) {
+  RETEX_CHECK_INPUT(!bytes.empty(), subject.string(), "empty OpenEXR data");
+  RETEX_CHECK_INPUT(bytes.size() >= 4 && Imf::isImfMagic(bytes.data()), subject.string(),
+                    "not an OpenEXR file (bad magic number)");
+  try {
+    MemoryIStream stream(bytes, subject.string());
+    Imf::InputFile file(stream);
+    return readPixels(file, subject.string());
+  } catch (const retex::Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InvalidInput(fmt::format("corrupt OpenEXR file: {}", e.what()), subject.string());
+  }
 }
 
 void writeExr(const fs::path& path, const cv::Mat& pixels, const std::vector<std::string>& channel_names) {

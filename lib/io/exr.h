@@ -33,6 +33,9 @@ struct ExrImage {
 // empty, non-EXR, truncated or corrupt file, and for subsampled channels.
 ExrImage readExr(const fs::path& path);
 
+// The same from OpenEXR bytes in memory (`subject` names them in errors).
+ExrImage decodeExr(std::string_view bytes, const fs::path& subject);
+
 // Writes `pixels` (CV_32FC(n); CV_64F / CV_16F are converted) as an OpenEXR file
 // with FLOAT channels named `channel_names` (n names, unique, non-empty), ZIP
 // compression, atomically. Throws InvalidArgument on mismatched or bad names.

@@ -8,3 +8,9 @@ retex_add_test(NAME io_tests
     export_test.cpp
     robustness_test.cpp
   LIBS retex_io OpenEXR::OpenEXR TinyGLTF::TinyGLTF PNG::PNG JPEG::JPEG TIFF::TIFF)
+
+# tests/fuzz's corpus and regression inputs through the fuzz targets' entries (its own
+# executable: the camera entry needs retex_geom, a layer above io).
+retex_add_test(NAME fuzz_replay_tests
+  SOURCES fuzz_replay_test.cpp
+  LIBS retex_io retex_geom)

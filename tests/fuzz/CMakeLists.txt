@@ -1,0 +1,18 @@
+# libFuzzer targets, one per loader (RETEX_FUZZ=ON, clang only; see docs/testing.md).
+# The top-level CMakeLists compiles every retex library with
+# -fsanitize=fuzzer-no-link,address,undefined when RETEX_FUZZ is on; these executables add
+# libFuzzer's main. Each runs one entry of fuzz_entries.h.
+set(RETEX_FUZZ_TARGETS fuzz_image fuzz_exr fuzz_obj fuzz_ply fuzz_off fuzz_camera_json)
+foreach(target ${RETEX_FUZZ_TARGETS})
+  add_executable(${target} fuzz_main.cpp)
+  target_compile_definitions(${target} PRIVATE RETEX_FUZZ_ENTRY="${target}")
+  target_link_libraries(${target} PRIVATE retex_io retex_geom)
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+  retex_warnings(${target})
+endforeach()
+add_custom_target(fuzz_targets DEPENDS ${RETEX_FUZZ_TARGETS})
+
+# Regenerates the image and EXR seeds: fuzz_make_seeds tests/fuzz/corpus (see make_seeds.cpp).
+add_executable(fuzz_make_seeds make_seeds.cpp)
+target_link_libraries(fuzz_make_seeds PRIVATE retex_io OpenEXR::OpenEXR PNG::PNG JPEG::JPEG TIFF::TIFF)
+retex_warnings(fuzz_make_seeds)

@@ -1,0 +1,59 @@
+#pragma once
+// The loaders the libFuzzer targets drive (tests/fuzz/fuzz_main.cpp, one executable per
+// entry) and the normal suite replays over tests/fuzz/corpus and tests/fuzz/regressions
+// (tests/io/fuzz_replay_test.cpp). Both use this table, so they cannot diverge.
+//
+// An entry either returns (the input was accepted) or throws retex::Error (rejected).
+// Anything else — another exception, a crash, UB, a leak, a huge allocation — is a finding.
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "geom/camera.h"
+#include "io/exr.h"
+#include "io/image.h"
+#include "io/mesh.h"
+#include "io/mesh_io.h"
+
+namespace retex::fuzz {
+
+// A mesh file as readMesh reads it: the format's parser, then buildMesh.
+inline void buildParsed(const io::MeshData& data, const std::string& subject) {
+  (void)io::buildMesh(data, io::MeshReadOptions{}.buildOptions(), subject);
+}
+
+// PNG / JPEG / TIFF (whatever the bytes' magic says) through decodeImage.
+inline void image(std::string_view bytes) { (void)io::decodeImage(bytes, "fuzz-input"); }
+
+// OpenEXR bytes through decodeExr (the memory twin of readExr).
+inline void exr(std::string_view bytes) { (void)io::decodeExr(bytes, "fuzz-input.exr"); }
+
+inline void obj(std::string_view bytes) { buildParsed(io::parseObj(bytes, "fuzz-input.obj"), "fuzz-input.obj"); }
+inline void ply(std::string_view bytes) { buildParsed(io::parsePly(bytes, "fuzz-input.ply"), "fuzz-input.ply"); }
+inline void off(std::string_view bytes) { buildParsed(io::parseOff(bytes, "fuzz-input.off"), "fuzz-input.off"); }
+
+// A camera file as readCamera reads it: JSON parse (its errors -> InvalidInput), then cameraFromJson.
+inline void cameraJson(std::string_view bytes) {
+  const std::string subject = "fuzz-input.json";
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(bytes.begin(), bytes.end());
+  } catch (const nlohmann::json::exception& e) {
+    throw InvalidInput(std::string("camera file is not valid JSON: ") + e.what(), subject);
+  }
+  (void)geom::cameraFromJson(j, subject);
+}
+
+struct Entry {
+  const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
+  void (*run)(std::string_view bytes);
+};
+
+inline constexpr Entry kEntries[] = {
+    {"fuzz_image", image}, {"fuzz_exr", exr}, {"fuzz_obj", obj},
+    {"fuzz_ply", ply},     {"fuzz_off", off}, {"fuzz_camera_json", cameraJson},
+};
+
+}  // namespace retex::fuzz
