@@ -31,6 +31,18 @@ namespace {
 // Largest image a decoder allocates (pixels), against corrupt headers claiming gigapixels.
 constexpr std::uint64_t kMaxPixels = std::uint64_t(1) << 30;
 
+// Decoders allocate the whole image from the header's size, so a few corrupt bytes could
+// cost gigabytes. No stream expands without bound: the image a header declares (bytes as
+// stored) must fit in kSizeSlack + ratio x the input's size. zlib expands at most 1032:1
+// (PNG, TIFF deflate); PackBits 64:1; LZW about 1300:1 and Huffman-coded JPEG about
+// 1400:1 (1 bit per 8x8 block), so 4096:1 covers the other codecs.
+constexpr std::uint64_t kDeflateRatio = 1032, kPackBitsRatio = 64, kCodecRatio = 4096;
+constexpr std::uint64_t kSizeSlack = std::uint64_t(64) << 10;
+
+bool fitsInput(std::uint64_t declared_bytes, std::size_t input_bytes, std::uint64_t ratio) {
+  return declared_bytes <= kSizeSlack + ratio * std::uint64_t(input_bytes);
+}
+
 bool littleEndianHost() {
   const std::uint16_t one = 1;
   unsigned char b = 0;
@@ -82,6 +94,9 @@ bool pngDecodeRaw(PngContext* c) {
   int bit_depth = 0, color_type = 0;
   png_get_IHDR(png, info, &w, &h, &bit_depth, &color_type, nullptr, nullptr, nullptr);
   if (std::uint64_t(w) * h > kMaxPixels) png_error(png, "image too large");
+  // The zlib stream holds a filter byte and the raw row of every row (interlaced: more).
+  if (!fitsInput((std::uint64_t(png_get_rowbytes(png, info)) + 1) * h, c->in.size(), kDeflateRatio))
+    png_error(png, "image size in the header exceeds what the data can hold (truncated or corrupt)");
   if (color_type == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
   if (color_type == PNG_COLOR_TYPE_GRAY && bit_depth < 8) png_set_expand_gray_1_2_4_to_8(png);
   if (png_get_valid(png, info, PNG_INFO_tRNS)) png_set_tRNS_to_alpha(png);
@@ -172,6 +187,12 @@ bool jpegDecodeRaw(JpegContext* c) {
   jpeg_mem_src(&cinfo, reinterpret_cast<const unsigned char*>(c->in.data()), static_cast<unsigned long>(c->in.size()));
   jpeg_save_markers(&cinfo, JPEG_APP0 + 1, 0xffff);
   jpeg_read_header(&cinfo, TRUE);
+  // Before jpeg_start_decompress, which allocates whole-image buffers for progressive files.
+  if (!fitsInput(std::uint64_t(cinfo.image_width) * cinfo.image_height * std::uint64_t(cinfo.num_components),
+                 c->in.size(), kCodecRatio)) {
+    std::snprintf(err.message, sizeof err.message, "image size in the header exceeds what the data can hold");
+    std::longjmp(err.jump, 1);
+  }
   for (jpeg_saved_marker_ptr m = cinfo.marker_list; m; m = m->next)
     if (m->marker == JPEG_APP0 + 1) {
       const int o = exifOrientation(std::string_view(reinterpret_cast<const char*>(m->data), m->data_length));
@@ -392,6 +413,16 @@ cv::Mat decodeTiff(std::string_view bytes, const fs::path& subject) {
   TIFFGetField(tif, TIFFTAG_PHOTOMETRIC, &photometric);
   RETEX_CHECK_INPUT(w > 0 && h > 0, subject.string(), "corrupt image file: TIFF without a size");
   RETEX_CHECK_INPUT(std::uint64_t(w) * h <= kMaxPixels, subject.string(), "TIFF image {}x{} is too large", w, h);
+  std::uint16_t compression = COMPRESSION_NONE;
+  TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &compression);
+  const std::uint64_t ratio = compression == COMPRESSION_NONE       ? 1
+                              : compression == COMPRESSION_PACKBITS ? kPackBitsRatio
+                              : compression == COMPRESSION_ADOBE_DEFLATE || compression == COMPRESSION_DEFLATE
+                                  ? kDeflateRatio
+                                  : kCodecRatio;
+  RETEX_CHECK_INPUT(fitsInput((std::uint64_t(w) * h * spp * bps + 7) / 8, bytes.size(), ratio), subject.string(),
+                    "corrupt image file: TIFF {}x{}x{} at {} bits exceeds what {} bytes can hold", w, h, spp, bps,
+                    bytes.size());
   if (photometric == PHOTOMETRIC_LOGLUV && spp == 3) {
     // SGI LogLuv (what OpenCV writes for 3-channel float): libtiff decodes it to CIE XYZ floats.
     TIFFSetField(tif, TIFFTAG_SGILOGDATAFMT, SGILOGDATAFMT_FLOAT);
@@ -415,7 +446,8 @@ cv::Mat decodeTiff(std::string_view bytes, const fs::path& subject) {
       TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw);
       TIFFGetField(tif, TIFFTAG_TILELENGTH, &th);
       RETEX_CHECK_INPUT(tw > 0 && th > 0 && std::uint64_t(tw) * th <= kMaxPixels &&
-                            TIFFTileSize64(tif) == std::uint64_t(tw) * th * img.elemSize(),
+                            TIFFTileSize64(tif) == std::uint64_t(tw) * th * img.elemSize() &&
+                            fitsInput(TIFFTileSize64(tif), bytes.size(), ratio),
                         subject.string(), "corrupt image file: TIFF tile size");
       cv::Mat tile(int(th), int(tw), img.type());
       for (std::uint32_t ty = 0; ty < h; ty += th)

@@ -119,24 +119,87 @@ ExrImage readPixels(Imf::InputFile& file, const std::string& subject) {
   return image;
 }
 
+// Walks the header attributes (name, type, size, value) before OpenEXR does: OpenEXR
+// allocates an attribute's declared size before reading it, so a few bytes declaring a
+// 2 GB attribute cost 2 GB. Each size must fit in the bytes present, and the first
+// part's dataWindow x channels must not decode to more than kMaxExrRatio times the
+// input (plus kExrSlackBytes): a tiny input must not allocate gigabytes of pixels.
+constexpr uint64_t kMaxExrRatio = 16384;            // float output bytes per input byte
+constexpr uint64_t kExrSlackBytes = uint64_t(16) << 20;
+
+void checkExrHeader(std::string_view bytes, const std::string& subject) {
+  const uint8_t flags = bytes.size() > 5 ? static_cast<uint8_t>(bytes[5]) : 0;
+  const bool multipart = (flags & 0x10) != 0;  // version field bit 12
+  size_t pos = 8;
+  auto cstring = [&](const char* what) {
+    const size_t end = bytes.find('\0', pos);
+    RETEX_CHECK_INPUT(end != std::string_view::npos, subject, "truncated OpenEXR header ({})", what);
+    const std::string_view out = bytes.substr(pos, end - pos);
+    pos = end + 1;
+    return out;
+  };
+  int64_t width = 0, height = 0, channels = 0;
+  for (int part = 0;; ++part) {
+    RETEX_CHECK_INPUT(pos < bytes.size(), subject, "truncated OpenEXR header");
+    if (bytes[pos] == '\0') {  // an empty header: the end of a multipart file's header list
+      RETEX_CHECK_INPUT(part > 0, subject, "corrupt OpenEXR file: empty header");
+      break;
+    }
+    while (true) {
+      RETEX_CHECK_INPUT(pos < bytes.size(), subject, "truncated OpenEXR header");
+      if (bytes[pos] == '\0') {
+        ++pos;
+        break;
+      }
+      const std::string_view name = cstring("attribute name");
+      const std::string_view type = cstring("attribute type");
+      RETEX_CHECK_INPUT(bytes.size() - pos >= 4, subject, "truncated OpenEXR header (attribute size)");
+      int32_t size = 0;
+      std::memcpy(&size, bytes.data() + pos, 4);  // little-endian, as the file
+      pos += 4;
+      RETEX_CHECK_INPUT(size >= 0 && uint64_t(size) <= bytes.size() - pos, subject,
+                        "corrupt OpenEXR header: attribute '{}' declares {} bytes, {} present", name, size,
+                        bytes.size() - pos);
+      const std::string_view value = bytes.substr(pos, uint64_t(size));
+      pos += uint64_t(size);
+      if (part > 0) continue;
+      if (name == "dataWindow" && type == "box2i" && value.size() == 16) {
+        int32_t box[4];
+        std::memcpy(box, value.data(), 16);
+        width = int64_t(box[2]) - box[0] + 1;
+        height = int64_t(box[3]) - box[1] + 1;
+      } else if (name == "channels" && type == "chlist") {
+        for (size_t at = 0; at < value.size() && value[at] != '\0'; ++channels) {
+          const size_t end = value.find('\0', at);
+          if (end == std::string_view::npos) break;
+          at = end + 1 + 16;  // name, then pixel type, pLinear, reserved, xSampling, ySampling
+        }
+      }
+    }
+    if (!multipart) break;
+  }
+  RETEX_CHECK_INPUT(width <= (1 << 20) && height <= (1 << 20) && channels <= CV_CN_MAX, subject,
+                    "OpenEXR image too large ({}x{}x{})", width, height, channels);
+  if (width > 0 && height > 0) {
+    const uint64_t decoded = uint64_t(width) * uint64_t(height) * uint64_t(channels) * sizeof(float);
+    RETEX_CHECK_INPUT(decoded <= kExrSlackBytes + kMaxExrRatio * bytes.size(), subject,
+                      "corrupt OpenEXR file: header declares {}x{}x{} pixels for {} bytes of data", width, height,
+                      channels, bytes.size());
+  }
+}
+
 }  // namespace
 
 ExrImage readExr(const fs::path& path) {
   checkExrFile(path);
-  try {
-    Imf::InputFile file(path.c_str());
-    return readPixels(file, path.string());
-  } catch (const retex::Error&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw InvalidInput(fmt::format("corrupt OpenEXR file: {}", e.what()), path.string());
-  }
+  return decodeExr(detail::readInputFile(path), path);
 }
 
 ExrImage decodeExr(std::string_view bytes, const fs::path& subject) {
   RETEX_CHECK_INPUT(!bytes.empty(), subject.string(), "empty OpenEXR data");
-  RETEX_CHECK_INPUT(bytes.size() >= 4 && Imf::isImfMagic(bytes.data()), subject.string(),
+  RETEX_CHECK_INPUT(bytes.size() >= 8 && Imf::isImfMagic(bytes.data()), subject.string(),
                     "not an OpenEXR file (bad magic number)");
+  checkExrHeader(bytes, subject.string());
   try {
     MemoryIStream stream(bytes, subject.string());
     Imf::InputFile file(stream);

@@ -158,7 +158,7 @@ class ObjParser {
     if (!detail::parseInt(tok, i)) fail(line_no, fmt::format("invalid {} index '{}'", what, tok));
     if (i == 0) fail(line_no, fmt::format("{} index 0 is invalid (OBJ indices start at 1)", what));
     if (i < 0) {
-      if (static_cast<unsigned long long>(-i) > defined) {
+      if (0ULL - static_cast<unsigned long long>(i) > defined) {  // |i|, also for LLONG_MIN
         fail(line_no, fmt::format("relative {} index {} reaches before the first {} ({} defined so far)", what,
                                   i, what, defined));
       }

@@ -108,7 +108,7 @@ MeshData parseOff(std::string_view text, const fs::path& path) {
     size_t n = 0;
     RETEX_CHECK_INPUT(detail::parseInt(tok[0], n), where, "invalid OFF face vertex count '{}'", tok[0]);
     RETEX_CHECK_INPUT(n >= 3, where, "OFF face has {} vertices (need at least 3)", n);
-    RETEX_CHECK_INPUT(tok.size() >= n + 1, where, "OFF face lists {} of {} vertex indices", tok.size() - 1, n);
+    RETEX_CHECK_INPUT(n < tok.size(), where, "OFF face lists {} of {} vertex indices", tok.size() - 1, n);
     corners.clear();
     for (size_t k = 1; k <= n; ++k) {
       long long idx = -1;
