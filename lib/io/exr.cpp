@@ -124,8 +124,10 @@ ExrImage readPixels(Imf::InputFile& file, const std::string& subject) {
 // 2 GB attribute cost 2 GB. Each size must fit in the bytes present, and the first
 // part's dataWindow x channels must not decode to more than kMaxExrRatio times the
 // input (plus kExrSlackBytes): a tiny input must not allocate gigabytes of pixels.
-constexpr uint64_t kMaxExrRatio = 16384;            // float output bytes per input byte
-constexpr uint64_t kExrSlackBytes = uint64_t(16) << 20;
+// 4096:1 on float output covers ZIP (1032:1 on HALF data: 2064:1 as float), PIZ, RLE and
+// B44; only a flat DWAA/DWAB image can compress further.
+constexpr uint64_t kMaxExrRatio = 4096;  // float output bytes per input byte
+constexpr uint64_t kExrSlackBytes = uint64_t(4) << 20;
 
 void checkExrHeader(std::string_view bytes, const std::string& subject) {
   const uint8_t flags = bytes.size() > 5 ? static_cast<uint8_t>(bytes[5]) : 0;

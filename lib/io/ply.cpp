@@ -56,6 +56,19 @@ size_t typeSize(PType t) {
 
 bool isInteger(PType t) { return t != PType::F32 && t != PType::F64; }
 
+// True when `v` (an integer) is representable in the integer type `t`.
+bool inIntegerRange(PType t, double v) {
+  switch (t) {
+    case PType::I8: return v >= -128 && v <= 127;
+    case PType::U8: return v >= 0 && v <= 255;
+    case PType::I16: return v >= -32768 && v <= 32767;
+    case PType::U16: return v >= 0 && v <= 65535;
+    case PType::I32: return v >= -2147483648.0 && v <= 2147483647.0;
+    case PType::U32: return v >= 0 && v <= 4294967295.0;
+    default: return true;
+  }
+}
+
 struct Property {
   std::string name;
   bool is_list = false;
@@ -231,6 +244,13 @@ class ValueReader {
     }
     if (isInteger(type) && (!std::isfinite(v) || v != std::floor(v))) {
       throw InvalidInput(fmt::format("expected an integer, got '{}' in PLY element '{}'", tok,
+                                     element_ ? element_->name : "?"),
+                         where());
+    }
+    // Binary values are in range by construction; ascii ones (list lengths, indices, part
+    // ids, later cast to integers) must be too.
+    if (isInteger(type) && !inIntegerRange(type, v)) {
+      throw InvalidInput(fmt::format("integer '{}' out of range for its PLY type in element '{}'", tok,
                                      element_ ? element_->name : "?"),
                          where());
     }
