@@ -16,7 +16,7 @@ std::string errorName(cl_int code);
 // An OpenCL call failed. message: "<call> failed: <CL_NAME> at file:line".
 class ClError : public Error {
  public:
-  ClError(cl_int code, const std::string& call, std::source_location loc = std::source_location::current());
+  ClError(cl_int code, const std::string& call, SourceLocation loc = SourceLocation::current());
   cl_int code() const { return code_; }
 
  private:
@@ -43,7 +43,7 @@ class NoDeviceError : public Error {
 // Test hook: RETEX_TEST_CL_FAULT="<call>:<CL_ERROR_NAME>[:<n>]" makes the n-th (default:
 // the first) check of a call whose name starts with <call> fail with that error (after the
 // call really ran), so every device-fault path can be exercised on any device.
-void check(cl_int code, const char* call, std::source_location loc = std::source_location::current());
+void check(cl_int code, const char* call, SourceLocation loc = SourceLocation::current());
 // True when RETEX_TEST_CL_FAULT names `call` (callers that skip check() on success use it).
 bool faultArmed(std::string_view call);
 

@@ -33,26 +33,25 @@ namespace {
 // Largest image a decoder allocates (pixels), against corrupt headers claiming gigapixels.
 constexpr std::uint64_t kMaxPixels = std::uint64_t(1) << 30;
 
-// Why a decoder must not allocate a w x h image (empty: it may). `raw` is the pixel data
-// the header declares, `ratio` the best compression the format can reach: a file
-// smaller than raw / ratio cannot hold the image (a corrupt or edited header). `decoded`
-// is what the decode allocates; readImage converts to float after (4 bytes a sample).
-// `oom` says which of the two it is. Called between setjmp and longjmp: no exceptions.
-std::string sizeProblem(std::uint64_t w, std::uint64_t h, std::uint64_t raw, std::uint64_t file_bytes, double ratio,
-                        std::uint64_t decoded, std::uint64_t samples, bool* oom) {
-  *oom = false;
-  if (double(raw) > double(file_bytes) * ratio + 4096) {
-    char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  "the header declares %llux%llu pixels (%.1f MiB of pixel data), more than a %llu-byte file can hold",
-                  static_cast<unsigned long long>(w), static_cast<unsigned long long>(h), double(raw) / 1048576.0,
-                  static_cast<unsigned long long>(file_bytes));
-    return buf;
-  }
+// Decoders allocate the whole image from the header's size, so a few corrupt bytes could
+// cost gigabytes. No stream expands without bound: the image a header declares (bytes as
+// stored) must fit in kSizeSlack + ratio x the input's size. zlib expands at most 1032:1
+// (PNG, TIFF deflate); PackBits 64:1; LZW about 1300:1 and Huffman-coded JPEG about
+// 1400:1 (1 bit per 8x8 block), so 4096:1 covers the other codecs.
+constexpr std::uint64_t kDeflateRatio = 1032, kPackBitsRatio = 64, kCodecRatio = 4096;
+constexpr std::uint64_t kSizeSlack = std::uint64_t(64) << 10;
+
+bool fitsInput(std::uint64_t declared_bytes, std::size_t input_bytes, std::uint64_t ratio) {
+  return declared_bytes <= kSizeSlack + ratio * std::uint64_t(input_bytes);
+}
+
+// Why a decoder must not allocate a w x h image for lack of memory (empty: it may).
+// `decoded` is what the decode allocates; readImage converts to float after (4 bytes a
+// sample). Called between setjmp and longjmp: no exceptions.
+std::string memoryProblem(std::uint64_t w, std::uint64_t h, std::uint64_t decoded, std::uint64_t samples) {
   const std::uint64_t need = decoded + samples * 4;
   const HostMemory m = availableHostMemory();
   if (need > m.available) {
-    *oom = true;
     char buf[256];
     std::snprintf(buf, sizeof buf, "decoding the %llux%llu image needs %s of host memory; %s available (%s)",
                   static_cast<unsigned long long>(w), static_cast<unsigned long long>(h), formatBytes(need).c_str(),
@@ -79,8 +78,7 @@ struct PngContext {
   std::vector<png_bytep> rows;
   int compression = 3;
   std::string error;
-  std::string refused;  // the header's size cannot be decoded (sizeProblem)
-  bool oom = false;
+  std::string refused;  // not enough memory to decode the header's size (memoryProblem)
 };
 
 void pngError(png_structp png, png_const_charp message) {
@@ -115,14 +113,13 @@ bool pngDecodeRaw(PngContext* c) {
   int bit_depth = 0, color_type = 0;
   png_get_IHDR(png, info, &w, &h, &bit_depth, &color_type, nullptr, nullptr, nullptr);
   if (std::uint64_t(w) * h > kMaxPixels) png_error(png, "image too large");
+  // The zlib stream holds a filter byte and the raw row of every row (interlaced: more).
+  if (!fitsInput((std::uint64_t(png_get_rowbytes(png, info)) + 1) * h, c->in.size(), kDeflateRatio))
+    png_error(png, "image size in the header exceeds what the data can hold (truncated or corrupt)");
   {
-    const int file_channels = (color_type & PNG_COLOR_MASK_PALETTE) ? 1
-                              : ((color_type & PNG_COLOR_MASK_COLOR) ? 3 : 1) + ((color_type & PNG_COLOR_MASK_ALPHA) ? 1 : 0);
-    const std::uint64_t row = (std::uint64_t(w) * std::uint64_t(file_channels) * std::uint64_t(bit_depth) + 7) / 8 + 1;
-    const std::uint64_t out_channels = 4, out_bytes = bit_depth == 16 ? 2 : 1;  // at most, after expansion
-    // Deflate's best ratio is ~1032:1.
-    c->refused = sizeProblem(w, h, row * h, c->in.size(), 1100, std::uint64_t(w) * h * out_channels * out_bytes,
-                             std::uint64_t(w) * h * out_channels, &c->oom);
+    // Memory, once the header is believed: at most 4 channels after expansion.
+    const std::uint64_t out_bytes = bit_depth == 16 ? 2 : 1;
+    c->refused = memoryProblem(w, h, std::uint64_t(w) * h * 4 * out_bytes, std::uint64_t(w) * h * 4);
     if (!c->refused.empty()) png_error(png, "refused");
   }
   if (color_type == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
@@ -218,8 +215,7 @@ struct JpegContext {
   unsigned char* out = nullptr;  // encoder output (malloc'ed by jpeg_mem_dest)
   unsigned long out_size = 0;
   std::string error;
-  std::string refused;  // sizeProblem
-  bool oom = false;
+  std::string refused;  // memoryProblem
 };
 
 // After a longjmp: keeps the message and frees the (de)compressor.
@@ -238,6 +234,12 @@ bool jpegDecodeRaw(JpegContext* c) {
   jpeg_mem_src(&cinfo, reinterpret_cast<const unsigned char*>(c->in.data()), static_cast<unsigned long>(c->in.size()));
   jpeg_save_markers(&cinfo, JPEG_APP0 + 1, 0xffff);
   jpeg_read_header(&cinfo, TRUE);
+  // Before jpeg_start_decompress, which allocates whole-image buffers for progressive files.
+  if (!fitsInput(std::uint64_t(cinfo.image_width) * cinfo.image_height * std::uint64_t(cinfo.num_components),
+                 c->in.size(), kCodecRatio)) {
+    std::snprintf(err.message, sizeof err.message, "image size in the header exceeds what the data can hold");
+    std::longjmp(err.jump, 1);
+  }
   for (jpeg_saved_marker_ptr m = cinfo.marker_list; m; m = m->next)
     if (m->marker == JPEG_APP0 + 1) {
       const int o = exifOrientation(std::string_view(reinterpret_cast<const char*>(m->data), m->data_length));
@@ -260,12 +262,9 @@ bool jpegDecodeRaw(JpegContext* c) {
     std::longjmp(err.jump, 1);
   }
   {
-    // JPEG's ratio has no useful bound (a flat progressive image is tiny); the damaged
-    // data of a lying header is caught by jpegWarningsAreErrors. Memory is checked here.
-    const std::uint64_t samples = std::uint64_t(cinfo.output_width) * cinfo.output_height * 3;
-    c->refused = sizeProblem(cinfo.output_width, cinfo.output_height, 0, c->in.size(), 1,
-                             std::uint64_t(cinfo.output_width) * cinfo.output_height * cinfo.output_components, samples,
-                             &c->oom);
+    // The damaged data of a lying header is caught by jpegWarningsAreErrors; memory here.
+    const std::uint64_t px = std::uint64_t(cinfo.output_width) * cinfo.output_height;
+    c->refused = memoryProblem(cinfo.output_width, cinfo.output_height, px * cinfo.output_components, px * 3);
     if (!c->refused.empty()) {
       std::snprintf(err.message, sizeof err.message, "%s", c->refused.c_str());
       std::longjmp(err.jump, 1);
@@ -427,8 +426,7 @@ cv::Mat decodePng(std::string_view bytes, const fs::path& subject) {
   PngContext c;
   c.in = bytes;
   if (!pngDecodeRaw(&c)) {
-    if (c.oom) throw OutOfMemory(c.refused, subject.string());
-    if (!c.refused.empty()) throw InvalidInput("corrupt image file: PNG: " + c.refused, subject.string());
+    if (!c.refused.empty()) throw OutOfMemory(c.refused, subject.string());
     throw InvalidInput("corrupt image file: PNG: " + (c.error.empty() ? std::string("out of memory") : c.error),
                        subject.string());
   }
@@ -439,7 +437,7 @@ cv::Mat decodeJpeg(std::string_view bytes, const fs::path& subject) {
   JpegContext c;
   c.in = bytes;
   if (!jpegDecodeRaw(&c)) {
-    if (c.oom) throw OutOfMemory(c.refused, subject.string());
+    if (!c.refused.empty()) throw OutOfMemory(c.refused, subject.string());
     throw InvalidInput("corrupt image file: JPEG: " + c.error, subject.string());
   }
   if (c.cmyk) {
@@ -476,15 +474,20 @@ cv::Mat decodeTiff(std::string_view bytes, const fs::path& subject) {
   TIFFGetField(tif, TIFFTAG_PHOTOMETRIC, &photometric);
   RETEX_CHECK_INPUT(w > 0 && h > 0, subject.string(), "corrupt image file: TIFF without a size");
   RETEX_CHECK_INPUT(std::uint64_t(w) * h <= kMaxPixels, subject.string(), "TIFF image {}x{} is too large", w, h);
+  std::uint16_t compression = COMPRESSION_NONE;
+  TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &compression);
+  const std::uint64_t ratio = compression == COMPRESSION_NONE       ? 1
+                              : compression == COMPRESSION_PACKBITS ? kPackBitsRatio
+                              : compression == COMPRESSION_ADOBE_DEFLATE || compression == COMPRESSION_DEFLATE
+                                  ? kDeflateRatio
+                                  : kCodecRatio;
+  RETEX_CHECK_INPUT(fitsInput((std::uint64_t(w) * h * spp * bps + 7) / 8, bytes.size(), ratio), subject.string(),
+                    "corrupt image file: TIFF {}x{}x{} at {} bits exceeds what {} bytes can hold", w, h, spp, bps,
+                    bytes.size());
   {
-    // LZW (12-bit codes, strings of at most 4096 bytes) and deflate bound TIFF's ratio.
-    bool oom = false;
-    const std::uint64_t raw = (std::uint64_t(w) * spp * std::max<std::uint16_t>(bps, 1) + 7) / 8 * h;
-    const std::string problem = sizeProblem(w, h, raw, bytes.size(), 4096,
-                                            std::uint64_t(w) * h * std::max<std::uint64_t>(spp, 4) * 4,
-                                            std::uint64_t(w) * h * 4, &oom);
-    if (oom) throw OutOfMemory(problem, subject.string());
-    RETEX_CHECK_INPUT(problem.empty(), subject.string(), "corrupt image file: TIFF: {}", problem);
+    const std::string problem =
+        memoryProblem(w, h, std::uint64_t(w) * h * std::max<std::uint64_t>(spp, 4) * 4, std::uint64_t(w) * h * 4);
+    if (!problem.empty()) throw OutOfMemory(problem, subject.string());
   }
   if (photometric == PHOTOMETRIC_LOGLUV && spp == 3) {
     // SGI LogLuv (what OpenCV writes for 3-channel float): libtiff decodes it to CIE XYZ floats.
@@ -509,7 +512,8 @@ cv::Mat decodeTiff(std::string_view bytes, const fs::path& subject) {
       TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw);
       TIFFGetField(tif, TIFFTAG_TILELENGTH, &th);
       RETEX_CHECK_INPUT(tw > 0 && th > 0 && std::uint64_t(tw) * th <= kMaxPixels &&
-                            TIFFTileSize64(tif) == std::uint64_t(tw) * th * img.elemSize(),
+                            TIFFTileSize64(tif) == std::uint64_t(tw) * th * img.elemSize() &&
+                            fitsInput(TIFFTileSize64(tif), bytes.size(), ratio),
                         subject.string(), "corrupt image file: TIFF tile size");
       cv::Mat tile(int(th), int(tw), img.type());
       for (std::uint32_t ty = 0; ty < h; ty += th)

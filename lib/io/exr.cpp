@@ -2,12 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <stdexcept>
 #include <fstream>
 #include <set>
 
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIO.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfVersion.h>
@@ -61,72 +64,157 @@ void checkExrFile(const fs::path& path) {
                     "not an OpenEXR file (bad magic number)");
 }
 
-// A header that declares more pixels than the file can hold is a lie (a corrupt or edited
-// header), refused before the frame buffer is allocated: the pixel data, at the best ratio
-// its compression can reach, must fit in the file. Then the float image must fit in memory.
-void checkDeclaredSize(const Imf::Header& header, int64_t width, int64_t height, const fs::path& path) {
-  std::uint64_t bytes_per_pixel = 0, channels = 0;
-  for (auto it = header.channels().begin(); it != header.channels().end(); ++it, ++channels)
-    bytes_per_pixel += it.channel().type == Imf::HALF ? 2 : 4;
-  const std::uint64_t raw = std::uint64_t(width) * std::uint64_t(height) * bytes_per_pixel;
-  double ratio = 2048;  // ZIP / PIZ / PXR24 / B44 / DWA: deflate's limit is ~1032:1
-  switch (header.compression()) {
-    case Imf::NO_COMPRESSION: ratio = 1; break;
-    case Imf::RLE_COMPRESSION: ratio = 64; break;  // runs of at most 128 bytes in 2
-    default: break;
+}  // namespace
+
+namespace {
+
+// An OpenEXR input stream over bytes in memory (decodeExr).
+class MemoryIStream : public Imf::IStream {
+ public:
+  MemoryIStream(std::string_view bytes, const std::string& name) : Imf::IStream(name.c_str()), bytes_(bytes) {}
+  bool read(char c[], int n) override {
+    if (n < 0 || static_cast<uint64_t>(n) > bytes_.size() - std::min<uint64_t>(pos_, bytes_.size()))
+      throw std::runtime_error("unexpected end of OpenEXR data");
+    std::memcpy(c, bytes_.data() + pos_, static_cast<size_t>(n));
+    pos_ += static_cast<uint64_t>(n);
+    return pos_ < bytes_.size();
   }
-  std::error_code ec;
-  const std::uint64_t file_bytes = fs::file_size(path, ec);
-  RETEX_CHECK_INPUT(ec || double(raw) <= double(file_bytes) * ratio + 4096, path.string(),
-                    "OpenEXR header declares {}x{} pixels ({} of pixel data), more than a {}-byte file can hold",
-                    width, height, formatBytes(raw), file_bytes);
-  checkHostMemory(std::uint64_t(width) * std::uint64_t(height) * channels * 4 * 2,
-                  fmt::format("decoding the {}x{} OpenEXR image", width, height), path.string());
+  uint64_t tellg() override { return pos_; }
+  void seekg(uint64_t pos) override { pos_ = pos; }
+
+ private:
+  std::string_view bytes_;
+  uint64_t pos_ = 0;
+};
+
+// Every channel of the first part of an open file (readExr / decodeExr).
+ExrImage readPixels(Imf::InputFile& file, const std::string& subject) {
+  ExrImage image;
+  const Imf::Header& header = file.header();
+  const Imath::Box2i dw = header.dataWindow();
+  const int64_t width = int64_t(dw.max.x) - dw.min.x + 1;
+  const int64_t height = int64_t(dw.max.y) - dw.min.y + 1;
+  RETEX_CHECK_INPUT(width > 0 && height > 0, subject, "OpenEXR data window is empty");
+  for (auto it = header.channels().begin(); it != header.channels().end(); ++it) {
+    RETEX_CHECK_INPUT(it.channel().xSampling == 1 && it.channel().ySampling == 1, subject,
+                      "OpenEXR channel '{}' is subsampled; not supported", it.name());
+    image.channels.emplace_back(it.name());
+  }
+  const int64_t n = static_cast<int64_t>(image.channels.size());
+  RETEX_CHECK_INPUT(n >= 1, subject, "OpenEXR file has no channels");
+  RETEX_CHECK_INPUT(n <= CV_CN_MAX, subject, "OpenEXR file has {} channels (at most {})", n, CV_CN_MAX);
+  RETEX_CHECK_INPUT(width <= (1 << 20) && height <= (1 << 20) && width * height * n <= (int64_t(1) << 31),
+                    subject, "OpenEXR image too large ({}x{}x{})", width, height, n);
+  RETEX_CHECK_INPUT(file.isComplete(), subject, "truncated OpenEXR file (pixel data missing)");
+  // The float image, and readImage's conversions after it, must fit in memory.
+  checkHostMemory(std::uint64_t(width) * std::uint64_t(height) * std::uint64_t(n) * 4 * 2,
+                  fmt::format("decoding the {}x{} OpenEXR image", width, height), subject);
+
+  image.pixels.create(static_cast<int>(height), static_cast<int>(width), CV_32FC(static_cast<int>(n)));
+  Imf::FrameBuffer frame;
+  const size_t x_stride = sizeof(float) * static_cast<size_t>(n);
+  const size_t y_stride = image.pixels.step[0];
+  for (int64_t c = 0; c < n; ++c) {
+    float* base = image.pixels.ptr<float>() + c;
+    frame.insert(image.channels[static_cast<size_t>(c)], Imf::Slice::Make(Imf::FLOAT, base, dw, x_stride, y_stride));
+  }
+  file.setFrameBuffer(frame);
+  file.readPixels(dw.min.y, dw.max.y);
+  return image;
+}
+
+// Walks the header attributes (name, type, size, value) before OpenEXR does: OpenEXR
+// allocates an attribute's declared size before reading it, so a few bytes declaring a
+// 2 GB attribute cost 2 GB. Each size must fit in the bytes present, and the first
+// part's dataWindow x channels must not decode to more than kMaxExrRatio times the
+// input (plus kExrSlackBytes): a tiny input must not allocate gigabytes of pixels.
+// 4096:1 on float output covers ZIP (1032:1 on HALF data: 2064:1 as float), PIZ, RLE and
+// B44; only a flat DWAA/DWAB image can compress further.
+constexpr uint64_t kMaxExrRatio = 4096;  // float output bytes per input byte
+constexpr uint64_t kExrSlackBytes = uint64_t(4) << 20;
+
+void checkExrHeader(std::string_view bytes, const std::string& subject) {
+  const uint8_t flags = bytes.size() > 5 ? static_cast<uint8_t>(bytes[5]) : 0;
+  const bool multipart = (flags & 0x10) != 0;  // version field bit 12
+  size_t pos = 8;
+  auto cstring = [&](const char* what) {
+    const size_t end = bytes.find('\0', pos);
+    RETEX_CHECK_INPUT(end != std::string_view::npos, subject, "truncated OpenEXR header ({})", what);
+    const std::string_view out = bytes.substr(pos, end - pos);
+    pos = end + 1;
+    return out;
+  };
+  int64_t width = 0, height = 0, channels = 0;
+  for (int part = 0;; ++part) {
+    RETEX_CHECK_INPUT(pos < bytes.size(), subject, "truncated OpenEXR header");
+    if (bytes[pos] == '\0') {  // an empty header: the end of a multipart file's header list
+      RETEX_CHECK_INPUT(part > 0, subject, "corrupt OpenEXR file: empty header");
+      break;
+    }
+    while (true) {
+      RETEX_CHECK_INPUT(pos < bytes.size(), subject, "truncated OpenEXR header");
+      if (bytes[pos] == '\0') {
+        ++pos;
+        break;
+      }
+      const std::string_view name = cstring("attribute name");
+      const std::string_view type = cstring("attribute type");
+      RETEX_CHECK_INPUT(bytes.size() - pos >= 4, subject, "truncated OpenEXR header (attribute size)");
+      int32_t size = 0;
+      std::memcpy(&size, bytes.data() + pos, 4);  // little-endian, as the file
+      pos += 4;
+      RETEX_CHECK_INPUT(size >= 0 && uint64_t(size) <= bytes.size() - pos, subject,
+                        "corrupt OpenEXR header: attribute '{}' declares {} bytes, {} present", name, size,
+                        bytes.size() - pos);
+      const std::string_view value = bytes.substr(pos, uint64_t(size));
+      pos += uint64_t(size);
+      if (part > 0) continue;
+      if (name == "dataWindow" && type == "box2i" && value.size() == 16) {
+        int32_t box[4];
+        std::memcpy(box, value.data(), 16);
+        width = int64_t(box[2]) - box[0] + 1;
+        height = int64_t(box[3]) - box[1] + 1;
+      } else if (name == "channels" && type == "chlist") {
+        for (size_t at = 0; at < value.size() && value[at] != '\0'; ++channels) {
+          const size_t end = value.find('\0', at);
+          if (end == std::string_view::npos) break;
+          at = end + 1 + 16;  // name, then pixel type, pLinear, reserved, xSampling, ySampling
+        }
+      }
+    }
+    if (!multipart) break;
+  }
+  RETEX_CHECK_INPUT(width <= (1 << 20) && height <= (1 << 20) && channels <= CV_CN_MAX, subject,
+                    "OpenEXR image too large ({}x{}x{})", width, height, channels);
+  if (width > 0 && height > 0) {
+    const uint64_t decoded = uint64_t(width) * uint64_t(height) * uint64_t(channels) * sizeof(float);
+    RETEX_CHECK_INPUT(decoded <= kExrSlackBytes + kMaxExrRatio * bytes.size(), subject,
+                      "corrupt OpenEXR file: header declares {}x{}x{} pixels for {} bytes of data", width, height,
+                      channels, bytes.size());
+  }
 }
 
 }  // namespace
 
 ExrImage readExr(const fs::path& path) {
   checkExrFile(path);
-  ExrImage image;
-  try {
-    Imf::InputFile file(path.c_str());
-    const Imf::Header& header = file.header();
-    const Imath::Box2i dw = header.dataWindow();
-    const int64_t width = int64_t(dw.max.x) - dw.min.x + 1;
-    const int64_t height = int64_t(dw.max.y) - dw.min.y + 1;
-    RETEX_CHECK_INPUT(width > 0 && height > 0, path.string(), "OpenEXR data window is empty");
-    for (auto it = header.channels().begin(); it != header.channels().end(); ++it) {
-      RETEX_CHECK_INPUT(it.channel().xSampling == 1 && it.channel().ySampling == 1, path.string(),
-                        "OpenEXR channel '{}' is subsampled; not supported", it.name());
-      image.channels.emplace_back(it.name());
-    }
-    const int64_t n = static_cast<int64_t>(image.channels.size());
-    RETEX_CHECK_INPUT(n >= 1, path.string(), "OpenEXR file has no channels");
-    RETEX_CHECK_INPUT(n <= CV_CN_MAX, path.string(), "OpenEXR file has {} channels (at most {})", n,
-                      CV_CN_MAX);
-    RETEX_CHECK_INPUT(width <= (1 << 20) && height <= (1 << 20) && width * height * n <= (int64_t(1) << 31),
-                      path.string(), "OpenEXR image too large ({}x{}x{})", width, height, n);
-    RETEX_CHECK_INPUT(file.isComplete(), path.string(), "truncated OpenEXR file (pixel data missing)");
-    checkDeclaredSize(header, width, height, path);
+  return decodeExr(detail::readInputFile(path), path);
+}
 
-    image.pixels.create(static_cast<int>(height), static_cast<int>(width), CV_32FC(static_cast<int>(n)));
-    Imf::FrameBuffer frame;
-    const size_t x_stride = sizeof(float) * static_cast<size_t>(n);
-    const size_t y_stride = image.pixels.step[0];
-    for (int64_t c = 0; c < n; ++c) {
-      float* base = image.pixels.ptr<float>() + c;
-      frame.insert(image.channels[static_cast<size_t>(c)],
-                   Imf::Slice::Make(Imf::FLOAT, base, dw, x_stride, y_stride));
-    }
-    file.setFrameBuffer(frame);
-    file.readPixels(dw.min.y, dw.max.y);
+ExrImage decodeExr(std::string_view bytes, const fs::path& subject) {
+  RETEX_CHECK_INPUT(!bytes.empty(), subject.string(), "empty OpenEXR data");
+  RETEX_CHECK_INPUT(bytes.size() >= 8 && Imf::isImfMagic(bytes.data()), subject.string(),
+                    "not an OpenEXR file (bad magic number)");
+  checkExrHeader(bytes, subject.string());
+  try {
+    MemoryIStream stream(bytes, subject.string());
+    Imf::InputFile file(stream);
+    return readPixels(file, subject.string());
   } catch (const retex::Error&) {
     throw;
   } catch (const std::exception& e) {
-    throw InvalidInput(fmt::format("corrupt OpenEXR file: {}", e.what()), path.string());
+    throw InvalidInput(fmt::format("corrupt OpenEXR file: {}", e.what()), subject.string());
   }
-  return image;
 }
 
 void writeExr(const fs::path& path, const cv::Mat& pixels, const std::vector<std::string>& channel_names) {

@@ -477,7 +477,7 @@ TEST_CASE("hardening: headers that declare more than the file holds are refused"
     INFO(r.err);
     CHECK(r.exit_code == 2);
     CHECK(startsWith(r.err, "error: "));
-    CHECK(r.err.find("more than a") != std::string::npos);  // the size check, not a CRC error
+    CHECK(r.err.find("exceeds what the data can hold") != std::string::npos);  // the size check, not a CRC error
   }
 }
 
