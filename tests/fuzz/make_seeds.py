@@ -117,6 +117,6 @@ ortho = {"width": 64, "height": 64, "K": [[32, 0.5, 32], [0, 32, 32], [0, 0, 1]]
          "R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "t": [0.25, -1e-3, 10], "orthographic": True}
 put("fuzz_camera_json", "orthographic.json", json.dumps(ortho) + "\n")
 put("fuzz_camera_json", "extra_fields.json",
-    '{"comment": "extra fields are ignored", "width": 1, "height": 1048576, "orthographic": false,\n'
+    '{"comment": "extra fields are ignored", "width": 1, "height": 16384, "orthographic": false,\n'
     ' "K": [[1e3, 0, 0.5], [0, 1e3, 0.5], [0, 0, 1.0]], "R": [[1,0,0],[0,1,0],[0,0,1]],\n'
     ' "t": [-1.5e-7, 2E+2, 3], "names": ["a", "\\u00e9", null, {"x": [1, 2.5, true]}]}\n')
