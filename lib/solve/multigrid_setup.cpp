@@ -215,13 +215,15 @@ Level fineLevel(const cv::Mat& kind) {
 
 namespace {
 
-// Weight of the face to the east / south neighbour when both cells are free (0 otherwise).
+// Weight of the face to the east / south neighbour when both cells are free (0 otherwise;
+// also for a cell outside the level: the last row / column of an odd-sized level's coarse
+// block has no children there, found by AddressSanitizer).
 float freeFaceE(const Level& L, int x, int y) {
-  if (x + 1 >= L.w || L.kind.at<std::uint8_t>(y, x) != kFree || L.kind.at<std::uint8_t>(y, x + 1) != kFree) return 0.f;
+  if (y >= L.h || x + 1 >= L.w || L.kind.at<std::uint8_t>(y, x) != kFree || L.kind.at<std::uint8_t>(y, x + 1) != kFree) return 0.f;
   return L.fine ? 1.f : L.coef.at<cv::Vec4f>(y, x)[0];
 }
 float freeFaceS(const Level& L, int x, int y) {
-  if (y + 1 >= L.h || L.kind.at<std::uint8_t>(y, x) != kFree || L.kind.at<std::uint8_t>(y + 1, x) != kFree) return 0.f;
+  if (x >= L.w || y + 1 >= L.h || L.kind.at<std::uint8_t>(y, x) != kFree || L.kind.at<std::uint8_t>(y + 1, x) != kFree) return 0.f;
   return L.fine ? 1.f : L.coef.at<cv::Vec4f>(y, x)[1];
 }
 
