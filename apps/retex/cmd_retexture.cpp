@@ -20,6 +20,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/memory.h"
 #include "core/summary.h"
 #include "io/exr.h"
 #include "io/image.h"
@@ -172,6 +173,10 @@ void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o)
   rgb.channels = 3;
   rgb.keep_alpha = false;
   const cv::Mat image = readFor("--image", [&] { return io::readImage(o.image, rgb); });
+  // A coarse bound of the stages' working images per photo pixel (ROI, normals, the u and v
+  // fields and their multigrid levels, shading, the output), checked before any of them.
+  checkHostMemory(std::uint64_t(image.total()) * 160,
+                  fmt::format("retexturing the {}x{} photo", image.cols, image.rows), "--image");
   const cv::Mat texture = readFor("--texture", [&] { return io::readImage(o.texture, rgb); });
   rt::RetextureOptions opt;
   opt.texture_scale = o.texture_scale;

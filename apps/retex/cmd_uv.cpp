@@ -17,6 +17,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
+#include "core/memory.h"
 #include "core/summary.h"
 #include "geom/uv_charts.h"
 #include "io/export.h"
@@ -137,6 +138,11 @@ void runUv(const CommonFlags& flags, const UvCommandOptions& options) {
   Summary summary("uv");
   Stopwatch total, sw;
   io::Mesh mesh = io::readMesh(options.mesh);
+  // The preview (RGBA float, then 8-bit) is the largest image uv makes; the charts scale
+  // with the mesh, which is already in memory.
+  if (!options.preview.empty())
+    checkHostMemory(std::uint64_t(options.preview_size) * std::uint64_t(options.preview_size) * 20,
+                    fmt::format("the {}^2 UV layout preview", options.preview_size), "--preview-size");
   summary.addTiming("load_mesh", sw.ms());
   if (!io::isManifold(mesh))
     log().warn("mesh is not manifold ({}); non-manifold edges become chart boundaries ({})", io::manifoldReport(mesh),

@@ -398,6 +398,18 @@ TEST_CASE("hardening: memory is checked before it is spent", "[cli][hardening]")
     CHECK(kb < 1000L * 1000);
     CHECK(io::readImage(dir / "big.png").cols == 8192);
   }
+  SECTION("retexture image, uv, synth and inpaint estimate before they start") {
+    for (const char* args : {"retexture image --image image.png --mask mask.png --texture image.png -o t.png",
+                             "uv --mesh cube.obj -o u.obj --preview u.png", "synth --exemplar image.png --size 512x512 -o s.png",
+                             "inpaint --image image.png --mask mask.png -o i.png"}) {
+      INFO(args);
+      const CommandResult r = retexEnvIn(dir, "RETEX_HOST_MEM_LIMIT=100K", std::string(args) + " --quiet");
+      INFO(r.err);
+      CHECK(r.exit_code == 1);
+      CHECK(r.err.find("of host memory; 100.0 KiB available (RETEX_HOST_MEM_LIMIT)") != std::string::npos);
+    }
+    CHECK(hiddenFiles(dir).empty());
+  }
   SECTION("an injected small device is refused with the size and the limit") {
     const CommandResult r = retexEnvIn(dir, "RETEX_DEVICE_MEM_LIMIT=1M",
                                        "render --mesh cube.obj --view 0 --size 1024x1024 -o d.png --quiet");

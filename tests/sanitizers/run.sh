@@ -1,17 +1,16 @@
 #!/usr/bin/env bash
-# The whole CTest suite under AddressSanitizer + UndefinedBehaviorSanitizer (issue 18 item 6).
-# Not part of .ci/run (it takes well over an hour on 2 cores). Usage:
-#   tests/sanitizers/run.sh [build-dir]        (default: build-asan)
+# The whole CTest suite under AddressSanitizer + UndefinedBehaviorSanitizer (issue 18 item 6,
+# docs/testing.md). Not part of .ci/run: on 2 cores the build takes ~55 min and the suite ~22.
+#   tests/sanitizers/run.sh [build-dir] [ctest args...]      (default build dir: build-asan)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 BUILD="${1:-$ROOT/build-asan}"
+shift || true
 cmake -S "$ROOT" -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRETEX_SANITIZE=address,undefined \
       -DRETEX_BUILD_BENCH=OFF >/dev/null
 cmake --build "$BUILD" -j "$(nproc)"
-# PoCL's kernels run in JIT-compiled code that ASan cannot see into; its CPU device needs
-# the address space ASan reserves, so no RLIMIT_AS tests change meaning (they run in a
-# child under `ulimit -v`, which ASan's shadow memory cannot live under: see docs/testing.md).
-export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:halt_on_error=1:detect_odr_violation=0:allocator_may_return_null=1"
+# Leak checking on, the first error fatal. allocator_may_return_null: the memory tests ask
+# for more than exists on purpose and expect a clean error, not ASan's allocation abort.
+export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:allocator_may_return_null=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-export LSAN_OPTIONS="suppressions=$ROOT/tests/sanitizers/lsan.supp:print_suppressions=0"
-ctest --test-dir "$BUILD" --output-on-failure -j "$(nproc)" "$@"
+ctest --test-dir "$BUILD" --output-on-failure -j "$(nproc)" --timeout 1500 "$@"
