@@ -50,14 +50,6 @@ const char* kCubeObj =
     "g body\nf 1/1 4/4 3/3 2/2\nf 1/1 2/2 6/3 5/4\nf 2/1 3/2 7/3 6/4\nf 3/1 4/2 8/3 7/4\nf 4/1 1/2 5/3 8/4\n"
     "g lid\nf 5/1 6/2 7/3 8/4\n";
 
-fs::path writeTransferScene(const fs::path& dir, int size = 128) {
-  const TransferScene s = transferScene(size);
-  io::writeImage(dir / "photo.png", s.photo);
-  io::writeMesh(dir / "chair.obj", s.mesh);
-  geom::writeCamera(dir / "camera.json", s.camera);
-  return dir;
-}
-
 // A folder with small inputs of every kind: a 48x40 texture-like image, a mask with a hole,
 // a cube with UVs.
 fs::path writeInputs(const std::string& tag) {
@@ -156,7 +148,7 @@ TEST_CASE("hardening: convert into a folder names the problem", "[cli][hardening
 }
 
 TEST_CASE("hardening: transfer and propagate refuse an output folder holding their inputs", "[cli][hardening]") {
-  const fs::path dir = writeTransferScene(freshTempDir("hard_transfer_inputs"));
+  const fs::path dir = writeTransferScene(freshTempDir("hard_transfer_inputs"), 128);
   REQUIRE(retexIn(dir, std::string(kTransfer) + " -o prev" + kFast).exit_code == 0);
   // Inputs read from inside the previous output, written back over it.
   for (const char* f : {"photo.png", "chair.obj", "camera.json"})
@@ -178,7 +170,7 @@ TEST_CASE("hardening: transfer and propagate refuse an output folder holding the
 }
 
 TEST_CASE("hardening: a folder output replaces only what it writes; --clean empties it", "[cli][hardening]") {
-  const fs::path dir = writeTransferScene(freshTempDir("hard_merge"));
+  const fs::path dir = writeTransferScene(freshTempDir("hard_merge"), 128);
   REQUIRE(retexIn(dir, std::string(kTransfer) + " -o out" + kFast).exit_code == 0);
   {
     io::Mesh m = io::readMesh(dir / "chair.obj");
@@ -221,7 +213,7 @@ TEST_CASE("hardening: a folder output replaces only what it writes; --clean empt
 
 TEST_CASE("hardening: SIGINT and SIGTERM at each stage of transfer leave no trace and the previous output intact",
           "[cli][hardening]") {
-  const fs::path dir = writeTransferScene(freshTempDir("hard_interrupt"));
+  const fs::path dir = writeTransferScene(freshTempDir("hard_interrupt"), 128);
   REQUIRE(retexIn(dir, std::string(kTransfer) + " -o out" + kFast).exit_code == 0);
   const std::string before = readBytes(dir / "out" / "summary.json");
   struct Case {
@@ -250,7 +242,7 @@ TEST_CASE("hardening: SIGINT and SIGTERM at each stage of transfer leave no trac
 
 TEST_CASE("hardening: every long command stops at a named point with 130 / 143 and keeps a previous output",
           "[cli][hardening]") {
-  const fs::path dir = writeTransferScene(writeInputs("hard_interrupt_all"));
+  const fs::path dir = writeTransferScene(writeInputs("hard_interrupt_all"), 128);
   REQUIRE(retexIn(dir, std::string(kTransfer) + " -o tout" + kFast).exit_code == 0);
   struct Case {
     std::string args, point, sig, output;
@@ -293,7 +285,7 @@ TEST_CASE("hardening: every long command stops at a named point with 130 / 143 a
 }
 
 TEST_CASE("hardening: a SIGKILLed run's temporaries are removed by the next run", "[cli][hardening]") {
-  const fs::path dir = writeTransferScene(freshTempDir("hard_kill"));
+  const fs::path dir = writeTransferScene(freshTempDir("hard_kill"), 128);
   REQUIRE(retexIn(dir, std::string(kTransfer) + " -o out" + kFast).exit_code == 0);
   const std::string before = readBytes(dir / "out" / "summary.json");
   SECTION("killed while writing its staged folder") {

@@ -21,14 +21,6 @@ namespace {
 
 const char* kFast = " --texture-size 128 --lights 36 --shadow-map-size 256 --patch-grid 20 --quiet";
 
-fs::path writeTransferScene(const fs::path& dir, int size = 160) {
-  const TransferScene s = transferScene(size);
-  io::writeImage(dir / "photo.png", s.photo);
-  io::writeMesh(dir / "chair.obj", s.mesh);
-  geom::writeCamera(dir / "camera.json", s.camera);
-  return dir;
-}
-
 }  // namespace
 
 TEST_CASE("cli transfer: --help shows an example", "[cli]") {
@@ -40,7 +32,7 @@ TEST_CASE("cli transfer: --help shows an example", "[cli]") {
 }
 
 TEST_CASE("cli transfer: writes the output layout", "[cli]") {
-  const fs::path dir = writeTransferScene(freshTempDir("cli_transfer"));
+  const fs::path dir = writeTransferScene(freshTempDir("cli_transfer"), 160);
   const CommandResult r = retexIn(dir, std::string("transfer --image photo.png --shape chair.obj --camera camera.json "
                                                    "--keep-intermediates stages -o out/ --json") + kFast);
   INFO(r.err);

@@ -4,6 +4,7 @@
 // textured with a real texture (../shared/data/textures, when present) or a generated
 // weave, Lambert-lit by one light plus ambient in linear RGB, seen by a known camera.
 #include <cmath>
+#include <filesystem>
 #include <string>
 
 #include <opencv2/imgproc.hpp>
@@ -11,6 +12,7 @@
 #include "geom/camera.h"
 #include "geom/raster.h"
 #include "io/image.h"
+#include "io/mesh_io.h"
 #include "pipelines/transfer/illumination.h"
 #include "pipelines/transfer/pipeline.h"
 #include "pipelines/transfer/transfer_fixtures.h"
@@ -86,6 +88,15 @@ inline TransferScene transferScene(int size = 256, bool point_light = false, con
   }
   s.photo = shadedPhoto(maps, s.texture, s.texels_per_uv, shade);
   return s;
+}
+
+// Writes the scene as the CLI takes it: dir/photo.png, dir/chair.obj, dir/camera.json.
+inline std::filesystem::path writeTransferScene(const std::filesystem::path& dir, int size) {
+  const TransferScene s = transferScene(size);
+  io::writeImage(dir / "photo.png", s.photo);
+  io::writeMesh(dir / "chair.obj", s.mesh);
+  geom::writeCamera(dir / "camera.json", s.camera);
+  return dir;
 }
 
 }  // namespace retex::test
