@@ -5,6 +5,7 @@ retex_embed_blobs(RETEX_SAMPLE_BLOBS retex::sample::detail ${RETEX_SAMPLE_DIR} $
 add_executable(retex
   main.cpp
   cli_common.cpp
+  mesh_flags.cpp
   cmd_convert.cpp
   cmd_demo.cpp
   demo_pipelines.cpp

@@ -2,7 +2,9 @@
 // (.obj .ply .off), mesh -> textured export (.glb, or .obj + .mtl with --textured).
 // Formats come from the extensions. Every output is written atomically by lib/io,
 // so a failed conversion leaves no OUT behind.
+#include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -10,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "cli_common.h"
+#include "mesh_flags.h"
 #include "commands.h"
 #include "core/error.h"
 #include "core/fs.h"
@@ -17,6 +20,7 @@
 #include "io/export.h"
 #include "io/image.h"
 #include "io/mesh_io.h"
+#include "io/mtl.h"
 
 namespace retex::app {
 
@@ -26,7 +30,36 @@ struct ConvertOptions {
   std::string input, output;
   bool textured = false;     // --textured: .obj output goes through exportObj (OBJ + MTL)
   bool sixteen_bit = false;  // --16bit: PNG / TIFF output with 16 bits per channel
+  std::string up = "auto";   // --up: the mesh's up, written as glTF +Y in a .glb (auto: detected)
+  bool up_given = false;
+  bool raw = false;          // --raw: image values as they are (no sRGB <-> linear conversion)
+  bool tonemap = false;      // --tonemap: HDR -> 8/16-bit through Reinhard x / (1 + x) instead of clipping
 };
+
+bool isExr(const fs::path& p) {
+  std::string ext = p.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".exr";
+}
+
+// sRGB <-> linear light on the colour channels (alpha, the 2nd of gray+alpha or the 4th, is linear already).
+cv::Mat convertTransfer(const cv::Mat& image, bool to_linear) {
+  cv::Mat out = image.clone();
+  const int n = out.channels(), colour = n == 4 ? 3 : n == 2 ? 1 : n;
+  for (int y = 0; y < out.rows; ++y) {
+    float* row = out.ptr<float>(y);
+    for (int x = 0; x < out.cols; ++x)
+      for (int c = 0; c < colour; ++c) {
+        float& v = row[x * n + c];
+        if (!std::isfinite(v)) continue;
+        if (to_linear)
+          v = v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
+        else
+          v = v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
+      }
+  }
+  return out;
+}
 
 std::string lowerExtension(const fs::path& p) {
   std::string ext = p.extension().string();
@@ -60,11 +93,50 @@ void runConvert(const CommonFlags& flags, const ConvertOptions& options) {
     throw InvalidInput(fmt::format("cannot convert {} to {}", extensionOf(in), extensionOf(out)), out.string());
   }
   checkOutputSparesInputs(out, out.string(), {{in, "file"}});
+  RETEX_CHECK_INPUT(!options.up_given || out_ext == ".glb", "--up",
+                    "--up applies only to a .glb output (glTF is +Y up; other formats keep the input's frame)");
 
   nlohmann::json summary = {{"input", in.string()}, {"output", out.string()}};
   std::vector<std::string> written{out.string()};
+  RETEX_CHECK_INPUT(!(options.raw && !image_out), "--raw", "--raw applies only to image conversions");
+  RETEX_CHECK_INPUT(!(options.tonemap && !(image_out && isExr(in) && !isExr(out))), "--tonemap",
+                    "--tonemap applies only to EXR -> PNG / JPEG / TIFF");
+  RETEX_CHECK_INPUT(!(options.raw && options.tonemap), "--tonemap", "--tonemap applies only without --raw");
   if (image_out) {
-    const cv::Mat image = io::readImage(in);
+    cv::Mat image = io::readImage(in);
+    // PNG / JPEG / TIFF hold sRGB-encoded values, EXR linear light (as Blender, ImageMagick
+    // and OpenEXR's tools read them): convert between the two unless --raw.
+    std::string transfer = "none";
+    if (!options.raw && isExr(in) != isExr(out)) {
+      if (isExr(out)) {
+        image = convertTransfer(image, true);
+        transfer = "srgb_to_linear";
+      } else {
+        const int n = image.channels(), colour = n == 4 ? 3 : n == 2 ? 1 : n;
+        size_t above = 0, total = 0;
+        double peak = 0;
+        for (int y = 0; y < image.rows; ++y) {
+          float* row = image.ptr<float>(y);
+          for (int x = 0; x < image.cols; ++x)
+            for (int c = 0; c < colour; ++c) {
+              float& v = row[x * n + c];
+              ++total;
+              if (std::isfinite(v) && v > 1) {
+                ++above;
+                peak = std::max(peak, double(v));
+              }
+              if (options.tonemap && std::isfinite(v) && v > 0) v = v / (1 + v);
+            }
+        }
+        if (above > 0 && !options.tonemap)
+          log().warn("{:.2f}% of the values are above 1 (peak {:.3g}): clipped in {} (--tonemap compresses them)",
+                     100.0 * double(above) / double(total), peak, out.string());
+        image = convertTransfer(image, false);
+        transfer = options.tonemap ? "reinhard_then_linear_to_srgb" : "linear_to_srgb";
+        summary["clipped_share"] = options.tonemap ? 0.0 : double(above) / double(std::max<size_t>(total, 1));
+      }
+    }
+    summary["transfer"] = transfer;
     io::ImageWriteOptions wo;
     wo.sixteen_bit = options.sixteen_bit;
     io::writeImage(out, image, wo);
@@ -74,13 +146,38 @@ void runConvert(const CommonFlags& flags, const ConvertOptions& options) {
     summary["channels"] = image.channels();
   } else {
     const io::Mesh mesh = io::readMesh(in);
+    // What the output cannot hold is said, not silently dropped.
+    std::vector<std::string> notes;
+    if (out_ext == ".off") {
+      if (mesh.partCount() > 1) notes.push_back(fmt::format("OFF holds no parts: the {} parts become one", mesh.partCount()));
+      if (mesh.has_uvs) notes.push_back("OFF holds no UVs: they are dropped");
+      if (mesh.has_normals) notes.push_back("OFF holds no normals: they are dropped");
+    }
+    if (out_ext == ".ply" && mesh.has_normals) {
+      bool per_corner = false;
+      for (auto h : mesh.tri.halfedges())
+        if (!mesh.tri.is_boundary(h) && (mesh.tri.normal(h) - mesh.tri.normal(mesh.tri.to_vertex_handle(h))).norm() > 1e-6f)
+          per_corner = true;
+      if (per_corner) notes.push_back("PLY holds one normal per vertex: the file's corner normals are averaged");
+    }
+    if (mesh_out && lowerExtension(in) == ".obj" && !io::objMaterialLibraries(readFile(in)).empty())
+      notes.push_back(fmt::format("the materials (mtllib) are not carried into {}: convert to .glb, or .obj with "
+                                  "--textured", out_ext));
     if (mesh_out) {
       io::writeMesh(out, mesh);
       summary["kind"] = "mesh";
     } else {
-      const auto materials = io::defaultMaterials(mesh);
+      // A textured OBJ keeps its materials (Kd, d, map_Kd) in the export.
+      auto materials = lowerExtension(in) == ".obj" ? io::objMaterials(in, mesh, notes) : io::defaultMaterials(mesh);
+      int textured = 0;
+      for (const auto& m : materials) textured += m.texture.empty() ? 0 : 1;
+      summary["textured_parts"] = textured;
       if (out_ext == ".glb") {
-        io::exportGlb(out, mesh, materials);
+        const ResolvedUp up = resolveUp(options.up, mesh, in.string());
+        io::ExportOptions eo;
+        eo.up = up.up;
+        io::exportGlb(out, mesh, materials, eo);
+        summary.update(up.json());
       } else {
         io::exportObj(out, mesh, materials);
         written.push_back((out.parent_path() / (out.stem().string() + ".mtl")).string());
@@ -91,6 +188,8 @@ void runConvert(const CommonFlags& flags, const ConvertOptions& options) {
     summary["faces"] = mesh.faceCount();
     summary["parts"] = mesh.part_names;
     summary["has_uvs"] = mesh.has_uvs;
+    for (const std::string& n : notes) log().warn("{} ({})", n, in.string());
+    summary["dropped"] = notes;
   }
   summary["written"] = written;
   log().info("converted {} -> {}", in.string(), out.string());
@@ -115,7 +214,13 @@ void addConvertCommand(CLI::App& app) {
       ->required();
   cmd->add_flag("--textured", options->textured, "Mesh to .obj: write OBJ + MTL (materials per part)");
   cmd->add_flag("--16bit", options->sixteen_bit, "PNG / TIFF output: 16 bits per channel");
-  cmd->callback([flags, options] { runConvert(*flags, *options); });
+  addUpFlag(cmd, options->up, "A .glb is written turned so that it is glTF's +Y");
+  cmd->add_flag("--raw", options->raw, "Images: copy the values as they are (no sRGB <-> linear conversion with EXR)");
+  cmd->add_flag("--tonemap", options->tonemap, "EXR -> PNG/JPEG/TIFF: compress values above 1 (Reinhard) instead of clipping");
+  cmd->callback([flags, options, cmd] {
+    options->up_given = cmd->get_option("--up")->count() > 0;
+    runConvert(*flags, *options);
+  });
 }
 
 }  // namespace retex::app

@@ -95,14 +95,17 @@ cv::Mat labPreview(const cv::Mat& lab) {
 
 void runDemo(const CommonFlags& flags, const DemoOptions& options) {
   applyCommonFlags(flags);
-  const fs::path out = fs::absolute(options.out_dir);
+  const fs::path final_out = fs::absolute(options.out_dir);
   auto ctx = openContext(flags);  // before creating anything: a bad --device leaves no empty output dir
-  ensureDirectory(out);
+  // Everything is written into a hidden sibling and moved into place at the end, so an
+  // interrupted or failed demo leaves no partial folder and a previous demo output intact.
+  StagedDir staged(final_out, "-o");
+  const fs::path out = staged.create();
   Summary summary("demo");
   summary.json()["device"] = deviceJson(ctx->info());
   summary.json()["inputs"] = {{"sample", "pello_permissive/photo.png (bundled, see apps/retex/sample/ATTRIBUTION.md)"}};
-  summary.json()["options"] = {{"seed", flags.seed}, {"out_dir", out.string()}};
-  log().info("demo on {} -> {}", ctx->info().label(), out.string());
+  summary.json()["options"] = {{"seed", flags.seed}, {"out_dir", final_out.string()}};
+  log().info("demo on {} -> {}", ctx->info().label(), final_out.string());
 
   Progress progress("demo", 6);
   auto save = [&](const std::string& role, const std::string& file, const cv::Mat& img) {
@@ -170,11 +173,12 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
   progress.advance();
   runDemoPipelines(*ctx, photo, flags.seed, out, summary, save);
   progress.advance();
-  runDemoTransfer(*ctx, photo, flags.seed, out, summary);
+  runDemoTransfer(*ctx, photo, flags.seed, out, final_out, summary);
   progress.advance();
   ctx->finish();
   summary.addOutput("summary", "summary.json");
   summary.write(out / "summary.json");
+  staged.commit();
   progress.advance();
   progress.finish();
 
@@ -182,7 +186,7 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
     std::cout << summary.json().dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   } else {
     const auto& q = summary.json()["quality"];
-    std::printf("retex demo: wrote %zu files to %s\n", summary.json()["outputs"].size(), out.string().c_str());
+    std::printf("retex demo: wrote %zu files to %s\n", summary.json()["outputs"].size(), final_out.string().c_str());
     std::printf("  device: %s\n", ctx->info().label().c_str());
     for (auto it = summary.json()["timings_ms"].begin(); it != summary.json()["timings_ms"].end(); ++it)
       std::printf("  %-16s %8.1f ms\n", it.key().c_str(), it.value().get<double>());
@@ -199,7 +203,7 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
                 summary.json()["propagate_max_ms_per_mesh"].get<double>());
     std::printf("  look at: transfer/renders/estimated_view.png transfer/shape.glb propagate/*/renders/novel_view.png\n"
                 "           synth_quilt.png retexture.png inpaint.png render_novel_view.png\n");
-    std::printf("  summary: %s\n", (out / "summary.json").string().c_str());
+    std::printf("  summary: %s\n", (final_out / "summary.json").string().c_str());
   }
 }
 

@@ -48,6 +48,7 @@
 #include "geom/shading.h"
 #include "geom/textured.h"
 #include "geom/views.h"
+#include "mesh_flags.h"
 #include "io/exr.h"
 #include "io/image.h"
 #include "io/mesh_io.h"
@@ -74,6 +75,9 @@ struct RenderOptions {
   bool lights_given = false;   // --lights was on the command line
   bool no_shadows = false;     // --no-shadows: shading basis without cast shadows
   bool ambient_occlusion = false;  // --ambient-occlusion: multiply the basis by ambient occlusion
+  std::string up = "auto";     // --up: the mesh's up, shown up on screen in --view (auto: detected)
+  bool up_given = false;       // --up was on the command line
+  double crease_angle = io::kDefaultCreaseAngleDeg;  // --crease-angle: corner normals of meshes without normals
   // Throws InvalidInput naming the flag for missing / conflicting / malformed values.
   void check() const;
 };
@@ -106,6 +110,8 @@ void RenderOptions::check() const {
   RETEX_CHECK_INPUT(!mesh.empty(), "--mesh", "a mesh is required");
   RETEX_CHECK_INPUT(!output.empty(), "-o", "an output file is required");
   RETEX_CHECK_INPUT(camera.empty() == view_given, "--camera", "give exactly one of --camera and --view");
+  RETEX_CHECK_INPUT(!(up_given && !camera.empty()), "--up",
+                    "--up applies only to --view (a camera file fixes the orientation itself)");
   if (view_given)
     RETEX_CHECK_INPUT(view >= 0 && view < geom::kViewCount, "--view", "view must be 0..{}, got {}",
                       geom::kViewCount - 1, view);
@@ -268,7 +274,8 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
   // Inputs first (bad input before any device work or output); none may be overwritten.
   checkOutputSparesInputs(out, "-o", {{options.mesh, "--mesh"}, {options.camera, "--camera"}, {options.texture, "--texture"}});
   Stopwatch sw;
-  const io::Mesh mesh = io::readMesh(options.mesh);
+  io::Mesh mesh = io::readMesh(options.mesh);
+  applyCreaseAngle(mesh, options.crease_angle);
   summary.addTiming("load_mesh", sw.ms());
   cv::Mat texture;
   if (!options.texture.empty()) {
@@ -281,6 +288,7 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
     log().warn("mesh has no UVs: channels u and v are written as 0 ({})", options.mesh);
 
   geom::Camera cam;
+  ResolvedUp up;  // --view only
   if (!options.camera.empty()) {
     cam = geom::readCamera(options.camera);
     if (!options.size.empty()) {
@@ -291,6 +299,8 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
     geom::ViewOptions vo;
     if (!options.size.empty()) std::tie(vo.width, vo.height) = parseSize(options.size);
     vo.orthographic = options.orthographic;
+    up = resolveUp(options.up, mesh, options.mesh);
+    vo.up = up.up;
     cam = geom::viewCamera(mesh, options.view, vo);
   }
   cam.check("camera");
@@ -414,7 +424,10 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
                {"vertices", mesh.vertexCount()},
                {"parts", mesh.part_names},
                {"has_uvs", mesh.has_uvs},
-               {"manifold", io::isManifold(mesh)}};
+               {"manifold", io::isManifold(mesh)},
+               {"normals", mesh.has_normals ? "file" : "crease"},
+               {"crease_angle", mesh.crease_angle_deg}};
+  if (options.view_given) j.update(up.json());
   j["camera"] = geom::cameraToJson(cam);
   if (options.view_given) j["view"] = options.view;
   j["width"] = cam.width;
@@ -468,9 +481,12 @@ void addRenderCommand(CLI::App& app) {
                   "Shading basis of N lights (Wang et al.): PNG lit by all of them, EXR channels shading.000...");
   cmd->add_flag("--no-shadows", options->no_shadows, "With --lights: no cast shadows");
   cmd->add_flag("--ambient-occlusion", options->ambient_occlusion, "With --lights: multiply by ambient occlusion (EXR adds ao)");
-  cmd->callback([flags, options, view, lights] {
+  addUpFlag(cmd, options->up, "With --view: shown up on screen");
+  addCreaseFlag(cmd, options->crease_angle);
+  cmd->callback([flags, options, view, lights, cmd] {
     options->view_given = view->count() > 0;
     options->lights_given = lights->count() > 0;
+    options->up_given = cmd->get_option("--up")->count() > 0;
     runRender(*flags, *options);
   });
 }

@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "cli_common.h"
+#include "mesh_flags.h"
 #include "commands.h"
 #include "core/error.h"
 #include "core/fs.h"
@@ -35,33 +36,12 @@ struct TransferCommandOptions {
   std::string output;              // -o
   int texture_size = 2048;         // --texture-size
   std::string keep_intermediates;  // --keep-intermediates
-  std::string up = "0,0,1";        // --up
+  std::string up = "auto";         // --up (auto: detected from S, or from the collection's first mesh)
   int lights = 100;                // --lights
   int patch_grid = 50;             // --patch-grid
   int shadow_map_size = 1024;      // --shadow-map-size
   bool clean = false;              // --clean
 };
-
-cv::Vec3d parseUp(const std::string& text) {
-  std::stringstream ss(text);
-  std::string item;
-  std::vector<double> v;
-  while (std::getline(ss, item, ',')) {
-    size_t used = 0;
-    double x = 0;
-    try {
-      x = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    RETEX_CHECK_INPUT(used > 0 && std::isfinite(x), "--up", "expected three numbers x,y,z, got '{}'", text);
-    v.push_back(x);
-  }
-  RETEX_CHECK_INPUT(v.size() == 3, "--up", "expected three numbers x,y,z, got '{}'", text);
-  const cv::Vec3d r(v[0], v[1], v[2]);
-  RETEX_CHECK_INPUT(cv::norm(r) > 1e-12, "--up", "direction must not be zero");
-  return r;
-}
 
 std::string flagOf(const std::string& subject) {
   if (subject == "image" || subject == "mask") return "--image";
@@ -86,8 +66,7 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
   RETEX_CHECK_INPUT(c.patch_grid >= 1 && c.patch_grid <= 1000, "--patch-grid", "must be 1..1000, got {}", c.patch_grid);
   transfer::TransferOptions o;
   o.texture_size = c.texture_size;
-  o.up = parseUp(c.up);
-  o.view.up = o.up;
+  if (c.up != "auto") o.up = o.view.up = parseUpDirection(c.up);  // else detected below
   o.seed = flags.seed;
   o.shading.lights = c.lights;
   o.patches.grid = c.patch_grid;
@@ -100,6 +79,7 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
   checkOutputSparesInputs(c.output, "-o", inputs);
   checkOutputSparesInputs(c.keep_intermediates, "--keep-intermediates", inputs);
   o.inputs = {{"image", c.image}, {"shape", c.shape}, {"camera", c.camera.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.camera)}};
+  o.inputs["up_source"] = c.up == "auto" ? "detected" : "--up";
 
   const cv::Mat photo = io::readImage(c.image);
   RETEX_CHECK_INPUT(photo.channels() == 3 || photo.channels() == 4, "--image", "photo must be RGB or RGBA, got {} channel(s)",
@@ -120,6 +100,16 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
     }
     cv::Mat rgb = photo;
     if (photo.channels() == 4) cv::cvtColor(photo, rgb, cv::COLOR_RGBA2RGB);
+    if (c.up == "auto") {
+      // A collection is co-aligned: its first mesh (sorted by name) tells its up.
+      std::vector<fs::path> files;
+      try {
+        files = transfer::collectionMeshes(c.collection);
+      } catch (const InvalidInput& e) {
+        throw InvalidInput(e.message(), "--collection");
+      }
+      o.up = o.view.up = resolveUp(c.up, io::readMesh(files.front()), files.front().string()).up;
+    }
     transfer::RetrievalResult rr;
     try {
       rr = transfer::retrieveShapeFromFolder(*ctx, c.collection, mask, rgb, o.view);
@@ -136,6 +126,7 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
   }
   o.inputs["shape"] = shape_path;
   const io::Mesh mesh = io::readMesh(shape_path);
+  if (c.up == "auto" && c.collection.empty()) o.up = o.view.up = resolveUp(c.up, mesh, shape_path).up;
   transfer::TransferResult r;
   try {
     r = transfer::runTransfer(*ctx, photo, mesh, cam.get(), o, c.output);
@@ -257,7 +248,7 @@ void addTransferCommand(CLI::App& app) {
   cmd->add_option("-o,--output", options->output, "Output folder")->required();
   cmd->add_option("--texture-size", options->texture_size, "Side of each material group's base texture (default 2048)");
   cmd->add_option("--keep-intermediates", options->keep_intermediates, "Folder for every stage's intermediate results");
-  cmd->add_option("--up", options->up, "Mesh up direction x,y,z (UV up; shown up in the photo), default 0,0,1");
+  addUpFlag(cmd, options->up, "UV up (texture up on vertical faces), the view search's screen up, glTF +Y");
   cmd->add_option("--lights", options->lights, "Lights of the shading basis (default 100)");
   cmd->add_option("--patch-grid", options->patch_grid, "Seeds per side of the patch grid (default 50)");
   cmd->add_option("--shadow-map-size", options->shadow_map_size, "Shadow-map side of the shading basis (default 1024)");

@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "cli_common.h"
+#include "mesh_flags.h"
 #include "commands.h"
 #include "core/error.h"
 #include "core/fs.h"
@@ -35,7 +36,7 @@ struct UvCommandOptions {
   std::string output;           // -o: output mesh with UVs (.obj .ply .glb)
   double texels_per_unit = 0;   // --texels-per-unit: texels per unit surface length (0: automatic)
   int atlas_size = 1024;        // --atlas-size: target atlas side when --texels-per-unit is 0
-  std::string up = "0,1,0";     // --up: 3D direction mapped to +v
+  std::string up = "auto";      // --up: 3D direction mapped to +v (auto: detected from the mesh)
   std::string forward;          // --forward: used on faces nearly perpendicular to up (empty: automatic)
   double angle_limit = 66;      // --angle-limit: chart growth angle limit in degrees
   int margin = 2;               // --margin: texels between charts
@@ -98,7 +99,7 @@ geom::UvChartOptions chartOptions(const UvCommandOptions& c, std::uint64_t seed)
   geom::UvChartOptions o;
   o.texels_per_unit = c.texels_per_unit;
   o.auto_atlas_size = c.atlas_size;
-  o.up = parseVec3(c.up, "--up");
+  if (c.up != "auto") o.up = parseUpDirection(c.up);  // else resolved once the mesh is read
   if (!c.forward.empty()) o.forward = parseVec3(c.forward, "--forward");
   o.angle_limit_deg = c.angle_limit;
   o.margin = c.margin;
@@ -132,12 +133,14 @@ nlohmann::json chartJson(const geom::UvChart& c, const io::Mesh& mesh) {
 
 void runUv(const CommonFlags& flags, const UvCommandOptions& options) {
   applyCommonFlags(flags);
-  const geom::UvChartOptions co = chartOptions(options, flags.seed);
+  geom::UvChartOptions co = chartOptions(options, flags.seed);
   checkOutputSparesInputs(options.output, "-o", {{options.mesh, "--mesh"}});
   checkOutputSparesInputs(options.preview, "--preview", {{options.mesh, "--mesh"}});
   Summary summary("uv");
   Stopwatch total, sw;
   io::Mesh mesh = io::readMesh(options.mesh);
+  const ResolvedUp up = resolveUp(options.up, mesh, options.mesh);
+  co.up = up.up;
   // The preview (RGBA float, then 8-bit) is the largest image uv makes; the charts scale
   // with the mesh, which is already in memory.
   if (!options.preview.empty())
@@ -165,10 +168,13 @@ void runUv(const CommonFlags& flags, const UvCommandOptions& options) {
 
   sw.reset();
   const fs::path out(options.output);
-  if (lowerExt(out) == ".glb")
-    io::exportGlb(out, mesh, io::defaultMaterials(mesh));
-  else
+  if (lowerExt(out) == ".glb") {
+    io::ExportOptions eo;
+    eo.up = up.up;  // glTF is written +Y up
+    io::exportGlb(out, mesh, io::defaultMaterials(mesh), eo);
+  } else {
     io::writeMesh(out, mesh);
+  }
   if (!options.preview.empty()) io::writeImage(options.preview, geom::uvLayoutImage(mesh, atlas, options.preview_size));
   summary.addTiming("write", sw.ms());
   summary.addTiming("total", total.ms());
@@ -182,6 +188,7 @@ void runUv(const CommonFlags& flags, const UvCommandOptions& options) {
   j["options"] = {{"texels_per_unit", options.texels_per_unit},
                   {"atlas_size", options.atlas_size},
                   {"up", {co.up[0], co.up[1], co.up[2]}},
+                  {"up_source", up.source},
                   {"forward", {co.forwardDirection()[0], co.forwardDirection()[1], co.forwardDirection()[2]}},
                   {"angle_limit_deg", co.angle_limit_deg},
                   {"margin", co.margin},
@@ -222,7 +229,7 @@ void addUvCommand(CLI::App& app) {
           ->footer(
               "The atlas is W x H texels (printed, and in --json); a texture of that size has\n"
               "--texels-per-unit pixels per unit of surface length. Runs on the host (--device is unused).\n"
-              "Example:\n  retex uv --mesh chair.obj --texels-per-unit 512 --up 0,1,0 -o chair_uv.obj --preview layout.png\n"
+              "Example:\n  retex uv --mesh chair.obj --texels-per-unit 512 --up +y -o chair_uv.obj --preview layout.png\n"
               "  retex uv --mesh cup.ply --atlas-size 2048 --angle-limit 45 --margin 4 -o cup_uv.glb --json");
   addCommonFlags(cmd, *flags);
   cmd->add_option("--mesh", options->mesh, "Input mesh (.obj .ply .off)")->required();
@@ -231,7 +238,7 @@ void addUvCommand(CLI::App& app) {
                   "Texels per unit of surface length (default 0: chosen so the atlas is about --atlas-size wide)");
   cmd->add_option("--atlas-size", options->atlas_size, "Target atlas side in texels when --texels-per-unit is 0 (16..16384)")
       ->capture_default_str();
-  cmd->add_option("--up", options->up, "3D up direction x,y,z, mapped to +v")->capture_default_str();
+  addUpFlag(cmd, options->up, "Mapped to +v (texture up) on every chart; the .glb is written with it as glTF +Y");
   cmd->add_option("--forward", options->forward,
                   "Direction x,y,z used where a face is nearly perpendicular to up (default +z, or -y when up is z)");
   cmd->add_option("--angle-limit", options->angle_limit, "Chart angle limit in degrees (1..89)")->capture_default_str();

@@ -24,8 +24,9 @@ void runDemoPipelines(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t
 
 // The main job (demo_transfer.cpp): photo -> shape transfer of the sample into
 // out/transfer/, then propagation to two generated variants of the proxy (written to
-// out/collection/) into out/propagate/.
+// out/collection/) into out/propagate/. `out` is the demo's staging folder, `final_out`
+// where it will be once committed (what propagate's summary records as its source).
 void runDemoTransfer(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out,
-                     Summary& summary);
+                     const fs::path& final_out, Summary& summary);
 
 }  // namespace retex::app

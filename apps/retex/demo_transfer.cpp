@@ -37,7 +37,7 @@ io::Mesh variant(const io::Mesh& m, float sx, float taper, float sz, const std::
 }  // namespace
 
 void runDemoTransfer(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out,
-                     Summary& summary) {
+                     const fs::path& final_out, Summary& summary) {
   const io::Mesh shape = io::buildMesh(io::parseObj(sample::file("pello_permissive/proxy.obj"), "pello_permissive/proxy.obj"),
                                        {}, "pello_permissive/proxy.obj");
   const geom::Camera cam = geom::cameraFromJson(
@@ -72,7 +72,8 @@ void runDemoTransfer(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t 
     ensureDirectory(out / "collection");
     io::writeMesh(out / "collection" / "wide.obj", wide);
     io::writeMesh(out / "collection" / "tapered.obj", tall);
-    const transfer::TransferOutput from = transfer::loadTransferOutput(out / "transfer");
+    transfer::TransferOutput from = transfer::loadTransferOutput(out / "transfer");
+    from.dir = final_out / "transfer";  // where propagate's summary will find it once the demo is committed
     transfer::PropagateOptions po;
     po.seed = seed;
     const nlohmann::json j = transfer::runPropagate(

@@ -13,13 +13,17 @@ Summary::Summary(std::string command) {
   j_["outputs"] = nlohmann::json::object();
 }
 
-void Summary::addTiming(const std::string& stage, double ms) {
-  j_["timings_ms"][stage] = ms;
-  // Every stage's end is an interruption point ("<command>.<stage>", spaces as '_').
+std::string Summary::stagePoint(const std::string& stage) const {
   std::string point = j_["command"].get<std::string>() + "." + stage;
   for (char& c : point)
     if (c == ' ') c = '_';
-  stopPoint(point);
+  return point;
+}
+
+void Summary::addTiming(const std::string& stage, double ms) {
+  j_["timings_ms"][stage] = ms;
+  // Every stage's end is an interruption point ("<command>.<stage>", spaces as '_').
+  stopPoint(stagePoint(stage));
 }
 
 void Summary::addQuality(const std::string& name, double value) { j_["quality"][name] = value; }
@@ -31,7 +35,10 @@ void Summary::addOutput(const std::string& role, const std::filesystem::path& pa
 void Summary::write(const std::filesystem::path& path) const { writeFileAtomic(path, j_.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n"); }
 
 ScopedStage::ScopedStage(Summary& summary, std::string stage)
-    : summary_(summary), stage_(std::move(stage)), start_(std::chrono::steady_clock::now()) {}
+    : summary_(summary), stage_(std::move(stage)), start_(std::chrono::steady_clock::now()) {
+  // A scoped stage's start is its interruption point (the destructor must not throw).
+  stopPoint(summary_.stagePoint(stage_));
+}
 
 // Not addTiming(): a destructor must not throw Interrupted.
 ScopedStage::~ScopedStage() { summary_.json()["timings_ms"][stage_] = elapsedMs(); }

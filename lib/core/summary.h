@@ -23,12 +23,15 @@ class Summary {
   void addOutput(const std::string& role, const std::filesystem::path& path);
   // Writes summary.json-style output atomically.
   void write(const std::filesystem::path& path) const;
+  // "<command>.<stage>" with spaces as '_': the stage's stopPoint name.
+  std::string stagePoint(const std::string& stage) const;
 
  private:
   nlohmann::json j_;
 };
 
-// Measures one stage: `ScopedStage s(summary, "pyramid");` records on destruction.
+// Measures one stage: `ScopedStage s(summary, "pyramid");` records on destruction. Its
+// start is the stage's interruption point ("<command>.<stage>", like addTiming's end).
 class ScopedStage {
  public:
   ScopedStage(Summary& summary, std::string stage);

@@ -2,7 +2,7 @@
 add_library(retex_geom
   camera.cpp
   views.cpp
-  mesh_ops.cpp
+  mesh_ops.cpp up_axis.cpp
   raster.cpp raster_ref.cpp)
 target_link_libraries(retex_geom PUBLIC retex_cl retex_io)
 retex_warnings(retex_geom)

@@ -29,67 +29,12 @@ bool hasInt64Atomics(cl::Context& ctx) {
 }  // namespace detail
 
 std::vector<float> creaseCornerNormals(const io::Mesh& mesh, double crease_deg) {
-  RETEX_CHECK_ARG(std::isfinite(crease_deg) && crease_deg >= 0, "crease_angle", "crease angle must be >= 0 degrees, got {}",
-                  crease_deg);
-  const auto& tri = mesh.tri;
-  using FH = io::TriMesh::FaceHandle;
-  using HH = io::TriMesh::HalfedgeHandle;
-  auto faceNormal = [&](FH f) {
-    const OpenMesh::Vec3f n = tri.normal(f);
-    return cv::Vec3d(n[0], n[1], n[2]);
-  };
-  const double cos_crease = std::cos(std::min(crease_deg, 180.0) * CV_PI / 180.0);
-  // An edge is sharp when it is a boundary or its faces' normals differ by more than the crease.
-  auto sharp = [&](HH h) {
-    const HH o = tri.opposite_halfedge_handle(h);
-    if (tri.is_boundary(h) || tri.is_boundary(o)) return true;
-    if (crease_deg >= 180) return false;
-    return faceNormal(tri.face_handle(h)).dot(faceNormal(tri.face_handle(o))) < cos_crease;
-  };
-  // Corner angle at the vertex h points to, in h's face.
-  auto cornerAngle = [&](HH h) {
-    const auto p = tri.point(tri.to_vertex_handle(h));
-    const auto a = tri.point(tri.from_vertex_handle(h)) - p;
-    const auto b = tri.point(tri.to_vertex_handle(tri.next_halfedge_handle(h))) - p;
-    const double la = a.norm(), lb = b.norm();
-    if (!(la > 0 && lb > 0)) return 0.0;
-    return std::acos(std::clamp(double(a.dot(b)) / (la * lb), -1.0, 1.0));
-  };
+  const std::vector<OpenMesh::Vec3f> n = io::creaseNormals(mesh, crease_deg);
   std::vector<float> out;
   out.reserve(9 * mesh.faceCount());
-  for (auto f : tri.faces()) {
-    HH h = tri.halfedge_handle(f);
-    for (int i = 0; i < 3; ++i, h = tri.next_halfedge_handle(h)) {
-      // h points into the corner's vertex v. Walk the fan both ways from f: across
-      // next(h) (the edge leaving v in f) and across h itself, stopping at sharp edges.
-      cv::Vec3d sum = cornerAngle(h) * faceNormal(f);
-      const size_t valence_guard = 4096;
-      HH a = h;
-      bool closed = false;
-      for (size_t k = 0; k < valence_guard; ++k) {
-        const HH e = tri.next_halfedge_handle(a);
-        if (sharp(e)) break;
-        a = tri.opposite_halfedge_handle(e);  // into v, in the next face
-        if (a == h) {
-          closed = true;  // the whole fan is one smooth wedge
-          break;
-        }
-        sum += cornerAngle(a) * faceNormal(tri.face_handle(a));
-      }
-      if (!closed) {
-        HH b = h;
-        for (size_t k = 0; k < valence_guard; ++k) {
-          if (sharp(b)) break;
-          b = tri.prev_halfedge_handle(tri.opposite_halfedge_handle(b));  // into v, in the previous face
-          if (b == h || b == a) break;
-          sum += cornerAngle(b) * faceNormal(tri.face_handle(b));
-        }
-      }
-      const double len = cv::norm(sum);
-      const cv::Vec3d n = len > 0 && std::isfinite(len) ? sum / len : faceNormal(f);
-      for (int j = 0; j < 3; ++j) out.push_back(float(n[j]));
-    }
-  }
+  for (auto f : mesh.tri.faces())
+    for (auto h : mesh.tri.fh_range(f))
+      for (int j = 0; j < 3; ++j) out.push_back(n[size_t(h.idx())][j]);
   return out;
 }
 
@@ -104,12 +49,20 @@ MeshCorners flattenCorners(const io::Mesh& mesh, double crease_deg) {
   c.uvs.reserve(6 * n);
   c.parts.reserve(n);
   c.has_uvs = mesh.has_uvs;
+  RETEX_CHECK_ARG(crease_deg == kMeshNormals || crease_deg == kVertexNormals || (std::isfinite(crease_deg) && crease_deg >= 0),
+                  "crease_angle", "crease angle must be >= 0 degrees, got {}", crease_deg);
+  // Split again only where it changes something: no file normals and another crease.
+  std::vector<OpenMesh::Vec3f> split;
+  if (crease_deg >= 0 && !mesh.has_normals && crease_deg != mesh.crease_angle_deg)
+    split = io::creaseNormals(mesh, crease_deg);
   for (auto f : tri.faces()) {
     auto h = tri.halfedge_handle(f);
     for (int i = 0; i < 3; ++i) {
       const auto v = tri.to_vertex_handle(h);
       const auto& p = tri.point(v);
-      const auto& nv = tri.normal(v);
+      const auto& nv = crease_deg == kVertexNormals ? tri.normal(v)
+                       : !split.empty()            ? split[size_t(h.idx())]
+                                                   : tri.normal(h);
       for (int j = 0; j < 3; ++j) {
         c.positions.push_back(p[j]);
         c.normals.push_back(nv[j]);
@@ -121,7 +74,6 @@ MeshCorners flattenCorners(const io::Mesh& mesh, double crease_deg) {
     }
     c.parts.push_back(mesh.partOf(f));
   }
-  if (crease_deg >= 0 && !mesh.has_normals) c.normals = creaseCornerNormals(mesh, crease_deg);
   return c;
 }
 

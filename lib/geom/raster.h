@@ -60,16 +60,15 @@ struct MeshCorners {
   bool has_uvs = false;          // uvs came from the mesh (mesh.has_uvs)
   size_t faces() const { return parts.size(); }
 };
-// Corner normals: crease_deg < 0 takes each corner's vertex normal (the file's, or OpenMesh's
-// average over every face around the vertex). crease_deg >= 0 splits normals at creases
-// when the mesh has no file normals (mesh.has_normals false; file normals are kept): a
-// corner's normal is the corner-angle-weighted mean of the face normals of the faces around
-// its vertex reached from its own face without crossing a sharp edge (a boundary, or a
-// dihedral angle above crease_deg); 0 gives flat shading (face normals), 180 smooth.
-// Vertices are never duplicated (the normals are per corner).
+// Which corner normals flattenCorners takes (crease_deg):
+constexpr double kMeshNormals = -1;    // the mesh's corner normals (io/mesh.h: the file's, else split at mesh.crease_angle_deg)
+constexpr double kVertexNormals = -2;  // each corner's vertex normal (the file's averaged per vertex, or OpenMesh's average over every face around it)
+// crease_deg >= 0 splits the normals at that crease when the mesh has no file normals
+// (mesh.has_normals false; file normals are kept), the rule of io::creaseNormals: 0 gives
+// flat shading (face normals), 180 smooth. Vertices are never duplicated.
 // Throws InvalidInput("mesh has no faces") for an empty mesh.
-MeshCorners flattenCorners(const io::Mesh& mesh, double crease_deg = -1);
-// The corner normals above (9 floats per face, faces in mesh order) for crease_deg >= 0.
+MeshCorners flattenCorners(const io::Mesh& mesh, double crease_deg = kMeshNormals);
+// io::creaseNormals as corner normals (9 floats per face, faces in mesh order), crease_deg >= 0.
 std::vector<float> creaseCornerNormals(const io::Mesh& mesh, double crease_deg);
 
 // The mesh on the device, uploaded once for many renders (views, lights).
@@ -78,7 +77,7 @@ struct DeviceMesh {
   cl::Buffer parts;                    // int per face
   int faces = 0;
   bool has_uvs = false;
-  static DeviceMesh upload(cl::Context& ctx, const io::Mesh& mesh, double crease_deg = -1);  // flattenCorners' rule
+  static DeviceMesh upload(cl::Context& ctx, const io::Mesh& mesh, double crease_deg = kMeshNormals);  // flattenCorners' rule
   static DeviceMesh upload(cl::Context& ctx, const MeshCorners& corners);
   cl::Context& context() const { return positions.context(); }
 };

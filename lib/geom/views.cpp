@@ -55,7 +55,15 @@ Camera frame(const BoundingSphere& sphere, const cv::Vec3d& dir, const ViewOptio
   const double r = sphere.radius * (1 + o.margin);
   const double half_side = std::min(o.width, o.height) / 2.0;
   const cv::Vec3d up = o.up / cv::norm(o.up);
-  const cv::Vec3d chosen_up = std::abs(up.dot(dir)) > 0.999 ? cv::Vec3d(0, 0, 1) : up;
+  // Looking along ±up: the coordinate axis least aligned with up stands in.
+  cv::Vec3d fallback(0, 0, 0);
+  {
+    int k = 0;
+    for (int i = 1; i < 3; ++i)
+      if (std::abs(up[i]) < std::abs(up[k])) k = i;
+    fallback[k] = 1;
+  }
+  const cv::Vec3d chosen_up = std::abs(up.dot(dir)) > 0.999 ? fallback : up;
   double f, dist;
   if (o.orthographic) {
     f = half_side / r;

@@ -14,7 +14,8 @@
 //
 // Up vector: the option `up` (default mesh +Y) maps to "up on screen". Where the view
 // direction is within ~2.6° of ±up (|cos| > 0.999; no truncated-icosahedron vertex is,
-// the closest is 11.6° from ±Y) the fallback is mesh +Z, so no look-at is degenerate.
+// the closest is 11.6° from ±Y or ±Z) the coordinate axis least aligned with up stands in,
+// so no look-at is degenerate.
 #include <vector>
 
 #include "geom/camera.h"

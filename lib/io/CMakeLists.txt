@@ -12,6 +12,7 @@ add_library(retex_io
   ply.cpp
   off.cpp
   obj_export.cpp
+  mtl.cpp
   gltf_export.cpp)
 target_include_directories(retex_io PUBLIC ${PROJECT_SOURCE_DIR}/lib ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(retex_io

@@ -28,6 +28,10 @@ struct ExportOptions {
   bool double_sided = true;     // glTF materials render both faces (meshes from OBJ are often inconsistently oriented)
   bool write_normals = true;    // write vertex normals (OBJ vn, glTF NORMAL)
   int png_compression = 6;      // zlib level of the texture PNGs, 0..9
+  // The mesh's up direction. glTF is +Y up (glTF 2.0 §3.4): exportGlb writes the mesh
+  // turned by rotationToYUp(up), so a +Z-up chair stands in Blender or a web viewer. OBJ
+  // stays in the mesh's own frame. (0, 1, 0) writes coordinates as they are.
+  cv::Vec3d up{0, 1, 0};
   void check() const;           // throws InvalidArgument naming the field
 };
 
@@ -40,14 +44,20 @@ void exportObj(const fs::path& obj_path, const Mesh& mesh, const std::vector<Mat
                const ExportOptions& options = {});
 
 // Writes a glTF 2.0 binary file: one mesh with one TRIANGLES primitive per
-// non-empty part, vertices split per unique (vertex, UV) corner, POSITION (with
+// non-empty part, vertices split per unique corner, POSITION (with
 // min/max), NORMAL (unit), TEXCOORD_0 (v_gltf = 1 - v_obj) when the mesh has UVs,
 // uint32 indices; one PBR metallic-roughness material per part (metallic 0,
 // roughness 1, baseColorFactor, baseColorTexture embedded as PNG in a
-// bufferView); a scene with one node. Coordinates are written as they are (no
-// axis conversion). Written atomically.
+// bufferView); a scene with one node. Positions and normals are turned by
+// rotationToYUp(options.up) (glTF is +Y up); NORMAL is the mesh's corner normals (a
+// corner is split per unique (vertex, UV, normal)). Written atomically.
 void exportGlb(const fs::path& glb_path, const Mesh& mesh, const std::vector<Material>& materials,
                const ExportOptions& options = {});
+
+// The rotation (det +1) taking the unit vector along `up` to +Y by the smallest angle: for
+// +Z up (x, y, z) -> (x, z, -y), exactly what Blender's glTF importer undoes; for -Y up a
+// half turn about X. Throws InvalidArgument("up") for a zero or non-finite vector.
+cv::Matx33d rotationToYUp(const cv::Vec3d& up);
 
 // Materials named after the parts, untextured, white: a starting point for callers.
 std::vector<Material> defaultMaterials(const Mesh& mesh);

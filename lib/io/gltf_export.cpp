@@ -21,14 +21,13 @@ namespace {
 // A glTF vertex: one mesh vertex with one UV.
 struct CornerKey {
   int vertex;
-  std::uint32_t u_bits, v_bits;
+  std::uint32_t u_bits, v_bits, nx_bits, ny_bits, nz_bits;
   bool operator==(const CornerKey&) const = default;
 };
 struct CornerKeyHash {
   size_t operator()(const CornerKey& k) const {
     std::uint64_t h = static_cast<std::uint32_t>(k.vertex);
-    h = h * 0x9E3779B97F4A7C15ull ^ k.u_bits;
-    h = h * 0x9E3779B97F4A7C15ull ^ k.v_bits;
+    for (std::uint32_t b : {k.u_bits, k.v_bits, k.nx_bits, k.ny_bits, k.nz_bits}) h = h * 0x9E3779B97F4A7C15ull ^ b;
     return static_cast<size_t>(h ^ (h >> 29));
   }
 };
@@ -105,8 +104,8 @@ class GlbBuilder {
   tinygltf::Model& model_;
 };
 
-OpenMesh::Vec3f unitNormal(const TriMesh& tri, TriMesh::VertexHandle v, TriMesh::FaceHandle f) {
-  OpenMesh::Vec3f n = tri.normal(v);
+OpenMesh::Vec3f unitNormal(const TriMesh& tri, TriMesh::HalfedgeHandle h, TriMesh::FaceHandle f) {
+  OpenMesh::Vec3f n = tri.normal(h);  // the corner's normal (io/mesh.h)
   float len = n.norm();
   if (!(len > 1e-12f) || !std::isfinite(len)) {
     n = tri.normal(f);
@@ -180,6 +179,7 @@ void exportGlb(const fs::path& glb_path, const Mesh& mesh, const std::vector<Mat
   tinygltf::Mesh gmesh;
   gmesh.name = "mesh";
   const bool uvs = mesh.has_uvs;
+  const cv::Matx33d to_y_up = rotationToYUp(options.up);
   for (size_t p = 0; p < by_part.size(); ++p) {
     if (by_part[p].empty()) continue;
     std::unordered_map<CornerKey, std::uint32_t, CornerKeyHash> index_of;
@@ -190,13 +190,20 @@ void exportGlb(const fs::path& glb_path, const Mesh& mesh, const std::vector<Mat
       for (auto h : tri.fh_range(f)) {
         const auto v = tri.to_vertex_handle(h);
         const auto& t = tri.texcoord2D(h);
-        const CornerKey key{v.idx(), uvs ? bitsOf(t[0]) : 0u, uvs ? bitsOf(t[1]) : 0u};
+        const auto n = unitNormal(tri, h, f);
+        const CornerKey key{v.idx(),
+                            uvs ? bitsOf(t[0]) : 0u,
+                            uvs ? bitsOf(t[1]) : 0u,
+                            options.write_normals ? bitsOf(n[0]) : 0u,
+                            options.write_normals ? bitsOf(n[1]) : 0u,
+                            options.write_normals ? bitsOf(n[2]) : 0u};
         auto [it, inserted] = index_of.emplace(key, static_cast<std::uint32_t>(index_of.size()));
         if (inserted) {
           const auto& pt = tri.point(v);
-          positions.insert(positions.end(), {pt[0], pt[1], pt[2]});
-          const auto n = unitNormal(tri, v, f);
-          normals.insert(normals.end(), {n[0], n[1], n[2]});
+          const cv::Vec3d q = to_y_up * cv::Vec3d(pt[0], pt[1], pt[2]);
+          positions.insert(positions.end(), {float(q[0]), float(q[1]), float(q[2])});
+          const cv::Vec3d m = to_y_up * cv::Vec3d(n[0], n[1], n[2]);
+          normals.insert(normals.end(), {float(m[0]), float(m[1]), float(m[2])});
           if (uvs) texcoords.insert(texcoords.end(), {t[0], 1.0f - t[1]});  // glTF UV origin is top-left
         }
         indices.push_back(it->second);

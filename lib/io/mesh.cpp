@@ -1,6 +1,7 @@
 #include "io/mesh.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include <fmt/format.h>
@@ -35,6 +36,7 @@ Mesh::Mesh(const Mesh& other)
       part_materials(other.part_materials),
       has_uvs(other.has_uvs),
       has_normals(other.has_normals),
+      crease_angle_deg(other.crease_angle_deg),
       stats(other.stats) {
   bindPartProperty();
 }
@@ -46,6 +48,7 @@ Mesh& Mesh::operator=(const Mesh& other) {
   part_materials = other.part_materials;
   has_uvs = other.has_uvs;
   has_normals = other.has_normals;
+  crease_angle_deg = other.crease_angle_deg;
   stats = other.stats;
   bindPartProperty();
   return *this;
@@ -92,9 +95,76 @@ std::pair<OpenMesh::Vec3f, OpenMesh::Vec3f> Mesh::bounds() const {
   return {lo, hi};
 }
 
-void Mesh::updateNormals() {
+void Mesh::updateNormals(double crease_deg) {
   tri.update_face_normals();
-  if (!has_normals) tri.update_vertex_normals();
+  if (has_normals) return;
+  tri.update_vertex_normals();
+  const std::vector<OpenMesh::Vec3f> n = creaseNormals(*this, crease_deg);
+  for (auto h : tri.halfedges()) tri.set_normal(h, n[size_t(h.idx())]);
+  crease_angle_deg = crease_deg;
+}
+
+std::vector<OpenMesh::Vec3f> creaseNormals(const Mesh& mesh, double crease_deg) {
+  RETEX_CHECK_ARG(std::isfinite(crease_deg) && crease_deg >= 0, "crease_angle",
+                  "crease angle must be >= 0 degrees, got {}", crease_deg);
+  const TriMesh& tri = mesh.tri;
+  using HH = TriMesh::HalfedgeHandle;
+  constexpr double kPi = 3.14159265358979323846;
+  const double cos_crease = std::cos(std::min(crease_deg, 180.0) * kPi / 180.0);
+  auto faceNormal = [&](TriMesh::FaceHandle f) {
+    const OpenMesh::Vec3f n = tri.normal(f);
+    return OpenMesh::Vec3d(n[0], n[1], n[2]);
+  };
+  // An edge is sharp when it is a boundary or its faces' normals differ by more than the crease.
+  auto sharp = [&](HH h) {
+    const HH o = tri.opposite_halfedge_handle(h);
+    if (tri.is_boundary(h) || tri.is_boundary(o)) return true;
+    if (crease_deg >= 180) return false;
+    return (faceNormal(tri.face_handle(h)) | faceNormal(tri.face_handle(o))) < cos_crease;
+  };
+  // Corner angle at the vertex h points to, in h's face.
+  auto cornerAngle = [&](HH h) {
+    const auto p = tri.point(tri.to_vertex_handle(h));
+    const auto a = tri.point(tri.from_vertex_handle(h)) - p;
+    const auto b = tri.point(tri.to_vertex_handle(tri.next_halfedge_handle(h))) - p;
+    const double la = a.norm(), lb = b.norm();
+    if (!(la > 0 && lb > 0)) return 0.0;
+    return std::acos(std::clamp(double(a | b) / (la * lb), -1.0, 1.0));
+  };
+  std::vector<OpenMesh::Vec3f> out(tri.n_halfedges(), OpenMesh::Vec3f(0, 0, 0));
+  const size_t valence_guard = 4096;
+  for (auto f : tri.faces()) {
+    for (HH h : tri.fh_range(f)) {
+      // h points into the corner's vertex v. Walk the fan both ways from f: across
+      // next(h) (the edge leaving v in f) and across h itself, stopping at sharp edges.
+      OpenMesh::Vec3d sum = cornerAngle(h) * faceNormal(f);
+      HH a = h;
+      bool closed = false;
+      for (size_t k = 0; k < valence_guard; ++k) {
+        const HH e = tri.next_halfedge_handle(a);
+        if (sharp(e)) break;
+        a = tri.opposite_halfedge_handle(e);  // into v, in the next face
+        if (a == h) {
+          closed = true;  // the whole fan is one smooth wedge
+          break;
+        }
+        sum += cornerAngle(a) * faceNormal(tri.face_handle(a));
+      }
+      if (!closed) {
+        HH b = h;
+        for (size_t k = 0; k < valence_guard; ++k) {
+          if (sharp(b)) break;
+          b = tri.prev_halfedge_handle(tri.opposite_halfedge_handle(b));  // into v, in the previous face
+          if (b == h || b == a) break;
+          sum += cornerAngle(b) * faceNormal(tri.face_handle(b));
+        }
+      }
+      const double len = sum.norm();
+      const OpenMesh::Vec3d n = len > 0 && std::isfinite(len) ? sum / len : faceNormal(f);
+      out[size_t(h.idx())] = OpenMesh::Vec3f(float(n[0]), float(n[1]), float(n[2]));
+    }
+  }
+  return out;
 }
 
 bool isManifold(const Mesh& mesh) {

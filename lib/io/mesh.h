@@ -6,8 +6,16 @@
 //  - Per-corner UVs live in the halfedge texcoords: for a face f and a halfedge h
 //    of f, tri.texcoord2D(h) is the UV of tri.to_vertex_handle(h) in f. UVs use the
 //    OBJ convention (origin bottom-left, v up).
-//  - Vertex normals are always present and unit length: from the file when
-//    has_normals, else computed from the faces. Face normals are always computed.
+//  - Normals are always present and unit length. Corner normals (the halfedge normals:
+//    tri.normal(h) for the halfedge h pointing into the corner's vertex, in h's face) are
+//    what renderers and exporters use: the file's own per-corner normals when
+//    has_normals, else split at a crease angle (crease_angle_deg, default 30° like
+//    Blender's auto smooth): a corner's normal is the corner-angle-weighted mean of the
+//    face normals around its vertex reached without crossing a sharp edge (a boundary or
+//    a dihedral angle above the crease), so a cube's faces are flat and a cylinder's sides
+//    smooth, without duplicating vertices (meshes stay closed and manifold). Vertex
+//    normals (tri.normal(v)) are the file's averaged per vertex, else OpenMesh's average
+//    over every face around the vertex. Face normals are always computed.
 //  - Part ids index part_names; every face has one.
 // lib/geom builds algorithms on top of this; keep it a data type.
 #include <cstddef>
@@ -26,9 +34,13 @@ struct MeshTraits : OpenMesh::DefaultTraits {
   using TexCoord2D = OpenMesh::Vec2f;
   VertexAttributes(OpenMesh::Attributes::Normal);
   FaceAttributes(OpenMesh::Attributes::Normal);
-  HalfedgeAttributes(OpenMesh::Attributes::TexCoord2D | OpenMesh::Attributes::PrevHalfedge);
+  HalfedgeAttributes(OpenMesh::Attributes::TexCoord2D | OpenMesh::Attributes::Normal |
+                     OpenMesh::Attributes::PrevHalfedge);
 };
 using TriMesh = OpenMesh::TriMesh_ArrayKernelT<MeshTraits>;
+
+// The crease angle (degrees) at which corner normals are split when the file has none.
+constexpr double kDefaultCreaseAngleDeg = 30.0;
 
 // What building / loading a mesh did to the input.
 struct MeshStats {
@@ -51,7 +63,8 @@ struct Mesh {
   std::vector<std::string> part_names;    // part names from OBJ g/o groups or PLY comments; at least one ("default")
   std::vector<std::string> part_materials;// OBJ `usemtl` of each part's first face ("" if none); same size as part_names
   bool has_uvs = false;                   // the halfedge texcoords came from the input
-  bool has_normals = false;               // the vertex normals came from the input (else computed)
+  bool has_normals = false;               // the corner normals came from the input (else split at crease_angle_deg)
+  double crease_angle_deg = kDefaultCreaseAngleDeg;  // the crease the corner normals were split at (when !has_normals)
   MeshStats stats;                        // what loading did
 
   Mesh();
@@ -73,8 +86,11 @@ struct Mesh {
   std::vector<size_t> partFaceCounts() const;
   // Axis-aligned bounds of the vertices (min, max); zero vectors for an empty mesh.
   std::pair<OpenMesh::Vec3f, OpenMesh::Vec3f> bounds() const;
-  // Recomputes face normals, and vertex normals unless has_normals.
-  void updateNormals();
+  // The unit normal of the corner h points into (h's face, h's to-vertex).
+  OpenMesh::Vec3f cornerNormal(TriMesh::HalfedgeHandle h) const { return tri.normal(h); }
+  // Recomputes face normals and, unless has_normals, vertex normals and the corner normals
+  // split at `crease_deg` ([0, 180]: 0 flat, 180 smooth; recorded in crease_angle_deg).
+  void updateNormals(double crease_deg = kDefaultCreaseAngleDeg);
 
  private:
   void bindPartProperty();
@@ -114,6 +130,11 @@ struct MeshBuildOptions {
 // InvalidInput for out-of-range indices, non-finite positions, a part id outside
 // part_names, and "mesh has no faces" when nothing is left.
 Mesh buildMesh(const MeshData& data, const MeshBuildOptions& options, const std::string& subject);
+
+// Corner normals split at `crease_deg` (>= 0; 180 and above: smooth everywhere) from the
+// current face normals, indexed by halfedge index (boundary halfedges: zero), the rule of
+// the conventions above. Throws InvalidArgument for a negative or non-finite angle.
+std::vector<OpenMesh::Vec3f> creaseNormals(const Mesh& mesh, double crease_deg);
 
 // True when every vertex is manifold (one fan) and no face was split off at load.
 bool isManifold(const Mesh& mesh);

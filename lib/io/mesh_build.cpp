@@ -81,6 +81,7 @@ bool finite(const OpenMesh::Vec3f& p) {
 struct Corner {
   int vertex;
   int uv;
+  int normal;
 };
 
 }  // namespace
@@ -175,7 +176,8 @@ Mesh buildMesh(const MeshData& data, const MeshBuildOptions& options, const std:
   for (size_t f = 0; f < n_faces; ++f) {
     poly.clear();
     for (size_t c = data.face_start[f]; c < data.face_start[f + 1]; ++c) {
-      const Corner corner{data.corner_vertex[c], data.corner_uv.empty() ? -1 : data.corner_uv[c]};
+      const Corner corner{data.corner_vertex[c], data.corner_uv.empty() ? -1 : data.corner_uv[c],
+                          data.corner_normal.empty() ? -1 : data.corner_normal[c]};
       if (!poly.empty() && poly.back().vertex == corner.vertex) continue;  // repeated corner
       poly.push_back(corner);
     }
@@ -211,9 +213,18 @@ Mesh buildMesh(const MeshData& data, const MeshBuildOptions& options, const std:
       tri.property(mesh.part, fh) = part_id;
       for (auto h : tri.fh_range(fh)) {
         const auto to = tri.to_vertex_handle(h);
-        int uv = -1;
+        int uv = -1, normal = -1;
         for (int j = 0; j < 3; ++j) {
-          if (vh[j] == to) uv = t[j].uv;
+          if (vh[j] == to) {
+            uv = t[j].uv;
+            normal = t[j].normal;
+          }
+        }
+        if (mesh.has_normals) {
+          // The file's corner normal, unit; zero when unusable (replaced below by the vertex's).
+          OpenMesh::Vec3f n = data.normals[static_cast<size_t>(normal)];
+          const float len = n.norm();
+          tri.set_normal(h, len > 0 && std::isfinite(len) ? OpenMesh::Vec3f(n / len) : OpenMesh::Vec3f(0, 0, 0));
         }
         if (uv >= 0 && mesh.has_uvs) {
           tri.set_texcoord2D(h, data.uvs[static_cast<size_t>(uv)]);
@@ -238,8 +249,12 @@ Mesh buildMesh(const MeshData& data, const MeshBuildOptions& options, const std:
         tri.set_normal(v, tri.calc_vertex_normal(v).normalize_cond());
       }
     }
+    for (auto h : tri.halfedges()) {
+      if (tri.is_boundary(h)) continue;
+      if (!(tri.normal(h).norm() > 0)) tri.set_normal(h, tri.normal(tri.to_vertex_handle(h)));
+    }
   } else {
-    tri.update_vertex_normals();
+    mesh.updateNormals(kDefaultCreaseAngleDeg);
   }
   return mesh;
 }

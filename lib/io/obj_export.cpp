@@ -1,5 +1,6 @@
 // Textured OBJ export (OBJ + MTL + PNG), plus helpers shared with the glTF exporter.
 #include <cctype>
+#include <cmath>
 #include <iterator>
 #include <set>
 
@@ -17,6 +18,22 @@ namespace retex::io {
 void ExportOptions::check() const {
   RETEX_CHECK_ARG(png_compression >= 0 && png_compression <= 9, "png_compression",
                   "png_compression must be in 0..9, got {}", png_compression);
+  RETEX_CHECK_ARG(std::isfinite(cv::norm(up)) && cv::norm(up) > 0, "up", "up direction must be non-zero and finite");
+}
+
+cv::Matx33d rotationToYUp(const cv::Vec3d& up_in) {
+  const double n = cv::norm(up_in);
+  RETEX_CHECK_ARG(n > 0 && std::isfinite(n), "up", "up direction must be non-zero and finite");
+  const cv::Vec3d u = up_in / n, y(0, 1, 0);
+  const double c = u.dot(y);
+  if (c > 1 - 1e-12) return cv::Matx33d::eye();
+  if (c < -1 + 1e-12) return cv::Matx33d(1, 0, 0, 0, -1, 0, 0, 0, -1);  // half turn about X
+  // Rodrigues about k = u x y / |u x y| by acos(c): R = I + sin K + (1 - cos) K^2.
+  const cv::Vec3d axis = u.cross(y);
+  const double s = cv::norm(axis);
+  const cv::Vec3d k = axis / s;
+  const cv::Matx33d K(0, -k[2], k[1], k[2], 0, -k[0], -k[1], k[0], 0);
+  return cv::Matx33d::eye() + s * K + (1 - c) * (K * K);
 }
 
 std::vector<Material> defaultMaterials(const Mesh& mesh) {

@@ -34,11 +34,22 @@ std::string formatObjText(const Mesh& mesh, const ObjTextOptions& options) {
     const auto& p = tri.point(v);
     fmt::format_to(it, "v {} {} {}\n", p[0], p[1], p[2]);
   }
+  // The file's own normals, per corner (deduplicated); none when they were computed (an
+  // importer then computes its own, as retex does: io/mesh.h).
   const bool normals = options.write_normals && mesh.has_normals;
+  std::vector<int> vn_index;  // per halfedge
   if (normals) {
-    for (auto v : tri.vertices()) {
-      const auto& n = tri.normal(v);
-      fmt::format_to(it, "vn {} {} {}\n", n[0], n[1], n[2]);
+    vn_index.assign(tri.n_halfedges(), -1);
+    std::unordered_map<std::string, int> unique;
+    for (auto f : tri.faces()) {
+      for (auto h : tri.fh_range(f)) {
+        const auto& n = tri.normal(h);
+        std::string key(12, '\0');
+        std::memcpy(key.data(), &n[0], 12);
+        auto [pos, inserted] = unique.emplace(key, static_cast<int>(unique.size()));
+        if (inserted) fmt::format_to(it, "vn {} {} {}\n", n[0], n[1], n[2]);
+        vn_index[static_cast<size_t>(h.idx())] = pos->second;
+      }
     }
   }
   const bool uvs = options.write_uvs && mesh.has_uvs;
@@ -75,11 +86,12 @@ std::string formatObjText(const Mesh& mesh, const ObjTextOptions& options) {
       for (auto h : tri.fh_range(f)) {
         const int v = tri.to_vertex_handle(h).idx() + 1;
         if (uvs && normals) {
-          fmt::format_to(it, " {}/{}/{}", v, uv_index[static_cast<size_t>(h.idx())] + 1, v);
+          fmt::format_to(it, " {}/{}/{}", v, uv_index[static_cast<size_t>(h.idx())] + 1,
+                         vn_index[static_cast<size_t>(h.idx())] + 1);
         } else if (uvs) {
           fmt::format_to(it, " {}/{}", v, uv_index[static_cast<size_t>(h.idx())] + 1);
         } else if (normals) {
-          fmt::format_to(it, " {}//{}", v, v);
+          fmt::format_to(it, " {}//{}", v, vn_index[static_cast<size_t>(h.idx())] + 1);
         } else {
           fmt::format_to(it, " {}", v);
         }

@@ -25,3 +25,6 @@ add_dependencies(cli_transfer_tests retex)
 retex_add_test(NAME cli_hardening_tests SOURCES hardening_test.cpp LIBS retex_transfer)
 target_include_directories(cli_hardening_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/transfer)
 add_dependencies(cli_hardening_tests retex)
+# Conventions (issue 19): one --up, glTF +Y up, crease-angle normals.
+retex_add_test(NAME cli_conventions_tests SOURCES conventions_test.cpp LIBS retex_io)
+add_dependencies(cli_conventions_tests retex)

@@ -216,6 +216,22 @@ TEST_CASE("retex demo writes its outputs and a summary, deterministically", "[cl
   }
   CHECK(hiddenFiles(work).empty());
 
+  // Interrupted (issue 18): nothing of a fresh output appears, a previous output stays as it was.
+  const std::string before = readBytes(out / "summary.json");
+  for (const char* point : {"demo.remap:INT", "demo.synth_quilt:TERM"}) {
+    INFO(point);
+    const std::string env = std::string("RETEX_TEST_STOP_AT=") + point + " ";
+    auto fresh = runCommand("cd " + quote(work) + " && " + env + quote(retexBinary()) + " demo --quiet -o cut");
+    CHECK((fresh.exit_code == 130 || fresh.exit_code == 143));
+    CHECK_FALSE(fs::exists(work / "cut"));
+    auto again = runCommand("cd " + quote(work) + " && " + env + quote(retexBinary()) + " demo --quiet");
+    CHECK(again.exit_code == fresh.exit_code);
+    CHECK(readBytes(out / "summary.json") == before);
+    CHECK(fs::is_regular_file(out / "propagate" / "wide" / "shape.glb"));
+    CHECK(hiddenFiles(work).empty());
+    CHECK(hiddenFiles(out).empty());
+  }
+
   // -o elsewhere, --json on stdout, logs on stderr without --quiet; same quality figures.
   const fs::path other = work / "elsewhere" / "nested";
   auto second = retexIn(work, "demo --json -o " + quote(other));

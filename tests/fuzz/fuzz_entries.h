@@ -16,6 +16,7 @@
 #include "io/image.h"
 #include "io/mesh.h"
 #include "io/mesh_io.h"
+#include "io/mtl.h"
 
 namespace retex::fuzz {
 
@@ -46,6 +47,9 @@ inline void cameraJson(std::string_view bytes) {
   (void)geom::cameraFromJson(j, subject);
 }
 
+// An MTL material library as convert reads it (newmtl, Kd, d / Tr, map_Kd and its options).
+inline void mtl(std::string_view bytes) { (void)io::parseMtl(bytes, "fuzz-input.mtl"); }
+
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
   void (*run)(std::string_view bytes);
@@ -54,6 +58,7 @@ struct Entry {
 inline constexpr Entry kEntries[] = {
     {"fuzz_image", image}, {"fuzz_exr", exr}, {"fuzz_obj", obj},
     {"fuzz_ply", ply},     {"fuzz_off", off}, {"fuzz_camera_json", cameraJson},
+    {"fuzz_mtl", mtl},
 };
 
 }  // namespace retex::fuzz

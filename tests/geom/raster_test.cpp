@@ -334,7 +334,9 @@ TEST_CASE("crease-angle corner normals: exact on a cube, smooth sides and sharp 
   const io::Mesh cube = closedCube();
   REQUIRE(io::isManifold(cube));
   const geom::MeshCorners flat = geom::flattenCorners(cube, 30);
-  const geom::MeshCorners old = geom::flattenCorners(cube);
+  const geom::MeshCorners old = geom::flattenCorners(cube, geom::kVertexNormals);
+  // The mesh's own corner normals (no file normals: split at 30° on load) are the same.
+  CHECK(geom::flattenCorners(cube).normals == flat.normals);
   CHECK(cube.vertexCount() == 8);
   size_t f = 0;
   double worst_old = 1;

@@ -6,6 +6,7 @@ retex_add_test(NAME io_tests
     obj_test.cpp
     ply_off_test.cpp
     export_test.cpp
+    mtl_test.cpp
     robustness_test.cpp
   LIBS retex_io OpenEXR::OpenEXR TinyGLTF::TinyGLTF PNG::PNG JPEG::JPEG TIFF::TIFF)
 

@@ -308,3 +308,47 @@ TEST_CASE("an exported GLB imports in Blender with its parts as materials and it
   CHECK(images == 1);
   CHECK(polygons == static_cast<int>(cube.faceCount()));
 }
+
+TEST_CASE("a Z-up chair exported as GLB stands in Blender (glTF is +Y up)", "[io][export][gltf][blender]") {
+  std::string blender;
+  if (const char* env = std::getenv("RETEX_BLENDER"); env && *env) blender = env;
+  else if (retex::test::runCommand("command -v blender").exit_code == 0) blender = "blender";
+  if (blender.empty()) {
+    WARN("SKIPPED: blender not installed (apt-get install blender, or set RETEX_BLENDER)");
+    return;
+  }
+  const auto dir = freshTempDir("export_blender_up");
+  const Mesh chair = readMesh(retex::test::sourceDir() / "apps/retex/sample/pello_permissive/proxy.obj");
+  const auto [lo, hi] = chair.bounds();
+  REQUIRE(hi[2] - lo[2] > hi[0] - lo[0]);  // the sample chair is Z-up: tallest along z
+  REQUIRE(hi[2] - lo[2] > hi[1] - lo[1]);
+  ExportOptions eo;
+  eo.up = {0, 0, 1};
+  exportGlb(dir / "chair.glb", chair, defaultMaterials(chair), eo);
+  std::ofstream(dir / "check.py") << "import numpy as np\n"
+                                     "if not hasattr(np, 'bool'): np.bool = bool\n"
+                                     "import bpy, sys\n"
+                                     "from mathutils import Vector\n"
+                                     "bpy.ops.wm.read_factory_settings(use_empty=True)\n"
+                                     "bpy.ops.import_scene.gltf(filepath=sys.argv[-1])\n"
+                                     "pts = [o.matrix_world @ Vector(c) for o in bpy.context.scene.objects"
+                                     " if o.type == 'MESH' for c in o.bound_box]\n"
+                                     "ext = [max(p[k] for p in pts) - min(p[k] for p in pts) for k in range(3)]\n"
+                                     "print('EXTENT', ext[0], ext[1], ext[2], flush=True)\n";
+  auto r = retex::test::runCommand(blender + " -b --factory-startup -P '" + (dir / "check.py").string() + "' -- '" +
+                                   (dir / "chair.glb").string() + "'");
+  INFO(r.out << r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto at = r.out.find("EXTENT ");
+  REQUIRE(at != std::string::npos);
+  std::istringstream line(r.out.substr(at + 7));
+  double ex = 0, ey = 0, ez = 0;
+  line >> ex >> ey >> ez;
+  // Blender is Z-up: the chair stands when its largest extent is along Blender's Z, and the
+  // round trip gives back the mesh's own extents.
+  CHECK(ez > ex);
+  CHECK(ez > ey);
+  CHECK(ex == Approx(hi[0] - lo[0]).epsilon(1e-4));
+  CHECK(ey == Approx(hi[1] - lo[1]).epsilon(1e-4));
+  CHECK(ez == Approx(hi[2] - lo[2]).epsilon(1e-4));
+}

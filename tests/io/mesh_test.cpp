@@ -1,6 +1,7 @@
 #include <cmath>
 
 #include "io/mesh.h"
+#include "io/mesh_io.h"
 #include "io_test_util.h"
 #include "support/test_support.h"
 
@@ -202,4 +203,85 @@ TEST_CASE("input normals are averaged per vertex and normalised", "[io][mesh]") 
   CHECK(m.tri.normal(m.tri.vertex_handle(3)) == OpenMesh::Vec3f(0, 0, 1));
   CHECK(m.tri.normal(m.tri.vertex_handle(2)) == m.tri.normal(m.tri.vertex_handle(1)));
   CHECK(m.tri.normal(m.tri.vertex_handle(2))[1] == Approx(0.6f / std::sqrt(0.36f + 1.8f * 1.8f)));
+}
+
+// ---- corner normals (issue 19, item 3) ----
+
+TEST_CASE("input normals are kept per corner", "[io][mesh][normals]") {
+  MeshData d;
+  d.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}};
+  d.normals = {{0, 0, 2}, {0, 0.6f, 0.8f}};
+  d.addFace({0, 1, 2}, 0, {}, {0, 0, 0});
+  d.addFace({1, 3, 2}, 0, {}, {1, 0, 1});
+  const Mesh m = buildMesh(d, {}, "n");
+  REQUIRE(m.has_normals);
+  for (auto f : m.tri.faces()) {
+    const bool second = f.idx() == 1;
+    for (auto h : m.tri.fh_range(f)) {
+      const int v = m.tri.to_vertex_handle(h).idx();
+      const OpenMesh::Vec3f expect = (second && v != 3) ? OpenMesh::Vec3f(0, 0.6f, 0.8f) : OpenMesh::Vec3f(0, 0, 1);
+      CAPTURE(f.idx(), v);
+      CHECK((m.cornerNormal(h) - expect).norm() < 1e-6f);
+    }
+  }
+}
+
+TEST_CASE("a mesh without normals gets corner normals split at 30 degrees, without new vertices",
+          "[io][mesh][normals]") {
+  const Mesh cube = cubeMesh(false);
+  REQUIRE_FALSE(cube.has_normals);
+  CHECK(cube.crease_angle_deg == kDefaultCreaseAngleDeg);
+  CHECK(cube.vertexCount() == 8);
+  CHECK(isManifold(cube));
+  for (auto f : cube.tri.faces())
+    for (auto h : cube.tri.fh_range(f)) {
+      const auto n = cube.cornerNormal(h), fn = cube.tri.normal(f);
+      CHECK((n | fn) == Approx(1).margin(1e-6));  // every corner of a face: exactly the face normal
+    }
+  // Vertex normals stay OpenMesh's average (e.g. for PLY output).
+  const auto vn = cube.tri.normal(cube.tri.vertex_handle(0));
+  CHECK(std::abs(vn[0]) == Approx(1 / std::sqrt(3.0f)).margin(1e-5));
+
+  // updateNormals follows the same rule, at any crease; 180 = smooth, recorded.
+  Mesh smooth = cube;
+  smooth.updateNormals(180);
+  CHECK(smooth.crease_angle_deg == 180);
+  for (auto f : smooth.tri.faces())
+    for (auto h : smooth.tri.fh_range(f)) CHECK((smooth.cornerNormal(h) | smooth.tri.normal(f)) < 0.99f);
+  // Moving the geometry and updating keeps faces flat.
+  Mesh moved = cube;
+  for (auto v : moved.tri.vertices()) moved.tri.set_point(v, moved.tri.point(v) * 2.0f + OpenMesh::Vec3f(0, 0, 3));
+  moved.updateNormals();
+  for (auto f : moved.tri.faces())
+    for (auto h : moved.tri.fh_range(f)) CHECK((moved.cornerNormal(h) | moved.tri.normal(f)) == Approx(1).margin(1e-6));
+  CHECK_THROWS_AS(creaseNormals(cube, -1), InvalidArgument);
+}
+
+TEST_CASE("real furniture without vn: corner normals split at creases, the mesh unchanged", "[io][mesh][normals][data]") {
+  RETEX_REQUIRE_DATA(data, "meshes/morse_furniture/IKEA_low_table_LACK_1.obj");
+  for (const char* name : {"IKEA_low_table_LACK_1.obj", "IKEA_chair_PELLO.obj"}) {
+    CAPTURE(name);
+    const fs::path path = data / "meshes/morse_furniture" / name;
+    const Mesh m = readMesh(path);
+    REQUIRE_FALSE(m.has_normals);
+    // No vertex duplicated for the normals: only the loader's own accounting.
+    CHECK(m.vertexCount() ==
+          m.stats.vertices_read - m.stats.unused_vertices_dropped + m.stats.vertices_duplicated);
+    size_t corners = 0, flat = 0;
+    double worst = 1;
+    for (auto f : m.tri.faces())
+      for (auto h : m.tri.fh_range(f)) {
+        const auto n = m.cornerNormal(h);
+        CHECK(n.norm() == Approx(1).margin(1e-4));
+        const double c = n | m.tri.normal(f);
+        worst = std::min(worst, c);
+        ++corners;
+        if (c > 1 - 1e-6) ++flat;
+      }
+    // Box furniture (the LACK table): most corners lie on flat faces and get exactly the
+    // face normal; on the bent-wood PELLO too no corner normal leans far into its face.
+    INFO(flat << " of " << corners << " corners flat; worst cos " << worst);
+    if (std::string(name).find("LACK") != std::string::npos) CHECK(double(flat) / double(corners) > 0.5);
+    CHECK(worst > std::cos(60 * 3.14159265 / 180));
+  }
 }

@@ -65,11 +65,14 @@ cv::Mat renderFactor(const cv::Mat& shading) {
   return f;
 }
 
-void exportTexturedShape(const fs::path& dir, const io::Mesh& uv_mesh, const cv::Mat& atlas_image) {
+void exportTexturedShape(const fs::path& dir, const io::Mesh& uv_mesh, const cv::Mat& atlas_image,
+                         const cv::Vec3d& up) {
   std::vector<io::Material> materials = io::defaultMaterials(uv_mesh);
   for (auto& m : materials) m.texture = atlas_image;
-  io::exportObj(dir / "shape.obj", uv_mesh, materials);
-  io::exportGlb(dir / "shape.glb", uv_mesh, materials);
+  io::ExportOptions eo;
+  eo.up = up;
+  io::exportObj(dir / "shape.obj", uv_mesh, materials, eo);
+  io::exportGlb(dir / "shape.glb", uv_mesh, materials, eo);
 }
 
 geom::Camera reframedCamera(const geom::Camera& reference, const io::Mesh& reference_mesh, const io::Mesh& mesh) {

@@ -37,8 +37,10 @@ cv::Mat buildAtlas(const geom::UvAtlas& atlas, const std::vector<int>& group_of_
 // (luminance, mean 1 over covered pixels, gamma 1/2.2). CV_32FC1.
 cv::Mat renderFactor(const cv::Mat& shading);
 
-// Writes dir/shape.obj (+ shape.mtl and the atlas PNG per part material) and dir/shape.glb.
-void exportTexturedShape(const fs::path& dir, const io::Mesh& uv_mesh, const cv::Mat& atlas_image);
+// Writes dir/shape.obj (+ shape.mtl and the atlas PNG per part material; the mesh's frame) and
+// dir/shape.glb (turned so that `up`, the mesh's up, is glTF's +Y).
+void exportTexturedShape(const fs::path& dir, const io::Mesh& uv_mesh, const cv::Mat& atlas_image,
+                         const cv::Vec3d& up);
 
 // A camera for `mesh` that sees it from the side `reference` saw `reference_mesh` from:
 // the same intrinsics and orientation, the eye at the same direction from the bounding-

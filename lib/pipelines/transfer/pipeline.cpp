@@ -269,7 +269,9 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   // used when the vertex normals grow no patch at all (measured: crease normals grow
   // 1.3-10x the patch area on every scene, but on the shared red_chair / pello_permissive
   // they lost the base-texture figures that the vertex normals win by 1-3%, docs/transfer.md).
-  geom::RasterMaps maps = geom::rasterize(geom::DeviceMesh::upload(ctx, mesh), cam).download();
+  // (So the patches keep the vertex normals first even though S's own corner normals are
+  // now split at a crease by default, io/mesh.h.)
+  geom::RasterMaps maps = geom::rasterize(geom::DeviceMesh::upload(ctx, mesh, geom::kVertexNormals), cam).download();
   summary.addTiming("rasterize", sw.ms());
   const cv::Mat covered = maps.face >= 0;
   const double mask_px = cv::countNonZero(mask);
@@ -349,8 +351,8 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   std::vector<std::pair<std::string, double>> normal_modes;  // (name, crease angle for flattenCorners)
   if (options.basis_normals == "auto" || options.basis_normals == "flat") normal_modes.push_back({"flat", 0.0});
   if (options.basis_normals == "auto" || options.basis_normals == "crease")
-    normal_modes.push_back({"crease", options.crease_angle_deg});
-  if (options.basis_normals == "vertex") normal_modes.push_back({"vertex", -1.0});
+    normal_modes.push_back({"crease", options.crease_angle_deg < 0 ? geom::kVertexNormals : options.crease_angle_deg});
+  if (options.basis_normals == "vertex") normal_modes.push_back({"vertex", geom::kVertexNormals});
   const std::vector<PixelPair> pairs = pairsFromRegistrations(ps.patches, graph);
   geom::ShadingBasis basis;
   IlluminationEstimate illum;
@@ -447,7 +449,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
 
   // ---- 8. outputs ----
   sw.reset();
-  exportTexturedShape(tmp_dir, uv_mesh, atlas_image);
+  exportTexturedShape(tmp_dir, uv_mesh, atlas_image, options.up);
   json groups = json::array();
   for (size_t k = 0; k < grouping.groups.size(); ++k) {
     const MaterialGroup& g = grouping.groups[k];

@@ -286,7 +286,7 @@ PropagateResult propagateToShape(cl::Context& ctx, const TransferOutput& from, c
   // 4. outputs
   sw.reset();
   ensureDirectory(out_dir / "renders");
-  exportTexturedShape(out_dir, uv_mesh, atlas_image);
+  exportTexturedShape(out_dir, uv_mesh, atlas_image, from.up);
   const geom::DeviceMesh dm = geom::DeviceMesh::upload(ctx, uv_mesh);
   const geom::Camera cam = reframedCamera(from.camera, from.shape, uv_mesh);
   geom::TexturedOptions lit;

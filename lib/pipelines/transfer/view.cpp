@@ -355,8 +355,7 @@ RetrievalResult retrieveShape(cl::Context& ctx, const std::vector<fs::path>& mes
   return out;
 }
 
-RetrievalResult retrieveShapeFromFolder(cl::Context& ctx, const fs::path& folder, const cv::Mat& mask,
-                                        const cv::Mat& photo, const ViewEstimationOptions& options) {
+std::vector<fs::path> collectionMeshes(const fs::path& folder) {
   RETEX_CHECK_INPUT(fs::is_directory(folder), folder.string(), "collection folder does not exist");
   std::vector<fs::path> meshes;
   for (const auto& e : fs::directory_iterator(folder)) {
@@ -367,7 +366,12 @@ RetrievalResult retrieveShapeFromFolder(cl::Context& ctx, const fs::path& folder
   }
   RETEX_CHECK_INPUT(!meshes.empty(), folder.string(), "collection folder holds no .obj/.ply/.off mesh");
   std::sort(meshes.begin(), meshes.end());
-  return retrieveShape(ctx, meshes, mask, photo, options);
+  return meshes;
+}
+
+RetrievalResult retrieveShapeFromFolder(cl::Context& ctx, const fs::path& folder, const cv::Mat& mask,
+                                        const cv::Mat& photo, const ViewEstimationOptions& options) {
+  return retrieveShape(ctx, collectionMeshes(folder), mask, photo, options);
 }
 
 }  // namespace retex::transfer

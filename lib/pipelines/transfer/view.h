@@ -93,8 +93,10 @@ struct RetrievalResult {
 // photo. Meshes that fail to load throw InvalidInput naming the file.
 RetrievalResult retrieveShape(cl::Context& ctx, const std::vector<fs::path>& meshes, const cv::Mat& mask,
                               const cv::Mat& photo, const ViewEstimationOptions& options = {});
-// The same over every .obj / .ply / .off file of `folder` (sorted). InvalidInput (subject =
-// the folder) when it is missing or holds no mesh.
+// Every .obj / .ply / .off file of `folder`, sorted. InvalidInput (subject = the folder)
+// when it is missing or holds no mesh.
+std::vector<fs::path> collectionMeshes(const fs::path& folder);
+// retrieveShape over collectionMeshes(folder).
 RetrievalResult retrieveShapeFromFolder(cl::Context& ctx, const fs::path& folder, const cv::Mat& mask,
                                         const cv::Mat& photo, const ViewEstimationOptions& options = {});
 
