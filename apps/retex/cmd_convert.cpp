@@ -178,6 +178,7 @@ void runConvert(const CommonFlags& flags, const ConvertOptions& options) {
         eo.up = up.up;
         io::exportGlb(out, mesh, materials, eo);
         summary.update(up.json());
+        up.report();
       } else {
         io::exportObj(out, mesh, materials);
         written.push_back((out.parent_path() / (out.stem().string() + ".mtl")).string());

@@ -446,6 +446,7 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
     j["shadows"] = !options.no_shadows;
     j["ambient_occlusion"] = options.ambient_occlusion;
   }
+  up.report();
   log().info("rendered {} ({}x{}, coverage {:.1f}%)", out.string(), cam.width, cam.height, 100 * coverage);
   if (flags.json)
     std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";

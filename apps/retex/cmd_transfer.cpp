@@ -90,6 +90,7 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
   if (!c.camera.empty()) cam = std::make_unique<geom::Camera>(geom::readCamera(c.camera));
   auto ctx = openContext(flags);
   std::string shape_path = c.shape;
+  ResolvedUp detected_up;  // reported once the transfer has succeeded
   if (!c.collection.empty()) {
     // Wang et al. Fig. 4: the collection's shape whose best standard view is closest to the photo.
     cv::Mat mask;
@@ -108,7 +109,8 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
       } catch (const InvalidInput& e) {
         throw InvalidInput(e.message(), "--collection");
       }
-      o.up = o.view.up = resolveUp(c.up, io::readMesh(files.front()), files.front().string()).up;
+      detected_up = resolveUp(c.up, io::readMesh(files.front()), files.front().string());
+      o.up = o.view.up = detected_up.up;
     }
     transfer::RetrievalResult rr;
     try {
@@ -126,7 +128,10 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
   }
   o.inputs["shape"] = shape_path;
   const io::Mesh mesh = io::readMesh(shape_path);
-  if (c.up == "auto" && c.collection.empty()) o.up = o.view.up = resolveUp(c.up, mesh, shape_path).up;
+  if (c.up == "auto" && c.collection.empty()) {
+    detected_up = resolveUp(c.up, mesh, shape_path);
+    o.up = o.view.up = detected_up.up;
+  }
   transfer::TransferResult r;
   try {
     r = transfer::runTransfer(*ctx, photo, mesh, cam.get(), o, c.output);
@@ -135,6 +140,7 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
   }
   nlohmann::json j = r.summary;
   j["device"] = deviceJson(ctx->info());
+  detected_up.report();
   if (flags.json)
     std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   else

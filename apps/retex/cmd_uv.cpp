@@ -178,6 +178,7 @@ void runUv(const CommonFlags& flags, const UvCommandOptions& options) {
   if (!options.preview.empty()) io::writeImage(options.preview, geom::uvLayoutImage(mesh, atlas, options.preview_size));
   summary.addTiming("write", sw.ms());
   summary.addTiming("total", total.ms());
+  up.report();
 
   auto& j = summary.json();
   j["mesh"] = {{"file", options.mesh},

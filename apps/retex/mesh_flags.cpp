@@ -47,10 +47,10 @@ cv::Vec3d parseUpDirection(const std::string& text, const std::string& flag) {
       used = 0;
     }
     RETEX_CHECK_INPUT(used > 0 && used == item.size() && std::isfinite(x), flag,
-                      "expected auto, an axis (+z, -y, ...) or three numbers x,y,z, got '{}'", sanitized(text));
+                      "expected auto, an axis (+z, -y, ...) or three finite numbers x,y,z, got '{}'", sanitized(text));
     v.push_back(x);
   }
-  RETEX_CHECK_INPUT(v.size() == 3, flag, "expected auto, an axis (+z, -y, ...) or three numbers x,y,z, got '{}'",
+  RETEX_CHECK_INPUT(v.size() == 3, flag, "expected auto, an axis (+z, -y, ...) or three finite numbers x,y,z, got '{}'",
                     sanitized(text));
   const cv::Vec3d r(v[0], v[1], v[2]);
   RETEX_CHECK_INPUT(cv::norm(r) > 1e-12, flag, "up direction must not be zero");
@@ -77,11 +77,17 @@ ResolvedUp resolveUp(const std::string& text, const io::Mesh& mesh, const std::s
   r.detection = geom::detectUp(mesh);
   r.up = r.detection.up;
   r.source = "detected";
-  if (r.detection.ambiguous)
-    log().warn("{}: up direction is ambiguous, using {}; pass {} to choose", mesh_name, r.detection.describe(), flag);
-  else
-    log().info("{}: up direction {} detected ({} to override)", mesh_name, r.detection.describe(), flag);
+  r.mesh_name = mesh_name;
+  r.flag = flag;
   return r;
+}
+
+void ResolvedUp::report() const {
+  if (source != "detected") return;
+  if (detection.ambiguous)
+    log().warn("{}: up direction is ambiguous, used {}; pass {} to choose", mesh_name, detection.describe(), flag);
+  else
+    log().info("{}: up direction {} detected ({} to override)", mesh_name, detection.describe(), flag);
 }
 
 void applyCreaseAngle(io::Mesh& mesh, double crease_deg, const std::string& flag) {

@@ -26,10 +26,14 @@ struct ResolvedUp {
   cv::Vec3d up{0, 0, 1};
   std::string source;          // "--up" or "detected"
   geom::UpDetection detection; // when detected
+  std::string mesh_name, flag; // for report()
   nlohmann::json json() const; // {"up": [x,y,z], "up_source": ..., "up_detection": {...}}
+  // Logs a detection (info; a warning when ambiguous). Commands call it once the work has
+  // succeeded, so a failing run's first line stays its error.
+  void report() const;
 };
-// --up text: "auto" (or empty) detects from `mesh` (logs what it found, warns when
-// ambiguous), anything else is parsed. `mesh_name` names the mesh in the log line.
+// --up text: "auto" (or empty) detects from `mesh`, anything else is parsed. `mesh_name`
+// names the mesh in report()'s line.
 ResolvedUp resolveUp(const std::string& text, const io::Mesh& mesh, const std::string& mesh_name,
                      const std::string& flag = "--up");
 
