@@ -8,6 +8,8 @@
 // and its reciprocal (smoothers); a kernel reads three of them. Transfer bytes
 // (bits 0-1: kind 0 outside, 1 free, 2 fixed; bits 4-6: which coarse side cells of the
 // bilinear stencil are in the domain) drive the transfers. Corrections are 0 at non-free cells.
+#include "common/abi.clh"
+
 #pragma OPENCL FP_CONTRACT OFF
 
 #define KN 1

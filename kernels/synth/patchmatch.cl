@@ -18,6 +18,8 @@
 // Defines: PATCH_SIZE (odd, 3..15), NF4 (1 or 2), SMASK (0: no source mask, 1: `valid` read).
 #include "common/random.clh"
 
+#include "common/abi.clh"
+
 #pragma OPENCL FP_CONTRACT OFF
 
 #ifndef PATCH_SIZE

@@ -27,7 +27,21 @@
 // of 16 positions that all exceed it skips the overlap SSD.
 // All sizes are arguments: one program serves every input.
 
+#include "common/abi.clh"
+
 #pragma OPENCL FP_CONTRACT OFF
+
+// 16-lane loads and stores as two 8-lane halves (and the comparisons below per half): a
+// float16 passed to or returned from a builtin (vload16, vstore16, isgreater, select, all)
+// makes clang warn on x86 without AVX-512 that such a vector argument changes the ABI
+// (-Wpsabi, "19 warnings generated." on every AVX2 machine); a float8 fits an AVX register.
+// The values are the same, so the twin still matches bit for bit.
+#define LOAD16(p) ((float16)(vload8(0, (p)), vload8(0, (p) + 8)))
+#define STORE16(v, p)           \
+  do {                          \
+    vstore8((v).lo, 0, (p));     \
+    vstore8((v).hi, 0, (p) + 8); \
+  } while (0)
 
 __kernel void quilt_overlap_ssd(__global const float* ex, int ew, int eh, __global const float* tgt, int block,
                                 int ov_left, int ov_top, __global float* err, int nx, int ny,
@@ -44,7 +58,7 @@ __kernel void quilt_overlap_ssd(__global const float* ex, int ew, int eh, __glob
         __global const float* e = gsrc + (size_t)c * eplane + (size_t)(cy + i * cell) * ew + cx0;
         __global const float* t = gtgt + (size_t)(c * ncell + i) * ncell;
         for (int j = 0; j < ncell; ++j) {
-          const float16 d = vload16(0, e + j * cell) - t[j];
+          const float16 d = LOAD16(e + j * cell) - t[j];
           g += d * d;
         }
       }
@@ -55,54 +69,58 @@ __kernel void quilt_overlap_ssd(__global const float* ex, int ew, int eh, __glob
   const int lanes = min(16, nx - cx0);
   if (gch > 0 && guide_only) {
     if (lanes == 16) {
-      vstore16(gp, 0, gout);
+      STORE16(gp, gout);
     } else {
       float u[16];
-      vstore16(gp, 0, u);
+      STORE16(gp, u);
       for (int l = 0; l < lanes; ++l) gout[l] = u[l];
     }
     return;
   }
-  const int16 skip = gch > 0 ? isgreater(gp, (float16)(gskip)) : (int16)(0);
+  const int16 skip = gch > 0 ? (int16)(isgreater(gp.lo, (float8)(gskip)), isgreater(gp.hi, (float8)(gskip)))
+                             : (int16)(0);
   float16 r0 = (float16)(0.0f), r1 = r0, g0 = r0, g1 = r0, b0 = r0, b1 = r0;
-  const int nrows = all(skip) ? 0 : block;
+  const int nrows = all(skip.lo) && all(skip.hi) ? 0 : block;
   for (int y = 0; y < nrows; ++y) {
     const int w = y < ov_top ? block : ov_left;
     __global const float* e = ex + (size_t)(cy + y) * ew + cx0;
     __global const float* t = tgt + (size_t)y * block;
     int j = 0;
     for (; j + 2 <= w; j += 2) {
-      float16 d = vload16(0, e + j) - t[j];
+      float16 d = LOAD16(e + j) - t[j];
       r0 += d * d;
-      d = vload16(0, e + eplane + j) - t[tplane + j];
+      d = LOAD16(e + eplane + j) - t[tplane + j];
       g0 += d * d;
-      d = vload16(0, e + 2 * eplane + j) - t[2 * tplane + j];
+      d = LOAD16(e + 2 * eplane + j) - t[2 * tplane + j];
       b0 += d * d;
-      d = vload16(0, e + j + 1) - t[j + 1];
+      d = LOAD16(e + j + 1) - t[j + 1];
       r1 += d * d;
-      d = vload16(0, e + eplane + j + 1) - t[tplane + j + 1];
+      d = LOAD16(e + eplane + j + 1) - t[tplane + j + 1];
       g1 += d * d;
-      d = vload16(0, e + 2 * eplane + j + 1) - t[2 * tplane + j + 1];
+      d = LOAD16(e + 2 * eplane + j + 1) - t[2 * tplane + j + 1];
       b1 += d * d;
     }
     if (j < w) {
-      float16 d = vload16(0, e + j) - t[j];
+      float16 d = LOAD16(e + j) - t[j];
       r0 += d * d;
-      d = vload16(0, e + eplane + j) - t[tplane + j];
+      d = LOAD16(e + eplane + j) - t[tplane + j];
       g0 += d * d;
-      d = vload16(0, e + 2 * eplane + j) - t[2 * tplane + j];
+      d = LOAD16(e + 2 * eplane + j) - t[2 * tplane + j];
       b0 += d * d;
     }
   }
   float16 s = ((r0 + r1) + (g0 + g1)) + (b0 + b1);
-  if (gch > 0) s = select(s + gp, (float16)(FLT_MAX), skip);
+  if (gch > 0) {
+    const float16 sg = s + gp;
+    s = (float16)(select(sg.lo, (float8)(FLT_MAX), skip.lo), select(sg.hi, (float8)(FLT_MAX), skip.hi));
+  }
   if (lanes == 16) {
-    vstore16(s, 0, out);
-    if (gch > 0) vstore16(gp, 0, gout);
+    STORE16(s, out);
+    if (gch > 0) STORE16(gp, gout);
   } else {
     float v[16], u[16];
-    vstore16(s, 0, v);
-    vstore16(gp, 0, u);
+    STORE16(s, v);
+    STORE16(gp, u);
     for (int l = 0; l < lanes; ++l) out[l] = v[l];
     if (gch > 0)
       for (int l = 0; l < lanes; ++l) gout[l] = u[l];

@@ -143,6 +143,14 @@ std::string Context::cacheKey(const std::string& hash, const std::string& option
   }
   stats_.builds++;
   programs_[key] = prog;
+  // The compiler's messages of a successful build go to the debug log (RETEX_LOG=debug),
+  // never to stderr; a failed build carries them in its BuildError.
+  {
+    std::string log_text;
+    if (prog.getBuildInfo(info_.device, CL_PROGRAM_BUILD_LOG, &log_text) == CL_SUCCESS &&
+        log_text.find_first_not_of(" \t\r\n") != std::string::npos)
+      log().debug("build log of kernels/{}.cl ({}):\n{}", name, options, log_text);
+  }
   // 3. Store the binary for the next process.
   if (disk_.enabled()) {
     std::vector<std::vector<unsigned char>> bins;
