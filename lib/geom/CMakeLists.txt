@@ -11,3 +11,4 @@ target_sources(retex_geom PRIVATE shading.cpp shading_ref.cpp textured.cpp textu
 # Per-part UV charts (host code, Eigen sparse solvers).
 target_sources(retex_geom PRIVATE uv_charts.cpp)
 target_link_libraries(retex_geom PRIVATE Eigen3::Eigen)
+target_sources(retex_geom PRIVATE colmap.cpp)  # COLMAP text models as cameras

@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "geom/camera.h"
+#include "geom/colmap.h"
 #include "io/exr.h"
 #include "io/image.h"
 #include "io/mesh.h"
@@ -46,6 +47,18 @@ inline void cameraJson(std::string_view bytes) {
   (void)geom::cameraFromJson(j, subject);
 }
 
+// A COLMAP text model as readColmapCamera reads it: the bytes before the first NUL are
+// cameras.txt, the rest images.txt; both parsed, then the camera of each image (the first
+// 16) converted.
+inline void colmap(std::string_view bytes) {
+  const size_t nul = bytes.find('\0');
+  const std::string_view cameras_text = bytes.substr(0, nul);
+  const std::string_view images_text = nul == std::string_view::npos ? std::string_view() : bytes.substr(nul + 1);
+  const auto cameras = geom::parseColmapCameras(cameras_text, "fuzz-cameras.txt");
+  const auto images = geom::parseColmapImages(images_text, "fuzz-images.txt");
+  for (size_t i = 0; i < images.size() && i < 16; ++i) (void)geom::colmapCamera(cameras, images[i], "fuzz-cameras.txt");
+}
+
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
   void (*run)(std::string_view bytes);
@@ -54,6 +67,7 @@ struct Entry {
 inline constexpr Entry kEntries[] = {
     {"fuzz_image", image}, {"fuzz_exr", exr}, {"fuzz_obj", obj},
     {"fuzz_ply", ply},     {"fuzz_off", off}, {"fuzz_camera_json", cameraJson},
+    {"fuzz_colmap", colmap},
 };
 
 }  // namespace retex::fuzz

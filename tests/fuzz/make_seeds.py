@@ -120,3 +120,25 @@ put("fuzz_camera_json", "extra_fields.json",
     '{"comment": "extra fields are ignored", "width": 1, "height": 16384, "orthographic": false,\n'
     ' "K": [[1e3, 0, 0.5], [0, 1e3, 0.5], [0, 0, 1.0]], "R": [[1,0,0],[0,1,0],[0,0,1]],\n'
     ' "t": [-1.5e-7, 2E+2, 3], "names": ["a", "\\u00e9", null, {"x": [1, 2.5, true]}]}\n')
+
+# ---- COLMAP text model (fuzz_colmap): cameras.txt, a NUL, images.txt
+put("fuzz_colmap", "pinhole_two_images.txt", """# Camera list with one line of data per camera:
+#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]
+# Number of cameras: 2
+1 PINHOLE 640 480 500 510 320 240
+2 SIMPLE_PINHOLE 320 200 300 160 100
+\0# Image list with two lines of data per image:
+#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME
+#   POINTS2D[] as (X, Y, POINT3D_ID)
+# Number of images: 2, mean observations per image: 1.5
+1 0.9238795 0 0.3826834 0 0.1 -0.2 4.5 1 frames/a.jpg
+10.5 20.25 7 30 40 -1
+2 1 0 0 0 0 0 3 2 b.png
+
+""")
+put("fuzz_colmap", "radial_opencv_crlf.txt",
+    "1 SIMPLE_RADIAL 100 80 90 50 40 0\r\n2 RADIAL 100 80 90 50 40 0 0\r\n"
+    "3 OPENCV 64 48 60 61 32 24 0 0 0 0\r\n4 FULL_OPENCV 64 48 60 61 32 24 0 0 0 0 0 0 0 0\r\n"
+    "\0"
+    "7 0.5 0.5 0.5 0.5 1 2 3 1 one.jpg\r\n\r\n8 0.5 -0.5 0.5 -0.5 0 0 5 3 two words.jpg\r\n1 2 -1\r\n"
+    "9 1 0 0 0 0 0 2 4 three.jpg\r\n\r\n")
