@@ -3,6 +3,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "core/memory.h"
+#include "geom/colmap.h"
 
 namespace retex::app {
 
@@ -34,6 +35,40 @@ std::pair<int, int> parseSizeFlag(const std::string& text, const std::string& fl
   RETEX_CHECK_INPUT(w >= 1 && h >= 1 && w <= kMaxImageSide && h <= kMaxImageSide, flag,
                     "size must be between 1x1 and {}x{}, got '{}'", kMaxImageSide, kMaxImageSide, text);
   return {w, h};
+}
+
+bool given(const CLI::App& cmd, const std::string& flag) {
+  const CLI::Option* opt = cmd.get_option_no_throw(flag);
+  RETEX_CHECK(opt != nullptr, "given: '{}' is not an option of '{}'", flag, cmd.get_name());
+  return opt->count() > 0;
+}
+
+void rejectUnless(const CLI::App& cmd, const std::string& flag, bool applies, const std::string& condition) {
+  RETEX_CHECK_INPUT(applies || !given(cmd, flag), flag, "{} applies only to {}", flag, condition);
+}
+
+geom::Camera loadCamera(const std::string& spec, const std::string& image) {
+  if (const auto colmap = geom::colmapSource(spec, image, "--camera")) return geom::readColmapCamera(*colmap);
+  RETEX_CHECK_INPUT(image.empty(), "--camera-image",
+                    "--camera-image applies only to a COLMAP --camera (a folder holding cameras.txt and images.txt, or "
+                    "images.txt)");
+  return geom::readCamera(spec);
+}
+
+std::vector<NamedPath> cameraInputs(const std::string& spec, const std::string& flag) {
+  if (spec.empty()) return {};
+  try {
+    if (const auto colmap = geom::colmapSource(spec, "", flag)) return {{colmap->cameras, flag}, {colmap->images, flag}};
+  } catch (const InvalidInput&) {
+    // A malformed spec is reported when the camera is loaded.
+  }
+  return {{spec, flag}};
+}
+
+void addCameraImageOption(CLI::App* cmd, std::string& image) {
+  cmd->add_option("--camera-image", image,
+                  "With a COLMAP --camera (sparse/ folder or images.txt): the image whose camera to use (its NAME in "
+                  "images.txt; also --camera PATH#NAME)");
 }
 
 nlohmann::json deviceJson(const cl::DeviceInfo& d) {

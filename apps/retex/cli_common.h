@@ -4,11 +4,14 @@
 #include <memory>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "cl/context.h"
+#include "core/fs.h"
+#include "geom/camera.h"
 
 namespace retex::app {
 
@@ -27,6 +30,22 @@ void applyCommonFlags(const CommonFlags& flags);
 std::shared_ptr<cl::Context> openContext(const CommonFlags& flags);
 // "WxH" -> (W, H), each side 1..16384; otherwise InvalidInput naming `flag`.
 std::pair<int, int> parseSizeFlag(const std::string& text, const std::string& flag);
+// Whether `flag` (a name of one of `cmd`'s options, e.g. "--block") was given on the command line.
+bool given(const CLI::App& cmd, const std::string& flag);
+// Options that do not apply are errors: when `flag` was given and `applies` is false, throws
+// InvalidInput "<flag> applies only to <condition>" naming the flag (exit 2). One wording for
+// every command, e.g. rejectUnless(cmd, "--orientation", pixel, "--method pixel").
+void rejectUnless(const CLI::App& cmd, const std::string& flag, bool applies, const std::string& condition);
+// --camera SPEC [--camera-image NAME]: a camera JSON file (geom::readCamera), or a COLMAP
+// text model (geom/colmap.h): a folder holding cameras.txt and images.txt, or one of the
+// two files, with the image chosen by `image` (--camera-image) or a "#NAME" suffix of SPEC
+// (not needed when the model holds one image). InvalidInput naming the file for bad files,
+// naming --camera-image when it is given with a camera JSON file.
+geom::Camera loadCamera(const std::string& spec, const std::string& image);
+// The files a --camera SPEC reads, for checkOutputSparesInputs (named `flag`).
+std::vector<NamedPath> cameraInputs(const std::string& spec, const std::string& flag = "--camera");
+// Adds --camera-image NAME (the image of a COLMAP --camera) to `cmd`.
+void addCameraImageOption(CLI::App* cmd, std::string& image);
 // JSON description of a device (for `devices` and summaries).
 nlohmann::json deviceJson(const cl::DeviceInfo& d);
 

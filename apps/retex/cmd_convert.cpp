@@ -39,7 +39,7 @@ std::string extensionOf(const fs::path& p) {
   return ext.empty() ? "(no extension)" : ext;
 }
 
-void runConvert(const CommonFlags& flags, const ConvertOptions& options) {
+void runConvert(const CLI::App& cmd, const CommonFlags& flags, const ConvertOptions& options) {
   applyCommonFlags(flags);
   const fs::path in = options.input, out = options.output;
   const bool in_image = io::isImageExtension(in), in_mesh = io::isMeshExtension(in);
@@ -60,6 +60,10 @@ void runConvert(const CommonFlags& flags, const ConvertOptions& options) {
     throw InvalidInput(fmt::format("cannot convert {} to {}", extensionOf(in), extensionOf(out)), out.string());
   }
   checkOutputSparesInputs(out, out.string(), {{in, "file"}});
+  // Flags given that do not apply to this pair of formats.
+  rejectUnless(cmd, "--16bit", image_out && (out_ext == ".png" || out_ext == ".tif" || out_ext == ".tiff"),
+               "a .png or .tif image output");
+  rejectUnless(cmd, "--textured", in_mesh && out_ext == ".obj", "a mesh converted to .obj");
 
   nlohmann::json summary = {{"input", in.string()}, {"output", out.string()}};
   std::vector<std::string> written{out.string()};
@@ -115,7 +119,7 @@ void addConvertCommand(CLI::App& app) {
       ->required();
   cmd->add_flag("--textured", options->textured, "Mesh to .obj: write OBJ + MTL (materials per part)");
   cmd->add_flag("--16bit", options->sixteen_bit, "PNG / TIFF output: 16 bits per channel");
-  cmd->callback([flags, options] { runConvert(*flags, *options); });
+  cmd->callback([cmd, flags, options] { runConvert(*cmd, *flags, *options); });
 }
 
 }  // namespace retex::app

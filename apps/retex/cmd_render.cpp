@@ -22,6 +22,7 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <iterator>
 #include <limits>
@@ -42,6 +43,7 @@
 #include "core/interrupt.h"
 #include "core/log.h"
 #include "core/memory.h"
+#include "core/progress.h"
 #include "core/summary.h"
 #include "geom/camera.h"
 #include "geom/raster.h"
@@ -62,7 +64,8 @@ const std::vector<std::string> kAllAovs = {"depth", "normal", "part", "face", "u
 
 struct RenderOptions {
   std::string mesh;            // --mesh: input mesh (.obj .ply .off)
-  std::string camera;          // --camera: camera JSON file (exclusive with --view)
+  std::string camera;          // --camera: camera JSON file or COLMAP model (exclusive with --view)
+  std::string camera_image;    // --camera-image: the image of a COLMAP --camera
   int view = 0;                // --view: standard view index 0..59
   bool view_given = false;     // --view was on the command line
   std::string size;            // --size: "WxH" (empty: the camera's size, or 512x512 for --view)
@@ -109,17 +112,22 @@ void RenderOptions::check() const {
   if (view_given)
     RETEX_CHECK_INPUT(view >= 0 && view < geom::kViewCount, "--view", "view must be 0..{}, got {}",
                       geom::kViewCount - 1, view);
-  RETEX_CHECK_INPUT(!(orthographic && !camera.empty()), "--orthographic",
-                    "--orthographic applies to --view (a camera file says \"orthographic\": true itself)");
   const fs::path out(output);
   RETEX_CHECK_INPUT(isPng(out) || io::isExrPath(out), "-o", "output must be .png (preview) or .exr (AOVs)");
-  RETEX_CHECK_INPUT(aov.empty() || io::isExrPath(out), "-o", "--aov needs an .exr output");
   if (!size.empty()) parseSize(size);
   parseAovs(aov);
   if (lights_given)
     RETEX_CHECK_INPUT(lights >= 1 && lights <= 10000, "--lights", "lights must be in 1..10000, got {}", lights);
-  RETEX_CHECK_INPUT(lights > 0 || !(no_shadows || ambient_occlusion), "--lights",
-                    "--no-shadows and --ambient-occlusion need --lights N");
+}
+
+// Flags given that do not apply to the render asked for (a camera file says "orthographic"
+// itself; AOVs are EXR channels; shadows and ambient occlusion belong to the shading basis).
+void rejectUnusedFlags(const CLI::App& cmd, const RenderOptions& o) {
+  rejectUnless(cmd, "--camera-image", !o.camera.empty(), "--camera");
+  rejectUnless(cmd, "--orthographic", o.camera.empty(), "--view (a camera file says \"orthographic\": true itself)");
+  rejectUnless(cmd, "--aov", io::isExrPath(o.output), "an .exr output");
+  rejectUnless(cmd, "--no-shadows", o.lights_given, "--lights N");
+  rejectUnless(cmd, "--ambient-occlusion", o.lights_given, "--lights N");
 }
 
 // Warnings for meshes that render with a defined but possibly unexpected result.
@@ -257,16 +265,21 @@ std::pair<cv::Mat, std::vector<std::string>> aovImage(const geom::RasterMaps& ma
   return {merged, names};
 }
 
-void runRender(const CommonFlags& flags, const RenderOptions& options) {
+void runRender(const CLI::App& cmd, const CommonFlags& flags, const RenderOptions& options) {
   applyCommonFlags(flags);
   options.check();
+  rejectUnusedFlags(cmd, options);
   const fs::path out(options.output);
   const std::set<std::string> aovs = parseAovs(options.aov);
   Summary summary("render");
   Stopwatch total;
 
   // Inputs first (bad input before any device work or output); none may be overwritten.
-  checkOutputSparesInputs(out, "-o", {{options.mesh, "--mesh"}, {options.camera, "--camera"}, {options.texture, "--texture"}});
+  {
+    std::vector<NamedPath> inputs{{options.mesh, "--mesh"}, {options.texture, "--texture"}};
+    for (const NamedPath& p : cameraInputs(options.camera)) inputs.push_back(p);
+    checkOutputSparesInputs(out, "-o", inputs);
+  }
   Stopwatch sw;
   const io::Mesh mesh = io::readMesh(options.mesh);
   summary.addTiming("load_mesh", sw.ms());
@@ -282,7 +295,7 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
 
   geom::Camera cam;
   if (!options.camera.empty()) {
-    cam = geom::readCamera(options.camera);
+    cam = loadCamera(options.camera, options.camera_image);
     if (!options.size.empty()) {
       const auto [w, h] = parseSize(options.size);
       cam = resized(cam, w, h);
@@ -362,7 +375,11 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
       so.lights = options.lights;
       so.shadows = !options.no_shadows;
       so.ambient_occlusion = options.ambient_occlusion;
+      // Progress on stderr (a terminal only, not with --quiet): lights (and AO directions) rendered.
+      ProgressFeed progress("render");
+      so.on_progress = std::ref(progress);
       basis = geom::renderShadingBasis(*ctx, dmesh, cam, so);
+      progress.finish();
       sky = geom::toGamma(geom::skyShading(basis));
       summary.addTiming("shading_basis", sw.ms());
     }
@@ -407,6 +424,11 @@ void runRender(const CommonFlags& flags, const RenderOptions& options) {
   }
   summary.addTiming("write", sw.ms());
   summary.addTiming("total", total.ms());
+  // A render that misses the mesh is written (it is what the camera sees) but warned about.
+  if (coverage == 0)
+    log().warn("the mesh covers no pixel of the image: the camera looks away from it or the mesh is behind the "
+               "camera ({})",
+               options.camera.empty() ? "--view" : "--camera");
 
   auto& j = summary.json();
   j["mesh"] = {{"file", options.mesh},
@@ -456,7 +478,9 @@ void addRenderCommand(CLI::App& app) {
               "  retex render --mesh chair.obj --view 7 --lights 100 -o basis.exr --aov depth,normal");
   addCommonFlags(cmd, *flags);
   cmd->add_option("--mesh", options->mesh, "Input mesh (.obj .ply .off)")->required();
-  cmd->add_option("--camera", options->camera, "Camera JSON file (K, R, t, width, height)");
+  cmd->add_option("--camera", options->camera,
+                  "Camera JSON file (K, R, t, width, height), or a COLMAP text model (sparse/ folder or images.txt)");
+  addCameraImageOption(cmd, options->camera_image);
   CLI::Option* view = cmd->add_option("--view", options->view, "Standard view 0..59 (truncated icosahedron around the mesh)");
   cmd->add_option("--size", options->size, "Image size WxH (default: the camera's, or 512x512 for --view)");
   cmd->add_flag("--orthographic", options->orthographic, "With --view: parallel projection");
@@ -468,10 +492,10 @@ void addRenderCommand(CLI::App& app) {
                   "Shading basis of N lights (Wang et al.): PNG lit by all of them, EXR channels shading.000...");
   cmd->add_flag("--no-shadows", options->no_shadows, "With --lights: no cast shadows");
   cmd->add_flag("--ambient-occlusion", options->ambient_occlusion, "With --lights: multiply by ambient occlusion (EXR adds ao)");
-  cmd->callback([flags, options, view, lights] {
+  cmd->callback([cmd, flags, options, view, lights] {
     options->view_given = view->count() > 0;
     options->lights_given = lights->count() > 0;
-    runRender(*flags, *options);
+    runRender(*cmd, *flags, *options);
   });
 }
 

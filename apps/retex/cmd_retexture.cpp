@@ -21,6 +21,7 @@
 #include "core/fs.h"
 #include "core/log.h"
 #include "core/memory.h"
+#include "core/progress.h"
 #include "core/summary.h"
 #include "io/exr.h"
 #include "io/image.h"
@@ -71,9 +72,14 @@ void RetextureImageOptions::check() const {
                     "luminance mix must be in [0, 1], got {}", luminance_mix);
   RETEX_CHECK_INPUT(mesh_spacing >= 2 && mesh_spacing <= 1000, "--mesh-spacing",
                     "mesh spacing must be 2..1000 pixels, got {}", mesh_spacing);
-  RETEX_CHECK_INPUT(uv.empty() || normals.empty(), "--normals", "--normals has no use with --uv (nothing is recomputed)");
-  RETEX_CHECK_INPUT(uv.empty() || occlusions.empty(), "--occlusion",
-                    "--occlusion has no use with --uv (nothing is recomputed)");
+}
+
+// Flags given that do not apply: with --uv nothing is recomputed (no mesh, normals or
+// solve); --light steers shape-from-shading, which a normal map replaces.
+void rejectUnusedFlags(const CLI::App& cmd, const RetextureImageOptions& o) {
+  for (const char* flag : {"--normals", "--occlusion", "--mesh-spacing", "--light"})
+    rejectUnless(cmd, flag, o.uv.empty(), "a computed UV field (without --uv)");
+  rejectUnless(cmd, "--light", o.normals.empty(), "shape-from-shading (without --normals)");
 }
 
 // "x1,y1,x2,y2,...:distance" -> a polyline in image pixels and its virtual distance (§5.1).
@@ -155,9 +161,10 @@ cv::Mat maskFromField(const cv::Mat& field) {
   return m;
 }
 
-void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o) {
+void runRetextureImage(const CLI::App& cmd, const CommonFlags& flags, const RetextureImageOptions& o) {
   applyCommonFlags(flags);
   o.check();
+  rejectUnusedFlags(cmd, o);
   {
     const std::vector<NamedPath> inputs{{o.image, "--image"},         {o.mask, "--mask"},     {o.scribbles, "--scribbles"},
                                         {o.texture, "--texture"},     {o.normals, "--normals"}, {o.uv, "--uv"}};
@@ -237,6 +244,10 @@ void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o)
   nlohmann::json& j = summary.json();
   rt::UvFieldResult result;
   const bool compute = o.uv.empty();
+  // Progress on stderr (a terminal only, not with --quiet): the field's stages, then
+  // applying the texture and writing.
+  Progress progress("retexture", (compute ? size_t(rt::uvFieldStages(opt.refine)) : 0) + 2);
+  opt.on_stage = [&progress] { progress.advance(); };
   if (compute) {
     const std::string subject = !o.mask.empty() ? "--mask" : !o.rect.empty() ? "--rect" : "--scribbles";
     result = rt::computeUvField(*ctx, image, roi, normals, opt, subject);
@@ -266,6 +277,7 @@ void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o)
   sw.reset();
   const cv::Mat out = rt::applyTexture(*ctx, image, field, texture, opt);
   summary.addTiming("apply_texture", sw.ms());
+  progress.advance();
 
   // Outputs, each written atomically.
   sw.reset();
@@ -275,6 +287,8 @@ void runRetextureImage(const CommonFlags& flags, const RetextureImageOptions& o)
     rt::saveUvField(o.save_uv, field);
     summary.addOutput("uv", o.save_uv);
   }
+  progress.advance();
+  progress.finish();
   if (!o.keep.empty()) {
     const fs::path dir(o.keep);
     ensureDirectory(dir);
@@ -356,7 +370,7 @@ void addRetextureCommand(CLI::App& app) {
                   "hidden behind it): the texture jumps by that much across it (Guo et al. §5.1); repeatable")
       ->allow_extra_args(false);  // one polyline per --occlusion
   cmd->add_option("-o,--output", o->output, "Output image (.png .jpg .tif)")->required();
-  cmd->callback([flags, o] { runRetextureImage(*flags, *o); });
+  cmd->callback([cmd, flags, o] { runRetextureImage(*cmd, *flags, *o); });
 }
 
 }  // namespace retex::app

@@ -85,12 +85,28 @@ void writeNnf(const fs::path& path, const NnfMat& nnf) {
   io::writeExr(path, merged, {"x", "y", "distance"});
 }
 
-void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
+// Every flag given that the method does not use is an error naming it.
+void rejectOtherMethodsFlags(const CLI::App& cmd, const std::string& method) {
+  for (const char* flag : {"--block", "--overlap", "--tolerance"})
+    rejectUnless(cmd, flag, method == "quilt", "--method quilt");
+  for (const char* flag : {"--patch", "--source-guide", "--target-guide", "--guide-weight"})
+    rejectUnless(cmd, flag, method == "optimize", "--method optimize");
+  for (const char* flag : {"--levels", "--neighborhood", "--shape", "--passes", "--coherence-k", "--exemplar-control",
+                           "--target-control", "--control-bins", "--orientation", "--sequential"})
+    rejectUnless(cmd, flag, method == "pixel", "--method pixel");
+  rejectUnless(cmd, "--guide-weight", given(cmd, "--source-guide") || given(cmd, "--target-guide"),
+               "guided synthesis (--source-guide and --target-guide)");
+  rejectUnless(cmd, "--control-bins", given(cmd, "--exemplar-control") || given(cmd, "--target-control"),
+               "control maps (--exemplar-control and --target-control)");
+}
+
+void runSynth(const CLI::App& cmd, SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
   applyCommonFlags(req.common);
   Summary summary("synth");
   Stopwatch total;
   RETEX_CHECK_INPUT(flags.method == "quilt" || flags.method == "optimize" || flags.method == "pixel", "--method",
                     "method must be quilt, optimize or pixel, got '{}'", flags.method);
+  rejectOtherMethodsFlags(cmd, flags.method);
   RETEX_CHECK_INPUT(!req.output.empty(), "-o", "an output file is required");
   RETEX_CHECK_INPUT(io::isImageExtension(req.output), "-o", "output must be an image file (.png, .jpg, .tif), got '{}'",
                     req.output);
@@ -117,10 +133,7 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
   Stopwatch sw;
   const cv::Mat exemplar = readInput(req.exemplar, "--exemplar");
   cv::Mat source_guide, target_guide;
-  if (flags.method != "optimize") {
-    RETEX_CHECK_INPUT(flags.source_guide.empty() && flags.target_guide.empty(), "--source-guide",
-                      "guides apply to --method optimize (pixel synthesis takes --exemplar-control/--target-control)");
-  } else {
+  if (flags.method == "optimize") {
     RETEX_CHECK_INPUT(flags.source_guide.empty() == flags.target_guide.empty(),
                       flags.source_guide.empty() ? "--source-guide" : "--target-guide",
                       "give both --source-guide and --target-guide, or neither");
@@ -136,8 +149,6 @@ void runSynth(SynthRequest& req, SynthFlags& flags, PixelSynthFlags& pixel) {
     }
     RETEX_CHECK_INPUT(!flags.guide_weight_given || flags.guide_weight >= 0, "--guide-weight",
                       "guide weight must be >= 0, got {}", flags.guide_weight);
-    RETEX_CHECK_INPUT(!flags.guide_weight_given || !source_guide.empty(), "--guide-weight",
-                      "--guide-weight needs --source-guide and --target-guide");
   }
   summary.addTiming("read_inputs", sw.ms());
   const fs::path keep = req.keep_intermediates;
@@ -263,9 +274,9 @@ void addSynthCommand(CLI::App& app) {
   cmd->add_option("--target-guide", flags->target_guide, "optimize: guide image of the output, same size as it");
   CLI::Option* gw = cmd->add_option("--guide-weight", flags->guide_weight, "optimize: weight of the guides (default: region-faithful)");
   addPixelSynthOptions(*cmd, *pixel);
-  cmd->callback([req, flags, pixel, gw] {
+  cmd->callback([cmd, req, flags, pixel, gw] {
     flags->guide_weight_given = gw->count() > 0;
-    runSynth(*req, *flags, *pixel);
+    runSynth(*cmd, *req, *flags, *pixel);
   });
 }
 

@@ -31,7 +31,8 @@ struct TransferCommandOptions {
   std::string image;               // --image
   std::string shape;               // --shape
   std::string collection;          // --collection (instead of --shape: retrieve S)
-  std::string camera;              // --camera
+  std::string camera;              // --camera: camera JSON or COLMAP model
+  std::string camera_image;        // --camera-image: the image of a COLMAP --camera
   std::string output;              // -o
   int texture_size = 2048;         // --texture-size
   std::string keep_intermediates;  // --keep-intermediates
@@ -95,8 +96,10 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
   o.keep_intermediates = c.keep_intermediates;
   o.clean_output = c.clean;
   // Nothing it reads may be overwritten or deleted by what it writes.
-  const std::vector<NamedPath> inputs{{c.image, "--image"}, {c.shape, "--shape"}, {c.collection, "--collection"},
-                                      {c.camera, "--camera"}};
+  RETEX_CHECK_INPUT(c.camera_image.empty() || !c.camera.empty(), "--camera-image",
+                    "--camera-image applies only to --camera");
+  std::vector<NamedPath> inputs{{c.image, "--image"}, {c.shape, "--shape"}, {c.collection, "--collection"}};
+  for (const NamedPath& p : cameraInputs(c.camera)) inputs.push_back(p);
   checkOutputSparesInputs(c.output, "-o", inputs);
   checkOutputSparesInputs(c.keep_intermediates, "--keep-intermediates", inputs);
   o.inputs = {{"image", c.image}, {"shape", c.shape}, {"camera", c.camera.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.camera)}};
@@ -107,7 +110,7 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
   RETEX_CHECK_INPUT(c.shape.empty() != c.collection.empty(), c.shape.empty() ? "--shape" : "--collection",
                     "give either --shape S or --collection DIR (the most similar shape is retrieved)");
   std::unique_ptr<geom::Camera> cam;
-  if (!c.camera.empty()) cam = std::make_unique<geom::Camera>(geom::readCamera(c.camera));
+  if (!c.camera.empty()) cam = std::make_unique<geom::Camera>(loadCamera(c.camera, c.camera_image));
   auto ctx = openContext(flags);
   std::string shape_path = c.shape;
   if (!c.collection.empty()) {
@@ -253,7 +256,10 @@ void addTransferCommand(CLI::App& app) {
   cmd->add_option("--collection", options->collection,
                   "Instead of --shape: a folder of shapes; the one most similar to the photo (HOG over the 60 "
                   "views) is used");
-  cmd->add_option("--camera", options->camera, "Camera JSON of the photo for S (default: estimated by a HOG view search)");
+  cmd->add_option("--camera", options->camera,
+                  "Camera of the photo for S: JSON, or a COLMAP text model (sparse/ folder or images.txt) "
+                  "(default: estimated by a HOG view search)");
+  addCameraImageOption(cmd, options->camera_image);
   cmd->add_option("-o,--output", options->output, "Output folder")->required();
   cmd->add_option("--texture-size", options->texture_size, "Side of each material group's base texture (default 2048)");
   cmd->add_option("--keep-intermediates", options->keep_intermediates, "Folder for every stage's intermediate results");

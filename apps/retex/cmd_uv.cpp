@@ -130,8 +130,12 @@ nlohmann::json chartJson(const geom::UvChart& c, const io::Mesh& mesh) {
           {"rect", {c.x, c.y, c.width, c.height}}};
 }
 
-void runUv(const CommonFlags& flags, const UvCommandOptions& options) {
+void runUv(const CLI::App& cmd, const CommonFlags& flags, const UvCommandOptions& options) {
   applyCommonFlags(flags);
+  // Flags given that do not apply: the atlas size is the target only of the automatic texel
+  // scale; the preview size only sizes a preview.
+  rejectUnless(cmd, "--atlas-size", options.texels_per_unit == 0, "--texels-per-unit 0 (the automatic texel scale)");
+  rejectUnless(cmd, "--preview-size", !options.preview.empty(), "--preview");
   const geom::UvChartOptions co = chartOptions(options, flags.seed);
   checkOutputSparesInputs(options.output, "-o", {{options.mesh, "--mesh"}});
   checkOutputSparesInputs(options.preview, "--preview", {{options.mesh, "--mesh"}});
@@ -240,7 +244,7 @@ void addUvCommand(CLI::App& app) {
   cmd->add_option("--preview", options->preview, "Write a PNG of the UV layout");
   cmd->add_option("--preview-size", options->preview_size, "Longest side of the preview in pixels")
       ->capture_default_str();
-  cmd->callback([flags, options] { runUv(*flags, *options); });
+  cmd->callback([cmd, flags, options] { runUv(*cmd, *flags, *options); });
 }
 
 }  // namespace retex::app

@@ -63,10 +63,16 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     // CLI11 checks "a subcommand is required" before unexpected words: name the unknown command.
     if (app.get_subcommands().empty() && argc > 1 && argv[1][0] != '-') {
-      std::fprintf(stderr, "error: unknown command '%s' (command line; see 'retex --help')\n", argv[1]);
+      std::fprintf(stderr, "error: unknown command '%s' (command line)\nrun 'retex --help' for usage\n", argv[1]);
       return 2;
     }
-    std::fprintf(stderr, "error: %s (command line; see 'retex --help')\n", e.what());
+    // A usage error points to the help of the (sub)command it happened in.
+    std::string command = "retex";
+    for (const CLI::App* at = &app; !at->get_subcommands().empty();) {
+      at = at->get_subcommands().front();
+      command += " " + at->get_name();
+    }
+    std::fprintf(stderr, "error: %s (command line)\nrun '%s --help' for usage\n", e.what(), command.c_str());
     return 2;
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "error: out of host memory (an allocation failed; try a smaller input)\n");

@@ -182,6 +182,11 @@ ShadingBasis renderShadingBasis(cl::Context& ctx, const DeviceMesh& mesh, const 
   view.face.read(face.ptr(), npix * sizeof(int));
   basis.coverage = face >= 0;
 
+  const std::size_t steps = std::size_t(options.lights) + (options.ambient_occlusion ? std::size_t(options.ao_directions) : 0);
+  std::size_t done = 0;
+  auto stepDone = [&] {
+    if (options.on_progress) options.on_progress(++done, steps);
+  };
   cl::Buffer ao(ctx, npix * sizeof(float));
   if (options.ambient_occlusion) {
     cl::Buffer den(ctx, npix * sizeof(float));
@@ -194,6 +199,7 @@ ShadingBasis renderShadingBasis(cl::Context& ctx, const DeviceMesh& mesh, const 
       const CamArgs la = camArgs(sc);
       ctx.run(acc, image, w, h, view.face, pos, nrm, fnm, f4(d[0], d[1], d[2], 0), la.r0, la.r1, la.r2, la.k,
               sm.depth, s, options.shadow_bias, options.shadow_slope_bias, ao, den);
+      stepDone();
     }
     auto fin = ctx.kernel("geom/shade", "shade_ao_finish");
     ctx.run(fin, {npix, 1}, static_cast<cl_int>(npix), ao, den);
@@ -222,6 +228,7 @@ ShadingBasis renderShadingBasis(cl::Context& ctx, const DeviceMesh& mesh, const 
     out.read(im.ptr(), npix * sizeof(float));
     basis.images.push_back(im);
     basis.directions.push_back(p);
+    stepDone();
   }
   detail::flagBlack(basis);
   return basis;

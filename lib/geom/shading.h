@@ -31,6 +31,8 @@
 //  - Pixels the mesh does not cover are 0 in every image; coverage is 255 where covered.
 //  - black[k]: every covered pixel of image k is 0 (e.g. a light exactly behind the visible
 //    side, or fully shadowed); renderShadingBasis logs one warning listing the black lights.
+#include <cstddef>
+#include <functional>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -56,6 +58,9 @@ struct ShadingOptions {
   int ao_directions = 64;          // directions of the ambient-occlusion estimate (1..4096)
   float shadow_bias = 1.0f;        // constant shadow bias, in shadow-map texels (>= 0)
   float shadow_slope_bias = 1.5f;  // slope-scaled bias, texels per unit tan(theta) (>= 0)
+  // Called with (done, total) after each light (and each ambient-occlusion direction) is
+  // rendered: progress. May throw (Interrupted), which stops the basis.
+  std::function<void(std::size_t done, std::size_t total)> on_progress;
   void check() const;              // throws InvalidArgument naming the field
 };
 

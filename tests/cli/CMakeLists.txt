@@ -25,3 +25,11 @@ add_dependencies(cli_transfer_tests retex)
 retex_add_test(NAME cli_hardening_tests SOURCES hardening_test.cpp LIBS retex_transfer)
 target_include_directories(cli_hardening_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/transfer)
 add_dependencies(cli_hardening_tests retex)
+# Issue 19: options that do not apply, usage errors, a render that misses the mesh.
+retex_add_test(NAME cli_options_tests SOURCES options_test.cpp LIBS retex_io)
+add_dependencies(cli_options_tests retex)
+# Issue 19: --json keys against docs/cli.md, progress on a terminal, COLMAP models as --camera.
+retex_add_test(NAME cli_docs_tests SOURCES docs_test.cpp LIBS retex_transfer)
+target_include_directories(cli_docs_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/transfer
+                           ${PROJECT_SOURCE_DIR}/tests/pipelines/retexture)
+add_dependencies(cli_docs_tests retex)

@@ -313,7 +313,9 @@ TEST_CASE("info and convert reject every kind of bad file with exit 2 and leave 
     for (const auto& ext : exts) {
       const fs::path target = out_dir / (fs::path(c.file).stem().string() + "-out" + ext);
       INFO("retex convert -> " << target);
-      requireBadInput(retex("convert --textured " + quote(file) + " " + quote(target)), (dir / c.subject).string(),
+      // --textured only where it applies (a mesh to .obj): elsewhere it is an error of its own.
+      const std::string flag = mesh && ext == ".obj" ? "--textured " : "";
+      requireBadInput(retex("convert " + flag + quote(file) + " " + quote(target)), (dir / c.subject).string(),
                       c.needle);
     }
   }

@@ -269,7 +269,7 @@ TEST_CASE("retexture image: bad input exits 2 with the flag named and writes not
       {"--image photo.png --texture texture.png --mask mask.png --occlusion 500,500,600,600:5 -o o.png", "--occlusion",
        "does not cut the region"},
       {"--image photo.png --texture texture.png --uv uv_in.exr --occlusion 10,10,60,60:5 -o o.png", "--occlusion",
-       "no use with --uv"},
+       "--occlusion applies only to a computed UV field (without --uv)"},
   };
   for (const auto& c : cases) {
     CAPTURE(c.args);

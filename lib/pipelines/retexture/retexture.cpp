@@ -80,10 +80,14 @@ UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::M
   RETEX_CHECK(roi.type() == CV_8UC1 && roi.size() == image.size(), "computeUvField: roi must be CV_8UC1 of the image size");
   UvFieldResult r;
   Clock clock;
+  auto stageDone = [&] {
+    if (options.on_stage) options.on_stage();
+  };
   MeshOptions mesh_options = options.mesh;
   for (const auto& o : options.parameterize.occlusions) mesh_options.cut_polylines.push_back(o.polyline);
   const RoiMesh mesh = buildMesh(image, roi, roi_subject, mesh_options);
   r.timings_ms["mesh"] = clock.lap();
+  stageDone();
   if (normals.empty()) {
     r.normals = shapeFromShading(image, roi, options.shading);
   } else {
@@ -92,6 +96,7 @@ UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::M
     r.normals = normals.clone();
   }
   r.timings_ms["normals"] = clock.lap();
+  stageDone();
   const std::vector<double> lengths = edgeLengths(mesh, r.normals, options.parameterize);
   OcclusionCut cut = cutOcclusions(mesh, lengths, options.parameterize);
   r.cut_edges = cut.cut_edges;
@@ -100,21 +105,25 @@ UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::M
   r.mesh = std::move(cut.mesh);
   r.mesh_uv = parameterize(r.mesh, cut.lengths, options.parameterize, &r.parameterize, cut.virtual_edges);
   r.timings_ms["parameterize"] = clock.lap();
+  stageDone();
   if (options.refine) {
     const cv::Mat offsets = textureOffsets(r.normals, options.parameterize.max_slant_deg);
     const cv::Mat domain = options.parameterize.occlusions.empty() ? roi : cutRoi(roi, options.parameterize, r.mesh);
     const UvProblem problem = buildUvProblem(domain, offsets, r.mesh, r.mesh_uv);
     r.timings_ms["poisson_setup"] = clock.lap();
+    stageDone();
     r.field = solveUv(ctx, problem, options.poisson, &r.poisson);
     if (!options.parameterize.occlusions.empty()) {  // the cut pixels: the mesh interpolation
       const cv::Mat interp = interpolateMesh(r.mesh, r.mesh_uv, image.size());
       interp.copyTo(r.field, roi & ~domain);
     }
     r.timings_ms["poisson_solve"] = clock.lap();
+    stageDone();
   } else {
     r.field = interpolateMesh(r.mesh, r.mesh_uv, image.size());
     r.poisson.solver = "none";
     r.timings_ms["interpolate"] = clock.lap();
+    stageDone();
   }
   r.coverage = fieldCoverage(r.field, roi);
   return r;

@@ -3,6 +3,7 @@
 // TVCG 2008, §3): ROI -> feature mesh -> normals -> stretch-based parameterization ->
 // Poisson refinement -> per-pixel texture-coordinate field -> texture + lighting transfer.
 // The field is texture-independent: compute it once, apply any texture (applyTexture).
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -28,8 +29,13 @@ struct RetextureOptions {
   bool refine = true;              // false: the field is the mesh interpolation only (no Poisson step)
   double texture_scale = 1.0;      // texture magnification: one texture pixel covers this many field units, > 0
   double luminance_mix = 0.9;      // m of §3.4: Y = (1 - m) Y_texture + m Y_image, 0..1
+  std::function<void()> on_stage;  // called after each stage of computeUvField (kUvFieldStages of them; progress)
   void check() const;              // throws InvalidArgument naming the field
 };
+
+// Stages computeUvField reports through on_stage: mesh, normals, parameterize and the
+// Poisson setup + solve (refine) or the interpolation.
+inline int uvFieldStages(bool refine) { return refine ? 5 : 4; }
 
 struct UvFieldResult {
   cv::Mat field;                     // CV_32FC2 (u, v), NaN outside the solved domain

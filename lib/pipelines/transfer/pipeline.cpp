@@ -12,6 +12,7 @@
 #include "core/fs.h"
 #include "core/memory.h"
 #include "core/log.h"
+#include "core/progress.h"
 #include "core/summary.h"
 #include "geom/raster.h"
 #include "geom/textured.h"
@@ -211,6 +212,12 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   Summary summary("transfer");
   Stopwatch total, sw;
   TransferResult result;
+  // Progress on stderr (a terminal only, not with --quiet): one step per stage.
+  Progress progress("transfer", 11);
+  auto stageDone = [&](const std::string& stage, double ms) {
+    summary.addTiming(stage, ms);
+    progress.advance();
+  };
 
   // ---- inputs (everything checked before anything is written) ----
   RETEX_CHECK_INPUT(!photo_in.empty(), "image", "photo is empty");
@@ -236,7 +243,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   // per group at stage 6) and the shading basis at the photo's size (checked by the basis).
   checkHostMemory(baseTextureBytes(options.texture_size, 1), fmt::format("a {}^2 base texture", options.texture_size),
                   "texture_size");
-  summary.addTiming("inputs", sw.ms());
+  stageDone("inputs", sw.ms());
 
   // ---- 1. camera ----
   sw.reset();
@@ -258,7 +265,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
                  {"silhouette_iou", ve.silhouette_iou},
                  {"rotation_from_view_degrees", ve.rotation_from_view_degrees}};
   }
-  summary.addTiming("camera", sw.ms());
+  stageDone("camera", sw.ms());
   result.camera = cam;
 
   // ---- rasterize S under the camera ----
@@ -270,7 +277,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   // 1.3-10x the patch area on every scene, but on the shared red_chair / pello_permissive
   // they lost the base-texture figures that the vertex normals win by 1-3%, docs/transfer.md).
   geom::RasterMaps maps = geom::rasterize(geom::DeviceMesh::upload(ctx, mesh), cam).download();
-  summary.addTiming("rasterize", sw.ms());
+  stageDone("rasterize", sw.ms());
   const cv::Mat covered = maps.face >= 0;
   const double mask_px = cv::countNonZero(mask);
   const double overlap = cv::countNonZero(covered & mask) / mask_px;
@@ -312,7 +319,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
       patch_normals = "crease";
     }
   }
-  summary.addTiming("patches", sw.ms());
+  stageDone("patches", sw.ms());
   result.patches = int(ps.patches.size());
   if (ps.patches.empty()) log().warn("no planar patch was found on the photo: every material group gets a plain colour");
 
@@ -321,14 +328,14 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   std::vector<PreparedPatch> prepared;
   for (const Patch& p : ps.patches) prepared.push_back(preparePatch(p.image, p.mask, options.registration));
   const RegistrationGraph graph = registerPatches(prepared, options.registration);
-  summary.addTiming("registration", sw.ms());
+  stageDone("registration", sw.ms());
   result.registrations = graph.tried_pairs;
   result.successes = graph.successes;
 
   // ---- 4. grouping ----
   sw.reset();
   const Grouping grouping = groupMaterials(mesh, ps.patches, graph, photo, mask, maps.part, options.grouping);
-  summary.addTiming("grouping", sw.ms());
+  stageDone("grouping", sw.ms());
   result.groups = int(grouping.groups.size());
 
   // ---- 5. illumination ----
@@ -395,8 +402,8 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
     }
     illumination_ms += sw.ms();
   }
-  summary.addTiming("shading_basis", shading_basis_ms);
-  summary.addTiming("illumination", illumination_ms);
+  stageDone("shading_basis", shading_basis_ms);
+  stageDone("illumination", illumination_ms);
 
   // ---- 6. trustable regions, hole filling, base textures ----
   sw.reset();
@@ -412,7 +419,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   for (size_t k = 0; k < grouping.groups.size(); ++k)
     textures.push_back(buildBaseTexture(ctx, grouping.groups[k], ps.patches, prepared, illum.shading, bo,
                                         options.seed + 101 * k, surface));
-  summary.addTiming("base_textures", sw.ms());
+  stageDone("base_textures", sw.ms());
 
   // ---- 7. UVs and the atlas ----
   sw.reset();
@@ -443,7 +450,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   std::vector<cv::Mat> group_images;
   for (const BaseTexture& t : textures) group_images.push_back(t.texture);
   const cv::Mat atlas_image = buildAtlas(atlas, grouping.group_of_part, group_images, uo.margin);
-  summary.addTiming("uv_atlas", sw.ms());
+  stageDone("uv_atlas", sw.ms());
 
   // ---- 8. outputs ----
   sw.reset();
@@ -508,7 +515,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
                    geom::renderTextured(ctx, duv, novelViewCamera(uv_mesh, cam.width, cam.height, options.up),
                                         atlas_image, tn));
   }
-  summary.addTiming("write", sw.ms());
+  stageDone("write", sw.ms());
 
   // ---- intermediates ----
   if (!keep.empty()) {
@@ -602,6 +609,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
                   {"atlas_width", atlas.width},
                   {"atlas_height", atlas.height},
                   {"uv_charts", atlas.charts.size()}};
+  progress.finish();
   summary.addTiming("total", total.ms());
   summary.write(tmp_dir / "summary.json");
   result.summary = j;
