@@ -72,7 +72,7 @@ std::string extensionOf(const fs::path& p) {
   return ext.empty() ? "(no extension)" : ext;
 }
 
-void runConvert(const CommonFlags& flags, const ConvertOptions& options) {
+void runConvert(const CLI::App& cmd, const CommonFlags& flags, const ConvertOptions& options) {
   applyCommonFlags(flags);
   const fs::path in = options.input, out = options.output;
   const bool in_image = io::isImageExtension(in), in_mesh = io::isMeshExtension(in);
@@ -93,8 +93,11 @@ void runConvert(const CommonFlags& flags, const ConvertOptions& options) {
     throw InvalidInput(fmt::format("cannot convert {} to {}", extensionOf(in), extensionOf(out)), out.string());
   }
   checkOutputSparesInputs(out, out.string(), {{in, "file"}});
-  RETEX_CHECK_INPUT(!options.up_given || out_ext == ".glb", "--up",
-                    "--up applies only to a .glb output (glTF is +Y up; other formats keep the input's frame)");
+  // Flags given that do not apply to this pair of formats.
+  rejectUnless(cmd, "--16bit", image_out && (out_ext == ".png" || out_ext == ".tif" || out_ext == ".tiff"),
+               "a .png or .tif image output");
+  rejectUnless(cmd, "--textured", in_mesh && out_ext == ".obj", "a mesh converted to .obj");
+  rejectUnless(cmd, "--up", out_ext == ".glb", "a .glb output (glTF is +Y up; other formats keep the input's frame)");
 
   nlohmann::json summary = {{"input", in.string()}, {"output", out.string()}};
   std::vector<std::string> written{out.string()};
@@ -218,10 +221,7 @@ void addConvertCommand(CLI::App& app) {
   addUpFlag(cmd, options->up, "A .glb is written turned so that it is glTF's +Y");
   cmd->add_flag("--raw", options->raw, "Images: copy the values as they are (no sRGB <-> linear conversion with EXR)");
   cmd->add_flag("--tonemap", options->tonemap, "EXR -> PNG/JPEG/TIFF: compress values above 1 (Reinhard) instead of clipping");
-  cmd->callback([flags, options, cmd] {
-    options->up_given = cmd->get_option("--up")->count() > 0;
-    runConvert(*flags, *options);
-  });
+  cmd->callback([cmd, flags, options] { runConvert(*cmd, *flags, *options); });
 }
 
 }  // namespace retex::app

@@ -78,7 +78,9 @@ MtlLibrary parseMtl(std::string_view text, const std::string& subject) {
         // Options (-s u v w, -o ..., -bm x, -clamp on, ...) come first; the file is the rest.
         size_t i = 1;
         while (i < tokens.size() && tokens[i].size() > 1 && tokens[i][0] == '-') {
-          drop("map_Kd " + std::string(tokens[i]));
+          std::string what = "map_Kd ";  // (not "literal" + string: g++ 12 -Wrestrict false positive)
+          what += tokens[i];
+          drop(what);
           const std::string opt(tokens[i]);
           const size_t args = (opt == "-s" || opt == "-o" || opt == "-t") ? 3 : (opt == "-mm") ? 2 : 1;
           i += 1;
