@@ -17,8 +17,8 @@
 
 #include "core/log.h"
 #include "geom/camera.h"
-#include "pipelines/transfer/output.h"
 #include "geom/textured.h"
+#include "geom/textured_shape.h"
 #include "geom/uv_charts.h"
 #include "geom/views.h"
 #include "io/mesh_io.h"
@@ -137,7 +137,7 @@ void runDemoPipelines(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t
     turntable.up = {0, 0, 1};
     save("textured proxy from a novel view (turntable frame 3 of 8, 20 degrees up)", "render_novel_view.png",
          geom::renderTextured(ctx, mesh, geom::turntableCameras(mesh, 8, 20.0, turntable)[3], texture));
-    transfer::exportTexturedShape(out, mesh, texture, {0, 0, 1});  // the sample is z-up
+    geom::exportTexturedShape(out, mesh, texture, {0, 0, 1});  // the sample is z-up
     summary.addOutput("textured proxy mesh (OBJ)", "shape.obj");
     summary.addOutput("textured proxy mesh (glTF binary)", "shape.glb");
   }

@@ -8,6 +8,8 @@ target_link_libraries(retex_geom PUBLIC retex_cl retex_io)
 retex_warnings(retex_geom)
 # Shading basis and textured rendering (kernels/geom/shade.cl, textured.cl) with their twins.
 target_sources(retex_geom PRIVATE shading.cpp shading_ref.cpp textured.cpp textured_ref.cpp)
+# A textured shape's export (OBJ+MTL+PNG, glTF) and the cameras of its preview renders.
+target_sources(retex_geom PRIVATE textured_shape.cpp)
 # Per-part UV charts (host code, Eigen sparse solvers).
 target_sources(retex_geom PRIVATE uv_charts.cpp)
 target_link_libraries(retex_geom PRIVATE Eigen3::Eigen)

@@ -1,5 +1,6 @@
 // Textured rendering: kernel vs twin, an analytic texel-for-texel plane, and the OBJ+MTL+PNG
-// and .glb exports re-imported and re-rendered against the original atlas.
+// and .glb exports re-imported and re-rendered against the original atlas; the textured
+// shape's export and preview cameras (textured_shape.h).
 #include <cmath>
 #include <cstring>
 
@@ -8,6 +9,7 @@
 
 #include "core/error.h"
 #include "geom/textured.h"
+#include "geom/textured_shape.h"
 #include "geom/views.h"
 #include "io/export.h"
 #include "io/image.h"
@@ -250,6 +252,42 @@ TEST_CASE("Textured rendering rejects a mesh without UVs and bad options; turnta
     if (i > 0) CHECK(cv::norm(cams[i].center() - cams[i - 1].center()) > 0.1);
   }
   CHECK_THROWS_AS(geom::turntableCameras(cube, 0), InvalidArgument);
+}
+
+TEST_CASE("A textured shape exports as shape.obj + shape.glb; its novel and reframed cameras", "[geom][export]") {
+  const io::Mesh cube = atlasCube();
+  const fs::path dir = freshTempDir("textured_shape");
+  geom::exportTexturedShape(dir, cube, atlasTexture(32, 16), {0, 0, 1});
+  CHECK(fs::exists(dir / "shape.mtl"));
+  CHECK(fs::exists(dir / "shape.glb"));
+  REQUIRE(fs::exists(dir / "shape.obj"));
+  CHECK(io::readMesh(dir / "shape.obj").faceCount() == cube.faceCount());
+
+  // The novel view is turntable frame 3 of 8 at 20 degrees around `up`.
+  geom::ViewOptions vo;
+  vo.width = 160;
+  vo.height = 120;
+  vo.up = {0, 0, 1};
+  const geom::Camera novel = geom::novelViewCamera(cube, 160, 120, {0, 0, 1});
+  const geom::Camera frame3 = geom::turntableCameras(cube, 8, 20.0, vo)[3];
+  CHECK(cv::norm(novel.R - frame3.R) == 0.0);
+  CHECK(cv::norm(novel.t - frame3.t) == 0.0);
+  CHECK(novel.width == 160);
+  CHECK(novel.height == 120);
+
+  // Reframed onto the cube scaled by 2 and moved: the same orientation and intrinsics, the
+  // centre where the reference saw it, the eye twice as far.
+  io::Mesh big = atlasCube();
+  for (auto v : big.tri.vertices()) big.tri.set_point(v, big.tri.point(v) * 2.0f + OpenMesh::Vec3f(1, 2, 3));
+  const geom::Camera ref = geom::viewCamera(cube, 17, vo);
+  const geom::Camera re = geom::reframedCamera(ref, cube, big);
+  const geom::BoundingSphere a = geom::boundingSphere(cube), b = geom::boundingSphere(big);
+  CHECK(cv::norm(re.R - ref.R) == 0.0);
+  CHECK(cv::norm(re.K - ref.K) == 0.0);
+  const cv::Vec3d pa = ref.project(a.center), pb = re.project(b.center);
+  CHECK(pb[0] == Approx(pa[0]).margin(1e-6));
+  CHECK(pb[1] == Approx(pa[1]).margin(1e-6));
+  CHECK(cv::norm(re.center() - b.center) == Approx(2 * cv::norm(ref.center() - a.center)).epsilon(1e-6));
 }
 
 }  // namespace retex::test

@@ -6,11 +6,7 @@
 #include <fmt/format.h>
 
 #include "core/error.h"
-#include "core/fs.h"
 #include "core/log.h"
-#include "geom/textured.h"
-#include "geom/views.h"
-#include "io/export.h"
 
 namespace retex::transfer {
 
@@ -63,37 +59,6 @@ cv::Mat renderFactor(const cv::Mat& shading) {
   cv::Mat f;
   cv::pow(cv::max(gray, 0.0), 1.0 / 2.2, f);
   return f;
-}
-
-void exportTexturedShape(const fs::path& dir, const io::Mesh& uv_mesh, const cv::Mat& atlas_image,
-                         const cv::Vec3d& up) {
-  std::vector<io::Material> materials = io::defaultMaterials(uv_mesh);
-  for (auto& m : materials) m.texture = atlas_image;
-  io::ExportOptions eo;
-  eo.up = up;
-  io::exportObj(dir / "shape.obj", uv_mesh, materials, eo);
-  io::exportGlb(dir / "shape.glb", uv_mesh, materials, eo);
-}
-
-geom::Camera reframedCamera(const geom::Camera& reference, const io::Mesh& reference_mesh, const io::Mesh& mesh) {
-  const geom::BoundingSphere a = geom::boundingSphere(reference_mesh), b = geom::boundingSphere(mesh);
-  const double s = b.radius / a.radius;
-  geom::Camera c = reference;
-  const cv::Vec3d eye = b.center + (reference.center() - a.center) * s;
-  c.t = -(c.R * eye);
-  if (c.orthographic) {
-    c.K(0, 0) /= s;
-    c.K(1, 1) /= s;
-  }
-  return c;
-}
-
-geom::Camera novelViewCamera(const io::Mesh& mesh, int width, int height, const cv::Vec3d& up) {
-  geom::ViewOptions vo;
-  vo.width = width;
-  vo.height = height;
-  vo.up = up;
-  return geom::turntableCameras(mesh, 8, 20.0, vo)[3];
 }
 
 nlohmann::json vec3Json(const cv::Vec3d& v) { return nlohmann::json::array({v[0], v[1], v[2]}); }

@@ -16,6 +16,7 @@
 #include "core/summary.h"
 #include "geom/raster.h"
 #include "geom/textured.h"
+#include "geom/textured_shape.h"
 #include "geom/uv_charts.h"
 #include "io/exr.h"
 #include "io/export.h"
@@ -456,7 +457,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
 
   // ---- 8. outputs ----
   sw.reset();
-  exportTexturedShape(tmp_dir, uv_mesh, atlas_image, options.up);
+  geom::exportTexturedShape(tmp_dir, uv_mesh, atlas_image, options.up);
   json groups = json::array();
   for (size_t k = 0; k < grouping.groups.size(); ++k) {
     const MaterialGroup& g = grouping.groups[k];
@@ -514,7 +515,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
     geom::TexturedOptions tn;
     tn.shading = geom::TexturedShading::light;
     io::writeImage(tmp_dir / "renders" / "novel_view.png",
-                   geom::renderTextured(ctx, duv, novelViewCamera(uv_mesh, cam.width, cam.height, options.up),
+                   geom::renderTextured(ctx, duv, geom::novelViewCamera(uv_mesh, cam.width, cam.height, options.up),
                                         atlas_image, tn));
   }
   stageDone("write", sw.ms());

@@ -16,6 +16,7 @@
 #include "core/summary.h"
 #include "geom/raster.h"
 #include "geom/textured.h"
+#include "geom/textured_shape.h"
 #include "geom/uv_charts.h"
 #include "geom/views.h"
 #include "io/image.h"
@@ -286,14 +287,14 @@ PropagateResult propagateToShape(cl::Context& ctx, const TransferOutput& from, c
   // 4. outputs
   sw.reset();
   ensureDirectory(out_dir / "renders");
-  exportTexturedShape(out_dir, uv_mesh, atlas_image, from.up);
+  geom::exportTexturedShape(out_dir, uv_mesh, atlas_image, from.up);
   const geom::DeviceMesh dm = geom::DeviceMesh::upload(ctx, uv_mesh);
-  const geom::Camera cam = reframedCamera(from.camera, from.shape, uv_mesh);
+  const geom::Camera cam = geom::reframedCamera(from.camera, from.shape, uv_mesh);
   geom::TexturedOptions lit;
   lit.shading = geom::TexturedShading::light;
   io::writeImage(out_dir / "renders" / "estimated_view.png", geom::renderTextured(ctx, dm, cam, atlas_image, lit));
   io::writeImage(out_dir / "renders" / "novel_view.png",
-                 geom::renderTextured(ctx, dm, novelViewCamera(uv_mesh, from.camera.width, from.camera.height, from.up),
+                 geom::renderTextured(ctx, dm, geom::novelViewCamera(uv_mesh, from.camera.width, from.camera.height, from.up),
                                       atlas_image, lit));
   geom::writeCamera(out_dir / "camera.json", cam);
   json parts = json::array();
