@@ -11,8 +11,8 @@ target_link_libraries(retex-bench PRIVATE opencv_xphoto)
 # Image retexturing (lib/pipelines/retexture): whole pipeline and UV-field application.
 target_sources(retex-bench PRIVATE retexture_bench.cpp)
 target_link_libraries(retex-bench PRIVATE retex_retexture)
-# Photo -> shape transfer (lib/pipelines/transfer): pruned patch registration, view estimation.
+# Photo -> shape transfer (lib/pipelines/transfer): pruned patch registration; view estimation (lib/vision).
 target_sources(retex-bench PRIVATE transfer_bench.cpp)
-target_link_libraries(retex-bench PRIVATE retex_transfer)
+target_link_libraries(retex-bench PRIVATE retex_vision retex_transfer)
 # Pixel-based synthesis (lib/synth/pixel): issue 4 sizes and real-texture BDS.
 target_sources(retex-bench PRIVATE pixel_bench.cpp)

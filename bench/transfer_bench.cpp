@@ -1,8 +1,8 @@
 // Benchmarks for lib/pipelines/transfer (host stages, no kernels): the pruned patch
 // registration of n synthetic rectified patches ("kernel_ms" = registerPatches with the
 // descriptor-vote pruning; "twin_ms" = all n(n-1)/2 pairs, extrapolated from timing
-// min(60, all) unpruned pairs), and view estimation of an n x n photo of the test chair
-// (60 views + refinement + fit; no twin).
+// min(60, all) unpruned pairs), and view estimation (lib/vision) of an n x n photo of the
+// test chair (60 views + refinement + fit; no twin).
 #include <chrono>
 #include <filesystem>
 
@@ -13,9 +13,9 @@
 #include "pipelines/transfer/propagate.h"
 #include "pipelines/transfer/register.h"
 #include "pipelines/transfer/transfer_fixtures.h"  // tests/pipelines/transfer
-#include "pipelines/transfer/view.h"
 #include "core/fs.h"
 #include "geom/views.h"
+#include "vision/view.h"
 
 namespace retex::bench {
 
@@ -107,11 +107,11 @@ std::vector<Case> transferCases() {
                      const cv::Mat mask = maps.face >= 0;
                      cv::Mat photo;
                      cv::cvtColor(test::lambert(maps, cv::Vec3f(0, 0, 1)), photo, cv::COLOR_GRAY2RGB);
-                     transfer::ViewEstimate e;
-                     const double ms = wallMs([&] { e = transfer::estimateView(ctx, chair, mask, photo); });
+                     vision::ViewEstimate e;
+                     const double ms = wallMs([&] { e = vision::estimateView(ctx, chair, mask, photo); });
                      auto j = record("transfer_view_estimation", n, n, 3, ctx, ms, 0, 0, 0);
                      j["kernel"] = "estimateView (rasterizer renders + HOG on the host)";
-                     j["rotation_error_degrees"] = transfer::rotationErrorDegrees(e.camera, truth);
+                     j["rotation_error_degrees"] = vision::rotationErrorDegrees(e.camera, truth);
                      j["silhouette_iou"] = e.silhouette_iou;
                      return j;
                    }});

@@ -26,6 +26,7 @@ target_sources(retex PRIVATE cmd_uv.cpp)
 # retex retexture (image retexturing, lib/pipelines/retexture).
 target_sources(retex PRIVATE cmd_retexture.cpp)
 target_link_libraries(retex PRIVATE retex_retexture)
-# retex transfer (photo -> shape texture transfer, lib/pipelines/transfer).
+# retex transfer (photo -> shape texture transfer, lib/pipelines/transfer; the mask, view
+# estimation and retrieval are lib/vision).
 target_sources(retex PRIVATE cmd_transfer.cpp demo_transfer.cpp)
-target_link_libraries(retex PRIVATE retex_transfer)
+target_link_libraries(retex PRIVATE retex_vision retex_transfer)

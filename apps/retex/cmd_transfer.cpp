@@ -21,6 +21,8 @@
 #include "io/mesh_io.h"
 #include "pipelines/transfer/pipeline.h"
 #include "pipelines/transfer/propagate.h"
+#include "vision/object_mask.h"
+#include "vision/view.h"
 
 namespace retex::app {
 
@@ -98,7 +100,7 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
     // Wang et al. Fig. 4: the collection's shape whose best standard view is closest to the photo.
     cv::Mat mask;
     try {
-      mask = transfer::objectMask(photo, o.background_tolerance);
+      mask = vision::objectMask(photo, o.background_tolerance);
     } catch (const InvalidInput& e) {
       throw InvalidInput(e.message(), "--image");
     }
@@ -108,16 +110,16 @@ void runTransferCommand(const CommonFlags& flags, const TransferCommandOptions& 
       // A collection is co-aligned: its first mesh (sorted by name) tells its up.
       std::vector<fs::path> files;
       try {
-        files = transfer::collectionMeshes(c.collection);
+        files = vision::collectionMeshes(c.collection);
       } catch (const InvalidInput& e) {
         throw InvalidInput(e.message(), "--collection");
       }
       detected_up = resolveUp(c.up, io::readMesh(files.front()), files.front().string());
       o.up = o.view.up = detected_up.up;
     }
-    transfer::RetrievalResult rr;
+    vision::RetrievalResult rr;
     try {
-      rr = transfer::retrieveShapeFromFolder(*ctx, c.collection, mask, rgb, o.view);
+      rr = vision::retrieveShapeFromFolder(*ctx, c.collection, mask, rgb, o.view);
     } catch (const InvalidInput& e) {
       throw InvalidInput(e.message(), e.subject() == c.collection || e.subject() == "collection" ? "--collection" : e.subject());
     }

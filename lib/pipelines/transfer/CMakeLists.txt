@@ -1,8 +1,7 @@
 # lib/pipelines/transfer: texture transfer from a photo to a segmented shape
 # (Wang et al. 2016), one file per stage. Host-side stages on OpenCV / Eigen; renders go
-# through the geom rasterizer.
+# through the geom rasterizer; the object mask and the view estimation are lib/vision's.
 add_library(retex_transfer
-  view.cpp
   patches.cpp
   register.cpp
   grouping.cpp
@@ -16,6 +15,6 @@ add_library(retex_transfer
   pipeline.cpp
   propagate.cpp
   evaluate.cpp)
-target_link_libraries(retex_transfer PUBLIC retex_geom retex_synth retex_io opencv_imgproc opencv_features2d opencv_objdetect opencv_flann
+target_link_libraries(retex_transfer PUBLIC retex_vision retex_geom retex_synth retex_io opencv_imgproc opencv_features2d opencv_flann
   PRIVATE Eigen3::Eigen)
 retex_warnings(retex_transfer)

@@ -1,7 +1,7 @@
 #pragma once
 // The whole photo -> shape transfer (Wang et al. 2016 §4) for one photo, chaining the
 // stages of this module (docs/transfer.md):
-//   object mask (alpha, or a uniform background) -> camera (given, or estimateView) ->
+//   vision::objectMask (alpha, or a uniform background) -> camera (given, or vision::estimateView) ->
 //   geom::rasterize -> extractPatches -> preparePatch -> registerPatches -> groupMaterials ->
 //   geom::renderShadingBasis -> pairsFromRegistrations -> estimateIllumination ->
 //   per group: trustableRegions + buildBaseTexture (inpaint, quilt) ->
@@ -34,7 +34,7 @@
 #include "pipelines/transfer/orientation.h"
 #include "pipelines/transfer/patches.h"
 #include "pipelines/transfer/register.h"
-#include "pipelines/transfer/view.h"
+#include "vision/view.h"
 
 namespace retex::transfer {
 
@@ -46,7 +46,7 @@ struct TransferOptions {
   double min_camera_overlap = 0.05; // the camera must put S on at least this fraction of the photo's object pixels
   double background_tolerance = 0.08; // uniform-background mask: border pixels within this (max |ΔRGB|) of their median are background
   std::uint64_t seed = 0;
-  ViewEstimationOptions view;
+  vision::ViewEstimationOptions view;
   PatchOptions patches;
   RegistrationOptions registration;
   GroupingOptions grouping;
@@ -67,13 +67,6 @@ struct TransferOptions {
   nlohmann::json inputs;            // recorded in summary.json as "inputs" (file names)
   void check() const;               // throws InvalidArgument naming the field
 };
-
-// The object mask of a photo (CV_8UC1 0/255): alpha > 0.5 when the photo has a
-// non-constant alpha channel; else, when at least 95% of the border pixels lie within
-// `tolerance` of their median colour (a uniform background), the pixels farther than
-// 1.5 x tolerance from it (opened by 3x3). InvalidInput (subject "image") otherwise, or
-// when the mask is empty.
-cv::Mat objectMask(const cv::Mat& photo, double tolerance = 0.08);
 
 // Per part of `mesh`: 1 when most of its pixels in `maps` (S rendered by `cam`) lie on
 // faces whose winding normal points away from the camera (the part is wound inward, so a

@@ -1,3 +1,3 @@
 retex_add_test(NAME transfer_tests
-  SOURCES view_test.cpp patches_test.cpp register_test.cpp grouping_test.cpp illumination_test.cpp trust_test.cpp pipeline_test.cpp propagate_test.cpp orientation_test.cpp evaluate_test.cpp exemplar_test.cpp stationarity_test.cpp scenes_test.cpp
+  SOURCES patches_test.cpp register_test.cpp grouping_test.cpp illumination_test.cpp trust_test.cpp pipeline_test.cpp propagate_test.cpp orientation_test.cpp evaluate_test.cpp exemplar_test.cpp stationarity_test.cpp scenes_test.cpp
   LIBS retex_transfer Eigen3::Eigen)

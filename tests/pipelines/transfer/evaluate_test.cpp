@@ -16,6 +16,7 @@
 #include "pipelines/transfer/gt_scenes.h"
 #include "pipelines/transfer/pipeline.h"
 #include "transfer_scene.h"
+#include "vision/object_mask.h"
 
 namespace retex::test {
 
@@ -134,7 +135,7 @@ std::vector<MethodFigures> sceneFigures(const std::string& name, const cv::Mat& 
   if (std::getenv("RETEX_EVAL_DUMP")) WARN(name << " stage timings (ms): " << readJson(out / "summary.json").value("timings_ms", nlohmann::json()).dump());
   const nlohmann::json patches = readJson(dir / "stages" / "patches.json")["patches"];
   const geom::RasterMaps maps = geom::rasterize(testContext(), proxy, cam);
-  const cv::Mat mask = transfer::objectMask(photo);
+  const cv::Mat mask = vision::objectMask(photo);
   cv::Mat rgb;
   if (photo.channels() == 4)
     cv::cvtColor(photo, rgb, cv::COLOR_RGBA2RGB);

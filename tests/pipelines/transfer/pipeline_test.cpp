@@ -186,24 +186,4 @@ TEST_CASE("transfer: bad inputs are InvalidInput and write nothing", "[pipeline]
   CHECK(fs::is_empty(dir));
 }
 
-TEST_CASE("transfer: object mask from alpha or a uniform background", "[pipeline]") {
-  const TransferScene s = transferScene(128);
-  const cv::Mat a = transfer::objectMask(s.photo);
-  std::vector<cv::Mat> ch;
-  cv::split(s.photo, ch);
-  const cv::Mat truth = ch[3] > 0.5f;
-  CHECK(cv::countNonZero(a != truth) == 0);
-  // The same photo composited on white, without alpha.
-  cv::Mat rgb(s.photo.size(), CV_32FC3);
-  for (int y = 0; y < rgb.rows; ++y)
-    for (int x = 0; x < rgb.cols; ++x) {
-      const cv::Vec4f p = s.photo.at<cv::Vec4f>(y, x);
-      rgb.at<cv::Vec3f>(y, x) = p[3] > 0.5f ? cv::Vec3f(p[0], p[1], p[2]) : cv::Vec3f(1, 1, 1);
-    }
-  const cv::Mat b = transfer::objectMask(rgb);
-  const double iou = double(cv::countNonZero(b & truth)) / cv::countNonZero(b | truth);
-  CAPTURE(iou);
-  CHECK(iou > 0.9);
-}
-
 }  // namespace retex::test

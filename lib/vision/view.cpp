@@ -1,4 +1,4 @@
-#include "pipelines/transfer/view.h"
+#include "vision/view.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,7 +14,7 @@
 #include "geom/views.h"
 #include "io/mesh_io.h"
 
-namespace retex::transfer {
+namespace retex::vision {
 
 void ViewEstimationOptions::check() const {
   RETEX_CHECK_ARG(hog_size >= 32 && hog_size % 8 == 0 && hog_size <= 1024, "hog_size",
@@ -374,4 +374,4 @@ RetrievalResult retrieveShapeFromFolder(cl::Context& ctx, const fs::path& folder
   return retrieveShape(ctx, collectionMeshes(folder), mask, photo, options);
 }
 
-}  // namespace retex::transfer
+}  // namespace retex::vision

@@ -1,13 +1,15 @@
-// Stage 1: view estimation and shape retrieval by HOG distance.
+// lib/vision/view: view estimation and shape retrieval by HOG distance.
 #include <catch2/catch.hpp>
 
+#include <opencv2/imgproc.hpp>
+
+#include "geom/scene_fixtures.h"
 #include "geom/views.h"
 #include "io/image.h"
 #include "io/mesh_io.h"
-#include "pipelines/transfer/view.h"
-#include "pipelines/transfer/transfer_fixtures.h"
 #include "support/cl_support.h"
 #include "support/test_support.h"
+#include "vision/view.h"
 
 namespace retex::test {
 
@@ -34,7 +36,7 @@ std::pair<cv::Mat, cv::Mat> photoOf(const io::Mesh& mesh, const geom::Camera& ca
 
 TEST_CASE("view estimation recovers a camera between the standard views", "[pipeline]") {
   const io::Mesh chair = chairMesh();
-  transfer::ViewEstimationOptions opt;
+  vision::ViewEstimationOptions opt;
   geom::ViewOptions vo;
   vo.width = vo.height = 256;
   vo.fov_degrees = opt.fov_degrees;
@@ -45,8 +47,8 @@ TEST_CASE("view estimation recovers a camera between the standard views", "[pipe
     geom::Camera truth = orbit(orbit(geom::viewCamera(chair, view, vo), sphere.center, 1, 9.0), sphere.center, 0, 6.0);
     truth.K(0, 2) += 12;
     const auto [photo, mask] = photoOf(chair, truth);
-    const transfer::ViewEstimate est = transfer::estimateView(testContext(), chair, mask, photo, opt);
-    const double err = transfer::rotationErrorDegrees(est.camera, truth);
+    const vision::ViewEstimate est = vision::estimateView(testContext(), chair, mask, photo, opt);
+    const double err = vision::rotationErrorDegrees(est.camera, truth);
     CAPTURE(view, est.view_index, est.view_distance, est.distance, err, est.silhouette_iou);
     CHECK(est.distance <= est.view_distance);
     CHECK(err < 6.0);
@@ -58,14 +60,14 @@ TEST_CASE("view estimation recovers a camera between the standard views", "[pipe
 TEST_CASE("view estimation rejects an empty mask", "[pipeline]") {
   const io::Mesh chair = chairMesh();
   cv::Mat mask = cv::Mat::zeros(64, 64, CV_8UC1);
-  CHECK_THROWS_AS(transfer::estimateView(testContext(), chair, mask, cv::Mat(), {}), InvalidInput);
-  transfer::ViewEstimationOptions bad;
+  CHECK_THROWS_AS(vision::estimateView(testContext(), chair, mask, cv::Mat(), {}), InvalidInput);
+  vision::ViewEstimationOptions bad;
   bad.hog_size = 30;
   CHECK_THROWS_AS(bad.check(), InvalidArgument);
 }
 
 TEST_CASE("shape retrieval picks the photographed mesh from a collection folder", "[pipeline]") {
-  const fs::path dir = freshTempDir("transfer_retrieval");
+  const fs::path dir = freshTempDir("vision_retrieval");
   const io::Mesh chair = chairMesh();
   io::writeMesh(dir / "a_cylinder.obj", cylinderMesh(0.3f, 0.9f, 32));
   io::writeMesh(dir / "b_chair.obj", chair);
@@ -75,11 +77,11 @@ TEST_CASE("shape retrieval picks the photographed mesh from a collection folder"
   vo.up = {0, 0, 1};
   const geom::Camera truth = orbit(geom::viewCamera(chair, 20, vo), geom::boundingSphere(chair).center, 1, 10.0);
   const auto [photo, mask] = photoOf(chair, truth);
-  const transfer::RetrievalResult r = transfer::retrieveShapeFromFolder(testContext(), dir, mask, photo);
+  const vision::RetrievalResult r = vision::retrieveShapeFromFolder(testContext(), dir, mask, photo);
   REQUIRE(r.meshes.size() == 3);
   CAPTURE(r.distances[0], r.distances[1], r.distances[2]);
   CHECK(r.meshes[r.best].filename() == "b_chair.obj");
-  CHECK_THROWS_AS(transfer::retrieveShapeFromFolder(testContext(), dir / "missing", mask, photo), InvalidInput);
+  CHECK_THROWS_AS(vision::retrieveShapeFromFolder(testContext(), dir / "missing", mask, photo), InvalidInput);
 }
 
 TEST_CASE("view estimation on the ground-truth product photos", "[pipeline][data]") {
@@ -93,8 +95,8 @@ TEST_CASE("view estimation on the ground-truth product photos", "[pipeline][data
     const cv::Mat mask = alpha > 0.5f;
     const io::Mesh proxy = io::readMesh(dir / "proxy.obj");
     const geom::Camera truth = geom::readCamera(dir / "camera.json");
-    const transfer::ViewEstimate est = transfer::estimateView(testContext(), proxy, mask, photo, {});
-    const double err = transfer::rotationErrorDegrees(est.camera, truth);
+    const vision::ViewEstimate est = vision::estimateView(testContext(), proxy, mask, photo, {});
+    const double err = vision::rotationErrorDegrees(est.camera, truth);
     CAPTURE(scene, est.view_index, est.view_distance, est.distance, err, est.silhouette_iou);
     WARN(scene << ": rotation error " << err << " deg, IoU " << est.silhouette_iou);
     CHECK(err < 12.0);

@@ -1,6 +1,7 @@
 #pragma once
-// Stage 1 of the photo -> shape transfer (Wang et al. 2016, §4 and Fig. 4): the camera of
-// the photo for a given shape S, and the most similar shape of a collection.
+// View estimation and shape retrieval by HOG distance: the camera of a photo for a given
+// shape S, and the most similar shape of a collection (Wang et al. 2016, §4 and Fig. 4, the
+// transfer's first stage; Liu et al. 2017 §2.1 for colorization).
 //
 // Distance (a HOG search in the manner of Liu et al. 2017 §2.1, the acceptable default the
 // issue names in place of the paper's external pose estimator):
@@ -28,7 +29,7 @@
 #include "geom/camera.h"
 #include "io/mesh.h"
 
-namespace retex::transfer {
+namespace retex::vision {
 
 namespace fs = std::filesystem;
 
@@ -100,4 +101,4 @@ std::vector<fs::path> collectionMeshes(const fs::path& folder);
 RetrievalResult retrieveShapeFromFolder(cl::Context& ctx, const fs::path& folder, const cv::Mat& mask,
                                         const cv::Mat& photo, const ViewEstimationOptions& options = {});
 
-}  // namespace retex::transfer
+}  // namespace retex::vision

@@ -1,0 +1,8 @@
+# lib/vision: image-side analysis above geom (DESIGN.md §1): the object mask of a photo, view
+# estimation over the 60 standard views and shape retrieval by HOG distance. Host code on
+# OpenCV; renders go through the geom rasterizer.
+add_library(retex_vision
+  object_mask.cpp
+  view.cpp)
+target_link_libraries(retex_vision PUBLIC retex_geom opencv_imgproc opencv_objdetect)
+retex_warnings(retex_vision)
