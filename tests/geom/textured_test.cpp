@@ -254,7 +254,7 @@ TEST_CASE("Textured rendering rejects a mesh without UVs and bad options; turnta
   CHECK_THROWS_AS(geom::turntableCameras(cube, 0), InvalidArgument);
 }
 
-TEST_CASE("A textured shape exports as shape.obj + shape.glb; its novel and reframed cameras", "[geom][export]") {
+TEST_CASE("A textured shape exports as shape.obj + shape.glb, with its novel and reframed cameras", "[geom][export]") {
   const io::Mesh cube = atlasCube();
   const fs::path dir = freshTempDir("textured_shape");
   geom::exportTexturedShape(dir, cube, atlasTexture(32, 16), {0, 0, 1});
