@@ -13,5 +13,7 @@ function(retex_add_test)
   catch_discover_tests(${T_NAME}
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
     PROPERTIES ENVIRONMENT "RETEX_SOURCE_DIR=${PROJECT_SOURCE_DIR};RETEX_BINARY_DIR=${PROJECT_BINARY_DIR}"
-    DISCOVERY_TIMEOUT 60)
+    DISCOVERY_TIMEOUT 60
+    # A test name that matches no case (CTest cuts names at ";") must fail, not pass empty.
+    EXTRA_ARGS --warn NoTests)
 endfunction()

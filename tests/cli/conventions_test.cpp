@@ -158,7 +158,7 @@ TEST_CASE("conventions: uv and transfer take the detected up by default", "[cli]
   CHECK(loud.err.find("up direction +Z") != std::string::npos);
 }
 
-TEST_CASE("conventions: a cube without normals renders with flat faces; --crease-angle changes it",
+TEST_CASE("conventions: a cube without normals renders with flat faces, --crease-angle changes it",
           "[cli][conventions][normals]") {
   const fs::path dir = freshTempDir("conv_normals");
   // Unit cube [-1, 1]^3 without vn; camera 5 units in front of the +z face, looking at it.
@@ -228,7 +228,7 @@ TEST_CASE("conventions: convert keeps an OBJ's materials and textures in glTF an
   CHECK(obj.err.find("materials (mtllib) are not carried") != std::string::npos);
 }
 
-TEST_CASE("conventions: PNG <-> EXR converts between sRGB and linear light; HDR is clipped with a warning",
+TEST_CASE("conventions: PNG <-> EXR converts between sRGB and linear light, HDR is clipped with a warning",
           "[cli][conventions][convert]") {
   const fs::path dir = freshTempDir("conv_convert_linear");
   cv::Mat img(2, 3, CV_32FC3, cv::Scalar(0.5, 0.5, 0.5));

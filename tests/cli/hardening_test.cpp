@@ -169,7 +169,7 @@ TEST_CASE("hardening: transfer and propagate refuse an output folder holding the
   CHECK(hiddenFiles(dir).empty());
 }
 
-TEST_CASE("hardening: a folder output replaces only what it writes; --clean empties it", "[cli][hardening]") {
+TEST_CASE("hardening: a folder output replaces only what it writes, --clean empties it", "[cli][hardening]") {
   const fs::path dir = writeTransferScene(freshTempDir("hard_merge"), 128);
   REQUIRE(retexIn(dir, std::string(kTransfer) + " -o out" + kFast).exit_code == 0);
   {
@@ -309,7 +309,7 @@ TEST_CASE("hardening: a SIGKILLed run's temporaries are removed by the next run"
   CHECK(fs::exists(dir / "out" / "camera.json"));
 }
 
-TEST_CASE("hardening: stale temporaries of convert are swept; a live process's are kept", "[cli][hardening]") {
+TEST_CASE("hardening: stale temporaries of convert are swept, a live process's are kept", "[cli][hardening]") {
   const fs::path dir = writeInputs("hard_stale");
   // A PID that cannot be alive (above pid_max) and one that is (this test process).
   writeBytes(dir / ".out.png.tmp-999999999-0", std::string(1000, 'x'));

@@ -58,7 +58,7 @@ TEST_CASE("cli transfer: writes the output layout", "[cli]") {
   CHECK(fs::exists(dir / "out" / "summary.json"));
 }
 
-TEST_CASE("cli transfer: a shape without parts is one part, with a warning; camera estimated", "[cli]") {
+TEST_CASE("cli transfer: a shape without parts is one part, with a warning, camera estimated", "[cli]") {
   const fs::path dir = writeTransferScene(freshTempDir("cli_transfer_noparts"), 128);
   // The same chair as one OBJ without groups.
   {

@@ -58,7 +58,7 @@ TEST_CASE("removeStaleTemporaries: removes a dead process's temporaries only, an
   CHECK_FALSE(fs::exists(dir / (".shape.obj.old-" + kDeadPid)));
 }
 
-TEST_CASE("StagedDir: into a previous output it replaces only the entries it wrote; clean replaces all",
+TEST_CASE("StagedDir: into a previous output it replaces only the entries it wrote, clean replaces all",
           "[core][hardening]") {
   const fs::path dir = freshTempDir("staged_merge");
   const fs::path out = dir / "out";

@@ -224,7 +224,7 @@ TEST_CASE("Exported OBJ+MTL+PNG and GLB re-import and render like the original a
   }
 }
 
-TEST_CASE("Textured rendering rejects a mesh without UVs and bad options; turntables circle the mesh", "[geom]") {
+TEST_CASE("Textured rendering rejects a mesh without UVs and bad options, turntables circle the mesh", "[geom]") {
   io::MeshData d;
   d.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   d.addFace({0, 1, 2});

@@ -12,7 +12,7 @@
 using namespace retex;
 using namespace retex::io;
 
-TEST_CASE("MTL: Kd, d / Tr, map_Kd with options and spaces; the rest is listed as dropped", "[io][mtl]") {
+TEST_CASE("MTL: Kd, d / Tr, map_Kd with options and spaces, the rest is listed as dropped", "[io][mtl]") {
   const MtlLibrary lib = parseMtl(
       "# comment\nnewmtl wood\nKa 0 0 0\nKd 0.8 0.5 0.2\nKs 0.5 0.5 0.5\nd 1\nmap_Kd -s 2 2 1 -bm 1 my wood.png\n"
       "map_Bump b.png\n\nnewmtl glass\r\nKd 0.9\r\nTr 0.25\r\n",
@@ -44,7 +44,7 @@ TEST_CASE("MTL: malformed libraries are refused naming the line", "[io][mtl]") {
   CHECK(parseMtl("", "empty.mtl").materials.empty());
 }
 
-TEST_CASE("MTL: an OBJ's materials become export materials; what is missing is noted", "[io][mtl]") {
+TEST_CASE("MTL: an OBJ's materials become export materials, what is missing is noted", "[io][mtl]") {
   const fs::path dir = retex::test::freshTempDir("mtl_obj");
   cv::Mat tex(4, 4, CV_32FC3, cv::Scalar(0.2, 0.4, 0.6));
   writeImage(dir / "tex.png", tex);

@@ -48,7 +48,7 @@ const char* kQuadObj =
 
 }  // namespace
 
-TEST_CASE("OBJ: groups become parts; v/vt/vn corners fill UVs and normals", "[io][obj]") {
+TEST_CASE("OBJ: groups become parts, v/vt/vn corners fill UVs and normals", "[io][obj]") {
   const auto dir = freshTempDir("obj_basic");
   const Mesh m = readMesh(writeObj(dir, "q.obj", kQuadObj));
   CHECK(m.faceCount() == 4);
@@ -69,7 +69,7 @@ TEST_CASE("OBJ: groups become parts; v/vt/vn corners fill UVs and normals", "[io
   CHECK(uvs_of_v1 == std::set<std::pair<float, float>>{{1.f, 0.f}, {0.f, 0.f}});
 }
 
-TEST_CASE("OBJ: o names parts only without g; default part only when used", "[io][obj]") {
+TEST_CASE("OBJ: o names parts only without g, default part only when used", "[io][obj]") {
   const auto dir = freshTempDir("obj_groups");
   const std::string verts = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 2 2 0\n";
   {

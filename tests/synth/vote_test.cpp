@@ -56,7 +56,7 @@ TEST_CASE("vote kernel matches its twin on odd sizes, patch sizes, channels, mas
     }
 }
 
-TEST_CASE("vote of an identity field reproduces the source; patch 1 copies matches", "[kernel][synth]") {
+TEST_CASE("vote of an identity field reproduces the source, patch 1 copies matches", "[kernel][synth]") {
   auto& ctx = testContext();
   const cv::Mat src = randomImage({40, 30}, 3, 1);
   const int p = 7, r = 3;
@@ -81,7 +81,7 @@ TEST_CASE("vote of an identity field reproduces the source; patch 1 copies match
     }
 }
 
-TEST_CASE("vote weights favour the better patch; uncovered pixels keep the base", "[kernel][synth]") {
+TEST_CASE("vote weights favour the better patch, uncovered pixels keep the base", "[kernel][synth]") {
   auto& ctx = testContext();
   // Source: left half 0, right half 1. Target 1x3 with patch 3: the middle pixel gets
   // votes from 3 patches; a good (distance 0) patch pointing at 1 outweighs two bad ones at 0.

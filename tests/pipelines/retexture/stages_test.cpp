@@ -161,7 +161,7 @@ TEST_CASE("normals: shape-from-shading on a weakly textured cylinder, and normal
   CHECK_THROWS_AS(rt::readNormalMap((dir / "nan.exr").string(), sc.roi.size(), sc.roi, "--normals"), InvalidInput);
 }
 
-TEST_CASE("parameterize: the gradient of Eq. 8 matches finite differences; the printed one does not",
+TEST_CASE("parameterize: the gradient of Eq. 8 matches finite differences, the printed one does not",
           "[pipeline][retexture]") {
   // A small random mesh with random lengths and a perturbed layout.
   cv::Mat roi(60, 60, CV_8UC1, cv::Scalar(0));
@@ -415,7 +415,7 @@ TEST_CASE("lighting: YCbCr transfer keeps the texture's chroma and mixes the lum
   CHECK_THROWS_AS(rt::transferLighting(ctx, image, tex, valid, 1.5), InvalidArgument);
 }
 
-TEST_CASE("uv field: EXR round trip with u, v channels and NaN outside; tiled sampling", "[pipeline][retexture]") {
+TEST_CASE("uv field: EXR round trip with u, v channels and NaN outside, tiled sampling", "[pipeline][retexture]") {
   const fs::path dir = freshTempDir("retexture_uv");
   cv::Mat field(20, 30, CV_32FC2, cv::Scalar(NAN, NAN));
   for (int y = 5; y < 15; ++y)

@@ -91,7 +91,7 @@ TEST_CASE("registered parts merge, mirrored thin legs get plain colours, hidden 
   CHECK(g.groups.size() == 3);
 }
 
-TEST_CASE("without successful registrations patched parts stay apart; a large patchless part joins its neighbour",
+TEST_CASE("without successful registrations patched parts stay apart, a large patchless part joins its neighbour",
           "[pipeline]") {
   const ChairScene s = chairScene();
   {

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
@@ -143,7 +144,7 @@ TEST_CASE("propagate: parts match by name, else by position and size", "[pipelin
   CHECK(ci[2].by == "position");
 }
 
-TEST_CASE("propagate: meshes get oriented, scaled UVs and the groups' textures; layout", "[pipeline]") {
+TEST_CASE("propagate: meshes get oriented, scaled UVs and the groups' textures, layout", "[pipeline]") {
   auto& ctx = testContext();
   const fs::path root = freshTempDir("propagate_run");
   const transfer::TransferOutput from = transfer::loadTransferOutput(writeTransferOutput(root / "from"));
@@ -191,8 +192,20 @@ TEST_CASE("propagate: meshes get oriented, scaled UVs and the groups' textures; 
   }
   CHECK(leg_texels > 0);
   CHECK(leg_ok == leg_texels);
-  // A re-run replaces the previous output.
+  // A re-run into the previous output replaces what it writes and keeps the other meshes
+  // (issue 18); the summary lists both. clean_output empties it first.
   transfer::runPropagate(ctx, from, {{"big", "big.obj", &big}}, {}, root / "out");
+  CHECK(fs::exists(root / "out" / "big"));
+  CHECK(fs::exists(root / "out" / "renamed"));
+  {
+    std::set<std::string> listed;
+    const json summary = readJson(root / "out" / "summary.json");  // (a named object: the range-for must not outlive it)
+    for (const auto& m : summary["meshes"]) listed.insert(m["name"].get<std::string>());
+    CHECK(listed == std::set<std::string>{"big", "renamed"});
+  }
+  transfer::PropagateOptions clean;
+  clean.clean_output = true;
+  transfer::runPropagate(ctx, from, {{"big", "big.obj", &big}}, clean, root / "out");
   CHECK(fs::exists(root / "out" / "big"));
   CHECK_FALSE(fs::exists(root / "out" / "renamed"));
 }

@@ -66,7 +66,7 @@ TEST_CASE("a highlight on the largest patch is marked untrusted, the rest truste
   CHECK(t.cells == 64);
 }
 
-TEST_CASE("a group of one patch trusts everything; bad options are rejected", "[pipeline]") {
+TEST_CASE("a group of one patch trusts everything, bad options are rejected", "[pipeline]") {
   cv::Mat img(50, 50, CV_32FC3, cv::Scalar::all(0.5)), mask(50, 50, CV_8UC1, cv::Scalar(255));
   const transfer::TrustResult t = transfer::trustableRegions({transfer::preparePatch(img, mask)});
   CHECK(t.reference == 0);
