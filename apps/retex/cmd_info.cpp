@@ -13,6 +13,7 @@
 #include "commands.h"
 #include "core/error.h"
 #include "core/fs.h"
+#include "geom/up_axis.h"
 #include "io/exr.h"
 #include "io/image.h"
 #include "io/mesh_io.h"
@@ -83,6 +84,8 @@ nlohmann::json meshInfo(const fs::path& path) {
     parts.push_back({{"name", mesh.part_names[i]}, {"material", mesh.part_materials[i]}, {"faces", counts[i]}});
   const auto [lo, hi] = mesh.bounds();
   const auto& s = mesh.stats;
+  // The up direction the mesh commands would take with --up auto (geom/up_axis.h).
+  const geom::UpDetection up = geom::detectUp(mesh);
   return {{"file", path.string()},
           {"kind", "mesh"},
           {"format", path.extension().string().substr(1)},
@@ -91,6 +94,10 @@ nlohmann::json meshInfo(const fs::path& path) {
           {"parts", parts},
           {"has_uvs", mesh.has_uvs},
           {"has_normals", mesh.has_normals},
+          {"up", {{"detected", up.up[2] > 0.5 ? "+z" : "+y"},
+                  {"support_z", up.support_z},
+                  {"support_y", up.support_y},
+                  {"ambiguous", up.ambiguous}}},
           {"bounds", {{"min", vec3Json(lo)}, {"max", vec3Json(hi)}}},
           {"manifold", io::isManifold(mesh)},
           {"manifold_report", io::manifoldReport(mesh)},
@@ -129,7 +136,11 @@ void printInfo(const nlohmann::json& j) {
   }
   fmt::print("  {} vertices, {} faces, {} parts; UVs {}, normals {}\n", j["vertices"].get<size_t>(),
              j["faces"].get<size_t>(), j["parts"].size(), j["has_uvs"].get<bool>() ? "yes" : "no",
-             j["has_normals"].get<bool>() ? "from file" : "computed");
+             j["has_normals"].get<bool>() ? "from file" : "split at 30 degrees");
+  const auto& up = j["up"];
+  fmt::print("  up {} for --up auto (support +Z {:.2f}, +Y {:.2f}{})\n", up["detected"].get<std::string>(),
+             up["support_z"].get<double>(), up["support_y"].get<double>(),
+             up["ambiguous"].get<bool>() ? "; ambiguous: +Z is the default" : "");
   for (const auto& p : j["parts"]) {
     fmt::print("  part {:<16} {} faces", p["name"].get<std::string>(), p["faces"].get<size_t>());
     if (!p["material"].get<std::string>().empty()) fmt::print(" (usemtl {})", p["material"].get<std::string>());
