@@ -20,6 +20,7 @@
 #include "io/export.h"
 #include "io/image.h"
 #include "io/mesh_io.h"
+#include "imgproc/color.h"
 #include "io/mtl.h"
 
 namespace retex::app {
@@ -36,11 +37,6 @@ struct ConvertOptions {
   bool tonemap = false;      // --tonemap: HDR -> 8/16-bit through Reinhard x / (1 + x) instead of clipping
 };
 
-bool isExr(const fs::path& p) {
-  std::string ext = p.extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return ext == ".exr";
-}
 
 // sRGB <-> linear light on the colour channels (alpha, the 2nd of gray+alpha or the 4th, is linear already).
 cv::Mat convertTransfer(const cv::Mat& image, bool to_linear) {
@@ -52,10 +48,7 @@ cv::Mat convertTransfer(const cv::Mat& image, bool to_linear) {
       for (int c = 0; c < colour; ++c) {
         float& v = row[x * n + c];
         if (!std::isfinite(v)) continue;
-        if (to_linear)
-          v = v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
-        else
-          v = v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
+        v = to_linear ? srgbDecode(v) : srgbEncode(v);
       }
   }
   return out;
@@ -66,6 +59,8 @@ std::string lowerExtension(const fs::path& p) {
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return ext;
 }
+
+bool isExr(const fs::path& p) { return lowerExtension(p) == ".exr"; }
 
 std::string extensionOf(const fs::path& p) {
   std::string ext = lowerExtension(p);

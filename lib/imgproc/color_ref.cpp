@@ -9,14 +9,8 @@ namespace retex::ref {
 namespace {
 constexpr float kXn = 0.950456f, kZn = 1.088754f, kEps = 0.008856451679f, kKappa = 7.787037037f;
 
-float toLinear(float c, bool linear) {
-  if (linear) return c;
-  return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
-}
-float toSrgb(float c, bool linear) {
-  if (linear) return c;
-  return c <= 0.0031308f ? 12.92f * c : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f;
-}
+float toLinear(float c, bool linear) { return linear ? c : srgbDecode(c); }
+float toSrgb(float c, bool linear) { return linear ? c : srgbEncode(c); }
 float labF(float t) { return t > kEps ? std::cbrt(t) : kKappa * t + 4.0f / 29.0f; }
 float labFinv(float f) { return f > 6.0f / 29.0f ? f * f * f : (f - 4.0f / 29.0f) / kKappa; }
 

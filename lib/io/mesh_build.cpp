@@ -238,8 +238,8 @@ Mesh buildMesh(const MeshData& data, const MeshBuildOptions& options, const std:
 
   if (tri.n_faces() == 0) throw InvalidInput("mesh has no faces (all faces were degenerate)", subject);
 
-  tri.update_face_normals();
   if (mesh.has_normals) {
+    tri.update_face_normals();
     for (auto v : tri.vertices()) {
       OpenMesh::Vec3f n = normal_sum[static_cast<size_t>(origin[static_cast<size_t>(v.idx())])];
       const float len = n.norm();
@@ -254,7 +254,7 @@ Mesh buildMesh(const MeshData& data, const MeshBuildOptions& options, const std:
       if (!(tri.normal(h).norm() > 0)) tri.set_normal(h, tri.normal(tri.to_vertex_handle(h)));
     }
   } else {
-    mesh.updateNormals(kDefaultCreaseAngleDeg);
+    mesh.updateNormals(kDefaultCreaseAngleDeg);  // face, vertex and corner normals
   }
   return mesh;
 }

@@ -121,6 +121,19 @@ class KeyChecker {
   std::map<std::string, std::set<std::string>> seen_;
 };
 
+// A small retexturing scene: the photo (as `photo`), its ROI roi.png and texture.png.
+void writeRetextureScene(const fs::path& dir, const std::string& photo) {
+  SceneSpec spec = weaklyTextured(SceneSpec{});
+  spec.width = 96;
+  spec.height = 72;
+  spec.radius = 40;
+  spec.roi_margin = 6;
+  const Scene sc = renderScene(spec);
+  io::writeImage(dir / photo, sc.image);
+  io::writeImage(dir / "roi.png", sc.roi);
+  io::writeImage(dir / "texture.png", stripeTexture());
+}
+
 json runJson(const fs::path& dir, const std::string& args) {
   const CommandResult r = retexIn(dir, args + " --json");
   CAPTURE(args);
@@ -217,15 +230,7 @@ TEST_CASE("every --json output has exactly the keys docs/cli.md lists", "[cli][d
   keys.check("synth", runJson(dir, "synth --exemplar ex.png --size 32x32 --method pixel --levels 2 -o x.png"));
 
   // retexture image: a computed field, then the saved one.
-  SceneSpec spec = weaklyTextured(SceneSpec{});
-  spec.width = 96;
-  spec.height = 72;
-  spec.radius = 40;
-  spec.roi_margin = 6;
-  const Scene sc = renderScene(spec);
-  io::writeImage(dir / "photo.png", sc.image);
-  io::writeImage(dir / "roi.png", sc.roi);
-  io::writeImage(dir / "texture.png", stripeTexture());
+  writeRetextureScene(dir, "photo.png");
   keys.check("retexture_image", runJson(dir, "retexture image --image photo.png --mask roi.png --texture texture.png "
                                              "--save-uv uv.exr -o rt.png --quiet"));
   keys.check("retexture_image",
@@ -254,15 +259,7 @@ TEST_CASE("transfer, propagate, retexture image and render --lights draw progres
   struct Case {
     std::string args, label;
   };
-  SceneSpec spec = weaklyTextured(SceneSpec{});
-  spec.width = 96;
-  spec.height = 72;
-  spec.radius = 40;
-  spec.roi_margin = 6;
-  const Scene sc = renderScene(spec);
-  io::writeImage(dir / "photo_rt.png", sc.image);
-  io::writeImage(dir / "roi.png", sc.roi);
-  io::writeImage(dir / "texture.png", stripeTexture());
+  writeRetextureScene(dir, "photo_rt.png");
   writeTransferScene(dir, 128);
   const std::vector<Case> cases = {
       {"render --mesh cube.obj --view 1 --size 32x32 --lights 3 -o lit{}.exr", "render"},

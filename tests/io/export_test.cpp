@@ -270,16 +270,21 @@ TEST_CASE("real meshes export to OBJ and GLB", "[io][export][data]") {
   CHECK(back.has_uvs);
 }
 
+namespace {
+// Blender is not a build dependency: the Blender tests run where it is installed (or
+// RETEX_BLENDER names it); "" (with a visible skip) otherwise.
+std::string blenderCommand() {
+  if (const char* env = std::getenv("RETEX_BLENDER"); env && *env) return env;
+  if (retex::test::runCommand("command -v blender").exit_code == 0) return "blender";
+  WARN("SKIPPED: blender not installed (apt-get install blender, or set RETEX_BLENDER)");
+  return "";
+}
+}  // namespace
+
 TEST_CASE("an exported GLB imports in Blender with its parts as materials and its UVs and texture",
           "[io][export][gltf][blender]") {
-  // Blender is not a build dependency: this runs where it is installed (or RETEX_BLENDER names it).
-  std::string blender;
-  if (const char* env = std::getenv("RETEX_BLENDER"); env && *env) blender = env;
-  else if (retex::test::runCommand("command -v blender").exit_code == 0) blender = "blender";
-  if (blender.empty()) {
-    WARN("SKIPPED: blender not installed (apt-get install blender, or set RETEX_BLENDER)");
-    return;
-  }
+  const std::string blender = blenderCommand();
+  if (blender.empty()) return;
   const auto dir = freshTempDir("export_blender");
   const Mesh cube = cubeMesh();
   exportGlb(dir / "cube.glb", cube, cubeMaterials());
@@ -310,13 +315,8 @@ TEST_CASE("an exported GLB imports in Blender with its parts as materials and it
 }
 
 TEST_CASE("a Z-up chair exported as GLB stands in Blender (glTF is +Y up)", "[io][export][gltf][blender]") {
-  std::string blender;
-  if (const char* env = std::getenv("RETEX_BLENDER"); env && *env) blender = env;
-  else if (retex::test::runCommand("command -v blender").exit_code == 0) blender = "blender";
-  if (blender.empty()) {
-    WARN("SKIPPED: blender not installed (apt-get install blender, or set RETEX_BLENDER)");
-    return;
-  }
+  const std::string blender = blenderCommand();
+  if (blender.empty()) return;
   const auto dir = freshTempDir("export_blender_up");
   const Mesh chair = readMesh(retex::test::sourceDir() / "apps/retex/sample/pello_permissive/proxy.obj");
   const auto [lo, hi] = chair.bounds();

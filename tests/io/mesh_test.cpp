@@ -188,13 +188,20 @@ TEST_CASE("unused vertices are dropped unless asked to keep them", "[io][mesh]")
   CHECK(hi == OpenMesh::Vec3f(1, 1, 1));
 }
 
-TEST_CASE("input normals are averaged per vertex and normalised", "[io][mesh]") {
+namespace {
+// Two triangles whose corner normals differ at the shared vertices 1 and 2 (one unnormalised).
+Mesh twoTrianglesWithNormals() {
   MeshData d;
   d.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}};
   d.normals = {{0, 0, 2}, {0, 0.6f, 0.8f}};
   d.addFace({0, 1, 2}, 0, {}, {0, 0, 0});
   d.addFace({1, 3, 2}, 0, {}, {1, 0, 1});
-  const Mesh m = buildMesh(d, {}, "n");
+  return buildMesh(d, {}, "n");
+}
+}  // namespace
+
+TEST_CASE("input normals are averaged per vertex and normalised", "[io][mesh]") {
+  const Mesh m = twoTrianglesWithNormals();
   REQUIRE(m.has_normals);
   CHECK(m.tri.normal(m.tri.vertex_handle(0)) == OpenMesh::Vec3f(0, 0, 1));
   const auto n1 = m.tri.normal(m.tri.vertex_handle(1));  // (0,0,1) + (0,.6,.8), normalised
@@ -208,12 +215,7 @@ TEST_CASE("input normals are averaged per vertex and normalised", "[io][mesh]") 
 // ---- corner normals (issue 19, item 3) ----
 
 TEST_CASE("input normals are kept per corner", "[io][mesh][normals]") {
-  MeshData d;
-  d.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}};
-  d.normals = {{0, 0, 2}, {0, 0.6f, 0.8f}};
-  d.addFace({0, 1, 2}, 0, {}, {0, 0, 0});
-  d.addFace({1, 3, 2}, 0, {}, {1, 0, 1});
-  const Mesh m = buildMesh(d, {}, "n");
+  const Mesh m = twoTrianglesWithNormals();
   REQUIRE(m.has_normals);
   for (auto f : m.tri.faces()) {
     const bool second = f.idx() == 1;

@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "imgproc/color.h"
 
 namespace retex::transfer {
 
@@ -39,18 +40,14 @@ void IlluminationOptions::check() const {
 cv::Mat srgbToLinear(const cv::Mat& srgb) {
   cv::Mat out = srgb.clone();
   RETEX_CHECK(out.depth() == CV_32F, "srgbToLinear needs a float image");
-  out.forEach<float>([](float& v, const int*) {
-    v = v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
-  });
+  out.forEach<float>([](float& v, const int*) { v = srgbDecode(v); });
   return out;
 }
 
 cv::Mat linearToSrgb(const cv::Mat& linear) {
   cv::Mat out = linear.clone();
   RETEX_CHECK(out.depth() == CV_32F, "linearToSrgb needs a float image");
-  out.forEach<float>([](float& v, const int*) {
-    v = v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
-  });
+  out.forEach<float>([](float& v, const int*) { v = srgbEncode(v); });
   return out;
 }
 
