@@ -49,6 +49,9 @@ struct RetextureImageOptions {
   double mesh_spacing = 10;  // --mesh-spacing: largest distance between mesh points (pixels)
   std::string light;         // --light: x,y,z direction towards the light for shape-from-shading
   std::vector<std::string> occlusions;  // --occlusion: x1,y1,x2,y2,...:distance self-occlusion boundaries (§5.1)
+  std::string quad;          // --quad: x1,y1,...,x4,y4 corners of a rectangle on a planar surface
+  std::string quad_aspect;   // --quad-aspect: the rectangle's width/height on the surface (W:H or a number)
+  double focal = 0;          // --focal: camera focal length in pixels (0 = estimated)
   std::string output;        // -o: output image
   void check() const;
 };
@@ -63,8 +66,12 @@ void RetextureImageOptions::check() const {
   RETEX_CHECK_INPUT(int(!mask.empty()) + int(!rect.empty()) + int(!scribbles.empty()) <= 1, "--mask",
                     "give at most one of --mask, --rect and --scribbles");
   if (uv.empty())
-    RETEX_CHECK_INPUT(!mask.empty() || !rect.empty() || !scribbles.empty(), "--mask",
-                      "give --mask, --rect or --scribbles (or --uv)");
+    RETEX_CHECK_INPUT(!mask.empty() || !rect.empty() || !scribbles.empty() || !quad.empty(), "--mask",
+                      "give --mask, --rect, --scribbles or --quad (or --uv)");
+  RETEX_CHECK_INPUT(quad.empty() || occlusions.empty(), "--quad",
+                    "--quad (a plane) and --occlusion (a surface folding over itself) exclude each other");
+  RETEX_CHECK_INPUT(focal == 0 || (focal > 0 && focal < 1e7), "--focal", "focal length must be in (0, 1e7) pixels, got {}",
+                    focal);
   RETEX_CHECK_INPUT(save_uv.empty() || io::isExrPath(save_uv), "--save-uv", "the UV field must be an .exr file");
   RETEX_CHECK_INPUT(texture_scale > 0 && texture_scale <= 1000, "--texture-scale",
                     "texture scale must be in (0, 1000], got {}", texture_scale);
@@ -79,7 +86,30 @@ void RetextureImageOptions::check() const {
 void rejectUnusedFlags(const CLI::App& cmd, const RetextureImageOptions& o) {
   for (const char* flag : {"--normals", "--occlusion", "--mesh-spacing", "--light"})
     rejectUnless(cmd, flag, o.uv.empty(), "a computed UV field (without --uv)");
+  for (const char* flag : {"--quad", "--quad-aspect", "--focal"})
+    rejectUnless(cmd, flag, o.uv.empty(), "a computed UV field (without --uv)");
   rejectUnless(cmd, "--light", o.normals.empty(), "shape-from-shading (without --normals)");
+  rejectUnless(cmd, "--light", o.quad.empty(), "shape-from-shading (a --quad gives the plane's normal)");
+  for (const char* flag : {"--quad-aspect", "--focal"}) rejectUnless(cmd, flag, !o.quad.empty(), "--quad");
+}
+
+// "W:H" or a number -> width / height (> 0).
+double parseAspect(const std::string& text) {
+  const std::string form = "quad aspect must be W:H or a positive number (the rectangle's width / height on the surface)";
+  auto number = [&](const std::string& item) {
+    try {
+      size_t used = 0;
+      const double v = std::stod(item, &used);
+      RETEX_CHECK_INPUT(used == item.size() && std::isfinite(v) && v > 0, "--quad-aspect", "{}, got '{}'", form, text);
+      return v;
+    } catch (const std::logic_error&) {
+      throw InvalidInput(fmt::format("{}, got '{}'", form, text), "--quad-aspect");
+    }
+  };
+  const size_t colon = text.find(':');
+  const double a = colon == std::string::npos ? number(text) : number(text.substr(0, colon)) / number(text.substr(colon + 1));
+  RETEX_CHECK_INPUT(a > 1e-3 && a < 1e3, "--quad-aspect", "quad aspect must be in (0.001, 1000), got '{}'", text);
+  return a;
 }
 
 // "x1,y1,x2,y2,...:distance" -> a polyline in image pixels and its virtual distance (§5.1).
@@ -192,6 +222,14 @@ void runRetextureImage(const CLI::App& cmd, const CommonFlags& flags, const Rete
   opt.mesh.feature_spacing = std::min(opt.mesh.feature_spacing, o.mesh_spacing);
   if (!o.light.empty()) opt.shading.light = parseLight(o.light);
   for (const auto& text : o.occlusions) opt.parameterize.occlusions.push_back(parseOcclusion(text));
+  if (!o.quad.empty()) {
+    rt::PlaneQuadOptions q;
+    q.corners = rt::parseQuad(o.quad, "--quad");
+    if (!o.quad_aspect.empty()) q.aspect = parseAspect(o.quad_aspect);
+    q.focal = o.focal;
+    (void)rt::planeFromQuad(q, image.size(), "--quad");  // bad corners fail here, before any work
+    opt.quad = q;
+  }
   opt.check();
 
   cv::Mat roi, field, normals;
@@ -216,6 +254,8 @@ void runRetextureImage(const CLI::App& cmd, const CommonFlags& flags, const Rete
   } else if (!o.scribbles.empty()) {
     const cv::Mat s = readFor("--scribbles", [&] { return io::readImage(o.scribbles, rgb); });
     roi = rt::roiFromScribbles(image, s, seed, "--scribbles");
+  } else if (opt.quad) {
+    roi = rt::quadMask(opt.quad->corners, image.size());
   }
   if (!o.uv.empty()) {
     field = readFor("--uv", [&] { return rt::loadUvField(o.uv, image.size(), "--uv"); });
@@ -249,7 +289,10 @@ void runRetextureImage(const CLI::App& cmd, const CommonFlags& flags, const Rete
   Progress progress("retexture", (compute ? size_t(rt::uvFieldStages(opt.refine)) : 0) + 2);
   opt.on_stage = [&progress] { progress.advance(); };
   if (compute) {
-    const std::string subject = !o.mask.empty() ? "--mask" : !o.rect.empty() ? "--rect" : "--scribbles";
+    const std::string subject = !o.mask.empty()   ? "--mask"
+                                : !o.rect.empty() ? "--rect"
+                                : !o.scribbles.empty() ? "--scribbles"
+                                                       : "--quad";
     result = rt::computeUvField(*ctx, image, roi, normals, opt, subject);
     for (size_t k = 0; k < o.occlusions.size(); ++k)
       RETEX_CHECK_INPUT(result.occlusion_points[k] > 0, "--occlusion",
@@ -259,7 +302,17 @@ void runRetextureImage(const CLI::App& cmd, const CommonFlags& flags, const Rete
     j["mesh"] = {{"vertices", result.mesh.vertices.size()},
                  {"triangles", result.mesh.triangles.size()},
                  {"feature_points", result.mesh.feature_points}};
-    j["normals"] = o.normals.empty() ? "shape-from-shading" : o.normals;
+    j["normals"] = !o.normals.empty() ? o.normals : result.plane ? "plane" : "shape-from-shading";
+    if (result.plane) {
+      const rt::PlaneMapping& p = *result.plane;
+      j["plane"] = {{"focal", p.focal},
+                    {"focal_source", p.focal_source},
+                    {"aspect", p.aspect},
+                    {"aspect_source", p.aspect_source},
+                    {"tilt_deg", p.tilt_deg},
+                    {"normal", {p.normal[0], p.normal[1], p.normal[2]}},
+                    {"texture_size", {p.texture_size.width, p.texture_size.height}}};
+    }
     j["parameterize"] = {{"newton_steps", result.parameterize.iterations},
                          {"initial_energy", result.parameterize.initial_energy},
                          {"energy", result.parameterize.energy},
@@ -345,7 +398,9 @@ void addRetextureCommand(CLI::App& app) {
               "  retex retexture image --image photo.png --mask m.png --normals n.exr --texture t.png "
               "--keep-intermediates work -o c.png\n"
               "  retex retexture image --image curtain.png --mask m.png --occlusion 120,0,118,90,124,200:40 "
-              "--texture t.png -o d.png");
+              "--texture t.png -o d.png\n"
+              "  retex retexture image --image floor.jpg --quad 210,300,620,290,790,470,90,500 --texture tiles.png "
+              "-o e.png");
   addCommonFlags(cmd, *flags);
   cmd->add_option("--image", o->image, "Input photo (.png .jpg .tif .exr)")->required();
   cmd->add_option("--mask", o->mask, "Region of interest: mask image of the photo's size (nonzero / alpha = inside)");
@@ -369,6 +424,15 @@ void addRetextureCommand(CLI::App& app) {
                   "Self-occlusion boundary x1,y1,x2,y2[,...]:distance (image pixels; distance = the surface length "
                   "hidden behind it): the texture jumps by that much across it (Guo et al. §5.1); repeatable")
       ->allow_extra_args(false);  // one polyline per --occlusion
+  cmd->add_option("--quad", o->quad,
+                  "x1,y1,...,x4,y4: corners of a rectangle on a planar surface (the texture's top-left, top-right, "
+                  "bottom-right, bottom-left): the texture follows the plane's perspective exactly (a homography); the "
+                  "ROI is the quad unless --mask/--rect/--scribbles gives it");
+  cmd->add_option("--quad-aspect", o->quad_aspect,
+                  "The quad's width:height on the surface (e.g. 4:3); default: from the view's vanishing points");
+  cmd->add_option("--focal", o->focal,
+                  "Camera focal length in pixels for --quad; default: from the quad's vanishing points, else 1.2 x the "
+                  "image's larger side");
   cmd->add_option("-o,--output", o->output, "Output image (.png .jpg .tif)")->required();
   cmd->callback([cmd, flags, o] { runRetextureImage(*cmd, *flags, *o); });
 }

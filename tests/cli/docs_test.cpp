@@ -235,6 +235,8 @@ TEST_CASE("every --json output has exactly the keys docs/cli.md lists", "[cli][d
                                              "--save-uv uv.exr -o rt.png --quiet"));
   keys.check("retexture_image",
              runJson(dir, "retexture image --image photo.png --uv uv.exr --texture texture.png -o rt2.png --quiet"));
+  keys.check("retexture_image", runJson(dir, "retexture image --image photo.png --quad 10,10,80,12,78,60,12,58 "
+                                             "--texture texture.png -o rt3.png --quiet"));
 
   // transfer (a given camera, and an estimated one), then propagate.
   writeTransferScene(dir, 128);

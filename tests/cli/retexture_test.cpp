@@ -210,11 +210,52 @@ TEST_CASE("retexture image --occlusion: the field jumps by the virtual distance 
   CHECK(parseJson(two.out)["parameterize"]["flipped_triangles"] == 0);
 }
 
+TEST_CASE("retexture image --quad: the plane's homography over the quad or a mask, and its figures in --json",
+          "[cli][retexture]") {
+  const fs::path dir = freshTempDir("retexture_cli_quad");
+  writeScene(dir);
+  // A trapezoid receding upward: its top edge shorter than its bottom edge.
+  const std::string quad = "--quad 40,20,88,20,118,80,10,80 ";
+  auto r = retexIn(dir, kBase + quad + "--save-uv quad.exr --keep-intermediates work -o quad.png --json");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const nlohmann::json j = parseJson(r.out);
+  CHECK(j["normals"] == "plane");
+  CHECK(j["poisson"]["solver"] == "homography");
+  CHECK(j["parameterize"]["flipped_triangles"] == 0);
+  CHECK(j["plane"]["focal_source"] == "default");  // the top and bottom edges are parallel
+  CHECK(j["plane"]["aspect_source"] == "view");
+  CHECK(j["plane"]["tilt_deg"].get<double>() > 10);
+  CHECK(j["quality"]["coverage"].get<double>() > 0.99);
+  CHECK(fs::exists(dir / "quad.png"));
+  CHECK(fs::exists(dir / "work" / "mesh_texture_space.png"));
+  // The quad's corners get the rectangle's corners; the far (top) edge is stretched.
+  const io::ExrImage uv = io::readExr(dir / "quad.exr");
+  const cv::Mat u = uv.channel("u"), v = uv.channel("v");
+  const double w = j["plane"]["texture_size"][0].get<double>(), h = j["plane"]["texture_size"][1].get<double>();
+  CHECK(u.at<float>(20, 40) == Approx(0).margin(1e-3));
+  CHECK(v.at<float>(20, 40) == Approx(0).margin(1e-3));
+  CHECK(u.at<float>(80, 118) == Approx(w).epsilon(1e-4));
+  CHECK(v.at<float>(80, 118) == Approx(h).epsilon(1e-4));
+  CHECK(u.at<float>(20, 88) == Approx(w).epsilon(1e-4));
+  CHECK(std::isnan(u.at<float>(5, 5)));  // outside the quad: not the region
+  // --quad-aspect and --focal are used as given; with --mask the plane covers the mask.
+  auto g = retexIn(dir, kBase + quad + "--quad-aspect 4:3 --focal 150 --mask mask.png -o g.png --json");
+  INFO(g.err);
+  REQUIRE(g.exit_code == 0);
+  const nlohmann::json jg = parseJson(g.out);
+  CHECK(jg["plane"]["aspect"].get<double>() == Approx(4.0 / 3.0));
+  CHECK(jg["plane"]["aspect_source"] == "given");
+  CHECK(jg["plane"]["focal"].get<double>() == Approx(150));
+  CHECK(jg["plane"]["focal_source"] == "given");
+  CHECK(jg["quality"]["coverage"].get<double>() > 0.95);
+}
+
 TEST_CASE("retexture image --help shows the flags and an example", "[cli][retexture]") {
   auto r = retex("retexture image --help");
   CHECK(r.exit_code == 0);
   for (const char* s : {"--mask", "--rect", "--texture", "--normals", "--texture-scale", "--luminance-mix", "--save-uv",
-                        "--uv", "--keep-intermediates", "--occlusion", "Example:"})
+                        "--uv", "--keep-intermediates", "--occlusion", "--quad", "--quad-aspect", "--focal", "Example:"})
     CHECK(r.out.find(s) != std::string::npos);
 }
 
@@ -270,6 +311,19 @@ TEST_CASE("retexture image: bad input exits 2 with the flag named and writes not
        "does not cut the region"},
       {"--image photo.png --texture texture.png --uv uv_in.exr --occlusion 10,10,60,60:5 -o o.png", "--occlusion",
        "--occlusion applies only to a computed UV field (without --uv)"},
+      {"--image photo.png --texture texture.png --quad 10,10,100,10,100,80 -o o.png", "--quad", "eight numbers"},
+      {"--image photo.png --texture texture.png --quad 10,10,100,10,100,80,10,x -o o.png", "--quad", "x1,y1,x2,y2"},
+      {"--image photo.png --texture texture.png --quad 10,10,100,70,100,10,10,80 -o o.png", "--quad", "not convex"},
+      {"--image photo.png --texture texture.png --quad 10,10,20,20,30,30,40,40 -o o.png", "--quad", "area"},
+      {"--image photo.png --texture texture.png --quad 10,10,100,10,100,80,10,80 --quad-aspect 0:3 -o o.png",
+       "--quad-aspect", "W:H"},
+      {"--image photo.png --texture texture.png --quad 10,10,100,10,100,80,10,80 --focal -3 -o o.png", "--focal",
+       "focal length"},
+      {"--image photo.png --texture texture.png --mask mask.png --focal 300 -o o.png", "--focal", "applies only to --quad"},
+      {"--image photo.png --texture texture.png --quad 10,10,100,10,100,80,10,80 --light 0,0,-1 -o o.png", "--light",
+       "--quad"},
+      {"--image photo.png --texture texture.png --quad 10,10,100,10,100,80,10,80 --occlusion 10,10,60,60:5 -o o.png",
+       "--quad", "exclude each other"},
   };
   for (const auto& c : cases) {
     CAPTURE(c.args);

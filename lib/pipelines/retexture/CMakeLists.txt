@@ -6,6 +6,7 @@ add_library(retex_retexture
   mesh.cpp
   normals.cpp
   parameterize.cpp
+  plane.cpp
   poisson.cpp
   lighting.cpp
   uv_field.cpp

@@ -19,6 +19,10 @@ void RetextureOptions::check() const {
                   texture_scale);
   RETEX_CHECK_ARG(luminance_mix >= 0 && luminance_mix <= 1, "luminance_mix", "luminance mix must be in [0, 1], got {}",
                   luminance_mix);
+  if (quad) {
+    quad->check();
+    RETEX_CHECK_ARG(parameterize.occlusions.empty(), "quad", "a planar quad and self-occlusions exclude each other");
+  }
 }
 
 namespace {
@@ -71,6 +75,46 @@ cv::Mat cutRoi(const cv::Mat& roi, const ParameterizeOptions& options, const Roi
   return out;
 }
 
+// computeUvField on a plane (options.quad): every stage after the mesh is the homography.
+template <typename StageDone>
+UvFieldResult planeUvField(const cv::Mat& image, const cv::Mat& roi, const cv::Mat& normals, const RoiMesh& mesh,
+                           const RetextureOptions& options, UvFieldResult& r, Clock& clock, StageDone&& stageDone) {
+  r.plane = planeFromQuad(*options.quad, image.size(), "quad");
+  const PlaneMapping& plane = *r.plane;
+  if (normals.empty()) {
+    r.normals = cv::Mat(image.size(), CV_32FC3, cv::Scalar(0, 0, -1));
+    r.normals.setTo(cv::Scalar(plane.normal[0], plane.normal[1], plane.normal[2]), roi);
+  } else {
+    RETEX_CHECK(normals.type() == CV_32FC3 && normals.size() == image.size(),
+                "computeUvField: normals must be CV_32FC3 of the image size");
+    r.normals = normals.clone();
+  }
+  r.timings_ms["normals"] = clock.lap();
+  stageDone();
+  r.mesh = mesh;
+  r.mesh_uv.reserve(mesh.vertices.size());
+  for (const auto& v : mesh.vertices) r.mesh_uv.push_back(planeUv(plane, v));
+  // The homography keeps or mirrors every triangle's orientation alike (a clockwise quad on
+  // screen keeps it); a triangle against that is flipped (none, unless a node is past the horizon).
+  const auto& q = options.quad->corners;
+  const double orientation =
+      signedArea(planeUv(plane, q[0]), planeUv(plane, q[1]), planeUv(plane, q[2])) * signedArea(q[0], q[1], q[2]) >= 0 ? 1.0 : -1.0;
+  for (const auto& t : mesh.triangles) {
+    const cv::Point2d &a = r.mesh_uv[size_t(t[0])], &b = r.mesh_uv[size_t(t[1])], &c = r.mesh_uv[size_t(t[2])];
+    const double image_area = signedArea(mesh.vertices[size_t(t[0])], mesh.vertices[size_t(t[1])], mesh.vertices[size_t(t[2])]);
+    const double uv_area = signedArea(a, b, c);
+    if (!(uv_area * image_area * orientation > 0)) ++r.parameterize.flipped;
+  }
+  r.timings_ms["parameterize"] = clock.lap();
+  stageDone();
+  r.field = planeField(plane, roi);
+  r.poisson.solver = "homography";
+  r.timings_ms["homography"] = clock.lap();
+  for (int s = 3; s < uvFieldStages(options.refine); ++s) stageDone();
+  r.coverage = fieldCoverage(r.field, roi);
+  return r;
+}
+
 }  // namespace
 
 UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::Mat& roi, const cv::Mat& normals,
@@ -88,6 +132,7 @@ UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::M
   const RoiMesh mesh = buildMesh(image, roi, roi_subject, mesh_options);
   r.timings_ms["mesh"] = clock.lap();
   stageDone();
+  if (options.quad) return planeUvField(image, roi, normals, mesh, options, r, clock, stageDone);
   if (normals.empty()) {
     r.normals = shapeFromShading(image, roi, options.shading);
   } else {

@@ -5,6 +5,7 @@
 // The field is texture-independent: compute it once, apply any texture (applyTexture).
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,7 @@
 #include "pipelines/retexture/mesh.h"
 #include "pipelines/retexture/normals.h"
 #include "pipelines/retexture/parameterize.h"
+#include "pipelines/retexture/plane.h"
 #include "pipelines/retexture/poisson.h"
 #include "pipelines/retexture/roi.h"
 #include "pipelines/retexture/uv_field.h"
@@ -29,6 +31,7 @@ struct RetextureOptions {
   bool refine = true;              // false: the field is the mesh interpolation only (no Poisson step)
   double texture_scale = 1.0;      // texture magnification: one texture pixel covers this many field units, > 0
   double luminance_mix = 0.9;      // m of §3.4: Y = (1 - m) Y_texture + m Y_image, 0..1
+  std::optional<PlaneQuadOptions> quad;  // a rectangle on a planar surface: the field is its exact homography (plane.h)
   std::function<void()> on_stage;  // called after each stage of computeUvField (kUvFieldStages of them; progress)
   void check() const;              // throws InvalidArgument naming the field
 };
@@ -48,6 +51,7 @@ struct UvFieldResult {
   int virtual_points = 0;            // vertices duplicated along them
   std::vector<int> occlusion_points;  // virtual points per occlusion (0: it cuts nothing)
   double coverage = 0;               // fraction of ROI pixels with a finite field
+  std::optional<PlaneMapping> plane;  // with options.quad: the plane's homography, focal length, aspect
   std::map<std::string, double> timings_ms;  // per stage
 };
 
@@ -57,6 +61,9 @@ struct UvFieldResult {
 // With options.parameterize.occlusions the polylines are also mesh constraints, the mesh is
 // cut along them, and the Poisson domain loses the pixels right of each polyline that have
 // a 4-neighbour on its left (they take the mesh interpolation), so the field jumps across them.
+// With options.quad the surface is a plane: normals (when not given) are the plane's, the mesh
+// nodes and every ROI pixel take the quad's homography (no stretch minimisation or Poisson
+// step: the homography is exact), and r.plane reports it; quad and occlusions exclude each other.
 UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::Mat& roi, const cv::Mat& normals,
                              const RetextureOptions& options, const std::string& roi_subject = "--mask");
 
