@@ -220,7 +220,10 @@ void runRetextureImage(const CLI::App& cmd, const CommonFlags& flags, const Rete
   opt.luminance_mix = o.luminance_mix;
   opt.mesh.max_spacing = o.mesh_spacing;
   opt.mesh.feature_spacing = std::min(opt.mesh.feature_spacing, o.mesh_spacing);
-  if (!o.light.empty()) opt.shading.light = parseLight(o.light);
+  if (!o.light.empty()) {
+    opt.shading.light = parseLight(o.light);
+    opt.shading.estimate_light = false;
+  }
   for (const auto& text : o.occlusions) opt.parameterize.occlusions.push_back(parseOcclusion(text));
   if (!o.quad.empty()) {
     rt::PlaneQuadOptions q;
@@ -303,6 +306,9 @@ void runRetextureImage(const CLI::App& cmd, const CommonFlags& flags, const Rete
                  {"triangles", result.mesh.triangles.size()},
                  {"feature_points", result.mesh.feature_points}};
     j["normals"] = !o.normals.empty() ? o.normals : result.plane ? "plane" : "shape-from-shading";
+    if (result.light)
+      j["light"] = {{"direction", {(*result.light)[0], (*result.light)[1], (*result.light)[2]}},
+                    {"source", o.light.empty() ? "estimated" : "given"}};
     if (result.plane) {
       const rt::PlaneMapping& p = *result.plane;
       j["plane"] = {{"focal", p.focal},
@@ -419,7 +425,8 @@ void addRetextureCommand(CLI::App& app) {
   cmd->add_option("--keep-intermediates", o->keep,
                   "Directory for roi.png, mesh_overlay.png, mesh_texture_space.png, normals.exr/.png, uv.exr, summary.json");
   cmd->add_option("--mesh-spacing", o->mesh_spacing, "Largest distance between mesh points (pixels)")->capture_default_str();
-  cmd->add_option("--light", o->light, "Shape-from-shading light direction x,y,z (camera frame; default 0,0,-1)");
+  cmd->add_option("--light", o->light, "Shape-from-shading light direction x,y,z (camera frame, towards the light); default: estimated from the "
+                  "photo (the direction under which the region's normals face the camera on average)");
   cmd->add_option("--occlusion", o->occlusions,
                   "Self-occlusion boundary x1,y1,x2,y2[,...]:distance (image pixels; distance = the surface length "
                   "hidden behind it): the texture jumps by that much across it (Guo et al. §5.1); repeatable")

@@ -23,6 +23,8 @@ void ShadingOptions::check() const {
                   "bright_percentile must be 0.5..1, got {}", bright_percentile);
   RETEX_CHECK_ARG(max_slant_deg > 0 && max_slant_deg < 90, "max_slant_deg", "max_slant_deg must be in (0, 90), got {}",
                   max_slant_deg);
+  RETEX_CHECK_ARG(max_light_slant_deg >= 0 && max_light_slant_deg <= 85, "max_light_slant_deg",
+                  "max_light_slant_deg must be 0..85, got {}", max_light_slant_deg);
 }
 
 namespace {
@@ -67,43 +69,127 @@ cv::Mat maskedBlur(const cv::Mat& src, const cv::Mat& roi, double sigma) {
 
 }  // namespace
 
-cv::Mat shapeFromShading(const cv::Mat& image, const cv::Mat& roi, const ShadingOptions& options) {
-  options.check();
-  RETEX_CHECK(roi.type() == CV_8UC1 && roi.size() == image.size(), "shapeFromShading: roi must be CV_8UC1 of the image size");
-  const cv::Mat y = maskedBlur(luminance(image), roi, options.smooth_sigma);
+namespace {
+
+// What every light candidate shares: the smoothed luminance, its gradient and Y_max.
+struct ShadingInput {
+  cv::Mat y, gx, gy;
+  double y_max = 1;
+};
+
+ShadingInput shadingInput(const cv::Mat& image, const cv::Mat& roi, const ShadingOptions& options) {
+  ShadingInput in;
+  in.y = maskedBlur(luminance(image), roi, options.smooth_sigma);
   std::vector<float> values;
-  for (int r = 0; r < y.rows; ++r)
-    for (int c = 0; c < y.cols; ++c)
-      if (roi.at<unsigned char>(r, c)) values.push_back(y.at<float>(r, c));
+  for (int r = 0; r < in.y.rows; ++r)
+    for (int c = 0; c < in.y.cols; ++c)
+      if (roi.at<unsigned char>(r, c)) values.push_back(in.y.at<float>(r, c));
   RETEX_CHECK(!values.empty(), "shapeFromShading: empty ROI");
   const size_t k = std::min(values.size() - 1, size_t(options.bright_percentile * double(values.size() - 1)));
   std::nth_element(values.begin(), values.begin() + long(k), values.end());
-  const double y_max = std::max(1e-6, double(values[k]));
+  in.y_max = std::max(1e-6, double(values[k]));
+  cv::Sobel(in.y, in.gx, CV_32F, 1, 0, 3, 1.0 / 8.0, 0, cv::BORDER_REPLICATE);
+  cv::Sobel(in.y, in.gy, CV_32F, 0, 1, 3, 1.0 / 8.0, 0, cv::BORDER_REPLICATE);
+  return in;
+}
 
-  cv::Mat gx, gy;
-  cv::Sobel(y, gx, CV_32F, 1, 0, 3, 1.0 / 8.0, 0, cv::BORDER_REPLICATE);
-  cv::Sobel(y, gy, CV_32F, 0, 1, 3, 1.0 / 8.0, 0, cv::BORDER_REPLICATE);
-  const cv::Vec3d l = options.light;
+// The Textureshop normal of one pixel under light l.
+cv::Vec3d pixelNormal(const ShadingInput& in, int r, int c, const cv::Vec3d& l, double max_slant) {
+  const double cos_t = std::clamp(double(in.y.at<float>(r, c)) / in.y_max, 0.0, 1.0);
+  const double theta = std::min(std::acos(cos_t), max_slant);
+  // The normal turns away from the light towards where the luminance falls: -grad Y.
+  cv::Vec3d d(-in.gx.at<float>(r, c), -in.gy.at<float>(r, c), 0.0);
+  d -= d.dot(l) * l;  // component perpendicular to the light
+  const double dn = cv::norm(d);
+  if (dn <= 1e-9) return l;
+  return std::cos(theta) * l + std::sin(theta) * (d / dn);
+}
+
+cv::Vec3d lightFrom(double slant_deg, double tilt_deg) {
+  const double s = slant_deg * CV_PI / 180, t = tilt_deg * CV_PI / 180;
+  return {std::sin(s) * std::cos(t), std::sin(s) * std::sin(t), -std::cos(s)};
+}
+
+cv::Vec3d estimateLightFrom(const ShadingInput& in, const cv::Mat& roi, const ShadingOptions& options) {
+  // A subsample of the ROI (about 4 000 pixels) is plenty for a mean. What does not depend on
+  // the light is computed once: the slant's cos/sin and the direction of -grad Y.
+  struct Sample {
+    double cos_t, sin_t, dx, dy;
+  };
+  std::vector<Sample> samples;
+  const int count = cv::countNonZero(roi);
+  const int stride = std::max(1, int(std::sqrt(double(count) / 4000.0)));
+  const double max_slant = options.max_slant_deg * CV_PI / 180.0;
+  for (int r = 0; r < roi.rows; r += stride)
+    for (int c = 0; c < roi.cols; c += stride) {
+      if (!roi.at<unsigned char>(r, c)) continue;
+      const double theta = std::min(std::acos(std::clamp(double(in.y.at<float>(r, c)) / in.y_max, 0.0, 1.0)), max_slant);
+      samples.push_back({std::cos(theta), std::sin(theta), -double(in.gx.at<float>(r, c)), -double(in.gy.at<float>(r, c))});
+    }
+  // |mean (n_x, n_y)| under light l: pixelNormal's arithmetic on the precomputed samples.
+  auto cost = [&](const cv::Vec3d& l) {
+    double sx = 0, sy = 0;
+    for (const auto& s : samples) {
+      const double dl = s.dx * l[0] + s.dy * l[1];
+      const double px = s.dx - dl * l[0], py = s.dy - dl * l[1], pz = -dl * l[2];
+      const double dn = std::sqrt(px * px + py * py + pz * pz);
+      if (dn <= 1e-9) {
+        sx += l[0];
+        sy += l[1];
+      } else {
+        sx += s.cos_t * l[0] + s.sin_t * px / dn;
+        sy += s.cos_t * l[1] + s.sin_t * py / dn;
+      }
+    }
+    return std::hypot(sx, sy) / double(samples.size());
+  };
+  const double max_s = options.max_light_slant_deg;
+  double best_s = 0, best_t = 0, best = cost(lightFrom(0, 0));
+  auto consider = [&](double s, double t) {
+    s = std::clamp(s, 0.0, max_s);
+    const double c = cost(lightFrom(s, t));
+    if (c < best) best = c, best_s = s, best_t = t;
+  };
+  for (double s = 5; s <= max_s + 1e-9; s += 5)
+    for (double t = 0; t < 360; t += 15) consider(s, t);
+  // Two finer grids around the best (tilt steps of about the same arc as the slant step).
+  for (const double step : {1.0, 0.25}) {
+    const double s0 = best_s, t0 = best_t;
+    const double t_step = std::min(15.0, step / std::max(0.05, std::sin(s0 * CV_PI / 180)));
+    for (int i = -5; i <= 5; ++i)
+      for (int j = -5; j <= 5; ++j)
+        if (i || j) consider(s0 + i * step, t0 + j * t_step);
+  }
+  return lightFrom(best_s, best_t);
+}
+
+}  // namespace
+
+cv::Vec3d estimateLight(const cv::Mat& image, const cv::Mat& roi, const ShadingOptions& options) {
+  options.check();
+  RETEX_CHECK(roi.type() == CV_8UC1 && roi.size() == image.size(), "estimateLight: roi must be CV_8UC1 of the image size");
+  return estimateLightFrom(shadingInput(image, roi, options), roi, options);
+}
+
+cv::Mat shapeFromShading(const cv::Mat& image, const cv::Mat& roi, const ShadingOptions& options, cv::Vec3d* light_used) {
+  options.check();
+  RETEX_CHECK(roi.type() == CV_8UC1 && roi.size() == image.size(), "shapeFromShading: roi must be CV_8UC1 of the image size");
+  const ShadingInput in = shadingInput(image, roi, options);
+  const cv::Vec3d l = options.estimate_light ? estimateLightFrom(in, roi, options) : options.light;
+  if (light_used) *light_used = l;
   const double max_slant = options.max_slant_deg * CV_PI / 180.0;
   cv::Mat normals(image.size(), CV_32FC3, cv::Scalar(0, 0, -1));
-  for (int r = 0; r < y.rows; ++r)
-    for (int c = 0; c < y.cols; ++c) {
+  for (int r = 0; r < in.y.rows; ++r)
+    for (int c = 0; c < in.y.cols; ++c) {
       if (!roi.at<unsigned char>(r, c)) continue;
-      const double cos_t = std::clamp(double(y.at<float>(r, c)) / y_max, 0.0, 1.0);
-      const double theta = std::min(std::acos(cos_t), max_slant);
-      // The normal turns away from the light towards where the luminance falls: -grad Y.
-      cv::Vec3d d(-gx.at<float>(r, c), -gy.at<float>(r, c), 0.0);
-      d -= d.dot(l) * l;  // component perpendicular to the light
-      const double dn = cv::norm(d);
-      cv::Vec3d n = l;
-      if (dn > 1e-9) n = std::cos(theta) * l + std::sin(theta) * (d / dn);
+      const cv::Vec3d n = pixelNormal(in, r, c, l, max_slant);
       normals.at<cv::Vec3f>(r, c) = cv::Vec3f(float(n[0]), float(n[1]), float(n[2]));
     }
   if (options.normal_sigma > 0) {
     // Smoothing the tilt: where the gradient is weak its direction is noise.
     cv::Mat smooth = maskedBlur(normals, roi, options.normal_sigma);
-    for (int r = 0; r < y.rows; ++r)
-      for (int c = 0; c < y.cols; ++c) {
+    for (int r = 0; r < in.y.rows; ++r)
+      for (int c = 0; c < in.y.cols; ++c) {
         if (!roi.at<unsigned char>(r, c)) continue;
         cv::Vec3f n = smooth.at<cv::Vec3f>(r, c);
         const float len = float(cv::norm(n));

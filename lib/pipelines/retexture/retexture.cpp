@@ -134,7 +134,9 @@ UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::M
   stageDone();
   if (options.quad) return planeUvField(image, roi, normals, mesh, options, r, clock, stageDone);
   if (normals.empty()) {
-    r.normals = shapeFromShading(image, roi, options.shading);
+    cv::Vec3d light;
+    r.normals = shapeFromShading(image, roi, options.shading, &light);
+    r.light = light;
   } else {
     RETEX_CHECK(normals.type() == CV_32FC3 && normals.size() == image.size(),
                 "computeUvField: normals must be CV_32FC3 of the image size");

@@ -43,6 +43,7 @@ inline int uvFieldStages(bool refine) { return refine ? 5 : 4; }
 struct UvFieldResult {
   cv::Mat field;                     // CV_32FC2 (u, v), NaN outside the solved domain
   cv::Mat normals;                   // CV_32FC3 normals used
+  std::optional<cv::Vec3d> light;    // shape-from-shading's light direction (given or estimated); none with other normals
   RoiMesh mesh;                      // the feature mesh (split along the occlusion polylines, §5.1)
   std::vector<cv::Point2d> mesh_uv;  // parameterized node coordinates (texture pixels)
   ParameterizeReport parameterize;

@@ -13,6 +13,7 @@ void RoiOptions::check() const {
   RETEX_CHECK_ARG(grabcut_iterations >= 1 && grabcut_iterations <= 50, "grabcut_iterations",
                   "grabcut_iterations must be 1..50, got {}", grabcut_iterations);
   RETEX_CHECK_ARG(min_pixels >= 1, "min_pixels", "min_pixels must be >= 1, got {}", min_pixels);
+  RETEX_CHECK_ARG(grabcut_max_side >= 64, "grabcut_max_side", "grabcut_max_side must be >= 64, got {}", grabcut_max_side);
 }
 
 cv::Mat roiFromMask(const cv::Mat& mask, cv::Size image_size, const std::string& subject, const RoiOptions& options) {
@@ -34,6 +35,80 @@ cv::Mat roiFromMask(const cv::Mat& mask, cv::Size image_size, const std::string&
   return roi;
 }
 
+namespace {
+
+// cv::grabCut on a photo whose larger side exceeds `max_side`: run at the scale that brings it
+// to max_side, then one iteration at full resolution in a band around the upsampled boundary
+// (pixels farther from it keep the coarse label as a hard constraint, the user's own hard
+// labels — scribbles, outside the rectangle — stay hard). OpenCV's max-flow on a whole
+// low-contrast photo is superlinear (a 640 × 480 plank: 8.6 s, 1024 × 768: 372 s); the band
+// leaves it a thin strip. `labels` holds the initial labels (GC_INIT_WITH_MASK) or receives
+// them (GC_INIT_WITH_RECT).
+void grabCutCoarseToFine(const cv::Mat& bgr8, cv::Mat& labels, const cv::Rect& rect, int iterations, int mode,
+                         int max_side) {
+  cv::Mat bgd, fgd;
+  const int side = std::max(bgr8.cols, bgr8.rows);
+  if (side <= max_side) {
+    cv::grabCut(bgr8, labels, rect, bgd, fgd, iterations, mode);
+    return;
+  }
+  const double s = double(max_side) / side;
+  const cv::Size small(std::max(1, int(std::lround(bgr8.cols * s))), std::max(1, int(std::lround(bgr8.rows * s))));
+  cv::Mat img_s;
+  cv::resize(bgr8, img_s, small, 0, 0, cv::INTER_AREA);
+  // The user's hard labels at full resolution (kept through the refinement).
+  cv::Mat hard_fg, hard_bg;
+  cv::Mat lab_s;
+  cv::Rect rect_s;
+  if (mode == cv::GC_INIT_WITH_RECT) {
+    hard_fg = cv::Mat::zeros(bgr8.size(), CV_8UC1);
+    hard_bg = cv::Mat(bgr8.size(), CV_8UC1, cv::Scalar(255));
+    hard_bg(rect).setTo(0);
+    const int x0 = int(std::floor(rect.x * s)), y0 = int(std::floor(rect.y * s));
+    const int x1 = std::min(small.width, int(std::ceil((rect.x + rect.width) * s)));
+    const int y1 = std::min(small.height, int(std::ceil((rect.y + rect.height) * s)));
+    rect_s = cv::Rect(x0, y0, std::max(1, x1 - x0), std::max(1, y1 - y0));
+    lab_s = cv::Mat(small, CV_8UC1, cv::Scalar(cv::GC_BGD));
+  } else {
+    hard_fg = labels == cv::GC_FGD;
+    hard_bg = labels == cv::GC_BGD;
+    // Thin strokes survive the downscale: a coarse pixel touching a stroke takes its label.
+    cv::Mat fg_s, bg_s;
+    cv::resize(hard_fg, fg_s, small, 0, 0, cv::INTER_AREA);
+    cv::resize(hard_bg, bg_s, small, 0, 0, cv::INTER_AREA);
+    lab_s = cv::Mat(small, CV_8UC1, cv::Scalar(cv::GC_PR_BGD));
+    lab_s.setTo(cv::GC_BGD, bg_s > 0);
+    lab_s.setTo(cv::GC_FGD, fg_s > 0);
+  }
+  cv::grabCut(img_s, lab_s, rect_s, bgd, fgd, iterations, mode);
+  cv::Mat fg_small = (lab_s == cv::GC_FGD) | (lab_s == cv::GC_PR_FGD), fg_up;
+  cv::resize(fg_small, fg_up, bgr8.size(), 0, 0, cv::INTER_LINEAR);
+  const cv::Mat fg = fg_up > 127;
+  // The band: within `band` pixels of the coarse boundary (a coarse pixel's size plus 2).
+  const int band = int(std::ceil(1.0 / s)) + 2;
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * band + 1, 2 * band + 1));
+  cv::Mat grown, shrunk;
+  cv::dilate(fg, grown, kernel);
+  cv::erode(fg, shrunk, kernel);
+  const cv::Mat unsure = grown & ~shrunk;
+  cv::Mat full(bgr8.size(), CV_8UC1, cv::Scalar(cv::GC_BGD));
+  full.setTo(cv::GC_FGD, fg);
+  full.setTo(cv::GC_PR_BGD, unsure & ~fg);
+  full.setTo(cv::GC_PR_FGD, unsure & fg);
+  full.setTo(cv::GC_BGD, hard_bg);
+  full.setTo(cv::GC_FGD, hard_fg);
+  if (cv::countNonZero(full == cv::GC_FGD) + cv::countNonZero(full == cv::GC_PR_FGD) == 0 ||
+      cv::countNonZero(full == cv::GC_BGD) + cv::countNonZero(full == cv::GC_PR_BGD) == 0) {
+    labels = full;  // one class only: nothing to refine (grabCut needs samples of both)
+    return;
+  }
+  cv::Mat bgd2, fgd2;
+  cv::grabCut(bgr8, full, cv::Rect(), bgd2, fgd2, 1, cv::GC_INIT_WITH_MASK);
+  labels = full;
+}
+
+}  // namespace
+
 cv::Mat roiFromRect(const cv::Mat& image, const cv::Rect& rect, std::uint64_t seed, const std::string& subject,
                     const RoiOptions& options) {
   options.check();
@@ -49,10 +124,10 @@ cv::Mat roiFromRect(const cv::Mat& image, const cv::Rect& rect, std::uint64_t se
   if (image.channels() == 1) cv::cvtColor(image, rgb3, cv::COLOR_GRAY2RGB);
   rgb3.convertTo(bgr8, CV_8UC3, 255.0);
   cv::cvtColor(bgr8, bgr8, cv::COLOR_RGB2BGR);
-  cv::Mat labels(image.size(), CV_8UC1, cv::Scalar(cv::GC_BGD)), bgd, fgd;
+  cv::Mat labels(image.size(), CV_8UC1, cv::Scalar(cv::GC_BGD));
   cv::setRNGSeed(int(seed & 0x7fffffff));  // GrabCut's k-means draws from theRNG()
   if (rect.width < image.cols || rect.height < image.rows) {
-    cv::grabCut(bgr8, labels, rect, bgd, fgd, options.grabcut_iterations, cv::GC_INIT_WITH_RECT);
+    grabCutCoarseToFine(bgr8, labels, rect, options.grabcut_iterations, cv::GC_INIT_WITH_RECT, options.grabcut_max_side);
   } else {
     // A rectangle covering the whole image leaves GrabCut no background sample: the ROI is the rectangle.
     labels.setTo(cv::GC_FGD);
@@ -95,9 +170,9 @@ cv::Mat roiFromScribbles(const cv::Mat& image, const cv::Mat& scribbles, std::ui
     }
   RETEX_CHECK_INPUT(fg > 0, subject, "no foreground (red) scribble");
   RETEX_CHECK_INPUT(bg > 0, subject, "no background (blue) scribble");
-  cv::Mat bgd, fgd;
   cv::setRNGSeed(int(seed & 0x7fffffff));
-  cv::grabCut(toBgr8(image), labels, cv::Rect(), bgd, fgd, options.grabcut_iterations, cv::GC_INIT_WITH_MASK);
+  grabCutCoarseToFine(toBgr8(image), labels, cv::Rect(), options.grabcut_iterations, cv::GC_INIT_WITH_MASK,
+                      options.grabcut_max_side);
   cv::Mat roi = (labels == cv::GC_FGD) | (labels == cv::GC_PR_FGD);
   const int n = cv::countNonZero(roi);
   RETEX_CHECK_INPUT(n >= options.min_pixels, subject, "ROI too small to mesh: GrabCut kept {} pixels (at least {})",

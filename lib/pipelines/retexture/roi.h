@@ -12,6 +12,7 @@ namespace retex::retexture {
 struct RoiOptions {
   int grabcut_iterations = 5;  // GrabCut iterations for a rectangle ROI (1..50)
   int min_pixels = 64;         // fewer ROI pixels than this is "too small" (bad input)
+  int grabcut_max_side = 400;  // larger photos: GrabCut at this size, then refined at full size in a boundary band (>= 64)
   void check() const;          // throws InvalidArgument naming the field
 };
 

@@ -68,6 +68,7 @@ Figures runScene(const std::string& label, const SceneSpec& spec, bool true_norm
             << " (flat " << f.flat_ssim << "), vertices " << r.mesh.vertices.size() << ", Newton steps "
             << r.parameterize.iterations << ", flipped " << r.parameterize.flipped << ", solver " << r.poisson.solver
             << "\n";
+  if (r.light) std::cout << "  light " << *r.light << " (true " << spec.light << ")\n";
   CAPTURE(label, f.error, f.flat_error, f.mesh_only_error, f.coverage, f.ssim, f.flat_ssim);
   CHECK(r.parameterize.flipped == 0);
   CHECK(f.coverage > 0.95);
@@ -270,6 +271,36 @@ TEST_CASE("ground truth: virtual points recover the surface length a pleat hides
   // A virtual distance 20% short gives a jump 20% short: the gap is what the user says it is.
   const PleatRun short_run = runPleat("virtual distance 0.8 x hidden", pleat, pleatBoundary(pleat), 0.8 * hidden);
   CHECK(std::abs(short_run.jump.length - 0.8 * hidden) < 0.05 * hidden);
+}
+
+}  // namespace retex::test
+
+namespace retex::test {
+
+TEST_CASE("ground truth: shape-from-shading under a light from one side estimates the light and beats 0.6 of flat",
+          "[pipeline][retexture]") {
+  SceneSpec side = weaklyTextured(SceneSpec{});
+  side.light = cv::normalize(cv::Vec3d(0.5, 0, -1));
+  side.ambient = 0.05;
+  SceneSpec rot = side;
+  rot.rotation_deg = 30;
+  rot.light = cv::normalize(cv::Vec3d(-0.6, -0.3, -1));
+  for (const auto& [label, spec] : {std::pair{"cylinder lit from the right", side},
+                                    std::pair{"cylinder rotated 30 deg lit from the upper left", rot}}) {
+    const Figures f = runScene(label, spec, false);
+    CAPTURE(label);
+    CHECK(f.error < 0.6 * f.flat_error);
+    // The light assumed from the camera (the estimate before issue 22): worse than flat.
+    auto& ctx = testContext();
+    const Scene sc = renderScene(spec);
+    retexture::RetextureOptions fixed;
+    fixed.shading.estimate_light = false;
+    const retexture::UvFieldResult r = retexture::computeUvField(ctx, sc.image, sc.roi, cv::Mat(), fixed);
+    const double head_on = fitSimilarity(r.field, sc.uv, sc.roi).mean_error;
+    std::cout << "[ground truth] " << label << " with the light taken from the camera: uv error " << head_on
+              << " px (ratio " << head_on / f.flat_error << ")\n";
+    CHECK(head_on > f.flat_error);
+  }
 }
 
 }  // namespace retex::test

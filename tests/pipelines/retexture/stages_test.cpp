@@ -75,6 +75,39 @@ TEST_CASE("roi: mask checks and GrabCut from a rectangle", "[pipeline][retexture
                   InvalidInput);
 }
 
+TEST_CASE("roi: GrabCut on a large photo runs coarse to fine and keeps the boundary to a pixel or two",
+          "[pipeline][retexture]") {
+  // The disk scene at 6x: 960 x 720 (above RoiOptions::grabcut_max_side), noise per pixel.
+  cv::Mat img(720, 960, CV_32FC3);
+  cv::randu(img, cv::Scalar(0.1, 0.3, 0.1), cv::Scalar(0.3, 0.5, 0.3));
+  cv::Mat truth(img.size(), CV_8UC1, cv::Scalar(0));
+  cv::circle(truth, cv::Point(480, 360), 210, cv::Scalar(255), cv::FILLED);
+  cv::Mat disk(img.size(), CV_32FC3);
+  cv::randu(disk, cv::Scalar(0.8, 0.1, 0.1), cv::Scalar(1.0, 0.3, 0.3));
+  disk.copyTo(img, truth);
+  auto boundaryError = [&](const cv::Mat& got) {  // pixels that differ from the truth, per boundary pixel
+    cv::Mat diff = got ^ truth;
+    return double(cv::countNonZero(diff)) / (2 * CV_PI * 210);
+  };
+  const cv::Mat by_rect = rt::roiFromRect(img, cv::Rect(180, 90, 600, 540), 1, "--rect");
+  CAPTURE(boundaryError(by_rect));
+  CHECK(boundaryError(by_rect) < 1.0);  // under one pixel of error along the boundary, on average
+  cv::Mat scrib(img.size(), CV_32FC3, cv::Scalar(0, 0, 0));
+  cv::line(scrib, cv::Point(420, 360), cv::Point(540, 360), cv::Scalar(1, 0, 0), 2);  // thin strokes survive the downscale
+  cv::line(scrib, cv::Point(20, 20), cv::Point(200, 700), cv::Scalar(0, 0, 1), 2);
+  cv::line(scrib, cv::Point(940, 20), cv::Point(760, 700), cv::Scalar(0, 0, 1), 2);
+  const cv::Mat by_scribbles = rt::roiFromScribbles(img, scrib, 1, "--scribbles");
+  CAPTURE(boundaryError(by_scribbles));
+  CHECK(boundaryError(by_scribbles) < 1.0);
+  // Deterministic for a seed; the scribbles' hard labels are kept.
+  CHECK(cv::norm(by_rect, rt::roiFromRect(img, cv::Rect(180, 90, 600, 540), 1, "--rect"), cv::NORM_INF) == 0);
+  CHECK(by_scribbles.at<unsigned char>(360, 420) == 255);
+  CHECK(by_scribbles.at<unsigned char>(20, 20) == 0);
+  rt::RoiOptions bad;
+  bad.grabcut_max_side = 10;
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
+}
+
 TEST_CASE("mesh: constrained Delaunay respects the ROI boundary, holes and components", "[pipeline][retexture]") {
   const cv::Mat roi = holeyRoi();
   cv::Mat img(roi.size(), CV_32FC3, cv::Scalar(0.5, 0.5, 0.5));
@@ -159,6 +192,34 @@ TEST_CASE("normals: shape-from-shading on a weakly textured cylinder, and normal
   bad.at<cv::Vec3f>(128, 128) = cv::Vec3f(NAN, 0, -1);
   io::writeExr(dir / "nan.exr", bad, {"X", "Y", "Z"});
   CHECK_THROWS_AS(rt::readNormalMap((dir / "nan.exr").string(), sc.roi.size(), sc.roi, "--normals"), InvalidInput);
+}
+
+TEST_CASE("normals: the light estimate on a Lambertian sphere", "[pipeline][retexture]") {
+  // A sphere of radius 60 px seen orthographically, lit from l, ROI a disc of radius 54 px.
+  for (const cv::Vec3d& truth : {cv::Vec3d(0, 0, -1), cv::normalize(cv::Vec3d(0.4, -0.3, -1)),
+                                 cv::normalize(cv::Vec3d(-0.5, 0.2, -1))}) {
+    cv::Mat img(128, 128, CV_32FC3, cv::Scalar(0, 0, 0)), roi(128, 128, CV_8UC1, cv::Scalar(0));
+    for (int y = 0; y < 128; ++y)
+      for (int x = 0; x < 128; ++x) {
+        const double dx = (x - 63.5) / 60, dy = (y - 63.5) / 60, r2 = dx * dx + dy * dy;
+        if (r2 >= 1) continue;
+        const cv::Vec3d n(dx, dy, -std::sqrt(1 - r2));
+        const float v = float(0.8 * std::max(0.0, n.dot(truth)));
+        img.at<cv::Vec3f>(y, x) = cv::Vec3f(v, v, v);
+        if (r2 < 0.81) roi.at<unsigned char>(y, x) = 255;
+      }
+    const cv::Vec3d l = rt::estimateLight(img, roi);
+    const double err = std::acos(std::clamp(l.dot(truth), -1.0, 1.0)) * 180 / CV_PI;
+    CAPTURE(truth, l, err);
+    CHECK(err < 6);
+    CHECK(l[2] < 0);
+    cv::Vec3d used;
+    (void)rt::shapeFromShading(img, roi, {}, &used);
+    CHECK(cv::norm(used - l) < 1e-12);
+  }
+  rt::ShadingOptions o;
+  o.max_light_slant_deg = 90;
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
 }
 
 TEST_CASE("parameterize: the gradient of Eq. 8 matches finite differences, the printed one does not",
