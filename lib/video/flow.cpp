@@ -1,0 +1,244 @@
+#include "video/flow.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "cl/buffer.h"
+#include "core/error.h"
+#include "imgproc/pyramid.h"
+
+namespace retex::video {
+
+void FlowOptions::check() const {
+  RETEX_CHECK_ARG(static_cast<int>(init) == 0 || static_cast<int>(init) == 1, "init", "unknown flow init {}",
+                  static_cast<int>(init));
+  RETEX_CHECK_ARG(dis_preset >= 0 && dis_preset <= 2, "dis_preset", "DIS preset must be 0, 1 or 2, got {}",
+                  dis_preset);
+  RETEX_CHECK_ARG(levels >= 0 && levels <= 16, "levels", "levels must be in [0, 16], got {}", levels);
+  RETEX_CHECK_ARG(min_size >= 1, "min_size", "min_size must be >= 1, got {}", min_size);
+  RETEX_CHECK_ARG(warps >= 0 && warps <= 100, "warps", "warps must be in [0, 100], got {}", warps);
+  RETEX_CHECK_ARG(fixed_point >= 1 && fixed_point <= 100, "fixed_point", "fixed_point must be in [1, 100], got {}",
+                  fixed_point);
+  RETEX_CHECK_ARG(sor_iterations >= 0 && sor_iterations <= 1000, "sor_iterations",
+                  "sor_iterations must be in [0, 1000], got {}", sor_iterations);
+  RETEX_CHECK_ARG(coarse_factor >= 1 && coarse_factor <= 16, "coarse_factor",
+                  "coarse_factor must be in [1, 16], got {}", coarse_factor);
+  RETEX_CHECK_ARG(omega > 0.0f && omega < 2.0f, "omega", "omega must be in (0, 2), got {}", omega);
+  RETEX_CHECK_ARG(std::isfinite(alpha) && alpha >= 0.0f, "alpha", "alpha must be >= 0, got {}", alpha);
+  RETEX_CHECK_ARG(std::isfinite(delta) && delta >= 0.0f, "delta", "delta must be >= 0, got {}", delta);
+  RETEX_CHECK_ARG(std::isfinite(gamma) && gamma >= 0.0f, "gamma", "gamma must be >= 0, got {}", gamma);
+  RETEX_CHECK_ARG(std::isfinite(epsilon) && epsilon > 0.0f, "epsilon", "epsilon must be > 0, got {}", epsilon);
+  RETEX_CHECK_ARG(std::isfinite(epsilon_smooth) && epsilon_smooth > 0.0f, "epsilon_smooth",
+                  "epsilon_smooth must be > 0, got {}", epsilon_smooth);
+  RETEX_CHECK_ARG(std::isfinite(edge_k) && edge_k >= 0.0f, "edge_k", "edge_k must be >= 0, got {}", edge_k);
+  RETEX_CHECK_ARG(std::isfinite(presmooth_sigma) && presmooth_sigma >= 0.0f && presmooth_sigma <= 20.0f,
+                  "presmooth_sigma", "presmooth_sigma must be in [0, 20], got {}", presmooth_sigma);
+}
+
+void ConsistencyOptions::check() const {
+  RETEX_CHECK_ARG(std::isfinite(relative) && relative >= 0.0f, "relative", "relative must be >= 0, got {}",
+                  relative);
+  RETEX_CHECK_ARG(std::isfinite(absolute) && absolute > 0.0f, "absolute", "absolute must be > 0, got {}", absolute);
+}
+
+cv::Mat flowGrey(const cv::Mat& frame, float presmooth_sigma) {
+  RETEX_CHECK_INPUT(!frame.empty(), "frame", "empty frame");
+  const int ch = frame.channels();
+  RETEX_CHECK_INPUT(ch == 1 || ch == 3 || ch == 4, "frame", "a frame has 1, 3 or 4 channels, got {}", ch);
+  cv::Mat grey;
+  if (frame.depth() == CV_8U) {
+    cv::Mat g8;
+    if (ch == 1)
+      g8 = frame;
+    else
+      cv::cvtColor(frame, g8, ch == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+    g8.convertTo(grey, CV_32F);
+  } else {
+    cv::Mat f = cl::toFloatMat(frame);  // [0, 1]
+    if (ch == 1)
+      grey = f;
+    else
+      cv::cvtColor(f, grey, ch == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+    grey = grey * 255.0f;
+  }
+  if (presmooth_sigma > 0.0f) cv::GaussianBlur(grey, grey, cv::Size(), presmooth_sigma, presmooth_sigma, cv::BORDER_REPLICATE);
+  return grey;
+}
+
+cv::Mat initialFlow(const cv::Mat& grey0, const cv::Mat& grey1, const FlowOptions& options) {
+  cv::Mat f = cv::Mat::zeros(grey0.size(), CV_32FC2);
+  // DIS needs room for its patches and at least one pyramid level: tiny frames start from zero.
+  if (options.init == FlowInit::Zero || std::min(grey0.cols, grey0.rows) < 16) return f;
+  cv::Mat a, b;
+  grey0.convertTo(a, CV_8U);
+  grey1.convertTo(b, CV_8U);
+  auto dis = cv::DISOpticalFlow::create(options.dis_preset);
+  dis->calc(a, b, f);
+  return f;
+}
+
+namespace {
+
+int levelCount(cv::Size size, const FlowOptions& o) {
+  PyramidOptions po;
+  po.levels = o.levels;
+  po.min_size = o.min_size;
+  return pyramidLevelCount(size, po);
+}
+
+cl::Buffer upload(cl::Context& ctx, const cv::Mat& m) {
+  cv::Mat c = m.isContinuous() ? m : m.clone();
+  cl::Buffer b(ctx, c.total() * c.elemSize());
+  b.write(c.data, b.bytes());
+  return b;
+}
+
+cv::Mat download(const cl::Buffer& b, cv::Size size, int channels) {
+  cv::Mat m(size, CV_32FC(channels));
+  b.read(m.data, m.total() * m.elemSize());
+  return m;
+}
+
+size_t gs(int n) { return static_cast<size_t>(std::max(n, 1)); }
+
+// Device state of one refinement.
+struct Solver {
+  cl::Context& ctx;
+  const FlowOptions& o;
+  ::cl::Kernel k_derivs, k_warp, k_coeffs, k_sor, k_resize;
+  explicit Solver(cl::Context& c, const FlowOptions& opt)
+      : ctx(c),
+        o(opt),
+        k_derivs(c.kernel("video/flow", "flow_derivs")),
+        k_warp(c.kernel("video/flow", "flow_warp")),
+        k_coeffs(c.kernel("video/flow", "flow_coeffs")),
+        k_sor(c.kernel("video/flow", "flow_sor")),
+        k_resize(c.kernel("video/flow", "flow_resize")) {}
+
+  cl::Buffer derivs(const cl::Buffer& grey, int w, int h) {
+    cl::Buffer d(ctx, size_t(w) * h * 6 * sizeof(float));
+    ctx.run(k_derivs, {gs(w), gs(h)}, grey, w, h, d);
+    return d;
+  }
+  void warp(const cl::Buffer& d0, const cl::Buffer& d1, int w, int h, const cl::Buffer& flow, cl::Buffer& terms) {
+    ctx.run(k_warp, {gs(w), gs(h)}, d0, d1, w, h, flow, terms);
+  }
+  void coeffs(const cl::Buffer& terms, const cl::Buffer& d0, const cl::Buffer& flow, const cl::Buffer& fw, int w,
+              int h, cl::Buffer& coef) {
+    ctx.run(k_coeffs, {gs(w), gs(h)}, terms, d0, flow, fw, w, h, o.delta, o.gamma, o.alpha, o.epsilon,
+            o.epsilon_smooth, o.edge_k, coef);
+  }
+  void sor(cl::Buffer& flow, const cl::Buffer& coef, int w, int h, int sweeps, float omega) {
+    const size_t hw = gs((w + 1) / 2);
+    for (int i = 0; i < sweeps; ++i)
+      for (int color = 0; color < 2; ++color) ctx.run(k_sor, {hw, gs(h)}, flow, coef, w, h, color, omega);
+  }
+  cl::Buffer resize(const cl::Buffer& src, cv::Size s, cv::Size d) {
+    cl::Buffer dst(ctx, size_t(d.area()) * 2 * sizeof(float));
+    ctx.run(k_resize, {gs(d.width), gs(d.height)}, src, s.width, s.height, dst, d.width, d.height);
+    return dst;
+  }
+};
+
+}  // namespace
+
+namespace detail {
+
+cv::Mat derivs(cl::Context& ctx, const cv::Mat& grey) {
+  FlowOptions o;
+  Solver s(ctx, o);
+  return download(s.derivs(upload(ctx, grey), grey.cols, grey.rows), grey.size(), 6);
+}
+
+cv::Mat warpTerms(cl::Context& ctx, const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow) {
+  FlowOptions o;
+  Solver s(ctx, o);
+  cl::Buffer t(ctx, d0.total() * 8 * sizeof(float));
+  s.warp(upload(ctx, d0), upload(ctx, d1), d0.cols, d0.rows, upload(ctx, flow), t);
+  return download(t, d0.size(), 8);
+}
+
+cv::Mat coeffs(cl::Context& ctx, const cv::Mat& terms, const cv::Mat& d0, const cv::Mat& flow,
+               const cv::Mat& warp_flow, const FlowOptions& options) {
+  options.check();
+  Solver s(ctx, options);
+  cl::Buffer c(ctx, terms.total() * 6 * sizeof(float));
+  s.coeffs(upload(ctx, terms), upload(ctx, d0), upload(ctx, flow), upload(ctx, warp_flow), terms.cols, terms.rows, c);
+  return download(c, terms.size(), 6);
+}
+
+cv::Mat sor(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega) {
+  FlowOptions o;
+  Solver s(ctx, o);
+  cl::Buffer f = upload(ctx, flow);
+  s.sor(f, upload(ctx, coef), flow.cols, flow.rows, sweeps, omega);
+  return download(f, flow.size(), 2);
+}
+
+cv::Mat resizeFlow(cl::Context& ctx, const cv::Mat& flow, cv::Size size) {
+  FlowOptions o;
+  Solver s(ctx, o);
+  return download(s.resize(upload(ctx, flow), flow.size(), size), size, 2);
+}
+
+}  // namespace detail
+
+cv::Mat flow(cl::Context& ctx, const cv::Mat& I0, const cv::Mat& I1, const FlowOptions& options) {
+  options.check();
+  RETEX_CHECK_INPUT(!I0.empty() && !I1.empty(), "frames", "empty frame");
+  RETEX_CHECK_INPUT(I0.size() == I1.size(), "frames", "frames differ in size: {}x{} and {}x{}", I0.cols, I0.rows,
+                    I1.cols, I1.rows);
+  const cv::Mat raw0 = flowGrey(I0, 0.0f), raw1 = flowGrey(I1, 0.0f);
+  const cv::Mat init = initialFlow(raw0, raw1, options);
+  cv::Mat g0 = raw0, g1 = raw1;
+  if (options.presmooth_sigma > 0.0f) {
+    const double s = options.presmooth_sigma;
+    cv::GaussianBlur(raw0, g0, cv::Size(), s, s, cv::BORDER_REPLICATE);
+    cv::GaussianBlur(raw1, g1, cv::Size(), s, s, cv::BORDER_REPLICATE);
+  }
+  const int n = levelCount(g0.size(), options);
+  auto p0 = gaussianPyramid(cl::DeviceImage::upload(ctx, g0), PyramidOptions{n, 1});
+  auto p1 = gaussianPyramid(cl::DeviceImage::upload(ctx, g1), PyramidOptions{n, 1});
+  Solver s(ctx, options);
+  cv::Size size = p0.back().size();
+  cl::Buffer f = s.resize(upload(ctx, init), init.size(), size);
+  for (int level = n - 1; level >= 0; --level) {
+    const int w = p0[level].width(), h = p0[level].height();
+    if (cv::Size(w, h) != size) {
+      f = s.resize(f, size, {w, h});
+      size = {w, h};
+    }
+    cl::Buffer d0 = s.derivs(p0[level].buffer(), w, h), d1 = s.derivs(p1[level].buffer(), w, h);
+    cl::Buffer terms(ctx, size_t(w) * h * 8 * sizeof(float)), coef(ctx, size_t(w) * h * 6 * sizeof(float));
+    cl::Buffer fw(ctx, size_t(w) * h * 2 * sizeof(float));
+    const int warps = level == 0 ? options.warps : options.warps * options.coarse_factor;
+    for (int k = 0; k < warps; ++k) {
+      fw.copyFrom(f);
+      s.warp(d0, d1, w, h, fw, terms);
+      for (int j = 0; j < options.fixed_point; ++j) {
+        s.coeffs(terms, d0, f, fw, w, h, coef);
+        s.sor(f, coef, w, h, options.sor_iterations, options.omega);
+      }
+    }
+  }
+  return download(f, size, 2);
+}
+
+cv::Mat consistency(cl::Context& ctx, const cv::Mat& forward, const cv::Mat& backward,
+                    const ConsistencyOptions& options) {
+  options.check();
+  RETEX_CHECK_INPUT(!forward.empty() && forward.type() == CV_32FC2, "forward", "a flow field is CV_32FC2");
+  RETEX_CHECK_INPUT(!backward.empty() && backward.type() == CV_32FC2, "backward", "a flow field is CV_32FC2");
+  RETEX_CHECK_INPUT(forward.size() == backward.size(), "backward", "forward and backward flows differ in size");
+  const int w = forward.cols, h = forward.rows;
+  cl::Buffer conf(ctx, size_t(w) * h * sizeof(float));
+  auto k = ctx.kernel("video/flow", "flow_consistency");
+  ctx.run(k, {gs(w), gs(h)}, upload(ctx, forward), upload(ctx, backward), w, h, options.relative, options.absolute,
+          conf);
+  return download(conf, forward.size(), 1);
+}
+
+}  // namespace retex::video

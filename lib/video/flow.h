@@ -1,0 +1,91 @@
+#pragma once
+// Dense optical flow: a coarse-to-fine variational refinement in OpenCL (Brox et al. 2004
+// energy: Charbonnier data term on brightness and gradient constancy, edge-aware
+// Charbonnier smoothness, warping at each level, lagged-nonlinearity fixed point with
+// red-black SOR), initialised from OpenCV's DIS field (CPU) or from zero at the coarsest
+// level of a full pyramid. Forward-backward consistency gives an occlusion / confidence map.
+//
+//   auto ctx = retex::cl::Context::create();
+//   cv::Mat f = retex::video::flow(*ctx, frame0, frame1);   // CV_32FC2 (u, v): frame0(x) ~ frame1(x + f(x))
+//   cv::Mat b = retex::video::flow(*ctx, frame1, frame0);
+//   cv::Mat conf = retex::video::consistency(*ctx, f, b);   // CV_32FC1 in [0, 1], 0 = occluded
+//
+// Kernels: kernels/video/flow.cl; twins: lib/video/flow_ref.cpp (retex::ref::).
+#include <opencv2/core.hpp>
+
+#include "cl/context.h"
+#include "cl/device_image.h"
+
+namespace retex::video {
+
+enum class FlowInit {
+  Dis = 0,   // OpenCV DIS field (CPU) at full resolution, resized to the coarsest refinement level
+  Zero = 1,  // zero flow at the coarsest level of a full pyramid (classic coarse-to-fine)
+};
+
+struct FlowOptions {
+  FlowInit init = FlowInit::Dis;  // initial field (see FlowInit)
+  int dis_preset = 1;             // cv::DISOpticalFlow preset for FlowInit::Dis: 0 ultrafast, 1 fast, 2 medium
+  int levels = 2;                 // refinement levels (finest = full size, each coarser one half); 0 = down to min_size
+  int min_size = 16;              // with levels == 0: coarsest level's smaller side stays >= this (pixels)
+  int warps = 2;                  // outer warps (re-linearizations) per level
+  int fixed_point = 2;            // lagged-nonlinearity weight updates per warp
+  int sor_iterations = 5;         // red-black SOR sweeps per weight update
+  int coarse_factor = 2;          // levels other than the finest run warps * coarse_factor warps (cheap, smaller)
+  float omega = 1.6f;             // SOR over-relaxation factor, in (0, 2)
+  float alpha = 10.0f;            // smoothness weight
+  float delta = 0.5f;             // brightness-constancy weight (small: the bench frames change gain and offset)
+  float gamma = 10.0f;            // gradient-constancy weight (invariant to an additive offset)
+  float epsilon = 0.5f;           // Charbonnier epsilon of the data terms (grey levels)
+  float epsilon_smooth = 0.01f;   // Charbonnier epsilon of the smoothness term (pixels per pixel)
+  float edge_k = 0.3f;            // edge-aware smoothness: weight exp(-edge_k * sqrt(|grad I0|)), 0 = off
+  float presmooth_sigma = 0.8f;   // Gaussian blur of the grey frames before everything (pixels; 0 = none)
+  void check() const;
+};
+
+// Flow from I0 to I1 (8-bit or float, BGR or grey, same size): CV_32FC2 (u, v) in pixels,
+// I0(x, y) ~ I1(x + u, y + v). Throws InvalidInput for empty frames or different sizes.
+cv::Mat flow(cl::Context& ctx, const cv::Mat& I0, const cv::Mat& I1, const FlowOptions& options = {});
+
+// The initial field `flow` starts from (FlowInit::Dis: DIS at full size; Zero: zeros).
+cv::Mat initialFlow(const cv::Mat& grey0, const cv::Mat& grey1, const FlowOptions& options);
+
+// Grey float frame in grey levels (0..255) as flow() sees it: BGR -> grey, presmoothed.
+cv::Mat flowGrey(const cv::Mat& frame, float presmooth_sigma);
+
+struct ConsistencyOptions {
+  float relative = 0.01f;  // |f + b|^2 may reach relative * (|f|^2 + |b|^2) + absolute (Sundaram et al. 2010)
+  float absolute = 0.5f;   // absolute part of that bound (pixels^2), > 0
+  void check() const;
+};
+
+// Forward-backward consistency: CV_32FC1 confidence max(0, 1 - |f + b(x+f)|^2 / bound) in [0, 1];
+// 0 marks occluded / inconsistent pixels and those whose forward target leaves the image.
+cv::Mat consistency(cl::Context& ctx, const cv::Mat& forward, const cv::Mat& backward,
+                    const ConsistencyOptions& options = {});
+
+// Building blocks (device), exposed for the kernel-vs-twin tests. Buffers are raw float
+// arrays with the layouts of kernels/video/flow.cl, held in CV_32FC(n) Mats on the host.
+namespace detail {
+cv::Mat derivs(cl::Context& ctx, const cv::Mat& grey);  // CV_32FC1 -> CV_32FC(6)
+cv::Mat warpTerms(cl::Context& ctx, const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow);  // -> CV_32FC(8)
+cv::Mat coeffs(cl::Context& ctx, const cv::Mat& terms, const cv::Mat& d0, const cv::Mat& flow, const cv::Mat& warp_flow,
+               const FlowOptions& options);  // -> CV_32FC(6)
+cv::Mat sor(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);  // red+black sweeps
+cv::Mat resizeFlow(cl::Context& ctx, const cv::Mat& flow, cv::Size size);
+}  // namespace detail
+
+}  // namespace retex::video
+
+namespace retex::ref {
+// C++ twins (same definitions as the kernels).
+cv::Mat flowDerivs(const cv::Mat& grey);
+cv::Mat flowWarpTerms(const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow);
+cv::Mat flowCoeffs(const cv::Mat& terms, const cv::Mat& d0, const cv::Mat& flow, const cv::Mat& warp_flow,
+                   const video::FlowOptions& options);
+cv::Mat flowSor(const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);
+cv::Mat flowResize(const cv::Mat& flow, cv::Size size);
+// The whole refinement on the CPU (same schedule as video::flow).
+cv::Mat flow(const cv::Mat& I0, const cv::Mat& I1, const video::FlowOptions& options = {});
+cv::Mat flowConsistency(const cv::Mat& forward, const cv::Mat& backward, const video::ConsistencyOptions& options = {});
+}  // namespace retex::ref
