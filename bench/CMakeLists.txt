@@ -16,3 +16,6 @@ target_sources(retex-bench PRIVATE transfer_bench.cpp)
 target_link_libraries(retex-bench PRIVATE retex_vision retex_transfer)
 # Pixel-based synthesis (lib/synth/pixel): issue 4 sizes and real-texture BDS.
 target_sources(retex-bench PRIVATE pixel_bench.cpp)
+# Dense optical flow (lib/video/flow): EPE and time against OpenCV's DIS, Farneback, VariationalRefinement.
+target_sources(retex-bench PRIVATE video_flow_bench.cpp)
+target_link_libraries(retex-bench PRIVATE retex_video)

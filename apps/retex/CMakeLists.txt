@@ -30,3 +30,6 @@ target_link_libraries(retex PRIVATE retex_retexture)
 # estimation and retrieval are lib/vision).
 target_sources(retex PRIVATE cmd_transfer.cpp demo_transfer.cpp)
 target_link_libraries(retex PRIVATE retex_vision retex_transfer)
+# retex flow (dense optical flow, lib/video/flow; .flo / EXR output, lib/io/flo).
+target_sources(retex PRIVATE cmd_flow.cpp)
+target_link_libraries(retex PRIVATE retex_video)

@@ -15,5 +15,6 @@ void addSynthCommand(CLI::App& app);
 void addRetextureCommand(CLI::App& app);
 void addTransferCommand(CLI::App& app);
 void addPropagateCommand(CLI::App& app);
+void addFlowCommand(CLI::App& app);
 
 }  // namespace retex::app

@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
   retex::app::addRetextureCommand(app);
   retex::app::addTransferCommand(app);
   retex::app::addPropagateCommand(app);
+  retex::app::addFlowCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -225,6 +226,59 @@ cv::Mat flow(cl::Context& ctx, const cv::Mat& I0, const cv::Mat& I1, const FlowO
     }
   }
   return download(f, size, 2);
+}
+
+namespace {
+bool knownVector(const cv::Vec2f& f) {
+  return std::isfinite(f[0]) && std::isfinite(f[1]) && std::abs(f[0]) <= 1e9f && std::abs(f[1]) <= 1e9f;
+}
+}  // namespace
+
+cv::Mat flowToColor(const cv::Mat& flow, float max_magnitude) {
+  RETEX_CHECK_INPUT(!flow.empty() && flow.type() == CV_32FC2, "flow", "a flow field is CV_32FC2");
+  // Middlebury's colour wheel (colorcode.cpp, makecolorwheel), RGB.
+  static const std::vector<cv::Vec3f> wheel = [] {
+    std::vector<cv::Vec3f> w;
+    const int RY = 15, YG = 6, GC = 4, CB = 11, BM = 13, MR = 6;
+    for (int i = 0; i < RY; ++i) w.push_back({255.0f, std::floor(255.0f * i / RY), 0.0f});
+    for (int i = 0; i < YG; ++i) w.push_back({255.0f - std::floor(255.0f * i / YG), 255.0f, 0.0f});
+    for (int i = 0; i < GC; ++i) w.push_back({0.0f, 255.0f, std::floor(255.0f * i / GC)});
+    for (int i = 0; i < CB; ++i) w.push_back({0.0f, 255.0f - std::floor(255.0f * i / CB), 255.0f});
+    for (int i = 0; i < BM; ++i) w.push_back({std::floor(255.0f * i / BM), 0.0f, 255.0f});
+    for (int i = 0; i < MR; ++i) w.push_back({255.0f, 0.0f, 255.0f - std::floor(255.0f * i / MR)});
+    return w;
+  }();
+  const int ncols = static_cast<int>(wheel.size());  // 55
+  float maxrad = max_magnitude;
+  if (!(maxrad > 0.0f)) {
+    maxrad = 0.0f;
+    for (int y = 0; y < flow.rows; ++y)
+      for (int x = 0; x < flow.cols; ++x) {
+        const cv::Vec2f f = flow.at<cv::Vec2f>(y, x);
+        if (knownVector(f)) maxrad = std::max(maxrad, std::hypot(f[0], f[1]));
+      }
+    if (maxrad <= 0.0f) maxrad = 1.0f;
+  }
+  cv::Mat out(flow.size(), CV_8UC3, cv::Scalar::all(0));
+  for (int y = 0; y < flow.rows; ++y)
+    for (int x = 0; x < flow.cols; ++x) {
+      const cv::Vec2f f = flow.at<cv::Vec2f>(y, x);
+      if (!knownVector(f)) continue;
+      const float fx = f[0] / maxrad, fy = f[1] / maxrad;
+      const float rad = std::sqrt(fx * fx + fy * fy);
+      const float a = std::atan2(-fy, -fx) / float(CV_PI);
+      const float fk = (a + 1.0f) / 2.0f * float(ncols - 1);
+      const int k0 = std::clamp(static_cast<int>(fk), 0, ncols - 1);
+      const int k1 = (k0 + 1) % ncols;
+      const float t = fk - float(k0);
+      cv::Vec3b& o = out.at<cv::Vec3b>(y, x);
+      for (int b = 0; b < 3; ++b) {
+        float col = ((1.0f - t) * wheel[k0][b] + t * wheel[k1][b]) / 255.0f;
+        col = rad <= 1.0f ? 1.0f - rad * (1.0f - col) : col * 0.75f;
+        o[2 - b] = static_cast<uchar>(255.0f * col);  // RGB wheel -> BGR pixel
+      }
+    }
+  return out;
 }
 
 cv::Mat consistency(cl::Context& ctx, const cv::Mat& forward, const cv::Mat& backward,

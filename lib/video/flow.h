@@ -64,6 +64,12 @@ struct ConsistencyOptions {
 cv::Mat consistency(cl::Context& ctx, const cv::Mat& forward, const cv::Mat& backward,
                     const ConsistencyOptions& options = {});
 
+// The Middlebury colour coding of a flow field (Baker et al. 2011; 55-colour wheel RY 15,
+// YG 6, GC 4, CB 11, BM 13, MR 6): hue = direction, saturation = |f| / max_magnitude
+// (<= 0: the field's largest finite magnitude), beyond 1 darkened by 0.75. CV_8UC3 BGR;
+// unknown vectors (non-finite or |component| > 1e9, Middlebury's convention) are black.
+cv::Mat flowToColor(const cv::Mat& flow, float max_magnitude = 0.0f);
+
 // Building blocks (device), exposed for the kernel-vs-twin tests. Buffers are raw float
 // arrays with the layouts of kernels/video/flow.cl, held in CV_32FC(n) Mats on the host.
 namespace detail {

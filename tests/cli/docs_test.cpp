@@ -228,6 +228,8 @@ TEST_CASE("every --json output has exactly the keys docs/cli.md lists", "[cli][d
   keys.check("synth", runJson(dir, "synth --exemplar ex.png --size 32x32 --method quilt --metrics -o q.png"));
   keys.check("synth", runJson(dir, "synth --exemplar ex.png --size 32x32 --method optimize -o p.png"));
   keys.check("synth", runJson(dir, "synth --exemplar ex.png --size 32x32 --method pixel --levels 2 -o x.png"));
+  keys.check("flow", runJson(dir, "flow --from ex.png --to ex.png -o f.flo --backward-check occ.png"));
+  keys.check("flow", runJson(dir, "flow --from ex.png --to ex.png -o f.exr --method dis"));
 
   // retexture image: a computed field, then the saved one.
   writeRetextureScene(dir, "photo.png");

@@ -14,6 +14,7 @@
 #include "geom/camera.h"
 #include "geom/colmap.h"
 #include "io/exr.h"
+#include "io/flo.h"
 #include "io/image.h"
 #include "io/mesh.h"
 #include "io/mesh_io.h"
@@ -62,6 +63,9 @@ inline void colmap(std::string_view bytes) {
   for (size_t i = 0; i < images.size() && i < 16; ++i) (void)geom::colmapCamera(cameras, images[i], "fuzz-cameras.txt");
 }
 
+// A Middlebury .flo flow file through decodeFlo (the memory twin of readFlo).
+inline void flo(std::string_view bytes) { (void)io::decodeFlo(bytes, "fuzz-input.flo"); }
+
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
   void (*run)(std::string_view bytes);
@@ -72,6 +76,7 @@ inline constexpr Entry kEntries[] = {
     {"fuzz_ply", ply},     {"fuzz_off", off}, {"fuzz_camera_json", cameraJson},
     {"fuzz_mtl", mtl},
     {"fuzz_colmap", colmap},
+    {"fuzz_flo", flo},
 };
 
 }  // namespace retex::fuzz

@@ -142,3 +142,15 @@ put("fuzz_colmap", "radial_opencv_crlf.txt",
     "\0"
     "7 0.5 0.5 0.5 0.5 1 2 3 1 one.jpg\r\n\r\n8 0.5 -0.5 0.5 -0.5 0 0 5 3 two words.jpg\r\n1 2 -1\r\n"
     "9 1 0 0 0 0 0 2 4 three.jpg\r\n\r\n")
+
+# ---- Middlebury .flo (fuzz_flo): magic 202021.25, int32 width, height, float32 (u, v) pairs
+import struct as _struct
+
+
+def _flo(w, h, vals):
+    return _struct.pack("<fii", 202021.25, w, h) + _struct.pack("<%df" % (2 * w * h), *vals)
+
+
+put("fuzz_flo", "one_pixel.flo", _flo(1, 1, [0.5, -1.25]))
+put("fuzz_flo", "three_by_two.flo", _flo(3, 2, [i * 0.5 - 1 for i in range(12)]))
+put("fuzz_flo", "unknown_flow.flo", _flo(2, 1, [1e10, 1e10, 0.0, 2.0]))
