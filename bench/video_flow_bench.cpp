@@ -5,7 +5,8 @@
 // offset +2, noise sigma 2 on both frames, seed 1) at 1024x436 (max |f| 9 and 30 px) and
 // 1920x1080 (9 px); the Middlebury aloe stereo pair (flow L->R = -disparity, GT 0 excluded).
 //   retex-bench --filter flow --sizes 1 --reps 5 --twin-reps 1
-// RETEX_FLOW_OPTIONS="warps=3,alpha=8,..." overrides retex's FlowOptions fields (parameter studies).
+// RETEX_FLOW_OPTIONS="warps=3,alpha=8,..." overrides retex's FlowOptions fields and
+// RETEX_FLOW_METHODS=retex,dis_medium runs only those methods (parameter studies).
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -51,6 +52,8 @@ video::FlowOptions tunedOptions() {
     else if (k == "sor_iterations") o.sor_iterations = int(v);
     else if (k == "coarse_factor") o.coarse_factor = int(v);
     else if (k == "omega") o.omega = float(v);
+    else if (k == "solver") o.solver = int(v);
+    else if (k == "jacobi_omega") o.jacobi_omega = float(v);
     else if (k == "alpha") o.alpha = float(v);
     else if (k == "delta") o.delta = float(v);
     else if (k == "gamma") o.gamma = float(v);
@@ -124,16 +127,27 @@ nlohmann::json evaluate(cl::Context& ctx, const std::string& name, const cv::Mat
   test::endPointError(truth, truth, valid, &count);
   j["evaluated_pixels"] = count;
   nlohmann::json res;
+  const char* only = std::getenv("RETEX_FLOW_METHODS");  // comma-separated subset (parameter studies)
   for (const Method& m : methods(ctx)) {
+    if (only && ("," + std::string(only) + ",").find("," + m.name + ",") == std::string::npos) continue;
     cv::Mat f = m.run(f0, f1);  // warm-up (program build, allocations)
     const double ms = medianMs(m.slow ? cfg.twin_reps : cfg.reps, [&] { f = m.run(f0, f1); });
     res[m.name] = {{"epe", test::endPointError(f, truth, valid)}, {"ms", ms}};
+    if (const char* dump = std::getenv("RETEX_FLOW_DUMP")) {  // error map (x10 grey levels per px), diagnostics
+      cv::Mat err(f.size(), CV_8UC1);
+      for (int y = 0; y < f.rows; ++y)
+        for (int x = 0; x < f.cols; ++x)
+          err.at<uchar>(y, x) = cv::saturate_cast<uchar>(100.0 * cv::norm(f.at<cv::Vec2f>(y, x) - truth.at<cv::Vec2f>(y, x)));
+      cv::imwrite(std::string(dump) + "/" + name + "_" + m.name + "_err.png", err);
+      cv::imwrite(std::string(dump) + "/" + name + "_frame0.png", f0);
+    }
   }
   j["methods"] = res;
-  j["kernel_ms"] = res["retex"]["ms"];
-  j["opencv_ms"] = res["dis_medium"]["ms"];
-  j["retex_over_dis_medium_time"] = double(res["retex"]["ms"]) / double(res["dis_medium"]["ms"]);
-  if (twin) {
+  if (res.contains("retex")) j["kernel_ms"] = res["retex"]["ms"];
+  if (res.contains("dis_medium")) j["opencv_ms"] = res["dis_medium"]["ms"];
+  if (res.contains("retex") && res.contains("dis_medium"))
+    j["retex_over_dis_medium_time"] = double(res["retex"]["ms"]) / double(res["dis_medium"]["ms"]);
+  if (twin && !only) {
     const video::FlowOptions o = tunedOptions();
     cv::Mat t;
     const double tms = wallMs([&] { t = ref::flow(f0, f1, o); });
@@ -147,7 +161,7 @@ nlohmann::json evaluate(cl::Context& ctx, const std::string& name, const cv::Mat
 
 nlohmann::json synthCase(cl::Context& ctx, const std::string& name, cv::Size size, float max_flow,
                          const BenchConfig& cfg) {
-  const fs::path photo = dataDir() / "photos" / "mate_wood_plank.jpg";
+  const fs::path photo = dataDir() / "photos" / (std::getenv("RETEX_FLOW_PHOTO") ? std::getenv("RETEX_FLOW_PHOTO") : "opencv_building.jpg");
   cv::Mat img = cv::imread(photo.string(), cv::IMREAD_COLOR);
   if (img.empty()) {
     std::cerr << "skipped " << name << ": " << photo << " not found\n";
@@ -160,7 +174,7 @@ nlohmann::json synthCase(cl::Context& ctx, const std::string& name, cv::Size siz
   const auto p = test::makeSyntheticFlowPair(img, so);
   nlohmann::json j = evaluate(ctx, name, p.frame0, p.frame1, p.truth, p.valid, cfg, size.width <= 1024);
   j["max_flow"] = max_flow;
-  j["source"] = "photos/mate_wood_plank.jpg";
+  j["source"] = photo.filename().string();
   return j;
 }
 

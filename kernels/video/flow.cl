@@ -1,10 +1,14 @@
 // Variational dense-flow refinement (Brox et al. 2004 energy, lagged-nonlinearity
 // fixed point + red-black SOR), one pyramid level at a time. Images are float grey
-// in grey levels (0..255); flows are interleaved (u, v). Layouts (floats per pixel):
-//   derivs (6): I, Ix, Iy, Ixx, Ixy, Iyy                       (flow_derivs)
-//   terms  (8): Ix, Iy, Iz, Ixx, Ixy, Iyy, Ixz, Iyz, for valid=0 all zero (flow_warp)
+// in grey levels (0..255). Every multi-channel buffer is PLANAR (channel k of pixel p at
+// k * w * h + p), so that neighbouring work-items load neighbouring floats (PoCL
+// vectorizes across work-items). Planes:
+//   flow   (2): u, v
+//   derivs (7): I, Ix, Iy, Ixx, Ixy, Iyy, g (edge weight)     (flow_derivs)
+//   terms  (8): Ix, Iy, Iz, Ixx, Ixy, Iyy, Ixz, Iyz; all zero where the target leaves the image
 //   coef   (6): A11, A12, A22, b1, b2, s                        (flow_coeffs)
 // Sizes are kernel arguments. Twin: lib/video/flow_ref.cpp.
+#define PL(buf, k) buf[(size_t)(k) * n + p]
 
 inline int clampi(int i, int n) { return clamp(i, 0, n - 1); }
 
@@ -13,10 +17,12 @@ inline float img_at(__global const float* I, int w, int h, int x, int y) {
 }
 
 // First derivatives with the 5-point stencil (-1 8 0 -8 1)/12, second derivatives with
-// 3-point central differences; replicated borders.
-__kernel void flow_derivs(__global const float* I, int w, int h, __global float* out) {
+// 3-point central differences; replicated borders. Plane 6: the edge-aware smoothness
+// factor g = exp(-edge_k * |grad I|^(1/2)).
+__kernel void flow_derivs(__global const float* I, int w, int h, float edge_k, __global float* out) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= w || y >= h) return;
+  const size_t n = (size_t)w * h, p = (size_t)y * w + x;
   const float c = img_at(I, w, h, x, y);
   const float xm2 = img_at(I, w, h, x - 2, y), xm1 = img_at(I, w, h, x - 1, y);
   const float xp1 = img_at(I, w, h, x + 1, y), xp2 = img_at(I, w, h, x + 2, y);
@@ -24,17 +30,14 @@ __kernel void flow_derivs(__global const float* I, int w, int h, __global float*
   const float yp1 = img_at(I, w, h, x, y + 1), yp2 = img_at(I, w, h, x, y + 2);
   const float ix = (xm2 - 8.0f * xm1 + 8.0f * xp1 - xp2) * (1.0f / 12.0f);
   const float iy = (ym2 - 8.0f * ym1 + 8.0f * yp1 - yp2) * (1.0f / 12.0f);
-  const float ixx = xp1 - 2.0f * c + xm1;
-  const float iyy = yp1 - 2.0f * c + ym1;
-  const float ixy = 0.25f * (img_at(I, w, h, x + 1, y + 1) - img_at(I, w, h, x - 1, y + 1) -
-                             img_at(I, w, h, x + 1, y - 1) + img_at(I, w, h, x - 1, y - 1));
-  __global float* o = out + ((size_t)y * w + x) * 6;
-  o[0] = c;
-  o[1] = ix;
-  o[2] = iy;
-  o[3] = ixx;
-  o[4] = ixy;
-  o[5] = iyy;
+  PL(out, 0) = c;
+  PL(out, 1) = ix;
+  PL(out, 2) = iy;
+  PL(out, 3) = xp1 - 2.0f * c + xm1;
+  PL(out, 4) = 0.25f * (img_at(I, w, h, x + 1, y + 1) - img_at(I, w, h, x - 1, y + 1) -
+                        img_at(I, w, h, x + 1, y - 1) + img_at(I, w, h, x - 1, y - 1));
+  PL(out, 5) = yp1 - 2.0f * c + ym1;
+  PL(out, 6) = exp(-edge_k * sqrt(sqrt(ix * ix + iy * iy)));
 }
 
 // Samples frame 1's derivatives at x + flow (bilinear) and forms the linearized data
@@ -45,48 +48,46 @@ __kernel void flow_warp(__global const float* d0, __global const float* d1, int 
                         __global const float* flow, __global float* terms) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= w || y >= h) return;
-  const size_t p = (size_t)y * w + x;
-  const float sx = x + flow[2 * p], sy = y + flow[2 * p + 1];
-  __global float* t = terms + p * 8;
-  if (!(sx >= 0.0f && sy >= 0.0f && sx <= (float)(w - 1) && sy <= (float)(h - 1))) {
-    for (int k = 0; k < 8; ++k) t[k] = 0.0f;
-    return;
-  }
-  const int x0 = min((int)sx, max(w - 2, 0)), y0 = min((int)sy, max(h - 2, 0));
+  const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+  const float sx = x + PL(flow, 0), sy = y + PL(flow, 1);
+  const bool inside = sx >= 0.0f && sy >= 0.0f && sx <= (float)(w - 1) && sy <= (float)(h - 1);
+  const float cx = inside ? sx : 0.0f, cy = inside ? sy : 0.0f;
+  const int x0 = min((int)cx, max(w - 2, 0)), y0 = min((int)cy, max(h - 2, 0));
   const int x1 = min(x0 + 1, w - 1), y1 = min(y0 + 1, h - 1);
-  const float ax = sx - x0, ay = sy - y0;
+  const float ax = cx - x0, ay = cy - y0;
   const float w00 = (1.0f - ax) * (1.0f - ay), w10 = ax * (1.0f - ay), w01 = (1.0f - ax) * ay, w11 = ax * ay;
-  __global const float* q00 = d1 + ((size_t)y0 * w + x0) * 6;
-  __global const float* q10 = d1 + ((size_t)y0 * w + x1) * 6;
-  __global const float* q01 = d1 + ((size_t)y1 * w + x0) * 6;
-  __global const float* q11 = d1 + ((size_t)y1 * w + x1) * 6;
+  const size_t q00 = (size_t)y0 * w + x0, q10 = (size_t)y0 * w + x1, q01 = (size_t)y1 * w + x0,
+               q11 = (size_t)y1 * w + x1;
   float s[6];
-  for (int k = 0; k < 6; ++k) s[k] = w00 * q00[k] + w10 * q10[k] + w01 * q01[k] + w11 * q11[k];
-  __global const float* a = d0 + p * 6;
-  t[0] = 0.5f * (a[1] + s[1]);
-  t[1] = 0.5f * (a[2] + s[2]);
-  t[2] = s[0] - a[0];
-  t[3] = 0.5f * (a[3] + s[3]);
-  t[4] = 0.5f * (a[4] + s[4]);
-  t[5] = 0.5f * (a[5] + s[5]);
-  t[6] = s[1] - a[1];
-  t[7] = s[2] - a[2];
+  for (int k = 0; k < 6; ++k) {
+    __global const float* d = d1 + (size_t)k * n;
+    s[k] = w00 * d[q00] + w10 * d[q10] + w01 * d[q01] + w11 * d[q11];
+  }
+  const float m = inside ? 1.0f : 0.0f;
+  PL(terms, 0) = m * 0.5f * (PL(d0, 1) + s[1]);
+  PL(terms, 1) = m * 0.5f * (PL(d0, 2) + s[2]);
+  PL(terms, 2) = m * (s[0] - PL(d0, 0));
+  PL(terms, 3) = m * 0.5f * (PL(d0, 3) + s[3]);
+  PL(terms, 4) = m * 0.5f * (PL(d0, 4) + s[4]);
+  PL(terms, 5) = m * 0.5f * (PL(d0, 5) + s[5]);
+  PL(terms, 6) = m * (s[1] - PL(d0, 1));
+  PL(terms, 7) = m * (s[2] - PL(d0, 2));
 }
 
 // One lagged-nonlinearity step: Charbonnier weights of the brightness and gradient
 // residuals at the current flow (linearized around the warp flow fw) give the 2x2
 // data system A [u v]' + b; the smoothness weight s = alpha * g / sqrt(|grad u|^2 +
-// |grad v|^2 + eps_s^2), g = exp(-edge_k * sqrt(|grad I0|)) the edge-aware factor.
+// |grad v|^2 + eps_s^2), g the edge-aware factor of derivs plane 6.
 __kernel void flow_coeffs(__global const float* terms, __global const float* d0, __global const float* flow,
                           __global const float* fw, int w, int h, float delta, float gamma, float alpha,
-                          float eps, float eps_s, float edge_k, __global float* coef) {
+                          float eps, float eps_s, __global float* coef) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= w || y >= h) return;
-  const size_t p = (size_t)y * w + x;
-  __global const float* t = terms + p * 8;
-  const float ix = t[0], iy = t[1], iz = t[2], ixx = t[3], ixy = t[4], iyy = t[5], ixz = t[6], iyz = t[7];
-  const float uw = fw[2 * p], vw = fw[2 * p + 1];
-  const float u = flow[2 * p], v = flow[2 * p + 1];
+  const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+  const float ix = PL(terms, 0), iy = PL(terms, 1), iz = PL(terms, 2), ixx = PL(terms, 3), ixy = PL(terms, 4),
+              iyy = PL(terms, 5), ixz = PL(terms, 6), iyz = PL(terms, 7);
+  const float uw = PL(fw, 0), vw = PL(fw, 1);
+  const float u = PL(flow, 0), v = PL(flow, 1);
   const float du = u - uw, dv = v - vw;
   const float rb = iz + ix * du + iy * dv;
   const float rgx = ixz + ixx * du + ixy * dv, rgy = iyz + ixy * du + iyy * dv;
@@ -96,17 +97,14 @@ __kernel void flow_coeffs(__global const float* terms, __global const float* d0,
   const float cgx = ixz - ixx * uw - ixy * vw, cgy = iyz - ixy * uw - iyy * vw;
   // Smoothness: forward differences (zero past the last row/column).
   const size_t px = (x + 1 < w) ? p + 1 : p, py = (y + 1 < h) ? p + w : p;
-  const float ux = flow[2 * px] - u, vx = flow[2 * px + 1] - v;
-  const float uy = flow[2 * py] - u, vy = flow[2 * py + 1] - v;
-  const float gx = d0[p * 6 + 1], gy = d0[p * 6 + 2];
-  const float g = exp(-edge_k * sqrt(sqrt(gx * gx + gy * gy)));
-  __global float* c = coef + p * 6;
-  c[0] = pb * ix * ix + pg * (ixx * ixx + ixy * ixy);
-  c[1] = pb * ix * iy + pg * (ixx * ixy + ixy * iyy);
-  c[2] = pb * iy * iy + pg * (ixy * ixy + iyy * iyy);
-  c[3] = pb * ix * cb + pg * (ixx * cgx + ixy * cgy);
-  c[4] = pb * iy * cb + pg * (ixy * cgx + iyy * cgy);
-  c[5] = alpha * g * rsqrt(ux * ux + vx * vx + uy * uy + vy * vy + eps_s * eps_s);
+  const float ux = flow[px] - u, vx = flow[n + px] - v;
+  const float uy = flow[py] - u, vy = flow[n + py] - v;
+  PL(coef, 0) = pb * ix * ix + pg * (ixx * ixx + ixy * ixy);
+  PL(coef, 1) = pb * ix * iy + pg * (ixx * ixy + ixy * iyy);
+  PL(coef, 2) = pb * iy * iy + pg * (ixy * ixy + iyy * iyy);
+  PL(coef, 3) = pb * ix * cb + pg * (ixx * cgx + ixy * cgy);
+  PL(coef, 4) = pb * iy * cb + pg * (ixy * cgx + iyy * cgy);
+  PL(coef, 5) = alpha * PL(d0, 6) * rsqrt(ux * ux + vx * vx + uy * uy + vy * vy + eps_s * eps_s);
 }
 
 // One red-black SOR half sweep of (A + L_s) [u v]' = -b over the pixels with
@@ -116,65 +114,60 @@ __kernel void flow_sor(__global float* flow, __global const float* coef, int w, 
   const int hx = get_global_id(0), y = get_global_id(1);
   const int x = 2 * hx + ((y + color) & 1);
   if (x >= w || y >= h) return;
-  const size_t p = (size_t)y * w + x;
-  __global const float* c = coef + p * 6;
-  const float sp = c[5];
-  float sw = 0.0f, su = 0.0f, sv = 0.0f;
-  if (x > 0) {
-    const float k = 0.5f * (sp + coef[(p - 1) * 6 + 5]);
-    sw += k; su += k * flow[2 * (p - 1)]; sv += k * flow[2 * (p - 1) + 1];
-  }
-  if (x + 1 < w) {
-    const float k = 0.5f * (sp + coef[(p + 1) * 6 + 5]);
-    sw += k; su += k * flow[2 * (p + 1)]; sv += k * flow[2 * (p + 1) + 1];
-  }
-  if (y > 0) {
-    const float k = 0.5f * (sp + coef[(p - w) * 6 + 5]);
-    sw += k; su += k * flow[2 * (p - w)]; sv += k * flow[2 * (p - w) + 1];
-  }
-  if (y + 1 < h) {
-    const float k = 0.5f * (sp + coef[(p + w) * 6 + 5]);
-    sw += k; su += k * flow[2 * (p + w)]; sv += k * flow[2 * (p + w) + 1];
-  }
-  float u = flow[2 * p], v = flow[2 * p + 1];
-  const float d1 = c[0] + sw, d2 = c[2] + sw;
-  if (d1 > 0.0f) u = (1.0f - omega) * u + omega * (su - c[3] - c[1] * v) / d1;
-  if (d2 > 0.0f) v = (1.0f - omega) * v + omega * (sv - c[4] - c[1] * u) / d2;
-  flow[2 * p] = u;
-  flow[2 * p + 1] = v;
+  const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+  __global const float* s = coef + 5 * n;
+  __global const float* fu = flow;
+  __global const float* fv = flow + n;
+  const float sp = s[p];
+  const float kl = x > 0 ? 0.5f * (sp + s[p - 1]) : 0.0f;
+  const float kr = x + 1 < w ? 0.5f * (sp + s[p + 1]) : 0.0f;
+  const float ku = y > 0 ? 0.5f * (sp + s[p - w]) : 0.0f;
+  const float kd = y + 1 < h ? 0.5f * (sp + s[p + w]) : 0.0f;
+  const size_t pl = x > 0 ? p - 1 : p, pr = x + 1 < w ? p + 1 : p;
+  const size_t pu = y > 0 ? p - w : p, pd = y + 1 < h ? p + w : p;
+  const float sw = kl + kr + ku + kd;
+  const float su = kl * fu[pl] + kr * fu[pr] + ku * fu[pu] + kd * fu[pd];
+  const float sv = kl * fv[pl] + kr * fv[pr] + ku * fv[pu] + kd * fv[pd];
+  float u = fu[p], v = fv[p];
+  const float d1 = PL(coef, 0) + sw, d2 = PL(coef, 2) + sw;
+  if (d1 > 0.0f) u = (1.0f - omega) * u + omega * (su - PL(coef, 3) - PL(coef, 1) * v) / d1;
+  if (d2 > 0.0f) v = (1.0f - omega) * v + omega * (sv - PL(coef, 4) - PL(coef, 1) * u) / d2;
+  flow[p] = u;
+  flow[n + p] = v;
 }
 
-// Bilinear resize of a flow field to dw x dh (pixel centres aligned), vectors scaled
-// by the size ratio.
+// Bilinear resize of a (planar) flow field to dw x dh (pixel centres aligned), vectors
+// scaled by the size ratio.
 __kernel void flow_resize(__global const float* src, int sw, int sh, __global float* dst, int dw, int dh) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= dw || y >= dh) return;
+  const size_t sn = (size_t)sw * sh, dn = (size_t)dw * dh;
   const float rx = (float)sw / (float)dw, ry = (float)sh / (float)dh;
   const float fx = clamp((x + 0.5f) * rx - 0.5f, 0.0f, (float)(sw - 1));
   const float fy = clamp((y + 0.5f) * ry - 0.5f, 0.0f, (float)(sh - 1));
   const int x0 = (int)fx, y0 = (int)fy;
   const int x1 = min(x0 + 1, sw - 1), y1 = min(y0 + 1, sh - 1);
   const float ax = fx - x0, ay = fy - y0;
-  const size_t a = ((size_t)y0 * sw + x0) * 2, b = ((size_t)y0 * sw + x1) * 2;
-  const size_t c = ((size_t)y1 * sw + x0) * 2, d = ((size_t)y1 * sw + x1) * 2;
+  const size_t a = (size_t)y0 * sw + x0, b = (size_t)y0 * sw + x1;
+  const size_t c = (size_t)y1 * sw + x0, d = (size_t)y1 * sw + x1;
   const float u = (1.0f - ay) * ((1.0f - ax) * src[a] + ax * src[b]) + ay * ((1.0f - ax) * src[c] + ax * src[d]);
-  const float v = (1.0f - ay) * ((1.0f - ax) * src[a + 1] + ax * src[b + 1]) +
-                  ay * ((1.0f - ax) * src[c + 1] + ax * src[d + 1]);
-  const size_t o = ((size_t)y * dw + x) * 2;
+  const float v = (1.0f - ay) * ((1.0f - ax) * src[sn + a] + ax * src[sn + b]) +
+                  ay * ((1.0f - ax) * src[sn + c] + ax * src[sn + d]);
+  const size_t o = (size_t)y * dw + x;
   dst[o] = u / rx;
-  dst[o + 1] = v / ry;
+  dst[dn + o] = v / ry;
 }
 
 // Forward-backward check (Sundaram et al. 2010): with f the forward flow at x and b the
 // backward flow sampled (bilinear) at x + f, e = |f + b|^2 must stay below
 // rel * (|f|^2 + |b|^2) + abs. Confidence = max(0, 1 - e / threshold); 0 also where
-// x + f leaves the image.
+// x + f leaves the image. Flows planar.
 __kernel void flow_consistency(__global const float* fwd, __global const float* bwd, int w, int h, float rel,
                                float abs_, __global float* conf) {
   const int x = get_global_id(0), y = get_global_id(1);
   if (x >= w || y >= h) return;
-  const size_t p = (size_t)y * w + x;
-  const float fu = fwd[2 * p], fv = fwd[2 * p + 1];
+  const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+  const float fu = fwd[p], fv = fwd[n + p];
   const float sx = x + fu, sy = y + fv;
   if (!(sx >= 0.0f && sy >= 0.0f && sx <= (float)(w - 1) && sy <= (float)(h - 1))) {
     conf[p] = 0.0f;
@@ -183,13 +176,47 @@ __kernel void flow_consistency(__global const float* fwd, __global const float* 
   const int x0 = min((int)sx, max(w - 2, 0)), y0 = min((int)sy, max(h - 2, 0));
   const int x1 = min(x0 + 1, w - 1), y1 = min(y0 + 1, h - 1);
   const float ax = sx - x0, ay = sy - y0;
-  const size_t a = ((size_t)y0 * w + x0) * 2, b = ((size_t)y0 * w + x1) * 2;
-  const size_t c = ((size_t)y1 * w + x0) * 2, d = ((size_t)y1 * w + x1) * 2;
+  const size_t a = (size_t)y0 * w + x0, b = (size_t)y0 * w + x1;
+  const size_t c = (size_t)y1 * w + x0, d = (size_t)y1 * w + x1;
   const float bu = (1.0f - ay) * ((1.0f - ax) * bwd[a] + ax * bwd[b]) + ay * ((1.0f - ax) * bwd[c] + ax * bwd[d]);
-  const float bv = (1.0f - ay) * ((1.0f - ax) * bwd[a + 1] + ax * bwd[b + 1]) +
-                   ay * ((1.0f - ax) * bwd[c + 1] + ax * bwd[d + 1]);
+  const float bv = (1.0f - ay) * ((1.0f - ax) * bwd[n + a] + ax * bwd[n + b]) +
+                   ay * ((1.0f - ax) * bwd[n + c] + ax * bwd[n + d]);
   const float eu = fu + bu, ev = fv + bv;
   const float e = eu * eu + ev * ev;
   const float thr = rel * (fu * fu + fv * fv + bu * bu + bv * bv) + abs_;
   conf[p] = max(0.0f, 1.0f - e / thr);
+}
+
+// One Jacobi sweep of the same system as flow_sor (all pixels at once, from `src` into
+// `dst`; contiguous loads, so it vectorizes across work-items), damped by omega in (0, 1].
+__kernel void flow_jacobi(__global const float* src, __global float* dst, __global const float* coef, int w, int h,
+                          float omega) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= w || y >= h) return;
+  const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+  __global const float* s = coef + 5 * n;
+  __global const float* fu = src;
+  __global const float* fv = src + n;
+  const float sp = s[p];
+  const float kl = x > 0 ? 0.5f * (sp + s[p - 1]) : 0.0f;
+  const float kr = x + 1 < w ? 0.5f * (sp + s[p + 1]) : 0.0f;
+  const float ku = y > 0 ? 0.5f * (sp + s[p - w]) : 0.0f;
+  const float kd = y + 1 < h ? 0.5f * (sp + s[p + w]) : 0.0f;
+  const size_t pl = x > 0 ? p - 1 : p, pr = x + 1 < w ? p + 1 : p;
+  const size_t pu = y > 0 ? p - w : p, pd = y + 1 < h ? p + w : p;
+  const float sw = kl + kr + ku + kd;
+  const float su = kl * fu[pl] + kr * fu[pr] + ku * fu[pu] + kd * fu[pd];
+  const float sv = kl * fv[pl] + kr * fv[pr] + ku * fv[pu] + kd * fv[pd];
+  const float u0 = fu[p], v0 = fv[p];
+  // The 2x2 block of the pixel solved exactly (neighbours from src).
+  const float a11 = PL(coef, 0) + sw, a12 = PL(coef, 1), a22 = PL(coef, 2) + sw;
+  const float r1 = su - PL(coef, 3), r2 = sv - PL(coef, 4);
+  const float det = a11 * a22 - a12 * a12;
+  float u = u0, v = v0;
+  if (det > 1e-20f) {
+    u = (1.0f - omega) * u0 + omega * (a22 * r1 - a12 * r2) / det;
+    v = (1.0f - omega) * v0 + omega * (a11 * r2 - a12 * r1) / det;
+  }
+  dst[p] = u;
+  dst[n + p] = v;
 }

@@ -28,6 +28,9 @@ void FlowOptions::check() const {
   RETEX_CHECK_ARG(coarse_factor >= 1 && coarse_factor <= 16, "coarse_factor",
                   "coarse_factor must be in [1, 16], got {}", coarse_factor);
   RETEX_CHECK_ARG(omega > 0.0f && omega < 2.0f, "omega", "omega must be in (0, 2), got {}", omega);
+  RETEX_CHECK_ARG(solver == 0 || solver == 1, "solver", "solver must be 0 (SOR) or 1 (Jacobi), got {}", solver);
+  RETEX_CHECK_ARG(jacobi_omega > 0.0f && jacobi_omega <= 1.0f, "jacobi_omega", "jacobi_omega must be in (0, 1], got {}",
+                  jacobi_omega);
   RETEX_CHECK_ARG(std::isfinite(alpha) && alpha >= 0.0f, "alpha", "alpha must be >= 0, got {}", alpha);
   RETEX_CHECK_ARG(std::isfinite(delta) && delta >= 0.0f, "delta", "delta must be >= 0, got {}", delta);
   RETEX_CHECK_ARG(std::isfinite(gamma) && gamma >= 0.0f, "gamma", "gamma must be >= 0, got {}", gamma);
@@ -90,16 +93,28 @@ int levelCount(cv::Size size, const FlowOptions& o) {
   return pyramidLevelCount(size, po);
 }
 
+// Interleaved CV_32FC(n) on the host <-> planar buffers on the device (kernels/video/flow.cl).
 cl::Buffer upload(cl::Context& ctx, const cv::Mat& m) {
-  cv::Mat c = m.isContinuous() ? m : m.clone();
-  cl::Buffer b(ctx, c.total() * c.elemSize());
-  b.write(c.data, b.bytes());
+  std::vector<cv::Mat> planes;
+  cv::split(m, planes);
+  const std::size_t plane = m.total() * sizeof(float);
+  cl::Buffer b(ctx, plane * planes.size());
+  for (std::size_t k = 0; k < planes.size(); ++k) {
+    cv::Mat c = planes[k].isContinuous() ? planes[k] : planes[k].clone();
+    b.write(c.data, plane, k * plane);
+  }
   return b;
 }
 
 cv::Mat download(const cl::Buffer& b, cv::Size size, int channels) {
-  cv::Mat m(size, CV_32FC(channels));
-  b.read(m.data, m.total() * m.elemSize());
+  std::vector<cv::Mat> planes(channels);
+  const std::size_t plane = std::size_t(size.area()) * sizeof(float);
+  for (int k = 0; k < channels; ++k) {
+    planes[k].create(size, CV_32FC1);
+    b.read(planes[k].data, plane, k * plane);
+  }
+  cv::Mat m;
+  cv::merge(planes, m);
   return m;
 }
 
@@ -109,7 +124,7 @@ size_t gs(int n) { return static_cast<size_t>(std::max(n, 1)); }
 struct Solver {
   cl::Context& ctx;
   const FlowOptions& o;
-  ::cl::Kernel k_derivs, k_warp, k_coeffs, k_sor, k_resize;
+  ::cl::Kernel k_derivs, k_warp, k_coeffs, k_sor, k_jacobi, k_resize;
   explicit Solver(cl::Context& c, const FlowOptions& opt)
       : ctx(c),
         o(opt),
@@ -117,11 +132,12 @@ struct Solver {
         k_warp(c.kernel("video/flow", "flow_warp")),
         k_coeffs(c.kernel("video/flow", "flow_coeffs")),
         k_sor(c.kernel("video/flow", "flow_sor")),
+        k_jacobi(c.kernel("video/flow", "flow_jacobi")),
         k_resize(c.kernel("video/flow", "flow_resize")) {}
 
   cl::Buffer derivs(const cl::Buffer& grey, int w, int h) {
-    cl::Buffer d(ctx, size_t(w) * h * 6 * sizeof(float));
-    ctx.run(k_derivs, {gs(w), gs(h)}, grey, w, h, d);
+    cl::Buffer d(ctx, size_t(w) * h * 7 * sizeof(float));
+    ctx.run(k_derivs, {gs(w), gs(h)}, grey, w, h, o.edge_k, d);
     return d;
   }
   void warp(const cl::Buffer& d0, const cl::Buffer& d1, int w, int h, const cl::Buffer& flow, cl::Buffer& terms) {
@@ -130,12 +146,25 @@ struct Solver {
   void coeffs(const cl::Buffer& terms, const cl::Buffer& d0, const cl::Buffer& flow, const cl::Buffer& fw, int w,
               int h, cl::Buffer& coef) {
     ctx.run(k_coeffs, {gs(w), gs(h)}, terms, d0, flow, fw, w, h, o.delta, o.gamma, o.alpha, o.epsilon,
-            o.epsilon_smooth, o.edge_k, coef);
+            o.epsilon_smooth, coef);
   }
   void sor(cl::Buffer& flow, const cl::Buffer& coef, int w, int h, int sweeps, float omega) {
     const size_t hw = gs((w + 1) / 2);
     for (int i = 0; i < sweeps; ++i)
       for (int color = 0; color < 2; ++color) ctx.run(k_sor, {hw, gs(h)}, flow, coef, w, h, color, omega);
+  }
+  // Jacobi sweeps ping-pong between flow and tmp; the result ends in flow.
+  void jacobi(cl::Buffer& flow, cl::Buffer& tmp, const cl::Buffer& coef, int w, int h, int sweeps, float omega) {
+    for (int i = 0; i < sweeps; ++i) {
+      ctx.run(k_jacobi, {gs(w), gs(h)}, flow, tmp, coef, w, h, omega);
+      std::swap(flow, tmp);
+    }
+  }
+  void solve(cl::Buffer& flow, cl::Buffer& tmp, const cl::Buffer& coef, int w, int h) {
+    if (o.solver == 0)
+      sor(flow, coef, w, h, o.sor_iterations, o.omega);
+    else
+      jacobi(flow, tmp, coef, w, h, o.sor_iterations, o.jacobi_omega);
   }
   cl::Buffer resize(const cl::Buffer& src, cv::Size s, cv::Size d) {
     cl::Buffer dst(ctx, size_t(d.area()) * 2 * sizeof(float));
@@ -148,10 +177,11 @@ struct Solver {
 
 namespace detail {
 
-cv::Mat derivs(cl::Context& ctx, const cv::Mat& grey) {
+cv::Mat derivs(cl::Context& ctx, const cv::Mat& grey, float edge_k) {
   FlowOptions o;
+  o.edge_k = edge_k;
   Solver s(ctx, o);
-  return download(s.derivs(upload(ctx, grey), grey.cols, grey.rows), grey.size(), 6);
+  return download(s.derivs(upload(ctx, grey), grey.cols, grey.rows), grey.size(), 7);
 }
 
 cv::Mat warpTerms(cl::Context& ctx, const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow) {
@@ -176,6 +206,14 @@ cv::Mat sor(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int swee
   Solver s(ctx, o);
   cl::Buffer f = upload(ctx, flow);
   s.sor(f, upload(ctx, coef), flow.cols, flow.rows, sweeps, omega);
+  return download(f, flow.size(), 2);
+}
+
+cv::Mat jacobi(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega) {
+  FlowOptions o;
+  Solver s(ctx, o);
+  cl::Buffer f = upload(ctx, flow), t(ctx, flow.total() * 2 * sizeof(float));
+  s.jacobi(f, t, upload(ctx, coef), flow.cols, flow.rows, sweeps, omega);
   return download(f, flow.size(), 2);
 }
 
@@ -214,14 +252,14 @@ cv::Mat flow(cl::Context& ctx, const cv::Mat& I0, const cv::Mat& I1, const FlowO
     }
     cl::Buffer d0 = s.derivs(p0[level].buffer(), w, h), d1 = s.derivs(p1[level].buffer(), w, h);
     cl::Buffer terms(ctx, size_t(w) * h * 8 * sizeof(float)), coef(ctx, size_t(w) * h * 6 * sizeof(float));
-    cl::Buffer fw(ctx, size_t(w) * h * 2 * sizeof(float));
+    cl::Buffer fw(ctx, size_t(w) * h * 2 * sizeof(float)), tmp(ctx, size_t(w) * h * 2 * sizeof(float));
     const int warps = level == 0 ? options.warps : options.warps * options.coarse_factor;
     for (int k = 0; k < warps; ++k) {
       fw.copyFrom(f);
       s.warp(d0, d1, w, h, fw, terms);
       for (int j = 0; j < options.fixed_point; ++j) {
         s.coeffs(terms, d0, f, fw, w, h, coef);
-        s.sor(f, coef, w, h, options.sor_iterations, options.omega);
+        s.solve(f, tmp, coef, w, h);
       }
     }
   }

@@ -30,9 +30,11 @@ struct FlowOptions {
   int min_size = 16;              // with levels == 0: coarsest level's smaller side stays >= this (pixels)
   int warps = 2;                  // outer warps (re-linearizations) per level
   int fixed_point = 2;            // lagged-nonlinearity weight updates per warp
-  int sor_iterations = 5;         // red-black SOR sweeps per weight update
+  int solver = 0;                 // inner linear solver: 0 red-black SOR, 1 block Jacobi (2x2 per pixel)
+  int sor_iterations = 5;         // inner solver sweeps per weight update
   int coarse_factor = 2;          // levels other than the finest run warps * coarse_factor warps (cheap, smaller)
   float omega = 1.6f;             // SOR over-relaxation factor, in (0, 2)
+  float jacobi_omega = 1.0f;      // Jacobi damping factor, in (0, 1]
   float alpha = 10.0f;            // smoothness weight
   float delta = 0.5f;             // brightness-constancy weight (small: the bench frames change gain and offset)
   float gamma = 10.0f;            // gradient-constancy weight (invariant to an additive offset)
@@ -71,13 +73,14 @@ cv::Mat consistency(cl::Context& ctx, const cv::Mat& forward, const cv::Mat& bac
 cv::Mat flowToColor(const cv::Mat& flow, float max_magnitude = 0.0f);
 
 // Building blocks (device), exposed for the kernel-vs-twin tests. Buffers are raw float
-// arrays with the layouts of kernels/video/flow.cl, held in CV_32FC(n) Mats on the host.
+// arrays with the planes of kernels/video/flow.cl, held interleaved in CV_32FC(n) Mats on the host.
 namespace detail {
-cv::Mat derivs(cl::Context& ctx, const cv::Mat& grey);  // CV_32FC1 -> CV_32FC(6)
+cv::Mat derivs(cl::Context& ctx, const cv::Mat& grey, float edge_k);  // CV_32FC1 -> CV_32FC(7)
 cv::Mat warpTerms(cl::Context& ctx, const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow);  // -> CV_32FC(8)
 cv::Mat coeffs(cl::Context& ctx, const cv::Mat& terms, const cv::Mat& d0, const cv::Mat& flow, const cv::Mat& warp_flow,
                const FlowOptions& options);  // -> CV_32FC(6)
 cv::Mat sor(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);  // red+black sweeps
+cv::Mat jacobi(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);
 cv::Mat resizeFlow(cl::Context& ctx, const cv::Mat& flow, cv::Size size);
 }  // namespace detail
 
@@ -85,11 +88,12 @@ cv::Mat resizeFlow(cl::Context& ctx, const cv::Mat& flow, cv::Size size);
 
 namespace retex::ref {
 // C++ twins (same definitions as the kernels).
-cv::Mat flowDerivs(const cv::Mat& grey);
+cv::Mat flowDerivs(const cv::Mat& grey, float edge_k);
 cv::Mat flowWarpTerms(const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow);
 cv::Mat flowCoeffs(const cv::Mat& terms, const cv::Mat& d0, const cv::Mat& flow, const cv::Mat& warp_flow,
                    const video::FlowOptions& options);
 cv::Mat flowSor(const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);
+cv::Mat flowJacobi(const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);
 cv::Mat flowResize(const cv::Mat& flow, cv::Size size);
 // The whole refinement on the CPU (same schedule as video::flow).
 cv::Mat flow(const cv::Mat& I0, const cv::Mat& I1, const video::FlowOptions& options = {});

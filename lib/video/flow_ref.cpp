@@ -19,9 +19,9 @@ inline float* pxw(cv::Mat& m, int x, int y) { return m.ptr<float>(y) + size_t(x)
 inline float rsq(float v) { return 1.0f / std::sqrt(v); }
 }  // namespace
 
-cv::Mat flowDerivs(const cv::Mat& I) {
+cv::Mat flowDerivs(const cv::Mat& I, float edge_k) {
   const int w = I.cols, h = I.rows;
-  cv::Mat out(I.size(), CV_32FC(6));
+  cv::Mat out(I.size(), CV_32FC(7));
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       const float c = at(I, x, y);
@@ -32,6 +32,7 @@ cv::Mat flowDerivs(const cv::Mat& I) {
       o[3] = at(I, x + 1, y) - 2.0f * c + at(I, x - 1, y);
       o[4] = 0.25f * (at(I, x + 1, y + 1) - at(I, x - 1, y + 1) - at(I, x + 1, y - 1) + at(I, x - 1, y - 1));
       o[5] = at(I, x, y + 1) - 2.0f * c + at(I, x, y - 1);
+      o[6] = std::exp(-edge_k * std::sqrt(std::sqrt(o[1] * o[1] + o[2] * o[2])));
     }
   return out;
 }
@@ -86,8 +87,7 @@ cv::Mat flowCoeffs(const cv::Mat& terms, const cv::Mat& d0, const cv::Mat& flow,
       const float cgx = ixz - ixx * fw[0] - ixy * fw[1], cgy = iyz - ixy * fw[0] - iyy * fw[1];
       const cv::Vec2f fx = flow.at<cv::Vec2f>(y, std::min(x + 1, w - 1)) - f;
       const cv::Vec2f fy = flow.at<cv::Vec2f>(std::min(y + 1, h - 1), x) - f;
-      const float gx = px(d0, x, y)[1], gy = px(d0, x, y)[2];
-      const float g = std::exp(-o.edge_k * std::sqrt(std::sqrt(gx * gx + gy * gy)));
+      const float g = px(d0, x, y)[6];
       float* c = pxw(coef, x, y);
       c[0] = pb * ix * ix + pg * (ixx * ixx + ixy * ixy);
       c[1] = pb * ix * iy + pg * (ixx * ixy + ixy * iyy);
@@ -132,6 +132,40 @@ cv::Mat flowSor(const cv::Mat& flow_in, const cv::Mat& coef, int sweeps, float o
   return flow;
 }
 
+cv::Mat flowJacobi(const cv::Mat& flow_in, const cv::Mat& coef, int sweeps, float omega) {
+  cv::Mat src = flow_in.clone(), dst(flow_in.size(), CV_32FC2);
+  const int w = src.cols, h = src.rows;
+  auto s = [&](int x, int y) { return px(coef, x, y)[5]; };
+  for (int it = 0; it < sweeps; ++it) {
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const float* c = px(coef, x, y);
+        const float sp = c[5];
+        const float kl = x > 0 ? 0.5f * (sp + s(x - 1, y)) : 0.0f;
+        const float kr = x + 1 < w ? 0.5f * (sp + s(x + 1, y)) : 0.0f;
+        const float ku = y > 0 ? 0.5f * (sp + s(x, y - 1)) : 0.0f;
+        const float kd = y + 1 < h ? 0.5f * (sp + s(x, y + 1)) : 0.0f;
+        const cv::Vec2f l = src.at<cv::Vec2f>(y, std::max(x - 1, 0)), r = src.at<cv::Vec2f>(y, std::min(x + 1, w - 1));
+        const cv::Vec2f u = src.at<cv::Vec2f>(std::max(y - 1, 0), x), d = src.at<cv::Vec2f>(std::min(y + 1, h - 1), x);
+        const float sw = kl + kr + ku + kd;
+        const float su = kl * l[0] + kr * r[0] + ku * u[0] + kd * d[0];
+        const float sv = kl * l[1] + kr * r[1] + ku * u[1] + kd * d[1];
+        const cv::Vec2f f0 = src.at<cv::Vec2f>(y, x);
+        const float a11 = c[0] + sw, a12 = c[1], a22 = c[2] + sw;
+        const float r1 = su - c[3], r2 = sv - c[4];
+        const float det = a11 * a22 - a12 * a12;
+        cv::Vec2f f = f0;
+        if (det > 1e-20f) {
+          f[0] = (1 - omega) * f0[0] + omega * (a22 * r1 - a12 * r2) / det;
+          f[1] = (1 - omega) * f0[1] + omega * (a11 * r2 - a12 * r1) / det;
+        }
+        dst.at<cv::Vec2f>(y, x) = f;
+      }
+    std::swap(src, dst);
+  }
+  return src;
+}
+
 cv::Mat flowResize(const cv::Mat& src, cv::Size d) {
   const int sw = src.cols, sh = src.rows;
   cv::Mat dst(d, CV_32FC2);
@@ -172,13 +206,17 @@ cv::Mat flow(const cv::Mat& I0, const cv::Mat& I1, const video::FlowOptions& opt
   cv::Mat f = flowResize(init, p0.back().size());
   for (int level = n - 1; level >= 0; --level) {
     if (f.size() != p0[level].size()) f = flowResize(f, p0[level].size());
-    const cv::Mat d0 = flowDerivs(p0[level]), d1 = flowDerivs(p1[level]);
+    const cv::Mat d0 = flowDerivs(p0[level], options.edge_k), d1 = flowDerivs(p1[level], options.edge_k);
     const int warps = level == 0 ? options.warps : options.warps * options.coarse_factor;
     for (int k = 0; k < warps; ++k) {
       const cv::Mat fw = f.clone();
       const cv::Mat terms = flowWarpTerms(d0, d1, fw);
       for (int j = 0; j < options.fixed_point; ++j)
-        f = flowSor(f, flowCoeffs(terms, d0, f, fw, options), options.sor_iterations, options.omega);
+      {
+        const cv::Mat coef = flowCoeffs(terms, d0, f, fw, options);
+        f = options.solver == 0 ? flowSor(f, coef, options.sor_iterations, options.omega)
+                                : flowJacobi(f, coef, options.sor_iterations, options.jacobi_omega);
+      }
     }
   }
   return f;

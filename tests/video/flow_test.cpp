@@ -33,7 +33,7 @@ TEST_CASE("flow derivatives kernel matches its twin on odd sizes", "[kernel][vid
   for (cv::Size s : flowSizes()) {
     CAPTURE(sizeLabel(s, 1), ctx.info().name);
     cv::Mat g = greyImage(s, 3 + s.area());
-    cv::Mat k = video::detail::derivs(ctx, g), t = ref::flowDerivs(g);
+    cv::Mat k = video::detail::derivs(ctx, g, 0.3f), t = ref::flowDerivs(g, 0.3f);
     REQUIRE(k.size() == s);
     CHECK(maxAbsDiff(k, t) <= 1e-3);  // grey levels: float rounding of the 5-point stencil
   }
@@ -43,13 +43,13 @@ TEST_CASE("flow warp kernel matches its twin on odd sizes, targets outside give 
   auto& ctx = testContext();
   for (cv::Size s : flowSizes()) {
     CAPTURE(sizeLabel(s, 2), ctx.info().name);
-    cv::Mat d0 = ref::flowDerivs(greyImage(s, 5 + s.area())), d1 = ref::flowDerivs(greyImage(s, 9 + s.area()));
+    cv::Mat d0 = ref::flowDerivs(greyImage(s, 5 + s.area()), 0.3f), d1 = ref::flowDerivs(greyImage(s, 9 + s.area()), 0.3f);
     cv::Mat f = randomFlow(s, 11, 4.0f);
     cv::Mat k = video::detail::warpTerms(ctx, d0, d1, f), t = ref::flowWarpTerms(d0, d1, f);
     REQUIRE(k.size() == s);
     CHECK(maxAbsDiff(k, t) <= 1e-3);
   }
-  cv::Mat d = ref::flowDerivs(greyImage({8, 8}, 1));
+  cv::Mat d = ref::flowDerivs(greyImage({8, 8}, 1), 0.3f);
   cv::Mat f(8, 8, CV_32FC2, cv::Scalar(-100, 0));
   cv::Mat t = ref::flowWarpTerms(d, d, f);
   CHECK(cv::norm(t.reshape(1), cv::NORM_INF) == 0.0);
@@ -60,7 +60,7 @@ TEST_CASE("flow coefficient kernel matches its twin on odd sizes", "[kernel][vid
   video::FlowOptions o;
   for (cv::Size s : flowSizes()) {
     CAPTURE(sizeLabel(s, 6), ctx.info().name);
-    cv::Mat d0 = ref::flowDerivs(greyImage(s, 15 + s.area())), d1 = ref::flowDerivs(greyImage(s, 19 + s.area()));
+    cv::Mat d0 = ref::flowDerivs(greyImage(s, 15 + s.area()), o.edge_k), d1 = ref::flowDerivs(greyImage(s, 19 + s.area()), o.edge_k);
     cv::Mat fw = randomFlow(s, 21, 2.0f), f = fw + randomFlow(s, 23, 0.3f);
     cv::Mat terms = ref::flowWarpTerms(d0, d1, fw);
     cv::Mat k = video::detail::coeffs(ctx, terms, d0, f, fw, o), t = ref::flowCoeffs(terms, d0, f, fw, o);
@@ -69,17 +69,19 @@ TEST_CASE("flow coefficient kernel matches its twin on odd sizes", "[kernel][vid
   }
 }
 
-TEST_CASE("flow red-black SOR kernel matches its twin on odd sizes", "[kernel][video]") {
+TEST_CASE("flow red-black SOR and block Jacobi kernels match their twins on odd sizes", "[kernel][video]") {
   auto& ctx = testContext();
   video::FlowOptions o;
   for (cv::Size s : flowSizes()) {
     CAPTURE(sizeLabel(s, 2), ctx.info().name);
-    cv::Mat d0 = ref::flowDerivs(greyImage(s, 25 + s.area())), d1 = ref::flowDerivs(greyImage(s, 29 + s.area()));
+    cv::Mat d0 = ref::flowDerivs(greyImage(s, 25 + s.area()), o.edge_k), d1 = ref::flowDerivs(greyImage(s, 29 + s.area()), o.edge_k);
     cv::Mat fw = randomFlow(s, 31, 2.0f);
     cv::Mat coef = ref::flowCoeffs(ref::flowWarpTerms(d0, d1, fw), d0, fw, fw, o);
     cv::Mat k = video::detail::sor(ctx, fw, coef, 3, 1.6f), t = ref::flowSor(fw, coef, 3, 1.6f);
     REQUIRE(k.size() == s);
     CHECK(maxAbsDiff(k, t) <= 1e-3);  // pixels, after 3 sweeps
+    cv::Mat kj = video::detail::jacobi(ctx, fw, coef, 3, 0.9f), tj = ref::flowJacobi(fw, coef, 3, 0.9f);
+    CHECK(maxAbsDiff(kj, tj) <= 1e-3);
   }
 }
 
@@ -117,8 +119,9 @@ TEST_CASE("flow: whole refinement on the device matches the CPU twin", "[kernel]
   video::FlowOptions o;
   o.init = video::FlowInit::Zero;
   o.levels = 0;
-  for (cv::Size s : {cv::Size(1, 1), cv::Size(17, 9), cv::Size(33, 65)}) {
-    CAPTURE(sizeLabel(s, 1), ctx.info().name);
+  for (cv::Size s : {cv::Size(1, 1), cv::Size(17, 9), cv::Size(33, 65)}) for (int solver : {0, 1}) {
+    o.solver = solver;
+    CAPTURE(sizeLabel(s, 1), solver, ctx.info().name);
     cv::Mat a = greyImage(s, 61), b;
     cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, 0.7, 0, 1, -0.4);
     cv::warpAffine(a, b, shift, s, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
