@@ -61,6 +61,7 @@ video::FlowOptions tunedOptions() {
     else if (k == "epsilon_smooth") o.epsilon_smooth = float(v);
     else if (k == "edge_k") o.edge_k = float(v);
     else if (k == "presmooth_sigma") o.presmooth_sigma = float(v);
+    else if (k == "normalize_sigma") o.normalize_sigma = float(v);
   }
   o.check();
   return o;

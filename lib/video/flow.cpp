@@ -38,6 +38,8 @@ void FlowOptions::check() const {
   RETEX_CHECK_ARG(std::isfinite(epsilon_smooth) && epsilon_smooth > 0.0f, "epsilon_smooth",
                   "epsilon_smooth must be > 0, got {}", epsilon_smooth);
   RETEX_CHECK_ARG(std::isfinite(edge_k) && edge_k >= 0.0f, "edge_k", "edge_k must be >= 0, got {}", edge_k);
+  RETEX_CHECK_ARG(std::isfinite(normalize_sigma) && normalize_sigma >= 0.0f && normalize_sigma <= 100.0f,
+                  "normalize_sigma", "normalize_sigma must be in [0, 100], got {}", normalize_sigma);
   RETEX_CHECK_ARG(std::isfinite(presmooth_sigma) && presmooth_sigma >= 0.0f && presmooth_sigma <= 20.0f,
                   "presmooth_sigma", "presmooth_sigma must be in [0, 20], got {}", presmooth_sigma);
 }
@@ -70,6 +72,18 @@ cv::Mat flowGrey(const cv::Mat& frame, float presmooth_sigma) {
   }
   if (presmooth_sigma > 0.0f) cv::GaussianBlur(grey, grey, cv::Size(), presmooth_sigma, presmooth_sigma, cv::BORDER_REPLICATE);
   return grey;
+}
+
+cv::Mat flowPrepare(const cv::Mat& grey, const FlowOptions& options) {
+  cv::Mat g = grey.clone();
+  if (options.presmooth_sigma > 0.0f)
+    cv::GaussianBlur(grey, g, cv::Size(), options.presmooth_sigma, options.presmooth_sigma, cv::BORDER_REPLICATE);
+  if (options.normalize_sigma > 0.0f) {
+    cv::Mat mean;
+    cv::GaussianBlur(g, mean, cv::Size(), options.normalize_sigma, options.normalize_sigma, cv::BORDER_REPLICATE);
+    g = g - mean + 128.0f;  // local mean removed (an offset or slow illumination change cancels)
+  }
+  return g;
 }
 
 cv::Mat initialFlow(const cv::Mat& grey0, const cv::Mat& grey1, const FlowOptions& options) {
@@ -232,12 +246,7 @@ cv::Mat flow(cl::Context& ctx, const cv::Mat& I0, const cv::Mat& I1, const FlowO
                     I1.cols, I1.rows);
   const cv::Mat raw0 = flowGrey(I0, 0.0f), raw1 = flowGrey(I1, 0.0f);
   const cv::Mat init = initialFlow(raw0, raw1, options);
-  cv::Mat g0 = raw0, g1 = raw1;
-  if (options.presmooth_sigma > 0.0f) {
-    const double s = options.presmooth_sigma;
-    cv::GaussianBlur(raw0, g0, cv::Size(), s, s, cv::BORDER_REPLICATE);
-    cv::GaussianBlur(raw1, g1, cv::Size(), s, s, cv::BORDER_REPLICATE);
-  }
+  const cv::Mat g0 = video::flowPrepare(raw0, options), g1 = video::flowPrepare(raw1, options);
   const int n = levelCount(g0.size(), options);
   auto p0 = gaussianPyramid(cl::DeviceImage::upload(ctx, g0), PyramidOptions{n, 1});
   auto p1 = gaussianPyramid(cl::DeviceImage::upload(ctx, g1), PyramidOptions{n, 1});

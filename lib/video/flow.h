@@ -41,7 +41,8 @@ struct FlowOptions {
   float epsilon = 0.5f;           // Charbonnier epsilon of the data terms (grey levels)
   float epsilon_smooth = 0.01f;   // Charbonnier epsilon of the smoothness term (pixels per pixel)
   float edge_k = 0.3f;            // edge-aware smoothness: weight exp(-edge_k * sqrt(|grad I0|)), 0 = off
-  float presmooth_sigma = 0.8f;   // Gaussian blur of the grey frames before everything (pixels; 0 = none)
+  float presmooth_sigma = 0.8f;   // Gaussian blur of the grey frames before the refinement (pixels; 0 = none)
+  float normalize_sigma = 0.0f;   // local mean normalisation: subtract a Gaussian mean of this sigma (pixels; 0 = off)
   void check() const;
 };
 
@@ -52,8 +53,10 @@ cv::Mat flow(cl::Context& ctx, const cv::Mat& I0, const cv::Mat& I1, const FlowO
 // The initial field `flow` starts from (FlowInit::Dis: DIS at full size; Zero: zeros).
 cv::Mat initialFlow(const cv::Mat& grey0, const cv::Mat& grey1, const FlowOptions& options);
 
-// Grey float frame in grey levels (0..255) as flow() sees it: BGR -> grey, presmoothed.
+// Grey float frame in grey levels (0..255): BGR -> grey, blurred by presmooth_sigma.
 cv::Mat flowGrey(const cv::Mat& frame, float presmooth_sigma);
+// The refinement's input from a flowGrey frame: presmoothed, local mean removed (options).
+cv::Mat flowPrepare(const cv::Mat& grey, const FlowOptions& options);
 
 struct ConsistencyOptions {
   float relative = 0.01f;  // |f + b|^2 may reach relative * (|f|^2 + |b|^2) + absolute (Sundaram et al. 2010)

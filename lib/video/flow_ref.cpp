@@ -191,12 +191,7 @@ cv::Mat flow(const cv::Mat& I0, const cv::Mat& I1, const video::FlowOptions& opt
                     I1.cols, I1.rows);
   const cv::Mat raw0 = video::flowGrey(I0, 0.0f), raw1 = video::flowGrey(I1, 0.0f);
   const cv::Mat init = video::initialFlow(raw0, raw1, options);
-  cv::Mat g0 = raw0, g1 = raw1;
-  if (options.presmooth_sigma > 0.0f) {
-    const double s = options.presmooth_sigma;
-    cv::GaussianBlur(raw0, g0, cv::Size(), s, s, cv::BORDER_REPLICATE);
-    cv::GaussianBlur(raw1, g1, cv::Size(), s, s, cv::BORDER_REPLICATE);
-  }
+  const cv::Mat g0 = video::flowPrepare(raw0, options), g1 = video::flowPrepare(raw1, options);
   PyramidOptions po;
   po.levels = options.levels;
   po.min_size = options.min_size;
