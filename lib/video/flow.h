@@ -35,14 +35,14 @@ struct FlowOptions {
   int coarse_factor = 2;          // levels other than the finest run warps * coarse_factor warps (cheap, smaller)
   float omega = 1.6f;             // SOR over-relaxation factor, in (0, 2)
   float jacobi_omega = 1.0f;      // Jacobi damping factor, in (0, 1]
-  float alpha = 10.0f;            // smoothness weight
-  float delta = 0.5f;             // brightness-constancy weight (small: the bench frames change gain and offset)
-  float gamma = 10.0f;            // gradient-constancy weight (invariant to an additive offset)
+  float alpha = 30.0f;            // smoothness weight
+  float delta = 1.0f;             // brightness-constancy weight (on the local-mean-normalised frames)
+  float gamma = 20.0f;            // gradient-constancy weight (invariant to an additive offset)
   float epsilon = 0.5f;           // Charbonnier epsilon of the data terms (grey levels)
   float epsilon_smooth = 0.01f;   // Charbonnier epsilon of the smoothness term (pixels per pixel)
-  float edge_k = 0.3f;            // edge-aware smoothness: weight exp(-edge_k * sqrt(|grad I0|)), 0 = off
+  float edge_k = 0.0f;            // edge-aware smoothness: weight exp(-edge_k * sqrt(|grad I0|)), 0 = off (see docs/video.md)
   float presmooth_sigma = 0.8f;   // Gaussian blur of the grey frames before the refinement (pixels; 0 = none)
-  float normalize_sigma = 0.0f;   // local mean normalisation: subtract a Gaussian mean of this sigma (pixels; 0 = off)
+  float normalize_sigma = 4.0f;   // local mean normalisation: subtract a Gaussian mean of this sigma (pixels; 0 = off)
   void check() const;
 };
 

@@ -58,6 +58,7 @@ TEST_CASE("flow warp kernel matches its twin on odd sizes, targets outside give 
 TEST_CASE("flow coefficient kernel matches its twin on odd sizes", "[kernel][video]") {
   auto& ctx = testContext();
   video::FlowOptions o;
+  o.edge_k = 0.3f;  // edge-aware weights on
   for (cv::Size s : flowSizes()) {
     CAPTURE(sizeLabel(s, 6), ctx.info().name);
     cv::Mat d0 = ref::flowDerivs(greyImage(s, 15 + s.area()), o.edge_k), d1 = ref::flowDerivs(greyImage(s, 19 + s.area()), o.edge_k);
@@ -119,6 +120,7 @@ TEST_CASE("flow: whole refinement on the device matches the CPU twin", "[kernel]
   video::FlowOptions o;
   o.init = video::FlowInit::Zero;
   o.levels = 0;
+  o.edge_k = 0.3f;
   for (cv::Size s : {cv::Size(1, 1), cv::Size(17, 9), cv::Size(33, 65)}) for (int solver : {0, 1}) {
     o.solver = solver;
     CAPTURE(sizeLabel(s, 1), solver, ctx.info().name);
@@ -173,13 +175,17 @@ TEST_CASE("flow: accuracy on a synthetic exact-warp pair of a real photo", "[vid
   const double epe0 = endPointError(zero, p.truth, p.valid);
   cv::Mat f = video::flow(ctx, p.frame0, p.frame1);
   const double epe = endPointError(f, p.truth, p.valid);
+  const video::FlowOptions d;
+  const double epe_init =
+      endPointError(video::initialFlow(video::flowGrey(p.frame0, 0), video::flowGrey(p.frame1, 0), d), p.truth, p.valid);
   video::FlowOptions zo;
   zo.init = video::FlowInit::Zero;
   zo.levels = 0;
   const double epe_zero_init = endPointError(video::flow(ctx, p.frame0, p.frame1, zo), p.truth, p.valid);
-  CAPTURE(epe0, epe, epe_zero_init);
+  CAPTURE(epe0, epe_init, epe, epe_zero_init);
   CHECK(epe0 > 2.0);
   CHECK(epe < 0.25);
+  CHECK(epe < 0.8 * epe_init);  // the refinement improves on the DIS field it starts from
   CHECK(epe_zero_init < 0.5);
 }
 
