@@ -9,6 +9,8 @@
 //   coef   (6): A11, A12, A22, b1, b2, s                        (flow_coeffs)
 // Sizes are kernel arguments. Twin: lib/video/flow_ref.cpp.
 #define PL(buf, k) buf[(size_t)(k) * n + p]
+// Pixels per work-item (row segments; see flow_sor). The host's kSegment in lib/video/flow.cpp.
+#define FLOW_SEGMENT 128
 
 inline int clampi(int i, int n) { return clamp(i, 0, n - 1); }
 
@@ -20,24 +22,28 @@ inline float img_at(__global const float* I, int w, int h, int x, int y) {
 // 3-point central differences; replicated borders. Plane 6: the edge-aware smoothness
 // factor g = exp(-edge_k * |grad I|^(1/2)).
 __kernel void flow_derivs(__global const float* I, int w, int h, float edge_k, __global float* out) {
-  const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= w || y >= h) return;
-  const size_t n = (size_t)w * h, p = (size_t)y * w + x;
-  const float c = img_at(I, w, h, x, y);
-  const float xm2 = img_at(I, w, h, x - 2, y), xm1 = img_at(I, w, h, x - 1, y);
-  const float xp1 = img_at(I, w, h, x + 1, y), xp2 = img_at(I, w, h, x + 2, y);
-  const float ym2 = img_at(I, w, h, x, y - 2), ym1 = img_at(I, w, h, x, y - 1);
-  const float yp1 = img_at(I, w, h, x, y + 1), yp2 = img_at(I, w, h, x, y + 2);
-  const float ix = (xm2 - 8.0f * xm1 + 8.0f * xp1 - xp2) * (1.0f / 12.0f);
-  const float iy = (ym2 - 8.0f * ym1 + 8.0f * yp1 - yp2) * (1.0f / 12.0f);
-  PL(out, 0) = c;
-  PL(out, 1) = ix;
-  PL(out, 2) = iy;
-  PL(out, 3) = xp1 - 2.0f * c + xm1;
-  PL(out, 4) = 0.25f * (img_at(I, w, h, x + 1, y + 1) - img_at(I, w, h, x - 1, y + 1) -
-                        img_at(I, w, h, x + 1, y - 1) + img_at(I, w, h, x - 1, y - 1));
-  PL(out, 5) = yp1 - 2.0f * c + ym1;
-  PL(out, 6) = exp(-edge_k * sqrt(sqrt(ix * ix + iy * iy)));
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= w || y >= h) return;
+  const int xe = min(xs + FLOW_SEGMENT, w);
+  for (int x = xs; x < xe; ++x) {
+    const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+    const float c = img_at(I, w, h, x, y);
+    const float xm2 = img_at(I, w, h, x - 2, y), xm1 = img_at(I, w, h, x - 1, y);
+    const float xp1 = img_at(I, w, h, x + 1, y), xp2 = img_at(I, w, h, x + 2, y);
+    const float ym2 = img_at(I, w, h, x, y - 2), ym1 = img_at(I, w, h, x, y - 1);
+    const float yp1 = img_at(I, w, h, x, y + 1), yp2 = img_at(I, w, h, x, y + 2);
+    const float ix = (xm2 - 8.0f * xm1 + 8.0f * xp1 - xp2) * (1.0f / 12.0f);
+    const float iy = (ym2 - 8.0f * ym1 + 8.0f * yp1 - yp2) * (1.0f / 12.0f);
+    PL(out, 0) = c;
+    PL(out, 1) = ix;
+    PL(out, 2) = iy;
+    PL(out, 3) = xp1 - 2.0f * c + xm1;
+    PL(out, 4) = 0.25f * (img_at(I, w, h, x + 1, y + 1) - img_at(I, w, h, x - 1, y + 1) -
+                          img_at(I, w, h, x + 1, y - 1) + img_at(I, w, h, x - 1, y - 1));
+    PL(out, 5) = yp1 - 2.0f * c + ym1;
+    PL(out, 6) = edge_k > 0.0f ? exp(-edge_k * sqrt(sqrt(ix * ix + iy * iy))) : 1.0f;
+  }
 }
 
 // Samples frame 1's derivatives at x + flow (bilinear) and forms the linearized data
@@ -46,32 +52,36 @@ __kernel void flow_derivs(__global const float* I, int w, int h, float edge_k, _
 // zero terms (only the smoothness acts there).
 __kernel void flow_warp(__global const float* d0, __global const float* d1, int w, int h,
                         __global const float* flow, __global float* terms) {
-  const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= w || y >= h) return;
-  const size_t n = (size_t)w * h, p = (size_t)y * w + x;
-  const float sx = x + PL(flow, 0), sy = y + PL(flow, 1);
-  const bool inside = sx >= 0.0f && sy >= 0.0f && sx <= (float)(w - 1) && sy <= (float)(h - 1);
-  const float cx = inside ? sx : 0.0f, cy = inside ? sy : 0.0f;
-  const int x0 = min((int)cx, max(w - 2, 0)), y0 = min((int)cy, max(h - 2, 0));
-  const int x1 = min(x0 + 1, w - 1), y1 = min(y0 + 1, h - 1);
-  const float ax = cx - x0, ay = cy - y0;
-  const float w00 = (1.0f - ax) * (1.0f - ay), w10 = ax * (1.0f - ay), w01 = (1.0f - ax) * ay, w11 = ax * ay;
-  const size_t q00 = (size_t)y0 * w + x0, q10 = (size_t)y0 * w + x1, q01 = (size_t)y1 * w + x0,
-               q11 = (size_t)y1 * w + x1;
-  float s[6];
-  for (int k = 0; k < 6; ++k) {
-    __global const float* d = d1 + (size_t)k * n;
-    s[k] = w00 * d[q00] + w10 * d[q10] + w01 * d[q01] + w11 * d[q11];
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= w || y >= h) return;
+  const int xe = min(xs + FLOW_SEGMENT, w);
+  for (int x = xs; x < xe; ++x) {
+    const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+    const float sx = x + PL(flow, 0), sy = y + PL(flow, 1);
+    const bool inside = sx >= 0.0f && sy >= 0.0f && sx <= (float)(w - 1) && sy <= (float)(h - 1);
+    const float cx = inside ? sx : 0.0f, cy = inside ? sy : 0.0f;
+    const int x0 = min((int)cx, max(w - 2, 0)), y0 = min((int)cy, max(h - 2, 0));
+    const int x1 = min(x0 + 1, w - 1), y1 = min(y0 + 1, h - 1);
+    const float ax = cx - x0, ay = cy - y0;
+    const float w00 = (1.0f - ax) * (1.0f - ay), w10 = ax * (1.0f - ay), w01 = (1.0f - ax) * ay, w11 = ax * ay;
+    const size_t q00 = (size_t)y0 * w + x0, q10 = (size_t)y0 * w + x1, q01 = (size_t)y1 * w + x0,
+                 q11 = (size_t)y1 * w + x1;
+    float s[6];
+    for (int k = 0; k < 6; ++k) {
+      __global const float* d = d1 + (size_t)k * n;
+      s[k] = w00 * d[q00] + w10 * d[q10] + w01 * d[q01] + w11 * d[q11];
+    }
+    const float m = inside ? 1.0f : 0.0f;
+    PL(terms, 0) = m * 0.5f * (PL(d0, 1) + s[1]);
+    PL(terms, 1) = m * 0.5f * (PL(d0, 2) + s[2]);
+    PL(terms, 2) = m * (s[0] - PL(d0, 0));
+    PL(terms, 3) = m * 0.5f * (PL(d0, 3) + s[3]);
+    PL(terms, 4) = m * 0.5f * (PL(d0, 4) + s[4]);
+    PL(terms, 5) = m * 0.5f * (PL(d0, 5) + s[5]);
+    PL(terms, 6) = m * (s[1] - PL(d0, 1));
+    PL(terms, 7) = m * (s[2] - PL(d0, 2));
   }
-  const float m = inside ? 1.0f : 0.0f;
-  PL(terms, 0) = m * 0.5f * (PL(d0, 1) + s[1]);
-  PL(terms, 1) = m * 0.5f * (PL(d0, 2) + s[2]);
-  PL(terms, 2) = m * (s[0] - PL(d0, 0));
-  PL(terms, 3) = m * 0.5f * (PL(d0, 3) + s[3]);
-  PL(terms, 4) = m * 0.5f * (PL(d0, 4) + s[4]);
-  PL(terms, 5) = m * 0.5f * (PL(d0, 5) + s[5]);
-  PL(terms, 6) = m * (s[1] - PL(d0, 1));
-  PL(terms, 7) = m * (s[2] - PL(d0, 2));
 }
 
 // One lagged-nonlinearity step: Charbonnier weights of the brightness and gradient
@@ -81,59 +91,73 @@ __kernel void flow_warp(__global const float* d0, __global const float* d1, int 
 __kernel void flow_coeffs(__global const float* terms, __global const float* d0, __global const float* flow,
                           __global const float* fw, int w, int h, float delta, float gamma, float alpha,
                           float eps, float eps_s, __global float* coef) {
-  const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= w || y >= h) return;
-  const size_t n = (size_t)w * h, p = (size_t)y * w + x;
-  const float ix = PL(terms, 0), iy = PL(terms, 1), iz = PL(terms, 2), ixx = PL(terms, 3), ixy = PL(terms, 4),
-              iyy = PL(terms, 5), ixz = PL(terms, 6), iyz = PL(terms, 7);
-  const float uw = PL(fw, 0), vw = PL(fw, 1);
-  const float u = PL(flow, 0), v = PL(flow, 1);
-  const float du = u - uw, dv = v - vw;
-  const float rb = iz + ix * du + iy * dv;
-  const float rgx = ixz + ixx * du + ixy * dv, rgy = iyz + ixy * du + iyy * dv;
-  const float pb = delta * rsqrt(rb * rb + eps * eps);
-  const float pg = gamma * rsqrt(rgx * rgx + rgy * rgy + eps * eps);
-  const float cb = iz - ix * uw - iy * vw;
-  const float cgx = ixz - ixx * uw - ixy * vw, cgy = iyz - ixy * uw - iyy * vw;
-  // Smoothness: forward differences (zero past the last row/column).
-  const size_t px = (x + 1 < w) ? p + 1 : p, py = (y + 1 < h) ? p + w : p;
-  const float ux = flow[px] - u, vx = flow[n + px] - v;
-  const float uy = flow[py] - u, vy = flow[n + py] - v;
-  PL(coef, 0) = pb * ix * ix + pg * (ixx * ixx + ixy * ixy);
-  PL(coef, 1) = pb * ix * iy + pg * (ixx * ixy + ixy * iyy);
-  PL(coef, 2) = pb * iy * iy + pg * (ixy * ixy + iyy * iyy);
-  PL(coef, 3) = pb * ix * cb + pg * (ixx * cgx + ixy * cgy);
-  PL(coef, 4) = pb * iy * cb + pg * (ixy * cgx + iyy * cgy);
-  PL(coef, 5) = alpha * PL(d0, 6) * rsqrt(ux * ux + vx * vx + uy * uy + vy * vy + eps_s * eps_s);
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= w || y >= h) return;
+  const int xe = min(xs + FLOW_SEGMENT, w);
+  for (int x = xs; x < xe; ++x) {
+    const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+    const float ix = PL(terms, 0), iy = PL(terms, 1), iz = PL(terms, 2), ixx = PL(terms, 3), ixy = PL(terms, 4),
+                iyy = PL(terms, 5), ixz = PL(terms, 6), iyz = PL(terms, 7);
+    const float uw = PL(fw, 0), vw = PL(fw, 1);
+    const float u = PL(flow, 0), v = PL(flow, 1);
+    const float du = u - uw, dv = v - vw;
+    const float rb = iz + ix * du + iy * dv;
+    const float rgx = ixz + ixx * du + ixy * dv, rgy = iyz + ixy * du + iyy * dv;
+    const float pb = delta * rsqrt(rb * rb + eps * eps);
+    const float pg = gamma * rsqrt(rgx * rgx + rgy * rgy + eps * eps);
+    const float cb = iz - ix * uw - iy * vw;
+    const float cgx = ixz - ixx * uw - ixy * vw, cgy = iyz - ixy * uw - iyy * vw;
+    // Smoothness: forward differences (zero past the last row/column).
+    const size_t px = (x + 1 < w) ? p + 1 : p, py = (y + 1 < h) ? p + w : p;
+    const float ux = flow[px] - u, vx = flow[n + px] - v;
+    const float uy = flow[py] - u, vy = flow[n + py] - v;
+    PL(coef, 0) = pb * ix * ix + pg * (ixx * ixx + ixy * ixy);
+    PL(coef, 1) = pb * ix * iy + pg * (ixx * ixy + ixy * iyy);
+    PL(coef, 2) = pb * iy * iy + pg * (ixy * ixy + iyy * iyy);
+    PL(coef, 3) = pb * ix * cb + pg * (ixx * cgx + ixy * cgy);
+    PL(coef, 4) = pb * iy * cb + pg * (ixy * cgx + iyy * cgy);
+    PL(coef, 5) = alpha * PL(d0, 6) * rsqrt(ux * ux + vx * vx + uy * uy + vy * vy + eps_s * eps_s);
+  }
 }
 
 // One red-black SOR half sweep of (A + L_s) [u v]' = -b over the pixels with
 // (x + y) % 2 == color; L_s is the 4-neighbour Laplacian with edge weights
-// (s_p + s_q) / 2 (no flux across the image border).
+// (s_p + s_q) / 2 (no flux across the image border). Launch shape: one work-item per
+// row segment of FLOW_SEGMENT pixels (global (ceil(w / FLOW_SEGMENT), h)), a loop over
+// the segment with unconditional (clamped) loads and selects, which PoCL vectorizes
+// (one work-item per pixel did not, see docs/kernels.md's multigrid notes).
 __kernel void flow_sor(__global float* flow, __global const float* coef, int w, int h, int color, float omega) {
-  const int hx = get_global_id(0), y = get_global_id(1);
-  const int x = 2 * hx + ((y + color) & 1);
-  if (x >= w || y >= h) return;
-  const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= w || y >= h) return;
+  const int xe = min(xs + FLOW_SEGMENT, w);
+  const size_t n = (size_t)w * h, row = (size_t)y * w;
   __global const float* s = coef + 5 * n;
-  __global const float* fu = flow;
-  __global const float* fv = flow + n;
-  const float sp = s[p];
-  const float kl = x > 0 ? 0.5f * (sp + s[p - 1]) : 0.0f;
-  const float kr = x + 1 < w ? 0.5f * (sp + s[p + 1]) : 0.0f;
-  const float ku = y > 0 ? 0.5f * (sp + s[p - w]) : 0.0f;
-  const float kd = y + 1 < h ? 0.5f * (sp + s[p + w]) : 0.0f;
-  const size_t pl = x > 0 ? p - 1 : p, pr = x + 1 < w ? p + 1 : p;
-  const size_t pu = y > 0 ? p - w : p, pd = y + 1 < h ? p + w : p;
-  const float sw = kl + kr + ku + kd;
-  const float su = kl * fu[pl] + kr * fu[pr] + ku * fu[pu] + kd * fu[pd];
-  const float sv = kl * fv[pl] + kr * fv[pr] + ku * fv[pu] + kd * fv[pd];
-  float u = fu[p], v = fv[p];
-  const float d1 = PL(coef, 0) + sw, d2 = PL(coef, 2) + sw;
-  if (d1 > 0.0f) u = (1.0f - omega) * u + omega * (su - PL(coef, 3) - PL(coef, 1) * v) / d1;
-  if (d2 > 0.0f) v = (1.0f - omega) * v + omega * (sv - PL(coef, 4) - PL(coef, 1) * u) / d2;
-  flow[p] = u;
-  flow[n + p] = v;
+  __global float* fu = flow;
+  __global float* fv = flow + n;
+  const size_t up = y > 0 ? row - w : row, dn = y + 1 < h ? row + w : row;
+  const float wu = y > 0 ? 1.0f : 0.0f, wd = y + 1 < h ? 1.0f : 0.0f;
+  for (int x = xs + ((xs + y + color) & 1); x < xe; x += 2) {
+    const size_t p = row + x;
+    const int xl = max(x - 1, 0), xr = min(x + 1, w - 1);
+    const float ml = x > 0 ? 1.0f : 0.0f, mr = x + 1 < w ? 1.0f : 0.0f;
+    const float sp = s[p];
+    const float kl = ml * 0.5f * (sp + s[row + xl]);
+    const float kr = mr * 0.5f * (sp + s[row + xr]);
+    const float ku = wu * 0.5f * (sp + s[up + x]);
+    const float kd = wd * 0.5f * (sp + s[dn + x]);
+    const float sw = kl + kr + ku + kd;
+    const float su = kl * fu[row + xl] + kr * fu[row + xr] + ku * fu[up + x] + kd * fu[dn + x];
+    const float sv = kl * fv[row + xl] + kr * fv[row + xr] + ku * fv[up + x] + kd * fv[dn + x];
+    float u = fu[p], v = fv[p];
+    const float c0 = coef[p], c1 = coef[n + p], c2 = coef[2 * n + p], c3 = coef[3 * n + p], c4 = coef[4 * n + p];
+    const float d1 = c0 + sw, d2 = c2 + sw;
+    u = d1 > 0.0f ? (1.0f - omega) * u + omega * (su - c3 - c1 * v) / d1 : u;
+    v = d2 > 0.0f ? (1.0f - omega) * v + omega * (sv - c4 - c1 * u) / d2 : v;
+    fu[p] = u;
+    fv[p] = v;
+  }
 }
 
 // Bilinear resize of a (planar) flow field to dw x dh (pixel centres aligned), vectors
@@ -188,35 +212,39 @@ __kernel void flow_consistency(__global const float* fwd, __global const float* 
 }
 
 // One Jacobi sweep of the same system as flow_sor (all pixels at once, from `src` into
-// `dst`; contiguous loads, so it vectorizes across work-items), damped by omega in (0, 1].
+// `dst`), the 2x2 block of each pixel solved exactly, damped by omega in (0, 1]. Row
+// segments as flow_sor; the loop is contiguous.
 __kernel void flow_jacobi(__global const float* src, __global float* dst, __global const float* coef, int w, int h,
                           float omega) {
-  const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= w || y >= h) return;
-  const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= w || y >= h) return;
+  const int xe = min(xs + FLOW_SEGMENT, w);
+  const size_t n = (size_t)w * h, row = (size_t)y * w;
   __global const float* s = coef + 5 * n;
   __global const float* fu = src;
   __global const float* fv = src + n;
-  const float sp = s[p];
-  const float kl = x > 0 ? 0.5f * (sp + s[p - 1]) : 0.0f;
-  const float kr = x + 1 < w ? 0.5f * (sp + s[p + 1]) : 0.0f;
-  const float ku = y > 0 ? 0.5f * (sp + s[p - w]) : 0.0f;
-  const float kd = y + 1 < h ? 0.5f * (sp + s[p + w]) : 0.0f;
-  const size_t pl = x > 0 ? p - 1 : p, pr = x + 1 < w ? p + 1 : p;
-  const size_t pu = y > 0 ? p - w : p, pd = y + 1 < h ? p + w : p;
-  const float sw = kl + kr + ku + kd;
-  const float su = kl * fu[pl] + kr * fu[pr] + ku * fu[pu] + kd * fu[pd];
-  const float sv = kl * fv[pl] + kr * fv[pr] + ku * fv[pu] + kd * fv[pd];
-  const float u0 = fu[p], v0 = fv[p];
-  // The 2x2 block of the pixel solved exactly (neighbours from src).
-  const float a11 = PL(coef, 0) + sw, a12 = PL(coef, 1), a22 = PL(coef, 2) + sw;
-  const float r1 = su - PL(coef, 3), r2 = sv - PL(coef, 4);
-  const float det = a11 * a22 - a12 * a12;
-  float u = u0, v = v0;
-  if (det > 1e-20f) {
-    u = (1.0f - omega) * u0 + omega * (a22 * r1 - a12 * r2) / det;
-    v = (1.0f - omega) * v0 + omega * (a11 * r2 - a12 * r1) / det;
+  const size_t up = y > 0 ? row - w : row, dn = y + 1 < h ? row + w : row;
+  const float wu = y > 0 ? 1.0f : 0.0f, wd = y + 1 < h ? 1.0f : 0.0f;
+  for (int x = xs; x < xe; ++x) {
+    const size_t p = row + x;
+    const int xl = max(x - 1, 0), xr = min(x + 1, w - 1);
+    const float ml = x > 0 ? 1.0f : 0.0f, mr = x + 1 < w ? 1.0f : 0.0f;
+    const float sp = s[p];
+    const float kl = ml * 0.5f * (sp + s[row + xl]);
+    const float kr = mr * 0.5f * (sp + s[row + xr]);
+    const float ku = wu * 0.5f * (sp + s[up + x]);
+    const float kd = wd * 0.5f * (sp + s[dn + x]);
+    const float sw = kl + kr + ku + kd;
+    const float su = kl * fu[row + xl] + kr * fu[row + xr] + ku * fu[up + x] + kd * fu[dn + x];
+    const float sv = kl * fv[row + xl] + kr * fv[row + xr] + ku * fv[up + x] + kd * fv[dn + x];
+    const float u0 = fu[p], v0 = fv[p];
+    const float a11 = coef[p] + sw, a12 = coef[n + p], a22 = coef[2 * n + p] + sw;
+    const float r1 = su - coef[3 * n + p], r2 = sv - coef[4 * n + p];
+    const float det = a11 * a22 - a12 * a12;
+    const bool ok = det > 1e-20f;
+    const float inv = ok ? 1.0f / det : 0.0f;
+    dst[p] = ok ? (1.0f - omega) * u0 + omega * (a22 * r1 - a12 * r2) * inv : u0;
+    dst[n + p] = ok ? (1.0f - omega) * v0 + omega * (a11 * r2 - a12 * r1) * inv : v0;
   }
-  dst[p] = u;
-  dst[n + p] = v;
 }

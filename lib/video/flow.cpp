@@ -133,6 +133,8 @@ cv::Mat download(const cl::Buffer& b, cv::Size size, int channels) {
 }
 
 size_t gs(int n) { return static_cast<size_t>(std::max(n, 1)); }
+constexpr int kSegment = 128;  // FLOW_SEGMENT in kernels/video/flow.cl: pixels per work-item (row segments)
+size_t segments(int w) { return gs((w + kSegment - 1) / kSegment); }
 
 // Device state of one refinement.
 struct Solver {
@@ -151,26 +153,26 @@ struct Solver {
 
   cl::Buffer derivs(const cl::Buffer& grey, int w, int h) {
     cl::Buffer d(ctx, size_t(w) * h * 7 * sizeof(float));
-    ctx.run(k_derivs, {gs(w), gs(h)}, grey, w, h, o.edge_k, d);
+    ctx.run(k_derivs, {segments(w), gs(h)}, grey, w, h, o.edge_k, d);
     return d;
   }
   void warp(const cl::Buffer& d0, const cl::Buffer& d1, int w, int h, const cl::Buffer& flow, cl::Buffer& terms) {
-    ctx.run(k_warp, {gs(w), gs(h)}, d0, d1, w, h, flow, terms);
+    ctx.run(k_warp, {segments(w), gs(h)}, d0, d1, w, h, flow, terms);
   }
   void coeffs(const cl::Buffer& terms, const cl::Buffer& d0, const cl::Buffer& flow, const cl::Buffer& fw, int w,
               int h, cl::Buffer& coef) {
-    ctx.run(k_coeffs, {gs(w), gs(h)}, terms, d0, flow, fw, w, h, o.delta, o.gamma, o.alpha, o.epsilon,
+    ctx.run(k_coeffs, {segments(w), gs(h)}, terms, d0, flow, fw, w, h, o.delta, o.gamma, o.alpha, o.epsilon,
             o.epsilon_smooth, coef);
   }
   void sor(cl::Buffer& flow, const cl::Buffer& coef, int w, int h, int sweeps, float omega) {
-    const size_t hw = gs((w + 1) / 2);
+    const size_t segs = segments(w);
     for (int i = 0; i < sweeps; ++i)
-      for (int color = 0; color < 2; ++color) ctx.run(k_sor, {hw, gs(h)}, flow, coef, w, h, color, omega);
+      for (int color = 0; color < 2; ++color) ctx.run(k_sor, {segs, gs(h)}, flow, coef, w, h, color, omega);
   }
   // Jacobi sweeps ping-pong between flow and tmp; the result ends in flow.
   void jacobi(cl::Buffer& flow, cl::Buffer& tmp, const cl::Buffer& coef, int w, int h, int sweeps, float omega) {
     for (int i = 0; i < sweeps; ++i) {
-      ctx.run(k_jacobi, {gs(w), gs(h)}, flow, tmp, coef, w, h, omega);
+      ctx.run(k_jacobi, {segments(w), gs(h)}, flow, tmp, coef, w, h, omega);
       std::swap(flow, tmp);
     }
   }

@@ -32,7 +32,7 @@ cv::Mat flowDerivs(const cv::Mat& I, float edge_k) {
       o[3] = at(I, x + 1, y) - 2.0f * c + at(I, x - 1, y);
       o[4] = 0.25f * (at(I, x + 1, y + 1) - at(I, x - 1, y + 1) - at(I, x + 1, y - 1) + at(I, x - 1, y - 1));
       o[5] = at(I, x, y + 1) - 2.0f * c + at(I, x, y - 1);
-      o[6] = std::exp(-edge_k * std::sqrt(std::sqrt(o[1] * o[1] + o[2] * o[2])));
+      o[6] = edge_k > 0.0f ? std::exp(-edge_k * std::sqrt(std::sqrt(o[1] * o[1] + o[2] * o[2]))) : 1.0f;
     }
   return out;
 }
