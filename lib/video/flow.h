@@ -28,11 +28,11 @@ struct FlowOptions {
   int dis_preset = 1;             // cv::DISOpticalFlow preset for FlowInit::Dis: 0 ultrafast, 1 fast, 2 medium
   int levels = 2;                 // refinement levels (finest = full size, each coarser one half); 0 = down to min_size
   int min_size = 16;              // with levels == 0: coarsest level's smaller side stays >= this (pixels)
-  int warps = 2;                  // outer warps (re-linearizations) per level
-  int fixed_point = 2;            // lagged-nonlinearity weight updates per warp
+  int warps = 1;                  // outer warps (re-linearizations) on the finest level
+  int fixed_point = 1;            // lagged-nonlinearity weight updates per warp
   int solver = 0;                 // inner linear solver: 0 red-black SOR, 1 block Jacobi (2x2 per pixel)
-  int sor_iterations = 5;         // inner solver sweeps per weight update
-  int coarse_factor = 2;          // levels other than the finest run warps * coarse_factor warps (cheap, smaller)
+  int sor_iterations = 10;        // inner solver sweeps per weight update
+  int coarse_factor = 4;          // levels other than the finest run warps * coarse_factor warps (4x cheaper each)
   float omega = 1.6f;             // SOR over-relaxation factor, in (0, 2)
   float jacobi_omega = 1.0f;      // Jacobi damping factor, in (0, 1]
   float alpha = 30.0f;            // smoothness weight
