@@ -1,0 +1,250 @@
+// Variational dense-flow refinement (Brox et al. 2004 energy, lagged-nonlinearity
+// fixed point + red-black SOR), one pyramid level at a time. Images are float grey
+// in grey levels (0..255). Every multi-channel buffer is PLANAR (channel k of pixel p at
+// k * w * h + p), so that neighbouring work-items load neighbouring floats (PoCL
+// vectorizes across work-items). Planes:
+//   flow   (2): u, v
+//   derivs (7): I, Ix, Iy, Ixx, Ixy, Iyy, g (edge weight)     (flow_derivs)
+//   terms  (8): Ix, Iy, Iz, Ixx, Ixy, Iyy, Ixz, Iyz; all zero where the target leaves the image
+//   coef   (6): A11, A12, A22, b1, b2, s                        (flow_coeffs)
+// Sizes are kernel arguments. Twin: lib/video/flow_ref.cpp.
+#define PL(buf, k) buf[(size_t)(k) * n + p]
+// Pixels per work-item (row segments; see flow_sor). The host's kSegment in lib/video/flow.cpp.
+#define FLOW_SEGMENT 128
+
+inline int clampi(int i, int n) { return clamp(i, 0, n - 1); }
+
+inline float img_at(__global const float* I, int w, int h, int x, int y) {
+  return I[(size_t)clampi(y, h) * w + clampi(x, w)];
+}
+
+// First derivatives with the 5-point stencil (-1 8 0 -8 1)/12, second derivatives with
+// 3-point central differences; replicated borders. Plane 6: the edge-aware smoothness
+// factor g = exp(-edge_k * |grad I|^(1/2)).
+__kernel void flow_derivs(__global const float* I, int w, int h, float edge_k, __global float* out) {
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= w || y >= h) return;
+  const int xe = min(xs + FLOW_SEGMENT, w);
+  for (int x = xs; x < xe; ++x) {
+    const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+    const float c = img_at(I, w, h, x, y);
+    const float xm2 = img_at(I, w, h, x - 2, y), xm1 = img_at(I, w, h, x - 1, y);
+    const float xp1 = img_at(I, w, h, x + 1, y), xp2 = img_at(I, w, h, x + 2, y);
+    const float ym2 = img_at(I, w, h, x, y - 2), ym1 = img_at(I, w, h, x, y - 1);
+    const float yp1 = img_at(I, w, h, x, y + 1), yp2 = img_at(I, w, h, x, y + 2);
+    const float ix = (xm2 - 8.0f * xm1 + 8.0f * xp1 - xp2) * (1.0f / 12.0f);
+    const float iy = (ym2 - 8.0f * ym1 + 8.0f * yp1 - yp2) * (1.0f / 12.0f);
+    PL(out, 0) = c;
+    PL(out, 1) = ix;
+    PL(out, 2) = iy;
+    PL(out, 3) = xp1 - 2.0f * c + xm1;
+    PL(out, 4) = 0.25f * (img_at(I, w, h, x + 1, y + 1) - img_at(I, w, h, x - 1, y + 1) -
+                          img_at(I, w, h, x + 1, y - 1) + img_at(I, w, h, x - 1, y - 1));
+    PL(out, 5) = yp1 - 2.0f * c + ym1;
+    PL(out, 6) = edge_k > 0.0f ? exp(-edge_k * sqrt(sqrt(ix * ix + iy * iy))) : 1.0f;
+  }
+}
+
+// Samples frame 1's derivatives at x + flow (bilinear) and forms the linearized data
+// terms: spatial derivatives averaged over both frames, temporal differences of
+// brightness (Iz) and gradient (Ixz, Iyz). A pixel whose target leaves the image gets
+// zero terms (only the smoothness acts there).
+__kernel void flow_warp(__global const float* d0, __global const float* d1, int w, int h,
+                        __global const float* flow, __global float* terms) {
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= w || y >= h) return;
+  const int xe = min(xs + FLOW_SEGMENT, w);
+  for (int x = xs; x < xe; ++x) {
+    const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+    const float sx = x + PL(flow, 0), sy = y + PL(flow, 1);
+    const bool inside = sx >= 0.0f && sy >= 0.0f && sx <= (float)(w - 1) && sy <= (float)(h - 1);
+    const float cx = inside ? sx : 0.0f, cy = inside ? sy : 0.0f;
+    const int x0 = min((int)cx, max(w - 2, 0)), y0 = min((int)cy, max(h - 2, 0));
+    const int x1 = min(x0 + 1, w - 1), y1 = min(y0 + 1, h - 1);
+    const float ax = cx - x0, ay = cy - y0;
+    const float w00 = (1.0f - ax) * (1.0f - ay), w10 = ax * (1.0f - ay), w01 = (1.0f - ax) * ay, w11 = ax * ay;
+    const size_t q00 = (size_t)y0 * w + x0, q10 = (size_t)y0 * w + x1, q01 = (size_t)y1 * w + x0,
+                 q11 = (size_t)y1 * w + x1;
+    float s[6];
+    for (int k = 0; k < 6; ++k) {
+      __global const float* d = d1 + (size_t)k * n;
+      s[k] = w00 * d[q00] + w10 * d[q10] + w01 * d[q01] + w11 * d[q11];
+    }
+    const float m = inside ? 1.0f : 0.0f;
+    PL(terms, 0) = m * 0.5f * (PL(d0, 1) + s[1]);
+    PL(terms, 1) = m * 0.5f * (PL(d0, 2) + s[2]);
+    PL(terms, 2) = m * (s[0] - PL(d0, 0));
+    PL(terms, 3) = m * 0.5f * (PL(d0, 3) + s[3]);
+    PL(terms, 4) = m * 0.5f * (PL(d0, 4) + s[4]);
+    PL(terms, 5) = m * 0.5f * (PL(d0, 5) + s[5]);
+    PL(terms, 6) = m * (s[1] - PL(d0, 1));
+    PL(terms, 7) = m * (s[2] - PL(d0, 2));
+  }
+}
+
+// One lagged-nonlinearity step: Charbonnier weights of the brightness and gradient
+// residuals at the current flow (linearized around the warp flow fw) give the 2x2
+// data system A [u v]' + b; the smoothness weight s = alpha * g / sqrt(|grad u|^2 +
+// |grad v|^2 + eps_s^2), g the edge-aware factor of derivs plane 6.
+__kernel void flow_coeffs(__global const float* terms, __global const float* d0, __global const float* flow,
+                          __global const float* fw, int w, int h, float delta, float gamma, float alpha,
+                          float eps, float eps_s, __global float* coef) {
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= w || y >= h) return;
+  const int xe = min(xs + FLOW_SEGMENT, w);
+  for (int x = xs; x < xe; ++x) {
+    const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+    const float ix = PL(terms, 0), iy = PL(terms, 1), iz = PL(terms, 2), ixx = PL(terms, 3), ixy = PL(terms, 4),
+                iyy = PL(terms, 5), ixz = PL(terms, 6), iyz = PL(terms, 7);
+    const float uw = PL(fw, 0), vw = PL(fw, 1);
+    const float u = PL(flow, 0), v = PL(flow, 1);
+    const float du = u - uw, dv = v - vw;
+    const float rb = iz + ix * du + iy * dv;
+    const float rgx = ixz + ixx * du + ixy * dv, rgy = iyz + ixy * du + iyy * dv;
+    const float pb = delta * rsqrt(rb * rb + eps * eps);
+    const float pg = gamma * rsqrt(rgx * rgx + rgy * rgy + eps * eps);
+    const float cb = iz - ix * uw - iy * vw;
+    const float cgx = ixz - ixx * uw - ixy * vw, cgy = iyz - ixy * uw - iyy * vw;
+    // Smoothness: forward differences (zero past the last row/column).
+    const size_t px = (x + 1 < w) ? p + 1 : p, py = (y + 1 < h) ? p + w : p;
+    const float ux = flow[px] - u, vx = flow[n + px] - v;
+    const float uy = flow[py] - u, vy = flow[n + py] - v;
+    PL(coef, 0) = pb * ix * ix + pg * (ixx * ixx + ixy * ixy);
+    PL(coef, 1) = pb * ix * iy + pg * (ixx * ixy + ixy * iyy);
+    PL(coef, 2) = pb * iy * iy + pg * (ixy * ixy + iyy * iyy);
+    PL(coef, 3) = pb * ix * cb + pg * (ixx * cgx + ixy * cgy);
+    PL(coef, 4) = pb * iy * cb + pg * (ixy * cgx + iyy * cgy);
+    PL(coef, 5) = alpha * PL(d0, 6) * rsqrt(ux * ux + vx * vx + uy * uy + vy * vy + eps_s * eps_s);
+  }
+}
+
+// One red-black SOR half sweep of (A + L_s) [u v]' = -b over the pixels with
+// (x + y) % 2 == color; L_s is the 4-neighbour Laplacian with edge weights
+// (s_p + s_q) / 2 (no flux across the image border). Launch shape: one work-item per
+// row segment of FLOW_SEGMENT pixels (global (ceil(w / FLOW_SEGMENT), h)), a loop over
+// the segment with unconditional (clamped) loads and selects, which PoCL vectorizes
+// (one work-item per pixel did not, see docs/kernels.md's multigrid notes).
+__kernel void flow_sor(__global float* flow, __global const float* coef, int w, int h, int color, float omega) {
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= w || y >= h) return;
+  const int xe = min(xs + FLOW_SEGMENT, w);
+  const size_t n = (size_t)w * h, row = (size_t)y * w;
+  __global const float* s = coef + 5 * n;
+  __global float* fu = flow;
+  __global float* fv = flow + n;
+  const size_t up = y > 0 ? row - w : row, dn = y + 1 < h ? row + w : row;
+  const float wu = y > 0 ? 1.0f : 0.0f, wd = y + 1 < h ? 1.0f : 0.0f;
+  for (int x = xs + ((xs + y + color) & 1); x < xe; x += 2) {
+    const size_t p = row + x;
+    const int xl = max(x - 1, 0), xr = min(x + 1, w - 1);
+    const float ml = x > 0 ? 1.0f : 0.0f, mr = x + 1 < w ? 1.0f : 0.0f;
+    const float sp = s[p];
+    const float kl = ml * 0.5f * (sp + s[row + xl]);
+    const float kr = mr * 0.5f * (sp + s[row + xr]);
+    const float ku = wu * 0.5f * (sp + s[up + x]);
+    const float kd = wd * 0.5f * (sp + s[dn + x]);
+    const float sw = kl + kr + ku + kd;
+    const float su = kl * fu[row + xl] + kr * fu[row + xr] + ku * fu[up + x] + kd * fu[dn + x];
+    const float sv = kl * fv[row + xl] + kr * fv[row + xr] + ku * fv[up + x] + kd * fv[dn + x];
+    float u = fu[p], v = fv[p];
+    const float c0 = coef[p], c1 = coef[n + p], c2 = coef[2 * n + p], c3 = coef[3 * n + p], c4 = coef[4 * n + p];
+    const float d1 = c0 + sw, d2 = c2 + sw;
+    u = d1 > 0.0f ? (1.0f - omega) * u + omega * (su - c3 - c1 * v) / d1 : u;
+    v = d2 > 0.0f ? (1.0f - omega) * v + omega * (sv - c4 - c1 * u) / d2 : v;
+    fu[p] = u;
+    fv[p] = v;
+  }
+}
+
+// Bilinear resize of a (planar) flow field to dw x dh (pixel centres aligned), vectors
+// scaled by the size ratio.
+__kernel void flow_resize(__global const float* src, int sw, int sh, __global float* dst, int dw, int dh) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= dw || y >= dh) return;
+  const size_t sn = (size_t)sw * sh, dn = (size_t)dw * dh;
+  const float rx = (float)sw / (float)dw, ry = (float)sh / (float)dh;
+  const float fx = clamp((x + 0.5f) * rx - 0.5f, 0.0f, (float)(sw - 1));
+  const float fy = clamp((y + 0.5f) * ry - 0.5f, 0.0f, (float)(sh - 1));
+  const int x0 = (int)fx, y0 = (int)fy;
+  const int x1 = min(x0 + 1, sw - 1), y1 = min(y0 + 1, sh - 1);
+  const float ax = fx - x0, ay = fy - y0;
+  const size_t a = (size_t)y0 * sw + x0, b = (size_t)y0 * sw + x1;
+  const size_t c = (size_t)y1 * sw + x0, d = (size_t)y1 * sw + x1;
+  const float u = (1.0f - ay) * ((1.0f - ax) * src[a] + ax * src[b]) + ay * ((1.0f - ax) * src[c] + ax * src[d]);
+  const float v = (1.0f - ay) * ((1.0f - ax) * src[sn + a] + ax * src[sn + b]) +
+                  ay * ((1.0f - ax) * src[sn + c] + ax * src[sn + d]);
+  const size_t o = (size_t)y * dw + x;
+  dst[o] = u / rx;
+  dst[dn + o] = v / ry;
+}
+
+// Forward-backward check (Sundaram et al. 2010): with f the forward flow at x and b the
+// backward flow sampled (bilinear) at x + f, e = |f + b|^2 must stay below
+// rel * (|f|^2 + |b|^2) + abs. Confidence = max(0, 1 - e / threshold); 0 also where
+// x + f leaves the image. Flows planar.
+__kernel void flow_consistency(__global const float* fwd, __global const float* bwd, int w, int h, float rel,
+                               float abs_, __global float* conf) {
+  const int x = get_global_id(0), y = get_global_id(1);
+  if (x >= w || y >= h) return;
+  const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+  const float fu = fwd[p], fv = fwd[n + p];
+  const float sx = x + fu, sy = y + fv;
+  if (!(sx >= 0.0f && sy >= 0.0f && sx <= (float)(w - 1) && sy <= (float)(h - 1))) {
+    conf[p] = 0.0f;
+    return;
+  }
+  const int x0 = min((int)sx, max(w - 2, 0)), y0 = min((int)sy, max(h - 2, 0));
+  const int x1 = min(x0 + 1, w - 1), y1 = min(y0 + 1, h - 1);
+  const float ax = sx - x0, ay = sy - y0;
+  const size_t a = (size_t)y0 * w + x0, b = (size_t)y0 * w + x1;
+  const size_t c = (size_t)y1 * w + x0, d = (size_t)y1 * w + x1;
+  const float bu = (1.0f - ay) * ((1.0f - ax) * bwd[a] + ax * bwd[b]) + ay * ((1.0f - ax) * bwd[c] + ax * bwd[d]);
+  const float bv = (1.0f - ay) * ((1.0f - ax) * bwd[n + a] + ax * bwd[n + b]) +
+                   ay * ((1.0f - ax) * bwd[n + c] + ax * bwd[n + d]);
+  const float eu = fu + bu, ev = fv + bv;
+  const float e = eu * eu + ev * ev;
+  const float thr = rel * (fu * fu + fv * fv + bu * bu + bv * bv) + abs_;
+  conf[p] = max(0.0f, 1.0f - e / thr);
+}
+
+// One Jacobi sweep of the same system as flow_sor (all pixels at once, from `src` into
+// `dst`), the 2x2 block of each pixel solved exactly, damped by omega in (0, 1]. Row
+// segments as flow_sor; the loop is contiguous.
+__kernel void flow_jacobi(__global const float* src, __global float* dst, __global const float* coef, int w, int h,
+                          float omega) {
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= w || y >= h) return;
+  const int xe = min(xs + FLOW_SEGMENT, w);
+  const size_t n = (size_t)w * h, row = (size_t)y * w;
+  __global const float* s = coef + 5 * n;
+  __global const float* fu = src;
+  __global const float* fv = src + n;
+  const size_t up = y > 0 ? row - w : row, dn = y + 1 < h ? row + w : row;
+  const float wu = y > 0 ? 1.0f : 0.0f, wd = y + 1 < h ? 1.0f : 0.0f;
+  for (int x = xs; x < xe; ++x) {
+    const size_t p = row + x;
+    const int xl = max(x - 1, 0), xr = min(x + 1, w - 1);
+    const float ml = x > 0 ? 1.0f : 0.0f, mr = x + 1 < w ? 1.0f : 0.0f;
+    const float sp = s[p];
+    const float kl = ml * 0.5f * (sp + s[row + xl]);
+    const float kr = mr * 0.5f * (sp + s[row + xr]);
+    const float ku = wu * 0.5f * (sp + s[up + x]);
+    const float kd = wd * 0.5f * (sp + s[dn + x]);
+    const float sw = kl + kr + ku + kd;
+    const float su = kl * fu[row + xl] + kr * fu[row + xr] + ku * fu[up + x] + kd * fu[dn + x];
+    const float sv = kl * fv[row + xl] + kr * fv[row + xr] + ku * fv[up + x] + kd * fv[dn + x];
+    const float u0 = fu[p], v0 = fv[p];
+    const float a11 = coef[p] + sw, a12 = coef[n + p], a22 = coef[2 * n + p] + sw;
+    const float r1 = su - coef[3 * n + p], r2 = sv - coef[4 * n + p];
+    const float det = a11 * a22 - a12 * a12;
+    const bool ok = det > 1e-20f;
+    const float inv = ok ? 1.0f / det : 0.0f;
+    dst[p] = ok ? (1.0f - omega) * u0 + omega * (a22 * r1 - a12 * r2) * inv : u0;
+    dst[n + p] = ok ? (1.0f - omega) * v0 + omega * (a11 * r2 - a12 * r1) * inv : v0;
+  }
+}
