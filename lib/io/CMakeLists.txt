@@ -13,7 +13,8 @@ add_library(retex_io
   off.cpp
   obj_export.cpp
   mtl.cpp
-  gltf_export.cpp)
+  gltf_export.cpp
+  points_json.cpp)
 target_include_directories(retex_io PUBLIC ${PROJECT_SOURCE_DIR}/lib ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(retex_io
   PUBLIC retex_core ${OpenCV_LIBS} OpenMeshCore

@@ -1,0 +1,6 @@
+# lib/video: optical flow, point tracking, trajectory smoothing (issue 21).
+add_library(retex_video)
+target_link_libraries(retex_video PUBLIC retex_imgproc retex_cl retex_io opencv_video)
+retex_warnings(retex_video)
+# Point tracking (video/track.h): translation + affine reference LK, twins.
+target_sources(retex_video PRIVATE track.cpp track_ref.cpp)
