@@ -18,6 +18,7 @@
 #include "io/mesh.h"
 #include "io/mesh_io.h"
 #include "io/mtl.h"
+#include "io/points_json.h"
 
 namespace retex::fuzz {
 
@@ -62,6 +63,10 @@ inline void colmap(std::string_view bytes) {
   for (size_t i = 0; i < images.size() && i < 16; ++i) (void)geom::colmapCamera(cameras, images[i], "fuzz-cameras.txt");
 }
 
+// points.json as `retex track --points` reads it; tracks.json as parseTracks reads it.
+inline void pointsJson(std::string_view bytes) { (void)io::parsePoints(bytes, "fuzz-points.json"); }
+inline void tracksJson(std::string_view bytes) { (void)io::parseTracks(bytes, "fuzz-tracks.json"); }
+
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
   void (*run)(std::string_view bytes);
@@ -72,6 +77,7 @@ inline constexpr Entry kEntries[] = {
     {"fuzz_ply", ply},     {"fuzz_off", off}, {"fuzz_camera_json", cameraJson},
     {"fuzz_mtl", mtl},
     {"fuzz_colmap", colmap},
+    {"fuzz_points_json", pointsJson}, {"fuzz_tracks_json", tracksJson},
 };
 
 }  // namespace retex::fuzz

@@ -142,3 +142,10 @@ put("fuzz_colmap", "radial_opencv_crlf.txt",
     "\0"
     "7 0.5 0.5 0.5 0.5 1 2 3 1 one.jpg\r\n\r\n8 0.5 -0.5 0.5 -0.5 0 0 5 3 two words.jpg\r\n1 2 -1\r\n"
     "9 1 0 0 0 0 0 2 4 three.jpg\r\n\r\n")
+
+# ---- points / tracks JSON (fuzz_points_json, fuzz_tracks_json; lib/io/points_json)
+put('fuzz_points_json', 'objects_ids.json', '{"points": [{"id": 3, "x": 12.5, "y": 7}, {"id": 9, "x": 1e2, "y": 2E1}, {"x": 5, "y": 6}], "comment": "ids optional"}\n')
+put('fuzz_points_json', 'objects_no_ids.json', '{\n  "points": [\n    {"x": -0.0, "y": 3},\n    {"x": 4, "y": 5, "label": "eye"}\n  ]\n}\n')
+put('fuzz_points_json', 'pairs.json', '{"points": [[10, 20], [30.5, 40.25], [0, 0]]}\n')
+put('fuzz_tracks_json', 'empty.json', '{"key_frame": 0, "frames": 1, "points": []}\n')
+put('fuzz_tracks_json', 'two_points.json', '{"format": "retex-tracks", "version": 1, "key_frame": 1, "frames": 3, "points": [\n {"id": 0, "track": [[10.000, 20.000, 0.9500], [10.500, 20.250, 1.0000], null]},\n {"id": 7, "track": [null, [3.000, 4.000, 1.0000], [3.100, 4.200, 0.5000]]}\n]}\n')

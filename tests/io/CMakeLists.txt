@@ -8,6 +8,7 @@ retex_add_test(NAME io_tests
     export_test.cpp
     mtl_test.cpp
     robustness_test.cpp
+    points_json_test.cpp
   LIBS retex_io OpenEXR::OpenEXR TinyGLTF::TinyGLTF PNG::PNG JPEG::JPEG TIFF::TIFF)
 
 # tests/fuzz's corpus and regression inputs through the fuzz targets' entries (its own
