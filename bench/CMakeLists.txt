@@ -16,3 +16,6 @@ target_sources(retex-bench PRIVATE transfer_bench.cpp)
 target_link_libraries(retex-bench PRIVATE retex_vision retex_transfer)
 # Pixel-based synthesis (lib/synth/pixel): issue 4 sizes and real-texture BDS.
 target_sources(retex-bench PRIVATE pixel_bench.cpp)
+# Point tracking (lib/video/track): drift and time per frame vs chained PyrLK / DIS.
+target_sources(retex-bench PRIVATE video_track_bench.cpp)
+target_link_libraries(retex-bench PRIVATE retex_video)

@@ -5,13 +5,18 @@
 // level l starts at info[3l] floats and is info[3l+1] x info[3l+2] pixels; coordinates
 // scale exactly by 1/2 per level (pyrDown keeps even pixels).
 //
-// Both kernels normalise gain and bias per iteration: the residual is
+// Both kernels normalise gain and bias per iteration (one pass over the patch per
+// iteration: the sums of the residual's terms are formed separately): the residual is
 // e(u) = (I(W(u)) - mean_I) * (std_T / std_I) - (T(u) - mean_T), so a change of contrast
 // or brightness of the patch does not move the solution; the final score is the normalised
 // cross-correlation (NCC) of template and warped patch.
 //
 // status: 0 tracked, 1 outside the image, 2 flat patch (singular system),
 //         3 diverged or non-finite input.
+
+// Largest patch half-size the kernels hold (private arrays); TrackOptions::check enforces it.
+#define TRACK_MAX_HALF_WIN 12
+#define TRACK_MAX_PATCH ((2 * TRACK_MAX_HALF_WIN + 1) * (2 * TRACK_MAX_HALF_WIN + 1))
 
 #define ST_OK 0
 #define ST_OUT 1
@@ -55,6 +60,7 @@ __kernel void lk_translation(__global const float* pyr_a, __global const float* 
   }
   float dx = gx0 - fx, dy = gy0 - fy;  // level-0 displacement
   int status = ST_OK;
+  float GX[TRACK_MAX_PATCH], GY[TRACK_MAX_PATCH];  // template gradients of the current level
   for (int l = levels - 1; l >= 0; --l) {
     const float s = 1.0f / (float)(1 << l);
     __global const float* A = pyr_a + info[3 * l];
@@ -63,17 +69,25 @@ __kernel void lk_translation(__global const float* pyr_a, __global const float* 
     const float ax = fx * s, ay = fy * s;
     float ldx = dx * s, ldy = dy * s;
     float hxx = 0.0f, hxy = 0.0f, hyy = 0.0f, st = 0.0f, stt = 0.0f;
+    float sgx = 0.0f, sgy = 0.0f, stgx = 0.0f, stgy = 0.0f;
+    int k = 0;
     for (int v = -half_win; v <= half_win; ++v)
-      for (int u = -half_win; u <= half_win; ++u) {
+      for (int u = -half_win; u <= half_win; ++u, ++k) {
         const float px = ax + (float)u, py = ay + (float)v;
         const float t = bil(A, w, h, px, py);
         const float gx = 0.5f * (bil(A, w, h, px + 1.0f, py) - bil(A, w, h, px - 1.0f, py));
         const float gy = 0.5f * (bil(A, w, h, px, py + 1.0f) - bil(A, w, h, px, py - 1.0f));
+        GX[k] = gx;
+        GY[k] = gy;
         hxx += gx * gx;
         hxy += gx * gy;
         hyy += gy * gy;
         st += t;
         stt += t * t;
+        sgx += gx;
+        sgy += gy;
+        stgx += t * gx;
+        stgy += t * gy;
       }
     const float det = hxx * hyy - hxy * hxy;
     if (!(det > min_det * npx * npx)) {
@@ -84,29 +98,25 @@ __kernel void lk_translation(__global const float* pyr_a, __global const float* 
     }
     const float mt = st / npx;
     const float vt = fmax(stt / npx - mt * mt, 0.0f);
+    // sum g (T - mean_T), constant over the iterations.
+    const float cx = stgx - mt * sgx, cy = stgy - mt * sgy;
     for (int it = 0; it < iterations; ++it) {
-      float si = 0.0f, sii = 0.0f;
+      // One pass: with e = (q - mi) gain - (t - mt), sum g e = gain (sum g q - mi sum g) - c.
+      float si = 0.0f, sii = 0.0f, sgxi = 0.0f, sgyi = 0.0f;
+      k = 0;
       for (int v = -half_win; v <= half_win; ++v)
-        for (int u = -half_win; u <= half_win; ++u) {
+        for (int u = -half_win; u <= half_win; ++u, ++k) {
           const float q = bil(B, w, h, ax + ldx + (float)u, ay + ldy + (float)v);
           si += q;
           sii += q * q;
+          sgxi += GX[k] * q;
+          sgyi += GY[k] * q;
         }
       const float mi = si / npx;
       const float vi = fmax(sii / npx - mi * mi, 0.0f);
       const float gain = (vi > 1.0e-12f && vt > 1.0e-12f) ? sqrt(vt / vi) : 1.0f;
-      float bx = 0.0f, by = 0.0f;
-      for (int v = -half_win; v <= half_win; ++v)
-        for (int u = -half_win; u <= half_win; ++u) {
-          const float px = ax + (float)u, py = ay + (float)v;
-          const float t = bil(A, w, h, px, py);
-          const float gx = 0.5f * (bil(A, w, h, px + 1.0f, py) - bil(A, w, h, px - 1.0f, py));
-          const float gy = 0.5f * (bil(A, w, h, px, py + 1.0f) - bil(A, w, h, px, py - 1.0f));
-          const float q = bil(B, w, h, px + ldx, py + ldy);
-          const float e = (q - mi) * gain - (t - mt);
-          bx += gx * e;
-          by += gy * e;
-        }
+      const float bx = gain * (sgxi - mi * sgx) - cx;
+      const float by = gain * (sgyi - mi * sgy) - cy;
       const float ux = (hyy * bx - hxy * by) / det;
       const float uy = (hxx * by - hxy * bx) / det;
       ldx -= ux;
@@ -169,9 +179,10 @@ __kernel void lk_affine_ref(__global const float* img, int w, int h, __global co
     out_status[i] = ST_DIVERGED;
     return;
   }
-  // Hessian (upper triangle, row-major 6x6) and template statistics.
+  // Hessian (upper triangle, row-major 6x6), template statistics, sum sd and sum sd t.
   float H[36];
   for (int k = 0; k < 36; ++k) H[k] = 0.0f;
+  float ssd[6] = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f}, stsd[6] = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
   float st = 0.0f, stt = 0.0f;
   for (int v = -half_win; v <= half_win; ++v)
     for (int u = -half_win; u <= half_win; ++u) {
@@ -180,8 +191,11 @@ __kernel void lk_affine_ref(__global const float* img, int w, int h, __global co
       const float gx = 0.5f * (P[c + 1] - P[c - 1]), gy = 0.5f * (P[c + side] - P[c - side]);
       const float xu = (float)u * inv_r, yv = (float)v * inv_r;
       const float sd[6] = {gx * xu, gx * yv, gy * xu, gy * yv, gx, gy};
-      for (int a = 0; a < 6; ++a)
+      for (int a = 0; a < 6; ++a) {
         for (int b = a; b < 6; ++b) H[a * 6 + b] += sd[a] * sd[b];
+        ssd[a] += sd[a];
+        stsd[a] += t * sd[a];
+      }
       st += t;
       stt += t * t;
     }
@@ -207,32 +221,29 @@ __kernel void lk_affine_ref(__global const float* img, int w, int h, __global co
   const float vt = fmax(stt / npx - mt * mt, 0.0f);
   if (status == ST_OK) {
     for (int it = 0; it < iterations; ++it) {
+      // One pass: sum sd e = gain (sum sd q - mi sum sd) - sum sd (t - mt).
       float si = 0.0f, sii = 0.0f;
-      for (int v = -half_win; v <= half_win; ++v)
-        for (int u = -half_win; u <= half_win; ++u) {
-          const float q = bil(img, w, h, a11 * u + a12 * v + tx, a21 * u + a22 * v + ty);
-          si += q;
-          sii += q * q;
-        }
-      const float mi = si / npx;
-      const float vi = fmax(sii / npx - mi * mi, 0.0f);
-      const float gain = (vi > 1.0e-12f && vt > 1.0e-12f) ? sqrt(vt / vi) : 1.0f;
       float b[6] = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
       for (int v = -half_win; v <= half_win; ++v)
         for (int u = -half_win; u <= half_win; ++u) {
           const int c = (v + half_win + 1) * side + (u + half_win + 1);
-          const float t = P[c];
           const float gx = 0.5f * (P[c + 1] - P[c - 1]), gy = 0.5f * (P[c + side] - P[c - side]);
           const float xu = (float)u * inv_r, yv = (float)v * inv_r;
           const float q = bil(img, w, h, a11 * u + a12 * v + tx, a21 * u + a22 * v + ty);
-          const float e = (q - mi) * gain - (t - mt);
-          b[0] += gx * xu * e;
-          b[1] += gx * yv * e;
-          b[2] += gy * xu * e;
-          b[3] += gy * yv * e;
-          b[4] += gx * e;
-          b[5] += gy * e;
+          si += q;
+          sii += q * q;
+          const float gxq = gx * q, gyq = gy * q;
+          b[0] += gxq * xu;
+          b[1] += gxq * yv;
+          b[2] += gyq * xu;
+          b[3] += gyq * yv;
+          b[4] += gxq;
+          b[5] += gyq;
         }
+      const float mi = si / npx;
+      const float vi = fmax(sii / npx - mi * mi, 0.0f);
+      const float gain = (vi > 1.0e-12f && vt > 1.0e-12f) ? sqrt(vt / vi) : 1.0f;
+      for (int a = 0; a < 6; ++a) b[a] = gain * (b[a] - mi * ssd[a]) - (stsd[a] - mt * ssd[a]);
       // Solve L L^T x = b.
       for (int j = 0; j < 6; ++j) {
         float x = b[j];

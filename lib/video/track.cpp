@@ -16,8 +16,8 @@ namespace retex::video {
 
 void TrackOptions::check() const {
   RETEX_CHECK_ARG(levels >= 1 && levels <= 8, "levels", "levels must be in [1, 8], got {}", levels);
-  RETEX_CHECK_ARG(half_window >= 1 && half_window <= 32, "half_window", "half_window must be in [1, 32], got {}",
-                  half_window);
+  RETEX_CHECK_ARG(half_window >= 1 && half_window <= 12, "half_window",
+                  "half_window must be in [1, 12] (the kernel's private patch), got {}", half_window);
   RETEX_CHECK_ARG(iterations >= 1 && iterations <= 1000, "iterations", "iterations must be in [1, 1000], got {}",
                   iterations);
   RETEX_CHECK_ARG(std::isfinite(epsilon) && epsilon > 0.0f, "epsilon", "epsilon must be > 0, got {}", epsilon);

@@ -61,6 +61,7 @@ video::LkResult lkTranslation(const std::vector<cv::Mat>& pa, const std::vector<
   res.status.resize(n);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const Img a0 = view(pa[0]), b0 = view(pb[0]);
+  std::vector<float> GX(static_cast<size_t>(npx)), GY(static_cast<size_t>(npx));  // template gradients of a level
   for (size_t i = 0; i < n; ++i) {
     const float fx = from[i].x, fy = from[i].y, gx0 = guess[i].x, gy0 = guess[i].y;
     if (!finiteAll({fx, fy, gx0, gy0}) || std::fabs(gx0) > 1.0e6f || std::fabs(gy0) > 1.0e6f ||
@@ -79,17 +80,25 @@ video::LkResult lkTranslation(const std::vector<cv::Mat>& pa, const std::vector<
       const float ax = fx * s, ay = fy * s;
       float ldx = dx * s, ldy = dy * s;
       float hxx = 0, hxy = 0, hyy = 0, st = 0, stt = 0;
+      float sgx = 0, sgy = 0, stgx = 0, stgy = 0;
+      int k = 0;
       for (int v = -hw; v <= hw; ++v)
-        for (int u = -hw; u <= hw; ++u) {
+        for (int u = -hw; u <= hw; ++u, ++k) {
           const float px = ax + static_cast<float>(u), py = ay + static_cast<float>(v);
           const float t = bil(A, px, py);
           const float gx = 0.5f * (bil(A, px + 1.0f, py) - bil(A, px - 1.0f, py));
           const float gy = 0.5f * (bil(A, px, py + 1.0f) - bil(A, px, py - 1.0f));
+          GX[k] = gx;
+          GY[k] = gy;
           hxx += gx * gx;
           hxy += gx * gy;
           hyy += gy * gy;
           st += t;
           stt += t * t;
+          sgx += gx;
+          sgy += gy;
+          stgx += t * gx;
+          stgy += t * gy;
         }
       const float det = hxx * hyy - hxy * hxy;
       if (!(det > options.min_det * npx * npx)) {
@@ -100,29 +109,23 @@ video::LkResult lkTranslation(const std::vector<cv::Mat>& pa, const std::vector<
       }
       const float mt = st / npx;
       const float vt = std::fmax(stt / npx - mt * mt, 0.0f);
+      const float cx = stgx - mt * sgx, cy = stgy - mt * sgy;
       for (int it = 0; it < options.iterations; ++it) {
-        float si = 0, sii = 0;
+        float si = 0, sii = 0, sgxi = 0, sgyi = 0;
+        k = 0;
         for (int v = -hw; v <= hw; ++v)
-          for (int u = -hw; u <= hw; ++u) {
+          for (int u = -hw; u <= hw; ++u, ++k) {
             const float q = bil(B, ax + ldx + static_cast<float>(u), ay + ldy + static_cast<float>(v));
             si += q;
             sii += q * q;
+            sgxi += GX[k] * q;
+            sgyi += GY[k] * q;
           }
         const float mi = si / npx;
         const float vi = std::fmax(sii / npx - mi * mi, 0.0f);
         const float gain = (vi > 1.0e-12f && vt > 1.0e-12f) ? std::sqrt(vt / vi) : 1.0f;
-        float bx = 0, by = 0;
-        for (int v = -hw; v <= hw; ++v)
-          for (int u = -hw; u <= hw; ++u) {
-            const float px = ax + static_cast<float>(u), py = ay + static_cast<float>(v);
-            const float t = bil(A, px, py);
-            const float gx = 0.5f * (bil(A, px + 1.0f, py) - bil(A, px - 1.0f, py));
-            const float gy = 0.5f * (bil(A, px, py + 1.0f) - bil(A, px, py - 1.0f));
-            const float q = bil(B, px + ldx, py + ldy);
-            const float e = (q - mi) * gain - (t - mt);
-            bx += gx * e;
-            by += gy * e;
-          }
+        const float bx = gain * (sgxi - mi * sgx) - cx;
+        const float by = gain * (sgyi - mi * sgy) - cy;
         const float ux = (hyy * bx - hxy * by) / det;
         const float uy = (hxx * by - hxy * bx) / det;
         ldx -= ux;
@@ -193,6 +196,7 @@ video::LkResult lkAffineReference(const cv::Mat& image, const std::vector<float>
       continue;
     }
     float H[36] = {};
+    float ssd[6] = {}, stsd[6] = {};
     float st = 0, stt = 0;
     for (int v = -hw; v <= hw; ++v)
       for (int u = -hw; u <= hw; ++u) {
@@ -201,8 +205,11 @@ video::LkResult lkAffineReference(const cv::Mat& image, const std::vector<float>
         const float gx = 0.5f * (P[c + 1] - P[c - 1]), gy = 0.5f * (P[c + side] - P[c - side]);
         const float xu = static_cast<float>(u) * inv_r, yv = static_cast<float>(v) * inv_r;
         const float sd[6] = {gx * xu, gx * yv, gy * xu, gy * yv, gx, gy};
-        for (int a = 0; a < 6; ++a)
+        for (int a = 0; a < 6; ++a) {
           for (int b = a; b < 6; ++b) H[a * 6 + b] += sd[a] * sd[b];
+          ssd[a] += sd[a];
+          stsd[a] += t * sd[a];
+        }
         st += t;
         stt += t * t;
       }
@@ -232,31 +239,27 @@ video::LkResult lkAffineReference(const cv::Mat& image, const std::vector<float>
     if (status == LkStatus::Tracked) {
       for (int it = 0; it < options.iterations; ++it) {
         float si = 0, sii = 0;
-        for (int v = -hw; v <= hw; ++v)
-          for (int u = -hw; u <= hw; ++u) {
-            const float q = warped(u, v);
-            si += q;
-            sii += q * q;
-          }
-        const float mi = si / npx;
-        const float vi = std::fmax(sii / npx - mi * mi, 0.0f);
-        const float gain = (vi > 1.0e-12f && vt > 1.0e-12f) ? std::sqrt(vt / vi) : 1.0f;
         float b[6] = {};
         for (int v = -hw; v <= hw; ++v)
           for (int u = -hw; u <= hw; ++u) {
             const int c = (v + hw + 1) * side + (u + hw + 1);
-            const float t = P[c];
             const float gx = 0.5f * (P[c + 1] - P[c - 1]), gy = 0.5f * (P[c + side] - P[c - side]);
             const float xu = static_cast<float>(u) * inv_r, yv = static_cast<float>(v) * inv_r;
             const float q = warped(u, v);
-            const float e = (q - mi) * gain - (t - mt);
-            b[0] += gx * xu * e;
-            b[1] += gx * yv * e;
-            b[2] += gy * xu * e;
-            b[3] += gy * yv * e;
-            b[4] += gx * e;
-            b[5] += gy * e;
+            si += q;
+            sii += q * q;
+            const float gxq = gx * q, gyq = gy * q;
+            b[0] += gxq * xu;
+            b[1] += gxq * yv;
+            b[2] += gyq * xu;
+            b[3] += gyq * yv;
+            b[4] += gxq;
+            b[5] += gyq;
           }
+        const float mi = si / npx;
+        const float vi = std::fmax(sii / npx - mi * mi, 0.0f);
+        const float gain = (vi > 1.0e-12f && vt > 1.0e-12f) ? std::sqrt(vt / vi) : 1.0f;
+        for (int a = 0; a < 6; ++a) b[a] = gain * (b[a] - mi * ssd[a]) - (stsd[a] - mt * ssd[a]);
         for (int j = 0; j < 6; ++j) {
           float x = b[j];
           for (int k = 0; k < j; ++k) x -= H[j * 6 + k] * b[k];
