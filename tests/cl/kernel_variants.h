@@ -50,6 +50,7 @@ inline std::vector<KernelVariants> kernelVariants() {
       {"synth/pixel", pixel},
       {"synth/quilt", {{}}},
       {"synth/vote", each("CH", {"1", "2", "3", "4"})},
+      {"video/track", {{}}},
   };
 }
 
