@@ -1,7 +1,7 @@
 // Point tracking (lib/video/track.h) on the synthetic exact-warp sequence of
 // tests/video/synthetic_sequence.h (textures/skimage_gravel.png, 101 frames, noise sigma 1):
 // drift after 100 frames and time per frame for the retex tracker (with the DIS-medium
-// initialisation and LK alone), its C++ twin, chained OpenCV PyrLK (21x21, 4 levels) and
+// initialisation, LK alone, and without the affine reference stage), its C++ twin, chained OpenCV PyrLK (21x21, 4 levels) and
 // chained DIS-medium fields, 1000 points (a 40x25 grid). `--sizes` is the frame width
 // (height = 3/4 of it; widths above 1280 are skipped).
 //   retex-bench --filter video_track --sizes 640 --twin-reps 1
@@ -98,6 +98,11 @@ nlohmann::json runTrack(cl::Context& ctx, int width, const BenchConfig& cfg) {
   video::TrackOptions lk_only;
   lk_only.flow = {};
   const Drift d_lk = retex(lk_only, &ms_lk);
+  // Without the affine reference stage: chained translation LK (flow init), as PyrLK chains.
+  video::TrackOptions chained;
+  chained.affine_reference = false;
+  double ms_chained = 0;
+  const Drift d_chained = retex(chained, &ms_chained);
   // The twin (with the flow initialisation) on the first 10 steps.
   double twin_ms = 0;
   if (cfg.twin_reps > 0) {
@@ -129,6 +134,7 @@ nlohmann::json runTrack(cl::Context& ctx, int width, const BenchConfig& cfg) {
   };
   put("retex_dis_init", d_flow, ms_flow);
   put("retex_lk_only", d_lk, ms_lk);
+  put("retex_no_affine_reference", d_chained, ms_chained);
   put("opencv_pyrlk_chained", d_pyr, pyr_ms);
   put("opencv_dis_medium_chained", d_dis, dis_ms);
   j["note"] = "kernel_ms = retex ms per frame (DIS init included, wall); twin_ms = twin ms per frame (first 10 "
