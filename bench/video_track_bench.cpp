@@ -3,7 +3,9 @@
 // drift after 100 frames and time per frame for the retex tracker (with the DIS-medium
 // initialisation, LK alone, and without the affine reference stage), its C++ twin, chained OpenCV PyrLK (21x21, 4 levels) and
 // chained DIS-medium fields, 1000 points (a 40x25 grid). `--sizes` is the frame width
-// (height = 3/4 of it; widths above 1280 are skipped).
+// (height = 3/4 of it; widths above 1280 are skipped). Motion scales with the width: about
+// 2-8 px per frame at 640x480; video_track_fast: the same path 3x faster (about 6-24 px per frame
+// at 640x480), where the flow initialisation matters.
 //   retex-bench --filter video_track --sizes 640 --twin-reps 1
 #include <chrono>
 #include <filesystem>
@@ -32,7 +34,7 @@ double wallMs(const std::function<void()>& fn) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-nlohmann::json runTrack(cl::Context& ctx, int width, const BenchConfig& cfg) {
+nlohmann::json runTrack(cl::Context& ctx, int width, const BenchConfig& cfg, double speed, const char* name) {
   if (width > 1280) return nullptr;
   const fs::path tex_path = dataDir() / "textures" / "skimage_gravel.png";
   const cv::Mat tex = cv::imread(tex_path.string(), cv::IMREAD_GRAYSCALE);
@@ -41,7 +43,7 @@ nlohmann::json runTrack(cl::Context& ctx, int width, const BenchConfig& cfg) {
     return nullptr;
   }
   const int F = 101, height = width * 3 / 4;
-  const auto seq = test::makeSyntheticSequence(tex, {width, height}, F, 1.0, 7);
+  const auto seq = test::makeSyntheticSequence(tex, {width, height}, F, 1.0, 7, speed);
   const auto grid = test::gridPoints(seq.size, 40, 25, 40.0f * width / 640.0f);
   std::vector<bool> inside(grid.size(), true);
   std::vector<cv::Point2d> truth(grid.size());
@@ -120,13 +122,14 @@ nlohmann::json runTrack(cl::Context& ctx, int width, const BenchConfig& cfg) {
   const double dis_ms = wallMs([&] { dis = test::chainDIS(seq.frames, grid); }) / (F - 1);
   const Drift d_pyr = drift(pyr.back(), pyr_lost);
   const Drift d_dis = drift(dis.back(), std::vector<bool>(grid.size(), false));
-  nlohmann::json j = record("video_track", width, height, 1, ctx, ms_flow, cfg.twin_reps > 0 ? twin_ms : 0,
+  nlohmann::json j = record(name, width, height, 1, ctx, ms_flow, cfg.twin_reps > 0 ? twin_ms : 0,
                             pyr_ms, 0);
   if (cfg.twin_reps == 0) {
     j["twin_ms"] = nullptr;
     j["twin_over_kernel"] = nullptr;
   }
   j["frames"] = F;
+  j["speed"] = speed;
   j["points"] = grid.size();
   j["points_inside"] = n_inside;
   auto put = [&](const char* key, const Drift& d, double ms) {
@@ -144,6 +147,11 @@ nlohmann::json runTrack(cl::Context& ctx, int width, const BenchConfig& cfg) {
 
 }  // namespace
 
-std::vector<Case> videoTrackCases() { return {{"video_track", runTrack}}; }
+std::vector<Case> videoTrackCases() {
+  return {{"video_track", [](cl::Context& c, int n, const BenchConfig& cfg) { return runTrack(c, n, cfg, 1.0, "video_track"); }},
+          // The same deformation path 3x faster.
+          {"video_track_fast",
+           [](cl::Context& c, int n, const BenchConfig& cfg) { return runTrack(c, n, cfg, 3.0, "video_track_fast"); }}};
+}
 
 }  // namespace retex::bench

@@ -5,7 +5,8 @@
 // (bilinear, in double), G_t = rotation about the frame centre + translation + a
 // low-frequency sinusoidal bend, all changing with t; then Gaussian noise and rounding to
 // 8 bits. The texture point seen at p in frame t0 is at G_t^-1(G_t0(p)) in frame t
-// (solved by Newton's method): the true track. Per-frame motion is about 1-4 px.
+// (solved by Newton's method): the true track. Per-frame motion is about 1-4 px at 320x240
+// (amplitudes scale with the width; `speed` multiplies it).
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -21,10 +22,11 @@ struct SyntheticSequence {
   cv::Size size;                 // frame size
   std::vector<cv::Mat> frames;   // CV_8UC1
   double scale = 1.0;            // motion amplitudes scale with the frame width / 320
+  double speed = 1.0;            // time runs this much faster (per-frame motion x speed)
 
   // G_t(x): texture coordinates seen at frame pixel x in frame t.
   cv::Point2d texCoord(int t, cv::Point2d x) const {
-    const double pi = 3.14159265358979323846, td = t;
+    const double pi = 3.14159265358979323846, td = t * speed;
     const double cx = 0.5 * (size.width - 1), cy = 0.5 * (size.height - 1);
     const double th = 0.12 * std::sin(2 * pi * td / 90.0);
     const double tx = scale * 50.0 * std::sin(2 * pi * td / 110.0), ty = scale * 35.0 * std::sin(2 * pi * td / 75.0 + 0.7);
@@ -78,8 +80,9 @@ struct SyntheticSequence {
 };
 
 // `texture`: any 8-bit image (converted to grey, lightly smoothed against aliasing).
+// `speed` > 1 compresses time: the same deformation path, speed times the motion per frame.
 inline SyntheticSequence makeSyntheticSequence(const cv::Mat& texture, cv::Size size, int frames,
-                                               double noise_sigma = 1.0, std::uint64_t seed = 1) {
+                                               double noise_sigma = 1.0, std::uint64_t seed = 1, double speed = 1.0) {
   SyntheticSequence s;
   cv::Mat g = texture;
   if (g.channels() == 3) cv::cvtColor(g, g, cv::COLOR_BGR2GRAY);
@@ -88,6 +91,7 @@ inline SyntheticSequence makeSyntheticSequence(const cv::Mat& texture, cv::Size 
   cv::GaussianBlur(s.texture, s.texture, {0, 0}, 0.7);
   s.size = size;
   s.scale = size.width / 320.0;
+  s.speed = speed;
   cv::RNG rng(seed);
   for (int t = 0; t < frames; ++t) s.frames.push_back(s.render(t, noise_sigma, rng));
   return s;
