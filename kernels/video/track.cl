@@ -16,7 +16,7 @@
 
 // Largest patch half-size the kernels hold (private arrays); TrackOptions::check enforces it.
 #define TRACK_MAX_HALF_WIN 12
-#define TRACK_MAX_PATCH ((2 * TRACK_MAX_HALF_WIN + 1) * (2 * TRACK_MAX_HALF_WIN + 1))
+#define TRACK_MAX_GRID ((2 * TRACK_MAX_HALF_WIN + 3) * (2 * TRACK_MAX_HALF_WIN + 3))
 
 #define ST_OK 0
 #define ST_OUT 1
@@ -60,7 +60,10 @@ __kernel void lk_translation(__global const float* pyr_a, __global const float* 
   }
   float dx = gx0 - fx, dy = gy0 - fy;  // level-0 displacement
   int status = ST_OK;
-  float GX[TRACK_MAX_PATCH], GY[TRACK_MAX_PATCH];  // template gradients of the current level
+  // Template of the current level on the grid u in [-r-1, r+1]^2 (one bilinear sample each;
+  // gradients are central differences on it).
+  float TT[TRACK_MAX_GRID];
+  const int side = 2 * half_win + 3;
   for (int l = levels - 1; l >= 0; --l) {
     const float s = 1.0f / (float)(1 << l);
     __global const float* A = pyr_a + info[3 * l];
@@ -70,15 +73,15 @@ __kernel void lk_translation(__global const float* pyr_a, __global const float* 
     float ldx = dx * s, ldy = dy * s;
     float hxx = 0.0f, hxy = 0.0f, hyy = 0.0f, st = 0.0f, stt = 0.0f;
     float sgx = 0.0f, sgy = 0.0f, stgx = 0.0f, stgy = 0.0f;
-    int k = 0;
+    for (int v = 0; v < side; ++v)
+      for (int u = 0; u < side; ++u)
+        TT[v * side + u] = bil(A, w, h, ax + (float)(u - half_win - 1), ay + (float)(v - half_win - 1));
     for (int v = -half_win; v <= half_win; ++v)
-      for (int u = -half_win; u <= half_win; ++u, ++k) {
-        const float px = ax + (float)u, py = ay + (float)v;
-        const float t = bil(A, w, h, px, py);
-        const float gx = 0.5f * (bil(A, w, h, px + 1.0f, py) - bil(A, w, h, px - 1.0f, py));
-        const float gy = 0.5f * (bil(A, w, h, px, py + 1.0f) - bil(A, w, h, px, py - 1.0f));
-        GX[k] = gx;
-        GY[k] = gy;
+      for (int u = -half_win; u <= half_win; ++u) {
+        const int c = (v + half_win + 1) * side + (u + half_win + 1);
+        const float t = TT[c];
+        const float gx = 0.5f * (TT[c + 1] - TT[c - 1]);
+        const float gy = 0.5f * (TT[c + side] - TT[c - side]);
         hxx += gx * gx;
         hxy += gx * gy;
         hyy += gy * gy;
@@ -103,14 +106,14 @@ __kernel void lk_translation(__global const float* pyr_a, __global const float* 
     for (int it = 0; it < iterations; ++it) {
       // One pass: with e = (q - mi) gain - (t - mt), sum g e = gain (sum g q - mi sum g) - c.
       float si = 0.0f, sii = 0.0f, sgxi = 0.0f, sgyi = 0.0f;
-      k = 0;
       for (int v = -half_win; v <= half_win; ++v)
-        for (int u = -half_win; u <= half_win; ++u, ++k) {
+        for (int u = -half_win; u <= half_win; ++u) {
+          const int c = (v + half_win + 1) * side + (u + half_win + 1);
           const float q = bil(B, w, h, ax + ldx + (float)u, ay + ldy + (float)v);
           si += q;
           sii += q * q;
-          sgxi += GX[k] * q;
-          sgyi += GY[k] * q;
+          sgxi += 0.5f * (TT[c + 1] - TT[c - 1]) * q;
+          sgyi += 0.5f * (TT[c + side] - TT[c - side]) * q;
         }
       const float mi = si / npx;
       const float vi = fmax(sii / npx - mi * mi, 0.0f);
@@ -132,13 +135,13 @@ __kernel void lk_translation(__global const float* pyr_a, __global const float* 
     if (status == ST_DIVERGED) break;
   }
   const float rx = fx + dx, ry = fy + dy;
-  // NCC of the level-0 patches.
+  // NCC of the level-0 patches (TT holds level 0: the loop ends there unless it diverged).
   float ncc = 0.0f;
   if (status != ST_DIVERGED) {
     float st = 0.0f, si = 0.0f, stt = 0.0f, sii = 0.0f, sti = 0.0f;
     for (int v = -half_win; v <= half_win; ++v)
       for (int u = -half_win; u <= half_win; ++u) {
-        const float t = bil(pyr_a, w0, h0, fx + (float)u, fy + (float)v);
+        const float t = TT[(v + half_win + 1) * side + (u + half_win + 1)];  // level 0's template
         const float q = bil(pyr_b, w0, h0, rx + (float)u, ry + (float)v);
         st += t;
         si += q;

@@ -61,7 +61,8 @@ video::LkResult lkTranslation(const std::vector<cv::Mat>& pa, const std::vector<
   res.status.resize(n);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const Img a0 = view(pa[0]), b0 = view(pb[0]);
-  std::vector<float> GX(static_cast<size_t>(npx)), GY(static_cast<size_t>(npx));  // template gradients of a level
+  const int side = 2 * hw + 3;
+  std::vector<float> TT(static_cast<size_t>(side) * side);  // template of a level on the grid [-r-1, r+1]^2
   for (size_t i = 0; i < n; ++i) {
     const float fx = from[i].x, fy = from[i].y, gx0 = guess[i].x, gy0 = guess[i].y;
     if (!finiteAll({fx, fy, gx0, gy0}) || std::fabs(gx0) > 1.0e6f || std::fabs(gy0) > 1.0e6f ||
@@ -81,15 +82,15 @@ video::LkResult lkTranslation(const std::vector<cv::Mat>& pa, const std::vector<
       float ldx = dx * s, ldy = dy * s;
       float hxx = 0, hxy = 0, hyy = 0, st = 0, stt = 0;
       float sgx = 0, sgy = 0, stgx = 0, stgy = 0;
-      int k = 0;
+      for (int v = 0; v < side; ++v)
+        for (int u = 0; u < side; ++u)
+          TT[v * side + u] = bil(A, ax + static_cast<float>(u - hw - 1), ay + static_cast<float>(v - hw - 1));
       for (int v = -hw; v <= hw; ++v)
-        for (int u = -hw; u <= hw; ++u, ++k) {
-          const float px = ax + static_cast<float>(u), py = ay + static_cast<float>(v);
-          const float t = bil(A, px, py);
-          const float gx = 0.5f * (bil(A, px + 1.0f, py) - bil(A, px - 1.0f, py));
-          const float gy = 0.5f * (bil(A, px, py + 1.0f) - bil(A, px, py - 1.0f));
-          GX[k] = gx;
-          GY[k] = gy;
+        for (int u = -hw; u <= hw; ++u) {
+          const int c = (v + hw + 1) * side + (u + hw + 1);
+          const float t = TT[c];
+          const float gx = 0.5f * (TT[c + 1] - TT[c - 1]);
+          const float gy = 0.5f * (TT[c + side] - TT[c - side]);
           hxx += gx * gx;
           hxy += gx * gy;
           hyy += gy * gy;
@@ -112,14 +113,14 @@ video::LkResult lkTranslation(const std::vector<cv::Mat>& pa, const std::vector<
       const float cx = stgx - mt * sgx, cy = stgy - mt * sgy;
       for (int it = 0; it < options.iterations; ++it) {
         float si = 0, sii = 0, sgxi = 0, sgyi = 0;
-        k = 0;
         for (int v = -hw; v <= hw; ++v)
-          for (int u = -hw; u <= hw; ++u, ++k) {
+          for (int u = -hw; u <= hw; ++u) {
+            const int c = (v + hw + 1) * side + (u + hw + 1);
             const float q = bil(B, ax + ldx + static_cast<float>(u), ay + ldy + static_cast<float>(v));
             si += q;
             sii += q * q;
-            sgxi += GX[k] * q;
-            sgyi += GY[k] * q;
+            sgxi += 0.5f * (TT[c + 1] - TT[c - 1]) * q;
+            sgyi += 0.5f * (TT[c + side] - TT[c - side]) * q;
           }
         const float mi = si / npx;
         const float vi = std::fmax(sii / npx - mi * mi, 0.0f);
@@ -147,7 +148,7 @@ video::LkResult lkTranslation(const std::vector<cv::Mat>& pa, const std::vector<
       float st = 0, si = 0, stt = 0, sii = 0, sti = 0;
       for (int v = -hw; v <= hw; ++v)
         for (int u = -hw; u <= hw; ++u) {
-          const float t = bil(a0, fx + static_cast<float>(u), fy + static_cast<float>(v));
+          const float t = TT[(v + hw + 1) * side + (u + hw + 1)];  // level 0's template
           const float q = bil(b0, rx + static_cast<float>(u), ry + static_cast<float>(v));
           st += t;
           si += q;
