@@ -414,4 +414,58 @@ TEST_CASE("drift after 100 frames is below chained PyrLK and chained DIS", "[vid
   CHECK(lost_lk <= n_inside / 20);
 }
 
+TEST_CASE("under fast motion the flow initialisation keeps points that LK alone loses", "[video][data]") {
+  auto tex = loadGravel();
+  if (!tex) {
+    WARN("SKIPPED: shared data not found (textures/skimage_gravel.png); set RETEX_DATA_DIR or place ../shared/data");
+    return;
+  }
+  auto& ctx = testContext();
+  const int F = 11;
+  const auto seq = makeSyntheticSequence(*tex, {320, 240}, F, 1.0, 5, 6.0);  // ~6-24 px per frame
+  std::vector<TrackedPoint> pts;
+  const auto grid = gridPoints(seq.size, 6, 4, 70.0f);
+  for (size_t i = 0; i < grid.size(); ++i) pts.push_back({int(i), grid[i]});
+  double max_motion = 0;
+  for (int t = 1; t < F; ++t)
+    max_motion = std::max(max_motion, cv::norm(seq.truePosition(t, grid[0]) - seq.truePosition(t - 1, grid[0])));
+  std::vector<bool> inside(grid.size(), true);  // true track >= 8 px inside in every frame
+  int n_inside = 0;
+  for (size_t i = 0; i < grid.size(); ++i) {
+    for (int t = 0; t < F; ++t) {
+      const cv::Point2d p = seq.truePosition(t, grid[i]);
+      if (p.x < 8 || p.y < 8 || p.x > seq.size.width - 9 || p.y > seq.size.height - 9) inside[i] = false;
+    }
+    n_inside += inside[i];
+  }
+  REQUIRE(n_inside >= 12);
+  auto run = [&](const TrackOptions& o, int* valid, double* err) {
+    const auto tracks = video::trackPoints(ctx, seq.frames, pts, 0, o);
+    *valid = 0;
+    *err = 0;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const auto& s = tracks.samples[F - 1][i];
+      if (!s.valid || !inside[i]) continue;
+      ++*valid;
+      *err += cv::norm(cv::Point2d(s.pos) - seq.truePosition(F - 1, grid[i]));
+    }
+    *err = *valid ? *err / *valid : 0;
+  };
+  int v_flow = 0, v_lk = 0;
+  double e_flow = 0, e_lk = 0;
+  run(TrackOptions{}, &v_flow, &e_flow);
+  TrackOptions lk;
+  lk.flow = {};
+  run(lk, &v_lk, &e_lk);
+  std::printf("fast motion (max %.1f px/frame), 10 frames, %d points inside: with DIS init %d tracked, %.3f px; "
+              "LK alone %d tracked, %.3f px\n", max_motion, n_inside, v_flow, e_flow, v_lk, e_lk);
+  CAPTURE(max_motion, n_inside, v_flow, e_flow, v_lk, e_lk);
+  // Near the bottom edge DIS misses some 20 px steps (content entering the frame); those
+  // points are lost (confidence 0), not reported wrong: the tracked ones stay accurate.
+  CHECK(v_flow >= n_inside * 3 / 4);
+  CHECK(e_flow < 0.2);
+  CHECK(v_lk < v_flow / 2);  // lost, not wrong: whatever LK alone still reports is accurate
+  if (v_lk > 0) CHECK(e_lk < 0.5);
+}
+
 }  // namespace retex::test
