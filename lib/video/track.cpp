@@ -429,6 +429,17 @@ void PointTracker::step(const cv::Mat& next_frame, std::vector<TrackedPoint>& po
 // ---------------------------------------------------------------------------------------
 // Whole sequences
 
+std::vector<TrackedPoint> trackedPoints(const io::PointSet& set) {
+  RETEX_CHECK(set.ids.size() == set.points.size(), "point set: {} ids for {} points", set.ids.size(),
+              set.points.size());
+  std::vector<TrackedPoint> out(set.points.size());
+  for (size_t i = 0; i < out.size(); ++i) {
+    out[i].id = set.ids[i];
+    out[i].pos = set.points[i];
+  }
+  return out;
+}
+
 namespace {
 
 template <typename MakeTracker>

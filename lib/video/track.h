@@ -128,6 +128,9 @@ class PointTracker {
   std::unique_ptr<Impl> impl_;
 };
 
+// The points of a points.json (io::readPoints): ids kept, all valid.
+std::vector<TrackedPoint> trackedPoints(const io::PointSet& set);
+
 // Per frame, per point: position, confidence, valid flag (see io/points_json.h).
 using Tracks = io::Tracks;
 

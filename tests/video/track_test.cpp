@@ -323,6 +323,18 @@ TEST_CASE("trackPoints forward and backward from a key frame in the middle", "[v
     CHECK(sum / std::max(n, 1) < 0.2);
   }
   CHECK(tracks.samples[key][0].pos == pts[0].pos);
+  // tracks.json of the result: lost samples are null, the key frame's entry is the input.
+  const auto back = io::parseTracks(io::tracksToJson(tracks), "tracks.json");
+  CHECK(back.ids == tracks.ids);
+  CHECK(back.samples[key][3].pos == pts[3].pos);
+  // points.json -> tracked points (ids kept).
+  const auto set = io::parsePoints(R"({"points": [{"id": 5, "x": 60, "y": 70}, {"x": 100, "y": 80}]})", "p.json");
+  const auto from_json = video::trackedPoints(set);
+  REQUIRE(from_json.size() == 2);
+  CHECK(from_json[0].id == 5);
+  CHECK(from_json[1].id == 1);
+  CHECK(from_json[1].pos == cv::Point2f(100, 80));
+  CHECK(from_json[1].valid);
   // The twin gives the same tracks.
   const auto twin = ref::trackPoints(seq.frames, pts, key, {});
   double max_d = 0;
