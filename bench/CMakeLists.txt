@@ -18,4 +18,6 @@ target_link_libraries(retex-bench PRIVATE retex_vision retex_transfer)
 target_sources(retex-bench PRIVATE pixel_bench.cpp)
 # Dense optical flow (lib/video/flow): EPE and time against OpenCV's DIS, Farneback, VariationalRefinement.
 target_sources(retex-bench PRIVATE video_flow_bench.cpp)
+# Point tracking (lib/video/track): drift and time per frame vs chained PyrLK / DIS.
+target_sources(retex-bench PRIVATE video_track_bench.cpp)
 target_link_libraries(retex-bench PRIVATE retex_video)

@@ -1,5 +1,8 @@
-# lib/video: dense optical flow (flow*), point tracking (track*), trajectory smoothing (trajectory*).
-add_library(retex_video
-  flow.cpp flow_ref.cpp)
+# lib/video: optical flow, point tracking, trajectory smoothing (issue 21).
+add_library(retex_video)
 target_link_libraries(retex_video PUBLIC retex_imgproc retex_cl retex_io opencv_video)
 retex_warnings(retex_video)
+# Dense flow (video/flow.h): OpenCL variational refinement from DIS, forward-backward consistency; twins.
+target_sources(retex_video PRIVATE flow.cpp flow_ref.cpp)
+# Point tracking (video/track.h): translation + affine reference LK, twins.
+target_sources(retex_video PRIVATE track.cpp track_ref.cpp)

@@ -19,6 +19,7 @@
 #include "io/mesh.h"
 #include "io/mesh_io.h"
 #include "io/mtl.h"
+#include "io/points_json.h"
 
 namespace retex::fuzz {
 
@@ -65,6 +66,9 @@ inline void colmap(std::string_view bytes) {
 
 // A Middlebury .flo flow file through decodeFlo (the memory twin of readFlo).
 inline void flo(std::string_view bytes) { (void)io::decodeFlo(bytes, "fuzz-input.flo"); }
+// points.json as `retex track --points` reads it; tracks.json as parseTracks reads it.
+inline void pointsJson(std::string_view bytes) { (void)io::parsePoints(bytes, "fuzz-points.json"); }
+inline void tracksJson(std::string_view bytes) { (void)io::parseTracks(bytes, "fuzz-tracks.json"); }
 
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
@@ -77,6 +81,7 @@ inline constexpr Entry kEntries[] = {
     {"fuzz_mtl", mtl},
     {"fuzz_colmap", colmap},
     {"fuzz_flo", flo},
+    {"fuzz_points_json", pointsJson}, {"fuzz_tracks_json", tracksJson},
 };
 
 }  // namespace retex::fuzz
