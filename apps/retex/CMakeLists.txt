@@ -32,4 +32,6 @@ target_sources(retex PRIVATE cmd_transfer.cpp demo_transfer.cpp)
 target_link_libraries(retex PRIVATE retex_vision retex_transfer)
 # retex flow (dense optical flow, lib/video/flow; .flo / EXR output, lib/io/flo).
 target_sources(retex PRIVATE cmd_flow.cpp)
+# retex track (points through a video, lib/video/track; video I/O lib/io/video).
+target_sources(retex PRIVATE cmd_track.cpp)
 target_link_libraries(retex PRIVATE retex_video)

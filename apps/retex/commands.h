@@ -16,5 +16,6 @@ void addRetextureCommand(CLI::App& app);
 void addTransferCommand(CLI::App& app);
 void addPropagateCommand(CLI::App& app);
 void addFlowCommand(CLI::App& app);
+void addTrackCommand(CLI::App& app);
 
 }  // namespace retex::app

@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
   retex::app::addTransferCommand(app);
   retex::app::addPropagateCommand(app);
   retex::app::addFlowCommand(app);
+  retex::app::addTrackCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

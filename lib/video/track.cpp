@@ -48,6 +48,14 @@ FlowFunction disFlow(int preset) {
   };
 }
 
+FlowFunction retexFlow(cl::Context& ctx, const FlowOptions& options) {
+  options.check();
+  return [&ctx, options](const cv::Mat& prev, const cv::Mat& next) {
+    if (std::max(prev.cols, prev.rows) < 12) return cv::Mat(prev.size(), CV_32FC2, cv::Scalar(0, 0));
+    return flow(ctx, prev, next, options);
+  };
+}
+
 cv::Mat toGrey(const cv::Mat& frame) {
   RETEX_CHECK_INPUT(!frame.empty(), "frame", "empty frame");
   const int ch = frame.channels();

@@ -25,6 +25,7 @@
 #include "cl/buffer.h"
 #include "cl/context.h"
 #include "io/points_json.h"
+#include "video/flow.h"
 
 namespace retex::video {
 
@@ -32,6 +33,9 @@ namespace retex::video {
 using FlowFunction = std::function<cv::Mat(const cv::Mat& prev, const cv::Mat& next)>;
 // OpenCV's DIS optical flow with a preset (cv::DISOpticalFlow::PRESET_*; default MEDIUM).
 FlowFunction disFlow(int preset = 2);
+// The project's own flow (video::flow, OpenCL variational refinement from DIS fast) on `ctx`,
+// which must outlive the function. On frames under 12 pixels a side the field is zero.
+FlowFunction retexFlow(cl::Context& ctx, const FlowOptions& options = {});
 
 // Outcome of one alignment of one point (the kernels' status codes).
 enum class LkStatus { Tracked = 0, Outside = 1, Flat = 2, Diverged = 3 };
