@@ -26,6 +26,9 @@ PACKAGES=(
   # PNG / JPEG / TIFF I/O directly (lib/io/codecs.cpp) instead of through OpenCV's imgcodecs,
   # whose GDAL dependency loads ~140 shared libraries (~0.1 s in every retex process).
   libpng-dev libjpeg62-turbo-dev libtiff-dev
+  # Video files (lib/io/video_ffmpeg.cpp, the dlopen()ed module retex_video_ffmpeg): demuxing,
+  # decoding, H.264 encoding (libavcodec's libx264) and pixel conversion.
+  libavformat-dev libavcodec-dev libswscale-dev libavutil-dev
 )
 
 missing=()

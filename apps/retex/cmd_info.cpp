@@ -17,6 +17,7 @@
 #include "io/exr.h"
 #include "io/image.h"
 #include "io/mesh_io.h"
+#include "io/video.h"
 
 namespace retex::app {
 
@@ -112,10 +113,23 @@ nlohmann::json meshInfo(const fs::path& path) {
                     {"corners_without_uv", s.corners_without_uv}}}};
 }
 
+// A video file or a folder of frames (io/video.h): size, frame count, rate, codec.
+nlohmann::json videoInfo(const fs::path& path) {
+  const auto source = io::openFrameSource(path);
+  const io::VideoInfo& v = source->info();
+  return {{"file", path.string()},  {"kind", "video"},        {"format", v.format},
+          {"width", v.width},       {"height", v.height},     {"frame_count", v.frame_count},
+          {"fps", v.fps},           {"codec", v.codec},       {"pix_fmt", v.pix_fmt},
+          {"duration_s", v.duration_s}};
+}
+
 nlohmann::json fileInfo(const fs::path& path) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec) || io::isVideoExtension(path)) return videoInfo(path);
   if (io::isImageExtension(path)) return imageInfo(path);
   if (io::isMeshExtension(path)) return meshInfo(path);
-  throw InvalidInput(fmt::format("unsupported file type '{}' (images: .png .jpg .tif .exr; meshes: .obj .ply .off)",
+  throw InvalidInput(fmt::format("unsupported file type '{}' (images: .png .jpg .tif .exr; meshes: .obj .ply .off; "
+                                 "videos: .mp4 .mov .mkv .avi ... or a folder of frames)",
                                  path.extension().string()),
                      path.string());
 }
@@ -132,6 +146,13 @@ void printInfo(const nlohmann::json& j) {
       if (c["non_finite"].get<size_t>() > 0) fmt::print("  ({} non-finite)", c["non_finite"].get<size_t>());
       fmt::print("\n");
     }
+    return;
+  }
+  if (j["kind"] == "video") {
+    fmt::print("  {} x {}, {} frames at {:.6g} fps ({:.6g} s), {} {} ({})\n", j["width"].get<int>(),
+               j["height"].get<int>(), j["frame_count"].get<int>(), j["fps"].get<double>(),
+               j["duration_s"].get<double>(), j["codec"].get<std::string>(), j["pix_fmt"].get<std::string>(),
+               j["format"].get<std::string>());
     return;
   }
   fmt::print("  {} vertices, {} faces, {} parts; UVs {}, normals {}\n", j["vertices"].get<size_t>(),
@@ -162,10 +183,14 @@ void printInfo(const nlohmann::json& j) {
 void addInfoCommand(CLI::App& app) {
   auto flags = std::make_shared<CommonFlags>();
   auto files = std::make_shared<std::vector<std::string>>();
-  CLI::App* cmd = app.add_subcommand("info", "Describe image and mesh files (size, channels, parts, bounds, ...)")
-                      ->footer("Example:\n  retex info photo.png normals.exr chair.obj\n  retex info chair.obj --json");
+  CLI::App* cmd = app.add_subcommand("info", "Describe image, mesh and video files (size, channels, parts, bounds, frames, ...)")
+                      ->footer("Example:\n  retex info photo.png normals.exr chair.obj\n  retex info chair.obj --json\n"
+                               "  retex info clip.mp4 frames_dir/");
   addCommonFlags(cmd, *flags);
-  cmd->add_option("files", *files, "Images (.png .jpg .tif .exr) or meshes (.obj .ply .off)")->required();
+  cmd->add_option("files", *files,
+                 "Images (.png .jpg .tif .exr), meshes (.obj .ply .off), videos (.mp4 .mov .mkv .avi ...) or "
+                 "folders of numbered frames")
+      ->required();
   cmd->callback([flags, files] {
     applyCommonFlags(*flags);
     nlohmann::json all = nlohmann::json::array();

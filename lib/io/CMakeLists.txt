@@ -13,10 +13,36 @@ add_library(retex_io
   off.cpp
   obj_export.cpp
   mtl.cpp
-  gltf_export.cpp)
+  gltf_export.cpp
+  video.cpp)
 target_include_directories(retex_io PUBLIC ${PROJECT_SOURCE_DIR}/lib ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(retex_io
-  PUBLIC retex_core ${OpenCV_LIBS} OpenMeshCore
-  PRIVATE OpenEXR::OpenEXR TinyGLTF::TinyGLTF PNG::PNG JPEG::JPEG TIFF::TIFF)
+  PUBLIC retex_core opencv_core opencv_imgproc OpenMeshCore
+  PRIVATE OpenEXR::OpenEXR TinyGLTF::TinyGLTF PNG::PNG JPEG::JPEG TIFF::TIFF ${CMAKE_DL_LIBS})
+# Only the OpenCV modules io uses: ${OpenCV_LIBS} (every component the project finds) put
+# libopencv_videoio -- and through it FFmpeg's ~134 libraries -- into every retex process.
 target_compile_definitions(retex_io PUBLIC _USE_MATH_DEFINES)
 retex_warnings(retex_io)
+
+# Video files through FFmpeg (libavformat/libavcodec/libswscale/libavutil) in a separate shared
+# MODULE that video.cpp dlopen()s on the first video file: linking FFmpeg into retex_io would
+# load its ~134 shared libraries into every retex process (docs/video.md "Video I/O").
+# Written next to the retex executable; video.cpp also knows this build path.
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(RETEX_FFMPEG QUIET IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
+endif()
+retex_require(RETEX_FFMPEG_FOUND "FFmpeg libraries (libavformat libavcodec libswscale libavutil)"
+              "libavformat-dev libavcodec-dev libswscale-dev libavutil-dev pkg-config")
+add_library(retex_video_ffmpeg MODULE video_ffmpeg.cpp)
+target_include_directories(retex_video_ffmpeg PRIVATE ${PROJECT_SOURCE_DIR}/lib)
+target_link_libraries(retex_video_ffmpeg PRIVATE PkgConfig::RETEX_FFMPEG)
+set_target_properties(retex_video_ffmpeg PROPERTIES
+  PREFIX "" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+  LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/apps/retex)
+retex_warnings(retex_video_ffmpeg)
+# Only video.cpp gets the path (a target-wide definition would change every io file's flags).
+set_source_files_properties(video.cpp PROPERTIES
+  COMPILE_DEFINITIONS "RETEX_VIDEO_MODULE_BUILD_PATH=\"$<TARGET_FILE:retex_video_ffmpeg>\"")
+# Whatever links retex_io can open videos: build the module with it.
+add_dependencies(retex_io retex_video_ffmpeg)

@@ -2,7 +2,7 @@ add_library(retex_synth
   patchmatch.cpp patchmatch_ref.cpp
   quilt.cpp quilt_ref.cpp
   metrics.cpp)
-target_link_libraries(retex_synth PUBLIC retex_imgproc)
+target_link_libraries(retex_synth PUBLIC retex_imgproc opencv_photo)  # photo: inpaint.cpp (cv::inpaint)
 retex_warnings(retex_synth)
 # The twin reproduces the kernels' float sums exactly: no fused multiply-add.
 set_source_files_properties(patchmatch_ref.cpp quilt_ref.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

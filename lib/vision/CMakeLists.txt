@@ -4,5 +4,5 @@
 add_library(retex_vision
   object_mask.cpp
   view.cpp)
-target_link_libraries(retex_vision PUBLIC retex_geom opencv_imgproc opencv_objdetect)
+target_link_libraries(retex_vision PUBLIC retex_geom opencv_imgproc opencv_objdetect opencv_calib3d)  # calib3d: view.cpp
 retex_warnings(retex_vision)

@@ -36,3 +36,6 @@ retex_add_test(NAME cli_docs_tests SOURCES docs_test.cpp LIBS retex_transfer)
 target_include_directories(cli_docs_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/transfer
                            ${PROJECT_SOURCE_DIR}/tests/pipelines/retexture)
 add_dependencies(cli_docs_tests retex)
+# Issue 21: `retex info` on videos and frame folders, the FFmpeg module missing.
+retex_add_test(NAME cli_video_tests SOURCES video_info_test.cpp LIBS retex_io)
+add_dependencies(cli_video_tests retex)

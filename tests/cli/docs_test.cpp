@@ -209,7 +209,9 @@ TEST_CASE("every --json output has exactly the keys docs/cli.md lists", "[cli][d
   KeyChecker keys;
 
   keys.check("devices", runJson(dir, "devices"));
-  keys.check("info", runJson(dir, "info ex.png cube.obj"));
+  fs::create_directories(dir / "frames");  // a frame folder: the video keys of info
+  io::writeImage(dir / "frames" / "f_0.png", ex);
+  keys.check("info", runJson(dir, "info ex.png cube.obj frames"));
   keys.check("convert", runJson(dir, "convert ex.png c.png"));
   keys.check("convert", runJson(dir, "convert cube.obj c.ply"));
   keys.check("convert", runJson(dir, "convert cube.obj c.glb"));

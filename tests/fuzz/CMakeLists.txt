@@ -2,7 +2,8 @@
 # The top-level CMakeLists compiles every retex library with
 # -fsanitize=fuzzer-no-link,address,undefined when RETEX_FUZZ is on; these executables add
 # libFuzzer's main. Each runs one entry of fuzz_entries.h.
-set(RETEX_FUZZ_TARGETS fuzz_image fuzz_exr fuzz_obj fuzz_ply fuzz_off fuzz_camera_json fuzz_mtl fuzz_colmap)
+set(RETEX_FUZZ_TARGETS fuzz_image fuzz_exr fuzz_obj fuzz_ply fuzz_off fuzz_camera_json fuzz_mtl fuzz_colmap
+  fuzz_video)
 foreach(target ${RETEX_FUZZ_TARGETS})
   add_executable(${target} fuzz_main.cpp)
   target_compile_definitions(${target} PRIVATE RETEX_FUZZ_ENTRY="${target}")

@@ -18,6 +18,7 @@
 #include "io/mesh.h"
 #include "io/mesh_io.h"
 #include "io/mtl.h"
+#include "io/video.h"
 
 namespace retex::fuzz {
 
@@ -62,6 +63,18 @@ inline void colmap(std::string_view bytes) {
   for (size_t i = 0; i < images.size() && i < 16; ++i) (void)geom::colmapCamera(cameras, images[i], "fuzz-cameras.txt");
 }
 
+// A video file's bytes as openFrameSource reads a file (the FFmpeg module, found as retex
+// finds it): open (probe, demux every packet, open the decoder), read up to 8 frames, seek to
+// the middle frame and read it.
+inline void video(std::string_view bytes) {
+  auto src = io::openVideoMemory(bytes, "fuzz-input.mp4");
+  cv::Mat frame;
+  for (int i = 0; i < 8 && src->read(frame); ++i) {
+  }
+  src->seek(src->info().frame_count / 2);
+  (void)src->read(frame);
+}
+
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
   void (*run)(std::string_view bytes);
@@ -72,6 +85,7 @@ inline constexpr Entry kEntries[] = {
     {"fuzz_ply", ply},     {"fuzz_off", off}, {"fuzz_camera_json", cameraJson},
     {"fuzz_mtl", mtl},
     {"fuzz_colmap", colmap},
+    {"fuzz_video", video},
 };
 
 }  // namespace retex::fuzz

@@ -10,7 +10,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 build="$1" seconds="$2" work="$3"
 shift 3
 targets=("$@")
-((${#targets[@]})) || targets=(fuzz_image fuzz_exr fuzz_obj fuzz_ply fuzz_off fuzz_camera_json fuzz_mtl fuzz_colmap)
+((${#targets[@]})) || targets=(fuzz_image fuzz_exr fuzz_obj fuzz_ply fuzz_off fuzz_camera_json fuzz_mtl fuzz_colmap fuzz_video)
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
 status=0
 for t in "${targets[@]}"; do

@@ -6,4 +6,4 @@ retex_add_test(NAME geom_uv_tests SOURCES uv_test.cpp LIBS retex_geom)
 # Shading basis and textured rendering / export round trips (lib/geom/shading, textured).
 retex_add_test(NAME geom_shade_tests SOURCES shading_test.cpp textured_test.cpp LIBS retex_geom TinyGLTF::TinyGLTF)
 # COLMAP text models as cameras (lib/geom/colmap).
-retex_add_test(NAME geom_colmap_tests SOURCES colmap_test.cpp LIBS retex_geom)
+retex_add_test(NAME geom_colmap_tests SOURCES colmap_test.cpp LIBS retex_geom opencv_calib3d)

@@ -8,7 +8,8 @@ retex_add_test(NAME io_tests
     export_test.cpp
     mtl_test.cpp
     robustness_test.cpp
-  LIBS retex_io OpenEXR::OpenEXR TinyGLTF::TinyGLTF PNG::PNG JPEG::JPEG TIFF::TIFF)
+    video_test.cpp
+  LIBS retex_io OpenEXR::OpenEXR TinyGLTF::TinyGLTF PNG::PNG JPEG::JPEG TIFF::TIFF opencv_imgcodecs)
 
 # tests/fuzz's corpus and regression inputs through the fuzz targets' entries (its own
 # executable: the camera entry needs retex_geom, a layer above io).
