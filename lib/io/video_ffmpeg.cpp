@@ -33,6 +33,71 @@ namespace {
 // Largest frame the module decodes or encodes (pixels): 16384 x 8192.
 constexpr long long kMaxPixels = 16384LL * 8192LL;
 constexpr int kMaxSide = 16384;
+// Other pixel formats than 8-bit planar YUV go through swscale (exact for RGB formats).
+constexpr int kDecodeSwsFlags = SWS_BICUBIC | SWS_ACCURATE_RND | SWS_FULL_CHR_H_INT;
+
+// 8-bit planar Y'CbCr (4:2:0, 4:2:2, 4:4:4) -> BGR24 with the stream's matrix and range,
+// chroma replicated (nearest, as OpenCV's cvtColor YUV2BGR_I420 and swscale's fast path do),
+// 14-bit fixed point. swscale has no fast path for 4:4:4 and its accurate paths cost ~10 ns a
+// pixel here; this loop vectorizes (~1 ns a pixel).
+bool planarYuvLayout(AVPixelFormat f, int& sx, int& sy, bool& full) {
+  full = false;
+  switch (f) {
+    case AV_PIX_FMT_YUVJ420P: full = true; [[fallthrough]];
+    case AV_PIX_FMT_YUV420P: sx = sy = 1; return true;
+    case AV_PIX_FMT_YUVJ422P: full = true; [[fallthrough]];
+    case AV_PIX_FMT_YUV422P: sx = 1, sy = 0; return true;
+    case AV_PIX_FMT_YUVJ444P: full = true; [[fallthrough]];
+    case AV_PIX_FMT_YUV444P: sx = sy = 0; return true;
+    default: return false;
+  }
+}
+
+void yuvToBgr(const AVFrame* f, int sx, int sy, bool full, int space, std::uint8_t* bgr, size_t stride) {
+  double kr = 0.299, kb = 0.114;  // BT.601
+  if (space == AVCOL_SPC_BT709) kr = 0.2126, kb = 0.0722;
+  else if (space == AVCOL_SPC_BT2020_NCL || space == AVCOL_SPC_BT2020_CL) kr = 0.2627, kb = 0.0593;
+  else if (space == AVCOL_SPC_FCC) kr = 0.30, kb = 0.11;
+  else if (space == AVCOL_SPC_SMPTE240M) kr = 0.212, kb = 0.087;
+  const double kg = 1 - kr - kb;
+  const double ys = full ? 1.0 : 255.0 / 219.0, cs = full ? 1.0 : 255.0 / 224.0;
+  constexpr int kShift = 14;
+  constexpr double kOne = 1 << kShift;
+  const int y_off = full ? 0 : 16;
+  const int cy = int(std::lround(ys * kOne));
+  const int crv = int(std::lround(2 * (1 - kr) * cs * kOne));
+  const int cbu = int(std::lround(2 * (1 - kb) * cs * kOne));
+  const int cgu = int(std::lround(2 * (1 - kb) * kb / kg * cs * kOne));
+  const int cgv = int(std::lround(2 * (1 - kr) * kr / kg * cs * kOne));
+  // Per-byte tables (the rounding folded into the luma one) and a clamp table: three adds, three
+  // shifts and three lookups a pixel.
+  int ytab[256], butab[256], gutab[256], gvtab[256], rvtab[256];
+  for (int i = 0; i < 256; ++i) {
+    ytab[i] = (i - y_off) * cy + (1 << (kShift - 1));
+    butab[i] = cbu * (i - 128);
+    gutab[i] = -cgu * (i - 128);
+    gvtab[i] = -cgv * (i - 128);
+    rvtab[i] = crv * (i - 128);
+  }
+  // (Y' + chroma) >> 14 lies in -384 .. 639 for every matrix above, in either range.
+  std::uint8_t clip_storage[1024];
+  for (int i = 0; i < 1024; ++i) clip_storage[i] = static_cast<std::uint8_t>(std::clamp(i - 384, 0, 255));
+  const std::uint8_t* clip = clip_storage + 384;
+  const int w = f->width, h = f->height;
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* yp = f->data[0] + static_cast<std::ptrdiff_t>(y) * f->linesize[0];
+    const std::uint8_t* up = f->data[1] + static_cast<std::ptrdiff_t>(y >> sy) * f->linesize[1];
+    const std::uint8_t* vp = f->data[2] + static_cast<std::ptrdiff_t>(y >> sy) * f->linesize[2];
+    std::uint8_t* out = bgr + static_cast<size_t>(y) * stride;
+    for (int x = 0; x < w; ++x) {
+      const int yy = ytab[yp[x]];
+      const int u = up[x >> sx], v = vp[x >> sx];
+      out[3 * x + 0] = clip[(yy + butab[u]) >> kShift];
+      out[3 * x + 1] = clip[(yy + gutab[u] + gvtab[v]) >> kShift];
+      out[3 * x + 2] = clip[(yy + rvtab[v]) >> kShift];
+    }
+  }
+}
 
 void setStatus(retex_video_status* st, int code, const char* fmt, ...) __attribute__((format(printf, 3, 4)));
 void setStatus(retex_video_status* st, int code, const char* fmt, ...) {
@@ -144,6 +209,7 @@ struct retex_video_reader {
   std::vector<Key> keys;          // key frames, by pts
   bool pts_unusable = false;      // time stamps repeat: frames are found by decoding from the start
   bool seek_fallback = false;     // this seek already restarted from the first frame
+  bool demux_seeked = false;      // this seek went through av_seek_frame
   int cached_space = -1, cached_range = -1;  // colour details set on `sws`
   int next = 0;                   // index of the frame the next read returns
   std::int64_t skip_before = INT64_MIN;  // after a seek: decoded frames earlier than this are dropped
@@ -245,6 +311,7 @@ struct retex_video_reader {
     next = 0;
     skip_before = INT64_MIN;
     flushed = false;
+    demux_seeked = false;
     slot_next = ahead_slot_index = 0;
     cur_valid = ahead_valid = coded_done = false;
     return true;
@@ -323,15 +390,21 @@ struct retex_video_reader {
       return false;
     }
     const auto src_fmt = static_cast<AVPixelFormat>(frame->format);
-    SwsContext* const old = sws;
-    sws = sws_getCachedContext(sws, frame->width, frame->height, src_fmt, info.width, info.height, AV_PIX_FMT_BGR24,
-                               SWS_BICUBIC | SWS_ACCURATE_RND | SWS_FULL_CHR_H_INT | SWS_FULL_CHR_H_INP, nullptr,
-                               nullptr, nullptr);
-    if (!sws) return setStatus(st, 2, "cannot convert pixel format '%s' to BGR", av_get_pix_fmt_name(src_fmt)), false;
     // The stream's colour matrix and range (untagged: BT.601 below 720 lines, BT.709 from 720 up).
     int space = frame->colorspace;
     if (space == AVCOL_SPC_UNSPECIFIED || space == AVCOL_SPC_RESERVED || space <= 0 || space > AVCOL_SPC_BT2020_CL)
-      space = frame->height >= 720 ? SWS_CS_ITU709 : SWS_CS_ITU601;
+      space = frame->height >= 720 ? AVCOL_SPC_BT709 : AVCOL_SPC_SMPTE170M;
+    int sx = 0, sy = 0;
+    bool full_yuv = false;
+    if (planarYuvLayout(src_fmt, sx, sy, full_yuv)) {
+      yuvToBgr(frame, sx, sy, full_yuv || frame->color_range == AVCOL_RANGE_JPEG, space, bgr, stride);
+      return true;
+    }
+    SwsContext* const old = sws;
+    sws = sws_getCachedContext(sws, frame->width, frame->height, src_fmt, info.width, info.height, AV_PIX_FMT_BGR24,
+                               kDecodeSwsFlags, nullptr,
+                               nullptr, nullptr);
+    if (!sws) return setStatus(st, 2, "cannot convert pixel format '%s' to BGR", av_get_pix_fmt_name(src_fmt)), false;
     const int full_in = frame->color_range == AVCOL_RANGE_JPEG || src_fmt == AV_PIX_FMT_YUVJ420P ||
                         src_fmt == AV_PIX_FMT_YUVJ422P || src_fmt == AV_PIX_FMT_YUVJ444P;
     int *inv_table = nullptr, *table = nullptr, src_range = 0, dst_range = 0, brightness = 0, contrast = 0, saturation = 0;
@@ -355,6 +428,21 @@ struct retex_video_reader {
     return t;
   }
 
+  // A decoding error while skipping to the target of a demuxer seek: frames before a key frame
+  // in presentation order may reference what came before it (open GOPs, recovery points),
+  // which is an error under AV_EF_EXPLODE. Not the file's fault: restartSeek decodes from the
+  // first frame instead, where an error is one.
+  bool seekError() const { return demux_seeked && !seek_fallback && skip_before != INT64_MIN; }
+  bool restartSeek(retex_video_status* st) {
+    const int index = next;
+    const std::int64_t target = skip_before;
+    if (!openStreams(st)) return false;
+    seek_fallback = true;
+    next = index;
+    skip_before = target;
+    return true;
+  }
+
   // The next coded frame (decode order index `next`): 1 frame, 0 end, -1 error.
   int decodeNext(std::uint8_t* bgr, size_t stride, retex_video_status* st) {
     for (;;) {
@@ -362,6 +450,10 @@ struct retex_video_reader {
       if (err == 0) {
         if (frame->flags & AV_FRAME_FLAG_CORRUPT || frame->decode_error_flags) {
           av_frame_unref(frame);
+          if (seekError()) {
+            if (!restartSeek(st)) return -1;
+            continue;
+          }
           setStatus(st, 2, "corrupt frame data at frame %d", next);
           return -1;
         }
@@ -377,17 +469,13 @@ struct retex_video_reader {
               setStatus(st, 2, "cannot seek to frame %d: no frame has its time stamp", next);
               return -1;
             }
-            const int index = next;
-            const std::int64_t target = skip_before;
-            if (!openStreams(st)) return -1;
-            seek_fallback = true;
-            next = index;
-            skip_before = target;
+            if (!restartSeek(st)) return -1;
             continue;
           }
         }
         skip_before = INT64_MIN;
         seek_fallback = false;
+        demux_seeked = false;
         if (next >= coded() || !bgr) {  // more frames than the index held: the count would be wrong
           av_frame_unref(frame);
           setStatus(st, 2, "the stream decodes to more than the %d frames it holds", coded());
@@ -407,6 +495,10 @@ struct retex_video_reader {
         return 0;
       }
       if (err != AVERROR(EAGAIN)) {
+        if (seekError()) {
+          if (!restartSeek(st)) return -1;
+          continue;
+        }
         setStatus(st, 2, "cannot decode frame %d (%s)", next, avError(err).c_str());
         return -1;
       }
@@ -438,6 +530,10 @@ struct retex_video_reader {
         err = avcodec_send_packet(dec, pkt);
         av_packet_unref(pkt);
         if (err < 0 && err != AVERROR(EAGAIN)) {
+          if (seekError()) {
+            if (!restartSeek(st)) return -1;
+            break;
+          }
           setStatus(st, 2, "corrupt data at frame %d (%s)", next, avError(err).c_str());
           return -1;
         }
@@ -464,16 +560,26 @@ struct retex_video_reader {
     const std::int64_t target = pts[static_cast<size_t>(index)];
     // The last key frame shown at or before the target; after it (closed GOPs) every frame in
     // decode order is shown later, so decoding on from it and dropping earlier frames reaches
-    // the target. Where that does not hold (open GOPs), readFrame sees it overshoot and
-    // restarts from the first frame.
+    // the target. Where that does not hold (open GOPs, recovery points), decodeNext sees it
+    // overshoot or fail and restarts from the first frame.
     auto it = std::upper_bound(keys.begin(), keys.end(), target, [](std::int64_t t, const Key& k) { return t < k.pts; });
-    const bool from_start = index == 0 || it == keys.begin() ||
+    if (index > next && next < coded() && skip_before == INT64_MIN &&
+        (it == keys.begin() || std::prev(it)->pts <= pts[static_cast<size_t>(next)])) {
+      // Forward with no key frame in between: decoding on is the shortest way.
+      seek_fallback = false;
+      skip_before = target;
+      next = index;
+      return 0;
+    }
+    // From the first key frame: reopening is exact and costs no more than a demuxer seek.
+    const bool from_start = index == 0 || it == keys.begin() || (std::prev(it) == keys.begin() && it[-1].pts == pts.front()) ||
                             av_seek_frame(fmt, stream, std::prev(it)->dts, AVSEEK_FLAG_BACKWARD) < 0;
     if (from_start) {
       if (!openStreams(st)) return -1;
     } else {
       avcodec_flush_buffers(dec);
       flushed = false;
+      demux_seeked = true;
     }
     next = index;
     skip_before = index == 0 ? INT64_MIN : target;

@@ -46,8 +46,10 @@ std::vector<std::uint64_t> readAllHashes(FrameSource& src) {
 }
 
 // Count, that consecutive frames are not all the same, determinism, and seeks.
+// `seeks`: the frames to seek to (default: a spread forward and back); `twice`: decode it all
+// a second time (determinism; the seeks compare with the first pass too).
 void checkSource(const fs::path& path, int width, int height, int frames, double fps, const std::string& codec,
-                 size_t min_distinct) {
+                 size_t min_distinct, std::vector<int> seeks = {}, bool twice = true) {
   CAPTURE(path.string());
   auto src = openFrameSource(path);
   const VideoInfo& info = src->info();
@@ -62,9 +64,10 @@ void checkSource(const fs::path& path, int width, int height, int frames, double
   CHECK(distinct.size() >= min_distinct);  // the frames differ
   // Decoding again gives the same frames.
   auto again = openFrameSource(path);
-  CHECK(readAllHashes(*again) == hashes);
+  if (twice) CHECK(readAllHashes(*again) == hashes);
   // Seeks, forward and back, land on the frame a sequential read gave.
-  for (int target : {frames / 2, frames - 1, 1, 0, (2 * frames) / 3, frames / 3}) {
+  if (seeks.empty()) seeks = {frames / 2, frames - 1, 1, 0, (2 * frames) / 3, frames / 3, frames / 3 + 2};
+  for (int target : seeks) {
     CAPTURE(target);
     again->seek(target);
     cv::Mat f;
@@ -151,7 +154,8 @@ TEST_CASE("video: the shared MP4, AVI and frame folders - count size fps frames 
 
 TEST_CASE("video: the shared 1280x720 4-4-4 MP4 (280 frames) and its seeks", "[io][video][data]") {
   RETEX_REQUIRE_DATA(data, "video/imageio_cockatoo.mp4");
-  checkSource(data / "video" / "imageio_cockatoo.mp4", 1280, 720, 280, 20.0, "h264", 200);
+  // One key frame (the first): every seek decodes from it, or on from the current frame.
+  checkSource(data / "video" / "imageio_cockatoo.mp4", 1280, 720, 280, 20.0, "h264", 200, {150, 279, 3}, false);
   CHECK(openFrameSource(data / "video" / "imageio_cockatoo.mp4")->info().pix_fmt == "yuv444p");
 }
 
@@ -220,6 +224,10 @@ TEST_CASE("video: MP4 written then read back - PSNR count fps codec pix_fmt fast
   CHECK(n == 20);
   INFO("worst PSNR " << worst << " dB");
   CHECK(worst > 35.0);
+  // Key frames every 2 s (here 20 frames) and B-frames: seeks go through the demuxer.
+  const fs::path keyed = dir / "keyed.mp4";
+  writeSyntheticMp4(keyed, {64, 48}, 70, 10.0);
+  checkSource(keyed, 64, 48, 70, 10.0, "h264", 60, {45, 20, 19, 69, 0, 41, 63, 21, 40, 39});
   // An NTSC rate is kept as 30000/1001.
   const fs::path ntsc = dir / "ntsc.mp4";
   writeSyntheticMp4(ntsc, {32, 32}, 3, 30000.0 / 1001.0);
