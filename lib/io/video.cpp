@@ -43,7 +43,7 @@ void VideoWriteOptions::check() const {
 
 bool isVideoExtension(const fs::path& path) {
   static const char* const kExt[] = {".mp4", ".m4v", ".mov", ".mkv", ".webm", ".avi", ".mpg",
-                                     ".mpeg", ".ts", ".mts", ".flv", ".wmv", ".ogv", ".3gp"};
+                                     ".mpeg", ".ts", ".mts", ".flv", ".wmv", ".ogv", ".3gp", ".y4m"};
   const std::string ext = detail::lowerExtension(path);
   return std::find(std::begin(kExt), std::end(kExt), ext) != std::end(kExt);
 }

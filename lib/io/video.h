@@ -82,7 +82,7 @@ class FrameSink {
 std::unique_ptr<FrameSink> openFrameSink(const std::filesystem::path& path, cv::Size size, const VideoWriteOptions& = {});
 
 // True when `path` names something openFrameSource would take as a video file by its
-// extension (.mp4 .m4v .mov .mkv .webm .avi .mpg .mpeg .ts .mts .flv .wmv .ogv .3gp).
+// extension (.mp4 .m4v .mov .mkv .webm .avi .mpg .mpeg .ts .mts .flv .wmv .ogv .3gp .y4m).
 bool isVideoExtension(const std::filesystem::path& path);
 
 // FFmpeg's library versions ("libavformat 59.27.100, ..."), loading the module; throws

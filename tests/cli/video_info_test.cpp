@@ -1,5 +1,6 @@
 // `retex info` on videos and frame folders, end to end: the listing, --json, bad input
 // (exit 2 naming the file) and the FFmpeg module missing (exit 1; frame folders still work).
+#include <fmt/format.h>
 #include <opencv2/core.hpp>
 
 #include "cli_support.h"
@@ -25,7 +26,8 @@ TEST_CASE("retex info: a video and a frame folder, listing and --json", "[cli][v
   const fs::path dir = freshTempDir("cli-video-info");
   writeClip(dir);
   fs::create_directories(dir / "frames");
-  for (int i = 0; i < 3; ++i) io::writeImage(dir / "frames" / ("f" + std::to_string(i) + ".png"), cv::Mat(10, 14, CV_8UC1, cv::Scalar(i)));
+  for (int i = 0; i < 3; ++i)
+    io::writeImage(dir / "frames" / fmt::format("f{}.png", i), cv::Mat(10, 14, CV_8UC1, cv::Scalar(i)));
   const CommandResult text = retexIn(dir, "info clip.mp4 frames");
   INFO(text.err);
   REQUIRE(text.exit_code == 0);
@@ -65,8 +67,8 @@ TEST_CASE("retex info: a broken video is exit 2 naming it, a missing module exit
   CHECK(text.err.find("notes.mp4") != std::string::npos);
 
   // Without the module: video files fail at run time (exit 1) saying so; folders still work.
-  const std::string no_module = "cd " + quote(dir) + " && RETEX_VIDEO_MODULE=/nonexistent/retex_video_ffmpeg.so " +
-                                quote(retexBinary());
+  const std::string no_module =
+      fmt::format("cd {} && RETEX_VIDEO_MODULE=/nonexistent/retex_video_ffmpeg.so {}", quote(dir), quote(retexBinary()));
   const CommandResult missing = runCommand(no_module + " info clip.mp4");
   INFO(missing.err);
   CHECK(missing.exit_code == 1);

@@ -13,7 +13,7 @@ foreach(target ${RETEX_FUZZ_TARGETS})
 endforeach()
 add_custom_target(fuzz_targets DEPENDS ${RETEX_FUZZ_TARGETS})
 
-# Regenerates the image and EXR seeds: fuzz_make_seeds tests/fuzz/corpus (see make_seeds.cpp).
+# Regenerates the image, EXR and video seeds: fuzz_make_seeds tests/fuzz/corpus (see make_seeds.cpp).
 add_executable(fuzz_make_seeds make_seeds.cpp)
 target_link_libraries(fuzz_make_seeds PRIVATE retex_io OpenEXR::OpenEXR PNG::PNG JPEG::JPEG TIFF::TIFF)
 retex_warnings(fuzz_make_seeds)

@@ -5,6 +5,9 @@
 // TIFF LZW 8/16-bit, tiled, float, palette; EXR FLOAT/HALF/UINT, scanline and tiled,
 // each compression. The mesh and camera seeds are plain text/binary files written by
 // tests/fuzz/make_seeds.py. Built with RETEX_FUZZ=ON (target fuzz_make_seeds).
+// Video seeds (fuzz_video): an H.264 MP4 written by io::openFrameSink (16x16, 4 frames, a key
+// frame every 2), a 4:2:0 Y4M and an uncompressed AVI (8x8, 3 frames), both built byte by byte.
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -26,6 +29,7 @@
 
 #include "io/exr.h"
 #include "io/image.h"
+#include "io/video.h"
 
 namespace fs = std::filesystem;
 
@@ -187,6 +191,89 @@ void exrFile(const fs::path& path, const std::vector<std::string>& names, Imf::P
   }
 }
 
+// Little-endian fields for the AVI writer.
+void le32(std::string& s, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) s += char((v >> (8 * i)) & 0xff);
+}
+void le16(std::string& s, std::uint16_t v) {
+  s += char(v & 0xff);
+  s += char(v >> 8);
+}
+std::string chunk(const char* id, const std::string& body) {
+  std::string c(id, 4);
+  le32(c, std::uint32_t(body.size()));
+  c += body;
+  if (body.size() % 2) c += '\0';
+  return c;
+}
+std::string list(const char* type, const std::string& body) { return chunk("LIST", std::string(type, 4) + body); }
+
+// An AVI of `frames` uncompressed 24-bit 8x8 frames (BITMAPINFOHEADER, bottom-up rows) with an idx1 index.
+std::string rawAvi(int frames) {
+  const int w = 8, h = 8, frame_bytes = w * h * 3;
+  std::string avih;
+  for (std::uint32_t v : {40000u, std::uint32_t(frame_bytes * 25), 0u, 0x10u, std::uint32_t(frames), 0u, 1u,
+                          std::uint32_t(frame_bytes), std::uint32_t(w), std::uint32_t(h), 0u, 0u, 0u, 0u})
+    le32(avih, v);
+  std::string strh = "vidsDIB ";
+  le32(strh, 0);
+  le16(strh, 0);
+  le16(strh, 0);
+  for (std::uint32_t v : {0u, 1u, 25u, 0u, std::uint32_t(frames), std::uint32_t(frame_bytes), 0xffffffffu, 0u}) le32(strh, v);
+  for (int v : {0, 0, w, h}) le16(strh, std::uint16_t(v));
+  std::string strf;
+  le32(strf, 40);
+  le32(strf, w);
+  le32(strf, h);
+  le16(strf, 1);
+  le16(strf, 24);
+  for (std::uint32_t v : {0u, std::uint32_t(frame_bytes), 0u, 0u, 0u, 0u}) le32(strf, v);
+  const std::string hdrl = list("hdrl", chunk("avih", avih) + list("strl", chunk("strh", strh) + chunk("strf", strf)));
+  std::string movi, idx1;
+  for (int f = 0; f < frames; ++f) {
+    std::string data(size_t(frame_bytes), '\0');
+    for (int i = 0; i < frame_bytes; ++i) data[size_t(i)] = char((i * 7 + f * 40) & 0xff);
+    idx1 += "00db";
+    le32(idx1, 0x10);                                // AVIIF_KEYFRAME
+    le32(idx1, std::uint32_t(4 + movi.size()));      // offset from the 'movi' fourcc
+    le32(idx1, std::uint32_t(frame_bytes));
+    movi += chunk("00db", data);
+  }
+  const std::string body = "AVI " + hdrl + list("movi", movi) + chunk("idx1", idx1);
+  std::string riff = "RIFF";
+  le32(riff, std::uint32_t(body.size()));
+  return riff + body;
+}
+
+// A YUV4MPEG2 stream: 8x8 4:2:0, 3 frames at 25 fps.
+std::string y4m() {
+  std::string s = "YUV4MPEG2 W8 H8 F25:1 Ip A1:1 C420jpeg\n";
+  for (int f = 0; f < 3; ++f) {
+    s += "FRAME\n";
+    for (int i = 0; i < 8 * 8 + 2 * 4 * 4; ++i) s += char(16 + ((i * 5 + f * 30) % 220));
+  }
+  return s;
+}
+
+void videoSeeds(const fs::path& root) {
+  const fs::path dir = root / "fuzz_video";
+  fs::create_directories(dir);
+  retex::io::VideoWriteOptions o;
+  o.fps = 1;  // a key frame every 2 frames
+  o.crf = 30;
+  o.preset = "ultrafast";
+  auto sink = retex::io::openFrameSink(dir / "h264_16x16_4frames.mp4", {16, 16}, o);
+  for (int t = 0; t < 4; ++t) {
+    cv::Mat f(16, 16, CV_8UC3);
+    for (int y = 0; y < 16; ++y)
+      for (int x = 0; x < 16; ++x) f.at<cv::Vec3b>(y, x) = cv::Vec3b(uchar(x * 16), uchar(y * 16), uchar(t * 60));
+    sink->write(f);
+  }
+  sink->close();
+  save(dir / "yuv420_8x8_3frames.y4m", y4m());
+  save(dir / "raw_bgr24_8x8_3frames.avi", rawAvi(3));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -195,6 +282,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   const fs::path root = argv[1];
+  videoSeeds(root);
   const fs::path img = root / "fuzz_image", exr = root / "fuzz_exr";
   fs::create_directories(img);
   fs::create_directories(exr);
