@@ -27,6 +27,14 @@ find_package(JPEG QUIET)
 retex_require(JPEG_FOUND "libjpeg" "libjpeg62-turbo-dev")
 find_package(TIFF QUIET)
 retex_require(TIFF_FOUND "libtiff" "libtiff-dev")
+# FFmpeg (video files, lib/io/video_ffmpeg.cpp): linked only into the dlopen()ed module
+# retex_video_ffmpeg, never into retex (libavformat alone pulls ~134 shared libraries).
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(RETEX_FFMPEG QUIET IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
+endif()
+retex_require(RETEX_FFMPEG_FOUND "FFmpeg libraries (libavformat libavcodec libswscale libavutil)"
+              "libavformat-dev libavcodec-dev libswscale-dev libavutil-dev pkg-config")
 find_package(Eigen3 QUIET NO_MODULE)
 retex_require(Eigen3_FOUND "Eigen 3" "libeigen3-dev")
 find_package(OpenMesh QUIET)

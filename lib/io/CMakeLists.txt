@@ -28,12 +28,6 @@ retex_warnings(retex_io)
 # MODULE that video.cpp dlopen()s on the first video file: linking FFmpeg into retex_io would
 # load its ~134 shared libraries into every retex process (docs/video.md "Video I/O").
 # Written next to the retex executable; video.cpp also knows this build path.
-find_package(PkgConfig QUIET)
-if(PkgConfig_FOUND)
-  pkg_check_modules(RETEX_FFMPEG QUIET IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
-endif()
-retex_require(RETEX_FFMPEG_FOUND "FFmpeg libraries (libavformat libavcodec libswscale libavutil)"
-              "libavformat-dev libavcodec-dev libswscale-dev libavutil-dev pkg-config")
 add_library(retex_video_ffmpeg MODULE video_ffmpeg.cpp)
 target_include_directories(retex_video_ffmpeg PRIVATE ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(retex_video_ffmpeg PRIVATE PkgConfig::RETEX_FFMPEG)

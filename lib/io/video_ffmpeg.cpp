@@ -30,9 +30,11 @@ extern "C" {
 
 namespace {
 
-// Largest frame the module decodes or encodes (pixels): 16384 x 8192.
-constexpr long long kMaxPixels = 16384LL * 8192LL;
+// Largest frame the module decodes or encodes: 2^26 pixels (8192 x 8192; 8K UHD is 2^25), at
+// most 16384 a side.
+constexpr long long kMaxPixels = 8192LL * 8192LL;
 constexpr int kMaxSide = 16384;
+constexpr size_t kMaxAlloc = size_t(256) << 20;
 // Other pixel formats than 8-bit planar YUV go through swscale (exact for RGB formats).
 constexpr int kDecodeSwsFlags = SWS_BICUBIC | SWS_ACCURATE_RND | SWS_FULL_CHR_H_INT;
 
@@ -855,6 +857,11 @@ const retex_video_api kApi = {
 }  // namespace
 
 RETEX_EXPORT const retex_video_api* retex_video_ffmpeg_api(void) {
+  // No single FFmpeg allocation over 256 MiB (the default cap is INT_MAX): demuxers size some
+  // buffers from header fields, and an 893-byte AVI (fuzz_video) made the avi demuxer take
+  // and touch 1.3 GB for 2.3 s. The largest legitimate buffer is a frame plane: at most
+  // kMaxPixels x 2 bytes (16-bit 4:4:4) = 128 MiB.
+  av_max_alloc(kMaxAlloc);
   av_log_set_level(AV_LOG_QUIET);  // errors come back as messages; FFmpeg's own log would go to stderr
   return &kApi;
 }
