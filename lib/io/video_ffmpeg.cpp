@@ -324,7 +324,7 @@ struct retex_video_reader {
     pts.clear();
     keys.clear();
     bool corrupt = false;
-    std::int64_t last = INT64_MIN;
+    std::int64_t last = INT64_MIN, packets = 0;  // packets: discarded ones (before an edit list's start) too
     for (;;) {
       const int err = av_read_frame(fmt, pkt);
       if (err == AVERROR_EOF) break;
@@ -334,8 +334,11 @@ struct retex_video_reader {
         setStatus(st, 2, "cannot demux the file after %zu frames (%s)", pts.size(), avError(err).c_str());
         return false;
       }
-      if (pkt->stream_index == stream && !(pkt->flags & AV_PKT_FLAG_DISCARD)) {
+      if (pkt->stream_index == stream) {
+        ++packets;
         if (pkt->flags & AV_PKT_FLAG_CORRUPT) corrupt = true;
+      }
+      if (pkt->stream_index == stream && !(pkt->flags & AV_PKT_FLAG_DISCARD)) {
         std::int64_t t = pkt->pts != AV_NOPTS_VALUE ? pkt->pts : pkt->dts;
         if (t == AV_NOPTS_VALUE) t = last == INT64_MIN ? 0 : last + 1;
         last = std::max(last, t);
@@ -352,9 +355,9 @@ struct retex_video_reader {
     slot_mode = !corrupt && counts_frames && !pts.empty() && vs->nb_frames > static_cast<std::int64_t>(pts.size()) &&
                 vs->nb_frames <= INT_MAX / 2 && vs->duration == vs->nb_frames && pts.back() - pts.front() < vs->nb_frames &&
                 std::adjacent_find(pts.begin(), pts.end()) == pts.end();
-    if (corrupt || (!slot_mode && vs->nb_frames > 0 && static_cast<std::int64_t>(pts.size()) < vs->nb_frames)) {
-      setStatus(st, 2, "truncated: the container declares %lld frames, %zu are present%s",
-                static_cast<long long>(vs->nb_frames), pts.size(), corrupt ? " (some cut short)" : "");
+    if (corrupt || (!slot_mode && vs->nb_frames > 0 && packets < vs->nb_frames)) {
+      setStatus(st, 2, "truncated: the container declares %lld frames, %lld are present%s",
+                static_cast<long long>(vs->nb_frames), static_cast<long long>(packets), corrupt ? " (some cut short)" : "");
       return false;
     }
     if (pts.empty()) return setStatus(st, 2, "the video stream has no frames"), false;
