@@ -224,6 +224,23 @@ TEST_CASE("video: MP4 written then read back - PSNR count fps codec pix_fmt fast
   CHECK(n == 20);
   INFO("worst PSNR " << worst << " dB");
   CHECK(worst > 35.0);
+  // Saturated flat colours come back within 3 levels: the BT.709 limited-range matrix the
+  // writer tags is the one the reader applies (BT.601 would be off by ~10-20 levels).
+  {
+    const fs::path flat = dir / "flat.mp4";
+    const std::vector<cv::Vec3b> colours = {{30, 120, 200}, {200, 40, 60}, {20, 220, 40}, {250, 250, 250}, {5, 5, 5}};
+    auto sink = openFrameSink(flat, {64, 32});
+    for (const cv::Vec3b& c : colours) sink->write(cv::Mat(32, 64, CV_8UC3, cv::Scalar(c[0], c[1], c[2])));
+    sink->close();
+    auto back = openFrameSource(flat);
+    cv::Mat f;
+    for (const cv::Vec3b& c : colours) {
+      REQUIRE(back->read(f));
+      const cv::Scalar m = cv::mean(f);
+      CAPTURE(c, m);
+      for (int k = 0; k < 3; ++k) CHECK(std::abs(m[k] - c[k]) < 3.0);
+    }
+  }
   // Key frames every 2 s (here 20 frames) and B-frames: seeks go through the demuxer.
   const fs::path keyed = dir / "keyed.mp4";
   writeSyntheticMp4(keyed, {64, 48}, 70, 10.0);
