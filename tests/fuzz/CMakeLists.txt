@@ -2,7 +2,8 @@
 # The top-level CMakeLists compiles every retex library with
 # -fsanitize=fuzzer-no-link,address,undefined when RETEX_FUZZ is on; these executables add
 # libFuzzer's main. Each runs one entry of fuzz_entries.h.
-set(RETEX_FUZZ_TARGETS fuzz_image fuzz_exr fuzz_obj fuzz_ply fuzz_off fuzz_camera_json fuzz_mtl fuzz_colmap fuzz_flo)
+set(RETEX_FUZZ_TARGETS fuzz_image fuzz_exr fuzz_obj fuzz_ply fuzz_off fuzz_camera_json fuzz_mtl fuzz_colmap fuzz_flo
+  fuzz_video)
 # Point sets and tracks (lib/io/points_json).
 list(APPEND RETEX_FUZZ_TARGETS fuzz_points_json fuzz_tracks_json)
 foreach(target ${RETEX_FUZZ_TARGETS})
@@ -14,7 +15,7 @@ foreach(target ${RETEX_FUZZ_TARGETS})
 endforeach()
 add_custom_target(fuzz_targets DEPENDS ${RETEX_FUZZ_TARGETS})
 
-# Regenerates the image and EXR seeds: fuzz_make_seeds tests/fuzz/corpus (see make_seeds.cpp).
+# Regenerates the image, EXR and video seeds: fuzz_make_seeds tests/fuzz/corpus (see make_seeds.cpp).
 add_executable(fuzz_make_seeds make_seeds.cpp)
 target_link_libraries(fuzz_make_seeds PRIVATE retex_io OpenEXR::OpenEXR PNG::PNG JPEG::JPEG TIFF::TIFF)
 retex_warnings(fuzz_make_seeds)

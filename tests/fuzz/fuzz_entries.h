@@ -20,6 +20,7 @@
 #include "io/mesh_io.h"
 #include "io/mtl.h"
 #include "io/points_json.h"
+#include "io/video.h"
 
 namespace retex::fuzz {
 
@@ -69,6 +70,17 @@ inline void flo(std::string_view bytes) { (void)io::decodeFlo(bytes, "fuzz-input
 // points.json as `retex track --points` reads it; tracks.json as parseTracks reads it.
 inline void pointsJson(std::string_view bytes) { (void)io::parsePoints(bytes, "fuzz-points.json"); }
 inline void tracksJson(std::string_view bytes) { (void)io::parseTracks(bytes, "fuzz-tracks.json"); }
+// A video file's bytes as openFrameSource reads a file (the FFmpeg module, found as retex
+// finds it): open (probe, demux every packet, open the decoder), read up to 8 frames, seek to
+// the middle frame and read it.
+inline void video(std::string_view bytes) {
+  auto src = io::openVideoMemory(bytes, "fuzz-input.mp4");
+  cv::Mat frame;
+  for (int i = 0; i < 8 && src->read(frame); ++i) {
+  }
+  src->seek(src->info().frame_count / 2);
+  (void)src->read(frame);
+}
 
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
@@ -82,6 +94,7 @@ inline constexpr Entry kEntries[] = {
     {"fuzz_colmap", colmap},
     {"fuzz_flo", flo},
     {"fuzz_points_json", pointsJson}, {"fuzz_tracks_json", tracksJson},
+    {"fuzz_video", video},
 };
 
 }  // namespace retex::fuzz
