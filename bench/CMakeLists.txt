@@ -20,4 +20,4 @@ target_sources(retex-bench PRIVATE pixel_bench.cpp)
 target_sources(retex-bench PRIVATE video_flow_bench.cpp)
 # Point tracking (lib/video/track): drift and time per frame vs chained PyrLK / DIS.
 target_sources(retex-bench PRIVATE video_track_bench.cpp)
-target_link_libraries(retex-bench PRIVATE retex_video)
+target_link_libraries(retex-bench PRIVATE retex_video opencv_imgcodecs)

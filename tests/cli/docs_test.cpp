@@ -232,6 +232,9 @@ TEST_CASE("every --json output has exactly the keys docs/cli.md lists", "[cli][d
   keys.check("synth", runJson(dir, "synth --exemplar ex.png --size 32x32 --method pixel --levels 2 -o x.png"));
   keys.check("flow", runJson(dir, "flow --from ex.png --to ex.png -o f.flo --backward-check occ.png"));
   keys.check("flow", runJson(dir, "flow --from ex.png --to ex.png -o f.exr --method dis"));
+  io::writeImage(dir / "frames" / "f_1.png", ex);
+  writeBytes(dir / "points.json", "{\"points\": [[10, 12], [20, 16]]}");
+  keys.check("track", runJson(dir, "track --video frames --points points.json -o tracks.json"));
 
   // retexture image: a computed field, then the saved one.
   writeRetextureScene(dir, "photo.png");

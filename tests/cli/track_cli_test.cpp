@@ -109,7 +109,7 @@ TEST_CASE("retex track: bad input exits 2 naming the flag and writes nothing", "
       {"--video clip.mp4 --points points.json -o t.json", "--video", "clip.mp4"},
       {"--video frames --points points.json --from-frame 4 -o t.json", "--from-frame", "out of range"},
       {"--video frames --points outside.json -o t.json", "--points", "outside"},
-      {"--video frames --points empty_points.json -o t.json", "--points", "no points"},
+      {"--video frames --points empty_points.json -o t.json", "--points", "is empty"},
       {"--video frames --points broken.json -o t.json", "--points", "broken.json"},
       {"--video frames --points missing.json -o t.json", "--points", "missing.json"},
       {"--video frames --points points.json -o t.txt", "-o", ".json"},
