@@ -16,3 +16,6 @@ target_sources(retex-bench PRIVATE transfer_bench.cpp)
 target_link_libraries(retex-bench PRIVATE retex_vision retex_transfer)
 # Pixel-based synthesis (lib/synth/pixel): issue 4 sizes and real-texture BDS.
 target_sources(retex-bench PRIVATE pixel_bench.cpp)
+# Bilateral trajectory smoothing (lib/video/trajectory, issue 21 item 5).
+target_sources(retex-bench PRIVATE video_trajectory_bench.cpp)
+target_link_libraries(retex-bench PRIVATE retex_video)

@@ -43,5 +43,6 @@ std::vector<Case> retextureCases();  // bench/retexture_bench.cpp
 std::vector<Case> emCases();  // bench/em_bench.cpp
 std::vector<Case> transferCases();  // bench/transfer_bench.cpp
 std::vector<Case> pixelCases();  // bench/pixel_bench.cpp
+std::vector<Case> trajectoryCases();  // bench/video_trajectory_bench.cpp
 
 }  // namespace retex::bench

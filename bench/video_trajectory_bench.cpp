@@ -1,0 +1,80 @@
+// Bilateral trajectory smoothing (lib/video/trajectory.h): weights per second of the kernel
+// and of its C++ twin, on the 10,000 trajectories x 600 frames (radius 15) and on
+// 100,000 x 100. No OpenCV (or other library) function does this: there is no third column.
+//   retex-bench --filter trajectory --sizes 1 --reps 5 --twin-reps 1
+#include <algorithm>
+#include <chrono>
+
+#include "bench.h"
+#include "video/trajectory.h"
+#include "video/trajectory_fixtures.h"
+
+namespace retex::bench {
+
+namespace {
+
+// The first n points of `tr`.
+video::Trajectories firstPoints(const video::Trajectories& tr, int n) {
+  video::Trajectories s(n, tr.frames);
+  std::copy(tr.positions.begin(), tr.positions.begin() + std::ptrdiff_t(n) * tr.frames, s.positions.begin());
+  std::copy(tr.first.begin(), tr.first.begin() + n, s.first.begin());
+  std::copy(tr.last.begin(), tr.last.begin() + n, s.last.begin());
+  return s;
+}
+
+nlohmann::json runCase(cl::Context& ctx, const std::string& name, int points, int frames, int radius,
+                       const BenchConfig& cfg, int twin_points) {
+  // Spans: a third of the points the whole clip, the others random (inserted and deleted).
+  const auto fx = test::makeTrajectories(points, frames, 21, true, 0.5f, 0.01f);
+  video::TrajectorySmoothOptions o;
+  o.radius = radius;
+  const double weights = double(video::smoothingWeights(fx.noisy, o));
+  double kernel_ms = 0;
+  (void)video::detail::smoothTrajectories(ctx, fx.noisy, o, 0, &kernel_ms);  // build / cache load, first touch
+  double call_ms = 0;
+  std::vector<double> k;
+  for (int r = 0; r < cfg.reps; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    (void)video::detail::smoothTrajectories(ctx, fx.noisy, o, 0, &kernel_ms);
+    call_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    k.push_back(kernel_ms);
+  }
+  std::sort(k.begin(), k.end());
+  kernel_ms = k[k.size() / 2];
+  call_ms /= cfg.reps;
+  // The twin on the first twin_points points, scaled to the whole set by the weight counts.
+  const video::Trajectories sub = firstPoints(fx.noisy, twin_points);
+  const double sub_weights = double(video::smoothingWeights(sub, o));
+  const double twin_sub_ms = medianMs(cfg.twin_reps, [&] { (void)ref::smoothTrajectories(sub, o); });
+  const double twin_ms = twin_sub_ms * weights / sub_weights;
+  // Bytes: every pass reads and writes the clip once (the window's re-reads hit the cache).
+  const double bytes = double(o.iterations) * points * frames * 2.0 * sizeof(cv::Vec2f);
+  nlohmann::json j = record(name, frames, points, 2, ctx, kernel_ms, twin_ms, 0, bytes);
+  j["points"] = points;
+  j["frames"] = frames;
+  j["radius"] = radius;
+  j["iterations"] = o.iterations;
+  j["lanes"] = video::detail::trajectoryLanes(ctx);
+  j["weights"] = weights;
+  j["kernel_weights_per_s"] = weights / (kernel_ms * 1e-3);
+  j["twin_weights_per_s"] = sub_weights / (twin_sub_ms * 1e-3);
+  j["twin_points"] = twin_points;
+  j["call_ms"] = call_ms;  // whole smoothTrajectories call: checks, upload, passes, download
+  j["opencv"] = "none (no OpenCV equivalent)";
+  return j;
+}
+
+}  // namespace
+
+std::vector<Case> trajectoryCases() {
+  std::vector<Case> cases;
+  cases.push_back({"video_trajectory_10000x600_r15", [](cl::Context& ctx, int, const BenchConfig& cfg) {
+                     return runCase(ctx, "video_trajectory_10000x600_r15", 10000, 600, 15, cfg, 500);
+                   }});
+  cases.push_back({"video_trajectory_100000x100_r15", [](cl::Context& ctx, int, const BenchConfig& cfg) {
+                     return runCase(ctx, "video_trajectory_100000x100_r15", 100000, 100, 15, cfg, 3000);
+                   }});
+  return cases;
+}
+
+}  // namespace retex::bench

@@ -1,0 +1,138 @@
+#include "video/trajectory.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "cl/buffer.h"
+#include "core/error.h"
+
+namespace retex::video {
+
+Trajectories::Trajectories(int n, int f)
+    : points(n), frames(f), positions(std::size_t(std::max(0, n)) * std::size_t(std::max(0, f))),
+      first(std::size_t(std::max(0, n)), 0), last(std::size_t(std::max(0, n)), f - 1) {}
+
+void Trajectories::check() const {
+  RETEX_CHECK_INPUT(points >= 0 && frames >= 0, "positions", "trajectories of {} points x {} frames", points, frames);
+  RETEX_CHECK_INPUT(positions.size() == std::size_t(points) * std::size_t(frames), "positions",
+                    "{} positions for {} points x {} frames", positions.size(), points, frames);
+  RETEX_CHECK_INPUT(first.size() == std::size_t(points), "first", "{} span starts for {} points", first.size(), points);
+  RETEX_CHECK_INPUT(last.size() == std::size_t(points), "last", "{} span ends for {} points", last.size(), points);
+  for (int i = 0; i < points; ++i) {
+    const int a = first[std::size_t(i)], b = last[std::size_t(i)];
+    if (a > b) continue;  // never valid
+    RETEX_CHECK_INPUT(a >= 0, "first", "point {} starts at frame {}", i, a);
+    RETEX_CHECK_INPUT(b < frames, "last", "point {} ends at frame {} of a {}-frame clip", i, b, frames);
+    for (int t = a; t <= b; ++t) {
+      const cv::Vec2f& p = at(i, t);
+      RETEX_CHECK_INPUT(std::isfinite(p[0]) && std::isfinite(p[1]), "positions",
+                        "point {} frame {} is not finite inside its span", i, t);
+    }
+  }
+}
+
+void TrajectorySmoothOptions::check() const {
+  RETEX_CHECK_ARG(radius >= 1 && radius <= 1024, "radius", "radius must be in [1, 1024] frames, got {}", radius);
+  if (sigma_s)
+    RETEX_CHECK_ARG(std::isfinite(*sigma_s) && *sigma_s >= 0.5f, "sigma_s",
+                    "sigma_s must be >= 0.5 frames (or auto; narrower leaves the motion fit under 3 weighted samples), got {}",
+                    *sigma_s);
+  if (sigma_r)
+    RETEX_CHECK_ARG(std::isfinite(*sigma_r) && *sigma_r > 0, "sigma_r", "sigma_r must be > 0 pixels (or auto), got {}",
+                    *sigma_r);
+  RETEX_CHECK_ARG(std::isfinite(range_scale) && range_scale > 0, "range_scale", "range_scale must be > 0, got {}",
+                  range_scale);
+  RETEX_CHECK_ARG(degree == 1 || degree == 2, "degree", "degree must be 1 (line) or 2 (quadratic), got {}", degree);
+  RETEX_CHECK_ARG(iterations >= 1 && iterations <= 1000, "iterations", "iterations must be in [1, 1000], got {}",
+                  iterations);
+}
+
+std::uint64_t smoothingWeights(const Trajectories& tr, const TrajectorySmoothOptions& o) {
+  std::uint64_t per_pass = 0;
+  for (int i = 0; i < tr.points; ++i) {
+    const int a = tr.first[std::size_t(i)], b = tr.last[std::size_t(i)];
+    for (int t = a; t <= b; ++t) per_pass += std::uint64_t(std::min(b, t + o.radius) - std::max(a, t - o.radius));
+  }
+  return per_pass * std::uint64_t(o.iterations);
+}
+
+namespace detail {
+
+int trajectoryLanes(const cl::Context& ctx, int lanes) {
+  if (lanes != 0) {
+    RETEX_CHECK_ARG(lanes == 1 || lanes == 4 || lanes == 8 || lanes == 16, "lanes", "lanes must be 1, 4, 8 or 16, got {}",
+                    lanes);
+    return lanes;
+  }
+  return ctx.info().type == "CPU" ? 16 : 1;
+}
+
+Trajectories smoothTrajectories(cl::Context& ctx, const Trajectories& in, const TrajectorySmoothOptions& o, int lanes,
+                                double* kernel_ms) {
+  o.check();
+  in.check();
+  if (kernel_ms) *kernel_ms = 0;
+  Trajectories out = in;
+  const int N = in.points, F = in.frames, R = o.radius;
+  if (N == 0 || F == 0) return out;
+  const int L = trajectoryLanes(ctx, lanes);
+  const int segs = (F + L - 1) / L;
+  // Row: R columns of padding, the clip, the last segment's tail, R columns; rounded to 8 float2.
+  const std::size_t stride = (std::size_t(segs) * L + 2 * std::size_t(R) + 7) / 8 * 8;
+  RETEX_CHECK_INPUT(std::size_t(N) * segs <= std::size_t(std::numeric_limits<int>::max()) &&
+                        std::size_t(N) * stride <= std::size_t(std::numeric_limits<int>::max()),
+                    "positions", "{} trajectories x {} frames is too many for one launch", N, F);
+  const std::size_t row_bytes = stride * sizeof(cl_float2), bytes = row_bytes * std::size_t(N);
+  cl::Buffer a(ctx, bytes), b(ctx, bytes);
+  a.fillZero();
+  b.fillZero();
+  const std::array<::cl::size_type, 3> origin{std::size_t(R) * sizeof(cl_float2), 0, 0}, zero{0, 0, 0},
+      region{std::size_t(F) * sizeof(cl_float2), std::size_t(N), 1};
+  cl::check(ctx.queue().enqueueWriteBufferRect(a.get(), CL_TRUE, origin, zero, region, row_bytes, 0,
+                                               std::size_t(F) * sizeof(cl_float2), 0, in.positions.data()),
+            "clEnqueueWriteBufferRect");
+  // Spans; an empty one as (0, -1) so the kernel's first - t never overflows.
+  std::vector<int> first(in.first), last(in.last);
+  for (std::size_t i = 0; i < first.size(); ++i)
+    if (first[i] > last[i]) first[i] = 0, last[i] = -1;
+  cl::Buffer d_first(ctx, first.size() * sizeof(int)), d_last(ctx, last.size() * sizeof(int));
+  d_first.write(first.data(), first.size() * sizeof(int));
+  d_last.write(last.data(), last.size() * sizeof(int));
+  const double sigma_s = o.sigmaS();
+  std::vector<float> spatial(std::size_t(2 * R + 1));
+  for (int u = -R; u <= R; ++u) spatial[std::size_t(u + R)] = float(std::exp(-double(u) * u / (2.0 * sigma_s * sigma_s)));
+  cl::Buffer d_spatial(ctx, spatial.size() * sizeof(float), CL_MEM_READ_ONLY);
+  d_spatial.write(spatial.data(), spatial.size() * sizeof(float));
+
+  auto k = ctx.kernel("video/trajectory", "traj_smooth",
+                      {{"LANES", std::to_string(L)},
+                       {"DEGREE", std::to_string(o.degree)},
+                       {"AUTO_SIGMA", o.sigma_r ? "0" : "1"}});
+  const float range_param = o.sigma_r ? *o.sigma_r : o.range_scale;
+  cl::Buffer* src = &a;
+  cl::Buffer* dst = &b;
+  std::vector<::cl::Event> events;
+  for (int it = 0; it < o.iterations; ++it) {
+    events.push_back(ctx.run(k, {std::size_t(N) * segs}, *src, *dst, N, segs, int(stride), R, d_first, d_last,
+                             d_spatial, range_param));
+    std::swap(src, dst);
+  }
+  cl::check(ctx.queue().enqueueReadBufferRect(src->get(), CL_TRUE, origin, zero, region, row_bytes, 0,
+                                              std::size_t(F) * sizeof(cl_float2), 0, out.positions.data()),
+            "clEnqueueReadBufferRect");
+  if (kernel_ms)
+    for (const auto& e : events) *kernel_ms += cl::eventMs(e);
+  return out;
+}
+
+}  // namespace detail
+
+Trajectories smoothTrajectories(cl::Context& ctx, const Trajectories& trajectories,
+                                const TrajectorySmoothOptions& options) {
+  return detail::smoothTrajectories(ctx, trajectories, options, 0);
+}
+
+}  // namespace retex::video

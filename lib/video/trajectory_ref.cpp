@@ -1,0 +1,127 @@
+// C++ twin of kernels/video/trajectory.cl: the plain statement of bilateral trajectory
+// smoothing (see lib/video/trajectory.h), in double, one sample at a time.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "video/trajectory.h"
+
+namespace retex::ref {
+
+namespace {
+
+using video::Trajectories;
+using video::TrajectorySmoothOptions;
+
+constexpr double kSqrtHalfPi = 1.2533141373155003;  // mean |h| / sigma for isotropic 2D Gaussian h
+constexpr double kMinSigma2 = 1e-20;                  // floor of sigma_r^2 (all offsets zero)
+
+struct Motion {
+  double bx = 0, by = 0;  // velocity, pixels per frame
+  double cx = 0, cy = 0;  // acceleration / 2, pixels per frame^2
+};
+
+// Least squares d(u) = a + b u + c u^2 over the window [lo, hi] of frame t, weighted by the
+// spatial Gaussian, with d_s = p_s - p_t and u = s - t; the degree drops to (samples - 1) on
+// short windows.
+Motion localMotion(const cv::Vec2f* row, int t, int lo, int hi, int degree, const double* spatial) {
+  const int deg = std::min(degree, hi - lo);
+  Motion m;
+  if (deg <= 0) return m;
+  double S[5] = {0, 0, 0, 0, 0}, Tx[3] = {0, 0, 0}, Ty[3] = {0, 0, 0};
+  for (int s = lo; s <= hi; ++s) {
+    const double u = s - t, dx = double(row[s][0]) - row[t][0], dy = double(row[s][1]) - row[t][1];
+    double pw = spatial[s - t];
+    for (int k = 0; k < 5; ++k, pw *= u) {
+      S[k] += pw;
+      if (k < 3) {
+        Tx[k] += pw * dx;
+        Ty[k] += pw * dy;
+      }
+    }
+  }
+  if (deg == 1) {
+    const double det = S[0] * S[2] - S[1] * S[1];
+    m.bx = (S[0] * Tx[1] - S[1] * Tx[0]) / det;
+    m.by = (S[0] * Ty[1] - S[1] * Ty[0]) / det;
+    return m;
+  }
+  // [S0 S1 S2; S1 S2 S3; S2 S3 S4] (a, b, c) = (T0, T1, T2) by cofactors (symmetric matrix).
+  const double c00 = S[2] * S[4] - S[3] * S[3], c01 = S[2] * S[3] - S[1] * S[4], c02 = S[1] * S[3] - S[2] * S[2];
+  const double c11 = S[0] * S[4] - S[2] * S[2], c12 = S[1] * S[2] - S[0] * S[3], c22 = S[0] * S[2] - S[1] * S[1];
+  const double det = S[0] * c00 + S[1] * c01 + S[2] * c02;
+  m.bx = (c01 * Tx[0] + c11 * Tx[1] + c12 * Tx[2]) / det;
+  m.by = (c01 * Ty[0] + c11 * Ty[1] + c12 * Ty[2]) / det;
+  m.cx = (c02 * Tx[0] + c12 * Tx[1] + c22 * Tx[2]) / det;
+  m.cy = (c02 * Ty[0] + c12 * Ty[1] + c22 * Ty[2]) / det;
+  return m;
+}
+
+// One pass over one trajectory row: src -> dst for frames [first, last].
+void smoothRow(const cv::Vec2f* src, cv::Vec2f* dst, int first, int last, const TrajectorySmoothOptions& o,
+               const std::vector<double>& spatial) {
+  const int R = o.radius;
+  for (int t = first; t <= last; ++t) {
+    const int lo = std::max(first, t - R), hi = std::min(last, t + R);
+    const Motion m = localMotion(src, t, lo, hi, o.degree, &spatial[std::size_t(R)]);
+    // Offset of neighbour s from the local motion through p_t.
+    auto offset = [&](int s, double& hx, double& hy) {
+      const double u = s - t;
+      hx = double(src[s][0]) - src[t][0] - (m.bx * u + m.cx * u * u);
+      hy = double(src[s][1]) - src[t][1] - (m.by * u + m.cy * u * u);
+    };
+    // The offsets' spread (spatially weighted mean |h|) and their smallest |h|^2.
+    double sum_abs = 0, sum_ws = 0, min_r2 = std::numeric_limits<double>::infinity();
+    for (int s = lo; s <= hi; ++s) {
+      if (s == t) continue;
+      double hx, hy;
+      offset(s, hx, hy);
+      const double r2 = hx * hx + hy * hy, ws = spatial[std::size_t(s - t + R)];
+      sum_abs += ws * std::sqrt(r2);
+      sum_ws += ws;
+      min_r2 = std::min(min_r2, r2);
+    }
+    double sigma_r = o.sigma_r ? double(*o.sigma_r) : 0.0;
+    if (!o.sigma_r && sum_ws > 0) sigma_r = o.range_scale * sum_abs / sum_ws / kSqrtHalfPi;
+    const double sigma2 = std::max(sigma_r * sigma_r, kMinSigma2);
+    // Bilateral mean of the offsets. exp(-(|h|^2 - min|h|^2) / 2 sigma_r^2): the common factor
+    // exp(-min|h|^2 / 2 sigma_r^2) cancels in the normalization and would only underflow.
+    double wsum = 0, dx = 0, dy = 0;
+    for (int s = lo; s <= hi; ++s) {
+      if (s == t) continue;
+      double hx, hy;
+      offset(s, hx, hy);
+      const double w = spatial[std::size_t(s - t + R)] * std::exp(-(hx * hx + hy * hy - min_r2) / (2.0 * sigma2));
+      wsum += w;
+      dx += w * hx;
+      dy += w * hy;
+    }
+    dst[t] = src[t];
+    if (wsum > 0) dst[t] = cv::Vec2f(float(src[t][0] + dx / wsum), float(src[t][1] + dy / wsum));
+  }
+}
+
+}  // namespace
+
+Trajectories smoothTrajectories(const Trajectories& trajectories, const TrajectorySmoothOptions& options) {
+  options.check();
+  trajectories.check();
+  const int R = options.radius;
+  const double sigma_s = options.sigmaS();
+  std::vector<double> spatial(std::size_t(2 * R + 1));
+  for (int u = -R; u <= R; ++u) spatial[std::size_t(u + R)] = std::exp(-double(u) * u / (2.0 * sigma_s * sigma_s));
+  Trajectories cur = trajectories, next = trajectories;
+  const int F = trajectories.frames;
+  for (int it = 0; it < options.iterations; ++it) {
+    for (int i = 0; i < trajectories.points; ++i) {
+      const int first = std::max(0, trajectories.first[std::size_t(i)]);
+      const int last = std::min(F - 1, trajectories.last[std::size_t(i)]);
+      smoothRow(&cur.positions[std::size_t(i) * F], &next.positions[std::size_t(i) * F], first, last, options,
+                spatial);
+    }
+    std::swap(cur, next);
+  }
+  return cur;
+}
+
+}  // namespace retex::ref
