@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <chrono>
 
+#include <sys/resource.h>
+
 #include "bench.h"
 #include "video/trajectory.h"
 #include "video/trajectory_fixtures.h"
@@ -12,6 +14,16 @@
 namespace retex::bench {
 
 namespace {
+
+// CPU time (user + system, ms) of this process's threads other than the calling one: the
+// PoCL worker threads that run the kernels.
+double cpuMs(int who) {
+  rusage u{};
+  getrusage(who, &u);
+  return (double(u.ru_utime.tv_sec) + double(u.ru_stime.tv_sec)) * 1e3 +
+         (double(u.ru_utime.tv_usec) + double(u.ru_stime.tv_usec)) * 1e-3;
+}
+double otherThreadsCpuMs() { return cpuMs(RUSAGE_SELF) - cpuMs(RUSAGE_THREAD); }
 
 // The first n points of `tr`.
 video::Trajectories firstPoints(const video::Trajectories& tr, int n) {
@@ -31,17 +43,22 @@ nlohmann::json runCase(cl::Context& ctx, const std::string& name, int points, in
   const double weights = double(video::smoothingWeights(fx.noisy, o));
   double kernel_ms = 0;
   (void)video::detail::smoothTrajectories(ctx, fx.noisy, o, 0, &kernel_ms);  // build / cache load, first touch
-  double call_ms = 0;
+  double call_ms = 0, cpu_ms = 0;
   std::vector<double> k;
   for (int r = 0; r < cfg.reps; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = otherThreadsCpuMs();
     (void)video::detail::smoothTrajectories(ctx, fx.noisy, o, 0, &kernel_ms);
+    cpu_ms += otherThreadsCpuMs() - c0;
     call_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     k.push_back(kernel_ms);
   }
   std::sort(k.begin(), k.end());
   kernel_ms = k[k.size() / 2];
   call_ms /= cfg.reps;
+  // CPU time of the device's threads per call: on a loaded machine the device time includes
+  // waiting for a core; weights per CPU second x cores is about what an idle machine gives.
+  const double pass_cpu_ms = cpu_ms / cfg.reps;
   // The twin on the first twin_points points, scaled to the whole set by the weight counts.
   const video::Trajectories sub = firstPoints(fx.noisy, twin_points);
   const double sub_weights = double(video::smoothingWeights(sub, o));
@@ -59,7 +76,9 @@ nlohmann::json runCase(cl::Context& ctx, const std::string& name, int points, in
   j["kernel_weights_per_s"] = weights / (kernel_ms * 1e-3);
   j["twin_weights_per_s"] = sub_weights / (twin_sub_ms * 1e-3);
   j["twin_points"] = twin_points;
-  j["call_ms"] = call_ms;  // whole smoothTrajectories call: checks, upload, passes, download
+  j["call_ms"] = call_ms;
+  j["kernel_cpu_ms"] = pass_cpu_ms;
+  j["kernel_weights_per_cpu_s"] = weights / (pass_cpu_ms * 1e-3);  // whole smoothTrajectories call: checks, upload, passes, download
   j["opencv"] = "none (no OpenCV equivalent)";
   return j;
 }

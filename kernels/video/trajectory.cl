@@ -9,8 +9,10 @@
 // clipping is a select (no branches in the loops). Lanes outside the span (or past the clip)
 // store their input unchanged.
 // LANES: 1, 4, 8 or 16. DEGREE: 1 (line) or 2 (quadratic) local motion.
-// AUTO_SIGMA: 1 = sigma_r = range_param * spatially weighted mean |h| / sqrt(pi/2) per window,
-//             0 = sigma_r = range_param (pixels).
+// AUTO_SIGMA: 1 = sigma_r = range_param * the window's offset spread (per-axis RMS, from the
+//             fit's moments, no extra pass), 0 = sigma_r = range_param (pixels).
+// Work-items whose LANES frames all have the whole window inside the span (the common case) run
+// the same arithmetic without the masks (smooth_lanes with masked = 0).
 
 #ifndef LANES
 #define LANES 16
@@ -83,13 +85,152 @@ inline void store_xy(__global float* p, vf x, vf y) {
 #error "LANES must be 1, 4, 8 or 16"
 #endif
 
-// 2^y for y in [-126, 0]: 2^n e^(f ln 2), f in [-0.5, 0.5], Taylor to degree 7 (common/math.clh's
-// rt_exp2, on vectors).
+// 2^y for y in [-126, 0]: 2^n e^(f ln 2), n = round(y), f in [-0.5, 0.5], Taylor to degree 5
+// (relative error < 3e-6: weights, normalized afterwards).
 inline vf exp2_v(vf y) {
   const vi ni = CVT_I(y + 128.5f) - 128;  // round to nearest (truncation of a positive value)
   const vf t = (y - CVT_F(ni)) * 0.69314718056f;
-  const vf p = 1.0f + t * (1.0f + t * (0.5f + t * (1.0f / 6.0f + t * (1.0f / 24.0f + t * (1.0f / 120.0f + t * (1.0f / 720.0f + t * (1.0f / 5040.0f)))))));
+  const vf p = 1.0f + t * (1.0f + t * (0.5f + t * (1.0f / 6.0f + t * (1.0f / 24.0f + t * (1.0f / 120.0f)))));
   return p * AS_VF((ni + 127) << 23);
+}
+
+// The LANES samples at `row` (frame t = t0 + lane; lo/hi: the u range of each lane's window).
+// masked = 0: every lane has the whole window [-R, R] (no selects). Writes LANES samples at out.
+__attribute__((always_inline)) inline void smooth_lanes(__global const float* row, __global float* out, int R, vi valid, vi lo, vi hi,
+                         __constant float* spatial, float range_param, const int masked) {
+  vf cx, cy;
+  load_xy(row, &cx, &cy);
+
+  // Pass 1: spatially weighted moments over the window, d_s = p_s - p_t:
+  // S_k = sum ws u^k, T_k = sum ws u^k d_s, Q = sum ws |d_s|^2.
+  vf s0 = 0.0f, s1 = 0.0f, s2 = 0.0f, s3 = 0.0f, s4 = 0.0f;
+  float z0 = 0.0f, z1 = 0.0f, z2 = 0.0f, z3 = 0.0f, z4 = 0.0f;  // the same, unmasked (scalars)
+  vf t0x = 0.0f, t1x = 0.0f, t2x = 0.0f, t0y = 0.0f, t1y = 0.0f, t2y = 0.0f, q = 0.0f;
+  for (int u = -R; u <= R; ++u) {
+    vf x, y;
+    load_xy(row + 2 * u, &x, &y);
+    const float fu = (float)u, fu2 = fu * fu, ws = spatial[u + R];
+    vf dx = x - cx, dy = y - cy, w = ws;
+    if (masked) {
+      const vi m = ((vi)(u) >= lo) & ((vi)(u) <= hi);
+      w = select((vf)(0.0f), w, m);
+      dx = select((vf)(0.0f), dx, m);
+      dy = select((vf)(0.0f), dy, m);
+      s0 += w;
+      s1 = fma(w, (vf)(fu), s1);
+      s2 = fma(w, (vf)(fu2), s2);
+      s3 = fma(w, (vf)(fu2 * fu), s3);
+      s4 = fma(w, (vf)(fu2 * fu2), s4);
+    } else {
+      z0 += ws;
+      z1 = fma(ws, fu, z1);
+      z2 = fma(ws, fu2, z2);
+      z3 = fma(ws, fu2 * fu, z3);
+      z4 = fma(ws, fu2 * fu2, z4);
+    }
+    const vf wx = w * dx, wy = w * dy;
+    t0x += wx;
+    t0y += wy;
+    t1x = fma((vf)(fu), wx, t1x);
+    t1y = fma((vf)(fu), wy, t1y);
+    t2x = fma((vf)(fu2), wx, t2x);
+    t2y = fma((vf)(fu2), wy, t2y);
+    q = fma(wx, dx, fma(wy, dy, q));
+  }
+  if (!masked) {
+    s0 = z0;
+    s1 = z1;
+    s2 = z2;
+    s3 = z3;
+    s4 = z4;
+  }
+  // Local motion: weighted least squares d(u) = a + b u + c u^2 (degree lowered to the window's
+  // samples - 1), by cofactors of [S0 S1 S2; S1 S2 S3; S2 S3 S4].
+  const vi n = hi - lo + 1;  // samples in the window, the centre included
+  const vf det1 = s0 * s2 - s1 * s1;
+  vf bx = (s0 * t1x - s1 * t0x) / det1, by = (s0 * t1y - s1 * t0y) / det1;
+  vf cxq = 0.0f, cyq = 0.0f;
+  if (masked) {
+    bx = select((vf)(0.0f), bx, n >= 2);
+    by = select((vf)(0.0f), by, n >= 2);
+  }
+#if DEGREE == 2
+  {
+    const vf c00 = s2 * s4 - s3 * s3, c01 = s2 * s3 - s1 * s4, c02 = s1 * s3 - s2 * s2;
+    const vf c11 = s0 * s4 - s2 * s2, c12 = s1 * s2 - s0 * s3, c22 = s0 * s2 - s1 * s1;
+    const vf inv = 1.0f / (s0 * c00 + s1 * c01 + s2 * c02);
+    const vf qbx = (c01 * t0x + c11 * t1x + c12 * t2x) * inv, qby = (c01 * t0y + c11 * t1y + c12 * t2y) * inv;
+    cxq = (c02 * t0x + c12 * t1x + c22 * t2x) * inv;
+    cyq = (c02 * t0y + c12 * t1y + c22 * t2y) * inv;
+    if (masked) {
+      const vi quad = n >= 3;
+      bx = select(bx, qbx, quad);
+      by = select(by, qby, quad);
+      cxq = select((vf)(0.0f), cxq, quad);
+      cyq = select((vf)(0.0f), cyq, quad);
+    } else {
+      bx = qbx;
+      by = qby;
+    }
+  }
+#endif
+
+#if AUTO_SIGMA
+  // sum_{s != t} ws |h_s|^2 = Q - 2 (b.T1 + c.T2) + |b|^2 S2 + 2 b.c S3 + |c|^2 S4 (the centre's
+  // h is 0), over sum_{s != t} ws = S0 - 1; sigma_r^2 = range_param^2 * (that / 2) per axis.
+  const vf bb = bx * bx + by * by, bc = bx * cxq + by * cyq, cc = cxq * cxq + cyq * cyq;
+  const vf sum_h2 = q - 2.0f * (bx * t1x + by * t1y + cxq * t2x + cyq * t2y) + bb * s2 + 2.0f * bc * s3 + cc * s4;
+  const vf sigma2 = (range_param * range_param * 0.5f) * fmax(sum_h2, 0.0f) / (s0 - 1.0f);
+  const vf min_r2 = 0.0f;  // the weighted mean exponent is 1 / range_param^2: no underflow
+#else
+  // Pass 2 (fixed sigma_r): the smallest |h|^2, taken out of the exponents below (the same
+  // normalized weights; without it a far outlier's weights would all underflow).
+  vf min_r2 = INFINITY;
+  for (int u = -R; u <= R; ++u) {
+    if (u == 0) continue;
+    vf x, y;
+    load_xy(row + 2 * u, &x, &y);
+    const float fu = (float)u, fu2 = fu * fu;
+    const vf hx = x - cx - fma(bx, (vf)(fu), cxq * fu2), hy = y - cy - fma(by, (vf)(fu), cyq * fu2);
+    const vf r2 = fma(hx, hx, hy * hy);
+    if (masked) {
+      const vi m = ((vi)(u) >= lo) & ((vi)(u) <= hi);
+      min_r2 = select(min_r2, fmin(min_r2, r2), m);
+    } else {
+      min_r2 = fmin(min_r2, r2);
+    }
+  }
+  const vf sigma2 = range_param * range_param;
+#endif
+  // log2(e) / (2 sigma_r^2), sigma_r^2 floored at 1e-20 (all offsets zero).
+  const vf k = 0.72134752044f / fmax(sigma2, 1e-20f);
+
+  // Pass 3: the bilateral mean of the offsets h_s = d_s - b u - c u^2.
+  vf wsum = 0.0f, dxs = 0.0f, dys = 0.0f;
+  for (int u = -R; u <= R; ++u) {
+    if (u == 0) continue;
+    vf x, y;
+    load_xy(row + 2 * u, &x, &y);
+    const float fu = (float)u, fu2 = fu * fu;
+    const vf hx = x - cx - fma(bx, (vf)(fu), cxq * fu2), hy = y - cy - fma(by, (vf)(fu), cyq * fu2);
+    const vf r2 = fma(hx, hx, hy * hy);
+    vf w = spatial[u + R] * exp2_v(fmax((min_r2 - r2) * k, -126.0f));
+    if (masked) {
+      const vi m = ((vi)(u) >= lo) & ((vi)(u) <= hi);
+      w = select((vf)(0.0f), w, m);
+    }
+    wsum += w;
+    dxs = fma(w, hx, dxs);
+    dys = fma(w, hy, dys);
+  }
+  const vf inv_w = 1.0f / wsum;
+  vf ox = fma(dxs, inv_w, cx), oy = fma(dys, inv_w, cy);
+  if (masked) {
+    const vi move = valid & (wsum > 0.0f);
+    ox = select(cx, ox, move);
+    oy = select(cy, oy, move);
+  }
+  store_xy(out, ox, oy);
 }
 
 __kernel void traj_smooth(__global const float* src, __global float* dst, int points, int segs, int stride,
@@ -99,103 +240,17 @@ __kernel void traj_smooth(__global const float* src, __global float* dst, int po
   if (gid >= points * segs) return;
   const int i = gid / segs, t0 = (gid - i * segs) * LANES, R = radius;
   const size_t at = ((size_t)i * stride + R + t0) * 2;  // float offset of (i, t0)
-  __global const float* row = src + at;
   const int first = first_frame[i], last = last_frame[i];
   const vi t = t0 + LANE_IDS;
   const vi valid = (t >= first) & (t <= last);
   // Per lane, the neighbour offsets u allowed: the window clipped to the span.
   const vi lo = max(first - t, -R), hi = min(last - t, R);
-  vf cx, cy;
-  load_xy(row, &cx, &cy);
-
-  // Pass 1: weighted moments S_k = sum ws u^k and T_k = sum ws u^k d_s, d_s = p_s - p_t, over
-  // the window (least squares weighted by the spatial Gaussian).
-  vf s0 = 0.0f, s1 = 0.0f, s2 = 0.0f, s3 = 0.0f, s4 = 0.0f;
-  vf t0x = 0.0f, t1x = 0.0f, t2x = 0.0f, t0y = 0.0f, t1y = 0.0f, t2y = 0.0f;
-  for (int u = -R; u <= R; ++u) {
+  if (t0 + LANES - 1 < first || t0 > last) {  // no lane inside the span: copy through
     vf x, y;
-    load_xy(row + 2 * u, &x, &y);
-    const vi m = ((vi)(u) >= lo) & ((vi)(u) <= hi);
-    const vf w = select((vf)(0.0f), (vf)(spatial[u + R]), m);
-    const vf dx = select((vf)(0.0f), x - cx, m) * w, dy = select((vf)(0.0f), y - cy, m) * w;
-    const float fu = (float)u, fu2 = fu * fu;
-    s0 += w;
-    s1 = fma(w, (vf)(fu), s1);
-    s2 = fma(w, (vf)(fu2), s2);
-    s3 = fma(w, (vf)(fu2 * fu), s3);
-    s4 = fma(w, (vf)(fu2 * fu2), s4);
-    t0x += dx;
-    t0y += dy;
-    t1x = fma((vf)(fu), dx, t1x);
-    t1y = fma((vf)(fu), dy, t1y);
-    t2x = fma((vf)(fu2), dx, t2x);
-    t2y = fma((vf)(fu2), dy, t2y);
-  }
-  const vi n = hi - lo + 1;  // samples in the window, the centre included
-  const vf det1 = s0 * s2 - s1 * s1;
-  vf bx = (s0 * t1x - s1 * t0x) / det1, by = (s0 * t1y - s1 * t0y) / det1;
-  bx = select((vf)(0.0f), bx, n >= 2);
-  by = select((vf)(0.0f), by, n >= 2);
-  vf cxq = 0.0f, cyq = 0.0f;
-#if DEGREE == 2
-  {
-    const vf c00 = s2 * s4 - s3 * s3, c01 = s2 * s3 - s1 * s4, c02 = s1 * s3 - s2 * s2;
-    const vf c11 = s0 * s4 - s2 * s2, c12 = s1 * s2 - s0 * s3, c22 = s0 * s2 - s1 * s1;
-    const vf inv = 1.0f / (s0 * c00 + s1 * c01 + s2 * c02);
-    const vi quad = n >= 3;
-    bx = select(bx, (c01 * t0x + c11 * t1x + c12 * t2x) * inv, quad);
-    by = select(by, (c01 * t0y + c11 * t1y + c12 * t2y) * inv, quad);
-    cxq = select((vf)(0.0f), (c02 * t0x + c12 * t1x + c22 * t2x) * inv, quad);
-    cyq = select((vf)(0.0f), (c02 * t0y + c12 * t1y + c22 * t2y) * inv, quad);
-  }
-#endif
-
-  // Pass 2: the offsets' spread (spatially weighted mean |h|) and their smallest |h|^2.
-  vf min_r2 = INFINITY;
-#if AUTO_SIGMA
-  vf sum_abs = 0.0f, sum_ws = 0.0f;
-#endif
-  for (int u = -R; u <= R; ++u) {
-    if (u == 0) continue;
-    vf x, y;
-    load_xy(row + 2 * u, &x, &y);
-    const vi m = ((vi)(u) >= lo) & ((vi)(u) <= hi);
-    const float fu = (float)u, fu2 = fu * fu;
-    const vf hx = x - cx - fma(bx, (vf)(fu), cxq * fu2), hy = y - cy - fma(by, (vf)(fu), cyq * fu2);
-    const vf r2 = fma(hx, hx, hy * hy);
-    min_r2 = select(min_r2, fmin(min_r2, r2), m);
-#if AUTO_SIGMA
-    const float ws = spatial[u + R];
-    sum_abs += select((vf)(0.0f), ws * sqrt(r2), m);
-    sum_ws += select((vf)(0.0f), (vf)(ws), m);
-#endif
-  }
-#if AUTO_SIGMA
-  const vf sigma_r = range_param * (sum_abs / sum_ws) * (1.0f / 1.2533141373155003f);
-#else
-  const vf sigma_r = range_param;
-#endif
-  // log2(e) / (2 sigma_r^2), sigma_r^2 floored at 1e-20 (all offsets zero).
-  const vf k = 0.72134752044f / fmax(sigma_r * sigma_r, 1e-20f);
-
-  // Pass 3: the bilateral mean of the offsets (the common factor exp(-min|h|^2 / 2 sigma_r^2)
-  // taken out: same normalized weights, no underflow).
-  vf wsum = 0.0f, dxs = 0.0f, dys = 0.0f;
-  for (int u = -R; u <= R; ++u) {
-    if (u == 0) continue;
-    vf x, y;
-    load_xy(row + 2 * u, &x, &y);
-    const vi m = ((vi)(u) >= lo) & ((vi)(u) <= hi);
-    const float fu = (float)u, fu2 = fu * fu;
-    const vf hx = x - cx - fma(bx, (vf)(fu), cxq * fu2), hy = y - cy - fma(by, (vf)(fu), cyq * fu2);
-    const vf r2 = fma(hx, hx, hy * hy);
-    const vf e = exp2_v(clamp((min_r2 - r2) * k, -126.0f, 0.0f));
-    const vf w = select((vf)(0.0f), spatial[u + R] * e, m);
-    wsum += w;
-    dxs = fma(w, hx, dxs);
-    dys = fma(w, hy, dys);
-  }
-  const vi move = valid & (wsum > 0.0f);
-  const vf inv_w = 1.0f / wsum;
-  store_xy(dst + at, select(cx, fma(dxs, inv_w, cx), move), select(cy, fma(dys, inv_w, cy), move));
+    load_xy(src + at, &x, &y);
+    store_xy(dst + at, x, y);
+  } else if (t0 - R >= first && t0 + LANES - 1 + R <= last)
+    smooth_lanes(src + at, dst + at, R, valid, lo, hi, spatial, range_param, 0);
+  else
+    smooth_lanes(src + at, dst + at, R, valid, lo, hi, spatial, range_param, 1);
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <string>
 
@@ -43,7 +44,7 @@ void TrajectorySmoothOptions::check() const {
   if (sigma_r)
     RETEX_CHECK_ARG(std::isfinite(*sigma_r) && *sigma_r > 0, "sigma_r", "sigma_r must be > 0 pixels (or auto), got {}",
                     *sigma_r);
-  RETEX_CHECK_ARG(std::isfinite(range_scale) && range_scale > 0, "range_scale", "range_scale must be > 0, got {}",
+  RETEX_CHECK_ARG(range_scale >= 0.25f && range_scale <= 100.0f, "range_scale", "range_scale must be in [0.25, 100], got {}",
                   range_scale);
   RETEX_CHECK_ARG(degree == 1 || degree == 2, "degree", "degree must be 1 (line) or 2 (quadratic), got {}", degree);
   RETEX_CHECK_ARG(iterations >= 1 && iterations <= 1000, "iterations", "iterations must be in [1, 1000], got {}",
@@ -67,6 +68,7 @@ int trajectoryLanes(const cl::Context& ctx, int lanes) {
                     lanes);
     return lanes;
   }
+  if (const char* e = std::getenv("TRAJ_LANES_TMP")) return std::atoi(e);  // TMP exploration
   return ctx.info().type == "CPU" ? 16 : 1;
 }
 

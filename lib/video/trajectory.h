@@ -12,9 +12,9 @@
 //     accelerated motion, so such a point is a fixed point, not pulled back);
 //   weights:      w_s = exp(-u^2 / 2 sigma_s^2) * exp(-|h_s|^2 / 2 sigma_r^2);
 //   update:       p_t <- p_t + sum w_s h_s / sum w_s.
-// sigma_r is by default set per window from the spread of its offsets,
-// sigma_r = range_scale * mean_s(|h_s|) / sqrt(pi / 2) (spatially weighted mean; for isotropic
-// Gaussian offsets mean |h| = sigma sqrt(pi / 2)). Iterations repeat the whole step (Jacobi:
+// sigma_r is by default set per window from the spread of its offsets, as Fleishman sets it to
+// their standard deviation: sigma_r = range_scale * sqrt(mean_s |h_s|^2 / 2) (spatially weighted
+// mean over s != t; per axis). Iterations repeat the whole step (Jacobi:
 // every sample of one pass reads the previous pass). Samples outside a span are never read
 // and come back unchanged. docs/video.md "Bilateral trajectory smoothing" has the reasons.
 // retex::ref::smoothTrajectories is the C++ twin (lib/video/trajectory_ref.cpp).
@@ -55,7 +55,7 @@ struct TrajectorySmoothOptions {
   int radius = 15;                // window half-width R in frames (>= 1): neighbours t-R..t+R, clipped to the span
   std::optional<float> sigma_s;   // spatial sigma over the frame distance, frames (>= 0.5); empty: auto = radius / 2
   std::optional<float> sigma_r;   // range sigma over the offsets, pixels (> 0); empty: auto per window from their spread
-  float range_scale = 1.0f;       // auto sigma_r = range_scale * robust spread of the window's offsets (> 0)
+  float range_scale = 1.0f;       // auto sigma_r = range_scale * the window's offset std. deviation ([0.25, 100])
   int degree = 2;                 // local-motion fit: 1 line (velocity), 2 quadratic (velocity + acceleration)
   int iterations = 3;             // smoothing passes, each on the previous pass's result (>= 1)
   float sigmaS() const { return sigma_s ? *sigma_s : 0.5f * float(radius); }  // the sigma_s used

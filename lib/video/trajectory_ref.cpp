@@ -13,8 +13,7 @@ namespace {
 using video::Trajectories;
 using video::TrajectorySmoothOptions;
 
-constexpr double kSqrtHalfPi = 1.2533141373155003;  // mean |h| / sigma for isotropic 2D Gaussian h
-constexpr double kMinSigma2 = 1e-20;                  // floor of sigma_r^2 (all offsets zero)
+constexpr double kMinSigma2 = 1e-20;  // floor of sigma_r^2 (all offsets zero)
 
 struct Motion {
   double bx = 0, by = 0;  // velocity, pixels per frame
@@ -70,19 +69,20 @@ void smoothRow(const cv::Vec2f* src, cv::Vec2f* dst, int first, int last, const 
       hx = double(src[s][0]) - src[t][0] - (m.bx * u + m.cx * u * u);
       hy = double(src[s][1]) - src[t][1] - (m.by * u + m.cy * u * u);
     };
-    // The offsets' spread (spatially weighted mean |h|) and their smallest |h|^2.
-    double sum_abs = 0, sum_ws = 0, min_r2 = std::numeric_limits<double>::infinity();
+    // The offsets' spread (spatially weighted mean |h|^2) and their smallest |h|^2.
+    double sum_h2 = 0, sum_ws = 0, min_r2 = std::numeric_limits<double>::infinity();
     for (int s = lo; s <= hi; ++s) {
       if (s == t) continue;
       double hx, hy;
       offset(s, hx, hy);
       const double r2 = hx * hx + hy * hy, ws = spatial[std::size_t(s - t + R)];
-      sum_abs += ws * std::sqrt(r2);
+      sum_h2 += ws * r2;
       sum_ws += ws;
       min_r2 = std::min(min_r2, r2);
     }
     double sigma_r = o.sigma_r ? double(*o.sigma_r) : 0.0;
-    if (!o.sigma_r && sum_ws > 0) sigma_r = o.range_scale * sum_abs / sum_ws / kSqrtHalfPi;
+    // Auto: range_scale x the offsets' per-axis standard deviation (Fleishman's choice).
+    if (!o.sigma_r && sum_ws > 0) sigma_r = o.range_scale * std::sqrt(0.5 * sum_h2 / sum_ws);
     const double sigma2 = std::max(sigma_r * sigma_r, kMinSigma2);
     // Bilateral mean of the offsets. exp(-(|h|^2 - min|h|^2) / 2 sigma_r^2): the common factor
     // exp(-min|h|^2 / 2 sigma_r^2) cancels in the normalization and would only underflow.
