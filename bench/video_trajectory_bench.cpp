@@ -41,24 +41,26 @@ nlohmann::json runCase(cl::Context& ctx, const std::string& name, int points, in
   video::TrajectorySmoothOptions o;
   o.radius = radius;
   const double weights = double(video::smoothingWeights(fx.noisy, o));
-  double kernel_ms = 0;
-  (void)video::detail::smoothTrajectories(ctx, fx.noisy, o, 0, &kernel_ms);  // build / cache load, first touch
-  double call_ms = 0, cpu_ms = 0;
+  // The passes alone, on device buffers filled once (like the other kernel benches); each rep
+  // runs options.iterations passes on the previous rep's result (the same work).
+  video::detail::TrajectorySmoother smoother(ctx, fx.noisy, o);
+  for (auto& e : smoother.passes(o.iterations)) e.wait();  // build / cache load, first touch
   std::vector<double> k;
+  double cpu_ms = 0;
   for (int r = 0; r < cfg.reps; ++r) {
-    const auto t0 = std::chrono::steady_clock::now();
     const double c0 = otherThreadsCpuMs();
-    (void)video::detail::smoothTrajectories(ctx, fx.noisy, o, 0, &kernel_ms);
+    double ms = 0;
+    for (auto& e : smoother.passes(o.iterations)) ms += cl::eventMs(e);
     cpu_ms += otherThreadsCpuMs() - c0;
-    call_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    k.push_back(kernel_ms);
+    k.push_back(ms);
   }
   std::sort(k.begin(), k.end());
-  kernel_ms = k[k.size() / 2];
-  call_ms /= cfg.reps;
-  // CPU time of the device's threads per call: on a loaded machine the device time includes
+  const double kernel_ms = k[k.size() / 2];
+  // CPU time of the device's threads per rep: on a loaded machine the device time includes
   // waiting for a core; weights per CPU second x cores is about what an idle machine gives.
   const double pass_cpu_ms = cpu_ms / cfg.reps;
+  // The whole call: checks, allocation, upload, passes, download.
+  const double call_ms = medianMs(std::max(1, cfg.reps / 2), [&] { (void)video::smoothTrajectories(ctx, fx.noisy, o); });
   // The twin on the first twin_points points, scaled to the whole set by the weight counts.
   const video::Trajectories sub = firstPoints(fx.noisy, twin_points);
   const double sub_weights = double(video::smoothingWeights(sub, o));
@@ -71,7 +73,7 @@ nlohmann::json runCase(cl::Context& ctx, const std::string& name, int points, in
   j["frames"] = frames;
   j["radius"] = radius;
   j["iterations"] = o.iterations;
-  j["lanes"] = video::detail::trajectoryLanes(ctx);
+  j["lanes"] = smoother.lanes();
   j["weights"] = weights;
   j["kernel_weights_per_s"] = weights / (kernel_ms * 1e-3);
   j["twin_weights_per_s"] = sub_weights / (twin_sub_ms * 1e-3);

@@ -1,9 +1,11 @@
 // Bilateral trajectory smoothing, one pass (Guo et al. §4.1.2; Fleishman et al. 2003 on curves).
 // The algorithm is stated in lib/video/trajectory.h; twin: lib/video/trajectory_ref.cpp.
 //
-// Layout: trajectory i is row i of `stride` float2 (x, y); frame t lives at column radius + t,
-// and the columns around the clip are padding (zeros, or copies: only ever read masked), so the
-// 2R+1 neighbour loads of every lane need no clamping. One work-item computes LANES consecutive
+// Layout (planar, made from the interleaved float2 rows by traj_planar): trajectory i is the
+// x row at src + 2 i stride and the y row `stride` floats after it; frame t lives at column
+// radius + t, and the columns around the clip are padding (zeros, or copies: only ever read
+// masked), so the 2R+1 neighbour loads of every lane need no clamping and are plain vector
+// loads (no deinterleaving shuffles). One work-item computes LANES consecutive
 // frames t0 .. t0+LANES-1 of one trajectory as explicit vectors: every lane shares the
 // trajectory's span, each neighbour u is one contiguous vector load, and the per-lane window
 // clipping is a select (no branches in the loops). Lanes outside the span (or past the clip)
@@ -31,12 +33,8 @@ typedef int vi;
 #define CVT_F(v) convert_float(v)
 #define CVT_I(v) convert_int(v)
 #define AS_VF(v) as_float(v)
-inline void load_xy(__global const float* p, vf* x, vf* y) {
-  const float2 a = vload2(0, p);
-  *x = a.x;
-  *y = a.y;
-}
-inline void store_xy(__global float* p, vf x, vf y) { vstore2((float2)(x, y), 0, p); }
+#define VLOAD(p) (*(p))
+#define VSTORE(v, p) (*(p) = (v))
 #elif LANES == 4
 typedef float4 vf;
 typedef int4 vi;
@@ -44,12 +42,8 @@ typedef int4 vi;
 #define CVT_F(v) convert_float4(v)
 #define CVT_I(v) convert_int4(v)
 #define AS_VF(v) as_float4(v)
-inline void load_xy(__global const float* p, vf* x, vf* y) {
-  const float8 a = vload8(0, p);
-  *x = a.even;
-  *y = a.odd;
-}
-inline void store_xy(__global float* p, vf x, vf y) { vstore8(shuffle2(x, y, (uint8)(0, 4, 1, 5, 2, 6, 3, 7)), 0, p); }
+#define VLOAD(p) vload4(0, p)
+#define VSTORE(v, p) vstore4(v, 0, p)
 #elif LANES == 8
 typedef float8 vf;
 typedef int8 vi;
@@ -57,14 +51,8 @@ typedef int8 vi;
 #define CVT_F(v) convert_float8(v)
 #define CVT_I(v) convert_int8(v)
 #define AS_VF(v) as_float8(v)
-inline void load_xy(__global const float* p, vf* x, vf* y) {
-  const float16 a = vload16(0, p);
-  *x = a.even;
-  *y = a.odd;
-}
-inline void store_xy(__global float* p, vf x, vf y) {
-  vstore16(shuffle2(x, y, (uint16)(0, 8, 1, 9, 2, 10, 3, 11, 4, 12, 5, 13, 6, 14, 7, 15)), 0, p);
-}
+#define VLOAD(p) vload8(0, p)
+#define VSTORE(v, p) vstore8(v, 0, p)
 #elif LANES == 16
 typedef float16 vf;
 typedef int16 vi;
@@ -72,15 +60,8 @@ typedef int16 vi;
 #define CVT_F(v) convert_float16(v)
 #define CVT_I(v) convert_int16(v)
 #define AS_VF(v) as_float16(v)
-inline void load_xy(__global const float* p, vf* x, vf* y) {
-  const float16 a = vload16(0, p), b = vload16(1, p);
-  *x = (float16)(a.even, b.even);
-  *y = (float16)(a.odd, b.odd);
-}
-inline void store_xy(__global float* p, vf x, vf y) {
-  vstore16(shuffle2(x, y, (uint16)(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23)), 0, p);
-  vstore16(shuffle2(x, y, (uint16)(8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31)), 1, p);
-}
+#define VLOAD(p) vload16(0, p)
+#define VSTORE(v, p) vstore16(v, 0, p)
 #else
 #error "LANES must be 1, 4, 8 or 16"
 #endif
@@ -96,52 +77,57 @@ inline vf exp2_v(vf y) {
 
 // The LANES samples at `row` (frame t = t0 + lane; lo/hi: the u range of each lane's window).
 // masked = 0: every lane has the whole window [-R, R] (no selects). Writes LANES samples at out.
-__attribute__((always_inline)) inline void smooth_lanes(__global const float* row, __global float* out, int R, vi valid, vi lo, vi hi,
-                         __constant float* spatial, float range_param, const int masked) {
-  vf cx, cy;
-  load_xy(row, &cx, &cy);
+__attribute__((always_inline)) inline void smooth_lanes(__global const float* row, __global float* out, int stride, int R, vi valid, vi lo,
+                         vi hi, __constant float* spatial, float range_param, const int masked) {
+  const vf cx = VLOAD(row), cy = VLOAD(row + stride);
 
   // Pass 1: spatially weighted moments over the window, d_s = p_s - p_t:
-  // S_k = sum ws u^k, T_k = sum ws u^k d_s, Q = sum ws |d_s|^2.
-  vf s0 = 0.0f, s1 = 0.0f, s2 = 0.0f, s3 = 0.0f, s4 = 0.0f;
-  float z0 = 0.0f, z1 = 0.0f, z2 = 0.0f, z3 = 0.0f, z4 = 0.0f;  // the same, unmasked (scalars)
-  vf t0x = 0.0f, t1x = 0.0f, t2x = 0.0f, t0y = 0.0f, t1y = 0.0f, t2y = 0.0f, q = 0.0f;
-  for (int u = -R; u <= R; ++u) {
-    vf x, y;
-    load_xy(row + 2 * u, &x, &y);
-    const float fu = (float)u, fu2 = fu * fu, ws = spatial[u + R];
-    vf dx = x - cx, dy = y - cy, w = ws;
+  // S_k = sum ws u^k, T_k = sum ws u^k d_s, Q = sum ws |d_s|^2. The centre (d = 0) adds ws(0) to
+  // S0; the loop takes the neighbours in pairs (+u, -u): two independent chains, shared scalars.
+  vf s0 = spatial[R], s1 = 0.0f, s2 = 0.0f, s3 = 0.0f, s4 = 0.0f;
+  float z0 = spatial[R], z2 = 0.0f, z4 = 0.0f;  // the same, unmasked: a symmetric window (S1 = S3 = 0)
+  vf t0x = 0.0f, t1x = 0.0f, t2x = 0.0f, t0y = 0.0f, t1y = 0.0f, t2y = 0.0f, qa = 0.0f, qb = 0.0f;
+  for (int u = 1; u <= R; ++u) {
+    const float fu = (float)u, fu2 = fu * fu, ws = spatial[R + u];  // spatial is symmetric
+    vf dxp = VLOAD(row + u) - cx, dyp = VLOAD(row + stride + u) - cy;
+    vf dxm = VLOAD(row - u) - cx, dym = VLOAD(row + stride - u) - cy;
+    vf wp = ws, wm = ws;
     if (masked) {
-      const vi m = ((vi)(u) >= lo) & ((vi)(u) <= hi);
-      w = select((vf)(0.0f), w, m);
-      dx = select((vf)(0.0f), dx, m);
-      dy = select((vf)(0.0f), dy, m);
-      s0 += w;
-      s1 = fma(w, (vf)(fu), s1);
-      s2 = fma(w, (vf)(fu2), s2);
-      s3 = fma(w, (vf)(fu2 * fu), s3);
-      s4 = fma(w, (vf)(fu2 * fu2), s4);
+      const vi mp = (vi)(u) <= hi, mm = (vi)(-u) >= lo;
+      wp = select((vf)(0.0f), wp, mp);
+      wm = select((vf)(0.0f), wm, mm);
+      dxp = select((vf)(0.0f), dxp, mp);
+      dyp = select((vf)(0.0f), dyp, mp);
+      dxm = select((vf)(0.0f), dxm, mm);
+      dym = select((vf)(0.0f), dym, mm);
+      const vf sw = wp + wm, dw = wp - wm;
+      s0 += sw;
+      s1 = fma(dw, (vf)(fu), s1);
+      s2 = fma(sw, (vf)(fu2), s2);
+      s3 = fma(dw, (vf)(fu2 * fu), s3);
+      s4 = fma(sw, (vf)(fu2 * fu2), s4);
     } else {
-      z0 += ws;
-      z1 = fma(ws, fu, z1);
-      z2 = fma(ws, fu2, z2);
-      z3 = fma(ws, fu2 * fu, z3);
-      z4 = fma(ws, fu2 * fu2, z4);
+      z0 = fma(2.0f, ws, z0);
+      z2 = fma(2.0f * ws, fu2, z2);
+      z4 = fma(2.0f * ws, fu2 * fu2, z4);
     }
-    const vf wx = w * dx, wy = w * dy;
-    t0x += wx;
-    t0y += wy;
-    t1x = fma((vf)(fu), wx, t1x);
-    t1y = fma((vf)(fu), wy, t1y);
-    t2x = fma((vf)(fu2), wx, t2x);
-    t2y = fma((vf)(fu2), wy, t2y);
-    q = fma(wx, dx, fma(wy, dy, q));
+    const vf wxp = wp * dxp, wyp = wp * dyp, wxm = wm * dxm, wym = wm * dym;
+    const vf sx = wxp + wxm, sy = wyp + wym;
+    t0x += sx;
+    t0y += sy;
+    t1x = fma((vf)(fu), wxp - wxm, t1x);
+    t1y = fma((vf)(fu), wyp - wym, t1y);
+    t2x = fma((vf)(fu2), sx, t2x);
+    t2y = fma((vf)(fu2), sy, t2y);
+    qa = fma(wxp, dxp, fma(wyp, dyp, qa));
+    qb = fma(wxm, dxm, fma(wym, dym, qb));
   }
+  const vf q = qa + qb;
   if (!masked) {
     s0 = z0;
-    s1 = z1;
+    s1 = 0.0f;
     s2 = z2;
-    s3 = z3;
+    s3 = 0.0f;
     s4 = z4;
   }
   // Local motion: weighted least squares d(u) = a + b u + c u^2 (degree lowered to the window's
@@ -189,7 +175,8 @@ __attribute__((always_inline)) inline void smooth_lanes(__global const float* ro
   for (int u = -R; u <= R; ++u) {
     if (u == 0) continue;
     vf x, y;
-    load_xy(row + 2 * u, &x, &y);
+    x = VLOAD(row + u);
+    y = VLOAD(row + stride + u);
     const float fu = (float)u, fu2 = fu * fu;
     const vf hx = x - cx - fma(bx, (vf)(fu), cxq * fu2), hy = y - cy - fma(by, (vf)(fu), cyq * fu2);
     const vf r2 = fma(hx, hx, hy * hy);
@@ -205,24 +192,28 @@ __attribute__((always_inline)) inline void smooth_lanes(__global const float* ro
   // log2(e) / (2 sigma_r^2), sigma_r^2 floored at 1e-20 (all offsets zero).
   const vf k = 0.72134752044f / fmax(sigma2, 1e-20f);
 
-  // Pass 3: the bilateral mean of the offsets h_s = d_s - b u - c u^2.
-  vf wsum = 0.0f, dxs = 0.0f, dys = 0.0f;
-  for (int u = -R; u <= R; ++u) {
-    if (u == 0) continue;
-    vf x, y;
-    load_xy(row + 2 * u, &x, &y);
-    const float fu = (float)u, fu2 = fu * fu;
-    const vf hx = x - cx - fma(bx, (vf)(fu), cxq * fu2), hy = y - cy - fma(by, (vf)(fu), cyq * fu2);
-    const vf r2 = fma(hx, hx, hy * hy);
-    vf w = spatial[u + R] * exp2_v(fmax((min_r2 - r2) * k, -126.0f));
+  // Pass 3: the bilateral mean of the offsets h_s = d_s - b u - c u^2, neighbours in pairs.
+  vf wa = 0.0f, wb = 0.0f, dxa = 0.0f, dxb = 0.0f, dya = 0.0f, dyb = 0.0f;
+  for (int u = 1; u <= R; ++u) {
+    const float fu = (float)u, fu2 = fu * fu, ws = spatial[R + u];
+    const vf lx = bx * fu, ly = by * fu, qx = cxq * fu2, qy = cyq * fu2;  // motion at +u: l + q, at -u: q - l
+    const vf hxp = (VLOAD(row + u) - cx) - (qx + lx), hyp = (VLOAD(row + stride + u) - cy) - (qy + ly);
+    const vf hxm = (VLOAD(row - u) - cx) - (qx - lx), hym = (VLOAD(row + stride - u) - cy) - (qy - ly);
+    const vf r2p = fma(hxp, hxp, hyp * hyp), r2m = fma(hxm, hxm, hym * hym);
+    vf wp = ws * exp2_v(fmax((min_r2 - r2p) * k, -126.0f));
+    vf wm = ws * exp2_v(fmax((min_r2 - r2m) * k, -126.0f));
     if (masked) {
-      const vi m = ((vi)(u) >= lo) & ((vi)(u) <= hi);
-      w = select((vf)(0.0f), w, m);
+      wp = select((vf)(0.0f), wp, (vi)(u) <= hi);
+      wm = select((vf)(0.0f), wm, (vi)(-u) >= lo);
     }
-    wsum += w;
-    dxs = fma(w, hx, dxs);
-    dys = fma(w, hy, dys);
+    wa += wp;
+    wb += wm;
+    dxa = fma(wp, hxp, dxa);
+    dxb = fma(wm, hxm, dxb);
+    dya = fma(wp, hyp, dya);
+    dyb = fma(wm, hym, dyb);
   }
+  const vf wsum = wa + wb, dxs = dxa + dxb, dys = dya + dyb;
   const vf inv_w = 1.0f / wsum;
   vf ox = fma(dxs, inv_w, cx), oy = fma(dys, inv_w, cy);
   if (masked) {
@@ -230,7 +221,8 @@ __attribute__((always_inline)) inline void smooth_lanes(__global const float* ro
     ox = select(cx, ox, move);
     oy = select(cy, oy, move);
   }
-  store_xy(out, ox, oy);
+  VSTORE(ox, out);
+  VSTORE(oy, out + stride);
 }
 
 __kernel void traj_smooth(__global const float* src, __global float* dst, int points, int segs, int stride,
@@ -239,18 +231,35 @@ __kernel void traj_smooth(__global const float* src, __global float* dst, int po
   const int gid = get_global_id(0);
   if (gid >= points * segs) return;
   const int i = gid / segs, t0 = (gid - i * segs) * LANES, R = radius;
-  const size_t at = ((size_t)i * stride + R + t0) * 2;  // float offset of (i, t0)
+  const size_t at = (size_t)i * 2 * stride + R + t0;  // float offset of x(i, t0)
   const int first = first_frame[i], last = last_frame[i];
   const vi t = t0 + LANE_IDS;
   const vi valid = (t >= first) & (t <= last);
   // Per lane, the neighbour offsets u allowed: the window clipped to the span.
   const vi lo = max(first - t, -R), hi = min(last - t, R);
   if (t0 + LANES - 1 < first || t0 > last) {  // no lane inside the span: copy through
-    vf x, y;
-    load_xy(src + at, &x, &y);
-    store_xy(dst + at, x, y);
+    VSTORE(VLOAD(src + at), dst + at);
+    VSTORE(VLOAD(src + at + stride), dst + at + stride);
   } else if (t0 - R >= first && t0 + LANES - 1 + R <= last)
-    smooth_lanes(src + at, dst + at, R, valid, lo, hi, spatial, range_param, 0);
+    smooth_lanes(src + at, dst + at, stride, R, valid, lo, hi, spatial, range_param, 0);
   else
-    smooth_lanes(src + at, dst + at, R, valid, lo, hi, spatial, range_param, 1);
+    smooth_lanes(src + at, dst + at, stride, R, valid, lo, hi, spatial, range_param, 1);
+}
+
+// Interleaved padded rows (x0 y0 x1 y1 ..., `stride` float2 per row) <-> the planar rows above
+// (`stride` x then `stride` y per row); one work-item per float2 column of a row.
+__kernel void traj_planar(__global const float* interleaved, __global float* planar, int points, int stride) {
+  const int c = get_global_id(0), i = get_global_id(1);
+  if (c >= stride || i >= points) return;
+  const size_t r = (size_t)i * 2 * stride;
+  const float2 p = vload2(0, interleaved + r + 2 * c);
+  planar[r + c] = p.x;
+  planar[r + stride + c] = p.y;
+}
+
+__kernel void traj_interleave(__global const float* planar, __global float* interleaved, int points, int stride) {
+  const int c = get_global_id(0), i = get_global_id(1);
+  if (c >= stride || i >= points) return;
+  const size_t r = (size_t)i * 2 * stride;
+  vstore2((float2)(planar[r + c], planar[r + stride + c]), 0, interleaved + r + 2 * c);
 }

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <string>
 
@@ -68,65 +67,93 @@ int trajectoryLanes(const cl::Context& ctx, int lanes) {
                     lanes);
     return lanes;
   }
-  if (const char* e = std::getenv("TRAJ_LANES_TMP")) return std::atoi(e);  // TMP exploration
   return ctx.info().type == "CPU" ? 16 : 1;
 }
 
-Trajectories smoothTrajectories(cl::Context& ctx, const Trajectories& in, const TrajectorySmoothOptions& o, int lanes,
-                                double* kernel_ms) {
+namespace {
+std::array<::cl::size_type, 3> rectOrigin(int radius) { return {std::size_t(radius) * sizeof(cl_float2), 0, 0}; }
+std::array<::cl::size_type, 3> rectRegion(const Trajectories& t) {
+  return {std::size_t(t.frames) * sizeof(cl_float2), std::size_t(t.points), 1};
+}
+}  // namespace
+
+TrajectorySmoother::TrajectorySmoother(cl::Context& ctx, const Trajectories& in, const TrajectorySmoothOptions& o,
+                                       int lanes)
+    : ctx_(&ctx), options_(o) {
   o.check();
   in.check();
-  if (kernel_ms) *kernel_ms = 0;
-  Trajectories out = in;
+  shape_.points = in.points;
+  shape_.frames = in.frames;
+  shape_.first = in.first;
+  shape_.last = in.last;
   const int N = in.points, F = in.frames, R = o.radius;
-  if (N == 0 || F == 0) return out;
-  const int L = trajectoryLanes(ctx, lanes);
-  const int segs = (F + L - 1) / L;
+  if (N == 0 || F == 0) return;
+  lanes_ = trajectoryLanes(ctx, lanes);
+  segs_ = (F + lanes_ - 1) / lanes_;
   // Row: R columns of padding, the clip, the last segment's tail, R columns; rounded to 8 float2.
-  const std::size_t stride = (std::size_t(segs) * L + 2 * std::size_t(R) + 7) / 8 * 8;
-  RETEX_CHECK_INPUT(std::size_t(N) * segs <= std::size_t(std::numeric_limits<int>::max()) &&
-                        std::size_t(N) * stride <= std::size_t(std::numeric_limits<int>::max()),
+  stride_ = (std::size_t(segs_) * lanes_ + 2 * std::size_t(R) + 7) / 8 * 8;
+  RETEX_CHECK_INPUT(std::size_t(N) * segs_ <= std::size_t(std::numeric_limits<int>::max()) &&
+                        std::size_t(N) * stride_ <= std::size_t(std::numeric_limits<int>::max()),
                     "positions", "{} trajectories x {} frames is too many for one launch", N, F);
-  const std::size_t row_bytes = stride * sizeof(cl_float2), bytes = row_bytes * std::size_t(N);
-  cl::Buffer a(ctx, bytes), b(ctx, bytes);
-  a.fillZero();
-  b.fillZero();
-  const std::array<::cl::size_type, 3> origin{std::size_t(R) * sizeof(cl_float2), 0, 0}, zero{0, 0, 0},
-      region{std::size_t(F) * sizeof(cl_float2), std::size_t(N), 1};
-  cl::check(ctx.queue().enqueueWriteBufferRect(a.get(), CL_TRUE, origin, zero, region, row_bytes, 0,
-                                               std::size_t(F) * sizeof(cl_float2), 0, in.positions.data()),
+  const std::size_t row_bytes = stride_ * sizeof(cl_float2), bytes = row_bytes * std::size_t(N);
+  for (auto& r : rows_) {
+    r = cl::Buffer(ctx, bytes);
+    r.fillZero();  // the padding columns: never used unmasked, but defined
+  }
+  // The interleaved rows into rows_[1], then planar (the kernel's layout) into rows_[0].
+  const std::array<::cl::size_type, 3> zero{0, 0, 0};
+  cl::check(ctx.queue().enqueueWriteBufferRect(rows_[1].get(), CL_TRUE, rectOrigin(R), zero, rectRegion(in), row_bytes,
+                                               0, std::size_t(F) * sizeof(cl_float2), 0, in.positions.data()),
             "clEnqueueWriteBufferRect");
+  auto planar = ctx.kernel("video/trajectory", "traj_planar");
+  ctx.run(planar, {stride_, std::size_t(N)}, rows_[1], rows_[0], N, int(stride_));
   // Spans; an empty one as (0, -1) so the kernel's first - t never overflows.
   std::vector<int> first(in.first), last(in.last);
   for (std::size_t i = 0; i < first.size(); ++i)
     if (first[i] > last[i]) first[i] = 0, last[i] = -1;
-  cl::Buffer d_first(ctx, first.size() * sizeof(int)), d_last(ctx, last.size() * sizeof(int));
-  d_first.write(first.data(), first.size() * sizeof(int));
-  d_last.write(last.data(), last.size() * sizeof(int));
+  first_ = cl::Buffer(ctx, first.size() * sizeof(int), CL_MEM_READ_ONLY);
+  last_ = cl::Buffer(ctx, last.size() * sizeof(int), CL_MEM_READ_ONLY);
+  first_.write(first.data(), first.size() * sizeof(int));
+  last_.write(last.data(), last.size() * sizeof(int));
   const double sigma_s = o.sigmaS();
   std::vector<float> spatial(std::size_t(2 * R + 1));
   for (int u = -R; u <= R; ++u) spatial[std::size_t(u + R)] = float(std::exp(-double(u) * u / (2.0 * sigma_s * sigma_s)));
-  cl::Buffer d_spatial(ctx, spatial.size() * sizeof(float), CL_MEM_READ_ONLY);
-  d_spatial.write(spatial.data(), spatial.size() * sizeof(float));
+  spatial_ = cl::Buffer(ctx, spatial.size() * sizeof(float), CL_MEM_READ_ONLY);
+  spatial_.write(spatial.data(), spatial.size() * sizeof(float));
+  kernel_ = ctx.kernel("video/trajectory", "traj_smooth",
+                       {{"LANES", std::to_string(lanes_)},
+                        {"DEGREE", std::to_string(o.degree)},
+                        {"AUTO_SIGMA", o.sigma_r ? "0" : "1"}});
+}
 
-  auto k = ctx.kernel("video/trajectory", "traj_smooth",
-                      {{"LANES", std::to_string(L)},
-                       {"DEGREE", std::to_string(o.degree)},
-                       {"AUTO_SIGMA", o.sigma_r ? "0" : "1"}});
-  const float range_param = o.sigma_r ? *o.sigma_r : o.range_scale;
-  cl::Buffer* src = &a;
-  cl::Buffer* dst = &b;
+std::vector<::cl::Event> TrajectorySmoother::passes(int count) {
   std::vector<::cl::Event> events;
-  for (int it = 0; it < o.iterations; ++it) {
-    events.push_back(ctx.run(k, {std::size_t(N) * segs}, *src, *dst, N, segs, int(stride), R, d_first, d_last,
-                             d_spatial, range_param));
-    std::swap(src, dst);
+  if (shape_.points == 0 || shape_.frames == 0) return events;
+  const float range_param = options_.sigma_r ? *options_.sigma_r : options_.range_scale;
+  for (int it = 0; it < count; ++it) {
+    events.push_back(ctx_->run(kernel_, {std::size_t(shape_.points) * segs_}, rows_[current_], rows_[1 - current_],
+                               shape_.points, segs_, int(stride_), options_.radius, first_, last_, spatial_,
+                               range_param));
+    current_ = 1 - current_;
   }
-  cl::check(ctx.queue().enqueueReadBufferRect(src->get(), CL_TRUE, origin, zero, region, row_bytes, 0,
-                                              std::size_t(F) * sizeof(cl_float2), 0, out.positions.data()),
+  return events;
+}
+
+Trajectories TrajectorySmoother::download() {
+  Trajectories out(shape_.points, shape_.frames);
+  out.first = shape_.first;
+  out.last = shape_.last;
+  if (shape_.points == 0 || shape_.frames == 0) return out;
+  // Interleaved again into the other buffer (scratch: the next pass overwrites it).
+  auto interleave = ctx_->kernel("video/trajectory", "traj_interleave");
+  ctx_->run(interleave, {stride_, std::size_t(shape_.points)}, rows_[current_], rows_[1 - current_], shape_.points,
+            int(stride_));
+  const std::array<::cl::size_type, 3> zero{0, 0, 0};
+  cl::check(ctx_->queue().enqueueReadBufferRect(rows_[1 - current_].get(), CL_TRUE, rectOrigin(options_.radius), zero,
+                                                rectRegion(shape_), stride_ * sizeof(cl_float2), 0,
+                                                std::size_t(shape_.frames) * sizeof(cl_float2), 0,
+                                                out.positions.data()),
             "clEnqueueReadBufferRect");
-  if (kernel_ms)
-    for (const auto& e : events) *kernel_ms += cl::eventMs(e);
   return out;
 }
 
@@ -134,7 +161,9 @@ Trajectories smoothTrajectories(cl::Context& ctx, const Trajectories& in, const 
 
 Trajectories smoothTrajectories(cl::Context& ctx, const Trajectories& trajectories,
                                 const TrajectorySmoothOptions& options) {
-  return detail::smoothTrajectories(ctx, trajectories, options, 0);
+  detail::TrajectorySmoother smoother(ctx, trajectories, options);
+  smoother.passes(options.iterations);
+  return smoother.download();
 }
 
 }  // namespace retex::video

@@ -24,6 +24,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "cl/buffer.h"
 #include "cl/context.h"
 
 namespace retex::video {
@@ -72,11 +73,34 @@ Trajectories smoothTrajectories(cl::Context& ctx, const Trajectories& trajectori
 
 namespace detail {
 // Lanes (consecutive frames) per work-item of the kernel: 16 on a CPU device (one AVX-512
-// register), 4 elsewhere. `lanes` 0 = that default; tests force 4, 8 and 16.
+// register, two AVX2 ones), 1 elsewhere (a GPU: one sample per work-item). `lanes` 0 = that
+// default; tests force 1, 4, 8 and 16.
 int trajectoryLanes(const cl::Context& ctx, int lanes = 0);
-Trajectories smoothTrajectories(cl::Context& ctx, const Trajectories& trajectories,
-                                const TrajectorySmoothOptions& options, int lanes,
-                                double* kernel_ms = nullptr);
+
+// The device side of one smoothing (smoothTrajectories = construct, passes(iterations),
+// download): padded planar rows (trajectory.cl's layout, converted from and to the interleaved
+// positions on the device) in two ping-pong buffers, spans, the spatial weights. The bench
+// times passes() alone.
+class TrajectorySmoother {
+ public:
+  TrajectorySmoother(cl::Context& ctx, const Trajectories& trajectories, const TrajectorySmoothOptions& options,
+                     int lanes = 0);
+  // Runs `count` passes, each on the previous pass's result; returns their events.
+  std::vector<::cl::Event> passes(int count);
+  // The current positions (the input's spans; samples outside them as given).
+  Trajectories download();
+  int lanes() const { return lanes_; }
+
+ private:
+  cl::Context* ctx_;
+  Trajectories shape_;  // sizes and spans (positions empty)
+  TrajectorySmoothOptions options_;
+  int lanes_ = 0, segs_ = 0;
+  std::size_t stride_ = 0;  // float2 per padded row
+  cl::Buffer rows_[2], first_, last_, spatial_;
+  int current_ = 0;  // rows_[current_] holds the latest positions
+  ::cl::Kernel kernel_;
+};
 }  // namespace detail
 
 }  // namespace retex::video

@@ -91,7 +91,10 @@ TEST_CASE("smoothTrajectories: every lane width of the kernel gives the twin's r
   const Trajectories t = ref::smoothTrajectories(fx.noisy, o);
   for (int lanes : {1, 4, 8, 16}) {
     CAPTURE(lanes, ctx.info().name);
-    const Trajectories k = video::detail::smoothTrajectories(ctx, fx.noisy, o, lanes);
+    video::detail::TrajectorySmoother smoother(ctx, fx.noisy, o, lanes);
+    REQUIRE(smoother.lanes() == lanes);
+    smoother.passes(o.iterations);
+    const Trajectories k = smoother.download();
     CHECK(maxSpanDiff(fx.noisy, k, t) <= kTol);
   }
 }
