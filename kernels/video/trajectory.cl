@@ -33,6 +33,7 @@ typedef int vi;
 #define CVT_F(v) convert_float(v)
 #define CVT_I(v) convert_int(v)
 #define AS_VF(v) as_float(v)
+#define as_int_v(v) as_int(v)
 #define VLOAD(p) (*(p))
 #define VSTORE(v, p) (*(p) = (v))
 #elif LANES == 4
@@ -42,6 +43,7 @@ typedef int4 vi;
 #define CVT_F(v) convert_float4(v)
 #define CVT_I(v) convert_int4(v)
 #define AS_VF(v) as_float4(v)
+#define as_int_v(v) as_int4(v)
 #define VLOAD(p) vload4(0, p)
 #define VSTORE(v, p) vstore4(v, 0, p)
 #elif LANES == 8
@@ -51,6 +53,7 @@ typedef int8 vi;
 #define CVT_F(v) convert_float8(v)
 #define CVT_I(v) convert_int8(v)
 #define AS_VF(v) as_float8(v)
+#define as_int_v(v) as_int8(v)
 #define VLOAD(p) vload8(0, p)
 #define VSTORE(v, p) vstore8(v, 0, p)
 #elif LANES == 16
@@ -60,19 +63,21 @@ typedef int16 vi;
 #define CVT_F(v) convert_float16(v)
 #define CVT_I(v) convert_int16(v)
 #define AS_VF(v) as_float16(v)
+#define as_int_v(v) as_int16(v)
 #define VLOAD(p) vload16(0, p)
 #define VSTORE(v, p) vstore16(v, 0, p)
 #else
 #error "LANES must be 1, 4, 8 or 16"
 #endif
 
-// 2^y for y in [-126, 0]: 2^n e^(f ln 2), n = round(y), f in [-0.5, 0.5], Taylor to degree 5
-// (relative error < 3e-6: weights, normalized afterwards).
+// 2^y for y in [-126, 0]: 2^n 2^f, n = round(y) (by the 1.5 * 2^23 shifter: exact in the
+// default round-to-nearest mode; no fast-math option is set), f in [-0.5, 0.5], 2^f by Taylor
+// to degree 5 in f ln 2 (relative error < 3e-6: weights, normalized afterwards).
 inline vf exp2_v(vf y) {
-  const vi ni = CVT_I(y + 128.5f) - 128;  // round to nearest (truncation of a positive value)
-  const vf t = (y - CVT_F(ni)) * 0.69314718056f;
-  const vf p = 1.0f + t * (1.0f + t * (0.5f + t * (1.0f / 6.0f + t * (1.0f / 24.0f + t * (1.0f / 120.0f)))));
-  return p * AS_VF((ni + 127) << 23);
+  const vf shifted = y + 12582912.0f;  // n in the low mantissa bits
+  const vf f = y - (shifted - 12582912.0f);
+  const vf p = 1.0f + f * (0.69314718056f + f * (0.24022650695f + f * (0.05550410866f + f * (0.00961812911f + f * 0.00133335581f))));
+  return p * AS_VF((as_int_v(shifted) << 23) + 0x3f800000);
 }
 
 // The LANES samples at `row` (frame t = t0 + lane; lo/hi: the u range of each lane's window).
