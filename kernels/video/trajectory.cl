@@ -83,7 +83,8 @@ inline vf exp2_v(vf y) {
 // The LANES samples at `row` (frame t = t0 + lane; lo/hi: the u range of each lane's window).
 // masked = 0: every lane has the whole window [-R, R] (no selects). Writes LANES samples at out.
 __attribute__((always_inline)) inline void smooth_lanes(__global const float* row, __global float* out, int stride, int R, vi valid, vi lo,
-                         vi hi, __constant float* spatial, float range_param, const int masked) {
+                         vi hi, __constant float* spatial, float spatial_log2, float range_param,
+                         const int masked) {
   const vf cx = VLOAD(row), cy = VLOAD(row + stride);
 
   // Pass 1: spatially weighted moments over the window, d_s = p_s - p_t:
@@ -172,7 +173,8 @@ __attribute__((always_inline)) inline void smooth_lanes(__global const float* ro
   const vf bb = bx * bx + by * by, bc = bx * cxq + by * cyq, cc = cxq * cxq + cyq * cyq;
   const vf sum_h2 = q - 2.0f * (bx * t1x + by * t1y + cxq * t2x + cyq * t2y) + bb * s2 + 2.0f * bc * s3 + cc * s4;
   const vf sigma2 = (range_param * range_param * 0.5f) * fmax(sum_h2, 0.0f) / (s0 - 1.0f);
-  const vf min_r2 = 0.0f;  // the weighted mean exponent is 1 / range_param^2: no underflow
+  // No minimum taken out here: the weighted mean exponent is 1 / range_param^2, so the nearest
+  // neighbours' weights never underflow.
 #else
   // Pass 2 (fixed sigma_r): the smallest |h|^2, taken out of the exponents below (the same
   // normalized weights; without it a far outlier's weights would all underflow).
@@ -194,19 +196,30 @@ __attribute__((always_inline)) inline void smooth_lanes(__global const float* ro
   }
   const vf sigma2 = range_param * range_param;
 #endif
-  // log2(e) / (2 sigma_r^2), sigma_r^2 floored at 1e-20 (all offsets zero).
-  const vf k = 0.72134752044f / fmax(sigma2, 1e-20f);
+  // The weight ws exp(-|h|^2 / 2 sigma_r^2) as one 2^y: y = log2(ws) + nk |h|^2 (+ the minimum's
+  // share), nk = -log2(e) / (2 sigma_r^2), sigma_r^2 floored at 1e-20 (all offsets zero);
+  // log2(ws) = u^2 * spatial_log2 (spatial_log2 = -log2(e) / (2 sigma_s^2)).
+  const vf nk = -0.72134752044f / fmax(sigma2, 1e-20f);
+#if !AUTO_SIGMA
+  const vf base = -min_r2 * nk;
+#endif
 
-  // Pass 3: the bilateral mean of the offsets h_s = d_s - b u - c u^2, neighbours in pairs.
+  // Pass 3: the bilateral mean of the offsets h_s = d_s - b u - c u^2, neighbours in pairs:
+  // with e = p_t + c u^2 and l = b u, h(+u) = p(+u) - e - l, h(-u) = p(-u) - e + l.
   vf wa = 0.0f, wb = 0.0f, dxa = 0.0f, dxb = 0.0f, dya = 0.0f, dyb = 0.0f;
   for (int u = 1; u <= R; ++u) {
-    const float fu = (float)u, fu2 = fu * fu, ws = spatial[R + u];
-    const vf lx = bx * fu, ly = by * fu, qx = cxq * fu2, qy = cyq * fu2;  // motion at +u: l + q, at -u: q - l
-    const vf hxp = (VLOAD(row + u) - cx) - (qx + lx), hyp = (VLOAD(row + stride + u) - cy) - (qy + ly);
-    const vf hxm = (VLOAD(row - u) - cx) - (qx - lx), hym = (VLOAD(row + stride - u) - cy) - (qy - ly);
+    const float fu = (float)u, fu2 = fu * fu, lws = fu2 * spatial_log2;
+    const vf ex = fma(cxq, (vf)(fu2), cx), ey = fma(cyq, (vf)(fu2), cy), lx = bx * fu, ly = by * fu;
+    const vf hxp = (VLOAD(row + u) - ex) - lx, hyp = (VLOAD(row + stride + u) - ey) - ly;
+    const vf hxm = (VLOAD(row - u) - ex) + lx, hym = (VLOAD(row + stride - u) - ey) + ly;
     const vf r2p = fma(hxp, hxp, hyp * hyp), r2m = fma(hxm, hxm, hym * hym);
-    vf wp = ws * exp2_v(fmax((min_r2 - r2p) * k, -126.0f));
-    vf wm = ws * exp2_v(fmax((min_r2 - r2m) * k, -126.0f));
+#if AUTO_SIGMA
+    vf wp = exp2_v(fmax(fma(r2p, nk, (vf)(lws)), -126.0f));
+    vf wm = exp2_v(fmax(fma(r2m, nk, (vf)(lws)), -126.0f));
+#else
+    vf wp = exp2_v(fmax(fma(r2p, nk, base + lws), -126.0f));
+    vf wm = exp2_v(fmax(fma(r2m, nk, base + lws), -126.0f));
+#endif
     if (masked) {
       wp = select((vf)(0.0f), wp, (vi)(u) <= hi);
       wm = select((vf)(0.0f), wm, (vi)(-u) >= lo);
@@ -232,7 +245,7 @@ __attribute__((always_inline)) inline void smooth_lanes(__global const float* ro
 
 __kernel void traj_smooth(__global const float* src, __global float* dst, int points, int segs, int stride,
                           int radius, __global const int* first_frame, __global const int* last_frame,
-                          __constant float* spatial, float range_param) {
+                          __constant float* spatial, float spatial_log2, float range_param) {
   const int gid = get_global_id(0);
   if (gid >= points * segs) return;
   const int i = gid / segs, t0 = (gid - i * segs) * LANES, R = radius;
@@ -246,9 +259,9 @@ __kernel void traj_smooth(__global const float* src, __global float* dst, int po
     VSTORE(VLOAD(src + at), dst + at);
     VSTORE(VLOAD(src + at + stride), dst + at + stride);
   } else if (t0 - R >= first && t0 + LANES - 1 + R <= last)
-    smooth_lanes(src + at, dst + at, stride, R, valid, lo, hi, spatial, range_param, 0);
+    smooth_lanes(src + at, dst + at, stride, R, valid, lo, hi, spatial, spatial_log2, range_param, 0);
   else
-    smooth_lanes(src + at, dst + at, stride, R, valid, lo, hi, spatial, range_param, 1);
+    smooth_lanes(src + at, dst + at, stride, R, valid, lo, hi, spatial, spatial_log2, range_param, 1);
 }
 
 // Interleaved padded rows (x0 y0 x1 y1 ..., `stride` float2 per row) <-> the planar rows above

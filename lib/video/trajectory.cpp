@@ -130,10 +130,12 @@ std::vector<::cl::Event> TrajectorySmoother::passes(int count) {
   std::vector<::cl::Event> events;
   if (shape_.points == 0 || shape_.frames == 0) return events;
   const float range_param = options_.sigma_r ? *options_.sigma_r : options_.range_scale;
+  const double sigma_s = options_.sigmaS();
+  const float spatial_log2 = float(-1.4426950408889634 / (2.0 * sigma_s * sigma_s));  // log2(ws(u)) / u^2
   for (int it = 0; it < count; ++it) {
     events.push_back(ctx_->run(kernel_, {std::size_t(shape_.points) * segs_}, rows_[current_], rows_[1 - current_],
                                shape_.points, segs_, int(stride_), options_.radius, first_, last_, spatial_,
-                               range_param));
+                               spatial_log2, range_param));
     current_ = 1 - current_;
   }
   return events;
