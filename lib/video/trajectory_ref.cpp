@@ -30,14 +30,18 @@ Motion localMotion(const cv::Vec2f* row, int t, int lo, int hi, int degree, cons
   double S[5] = {0, 0, 0, 0, 0}, Tx[3] = {0, 0, 0}, Ty[3] = {0, 0, 0};
   for (int s = lo; s <= hi; ++s) {
     const double u = s - t, dx = double(row[s][0]) - row[t][0], dy = double(row[s][1]) - row[t][1];
-    double pw = spatial[s - t];
-    for (int k = 0; k < 5; ++k, pw *= u) {
-      S[k] += pw;
-      if (k < 3) {
-        Tx[k] += pw * dx;
-        Ty[k] += pw * dy;
-      }
-    }
+    const double w = spatial[s - t], wu = w * u, wu2 = wu * u;
+    S[0] += w;
+    S[1] += wu;
+    S[2] += wu2;
+    S[3] += wu2 * u;
+    S[4] += wu2 * u * u;
+    Tx[0] += w * dx;
+    Tx[1] += wu * dx;
+    Tx[2] += wu2 * dx;
+    Ty[0] += w * dy;
+    Ty[1] += wu * dy;
+    Ty[2] += wu2 * dy;
   }
   if (deg == 1) {
     const double det = S[0] * S[2] - S[1] * S[1];
@@ -60,25 +64,23 @@ Motion localMotion(const cv::Vec2f* row, int t, int lo, int hi, int degree, cons
 void smoothRow(const cv::Vec2f* src, cv::Vec2f* dst, int first, int last, const TrajectorySmoothOptions& o,
                const std::vector<double>& spatial) {
   const int R = o.radius;
+  std::vector<double> hx(std::size_t(2 * R + 1)), hy(hx.size()), r2(hx.size());  // offsets, by u + R
   for (int t = first; t <= last; ++t) {
     const int lo = std::max(first, t - R), hi = std::min(last, t + R);
     const Motion m = localMotion(src, t, lo, hi, o.degree, &spatial[std::size_t(R)]);
-    // Offset of neighbour s from the local motion through p_t.
-    auto offset = [&](int s, double& hx, double& hy) {
-      const double u = s - t;
-      hx = double(src[s][0]) - src[t][0] - (m.bx * u + m.cx * u * u);
-      hy = double(src[s][1]) - src[t][1] - (m.by * u + m.cy * u * u);
-    };
-    // The offsets' spread (spatially weighted mean |h|^2) and their smallest |h|^2.
+    // Offsets of the neighbours from the local motion through p_t, their spread (spatially
+    // weighted mean |h|^2) and their smallest |h|^2.
     double sum_h2 = 0, sum_ws = 0, min_r2 = std::numeric_limits<double>::infinity();
     for (int s = lo; s <= hi; ++s) {
       if (s == t) continue;
-      double hx, hy;
-      offset(s, hx, hy);
-      const double r2 = hx * hx + hy * hy, ws = spatial[std::size_t(s - t + R)];
-      sum_h2 += ws * r2;
-      sum_ws += ws;
-      min_r2 = std::min(min_r2, r2);
+      const double u = s - t;
+      const std::size_t k = std::size_t(s - t + R);
+      hx[k] = double(src[s][0]) - src[t][0] - (m.bx * u + m.cx * u * u);
+      hy[k] = double(src[s][1]) - src[t][1] - (m.by * u + m.cy * u * u);
+      r2[k] = hx[k] * hx[k] + hy[k] * hy[k];
+      sum_h2 += spatial[k] * r2[k];
+      sum_ws += spatial[k];
+      min_r2 = std::min(min_r2, r2[k]);
     }
     double sigma_r = o.sigma_r ? double(*o.sigma_r) : 0.0;
     // Auto: range_scale x the offsets' per-axis standard deviation (Fleishman's choice).
@@ -89,12 +91,11 @@ void smoothRow(const cv::Vec2f* src, cv::Vec2f* dst, int first, int last, const 
     double wsum = 0, dx = 0, dy = 0;
     for (int s = lo; s <= hi; ++s) {
       if (s == t) continue;
-      double hx, hy;
-      offset(s, hx, hy);
-      const double w = spatial[std::size_t(s - t + R)] * std::exp(-(hx * hx + hy * hy - min_r2) / (2.0 * sigma2));
+      const std::size_t k = std::size_t(s - t + R);
+      const double w = spatial[k] * std::exp(-(r2[k] - min_r2) / (2.0 * sigma2));
       wsum += w;
-      dx += w * hx;
-      dy += w * hy;
+      dx += w * hx[k];
+      dy += w * hy[k];
     }
     dst[t] = src[t];
     if (wsum > 0) dst[t] = cv::Vec2f(float(src[t][0] + dx / wsum), float(src[t][1] + dy / wsum));
