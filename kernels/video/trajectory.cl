@@ -117,16 +117,29 @@ __attribute__((always_inline)) inline void smooth_lanes(__global const float* ro
       z2 = fma(2.0f * ws, fu2, z2);
       z4 = fma(2.0f * ws, fu2 * fu2, z4);
     }
-    const vf wxp = wp * dxp, wyp = wp * dyp, wxm = wm * dxm, wym = wm * dym;
-    const vf sx = wxp + wxm, sy = wyp + wym;
-    t0x += sx;
-    t0y += sy;
-    t1x = fma((vf)(fu), wxp - wxm, t1x);
-    t1y = fma((vf)(fu), wyp - wym, t1y);
-    t2x = fma((vf)(fu2), sx, t2x);
-    t2y = fma((vf)(fu2), sy, t2y);
-    qa = fma(wxp, dxp, fma(wyp, dyp, qa));
-    qb = fma(wxm, dxm, fma(wym, dym, qb));
+    if (masked) {
+      const vf wxp = wp * dxp, wyp = wp * dyp, wxm = wm * dxm, wym = wm * dym;
+      const vf sx = wxp + wxm, sy = wyp + wym;
+      t0x += sx;
+      t0y += sy;
+      t1x = fma((vf)(fu), wxp - wxm, t1x);
+      t1y = fma((vf)(fu), wyp - wym, t1y);
+      t2x = fma((vf)(fu2), sx, t2x);
+      t2y = fma((vf)(fu2), sy, t2y);
+      qa = fma(wxp, dxp, fma(wyp, dyp, qa));
+      qb = fma(wxm, dxm, fma(wym, dym, qb));
+    } else {  // the same sums with the (scalar) weight factored out of each pair
+      const float wsu = ws * fu, wsu2 = wsu * fu;
+      const vf sx = dxp + dxm, sy = dyp + dym;
+      t0x = fma((vf)(ws), sx, t0x);
+      t0y = fma((vf)(ws), sy, t0y);
+      t1x = fma((vf)(wsu), dxp - dxm, t1x);
+      t1y = fma((vf)(wsu), dyp - dym, t1y);
+      t2x = fma((vf)(wsu2), sx, t2x);
+      t2y = fma((vf)(wsu2), sy, t2y);
+      qa = fma((vf)(ws), fma(dxp, dxp, dyp * dyp), qa);
+      qb = fma((vf)(ws), fma(dxm, dxm, dym * dym), qb);
+    }
   }
   const vf q = qa + qb;
   if (!masked) {
