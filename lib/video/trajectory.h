@@ -6,16 +6,16 @@
 // the trajectory's validity span and u = s - t:
 //   local motion: the least-squares polynomial (degree 2, or 1; lower when W_t holds fewer
 //     samples) through the samples of W_t, weighted by the spatial Gaussian below, gives
-//     velocity b and acceleration c; the motion
-//     through p_t is m_t(s) = p_t + b u + c u^2 (Fleishman's tangent plane through the vertex);
+//     velocity b and acceleration c; the motion through p_t is m_t(s) = p_t + b u + c u^2
+//     (Fleishman's tangent plane through the vertex);
 //   offsets:      h_s = p_s - m_t(s) for s in W_t, s != t (h_s = 0 for steady / uniformly
 //     accelerated motion, so such a point is a fixed point, not pulled back);
-//   weights:      w_s = exp(-u^2 / 2 sigma_s^2) * exp(-|h_s|^2 / 2 sigma_r^2);
-//   update:       p_t <- p_t + sum w_s h_s / sum w_s.
+//   weights:      w(s) = exp(-u^2 / 2 sigma_s^2) * exp(-|h_s|^2 / 2 sigma_r^2);
+//   update:       p_t <- p_t + sum_s w(s) h_s / sum_s w(s).
 // sigma_r is by default set per window from the spread of its offsets, as Fleishman sets it to
 // their standard deviation: sigma_r = range_scale * sqrt(mean_s |h_s|^2 / 2) (spatially weighted
-// mean over s != t; per axis). Iterations repeat the whole step (Jacobi:
-// every sample of one pass reads the previous pass). Samples outside a span are never read
+// mean over s != t; per axis). Iterations repeat the whole step (Jacobi: every sample of one
+// pass reads the previous pass). Samples outside a span are never read
 // and come back unchanged. docs/video.md "Bilateral trajectory smoothing" has the reasons.
 // retex::ref::smoothTrajectories is the C++ twin (lib/video/trajectory_ref.cpp).
 #include <cstdint>
