@@ -1,6 +1,6 @@
 // Bilateral trajectory smoothing (lib/video/trajectory.h): weights per second of the kernel
-// and of its C++ twin, on the 10,000 trajectories x 600 frames (radius 15) and on
-// 100,000 x 100. No OpenCV (or other library) function does this: there is no third column.
+// and of its C++ twin, on the 10,000 trajectories x 600 frames (radius 15; random
+// spans, and every span the whole clip) and on 100,000 x 100. No OpenCV (or other library) function does this: there is no third column.
 //   retex-bench --filter trajectory --sizes 1 --reps 5 --twin-reps 1
 #include <algorithm>
 #include <chrono>
@@ -35,9 +35,10 @@ video::Trajectories firstPoints(const video::Trajectories& tr, int n) {
 }
 
 nlohmann::json runCase(cl::Context& ctx, const std::string& name, int points, int frames, int radius,
-                       const BenchConfig& cfg, int twin_points) {
-  // Spans: a third of the points the whole clip, the others random (inserted and deleted).
-  const auto fx = test::makeTrajectories(points, frames, 21, true, 0.5f, 0.01f);
+                       const BenchConfig& cfg, int twin_points, bool random_spans = true) {
+  // Spans: a third of the points the whole clip, the others random (inserted and deleted); or
+  // (random_spans = false) every point the whole clip.
+  const auto fx = test::makeTrajectories(points, frames, 21, random_spans, 0.5f, 0.01f);
   video::TrajectorySmoothOptions o;
   o.radius = radius;
   const double weights = double(video::smoothingWeights(fx.noisy, o));
@@ -78,6 +79,7 @@ nlohmann::json runCase(cl::Context& ctx, const std::string& name, int points, in
   j["kernel_weights_per_s"] = weights / (kernel_ms * 1e-3);
   j["twin_weights_per_s"] = sub_weights / (twin_sub_ms * 1e-3);
   j["twin_points"] = twin_points;
+  j["random_spans"] = random_spans;
   j["call_ms"] = call_ms;
   j["kernel_cpu_ms"] = pass_cpu_ms;
   j["kernel_weights_per_cpu_s"] = weights / (pass_cpu_ms * 1e-3);  // whole smoothTrajectories call: checks, upload, passes, download
@@ -91,6 +93,9 @@ std::vector<Case> trajectoryCases() {
   std::vector<Case> cases;
   cases.push_back({"video_trajectory_10000x600_r15", [](cl::Context& ctx, int, const BenchConfig& cfg) {
                      return runCase(ctx, "video_trajectory_10000x600_r15", 10000, 600, 15, cfg, 500);
+                   }});
+  cases.push_back({"video_trajectory_10000x600_r15_full_spans", [](cl::Context& ctx, int, const BenchConfig& cfg) {
+                     return runCase(ctx, "video_trajectory_10000x600_r15_full_spans", 10000, 600, 15, cfg, 500, false);
                    }});
   cases.push_back({"video_trajectory_100000x100_r15", [](cl::Context& ctx, int, const BenchConfig& cfg) {
                      return runCase(ctx, "video_trajectory_100000x100_r15", 100000, 100, 15, cfg, 3000);
