@@ -161,6 +161,20 @@ TEST_CASE("smoothTrajectories: a span of one or two frames and samples outside s
   }
 }
 
+TEST_CASE("smoothTrajectories of no points or no frames returns the empty set", "[kernel][video]") {
+  auto& ctx = testContext();
+  for (const Trajectories& in : {Trajectories(0, 0), Trajectories(0, 12), Trajectories(3, 0)}) {
+    CAPTURE(in.points, in.frames);
+    const Trajectories k = video::smoothTrajectories(ctx, in), t = ref::smoothTrajectories(in);
+    CHECK(k.points == in.points);
+    CHECK(k.frames == in.frames);
+    CHECK(k.positions.empty());
+    CHECK(t.positions.empty());
+    CHECK(k.first == in.first);
+    CHECK(video::smoothingWeights(in, {}) == 0u);
+  }
+}
+
 TEST_CASE("smoothingWeights counts the (sample, neighbour) pairs of every pass", "[video]") {
   Trajectories tr(2, 5);
   tr.first = {0, 3};
