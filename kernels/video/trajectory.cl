@@ -278,19 +278,21 @@ __kernel void traj_smooth(__global const float* src, __global float* dst, int po
 }
 
 // Interleaved padded rows (x0 y0 x1 y1 ..., `stride` float2 per row) <-> the planar rows above
-// (`stride` x then `stride` y per row); one work-item per float2 column of a row.
+// (`stride` x then `stride` y per row); one work-item per 8 float2 of a row (stride is a
+// multiple of 8).
 __kernel void traj_planar(__global const float* interleaved, __global float* planar, int points, int stride) {
-  const int c = get_global_id(0), i = get_global_id(1);
+  const int c = get_global_id(0) * 8, i = get_global_id(1);
   if (c >= stride || i >= points) return;
   const size_t r = (size_t)i * 2 * stride;
-  const float2 p = vload2(0, interleaved + r + 2 * c);
-  planar[r + c] = p.x;
-  planar[r + stride + c] = p.y;
+  const float16 p = vload16(0, interleaved + r + 2 * c);
+  vstore8(p.even, 0, planar + r + c);
+  vstore8(p.odd, 0, planar + r + stride + c);
 }
 
 __kernel void traj_interleave(__global const float* planar, __global float* interleaved, int points, int stride) {
-  const int c = get_global_id(0), i = get_global_id(1);
+  const int c = get_global_id(0) * 8, i = get_global_id(1);
   if (c >= stride || i >= points) return;
   const size_t r = (size_t)i * 2 * stride;
-  vstore2((float2)(planar[r + c], planar[r + stride + c]), 0, interleaved + r + 2 * c);
+  const float8 x = vload8(0, planar + r + c), y = vload8(0, planar + r + stride + c);
+  vstore16(shuffle2(x, y, (uint16)(0, 8, 1, 9, 2, 10, 3, 11, 4, 12, 5, 13, 6, 14, 7, 15)), 0, interleaved + r + 2 * c);
 }

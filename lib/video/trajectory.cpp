@@ -106,7 +106,7 @@ TrajectorySmoother::TrajectorySmoother(cl::Context& ctx, const Trajectories& in,
                                                0, std::size_t(F) * sizeof(cl_float2), 0, in.positions.data()),
             "clEnqueueWriteBufferRect");
   auto planar = ctx.kernel("video/trajectory", "traj_planar");
-  ctx.run(planar, {stride_, std::size_t(N)}, rows_[1], rows_[0], N, int(stride_));
+  ctx.run(planar, {stride_ / 8, std::size_t(N)}, rows_[1], rows_[0], N, int(stride_));
   // Spans; an empty one as (0, -1) so the kernel's first - t never overflows.
   std::vector<int> first(in.first), last(in.last);
   for (std::size_t i = 0; i < first.size(); ++i)
@@ -148,7 +148,7 @@ Trajectories TrajectorySmoother::download() {
   if (shape_.points == 0 || shape_.frames == 0) return out;
   // Interleaved again into the other buffer (scratch: the next pass overwrites it).
   auto interleave = ctx_->kernel("video/trajectory", "traj_interleave");
-  ctx_->run(interleave, {stride_, std::size_t(shape_.points)}, rows_[current_], rows_[1 - current_], shape_.points,
+  ctx_->run(interleave, {stride_ / 8, std::size_t(shape_.points)}, rows_[current_], rows_[1 - current_], shape_.points,
             int(stride_));
   const std::array<::cl::size_type, 3> zero{0, 0, 0};
   cl::check(ctx_->queue().enqueueReadBufferRect(rows_[1 - current_].get(), CL_TRUE, rectOrigin(options_.radius), zero,
