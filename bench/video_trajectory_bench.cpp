@@ -35,12 +35,13 @@ video::Trajectories firstPoints(const video::Trajectories& tr, int n) {
 }
 
 nlohmann::json runCase(cl::Context& ctx, const std::string& name, int points, int frames, int radius,
-                       const BenchConfig& cfg, int twin_points, bool random_spans = true) {
+                       const BenchConfig& cfg, int twin_points, bool random_spans = true, bool one_sided = false) {
   // Spans: a third of the points the whole clip, the others random (inserted and deleted); or
   // (random_spans = false) every point the whole clip.
   const auto fx = test::makeTrajectories(points, frames, 21, random_spans, 0.5f, 0.01f);
   video::TrajectorySmoothOptions o;
   o.radius = radius;
+  o.one_sided = one_sided;
   const double weights = double(video::smoothingWeights(fx.noisy, o));
   // The passes alone, on device buffers filled once (like the other kernel benches); each rep
   // runs options.iterations passes on the previous rep's result (the same work).
@@ -80,6 +81,7 @@ nlohmann::json runCase(cl::Context& ctx, const std::string& name, int points, in
   j["twin_weights_per_s"] = sub_weights / (twin_sub_ms * 1e-3);
   j["twin_points"] = twin_points;
   j["random_spans"] = random_spans;
+  j["one_sided"] = one_sided;
   j["call_ms"] = call_ms;
   j["kernel_cpu_ms"] = pass_cpu_ms;
   j["kernel_weights_per_cpu_s"] = weights / (pass_cpu_ms * 1e-3);  // whole smoothTrajectories call: checks, upload, passes, download
@@ -96,6 +98,9 @@ std::vector<Case> trajectoryCases() {
                    }});
   cases.push_back({"video_trajectory_10000x600_r15_full_spans", [](cl::Context& ctx, int, const BenchConfig& cfg) {
                      return runCase(ctx, "video_trajectory_10000x600_r15_full_spans", 10000, 600, 15, cfg, 500, false);
+                   }});
+  cases.push_back({"video_trajectory_10000x600_r15_one_sided", [](cl::Context& ctx, int, const BenchConfig& cfg) {
+                     return runCase(ctx, "video_trajectory_10000x600_r15_one_sided", 10000, 600, 15, cfg, 500, true, true);
                    }});
   cases.push_back({"video_trajectory_100000x100_r15", [](cl::Context& ctx, int, const BenchConfig& cfg) {
                      return runCase(ctx, "video_trajectory_100000x100_r15", 100000, 100, 15, cfg, 3000);

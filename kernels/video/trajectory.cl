@@ -13,6 +13,8 @@
 // LANES: 1, 4, 8 or 16. DEGREE: 1 (line) or 2 (quadratic) local motion.
 // AUTO_SIGMA: 1 = sigma_r = range_param * the window's offset spread (per-axis RMS, from the
 //             fit's moments, no extra pass), 0 = sigma_r = range_param (pixels).
+// ONE_SIDED: 1 = the motion is a blend of the whole window's fit and its two halves' fits,
+//            weighted by their residuals (keeps steps; three fits and their residuals per sample).
 // Work-items whose LANES frames all have the whole window inside the span (the common case) run
 // the same arithmetic without the masks (smooth_lanes with masked = 0).
 
@@ -24,6 +26,9 @@
 #endif
 #ifndef AUTO_SIGMA
 #define AUTO_SIGMA 1
+#endif
+#ifndef ONE_SIDED
+#define ONE_SIDED 0
 #endif
 
 #if LANES == 1
@@ -80,13 +85,109 @@ inline vf exp2_v(vf y) {
   return p * AS_VF((as_int_v(shifted) << 23) + 0x3f800000);
 }
 
+#if ONE_SIDED
+// Weighted least-squares motion over the per-lane window [a, b] (a <= 0 <= b), every neighbour
+// masked: the same moments and cofactors as smooth_lanes' pass 1, for the one-sided fits.
+inline void fit_window(__global const float* row, int stride, int R, vf cx, vf cy, vi a, vi b,
+                       __constant float* spatial, vf* bx, vf* by, vf* cxq, vf* cyq) {
+  vf s0 = 0.0f, s1 = 0.0f, s2 = 0.0f, s3 = 0.0f, s4 = 0.0f;
+  vf t0x = 0.0f, t1x = 0.0f, t2x = 0.0f, t0y = 0.0f, t1y = 0.0f, t2y = 0.0f;
+  for (int u = -R; u <= R; ++u) {
+    const float fu = (float)u, fu2 = fu * fu;
+    const vi m = ((vi)(u) >= a) & ((vi)(u) <= b);
+    const vf w = select((vf)(0.0f), (vf)(spatial[R + u]), m);
+    const vf wx = w * select((vf)(0.0f), VLOAD(row + u) - cx, m);
+    const vf wy = w * select((vf)(0.0f), VLOAD(row + stride + u) - cy, m);
+    s0 += w;
+    s1 = fma(w, (vf)(fu), s1);
+    s2 = fma(w, (vf)(fu2), s2);
+    s3 = fma(w, (vf)(fu2 * fu), s3);
+    s4 = fma(w, (vf)(fu2 * fu2), s4);
+    t0x += wx;
+    t0y += wy;
+    t1x = fma((vf)(fu), wx, t1x);
+    t1y = fma((vf)(fu), wy, t1y);
+    t2x = fma((vf)(fu2), wx, t2x);
+    t2y = fma((vf)(fu2), wy, t2y);
+  }
+  const vi n = b - a + 1;
+  const vf det1 = s0 * s2 - s1 * s1;
+  *bx = select((vf)(0.0f), (s0 * t1x - s1 * t0x) / det1, n >= 2);
+  *by = select((vf)(0.0f), (s0 * t1y - s1 * t0y) / det1, n >= 2);
+  *cxq = 0.0f;
+  *cyq = 0.0f;
+#if DEGREE == 2
+  const vf c00 = s2 * s4 - s3 * s3, c01 = s2 * s3 - s1 * s4, c02 = s1 * s3 - s2 * s2;
+  const vf c11 = s0 * s4 - s2 * s2, c12 = s1 * s2 - s0 * s3, c22 = s0 * s2 - s1 * s1;
+  const vf inv = 1.0f / (s0 * c00 + s1 * c01 + s2 * c02);
+  const vi quad = n >= 3;
+  *bx = select(*bx, (c01 * t0x + c11 * t1x + c12 * t2x) * inv, quad);
+  *by = select(*by, (c01 * t0y + c11 * t1y + c12 * t2y) * inv, quad);
+  *cxq = select((vf)(0.0f), (c02 * t0x + c12 * t1x + c22 * t2x) * inv, quad);
+  *cyq = select((vf)(0.0f), (c02 * t0y + c12 * t1y + c22 * t2y) * inv, quad);
+#endif
+}
+
+// Spatially weighted mean |h|^2 over the neighbours (u != 0) of [a, b] from the motion (b, c);
+// INFINITY where the window has no neighbour.
+inline vf mean_offset2(__global const float* row, int stride, int R, vf cx, vf cy, vi a, vi b,
+                       __constant float* spatial, vf bx, vf by, vf cxq, vf cyq) {
+  vf sum = 0.0f, wsum = 0.0f;
+  for (int u = -R; u <= R; ++u) {
+    if (u == 0) continue;
+    const float fu = (float)u, fu2 = fu * fu;
+    const vi m = ((vi)(u) >= a) & ((vi)(u) <= b);
+    const vf hx = VLOAD(row + u) - cx - fma(bx, (vf)(fu), cxq * fu2);
+    const vf hy = VLOAD(row + stride + u) - cy - fma(by, (vf)(fu), cyq * fu2);
+    const vf w = select((vf)(0.0f), (vf)(spatial[R + u]), m);
+    sum += select((vf)(0.0f), w * fma(hx, hx, hy * hy), m);
+    wsum += w;
+  }
+  return select((vf)(INFINITY), sum / wsum, wsum > 0.0f);
+}
+#endif
+
 // The LANES samples at `row` (frame t = t0 + lane; lo/hi: the u range of each lane's window).
 // masked = 0: every lane has the whole window [-R, R] (no selects). Writes LANES samples at out.
 __attribute__((always_inline)) inline void smooth_lanes(__global const float* row, __global float* out, int stride, int R, vi valid, vi lo,
                          vi hi, __constant float* spatial, float spatial_log2, float range_param,
-                         const int masked) {
+                         float blend_tau, const int masked) {
   const vf cx = VLOAD(row), cy = VLOAD(row + stride);
 
+#if ONE_SIDED
+  // The whole window's fit and the fits of its left [lo, 0] and right [0, hi] halves, blended by
+  // exp(-(r_k - r_min) / tau r_min) of their mean squared offsets r_k: near a step one half is
+  // clean and takes over (the twin has the same blend).
+  vf bk[3], byk[3], ck[3], cyk[3], rk[3];
+  const vi zero = 0;
+  fit_window(row, stride, R, cx, cy, lo, hi, spatial, &bk[0], &byk[0], &ck[0], &cyk[0]);
+  fit_window(row, stride, R, cx, cy, lo, zero, spatial, &bk[1], &byk[1], &ck[1], &cyk[1]);
+  fit_window(row, stride, R, cx, cy, zero, hi, spatial, &bk[2], &byk[2], &ck[2], &cyk[2]);
+  rk[0] = mean_offset2(row, stride, R, cx, cy, lo, hi, spatial, bk[0], byk[0], ck[0], cyk[0]);
+  rk[1] = mean_offset2(row, stride, R, cx, cy, lo, zero, spatial, bk[1], byk[1], ck[1], cyk[1]);
+  rk[2] = mean_offset2(row, stride, R, cx, cy, zero, hi, spatial, bk[2], byk[2], ck[2], cyk[2]);
+  const vf r_min = fmin(rk[0], fmin(rk[1], rk[2]));
+  const vf inv_t = -1.44269504089f / (blend_tau * fmax(r_min, 1e-12f));
+  vf asum = 0.0f, bx = 0.0f, by = 0.0f, cxq = 0.0f, cyq = 0.0f, r_blend = 0.0f;
+  for (int j = 0; j < 3; ++j) {
+    const vi finite = rk[j] < INFINITY;
+    const vf al = select((vf)(0.0f), exp2_v(fmax((rk[j] - r_min) * inv_t, -126.0f)), finite);
+    asum += al;
+    bx = fma(al, bk[j], bx);
+    by = fma(al, byk[j], by);
+    cxq = fma(al, ck[j], cxq);
+    cyq = fma(al, cyk[j], cyq);
+    r_blend = fma(al, select((vf)(0.0f), rk[j], finite), r_blend);
+  }
+  const vf ainv = select((vf)(0.0f), 1.0f / asum, asum > 0.0f);
+  bx *= ainv;
+  by *= ainv;
+  cxq *= ainv;
+  cyq *= ainv;
+#if AUTO_SIGMA
+  const vf sigma2 = (range_param * range_param * 0.5f) * (r_blend * ainv);
+#endif
+#else
   // Pass 1: spatially weighted moments over the window, d_s = p_s - p_t:
   // S_k = sum ws u^k, T_k = sum ws u^k d_s, Q = sum ws |d_s|^2. The centre (d = 0) adds ws(0) to
   // S0; the loop takes the neighbours in pairs (+u, -u): two independent chains, shared scalars.
@@ -188,7 +289,9 @@ __attribute__((always_inline)) inline void smooth_lanes(__global const float* ro
   const vf sigma2 = (range_param * range_param * 0.5f) * fmax(sum_h2, 0.0f) / (s0 - 1.0f);
   // No minimum taken out here: the weighted mean exponent is 1 / range_param^2, so the nearest
   // neighbours' weights never underflow.
-#else
+#endif
+#endif  // ONE_SIDED
+#if !AUTO_SIGMA
   // Pass 2 (fixed sigma_r): the smallest |h|^2, taken out of the exponents below (the same
   // normalized weights; without it a far outlier's weights would all underflow).
   vf min_r2 = INFINITY;
@@ -258,7 +361,8 @@ __attribute__((always_inline)) inline void smooth_lanes(__global const float* ro
 
 __kernel void traj_smooth(__global const float* src, __global float* dst, int points, int segs, int stride,
                           int radius, __global const int* first_frame, __global const int* last_frame,
-                          __constant float* spatial, float spatial_log2, float range_param) {
+                          __constant float* spatial, float spatial_log2, float range_param,
+                          float blend_tau) {
   const int gid = get_global_id(0);
   if (gid >= points * segs) return;
   const int i = gid / segs, t0 = (gid - i * segs) * LANES, R = radius;
@@ -272,9 +376,9 @@ __kernel void traj_smooth(__global const float* src, __global float* dst, int po
     VSTORE(VLOAD(src + at), dst + at);
     VSTORE(VLOAD(src + at + stride), dst + at + stride);
   } else if (t0 - R >= first && t0 + LANES - 1 + R <= last)
-    smooth_lanes(src + at, dst + at, stride, R, valid, lo, hi, spatial, spatial_log2, range_param, 0);
+    smooth_lanes(src + at, dst + at, stride, R, valid, lo, hi, spatial, spatial_log2, range_param, blend_tau, 0);
   else
-    smooth_lanes(src + at, dst + at, stride, R, valid, lo, hi, spatial, spatial_log2, range_param, 1);
+    smooth_lanes(src + at, dst + at, stride, R, valid, lo, hi, spatial, spatial_log2, range_param, blend_tau, 1);
 }
 
 // Interleaved padded rows (x0 y0 x1 y1 ..., `stride` float2 per row) <-> the planar rows above

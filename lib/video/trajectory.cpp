@@ -48,6 +48,8 @@ void TrajectorySmoothOptions::check() const {
   RETEX_CHECK_ARG(degree == 1 || degree == 2, "degree", "degree must be 1 (line) or 2 (quadratic), got {}", degree);
   RETEX_CHECK_ARG(iterations >= 1 && iterations <= 1000, "iterations", "iterations must be in [1, 1000], got {}",
                   iterations);
+  RETEX_CHECK_ARG(blend_tau >= 0.1f && blend_tau <= 100.0f, "blend_tau", "blend_tau must be in [0.1, 100], got {}",
+                  blend_tau);
 }
 
 std::uint64_t smoothingWeights(const Trajectories& tr, const TrajectorySmoothOptions& o) {
@@ -123,7 +125,8 @@ TrajectorySmoother::TrajectorySmoother(cl::Context& ctx, const Trajectories& in,
   kernel_ = ctx.kernel("video/trajectory", "traj_smooth",
                        {{"LANES", std::to_string(lanes_)},
                         {"DEGREE", std::to_string(o.degree)},
-                        {"AUTO_SIGMA", o.sigma_r ? "0" : "1"}});
+                        {"AUTO_SIGMA", o.sigma_r ? "0" : "1"},
+                        {"ONE_SIDED", o.one_sided ? "1" : "0"}});
 }
 
 std::vector<::cl::Event> TrajectorySmoother::passes(int count) {
@@ -135,7 +138,7 @@ std::vector<::cl::Event> TrajectorySmoother::passes(int count) {
   for (int it = 0; it < count; ++it) {
     events.push_back(ctx_->run(kernel_, {std::size_t(shape_.points) * segs_}, rows_[current_], rows_[1 - current_],
                                shape_.points, segs_, int(stride_), options_.radius, first_, last_, spatial_,
-                               spatial_log2, range_param));
+                               spatial_log2, range_param, options_.blend_tau));
     current_ = 1 - current_;
   }
   return events;

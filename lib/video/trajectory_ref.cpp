@@ -60,6 +60,50 @@ Motion localMotion(const cv::Vec2f* row, int t, int lo, int hi, int degree, cons
   return m;
 }
 
+// Spatially weighted mean |h|^2 over the neighbours s != t of [lo, hi] from the motion m through
+// p_t; +inf when the window has no neighbour.
+double meanOffset2(const cv::Vec2f* row, int t, int lo, int hi, const Motion& m, const double* spatial) {
+  double sum = 0, wsum = 0;
+  for (int s = lo; s <= hi; ++s) {
+    if (s == t) continue;
+    const double u = s - t;
+    const double hx = double(row[s][0]) - row[t][0] - (m.bx * u + m.cx * u * u);
+    const double hy = double(row[s][1]) - row[t][1] - (m.by * u + m.cy * u * u);
+    sum += spatial[s - t] * (hx * hx + hy * hy);
+    wsum += spatial[s - t];
+  }
+  return wsum > 0 ? sum / wsum : std::numeric_limits<double>::infinity();
+}
+
+// one_sided: the fits of the whole window and of its halves [lo, t], [t, hi], blended by
+// exp(-(r_k - r_min) / (tau r_min)) of their mean squared offsets r_k; `r` gets the blend's r.
+Motion blendedMotion(const cv::Vec2f* row, int t, int lo, int hi, const TrajectorySmoothOptions& o,
+                     const double* spatial, double& r) {
+  const Motion mk[3] = {localMotion(row, t, lo, hi, o.degree, spatial), localMotion(row, t, lo, t, o.degree, spatial),
+                        localMotion(row, t, t, hi, o.degree, spatial)};
+  const double rk[3] = {meanOffset2(row, t, lo, hi, mk[0], spatial), meanOffset2(row, t, lo, t, mk[1], spatial),
+                        meanOffset2(row, t, t, hi, mk[2], spatial)};
+  const double r_min = std::min({rk[0], rk[1], rk[2]});
+  Motion m;
+  double asum = 0;
+  r = 0;
+  for (int k = 0; k < 3; ++k) {
+    if (!std::isfinite(rk[k])) continue;
+    const double a = std::exp(-(rk[k] - r_min) / (double(o.blend_tau) * std::max(r_min, 1e-12)));
+    asum += a;
+    m.bx += a * mk[k].bx;
+    m.by += a * mk[k].by;
+    m.cx += a * mk[k].cx;
+    m.cy += a * mk[k].cy;
+    r += a * rk[k];
+  }
+  if (asum > 0) {
+    m.bx /= asum, m.by /= asum, m.cx /= asum, m.cy /= asum;
+    r /= asum;
+  }
+  return m;
+}
+
 // One pass over one trajectory row: src -> dst for frames [first, last].
 void smoothRow(const cv::Vec2f* src, cv::Vec2f* dst, int first, int last, const TrajectorySmoothOptions& o,
                const std::vector<double>& spatial) {
@@ -67,7 +111,9 @@ void smoothRow(const cv::Vec2f* src, cv::Vec2f* dst, int first, int last, const 
   std::vector<double> hx(std::size_t(2 * R + 1)), hy(hx.size()), r2(hx.size());  // offsets, by u + R
   for (int t = first; t <= last; ++t) {
     const int lo = std::max(first, t - R), hi = std::min(last, t + R);
-    const Motion m = localMotion(src, t, lo, hi, o.degree, &spatial[std::size_t(R)]);
+    double r_blend = 0;
+    const Motion m = o.one_sided ? blendedMotion(src, t, lo, hi, o, &spatial[std::size_t(R)], r_blend)
+                                 : localMotion(src, t, lo, hi, o.degree, &spatial[std::size_t(R)]);
     // Offsets of the neighbours from the local motion through p_t, their spread (spatially
     // weighted mean |h|^2) and their smallest |h|^2.
     double sum_h2 = 0, sum_ws = 0, min_r2 = std::numeric_limits<double>::infinity();
@@ -84,7 +130,9 @@ void smoothRow(const cv::Vec2f* src, cv::Vec2f* dst, int first, int last, const 
     }
     double sigma_r = o.sigma_r ? double(*o.sigma_r) : 0.0;
     // Auto: range_scale x the offsets' per-axis standard deviation (Fleishman's choice).
-    if (!o.sigma_r && sum_ws > 0) sigma_r = o.range_scale * std::sqrt(0.5 * sum_h2 / sum_ws);
+    // (one_sided: of the blended fits' own windows, so that a step's far side does not count.)
+    if (!o.sigma_r && sum_ws > 0)
+      sigma_r = o.range_scale * std::sqrt(0.5 * (o.one_sided ? r_blend : sum_h2 / sum_ws));
     const double sigma2 = std::max(sigma_r * sigma_r, kMinSigma2);
     // Bilateral mean of the offsets. exp(-(|h|^2 - min|h|^2) / 2 sigma_r^2): the common factor
     // exp(-min|h|^2 / 2 sigma_r^2) cancels in the normalization and would only underflow.

@@ -50,12 +50,14 @@ inline std::vector<KernelVariants> kernelVariants() {
       {"synth/pixel", pixel},
       {"synth/quilt", {{}}},
       {"synth/vote", each("CH", {"1", "2", "3", "4"})},
-      // Bilateral trajectory smoothing: every lane width, both fit degrees, auto and fixed sigma_r.
+      // Bilateral trajectory smoothing: every lane width, both fit degrees, auto and fixed sigma_r, one-sided fits.
       {"video/trajectory", {{{"LANES", "1"}, {"DEGREE", "2"}, {"AUTO_SIGMA", "1"}},
                             {{"LANES", "4"}, {"DEGREE", "1"}, {"AUTO_SIGMA", "0"}},
                             {{"LANES", "8"}, {"DEGREE", "2"}, {"AUTO_SIGMA", "0"}},
                             {{"LANES", "16"}, {"DEGREE", "2"}, {"AUTO_SIGMA", "1"}},
-                            {{"LANES", "16"}, {"DEGREE", "1"}, {"AUTO_SIGMA", "0"}}}},
+                            {{"LANES", "16"}, {"DEGREE", "1"}, {"AUTO_SIGMA", "0"}},
+                            {{"LANES", "16"}, {"DEGREE", "2"}, {"AUTO_SIGMA", "1"}, {"ONE_SIDED", "1"}},
+                            {{"LANES", "1"}, {"DEGREE", "1"}, {"AUTO_SIGMA", "0"}, {"ONE_SIDED", "1"}}}},
   };
 }
 

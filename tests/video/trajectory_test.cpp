@@ -82,6 +82,26 @@ TEST_CASE("smoothTrajectories kernel matches its twin on odd counts, short and p
       }
 }
 
+TEST_CASE("smoothTrajectories with one-sided fits: kernel matches its twin", "[kernel][video]") {
+  auto& ctx = testContext();
+  struct Shape {
+    int n, f, radius;
+  };
+  const Shape shapes[] = {{1, 1, 15}, {7, 13, 4}, {5, 9, 20}, {401, 37, 15}};
+  for (const Shape& s : shapes)
+    for (bool auto_sigma : {true, false}) {
+      CAPTURE(s.n, s.f, s.radius, auto_sigma, ctx.info().name);
+      const auto fx = makeTrajectories(s.n, s.f, std::uint64_t(s.n * 7 + s.f), true);
+      TrajectorySmoothOptions o;
+      o.radius = s.radius;
+      o.one_sided = true;
+      o.iterations = 2;
+      if (!auto_sigma) o.sigma_r = 1.5f;
+      CHECK(maxSpanDiff(fx.noisy, video::smoothTrajectories(ctx, fx.noisy, o), ref::smoothTrajectories(fx.noisy, o)) <=
+            kTol);
+    }
+}
+
 TEST_CASE("smoothTrajectories: every lane width of the kernel gives the twin's result", "[kernel][video]") {
   auto& ctx = testContext();
   const auto fx = makeTrajectories(29, 53, 5, true, 1.0f, 0.03f);
@@ -113,9 +133,11 @@ TEST_CASE("smoothTrajectories removes a one-frame jump and keeps steady and curv
   }
   Trajectories in = truth;
   in.at(0, 30) += cv::Vec2f(12.0f, -16.0f);  // a 20 px jump in one frame
-  const TrajectorySmoothOptions o;  // defaults: radius 15, auto sigmas, quadratic, 3 passes
-  for (bool kernel : {true, false}) {
-    CAPTURE(kernel, ctx.info().name);
+  for (bool kernel : {true, false})
+   for (bool one_sided : {false, true}) {
+    TrajectorySmoothOptions o;  // defaults: radius 15, auto sigmas, quadratic, 3 passes
+    o.one_sided = one_sided;
+    CAPTURE(kernel, one_sided, ctx.info().name);
     const Trajectories out = kernel ? video::smoothTrajectories(ctx, in, o) : ref::smoothTrajectories(in, o);
     const double residual = cv::norm(out.at(0, 30) - truth.at(0, 30));
     double others = 0, steady = 0, curved = 0, tight = 0;
@@ -134,16 +156,52 @@ TEST_CASE("smoothTrajectories removes a one-frame jump and keeps steady and curv
   }
 }
 
+TEST_CASE("smoothTrajectories keeps a step with one-sided fits and ramps it without", "[kernel][video]") {
+  auto& ctx = testContext();
+  const int F = 61;
+  Trajectories truth(2, F);
+  cv::RNG rng(11);
+  for (int t = 0; t < F; ++t) {
+    const float ft = float(t);
+    truth.at(0, t) = {120.0f + 2.5f * ft, 340.0f - 1.25f * ft};
+    truth.at(1, t) = {520.0f - 1.5f * ft, 140.0f + 2.0f * ft};
+    if (t >= 30) truth.at(0, t) += cv::Vec2f(12.0f, -16.0f), truth.at(1, t) += cv::Vec2f(-12.0f, -16.0f);
+  }
+  Trajectories noisy = truth;
+  for (int t = 0; t < F; ++t)
+    noisy.at(1, t) += cv::Vec2f(float(rng.gaussian(0.5)), float(rng.gaussian(0.5)));  // 20 px steps
+  TrajectorySmoothOptions o;
+  o.one_sided = true;
+  for (bool kernel : {true, false}) {
+    CAPTURE(kernel, ctx.info().name);
+    const Trajectories sharp = kernel ? video::smoothTrajectories(ctx, noisy, o) : ref::smoothTrajectories(noisy, o);
+    const Trajectories ramp = kernel ? video::smoothTrajectories(ctx, noisy) : ref::smoothTrajectories(noisy);
+    double clean = 0, noisy_step = 0, ramped = 0;
+    for (int t = 0; t < F; ++t) {
+      clean = std::max(clean, double(cv::norm(sharp.at(0, t) - truth.at(0, t))));
+      noisy_step = std::max(noisy_step, double(cv::norm(sharp.at(1, t) - truth.at(1, t))));
+      ramped = std::max(ramped, double(cv::norm(ramp.at(0, t) - truth.at(0, t))));
+    }
+    CAPTURE(clean, noisy_step, ramped);
+    CHECK(clean < 0.01);       // noise-free: the step stays sharp
+    CHECK(noisy_step < 2.0);   // 0.5 px noise: within a few sigma of the truth at the step (1.34 px)
+    CHECK(ramped > 5.0);       // the default (centred fit) ramps it: documented limitation
+  }
+}
+
 TEST_CASE("smoothTrajectories reduces noise on smooth trajectories", "[kernel][video]") {
   auto& ctx = testContext();
   const auto fx = makeTrajectories(200, 120, 9, false, 1.0f, 0.0f);
   const double before = rmsError(fx.noisy, fx.truth);
-  const TrajectorySmoothOptions o;
+  TrajectorySmoothOptions o;
   const double after_k = rmsError(video::smoothTrajectories(ctx, fx.noisy, o), fx.truth);
   const double after_t = rmsError(ref::smoothTrajectories(fx.noisy, o), fx.truth);
-  CAPTURE(before, after_k, after_t, ctx.info().name);
-  CHECK(before / after_k > 3.0);
+  o.one_sided = true;
+  const double one_sided = rmsError(video::smoothTrajectories(ctx, fx.noisy, o), fx.truth);
+  CAPTURE(before, after_k, after_t, one_sided, ctx.info().name);
+  CHECK(before / after_k > 3.0);  // measured 3.34
   CHECK(before / after_t > 3.0);
+  CHECK(before / one_sided > 2.0);
 }
 
 TEST_CASE("smoothTrajectories: a span of one or two frames and samples outside spans are left alone",
@@ -223,6 +281,9 @@ TEST_CASE("smoothTrajectories rejects bad options and bad trajectories naming th
   o = {};
   o.iterations = 0;
   expectField(o, "iterations");
+  o = {};
+  o.blend_tau = 0.0f;
+  expectField(o, "blend_tau");
 
   auto expectInput = [&](const Trajectories& t, const std::string& field) {
     CAPTURE(field);
