@@ -1,6 +1,7 @@
 // Bilateral trajectory smoothing (lib/video/trajectory.h): weights per second of the kernel
 // and of its C++ twin, on the 10,000 trajectories x 600 frames (radius 15; random
-// spans, and every span the whole clip) and on 100,000 x 100. No OpenCV (or other library) function does this: there is no third column.
+// spans, and every span the whole clip) and on 100,000 x 100. No OpenCV (or other library) function does this: there is
+// no third column.
 //   retex-bench --filter trajectory --sizes 1 --reps 5 --twin-reps 1
 #include <algorithm>
 #include <chrono>
@@ -62,7 +63,8 @@ nlohmann::json runCase(cl::Context& ctx, const std::string& name, int points, in
   // waiting for a core; weights per CPU second x cores is about what an idle machine gives.
   const double pass_cpu_ms = cpu_ms / cfg.reps;
   // The whole call: checks, allocation, upload, passes, download.
-  const double call_ms = medianMs(std::max(1, cfg.reps / 2), [&] { (void)video::smoothTrajectories(ctx, fx.noisy, o); });
+  const double call_ms =
+      medianMs(std::max(1, cfg.reps / 2), [&] { (void)video::smoothTrajectories(ctx, fx.noisy, o); });
   // The twin on the first twin_points points, scaled to the whole set by the weight counts.
   const video::Trajectories sub = firstPoints(fx.noisy, twin_points);
   const double sub_weights = double(video::smoothingWeights(sub, o));
@@ -84,7 +86,8 @@ nlohmann::json runCase(cl::Context& ctx, const std::string& name, int points, in
   j["one_sided"] = one_sided;
   j["call_ms"] = call_ms;
   j["kernel_cpu_ms"] = pass_cpu_ms;
-  j["kernel_weights_per_cpu_s"] = weights / (pass_cpu_ms * 1e-3);  // whole smoothTrajectories call: checks, upload, passes, download
+  j["kernel_weights_per_cpu_s"] =
+      weights / (pass_cpu_ms * 1e-3);  // whole smoothTrajectories call: checks, upload, passes, download
   j["opencv"] = "none (no OpenCV equivalent)";
   return j;
 }
@@ -100,7 +103,8 @@ std::vector<Case> trajectoryCases() {
                      return runCase(ctx, "video_trajectory_10000x600_r15_full_spans", 10000, 600, 15, cfg, 500, false);
                    }});
   cases.push_back({"video_trajectory_10000x600_r15_one_sided", [](cl::Context& ctx, int, const BenchConfig& cfg) {
-                     return runCase(ctx, "video_trajectory_10000x600_r15_one_sided", 10000, 600, 15, cfg, 500, true, true);
+                     return runCase(ctx, "video_trajectory_10000x600_r15_one_sided", 10000, 600, 15, cfg, 500, true,
+                                    true);
                    }});
   cases.push_back({"video_trajectory_100000x100_r15", [](cl::Context& ctx, int, const BenchConfig& cfg) {
                      return runCase(ctx, "video_trajectory_100000x100_r15", 100000, 100, 15, cfg, 3000);

@@ -149,9 +149,10 @@ inline vf mean_offset2(__global const float* row, int stride, int R, vf cx, vf c
 
 // The LANES samples at `row` (frame t = t0 + lane; lo/hi: the u range of each lane's window).
 // masked = 0: every lane has the whole window [-R, R] (no selects). Writes LANES samples at out.
-__attribute__((always_inline)) inline void smooth_lanes(__global const float* row, __global float* out, int stride, int R, vi valid, vi lo,
-                         vi hi, __constant float* spatial, float spatial_log2, float range_param,
-                         float blend_tau, const int masked) {
+__attribute__((always_inline)) inline void smooth_lanes(__global const float* row, __global float* out, int stride,
+                                                        int R, vi valid, vi lo, vi hi, __constant float* spatial,
+                                                        float spatial_log2, float range_param, float blend_tau,
+                                                        const int masked) {
   const vf cx = VLOAD(row), cy = VLOAD(row + stride);
 
 #if ONE_SIDED

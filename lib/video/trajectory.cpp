@@ -12,8 +12,11 @@
 namespace retex::video {
 
 Trajectories::Trajectories(int n, int f)
-    : points(n), frames(f), positions(std::size_t(std::max(0, n)) * std::size_t(std::max(0, f))),
-      first(std::size_t(std::max(0, n)), 0), last(std::size_t(std::max(0, n)), f - 1) {}
+    : points(n),
+      frames(f),
+      positions(std::size_t(std::max(0, n)) * std::size_t(std::max(0, f))),
+      first(std::size_t(std::max(0, n)), 0),
+      last(std::size_t(std::max(0, n)), f - 1) {}
 
 void Trajectories::check() const {
   RETEX_CHECK_INPUT(points >= 0 && frames >= 0, "positions", "trajectories of {} points x {} frames", points, frames);
@@ -37,14 +40,15 @@ void Trajectories::check() const {
 void TrajectorySmoothOptions::check() const {
   RETEX_CHECK_ARG(radius >= 1 && radius <= 1024, "radius", "radius must be in [1, 1024] frames, got {}", radius);
   if (sigma_s)
-    RETEX_CHECK_ARG(std::isfinite(*sigma_s) && *sigma_s >= 0.5f, "sigma_s",
-                    "sigma_s must be >= 0.5 frames (or auto; narrower leaves the motion fit under 3 weighted samples), got {}",
-                    *sigma_s);
+    RETEX_CHECK_ARG(
+        std::isfinite(*sigma_s) && *sigma_s >= 0.5f, "sigma_s",
+        "sigma_s must be >= 0.5 frames (or auto; narrower leaves the motion fit under 3 weighted samples), got {}",
+        *sigma_s);
   if (sigma_r)
     RETEX_CHECK_ARG(std::isfinite(*sigma_r) && *sigma_r > 0, "sigma_r", "sigma_r must be > 0 pixels (or auto), got {}",
                     *sigma_r);
-  RETEX_CHECK_ARG(range_scale >= 0.25f && range_scale <= 100.0f, "range_scale", "range_scale must be in [0.25, 100], got {}",
-                  range_scale);
+  RETEX_CHECK_ARG(range_scale >= 0.25f && range_scale <= 100.0f, "range_scale",
+                  "range_scale must be in [0.25, 100], got {}", range_scale);
   RETEX_CHECK_ARG(degree == 1 || degree == 2, "degree", "degree must be 1 (line) or 2 (quadratic), got {}", degree);
   RETEX_CHECK_ARG(iterations >= 1 && iterations <= 1000, "iterations", "iterations must be in [1, 1000], got {}",
                   iterations);
@@ -65,8 +69,8 @@ namespace detail {
 
 int trajectoryLanes(const cl::Context& ctx, int lanes) {
   if (lanes != 0) {
-    RETEX_CHECK_ARG(lanes == 1 || lanes == 4 || lanes == 8 || lanes == 16, "lanes", "lanes must be 1, 4, 8 or 16, got {}",
-                    lanes);
+    RETEX_CHECK_ARG(lanes == 1 || lanes == 4 || lanes == 8 || lanes == 16, "lanes",
+                    "lanes must be 1, 4, 8 or 16, got {}", lanes);
     return lanes;
   }
   return ctx.info().type == "CPU" ? 16 : 1;
@@ -119,7 +123,8 @@ TrajectorySmoother::TrajectorySmoother(cl::Context& ctx, const Trajectories& in,
   last_.write(last.data(), last.size() * sizeof(int));
   const double sigma_s = o.sigmaS();
   std::vector<float> spatial(std::size_t(2 * R + 1));
-  for (int u = -R; u <= R; ++u) spatial[std::size_t(u + R)] = float(std::exp(-double(u) * u / (2.0 * sigma_s * sigma_s)));
+  for (int u = -R; u <= R; ++u)
+    spatial[std::size_t(u + R)] = float(std::exp(-double(u) * u / (2.0 * sigma_s * sigma_s)));
   spatial_ = cl::Buffer(ctx, spatial.size() * sizeof(float), CL_MEM_READ_ONLY);
   spatial_.write(spatial.data(), spatial.size() * sizeof(float));
   kernel_ = ctx.kernel("video/trajectory", "traj_smooth",
@@ -154,11 +159,11 @@ Trajectories TrajectorySmoother::download() {
   ctx_->run(interleave, {stride_ / 8, std::size_t(shape_.points)}, rows_[current_], rows_[1 - current_], shape_.points,
             int(stride_));
   const std::array<::cl::size_type, 3> zero{0, 0, 0};
-  cl::check(ctx_->queue().enqueueReadBufferRect(rows_[1 - current_].get(), CL_TRUE, rectOrigin(options_.radius), zero,
-                                                rectRegion(shape_), stride_ * sizeof(cl_float2), 0,
-                                                std::size_t(shape_.frames) * sizeof(cl_float2), 0,
-                                                out.positions.data()),
-            "clEnqueueReadBufferRect");
+  cl::check(
+      ctx_->queue().enqueueReadBufferRect(rows_[1 - current_].get(), CL_TRUE, rectOrigin(options_.radius), zero,
+                                          rectRegion(shape_), stride_ * sizeof(cl_float2), 0,
+                                          std::size_t(shape_.frames) * sizeof(cl_float2), 0, out.positions.data()),
+      "clEnqueueReadBufferRect");
   return out;
 }
 

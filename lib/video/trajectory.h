@@ -53,16 +53,17 @@ struct Trajectories {
 };
 
 struct TrajectorySmoothOptions {
-  int radius = 15;                // window half-width R in frames (>= 1): neighbours t-R..t+R, clipped to the span
-  std::optional<float> sigma_s;   // spatial sigma over the frame distance, frames (>= 0.5); empty: auto = radius / 2
-  std::optional<float> sigma_r;   // range sigma over the offsets, pixels (> 0); empty: auto per window from their spread
-  float range_scale = 1.0f;       // auto sigma_r = range_scale * the window's offset std. deviation ([0.25, 100])
-  int degree = 2;                 // local-motion fit: 1 line (velocity), 2 quadratic (velocity + acceleration)
-  int iterations = 3;             // smoothing passes, each on the previous pass's result (>= 1)
-  bool one_sided = false;         // blend the window's fit with its two halves' fits by residual (keeps steps)
-  float blend_tau = 2.0f;         // one_sided: fit k weighs exp(-(r_k - r_min) / (blend_tau r_min)) ([0.1, 100])
+  int radius = 15;               // window half-width R in frames (>= 1): neighbours t-R..t+R, clipped to the span
+  std::optional<float> sigma_s;  // spatial sigma over the frame distance, frames (>= 0.5); empty: auto = radius / 2
+  std::optional<float> sigma_r;  // range sigma over the offsets, pixels (> 0); empty: auto per window from their spread
+  float range_scale = 1.0f;      // auto sigma_r = range_scale * the window's offset std. deviation ([0.25, 100])
+  int degree = 2;                // local-motion fit: 1 line (velocity), 2 quadratic (velocity + acceleration)
+  int iterations = 3;            // smoothing passes, each on the previous pass's result (>= 1)
+  bool one_sided = false;        // blend the window's fit with its two halves' fits by residual (keeps steps)
+  float blend_tau = 2.0f;        // one_sided: fit k weighs exp(-(r_k - r_min) / (blend_tau r_min)) ([0.1, 100])
   float sigmaS() const { return sigma_s ? *sigma_s : 0.5f * float(radius); }  // the sigma_s used
-  void check() const;             // throws InvalidArgument naming the field
+  // Throws InvalidArgument naming the field.
+  void check() const;
 };
 
 // The bench's unit of work: (sample, neighbour) range-weight evaluations of all passes, i.e.

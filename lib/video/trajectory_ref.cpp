@@ -131,8 +131,7 @@ void smoothRow(const cv::Vec2f* src, cv::Vec2f* dst, int first, int last, const 
     double sigma_r = o.sigma_r ? double(*o.sigma_r) : 0.0;
     // Auto: range_scale x the offsets' per-axis standard deviation (Fleishman's choice).
     // (one_sided: of the blended fits' own windows, so that a step's far side does not count.)
-    if (!o.sigma_r && sum_ws > 0)
-      sigma_r = o.range_scale * std::sqrt(0.5 * (o.one_sided ? r_blend : sum_h2 / sum_ws));
+    if (!o.sigma_r && sum_ws > 0) sigma_r = o.range_scale * std::sqrt(0.5 * (o.one_sided ? r_blend : sum_h2 / sum_ws));
     const double sigma2 = std::max(sigma_r * sigma_r, kMinSigma2);
     // Bilateral mean of the offsets. exp(-(|h|^2 - min|h|^2) / 2 sigma_r^2): the common factor
     // exp(-min|h|^2 / 2 sigma_r^2) cancels in the normalization and would only underflow.
@@ -165,8 +164,7 @@ Trajectories smoothTrajectories(const Trajectories& trajectories, const Trajecto
     for (int i = 0; i < trajectories.points; ++i) {
       const int first = std::max(0, trajectories.first[std::size_t(i)]);
       const int last = std::min(F - 1, trajectories.last[std::size_t(i)]);
-      smoothRow(&cur.positions[std::size_t(i) * F], &next.positions[std::size_t(i) * F], first, last, options,
-                spatial);
+      smoothRow(&cur.positions[std::size_t(i) * F], &next.positions[std::size_t(i) * F], first, last, options, spatial);
     }
     std::swap(cur, next);
   }

@@ -126,7 +126,7 @@ TEST_CASE("smoothTrajectories removes a one-frame jump and keeps steady and curv
   for (int t = 0; t < F; ++t) {
     const float ft = float(t);
     truth.at(0, t) = {120.0f + 2.5f * ft, 340.0f - 1.25f * ft};  // steady (jump added below)
-    truth.at(1, t) = {500.0f - 3.0f * ft, 80.0f + 0.75f * ft};  // steady
+    truth.at(1, t) = {500.0f - 3.0f * ft, 80.0f + 0.75f * ft};   // steady
     // Circles of radius 40 px turning 0.02 and 0.05 rad per frame (34 and 86 degrees per window).
     truth.at(2, t) = {300.0f + 40.0f * std::cos(0.02f * ft), 300.0f + 40.0f * std::sin(0.02f * ft)};
     truth.at(3, t) = {600.0f + 40.0f * std::cos(0.05f * ft), 300.0f + 40.0f * std::sin(0.05f * ft)};
@@ -134,26 +134,28 @@ TEST_CASE("smoothTrajectories removes a one-frame jump and keeps steady and curv
   Trajectories in = truth;
   in.at(0, 30) += cv::Vec2f(12.0f, -16.0f);  // a 20 px jump in one frame
   for (bool kernel : {true, false})
-   for (bool one_sided : {false, true}) {
-    TrajectorySmoothOptions o;  // defaults: radius 15, auto sigmas, quadratic, 3 passes
-    o.one_sided = one_sided;
-    CAPTURE(kernel, one_sided, ctx.info().name);
-    const Trajectories out = kernel ? video::smoothTrajectories(ctx, in, o) : ref::smoothTrajectories(in, o);
-    const double residual = cv::norm(out.at(0, 30) - truth.at(0, 30));
-    double others = 0, steady = 0, curved = 0, tight = 0;
-    for (int t = 0; t < F; ++t) {
-      if (t != 30) others = std::max(others, double(cv::norm(out.at(0, t) - truth.at(0, t))));
-      steady = std::max(steady, double(cv::norm(out.at(1, t) - truth.at(1, t))));
-      curved = std::max(curved, double(cv::norm(out.at(2, t) - truth.at(2, t))));
-      tight = std::max(tight, double(cv::norm(out.at(3, t) - truth.at(3, t))));
+    for (bool one_sided : {false, true}) {
+      TrajectorySmoothOptions o;  // defaults: radius 15, auto sigmas, quadratic, 3 passes
+      o.one_sided = one_sided;
+      CAPTURE(kernel, one_sided, ctx.info().name);
+      const Trajectories out = kernel ? video::smoothTrajectories(ctx, in, o) : ref::smoothTrajectories(in, o);
+      const double residual = cv::norm(out.at(0, 30) - truth.at(0, 30));
+      double others = 0, steady = 0, curved = 0, tight = 0;
+      for (int t = 0; t < F; ++t) {
+        if (t != 30) others = std::max(others, double(cv::norm(out.at(0, t) - truth.at(0, t))));
+        steady = std::max(steady, double(cv::norm(out.at(1, t) - truth.at(1, t))));
+        curved = std::max(curved, double(cv::norm(out.at(2, t) - truth.at(2, t))));
+        tight = std::max(tight, double(cv::norm(out.at(3, t) - truth.at(3, t))));
+      }
+      CAPTURE(residual, others, steady, curved, tight);
+      // Measured centred / one_sided: jump left 0.58 / 0.012 px, neighbours 0.57 / 0.0001 px,
+      // curves 0.012 / 0.0067 and 0.18 / 0.10 px.
+      CHECK(residual < 0.04 * 20.0);  // the jump: < 4% of it is left
+      CHECK(others < 0.04 * 20.0);    // its neighbours' motion fits saw it: moved < 4% of it
+      CHECK(steady < 1e-3);           // a fixed point (float rounding of ~500 px positions)
+      CHECK(curved < 0.02);           // 34 degrees per window: kept (worst at the span ends)
+      CHECK(tight < 0.25);  // 86 degrees per window: the quadratic fit misses the cubic term at the ends (0.18 px)
     }
-    CAPTURE(residual, others, steady, curved, tight);
-    CHECK(residual < 0.04 * 20.0);  // the jump: < 4% of it is left (measured 0.58 px, 2.9%)
-    CHECK(others < 0.04 * 20.0);    // its neighbours' motion fits saw it: moved < 4% of it (0.57 px)
-    CHECK(steady < 1e-3);           // a fixed point (float rounding of ~500 px positions)
-    CHECK(curved < 0.02);           // 34 degrees per window: kept (measured 0.012 px, at the span ends)
-    CHECK(tight < 0.25);            // 86 degrees per window: the quadratic fit misses the cubic term at the ends (0.18 px)
-  }
 }
 
 TEST_CASE("smoothTrajectories keeps a step with one-sided fits and ramps it without", "[kernel][video]") {
@@ -183,9 +185,9 @@ TEST_CASE("smoothTrajectories keeps a step with one-sided fits and ramps it with
       ramped = std::max(ramped, double(cv::norm(ramp.at(0, t) - truth.at(0, t))));
     }
     CAPTURE(clean, noisy_step, ramped);
-    CHECK(clean < 0.01);       // noise-free: the step stays sharp
-    CHECK(noisy_step < 2.0);   // 0.5 px noise: within a few sigma of the truth at the step (1.34 px)
-    CHECK(ramped > 5.0);       // the default (centred fit) ramps it: documented limitation
+    CHECK(clean < 0.01);      // noise-free: the step stays sharp
+    CHECK(noisy_step < 2.0);  // 0.5 px noise: within a few sigma of the truth at the step (1.34 px)
+    CHECK(ramped > 5.0);      // the default (centred fit) ramps it: documented limitation
   }
 }
 
@@ -215,7 +217,8 @@ TEST_CASE("smoothTrajectories: a span of one or two frames and samples outside s
   for (bool kernel : {true, false}) {
     CAPTURE(kernel);
     const Trajectories out = kernel ? video::smoothTrajectories(ctx, in) : ref::smoothTrajectories(in);
-    for (std::size_t j = 0; j < in.positions.size(); ++j) CHECK(std::abs(out.positions[j][0] - in.positions[j][0]) < 1e-4f);
+    for (std::size_t j = 0; j < in.positions.size(); ++j)
+      CHECK(std::abs(out.positions[j][0] - in.positions[j][0]) < 1e-4f);
   }
 }
 
