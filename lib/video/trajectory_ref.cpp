@@ -164,7 +164,9 @@ Trajectories smoothTrajectories(const Trajectories& trajectories, const Trajecto
     for (int i = 0; i < trajectories.points; ++i) {
       const int first = std::max(0, trajectories.first[std::size_t(i)]);
       const int last = std::min(F - 1, trajectories.last[std::size_t(i)]);
-      smoothRow(&cur.positions[std::size_t(i) * F], &next.positions[std::size_t(i) * F], first, last, options, spatial);
+      if (first > last) continue;  // never valid (and no row at all when F == 0)
+      smoothRow(cur.positions.data() + std::size_t(i) * F, next.positions.data() + std::size_t(i) * F, first, last,
+                options, spatial);
     }
     std::swap(cur, next);
   }
