@@ -20,4 +20,6 @@ target_sources(retex-bench PRIVATE pixel_bench.cpp)
 target_sources(retex-bench PRIVATE video_flow_bench.cpp)
 # Point tracking (lib/video/track): drift and time per frame vs chained PyrLK / DIS.
 target_sources(retex-bench PRIVATE video_track_bench.cpp)
+# Bilateral trajectory smoothing (lib/video/trajectory, issue 21 item 5).
+target_sources(retex-bench PRIVATE video_trajectory_bench.cpp)
 target_link_libraries(retex-bench PRIVATE retex_video opencv_imgcodecs)
