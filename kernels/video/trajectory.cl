@@ -18,6 +18,9 @@
 // Work-items whose LANES frames all have the whole window inside the span (the common case) run
 // the same arithmetic without the masks (smooth_lanes with masked = 0).
 
+#define RETEX_ABI_16_WIDE  // LANES 16: float16 arguments (common/abi.clh)
+#include "common/abi.clh"
+
 #ifndef LANES
 #define LANES 16
 #endif

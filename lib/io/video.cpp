@@ -304,7 +304,7 @@ class FolderSource final : public FrameSource {
       number.erase(0, std::min(number.find_first_not_of('0'), number.size() - 1));
       frames_.push_back({p, number});
     }
-    RETEX_CHECK_INPUT(!frames_.empty(), subject, "no frames in the folder (files .png / .jpg / .jpeg with a number in the name)");
+    RETEX_CHECK_INPUT(!frames_.empty(), subject, "a directory with no frames (no files .png / .jpg / .jpeg with a number in the name)");
     std::sort(frames_.begin(), frames_.end(), [](const FrameFile& a, const FrameFile& b) {
       if (a.number.size() != b.number.size()) return a.number.size() < b.number.size();
       if (a.number != b.number) return a.number < b.number;

@@ -73,7 +73,11 @@ int trajectoryLanes(const cl::Context& ctx, int lanes) {
                     "lanes must be 1, 4, 8 or 16, got {}", lanes);
     return lanes;
   }
-  return ctx.info().type == "CPU" ? 16 : 1;
+  if (ctx.info().type != "CPU") return 1;
+  // A CPU: as many frames per work-item as the device's preferred float vector (PoCL: 16 with
+  // AVX-512, 8 with AVX2 / AVX, 4 with SSE), so the vectors map onto whole registers.
+  const auto width = ctx.info().device.getInfo<CL_DEVICE_PREFERRED_VECTOR_WIDTH_FLOAT>();
+  return width >= 16 ? 16 : width >= 8 ? 8 : 4;
 }
 
 namespace {

@@ -50,6 +50,7 @@ inline std::vector<KernelVariants> kernelVariants() {
       {"synth/pixel", pixel},
       {"synth/quilt", {{}}},
       {"synth/vote", each("CH", {"1", "2", "3", "4"})},
+      {"video/flow", {{}}},
       {"video/track", {{}}},
       // Bilateral trajectory smoothing: every lane width, both fit degrees, auto and fixed sigma_r, one-sided fits.
       {"video/trajectory", {{{"LANES", "1"}, {"DEGREE", "2"}, {"AUTO_SIGMA", "1"}},
