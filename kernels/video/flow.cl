@@ -121,6 +121,60 @@ __kernel void flow_coeffs(__global const float* terms, __global const float* d0,
   }
 }
 
+// flow_warp and flow_coeffs fused for the first lagged-nonlinearity step of a warp
+// (current flow == warp flow, so du = dv = 0): one pass over the pixels that samples
+// frame 1's derivatives at x + flow and writes the 6 coefficient planes directly (no
+// terms buffer, no copy of the warp flow). Same values as flow_warp then flow_coeffs
+// with fw = flow. Twin: ref::flowWarpCoeffs.
+__kernel void flow_warp_coeffs(__global const float* d0, __global const float* d1, int w, int h,
+                               __global const float* flow, float delta, float gamma, float alpha, float eps,
+                               float eps_s, __global float* coef) {
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= w || y >= h) return;
+  const int xe = min(xs + FLOW_SEGMENT, w);
+  for (int x = xs; x < xe; ++x) {
+    const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+    const float u = PL(flow, 0), v = PL(flow, 1);
+    const float sx = x + u, sy = y + v;
+    const bool inside = sx >= 0.0f && sy >= 0.0f && sx <= (float)(w - 1) && sy <= (float)(h - 1);
+    const float cx = inside ? sx : 0.0f, cy = inside ? sy : 0.0f;
+    const int x0 = min((int)cx, max(w - 2, 0)), y0 = min((int)cy, max(h - 2, 0));
+    const int x1 = min(x0 + 1, w - 1), y1 = min(y0 + 1, h - 1);
+    const float ax = cx - x0, ay = cy - y0;
+    const float w00 = (1.0f - ax) * (1.0f - ay), w10 = ax * (1.0f - ay), w01 = (1.0f - ax) * ay, w11 = ax * ay;
+    const size_t q00 = (size_t)y0 * w + x0, q10 = (size_t)y0 * w + x1, q01 = (size_t)y1 * w + x0,
+                 q11 = (size_t)y1 * w + x1;
+    float s[6];
+    for (int k = 0; k < 6; ++k) {
+      __global const float* d = d1 + (size_t)k * n;
+      s[k] = w00 * d[q00] + w10 * d[q10] + w01 * d[q01] + w11 * d[q11];
+    }
+    const float m = inside ? 1.0f : 0.0f;
+    const float ix = m * 0.5f * (PL(d0, 1) + s[1]);
+    const float iy = m * 0.5f * (PL(d0, 2) + s[2]);
+    const float iz = m * (s[0] - PL(d0, 0));
+    const float ixx = m * 0.5f * (PL(d0, 3) + s[3]);
+    const float ixy = m * 0.5f * (PL(d0, 4) + s[4]);
+    const float iyy = m * 0.5f * (PL(d0, 5) + s[5]);
+    const float ixz = m * (s[1] - PL(d0, 1));
+    const float iyz = m * (s[2] - PL(d0, 2));
+    const float pb = delta * rsqrt(iz * iz + eps * eps);
+    const float pg = gamma * rsqrt(ixz * ixz + iyz * iyz + eps * eps);
+    const float cb = iz - ix * u - iy * v;
+    const float cgx = ixz - ixx * u - ixy * v, cgy = iyz - ixy * u - iyy * v;
+    const size_t px = (x + 1 < w) ? p + 1 : p, py = (y + 1 < h) ? p + w : p;
+    const float ux = flow[px] - u, vx = flow[n + px] - v;
+    const float uy = flow[py] - u, vy = flow[n + py] - v;
+    PL(coef, 0) = pb * ix * ix + pg * (ixx * ixx + ixy * ixy);
+    PL(coef, 1) = pb * ix * iy + pg * (ixx * ixy + ixy * iyy);
+    PL(coef, 2) = pb * iy * iy + pg * (ixy * ixy + iyy * iyy);
+    PL(coef, 3) = pb * ix * cb + pg * (ixx * cgx + ixy * cgy);
+    PL(coef, 4) = pb * iy * cb + pg * (ixy * cgx + iyy * cgy);
+    PL(coef, 5) = alpha * PL(d0, 6) * rsqrt(ux * ux + vx * vx + uy * uy + vy * vy + eps_s * eps_s);
+  }
+}
+
 // One red-black SOR half sweep of (A + L_s) [u v]' = -b over the pixels with
 // (x + y) % 2 == color; L_s is the 4-neighbour Laplacian with edge weights
 // (s_p + s_q) / 2 (no flux across the image border). Launch shape: one work-item per

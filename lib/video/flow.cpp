@@ -140,13 +140,14 @@ size_t segments(int w) { return gs((w + kSegment - 1) / kSegment); }
 struct Solver {
   cl::Context& ctx;
   const FlowOptions& o;
-  ::cl::Kernel k_derivs, k_warp, k_coeffs, k_sor, k_jacobi, k_resize;
+  ::cl::Kernel k_derivs, k_warp, k_coeffs, k_warp_coeffs, k_sor, k_jacobi, k_resize;
   explicit Solver(cl::Context& c, const FlowOptions& opt)
       : ctx(c),
         o(opt),
         k_derivs(c.kernel("video/flow", "flow_derivs")),
         k_warp(c.kernel("video/flow", "flow_warp")),
         k_coeffs(c.kernel("video/flow", "flow_coeffs")),
+        k_warp_coeffs(c.kernel("video/flow", "flow_warp_coeffs")),
         k_sor(c.kernel("video/flow", "flow_sor")),
         k_jacobi(c.kernel("video/flow", "flow_jacobi")),
         k_resize(c.kernel("video/flow", "flow_resize")) {}
@@ -162,6 +163,11 @@ struct Solver {
   void coeffs(const cl::Buffer& terms, const cl::Buffer& d0, const cl::Buffer& flow, const cl::Buffer& fw, int w,
               int h, cl::Buffer& coef) {
     ctx.run(k_coeffs, {segments(w), gs(h)}, terms, d0, flow, fw, w, h, o.delta, o.gamma, o.alpha, o.epsilon,
+            o.epsilon_smooth, coef);
+  }
+  // flow_warp + flow_coeffs with fw = flow in one pass (the first fixed-point step of a warp).
+  void warpCoeffs(const cl::Buffer& d0, const cl::Buffer& d1, const cl::Buffer& flow, int w, int h, cl::Buffer& coef) {
+    ctx.run(k_warp_coeffs, {segments(w), gs(h)}, d0, d1, w, h, flow, o.delta, o.gamma, o.alpha, o.epsilon,
             o.epsilon_smooth, coef);
   }
   void sor(cl::Buffer& flow, const cl::Buffer& coef, int w, int h, int sweeps, float omega) {
@@ -217,6 +223,15 @@ cv::Mat coeffs(cl::Context& ctx, const cv::Mat& terms, const cv::Mat& d0, const 
   return download(c, terms.size(), 6);
 }
 
+cv::Mat warpCoeffs(cl::Context& ctx, const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow,
+                   const FlowOptions& options) {
+  options.check();
+  Solver s(ctx, options);
+  cl::Buffer c(ctx, d0.total() * 6 * sizeof(float));
+  s.warpCoeffs(upload(ctx, d0), upload(ctx, d1), upload(ctx, flow), d0.cols, d0.rows, c);
+  return download(c, d0.size(), 6);
+}
+
 cv::Mat sor(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega) {
   FlowOptions o;
   Solver s(ctx, o);
@@ -262,15 +277,23 @@ cv::Mat flow(cl::Context& ctx, const cv::Mat& I0, const cv::Mat& I1, const FlowO
       size = {w, h};
     }
     cl::Buffer d0 = s.derivs(p0[level].buffer(), w, h), d1 = s.derivs(p1[level].buffer(), w, h);
-    cl::Buffer terms(ctx, size_t(w) * h * 8 * sizeof(float)), coef(ctx, size_t(w) * h * 6 * sizeof(float));
-    cl::Buffer fw(ctx, size_t(w) * h * 2 * sizeof(float)), tmp(ctx, size_t(w) * h * 2 * sizeof(float));
+    cl::Buffer coef(ctx, size_t(w) * h * 6 * sizeof(float));
+    cl::Buffer tmp(ctx, size_t(options.solver == 1 ? w : 1) * (options.solver == 1 ? h : 1) * 2 * sizeof(float));
     const int warps = level == 0 ? options.warps : options.warps * options.coarse_factor;
-    for (int k = 0; k < warps; ++k) {
-      fw.copyFrom(f);
-      s.warp(d0, d1, w, h, fw, terms);
-      for (int j = 0; j < options.fixed_point; ++j) {
-        s.coeffs(terms, d0, f, fw, w, h, coef);
+    if (options.fixed_point == 1) {  // fused warp + coefficients: one pass, no terms buffer
+      for (int k = 0; k < warps; ++k) {
+        s.warpCoeffs(d0, d1, f, w, h, coef);
         s.solve(f, tmp, coef, w, h);
+      }
+    } else {
+      cl::Buffer terms(ctx, size_t(w) * h * 8 * sizeof(float)), fw(ctx, size_t(w) * h * 2 * sizeof(float));
+      for (int k = 0; k < warps; ++k) {
+        fw.copyFrom(f);
+        s.warp(d0, d1, w, h, fw, terms);
+        for (int j = 0; j < options.fixed_point; ++j) {
+          s.coeffs(terms, d0, f, fw, w, h, coef);
+          s.solve(f, tmp, coef, w, h);
+        }
       }
     }
   }

@@ -82,6 +82,9 @@ cv::Mat derivs(cl::Context& ctx, const cv::Mat& grey, float edge_k);  // CV_32FC
 cv::Mat warpTerms(cl::Context& ctx, const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow);  // -> CV_32FC(8)
 cv::Mat coeffs(cl::Context& ctx, const cv::Mat& terms, const cv::Mat& d0, const cv::Mat& flow, const cv::Mat& warp_flow,
                const FlowOptions& options);  // -> CV_32FC(6)
+// warpTerms + coeffs with warp_flow = flow, fused in one kernel (the schedule's first fixed-point step).
+cv::Mat warpCoeffs(cl::Context& ctx, const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow,
+                   const FlowOptions& options);  // -> CV_32FC(6)
 cv::Mat sor(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);  // red+black sweeps
 cv::Mat jacobi(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);
 cv::Mat resizeFlow(cl::Context& ctx, const cv::Mat& flow, cv::Size size);
@@ -95,6 +98,7 @@ cv::Mat flowDerivs(const cv::Mat& grey, float edge_k);
 cv::Mat flowWarpTerms(const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow);
 cv::Mat flowCoeffs(const cv::Mat& terms, const cv::Mat& d0, const cv::Mat& flow, const cv::Mat& warp_flow,
                    const video::FlowOptions& options);
+cv::Mat flowWarpCoeffs(const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow, const video::FlowOptions& options);
 cv::Mat flowSor(const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);
 cv::Mat flowJacobi(const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);
 cv::Mat flowResize(const cv::Mat& flow, cv::Size size);

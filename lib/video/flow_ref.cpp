@@ -100,6 +100,10 @@ cv::Mat flowCoeffs(const cv::Mat& terms, const cv::Mat& d0, const cv::Mat& flow,
   return coef;
 }
 
+cv::Mat flowWarpCoeffs(const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow, const video::FlowOptions& options) {
+  return flowCoeffs(flowWarpTerms(d0, d1, flow), d0, flow, flow, options);
+}
+
 cv::Mat flowSor(const cv::Mat& flow_in, const cv::Mat& coef, int sweeps, float omega) {
   cv::Mat flow = flow_in.clone();
   const int w = flow.cols, h = flow.rows;

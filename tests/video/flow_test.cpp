@@ -70,6 +70,20 @@ TEST_CASE("flow coefficient kernel matches its twin on odd sizes", "[kernel][vid
   }
 }
 
+TEST_CASE("fused flow warp + coefficient kernel matches its twin on odd sizes", "[kernel][video]") {
+  auto& ctx = testContext();
+  video::FlowOptions o;
+  o.edge_k = 0.3f;
+  for (cv::Size s : flowSizes()) {
+    CAPTURE(sizeLabel(s, 6), ctx.info().name);
+    cv::Mat d0 = ref::flowDerivs(greyImage(s, 25 + s.area()), o.edge_k), d1 = ref::flowDerivs(greyImage(s, 29 + s.area()), o.edge_k);
+    cv::Mat f = randomFlow(s, 31, 4.0f);  // some targets leave the image
+    cv::Mat k = video::detail::warpCoeffs(ctx, d0, d1, f, o), t = ref::flowWarpCoeffs(d0, d1, f, o);
+    REQUIRE(k.size() == s);
+    CHECK(relDiff(k, t) <= 1e-4);  // relative to the largest coefficient
+  }
+}
+
 TEST_CASE("flow red-black SOR and block Jacobi kernels match their twins on odd sizes", "[kernel][video]") {
   auto& ctx = testContext();
   video::FlowOptions o;
