@@ -145,11 +145,9 @@ __kernel void flow_warp_coeffs(__global const float* d0, __global const float* d
     const float w00 = (1.0f - ax) * (1.0f - ay), w10 = ax * (1.0f - ay), w01 = (1.0f - ax) * ay, w11 = ax * ay;
     const size_t q00 = (size_t)y0 * w + x0, q10 = (size_t)y0 * w + x1, q01 = (size_t)y1 * w + x0,
                  q11 = (size_t)y1 * w + x1;
-    float s[6];
-    for (int k = 0; k < 6; ++k) {
-      __global const float* d = d1 + (size_t)k * n;
-      s[k] = w00 * d[q00] + w10 * d[q10] + w01 * d[q01] + w11 * d[q11];
-    }
+#define FLOW_TAP(k) (w00 * d1[(k) * n + q00] + w10 * d1[(k) * n + q10] + w01 * d1[(k) * n + q01] + w11 * d1[(k) * n + q11])
+    const float s[6] = {FLOW_TAP(0), FLOW_TAP(1), FLOW_TAP(2), FLOW_TAP(3), FLOW_TAP(4), FLOW_TAP(5)};
+#undef FLOW_TAP
     const float m = inside ? 1.0f : 0.0f;
     const float ix = m * 0.5f * (PL(d0, 1) + s[1]);
     const float iy = m * 0.5f * (PL(d0, 2) + s[2]);
@@ -215,12 +213,15 @@ __kernel void flow_sor(__global float* flow, __global const float* coef, int w, 
 }
 
 // Bilinear resize of a (planar) flow field to dw x dh (pixel centres aligned), vectors
-// scaled by the size ratio.
+// scaled by the size ratio. Row segments of FLOW_SEGMENT destination pixels per work-item.
 __kernel void flow_resize(__global const float* src, int sw, int sh, __global float* dst, int dw, int dh) {
-  const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= dw || y >= dh) return;
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= dw || y >= dh) return;
+  const int xe = min(xs + FLOW_SEGMENT, dw);
   const size_t sn = (size_t)sw * sh, dn = (size_t)dw * dh;
   const float rx = (float)sw / (float)dw, ry = (float)sh / (float)dh;
+  for (int x = xs; x < xe; ++x) {
   const float fx = clamp((x + 0.5f) * rx - 0.5f, 0.0f, (float)(sw - 1));
   const float fy = clamp((y + 0.5f) * ry - 0.5f, 0.0f, (float)(sh - 1));
   const int x0 = (int)fx, y0 = (int)fy;
@@ -234,6 +235,7 @@ __kernel void flow_resize(__global const float* src, int sw, int sh, __global fl
   const size_t o = (size_t)y * dw + x;
   dst[o] = u / rx;
   dst[dn + o] = v / ry;
+  }
 }
 
 // Forward-backward check (Sundaram et al. 2010): with f the forward flow at x and b the

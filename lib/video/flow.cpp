@@ -190,7 +190,7 @@ struct Solver {
   }
   cl::Buffer resize(const cl::Buffer& src, cv::Size s, cv::Size d) {
     cl::Buffer dst(ctx, size_t(d.area()) * 2 * sizeof(float));
-    ctx.run(k_resize, {gs(d.width), gs(d.height)}, src, s.width, s.height, dst, d.width, d.height);
+    ctx.run(k_resize, {segments(d.width), gs(d.height)}, src, s.width, s.height, dst, d.width, d.height);
     return dst;
   }
 };

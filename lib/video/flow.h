@@ -31,9 +31,9 @@ struct FlowOptions {
   int warps = 1;                  // outer warps (re-linearizations) on the finest level
   int fixed_point = 1;            // lagged-nonlinearity weight updates per warp
   int solver = 0;                 // inner linear solver: 0 red-black SOR, 1 block Jacobi (2x2 per pixel)
-  int sor_iterations = 10;        // inner solver sweeps per weight update
-  int coarse_factor = 4;          // levels other than the finest run warps * coarse_factor warps (4x cheaper each)
-  float omega = 1.6f;             // SOR over-relaxation factor, in (0, 2)
+  int sor_iterations = 6;         // inner solver sweeps per weight update
+  int coarse_factor = 2;          // levels other than the finest run warps * coarse_factor warps (4x cheaper each)
+  float omega = 1.9f;             // SOR over-relaxation factor, in (0, 2)
   float jacobi_omega = 1.0f;      // Jacobi damping factor, in (0, 1]
   float alpha = 30.0f;            // smoothness weight
   float delta = 1.0f;             // brightness-constancy weight (on the local-mean-normalised frames)
