@@ -42,7 +42,7 @@ struct FlowOptions {
   float epsilon_smooth = 0.01f;   // Charbonnier epsilon of the smoothness term (pixels per pixel)
   float edge_k = 0.0f;            // edge-aware smoothness: weight exp(-edge_k * sqrt(|grad I0|)), 0 = off (see docs/video.md)
   float presmooth_sigma = 0.8f;   // Gaussian blur of the grey frames before the refinement (pixels; 0 = none)
-  float normalize_sigma = 4.0f;   // local mean normalisation: subtract a Gaussian mean of this sigma (pixels; 0 = off)
+  float normalize_sigma = 4.0f;   // local mean normalisation: subtract a Gaussian mean of this sigma (3 box passes; pixels; 0 = off)
   void check() const;
 };
 
