@@ -46,6 +46,8 @@ video::FlowOptions tunedOptions() {
     if (k == "init") o.init = static_cast<video::FlowInit>(int(v));
     else if (k == "dis_preset") o.dis_preset = int(v);
     else if (k == "levels") o.levels = int(v);
+    else if (k == "large_flow") o.large_flow = float(v);
+    else if (k == "large_dis_preset") o.large_dis_preset = int(v);
     else if (k == "min_size") o.min_size = int(v);
     else if (k == "warps") o.warps = int(v);
     else if (k == "fixed_point") o.fixed_point = int(v);

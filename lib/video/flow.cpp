@@ -18,6 +18,10 @@ void FlowOptions::check() const {
                   static_cast<int>(init));
   RETEX_CHECK_ARG(dis_preset >= 0 && dis_preset <= 2, "dis_preset", "DIS preset must be 0, 1 or 2, got {}",
                   dis_preset);
+  RETEX_CHECK_ARG(large_dis_preset >= 0 && large_dis_preset <= 2, "large_dis_preset",
+                  "large_dis_preset must be 0, 1 or 2, got {}", large_dis_preset);
+  RETEX_CHECK_ARG(std::isfinite(large_flow) && large_flow >= 0.0f, "large_flow", "large_flow must be >= 0, got {}",
+                  large_flow);
   RETEX_CHECK_ARG(levels >= 0 && levels <= 16, "levels", "levels must be in [0, 16], got {}", levels);
   RETEX_CHECK_ARG(min_size >= 1, "min_size", "min_size must be >= 1, got {}", min_size);
   RETEX_CHECK_ARG(warps >= 0 && warps <= 100, "warps", "warps must be in [0, 100], got {}", warps);
@@ -99,8 +103,24 @@ cv::Mat initialFlow(const cv::Mat& grey0, const cv::Mat& grey1, const FlowOption
   grey0.convertTo(a, CV_8U);
   grey1.convertTo(b, CV_8U);
   auto dis = cv::DISOpticalFlow::create(options.dis_preset);
-  dis->calc(a, b, f);
-  return f;
+  // An empty output: given a preallocated (zero) field, OpenCV 4.6's DIS gives a different,
+  // worse result (aloe, DIS medium: 27.7 px instead of 24.9 px EPE).
+  cv::Mat out;
+  dis->calc(a, b, out);
+  // Large motion (mean |f| above large_flow): DIS medium's finer patches and more iterations
+  // find displacements of ~100 px far better than fast does (aloe 24.9 vs 32.2 px EPE), and
+  // the refinement cannot recover them at two levels.
+  if (options.large_flow > 0.0f && options.large_dis_preset > options.dis_preset) {
+    std::vector<cv::Mat> uv;
+    cv::split(out, uv);
+    cv::Mat mag;
+    cv::magnitude(uv[0], uv[1], mag);
+    if (cv::mean(mag)[0] > options.large_flow) {
+      out.release();
+      cv::DISOpticalFlow::create(options.large_dis_preset)->calc(a, b, out);
+    }
+  }
+  return out;
 }
 
 namespace {

@@ -26,6 +26,8 @@ enum class FlowInit {
 struct FlowOptions {
   FlowInit init = FlowInit::Dis;  // initial field (see FlowInit)
   int dis_preset = 1;             // cv::DISOpticalFlow preset for FlowInit::Dis: 0 ultrafast, 1 fast, 2 medium
+  float large_flow = 24.0f;       // FlowInit::Dis: mean |DIS field| above this (px) reruns DIS with large_dis_preset; 0 = off
+  int large_dis_preset = 2;       // the DIS preset for large motion (see large_flow); <= dis_preset = off
   int levels = 2;                 // refinement levels (finest = full size, each coarser one half); 0 = down to min_size
   int min_size = 16;              // with levels == 0: coarsest level's smaller side stays >= this (pixels)
   int warps = 1;                  // outer warps (re-linearizations) on the finest level

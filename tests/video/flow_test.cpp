@@ -160,6 +160,8 @@ TEST_CASE("flow options: check() names the bad field, bad frames are rejected", 
     }
   };
   bad([](auto& o) { o.dis_preset = 3; }, "dis_preset");
+  bad([](auto& o) { o.large_dis_preset = -1; }, "large_dis_preset");
+  bad([](auto& o) { o.large_flow = -1.0f; }, "large_flow");
   bad([](auto& o) { o.omega = 2.0f; }, "omega");
   bad([](auto& o) { o.epsilon = 0.0f; }, "epsilon");
   bad([](auto& o) { o.levels = -1; }, "levels");
