@@ -35,7 +35,7 @@ struct FlowOptions {
   int solver = 0;                 // inner linear solver: 0 red-black SOR, 1 block Jacobi (2x2 per pixel)
   int sor_iterations = 6;         // inner solver sweeps per weight update
   int coarse_factor = 2;          // levels other than the finest run warps * coarse_factor warps (4x cheaper each)
-  float omega = 1.9f;             // SOR over-relaxation factor, in (0, 2)
+  float omega = 1.8f;             // SOR over-relaxation factor, in (0, 2)
   float jacobi_omega = 1.0f;      // Jacobi damping factor, in (0, 1]
   float alpha = 30.0f;            // smoothness weight
   float delta = 1.0f;             // brightness-constancy weight (on the local-mean-normalised frames)
