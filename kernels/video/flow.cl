@@ -21,7 +21,7 @@ inline float img_at(__global const float* I, int w, int h, int x, int y) {
 // First derivatives with the 5-point stencil (-1 8 0 -8 1)/12, second derivatives with
 // 3-point central differences; replicated borders. Plane 6: the edge-aware smoothness
 // factor g = exp(-edge_k * |grad I|^(1/2)).
-__kernel void flow_derivs(__global const float* I, int w, int h, float edge_k, __global float* out) {
+__kernel void flow_derivs(__global const float* restrict I, int w, int h, float edge_k, __global float* restrict out) {
   const int seg = get_global_id(0), y = get_global_id(1);
   const int xs = seg * FLOW_SEGMENT;
   if (xs >= w || y >= h) return;
@@ -50,8 +50,8 @@ __kernel void flow_derivs(__global const float* I, int w, int h, float edge_k, _
 // terms: spatial derivatives averaged over both frames, temporal differences of
 // brightness (Iz) and gradient (Ixz, Iyz). A pixel whose target leaves the image gets
 // zero terms (only the smoothness acts there).
-__kernel void flow_warp(__global const float* d0, __global const float* d1, int w, int h,
-                        __global const float* flow, __global float* terms) {
+__kernel void flow_warp(__global const float* restrict d0, __global const float* restrict d1, int w, int h,
+                        __global const float* restrict flow, __global float* restrict terms) {
   const int seg = get_global_id(0), y = get_global_id(1);
   const int xs = seg * FLOW_SEGMENT;
   if (xs >= w || y >= h) return;
@@ -126,9 +126,9 @@ __kernel void flow_coeffs(__global const float* terms, __global const float* d0,
 // frame 1's derivatives at x + flow and writes the 6 coefficient planes directly (no
 // terms buffer, no copy of the warp flow). Same values as flow_warp then flow_coeffs
 // with fw = flow. Twin: ref::flowWarpCoeffs.
-__kernel void flow_warp_coeffs(__global const float* d0, __global const float* d1, int w, int h,
-                               __global const float* flow, float delta, float gamma, float alpha, float eps,
-                               float eps_s, __global float* coef) {
+__kernel void flow_warp_coeffs(__global const float* restrict d0, __global const float* restrict d1, int w, int h,
+                               __global const float* restrict flow, float delta, float gamma, float alpha, float eps,
+                               float eps_s, __global float* restrict coef) {
   const int seg = get_global_id(0), y = get_global_id(1);
   const int xs = seg * FLOW_SEGMENT;
   if (xs >= w || y >= h) return;
@@ -179,7 +179,7 @@ __kernel void flow_warp_coeffs(__global const float* d0, __global const float* d
 // row segment of FLOW_SEGMENT pixels (global (ceil(w / FLOW_SEGMENT), h)), a loop over
 // the segment with unconditional (clamped) loads and selects, which PoCL vectorizes
 // (one work-item per pixel did not, see docs/kernels.md's multigrid notes).
-__kernel void flow_sor(__global float* flow, __global const float* coef, int w, int h, int color, float omega) {
+__kernel void flow_sor(__global float* restrict flow, __global const float* restrict coef, int w, int h, int color, float omega) {
   const int seg = get_global_id(0), y = get_global_id(1);
   const int xs = seg * FLOW_SEGMENT;
   if (xs >= w || y >= h) return;
@@ -214,7 +214,7 @@ __kernel void flow_sor(__global float* flow, __global const float* coef, int w, 
 
 // Bilinear resize of a (planar) flow field to dw x dh (pixel centres aligned), vectors
 // scaled by the size ratio. Row segments of FLOW_SEGMENT destination pixels per work-item.
-__kernel void flow_resize(__global const float* src, int sw, int sh, __global float* dst, int dw, int dh) {
+__kernel void flow_resize(__global const float* restrict src, int sw, int sh, __global float* restrict dst, int dw, int dh) {
   const int seg = get_global_id(0), y = get_global_id(1);
   const int xs = seg * FLOW_SEGMENT;
   if (xs >= dw || y >= dh) return;
