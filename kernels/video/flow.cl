@@ -26,22 +26,25 @@ __kernel void flow_derivs(__global const float* restrict I, int w, int h, float 
   const int xs = seg * FLOW_SEGMENT;
   if (xs >= w || y >= h) return;
   const int xe = min(xs + FLOW_SEGMENT, w);
+  const size_t n = (size_t)w * h;
+  // Clamped rows (replicated borders), hoisted out of the loop.
+  __global const float* rm2 = I + (size_t)clampi(y - 2, h) * w;
+  __global const float* rm1 = I + (size_t)clampi(y - 1, h) * w;
+  __global const float* r0 = I + (size_t)y * w;
+  __global const float* rp1 = I + (size_t)clampi(y + 1, h) * w;
+  __global const float* rp2 = I + (size_t)clampi(y + 2, h) * w;
   for (int x = xs; x < xe; ++x) {
-    const size_t n = (size_t)w * h, p = (size_t)y * w + x;
-    const float c = img_at(I, w, h, x, y);
-    const float xm2 = img_at(I, w, h, x - 2, y), xm1 = img_at(I, w, h, x - 1, y);
-    const float xp1 = img_at(I, w, h, x + 1, y), xp2 = img_at(I, w, h, x + 2, y);
-    const float ym2 = img_at(I, w, h, x, y - 2), ym1 = img_at(I, w, h, x, y - 1);
-    const float yp1 = img_at(I, w, h, x, y + 1), yp2 = img_at(I, w, h, x, y + 2);
-    const float ix = (xm2 - 8.0f * xm1 + 8.0f * xp1 - xp2) * (1.0f / 12.0f);
-    const float iy = (ym2 - 8.0f * ym1 + 8.0f * yp1 - yp2) * (1.0f / 12.0f);
+    const size_t p = (size_t)y * w + x;
+    const int xm2 = max(x - 2, 0), xm1 = max(x - 1, 0), xp1 = min(x + 1, w - 1), xp2 = min(x + 2, w - 1);
+    const float c = r0[x];
+    const float ix = (r0[xm2] - 8.0f * r0[xm1] + 8.0f * r0[xp1] - r0[xp2]) * (1.0f / 12.0f);
+    const float iy = (rm2[x] - 8.0f * rm1[x] + 8.0f * rp1[x] - rp2[x]) * (1.0f / 12.0f);
     PL(out, 0) = c;
     PL(out, 1) = ix;
     PL(out, 2) = iy;
-    PL(out, 3) = xp1 - 2.0f * c + xm1;
-    PL(out, 4) = 0.25f * (img_at(I, w, h, x + 1, y + 1) - img_at(I, w, h, x - 1, y + 1) -
-                          img_at(I, w, h, x + 1, y - 1) + img_at(I, w, h, x - 1, y - 1));
-    PL(out, 5) = yp1 - 2.0f * c + ym1;
+    PL(out, 3) = r0[xp1] - 2.0f * c + r0[xm1];
+    PL(out, 4) = 0.25f * (rp1[xp1] - rp1[xm1] - rm1[xp1] + rm1[xm1]);
+    PL(out, 5) = rp1[x] - 2.0f * c + rm1[x];
     PL(out, 6) = edge_k > 0.0f ? exp(-edge_k * sqrt(sqrt(ix * ix + iy * iy))) : 1.0f;
   }
 }
