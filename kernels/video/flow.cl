@@ -21,27 +21,30 @@ inline float img_at(__global const float* I, int w, int h, int x, int y) {
 // First derivatives with the 5-point stencil (-1 8 0 -8 1)/12, second derivatives with
 // 3-point central differences; replicated borders. Plane 6: the edge-aware smoothness
 // factor g = exp(-edge_k * |grad I|^(1/2)).
-__kernel void flow_derivs(__global const float* I, int w, int h, float edge_k, __global float* out) {
+__kernel void flow_derivs(__global const float* restrict I, int w, int h, float edge_k, __global float* restrict out) {
   const int seg = get_global_id(0), y = get_global_id(1);
   const int xs = seg * FLOW_SEGMENT;
   if (xs >= w || y >= h) return;
   const int xe = min(xs + FLOW_SEGMENT, w);
+  const size_t n = (size_t)w * h;
+  // Clamped rows (replicated borders), hoisted out of the loop.
+  __global const float* rm2 = I + (size_t)clampi(y - 2, h) * w;
+  __global const float* rm1 = I + (size_t)clampi(y - 1, h) * w;
+  __global const float* r0 = I + (size_t)y * w;
+  __global const float* rp1 = I + (size_t)clampi(y + 1, h) * w;
+  __global const float* rp2 = I + (size_t)clampi(y + 2, h) * w;
   for (int x = xs; x < xe; ++x) {
-    const size_t n = (size_t)w * h, p = (size_t)y * w + x;
-    const float c = img_at(I, w, h, x, y);
-    const float xm2 = img_at(I, w, h, x - 2, y), xm1 = img_at(I, w, h, x - 1, y);
-    const float xp1 = img_at(I, w, h, x + 1, y), xp2 = img_at(I, w, h, x + 2, y);
-    const float ym2 = img_at(I, w, h, x, y - 2), ym1 = img_at(I, w, h, x, y - 1);
-    const float yp1 = img_at(I, w, h, x, y + 1), yp2 = img_at(I, w, h, x, y + 2);
-    const float ix = (xm2 - 8.0f * xm1 + 8.0f * xp1 - xp2) * (1.0f / 12.0f);
-    const float iy = (ym2 - 8.0f * ym1 + 8.0f * yp1 - yp2) * (1.0f / 12.0f);
+    const size_t p = (size_t)y * w + x;
+    const int xm2 = max(x - 2, 0), xm1 = max(x - 1, 0), xp1 = min(x + 1, w - 1), xp2 = min(x + 2, w - 1);
+    const float c = r0[x];
+    const float ix = (r0[xm2] - 8.0f * r0[xm1] + 8.0f * r0[xp1] - r0[xp2]) * (1.0f / 12.0f);
+    const float iy = (rm2[x] - 8.0f * rm1[x] + 8.0f * rp1[x] - rp2[x]) * (1.0f / 12.0f);
     PL(out, 0) = c;
     PL(out, 1) = ix;
     PL(out, 2) = iy;
-    PL(out, 3) = xp1 - 2.0f * c + xm1;
-    PL(out, 4) = 0.25f * (img_at(I, w, h, x + 1, y + 1) - img_at(I, w, h, x - 1, y + 1) -
-                          img_at(I, w, h, x + 1, y - 1) + img_at(I, w, h, x - 1, y - 1));
-    PL(out, 5) = yp1 - 2.0f * c + ym1;
+    PL(out, 3) = r0[xp1] - 2.0f * c + r0[xm1];
+    PL(out, 4) = 0.25f * (rp1[xp1] - rp1[xm1] - rm1[xp1] + rm1[xm1]);
+    PL(out, 5) = rp1[x] - 2.0f * c + rm1[x];
     PL(out, 6) = edge_k > 0.0f ? exp(-edge_k * sqrt(sqrt(ix * ix + iy * iy))) : 1.0f;
   }
 }
@@ -50,8 +53,8 @@ __kernel void flow_derivs(__global const float* I, int w, int h, float edge_k, _
 // terms: spatial derivatives averaged over both frames, temporal differences of
 // brightness (Iz) and gradient (Ixz, Iyz). A pixel whose target leaves the image gets
 // zero terms (only the smoothness acts there).
-__kernel void flow_warp(__global const float* d0, __global const float* d1, int w, int h,
-                        __global const float* flow, __global float* terms) {
+__kernel void flow_warp(__global const float* restrict d0, __global const float* restrict d1, int w, int h,
+                        __global const float* restrict flow, __global float* restrict terms) {
   const int seg = get_global_id(0), y = get_global_id(1);
   const int xs = seg * FLOW_SEGMENT;
   if (xs >= w || y >= h) return;
@@ -121,13 +124,65 @@ __kernel void flow_coeffs(__global const float* terms, __global const float* d0,
   }
 }
 
+// flow_warp and flow_coeffs fused for the first lagged-nonlinearity step of a warp
+// (current flow == warp flow, so du = dv = 0): one pass over the pixels that samples
+// frame 1's derivatives at x + flow and writes the 6 coefficient planes directly (no
+// terms buffer, no copy of the warp flow). Same values as flow_warp then flow_coeffs
+// with fw = flow. Twin: ref::flowWarpCoeffs.
+__kernel void flow_warp_coeffs(__global const float* restrict d0, __global const float* restrict d1, int w, int h,
+                               __global const float* restrict flow, float delta, float gamma, float alpha, float eps,
+                               float eps_s, __global float* restrict coef) {
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= w || y >= h) return;
+  const int xe = min(xs + FLOW_SEGMENT, w);
+  for (int x = xs; x < xe; ++x) {
+    const size_t n = (size_t)w * h, p = (size_t)y * w + x;
+    const float u = PL(flow, 0), v = PL(flow, 1);
+    const float sx = x + u, sy = y + v;
+    const bool inside = sx >= 0.0f && sy >= 0.0f && sx <= (float)(w - 1) && sy <= (float)(h - 1);
+    const float cx = inside ? sx : 0.0f, cy = inside ? sy : 0.0f;
+    const int x0 = min((int)cx, max(w - 2, 0)), y0 = min((int)cy, max(h - 2, 0));
+    const int x1 = min(x0 + 1, w - 1), y1 = min(y0 + 1, h - 1);
+    const float ax = cx - x0, ay = cy - y0;
+    const float w00 = (1.0f - ax) * (1.0f - ay), w10 = ax * (1.0f - ay), w01 = (1.0f - ax) * ay, w11 = ax * ay;
+    const size_t q00 = (size_t)y0 * w + x0, q10 = (size_t)y0 * w + x1, q01 = (size_t)y1 * w + x0,
+                 q11 = (size_t)y1 * w + x1;
+#define FLOW_TAP(k) (w00 * d1[(k) * n + q00] + w10 * d1[(k) * n + q10] + w01 * d1[(k) * n + q01] + w11 * d1[(k) * n + q11])
+    const float s[6] = {FLOW_TAP(0), FLOW_TAP(1), FLOW_TAP(2), FLOW_TAP(3), FLOW_TAP(4), FLOW_TAP(5)};
+#undef FLOW_TAP
+    const float m = inside ? 1.0f : 0.0f;
+    const float ix = m * 0.5f * (PL(d0, 1) + s[1]);
+    const float iy = m * 0.5f * (PL(d0, 2) + s[2]);
+    const float iz = m * (s[0] - PL(d0, 0));
+    const float ixx = m * 0.5f * (PL(d0, 3) + s[3]);
+    const float ixy = m * 0.5f * (PL(d0, 4) + s[4]);
+    const float iyy = m * 0.5f * (PL(d0, 5) + s[5]);
+    const float ixz = m * (s[1] - PL(d0, 1));
+    const float iyz = m * (s[2] - PL(d0, 2));
+    const float pb = delta * rsqrt(iz * iz + eps * eps);
+    const float pg = gamma * rsqrt(ixz * ixz + iyz * iyz + eps * eps);
+    const float cb = iz - ix * u - iy * v;
+    const float cgx = ixz - ixx * u - ixy * v, cgy = iyz - ixy * u - iyy * v;
+    const size_t px = (x + 1 < w) ? p + 1 : p, py = (y + 1 < h) ? p + w : p;
+    const float ux = flow[px] - u, vx = flow[n + px] - v;
+    const float uy = flow[py] - u, vy = flow[n + py] - v;
+    PL(coef, 0) = pb * ix * ix + pg * (ixx * ixx + ixy * ixy);
+    PL(coef, 1) = pb * ix * iy + pg * (ixx * ixy + ixy * iyy);
+    PL(coef, 2) = pb * iy * iy + pg * (ixy * ixy + iyy * iyy);
+    PL(coef, 3) = pb * ix * cb + pg * (ixx * cgx + ixy * cgy);
+    PL(coef, 4) = pb * iy * cb + pg * (ixy * cgx + iyy * cgy);
+    PL(coef, 5) = alpha * PL(d0, 6) * rsqrt(ux * ux + vx * vx + uy * uy + vy * vy + eps_s * eps_s);
+  }
+}
+
 // One red-black SOR half sweep of (A + L_s) [u v]' = -b over the pixels with
 // (x + y) % 2 == color; L_s is the 4-neighbour Laplacian with edge weights
 // (s_p + s_q) / 2 (no flux across the image border). Launch shape: one work-item per
 // row segment of FLOW_SEGMENT pixels (global (ceil(w / FLOW_SEGMENT), h)), a loop over
 // the segment with unconditional (clamped) loads and selects, which PoCL vectorizes
 // (one work-item per pixel did not, see docs/kernels.md's multigrid notes).
-__kernel void flow_sor(__global float* flow, __global const float* coef, int w, int h, int color, float omega) {
+__kernel void flow_sor(__global float* restrict flow, __global const float* restrict coef, int w, int h, int color, float omega) {
   const int seg = get_global_id(0), y = get_global_id(1);
   const int xs = seg * FLOW_SEGMENT;
   if (xs >= w || y >= h) return;
@@ -161,12 +216,15 @@ __kernel void flow_sor(__global float* flow, __global const float* coef, int w, 
 }
 
 // Bilinear resize of a (planar) flow field to dw x dh (pixel centres aligned), vectors
-// scaled by the size ratio.
-__kernel void flow_resize(__global const float* src, int sw, int sh, __global float* dst, int dw, int dh) {
-  const int x = get_global_id(0), y = get_global_id(1);
-  if (x >= dw || y >= dh) return;
+// scaled by the size ratio. Row segments of FLOW_SEGMENT destination pixels per work-item.
+__kernel void flow_resize(__global const float* restrict src, int sw, int sh, __global float* restrict dst, int dw, int dh) {
+  const int seg = get_global_id(0), y = get_global_id(1);
+  const int xs = seg * FLOW_SEGMENT;
+  if (xs >= dw || y >= dh) return;
+  const int xe = min(xs + FLOW_SEGMENT, dw);
   const size_t sn = (size_t)sw * sh, dn = (size_t)dw * dh;
   const float rx = (float)sw / (float)dw, ry = (float)sh / (float)dh;
+  for (int x = xs; x < xe; ++x) {
   const float fx = clamp((x + 0.5f) * rx - 0.5f, 0.0f, (float)(sw - 1));
   const float fy = clamp((y + 0.5f) * ry - 0.5f, 0.0f, (float)(sh - 1));
   const int x0 = (int)fx, y0 = (int)fy;
@@ -180,6 +238,7 @@ __kernel void flow_resize(__global const float* src, int sw, int sh, __global fl
   const size_t o = (size_t)y * dw + x;
   dst[o] = u / rx;
   dst[dn + o] = v / ry;
+  }
 }
 
 // Forward-backward check (Sundaram et al. 2010): with f the forward flow at x and b the

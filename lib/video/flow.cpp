@@ -18,6 +18,10 @@ void FlowOptions::check() const {
                   static_cast<int>(init));
   RETEX_CHECK_ARG(dis_preset >= 0 && dis_preset <= 2, "dis_preset", "DIS preset must be 0, 1 or 2, got {}",
                   dis_preset);
+  RETEX_CHECK_ARG(large_dis_preset >= 0 && large_dis_preset <= 2, "large_dis_preset",
+                  "large_dis_preset must be 0, 1 or 2, got {}", large_dis_preset);
+  RETEX_CHECK_ARG(std::isfinite(large_flow) && large_flow >= 0.0f, "large_flow", "large_flow must be >= 0, got {}",
+                  large_flow);
   RETEX_CHECK_ARG(levels >= 0 && levels <= 16, "levels", "levels must be in [0, 16], got {}", levels);
   RETEX_CHECK_ARG(min_size >= 1, "min_size", "min_size must be >= 1, got {}", min_size);
   RETEX_CHECK_ARG(warps >= 0 && warps <= 100, "warps", "warps must be in [0, 100], got {}", warps);
@@ -79,8 +83,13 @@ cv::Mat flowPrepare(const cv::Mat& grey, const FlowOptions& options) {
   if (options.presmooth_sigma > 0.0f)
     cv::GaussianBlur(grey, g, cv::Size(), options.presmooth_sigma, options.presmooth_sigma, cv::BORDER_REPLICATE);
   if (options.normalize_sigma > 0.0f) {
+    // Gaussian local mean approximated by three box passes of odd width k (variance 3 (k^2 - 1) / 12
+    // closest to sigma^2; O(1) per pixel, 4x faster than the 33-tap Gaussian at sigma 4).
+    const float s2 = options.normalize_sigma * options.normalize_sigma;
+    const int k = std::max(1, 2 * static_cast<int>(std::lround((std::sqrt(4.0f * s2 + 1.0f) - 1.0f) / 2.0f)) + 1);
     cv::Mat mean;
-    cv::GaussianBlur(g, mean, cv::Size(), options.normalize_sigma, options.normalize_sigma, cv::BORDER_REPLICATE);
+    cv::blur(g, mean, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REPLICATE);
+    for (int pass = 1; pass < 3; ++pass) cv::blur(mean, mean, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REPLICATE);
     g = g - mean + 128.0f;  // local mean removed (an offset or slow illumination change cancels)
   }
   return g;
@@ -94,8 +103,24 @@ cv::Mat initialFlow(const cv::Mat& grey0, const cv::Mat& grey1, const FlowOption
   grey0.convertTo(a, CV_8U);
   grey1.convertTo(b, CV_8U);
   auto dis = cv::DISOpticalFlow::create(options.dis_preset);
-  dis->calc(a, b, f);
-  return f;
+  // An empty output: given a preallocated (zero) field, OpenCV 4.6's DIS gives a different,
+  // worse result (aloe, DIS medium: 27.7 px instead of 24.9 px EPE).
+  cv::Mat out;
+  dis->calc(a, b, out);
+  // Large motion (mean |f| above large_flow): DIS medium's finer patches and more iterations
+  // find displacements of ~100 px far better than fast does (aloe 24.9 vs 32.2 px EPE), and
+  // the refinement cannot recover them at two levels.
+  if (options.large_flow > 0.0f && options.large_dis_preset > options.dis_preset) {
+    std::vector<cv::Mat> uv;
+    cv::split(out, uv);
+    cv::Mat mag;
+    cv::magnitude(uv[0], uv[1], mag);
+    if (cv::mean(mag)[0] > options.large_flow) {
+      out.release();
+      cv::DISOpticalFlow::create(options.large_dis_preset)->calc(a, b, out);
+    }
+  }
+  return out;
 }
 
 namespace {
@@ -140,13 +165,14 @@ size_t segments(int w) { return gs((w + kSegment - 1) / kSegment); }
 struct Solver {
   cl::Context& ctx;
   const FlowOptions& o;
-  ::cl::Kernel k_derivs, k_warp, k_coeffs, k_sor, k_jacobi, k_resize;
+  ::cl::Kernel k_derivs, k_warp, k_coeffs, k_warp_coeffs, k_sor, k_jacobi, k_resize;
   explicit Solver(cl::Context& c, const FlowOptions& opt)
       : ctx(c),
         o(opt),
         k_derivs(c.kernel("video/flow", "flow_derivs")),
         k_warp(c.kernel("video/flow", "flow_warp")),
         k_coeffs(c.kernel("video/flow", "flow_coeffs")),
+        k_warp_coeffs(c.kernel("video/flow", "flow_warp_coeffs")),
         k_sor(c.kernel("video/flow", "flow_sor")),
         k_jacobi(c.kernel("video/flow", "flow_jacobi")),
         k_resize(c.kernel("video/flow", "flow_resize")) {}
@@ -162,6 +188,11 @@ struct Solver {
   void coeffs(const cl::Buffer& terms, const cl::Buffer& d0, const cl::Buffer& flow, const cl::Buffer& fw, int w,
               int h, cl::Buffer& coef) {
     ctx.run(k_coeffs, {segments(w), gs(h)}, terms, d0, flow, fw, w, h, o.delta, o.gamma, o.alpha, o.epsilon,
+            o.epsilon_smooth, coef);
+  }
+  // flow_warp + flow_coeffs with fw = flow in one pass (the first fixed-point step of a warp).
+  void warpCoeffs(const cl::Buffer& d0, const cl::Buffer& d1, const cl::Buffer& flow, int w, int h, cl::Buffer& coef) {
+    ctx.run(k_warp_coeffs, {segments(w), gs(h)}, d0, d1, w, h, flow, o.delta, o.gamma, o.alpha, o.epsilon,
             o.epsilon_smooth, coef);
   }
   void sor(cl::Buffer& flow, const cl::Buffer& coef, int w, int h, int sweeps, float omega) {
@@ -184,7 +215,7 @@ struct Solver {
   }
   cl::Buffer resize(const cl::Buffer& src, cv::Size s, cv::Size d) {
     cl::Buffer dst(ctx, size_t(d.area()) * 2 * sizeof(float));
-    ctx.run(k_resize, {gs(d.width), gs(d.height)}, src, s.width, s.height, dst, d.width, d.height);
+    ctx.run(k_resize, {segments(d.width), gs(d.height)}, src, s.width, s.height, dst, d.width, d.height);
     return dst;
   }
 };
@@ -215,6 +246,15 @@ cv::Mat coeffs(cl::Context& ctx, const cv::Mat& terms, const cv::Mat& d0, const 
   cl::Buffer c(ctx, terms.total() * 6 * sizeof(float));
   s.coeffs(upload(ctx, terms), upload(ctx, d0), upload(ctx, flow), upload(ctx, warp_flow), terms.cols, terms.rows, c);
   return download(c, terms.size(), 6);
+}
+
+cv::Mat warpCoeffs(cl::Context& ctx, const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow,
+                   const FlowOptions& options) {
+  options.check();
+  Solver s(ctx, options);
+  cl::Buffer c(ctx, d0.total() * 6 * sizeof(float));
+  s.warpCoeffs(upload(ctx, d0), upload(ctx, d1), upload(ctx, flow), d0.cols, d0.rows, c);
+  return download(c, d0.size(), 6);
 }
 
 cv::Mat sor(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega) {
@@ -262,15 +302,23 @@ cv::Mat flow(cl::Context& ctx, const cv::Mat& I0, const cv::Mat& I1, const FlowO
       size = {w, h};
     }
     cl::Buffer d0 = s.derivs(p0[level].buffer(), w, h), d1 = s.derivs(p1[level].buffer(), w, h);
-    cl::Buffer terms(ctx, size_t(w) * h * 8 * sizeof(float)), coef(ctx, size_t(w) * h * 6 * sizeof(float));
-    cl::Buffer fw(ctx, size_t(w) * h * 2 * sizeof(float)), tmp(ctx, size_t(w) * h * 2 * sizeof(float));
+    cl::Buffer coef(ctx, size_t(w) * h * 6 * sizeof(float));
+    cl::Buffer tmp(ctx, size_t(options.solver == 1 ? w : 1) * (options.solver == 1 ? h : 1) * 2 * sizeof(float));
     const int warps = level == 0 ? options.warps : options.warps * options.coarse_factor;
-    for (int k = 0; k < warps; ++k) {
-      fw.copyFrom(f);
-      s.warp(d0, d1, w, h, fw, terms);
-      for (int j = 0; j < options.fixed_point; ++j) {
-        s.coeffs(terms, d0, f, fw, w, h, coef);
+    if (options.fixed_point == 1) {  // fused warp + coefficients: one pass, no terms buffer
+      for (int k = 0; k < warps; ++k) {
+        s.warpCoeffs(d0, d1, f, w, h, coef);
         s.solve(f, tmp, coef, w, h);
+      }
+    } else {
+      cl::Buffer terms(ctx, size_t(w) * h * 8 * sizeof(float)), fw(ctx, size_t(w) * h * 2 * sizeof(float));
+      for (int k = 0; k < warps; ++k) {
+        fw.copyFrom(f);
+        s.warp(d0, d1, w, h, fw, terms);
+        for (int j = 0; j < options.fixed_point; ++j) {
+          s.coeffs(terms, d0, f, fw, w, h, coef);
+          s.solve(f, tmp, coef, w, h);
+        }
       }
     }
   }

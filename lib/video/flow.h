@@ -26,14 +26,16 @@ enum class FlowInit {
 struct FlowOptions {
   FlowInit init = FlowInit::Dis;  // initial field (see FlowInit)
   int dis_preset = 1;             // cv::DISOpticalFlow preset for FlowInit::Dis: 0 ultrafast, 1 fast, 2 medium
+  float large_flow = 24.0f;       // FlowInit::Dis: mean |DIS field| above this (px) reruns DIS with large_dis_preset; 0 = off
+  int large_dis_preset = 2;       // the DIS preset for large motion (see large_flow); <= dis_preset = off
   int levels = 2;                 // refinement levels (finest = full size, each coarser one half); 0 = down to min_size
   int min_size = 16;              // with levels == 0: coarsest level's smaller side stays >= this (pixels)
   int warps = 1;                  // outer warps (re-linearizations) on the finest level
   int fixed_point = 1;            // lagged-nonlinearity weight updates per warp
   int solver = 0;                 // inner linear solver: 0 red-black SOR, 1 block Jacobi (2x2 per pixel)
-  int sor_iterations = 10;        // inner solver sweeps per weight update
-  int coarse_factor = 4;          // levels other than the finest run warps * coarse_factor warps (4x cheaper each)
-  float omega = 1.6f;             // SOR over-relaxation factor, in (0, 2)
+  int sor_iterations = 6;         // inner solver sweeps per weight update
+  int coarse_factor = 2;          // levels other than the finest run warps * coarse_factor warps (4x cheaper each)
+  float omega = 1.8f;             // SOR over-relaxation factor, in (0, 2)
   float jacobi_omega = 1.0f;      // Jacobi damping factor, in (0, 1]
   float alpha = 30.0f;            // smoothness weight
   float delta = 1.0f;             // brightness-constancy weight (on the local-mean-normalised frames)
@@ -42,7 +44,7 @@ struct FlowOptions {
   float epsilon_smooth = 0.01f;   // Charbonnier epsilon of the smoothness term (pixels per pixel)
   float edge_k = 0.0f;            // edge-aware smoothness: weight exp(-edge_k * sqrt(|grad I0|)), 0 = off (see docs/video.md)
   float presmooth_sigma = 0.8f;   // Gaussian blur of the grey frames before the refinement (pixels; 0 = none)
-  float normalize_sigma = 4.0f;   // local mean normalisation: subtract a Gaussian mean of this sigma (pixels; 0 = off)
+  float normalize_sigma = 4.0f;   // local mean normalisation: subtract a Gaussian mean of this sigma (3 box passes; pixels; 0 = off)
   void check() const;
 };
 
@@ -82,6 +84,9 @@ cv::Mat derivs(cl::Context& ctx, const cv::Mat& grey, float edge_k);  // CV_32FC
 cv::Mat warpTerms(cl::Context& ctx, const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow);  // -> CV_32FC(8)
 cv::Mat coeffs(cl::Context& ctx, const cv::Mat& terms, const cv::Mat& d0, const cv::Mat& flow, const cv::Mat& warp_flow,
                const FlowOptions& options);  // -> CV_32FC(6)
+// warpTerms + coeffs with warp_flow = flow, fused in one kernel (the schedule's first fixed-point step).
+cv::Mat warpCoeffs(cl::Context& ctx, const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow,
+                   const FlowOptions& options);  // -> CV_32FC(6)
 cv::Mat sor(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);  // red+black sweeps
 cv::Mat jacobi(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);
 cv::Mat resizeFlow(cl::Context& ctx, const cv::Mat& flow, cv::Size size);
@@ -95,6 +100,7 @@ cv::Mat flowDerivs(const cv::Mat& grey, float edge_k);
 cv::Mat flowWarpTerms(const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow);
 cv::Mat flowCoeffs(const cv::Mat& terms, const cv::Mat& d0, const cv::Mat& flow, const cv::Mat& warp_flow,
                    const video::FlowOptions& options);
+cv::Mat flowWarpCoeffs(const cv::Mat& d0, const cv::Mat& d1, const cv::Mat& flow, const video::FlowOptions& options);
 cv::Mat flowSor(const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);
 cv::Mat flowJacobi(const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);
 cv::Mat flowResize(const cv::Mat& flow, cv::Size size);
