@@ -98,6 +98,9 @@ void MeshOptions::check() const {
                   "Canny thresholds must satisfy 0 <= low <= high <= 1000, got {} / {}", canny_low, canny_high);
   RETEX_CHECK_ARG(boundary_epsilon >= 0 && boundary_epsilon <= max_spacing, "boundary_epsilon",
                   "boundary_epsilon must be 0..max_spacing, got {}", boundary_epsilon);
+  for (const auto& p : seed_points)
+    RETEX_CHECK_ARG(std::isfinite(p.x) && std::isfinite(p.y) && std::abs(p.x) < 1e6 && std::abs(p.y) < 1e6,
+                    "seed_points", "seed points must be finite pixel positions, got ({}, {})", p.x, p.y);
   for (const auto& line : cut_polylines) {
     RETEX_CHECK_ARG(line.size() >= 2, "cut_polylines", "a cut polyline needs at least 2 points, got {}", line.size());
     double length = 0;
@@ -169,6 +172,19 @@ RoiMesh buildMesh(const cv::Mat& image, const cv::Mat& roi, const std::string& s
   cv::distanceTransform(~cut_pixels, cut_distance, cv::DIST_L2, 5);
   cv::Mat interior;
   cv::erode(roi, interior, cv::Mat(), cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  // Seed points inside the ROI: kept exactly; no feature or grid point next to them.
+  std::vector<int> seed_kept;  // indices into options.seed_points
+  cv::Mat seed_pixels(roi.size(), CV_8UC1, cv::Scalar(0));
+  for (size_t i = 0; i < options.seed_points.size(); ++i) {
+    const cv::Point2d& p = options.seed_points[i];
+    const int ix = int(std::lround(p.x)), iy = int(std::lround(p.y));
+    if (ix < 0 || iy < 0 || ix >= roi.cols || iy >= roi.rows || !interior.at<unsigned char>(iy, ix)) continue;
+    seed_kept.push_back(int(i));
+    seed_pixels.at<unsigned char>(iy, ix) = 255;
+  }
+  taken |= seed_pixels;
+  cv::Mat seed_distance;  // distance to the nearest seed pixel (large without seeds)
+  cv::distanceTransform(~seed_pixels, seed_distance, cv::DIST_L2, 5);
   if (options.features) {
     cv::Mat gray = image;
     if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_RGB2GRAY);
@@ -196,6 +212,7 @@ RoiMesh buildMesh(const cv::Mat& image, const cv::Mat& roi, const std::string& s
       for (int x = 0; x < edges.cols; ++x) {
         if (!edges.at<unsigned char>(y, x) || near_boundary.at<float>(y, x) < cell) continue;
         if (cut_distance.at<float>(y, x) < cell) continue;
+        if (seed_distance.at<float>(y, x) < cell) continue;
         const cv::Point p(x, y);
         if (!farEnough(p)) continue;
         grid[{int(x / cell), int(y / cell)}].push_back(p);
@@ -283,6 +300,8 @@ RoiMesh buildMesh(const cv::Mat& image, const cv::Mat& roi, const std::string& s
   for (const auto& p : feature_points) free_points.emplace_back(p.x, p.y);
   for (const auto& p : fill_points) free_points.emplace_back(p.x, p.y);
   cdt.insert(free_points.begin(), free_points.end());
+  std::vector<Cdt::Vertex_handle> seed_handles;
+  for (int i : seed_kept) seed_handles.push_back(cdt.insert(K::Point_2(options.seed_points[size_t(i)].x, options.seed_points[size_t(i)].y)));
   RETEX_CHECK_INPUT(cdt.dimension() == 2, subject,
                     "ROI too small to mesh: its points are collinear (a region one pixel thin or a few pixels)");
   markDomains(cdt, bounds);
@@ -323,6 +342,11 @@ RoiMesh buildMesh(const cv::Mat& image, const cv::Mat& roi, const std::string& s
   }
   RETEX_CHECK_INPUT(!mesh.triangles.empty(), subject,
                     "ROI too small to mesh: no triangle fits inside it (thinner than a pixel or too few pixels)");
+  mesh.seed_vertices.assign(options.seed_points.size(), -1);
+  for (size_t k = 0; k < seed_kept.size(); ++k) {
+    auto it = index.find(seed_handles[k]);
+    if (it != index.end()) mesh.seed_vertices[size_t(seed_kept[k])] = it->second;
+  }
   std::set<std::pair<int, int>> edges;
   for (const auto& t : mesh.triangles)
     for (int i = 0; i < 3; ++i) {

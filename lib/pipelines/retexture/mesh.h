@@ -21,6 +21,7 @@ struct MeshOptions {
   double boundary_epsilon = 1.0;  // Douglas-Peucker tolerance (pixels) when simplifying the ROI contours, >= 0
   bool features = true;           // false: no Canny points, only the spacing grid and the boundary
   std::vector<std::vector<cv::Point2d>> cut_polylines;  // open polylines (image pixels, >= 2 points) made mesh edges, split to max_spacing
+  std::vector<cv::Point2d> seed_points;  // extra vertices at exactly these positions (image pixels; e.g. the feature matches key frames share, §4); those outside the ROI are dropped
   void check() const;             // throws InvalidArgument naming the field
 };
 
@@ -30,6 +31,7 @@ struct RoiMesh {
   std::vector<cv::Vec2i> edges;       // unique undirected edges (i < j)
   std::vector<unsigned char> boundary;  // per vertex: 1 on a ROI contour
   int feature_points = 0;             // how many vertices came from Canny edges
+  std::vector<int> seed_vertices;     // per MeshOptions::seed_points: its vertex, or -1 (outside the ROI, or on no kept triangle)
   // Signed area of triangle t in image coordinates (> 0 for every triangle of a built mesh).
   double signedArea(int t) const;
 };

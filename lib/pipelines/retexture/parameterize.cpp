@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <functional>
 #include <limits>
 #include <set>
@@ -24,6 +25,10 @@ void ParameterizeOptions::check() const {
                   "max_iterations must be 1..10000, got {}", max_iterations);
   RETEX_CHECK_ARG(tolerance >= 0 && tolerance < 1, "tolerance", "tolerance must be in [0, 1), got {}", tolerance);
   RETEX_CHECK_ARG(key_power > 0, "key_power", "key_power must be > 0, got {}", key_power);
+  for (const auto& p : pinned)
+    RETEX_CHECK_ARG(p.vertex >= 0 && std::isfinite(p.uv.x) && std::isfinite(p.uv.y), "pinned",
+                    "a pinned vertex needs an index >= 0 and finite coordinates, got {} at ({}, {})", p.vertex, p.uv.x,
+                    p.uv.y);
   for (const auto& k : key_vectors)
     RETEX_CHECK_ARG(k.scale > 0 && std::isfinite(k.scale), "key_vectors", "key vector scale must be > 0, got {}",
                     k.scale);
@@ -369,9 +374,82 @@ std::vector<cv::Point2d> parameterize(const RoiMesh& mesh, const std::vector<dou
     x[2 * i] = mesh.vertices[size_t(i)].x;
     x[2 * i + 1] = mesh.vertices[size_t(i)].y;
   }
+  // Pinned vertices. The start: the free solution (no pins, no flips) moved by the least-squares
+  // similarity from its pinned vertices onto their coordinates, then bent onto the pins exactly
+  // by the harmonic extension of the pins' remaining displacements (uniform graph Laplacian over
+  // the mesh edges, the pins as Dirichlet values): consistent pins start at the answer.
+  std::vector<char> fixed(size_t(n), 0);
+  if (!options.pinned.empty()) {
+    for (const auto& p : options.pinned) {
+      RETEX_CHECK(p.vertex < n, "parameterize: pinned vertex {} of a mesh of {} vertices", p.vertex, n);
+      RETEX_CHECK(!fixed[size_t(p.vertex)], "parameterize: vertex {} pinned twice", p.vertex);
+      fixed[size_t(p.vertex)] = 1;
+    }
+    ParameterizeOptions free_options = options;
+    free_options.pinned.clear();
+    const std::vector<cv::Point2d> free_uv = parameterize(mesh, lengths, free_options, nullptr, virtual_edges);
+    std::vector<std::complex<double>> z, w;
+    for (const auto& p : options.pinned) {
+      z.emplace_back(free_uv[size_t(p.vertex)].x, free_uv[size_t(p.vertex)].y);
+      w.emplace_back(p.uv.x, p.uv.y);
+    }
+    std::complex<double> mz(0), mw(0);
+    for (size_t i = 0; i < z.size(); ++i) mz += z[i], mw += w[i];
+    mz /= double(z.size());
+    mw /= double(z.size());
+    std::complex<double> num(0), a(1, 0);
+    double den = 0;
+    for (size_t i = 0; i < z.size(); ++i) {
+      num += std::conj(z[i] - mz) * (w[i] - mw);
+      den += std::norm(z[i] - mz);
+    }
+    if (den > 1e-12 && std::abs(num) > 1e-12) a = num / den;
+    std::vector<std::complex<double>> q(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) q[size_t(i)] = a * (std::complex<double>(free_uv[size_t(i)].x, free_uv[size_t(i)].y) - mz) + mw;
+    // Harmonic extension of the pins' displacements over the free vertices.
+    std::vector<std::complex<double>> disp(static_cast<size_t>(n), 0.0);
+    for (const auto& p : options.pinned) disp[size_t(p.vertex)] = std::complex<double>(p.uv.x, p.uv.y) - q[size_t(p.vertex)];
+    std::vector<int> slot(size_t(n), -1);
+    int nf = 0;
+    for (int i = 0; i < n; ++i)
+      if (!fixed[size_t(i)]) slot[size_t(i)] = nf++;
+    if (nf > 0) {
+      std::vector<Eigen::Triplet<double>> lt;
+      Eigen::VectorXd bx = Eigen::VectorXd::Zero(nf), by = Eigen::VectorXd::Zero(nf);
+      std::vector<double> degree(size_t(nf), 0.0);
+      for (const auto& e : mesh.edges)
+        for (const auto& [i, j] : {std::pair{e[0], e[1]}, std::pair{e[1], e[0]}}) {
+          const int si = slot[size_t(i)];
+          if (si < 0) continue;
+          degree[size_t(si)] += 1;
+          if (slot[size_t(j)] >= 0) {
+            lt.emplace_back(si, slot[size_t(j)], -1.0);
+          } else {
+            bx[si] += disp[size_t(j)].real();
+            by[si] += disp[size_t(j)].imag();
+          }
+        }
+      for (int k = 0; k < nf; ++k) lt.emplace_back(k, k, degree[size_t(k)] + 1e-9);  // isolated vertices stay put
+      Eigen::SparseMatrix<double> L(nf, nf);
+      L.setFromTriplets(lt.begin(), lt.end());
+      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(L);
+      RETEX_CHECK(ldlt.info() == Eigen::Success, "parameterize: the pins' harmonic extension failed to factorize");
+      const Eigen::VectorXd dx = ldlt.solve(bx), dy = ldlt.solve(by);
+      for (int i = 0; i < n; ++i)
+        if (slot[size_t(i)] >= 0) disp[size_t(i)] = {dx[slot[size_t(i)]], dy[slot[size_t(i)]]};
+    }
+    for (int i = 0; i < n; ++i) {
+      x[2 * i] = q[size_t(i)].real() + disp[size_t(i)].real();
+      x[2 * i + 1] = q[size_t(i)].imag() + disp[size_t(i)].imag();
+    }
+    for (const auto& p : options.pinned) {
+      x[2 * p.vertex] = p.uv.x;
+      x[2 * p.vertex + 1] = p.uv.y;
+    }
+  }
   // The virtual points start a fraction of a pixel into their side (at the original point a
   // virtual edge has neither gradient nor curvature), less where that would flip a triangle.
-  if (nv > 0) {
+  if (nv > 0 && options.pinned.empty()) {  // with pins the free solution already separated them
     const Eigen::VectorXd x0 = x;
     for (double delta = 0.5; delta > 1e-4; delta *= 0.5) {
       x = x0;
@@ -397,6 +475,8 @@ std::vector<cv::Point2d> parameterize(const RoiMesh& mesh, const std::vector<dou
     return w;
   };
   energy.weights = weightsAt(x);
+  // No step may add a flipped triangle (from the image layout there are none; pins may start some).
+  int flips = flippedTriangles(mesh, x);
   ParameterizeReport rep;
   Eigen::VectorXd grad;
   double e = energy.value(x, &grad);
@@ -428,8 +508,11 @@ std::vector<cv::Point2d> parameterize(const RoiMesh& mesh, const std::vector<dou
     const double diag_mean = std::max(1e-12, diag_sum / (2 * n));
     bool accepted = false;
     for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
-      std::vector<Eigen::Triplet<double>> t2 = trip;
-      for (int i = 0; i < 2 * n; ++i) t2.emplace_back(i, i, lambda * diag_mean);
+      std::vector<Eigen::Triplet<double>> t2;
+      t2.reserve(trip.size() + size_t(2 * n));
+      for (const auto& t : trip)  // pinned coordinates: no coupling (their rows and columns are identity)
+        if (!fixed[size_t(t.row() / 2)] && !fixed[size_t(t.col() / 2)]) t2.push_back(t);
+      for (int i = 0; i < 2 * n; ++i) t2.emplace_back(i, i, fixed[size_t(i / 2)] ? 1.0 : lambda * diag_mean);
       Eigen::SparseMatrix<double> H(2 * n, 2 * n);
       H.setFromTriplets(t2.begin(), t2.end());
       if (!analyzed) {
@@ -441,17 +524,22 @@ std::vector<cv::Point2d> parameterize(const RoiMesh& mesh, const std::vector<dou
         lambda *= 10;
         continue;
       }
-      const Eigen::VectorXd step = solver.solve(-grad);
+      Eigen::VectorXd rhs = -grad;
+      for (int i = 0; i < 2 * n; ++i)
+        if (fixed[size_t(i / 2)]) rhs[i] = 0;  // pinned coordinates do not move
+      const Eigen::VectorXd step = solver.solve(rhs);
       // Backtracking line search: sufficient decrease, no flipped triangle.
       double alpha = 1.0;
       const double slope = grad.dot(step);
       for (int ls = 0; ls < 20; ++ls, alpha *= 0.5) {
         const Eigen::VectorXd xn = x + alpha * step;
-        if (flippedTriangles(mesh, xn) > 0) continue;
+        const int flips_n = flippedTriangles(mesh, xn);
+        if (flips_n > flips) continue;
         const double en = energy.value(xn);
         if (en <= e + 1e-4 * alpha * slope) {
           const double decrease = (e - en) / std::max(e, 1e-300);
           x = xn;
+          flips = flips_n;
           energy.weights = weightsAt(x);
           e = energy.value(x, &grad);
           accepted = true;
@@ -484,6 +572,7 @@ std::vector<cv::Point2d> parameterize(const RoiMesh& mesh, const std::vector<dou
   if (report) *report = rep;
   std::vector<cv::Point2d> uv(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) uv[size_t(i)] = {x[2 * i], x[2 * i + 1]};
+  if (!options.pinned.empty()) return uv;  // the pins fix the frame
   return alignRigid(uv, mesh.vertices);
 }
 

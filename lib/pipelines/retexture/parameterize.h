@@ -57,6 +57,12 @@ struct Occlusion {
   double virtual_distance = 0;        // hidden surface length across it (texture pixels before key scales), > 0
 };
 
+// A mesh vertex whose texture coordinates are given (video key frames share vertices, §4).
+struct PinnedVertex {
+  int vertex = 0;    // index into RoiMesh::vertices
+  cv::Point2d uv;    // its texture coordinates (texture pixels)
+};
+
 struct ParameterizeOptions {
   double max_slant_deg = 80.0;      // normals are clamped to this slant in the length integral (0..89)
   double flip_weight = 10.0;        // w_ij of an edge next to a flipped triangle (Eq. 7), >= 1
@@ -65,6 +71,7 @@ struct ParameterizeOptions {
   std::vector<KeyVector> key_vectors;  // texton scale key vectors (empty: scale 1 everywhere)
   double key_power = 2.0;           // inverse-distance weight exponent for the key vectors, > 0
   std::vector<Occlusion> occlusions;  // self-occlusion boundaries with virtual distances (§5.1); empty: none
+  std::vector<PinnedVertex> pinned;   // vertices held at given coordinates (no final rigid alignment then); empty: none
   void check() const;               // throws InvalidArgument naming the field
 };
 
@@ -121,6 +128,10 @@ struct ParameterizeReport {
 
 // Texture coordinates of the mesh vertices (texture pixels), aligned to the image by the
 // best rotation + translation (so u follows image columns and v rows where unrotated).
+// With options.pinned the pinned vertices keep their given coordinates exactly and the others
+// are solved around them: the start is the image layout moved by the least-squares similarity
+// from the pinned vertices' image positions onto their coordinates, the Newton steps leave the
+// pinned coordinates fixed, no step may add a flipped triangle, and nothing is re-aligned.
 // `virtual_edges` (from cutOcclusions) add energy terms; their second vertices start a
 // fraction of a pixel away along `directions` (a pair at one point has no gradient).
 std::vector<cv::Point2d> parameterize(const RoiMesh& mesh, const std::vector<double>& lengths,

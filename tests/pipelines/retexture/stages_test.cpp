@@ -319,6 +319,69 @@ TEST_CASE("parameterize: Newton recovers a cylinder's 3D edge lengths without fl
   CHECK(rightv > left);
 }
 
+TEST_CASE("mesh seed points and pinned vertices: what video key frames share (§4)", "[pipeline][retexture]") {
+  const Scene sc = renderScene(SceneSpec{});
+  rt::MeshOptions mo;
+  mo.seed_points = {{100.25, 90.5}, {140.75, 160.125}, {60.5, 200.0}, {-5, 10}, {300, 300}, {128.0, 128.0}};
+  const rt::RoiMesh m = rt::buildMesh(sc.image, sc.roi, "--mask", mo);
+  REQUIRE(m.seed_vertices.size() == mo.seed_points.size());
+  CHECK(m.seed_vertices[3] == -1);  // outside the image
+  CHECK(m.seed_vertices[4] == -1);
+  for (size_t i : {0u, 1u, 2u, 5u}) {
+    CAPTURE(i);
+    REQUIRE(m.seed_vertices[i] >= 0);
+    CHECK(m.vertices[size_t(m.seed_vertices[i])] == mo.seed_points[i]);  // exactly where asked
+    // No other interior point crowds it.
+    for (size_t v = 0; v < m.vertices.size(); ++v)
+      if (int(v) != m.seed_vertices[i] && !m.boundary[v]) CHECK(cv::norm(m.vertices[v] - mo.seed_points[i]) >= 3.0);
+  }
+  mo.seed_points = {{NAN, 3}};
+  CHECK_THROWS_AS(mo.check(), InvalidArgument);
+
+  // Pins: the free layout of the cylinder, moved rigidly, with a tenth of its vertices pinned at
+  // their moved coordinates, comes back with the pins exact and the rest where they were.
+  const std::vector<double> l = rt::edgeLengths(m, sc.normals);
+  const std::vector<cv::Point2d> free_uv = rt::parameterize(m, l);
+  const double c = std::cos(0.4), s = std::sin(0.4);
+  auto moved = [&](const cv::Point2d& p) { return cv::Point2d(c * p.x - s * p.y + 37, s * p.x + c * p.y - 12); };
+  rt::ParameterizeOptions po;
+  for (size_t v = 0; v < m.vertices.size(); v += 10) po.pinned.push_back({int(v), moved(free_uv[v])});
+  rt::ParameterizeReport rep;
+  const std::vector<cv::Point2d> uv = rt::parameterize(m, l, po, &rep);
+  CHECK(rep.flipped == 0);
+  double worst = 0, mean = 0;
+  for (size_t v = 0; v < m.vertices.size(); ++v) {
+    const double d = cv::norm(uv[v] - moved(free_uv[v]));
+    worst = std::max(worst, d);
+    mean += d / double(m.vertices.size());
+    if (v % 10 == 0) CHECK(uv[v] == moved(free_uv[v]));
+  }
+  CAPTURE(worst, mean);
+  CHECK(mean < 0.05);
+  CHECK(worst < 0.5);
+  // Pins that disagree with the lengths (no similarity explains them: the right half's pins
+  // 4 px further along u): held exactly, the free vertices follow, no flip.
+  rt::ParameterizeOptions stretched = po;
+  for (auto& p : stretched.pinned)
+    if (m.vertices[size_t(p.vertex)].x > 128) p.uv += cv::Point2d(4 * c, 4 * s);
+  const std::vector<cv::Point2d> uv2 = rt::parameterize(m, l, stretched, &rep);
+  CHECK(rep.flipped == 0);
+  for (const auto& p : stretched.pinned) CHECK(uv2[size_t(p.vertex)] == p.uv);
+  double right_shift = 0, left_shift = 0;
+  int right_n = 0, left_n = 0;
+  for (size_t v = 1; v < m.vertices.size(); v += 10) {  // not pinned
+    const double d = (uv2[v] - uv[v]).dot(cv::Point2d(c, s));
+    if (m.vertices[v].x > 160) right_shift += d, ++right_n;
+    if (m.vertices[v].x < 96) left_shift += d, ++left_n;
+  }
+  CAPTURE(right_shift / right_n, left_shift / left_n);
+  CHECK(right_shift / right_n > 2.5);
+  CHECK(std::abs(left_shift / left_n) < 1.0);
+  rt::ParameterizeOptions bad;
+  bad.pinned = {{-1, {0, 0}}};
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
+}
+
 TEST_CASE("parameterize: an occlusion cut (§5.1) ending inside the ROI opens a gap of the virtual distance, no flip",
           "[pipeline][retexture]") {
   cv::Mat roi(140, 160, CV_8UC1, cv::Scalar(0));
