@@ -23,3 +23,9 @@ target_sources(retex-bench PRIVATE video_track_bench.cpp)
 # Bilateral trajectory smoothing (lib/video/trajectory, issue 21 item 5).
 target_sources(retex-bench PRIVATE video_trajectory_bench.cpp)
 target_link_libraries(retex-bench PRIVATE retex_video opencv_imgcodecs)
+# PatchMatch time-to-quality against a sequential Barnes et al. 2009 PatchMatch (issue 20 item 6):
+# the baseline compiled -O2 with OpenMP over 2 bands, as the issue specifies.
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+target_sources(retex-bench PRIVATE patchmatch_barnes_bench.cpp)
+set_source_files_properties(patchmatch_barnes_bench.cpp PROPERTIES COMPILE_OPTIONS "-O2")
+target_link_libraries(retex-bench PRIVATE OpenMP::OpenMP_CXX)

@@ -46,5 +46,6 @@ std::vector<Case> pixelCases();  // bench/pixel_bench.cpp
 std::vector<Case> flowCases();  // bench/video_flow_bench.cpp
 std::vector<Case> videoTrackCases();  // bench/video_track_bench.cpp
 std::vector<Case> trajectoryCases();  // bench/video_trajectory_bench.cpp
+std::vector<Case> patchmatchBarnesCases();  // bench/patchmatch_barnes_bench.cpp
 
 }  // namespace retex::bench
