@@ -52,6 +52,7 @@ video::FlowOptions tunedOptions() {
     else if (k == "warps") o.warps = int(v);
     else if (k == "fixed_point") o.fixed_point = int(v);
     else if (k == "sor_iterations") o.sor_iterations = int(v);
+    else if (k == "fine_sor_iterations") o.fine_sor_iterations = int(v);
     else if (k == "coarse_factor") o.coarse_factor = int(v);
     else if (k == "omega") o.omega = float(v);
     else if (k == "solver") o.solver = int(v);

@@ -215,29 +215,37 @@ __kernel void flow_sor(__global float* restrict flow, __global const float* rest
   }
 }
 
-// Bilinear resize of a (planar) flow field to dw x dh (pixel centres aligned), vectors
-// scaled by the size ratio. Row segments of FLOW_SEGMENT destination pixels per work-item.
-__kernel void flow_resize(__global const float* restrict src, int sw, int sh, __global float* restrict dst, int dw, int dh) {
+// Bilinear resize of a flow field to dw x dh (pixel centres aligned), vectors scaled by
+// the size ratio. src_interleaved / dst_interleaved: that buffer holds (u, v) pairs per
+// pixel (a host CV_32FC2 Mat's layout) instead of planes, so that the host uploads and
+// downloads fields without splitting or merging them (a same-size call is an exact
+// layout conversion: weights 1 and 0, scale 1). Row segments of FLOW_SEGMENT destination
+// pixels per work-item.
+__kernel void flow_resize(__global const float* restrict src, int sw, int sh, int src_interleaved,
+                          __global float* restrict dst, int dw, int dh, int dst_interleaved) {
   const int seg = get_global_id(0), y = get_global_id(1);
   const int xs = seg * FLOW_SEGMENT;
   if (xs >= dw || y >= dh) return;
   const int xe = min(xs + FLOW_SEGMENT, dw);
   const size_t sn = (size_t)sw * sh, dn = (size_t)dw * dh;
+  // Element (channel c, pixel i): interleaved 2 i + c, planar c n + i.
+  const size_t sstep = src_interleaved ? 2 : 1, soff = src_interleaved ? 1 : sn;
+  const size_t dstep = dst_interleaved ? 2 : 1, doff = dst_interleaved ? 1 : dn;
   const float rx = (float)sw / (float)dw, ry = (float)sh / (float)dh;
   for (int x = xs; x < xe; ++x) {
-  const float fx = clamp((x + 0.5f) * rx - 0.5f, 0.0f, (float)(sw - 1));
-  const float fy = clamp((y + 0.5f) * ry - 0.5f, 0.0f, (float)(sh - 1));
-  const int x0 = (int)fx, y0 = (int)fy;
-  const int x1 = min(x0 + 1, sw - 1), y1 = min(y0 + 1, sh - 1);
-  const float ax = fx - x0, ay = fy - y0;
-  const size_t a = (size_t)y0 * sw + x0, b = (size_t)y0 * sw + x1;
-  const size_t c = (size_t)y1 * sw + x0, d = (size_t)y1 * sw + x1;
-  const float u = (1.0f - ay) * ((1.0f - ax) * src[a] + ax * src[b]) + ay * ((1.0f - ax) * src[c] + ax * src[d]);
-  const float v = (1.0f - ay) * ((1.0f - ax) * src[sn + a] + ax * src[sn + b]) +
-                  ay * ((1.0f - ax) * src[sn + c] + ax * src[sn + d]);
-  const size_t o = (size_t)y * dw + x;
-  dst[o] = u / rx;
-  dst[dn + o] = v / ry;
+    const float fx = clamp((x + 0.5f) * rx - 0.5f, 0.0f, (float)(sw - 1));
+    const float fy = clamp((y + 0.5f) * ry - 0.5f, 0.0f, (float)(sh - 1));
+    const int x0 = (int)fx, y0 = (int)fy;
+    const int x1 = min(x0 + 1, sw - 1), y1 = min(y0 + 1, sh - 1);
+    const float ax = fx - x0, ay = fy - y0;
+    const size_t a = ((size_t)y0 * sw + x0) * sstep, b = ((size_t)y0 * sw + x1) * sstep;
+    const size_t c = ((size_t)y1 * sw + x0) * sstep, d = ((size_t)y1 * sw + x1) * sstep;
+    const float u = (1.0f - ay) * ((1.0f - ax) * src[a] + ax * src[b]) + ay * ((1.0f - ax) * src[c] + ax * src[d]);
+    const float v = (1.0f - ay) * ((1.0f - ax) * src[soff + a] + ax * src[soff + b]) +
+                    ay * ((1.0f - ax) * src[soff + c] + ax * src[soff + d]);
+    const size_t o = ((size_t)y * dw + x) * dstep;
+    dst[o] = u / rx;
+    dst[doff + o] = v / ry;
   }
 }
 

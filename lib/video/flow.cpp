@@ -1,6 +1,9 @@
 #include "video/flow.h"
 
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <vector>
 
@@ -29,6 +32,8 @@ void FlowOptions::check() const {
                   fixed_point);
   RETEX_CHECK_ARG(sor_iterations >= 0 && sor_iterations <= 1000, "sor_iterations",
                   "sor_iterations must be in [0, 1000], got {}", sor_iterations);
+  RETEX_CHECK_ARG(fine_sor_iterations >= 0 && fine_sor_iterations <= 1000, "fine_sor_iterations",
+                  "fine_sor_iterations must be in [0, 1000], got {}", fine_sor_iterations);
   RETEX_CHECK_ARG(coarse_factor >= 1 && coarse_factor <= 16, "coarse_factor",
                   "coarse_factor must be in [1, 16], got {}", coarse_factor);
   RETEX_CHECK_ARG(omega > 0.0f && omega < 2.0f, "omega", "omega must be in (0, 2), got {}", omega);
@@ -54,18 +59,24 @@ void ConsistencyOptions::check() const {
   RETEX_CHECK_ARG(std::isfinite(absolute) && absolute > 0.0f, "absolute", "absolute must be > 0, got {}", absolute);
 }
 
+namespace {
+// 8-bit grey of an 8-bit frame (1, 3 or 4 channels).
+cv::Mat grey8(const cv::Mat& frame) {
+  const int ch = frame.channels();
+  if (ch == 1) return frame;
+  cv::Mat g8;
+  cv::cvtColor(frame, g8, ch == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+  return g8;
+}
+}  // namespace
+
 cv::Mat flowGrey(const cv::Mat& frame, float presmooth_sigma) {
   RETEX_CHECK_INPUT(!frame.empty(), "frame", "empty frame");
   const int ch = frame.channels();
   RETEX_CHECK_INPUT(ch == 1 || ch == 3 || ch == 4, "frame", "a frame has 1, 3 or 4 channels, got {}", ch);
   cv::Mat grey;
   if (frame.depth() == CV_8U) {
-    cv::Mat g8;
-    if (ch == 1)
-      g8 = frame;
-    else
-      cv::cvtColor(frame, g8, ch == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
-    g8.convertTo(grey, CV_32F);
+    grey8(frame).convertTo(grey, CV_32F);
   } else {
     cv::Mat f = cl::toFloatMat(frame);  // [0, 1]
     if (ch == 1)
@@ -79,9 +90,11 @@ cv::Mat flowGrey(const cv::Mat& frame, float presmooth_sigma) {
 }
 
 cv::Mat flowPrepare(const cv::Mat& grey, const FlowOptions& options) {
-  cv::Mat g = grey.clone();
+  cv::Mat g;
   if (options.presmooth_sigma > 0.0f)
     cv::GaussianBlur(grey, g, cv::Size(), options.presmooth_sigma, options.presmooth_sigma, cv::BORDER_REPLICATE);
+  else
+    g = grey.clone();
   if (options.normalize_sigma > 0.0f) {
     // Gaussian local mean approximated by three box passes of odd width k (variance 3 (k^2 - 1) / 12
     // closest to sigma^2; O(1) per pixel, 4x faster than the 33-tap Gaussian at sigma 4).
@@ -99,9 +112,9 @@ cv::Mat initialFlow(const cv::Mat& grey0, const cv::Mat& grey1, const FlowOption
   cv::Mat f = cv::Mat::zeros(grey0.size(), CV_32FC2);
   // DIS needs room for its patches and at least one pyramid level: tiny frames start from zero.
   if (options.init == FlowInit::Zero || std::min(grey0.cols, grey0.rows) < 16) return f;
-  cv::Mat a, b;
-  grey0.convertTo(a, CV_8U);
-  grey1.convertTo(b, CV_8U);
+  cv::Mat a = grey0, b = grey1;  // DIS takes 8-bit grey
+  if (a.depth() != CV_8U) grey0.convertTo(a, CV_8U);
+  if (b.depth() != CV_8U) grey1.convertTo(b, CV_8U);
   auto dis = cv::DISOpticalFlow::create(options.dis_preset);
   // An empty output: given a preallocated (zero) field, OpenCV 4.6's DIS gives a different,
   // worse result (aloe, DIS medium: 27.7 px instead of 24.9 px EPE).
@@ -111,11 +124,14 @@ cv::Mat initialFlow(const cv::Mat& grey0, const cv::Mat& grey1, const FlowOption
   // find displacements of ~100 px far better than fast does (aloe 24.9 vs 32.2 px EPE), and
   // the refinement cannot recover them at two levels.
   if (options.large_flow > 0.0f && options.large_dis_preset > options.dis_preset) {
-    std::vector<cv::Mat> uv;
-    cv::split(out, uv);
-    cv::Mat mag;
-    cv::magnitude(uv[0], uv[1], mag);
-    if (cv::mean(mag)[0] > options.large_flow) {
+    double sum = 0.0;  // mean |f|, one pass over the interleaved field
+    for (int y = 0; y < out.rows; ++y) {
+      const float* row = out.ptr<float>(y);
+      float rs = 0.0f;
+      for (int x = 0; x < 2 * out.cols; x += 2) rs += std::sqrt(row[x] * row[x] + row[x + 1] * row[x + 1]);
+      sum += rs;
+    }
+    if (sum / double(out.total()) > options.large_flow) {
       out.release();
       cv::DISOpticalFlow::create(options.large_dis_preset)->calc(a, b, out);
     }
@@ -154,6 +170,20 @@ cv::Mat download(const cl::Buffer& b, cv::Size size, int channels) {
   }
   cv::Mat m;
   cv::merge(planes, m);
+  return m;
+}
+
+// A CV_32FC2 field as it is in host memory (pairs), and back.
+cl::Buffer uploadInterleaved(cl::Context& ctx, const cv::Mat& m) {
+  const cv::Mat c = m.isContinuous() ? m : m.clone();
+  cl::Buffer b(ctx, c.total() * c.elemSize());
+  b.write(c.data, c.total() * c.elemSize());
+  return b;
+}
+
+cv::Mat downloadInterleaved(const cl::Buffer& b, cv::Size size) {
+  cv::Mat m(size, CV_32FC2);
+  b.read(m.data, m.total() * m.elemSize());
   return m;
 }
 
@@ -207,15 +237,18 @@ struct Solver {
       std::swap(flow, tmp);
     }
   }
-  void solve(cl::Buffer& flow, cl::Buffer& tmp, const cl::Buffer& coef, int w, int h) {
+  void solve(cl::Buffer& flow, cl::Buffer& tmp, const cl::Buffer& coef, int w, int h, int sweeps) {
     if (o.solver == 0)
-      sor(flow, coef, w, h, o.sor_iterations, o.omega);
+      sor(flow, coef, w, h, sweeps, o.omega);
     else
-      jacobi(flow, tmp, coef, w, h, o.sor_iterations, o.jacobi_omega);
+      jacobi(flow, tmp, coef, w, h, sweeps, o.jacobi_omega);
   }
-  cl::Buffer resize(const cl::Buffer& src, cv::Size s, cv::Size d) {
+  // Bilinear resize; *_interleaved: that buffer holds (u, v) pairs (CV_32FC2 layout) instead of planes.
+  cl::Buffer resize(const cl::Buffer& src, cv::Size s, cv::Size d, bool src_interleaved = false,
+                    bool dst_interleaved = false) {
     cl::Buffer dst(ctx, size_t(d.area()) * 2 * sizeof(float));
-    ctx.run(k_resize, {segments(d.width), gs(d.height)}, src, s.width, s.height, dst, d.width, d.height);
+    ctx.run(k_resize, {segments(d.width), gs(d.height)}, src, s.width, s.height, int(src_interleaved), dst, d.width,
+            d.height, int(dst_interleaved));
     return dst;
   }
 };
@@ -273,10 +306,12 @@ cv::Mat jacobi(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int s
   return download(f, flow.size(), 2);
 }
 
-cv::Mat resizeFlow(cl::Context& ctx, const cv::Mat& flow, cv::Size size) {
+cv::Mat resizeFlow(cl::Context& ctx, const cv::Mat& flow, cv::Size size, bool src_interleaved, bool dst_interleaved) {
   FlowOptions o;
   Solver s(ctx, o);
-  return download(s.resize(upload(ctx, flow), flow.size(), size), size, 2);
+  const cl::Buffer src = src_interleaved ? uploadInterleaved(ctx, flow) : upload(ctx, flow);
+  const cl::Buffer dst = s.resize(src, flow.size(), size, src_interleaved, dst_interleaved);
+  return dst_interleaved ? downloadInterleaved(dst, size) : download(dst, size, 2);
 }
 
 }  // namespace detail
@@ -286,29 +321,73 @@ cv::Mat flow(cl::Context& ctx, const cv::Mat& I0, const cv::Mat& I1, const FlowO
   RETEX_CHECK_INPUT(!I0.empty() && !I1.empty(), "frames", "empty frame");
   RETEX_CHECK_INPUT(I0.size() == I1.size(), "frames", "frames differ in size: {}x{} and {}x{}", I0.cols, I0.rows,
                     I1.cols, I1.rows);
-  const cv::Mat raw0 = flowGrey(I0, 0.0f), raw1 = flowGrey(I1, 0.0f);
-  const cv::Mat init = initialFlow(raw0, raw1, options);
-  const cv::Mat g0 = video::flowPrepare(raw0, options), g1 = video::flowPrepare(raw1, options);
+  const bool prof = std::getenv("RETEX_FLOW_PROFILE") != nullptr;
+  auto t0 = std::chrono::steady_clock::now();
+  auto tick = [&](const char* what) {
+    if (!prof) return;
+    ctx.finish();
+    const auto t = std::chrono::steady_clock::now();
+    std::fprintf(stderr, "flow profile %-12s %7.2f ms\n", what, std::chrono::duration<double, std::milli>(t - t0).count());
+    t0 = t;
+  };
+  // Grey levels as floats for the refinement; DIS takes the 8-bit grey of 8-bit frames as it is
+  // (the same values initialFlow would round the float grey to).
+  cv::Mat raw0, raw1, dis0, dis1;
+  if (I0.depth() == CV_8U && I1.depth() == CV_8U && I0.channels() == I1.channels() &&
+      (I0.channels() == 1 || I0.channels() == 3 || I0.channels() == 4)) {
+    dis0 = grey8(I0);
+    dis1 = grey8(I1);
+    dis0.convertTo(raw0, CV_32F);
+    dis1.convertTo(raw1, CV_32F);
+  } else {
+    raw0 = dis0 = flowGrey(I0, 0.0f);
+    raw1 = dis1 = flowGrey(I1, 0.0f);
+  }
+  tick("grey");
+  // Both frames at once (OpenCV's filters run one thread each at these sizes; a nested
+  // parallel_for_ inside runs serially).
+  cv::Mat g0, g1;
+  cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& r) {
+    for (int i = r.start; i < r.end; ++i) (i == 0 ? g0 : g1) = video::flowPrepare(i == 0 ? raw0 : raw1, options);
+  });
+  tick("prepare");
   const int n = levelCount(g0.size(), options);
-  auto p0 = gaussianPyramid(cl::DeviceImage::upload(ctx, g0), PyramidOptions{n, 1});
-  auto p1 = gaussianPyramid(cl::DeviceImage::upload(ctx, g1), PyramidOptions{n, 1});
+  auto u0 = cl::DeviceImage::upload(ctx, g0);
+  auto u1 = cl::DeviceImage::upload(ctx, g1);
+  tick("upload");
+  auto p0 = gaussianPyramid(u0, PyramidOptions{n, 1});
+  auto p1 = gaussianPyramid(u1, PyramidOptions{n, 1});
+  tick("pyramid");
   Solver s(ctx, options);
+  // Derivatives of every level enqueued before the DIS start: the device computes them while
+  // the host runs DIS (launches are asynchronous).
+  std::vector<cl::Buffer> d0s, d1s;
+  for (int level = 0; level < n; ++level) {
+    d0s.push_back(s.derivs(p0[level].buffer(), p0[level].width(), p0[level].height()));
+    d1s.push_back(s.derivs(p1[level].buffer(), p1[level].width(), p1[level].height()));
+  }
+  tick("pyr+derivs");
+  const cv::Mat init = initialFlow(dis0, dis1, options);
+  tick("dis");
   cv::Size size = p0.back().size();
-  cl::Buffer f = s.resize(upload(ctx, init), init.size(), size);
+  cl::Buffer f = s.resize(uploadInterleaved(ctx, init), init.size(), size, true, false);
+  tick("init up");
   for (int level = n - 1; level >= 0; --level) {
     const int w = p0[level].width(), h = p0[level].height();
     if (cv::Size(w, h) != size) {
       f = s.resize(f, size, {w, h});
       size = {w, h};
     }
-    cl::Buffer d0 = s.derivs(p0[level].buffer(), w, h), d1 = s.derivs(p1[level].buffer(), w, h);
+    const cl::Buffer& d0 = d0s[level];
+    const cl::Buffer& d1 = d1s[level];
     cl::Buffer coef(ctx, size_t(w) * h * 6 * sizeof(float));
     cl::Buffer tmp(ctx, size_t(options.solver == 1 ? w : 1) * (options.solver == 1 ? h : 1) * 2 * sizeof(float));
     const int warps = level == 0 ? options.warps : options.warps * options.coarse_factor;
+    const int sweeps = level == 0 ? options.fine_sor_iterations : options.sor_iterations;
     if (options.fixed_point == 1) {  // fused warp + coefficients: one pass, no terms buffer
       for (int k = 0; k < warps; ++k) {
         s.warpCoeffs(d0, d1, f, w, h, coef);
-        s.solve(f, tmp, coef, w, h);
+        s.solve(f, tmp, coef, w, h, sweeps);
       }
     } else {
       cl::Buffer terms(ctx, size_t(w) * h * 8 * sizeof(float)), fw(ctx, size_t(w) * h * 2 * sizeof(float));
@@ -317,12 +396,15 @@ cv::Mat flow(cl::Context& ctx, const cv::Mat& I0, const cv::Mat& I1, const FlowO
         s.warp(d0, d1, w, h, fw, terms);
         for (int j = 0; j < options.fixed_point; ++j) {
           s.coeffs(terms, d0, f, fw, w, h, coef);
-          s.solve(f, tmp, coef, w, h);
+          s.solve(f, tmp, coef, w, h, sweeps);
         }
       }
     }
+    tick(level == 0 ? "level 0" : "level >0");
   }
-  return download(f, size, 2);
+  cv::Mat out = download(f, size, 2);
+  tick("download");
+  return out;
 }
 
 namespace {

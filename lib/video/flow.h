@@ -33,7 +33,8 @@ struct FlowOptions {
   int warps = 1;                  // outer warps (re-linearizations) on the finest level
   int fixed_point = 1;            // lagged-nonlinearity weight updates per warp
   int solver = 0;                 // inner linear solver: 0 red-black SOR, 1 block Jacobi (2x2 per pixel)
-  int sor_iterations = 6;         // inner solver sweeps per weight update
+  int sor_iterations = 8;         // inner solver sweeps per weight update on the levels below the finest
+  int fine_sor_iterations = 4;    // inner solver sweeps per weight update on the finest (full-size) level (4x dearer each)
   int coarse_factor = 2;          // levels other than the finest run warps * coarse_factor warps (4x cheaper each)
   float omega = 1.8f;             // SOR over-relaxation factor, in (0, 2)
   float jacobi_omega = 1.0f;      // Jacobi damping factor, in (0, 1]
@@ -53,6 +54,7 @@ struct FlowOptions {
 cv::Mat flow(cl::Context& ctx, const cv::Mat& I0, const cv::Mat& I1, const FlowOptions& options = {});
 
 // The initial field `flow` starts from (FlowInit::Dis: DIS at full size; Zero: zeros).
+// grey0/grey1: flowGrey frames, or 8-bit grey (used as they are).
 cv::Mat initialFlow(const cv::Mat& grey0, const cv::Mat& grey1, const FlowOptions& options);
 
 // Grey float frame in grey levels (0..255): BGR -> grey, blurred by presmooth_sigma.
@@ -89,7 +91,10 @@ cv::Mat warpCoeffs(cl::Context& ctx, const cv::Mat& d0, const cv::Mat& d1, const
                    const FlowOptions& options);  // -> CV_32FC(6)
 cv::Mat sor(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);  // red+black sweeps
 cv::Mat jacobi(cl::Context& ctx, const cv::Mat& flow, const cv::Mat& coef, int sweeps, float omega);
-cv::Mat resizeFlow(cl::Context& ctx, const cv::Mat& flow, cv::Size size);
+// *_interleaved: the device buffer on that side holds (u, v) pairs instead of planes (flow() uploads
+// the initial field that way).
+cv::Mat resizeFlow(cl::Context& ctx, const cv::Mat& flow, cv::Size size, bool src_interleaved = false,
+                   bool dst_interleaved = false);
 }  // namespace detail
 
 }  // namespace retex::video

@@ -207,14 +207,15 @@ cv::Mat flow(const cv::Mat& I0, const cv::Mat& I1, const video::FlowOptions& opt
     if (f.size() != p0[level].size()) f = flowResize(f, p0[level].size());
     const cv::Mat d0 = flowDerivs(p0[level], options.edge_k), d1 = flowDerivs(p1[level], options.edge_k);
     const int warps = level == 0 ? options.warps : options.warps * options.coarse_factor;
+    const int sweeps = level == 0 ? options.fine_sor_iterations : options.sor_iterations;
     for (int k = 0; k < warps; ++k) {
       const cv::Mat fw = f.clone();
       const cv::Mat terms = flowWarpTerms(d0, d1, fw);
       for (int j = 0; j < options.fixed_point; ++j)
       {
         const cv::Mat coef = flowCoeffs(terms, d0, f, fw, options);
-        f = options.solver == 0 ? flowSor(f, coef, options.sor_iterations, options.omega)
-                                : flowJacobi(f, coef, options.sor_iterations, options.jacobi_omega);
+        f = options.solver == 0 ? flowSor(f, coef, sweeps, options.omega)
+                                : flowJacobi(f, coef, sweeps, options.jacobi_omega);
       }
     }
   }

@@ -107,10 +107,18 @@ TEST_CASE("flow resize kernel matches its twin and scales the vectors", "[kernel
                        cv::Size(7, 5)}) {
       CAPTURE(sizeLabel(s, 2), sizeLabel(d, 2), ctx.info().name);
       cv::Mat f = randomFlow(s, 41, 5.0f);
-      cv::Mat k = video::detail::resizeFlow(ctx, f, d), t = ref::flowResize(f, d);
-      REQUIRE(k.size() == d);
-      CHECK(maxAbsDiff(k, t) <= 5e-4);  // pixels, vectors up to 10 px: float rounding of the bilinear blend
+      const cv::Mat t = ref::flowResize(f, d);
+      for (int layout = 0; layout < 4; ++layout) {  // source / destination buffer planar or interleaved
+        CAPTURE(layout);
+        cv::Mat k = video::detail::resizeFlow(ctx, f, d, layout & 1, layout & 2);
+        REQUIRE(k.size() == d);
+        CHECK(maxAbsDiff(k, t) <= 5e-4);  // pixels, vectors up to 10 px: float rounding of the bilinear blend
+      }
     }
+    // A same-size call is an exact layout conversion (flow() downloads its result through it).
+    cv::Mat f = randomFlow(s, 43, 5.0f);
+    CHECK(maxAbsDiff(video::detail::resizeFlow(ctx, f, s, false, true), f) == 0.0);
+    CHECK(maxAbsDiff(video::detail::resizeFlow(ctx, f, s, true, false), f) == 0.0);
   }
   cv::Mat c(10, 20, CV_32FC2, cv::Scalar(1.5, -2.0));
   cv::Mat up = ref::flowResize(c, {40, 20});
