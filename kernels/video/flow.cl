@@ -33,7 +33,12 @@ __kernel void flow_derivs(__global const float* restrict I, int w, int h, float 
   __global const float* r0 = I + (size_t)y * w;
   __global const float* rp1 = I + (size_t)clampi(y + 1, h) * w;
   __global const float* rp2 = I + (size_t)clampi(y + 2, h) * w;
+  // Interior columns [2, w - 3] need no clamping: their loop reads contiguous floats (PoCL's
+  // loop vectorizer turns it into vector loads); the border columns take the clamped loop.
+  const int ia = max(xs, 2), ib = min(xe, w - 2);
   for (int x = xs; x < xe; ++x) {
+    if (x == ia && ia < ib) x = ib;  // interior done below
+    if (x >= xe) break;
     const size_t p = (size_t)y * w + x;
     const int xm2 = max(x - 2, 0), xm1 = max(x - 1, 0), xp1 = min(x + 1, w - 1), xp2 = min(x + 2, w - 1);
     const float c = r0[x];
@@ -46,6 +51,29 @@ __kernel void flow_derivs(__global const float* restrict I, int w, int h, float 
     PL(out, 4) = 0.25f * (rp1[xp1] - rp1[xm1] - rm1[xp1] + rm1[xm1]);
     PL(out, 5) = rp1[x] - 2.0f * c + rm1[x];
     PL(out, 6) = edge_k > 0.0f ? exp(-edge_k * sqrt(sqrt(ix * ix + iy * iy))) : 1.0f;
+  }
+  __global float* restrict o0 = out + (size_t)y * w;
+  __global float* restrict o1 = o0 + n;
+  __global float* restrict o2 = o1 + n;
+  __global float* restrict o3 = o2 + n;
+  __global float* restrict o4 = o3 + n;
+  __global float* restrict o5 = o4 + n;
+  __global float* restrict o6 = o5 + n;
+  for (int x = ia; x < ib; ++x) {
+    const float c = r0[x];
+    const float ix = (r0[x - 2] - 8.0f * r0[x - 1] + 8.0f * r0[x + 1] - r0[x + 2]) * (1.0f / 12.0f);
+    const float iy = (rm2[x] - 8.0f * rm1[x] + 8.0f * rp1[x] - rp2[x]) * (1.0f / 12.0f);
+    o0[x] = c;
+    o1[x] = ix;
+    o2[x] = iy;
+    o3[x] = r0[x + 1] - 2.0f * c + r0[x - 1];
+    o4[x] = 0.25f * (rp1[x + 1] - rp1[x - 1] - rm1[x + 1] + rm1[x - 1]);
+    o5[x] = rp1[x] - 2.0f * c + rm1[x];
+  }
+  if (edge_k > 0.0f) {
+    for (int x = ia; x < ib; ++x) o6[x] = exp(-edge_k * sqrt(sqrt(o1[x] * o1[x] + o2[x] * o2[x])));
+  } else {
+    for (int x = ia; x < ib; ++x) o6[x] = 1.0f;
   }
 }
 
