@@ -344,8 +344,7 @@ cv::Mat flow(cl::Context& ctx, const cv::Mat& I0, const cv::Mat& I1, const FlowO
     raw1 = dis1 = flowGrey(I1, 0.0f);
   }
   tick("grey");
-  // Both frames at once (OpenCV's filters run one thread each at these sizes; a nested
-  // parallel_for_ inside runs serially).
+  // Both frames at once, one task each (a nested parallel_for_ inside a filter runs serially).
   cv::Mat g0, g1;
   cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& r) {
     for (int i = r.start; i < r.end; ++i) (i == 0 ? g0 : g1) = video::flowPrepare(i == 0 ? raw0 : raw1, options);
