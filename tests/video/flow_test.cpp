@@ -153,6 +153,22 @@ TEST_CASE("flow: whole refinement on the device matches the CPU twin", "[kernel]
     REQUIRE(k.size() == s);
     CHECK(maxAbsDiff(k, t) <= 2e-3);  // pixels: float differences through the whole schedule
   }
+  // 8-bit BGR frames with the DIS start (video::flow hands DIS the 8-bit grey directly, the
+  // twin rounds its float grey), both level schedules (fine_sor_iterations != sor_iterations).
+  video::FlowOptions d;
+  for (cv::Size s : {cv::Size(33, 65), cv::Size(70, 41)}) {
+    CAPTURE(sizeLabel(s, 3), ctx.info().name);
+    cv::Mat a = greyImage(s, 67), b, a8, b8;
+    cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, 1.3, 0, 1, 0.6);
+    cv::warpAffine(a, b, shift, s, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    a.convertTo(a8, CV_8U);
+    b.convertTo(b8, CV_8U);
+    cv::cvtColor(a8, a8, cv::COLOR_GRAY2BGR);
+    cv::cvtColor(b8, b8, cv::COLOR_GRAY2BGR);
+    cv::Mat k = video::flow(ctx, a8, b8, d), t = ref::flow(a8, b8, d);
+    REQUIRE(k.size() == s);
+    CHECK(maxAbsDiff(k, t) <= 2e-3);
+  }
 }
 
 TEST_CASE("flow options: check() names the bad field, bad frames are rejected", "[video]") {
@@ -174,6 +190,7 @@ TEST_CASE("flow options: check() names the bad field, bad frames are rejected", 
   bad([](auto& o) { o.epsilon = 0.0f; }, "epsilon");
   bad([](auto& o) { o.levels = -1; }, "levels");
   bad([](auto& o) { o.fixed_point = 0; }, "fixed_point");
+  bad([](auto& o) { o.fine_sor_iterations = -1; }, "fine_sor_iterations");
   bad([](auto& o) { o.alpha = -1.0f; }, "alpha");
   video::ConsistencyOptions c;
   c.absolute = 0.0f;
