@@ -33,7 +33,12 @@ __kernel void flow_derivs(__global const float* restrict I, int w, int h, float 
   __global const float* r0 = I + (size_t)y * w;
   __global const float* rp1 = I + (size_t)clampi(y + 1, h) * w;
   __global const float* rp2 = I + (size_t)clampi(y + 2, h) * w;
+  // Interior columns [2, w - 3] need no clamping: their loop reads contiguous floats (PoCL's
+  // loop vectorizer turns it into vector loads); the border columns take the clamped loop.
+  const int ia = max(xs, 2), ib = min(xe, w - 2);
   for (int x = xs; x < xe; ++x) {
+    if (x == ia && ia < ib) x = ib;  // interior done below
+    if (x >= xe) break;
     const size_t p = (size_t)y * w + x;
     const int xm2 = max(x - 2, 0), xm1 = max(x - 1, 0), xp1 = min(x + 1, w - 1), xp2 = min(x + 2, w - 1);
     const float c = r0[x];
@@ -46,6 +51,29 @@ __kernel void flow_derivs(__global const float* restrict I, int w, int h, float 
     PL(out, 4) = 0.25f * (rp1[xp1] - rp1[xm1] - rm1[xp1] + rm1[xm1]);
     PL(out, 5) = rp1[x] - 2.0f * c + rm1[x];
     PL(out, 6) = edge_k > 0.0f ? exp(-edge_k * sqrt(sqrt(ix * ix + iy * iy))) : 1.0f;
+  }
+  __global float* restrict o0 = out + (size_t)y * w;
+  __global float* restrict o1 = o0 + n;
+  __global float* restrict o2 = o1 + n;
+  __global float* restrict o3 = o2 + n;
+  __global float* restrict o4 = o3 + n;
+  __global float* restrict o5 = o4 + n;
+  __global float* restrict o6 = o5 + n;
+  for (int x = ia; x < ib; ++x) {
+    const float c = r0[x];
+    const float ix = (r0[x - 2] - 8.0f * r0[x - 1] + 8.0f * r0[x + 1] - r0[x + 2]) * (1.0f / 12.0f);
+    const float iy = (rm2[x] - 8.0f * rm1[x] + 8.0f * rp1[x] - rp2[x]) * (1.0f / 12.0f);
+    o0[x] = c;
+    o1[x] = ix;
+    o2[x] = iy;
+    o3[x] = r0[x + 1] - 2.0f * c + r0[x - 1];
+    o4[x] = 0.25f * (rp1[x + 1] - rp1[x - 1] - rm1[x + 1] + rm1[x - 1]);
+    o5[x] = rp1[x] - 2.0f * c + rm1[x];
+  }
+  if (edge_k > 0.0f) {
+    for (int x = ia; x < ib; ++x) o6[x] = exp(-edge_k * sqrt(sqrt(o1[x] * o1[x] + o2[x] * o2[x])));
+  } else {
+    for (int x = ia; x < ib; ++x) o6[x] = 1.0f;
   }
 }
 
@@ -215,29 +243,37 @@ __kernel void flow_sor(__global float* restrict flow, __global const float* rest
   }
 }
 
-// Bilinear resize of a (planar) flow field to dw x dh (pixel centres aligned), vectors
-// scaled by the size ratio. Row segments of FLOW_SEGMENT destination pixels per work-item.
-__kernel void flow_resize(__global const float* restrict src, int sw, int sh, __global float* restrict dst, int dw, int dh) {
+// Bilinear resize of a flow field to dw x dh (pixel centres aligned), vectors scaled by
+// the size ratio. src_interleaved / dst_interleaved: that buffer holds (u, v) pairs per
+// pixel (a host CV_32FC2 Mat's layout) instead of planes, so that the host uploads and
+// downloads fields without splitting or merging them (a same-size call is an exact
+// layout conversion: weights 1 and 0, scale 1). Row segments of FLOW_SEGMENT destination
+// pixels per work-item.
+__kernel void flow_resize(__global const float* restrict src, int sw, int sh, int src_interleaved,
+                          __global float* restrict dst, int dw, int dh, int dst_interleaved) {
   const int seg = get_global_id(0), y = get_global_id(1);
   const int xs = seg * FLOW_SEGMENT;
   if (xs >= dw || y >= dh) return;
   const int xe = min(xs + FLOW_SEGMENT, dw);
   const size_t sn = (size_t)sw * sh, dn = (size_t)dw * dh;
+  // Element (channel c, pixel i): interleaved 2 i + c, planar c n + i.
+  const size_t sstep = src_interleaved ? 2 : 1, soff = src_interleaved ? 1 : sn;
+  const size_t dstep = dst_interleaved ? 2 : 1, doff = dst_interleaved ? 1 : dn;
   const float rx = (float)sw / (float)dw, ry = (float)sh / (float)dh;
   for (int x = xs; x < xe; ++x) {
-  const float fx = clamp((x + 0.5f) * rx - 0.5f, 0.0f, (float)(sw - 1));
-  const float fy = clamp((y + 0.5f) * ry - 0.5f, 0.0f, (float)(sh - 1));
-  const int x0 = (int)fx, y0 = (int)fy;
-  const int x1 = min(x0 + 1, sw - 1), y1 = min(y0 + 1, sh - 1);
-  const float ax = fx - x0, ay = fy - y0;
-  const size_t a = (size_t)y0 * sw + x0, b = (size_t)y0 * sw + x1;
-  const size_t c = (size_t)y1 * sw + x0, d = (size_t)y1 * sw + x1;
-  const float u = (1.0f - ay) * ((1.0f - ax) * src[a] + ax * src[b]) + ay * ((1.0f - ax) * src[c] + ax * src[d]);
-  const float v = (1.0f - ay) * ((1.0f - ax) * src[sn + a] + ax * src[sn + b]) +
-                  ay * ((1.0f - ax) * src[sn + c] + ax * src[sn + d]);
-  const size_t o = (size_t)y * dw + x;
-  dst[o] = u / rx;
-  dst[dn + o] = v / ry;
+    const float fx = clamp((x + 0.5f) * rx - 0.5f, 0.0f, (float)(sw - 1));
+    const float fy = clamp((y + 0.5f) * ry - 0.5f, 0.0f, (float)(sh - 1));
+    const int x0 = (int)fx, y0 = (int)fy;
+    const int x1 = min(x0 + 1, sw - 1), y1 = min(y0 + 1, sh - 1);
+    const float ax = fx - x0, ay = fy - y0;
+    const size_t a = ((size_t)y0 * sw + x0) * sstep, b = ((size_t)y0 * sw + x1) * sstep;
+    const size_t c = ((size_t)y1 * sw + x0) * sstep, d = ((size_t)y1 * sw + x1) * sstep;
+    const float u = (1.0f - ay) * ((1.0f - ax) * src[a] + ax * src[b]) + ay * ((1.0f - ax) * src[c] + ax * src[d]);
+    const float v = (1.0f - ay) * ((1.0f - ax) * src[soff + a] + ax * src[soff + b]) +
+                    ay * ((1.0f - ax) * src[soff + c] + ax * src[soff + d]);
+    const size_t o = ((size_t)y * dw + x) * dstep;
+    dst[o] = u / rx;
+    dst[doff + o] = v / ry;
   }
 }
 

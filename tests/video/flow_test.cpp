@@ -107,10 +107,18 @@ TEST_CASE("flow resize kernel matches its twin and scales the vectors", "[kernel
                        cv::Size(7, 5)}) {
       CAPTURE(sizeLabel(s, 2), sizeLabel(d, 2), ctx.info().name);
       cv::Mat f = randomFlow(s, 41, 5.0f);
-      cv::Mat k = video::detail::resizeFlow(ctx, f, d), t = ref::flowResize(f, d);
-      REQUIRE(k.size() == d);
-      CHECK(maxAbsDiff(k, t) <= 5e-4);  // pixels, vectors up to 10 px: float rounding of the bilinear blend
+      const cv::Mat t = ref::flowResize(f, d);
+      for (int layout = 0; layout < 4; ++layout) {  // source / destination buffer planar or interleaved
+        CAPTURE(layout);
+        cv::Mat k = video::detail::resizeFlow(ctx, f, d, layout & 1, layout & 2);
+        REQUIRE(k.size() == d);
+        CHECK(maxAbsDiff(k, t) <= 5e-4);  // pixels, vectors up to 10 px: float rounding of the bilinear blend
+      }
     }
+    // A same-size call is an exact layout conversion (flow() downloads its result through it).
+    cv::Mat f = randomFlow(s, 43, 5.0f);
+    CHECK(maxAbsDiff(video::detail::resizeFlow(ctx, f, s, false, true), f) == 0.0);
+    CHECK(maxAbsDiff(video::detail::resizeFlow(ctx, f, s, true, false), f) == 0.0);
   }
   cv::Mat c(10, 20, CV_32FC2, cv::Scalar(1.5, -2.0));
   cv::Mat up = ref::flowResize(c, {40, 20});
@@ -145,6 +153,22 @@ TEST_CASE("flow: whole refinement on the device matches the CPU twin", "[kernel]
     REQUIRE(k.size() == s);
     CHECK(maxAbsDiff(k, t) <= 2e-3);  // pixels: float differences through the whole schedule
   }
+  // 8-bit BGR frames with the DIS start (video::flow hands DIS the 8-bit grey directly, the
+  // twin rounds its float grey), both level schedules (fine_sor_iterations != sor_iterations).
+  video::FlowOptions d;
+  for (cv::Size s : {cv::Size(33, 65), cv::Size(70, 41)}) {
+    CAPTURE(sizeLabel(s, 3), ctx.info().name);
+    cv::Mat a = greyImage(s, 67), b, a8, b8;
+    cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, 1.3, 0, 1, 0.6);
+    cv::warpAffine(a, b, shift, s, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    a.convertTo(a8, CV_8U);
+    b.convertTo(b8, CV_8U);
+    cv::cvtColor(a8, a8, cv::COLOR_GRAY2BGR);
+    cv::cvtColor(b8, b8, cv::COLOR_GRAY2BGR);
+    cv::Mat k = video::flow(ctx, a8, b8, d), t = ref::flow(a8, b8, d);
+    REQUIRE(k.size() == s);
+    CHECK(maxAbsDiff(k, t) <= 2e-3);
+  }
 }
 
 TEST_CASE("flow options: check() names the bad field, bad frames are rejected", "[video]") {
@@ -166,6 +190,7 @@ TEST_CASE("flow options: check() names the bad field, bad frames are rejected", 
   bad([](auto& o) { o.epsilon = 0.0f; }, "epsilon");
   bad([](auto& o) { o.levels = -1; }, "levels");
   bad([](auto& o) { o.fixed_point = 0; }, "fixed_point");
+  bad([](auto& o) { o.fine_sor_iterations = -1; }, "fine_sor_iterations");
   bad([](auto& o) { o.alpha = -1.0f; }, "alpha");
   video::ConsistencyOptions c;
   c.absolute = 0.0f;
