@@ -207,7 +207,30 @@ std::vector<Case> patchmatchBarnesCases() {
                        if (reach_it < 0 && dist <= barnes_exact) reach_it = it, reach_ms = ms;
                        if (it == 5) retex5_ms = ms;
                      }
+                     // Cheaper first iterations: one wide-search pass per iteration (the default has 2).
+                     nlohmann::json rx1 = nlohmann::json::array();
+                     double reach1_ms = -1;
+                     for (int it = 1; it <= 2; ++it) {
+                       PatchMatchOptions o;
+                       o.iterations = it;
+                       o.wide_search_passes = 1;
+                       Rng warm(1);
+                       (void)patchmatch(ds, dt, o, warm);
+                       ctx.finish();
+                       Nnf last;
+                       const double ms = medianMs(std::max(1, std::min(cfg.reps, 3)), [&] {
+                         Rng rng(1);
+                         last = patchmatch(ds, dt, o, rng);
+                         ctx.finish();
+                       });
+                       const double dist = meanDistance(ft, fs, fieldOf(last.download()));
+                       rx1.push_back({{"iterations", it}, {"ms", ms}, {"mean_distance", dist}});
+                       if (reach1_ms < 0 && dist <= barnes_exact) reach1_ms = ms;
+                     }
                      auto j = record("patchmatch_barnes", n, n, 3, ctx, retex5_ms, barnes.ms.back(), 0, 0);
+                     j["retex_one_wide_pass_curve"] = rx1;
+                     j["retex_one_wide_pass_ms_to_reach_baseline_5"] = reach1_ms;
+                     j["retex_one_wide_pass_over_baseline_time_to_quality"] = reach1_ms > 0 ? reach1_ms / barnes.ms.back() : -1.0;
                      nlohmann::json bx = nlohmann::json::array();
                      for (size_t i = 0; i < barnes.ms.size(); ++i)
                        bx.push_back({{"iterations", i + 1}, {"ms", barnes.ms[i]}, {"mean_distance", barnes.mean_distance[i]}});
