@@ -184,49 +184,42 @@ std::vector<Case> patchmatchBarnesCases() {
                                [](const BarnesResult& a, const BarnesResult& b) { return a.ms.back() < b.ms.back(); });
                      const BarnesResult& barnes = runs[runs.size() / 2];
                      const double barnes_exact = meanDistance(ft, fs, barnes.field);
-                     // retex: whole patchmatch() calls of 1..5 iterations (wall, device finished).
+                     // retex: whole patchmatch() calls of 1..max_it iterations (wall, device finished),
+                     // scored like the baseline; `reach_ms` = the first call at or below its 5-iteration distance.
                      const auto ds = cl::DeviceImage::upload(ctx, source), dt = cl::DeviceImage::upload(ctx, target);
-                     nlohmann::json rx = nlohmann::json::array();
-                     double reach_ms = -1;
+                     auto retexCurve = [&](int max_it, int wide_search_passes, double& reach_ms, double& last_ms,
+                                           int* reach_it) {
+                       nlohmann::json curve = nlohmann::json::array();
+                       reach_ms = -1;
+                       for (int it = 1; it <= max_it; ++it) {
+                         PatchMatchOptions o;
+                         o.iterations = it;
+                         o.wide_search_passes = wide_search_passes;
+                         Rng warm(1);
+                         (void)patchmatch(ds, dt, o, warm);
+                         ctx.finish();
+                         Nnf last;
+                         const double ms = medianMs(std::max(1, std::min(cfg.reps, 3)), [&] {
+                           Rng rng(1);
+                           last = patchmatch(ds, dt, o, rng);
+                           ctx.finish();
+                         });
+                         const double dist = meanDistance(ft, fs, fieldOf(last.download()));
+                         curve.push_back({{"iterations", it}, {"ms", ms}, {"mean_distance", dist}});
+                         if (reach_ms < 0 && dist <= barnes_exact) {
+                           reach_ms = ms;
+                           if (reach_it) *reach_it = it;
+                         }
+                         last_ms = ms;
+                       }
+                       return curve;
+                     };
+                     double reach_ms = -1, retex5_ms = 0, reach1_ms = -1, unused_ms = 0;
                      int reach_it = -1;
-                     double retex5_ms = 0;
-                     for (int it = 1; it <= 5; ++it) {
-                       PatchMatchOptions o;
-                       o.iterations = it;
-                       Rng warm(1);
-                       (void)patchmatch(ds, dt, o, warm);
-                       ctx.finish();
-                       Nnf last;
-                       const double ms = medianMs(std::max(1, std::min(cfg.reps, 3)), [&] {
-                         Rng rng(1);
-                         last = patchmatch(ds, dt, o, rng);
-                         ctx.finish();
-                       });
-                       const double dist = meanDistance(ft, fs, fieldOf(last.download()));
-                       rx.push_back({{"iterations", it}, {"ms", ms}, {"mean_distance", dist}});
-                       if (reach_it < 0 && dist <= barnes_exact) reach_it = it, reach_ms = ms;
-                       if (it == 5) retex5_ms = ms;
-                     }
+                     const nlohmann::json rx = retexCurve(5, PatchMatchOptions{}.wide_search_passes, reach_ms, retex5_ms,
+                                                          &reach_it);
                      // Cheaper first iterations: one wide-search pass per iteration (the default has 2).
-                     nlohmann::json rx1 = nlohmann::json::array();
-                     double reach1_ms = -1;
-                     for (int it = 1; it <= 2; ++it) {
-                       PatchMatchOptions o;
-                       o.iterations = it;
-                       o.wide_search_passes = 1;
-                       Rng warm(1);
-                       (void)patchmatch(ds, dt, o, warm);
-                       ctx.finish();
-                       Nnf last;
-                       const double ms = medianMs(std::max(1, std::min(cfg.reps, 3)), [&] {
-                         Rng rng(1);
-                         last = patchmatch(ds, dt, o, rng);
-                         ctx.finish();
-                       });
-                       const double dist = meanDistance(ft, fs, fieldOf(last.download()));
-                       rx1.push_back({{"iterations", it}, {"ms", ms}, {"mean_distance", dist}});
-                       if (reach1_ms < 0 && dist <= barnes_exact) reach1_ms = ms;
-                     }
+                     const nlohmann::json rx1 = retexCurve(2, 1, reach1_ms, unused_ms, nullptr);
                      auto j = record("patchmatch_barnes", n, n, 3, ctx, retex5_ms, barnes.ms.back(), 0, 0);
                      j["retex_one_wide_pass_curve"] = rx1;
                      j["retex_one_wide_pass_ms_to_reach_baseline_5"] = reach1_ms;

@@ -7,9 +7,11 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "cl/context.h"
+#include "core/error.h"
 #include "core/fs.h"
 #include "geom/camera.h"
 
@@ -46,6 +48,17 @@ geom::Camera loadCamera(const std::string& spec, const std::string& image);
 std::vector<NamedPath> cameraInputs(const std::string& spec, const std::string& flag = "--camera");
 // Adds --camera-image NAME (the image of a COLMAP --camera) to `cmd`.
 void addCameraImageOption(CLI::App* cmd, std::string& image);
+// Runs a file read; its InvalidInput is re-raised with `flag` as subject and the file in the
+// message (one that already names a flag passes through): readFor("--mask", [&] { ... }).
+template <typename Fn>
+auto readFor(const std::string& flag, Fn&& fn) {
+  try {
+    return fn();
+  } catch (const InvalidInput& e) {
+    if (e.subject().rfind("--", 0) == 0) throw;  // already names a flag
+    throw InvalidInput(e.subject().empty() ? e.message() : fmt::format("{}: {}", e.subject(), e.message()), flag);
+  }
+}
 // JSON description of a device (for `devices` and summaries).
 nlohmann::json deviceJson(const cl::DeviceInfo& d);
 

@@ -170,17 +170,6 @@ cv::Vec3d parseLight(const std::string& text) {
   return l;
 }
 
-// Runs a file read; its InvalidInput is re-raised with the flag as subject and the file in the message.
-template <typename Fn>
-auto readFor(const std::string& flag, Fn&& fn) {
-  try {
-    return fn();
-  } catch (const InvalidInput& e) {
-    if (e.subject().rfind("--", 0) == 0) throw;  // already names a flag
-    throw InvalidInput(e.subject().empty() ? e.message() : fmt::format("{}: {}", e.subject(), e.message()), flag);
-  }
-}
-
 cv::Mat maskFromField(const cv::Mat& field) {
   cv::Mat m(field.size(), CV_8UC1, cv::Scalar(0));
   for (int y = 0; y < field.rows; ++y)

@@ -2,7 +2,6 @@
 // from a key frame (video::trackPoints: flow initialisation, pyramidal and reference-patch
 // Lucas-Kanade, forward-backward confidence; docs/video.md "Point tracking").
 #include <algorithm>
-#include <cctype>
 #include <filesystem>
 #include <iostream>
 #include <string>
@@ -18,6 +17,7 @@
 #include "core/memory.h"
 #include "core/progress.h"
 #include "core/summary.h"
+#include "io/io_util.h"
 #include "io/points_json.h"
 #include "io/video.h"
 #include "video/track.h"
@@ -41,9 +41,8 @@ struct TrackCliOptions {
 
 void TrackCliOptions::check() const {
   RETEX_CHECK_INPUT(!output.empty(), "-o", "an output file is required");
-  std::string ext = fs::path(output).extension().string();
-  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-  RETEX_CHECK_INPUT(ext == ".json", "-o", "the tracks are written as .json, got '{}'", output);
+  RETEX_CHECK_INPUT(io::detail::lowerExtension(output) == ".json", "-o", "the tracks are written as .json, got '{}'",
+                    output);
   RETEX_CHECK_INPUT(method == "retex" || method == "dis", "--method", "method must be retex or dis, got '{}'", method);
   RETEX_CHECK_INPUT(from_frame >= 0, "--from-frame", "the key frame must be >= 0, got {}", from_frame);
   RETEX_CHECK_INPUT(min_confidence >= 0 && min_confidence < 1, "--min-confidence",
@@ -79,26 +78,12 @@ void runTrack(const CommonFlags& flags, const TrackCliOptions& o) {
   Summary summary("track");
   Stopwatch total, sw;
   // Inputs first: the frames' source, the points, their range.
-  auto source = [&] {
-    try {
-      return io::openFrameSource(o.video);
-    } catch (const InvalidInput& e) {
-      if (e.subject().rfind("--", 0) == 0) throw;
-      throw InvalidInput(e.subject().empty() ? e.message() : fmt::format("{}: {}", e.subject(), e.message()), "--video");
-    }
-  }();
+  auto source = readFor("--video", [&] { return io::openFrameSource(o.video); });
   const io::VideoInfo info = source->info();
   RETEX_CHECK_INPUT(info.frame_count > 0, "--video", "{} has no frames", o.video);
   RETEX_CHECK_INPUT(o.from_frame < info.frame_count, "--from-frame", "frame {} is out of range: {} has {} frames (0..{})",
                     o.from_frame, o.video, info.frame_count, info.frame_count - 1);
-  const io::PointSet set = [&] {
-    try {
-      return io::readPoints(o.points);
-    } catch (const InvalidInput& e) {
-      if (e.subject().rfind("--", 0) == 0) throw;
-      throw InvalidInput(e.subject().empty() ? e.message() : fmt::format("{}: {}", e.subject(), e.message()), "--points");
-    }
-  }();
+  const io::PointSet set = readFor("--points", [&] { return io::readPoints(o.points); });
   RETEX_CHECK_INPUT(!set.points.empty(), "--points", "{} holds no points", o.points);
   for (size_t i = 0; i < set.points.size(); ++i) {
     const cv::Point2f p = set.points[i];
@@ -128,8 +113,6 @@ void runTrack(const CommonFlags& flags, const TrackCliOptions& o) {
     }
     decoding.finish();
   }
-  RETEX_CHECK_INPUT(int(grey.size()) > o.from_frame, "--from-frame", "frame {} is out of range: {} decoded {} frames",
-                    o.from_frame, o.video, grey.size());
   summary.addTiming("decode", sw.ms());
 
   auto ctx = openContext(flags);

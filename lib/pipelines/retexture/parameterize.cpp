@@ -155,27 +155,47 @@ std::vector<double> flipWeights(const RoiMesh& mesh, const Eigen::VectorXd& x, d
   return w;
 }
 
+namespace {
+
+// The least-squares similarity to ≈ a (from - cf) + ct of two point sets, in complex form
+// (a = scale · e^{i angle}; a = 1 when the sets give no direction).
+struct Similarity2 {
+  std::complex<double> a{1, 0}, cf{0, 0}, ct{0, 0};
+  std::complex<double> cross{0, 0};  // sum of conj(f) t over the centred sets: (dot, cross) products
+  cv::Point2d apply(const cv::Point2d& p) const {
+    const std::complex<double> q = a * (std::complex<double>(p.x, p.y) - cf) + ct;
+    return {q.real(), q.imag()};
+  }
+};
+
+Similarity2 fitSimilarity2(const std::vector<cv::Point2d>& from, const std::vector<cv::Point2d>& to) {
+  RETEX_CHECK(from.size() == to.size() && !from.empty(), "fitSimilarity2: point sets differ in size");
+  Similarity2 s;
+  for (size_t i = 0; i < from.size(); ++i) {
+    s.cf += std::complex<double>(from[i].x, from[i].y);
+    s.ct += std::complex<double>(to[i].x, to[i].y);
+  }
+  s.cf /= double(from.size());
+  s.ct /= double(to.size());
+  double den = 0;
+  for (size_t i = 0; i < from.size(); ++i) {
+    const std::complex<double> f = std::complex<double>(from[i].x, from[i].y) - s.cf;
+    s.cross += std::conj(f) * (std::complex<double>(to[i].x, to[i].y) - s.ct);
+    den += std::norm(f);
+  }
+  if (den > 1e-12 && std::abs(s.cross) > 1e-12) s.a = s.cross / den;
+  return s;
+}
+
+}  // namespace
+
 std::vector<cv::Point2d> alignRigid(const std::vector<cv::Point2d>& from, const std::vector<cv::Point2d>& to) {
   RETEX_CHECK(from.size() == to.size() && !from.empty(), "alignRigid: point sets differ in size");
-  cv::Point2d cf(0, 0), ct(0, 0);
-  for (size_t i = 0; i < from.size(); ++i) {
-    cf += from[i];
-    ct += to[i];
-  }
-  cf /= double(from.size());
-  ct /= double(to.size());
-  double sxx = 0, sxy = 0;  // sum of dot and cross products of the centred sets
-  for (size_t i = 0; i < from.size(); ++i) {
-    const cv::Point2d a = from[i] - cf, b = to[i] - ct;
-    sxx += a.x * b.x + a.y * b.y;
-    sxy += a.x * b.y - a.y * b.x;
-  }
-  const double angle = std::atan2(sxy, sxx), c = std::cos(angle), s = std::sin(angle);
+  Similarity2 s = fitSimilarity2(from, to);
+  // The rotation alone: angle = atan2(cross, dot) (0 when both vanish).
+  s.a = s.cross == std::complex<double>(0, 0) ? std::complex<double>(1, 0) : s.cross / std::abs(s.cross);
   std::vector<cv::Point2d> out(from.size());
-  for (size_t i = 0; i < from.size(); ++i) {
-    const cv::Point2d a = from[i] - cf;
-    out[i] = cv::Point2d(c * a.x - s * a.y, s * a.x + c * a.y) + ct;
-  }
+  for (size_t i = 0; i < from.size(); ++i) out[i] = s.apply(from[i]);
   return out;
 }
 
@@ -388,24 +408,17 @@ std::vector<cv::Point2d> parameterize(const RoiMesh& mesh, const std::vector<dou
     ParameterizeOptions free_options = options;
     free_options.pinned.clear();
     const std::vector<cv::Point2d> free_uv = parameterize(mesh, lengths, free_options, nullptr, virtual_edges);
-    std::vector<std::complex<double>> z, w;
+    std::vector<cv::Point2d> at_pins, pins;
     for (const auto& p : options.pinned) {
-      z.emplace_back(free_uv[size_t(p.vertex)].x, free_uv[size_t(p.vertex)].y);
-      w.emplace_back(p.uv.x, p.uv.y);
+      at_pins.push_back(free_uv[size_t(p.vertex)]);
+      pins.push_back(p.uv);
     }
-    std::complex<double> mz(0), mw(0);
-    for (size_t i = 0; i < z.size(); ++i) mz += z[i], mw += w[i];
-    mz /= double(z.size());
-    mw /= double(z.size());
-    std::complex<double> num(0), a(1, 0);
-    double den = 0;
-    for (size_t i = 0; i < z.size(); ++i) {
-      num += std::conj(z[i] - mz) * (w[i] - mw);
-      den += std::norm(z[i] - mz);
-    }
-    if (den > 1e-12 && std::abs(num) > 1e-12) a = num / den;
+    const Similarity2 sim = fitSimilarity2(at_pins, pins);
     std::vector<std::complex<double>> q(static_cast<size_t>(n));
-    for (int i = 0; i < n; ++i) q[size_t(i)] = a * (std::complex<double>(free_uv[size_t(i)].x, free_uv[size_t(i)].y) - mz) + mw;
+    for (int i = 0; i < n; ++i) {
+      const cv::Point2d m = sim.apply(free_uv[size_t(i)]);
+      q[size_t(i)] = {m.x, m.y};
+    }
     // Harmonic extension of the pins' displacements over the free vertices.
     std::vector<std::complex<double>> disp(static_cast<size_t>(n), 0.0);
     for (const auto& p : options.pinned) disp[size_t(p.vertex)] = std::complex<double>(p.uv.x, p.uv.y) - q[size_t(p.vertex)];
