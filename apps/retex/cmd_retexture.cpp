@@ -431,6 +431,7 @@ void addRetextureCommand(CLI::App& app) {
                   "image's larger side");
   cmd->add_option("-o,--output", o->output, "Output image (.png .jpg .tif)")->required();
   cmd->callback([cmd, flags, o] { runRetextureImage(*cmd, *flags, *o); });
+  addRetextureVideoCommand(*group);
 }
 
 }  // namespace retex::app

@@ -13,6 +13,8 @@ void addInpaintCommand(CLI::App& app);
 void addUvCommand(CLI::App& app);
 void addSynthCommand(CLI::App& app);
 void addRetextureCommand(CLI::App& app);
+// `retex retexture video`, added to the retexture group by addRetextureCommand.
+void addRetextureVideoCommand(CLI::App& group);
 void addTransferCommand(CLI::App& app);
 void addPropagateCommand(CLI::App& app);
 void addFlowCommand(CLI::App& app);

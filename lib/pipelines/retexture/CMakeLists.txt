@@ -10,9 +10,12 @@ add_library(retex_retexture
   poisson.cpp
   lighting.cpp
   uv_field.cpp
-  retexture.cpp)
+  retexture.cpp
+  video.cpp)
 target_include_directories(retex_retexture PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(retex_retexture PUBLIC retex_imgproc retex_io Eigen3::Eigen PRIVATE CGAL::CGAL)
+# The video driver (video.cpp, Guo et al. §4) tracks the mesh with lib/video.
+target_link_libraries(retex_retexture PUBLIC retex_video PRIVATE opencv_features2d opencv_calib3d)
 option(RETEX_RETEXTURE_MULTIGRID "Poisson refinement on lib/solve's OpenCL multigrid (else Eigen direct)" ON)
 if(RETEX_RETEXTURE_MULTIGRID AND TARGET retex_solve)
   target_link_libraries(retex_retexture PUBLIC retex_solve)

@@ -115,6 +115,12 @@ UvFieldResult planeUvField(const cv::Mat& image, const cv::Mat& roi, const cv::M
   return r;
 }
 
+// computeUvField after the mesh stage (normals, parameterization, Poisson or interpolation).
+template <typename StageDone>
+UvFieldResult fieldOnMesh(cl::Context& ctx, const cv::Mat& image, const cv::Mat& roi, const cv::Mat& normals,
+                          const RoiMesh& mesh, const RetextureOptions& options, UvFieldResult& r, Clock& clock,
+                          StageDone&& stageDone, bool snap_nodes = false);
+
 }  // namespace
 
 UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::Mat& roi, const cv::Mat& normals,
@@ -133,6 +139,33 @@ UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::M
   r.timings_ms["mesh"] = clock.lap();
   stageDone();
   if (options.quad) return planeUvField(image, roi, normals, mesh, options, r, clock, stageDone);
+  return fieldOnMesh(ctx, image, roi, normals, mesh, options, r, clock, stageDone);
+}
+
+UvFieldResult computeUvFieldOnMesh(cl::Context& ctx, const cv::Mat& image, const cv::Mat& roi, const cv::Mat& normals,
+                                   const RoiMesh& mesh, const RetextureOptions& options) {
+  options.check();
+  RETEX_CHECK_ARG(!options.quad, "quad", "computeUvFieldOnMesh takes no planar quad (it builds its own mesh)");
+  RETEX_CHECK_ARG(options.parameterize.occlusions.empty(), "parameterize.occlusions",
+                  "computeUvFieldOnMesh takes no occlusions (they cut the mesh stage's mesh)");
+  RETEX_CHECK(image.type() == CV_32FC3, "computeUvFieldOnMesh: image must be CV_32FC3");
+  RETEX_CHECK(roi.type() == CV_8UC1 && roi.size() == image.size(), "computeUvFieldOnMesh: roi must be CV_8UC1 of the image size");
+  RETEX_CHECK(!mesh.triangles.empty(), "computeUvFieldOnMesh: the mesh has no triangle");
+  for (size_t t = 0; t < mesh.triangles.size(); ++t)
+    RETEX_CHECK(mesh.signedArea(int(t)) > 0, "computeUvFieldOnMesh: triangle {} is flipped or degenerate", t);
+  UvFieldResult r;
+  Clock clock;
+  auto stageDone = [&] {
+    if (options.on_stage) options.on_stage();
+  };
+  return fieldOnMesh(ctx, image, roi, normals, mesh, options, r, clock, stageDone, true);
+}
+
+namespace {
+template <typename StageDone>
+UvFieldResult fieldOnMesh(cl::Context& ctx, const cv::Mat& image, const cv::Mat& roi, const cv::Mat& normals,
+                          const RoiMesh& mesh, const RetextureOptions& options, UvFieldResult& r, Clock& clock,
+                          StageDone&& stageDone, bool snap_nodes) {
   if (normals.empty()) {
     cv::Vec3d light;
     r.normals = shapeFromShading(image, roi, options.shading, &light);
@@ -156,7 +189,25 @@ UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::M
   if (options.refine) {
     const cv::Mat offsets = textureOffsets(r.normals, options.parameterize.max_slant_deg);
     const cv::Mat domain = options.parameterize.occlusions.empty() ? roi : cutRoi(roi, options.parameterize, r.mesh);
-    const UvProblem problem = buildUvProblem(domain, offsets, r.mesh, r.mesh_uv);
+    // Dirichlet values sit at pixels: a mesh with vertices between pixel centres (a tracked
+    // copy) gives each vertex's nearest pixel the mesh interpolation there, not its own value.
+    RoiMesh nodes;
+    std::vector<cv::Point2d> node_uv;
+    if (snap_nodes) {
+      const cv::Mat interp = interpolateMesh(r.mesh, r.mesh_uv, image.size());
+      nodes = r.mesh;
+      node_uv = r.mesh_uv;
+      for (size_t i = 0; i < nodes.vertices.size(); ++i) {
+        const cv::Point2d q(std::round(nodes.vertices[i].x), std::round(nodes.vertices[i].y));
+        if (q.x < 0 || q.y < 0 || q.x >= image.cols || q.y >= image.rows) continue;
+        const cv::Vec2f f = interp.at<cv::Vec2f>(int(q.y), int(q.x));
+        if (!std::isfinite(f[0]) || !std::isfinite(f[1])) continue;
+        nodes.vertices[i] = q;
+        node_uv[i] = cv::Point2d(f[0], f[1]);
+      }
+    }
+    const UvProblem problem = snap_nodes ? buildUvProblem(domain, offsets, nodes, node_uv)
+                                         : buildUvProblem(domain, offsets, r.mesh, r.mesh_uv);
     r.timings_ms["poisson_setup"] = clock.lap();
     stageDone();
     r.field = solveUv(ctx, problem, options.poisson, &r.poisson);
@@ -175,6 +226,7 @@ UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::M
   r.coverage = fieldCoverage(r.field, roi);
   return r;
 }
+}  // namespace
 
 cv::Mat applyTexture(cl::Context& ctx, const cv::Mat& image, const cv::Mat& field, const cv::Mat& texture,
                      const RetextureOptions& options) {

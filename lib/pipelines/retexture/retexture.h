@@ -68,6 +68,14 @@ struct UvFieldResult {
 UvFieldResult computeUvField(cl::Context& ctx, const cv::Mat& image, const cv::Mat& roi, const cv::Mat& normals,
                              const RetextureOptions& options, const std::string& roi_subject = "--mask");
 
+// The same on a mesh the caller built (no buildMesh: e.g. a video key frame's tracked copy of
+// another key frame's mesh, §4); every triangle must have a positive signed area. The stages
+// after the mesh are computeUvField's (normals, parameterize with options.parameterize.pinned,
+// Poisson refinement on `roi`); on_stage is called for them only (uvFieldStages - 1 times).
+// Occlusions and quads need their own mesh stage: options with them are InvalidArgument here.
+UvFieldResult computeUvFieldOnMesh(cl::Context& ctx, const cv::Mat& image, const cv::Mat& roi, const cv::Mat& normals,
+                                   const RoiMesh& mesh, const RetextureOptions& options);
+
 // The retextured photo: `texture` (CV_32FC3) sampled through `field` at 1/texture_scale,
 // lighting transferred with luminance_mix, the photo unchanged where the field is NaN.
 cv::Mat applyTexture(cl::Context& ctx, const cv::Mat& image, const cv::Mat& field, const cv::Mat& texture,

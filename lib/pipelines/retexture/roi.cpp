@@ -180,6 +180,37 @@ cv::Mat roiFromScribbles(const cv::Mat& image, const cv::Mat& scribbles, std::ui
   return roi;
 }
 
+cv::Mat roiFromHint(const cv::Mat& image, const cv::Mat& hint, int band, std::uint64_t seed, const std::string& subject,
+                    const RoiOptions& options) {
+  options.check();
+  RETEX_CHECK_INPUT(hint.type() == CV_8UC1 && hint.size() == image.size(), subject,
+                    "the ROI hint must be a mask of the photo's size ({}x{})", image.cols, image.rows);
+  RETEX_CHECK_INPUT(band >= 1 && band <= 1000, subject, "the GrabCut band must be 1..1000 pixels, got {}", band);
+  const cv::Mat inside = hint != 0;
+  RETEX_CHECK_INPUT(cv::countNonZero(inside) > 0, subject, "the ROI hint is empty");
+  const cv::Mat disc = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * band + 1, 2 * band + 1));
+  cv::Mat core, reach;
+  cv::erode(inside, core, disc);
+  cv::dilate(inside, reach, disc);
+  cv::Mat labels(image.size(), CV_8UC1, cv::Scalar(cv::GC_BGD));
+  labels.setTo(cv::GC_PR_BGD, reach);
+  labels.setTo(cv::GC_PR_FGD, inside);
+  labels.setTo(cv::GC_FGD, core);
+  cv::Mat roi;
+  if (cv::countNonZero(labels == cv::GC_BGD) + cv::countNonZero(labels == cv::GC_PR_BGD) == 0) {
+    roi = inside.clone();  // the hint covers the frame: no background sample to learn from
+  } else {
+    cv::setRNGSeed(int(seed & 0x7fffffff));
+    grabCutCoarseToFine(toBgr8(image), labels, cv::Rect(), options.grabcut_iterations, cv::GC_INIT_WITH_MASK,
+                        options.grabcut_max_side);
+    roi = (labels == cv::GC_FGD) | (labels == cv::GC_PR_FGD);
+  }
+  const int n = cv::countNonZero(roi);
+  RETEX_CHECK_INPUT(n >= options.min_pixels, subject, "ROI too small to mesh: GrabCut kept {} pixels (at least {})",
+                    n, options.min_pixels);
+  return roi;
+}
+
 cv::Rect parseRect(const std::string& text, const std::string& subject) {
   std::vector<int> v;
   std::stringstream ss(text);

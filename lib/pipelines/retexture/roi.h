@@ -34,6 +34,14 @@ cv::Mat roiFromRect(const cv::Mat& image, const cv::Rect& rect, std::uint64_t se
 cv::Mat roiFromScribbles(const cv::Mat& image, const cv::Mat& scribbles, std::uint64_t seed, const std::string& subject,
                          const RoiOptions& options = {});
 
+// GrabCut refinement of an approximate mask (e.g. a video key frame's ROI carried from another
+// frame by the tracked mesh, §4): pixels deeper than `band` inside `hint` start as foreground,
+// the band on either side of its boundary as "probably" foreground / background, the rest as
+// background. An empty hint, another size, band < 1, or a result smaller than
+// options.min_pixels is InvalidInput(subject).
+cv::Mat roiFromHint(const cv::Mat& image, const cv::Mat& hint, int band, std::uint64_t seed, const std::string& subject,
+                    const RoiOptions& options = {});
+
 // "x,y,w,h" -> cv::Rect; malformed text is InvalidInput(subject).
 cv::Rect parseRect(const std::string& text, const std::string& subject);
 

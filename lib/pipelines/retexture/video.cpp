@@ -1,0 +1,808 @@
+#include "pipelines/retexture/video.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <numeric>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "io/exr.h"
+#include "io/image.h"
+
+namespace retex::retexture {
+
+namespace {
+
+struct Clock {
+  std::chrono::steady_clock::time_point t = std::chrono::steady_clock::now();
+  double lap() {
+    const auto now = std::chrono::steady_clock::now();
+    const double ms = std::chrono::duration<double, std::milli>(now - t).count();
+    t = now;
+    return ms;
+  }
+};
+
+double area2(const cv::Point2f& a, const cv::Point2f& b, const cv::Point2f& c) {
+  return double(b.x - a.x) * double(c.y - a.y) - double(b.y - a.y) * double(c.x - a.x);
+}
+
+// Calls f(x, y, triangle, l0, l1, l2) for every pixel centre inside a triangle (positive or
+// negative orientation; degenerate ones skipped), barycentric weights summing to 1.
+template <typename F>
+void rasterize(const std::vector<cv::Vec3i>& triangles, const std::vector<cv::Point2f>& p, cv::Size size, F&& f) {
+  for (size_t t = 0; t < triangles.size(); ++t) {
+    const cv::Point2f a = p[size_t(triangles[t][0])], b = p[size_t(triangles[t][1])], c = p[size_t(triangles[t][2])];
+    const double area = area2(a, b, c);
+    if (!(std::abs(area) > 1e-12)) continue;
+    const int x0 = std::max(0, int(std::ceil(std::min({a.x, b.x, c.x}) - 1e-6f)));
+    const int x1 = std::min(size.width - 1, int(std::floor(std::max({a.x, b.x, c.x}) + 1e-6f)));
+    const int y0 = std::max(0, int(std::ceil(std::min({a.y, b.y, c.y}) - 1e-6f)));
+    const int y1 = std::min(size.height - 1, int(std::floor(std::max({a.y, b.y, c.y}) + 1e-6f)));
+    const double eps = -1e-9;
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        const cv::Point2f q = {float(x), float(y)};
+        const double l0 = area2(b, c, q) / area, l1 = area2(c, a, q) / area;
+        const double l2 = 1.0 - l0 - l1;
+        if (l0 < eps || l1 < eps || l2 < eps) continue;
+        f(x, y, int(t), l0, l1, l2);
+      }
+  }
+}
+
+cv::Mat bgrToRgbFloat(const cv::Mat& bgr8) {
+  cv::Mat rgb;
+  cv::cvtColor(bgr8, rgb, cv::COLOR_BGR2RGB);
+  rgb.convertTo(rgb, CV_32FC3, 1.0 / 255.0);
+  return rgb;
+}
+
+// Mesh adjacency (1-rings) from the edges.
+std::vector<std::vector<int>> adjacency(const RoiMesh& mesh) {
+  std::vector<std::vector<int>> adj(mesh.vertices.size());
+  for (const auto& e : mesh.edges) {
+    adj[size_t(e[0])].push_back(e[1]);
+    adj[size_t(e[1])].push_back(e[0]);
+  }
+  return adj;
+}
+
+// Positions of the points marked invalid re-estimated from valid ones: the confidence- and
+// inverse-distance-weighted motion (since `prev`) of the valid vertices in the nearest ring
+// of the mesh that has any (up to 6 rings), distance measured at `prev`. None found: `prev`.
+void fillFromNeighbours(const std::vector<std::vector<int>>& adj, const std::vector<cv::Point2f>& prev,
+                        std::vector<video::TrackedPoint>& pts) {
+  const size_t n = pts.size();
+  std::vector<cv::Point2f> out(n);
+  std::vector<int> mark(n, -1);
+  for (size_t i = 0; i < n; ++i) {
+    if (pts[i].valid) continue;
+    std::vector<int> ring{int(i)};
+    mark[i] = int(i);
+    cv::Point2d sum(0, 0);
+    double wsum = 0;
+    for (int r = 0; r < 6 && wsum == 0 && !ring.empty(); ++r) {
+      std::vector<int> next;
+      for (int v : ring)
+        for (int u : adj[size_t(v)])
+          if (mark[size_t(u)] != int(i)) {
+            mark[size_t(u)] = int(i);
+            next.push_back(u);
+          }
+      for (int u : next) {
+        const auto& q = pts[size_t(u)];
+        if (!q.valid) continue;
+        const double d = std::max(1e-3, double(cv::norm(prev[size_t(u)] - prev[i])));
+        const double w = std::max(1e-3, double(q.confidence)) / d;
+        sum += w * cv::Point2d(q.pos - prev[size_t(u)]);
+        wsum += w;
+      }
+      ring = std::move(next);
+    }
+    out[i] = wsum > 0 ? prev[i] + cv::Point2f(float(sum.x / wsum), float(sum.y / wsum)) : prev[i];
+  }
+  for (size_t i = 0; i < n; ++i)
+    if (!pts[i].valid) pts[i].pos = out[i];
+}
+
+// One tracking pass from key frame `from` to frame `to` (either direction): positions and
+// confidences of every frame after `from` up to `to` (index |t - from| - 1). A point the
+// tracker loses is re-estimated from its neighbours and re-enters with confidence 0.
+struct Pass {
+  std::vector<std::vector<cv::Point2f>> pos;
+  std::vector<std::vector<float>> conf;
+  int filled = 0;
+};
+Pass trackPass(cl::Context& ctx, const std::function<cv::Mat(int)>& frame_at, int from, int to,
+               const std::vector<cv::Point2f>& start, const std::vector<std::vector<int>>& adj,
+               const video::TrackOptions& options, const std::function<void()>& stepped) {
+  Pass pass;
+  if (from == to) return pass;
+  video::PointTracker tracker(ctx, options);
+  tracker.start(frame_at(from));
+  std::vector<video::TrackedPoint> pts(start.size());
+  for (size_t i = 0; i < start.size(); ++i) {
+    pts[i].id = int(i);
+    pts[i].pos = start[i];
+  }
+  std::vector<cv::Point2f> prev = start;
+  const int dir = to > from ? 1 : -1;
+  for (int t = from + dir; t != to + dir; t += dir) {
+    tracker.step(frame_at(t), pts);
+    for (auto& p : pts)
+      if (!p.valid) ++pass.filled;
+    fillFromNeighbours(adj, prev, pts);
+    std::vector<cv::Point2f> pos(pts.size());
+    std::vector<float> conf(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) {
+      if (!pts[i].valid) {
+        pts[i].valid = true;  // back in: a fresh reference patch is taken at the filled position
+        pts[i].confidence = 0;
+      }
+      pos[i] = pts[i].pos;
+      conf[i] = pts[i].confidence;
+    }
+    prev = pos;
+    pass.pos.push_back(std::move(pos));
+    pass.conf.push_back(std::move(conf));
+    if (stepped) stepped();
+  }
+  return pass;
+}
+
+cv::Mat eightBitGrey(const cv::Mat& bgr8) {
+  cv::Mat g;
+  cv::cvtColor(bgr8, g, cv::COLOR_BGR2GRAY);
+  return g;
+}
+
+// ORB matches between two frames inside their masks (mutual nearest neighbours passing the
+// ratio test), filtered by a RANSAC fundamental matrix.
+struct KeyMatch {
+  std::vector<cv::Point2f> a, b;  // inliers
+  int ratio_matches = 0;
+};
+KeyMatch matchFrames(const cv::Mat& bgr_a, const cv::Mat& mask_a, const cv::Mat& bgr_b, const cv::Mat& mask_b,
+                     const KeyMatchOptions& o, std::uint64_t seed) {
+  KeyMatch m;
+  auto orb = cv::ORB::create(o.max_features);
+  std::vector<cv::KeyPoint> ka, kb;
+  cv::Mat da, db;
+  orb->detectAndCompute(eightBitGrey(bgr_a), mask_a, ka, da);
+  orb->detectAndCompute(eightBitGrey(bgr_b), mask_b, kb, db);
+  if (ka.size() < 2 || kb.size() < 2) return m;
+  cv::BFMatcher matcher(cv::NORM_HAMMING);
+  std::vector<std::vector<cv::DMatch>> ab, ba;
+  matcher.knnMatch(da, db, ab, 2);
+  matcher.knnMatch(db, da, ba, 1);
+  std::vector<cv::Point2f> pa, pb;
+  for (const auto& k : ab) {
+    if (k.size() < 2 || !(k[0].distance < o.ratio * k[1].distance)) continue;
+    const auto& back = ba[size_t(k[0].trainIdx)];
+    if (back.empty() || back[0].trainIdx != k[0].queryIdx) continue;
+    pa.push_back(ka[size_t(k[0].queryIdx)].pt);
+    pb.push_back(kb[size_t(k[0].trainIdx)].pt);
+  }
+  m.ratio_matches = int(pa.size());
+  if (int(pa.size()) < std::max(8, o.min_matches)) return m;
+  cv::setRNGSeed(int(seed & 0x7fffffff));
+  std::vector<unsigned char> inlier;
+  const cv::Mat F = cv::findFundamentalMat(pa, pb, cv::FM_RANSAC, o.epipolar_px, 0.999, inlier);
+  if (F.empty()) return m;
+  for (size_t i = 0; i < pa.size(); ++i)
+    if (inlier[i]) {
+      m.a.push_back(pa[i]);
+      m.b.push_back(pb[i]);
+    }
+  return m;
+}
+
+// Inverse-distance (power 2) interpolation of residuals given at `at`, evaluated at p; within
+// `radius` only (0 beyond).
+cv::Point2f idwResidual(const std::vector<cv::Point2f>& at, const std::vector<cv::Point2f>& r, cv::Point2f p,
+                        double radius) {
+  cv::Point2d s(0, 0);
+  double w = 0;
+  for (size_t i = 0; i < at.size(); ++i) {
+    const double d = cv::norm(at[i] - p);
+    if (d > radius) continue;
+    const double wi = 1.0 / (d * d + 1.0) * (1.0 - d / radius);
+    s += wi * cv::Point2d(r[i]);
+    w += wi;
+  }
+  return w > 0 ? cv::Point2f(float(s.x / w), float(s.y / w)) : cv::Point2f(0, 0);
+}
+
+// Laplacian untangling: vertices of flipped triangles moved towards their 1-ring's mean.
+void untangle(const std::vector<cv::Vec3i>& tris, const std::vector<std::vector<int>>& adj,
+              std::vector<cv::Point2f>& p, const std::vector<unsigned char>& fixed, int rounds) {
+  for (int r = 0; r < rounds; ++r) {
+    std::vector<int> bad;
+    for (const auto& t : tris)
+      if (!(area2(p[size_t(t[0])], p[size_t(t[1])], p[size_t(t[2])]) > 0))
+        for (int k = 0; k < 3; ++k) bad.push_back(t[k]);
+    if (bad.empty()) return;
+    std::sort(bad.begin(), bad.end());
+    bad.erase(std::unique(bad.begin(), bad.end()), bad.end());
+    for (int v : bad) {
+      if (fixed[size_t(v)] || adj[size_t(v)].empty()) continue;
+      cv::Point2f mean(0, 0);
+      for (int u : adj[size_t(v)]) mean += p[size_t(u)];
+      mean *= 1.0f / float(adj[size_t(v)].size());
+      p[size_t(v)] = 0.5f * (p[size_t(v)] + mean);
+    }
+  }
+}
+
+// The mesh with its vertices at `p` and only the triangles of positive area (edges rebuilt).
+RoiMesh meshAt(const RoiMesh& mesh, const std::vector<cv::Point2f>& p) {
+  RoiMesh m;
+  m.vertices.resize(p.size());
+  for (size_t i = 0; i < p.size(); ++i) m.vertices[i] = cv::Point2d(p[i]);
+  m.boundary = mesh.boundary;
+  m.feature_points = mesh.feature_points;
+  std::vector<cv::Vec2i> edges;
+  for (const auto& t : mesh.triangles) {
+    if (!(area2(p[size_t(t[0])], p[size_t(t[1])], p[size_t(t[2])]) > 1e-9)) continue;
+    m.triangles.push_back(t);
+    for (int k = 0; k < 3; ++k) {
+      const int a = t[k], b = t[(k + 1) % 3];
+      edges.emplace_back(std::min(a, b), std::max(a, b));
+    }
+  }
+  std::sort(edges.begin(), edges.end(), [](const cv::Vec2i& x, const cv::Vec2i& y) {
+    return x[0] != y[0] ? x[0] < y[0] : x[1] < y[1];
+  });
+  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  m.edges = std::move(edges);
+  return m;
+}
+
+}  // namespace
+
+void KeyMatchOptions::check() const {
+  RETEX_CHECK_ARG(max_features >= 10 && max_features <= 100000, "match.max_features", "must be 10..100000, got {}",
+                  max_features);
+  RETEX_CHECK_ARG(ratio > 0 && ratio < 1, "match.ratio", "must be in (0, 1), got {}", ratio);
+  RETEX_CHECK_ARG(epipolar_px > 0 && epipolar_px <= 50, "match.epipolar_px", "must be in (0, 50], got {}", epipolar_px);
+  RETEX_CHECK_ARG(min_matches >= 8, "match.min_matches", "must be >= 8 (the fundamental matrix), got {}", min_matches);
+  RETEX_CHECK_ARG(min_spacing >= 1, "match.min_spacing", "must be >= 1 pixel, got {}", min_spacing);
+  RETEX_CHECK_ARG(boundary_margin >= 0, "match.boundary_margin", "must be >= 0, got {}", boundary_margin);
+  RETEX_CHECK_ARG(max_shared >= 0, "match.max_shared", "must be >= 0, got {}", max_shared);
+  RETEX_CHECK_ARG(max_track_gap > 0, "match.max_track_gap", "must be > 0 pixels, got {}", max_track_gap);
+}
+
+void VideoRetextureOptions::check() const {
+  image.check();
+  track.check();
+  match.check();
+  roi.check();
+  RETEX_CHECK_ARG(!image.quad, "image.quad", "a planar quad is not tracked in video yet");
+  RETEX_CHECK_ARG(image.parameterize.occlusions.empty(), "image.parameterize.occlusions",
+                  "self-occlusion cuts are not tracked in video yet");
+  RETEX_CHECK_ARG(max_interval >= 2 && max_interval <= 100000, "max_interval", "must be 2..100000 frames, got {}",
+                  max_interval);
+  RETEX_CHECK_ARG(grabcut_band >= 1 && grabcut_band <= 200, "grabcut_band", "must be 1..200 pixels, got {}",
+                  grabcut_band);
+}
+
+std::vector<cv::Point2f> VideoMeshTrack::positions(int t) const {
+  std::vector<cv::Point2f> p(size_t(trajectories.points));
+  for (int i = 0; i < trajectories.points; ++i) {
+    const cv::Vec2f v = trajectories.at(i, t);
+    p[size_t(i)] = {v[0], v[1]};
+  }
+  return p;
+}
+
+std::vector<int> chooseKeyFrames(const std::vector<double>& area, int first, int max_interval) {
+  const int n = int(area.size());
+  RETEX_CHECK_ARG(first >= 0 && first < n, "first", "key frame {} is outside the {} frames", first, n);
+  RETEX_CHECK_ARG(max_interval >= 2, "max_interval", "must be >= 2, got {}", max_interval);
+  std::vector<int> keys{first};
+  for (int k = first; n - 1 - k > max_interval;) {  // forwards
+    int best = k + max_interval;
+    for (int t = k + max_interval; t >= k + (max_interval + 1) / 2; --t)
+      if (area[size_t(t)] > area[size_t(best)]) best = t;
+    keys.push_back(best);
+    k = best;
+  }
+  for (int k = first; k > max_interval;) {  // backwards
+    int best = k - max_interval;
+    for (int t = k - max_interval; t <= k - (max_interval + 1) / 2; ++t)
+      if (area[size_t(t)] > area[size_t(best)]) best = t;
+    keys.push_back(best);
+    k = best;
+  }
+  std::sort(keys.begin(), keys.end());
+  return keys;
+}
+
+int flippedTriangles(const std::vector<cv::Vec3i>& triangles, const std::vector<cv::Point2f>& p) {
+  int n = 0;
+  for (const auto& t : triangles) n += !(area2(p[size_t(t[0])], p[size_t(t[1])], p[size_t(t[2])]) > 0);
+  return n;
+}
+
+cv::Mat meshCoverage(const std::vector<cv::Vec3i>& triangles, const std::vector<cv::Point2f>& positions, cv::Size size) {
+  cv::Mat m(size, CV_8UC1, cv::Scalar(0));
+  rasterize(triangles, positions, size, [&](int x, int y, int, double, double, double) { m.at<unsigned char>(y, x) = 255; });
+  return m;
+}
+
+double morphWeight(int t, int from, int to) {
+  if (to <= from) return t >= from ? 1.0 : 0.0;
+  const double s = std::clamp(double(t - from) / double(to - from), 0.0, 1.0);
+  return s * s * (3 - 2 * s);
+}
+
+VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)>& frame_at, int frame_count,
+                              std::vector<VideoKeyFrame> keys, bool auto_keys, const VideoRetextureOptions& options,
+                              const std::function<void(int, int)>& progress) {
+  options.check();
+  RETEX_CHECK_INPUT(frame_count > 0, "--video", "the clip has no frames");
+  RETEX_CHECK_INPUT(!keys.empty(), "--key-frames", "no key frame given");
+  RETEX_CHECK_INPUT(!auto_keys || keys.size() == 1, "--key-frames", "automatic key frames start from one key frame");
+  for (size_t k = 0; k < keys.size(); ++k) {
+    RETEX_CHECK_INPUT(keys[k].frame >= 0 && keys[k].frame < frame_count, "--key-frames",
+                      "key frame {} is out of range: the clip has {} frames (0..{})", keys[k].frame, frame_count,
+                      frame_count - 1);
+    if (k > 0)
+      RETEX_CHECK_INPUT(keys[k].frame > keys[k - 1].frame, "--key-frames",
+                        "key frames must be distinct and ascending, got {} after {}", keys[k].frame, keys[k - 1].frame);
+  }
+  const cv::Mat first_bgr = frame_at(keys[0].frame);
+  const cv::Size size = first_bgr.size();
+  RETEX_CHECK_INPUT(!keys[0].roi.empty(), keys[0].subject.empty() ? "--mask-key" : keys[0].subject,
+                    "the first key frame ({}) needs a region of interest", keys[0].frame);
+  for (const auto& k : keys)
+    if (!k.roi.empty())
+      RETEX_CHECK_INPUT(k.roi.size() == size && k.roi.type() == CV_8UC1, k.subject,
+                        "the ROI of key frame {} must be a {}x{} mask, got {}x{}", k.frame, size.width, size.height,
+                        k.roi.cols, k.roi.rows);
+
+  VideoMeshTrack r;
+  Clock clock;
+  int done = 0, total = 0;
+  auto stepped = [&] {
+    ++done;
+    if (progress) progress(done, std::max(total, done));
+  };
+
+  // Automatic key frames: the first key frame's mesh (no shared vertices yet) carried through
+  // the clip with DIS fast as the flow; the carried ROI's area picks the others.
+  if (auto_keys) {
+    const RoiMesh coarse = buildMesh(bgrToRgbFloat(first_bgr), keys[0].roi, keys[0].subject, options.image.mesh);
+    const auto adj = adjacency(coarse);
+    std::vector<cv::Point2f> start(coarse.vertices.size());
+    for (size_t i = 0; i < start.size(); ++i) start[i] = cv::Point2f(coarse.vertices[i]);
+    video::TrackOptions quick = options.track;
+    quick.flow = video::disFlow(1);  // PRESET_FAST: only areas are needed here
+    total = frame_count - 1 + frame_count - 1;
+    const Pass fwd = trackPass(ctx, frame_at, keys[0].frame, frame_count - 1, start, adj, quick, stepped);
+    const Pass bwd = trackPass(ctx, frame_at, keys[0].frame, 0, start, adj, quick, stepped);
+    auto positionsAt = [&](int t) -> const std::vector<cv::Point2f>& {
+      if (t == keys[0].frame) return start;
+      return t > keys[0].frame ? fwd.pos[size_t(t - keys[0].frame - 1)] : bwd.pos[size_t(keys[0].frame - t - 1)];
+    };
+    std::vector<double> area(static_cast<size_t>(frame_count));
+    for (int t = 0; t < frame_count; ++t)
+      area[size_t(t)] = cv::countNonZero(meshCoverage(coarse.triangles, positionsAt(t), size));
+    const std::vector<int> chosen = chooseKeyFrames(area, keys[0].frame, options.max_interval);
+    std::vector<VideoKeyFrame> all;
+    for (int f : chosen) {
+      if (f == keys[0].frame) {
+        all.push_back(keys[0]);
+        continue;
+      }
+      VideoKeyFrame k;
+      k.frame = f;
+      k.subject = "--max-interval";
+      k.roi = roiFromHint(bgrToRgbFloat(frame_at(f)), meshCoverage(coarse.triangles, positionsAt(f), size),
+                          options.grabcut_band, options.seed + std::uint64_t(f), k.subject, options.roi);
+      all.push_back(std::move(k));
+    }
+    keys = std::move(all);
+    r.report.timings_ms["key_frames"] = clock.lap();
+  }
+  // The first key frame is the one whose mesh and parameterization all others share: here the
+  // user's first key frame (the ROI given), even when automatic ones come before it.
+  size_t base = 0;
+  for (size_t k = 0; k < keys.size(); ++k)
+    if (!keys[k].roi.empty() && keys[k].subject != "--max-interval") {
+      base = k;
+      break;
+    }
+  const int K = int(keys.size());
+  const int base_frame = keys[base].frame;
+  const cv::Mat base_bgr = frame_at(base_frame);
+  const cv::Mat base_rgb = bgrToRgbFloat(base_bgr);
+
+  // Shared vertices: features of the base key frame matched in every other key frame.
+  std::vector<KeyMatch> matches(static_cast<size_t>(K));
+  std::vector<cv::Point2f> seeds;
+  {
+    cv::Mat inner;
+    const int m = int(std::ceil(options.match.boundary_margin));
+    if (m > 0)
+      cv::erode(keys[base].roi, inner, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * m + 1, 2 * m + 1)));
+    else
+      inner = keys[base].roi.clone();
+    r.report.matches.assign(size_t(K), 0);
+    r.report.inliers.assign(size_t(K), 0);
+    r.report.anchored.assign(size_t(K), 0);
+    if (options.match.max_shared > 0)
+      for (int k = 0; k < K; ++k) {
+        if (size_t(k) == base) continue;
+        matches[size_t(k)] = matchFrames(base_bgr, inner, frame_at(keys[size_t(k)].frame), keys[size_t(k)].roi,
+                                         options.match, options.seed + std::uint64_t(k));
+        r.report.matches[size_t(k)] = matches[size_t(k)].ratio_matches;
+        r.report.inliers[size_t(k)] = int(matches[size_t(k)].a.size());
+        for (const auto& p : matches[size_t(k)].a) seeds.push_back(p);
+      }
+    // Thin to min_spacing (first come first kept; key frames in order), cap the count.
+    std::vector<cv::Point2f> kept;
+    for (const auto& p : seeds) {
+      if (int(kept.size()) >= options.match.max_shared) break;
+      bool near = false;
+      for (const auto& q : kept) near = near || cv::norm(p - q) < options.match.min_spacing;
+      if (!near) kept.push_back(p);
+    }
+    seeds = std::move(kept);
+  }
+  MeshOptions mesh_options = options.image.mesh;
+  for (const auto& p : seeds) mesh_options.seed_points.emplace_back(p);
+  r.mesh = buildMesh(base_rgb, keys[base].roi, keys[base].subject, mesh_options);
+  int shared = 0;
+  for (int v : r.mesh.seed_vertices) shared += v >= 0;
+  r.report.shared_vertices = shared;
+  r.report.timings_ms["mesh"] = clock.lap();
+  const size_t N = r.mesh.vertices.size();
+  const auto adj = adjacency(r.mesh);
+  // Per key frame, its matched position for each shared vertex (NaN: none).
+  std::vector<std::vector<cv::Point2f>> anchors(size_t(K),
+                                                std::vector<cv::Point2f>(N, cv::Point2f(NAN, NAN)));
+  for (int k = 0; k < K; ++k) {
+    if (size_t(k) == base) continue;
+    const auto& m = matches[size_t(k)];
+    for (size_t s = 0; s < r.mesh.seed_vertices.size(); ++s) {
+      const int v = r.mesh.seed_vertices[s];
+      if (v < 0) continue;
+      for (size_t i = 0; i < m.a.size(); ++i)
+        if (cv::norm(m.a[i] - seeds[s]) < 1e-3) anchors[size_t(k)][size_t(v)] = m.b[i];
+    }
+  }
+
+  // The base key frame's field: the image pipeline (shape from shading, parameterization, Poisson).
+  r.key_frames.resize(size_t(K));
+  r.key_rois.resize(size_t(K));
+  r.key_fields.resize(size_t(K));
+  r.key_positions.resize(size_t(K));
+  r.key_uv.resize(size_t(K));
+  for (int k = 0; k < K; ++k) r.key_frames[size_t(k)] = keys[size_t(k)].frame;
+  {
+    RetextureOptions io = options.image;
+    io.on_stage = nullptr;
+    const UvFieldResult f = computeUvFieldOnMesh(ctx, base_rgb, keys[base].roi, cv::Mat(), r.mesh, io);
+    r.key_rois[base] = keys[base].roi;
+    r.key_fields[base] = f.field;
+    r.key_uv[base] = f.mesh_uv;
+    r.key_positions[base].resize(N);
+    for (size_t i = 0; i < N; ++i) r.key_positions[base][i] = cv::Point2f(r.mesh.vertices[i]);
+  }
+  r.report.timings_ms["key_field"] = clock.lap();
+
+  const int F = frame_count;
+  r.trajectories = video::Trajectories(int(N), F);
+  r.confidence.assign(N * size_t(F), 0.0f);
+  auto store = [&](int t, const std::vector<cv::Point2f>& p, const std::vector<float>& c) {
+    for (size_t i = 0; i < N; ++i) {
+      r.trajectories.at(int(i), t) = cv::Vec2f(p[i].x, p[i].y);
+      r.confidence[i * size_t(F) + size_t(t)] = c[i];
+    }
+  };
+  const std::vector<float> ones(N, 1.0f);
+  store(base_frame, r.key_positions[base], ones);
+  // Frames tracked: every interval twice, the ends once.
+  total = done + (keys.back().frame - keys.front().frame) * 2 + keys.front().frame + (F - 1 - keys.back().frame);
+
+  // A key frame reached from a neighbouring one: the pass's positions there, matched features
+  // snapped to their matches (when the tracked mesh agrees to within max_track_gap) with the
+  // residuals spread to nearby vertices, untangled; then its own field with the shared
+  // vertices' texture coordinates pinned to the base key frame's.
+  auto makeKey = [&](int k, const std::vector<cv::Point2f>& reached, int from_key) {
+    std::vector<cv::Point2f> p = reached;
+    std::vector<cv::Point2f> at, res;
+    std::vector<unsigned char> fixed(N, 0);
+    for (size_t v = 0; v < N; ++v) {
+      const cv::Point2f a = anchors[size_t(k)][v];
+      if (!std::isfinite(a.x)) continue;
+      if (cv::norm(a - reached[v]) > options.match.max_track_gap) continue;
+      at.push_back(reached[v]);
+      res.push_back(a - reached[v]);
+      fixed[v] = 1;
+    }
+    const double radius = 4 * options.image.mesh.max_spacing;
+    for (size_t v = 0, j = 0; v < N; ++v) p[v] = reached[v] + (fixed[v] ? res[j++] : idwResidual(at, res, reached[v], radius));
+    // Anchors in triangles that flip are released, then the rest untangled.
+    for (int round = 0; round < 3 && flippedTriangles(r.mesh.triangles, p) > 0; ++round)
+      for (const auto& t : r.mesh.triangles)
+        if (!(area2(p[size_t(t[0])], p[size_t(t[1])], p[size_t(t[2])]) > 0))
+          for (int c = 0; c < 3; ++c)
+            if (fixed[size_t(t[c])]) {
+              fixed[size_t(t[c])] = 0;
+              p[size_t(t[c])] = reached[size_t(t[c])];
+            }
+    untangle(r.mesh.triangles, adj, p, fixed, 30);
+    int anchored = 0;
+    for (auto f : fixed) anchored += f;
+    r.report.anchored[size_t(k)] = anchored;
+    r.key_positions[size_t(k)] = p;
+    const cv::Mat bgr = frame_at(keys[size_t(k)].frame);
+    const cv::Mat rgb = bgrToRgbFloat(bgr);
+    const RoiMesh mk = meshAt(r.mesh, p);
+    cv::Mat roi = keys[size_t(k)].roi;
+    if (roi.empty())
+      roi = roiFromHint(rgb, meshCoverage(r.mesh.triangles, p, size), options.grabcut_band,
+                        options.seed + std::uint64_t(keys[size_t(k)].frame), "--key-frames", options.roi);
+    r.key_rois[size_t(k)] = roi;
+    // Pinned: the anchored shared vertices; with fewer than three, every vertex keeps the
+    // neighbouring key frame's coordinates (no reparameterization to pin it down).
+    RetextureOptions io = options.image;
+    io.on_stage = nullptr;
+    const auto& uv_from = r.key_uv[size_t(from_key)];
+    const auto& uv_base = r.key_uv[base];
+    if (anchored >= 3) {
+      for (size_t v = 0; v < N; ++v)
+        if (fixed[v]) io.parameterize.pinned.push_back({int(v), uv_base[v]});
+    } else {
+      for (size_t v = 0; v < N; ++v) io.parameterize.pinned.push_back({int(v), uv_from[v]});
+    }
+    // A vertex on no kept triangle cannot be solved: it keeps its coordinates too.
+    std::vector<unsigned char> used(N, 0);
+    for (const auto& t : mk.triangles)
+      for (int c = 0; c < 3; ++c) used[size_t(t[c])] = 1;
+    if (anchored >= 3)
+      for (size_t v = 0; v < N; ++v)
+        if (!used[v] && !fixed[v]) io.parameterize.pinned.push_back({int(v), uv_from[v]});
+    const UvFieldResult f = computeUvFieldOnMesh(ctx, rgb, roi, cv::Mat(), mk, io);
+    r.key_fields[size_t(k)] = f.field;
+    r.key_uv[size_t(k)] = f.mesh_uv;
+  };
+
+  auto blendInto = [&](int a, int b, const Pass& fwd, const Pass& bwd) {
+    for (int t = a + 1; t < b; ++t) {
+      const double s = double(t - a) / double(b - a);
+      const auto &pf = fwd.pos[size_t(t - a - 1)], &pb = bwd.pos[size_t(b - t - 1)];
+      const auto &cf = fwd.conf[size_t(t - a - 1)], &cb = bwd.conf[size_t(b - t - 1)];
+      std::vector<cv::Point2f> p(N);
+      std::vector<float> c(N);
+      for (size_t i = 0; i < N; ++i) {
+        // Confidence-weighted blend, each track weighted also by its nearness in time to its
+        // key frame; a filled sample (confidence 0) still counts a little so the blend is defined.
+        const double wf = (1 - s) * std::max(1e-3, double(cf[i])), wb = s * std::max(1e-3, double(cb[i]));
+        p[i] = cv::Point2f(float((wf * pf[i].x + wb * pb[i].x) / (wf + wb)), float((wf * pf[i].y + wb * pb[i].y) / (wf + wb)));
+        c[i] = float((wf * cf[i] + wb * cb[i]) / (wf + wb));
+        if (cf[i] == 0 && cb[i] == 0) ++r.report.lost_samples;
+      }
+      store(t, p, c);
+    }
+  };
+
+  // Intervals after the base key frame, then before it.
+  for (size_t k = base; k + 1 < size_t(K); ++k) {
+    const int a = keys[k].frame, b = keys[k + 1].frame;
+    const Pass fwd = trackPass(ctx, frame_at, a, b, r.key_positions[k], adj, options.track, stepped);
+    makeKey(int(k + 1), fwd.pos.back(), int(k));
+    store(b, r.key_positions[k + 1], ones);
+    const Pass bwd = trackPass(ctx, frame_at, b, a, r.key_positions[k + 1], adj, options.track, stepped);
+    blendInto(a, b, fwd, bwd);
+  }
+  for (size_t k = base; k > 0; --k) {
+    const int a = keys[k - 1].frame, b = keys[k].frame;
+    const Pass bwd = trackPass(ctx, frame_at, b, a, r.key_positions[k], adj, options.track, stepped);
+    makeKey(int(k - 1), bwd.pos.back(), int(k));
+    store(a, r.key_positions[k - 1], ones);
+    const Pass fwd = trackPass(ctx, frame_at, a, b, r.key_positions[k - 1], adj, options.track, stepped);
+    blendInto(a, b, fwd, bwd);
+  }
+  // The clip's ends beyond the first and last key frames: one direction only.
+  {
+    const int last = keys.back().frame;
+    const Pass tail = trackPass(ctx, frame_at, last, F - 1, r.key_positions.back(), adj, options.track, stepped);
+    for (int t = last + 1; t < F; ++t) {
+      store(t, tail.pos[size_t(t - last - 1)], tail.conf[size_t(t - last - 1)]);
+    }
+    const int first = keys.front().frame;
+    const Pass head = trackPass(ctx, frame_at, first, 0, r.key_positions.front(), adj, options.track, stepped);
+    for (int t = first - 1; t >= 0; --t) store(t, head.pos[size_t(first - t - 1)], head.conf[size_t(first - t - 1)]);
+  }
+  r.report.timings_ms["track"] = clock.lap();
+  for (int t = 0; t < F; ++t) {
+    const int f = flippedTriangles(r.mesh.triangles, r.positions(t));
+    r.report.flipped_frames += f > 0;
+    r.report.max_flipped = std::max(r.report.max_flipped, f);
+  }
+  return r;
+}
+
+cv::Mat videoFrameField(const VideoMeshTrack& track, int t, cv::Size size) {
+  RETEX_CHECK(t >= 0 && t < track.frames(), "videoFrameField: frame {} out of range", t);
+  const auto& keys = track.key_frames;
+  // Bracketing key frames and the weight of the later one.
+  size_t ka = 0, kb = 0;
+  double s = 0;
+  if (t <= keys.front()) {
+    ka = kb = 0;
+  } else if (t >= keys.back()) {
+    ka = kb = keys.size() - 1;
+  } else {
+    kb = size_t(std::upper_bound(keys.begin(), keys.end(), t) - keys.begin());
+    ka = kb - 1;
+    s = double(t - keys[ka]) / double(keys[kb] - keys[ka]);
+    if (t == keys[ka]) s = 0;
+  }
+  const std::vector<cv::Point2f> p = track.positions(t);
+  const auto& tris = track.mesh.triangles;
+  cv::Mat field(size, CV_32FC2, cv::Scalar(NAN, NAN));
+  auto sample = [&](size_t k, int tri, double l0, double l1, double l2) {
+    const auto& kp = track.key_positions[k];
+    const cv::Vec3i& T = tris[size_t(tri)];
+    const double x = l0 * kp[size_t(T[0])].x + l1 * kp[size_t(T[1])].x + l2 * kp[size_t(T[2])].x;
+    const double y = l0 * kp[size_t(T[0])].y + l1 * kp[size_t(T[1])].y + l2 * kp[size_t(T[2])].y;
+    const cv::Mat& f = track.key_fields[k];
+    const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+    if (x0 >= 0 && y0 >= 0 && x0 + 1 < f.cols && y0 + 1 < f.rows) {
+      const double fx = x - x0, fy = y - y0;
+      const cv::Vec2f a = f.at<cv::Vec2f>(y0, x0), b = f.at<cv::Vec2f>(y0, x0 + 1), c = f.at<cv::Vec2f>(y0 + 1, x0),
+                      d = f.at<cv::Vec2f>(y0 + 1, x0 + 1);
+      if (std::isfinite(a[0]) && std::isfinite(b[0]) && std::isfinite(c[0]) && std::isfinite(d[0])) {
+        const cv::Vec2d top = cv::Vec2d(a) * (1 - fx) + cv::Vec2d(b) * fx, bot = cv::Vec2d(c) * (1 - fx) + cv::Vec2d(d) * fx;
+        return top * (1 - fy) + bot * fy;
+      }
+    }
+    const auto& uv = track.key_uv[k];
+    return cv::Vec2d(l0 * uv[size_t(T[0])].x + l1 * uv[size_t(T[1])].x + l2 * uv[size_t(T[2])].x,
+                     l0 * uv[size_t(T[0])].y + l1 * uv[size_t(T[1])].y + l2 * uv[size_t(T[2])].y);
+  };
+  rasterize(tris, p, size, [&](int x, int y, int tri, double l0, double l1, double l2) {
+    cv::Vec2d uv = sample(ka, tri, l0, l1, l2);
+    if (kb != ka && s > 0) uv = uv * (1 - s) + sample(kb, tri, l0, l1, l2) * s;
+    field.at<cv::Vec2f>(y, x) = cv::Vec2f(float(uv[0]), float(uv[1]));
+  });
+  return field;
+}
+
+// ---- saving and resuming ----
+
+void saveVideoTrack(const std::filesystem::path& dir, const VideoMeshTrack& track, const std::string& key) {
+  ensureDirectory(dir);
+  nlohmann::json j;
+  j["format"] = "retex-video-track";
+  j["version"] = 1;
+  j["key"] = key;
+  j["frames"] = track.frames();
+  j["points"] = track.trajectories.points;
+  j["key_frames"] = track.key_frames;
+  nlohmann::json tris = nlohmann::json::array();
+  for (const auto& t : track.mesh.triangles) tris.push_back({t[0], t[1], t[2]});
+  j["triangles"] = tris;
+  nlohmann::json edges = nlohmann::json::array();
+  for (const auto& e : track.mesh.edges) edges.push_back({e[0], e[1]});
+  j["edges"] = edges;
+  j["boundary"] = track.mesh.boundary;
+  j["feature_points"] = track.mesh.feature_points;
+  j["seed_vertices"] = track.mesh.seed_vertices;
+  nlohmann::json keys = nlohmann::json::array();
+  for (size_t k = 0; k < track.key_frames.size(); ++k) {
+    nlohmann::json pk = nlohmann::json::array(), uk = nlohmann::json::array();
+    for (const auto& p : track.key_positions[k]) pk.push_back({p.x, p.y});
+    for (const auto& u : track.key_uv[k]) uk.push_back({u.x, u.y});
+    keys.push_back({{"frame", track.key_frames[k]}, {"positions", pk}, {"uv", uk}});
+    const std::string stem = "key_" + std::to_string(track.key_frames[k]);
+    io::writeExr(dir / (stem + "_uv.exr"), track.key_fields[k], {"u", "v"});
+    io::writeImage(dir / (stem + "_roi.png"), track.key_rois[k]);
+  }
+  j["keys"] = keys;
+  const auto& rep = track.report;
+  j["report"] = {{"matches", rep.matches},         {"inliers", rep.inliers},
+                 {"anchored", rep.anchored},       {"shared_vertices", rep.shared_vertices},
+                 {"lost_samples", rep.lost_samples}, {"flipped_frames", rep.flipped_frames},
+                 {"max_flipped", rep.max_flipped}};
+  // Trajectories: an EXR of N rows x F columns, channels x, y, confidence (exact floats).
+  cv::Mat traj(track.trajectories.points, track.frames(), CV_32FC3);
+  for (int i = 0; i < track.trajectories.points; ++i)
+    for (int t = 0; t < track.frames(); ++t) {
+      const cv::Vec2f p = track.trajectories.at(i, t);
+      traj.at<cv::Vec3f>(i, t) = {p[0], p[1], track.confidence[size_t(i) * size_t(track.frames()) + size_t(t)]};
+    }
+  io::writeExr(dir / "trajectories.exr", traj, {"c", "x", "y"});
+  writeFileAtomic(dir / "video_track.json", j.dump(1));
+}
+
+bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, VideoMeshTrack& track) {
+  const auto path = dir / "video_track.json";
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return false;
+  const std::string subject = path.string();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(readFile(path));
+  } catch (const nlohmann::json::exception& e) {
+    throw InvalidInput(fmt::format("not a video track file: {}", e.what()), subject);
+  }
+  try {
+    if (j.value("format", "") != "retex-video-track" || j.value("version", 0) != 1)
+      throw InvalidInput("not a retex video track file (format/version)", subject);
+    if (j.value("key", "") != key) return false;  // other inputs or options: recompute
+    VideoMeshTrack r;
+    const int F = j.at("frames").get<int>(), N = j.at("points").get<int>();
+    RETEX_CHECK_INPUT(F > 0 && N > 0 && F < 10000000 && N < 10000000, subject, "bad frame or point count");
+    r.key_frames = j.at("key_frames").get<std::vector<int>>();
+    RETEX_CHECK_INPUT(!r.key_frames.empty(), subject, "no key frame");
+    for (const auto& t : j.at("triangles")) {
+      const cv::Vec3i tri(t.at(0).get<int>(), t.at(1).get<int>(), t.at(2).get<int>());
+      for (int c = 0; c < 3; ++c) RETEX_CHECK_INPUT(tri[c] >= 0 && tri[c] < N, subject, "triangle vertex out of range");
+      r.mesh.triangles.push_back(tri);
+    }
+    for (const auto& e : j.at("edges")) r.mesh.edges.emplace_back(e.at(0).get<int>(), e.at(1).get<int>());
+    r.mesh.boundary = j.at("boundary").get<std::vector<unsigned char>>();
+    r.mesh.feature_points = j.at("feature_points").get<int>();
+    r.mesh.seed_vertices = j.at("seed_vertices").get<std::vector<int>>();
+    const auto& keys = j.at("keys");
+    RETEX_CHECK_INPUT(keys.size() == r.key_frames.size(), subject, "key frame lists disagree");
+    for (size_t k = 0; k < keys.size(); ++k) {
+      std::vector<cv::Point2f> pk;
+      std::vector<cv::Point2d> uk;
+      for (const auto& p : keys[k].at("positions")) pk.emplace_back(p.at(0).get<float>(), p.at(1).get<float>());
+      for (const auto& u : keys[k].at("uv")) uk.emplace_back(u.at(0).get<double>(), u.at(1).get<double>());
+      RETEX_CHECK_INPUT(int(pk.size()) == N && int(uk.size()) == N, subject, "key frame {} has the wrong vertex count", k);
+      r.key_positions.push_back(pk);
+      r.key_uv.push_back(uk);
+      const std::string stem = "key_" + std::to_string(r.key_frames[k]);
+      const io::ExrImage f = io::readExr(dir / (stem + "_uv.exr"));
+      cv::Mat uv;
+      cv::merge(std::vector<cv::Mat>{f.channel("u"), f.channel("v")}, uv);
+      r.key_fields.push_back(uv);
+      r.key_rois.push_back(io::readMask(dir / (stem + "_roi.png")));
+    }
+    r.mesh.vertices.resize(size_t(N));
+    // The mesh's own vertices are the base key frame's positions; any key's serve the field.
+    for (int i = 0; i < N; ++i) r.mesh.vertices[size_t(i)] = cv::Point2d(r.key_positions[0][size_t(i)]);
+    const io::ExrImage tr = io::readExr(dir / "trajectories.exr");
+    RETEX_CHECK_INPUT(tr.width() == F && tr.height() == N, (dir / "trajectories.exr").string(),
+                      "trajectories are {}x{}, expected {}x{}", tr.width(), tr.height(), F, N);
+    const cv::Mat x = tr.channel("x"), y = tr.channel("y"), c = tr.channel("c");
+    r.trajectories = video::Trajectories(N, F);
+    r.confidence.assign(size_t(N) * size_t(F), 0);
+    for (int i = 0; i < N; ++i)
+      for (int t = 0; t < F; ++t) {
+        r.trajectories.at(i, t) = {x.at<float>(i, t), y.at<float>(i, t)};
+        r.confidence[size_t(i) * size_t(F) + size_t(t)] = c.at<float>(i, t);
+      }
+    r.trajectories.check();
+    const auto& rep = j.at("report");
+    r.report.matches = rep.at("matches").get<std::vector<int>>();
+    r.report.inliers = rep.at("inliers").get<std::vector<int>>();
+    r.report.anchored = rep.at("anchored").get<std::vector<int>>();
+    r.report.shared_vertices = rep.at("shared_vertices").get<int>();
+    r.report.lost_samples = rep.at("lost_samples").get<int>();
+    r.report.flipped_frames = rep.at("flipped_frames").get<int>();
+    r.report.max_flipped = rep.at("max_flipped").get<int>();
+    track = std::move(r);
+    return true;
+  } catch (const nlohmann::json::exception& e) {
+    throw InvalidInput(fmt::format("malformed video track file: {}", e.what()), subject);
+  }
+}
+
+}  // namespace retex::retexture
