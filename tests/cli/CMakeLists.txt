@@ -5,7 +5,7 @@ add_dependencies(cli_tests retex)
 retex_add_test(NAME cli_uv_tests SOURCES uv_test.cpp LIBS retex_io)
 add_dependencies(cli_uv_tests retex)
 # `retex retexture image` end to end (its scenes come from tests/pipelines/retexture).
-retex_add_test(NAME cli_retexture_tests SOURCES retexture_test.cpp LIBS retex_io)
+retex_add_test(NAME cli_retexture_tests SOURCES retexture_test.cpp retexture_video_test.cpp LIBS retex_io)
 target_include_directories(cli_retexture_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/retexture)
 add_dependencies(cli_retexture_tests retex)
 # `retex inpaint` end to end.

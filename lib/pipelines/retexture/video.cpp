@@ -723,7 +723,7 @@ void saveVideoTrack(const std::filesystem::path& dir, const VideoMeshTrack& trac
   for (int i = 0; i < track.trajectories.points; ++i)
     for (int t = 0; t < track.frames(); ++t) {
       const cv::Vec2f p = track.trajectories.at(i, t);
-      traj.at<cv::Vec3f>(i, t) = {p[0], p[1], track.confidence[size_t(i) * size_t(track.frames()) + size_t(t)]};
+      traj.at<cv::Vec3f>(i, t) = {track.confidence[size_t(i) * size_t(track.frames()) + size_t(t)], p[0], p[1]};  // c, x, y
     }
   io::writeExr(dir / "trajectories.exr", traj, {"c", "x", "y"});
   writeFileAtomic(dir / "video_track.json", j.dump(1));
