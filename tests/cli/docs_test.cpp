@@ -244,6 +244,13 @@ TEST_CASE("every --json output has exactly the keys docs/cli.md lists", "[cli][d
              runJson(dir, "retexture image --image photo.png --uv uv.exr --texture texture.png -o rt2.png --quiet"));
   keys.check("retexture_image", runJson(dir, "retexture image --image photo.png --quad 10,10,80,12,78,60,12,58 "
                                              "--texture texture.png -o rt3.png --quiet"));
+  // retexture video: three copies of the scene's photo, two key frames, a morph.
+  for (int t = 0; t < 3; ++t) {
+    fs::create_directories(dir / "clip");
+    fs::copy_file(dir / "photo.png", dir / "clip" / fmt::format("f_{}.png", t), fs::copy_options::overwrite_existing);
+  }
+  keys.check("retexture_video", runJson(dir, "retexture video --video clip --key-frames 0,2 --mask-key 0:roi.png "
+                                             "--mask-key 2:roi.png --texture texture.png --morph 0:1 -o rv --quiet"));
 
   // transfer (a given camera, and an estimated one), then propagate.
   writeTransferScene(dir, 128);
