@@ -25,7 +25,7 @@ target_sources(retex PRIVATE synth_pixel_cli.cpp)
 target_sources(retex PRIVATE cmd_uv.cpp)
 # retex retexture (image retexturing, lib/pipelines/retexture).
 target_sources(retex PRIVATE cmd_retexture.cpp)
-target_sources(retex PRIVATE cmd_retexture_video.cpp)
+target_sources(retex PRIVATE cmd_retexture_video.cpp demo_video.cpp)
 target_link_libraries(retex PRIVATE retex_retexture)
 # retex transfer (photo -> shape texture transfer, lib/pipelines/transfer; the mask, view
 # estimation and retrieval are lib/vision).

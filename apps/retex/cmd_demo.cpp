@@ -172,6 +172,7 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
   }
   progress.advance();
   runDemoPipelines(*ctx, photo, flags.seed, out, summary, save);
+  runDemoVideo(*ctx, photo, flags.seed, out, summary, save);
   progress.advance();
   runDemoTransfer(*ctx, photo, flags.seed, out, final_out, summary);
   progress.advance();

@@ -29,4 +29,9 @@ void runDemoPipelines(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t
 void runDemoTransfer(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out,
                      const fs::path& final_out, Summary& summary);
 
+// Video retexturing (demo_video.cpp): a 24-frame clip made from the sample photo under a known
+// motion, retextured from two key frames: retexture_video.mp4 and retexture_video_sheet.png.
+void runDemoVideo(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out,
+                  Summary& summary, const DemoSave& save);
+
 }  // namespace retex::app
