@@ -16,6 +16,7 @@ add_library(retex_io
   gltf_export.cpp
   flo.cpp
   points_json.cpp
+  corrections_json.cpp
   video.cpp)
 target_include_directories(retex_io PUBLIC ${PROJECT_SOURCE_DIR}/lib ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(retex_io

@@ -6,6 +6,8 @@ set(RETEX_FUZZ_TARGETS fuzz_image fuzz_exr fuzz_obj fuzz_ply fuzz_off fuzz_camer
   fuzz_video)
 # Point sets and tracks (lib/io/points_json).
 list(APPEND RETEX_FUZZ_TARGETS fuzz_points_json fuzz_tracks_json)
+# Trajectory corrections (lib/io/corrections_json, retexture video --corrections).
+list(APPEND RETEX_FUZZ_TARGETS fuzz_corrections_json)
 foreach(target ${RETEX_FUZZ_TARGETS})
   add_executable(${target} fuzz_main.cpp)
   target_compile_definitions(${target} PRIVATE RETEX_FUZZ_ENTRY="${target}")

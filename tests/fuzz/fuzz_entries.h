@@ -20,6 +20,7 @@
 #include "io/mesh_io.h"
 #include "io/mtl.h"
 #include "io/points_json.h"
+#include "io/corrections_json.h"
 #include "io/video.h"
 
 namespace retex::fuzz {
@@ -70,6 +71,10 @@ inline void flo(std::string_view bytes) { (void)io::decodeFlo(bytes, "fuzz-input
 // points.json as `retex track --points` reads it; tracks.json as parseTracks reads it.
 inline void pointsJson(std::string_view bytes) { (void)io::parsePoints(bytes, "fuzz-points.json"); }
 inline void tracksJson(std::string_view bytes) { (void)io::parseTracks(bytes, "fuzz-tracks.json"); }
+// corrections.json as `retex retexture video --corrections` reads it, against a 1000-frame, 100000-point clip.
+inline void correctionsJson(std::string_view bytes) {
+  (void)io::parseCorrections(bytes, "fuzz-corrections.json", io::CorrectionLimits{1000, 100000});
+}
 // A video file's bytes as openFrameSource reads a file (the FFmpeg module, found as retex
 // finds it): open (probe, demux every packet, open the decoder), read up to 8 frames, seek to
 // the middle frame and read it.
@@ -94,6 +99,7 @@ inline constexpr Entry kEntries[] = {
     {"fuzz_colmap", colmap},
     {"fuzz_flo", flo},
     {"fuzz_points_json", pointsJson}, {"fuzz_tracks_json", tracksJson},
+    {"fuzz_corrections_json", correctionsJson},
     {"fuzz_video", video},
 };
 

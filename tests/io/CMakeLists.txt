@@ -10,6 +10,7 @@ retex_add_test(NAME io_tests
     robustness_test.cpp
     flo_test.cpp
     points_json_test.cpp
+    corrections_json_test.cpp
     video_test.cpp
   LIBS retex_io OpenEXR::OpenEXR TinyGLTF::TinyGLTF PNG::PNG JPEG::JPEG TIFF::TIFF opencv_imgcodecs)
 

@@ -22,3 +22,6 @@ else()
   set(RETEX_RETEXTURE_HAS_SOLVE OFF CACHE INTERNAL "retex_retexture uses lib/solve")
 endif()
 retex_warnings(retex_retexture)
+# Video retexturing §4.1: local and global trajectory optimization (video_optimize.h, issue 22 items 4-5).
+target_sources(retex_retexture PRIVATE video_optimize.cpp)
+target_link_libraries(retex_retexture PUBLIC retex_video)

@@ -5,3 +5,6 @@ retex_add_test(NAME retexture_tests
 if(RETEX_RETEXTURE_HAS_SOLVE)
   target_compile_definitions(retexture_tests PRIVATE RETEX_HAVE_SOLVE=1)  # multigrid vs Eigen checks
 endif()
+# Video §4.1 local and global optimization (issue 22 items 4-5).
+target_sources(retexture_tests PRIVATE video_optimize_test.cpp)
+target_link_libraries(retexture_tests PRIVATE retex_video)
