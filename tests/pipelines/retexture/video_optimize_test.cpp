@@ -306,6 +306,73 @@ TEST_CASE("video local optimize: bad input and options are rejected naming the f
   CHECK(subjectOf([&] { rt::localOptimize(s.key_image, s.grid.key, s.prev, s.image, pts, tris, o, 1); }) == "triangles");
 }
 
+TEST_CASE("video local optimize: with the real tracker, a point occluded for three frames is carried through",
+          "[retexture][video]") {
+  // 12 frames of the known motion; frames 4..6 have a grey disc over vertex v's true position.
+  auto& ctx = testContext();
+  Motion motion;
+  const Grid grid(9, 7, 14.0f, {38, 30});
+  const cv::Mat key = texture({200, 150});
+  const int v = grid.at(4, 3), frames = 12;
+  std::vector<cv::Mat> images;
+  for (int t = 0; t < frames; ++t) {
+    cv::Mat img = motion.render(key, t);
+    if (t >= 4 && t <= 6) cv::circle(img, motion.apply(grid.key[std::size_t(v)], t), 7, cv::Scalar(0.5, 0.5, 0.5), -1);
+    images.push_back(img);
+  }
+  struct Run {
+    double worst_v = 0, worst_near = 0, worst_far = 0;  // px: v, its 1- and 2-ring, the rest
+    bool v_valid_at_end = false;
+    int flipped = 0, unstable_elsewhere = 0;
+  };
+  auto run = [&](bool optimize) {
+    Run out;
+    video::PointTracker tracker(ctx);
+    tracker.start(images[0]);
+    std::vector<video::TrackedPoint> pts;
+    for (int i = 0; i < grid.size(); ++i) pts.push_back({i, grid.key[std::size_t(i)]});
+    std::vector<cv::Point2f> prev = grid.key;
+    for (int t = 1; t < frames; ++t) {
+      tracker.step(images[std::size_t(t)], pts);
+      if (optimize) {
+        const rt::LocalOptimizeReport r =
+            rt::localOptimize(key, grid.key, prev, images[std::size_t(t)], pts, grid.triangles, {}, std::uint64_t(t));
+        for (int i = 0; i < grid.size(); ++i)
+          if (r.flags[std::size_t(i)] && cv::norm(grid.key[std::size_t(i)] - grid.key[std::size_t(v)]) > 25)
+            ++out.unstable_elsewhere;
+      }
+      std::vector<cv::Point2f> cur;
+      for (const auto& p : pts) cur.push_back(p.pos);
+      out.flipped += flippedTriangles(cur, grid.triangles);
+      for (int i = 0; i < grid.size(); ++i) {
+        const double e = cv::norm(pts[std::size_t(i)].pos - motion.apply(grid.key[std::size_t(i)], t));
+        if (i == v) out.worst_v = std::max(out.worst_v, pts[std::size_t(i)].valid ? e : 1e9);
+        else if (cv::norm(grid.key[std::size_t(i)] - grid.key[std::size_t(v)]) > 25) out.worst_far = std::max(out.worst_far, e);
+        else out.worst_near = std::max(out.worst_near, e);
+      }
+      prev = cur;
+    }
+    out.v_valid_at_end = pts[std::size_t(v)].valid;
+    return out;
+  };
+  const Run plain = run(false), opt = run(true);
+  CAPTURE(plain.worst_v, plain.worst_near, plain.worst_far, plain.v_valid_at_end);
+  CAPTURE(opt.worst_v, opt.worst_near, opt.worst_far, opt.unstable_elsewhere);
+  // Without the optimization the occluded point and a neighbour whose patch the disc covers
+  // are lost (a lost point keeps its last position: 14.8 px off by frame 11).
+  CHECK_FALSE(plain.v_valid_at_end);
+  CHECK(plain.worst_near > 5.0);
+  // With it every point stays valid and close: v within 0.5 px (0.12 measured), its rings
+  // within 0.6 px (0.49: a neighbour the tracker drags by half a pixel near the disc's edge,
+  // under the motion threshold), the rest at the tracker's own accuracy.
+  CHECK(opt.v_valid_at_end);
+  CHECK(opt.worst_v < 0.5);
+  CHECK(opt.worst_near < 0.6);
+  CHECK(opt.worst_far < 0.1);
+  CHECK(opt.flipped == 0);
+  CHECK(opt.unstable_elsewhere == 0);  // no false alarm on the tracker's clean points
+}
+
 // ------------------------------------------------------------------------- global
 
 namespace {
