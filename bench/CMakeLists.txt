@@ -29,3 +29,5 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 target_sources(retex-bench PRIVATE patchmatch_barnes_bench.cpp)
 set_source_files_properties(patchmatch_barnes_bench.cpp PROPERTIES COMPILE_OPTIONS "-O2")
 target_link_libraries(retex-bench PRIVATE OpenMP::OpenMP_CXX)
+# Video retexturing §4.1 (lib/pipelines/retexture/video_optimize): local and global trajectory optimization.
+target_sources(retex-bench PRIVATE retexture_video_optimize_bench.cpp)

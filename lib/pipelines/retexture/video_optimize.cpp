@@ -534,6 +534,8 @@ void GlobalOptimizeOptions::check() const {
   RETEX_CHECK_ARG(min_sigma > 0 && std::isfinite(min_sigma), "min_sigma", "min_sigma must be > 0 px, got {}", min_sigma);
   RETEX_CHECK_ARG(min_area_ratio >= 0 && min_area_ratio < 1, "min_area_ratio", "min_area_ratio must be in [0, 1), got {}",
                   min_area_ratio);
+  RETEX_CHECK_ARG(area_margin >= 1 && area_margin <= 100, "area_margin", "area_margin must be 1..100, got {}",
+                  area_margin);
   RETEX_CHECK_ARG(grow_rounds >= 0 && grow_rounds <= 64, "grow_rounds", "grow_rounds must be 0..64, got {}", grow_rounds);
   RETEX_CHECK_ARG(perturb_iterations >= 1 && perturb_iterations <= 10000, "perturb_iterations",
                   "perturb_iterations must be 1..10000, got {}", perturb_iterations);
@@ -584,18 +586,22 @@ class FrameFixer {
     if (!any || s.empty()) return 0;
 
     const bool have_prev = !prev.empty();
-    // The previous frame's shape carried along by the motion of the unmoved neighbours.
-    auto prevShape = [&](int v) -> cv::Point2f {
+    // The previous frame's shape carried along by the motion of the unmoved neighbours (all
+    // unmoved vertices when no neighbour is).
+    auto globalMotion = [&](bool outside_s_only) {
+      std::vector<cv::Point2f> m;
+      for (std::size_t w = 0; w < n; ++w)
+        if ((!outside_s_only || !in_s[w]) && valid[w] && prev_valid[w]) m.push_back(x[w] - prev[w]);
+      return m.empty() ? cv::Point2f(0, 0) : medianPoint(m);
+    };
+    auto prevShape = [&](int v, const cv::Point2f& global) -> cv::Point2f {
       const auto u = std::size_t(v);
       if (!have_prev || !prev_valid[u]) return p[u];
       std::vector<cv::Point2f> m;
       for (int w : rings_[u])
         if (!in_s[std::size_t(w)] && valid[std::size_t(w)] && prev_valid[std::size_t(w)])
           m.push_back(x[std::size_t(w)] - prev[std::size_t(w)]);
-      if (m.empty())
-        for (std::size_t w = 0; w < n; ++w)
-          if (!in_s[w] && valid[w] && prev_valid[w]) m.push_back(x[w] - prev[w]);
-      return prev[u] + (m.empty() ? cv::Point2f(0, 0) : medianPoint(m));
+      return prev[u] + (m.empty() ? global : medianPoint(m));
     };
     auto flipsAroundS = [&](const std::vector<cv::Point2f>& y) {
       std::set<std::size_t> bad;
@@ -611,7 +617,8 @@ class FrameFixer {
       for (int attempt = 0; attempt < 2 && !feasible; ++attempt) {
         if (attempt == 1 && !have_prev) break;
         y = x;
-        for (int v : s) y[std::size_t(v)] = attempt == 0 ? p[std::size_t(v)] : prevShape(v);
+        const cv::Point2f global = attempt == 1 ? globalMotion(true) : cv::Point2f(0, 0);
+        for (int v : s) y[std::size_t(v)] = attempt == 0 ? p[std::size_t(v)] : prevShape(v, global);
         feasible = flipsAroundS(y).empty();
       }
       if (feasible) break;
@@ -623,18 +630,19 @@ class FrameFixer {
     if (!feasible && have_prev) {
       // Whole mesh: the previous frame translated by the median motion (a translation keeps
       // every orientation).
-      std::vector<cv::Point2f> m;
-      for (std::size_t w = 0; w < n; ++w)
-        if (valid[w] && prev_valid[w]) m.push_back(x[w] - prev[w]);
-      const cv::Point2f shift = m.empty() ? cv::Point2f(0, 0) : medianPoint(m);
+      const cv::Point2f shift = globalMotion(false);
       for (std::size_t w = 0; w < n; ++w) addToS(int(w));
       y = x;
       for (int v : s) y[std::size_t(v)] = prev_valid[std::size_t(v)] ? prev[std::size_t(v)] + shift : p[std::size_t(v)];
     }
     std::sort(s.begin(), s.end());
 
-    // Incremental perturbation toward x.
-    std::vector<int> guarded;  // incident triangles above their threshold before a move
+    // Incremental perturbation toward x, keeping areas above the safe threshold (area_margin x
+    // the flip threshold, + 1e-3 px^2): float rounding, the next frame's start (carried from
+    // this one) and a change of reference key frame then stay clear of the flip threshold.
+    std::vector<int> guarded;  // incident triangles above their safe threshold before a move
+    std::vector<double> safe(thr.size());
+    for (std::size_t t = 0; t < thr.size(); ++t) safe[t] = double(options_.area_margin) * thr[t] + 1e-3;
     for (int it = 0; it < options_.perturb_iterations; ++it) {
       double max_move = 0;
       for (int v : s) {
@@ -651,7 +659,7 @@ class FrameFixer {
           const cv::Point2f& p2 = y[std::size_t(b)];
           const double a0 = detail::area(y[u], p1, p2);
           const double slope = 0.5 * cross(d, p1 - p2);  // d area / d alpha
-          const double margin = a0 - thr[std::size_t(t)];
+          const double margin = a0 - safe[std::size_t(t)];
           if (margin > 0) {
             guarded.push_back(t);
             if (slope < 0) alpha = std::min(alpha, margin / -slope);
@@ -668,7 +676,7 @@ class FrameFixer {
           ok = true;
           for (int t : guarded) {
             const auto [a, b] = othersCyclic(triangles_[std::size_t(t)], v);
-            if (detail::area(moved_to, y[std::size_t(a)], y[std::size_t(b)]) <= thr[std::size_t(t)]) ok = false;
+            if (detail::area(moved_to, y[std::size_t(a)], y[std::size_t(b)]) <= safe[std::size_t(t)]) ok = false;
           }
           if (!ok) alpha *= 0.5;
         }

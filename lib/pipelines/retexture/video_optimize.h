@@ -101,6 +101,7 @@ struct GlobalOptimizeOptions {
   bool propagate_corrections = true;  // spread a correction's offset linearly to the nearest anchors (key frames, other corrections) of its point; false: only the sample itself
   float min_sigma = 0.05f;            // sigma_i of Eq. 24 is at least this (px, > 0)
   float min_area_ratio = 0.01f;       // a triangle whose signed area is at most this times its reference area (nearest key frame) counts as flipped ([0, 1))
+  float area_margin = 2.0f;           // the perturbation keeps a moved triangle's area above this times its flip threshold (+ 1e-3 px^2) ([1, 100])
   int grow_rounds = 4;                // no-flip start: rings of vertices added to the moved set before the whole-mesh fallback ([0, 64])
   int perturb_iterations = 30;        // no-flip: Gauss-Seidel sweeps moving vertices toward Eq. 23's optimum ([1, 10000])
   float perturb_tolerance = 1e-3f;    // ... stop when no vertex moves more than this (px, > 0)

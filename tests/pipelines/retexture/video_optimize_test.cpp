@@ -513,6 +513,27 @@ TEST_CASE("video global optimize: no flipped triangle after a tracked vertex cro
   for (int t = 0; t < s.frames; ++t) CHECK(x.at(far, t) == xc.at(far, t));
 }
 
+TEST_CASE("video global optimize: no flip when neighbouring vertices cross together, across the reference switch",
+          "[retexture][video]") {
+  auto& ctx = testContext();
+  GlobalScene s;
+  // Four vertices of a 2 x 2 block pushed the same way over frames 8..31 (past frame 19/20,
+  // where the nearest key frame, so the reference area, changes), one more pushed the other way.
+  for (int t = 8; t < 32; ++t) {
+    for (int v : {s.grid.at(2, 1), s.grid.at(3, 1), s.grid.at(2, 2), s.grid.at(3, 2)}) s.tracked.at(v, t) += cv::Vec2f(8, 9);
+    s.tracked.at(s.grid.at(5, 3), t) += cv::Vec2f(-10, -9);
+  }
+  rt::GlobalOptimizeReport r;
+  const Trajectories x = rt::globalOptimize(ctx, s.tracked, s.grid.triangles, s.keys, {}, {}, &r);
+  CAPTURE(r.flipped_tracked, r.flipped_before, r.flipped_after, r.perturbed_frames, r.perturbed_samples);
+  REQUIRE(r.flipped_before > 0);
+  CHECK(r.flipped_after == 0);  // with area_margin = 1 one flip is left (a start carried from the frame before)
+  for (int t = 0; t < s.frames; ++t) {
+    CAPTURE(t);
+    CHECK(flippedTriangles(s.frame(x, t), s.grid.triangles) == 0);
+  }
+}
+
 TEST_CASE("video global optimize: corrections are applied, fixed and spread to the key frames", "[retexture][video]") {
   auto& ctx = testContext();
   GlobalScene s;
@@ -586,6 +607,7 @@ TEST_CASE("video global optimize: bad input and options are rejected naming the 
   };
   expectArg([](auto& g) { g.min_sigma = 0; }, "min_sigma");
   expectArg([](auto& g) { g.min_area_ratio = -0.1f; }, "min_area_ratio");
+  expectArg([](auto& g) { g.area_margin = 0.5f; }, "area_margin");
   expectArg([](auto& g) { g.grow_rounds = -1; }, "grow_rounds");
   expectArg([](auto& g) { g.perturb_iterations = 0; }, "perturb_iterations");
   expectArg([](auto& g) { g.perturb_tolerance = 0; }, "perturb_tolerance");
