@@ -568,6 +568,39 @@ TEST_CASE("video global optimize: corrections are applied, fixed and spread to t
   CHECK(cv::norm(y.at(v, 15) - s.truth.at(v, 15)) > 3.0);
 }
 
+TEST_CASE("video global and local optimize: empty and one-frame inputs", "[retexture][video]") {
+  auto& ctx = testContext();
+  rt::GlobalOptimizeReport r;
+  const Trajectories empty = rt::globalOptimize(ctx, Trajectories(0, 5), {}, {0}, {}, {}, &r);
+  CHECK(empty.points == 0);
+  CHECK(r.flipped_after == 0);
+  Trajectories one(3, 1);
+  one.at(0, 0) = {0, 0};
+  one.at(1, 0) = {10, 0};
+  one.at(2, 0) = {0, 10};
+  const Trajectories o = rt::globalOptimize(ctx, one, {{0, 1, 2}}, {}, {{0, 2, {1, 11}}}, {}, &r);
+  CHECK(o.at(2, 0) == cv::Vec2f(1, 11));
+  CHECK(o.at(0, 0) == one.at(0, 0));
+  Trajectories never(2, 4);
+  never.first = {0, 3};
+  never.last = {3, 2};  // point 1 is never valid
+  never.at(1, 0) = {NAN, NAN};
+  const Trajectories nv = rt::globalOptimize(ctx, never, {}, {0}, {}, {}, &r);
+  CHECK(std::isnan(nv.at(1, 0)[0]));
+
+  std::vector<video::TrackedPoint> none;
+  const cv::Mat img(4, 4, CV_32FC3, cv::Scalar(0.5, 0.5, 0.5));
+  const rt::LocalOptimizeReport lr = rt::localOptimize(img, {}, {}, img, none, {}, {}, 1);
+  CHECK(lr.unstable == 0);
+  // A point outside this frame's mesh (no key position) is left alone and not counted.
+  std::vector<video::TrackedPoint> one_pt{{0, {1, 1}}};
+  one_pt[0].valid = false;
+  const rt::LocalOptimizeReport lr2 =
+      rt::localOptimize(img, {cv::Point2f(NAN, NAN)}, {cv::Point2f(1, 1)}, img, one_pt, {}, {}, 1);
+  CHECK(lr2.unstable == 0);
+  CHECK_FALSE(one_pt[0].valid);
+}
+
 TEST_CASE("video global optimize: bad input and options are rejected naming the field", "[retexture][video]") {
   auto& ctx = testContext();
   GlobalScene s;
