@@ -290,25 +290,46 @@ LocalOptimizeReport localOptimize(const cv::Mat& key_image, const std::vector<cv
   std::vector<cv::Matx22f> affine(un, cv::Matx22f::eye());
   std::vector<cv::Point2f> ring_key_mean(un), ring_cur_mean(un);
   std::vector<double> motion_dev(un, 0), shape_residual(un, 0);
-  std::vector<char> motion_checked(un, 0);
   for (int i = 0; i < n; ++i) {
     const auto u = std::size_t(i);
     if (!reliable[u]) continue;
-    std::vector<cv::Point2f> src, dst, motions;
+    std::vector<cv::Point2f> src, dst, motions, before;
     for (int j : rings[u]) {
       const auto w = std::size_t(j);
       if (!reliable[w]) continue;
       src.push_back(key_pos[w]);
       dst.push_back(points[w].pos);
+      before.push_back(prev_pos[w]);
       motions.push_back(points[w].pos - prev_pos[w]);
     }
-    if (fitAffine(src, dst, affine[u], ring_key_mean[u], ring_cur_mean[u])) has_affine[u] = 1;
-    else affine[u] = cv::Matx22f::eye();
+    if (fitAffine(src, dst, affine[u], ring_key_mean[u], ring_cur_mean[u])) {
+      has_affine[u] = 1;
+    } else {
+      // A boundary or corner vertex (< 3 reliable neighbours, or collinear ones): the 2-ring.
+      std::vector<cv::Point2f> src2, dst2;
+      std::vector<int> seen{i};
+      for (int j : rings[u])
+        for (int k : rings[std::size_t(j)]) seen.push_back(k), seen.push_back(j);
+      std::sort(seen.begin(), seen.end());
+      seen.erase(std::unique(seen.begin(), seen.end()), seen.end());
+      for (int k : seen)
+        if (k != i && reliable[std::size_t(k)]) src2.push_back(key_pos[std::size_t(k)]), dst2.push_back(points[std::size_t(k)].pos);
+      if (fitAffine(src2, dst2, affine[u], ring_key_mean[u], ring_cur_mean[u])) has_affine[u] = 1;
+      else affine[u] = cv::Matx22f::eye();
+    }
     if (!motions.empty()) {
+      // The ring's motion explains the point's when the median motion does (robust to one bad
+      // neighbour) or the ring's previous -> current affine map does (a fast rotation or zoom,
+      // where neighbours' motions differ by the angular velocity times the edge length).
       const cv::Point2f med = medianPoint(motions);
       const cv::Point2f m = points[u].pos - prev_pos[u];
       motion_dev[u] = cv::norm(m - med);
-      motion_checked[u] = 1;
+      cv::Matx22f step;
+      cv::Point2f before_mean, after_mean;
+      if (fitAffine(before, dst, step, before_mean, after_mean)) {
+        const cv::Vec2f off = step * cv::Vec2f(prev_pos[u] - before_mean);
+        motion_dev[u] = std::min(motion_dev[u], double(cv::norm(points[u].pos - (after_mean + cv::Point2f(off[0], off[1])))));
+      }
       if (options.test_motion && motion_dev[u] > options.motion_threshold + options.motion_relative * cv::norm(med))
         rep.flags[u] |= kFlagMotion;
     }

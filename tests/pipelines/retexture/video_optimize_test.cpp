@@ -99,7 +99,9 @@ struct LocalScene {
   cv::Mat image = motion.render(key_image, 3);
   std::vector<cv::Point2f> prev, truth;
   std::vector<video::TrackedPoint> points;
-  LocalScene() {
+  explicit LocalScene(double deg_per_frame = 1.5) {
+    motion.deg_per_frame = deg_per_frame;
+    image = motion.render(key_image, 3);
     Rng rng(7);
     for (int i = 0; i < grid.size(); ++i) {
       prev.push_back(motion.apply(grid.key[std::size_t(i)], 2));
@@ -185,6 +187,27 @@ TEST_CASE("video local optimize: a clean frame under a gain change flags nothing
   const double normalised = rt::detail::colourCost(s.key_image, s.grid.key[std::size_t(v)], s.image, s.truth[std::size_t(v)],
                                                    cv::Matx22f(s.motion.linear(3).inv()), 3, 0.02f);
   CHECK(normalised < 0.05);
+}
+
+TEST_CASE("video local optimize: a fast rotation (12 degrees a frame) is no motion inconsistency", "[retexture][video]") {
+  // Neighbours' motions differ by up to 2.9 px here (14 px edges x 0.21 rad): the median rule
+  // alone would flag them; the ring's affine step explains them. The frame is 36 degrees from
+  // the key frame: the colour test compares through the local warp (a corner vertex, 2
+  // neighbours, takes it from its 2-ring).
+  LocalScene s(12.0);
+  const auto before = s.positions();
+  const rt::LocalOptimizeReport r = s.run();
+  CHECK(r.motion == 0);
+  CHECK(r.unstable == 0);
+  CHECK(s.positions() == before);
+  // A 4 px jump in the same frame is still seen, and repaired from its ring.
+  LocalScene j(12.0);
+  const int v = j.grid.at(4, 3);
+  j.points[std::size_t(v)].pos += cv::Point2f(3, -2.7f);
+  const rt::LocalOptimizeReport rj = j.run();
+  CHECK((rj.flags[std::size_t(v)] & rt::kFlagMotion) != 0);
+  CHECK(rj.unstable == 1);
+  CHECK(j.error(v) < 0.3);
 }
 
 TEST_CASE("video local optimize: a slowly drifted point that flips a triangle is blamed and searched back",
