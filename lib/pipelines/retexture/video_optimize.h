@@ -36,7 +36,7 @@ struct LocalOptimizeOptions {
   bool test_colour = true;           // run the colour-inconsistency test
   int colour_half_size = 3;          // colour patch half-size r: (2r+1)^2 samples around the point ([1, 15])
   float colour_threshold = 0.2f;     // gain-normalised mean abs. patch difference above this is inconsistent (> 0)
-  float colour_median_factor = 3.0f; // ... and only when also above this many times the frame's median cost (>= 1; 1 = off)
+  float colour_median_factor = 3.0f; // ... and only when also above this many times the frame's median cost (>= 1)
   float dark_floor = 0.02f;          // patch mean below this is taken as this in the gain normalisation (> 0)
   bool test_motion = true;           // run the motion-inconsistency test
   float motion_threshold = 2.0f;     // |motion - 1-ring median motion| above this (px) ... (> 0)

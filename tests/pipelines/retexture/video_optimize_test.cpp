@@ -243,6 +243,33 @@ TEST_CASE("video local optimize: a slowly drifted point that flips a triangle is
   CHECK(s2.positions() == s.positions());
 }
 
+TEST_CASE("video local optimize: a triangle rotated against the frame without flipping blames its drifted vertex",
+          "[retexture][video]") {
+  LocalScene s;
+  const int v = s.grid.at(4, 3);
+  const cv::Point2f drift(0, 9);  // 9 px down with its neighbours' motion: triangles turn ~30 degrees, none flips
+  s.prev[std::size_t(v)] += drift;
+  s.points[std::size_t(v)].pos += drift;
+  rt::LocalOptimizeOptions o;
+  o.test_colour = false;
+  o.rotation_threshold_deg = 20.0f;
+  const rt::LocalOptimizeReport r = s.run(o, 3);
+  CAPTURE(r.unstable, r.orientation, r.flipped_before);
+  CHECK(r.flipped_before == 0);
+  CHECK(r.motion == 0);
+  CHECK(r.orientation == 1);
+  CHECK(r.flags[std::size_t(v)] == (rt::kFlagOrientation | rt::kFlagReestimated));
+  // Re-estimated from the previous (drifted) position and the ring's motion: the drift stays
+  // (the local step cannot know it), the rotation test's job is to flag it.
+  CHECK(s.error(v) == Approx(9.0).margin(0.3));
+  // At the default 45 degrees the same frame is consistent.
+  LocalScene d;
+  d.prev[std::size_t(v)] += drift;
+  d.points[std::size_t(v)].pos += drift;
+  o.rotation_threshold_deg = 45.0f;
+  CHECK(d.run(o, 3).unstable == 0);
+}
+
 TEST_CASE("video local optimize: a point whose whole 1-ring is unstable falls back to the 2-ring", "[retexture][video]") {
   LocalScene s;
   const int v = s.grid.at(4, 3);
