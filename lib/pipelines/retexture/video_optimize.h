@@ -39,7 +39,7 @@ struct LocalOptimizeOptions {
   float colour_median_factor = 3.0f; // ... and only when also above this many times the frame's median cost (>= 1)
   float dark_floor = 0.02f;          // patch mean below this is taken as this in the gain normalisation (> 0)
   bool test_motion = true;           // run the motion-inconsistency test
-  float motion_threshold = 2.0f;     // |motion - 1-ring median motion| above this (px) ... (> 0)
+  float motion_threshold = 2.0f;     // motion deviation (from the 1-ring's median motion or its affine step, the smaller) above this (px) ... (> 0)
   float motion_relative = 0.25f;     // ... plus this fraction of |1-ring median motion| is inconsistent (>= 0)
   bool test_orientation = true;      // run the orientation-inconsistency test
   float rotation_threshold_deg = 45.0f;  // a triangle rotated (vs the key frame) this much more than the frame's median rotation is inconsistent ((0, 180])
@@ -113,7 +113,7 @@ struct GlobalOptimizeReport {
   int corrected_samples = 0;   // samples moved by the corrections (with propagation)
   int flipped_tracked = 0;     // (frame, triangle) pairs flipped in the input (after corrections)
   int flipped_before = 0;      // ... after smoothing and Eq. 23, before the no-flip constraint
-  int flipped_after = 0;       // ... in the result (non-zero only where fixed samples flip)
+  int flipped_after = 0;       // ... in the result (non-zero where fixed samples flip, or no flip-free start existed, e.g. new points)
   int perturbed_frames = 0;    // frames the no-flip constraint changed
   int perturbed_samples = 0;   // (frame, point) samples it moved away from Eq. 23's optimum
   double mean_lambda = 0;      // mean lambda of Eq. 24 over the free samples
