@@ -26,6 +26,7 @@
 #include "core/progress.h"
 #include "core/summary.h"
 #include "io/exr.h"
+#include "io/corrections_json.h"
 #include "io/image.h"
 #include "io/video.h"
 #include "pipelines/retexture/video.h"
@@ -53,6 +54,9 @@ struct RetextureVideoOptions {
   std::string save_uv;                   // --save-uv DIR: per-frame uv_NNNNNN.exr
   std::string keep;                      // --keep-intermediates DIR
   std::string method = "dis";            // --method: tracker's flow (dis | retex)
+  std::string corrections;               // --corrections C.json: hand-dragged positions (frame, point, x, y)
+  bool no_local = false;                 // --no-local-optimize
+  bool no_global = false;                // --no-global-optimize
   std::string output;                    // -o: .mp4 or a frame folder
   void check() const;
 };
@@ -159,6 +163,7 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
   o.check();
   rejectUnless(cmd, "--max-interval", o.auto_keys, "--auto-keys");
   std::vector<NamedPath> inputs{{o.video, "--video"}, {o.texture, "--texture"}};
+  if (!o.corrections.empty()) inputs.push_back({o.corrections, "--corrections"});
   Summary summary("retexture video");
   Stopwatch total, sw;
 
@@ -218,6 +223,13 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
     decoding.finish();
   }
   const cv::Size size(info.width, info.height);
+  // Corrections name mesh vertices (video_track.json of an earlier run): their range is checked
+  // once the mesh exists, their frames now.
+  const std::vector<rt::TrajectoryCorrection> corrections =
+      o.corrections.empty() ? std::vector<rt::TrajectoryCorrection>()
+                            : readFor("--corrections", [&] {
+                                return io::readCorrections(o.corrections, io::CorrectionLimits{int(frames.size()), -1});
+                              });
   io::ImageReadOptions rgb;
   rgb.channels = 3;
   rgb.keep_alpha = false;
@@ -251,14 +263,16 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
   opt.image.mesh.feature_spacing = std::min(opt.image.mesh.feature_spacing, o.mesh_spacing);
   opt.max_interval = o.max_interval;
   opt.seed = flags.seed;
+  opt.local_optimize = !o.no_local;
+  opt.global_optimize = !o.no_global;
   auto ctx = openContext(flags);
   if (o.method == "retex") opt.track.flow = video::retexFlow(*ctx);
   opt.check();
 
   // The tracked mesh: reused from --keep-intermediates when the inputs and options are the same.
   std::vector<std::string> key_files{o.video};
-  std::string settings = fmt::format("v1|{}|{}|{}|{}|{}|{}|{}", o.key_frames, o.auto_keys, o.max_interval,
-                                     o.mesh_spacing, o.method, flags.seed, o.texture_scale);
+  std::string settings = fmt::format("v2|{}|{}|{}|{}|{}|{}|{}|{}", o.key_frames, o.auto_keys, o.max_interval,
+                                     o.mesh_spacing, o.method, flags.seed, o.texture_scale, o.no_local);
   for (const auto& [k, spec] : roi_spec) {
     settings += fmt::format("|{}:{}", k, spec.first);
     if (spec.first == "--rect-key") settings += spec.second;
@@ -286,6 +300,10 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
     if (!o.keep.empty()) rt::saveVideoTrack(o.keep, track, key);
   }
   summary.addTiming(reused ? "track_reused" : "track_total", sw.ms());
+  // The global optimization always runs (on the tracked trajectories, saved or not): corrections
+  // change it alone.
+  rt::optimizeVideoTrack(*ctx, track, corrections, opt);
+  summary.addTiming("global", track.report.timings_ms["global"]);
 
   // Per frame: field, texture + lighting, morph, write.
   sw.reset();
@@ -340,6 +358,21 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
                   {"fundamental_inliers", track.report.inliers},
                   {"anchored", track.report.anchored}};
   j["lost_samples"] = track.report.lost_samples;
+  const rt::LocalOptimizeReport& lr = track.report.local;
+  j["local"] = {{"enabled", opt.local_optimize},
+                {"unstable", lr.unstable},
+                {"colour", lr.colour},
+                {"motion", lr.motion},
+                {"orientation", lr.orientation},
+                {"low_confidence", lr.low_confidence},
+                {"reestimated", lr.reestimated},
+                {"searched", lr.searched},
+                {"unresolved_flips", lr.unresolved_flips}};
+  const rt::GlobalOptimizeReport& gr = track.report.global;
+  j["global"] = {{"enabled", opt.global_optimize},     {"corrections", gr.corrections},
+                 {"flipped_tracked", gr.flipped_tracked}, {"flipped_before", gr.flipped_before},
+                 {"flipped_after", gr.flipped_after},   {"mean_shift_px", gr.mean_shift_px},
+                 {"max_shift_px", gr.max_shift_px}};
   j["flipped_frames"] = track.report.flipped_frames;
   j["max_flipped_triangles"] = track.report.max_flipped;
   j["mean_coverage"] = coverage / double(frames.size());
@@ -400,6 +433,11 @@ void addRetextureVideoCommand(CLI::App& group) {
                   "summary.json; a rerun reuses the track");
   cmd->add_option("--method", o->method, "Flow that starts each tracking step: dis (OpenCV DIS) or retex (video::flow)")
       ->capture_default_str();
+  cmd->add_option("--corrections", o->corrections,
+                  "Hand corrections {\"corrections\": [{\"frame\", \"point\", \"x\", \"y\"}]} (point: a vertex of "
+                  "video_track.json), applied before the global optimization (§4.1.2)");
+  cmd->add_flag("--no-local-optimize", o->no_local, "Skip the per-frame local optimization (§4.1.1)");
+  cmd->add_flag("--no-global-optimize", o->no_global, "Skip the global optimization (§4.1.2; corrections still apply)");
   cmd->add_option("-o,--output", o->output, "Output: .mp4 (H.264) or a folder for PNG frames")->required();
   cmd->callback([cmd, flags, o] { runRetextureVideo(*cmd, *flags, *o); });
 }

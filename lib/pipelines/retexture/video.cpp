@@ -122,13 +122,19 @@ struct Pass {
   std::vector<std::vector<float>> conf;
   int filled = 0;
 };
+// With `local` (non-null) every step is followed by the local optimization (§4.1.1) against the
+// pass's key frame, its report summed into `local_report`.
 Pass trackPass(cl::Context& ctx, const std::function<cv::Mat(int)>& frame_at, int from, int to,
                const std::vector<cv::Point2f>& start, const std::vector<std::vector<int>>& adj,
-               const video::TrackOptions& options, const std::function<void()>& stepped) {
+               const video::TrackOptions& options, const std::function<void()>& stepped,
+               const std::vector<cv::Vec3i>* triangles = nullptr, const LocalOptimizeOptions* local = nullptr,
+               std::uint64_t seed = 0, LocalOptimizeReport* local_report = nullptr) {
   Pass pass;
   if (from == to) return pass;
   video::PointTracker tracker(ctx, options);
-  tracker.start(frame_at(from));
+  const cv::Mat key_bgr = frame_at(from);
+  tracker.start(key_bgr);
+  const cv::Mat key_rgb = local ? bgrToRgbFloat(key_bgr) : cv::Mat();
   std::vector<video::TrackedPoint> pts(start.size());
   for (size_t i = 0; i < start.size(); ++i) {
     pts[i].id = int(i);
@@ -137,7 +143,25 @@ Pass trackPass(cl::Context& ctx, const std::function<cv::Mat(int)>& frame_at, in
   std::vector<cv::Point2f> prev = start;
   const int dir = to > from ? 1 : -1;
   for (int t = from + dir; t != to + dir; t += dir) {
-    tracker.step(frame_at(t), pts);
+    const cv::Mat frame = frame_at(t);
+    tracker.step(frame, pts);
+    if (local) {
+      const LocalOptimizeReport lr = localOptimize(key_rgb, start, prev, bgrToRgbFloat(frame), pts, *triangles, *local,
+                                                   seed ^ (std::uint64_t(t) * 0x9E3779B97F4A7C15ull) ^ std::uint64_t(from));
+      if (local_report) {
+        local_report->unstable += lr.unstable;
+        local_report->colour += lr.colour;
+        local_report->motion += lr.motion;
+        local_report->orientation += lr.orientation;
+        local_report->low_confidence += lr.low_confidence;
+        local_report->reestimated += lr.reestimated;
+        local_report->searched += lr.searched;
+        local_report->unresolved_flips += lr.unresolved_flips;
+        local_report->no_support += lr.no_support;
+        local_report->flipped_before += lr.flipped_before;
+        local_report->flipped_after += lr.flipped_after;
+      }
+    }
     for (auto& p : pts)
       if (!p.valid) ++pass.filled;
     fillFromNeighbours(adj, prev, pts);
@@ -265,6 +289,16 @@ RoiMesh meshAt(const RoiMesh& mesh, const std::vector<cv::Point2f>& p) {
   edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
   m.edges = std::move(edges);
   return m;
+}
+
+void countFlips(VideoMeshTrack& r) {
+  r.report.flipped_frames = 0;
+  r.report.max_flipped = 0;
+  for (int t = 0; t < r.frames(); ++t) {
+    const int f = flippedTriangles(r.mesh.triangles, r.positions(t));
+    r.report.flipped_frames += f > 0;
+    r.report.max_flipped = std::max(r.report.max_flipped, f);
+  }
 }
 
 }  // namespace
@@ -468,6 +502,8 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
   r.report.timings_ms["mesh"] = clock.lap();
   const size_t N = r.mesh.vertices.size();
   const auto adj = adjacency(r.mesh);
+  const std::vector<cv::Vec3i>* tris = &r.mesh.triangles;
+  const LocalOptimizeOptions* local = options.local_optimize ? &options.local : nullptr;
   // Per key frame, its matched position for each shared vertex (NaN: none).
   std::vector<std::vector<cv::Point2f>> anchors(size_t(K),
                                                 std::vector<cv::Point2f>(N, cv::Point2f(NAN, NAN)));
@@ -601,38 +637,59 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
   // Intervals after the base key frame, then before it.
   for (size_t k = base; k + 1 < size_t(K); ++k) {
     const int a = keys[k].frame, b = keys[k + 1].frame;
-    const Pass fwd = trackPass(ctx, frame_at, a, b, r.key_positions[k], adj, options.track, stepped);
+    const Pass fwd = trackPass(ctx, frame_at, a, b, r.key_positions[k], adj, options.track, stepped, tris, local, options.seed, &r.report.local);
     makeKey(int(k + 1), fwd.pos.back(), int(k));
     store(b, r.key_positions[k + 1], ones);
-    const Pass bwd = trackPass(ctx, frame_at, b, a, r.key_positions[k + 1], adj, options.track, stepped);
+    const Pass bwd = trackPass(ctx, frame_at, b, a, r.key_positions[k + 1], adj, options.track, stepped, tris, local, options.seed, &r.report.local);
     blendInto(a, b, fwd, bwd);
   }
   for (size_t k = base; k > 0; --k) {
     const int a = keys[k - 1].frame, b = keys[k].frame;
-    const Pass bwd = trackPass(ctx, frame_at, b, a, r.key_positions[k], adj, options.track, stepped);
+    const Pass bwd = trackPass(ctx, frame_at, b, a, r.key_positions[k], adj, options.track, stepped, tris, local, options.seed, &r.report.local);
     makeKey(int(k - 1), bwd.pos.back(), int(k));
     store(a, r.key_positions[k - 1], ones);
-    const Pass fwd = trackPass(ctx, frame_at, a, b, r.key_positions[k - 1], adj, options.track, stepped);
+    const Pass fwd = trackPass(ctx, frame_at, a, b, r.key_positions[k - 1], adj, options.track, stepped, tris, local, options.seed, &r.report.local);
     blendInto(a, b, fwd, bwd);
   }
   // The clip's ends beyond the first and last key frames: one direction only.
   {
     const int last = keys.back().frame;
-    const Pass tail = trackPass(ctx, frame_at, last, F - 1, r.key_positions.back(), adj, options.track, stepped);
+    const Pass tail = trackPass(ctx, frame_at, last, F - 1, r.key_positions.back(), adj, options.track, stepped, tris, local, options.seed, &r.report.local);
     for (int t = last + 1; t < F; ++t) {
       store(t, tail.pos[size_t(t - last - 1)], tail.conf[size_t(t - last - 1)]);
     }
     const int first = keys.front().frame;
-    const Pass head = trackPass(ctx, frame_at, first, 0, r.key_positions.front(), adj, options.track, stepped);
+    const Pass head = trackPass(ctx, frame_at, first, 0, r.key_positions.front(), adj, options.track, stepped, tris, local, options.seed, &r.report.local);
     for (int t = first - 1; t >= 0; --t) store(t, head.pos[size_t(first - t - 1)], head.conf[size_t(first - t - 1)]);
   }
   r.report.timings_ms["track"] = clock.lap();
-  for (int t = 0; t < F; ++t) {
-    const int f = flippedTriangles(r.mesh.triangles, r.positions(t));
-    r.report.flipped_frames += f > 0;
-    r.report.max_flipped = std::max(r.report.max_flipped, f);
-  }
+  r.tracked = r.trajectories;
+  countFlips(r);
   return r;
+}
+
+void optimizeVideoTrack(cl::Context& ctx, VideoMeshTrack& track, const std::vector<TrajectoryCorrection>& corrections,
+                        const VideoRetextureOptions& options) {
+  options.check();
+  const int N = track.tracked.points, F = track.tracked.frames;
+  for (const auto& c : corrections) {
+    RETEX_CHECK_INPUT(c.frame >= 0 && c.frame < F, "--corrections", "correction at frame {}: the clip has {} frames",
+                      c.frame, F);
+    RETEX_CHECK_INPUT(c.point >= 0 && c.point < N, "--corrections", "correction of point {}: the mesh has {} vertices",
+                      c.point, N);
+  }
+  Clock clock;
+  track.report.global = {};
+  if (options.global_optimize) {
+    track.trajectories = globalOptimize(ctx, track.tracked, track.mesh.triangles, track.key_frames, corrections,
+                                        options.global, &track.report.global);
+  } else {
+    track.trajectories = track.tracked;
+    for (const auto& c : corrections) track.trajectories.at(c.point, c.frame) = cv::Vec2f(c.pos.x, c.pos.y);
+    track.report.global.corrections = int(corrections.size());
+  }
+  track.report.timings_ms["global"] = clock.lap();
+  countFlips(track);
 }
 
 cv::Mat videoFrameField(const VideoMeshTrack& track, int t, cv::Size size) {
@@ -719,10 +776,10 @@ void saveVideoTrack(const std::filesystem::path& dir, const VideoMeshTrack& trac
                  {"lost_samples", rep.lost_samples}, {"flipped_frames", rep.flipped_frames},
                  {"max_flipped", rep.max_flipped}};
   // Trajectories: an EXR of N rows x F columns, channels x, y, confidence (exact floats).
-  cv::Mat traj(track.trajectories.points, track.frames(), CV_32FC3);
-  for (int i = 0; i < track.trajectories.points; ++i)
+  cv::Mat traj(track.tracked.points, track.frames(), CV_32FC3);
+  for (int i = 0; i < track.tracked.points; ++i)
     for (int t = 0; t < track.frames(); ++t) {
-      const cv::Vec2f p = track.trajectories.at(i, t);
+      const cv::Vec2f p = track.tracked.at(i, t);
       traj.at<cv::Vec3f>(i, t) = {track.confidence[size_t(i) * size_t(track.frames()) + size_t(t)], p[0], p[1]};  // c, x, y
     }
   io::writeExr(dir / "trajectories.exr", traj, {"c", "x", "y"});
@@ -790,6 +847,7 @@ bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, Vi
         r.confidence[size_t(i) * size_t(F) + size_t(t)] = c.at<float>(i, t);
       }
     r.trajectories.check();
+    r.tracked = r.trajectories;
     const auto& rep = j.at("report");
     r.report.matches = rep.at("matches").get<std::vector<int>>();
     r.report.inliers = rep.at("inliers").get<std::vector<int>>();

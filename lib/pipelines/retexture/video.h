@@ -21,6 +21,7 @@
 
 #include "cl/context.h"
 #include "pipelines/retexture/retexture.h"
+#include "pipelines/retexture/video_optimize.h"
 #include "video/track.h"
 #include "video/trajectory.h"
 
@@ -53,7 +54,11 @@ struct VideoRetextureOptions {
   int max_interval = 60;           // automatic key frames: no interval between key frames longer than this (frames, >= 2)
   int grabcut_band = 6;            // a carried ROI is GrabCut-refined within this distance of its boundary (pixels, >= 1)
   RoiOptions roi;                  // GrabCut settings for carried ROIs
-  std::uint64_t seed = 1;          // GrabCut's k-means (deterministic given the seed)
+  bool local_optimize = true;      // §4.1.1 after every tracking step (video_optimize.h)
+  LocalOptimizeOptions local;      // its tests and thresholds
+  bool global_optimize = true;     // §4.1.2 on the blended trajectories (optimizeVideoTrack)
+  GlobalOptimizeOptions global;    // bilateral smoothing, Eq. 23, the no-flip constraint
+  std::uint64_t seed = 1;          // GrabCut's k-means and the local random search (deterministic given the seed)
   void check() const;              // throws InvalidArgument naming the field
 };
 
@@ -63,6 +68,8 @@ struct VideoTrackReport {
   std::vector<int> inliers;        // ... of them consistent with the fundamental matrix
   std::vector<int> anchored;       // ... of them that became shared vertices and agreed with the tracked mesh there
   int shared_vertices = 0;         // vertices inserted from matches (before the agreement check)
+  LocalOptimizeReport local;       // summed over every frame of every pass (flags: empty)
+  GlobalOptimizeReport global;     // of optimizeVideoTrack
   int lost_samples = 0;            // (point, frame) samples lost by the tracker in both directions and filled from neighbours
   int flipped_frames = 0;          // frames with at least one flipped triangle in the result
   int max_flipped = 0;             // most flipped triangles in one frame
@@ -77,7 +84,8 @@ struct VideoMeshTrack {
   std::vector<cv::Mat> key_fields;                       // per key frame: CV_32FC2 texture-coordinate field (NaN outside)
   std::vector<std::vector<cv::Point2f>> key_positions;   // per key frame: every vertex's position there
   std::vector<std::vector<cv::Point2d>> key_uv;          // per key frame: every vertex's texture coordinates
-  video::Trajectories trajectories;                      // every vertex's position in every frame (spans: whole clip)
+  video::Trajectories tracked;                           // every vertex's position in every frame as tracked and blended (spans: whole clip)
+  video::Trajectories trajectories;                      // the final positions: `tracked` after the global optimization (or a copy)
   std::vector<float> confidence;                         // N x F point-major: the blended tracker confidence (0 = filled)
   VideoTrackReport report;
   int frames() const { return trajectories.frames; }
@@ -96,7 +104,8 @@ int flippedTriangles(const std::vector<cv::Vec3i>& triangles, const std::vector<
 // Pixels (CV_8UC1, 255) covered by the triangles at `positions`.
 cv::Mat meshCoverage(const std::vector<cv::Vec3i>& triangles, const std::vector<cv::Point2f>& positions, cv::Size size);
 
-// Tracks the mesh of keys[0] through the clip. `frame_at(i)` returns frame i (8-bit BGR, all one
+// Tracks the mesh of keys[0] through the clip (into `tracked`; `trajectories` is a copy until
+// optimizeVideoTrack). `frame_at(i)` returns frame i (8-bit BGR, all one
 // size); frames are asked for in any order. keys: at least one, ascending, distinct, in range;
 // keys[0] needs a ROI; later keys without one get the first key frame's ROI carried by the
 // tracked mesh and GrabCut-refined. With `auto_keys`, keys holds the first key frame only and
@@ -105,6 +114,14 @@ cv::Mat meshCoverage(const std::vector<cv::Vec3i>& triangles, const std::vector<
 VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)>& frame_at, int frame_count,
                               std::vector<VideoKeyFrame> keys, bool auto_keys, const VideoRetextureOptions& options,
                               const std::function<void(int, int)>& progress = {});
+
+// The global optimization (§4.1.2) of a tracked mesh: `corrections` (frame, vertex, position)
+// applied and fixed, then smoothing, Eq. 23 and the no-flip constraint (globalOptimize) from
+// track.tracked into track.trajectories, keeping the key frames fixed; with
+// options.global_optimize false, trajectories = tracked (corrections still applied). The flip
+// counts are redone. A correction out of range -> InvalidInput("--corrections").
+void optimizeVideoTrack(cl::Context& ctx, VideoMeshTrack& track, const std::vector<TrajectoryCorrection>& corrections,
+                        const VideoRetextureOptions& options);
 
 // The texture-coordinate field of frame t (CV_32FC2, NaN outside the mesh): a pixel in triangle
 // T with barycentric weights b takes, from each key frame k bracketing t, key_fields[k] at
@@ -116,7 +133,7 @@ cv::Mat videoFrameField(const VideoMeshTrack& track, int t, cv::Size size);
 // frame `from` (0) to frame `to` (1), smoothstep in between; from == to: a cut at that frame.
 double morphWeight(int t, int from, int to);
 
-// Writes `track` into `dir` (video_track.json + per key frame key_<f>_uv.exr and key_<f>_roi.png)
+// Writes `track` (its tracked trajectories, not the optimized ones) into `dir` (video_track.json + per key frame key_<f>_uv.exr and key_<f>_roi.png)
 // with `key` (a hash of the inputs and options) for loadVideoTrack.
 void saveVideoTrack(const std::filesystem::path& dir, const VideoMeshTrack& track, const std::string& key);
 // The track saved in `dir` when its key equals `key`; false when absent or for other inputs.

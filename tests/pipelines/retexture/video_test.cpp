@@ -86,6 +86,7 @@ rt::VideoRetextureOptions smallOptions() {
   o.image.mesh.max_spacing = 10;
   o.match.max_features = 1000;
   o.match.min_spacing = 6;
+  o.global.smooth.radius = 7;
   return o;
 }
 
@@ -143,14 +144,27 @@ TEST_CASE("trackVideoMesh follows a moving sheet between two key frames and the 
   keys[1] = {12, clip.roiAt(12), "--mask-key"};
   const rt::VideoRetextureOptions options = smallOptions();
   int calls = 0;
-  const rt::VideoMeshTrack track = rt::trackVideoMesh(
+  rt::VideoMeshTrack track = rt::trackVideoMesh(
       *ctx, [&](int i) { return clip.frames[size_t(i)]; }, 13, keys, false, options, [&](int, int) { ++calls; });
+  rt::optimizeVideoTrack(*ctx, track, {}, options);
   CHECK(calls == 24);  // the interval twice
   REQUIRE(track.key_frames == std::vector<int>{0, 12});
   CHECK(track.report.inliers[1] >= 20);
   CHECK(track.report.anchored[1] >= 8);
   CHECK(track.report.shared_vertices >= 8);
   CHECK(track.report.flipped_frames == 0);
+  {
+    auto err = [&](const video::Trajectories& tr) {
+      double s = 0; int n = 0;
+      for (int t = 0; t < 13; ++t) for (int i = 0; i < tr.points; ++i) { if (track.mesh.boundary[size_t(i)]) continue;
+        const cv::Vec2f q = tr.at(i, t); s += cv::norm(cv::Point2d(q[0], q[1]) - clip.carry(0, t, track.mesh.vertices[size_t(i)])); ++n; }
+      return s / n; };
+    std::cerr << "tracked " << err(track.tracked) << " final " << err(track.trajectories) << " local unstable " << track.report.local.unstable << " reest " << track.report.local.reestimated << " flips tracked " << track.report.global.flipped_tracked << " before " << track.report.global.flipped_before << " after " << track.report.global.flipped_after << "\n";
+    rt::VideoRetextureOptions nl = options; nl.local_optimize = false;
+    rt::VideoMeshTrack t2 = rt::trackVideoMesh(*ctx, [&](int i) { return clip.frames[size_t(i)]; }, 13, keys, false, nl);
+    rt::optimizeVideoTrack(*ctx, t2, {}, nl);
+    std::cerr << "no local: tracked " << err(t2.tracked) << " final " << err(t2.trajectories) << "\n";
+  }
   // Every vertex where the true motion puts it (interior vertices: the sheet's border pixels mix
   // with the background, so boundary vertices are allowed more).
   double worst = 0, sum = 0;
@@ -160,8 +174,6 @@ TEST_CASE("trackVideoMesh follows a moving sheet between two key frames and the 
     for (size_t i = 0; i < p.size(); ++i) {
       if (track.mesh.boundary[i]) continue;
       const double e = cv::norm(cv::Point2d(p[i]) - clip.carry(0, t, track.mesh.vertices[i]));
-      if (e > worst && e > 2) std::cerr << ("worst so far: vertex ") << i << " frame " << t << " at " << p[i] << " conf "
-  << track.confidence[i * 13 + size_t(t)] << " e " << e << " v " << track.mesh.vertices[i] << "\n";
       worst = std::max(worst, e);
       sum += e;
       ++n;
@@ -194,7 +206,7 @@ TEST_CASE("trackVideoMesh follows a moving sheet between two key frames and the 
   // Deterministic.
   const rt::VideoMeshTrack again =
       rt::trackVideoMesh(*ctx, [&](int i) { return clip.frames[size_t(i)]; }, 13, keys, false, options);
-  CHECK(again.trajectories.positions == track.trajectories.positions);
+  CHECK(again.tracked.positions == track.tracked.positions);
 }
 
 TEST_CASE("trackVideoMesh chooses key frames from the carried ROI, and the track saves and loads", "[retexture][video]") {
