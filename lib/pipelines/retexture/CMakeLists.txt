@@ -22,3 +22,7 @@ else()
   set(RETEX_RETEXTURE_HAS_SOLVE OFF CACHE INTERNAL "retex_retexture uses lib/solve")
 endif()
 retex_warnings(retex_retexture)
+# Video retexturing ground truth and figures (video_eval.h, issue 22 item 8): synthetic sequences,
+# drift / warping error, chained DIS / PyrLK / video::trackPoints baselines.
+target_sources(retex_retexture PRIVATE video_eval.cpp)
+target_link_libraries(retex_retexture PUBLIC retex_video)

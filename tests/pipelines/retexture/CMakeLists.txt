@@ -5,3 +5,6 @@ retex_add_test(NAME retexture_tests
 if(RETEX_RETEXTURE_HAS_SOLVE)
   target_compile_definitions(retexture_tests PRIVATE RETEX_HAVE_SOLVE=1)  # multigrid vs Eigen checks
 endif()
+# Video retexturing ground truth and metrics (issue 22 item 8).
+target_sources(retexture_tests PRIVATE video_eval_test.cpp)
+target_link_libraries(retexture_tests PRIVATE opencv_imgcodecs)
