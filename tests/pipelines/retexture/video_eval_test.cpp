@@ -246,7 +246,7 @@ TEST_CASE("drift of a flat key field on the deforming sheet, visibility excludes
   CHECK(d.occluded > 0);
   CHECK(d.points > 300);
   CHECK(d.mean < 0.02);
-  CHECK(d.p95 < 0.05);
+  CHECK(d.p95 < 0.1);  // border points are > 5% of this small ROI
   CHECK(d.max < 1.0);  // the ROI border: bilinear samples with NaN neighbours skipped (the corruption is 42 px)
   // The same field judged without the occluder (every point counted) shows the corruption.
   rt::VideoGroundTruth no_occ = seq;
