@@ -29,3 +29,6 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 target_sources(retex-bench PRIVATE patchmatch_barnes_bench.cpp)
 set_source_files_properties(patchmatch_barnes_bench.cpp PROPERTIES COMPILE_OPTIONS "-O2")
 target_link_libraries(retex-bench PRIVATE OpenMP::OpenMP_CXX)
+# Video retexturing ground truth (lib/pipelines/retexture/video_eval, issue 22 item 8): drift and
+# warping error of chained DIS / PyrLK / video::trackPoints on synthetic clips.
+target_sources(retex-bench PRIVATE retexture_video_bench.cpp)

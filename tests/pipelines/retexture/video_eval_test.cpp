@@ -47,6 +47,7 @@ retex::test::AnalyticSequenceOptions smallAnalytic(int frames = 12) {
   o.frames = frames;
   o.rotation_amp_deg = 40;  // fast: 12 frames of a much larger motion than the bench's
   o.depth_variation = 0.5;
+  o.persistent_roi = false;  // points leave the ROI: visibility is tested
   return o;
 }
 
@@ -176,6 +177,16 @@ TEST_CASE("analytic fold sequence is exact and its UV is the scene's", "[retextu
   // Motion is real: some key points are far from where they started, some leave the ROI.
   const auto ev_static = rt::frameDrift(seq, t, seq.key_uv, seq.key_uv);
   CHECK(ev_static.mean > 3.0);
+  CHECK(ev_static.occluded > 0);
+  // The persistent key ROI: every one of its points stays in view in every frame.
+  auto po = smallAnalytic();
+  po.persistent_roi = true;
+  const auto pseq = retex::test::makeAnalyticSequence(po);
+  const int kept = cv::countNonZero(pseq.key_roi), all = cv::countNonZero(seq.key_roi);
+  CAPTURE(kept, all);
+  CHECK(kept > all / 5);
+  CHECK(kept < all);
+  for (int s2 = 0; s2 < pseq.frameCount(); ++s2) CHECK(cv::countNonZero(pseq.point_visible[size_t(s2)]) == kept);
 }
 
 TEST_CASE("drift and warping error of the true field are zero, of a 2 px shift are 2 px", "[retexture][video]") {

@@ -7,7 +7,8 @@
 // deeper fold draws the sheet towards the centre line. Every frame is renderScene's render
 // (true UV per pixel, shading by the scene's light); the maps key -> t and t -> key follow
 // from (u, v) exactly. Visible = inside the scene's ROI at t (the fold has no
-// self-occlusion; the ROI is the image inset by roi_margin). Header-only; used by
+// self-occlusion; the ROI is the image inset by roi_margin). The key ROI is by default the
+// part of the key frame's ROI whose points stay in view throughout (persistent_roi). Header-only; used by
 // tests/pipelines/retexture/video_eval_test.cpp and bench/retexture_video_bench.cpp
 // (which has tests/ on its include path).
 #include <algorithm>
@@ -37,6 +38,8 @@ struct AnalyticSequenceOptions {
   int frames = 100;             // number of frames
   double rotation_amp_deg = 8;  // rotation(t) = scene.rotation_deg + this * sin(2 pi t / 100)
   double depth_variation = 0.3; // amplitude(t) = scene.amplitude * (1 + this * sin(2 pi t / 70))
+  bool persistent_roi = true;   // key ROI = the scene's key-frame ROI points that stay inside its ROI in every frame, inset by roi_inset (else the whole key-frame ROI: points leave it)
+  double roi_inset = 6;         // persistent_roi: inset (pixels) so that the ROI's border points see the surface around them
   double noise_sigma = 1.0;     // sensor noise (8-bit levels)
   std::uint64_t seed = 1;       // noise
 };
@@ -161,6 +164,18 @@ inline retexture::VideoGroundTruth makeAnalyticSequence(const AnalyticSequenceOp
       }
     seq.forward.push_back(fwd);
     seq.inverse.push_back(inv);
+  }
+  if (o.persistent_roi) {
+    cv::Mat keep = seq.key_roi.clone();
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x)
+        for (int t = 0; t < F && keep.at<unsigned char>(y, x); ++t) {
+          const cv::Vec2f q = seq.forward[size_t(t)].at<cv::Vec2f>(y, x);
+          if (!inRoiBox({q[0], q[1]})) keep.at<unsigned char>(y, x) = 0;
+        }
+    const int r = int(std::ceil(o.roi_inset));
+    if (r > 0) cv::erode(keep, keep, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * r + 1, 2 * r + 1}));
+    seq.key_roi = keep;
   }
   // Outside the ROI box a material point is not rendered as surface: not visible.
   retexture::fillVisibility(seq, [=](int, cv::Point2d q) { return !inRoiBox(q); });
