@@ -188,12 +188,14 @@ nlohmann::json runVideo(cl::Context& ctx, int width, Clip clip, const char* name
       j["frames_with_flips"] = frames_with_flips;
     }
     if (!run.lost.empty()) j["lost_vertices_last"] = run.lost.back();
-    nlohmann::json dc = nlohmann::json::array(), wc = nlohmann::json::array();
+    nlohmann::json dc = nlohmann::json::array(), pc = nlohmann::json::array(), wc = nlohmann::json::array();
     for (const auto& f : ev.frames) {
       dc.push_back(round3(f.drift.mean));
+      pc.push_back(round3(f.drift.p95));
       wc.push_back(round3(f.warping_error));
     }
     j["drift_curve"] = dc;
+    j["drift_p95_curve"] = pc;
     j["warping_error_curve"] = wc;
     methods[m.name] = j;
     std::cerr << name << " " << m.name << ": drift at frame " << seq.frameCount() - 1 << " "

@@ -369,7 +369,7 @@ VideoGroundTruth makeDeformingSequence(const cv::Mat& photo, const DeformingSequ
   std::vector<Deformation> defs;
   for (int t = 0; t < F; ++t) defs.push_back(deformationAt(t, size, o.motion));
   const double margin = o.roi_margin * sc;
-  auto onSheet = [&](const cv::Vec2d& r, double m) {
+  auto onSheet = [sc0, Sw, Sh](const cv::Vec2d& r, double m) {  // by value: kept by forward_point / inverse_point
     const double sx = r[0] + sc0[0], sy = r[1] + sc0[1];
     return sx >= m && sy >= m && sx <= Sw - 1 - m && sy <= Sh - 1 - m;
   };
@@ -390,14 +390,14 @@ VideoGroundTruth makeDeformingSequence(const cv::Mat& photo, const DeformingSequ
   seq.forward_point = [defs, onSheet](int t, cv::Point2d key, cv::Point2d& at) {
     if (t < 0 || t >= int(defs.size())) return false;
     cv::Vec2d r;
-    if (!defs[0].unmap(key, r) || !onSheet(r, 0)) return false;
+    if (!defs[0].unmap(key, r) || !onSheet(r, -1e-3)) return false;  // (float-rounded map values on the sheet's edge)
     at = defs[size_t(t)].map(r);
     return true;
   };
   seq.inverse_point = [defs, onSheet](int t, cv::Point2d q, cv::Point2d& key) {
     if (t < 0 || t >= int(defs.size())) return false;
     cv::Vec2d r;
-    if (!defs[size_t(t)].unmap(q, r) || !onSheet(r, 0)) return false;
+    if (!defs[size_t(t)].unmap(q, r) || !onSheet(r, -1e-3)) return false;
     key = defs[0].map(r);
     return true;
   };

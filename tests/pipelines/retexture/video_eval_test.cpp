@@ -78,7 +78,9 @@ void checkExact(const rt::VideoGroundTruth& seq) {
         const cv::Vec2f k = seq.inverse[size_t(t)].at<cv::Vec2f>(y, x);
         if (std::isfinite(k[0])) {
           cv::Point2d q;
-          REQUIRE(seq.forward_point(t, {k[0], k[1]}, q));
+          const bool ok = seq.forward_point(t, {k[0], k[1]}, q);
+          CAPTURE(t, x, y, k[0], k[1]);
+          REQUIRE(ok);
           worst_fi = std::max(worst_fi, std::hypot(q.x - x, q.y - y));
           ++checked;
         }
@@ -137,6 +139,7 @@ TEST_CASE("deforming sequence is exact: maps invert each other, frames resample 
   checkExact(seq);
   const auto [err, control] = resampleError(seq, seq.frameCount() - 1);
   CAPTURE(err, control);
+  INFO("resampled through the inverse map: " << err << " levels, unwarped: " << control);
   // Bilinear re-interpolation of an already bilinear render: a few levels; the unwarped control is far off.
   CHECK(err < 6.0);
   CHECK(control > 4 * err);

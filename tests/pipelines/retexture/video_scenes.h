@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -98,26 +99,28 @@ struct ArcTable {
 // The animated fold; `albedo` as in renderScene (default: its checkerboard).
 inline retexture::VideoGroundTruth makeAnalyticSequence(const AnalyticSequenceOptions& o, const Albedo& albedo = {}) {
   const int F = o.frames, W = o.scene.width, H = o.scene.height;
-  std::vector<SceneSpec> specs;
-  std::vector<detail::ArcTable> tables;
+  // Shared by the exact maps the sequence keeps (one copy of the tables).
+  auto specs_p = std::make_shared<std::vector<SceneSpec>>();
+  auto tables_p = std::make_shared<std::vector<detail::ArcTable>>();
   for (int t = 0; t < F; ++t) {
     SceneSpec s = o.scene;
     s.rotation_deg = o.scene.rotation_deg + o.rotation_amp_deg * std::sin(2 * CV_PI * t / 100.0);
     s.amplitude = o.scene.amplitude * (1 + o.depth_variation * std::sin(2 * CV_PI * t / 70.0));
-    specs.push_back(s);
-    tables.emplace_back(s);
+    specs_p->push_back(s);
+    tables_p->emplace_back(s);
   }
+  const std::vector<SceneSpec>& specs = *specs_p;
   const double cx = (W - 1) / 2.0, cy = (H - 1) / 2.0;
   // Frame t: image position -> material (u, v) and back.
-  auto toMaterial = [=](int t, cv::Point2d q) {
-    const double a = specs[size_t(t)].rotation_deg * CV_PI / 180, ca = std::cos(a), sa = std::sin(a);
+  auto toMaterial = [specs_p, tables_p, cx, cy](int t, cv::Point2d q) {
+    const double a = (*specs_p)[size_t(t)].rotation_deg * CV_PI / 180, ca = std::cos(a), sa = std::sin(a);
     const double dx = q.x - cx, dy = q.y - cy;
     const double xr = ca * dx + sa * dy, yr = -sa * dx + ca * dy;
-    return cv::Point2d(tables[size_t(t)].arc(xr), yr);
+    return cv::Point2d((*tables_p)[size_t(t)].arc(xr), yr);
   };
-  auto toImage = [=](int t, cv::Point2d uv) {
-    const double a = specs[size_t(t)].rotation_deg * CV_PI / 180, ca = std::cos(a), sa = std::sin(a);
-    const double xr = tables[size_t(t)].inv(uv.x), yr = uv.y;
+  auto toImage = [specs_p, tables_p, cx, cy](int t, cv::Point2d uv) {
+    const double a = (*specs_p)[size_t(t)].rotation_deg * CV_PI / 180, ca = std::cos(a), sa = std::sin(a);
+    const double xr = (*tables_p)[size_t(t)].inv(uv.x), yr = uv.y;
     return cv::Point2d(cx + ca * xr - sa * yr, cy + sa * xr + ca * yr);
   };
   const double m = o.scene.roi_margin;
