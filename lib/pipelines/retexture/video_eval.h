@@ -66,10 +66,10 @@ struct DeformingSequenceOptions {
   void check() const;             // throws InvalidArgument naming the field
 };
 
-// `photo`: CV_8UC1/3/4 (BGR) or CV_32FC3 RGB in [0, 1]; resized (area) to the sheet size.
-// Frame t samples the sheet at M_t^-1(q), M_t = H_t o (s -> s + D_t(s)) with H_t a
-// perspective motion (rotation, scale, translation, tilt) and D_t two sinusoidal waves plus
-// three Gaussian bumps; D_t's Jacobian stays below 0.3 in norm, so M_t is invertible
+// `photo`: CV_8UC1/3/4 (BGR) or CV_32FC3 RGB in [0, 1]; resized to the sheet size (area
+// when shrinking). Frame t samples the sheet at M_t^-1(q), M_t = H_t o (s -> s + D_t(s)) with
+// H_t a perspective motion (rotation, scale, translation, tilt) and D_t two sinusoidal waves
+// plus three Gaussian bumps; |grad D_t| <= 0.31 x motion, so s -> s + D_t(s) is invertible
 // (Newton). Off the sheet: a static blurred-noise background. Throws InvalidInput for an
 // empty or unsupported photo.
 VideoGroundTruth makeDeformingSequence(const cv::Mat& photo, const DeformingSequenceOptions& options = {});
