@@ -13,7 +13,7 @@
 // as in uv_field.h), given the key frame's field:
 //  - drift: a material point p of the key ROI, visible at t, is at q = forward_t(p); the
 //    method's coordinates there, uv = field_t(q), came from the key-frame position p' with
-//    key_field(p') = uv (Newton on the bilinear key field, a k-d tree nearest search when
+//    key_field(p') = uv (Newton on the bilinear key field; from the nearest key pixel in uv when
 //    Newton from p fails); drift = |p' - p| in key-frame pixels;
 //  - warping error: mean |output_t - reference_t| over the visible ROI (texture intensity, 0..1,
 //    averaged over RGB), output_t = the texture through field_t, reference_t = the texture through
@@ -55,7 +55,7 @@ struct DeformingSequenceOptions {
   cv::Size size{640, 480};        // frame size (pixels), both sides >= 32
   int frames = 100;               // number of frames, >= 2 (frame 0 is the key frame)
   double sheet_fraction = 0.6;    // sheet width and height as a fraction of the frame's, 0.2..0.9
-  double motion = 1.0;            // multiplies every motion amplitude (global and local), 0..3
+  double motion = 1.0;            // multiplies every motion amplitude (global and local), 0..2
   double noise_sigma = 1.0;       // Gaussian sensor noise (8-bit levels), 0..20
   double roi_margin = 8.0;        // key ROI = the sheet inset by this many sheet pixels (at 640 wide; scales with the width), >= 0
   bool occluder = false;          // a textured disc slides across the frame over the sheet
