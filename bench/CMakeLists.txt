@@ -31,3 +31,6 @@ set_source_files_properties(patchmatch_barnes_bench.cpp PROPERTIES COMPILE_OPTIO
 target_link_libraries(retex-bench PRIVATE OpenMP::OpenMP_CXX)
 # Video retexturing §4.1 (lib/pipelines/retexture/video_optimize): local and global trajectory optimization.
 target_sources(retex-bench PRIVATE retexture_video_optimize_bench.cpp)
+# Video retexturing ground truth (lib/pipelines/retexture/video_eval, issue 22 item 8): drift and
+# warping error of chained DIS / PyrLK / video::trackPoints on synthetic clips.
+target_sources(retex-bench PRIVATE retexture_video_bench.cpp)

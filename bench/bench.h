@@ -48,5 +48,6 @@ std::vector<Case> videoTrackCases();  // bench/video_track_bench.cpp
 std::vector<Case> trajectoryCases();  // bench/video_trajectory_bench.cpp
 std::vector<Case> patchmatchBarnesCases();  // bench/patchmatch_barnes_bench.cpp
 std::vector<Case> videoOptimizeCases();  // bench/retexture_video_optimize_bench.cpp
+std::vector<Case> retextureVideoCases();  // bench/retexture_video_bench.cpp
 
 }  // namespace retex::bench

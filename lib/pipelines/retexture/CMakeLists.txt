@@ -27,4 +27,7 @@ endif()
 retex_warnings(retex_retexture)
 # Video retexturing §4.1: local and global trajectory optimization (video_optimize.h, issue 22 items 4-5).
 target_sources(retex_retexture PRIVATE video_optimize.cpp)
+# Video retexturing ground truth and figures (video_eval.h, issue 22 item 8): synthetic sequences,
+# drift / warping error, chained DIS / PyrLK / video::trackPoints baselines.
+target_sources(retex_retexture PRIVATE video_eval.cpp)
 target_link_libraries(retex_retexture PUBLIC retex_video)

@@ -8,3 +8,6 @@ endif()
 # Video §4.1 local and global optimization (issue 22 items 4-5).
 target_sources(retexture_tests PRIVATE video_optimize_test.cpp)
 target_link_libraries(retexture_tests PRIVATE retex_video)
+# Video retexturing ground truth and metrics (issue 22 item 8).
+target_sources(retexture_tests PRIVATE video_eval_test.cpp)
+target_link_libraries(retexture_tests PRIVATE opencv_imgcodecs)
