@@ -26,6 +26,7 @@
 #include "pipelines/retexture/mesh.h"
 #include "pipelines/retexture/poisson.h"
 #include "pipelines/retexture/scenes.h"
+#include "pipelines/retexture/video.h"
 #include "pipelines/retexture/video_eval.h"
 #include "pipelines/retexture/video_scenes.h"
 
@@ -70,6 +71,34 @@ VideoMethodRun fromTracks(const VideoBenchInput& in, rt::VertexTracks tracks) {
   return r;
 }
 
+// The video driver (retexture::trackVideoMesh + optimizeVideoTrack, default options): key
+// frame 0 alone, or key frames 0 and the last (its ROI: the key ROI's points visible there).
+VideoMethodRun driverRun(cl::Context& ctx, const VideoBenchInput& in, bool two_keys, bool optimize) {
+  const int F = in.seq.frameCount();
+  std::vector<rt::VideoKeyFrame> keys{{0, in.seq.key_roi, "bench key 0"}};
+  if (two_keys) {
+    cv::Mat last = in.seq.visible[size_t(F - 1)].clone();
+    cv::erode(last, last, cv::Mat(), cv::Point(-1, -1), 2);
+    keys.push_back({F - 1, last, "bench key last"});
+  }
+  rt::VideoRetextureOptions o;
+  o.local_optimize = optimize;
+  o.global_optimize = optimize;
+  auto track = std::make_shared<rt::VideoMeshTrack>(
+      rt::trackVideoMesh(ctx, [&](int i) { return in.seq.frames[size_t(i)]; }, F, keys, false, o));
+  rt::optimizeVideoTrack(ctx, *track, {}, o);
+  VideoMethodRun r;
+  const cv::Size size = in.seq.size();
+  r.field_at = [track, size](int t) { return rt::videoFrameField(*track, t, size); };
+  r.mesh = track->mesh;
+  for (int t = 0; t < F; ++t) {
+    std::vector<cv::Point2d> p;
+    for (const auto& q : track->positions(t)) p.emplace_back(q);
+    r.positions.push_back(std::move(p));
+  }
+  return r;
+}
+
 // The compared methods, one line each.
 std::vector<VideoMethod> videoMethods() {
   return {
@@ -82,6 +111,10 @@ std::vector<VideoMethod> videoMethods() {
       {"retex_track_points", [](cl::Context& ctx, const VideoBenchInput& in) {
          return fromTracks(in, rt::trackVerticesRetex(ctx, in.seq.frames, in.mesh.vertices));
        }},
+      {"retex_video_1key", [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, false, true); }},
+      {"retex_video_1key_no_optimization",
+       [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, false, false); }},
+      {"retex_video_2keys", [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, true, true); }},
   };
 }
 
@@ -159,7 +192,10 @@ nlohmann::json runVideo(cl::Context& ctx, int width, Clip clip, const char* name
 
   nlohmann::json methods = nlohmann::json::object();
   double track_ms = 0;
+  // RETEX_VIDEO_METHODS=a,b runs only the methods whose names are listed (all when unset).
+  const char* only = std::getenv("RETEX_VIDEO_METHODS");
   for (const VideoMethod& m : videoMethods()) {
+    if (only && *only && ("," + std::string(only) + ",").find("," + m.name + ",") == std::string::npos) continue;
     const auto t0 = std::chrono::steady_clock::now();
     const VideoMethodRun run = m.run(ctx, in);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() /

@@ -46,6 +46,9 @@ struct RetextureVideoOptions {
   std::vector<std::string> mask_keys;    // --mask-key K:M.png
   std::vector<std::string> rect_keys;    // --rect-key K:x,y,w,h
   std::vector<std::string> scribble_keys;  // --scribbles-key K:S.png
+  std::string quad_key;                  // --quad-key K:x1,y1,...,x4,y4: a rectangle on a planar surface in key frame K (the first)
+  double quad_aspect = 0;                // --quad-aspect: its width / height on the surface (0 = from the view)
+  double focal = 0;                      // --focal: focal length in pixels for --quad-key (0 = estimated)
   std::string texture;                   // --texture
   double texture_scale = 1;              // --texture-scale
   double luminance_mix = 0.9;            // --luminance-mix
@@ -185,6 +188,20 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
   addSpec(o.mask_keys, "--mask-key", "M.png");
   addSpec(o.rect_keys, "--rect-key", "x,y,w,h");
   addSpec(o.scribble_keys, "--scribbles-key", "S.png");
+  std::optional<rt::PlaneQuadOptions> quad;
+  if (!o.quad_key.empty()) {
+    const auto [k, corners] = parseKeyed(o.quad_key, "--quad-key", "x1,y1,...,x4,y4");
+    RETEX_CHECK_INPUT(k == key_list.front(), "--quad-key", "the quad must be on the first key frame ({}), got frame {}",
+                      key_list.front(), k);
+    rt::PlaneQuadOptions q;
+    q.corners = rt::parseQuad(corners, "--quad-key");
+    q.aspect = o.quad_aspect;
+    q.focal = o.focal;
+    quad = q;
+    if (!roi_spec.count(k)) roi_spec[k] = {"--quad-key", corners};
+  }
+  RETEX_CHECK_INPUT(o.quad_aspect >= 0 && o.quad_aspect < 1000, "--quad-aspect", "must be in [0, 1000), got {}", o.quad_aspect);
+  RETEX_CHECK_INPUT(o.focal >= 0 && o.focal < 1e7, "--focal", "focal length must be in [0, 1e7) pixels, got {}", o.focal);
   RETEX_CHECK_INPUT(roi_spec.count(key_list.front()), "--mask-key",
                     "the first key frame ({}) needs a ROI: --mask-key {}:M.png, --rect-key or --scribbles-key",
                     key_list.front(), key_list.front());
@@ -245,6 +262,8 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
       if (flag == "--mask-key") {
         const cv::Mat m = readFor(flag, [&] { return io::readImage(value); });
         key.roi = rt::roiFromMask(firstChannelMask(m), size, flag);
+      } else if (flag == "--quad-key") {
+        key.roi = rt::quadMask(quad->corners, size);
       } else if (flag == "--rect-key") {
         key.roi = rt::roiFromRect(rgbFloat(frames[size_t(k)]), rt::parseRect(value, flag), flags.seed, flag);
       } else {
@@ -263,6 +282,10 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
   opt.image.mesh.feature_spacing = std::min(opt.image.mesh.feature_spacing, o.mesh_spacing);
   opt.max_interval = o.max_interval;
   opt.seed = flags.seed;
+  if (quad) {
+    (void)rt::planeFromQuad(*quad, size, "--quad-key");  // bad corners fail here, before any work
+    opt.image.quad = quad;
+  }
   opt.local_optimize = !o.no_local;
   opt.global_optimize = !o.no_global;
   auto ctx = openContext(flags);
@@ -271,11 +294,12 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
 
   // The tracked mesh: reused from --keep-intermediates when the inputs and options are the same.
   std::vector<std::string> key_files{o.video};
-  std::string settings = fmt::format("v2|{}|{}|{}|{}|{}|{}|{}|{}", o.key_frames, o.auto_keys, o.max_interval,
-                                     o.mesh_spacing, o.method, flags.seed, o.texture_scale, o.no_local);
+  std::string settings = fmt::format("v3|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}", o.key_frames, o.auto_keys, o.max_interval,
+                                     o.mesh_spacing, o.method, flags.seed, o.texture_scale, o.no_local, o.quad_key,
+                                     o.quad_aspect, o.focal);
   for (const auto& [k, spec] : roi_spec) {
     settings += fmt::format("|{}:{}", k, spec.first);
-    if (spec.first == "--rect-key") settings += spec.second;
+    if (spec.first == "--rect-key" || spec.first == "--quad-key") settings += spec.second;
     else key_files.push_back(spec.second);
   }
   const std::string key = o.keep.empty() ? std::string() : trackKey(key_files, settings);
@@ -358,6 +382,7 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
                   {"fundamental_inliers", track.report.inliers},
                   {"anchored", track.report.anchored}};
   j["lost_samples"] = track.report.lost_samples;
+  j["plane"] = bool(track.plane);
   const rt::LocalOptimizeReport& lr = track.report.local;
   j["local"] = {{"enabled", opt.local_optimize},
                 {"unstable", lr.unstable},
@@ -422,6 +447,12 @@ void addRetextureVideoCommand(CLI::App& group) {
   cmd->add_option("--scribbles-key", o->scribble_keys,
                   "K:S.png: the ROI of key frame K from scribbles (red object, blue background; GrabCut); repeatable")
       ->allow_extra_args(false);
+  cmd->add_option("--quad-key", o->quad_key,
+                  "K:x1,y1,...,x4,y4: corners of a rectangle on a planar surface in the first key frame (texture "
+                  "top-left, top-right, bottom-right, bottom-left): each frame gets the plane's exact homography, "
+                  "fitted to the tracked mesh; the ROI is the quad unless a mask/rectangle/scribbles gives it");
+  cmd->add_option("--quad-aspect", o->quad_aspect, "The quad's width / height on the surface (0 = from the view)");
+  cmd->add_option("--focal", o->focal, "Camera focal length in pixels for --quad-key (0 = estimated)");
   cmd->add_option("--texture", o->texture, "The new texture (tiled over the surface)")->required();
   cmd->add_option("--texture-scale", o->texture_scale, "Texture magnification (2 = textons twice as large)")->capture_default_str();
   cmd->add_option("--luminance-mix", o->luminance_mix, "m in Y = (1-m) Y_texture + m Y_image")->capture_default_str();

@@ -291,6 +291,38 @@ RoiMesh meshAt(const RoiMesh& mesh, const std::vector<cv::Point2f>& p) {
   return m;
 }
 
+// Texture coordinates project(m * (x, y, 1)) on the ROI pixels (NaN elsewhere and behind the camera).
+cv::Mat homographyField(const cv::Matx33d& m, const cv::Mat& roi) {
+  cv::Mat f(roi.size(), CV_32FC2, cv::Scalar(NAN, NAN));
+  for (int y = 0; y < roi.rows; ++y)
+    for (int x = 0; x < roi.cols; ++x) {
+      if (!roi.at<unsigned char>(y, x)) continue;
+      const cv::Vec3d q = m * cv::Vec3d(x, y, 1);
+      if (q[2] > 1e-12) f.at<cv::Vec2f>(y, x) = cv::Vec2f(float(q[0] / q[2]), float(q[1] / q[2]));
+    }
+  return f;
+}
+
+cv::Point2d applyH(const cv::Matx33d& m, cv::Point2d p) {
+  const cv::Vec3d q = m * cv::Vec3d(p.x, p.y, 1);
+  return {q[0] / q[2], q[1] / q[2]};
+}
+
+// The homography taking `from` onto `to` (RANSAC 2 px, refined on the inliers by OpenCV).
+cv::Matx33d fitHomography(const std::vector<cv::Point2f>& from, const std::vector<cv::Point2f>& to) {
+  const cv::Mat h = cv::findHomography(from, to, cv::RANSAC, 2.0);
+  if (h.empty()) return cv::Matx33d::eye();
+  cv::Matx33d m;
+  h.convertTo(cv::Mat(3, 3, CV_64F, m.val), CV_64F);
+  return m;
+}
+
+// The field `field` of a mesh at `from` carried to the same mesh at `to`: a pixel in triangle T
+// (at `to`) with barycentric weights b takes field(sum_i b_i from[T_i]) (bilinear), or the
+// barycentric `uv` where the field is NaN there.
+cv::Mat carryField(const cv::Mat& field, const std::vector<cv::Point2f>& from, const std::vector<cv::Point2d>& uv,
+                   const std::vector<cv::Vec3i>& tris, const std::vector<cv::Point2f>& to, cv::Size size);
+
 void countFlips(VideoMeshTrack& r) {
   r.report.flipped_frames = 0;
   r.report.max_flipped = 0;
@@ -320,7 +352,6 @@ void VideoRetextureOptions::check() const {
   track.check();
   match.check();
   roi.check();
-  RETEX_CHECK_ARG(!image.quad, "image.quad", "a planar quad is not tracked in video yet");
   RETEX_CHECK_ARG(image.parameterize.occlusions.empty(), "image.parameterize.occlusions",
                   "self-occlusion cuts are not tracked in video yet");
   RETEX_CHECK_ARG(max_interval >= 2 && max_interval <= 100000, "max_interval", "must be 2..100000 frames, got {}",
@@ -526,12 +557,19 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
   r.key_uv.resize(size_t(K));
   for (int k = 0; k < K; ++k) r.key_frames[size_t(k)] = keys[size_t(k)].frame;
   {
-    RetextureOptions io = options.image;
-    io.on_stage = nullptr;
-    const UvFieldResult f = computeUvFieldOnMesh(ctx, base_rgb, keys[base].roi, cv::Mat(), r.mesh, io);
     r.key_rois[base] = keys[base].roi;
-    r.key_fields[base] = f.field;
-    r.key_uv[base] = f.mesh_uv;
+    r.base_key = int(base);
+    if (options.image.quad) {  // a plane: the quad's exact homography
+      r.plane = planeFromQuad(*options.image.quad, size, keys[base].subject);
+      r.key_fields[base] = planeField(*r.plane, keys[base].roi);
+      for (const auto& v : r.mesh.vertices) r.key_uv[base].push_back(planeUv(*r.plane, v));
+    } else {
+      RetextureOptions io = options.image;
+      io.on_stage = nullptr;
+      const UvFieldResult f = computeUvFieldOnMesh(ctx, base_rgb, keys[base].roi, cv::Mat(), r.mesh, io);
+      r.key_fields[base] = f.field;
+      r.key_uv[base] = f.mesh_uv;
+    }
     r.key_positions[base].resize(N);
     for (size_t i = 0; i < N; ++i) r.key_positions[base][i] = cv::Point2f(r.mesh.vertices[i]);
   }
@@ -591,6 +629,18 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
       roi = roiFromHint(rgb, meshCoverage(r.mesh.triangles, p, size), options.grabcut_band,
                         options.seed + std::uint64_t(keys[size_t(k)].frame), "--key-frames", options.roi);
     r.key_rois[size_t(k)] = roi;
+    if (!r.plane && !options.reparameterize_keys) {  // the base key frame's coordinates carried
+      r.key_fields[size_t(k)] = carryField(r.key_fields[base], r.key_positions[base], r.key_uv[base], r.mesh.triangles, p, size);
+      r.key_uv[size_t(k)] = r.key_uv[base];
+      return;
+    }
+    if (r.plane) {  // the plane's mapping carried by the homography fitted to the key frame's mesh
+      const cv::Matx33d m = r.plane->homography * fitHomography(p, r.key_positions[base]);
+      r.key_fields[size_t(k)] = homographyField(m, roi);
+      r.key_uv[size_t(k)].clear();
+      for (const auto& v : p) r.key_uv[size_t(k)].push_back(applyH(m, cv::Point2d(v)));
+      return;
+    }
     // Pinned: the anchored shared vertices; with fewer than three, every vertex keeps the
     // neighbouring key frame's coordinates (no reparameterization to pin it down).
     RetextureOptions io = options.image;
@@ -688,6 +738,11 @@ void optimizeVideoTrack(cl::Context& ctx, VideoMeshTrack& track, const std::vect
     for (const auto& c : corrections) track.trajectories.at(c.point, c.frame) = cv::Vec2f(c.pos.x, c.pos.y);
     track.report.global.corrections = int(corrections.size());
   }
+  if (track.plane) {
+    const std::vector<cv::Point2f>& base = track.key_positions[size_t(track.base_key)];
+    track.frame_homography.resize(size_t(F));
+    for (int t = 0; t < F; ++t) track.frame_homography[size_t(t)] = fitHomography(base, track.positions(t));
+  }
   track.report.timings_ms["global"] = clock.lap();
   countFlips(track);
 }
@@ -707,6 +762,23 @@ cv::Mat videoFrameField(const VideoMeshTrack& track, int t, cv::Size size) {
     ka = kb - 1;
     s = double(t - keys[ka]) / double(keys[kb] - keys[ka]);
     if (t == keys[ka]) s = 0;
+  }
+  if (track.plane) {
+    RETEX_CHECK(track.frame_homography.size() == size_t(track.frames()),
+                "videoFrameField: a plane's homographies are fitted by optimizeVideoTrack first");
+    const cv::Matx33d back = track.frame_homography[size_t(t)].inv();  // frame t -> base key frame
+    const cv::Matx33d m = track.plane->homography * back;
+    const cv::Mat& roi = track.key_rois[size_t(track.base_key)];
+    cv::Mat field(size, CV_32FC2, cv::Scalar(NAN, NAN));
+    for (int y = 0; y < size.height; ++y)
+      for (int x = 0; x < size.width; ++x) {
+        const cv::Point2d q = applyH(back, {double(x), double(y)});
+        const int qx = int(std::lround(q.x)), qy = int(std::lround(q.y));
+        if (qx < 0 || qy < 0 || qx >= roi.cols || qy >= roi.rows || !roi.at<unsigned char>(qy, qx)) continue;
+        const cv::Vec3d u = m * cv::Vec3d(x, y, 1);
+        if (u[2] > 1e-12) field.at<cv::Vec2f>(y, x) = cv::Vec2f(float(u[0] / u[2]), float(u[1] / u[2]));
+      }
+    return field;
   }
   const std::vector<cv::Point2f> p = track.positions(t);
   const auto& tris = track.mesh.triangles;
@@ -739,6 +811,33 @@ cv::Mat videoFrameField(const VideoMeshTrack& track, int t, cv::Size size) {
   return field;
 }
 
+namespace {
+cv::Mat carryField(const cv::Mat& field, const std::vector<cv::Point2f>& from, const std::vector<cv::Point2d>& uv,
+                   const std::vector<cv::Vec3i>& tris, const std::vector<cv::Point2f>& to, cv::Size size) {
+  cv::Mat out(size, CV_32FC2, cv::Scalar(NAN, NAN));
+  rasterize(tris, to, size, [&](int x, int y, int tri, double l0, double l1, double l2) {
+    const cv::Vec3i& T = tris[size_t(tri)];
+    const double px = l0 * from[size_t(T[0])].x + l1 * from[size_t(T[1])].x + l2 * from[size_t(T[2])].x;
+    const double py = l0 * from[size_t(T[0])].y + l1 * from[size_t(T[1])].y + l2 * from[size_t(T[2])].y;
+    const int x0 = int(std::floor(px)), y0 = int(std::floor(py));
+    if (x0 >= 0 && y0 >= 0 && x0 + 1 < field.cols && y0 + 1 < field.rows) {
+      const double fx = px - x0, fy = py - y0;
+      const cv::Vec2f a = field.at<cv::Vec2f>(y0, x0), b = field.at<cv::Vec2f>(y0, x0 + 1),
+                      c = field.at<cv::Vec2f>(y0 + 1, x0), d = field.at<cv::Vec2f>(y0 + 1, x0 + 1);
+      if (std::isfinite(a[0]) && std::isfinite(b[0]) && std::isfinite(c[0]) && std::isfinite(d[0])) {
+        const cv::Vec2d top = cv::Vec2d(a) * (1 - fx) + cv::Vec2d(b) * fx, bot = cv::Vec2d(c) * (1 - fx) + cv::Vec2d(d) * fx;
+        const cv::Vec2d v = top * (1 - fy) + bot * fy;
+        out.at<cv::Vec2f>(y, x) = cv::Vec2f(float(v[0]), float(v[1]));
+        return;
+      }
+    }
+    out.at<cv::Vec2f>(y, x) = cv::Vec2f(float(l0 * uv[size_t(T[0])].x + l1 * uv[size_t(T[1])].x + l2 * uv[size_t(T[2])].x),
+                                        float(l0 * uv[size_t(T[0])].y + l1 * uv[size_t(T[1])].y + l2 * uv[size_t(T[2])].y));
+  });
+  return out;
+}
+}  // namespace
+
 // ---- saving and resuming ----
 
 void saveVideoTrack(const std::filesystem::path& dir, const VideoMeshTrack& track, const std::string& key) {
@@ -750,6 +849,13 @@ void saveVideoTrack(const std::filesystem::path& dir, const VideoMeshTrack& trac
   j["frames"] = track.frames();
   j["points"] = track.trajectories.points;
   j["key_frames"] = track.key_frames;
+  j["base_key"] = track.base_key;
+  if (track.plane) {
+    const auto& h = track.plane->homography;
+    j["plane"] = {{"homography", {h(0, 0), h(0, 1), h(0, 2), h(1, 0), h(1, 1), h(1, 2), h(2, 0), h(2, 1), h(2, 2)}},
+                  {"focal", track.plane->focal},
+                  {"aspect", track.plane->aspect}};
+  }
   nlohmann::json tris = nlohmann::json::array();
   for (const auto& t : track.mesh.triangles) tris.push_back({t[0], t[1], t[2]});
   j["triangles"] = tris;
@@ -806,6 +912,17 @@ bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, Vi
     RETEX_CHECK_INPUT(F > 0 && N > 0 && F < 10000000 && N < 10000000, subject, "bad frame or point count");
     r.key_frames = j.at("key_frames").get<std::vector<int>>();
     RETEX_CHECK_INPUT(!r.key_frames.empty(), subject, "no key frame");
+    r.base_key = j.value("base_key", 0);
+    RETEX_CHECK_INPUT(r.base_key >= 0 && r.base_key < int(r.key_frames.size()), subject, "base key frame out of range");
+    if (j.contains("plane")) {
+      const auto h = j.at("plane").at("homography").get<std::vector<double>>();
+      RETEX_CHECK_INPUT(h.size() == 9, subject, "a plane homography has 9 entries");
+      PlaneMapping pm;
+      for (int i = 0; i < 9; ++i) pm.homography.val[i] = h[size_t(i)];
+      pm.focal = j.at("plane").at("focal").get<double>();
+      pm.aspect = j.at("plane").at("aspect").get<double>();
+      r.plane = pm;
+    }
     for (const auto& t : j.at("triangles")) {
       const cv::Vec3i tri(t.at(0).get<int>(), t.at(1).get<int>(), t.at(2).get<int>());
       for (int c = 0; c < 3; ++c) RETEX_CHECK_INPUT(tri[c] >= 0 && tri[c] < N, subject, "triangle vertex out of range");
@@ -833,8 +950,8 @@ bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, Vi
       r.key_rois.push_back(io::readMask(dir / (stem + "_roi.png")));
     }
     r.mesh.vertices.resize(size_t(N));
-    // The mesh's own vertices are the base key frame's positions; any key's serve the field.
-    for (int i = 0; i < N; ++i) r.mesh.vertices[size_t(i)] = cv::Point2d(r.key_positions[0][size_t(i)]);
+    // The mesh's own vertices are the base key frame's positions.
+    for (int i = 0; i < N; ++i) r.mesh.vertices[size_t(i)] = cv::Point2d(r.key_positions[size_t(r.base_key)][size_t(i)]);
     const io::ExrImage tr = io::readExr(dir / "trajectories.exr");
     RETEX_CHECK_INPUT(tr.width() == F && tr.height() == N, (dir / "trajectories.exr").string(),
                       "trajectories are {}x{}, expected {}x{}", tr.width(), tr.height(), F, N);

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -54,6 +55,7 @@ struct VideoRetextureOptions {
   int max_interval = 60;           // automatic key frames: no interval between key frames longer than this (frames, >= 2)
   int grabcut_band = 6;            // a carried ROI is GrabCut-refined within this distance of its boundary (pixels, >= 1)
   RoiOptions roi;                  // GrabCut settings for carried ROIs
+  bool reparameterize_keys = false;  // later key frames: true = their own stretch parameterization with the shared vertices pinned (the paper); false = every vertex keeps the base key frame's coordinates (the base field carried; measured better, docs/retexture.md)
   bool local_optimize = true;      // §4.1.1 after every tracking step (video_optimize.h)
   LocalOptimizeOptions local;      // its tests and thresholds
   bool global_optimize = true;     // §4.1.2 on the blended trajectories (optimizeVideoTrack)
@@ -84,6 +86,9 @@ struct VideoMeshTrack {
   std::vector<cv::Mat> key_fields;                       // per key frame: CV_32FC2 texture-coordinate field (NaN outside)
   std::vector<std::vector<cv::Point2f>> key_positions;   // per key frame: every vertex's position there
   std::vector<std::vector<cv::Point2d>> key_uv;          // per key frame: every vertex's texture coordinates
+  int base_key = 0;                                      // index (into key_frames) of the key frame whose mesh and parameterization all share
+  std::optional<PlaneMapping> plane;                     // with a quad (options.image.quad): the base key frame's image -> texture homography
+  std::vector<cv::Matx33d> frame_homography;             // plane only, per frame: base key frame -> frame t, fitted to the tracked vertices (optimizeVideoTrack)
   video::Trajectories tracked;                           // every vertex's position in every frame as tracked and blended (spans: whole clip)
   video::Trajectories trajectories;                      // the final positions: `tracked` after the global optimization (or a copy)
   std::vector<float> confidence;                         // N x F point-major: the blended tracker confidence (0 = filled)
@@ -119,11 +124,15 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
 // applied and fixed, then smoothing, Eq. 23 and the no-flip constraint (globalOptimize) from
 // track.tracked into track.trajectories, keeping the key frames fixed; with
 // options.global_optimize false, trajectories = tracked (corrections still applied). The flip
-// counts are redone. A correction out of range -> InvalidInput("--corrections").
+// counts are redone; a plane's per-frame homographies are fitted (RANSAC, 2 px, then least
+// squares on the inliers) to the final vertex positions. A correction out of range -> InvalidInput("--corrections").
 void optimizeVideoTrack(cl::Context& ctx, VideoMeshTrack& track, const std::vector<TrajectoryCorrection>& corrections,
                         const VideoRetextureOptions& options);
 
-// The texture-coordinate field of frame t (CV_32FC2, NaN outside the mesh): a pixel in triangle
+// The texture-coordinate field of frame t (CV_32FC2, NaN outside the mesh). A plane (a quad on
+// the base key frame): the exact homography, the plane's texture mapping composed with the
+// inverse of frame_homography[t], on the pixels that map into the base key frame's ROI.
+// Otherwise: a pixel in triangle
 // T with barycentric weights b takes, from each key frame k bracketing t, key_fields[k] at
 // sum_i b_i key_positions[k][T_i] (the key's barycentric uv where that field is NaN), blended
 // linearly in time between the two key frames.
