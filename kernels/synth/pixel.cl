@@ -12,7 +12,11 @@
 // Neighbourhood: n offsets (float2, canonical frame), projection (3n x DIMS, row 3j+c),
 // mean (3n).
 //
-// Defines: DIMS (4, 8, 12, 16), FRAMES (0/1: rotated frames), CONTROL (0/1: control bins).
+// Defines: DIMS (4, 8, 12, 16), FRAMES (0/1: rotated frames), CONTROL (0/1: control bins),
+// MASK (0/1: target mask tgt_mask, 1 = synthesize: pixels outside are not corrected and are
+// not read: a neighbourhood sample outside the mask is taken at its mirror image through the
+// centre pixel when that is inside, else at the centre; coherence candidates come only from
+// neighbours inside).
 #include "common/random.clh"
 
 #pragma OPENCL FP_CONTRACT OFF
@@ -25,6 +29,9 @@
 #endif
 #ifndef CONTROL
 #define CONTROL 0
+#endif
+#ifndef MASK
+#define MASK 0
 #endif
 
 inline uint pixel_draw(int level, int pass, int sub, int draw) {
@@ -104,10 +111,13 @@ __kernel void pixel_correct(__global const int2* in, __global int2* out, int w, 
                             __global const int* bin_start, __global const int* bin_pixels,
                             __global const float2* offsets, int n, __global const float* proj,
                             __global const float* mean, float kappa_scale, uint seed, int level, int pass, int sub,
-                            int n_random) {
+                            int n_random, __global const int* tgt_mask) {
   const int x = ox0 + (int)get_global_id(0) * g, y = oy0 + (int)get_global_id(1) * g;
   if (x >= w || y >= h) return;
   const int p = y * w + x;
+#if MASK
+  if (!tgt_mask[p]) return;
+#endif
 #if FRAMES
   const float2 fr = tgt_frame[p];
   const float fc = fr.x, fs = fr.y;
@@ -127,6 +137,14 @@ __kernel void pixel_correct(__global const int2* in, __global int2* out, int w, 
 #endif
     qx = clamp(qx, 0, w - 1);
     qy = clamp(qy, 0, h - 1);
+#if MASK
+    if (!tgt_mask[qy * w + qx]) {
+      const int mx = clamp(2 * x - qx, 0, w - 1), my = clamp(2 * y - qy, 0, h - 1);
+      const int inside = tgt_mask[my * w + mx];
+      qx = inside ? mx : x;
+      qy = inside ? my : y;
+    }
+#endif
     const int2 sq = in[qy * w + qx];
     const float4 lab = ex_lab[sq.y * ew + sq.x];
     const float v0 = lab.x - mean[3 * j], v1 = lab.y - mean[3 * j + 1], v2 = lab.z - mean[3 * j + 2];
@@ -182,6 +200,9 @@ __kernel void pixel_correct(__global const int2* in, __global int2* out, int w, 
       if (dx == 0 && dy == 0) continue;
       const int qx = x + dx, qy = y + dy;
       if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+#if MASK
+      if (!tgt_mask[qy * w + qx]) continue;
+#endif
       const int2 sq = in[qy * w + qx];
       int cx, cy;
 #if FRAMES

@@ -21,7 +21,7 @@ cl::Buffer upload(cl::Context& ctx, const std::vector<T>& v) {
 }
 
 struct DeviceLevel {
-  cl::Buffer ex_lab, ex_feat, sim, ex_frame, tgt_frame, ex_bin, tgt_bin, bin_start, bin_pixels, offsets, proj, mean;
+  cl::Buffer ex_lab, ex_feat, sim, ex_frame, tgt_frame, ex_bin, tgt_bin, bin_start, bin_pixels, offsets, proj, mean, tgt_mask;
   cl::Buffer s, tmp;
 };
 
@@ -45,6 +45,7 @@ class DeviceBackend final : public detail::PixelBackend {
       d.offsets = upload(ctx, L.offsets);
       d.proj = upload(ctx, L.projection);
       d.mean = upload(ctx, L.mean);
+      d.tgt_mask = upload(ctx, L.tgt_mask);
       const std::size_t bytes = std::size_t(L.tgt_size.area()) * sizeof(cl_int2);
       d.s = cl::Buffer(ctx, bytes);
       d.tmp = cl::Buffer(ctx, bytes);
@@ -79,7 +80,8 @@ class DeviceBackend final : public detail::PixelBackend {
     const std::size_t gx = std::size_t((w - ox0 + g - 1) / g), gy = std::size_t((h - oy0 + g - 1) / g);
     ctx_.run(k_corr_, {gx, gy}, d.tmp, d.s, w, h, ox0, oy0, g, d.ex_lab, d.ex_feat, d.sim, plan_.k, L.ex_size.width,
              L.ex_size.height, L.margin, d.ex_frame, d.tgt_frame, d.ex_bin, d.tgt_bin, d.bin_start, d.bin_pixels,
-             d.offsets, int(L.offsets.size()), d.proj, d.mean, kappa_scale, cl_uint(seed), level, pass, sub, n_random);
+             d.offsets, int(L.offsets.size()), d.proj, d.mean, kappa_scale, cl_uint(seed), level, pass, sub, n_random,
+             d.tgt_mask);
   }
 
   cv::Mat coords(int level) override {
@@ -104,7 +106,8 @@ PixelSynthResult pixelSynth(cl::Context& ctx, const cv::Mat& exemplar, cv::Size 
   const std::uint32_t seed = rng.nextU32();
   const cl::Defines defines{{"DIMS", std::to_string(options.pca_dims)},
                             {"FRAMES", plan.frames ? "1" : "0"},
-                            {"CONTROL", plan.control ? "1" : "0"}};
+                            {"CONTROL", plan.control ? "1" : "0"},
+                            {"MASK", plan.masked ? "1" : "0"}};
   DeviceBackend backend(ctx, plan, defines);
   return detail::runPixelSynth(plan, options, seed, backend, on_level);
 }

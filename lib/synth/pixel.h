@@ -78,6 +78,13 @@ struct PixelSynthInputs {
   cv::Mat exemplar_control;  // CV_32FC1, exemplar size, values in [0, 1] (needs target_control)
   cv::Mat target_control;    // CV_32FC1, output size, values in [0, 1] (needs exemplar_control)
   cv::Mat orientation;       // output size: CV_32FC1 angle in radians, or CV_32FC2 direction (x, y)
+  // Masks (CV_8UC1, nonzero = inside; Owada et al. §4.1: a region's pixels of the cut drawn from
+  // the region's part of the reference image):
+  cv::Mat exemplar_mask;     // exemplar size: only exemplar pixels inside are drawn (centres; neighbourhoods
+                             // may reach outside). Runs the control-bin variant (one bin when there are no
+                             // control maps): per-pixel random start, >= 1 random candidate
+  cv::Mat target_mask;       // output size: only pixels inside are synthesized; outside ones are not read (see
+                             // kernels/synth/pixel.cl MASK) and come back as coords (-1, -1), colour 0
 };
 
 // One synthesized level (coarsest first): what a progressive viewer shows.
@@ -122,6 +129,8 @@ struct PixelLevelPlan {
   std::vector<int> tgt_bin;        // control bin per target pixel, already mapped to a non-empty exemplar bin
   std::vector<int> bin_start;      // bins + 1 prefix offsets into bin_pixels
   std::vector<int> bin_pixels;     // valid exemplar pixels (linear) sorted by bin, row-major within a bin
+  std::vector<int> tgt_mask;       // 1 = synthesize, per target pixel (empty = all); a coarser level's pixel is
+                                   // inside when any of its children is
   cv::Mat ex_rgb;                  // CV_32FC3 the exemplar level in RGB (for output colours)
 };
 
@@ -129,7 +138,8 @@ struct PixelPlan {
   std::vector<PixelLevelPlan> levels;  // [0] = finest
   int k = 1;
   bool frames = false;   // any rotated frame
-  bool control = false;
+  bool control = false;  // control bins in use (control maps, or an exemplar mask: ex_bin -1 = outside)
+  bool masked = false;   // a target mask (tgt_mask) in use
 };
 
 PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynthOptions& options,
@@ -157,7 +167,7 @@ class PixelBackend {
 PixelSynthResult runPixelSynth(const PixelPlan& plan, const PixelSynthOptions& options, std::uint32_t seed,
                                PixelBackend& backend, const PixelLevelCallback& on_level);
 
-// RGB image of a level from its coordinates.
+// RGB image of a level from its coordinates (coordinates (-1, -1): black).
 cv::Mat pixelLevelImage(const PixelLevelPlan& level, const cv::Mat& coords);
 
 }  // namespace detail
@@ -174,7 +184,8 @@ PixelSynthResult pixelSynth(const cv::Mat& exemplar, cv::Size size, const PixelS
 // Wei-Levoy; square / 5x3 use the already synthesized pixels of that window) plus the
 // parent level's full square, brute-force best match over the valid exemplar pixels
 // (restricted to the target pixel's control bin). Output borders are toroidal, as Wei-Levoy.
-// Uses options.levels, neighborhood, coarse_neighborhood, shape and control_bins.
+// Uses options.levels, neighborhood, coarse_neighborhood, shape and control_bins. Takes no masks
+// (InvalidInput naming "exemplar_mask" / "target_mask").
 PixelSynthResult pixelSynthSequential(const cv::Mat& exemplar, cv::Size size, const PixelSynthOptions& options,
                                       Rng& rng, const PixelSynthInputs& inputs = {});
 

@@ -242,6 +242,25 @@ void checkInputs(const PixelSynthInputs& in, cv::Size ex, cv::Size size) {
                       size.width, size.height, in.orientation.cols, in.orientation.rows, in.orientation.channels());
     RETEX_CHECK_INPUT(cv::checkRange(in.orientation), "orientation", "the orientation field must be finite");
   }
+  if (!in.exemplar_mask.empty())
+    RETEX_CHECK_INPUT(in.exemplar_mask.type() == CV_8UC1 && in.exemplar_mask.size() == ex, "exemplar_mask",
+                      "the exemplar mask must be one 8-bit channel of the exemplar's size {}x{}, got {}x{}x{}", ex.width,
+                      ex.height, in.exemplar_mask.cols, in.exemplar_mask.rows, in.exemplar_mask.channels());
+  if (!in.target_mask.empty()) {
+    RETEX_CHECK_INPUT(in.target_mask.type() == CV_8UC1 && in.target_mask.size() == size, "target_mask",
+                      "the target mask must be one 8-bit channel of the output size {}x{}, got {}x{}x{}", size.width,
+                      size.height, in.target_mask.cols, in.target_mask.rows, in.target_mask.channels());
+    RETEX_CHECK_INPUT(cv::countNonZero(in.target_mask) > 0, "target_mask", "the target mask is empty");
+  }
+}
+
+// An exemplar mask at a pyramid level's size: a pixel is inside when the nearest full-resolution
+// pixel of its area is (nearest-neighbour decimation of the mask).
+cv::Mat maskAt(const cv::Mat& mask, cv::Size s) {
+  if (mask.size() == s) return mask;
+  cv::Mat r;
+  cv::resize(mask, r, s, 0, 0, cv::INTER_NEAREST);
+  return r;
 }
 
 }  // namespace
@@ -267,12 +286,17 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
 
   PixelPlan plan;
   plan.k = o.k;
-  plan.control = !in.exemplar_control.empty();
+  const bool maps = !in.exemplar_control.empty();
+  const bool ex_mask = !in.exemplar_mask.empty();
+  plan.control = maps || ex_mask;
+  plan.masked = !in.target_mask.empty();
   const bool orient = !in.orientation.empty();
-  const bool ex_rot = plan.control && o.rotate_by_control;
+  const bool ex_rot = maps && o.rotate_by_control;
   plan.frames = orient || ex_rot;
   std::vector<cv::Mat> ctl_pyr;
-  if (plan.control) ctl_pyr = ref::gaussianPyramid(in.exemplar_control, po);
+  if (maps) ctl_pyr = ref::gaussianPyramid(in.exemplar_control, po);
+  const int n_bins = maps ? o.control_bins : 1;
+  cv::Mat tmask = plan.masked ? in.target_mask : cv::Mat();  // the target mask at the current level
   cv::Mat orient_dir;  // CV_32FC2 unit directions at the output size
   if (orient) {
     if (in.orientation.channels() == 1) {
@@ -315,13 +339,21 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
 
     // Frames.
     cv::Mat tgt_ctl;
+    const cv::Mat emask = ex_mask ? maskAt(in.exemplar_mask, L.ex_size) : cv::Mat();
     if (plan.control) {
-      tgt_ctl = resizeArea(in.target_control, tgt);
-      const int bins = o.control_bins;
+      tgt_ctl = maps ? resizeArea(in.target_control, tgt) : cv::Mat(tgt, CV_32F, cv::Scalar(0.0f));
       L.ex_bin.resize(en);
       for (int y = 0; y < eh; ++y)
-        for (int x = 0; x < ew; ++x) L.ex_bin[std::size_t(y) * ew + x] = binOf(ctl_pyr[l].at<float>(y, x), bins);
+        for (int x = 0; x < ew; ++x)
+          L.ex_bin[std::size_t(y) * ew + x] = ex_mask && !emask.at<unsigned char>(y, x) ? -1
+                                              : maps ? binOf(ctl_pyr[l].at<float>(y, x), n_bins)
+                                                     : 0;
       if (ex_rot) L.ex_frame = gradientFrames(ctl_pyr[l]);
+    }
+    if (plan.masked) {
+      L.tgt_mask.resize(tgt.area());
+      for (int y = 0; y < tgt.height; ++y)
+        for (int x = 0; x < tgt.width; ++x) L.tgt_mask[std::size_t(y) * tgt.width + x] = tmask.at<unsigned char>(y, x) ? 1 : 0;
     }
     if (plan.frames) {
       if (L.ex_frame.empty()) L.ex_frame.assign(en, cv::Vec2f(1, 0));
@@ -346,7 +378,11 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
     // Valid exemplar centres.
     std::vector<int> valid;
     for (int y = L.margin; y < eh - L.margin; ++y)
-      for (int x = L.margin; x < ew - L.margin; ++x) valid.push_back(y * ew + x);
+      for (int x = L.margin; x < ew - L.margin; ++x)
+        if (!ex_mask || emask.at<unsigned char>(y, x)) valid.push_back(y * ew + x);
+    RETEX_CHECK_INPUT(!valid.empty(), "exemplar_mask",
+                      "the exemplar mask leaves no valid exemplar pixel at pyramid level {} ({}x{}): use fewer levels or a "
+                      "larger mask", l, ew, eh);
 
     // Raw neighbourhood vectors of the exemplar (rotated by its frame, bilinear).
     std::vector<float> raw(en * len);
@@ -406,7 +442,7 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
 
     // Control bins: per-bin valid pixel lists; target bins mapped to the nearest non-empty bin.
     if (plan.control) {
-      const int bins = o.control_bins;
+      const int bins = n_bins;
       L.bin_start.assign(bins + 1, 0);
       for (int i : valid) ++L.bin_start[L.ex_bin[i] + 1];
       for (int b = 0; b < bins; ++b) L.bin_start[b + 1] += L.bin_start[b];
@@ -465,7 +501,15 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
       }
     }
     plan.levels.push_back(std::move(L));
-    tgt = pyrDownSize(tgt);
+    const cv::Size next = pyrDownSize(tgt);
+    if (plan.masked) {  // a coarser pixel is inside when any of its children is
+      cv::Mat down(next, CV_8UC1, cv::Scalar(0));
+      for (int y = 0; y < tgt.height; ++y)
+        for (int x = 0; x < tgt.width; ++x)
+          if (tmask.at<unsigned char>(y, x)) down.at<unsigned char>(std::min(y / 2, next.height - 1), std::min(x / 2, next.width - 1)) = 1;
+      tmask = down;
+    }
+    tgt = next;
   }
   return plan;
 }
@@ -475,10 +519,21 @@ cv::Mat pixelLevelImage(const PixelLevelPlan& level, const cv::Mat& coords) {
   for (int y = 0; y < coords.rows; ++y)
     for (int x = 0; x < coords.cols; ++x) {
       const cv::Vec2i c = coords.at<cv::Vec2i>(y, x);
-      img.at<cv::Vec3f>(y, x) = level.ex_rgb.at<cv::Vec3f>(c[1], c[0]);
+      img.at<cv::Vec3f>(y, x) = c[0] < 0 ? cv::Vec3f(0, 0, 0) : level.ex_rgb.at<cv::Vec3f>(c[1], c[0]);
     }
   return img;
 }
+
+namespace {
+// Coordinates (-1, -1) outside the level's target mask.
+cv::Mat maskedCoords(const PixelLevelPlan& L, cv::Mat c) {
+  if (L.tgt_mask.empty()) return c;
+  for (int y = 0; y < c.rows; ++y)
+    for (int x = 0; x < c.cols; ++x)
+      if (!L.tgt_mask[std::size_t(y) * c.cols + x]) c.at<cv::Vec2i>(y, x) = {-1, -1};
+  return c;
+}
+}  // namespace
 
 PixelSynthResult runPixelSynth(const PixelPlan& plan, const PixelSynthOptions& o, std::uint32_t seed,
                                PixelBackend& backend, const PixelLevelCallback& on_level) {
@@ -500,14 +555,14 @@ PixelSynthResult runPixelSynth(const PixelPlan& plan, const PixelSynthOptions& o
     if (on_level && l > 0) {
       PixelLevel lv;
       lv.level = l;
-      lv.coords = backend.coords(l);
+      lv.coords = maskedCoords(plan.levels[l], backend.coords(l));
       lv.image = pixelLevelImage(plan.levels[l], lv.coords);
       lv.exemplar_size = plan.levels[l].ex_size;
       on_level(lv);
     }
   }
   PixelSynthResult r;
-  r.coords = backend.coords(0);
+  r.coords = maskedCoords(plan.levels[0], backend.coords(0));
   r.image = pixelLevelImage(plan.levels[0], r.coords);
   r.levels = levels;
   if (on_level) {

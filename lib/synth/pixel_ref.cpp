@@ -101,10 +101,12 @@ class RefBackend final : public detail::PixelBackend {
     const int w = s.cols, h = s.rows, ew = L.ex_size.width, eh = L.ex_size.height, m = L.margin, D = L.dims;
     const int n = int(L.offsets.size()), k = plan_.k;
     const int ox0 = sub % sub_grid, oy0 = sub / sub_grid;
+    const bool masked = !L.tgt_mask.empty();
     std::vector<float> acc(D);
     for (int y = oy0; y < h; y += sub_grid)
       for (int x = ox0; x < w; x += sub_grid) {
         const std::size_t p = std::size_t(y) * w + x;
+        if (masked && !L.tgt_mask[p]) continue;
         float fc = 1.0f, fs = 0.0f;
         if (plan_.frames) {
           fc = L.tgt_frame[p][0];
@@ -124,6 +126,12 @@ class RefBackend final : public detail::PixelBackend {
           }
           qx = clampi(qx, 0, w - 1);
           qy = clampi(qy, 0, h - 1);
+          if (masked && !L.tgt_mask[std::size_t(qy) * w + qx]) {  // mirror through the centre, else the centre
+            const int mx = clampi(2 * x - qx, 0, w - 1), my = clampi(2 * y - qy, 0, h - 1);
+            const bool inside = L.tgt_mask[std::size_t(my) * w + mx] != 0;
+            qx = inside ? mx : x;
+            qy = inside ? my : y;
+          }
           const cv::Vec2i sq = in.at<cv::Vec2i>(qy, qx);
           const cv::Vec4f lab = L.ex_lab[std::size_t(sq[1]) * ew + sq[0]];
           for (int c = 0; c < 3; ++c) {
@@ -156,6 +164,7 @@ class RefBackend final : public detail::PixelBackend {
             if (dx == 0 && dy == 0) continue;
             const int qx = x + dx, qy = y + dy;
             if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+            if (masked && !L.tgt_mask[std::size_t(qy) * w + qx]) continue;
             const cv::Vec2i sq = in.at<cv::Vec2i>(qy, qx);
             int cx, cy;
             if (plan_.frames) {
@@ -211,6 +220,8 @@ PixelSynthResult pixelSynth(const cv::Mat& exemplar, cv::Size size, const PixelS
 
 PixelSynthResult pixelSynthSequential(const cv::Mat& exemplar, cv::Size size, const PixelSynthOptions& options,
                                       Rng& rng, const PixelSynthInputs& inputs) {
+  RETEX_CHECK_INPUT(inputs.exemplar_mask.empty(), "exemplar_mask", "the sequential synthesis takes no masks");
+  RETEX_CHECK_INPUT(inputs.target_mask.empty(), "target_mask", "the sequential synthesis takes no masks");
   PixelSynthOptions o = options;
   o.k = 1;  // no similarity sets: the search is exhaustive
   const PixelPlan plan = detail::buildPixelPlan(exemplar, size, o, inputs);

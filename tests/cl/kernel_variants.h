@@ -30,6 +30,7 @@ inline std::vector<KernelVariants> kernelVariants() {
   std::vector<cl::Defines> pixel;
   for (const char* frames : {"0", "1"})
     for (const char* control : {"0", "1"}) pixel.push_back({{"DIMS", "8"}, {"FRAMES", frames}, {"CONTROL", control}});
+  pixel.push_back({{"DIMS", "8"}, {"FRAMES", "1"}, {"CONTROL", "1"}, {"MASK", "1"}});  // target masks (volume cuts)
   std::vector<cl::Defines> patchmatch = {
       {{"CH", "3"}, {"CC", "3"}, {"GCH", "0"}, {"NF4", "1"}},         // pm_pack, colour only
       {{"CH", "3"}, {"CC", "3"}, {"GCH", "2"}, {"NF4", "2"}},         // pm_pack with guide channels

@@ -6,3 +6,4 @@ retex_add_test(NAME em_tests
   SOURCES vote_test.cpp optimize_test.cpp inpaint_test.cpp
   LIBS retex_synth retex_io)
 retex_add_test(NAME pixel_tests SOURCES pixel_test.cpp LIBS retex_synth retex_io)
+retex_add_test(NAME pixel_mask_tests SOURCES pixel_mask_test.cpp LIBS retex_synth retex_io)
