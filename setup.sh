@@ -29,6 +29,10 @@ PACKAGES=(
   # Video files (lib/io/video_ffmpeg.cpp, the dlopen()ed module retex_video_ffmpeg): demuxing,
   # decoding, H.264 encoding (libavcodec's libx264) and pixel conversion.
   libavformat-dev libavcodec-dev libswscale-dev libavutil-dev
+  # Volumetric illustration ground truth (tests/pipelines/volume, bench): POV-Ray renders planar
+  # slices of the solid textures in ../shared/data/solid/ (true cross-sections); woods.inc
+  # includes woodmaps.inc from povray-includes.
+  povray povray-includes
 )
 
 missing=()

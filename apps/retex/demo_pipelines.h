@@ -29,4 +29,8 @@ void runDemoPipelines(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t
 void runDemoTransfer(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out,
                      const fs::path& final_out, Summary& summary);
 
+// Volumetric illustration (demo_volume.cpp): the generated fruit model cut, its cross-section
+// synthesized and the cut model exported into out/volume/.
+void runDemoVolume(cl::Context& ctx, std::uint64_t seed, const fs::path& out, Summary& summary);
+
 }  // namespace retex::app

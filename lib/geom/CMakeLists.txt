@@ -14,3 +14,7 @@ target_sources(retex_geom PRIVATE textured_shape.cpp)
 target_sources(retex_geom PRIVATE uv_charts.cpp)
 target_link_libraries(retex_geom PRIVATE Eigen3::Eigen)
 target_sources(retex_geom PRIVATE colmap.cpp)  # COLMAP text models as cameras
+# Swept-stroke cuts: cut parameterization, region labels, the model split (CGAL PMP clip).
+find_package(CGAL QUIET CONFIG)
+target_sources(retex_geom PRIVATE cut.cpp)
+target_link_libraries(retex_geom PRIVATE CGAL::CGAL)

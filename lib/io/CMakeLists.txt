@@ -42,3 +42,5 @@ set_source_files_properties(video.cpp PROPERTIES
   COMPILE_DEFINITIONS "RETEX_VIDEO_MODULE_BUILD_PATH=\"$<TARGET_FILE:retex_video_ffmpeg>\"")
 # Whatever links retex_io can open videos: build the module with it.
 add_dependencies(retex_io retex_video_ffmpeg)
+# The volumetric-illustration model file (syntax; lib/pipelines/volume loads what it names).
+target_sources(retex_io PRIVATE volume_model.cpp)

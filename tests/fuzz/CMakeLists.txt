@@ -6,6 +6,8 @@ set(RETEX_FUZZ_TARGETS fuzz_image fuzz_exr fuzz_obj fuzz_ply fuzz_off fuzz_camer
   fuzz_video)
 # Point sets and tracks (lib/io/points_json).
 list(APPEND RETEX_FUZZ_TARGETS fuzz_points_json fuzz_tracks_json)
+# Volumetric-illustration model files (lib/io/volume_model).
+list(APPEND RETEX_FUZZ_TARGETS fuzz_volume_model)
 foreach(target ${RETEX_FUZZ_TARGETS})
   add_executable(${target} fuzz_main.cpp)
   target_compile_definitions(${target} PRIVATE RETEX_FUZZ_ENTRY="${target}")

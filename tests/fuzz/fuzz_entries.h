@@ -5,6 +5,7 @@
 //
 // An entry either returns (the input was accepted) or throws retex::Error (rejected).
 // Anything else — another exception, a crash, UB, a leak, a huge allocation — is a finding.
+#include <cstdlib>
 #include <string>
 #include <string_view>
 
@@ -21,6 +22,7 @@
 #include "io/mtl.h"
 #include "io/points_json.h"
 #include "io/video.h"
+#include "io/volume_model.h"
 
 namespace retex::fuzz {
 
@@ -82,6 +84,14 @@ inline void video(std::string_view bytes) {
   (void)src->read(frame);
 }
 
+// A volumetric-illustration model file's JSON as loadVolumeModel parses it (before opening the
+// files it names), then written and parsed back (must round-trip).
+inline void volumeModel(std::string_view bytes) {
+  const io::VolumeModel m = io::parseVolumeModel(bytes, "fuzz-model.json");
+  const std::string text = io::formatVolumeModel(m);
+  if (io::formatVolumeModel(io::parseVolumeModel(text, "fuzz-model.json")) != text) std::abort();
+}
+
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
   void (*run)(std::string_view bytes);
@@ -95,6 +105,7 @@ inline constexpr Entry kEntries[] = {
     {"fuzz_flo", flo},
     {"fuzz_points_json", pointsJson}, {"fuzz_tracks_json", tracksJson},
     {"fuzz_video", video},
+    {"fuzz_volume_model", volumeModel},
 };
 
 }  // namespace retex::fuzz

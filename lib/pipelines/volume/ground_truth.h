@@ -1,0 +1,61 @@
+#pragma once
+// Ground truth for cross-sections (issue 24 item 7): true slices of procedural solid textures
+// rendered by POV-Ray (Debian's `povray`, run as a child process) from the solid-texture
+// includes in ../shared/data/solid/, a model textured from one planar slice of the same solid,
+// its synthesized cut compared with the true slice at another position by the bidirectional
+// patch distance (synth/metrics.h), beside the naive baseline: the reference image pasted at a
+// random offset onto the cut.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "cl/context.h"
+
+namespace retex::volume {
+
+namespace fs = std::filesystem;
+
+// A POV-Ray solid texture: `texture` declared in `include` (found on `library`), scaled by
+// `scale` and rotated by `rotate_deg` (POV's x, y, z rotation), evaluated at model coordinates.
+struct PovSolid {
+  std::string include;                  // e.g. "povray_woods.inc"
+  std::string texture;                  // e.g. "T_Wood1"
+  double scale = 1.0;                   // texture scale (> 0)
+  cv::Vec3d rotate_deg{0, 0, 0};        // texture rotation after scaling
+  std::string extra_includes;           // includes the solid needs first (e.g. "colors.inc")
+};
+
+// True when the `povray` executable runs.
+bool povrayAvailable();
+
+// The solid's colour (CV_32FC3 RGB, gamma as POV writes it, no lighting: ambient 1) at the
+// points origin + (i + 0.5) ax + (j + 0.5) ay of pixel (i, j), i < size.width, j < size.height,
+// by one orthographic POV-Ray render of that plane into `work_dir`. Error when povray fails.
+cv::Mat renderPovSlice(const PovSolid& solid, const fs::path& library, const cv::Vec3d& origin, const cv::Vec3d& ax,
+                       const cv::Vec3d& ay, cv::Size size, const fs::path& work_dir);
+
+struct GroundTruthOptions {
+  int reference_side = 128;    // reference slice side (pixels at the cut's pixel size), 32..512
+  int crop_side = 128;         // compared square of the cut (pixels), 32..512
+  double pixel_size = 1.0 / 256;  // the cut's pixel size (unit-box units), as geom::CutOptions
+  int patch_size = 7;          // BDS patch side
+  void check() const;          // throws InvalidArgument naming the field
+};
+
+struct GroundTruthResult {
+  double bds = 0;           // synthesized cut vs the true slice
+  double baseline_bds = 0;  // pasted reference vs the true slice
+  cv::Mat reference, synthesized, baseline, truth;  // CV_32FC3, the compared crops and the reference
+};
+
+// "isotropic": POV stone in a sphere, the reference a slice at z = 0.37, the cut the plane y = -0.06.
+// "layered": POV wood in a cylinder along +Y (rings about the axis), the reference the slice
+// through the axis (rows: radius 0..0.45, the bound strokes its top and bottom rows), the cut
+// the plane y = 0 across the axis (rings); bounds: the axis (a polyline) and the cylinder's side.
+// Model files are written into work_dir. InvalidArgument for another case name.
+GroundTruthResult runGroundTruth(cl::Context& ctx, const std::string& which, const fs::path& solid_dir,
+                                 const fs::path& work_dir, std::uint64_t seed, const GroundTruthOptions& options = {});
+
+}  // namespace retex::volume

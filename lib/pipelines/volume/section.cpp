@@ -1,0 +1,99 @@
+// The cut of a model and its cross-section: region labels, then every region's synthesis.
+#include "pipelines/volume/section.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+
+namespace retex::volume {
+
+PixelSynthOptions SectionOptions::layeredDefaults() {
+  PixelSynthOptions o;
+  o.shape = PixelNeighborhood::Rect5x3;
+  return o;
+}
+
+void SectionOptions::check() const {
+  synth.check();
+  layered_synth.check();
+  thin_plate.check();
+  RETEX_CHECK_ARG(bound_samples >= 8 && bound_samples <= 5000, "bound_samples",
+                  "bound_samples must be in [8, 5000], got {}", bound_samples);
+  RETEX_CHECK_ARG(std::isfinite(stroke_spacing) && stroke_spacing >= 0.5f && stroke_spacing <= 64.0f, "stroke_spacing",
+                  "stroke_spacing must be in [0.5, 64], got {}", stroke_spacing);
+}
+
+VolumeCut cutVolume(const VolumeModelData& model, const std::vector<cv::Vec2d>& stroke, const geom::CutView& view,
+                    const geom::CutOptions& options) {
+  VolumeCut c;
+  c.cut = geom::makeSweptCut(stroke, view, options);
+  std::vector<const geom::MeshInside*> meshes;
+  std::vector<int> depth;
+  for (const LoadedRegion& r : model.regions) {
+    meshes.push_back(r.inside.get());
+    depth.push_back(r.depth);
+  }
+  c.labels = geom::cutLabels(c.cut, meshes, depth);
+  return c;
+}
+
+cv::Mat synthesizeIsotropic(cl::Context& ctx, const LoadedRegion& region, const cv::Mat& mask,
+                            const PixelSynthOptions& options, Rng& rng) {
+  PixelSynthInputs in;
+  in.target_mask = mask;
+  const PixelSynthResult r = pixelSynth(ctx, region.image(region.rect), mask.size(), options, rng, in);
+  return r.image;
+}
+
+SectionResult synthesizeSection(cl::Context& ctx, const VolumeModelData& model, const VolumeCut& cut,
+                                const SectionOptions& options, Rng& rng, const SectionProgress& progress) {
+  options.check();
+  RETEX_CHECK_ARG(cut.labels.size() == cut.cut.size && cut.labels.type() == CV_32SC1, "labels",
+                  "the labels must be CV_32SC1 of the cut's size");
+  const Rng base(rng.next());
+  SectionResult out;
+  out.image = cv::Mat(cut.labels.size(), CV_32FC4, cv::Scalar(0, 0, 0, 0));
+  out.target_control = cv::Mat(cut.labels.size(), CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  for (int i = 0; i < int(model.regions.size()); ++i) {
+    const cv::Mat region_mask = cut.labels == i;  // 255 inside
+    if (cv::countNonZero(region_mask) == 0) continue;
+    const cv::Rect box = cv::boundingRect(region_mask);
+    const cv::Mat mask = region_mask(box).clone();
+    Rng r = base.fork(std::uint64_t(i));
+    const io::VolumeRegion& spec = model.spec.regions[std::size_t(i)];
+    cv::Mat rgb, control;
+    try {
+      switch (spec.type) {
+        case io::VolumeTexture::Isotropic:
+          rgb = synthesizeIsotropic(ctx, model.regions[std::size_t(i)], mask, options.synth, r);
+          break;
+        case io::VolumeTexture::Layered:
+          rgb = synthesizeLayered(ctx, model, i, cut, box, mask, options, r, &control);
+          break;
+        case io::VolumeTexture::Oriented:
+          throw InvalidInput(fmt::format("region '{}': oriented regions are not implemented yet", spec.name),
+                             model.file.string());
+      }
+    } catch (const InvalidInput& e) {
+      if (e.subject() == model.file.string()) throw;
+      throw InvalidInput(fmt::format("region '{}': {} ({})", spec.name, e.message(), e.subject()), model.file.string());
+    }
+    for (int y = 0; y < box.height; ++y)
+      for (int x = 0; x < box.width; ++x) {
+        if (!mask.at<unsigned char>(y, x)) continue;
+        const cv::Vec3f c = rgb.at<cv::Vec3f>(y, x);
+        out.image.at<cv::Vec4f>(box.y + y, box.x + x) = {c[0], c[1], c[2], 1.0f};
+        if (!control.empty()) out.target_control.at<float>(box.y + y, box.x + x) = control.at<float>(y, x);
+      }
+    out.regions_drawn.push_back(i);
+    if (progress) progress(i, out.image);
+  }
+  return out;
+}
+
+}  // namespace retex::volume

@@ -1,0 +1,84 @@
+#pragma once
+// The cross-section of a cut (Owada et al. 2004 §4): the cut surface and its per-pixel
+// region labels (`cutVolume`), then each region's texture synthesized on its pixels
+// (`synthesizeSection`): isotropic regions by pixelSynth from the reference rectangle
+// (isotropic.cpp), layered regions with a 2D thin-plate control map on the carved exemplar
+// and a 3D thin-plate field sampled on the cut (layered.cpp).
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "cl/context.h"
+#include "core/rng.h"
+#include "geom/cut.h"
+#include "pipelines/volume/model.h"
+#include "solve/thin_plate.h"
+#include "synth/pixel.h"
+
+namespace retex::volume {
+
+// A cut of a model: the swept surface and the region of every pixel.
+struct VolumeCut {
+  geom::SweptCut cut;  // parameterization (image x = depth from the nearest box corner, y = along the stroke)
+  cv::Mat labels;      // CV_32SC1 region index per pixel, -1 outside the model
+};
+
+// `stroke`: screen points in [0, 1]^2 of the view (geom/cut.h).
+VolumeCut cutVolume(const VolumeModelData& model, const std::vector<cv::Vec2d>& stroke, const geom::CutView& view,
+                    const geom::CutOptions& options);
+
+struct SectionOptions {
+  PixelSynthOptions synth;                 // pixel synthesis of isotropic regions
+  PixelSynthOptions layered_synth = layeredDefaults();  // of layered regions (control maps, 5x3 rotated neighbourhoods)
+  solve::ThinPlateOptions thin_plate;      // the 2D and 3D thin-plate fits
+  int bound_samples = 300;                 // points per 3D bound (a surface's vertices subsampled), 8..5000
+  float stroke_spacing = 2.0f;             // layered bound strokes resampled every this many image pixels, 0.5..64
+  void check() const;                      // throws InvalidArgument naming the field
+  static PixelSynthOptions layeredDefaults();
+};
+
+// Called after each region is synthesized (region index, its pixels' colours so far).
+using SectionProgress = std::function<void(int region, const cv::Mat& image)>;
+
+struct SectionResult {
+  cv::Mat image;                     // CV_32FC4 RGBA, alpha 1 on the model, 0 outside
+  std::vector<int> regions_drawn;    // indices of the regions present on the cut
+  cv::Mat target_control;            // CV_32FC1: the layered regions' sampled 3D field (NaN elsewhere)
+};
+
+// Synthesizes every region's pixels of `cut`. Draws one 64-bit seed from rng; regions get
+// independent streams (the same seed gives the same image).
+SectionResult synthesizeSection(cl::Context& ctx, const VolumeModelData& model, const VolumeCut& cut,
+                                const SectionOptions& options, Rng& rng, const SectionProgress& progress = {});
+
+// --- the per-type stages (isotropic.cpp, layered.cpp) ---
+
+// Isotropic: pixelSynth from the region's reference rectangle into the pixels of `mask`
+// (CV_8UC1 over `box` of the cut). Returns CV_32FC3 of box size (0 outside the mask).
+cv::Mat synthesizeIsotropic(cl::Context& ctx, const LoadedRegion& region, const cv::Mat& mask,
+                            const PixelSynthOptions& options, Rng& rng);
+
+// Layered exemplar: the reference rectangle, its mask carved between the two bound strokes
+// (end points joined by straight lines), and the 2D thin-plate control map (0 on stroke 0,
+// 1 on stroke 1, clamped to [0, 1]).
+struct LayeredExemplar {
+  cv::Mat image;    // CV_32FC3, the reference rectangle
+  cv::Mat mask;     // CV_8UC1, the carved region
+  cv::Mat control;  // CV_32FC1 in [0, 1]
+};
+LayeredExemplar layeredExemplar(const LoadedRegion& region, const io::VolumeRegion& spec, const SectionOptions& options);
+
+// The 3D thin-plate field of a layered region in unit-box coordinates: 0 on bound 0, 1 on bound 1.
+solve::ThinPlate layeredField(const VolumeModelData& model, int region, const SectionOptions& options);
+
+// Layered: the field sampled at the cut's pixels of `mask` (over `box`) as the target control
+// map, pixelSynth with control maps. Returns CV_32FC3 of box size; `control_out` (optional) the
+// sampled field over the box.
+cv::Mat synthesizeLayered(cl::Context& ctx, const VolumeModelData& model, int region, const VolumeCut& cut,
+                          const cv::Rect& box, const cv::Mat& mask, const SectionOptions& options, Rng& rng,
+                          cv::Mat* control_out = nullptr);
+
+}  // namespace retex::volume

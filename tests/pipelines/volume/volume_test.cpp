@@ -1,0 +1,221 @@
+// lib/pipelines/volume: the model file (syntax, loading, every bad-input case), isotropic
+// cross-sections against their reference images, and layered cross-sections against the
+// ring profile the 3D field predicts (a ground truth: the log's rings are radial).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <fstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/fs.h"
+#include "io/mesh_io.h"
+#include "io/volume_model.h"
+#include "pipelines/volume/examples.h"
+#include "pipelines/volume/model.h"
+#include "pipelines/volume/section.h"
+#include "support/cl_support.h"
+#include "support/test_support.h"
+
+namespace retex::test {
+
+namespace {
+
+std::string subjectOf(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const InvalidInput& e) {
+    return e.subject() + ": " + e.message();
+  }
+  return "accepted";
+}
+
+const char* kMinimal = R"({"format": "retex-volume-model", "version": 1, "regions": [
+  {"name": "a", "mesh": "a.obj", "type": "isotropic", "image": "a.png"}]})";
+
+}  // namespace
+
+TEST_CASE("volume model files parse, round-trip and reject bad input", "[volume]") {
+  const io::VolumeModel m = io::parseVolumeModel(kMinimal, "m.json");
+  REQUIRE(m.regions.size() == 1);
+  CHECK(m.regions[0].type == io::VolumeTexture::Isotropic);
+  const std::string text = io::formatVolumeModel(m);
+  CHECK(io::formatVolumeModel(io::parseVolumeModel(text, "m.json")) == text);
+  auto bad = [](const std::string& s) { return subjectOf([&] { (void)io::parseVolumeModel(s, "m.json"); }); };
+  auto region = [](const std::string& r) {
+    return std::string(R"({"format": "retex-volume-model", "version": 1, "regions": [)") + r + "]}";
+  };
+  const std::string a = R"({"name": "a", "mesh": "a.obj", "type": "isotropic", "image": "a.png"})";
+  for (const std::string& s : {
+           std::string("{not json"), std::string("[]"), std::string(R"({"format": "x", "version": 1, "regions": []})"),
+           std::string(R"({"format": "retex-volume-model", "version": 2, "regions": [)") + a + "]}",
+           std::string(R"({"format": "retex-volume-model", "version": 1, "regions": []})"),
+           region(a + "," + a),                                                               // duplicate name
+           region(R"({"name": "b", "mesh": "b.obj", "type": "isotropic", "image": "b.png", "parent": "zz"})"),
+           region(R"({"name": "b", "mesh": "b.obj", "type": "isotropic", "image": "b.png", "parent": "c"},
+                    {"name": "c", "mesh": "c.obj", "type": "isotropic", "image": "c.png", "parent": "b"})"),  // cycle
+           region(R"({"name": "b", "mesh": "b.obj", "type": "marble", "image": "b.png"})"),
+           region(R"({"name": "b", "mesh": "", "type": "isotropic", "image": "b.png"})"),
+           region(R"({"name": "b", "mesh": "b.obj", "type": "isotropic"})"),
+           region(R"({"name": "b", "mesh": "b.obj", "type": "isotropic", "image": "b.png", "rect": [0, 0, 0, 5]})"),
+           region(R"({"name": "b", "mesh": "b.obj", "type": "isotropic", "image": "b.png", "rect": [0, 0, 5]})"),
+           region(R"({"name": "b", "mesh": "b.obj", "type": "layered", "image": "b.png"})"),
+           region(R"({"name": "b", "mesh": "b.obj", "type": "layered", "image": "b.png", "layered": {"strokes":
+                    [[[0, 0]], [[0, 1], [1, 1]]], "bounds": [{"surface": "b"}, {"surface": "b"}]}})"),
+           region(R"({"name": "b", "mesh": "b.obj", "type": "layered", "image": "b.png", "layered": {"strokes":
+                    [[[0, 0], [1, 0]], [[0, 1], [1, 1]]], "bounds": [{"surface": "nope"}, {"surface": "b"}]}})"),
+           region(R"({"name": "b", "mesh": "b.obj", "type": "oriented", "image": "b.png",
+                    "oriented": {"arrows": [{"at": [0, 0, 0], "dir": [0, 0, 0]}]}})"),
+           region(R"({"name": "b", "mesh": "b.obj", "type": "oriented", "image": "b.png",
+                    "oriented": {"arrows": [{"at": [0, 0, 1e400], "dir": [1, 0, 0]}]}})"),
+       }) {
+    CAPTURE(s);
+    const std::string got = bad(s);
+    CHECK(got.rfind("m.json: ", 0) == 0);
+  }
+}
+
+TEST_CASE("volume models load with their checks: missing image, open surface, region outside its parent",
+          "[volume]") {
+  const fs::path dir = freshTempDir("volume_model");
+  const fs::path file = volume::writeExampleModel("fruit", dir / "fruit", 64);
+  const volume::VolumeModelData d = volume::loadVolumeModel(file);
+  REQUIRE(d.regions.size() == 3);
+  CHECK(d.regions[0].depth == 0);
+  CHECK(d.regions[2].depth == 2);
+  const auto [lo, hi] = d.regions[0].mesh.bounds();
+  CHECK(std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}) == Approx(1.0f));
+  // Save and load again.
+  volume::saveVolumeModel(dir / "fruit" / "copy.json", d.spec);
+  CHECK(volume::loadVolumeModel(dir / "fruit" / "copy.json").regions.size() == 3);
+
+  auto withModel = [&](const std::function<void(io::VolumeModel&, const fs::path&)>& edit) {
+    const fs::path sub = freshTempDir("volume_bad");
+    const fs::path f = volume::writeExampleModel("fruit", sub, 64);
+    io::VolumeModel m = io::parseVolumeModel(readFile(f), f.string());
+    edit(m, sub);
+    writeFileAtomic(f, io::formatVolumeModel(m));
+    return subjectOf([&] { (void)volume::loadVolumeModel(f); });
+  };
+  const std::string missing = withModel([](io::VolumeModel& m, const fs::path&) { m.regions[1].image = "gone.png"; });
+  CHECK(missing.find("does not exist") != std::string::npos);
+  const std::string open = withModel([](io::VolumeModel& m, const fs::path& sub) {
+    io::Mesh s = volume::ellipsoidMesh({0, 0, 0}, {0.5, 0.5, 0.5}, 8, 8);
+    s.tri.request_face_status();
+    s.tri.delete_face(*s.tri.faces_begin(), false);
+    s.tri.garbage_collection();
+    io::writeMesh(sub / "open.obj", s);
+    m.regions[2].mesh = "open.obj";
+  });
+  CHECK(open.find("not a closed surface") != std::string::npos);
+  const std::string outside = withModel([](io::VolumeModel& m, const fs::path& sub) {
+    io::writeMesh(sub / "far.obj", volume::ellipsoidMesh({0.95, 0, 0}, {0.3, 0.3, 0.3}, 8, 8));
+    m.regions[2].mesh = "far.obj";
+  });
+  CHECK(outside.find("not inside its parent") != std::string::npos);
+  const std::string rect = withModel([](io::VolumeModel& m, const fs::path&) { m.regions[0].rect = {40, 40, 64, 64}; });
+  CHECK(rect.find("outside the") != std::string::npos);
+  CHECK(subjectOf([&] { (void)volume::loadVolumeModel(dir / "none.json"); }) != "accepted");
+}
+
+TEST_CASE("isotropic cross-sections are drawn from each region's reference image", "[volume][pipeline]") {
+  auto& ctx = testContext();
+  const fs::path dir = freshTempDir("volume_iso");
+  const volume::VolumeModelData d = volume::loadVolumeModel(volume::writeExampleModel("fruit", dir, 64));
+  geom::CutOptions co;
+  co.pixel_size = 1.0 / 150;
+  const volume::VolumeCut cut = volume::cutVolume(d, {{0.1, 0.5}, {0.9, 0.52}}, {20, 15}, co);
+  Rng rng(5);
+  const volume::SectionResult r = volume::synthesizeSection(ctx, d, cut, volume::SectionOptions{}, rng);
+  REQUIRE(r.regions_drawn.size() == 3);
+  for (int i : r.regions_drawn) {
+    CAPTURE(i);
+    const cv::Mat mask = cut.labels == i;
+    const cv::Scalar got = cv::mean(r.image, mask);
+    const cv::Scalar want = cv::mean(d.regions[std::size_t(i)].image);
+    CHECK(got[3] == Approx(1.0));
+    for (int c = 0; c < 3; ++c) CHECK(std::abs(got[c] - want[c]) < 0.04);
+    // The nearest reference mean is this region's.
+    for (int j : r.regions_drawn) {
+      if (j == i) continue;
+      const cv::Scalar other = cv::mean(d.regions[std::size_t(j)].image);
+      CHECK(cv::norm(got - want) < cv::norm(got - other));
+    }
+  }
+  // Outside the model: transparent.
+  CHECK(cv::mean(r.image, cut.labels < 0)[3] == Approx(0.0));
+  // Deterministic per seed.
+  Rng again(5);
+  const volume::SectionResult r2 = volume::synthesizeSection(ctx, d, cut, volume::SectionOptions{}, again);
+  CHECK(maxAbsDiff(r.image, r2.image) == 0.0);
+}
+
+TEST_CASE("layered cross-sections follow the rings of the 3D field", "[volume][pipeline]") {
+  auto& ctx = testContext();
+  const fs::path dir = freshTempDir("volume_layered");
+  const int side = 96;
+  const volume::VolumeModelData d = volume::loadVolumeModel(volume::writeExampleModel("log", dir, side));
+  const int wood = d.findRegion("wood");
+  REQUIRE(wood >= 0);
+  volume::SectionOptions so;
+  // The 3D field is 0 on the pith and 1 on the wood's surface, growing with the radius.
+  const solve::ThinPlate field = volume::layeredField(d, wood, so);
+  double prev = -1;
+  for (double r = 0.06; r < 0.42; r += 0.06) {
+    const double v = field.eval({r, 0.0, 0.0});
+    CAPTURE(r, v);
+    CHECK(v > prev);
+    prev = v;
+  }
+  CHECK(field.eval({0.04, 0.1, 0.0}) == Approx(0).margin(0.05));
+  CHECK(field.eval({0.0, 0.0, 0.44}) == Approx(1).margin(0.05));
+  // The 2D control map: 0 on the top stroke, 1 on the bottom one, growing down the image.
+  const volume::LayeredExemplar ex = volume::layeredExemplar(d.regions[std::size_t(wood)], d.spec.regions[std::size_t(wood)], so);
+  CHECK(ex.control.at<float>(0, side / 2) == Approx(0).margin(0.02));
+  CHECK(ex.control.at<float>(side - 1, side / 2) == Approx(1).margin(0.02));
+  CHECK(ex.control.at<float>(side / 2, side / 3) == Approx(0.5).margin(0.03));
+  // A cut across the log's axis: the synthesized wood follows the ring profile of the exemplar
+  // rows at each pixel's control value (the exemplar's mean luminance per row).
+  geom::CutOptions co;
+  co.pixel_size = 1.0 / 160;
+  const volume::VolumeCut cut = volume::cutVolume(d, {{0.0, 0.5}, {1.0, 0.5}}, {0, 0}, co);
+  Rng rng(9);
+  const volume::SectionResult r = volume::synthesizeSection(ctx, d, cut, so, rng);
+  cv::Mat gray;
+  cv::cvtColor(ex.image, gray, cv::COLOR_RGB2GRAY);
+  cv::Mat row_mean;
+  cv::reduce(gray, row_mean, 1, cv::REDUCE_AVG);
+  std::vector<double> a, b, shifted;
+  for (int y = 0; y < cut.labels.rows; ++y)
+    for (int x = 0; x < cut.labels.cols; ++x) {
+      if (cut.labels.at<int>(y, x) != wood) continue;
+      const float t = r.target_control.at<float>(y, x);
+      REQUIRE(std::isfinite(t));
+      const cv::Vec4f c = r.image.at<cv::Vec4f>(y, x);
+      a.push_back(0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]);
+      b.push_back(row_mean.at<float>(std::min(side - 1, int(t * side))));
+      // The naive baseline: the exemplar pasted onto the cut (the cut's pixel rows as exemplar rows).
+      shifted.push_back(row_mean.at<float>((y + 17) % side));
+    }
+  auto corr = [](const std::vector<double>& p, const std::vector<double>& q) {
+    double mp = 0, mq = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) mp += p[i], mq += q[i];
+    mp /= double(p.size());
+    mq /= double(q.size());
+    double spq = 0, spp = 0, sqq = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      spq += (p[i] - mp) * (q[i] - mq);
+      spp += (p[i] - mp) * (p[i] - mp);
+      sqq += (q[i] - mq) * (q[i] - mq);
+    }
+    return spq / std::sqrt(spp * sqq + 1e-30);
+  };
+  const double rings = corr(a, b), naive = corr(a, shifted);
+  CAPTURE(a.size(), rings, naive);
+  CHECK(a.size() > 5000);
+  CHECK(rings > 0.5);
+  CHECK(std::abs(naive) < 0.3);
+}
+
+}  // namespace retex::test
