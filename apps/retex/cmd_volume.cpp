@@ -172,14 +172,15 @@ void runVolumeCut(const CommonFlags& common, VolumeCutFlags& f) {
 }
 
 struct VolumeExampleFlags {
-  std::string name;  // positional: fruit | log
+  std::string name;  // positional: fruit | log | muscle
   std::string dir;   // -o DIR
   int side = 128;    // --side
 };
 
 void runVolumeExample(const CommonFlags& common, const VolumeExampleFlags& f) {
   applyCommonFlags(common);
-  RETEX_CHECK_INPUT(f.name == "fruit" || f.name == "log", "NAME", "unknown example '{}' (fruit, log)", f.name);
+  RETEX_CHECK_INPUT(f.name == "fruit" || f.name == "log" || f.name == "muscle", "NAME",
+                    "unknown example '{}' (fruit, log, muscle)", f.name);
   RETEX_CHECK_INPUT(f.side >= 64 && f.side <= 1024, "--side", "the image side must be in [64, 1024], got {}", f.side);
   RETEX_CHECK_INPUT(!fs::exists(f.dir) || fs::is_directory(f.dir), "-o", "'{}' exists and is not a directory", f.dir);
   const fs::path file = volume::writeExampleModel(f.name, f.dir, f.side, common.seed ? common.seed : 1);
@@ -221,10 +222,10 @@ void addVolumeCommand(CLI::App& app) {
   {
     auto common = std::make_shared<CommonFlags>();
     auto f = std::make_shared<VolumeExampleFlags>();
-    CLI::App* cmd = group->add_subcommand("example", "Write a generated example model (fruit, log)")
+    CLI::App* cmd = group->add_subcommand("example", "Write a generated example model (fruit, log, muscle)")
                         ->footer("Example:\n  retex volume example log -o log && ls log");
     addCommonFlags(cmd, *common);
-    cmd->add_option("name", f->name, "fruit | log")->required();
+    cmd->add_option("name", f->name, "fruit | log | muscle")->required();
     cmd->add_option("-o,--output", f->dir, "Folder to write model.json, meshes and images into")->required();
     cmd->add_option("--side", f->side, "Reference image side in pixels, 64..1024 (default 128)");
     cmd->callback([common, f] { runVolumeExample(*common, *f); });

@@ -39,3 +39,6 @@ add_dependencies(cli_docs_tests retex)
 # Issue 21: `retex info` on videos and frame folders, the FFmpeg module missing.
 retex_add_test(NAME cli_video_tests SOURCES video_info_test.cpp LIBS retex_io)
 add_dependencies(cli_video_tests retex)
+# `retex volume` (volumetric illustration) end to end.
+retex_add_test(NAME cli_volume_tests SOURCES volume_cli_test.cpp LIBS retex_io)
+add_dependencies(cli_volume_tests retex)

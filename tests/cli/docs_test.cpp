@@ -235,6 +235,10 @@ TEST_CASE("every --json output has exactly the keys docs/cli.md lists", "[cli][d
   io::writeImage(dir / "frames" / "f_1.png", ex);
   writeBytes(dir / "points.json", "{\"points\": [[10, 12], [20, 16]]}");
   keys.check("track", runJson(dir, "track --video frames --points points.json -o tracks.json"));
+  keys.check("volume_example", runJson(dir, "volume example fruit -o vfruit --side 64"));
+  keys.check("volume_cut", runJson(dir, "volume cut vfruit/model.json --stroke 0.2,0.5,0.8,0.5 --pixel-size 1/150 -o vcut.png"));
+  keys.check("volume_cut", runJson(dir, "volume cut vfruit/model.json --stroke 0.2,0.5,0.8,0.5 --pixel-size 1/150 -o vcut2.png "
+                                        "--mesh-out vcut.glb"));
 
   // retexture image: a computed field, then the saved one.
   writeRetextureScene(dir, "photo.png");

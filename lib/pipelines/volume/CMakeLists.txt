@@ -3,6 +3,7 @@ add_library(retex_volume
   model.cpp
   section.cpp
   layered.cpp
+  oriented.cpp
   examples.cpp
   export.cpp
   ground_truth.cpp)

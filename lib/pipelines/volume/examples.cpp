@@ -106,7 +106,8 @@ io::Mesh cylinderMesh(double radius, double y0, double y1, int slices) {
 
 fs::path writeExampleModel(const std::string& name, const fs::path& dir, int side, std::uint64_t seed) {
   RETEX_CHECK_ARG(side >= 64 && side <= 1024, "side", "side must be in [64, 1024], got {}", side);
-  RETEX_CHECK_ARG(name == "fruit" || name == "log", "name", "unknown example '{}' (fruit, log)", name);
+  RETEX_CHECK_ARG(name == "fruit" || name == "log" || name == "muscle", "name",
+                  "unknown example '{}' (fruit, log, muscle)", name);
   fs::create_directories(dir);
   Rng rng(seed);
   io::VolumeModel m;
@@ -135,6 +136,26 @@ fs::path writeExampleModel(const std::string& name, const fs::path& dir, int sid
     m.regions.push_back(region("skin", "", io::VolumeTexture::Isotropic, {0.7f, 0.1f, 0.08f}));
     m.regions.push_back(region("flesh", "skin", io::VolumeTexture::Isotropic, {0.95f, 0.9f, 0.7f}));
     m.regions.push_back(region("core", "flesh", io::VolumeTexture::Isotropic, {0.6f, 0.45f, 0.3f}));
+  } else if (name == "muscle") {
+    io::writeMesh(dir / "fascia.obj", ellipsoidMesh({0, 0, 0}, {1.0, 0.45, 0.45}, 20, 32), wo);
+    io::writeMesh(dir / "fibres.obj", ellipsoidMesh({0, 0, 0}, {0.94, 0.4, 0.4}, 20, 32), wo);
+    io::writeImage(dir / "fascia.png", colourize(valueNoise(side, rng, 8, 3), {0.85f, 0.8f, 0.75f}, {0.95f, 0.92f, 0.88f}));
+    // Fibre bundles in cross-section: packed round cells, dark red with pale boundaries.
+    cv::Mat cells(side, side, CV_32FC3, cv::Scalar(0.85, 0.7, 0.65));
+    const cv::Mat shade = valueNoise(side, rng, 6, 2);
+    for (int i = 0; i < side * side / 40; ++i) {
+      const cv::Point c(rng.uniformInt(0, side - 1), rng.uniformInt(0, side - 1));
+      const float v = shade.at<float>(c.y, c.x);
+      cv::circle(cells, c, std::max(2, side / 40), cv::Scalar(0.45 + 0.2 * v, 0.08 + 0.05 * v, 0.08), -1, cv::LINE_AA);
+    }
+    io::writeImage(dir / "fibres.png", cells);
+    m.regions.push_back(region("fascia", "", io::VolumeTexture::Isotropic, {0.9f, 0.85f, 0.8f}));
+    io::VolumeRegion fib = region("fibres", "fascia", io::VolumeTexture::Oriented, {0.6f, 0.15f, 0.12f});
+    // Fibres along the long axis, converging towards the ends.
+    fib.arrows = {{{-0.7f, 0.2f, 0}, {1, -0.25f, 0}}, {{-0.7f, -0.2f, 0}, {1, 0.25f, 0}}, {{0, 0, 0}, {1, 0, 0}},
+                  {{0, 0.3f, 0}, {1, 0, 0}},          {{0, 0, 0.3f}, {1, 0, 0}},          {{0, 0, -0.3f}, {1, 0, 0}},
+                  {{0.7f, 0.2f, 0}, {1, 0.25f, 0}},   {{0.7f, -0.2f, 0}, {1, -0.25f, 0}}, {{0.7f, 0, 0.2f}, {1, 0, 0.25f}}};
+    m.regions.push_back(fib);
   } else {
     io::writeMesh(dir / "bark.obj", cylinderMesh(1.0, -1.0, 1.0, 48), wo);
     io::writeMesh(dir / "wood.obj", cylinderMesh(0.88, -0.98, 0.98, 48), wo);

@@ -5,6 +5,8 @@
 //    (isotropic, seeds) — three nested ellipsoids.
 //  * "log": bark (isotropic) around wood (layered: growth rings from the pith surface, bound 0,
 //    to the wood surface, bound 1) around a thin pith (isotropic).
+//  * "muscle": a fascia (isotropic) around fibres (oriented: flow arrows along the long axis,
+//    converging at the ends; the reference image is the fibres' cross-section).
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -22,7 +24,7 @@ io::Mesh ellipsoidMesh(const cv::Vec3d& centre, const cv::Vec3d& radii, int stac
 // A closed cylinder along +Y (caps as fans around a centre vertex).
 io::Mesh cylinderMesh(double radius, double y0, double y1, int slices = 32);
 
-// Writes example `name` ("fruit", "log") into `dir` (created): model.json, the meshes (OBJ)
+// Writes example `name` ("fruit", "log", "muscle") into `dir` (created): model.json, the meshes (OBJ)
 // and the images (PNG), `side` pixels per reference image side (64..1024). InvalidArgument for
 // an unknown name. Returns the model file's path.
 fs::path writeExampleModel(const std::string& name, const fs::path& dir, int side = 128, std::uint64_t seed = 1);

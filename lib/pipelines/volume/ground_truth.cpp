@@ -55,7 +55,7 @@ cv::Mat renderPovSlice(const PovSolid& s, const fs::path& library, const cv::Vec
   const fs::path pov_file = work_dir / (stem + ".pov"), png = work_dir / (stem + ".png");
   writeFileAtomic(pov_file, pov);
   const std::string cmd =
-      fmt::format("povray +L'{}' +I'{}' +O'{}' +W{} +H{} -A -D +FN -GA +V0 >'{}' 2>&1", library.string(),
+      fmt::format("povray +L'{}' +I'{}' +O'{}' +W{} +H{} -A -D +FN -GA -V >'{}' 2>&1", library.string(),
                   pov_file.string(), png.string(), size.width, size.height, (work_dir / (stem + ".log")).string());
   RETEX_CHECK(std::system(cmd.c_str()) == 0 && fs::exists(png), "povray failed on {} (see {})", pov_file.string(),
               (work_dir / (stem + ".log")).string());

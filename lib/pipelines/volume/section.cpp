@@ -18,7 +18,24 @@ PixelSynthOptions SectionOptions::layeredDefaults() {
   return o;
 }
 
+PixelSynthOptions SectionOptions::orientedDefaults() {
+  PixelSynthOptions o;
+  o.rotate_by_control = false;  // the control map is the slant bin, not a layer field
+  o.control_bins = 16;
+  return o;
+}
+
 void SectionOptions::check() const {
+  oriented_synth.check();
+  RETEX_CHECK_ARG(top_side >= 32 && top_side <= 256, "top_side", "top_side must be in [32, 256], got {}", top_side);
+  RETEX_CHECK_ARG(slice_side >= 16 && slice_side <= 128 && slice_side <= top_side, "slice_side",
+                  "slice_side must be in [16, min(128, top_side)], got {}", slice_side);
+  RETEX_CHECK_ARG(slant_steps >= 2 && slant_steps <= 64, "slant_steps", "slant_steps must be in [2, 64], got {}",
+                  slant_steps);
+  RETEX_CHECK_ARG(oriented_synth.control_bins == slant_steps, "oriented_synth",
+                  "oriented_synth.control_bins must equal slant_steps ({}), got {}", slant_steps,
+                  oriented_synth.control_bins);
+  RETEX_CHECK_ARG(atlas_gap >= 0 && atlas_gap <= 32, "atlas_gap", "atlas_gap must be in [0, 32], got {}", atlas_gap);
   synth.check();
   layered_synth.check();
   thin_plate.check();
@@ -76,8 +93,8 @@ SectionResult synthesizeSection(cl::Context& ctx, const VolumeModelData& model, 
           rgb = synthesizeLayered(ctx, model, i, cut, box, mask, options, r, &control);
           break;
         case io::VolumeTexture::Oriented:
-          throw InvalidInput(fmt::format("region '{}': oriented regions are not implemented yet", spec.name),
-                             model.file.string());
+          rgb = synthesizeOriented(ctx, model, i, cut, box, mask, options, r);
+          break;
       }
     } catch (const InvalidInput& e) {
       if (e.subject() == model.file.string()) throw;

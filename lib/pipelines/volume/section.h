@@ -36,8 +36,14 @@ struct SectionOptions {
   solve::ThinPlateOptions thin_plate;      // the 2D and 3D thin-plate fits
   int bound_samples = 300;                 // points per 3D bound (a surface's vertices subsampled), 8..5000
   float stroke_spacing = 2.0f;             // layered bound strokes resampled every this many image pixels, 0.5..64
+  PixelSynthOptions oriented_synth = orientedDefaults();  // of oriented regions (slant bins, flow-oriented frames)
+  int top_side = 64;                       // oriented: side of the reference volume's top face, 32..256
+  int slice_side = 45;                     // oriented: central square of each slanted slice, 16..128
+  int slant_steps = 16;                    // oriented: slants k (pi/2) / slant_steps, k = 1..slant_steps (pi/32), 2..64
+  int atlas_gap = 12;                      // oriented: pixels between the slices in the exemplar atlas, 0..32
   void check() const;                      // throws InvalidArgument naming the field
   static PixelSynthOptions layeredDefaults();
+  static PixelSynthOptions orientedDefaults();
 };
 
 // Called after each region is synthesized (region index, its pixels' colours so far).
@@ -80,5 +86,33 @@ solve::ThinPlate layeredField(const VolumeModelData& model, int region, const Se
 cv::Mat synthesizeLayered(cl::Context& ctx, const VolumeModelData& model, int region, const VolumeCut& cut,
                           const cv::Rect& box, const cv::Mat& mask, const SectionOptions& options, Rng& rng,
                           cv::Mat* control_out = nullptr);
+
+// Oriented (§4.3): the reference volume's top face (pixelSynth from the reference rectangle, an
+// image of the cross-section perpendicular to the flow), its slanted slices — a slice at slant
+// theta of a volume constant along the flow is the top face stretched by 1 / sin(theta) across
+// (docs/volume.md) — one per slant step, their central squares packed into one exemplar atlas
+// with gaps (control value = slant bin, exemplar mask = the squares).
+struct OrientedAtlas {
+  cv::Mat top;      // CV_32FC3 top_side^2
+  cv::Mat image;    // CV_32FC3 atlas
+  cv::Mat mask;     // CV_8UC1 the slices' squares
+  cv::Mat control;  // CV_32FC1 (k - 0.5) / slant_steps on slice k's cell
+};
+OrientedAtlas orientedAtlas(cl::Context& ctx, const LoadedRegion& region, const SectionOptions& options, Rng& rng);
+
+// The 3D flow field: one thin-plate fit per component through the arrows (unit directions).
+struct FlowField {
+  solve::ThinPlate x, y, z;
+  // Unit flow at p; a random unit direction (hash of `salt`) where the field vanishes.
+  cv::Vec3d at(const cv::Vec3d& p, std::uint32_t salt) const;
+};
+FlowField orientedFlow(const VolumeModelData& model, int region, const SectionOptions& options);
+
+// Oriented: per pixel the slant of the flow to the cut surface selects its slice (control bin),
+// the flow projected on the cut orients its neighbourhood. `slant_out` (optional): the slant bin
+// per box pixel (1..slant_steps, 0 outside the mask).
+cv::Mat synthesizeOriented(cl::Context& ctx, const VolumeModelData& model, int region, const VolumeCut& cut,
+                           const cv::Rect& box, const cv::Mat& mask, const SectionOptions& options, Rng& rng,
+                           cv::Mat* slant_out = nullptr);
 
 }  // namespace retex::volume

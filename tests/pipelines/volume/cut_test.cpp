@@ -78,7 +78,7 @@ TEST_CASE("cut labels match nested spheres", "[geom][volume]") {
     CAPTURE(checked, wrong, disagree);
     CHECK(checked > 1000);
     CHECK(wrong == 0);
-    CHECK(disagree <= labels.total() / 2000);  // tolerance: pixels exactly on a facet
+    CHECK(double(disagree) <= double(labels.total()) / 2000);  // tolerance: pixels exactly on a facet
   }
 }
 

@@ -219,3 +219,99 @@ TEST_CASE("layered cross-sections follow the rings of the 3D field", "[volume][p
 }
 
 }  // namespace retex::test
+
+namespace retex::test {
+
+namespace {
+
+// Mean |d/dx| over mean |d/dy| of the luminance on `mask`.
+double gradientRatio(const cv::Mat& rgba, const cv::Mat& mask) {
+  cv::Mat g, gx, gy;
+  cv::cvtColor(rgba, g, cv::COLOR_RGBA2GRAY);
+  cv::Sobel(g, gx, CV_32F, 1, 0, 3);
+  cv::Sobel(g, gy, CV_32F, 0, 1, 3);
+  cv::Mat inner;
+  cv::erode(mask, inner, cv::Mat(), {-1, -1}, 3);
+  return cv::mean(cv::abs(gx), inner)[0] / std::max(1e-9, cv::mean(cv::abs(gy), inner)[0]);
+}
+
+}  // namespace
+
+TEST_CASE("oriented slices are the swept reference volume's planar slices", "[volume][pipeline]") {
+  auto& ctx = testContext();
+  const fs::path dir = freshTempDir("volume_oriented_atlas");
+  const volume::VolumeModelData d = volume::loadVolumeModel(volume::writeExampleModel("muscle", dir, 64));
+  const int fib = d.findRegion("fibres");
+  volume::SectionOptions so;
+  Rng rng(2);
+  const volume::OrientedAtlas a = volume::orientedAtlas(ctx, d.regions[std::size_t(fib)], so, rng);
+  // The reference volume swept along the flow axis z from the top face, as voxels.
+  const int n = so.top_side;
+  std::vector<cv::Mat> vol(std::size_t(n), a.top);
+  auto voxel = [&](double x, double y, double z) {  // trilinear, wrapping in x / y
+    const int x0 = int(std::floor(x)), y0 = int(std::floor(y)), z0 = std::clamp(int(std::floor(z)), 0, n - 2);
+    const double fx = x - x0, fy = y - y0, fz = std::clamp(z - z0, 0.0, 1.0);
+    cv::Vec3d acc(0, 0, 0);
+    for (int k = 0; k < 8; ++k) {
+      const int xx = ((x0 + (k & 1)) % n + n) % n, yy = ((y0 + ((k >> 1) & 1)) % n + n) % n, zz = z0 + (k >> 2);
+      const double w = ((k & 1) ? fx : 1 - fx) * (((k >> 1) & 1) ? fy : 1 - fy) * ((k >> 2) ? fz : 1 - fz);
+      acc += w * cv::Vec3d(vol[std::size_t(zz)].at<cv::Vec3f>(yy, xx));
+    }
+    return acc;
+  };
+  const int s = so.slice_side, g = so.atlas_gap, cols = int(std::ceil(std::sqrt(double(so.slant_steps))));
+  double worst = 0;
+  for (int k = 1; k <= so.slant_steps; ++k) {
+    const double theta = k * (CV_PI / 2) / so.slant_steps;
+    const int cx = ((k - 1) % cols) * (s + g) + g, cy = ((k - 1) / cols) * (s + g) + g;
+    for (int y = 0; y < s; ++y)
+      for (int x = 0; x < s; ++x) {
+        // The plane through the volume's centre spanned by u = x and w = cos(theta) z + sin(theta) y.
+        const double t = y - s / 2;
+        const cv::Vec3d want = voxel(n / 2 + (x - s / 2), n / 2 + t * std::sin(theta), n / 2 + t * std::cos(theta));
+        worst = std::max(worst, cv::norm(want - cv::Vec3d(a.image.at<cv::Vec3f>(cy + y, cx + x)), cv::NORM_INF));
+        REQUIRE(a.mask.at<unsigned char>(cy + y, cx + x) != 0);
+        REQUIRE(a.control.at<float>(cy + y, cx + x) == Approx((k - 0.5) / so.slant_steps));
+      }
+  }
+  CHECK(worst < 1e-5);  // tolerance: float rounding of the two bilinear paths
+  // The unslanted slice is the top face itself.
+  CHECK(cv::norm(a.top(cv::Rect(n / 2 - s / 2, n / 2 - s / 2, s, s)),
+                 a.image(cv::Rect((so.slant_steps - 1) % cols * (s + g) + g, (so.slant_steps - 1) / cols * (s + g) + g, s, s)),
+                 cv::NORM_INF) < 1e-6);
+}
+
+TEST_CASE("oriented cross-sections follow the flow: stripes along it, dots across it", "[volume][pipeline]") {
+  auto& ctx = testContext();
+  const fs::path dir = freshTempDir("volume_oriented");
+  const volume::VolumeModelData d = volume::loadVolumeModel(volume::writeExampleModel("muscle", dir, 96));
+  const int fib = d.findRegion("fibres");
+  geom::CutOptions co;
+  co.pixel_size = 1.0 / 150;
+  volume::SectionOptions so;
+  // Along the fibres (the plane y = 0 holds the long axis x; image y runs along x).
+  const volume::VolumeCut along = volume::cutVolume(d, {{0.1, 0.5}, {0.9, 0.5}}, {0, 0}, co);
+  // Across them (the plane x = 0).
+  const volume::VolumeCut across = volume::cutVolume(d, {{0.5, 0.3}, {0.5, 0.7}}, {0, 0}, co);
+  Rng r1(4), r2(4);
+  const volume::SectionResult a = volume::synthesizeSection(ctx, d, along, so, r1);
+  const volume::SectionResult b = volume::synthesizeSection(ctx, d, across, so, r2);
+  // Slants: in the plane of the fibres almost 0 (the first bins), across them pi/2 (the last).
+  const cv::Rect box_a = cv::boundingRect(along.labels == fib), box_b = cv::boundingRect(across.labels == fib);
+  cv::Mat slant_a, slant_b;
+  Rng r3(4), r4(4);
+  (void)volume::synthesizeOriented(ctx, d, fib, along, box_a, (along.labels == fib)(box_a), so, r3, &slant_a);
+  (void)volume::synthesizeOriented(ctx, d, fib, across, box_b, (across.labels == fib)(box_b), so, r4, &slant_b);
+  const double mean_a = cv::mean(slant_a, slant_a > 0)[0], mean_b = cv::mean(slant_b, slant_b > 0)[0];
+  CAPTURE(mean_a, mean_b);
+  CHECK(mean_a < 4);
+  CHECK(mean_b > so.slant_steps - 3);
+  const double ratio_along = gradientRatio(a.image, along.labels == fib), ratio_across = gradientRatio(b.image, across.labels == fib);
+  CAPTURE(ratio_along, ratio_across);
+  // Along: stripes run along image y (the fibre direction), so the luminance varies across x.
+  CHECK(ratio_along > 1.8);
+  CHECK(ratio_across < 1.4);
+  CHECK(ratio_across > 0.7);
+}
+
+}  // namespace retex::test
