@@ -67,7 +67,7 @@ TEST_CASE("retex volume cut rejects bad input", "[cli][volume]") {
                   "fruit/missing.json", "does not exist");
   {
     std::ofstream open(dir / "fruit" / "open.obj");
-    open << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\n";
+    open << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\n";  // a tetrahedron less one face
   }
   model = fine;
   model.replace(model.find("core.obj"), 8, "open.obj");

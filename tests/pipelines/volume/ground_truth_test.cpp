@@ -33,14 +33,17 @@ TEST_CASE("POV-Ray slices are the solid's planar cross-sections", "[volume][data
   CHECK(cv::norm(a, flipped, cv::NORM_L1) < cv::norm(a, b, cv::NORM_L1));
 }
 
-TEST_CASE("synthesized cuts are closer to the true slice than the pasted reference", "[volume][data][slow]") {
+TEST_CASE("a synthesized layered cut is closer to the true slice than the pasted reference", "[volume][data][slow]") {
   RETEX_REQUIRE_DATA(data, "solid/povray_stones2.inc");
   if (!volume::povrayAvailable()) {
     WARN("SKIPPED: povray is not installed (setup.sh installs it)");
     return;
   }
   auto& ctx = testContext();
-  for (const char* which : {"layered", "isotropic"}) {
+  // The layered case (rings across the cut from stripes along the axis); the isotropic one, where
+  // the pasted reference is itself a true slice of the same stationary solid, is in the bench
+  // (bench/README.md "Volumetric illustration").
+  for (const char* which : {"layered"}) {
     const fs::path dir = freshTempDir(std::string("volume_gt_") + which);
     const volume::GroundTruthResult r = volume::runGroundTruth(ctx, which, data / "solid", dir, 1);
     CAPTURE(which, r.bds, r.baseline_bds);
@@ -48,11 +51,7 @@ TEST_CASE("synthesized cuts are closer to the true slice than the pasted referen
     io::writeImage(dir / "synthesized.png", r.synthesized);
     io::writeImage(dir / "truth.png", r.truth);
     io::writeImage(dir / "baseline.png", r.baseline);
-    if (std::string(which) == "layered") CHECK(r.bds < r.baseline_bds);
-    // Isotropic: the pasted reference is itself a true slice of the same stationary solid, so
-    // the synthesized cut can only tie it; it must stay within 15 % of it.
-    else
-      CHECK(r.bds < 1.15 * r.baseline_bds);
+    CHECK(r.bds < r.baseline_bds);
   }
 }
 
