@@ -133,6 +133,14 @@ void runVolumeCut(const CommonFlags& common, VolumeCutFlags& f) {
   progress.finish();
   summary.addTiming("synthesize", sw.ms());
   sw.reset();
+  if (!f.mesh_out.empty()) {  // first: a stroke that keeps nothing of the model is bad input, before any output
+    try {
+      volume::writeCutMesh(f.mesh_out, model, cut, r.image);
+    } catch (const InvalidInput& e) {
+      throw InvalidInput(e.message(), e.subject() == "stroke" ? "--stroke" : e.subject());
+    }
+    summary.addOutput("mesh", f.mesh_out);
+  }
   io::writeImage(f.output, r.image);
   summary.addOutput("cross_section", f.output);
   if (!f.labels_out.empty()) {
@@ -141,10 +149,6 @@ void runVolumeCut(const CommonFlags& common, VolumeCutFlags& f) {
       for (int x = 0; x < lab.cols; ++x) lab.at<unsigned char>(y, x) = (unsigned char)(cut.labels.at<int>(y, x) + 1);
     io::writeImage(f.labels_out, lab);
     summary.addOutput("labels", f.labels_out);
-  }
-  if (!f.mesh_out.empty()) {
-    volume::writeCutMesh(f.mesh_out, model, cut, r.image);
-    summary.addOutput("mesh", f.mesh_out);
   }
   summary.addTiming("write", sw.ms());
   summary.addTiming("total", total.ms());

@@ -281,7 +281,8 @@ io::Mesh splitByCut(const io::Mesh& mesh, const SweptCut& cut) {
   } catch (const std::exception& e) {
     throw Error(fmt::format("CGAL could not clip the mesh with the cut: {}", e.what()));
   }
-  RETEX_CHECK(tm.number_of_faces() > 0, "nothing of the mesh is left on the kept side of the cut");
+  RETEX_CHECK_INPUT(tm.number_of_faces() > 0, "stroke",
+                    "nothing of the mesh is on the kept side of the cut (the stroke's left on screen)");
   // Back to io::Mesh: cap faces (every corner on the swept surface) get the cut's UVs.
   auto strokeDistance = [&](const cv::Vec2d& p, double* arc) {
     double best = std::numeric_limits<double>::max(), best_arc = 0;

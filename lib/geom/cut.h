@@ -89,7 +89,7 @@ cv::Mat cutLabels(const SweptCut& cut, const std::vector<const MeshInside*>& mes
 // capped. Part 0 of the result = the mesh's surface (UVs (0, 0)), part 1 = the cap, with UVs
 // of the cut parameterization (u = x / width, v = 1 - y / height: OBJ convention, so the
 // cross-section image maps onto it). Throws Error when CGAL cannot clip (self-intersecting
-// input) or nothing is left.
+// input), InvalidInput("stroke") when nothing of the mesh is on the kept side.
 io::Mesh splitByCut(const io::Mesh& mesh, const SweptCut& cut);
 
 }  // namespace retex::geom

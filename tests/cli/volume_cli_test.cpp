@@ -79,7 +79,10 @@ TEST_CASE("retex volume cut rejects bad input", "[cli][volume]") {
   writeFileAtomic(dir / "fruit" / "outside.json", model);
   requireBadInput(retexIn(dir, "volume cut fruit/outside.json --view 0,0 --stroke 0,0.5,1,0.5 -o c.png"),
                   "fruit/outside.json", "not inside its parent");
+  // A stroke whose kept side (its left on screen) holds nothing of the model, with --mesh-out.
+  requireBadInput(retexIn(dir, ok + "--stroke 0,0.05,0.05,0 -o c.png --mesh-out c.glb"), "--stroke", "kept side");
   CHECK_FALSE(fs::exists(dir / "c.png"));
+  CHECK_FALSE(fs::exists(dir / "c.glb"));
   CHECK(hiddenFiles(dir).empty());
   requireBadInput(retexIn(dir, "volume example plum -o p"), "NAME", "unknown example");
 }

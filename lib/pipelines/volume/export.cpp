@@ -17,7 +17,12 @@ void writeCutMesh(const std::filesystem::path& path, const VolumeModelData& mode
   std::vector<std::string> names;
   for (std::size_t i = 0; i < model.regions.size(); ++i) {
     if (model.regions[i].depth != 0) continue;
-    const io::Mesh part = geom::splitByCut(model.regions[i].mesh, cut.cut);
+    io::Mesh part;
+    try {
+      part = geom::splitByCut(model.regions[i].mesh, cut.cut);
+    } catch (const InvalidInput&) {
+      continue;  // this surface is wholly on the removed side
+    }
     const int surface_id = int(names.size());
     names.push_back(model.spec.regions[i].name);
     io::Material m;
@@ -37,7 +42,8 @@ void writeCutMesh(const std::filesystem::path& path, const VolumeModelData& mode
       all.addFace(vs, part.partOf(f) == 1 ? -1 : surface_id, uvs);
     }
   }
-  RETEX_CHECK(!names.empty(), "the model has no top-level region");
+  RETEX_CHECK_INPUT(!names.empty(), "stroke",
+                    "nothing of the model is on the kept side of the cut (the stroke's left on screen)");
   const int cut_id = int(names.size());
   names.push_back("cut");
   for (int& p : all.face_part)

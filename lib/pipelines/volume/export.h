@@ -13,6 +13,7 @@ namespace retex::volume {
 // Parts: one per top-level region ("<name>", its colour) and "cut" (the cross-section).
 // `section`: the synthesized image (CV_32FC4 or CV_32FC3) of the cut's size.
 // Writes a glTF binary (.glb) or OBJ + MTL + PNG (.obj) by the extension; atomically.
+// InvalidInput("stroke") when no surface has a part on the kept side.
 void writeCutMesh(const std::filesystem::path& path, const VolumeModelData& model, const VolumeCut& cut,
                   const cv::Mat& section);
 
