@@ -34,3 +34,6 @@ target_sources(retex-bench PRIVATE retexture_video_optimize_bench.cpp)
 # Video retexturing ground truth (lib/pipelines/retexture/video_eval, issue 22 item 8): drift and
 # warping error of chained DIS / PyrLK / video::trackPoints on synthetic clips.
 target_sources(retex-bench PRIVATE retexture_video_bench.cpp)
+# Volumetric illustration (lib/pipelines/volume): cut time and the POV-Ray ground truth.
+target_sources(retex-bench PRIVATE volume_bench.cpp)
+target_link_libraries(retex-bench PRIVATE retex_volume)

@@ -49,5 +49,6 @@ std::vector<Case> trajectoryCases();  // bench/video_trajectory_bench.cpp
 std::vector<Case> patchmatchBarnesCases();  // bench/patchmatch_barnes_bench.cpp
 std::vector<Case> videoOptimizeCases();  // bench/retexture_video_optimize_bench.cpp
 std::vector<Case> retextureVideoCases();  // bench/retexture_video_bench.cpp
+std::vector<Case> volumeCases();  // bench/volume_bench.cpp
 
 }  // namespace retex::bench

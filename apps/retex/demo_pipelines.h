@@ -33,5 +33,8 @@ void runDemoTransfer(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t 
 // motion, retextured from two key frames: retexture_video.mp4 and retexture_video_sheet.png.
 void runDemoVideo(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out,
                   Summary& summary, const DemoSave& save);
+// Volumetric illustration (demo_volume.cpp): the generated fruit model cut, its cross-section
+// synthesized and the cut model exported into out/volume/.
+void runDemoVolume(cl::Context& ctx, std::uint64_t seed, const fs::path& out, Summary& summary);
 
 }  // namespace retex::app
