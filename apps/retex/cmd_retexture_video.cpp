@@ -380,7 +380,8 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
                {"shared_vertices", track.report.shared_vertices}};
   j["matches"] = {{"ratio_test", track.report.matches},
                   {"fundamental_inliers", track.report.inliers},
-                  {"anchored", track.report.anchored}};
+                  {"anchored", track.report.anchored},
+                  {"snapped", track.report.snapped}};
   j["lost_samples"] = track.report.lost_samples;
   j["plane"] = bool(track.plane);
   const rt::LocalOptimizeReport& lr = track.report.local;
@@ -389,6 +390,7 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
                 {"colour", lr.colour},
                 {"motion", lr.motion},
                 {"orientation", lr.orientation},
+                {"shape", lr.shape},
                 {"low_confidence", lr.low_confidence},
                 {"reestimated", lr.reestimated},
                 {"searched", lr.searched},

@@ -153,6 +153,7 @@ Pass trackPass(cl::Context& ctx, const std::function<cv::Mat(int)>& frame_at, in
         local_report->colour += lr.colour;
         local_report->motion += lr.motion;
         local_report->orientation += lr.orientation;
+        local_report->shape += lr.shape;
         local_report->low_confidence += lr.low_confidence;
         local_report->reestimated += lr.reestimated;
         local_report->searched += lr.searched;
@@ -345,6 +346,8 @@ void KeyMatchOptions::check() const {
   RETEX_CHECK_ARG(boundary_margin >= 0, "match.boundary_margin", "must be >= 0, got {}", boundary_margin);
   RETEX_CHECK_ARG(max_shared >= 0, "match.max_shared", "must be >= 0, got {}", max_shared);
   RETEX_CHECK_ARG(max_track_gap > 0, "match.max_track_gap", "must be > 0 pixels, got {}", max_track_gap);
+  RETEX_CHECK_ARG(min_track_gap >= 0 && min_track_gap < max_track_gap, "match.min_track_gap",
+                  "must be in [0, max_track_gap), got {}", min_track_gap);
 }
 
 void VideoRetextureOptions::check() const {
@@ -505,6 +508,7 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
     r.report.matches.assign(size_t(K), 0);
     r.report.inliers.assign(size_t(K), 0);
     r.report.anchored.assign(size_t(K), 0);
+    r.report.snapped.assign(size_t(K), 0);
     if (options.match.max_shared > 0)
       for (int k = 0; k < K; ++k) {
         if (size_t(k) == base) continue;
@@ -596,17 +600,27 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
   auto makeKey = [&](int k, const std::vector<cv::Point2f>& reached, int from_key) {
     std::vector<cv::Point2f> p = reached;
     std::vector<cv::Point2f> at, res;
-    std::vector<unsigned char> fixed(N, 0);
+    std::vector<unsigned char> fixed(N, 0), shared_ok(N, 0);
+    int confirmed = 0;
     for (size_t v = 0; v < N; ++v) {
       const cv::Point2f a = anchors[size_t(k)][v];
       if (!std::isfinite(a.x)) continue;
-      if (cv::norm(a - reached[v]) > options.match.max_track_gap) continue;
+      const double gap = cv::norm(a - reached[v]);
+      if (gap > options.match.max_track_gap) continue;
+      ++confirmed;
+      shared_ok[v] = 1;
+      // Within min_track_gap the track agrees (ORB's position is the coarser one): a zero
+      // correction there, which also keeps a farther match's correction from spreading over it.
+      const bool snap = gap > options.match.min_track_gap;
       at.push_back(reached[v]);
-      res.push_back(a - reached[v]);
-      fixed[v] = 1;
+      res.push_back(snap ? a - reached[v] : cv::Point2f(0, 0));
+      fixed[v] = snap;
     }
     const double radius = 4 * options.image.mesh.max_spacing;
-    for (size_t v = 0, j = 0; v < N; ++v) p[v] = reached[v] + (fixed[v] ? res[j++] : idwResidual(at, res, reached[v], radius));
+    std::vector<cv::Point2f> own(N, cv::Point2f(0, 0));
+    for (size_t v = 0, j = 0; v < N; ++v)
+      if (shared_ok[v]) own[v] = res[j++];
+    for (size_t v = 0; v < N; ++v) p[v] = reached[v] + (shared_ok[v] ? own[v] : idwResidual(at, res, reached[v], radius));
     // Anchors in triangles that flip are released, then the rest untangled.
     for (int round = 0; round < 3 && flippedTriangles(r.mesh.triangles, p) > 0; ++round)
       for (const auto& t : r.mesh.triangles)
@@ -617,9 +631,11 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
               p[size_t(t[c])] = reached[size_t(t[c])];
             }
     untangle(r.mesh.triangles, adj, p, fixed, 30);
-    int anchored = 0;
-    for (auto f : fixed) anchored += f;
-    r.report.anchored[size_t(k)] = anchored;
+    int snapped = 0;
+    for (auto f : fixed) snapped += f;
+    r.report.anchored[size_t(k)] = confirmed;
+    r.report.snapped[size_t(k)] = snapped;
+    const int anchored = confirmed;
     r.key_positions[size_t(k)] = p;
     const cv::Mat bgr = frame_at(keys[size_t(k)].frame);
     const cv::Mat rgb = bgrToRgbFloat(bgr);
@@ -649,7 +665,7 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
     const auto& uv_base = r.key_uv[base];
     if (anchored >= 3) {
       for (size_t v = 0; v < N; ++v)
-        if (fixed[v]) io.parameterize.pinned.push_back({int(v), uv_base[v]});
+        if (shared_ok[v]) io.parameterize.pinned.push_back({int(v), uv_base[v]});
     } else {
       for (size_t v = 0; v < N; ++v) io.parameterize.pinned.push_back({int(v), uv_from[v]});
     }
@@ -659,7 +675,7 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
       for (int c = 0; c < 3; ++c) used[size_t(t[c])] = 1;
     if (anchored >= 3)
       for (size_t v = 0; v < N; ++v)
-        if (!used[v] && !fixed[v]) io.parameterize.pinned.push_back({int(v), uv_from[v]});
+        if (!used[v] && !shared_ok[v]) io.parameterize.pinned.push_back({int(v), uv_from[v]});
     const UvFieldResult f = computeUvFieldOnMesh(ctx, rgb, roi, cv::Mat(), mk, io);
     r.key_fields[size_t(k)] = f.field;
     r.key_uv[size_t(k)] = f.mesh_uv;
@@ -878,7 +894,8 @@ void saveVideoTrack(const std::filesystem::path& dir, const VideoMeshTrack& trac
   j["keys"] = keys;
   const auto& rep = track.report;
   j["report"] = {{"matches", rep.matches},         {"inliers", rep.inliers},
-                 {"anchored", rep.anchored},       {"shared_vertices", rep.shared_vertices},
+                 {"anchored", rep.anchored},       {"snapped", rep.snapped},
+                 {"shared_vertices", rep.shared_vertices},
                  {"lost_samples", rep.lost_samples}, {"flipped_frames", rep.flipped_frames},
                  {"max_flipped", rep.max_flipped}};
   // Trajectories: an EXR of N rows x F columns, channels x, y, confidence (exact floats).
@@ -969,6 +986,7 @@ bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, Vi
     r.report.matches = rep.at("matches").get<std::vector<int>>();
     r.report.inliers = rep.at("inliers").get<std::vector<int>>();
     r.report.anchored = rep.at("anchored").get<std::vector<int>>();
+    r.report.snapped = rep.value("snapped", std::vector<int>());
     r.report.shared_vertices = rep.at("shared_vertices").get<int>();
     r.report.lost_samples = rep.at("lost_samples").get<int>();
     r.report.flipped_frames = rep.at("flipped_frames").get<int>();

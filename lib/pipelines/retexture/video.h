@@ -44,6 +44,7 @@ struct KeyMatchOptions {
   double min_spacing = 8.0;        // shared vertices at least this far apart in the first key frame (pixels)
   double boundary_margin = 3.0;    // and at least this far inside its ROI (pixels)
   int max_shared = 300;            // at most this many shared vertices
+  double min_track_gap = 1.5;      // a match nearer than this to the tracked vertex only confirms it: the vertex keeps the (sub-pixel) track (pixels, >= 0)
   double max_track_gap = 8.0;      // a match farther than this from where the tracked mesh put its vertex is refused (pixels)
   void check() const;              // throws InvalidArgument naming the field
 };
@@ -68,7 +69,8 @@ struct VideoRetextureOptions {
 struct VideoTrackReport {
   std::vector<int> matches;        // per key frame after the first: ratio-test matches with the first key frame
   std::vector<int> inliers;        // ... of them consistent with the fundamental matrix
-  std::vector<int> anchored;       // ... of them that became shared vertices and agreed with the tracked mesh there
+  std::vector<int> anchored;       // ... of them that became shared vertices within max_track_gap of the tracked mesh there
+  std::vector<int> snapped;        // ... of those farther than min_track_gap: the vertex moved to its match
   int shared_vertices = 0;         // vertices inserted from matches (before the agreement check)
   LocalOptimizeReport local;       // summed over every frame of every pass (flags: empty)
   GlobalOptimizeReport global;     // of optimizeVideoTrack

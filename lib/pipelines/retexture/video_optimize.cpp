@@ -204,6 +204,8 @@ int countFlips(const video::Trajectories& t, const std::vector<cv::Vec3i>& trian
 // ------------------------------------------------------------------- local optimization
 
 void LocalOptimizeOptions::check() const {
+  RETEX_CHECK_ARG(shape_threshold > 0 && std::isfinite(shape_threshold), "shape_threshold",
+                  "shape_threshold must be > 0 pixels, got {}", shape_threshold);
   RETEX_CHECK_ARG(min_confidence >= 0 && min_confidence <= 1, "min_confidence", "min_confidence must be in [0, 1], got {}",
                   min_confidence);
   RETEX_CHECK_ARG(colour_half_size >= 1 && colour_half_size <= 15, "colour_half_size",
@@ -336,6 +338,9 @@ LocalOptimizeReport localOptimize(const cv::Mat& key_image, const std::vector<cv
     if (has_affine[u]) {
       const cv::Vec2f off = affine[u] * cv::Vec2f(key_pos[u] - ring_key_mean[u]);
       shape_residual[u] = cv::norm(points[u].pos - (ring_cur_mean[u] + cv::Point2f(off[0], off[1])));
+      // Shape test: a point drifting slowly off its ring (each step within the motion test's
+      // bound) ends far from where the ring's key -> frame affine map puts it.
+      if (options.test_shape && shape_residual[u] > options.shape_threshold) rep.flags[u] |= kFlagShape;
     } else {
       shape_residual[u] = motion_dev[u];
     }
@@ -393,7 +398,7 @@ LocalOptimizeReport localOptimize(const cv::Mat& key_image, const std::vector<cv
       for (std::size_t t : judged) rel.push_back(wrapAngle(angle[t] - phi));
       const double median_angle = phi + medianOf(rel);
       const double limit = double(options.rotation_threshold_deg) * kPi / 180.0;
-      const std::uint8_t explaining = kFlagColour | kFlagMotion | kFlagOrientation | kFlagLowConfidence;
+      const std::uint8_t explaining = kFlagColour | kFlagMotion | kFlagOrientation | kFlagLowConfidence | kFlagShape;
       for (std::size_t t : judged) {
         if (!flipped[t] && std::fabs(wrapAngle(angle[t] - median_angle)) <= limit) continue;
         const cv::Vec3i& tr = triangles[t];
@@ -415,6 +420,7 @@ LocalOptimizeReport localOptimize(const cv::Mat& key_image, const std::vector<cv
     rep.colour += (f & kFlagColour) != 0;
     rep.motion += (f & kFlagMotion) != 0;
     rep.orientation += (f & kFlagOrientation) != 0;
+    rep.shape += (f & kFlagShape) != 0;
     rep.low_confidence += (f & kFlagLowConfidence) != 0;
     if (f) ++rep.unstable;
     stable[u] = present[u] && reliable[u] && f == 0;
@@ -435,6 +441,15 @@ LocalOptimizeReport localOptimize(const cv::Mat& key_image, const std::vector<cv
   for (int i = 0; i < n; ++i) {
     const auto u = std::size_t(i);
     if (!present[u] || rep.flags[u] == 0) continue;
+    if (rep.flags[u] == kFlagShape && has_affine[u]) {
+      // Only the shape test failed: the ring's affine prediction from the key frame (moving it
+      // by the neighbours' motion would keep the drift it accumulated).
+      const cv::Vec2f off = affine[u] * cv::Vec2f(key_pos[u] - ring_key_mean[u]);
+      new_pos[u] = ring_cur_mean[u] + cv::Point2f(off[0], off[1]);
+      new_conf[u] = options.repaired_confidence * std::max(0.05f, points[u].confidence);
+      repaired[u] = 1;
+      continue;
+    }
     std::vector<int> sources;
     // Breadth-first rings.
     std::vector<int> frontier{i};

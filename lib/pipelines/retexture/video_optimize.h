@@ -41,6 +41,8 @@ struct LocalOptimizeOptions {
   bool test_motion = true;           // run the motion-inconsistency test
   float motion_threshold = 2.0f;     // motion deviation (from the 1-ring's median motion or its affine step, the smaller) above this (px) ... (> 0)
   float motion_relative = 0.25f;     // ... plus this fraction of |1-ring median motion| is inconsistent (>= 0)
+  bool test_shape = true;            // run the shape-inconsistency test (slow drift: not in the paper, docs/retexture.md)
+  float shape_threshold = 2.0f;      // distance (px) from the 1-ring's key -> frame affine prediction above this is inconsistent (> 0)
   bool test_orientation = true;      // run the orientation-inconsistency test
   float rotation_threshold_deg = 45.0f;  // a triangle rotated (vs the key frame) this much more than the frame's median rotation is inconsistent ((0, 180])
   float min_area_ratio = 0.01f;      // a triangle whose signed area is at most this times its key-frame area counts as flipped ([0, 1))
@@ -62,6 +64,7 @@ enum LocalFlag : std::uint8_t {
   kFlagReestimated = 16,    // moved by the inverse-distance interpolation
   kFlagSearched = 32,       // a flipped triangle remained: random search
   kFlagUnresolved = 64,     // a flipped triangle remained after the search, or no stable source was found
+  kFlagShape = 128,         // shape inconsistency: away from where its ring's key -> frame affine map puts it
 };
 
 struct LocalOptimizeReport {
@@ -69,6 +72,7 @@ struct LocalOptimizeReport {
   int colour = 0;            // ... by the colour test (a point can count in several tests)
   int motion = 0;            // ... by the motion test
   int orientation = 0;       // ... blamed for an inconsistent triangle
+  int shape = 0;             // ... away from its ring's affine prediction (slow drift)
   int low_confidence = 0;    // ... lost, or below min_confidence
   int reestimated = 0;       // unstable points moved by interpolation (Eqs. 21-22)
   int searched = 0;          // re-estimated points that needed the random search

@@ -219,6 +219,7 @@ TEST_CASE("video local optimize: a slowly drifted point that flips a triangle is
   s.points[std::size_t(v)].pos += drift;  // moves like its neighbours: the motion test cannot see it
   rt::LocalOptimizeOptions o;
   o.test_colour = false;  // the orientation test alone
+  o.test_shape = false;
   o.search_radius = 6.0f;
   const double before = s.error(v);
   const rt::LocalOptimizeReport r = s.run(o, 5);
@@ -252,6 +253,7 @@ TEST_CASE("video local optimize: a triangle rotated against the frame without fl
   s.points[std::size_t(v)].pos += drift;
   rt::LocalOptimizeOptions o;
   o.test_colour = false;
+  o.test_shape = false;  // the orientation test alone (the shape test below repairs this drift)
   o.rotation_threshold_deg = 20.0f;
   const rt::LocalOptimizeReport r = s.run(o, 3);
   CAPTURE(r.unstable, r.orientation, r.flipped_before);
@@ -268,6 +270,34 @@ TEST_CASE("video local optimize: a triangle rotated against the frame without fl
   d.points[std::size_t(v)].pos += drift;
   o.rotation_threshold_deg = 45.0f;
   CHECK(d.run(o, 3).unstable == 0);
+}
+
+TEST_CASE("video local optimize: the shape test catches a slow drift and puts the point back where its ring says",
+          "[retexture][video]") {
+  for (const cv::Point2f drift : {cv::Point2f(0, 9), cv::Point2f(8, 8), cv::Point2f(2.5f, -1.5f)}) {
+    CAPTURE(drift.x, drift.y);
+    LocalScene s;
+    const int v = s.grid.at(4, 3);
+    s.prev[std::size_t(v)] += drift;
+    s.points[std::size_t(v)].pos += drift;  // moved like its neighbours since the last frame: no motion flag
+    rt::LocalOptimizeOptions o;
+    o.test_colour = false;
+    const rt::LocalOptimizeReport r = s.run(o, 3);
+    CAPTURE(r.unstable, r.shape, r.orientation, r.motion);
+    CHECK(r.motion == 0);
+    CHECK((r.flags[std::size_t(v)] & rt::kFlagShape) != 0);
+    CHECK(r.shape == 1);
+    CHECK(s.error(v) < 0.3);
+    CHECK(flippedTriangles(s.positions(), s.grid.triangles) == 0);
+  }
+  // Under the threshold nothing is flagged.
+  LocalScene q;
+  const int v = q.grid.at(4, 3);
+  q.prev[std::size_t(v)] += cv::Point2f(1.0f, 0.5f);
+  q.points[std::size_t(v)].pos += cv::Point2f(1.0f, 0.5f);
+  rt::LocalOptimizeOptions o;
+  o.test_colour = false;
+  CHECK(q.run(o, 3).unstable == 0);
 }
 
 TEST_CASE("video local optimize: a point whose whole 1-ring is unstable falls back to the 2-ring", "[retexture][video]") {
