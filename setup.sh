@@ -29,6 +29,10 @@ PACKAGES=(
   # Video files (lib/io/video_ffmpeg.cpp, the dlopen()ed module retex_video_ffmpeg): demuxing,
   # decoding, H.264 encoding (libavcodec's libx264) and pixel conversion.
   libavformat-dev libavcodec-dev libswscale-dev libavutil-dev
+  # retex batch across cluster nodes (lib/batch/mpi.cpp: mpirun / srun, rank 0 hands out jobs;
+  # tested with mpirun -np 3) and the manifest's JSON Schema checked against the examples
+  # (tests/batch/check_schema.py).
+  openmpi-bin libopenmpi-dev python3-jsonschema
 )
 
 missing=()

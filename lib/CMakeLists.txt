@@ -6,3 +6,5 @@ foreach(module core cl io imgproc geom solve synth video vision pipelines)
     add_subdirectory(${module})
   endif()
 endforeach()
+# lib/batch sits above the pipelines (it runs retex commands; docs/architecture.md).
+add_subdirectory(batch)

@@ -23,3 +23,5 @@ foreach(dep "TinyGLTF:libtinygltf-dev" "OpenEXR:libopenexr-dev" "OpenMesh:libope
             -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/missing-${package} -DPACKAGE=${package} -DDEBIAN=${debian}
             -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/missing_dependency.cmake)
 endforeach()
+# retex batch (issue 25).
+add_subdirectory(batch)

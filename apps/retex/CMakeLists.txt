@@ -35,3 +35,6 @@ target_sources(retex PRIVATE cmd_flow.cpp)
 # retex track (points through a video, lib/video/track; video I/O lib/io/video).
 target_sources(retex PRIVATE cmd_track.cpp)
 target_link_libraries(retex PRIVATE retex_video)
+# retex batch (manifests, resumable runs, MPI / Slurm; lib/batch) and its command table.
+target_sources(retex PRIVATE cmd_batch.cpp batch_jobs.cpp)
+target_link_libraries(retex PRIVATE retex_batch)

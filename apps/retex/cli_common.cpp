@@ -1,5 +1,7 @@
 #include "cli_common.h"
 
+#include <map>
+
 #include "core/error.h"
 #include "core/log.h"
 #include "core/memory.h"
@@ -16,11 +18,31 @@ void addCommonFlags(CLI::App* cmd, CommonFlags& flags) {
 
 void applyCommonFlags(const CommonFlags& flags) { setQuiet(flags.quiet); }
 
+namespace {
+bool g_keep_contexts = false;
+std::map<std::string, std::shared_ptr<cl::Context>>& keptContexts() {
+  static std::map<std::string, std::shared_ptr<cl::Context>> contexts;
+  return contexts;
+}
+}  // namespace
+
+void keepContextsAcrossCommands(bool keep) {
+  g_keep_contexts = keep;
+  if (!keep) keptContexts().clear();
+}
+
 std::shared_ptr<cl::Context> openContext(const CommonFlags& flags) {
-  if (!flags.device.empty()) return cl::Context::create(flags.device, "--device");
-  std::string source;
-  std::string spec = cl::defaultDeviceSpec(&source);
-  return cl::Context::create(spec, source == "RETEX_DEVICE" ? "RETEX_DEVICE" : "--device");
+  std::string source = "--device";
+  std::string spec = flags.device;
+  if (spec.empty()) {
+    std::string from;
+    spec = cl::defaultDeviceSpec(&from);
+    source = from == "RETEX_DEVICE" ? "RETEX_DEVICE" : "--device";
+  }
+  if (!g_keep_contexts) return cl::Context::create(spec, source);
+  auto& kept = keptContexts()[spec];
+  if (!kept) kept = cl::Context::create(spec, source);
+  return kept;
 }
 
 std::pair<int, int> parseSizeFlag(const std::string& text, const std::string& flag) {

@@ -30,6 +30,10 @@ void addCommonFlags(CLI::App* cmd, CommonFlags& flags);
 void applyCommonFlags(const CommonFlags& flags);
 // The OpenCL context for --device (or RETEX_DEVICE / auto).
 std::shared_ptr<cl::Context> openContext(const CommonFlags& flags);
+// With `keep` on, openContext returns one context per device spec for the life of the process
+// (the `retex batch` worker runs many commands in one process and keeps the OpenCL context,
+// its program cache and device memory pool across them). Off by default.
+void keepContextsAcrossCommands(bool keep);
 // "WxH" -> (W, H), each side 1..16384; otherwise InvalidInput naming `flag`.
 std::pair<int, int> parseSizeFlag(const std::string& text, const std::string& flag);
 // Whether `flag` (a name of one of `cmd`'s options, e.g. "--block") was given on the command line.

@@ -17,5 +17,6 @@ void addTransferCommand(CLI::App& app);
 void addPropagateCommand(CLI::App& app);
 void addFlowCommand(CLI::App& app);
 void addTrackCommand(CLI::App& app);
+void addBatchCommand(CLI::App& app);  // also the hidden batch-worker
 
 }  // namespace retex::app

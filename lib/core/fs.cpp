@@ -125,6 +125,8 @@ AtomicFile::~AtomicFile() {
 }
 
 void AtomicFile::commit() {
+  // Test hook: RETEX_TEST_STOP_AT=atomic.commit:KILL dies with the temporary written, not renamed.
+  testKillPoint("atomic.commit");
   auto lock = commitLock();
   std::error_code ec;
   fs::rename(temp_, target_, ec);

@@ -257,6 +257,17 @@ TEST_CASE("every --json output has exactly the keys docs/cli.md lists", "[cli][d
   keys.check("propagate", runJson(dir, "propagate --from out --shapes other.obj -o coll --quiet"));
   keys.check("demo", runJson(dir, "demo -o demo --quiet"));
   keys.check("camera", geom::cameraToJson(geom::readCamera(dir / "cam.json")));
+  // batch (issue 25): a run with a failing job (exit 1), a shard, a dry run.
+  writeBytes(dir / "batch.json", R"({"retex_batch": 1, "jobs": [
+      {"name": "a", "command": "synth", "options": {"--exemplar": "ex.png", "--size": "16x16"}},
+      {"name": "b", "command": "synth", "options": {"--exemplar": "ex.png", "--size": "16x16", "--method": "nope"}}]})");
+  {
+    const CommandResult r = retexIn(dir, "batch batch.json -o batch_out --quiet --json");
+    CHECK(r.exit_code == 1);
+    keys.check("batch", parseJson(r.out));
+  }
+  keys.check("batch", runJson(dir, "batch batch.json -o batch_shard --shard 0/2 --quiet"));
+  keys.check("batch", runJson(dir, "batch batch.json -o batch_dry --dry-run"));
   keys.checkCoverage({});
 }
 

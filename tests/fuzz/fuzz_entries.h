@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "batch/manifest.h"
 #include "core/error.h"
 #include "geom/camera.h"
 #include "geom/colmap.h"
@@ -82,6 +83,15 @@ inline void video(std::string_view bytes) {
   (void)src->read(frame);
 }
 
+// A batch manifest (lib/batch/manifest.h), with small expansion limits; globs resolve under a
+// folder that does not exist.
+inline void batchManifest(std::string_view bytes) {
+  batch::ManifestLimits limits;
+  limits.max_jobs = 20000;
+  limits.max_glob_matches = 1000;
+  (void)batch::parseManifest(std::string(bytes), "/nonexistent-retex-fuzz-base", "fuzz-input", limits);
+}
+
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
   void (*run)(std::string_view bytes);
@@ -95,6 +105,7 @@ inline constexpr Entry kEntries[] = {
     {"fuzz_flo", flo},
     {"fuzz_points_json", pointsJson}, {"fuzz_tracks_json", tracksJson},
     {"fuzz_video", video},
+    {"fuzz_batch_manifest", batchManifest},
 };
 
 }  // namespace retex::fuzz

@@ -18,3 +18,4 @@ retex_add_test(NAME io_tests
 retex_add_test(NAME fuzz_replay_tests
   SOURCES fuzz_replay_test.cpp
   LIBS retex_io retex_geom)
+target_link_libraries(fuzz_replay_tests PRIVATE retex_batch)  # the batch manifest entry
