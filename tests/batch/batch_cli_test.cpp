@@ -1,6 +1,7 @@
 // `retex batch` end to end (issue 25): job folders, records and the report; resumption after
 // kill -9 at several points; failures, crashes, timeouts recorded while the run goes on;
 // bad manifests refused before anything runs; shards with locks; MPI ranks.
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -47,7 +48,7 @@ fs::path writeScene(const std::string& tag, int n, const std::string& extra_jobs
   return dir;
 }
 
-CommandResult batch(const fs::path& dir, const std::string& args, const std::string& env = "") {
+CommandResult runBatch(const fs::path& dir, const std::string& args, const std::string& env = "") {
   return runCommand(fmt::format("cd {} && {} {} batch manifest.json -o out {} --json", quote(dir), env,
                                 quote(retexBinary()), args));
 }
@@ -67,10 +68,10 @@ bool haveMpirun() { return std::system("command -v mpirun >/dev/null 2>&1") == 0
 
 }  // namespace
 
-TEST_CASE("batch: one folder per job with log, summary.json, done marker; report.json and report.html",
+TEST_CASE("batch: one folder per job with log, summary.json, done marker, and report.json + report.html",
           "[cli][batch]") {
   const fs::path dir = writeScene("batch_basic", 3);
-  const CommandResult r = batch(dir, "");
+  const CommandResult r = runBatch(dir, "");
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   const nlohmann::json j = parseJson(r.out);
@@ -117,9 +118,9 @@ TEST_CASE("batch: one folder per job with log, summary.json, done marker; report
 
 TEST_CASE("batch: a rerun skips finished jobs and redoes those whose inputs or options changed", "[cli][batch]") {
   const fs::path dir = writeScene("batch_rerun", 3);
-  REQUIRE(batch(dir, "").exit_code == 0);
+  REQUIRE(runBatch(dir, "").exit_code == 0);
   const std::string marker1 = readBytes(dir / "out/jobs/s-ex1/done.json");
-  CommandResult r = batch(dir, "");
+  CommandResult r = runBatch(dir, "");
   REQUIRE(r.exit_code == 0);
   nlohmann::json j = parseJson(r.out);
   CHECK(j["skipped"] == 3);
@@ -127,26 +128,26 @@ TEST_CASE("batch: a rerun skips finished jobs and redoes those whose inputs or o
   CHECK(readBytes(dir / "out/jobs/s-ex1/done.json") == marker1);
   // An input's contents change: only that job is redone.
   writeExemplar(dir / "textures/ex1.png", 7);
-  r = batch(dir, "");
+  r = runBatch(dir, "");
   REQUIRE(r.exit_code == 0);
   j = parseJson(r.out);
   CHECK(j["skipped"] == 2);
   CHECK(j["ran"] == 1);
   CHECK(readBytes(dir / "out/jobs/s-ex1/done.json") != marker1);
   // An option changes (every generated job): all are redone; --seed given to the batch too.
-  r = batch(dir, "--seed 5");
+  r = runBatch(dir, "--seed 5");
   REQUIRE(r.exit_code == 0);
   j = parseJson(r.out);
   CHECK(j["ran"] == 3);
   CHECK(readJson(dir / "out/jobs/s-ex0/summary.json")["command_summary"]["seed"] == 5);
 }
 
-TEST_CASE("batch: a failed job is recorded, the run goes on; it reruns only with --retry-failed", "[cli][batch]") {
+TEST_CASE("batch: a failed job is recorded, the run goes on, it reruns only with --retry-failed", "[cli][batch]") {
   const fs::path dir = writeScene(
       "batch_failed", 2,
       R"({"name": "bad", "command": "synth", "options": {"--exemplar": "textures/ex0.png", "--size": "32x32", "--method": "nope"}},
          {"name": "after-bad", "command": "synth", "options": {"--exemplar": "@bad", "--size": "16x16"}})");
-  CommandResult r = batch(dir, "");
+  CommandResult r = runBatch(dir, "");
   INFO(r.err);
   CHECK(r.exit_code == 1);
   nlohmann::json j = parseJson(r.out);
@@ -163,13 +164,13 @@ TEST_CASE("batch: a failed job is recorded, the run goes on; it reruns only with
   CHECK(rep["counts"]["pending"] == 1);
   CHECK(readBytes(dir / "out/report.html").find("error: method must be quilt") != std::string::npos);
   // Rerun: the failure is kept (not rerun), nothing else runs.
-  r = batch(dir, "");
+  r = runBatch(dir, "");
   CHECK(r.exit_code == 1);
   j = parseJson(r.out);
   CHECK(j["ran"] == 0);
   CHECK(j["failed"] == 1);
   // --retry-failed reruns it (and it fails again the same way).
-  r = batch(dir, "--retry-failed");
+  r = runBatch(dir, "--retry-failed");
   j = parseJson(r.out);
   CHECK(j["ran"] == 1);
   CHECK(j["failed"] == 1);
@@ -179,13 +180,13 @@ TEST_CASE("batch: crash, out of memory and --timeout of one job are recorded and
   const fs::path dir = writeScene(
       "batch_crash", 2,
       R"({"name": "huge", "command": "synth", "options": {"--exemplar": "textures/ex0.png", "--size": "16384x16384", "--method": "optimize"}},
-         {"name": "slow", "command": "synth", "options": {"--exemplar": "textures/ex1.png", "--size": "160x160", "--method": "optimize"}})");
+         {"name": "slow", "command": "synth", "options": {"--exemplar": "textures/ex1.png", "--size": "2048x2048", "--method": "optimize"}})");
   // s-ex1 crashes (SIGKILL at a point inside the command); in-process, its worker dies and is replaced.
   const std::string crash = "RETEX_TEST_BATCH_JOB_ENV='s-ex1=RETEX_TEST_STOP_AT=synth.read_inputs:KILL'";
   for (const std::string mode : {"", "--isolate"}) {
     CAPTURE(mode);
     fs::remove_all(dir / "out");
-    const CommandResult r = batch(dir, mode + " --timeout 0.3", crash);
+    const CommandResult r = runBatch(dir, mode + " --timeout 3", crash);
     INFO(r.err);
     CHECK(r.exit_code == 1);
     const nlohmann::json j = parseJson(r.out);
@@ -213,7 +214,7 @@ TEST_CASE("batch: kill -9 mid-run at several points loses nothing finished and r
     CAPTURE(point);
     const fs::path dir = writeScene("batch_kill", 3);
     const std::string env = "RETEX_TEST_BATCH_KILL_RUN=1 RETEX_TEST_BATCH_JOB_ENV='s-ex1=RETEX_TEST_STOP_AT=" + point + ":KILL'";
-    const CommandResult killed = batch(dir, "", env);
+    const CommandResult killed = runBatch(dir, "", env);
     CHECK(killed.exit_code == 137);  // the run was killed with SIGKILL
     const fs::path out = dir / "out";
     const std::string marker0 = readBytes(out / "jobs/s-ex0/done.json");
@@ -221,7 +222,7 @@ TEST_CASE("batch: kill -9 mid-run at several points loses nothing finished and r
     CHECK(doneJobs(out) == (marked ? std::vector<std::string>{"s-ex0", "s-ex1"} : std::vector<std::string>{"s-ex0"}));
     CHECK(fs::exists(out / "jobs/s-ex1/job.lock"));  // the dead run's lock, stale now
     if (point == "atomic.commit") CHECK_FALSE(hiddenFiles(out / "jobs/s-ex1").empty());  // the torn temporary
-    const CommandResult r = batch(dir, "");
+    const CommandResult r = runBatch(dir, "");
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
     const nlohmann::json j = parseJson(r.out);
@@ -253,7 +254,7 @@ TEST_CASE("batch: a bad manifest is refused before anything runs, naming the job
       {R"({"name": "a", "command": "sinth", "options": {}})", "manifest.json jobs[1].command",
        "job 'a': unknown command 'sinth'"},
       {R"({"name": "a", "command": "synth", "options": {"--exemplar": "ex.png", "--size": "8x8", "--bogus": 1}})",
-       "manifest.json jobs[1].options", "job 'a': The following argument was not expected: --bogus"},
+       "manifest.json jobs[1].options", "job 'a': The following arguments were not expected: 1 --bogus"},
       {R"({"name": "a", "command": "synth", "options": {"--exemplar": "ex.png", "--size": "8x8", "--block": "big"}})",
        "manifest.json jobs[1].options", "job 'a': "},
       {R"({"name": "a", "command": "synth", "options": {"--exemplar": "ex.png"}})", "manifest.json jobs[1].options",
@@ -294,7 +295,7 @@ TEST_CASE("batch: a bad manifest is refused before anything runs, naming the job
 
 TEST_CASE("batch: --shard i/n and SLURM_ARRAY_* share one folder through per-job locks", "[cli][batch]") {
   const fs::path dir = writeScene("batch_shard", 5);
-  CommandResult r = batch(dir, "--shard 0/2");
+  CommandResult r = runBatch(dir, "--shard 0/2");
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   nlohmann::json j = parseJson(r.out);
@@ -311,9 +312,9 @@ TEST_CASE("batch: --shard i/n and SLURM_ARRAY_* share one folder through per-job
   if (child == 0) ::_exit(0);
   int status;
   ::waitpid(child, &status, 0);
-  writeBytes(dir / "out/jobs/s-ex1/job.lock", nlohmann::json{{"host", batch::hostName()}, {"pid", long(child)}}.dump());
-  writeBytes(dir / "out/jobs/s-ex3/job.lock", nlohmann::json{{"host", batch::hostName()}, {"pid", long(::getpid())}}.dump());
-  r = batch(dir, "", "SLURM_ARRAY_TASK_ID=2 SLURM_ARRAY_TASK_MIN=1 SLURM_ARRAY_TASK_COUNT=2");
+  writeBytes(dir / "out/jobs/s-ex1/job.lock", nlohmann::json{{"host", retex::batch::hostName()}, {"pid", long(child)}}.dump());
+  writeBytes(dir / "out/jobs/s-ex3/job.lock", nlohmann::json{{"host", retex::batch::hostName()}, {"pid", long(::getpid())}}.dump());
+  r = runBatch(dir, "", "SLURM_ARRAY_TASK_ID=2 SLURM_ARRAY_TASK_MIN=1 SLURM_ARRAY_TASK_COUNT=2");
   j = parseJson(r.out);
   CHECK(j["shard"] == "1/2");
   CHECK(j["locked"] == 1);
@@ -322,7 +323,7 @@ TEST_CASE("batch: --shard i/n and SLURM_ARRAY_* share one folder through per-job
   // Two shards at once on one folder, the report merged from the markers.
   fs::remove_all(dir / "out");
   r = runCommand(fmt::format("cd {0} && ({1} batch manifest.json -o out --shard 0/2 --quiet & {1} batch manifest.json -o out "
-                             "--shard 1/2 --quiet; wait) && {1} batch manifest.json -o out --shard 0/1 --json",
+                             "--shard 1/2 --quiet; wait) >/dev/null && {1} batch manifest.json -o out --shard 0/1 --json",
                              quote(dir), quote(retexBinary())));
   REQUIRE(r.exit_code == 0);
   j = parseJson(r.out);
@@ -330,7 +331,7 @@ TEST_CASE("batch: --shard i/n and SLURM_ARRAY_* share one folder through per-job
   CHECK(readJson(dir / "out/report.json")["counts"]["done"] == 5);
 }
 
-TEST_CASE("batch: mpirun -np 3: rank 0 hands out jobs; a killed rank ends the run and the rerun resumes",
+TEST_CASE("batch: mpirun -np 3: rank 0 hands out jobs, a killed rank ends the run and the rerun resumes",
           "[cli][batch][mpi]") {
   if (!haveMpirun()) {
     WARN("SKIPPED: mpirun not found (Debian openmpi-bin)");

@@ -1,5 +1,6 @@
 // lib/batch: the manifest reader (structure, generators, errors naming job and field), SHA-256,
 // content hashes, job locks and the dependency-aware scheduler.
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
