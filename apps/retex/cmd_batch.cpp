@@ -256,9 +256,14 @@ void runBatch(BatchFlags& flags) {
                       flags.output);
   }
   const std::vector<batch::Job> jobs = resolveJobs(manifest, out_dir, flags);
-  for (const auto& j : jobs) {
+  // No manifest input may live inside the output folder (a rerun would remove it); the
+  // outputs of earlier jobs ("@name") do, by design.
+  {
+    const std::string jobs_dir = (out_dir / "jobs").string() + "/";
     std::vector<NamedPath> inputs;
-    for (const auto& in : j.inputs) inputs.push_back({in, "input"});
+    for (const auto& j : jobs)
+      for (const auto& in : j.inputs)
+        if (in.rfind(jobs_dir, 0) != 0) inputs.push_back({in, fmt::format("job '{}' input", j.name)});
     checkOutputSparesInputs(out_dir, "-o", inputs);
   }
   const std::string mode = sharded ? "shard" : mpi ? "mpi" : "local";

@@ -447,28 +447,26 @@ void recordFailure(const Job& job, const RunSettings& s, const Outcome& o) {
 
 // ---------------------------------------------------------------------------------- scheduler
 
-Scheduler::Scheduler(const std::vector<Job>& jobs) : jobs_(jobs), state_(jobs.size(), 0), dependents_(jobs.size()) {
-  for (const auto& j : jobs)
+Scheduler::Scheduler(const std::vector<Job>& jobs)
+    : jobs_(jobs), state_(jobs.size(), 0), dependents_(jobs.size()), unfinished_deps_(jobs.size(), 0) {
+  for (const auto& j : jobs) {
     for (std::size_t d : j.deps) dependents_.at(d).push_back(j.index);
+    unfinished_deps_.at(j.index) = j.deps.size();
+    if (j.deps.empty()) ready_.insert(j.index);
+  }
 }
 
 std::optional<std::size_t> Scheduler::next() {
-  while (cursor_ < jobs_.size() && state_[cursor_] != 0) ++cursor_;
-  for (std::size_t i = cursor_; i < jobs_.size(); ++i) {
-    if (state_[i] != 0) continue;
-    bool ready = true;
-    for (std::size_t d : jobs_[i].deps) ready = ready && state_[d] == 2;
-    if (ready) {
-      state_[i] = 1;
-      return i;
-    }
-  }
-  return std::nullopt;
+  if (ready_.empty()) return std::nullopt;
+  const std::size_t i = *ready_.begin();
+  ready_.erase(ready_.begin());
+  state_[i] = 1;
+  return i;
 }
 
 void Scheduler::requeue(std::size_t index) {
   state_.at(index) = 0;
-  cursor_ = std::min(cursor_, index);
+  ready_.insert(index);
 }
 
 std::vector<Outcome> Scheduler::finish(const Outcome& o) {
@@ -476,14 +474,20 @@ std::vector<Outcome> Scheduler::finish(const Outcome& o) {
   if (state_.at(o.index) >= 2) return blocked;
   const bool ok = o.status == "done" || o.status == "skipped";
   state_[o.index] = ok ? 2 : 3;
+  ready_.erase(o.index);
   ++finished_;
-  if (ok) return blocked;
+  if (ok) {
+    for (std::size_t k : dependents_[o.index])
+      if (--unfinished_deps_[k] == 0 && state_[k] == 0) ready_.insert(k);
+    return blocked;
+  }
   std::vector<std::size_t> stack = dependents_[o.index];
   while (!stack.empty()) {
     const std::size_t i = stack.back();
     stack.pop_back();
     if (state_[i] != 0) continue;
     state_[i] = 3;
+    ready_.erase(i);
     ++finished_;
     Outcome b;
     b.index = i;

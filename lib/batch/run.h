@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <functional>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -91,7 +92,9 @@ class Scheduler {
   const std::vector<Job>& jobs_;
   std::vector<int> state_;  // 0 waiting, 1 dispatched, 2 ok, 3 failed
   std::vector<std::vector<std::size_t>> dependents_;
-  std::size_t finished_ = 0, cursor_ = 0;
+  std::vector<std::size_t> unfinished_deps_;  // per job: dependencies not yet ok
+  std::set<std::size_t> ready_;               // waiting jobs whose dependencies are all ok
+  std::size_t finished_ = 0;
 };
 
 // Counts of a run and the progress line "batch: 12 done (3 skipped), 1 failed, 37 remaining,

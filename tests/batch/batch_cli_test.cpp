@@ -134,6 +134,20 @@ TEST_CASE("batch: a rerun skips finished jobs and redoes those whose inputs or o
   CHECK(j["skipped"] == 2);
   CHECK(j["ran"] == 1);
   CHECK(readBytes(dir / "out/jobs/s-ex1/done.json") != marker1);
+  // A job reading an earlier job's output ("@name") is skipped too, and redone when that output changes.
+  writeBytes(dir / "chain.json", R"({"retex_batch": 1, "jobs": [
+      {"name": "base", "command": "synth", "options": {"--exemplar": "textures/ex2.png", "--size": "24x24"}},
+      {"name": "grown", "command": "synth", "options": {"--exemplar": "@base", "--size": "40x40"}}]})");
+  const std::string chain = fmt::format("cd {} && {} batch chain.json -o chain --json", quote(dir), quote(retexBinary()));
+  REQUIRE(runCommand(chain).exit_code == 0);
+  r = runCommand(chain);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(parseJson(r.out)["skipped"] == 2);
+  writeExemplar(dir / "textures/ex2.png", 9);
+  r = runCommand(chain);
+  REQUIRE(r.exit_code == 0);
+  CHECK(parseJson(r.out)["ran"] == 2);
   // An option changes (every generated job): all are redone; --seed given to the batch too.
   r = runBatch(dir, "--seed 5");
   REQUIRE(r.exit_code == 0);
