@@ -2,15 +2,17 @@
 # retex batch figures (bench/README.md "retex batch"): the bundled sample's transfer + its
 # propagation to a generated collection of N meshes, with 1 and 2 local workers, and the
 # per-job overhead of the in-process and --isolate modes on tiny synth jobs.
-# Usage: bench/batch/batch_bench.sh BUILD_DIR WORK_DIR [N=50]   (JSON lines on stdout)
+# Usage: bench/batch/batch_bench.sh BUILD_DIR WORK_DIR [N=50] [CASES="one two overhead"]   (JSON lines on stdout)
+# ("two" reuses the transfer of "one": run "one" first, in the same WORK_DIR.)
 set -euo pipefail
-build=$(realpath "$1"); work=$2; n=${3:-50}
+build=$(realpath "$1"); work=$2; n=${3:-50}; cases=${4:-one two overhead}
 src=$(cd "$(dirname "$0")/../.." && pwd)
 retex=$build/apps/retex/retex
 sample=$src/apps/retex/sample/pello_permissive
 mkdir -p "$work" && cd "$work" && work=$(pwd)
-rm -rf meshes out1 out2 tiny_inproc tiny_isolate textures
-python3 "$src/bench/batch/make_collection.py" -n "$n" -o meshes
+rm -rf out2 tiny_inproc tiny_isolate textures
+[[ $cases == *one* ]] && rm -rf meshes out1
+[ -d meshes ] || python3 "$src/bench/batch/make_collection.py" -n "$n" -o meshes
 cat > collection.json <<JSON
 {"retex_batch": 1,
  "jobs": [{"name": "chair", "command": "transfer",
@@ -38,17 +40,22 @@ PY
 }
 now() { date +%s%3N; }
 # 1 worker: the transfer, then the N propagations (the propagation phase timed from the end of the transfer).
+if [[ $cases == *one* ]]; then
 t0=$(now)
 "$retex" batch collection.json -o out1 --workers 1 --quiet >/dev/null
 t1=$(now)
 tr=$(python3 -c "import json;print(json.load(open('out1/jobs/chair/done.json'))['time_ms'])")
 stat propagate_1_worker out1 1 "$(python3 -c "print($t1 - $t0 - $tr)")"
+fi
 # 2 workers on the same transfer (its job folder copied: its done marker is valid, it is skipped).
+if [[ $cases == *two* ]]; then
 mkdir -p out2/jobs && cp -r out1/jobs/chair out2/jobs/
 t0=$(now)
 "$retex" batch collection.json -o out2 --workers 2 --quiet >/dev/null
 t1=$(now)
 stat propagate_2_workers out2 2 "$((t1 - t0))"
+fi
+[[ $cases == *overhead* ]] || exit 0
 # Per-job overhead: 20 tiny synth jobs, in-process vs --isolate (1 worker).
 mkdir -p textures && cp "$sample/shading.png" textures/shading.png
 cat > tiny.json <<JSON

@@ -381,3 +381,18 @@ TEST_CASE("batch: mpirun -np 3: rank 0 hands out jobs, a killed rank ends the ru
   CHECK(j["done"] == 3);
   CHECK(readJson(dir / "out/jobs/s-ex1/failed.json")["signal"] == 9);
 }
+
+TEST_CASE("batch: the example manifest of docs/examples checks out (dry run: every job parses, every input exists)",
+          "[cli][batch]") {
+  const fs::path example = sourceDir() / "docs" / "examples" / "batch_sample.json";
+  const fs::path out = freshTempDir("batch_example") / "out";
+  const CommandResult r = runCommand(fmt::format("{} batch {} -o {} --dry-run --json", quote(retexBinary()),
+                                                 quote(example), quote(out)));
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const nlohmann::json j = parseJson(r.out);
+  CHECK(j["jobs"] == 5);  // the transfer, two propagations, two syntheses
+  CHECK(j["job_list"][0]["command"] == "transfer");
+  CHECK(j["job_list"][1]["name"] == "propagate-v000");
+  CHECK_FALSE(fs::exists(out));
+}

@@ -31,7 +31,7 @@ std::string errorOf(const std::string& text, const fs::path& base = "/nonexisten
 
 }  // namespace
 
-TEST_CASE("manifest: jobs in order, options of every value type", "[batch]") {
+TEST_CASE("batch manifest: jobs in order, options of every value type", "[batch]") {
   const Manifest m = parseManifest(R"({"retex_batch": 1, "jobs": [
       {"name": "a", "command": "synth", "options": {"--size": "32x32", "--block": 8, "--metrics": true,
                                                    "--exemplar": "x.png"}},
@@ -49,7 +49,7 @@ TEST_CASE("manifest: jobs in order, options of every value type", "[batch]") {
   CHECK(m.base_dir == "/base");
 }
 
-TEST_CASE("manifest: generators expand the cross product of globs and value lists", "[batch]") {
+TEST_CASE("batch manifest: generators expand the cross product of globs and value lists", "[batch]") {
   const fs::path dir = freshTempDir("batch_glob");
   fs::create_directories(dir / "meshes");
   for (const char* n : {"b.obj", "a.obj", "c.ply", ".hidden.obj"}) writeBytes(dir / "meshes" / n, "x");
@@ -74,7 +74,7 @@ TEST_CASE("manifest: generators expand the cross product of globs and value list
   CHECK_THROWS_AS(globFiles("meshes/*", dir, 2), InvalidInput);  // more matches than allowed
 }
 
-TEST_CASE("manifest: bad structure is refused naming the field", "[batch]") {
+TEST_CASE("batch manifest: bad structure is refused naming the field", "[batch]") {
   struct Case {
     const char* text;
     const char* field;
@@ -136,7 +136,7 @@ TEST_CASE("manifest: bad structure is refused naming the field", "[batch]") {
                   InvalidInput);
 }
 
-TEST_CASE("sha256 matches the FIPS 180-4 examples", "[batch]") {
+TEST_CASE("batch sha256 matches the FIPS 180-4 examples", "[batch]") {
   auto hex = [](const std::string& s) {
     Sha256 h;
     h.update(s);
@@ -153,7 +153,7 @@ TEST_CASE("sha256 matches the FIPS 180-4 examples", "[batch]") {
   CHECK(h.hexDigest() == "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
 }
 
-TEST_CASE("job hash: command, options and input contents, folders recursively", "[batch]") {
+TEST_CASE("batch job hash: command, options and input contents, folders recursively", "[batch]") {
   const fs::path dir = freshTempDir("batch_hash");
   writeBytes(dir / "a.png", "one");
   fs::create_directories(dir / "folder" / "sub");
@@ -178,7 +178,7 @@ TEST_CASE("job hash: command, options and input contents, folders recursively", 
   CHECK_THROWS_AS(hashJob("synth", {}, {(dir / "missing.png").string()}), InvalidInput);
 }
 
-TEST_CASE("job locks: exclusive, a dead process's lock is taken over, a live one is not", "[batch]") {
+TEST_CASE("batch job locks: exclusive, a dead process's lock is taken over, a live one is not", "[batch]") {
   const fs::path dir = freshTempDir("batch_lock");
   const fs::path lock = dir / "job.lock";
   {
@@ -209,7 +209,7 @@ TEST_CASE("job locks: exclusive, a dead process's lock is taken over, a live one
   CHECK_FALSE(JobLock::acquire(lock));
 }
 
-TEST_CASE("scheduler: dependencies first, dependents of a failed job blocked", "[batch]") {
+TEST_CASE("batch scheduler: dependencies first, dependents of a failed job blocked", "[batch]") {
   std::vector<Job> jobs(5);
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     jobs[i].index = i;
