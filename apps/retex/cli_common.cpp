@@ -20,11 +20,14 @@ void applyCommonFlags(const CommonFlags& flags) { setQuiet(flags.quiet); }
 
 namespace {
 bool g_keep_contexts = false;
+int g_contexts_created = 0;
 std::map<std::string, std::shared_ptr<cl::Context>>& keptContexts() {
   static std::map<std::string, std::shared_ptr<cl::Context>> contexts;
   return contexts;
 }
 }  // namespace
+
+int contextsCreated() { return g_contexts_created; }
 
 void keepContextsAcrossCommands(bool keep) {
   g_keep_contexts = keep;
@@ -39,9 +42,16 @@ std::shared_ptr<cl::Context> openContext(const CommonFlags& flags) {
     spec = cl::defaultDeviceSpec(&from);
     source = from == "RETEX_DEVICE" ? "RETEX_DEVICE" : "--device";
   }
-  if (!g_keep_contexts) return cl::Context::create(spec, source);
+  if (!g_keep_contexts) {
+    auto ctx = cl::Context::create(spec, source);
+    ++g_contexts_created;
+    return ctx;
+  }
   auto& kept = keptContexts()[spec];
-  if (!kept) kept = cl::Context::create(spec, source);
+  if (!kept) {
+    kept = cl::Context::create(spec, source);
+    ++g_contexts_created;
+  }
   return kept;
 }
 

@@ -34,6 +34,8 @@ std::shared_ptr<cl::Context> openContext(const CommonFlags& flags);
 // (the `retex batch` worker runs many commands in one process and keeps the OpenCL context,
 // its program cache and device memory pool across them). Off by default.
 void keepContextsAcrossCommands(bool keep);
+// How many OpenCL contexts openContext has created in this process.
+int contextsCreated();
 // "WxH" -> (W, H), each side 1..16384; otherwise InvalidInput naming `flag`.
 std::pair<int, int> parseSizeFlag(const std::string& text, const std::string& flag);
 // Whether `flag` (a name of one of `cmd`'s options, e.g. "--block") was given on the command line.

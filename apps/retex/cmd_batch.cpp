@@ -298,10 +298,12 @@ void runBatch(BatchFlags& flags) {
   bool root = true;
   if (sharded) {
     keepContextsAcrossCommands(true);
+    reportWorker("shard");
     st = batch::runShard(jobs, s, shard, shards, runCommandInProcess);
     workers = 1;
   } else if (mpi) {
     keepContextsAcrossCommands(true);
+    reportWorker("mpi");
     st = batch::runMpi(jobs, s, devices, runCommandInProcess, &root);
     workers = mpiWorldSize() - 1;
   } else {
@@ -339,6 +341,17 @@ void runBatch(BatchFlags& flags) {
 
 }  // namespace
 
+namespace {
+// The worker's own record in every job summary: the long-lived process and its contexts.
+void reportWorker(const std::string& mode) {
+  auto jobs = std::make_shared<long>(0);
+  batch::setWorkerInfo([mode, jobs] {
+    return json{{"mode", mode}, {"pid", long(::getpid())}, {"jobs_in_process", ++*jobs},
+                {"opencl_contexts_created", contextsCreated()}};
+  });
+}
+}  // namespace
+
 void addBatchCommand(CLI::App& app) {
   auto flags = std::make_shared<BatchFlags>();
   CLI::App* cmd =
@@ -371,6 +384,7 @@ void addBatchCommand(CLI::App& app) {
   CLI::App* worker = app.add_subcommand("batch-worker", "")->group("");
   worker->callback([] {
     keepContextsAcrossCommands(true);
+    reportWorker("local");
     const int code = batch::workerLoop(0, 3, runCommandInProcess);
     if (code != 0) throw Interrupted(code - 128);
   });

@@ -285,6 +285,11 @@ void makeThumbnail(const fs::path& render, const fs::path& thumb) {
   }
 }
 
+std::function<json()>& workerInfo() {
+  static std::function<json()> info;
+  return info;
+}
+
 json jobSummary(const Job& job, const RunSettings& s, const Outcome& o, const std::string& hash) {
   json j{{"command", "batch-job"},
          {"retex_version", RETEX_VERSION},
@@ -304,6 +309,7 @@ json jobSummary(const Job& job, const RunSettings& s, const Outcome& o, const st
          {"inputs", job.inputs},
          {"outputs", job.outputs}};
   if (!o.stderr_tail.empty()) j["stderr_tail"] = o.stderr_tail;
+  if (workerInfo()) j["worker"] = workerInfo()();
   return j;
 }
 
@@ -328,6 +334,8 @@ std::string safeHash(const Job& job) {
 }
 
 }  // namespace
+
+void setWorkerInfo(std::function<json()> info) { workerInfo() = std::move(info); }
 
 Outcome executeJob(const Job& job, const RunSettings& s, const InProcessRunner& run) {
   Outcome o;

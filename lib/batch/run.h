@@ -64,6 +64,10 @@ struct Outcome {
 // returning its exit status; stdout and stderr are already redirected to the job's files.
 using InProcessRunner = std::function<int(const std::vector<std::string>& argv)>;
 
+// What the worker process reports about itself in every job's summary.json ("worker": e.g. its
+// pid and how many OpenCL contexts it has created); set once per process by the app.
+void setWorkerInfo(std::function<nlohmann::json()> info);
+
 // Runs `job` unless its done marker holds its current hash (skipped), or its failure marker
 // does and retry_failed is off. Takes the job's lock (status locked when a live process
 // holds it), removes a previous attempt's outputs, markers and temporaries first, and writes

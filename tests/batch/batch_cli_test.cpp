@@ -102,6 +102,13 @@ TEST_CASE("batch: one folder per job with log, summary.json, done marker, and re
     CHECK(d["hash"] == s["hash"]);
   }
   CHECK(hiddenFiles(out).empty());  // no temporaries left
+  // One long-lived worker ran the three jobs in its own process with one OpenCL context.
+  const nlohmann::json w0 = readJson(out / "jobs/s-ex0/summary.json")["worker"];
+  const nlohmann::json w2 = readJson(out / "jobs/s-ex2/summary.json")["worker"];
+  CHECK(w0["pid"] == w2["pid"]);
+  CHECK(w0["jobs_in_process"] == 1);
+  CHECK(w2["jobs_in_process"] == 3);
+  CHECK(w2["opencl_contexts_created"] == 1);
   const nlohmann::json rep = readJson(out / "report.json");
   CHECK(rep["counts"]["done"] == 3);
   REQUIRE(rep["jobs"].size() == 3);
@@ -206,6 +213,10 @@ TEST_CASE("batch: crash, out of memory and --timeout of one job are recorded and
     const nlohmann::json j = parseJson(r.out);
     CHECK(j["failed"] == 3);
     CHECK(j["done"] == 1);
+    if (!mode.empty()) {
+      // --isolate: the job ran in a child; the worker itself opened no OpenCL context.
+      CHECK(readJson(dir / "out/jobs/s-ex0/summary.json")["worker"]["opencl_contexts_created"] == 0);
+    }
     const nlohmann::json c = readJson(dir / "out/jobs/s-ex1/failed.json");
     CHECK(c["signal"] == 9);
     CHECK(c["reason"] == (mode.empty() ? "worker" : "signal"));
