@@ -231,6 +231,15 @@ int mpiWorldSize() {
   return 1;
 }
 
+// The worker's own record in every job summary: the long-lived process and its contexts.
+void reportWorker(const std::string& mode) {
+  auto jobs = std::make_shared<long>(0);
+  batch::setWorkerInfo([mode, jobs] {
+    return json{{"mode", mode}, {"pid", long(::getpid())}, {"jobs_in_process", ++*jobs},
+                {"opencl_contexts_created", contextsCreated()}};
+  });
+}
+
 void runBatch(BatchFlags& flags) {
   applyCommonFlags(flags.common);
   RETEX_CHECK_INPUT(!flags.output.empty(), "-o", "an output folder is required");
@@ -341,16 +350,6 @@ void runBatch(BatchFlags& flags) {
 
 }  // namespace
 
-namespace {
-// The worker's own record in every job summary: the long-lived process and its contexts.
-void reportWorker(const std::string& mode) {
-  auto jobs = std::make_shared<long>(0);
-  batch::setWorkerInfo([mode, jobs] {
-    return json{{"mode", mode}, {"pid", long(::getpid())}, {"jobs_in_process", ++*jobs},
-                {"opencl_contexts_created", contextsCreated()}};
-  });
-}
-}  // namespace
 
 void addBatchCommand(CLI::App& app) {
   auto flags = std::make_shared<BatchFlags>();

@@ -398,6 +398,7 @@ Outcome executeJob(const Job& job, const RunSettings& s, const InProcessRunner& 
   ChildStatus cs;
   if (s.isolate) {
     const pid_t pid = spawn(s.exe, argv, -1, p.stdout_, p.log, -1);
+    lock->addChild(long(pid));
     cs = waitChild(pid, s.timeout_s);
   } else {
     cs.exit_code = runRedirected(run, argv, p.stdout_, p.log);

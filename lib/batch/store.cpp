@@ -169,11 +169,12 @@ std::string JobLock::holder(const fs::path& lock_file, bool* alive) {
     return "";
   }
   std::string host;
-  long pid = 0;
+  long pid = 0, child = 0;
   try {
     const auto j = nlohmann::json::parse(text);
     host = j.at("host").get<std::string>();
     pid = j.at("pid").get<long>();
+    child = j.value("child", 0L);
   } catch (const std::exception&) {
     // A lock being written (created, not yet filled) or torn: treat it as held by a live
     // process on this host unless it is old.
@@ -182,8 +183,9 @@ std::string JobLock::holder(const fs::path& lock_file, bool* alive) {
     if (alive) *alive = !ec && age < std::chrono::seconds(30);
     return "?";
   }
-  if (alive) *alive = host != hostName() || pid <= 0 || ::kill(pid_t(pid), 0) == 0 || errno == EPERM;
-  return fmt::format("{}:{}", host, pid);
+  auto runs = [](long p) { return p > 0 && (::kill(pid_t(p), 0) == 0 || errno == EPERM); };
+  if (alive) *alive = host != hostName() || pid <= 0 || runs(pid) || runs(child);
+  return child > 0 ? fmt::format("{}:{}+{}", host, pid, child) : fmt::format("{}:{}", host, pid);
 }
 
 std::optional<JobLock> JobLock::acquire(const fs::path& lock_file) {
@@ -223,6 +225,11 @@ std::optional<JobLock> JobLock::acquire(const fs::path& lock_file) {
 }
 
 JobLock::~JobLock() { release(); }
+
+void JobLock::addChild(long pid) {
+  if (path_.empty()) return;
+  writeFileAtomic(path_, nlohmann::json{{"host", hostName()}, {"pid", long(::getpid())}, {"child", pid}}.dump() + "\n");
+}
 
 void JobLock::release() {
   if (path_.empty()) return;

@@ -68,6 +68,9 @@ class JobLock {
   JobLock& operator=(JobLock&&) = delete;
   ~JobLock();
   void release();
+  // Records a child process (an --isolate job) in the lock: the lock stays live while either
+  // runs, so a child orphaned by a killed worker keeps its job from being started twice.
+  void addChild(long pid);
 
  private:
   explicit JobLock(fs::path p) : path_(std::move(p)) {}

@@ -204,6 +204,14 @@ TEST_CASE("batch job locks: exclusive, a dead process's lock is taken over, a li
     JobLock::holder(lock, &alive);
     CHECK(alive);  // now ours
   }
+  // A dead worker's lock with a live child (an --isolate job orphaned) is still held.
+  writeBytes(lock, nlohmann::json{{"host", hostName()}, {"pid", long(child)}, {"child", long(::getpid())}}.dump());
+  CHECK_FALSE(JobLock::acquire(lock));
+  {
+    bool alive = false;
+    CHECK(JobLock::holder(lock, &alive) == fmt::format("{}:{}+{}", hostName(), child, ::getpid()));
+    CHECK(alive);
+  }
   // Another host's lock is respected even with a pid that does not exist here.
   writeBytes(lock, nlohmann::json{{"host", hostName() + "-elsewhere"}, {"pid", long(child)}}.dump());
   CHECK_FALSE(JobLock::acquire(lock));
