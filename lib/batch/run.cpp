@@ -303,6 +303,7 @@ json jobSummary(const Job& job, const RunSettings& s, const Outcome& o, const st
          {"time_ms", o.ms},
          {"hash", hash},
          {"isolate", s.isolate},
+         {"device", s.device},  // the worker's device ("" = the job's own --device, RETEX_DEVICE or auto)
          {"host", hostName()},
          {"pid", long(::getpid())},
          {"finished_at", isoNow()},

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <fstream>
+#include <set>
 
 #include <catch2/catch.hpp>
 #include <fmt/format.h>
@@ -109,6 +110,15 @@ TEST_CASE("batch: one folder per job with log, summary.json, done marker, and re
   CHECK(w0["jobs_in_process"] == 1);
   CHECK(w2["jobs_in_process"] == 3);
   CHECK(w2["opencl_contexts_created"] == 1);
+  // --device-map: worker i gives its jobs device i (mod the list); the first two jobs go to
+  // workers 0 and 1 as the run starts.
+  REQUIRE(runCommand(fmt::format("cd {} && {} batch manifest.json -o out_map --workers 2 --device-map cpu,0:0 --quiet",
+                                 quote(dir), quote(retexBinary())))
+              .exit_code == 0);
+  std::set<std::string> devices;
+  for (const char* name : {"s-ex0", "s-ex1", "s-ex2"})
+    devices.insert(readJson(dir / "out_map/jobs" / name / "summary.json")["device"].get<std::string>());
+  CHECK(devices == std::set<std::string>{"cpu", "0:0"});
   const nlohmann::json rep = readJson(out / "report.json");
   CHECK(rep["counts"]["done"] == 3);
   REQUIRE(rep["jobs"].size() == 3);
@@ -383,6 +393,15 @@ TEST_CASE("batch: mpirun -np 3: rank 0 hands out jobs, a killed rank ends the ru
   CHECK(j["skipped"] == before.size());
   CHECK(doneJobs(dir / "out").size() == 4);
   CHECK(hiddenFiles(dir / "out").empty());
+  // Each rank took its device from --device-map by its rank on the host (ranks 1 and 2 here).
+  fs::remove_all(dir / "out_map");
+  r = runCommand(fmt::format("cd {} && {} {} batch manifest.json -o out_map --device-map cpu,0:0 --quiet", quote(dir), mpirun,
+                             quote(retexBinary())));
+  REQUIRE(r.exit_code == 0);
+  std::set<std::string> devices;
+  for (const auto& name : doneJobs(dir / "out_map"))
+    devices.insert(readJson(dir / "out_map/jobs" / name / "summary.json")["device"].get<std::string>());
+  CHECK(devices == std::set<std::string>{"cpu", "0:0"});
   // With --isolate a job that crashes is recorded and the run goes on.
   fs::remove_all(dir / "out");
   r = run("RETEX_TEST_BATCH_JOB_ENV='s-ex1=RETEX_TEST_STOP_AT=synth.read_inputs:KILL'", "--isolate");
