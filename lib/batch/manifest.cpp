@@ -200,8 +200,14 @@ std::vector<std::string> globFiles(const std::string& pattern, const fs::path& b
   return out;
 }
 
+void ManifestLimits::check() const {
+  if (max_jobs < 1) throw InvalidArgument("max_jobs must be >= 1", "max_jobs");
+  if (max_glob_matches < 1) throw InvalidArgument("max_glob_matches must be >= 1", "max_glob_matches");
+}
+
 Manifest parseManifest(const std::string& text, const fs::path& base_dir, const std::string& subject,
                        const ManifestLimits& limits) {
+  limits.check();
   Ctx c{subject, limits, base_dir};
   ojson root;
   try {

@@ -41,6 +41,7 @@ struct Manifest {
 struct ManifestLimits {
   std::size_t max_jobs = 10'000'000;    // total jobs after expansion
   std::size_t max_glob_matches = 1'000'000;  // files one glob may match
+  void check() const;                        // throws InvalidArgument naming the field
 };
 
 // Parses and checks the manifest text. `subject` names the file in errors; `base_dir` is where

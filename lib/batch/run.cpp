@@ -55,10 +55,10 @@ Job Job::fromJson(const json& j) {
 }
 
 void RunSettings::check() const {
-  RETEX_CHECK_INPUT(!out_dir.empty(), "out_dir", "an output folder is required");
-  RETEX_CHECK_INPUT(timeout_s >= 0 && std::isfinite(timeout_s), "timeout_s", "the timeout must be >= 0 seconds, got {}",
-                    timeout_s);
-  RETEX_CHECK_INPUT(!isolate || !exe.empty(), "exe", "--isolate needs the retex binary's path");
+  if (out_dir.empty()) throw InvalidArgument("an output folder is required", "out_dir");
+  if (!(timeout_s >= 0) || !std::isfinite(timeout_s))
+    throw InvalidArgument(fmt::format("the timeout must be >= 0 seconds, got {}", timeout_s), "timeout_s");
+  if (isolate && exe.empty()) throw InvalidArgument("--isolate needs the retex binary's path", "exe");
 }
 
 json RunSettings::toJson() const {

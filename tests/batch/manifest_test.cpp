@@ -136,6 +136,22 @@ TEST_CASE("batch manifest: bad structure is refused naming the field", "[batch]"
                   InvalidInput);
 }
 
+TEST_CASE("batch options structs reject nonsense naming the field", "[batch]") {
+  ManifestLimits limits;
+  limits.max_jobs = 0;
+  CHECK_THROWS_WITH(limits.check(), Catch::Contains("max_jobs"));
+  RunSettings s;
+  CHECK_THROWS_WITH(s.check(), Catch::Contains("out_dir"));
+  s.out_dir = "/tmp/x";
+  s.timeout_s = -1;
+  CHECK_THROWS_WITH(s.check(), Catch::Contains("timeout_s"));
+  s.timeout_s = 0;
+  s.isolate = true;
+  CHECK_THROWS_AS(s.check(), InvalidArgument);
+  s.exe = "/bin/true";
+  CHECK_NOTHROW(s.check());
+}
+
 TEST_CASE("batch sha256 matches the FIPS 180-4 examples", "[batch]") {
   auto hex = [](const std::string& s) {
     Sha256 h;
