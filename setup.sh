@@ -33,6 +33,10 @@ PACKAGES=(
   # slices of the solid textures in ../shared/data/solid/ (true cross-sections); woods.inc
   # includes woodmaps.inc from povray-includes.
   povray povray-includes
+  # retex batch across cluster nodes (lib/batch/mpi.cpp: mpirun / srun, rank 0 hands out jobs;
+  # tested with mpirun -np 3) and the manifest's JSON Schema checked against the examples
+  # (tests/batch/check_schema.py).
+  openmpi-bin libopenmpi-dev python3-jsonschema
 )
 
 missing=()

@@ -39,3 +39,6 @@ target_link_libraries(retex PRIVATE retex_video)
 # retex volume (volumetric illustration, lib/pipelines/volume) and its demo part.
 target_sources(retex PRIVATE cmd_volume.cpp demo_volume.cpp)
 target_link_libraries(retex PRIVATE retex_volume)
+# retex batch (manifests, resumable runs, MPI / Slurm; lib/batch) and its command table.
+target_sources(retex PRIVATE cmd_batch.cpp batch_jobs.cpp)
+target_link_libraries(retex PRIVATE retex_batch)

@@ -20,5 +20,6 @@ void addPropagateCommand(CLI::App& app);
 void addFlowCommand(CLI::App& app);
 void addTrackCommand(CLI::App& app);
 void addVolumeCommand(CLI::App& app);
+void addBatchCommand(CLI::App& app);  // also the hidden batch-worker
 
 }  // namespace retex::app

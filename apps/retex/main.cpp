@@ -55,6 +55,7 @@ int main(int argc, char** argv) {
   retex::app::addFlowCommand(app);
   retex::app::addTrackCommand(app);
   retex::app::addVolumeCommand(app);
+  retex::app::addBatchCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

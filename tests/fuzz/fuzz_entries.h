@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "batch/manifest.h"
 #include "core/error.h"
 #include "geom/camera.h"
 #include "geom/colmap.h"
@@ -97,6 +98,15 @@ inline void volumeModel(std::string_view bytes) {
   if (io::formatVolumeModel(io::parseVolumeModel(text, "fuzz-model.json")) != text) std::abort();
 }
 
+// A batch manifest (lib/batch/manifest.h), with small expansion limits; globs resolve under a
+// folder that does not exist.
+inline void batchManifest(std::string_view bytes) {
+  batch::ManifestLimits limits;
+  limits.max_jobs = 20000;
+  limits.max_glob_matches = 1000;
+  (void)batch::parseManifest(std::string(bytes), "/nonexistent-retex-fuzz-base", "fuzz-input", limits);
+}
+
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
   void (*run)(std::string_view bytes);
@@ -112,6 +122,7 @@ inline constexpr Entry kEntries[] = {
     {"fuzz_corrections_json", correctionsJson},
     {"fuzz_video", video},
     {"fuzz_volume_model", volumeModel},
+    {"fuzz_batch_manifest", batchManifest},
 };
 
 }  // namespace retex::fuzz
