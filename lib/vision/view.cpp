@@ -92,6 +92,15 @@ ShapeDescriptor describe(const cv::Mat& mask8, const cv::Mat& edges8, const View
   return d;
 }
 
+// Lambert mode: one HOG of the shaded (luminance) image, cropped by the mask's bounds.
+ShapeDescriptor describeShaded(const cv::Mat& mask8, const cv::Mat& gray8, const ViewEstimationOptions& o) {
+  const cv::Rect box = maskBounds(mask8);
+  RETEX_CHECK_INPUT(box.area() > 0, "mask", "mask is empty");
+  ShapeDescriptor d;
+  d.silhouette = hogOf(normalizedCrop(gray8, box, o.hog_size, o.crop_margin), o);
+  return d;
+}
+
 struct Render {
   cv::Mat coverage;  // CV_8UC1 255 where a face is
   cv::Mat normal;    // CV_32FC3
@@ -150,6 +159,14 @@ ShapeDescriptor describePhoto(const cv::Mat& mask, const cv::Mat& photo, const V
     canny.setTo(0, inner == 0);
     edges |= canny;
   }
+  if (options.descriptor == ViewDescriptor::lambert) {
+    RETEX_CHECK_INPUT(!photo.empty(), "photo", "the lambert view descriptor needs the photo");
+    cv::Mat gray, gray8;
+    cv::cvtColor(photo, gray, cv::COLOR_RGB2GRAY);
+    gray.convertTo(gray8, CV_8U, 255.0);
+    gray8.setTo(0, m == 0);
+    return describeShaded(m, gray8, options);
+  }
   return describe(m, edges, options);
 }
 
@@ -157,6 +174,21 @@ ShapeDescriptor describeRender(const cv::Mat& coverage, const cv::Mat& normal, c
                                const ViewEstimationOptions& options) {
   options.check();
   cv::Mat m = coverage != 0;
+  if (options.descriptor == ViewDescriptor::lambert) {
+    RETEX_CHECK(!normal.empty(), "the lambert view descriptor needs the render's normals");
+    // Lambert shading under a headlight: the light at the camera, |n . v| per pixel.
+    cv::Mat gray8(normal.size(), CV_8UC1, cv::Scalar(0));
+    for (int y = 0; y < normal.rows; ++y)
+      for (int x = 0; x < normal.cols; ++x) {
+        if (!m.at<uchar>(y, x)) continue;
+        const cv::Vec3f n = normal.at<cv::Vec3f>(y, x);
+        const cv::Vec3d ray = camera.unproject(x + 0.5, y + 0.5, 1.0) - camera.center();
+        const cv::Vec3d v = camera.orthographic ? camera.forward() : ray / std::max(1e-12, cv::norm(ray));
+        const double s = 0.15 + 0.85 * std::abs(n[0] * v[0] + n[1] * v[1] + n[2] * v[2]);
+        gray8.at<uchar>(y, x) = cv::saturate_cast<uchar>(255.0 * s);
+      }
+    return describeShaded(m, gray8, options);
+  }
   cv::Mat edges = outline(m);
   if (!normal.empty()) {
     // Normal shading under a light over the viewer's left shoulder, |n.l| (winding-independent).

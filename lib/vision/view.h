@@ -33,7 +33,15 @@ namespace retex::vision {
 
 namespace fs = std::filesystem;
 
+// Which image pair the HOG distance compares (issue 23 item 2; measured in docs/colorize.md):
+//  - silhouette_edges: blurred silhouettes + edge images (above), the transfer's measure;
+//  - lambert: Liu et al. 2017 §2.1, Eq. 1: the photo's luminance inside the mask against the
+//    render's Lambert shading under a headlight (|n . v|, ambient 0.15), each cropped and
+//    blurred as above; D = |HOG(gray_photo) - HOG(lambert_render)| (edge_weight unused).
+enum class ViewDescriptor { silhouette_edges, lambert };
+
 struct ViewEstimationOptions {
+  ViewDescriptor descriptor = ViewDescriptor::silhouette_edges;  // the image pair HOG compares (see above)
   int hog_size = 96;                 // side (px) of the square silhouette / edge images fed to HOG (multiple of 8, >= 32)
   double crop_margin = 0.08;         // bounding box grown by this fraction of its larger side before resampling (>= 0)
   double blur_sigma = 1.5;           // Gaussian blur (px at hog_size) of silhouette and edge images before HOG (>= 0)
