@@ -38,6 +38,8 @@ void InpaintOptions::check() const {
                   "relabel_cycles must be in [1, 100], got {}", relabel_cycles);
   RETEX_CHECK_ARG(std::isfinite(relabel_lambda) && relabel_lambda >= 0.0f, "relabel_lambda",
                   "relabel_lambda must be finite and >= 0, got {}", relabel_lambda);
+  RETEX_CHECK_ARG(std::isfinite(guide_weight) && guide_weight >= 0.0f, "guide_weight",
+                  "guide_weight must be finite and >= 0, got {}", guide_weight);
   RETEX_CHECK_ARG(std::isfinite(min_coarse_depth) && min_coarse_depth >= 0.0f, "min_coarse_depth",
                   "min_coarse_depth must be finite and >= 0, got {}", min_coarse_depth);
 }
@@ -299,7 +301,7 @@ namespace {
 // The completion driver on a backend (synth/backends.h): the device, or the host twins.
 template <class B>
 InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& mask, const InpaintOptions& options,
-                          std::uint64_t seed, const cv::Mat& source_in) {
+                          std::uint64_t seed, const cv::Mat& source_in, const InpaintGuides& guides = {}) {
   using Image = typename B::Image;
   options.check();
   const int p = options.patch_size;
@@ -321,6 +323,15 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
                       source.cols, source.rows, p, p);
   }
 
+  const bool guided = !guides.target.empty();
+  if (guided) {
+    RETEX_CHECK_INPUT(guides.target.depth() == CV_32F && guides.target.channels() <= 4 && guides.target.size() == image.size(),
+                      "target_guide", "the target guide must be float with 1-4 channels at the image's size");
+    if (!self)
+      RETEX_CHECK_INPUT(guides.source.depth() == CV_32F && guides.source.channels() == guides.target.channels() &&
+                            guides.source.size() == source.size(),
+                        "source_guide", "the source guide must be float with the target guide's channels at the source's size");
+  }
   // Pyramids: image (hole zeroed), hole, source.
   std::vector<cv::Mat> img{image.clone()}, hole{hole0}, src{source};
   img[0].setTo(cv::Scalar::all(0), hole0);
@@ -354,6 +365,16 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     src.push_back(ns);
   }
   const int L = int(img.size());
+  // Guide pyramids (area-downsampled to every level's size).
+  std::vector<cv::Mat> tguide, sguide;
+  if (guided)
+    for (int l = 0; l < L; ++l) {
+      cv::Mat t, sg;
+      cv::resize(guides.target, t, img[size_t(l)].size(), 0, 0, cv::INTER_AREA);
+      tguide.push_back(t);
+      if (!self) cv::resize(guides.source, sg, src[size_t(l)].size(), 0, 0, cv::INTER_AREA);
+      sguide.push_back(self ? t : sg);
+    }
   const auto emIterations = [&](int l) { return options.em_iterations > 0 ? options.em_iterations : (l == L - 1 ? 8 : 5); };
   // Progress units: a step at level l weighs its pixels (in 1024s, at least 1).
   std::vector<std::size_t> unit(static_cast<std::size_t>(L));
@@ -382,6 +403,10 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     in.target_mask = be.upload(holeF(band));
     const Image dsrc = be.upload(self ? img[l] : src[l]);
     if (self) in.source_mask = be.upload(knownF(hole[l]));
+    if (guided) {
+      in.target_guide = be.upload(tguide[size_t(l)]);
+      in.source_guide = be.upload(sguide[size_t(l)]);
+    }
     const typename B::Mask vmask = be.byteMask(hole[l]);
     // Depth of every pixel into the hole (0 on known pixels): Wexler's confidence.
     cv::Mat depth;
@@ -397,6 +422,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     auto mstep = [&](const Image& base) { return weightedVote(base, vmask); };  // hole pixels only
     PatchMatchOptions pm;
     pm.patch_size = p;
+    if (guided) pm.guide_weight = options.guide_weight;
     const bool coarsest = l == L - 1;
     Image dimg;
     if (coarsest) {
@@ -517,10 +543,19 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image, const cv::Mat& mas
   return inpaintWith(synth_detail::DeviceBackend{ctx}, image, mask, options, seed, source_image);
 }
 
+InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image, const cv::Mat& mask, const InpaintOptions& options,
+                      std::uint64_t seed, const cv::Mat& source_image, const InpaintGuides& guides) {
+  return inpaintWith(synth_detail::DeviceBackend{ctx}, image, mask, options, seed, source_image, guides);
+}
+
 namespace ref {
 InpaintResult inpaint(const cv::Mat& image, const cv::Mat& mask, const InpaintOptions& options, std::uint64_t seed,
                       const cv::Mat& source_image) {
   return inpaintWith(synth_detail::HostBackend{}, image, mask, options, seed, source_image);
+}
+InpaintResult inpaint(const cv::Mat& image, const cv::Mat& mask, const InpaintOptions& options, std::uint64_t seed,
+                      const cv::Mat& source_image, const InpaintGuides& guides) {
+  return inpaintWith(synth_detail::HostBackend{}, image, mask, options, seed, source_image, guides);
 }
 }  // namespace ref
 

@@ -64,6 +64,7 @@ struct InpaintOptions {
   bool final_copy = true;   // without relabel: copy each hole pixel's own match after the last vote (sharper, less coherent)
   bool blend = true;        // Poisson (membrane) seam blending of the colour offset at the hole boundary, inside the hole
   float blend_falloff = 3.0f;  // the blended offset fades as exp(-depth² / 2 falloff²) into the hole, px; 0 = no fading
+  float guide_weight = 3000.0f;  // with InpaintGuides: PatchMatch's weight of the squared guide difference (synthesizeTexture's default), >= 0
   // Called after every step (a level's start, each EM iteration, the relabelling) with the
   // work done and the total, in units that weigh each step by its level's pixels (the
   // relabelling as three finest-level iterations); empty = not called. The CLI draws its
@@ -85,12 +86,28 @@ struct InpaintResult {
 InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image, const cv::Mat& mask, const InpaintOptions& options,
                       std::uint64_t seed, const cv::Mat& source_image = {});
 
+// Guided completion (issue 23: the colorization's extra views): PatchMatch adds
+// options.guide_weight x the squared guide difference to the patch SSD at every level, so a
+// hole pixel of guide value g takes patches whose source pixels have guide values near g.
+// `target`: CV_32FC(1-4), image size, values as given (scale them to about [0, 1], e.g. a
+// label map k / (K - 1)); `source`: the same channels at source_image's size (required with a
+// source_image; ignored without one, where the image's own guide is the source's). Each
+// level's guides are the area-downsampled guides. Both empty = the unguided completion.
+struct InpaintGuides {
+  cv::Mat target;  // guide of the image (and of its known part, the source in self-completion)
+  cv::Mat source;  // guide of source_image (only with a source_image)
+};
+InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image, const cv::Mat& mask, const InpaintOptions& options,
+                      std::uint64_t seed, const cv::Mat& source_image, const InpaintGuides& guides);
+
 namespace ref {
 // The whole-pipeline twin: the same driver (levels, random numbers, EM schedule, relabelling,
 // blend) on the host twins of every kernel (ref::patchmatch, ref::vote, ref::voteWeighted,
 // ref::completionWeights, ref pyramids); the benchmarks' baseline. One thread, slow.
 InpaintResult inpaint(const cv::Mat& image, const cv::Mat& mask, const InpaintOptions& options, std::uint64_t seed,
                       const cv::Mat& source_image = {});
+InpaintResult inpaint(const cv::Mat& image, const cv::Mat& mask, const InpaintOptions& options, std::uint64_t seed,
+                      const cv::Mat& source_image, const InpaintGuides& guides);
 // Twin of the completion weights kernel (kernels/synth/inpaint.cl): per target pixel
 // exp(max(-dist / (2 sigma2) - depth * ln gamma, -80)), 0 where unmatched. `depth`
 // CV_32FC1 of the field's size (distance into the hole, 0 on known pixels).
