@@ -38,6 +38,7 @@ inline std::vector<KernelVariants> kernelVariants() {
       {{"PATCH_SIZE", "15"}, {"NF4", "1"}, {"SMASK", "0"}},
   };
   return {
+      {"colorize/cpd", {{}}},  // colorize: Coherent Point Drift E-step
       {"geom/raster", product("ORTHO", {"0", "1"}, "RT_INT64", {"0", "1"})},
       {"geom/shade", each("ORTHO", {"0", "1"})},
       {"geom/textured", each("ORTHO", {"0", "1"})},

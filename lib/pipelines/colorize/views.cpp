@@ -1,0 +1,204 @@
+#include "pipelines/colorize/views.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/log.h"
+#include "geom/views.h"
+
+namespace retex::colorize {
+
+void ViewSynthesisOptions::check() const {
+  RETEX_CHECK_ARG(synthesis_size >= 64 && synthesis_size <= 4096, "synthesis_size",
+                  "synthesis_size must be in [64, 4096], got {}", synthesis_size);
+  RETEX_CHECK_ARG(fov_degrees > 0 && fov_degrees < 170, "fov_degrees", "fov_degrees must be in (0, 170), got {}", fov_degrees);
+  RETEX_CHECK_ARG(margin >= 0 && margin <= 2, "margin", "margin must be in [0, 2], got {}", margin);
+  RETEX_CHECK_ARG(known_cos >= 0 && known_cos <= 1, "known_cos", "known_cos must be in [0, 1], got {}", known_cos);
+  RETEX_CHECK_ARG(min_known_pixels >= 0, "min_known_pixels", "min_known_pixels must be >= 0, got {}", min_known_pixels);
+  optimize.check();
+  inpaint.check();
+}
+
+namespace {
+
+cv::Vec3d rotateAbout(const cv::Vec3d& v, const cv::Vec3d& axis, double deg) {
+  const double a = deg * CV_PI / 180.0, c = std::cos(a), s = std::sin(a);
+  return v * c + axis.cross(v) * s + axis * (axis.dot(v)) * (1 - c);
+}
+
+// A camera at centre + dir * distance looking at the centre.
+geom::Camera framed(const geom::BoundingSphere& sphere, const cv::Vec3d& dir, const cv::Vec3d& up, int size, double fov,
+                    double margin) {
+  const double dist = sphere.radius * (1 + margin) / std::sin(fov * CV_PI / 360.0);
+  cv::Vec3d u = up;
+  if (std::abs(dir.dot(up)) > 0.999 * cv::norm(dir) * cv::norm(up)) {
+    // Looking along up: the screen's up is the horizontal axis least aligned with up.
+    const cv::Vec3d axes[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    int best = 0;
+    for (int k = 1; k < 3; ++k)
+      if (std::abs(axes[k].dot(up)) < std::abs(axes[best].dot(up))) best = k;
+    u = axes[best];
+  }
+  geom::Camera c = geom::lookAt(sphere.center + dir * dist, sphere.center, u);
+  const double f = (size / 2.0) / std::tan(fov * CV_PI / 360.0);
+  c.width = c.height = size;
+  c.K = cv::Matx33d(f, 0, size / 2.0, 0, f, size / 2.0, 0, 0, 1);
+  return c;
+}
+
+cv::Mat labelGuide(const geom::RasterMaps& maps, const std::vector<int>& segment_region, int K) {
+  cv::Mat g(maps.part.size(), CV_32SC1, cv::Scalar(K));
+  for (int y = 0; y < g.rows; ++y)
+    for (int x = 0; x < g.cols; ++x) {
+      const int p = maps.part.at<int>(y, x);
+      if (p >= 0) g.at<int>(y, x) = p < int(segment_region.size()) ? segment_region[size_t(p)] : 0;
+    }
+  return g;
+}
+
+cv::Mat toFloat(const cv::Mat& labels) {
+  cv::Mat f;
+  labels.convertTo(f, CV_32F);
+  return f;
+}
+
+cv::Vec3f bilinear(const cv::Mat& img, double x, double y) {
+  x = std::clamp(x - 0.5, 0.0, double(img.cols - 1));
+  y = std::clamp(y - 0.5, 0.0, double(img.rows - 1));
+  const int x0 = int(x), y0 = int(y), x1 = std::min(x0 + 1, img.cols - 1), y1 = std::min(y0 + 1, img.rows - 1);
+  const float fx = float(x - x0), fy = float(y - y0);
+  return (img.at<cv::Vec3f>(y0, x0) * (1 - fx) + img.at<cv::Vec3f>(y0, x1) * fx) * (1 - fy) +
+         (img.at<cv::Vec3f>(y1, x0) * (1 - fx) + img.at<cv::Vec3f>(y1, x1) * fx) * fy;
+}
+
+}  // namespace
+
+std::vector<geom::Camera> colorizationCameras(const io::Mesh& mesh, const geom::Camera& estimated, const cv::Vec3d& up_in,
+                                              const ViewSynthesisOptions& o) {
+  o.check();
+  const geom::BoundingSphere sphere = geom::boundingSphere(mesh);
+  const cv::Vec3d up = up_in / cv::norm(up_in);
+  cv::Vec3d d = estimated.center() - sphere.center;
+  if (cv::norm(d) < 1e-12) d = -estimated.forward();
+  d /= cv::norm(d);
+  const int S = o.synthesis_size;
+  std::vector<geom::Camera> cams;
+  cams.push_back(framed(sphere, d, up, S, o.fov_degrees, o.margin));
+  cams.push_back(framed(sphere, rotateAbout(d, up, 180), up, S, o.fov_degrees, o.margin));
+  cams.push_back(framed(sphere, up, up, S, o.fov_degrees, o.margin));
+  cams.push_back(framed(sphere, -up, up, S, o.fov_degrees, o.margin));
+  cv::Vec3d h = d - up * up.dot(d);  // horizontal part of the view direction
+  if (cv::norm(h) < 1e-6) h = std::abs(up[0]) < 0.9 ? up.cross(cv::Vec3d(1, 0, 0)) : up.cross(cv::Vec3d(0, 1, 0));
+  h /= cv::norm(h);
+  cams.push_back(framed(sphere, rotateAbout(h, up, 90), up, S, o.fov_degrees, o.margin));
+  cams.push_back(framed(sphere, rotateAbout(h, up, -90), up, S, o.fov_degrees, o.margin));
+  return cams;
+}
+
+std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& mesh, const geom::Camera& estimated,
+                                             const cv::Vec3d& up, const cv::Mat& reflectance, const cv::Mat& regions,
+                                             int K, const std::vector<int>& segment_region,
+                                             const ViewSynthesisOptions& o, std::uint64_t seed) {
+  o.check();
+  RETEX_CHECK_INPUT(!reflectance.empty() && reflectance.type() == CV_32FC3, "image", "reflectance must be RGB float");
+  RETEX_CHECK_INPUT(regions.type() == CV_32SC1 && regions.size() == reflectance.size(), "mask",
+                    "region labels must be int32 of the image's size");
+  static const char* names[6] = {"estimated", "back", "top", "bottom", "left", "right"};
+  const std::vector<geom::Camera> cams = colorizationCameras(mesh, estimated, up, o);
+  const geom::DeviceMesh dm = geom::DeviceMesh::upload(ctx, mesh);
+  std::vector<SynthesizedView> views;
+  const int count = o.extra_views ? 6 : 2;
+  for (int v = 0; v < count; ++v) {
+    SynthesizedView sv;
+    sv.name = names[v];
+    sv.camera = cams[size_t(v)];
+    sv.maps = geom::rasterize(dm, sv.camera).download();
+    sv.guide = labelGuide(sv.maps, segment_region, K);
+    views.push_back(std::move(sv));
+  }
+  // The source: the photo's reflectance around the object at the estimated view's scale.
+  std::vector<cv::Point> pts;
+  cv::findNonZero(regions >= 0, pts);
+  RETEX_CHECK_INPUT(!pts.empty(), "mask", "the photo has no object pixels");
+  std::vector<cv::Point> rpts;
+  cv::findNonZero(views[0].maps.face >= 0, rpts);
+  RETEX_CHECK_INPUT(!rpts.empty(), "mesh", "the mesh is not visible in the estimated view");
+  const cv::Rect pbox = cv::boundingRect(pts), rbox = cv::boundingRect(rpts);
+  const double scale = std::hypot(rbox.width, rbox.height) / std::hypot(pbox.width, pbox.height);
+  const int grow = int(std::ceil(0.05 * std::max(pbox.width, pbox.height)));
+  const cv::Rect crop = cv::Rect(pbox.x - grow, pbox.y - grow, pbox.width + 2 * grow, pbox.height + 2 * grow) &
+                        cv::Rect(0, 0, reflectance.cols, reflectance.rows);
+  const int pmin = std::max(o.optimize.patch_size, o.inpaint.patch_size) + 1;
+  const cv::Size ssize(std::max(pmin, int(std::lround(crop.width * scale))), std::max(pmin, int(std::lround(crop.height * scale))));
+  cv::Mat source, slabels;
+  cv::resize(reflectance(crop), source, ssize, 0, 0, scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  cv::resize(regions(crop), slabels, ssize, 0, 0, cv::INTER_NEAREST);
+  slabels.setTo(K, slabels < 0);
+  const cv::Mat sguide = toFloat(slabels);
+  // Estimated and back views: guided texture optimization.
+  for (int v = 0; v < 2; ++v) {
+    SynthesizedView& sv = views[size_t(v)];
+    const OptimizeResult r = synthesizeTexture(ctx, source, sv.maps.part.size(), o.optimize, seed + std::uint64_t(v), sguide,
+                                               toFloat(sv.guide));
+    sv.image = r.image;
+    sv.guide_fidelity = guideFidelity(r.nnf, slabels, sv.guide);
+  }
+  // Extra views: known pixels from the done views, the rest by guided completion.
+  const double radius = geom::boundingSphere(mesh).radius;
+  for (int v = 2; v < count; ++v) {
+    SynthesizedView& sv = views[size_t(v)];
+    const int S = sv.camera.width;
+    sv.image = cv::Mat(sv.camera.height, S, CV_32FC3, cv::Scalar(0, 0, 0));
+    sv.known = cv::Mat(sv.camera.height, S, CV_8UC1, cv::Scalar(0));
+    for (int y = 0; y < sv.camera.height; ++y)
+      for (int x = 0; x < S; ++x) {
+        if (sv.maps.face.at<int>(y, x) < 0) {
+          sv.known.at<uchar>(y, x) = 255;  // background: known (its own guide label keeps it out of the object)
+          continue;
+        }
+        const cv::Vec3d P = sv.camera.unproject(x + 0.5, y + 0.5, sv.maps.depth.at<float>(y, x));
+        const cv::Vec3f n = sv.maps.normal.at<cv::Vec3f>(y, x);
+        double best = o.known_cos;
+        for (int u = 0; u < v; ++u) {
+          const SynthesizedView& dv = views[size_t(u)];
+          const cv::Vec3d q = dv.camera.project(P);
+          if (!(q[2] > 0) || q[0] < 0 || q[1] < 0 || q[0] >= dv.camera.width || q[1] >= dv.camera.height) continue;
+          const int qx = int(q[0]), qy = int(q[1]);
+          if (std::abs(dv.maps.depth.at<float>(qy, qx) - q[2]) > 0.01 * radius) continue;
+          cv::Vec3d ray = P - dv.camera.center();
+          ray /= cv::norm(ray);
+          const double c = std::abs(ray.dot(cv::Vec3d(n[0], n[1], n[2])));
+          if (c < best) continue;
+          best = c;
+          sv.image.at<cv::Vec3f>(y, x) = bilinear(dv.image, q[0], q[1]);
+          sv.known.at<uchar>(y, x) = 255;
+        }
+      }
+    const cv::Mat hole = sv.known == 0;
+    if (cv::countNonZero(hole) == 0) continue;
+    // Self-completion unless a hole region lacks known pixels of its label.
+    std::vector<int> known_count(size_t(K + 1), 0), hole_count(size_t(K + 1), 0);
+    for (int y = 0; y < sv.guide.rows; ++y)
+      for (int x = 0; x < sv.guide.cols; ++x) {
+        const int l = std::clamp(sv.guide.at<int>(y, x), 0, K);
+        (hole.at<uchar>(y, x) ? hole_count : known_count)[size_t(l)]++;
+      }
+    bool self = true;
+    for (int l = 0; l < K; ++l)
+      if (hole_count[size_t(l)] > 0 && known_count[size_t(l)] < o.min_known_pixels) self = false;
+    // Guides scaled k / K (as synthesizeTexture scales a label map).
+    const cv::Mat tg = toFloat(sv.guide) / std::max(1, K);
+    InpaintGuides guides;
+    guides.target = tg;
+    if (!self) guides.source = sguide / std::max(1, K);
+    const InpaintResult r = inpaint(ctx, sv.image, hole, o.inpaint, seed + std::uint64_t(v), self ? cv::Mat() : source, guides);
+    sv.image = r.image;
+    retex::log().debug("colorize view {}: {} hole px, {}", sv.name, cv::countNonZero(hole), self ? "self" : "from the photo");
+  }
+  return views;
+}
+
+}  // namespace retex::colorize
