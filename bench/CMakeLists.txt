@@ -29,3 +29,6 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 target_sources(retex-bench PRIVATE patchmatch_barnes_bench.cpp)
 set_source_files_properties(patchmatch_barnes_bench.cpp PROPERTIES COMPILE_OPTIONS "-O2")
 target_link_libraries(retex-bench PRIVATE OpenMP::OpenMP_CXX)
+# Colorization (lib/pipelines/colorize, issue 23): view descriptors, flattening vs true shading, stage timings.
+target_sources(retex-bench PRIVATE colorize_bench.cpp)
+target_link_libraries(retex-bench PRIVATE retex_colorize)

@@ -47,5 +47,6 @@ std::vector<Case> flowCases();  // bench/video_flow_bench.cpp
 std::vector<Case> videoTrackCases();  // bench/video_track_bench.cpp
 std::vector<Case> trajectoryCases();  // bench/video_trajectory_bench.cpp
 std::vector<Case> patchmatchBarnesCases();  // bench/patchmatch_barnes_bench.cpp
+std::vector<Case> colorizeCases();  // bench/colorize_bench.cpp
 
 }  // namespace retex::bench

@@ -85,6 +85,7 @@ int main(int argc, char** argv) {
     for (auto& c : videoTrackCases()) cases.push_back(std::move(c));
     for (auto& c : trajectoryCases()) cases.push_back(std::move(c));
     for (auto& c : patchmatchBarnesCases()) cases.push_back(std::move(c));
+    for (auto& c : colorizeCases()) cases.push_back(std::move(c));
     for (const auto& c : cases) {
       if (!cfg.filter.empty() && c.name.find(cfg.filter) == std::string::npos) continue;
       for (int n : cfg.sizes)

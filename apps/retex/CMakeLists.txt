@@ -35,3 +35,6 @@ target_sources(retex PRIVATE cmd_flow.cpp)
 # retex track (points through a video, lib/video/track; video I/O lib/io/video).
 target_sources(retex PRIVATE cmd_track.cpp)
 target_link_libraries(retex PRIVATE retex_video)
+# retex colorize (auto-colorization from one image, lib/pipelines/colorize) and its demo part.
+target_sources(retex PRIVATE cmd_colorize.cpp demo_colorize.cpp)
+target_link_libraries(retex PRIVATE retex_colorize)

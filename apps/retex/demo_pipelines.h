@@ -29,4 +29,7 @@ void runDemoPipelines(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t
 void runDemoTransfer(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out,
                      const fs::path& final_out, Summary& summary);
 
+// Colorization of the sample photo onto its proxy (demo_colorize.cpp), into out/colorize/.
+void runDemoColorize(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out, Summary& summary);
+
 }  // namespace retex::app

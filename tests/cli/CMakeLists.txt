@@ -39,3 +39,7 @@ add_dependencies(cli_docs_tests retex)
 # Issue 21: `retex info` on videos and frame folders, the FFmpeg module missing.
 retex_add_test(NAME cli_video_tests SOURCES video_info_test.cpp LIBS retex_io)
 add_dependencies(cli_video_tests retex)
+# `retex colorize` end to end (its scene comes from tests/pipelines/colorize).
+retex_add_test(NAME cli_colorize_tests SOURCES colorize_test.cpp LIBS retex_geom)
+target_include_directories(cli_colorize_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/colorize ${PROJECT_SOURCE_DIR}/tests/geom)
+add_dependencies(cli_colorize_tests retex)

@@ -21,6 +21,8 @@ void FlattenOptions::check() const {
   RETEX_CHECK_ARG(rho > 0 && std::isfinite(rho), "rho", "rho must be > 0, got {}", rho);
   RETEX_CHECK_ARG(iterations >= 1 && iterations <= 1000, "iterations", "iterations must be in [1, 1000], got {}", iterations);
   RETEX_CHECK_ARG(max_shading > 1 && std::isfinite(max_shading), "max_shading", "max_shading must be > 1, got {}", max_shading);
+  RETEX_CHECK_ARG(shading_sigma >= 0 && shading_sigma <= 100, "shading_sigma", "shading_sigma must be in [0, 100], got {}",
+                  shading_sigma);
 }
 
 namespace {
@@ -151,11 +153,29 @@ Flattening flattenImage(const cv::Mat& photo, const cv::Mat& mask, const Flatten
   out.flat = photo.clone();
   fup.copyTo(out.flat(box), mask(box));
   out.luminance = linearLuminance(photo);
-  const cv::Mat yf = linearLuminance(out.flat);
+  // Shading ratio at the working size, smoothed inside the mask, up to the box.
+  cv::Mat ratio(ws, CV_32FC1, cv::Scalar(0)), wmask(ws, CV_32FC1, cv::Scalar(0));
+  {
+    const cv::Mat yi = linearLuminance(crop), yf = linearLuminance(frgb);
+    for (int y = 0; y < ws.height; ++y)
+      for (int x = 0; x < ws.width; ++x)
+        if (cmask.at<uchar>(y, x)) {
+          ratio.at<float>(y, x) = yi.at<float>(y, x) / std::max(1e-4f, yf.at<float>(y, x));
+          wmask.at<float>(y, x) = 1;
+        }
+    if (o.shading_sigma > 0) {
+      cv::Mat num, den;
+      cv::GaussianBlur(ratio, num, cv::Size(), o.shading_sigma, o.shading_sigma, cv::BORDER_CONSTANT);
+      cv::GaussianBlur(wmask, den, cv::Size(), o.shading_sigma, o.shading_sigma, cv::BORDER_CONSTANT);
+      ratio = num / cv::max(den, 1e-6);
+    }
+  }
+  cv::Mat rup;
+  cv::resize(ratio, rup, box.size(), 0, 0, cv::INTER_LINEAR);
   out.shading = cv::Mat(photo.size(), CV_32FC1, cv::Scalar(1));
   double sum = 0;
   for (const cv::Point& p : pts) {
-    const float v = out.luminance.at<float>(p) / std::max(1e-4f, yf.at<float>(p));
+    const float v = rup.at<float>(p - box.tl());
     out.shading.at<float>(p) = v;
     sum += v;
   }

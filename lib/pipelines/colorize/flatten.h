@@ -11,8 +11,10 @@
 // edges of chroma or of strong L steps are kept and the rest flattens). Solved by ADMM
 // (z = D s): the s-step's matrix I + rho D^T W D is factored once by Eigen's SimplicialLDLT;
 // z is a soft threshold. Bi et al.'s intrinsic step then reads the reflectance from the
-// flattened image and the shading as the ratio of linear luminances Y(I) / Y(flat)
-// (grey shading, normalized to mean 1 over the object).
+// flattened image and the shading as the ratio of linear luminances Y(I) / Y(flat) at the
+// working resolution, smoothed inside the mask by a Gaussian of shading_sigma working pixels
+// (normalized convolution) so that the texture's own fine luminance stays in the reflectance,
+// upsampled, and normalized to mean 1 over the object (grey shading).
 #include <filesystem>
 
 #include <opencv2/core.hpp>
@@ -27,6 +29,7 @@ struct FlattenOptions {
   double rho = 4.0;             // ADMM penalty (> 0)
   int iterations = 40;          // ADMM iterations (1..1000)
   double max_shading = 4.0;     // shading clamped into [1/max_shading, max_shading] (> 1)
+  double shading_sigma = 3.0;   // Gaussian smoothing of the shading ratio, px at the working size (>= 0)
   void check() const;           // throws InvalidArgument naming the field
 };
 

@@ -161,7 +161,7 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
                               res.regions.labels, res.regions.count, res.correspondence.segment_region, vso, o.seed);
   stage("view_synthesis", sw);
   std::vector<ProjectionView> pv;
-  for (const SynthesizedView& v : res.views) pv.push_back({v.camera, &v.maps, v.image});
+  for (const SynthesizedView& v : res.views) pv.push_back({v.camera, &v.maps, v.image, v.trusted});
   res.projection = projectViews(mesh, pv, o.up, o.projection);
   stage("projection", sw);
   res.seams = levelSeams(ctx, res.projection.texture, res.projection.texel_view, o.seams);
@@ -214,17 +214,17 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
 Projection naiveProjection(cl::Context& ctx, const io::Mesh& mesh, const cv::Mat& photo, const geom::Camera& camera,
                            const cv::Vec3d& up, const ProjectionOptions& options) {
   const geom::RasterMaps maps = geom::rasterize(ctx, mesh, camera);
-  Projection p = projectViews(mesh, {{camera, &maps, toRgbFloat(photo, nullptr)}}, up, options);
+  Projection p = projectViews(mesh, {{camera, &maps, toRgbFloat(photo, nullptr), {}}}, up, options);
   cv::Mat known = p.texel_view >= 0;
   dilateFill(p.texture, known, 4096);
   return p;
 }
 
-void writeColorizeOutputs(cl::Context& ctx, const ColorizeResult& r, const ColorizeOptions& o, const fs::path& out_dir,
+void writeColorizeOutputs(cl::Context& ctx, ColorizeResult& r, const ColorizeOptions& o, const fs::path& out_dir,
                           const fs::path& keep_dir) {
   StagedDir staged(out_dir, "output", "summary.json");
   const fs::path& tmp = staged.create();
-  nlohmann::json j = r.summary;
+  nlohmann::json& j = r.summary;
   auto out = [&](const std::string& role, const std::string& rel) { j["outputs"][role] = rel; };
   geom::exportTexturedShape(tmp, r.projection.uv_mesh, r.projection.texture, o.up);
   out("textured shape (glTF binary)", "shape.glb");
@@ -281,6 +281,7 @@ void writeColorizeOutputs(cl::Context& ctx, const ColorizeResult& r, const Color
     }
     io::writeImage(keep_dir / "uv_layout.png", geom::uvLayoutImage(r.projection.uv_mesh, r.projection.atlas));
   }
+  out("summary", "summary.json");
   writeFileAtomic(tmp / "summary.json", j.dump(1));
   staged.commit();
 }

@@ -88,8 +88,9 @@ void checkColorizeInputs(const cv::Mat& photo, const cv::Mat& mask, const io::Me
 // Writes the outputs into `out_dir` (staged: all or nothing): shape.glb, shape.obj + MTL + PNG
 // atlas, views/<name>.png, renders/estimated_view.png, renders/novel_view.png,
 // segmentation.png, parts.png, summary.json; with `keep_dir` also the intermediates there
-// (flattened image, shading, reflectance, region field, patches, view guides).
-void writeColorizeOutputs(cl::Context& ctx, const ColorizeResult& result, const ColorizeOptions& options,
+// (flattened image, shading, reflectance, region field, patches, view guides). The outputs
+// are listed in result.summary["outputs"].
+void writeColorizeOutputs(cl::Context& ctx, ColorizeResult& result, const ColorizeOptions& options,
                           const fs::path& out_dir, const fs::path& keep_dir = {});
 
 // The naive baseline of the figures: the photo projected onto the mesh from `camera` (visible

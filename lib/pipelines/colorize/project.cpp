@@ -125,13 +125,10 @@ Projection projectViews(const io::Mesh& mesh, const std::vector<ProjectionView>&
         if (b0 < -eps || b1 < -eps || b2 < -eps) continue;
         out.texel_face.at<int>(y, x) = int(f);
         const cv::Vec3d P = p[0] * b0 + p[1] * b1 + p[2] * b2;
-        for (int v : rank[f]) {
+        int fallback = -1;
+        cv::Vec3d fq;
+        auto sampleAt = [&](int v, const cv::Vec3d& q) {
           const ProjectionView& pv = views[size_t(v)];
-          const cv::Vec3d q = pv.camera.project(P);
-          if (!(q[2] > 0) || q[0] < 0 || q[1] < 0 || q[0] >= pv.camera.width || q[1] >= pv.camera.height) continue;
-          const int qx = std::min(int(q[0]), pv.camera.width - 1), qy = std::min(int(q[1]), pv.camera.height - 1);
-          if (pv.maps->face.at<int>(qy, qx) != int(f) && std::abs(pv.maps->depth.at<float>(qy, qx) - q[2]) > tol) continue;
-          // Bilinear sample.
           const double sx = std::clamp(q[0] - 0.5, 0.0, double(pv.image.cols - 1)),
                        sy = std::clamp(q[1] - 0.5, 0.0, double(pv.image.rows - 1));
           const int ix = int(sx), iy = int(sy), jx = std::min(ix + 1, pv.image.cols - 1), jy = std::min(iy + 1, pv.image.rows - 1);
@@ -140,8 +137,22 @@ Projection projectViews(const io::Mesh& mesh, const std::vector<ProjectionView>&
               (pv.image.at<cv::Vec3f>(iy, ix) * (1 - fx) + pv.image.at<cv::Vec3f>(iy, jx) * fx) * (1 - fy) +
               (pv.image.at<cv::Vec3f>(jy, ix) * (1 - fx) + pv.image.at<cv::Vec3f>(jy, jx) * fx) * fy;
           out.texel_view.at<int>(y, x) = v;
+        };
+        for (int v : rank[f]) {
+          const ProjectionView& pv = views[size_t(v)];
+          const cv::Vec3d q = pv.camera.project(P);
+          if (!(q[2] > 0) || q[0] < 0 || q[1] < 0 || q[0] >= pv.camera.width || q[1] >= pv.camera.height) continue;
+          const int qx = std::min(int(q[0]), pv.camera.width - 1), qy = std::min(int(q[1]), pv.camera.height - 1);
+          if (pv.maps->face.at<int>(qy, qx) != int(f) && std::abs(pv.maps->depth.at<float>(qy, qx) - q[2]) > tol) continue;
+          if (!pv.trusted.empty() && !pv.trusted.at<uchar>(qy, qx)) {
+            if (fallback < 0) fallback = v, fq = q;
+            continue;
+          }
+          sampleAt(v, q);
+          fallback = -2;
           break;
         }
+        if (fallback >= 0) sampleAt(fallback, fq);
       }
   }
   out.unseen_faces = double(unseen) / double(std::max<size_t>(1, F));

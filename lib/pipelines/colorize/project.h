@@ -3,8 +3,8 @@
 // goes to the view that sees it best (score = sum over its visible pixels of |cos| between its
 // normal and the view ray, i.e. projected area x obliqueness), the mesh gets per-part UV
 // charts (geom::computeUvCharts), and each atlas texel of a face takes the colour of the
-// face's point in the best view where that point is visible (depth test; the next best view
-// otherwise). Texels of faces no view sees take the nearest seen colour (dilation in the
+// face's point in the best view where that point is visible (depth test) and trusted (the next
+// best view otherwise; the best visible view when none trusts it). Texels of faces no view sees take the nearest seen colour (dilation in the
 // atlas), as do the chart margins.
 #include <string>
 #include <vector>
@@ -23,6 +23,7 @@ struct ProjectionView {
   geom::Camera camera;
   const geom::RasterMaps* maps = nullptr;
   cv::Mat image;  // CV_32FC3, camera size
+  cv::Mat trusted;  // CV_8UC1 or empty: pixels to use (a texel whose point falls on an untrusted pixel tries the next view)
 };
 
 struct ProjectionOptions {

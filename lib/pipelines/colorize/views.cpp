@@ -17,6 +17,8 @@ void ViewSynthesisOptions::check() const {
   RETEX_CHECK_ARG(fov_degrees > 0 && fov_degrees < 170, "fov_degrees", "fov_degrees must be in (0, 170), got {}", fov_degrees);
   RETEX_CHECK_ARG(margin >= 0 && margin <= 2, "margin", "margin must be in [0, 2], got {}", margin);
   RETEX_CHECK_ARG(known_cos >= 0 && known_cos <= 1, "known_cos", "known_cos must be in [0, 1], got {}", known_cos);
+  RETEX_CHECK_ARG(source_erode >= 0 && source_erode <= 16, "source_erode", "source_erode must be in [0, 16], got {}",
+                  source_erode);
   RETEX_CHECK_ARG(min_known_pixels >= 0, "min_known_pixels", "min_known_pixels must be >= 0, got {}", min_known_pixels);
   optimize.check();
   inpaint.check();
@@ -137,6 +139,11 @@ std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& m
   cv::resize(reflectance(crop), source, ssize, 0, 0, scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
   cv::resize(regions(crop), slabels, ssize, 0, 0, cv::INTER_NEAREST);
   slabels.setTo(K, slabels < 0);
+  if (o.source_erode > 0) {
+    cv::Mat obj = slabels < K, inner;
+    cv::erode(obj, inner, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}), {-1, -1}, o.source_erode);
+    if (cv::countNonZero(inner) > 0) slabels.setTo(K, obj & (inner == 0));
+  }
   const cv::Mat sguide = toFloat(slabels);
   // Estimated and back views: guided texture optimization.
   for (int v = 0; v < 2; ++v) {
@@ -145,6 +152,13 @@ std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& m
                                                toFloat(sv.guide));
     sv.image = r.image;
     sv.guide_fidelity = guideFidelity(r.nnf, slabels, sv.guide);
+    sv.trusted = cv::Mat(sv.guide.size(), CV_8UC1, cv::Scalar(0));
+    for (int y = 0; y < sv.guide.rows; ++y)
+      for (int x = 0; x < sv.guide.cols; ++x) {
+        const cv::Vec2i m = r.nnf.match.at<cv::Vec2i>(y, x);
+        if (sv.maps.face.at<int>(y, x) >= 0 && m[0] >= 0 && slabels.at<int>(m[1], m[0]) == sv.guide.at<int>(y, x))
+          sv.trusted.at<uchar>(y, x) = 255;
+      }
   }
   // Extra views: known pixels from the done views, the rest by guided completion.
   const double radius = geom::boundingSphere(mesh).radius;
@@ -168,6 +182,7 @@ std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& m
           if (!(q[2] > 0) || q[0] < 0 || q[1] < 0 || q[0] >= dv.camera.width || q[1] >= dv.camera.height) continue;
           const int qx = int(q[0]), qy = int(q[1]);
           if (std::abs(dv.maps.depth.at<float>(qy, qx) - q[2]) > 0.01 * radius) continue;
+          if (!dv.trusted.at<uchar>(qy, qx)) continue;
           cv::Vec3d ray = P - dv.camera.center();
           ray /= cv::norm(ray);
           const double c = std::abs(ray.dot(cv::Vec3d(n[0], n[1], n[2])));
@@ -178,6 +193,7 @@ std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& m
         }
       }
     const cv::Mat hole = sv.known == 0;
+    sv.trusted = (sv.maps.face >= 0);
     if (cv::countNonZero(hole) == 0) continue;
     // Self-completion unless a hole region lacks known pixels of its label.
     std::vector<int> known_count(size_t(K + 1), 0), hole_count(size_t(K + 1), 0);
@@ -190,12 +206,29 @@ std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& m
     for (int l = 0; l < K; ++l)
       if (hole_count[size_t(l)] > 0 && known_count[size_t(l)] < o.min_known_pixels) self = false;
     // Guides scaled k / K (as synthesizeTexture scales a label map).
-    const cv::Mat tg = toFloat(sv.guide) / std::max(1, K);
-    InpaintGuides guides;
-    guides.target = tg;
-    if (!self) guides.source = sguide / std::max(1, K);
-    const InpaintResult r = inpaint(ctx, sv.image, hole, o.inpaint, seed + std::uint64_t(v), self ? cv::Mat() : source, guides);
-    sv.image = r.image;
+    NnfMat field;
+    if (self) {
+      InpaintGuides guides;
+      guides.target = toFloat(sv.guide) / std::max(1, K);
+      const InpaintResult r = inpaint(ctx, sv.image, hole, o.inpaint, seed + std::uint64_t(v), {}, guides);
+      sv.image = r.image;
+      field = r.nnf;
+    } else {
+      // A hole region has (almost) no known pixels of its label in this view: the hole takes a
+      // guided synthesis of the whole view from the photo (the known pixels stay).
+      const OptimizeResult r = synthesizeTexture(ctx, source, sv.maps.part.size(), o.optimize, seed + std::uint64_t(v), sguide,
+                                                 toFloat(sv.guide));
+      r.image.copyTo(sv.image, hole);
+      field = r.nnf;
+    }
+    // Completed pixels are trusted where their match has their label.
+    for (int y = 0; y < sv.guide.rows; ++y)
+      for (int x = 0; x < sv.guide.cols; ++x) {
+        if (!hole.at<uchar>(y, x) || sv.maps.face.at<int>(y, x) < 0) continue;
+        const cv::Vec2i m = field.match.at<cv::Vec2i>(y, x);
+        const int ml = m[0] < 0 ? -1 : self ? sv.guide.at<int>(m[1], m[0]) : slabels.at<int>(m[1], m[0]);
+        if (ml != sv.guide.at<int>(y, x)) sv.trusted.at<uchar>(y, x) = 0;
+      }
     retex::log().debug("colorize view {}: {} hole px, {}", sv.name, cv::countNonZero(hole), self ? "self" : "from the photo");
   }
   return views;

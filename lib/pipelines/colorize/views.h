@@ -8,13 +8,17 @@
 // bottom and the two sides (±90° about up).
 // Guides: each render pixel's segment -> its matched region (Correspondence), the background
 // its own label K; the source (the photo's reflectance around the object, scaled so the object
-// has the size it has in the estimated view) carries its region labels, its background K.
+// has the size it has in the estimated view) carries its region labels, its background K (and
+// the object's rim of source_erode px, whose colours are mixed with the background's).
 // The estimated and the back view are synthesized by guided texture optimization
-// (synthesizeTexture). The extra views first take the colour of every pixel a done view sees
-// well (visible there by depth, |cos| >= known_cos; the best such view); the rest of the
+// (synthesizeTexture); a pixel is trusted when its final match lies in a source pixel of its
+// own label. The extra views first take the colour of every pixel a done view sees well and
+// trusts (visible there by depth, |cos| >= known_cos; the best such view); the rest of the
 // object is completed by guided inpainting (lib/synth inpaint with InpaintGuides) from the
-// view's own known pixels, or from the photo's reflectance when a hole region has fewer
-// than min_known_pixels known pixels of its label in the view.
+// view's own known pixels; when a hole region has fewer than min_known_pixels known pixels of
+// its label in the view, the hole takes instead a guided synthesis (synthesizeTexture) of the
+// whole view from the photo's reflectance (guided completion from the photo as source gave
+// the background's colour on the chair test's bottom view).
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -37,9 +41,20 @@ struct ViewSynthesisOptions {
   double known_cos = 0.35;        // extra views: pixels a done view sees at |cos| >= this are known (0..1)
   int min_known_pixels = 200;     // extra views: fewer known pixels of a hole's region -> complete from the photo (>= 0)
   bool extra_views = true;        // synthesize the top, bottom and side views (false: estimated and back only)
-  OptimizeOptions optimize;       // guided texture optimization (estimated and back views)
-  InpaintOptions inpaint;         // guided completion (extra views)
+  int source_erode = 2;           // source object pixels within this many px of the background count as background (their
+                                  // colours mix in the background's), 0..16
+  OptimizeOptions optimize;       // guided texture optimization (estimated and back views); guide_weight 3e4 here
+  InpaintOptions inpaint;         // guided completion (extra views); guide_weight 1e6 here (see below)
   void check() const;             // throws InvalidArgument naming the field
+  // The guide weights: a region label must win over colour. Two regions' labels differ by at
+  // least 1/K (squared 1/K² per pixel), two colours by up to ~10^4 Lab² per pixel; the
+  // completion starts from a smooth (Telea) guess that knows nothing of the labels, so it needs
+  // the larger weight (measured on the chair test: bottom view 1e6 all of the seat's colour,
+  // 3000 the wrong region's).
+  ViewSynthesisOptions() {
+    optimize.guide_weight = 3e4f;
+    inpaint.guide_weight = 1e6f;
+  }
 };
 
 struct SynthesizedView {
@@ -49,6 +64,8 @@ struct SynthesizedView {
   cv::Mat guide;           // CV_32SC1 region label per pixel (K = background)
   cv::Mat image;           // CV_32FC3 RGB, the synthesized view
   cv::Mat known;           // extra views: CV_8UC1 pixels taken from earlier views (empty for the first two)
+  cv::Mat trusted;         // CV_8UC1: object pixels whose colour came from a patch of their own region (the match's
+                           // source label equals the guide; known pixels inherit their view's) - projection prefers these
   double guide_fidelity = 0;  // estimated / back: fraction of pixels whose source patch has their label
 };
 

@@ -1,0 +1,97 @@
+// Colorization (lib/pipelines/colorize, issue 23): the two view descriptors on the known
+// cameras of the ground-truth scenes, the L1 flattening's shading against the scenes' true
+// shading, and the whole pipeline's stage timings (a 1-Mpx image onto a 50k-triangle mesh).
+#include <chrono>
+#include <cstdlib>
+
+#include <opencv2/imgproc.hpp>
+
+#include "bench.h"
+#include "geom/camera.h"
+#include "io/exr.h"
+#include "io/image.h"
+#include "io/mesh_io.h"
+#include "vision/view.h"
+#include "pipelines/colorize/flatten.h"
+#include "pipelines/colorize/pipeline.h"
+
+namespace retex::bench {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Scene {
+  std::string name;
+  cv::Mat photo, mask;
+  io::Mesh proxy;
+  geom::Camera truth;
+  fs::path dir;
+};
+
+std::vector<Scene> scenes() {
+  std::vector<Scene> out;
+  const char* env = std::getenv("RETEX_DATA_DIR");
+  const fs::path data = env ? fs::path(env) : fs::path(RETEX_BENCH_SOURCE_DIR).parent_path() / "shared" / "data";
+  if (!fs::is_directory(data / "transfer_scenes")) return out;
+  std::vector<fs::path> dirs;
+  for (const auto& e : fs::directory_iterator(data / "transfer_scenes"))
+    if (fs::exists(e.path() / "camera.json")) dirs.push_back(e.path());
+  std::sort(dirs.begin(), dirs.end());
+  for (const fs::path& dir : dirs) {
+    Scene s;
+    s.name = dir.filename().string();
+    s.dir = dir;
+    const cv::Mat rgba = io::readImage(dir / "photo.png", {.channels = 4});
+    cv::Mat alpha;
+    cv::cvtColor(rgba, s.photo, cv::COLOR_RGBA2RGB);
+    cv::extractChannel(rgba, alpha, 3);
+    s.mask = alpha > 0.5f;
+    s.proxy = io::readMesh(dir / "proxy.obj");
+    s.truth = geom::readCamera(dir / "camera.json");
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<Case> colorizeCases() {
+  std::vector<Case> cases;
+  // Item 2: silhouette + edge HOG against the paper's Lambert-shaded renders.
+  cases.push_back({"colorize_view_descriptor", [](cl::Context& ctx, int, const BenchConfig&) {
+                     nlohmann::json j;
+                     j["name"] = "colorize_view_descriptor";
+                     for (const Scene& s : scenes())
+                       for (auto d : {vision::ViewDescriptor::silhouette_edges, vision::ViewDescriptor::lambert}) {
+                         vision::ViewEstimationOptions o;
+                         o.descriptor = d;
+                         const auto t0 = std::chrono::steady_clock::now();
+                         const vision::ViewEstimate e = vision::estimateView(ctx, s.proxy, s.mask, s.photo, o);
+                         const double ms =
+                             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+                         const std::string key = d == vision::ViewDescriptor::lambert ? "lambert" : "silhouette_edges";
+                         j[s.name][key] = {{"rotation_error_deg", vision::rotationErrorDegrees(e.camera, s.truth)},
+                                           {"iou", e.silhouette_iou}, {"view", e.view_index}, {"ms", ms}};
+                       }
+                     return j;
+                   }});
+  // Item 3: the flattening's shading (luminance / flattened luminance) against shading.exr.
+  cases.push_back({"colorize_flatten_shading", [](cl::Context&, int, const BenchConfig&) {
+                     nlohmann::json j;
+                     j["name"] = "colorize_flatten_shading";
+                     for (const Scene& s : scenes()) {
+                       const cv::Mat truth = colorize::readShading(s.dir / "shading.exr");
+                       const auto t0 = std::chrono::steady_clock::now();
+                       const colorize::Flattening f = colorize::flattenImage(s.photo, s.mask, {});
+                       const double ms =
+                           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+                       j[s.name] = {{"correlation", colorize::shadingCorrelation(f.shading, truth, s.mask)},
+                                    {"correlation_luminance", colorize::shadingCorrelation(f.luminance, truth, s.mask)},
+                                    {"ms", ms}};
+                     }
+                     return j;
+                   }});
+  return cases;
+}
+
+}  // namespace retex::bench
