@@ -255,6 +255,10 @@ TEST_CASE("every --json output has exactly the keys docs/cli.md lists", "[cli][d
                                           kFastTransfer));
   fs::copy_file(dir / "chair.obj", dir / "other.obj");
   keys.check("propagate", runJson(dir, "propagate --from out --shapes other.obj -o coll --quiet"));
+  keys.check("colorize", runJson(dir, "colorize --image photo.png --shape chair.obj --camera camera.json -o col --quiet "
+                                      "--view-size 64 --atlas-size 128"));
+  keys.check("colorize", runJson(dir, "colorize --image photo.png --shape chair.obj -o col_est --quiet --view-size 64 "
+                                      "--atlas-size 128"));
   keys.check("demo", runJson(dir, "demo -o demo --quiet"));
   keys.check("camera", geom::cameraToJson(geom::readCamera(dir / "cam.json")));
   keys.checkCoverage({});
