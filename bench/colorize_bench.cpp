@@ -8,6 +8,7 @@
 
 #include "bench.h"
 #include "geom/camera.h"
+#include <cmath>
 #include "io/exr.h"
 #include "io/image.h"
 #include "io/mesh_io.h"
@@ -89,6 +90,34 @@ std::vector<Case> colorizeCases() {
                                     {"correlation_luminance", colorize::shadingCorrelation(f.luminance, truth, s.mask)},
                                     {"ms", ms}};
                      }
+                     return j;
+                   }});
+  // Item 9: the whole chain on the first scene's photo upscaled to ~1 Mpx (its proxy mesh as
+  // it is: the face count is in the record), known camera scaled alike; stage timings.
+  cases.push_back({"colorize_pipeline", [](cl::Context& ctx, int, const BenchConfig&) {
+                     nlohmann::json j;
+                     j["name"] = "colorize_pipeline";
+                     const std::vector<Scene> all = scenes();
+                     if (all.empty()) return j;
+                     const Scene& s = all.front();
+                     const double f = std::sqrt(1.0e6 / double(s.photo.total()));
+                     cv::Mat photo, mask;
+                     cv::resize(s.photo, photo, cv::Size(), f, f, cv::INTER_LINEAR);
+                     cv::resize(s.mask, mask, photo.size(), 0, 0, cv::INTER_NEAREST);
+                     geom::Camera cam = s.truth;
+                     cam.width = photo.cols;
+                     cam.height = photo.rows;
+                     cam.K(0, 0) *= double(photo.cols) / s.photo.cols;
+                     cam.K(0, 2) *= double(photo.cols) / s.photo.cols;
+                     cam.K(1, 1) *= double(photo.rows) / s.photo.rows;
+                     cam.K(1, 2) *= double(photo.rows) / s.photo.rows;
+                     colorize::ColorizeOptions o;
+                     const colorize::ColorizeResult r = colorize::colorizeShape(ctx, photo, mask, s.proxy, &cam, o);
+                     j["scene"] = s.name;
+                     j["width"] = photo.cols;
+                     j["height"] = photo.rows;
+                     j["faces"] = s.proxy.faceCount();
+                     j["timings_ms"] = r.summary["timings_ms"];
                      return j;
                    }});
   return cases;

@@ -26,7 +26,8 @@ void runDemoColorize(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t 
   o.seed = seed;
   o.analysis_side = 128;
   o.flatten.working_side = 128;
-  o.views.synthesis_size = 160;
+  o.views.synthesis_size = 128;
+  o.flatten.iterations = 20;
   o.projection.atlas_size = 256;
   o.inputs = {{"image", "pello_permissive/photo.png (bundled)"},
               {"shape", "pello_permissive/proxy.obj (bundled)"},

@@ -238,7 +238,7 @@ void writeColorizeOutputs(cl::Context& ctx, ColorizeResult& r, const ColorizeOpt
   const geom::DeviceMesh duv = geom::DeviceMesh::upload(ctx, r.projection.uv_mesh);
   geom::TexturedOptions to;
   to.shading = geom::TexturedShading::none;
-  to.background = {1, 1, 1, 1};
+  to.background = {0, 0, 0, 0};
   io::writeImage(tmp / "renders" / "estimated_view.png", geom::renderTextured(ctx, duv, r.camera, r.projection.texture, to));
   to.shading = geom::TexturedShading::light;
   io::writeImage(tmp / "renders" / "novel_view.png",
