@@ -29,7 +29,7 @@ struct ColorizeCommandOptions {
   std::string output;              // -o
   std::string keep_intermediates;  // --keep-intermediates
   std::string up = "auto";         // --up
-  std::string descriptor = "silhouette_edges";  // --view-descriptor
+  std::string descriptor = "lambert";  // --view-descriptor
   int view_size = 512;             // --view-size
   int atlas_size = 1024;           // --atlas-size
   int regions = 0;                 // --regions
@@ -130,7 +130,7 @@ void addColorizeCommand(CLI::App& app) {
                   "Also write the flattened image, shading, region field, patches and view guides here");
   addUpFlag(cmd, options->up, "the mesh's up (view search, back / top / bottom views, UV orientation)");
   cmd->add_option("--view-descriptor", options->descriptor,
-                  "View estimation HOG pair: silhouette_edges (default, measured better) or lambert (the paper's)");
+                  "View estimation HOG pair: lambert (default, the paper's, measured better) or silhouette_edges");
   cmd->add_option("--view-size", options->view_size, "Side of each synthesized view in pixels (default 512)");
   cmd->add_option("--atlas-size", options->atlas_size, "Target side of the texture atlas (default 1024)");
   cmd->add_option("--regions", options->regions, "Number of image regions (default 0: automatic)");

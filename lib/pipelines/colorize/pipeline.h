@@ -41,7 +41,8 @@ enum class Segmentation { parts };  // where the mesh's segments come from: its 
 
 struct ColorizeOptions {
   cv::Vec3d up{0, 0, 1};                  // the mesh's up (also the view estimation's), non-zero
-  vision::ViewEstimationOptions view;     // view estimation (its `up` is replaced by `up`)
+  vision::ViewEstimationOptions view;     // view estimation (its `up` is replaced by `up`); descriptor lambert here (measured better)
+  ColorizeOptions() { view.descriptor = vision::ViewDescriptor::lambert; }
   double background_tolerance = 0.08;     // objectMask's tolerance when no mask is given, (0, 1)
   int analysis_side = 256;                // longer side (px) of the object box during image analysis (32..2048)
   Segmentation segment = Segmentation::parts;  // mesh segments
