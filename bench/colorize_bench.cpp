@@ -195,7 +195,9 @@ std::vector<Case> colorizeCases() {
                        std::vector<cv::Vec3d> truth(static_cast<size_t>(P), cv::Vec3d(-1, -1, -1));
                        for (int p = 0; p < P; ++p) {
                          const std::string name = s.proxy.part_names[size_t(p)];
-                         if (!sj["parts"].contains(name)) continue;
+                         if (!sj["parts"].contains(name) || !sj["parts"][name].contains("texture") ||
+                             !sj["parts"][name]["texture"].is_string())
+                           continue;
                          const cv::Mat t = io::readImage(data / "textures" / sj["parts"][name]["texture"].get<std::string>(), {.channels = 3});
                          cv::Vec3d m(0, 0, 0);
                          for (int y = 0; y < t.rows; ++y)
