@@ -37,3 +37,6 @@ target_sources(retex-bench PRIVATE retexture_video_bench.cpp)
 # Volumetric illustration (lib/pipelines/volume): cut time and the POV-Ray ground truth.
 target_sources(retex-bench PRIVATE volume_bench.cpp)
 target_link_libraries(retex-bench PRIVATE retex_volume)
+# Colorization (lib/pipelines/colorize, issue 23): view descriptors, flattening vs true shading, stage timings.
+target_sources(retex-bench PRIVATE colorize_bench.cpp)
+target_link_libraries(retex-bench PRIVATE retex_colorize)

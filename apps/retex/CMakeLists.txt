@@ -42,3 +42,6 @@ target_link_libraries(retex PRIVATE retex_volume)
 # retex batch (manifests, resumable runs, MPI / Slurm; lib/batch) and its command table.
 target_sources(retex PRIVATE cmd_batch.cpp batch_jobs.cpp)
 target_link_libraries(retex PRIVATE retex_batch)
+# retex colorize (auto-colorization from one image, lib/pipelines/colorize) and its demo part.
+target_sources(retex PRIVATE cmd_colorize.cpp demo_colorize.cpp)
+target_link_libraries(retex PRIVATE retex_colorize)

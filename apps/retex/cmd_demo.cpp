@@ -176,6 +176,7 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
   progress.advance();
   runDemoTransfer(*ctx, photo, flags.seed, out, final_out, summary);
   runDemoVolume(*ctx, flags.seed, out, summary);
+  runDemoColorize(*ctx, photo, flags.seed, out, summary);
   progress.advance();
   ctx->finish();
   summary.addOutput("summary", "summary.json");

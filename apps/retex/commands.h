@@ -21,5 +21,6 @@ void addFlowCommand(CLI::App& app);
 void addTrackCommand(CLI::App& app);
 void addVolumeCommand(CLI::App& app);
 void addBatchCommand(CLI::App& app);  // also the hidden batch-worker
+void addColorizeCommand(CLI::App& app);
 
 }  // namespace retex::app

@@ -36,5 +36,7 @@ void runDemoVideo(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t see
 // Volumetric illustration (demo_volume.cpp): the generated fruit model cut, its cross-section
 // synthesized and the cut model exported into out/volume/.
 void runDemoVolume(cl::Context& ctx, std::uint64_t seed, const fs::path& out, Summary& summary);
+// Colorization of the sample photo onto its proxy (demo_colorize.cpp), into out/colorize/.
+void runDemoColorize(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out, Summary& summary);
 
 }  // namespace retex::app

@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
   retex::app::addTrackCommand(app);
   retex::app::addVolumeCommand(app);
   retex::app::addBatchCommand(app);
+  retex::app::addColorizeCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -42,3 +42,7 @@ add_dependencies(cli_video_tests retex)
 # `retex volume` (volumetric illustration) end to end.
 retex_add_test(NAME cli_volume_tests SOURCES volume_cli_test.cpp LIBS retex_io)
 add_dependencies(cli_volume_tests retex)
+# `retex colorize` end to end (its scene comes from tests/pipelines/colorize).
+retex_add_test(NAME cli_colorize_tests SOURCES colorize_test.cpp LIBS retex_geom)
+target_include_directories(cli_colorize_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/colorize ${PROJECT_SOURCE_DIR}/tests/geom)
+add_dependencies(cli_colorize_tests retex)
