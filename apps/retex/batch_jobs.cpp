@@ -27,6 +27,8 @@ const std::vector<BatchCommand>& batchCommands() {
       {"propagate", addPropagateCommand, {"--from", "--shapes"}, {{"-o", "out", true}},
        "{--shapes.stem}/renders/estimated_view.png"},
       {"render", addRenderCommand, {"--mesh", "--camera", "--texture"}, {{"-o", "render.png", true}}, ""},
+      {"colorize", addColorizeCommand, {"--image", "--shape", "--mask", "--camera"},
+       {{"-o", "out", true}, {"--keep-intermediates", "intermediates", false}}, "renders/estimated_view.png"},
   };
   return table;
 }
