@@ -150,19 +150,84 @@ void flagBlack(ShadingBasis& b) {
 }
 }  // namespace detail
 
+void ShadingScene::check(int basis_lights) const {
+  std::vector<char> seen(size_t(std::max(0, basis_lights)), 0);
+  for (int i : lights) {
+    RETEX_CHECK_ARG(i >= 0 && i < basis_lights, "lights", "light index {} is outside 0..{}", i, basis_lights - 1);
+    RETEX_CHECK_ARG(!seen[size_t(i)], "lights", "light index {} is listed twice", i);
+    seen[size_t(i)] = 1;
+  }
+  for (const cv::Vec3f& p : point_lights)
+    RETEX_CHECK_ARG(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]), "point_lights",
+                    "point-light positions must be finite");
+  for (const auto* r : {&light_rig, &shadow_frame})
+    if (*r)
+      RETEX_CHECK_ARG(std::isfinite((*r)->radius) && (*r)->radius > 0 && std::isfinite(cv::norm((*r)->center)),
+                      r == &light_rig ? "light_rig" : "shadow_frame", "the rig needs a finite centre and radius > 0");
+}
+
+namespace detail {
+MeshCorners concatCorners(const MeshCorners& a, const MeshCorners& b) {
+  MeshCorners c = a;
+  c.positions.insert(c.positions.end(), b.positions.begin(), b.positions.end());
+  c.normals.insert(c.normals.end(), b.normals.begin(), b.normals.end());
+  c.uvs.insert(c.uvs.end(), b.uvs.begin(), b.uvs.end());
+  c.parts.insert(c.parts.end(), b.parts.begin(), b.parts.end());
+  c.has_uvs = a.has_uvs && b.has_uvs;
+  return c;
+}
+}  // namespace detail
+
 ShadingBasis renderShadingBasis(cl::Context& ctx, const DeviceMesh& mesh, const Camera& camera,
                                 const ShadingOptions& options) {
+  return renderShadingBasis(ctx, mesh, camera, options, ShadingScene{});
+}
+
+ShadingBasis renderShadingBasis(cl::Context& ctx, const DeviceMesh& mesh, const Camera& camera,
+                                const ShadingOptions& options, const ShadingScene& scene) {
   options.check();
   camera.check();
+  scene.check(options.lights);
   std::vector<float> positions(size_t(mesh.faces) * 9);
   mesh.positions.read(positions.data(), positions.size() * sizeof(float));
-  const detail::LightRig rig = detail::lightRig(positions);
+  const bool casters = scene.shadow_casters && scene.shadow_casters->faces() > 0;
+  // The shadow maps' geometry: the visible mesh, plus the casters when there are any.
+  std::optional<DeviceMesh> combined;
+  if (casters) {
+    MeshCorners v;
+    v.positions = positions;
+    v.normals.resize(positions.size());
+    mesh.normals.read(v.normals.data(), v.normals.size() * sizeof(float));
+    v.uvs.resize(size_t(mesh.faces) * 6);
+    mesh.uvs.read(v.uvs.data(), v.uvs.size() * sizeof(float));
+    v.parts.resize(size_t(mesh.faces));
+    mesh.parts.read(v.parts.data(), v.parts.size() * sizeof(int));
+    v.has_uvs = mesh.has_uvs;
+    combined = DeviceMesh::upload(ctx, detail::concatCorners(v, *scene.shadow_casters));
+  }
+  const DeviceMesh& shadow_mesh = casters ? *combined : mesh;
+  const detail::LightRig own = detail::lightRig(positions);
+  const detail::LightRig rig = scene.light_rig ? *scene.light_rig : own;
+  detail::LightRig frame = own;
+  if (scene.shadow_frame) {
+    frame = *scene.shadow_frame;
+  } else if (casters) {
+    std::vector<float> all = positions;
+    all.insert(all.end(), scene.shadow_casters->positions.begin(), scene.shadow_casters->positions.end());
+    frame = detail::lightRig(all);
+  }
+  std::vector<int> indices = scene.lights;
+  if (indices.empty())
+    for (int i = 0; i < options.lights; ++i) indices.push_back(i);
+  const bool explicit_lights = !scene.point_lights.empty();
+  const size_t light_count = explicit_lights ? scene.point_lights.size() : indices.size();
+  const std::vector<cv::Vec3f> all_dirs = wangLightDirections(options.lights);
   const int w = camera.width, h = camera.height, s = options.shadow_map_size;
   const size_t npix = size_t(w) * h;
   // Memory before it is spent: one float image per light on the host, the view's maps and
   // a shadow map on the device.
-  checkHostMemory(std::uint64_t(options.lights + 2) * npix * sizeof(float),
-                  fmt::format("the shading basis ({} lights at {}x{})", options.lights, w, h), "lights");
+  checkHostMemory(std::uint64_t(light_count + 2) * npix * sizeof(float),
+                  fmt::format("the shading basis ({} lights at {}x{})", light_count, w, h), "lights");
   ctx.checkMemory(std::uint64_t(npix) * 16 * sizeof(float) + std::uint64_t(s) * s * 2 * sizeof(float),
                   fmt::format("the shading basis at {}x{} with {}^2 shadow maps", w, h, s), "lights");
 
@@ -182,7 +247,7 @@ ShadingBasis renderShadingBasis(cl::Context& ctx, const DeviceMesh& mesh, const 
   view.face.read(face.ptr(), npix * sizeof(int));
   basis.coverage = face >= 0;
 
-  const std::size_t steps = std::size_t(options.lights) + (options.ambient_occlusion ? std::size_t(options.ao_directions) : 0);
+  const std::size_t steps = light_count + (options.ambient_occlusion ? std::size_t(options.ao_directions) : 0);
   std::size_t done = 0;
   auto stepDone = [&] {
     if (options.on_progress) options.on_progress(++done, steps);
@@ -194,8 +259,8 @@ ShadingBasis renderShadingBasis(cl::Context& ctx, const DeviceMesh& mesh, const 
     den.fillZero();
     auto acc = ctx.kernel("geom/shade", "shade_ao_accum");
     for (const cv::Vec3f& d : wangLightDirections(options.ao_directions)) {
-      const Camera sc = detail::directionalShadowCamera(rig, d, s);
-      const DeviceRaster sm = rasterize(mesh, sc, depth_only);
+      const Camera sc = detail::directionalShadowCamera(frame, d, s);
+      const DeviceRaster sm = rasterize(shadow_mesh, sc, depth_only);
       const CamArgs la = camArgs(sc);
       ctx.run(acc, image, w, h, view.face, pos, nrm, fnm, f4(d[0], d[1], d[2], 0), la.r0, la.r1, la.r2, la.k,
               sm.depth, s, options.shadow_bias, options.shadow_slope_bias, ao, den);
@@ -209,15 +274,18 @@ ShadingBasis renderShadingBasis(cl::Context& ctx, const DeviceMesh& mesh, const 
 
   auto shade = ctx.kernel("geom/shade", "shade_light");
   cl::Buffer out(ctx, npix * sizeof(float));
-  const bool point = options.light_distance > 0;
-  for (const cv::Vec3f& d : wangLightDirections(options.lights)) {
-    const cv::Vec3f p = point ? cv::Vec3f(cv::Vec3d(rig.center) + double(options.light_distance) * cv::Vec3d(d)) : d;
-    const Camera sc = point ? detail::pointShadowCamera(rig, p, s) : detail::directionalShadowCamera(rig, d, s);
+  const bool point = explicit_lights || options.light_distance > 0;
+  for (size_t li = 0; li < light_count; ++li) {
+    const cv::Vec3f d = explicit_lights ? scene.point_lights[li] : all_dirs[size_t(indices[li])];
+    const cv::Vec3f p = explicit_lights ? d
+                        : point ? cv::Vec3f(cv::Vec3d(rig.center) + double(options.light_distance) * cv::Vec3d(d))
+                                : d;
+    const Camera sc = point ? detail::pointShadowCamera(frame, p, s) : detail::directionalShadowCamera(frame, d, s);
     const CamArgs la = camArgs(sc);
     const cl_float4 light = f4(p[0], p[1], p[2], point ? 1.0f : 0.0f);
     const cl_int lortho = point ? 0 : 1, use_ao = options.ambient_occlusion ? 1 : 0;
     if (options.shadows) {
-      const DeviceRaster sm = rasterize(mesh, sc, depth_only);
+      const DeviceRaster sm = rasterize(shadow_mesh, sc, depth_only);
       ctx.run(shade, image, w, h, view.face, pos, nrm, fnm, light, cl_int(1), la.r0, la.r1, la.r2, la.k, lortho,
               sm.depth, s, options.shadow_bias, options.shadow_slope_bias, use_ao, ao, out);
     } else {

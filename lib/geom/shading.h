@@ -33,6 +33,7 @@
 //    side, or fully shadowed); renderShadingBasis logs one warning listing the black lights.
 #include <cstddef>
 #include <functional>
+#include <optional>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -43,6 +44,14 @@
 #include "io/mesh.h"
 
 namespace retex::geom {
+
+namespace detail {
+// The light setup shared by the wrapper and the twin.
+struct LightRig {
+  cv::Vec3d center;  // bounding-box centre of the mesh
+  double radius = 0; // half the bounding-box diagonal
+};
+}  // namespace detail
 
 // The n light directions of Wang et al. 2016 §4.3, unit vectors in mesh coordinates:
 // k = 1..n, u = asin(1 - (2k-1)/n), v = u*sqrt(n*pi), dir = (cos u cos v, cos u sin v, sin u).
@@ -91,13 +100,37 @@ cv::Mat toGamma(const cv::Mat& linear, float gamma = 2.2f);
 // gets about 1). CV_32FC1.
 cv::Mat skyShading(const ShadingBasis& basis);
 
-namespace detail {
-// The light setup shared by the wrapper and the twin.
-struct LightRig {
-  cv::Vec3d center;  // bounding-box centre of the mesh
-  double radius = 0; // half the bounding-box diagonal
+// Scene extension (object insertion, Wang et al. 2016 §7.1; lib/pipelines/transfer/insert.h):
+// faces that the lights see but the camera does not, lights placed around another box, and a
+// subset of the basis lights. The rules above hold with these changes:
+//  - the camera view is rasterized from the visible mesh only; every shadow map (lights and
+//    ambient-occlusion directions) from the visible mesh and `shadow_casters` together, so a
+//    caster darkens the visible mesh without ever covering a pixel;
+//  - point lights sit at light_rig.center + light_distance * dir_k (default: the visible
+//    mesh's box, the rule above);
+//  - every shadow map frames shadow_frame's sphere (default: the bounding box of the visible
+//    mesh and the casters together; with no casters that is the rule above);
+//  - only the lights listed in `lights` are rendered, in that order: basis.images[i] and
+//    basis.directions[i] belong to light lights[i]; or, when point_lights is given, one
+//    point light at each of those positions (the shadow camera as for a point light).
+// With a default ShadingScene the result is the one of the overloads above, bit for bit.
+struct ShadingScene {
+  const MeshCorners* shadow_casters = nullptr;   // faces in every shadow map but never seen by the camera (null or empty: none)
+  std::optional<detail::LightRig> light_rig;     // where the point lights are placed (default: the visible mesh's bounding box)
+  std::optional<detail::LightRig> shadow_frame;  // the sphere the shadow maps frame (default: visible mesh + casters)
+  std::vector<int> lights;                       // 0-based indices into wangLightDirections(options.lights), each once; empty = all
+  std::vector<cv::Vec3f> point_lights;           // explicit point lights (world positions) rendered instead of the basis lights (then `lights`, light_rig and light_distance are unused); empty = the basis lights
+  void check(int basis_lights) const;            // throws InvalidArgument naming the field
 };
+
+// The basis of `mesh` (visible) with the scene extension above.
+ShadingBasis renderShadingBasis(cl::Context& ctx, const DeviceMesh& mesh, const Camera& camera,
+                                const ShadingOptions& options, const ShadingScene& scene);
+
+namespace detail {
 LightRig lightRig(const std::vector<float>& positions);  // 9 floats per face, as MeshCorners
+// The corners of `a` followed by those of `b` (parts, normals and UVs kept; has_uvs of both).
+MeshCorners concatCorners(const MeshCorners& a, const MeshCorners& b);
 // Shadow-map camera for a directional light `dir` (orthographic) or a point light at `pos`.
 Camera directionalShadowCamera(const LightRig& rig, const cv::Vec3f& dir, int size);
 Camera pointShadowCamera(const LightRig& rig, const cv::Vec3f& pos, int size);
@@ -109,6 +142,9 @@ namespace ref {
 // C++ twin: ref::rasterize for the view and the shadow maps, then the same float32 shading.
 ShadingBasis renderShadingBasis(const MeshCorners& corners, const Camera& camera, const ShadingOptions& options = {});
 ShadingBasis renderShadingBasis(const io::Mesh& mesh, const Camera& camera, const ShadingOptions& options = {});
+// The scene extension's twin.
+ShadingBasis renderShadingBasis(const MeshCorners& corners, const Camera& camera, const ShadingOptions& options,
+                                const ShadingScene& scene);
 }  // namespace ref
 
 }  // namespace retex::geom

@@ -119,9 +119,27 @@ Shadow shadowMap(const MeshCorners& mc, const Camera& sc, const ShadingOptions& 
 }  // namespace
 
 ShadingBasis renderShadingBasis(const MeshCorners& mc, const Camera& camera, const ShadingOptions& options) {
+  return renderShadingBasis(mc, camera, options, ShadingScene{});
+}
+
+ShadingBasis renderShadingBasis(const MeshCorners& mc, const Camera& camera, const ShadingOptions& options,
+                                const ShadingScene& scene) {
   options.check();
   camera.check();
-  const detail::LightRig rig = detail::lightRig(mc.positions);
+  scene.check(options.lights);
+  const bool casters = scene.shadow_casters && scene.shadow_casters->faces() > 0;
+  const MeshCorners combined = casters ? detail::concatCorners(mc, *scene.shadow_casters) : MeshCorners{};
+  const MeshCorners& shadow_mesh = casters ? combined : mc;
+  const detail::LightRig own = detail::lightRig(mc.positions);
+  const detail::LightRig rig = scene.light_rig ? *scene.light_rig : own;
+  const detail::LightRig frame =
+      scene.shadow_frame ? *scene.shadow_frame : casters ? detail::lightRig(combined.positions) : own;
+  std::vector<int> indices = scene.lights;
+  if (indices.empty())
+    for (int i = 0; i < options.lights; ++i) indices.push_back(i);
+  const bool explicit_lights = !scene.point_lights.empty();
+  const size_t light_count = explicit_lights ? scene.point_lights.size() : indices.size();
+  const std::vector<cv::Vec3f> all_dirs = wangLightDirections(options.lights);
   const int s = options.shadow_map_size;
   const Geometry g = prepare(rasterize(mc, camera), camera);
   const size_t npix = size_t(g.w) * g.h;
@@ -134,7 +152,7 @@ ShadingBasis renderShadingBasis(const MeshCorners& mc, const Camera& camera, con
   if (options.ambient_occlusion) {
     std::vector<float> den(npix, 0.0f);
     for (const cv::Vec3f& dv : wangLightDirections(options.ao_directions)) {
-      const Shadow sh = shadowMap(mc, detail::directionalShadowCamera(rig, dv, s), options);
+      const Shadow sh = shadowMap(shadow_mesh, detail::directionalShadowCamera(frame, dv, s), options);
       const V3 d{dv[0], dv[1], dv[2]};
       for (size_t i = 0; i < npix; ++i) {
         if (g.face[i] < 0) continue;
@@ -148,12 +166,15 @@ ShadingBasis renderShadingBasis(const MeshCorners& mc, const Camera& camera, con
     basis.ambient_occlusion = cv::Mat(g.h, g.w, CV_32FC1, ao.data()).clone();
   }
 
-  const bool point = options.light_distance > 0;
-  for (const cv::Vec3f& dv : wangLightDirections(options.lights)) {
-    const cv::Vec3f p = point ? cv::Vec3f(cv::Vec3d(rig.center) + double(options.light_distance) * cv::Vec3d(dv)) : dv;
-    const Camera sc = point ? detail::pointShadowCamera(rig, p, s) : detail::directionalShadowCamera(rig, dv, s);
+  const bool point = explicit_lights || options.light_distance > 0;
+  for (size_t li = 0; li < light_count; ++li) {
+    const cv::Vec3f dv = explicit_lights ? scene.point_lights[li] : all_dirs[size_t(indices[li])];
+    const cv::Vec3f p = explicit_lights ? dv
+                        : point ? cv::Vec3f(cv::Vec3d(rig.center) + double(options.light_distance) * cv::Vec3d(dv))
+                                : dv;
+    const Camera sc = point ? detail::pointShadowCamera(frame, p, s) : detail::directionalShadowCamera(frame, dv, s);
     Shadow sh;
-    if (options.shadows) sh = shadowMap(mc, sc, options);
+    if (options.shadows) sh = shadowMap(shadow_mesh, sc, options);
     cv::Mat im = cv::Mat::zeros(g.h, g.w, CV_32FC1);
     float* out = im.ptr<float>();
     for (size_t i = 0; i < npix; ++i) {

@@ -288,4 +288,117 @@ TEST_CASE("Shading options, gamma and sky shading", "[geom]") {
   CHECK(hi <= 1.0);
 }
 
+namespace {
+// The faces of `c` whose part is `part`, as corners.
+geom::MeshCorners cornersOfPart(const geom::MeshCorners& c, int part) {
+  geom::MeshCorners out;
+  out.has_uvs = c.has_uvs;
+  for (size_t f = 0; f < c.faces(); ++f) {
+    if (c.parts[f] != part) continue;
+    out.positions.insert(out.positions.end(), c.positions.begin() + long(9 * f), c.positions.begin() + long(9 * f + 9));
+    out.normals.insert(out.normals.end(), c.normals.begin() + long(9 * f), c.normals.begin() + long(9 * f + 9));
+    out.uvs.insert(out.uvs.end(), c.uvs.begin() + long(6 * f), c.uvs.begin() + long(6 * f + 6));
+    out.parts.push_back(c.parts[f]);
+  }
+  return out;
+}
+}  // namespace
+
+TEST_CASE("Shading scene: a shadow caster darkens the wall like the whole scene but is never seen", "[kernel][geom]") {
+  auto& ctx = testContext();
+  const auto full = geom::flattenCorners(wallAndBox());
+  const auto wall = cornersOfPart(full, 0), box = cornersOfPart(full, 1);
+  const geom::Camera cam = orthoCamera({1, 0.55, 0.7}, 263, 241);
+  for (float distance : {0.0f, 5.0f}) {
+    geom::ShadingOptions o;
+    o.lights = 9;
+    o.light_distance = distance;
+    o.shadow_map_size = 512;
+    o.ambient_occlusion = true;
+    o.ao_directions = 8;
+    geom::ShadingScene scene;
+    scene.shadow_casters = &box;
+    scene.light_rig = geom::detail::lightRig(full.positions);  // lights where the whole scene put them
+    scene.lights = {0, 3, 8};
+    CAPTURE(distance, ctx.info().name);
+    const auto dwall = geom::DeviceMesh::upload(ctx, wall);
+    const auto k = geom::renderShadingBasis(ctx, dwall, cam, o, scene);
+    const auto t = geom::ref::renderShadingBasis(wall, cam, o, scene);
+    compareBases(k, t);
+    const auto whole = geom::ref::renderShadingBasis(full, cam, o);
+    const auto maps = geom::ref::rasterize(full, cam);
+    const auto wall_only = geom::ref::rasterize(wall, cam);
+    // Coverage: the wall's own, box pixels included (the box is not seen).
+    CHECK(cv::countNonZero(k.coverage != (wall_only.face >= 0)) == 0);
+    CHECK(cv::countNonZero(k.coverage & (maps.part == 1)) > 1000);
+    REQUIRE(k.images.size() == 3);
+    const cv::Mat wall_px = maps.part == 0;  // the wall where the whole scene shows it
+    for (size_t i = 0; i < 3; ++i) {
+      CAPTURE(i);
+      // Same shadow maps (same frame, same faces), same wall points: the same shading.
+      cv::Mat diff = (cv::abs(k.images[i] - whole.images[size_t(scene.lights[i])]) > 1e-5f) & wall_px;
+      CHECK(cv::countNonZero(diff) <= int(0.001 * double(diff.total())));
+      CHECK(cv::norm(k.directions[i] - whole.directions[size_t(scene.lights[i])]) == 0.0);
+    }
+    cv::Mat ao_diff = (cv::abs(k.ambient_occlusion - whole.ambient_occlusion) > 1e-5f) & wall_px;
+    CHECK(cv::countNonZero(ao_diff) <= int(0.001 * double(ao_diff.total())));
+    // Without the caster the wall is brighter somewhere (the box's shadow and occlusion).
+    geom::ShadingScene bare = scene;
+    bare.shadow_casters = nullptr;
+    bare.shadow_frame = geom::detail::lightRig(full.positions);
+    const auto open = geom::ref::renderShadingBasis(wall, cam, o, bare);
+    int darker = 0;
+    for (size_t i = 0; i < 3; ++i) darker += cv::countNonZero((k.images[i] < open.images[i] - 1e-3f) & k.coverage);
+    CHECK(darker > 300);
+    CHECK(cv::countNonZero((k.images[0] > open.images[0] + 1e-5f) & k.coverage) == 0);  // a caster never brightens
+  }
+}
+
+TEST_CASE("Shading scene kernels match their twin on odd sizes, and a default scene is the plain basis", "[kernel][geom]") {
+  auto& ctx = testContext();
+  const io::Mesh soup = triangleSoup(300, 5);
+  const auto corners = geom::flattenCorners(soup);
+  const auto casters = geom::flattenCorners(triangleSoup(40, 9));
+  const auto dmesh = geom::DeviceMesh::upload(ctx, corners);
+  int view = 0;
+  for (cv::Size s : {cv::Size(1, 1), cv::Size(17, 13), cv::Size(33, 1), cv::Size(257, 131), cv::Size(640, 480)}) {
+    geom::ViewOptions vo;
+    vo.width = s.width;
+    vo.height = s.height;
+    vo.orthographic = (view % 2) == 1;
+    const geom::Camera cam = geom::viewCamera(soup, (view * 11) % 60, vo);
+    ++view;
+    geom::ShadingOptions o;
+    o.lights = 6;
+    o.light_distance = 6;
+    o.shadow_map_size = 131;
+    o.ambient_occlusion = view % 2 == 0;
+    o.ao_directions = 4;
+    CAPTURE(s.width, s.height, vo.orthographic, ctx.info().name);
+    const auto plain = geom::renderShadingBasis(ctx, dmesh, cam, o);
+    const auto dflt = geom::renderShadingBasis(ctx, dmesh, cam, o, geom::ShadingScene{});
+    REQUIRE(plain.images.size() == dflt.images.size());
+    for (size_t i = 0; i < plain.images.size(); ++i) CHECK(cv::norm(plain.images[i], dflt.images[i], cv::NORM_INF) == 0.0);
+    geom::ShadingScene scene;
+    scene.shadow_casters = &casters;
+    scene.lights = {5, 1};
+    compareBases(geom::renderShadingBasis(ctx, dmesh, cam, o, scene), geom::ref::renderShadingBasis(corners, cam, o, scene));
+    geom::ShadingScene pts;
+    pts.shadow_casters = &casters;
+    pts.point_lights = {cv::Vec3f(7, 1, 2), cv::Vec3f(-2, 8, 1)};
+    const auto kp = geom::renderShadingBasis(ctx, dmesh, cam, o, pts);
+    CHECK(kp.images.size() == 2);
+    compareBases(kp, geom::ref::renderShadingBasis(corners, cam, o, pts));
+  }
+  geom::ShadingScene bad;
+  bad.lights = {6};
+  CHECK_THROWS_AS(bad.check(6), InvalidArgument);
+  bad.lights = {1, 1};
+  CHECK_THROWS_AS(bad.check(6), InvalidArgument);
+  bad.lights = {};
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  bad.point_lights.assign(1, cv::Vec3f(nan, 1.0f, 1.0f));
+  CHECK_THROWS_AS(bad.check(6), InvalidArgument);
+}
+
 }  // namespace retex::test
