@@ -30,6 +30,8 @@ target_link_libraries(retex PRIVATE retex_retexture)
 # estimation and retrieval are lib/vision).
 target_sources(retex PRIVATE cmd_transfer.cpp demo_transfer.cpp)
 target_link_libraries(retex PRIVATE retex_vision retex_transfer)
+# retex insert (object insertion with the estimated illumination, lib/pipelines/transfer/insert).
+target_sources(retex PRIVATE cmd_insert.cpp demo_insert.cpp)
 # retex flow (dense optical flow, lib/video/flow; .flo / EXR output, lib/io/flo).
 target_sources(retex PRIVATE cmd_flow.cpp)
 # retex track (points through a video, lib/video/track; video I/O lib/io/video).

@@ -174,6 +174,7 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
   runDemoPipelines(*ctx, photo, flags.seed, out, summary, save);
   progress.advance();
   runDemoTransfer(*ctx, photo, flags.seed, out, final_out, summary);
+  runDemoInsert(*ctx, photo, out, summary);
   progress.advance();
   ctx->finish();
   summary.addOutput("summary", "summary.json");

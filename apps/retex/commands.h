@@ -17,5 +17,6 @@ void addTransferCommand(CLI::App& app);
 void addPropagateCommand(CLI::App& app);
 void addFlowCommand(CLI::App& app);
 void addTrackCommand(CLI::App& app);
+void addInsertCommand(CLI::App& app);
 
 }  // namespace retex::app

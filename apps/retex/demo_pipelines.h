@@ -29,4 +29,8 @@ void runDemoPipelines(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t
 void runDemoTransfer(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out,
                      const fs::path& final_out, Summary& summary);
 
+// Object insertion (demo_insert.cpp): a generated box on the seat of the chair of
+// out/transfer/ (runDemoTransfer first), lit by its estimated lights, into out/insert/.
+void runDemoInsert(cl::Context& ctx, const cv::Mat& photo_rgba, const fs::path& out, Summary& summary);
+
 }  // namespace retex::app

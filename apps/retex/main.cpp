@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   retex::app::addPropagateCommand(app);
   retex::app::addFlowCommand(app);
   retex::app::addTrackCommand(app);
+  retex::app::addInsertCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

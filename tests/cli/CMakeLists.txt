@@ -39,3 +39,7 @@ add_dependencies(cli_docs_tests retex)
 # Issue 21: `retex info` on videos and frame folders, the FFmpeg module missing.
 retex_add_test(NAME cli_video_tests SOURCES video_info_test.cpp LIBS retex_io)
 add_dependencies(cli_video_tests retex)
+# `retex insert` end to end (object insertion, issue 26; its scene comes from tests/pipelines/transfer).
+retex_add_test(NAME cli_insert_tests SOURCES insert_test.cpp LIBS retex_transfer)
+target_include_directories(cli_insert_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/transfer)
+add_dependencies(cli_insert_tests retex)

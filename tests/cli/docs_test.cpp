@@ -16,6 +16,9 @@
 #include "geom/camera.h"
 #include "io/exr.h"
 #include "io/image.h"
+#include "io/mesh_io.h"
+#include "pipelines/transfer/insert.h"
+#include "support/cl_support.h"
 #include "scenes.h"
 #include "support/test_support.h"
 #include "transfer_scene.h"
@@ -255,6 +258,13 @@ TEST_CASE("every --json output has exactly the keys docs/cli.md lists", "[cli][d
                                           kFastTransfer));
   fs::copy_file(dir / "chair.obj", dir / "other.obj");
   keys.check("propagate", runJson(dir, "propagate --from out --shapes other.obj -o coll --quiet"));
+  {  // insert: a box on the chair of that transfer
+    const transfer::InsertSource src = transfer::loadInsertSource(dir / "out");
+    const cv::Point at = transfer::upFacingPixel(testContext(), src.shape, src.camera, src.basis.up);
+    io::writeMesh(dir / "box.obj", transfer::boxMesh(cv::Vec3d::all(0.06 * src.basis.rig.radius)));
+    keys.check("insert", runJson(dir, fmt::format("insert --from out --image photo.png --object box.obj --at {},{} "
+                                                  "-o inserted.png --quiet", at.x, at.y)));
+  }
   keys.check("demo", runJson(dir, "demo -o demo --quiet"));
   keys.check("camera", geom::cameraToJson(geom::readCamera(dir / "cam.json")));
   keys.checkCoverage({});

@@ -7,6 +7,8 @@
 #include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
 
+#include <fmt/format.h>
+
 #include "core/error.h"
 #include "imgproc/color.h"
 
@@ -442,6 +444,64 @@ nlohmann::json lightsToJson(const IlluminationEstimate& e, const std::vector<cv:
                       {"rgb", {e.coefficients[0][k], e.coefficients[1][k], e.coefficients[2][k]}}});
   return {{"basis_size", K}, {"lights", lights}, {"pairs", e.pairs_used},
           {"energy", e.energy}, {"energy_uniform", e.energy_uniform}};
+}
+
+nlohmann::json basisSettingsJson(const BasisSettings& b) {
+  const geom::ShadingOptions& o = b.shading;
+  return {{"lights", o.lights},
+          {"light_distance", o.light_distance},
+          {"shadows", o.shadows},
+          {"shadow_map_size", o.shadow_map_size},
+          {"ambient_occlusion", o.ambient_occlusion},
+          {"ao_directions", o.ao_directions},
+          {"shadow_bias", o.shadow_bias},
+          {"shadow_slope_bias", o.shadow_slope_bias},
+          {"normals", b.normals},
+          {"crease_angle_deg", b.crease_angle_deg},
+          {"up", {b.up[0], b.up[1], b.up[2]}},
+          {"light_rig", {{"center", {b.rig.center[0], b.rig.center[1], b.rig.center[2]}}, {"radius", b.rig.radius}}}};
+}
+
+BasisSettings basisSettingsFromJson(const nlohmann::json& ill, const std::string& subject) {
+  RETEX_CHECK_INPUT(ill.is_object() && ill.contains("basis"), subject,
+                    "illumination.json has no 'basis' record of the shading basis settings (written by a retex "
+                    "transfer older than that record): run the transfer again");
+  BasisSettings b;
+  try {
+    const nlohmann::json& j = ill.at("basis");
+    geom::ShadingOptions& o = b.shading;
+    o.lights = j.at("lights").get<int>();
+    o.light_distance = j.at("light_distance").get<float>();
+    o.shadows = j.at("shadows").get<bool>();
+    o.shadow_map_size = j.at("shadow_map_size").get<int>();
+    o.ambient_occlusion = j.at("ambient_occlusion").get<bool>();
+    o.ao_directions = j.at("ao_directions").get<int>();
+    o.shadow_bias = j.at("shadow_bias").get<float>();
+    o.shadow_slope_bias = j.at("shadow_slope_bias").get<float>();
+    b.normals = j.at("normals").get<std::string>();
+    b.crease_angle_deg = j.at("crease_angle_deg").get<double>();
+    const auto up = j.at("up").get<std::vector<double>>();
+    const auto c = j.at("light_rig").at("center").get<std::vector<double>>();
+    b.rig.radius = j.at("light_rig").at("radius").get<double>();
+    RETEX_CHECK_INPUT(up.size() == 3 && c.size() == 3, subject, "illumination.json: basis 'up' and 'light_rig.center' must be 3 numbers");
+    b.up = {up[0], up[1], up[2]};
+    b.rig.center = {c[0], c[1], c[2]};
+  } catch (const nlohmann::json::exception& e) {
+    throw InvalidInput(fmt::format("illumination.json: the 'basis' record is malformed: {}", e.what()), subject);
+  }
+  RETEX_CHECK_INPUT(b.normals == "flat" || b.normals == "crease" || b.normals == "vertex", subject,
+                    "illumination.json: basis normals must be flat, crease or vertex, got '{}'", b.normals);
+  RETEX_CHECK_INPUT(std::isfinite(cv::norm(b.up)) && cv::norm(b.up) > 1e-12, subject,
+                    "illumination.json: basis 'up' must be finite and non-zero");
+  b.up /= cv::norm(b.up);
+  RETEX_CHECK_INPUT(std::isfinite(b.rig.radius) && b.rig.radius > 0 && std::isfinite(cv::norm(b.rig.center)), subject,
+                    "illumination.json: basis light_rig needs a finite centre and a radius > 0");
+  try {
+    b.shading.check();
+  } catch (const InvalidArgument& e) {
+    throw InvalidInput(fmt::format("illumination.json: basis {}: {}", e.subject(), e.message()), subject);
+  }
+  return b;
 }
 
 std::vector<PixelPair> pairsFromRegistrations(const std::vector<Patch>& patches, const RegistrationGraph& graph,

@@ -42,6 +42,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "geom/shading.h"
 #include "pipelines/transfer/patches.h"
 #include "pipelines/transfer/register.h"
 
@@ -110,6 +111,21 @@ std::vector<PixelPair> pairsFromRegistrations(const std::vector<Patch>& patches,
 // sRGB transfer function (IEC 61966-2-1), element-wise on any float image, and its inverse.
 cv::Mat srgbToLinear(const cv::Mat& srgb);
 cv::Mat linearToSrgb(const cv::Mat& linear);
+
+// The shading basis a transfer rendered, recorded in illumination.json as "basis" so that a
+// later stage (`retex insert`, insert.h) renders the same basis: the basis options, the
+// normals it kept, the up direction and S's light rig (where the point lights were placed).
+struct BasisSettings {
+  geom::ShadingOptions shading;   // lights, light_distance (world units; 0 = directional), shadows, shadow-map size, AO, AO directions, biases
+  std::string normals = "flat";   // the normals of the basis the illumination kept: "flat", "crease" or "vertex"
+  double crease_angle_deg = 0;    // flattenCorners' crease for those normals (geom::kVertexNormals for "vertex")
+  cv::Vec3d up{0, 0, 1};          // the transfer's up direction (unit)
+  geom::detail::LightRig rig;     // S's bounding-box centre and half diagonal
+};
+nlohmann::json basisSettingsJson(const BasisSettings& settings);
+// Reads illumination["basis"]. InvalidInput naming `subject` when the block is missing (an
+// output of a transfer older than the record) or malformed.
+BasisSettings basisSettingsFromJson(const nlohmann::json& illumination, const std::string& subject);
 
 // Euclidean projection of v onto the probability simplex {x ≥ 0, Σ x = 1}.
 std::vector<double> projectToSimplex(const std::vector<double>& v);

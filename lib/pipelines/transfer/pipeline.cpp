@@ -459,6 +459,18 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   lights["basis_normals"] = basis_normals_used;
   lights["basis_normal_energies"] = normal_energies;
   lights["light_distance"] = so.light_distance;
+  {
+    // What `retex insert` needs to render the same basis (insert.h).
+    BasisSettings bs;
+    bs.shading = so;
+    bs.normals = basis_normals_used;
+    const auto used = std::find_if(normal_modes.begin(), normal_modes.end(),
+                                   [&](const auto& m) { return m.first == basis_normals_used; });
+    bs.crease_angle_deg = used != normal_modes.end() ? used->second : 0.0;
+    bs.up = options.up / cv::norm(options.up);
+    bs.rig = geom::detail::lightRig(geom::flattenCorners(mesh, bs.crease_angle_deg).positions);
+    lights["basis"] = basisSettingsJson(bs);
+  }
   writeJson(tmp_dir / "illumination.json", lights);
   io::writeExr(tmp_dir / "shading.exr", illum.shading, {"R", "G", "B"});
   geom::writeCamera(tmp_dir / "camera.json", cam);

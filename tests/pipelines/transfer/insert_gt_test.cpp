@@ -1,0 +1,153 @@
+// Object insertion against ground truth (issue 26, item 4): tests/data/insert_gt/ holds a
+// path-traced table photographed without and with a box standing on it under two known
+// point lights and a uniform ambient (tools/render_insert_gt.py, Blender 3.4 Cycles; its
+// README). The transfer runs on the photo without the box (S = the true mesh, the known
+// camera), then the box is inserted at the pixel the renderer placed it at, with the
+// estimated lights and with the true ones; the edited photo is compared, in linear RGB, with
+// the true render inside the shadow region (pixels of S where the true with / without ratio
+// is below 0.95) and on the object's pixels, beside two baselines: the object pasted with no
+// shadow (S unchanged), and the shadow region darkened uniformly by the true mean ratio; and,
+// for the object, the object rendered with a uniform ("ambient only") shading.
+#include <catch2/catch.hpp>
+
+#include <fstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "geom/camera.h"
+#include "geom/raster.h"
+#include "imgproc/color.h"
+#include "io/image.h"
+#include "io/mesh_io.h"
+#include "pipelines/transfer/insert.h"
+#include "pipelines/transfer/pipeline.h"
+#include "support/cl_support.h"
+#include "support/test_support.h"
+
+namespace retex::test {
+
+namespace {
+
+fs::path gtDir() { return fs::path(RETEX_TEST_SOURCE_DIR) / "tests" / "data" / "insert_gt"; }
+
+nlohmann::json readJson(const fs::path& p) {
+  std::ifstream in(p);
+  REQUIRE(in.good());
+  return nlohmann::json::parse(in);
+}
+
+cv::Mat rgbOf(const cv::Mat& m) {
+  std::vector<cv::Mat> ch;
+  cv::split(m, ch);
+  ch.resize(3);
+  cv::Mat out;
+  cv::merge(ch, out);
+  return out;
+}
+
+// Mean |a - b| over the pixels of `mask` and the three channels (linear RGB).
+double mae(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
+  double sum = 0;
+  int n = 0;
+  for (int y = 0; y < a.rows; ++y)
+    for (int x = 0; x < a.cols; ++x) {
+      if (!mask.at<uchar>(y, x)) continue;
+      const cv::Vec3f d = a.at<cv::Vec3f>(y, x) - b.at<cv::Vec3f>(y, x);
+      sum += std::abs(d[0]) + std::abs(d[1]) + std::abs(d[2]);
+      n += 3;
+    }
+  return n > 0 ? sum / n : 0;
+}
+
+struct GtFigures {
+  int shadow_pixels = 0, object_pixels = 0;
+  double true_mean_ratio = 0;
+  double shadow_est = 0, shadow_true = 0, shadow_paste = 0, shadow_uniform = 0;
+  double object_est = 0, object_true = 0, object_flat_est = 0, object_flat_true = 0;
+};
+
+GtFigures measure() {
+  auto& ctx = testContext();
+  const fs::path dir = gtDir();
+  const nlohmann::json scene = readJson(dir / "scene.json");
+  const cv::Mat without_rgba = io::readImage(dir / "photo.png");
+  const cv::Mat with = srgbToLinear(rgbOf(io::readImage(dir / "photo_with.png")));
+  const cv::Mat photo = rgbOf(without_rgba);
+  const io::Mesh mesh = io::readMesh(dir / "mesh.obj");
+  const geom::Camera cam = geom::readCamera(dir / "camera.json");
+  const fs::path out = freshTempDir("insert_gt") / "transfer";
+  transfer::TransferOptions to;
+  to.texture_size = 256;
+  to.shading.lights = 64;
+  to.shading.shadow_map_size = 1024;
+  to.patches.grid = 30;
+  to.up = {0, 0, 1};
+  to.view.up = to.up;
+  transfer::runTransfer(ctx, without_rgba, mesh, &cam, to, out);
+  const transfer::InsertSource src = transfer::loadInsertSource(out);
+  const nlohmann::json& b = scene["box"];
+  const io::Mesh box = transfer::boxMesh({b["half_extents"][0], b["half_extents"][1], b["half_extents"][2]});
+  transfer::InsertOptions o;
+  o.at = {b["at"][0].get<double>(), b["at"][1].get<double>()};
+  o.rotate_deg = b["rotate_degrees"];
+  // The box's linear base colour as the sRGB albedo insert decodes.
+  for (int c = 0; c < 3; ++c) o.color[c] = srgbEncode(b["base_color_linear"][size_t(c)].get<float>());
+  const transfer::InsertResult est = transfer::insertObject(ctx, src, photo, box, {}, o);
+  transfer::InsertOptions ot = o;
+  ot.ambient = cv::Vec3f::all(scene["ambient"].get<float>());
+  const transfer::InsertLights lights = transfer::readPointLights(scene, src.basis.rig.center, "scene.json");
+  const transfer::InsertResult tru = transfer::insertObject(ctx, src, photo, box, {}, ot, &lights);
+  transfer::InsertOptions flat = o;
+  flat.flat_object = true;
+  const transfer::InsertResult fe = transfer::insertObject(ctx, src, photo, box, {}, flat);
+  flat = ot;
+  flat.flat_object = true;
+  const transfer::InsertResult ft = transfer::insertObject(ctx, src, photo, box, {}, flat, &lights);
+
+  // The regions: S (the photo's alpha and S's coverage) outside the object, where the true
+  // with / without ratio (luminance) is below 0.95; the object's pixels.
+  const cv::Mat lin = srgbToLinear(photo);
+  const geom::RasterMaps sm = geom::rasterize(ctx, mesh, cam);
+  cv::Mat region(photo.size(), CV_8UC1, cv::Scalar(0));
+  GtFigures g;
+  double ratio_sum = 0;
+  for (int y = 0; y < photo.rows; ++y)
+    for (int x = 0; x < photo.cols; ++x) {
+      if (sm.face.at<int>(y, x) < 0 || without_rgba.at<cv::Vec4f>(y, x)[3] < 0.99f || est.object_mask.at<uchar>(y, x))
+        continue;
+      const cv::Vec3f a = lin.at<cv::Vec3f>(y, x), w = with.at<cv::Vec3f>(y, x);
+      const double la = a[0] + a[1] + a[2], lw = w[0] + w[1] + w[2];
+      if (!(la > 1e-3) || !(lw / la < 0.95)) continue;
+      region.at<uchar>(y, x) = 255;
+      ratio_sum += lw / la;
+      ++g.shadow_pixels;
+    }
+  g.object_pixels = cv::countNonZero(est.object_mask);
+  g.true_mean_ratio = g.shadow_pixels > 0 ? ratio_sum / g.shadow_pixels : 1;
+  g.shadow_est = mae(est.edited_linear, with, region);
+  g.shadow_true = mae(tru.edited_linear, with, region);
+  g.shadow_paste = mae(lin, with, region);
+  g.shadow_uniform = mae(lin * g.true_mean_ratio, with, region);
+  g.object_est = mae(est.edited_linear, with, est.object_mask);
+  g.object_true = mae(tru.edited_linear, with, est.object_mask);
+  g.object_flat_est = mae(fe.edited_linear, with, est.object_mask);
+  g.object_flat_true = mae(ft.edited_linear, with, est.object_mask);
+  WARN(fmt::format("insert ground truth (tests/data/insert_gt): {} shadow-region pixels (true mean ratio {:.3f}), {} "
+                   "object pixels; MAE (linear RGB) shadow region: estimated lights {:.4f}, true lights {:.4f}, "
+                   "pasted without shadow {:.4f}, uniform darkening by the true mean ratio {:.4f}; object: estimated "
+                   "lights {:.4f}, true lights {:.4f}, ambient only (estimated) {:.4f}, ambient only (true) {:.4f}",
+                   g.shadow_pixels, g.true_mean_ratio, g.object_pixels, g.shadow_est, g.shadow_true, g.shadow_paste,
+                   g.shadow_uniform, g.object_est, g.object_true, g.object_flat_est, g.object_flat_true));
+  return g;
+}
+
+}  // namespace
+
+TEST_CASE("insert ground truth: MAE in the shadow region and on the object, with the baselines", "[.][insert][gt]") {
+  const GtFigures g = measure();
+  CHECK(g.shadow_pixels > 50);
+  CHECK(g.object_pixels > 50);
+}
+
+}  // namespace retex::test
