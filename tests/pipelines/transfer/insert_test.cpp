@@ -24,7 +24,7 @@ namespace retex::test {
 namespace {
 
 // A floor quad |x|, |y| <= 1 at z = 0 (part "floor") and, optionally, a wall x in
-// [-0.6, 0.6], y = -0.45, z in [0, height] (part "wall").
+// [-0.6, 0], y = -0.35, z in [0, height] (part "wall").
 io::Mesh floorScene(double wall_height = 0) {
   io::MeshData d;
   d.part_names = {"floor", "wall"};
@@ -32,7 +32,7 @@ io::Mesh floorScene(double wall_height = 0) {
   d.addFace({0, 1, 2, 3}, 0);
   if (wall_height > 0) {
     const float h = float(wall_height);
-    d.positions.insert(d.positions.end(), {{-0.6f, -0.45f, 0}, {0.6f, -0.45f, 0}, {0.6f, -0.45f, h}, {-0.6f, -0.45f, h}});
+    d.positions.insert(d.positions.end(), {{-0.6f, -0.35f, 0}, {0.0f, -0.35f, 0}, {0.0f, -0.35f, h}, {-0.6f, -0.35f, h}});
     d.addFace({4, 5, 6, 7}, 1);
   }
   return io::buildMesh(d, {}, "floor");
@@ -42,27 +42,31 @@ geom::Camera floorCamera() {
   geom::Camera c = geom::lookAt({0, -2.5, 2.0}, {0, 0, 0}, {0, 0, 1});
   c.width = 161;
   c.height = 121;
-  c.K = cv::Matx33d(150, 0, 80.5, 0, 150, 60.5, 0, 0, 1);
+  c.K = cv::Matx33d(300, 0, 80.5, 0, 300, 60.5, 0, 0, 1);
   return c;
 }
 
-// The light of a 12-light basis that is high but oblique (it casts a visible shadow).
-int obliqueLight(int n) {
+constexpr int kLights = 24;
+
+// The basis light that is high but oblique and behind the scene (+y, away from the camera),
+// so an object's shadow falls towards the camera, in view.
+int obliqueLight(int n = kLights) {
   const auto dirs = geom::wangLightDirections(n);
   int best = -1;
-  for (int k = 0; k < n; ++k)
-    if (dirs[size_t(k)][2] > 0.45f && dirs[size_t(k)][2] < 0.85f && (best < 0 || dirs[size_t(k)][2] > dirs[size_t(best)][2]))
-      best = k;
+  for (int k = 0; k < n; ++k) {
+    const cv::Vec3f d = dirs[size_t(k)];
+    if (d[2] > 0.45f && d[2] < 0.85f && d[1] > 0.2f && (best < 0 || d[2] > dirs[size_t(best)][2])) best = k;
+  }
   REQUIRE(best >= 0);
   return best;
 }
 
-// An insertion source by hand: S, a camera, a 12-light point basis with one light on.
+// An insertion source by hand: S, a camera, a kLights-light point basis with one light on.
 transfer::InsertSource floorSource(const io::Mesh& shape, int light, cv::Vec3d rgb) {
   transfer::InsertSource s;
   s.shape = shape;
   s.camera = floorCamera();
-  s.basis.shading.lights = 12;
+  s.basis.shading.lights = kLights;
   s.basis.shading.shadow_map_size = 512;
   s.basis.normals = "flat";
   s.basis.crease_angle_deg = 0;
@@ -70,7 +74,7 @@ transfer::InsertSource floorSource(const io::Mesh& shape, int light, cv::Vec3d r
   s.basis.rig = geom::detail::lightRig(geom::flattenCorners(shape, 0).positions);
   s.basis.shading.light_distance = float(4 * s.basis.rig.radius);
   for (int c = 0; c < 3; ++c) {
-    s.lights.coefficients[size_t(c)].assign(12, 0.0);
+    s.lights.coefficients[size_t(c)].assign(kLights, 0.0);
     s.lights.coefficients[size_t(c)][size_t(light)] = rgb[c];
   }
   return s;
@@ -107,6 +111,21 @@ void writeJson(const fs::path& p, const nlohmann::json& j) {
 
 }  // namespace
 
+TEST_CASE("insert: the sRGB conversions reach every channel of every pixel", "[insert]") {
+  // (Before issue 26 they went through forEach<float> on the RGB Mat, which visits only the
+  // first third of each row.)
+  cv::Mat rgb(7, 13, CV_32FC3, cv::Scalar(0.5, 0.25, 0.75));
+  const cv::Mat lin = transfer::srgbToLinear(rgb);
+  const cv::Mat back = transfer::linearToSrgb(lin);
+  for (int y = 0; y < rgb.rows; ++y)
+    for (int x = 0; x < rgb.cols; ++x)
+      for (int c = 0; c < 3; ++c) {
+        CAPTURE(x, y, c);
+        REQUIRE(lin.at<cv::Vec3f>(y, x)[c] == Approx(srgbDecode(rgb.at<cv::Vec3f>(y, x)[c])).epsilon(1e-6));
+        REQUIRE(back.at<cv::Vec3f>(y, x)[c] == Approx(rgb.at<cv::Vec3f>(y, x)[c]).epsilon(1e-5));
+      }
+}
+
 TEST_CASE("insert: the object stands on S at the pixel, scaled and turned about up", "[insert]") {
   auto& ctx = testContext();
   const io::Mesh floor = floorScene();
@@ -141,7 +160,7 @@ TEST_CASE("insert: the object stands on S at the pixel, scaled and turned about 
 TEST_CASE("insert: the shadow falls where geometry says, C = a / (a + c cos), E is lit like S", "[insert]") {
   auto& ctx = testContext();
   const io::Mesh floor = floorScene();
-  const int light = obliqueLight(12);
+  const int light = obliqueLight();
   const cv::Vec3d rgb(0.9, 0.7, 0.5);
   const transfer::InsertSource src = floorSource(floor, light, rgb);
   const geom::Camera& cam = src.camera;
@@ -153,10 +172,10 @@ TEST_CASE("insert: the shadow falls where geometry says, C = a / (a + c cos), E 
   const fs::path keep = freshTempDir("insert_keep");
   o.keep_intermediates = keep.string();
   const cv::Mat photo = greyPhoto(cam);
-  const transfer::InsertResult r = transfer::insertObject(ctx, src, photo, transfer::boxMesh({0.15, 0.1, 0.12}), {}, o);
+  const transfer::InsertResult r = transfer::insertObject(ctx, src, photo, transfer::boxMesh({0.15, 0.1, 0.2}), {}, o);
   CHECK(r.lights_rendered == 1);
   const cv::Vec3d lpos = src.basis.rig.center +
-                         double(src.basis.shading.light_distance) * cv::Vec3d(geom::wangLightDirections(12)[size_t(light)]);
+                         double(src.basis.shading.light_distance) * cv::Vec3d(geom::wangLightDirections(kLights)[size_t(light)]);
   const auto [blo, bhi] = boundsOf(r.object);
   const geom::RasterMaps fm = geom::ref::rasterize(floor, cam);
   const float lin = srgbDecode(0.5f);
@@ -180,7 +199,7 @@ TEST_CASE("insert: the shadow falls where geometry says, C = a / (a + c cos), E 
       (s ? shadowed : lit)++;
     }
   CAPTURE(shadowed, lit);
-  CHECK(shadowed > 200);
+  CHECK(shadowed > 150);
   CHECK(lit > 5000);
   CHECK(wrong_c == 0);
   CHECK(wrong_px == 0);
@@ -214,9 +233,9 @@ TEST_CASE("insert: the shadow falls where geometry says, C = a / (a + c cos), E 
   paste.keep_intermediates.clear();
   paste.receive_shadows = false;
   paste.flat_object = true;
-  const transfer::InsertResult p = transfer::insertObject(ctx, src, photo, transfer::boxMesh({0.15, 0.1, 0.12}), {}, paste);
+  const transfer::InsertResult p = transfer::insertObject(ctx, src, photo, transfer::boxMesh({0.15, 0.1, 0.2}), {}, paste);
   CHECK(p.shadow_pixels == 0);
-  CHECK(cv::norm(p.edited_linear, srgbToLinear(photo), cv::NORM_INF, ~p.object_mask) < 1e-6);
+  CHECK(cv::norm(p.edited_linear, transfer::srgbToLinear(photo), cv::NORM_INF, ~p.object_mask) < 1e-6);
   double lo = 0, hi = 0;
   std::vector<cv::Mat> ch;
   cv::split(p.edited_linear, ch);
@@ -226,10 +245,11 @@ TEST_CASE("insert: the shadow falls where geometry says, C = a / (a + c cos), E 
 
 TEST_CASE("insert: S in front hides the object, explicit point lights light it", "[insert]") {
   auto& ctx = testContext();
-  const io::Mesh scene = floorScene(0.12);
-  transfer::InsertSource src = floorSource(scene, obliqueLight(12), {1, 1, 1});
+  const io::Mesh scene = floorScene(0.6);
+  transfer::InsertSource src = floorSource(scene, obliqueLight(), {1, 1, 1});
   transfer::InsertOptions o;
-  o.at = cv::Point2d(src.camera.project({0, 0, 0})[0], src.camera.project({0, 0, 0})[1]);
+  const cv::Vec3d behind = src.camera.project({0.1, 0.3, 0});  // beside the wall's end: the wall hides the box's left
+  o.at = {behind[0], behind[1]};
   transfer::InsertLights lights;
   lights.positions = {cv::Vec3f(1.5f, -1.0f, 3.0f)};
   lights.rgb = {cv::Vec3f(0.8f, 0.8f, 0.8f)};
@@ -259,7 +279,7 @@ TEST_CASE("insert: S in front hides the object, explicit point lights light it",
 
 TEST_CASE("insert: bad input is InvalidInput naming it, options check", "[insert]") {
   auto& ctx = testContext();
-  const transfer::InsertSource src = floorSource(floorScene(), obliqueLight(12), {1, 1, 1});
+  const transfer::InsertSource src = floorSource(floorScene(), obliqueLight(), {1, 1, 1});
   const io::Mesh box = transfer::boxMesh({0.1, 0.1, 0.1});
   const cv::Mat photo = greyPhoto(src.camera);
   auto subjectOf = [&](const cv::Mat& ph, const io::Mesh& obj, const cv::Mat& tex, transfer::InsertOptions o) {
@@ -335,16 +355,19 @@ TEST_CASE("insert: a transfer records its basis, insert renders that basis; olde
   CHECK(r.summary["object_pixels"].get<int>() > 20);
   // I_S is the transfer's own estimated shading (shading.exr), up to the shadow maps' frame.
   const io::ExrImage est = io::readExr(dir / "out" / "shading.exr");
+  const int idx[3] = {est.channelIndex("R"), est.channelIndex("G"), est.channelIndex("B")};
+  REQUIRE(std::min({idx[0], idx[1], idx[2]}) >= 0);
   std::vector<float> diff;
   for (int y = 0; y < est.pixels.rows; ++y)
     for (int x = 0; x < est.pixels.cols; ++x) {
-      const cv::Vec3f e = est.pixels.at<cv::Vec3f>(y, x), i = r.shading_s.at<cv::Vec3f>(y, x);
+      const float* e = est.pixels.ptr<float>(y) + size_t(x) * 3;
+      const cv::Vec3f i = r.shading_s.at<cv::Vec3f>(y, x);
       if (!std::isfinite(e[0])) continue;
-      for (int ch = 0; ch < 3; ++ch) diff.push_back(std::abs(e[ch] - i[ch]));
+      for (int ch = 0; ch < 3; ++ch) diff.push_back(std::abs(e[idx[ch]] - i[ch]));
     }
   REQUIRE(diff.size() > 1000);
   std::nth_element(diff.begin(), diff.begin() + long(diff.size() * 9 / 10), diff.end());
-  CHECK(diff[diff.size() * 9 / 10] < 0.01);  // 90% of the values within 0.01
+  CHECK(diff[diff.size() * 9 / 10] < 1e-3);  // 90% of the values within 0.001 (the rest: shadow-map texels)
 
   // Older output: illumination.json without the basis record.
   nlohmann::json ill;
