@@ -101,7 +101,7 @@ TEST_CASE("cli insert: bad input is an error naming the flag, nothing is written
   }
   requireBadInput(retexIn(s.dir, base + "--object nofaces.obj" + atFlag(s.at) + " -o bad.png"), "--object", "faces");
   requireBadInput(retexIn(s.dir, base + "--object box.obj --scale 0" + atFlag(s.at) + " -o bad.png"), "--scale", "scale");
-  requireBadInput(retexIn(s.dir, base + "--object box.obj --from-shape out" + atFlag(s.at) + " -o bad.png"), "--object",
+  requireBadInput(retexIn(s.dir, base + "--object box.obj --from-shape out" + atFlag(s.at) + " -o bad.png"), "--from-shape",
                   "either");
   // A transfer folder without illumination, and an older one without the basis record.
   fs::create_directories(s.dir / "no_ill");
