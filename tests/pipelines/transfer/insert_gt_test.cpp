@@ -65,7 +65,21 @@ struct GtFigures {
   double true_mean_ratio = 0;
   double shadow_est = 0, shadow_true = 0, shadow_paste = 0, shadow_uniform = 0;
   double object_est = 0, object_true = 0, object_flat_est = 0, object_flat_true = 0;
+  double object_est_fit = 0, object_flat_est_fit = 0;  // after the least-squares exposure against the truth (an oracle: the shading's shape alone)
 };
+
+// MAE over `mask` of k · a against b, k the least-squares factor (Σ a·b / Σ a·a).
+double fittedMae(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
+  double ab = 0, aa = 0;
+  for (int y = 0; y < a.rows; ++y)
+    for (int x = 0; x < a.cols; ++x) {
+      if (!mask.at<uchar>(y, x)) continue;
+      const cv::Vec3f u = a.at<cv::Vec3f>(y, x), v = b.at<cv::Vec3f>(y, x);
+      ab += u.dot(v);
+      aa += u.dot(u);
+    }
+  return mae(a * (aa > 0 ? ab / aa : 1.0), b, mask);
+}
 
 GtFigures measure() {
   auto& ctx = testContext();
@@ -133,12 +147,16 @@ GtFigures measure() {
   g.object_true = mae(tru.edited_linear, with, est.object_mask);
   g.object_flat_est = mae(fe.edited_linear, with, est.object_mask);
   g.object_flat_true = mae(ft.edited_linear, with, est.object_mask);
+  g.object_est_fit = fittedMae(est.edited_linear, with, est.object_mask);
+  g.object_flat_est_fit = fittedMae(fe.edited_linear, with, est.object_mask);
   WARN(fmt::format("insert ground truth (tests/data/insert_gt): {} shadow-region pixels (true mean ratio {:.3f}), {} "
                    "object pixels; MAE (linear RGB) shadow region: estimated lights {:.4f}, true lights {:.4f}, "
                    "pasted without shadow {:.4f}, uniform darkening by the true mean ratio {:.4f}; object: estimated "
-                   "lights {:.4f}, true lights {:.4f}, ambient only (estimated) {:.4f}, ambient only (true) {:.4f}",
+                   "lights {:.4f}, true lights {:.4f}, ambient only (estimated) {:.4f}, ambient only (true) {:.4f}; with the "
+                   "exposure fitted to the truth (oracle): estimated lights {:.4f}, ambient only (estimated) {:.4f}",
                    g.shadow_pixels, g.true_mean_ratio, g.object_pixels, g.shadow_est, g.shadow_true, g.shadow_paste,
-                   g.shadow_uniform, g.object_est, g.object_true, g.object_flat_est, g.object_flat_true));
+                   g.shadow_uniform, g.object_est, g.object_true, g.object_flat_est, g.object_flat_true, g.object_est_fit,
+                   g.object_flat_est_fit));
   return g;
 }
 
@@ -148,6 +166,14 @@ TEST_CASE("insert ground truth: MAE in the shadow region and on the object, with
   const GtFigures g = measure();
   CHECK(g.shadow_pixels > 50);
   CHECK(g.object_pixels > 50);
+  // What holds on this scene (docs/transfer.md, "Object insertion (§7.1)"): the shadow region
+  // beats both baselines with the estimated lights and with the true ones; the object beats
+  // the ambient-only render with the true lights. (With the estimated lights it does not: their
+  // overall intensity is unknown, see the docs.)
+  CHECK(g.shadow_est < g.shadow_paste);
+  CHECK(g.shadow_est < g.shadow_uniform);
+  CHECK(g.shadow_true < g.shadow_uniform);
+  CHECK(g.object_true < g.object_flat_true);
 }
 
 }  // namespace retex::test
