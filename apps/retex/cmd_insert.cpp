@@ -117,7 +117,12 @@ void runInsertCommand(const CommonFlags& flags, const InsertCommandOptions& c) {
 
   // Everything is read and checked before anything is computed or written.
   Progress progress("insert", 3);
-  const transfer::InsertSource src = readFor("--from", [&] { return transfer::loadInsertSource(c.from); });
+  transfer::InsertSource src;
+  try {
+    src = transfer::loadInsertSource(c.from);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(e.message(), "--from");
+  }
   const cv::Mat photo = readFor("--image", [&] { return io::readImage(c.image); });
   const fs::path object_path = c.object.empty() ? fs::path(c.from_shape) / "shape.obj" : fs::path(c.object);
   const std::string object_flag = c.object.empty() ? "--from-shape" : "--object";

@@ -17,7 +17,8 @@ void runDemoInsert(cl::Context& ctx, const cv::Mat& photo_rgba, const fs::path& 
   transfer::InsertOptions o;
   o.at = cv::Point2d(transfer::upFacingPixel(ctx, src.shape, src.camera, src.basis.up));
   o.rotate_deg = 20;
-  o.color = {0.75f, 0.2f, 0.15f};  // a red cushion
+  o.color = {0.9f, 0.3f, 0.25f};   // a red cushion
+  o.min_coefficient = 0.05;        // the demo keeps to a few seconds: lights under 5% of the strongest are left out
   o.keep_intermediates = (out / "insert" / "intermediates").string();
   const transfer::InsertResult res = transfer::insertObject(ctx, src, photo_rgba, box, cv::Mat(), o);
   io::writeImage(out / "insert" / "edited.png", res.edited);

@@ -84,6 +84,8 @@ void InsertOptions::check() const {
     RETEX_CHECK_ARG(std::isfinite(color[c]) && color[c] >= 0 && color[c] <= 1, "color", "color must be in [0, 1]");
   }
   RETEX_CHECK_ARG(std::isfinite(exposure) && exposure > 0, "exposure", "exposure must be > 0, got {}", exposure);
+  RETEX_CHECK_ARG(min_coefficient >= 0 && min_coefficient < 1, "min_coefficient",
+                  "min_coefficient must be in [0, 1), got {}", min_coefficient);
 }
 
 InsertSource loadInsertSource(const fs::path& dir) {
@@ -261,9 +263,14 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
     scene.point_lights = lights.positions;
     weights = lights.rgb;
   } else {
+    double strongest = 0;
+    for (size_t k = 0; k < K; ++k)
+      strongest = std::max({strongest, lights.coefficients[0][k], lights.coefficients[1][k], lights.coefficients[2][k]});
+    const float floor = float(o.min_coefficient * strongest);
     for (size_t k = 0; k < K; ++k) {
       const cv::Vec3f w(float(lights.coefficients[0][k]), float(lights.coefficients[1][k]), float(lights.coefficients[2][k]));
-      if (std::max({w[0], w[1], w[2]}) > 0) {
+      const float top = std::max({w[0], w[1], w[2]});
+      if (top > 0 && top > floor) {
         scene.lights.push_back(int(k));
         weights.push_back(w);
       }

@@ -316,6 +316,9 @@ TEST_CASE("insert: bad input is InvalidInput naming it, options check", "[insert
   bad = o;
   bad.exposure = 0;
   CHECK_THROWS_AS(bad.check(), InvalidArgument);
+  bad = o;
+  bad.min_coefficient = 1;
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
 
   // Point-light files.
   const cv::Vec3d c(0, 0, 0);
@@ -353,6 +356,17 @@ TEST_CASE("insert: a transfer records its basis, insert renders that basis; olde
       transfer::insertObject(ctx, src, s.photo, transfer::boxMesh(cv::Vec3d::all(0.05 * src.basis.rig.radius)), {}, o);
   CHECK(r.lights_rendered > 0);
   CHECK(r.summary["object_pixels"].get<int>() > 20);
+  int nonzero = 0;
+  for (size_t k = 0; k < 36; ++k)
+    nonzero += std::max({src.lights.coefficients[0][k], src.lights.coefficients[1][k], src.lights.coefficients[2][k]}) > 0;
+  CHECK(r.lights_rendered == nonzero);  // every light with a non-zero coefficient, no other
+  transfer::InsertOptions few = o;
+  few.min_coefficient = 0.5;
+  const int strong =
+      transfer::insertObject(ctx, src, s.photo, transfer::boxMesh(cv::Vec3d::all(0.05 * src.basis.rig.radius)), {}, few)
+          .lights_rendered;
+  CHECK(strong >= 1);
+  CHECK(strong < r.lights_rendered);
   // I_S is the transfer's own estimated shading (shading.exr), up to the shadow maps' frame.
   const io::ExrImage est = io::readExr(dir / "out" / "shading.exr");
   const int idx[3] = {est.channelIndex("R"), est.channelIndex("G"), est.channelIndex("B")};
