@@ -6,12 +6,18 @@ set(RETEX_FUZZ_TARGETS fuzz_image fuzz_exr fuzz_obj fuzz_ply fuzz_off fuzz_camer
   fuzz_video)
 # Point sets and tracks (lib/io/points_json).
 list(APPEND RETEX_FUZZ_TARGETS fuzz_points_json fuzz_tracks_json)
+# retex insert's JSON: the illumination.json basis record, --lights files (lib/pipelines/transfer).
+list(APPEND RETEX_FUZZ_TARGETS fuzz_insert_json)
 foreach(target ${RETEX_FUZZ_TARGETS})
   add_executable(${target} fuzz_main.cpp)
   target_compile_definitions(${target} PRIVATE RETEX_FUZZ_ENTRY="${target}")
   target_link_libraries(${target} PRIVATE retex_io retex_geom)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)
   retex_warnings(${target})
+endforeach()
+# Every entry is in one table (fuzz_entries.h), so every target links the insertion's parsers.
+foreach(target ${RETEX_FUZZ_TARGETS})
+  target_link_libraries(${target} PRIVATE retex_transfer)
 endforeach()
 add_custom_target(fuzz_targets DEPENDS ${RETEX_FUZZ_TARGETS})
 

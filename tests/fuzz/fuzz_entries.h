@@ -21,6 +21,7 @@
 #include "io/mtl.h"
 #include "io/points_json.h"
 #include "io/video.h"
+#include "pipelines/transfer/insert.h"
 
 namespace retex::fuzz {
 
@@ -82,6 +83,30 @@ inline void video(std::string_view bytes) {
   (void)src->read(frame);
 }
 
+// The JSON files `retex insert` reads beyond a camera: a transfer's illumination.json
+// "basis" record (basisSettingsFromJson) and a --lights file (readPointLights).
+inline void insertJson(std::string_view bytes) {
+  const std::string subject = "fuzz-input.json";
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(bytes.begin(), bytes.end());
+  } catch (const nlohmann::json::exception& e) {
+    throw InvalidInput(std::string("not valid JSON: ") + e.what(), subject);
+  }
+  bool accepted = false;
+  try {
+    (void)transfer::basisSettingsFromJson(j, subject);
+    accepted = true;
+  } catch (const Error&) {
+  }
+  try {
+    (void)transfer::readPointLights(j, {0, 0, 0}, subject);
+    accepted = true;
+  } catch (const Error&) {
+    if (!accepted) throw;
+  }
+}
+
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
   void (*run)(std::string_view bytes);
@@ -95,6 +120,7 @@ inline constexpr Entry kEntries[] = {
     {"fuzz_flo", flo},
     {"fuzz_points_json", pointsJson}, {"fuzz_tracks_json", tracksJson},
     {"fuzz_video", video},
+    {"fuzz_insert_json", insertJson},
 };
 
 }  // namespace retex::fuzz

@@ -18,3 +18,5 @@ retex_add_test(NAME io_tests
 retex_add_test(NAME fuzz_replay_tests
   SOURCES fuzz_replay_test.cpp
   LIBS retex_io retex_geom)
+# The fuzz entry of retex insert's JSON (illumination.json basis record, --lights files).
+target_link_libraries(fuzz_replay_tests PRIVATE retex_transfer)
