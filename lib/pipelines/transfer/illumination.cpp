@@ -42,18 +42,14 @@ void IlluminationOptions::check() const {
 cv::Mat srgbToLinear(const cv::Mat& srgb) {
   cv::Mat out = srgb.clone();
   RETEX_CHECK(out.depth() == CV_32F, "srgbToLinear needs a float image");
-  // forEach<float> on a multi-channel Mat visits only `cols` floats per row (the first third
-  // of an RGB row): every float is visited through the one-channel view of the clone.
-  cv::Mat flat = out.reshape(1);
-  flat.forEach<float>([](float& v, const int*) { v = srgbDecode(v); });
+  out.forEach<float>([](float& v, const int*) { v = srgbDecode(v); });
   return out;
 }
 
 cv::Mat linearToSrgb(const cv::Mat& linear) {
   cv::Mat out = linear.clone();
   RETEX_CHECK(out.depth() == CV_32F, "linearToSrgb needs a float image");
-  cv::Mat flat = out.reshape(1);  // every channel (see srgbToLinear)
-  flat.forEach<float>([](float& v, const int*) { v = srgbEncode(v); });
+  out.forEach<float>([](float& v, const int*) { v = srgbEncode(v); });
   return out;
 }
 

@@ -190,6 +190,22 @@ cv::Vec3d castRay(cl::Context& ctx, const io::Mesh& shape, const geom::Camera& c
   return camera.unproject(x + 0.5, y + 0.5, maps.depth.at<float>(y, x));
 }
 
+cv::Mat decodeSrgb(const cv::Mat& srgb) {
+  RETEX_CHECK(srgb.depth() == CV_32F, "decodeSrgb needs a float image");
+  cv::Mat out = srgb.clone();
+  cv::Mat flat = out.reshape(1);  // every float, not only the first third of an RGB row
+  flat.forEach<float>([](float& v, const int*) { v = srgbDecode(v); });
+  return out;
+}
+
+cv::Mat encodeSrgb(const cv::Mat& linear) {
+  RETEX_CHECK(linear.depth() == CV_32F, "encodeSrgb needs a float image");
+  cv::Mat out = linear.clone();
+  cv::Mat flat = out.reshape(1);
+  flat.forEach<float>([](float& v, const int*) { v = srgbEncode(v); });
+  return out;
+}
+
 io::Mesh boxMesh(const cv::Vec3d& h) {
   RETEX_CHECK_ARG(h[0] > 0 && h[1] > 0 && h[2] > 0, "half_extents", "a box needs positive half extents");
   io::MeshData d;
@@ -367,7 +383,7 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
         }
     if (n > 0) flat = cv::Vec3f(sum / n);
   }
-  const cv::Mat lin = srgbToLinear(photo);
+  const cv::Mat lin = decodeSrgb(photo);
   r.edited_linear = lin.mul(r.ratio);
   r.alpha = cv::Mat(photo.size(), CV_32FC1, cv::Scalar(0));
   for (int y = 0; y < photo.rows; ++y)
@@ -382,7 +398,7 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
       cv::Vec3f& out = r.edited_linear.at<cv::Vec3f>(y, x);
       out = alpha * e + (1.0f - alpha) * out;
     }
-  r.edited = linearToSrgb(cv::min(cv::max(r.edited_linear, 0.0), 1.0));
+  r.edited = encodeSrgb(cv::min(cv::max(r.edited_linear, 0.0), 1.0));
 
   r.summary = {{"hit_point", {r.hit[0], r.hit[1], r.hit[2]}},
                {"lights_rendered", r.lights_rendered},

@@ -115,6 +115,13 @@ io::Mesh placeObject(const io::Mesh& object, const cv::Vec3d& hit, const cv::Vec
 // pixel is outside the photo or S does not cover it).
 cv::Vec3d castRay(cl::Context& ctx, const io::Mesh& shape, const geom::Camera& camera, cv::Point2d at);
 
+// sRGB (IEC 61966-2-1) -> linear and back on every channel of every pixel, any channel count.
+// (illumination.h's srgbToLinear / linearToSrgb go through forEach<float> on the image, which
+// on a 3-channel Mat visits only the first third of each row; they are left as they are since
+// the transfer's measured figures rest on them — see the issue-26 report.)
+cv::Mat decodeSrgb(const cv::Mat& srgb);
+cv::Mat encodeSrgb(const cv::Mat& linear);
+
 // Helpers for demos and tests: an axis-aligned box of the given half extents centred at the
 // origin (12 triangles, one part "box", each side's UVs spanning [0, 1]²), and the photo pixel
 // of S nearest the centroid of S's pixels whose face normal is within 25° of `up` (a

@@ -86,7 +86,7 @@ GtFigures measure() {
   const fs::path dir = gtDir();
   const nlohmann::json scene = readJson(dir / "scene.json");
   const cv::Mat without_rgba = io::readImage(dir / "photo.png");
-  const cv::Mat with = transfer::srgbToLinear(rgbOf(io::readImage(dir / "photo_with.png")));
+  const cv::Mat with = transfer::decodeSrgb(rgbOf(io::readImage(dir / "photo_with.png")));
   const cv::Mat photo = rgbOf(without_rgba);
   const io::Mesh mesh = io::readMesh(dir / "mesh.obj");
   const geom::Camera cam = geom::readCamera(dir / "camera.json");
@@ -121,7 +121,7 @@ GtFigures measure() {
 
   // The regions: S (the photo's alpha and S's coverage) outside the object, where the true
   // with / without ratio (luminance) is below 0.95; the object's pixels.
-  const cv::Mat lin = transfer::srgbToLinear(photo);
+  const cv::Mat lin = transfer::decodeSrgb(photo);
   const geom::RasterMaps sm = geom::rasterize(ctx, mesh, cam);
   cv::Mat region(photo.size(), CV_8UC1, cv::Scalar(0));
   GtFigures g;

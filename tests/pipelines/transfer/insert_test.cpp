@@ -112,11 +112,10 @@ void writeJson(const fs::path& p, const nlohmann::json& j) {
 }  // namespace
 
 TEST_CASE("insert: the sRGB conversions reach every channel of every pixel", "[insert]") {
-  // (Before issue 26 they went through forEach<float> on the RGB Mat, which visits only the
-  // first third of each row.)
+  // (forEach<float> on the RGB Mat itself would visit only the first third of each row.)
   cv::Mat rgb(7, 13, CV_32FC3, cv::Scalar(0.5, 0.25, 0.75));
-  const cv::Mat lin = transfer::srgbToLinear(rgb);
-  const cv::Mat back = transfer::linearToSrgb(lin);
+  const cv::Mat lin = transfer::decodeSrgb(rgb);
+  const cv::Mat back = transfer::encodeSrgb(lin);
   for (int y = 0; y < rgb.rows; ++y)
     for (int x = 0; x < rgb.cols; ++x)
       for (int c = 0; c < 3; ++c) {
@@ -235,7 +234,7 @@ TEST_CASE("insert: the shadow falls where geometry says, C = a / (a + c cos), E 
   paste.flat_object = true;
   const transfer::InsertResult p = transfer::insertObject(ctx, src, photo, transfer::boxMesh({0.15, 0.1, 0.2}), {}, paste);
   CHECK(p.shadow_pixels == 0);
-  CHECK(cv::norm(p.edited_linear, transfer::srgbToLinear(photo), cv::NORM_INF, ~p.object_mask) < 1e-6);
+  CHECK(cv::norm(p.edited_linear, transfer::decodeSrgb(photo), cv::NORM_INF, ~p.object_mask) < 1e-6);
   double lo = 0, hi = 0;
   std::vector<cv::Mat> ch;
   cv::split(p.edited_linear, ch);
