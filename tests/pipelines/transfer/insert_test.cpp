@@ -330,7 +330,7 @@ TEST_CASE("insert: bad input is InvalidInput naming it, options check", "[insert
   CHECK(w.rgb[0][0] == Approx(100 / (4 * 3.14159265358979 * 3.14159265358979 * 4)).epsilon(1e-5));
 }
 
-TEST_CASE("insert: a transfer records its basis, insert renders that basis; older outputs are refused", "[insert]") {
+TEST_CASE("insert: a transfer records its basis, insert renders that basis, older outputs are refused", "[insert]") {
   auto& ctx = testContext();
   const TransferScene s = transferScene(160);
   const fs::path dir = freshTempDir("insert_transfer");
