@@ -177,6 +177,7 @@ void runDemo(const CommonFlags& flags, const DemoOptions& options) {
   runDemoTransfer(*ctx, photo, flags.seed, out, final_out, summary);
   runDemoVolume(*ctx, flags.seed, out, summary);
   runDemoColorize(*ctx, photo, flags.seed, out, summary);
+  runDemoInsert(*ctx, photo, out, summary);
   progress.advance();
   ctx->finish();
   summary.addOutput("summary", "summary.json");

@@ -22,5 +22,6 @@ void addTrackCommand(CLI::App& app);
 void addVolumeCommand(CLI::App& app);
 void addBatchCommand(CLI::App& app);  // also the hidden batch-worker
 void addColorizeCommand(CLI::App& app);
+void addInsertCommand(CLI::App& app);
 
 }  // namespace retex::app

@@ -38,5 +38,8 @@ void runDemoVideo(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t see
 void runDemoVolume(cl::Context& ctx, std::uint64_t seed, const fs::path& out, Summary& summary);
 // Colorization of the sample photo onto its proxy (demo_colorize.cpp), into out/colorize/.
 void runDemoColorize(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t seed, const fs::path& out, Summary& summary);
+// Object insertion (demo_insert.cpp): a generated box on the seat of the chair of
+// out/transfer/ (runDemoTransfer first), lit by its estimated lights, into out/insert/.
+void runDemoInsert(cl::Context& ctx, const cv::Mat& photo_rgba, const fs::path& out, Summary& summary);
 
 }  // namespace retex::app

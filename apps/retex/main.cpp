@@ -57,6 +57,7 @@ int main(int argc, char** argv) {
   retex::app::addVolumeCommand(app);
   retex::app::addBatchCommand(app);
   retex::app::addColorizeCommand(app);
+  retex::app::addInsertCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

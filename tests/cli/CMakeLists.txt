@@ -46,3 +46,7 @@ add_dependencies(cli_volume_tests retex)
 retex_add_test(NAME cli_colorize_tests SOURCES colorize_test.cpp LIBS retex_geom)
 target_include_directories(cli_colorize_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/colorize ${PROJECT_SOURCE_DIR}/tests/geom)
 add_dependencies(cli_colorize_tests retex)
+# `retex insert` end to end (object insertion, issue 26; its scene comes from tests/pipelines/transfer).
+retex_add_test(NAME cli_insert_tests SOURCES insert_test.cpp LIBS retex_transfer)
+target_include_directories(cli_insert_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/transfer)
+add_dependencies(cli_insert_tests retex)

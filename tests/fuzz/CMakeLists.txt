@@ -12,6 +12,8 @@ list(APPEND RETEX_FUZZ_TARGETS fuzz_corrections_json)
 list(APPEND RETEX_FUZZ_TARGETS fuzz_volume_model)
 # The batch manifest reader (lib/batch/manifest).
 list(APPEND RETEX_FUZZ_TARGETS fuzz_batch_manifest)
+# retex insert's JSON: the illumination.json basis record, --lights files (lib/pipelines/transfer).
+list(APPEND RETEX_FUZZ_TARGETS fuzz_insert_json)
 foreach(target ${RETEX_FUZZ_TARGETS})
   add_executable(${target} fuzz_main.cpp)
   target_compile_definitions(${target} PRIVATE RETEX_FUZZ_ENTRY="${target}")
@@ -21,6 +23,8 @@ foreach(target ${RETEX_FUZZ_TARGETS})
 endforeach()
 foreach(target ${RETEX_FUZZ_TARGETS})
   target_link_libraries(${target} PRIVATE retex_batch)  # fuzz_entries.h holds the batch manifest entry
+# Every entry is in one table (fuzz_entries.h), so every target links the insertion's parsers.
+  target_link_libraries(${target} PRIVATE retex_transfer)
 endforeach()
 add_custom_target(fuzz_targets DEPENDS ${RETEX_FUZZ_TARGETS})
 

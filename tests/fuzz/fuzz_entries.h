@@ -25,6 +25,7 @@
 #include "io/corrections_json.h"
 #include "io/video.h"
 #include "io/volume_model.h"
+#include "pipelines/transfer/insert.h"
 
 namespace retex::fuzz {
 
@@ -107,6 +108,30 @@ inline void batchManifest(std::string_view bytes) {
   (void)batch::parseManifest(std::string(bytes), "/nonexistent-retex-fuzz-base", "fuzz-input", limits);
 }
 
+// The JSON files `retex insert` reads beyond a camera: a transfer's illumination.json
+// "basis" record (basisSettingsFromJson) and a --lights file (readPointLights).
+inline void insertJson(std::string_view bytes) {
+  const std::string subject = "fuzz-input.json";
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(bytes.begin(), bytes.end());
+  } catch (const nlohmann::json::exception& e) {
+    throw InvalidInput(std::string("not valid JSON: ") + e.what(), subject);
+  }
+  bool accepted = false;
+  try {
+    (void)transfer::basisSettingsFromJson(j, subject);
+    accepted = true;
+  } catch (const Error&) {
+  }
+  try {
+    (void)transfer::readPointLights(j, {0, 0, 0}, subject);
+    accepted = true;
+  } catch (const Error&) {
+    if (!accepted) throw;
+  }
+}
+
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
   void (*run)(std::string_view bytes);
@@ -123,6 +148,7 @@ inline constexpr Entry kEntries[] = {
     {"fuzz_video", video},
     {"fuzz_volume_model", volumeModel},
     {"fuzz_batch_manifest", batchManifest},
+    {"fuzz_insert_json", insertJson},
 };
 
 }  // namespace retex::fuzz
