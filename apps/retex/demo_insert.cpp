@@ -26,7 +26,9 @@ void runDemoInsert(cl::Context& ctx, const cv::Mat& photo_rgba, const fs::path& 
   summary.addQuality("insert_shadow_pixels", res.shadow_pixels);
   summary.addQuality("insert_lights_rendered", res.lights_rendered);
   summary.addOutput("insert: the photo with a box inserted on the chair", "insert/edited.png");
-  summary.addOutput("insert: I_S, I_S*, C (EXR)", "insert/intermediates/");
+  summary.addOutput("insert: I_S, the shading of the chair alone (EXR)", "insert/intermediates/I_S.exr");
+  summary.addOutput("insert: I_S*, with the box casting shadows (EXR)", "insert/intermediates/I_S_star.exr");
+  summary.addOutput("insert: C = I_S* / I_S (EXR)", "insert/intermediates/C.exr");
 }
 
 }  // namespace retex::app
