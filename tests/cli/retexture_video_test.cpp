@@ -86,6 +86,13 @@ TEST_CASE("retex retexture video retextures a clip from two key frames and reuse
   REQUIRE(again.exit_code == 0);
   CHECK(parseJson(again.out)["track_reused"] == true);
   CHECK(cv::norm(io::readImage(dir / "out2" / "frame_000006.png"), out6, cv::NORM_INF) == 0);
+  // A plane: --quad-key on the first key frame (the ROI is the quad).
+  const CommandResult plane = retexIn(dir, "retexture video --video frames --key-frames 0 --quad-key 0:26,20,94,20,94,72,26,72 "
+                                           "--texture texture.png -o plane --json --quiet");
+  INFO(plane.err);
+  REQUIRE(plane.exit_code == 0);
+  CHECK(parseJson(plane.out)["plane"] == true);
+  CHECK(pngCount(dir / "plane") == 8);
   // Other options: tracked again.
   const CommandResult other = retexIn(dir, base + "--mesh-spacing 14 -o out3 --keep-intermediates work --json --quiet");
   REQUIRE(other.exit_code == 0);
@@ -116,6 +123,9 @@ TEST_CASE("retex retexture video refuses bad input before writing anything", "[c
       {"--video frames --key-frames 0 --mask-key 0:mask0.png --max-interval 5", "--max-interval", ""},
       {"--video frames --key-frames 0 --mask-key 0:mask0.png --morph 5:2", "--morph", ""},
       {"--video frames --key-frames 0 --rect-key 0:1,2,3", "--rect-key", ""},
+      {"--video frames --key-frames 0,3 --mask-key 0:mask0.png --quad-key 3:1,1,9,1,9,9,1,9", "--quad-key", "first key frame"},
+      {"--video frames --key-frames 0 --quad-key 0:1,1,9,1", "--quad-key", ""},
+      {"--video frames --key-frames 0 --mask-key 0:mask0.png --corrections missing.json", "--corrections", ""},
   };
   for (const auto& c : cases) {
     CAPTURE(c.args);

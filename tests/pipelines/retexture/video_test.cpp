@@ -242,6 +242,71 @@ TEST_CASE("trackVideoMesh chooses key frames from the carried ROI, and the track
   CHECK_THROWS_AS(rt::loadVideoTrack(dir, "abc", loaded), InvalidInput);
 }
 
+TEST_CASE("a plane (a quad on the key frame) gets the exact homography in every frame", "[retexture][video]") {
+  cl::Context& ctx0 = testContext();
+  // A textured rectangle under a known, changing perspective G_t (frame 0 -> frame t).
+  const cv::Size size(192, 144);
+  cv::RNG rng(7);
+  cv::Mat tex(120, 160, CV_32FC3), bg(size, CV_32FC3);
+  rng.fill(tex, cv::RNG::UNIFORM, cv::Scalar::all(0.2), cv::Scalar::all(0.9));
+  cv::GaussianBlur(tex, tex, cv::Size(), 1.5);
+  for (int k = 0; k < 80; ++k)
+    cv::circle(tex, cv::Point(rng.uniform(0, 160), rng.uniform(0, 120)), rng.uniform(2, 5),
+               cv::Scalar(rng.uniform(0.0, 1.0), rng.uniform(0.0, 1.0), rng.uniform(0.0, 1.0)), cv::FILLED);
+  rng.fill(bg, cv::RNG::UNIFORM, cv::Scalar::all(0.0), cv::Scalar::all(0.2));
+  const std::vector<cv::Point2f> rect{{0, 0}, {159, 0}, {159, 119}, {0, 119}};
+  const std::vector<cv::Point2f> quad0{{40, 30}, {150, 36}, {146, 112}, {46, 104}};
+  const cv::Matx33d base(cv::getPerspectiveTransform(rect, quad0));  // texture -> frame 0
+  const int F = 10;
+  std::vector<cv::Mat> frames;
+  std::vector<cv::Matx33d> g;  // frame 0 -> frame t
+  for (int t = 0; t < F; ++t) {
+    const double a = 0.04 * t, px = 1.5e-4 * t;
+    const cv::Matx33d m(std::cos(a), -std::sin(a), 2.0 * t, std::sin(a), std::cos(a), -1.0 * t, px, -0.5 * px, 1);
+    const cv::Point2d c(96, 72);
+    const cv::Matx33d about = cv::Matx33d(1, 0, c.x, 0, 1, c.y, 0, 0, 1) * m * cv::Matx33d(1, 0, -c.x, 0, 1, -c.y, 0, 0, 1);
+    g.push_back(about);
+    cv::Mat f = bg.clone(), warped, mask;
+    cv::warpPerspective(tex, warped, cv::Mat(about * base), size, cv::INTER_CUBIC);
+    cv::warpPerspective(cv::Mat(tex.size(), CV_8UC1, cv::Scalar(255)), mask, cv::Mat(about * base), size, cv::INTER_NEAREST);
+    warped.copyTo(f, mask);
+    cv::Mat bgr;
+    f.convertTo(bgr, CV_8UC3, 255.0);
+    cv::cvtColor(bgr, bgr, cv::COLOR_RGB2BGR);
+    frames.push_back(bgr);
+  }
+  rt::VideoRetextureOptions o = smallOptions();
+  rt::PlaneQuadOptions q;
+  for (int i = 0; i < 4; ++i) q.corners[size_t(i)] = cv::Point2d(quad0[size_t(i)]);
+  q.aspect = 160.0 / 120.0;
+  o.image.quad = q;
+  cv::Mat roi = rt::quadMask(q.corners, size);
+  cv::erode(roi, roi, cv::Mat(), cv::Point(-1, -1), 2);
+  rt::VideoMeshTrack track =
+      rt::trackVideoMesh(ctx0, [&](int i) { return frames[size_t(i)]; }, F, {{0, roi, "--quad-key"}}, false, o);
+  rt::optimizeVideoTrack(ctx0, track, {}, o);
+  REQUIRE(track.plane);
+  REQUIRE(track.frame_homography.size() == size_t(F));
+  // Frame t's field at x is the plane's mapping at G_t^-1 x (the true material point in frame 0).
+  for (int t : {0, 5, 9}) {
+    const cv::Mat field = rt::videoFrameField(track, t, size);
+    const cv::Matx33d truth = track.plane->homography * g[size_t(t)].inv();
+    double worst = 0;
+    int n = 0;
+    for (int y = 0; y < size.height; y += 4)
+      for (int x = 0; x < size.width; x += 4) {
+        const cv::Vec2f f = field.at<cv::Vec2f>(y, x);
+        if (!std::isfinite(f[0])) continue;
+        const cv::Vec3d u = truth * cv::Vec3d(x, y, 1);
+        worst = std::max(worst, cv::norm(cv::Vec2d(f) - cv::Vec2d(u[0] / u[2], u[1] / u[2])));
+        ++n;
+      }
+    CAPTURE(t, n, worst);
+    CHECK(n > 300);
+    CHECK(worst < 0.5);  // texture pixels (the texture rectangle is ~110 px wide on screen)
+  }
+}
+
 TEST_CASE("trackVideoMesh refuses bad key frames naming their flag", "[retexture][video]") {
   cl::Context& ctx0 = testContext();
   cl::Context* ctx = &ctx0;
