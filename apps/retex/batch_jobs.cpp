@@ -27,6 +27,11 @@ const std::vector<BatchCommand>& batchCommands() {
       {"propagate", addPropagateCommand, {"--from", "--shapes"}, {{"-o", "out", true}},
        "{--shapes.stem}/renders/estimated_view.png"},
       {"render", addRenderCommand, {"--mesh", "--camera", "--texture"}, {{"-o", "render.png", true}}, ""},
+      // "--mask-key:" : the value is K:file, the file an input.
+      {"retexture video", addRetextureCommand,
+       {"--video", "--texture", "--corrections", "--mask-key:", "--scribbles-key:"},
+       {{"-o", "frames", true}, {"--save-uv", "uv", false}, {"--keep-intermediates", "intermediates", false}},
+       "frame_000000.png"},
       {"colorize", addColorizeCommand, {"--image", "--shape", "--mask", "--camera"},
        {{"-o", "out", true}, {"--keep-intermediates", "intermediates", false}}, "renders/estimated_view.png"},
   };

@@ -20,7 +20,7 @@ struct BatchOutput {
 struct BatchCommand {
   std::string name;                  // the command words: "synth", "retexture image"
   void (*add)(CLI::App& app);        // registers the command on a CLI11 app (commands.h)
-  std::vector<std::string> inputs;   // options whose values are input files or folders
+  std::vector<std::string> inputs;   // options whose values are input files or folders; "--flag:" = values K:file, the file an input
   std::vector<BatchOutput> outputs;  // output options; the first is the main output
   std::string render;                // the main render: "" = the main output itself (an image);
                                      // else relative to the main output, "{--flag.stem}" = the stem of that option's first value

@@ -112,13 +112,24 @@ std::vector<batch::Job> resolveJobs(const batch::Manifest& m, const fs::path& ou
       }
       if (o.flag == "--seed") has_seed = true;
       const bool is_input = std::find(cmd->inputs.begin(), cmd->inputs.end(), o.flag) != cmd->inputs.end();
+      // "K:path" inputs (retexture video's --mask-key): the part after the first ':' is the file.
+      const bool is_keyed = std::find(cmd->inputs.begin(), cmd->inputs.end(), o.flag + ":") != cmd->inputs.end();
       std::vector<std::string> values;
       if (o.value.is_boolean()) {
         if (!o.value.get<bool>()) continue;
       } else {
         for (const auto& v : o.value.is_array() ? o.value : json::array({o.value})) {
           std::string text = valueText(v);
-          if (is_input) {
+          if (is_keyed) {
+            const size_t colon = v.is_string() ? text.find(':') : std::string::npos;
+            if (colon == std::string::npos) fail(field, fmt::format("{} takes K:file, got {}", o.flag, sanitized(text, 100)));
+            const std::string file = text.substr(colon + 1);
+            const fs::path p = fs::path(file).is_absolute() ? fs::path(file) : m.base_dir / file;
+            std::error_code ec;
+            if (!fs::exists(p, ec)) fail(field, fmt::format("{}: no such file '{}'", o.flag, sanitized(file, 200)));
+            text = text.substr(0, colon + 1) + fs::absolute(p).lexically_normal().string();
+            job.inputs.push_back(fs::absolute(p).lexically_normal().string());
+          } else if (is_input) {
             if (!v.is_string()) fail(field, fmt::format("{} takes a file, got {}", o.flag, text));
             if (!text.empty() && text[0] == '@') {
               const std::string ref = text.substr(1);

@@ -99,6 +99,35 @@ TEST_CASE("retex retexture video retextures a clip from two key frames and reuse
   CHECK(parseJson(other.out)["track_reused"] == false);
 }
 
+TEST_CASE("retex batch runs retexture video jobs and redoes one when a key frame's mask changes", "[cli][retexture][video]") {
+  const fs::path dir = freshTempDir("retexture_video_batch");
+  writeClip(dir, 4);
+  writeBytes(dir / "m.json", R"({"retex_batch": 1, "jobs": [{"name": "clip", "command": "retexture video",
+    "options": {"--video": "frames", "--key-frames": "0", "--mask-key": "0:mask0.png", "--texture": "texture.png"}}]})");
+  const CommandResult a = retexIn(dir, "batch m.json -o runs --json --quiet");
+  INFO(a.err);
+  REQUIRE(a.exit_code == 0);
+  CHECK(parseJson(a.out)["done"] == 1);
+  CHECK(pngCount(dir / "runs" / "jobs" / "clip" / "frames") == 4);
+  const CommandResult b = retexIn(dir, "batch m.json -o runs --json --quiet");
+  REQUIRE(b.exit_code == 0);
+  CHECK(parseJson(b.out)["skipped"] == 1);
+  // The mask is an input (K:file): another mask's bytes redo the job.
+  cv::Mat m = io::readImage(dir / "mask0.png");
+  m(cv::Rect(0, 0, 30, 30)).setTo(0);
+  io::writeImage(dir / "mask0.png", m);
+  const CommandResult c = retexIn(dir, "batch m.json -o runs --json --quiet");
+  REQUIRE(c.exit_code == 0);
+  CHECK(parseJson(c.out)["skipped"] == 0);
+  CHECK(parseJson(c.out)["done"] == 1);
+  // A key-frame mask that does not exist is refused before anything runs.
+  writeBytes(dir / "bad.json", R"({"retex_batch": 1, "jobs": [{"name": "clip", "command": "retexture video",
+    "options": {"--video": "frames", "--key-frames": "0", "--mask-key": "0:absent.png", "--texture": "texture.png"}}]})");
+  const CommandResult d = retexIn(dir, "batch bad.json -o runs2 --quiet");
+  CHECK(d.exit_code == 2);
+  CHECK(d.err.find("no such file 'absent.png'") != std::string::npos);
+}
+
 TEST_CASE("retex retexture video refuses bad input before writing anything", "[cli][retexture][video]") {
   const fs::path dir = freshTempDir("retexture_video_bad");
   writeClip(dir, 4);
