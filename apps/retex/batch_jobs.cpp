@@ -32,6 +32,8 @@ const std::vector<BatchCommand>& batchCommands() {
        {"--video", "--texture", "--corrections", "--mask-key:", "--scribbles-key:"},
        {{"-o", "frames", true}, {"--save-uv", "uv", false}, {"--keep-intermediates", "intermediates", false}},
        "frame_000000.png"},
+      {"insert", addInsertCommand, {"--from", "--image", "--object", "--texture", "--from-shape", "--lights"},
+       {{"-o", "edited.png", true}, {"--keep-intermediates", "intermediates", false}}, ""},
       {"colorize", addColorizeCommand, {"--image", "--shape", "--mask", "--camera"},
        {{"-o", "out", true}, {"--keep-intermediates", "intermediates", false}}, "renders/estimated_view.png"},
   };
