@@ -120,4 +120,16 @@ nlohmann::json deviceJson(const cl::DeviceInfo& d) {
           {"max_work_group_size", d.max_work_group}};
 }
 
+cv::Mat maskPlane(const cv::Mat& image) {
+  if (image.channels() == 1) return image;
+  std::vector<cv::Mat> planes;
+  cv::split(image, planes);
+  if (image.channels() == 4) {
+    double lo, hi;
+    cv::minMaxLoc(planes[3], &lo, &hi);
+    if (lo != hi) return planes[3];
+  }
+  return planes[0];
+}
+
 }  // namespace retex::app

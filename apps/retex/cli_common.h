@@ -67,5 +67,8 @@ auto readFor(const std::string& flag, Fn&& fn) {
 }
 // JSON description of a device (for `devices` and summaries).
 nlohmann::json deviceJson(const cl::DeviceInfo& d);
+// The plane of a mask image read with io::readImage that holds the mask: the image itself when
+// it has one channel, its alpha when that varies, else its first channel (a grey or RGB mask).
+cv::Mat maskPlane(const cv::Mat& image);
 
 }  // namespace retex::app

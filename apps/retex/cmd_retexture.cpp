@@ -228,18 +228,7 @@ void runRetextureImage(const CLI::App& cmd, const CommonFlags& flags, const Rete
   std::uint64_t seed = flags.seed;
   if (!o.mask.empty()) {
     const cv::Mat m = readFor("--mask", [&] { return io::readImage(o.mask); });
-    roi = rt::roiFromMask(m.channels() == 1 ? m : [&] {
-      cv::Mat g;
-      std::vector<cv::Mat> planes;
-      cv::split(m, planes);
-      // Alpha when it varies, else the first channel (a gray or RGB mask).
-      if (m.channels() == 4) {
-        double lo, hi;
-        cv::minMaxLoc(planes[3], &lo, &hi);
-        if (lo != hi) return planes[3];
-      }
-      return planes[0];
-    }(), image.size(), "--mask");
+    roi = rt::roiFromMask(maskPlane(m), image.size(), "--mask");
   } else if (!o.rect.empty()) {
     const cv::Rect r = rt::parseRect(o.rect, "--rect");
     roi = rt::roiFromRect(image, r, seed, "--rect");

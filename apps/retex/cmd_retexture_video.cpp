@@ -118,32 +118,6 @@ std::pair<int, int> parseMorph(const std::string& text) {
   return {from, to};
 }
 
-cv::Mat firstChannelMask(const cv::Mat& m) {
-  if (m.channels() == 1) return m;
-  std::vector<cv::Mat> planes;
-  cv::split(m, planes);
-  if (m.channels() == 4) {
-    double lo, hi;
-    cv::minMaxLoc(planes[3], &lo, &hi);
-    if (lo != hi) return planes[3];
-  }
-  return planes[0];
-}
-
-cv::Mat rgbFloat(const cv::Mat& bgr8) {
-  cv::Mat rgb;
-  cv::cvtColor(bgr8, rgb, cv::COLOR_BGR2RGB);
-  rgb.convertTo(rgb, CV_32FC3, 1.0 / 255.0);
-  return rgb;
-}
-
-cv::Mat bgr8(const cv::Mat& rgb) {
-  cv::Mat out;
-  rgb.convertTo(out, CV_8UC3, 255.0);
-  cv::cvtColor(out, out, cv::COLOR_RGB2BGR);
-  return out;
-}
-
 // A hash of everything the tracked mesh depends on (inputs' bytes and the options that steer it).
 std::string trackKey(const std::vector<std::string>& files, const std::string& settings) {
   std::uint64_t h = cl::fnv1a64(settings);
@@ -261,14 +235,14 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
       key.subject = flag;
       if (flag == "--mask-key") {
         const cv::Mat m = readFor(flag, [&] { return io::readImage(value); });
-        key.roi = rt::roiFromMask(firstChannelMask(m), size, flag);
+        key.roi = rt::roiFromMask(maskPlane(m), size, flag);
       } else if (flag == "--quad-key") {
         key.roi = rt::quadMask(quad->corners, size);
       } else if (flag == "--rect-key") {
-        key.roi = rt::roiFromRect(rgbFloat(frames[size_t(k)]), rt::parseRect(value, flag), flags.seed, flag);
+        key.roi = rt::roiFromRect(rt::frameToRgb(frames[size_t(k)]), rt::parseRect(value, flag), flags.seed, flag);
       } else {
         const cv::Mat s = readFor(flag, [&] { return io::readImage(value, rgb); });
-        key.roi = rt::roiFromScribbles(rgbFloat(frames[size_t(k)]), s, flags.seed, flag);
+        key.roi = rt::roiFromScribbles(rt::frameToRgb(frames[size_t(k)]), s, flags.seed, flag);
       }
     }
     keys.push_back(std::move(key));
@@ -344,13 +318,13 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
     Progress progress("render", frames.size());
     for (int t = 0; t < int(frames.size()); ++t) {
       const cv::Mat field = rt::videoFrameField(track, t, size);
-      const cv::Mat image = rgbFloat(frames[size_t(t)]);
+      const cv::Mat image = rt::frameToRgb(frames[size_t(t)]);
       cv::Mat out = rt::applyTexture(*ctx, image, field, texture, opt.image);
       if (morph) {
         const double a = rt::morphWeight(t, morph->first, morph->second);
         cv::addWeighted(out, a, image, 1 - a, 0, out);
       }
-      sink->write(bgr8(out));
+      sink->write(rt::rgbToFrame(out));
       if (uv_dir) io::writeExr(uv_dir->create() / fmt::format("uv_{:06d}.exr", t), field, {"u", "v"});
       cv::Mat finite = field == field;  // per channel: not NaN
       std::vector<cv::Mat> ch;

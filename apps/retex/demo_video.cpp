@@ -96,11 +96,7 @@ void runDemoVideo(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t see
       for (int x = 0; x < kSide; ++x) bg.at<cv::Vec3f>(y, x) = cv::Vec3f::all(0.55f + 0.25f * float(x + y) / (2 * kSide));
     cv::Mat a3;
     cv::merge(std::vector<cv::Mat>{alpha, alpha, alpha}, a3);
-    cv::Mat f = warped.mul(a3) + bg.mul(cv::Scalar::all(1) - a3);
-    cv::Mat bgr;
-    f.convertTo(bgr, CV_8UC3, 255.0);
-    cv::cvtColor(bgr, bgr, cv::COLOR_RGB2BGR);
-    frames[size_t(t)] = bgr;
+    frames[size_t(t)] = retexture::rgbToFrame(warped.mul(a3) + bg.mul(cv::Scalar::all(1) - a3));
     alphas[size_t(t)] = alpha;
   }
   auto maskAt = [&](int t) {
@@ -119,44 +115,30 @@ void runDemoVideo(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t see
   const cv::Mat tex = stripes(128);
   std::vector<cv::Mat> outs(kFrames);
   for (int t = 0; t < kFrames; ++t) {
-    cv::Mat image;
-    cv::cvtColor(frames[size_t(t)], image, cv::COLOR_BGR2RGB);
-    image.convertTo(image, CV_32FC3, 1.0 / 255.0);
+    const cv::Mat image = retexture::frameToRgb(frames[size_t(t)]);
     const cv::Mat field = retexture::videoFrameField(track, t, frames[0].size());
     outs[size_t(t)] = retexture::applyTexture(ctx, image, field, tex, o.image);
   }
-  std::string video_file = "retexture_video.mp4";
-  try {
+  auto writeVideo = [&](const std::string& file) {
     io::VideoWriteOptions w;
     w.fps = 12;
-    auto sink = io::openFrameSink(out / video_file, frames[0].size(), w);
-    for (const auto& f : outs) {
-      cv::Mat bgr;
-      f.convertTo(bgr, CV_8UC3, 255.0);
-      cv::cvtColor(bgr, bgr, cv::COLOR_RGB2BGR);
-      sink->write(bgr);
-    }
+    auto sink = io::openFrameSink(out / file, frames[0].size(), w);
+    for (const auto& f : outs) sink->write(retexture::rgbToFrame(f));
     sink->close();
+  };
+  std::string video_file = "retexture_video.mp4";
+  try {
+    writeVideo(video_file);
   } catch (const Error& e) {  // no FFmpeg module: frames instead
     log().warn("demo: no MP4 ({}); writing the video retexturing frames as PNGs", e.what());
     video_file = "retexture_video";
-    auto sink = io::openFrameSink(out / video_file, frames[0].size());
-    for (const auto& f : outs) {
-      cv::Mat bgr;
-      f.convertTo(bgr, CV_8UC3, 255.0);
-      cv::cvtColor(bgr, bgr, cv::COLOR_RGB2BGR);
-      sink->write(bgr);
-    }
-    sink->close();
+    writeVideo(video_file);
   }
   summary.addOutput("video retexturing (24 frames, key frames 0 and 23)", video_file);
   // Contact sheet: frames 0, 8, 16, 23, input above, output below.
   std::vector<cv::Mat> top, bottom;
   for (int t : {0, 8, 16, kFrames - 1}) {
-    cv::Mat in;
-    cv::cvtColor(frames[size_t(t)], in, cv::COLOR_BGR2RGB);
-    in.convertTo(in, CV_32FC3, 1.0 / 255.0);
-    top.push_back(in);
+    top.push_back(retexture::frameToRgb(frames[size_t(t)]));
     bottom.push_back(outs[size_t(t)]);
   }
   cv::Mat a, b, sheet;

@@ -59,13 +59,6 @@ void rasterize(const std::vector<cv::Vec3i>& triangles, const std::vector<cv::Po
   }
 }
 
-cv::Mat bgrToRgbFloat(const cv::Mat& bgr8) {
-  cv::Mat rgb;
-  cv::cvtColor(bgr8, rgb, cv::COLOR_BGR2RGB);
-  rgb.convertTo(rgb, CV_32FC3, 1.0 / 255.0);
-  return rgb;
-}
-
 // Mesh adjacency (1-rings) from the edges.
 std::vector<std::vector<int>> adjacency(const RoiMesh& mesh) {
   std::vector<std::vector<int>> adj(mesh.vertices.size());
@@ -134,7 +127,7 @@ Pass trackPass(cl::Context& ctx, const std::function<cv::Mat(int)>& frame_at, in
   video::PointTracker tracker(ctx, options);
   const cv::Mat key_bgr = frame_at(from);
   tracker.start(key_bgr);
-  const cv::Mat key_rgb = local ? bgrToRgbFloat(key_bgr) : cv::Mat();
+  const cv::Mat key_rgb = local ? frameToRgb(key_bgr) : cv::Mat();
   std::vector<video::TrackedPoint> pts(start.size());
   for (size_t i = 0; i < start.size(); ++i) {
     pts[i].id = int(i);
@@ -146,7 +139,7 @@ Pass trackPass(cl::Context& ctx, const std::function<cv::Mat(int)>& frame_at, in
     const cv::Mat frame = frame_at(t);
     tracker.step(frame, pts);
     if (local) {
-      const LocalOptimizeReport lr = localOptimize(key_rgb, start, prev, bgrToRgbFloat(frame), pts, *triangles, *local,
+      const LocalOptimizeReport lr = localOptimize(key_rgb, start, prev, frameToRgb(frame), pts, *triangles, *local,
                                                    seed ^ (std::uint64_t(t) * 0x9E3779B97F4A7C15ull) ^ std::uint64_t(from));
       if (local_report) {
         local_report->unstable += lr.unstable;
@@ -318,11 +311,37 @@ cv::Matx33d fitHomography(const std::vector<cv::Point2f>& from, const std::vecto
   return m;
 }
 
-// The field `field` of a mesh at `from` carried to the same mesh at `to`: a pixel in triangle T
-// (at `to`) with barycentric weights b takes field(sum_i b_i from[T_i]) (bilinear), or the
-// barycentric `uv` where the field is NaN there.
+// A material point of triangle T, barycentric weights (l0, l1, l2), in a mesh whose vertices are
+// at `from` with coordinates `uv` and field `field`: the field at sum_i l_i from[T_i] (bilinear),
+// or the barycentric uv where the field is NaN there.
+cv::Vec2d sampleCarried(const cv::Mat& field, const std::vector<cv::Point2f>& from, const std::vector<cv::Point2d>& uv,
+                        const cv::Vec3i& T, double l0, double l1, double l2) {
+  const double x = l0 * from[size_t(T[0])].x + l1 * from[size_t(T[1])].x + l2 * from[size_t(T[2])].x;
+  const double y = l0 * from[size_t(T[0])].y + l1 * from[size_t(T[1])].y + l2 * from[size_t(T[2])].y;
+  const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+  if (x0 >= 0 && y0 >= 0 && x0 + 1 < field.cols && y0 + 1 < field.rows) {
+    const double fx = x - x0, fy = y - y0;
+    const cv::Vec2f a = field.at<cv::Vec2f>(y0, x0), b = field.at<cv::Vec2f>(y0, x0 + 1),
+                    c = field.at<cv::Vec2f>(y0 + 1, x0), d = field.at<cv::Vec2f>(y0 + 1, x0 + 1);
+    if (std::isfinite(a[0]) && std::isfinite(b[0]) && std::isfinite(c[0]) && std::isfinite(d[0])) {
+      const cv::Vec2d top = cv::Vec2d(a) * (1 - fx) + cv::Vec2d(b) * fx, bot = cv::Vec2d(c) * (1 - fx) + cv::Vec2d(d) * fx;
+      return top * (1 - fy) + bot * fy;
+    }
+  }
+  return cv::Vec2d(l0 * uv[size_t(T[0])].x + l1 * uv[size_t(T[1])].x + l2 * uv[size_t(T[2])].x,
+                   l0 * uv[size_t(T[0])].y + l1 * uv[size_t(T[1])].y + l2 * uv[size_t(T[2])].y);
+}
+
+// The field `field` of a mesh at `from` carried to the same mesh at `to` (sampleCarried per pixel).
 cv::Mat carryField(const cv::Mat& field, const std::vector<cv::Point2f>& from, const std::vector<cv::Point2d>& uv,
-                   const std::vector<cv::Vec3i>& tris, const std::vector<cv::Point2f>& to, cv::Size size);
+                   const std::vector<cv::Vec3i>& tris, const std::vector<cv::Point2f>& to, cv::Size size) {
+  cv::Mat out(size, CV_32FC2, cv::Scalar(NAN, NAN));
+  rasterize(tris, to, size, [&](int x, int y, int tri, double l0, double l1, double l2) {
+    const cv::Vec2d v = sampleCarried(field, from, uv, tris[size_t(tri)], l0, l1, l2);
+    out.at<cv::Vec2f>(y, x) = cv::Vec2f(float(v[0]), float(v[1]));
+  });
+  return out;
+}
 
 void countFlips(VideoMeshTrack& r) {
   r.report.flipped_frames = 0;
@@ -361,6 +380,20 @@ void VideoRetextureOptions::check() const {
                   max_interval);
   RETEX_CHECK_ARG(grabcut_band >= 1 && grabcut_band <= 200, "grabcut_band", "must be 1..200 pixels, got {}",
                   grabcut_band);
+}
+
+cv::Mat frameToRgb(const cv::Mat& bgr8) {
+  cv::Mat rgb;
+  cv::cvtColor(bgr8, rgb, cv::COLOR_BGR2RGB);
+  rgb.convertTo(rgb, CV_32FC3, 1.0 / 255.0);
+  return rgb;
+}
+
+cv::Mat rgbToFrame(const cv::Mat& rgb) {
+  cv::Mat bgr;
+  rgb.convertTo(bgr, CV_8UC3, 255.0);
+  cv::cvtColor(bgr, bgr, cv::COLOR_RGB2BGR);
+  return bgr;
 }
 
 std::vector<cv::Point2f> VideoMeshTrack::positions(int t) const {
@@ -449,7 +482,7 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
   // Automatic key frames: the first key frame's mesh (no shared vertices yet) carried through
   // the clip with DIS fast as the flow; the carried ROI's area picks the others.
   if (auto_keys) {
-    const RoiMesh coarse = buildMesh(bgrToRgbFloat(first_bgr), keys[0].roi, keys[0].subject, options.image.mesh);
+    const RoiMesh coarse = buildMesh(frameToRgb(first_bgr), keys[0].roi, keys[0].subject, options.image.mesh);
     const auto adj = adjacency(coarse);
     std::vector<cv::Point2f> start(coarse.vertices.size());
     for (size_t i = 0; i < start.size(); ++i) start[i] = cv::Point2f(coarse.vertices[i]);
@@ -475,7 +508,7 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
       VideoKeyFrame k;
       k.frame = f;
       k.subject = "--max-interval";
-      k.roi = roiFromHint(bgrToRgbFloat(frame_at(f)), meshCoverage(coarse.triangles, positionsAt(f), size),
+      k.roi = roiFromHint(frameToRgb(frame_at(f)), meshCoverage(coarse.triangles, positionsAt(f), size),
                           options.grabcut_band, options.seed + std::uint64_t(f), k.subject, options.roi);
       all.push_back(std::move(k));
     }
@@ -493,7 +526,7 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
   const int K = int(keys.size());
   const int base_frame = keys[base].frame;
   const cv::Mat base_bgr = frame_at(base_frame);
-  const cv::Mat base_rgb = bgrToRgbFloat(base_bgr);
+  const cv::Mat base_rgb = frameToRgb(base_bgr);
 
   // Shared vertices: features of the base key frame matched in every other key frame.
   std::vector<KeyMatch> matches(static_cast<size_t>(K));
@@ -638,7 +671,7 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
     const int anchored = confirmed;
     r.key_positions[size_t(k)] = p;
     const cv::Mat bgr = frame_at(keys[size_t(k)].frame);
-    const cv::Mat rgb = bgrToRgbFloat(bgr);
+    const cv::Mat rgb = frameToRgb(bgr);
     const RoiMesh mk = meshAt(r.mesh, p);
     cv::Mat roi = keys[size_t(k)].roi;
     if (roi.empty())
@@ -800,24 +833,7 @@ cv::Mat videoFrameField(const VideoMeshTrack& track, int t, cv::Size size) {
   const auto& tris = track.mesh.triangles;
   cv::Mat field(size, CV_32FC2, cv::Scalar(NAN, NAN));
   auto sample = [&](size_t k, int tri, double l0, double l1, double l2) {
-    const auto& kp = track.key_positions[k];
-    const cv::Vec3i& T = tris[size_t(tri)];
-    const double x = l0 * kp[size_t(T[0])].x + l1 * kp[size_t(T[1])].x + l2 * kp[size_t(T[2])].x;
-    const double y = l0 * kp[size_t(T[0])].y + l1 * kp[size_t(T[1])].y + l2 * kp[size_t(T[2])].y;
-    const cv::Mat& f = track.key_fields[k];
-    const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
-    if (x0 >= 0 && y0 >= 0 && x0 + 1 < f.cols && y0 + 1 < f.rows) {
-      const double fx = x - x0, fy = y - y0;
-      const cv::Vec2f a = f.at<cv::Vec2f>(y0, x0), b = f.at<cv::Vec2f>(y0, x0 + 1), c = f.at<cv::Vec2f>(y0 + 1, x0),
-                      d = f.at<cv::Vec2f>(y0 + 1, x0 + 1);
-      if (std::isfinite(a[0]) && std::isfinite(b[0]) && std::isfinite(c[0]) && std::isfinite(d[0])) {
-        const cv::Vec2d top = cv::Vec2d(a) * (1 - fx) + cv::Vec2d(b) * fx, bot = cv::Vec2d(c) * (1 - fx) + cv::Vec2d(d) * fx;
-        return top * (1 - fy) + bot * fy;
-      }
-    }
-    const auto& uv = track.key_uv[k];
-    return cv::Vec2d(l0 * uv[size_t(T[0])].x + l1 * uv[size_t(T[1])].x + l2 * uv[size_t(T[2])].x,
-                     l0 * uv[size_t(T[0])].y + l1 * uv[size_t(T[1])].y + l2 * uv[size_t(T[2])].y);
+    return sampleCarried(track.key_fields[k], track.key_positions[k], track.key_uv[k], tris[size_t(tri)], l0, l1, l2);
   };
   rasterize(tris, p, size, [&](int x, int y, int tri, double l0, double l1, double l2) {
     cv::Vec2d uv = sample(ka, tri, l0, l1, l2);
@@ -827,32 +843,6 @@ cv::Mat videoFrameField(const VideoMeshTrack& track, int t, cv::Size size) {
   return field;
 }
 
-namespace {
-cv::Mat carryField(const cv::Mat& field, const std::vector<cv::Point2f>& from, const std::vector<cv::Point2d>& uv,
-                   const std::vector<cv::Vec3i>& tris, const std::vector<cv::Point2f>& to, cv::Size size) {
-  cv::Mat out(size, CV_32FC2, cv::Scalar(NAN, NAN));
-  rasterize(tris, to, size, [&](int x, int y, int tri, double l0, double l1, double l2) {
-    const cv::Vec3i& T = tris[size_t(tri)];
-    const double px = l0 * from[size_t(T[0])].x + l1 * from[size_t(T[1])].x + l2 * from[size_t(T[2])].x;
-    const double py = l0 * from[size_t(T[0])].y + l1 * from[size_t(T[1])].y + l2 * from[size_t(T[2])].y;
-    const int x0 = int(std::floor(px)), y0 = int(std::floor(py));
-    if (x0 >= 0 && y0 >= 0 && x0 + 1 < field.cols && y0 + 1 < field.rows) {
-      const double fx = px - x0, fy = py - y0;
-      const cv::Vec2f a = field.at<cv::Vec2f>(y0, x0), b = field.at<cv::Vec2f>(y0, x0 + 1),
-                      c = field.at<cv::Vec2f>(y0 + 1, x0), d = field.at<cv::Vec2f>(y0 + 1, x0 + 1);
-      if (std::isfinite(a[0]) && std::isfinite(b[0]) && std::isfinite(c[0]) && std::isfinite(d[0])) {
-        const cv::Vec2d top = cv::Vec2d(a) * (1 - fx) + cv::Vec2d(b) * fx, bot = cv::Vec2d(c) * (1 - fx) + cv::Vec2d(d) * fx;
-        const cv::Vec2d v = top * (1 - fy) + bot * fy;
-        out.at<cv::Vec2f>(y, x) = cv::Vec2f(float(v[0]), float(v[1]));
-        return;
-      }
-    }
-    out.at<cv::Vec2f>(y, x) = cv::Vec2f(float(l0 * uv[size_t(T[0])].x + l1 * uv[size_t(T[1])].x + l2 * uv[size_t(T[2])].x),
-                                        float(l0 * uv[size_t(T[0])].y + l1 * uv[size_t(T[1])].y + l2 * uv[size_t(T[2])].y));
-  });
-  return out;
-}
-}  // namespace
 
 // ---- saving and resuming ----
 

@@ -100,6 +100,11 @@ struct VideoMeshTrack {
   std::vector<cv::Point2f> positions(int t) const;
 };
 
+// A decoded frame (8-bit BGR, io/video.h) as the image stages take it (CV_32FC3 RGB in [0, 1]),
+// and back (clamped, rounded).
+cv::Mat frameToRgb(const cv::Mat& bgr8);
+cv::Mat rgbToFrame(const cv::Mat& rgb);
+
 // Automatic key frames (§4): after `first`, repeatedly the frame of largest visible ROI area
 // among the second half of the next max_interval frames (ties: the later), until the clip's end
 // is within max_interval; before `first` the same backwards. `area` has one entry per frame.
