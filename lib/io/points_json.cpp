@@ -9,36 +9,13 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "io/json_fields.h"
 
 namespace retex::io {
 
 namespace {
 
 using nlohmann::json;
-
-// A finite coordinate that fits a float comfortably (pixels).
-float coordinate(const json& v, const std::string& what, const std::string& subject) {
-  RETEX_CHECK_INPUT(v.is_number(), subject, "{} must be a number, got {}", what, v.type_name());
-  const double d = v.get<double>();
-  RETEX_CHECK_INPUT(std::isfinite(d) && std::fabs(d) <= 1.0e7, subject, "{} must be a finite number within +-1e7, got {}",
-                    what, d);
-  return static_cast<float>(d);
-}
-
-int identifier(const json& v, const std::string& what, const std::string& subject) {
-  RETEX_CHECK_INPUT(v.is_number_integer(), subject, "{} must be an integer, got {}", what,
-                    v.is_number() ? std::string("a non-integer number") : std::string(v.type_name()));
-  if (v.is_number_unsigned()) {
-    const auto u = v.get<std::uint64_t>();
-    RETEX_CHECK_INPUT(u <= static_cast<std::uint64_t>(std::numeric_limits<int>::max()), subject,
-                      "{} must be in [0, {}], got {}", what, std::numeric_limits<int>::max(), u);
-    return static_cast<int>(u);
-  }
-  const auto i = v.get<std::int64_t>();
-  RETEX_CHECK_INPUT(i >= 0 && i <= std::numeric_limits<int>::max(), subject, "{} must be in [0, {}], got {}", what,
-                    std::numeric_limits<int>::max(), i);
-  return static_cast<int>(i);
-}
 
 json parseJson(std::string_view bytes, const std::string& subject, const char* what) {
   try {
@@ -70,13 +47,13 @@ PointSet parsePoints(std::string_view bytes, const std::string& subject) {
     if (objects) {
       RETEX_CHECK_INPUT(e.is_object(), subject, "{} must be an object {{\"x\": .., \"y\": ..}} like points[0]", at);
       RETEX_CHECK_INPUT(e.contains("x") && e.contains("y"), subject, "{} needs \"x\" and \"y\"", at);
-      p.x = coordinate(e.at("x"), at + ".x", subject);
-      p.y = coordinate(e.at("y"), at + ".y", subject);
-      if (e.contains("id")) id = identifier(e.at("id"), at + ".id", subject);
+      p.x = detail::jsonCoordinate(e.at("x"), at + ".x", subject);
+      p.y = detail::jsonCoordinate(e.at("y"), at + ".y", subject);
+      if (e.contains("id")) id = detail::jsonIndex(e.at("id"), at + ".id", subject);
     } else {
       RETEX_CHECK_INPUT(e.is_array() && e.size() == 2, subject, "{} must be an array [x, y] like points[0]", at);
-      p.x = coordinate(e[0], at + "[0]", subject);
-      p.y = coordinate(e[1], at + "[1]", subject);
+      p.x = detail::jsonCoordinate(e[0], at + "[0]", subject);
+      p.y = detail::jsonCoordinate(e[1], at + "[1]", subject);
     }
     RETEX_CHECK_INPUT(seen.insert(id).second, subject, "duplicate point id {} at {}", id, at);
     set.ids.push_back(id);
@@ -121,8 +98,8 @@ Tracks parseTracks(std::string_view bytes, const std::string& subject) {
   for (const char* k : {"key_frame", "frames", "points"})
     RETEX_CHECK_INPUT(j.contains(k), subject, "tracks file has no \"{}\" key", k);
   Tracks t;
-  t.key_frame = identifier(j.at("key_frame"), "key_frame", subject);
-  t.frames = identifier(j.at("frames"), "frames", subject);
+  t.key_frame = detail::jsonIndex(j.at("key_frame"), "key_frame", subject);
+  t.frames = detail::jsonIndex(j.at("frames"), "frames", subject);
   RETEX_CHECK_INPUT(t.frames <= (1 << 24), subject, "frames {} is too many", t.frames);
   RETEX_CHECK_INPUT(t.frames == 0 || t.key_frame < t.frames, subject, "key_frame {} out of [0, {})", t.key_frame,
                     t.frames);
@@ -137,7 +114,7 @@ Tracks parseTracks(std::string_view bytes, const std::string& subject) {
     const json& e = pts[p];
     RETEX_CHECK_INPUT(e.is_object() && e.contains("id") && e.contains("track"), subject,
                       "{} must be an object with \"id\" and \"track\"", at);
-    const int id = identifier(e.at("id"), at + ".id", subject);
+    const int id = detail::jsonIndex(e.at("id"), at + ".id", subject);
     RETEX_CHECK_INPUT(seen.insert(id).second, subject, "duplicate point id {} at {}", id, at);
     t.ids.push_back(id);
     const json& tr = e.at("track");
@@ -149,8 +126,8 @@ Tracks parseTracks(std::string_view bytes, const std::string& subject) {
       const std::string sat = fmt::format("{}.track[{}]", at, f);
       RETEX_CHECK_INPUT(s.is_array() && s.size() == 3, subject, "{} must be null or [x, y, confidence]", sat);
       TrackSample& out = t.samples[f][p];
-      out.pos = {coordinate(s[0], sat + "[0]", subject), coordinate(s[1], sat + "[1]", subject)};
-      out.confidence = coordinate(s[2], sat + "[2]", subject);
+      out.pos = {detail::jsonCoordinate(s[0], sat + "[0]", subject), detail::jsonCoordinate(s[1], sat + "[1]", subject)};
+      out.confidence = detail::jsonCoordinate(s[2], sat + "[2]", subject);
       RETEX_CHECK_INPUT(out.confidence >= 0.0f && out.confidence <= 1.0f, subject, "{} confidence must be in [0, 1]",
                         sat);
       out.valid = true;
