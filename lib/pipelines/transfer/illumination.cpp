@@ -42,14 +42,16 @@ void IlluminationOptions::check() const {
 cv::Mat srgbToLinear(const cv::Mat& srgb) {
   cv::Mat out = srgb.clone();
   RETEX_CHECK(out.depth() == CV_32F, "srgbToLinear needs a float image");
-  out.forEach<float>([](float& v, const int*) { v = srgbDecode(v); });
+  // Every float of the image: forEach<float> on a 3-channel Mat would visit only the first
+  // third of each row (it steps by elements of the Mat's type, read as one float).
+  out.reshape(1).forEach<float>([](float& v, const int*) { v = srgbDecode(v); });
   return out;
 }
 
 cv::Mat linearToSrgb(const cv::Mat& linear) {
   cv::Mat out = linear.clone();
   RETEX_CHECK(out.depth() == CV_32F, "linearToSrgb needs a float image");
-  out.forEach<float>([](float& v, const int*) { v = srgbEncode(v); });
+  out.reshape(1).forEach<float>([](float& v, const int*) { v = srgbEncode(v); });
   return out;
 }
 

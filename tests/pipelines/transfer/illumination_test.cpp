@@ -120,6 +120,23 @@ TEST_CASE("simplex projection", "[pipeline]") {
   CHECK(transfer::linearToSrgb(transfer::srgbToLinear(v)).at<float>(0, 1) == Approx(0.3f).epsilon(1e-5));
 }
 
+TEST_CASE("sRGB decoding and encoding reach every channel of every pixel", "[pipeline]") {
+  // A regression test: forEach<float> on a 3-channel Mat visited only the first third of
+  // each row, so the photo the illumination was fitted to was two-thirds sRGB-encoded.
+  for (const int channels : {1, 3, 4}) {
+    cv::Mat v(3, 7, CV_32FC(channels), cv::Scalar::all(0.5));
+    const cv::Mat lin = transfer::srgbToLinear(v);
+    const cv::Mat back = transfer::linearToSrgb(lin);
+    CAPTURE(channels);
+    const float* l = lin.ptr<float>(0);
+    const float* b = back.ptr<float>(0);
+    for (int i = 0; i < 3 * 7 * channels; ++i) {
+      CHECK(l[i] == Approx(0.21404f).epsilon(1e-4));  // IEC 61966-2-1: 0.5 -> 0.214041
+      CHECK(b[i] == Approx(0.5f).epsilon(1e-5));
+    }
+  }
+}
+
 TEST_CASE("illumination estimation recovers known lights on a textured sphere", "[pipeline]") {
   const SphereScene s = sphereScene();
   const int K = int(s.basis.images.size());
