@@ -40,3 +40,8 @@ target_link_libraries(retex-bench PRIVATE retex_volume)
 # Colorization (lib/pipelines/colorize, issue 23): view descriptors, flattening vs true shading, stage timings.
 target_sources(retex-bench PRIVATE colorize_bench.cpp)
 target_link_libraries(retex-bench PRIVATE retex_colorize)
+# Shape diameter function and segmentation (lib/geom/sdf, issue 23 item 4) beside CGAL 5.5's
+# Surface_mesh_segmentation (the reference, tests/geom/sdf_cgal.cpp).
+find_package(CGAL QUIET CONFIG)
+target_sources(retex-bench PRIVATE sdf_bench.cpp ${PROJECT_SOURCE_DIR}/tests/geom/sdf_cgal.cpp)
+target_link_libraries(retex-bench PRIVATE CGAL::CGAL)

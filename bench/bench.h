@@ -51,5 +51,6 @@ std::vector<Case> videoOptimizeCases();  // bench/retexture_video_optimize_bench
 std::vector<Case> retextureVideoCases();  // bench/retexture_video_bench.cpp
 std::vector<Case> volumeCases();  // bench/volume_bench.cpp
 std::vector<Case> colorizeCases();  // bench/colorize_bench.cpp
+std::vector<Case> sdfCases();  // bench/sdf_bench.cpp
 
 }  // namespace retex::bench

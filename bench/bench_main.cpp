@@ -89,6 +89,7 @@ int main(int argc, char** argv) {
     for (auto& c : retextureVideoCases()) cases.push_back(std::move(c));
     for (auto& c : volumeCases()) cases.push_back(std::move(c));
     for (auto& c : colorizeCases()) cases.push_back(std::move(c));
+    for (auto& c : sdfCases()) cases.push_back(std::move(c));
     for (const auto& c : cases) {
       if (!cfg.filter.empty() && c.name.find(cfg.filter) == std::string::npos) continue;
       for (int n : cfg.sizes)

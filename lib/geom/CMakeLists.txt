@@ -18,3 +18,7 @@ target_sources(retex_geom PRIVATE colmap.cpp)  # COLMAP text models as cameras
 find_package(CGAL QUIET CONFIG)
 target_sources(retex_geom PRIVATE cut.cpp)
 target_link_libraries(retex_geom PRIVATE CGAL::CGAL)
+# Ray casting (BVH on the host, kernels/geom/raycast.cl; twin raycast_ref.cpp) and the shape
+# diameter function with its segmentation (GMM + alpha-expansion on cv::detail::GCGraph).
+target_sources(retex_geom PRIVATE raycast.cpp raycast_ref.cpp sdf.cpp sdf_segment.cpp)
+set_source_files_properties(raycast_ref.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -41,6 +41,7 @@ inline std::vector<KernelVariants> kernelVariants() {
   return {
       {"colorize/cpd", {{}}},  // colorize: Coherent Point Drift E-step
       {"geom/raster", product("ORTHO", {"0", "1"}, "RT_INT64", {"0", "1"})},
+      {"geom/raycast", {{}}},  // ray casting: closest hit through the BVH (SDF rays)
       {"geom/shade", each("ORTHO", {"0", "1"})},
       {"geom/textured", each("ORTHO", {"0", "1"})},
       {"imgproc/color", each("CH", {"1", "3", "4"})},

@@ -7,3 +7,7 @@ retex_add_test(NAME geom_uv_tests SOURCES uv_test.cpp LIBS retex_geom)
 retex_add_test(NAME geom_shade_tests SOURCES shading_test.cpp textured_test.cpp LIBS retex_geom TinyGLTF::TinyGLTF)
 # COLMAP text models as cameras (lib/geom/colmap).
 retex_add_test(NAME geom_colmap_tests SOURCES colmap_test.cpp LIBS retex_geom opencv_calib3d)
+# Ray casting (lib/geom/raycast) and the shape diameter function with its segmentation
+# (lib/geom/sdf, sdf_segment) against CGAL 5.5's Surface_mesh_segmentation (the reference).
+find_package(CGAL QUIET CONFIG)
+retex_add_test(NAME geom_sdf_tests SOURCES raycast_test.cpp sdf_test.cpp sdf_cgal.cpp LIBS retex_geom CGAL::CGAL)

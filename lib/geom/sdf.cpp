@@ -1,0 +1,277 @@
+#include "geom/sdf.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <numeric>
+
+#include "core/error.h"
+
+namespace retex::geom {
+
+void SdfOptions::check() const {
+  RETEX_CHECK_ARG(std::isfinite(cone_angle_deg) && cone_angle_deg > 0 && cone_angle_deg < 180, "cone_angle_deg",
+                  "cone_angle_deg must be in (0, 180), got {}", cone_angle_deg);
+  RETEX_CHECK_ARG(rays >= 1 && rays <= 1024, "rays", "rays must be in [1, 1024], got {}", rays);
+  RETEX_CHECK_ARG(std::isfinite(outlier_deviations) && outlier_deviations > 0, "outlier_deviations",
+                  "outlier_deviations must be > 0, got {}", outlier_deviations);
+  RETEX_CHECK_ARG(max_rays_per_launch >= 1024, "max_rays_per_launch", "max_rays_per_launch must be >= 1024, got {}",
+                  max_rays_per_launch);
+  bvh.check();
+}
+
+namespace detail {
+
+void sdfCone(const SdfOptions& o, std::vector<double>& dirs, std::vector<double>& theta) {
+  const double pi = 3.14159265358979323846;
+  const double h = o.cone_angle_deg * pi / 360.0;
+  const double golden = pi * (3.0 - std::sqrt(5.0));
+  dirs.assign(size_t(o.rays) * 3, 0);
+  theta.assign(size_t(o.rays), 0);
+  for (int i = 0; i < o.rays; ++i) {
+    const double r = std::sqrt((i + 0.5) / o.rays), phi = i * golden;
+    double x = std::sin(h) * r * std::cos(phi), y = std::sin(h) * r * std::sin(phi), z = std::cos(h);
+    const double len = std::sqrt(x * x + y * y + z * z);
+    dirs[size_t(i) * 3] = x / len, dirs[size_t(i) * 3 + 1] = y / len, dirs[size_t(i) * 3 + 2] = z / len;
+    theta[size_t(i)] = std::atan(r * std::tan(h));
+  }
+}
+
+double robustSdf(std::vector<double> dist, const std::vector<double>& theta, double deviations) {
+  const size_t n = dist.size();
+  if (n == 0) return -1;
+  if (n == 1) return dist[0];
+  std::vector<double> sorted = dist;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+  const double mean = std::accumulate(dist.begin(), dist.end(), 0.0) / double(n);
+  double var = 0;
+  for (double d : dist) var += (d - mean) * (d - mean);
+  const double sd = std::sqrt(var / double(n));
+  double sw = 0, s = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (sd > 0 && std::abs(dist[i] - median) > deviations * sd) continue;
+    const double w = 1.0 / std::max(theta[i], 1e-6);
+    sw += w;
+    s += w * dist[i];
+  }
+  return sw > 0 ? s / sw : median;
+}
+
+std::vector<int> faceNeighbours(const io::Mesh& mesh) {
+  const auto& tri = mesh.tri;
+  std::vector<int> nb(mesh.faceCount() * 3, -1);
+  for (auto f : tri.faces()) {
+    int k = 0;
+    for (auto h : tri.fh_range(f)) {
+      if (k >= 3) break;
+      const auto o = tri.opposite_halfedge_handle(h);
+      const auto g = tri.face_handle(o);
+      nb[size_t(f.idx()) * 3 + size_t(k++)] = g.is_valid() ? g.idx() : -1;
+    }
+  }
+  return nb;
+}
+
+std::vector<float> bilateralFaces(const std::vector<int>& nb, const std::vector<float>& values) {
+  const size_t n = values.size();
+  const int window = int(std::sqrt(double(n) / 2000.0)) + 1;
+  const double spatial = window / 2.0;
+  std::vector<float> out(n);
+  std::vector<int> ring(n, -1), members;
+  for (size_t f = 0; f < n; ++f) {
+    // Breadth first over the dual graph up to `window` rings (CGAL's Neighbor_selector_by_edge).
+    members.clear();
+    members.push_back(int(f));
+    ring[f] = 0;
+    for (size_t head = 0; head < members.size(); ++head) {
+      const int g = members[head];
+      if (ring[size_t(g)] >= window) continue;
+      for (int k = 0; k < 3; ++k) {
+        const int h = nb[size_t(g) * 3 + size_t(k)];
+        if (h < 0 || ring[size_t(h)] >= 0) continue;
+        ring[size_t(h)] = ring[size_t(g)] + 1;
+        members.push_back(h);
+      }
+    }
+    const double v0 = values[f];
+    double dev = 0;
+    for (int g : members) dev += (values[size_t(g)] - v0) * (values[size_t(g)] - v0);
+    dev = std::sqrt(dev / double(members.size()));
+    if (dev == 0) {
+      out[f] = float(v0);
+    } else {
+      const double range = 1.5 * dev;
+      double s = 0, sw = 0;
+      for (int g : members) {
+        const double dr = double(ring[size_t(g)]) / spatial, dv = (values[size_t(g)] - v0) / range;
+        const double w = std::exp(-0.5 * dr * dr) * std::exp(-0.5 * dv * dv);
+        s += w * values[size_t(g)];
+        sw += w;
+      }
+      out[f] = float(s / sw);
+    }
+    for (int g : members) ring[size_t(g)] = -1;
+  }
+  return out;
+}
+
+}  // namespace detail
+
+namespace {
+
+using Caster = std::function<std::vector<RayHit>(const Bvh&, const std::vector<Ray>&, const std::vector<int>&)>;
+
+ShapeDiameter computeSdf(const io::Mesh& mesh, const SdfOptions& o, const Caster& cast) {
+  const auto t0 = std::chrono::steady_clock::now();
+  o.check();
+  RETEX_CHECK_INPUT(mesh.faceCount() > 0, "mesh", "mesh has no faces (no shape diameter)");
+  const Bvh bvh = buildBvh(mesh, o.bvh);
+  const size_t nf = mesh.faceCount();
+  const auto& tri = mesh.tri;
+  // Centroids and unit normals (double, then float for the rays).
+  std::vector<double> cen(nf * 3), nrm(nf * 3);
+  std::vector<char> valid(nf, 0);
+  for (auto f : tri.faces()) {
+    double p[3][3] = {};
+    int k = 0;
+    for (auto v : tri.fv_range(f)) {
+      const auto& q = tri.point(v);
+      for (int j = 0; j < 3; ++j) p[k][j] = q[j];
+      if (++k == 3) break;
+    }
+    const size_t i = size_t(f.idx());
+    const double e1[3] = {p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]};
+    const double e2[3] = {p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]};
+    const double c[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    const double len = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+    for (int j = 0; j < 3; ++j) {
+      cen[i * 3 + size_t(j)] = (p[0][j] + p[1][j] + p[2][j]) / 3.0;
+      nrm[i * 3 + size_t(j)] = len > 0 ? c[j] / len : 0;
+    }
+    valid[i] = len > 0 && std::isfinite(len);
+  }
+  std::vector<double> local, theta;
+  detail::sdfCone(o, local, theta);
+  const size_t nr = size_t(o.rays);
+  const float tmin = 1e-5f * bvh.diagonal, tmax = bvh.diagonal;
+  std::vector<float> sdf(nf, -1.0f);
+  ShapeDiameter out;
+  double cast_ms = 0;
+  const size_t faces_per_launch = std::max<size_t>(1, o.max_rays_per_launch / nr);
+  std::vector<Ray> rays;
+  std::vector<int> ignore;
+  std::vector<size_t> ray_face;
+  std::vector<double> dist, th;
+  for (size_t f0 = 0; f0 < nf; f0 += faces_per_launch) {
+    const size_t f1 = std::min(nf, f0 + faces_per_launch);
+    rays.clear();
+    ignore.clear();
+    ray_face.clear();
+    for (size_t f = f0; f < f1; ++f) {
+      if (!valid[f]) continue;
+      const double a[3] = {-nrm[f * 3], -nrm[f * 3 + 1], -nrm[f * 3 + 2]};
+      // A basis (b1, b2) of the plane orthogonal to the axis a.
+      double t[3] = {1, 0, 0};
+      if (std::abs(a[0]) > 0.9) t[0] = 0, t[1] = 1;
+      double b1[3] = {a[1] * t[2] - a[2] * t[1], a[2] * t[0] - a[0] * t[2], a[0] * t[1] - a[1] * t[0]};
+      const double l1 = std::sqrt(b1[0] * b1[0] + b1[1] * b1[1] + b1[2] * b1[2]);
+      for (double& v : b1) v /= l1;
+      const double b2[3] = {a[1] * b1[2] - a[2] * b1[1], a[2] * b1[0] - a[0] * b1[2], a[0] * b1[1] - a[1] * b1[0]};
+      for (size_t r = 0; r < nr; ++r) {
+        const double* l = &local[r * 3];
+        Ray ray{};
+        for (int j = 0; j < 3; ++j) {
+          ray.origin[j] = float(cen[f * 3 + size_t(j)]);
+          ray.dir[j] = float(l[0] * b1[j] + l[1] * b2[j] + l[2] * a[j]);
+        }
+        ray.tmin = tmin;
+        ray.tmax = tmax;
+        rays.push_back(ray);
+        ignore.push_back(int(f));
+        ray_face.push_back(f);
+      }
+    }
+    if (rays.empty()) continue;
+    const auto c0 = std::chrono::steady_clock::now();
+    const std::vector<RayHit> hits = cast(bvh, rays, ignore);
+    cast_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - c0).count();
+    out.rays_cast += rays.size();
+    // The rays of one face are consecutive.
+    for (size_t i = 0; i < rays.size(); i += nr) {
+      const size_t f = ray_face[i];
+      dist.clear();
+      th.clear();
+      for (size_t r = 0; r < nr; ++r) {
+        const RayHit& h = hits[i + r];
+        if (h.face < 0) continue;
+        const double* nh = &nrm[size_t(h.face) * 3];
+        const float* d = rays[i + r].dir;
+        if (!(d[0] * nh[0] + d[1] * nh[1] + d[2] * nh[2] > 0)) continue;
+        dist.push_back(h.t);
+        th.push_back(theta[r]);
+      }
+      sdf[f] = float(detail::robustSdf(dist, th, o.outlier_deviations));
+    }
+  }
+  out.cast_ms = cast_ms;
+  // Missing faces: the mean of their known neighbours, ring after ring; the rest the minimum.
+  const std::vector<int> nb = detail::faceNeighbours(mesh);
+  float lo = std::numeric_limits<float>::infinity();
+  for (size_t f = 0; f < nf; ++f) {
+    if (sdf[f] < 0) ++out.missing;
+    else lo = std::min(lo, sdf[f]);
+  }
+  if (!std::isfinite(lo)) lo = 0;
+  for (bool changed = out.missing > 0; changed;) {
+    changed = false;
+    std::vector<float> next = sdf;
+    for (size_t f = 0; f < nf; ++f) {
+      if (sdf[f] >= 0) continue;
+      double s = 0;
+      int k = 0;
+      for (int j = 0; j < 3; ++j) {
+        const int g = nb[f * 3 + size_t(j)];
+        if (g >= 0 && sdf[size_t(g)] >= 0) s += sdf[size_t(g)], ++k;
+      }
+      if (k > 0) next[f] = float(s / k), changed = true;
+    }
+    sdf.swap(next);
+  }
+  for (float& v : sdf)
+    if (v < 0) v = lo;
+  out.raw = sdf;
+  std::vector<float> smoothed = o.smooth ? detail::bilateralFaces(nb, sdf) : sdf;
+  const auto [mn, mx] = std::minmax_element(smoothed.begin(), smoothed.end());
+  out.value_min = *mn;
+  out.value_max = *mx;
+  const double span = out.value_max - out.value_min;
+  out.values.resize(nf);
+  for (size_t f = 0; f < nf; ++f) out.values[f] = span > 0 ? float((smoothed[f] - out.value_min) / span) : 0.0f;
+  out.total_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace
+
+ShapeDiameter shapeDiameter(cl::Context& ctx, const io::Mesh& mesh, const SdfOptions& options) {
+  std::unique_ptr<RayCaster> caster;
+  const Bvh* built = nullptr;
+  return computeSdf(mesh, options, [&](const Bvh& bvh, const std::vector<Ray>& rays, const std::vector<int>& ignore) {
+    if (built != &bvh) caster = std::make_unique<RayCaster>(ctx, bvh), built = &bvh;
+    return caster->cast(rays, ignore);
+  });
+}
+
+namespace ref {
+ShapeDiameter shapeDiameter(const io::Mesh& mesh, const SdfOptions& options) {
+  return computeSdf(mesh, options, [](const Bvh& bvh, const std::vector<Ray>& rays, const std::vector<int>& ignore) {
+    return castRays(bvh, rays, ignore);
+  });
+}
+}  // namespace ref
+
+}  // namespace retex::geom
