@@ -73,9 +73,17 @@ nlohmann::json runMesh(cl::Context& ctx, const std::string& name, const io::Mesh
   j["cgal_segment_ms"] = c.segment_ms;
   j["cgal_segments"] = c.segments;
   j["pearson_sdf"] = test::pearson(toDouble(k.values), c.values);
-  geom::SdfOptions raw = o.sdf;
-  raw.smooth = false;
-  j["pearson_sdf_unsmoothed"] = test::pearson(toDouble(geom::shapeDiameter(ctx, mesh, raw).values), c.values);
+  // The variants: without smoothing; CGAL's sampling and weights; and CGAL's outlier rule too.
+  geom::SdfOptions v = o.sdf;
+  v.smooth = false;
+  j["pearson_sdf_unsmoothed"] = test::pearson(toDouble(geom::shapeDiameter(ctx, mesh, v).values), c.values);
+  v = o.sdf;
+  v.sampling = geom::SdfSampling::cgal;
+  j["pearson_sdf_cgal_sampling"] = test::pearson(toDouble(geom::shapeDiameter(ctx, mesh, v).values), c.values);
+  v.outliers = geom::SdfOutliers::mad;
+  j["pearson_sdf_cgal_sampling_mad"] = test::pearson(toDouble(geom::shapeDiameter(ctx, mesh, v).values), c.values);
+  v.smooth = false;
+  j["pearson_sdf_cgal_sampling_mad_unsmoothed"] = test::pearson(toDouble(geom::shapeDiameter(ctx, mesh, v).values), c.values);
   j["rand_index"] = geom::randIndex(seg.segment, c.segment);
   geom::ShapeDiameter theirs;
   theirs.values.assign(c.values.begin(), c.values.end());

@@ -25,7 +25,7 @@ struct ColorizeCommandOptions {
   std::string mask;                // --mask
   std::string camera;              // --camera
   std::string camera_image;        // --camera-image
-  std::string segment = "parts";   // --segment
+  std::string segment = "auto";    // --segment
   std::string output;              // -o
   std::string keep_intermediates;  // --keep-intermediates
   std::string up = "auto";         // --up
@@ -51,8 +51,7 @@ std::string flagOf(const std::string& subject) {
 void runColorizeCommand(const CommonFlags& flags, const ColorizeCommandOptions& c) {
   applyCommonFlags(flags);
   RETEX_CHECK_INPUT(!c.output.empty(), "-o", "an output folder is required");
-  RETEX_CHECK_INPUT(c.segment == "parts", "--segment",
-                    "unknown segmentation '{}' (parts: the mesh's own parts; sdf is not built yet)", c.segment);
+  const colorize::Segmentation segment = colorize::parseSegmentation(c.segment, "--segment");
   RETEX_CHECK_INPUT(c.descriptor == "silhouette_edges" || c.descriptor == "lambert", "--view-descriptor",
                     "must be silhouette_edges or lambert, got '{}'", c.descriptor);
   RETEX_CHECK_INPUT(c.view_size >= 64 && c.view_size <= 4096, "--view-size", "must be 64..4096, got {}", c.view_size);
@@ -65,6 +64,8 @@ void runColorizeCommand(const CommonFlags& flags, const ColorizeCommandOptions& 
   checkOutputSparesInputs(c.keep_intermediates, "--keep-intermediates", inputs);
   colorize::ColorizeOptions o;
   o.seed = flags.seed;
+  o.segment = segment;
+  o.sdf.seed = flags.seed;
   o.views.synthesis_size = c.view_size;
   o.projection.atlas_size = c.atlas_size;
   o.regions.regions = c.regions;
@@ -101,7 +102,7 @@ void runColorizeCommand(const CommonFlags& flags, const ColorizeCommandOptions& 
     std::cout << r.summary.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   else
     fmt::print("retex colorize: wrote {} ({} image regions, {} segments, {} views{})\n", c.output, r.regions.count,
-               mesh.partCount(), r.views.size(), r.camera_estimated ? ", camera estimated" : "");
+               r.summary["segments"].size(), r.views.size(), r.camera_estimated ? ", camera estimated" : "");
 }
 
 }  // namespace
@@ -114,6 +115,7 @@ void addColorizeCommand(CLI::App& app) {
           ->footer(
               "Example:\n  retex colorize --image chair.png --shape chair.obj -o out/colorized/\n"
               "  retex colorize --image cup.jpg --mask cup_mask.png --shape mug.obj --camera cam.json -o out/mug/\n"
+              "  retex colorize --image chair.png --shape chair.obj --segment sdf -o out/sdf/\n"
               "Writes shape.glb, shape.obj (+ .mtl, atlas PNG), views/<view>.png, renders/estimated_view.png,\n"
               "renders/novel_view.png, segmentation.png, parts.png, summary.json (see docs/colorize.md).");
   addCommonFlags(cmd, *flags);
@@ -124,7 +126,9 @@ void addColorizeCommand(CLI::App& app) {
   cmd->add_option("--camera", options->camera,
                   "Camera of the photo for the mesh: JSON, or a COLMAP text model (default: estimated by HOG over 60 views)");
   addCameraImageOption(cmd, options->camera_image);
-  cmd->add_option("--segment", options->segment, "Mesh segmentation: parts (the mesh's own parts)");
+  cmd->add_option("--segment", options->segment,
+                  "Mesh segmentation: auto (default: parts when the mesh has several, else sdf), parts (the mesh's own), "
+                  "sdf (shape diameter function, Shapira et al. 2008)");
   cmd->add_option("-o,--output", options->output, "Output folder")->required();
   cmd->add_option("--keep-intermediates", options->keep_intermediates,
                   "Also write the flattened image, shading, region field, patches and view guides here");

@@ -25,40 +25,52 @@ void SdfOptions::check() const {
 
 namespace detail {
 
-void sdfCone(const SdfOptions& o, std::vector<double>& dirs, std::vector<double>& theta) {
+void sdfCone(const SdfOptions& o, std::vector<double>& dirs, std::vector<double>& theta, std::vector<double>& weight) {
   const double pi = 3.14159265358979323846;
   const double h = o.cone_angle_deg * pi / 360.0;
   const double golden = pi * (3.0 - std::sqrt(5.0));
   dirs.assign(size_t(o.rays) * 3, 0);
   theta.assign(size_t(o.rays), 0);
+  weight.assign(size_t(o.rays), 1);
   for (int i = 0; i < o.rays; ++i) {
-    const double r = std::sqrt((i + 0.5) / o.rays), phi = i * golden;
+    const bool paper = o.sampling == SdfSampling::paper;
+    const double r = paper ? std::sqrt((i + 0.5) / o.rays) : double(i) / o.rays, phi = i * golden;
     double x = std::sin(h) * r * std::cos(phi), y = std::sin(h) * r * std::sin(phi), z = std::cos(h);
     const double len = std::sqrt(x * x + y * y + z * z);
     dirs[size_t(i) * 3] = x / len, dirs[size_t(i) * 3 + 1] = y / len, dirs[size_t(i) * 3 + 2] = z / len;
     theta[size_t(i)] = std::atan(r * std::tan(h));
+    if (paper) weight[size_t(i)] = 1.0 / std::max(theta[size_t(i)], 1e-6);
   }
 }
 
-double robustSdf(std::vector<double> dist, const std::vector<double>& theta, double deviations) {
+double robustSdf(std::vector<double> dist, const std::vector<double>& weights, double deviations, bool mad) {
   const size_t n = dist.size();
   if (n == 0) return -1;
   if (n == 1) return dist[0];
-  std::vector<double> sorted = dist;
-  std::sort(sorted.begin(), sorted.end());
-  const double median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
-  const double mean = std::accumulate(dist.begin(), dist.end(), 0.0) / double(n);
-  double var = 0;
-  for (double d : dist) var += (d - mean) * (d - mean);
-  const double sd = std::sqrt(var / double(n));
+  auto medianOf = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    const size_t m = v.size();
+    return m % 2 ? v[m / 2] : 0.5 * (v[m / 2 - 1] + v[m / 2]);
+  };
+  const double median = medianOf(dist);
+  double limit;
+  if (mad) {
+    std::vector<double> dev(n);
+    for (size_t i = 0; i < n; ++i) dev[i] = std::abs(dist[i] - median);
+    limit = 1.5 * medianOf(dev);
+  } else {
+    const double mean = std::accumulate(dist.begin(), dist.end(), 0.0) / double(n);
+    double var = 0;
+    for (double d : dist) var += (d - mean) * (d - mean);
+    limit = deviations * std::sqrt(var / double(n));
+  }
   double sw = 0, s = 0;
   for (size_t i = 0; i < n; ++i) {
-    if (sd > 0 && std::abs(dist[i] - median) > deviations * sd) continue;
-    const double w = 1.0 / std::max(theta[i], 1e-6);
-    sw += w;
-    s += w * dist[i];
+    if (std::abs(dist[i] - median) > limit) continue;
+    sw += weights[i];
+    s += weights[i] * dist[i];
   }
-  return sw > 0 ? s / sw : median;
+  return sw > 0 && s > 0 ? s / sw : median;
 }
 
 std::vector<int> faceNeighbours(const io::Mesh& mesh) {
@@ -154,8 +166,8 @@ ShapeDiameter computeSdf(const io::Mesh& mesh, const SdfOptions& o, const Caster
     }
     valid[i] = len > 0 && std::isfinite(len);
   }
-  std::vector<double> local, theta;
-  detail::sdfCone(o, local, theta);
+  std::vector<double> local, theta, weight;
+  detail::sdfCone(o, local, theta, weight);
   const size_t nr = size_t(o.rays);
   const float tmin = 1e-5f * bvh.diagonal, tmax = bvh.diagonal;
   std::vector<float> sdf(nf, -1.0f);
@@ -212,9 +224,9 @@ ShapeDiameter computeSdf(const io::Mesh& mesh, const SdfOptions& o, const Caster
         const float* d = rays[i + r].dir;
         if (!(d[0] * nh[0] + d[1] * nh[1] + d[2] * nh[2] > 0)) continue;
         dist.push_back(h.t);
-        th.push_back(theta[r]);
+        th.push_back(weight[r]);
       }
-      sdf[f] = float(detail::robustSdf(dist, th, o.outlier_deviations));
+      sdf[f] = float(detail::robustSdf(dist, th, o.outlier_deviations, o.outliers == SdfOutliers::mad));
     }
   }
   out.cast_ms = cast_ms;

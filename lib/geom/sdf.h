@@ -5,8 +5,8 @@
 // Rules:
 //  - Face f: centroid c, unit normal n from its vertex order (outward for a consistently
 //    oriented mesh). `rays` directions in the cone of opening `cone_angle_deg` around -n:
-//    sample i of a Vogel spiral over the unit disk, r_i = sqrt((i + 0.5) / rays),
-//    phi_i = i * pi * (3 - sqrt 5), direction = normalize(cos(h) (-n) + sin(h) r_i
+//    sample i of a Vogel spiral over the unit disk, r_i = sqrt((i + 0.5) / rays) (sampling
+//    paper; cgal: r_i = i / rays as CGAL's default sampler), phi_i = i * pi * (3 - sqrt 5), direction = normalize(cos(h) (-n) + sin(h) r_i
 //    (cos phi_i b1 + sin phi_i b2)) with h half the opening and (b1, b2) a basis of the
 //    face plane; its angle to the axis is theta_i = atan(r_i tan h).
 //  - Each ray starts at c, ignores f, counts hits at 1e-5 * diagonal < t < diagonal (the
@@ -16,7 +16,8 @@
 //    otherwise the ray is dropped.
 //  - Outliers (the paper): of the kept distances, only those within outlier_deviations
 //    standard deviations of their median stay (all when the deviation is 0); the SDF is
-//    their mean weighted by 1 / theta_i (the paper's inverse-angle weights).
+//    their mean weighted by 1 / theta_i (the paper's inverse-angle weights; sampling cgal:
+//    weights 1; outliers mad: CGAL's rule, within 1.5 median absolute deviations).
 //  - A face with no kept ray (or a degenerate face) is missing: it takes the mean of its
 //    edge neighbours' values, repeated outwards; faces no value reaches take the minimum.
 //  - smooth: the bilateral filter CGAL's sdf_values post-processing applies, over the dual
@@ -34,10 +35,23 @@
 
 namespace retex::geom {
 
+// How the cone is sampled and the rays weighted.
+enum class SdfSampling {
+  paper,  // uniform over the disk (r_i = sqrt((i + 0.5) / rays)), weights 1 / theta_i (Shapira et al.)
+  cgal,   // CGAL's Vogel disk biased to the axis (r_i = i / rays, the axis ray first), weights 1
+};
+// Which distances of a face count.
+enum class SdfOutliers {
+  deviation,  // within outlier_deviations standard deviations of the median (Shapira et al.)
+  mad,        // within 1.5 median absolute deviations of the median (CGAL)
+};
+
 struct SdfOptions {
   double cone_angle_deg = 120;    // opening angle of each face's cone of rays (the paper's 120), (0, 180)
   int rays = 30;                  // rays per face (the paper's ~30), 1..1024
   double outlier_deviations = 1;  // keep the distances within this many standard deviations of the median (the paper's 1), > 0
+  SdfSampling sampling = SdfSampling::paper;     // cone sampling and ray weights (paper: the default)
+  SdfOutliers outliers = SdfOutliers::deviation; // outlier rule (deviation: the paper's, the default)
   bool smooth = true;             // bilateral smoothing over the dual graph (CGAL's post-processing; improves the agreement, docs/colorize.md)
   size_t max_rays_per_launch = size_t(1) << 21;  // rays per kernel launch (memory bound), >= 1024
   BvhOptions bvh;                 // the hierarchy the rays traverse
@@ -61,11 +75,13 @@ ShapeDiameter shapeDiameter(cl::Context& ctx, const io::Mesh& mesh, const SdfOpt
 // Building blocks (shared by the kernel path and the twin; tested on their own).
 namespace detail {
 // The cone's unit directions in the local frame (axis +z): (sin h r_i cos phi_i, sin h r_i sin phi_i, cos h) normalized,
-// and theta_i.
-void sdfCone(const SdfOptions& options, std::vector<double>& local_dirs /*3 per ray*/, std::vector<double>& theta);
+// theta_i and the ray weights.
+void sdfCone(const SdfOptions& options, std::vector<double>& local_dirs /*3 per ray*/, std::vector<double>& theta,
+             std::vector<double>& weight);
 // The SDF of one face from its kept distances and their angles (outlier removal, inverse-angle
 // mean). Empty: -1.
-double robustSdf(std::vector<double> dist, const std::vector<double>& theta, double deviations);
+// weights: per distance (1 / theta_i, or 1); mad: CGAL's rule instead of the deviation one.
+double robustSdf(std::vector<double> dist, const std::vector<double>& weights, double deviations, bool mad = false);
 // Edge neighbours of every face (-1: boundary), 3 per face.
 std::vector<int> faceNeighbours(const io::Mesh& mesh);
 // CGAL's bilateral filter over the dual graph (rule above).

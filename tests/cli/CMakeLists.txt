@@ -50,3 +50,7 @@ add_dependencies(cli_colorize_tests retex)
 retex_add_test(NAME cli_insert_tests SOURCES insert_test.cpp LIBS retex_transfer)
 target_include_directories(cli_insert_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/transfer)
 add_dependencies(cli_insert_tests retex)
+# `retex colorize --segment sdf` (issue 23 item 4: the shape-diameter segmentation).
+retex_add_test(NAME cli_colorize_sdf_tests SOURCES colorize_sdf_test.cpp LIBS retex_geom)
+target_include_directories(cli_colorize_sdf_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/pipelines/colorize ${PROJECT_SOURCE_DIR}/tests/geom)
+add_dependencies(cli_colorize_sdf_tests retex)

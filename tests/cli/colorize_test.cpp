@@ -78,7 +78,7 @@ TEST_CASE("cli colorize: bad inputs exit 2 and write nothing", "[cli]") {
       {"--image photo.png --mask empty_mask.png --shape chair.obj --camera camera.json", "--mask", "empty"},
       {"--image photo.png --shape nofaces.obj --camera camera.json", "--shape", "face"},
       {"--image missing.png --shape chair.obj", "--image", "missing.png"},
-      {"--image photo.png --shape chair.obj --segment sdf", "--segment", "sdf"},
+      {"--image photo.png --shape chair.obj --segment foo", "--segment", "foo"},
       {"--image photo.png --shape chair.obj --regions 99", "--regions", "0..32"},
       {"--image photo.png --shape chair.obj --view-descriptor foo", "--view-descriptor", "lambert"},
   };

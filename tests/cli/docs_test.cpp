@@ -273,6 +273,8 @@ TEST_CASE("every --json output has exactly the keys docs/cli.md lists", "[cli][d
                                       "--view-size 64 --atlas-size 128"));
   keys.check("colorize", runJson(dir, "colorize --image photo.png --shape chair.obj -o col_est --quiet --view-size 64 "
                                       "--atlas-size 128"));
+  keys.check("colorize", runJson(dir, "colorize --image photo.png --shape chair.obj --camera camera.json -o col_sdf --quiet "
+                                      "--view-size 64 --atlas-size 128 --segment sdf"));  // sdf_segmentation
   {  // insert: a box on the chair of that transfer
     const transfer::InsertSource src = transfer::loadInsertSource(dir / "out");
     const cv::Point at = transfer::upFacingPixel(testContext(), src.shape, src.camera, src.basis.up);

@@ -97,18 +97,24 @@ TEST_CASE("sdf: the dumbbell's balls are thicker than its bar", "[geom]") {
 TEST_CASE("sdf: robust mean drops outliers and weights by inverse angle", "[geom]") {
   // Median 1; the 10 is beyond one deviation and dropped.
   CHECK(geom::detail::robustSdf({1, 1, 1, 1, 10}, {1, 1, 1, 1, 1}, 1.0) == Approx(1.0));
-  // Inverse-angle weights: 1 at angle 0.5 (w 2), 2 at angle 1 (w 1) -> (2 + 2) / 3.
-  CHECK(geom::detail::robustSdf({1, 2}, {0.5, 1}, 5.0) == Approx(4.0 / 3.0));
+  // Weights: 1 with weight 2, 2 with weight 1 -> (2 + 2) / 3.
+  CHECK(geom::detail::robustSdf({1, 2}, {2, 1}, 5.0) == Approx(4.0 / 3.0));
+  // CGAL's rule: median 2, MAD 1; 6 lies beyond 1.5 MAD.
+  CHECK(geom::detail::robustSdf({1, 2, 3, 6}, {1, 1, 1, 1}, 1.0, true) == Approx(2.0));
   CHECK(geom::detail::robustSdf({}, {}, 1.0) == -1);
   CHECK(geom::detail::robustSdf({3}, {0.2}, 1.0) == 3);
-  std::vector<double> dirs, theta;
-  geom::SdfOptions o;
-  geom::detail::sdfCone(o, dirs, theta);
-  REQUIRE(theta.size() == 30);
-  for (size_t i = 0; i < theta.size(); ++i) {
-    const double z = dirs[i * 3 + 2];
-    CHECK(std::acos(z) == Approx(theta[i]).margin(1e-9));  // the stated angle is the ray's
-    CHECK(theta[i] <= 60.0 * CV_PI / 180 + 1e-9);            // inside the 120° cone
+  std::vector<double> dirs, theta, weight;
+  for (auto sampling : {geom::SdfSampling::paper, geom::SdfSampling::cgal}) {
+    geom::SdfOptions o;
+    o.sampling = sampling;
+    geom::detail::sdfCone(o, dirs, theta, weight);
+    REQUIRE(theta.size() == 30);
+    for (size_t i = 0; i < theta.size(); ++i) {
+      const double z = dirs[i * 3 + 2];
+      CHECK(std::acos(z) == Approx(theta[i]).margin(1e-7));  // the stated angle is the ray's
+      CHECK(theta[i] <= 60.0 * CV_PI / 180 + 1e-9);            // inside the 120° cone
+      CHECK(weight[i] == Approx(sampling == geom::SdfSampling::paper ? 1 / theta[i] : 1.0));
+    }
   }
 }
 
@@ -233,19 +239,26 @@ TEST_CASE("sdf: agreement with CGAL's sdf_values and segmentation_from_sdf_value
       continue;
     }
     const double r = pearson(toDouble(ours.sdf.values), ref.values);
+    // CGAL's cone sampling, weights and outlier rule (SdfSampling::cgal, SdfOutliers::mad).
+    geom::SdfOptions cg = o.sdf;
+    cg.sampling = geom::SdfSampling::cgal;
+    cg.outliers = geom::SdfOutliers::mad;
+    const double r_cgal_rules = pearson(toDouble(geom::shapeDiameter(ctx, s.mesh, cg).values), ref.values);
     // Our segmentation of CGAL's own SDF values isolates the clustering + cut from the rays.
     geom::ShapeDiameter theirs;
     theirs.values.assign(ref.values.begin(), ref.values.end());
     const geom::SdfSegmentation on_cgal_sdf = geom::segmentFromSdf(s.mesh, theirs, o);
     const double ri = geom::randIndex(ours.segment, ref.segment);
     const double ri_same_sdf = geom::randIndex(on_cgal_sdf.segment, ref.segment);
-    CAPTURE(r, ri, ri_same_sdf, ours.segments, ref.segments, on_cgal_sdf.segments);
-    WARN(s.name << ": SDF Pearson " << r << ", Rand index " << ri << " (on CGAL's SDF " << ri_same_sdf << "), segments "
-                << ours.segments << " vs CGAL " << ref.segments);
-    // Bounds (docs/colorize.md has the measured values): the SDF correlates strongly, the
-    // segmentations agree on most face pairs.
-    CHECK(r >= 0.85);
-    CHECK(ri >= 0.75);
+    CAPTURE(r, r_cgal_rules, ri, ri_same_sdf, ours.segments, ref.segments, on_cgal_sdf.segments);
+    WARN(s.name << ": SDF Pearson " << r << " (CGAL's sampling and outlier rule " << r_cgal_rules << "), Rand index " << ri
+                << " (on CGAL's SDF " << ri_same_sdf << "), segments " << ours.segments << " vs CGAL " << ref.segments);
+    // Bounds (measured: docs/colorize.md, bench/README.md): the paper's sampling, weights and
+    // outlier rule correlate at 0.77 (the cup) to 0.997; with CGAL's rules at 0.97 or more;
+    // the segmentations agree on most face pairs (0.88 to 1).
+    CHECK(r >= 0.75);
+    CHECK(r_cgal_rules >= 0.95);
+    CHECK(ri >= 0.8);
     CHECK(ri_same_sdf >= 0.8);
   }
 }

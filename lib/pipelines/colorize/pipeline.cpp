@@ -25,6 +25,7 @@ void ColorizeOptions::check() const {
                   "background_tolerance must be in (0, 1), got {}", background_tolerance);
   RETEX_CHECK_ARG(analysis_side >= 32 && analysis_side <= 2048, "analysis_side", "analysis_side must be in [32, 2048], got {}",
                   analysis_side);
+  sdf.check();
   flatten.check();
   quadtree.check();
   isomap.check();
@@ -71,13 +72,13 @@ void checkColorizeInputs(const cv::Mat& photo, const cv::Mat& mask, const io::Me
   }
 }
 
-ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv::Mat& mask_in, const io::Mesh& mesh,
+ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv::Mat& mask_in, const io::Mesh& mesh_in,
                              const geom::Camera* camera, const ColorizeOptions& o) {
   o.check();
-  checkColorizeInputs(photo_in, mask_in, mesh, camera);
+  checkColorizeInputs(photo_in, mask_in, mesh_in, camera);
   Summary summary("colorize");
   Stopwatch total;
-  Progress progress("colorize", 8);
+  Progress progress("colorize", 9);
   ColorizeResult res;
   auto stage = [&](const std::string& name, Stopwatch& sw) {
     summary.addTiming(name, sw.ms());
@@ -85,6 +86,9 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
     sw.reset();
   };
   Stopwatch sw;
+  // 0. the mesh's segments (segment.h): its own parts, or the SDF segmentation.
+  const io::Mesh& mesh = segmentMesh(ctx, mesh_in, o.segment, o.sdf, res.segments);
+  stage("segmentation", sw);
   // 1. mask and camera.
   cv::Mat alpha;
   const cv::Mat photo = toRgbFloat(photo_in, &alpha);
@@ -190,7 +194,8 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
                     {"region", res.correspondence.segment_region[size_t(s)]},
                     {"votes", res.correspondence.votes[size_t(s)]}});
   j["segments"] = segs;
-  j["segmentation"] = "parts";
+  j["segmentation"] = segmentationName(res.segments.used);
+  if (res.segments.used == Segmentation::sdf) j["sdf_segmentation"] = res.segments.summary();
   j["correspondence"] = {{"render_samples", res.correspondence.render_samples},
                          {"image_samples", res.correspondence.image_samples},
                          {"cpd_iterations", res.correspondence.cpd_iterations},

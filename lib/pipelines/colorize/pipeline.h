@@ -30,6 +30,7 @@
 #include "pipelines/colorize/quadtree.h"
 #include "pipelines/colorize/regions.h"
 #include "pipelines/colorize/seams.h"
+#include "pipelines/colorize/segment.h"
 #include "pipelines/colorize/views.h"
 #include "vision/view.h"
 
@@ -37,15 +38,14 @@ namespace retex::colorize {
 
 namespace fs = std::filesystem;
 
-enum class Segmentation { parts };  // where the mesh's segments come from: its own parts
-
 struct ColorizeOptions {
   cv::Vec3d up{0, 0, 1};                  // the mesh's up (also the view estimation's), non-zero
   vision::ViewEstimationOptions view;     // view estimation (its `up` is replaced by `up`); descriptor lambert here (measured better)
   ColorizeOptions() { view.descriptor = vision::ViewDescriptor::lambert; }
   double background_tolerance = 0.08;     // objectMask's tolerance when no mask is given, (0, 1)
   int analysis_side = 256;                // longer side (px) of the object box during image analysis (32..2048)
-  Segmentation segment = Segmentation::parts;  // mesh segments
+  Segmentation segment = Segmentation::automatic;  // mesh segments: its parts when it has several, else sdf (segment.h)
+  geom::SdfSegmentOptions sdf;            // the SDF segmentation (Shapira et al. 2008) when sdf is used
   FlattenOptions flatten;                 // shading removal
   bool synthesize_from_reflectance = true;  // the views take their texture from the reflectance (false: the photo as it is)
   QuadTreeOptions quadtree;               // patches
@@ -70,6 +70,7 @@ struct ColorizeResult {
   double analysis_scale = 1;          // analysis pixels per photo pixel
   ImageRegions regions;               // at the photo's size (field and labels)
   cv::Mat segment_map;                // CV_32SC1 the estimated view's segments (photo size)
+  MeshSegments segments;              // the mesh segments used (parts, or the SDF segmentation)
   Correspondence correspondence;
   std::vector<SynthesizedView> views;
   Projection projection;              // uv mesh, atlas, texture
