@@ -7,6 +7,7 @@
 #include <limits>
 #include <memory>
 #include <numeric>
+#include <tuple>
 
 #include "core/error.h"
 
@@ -73,17 +74,80 @@ double robustSdf(std::vector<double> dist, const std::vector<double>& weights, d
   return sw > 0 && s > 0 ? s / sw : median;
 }
 
+std::vector<FaceEdge> weldedFaceEdges(const io::Mesh& mesh) {
+  const auto& tri = mesh.tri;
+  const size_t nv = mesh.vertexCount();
+  // Canonical vertex ids: equal positions share one.
+  std::vector<int> order(nv), canon(nv);
+  std::iota(order.begin(), order.end(), 0);
+  auto pos = [&](int v) { return tri.point(io::TriMesh::VertexHandle(v)); };
+  auto less = [&](int x, int y) {
+    const auto &p = pos(x), &q = pos(y);
+    return std::tie(p[0], p[1], p[2]) < std::tie(q[0], q[1], q[2]);
+  };
+  std::sort(order.begin(), order.end(), less);
+  for (size_t i = 0; i < nv; ++i)
+    canon[size_t(order[i])] = i > 0 && !less(order[i - 1], order[i]) ? canon[size_t(order[i - 1])] : order[i];
+  struct Entry {
+    int lo, hi, face, h;
+  };
+  std::vector<Entry> entries;
+  entries.reserve(mesh.faceCount() * 3);
+  for (auto f : tri.faces())
+    for (auto h : tri.fh_range(f)) {
+      const int u = canon[size_t(tri.from_vertex_handle(h).idx())], v = canon[size_t(tri.to_vertex_handle(h).idx())];
+      if (u == v) continue;
+      entries.push_back({std::min(u, v), std::max(u, v), f.idx(), h.idx()});
+    }
+  std::sort(entries.begin(), entries.end(), [](const Entry& x, const Entry& y) {
+    return std::tie(x.lo, x.hi, x.face, x.h) < std::tie(y.lo, y.hi, y.face, y.h);
+  });
+  std::vector<FaceEdge> out;
+  for (size_t i = 0; i < entries.size();) {
+    size_t j = i;
+    while (j < entries.size() && entries[j].lo == entries[i].lo && entries[j].hi == entries[i].hi) ++j;
+    for (size_t x = i; x < j; ++x)
+      for (size_t y = x + 1; y < j; ++y) {
+        if (entries[x].face == entries[y].face) continue;
+        const auto hx = io::TriMesh::HalfedgeHandle(entries[x].h), hy = io::TriMesh::HalfedgeHandle(entries[y].h);
+        out.push_back({entries[x].face, entries[y].face, tri.to_vertex_handle(hx).idx(), tri.from_vertex_handle(hx).idx(),
+                       tri.to_vertex_handle(tri.next_halfedge_handle(hx)).idx(),
+                       tri.to_vertex_handle(tri.next_halfedge_handle(hy)).idx()});
+      }
+    i = j;
+  }
+  return out;
+}
+
 std::vector<int> faceNeighbours(const io::Mesh& mesh) {
   const auto& tri = mesh.tri;
   std::vector<int> nb(mesh.faceCount() * 3, -1);
-  for (auto f : tri.faces()) {
+  // Slot of an edge in its face: the halfedge's position in the face's loop.
+  auto slot = [&](int face, int a, int b) {
     int k = 0;
-    for (auto h : tri.fh_range(f)) {
+    for (auto h : tri.fh_range(io::TriMesh::FaceHandle(face))) {
       if (k >= 3) break;
-      const auto o = tri.opposite_halfedge_handle(h);
-      const auto g = tri.face_handle(o);
-      nb[size_t(f.idx()) * 3 + size_t(k++)] = g.is_valid() ? g.idx() : -1;
+      const int to = tri.to_vertex_handle(h).idx(), from = tri.from_vertex_handle(h).idx();
+      if ((to == a && from == b) || (to == b && from == a)) return k;
+      ++k;
     }
+    return -1;
+  };
+  for (const FaceEdge& e : weldedFaceEdges(mesh)) {
+    const int k1 = slot(e.f1, e.a, e.b);
+    if (k1 >= 0 && nb[size_t(e.f1) * 3 + size_t(k1)] < 0) nb[size_t(e.f1) * 3 + size_t(k1)] = e.f2;
+    // f2's edge: its vertices at the welded positions of a and b.
+    int k2 = -1, k = 0;
+    const auto& pa = tri.point(io::TriMesh::VertexHandle(e.a));
+    const auto& pb = tri.point(io::TriMesh::VertexHandle(e.b));
+    for (auto h : tri.fh_range(io::TriMesh::FaceHandle(e.f2))) {
+      if (k >= 3) break;
+      const auto& pt = tri.point(tri.to_vertex_handle(h));
+      const auto& pf = tri.point(tri.from_vertex_handle(h));
+      if ((pt == pa && pf == pb) || (pt == pb && pf == pa)) k2 = k;
+      ++k;
+    }
+    if (k2 >= 0 && nb[size_t(e.f2) * 3 + size_t(k2)] < 0) nb[size_t(e.f2) * 3 + size_t(k2)] = e.f1;
   }
   return nb;
 }

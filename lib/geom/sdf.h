@@ -19,7 +19,7 @@
 //    their mean weighted by 1 / theta_i (the paper's inverse-angle weights; sampling cgal:
 //    weights 1; outliers mad: CGAL's rule, within 1.5 median absolute deviations).
 //  - A face with no kept ray (or a degenerate face) is missing: it takes the mean of its
-//    edge neighbours' values, repeated outwards; faces no value reaches take the minimum.
+//    edge neighbours' values (neighbours: detail::faceNeighbours, vertices welded by position), repeated outwards; faces no value reaches take the minimum.
 //  - smooth: the bilateral filter CGAL's sdf_values post-processing applies, over the dual
 //    graph: the neighbours within w = floor(sqrt(F / 2000)) + 1 edge-rings, spatial weight
 //    exp(-ring^2 / (2 (w/2)^2)), range weight exp(-dv^2 / (2 s^2)) with s = 1.5 times the RMS
@@ -82,7 +82,16 @@ void sdfCone(const SdfOptions& options, std::vector<double>& local_dirs /*3 per 
 // mean). Empty: -1.
 // weights: per distance (1 / theta_i, or 1); mad: CGAL's rule instead of the deviation one.
 double robustSdf(std::vector<double> dist, const std::vector<double>& weights, double deviations, bool mad = false);
-// Edge neighbours of every face (-1: boundary), 3 per face.
+// The dual graph's edges: pairs of faces sharing an edge, vertices welded by exact position
+// (so shells split at UV / normal seams, or sides of a box with their own vertices, still
+// join). a, b: the edge's vertices as f1 runs them (b -> a), c: f1's third vertex, d: f2's.
+struct FaceEdge {
+  int f1, f2;
+  int a, b, c, d;  // vertex indices of the mesh
+};
+std::vector<FaceEdge> weldedFaceEdges(const io::Mesh& mesh);
+// Neighbours of every face across its three edges over weldedFaceEdges (-1: boundary; the
+// first when more than one face shares the edge), 3 per face.
 std::vector<int> faceNeighbours(const io::Mesh& mesh);
 // CGAL's bilateral filter over the dual graph (rule above).
 std::vector<float> bilateralFaces(const std::vector<int>& neighbours, const std::vector<float>& values);

@@ -184,18 +184,13 @@ GaussianMixture1d fitGaussianMixture1d(const std::vector<double>& x, int k_in, i
 FaceGraph sdfFaceGraph(const io::Mesh& mesh, double lambda, double convex_factor) {
   const auto& tri = mesh.tri;
   FaceGraph g;
-  for (auto e : tri.edges()) {
-    const auto h = tri.halfedge_handle(e, 0), o = tri.halfedge_handle(e, 1);
-    const auto f1 = tri.face_handle(h), f2 = tri.face_handle(o);
-    if (!f1.is_valid() || !f2.is_valid()) continue;
-    auto P = [&](io::TriMesh::VertexHandle v) {
-      const auto& p = tri.point(v);
-      return cv::Vec3d(p[0], p[1], p[2]);
-    };
-    // CGAL's approximate_dihedral_angle(a, b, c, d) of the edge's halfedge h.
-    const cv::Vec3d a = P(tri.to_vertex_handle(h)), b = P(tri.from_vertex_handle(h)),
-                    c = P(tri.to_vertex_handle(tri.next_halfedge_handle(h))),
-                    d = P(tri.to_vertex_handle(tri.next_halfedge_handle(o)));
+  auto P = [&](int v) {
+    const auto& p = tri.point(io::TriMesh::VertexHandle(v));
+    return cv::Vec3d(p[0], p[1], p[2]);
+  };
+  for (const detail::FaceEdge& e : detail::weldedFaceEdges(mesh)) {
+    // CGAL's approximate_dihedral_angle(a, b, c, d) of the edge as f1 runs it.
+    const cv::Vec3d a = P(e.a), b = P(e.b), c = P(e.c), d = P(e.d);
     const cv::Vec3d ab = b - a, ac = c - a, ad = d - a;
     const cv::Vec3d abad = ab.cross(ad);
     const double x = ab.cross(ac).dot(abad), y = cv::norm(ab) * ac.dot(abad);
@@ -204,7 +199,7 @@ FaceGraph sdfFaceGraph(const io::Mesh& mesh, double lambda, double convex_factor
     const bool concave = na > 0;
     double angle = 1 - std::abs(na);
     if (!concave) angle *= convex_factor;
-    g.edges.emplace_back(f1.idx(), f2.idx());
+    g.edges.emplace_back(e.f1, e.f2);
     g.weight.push_back(100.0 * lambda * -std::log(std::max(angle, kProbabilityFloor)));
     g.dihedral_deg.push_back(theta);
   }

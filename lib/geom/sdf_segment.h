@@ -4,7 +4,8 @@
 //  1. the SDF values (lib/geom/sdf.h, in [0, 1]) log-normalized: x = log(alpha v + 1) / log(alpha + 1);
 //  2. soft clustering: a k-component 1-D Gaussian mixture fitted by EM, seeded by the best of
 //     `kmeans_runs` k-means++ runs; the components sorted by mean; each face's posteriors p_l;
-//  3. graph-cut smoothing by alpha-expansion (Boykov et al. 2001; the max-flow of
+//  3. over the dual graph (faces sharing an edge, vertices welded by position: detail::weldedFaceEdges),
+//     graph-cut smoothing by alpha-expansion (Boykov et al. 2001; the max-flow of
 //     cv::detail::GCGraph) of the energy
 //        E = sum_f -log(max(p_l(f), 5e-6)) + sum_{edges fg, l(f) != l(g)} w_fg,
 //        w_fg = 100 lambda (-log(max(a_fg, 5e-6))),  a_fg = (1 - |theta_fg| / 180) (times convex_factor when convex),

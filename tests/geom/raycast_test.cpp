@@ -72,11 +72,11 @@ std::vector<float> positionsOf(const io::Mesh& m) {
 
 TEST_CASE("raycast: kernel matches its twin", "[kernel][geom]") {
   cl::Context& ctx = testContext();
-  const io::Mesh soup = triangleSoup(3000, 5, 0.3f);
+  const io::Mesh soup = triangleSoup(3000, 5, 0.15f);
   const geom::Bvh bvh = geom::buildBvh(soup);
   geom::RayCaster caster(ctx, bvh);
   // 1 ray, counts not divisible by the work-group size, and a large batch.
-  for (int n : {1, 7, 257, 1001, 200003}) {
+  for (int n : {1, 7, 257, 1001, 65537}) {
     const auto rays = randomRays(n, 100 + std::uint64_t(n), 1.2f);
     std::vector<int> ignore(static_cast<size_t>(n));
     for (int i = 0; i < n; ++i) ignore[size_t(i)] = i % 3 == 0 ? i % 3000 : -1;

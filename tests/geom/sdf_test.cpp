@@ -16,6 +16,7 @@
 #include "geom/sdf_segment.h"
 #include "io/mesh_io.h"
 #include "sdf_cgal.h"
+#include "mesh_fixtures.h"
 #include "sdf_fixtures.h"
 #include "support/cl_support.h"
 #include "support/test_support.h"
@@ -161,6 +162,25 @@ TEST_CASE("sdf: mixture, alpha-expansion and Rand index", "[geom]") {
   CHECK(geom::randIndex({0, 0, 1, 1}, {5, 5, 7, 7}) == 1.0);
   CHECK(geom::randIndex({0, 0, 1, 1}, {0, 1, 0, 1}) == Approx(2.0 / 6.0));
   CHECK(geom::randIndex({3}, {4}) == 1.0);
+}
+
+TEST_CASE("sdf: the dual graph welds vertices by position", "[geom]") {
+  // cubeMesh has 4 vertices per side: its sides share no vertex, yet they are neighbours.
+  const io::Mesh cube = cubeMesh(0.5f);
+  const auto edges = geom::detail::weldedFaceEdges(cube);
+  CHECK(edges.size() == 18);  // 12 cube edges + 6 diagonals
+  for (int v : geom::detail::faceNeighbours(cube)) CHECK(v >= 0);
+  const geom::FaceGraph g = geom::sdfFaceGraph(cube, 0.26, 0.08);
+  int convex90 = 0, flat = 0;
+  for (double t : g.dihedral_deg) {
+    if (std::abs(t + 90) < 1e-3) ++convex90;  // CGAL's sign: negative = convex
+    if (std::abs(std::abs(t) - 180) < 1e-3) ++flat;
+  }
+  CHECK(convex90 == 12);
+  CHECK(flat == 6);
+  // A flat edge is dearer to cut than a convex right angle: -log(5e-6) vs -log(0.5 * 0.08), times 26.
+  for (size_t i = 0; i < g.weight.size(); ++i)
+    CHECK(g.weight[i] == Approx(26 * -std::log(std::abs(g.dihedral_deg[i]) > 179 ? 5e-6 : 0.04)).epsilon(1e-6));
 }
 
 TEST_CASE("sdf: segmentation splits the dumbbell into balls and bar", "[geom]") {
