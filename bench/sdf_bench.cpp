@@ -35,19 +35,22 @@ nlohmann::json runMesh(cl::Context& ctx, const std::string& name, const io::Mesh
   geom::SdfSegmentOptions o;
   // The kernel path: the median of reps (the first run also builds the program).
   (void)geom::shapeDiameter(ctx, mesh, o.sdf);
-  std::vector<double> total, cast;
+  std::vector<double> total, cast, kern;
   geom::ShapeDiameter k;
   for (int r = 0; r < std::max(1, std::min(cfg.reps, 5)); ++r) {
     k = geom::shapeDiameter(ctx, mesh, o.sdf);
     total.push_back(k.total_ms);
     cast.push_back(k.cast_ms);
+    kern.push_back(k.kernel_ms);
   }
+  std::sort(kern.begin(), kern.end());
+  j["kernel_ms"] = kern[kern.size() / 2];
   std::sort(total.begin(), total.end());
   std::sort(cast.begin(), cast.end());
   j["rays"] = k.rays_cast;
   j["kernel_sdf_ms"] = total[total.size() / 2];
   j["kernel_cast_ms"] = cast[cast.size() / 2];
-  j["mrays_per_s_kernel"] = double(k.rays_cast) / (cast[cast.size() / 2] * 1e3);
+  j["mrays_per_s_kernel"] = double(k.rays_cast) / (kern[kern.size() / 2] * 1e3);
   j["missing_faces"] = k.missing;
   if (cfg.twin_reps > 0) {
     const geom::ShapeDiameter t = geom::ref::shapeDiameter(mesh, o.sdf);
@@ -88,6 +91,13 @@ nlohmann::json runMesh(cl::Context& ctx, const std::string& name, const io::Mesh
   geom::ShapeDiameter theirs;
   theirs.values.assign(c.values.begin(), c.values.end());
   j["rand_index_on_cgal_sdf"] = geom::randIndex(geom::segmentFromSdf(mesh, theirs, o).segment, c.segment);
+  // The mesh's own connectivity (no welding), as CGAL's graph.
+  geom::SdfSegmentOptions un = o;
+  un.sdf.weld_vertices = false;
+  const geom::SdfSegmentation us = geom::segmentBySdf(ctx, mesh, un);
+  j["segments_unwelded"] = us.segments;
+  j["rand_index_unwelded"] = geom::randIndex(us.segment, c.segment);
+  j["pearson_sdf_unwelded"] = test::pearson(toDouble(us.sdf.values), c.values);
   j["speedup_vs_cgal"] = c.sdf_ms / total[total.size() / 2];
   return j;
 }

@@ -74,7 +74,7 @@ double robustSdf(std::vector<double> dist, const std::vector<double>& weights, d
   return sw > 0 && s > 0 ? s / sw : median;
 }
 
-std::vector<FaceEdge> weldedFaceEdges(const io::Mesh& mesh) {
+std::vector<FaceEdge> weldedFaceEdges(const io::Mesh& mesh, bool weld) {
   const auto& tri = mesh.tri;
   const size_t nv = mesh.vertexCount();
   // Canonical vertex ids: equal positions share one.
@@ -85,9 +85,13 @@ std::vector<FaceEdge> weldedFaceEdges(const io::Mesh& mesh) {
     const auto &p = pos(x), &q = pos(y);
     return std::tie(p[0], p[1], p[2]) < std::tie(q[0], q[1], q[2]);
   };
-  std::sort(order.begin(), order.end(), less);
-  for (size_t i = 0; i < nv; ++i)
-    canon[size_t(order[i])] = i > 0 && !less(order[i - 1], order[i]) ? canon[size_t(order[i - 1])] : order[i];
+  if (weld) {
+    std::sort(order.begin(), order.end(), less);
+    for (size_t i = 0; i < nv; ++i)
+      canon[size_t(order[i])] = i > 0 && !less(order[i - 1], order[i]) ? canon[size_t(order[i - 1])] : order[i];
+  } else {
+    canon = order;
+  }
   struct Entry {
     int lo, hi, face, h;
   };
@@ -119,7 +123,7 @@ std::vector<FaceEdge> weldedFaceEdges(const io::Mesh& mesh) {
   return out;
 }
 
-std::vector<int> faceNeighbours(const io::Mesh& mesh) {
+std::vector<int> faceNeighbours(const io::Mesh& mesh, bool weld) {
   const auto& tri = mesh.tri;
   std::vector<int> nb(mesh.faceCount() * 3, -1);
   // Slot of an edge in its face: the halfedge's position in the face's loop.
@@ -133,7 +137,7 @@ std::vector<int> faceNeighbours(const io::Mesh& mesh) {
     }
     return -1;
   };
-  for (const FaceEdge& e : weldedFaceEdges(mesh)) {
+  for (const FaceEdge& e : weldedFaceEdges(mesh, weld)) {
     const int k1 = slot(e.f1, e.a, e.b);
     if (k1 >= 0 && nb[size_t(e.f1) * 3 + size_t(k1)] < 0) nb[size_t(e.f1) * 3 + size_t(k1)] = e.f2;
     // f2's edge: its vertices at the welded positions of a and b.
@@ -295,7 +299,7 @@ ShapeDiameter computeSdf(const io::Mesh& mesh, const SdfOptions& o, const Caster
   }
   out.cast_ms = cast_ms;
   // Missing faces: the mean of their known neighbours, ring after ring; the rest the minimum.
-  const std::vector<int> nb = detail::faceNeighbours(mesh);
+  const std::vector<int> nb = detail::faceNeighbours(mesh, o.weld_vertices);
   float lo = std::numeric_limits<float>::infinity();
   for (size_t f = 0; f < nf; ++f) {
     if (sdf[f] < 0) ++out.missing;
@@ -336,10 +340,15 @@ ShapeDiameter computeSdf(const io::Mesh& mesh, const SdfOptions& o, const Caster
 ShapeDiameter shapeDiameter(cl::Context& ctx, const io::Mesh& mesh, const SdfOptions& options) {
   std::unique_ptr<RayCaster> caster;
   const Bvh* built = nullptr;
-  return computeSdf(mesh, options, [&](const Bvh& bvh, const std::vector<Ray>& rays, const std::vector<int>& ignore) {
+  double kernel_ms = 0;
+  ShapeDiameter out = computeSdf(mesh, options, [&](const Bvh& bvh, const std::vector<Ray>& rays, const std::vector<int>& ignore) {
     if (built != &bvh) caster = std::make_unique<RayCaster>(ctx, bvh), built = &bvh;
-    return caster->cast(rays, ignore);
+    std::vector<RayHit> hits = caster->cast(rays, ignore);
+    kernel_ms += cl::eventMs(caster->lastEvent());
+    return hits;
   });
+  out.kernel_ms = kernel_ms;
+  return out;
 }
 
 namespace ref {

@@ -52,6 +52,7 @@ struct SdfOptions {
   double outlier_deviations = 1;  // keep the distances within this many standard deviations of the median (the paper's 1), > 0
   SdfSampling sampling = SdfSampling::paper;     // cone sampling and ray weights (paper: the default)
   SdfOutliers outliers = SdfOutliers::deviation; // outlier rule (deviation: the paper's, the default)
+  bool weld_vertices = true;      // faces meet across vertices at equal positions (seams, split shells; false: the mesh's own connectivity, as CGAL)
   bool smooth = true;             // bilateral smoothing over the dual graph (CGAL's post-processing; improves the agreement, docs/colorize.md)
   size_t max_rays_per_launch = size_t(1) << 21;  // rays per kernel launch (memory bound), >= 1024
   BvhOptions bvh;                 // the hierarchy the rays traverse
@@ -65,7 +66,8 @@ struct ShapeDiameter {
   double value_min = 0;       // minimum of the (smoothed) SDF before scaling, mesh units
   double value_max = 0;       // its maximum
   size_t rays_cast = 0;       // rays traced
-  double cast_ms = 0;         // time of the ray casting (device kernel, or the twin)
+  double cast_ms = 0;         // time of the ray casting (device kernel with its transfers, or the twin)
+  double kernel_ms = 0;       // device time of the ray-casting kernels (profiling events; 0 for the twin)
   double total_ms = 0;        // whole computation
 };
 
@@ -89,10 +91,10 @@ struct FaceEdge {
   int f1, f2;
   int a, b, c, d;  // vertex indices of the mesh
 };
-std::vector<FaceEdge> weldedFaceEdges(const io::Mesh& mesh);
+std::vector<FaceEdge> weldedFaceEdges(const io::Mesh& mesh, bool weld = true);  // weld false: the mesh's own edges
 // Neighbours of every face across its three edges over weldedFaceEdges (-1: boundary; the
 // first when more than one face shares the edge), 3 per face.
-std::vector<int> faceNeighbours(const io::Mesh& mesh);
+std::vector<int> faceNeighbours(const io::Mesh& mesh, bool weld = true);
 // CGAL's bilateral filter over the dual graph (rule above).
 std::vector<float> bilateralFaces(const std::vector<int>& neighbours, const std::vector<float>& values);
 }  // namespace detail

@@ -181,14 +181,14 @@ GaussianMixture1d fitGaussianMixture1d(const std::vector<double>& x, int k_in, i
   return s;
 }
 
-FaceGraph sdfFaceGraph(const io::Mesh& mesh, double lambda, double convex_factor) {
+FaceGraph sdfFaceGraph(const io::Mesh& mesh, double lambda, double convex_factor, bool weld) {
   const auto& tri = mesh.tri;
   FaceGraph g;
   auto P = [&](int v) {
     const auto& p = tri.point(io::TriMesh::VertexHandle(v));
     return cv::Vec3d(p[0], p[1], p[2]);
   };
-  for (const detail::FaceEdge& e : detail::weldedFaceEdges(mesh)) {
+  for (const detail::FaceEdge& e : detail::weldedFaceEdges(mesh, weld)) {
     // CGAL's approximate_dihedral_angle(a, b, c, d) of the edge as f1 runs it.
     const cv::Vec3d a = P(e.a), b = P(e.b), c = P(e.c), d = P(e.d);
     const cv::Vec3d ab = b - a, ac = c - a, ad = d - a;
@@ -301,7 +301,7 @@ SdfSegmentation segmentFromSdf(const io::Mesh& mesh, ShapeDiameter sdf, const Sd
   }
   s.cluster_ms = msSince(t0);
   const auto t1 = std::chrono::steady_clock::now();
-  const FaceGraph graph = sdfFaceGraph(mesh, o.lambda, o.convex_factor);
+  const FaceGraph graph = sdfFaceGraph(mesh, o.lambda, o.convex_factor, o.sdf.weld_vertices);
   s.energy_initial = pottsEnergy(cost, k, graph.edges, graph.weight, s.cluster);
   s.energy_final = alphaExpansion(cost, k, graph.edges, graph.weight, s.cluster, o.max_sweeps, &s.sweeps);
   // Connected components of equal labels, numbered by ascending mean SDF value.

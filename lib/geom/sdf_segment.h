@@ -58,7 +58,7 @@ struct FaceGraph {
   std::vector<double> weight;              // w_fg per pair
   std::vector<double> dihedral_deg;        // theta_fg per pair
 };
-FaceGraph sdfFaceGraph(const io::Mesh& mesh, double lambda, double convex_factor);
+FaceGraph sdfFaceGraph(const io::Mesh& mesh, double lambda, double convex_factor, bool weld = true);
 
 // Alpha-expansion on a Potts energy: cost[f * k + l] the data cost of label l at node f,
 // edges with their weights, labels the start (changed in place). Returns the final energy;

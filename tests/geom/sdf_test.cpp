@@ -280,6 +280,12 @@ TEST_CASE("sdf: agreement with CGAL's sdf_values and segmentation_from_sdf_value
     CHECK(r_cgal_rules >= 0.95);
     CHECK(ri >= 0.8);
     CHECK(ri_same_sdf >= 0.8);
+    // On the mesh's own connectivity (CGAL's graph) instead of position-welded vertices.
+    geom::SdfSegmentOptions un = o;
+    un.sdf.weld_vertices = false;
+    const double ri_unwelded = geom::randIndex(geom::segmentBySdf(ctx, s.mesh, un).segment, ref.segment);
+    CAPTURE(ri_unwelded);
+    CHECK(ri_unwelded >= 0.8);
   }
 }
 
