@@ -86,9 +86,6 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
     sw.reset();
   };
   Stopwatch sw;
-  // 0. the mesh's segments (segment.h): its own parts, or the SDF segmentation.
-  const io::Mesh& mesh = segmentMesh(ctx, mesh_in, o.segment, o.sdf, res.segments);
-  stage("segmentation", sw);
   // 1. mask and camera.
   cv::Mat alpha;
   const cv::Mat photo = toRgbFloat(photo_in, &alpha);
@@ -101,6 +98,9 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
   }
   RETEX_CHECK_INPUT(cv::countNonZero(res.mask) > 0, "image", "no object found in the image");
   stage("mask", sw);
+  // The mesh's segments (segment.h): its own parts, or the SDF segmentation.
+  const io::Mesh& mesh = segmentMesh(ctx, mesh_in, o.segment, o.sdf, res.segments);
+  stage("segmentation", sw);
   if (camera) {
     res.camera = *camera;
   } else {

@@ -6,7 +6,8 @@
 //   2. shading removal by L1 flattening (flatten.h, §2.2);
 //   3. quad-tree patches and colour histograms (quadtree.h), ISOMAP to 1-D (isomap.h), the
 //      smoothing of Eq. 2 and clustering into regions (regions.h), at analysis_side;
-//   4. the mesh's segments (its parts), region correspondence by CPD and voting
+//   4. the mesh's segments (its parts, or the SDF segmentation of segment.h, made right after
+//      the mask), region correspondence by CPD and voting
 //      (correspondence.h, §3.1);
 //   5. six guided views (views.h, §3.2), projected back onto per-part UV charts (project.h),
 //      seams levelled (seams.h).
