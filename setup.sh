@@ -37,6 +37,10 @@ PACKAGES=(
   # tested with mpirun -np 3) and the manifest's JSON Schema checked against the examples
   # (tests/batch/check_schema.py).
   openmpi-bin libopenmpi-dev python3-jsonschema
+  # retex volume serve (lib/pipelines/volume/server.cpp): cpp-httplib serves the browser
+  # interface, whose page uses three.js from libjs-three (served from the machine); the
+  # end-to-end test drives it in headless Chromium (tests/pipelines/volume/browser_test.py).
+  libcpp-httplib-dev libjs-three chromium chromium-driver python3-selenium
 )
 
 missing=()

@@ -41,6 +41,8 @@ target_link_libraries(retex PRIVATE retex_video)
 # retex volume (volumetric illustration, lib/pipelines/volume) and its demo part.
 target_sources(retex PRIVATE cmd_volume.cpp demo_volume.cpp)
 target_link_libraries(retex PRIVATE retex_volume)
+# retex volume serve: the browser interface (lib/pipelines/volume/server.h).
+target_link_libraries(retex PRIVATE retex_volume_server)
 # retex batch (manifests, resumable runs, MPI / Slurm; lib/batch) and its command table.
 target_sources(retex PRIVATE cmd_batch.cpp batch_jobs.cpp)
 target_link_libraries(retex PRIVATE retex_batch)

@@ -3,6 +3,11 @@
 // direction and synthesizes the cross-section; `volume example` writes a generated example
 // model.
 #include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <thread>
 #include <cmath>
 #include <iostream>
 #include <sstream>
@@ -20,10 +25,12 @@
 #include "core/summary.h"
 #include "io/image.h"
 #include "io/io_util.h"
+#include "pipelines/volume/cut_request.h"
 #include "pipelines/volume/examples.h"
 #include "pipelines/volume/export.h"
 #include "pipelines/volume/model.h"
 #include "pipelines/volume/section.h"
+#include "pipelines/volume/server.h"
 
 namespace retex::app {
 
@@ -89,21 +96,24 @@ void runVolumeCut(const CommonFlags& common, VolumeCutFlags& f) {
   const std::vector<double> v = parseNumbers(f.view, "--view");
   RETEX_CHECK_INPUT(v.size() == 2, "--view", "the view is yaw,pitch in degrees, got {} numbers", v.size());
   RETEX_CHECK_INPUT(std::abs(v[1]) <= 90, "--view", "the pitch must be in [-90, 90], got {}", v[1]);
-  geom::CutOptions co;
-  co.pixel_size = parsePixelSize(f.pixel_size);
+  volume::CutRequest req;  // the same request `retex volume serve` runs for a stroke in the browser
+  req.stroke = stroke;
+  req.view = geom::CutView{v[0], v[1]};
+  req.cut.pixel_size = parsePixelSize(f.pixel_size);
   try {
-    co.check();
+    req.cut.check();
   } catch (const InvalidArgument& e) {
     throw InvalidInput(e.message(), "--pixel-size");
   }
-  volume::SectionOptions so;
-  so.synth.levels = f.levels;
-  so.layered_synth.levels = f.levels;
+  req.levels = f.levels;
+  req.seed = common.seed;
   try {
-    so.check();
+    req.check();
+    req.sectionOptions().check();
   } catch (const InvalidArgument& e) {
     throw InvalidInput(e.message(), "--levels");
   }
+  const geom::CutOptions& co = req.cut;
   {
     std::vector<NamedPath> inputs{{f.model, "model"}};
     checkOutputSparesInputs(f.output, "-o", inputs);
@@ -115,10 +125,9 @@ void runVolumeCut(const CommonFlags& common, VolumeCutFlags& f) {
   const volume::VolumeModelData model = volume::loadVolumeModel(f.model);
   summary.addTiming("load", sw.ms());
   sw.reset();
-  geom::CutView view{v[0], v[1]};
   volume::VolumeCut cut;
   try {
-    cut = volume::cutVolume(model, stroke, view, co);
+    cut = volume::cutRequest(model, req);
   } catch (const InvalidInput& e) {
     throw InvalidInput(e.message(), e.subject() == "stroke" ? "--stroke" : e.subject() == "pixel_size" ? "--pixel-size"
                                                                                                         : e.subject());
@@ -126,10 +135,9 @@ void runVolumeCut(const CommonFlags& common, VolumeCutFlags& f) {
   summary.addTiming("cut", sw.ms());
   auto ctx = openContext(common);
   sw.reset();
-  Rng rng(common.seed);
   Progress progress("volume cut", model.regions.size());
   const volume::SectionResult r =
-      volume::synthesizeSection(*ctx, model, cut, so, rng, [&](int, const cv::Mat&) { progress.advance(); });
+      volume::synthesizeRequest(*ctx, model, cut, req, [&](int, const cv::Mat&) { progress.advance(); });
   progress.finish();
   summary.addTiming("synthesize", sw.ms());
   sw.reset();
@@ -196,6 +204,60 @@ void runVolumeExample(const CommonFlags& common, const VolumeExampleFlags& f) {
   }
 }
 
+struct VolumeServeFlags {
+  std::string model;                 // positional: model.json
+  int port = 0;                      // --port (0 = a free port)
+  std::string dir;                   // --dir (default: the model file's folder)
+  std::string pixel_size = "1/256";  // --pixel-size
+  int levels = 3;                    // --levels
+  std::string three_dir = "/usr/share/javascript/three";  // --three-dir
+  double stop_after = 0;             // --stop-after seconds (0 = until SIGINT / SIGTERM)
+};
+
+std::atomic<bool> g_serve_stop{false};
+extern "C" void onServeSignal(int) { g_serve_stop = true; }
+
+void runVolumeServe(const CommonFlags& common, const VolumeServeFlags& f) {
+  applyCommonFlags(common);
+  RETEX_CHECK_INPUT(fs::is_regular_file(f.model), f.model, "the model file does not exist");
+  RETEX_CHECK_INPUT(f.dir.empty() || fs::is_directory(f.dir), "--dir", "'{}' is not a directory", f.dir);
+  RETEX_CHECK_INPUT(std::isfinite(f.stop_after) && f.stop_after >= 0, "--stop-after",
+                    "the time must be >= 0 seconds, got {}", f.stop_after);
+  volume::ServerOptions so;
+  so.port = f.port;
+  so.dir = f.dir;
+  so.three_dir = f.three_dir;
+  so.pixel_size = parsePixelSize(f.pixel_size);
+  so.levels = f.levels;
+  so.seed = common.seed;
+  try {
+    so.check();
+  } catch (const InvalidArgument& e) {
+    const std::string flag = e.subject() == "port" ? "--port" : e.subject() == "levels" ? "--levels" : "--pixel-size";
+    throw InvalidInput(e.message(), flag);
+  }
+  auto ctx = openContext(common);
+  volume::VolumeServer server(*ctx, f.model, so);
+  std::signal(SIGINT, onServeSignal);
+  std::signal(SIGTERM, onServeSignal);
+  server.start();
+  if (common.json) {
+    const nlohmann::json j = {{"url", server.url()}, {"port", server.port()}, {"model", f.model},
+                              {"dir", f.dir.empty() ? fs::path(f.model).parent_path().string() : f.dir},
+                              {"seed", common.seed}, {"device", deviceJson(ctx->info())}};
+    std::cout << j.dump() << std::endl;
+  } else {
+    std::cout << "retex volume serve: " << server.url() << " (Ctrl-C to stop)" << std::endl;
+  }
+  std::fflush(stdout);
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!g_serve_stop &&
+         (f.stop_after <= 0 || std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < f.stop_after))
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  server.stop();
+  log().info("volume serve: stopped");
+}
+
 }  // namespace
 
 void addVolumeCommand(CLI::App& app) {
@@ -233,6 +295,23 @@ void addVolumeCommand(CLI::App& app) {
     cmd->add_option("-o,--output", f->dir, "Folder to write model.json, meshes and images into")->required();
     cmd->add_option("--side", f->side, "Reference image side in pixels, 64..1024 (default 128)");
     cmd->callback([common, f] { runVolumeExample(*common, *f); });
+  }
+  {
+    auto common = std::make_shared<CommonFlags>();
+    auto f = std::make_shared<VolumeServeFlags>();
+    CLI::App* cmd =
+        group->add_subcommand("serve", "Serve the browser interface (loopback only): rotate, cut, edit regions, save")
+            ->footer("Example:\n  retex volume example fruit -o fruit\n"
+                     "  retex volume serve fruit/model.json --port 8350 --seed 1   # then open the printed URL");
+    addCommonFlags(cmd, *common);
+    cmd->add_option("model", f->model, "Model file (docs/volume.md)")->required();
+    cmd->add_option("--port", f->port, "Port on 127.0.0.1 (default 0: a free port; the URL is printed)");
+    cmd->add_option("--dir", f->dir, "Folder the server reads files from and saves into (default: the model's folder)");
+    cmd->add_option("--pixel-size", f->pixel_size, "Cross-section pixel, fraction of the unit box: 1/400..1/150 (default 1/256)");
+    cmd->add_option("--levels", f->levels, "Pixel-synthesis pyramid levels (default 3)");
+    cmd->add_option("--three-dir", f->three_dir, "three.js folder (default /usr/share/javascript/three, Debian libjs-three)");
+    cmd->add_option("--stop-after", f->stop_after, "Stop after this many seconds (default 0: until Ctrl-C / SIGTERM)");
+    cmd->callback([common, f] { runVolumeServe(*common, *f); });
   }
 }
 

@@ -242,6 +242,7 @@ TEST_CASE("every --json output has exactly the keys docs/cli.md lists", "[cli][d
   keys.check("volume_cut", runJson(dir, "volume cut vfruit/model.json --stroke 0.2,0.5,0.8,0.5 --pixel-size 1/150 -o vcut.png"));
   keys.check("volume_cut", runJson(dir, "volume cut vfruit/model.json --stroke 0.2,0.5,0.8,0.5 --pixel-size 1/150 -o vcut2.png "
                                         "--mesh-out vcut.glb"));
+  keys.check("volume_serve", runJson(dir, "volume serve vfruit/model.json --stop-after 0.2"));
 
   // retexture image: a computed field, then the saved one.
   writeRetextureScene(dir, "photo.png");

@@ -143,7 +143,7 @@ solve::ThinPlate layeredField(const VolumeModelData& model, int region, const Se
 
 cv::Mat synthesizeLayered(cl::Context& ctx, const VolumeModelData& model, int region, const VolumeCut& cut,
                           const cv::Rect& box, const cv::Mat& mask, const SectionOptions& o, Rng& rng,
-                          cv::Mat* control_out) {
+                          cv::Mat* control_out, const PixelLevelCallback& on_level) {
   const io::VolumeRegion& spec = model.spec.regions[std::size_t(region)];
   const LayeredExemplar ex = layeredExemplar(model.regions[std::size_t(region)], spec, o);
   const solve::ThinPlate field = layeredField(model, region, o);
@@ -172,7 +172,7 @@ cv::Mat synthesizeLayered(cl::Context& ctx, const VolumeModelData& model, int re
   in.exemplar_mask = ex.mask;
   in.target_control = target;
   in.target_mask = mask;
-  const PixelSynthResult r = pixelSynth(ctx, ex.image, box.size(), o.layered_synth, rng, in);
+  const PixelSynthResult r = pixelSynth(ctx, ex.image, box.size(), o.layered_synth, rng, in, on_level);
   if (control_out) *control_out = target;
   return r.image;
 }

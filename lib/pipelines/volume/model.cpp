@@ -35,10 +35,14 @@ bool closedSurface(const io::Mesh& m, std::string* why) {
 }  // namespace
 
 VolumeModelData loadVolumeModel(const fs::path& file) {
+  return loadVolumeModel(io::parseVolumeModel(readFile(file), file.string()), file);
+}
+
+VolumeModelData loadVolumeModel(const io::VolumeModel& spec, const fs::path& file) {
   const std::string subject = file.string();
   VolumeModelData d;
   d.file = file;
-  d.spec = io::parseVolumeModel(readFile(file), subject);
+  d.spec = spec;
   const fs::path dir = file.parent_path();
   const std::vector<int> depth = io::volumeRegionDepths(d.spec);
   std::vector<io::Mesh> meshes;

@@ -39,6 +39,9 @@ struct VolumeModelData {
 // it), and the nesting (every vertex of a region's mesh inside its parent's). InvalidInput
 // naming the model file (or the mesh / image file that cannot be read).
 VolumeModelData loadVolumeModel(const fs::path& file);
+// The same from a parsed model (an edited one: `retex volume serve`); the files it names are
+// relative to file's folder, errors name `file`.
+VolumeModelData loadVolumeModel(const io::VolumeModel& spec, const fs::path& file);
 
 // Writes the model file (io::formatVolumeModel) atomically after checking that it parses.
 void saveVolumeModel(const fs::path& file, const io::VolumeModel& model);

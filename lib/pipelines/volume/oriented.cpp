@@ -107,7 +107,7 @@ FlowField orientedFlow(const VolumeModelData& model, int region, const SectionOp
 
 cv::Mat synthesizeOriented(cl::Context& ctx, const VolumeModelData& model, int region, const VolumeCut& cut,
                            const cv::Rect& box, const cv::Mat& mask, const SectionOptions& o, Rng& rng,
-                           cv::Mat* slant_out) {
+                           cv::Mat* slant_out, const PixelLevelCallback& on_level) {
   const FlowField flow = orientedFlow(model, region, o);
   Rng atlas_rng = rng.fork(1);
   const OrientedAtlas atlas = orientedAtlas(ctx, model.regions[std::size_t(region)], o, atlas_rng);
@@ -150,7 +150,7 @@ cv::Mat synthesizeOriented(cl::Context& ctx, const VolumeModelData& model, int r
   in.target_control = control;
   in.target_mask = mask;
   in.orientation = orient;
-  const PixelSynthResult r = pixelSynth(ctx, atlas.image, box.size(), o.oriented_synth, rng, in);
+  const PixelSynthResult r = pixelSynth(ctx, atlas.image, box.size(), o.oriented_synth, rng, in, on_level);
   if (slant_out) *slant_out = slant;
   return r.image;
 }

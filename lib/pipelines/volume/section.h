@@ -49,6 +49,18 @@ struct SectionOptions {
 // Called after each region is synthesized (region index, its pixels' colours so far).
 using SectionProgress = std::function<void(int region, const cv::Mat& image)>;
 
+// A progressive frame of the cross-section (what `retex volume serve` streams): after every
+// pyramid level of every region (coarsest first), the whole image so far.
+struct SectionFrame {
+  int region = -1;   // the region whose level just finished (-1: the label preview, before any synthesis)
+  int level = -1;    // its pyramid level (0 = finest; -1: the label preview)
+  bool final = false;  // true once: the finished image (equal to SectionResult::image)
+  const cv::Mat* image = nullptr;  // CV_32FC4 RGBA of the cut's size: regions already finished at their finest
+                                   // level, the current one at `level` (nearest-upsampled), the others flat in
+                                   // their reference rectangle's mean colour; alpha 1 on the model
+};
+using SectionFrameCallback = std::function<void(const SectionFrame&)>;
+
 struct SectionResult {
   cv::Mat image;                     // CV_32FC4 RGBA, alpha 1 on the model, 0 outside
   std::vector<int> regions_drawn;    // indices of the regions present on the cut
@@ -57,15 +69,18 @@ struct SectionResult {
 
 // Synthesizes every region's pixels of `cut`. Draws one 64-bit seed from rng; regions get
 // independent streams (the same seed gives the same image).
+// `on_frame` (optional) receives the progressive frames; an exception it throws (a cancelled
+// request) stops the synthesis and propagates.
 SectionResult synthesizeSection(cl::Context& ctx, const VolumeModelData& model, const VolumeCut& cut,
-                                const SectionOptions& options, Rng& rng, const SectionProgress& progress = {});
+                                const SectionOptions& options, Rng& rng, const SectionProgress& progress = {},
+                                const SectionFrameCallback& on_frame = {});
 
 // --- the per-type stages (isotropic.cpp, layered.cpp) ---
 
 // Isotropic: pixelSynth from the region's reference rectangle into the pixels of `mask`
 // (CV_8UC1 over `box` of the cut). Returns CV_32FC3 of box size (0 outside the mask).
 cv::Mat synthesizeIsotropic(cl::Context& ctx, const LoadedRegion& region, const cv::Mat& mask,
-                            const PixelSynthOptions& options, Rng& rng);
+                            const PixelSynthOptions& options, Rng& rng, const PixelLevelCallback& on_level = {});
 
 // Layered exemplar: the reference rectangle, its mask carved between the two bound strokes
 // (end points joined by straight lines), and the 2D thin-plate control map (0 on stroke 0,
@@ -85,7 +100,7 @@ solve::ThinPlate layeredField(const VolumeModelData& model, int region, const Se
 // sampled field over the box.
 cv::Mat synthesizeLayered(cl::Context& ctx, const VolumeModelData& model, int region, const VolumeCut& cut,
                           const cv::Rect& box, const cv::Mat& mask, const SectionOptions& options, Rng& rng,
-                          cv::Mat* control_out = nullptr);
+                          cv::Mat* control_out = nullptr, const PixelLevelCallback& on_level = {});
 
 // Oriented (§4.3): the reference volume's top face (pixelSynth from the reference rectangle, an
 // image of the cross-section perpendicular to the flow), its slanted slices — a slice at slant
@@ -113,6 +128,6 @@ FlowField orientedFlow(const VolumeModelData& model, int region, const SectionOp
 // per box pixel (1..slant_steps, 0 outside the mask).
 cv::Mat synthesizeOriented(cl::Context& ctx, const VolumeModelData& model, int region, const VolumeCut& cut,
                            const cv::Rect& box, const cv::Mat& mask, const SectionOptions& options, Rng& rng,
-                           cv::Mat* slant_out = nullptr);
+                           cv::Mat* slant_out = nullptr, const PixelLevelCallback& on_level = {});
 
 }  // namespace retex::volume
