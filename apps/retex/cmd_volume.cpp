@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 #include <thread>
 #include <cmath>
@@ -20,6 +19,7 @@
 #include "commands.h"
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/interrupt.h"
 #include "core/log.h"
 #include "core/progress.h"
 #include "core/summary.h"
@@ -214,9 +214,6 @@ struct VolumeServeFlags {
   double stop_after = 0;             // --stop-after seconds (0 = until SIGINT / SIGTERM)
 };
 
-std::atomic<bool> g_serve_stop{false};
-extern "C" void onServeSignal(int) { g_serve_stop = true; }
-
 void runVolumeServe(const CommonFlags& common, const VolumeServeFlags& f) {
   applyCommonFlags(common);
   RETEX_CHECK_INPUT(fs::is_regular_file(f.model), f.model, "the model file does not exist");
@@ -238,8 +235,6 @@ void runVolumeServe(const CommonFlags& common, const VolumeServeFlags& f) {
   }
   auto ctx = openContext(common);
   volume::VolumeServer server(*ctx, f.model, so);
-  std::signal(SIGINT, onServeSignal);
-  std::signal(SIGTERM, onServeSignal);
   server.start();
   if (common.json) {
     const nlohmann::json j = {{"url", server.url()}, {"port", server.port()}, {"model", f.model},
@@ -251,7 +246,8 @@ void runVolumeServe(const CommonFlags& common, const VolumeServeFlags& f) {
   }
   std::fflush(stdout);
   const auto t0 = std::chrono::steady_clock::now();
-  while (!g_serve_stop &&
+  // SIGINT / SIGTERM (core/interrupt.h: taken by its watcher thread) stop the server cleanly.
+  while (interruptSignal() == 0 &&
          (f.stop_after <= 0 || std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < f.stop_after))
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   server.stop();

@@ -67,6 +67,21 @@ cv::Mat synthesizeIsotropic(cl::Context& ctx, const LoadedRegion& region, const 
   return r.image;
 }
 
+cv::Mat sectionPreview(const VolumeModelData& model, const VolumeCut& cut) {
+  cv::Mat frame(cut.labels.size(), CV_32FC4, cv::Scalar(0, 0, 0, 0));
+  std::vector<cv::Vec4f> flat;
+  for (const LoadedRegion& g : model.regions) {
+    const cv::Scalar m = cv::mean(g.image(g.rect));
+    flat.push_back({float(m[0]), float(m[1]), float(m[2]), 1.0f});
+  }
+  for (int y = 0; y < frame.rows; ++y)
+    for (int x = 0; x < frame.cols; ++x) {
+      const int l = cut.labels.at<int>(y, x);
+      if (l >= 0) frame.at<cv::Vec4f>(y, x) = flat[std::size_t(l)];
+    }
+  return frame;
+}
+
 SectionResult synthesizeSection(cl::Context& ctx, const VolumeModelData& model, const VolumeCut& cut,
                                 const SectionOptions& options, Rng& rng, const SectionProgress& progress,
                                 const SectionFrameCallback& on_frame) {
@@ -81,17 +96,7 @@ SectionResult synthesizeSection(cl::Context& ctx, const VolumeModelData& model, 
   // colour), then every level of every region painted over it.
   cv::Mat frame;
   if (on_frame) {
-    frame = cv::Mat(cut.labels.size(), CV_32FC4, cv::Scalar(0, 0, 0, 0));
-    std::vector<cv::Vec4f> flat;
-    for (const LoadedRegion& g : model.regions) {
-      const cv::Scalar m = cv::mean(g.image(g.rect));
-      flat.push_back({float(m[0]), float(m[1]), float(m[2]), 1.0f});
-    }
-    for (int y = 0; y < frame.rows; ++y)
-      for (int x = 0; x < frame.cols; ++x) {
-        const int l = cut.labels.at<int>(y, x);
-        if (l >= 0) frame.at<cv::Vec4f>(y, x) = flat[std::size_t(l)];
-      }
+    frame = sectionPreview(model, cut);
     SectionFrame f;
     f.image = &frame;
     on_frame(f);

@@ -61,6 +61,10 @@ struct SectionFrame {
 };
 using SectionFrameCallback = std::function<void(const SectionFrame&)>;
 
+// The label preview (the first SectionFrame): CV_32FC4, every labelled pixel its region's
+// reference-rectangle mean colour, alpha 1; alpha 0 outside the model.
+cv::Mat sectionPreview(const VolumeModelData& model, const VolumeCut& cut);
+
 struct SectionResult {
   cv::Mat image;                     // CV_32FC4 RGBA, alpha 1 on the model, 0 outside
   std::vector<int> regions_drawn;    // indices of the regions present on the cut

@@ -62,6 +62,22 @@ std::string pngBytes(const cv::Mat& image, const std::string& subject) {
   return io::detail::encodePng(io::detail::toEncodable(image, CV_8U), 1, subject);
 }
 
+std::string base64(const std::string& in) {
+  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((in.size() + 2) / 3 * 4);
+  for (std::size_t i = 0; i < in.size(); i += 3) {
+    const unsigned a = (unsigned char)in[i], b = i + 1 < in.size() ? (unsigned char)in[i + 1] : 0u,
+                   c = i + 2 < in.size() ? (unsigned char)in[i + 2] : 0u;
+    const unsigned v = (a << 16) | (b << 8) | c;
+    out += k[(v >> 18) & 63];
+    out += k[(v >> 12) & 63];
+    out += i + 1 < in.size() ? k[(v >> 6) & 63] : '=';
+    out += i + 2 < in.size() ? k[v & 63] : '=';
+  }
+  return out;
+}
+
 void sendError(httplib::Response& res, int status, const std::string& message) {
   res.status = status;
   res.set_content(json{{"error", message}}.dump(), "application/json");
@@ -304,8 +320,12 @@ struct VolumeServer::Impl {
       pending = job;
     }
     jobs_cv.notify_all();
+    // The label preview rides on the answer (the worker's frame 0 is the same image): one round
+    // trip less before the first paint.
+    const std::string preview = pngBytes(sectionPreview(*job->model, job->cut), "preview");
     json out = {{"id", job->id}, {"width", job->cut.cut.size.width}, {"height", job->cut.cut.size.height},
-                {"seed", r.seed}, {"pixel_size", r.cut.pixel_size}, {"levels", r.levels}};
+                {"seed", r.seed}, {"pixel_size", r.cut.pixel_size}, {"levels", r.levels},
+                {"preview_png", base64(preview)}};
     res.set_content(out.dump(), "application/json");
   }
 

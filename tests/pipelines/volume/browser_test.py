@@ -138,16 +138,17 @@ def main():
             wait_for(driver, f"window.retexState.cuts.length > {n} && window.retexState.cuts[{n}].done", 180,
                      f"the finest image of {what}")
             c = driver.execute_script(f"const c = window.retexState.cuts[{n}]; return {{id: c.id, stroke: c.stroke, "
-                                      "view: c.view, width: c.width, height: c.height, frames: c.frames, error: c.error};")
+                                      "view: c.view, width: c.width, height: c.height, frames: c.frames, error: c.error, marks: c.marks};")
             assert not c["error"], c["error"]
             assert c["frames"][-1]["final"], c["frames"]
             first = c["frames"][0]
             coarse = next((f for f in c["frames"] if f["level"] > 0), None)
             fin = c["frames"][-1]
             log(f"{what}: {c['width']}x{c['height']}, {len(c['frames'])} frames painted; from the stroke's release: "
-                f"first paint {first['ms']:.0f} ms (label preview), first coarse level "
+                f"first paint {first['ms']:.0f} ms (the label preview, with the cut's answer), first coarse level "
                 f"{coarse['ms'] if coarse else float('nan'):.0f} ms (level {coarse['level'] if coarse else '-'}), "
-                f"finest {fin['ms']:.0f} ms (server: {fin['server_ms']:.0f} ms)")
+                f"finest {fin['ms']:.0f} ms (server: {fin['server_ms']:.0f} ms); first frame's steps (ms): "
+                + ", ".join(f"{k} {v:.0f}" for k, v in (c["marks"] or {}).items()))
             return c
 
         # Right-drag on the model rotates it, off it translates the view.
@@ -161,7 +162,7 @@ def main():
 
         # A warm-up cut (kernel builds), then the measured one compared with the CLI.
         stroke_cut([(120, 200), (200, 260), (300, 280), (400, 240)], "cut 1 (warm-up)")
-        c = stroke_cut([(100, 180), (180, 240), (256, 290), (340, 270), (410, 230)], "cut 2")
+        c = stroke_cut([(60, 170), (160, 240), (256, 295), (350, 275), (450, 225)], "cut 2")
         stroke_arg = ",".join(repr(float(v)) for p in c["stroke"] for v in p)
         view_arg = ",".join(repr(float(v)) for v in c["view"])
         cli_png = os.path.join(work, "cli_cut.png")

@@ -194,9 +194,11 @@ TEST_CASE("volume serve streams a cut coarse to fine, equal to retex volume cut'
   const json info = json::parse(posted->body);
   const int id = info["id"];
   const Frames frames = pollToFinal(*s, id);
-  // The label preview, then levels of each region coarse to fine.
-  REQUIRE(frames.levels.size() >= 2);
-  CHECK(frames.levels.front() == std::pair<int, int>{-1, -1});
+  // Polls get the newest frame: at least the final one (levels of each region coarse to fine before it).
+  REQUIRE(frames.levels.size() >= 1);
+  for (std::size_t k = 1; k < frames.levels.size(); ++k)
+    if (frames.levels[k].second == frames.levels[k - 1].second && frames.levels[k].second >= 0)
+      CHECK(frames.levels[k].first < frames.levels[k - 1].first);
   const cv::Mat got = io::decodeImage(frames.final_png, "final frame");
 
   // The same request through the library (the code path of `retex volume cut`).
@@ -211,6 +213,26 @@ TEST_CASE("volume serve streams a cut coarse to fine, equal to retex volume cut'
   const volume::SectionResult direct = volume::synthesizeRequest(testContext(), model, cut, req);
   REQUIRE(got.size() == direct.image.size());
   CHECK(info["width"] == cut.cut.size.width);
+  {  // The label preview that comes with the answer (base64 PNG).
+    const std::string b64 = info["preview_png"];
+    std::string png;
+    int val = 0, bits = -8;
+    for (char ch : b64) {
+      const std::string k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+      const std::size_t d = k.find(ch);
+      if (d == std::string::npos) break;
+      val = (val << 6) + int(d);
+      bits += 6;
+      if (bits >= 0) {
+        png.push_back(char((val >> bits) & 0xFF));
+        bits -= 8;
+      }
+    }
+    const cv::Mat preview = io::decodeImage(png, "preview");
+    const cv::Mat expect = io::detail::toEncodable(volume::sectionPreview(model, cut), CV_8U);
+    REQUIRE(preview.size() == expect.size());
+    CHECK(cv::norm(expect.reshape(1), io::detail::toEncodable(preview, CV_8U).reshape(1), cv::NORM_INF) == 0);
+  }
   const cv::Mat want = io::detail::toEncodable(direct.image, CV_8U), have = io::detail::toEncodable(got, CV_8U);
   CHECK(cv::norm(want.reshape(1), have.reshape(1), cv::NORM_INF) == 0);
 

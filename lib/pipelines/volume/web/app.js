@@ -71,7 +71,7 @@ function setupScene() {
   scene.add(modelGroup);
   scene.add(cutGroup);
   try {
-    renderer = new THREE.WebGLRenderer({ canvas: $('view'), antialias: true, preserveDrawingBuffer: true });
+    renderer = new THREE.WebGLRenderer({ canvas: $('view'), antialias: false });
     renderer.setPixelRatio(1);
     state.webgl = true;
   } catch (e) {
@@ -89,7 +89,11 @@ function updateCamera() {
   camera.updateMatrixWorld();
 }
 
+let dirty = true;  // render only when something changed (a software-rendered WebGL competes for the CPU)
+function redraw() { dirty = true; }
 function render() {
+  if (!dirty && !animation) { requestAnimationFrame(render); return; }
+  dirty = false;
   updateCamera();
   if (animation) {
     const t = Math.min(1, (performance.now() - animation.start) / 600);
@@ -123,6 +127,7 @@ async function loadMeshes() {
     meshes.push(mesh);
     modelGroup.add(mesh);
   }
+  redraw();
 }
 
 function hitModel(px, py) {
@@ -131,7 +136,8 @@ function hitModel(px, py) {
   updateCamera();
   raycaster.setFromCamera(ndc, camera);
   const targets = [];
-  scene.traverse((o) => { if (o.isMesh && o.visible && o.userData.pickable !== false) targets.push(o); });
+  const shown = (o) => { for (; o; o = o.parent) if (!o.visible) return false; return true; };
+  scene.traverse((o) => { if (o.isMesh && shown(o) && o.userData.pickable !== false) targets.push(o); });
   const hits = raycaster.intersectObjects(targets, false);
   return hits.length ? hits[0] : null;
 }
@@ -179,6 +185,7 @@ function onViewMove(ev) {
     if (Math.hypot(x - last[0], y - last[1]) >= 3) drag.points.push([x, y]);
   }
   drag.x = x; drag.y = y;
+  if (drag.mode === 'rotate' || drag.mode === 'translate') redraw();
   drawOverlay();
 }
 
@@ -220,16 +227,19 @@ function closeCut() {
   cutGroup.children.slice().forEach((c) => cutGroup.remove(c));
   modelGroup.visible = true;
   animation = null;
+  redraw();
   $('section-info').textContent = '';
 }
 
-async function cut(stroke, released) {
-  const c = { stroke, view: [state.view.yaw, state.view.pitch], released, frames: [], done: false };
+async function cut(stroke, released, view) {
+  const c = { stroke, view: view || [state.view.yaw, state.view.pitch], released, frames: [], done: false };
   state.cuts.push(c);
   state.current = c;
+  c.marks = { posted: performance.now() - released };
   try {
     const r = await api('/api/cut', { stroke, view: c.view });
     Object.assign(c, r);
+    c.marks.answered = performance.now() - released;
   } catch (e) {
     c.error = e.message;
     c.done = true;
@@ -243,8 +253,11 @@ async function cut(stroke, released) {
   if (sectionTexture) sectionTexture.dispose();
   sectionTexture = new THREE.CanvasTexture(sec);
   loadLabels(c);
-  loadSplit(c);
-  pollFrames(c);
+  // Frame 0, the label preview, comes with the answer; the long poll takes the rest.
+  const bytes = Uint8Array.from(atob(c.preview_png), (ch) => ch.charCodeAt(0));
+  delete c.preview_png;
+  await paintFrame(c, new Blob([bytes], { type: 'image/png' }), { frame: 0, level: -1, region: -1, final: false, server_ms: NaN });
+  pollFrames(c);  // the split model (and the opening animation) follows the first frame painted
 }
 
 async function loadLabels(c) {
@@ -299,9 +312,24 @@ async function loadSplit(c) {
   c.split = true;
 }
 
-async function pollFrames(c) {
-  let after = -1;
+async function paintFrame(c, blob, info) {
   const sec = $('section');
+  const bmp = await createImageBitmap(blob, { premultiplyAlpha: 'none', colorSpaceConversion: 'none' });
+  if (state.current !== c) return false;
+  const g = sec.getContext('2d');
+  g.clearRect(0, 0, sec.width, sec.height);
+  g.drawImage(bmp, 0, 0);
+  if (sectionTexture) sectionTexture.needsUpdate = true;
+  redraw();
+  await new Promise((res) => requestAnimationFrame(() => res()));
+  c.frames.push(Object.assign({ ms: performance.now() - c.released }, info));
+  showTimings(c);
+  if (c.frames.length === 1) loadSplit(c);
+  return true;
+}
+
+async function pollFrames(c) {
+  let after = 0;
   for (;;) {
     if (state.current !== c) return;
     let r;
@@ -317,18 +345,9 @@ async function pollFrames(c) {
     const frame = +r.headers.get('X-Retex-Frame'), level = +r.headers.get('X-Retex-Level'),
           region = +r.headers.get('X-Retex-Region'), final = r.headers.get('X-Retex-Final') === '1',
           server_ms = +r.headers.get('X-Retex-Ms');
-    const bmp = await createImageBitmap(await r.blob(), { premultiplyAlpha: 'none', colorSpaceConversion: 'none' });
-    if (state.current !== c) return;
-    const g = sec.getContext('2d');
-    g.clearRect(0, 0, sec.width, sec.height);
-    g.drawImage(bmp, 0, 0);
-    if (sectionTexture) sectionTexture.needsUpdate = true;
-    await new Promise((res) => requestAnimationFrame(() => res()));
-    const ms = performance.now() - c.released;
-    c.frames.push({ frame, level, region, final, ms, server_ms });
-    showTimings(c);
+    if (!(await paintFrame(c, await r.blob(), { frame, level, region, final, server_ms }))) return;
     after = frame;
-    if (final) { c.done = true; status('cut ' + c.id + ' done in ' + ms.toFixed(0) + ' ms'); return; }
+    if (final) { c.done = true; status('cut ' + c.id + ' done in ' + c.frames[c.frames.length - 1].ms.toFixed(0) + ' ms'); return; }
   }
 }
 
@@ -555,7 +574,7 @@ async function applyRegion() {
     regionMsg('applied');
     await loadMeshes();
     selectRegion(state.selected);
-    if (state.current && state.current.id) cut(state.current.stroke, performance.now());  // re-cut with the edit
+    if (state.current && state.current.id) cut(state.current.stroke, performance.now(), state.current.view);  // re-cut with the edit
   } catch (e) {
     regionMsg(e.message);
   }
