@@ -543,6 +543,12 @@ struct VolumeServer::Impl {
 
   void routes() {
     svr.set_pre_routing_handler([this](const httplib::Request& q, httplib::Response& s) { return preRoute(q, s); });
+    // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, which would let a second process
+    // bind the same loopback port (and share its connections) instead of failing.
+    svr.set_socket_options([](socket_t sock) {
+      int yes = 1;
+      setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<void*>(&yes), sizeof(yes));
+    });
     svr.set_payload_max_length(16u << 20);
     svr.set_keep_alive_timeout(2);
     auto asset = [this](const std::string& name) {

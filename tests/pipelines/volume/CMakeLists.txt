@@ -16,3 +16,4 @@ add_test(NAME volume_browser_e2e
   COMMAND ${RETEX_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.py --retex $<TARGET_FILE:retex>
           --source ${PROJECT_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/browser_e2e)
 set_tests_properties(volume_browser_e2e PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+add_dependencies(volume_serve_tests retex)

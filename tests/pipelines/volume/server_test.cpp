@@ -282,3 +282,50 @@ TEST_CASE("volume serve streams a cut coarse to fine, equal to retex volume cut'
 }
 
 }  // namespace retex::test
+
+namespace retex::test {
+
+TEST_CASE("retex volume serve: bad input exits 2 with error:, a busy port 1, --stop-after serves and stops",
+          "[volume][serve][cli]") {
+  const fs::path dir = freshTempDir("volume_serve_cli");
+  const fs::path model = volume::writeExampleModel("fruit", dir / "fruit", 64, 1);
+  writeBytes(dir / "broken.json", "{\"format\": \"retex-volume-model\", \"version\": 1, \"regions\": [");
+  fs::create_directories(dir / "nothree");
+  const std::string bin = retexBinary().string(), m = model.string();
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"volume serve " + (dir / "missing.json").string(), "does not exist"},
+      {"volume serve " + (dir / "broken.json").string(), "broken.json"},
+      {"volume serve " + m + " --dir " + (dir / "nope").string(), "--dir"},
+      {"volume serve " + m + " --dir " + (dir / "nothree").string(), "outside the served folder"},
+      {"volume serve " + m + " --port 70000", "--port"},
+      {"volume serve " + m + " --pixel-size 1/1000", "--pixel-size"},
+      {"volume serve " + m + " --levels 0", "--levels"},
+      {"volume serve " + m + " --stop-after -1", "--stop-after"},
+      {"volume serve " + m + " --three-dir " + (dir / "nothree").string(), "libjs-three"},
+  };
+  for (const auto& [args, why] : bad) {
+    CAPTURE(args);
+    const CommandResult r = runCommand(bin + " " + args + " --quiet");
+    CHECK(r.exit_code == 2);
+    CHECK(r.err.find("error: ") != std::string::npos);
+    CHECK(r.err.find(why) != std::string::npos);
+  }
+  // A port already taken: exit 1.
+  volume::ServerOptions o;
+  o.dir = model.parent_path();
+  o.three_dir = dir / "nothree";
+  writeBytes(dir / "nothree" / "three.min.js", "//\n");
+  volume::VolumeServer busy(testContext(), model, o);
+  const CommandResult taken =
+      runCommand(bin + " volume serve " + m + " --port " + std::to_string(busy.port()) + " --three-dir " +
+                 (dir / "nothree").string() + " --quiet");
+  CHECK(taken.exit_code == 1);
+  CHECK(taken.err.find("cannot listen") != std::string::npos);
+  // --stop-after: prints the URL, serves, stops by itself with exit 0.
+  const CommandResult ok = runCommand(bin + " volume serve " + m + " --three-dir " + (dir / "nothree").string() +
+                                      " --stop-after 0.3 --quiet");
+  CHECK(ok.exit_code == 0);
+  CHECK(ok.out.find("http://127.0.0.1:") != std::string::npos);
+}
+
+}  // namespace retex::test
