@@ -165,6 +165,8 @@ TEST_CASE("volume serve refuses forged hosts, foreign origins, paths outside its
     CHECK(errorOf(r).find(why) != std::string::npos);
   }
   CHECK(status(s->client->Get("/api/cut/999/frame")) == 404);
+  CHECK(status(s->client->Get("/api/cube/0/top")) == 400);  // the fruit's skin is not oriented
+  CHECK(status(s->client->Get("/api/mesh/99")) == 404);
   // Bad region edits: 400, the model unchanged.
   const json before = json::parse(s->client->Get("/api/model")->body);
   json flesh = before["model"]["regions"][1];
@@ -326,6 +328,43 @@ TEST_CASE("retex volume serve: bad input exits 2 with error:, a busy port 1, --s
                                       " --stop-after 0.3 --quiet");
   CHECK(ok.exit_code == 0);
   CHECK(ok.out.find("http://127.0.0.1:") != std::string::npos);
+}
+
+}  // namespace retex::test
+
+namespace retex::test {
+
+TEST_CASE("volume serve draws an oriented region's reference cube: its top face, a side constant along the flow",
+          "[volume][serve]") {
+  const fs::path dir = freshTempDir("volume_serve_cube");
+  const fs::path model = volume::writeExampleModel("muscle", dir / "muscle", 64, 1);
+  fs::create_directories(dir / "three");
+  writeBytes(dir / "three" / "three.min.js", "//\n");
+  volume::ServerOptions o;
+  o.three_dir = dir / "three";
+  o.seed = 2;
+  volume::VolumeServer server(testContext(), model, o);
+  server.start();
+  httplib::Client c("127.0.0.1", server.port());
+  c.set_read_timeout(60, 0);
+  const volume::VolumeModelData m = volume::loadVolumeModel(model);
+  int oriented = -1;
+  for (std::size_t i = 0; i < m.spec.regions.size(); ++i)
+    if (m.spec.regions[i].type == io::VolumeTexture::Oriented) oriented = int(i);
+  REQUIRE(oriented >= 0);
+  auto top = c.Get(("/api/cube/" + std::to_string(oriented) + "/top").c_str());
+  auto side = c.Get(("/api/cube/" + std::to_string(oriented) + "/side").c_str());
+  REQUIRE(status(top) == 200);
+  REQUIRE(status(side) == 200);
+  const cv::Mat t = io::decodeImage(top->body, "top"), sd = io::decodeImage(side->body, "side");
+  volume::SectionOptions so;
+  CHECK(t.size() == cv::Size(so.top_side, so.top_side));
+  REQUIRE(sd.size() == t.size());
+  // The side face is the top face's edge swept along the flow: every row the same.
+  CHECK(cv::norm(sd.row(0), sd.row(sd.rows - 1), cv::NORM_INF) == 0);
+  CHECK(cv::norm(sd.row(0), t.row(t.rows - 1), cv::NORM_INF) == 0);
+  CHECK(cv::norm(t.row(0), t.row(t.rows / 2), cv::NORM_INF) > 0);  // the top face is a texture
+  server.stop();
 }
 
 }  // namespace retex::test
