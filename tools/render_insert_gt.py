@@ -5,6 +5,8 @@
 # --box HX,HY,HZ, a plain diffuse colour --box-color R,G,B (linear base colour). Writes OUT/photo.png (without),
 # OUT/photo_with.png (with), OUT/camera.json, OUT/scene.json (lights, ambient, box). Added options:
 #   --at X,Y (or w:X,Y,Z: the pixel a world point projects to) --box HX,HY,HZ --rotate DEG --box-color R,G,B
+#   --lights "X,Y,Z:W;..." (point lights, offsets from the bounding-box centre, watts; default render_gt.py's two)
+#   --world S (the uniform world's strength, default 0.15)
 # Original header of render_gt.py follows.
 # Blender (3.4, Debian) script: renders a ground-truth "product photo" of a part-segmented OBJ whose parts carry known
 # textures by box projection in object space (so texture up = world +z on vertical faces, known texels per unit),
@@ -15,8 +17,8 @@ import bpy, sys, json, math, os
 from mathutils import Vector, Matrix
 argv = sys.argv[sys.argv.index("--") + 1:]
 mesh_path, out = argv[0], argv[1]; os.makedirs(out, exist_ok=True)
-opts = {"--az": 35.0, "--el": 22.0, "--dist": 2.6, "--size": 640, "--samples": 48, "--rotate": 0.0}
-vecs = {"--at": None, "--box": None, "--box-color": "0.6,0.15,0.1"}
+opts = {"--az": 35.0, "--el": 22.0, "--dist": 2.6, "--size": 640, "--samples": 48, "--rotate": 0.0, "--world": 0.15}
+vecs = {"--at": None, "--box": None, "--box-color": "0.6,0.15,0.1", "--lights": "2.0,-2.5,3.0:700;-2.5,-1.0,1.5:180"}
 tex = {}; i = 2
 while i < len(argv):
     a = argv[i]
@@ -65,8 +67,8 @@ N = int(opts["--size"]); scene.render.resolution_x = scene.render.resolution_y =
 scene.render.film_transparent = True; scene.render.image_settings.file_format = 'PNG'; scene.render.image_settings.color_mode = 'RGBA'
 scene.view_settings.view_transform = 'Standard'
 world = bpy.data.worlds.new("w"); scene.world = world; world.use_nodes = True
-world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.15
-lights = [((2.0, -2.5, 3.0), 700.0), ((-2.5, -1.0, 1.5), 180.0)]
+world.node_tree.nodes["Background"].inputs["Strength"].default_value = opts["--world"]
+lights = [(tuple(map(float, l.split(":")[0].split(","))), float(l.split(":")[1])) for l in vecs["--lights"].split(";")]
 for k, (p, e) in enumerate(lights):
     ld = bpy.data.lights.new(f"L{k}", 'POINT'); ld.energy = e; ld.shadow_soft_size = 0.05
     lo_ = bpy.data.objects.new(f"L{k}", ld); lo_.location = Vector(p) + centre; scene.collection.objects.link(lo_)
@@ -113,7 +115,7 @@ me.materials.append(bm)
 bpy.context.view_layer.update()
 scene.render.filepath = os.path.join(out, "photo_with.png"); bpy.ops.render.render(write_still=True)
 json.dump({"mesh": os.path.basename(mesh_path), "parts": used, "lights": [{"position": list(Vector(p) + centre), "watts": e} for p, e in lights],
-           "ambient": 0.15, "texture_up_world": [0, 0, 1], "projection": "box, object space",
+           "ambient": opts["--world"], "texture_up_world": [0, 0, 1], "projection": "box, object space",
            "box": {"at": [ax, ay], "hit": list(hit), "half_extents": [hx, hy, hz], "rotate_degrees": opts["--rotate"],
                    "base_color_linear": col, "roughness": 0.8, "specular": 0.1},
            "samples": int(opts["--samples"]), "seed": 1}, open(os.path.join(out, "scene.json"), "w"), indent=1)

@@ -40,6 +40,8 @@ struct InsertCommandOptions {
   std::string ambient = "0,0,0";   // --ambient r,g,b
   std::string color = "0.6,0.6,0.6"; // --color r,g,b (no texture)
   double exposure = 1;             // --exposure
+  std::string exposure_rule = "white"; // --exposure-rule white|fixed
+  double white_reflectance = 1;    // --white-reflectance
   std::string output;              // -o
   std::string keep_intermediates;  // --keep-intermediates
 };
@@ -73,6 +75,8 @@ std::string flagOf(const std::string& subject) {
   if (subject == "ambient") return "--ambient";
   if (subject == "color") return "--color";
   if (subject == "exposure") return "--exposure";
+  if (subject == "exposure_rule") return "--exposure-rule";
+  if (subject == "white_reflectance") return "--white-reflectance";
   if (subject == "lights") return "--lights";
   if (subject == "from") return "--from";
   return subject;
@@ -104,6 +108,11 @@ void runInsertCommand(const CommonFlags& flags, const InsertCommandOptions& c) {
   o.ambient = cv::Vec3f(float(ambient[0]), float(ambient[1]), float(ambient[2]));
   o.color = cv::Vec3f(float(color[0]), float(color[1]), float(color[2]));
   o.exposure = c.exposure;
+  RETEX_CHECK_INPUT(c.exposure_rule == "white" || c.exposure_rule == "fixed", "--exposure-rule",
+                    "'{}' is not an exposure rule (white, fixed)", c.exposure_rule);
+  o.exposure_rule = c.exposure_rule == "white" ? transfer::InsertOptions::ExposureRule::white
+                                               : transfer::InsertOptions::ExposureRule::fixed;
+  o.white_reflectance = c.white_reflectance;
   o.keep_intermediates = c.keep_intermediates;
   try {
     o.check();
@@ -205,6 +214,12 @@ void addInsertCommand(CLI::App& app) {
   cmd->add_option("--ambient", options->ambient, "Uniform light added to every shading, linear r,g,b (default 0,0,0)");
   cmd->add_option("--color", options->color, "The object's albedo without a texture, sRGB r,g,b (default 0.6,0.6,0.6)");
   cmd->add_option("--exposure", options->exposure, "Factor of the object's rendered colour (default 1)");
+  cmd->add_option("--exposure-rule", options->exposure_rule,
+                  "With the estimated lights: white = the object's colour on the photo's exposure by the white-patch "
+                  "rule (the shape's brightest reflectance is --white-reflectance), fixed = --exposure alone "
+                  "(default white; explicit --lights are absolute: fixed)");
+  cmd->add_option("--white-reflectance", options->white_reflectance,
+                  "The reflectance of the shape's brightest pixels for --exposure-rule white, (0, 1] (default 1)");
   cmd->add_option("-o,--output", options->output, "The edited photo (.png .jpg .tif .exr)")->required();
   cmd->add_option("--keep-intermediates", options->keep_intermediates,
                   "Folder for I_S.exr, I_S_star.exr, C.exr (the ratio), object.exr and object_mask.png");

@@ -68,6 +68,9 @@ TEST_CASE("cli insert: a box on the chair, with intermediates and --json", "[cli
   CHECK(j["object_pixels"].get<int>() > 20);
   CHECK(j["lights_rendered"].get<int>() > 0);
   CHECK(j["output"] == "edited.png");
+  CHECK(j["exposure_rule"] == "white");
+  CHECK(j["auto_exposure"].get<double>() > 0);
+  CHECK(j["white_pixels"].get<int>() > 20);
   const cv::Mat edited = io::readImage(s.dir / "edited.png");
   const cv::Mat photo = io::readImage(s.dir / "photo.png");
   CHECK(edited.cols == photo.cols);
@@ -101,6 +104,10 @@ TEST_CASE("cli insert: bad input is an error naming the flag, nothing is written
   }
   requireBadInput(retexIn(s.dir, base + "--object nofaces.obj" + atFlag(s.at) + " -o bad.png"), "--object", "faces");
   requireBadInput(retexIn(s.dir, base + "--object box.obj --scale 0" + atFlag(s.at) + " -o bad.png"), "--scale", "scale");
+  requireBadInput(retexIn(s.dir, base + "--object box.obj --exposure-rule auto" + atFlag(s.at) + " -o bad.png"),
+                  "--exposure-rule", "exposure rule");
+  requireBadInput(retexIn(s.dir, base + "--object box.obj --white-reflectance 1.5" + atFlag(s.at) + " -o bad.png"),
+                  "--white-reflectance", "white_reflectance");
   requireBadInput(retexIn(s.dir, base + "--object box.obj --from-shape out" + atFlag(s.at) + " -o bad.png"), "--from-shape",
                   "either");
   // A transfer folder without illumination, and an older one without the basis record.

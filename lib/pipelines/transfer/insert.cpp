@@ -55,6 +55,13 @@ cv::Matx33d rotationAbout(const cv::Vec3d& u, double deg) {
   return cv::Matx33d::eye() + s * K + (1 - c) * (K * K);
 }
 
+// The q-th percentile (0..100) of v (not empty; nearest rank).
+double percentile(std::vector<double> v, double q) {
+  const size_t k = std::min(v.size() - 1, size_t(std::max(0.0, std::ceil(q / 100.0 * double(v.size())) - 1)));
+  std::nth_element(v.begin(), v.begin() + long(k), v.end());
+  return v[k];
+}
+
 // Σ_k c_k[ch] B_k + ambient[ch] (× ao), CV_32FC3; 0 where the basis does not cover.
 cv::Mat combine(const geom::ShadingBasis& b, const std::vector<cv::Vec3f>& weights, const cv::Vec3f& ambient) {
   const cv::Size size = b.coverage.size();
@@ -86,6 +93,12 @@ void InsertOptions::check() const {
   RETEX_CHECK_ARG(std::isfinite(exposure) && exposure > 0, "exposure", "exposure must be > 0, got {}", exposure);
   RETEX_CHECK_ARG(min_coefficient >= 0 && min_coefficient < 1, "min_coefficient",
                   "min_coefficient must be in [0, 1), got {}", min_coefficient);
+  RETEX_CHECK_ARG(exposure_rule == ExposureRule::fixed || exposure_rule == ExposureRule::white, "exposure_rule",
+                  "exposure_rule must be fixed or white");
+  RETEX_CHECK_ARG(std::isfinite(white_reflectance) && white_reflectance > 0 && white_reflectance <= 1,
+                  "white_reflectance", "white_reflectance must be in (0, 1], got {}", white_reflectance);
+  RETEX_CHECK_ARG(std::isfinite(white_percentile) && white_percentile > 0 && white_percentile <= 100,
+                  "white_percentile", "white_percentile must be in (0, 100], got {}", white_percentile);
 }
 
 InsertSource loadInsertSource(const fs::path& dir) {
@@ -260,10 +273,11 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
   for (const auto& c : lights.coefficients)
     RETEX_CHECK_INPUT(explicit_lights || c.size() == K, "lights", "{} coefficients for a basis of {} lights", c.size(), K);
 
-  cv::Mat photo;
+  cv::Mat photo, photo_alpha;  // photo_alpha: CV_32FC1 of an RGBA photo, else empty
   {
     std::vector<cv::Mat> ch;
     cv::split(photo_in, ch);
+    if (ch.size() == 4) ch[3].convertTo(photo_alpha, CV_32F);
     ch.resize(3);
     cv::merge(ch, photo);
     photo.convertTo(photo, CV_32FC3);
@@ -384,6 +398,38 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
     if (n > 0) flat = cv::Vec3f(sum / n);
   }
   const cv::Mat lin = decodeSrgb(photo);
+  // Step 4: the white-patch exposure (basis lights only; header comment).
+  if (!explicit_lights && o.exposure_rule == InsertOptions::ExposureRule::white) {
+    std::array<std::vector<double>, 3> lit;
+    for (int y = 0; y < photo.rows; ++y)
+      for (int x = 0; x < photo.cols; ++x)
+        if (s_visible.at<uchar>(y, x))
+          for (int ch = 0; ch < 3; ++ch) lit[size_t(ch)].push_back(r.shading_s.at<cv::Vec3f>(y, x)[ch]);
+    cv::Vec3d floor(0, 0, 0);
+    for (int ch = 0; ch < 3; ++ch)
+      floor[ch] = std::max(o.min_shading, lit[size_t(ch)].empty() ? 0.0 : 0.1 * percentile(lit[size_t(ch)], 99));
+    std::vector<double> refl;
+    for (int y = 0; y < photo.rows; ++y)
+      for (int x = 0; x < photo.cols; ++x) {
+        if (!s_visible.at<uchar>(y, x)) continue;
+        if (!photo_alpha.empty() && !(photo_alpha.at<float>(y, x) >= 0.99f)) continue;
+        const cv::Vec3f srgb = photo.at<cv::Vec3f>(y, x), a = r.shading_s.at<cv::Vec3f>(y, x), l = lin.at<cv::Vec3f>(y, x);
+        bool ok = true;
+        double best = 0;
+        for (int ch = 0; ch < 3; ++ch) {
+          ok = ok && srgb[ch] < 0.98f && a[ch] >= floor[ch];
+          best = std::max(best, double(l[ch]) / double(a[ch]));
+        }
+        if (ok && std::isfinite(best)) refl.push_back(best);
+      }
+    r.white_pixels = int(refl.size());
+    if (!refl.empty()) {
+      const double white = percentile(refl, o.white_percentile);
+      if (white > 0) r.auto_exposure = white / o.white_reflectance;
+    }
+    if (refl.empty()) log().warn("insert: no lit, unclipped pixel of S for the white-patch exposure; exposure 1");
+  }
+  const double exposure = o.exposure * r.auto_exposure;
   r.edited_linear = lin.mul(r.ratio);
   r.alpha = cv::Mat(photo.size(), CV_32FC1, cv::Scalar(0));
   for (int y = 0; y < photo.rows; ++y)
@@ -392,7 +438,7 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
       const cv::Vec4f a = albedo.at<cv::Vec4f>(y, x);
       const cv::Vec3f shade = o.flat_object ? flat : r.shading_e.at<cv::Vec3f>(y, x);
       cv::Vec3f e;
-      for (int ch = 0; ch < 3; ++ch) e[ch] = float(srgbDecode(a[ch]) * shade[ch] * o.exposure);
+      for (int ch = 0; ch < 3; ++ch) e[ch] = float(srgbDecode(a[ch]) * shade[ch] * exposure);
       const float alpha = std::clamp(a[3], 0.0f, 1.0f);
       r.alpha.at<float>(y, x) = alpha;
       cv::Vec3f& out = r.edited_linear.at<cv::Vec3f>(y, x);
@@ -406,6 +452,9 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
                {"object_pixels", cv::countNonZero(r.object_mask)},
                {"shadow_pixels", r.shadow_pixels},
                {"guarded_pixels", r.guarded_pixels},
+               {"exposure_rule", explicit_lights || o.exposure_rule == InsertOptions::ExposureRule::fixed ? "fixed" : "white"},
+               {"auto_exposure", r.auto_exposure},
+               {"white_pixels", r.white_pixels},
                {"object_faces", r.object.faceCount()},
                {"scale", o.scale},
                {"rotate_degrees", o.rotate_deg}};

@@ -23,6 +23,14 @@
 //     decoded, or `color`), composited over it with E's coverage (× the texture's alpha)
 //     where E is in front of S (S occludes E); back to sRGB. (C is capped at 1: adding E
 //     only takes light away; the renderer has no interreflection.)
+//  4. Exposure (basis lights only): the estimate fixes the shading only up to one factor g
+//     (photo = R · S = (R / g) · (g S)), so E's colour albedo × I_E is on the photo's
+//     exposure only once g is chosen. The white-patch rule: over S's lit, unclipped pixels
+//     (I_S >= 0.1 × its 99th percentile in every channel, every sRGB channel below 0.98, the
+//     photo's alpha >= 0.99), r(p) = max_c photo_c(p) / I_S,c(p) (linear) = ρ(p) g with ρ
+//     S's true reflectance; g = the white_percentile-th percentile of r / white_reflectance
+//     (S's brightest reflectance is white_reflectance, 1: white). One factor for the
+//     three channels (the estimate's lights are white by construction: Σ_k c_k = 1 in each).
 #include <array>
 #include <cstdint>
 #include <filesystem>
@@ -75,7 +83,16 @@ struct InsertOptions {
   double rotate_deg = 0;          // turn of E about the up direction (degrees, counter-clockwise seen from above)
   double min_shading = 1e-3;      // the ratio's guard: C = 1 where I_S is below this (linear, > 0)
   cv::Vec3f ambient{0, 0, 0};     // uniform light added to every shading (linear RGB, >= 0; × AO with an AO basis)
-  double exposure = 1;            // factor of E's rendered colour (> 0)
+  double exposure = 1;            // factor of E's rendered colour (> 0), times the auto exposure below
+  // How E's colour is put on the photo's exposure when the lights are the basis coefficients
+  // (relative: they sum to 1 per channel, the photo's brightness lives in S's reflectance):
+  // white = the white-patch rule, the photo's brightest reflectance on S (photo / I_S) is
+  // white_reflectance (step 4 of the header comment); fixed = `exposure` alone. Explicit
+  // point lights are absolute: always fixed.
+  enum class ExposureRule { fixed, white };
+  ExposureRule exposure_rule = ExposureRule::white;
+  double white_reflectance = 1;   // the reflectance the brightest S pixels are taken to have ((0, 1]; white patch: 1)
+  double white_percentile = 99;   // "brightest": this percentile of S's per-pixel reflectance ((0, 100]; 99 leaves out specks)
   cv::Vec3f color{0.6f, 0.6f, 0.6f}; // E's albedo (sRGB, [0, 1]) when there is no texture
   bool shadows_on_object = true;  // false: E is rendered without S as a caster (no shadow of S on E)
   bool receive_shadows = true;    // false: C = 1 (the object is pasted without a shadow; a baseline)
@@ -97,6 +114,8 @@ struct InsertResult {
   int lights_rendered = 0;
   int guarded_pixels = 0;    // S pixels where I_S < min_shading (C set to 1)
   int shadow_pixels = 0;     // S pixels (not behind E) with C < 0.95 in some channel
+  double auto_exposure = 1; // the white-patch factor g (1 with ExposureRule::fixed or explicit lights); E = albedo × I_E × exposure × g
+  int white_pixels = 0;     // S pixels the white-patch percentile was taken over
   nlohmann::json summary;
 };
 

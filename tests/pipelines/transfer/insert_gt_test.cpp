@@ -29,7 +29,7 @@ namespace retex::test {
 
 namespace {
 
-fs::path gtDir() { return fs::path(RETEX_TEST_SOURCE_DIR) / "tests" / "data" / "insert_gt"; }
+fs::path gtDir(const std::string& name = "insert_gt") { return fs::path(RETEX_TEST_SOURCE_DIR) / "tests" / "data" / name; }
 
 nlohmann::json readJson(const fs::path& p) {
   std::ifstream in(p);
@@ -65,6 +65,8 @@ struct GtFigures {
   double true_mean_ratio = 0;
   double shadow_est = 0, shadow_true = 0, shadow_paste = 0, shadow_uniform = 0;
   double object_est = 0, object_true = 0, object_flat_est = 0, object_flat_true = 0;
+  double object_est_fixed = 0, object_flat_est_fixed = 0;  // exposure rule fixed (1): the coefficients as estimated
+  double auto_exposure = 1;                                // the white-patch factor of the estimated lights' run
   double object_est_fit = 0, object_flat_est_fit = 0;  // after the least-squares exposure against the truth (an oracle: the shading's shape alone)
 };
 
@@ -81,9 +83,11 @@ double fittedMae(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
   return mae(a * (aa > 0 ? ab / aa : 1.0), b, mask);
 }
 
-GtFigures measure() {
+// One ground-truth scene folder (tests/data/insert_gt*: photo.png, photo_with.png, mesh.obj,
+// camera.json, scene.json): the transfer on the photo without the object, then the object
+// inserted with the estimated and the true lights, and the baselines.
+GtFigures measure(const fs::path& dir) {
   auto& ctx = testContext();
-  const fs::path dir = gtDir();
   const nlohmann::json scene = readJson(dir / "scene.json");
   const cv::Mat without_rgba = io::readImage(dir / "photo.png");
   const cv::Mat with = transfer::decodeSrgb(rgbOf(io::readImage(dir / "photo_with.png")));
@@ -102,19 +106,26 @@ GtFigures measure() {
   const transfer::InsertSource src = transfer::loadInsertSource(out);
   const nlohmann::json& b = scene["box"];
   const io::Mesh box = transfer::boxMesh({b["half_extents"][0], b["half_extents"][1], b["half_extents"][2]});
-  transfer::InsertOptions o;
+  transfer::InsertOptions o;  // the defaults: the white-patch exposure with the estimated lights
   o.at = {b["at"][0].get<double>(), b["at"][1].get<double>()};
   o.rotate_deg = b["rotate_degrees"];
   // The box's linear base colour as the sRGB albedo insert decodes.
   for (int c = 0; c < 3; ++c) o.color[c] = srgbEncode(b["base_color_linear"][size_t(c)].get<float>());
-  const transfer::InsertResult est = transfer::insertObject(ctx, src, photo, box, {}, o);
+  // The estimated lights are inserted into the photo with its alpha (the white patch reads S's pixels only).
+  const transfer::InsertResult est = transfer::insertObject(ctx, src, without_rgba, box, {}, o);
+  transfer::InsertOptions ofix = o;
+  ofix.exposure_rule = transfer::InsertOptions::ExposureRule::fixed;
+  const transfer::InsertResult est_fixed = transfer::insertObject(ctx, src, photo, box, {}, ofix);
   transfer::InsertOptions ot = o;
   ot.ambient = cv::Vec3f::all(scene["ambient"].get<float>());
   const transfer::InsertLights lights = transfer::readPointLights(scene, src.basis.rig.center, "scene.json");
   const transfer::InsertResult tru = transfer::insertObject(ctx, src, photo, box, {}, ot, &lights);
   transfer::InsertOptions flat = o;
   flat.flat_object = true;
-  const transfer::InsertResult fe = transfer::insertObject(ctx, src, photo, box, {}, flat);
+  const transfer::InsertResult fe = transfer::insertObject(ctx, src, without_rgba, box, {}, flat);
+  flat = ofix;
+  flat.flat_object = true;
+  const transfer::InsertResult fe_fixed = transfer::insertObject(ctx, src, photo, box, {}, flat);
   flat = ot;
   flat.flat_object = true;
   const transfer::InsertResult ft = transfer::insertObject(ctx, src, photo, box, {}, flat, &lights);
@@ -147,15 +158,20 @@ GtFigures measure() {
   g.object_true = mae(tru.edited_linear, with, est.object_mask);
   g.object_flat_est = mae(fe.edited_linear, with, est.object_mask);
   g.object_flat_true = mae(ft.edited_linear, with, est.object_mask);
+  g.object_est_fixed = mae(est_fixed.edited_linear, with, est.object_mask);
+  g.object_flat_est_fixed = mae(fe_fixed.edited_linear, with, est.object_mask);
+  g.auto_exposure = est.auto_exposure;
   g.object_est_fit = fittedMae(est.edited_linear, with, est.object_mask);
   g.object_flat_est_fit = fittedMae(fe.edited_linear, with, est.object_mask);
-  WARN(fmt::format("insert ground truth (tests/data/insert_gt): {} shadow-region pixels (true mean ratio {:.3f}), {} "
-                   "object pixels; MAE (linear RGB) shadow region: estimated lights {:.4f}, true lights {:.4f}, "
-                   "pasted without shadow {:.4f}, uniform darkening by the true mean ratio {:.4f}; object: estimated "
-                   "lights {:.4f}, true lights {:.4f}, ambient only (estimated) {:.4f}, ambient only (true) {:.4f}; with the "
-                   "exposure fitted to the truth (oracle): estimated lights {:.4f}, ambient only (estimated) {:.4f}",
-                   g.shadow_pixels, g.true_mean_ratio, g.object_pixels, g.shadow_est, g.shadow_true, g.shadow_paste,
-                   g.shadow_uniform, g.object_est, g.object_true, g.object_flat_est, g.object_flat_true, g.object_est_fit,
+  WARN(fmt::format("insert ground truth ({}): {} shadow-region pixels (true mean ratio {:.3f}), {} object pixels; MAE "
+                   "(linear RGB) shadow region: estimated lights {:.4f}, true lights {:.4f}, pasted without shadow "
+                   "{:.4f}, uniform darkening by the true mean ratio {:.4f}; object: estimated lights {:.4f} (white-patch "
+                   "exposure {:.3f}), true lights {:.4f}, ambient only (estimated, same exposure) {:.4f}, ambient only "
+                   "(true) {:.4f}; exposure fixed (1): estimated lights {:.4f}, ambient only {:.4f}; with the exposure "
+                   "fitted to the truth (oracle): estimated lights {:.4f}, ambient only (estimated) {:.4f}",
+                   dir.filename().string(), g.shadow_pixels, g.true_mean_ratio, g.object_pixels, g.shadow_est,
+                   g.shadow_true, g.shadow_paste, g.shadow_uniform, g.object_est, g.auto_exposure, g.object_true,
+                   g.object_flat_est, g.object_flat_true, g.object_est_fixed, g.object_flat_est_fixed, g.object_est_fit,
                    g.object_flat_est_fit));
   return g;
 }
@@ -163,7 +179,7 @@ GtFigures measure() {
 }  // namespace
 
 TEST_CASE("insert ground truth: MAE in the shadow region and on the object, with the baselines", "[.][insert][gt]") {
-  const GtFigures g = measure();
+  const GtFigures g = measure(gtDir());
   CHECK(g.shadow_pixels > 50);
   CHECK(g.object_pixels > 50);
   // What holds on this scene (docs/transfer.md, "Object insertion (§7.1)"): the shadow region
@@ -175,6 +191,18 @@ TEST_CASE("insert ground truth: MAE in the shadow region and on the object, with
   CHECK(g.shadow_true < g.shadow_paste);
   CHECK(g.shadow_true < g.shadow_uniform);
   CHECK(g.object_true < g.object_flat_true);
+}
+
+TEST_CASE("insert ground truth 2 (tuning): a table, another texture and lights", "[.][insert][gt]") {
+  const GtFigures g = measure(gtDir("insert_gt2"));
+  CHECK(g.shadow_pixels > 50);
+  CHECK(g.object_pixels > 50);
+}
+
+TEST_CASE("insert ground truth 3 (held out): a chair, another texture and lights", "[.][insert][gt]") {
+  const GtFigures g = measure(gtDir("insert_gt3"));
+  CHECK(g.shadow_pixels > 50);
+  CHECK(g.object_pixels > 50);
 }
 
 }  // namespace retex::test

@@ -168,6 +168,7 @@ TEST_CASE("insert: the shadow falls where geometry says, C = a / (a + c cos), E 
   o.at = {80, 60};
   o.ambient = ambient;
   o.color = {0.8f, 0.5f, 0.3f};
+  o.exposure_rule = transfer::InsertOptions::ExposureRule::fixed;  // the coefficients as given (the white patch: below)
   const fs::path keep = freshTempDir("insert_keep");
   o.keep_intermediates = keep.string();
   const cv::Mat photo = greyPhoto(cam);
@@ -240,6 +241,70 @@ TEST_CASE("insert: the shadow falls where geometry says, C = a / (a + c cos), E 
   cv::split(p.edited_linear, ch);
   cv::minMaxLoc(ch[0], &lo, &hi, nullptr, nullptr, p.object_mask);
   CHECK(hi - lo < 1e-6);
+}
+
+TEST_CASE("insert: the white-patch exposure puts the object on the photo's exposure", "[insert]") {
+  auto& ctx = testContext();
+  const transfer::InsertSource src = floorSource(floorScene(), obliqueLight(), {0.8, 0.8, 0.8});
+  const geom::Camera& cam = src.camera;
+  const io::Mesh box = transfer::boxMesh({0.15, 0.1, 0.2});
+  transfer::InsertOptions o;
+  o.at = {80, 60};
+  o.ambient = {0.1f, 0.1f, 0.1f};
+  o.color = {0.8f, 0.5f, 0.3f};
+  o.exposure_rule = transfer::InsertOptions::ExposureRule::fixed;
+  const transfer::InsertResult fixed = transfer::insertObject(ctx, src, greyPhoto(cam), box, {}, o);
+  CHECK(fixed.auto_exposure == 1);
+  // A photo of S = reflectance × k × I_S: reflectance 0.3, 0.35 on the right third, and a
+  // clipped (white) speck column every 16 pixels that the rule must leave out.
+  const double k = 2.5;
+  cv::Mat photo = greyPhoto(cam);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      const cv::Vec3f s = fixed.shading_s.at<cv::Vec3f>(y, x);
+      const double rho = x > 2 * cam.width / 3 ? 0.35 : 0.3;
+      for (int ch = 0; ch < 3; ++ch)
+        photo.at<cv::Vec3f>(y, x)[ch] = x % 16 == 3 ? 1.0f : srgbEncode(float(rho * k * s[ch]));
+    }
+  o.exposure_rule = transfer::InsertOptions::ExposureRule::white;
+  o.white_reflectance = 0.35;
+  const transfer::InsertResult r = transfer::insertObject(ctx, src, photo, box, {}, o);
+  CAPTURE(r.white_pixels);
+  CHECK(r.white_pixels > 5000);
+  CHECK(r.auto_exposure == Approx(k).epsilon(2e-3));
+  CHECK(r.summary["exposure_rule"] == "white");
+  // E = albedo × I_E × k; S's pixels are the photo's × C as before (the ratio has no scale).
+  int wrong = 0, n = 0;
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      if (!r.object_mask.at<uchar>(y, x)) continue;
+      ++n;
+      for (int ch = 0; ch < 3; ++ch) {
+        const double expect = srgbDecode(o.color[ch]) * r.shading_e.at<cv::Vec3f>(y, x)[ch] * k;
+        wrong += std::abs(r.edited_linear.at<cv::Vec3f>(y, x)[ch] - expect) > 2e-3 + 3e-3 * expect;
+      }
+    }
+  CHECK(n > 100);
+  CHECK(wrong == 0);
+  CHECK(cv::norm(r.ratio, fixed.ratio, cv::NORM_INF) < 1e-6);
+  // White reflectance 1 (the default): the exposure is 0.35 k. Explicit lights: absolute, 1.
+  o.white_reflectance = 1;
+  CHECK(transfer::insertObject(ctx, src, photo, box, {}, o).auto_exposure == Approx(0.35 * k).epsilon(2e-3));
+  transfer::InsertLights lights;
+  lights.positions = {cv::Vec3f(1.5f, -1.0f, 3.0f)};
+  lights.rgb = {cv::Vec3f(0.8f, 0.8f, 0.8f)};
+  const transfer::InsertResult ex = transfer::insertObject(ctx, src, photo, box, {}, o, &lights);
+  CHECK(ex.auto_exposure == 1);
+  CHECK(ex.summary["exposure_rule"] == "fixed");
+  // Options.
+  transfer::InsertOptions bad = o;
+  bad.white_reflectance = 0;
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
+  bad.white_reflectance = 1.5;
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
+  bad = o;
+  bad.white_percentile = 0;
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
 }
 
 TEST_CASE("insert: S in front hides the object, explicit point lights light it", "[insert]") {
