@@ -97,6 +97,7 @@ struct InsertOptions {
   bool shadows_on_object = true;  // false: E is rendered without S as a caster (no shadow of S on E)
   bool receive_shadows = true;    // false: C = 1 (the object is pasted without a shadow; a baseline)
   bool flat_object = false;       // true: E's shading is the mean of I_S over S's pixels, uniform (an "ambient only" baseline)
+  bool grey_lights = false;       // basis lights: each light's three channel coefficients replaced by their mean (white lights; the estimate's channels are solved apart)
   double min_coefficient = 0;     // basis lights whose largest channel coefficient is at most this fraction of the strongest light's are left out (0: every non-zero light, exact; [0, 1))
   std::string keep_intermediates; // "" = none; else a folder for I_S.exr, I_S_star.exr, C.exr, object.exr, object_mask.png
   void check() const;             // throws InvalidArgument naming the field

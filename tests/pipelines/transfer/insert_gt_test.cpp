@@ -10,6 +10,7 @@
 // for the object, the object rendered with a uniform ("ambient only") shading.
 #include <catch2/catch.hpp>
 
+#include <cstdlib>
 #include <fstream>
 
 #include <fmt/format.h>
@@ -161,6 +162,64 @@ GtFigures measure(const fs::path& dir) {
   g.object_est_fixed = mae(est_fixed.edited_linear, with, est.object_mask);
   g.object_flat_est_fixed = mae(fe_fixed.edited_linear, with, est.object_mask);
   g.auto_exposure = est.auto_exposure;
+  if (std::getenv("RETEX_INSERT_GT_SWEEP")) {  // the candidates the exposure rule was chosen from (docs/transfer.md)
+    for (double q : {99.0, 95.0, 90.0})
+      for (double w : {1.0, 0.9, 0.8}) {
+        transfer::InsertOptions c = o;
+        c.white_percentile = q;
+        c.white_reflectance = w;
+        const transfer::InsertResult ce = transfer::insertObject(ctx, src, without_rgba, box, {}, c);
+        c.flat_object = true;
+        const transfer::InsertResult cf = transfer::insertObject(ctx, src, without_rgba, box, {}, c);
+        WARN(fmt::format("{} sweep: percentile {} white {}: exposure {:.3f}, object MAE estimated {:.4f}, ambient only {:.4f}",
+                         dir.filename().string(), q, w, ce.auto_exposure, mae(ce.edited_linear, with, est.object_mask),
+                         mae(cf.edited_linear, with, est.object_mask)));
+      }
+    for (bool grey : {false, true}) {
+      transfer::InsertOptions c = o;
+      c.grey_lights = grey;
+      const transfer::InsertResult ce = transfer::insertObject(ctx, src, without_rgba, box, {}, c);
+      WARN(fmt::format("{} sweep: grey lights {}: exposure {:.3f}, object MAE {:.4f}, shadow region MAE {:.4f}",
+                       dir.filename().string(), grey, ce.auto_exposure, mae(ce.edited_linear, with, est.object_mask),
+                       mae(ce.edited_linear, with, region)));
+    }
+    for (bool receive : {false, true}) {
+      transfer::InsertOptions c = o;
+      c.shadows_on_object = receive;
+      WARN(fmt::format("{} sweep: shadows of S on E {}: object MAE {:.4f}", dir.filename().string(), receive,
+                       mae(transfer::insertObject(ctx, src, without_rgba, box, {}, c).edited_linear, with, est.object_mask)));
+    }
+    if (const char* dump = std::getenv("RETEX_INSERT_GT_DUMP")) {  // the edited photos, to look at
+      const fs::path d = fs::path(dump) / dir.filename();
+      fs::create_directories(d);
+      io::writeImage(d / "estimated.png", est.edited);
+      io::writeImage(d / "true_lights.png", tru.edited);
+      io::writeImage(d / "estimated_shading_s.png", transfer::encodeSrgb(cv::min(est.shading_s * est.auto_exposure * 0.5, 1.0)));
+      io::writeImage(d / "estimated_shading_e.png", transfer::encodeSrgb(cv::min(est.shading_e * est.auto_exposure * 0.5, 1.0)));
+      io::writeImage(d / "true_shading_e.png", transfer::encodeSrgb(cv::min(tru.shading_e * 0.5, 1.0)));
+    }
+    // How much of the estimate sits in lights below the plane E stands on (they light S's
+    // legs and sides; S blocks them from E).
+    const auto dirs = geom::wangLightDirections(src.basis.shading.lights);
+    double below = 0, all = 0;
+    for (size_t k = 0; k < dirs.size(); ++k) {
+      const double z = src.basis.rig.center[2] + src.basis.shading.light_distance * dirs[k][2];
+      const double c = src.lights.coefficients[0][k] + src.lights.coefficients[1][k] + src.lights.coefficients[2][k];
+      all += c;
+      if (z < est.hit[2]) below += c;
+    }
+    WARN(fmt::format("{} sweep: share of the estimate in lights below E's base: {:.3f}", dir.filename().string(), below / all));
+    // The exposure that fits the truth (oracle), for comparison with the rule's.
+    double ab = 0, aa = 0;
+    for (int y = 0; y < with.rows; ++y)
+      for (int x = 0; x < with.cols; ++x)
+        if (est.object_mask.at<uchar>(y, x)) {
+          const cv::Vec3f u = est_fixed.edited_linear.at<cv::Vec3f>(y, x), v = with.at<cv::Vec3f>(y, x);
+          ab += u.dot(v);
+          aa += u.dot(u);
+        }
+    WARN(fmt::format("{} sweep: least-squares exposure against the truth (oracle) {:.3f}", dir.filename().string(), ab / aa));
+  }
   g.object_est_fit = fittedMae(est.edited_linear, with, est.object_mask);
   g.object_flat_est_fit = fittedMae(fe.edited_linear, with, est.object_mask);
   WARN(fmt::format("insert ground truth ({}): {} shadow-region pixels (true mean ratio {:.3f}), {} object pixels; MAE "
