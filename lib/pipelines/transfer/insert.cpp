@@ -293,17 +293,20 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
     scene.point_lights = lights.positions;
     weights = lights.rgb;
   } else {
+    std::vector<cv::Vec3f> all(K);
     double strongest = 0;
-    for (size_t k = 0; k < K; ++k)
-      strongest = std::max({strongest, lights.coefficients[0][k], lights.coefficients[1][k], lights.coefficients[2][k]});
-    const float floor = float(o.min_coefficient * strongest);
     for (size_t k = 0; k < K; ++k) {
       cv::Vec3f w(float(lights.coefficients[0][k]), float(lights.coefficients[1][k]), float(lights.coefficients[2][k]));
       if (o.grey_lights) w = cv::Vec3f::all((w[0] + w[1] + w[2]) / 3);
-      const float top = std::max({w[0], w[1], w[2]});
+      all[k] = w;
+      strongest = std::max(strongest, double(std::max({w[0], w[1], w[2]})));
+    }
+    const float floor = float(o.min_coefficient * strongest);
+    for (size_t k = 0; k < K; ++k) {
+      const float top = std::max({all[k][0], all[k][1], all[k][2]});
       if (top > 0 && top > floor) {
         scene.lights.push_back(int(k));
-        weights.push_back(w);
+        weights.push_back(all[k]);
       }
     }
   }

@@ -15,8 +15,8 @@
 //       I_S   = Σ_k c_k B_k(S)                  S alone;
 //       I_S*  = Σ_k c_k B_k(S | E casts only)   S with E present but unseen by the camera;
 //       I_E   = Σ_k c_k B_k(E | S casts only)   E, shadowed (and occluded, with AO) by S;
-//     per channel (c_k = the R, G, B coefficients), plus `ambient` (× the AO factor when the
-//     basis has AO).
+//     per channel (c_k = the R, G, B coefficients, by default averaged over the channels:
+//     grey_lights), plus `ambient` (× the AO factor when the basis has AO).
 //  3. The photo in linear light (sRGB decoded), multiplied by C = I_S* / I_S where I_S >=
 //     min_shading (else C = 1), so E's shadow and occlusion darken S as the lights would;
 //     then E's colour, albedo × I_E × exposure (albedo: the texture through E's UVs, sRGB
@@ -29,7 +29,7 @@
 //     (I_S >= 0.1 × its 99th percentile in every channel, every sRGB channel below 0.98, the
 //     photo's alpha >= 0.99), r(p) = max_c photo_c(p) / I_S,c(p) (linear) = ρ(p) g with ρ
 //     S's true reflectance; g = the white_percentile-th percentile of r / white_reflectance
-//     (S's brightest reflectance is white_reflectance, 1: white). One factor for the
+//     (S's brightest reflectance is white_reflectance). One factor for the
 //     three channels (the estimate's lights are white by construction: Σ_k c_k = 1 in each).
 #include <array>
 #include <cstdint>
@@ -91,13 +91,13 @@ struct InsertOptions {
   // point lights are absolute: always fixed.
   enum class ExposureRule { fixed, white };
   ExposureRule exposure_rule = ExposureRule::white;
-  double white_reflectance = 1;   // the reflectance the brightest S pixels are taken to have ((0, 1]; white patch: 1)
-  double white_percentile = 99;   // "brightest": this percentile of S's per-pixel reflectance ((0, 100]; 99 leaves out specks)
+  double white_reflectance = 0.7; // the reflectance the brightest S pixels are taken to have ((0, 1]; measured choice, docs/transfer.md)
+  double white_percentile = 95;   // "brightest": this percentile of S's per-pixel reflectance ((0, 100]; 95: 99 caught specular specks, docs)
   cv::Vec3f color{0.6f, 0.6f, 0.6f}; // E's albedo (sRGB, [0, 1]) when there is no texture
   bool shadows_on_object = true;  // false: E is rendered without S as a caster (no shadow of S on E)
   bool receive_shadows = true;    // false: C = 1 (the object is pasted without a shadow; a baseline)
   bool flat_object = false;       // true: E's shading is the mean of I_S over S's pixels, uniform (an "ambient only" baseline)
-  bool grey_lights = false;       // basis lights: each light's three channel coefficients replaced by their mean (white lights; the estimate's channels are solved apart)
+  bool grey_lights = true;        // basis lights: each light's three channel coefficients replaced by their mean (white lights: the estimate's channels are solved apart, each sums to 1; measured, docs)
   double min_coefficient = 0;     // basis lights whose largest channel coefficient is at most this fraction of the strongest light's are left out (0: every non-zero light, exact; [0, 1))
   std::string keep_intermediates; // "" = none; else a folder for I_S.exr, I_S_star.exr, C.exr, object.exr, object_mask.png
   void check() const;             // throws InvalidArgument naming the field

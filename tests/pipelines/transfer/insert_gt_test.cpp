@@ -7,7 +7,8 @@
 // the true render inside the shadow region (pixels of S where the true with / without ratio
 // is below 0.95) and on the object's pixels, beside two baselines: the object pasted with no
 // shadow (S unchanged), and the shadow region darkened uniformly by the true mean ratio; and,
-// for the object, the object rendered with a uniform ("ambient only") shading.
+// for the object, the object rendered with a uniform ("ambient only") shading. Three scenes:
+// insert_gt and insert_gt2 chose the insertion's exposure rule, insert_gt3 is held out.
 #include <catch2/catch.hpp>
 
 #include <cstdlib>
@@ -164,7 +165,7 @@ GtFigures measure(const fs::path& dir) {
   g.auto_exposure = est.auto_exposure;
   if (std::getenv("RETEX_INSERT_GT_SWEEP")) {  // the candidates the exposure rule was chosen from (docs/transfer.md)
     for (double q : {99.0, 95.0, 90.0})
-      for (double w : {1.0, 0.9, 0.8}) {
+      for (double w : {1.0, 0.9, 0.8, 0.7}) {
         transfer::InsertOptions c = o;
         c.white_percentile = q;
         c.white_reflectance = w;
@@ -241,27 +242,44 @@ TEST_CASE("insert ground truth: MAE in the shadow region and on the object, with
   const GtFigures g = measure(gtDir());
   CHECK(g.shadow_pixels > 50);
   CHECK(g.object_pixels > 50);
-  // What holds on this scene (docs/transfer.md, "Object insertion (§7.1)"): the shadow region
-  // beats both baselines with the true lights, and the pasted baseline with the estimated ones;
-  // the object beats the ambient-only render with the true lights. (Not with the estimated
-  // lights: below the uniform darkening only once the transfer linearizes every channel of the
-  // photo, and the estimate has no absolute intensity; see the docs.)
+  // The goals (docs/transfer.md, "Object insertion (§7.1)"): the shadow region below both
+  // baselines, the object below the ambient-only render (the same white-patch exposure, and
+  // the true lights' mean) — with the estimated lights and with the true ones.
   CHECK(g.shadow_est < g.shadow_paste);
+  CHECK(g.shadow_est < g.shadow_uniform);
   CHECK(g.shadow_true < g.shadow_paste);
   CHECK(g.shadow_true < g.shadow_uniform);
+  CHECK(g.object_est < g.object_flat_est);
+  CHECK(g.object_est < g.object_flat_true);
   CHECK(g.object_true < g.object_flat_true);
+  CHECK(g.object_est < g.object_est_fixed);  // the white patch pays against the coefficients as estimated
 }
 
 TEST_CASE("insert ground truth 2 (tuning): a table, another texture and lights", "[.][insert][gt]") {
   const GtFigures g = measure(gtDir("insert_gt2"));
   CHECK(g.shadow_pixels > 50);
   CHECK(g.object_pixels > 50);
+  // What holds here: the shadow region below both baselines. (Not the object: its estimated
+  // shading's shape is off, above ambient only even with the oracle exposure; docs.)
+  CHECK(g.shadow_est < g.shadow_paste);
+  CHECK(g.shadow_est < g.shadow_uniform);
+  CHECK(g.shadow_true < g.shadow_uniform);
+  CHECK(g.object_true < g.object_flat_true);
+  CHECK(g.object_est < g.object_est_fixed);
 }
 
 TEST_CASE("insert ground truth 3 (held out): a chair, another texture and lights", "[.][insert][gt]") {
   const GtFigures g = measure(gtDir("insert_gt3"));
   CHECK(g.shadow_pixels > 50);
   CHECK(g.object_pixels > 50);
+  // Measured once the rule was fixed on the other two (docs): the shadow region below both
+  // baselines, the object below ambient only at the same exposure (level with the true
+  // lights' mean: 0.089 against 0.087, not checked).
+  CHECK(g.shadow_est < g.shadow_paste);
+  CHECK(g.shadow_est < g.shadow_uniform);
+  CHECK(g.shadow_true < g.shadow_uniform);
+  CHECK(g.object_est < g.object_flat_est);
+  CHECK(g.object_true < g.object_flat_true);
 }
 
 }  // namespace retex::test

@@ -169,6 +169,7 @@ TEST_CASE("insert: the shadow falls where geometry says, C = a / (a + c cos), E 
   o.ambient = ambient;
   o.color = {0.8f, 0.5f, 0.3f};
   o.exposure_rule = transfer::InsertOptions::ExposureRule::fixed;  // the coefficients as given (the white patch: below)
+  o.grey_lights = false;  // per-channel coefficients as given
   const fs::path keep = freshTempDir("insert_keep");
   o.keep_intermediates = keep.string();
   const cv::Mat photo = greyPhoto(cam);
@@ -287,9 +288,9 @@ TEST_CASE("insert: the white-patch exposure puts the object on the photo's expos
   CHECK(n > 100);
   CHECK(wrong == 0);
   CHECK(cv::norm(r.ratio, fixed.ratio, cv::NORM_INF) < 1e-6);
-  // White reflectance 1 (the default): the exposure is 0.35 k. Explicit lights: absolute, 1.
-  o.white_reflectance = 1;
-  CHECK(transfer::insertObject(ctx, src, photo, box, {}, o).auto_exposure == Approx(0.35 * k).epsilon(2e-3));
+  // White reflectance 0.7 (the default): the exposure is 0.5 k. Explicit lights: absolute, 1.
+  o.white_reflectance = 0.7;
+  CHECK(transfer::insertObject(ctx, src, photo, box, {}, o).auto_exposure == Approx(0.5 * k).epsilon(2e-3));
   transfer::InsertLights lights;
   lights.positions = {cv::Vec3f(1.5f, -1.0f, 3.0f)};
   lights.rgb = {cv::Vec3f(0.8f, 0.8f, 0.8f)};
@@ -416,6 +417,7 @@ TEST_CASE("insert: a transfer records its basis, insert renders that basis, olde
 
   transfer::InsertOptions o;
   o.at = cv::Point2d(transfer::upFacingPixel(ctx, src.shape, src.camera, src.basis.up));
+  o.grey_lights = false;  // the coefficients per channel, as the transfer's shading.exr
   const transfer::InsertResult r =
       transfer::insertObject(ctx, src, s.photo, transfer::boxMesh(cv::Vec3d::all(0.05 * src.basis.rig.radius)), {}, o);
   CHECK(r.lights_rendered > 0);
