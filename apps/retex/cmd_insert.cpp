@@ -41,7 +41,7 @@ struct InsertCommandOptions {
   std::string color = "0.6,0.6,0.6"; // --color r,g,b (no texture)
   double exposure = 1;             // --exposure
   std::string exposure_rule = "white"; // --exposure-rule white|fixed
-  double white_reflectance = 1;    // --white-reflectance
+  double white_reflectance = 0.7;  // --white-reflectance
   std::string output;              // -o
   std::string keep_intermediates;  // --keep-intermediates
 };
@@ -219,7 +219,8 @@ void addInsertCommand(CLI::App& app) {
                   "rule (the shape's brightest reflectance is --white-reflectance), fixed = --exposure alone "
                   "(default white; explicit --lights are absolute: fixed)");
   cmd->add_option("--white-reflectance", options->white_reflectance,
-                  "The reflectance of the shape's brightest pixels for --exposure-rule white, (0, 1] (default 1)");
+                  "The reflectance of the shape's brighter pixels (95th percentile) for --exposure-rule white, (0, 1] "
+                  "(default 0.7)");
   cmd->add_option("-o,--output", options->output, "The edited photo (.png .jpg .tif .exr)")->required();
   cmd->add_option("--keep-intermediates", options->keep_intermediates,
                   "Folder for I_S.exr, I_S_star.exr, C.exr (the ratio), object.exr and object_mask.png");

@@ -135,10 +135,9 @@ io::Mesh placeObject(const io::Mesh& object, const cv::Vec3d& hit, const cv::Vec
 // pixel is outside the photo or S does not cover it).
 cv::Vec3d castRay(cl::Context& ctx, const io::Mesh& shape, const geom::Camera& camera, cv::Point2d at);
 
-// sRGB (IEC 61966-2-1) -> linear and back on every channel of every pixel, any channel count.
-// (illumination.h's srgbToLinear / linearToSrgb go through forEach<float> on the image, which
-// on a 3-channel Mat visits only the first third of each row; they are left as they are since
-// the transfer's measured figures rest on them — see the issue-26 report.)
+// sRGB (IEC 61966-2-1) -> linear and back on every channel of every pixel, any channel count
+// (written when illumination.h's srgbToLinear / linearToSrgb still visited only the first third
+// of an RGB row; both now convert every channel).
 cv::Mat decodeSrgb(const cv::Mat& srgb);
 cv::Mat encodeSrgb(const cv::Mat& linear);
 
