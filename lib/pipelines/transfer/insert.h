@@ -15,14 +15,22 @@
 //       I_S   = Σ_k c_k B_k(S)                  S alone;
 //       I_S*  = Σ_k c_k B_k(S | E casts only)   S with E present but unseen by the camera;
 //       I_E   = Σ_k c_k B_k(E | S casts only)   E, shadowed (and occluded, with AO) by S;
-//     per channel (c_k = the R, G, B coefficients), plus `ambient` (× the AO factor when the
-//     basis has AO).
+//     per channel (c_k = the R, G, B coefficients, by default averaged over the channels:
+//     grey_lights), plus `ambient` (× the AO factor when the basis has AO).
 //  3. The photo in linear light (sRGB decoded), multiplied by C = I_S* / I_S where I_S >=
 //     min_shading (else C = 1), so E's shadow and occlusion darken S as the lights would;
 //     then E's colour, albedo × I_E × exposure (albedo: the texture through E's UVs, sRGB
 //     decoded, or `color`), composited over it with E's coverage (× the texture's alpha)
 //     where E is in front of S (S occludes E); back to sRGB. (C is capped at 1: adding E
 //     only takes light away; the renderer has no interreflection.)
+//  4. Exposure (basis lights only): the estimate fixes the shading only up to one factor g
+//     (photo = R · S = (R / g) · (g S)), so E's colour albedo × I_E is on the photo's
+//     exposure only once g is chosen. The white-patch rule: over S's lit, unclipped pixels
+//     (I_S >= 0.1 × its 99th percentile in every channel, every sRGB channel below 0.98, the
+//     photo's alpha >= 0.99), r(p) = max_c photo_c(p) / I_S,c(p) (linear) = ρ(p) g with ρ
+//     S's true reflectance; g = the white_percentile-th percentile of r / white_reflectance
+//     (S's brightest reflectance is white_reflectance). One factor for the
+//     three channels (the estimate's lights are white by construction: Σ_k c_k = 1 in each).
 #include <array>
 #include <cstdint>
 #include <filesystem>
@@ -75,11 +83,21 @@ struct InsertOptions {
   double rotate_deg = 0;          // turn of E about the up direction (degrees, counter-clockwise seen from above)
   double min_shading = 1e-3;      // the ratio's guard: C = 1 where I_S is below this (linear, > 0)
   cv::Vec3f ambient{0, 0, 0};     // uniform light added to every shading (linear RGB, >= 0; × AO with an AO basis)
-  double exposure = 1;            // factor of E's rendered colour (> 0)
+  double exposure = 1;            // factor of E's rendered colour (> 0), times the auto exposure below
+  // How E's colour is put on the photo's exposure when the lights are the basis coefficients
+  // (relative: they sum to 1 per channel, the photo's brightness lives in S's reflectance):
+  // white = the white-patch rule, the photo's brightest reflectance on S (photo / I_S) is
+  // white_reflectance (step 4 of the header comment); fixed = `exposure` alone. Explicit
+  // point lights are absolute: always fixed.
+  enum class ExposureRule { fixed, white };
+  ExposureRule exposure_rule = ExposureRule::white;
+  double white_reflectance = 0.7; // the reflectance the brightest S pixels are taken to have ((0, 1]; measured choice, docs/transfer.md)
+  double white_percentile = 95;   // "brightest": this percentile of S's per-pixel reflectance ((0, 100]; 95: 99 caught specular specks, docs)
   cv::Vec3f color{0.6f, 0.6f, 0.6f}; // E's albedo (sRGB, [0, 1]) when there is no texture
   bool shadows_on_object = true;  // false: E is rendered without S as a caster (no shadow of S on E)
   bool receive_shadows = true;    // false: C = 1 (the object is pasted without a shadow; a baseline)
   bool flat_object = false;       // true: E's shading is the mean of I_S over S's pixels, uniform (an "ambient only" baseline)
+  bool grey_lights = true;        // basis lights: each light's three channel coefficients replaced by their mean (white lights: the estimate's channels are solved apart, each sums to 1; measured, docs)
   double min_coefficient = 0;     // basis lights whose largest channel coefficient is at most this fraction of the strongest light's are left out (0: every non-zero light, exact; [0, 1))
   std::string keep_intermediates; // "" = none; else a folder for I_S.exr, I_S_star.exr, C.exr, object.exr, object_mask.png
   void check() const;             // throws InvalidArgument naming the field
@@ -97,6 +115,8 @@ struct InsertResult {
   int lights_rendered = 0;
   int guarded_pixels = 0;    // S pixels where I_S < min_shading (C set to 1)
   int shadow_pixels = 0;     // S pixels (not behind E) with C < 0.95 in some channel
+  double auto_exposure = 1; // the white-patch factor g (1 with ExposureRule::fixed or explicit lights); E = albedo × I_E × exposure × g
+  int white_pixels = 0;     // S pixels the white-patch percentile was taken over
   nlohmann::json summary;
 };
 
@@ -115,10 +135,9 @@ io::Mesh placeObject(const io::Mesh& object, const cv::Vec3d& hit, const cv::Vec
 // pixel is outside the photo or S does not cover it).
 cv::Vec3d castRay(cl::Context& ctx, const io::Mesh& shape, const geom::Camera& camera, cv::Point2d at);
 
-// sRGB (IEC 61966-2-1) -> linear and back on every channel of every pixel, any channel count.
-// (illumination.h's srgbToLinear / linearToSrgb go through forEach<float> on the image, which
-// on a 3-channel Mat visits only the first third of each row; they are left as they are since
-// the transfer's measured figures rest on them — see the issue-26 report.)
+// sRGB (IEC 61966-2-1) -> linear and back on every channel of every pixel, any channel count
+// (written when illumination.h's srgbToLinear / linearToSrgb still visited only the first third
+// of an RGB row; both now convert every channel).
 cv::Mat decodeSrgb(const cv::Mat& srgb);
 cv::Mat encodeSrgb(const cv::Mat& linear);
 

@@ -7,9 +7,11 @@
 // the true render inside the shadow region (pixels of S where the true with / without ratio
 // is below 0.95) and on the object's pixels, beside two baselines: the object pasted with no
 // shadow (S unchanged), and the shadow region darkened uniformly by the true mean ratio; and,
-// for the object, the object rendered with a uniform ("ambient only") shading.
+// for the object, the object rendered with a uniform ("ambient only") shading. Three scenes:
+// insert_gt and insert_gt2 chose the insertion's exposure rule, insert_gt3 is held out.
 #include <catch2/catch.hpp>
 
+#include <cstdlib>
 #include <fstream>
 
 #include <fmt/format.h>
@@ -29,7 +31,7 @@ namespace retex::test {
 
 namespace {
 
-fs::path gtDir() { return fs::path(RETEX_TEST_SOURCE_DIR) / "tests" / "data" / "insert_gt"; }
+fs::path gtDir(const std::string& name = "insert_gt") { return fs::path(RETEX_TEST_SOURCE_DIR) / "tests" / "data" / name; }
 
 nlohmann::json readJson(const fs::path& p) {
   std::ifstream in(p);
@@ -65,6 +67,8 @@ struct GtFigures {
   double true_mean_ratio = 0;
   double shadow_est = 0, shadow_true = 0, shadow_paste = 0, shadow_uniform = 0;
   double object_est = 0, object_true = 0, object_flat_est = 0, object_flat_true = 0;
+  double object_est_fixed = 0, object_flat_est_fixed = 0;  // exposure rule fixed (1): the coefficients as estimated
+  double auto_exposure = 1;                                // the white-patch factor of the estimated lights' run
   double object_est_fit = 0, object_flat_est_fit = 0;  // after the least-squares exposure against the truth (an oracle: the shading's shape alone)
 };
 
@@ -81,9 +85,11 @@ double fittedMae(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
   return mae(a * (aa > 0 ? ab / aa : 1.0), b, mask);
 }
 
-GtFigures measure() {
+// One ground-truth scene folder (tests/data/insert_gt*: photo.png, photo_with.png, mesh.obj,
+// camera.json, scene.json): the transfer on the photo without the object, then the object
+// inserted with the estimated and the true lights, and the baselines.
+GtFigures measure(const fs::path& dir) {
   auto& ctx = testContext();
-  const fs::path dir = gtDir();
   const nlohmann::json scene = readJson(dir / "scene.json");
   const cv::Mat without_rgba = io::readImage(dir / "photo.png");
   const cv::Mat with = transfer::decodeSrgb(rgbOf(io::readImage(dir / "photo_with.png")));
@@ -102,19 +108,26 @@ GtFigures measure() {
   const transfer::InsertSource src = transfer::loadInsertSource(out);
   const nlohmann::json& b = scene["box"];
   const io::Mesh box = transfer::boxMesh({b["half_extents"][0], b["half_extents"][1], b["half_extents"][2]});
-  transfer::InsertOptions o;
+  transfer::InsertOptions o;  // the defaults: the white-patch exposure with the estimated lights
   o.at = {b["at"][0].get<double>(), b["at"][1].get<double>()};
   o.rotate_deg = b["rotate_degrees"];
   // The box's linear base colour as the sRGB albedo insert decodes.
   for (int c = 0; c < 3; ++c) o.color[c] = srgbEncode(b["base_color_linear"][size_t(c)].get<float>());
-  const transfer::InsertResult est = transfer::insertObject(ctx, src, photo, box, {}, o);
+  // The estimated lights are inserted into the photo with its alpha (the white patch reads S's pixels only).
+  const transfer::InsertResult est = transfer::insertObject(ctx, src, without_rgba, box, {}, o);
+  transfer::InsertOptions ofix = o;
+  ofix.exposure_rule = transfer::InsertOptions::ExposureRule::fixed;
+  const transfer::InsertResult est_fixed = transfer::insertObject(ctx, src, photo, box, {}, ofix);
   transfer::InsertOptions ot = o;
   ot.ambient = cv::Vec3f::all(scene["ambient"].get<float>());
   const transfer::InsertLights lights = transfer::readPointLights(scene, src.basis.rig.center, "scene.json");
   const transfer::InsertResult tru = transfer::insertObject(ctx, src, photo, box, {}, ot, &lights);
   transfer::InsertOptions flat = o;
   flat.flat_object = true;
-  const transfer::InsertResult fe = transfer::insertObject(ctx, src, photo, box, {}, flat);
+  const transfer::InsertResult fe = transfer::insertObject(ctx, src, without_rgba, box, {}, flat);
+  flat = ofix;
+  flat.flat_object = true;
+  const transfer::InsertResult fe_fixed = transfer::insertObject(ctx, src, photo, box, {}, flat);
   flat = ot;
   flat.flat_object = true;
   const transfer::InsertResult ft = transfer::insertObject(ctx, src, photo, box, {}, flat, &lights);
@@ -147,15 +160,78 @@ GtFigures measure() {
   g.object_true = mae(tru.edited_linear, with, est.object_mask);
   g.object_flat_est = mae(fe.edited_linear, with, est.object_mask);
   g.object_flat_true = mae(ft.edited_linear, with, est.object_mask);
+  g.object_est_fixed = mae(est_fixed.edited_linear, with, est.object_mask);
+  g.object_flat_est_fixed = mae(fe_fixed.edited_linear, with, est.object_mask);
+  g.auto_exposure = est.auto_exposure;
+  if (std::getenv("RETEX_INSERT_GT_SWEEP")) {  // the candidates the exposure rule was chosen from (docs/transfer.md)
+    for (double q : {99.0, 95.0, 90.0})
+      for (double w : {1.0, 0.9, 0.8, 0.7}) {
+        transfer::InsertOptions c = o;
+        c.white_percentile = q;
+        c.white_reflectance = w;
+        const transfer::InsertResult ce = transfer::insertObject(ctx, src, without_rgba, box, {}, c);
+        c.flat_object = true;
+        const transfer::InsertResult cf = transfer::insertObject(ctx, src, without_rgba, box, {}, c);
+        WARN(fmt::format("{} sweep: percentile {} white {}: exposure {:.3f}, object MAE estimated {:.4f}, ambient only {:.4f}",
+                         dir.filename().string(), q, w, ce.auto_exposure, mae(ce.edited_linear, with, est.object_mask),
+                         mae(cf.edited_linear, with, est.object_mask)));
+      }
+    for (bool grey : {false, true}) {
+      transfer::InsertOptions c = o;
+      c.grey_lights = grey;
+      const transfer::InsertResult ce = transfer::insertObject(ctx, src, without_rgba, box, {}, c);
+      WARN(fmt::format("{} sweep: grey lights {}: exposure {:.3f}, object MAE {:.4f}, shadow region MAE {:.4f}",
+                       dir.filename().string(), grey, ce.auto_exposure, mae(ce.edited_linear, with, est.object_mask),
+                       mae(ce.edited_linear, with, region)));
+    }
+    for (bool receive : {false, true}) {
+      transfer::InsertOptions c = o;
+      c.shadows_on_object = receive;
+      WARN(fmt::format("{} sweep: shadows of S on E {}: object MAE {:.4f}", dir.filename().string(), receive,
+                       mae(transfer::insertObject(ctx, src, without_rgba, box, {}, c).edited_linear, with, est.object_mask)));
+    }
+    if (const char* dump = std::getenv("RETEX_INSERT_GT_DUMP")) {  // the edited photos, to look at
+      const fs::path d = fs::path(dump) / dir.filename();
+      fs::create_directories(d);
+      io::writeImage(d / "estimated.png", est.edited);
+      io::writeImage(d / "true_lights.png", tru.edited);
+      io::writeImage(d / "estimated_shading_s.png", transfer::encodeSrgb(cv::min(est.shading_s * est.auto_exposure * 0.5, 1.0)));
+      io::writeImage(d / "estimated_shading_e.png", transfer::encodeSrgb(cv::min(est.shading_e * est.auto_exposure * 0.5, 1.0)));
+      io::writeImage(d / "true_shading_e.png", transfer::encodeSrgb(cv::min(tru.shading_e * 0.5, 1.0)));
+    }
+    // How much of the estimate sits in lights below the plane E stands on (they light S's
+    // legs and sides; S blocks them from E).
+    const auto dirs = geom::wangLightDirections(src.basis.shading.lights);
+    double below = 0, all = 0;
+    for (size_t k = 0; k < dirs.size(); ++k) {
+      const double z = src.basis.rig.center[2] + src.basis.shading.light_distance * dirs[k][2];
+      const double c = src.lights.coefficients[0][k] + src.lights.coefficients[1][k] + src.lights.coefficients[2][k];
+      all += c;
+      if (z < est.hit[2]) below += c;
+    }
+    WARN(fmt::format("{} sweep: share of the estimate in lights below E's base: {:.3f}", dir.filename().string(), below / all));
+    // The exposure that fits the truth (oracle), for comparison with the rule's.
+    double ab = 0, aa = 0;
+    for (int y = 0; y < with.rows; ++y)
+      for (int x = 0; x < with.cols; ++x)
+        if (est.object_mask.at<uchar>(y, x)) {
+          const cv::Vec3f u = est_fixed.edited_linear.at<cv::Vec3f>(y, x), v = with.at<cv::Vec3f>(y, x);
+          ab += u.dot(v);
+          aa += u.dot(u);
+        }
+    WARN(fmt::format("{} sweep: least-squares exposure against the truth (oracle) {:.3f}", dir.filename().string(), ab / aa));
+  }
   g.object_est_fit = fittedMae(est.edited_linear, with, est.object_mask);
   g.object_flat_est_fit = fittedMae(fe.edited_linear, with, est.object_mask);
-  WARN(fmt::format("insert ground truth (tests/data/insert_gt): {} shadow-region pixels (true mean ratio {:.3f}), {} "
-                   "object pixels; MAE (linear RGB) shadow region: estimated lights {:.4f}, true lights {:.4f}, "
-                   "pasted without shadow {:.4f}, uniform darkening by the true mean ratio {:.4f}; object: estimated "
-                   "lights {:.4f}, true lights {:.4f}, ambient only (estimated) {:.4f}, ambient only (true) {:.4f}; with the "
-                   "exposure fitted to the truth (oracle): estimated lights {:.4f}, ambient only (estimated) {:.4f}",
-                   g.shadow_pixels, g.true_mean_ratio, g.object_pixels, g.shadow_est, g.shadow_true, g.shadow_paste,
-                   g.shadow_uniform, g.object_est, g.object_true, g.object_flat_est, g.object_flat_true, g.object_est_fit,
+  WARN(fmt::format("insert ground truth ({}): {} shadow-region pixels (true mean ratio {:.3f}), {} object pixels; MAE "
+                   "(linear RGB) shadow region: estimated lights {:.4f}, true lights {:.4f}, pasted without shadow "
+                   "{:.4f}, uniform darkening by the true mean ratio {:.4f}; object: estimated lights {:.4f} (white-patch "
+                   "exposure {:.3f}), true lights {:.4f}, ambient only (estimated, same exposure) {:.4f}, ambient only "
+                   "(true) {:.4f}; exposure fixed (1): estimated lights {:.4f}, ambient only {:.4f}; with the exposure "
+                   "fitted to the truth (oracle): estimated lights {:.4f}, ambient only (estimated) {:.4f}",
+                   dir.filename().string(), g.shadow_pixels, g.true_mean_ratio, g.object_pixels, g.shadow_est,
+                   g.shadow_true, g.shadow_paste, g.shadow_uniform, g.object_est, g.auto_exposure, g.object_true,
+                   g.object_flat_est, g.object_flat_true, g.object_est_fixed, g.object_flat_est_fixed, g.object_est_fit,
                    g.object_flat_est_fit));
   return g;
 }
@@ -163,17 +239,46 @@ GtFigures measure() {
 }  // namespace
 
 TEST_CASE("insert ground truth: MAE in the shadow region and on the object, with the baselines", "[.][insert][gt]") {
-  const GtFigures g = measure();
+  const GtFigures g = measure(gtDir());
   CHECK(g.shadow_pixels > 50);
   CHECK(g.object_pixels > 50);
-  // What holds on this scene (docs/transfer.md, "Object insertion (§7.1)"): the shadow region
-  // beats both baselines with the true lights, and the pasted baseline with the estimated ones;
-  // the object beats the ambient-only render with the true lights. (Not with the estimated
-  // lights: below the uniform darkening only once the transfer linearizes every channel of the
-  // photo, and the estimate has no absolute intensity; see the docs.)
+  // The goals (docs/transfer.md, "Object insertion (§7.1)"): the shadow region below both
+  // baselines, the object below the ambient-only render (the same white-patch exposure, and
+  // the true lights' mean) — with the estimated lights and with the true ones.
   CHECK(g.shadow_est < g.shadow_paste);
+  CHECK(g.shadow_est < g.shadow_uniform);
   CHECK(g.shadow_true < g.shadow_paste);
   CHECK(g.shadow_true < g.shadow_uniform);
+  CHECK(g.object_est < g.object_flat_est);
+  CHECK(g.object_est < g.object_flat_true);
+  CHECK(g.object_true < g.object_flat_true);
+  CHECK(g.object_est < g.object_est_fixed);  // the white patch pays against the coefficients as estimated
+}
+
+TEST_CASE("insert ground truth 2 (tuning): a table, another texture and lights", "[.][insert][gt]") {
+  const GtFigures g = measure(gtDir("insert_gt2"));
+  CHECK(g.shadow_pixels > 50);
+  CHECK(g.object_pixels > 50);
+  // What holds here: the shadow region below both baselines. (Not the object: its estimated
+  // shading's shape is off, above ambient only even with the oracle exposure; docs.)
+  CHECK(g.shadow_est < g.shadow_paste);
+  CHECK(g.shadow_est < g.shadow_uniform);
+  CHECK(g.shadow_true < g.shadow_uniform);
+  CHECK(g.object_true < g.object_flat_true);
+  CHECK(g.object_est < g.object_est_fixed);
+}
+
+TEST_CASE("insert ground truth 3 (held out): a chair, another texture and lights", "[.][insert][gt]") {
+  const GtFigures g = measure(gtDir("insert_gt3"));
+  CHECK(g.shadow_pixels > 50);
+  CHECK(g.object_pixels > 50);
+  // Measured once the rule was fixed on the other two (docs): the shadow region below both
+  // baselines, the object below ambient only at the same exposure (level with the true
+  // lights' mean: 0.089 against 0.087, not checked).
+  CHECK(g.shadow_est < g.shadow_paste);
+  CHECK(g.shadow_est < g.shadow_uniform);
+  CHECK(g.shadow_true < g.shadow_uniform);
+  CHECK(g.object_est < g.object_flat_est);
   CHECK(g.object_true < g.object_flat_true);
 }
 
