@@ -15,7 +15,7 @@ add_library(retex_transfer
   pipeline.cpp
   propagate.cpp
   evaluate.cpp)
-target_link_libraries(retex_transfer PUBLIC retex_vision retex_geom retex_synth retex_io opencv_imgproc opencv_features2d opencv_flann
+target_link_libraries(retex_transfer PUBLIC retex_vision retex_geom retex_synth retex_io opencv_imgproc opencv_features2d opencv_flann opencv_video
   PRIVATE Eigen3::Eigen)
 # Object insertion with the estimated illumination (Wang et al. 2016 §7.1).
 target_sources(retex_transfer PRIVATE insert.cpp)

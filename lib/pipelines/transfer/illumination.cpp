@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include <fmt/format.h>
 
@@ -37,6 +38,69 @@ void IlluminationOptions::check() const {
     start_sum += v;
   }
   RETEX_CHECK_ARG(start.empty() || start_sum > 0, "start", "start coefficients must not all be 0");
+  RETEX_CHECK_ARG(std::isfinite(align_blur_fraction) && align_blur_fraction > 0, "align_blur_fraction",
+                  "must be > 0, got {}", align_blur_fraction);
+  RETEX_CHECK_ARG(std::isfinite(align_max_scale) && align_max_scale > 0, "align_max_scale", "must be > 0, got {}",
+                  align_max_scale);
+  RETEX_CHECK_ARG(std::isfinite(align_min_gain) && align_min_gain >= 0, "align_min_gain", "must be >= 0, got {}",
+                  align_min_gain);
+}
+
+namespace {
+
+double maskIou(const cv::Mat& a, const cv::Mat& b) {
+  const double inter = cv::countNonZero(a & b), uni = cv::countNonZero(a | b);
+  return uni > 0 ? inter / uni : 0;
+}
+
+}  // namespace
+
+SilhouetteAlignment alignSilhouette(const cv::Mat& coverage, const cv::Mat& mask, const IlluminationOptions& o) {
+  RETEX_CHECK_INPUT(coverage.type() == CV_8UC1 && mask.type() == CV_8UC1 && coverage.size() == mask.size(),
+                    "coverage", "coverage and mask must be CV_8UC1 of one size");
+  SilhouetteAlignment a;
+  const cv::Mat cov = coverage != 0, obj = mask != 0;
+  a.iou_before = a.iou_after = maskIou(cov, obj);
+  if (!o.align_silhouette || cv::countNonZero(cov) < 16 || cv::countNonZero(obj) < 16) return a;
+  const cv::Rect box = cv::boundingRect(obj) | cv::boundingRect(cov);
+  const double sigma = std::max(1.0, o.align_blur_fraction * std::max(box.width, box.height));
+  cv::Mat t, in;
+  obj.convertTo(t, CV_32F, 1.0 / 255);
+  cov.convertTo(in, CV_32F, 1.0 / 255);
+  cv::GaussianBlur(t, t, cv::Size(0, 0), sigma);
+  cv::GaussianBlur(in, in, cv::Size(0, 0), sigma);
+  cv::Mat w = cv::Mat::eye(2, 3, CV_32F);
+  try {
+    cv::findTransformECC(t, in, w, cv::MOTION_AFFINE,
+                         cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-6), cv::noArray(), 1);
+  } catch (const cv::Exception&) {
+    return a;  // did not converge: the render as it is
+  }
+  cv::Matx23d W;
+  for (int r = 0; r < 2; ++r)
+    for (int k = 0; k < 3; ++k) W(r, k) = w.at<float>(r, k);
+  const cv::Matx22d L(W(0, 0), W(0, 1), W(1, 0), W(1, 1));
+  cv::Mat sv;
+  cv::SVD::compute(cv::Mat(L), sv, cv::SVD::NO_UV);
+  const double smax = sv.at<double>(0), smin = sv.at<double>(1);
+  if (!(smin > 1 / (1 + o.align_max_scale) && smax < 1 + o.align_max_scale) || !std::isfinite(W(0, 2) + W(1, 2)))
+    return a;
+  SilhouetteAlignment trial = a;
+  trial.warp = W;
+  trial.applied = true;
+  const double iou = maskIou(alignImage(coverage, trial, true) != 0, obj);
+  if (iou < a.iou_before + o.align_min_gain) return a;
+  trial.iou_after = iou;
+  return trial;
+}
+
+cv::Mat alignImage(const cv::Mat& img, const SilhouetteAlignment& alignment, bool nearest, double fill) {
+  if (!alignment.applied) return img.clone();
+  cv::Mat out;
+  cv::warpAffine(img, out, cv::Mat(alignment.warp), img.size(),
+                 (nearest ? cv::INTER_NEAREST : cv::INTER_LINEAR) | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT,
+                 cv::Scalar::all(fill));
+  return out;
 }
 
 cv::Mat srgbToLinear(const cv::Mat& srgb) {

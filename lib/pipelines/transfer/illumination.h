@@ -67,8 +67,33 @@ struct IlluminationOptions {
   std::uint64_t seed = 0;         // draws the stationarity samples
   bool pixel_relative_residual = true; // gain solver residuals relative to each pixel's intensity (true) or to its set's mean (false, measured: docs/transfer.md)
   std::vector<double> start;      // K coefficients (>= 0, any sum) the gain solver starts from, every channel; empty = the uniform mix
+  // Silhouette alignment of the basis (alignSilhouette; the transfer pipeline applies it
+  // before the estimate): S's render is moved onto the photo's object outline by an affine map.
+  bool align_silhouette = true;   // false: the basis is used as rendered
+  double align_blur_fraction = 0.02; // σ of the masks' blur for the ECC fit, as a fraction of the object's larger side, > 0
+  double align_max_scale = 0.2;   // the map's singular values must lie within [1/(1+x), 1+x], > 0
+  double align_min_gain = 0.005;  // ... and raise the IoU of S's coverage with the object mask by at least this, >= 0
   void check() const;             // throws InvalidArgument naming the field
 };
+
+// An affine map of S's render onto the photo's object outline (beyond the paper: a proxy
+// rescaled by a few percent per axis shifts its shading edges off the photo's by several
+// pixels, which a pixel-wise fit cannot absorb; measured in docs/transfer.md §5).
+struct SilhouetteAlignment {
+  cv::Matx23d warp{1, 0, 0, 0, 1, 0}; // photo pixel (x, y, 1) -> S's render pixel
+  double iou_before = 0;              // IoU of S's coverage with the object mask as rendered
+  double iou_after = 0;               // ... and after the warp (= iou_before when not applied)
+  bool applied = false;               // the warp passed the checks (scale, gain) and is used
+};
+
+// ECC (cv::findTransformECC, MOTION_AFFINE) between the blurred object mask and S's blurred
+// coverage, both CV_8UC1 of the photo's size; identity (applied = false) when the fit fails,
+// distorts more than align_max_scale or gains less than align_min_gain of IoU.
+SilhouetteAlignment alignSilhouette(const cv::Mat& coverage, const cv::Mat& mask, const IlluminationOptions& options);
+
+// `img` resampled on the photo grid through alignment.warp (bilinear, or nearest with
+// `nearest`; `fill` outside). Identity when the alignment is not applied.
+cv::Mat alignImage(const cv::Mat& img, const SilhouetteAlignment& alignment, bool nearest, double fill = 0);
 
 // Two photo pixels (column x, row y) believed to show the same reflectance.
 struct PixelPair {

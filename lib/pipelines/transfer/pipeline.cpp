@@ -327,6 +327,8 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   io_opts.seed = options.seed;
   double shading_basis_ms = 0, illumination_ms = 0;
   std::vector<std::pair<std::string, std::vector<float>>> tried;  // (mode, corner normals) rendered so far
+  SilhouetteAlignment alignment;
+  bool alignment_done = false;
   for (const auto& [mode, crease] : normal_modes) {
     sw.reset();
     geom::MeshCorners corners = geom::flattenCorners(mesh, crease);
@@ -340,6 +342,32 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
     tried.push_back({mode, corners.normals});
     const geom::DeviceMesh bmesh = geom::DeviceMesh::upload(ctx, corners);
     geom::ShadingBasis b = geom::renderShadingBasis(ctx, bmesh, cam, so);
+    // S's render moved onto the photo's outline (one affine map for every mode: the
+    // coverage does not depend on the normals), and the material regions with it.
+    if (!alignment_done) {
+      alignment = alignSilhouette(b.coverage, mask, io_opts);
+      alignment_done = true;
+      if (alignment.applied) {
+        cv::Mat part_f;
+        cv::Mat part = maps.part.clone();
+        part.setTo(-1, maps.face < 0);
+        part.convertTo(part_f, CV_32F);
+        cv::Mat aligned_part;
+        alignImage(part_f, alignment, true, -1).convertTo(aligned_part, CV_32S);
+        regions.setTo(-1);
+        for (int y = 0; y < regions.rows; ++y)
+          for (int x = 0; x < regions.cols; ++x) {
+            const int pt = aligned_part.at<int>(y, x);
+            if (mask.at<uchar>(y, x) && pt >= 0 && pt < mesh.partCount())
+              regions.at<int>(y, x) = grouping.group_of_part[size_t(pt)];
+          }
+      }
+    }
+    if (alignment.applied) {
+      for (cv::Mat& img : b.images) img = alignImage(img, alignment, false, 0);
+      b.coverage = alignImage(b.coverage, alignment, true, 0);
+      if (!b.ambient_occlusion.empty()) b.ambient_occlusion = alignImage(b.ambient_occlusion, alignment, false, 1);
+    }
     shading_basis_ms += sw.ms();
     sw.reset();
     try {
@@ -459,6 +487,12 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   lights["basis_normals"] = basis_normals_used;
   lights["basis_normal_energies"] = normal_energies;
   lights["light_distance"] = so.light_distance;
+  lights["silhouette_alignment"] = {
+      {"applied", alignment.applied},
+      {"warp", {{alignment.warp(0, 0), alignment.warp(0, 1), alignment.warp(0, 2)},
+                {alignment.warp(1, 0), alignment.warp(1, 1), alignment.warp(1, 2)}}},
+      {"iou_before", alignment.iou_before},
+      {"iou_after", alignment.iou_after}};
   {
     // What `retex insert` needs to render the same basis (insert.h).
     BasisSettings bs;
