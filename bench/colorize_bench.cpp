@@ -14,6 +14,7 @@
 #include "io/image.h"
 #include "io/mesh_io.h"
 #include "vision/view.h"
+#include "pipelines/colorize/evaluate.h"
 #include "pipelines/colorize/flatten.h"
 #include "pipelines/colorize/pipeline.h"
 
@@ -55,65 +56,6 @@ std::vector<Scene> scenes() {
   return out;
 }
 
-
-// CIEDE2000 (Sharma et al. 2005) between two CIELab colours.
-double ciede2000(const cv::Vec3d& a, const cv::Vec3d& b) {
-  const double kPi = CV_PI, deg = kPi / 180.0;
-  const double C1 = std::hypot(a[1], a[2]), C2 = std::hypot(b[1], b[2]), Cm = (C1 + C2) / 2;
-  const double G = 0.5 * (1 - std::sqrt(std::pow(Cm, 7) / (std::pow(Cm, 7) + std::pow(25.0, 7))));
-  const double a1 = (1 + G) * a[1], a2 = (1 + G) * b[1];
-  const double C1p = std::hypot(a1, a[2]), C2p = std::hypot(a2, b[2]);
-  auto hue = [&](double x, double y) {
-    if (x == 0 && y == 0) return 0.0;
-    double h = std::atan2(y, x) / deg;
-    return h < 0 ? h + 360 : h;
-  };
-  const double h1 = hue(a1, a[2]), h2 = hue(a2, b[2]);
-  const double dL = b[0] - a[0], dC = C2p - C1p;
-  double dh = 0;
-  if (C1p * C2p != 0) dh = std::abs(h2 - h1) <= 180 ? h2 - h1 : (h2 - h1 > 180 ? h2 - h1 - 360 : h2 - h1 + 360);
-  const double dH = 2 * std::sqrt(C1p * C2p) * std::sin(dh / 2 * deg);
-  const double Lm = (a[0] + b[0]) / 2, Cmp = (C1p + C2p) / 2;
-  double hm = h1 + h2;
-  if (C1p * C2p != 0) hm = std::abs(h1 - h2) <= 180 ? (h1 + h2) / 2 : (h1 + h2 < 360 ? (h1 + h2 + 360) / 2 : (h1 + h2 - 360) / 2);
-  const double T = 1 - 0.17 * std::cos((hm - 30) * deg) + 0.24 * std::cos(2 * hm * deg) + 0.32 * std::cos((3 * hm + 6) * deg) -
-                   0.20 * std::cos((4 * hm - 63) * deg);
-  const double dTheta = 30 * std::exp(-std::pow((hm - 275) / 25, 2));
-  const double Rc = 2 * std::sqrt(std::pow(Cmp, 7) / (std::pow(Cmp, 7) + std::pow(25.0, 7)));
-  const double Sl = 1 + 0.015 * (Lm - 50) * (Lm - 50) / std::sqrt(20 + (Lm - 50) * (Lm - 50));
-  const double Sc = 1 + 0.045 * Cmp, Sh = 1 + 0.015 * Cmp * T;
-  const double Rt = -std::sin(2 * dTheta * deg) * Rc;
-  return std::sqrt(std::pow(dL / Sl, 2) + std::pow(dC / Sc, 2) + std::pow(dH / Sh, 2) + Rt * (dC / Sc) * (dH / Sh));
-}
-
-double toLinear(double c) { return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); }
-double toSrgb(double c) { c = std::clamp(c, 0.0, 1.0); return c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1 / 2.4) - 0.055; }
-cv::Vec3d labOf(const cv::Vec3d& srgb) {
-  cv::Mat m(1, 1, CV_32FC3, cv::Scalar(srgb[0], srgb[1], srgb[2])), lab;
-  cv::cvtColor(m, lab, cv::COLOR_RGB2Lab);
-  const cv::Vec3f v = lab.at<cv::Vec3f>(0, 0);
-  return {v[0], v[1], v[2]};
-}
-
-// Per part: the linear mean colour of the atlas texels of its faces.
-std::vector<cv::Vec3d> partMeans(const colorize::Projection& p, int parts) {
-  std::vector<cv::Vec3d> sum(static_cast<size_t>(parts), cv::Vec3d(0, 0, 0));
-  std::vector<double> n(static_cast<size_t>(parts), 0);
-  std::vector<int> part_of;
-  for (auto f : p.uv_mesh.tri.faces()) part_of.push_back(p.uv_mesh.partOf(f));
-  for (int y = 0; y < p.texture.rows; ++y)
-    for (int x = 0; x < p.texture.cols; ++x) {
-      const int f = p.texel_face.at<int>(y, x);
-      if (f < 0) continue;
-      const cv::Vec3f c = p.texture.at<cv::Vec3f>(y, x);
-      const size_t k = size_t(part_of[size_t(f)]);
-      sum[k] += cv::Vec3d(toLinear(c[0]), toLinear(c[1]), toLinear(c[2]));
-      n[k] += 1;
-    }
-  for (size_t k = 0; k < sum.size(); ++k)
-    if (n[k] > 0) sum[k] /= n[k];
-  return sum;
-}
 
 }  // namespace
 
@@ -198,14 +140,8 @@ std::vector<Case> colorizeCases() {
                          if (!sj["parts"].contains(name) || !sj["parts"][name].contains("texture") ||
                              !sj["parts"][name]["texture"].is_string())
                            continue;
-                         const cv::Mat t = io::readImage(data / "textures" / sj["parts"][name]["texture"].get<std::string>(), {.channels = 3});
-                         cv::Vec3d m(0, 0, 0);
-                         for (int y = 0; y < t.rows; ++y)
-                           for (int x = 0; x < t.cols; ++x) {
-                             const cv::Vec3f c = t.at<cv::Vec3f>(y, x);
-                             m += cv::Vec3d(toLinear(c[0]), toLinear(c[1]), toLinear(c[2]));
-                           }
-                         truth[size_t(p)] = m / double(t.total());
+                         truth[size_t(p)] = colorize::textureMeanLinear(
+                             io::readImage(data / "textures" / sj["parts"][name]["texture"].get<std::string>(), {.channels = 3}));
                        }
                        colorize::ColorizeOptions o;
                        o.views.synthesis_size = 256;
@@ -213,22 +149,17 @@ std::vector<Case> colorizeCases() {
                        const colorize::ColorizeResult r = colorize::colorizeShape(ctx, s.photo, s.mask, s.proxy, &s.truth, o);
                        const colorize::Projection naive =
                            colorize::naiveProjection(ctx, s.proxy, s.photo, s.truth, o.up, o.projection);
+                       std::vector<char> measured;
+                       for (int p = 0; p < P; ++p) measured.push_back(truth[size_t(p)][0] >= 0);
                        auto score = [&](const std::vector<cv::Vec3d>& rec) {
-                         double st = 0, sr = 0;
-                         for (int p = 0; p < P; ++p)
-                           if (truth[size_t(p)][0] >= 0) st += cv::sum(truth[size_t(p)])[0], sr += cv::sum(rec[size_t(p)])[0];
-                         const double g = sr > 0 ? st / sr : 1;
+                         const std::vector<double> de = colorize::gainMatchedDe00(rec, truth, measured);
                          nlohmann::json out;
-                         for (int p = 0; p < P; ++p) {
-                           if (truth[size_t(p)][0] < 0) continue;
-                           const cv::Vec3d a = rec[size_t(p)] * g, t = truth[size_t(p)];
-                           out[s.proxy.part_names[size_t(p)]] =
-                               ciede2000(labOf({toSrgb(a[0]), toSrgb(a[1]), toSrgb(a[2])}), labOf({toSrgb(t[0]), toSrgb(t[1]), toSrgb(t[2])}));
-                         }
+                         for (int p = 0; p < P; ++p)
+                           if (measured[size_t(p)]) out[s.proxy.part_names[size_t(p)]] = de[size_t(p)];
                          return out;
                        };
-                       j[s.name] = {{"colorize_de00", score(partMeans(r.projection, P))},
-                                    {"naive_de00", score(partMeans(naive, P))},
+                       j[s.name] = {{"colorize_de00", score(colorize::partMeanColours(r.projection))},
+                                    {"naive_de00", score(colorize::partMeanColours(naive))},
                                     {"part_label_agreement", r.correspondence.label_agreement}};
                      }
                      return j;

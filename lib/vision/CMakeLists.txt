@@ -4,5 +4,9 @@
 add_library(retex_vision
   object_mask.cpp
   view.cpp)
+# Texture recovery figures against a known truth (BDS, autocorrelation scale / orientation, the naive
+# baseline square), moved down from the transfer (issue 23): they need synth's BDS.
+target_sources(retex_vision PRIVATE texture_recovery.cpp)
+target_link_libraries(retex_vision PUBLIC retex_synth)
 target_link_libraries(retex_vision PUBLIC retex_geom opencv_imgproc opencv_objdetect opencv_calib3d)  # calib3d: view.cpp
 retex_warnings(retex_vision)

@@ -12,7 +12,8 @@ add_library(retex_colorize
   views.cpp
   project.cpp
   seams.cpp
-  pipeline.cpp)
+  pipeline.cpp
+  evaluate.cpp)
 target_link_libraries(retex_colorize PUBLIC retex_vision retex_geom retex_synth retex_solve retex_io opencv_imgproc
   PRIVATE Eigen3::Eigen)
 retex_warnings(retex_colorize)

@@ -13,8 +13,7 @@ add_library(retex_transfer
   orientation.cpp
   output.cpp
   pipeline.cpp
-  propagate.cpp
-  evaluate.cpp)
+  propagate.cpp)
 target_link_libraries(retex_transfer PUBLIC retex_vision retex_geom retex_synth retex_io opencv_imgproc opencv_features2d opencv_flann
   PRIVATE Eigen3::Eigen)
 # Object insertion with the estimated illumination (Wang et al. 2016 §7.1).

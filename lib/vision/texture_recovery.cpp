@@ -1,6 +1,6 @@
-// Texture recovery figures (evaluate.h): autocorrelation similarity search, BDS at the
+// Texture recovery figures (texture_recovery.h): autocorrelation similarity search, BDS at the
 // claimed frame, and the naive direct-projection baseline.
-#include "pipelines/transfer/evaluate.h"
+#include "vision/texture_recovery.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,7 +11,7 @@
 #include "core/angles.h"
 #include "core/error.h"
 
-namespace retex::transfer {
+namespace retex::vision {
 
 namespace {
 
@@ -361,4 +361,45 @@ NaiveTexture naiveBaseTexture(const cv::Mat& photo_rgb, const cv::Mat& object_ma
   return t;
 }
 
-}  // namespace retex::transfer
+double ciede2000(const cv::Vec3d& a, const cv::Vec3d& b) {
+  const double deg = kPi / 180.0;
+  const double C1 = std::hypot(a[1], a[2]), C2 = std::hypot(b[1], b[2]), Cm = (C1 + C2) / 2;
+  const double G = 0.5 * (1 - std::sqrt(std::pow(Cm, 7) / (std::pow(Cm, 7) + std::pow(25.0, 7))));
+  const double a1 = (1 + G) * a[1], a2 = (1 + G) * b[1];
+  const double C1p = std::hypot(a1, a[2]), C2p = std::hypot(a2, b[2]);
+  auto hue = [&](double x, double y) {
+    if (x == 0 && y == 0) return 0.0;
+    const double h = std::atan2(y, x) / deg;
+    return h < 0 ? h + 360 : h;
+  };
+  const double h1 = hue(a1, a[2]), h2 = hue(a2, b[2]);
+  const double dL = b[0] - a[0], dC = C2p - C1p;
+  double dh = 0;
+  if (C1p * C2p != 0) dh = std::abs(h2 - h1) <= 180 ? h2 - h1 : (h2 - h1 > 180 ? h2 - h1 - 360 : h2 - h1 + 360);
+  const double dH = 2 * std::sqrt(C1p * C2p) * std::sin(dh / 2 * deg);
+  const double Lm = (a[0] + b[0]) / 2, Cmp = (C1p + C2p) / 2;
+  double hm = h1 + h2;
+  if (C1p * C2p != 0)
+    hm = std::abs(h1 - h2) <= 180 ? (h1 + h2) / 2 : (h1 + h2 < 360 ? (h1 + h2 + 360) / 2 : (h1 + h2 - 360) / 2);
+  const double T = 1 - 0.17 * std::cos((hm - 30) * deg) + 0.24 * std::cos(2 * hm * deg) +
+                   0.32 * std::cos((3 * hm + 6) * deg) - 0.20 * std::cos((4 * hm - 63) * deg);
+  const double dTheta = 30 * std::exp(-std::pow((hm - 275) / 25, 2));
+  const double Rc = 2 * std::sqrt(std::pow(Cmp, 7) / (std::pow(Cmp, 7) + std::pow(25.0, 7)));
+  const double Sl = 1 + 0.015 * (Lm - 50) * (Lm - 50) / std::sqrt(20 + (Lm - 50) * (Lm - 50));
+  const double Sc = 1 + 0.045 * Cmp, Sh = 1 + 0.015 * Cmp * T;
+  const double Rt = -std::sin(2 * dTheta * deg) * Rc;
+  return std::sqrt(std::pow(dL / Sl, 2) + std::pow(dC / Sc, 2) + std::pow(dH / Sh, 2) + Rt * (dC / Sc) * (dH / Sh));
+}
+
+cv::Vec3d labOfLinearRgb(const cv::Vec3d& rgb) {
+  const double r = std::clamp(rgb[0], 0.0, 1.0), g = std::clamp(rgb[1], 0.0, 1.0), b = std::clamp(rgb[2], 0.0, 1.0);
+  // sRGB primaries, D65 white.
+  const double X = 0.4124564 * r + 0.3575761 * g + 0.1804375 * b;
+  const double Y = 0.2126729 * r + 0.7151522 * g + 0.0721750 * b;
+  const double Z = 0.0193339 * r + 0.1191920 * g + 0.9503041 * b;
+  auto f = [](double t) { return t > 216.0 / 24389 ? std::cbrt(t) : (24389.0 / 27 * t + 16) / 116; };
+  const double fx = f(X / 0.95047), fy = f(Y), fz = f(Z / 1.08883);
+  return {116 * fy - 16, 500 * (fx - fy), 200 * (fy - fz)};
+}
+
+}  // namespace retex::vision

@@ -1,0 +1,184 @@
+// Ground-truth figures of a colorization (evaluate.h).
+#include "pipelines/colorize/evaluate.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "geom/raster.h"
+#include "geom/textured.h"
+#include "geom/views.h"
+
+namespace retex::colorize {
+
+void GtFigureOptions::check() const {
+  recovery.check();
+  RETEX_CHECK_ARG(azimuths >= 1 && azimuths <= 36, "azimuths", "azimuths must be in [1, 36], got {}", azimuths);
+  RETEX_CHECK_ARG(max_tilt_deg >= 1 && max_tilt_deg <= 89, "max_tilt_deg", "max_tilt_deg must be in [1, 89], got {}",
+                  max_tilt_deg);
+  RETEX_CHECK_ARG(min_side >= 24, "min_side", "min_side must be at least 24, got {}", min_side);
+}
+
+namespace {
+
+double toLinear(double c) { return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); }
+
+// Rotation by `deg` about the unit axis `a` (Rodrigues).
+cv::Matx33d rotation(const cv::Vec3d& a, double deg) {
+  const double t = deg * CV_PI / 180, c = std::cos(t), s = std::sin(t);
+  const cv::Matx33d K(0, -a[2], a[1], a[2], 0, -a[0], -a[1], a[0], 0);
+  return cv::Matx33d::eye() + s * K + (1 - c) * K * K;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n == 0 ? 0 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace
+
+std::vector<geom::Camera> turnedCameras(const io::Mesh& mesh, const geom::Camera& camera, const cv::Vec3d& up_in, int count) {
+  RETEX_CHECK_ARG(count >= 1, "azimuths", "at least one camera, got {}", count);
+  RETEX_CHECK_ARG(cv::norm(up_in) > 0, "up", "up must be non-zero");
+  const cv::Vec3d up = up_in / cv::norm(up_in);
+  const cv::Vec3d c = geom::boundingSphere(mesh).center;
+  std::vector<geom::Camera> out;
+  for (int k = 0; k < count; ++k) {
+    const cv::Matx33d Q = rotation(up, 360.0 * k / count);
+    geom::Camera cam = camera;
+    const cv::Vec3d centre = c + Q * (camera.center() - c);
+    cam.R = camera.R * Q.t();
+    cam.t = -(cam.R * centre);
+    out.push_back(cam);
+  }
+  return out;
+}
+
+vision::TruthFrame truthInView(const cv::Mat& texture, double tpu, const geom::Camera& cam, const cv::Point2d& at, double depth,
+                               const cv::Vec3d& normal_in, const cv::Vec3d& up) {
+  const cv::Vec3d n = normal_in / cv::norm(normal_in);
+  // The box projection's frame at density 1: surface offsets (right, down) -> native texels.
+  vision::TruthFrame t = vision::boxProjectedTruth(texture, tpu, 1.0, n, up);
+  cv::Vec3d us = up / cv::norm(up);
+  us -= us.dot(n) * n;
+  us /= cv::norm(us);
+  const cv::Vec3d rs = us.cross(n);
+  // The plane through the square's centre point, intersected with the rays of the pixels
+  // half a pixel to either side: the image -> surface Jacobian.
+  const cv::Vec3d P = cam.unproject(at.x, at.y, depth);
+  auto onPlane = [&](double u, double v) {
+    const cv::Vec3d a = cam.unproject(u, v, 1.0);
+    const cv::Vec3d o = cam.orthographic ? cam.unproject(u, v, 0.0) : cam.center();
+    const cv::Vec3d d = a - o;
+    const double den = d.dot(n);
+    if (std::abs(den) < 1e-12) throw InvalidInput("the face is seen edge-on", "camera");
+    return o + d * ((P - o).dot(n) / den);
+  };
+  const cv::Vec3d Xu = onPlane(at.x + 0.5, at.y) - onPlane(at.x - 0.5, at.y);
+  const cv::Vec3d Xv = onPlane(at.x, at.y + 0.5) - onPlane(at.x, at.y - 0.5);
+  const cv::Matx22d B(rs.dot(Xu), rs.dot(Xv), -us.dot(Xu), -us.dot(Xv));
+  t.J = t.J * B;
+  return t;
+}
+
+std::vector<cv::Vec3d> partMeanColours(const Projection& p) {
+  const int parts = p.uv_mesh.partCount();
+  std::vector<cv::Vec3d> sum(static_cast<size_t>(parts), cv::Vec3d(0, 0, 0));
+  std::vector<double> n(static_cast<size_t>(parts), 0);
+  std::vector<int> part_of;
+  for (auto f : p.uv_mesh.tri.faces()) part_of.push_back(p.uv_mesh.partOf(f));
+  for (int y = 0; y < p.texture.rows; ++y)
+    for (int x = 0; x < p.texture.cols; ++x) {
+      const int f = p.texel_face.at<int>(y, x);
+      if (f < 0 || f >= int(part_of.size())) continue;
+      const cv::Vec3f c = p.texture.at<cv::Vec3f>(y, x);
+      const int k = part_of[size_t(f)];
+      if (k < 0 || k >= parts) continue;
+      sum[size_t(k)] += cv::Vec3d(toLinear(c[0]), toLinear(c[1]), toLinear(c[2]));
+      n[size_t(k)] += 1;
+    }
+  for (size_t k = 0; k < sum.size(); ++k)
+    if (n[k] > 0) sum[k] /= n[k];
+  return sum;
+}
+
+cv::Vec3d textureMeanLinear(const cv::Mat& srgb) {
+  RETEX_CHECK_INPUT(!srgb.empty() && srgb.type() == CV_32FC3, "truth", "the true texture must be CV_32FC3");
+  cv::Vec3d m(0, 0, 0);
+  for (int y = 0; y < srgb.rows; ++y)
+    for (int x = 0; x < srgb.cols; ++x) {
+      const cv::Vec3f c = srgb.at<cv::Vec3f>(y, x);
+      m += cv::Vec3d(toLinear(c[0]), toLinear(c[1]), toLinear(c[2]));
+    }
+  return m / double(srgb.total());
+}
+
+std::vector<double> gainMatchedDe00(const std::vector<cv::Vec3d>& rec, const std::vector<cv::Vec3d>& truth,
+                                    const std::vector<char>& measured) {
+  RETEX_CHECK_INPUT(rec.size() == truth.size() && rec.size() == measured.size(), "truth", "per-part sizes differ");
+  double st = 0, sr = 0;
+  for (size_t p = 0; p < rec.size(); ++p)
+    if (measured[p]) st += truth[p][0] + truth[p][1] + truth[p][2], sr += rec[p][0] + rec[p][1] + rec[p][2];
+  const double g = sr > 0 ? st / sr : 1;
+  std::vector<double> out(rec.size(), -1);
+  for (size_t p = 0; p < rec.size(); ++p)
+    if (measured[p]) out[p] = vision::ciede2000(vision::labOfLinearRgb(rec[p] * g), vision::labOfLinearRgb(truth[p]));
+  return out;
+}
+
+std::vector<PartFigures> evaluateAgainstTruth(cl::Context& ctx, const Projection& p, const std::vector<PartTruth>& truths,
+                                              const geom::Camera& camera, const cv::Vec3d& up, const GtFigureOptions& o) {
+  o.check();
+  const int P = p.uv_mesh.partCount();
+  RETEX_CHECK_INPUT(int(truths.size()) == P, "truth", "{} part truths for {} parts", truths.size(), P);
+  std::vector<PartFigures> out(static_cast<size_t>(P));
+  // Colour.
+  const std::vector<cv::Vec3d> means = partMeanColours(p);
+  std::vector<cv::Vec3d> tm(static_cast<size_t>(P), cv::Vec3d(0, 0, 0));
+  std::vector<char> measured(static_cast<size_t>(P), 0);
+  for (int k = 0; k < P; ++k)
+    if (!truths[size_t(k)].texture.empty()) tm[size_t(k)] = textureMeanLinear(truths[size_t(k)].texture), measured[size_t(k)] = 1;
+  const std::vector<double> de = gainMatchedDe00(means, tm, measured);
+  for (int k = 0; k < P; ++k) out[size_t(k)].de00 = de[size_t(k)], out[size_t(k)].mean_linear = means[size_t(k)];
+  // Texture, render by render.
+  const geom::DeviceMesh dm = geom::DeviceMesh::upload(ctx, p.uv_mesh);
+  geom::TexturedOptions to;
+  to.shading = geom::TexturedShading::none;
+  std::vector<std::vector<double>> bds(static_cast<size_t>(P)), scale(static_cast<size_t>(P)), orient(static_cast<size_t>(P));
+  for (const geom::Camera& cam : turnedCameras(p.uv_mesh, camera, up, o.azimuths)) {
+    const geom::RasterMaps maps = geom::rasterize(dm, cam).download();
+    const cv::Mat rgba = geom::renderTextured(ctx, dm, cam, p.texture, to);
+    cv::Mat rgb;
+    cv::cvtColor(rgba, rgb, cv::COLOR_RGBA2RGB);
+    const cv::Mat covered = maps.face >= 0;
+    for (int k = 0; k < P; ++k) {
+      const PartTruth& t = truths[size_t(k)];
+      if (t.texture.empty()) continue;
+      const vision::NaiveTexture sq = vision::naiveBaseTexture(rgb, covered, maps, {k}, up, o.max_tilt_deg, o.min_side);
+      if (sq.image.empty()) continue;
+      const cv::Point2d centre(sq.square.x + 0.5 * sq.square.width, sq.square.y + 0.5 * sq.square.height);
+      const double depth = maps.depth.at<float>(int(centre.y), int(centre.x));
+      const vision::TruthFrame frame = truthInView(t.texture, t.texels_per_unit, cam, centre, depth, sq.normal, up);
+      vision::RecoveryOptions ro = o.recovery;
+      ro.crop = std::min(ro.crop, sq.image.cols);
+      const vision::RecoveryFigures f = vision::measureRecovery(ctx, sq.image, frame, 0, ro);
+      bds[size_t(k)].push_back(f.bds);
+      scale[size_t(k)].push_back(f.scale_ratio);
+      orient[size_t(k)].push_back(f.orientation_error_deg);
+    }
+  }
+  for (int k = 0; k < P; ++k) {
+    PartFigures& f = out[size_t(k)];
+    f.squares = int(bds[size_t(k)].size());
+    if (f.squares == 0) continue;
+    f.bds = median(bds[size_t(k)]);
+    f.scale_ratio = median(scale[size_t(k)]);
+    f.orientation_error_deg = median(orient[size_t(k)]);
+  }
+  return out;
+}
+
+}  // namespace retex::colorize
