@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 
 #include <opencv2/imgproc.hpp>
 
@@ -56,6 +57,33 @@ std::vector<Scene> scenes() {
   return out;
 }
 
+
+
+// Midpoint subdivision (every triangle into four, one new vertex per edge), parts kept, UVs
+// dropped: the way to a 50k-triangle mesh of the scenes' shapes (none of ../shared/data has one
+// with a photo and camera).
+io::Mesh subdivided(const io::Mesh& m) {
+  io::MeshData d;
+  d.part_names = m.part_names;
+  for (auto v : m.tri.vertices()) d.positions.push_back(m.tri.point(v));
+  std::map<std::pair<int, int>, int> mid;
+  auto midpoint = [&](int a, int b) {
+    const auto key = std::minmax(a, b);
+    auto it = mid.find(key);
+    if (it != mid.end()) return it->second;
+    d.positions.push_back(0.5f * (d.positions[size_t(a)] + d.positions[size_t(b)]));
+    return mid[key] = int(d.positions.size()) - 1;
+  };
+  for (auto f : m.tri.faces()) {
+    std::vector<int> v;
+    for (auto fv : m.tri.fv_range(f)) v.push_back(fv.idx());
+    const int ab = midpoint(v[0], v[1]), bc = midpoint(v[1], v[2]), ca = midpoint(v[2], v[0]);
+    const int part = m.partOf(f);
+    for (const std::vector<int>& t : {std::vector<int>{v[0], ab, ca}, {ab, v[1], bc}, {ca, bc, v[2]}, {ab, bc, ca}})
+      d.addFace(t, part);
+  }
+  return io::buildMesh(d, {}, "subdivided");
+}
 
 }  // namespace
 
@@ -120,6 +148,50 @@ std::vector<Case> colorizeCases() {
                      j["width"] = photo.cols;
                      j["height"] = photo.rows;
                      j["faces"] = s.proxy.faceCount();
+                     j["timings_ms"] = r.summary["timings_ms"];
+                     return j;
+                   }});
+  // Item 9 at the size: the red_chair scene's photo upscaled to ~1 Mpx onto its proxy
+  // midpoint-subdivided to >= 50k triangles (known camera scaled alike), default options.
+  // With $RETEX_COLORIZE_DENSE_DIR the inputs are written there too (photo.png, mask.png,
+  // mesh.obj, camera.json), for timing the whole `retex colorize` process on them.
+  cases.push_back({"colorize_pipeline_dense", [](cl::Context& ctx, int, const BenchConfig&) {
+                     nlohmann::json j;
+                     j["name"] = "colorize_pipeline_dense";
+                     const std::vector<Scene> all = scenes();
+                     const Scene* sp = nullptr;
+                     for (const Scene& s : all)
+                       if (s.name == "red_chair") sp = &s;
+                     if (!sp) return j;
+                     const Scene& s = *sp;
+                     io::Mesh mesh = s.proxy;
+                     while (mesh.faceCount() < 50000) mesh = subdivided(mesh);
+                     const double f = std::sqrt(1.0e6 / double(s.photo.total()));
+                     cv::Mat photo, mask;
+                     cv::resize(s.photo, photo, cv::Size(), f, f, cv::INTER_LINEAR);
+                     cv::resize(s.mask, mask, photo.size(), 0, 0, cv::INTER_NEAREST);
+                     geom::Camera cam = s.truth;
+                     cam.width = photo.cols;
+                     cam.height = photo.rows;
+                     cam.K(0, 0) *= double(photo.cols) / s.photo.cols;
+                     cam.K(0, 2) *= double(photo.cols) / s.photo.cols;
+                     cam.K(1, 1) *= double(photo.rows) / s.photo.rows;
+                     cam.K(1, 2) *= double(photo.rows) / s.photo.rows;
+                     if (const char* dir = std::getenv("RETEX_COLORIZE_DENSE_DIR")) {
+                       fs::create_directories(dir);
+                       io::writeImage(fs::path(dir) / "photo.png", photo);
+                       io::writeImage(fs::path(dir) / "mask.png", mask);
+                       io::writeMesh(fs::path(dir) / "mesh.obj", mesh);
+                       geom::writeCamera(fs::path(dir) / "camera.json", cam);
+                     }
+                     colorize::ColorizeOptions o;
+                     const auto t0 = std::chrono::steady_clock::now();
+                     const colorize::ColorizeResult r = colorize::colorizeShape(ctx, photo, mask, mesh, &cam, o);
+                     j["ms"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+                     j["scene"] = s.name;
+                     j["width"] = photo.cols;
+                     j["height"] = photo.rows;
+                     j["faces"] = mesh.faceCount();
                      j["timings_ms"] = r.summary["timings_ms"];
                      return j;
                    }});

@@ -38,6 +38,28 @@ double median(std::vector<double> v) {
   return n == 0 ? 0 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+// The largest axis-aligned square of pixels showing part `part` on faces within `tilt_deg` of
+// vertical (`vertical`) or of horizontal (else) with respect to the unit `up`.
+cv::Rect largestSquare(const geom::RasterMaps& maps, int part, const cv::Vec3d& up, bool vertical, double tilt_deg) {
+  const double lim = std::sin(tilt_deg * CV_PI / 180), lim_h = std::cos(tilt_deg * CV_PI / 180);
+  cv::Mat side(maps.face.size(), CV_32S, cv::Scalar(0));
+  int best = 0;
+  cv::Point at;
+  for (int y = 0; y < side.rows; ++y)
+    for (int x = 0; x < side.cols; ++x) {
+      if (maps.face.at<int>(y, x) < 0 || maps.part.at<int>(y, x) != part) continue;
+      const cv::Vec3f nf = maps.face_normal.at<cv::Vec3f>(y, x);
+      const double c = std::abs(nf[0] * up[0] + nf[1] * up[1] + nf[2] * up[2]);
+      if (vertical ? c > lim : c < lim_h) continue;
+      const int a = y > 0 ? side.at<int>(y - 1, x) : 0, b = x > 0 ? side.at<int>(y, x - 1) : 0,
+                d = (y > 0 && x > 0) ? side.at<int>(y - 1, x - 1) : 0;
+      const int s = std::min({a, b, d}) + 1;
+      side.at<int>(y, x) = s;
+      if (s > best) best = s, at = {x, y};
+    }
+  return best > 0 ? cv::Rect(at.x - best + 1, at.y - best + 1, best, best) : cv::Rect();
+}
+
 }  // namespace
 
 std::vector<geom::Camera> turnedCameras(const io::Mesh& mesh, const geom::Camera& camera, const cv::Vec3d& up_in, int count) {
@@ -147,27 +169,48 @@ std::vector<PartFigures> evaluateAgainstTruth(cl::Context& ctx, const Projection
   const geom::DeviceMesh dm = geom::DeviceMesh::upload(ctx, p.uv_mesh);
   geom::TexturedOptions to;
   to.shading = geom::TexturedShading::none;
+  const cv::Vec3d u = up / cv::norm(up);
+  // The frame's up on horizontal faces: the world axis most perpendicular to up.
+  cv::Vec3d forward(0, 0, 0);
+  {
+    int a = 0;
+    for (int i = 1; i < 3; ++i)
+      if (std::abs(u[i]) < std::abs(u[a])) a = i;
+    if (a == 0 && std::abs(u[1]) <= std::abs(u[0])) a = 1;  // prefer y (the box projection's v on top faces)
+    forward[a] = 1;
+    forward -= forward.dot(u) * u;
+    forward /= cv::norm(forward);
+  }
   std::vector<std::vector<double>> bds(static_cast<size_t>(P)), scale(static_cast<size_t>(P)), orient(static_cast<size_t>(P));
   for (const geom::Camera& cam : turnedCameras(p.uv_mesh, camera, up, o.azimuths)) {
     const geom::RasterMaps maps = geom::rasterize(dm, cam).download();
     const cv::Mat rgba = geom::renderTextured(ctx, dm, cam, p.texture, to);
     cv::Mat rgb;
     cv::cvtColor(rgba, rgb, cv::COLOR_RGBA2RGB);
-    const cv::Mat covered = maps.face >= 0;
     for (int k = 0; k < P; ++k) {
       const PartTruth& t = truths[size_t(k)];
       if (t.texture.empty()) continue;
-      const vision::NaiveTexture sq = vision::naiveBaseTexture(rgb, covered, maps, {k}, up, o.max_tilt_deg, o.min_side);
-      if (sq.image.empty()) continue;
-      const cv::Point2d centre(sq.square.x + 0.5 * sq.square.width, sq.square.y + 0.5 * sq.square.height);
-      const double depth = maps.depth.at<float>(int(centre.y), int(centre.x));
-      const vision::TruthFrame frame = truthInView(t.texture, t.texels_per_unit, cam, centre, depth, sq.normal, up);
-      vision::RecoveryOptions ro = o.recovery;
-      ro.crop = std::min(ro.crop, sq.image.cols);
-      const vision::RecoveryFigures f = vision::measureRecovery(ctx, sq.image, frame, 0, ro);
-      bds[size_t(k)].push_back(f.bds);
-      scale[size_t(k)].push_back(f.scale_ratio);
-      orient[size_t(k)].push_back(f.orientation_error_deg);
+      for (const bool vertical : {true, false}) {
+        const cv::Rect sq = largestSquare(maps, k, u, vertical, o.max_tilt_deg);
+        if (sq.width < o.min_side) continue;
+        cv::Vec3d n(0, 0, 0);
+        for (int y = sq.y; y < sq.br().y; ++y)
+          for (int x = sq.x; x < sq.br().x; ++x) {
+            const cv::Vec3f fn = maps.face_normal.at<cv::Vec3f>(y, x);
+            n += cv::Vec3d(fn[0], fn[1], fn[2]);
+          }
+        n /= cv::norm(n);
+        const cv::Point2d centre(sq.x + 0.5 * sq.width, sq.y + 0.5 * sq.height);
+        const double depth = maps.depth.at<float>(int(centre.y), int(centre.x));
+        const vision::TruthFrame frame =
+            truthInView(t.texture, t.texels_per_unit, cam, centre, depth, n, vertical ? u : forward);
+        vision::RecoveryOptions ro = o.recovery;
+        ro.crop = std::min(ro.crop, sq.width);
+        const vision::RecoveryFigures f = vision::measureRecovery(ctx, rgb(sq).clone(), frame, 0, ro);
+        bds[size_t(k)].push_back(f.bds);
+        scale[size_t(k)].push_back(f.scale_ratio);
+        orient[size_t(k)].push_back(f.orientation_error_deg);
+      }
     }
   }
   for (int k = 0; k < P; ++k) {

@@ -7,8 +7,8 @@
 //   - texture: the textured mesh is rendered flat (no lighting) from `azimuths` cameras, the
 //     photo's camera turned about up through the mesh's bounding-sphere centre (same
 //     intrinsics and distance: the photo's scale); in each render the largest axis-aligned
-//     square of the part on faces within max_tilt_deg of vertical (vision::naiveBaseTexture)
-//     is measured by vision::measureRecovery against the truth as that render shows it
+//     square of the part on faces within max_tilt_deg of vertical, and the largest on faces
+//     within max_tilt_deg of horizontal, are measured by vision::measureRecovery against the truth as that render shows it
 //     (truthInView: the box-projected texture carried through the camera's perspective at
 //     the square's centre, so foreshortening is in the truth frame, not an error): BDS
 //     (gain-matched per channel), scale ratio f and orientation error; each figure is the
@@ -38,13 +38,13 @@ struct PartTruth {
 struct GtFigureOptions {
   vision::RecoveryOptions recovery;  // BDS / scale / orientation; the crop shrinks to a smaller square's side
   int azimuths = 4;                  // evaluation renders: the photo's camera turned by k·360°/azimuths about up (1..36)
-  double max_tilt_deg = 30;          // squares only on faces within this angle of vertical (1..89)
+  double max_tilt_deg = 30;          // squares only on faces within this angle of vertical, or of horizontal (1..89)
   int min_side = 24;                 // smallest square measured (>= 24, the recovery's least crop)
   void check() const;                // throws InvalidArgument naming the field
 };
 
 struct PartFigures {
-  int squares = 0;                   // renders with a square of the part (the texture figures are their medians)
+  int squares = 0;                   // squares measured over the renders (the texture figures are their medians)
   double bds = 0;                    // BDS of the recovered texture against the truth
   double scale_ratio = 1;            // f (1 = the truth's scale)
   double orientation_error_deg = 0;  // |orientation| modulo the truth's symmetry
@@ -58,7 +58,8 @@ std::vector<geom::Camera> turnedCameras(const io::Mesh& mesh, const geom::Camera
 
 // The truth as `camera` shows it around pixel `at` on a plane of unit `normal` through the
 // point at camera depth `depth` there: J maps an image offset (x right, y down, pixels) to
-// native texel offsets of the box projection (see vision::boxProjectedTruth).
+// native texel offsets of the box projection (see vision::boxProjectedTruth; `up` its frame's
+// up, not parallel to the normal: on horizontal faces the axis the box projection's v follows).
 vision::TruthFrame truthInView(const cv::Mat& texture, double texels_per_unit, const geom::Camera& camera,
                                const cv::Point2d& at, double depth, const cv::Vec3d& normal, const cv::Vec3d& up);
 

@@ -195,6 +195,58 @@ Flattening flattenImage(const cv::Mat& photo, const cv::Mat& mask, const Flatten
   return out;
 }
 
+void applyRegionShading(Flattening& f, const cv::Mat& photo, const cv::Mat& labels, int regions, double sigma_px,
+                        double max_shading) {
+  RETEX_CHECK_INPUT(photo.type() == CV_32FC3 && labels.type() == CV_32SC1 && labels.size() == photo.size() &&
+                        f.flat.size() == photo.size() && f.shading.size() == photo.size(),
+                    "mask", "region labels, photo and flattening must share one size");
+  RETEX_CHECK_ARG(sigma_px >= 0 && max_shading > 1, "shading_sigma", "sigma must be >= 0 and max_shading > 1");
+  const cv::Mat yi = linearLuminance(photo), yf = linearLuminance(f.flat);
+  cv::Mat ratio(photo.size(), CV_32FC1, cv::Scalar(0));
+  for (int y = 0; y < ratio.rows; ++y)
+    for (int x = 0; x < ratio.cols; ++x)
+      if (labels.at<int>(y, x) >= 0) ratio.at<float>(y, x) = yi.at<float>(y, x) / std::max(1e-4f, yf.at<float>(y, x));
+  const float lo = float(1.0 / max_shading), hi = float(max_shading);
+  for (int r = 0; r < regions; ++r) {
+    const cv::Mat in = labels == r;
+    const int n = cv::countNonZero(in);
+    if (n == 0) continue;
+    cv::Mat w, num, den;
+    in.convertTo(w, CV_32F, 1.0 / 255);
+    cv::Mat rw = ratio.mul(w);
+    if (sigma_px > 0) {
+      cv::GaussianBlur(rw, num, cv::Size(), sigma_px, sigma_px, cv::BORDER_CONSTANT);
+      cv::GaussianBlur(w, den, cv::Size(), sigma_px, sigma_px, cv::BORDER_CONSTANT);
+    } else {
+      num = rw, den = w;
+    }
+    double sum = 0;
+    for (int y = 0; y < in.rows; ++y)
+      for (int x = 0; x < in.cols; ++x)
+        if (in.at<uchar>(y, x)) {
+          const float v = num.at<float>(y, x) / std::max(1e-6f, den.at<float>(y, x));
+          f.shading.at<float>(y, x) = v;
+          sum += v;
+        }
+    const float mean = float(sum / n);
+    for (int y = 0; y < in.rows; ++y)
+      for (int x = 0; x < in.cols; ++x)
+        if (in.at<uchar>(y, x))
+          f.shading.at<float>(y, x) = std::clamp(f.shading.at<float>(y, x) / std::max(1e-6f, mean), lo, hi);
+  }
+  for (int y = 0; y < photo.rows; ++y)
+    for (int x = 0; x < photo.cols; ++x) {
+      if (labels.at<int>(y, x) < 0) continue;
+      const float sh = f.shading.at<float>(y, x);
+      const cv::Vec3f c = photo.at<cv::Vec3f>(y, x);
+      cv::Vec3f& o = f.reflectance.at<cv::Vec3f>(y, x);
+      for (int k = 0; k < 3; ++k) {
+        const float lin = std::clamp(srgbToLinear(std::clamp(c[k], 0.f, 1.f)) / sh, 0.f, 1.f);
+        o[k] = lin <= 0.0031308f ? 12.92f * lin : 1.055f * std::pow(lin, 1 / 2.4f) - 0.055f;
+      }
+    }
+}
+
 double shadingCorrelation(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
   RETEX_CHECK(a.size() == b.size() && a.size() == mask.size() && a.type() == CV_32FC1 && b.type() == CV_32FC1,
               "shadingCorrelation: maps of different sizes or types");

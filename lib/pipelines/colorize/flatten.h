@@ -44,6 +44,20 @@ struct Flattening {
 // InvalidInput ("photo" / "mask") for empty, mismatched or maskless inputs.
 Flattening flattenImage(const cv::Mat& photo, const cv::Mat& mask, const FlattenOptions& options);
 
+// Region-aware shading (issue 23, item 8a's finding; docs/colorize.md): the shading ratio
+// Y(I) / Y(flat) at the photo's size smoothed within each image region only (normalized
+// convolution with a Gaussian of `sigma_px` photo pixels whose weights are that region's
+// pixels), then scaled to mean 1 over each region, clamped into [1/max_shading, max_shading];
+// the reflectance recomputed as I / shading (linear RGB). The flattening's own shading is
+// smoothed across region borders and normalized over the whole object, so it carries part of
+// the albedo step between two regions (the darker wood's darkness went into its shading and
+// out of its colour); a region's mean shading and its albedo are ambiguous, and this reads
+// them as every region lit alike on average - the assumption a direct projection makes - while
+// the shading within a region is still removed. `labels` CV_32SC1 of the photo's size
+// (-1 outside the object), `regions` their count. InvalidInput for mismatched sizes.
+void applyRegionShading(Flattening& flattening, const cv::Mat& photo, const cv::Mat& labels, int regions, double sigma_px,
+                        double max_shading);
+
 // Pearson correlation of two CV_32FC1 maps over the mask's pixels (0 when either is constant).
 double shadingCorrelation(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask);
 // A ground-truth shading.exr (render_gt.py: linear, unclipped) as CV_32FC1 (mean of its channels).

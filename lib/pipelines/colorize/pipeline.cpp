@@ -148,6 +148,14 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
         else if (l < 0) l = kk.at<uchar>(y, x) ? int(std::lround(lf3.at<cv::Vec3f>(y, x)[0])) : 0;
       }
   }
+  if (o.region_shading) {
+    // The flattening's smoothing sigma, carried from its working size to the photo's.
+    std::vector<cv::Point> pts;
+    cv::findNonZero(res.mask, pts);
+    const cv::Rect box = cv::boundingRect(pts);
+    const double sigma = o.flatten.shading_sigma * std::max(1.0, double(std::max(box.width, box.height)) / o.flatten.working_side);
+    applyRegionShading(res.flattening, photo, res.regions.labels, res.regions.count, sigma, o.flatten.max_shading);
+  }
   stage("image_analysis", sw);
   // 4. segments and correspondence.
   const int segment_count = mesh.partCount();

@@ -143,7 +143,9 @@ TEST_CASE("colorize evaluate: one global gain, then CIEDE2000 per part", "[color
 }
 
 // The table of docs/colorize.md: every ground-truth scene (RETEX_SCENE: only that one), the
-// segmentation of RETEX_COLORIZE_SEGMENT (parts), known cameras with RETEX_KNOWN_CAMERA;
+// segmentation of RETEX_COLORIZE_SEGMENT (parts), known cameras with RETEX_KNOWN_CAMERA, view
+// and atlas sizes RETEX_SYNTHESIS_SIZE / RETEX_ATLAS_SIZE, the flattening's own shading with
+// RETEX_NO_REGION_SHADING, the views synthesized from the photo itself with RETEX_FROM_PHOTO;
 // rows to the log and, as JSON lines, to $RETEX_GT_OUT when set.
 TEST_CASE("colorize: ground-truth figures on every scene", "[.][gt]") {
   const colorize::Segmentation seg = segmentFromEnv();
@@ -157,6 +159,8 @@ TEST_CASE("colorize: ground-truth figures on every scene", "[.][gt]") {
     colorize::ColorizeOptions o;
     if (const char* v = std::getenv("RETEX_SYNTHESIS_SIZE")) o.views.synthesis_size = std::atoi(v);
     if (const char* v = std::getenv("RETEX_ATLAS_SIZE")) o.projection.atlas_size = std::atoi(v);
+    if (std::getenv("RETEX_NO_REGION_SHADING")) o.region_shading = false;
+    if (std::getenv("RETEX_FROM_PHOTO")) o.synthesize_from_reflectance = false;
     const GtSceneRow row = colorizeGtScene(*s, o, seg, std::getenv("RETEX_KNOWN_CAMERA") != nullptr);
     WARN(formatRow(row));
     if (out) {
