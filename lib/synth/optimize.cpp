@@ -183,8 +183,11 @@ SynthesisInputs prepareSynthesis(const cv::Mat& exemplar_in, cv::Size size, cons
     RETEX_CHECK_INPUT(source_guide_in.channels() == target_guide_in.channels() && source_guide_in.channels() <= 4,
                       "target_guide", "guides must have the same 1-4 channels ({} vs {})", source_guide_in.channels(),
                       target_guide_in.channels());
-    sguide = cl::toFloatMat(source_guide_in);
-    tguide = cl::toFloatMat(target_guide_in);
+    // Copies: toFloatMat shares a continuous CV_32F input, and normalizeGuides scales in place
+    // (it rescaled the caller's guides, so a second call with the same guides saw them
+    // pre-scaled: issue 23 found the colorization's back view matching the background).
+    sguide = cl::toFloatMat(source_guide_in).clone();
+    tguide = cl::toFloatMat(target_guide_in).clone();
     normalizeGuides(sguide, tguide);
   }
   si.levels = options.levels > 0 ? std::min(options.levels, autoLevels(exemplar.size(), p) + 8)

@@ -61,6 +61,33 @@ cv::Mat labelGuide(const geom::RasterMaps& maps, const std::vector<int>& segment
   return g;
 }
 
+// The guide with background pixels (label K) within `band` px (chessboard distance; < 0: all
+// of them) of the object given the label of their nearest object pixel (multi-source BFS,
+// 4-neighbours). A target patch over a thin part then asks for that part's region on all of
+// its pixels, not for a mostly-background pattern that only the source's background (or its
+// eroded rim, label K) has.
+cv::Mat fillBackgroundLabels(const cv::Mat& guide, int K, int band) {
+  cv::Mat out = guide.clone();
+  cv::Mat dist(guide.size(), CV_32SC1, cv::Scalar(-1));
+  std::vector<cv::Point> queue;
+  for (int y = 0; y < guide.rows; ++y)
+    for (int x = 0; x < guide.cols; ++x)
+      if (guide.at<int>(y, x) != K) dist.at<int>(y, x) = 0, queue.emplace_back(x, y);
+  for (size_t i = 0; i < queue.size(); ++i) {
+    const cv::Point p = queue[i];
+    const int d = dist.at<int>(p);
+    if (band >= 0 && d >= band) continue;
+    for (const cv::Point off : {cv::Point(1, 0), cv::Point(-1, 0), cv::Point(0, 1), cv::Point(0, -1)}) {
+      const cv::Point q = p + off;
+      if (q.x < 0 || q.y < 0 || q.x >= guide.cols || q.y >= guide.rows || dist.at<int>(q) >= 0) continue;
+      dist.at<int>(q) = d + 1;
+      out.at<int>(q) = out.at<int>(p);
+      queue.push_back(q);
+    }
+  }
+  return out;
+}
+
 cv::Mat toFloat(const cv::Mat& labels) {
   cv::Mat f;
   labels.convertTo(f, CV_32F);
@@ -134,6 +161,12 @@ std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& m
   const cv::Rect crop = cv::Rect(pbox.x - grow, pbox.y - grow, pbox.width + 2 * grow, pbox.height + 2 * grow) &
                         cv::Rect(0, 0, reflectance.cols, reflectance.rows);
   const int pmin = std::max(o.optimize.patch_size, o.inpaint.patch_size) + 1;
+  // The guides reach the synthesis as k / K (labels scaled to [0, 1]): two labels one apart
+  // differ by 1/K², so the weights (per one-label step, views.h) are multiplied by K².
+  OptimizeOptions optimize = o.optimize;
+  InpaintOptions inpaint_options = o.inpaint;
+  if (o.optimize.guide_weight > 0) optimize.guide_weight = o.optimize.guide_weight * float(K) * float(K);
+  if (o.inpaint.guide_weight > 0) inpaint_options.guide_weight = o.inpaint.guide_weight * float(K) * float(K);
   const cv::Size ssize(std::max(pmin, int(std::lround(crop.width * scale))), std::max(pmin, int(std::lround(crop.height * scale))));
   cv::Mat source, slabels;
   cv::resize(reflectance(crop), source, ssize, 0, 0, scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
@@ -148,17 +181,25 @@ std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& m
   // Estimated and back views: guided texture optimization.
   for (int v = 0; v < 2; ++v) {
     SynthesizedView& sv = views[size_t(v)];
-    const OptimizeResult r = synthesizeTexture(ctx, source, sv.maps.part.size(), o.optimize, seed + std::uint64_t(v), sguide,
-                                               toFloat(sv.guide));
+    const OptimizeResult r = synthesizeTexture(ctx, source, sv.maps.part.size(), optimize, seed + std::uint64_t(v), sguide,
+                                               toFloat(fillBackgroundLabels(sv.guide, K, -1)));
     sv.image = r.image;
-    sv.guide_fidelity = guideFidelity(r.nnf, slabels, sv.guide);
+    sv.image.setTo(cv::Scalar::all(0), sv.maps.face < 0);
     sv.trusted = cv::Mat(sv.guide.size(), CV_8UC1, cv::Scalar(0));
+    long object = 0, faithful = 0, to_background = 0;
     for (int y = 0; y < sv.guide.rows; ++y)
       for (int x = 0; x < sv.guide.cols; ++x) {
+        if (sv.maps.face.at<int>(y, x) < 0) continue;
+        ++object;
         const cv::Vec2i m = r.nnf.match.at<cv::Vec2i>(y, x);
-        if (sv.maps.face.at<int>(y, x) >= 0 && m[0] >= 0 && slabels.at<int>(m[1], m[0]) == sv.guide.at<int>(y, x))
-          sv.trusted.at<uchar>(y, x) = 255;
+        const int ml = m[0] >= 0 ? slabels.at<int>(m[1], m[0]) : -1;
+        to_background += ml == K;
+        if (ml == sv.guide.at<int>(y, x)) sv.trusted.at<uchar>(y, x) = 255, ++faithful;
       }
+    // Over the object's pixels (the background's guide is filled with object labels).
+    sv.guide_fidelity = object ? double(faithful) / double(object) : 1.0;
+    retex::log().debug("colorize view {}: fidelity {:.3f}, {} of {} object px matched to the background", sv.name,
+                       sv.guide_fidelity, to_background, object);
   }
   // Extra views: known pixels from the done views, the rest by guided completion.
   const double radius = geom::boundingSphere(mesh).radius;
@@ -195,6 +236,12 @@ std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& m
     const cv::Mat hole = sv.known == 0;
     sv.trusted = (sv.maps.face >= 0);
     if (cv::countNonZero(hole) == 0) continue;
+    // The background next to the object (within a patch side) joins the hole with its nearest
+    // object label (fillBackgroundLabels): it is no source then, and a hole patch over a thin
+    // part asks for its region on every pixel; the background beyond stays known, label K.
+    const int band = std::max(o.inpaint.patch_size, o.optimize.patch_size);
+    const cv::Mat filled = fillBackgroundLabels(sv.guide, K, band);
+    const cv::Mat work_hole = hole | ((sv.maps.face < 0) & (filled != K));
     // Self-completion unless a hole region lacks known pixels of its label.
     std::vector<int> known_count(size_t(K + 1), 0), hole_count(size_t(K + 1), 0);
     for (int y = 0; y < sv.guide.rows; ++y)
@@ -209,15 +256,15 @@ std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& m
     NnfMat field;
     if (self) {
       InpaintGuides guides;
-      guides.target = toFloat(sv.guide) / std::max(1, K);
-      const InpaintResult r = inpaint(ctx, sv.image, hole, o.inpaint, seed + std::uint64_t(v), {}, guides);
-      sv.image = r.image;
+      guides.target = toFloat(filled) / std::max(1, K);
+      const InpaintResult r = inpaint(ctx, sv.image, work_hole, inpaint_options, seed + std::uint64_t(v), {}, guides);
+      r.image.copyTo(sv.image, hole);
       field = r.nnf;
     } else {
       // A hole region has (almost) no known pixels of its label in this view: the hole takes a
       // guided synthesis of the whole view from the photo (the known pixels stay).
-      const OptimizeResult r = synthesizeTexture(ctx, source, sv.maps.part.size(), o.optimize, seed + std::uint64_t(v), sguide,
-                                                 toFloat(sv.guide));
+      const OptimizeResult r = synthesizeTexture(ctx, source, sv.maps.part.size(), optimize, seed + std::uint64_t(v), sguide,
+                                                 toFloat(fillBackgroundLabels(sv.guide, K, -1)));
       r.image.copyTo(sv.image, hole);
       field = r.nnf;
     }

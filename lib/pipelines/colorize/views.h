@@ -43,14 +43,18 @@ struct ViewSynthesisOptions {
   bool extra_views = true;        // synthesize the top, bottom and side views (false: estimated and back only)
   int source_erode = 2;           // source object pixels within this many px of the background count as background (their
                                   // colours mix in the background's), 0..16
-  OptimizeOptions optimize;       // guided texture optimization (estimated and back views); guide_weight 3e4 here
-  InpaintOptions inpaint;         // guided completion (extra views); guide_weight 1e6 here (see below)
+  OptimizeOptions optimize;       // guided texture optimization (estimated and back views); guide_weight 3e4 per label step here
+  InpaintOptions inpaint;         // guided completion (extra views); guide_weight 1e6 per label step here (see below)
   void check() const;             // throws InvalidArgument naming the field
-  // The guide weights: a region label must win over colour. Two regions' labels differ by at
-  // least 1/K (squared 1/K² per pixel), two colours by up to ~10^4 Lab² per pixel; the
-  // completion starts from a smooth (Telea) guess that knows nothing of the labels, so it needs
-  // the larger weight (measured on the chair test: bottom view 1e6 all of the seat's colour,
-  // 3000 the wrong region's).
+  // The guide weights: a region label must win over colour. The weights here are per squared
+  // one-label step; the synthesis sees the labels scaled to k/K (two labels one apart differ
+  // by 1/K² squared), so synthesizeViews multiplies both by K². Two colours differ by up to
+  // ~10^4 Lab² per pixel, so 3e4 per label step keeps every patch in its region (before the
+  // K² scaling a K = 3 photo's label step weighed 3e4/9 ≈ 3300 per pixel, less than a
+  // colour's: the chair test's back and bottom views took the background's white for the
+  // seat). The completion starts from a smooth (Telea) guess that knows nothing of the
+  // labels, so it keeps the larger weight (measured on the chair test before the scaling:
+  // bottom view 1e6 all of the seat's colour, 3000 the wrong region's).
   ViewSynthesisOptions() {
     optimize.guide_weight = 3e4f;
     inpaint.guide_weight = 1e6f;
@@ -66,7 +70,7 @@ struct SynthesizedView {
   cv::Mat known;           // extra views: CV_8UC1 pixels taken from earlier views (empty for the first two)
   cv::Mat trusted;         // CV_8UC1: object pixels whose colour came from a patch of their own region (the match's
                            // source label equals the guide; known pixels inherit their view's) - projection prefers these
-  double guide_fidelity = 0;  // estimated / back: fraction of pixels whose source patch has their label
+  double guide_fidelity = 0;  // estimated / back: fraction of the object's pixels whose source patch has their label
 };
 
 // The six cameras (estimated, back, top, bottom, left, right) around the mesh.

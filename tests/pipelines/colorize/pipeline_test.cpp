@@ -34,9 +34,9 @@ TEST_CASE("colorize: the chair's parts get their photo colours", "[colorize][pip
   // The seat and the back are matched to different regions.
   const int seat = s.mesh.findPart("seat"), back = s.mesh.findPart("back");
   CHECK(r.correspondence.segment_region[size_t(seat)] != r.correspondence.segment_region[size_t(back)]);
-  // Mean atlas colour per part, over the texels taken from the estimated view,
-  // against the part's colour (up to one global gain). (The bottom view's seat comes out in
-  // the background's white: a known defect, see docs/colorize.md.)
+  // Mean atlas colour per part, over every texel a view gave a colour (all six views: the
+  // bottom view's seat came out in the background's white until lib/synth stopped rescaling
+  // the caller's guides in place), against the part's colour (up to one global gain).
   std::vector<cv::Vec3d> sum(size_t(s.mesh.partCount()), cv::Vec3d(0, 0, 0));
   std::vector<int> n(size_t(s.mesh.partCount()), 0);
   std::vector<int> part_of_face;
@@ -45,7 +45,7 @@ TEST_CASE("colorize: the chair's parts get their photo colours", "[colorize][pip
   for (int y = 0; y < tex.rows; ++y)
     for (int x = 0; x < tex.cols; ++x) {
       const int f = r.projection.texel_face.at<int>(y, x);
-      if (f < 0 || r.projection.texel_view.at<int>(y, x) < 0 || r.projection.texel_view.at<int>(y, x) > 0) continue;
+      if (f < 0 || r.projection.texel_view.at<int>(y, x) < 0) continue;
       const int p = part_of_face[size_t(f)];
       const cv::Vec3f c = tex.at<cv::Vec3f>(y, x);
       sum[size_t(p)] += cv::Vec3d(c[0], c[1], c[2]);

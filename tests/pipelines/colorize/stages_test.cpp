@@ -16,6 +16,7 @@
 #include "pipelines/colorize/seams.h"
 #include "support/cl_support.h"
 #include "synth/inpaint.h"
+#include "synth/optimize.h"
 
 namespace retex::test {
 
@@ -243,6 +244,41 @@ TEST_CASE("colorize: seam levelling reduces the colour jump between views", "[co
   const colorize::SeamReport r2 = colorize::levelSeams(testContext(), t2, view, off);
   CHECK(r2.mean_jump_after == r2.mean_jump_before);
   CHECK(cv::norm(t2, before, cv::NORM_INF) == 0);
+}
+
+}  // namespace retex::test
+
+namespace retex::test {
+
+// The colorization synthesizes the estimated and the back view from one source guide: a
+// guided synthesis must leave the caller's guides as they were (lib/synth rescaled a CV_32F
+// guide in place, so the second view saw the labels pre-scaled and matched its seat to the
+// background).
+TEST_CASE("colorize: a guided synthesis leaves the caller's guides unchanged", "[colorize]") {
+  cv::Mat src(48, 64, CV_32FC3, cv::Scalar(0.8, 0.1, 0.1)), sl(48, 64, CV_32F, cv::Scalar(0));
+  src(cv::Rect(32, 0, 32, 48)).setTo(cv::Scalar(1, 1, 1));
+  sl(cv::Rect(32, 0, 32, 48)).setTo(2);
+  src(cv::Rect(10, 10, 12, 12)).setTo(cv::Scalar(0.1, 0.1, 0.8));
+  sl(cv::Rect(10, 10, 12, 12)).setTo(1);
+  cv::Mat noise(src.size(), CV_32FC3);
+  cv::RNG(3).fill(noise, cv::RNG::NORMAL, 0, 0.03);
+  src += noise;
+  // Target: labels 0 and 1 only (no 2): label 1 must come from the blue square.
+  cv::Mat tl(48, 48, CV_32F, cv::Scalar(0));
+  tl(cv::Rect(24, 0, 24, 48)).setTo(1);
+  const cv::Mat sl_before = sl.clone(), tl_before = tl.clone();
+  OptimizeOptions o;
+  o.guide_weight = 3e4f;
+  for (int call = 0; call < 2; ++call) {
+    CAPTURE(call);
+    const OptimizeResult r = synthesizeTexture(testContext(), src, tl.size(), o, std::uint64_t(call), sl, tl);
+    CHECK(cv::norm(sl, sl_before, cv::NORM_INF) == 0);
+    CHECK(cv::norm(tl, tl_before, cv::NORM_INF) == 0);
+    CHECK(guideFidelity(r.nnf, sl, tl) > 0.95);
+    const cv::Scalar right = cv::mean(r.image(cv::Rect(28, 4, 16, 40)));
+    CHECK(right[2] > 0.6);  // blue, not the white of label 2
+    CHECK(right[1] < 0.3);
+  }
 }
 
 }  // namespace retex::test
