@@ -47,7 +47,8 @@ struct ColorizeOptions {
   int analysis_side = 256;                // longer side (px) of the object box during image analysis (32..2048)
   Segmentation segment = Segmentation::parts;  // mesh segments
   FlattenOptions flatten;                 // shading removal
-  bool region_shading = true;             // after the regions: the shading smoothed and normalized per region (applyRegionShading)
+  bool region_shading = false;            // after the regions: the shading smoothed and normalized per region (applyRegionShading;
+                                          // measured worse in ΔE00 on the ground-truth scenes, docs/colorize.md)
   bool synthesize_from_reflectance = true;  // the views take their texture from the reflectance (false: the photo as it is)
   QuadTreeOptions quadtree;               // patches
   IsomapOptions isomap;                   // 1-D embedding

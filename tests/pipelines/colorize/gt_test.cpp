@@ -142,10 +142,34 @@ TEST_CASE("colorize evaluate: one global gain, then CIEDE2000 per part", "[color
   CHECK_THROWS_WITH(o.check(), Catch::Contains("max_tilt_deg"));
 }
 
+// One asserting scene (the shared red_chair: one fabric part), known camera, small views: the
+// colorization's mean colour is within 10 ΔE00 of the truth and closer than the naive
+// projection's (whose unseen faces take the seen side's shading), its texture at the truth's
+// scale, and the projection's part labels right.
+TEST_CASE("colorize: ground truth of the red chair beats the naive projection in colour", "[colorize][data]") {
+  RETEX_REQUIRE_DATA(data, "transfer_scenes/red_chair/scene.json");
+  auto s = loadGtScene(data / "transfer_scenes" / "red_chair");
+  if (!s) return;
+  colorize::ColorizeOptions o;
+  o.views.synthesis_size = 192;
+  o.projection.atlas_size = 384;
+  colorize::GtFigureOptions go;
+  go.azimuths = 2;
+  const GtSceneRow row = colorizeGtScene(*s, o, segmentFromEnv(), true, go);
+  INFO(formatRow(row));
+  REQUIRE(row.parts.size() == 1);
+  const GtPartRow& p = row.parts[0];
+  CHECK(p.ours.de00 < 10);
+  CHECK(p.ours.de00 < p.naive.de00);
+  REQUIRE(p.ours.squares > 0);
+  CHECK(p.ours.scale_ratio == Approx(1).margin(0.3));
+  CHECK(row.label_accuracy > 0.95);
+}
+
 // The table of docs/colorize.md: every ground-truth scene (RETEX_SCENE: only that one), the
 // segmentation of RETEX_COLORIZE_SEGMENT (parts), known cameras with RETEX_KNOWN_CAMERA, view
-// and atlas sizes RETEX_SYNTHESIS_SIZE / RETEX_ATLAS_SIZE, the flattening's own shading with
-// RETEX_NO_REGION_SHADING, the views synthesized from the photo itself with RETEX_FROM_PHOTO;
+// and atlas sizes RETEX_SYNTHESIS_SIZE / RETEX_ATLAS_SIZE, the region-aware shading with
+// RETEX_REGION_SHADING, the views synthesized from the photo itself with RETEX_FROM_PHOTO;
 // rows to the log and, as JSON lines, to $RETEX_GT_OUT when set.
 TEST_CASE("colorize: ground-truth figures on every scene", "[.][gt]") {
   const colorize::Segmentation seg = segmentFromEnv();
@@ -159,7 +183,7 @@ TEST_CASE("colorize: ground-truth figures on every scene", "[.][gt]") {
     colorize::ColorizeOptions o;
     if (const char* v = std::getenv("RETEX_SYNTHESIS_SIZE")) o.views.synthesis_size = std::atoi(v);
     if (const char* v = std::getenv("RETEX_ATLAS_SIZE")) o.projection.atlas_size = std::atoi(v);
-    if (std::getenv("RETEX_NO_REGION_SHADING")) o.region_shading = false;
+    if (std::getenv("RETEX_REGION_SHADING")) o.region_shading = true;
     if (std::getenv("RETEX_FROM_PHOTO")) o.synthesize_from_reflectance = false;
     const GtSceneRow row = colorizeGtScene(*s, o, seg, std::getenv("RETEX_KNOWN_CAMERA") != nullptr);
     WARN(formatRow(row));

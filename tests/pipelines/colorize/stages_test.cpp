@@ -282,3 +282,34 @@ TEST_CASE("colorize: a guided synthesis leaves the caller's guides unchanged", "
 }
 
 }  // namespace retex::test
+
+namespace retex::test {
+
+TEST_CASE("colorize: region shading has mean 1 per region and follows the ramp inside it", "[colorize]") {
+  const int n = 64;
+  cv::Mat photo(n, n, CV_32FC3), labels(n, n, CV_32SC1), mask(n, n, CV_8UC1, cv::Scalar(255));
+  cv::Mat ramp(n, n, CV_32FC1);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const float s = 0.5f + 0.8f * float(x) / n;  // linear shading
+      const bool left = x < n / 2;
+      const cv::Vec3f albedo = left ? cv::Vec3f(0.6f, 0.2f, 0.1f) : cv::Vec3f(0.1f, 0.2f, 0.5f);
+      cv::Vec3f c;
+      for (int k = 0; k < 3; ++k) c[k] = std::pow(std::min(1.f, albedo[k] * s), 1 / 2.2f);
+      photo.at<cv::Vec3f>(y, x) = c;
+      labels.at<int>(y, x) = left ? 0 : 1;
+      ramp.at<float>(y, x) = s;
+    }
+  colorize::Flattening f = colorize::flattenImage(photo, mask, {});
+  colorize::applyRegionShading(f, photo, labels, 2, 2.0, 4.0);
+  for (int r = 0; r < 2; ++r) {
+    CAPTURE(r);
+    const cv::Mat in = labels == r;
+    CHECK(cv::mean(f.shading, in)[0] == Approx(1).margin(0.02));
+    CHECK(colorize::shadingCorrelation(f.shading, ramp, in) > 0.8);
+  }
+  CHECK_THROWS_AS(colorize::applyRegionShading(f, photo, labels(cv::Rect(0, 0, 32, 32)).clone(), 2, 2.0, 4.0), InvalidInput);
+  CHECK_THROWS_WITH(colorize::applyRegionShading(f, photo, labels, 2, -1.0, 4.0), Catch::Contains("shading_sigma"));
+}
+
+}  // namespace retex::test
