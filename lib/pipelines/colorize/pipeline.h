@@ -48,6 +48,8 @@ struct ColorizeOptions {
   Segmentation segment = Segmentation::automatic;  // mesh segments: its parts when it has several, else sdf (segment.h)
   geom::SdfSegmentOptions sdf;            // the SDF segmentation (Shapira et al. 2008) when sdf is used
   FlattenOptions flatten;                 // shading removal
+  bool region_shading = false;            // after the regions: the shading smoothed and normalized per region (applyRegionShading;
+                                          // measured worse in ΔE00 on the ground-truth scenes, docs/colorize.md)
   bool synthesize_from_reflectance = true;  // the views take their texture from the reflectance (false: the photo as it is)
   QuadTreeOptions quadtree;               // patches
   IsomapOptions isomap;                   // 1-D embedding
