@@ -56,6 +56,7 @@ struct VideoMethodRun {
   rt::RoiMesh mesh;                                  // the mesh `positions` belong to (empty: the input mesh)
   std::vector<std::vector<cv::Point2d>> positions;   // per frame, its vertex positions (empty: no flip count)
   std::vector<int> lost;                             // per frame, vertices lost so far (optional)
+  std::function<int(int)> flips_at;                  // per frame, flipped triangles (optional: else from mesh and positions)
 };
 
 struct VideoMethod {
@@ -73,7 +74,8 @@ VideoMethodRun fromTracks(const VideoBenchInput& in, rt::VertexTracks tracks) {
 
 // The video driver (retexture::trackVideoMesh + optimizeVideoTrack, default options): key
 // frame 0 alone, or key frames 0 and the last (its ROI: the key ROI's points visible there).
-VideoMethodRun driverRun(cl::Context& ctx, const VideoBenchInput& in, bool two_keys, bool optimize) {
+VideoMethodRun driverRun(cl::Context& ctx, const VideoBenchInput& in, bool two_keys, bool optimize,
+                         bool visibility = true) {
   const int F = in.seq.frameCount();
   std::vector<rt::VideoKeyFrame> keys{{0, in.seq.key_roi, "bench key 0"}};
   if (two_keys) {
@@ -84,6 +86,16 @@ VideoMethodRun driverRun(cl::Context& ctx, const VideoBenchInput& in, bool two_k
   rt::VideoRetextureOptions o;
   o.local_optimize = optimize;
   o.global_optimize = optimize;
+  o.visibility.enabled = visibility;
+  if (const char* e = std::getenv("RETEX_VIS_TUNE")) {  // TEMP tuning: change,band_rings,hidden_rings,mask_change
+    double a = 0, b = 0, c = 0, d = 0;
+    if (std::sscanf(e, "%lf,%lf,%lf,%lf", &a, &b, &c, &d) == 4) {
+      o.visibility.occupancy_change = a;
+      o.visibility.band_rings = int(b);
+      o.visibility.hidden_rings = int(c);
+      o.visibility.mask_change = d;
+    }
+  }
   auto track = std::make_shared<rt::VideoMeshTrack>(
       rt::trackVideoMesh(ctx, [&](int i) { return in.seq.frames[size_t(i)]; }, F, keys, false, o));
   rt::optimizeVideoTrack(ctx, *track, {}, o);
@@ -91,6 +103,36 @@ VideoMethodRun driverRun(cl::Context& ctx, const VideoBenchInput& in, bool two_k
   const cv::Size size = in.seq.size();
   r.field_at = [track, size](int t) { return rt::videoFrameField(*track, t, size); };
   r.mesh = track->mesh;
+  // Visibility shifting changes the mesh per frame: its own triangles and valid points.
+  r.flips_at = [track](int t) { return rt::flippedTriangles(track->triangles(t), track->positions(t)); };
+  std::cerr << "driver: " << track->trajectories.points << " points, deleted " << track->report.deleted
+            << ", inserted " << track->report.inserted << ", refused " << track->report.insertions_refused
+            << ", frames with hidden pixels " << track->report.hidden_frames << "\n";
+  if (std::getenv("RETEX_VIS_DEBUG") && in.seq.forward_point) {  // TEMP: per-point errors against the truth
+    const auto& kb = track->key_positions[size_t(track->base_key)];
+    for (int t = 35; t < F; t += 1) {
+      const auto p = track->tracked.positions;
+      int bad_o = 0, bad_n = 0, n_o = 0, n_n = 0, bad_fresh = 0;
+      double worst = 0;
+      for (int i = 0; i < track->tracked.points; ++i) {
+        if (!track->tracked.valid(i, t)) continue;
+        cv::Point2d q;
+        if (!in.seq.forward_point(t, cv::Point2d(kb[size_t(i)]), q)) continue;
+        const cv::Vec2f v = track->tracked.at(i, t);
+        const double e = std::hypot(v[0] - q.x, v[1] - q.y);
+        const bool orig = size_t(i) < track->mesh.vertices.size();
+        (orig ? n_o : n_n)++;
+        if (e > 2) {
+          (orig ? bad_o : bad_n)++;
+          if (track->tracked.first[size_t(i)] == t) bad_fresh++;
+        }
+        worst = std::max(worst, e);
+      }
+      if (t % 2 == 0 || t < 60)
+        std::cerr << "t=" << t << " orig " << n_o << " bad " << bad_o << " | new " << n_n << " bad " << bad_n
+                  << " (fresh " << bad_fresh << ") worst " << worst << "\n";
+    }
+  }
   for (int t = 0; t < F; ++t) {
     std::vector<cv::Point2d> p;
     for (const auto& q : track->positions(t)) p.emplace_back(q);
@@ -115,6 +157,10 @@ std::vector<VideoMethod> videoMethods() {
       {"retex_video_1key_no_optimization",
        [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, false, false); }},
       {"retex_video_2keys", [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, true, true); }},
+      {"retex_video_1key_no_visibility",
+       [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, false, true, false); }},
+      {"retex_video_2keys_no_visibility",
+       [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, true, true, false); }},
   };
 }
 
@@ -203,6 +249,23 @@ nlohmann::json runVideo(cl::Context& ctx, int width, Clip clip, const char* name
     if (m.name == "retex_track_points") track_ms = ms;
     const cv::Mat own_key = run.field_at(0);
     const rt::SequenceEvaluation ev = rt::evaluateSequence(seq, run.field_at, own_key, texture, 1.0);
+    if (std::getenv("RETEX_VIS_DEBUG"))  // TEMP: per-pixel uv error images
+      for (int t : {40, 50, 55, 60, 70, 99}) {
+        if (t >= seq.frameCount()) continue;
+        const cv::Mat f = run.field_at(t), g = rt::trueField(seq, t, own_key);
+        cv::Mat e(f.size(), CV_8UC3, cv::Scalar(0, 0, 0));
+        for (int y = 0; y < f.rows; ++y)
+          for (int x = 0; x < f.cols; ++x) {
+            const cv::Vec2f a = f.at<cv::Vec2f>(y, x), b = g.at<cv::Vec2f>(y, x);
+            if (!std::isfinite(b[0])) continue;
+            if (!std::isfinite(a[0])) { e.at<cv::Vec3b>(y, x) = {255, 0, 0}; continue; }
+            const double d = std::hypot(a[0] - b[0], a[1] - b[1]);
+            e.at<cv::Vec3b>(y, x) = {0, (unsigned char)std::min(255.0, 40 * d), (unsigned char)std::min(255.0, 255 - 40 * d)};
+          }
+        cv::Mat both;
+        cv::hconcat(seq.frames[size_t(t)], e, both);
+        cv::imwrite("/tmp/vis_err_" + m.name + "_" + std::to_string(t) + ".png", both);
+      }
     nlohmann::json j;
     j["drift_px_last"] = driftJson(ev.last().drift);
     j["mean_drift_px"] = round3(ev.mean_drift);
@@ -213,8 +276,8 @@ nlohmann::json runVideo(cl::Context& ctx, int width, Clip clip, const char* name
     if (!run.positions.empty()) {
       const rt::RoiMesh& fm = run.mesh.triangles.empty() ? mesh : run.mesh;
       int max_flips = 0, frames_with_flips = 0, last_flips = 0;
-      for (const auto& p : run.positions) {
-        const int f = rt::countFlippedTriangles(fm, p);
+      for (size_t t = 0; t < run.positions.size(); ++t) {
+        const int f = run.flips_at ? run.flips_at(int(t)) : rt::countFlippedTriangles(fm, run.positions[t]);
         max_flips = std::max(max_flips, f);
         frames_with_flips += f > 0;
         last_flips = f;
@@ -235,7 +298,9 @@ nlohmann::json runVideo(cl::Context& ctx, int width, Clip clip, const char* name
     j["warping_error_curve"] = wc;
     methods[m.name] = j;
     std::cerr << name << " " << m.name << ": drift at frame " << seq.frameCount() - 1 << " "
-              << ev.last().drift.mean << " px, warping error " << ev.last().warping_error << "\n";
+              << ev.last().drift.mean << " px (median " << ev.last().drift.median << ", p95 " << ev.last().drift.p95
+              << ", points " << ev.last().drift.points << "), warping error " << ev.last().warping_error << ", coverage "
+              << ev.last().coverage << ", flips max " << j.value("flipped_triangles_max", -1) << "\n";
   }
   nlohmann::json j = record(name, width, height, 3, ctx, track_ms, 0, 0, 0);
   j.erase("twin_ms");

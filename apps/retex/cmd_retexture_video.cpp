@@ -60,6 +60,7 @@ struct RetextureVideoOptions {
   std::string corrections;               // --corrections C.json: hand-dragged positions (frame, point, x, y)
   bool no_local = false;                 // --no-local-optimize
   bool no_global = false;                // --no-global-optimize
+  bool no_visibility = false;            // --no-visibility: no visibility shifting (§4.2)
   std::string output;                    // -o: .mp4 or a frame folder
   void check() const;
 };
@@ -262,6 +263,7 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
   }
   opt.local_optimize = !o.no_local;
   opt.global_optimize = !o.no_global;
+  opt.visibility.enabled = !o.no_visibility;
   auto ctx = openContext(flags);
   if (o.method == "retex") opt.track.flow = video::retexFlow(*ctx);
   opt.check();
@@ -271,6 +273,7 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
   std::string settings = fmt::format("v3|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}", o.key_frames, o.auto_keys, o.max_interval,
                                      o.mesh_spacing, o.method, flags.seed, o.texture_scale, o.no_local, o.quad_key,
                                      o.quad_aspect, o.focal);
+  settings += fmt::format("|visibility:{}", !o.no_visibility);
   for (const auto& [k, spec] : roi_spec) {
     settings += fmt::format("|{}:{}", k, spec.first);
     if (spec.first == "--rect-key" || spec.first == "--quad-key") settings += spec.second;
@@ -357,6 +360,11 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
                   {"anchored", track.report.anchored},
                   {"snapped", track.report.snapped}};
   j["lost_samples"] = track.report.lost_samples;
+  j["visibility"] = {{"enabled", opt.visibility.enabled},
+                     {"deleted", track.report.deleted},
+                     {"inserted", track.report.inserted},
+                     {"insertions_refused", track.report.insertions_refused},
+                     {"hidden_frames", track.report.hidden_frames}};
   j["plane"] = bool(track.plane);
   const rt::LocalOptimizeReport& lr = track.report.local;
   j["local"] = {{"enabled", opt.local_optimize},
@@ -445,6 +453,8 @@ void addRetextureVideoCommand(CLI::App& group) {
                   "video_track.json), applied before the global optimization (§4.1.2)");
   cmd->add_flag("--no-local-optimize", o->no_local, "Skip the per-frame local optimization (§4.1.1)");
   cmd->add_flag("--no-global-optimize", o->no_global, "Skip the global optimization (§4.1.2; corrections still apply)");
+  cmd->add_flag("--no-visibility", o->no_visibility,
+                "Skip visibility shifting (§4.2: GrabCut around the mesh boundary, occluded points deleted and re-inserted)");
   cmd->add_option("-o,--output", o->output, "Output: .mp4 (H.264) or a folder for PNG frames")->required();
   cmd->callback([cmd, flags, o] { runRetextureVideo(*cmd, *flags, *o); });
 }

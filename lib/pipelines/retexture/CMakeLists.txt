@@ -31,3 +31,5 @@ target_sources(retex_retexture PRIVATE video_optimize.cpp)
 # drift / warping error, chained DIS / PyrLK / video::trackPoints baselines.
 target_sources(retex_retexture PRIVATE video_eval.cpp)
 target_link_libraries(retex_retexture PUBLIC retex_video)
+# Video retexturing §4.2: visibility shifting (video_visibility.h, issue 22 item 6).
+target_sources(retex_retexture PRIVATE video_visibility.cpp)

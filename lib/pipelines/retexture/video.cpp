@@ -4,10 +4,15 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <map>
+#include <tuple>
 #include <limits>
 #include <numeric>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <cstdio>
+#include <cstdlib>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -16,6 +21,7 @@
 #include "core/fs.h"
 #include "io/exr.h"
 #include "io/image.h"
+#include "pipelines/retexture/video_visibility.h"
 
 namespace retex::retexture {
 
@@ -107,13 +113,120 @@ void fillFromNeighbours(const std::vector<std::vector<int>>& adj, const std::vec
     if (!pts[i].valid) pts[i].pos = out[i];
 }
 
+// Visibility shifting state (§4.2) shared by every pass of one clip. Points are the mesh's
+// vertices (0..n0-1) and the re-inserted ones appended after them; each has one validity span.
+struct VisState {
+  const VisibilityOptions* o = nullptr;
+  VisibilityModel model;
+  const std::vector<cv::Vec3i>* base_tris = nullptr;  // the key-frame topology over the mesh's vertices
+  std::vector<cv::Point2f> base_pos;                   // the mesh's vertices in the base key frame
+  int n0 = 0;
+  std::vector<int> origin, first, last;                // per point
+  std::vector<int> latest;                             // per mesh vertex: the newest point standing for it
+  std::vector<std::vector<cv::Point2f>>* key_positions = nullptr;  // per key frame (empty: not made yet), grows with the points
+  std::vector<std::vector<cv::Point2d>>* key_uv = nullptr;
+  std::vector<cv::Mat> hidden;                         // per frame
+  std::vector<float> key_ref;                          // per key-frame triangle: its occupancy on the base key frame (the state it starts from)
+  std::map<std::tuple<int, int, int>, float> ref;      // per triangle of points: its occupancy when last visible (set when first seen)
+  int deleted = 0, inserted = 0, refused = 0, unmatched = 0;
+  std::uint64_t seed = 1;
+  int points() const { return int(origin.size()); }
+  bool valid(int i, int t) const { return t >= first[size_t(i)] && t <= last[size_t(i)]; }
+  void extend(int i, int t) {
+    first[size_t(i)] = std::min(first[size_t(i)], t);
+    last[size_t(i)] = std::max(last[size_t(i)], t);
+  }
+  int add(int v) {
+    origin.push_back(v);
+    first.push_back(std::numeric_limits<int>::max());
+    last.push_back(std::numeric_limits<int>::min());
+    latest[size_t(v)] = points() - 1;
+    return points() - 1;
+  }
+  // The triangles of the key-frame topology whose vertices all have a point in `active`
+  // (a per-mesh-vertex map to point ids, -1 = none), in point ids.
+  std::vector<cv::Vec3i> instances(const std::vector<int>& cur, std::vector<int>* which = nullptr) const {
+    std::vector<cv::Vec3i> out;
+    for (size_t k = 0; k < base_tris->size(); ++k) {
+      const auto& t = (*base_tris)[k];
+      const int a = cur[size_t(t[0])], b = cur[size_t(t[1])], c = cur[size_t(t[2])];
+      if (a >= 0 && b >= 0 && c >= 0) {
+        out.emplace_back(a, b, c);
+        if (which) which->push_back(int(k));
+      }
+    }
+    return out;
+  }
+};
+
+bool finitePoint(const cv::Point2f& p) { return std::isfinite(p.x) && std::isfinite(p.y); }
+
+cv::Point2f applyAffine(const cv::Matx23d& a, cv::Point2f p) {
+  return {float(a(0, 0) * p.x + a(0, 1) * p.y + a(0, 2)), float(a(1, 0) * p.x + a(1, 1) * p.y + a(1, 2))};
+}
+
+// fitAffine, then again without the points whose residual exceeds max(1 px, 2.5 x the median)
+// (a dragged or misplaced neighbour does not bend the map).
+bool robustAffine(const std::vector<cv::Point2f>& src, const std::vector<cv::Point2f>& dst, const std::vector<int>& idx,
+                  cv::Matx23d& a) {
+  if (!fitAffine(src, dst, idx, a)) return false;
+  std::vector<double> res;
+  for (int i : idx) res.push_back(double(cv::norm(applyAffine(a, src[size_t(i)]) - dst[size_t(i)])));
+  std::vector<double> sorted = res;
+  std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2), sorted.end());
+  const double limit = std::max(1.0, 2.5 * sorted[sorted.size() / 2]);
+  std::vector<int> keep;
+  for (size_t k = 0; k < idx.size(); ++k)
+    if (res[k] <= limit) keep.push_back(idx[k]);
+  if (keep.size() == idx.size()) return true;
+  cv::Matx23d b;
+  if (fitAffine(src, dst, keep, b)) a = b;
+  return true;
+}
+
+// `q` carried by the affine map src -> dst of the `count` candidates nearest `q` in src
+// (least squares); too few or collinear: their mean translation; none: q.
+cv::Point2f carryByNeighbours(const std::vector<cv::Point2f>& src, const std::vector<cv::Point2f>& dst,
+                              const std::vector<int>& candidates, cv::Point2f q, int count) {
+  const std::vector<int> near = nearestPoints(src, candidates, q, count);
+  cv::Matx23d a;
+  if (robustAffine(src, dst, near, a)) return applyAffine(a, q);
+  if (near.empty()) return q;
+  cv::Point2f m(0, 0);
+  for (int i : near) m += dst[size_t(i)] - src[size_t(i)];
+  return q + m * (1.0f / float(near.size()));
+}
+cv::Point2d carryUv(const std::vector<cv::Point2f>& src, const std::vector<cv::Point2d>& uv,
+                    const std::vector<int>& candidates, cv::Point2f q, int count) {
+  std::vector<cv::Point2f> dst(src.size());
+  for (int i : candidates) dst[size_t(i)] = cv::Point2f(uv[size_t(i)]);
+  const std::vector<int> near = nearestPoints(src, candidates, q, count);
+  cv::Matx23d a;
+  if (fitAffine(src, dst, near, a))
+    return {a(0, 0) * q.x + a(0, 1) * q.y + a(0, 2), a(1, 0) * q.x + a(1, 1) * q.y + a(1, 2)};
+  if (near.empty()) return {0, 0};
+  return uv[size_t(near[0])];
+}
+
 // One tracking pass from key frame `from` to frame `to` (either direction): positions and
 // confidences of every frame after `from` up to `to` (index |t - from| - 1). A point the
 // tracker loses is re-estimated from its neighbours and re-enters with confidence 0.
+// With visibility shifting (`vis`), a frame's vectors hold every point known then (NaN where
+// not valid); the pass either decides visibility (`guide` null: GrabCut, deletions,
+// insertions, spans extended) or follows the spans a deciding pass over the same interval set
+// (`guide`), a point joining where its span begins at the position the guide's neighbourhood
+// maps it to.
 struct Pass {
+  int from = 0;
+  std::vector<cv::Point2f> start;
   std::vector<std::vector<cv::Point2f>> pos;
   std::vector<std::vector<float>> conf;
   int filled = 0;
+  // Positions at frame t (from or a tracked frame); point i missing -> NaN.
+  cv::Point2f at(int t, int i) const {
+    const std::vector<cv::Point2f>& v = t == from ? start : pos[size_t(std::abs(t - from) - 1)];
+    return size_t(i) < v.size() ? v[size_t(i)] : cv::Point2f(NAN, NAN);
+  }
 };
 // With `local` (non-null) every step is followed by the local optimization (§4.1.1) against the
 // pass's key frame, its report summed into `local_report`.
@@ -121,25 +234,71 @@ Pass trackPass(cl::Context& ctx, const std::function<cv::Mat(int)>& frame_at, in
                const std::vector<cv::Point2f>& start, const std::vector<std::vector<int>>& adj,
                const video::TrackOptions& options, const std::function<void()>& stepped,
                const std::vector<cv::Vec3i>* triangles = nullptr, const LocalOptimizeOptions* local = nullptr,
-               std::uint64_t seed = 0, LocalOptimizeReport* local_report = nullptr) {
+               std::uint64_t seed = 0, LocalOptimizeReport* local_report = nullptr, VisState* vis = nullptr,
+               int key_index = -1, const Pass* guide = nullptr) {
   Pass pass;
+  pass.from = from;
+  pass.start = start;
   if (from == to) return pass;
   video::PointTracker tracker(ctx, options);
   const cv::Mat key_bgr = frame_at(from);
   tracker.start(key_bgr);
   const cv::Mat key_rgb = local ? frameToRgb(key_bgr) : cv::Mat();
-  std::vector<video::TrackedPoint> pts(start.size());
+  cv::Mat key_grey;
+  if (vis) cv::cvtColor(key_bgr, key_grey, cv::COLOR_BGR2GRAY);
+  // Every point's state (ids = indices); `active` the ones tracked now.
+  std::vector<video::TrackedPoint> state(start.size());
+  std::vector<int> active;
   for (size_t i = 0; i < start.size(); ++i) {
-    pts[i].id = int(i);
-    pts[i].pos = start[i];
+    state[i].id = int(i);
+    state[i].pos = start[i];
+    if (!vis || vis->valid(int(i), from)) active.push_back(int(i));
   }
-  std::vector<cv::Point2f> prev = start;
+  std::vector<cv::Point2f> prev_all = start;  // last positions of every point (NaN: not valid then)
   const int dir = to > from ? 1 : -1;
+  const bool full_mesh = [&] {  // every mesh vertex, nothing else: the mesh's own topology
+    return !vis || (active.size() == start.size() && int(start.size()) == vis->n0);
+  }();
+  bool pristine = full_mesh;  // no point deleted or inserted yet in this pass
+  auto keyPos = [&]() -> const std::vector<cv::Point2f>& {
+    return vis ? (*vis->key_positions)[size_t(key_index)] : start;
+  };
   for (int t = from + dir; t != to + dir; t += dir) {
     const cv::Mat frame = frame_at(t);
+    if (vis && guide) {  // points whose span ends before t leave
+      std::vector<int> keep;
+      for (int i : active)
+        if (vis->valid(i, t)) keep.push_back(i);
+      if (keep.size() != active.size()) pristine = false;
+      active = std::move(keep);
+    }
+    // The active points as a mesh of their own (local indices).
+    const size_t L = active.size();
+    std::vector<video::TrackedPoint> pts(L);
+    std::vector<cv::Point2f> prev(L), key_local(L);
+    const std::vector<cv::Point2f>& kp = keyPos();
+    for (size_t j = 0; j < L; ++j) {
+      pts[j] = state[size_t(active[j])];
+      prev[j] = prev_all[size_t(active[j])];
+      key_local[j] = kp[size_t(active[j])];
+    }
+    std::vector<cv::Vec3i> tris_local;
+    std::vector<std::vector<int>> adj_local;
+    if (!pristine) {
+      std::vector<int> local_of(size_t(vis->points()), -1), cur(size_t(vis->n0), -1);
+      for (size_t j = 0; j < L; ++j) {
+        local_of[size_t(active[j])] = int(j);
+        cur[size_t(vis->origin[size_t(active[j])])] = active[j];
+      }
+      for (const auto& tr : vis->instances(cur))
+        tris_local.emplace_back(local_of[size_t(tr[0])], local_of[size_t(tr[1])], local_of[size_t(tr[2])]);
+      adj_local = detail::vertexRings(int(L), tris_local);
+    }
+    const std::vector<cv::Vec3i>* tris_now = pristine ? triangles : &tris_local;
+    const std::vector<std::vector<int>>& adj_now = pristine ? adj : adj_local;
     tracker.step(frame, pts);
     if (local) {
-      const LocalOptimizeReport lr = localOptimize(key_rgb, start, prev, frameToRgb(frame), pts, *triangles, *local,
+      const LocalOptimizeReport lr = localOptimize(key_rgb, key_local, prev, frameToRgb(frame), pts, *tris_now, *local,
                                                    seed ^ (std::uint64_t(t) * 0x9E3779B97F4A7C15ull) ^ std::uint64_t(from));
       if (local_report) {
         local_report->unstable += lr.unstable;
@@ -158,18 +317,271 @@ Pass trackPass(cl::Context& ctx, const std::function<cv::Mat(int)>& frame_at, in
     }
     for (auto& p : pts)
       if (!p.valid) ++pass.filled;
-    fillFromNeighbours(adj, prev, pts);
-    std::vector<cv::Point2f> pos(pts.size());
-    std::vector<float> conf(pts.size());
-    for (size_t i = 0; i < pts.size(); ++i) {
-      if (!pts[i].valid) {
-        pts[i].valid = true;  // back in: a fresh reference patch is taken at the filled position
-        pts[i].confidence = 0;
+    fillFromNeighbours(adj_now, prev, pts);
+    for (size_t j = 0; j < L; ++j) {
+      if (!pts[j].valid) {
+        pts[j].valid = true;  // back in: a fresh reference patch is taken at the filled position
+        pts[j].confidence = 0;
       }
-      pos[i] = pts[i].pos;
-      conf[i] = pts[i].confidence;
+      state[size_t(active[j])] = pts[j];
     }
-    prev = pos;
+    if (vis && !guide) {  // decide: trimap, GrabCut, deletions and insertions at t
+      const VisibilityOptions& vo = *vis->o;
+      const int P = vis->points();
+      std::vector<cv::Point2f> cur_pos(static_cast<size_t>(P), cv::Point2f(NAN, NAN));
+      std::vector<int> cur(size_t(vis->n0), -1);
+      for (int i : active) {
+        cur_pos[size_t(i)] = state[size_t(i)].pos;
+        cur[size_t(vis->origin[size_t(i)])] = i;
+      }
+      std::vector<int> which;
+      const std::vector<cv::Vec3i> inst = vis->instances(cur, &which);
+      // Hidden mesh vertices where the affine key -> t map of their nearest visible points puts
+      // them; the hidden triangles within hidden_rings of a visible vertex join the unknown band.
+      std::vector<cv::Point2f> pred(size_t(vis->n0), cv::Point2f(NAN, NAN));
+      std::vector<int> ring(size_t(vis->n0), -1);
+      bool any_hidden = false;
+      for (int v = 0; v < vis->n0; ++v) {
+        if (cur[size_t(v)] >= 0) {
+          pred[size_t(v)] = state[size_t(cur[size_t(v)])].pos;
+          ring[size_t(v)] = 0;
+        } else {
+          any_hidden = true;
+        }
+      }
+      std::vector<std::array<cv::Point2f, 3>> hidden_band;
+      std::vector<unsigned char> in_hidden_band(vis->base_tris->size(), 0);
+      if (any_hidden && !active.empty() && vo.hidden_rings > 0) {
+        for (int r = 0; r < vo.hidden_rings; ++r)
+          for (const auto& tr : *vis->base_tris) {
+            bool touches = false;
+            for (int c = 0; c < 3; ++c) touches = touches || ring[size_t(tr[c])] == r;
+            if (touches)
+              for (int c = 0; c < 3; ++c)
+                if (ring[size_t(tr[c])] < 0) ring[size_t(tr[c])] = r + 1;
+          }
+        for (int v = 0; v < vis->n0; ++v) {
+          if (ring[size_t(v)] <= 0) continue;
+          const int li = vis->latest[size_t(v)];
+          pred[size_t(v)] = carryByNeighbours(kp, cur_pos, active, kp[size_t(li)], vo.ring_points);
+        }
+        for (size_t k = 0; k < vis->base_tris->size(); ++k) {
+          const auto& tr = (*vis->base_tris)[k];
+          bool hid = false, ok = true;
+          for (int c = 0; c < 3; ++c) {
+            hid = hid || cur[size_t(tr[c])] < 0;
+            ok = ok && ring[size_t(tr[c])] >= 0 && ring[size_t(tr[c])] <= vo.hidden_rings;
+          }
+          if (!hid || !ok) continue;
+          in_hidden_band[k] = 1;
+          hidden_band.push_back({pred[size_t(tr[0])], pred[size_t(tr[1])], pred[size_t(tr[2])]});
+        }
+      }
+      const cv::Mat trimap = visibilityTrimap(inst, cur_pos, frame.size(), vo.band_rings, vo.mirrored, nullptr, &hidden_band);
+      const cv::Mat fg = vis->model.label(frame, trimap, vo.crop_margin);
+      const cv::Mat band_bg = (trimap == cv::GC_PR_FGD) & (fg == 0);
+      cv::Mat hidden(frame.size(), CV_8UC1, cv::Scalar(0));
+      // Deletions: a visible triangle whose occupancy fell by more than occupancy_change below
+      // its state when last visible; band pixels labelled background are left unpainted in the
+      // triangles whose occupancy fell by more than mask_change.
+      std::vector<unsigned char> drop(static_cast<size_t>(P), 0);
+      for (size_t q = 0; q < inst.size(); ++q) {
+        const auto& tr = inst[q];
+        const cv::Point2f pa = cur_pos[size_t(tr[0])], pb = cur_pos[size_t(tr[1])], pc = cur_pos[size_t(tr[2])];
+        int n = 0;
+        const double occ = triangleOccupancy(fg, pa, pb, pc, &n);
+        const auto key = std::make_tuple(tr[0], tr[1], tr[2]);
+        auto it = vis->ref.find(key);
+        if (it == vis->ref.end()) {
+          const bool original = tr[0] < vis->n0 && tr[1] < vis->n0 && tr[2] < vis->n0;
+          it = vis->ref.emplace(key, original ? vis->key_ref[size_t(which[q])] : float(occ)).first;
+        }
+        if (n < vo.min_pixels) continue;
+        const double fell = double(it->second) - occ;
+        if (fell > vo.occupancy_change)
+          for (int c = 0; c < 3; ++c) drop[size_t(tr[c])] = 1;
+        if (fell > vo.mask_change) {
+          cv::Mat tri_mask(frame.size(), CV_8UC1, cv::Scalar(0));
+          const cv::Point pts[3] = {cv::Point(int(std::lround(pa.x * 16)), int(std::lround(pa.y * 16))),
+                                    cv::Point(int(std::lround(pb.x * 16)), int(std::lround(pb.y * 16))),
+                                    cv::Point(int(std::lround(pc.x * 16)), int(std::lround(pc.y * 16)))};
+          cv::fillConvexPoly(tri_mask, pts, 3, cv::Scalar(255), cv::LINE_8, 4);
+          hidden.setTo(255, tri_mask & band_bg);
+        }
+      }
+      if (cv::countNonZero(hidden) > 0) vis->hidden[size_t(t)] = hidden;
+      std::vector<int> keep;
+      for (int i : active) {
+        if (drop[size_t(i)]) {
+          cur[size_t(vis->origin[size_t(i)])] = -1;
+          ++vis->deleted;
+        } else {
+          keep.push_back(i);
+        }
+      }
+      if (std::getenv("RETEX_VIS_DEBUG")) {
+        fprintf(stderr, "vis t=%d from=%d active=%zu drop=%zu band_unknown=%d hidden=%d hidden_band=%zu\n", t, from,
+                active.size(), active.size() - keep.size(), cv::countNonZero(trimap == cv::GC_PR_FGD),
+                cv::countNonZero(hidden), hidden_band.size());
+        if (t % 10 == 0) {
+          cv::imwrite("/tmp/vis_trimap_" + std::to_string(t) + ".png", trimap * 60);
+          cv::imwrite("/tmp/vis_fg_" + std::to_string(t) + ".png", fg);
+          cv::imwrite("/tmp/vis_frame_" + std::to_string(t) + ".png", frame);
+        }
+      }
+      if (keep.size() != active.size()) pristine = false;
+      active = std::move(keep);
+      // Insertions: a hidden triangle of the band (at its predicted place) whose occupancy rose
+      // by more than occupancy_change above its hidden state (0).
+      if (!hidden_band.empty() && !active.empty()) {
+        std::vector<unsigned char> want(size_t(vis->n0), 0);
+        for (size_t k = 0; k < vis->base_tris->size(); ++k) {
+          if (!in_hidden_band[k]) continue;
+          const auto& tr = (*vis->base_tris)[k];
+          bool fresh = false;  // a vertex deleted in this very frame waits
+          for (int c = 0; c < 3; ++c) {
+            const int li = vis->latest[size_t(tr[c])];
+            fresh = fresh || (li >= 0 && drop[size_t(li)]);
+          }
+          if (fresh) continue;
+          int n = 0;
+          const double occ = triangleOccupancy(fg, pred[size_t(tr[0])], pred[size_t(tr[1])], pred[size_t(tr[2])], &n);
+          if (n >= vo.min_pixels && occ > vo.occupancy_change)
+            for (int c = 0; c < 3; ++c)
+              if (cur[size_t(tr[c])] < 0) want[size_t(tr[c])] = 1;
+        }
+        // Material seen in the pass's key frame: its key patch, warped by the neighbours'
+        // affine map, is searched for around the prediction; found, the point moves there and
+        // keeps the material's key positions and coordinates.
+        std::vector<unsigned char> matched(size_t(vis->n0), 0);
+        if (vo.match_radius > 0) {
+          cv::Mat grey;
+          cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
+          for (int v = 0; v < vis->n0; ++v) {
+            if (!want[size_t(v)]) continue;
+            const int li = vis->latest[size_t(v)];
+            const std::vector<int> near = nearestPoints(kp, active, kp[size_t(li)], vo.ring_points);
+            cv::Matx23d a;
+            if (!robustAffine(kp, cur_pos, near, a)) continue;
+            cv::Point2f found;
+            const double score = matchWarpedPatch(key_grey, kp[size_t(li)], a, grey, pred[size_t(v)], vo.match_half,
+                                                  vo.match_radius, found);
+            if (score >= vo.min_ncc) {
+              pred[size_t(v)] = found;
+              matched[size_t(v)] = 1;
+            } else if (vis->valid(li, from)) {
+              want[size_t(v)] = 0;  // seen in the key frame but not found: the insertion waits
+              ++vis->unmatched;
+            }
+          }
+        }
+        // A restored triangle (all three vertices visible after the insertion, one of them
+        // new) must keep between min_area_ratio and max_area_ratio of its key-frame area; else
+        // its new vertices wait.
+        for (bool changed = true; changed;) {
+          changed = false;
+          for (const auto& tr : *vis->base_tris) {
+            bool involves = false, all = true;
+            for (int c = 0; c < 3; ++c) {
+              involves = involves || want[size_t(tr[c])];
+              all = all && (want[size_t(tr[c])] || cur[size_t(tr[c])] >= 0);
+            }
+            if (!involves || !all) continue;
+            const double a = area2(pred[size_t(tr[0])], pred[size_t(tr[1])], pred[size_t(tr[2])]);
+            const double ka = area2(vis->base_pos[size_t(tr[0])], vis->base_pos[size_t(tr[1])], vis->base_pos[size_t(tr[2])]);
+            if (a > vo.min_area_ratio * std::max(ka, 0.0) && a > 1e-9 && a < vo.max_area_ratio * ka) continue;
+            for (int c = 0; c < 3; ++c)
+              if (want[size_t(tr[c])]) {
+                want[size_t(tr[c])] = 0;
+                ++vis->refused;
+                changed = true;
+              }
+          }
+        }
+        std::vector<int> added, added_from;
+        std::vector<unsigned char> added_matched;
+        for (int v = 0; v < vis->n0; ++v) {
+          if (!want[size_t(v)]) continue;
+          added_from.push_back(vis->latest[size_t(v)]);
+          added_matched.push_back(matched[size_t(v)]);
+          const int j = vis->add(v);
+          video::TrackedPoint tp;
+          tp.id = j;
+          tp.pos = pred[size_t(v)];
+          tp.confidence = 0.5f;
+          state.push_back(tp);
+          prev_all.push_back(cv::Point2f(NAN, NAN));
+          added.push_back(j);
+          ++vis->inserted;
+        }
+        if (!added.empty()) {
+          pristine = false;
+          // Texture coordinates and key-frame positions fetched across the texture-space
+          // boundary: the affine map (frame t -> key frame k) of the nearest visible points.
+          std::vector<cv::Point2f> now(size_t(vis->points()), cv::Point2f(NAN, NAN));
+          for (int i : active) now[size_t(i)] = state[size_t(i)].pos;
+          for (int j : added) now[size_t(j)] = state[size_t(j)].pos;
+          for (size_t k = 0; k < vis->key_positions->size(); ++k) {
+            auto& kpk = (*vis->key_positions)[k];
+            auto& kuv = (*vis->key_uv)[k];
+            if (kpk.empty()) continue;
+            for (size_t a = 0; a < added.size(); ++a) {
+              const cv::Point2f q = now[size_t(added[a])];
+              if (added_matched[a]) {  // the same material: the same key positions and coordinates
+                const cv::Point2f kq = kpk[size_t(added_from[a])];
+                const cv::Point2d uq = kuv[size_t(added_from[a])];
+                kpk.push_back(kq);
+                kuv.push_back(uq);
+                continue;
+              }
+              kpk.push_back(carryByNeighbours(now, kpk, active, q, vo.ring_points));
+              kuv.push_back(kuv.empty() ? cv::Point2d(0, 0) : carryUv(now, kuv, active, q, vo.ring_points));
+            }
+          }
+          for (int j : added) active.push_back(j);
+        }
+      }
+    }
+    if (vis && guide) {  // points whose span begins at t join where the guide's neighbourhood puts them
+      std::vector<unsigned char> on(size_t(vis->points()), 0);
+      for (int i : active) on[size_t(i)] = 1;
+      std::vector<cv::Point2f> g(size_t(vis->points())), now(size_t(vis->points()));
+      std::vector<int> both;
+      for (int i : active) {
+        g[size_t(i)] = guide->at(t, i);
+        now[size_t(i)] = state[size_t(i)].pos;
+        if (finitePoint(g[size_t(i)])) both.push_back(i);
+      }
+      std::vector<int> joined;
+      for (int i = 0; i < vis->points(); ++i) {
+        if (on[size_t(i)] || !vis->valid(i, t)) continue;
+        const cv::Point2f gi = guide->at(t, i);
+        if (!finitePoint(gi)) continue;
+        if (size_t(i) >= state.size()) {
+          state.resize(size_t(i) + 1);
+          prev_all.resize(size_t(i) + 1, cv::Point2f(NAN, NAN));
+        }
+        state[size_t(i)].id = i;
+        state[size_t(i)].pos = carryByNeighbours(g, now, both, gi, vis->o->ring_points);
+        state[size_t(i)].valid = true;
+        state[size_t(i)].confidence = 0.5f;
+        joined.push_back(i);
+      }
+      if (!joined.empty()) pristine = false;
+      for (int i : joined) active.push_back(i);
+    }
+    const size_t P = vis ? size_t(vis->points()) : state.size();
+    if (state.size() < P) state.resize(P);
+    prev_all.assign(P, cv::Point2f(NAN, NAN));
+    std::vector<cv::Point2f> pos(P, cv::Point2f(NAN, NAN));
+    std::vector<float> conf(P, 0.0f);
+    for (int i : active) {
+      pos[size_t(i)] = state[size_t(i)].pos;
+      conf[size_t(i)] = state[size_t(i)].confidence;
+      prev_all[size_t(i)] = pos[size_t(i)];
+      if (vis && !guide) vis->extend(i, t);
+    }
+    if (!vis) prev_all = pos;
     pass.pos.push_back(std::move(pos));
     pass.conf.push_back(std::move(conf));
     if (stepped) stepped();
@@ -347,7 +759,7 @@ void countFlips(VideoMeshTrack& r) {
   r.report.flipped_frames = 0;
   r.report.max_flipped = 0;
   for (int t = 0; t < r.frames(); ++t) {
-    const int f = flippedTriangles(r.mesh.triangles, r.positions(t));
+    const int f = flippedTriangles(r.triangles(t), r.positions(t));
     r.report.flipped_frames += f > 0;
     r.report.max_flipped = std::max(r.report.max_flipped, f);
   }
@@ -380,6 +792,9 @@ void VideoRetextureOptions::check() const {
                   max_interval);
   RETEX_CHECK_ARG(grabcut_band >= 1 && grabcut_band <= 200, "grabcut_band", "must be 1..200 pixels, got {}",
                   grabcut_band);
+  visibility.check();
+  RETEX_CHECK_ARG(!(visibility.enabled && reparameterize_keys), "visibility.enabled",
+                  "visibility shifting needs reparameterize_keys false (re-inserted points have no own parameterization)");
 }
 
 cv::Mat frameToRgb(const cv::Mat& bgr8) {
@@ -403,6 +818,34 @@ std::vector<cv::Point2f> VideoMeshTrack::positions(int t) const {
     p[size_t(i)] = {v[0], v[1]};
   }
   return p;
+}
+
+std::vector<cv::Vec3i> VideoMeshTrack::triangles(int t) const {
+  if (origin.empty()) return mesh.triangles;
+  std::vector<int> cur(mesh.vertices.size(), -1);
+  for (int i = 0; i < trajectories.points; ++i)
+    if (trajectories.valid(i, t)) cur[size_t(origin[size_t(i)])] = i;
+  std::vector<cv::Vec3i> out;
+  for (const auto& tr : mesh.triangles) {
+    const int a = cur[size_t(tr[0])], b = cur[size_t(tr[1])], c = cur[size_t(tr[2])];
+    if (a >= 0 && b >= 0 && c >= 0) out.emplace_back(a, b, c);
+  }
+  return out;
+}
+
+std::vector<cv::Vec3i> VideoMeshTrack::allTriangles() const {
+  if (origin.empty()) return mesh.triangles;
+  std::vector<cv::Vec3i> all;
+  for (int t = 0; t < frames(); ++t) {
+    const auto f = triangles(t);
+    all.insert(all.end(), f.begin(), f.end());
+  }
+  auto less = [](const cv::Vec3i& x, const cv::Vec3i& y) {
+    return x[0] != y[0] ? x[0] < y[0] : x[1] != y[1] ? x[1] < y[1] : x[2] < y[2];
+  };
+  std::sort(all.begin(), all.end(), less);
+  all.erase(std::unique(all.begin(), all.end()), all.end());
+  return all;
 }
 
 std::vector<int> chooseKeyFrames(const std::vector<double>& area, int first, int max_interval) {
@@ -613,31 +1056,101 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
   r.report.timings_ms["key_field"] = clock.lap();
 
   const int F = frame_count;
-  r.trajectories = video::Trajectories(int(N), F);
-  r.confidence.assign(N * size_t(F), 0.0f);
+  // Visibility shifting (§4.2): the colour models learned once, on the base key frame's trimap.
+  const bool use_vis = options.visibility.enabled;
+  VisState vis;
+  if (use_vis) {
+    vis.o = &options.visibility;
+    vis.base_tris = &r.mesh.triangles;
+    vis.base_pos = r.key_positions[base];
+    vis.n0 = int(N);
+    vis.latest.assign(N, -1);
+    for (size_t i = 0; i < N; ++i) vis.add(int(i));
+    vis.key_positions = &r.key_positions;
+    vis.key_uv = &r.key_uv;
+    vis.hidden.assign(size_t(F), cv::Mat());
+    vis.seed = options.seed;
+    for (size_t i = 0; i < N; ++i) vis.extend(int(i), base_frame);
+    const cv::Mat trimap = visibilityTrimap(r.mesh.triangles, r.key_positions[base], size,
+                                            options.visibility.band_rings, options.visibility.mirrored);
+    vis.model.learn(base_bgr, trimap, options.visibility.grabcut_iterations, options.seed,
+                    options.visibility.learn_margin);
+    // Each triangle's starting state: its occupancy on the base key frame under the learned
+    // models (a boundary the colours cannot tell apart starts low and is never deleted).
+    const cv::Mat fg_key = vis.model.label(base_bgr, trimap, options.visibility.crop_margin);
+    for (const auto& t : r.mesh.triangles)
+      vis.key_ref.push_back(float(triangleOccupancy(fg_key, r.key_positions[base][size_t(t[0])],
+                                                    r.key_positions[base][size_t(t[1])], r.key_positions[base][size_t(t[2])])));
+    if (std::getenv("RETEX_VIS_DEBUG")) {
+      cv::imwrite("/tmp/vis_key_trimap.png", trimap);
+      for (int t = 0; t < frame_count; t += 5) cv::imwrite("/tmp/vis_f" + std::to_string(t) + ".png", frame_at(t));
+    }
+    r.report.timings_ms["visibility_model"] = clock.lap();
+  }
+  VisState* visp = use_vis ? &vis : nullptr;
+  auto pointCount = [&] { return use_vis ? size_t(vis.points()) : N; };
+  // Per point, every frame's position and confidence (grows with re-inserted points).
+  std::vector<std::vector<cv::Vec2f>> P(N, std::vector<cv::Vec2f>(size_t(F), cv::Vec2f(NAN, NAN)));
+  std::vector<std::vector<float>> C(N, std::vector<float>(size_t(F), 0.0f));
   auto store = [&](int t, const std::vector<cv::Point2f>& p, const std::vector<float>& c) {
-    for (size_t i = 0; i < N; ++i) {
-      r.trajectories.at(int(i), t) = cv::Vec2f(p[i].x, p[i].y);
-      r.confidence[i * size_t(F) + size_t(t)] = c[i];
+    while (P.size() < pointCount()) {
+      P.emplace_back(size_t(F), cv::Vec2f(NAN, NAN));
+      C.emplace_back(size_t(F), 0.0f);
+    }
+    for (size_t i = 0; i < p.size() && i < P.size(); ++i) {
+      if (!finitePoint(p[i])) continue;
+      P[i][size_t(t)] = cv::Vec2f(p[i].x, p[i].y);
+      C[i][size_t(t)] = c[i];
     }
   };
-  const std::vector<float> ones(N, 1.0f);
-  store(base_frame, r.key_positions[base], ones);
+  const std::vector<float> ones_n(N, 1.0f);
+  store(base_frame, r.key_positions[base], ones_n);
   // Frames tracked: every interval twice, the ends once.
   total = done + (keys.back().frame - keys.front().frame) * 2 + keys.front().frame + (F - 1 - keys.back().frame);
+
+  // The points valid at frame t (all without visibility shifting).
+  auto validAt = [&](int t) {
+    std::vector<int> v;
+    for (size_t i = 0; i < pointCount(); ++i)
+      if (!use_vis || vis.valid(int(i), t)) v.push_back(int(i));
+    return v;
+  };
+  // The visible mesh at t (point ids) and its adjacency.
+  auto meshAtFrame = [&](int t) {
+    if (!use_vis) return r.mesh.triangles;
+    std::vector<int> cur(N, -1);
+    for (int i : validAt(t)) cur[size_t(vis.origin[size_t(i)])] = i;
+    return vis.instances(cur);
+  };
 
   // A key frame reached from a neighbouring one: the pass's positions there, matched features
   // snapped to their matches (when the tracked mesh agrees to within max_track_gap) with the
   // residuals spread to nearby vertices, untangled; then its own field with the shared
-  // vertices' texture coordinates pinned to the base key frame's.
-  auto makeKey = [&](int k, const std::vector<cv::Point2f>& reached, int from_key) {
+  // vertices' texture coordinates pinned to the base key frame's. With visibility shifting, a
+  // point not valid there gets the position the affine map (from_key -> k) of its nearest
+  // valid points gives its from_key position (key positions of every point are defined).
+  auto makeKey = [&](int k, std::vector<cv::Point2f> reached, int from_key) {
+    const size_t NP = pointCount();
+    const int kf = keys[size_t(k)].frame;
+    reached.resize(NP, cv::Point2f(NAN, NAN));
+    const std::vector<int> valid_k = validAt(kf);
+    std::vector<unsigned char> is_valid(NP, use_vis ? 0 : 1);
+    for (int i : valid_k) is_valid[size_t(i)] = 1;
+    if (use_vis) {
+      const auto& kfrom = r.key_positions[size_t(from_key)];
+      for (size_t i = 0; i < NP; ++i)
+        if (!is_valid[i] || !finitePoint(reached[i]))
+          reached[i] = carryByNeighbours(kfrom, reached, valid_k, kfrom[i], options.visibility.ring_points);
+    }
+    const std::vector<cv::Vec3i> tris_k = meshAtFrame(kf);
+    const auto adj_k = use_vis ? detail::vertexRings(int(NP), tris_k) : adj;
     std::vector<cv::Point2f> p = reached;
     std::vector<cv::Point2f> at, res;
-    std::vector<unsigned char> fixed(N, 0), shared_ok(N, 0);
+    std::vector<unsigned char> fixed(NP, 0), shared_ok(NP, 0);
     int confirmed = 0;
     for (size_t v = 0; v < N; ++v) {
       const cv::Point2f a = anchors[size_t(k)][v];
-      if (!std::isfinite(a.x)) continue;
+      if (!std::isfinite(a.x) || !is_valid[v]) continue;
       const double gap = cv::norm(a - reached[v]);
       if (gap > options.match.max_track_gap) continue;
       ++confirmed;
@@ -650,46 +1163,52 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
       fixed[v] = snap;
     }
     const double radius = 4 * options.image.mesh.max_spacing;
-    std::vector<cv::Point2f> own(N, cv::Point2f(0, 0));
-    for (size_t v = 0, j = 0; v < N; ++v)
+    std::vector<cv::Point2f> own(NP, cv::Point2f(0, 0));
+    for (size_t v = 0, j = 0; v < NP; ++v)
       if (shared_ok[v]) own[v] = res[j++];
-    for (size_t v = 0; v < N; ++v) p[v] = reached[v] + (shared_ok[v] ? own[v] : idwResidual(at, res, reached[v], radius));
+    for (size_t v = 0; v < NP; ++v) p[v] = reached[v] + (shared_ok[v] ? own[v] : idwResidual(at, res, reached[v], radius));
     // Anchors in triangles that flip are released, then the rest untangled.
-    for (int round = 0; round < 3 && flippedTriangles(r.mesh.triangles, p) > 0; ++round)
-      for (const auto& t : r.mesh.triangles)
+    for (int round = 0; round < 3 && flippedTriangles(tris_k, p) > 0; ++round)
+      for (const auto& t : tris_k)
         if (!(area2(p[size_t(t[0])], p[size_t(t[1])], p[size_t(t[2])]) > 0))
           for (int c = 0; c < 3; ++c)
             if (fixed[size_t(t[c])]) {
               fixed[size_t(t[c])] = 0;
               p[size_t(t[c])] = reached[size_t(t[c])];
             }
-    untangle(r.mesh.triangles, adj, p, fixed, 30);
+    untangle(tris_k, adj_k, p, fixed, 30);
     int snapped = 0;
     for (auto f : fixed) snapped += f;
     r.report.anchored[size_t(k)] = confirmed;
     r.report.snapped[size_t(k)] = snapped;
     const int anchored = confirmed;
     r.key_positions[size_t(k)] = p;
-    const cv::Mat bgr = frame_at(keys[size_t(k)].frame);
+    const cv::Mat bgr = frame_at(kf);
     const cv::Mat rgb = frameToRgb(bgr);
-    const RoiMesh mk = meshAt(r.mesh, p);
     cv::Mat roi = keys[size_t(k)].roi;
     if (roi.empty())
-      roi = roiFromHint(rgb, meshCoverage(r.mesh.triangles, p, size), options.grabcut_band,
-                        options.seed + std::uint64_t(keys[size_t(k)].frame), "--key-frames", options.roi);
+      roi = roiFromHint(rgb, meshCoverage(tris_k, p, size), options.grabcut_band,
+                        options.seed + std::uint64_t(kf), "--key-frames", options.roi);
     r.key_rois[size_t(k)] = roi;
     if (!r.plane && !options.reparameterize_keys) {  // the base key frame's coordinates carried
-      r.key_fields[size_t(k)] = carryField(r.key_fields[base], r.key_positions[base], r.key_uv[base], r.mesh.triangles, p, size);
+      r.key_fields[size_t(k)] = carryField(r.key_fields[base], r.key_positions[base], r.key_uv[base], tris_k, p, size);
       r.key_uv[size_t(k)] = r.key_uv[base];
       return;
     }
     if (r.plane) {  // the plane's mapping carried by the homography fitted to the key frame's mesh
-      const cv::Matx33d m = r.plane->homography * fitHomography(p, r.key_positions[base]);
+      std::vector<cv::Point2f> pv, bv;
+      for (int i : valid_k) {
+        pv.push_back(p[size_t(i)]);
+        bv.push_back(r.key_positions[base][size_t(i)]);
+      }
+      const cv::Matx33d m = r.plane->homography * fitHomography(pv, bv);
       r.key_fields[size_t(k)] = homographyField(m, roi);
       r.key_uv[size_t(k)].clear();
       for (const auto& v : p) r.key_uv[size_t(k)].push_back(applyH(m, cv::Point2d(v)));
       return;
     }
+    // (reparameterize_keys: no visibility shifting, VideoRetextureOptions::check.)
+    const RoiMesh mk = meshAt(r.mesh, p);
     // Pinned: the anchored shared vertices; with fewer than three, every vertex keeps the
     // neighbouring key frame's coordinates (no reparameterization to pin it down).
     RetextureOptions io = options.image;
@@ -719,9 +1238,17 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
       const double s = double(t - a) / double(b - a);
       const auto &pf = fwd.pos[size_t(t - a - 1)], &pb = bwd.pos[size_t(b - t - 1)];
       const auto &cf = fwd.conf[size_t(t - a - 1)], &cb = bwd.conf[size_t(b - t - 1)];
-      std::vector<cv::Point2f> p(N);
-      std::vector<float> c(N);
-      for (size_t i = 0; i < N; ++i) {
+      const size_t NP = pointCount();
+      std::vector<cv::Point2f> p(NP, cv::Point2f(NAN, NAN));
+      std::vector<float> c(NP, 0.0f);
+      for (size_t i = 0; i < NP; ++i) {
+        const bool hf = i < pf.size() && finitePoint(pf[i]), hb = i < pb.size() && finitePoint(pb[i]);
+        if (use_vis && !vis.valid(int(i), t)) continue;
+        if (!hf || !hb) {  // one pass only (should not happen: the second follows the first's spans)
+          if (hf) p[i] = pf[i], c[i] = cf[i];
+          if (hb) p[i] = pb[i], c[i] = cb[i];
+          continue;
+        }
         // Confidence-weighted blend, each track weighted also by its nearness in time to its
         // key frame; a filled sample (confidence 0) still counts a little so the blend is defined.
         const double wf = (1 - s) * std::max(1e-3, double(cf[i])), wb = s * std::max(1e-3, double(cb[i]));
@@ -732,34 +1259,88 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
       store(t, p, c);
     }
   };
+  auto onesFor = [&] { return std::vector<float>(pointCount(), 1.0f); };
+  // The key frame's positions with the points not valid there left out (NaN).
+  auto keyStart = [&](size_t k) {
+    std::vector<cv::Point2f> s = r.key_positions[k];
+    if (use_vis)
+      for (size_t i = 0; i < s.size(); ++i)
+        if (!vis.valid(int(i), keys[k].frame)) s[i] = cv::Point2f(NAN, NAN);
+    return s;
+  };
+  auto pass = [&](int a, int b, size_t k, const Pass* guide) {
+    return trackPass(ctx, frame_at, a, b, keyStart(k), adj, options.track, stepped, tris, local, options.seed,
+                     &r.report.local, visp, int(k), guide);
+  };
 
-  // Intervals after the base key frame, then before it.
+  // Intervals after the base key frame, then before it; the first pass over an interval
+  // decides visibility, the second follows it.
   for (size_t k = base; k + 1 < size_t(K); ++k) {
     const int a = keys[k].frame, b = keys[k + 1].frame;
-    const Pass fwd = trackPass(ctx, frame_at, a, b, r.key_positions[k], adj, options.track, stepped, tris, local, options.seed, &r.report.local);
+    const Pass fwd = pass(a, b, k, nullptr);
     makeKey(int(k + 1), fwd.pos.back(), int(k));
-    store(b, r.key_positions[k + 1], ones);
-    const Pass bwd = trackPass(ctx, frame_at, b, a, r.key_positions[k + 1], adj, options.track, stepped, tris, local, options.seed, &r.report.local);
+    store(b, keyStart(k + 1), onesFor());
+    const Pass bwd = pass(b, a, k + 1, use_vis ? &fwd : nullptr);
     blendInto(a, b, fwd, bwd);
   }
   for (size_t k = base; k > 0; --k) {
     const int a = keys[k - 1].frame, b = keys[k].frame;
-    const Pass bwd = trackPass(ctx, frame_at, b, a, r.key_positions[k], adj, options.track, stepped, tris, local, options.seed, &r.report.local);
+    const Pass bwd = pass(b, a, k, nullptr);
     makeKey(int(k - 1), bwd.pos.back(), int(k));
-    store(a, r.key_positions[k - 1], ones);
-    const Pass fwd = trackPass(ctx, frame_at, a, b, r.key_positions[k - 1], adj, options.track, stepped, tris, local, options.seed, &r.report.local);
+    store(a, keyStart(k - 1), onesFor());
+    const Pass fwd = pass(a, b, k - 1, use_vis ? &bwd : nullptr);
     blendInto(a, b, fwd, bwd);
   }
   // The clip's ends beyond the first and last key frames: one direction only.
   {
     const int last = keys.back().frame;
-    const Pass tail = trackPass(ctx, frame_at, last, F - 1, r.key_positions.back(), adj, options.track, stepped, tris, local, options.seed, &r.report.local);
-    for (int t = last + 1; t < F; ++t) {
-      store(t, tail.pos[size_t(t - last - 1)], tail.conf[size_t(t - last - 1)]);
-    }
+    const Pass tail = pass(last, F - 1, size_t(K - 1), nullptr);
+    for (int t = last + 1; t < F; ++t) store(t, tail.pos[size_t(t - last - 1)], tail.conf[size_t(t - last - 1)]);
     const int first = keys.front().frame;
-    const Pass head = trackPass(ctx, frame_at, first, 0, r.key_positions.front(), adj, options.track, stepped, tris, local, options.seed, &r.report.local);
+    const Pass head = pass(first, 0, 0, nullptr);
     for (int t = first - 1; t >= 0; --t) store(t, head.pos[size_t(first - t - 1)], head.conf[size_t(first - t - 1)]);
+  }
+  // Trajectories: spans from visibility shifting (whole clip without); outside its span a
+  // point sits at its nearest valid position (finite, ignored by the span-aware stages).
+  const size_t NP = pointCount();
+  while (P.size() < NP) {
+    P.emplace_back(size_t(F), cv::Vec2f(NAN, NAN));
+    C.emplace_back(size_t(F), 0.0f);
+  }
+  r.trajectories = video::Trajectories(int(NP), F);
+  r.confidence.assign(NP * size_t(F), 0.0f);
+  for (size_t i = 0; i < NP; ++i) {
+    int a = 0, b = F - 1;
+    if (use_vis) a = vis.first[i], b = vis.last[i];
+    if (a > b) a = b = base_frame;  // never valid (cannot happen: a point is inserted where it is valid)
+    r.trajectories.first[i] = a;
+    r.trajectories.last[i] = b;
+    cv::Vec2f fill = P[i][size_t(a)];
+    if (!std::isfinite(fill[0])) fill = cv::Vec2f(r.key_positions[base][i].x, r.key_positions[base][i].y);
+    for (int t = 0; t < F; ++t) {
+      cv::Vec2f v = P[i][size_t(t)];
+      const bool in = t >= a && t <= b;
+      if (in && std::isfinite(v[0])) fill = v;
+      if (!in || !std::isfinite(v[0])) v = t > b ? P[i][size_t(b)] : fill;
+      if (!std::isfinite(v[0])) v = fill;
+      r.trajectories.at(int(i), t) = v;
+      r.confidence[i * size_t(F) + size_t(t)] = in ? C[i][size_t(t)] : 0.0f;
+    }
+  }
+  if (use_vis) {
+    r.origin = vis.origin;
+    r.hidden = std::move(vis.hidden);
+    r.report.deleted = vis.deleted;
+    r.report.inserted = vis.inserted;
+    r.report.insertions_refused = vis.refused;
+    r.report.insertions_unmatched = vis.unmatched;
+    for (const auto& h : r.hidden) r.report.hidden_frames += !h.empty();
+    // Every key frame's positions and uv for every point.
+    for (size_t k = 0; k < size_t(K); ++k) {
+      RETEX_CHECK(r.key_positions[k].size() == NP && r.key_uv[k].size() == NP,
+                  "trackVideoMesh: key frame {} has {} / {} entries for {} points", k, r.key_positions[k].size(),
+                  r.key_uv[k].size(), NP);
+    }
   }
   r.report.timings_ms["track"] = clock.lap();
   r.tracked = r.trajectories;
@@ -780,7 +1361,7 @@ void optimizeVideoTrack(cl::Context& ctx, VideoMeshTrack& track, const std::vect
   Clock clock;
   track.report.global = {};
   if (options.global_optimize) {
-    track.trajectories = globalOptimize(ctx, track.tracked, track.mesh.triangles, track.key_frames, corrections,
+    track.trajectories = globalOptimize(ctx, track.tracked, track.allTriangles(), track.key_frames, corrections,
                                         options.global, &track.report.global);
   } else {
     track.trajectories = track.tracked;
@@ -790,7 +1371,13 @@ void optimizeVideoTrack(cl::Context& ctx, VideoMeshTrack& track, const std::vect
   if (track.plane) {
     const std::vector<cv::Point2f>& base = track.key_positions[size_t(track.base_key)];
     track.frame_homography.resize(size_t(F));
-    for (int t = 0; t < F; ++t) track.frame_homography[size_t(t)] = fitHomography(base, track.positions(t));
+    for (int t = 0; t < F; ++t) {
+      const std::vector<cv::Point2f> p = track.positions(t);
+      std::vector<cv::Point2f> from, to;
+      for (int i = 0; i < N; ++i)
+        if (track.trajectories.valid(i, t)) from.push_back(base[size_t(i)]), to.push_back(p[size_t(i)]);
+      track.frame_homography[size_t(t)] = fitHomography(from, to);
+    }
   }
   track.report.timings_ms["global"] = clock.lap();
   countFlips(track);
@@ -827,10 +1414,19 @@ cv::Mat videoFrameField(const VideoMeshTrack& track, int t, cv::Size size) {
         const cv::Vec3d u = m * cv::Vec3d(x, y, 1);
         if (u[2] > 1e-12) field.at<cv::Vec2f>(y, x) = cv::Vec2f(float(u[0] / u[2]), float(u[1] / u[2]));
       }
+    bool changed = false;
+    for (int i = 0; i < track.trajectories.points; ++i)
+      changed = changed || track.trajectories.first[size_t(i)] != 0 || track.trajectories.last[size_t(i)] != track.frames() - 1;
+    if (!track.origin.empty() && changed) {
+      // Visibility shifting changed the mesh: the plane only where the visible mesh is.
+      field.setTo(cv::Scalar(NAN, NAN), meshCoverage(track.triangles(t), track.positions(t), size) == 0);
+    }
+    if (size_t(t) < track.hidden.size() && !track.hidden[size_t(t)].empty())
+      field.setTo(cv::Scalar(NAN, NAN), track.hidden[size_t(t)]);
     return field;
   }
   const std::vector<cv::Point2f> p = track.positions(t);
-  const auto& tris = track.mesh.triangles;
+  const std::vector<cv::Vec3i> tris = track.triangles(t);
   cv::Mat field(size, CV_32FC2, cv::Scalar(NAN, NAN));
   auto sample = [&](size_t k, int tri, double l0, double l1, double l2) {
     return sampleCarried(track.key_fields[k], track.key_positions[k], track.key_uv[k], tris[size_t(tri)], l0, l1, l2);
@@ -840,6 +1436,9 @@ cv::Mat videoFrameField(const VideoMeshTrack& track, int t, cv::Size size) {
     if (kb != ka && s > 0) uv = uv * (1 - s) + sample(kb, tri, l0, l1, l2) * s;
     field.at<cv::Vec2f>(y, x) = cv::Vec2f(float(uv[0]), float(uv[1]));
   });
+  // Visibility shifting: band pixels labelled background stay unpainted.
+  if (size_t(t) < track.hidden.size() && !track.hidden[size_t(t)].empty() && track.hidden[size_t(t)].size() == size)
+    field.setTo(cv::Scalar(NAN, NAN), track.hidden[size_t(t)]);
   return field;
 }
 
@@ -854,6 +1453,7 @@ void saveVideoTrack(const std::filesystem::path& dir, const VideoMeshTrack& trac
   j["key"] = key;
   j["frames"] = track.frames();
   j["points"] = track.trajectories.points;
+  j["mesh_vertices"] = track.mesh.vertices.size();
   j["key_frames"] = track.key_frames;
   j["base_key"] = track.base_key;
   if (track.plane) {
@@ -882,12 +1482,26 @@ void saveVideoTrack(const std::filesystem::path& dir, const VideoMeshTrack& trac
     io::writeImage(dir / (stem + "_roi.png"), track.key_rois[k]);
   }
   j["keys"] = keys;
+  // Visibility shifting: per point its mesh vertex and validity span, per frame the unpainted pixels.
+  if (!track.origin.empty()) {
+    j["origin"] = track.origin;
+    j["first"] = track.tracked.first;
+    j["last"] = track.tracked.last;
+    std::vector<int> hidden_frames;
+    for (size_t t = 0; t < track.hidden.size(); ++t)
+      if (!track.hidden[t].empty()) {
+        hidden_frames.push_back(int(t));
+        io::writeImage(dir / ("hidden_" + std::to_string(t) + ".png"), track.hidden[t]);
+      }
+    j["hidden_frames"] = hidden_frames;
+  }
   const auto& rep = track.report;
   j["report"] = {{"matches", rep.matches},         {"inliers", rep.inliers},
                  {"anchored", rep.anchored},       {"snapped", rep.snapped},
                  {"shared_vertices", rep.shared_vertices},
                  {"lost_samples", rep.lost_samples}, {"flipped_frames", rep.flipped_frames},
-                 {"max_flipped", rep.max_flipped}};
+                 {"max_flipped", rep.max_flipped}, {"deleted", rep.deleted}, {"inserted", rep.inserted},
+                 {"insertions_refused", rep.insertions_refused}, {"hidden_frames", rep.hidden_frames}};
   // Trajectories: an EXR of N rows x F columns, channels x, y, confidence (exact floats).
   cv::Mat traj(track.tracked.points, track.frames(), CV_32FC3);
   for (int i = 0; i < track.tracked.points; ++i)
@@ -956,9 +1570,11 @@ bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, Vi
       r.key_fields.push_back(uv);
       r.key_rois.push_back(io::readMask(dir / (stem + "_roi.png")));
     }
-    r.mesh.vertices.resize(size_t(N));
+    const int n0 = j.value("mesh_vertices", N);
+    RETEX_CHECK_INPUT(n0 > 0 && n0 <= N, subject, "mesh_vertices {} out of range (1..{})", n0, N);
+    r.mesh.vertices.resize(size_t(n0));
     // The mesh's own vertices are the base key frame's positions.
-    for (int i = 0; i < N; ++i) r.mesh.vertices[size_t(i)] = cv::Point2d(r.key_positions[size_t(r.base_key)][size_t(i)]);
+    for (int i = 0; i < n0; ++i) r.mesh.vertices[size_t(i)] = cv::Point2d(r.key_positions[size_t(r.base_key)][size_t(i)]);
     const io::ExrImage tr = io::readExr(dir / "trajectories.exr");
     RETEX_CHECK_INPUT(tr.width() == F && tr.height() == N, (dir / "trajectories.exr").string(),
                       "trajectories are {}x{}, expected {}x{}", tr.width(), tr.height(), F, N);
@@ -970,6 +1586,22 @@ bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, Vi
         r.trajectories.at(i, t) = {x.at<float>(i, t), y.at<float>(i, t)};
         r.confidence[size_t(i) * size_t(F) + size_t(t)] = c.at<float>(i, t);
       }
+    if (j.contains("origin")) {
+      r.origin = j.at("origin").get<std::vector<int>>();
+      const auto first = j.at("first").get<std::vector<int>>(), last = j.at("last").get<std::vector<int>>();
+      RETEX_CHECK_INPUT(int(r.origin.size()) == N && int(first.size()) == N && int(last.size()) == N, subject,
+                        "origin / first / last need one entry per point");
+      for (int i = 0; i < N; ++i)
+        RETEX_CHECK_INPUT(r.origin[size_t(i)] >= 0 && r.origin[size_t(i)] < n0 && (i >= n0 || r.origin[size_t(i)] == i),
+                          subject, "point {} stands for a vertex out of range", i);
+      r.trajectories.first = first;
+      r.trajectories.last = last;
+      r.hidden.assign(size_t(F), cv::Mat());
+      for (int t : j.at("hidden_frames").get<std::vector<int>>()) {
+        RETEX_CHECK_INPUT(t >= 0 && t < F, subject, "hidden frame {} out of range", t);
+        r.hidden[size_t(t)] = io::readMask(dir / ("hidden_" + std::to_string(t) + ".png"));
+      }
+    }
     r.trajectories.check();
     r.tracked = r.trajectories;
     const auto& rep = j.at("report");
@@ -981,6 +1613,10 @@ bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, Vi
     r.report.lost_samples = rep.at("lost_samples").get<int>();
     r.report.flipped_frames = rep.at("flipped_frames").get<int>();
     r.report.max_flipped = rep.at("max_flipped").get<int>();
+    r.report.deleted = rep.value("deleted", 0);
+    r.report.inserted = rep.value("inserted", 0);
+    r.report.insertions_refused = rep.value("insertions_refused", 0);
+    r.report.hidden_frames = rep.value("hidden_frames", 0);
     track = std::move(r);
     return true;
   } catch (const nlohmann::json::exception& e) {

@@ -23,6 +23,7 @@
 #include "cl/context.h"
 #include "pipelines/retexture/retexture.h"
 #include "pipelines/retexture/video_optimize.h"
+#include "pipelines/retexture/video_visibility.h"
 #include "video/track.h"
 #include "video/trajectory.h"
 
@@ -61,6 +62,7 @@ struct VideoRetextureOptions {
   LocalOptimizeOptions local;      // its tests and thresholds
   bool global_optimize = true;     // §4.1.2 on the blended trajectories (optimizeVideoTrack)
   GlobalOptimizeOptions global;    // bilateral smoothing, Eq. 23, the no-flip constraint
+  VisibilityOptions visibility;    // §4.2 visibility shifting (video_visibility.h; needs reparameterize_keys false)
   std::uint64_t seed = 1;          // GrabCut's k-means and the local random search (deterministic given the seed)
   void check() const;              // throws InvalidArgument naming the field
 };
@@ -75,6 +77,11 @@ struct VideoTrackReport {
   LocalOptimizeReport local;       // summed over every frame of every pass (flags: empty)
   GlobalOptimizeReport global;     // of optimizeVideoTrack
   int lost_samples = 0;            // (point, frame) samples lost by the tracker in both directions and filled from neighbours
+  int deleted = 0;                 // visibility shifting: points deleted (their triangle's occupancy fell)
+  int inserted = 0;                // ... points re-inserted (a hidden triangle's occupancy rose), new trajectories
+  int insertions_refused = 0;      // ... insertions postponed because a restored triangle would flip
+  int insertions_unmatched = 0;    // ... insertions postponed because the key-frame patch of material seen there was not found
+  int hidden_frames = 0;           // ... frames with pixels of the mesh labelled background (left unpainted)
   int flipped_frames = 0;          // frames with at least one flipped triangle in the result
   int max_flipped = 0;             // most flipped triangles in one frame
   std::map<std::string, double> timings_ms;  // per stage
@@ -94,10 +101,17 @@ struct VideoMeshTrack {
   video::Trajectories tracked;                           // every vertex's position in every frame as tracked and blended (spans: whole clip)
   video::Trajectories trajectories;                      // the final positions: `tracked` after the global optimization (or a copy)
   std::vector<float> confidence;                         // N x F point-major: the blended tracker confidence (0 = filled)
+  std::vector<int> origin;                               // per point: the vertex of `mesh` it stands for (points past mesh.vertices: re-inserted by visibility shifting); empty = identity
+  std::vector<cv::Mat> hidden;                           // per frame: CV_8UC1, 255 where visibility shifting labelled a pixel of the mesh background (left unpainted); empty Mat = none
   VideoTrackReport report;
   int frames() const { return trajectories.frames; }
-  // Vertex positions in frame t.
+  // Vertex positions in frame t (a point outside its validity span: its nearest valid position).
   std::vector<cv::Point2f> positions(int t) const;
+  // The visible mesh of frame t: the triangles of `mesh` whose three vertices are stood for by
+  // points valid at t, in those points' indices (without visibility shifting: mesh.triangles).
+  std::vector<cv::Vec3i> triangles(int t) const;
+  // Every triangle of any frame (the union of triangles(t), each once).
+  std::vector<cv::Vec3i> allTriangles() const;
 };
 
 // A decoded frame (8-bit BGR, io/video.h) as the image stages take it (CV_32FC3 RGB in [0, 1]),
