@@ -87,15 +87,6 @@ VideoMethodRun driverRun(cl::Context& ctx, const VideoBenchInput& in, bool two_k
   o.local_optimize = optimize;
   o.global_optimize = optimize;
   o.visibility.enabled = visibility;
-  if (const char* e = std::getenv("RETEX_VIS_TUNE")) {  // TEMP tuning: change,band_rings,hidden_rings,mask_change
-    double a = 0, b = 0, c = 0, d = 0;
-    if (std::sscanf(e, "%lf,%lf,%lf,%lf", &a, &b, &c, &d) == 4) {
-      o.visibility.occupancy_change = a;
-      o.visibility.band_rings = int(b);
-      o.visibility.hidden_rings = int(c);
-      o.visibility.mask_change = d;
-    }
-  }
   auto track = std::make_shared<rt::VideoMeshTrack>(
       rt::trackVideoMesh(ctx, [&](int i) { return in.seq.frames[size_t(i)]; }, F, keys, false, o));
   rt::optimizeVideoTrack(ctx, *track, {}, o);
@@ -108,31 +99,6 @@ VideoMethodRun driverRun(cl::Context& ctx, const VideoBenchInput& in, bool two_k
   std::cerr << "driver: " << track->trajectories.points << " points, deleted " << track->report.deleted
             << ", inserted " << track->report.inserted << ", refused " << track->report.insertions_refused
             << ", frames with hidden pixels " << track->report.hidden_frames << "\n";
-  if (std::getenv("RETEX_VIS_DEBUG") && in.seq.forward_point) {  // TEMP: per-point errors against the truth
-    const auto& kb = track->key_positions[size_t(track->base_key)];
-    for (int t = 35; t < F; t += 1) {
-      const auto p = track->tracked.positions;
-      int bad_o = 0, bad_n = 0, n_o = 0, n_n = 0, bad_fresh = 0;
-      double worst = 0;
-      for (int i = 0; i < track->tracked.points; ++i) {
-        if (!track->tracked.valid(i, t)) continue;
-        cv::Point2d q;
-        if (!in.seq.forward_point(t, cv::Point2d(kb[size_t(i)]), q)) continue;
-        const cv::Vec2f v = track->tracked.at(i, t);
-        const double e = std::hypot(v[0] - q.x, v[1] - q.y);
-        const bool orig = size_t(i) < track->mesh.vertices.size();
-        (orig ? n_o : n_n)++;
-        if (e > 2) {
-          (orig ? bad_o : bad_n)++;
-          if (track->tracked.first[size_t(i)] == t) bad_fresh++;
-        }
-        worst = std::max(worst, e);
-      }
-      if (t % 2 == 0 || t < 60)
-        std::cerr << "t=" << t << " orig " << n_o << " bad " << bad_o << " | new " << n_n << " bad " << bad_n
-                  << " (fresh " << bad_fresh << ") worst " << worst << "\n";
-    }
-  }
   for (int t = 0; t < F; ++t) {
     std::vector<cv::Point2d> p;
     for (const auto& q : track->positions(t)) p.emplace_back(q);
@@ -249,23 +215,6 @@ nlohmann::json runVideo(cl::Context& ctx, int width, Clip clip, const char* name
     if (m.name == "retex_track_points") track_ms = ms;
     const cv::Mat own_key = run.field_at(0);
     const rt::SequenceEvaluation ev = rt::evaluateSequence(seq, run.field_at, own_key, texture, 1.0);
-    if (std::getenv("RETEX_VIS_DEBUG"))  // TEMP: per-pixel uv error images
-      for (int t : {40, 50, 55, 60, 70, 99}) {
-        if (t >= seq.frameCount()) continue;
-        const cv::Mat f = run.field_at(t), g = rt::trueField(seq, t, own_key);
-        cv::Mat e(f.size(), CV_8UC3, cv::Scalar(0, 0, 0));
-        for (int y = 0; y < f.rows; ++y)
-          for (int x = 0; x < f.cols; ++x) {
-            const cv::Vec2f a = f.at<cv::Vec2f>(y, x), b = g.at<cv::Vec2f>(y, x);
-            if (!std::isfinite(b[0])) continue;
-            if (!std::isfinite(a[0])) { e.at<cv::Vec3b>(y, x) = {255, 0, 0}; continue; }
-            const double d = std::hypot(a[0] - b[0], a[1] - b[1]);
-            e.at<cv::Vec3b>(y, x) = {0, (unsigned char)std::min(255.0, 40 * d), (unsigned char)std::min(255.0, 255 - 40 * d)};
-          }
-        cv::Mat both;
-        cv::hconcat(seq.frames[size_t(t)], e, both);
-        cv::imwrite("/tmp/vis_err_" + m.name + "_" + std::to_string(t) + ".png", both);
-      }
     nlohmann::json j;
     j["drift_px_last"] = driftJson(ev.last().drift);
     j["mean_drift_px"] = round3(ev.mean_drift);

@@ -153,8 +153,8 @@ void runDemoVideo(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t see
   int n = 0;
   for (int t = 0; t < kFrames; ++t) {
     const auto p = track.positions(t);
-    for (size_t i = 0; i < p.size(); ++i) {
-      if (track.mesh.boundary[i]) continue;
+    for (size_t i = 0; i < track.mesh.vertices.size(); ++i) {  // the mesh's own vertices, where valid
+      if (track.mesh.boundary[i] || !track.trajectories.valid(int(i), t)) continue;
       const cv::Point2d v = track.mesh.vertices[i];
       sum += cv::norm(cv::Point2d(p[i]) - carry(t, v + wiggle(0, v.x, v.y)));
       ++n;

@@ -10,9 +10,6 @@
 #include <numeric>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <cstdio>
-#include <cstdlib>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -417,16 +414,6 @@ Pass trackPass(cl::Context& ctx, const std::function<cv::Mat(int)>& frame_at, in
           ++vis->deleted;
         } else {
           keep.push_back(i);
-        }
-      }
-      if (std::getenv("RETEX_VIS_DEBUG")) {
-        fprintf(stderr, "vis t=%d from=%d active=%zu drop=%zu band_unknown=%d hidden=%d hidden_band=%zu\n", t, from,
-                active.size(), active.size() - keep.size(), cv::countNonZero(trimap == cv::GC_PR_FGD),
-                cv::countNonZero(hidden), hidden_band.size());
-        if (t % 10 == 0) {
-          cv::imwrite("/tmp/vis_trimap_" + std::to_string(t) + ".png", trimap * 60);
-          cv::imwrite("/tmp/vis_fg_" + std::to_string(t) + ".png", fg);
-          cv::imwrite("/tmp/vis_frame_" + std::to_string(t) + ".png", frame);
         }
       }
       if (keep.size() != active.size()) pristine = false;
@@ -1081,10 +1068,6 @@ VideoMeshTrack trackVideoMesh(cl::Context& ctx, const std::function<cv::Mat(int)
     for (const auto& t : r.mesh.triangles)
       vis.key_ref.push_back(float(triangleOccupancy(fg_key, r.key_positions[base][size_t(t[0])],
                                                     r.key_positions[base][size_t(t[1])], r.key_positions[base][size_t(t[2])])));
-    if (std::getenv("RETEX_VIS_DEBUG")) {
-      cv::imwrite("/tmp/vis_key_trimap.png", trimap);
-      for (int t = 0; t < frame_count; t += 5) cv::imwrite("/tmp/vis_f" + std::to_string(t) + ".png", frame_at(t));
-    }
     r.report.timings_ms["visibility_model"] = clock.lap();
   }
   VisState* visp = use_vis ? &vis : nullptr;

@@ -237,37 +237,36 @@ double matchWarpedPatch(const cv::Mat& key_grey, cv::Point2f key_pos, const cv::
   const int cx = int(std::lround(predicted.x)), cy = int(std::lround(predicted.y));
   const cv::Rect search(cx - half - radius, cy - half - radius, win, win);
   if ((search & cv::Rect(0, 0, grey.cols, grey.rows)) != search) return -1;
-  // The key patch as the frame would show it around (cx, cy): dst(u, v) = key(A^-1(cx - half + u, cy - half + v)).
-  cv::Matx23d m = affine;
-  m(0, 2) -= cx - half;
-  m(1, 2) -= cy - half;
-  // Its source area must lie inside the key image.
+  // The key material around key_pos as the frame shows it (the affine map's linear part):
+  // patch(u, v) = key(key_pos + L^-1 ((u, v) - (half, half))), i.e. patch = L (key - key_pos) + half.
   const cv::Matx22d l(affine(0, 0), affine(0, 1), affine(1, 0), affine(1, 1));
-  if (!(std::abs(cv::determinant(l)) > 1e-6)) return -1;
-  const double reach = (half + 2) * std::sqrt(2.0) / std::sqrt(std::abs(cv::determinant(l))) * 2;
+  const double det = cv::determinant(l);
+  if (!(std::abs(det) > 1e-6)) return -1;
+  const double reach = (half + 2) * std::sqrt(2.0) / std::sqrt(std::abs(det)) * 2;
   if (key_pos.x - reach < 0 || key_pos.y - reach < 0 || key_pos.x + reach > key_grey.cols - 1 ||
       key_pos.y + reach > key_grey.rows - 1)
     return -1;
+  const cv::Matx23d m(l(0, 0), l(0, 1), half - (l(0, 0) * key_pos.x + l(0, 1) * key_pos.y),  //
+                      l(1, 0), l(1, 1), half - (l(1, 0) * key_pos.x + l(1, 1) * key_pos.y));
   cv::Mat patch;
-  cv::warpAffine(key_grey, patch, m, cv::Size(side, side), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  cv::warpAffine(key_grey, patch, cv::Mat(m), cv::Size(side, side), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
   cv::Mat score;
   cv::matchTemplate(grey(search), patch, score, cv::TM_CCOEFF_NORMED);
   double best = 0;
   cv::Point at;
   cv::minMaxLoc(score, nullptr, &best, nullptr, &at);
   if (!std::isfinite(best)) return -1;
-  auto refine = [&](float l, float c, float r) {
-    const float d = l - 2 * c + r;
-    return std::abs(d) > 1e-6f ? std::clamp(0.5f * (l - r) / d, -0.5f, 0.5f) : 0.0f;
+  auto refine = [&](float lo, float c, float hi) {
+    const float d = lo - 2 * c + hi;
+    return std::abs(d) > 1e-6f ? std::clamp(0.5f * (lo - hi) / d, -0.5f, 0.5f) : 0.0f;
   };
   float dx = 0, dy = 0;
   if (at.x > 0 && at.x + 1 < score.cols)
     dx = refine(score.at<float>(at.y, at.x - 1), score.at<float>(at.y, at.x), score.at<float>(at.y, at.x + 1));
   if (at.y > 0 && at.y + 1 < score.rows)
     dy = refine(score.at<float>(at.y - 1, at.x), score.at<float>(at.y, at.x), score.at<float>(at.y + 1, at.x));
-  // Patch pixel (half, half) is the frame pixel (cx, cy) when the offset is (radius, radius).
-  found = cv::Point2f(float(cx + at.x - radius) + dx + float(predicted.x - cx),
-                      float(cy + at.y - radius) + dy + float(predicted.y - cy));
+  // The patch's centre (key_pos's material) over frame pixel (cx - radius + at.x, cy - radius + at.y).
+  found = cv::Point2f(float(cx - radius + at.x) + dx, float(cy - radius + at.y) + dy);
   return best;
 }
 

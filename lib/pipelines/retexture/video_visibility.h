@@ -80,10 +80,11 @@ double triangleOccupancy(const cv::Mat& foreground, cv::Point2f a, cv::Point2f b
 bool fitAffine(const std::vector<cv::Point2f>& src, const std::vector<cv::Point2f>& dst, const std::vector<int>& idx,
                cv::Matx23d& affine);
 
-// Where the patch of `key_grey` around `key_pos`, warped into frame coordinates by `affine`
-// (key -> frame), best matches `grey` (both CV_8UC1) within `radius` of `predicted`: integer
-// search by normalized cross-correlation, then a parabola fit per axis. Returns the score (-1
-// when the patch or the search window leaves an image), `found` the position.
+// Where the material at `key_pos` of `key_grey` is in `grey` (both CV_8UC1): its (2 half + 1)^2
+// patch, shaped by the linear part of `affine` (key -> frame; the local stretch and rotation),
+// searched within `radius` of `predicted` by normalized cross-correlation, then a parabola fit
+// per axis. Returns the best score (-1 when the patch or the search window leaves an image),
+// `found` the position.
 double matchWarpedPatch(const cv::Mat& key_grey, cv::Point2f key_pos, const cv::Matx23d& affine, const cv::Mat& grey,
                         cv::Point2f predicted, int half, int radius, cv::Point2f& found);
 

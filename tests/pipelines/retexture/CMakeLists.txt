@@ -11,3 +11,5 @@ target_link_libraries(retexture_tests PRIVATE retex_video)
 # Video retexturing ground truth and metrics (issue 22 item 8).
 target_sources(retexture_tests PRIVATE video_eval_test.cpp)
 target_link_libraries(retexture_tests PRIVATE opencv_imgcodecs)
+# Video visibility shifting (issue 22 item 6).
+target_sources(retexture_tests PRIVATE video_visibility_test.cpp)

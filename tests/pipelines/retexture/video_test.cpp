@@ -164,8 +164,8 @@ TEST_CASE("trackVideoMesh follows a moving sheet between two key frames and the 
   std::vector<double> errors;
   for (int t = 0; t < 13; ++t) {
     const auto p = track.positions(t);
-    for (size_t i = 0; i < p.size(); ++i) {
-      if (track.mesh.boundary[i]) continue;
+    for (size_t i = 0; i < track.mesh.vertices.size(); ++i) {  // the mesh's own vertices, where valid
+      if (track.mesh.boundary[i] || !track.trajectories.valid(int(i), t)) continue;
       const double e = cv::norm(cv::Point2d(p[i]) - clip.carry(0, t, track.mesh.vertices[i]));
       worst = std::max(worst, e);
       sum += e;
