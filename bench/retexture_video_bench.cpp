@@ -75,7 +75,7 @@ VideoMethodRun fromTracks(const VideoBenchInput& in, rt::VertexTracks tracks) {
 // The video driver (retexture::trackVideoMesh + optimizeVideoTrack, default options): key
 // frame 0 alone, or key frames 0 and the last (its ROI: the key ROI's points visible there).
 VideoMethodRun driverRun(cl::Context& ctx, const VideoBenchInput& in, bool two_keys, bool optimize,
-                         bool visibility = true) {
+                         bool visibility = false) {
   const int F = in.seq.frameCount();
   std::vector<rt::VideoKeyFrame> keys{{0, in.seq.key_roi, "bench key 0"}};
   if (two_keys) {
@@ -123,10 +123,10 @@ std::vector<VideoMethod> videoMethods() {
       {"retex_video_1key_no_optimization",
        [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, false, false); }},
       {"retex_video_2keys", [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, true, true); }},
-      {"retex_video_1key_no_visibility",
-       [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, false, true, false); }},
-      {"retex_video_2keys_no_visibility",
-       [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, true, true, false); }},
+      {"retex_video_1key_visibility",
+       [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, false, true, true); }},
+      {"retex_video_2keys_visibility",
+       [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, true, true, true); }},
   };
 }
 

@@ -60,7 +60,7 @@ struct RetextureVideoOptions {
   std::string corrections;               // --corrections C.json: hand-dragged positions (frame, point, x, y)
   bool no_local = false;                 // --no-local-optimize
   bool no_global = false;                // --no-global-optimize
-  bool no_visibility = false;            // --no-visibility: no visibility shifting (§4.2)
+  bool visibility = false;               // --visibility: visibility shifting (§4.2)
   std::string output;                    // -o: .mp4 or a frame folder
   void check() const;
 };
@@ -263,7 +263,7 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
   }
   opt.local_optimize = !o.no_local;
   opt.global_optimize = !o.no_global;
-  opt.visibility.enabled = !o.no_visibility;
+  opt.visibility.enabled = o.visibility;
   auto ctx = openContext(flags);
   if (o.method == "retex") opt.track.flow = video::retexFlow(*ctx);
   opt.check();
@@ -273,7 +273,7 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
   std::string settings = fmt::format("v3|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}", o.key_frames, o.auto_keys, o.max_interval,
                                      o.mesh_spacing, o.method, flags.seed, o.texture_scale, o.no_local, o.quad_key,
                                      o.quad_aspect, o.focal);
-  settings += fmt::format("|visibility:{}", !o.no_visibility);
+  settings += fmt::format("|visibility:{}", o.visibility);
   for (const auto& [k, spec] : roi_spec) {
     settings += fmt::format("|{}:{}", k, spec.first);
     if (spec.first == "--rect-key" || spec.first == "--quad-key") settings += spec.second;
@@ -364,6 +364,7 @@ void runRetextureVideo(const CLI::App& cmd, const CommonFlags& flags, const Rete
                      {"deleted", track.report.deleted},
                      {"inserted", track.report.inserted},
                      {"insertions_refused", track.report.insertions_refused},
+                     {"insertions_unmatched", track.report.insertions_unmatched},
                      {"hidden_frames", track.report.hidden_frames}};
   j["plane"] = bool(track.plane);
   const rt::LocalOptimizeReport& lr = track.report.local;
@@ -453,8 +454,9 @@ void addRetextureVideoCommand(CLI::App& group) {
                   "video_track.json), applied before the global optimization (§4.1.2)");
   cmd->add_flag("--no-local-optimize", o->no_local, "Skip the per-frame local optimization (§4.1.1)");
   cmd->add_flag("--no-global-optimize", o->no_global, "Skip the global optimization (§4.1.2; corrections still apply)");
-  cmd->add_flag("--no-visibility", o->no_visibility,
-                "Skip visibility shifting (§4.2: GrabCut around the mesh boundary, occluded points deleted and re-inserted)");
+  cmd->add_flag("--visibility", o->visibility,
+                "Visibility shifting (§4.2): GrabCut around the mesh boundary, occluded points deleted and re-inserted "
+                "(for an occluder or an object boundary; off by default)");
   cmd->add_option("-o,--output", o->output, "Output: .mp4 (H.264) or a folder for PNG frames")->required();
   cmd->callback([cmd, flags, o] { runRetextureVideo(*cmd, *flags, *o); });
 }

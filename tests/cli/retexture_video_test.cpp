@@ -99,6 +99,26 @@ TEST_CASE("retex retexture video retextures a clip from two key frames and reuse
   CHECK(parseJson(other.out)["track_reused"] == false);
 }
 
+TEST_CASE("retex retexture video --visibility runs visibility shifting and reports it", "[cli][retexture][video]") {
+  const fs::path dir = freshTempDir("retexture_video_visibility_cli");
+  writeClip(dir, 8);
+  const std::string base = "retexture video --video frames --key-frames 0 --mask-key 0:mask0.png --texture texture.png "
+                           "--mesh-spacing 10 --json --quiet ";
+  const CommandResult on = retexIn(dir, base + "--visibility -o on --keep-intermediates work");
+  INFO(on.err);
+  REQUIRE(on.exit_code == 0);
+  const auto j = parseJson(on.out);
+  CHECK(j["visibility"]["enabled"] == true);
+  CHECK(j["visibility"]["deleted"].get<int>() >= 0);
+  CHECK(j["flipped_frames"] == 0);
+  CHECK(pngCount(dir / "on") == 8);
+  // Without the flag: off, and the saved track (made with it) is not reused.
+  const CommandResult off = retexIn(dir, base + "-o off --keep-intermediates work");
+  REQUIRE(off.exit_code == 0);
+  CHECK(parseJson(off.out)["visibility"]["enabled"] == false);
+  CHECK(parseJson(off.out)["track_reused"] == false);
+}
+
 TEST_CASE("retex batch runs retexture video jobs and redoes one when a key frame's mask changes", "[cli][retexture][video]") {
   const fs::path dir = freshTempDir("retexture_video_batch");
   writeClip(dir, 4);

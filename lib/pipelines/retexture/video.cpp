@@ -1484,7 +1484,8 @@ void saveVideoTrack(const std::filesystem::path& dir, const VideoMeshTrack& trac
                  {"shared_vertices", rep.shared_vertices},
                  {"lost_samples", rep.lost_samples}, {"flipped_frames", rep.flipped_frames},
                  {"max_flipped", rep.max_flipped}, {"deleted", rep.deleted}, {"inserted", rep.inserted},
-                 {"insertions_refused", rep.insertions_refused}, {"hidden_frames", rep.hidden_frames}};
+                 {"insertions_refused", rep.insertions_refused}, {"insertions_unmatched", rep.insertions_unmatched},
+                 {"hidden_frames", rep.hidden_frames}};
   // Trajectories: an EXR of N rows x F columns, channels x, y, confidence (exact floats).
   cv::Mat traj(track.tracked.points, track.frames(), CV_32FC3);
   for (int i = 0; i < track.tracked.points; ++i)
@@ -1599,6 +1600,7 @@ bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, Vi
     r.report.deleted = rep.value("deleted", 0);
     r.report.inserted = rep.value("inserted", 0);
     r.report.insertions_refused = rep.value("insertions_refused", 0);
+    r.report.insertions_unmatched = rep.value("insertions_unmatched", 0);
     r.report.hidden_frames = rep.value("hidden_frames", 0);
     track = std::move(r);
     return true;

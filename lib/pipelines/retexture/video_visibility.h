@@ -23,7 +23,7 @@
 namespace retex::retexture {
 
 struct VisibilityOptions {
-  bool enabled = true;              // run visibility shifting in the video driver (false: every vertex visible in every frame)
+  bool enabled = false;             // run visibility shifting in the video driver (false: every vertex visible in every frame; off by default: it erodes ROIs whose boundary is no colour boundary, docs/retexture.md)
   int band_rings = 3;               // unknown band: the visible mesh's triangles within this many vertex rings of its boundary ([1, 16]; the paper's "boundary triangles" = 1)
   bool mirrored = true;             // the boundary triangles reflected across their boundary edges are unknown too (the paper; false: known background)
   double occupancy_change = 0.9;    // a triangle whose occupancy differs from its last visible state (1 visible, 0 hidden) by more than this is deleted / re-inserted ((0, 1))

@@ -199,6 +199,8 @@ TEST_CASE("visibility options: every field is checked by name", "[retexture][vid
   bad([](auto& b) { b.ring_points = 2; }, "visibility.ring_points");
   bad([](auto& b) { b.min_area_ratio = 1; }, "visibility.min_area_ratio");
   rt::VideoRetextureOptions v;
+  CHECK_FALSE(v.visibility.enabled);  // off by default (docs/retexture.md)
+  v.visibility.enabled = true;
   v.reparameterize_keys = true;
   try {
     v.check();
@@ -234,9 +236,10 @@ TEST_CASE("video driver, visibility shifting: an occluder's points deleted and r
   };
   rt::VideoMeshTrack on = run(true);
   rt::VideoMeshTrack off = run(false);
-  rt::optimizeVideoTrack(ctx, on, {}, rt::VideoRetextureOptions{});
-  rt::VideoRetextureOptions off_options;
+  rt::VideoRetextureOptions on_options, off_options;
+  on_options.visibility.enabled = true;
   off_options.visibility.enabled = false;
+  rt::optimizeVideoTrack(ctx, on, {}, on_options);
   rt::optimizeVideoTrack(ctx, off, {}, off_options);
   const cv::Size size = seq.size();
   const cv::Mat key_on = rt::videoFrameField(on, 0, size), key_off = rt::videoFrameField(off, 0, size);
