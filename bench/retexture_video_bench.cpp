@@ -56,6 +56,7 @@ struct VideoMethodRun {
   rt::RoiMesh mesh;                                  // the mesh `positions` belong to (empty: the input mesh)
   std::vector<std::vector<cv::Point2d>> positions;   // per frame, its vertex positions (empty: no flip count)
   std::vector<int> lost;                             // per frame, vertices lost so far (optional)
+  std::function<int(int)> flips_at;                  // per frame, flipped triangles (optional: else from mesh and positions)
 };
 
 struct VideoMethod {
@@ -73,7 +74,8 @@ VideoMethodRun fromTracks(const VideoBenchInput& in, rt::VertexTracks tracks) {
 
 // The video driver (retexture::trackVideoMesh + optimizeVideoTrack, default options): key
 // frame 0 alone, or key frames 0 and the last (its ROI: the key ROI's points visible there).
-VideoMethodRun driverRun(cl::Context& ctx, const VideoBenchInput& in, bool two_keys, bool optimize) {
+VideoMethodRun driverRun(cl::Context& ctx, const VideoBenchInput& in, bool two_keys, bool optimize,
+                         bool visibility = false) {
   const int F = in.seq.frameCount();
   std::vector<rt::VideoKeyFrame> keys{{0, in.seq.key_roi, "bench key 0"}};
   if (two_keys) {
@@ -84,6 +86,7 @@ VideoMethodRun driverRun(cl::Context& ctx, const VideoBenchInput& in, bool two_k
   rt::VideoRetextureOptions o;
   o.local_optimize = optimize;
   o.global_optimize = optimize;
+  o.visibility.enabled = visibility;
   auto track = std::make_shared<rt::VideoMeshTrack>(
       rt::trackVideoMesh(ctx, [&](int i) { return in.seq.frames[size_t(i)]; }, F, keys, false, o));
   rt::optimizeVideoTrack(ctx, *track, {}, o);
@@ -91,6 +94,11 @@ VideoMethodRun driverRun(cl::Context& ctx, const VideoBenchInput& in, bool two_k
   const cv::Size size = in.seq.size();
   r.field_at = [track, size](int t) { return rt::videoFrameField(*track, t, size); };
   r.mesh = track->mesh;
+  // Visibility shifting changes the mesh per frame: its own triangles and valid points.
+  r.flips_at = [track](int t) { return rt::flippedTriangles(track->triangles(t), track->positions(t)); };
+  std::cerr << "driver: " << track->trajectories.points << " points, deleted " << track->report.deleted
+            << ", inserted " << track->report.inserted << ", refused " << track->report.insertions_refused
+            << ", frames with hidden pixels " << track->report.hidden_frames << "\n";
   for (int t = 0; t < F; ++t) {
     std::vector<cv::Point2d> p;
     for (const auto& q : track->positions(t)) p.emplace_back(q);
@@ -115,6 +123,10 @@ std::vector<VideoMethod> videoMethods() {
       {"retex_video_1key_no_optimization",
        [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, false, false); }},
       {"retex_video_2keys", [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, true, true); }},
+      {"retex_video_1key_visibility",
+       [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, false, true, true); }},
+      {"retex_video_2keys_visibility",
+       [](cl::Context& ctx, const VideoBenchInput& in) { return driverRun(ctx, in, true, true, true); }},
   };
 }
 
@@ -213,8 +225,8 @@ nlohmann::json runVideo(cl::Context& ctx, int width, Clip clip, const char* name
     if (!run.positions.empty()) {
       const rt::RoiMesh& fm = run.mesh.triangles.empty() ? mesh : run.mesh;
       int max_flips = 0, frames_with_flips = 0, last_flips = 0;
-      for (const auto& p : run.positions) {
-        const int f = rt::countFlippedTriangles(fm, p);
+      for (size_t t = 0; t < run.positions.size(); ++t) {
+        const int f = run.flips_at ? run.flips_at(int(t)) : rt::countFlippedTriangles(fm, run.positions[t]);
         max_flips = std::max(max_flips, f);
         frames_with_flips += f > 0;
         last_flips = f;
@@ -235,7 +247,9 @@ nlohmann::json runVideo(cl::Context& ctx, int width, Clip clip, const char* name
     j["warping_error_curve"] = wc;
     methods[m.name] = j;
     std::cerr << name << " " << m.name << ": drift at frame " << seq.frameCount() - 1 << " "
-              << ev.last().drift.mean << " px, warping error " << ev.last().warping_error << "\n";
+              << ev.last().drift.mean << " px (median " << ev.last().drift.median << ", p95 " << ev.last().drift.p95
+              << ", points " << ev.last().drift.points << "), warping error " << ev.last().warping_error << ", coverage "
+              << ev.last().coverage << ", flips max " << j.value("flipped_triangles_max", -1) << "\n";
   }
   nlohmann::json j = record(name, width, height, 3, ctx, track_ms, 0, 0, 0);
   j.erase("twin_ms");
