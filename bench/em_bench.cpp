@@ -24,6 +24,9 @@
 #include "synth/inpaint.h"
 #include "synth/metrics.h"
 #include "synth/optimize.h"
+#include "synth/period.h"
+#include "synth/quilt.h"
+#include "synth/inpaint_demo_case.h"  // tests/synth/inpaint_demo_case.h
 #include "synth/synth_support.h"  // tests/synth/synth_support.h
 #include "synth/vote.h"
 
@@ -67,6 +70,37 @@ cv::Mat blobMask(cv::Size size, cv::Rect area, std::uint64_t seed) {
   return m;
 }
 
+// retex's completion options for the inpaint cases: the defaults, changed by
+// RETEX_BENCH_INPAINT_OPTS=name=value,... (parameter studies only; see bench/README.md).
+InpaintOptions benchInpaintOptions() {
+  InpaintOptions o;
+  const char* env = std::getenv("RETEX_BENCH_INPAINT_OPTS");
+  if (!env) return o;
+  std::string rest = env;
+  while (!rest.empty()) {
+    const std::size_t comma = rest.find(',');
+    const std::string kv = rest.substr(0, comma);
+    rest = comma == std::string::npos ? "" : rest.substr(comma + 1);
+    const std::size_t eq = kv.find('=');
+    if (eq == std::string::npos) continue;
+    const std::string k = kv.substr(0, eq);
+    const double v = std::atof(kv.substr(eq + 1).c_str());
+    if (k == "source_region") o.source_region = v != 0;
+    else if (k == "region_clusters") o.region_clusters = int(v);
+    else if (k == "periodic_start") o.periodic_start = v != 0;
+    else if (k == "anneal") o.anneal = v != 0;
+    else if (k == "relabel_labels") o.relabel_labels = int(v);
+    else if (k == "relabel_lambda") o.relabel_lambda = float(v);
+    else if (k == "min_coarse_depth") o.min_coarse_depth = float(v);
+    else if (k == "patch_size") o.patch_size = int(v);
+    else if (k == "levels") o.levels = int(v);
+    else if (k == "fine_weight_percentile") o.fine_weight_percentile = float(v);
+    else if (k == "weight_percentile") o.weight_percentile = float(v);
+    else throw std::runtime_error("RETEX_BENCH_INPAINT_OPTS: unknown option " + k);
+  }
+  return o;
+}
+
 // The three completions of one image/mask: retex, Telea (radius 3), shift-map.
 struct Compared {
   cv::Mat retex, telea, shiftmap;
@@ -75,7 +109,8 @@ struct Compared {
 
 Compared complete(cl::Context& ctx, const cv::Mat& img, const cv::Mat& mask, bool with_shiftmap) {
   Compared c;
-  c.retex_ms = wallMs([&] { c.retex = inpaint(ctx, img, mask, {}, 1).image; });
+  const InpaintOptions o = benchInpaintOptions();
+  c.retex_ms = wallMs([&] { c.retex = inpaint(ctx, img, mask, o, 1).image; });
   cv::Mat u8, out;
   img.convertTo(u8, CV_8UC3, 255.0);
   c.telea_ms = wallMs([&] { cv::inpaint(u8, mask, out, 3, cv::INPAINT_TELEA); });
@@ -250,6 +285,97 @@ std::vector<Case> emCases() {
                      j["max_tiling_share"] = share;
                      j["per_texture"] = per;
                      j["device"] = ctx.info().name;
+                     return j;
+                   }});
+  cases.push_back({"synth_regular", [](cl::Context& ctx, int, const BenchConfig&) {
+                     // Issue 20 item 4: the textures of ../shared/data/textures that detectPeriod
+                     // finds regular (short side 192, crop <= 256²), quilted and optimized to 2x
+                     // with the defaults (the period-aware quilt block) and with the size rule
+                     // only (period_block = false): tiling share, and the output's lattice
+                     // against the exemplar's (largest relative error of the two basis lengths;
+                     // 1 when the output is not found regular).
+                     nlohmann::json j{{"name", "synth_regular"}};
+                     if (!fs::exists(dataDir() / "textures")) return j;
+                     nlohmann::json per = nlohmann::json::array();
+                     auto lengths = [](const PeriodEstimate& e) {
+                       double a = cv::norm(e.t1), b = cv::norm(e.t2);
+                       return std::pair<double, double>{std::min(a, b), std::max(a, b)};
+                     };
+                     auto periodError = [&](const PeriodEstimate& ex, const cv::Mat& out) {
+                       const PeriodEstimate e = detectPeriod(out);
+                       if (!e.periodic) return 1.0;
+                       const auto [a0, b0] = lengths(ex);
+                       const auto [a1, b1] = lengths(e);
+                       return std::max(std::abs(a1 / a0 - 1), std::abs(b1 / b0 - 1));
+                     };
+                     for (auto [name, t] : test::realTextures(dataDir(), 192)) {
+                       t = t(cv::Rect(0, 0, std::min(t.cols, 256), std::min(t.rows, 256))).clone();
+                       const PeriodEstimate e = detectPeriod(t);
+                       nlohmann::json pc{{"texture", name}, {"periodic", e.periodic}, {"width", t.cols}, {"height", t.rows}};
+                       if (e.periodic) {
+                         pc["t1"] = {e.t1[0], e.t1[1]};
+                         pc["t2"] = {e.t2[0], e.t2[1]};
+                         pc["rho"] = {e.rho1, e.rho2};
+                         pc["extent"] = e.extent();
+                         const cv::Size out_size(2 * t.cols, 2 * t.rows);
+                         for (int variant = 0; variant < 2; ++variant) {
+                           QuiltOptions qo;
+                           qo.period_block = variant == 0;
+                           const QuiltResult q = quilt(ctx, t, out_size, qo);
+                           const char* key = variant == 0 ? "quilt" : "quilt_size_rule";
+                           pc[key] = {{"block", q.geometry.block},
+                                      {"tiling_share", q.tilingShare(t.size())},
+                                      {"period_error", periodError(e, q.image)},
+                                      {"bds", bidirectionalSimilarity(ctx, q.image, t).bds}};
+                         }
+                         const OptimizeResult r = synthesizeTexture(ctx, t, out_size, {}, 1);
+                         const BdsResult b = bidirectionalSimilarity(ctx, r.image, t);
+                         pc["optimize"] = {{"tiling_share", b.tiling_share}, {"period_error", periodError(e, r.image)}, {"bds", b.bds}};
+                       }
+                       per.push_back(pc);
+                     }
+                     j["per_texture"] = per;
+                     return j;
+                   }});
+  cases.push_back({"inpaint_demo", [](cl::Context& ctx, int, const BenchConfig&) {
+                     // retex demo's completion (issue 20 item 1): the bundled chair, its magenta
+                     // ellipse; PSNR, the share of fill colours the hole's surroundings lack, the
+                     // dark (diamond) pixels' overlap with the original; Telea beside.
+                     const cv::Mat img = test::demoPhoto(fs::path(RETEX_BENCH_SOURCE_DIR));
+                     const cv::Mat hole = test::demoHole(img.size());
+                     (void)inpaint(ctx, img, hole, benchInpaintOptions(), 1);  // kernel cache
+                     const Compared c = complete(ctx, img, hole, false);
+                     nlohmann::json j{{"name", "inpaint_demo"}, {"retex_ms", c.retex_ms}};
+                     // The figures vary with the seed on this small hole: seeds 1..8 as well.
+                     nlohmann::json seeds = nlohmann::json::array();
+                     double sum_psnr = 0, min_psnr = 99, max_far = 0, sum_iou = 0;
+                     for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+                       const cv::Mat r = inpaint(ctx, img, hole, benchInpaintOptions(), seed).image;
+                       const test::DemoFillFigures f = test::demoFillFigures(r, img, hole);
+                       seeds.push_back({{"seed", seed}, {"psnr", f.psnr}, {"far_share", f.far_share}, {"dark_iou", f.dark_iou}});
+                       sum_psnr += f.psnr;
+                       min_psnr = std::min(min_psnr, f.psnr);
+                       max_far = std::max(max_far, f.far_share);
+                       sum_iou += f.dark_iou;
+                     }
+                     j["seeds"] = seeds;
+                     j["seeds_mean_psnr"] = sum_psnr / 8;
+                     j["seeds_min_psnr"] = min_psnr;
+                     j["seeds_max_far_share"] = max_far;
+                     j["seeds_mean_dark_iou"] = sum_iou / 8;
+                     const cv::Mat* outs[2] = {&c.retex, &c.telea};
+                     for (int m = 0; m < 2; ++m) {
+                       const test::DemoFillFigures f = test::demoFillFigures(*outs[m], img, hole);
+                       const InpaintQuality q = inpaintQuality(ctx, *outs[m], img, hole);
+                       j[m == 0 ? "retex" : "telea"] = {{"psnr", f.psnr},       {"far_share", f.far_share},
+                                                        {"dark_iou", f.dark_iou}, {"coherence", q.coherence},
+                                                        {"sharpness", q.sharpness}, {"known_unchanged", q.known_unchanged}};
+                     }
+                     if (const char* dump = std::getenv("RETEX_BENCH_INPAINT_DUMP")) {
+                       fs::create_directories(dump);
+                       io::writeImage(fs::path(dump) / "demo_retex.png", c.retex);
+                       io::writeImage(fs::path(dump) / "demo_telea.png", c.telea);
+                     }
                      return j;
                    }});
   cases.push_back({"inpaint_quality", [](cl::Context& ctx, int, const BenchConfig&) {

@@ -99,7 +99,12 @@ void runDemoPipelines(cl::Context& ctx, const cv::Mat& photo_rgba, std::uint64_t
     cv::Mat punched = photo.clone();
     punched.setTo(cv::Scalar(1, 0, 1), hole);
     save("photo with a hole (magenta)", "inpaint_input.png", withAlpha(punched, ch[3]));
-    const InpaintResult r = inpaint(ctx, photo, hole, InpaintOptions{}, seed);
+    // The hole lies in the regular fabric: copy from the hole's own region (not the wooden
+    // frame) and start from the pattern's period and phase (issue 20 item 1; bench/README.md).
+    InpaintOptions io;
+    io.source_region = true;
+    io.periodic_start = true;
+    const InpaintResult r = inpaint(ctx, photo, hole, io, seed);
     save("completed photo", "inpaint.png", withAlpha(r.image, ch[3]));
     const InpaintQuality q = inpaintQuality(ctx, r.image, photo, hole);
     summary.addQuality("inpaint_psnr_db", q.psnr);

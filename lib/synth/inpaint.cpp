@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "imgproc/pyramid.h"
 #include "synth/backends.h"
+#include "synth/period.h"
 #include "synth/optimize.h"
 #include "synth/vote.h"
 
@@ -42,6 +43,8 @@ void InpaintOptions::check() const {
                   "guide_weight must be finite and >= 0, got {}", guide_weight);
   RETEX_CHECK_ARG(std::isfinite(min_coarse_depth) && min_coarse_depth >= 0.0f, "min_coarse_depth",
                   "min_coarse_depth must be finite and >= 0, got {}", min_coarse_depth);
+  RETEX_CHECK_ARG(region_clusters >= 2 && region_clusters <= 16, "region_clusters",
+                  "region_clusters must be in [2, 16], got {}", region_clusters);
 }
 
 namespace {
@@ -60,6 +63,8 @@ cv::Mat knownF(const cv::Mat& hole) {
 }
 
 int usableCount(const cv::Mat& hole, int p) { return cv::countNonZero(usableCentres(knownF(hole), hole.size(), p)); }
+// The same for a mask of the pixels that may be copied (255 = yes).
+int usableAllowed(const cv::Mat& allow, int p) { return cv::countNonZero(usableCentres(holeF(allow), allow.size(), p)); }
 
 // Poisson (membrane) blending of the seam: the colour offset between the known ring
 // around the hole and the synthesis' own continuation there is interpolated
@@ -138,8 +143,25 @@ void blendSeam(cv::Mat& image, const cv::Mat& continuation, const cv::Mat& hole,
 // usable patch centre (its patch lies in the known region, so every term reads known
 // pixels). Starts from the field's own offsets; labels: the `labels` most frequent
 // offsets of the field. Returns the source positions (CV_32SC2, hole pixels set).
+// The `n` most frequent offsets (match - position) of a field, ties by value (deterministic).
+std::vector<cv::Point> dominantOffsets(const NnfMat& field, int n) {
+  std::map<std::pair<int, int>, int> hist;
+  for (int y = 0; y < field.match.rows; ++y)
+    for (int x = 0; x < field.match.cols; ++x) {
+      const cv::Vec2i m = field.match.at<cv::Vec2i>(y, x);
+      if (m[0] >= 0) ++hist[{m[0] - x, m[1] - y}];
+    }
+  std::vector<std::pair<int, std::pair<int, int>>> ranked;
+  for (const auto& [o, c] : hist) ranked.push_back({-c, o});
+  std::sort(ranked.begin(), ranked.end());
+  if (int(ranked.size()) > n) ranked.resize(std::size_t(n));
+  std::vector<cv::Point> out;
+  for (const auto& rk : ranked) out.push_back({rk.second.first, rk.second.second});
+  return out;
+}
+
 cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& usable, const NnfMat& field, int p,
-                        float wd, float wk, float lambda, int n_labels, int cycles) {
+                        float wd, float wk, float lambda, const std::vector<cv::Point>& label_set, int cycles) {
   const int w = lab.cols, h = lab.rows, r = p / 2;
   auto L = [&](int x, int y) -> const cv::Vec3f& { return lab.at<cv::Vec3f>(y, x); };
   auto d2 = [](const cv::Vec3f& a, const cv::Vec3f& b) {
@@ -207,17 +229,6 @@ cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& 
       e += pair(pts[std::size_t(i)], pts[std::size_t(j)] - pts[std::size_t(i)], o[std::size_t(i)], o[std::size_t(j)]);
     return e;
   };
-  // Label set: the most frequent offsets of the whole field (ties by value: deterministic).
-  std::map<std::pair<int, int>, int> hist;
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const cv::Vec2i m = field.match.at<cv::Vec2i>(y, x);
-      if (m[0] >= 0) ++hist[{m[0] - x, m[1] - y}];
-    }
-  std::vector<std::pair<int, std::pair<int, int>>> ranked;
-  for (const auto& [o, c] : hist) ranked.push_back({-c, o});
-  std::sort(ranked.begin(), ranked.end());
-  if (int(ranked.size()) > n_labels) ranked.resize(std::size_t(n_labels));
   std::vector<double> u_cur(static_cast<std::size_t>(n)), u_alpha(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) u_cur[std::size_t(i)] = unary(i, off[std::size_t(i)]);
   double e_cur = energy(off, u_cur);
@@ -226,8 +237,7 @@ cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& 
   std::vector<char> ok(static_cast<std::size_t>(n));
   for (int cycle = 0; cycle < cycles; ++cycle) {
     bool improved = false;
-    for (const auto& rk : ranked) {
-      const cv::Point alpha(rk.second.first, rk.second.second);
+    for (const cv::Point& alpha : label_set) {
       cv::detail::GCGraph<double> g(unsigned(n), unsigned(2 * edges.size() + 2));
       for (int i = 0; i < n; ++i) {
         g.addVtx();
@@ -332,8 +342,47 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
                             guides.source.size() == source.size(),
                         "source_guide", "the source guide must be float with the target guide's channels at the source's size");
   }
-  // Pyramids: image (hole zeroed), hole, source.
-  std::vector<cv::Mat> img{image.clone()}, hole{hole0}, src{source};
+  // The pixels that may be copied (255), at the source's size (self: the image's): the known
+  // ones, within the source mask and (option) the hole's own region. Empty = every source pixel.
+  cv::Mat allow0;
+  if (!guides.source_mask.empty()) {
+    const cv::Size want = self ? image.size() : source.size();
+    RETEX_CHECK_INPUT(guides.source_mask.type() == CV_8UC1 && guides.source_mask.size() == want, "source_mask",
+                      "the source mask must be 8-bit one-channel at the {} size {}x{}", self ? "image's" : "source's",
+                      want.width, want.height);
+    allow0 = guides.source_mask != 0;
+  }
+  if (self) {
+    cv::Mat a = hole0 == 0;
+    if (!allow0.empty()) {
+      a &= allow0;
+      RETEX_CHECK_INPUT(usableAllowed(a, p) > 0, "source_mask", "the source mask leaves no {}x{} patch to copy", p, p);
+    }
+    if (options.source_region) {
+      // Kept only when it leaves enough patches (a quarter of the hole's pixels, at least 64).
+      const cv::Mat r = holeRegionMask(image, hole0, options.region_clusters, seed) & a;
+      if (usableAllowed(r, p) >= std::max(64, cv::countNonZero(hole0) / 4)) a = r;
+    }
+    allow0 = a;
+  } else if (!allow0.empty()) {
+    RETEX_CHECK_INPUT(usableAllowed(allow0, p) > 0, "source_mask", "the source mask leaves no {}x{} patch to copy", p, p);
+  }
+  // The repeating pattern around the hole (periodic_start): a window of the hole's box
+  // grown by its larger side on every side, the copyable pixels in it.
+  PeriodEstimate period;
+  if (options.periodic_start && self) {
+    const cv::Rect bb = cv::boundingRect(hole0);
+    const int grow = std::max(bb.width, bb.height);
+    const cv::Rect win = cv::Rect(bb.x - grow, bb.y - grow, bb.width + 2 * grow, bb.height + 2 * grow) &
+                         cv::Rect(0, 0, image.cols, image.rows);
+    if (cv::countNonZero(allow0(win)) >= 16) {
+      PeriodOptions po;
+      po.max_lag = std::max(4, std::min(win.width, win.height) / 2);
+      period = detectPeriod(image(win), allow0(win), po);
+    }
+  }
+  // Pyramids: image (hole zeroed), hole, source, copyable pixels.
+  std::vector<cv::Mat> img{image.clone()}, hole{hole0}, src{source}, allow{allow0};
   img[0].setTo(cv::Scalar::all(0), hole0);
   const int max_levels = options.levels > 0 ? options.levels : 16;
   const int min_side = options.levels > 0 ? p : std::max(24, 3 * p);
@@ -341,7 +390,10 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     const cv::Size next = pyrDownSize(img.back().size());
     if (std::min(next.width, next.height) < min_side) break;
     cv::Mat nh = ref::pyrDown(holeF(hole.back())) > 1e-6f;
-    if (self && usableCount(nh, p) < std::max(64, int(nh.total() / 50))) break;
+    // A coarse pixel may be copied when every fine pixel under its filter may.
+    cv::Mat na;
+    if (!allow.back().empty()) na = (ref::pyrDown(holeF(allow.back() == 0)) > 1e-6f) == 0;
+    if (self && usableAllowed(na, p) < std::max(64, int(nh.total() / 50))) break;
     if (options.levels == 0 && options.min_coarse_depth > 0) {
       // A level whose hole is thinner than this is left out: its fill (Telea, then EM
       // with patches as wide as the hole) is a blurrier start than one level finer.
@@ -363,6 +415,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     img.push_back(ni);
     hole.push_back(nh);
     src.push_back(ns);
+    allow.push_back(na);
   }
   const int L = int(img.size());
   // Guide pyramids (area-downsampled to every level's size).
@@ -376,6 +429,37 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
       sguide.push_back(self ? t : sg);
     }
   const auto emIterations = [&](int l) { return options.em_iterations > 0 ? options.em_iterations : (l == L - 1 ? 8 : 5); };
+  // Lattice shifts of the detected period at level l (periodic_start): a t1 + b t2 scaled to
+  // the level, rounded, no longer than the hole's larger side + two periods, shortest first.
+  const auto latticeLabels = [&](int l, std::size_t max_n) {
+    std::vector<cv::Point> out;
+    if (!period.periodic) return out;
+    const double f = double(img[std::size_t(l)].cols) / double(image.cols);
+    const cv::Rect bb = cv::boundingRect(hole[std::size_t(l)]);
+    const double reach = std::max(bb.width, bb.height) + 2.0 * double(period.extent()) * f;
+    const double tmin = std::min(cv::norm(period.t1), cv::norm(period.t2)) * f;
+    const int K = std::min(12, int(std::ceil(reach / std::max(1.0, tmin))) + 1);
+    std::vector<std::pair<double, std::pair<int, int>>> cand;
+    for (int b = -K; b <= K; ++b)
+      for (int a = -K; a <= K; ++a) {
+        const double vx = f * (a * double(period.t1[0]) + b * double(period.t2[0]));
+        const double vy = f * (a * double(period.t1[1]) + b * double(period.t2[1]));
+        const double len = std::hypot(vx, vy);
+        const int qx = int(std::lround(vx)), qy = int(std::lround(vy));
+        if ((qx == 0 && qy == 0) || len > reach) continue;
+        cand.push_back({len, {qx, qy}});
+      }
+    std::sort(cand.begin(), cand.end());
+    for (const auto& c : cand) {
+      const cv::Point q(c.second.first, c.second.second);
+      if (std::find(out.begin(), out.end(), q) == out.end()) out.push_back(q);
+      if (out.size() >= max_n) break;
+    }
+    return out;
+  };
+  // Vote quantiles: per level (the finest sharper), or annealed over every step (anneal).
+  std::size_t total_steps = 0, step_index = 0;
+  for (int l = 0; l < L; ++l) total_steps += std::size_t(1 + emIterations(l));
   // Progress units: a step at level l weighs its pixels (in 1024s, at least 1).
   std::vector<std::size_t> unit(static_cast<std::size_t>(L));
   std::size_t total_units = 0, done_units = 0;
@@ -402,7 +486,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     typename B::Inputs in;
     in.target_mask = be.upload(holeF(band));
     const Image dsrc = be.upload(self ? img[l] : src[l]);
-    if (self) in.source_mask = be.upload(knownF(hole[l]));
+    if (!allow[std::size_t(l)].empty()) in.source_mask = be.upload(holeF(allow[std::size_t(l)]));
     if (guided) {
       in.target_guide = be.upload(tguide[size_t(l)]);
       in.source_guide = be.upload(sguide[size_t(l)]);
@@ -412,14 +496,23 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     cv::Mat depth;
     cv::distanceTransform(hole[l], depth, cv::DIST_L2, 3);
     const Image ddepth = be.upload(depth);
-    const float quantile = l == 0 ? options.fine_weight_percentile : options.weight_percentile;
+    float quantile = l == 0 ? options.fine_weight_percentile : options.weight_percentile;
     // The completion weights of the current field, then the vote where `mask` is set.
     auto weightedVote = [&](const Image& base, const typename B::Mask& mask) {
       const float sigma2 = distanceQuantile(be.fieldMat(nnf), quantile);
       const typename B::Weights w = be.weights(nnf, ddepth, sigma2, options.confidence_gamma);
       return be.voteWeighted(dsrc, nnf, w, p, base, mask);
     };
-    auto mstep = [&](const Image& base) { return weightedVote(base, vmask); };  // hole pixels only
+    auto mstep = [&](const Image& base) {  // hole pixels only
+      if (options.anneal) {
+        const double t = total_steps > 1 ? double(step_index) / double(total_steps - 1) : 1.0;
+        quantile = float(std::exp(std::log(double(options.weight_percentile)) +
+                                  t * (std::log(double(options.fine_weight_percentile)) -
+                                       std::log(double(options.weight_percentile)))));
+      }
+      ++step_index;
+      return weightedVote(base, vmask);
+    };
     PatchMatchOptions pm;
     pm.patch_size = p;
     if (guided) pm.guide_weight = options.guide_weight;
@@ -438,9 +531,34 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
       // with texture (a mean vote of them stays smooth, and EM keeps it smooth).
       pm.iterations = 5;
       nnf = be.match(dsrc, dimg, pm, rng, in, nullptr);
-      VoteOptions copy;
-      copy.patch_size = 1;
-      dimg = be.vote(dsrc, nnf, copy, dimg, vmask);
+      const std::vector<cv::Point> lattice = latticeLabels(l, 256);
+      if (!lattice.empty()) {
+        // Repeating pattern: the relabelling chooses per hole pixel a lattice shift (the
+        // pattern's period and phase) near the smooth guess and seamless with its
+        // neighbours and the known side; each hole pixel copies it.
+        cv::Mat labc;
+        cv::cvtColor(current, labc, cv::COLOR_RGB2Lab);
+        NnfMat f = be.fieldMat(nnf);
+        const cv::Mat usable = usableCentres(holeF(allow[std::size_t(l)]), ts, p);
+        const cv::Mat labels =
+            expansionLabels(labc, hole[l], usable, f, p, 1.0f, 1.0f, options.relabel_lambda, lattice, options.relabel_cycles);
+        const cv::Mat base = current.clone();
+        for (int y = 0; y < ts.height; ++y)
+          for (int x = 0; x < ts.width; ++x)
+            if (hole[l].at<uchar>(y, x)) {
+              const cv::Vec2i s = labels.at<cv::Vec2i>(y, x);
+              current.at<cv::Vec3f>(y, x) = base.at<cv::Vec3f>(s[1], s[0]);
+            }
+        labels.copyTo(f.match, hole[l]);
+        dimg = be.upload(current);
+        pm.iterations = 0;
+        const typename B::Field init = be.field(f);
+        nnf = be.match(dsrc, dimg, pm, rng, in, &init);
+      } else {
+        VoteOptions copy;
+        copy.patch_size = 1;
+        dimg = be.vote(dsrc, nnf, copy, dimg, vmask);
+      }
     } else {
       cv::Mat up;
       cv::pyrUp(current, up, ts);
@@ -477,9 +595,12 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
         cv::Mat lab;
         cv::cvtColor(current, lab, cv::COLOR_RGB2Lab);
         NnfMat f = be.fieldMat(nnf);
-        const cv::Mat usable = usableCentres(knownF(hole[l]), ts, p);
-        const cv::Mat labels = expansionLabels(lab, hole[l], usable, f, p, 1.0f, 1.0f, options.relabel_lambda,
-                                               options.relabel_labels, options.relabel_cycles);
+        const cv::Mat usable = usableCentres(holeF(allow[std::size_t(l)]), ts, p);
+        std::vector<cv::Point> label_set = dominantOffsets(f, options.relabel_labels);
+        for (const cv::Point& q : latticeLabels(0, 24))
+          if (std::find(label_set.begin(), label_set.end(), q) == label_set.end()) label_set.push_back(q);
+        const cv::Mat labels = expansionLabels(lab, hole[l], usable, f, p, 1.0f, 1.0f, options.relabel_lambda, label_set,
+                                               options.relabel_cycles);
         const cv::Mat base = current.clone();
         for (int y = 0; y < ts.height; ++y)
           for (int x = 0; x < ts.width; ++x)
@@ -652,6 +773,117 @@ InpaintQuality inpaintQuality(cl::Context& ctx, const cv::Mat& result_in, const 
   q.coherence_seam = m_seam ? sum_seam / double(m_seam) : 0.0;
   q.coherence_interior = m > m_seam ? (sum - sum_seam) / double(m - m_seam) : 0.0;
   return q;
+}
+
+}  // namespace retex
+
+namespace retex {
+
+cv::Mat holeRegionMask(const cv::Mat& image_in, const cv::Mat& hole_in, int clusters, std::uint64_t seed) {
+  RETEX_CHECK_ARG(clusters >= 2 && clusters <= 16, "clusters", "clusters must be in [2, 16], got {}", clusters);
+  const cv::Mat image = toRgb32(image_in, "image");
+  RETEX_CHECK_INPUT(!hole_in.empty() && hole_in.type() == CV_8UC1 && hole_in.size() == image.size(), "mask",
+                    "the hole must be 8-bit one-channel at the image's size");
+  const cv::Mat hole_full = hole_in != 0;
+  RETEX_CHECK_INPUT(cv::countNonZero(hole_full) > 0, "mask", "the hole is empty");
+  // Working copy, at most 256 px on the longer side.
+  const double s = std::min(1.0, 256.0 / double(std::max(image.cols, image.rows)));
+  cv::Mat img, hole;
+  if (s < 1.0) {
+    cv::resize(image, img, {}, s, s, cv::INTER_AREA);
+    cv::Mat hf;
+    hole_full.convertTo(hf, CV_32F, 1.0 / 255.0);
+    cv::resize(hf, hf, img.size(), 0, 0, cv::INTER_AREA);
+    hole = hf > 1e-6f;  // a working pixel touching the hole is hole
+  } else {
+    img = image;
+    hole = hole_full;
+  }
+  if (cv::countNonZero(hole) == int(hole.total())) return cv::Mat::zeros(image.size(), CV_8UC1);
+  cv::Mat lab;
+  cv::cvtColor(img, lab, cv::COLOR_RGB2Lab);
+  cv::Mat known;
+  cv::Mat(hole == 0).convertTo(known, CV_32F, 1.0 / 255.0);
+  // Normalized Gaussian windows over the known pixels: local mean Lab and std of L.
+  const double sigma = 3.0;
+  cv::Mat kb;
+  cv::GaussianBlur(known, kb, {0, 0}, sigma);
+  cv::max(kb, 1e-6, kb);
+  std::vector<cv::Mat> ch;
+  cv::split(lab, ch);
+  cv::Mat feats[4];
+  for (int c = 0; c < 3; ++c) {
+    cv::Mat b;
+    cv::GaussianBlur(ch[std::size_t(c)].mul(known), b, {0, 0}, sigma);
+    feats[c] = b / kb;
+  }
+  {
+    cv::Mat b;
+    cv::GaussianBlur(ch[0].mul(ch[0]).mul(known), b, {0, 0}, sigma);
+    cv::Mat var = b / kb - feats[0].mul(feats[0]);
+    cv::max(var, 0.0, var);
+    cv::sqrt(var, feats[3]);
+  }
+  std::vector<cv::Point> pts;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x)
+      if (!hole.at<uchar>(y, x)) pts.push_back({x, y});
+  const int n = int(pts.size());
+  const int k = std::min(clusters, n);
+  cv::Mat samples(n, 4, CV_32F);
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < 4; ++c) samples.at<float>(i, c) = feats[c].at<float>(pts[std::size_t(i)].y, pts[std::size_t(i)].x);
+  cv::Mat assign, centres;
+  {
+    const std::uint64_t saved = cv::theRNG().state;
+    cv::theRNG().state = seed ? seed : 1;
+    cv::kmeans(samples, k, assign, cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.1), 2,
+               cv::KMEANS_PP_CENTERS, centres);
+    cv::theRNG().state = saved;
+  }
+  cv::Mat label(img.size(), CV_32S, cv::Scalar(-1));
+  for (int i = 0; i < n; ++i) label.at<int>(pts[std::size_t(i)].y, pts[std::size_t(i)].x) = assign.at<int>(i);
+  // The ring of known pixels around the hole, as wide as the hole's largest depth (>= 4 px).
+  cv::Mat dt_in, dt_out;
+  cv::distanceTransform(hole, dt_in, cv::DIST_L2, 3);
+  double depth = 0;
+  cv::minMaxLoc(dt_in, nullptr, &depth);
+  cv::distanceTransform(hole == 0, dt_out, cv::DIST_L2, 3);
+  const float ring_w = float(std::max(4.0, depth));
+  const cv::Mat ring = (dt_out <= ring_w) & (hole == 0);
+  std::vector<int> count(std::size_t(k), 0);
+  int ring_n = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x)
+      if (ring.at<uchar>(y, x)) {
+        ++count[std::size_t(label.at<int>(y, x))];
+        ++ring_n;
+      }
+  std::vector<char> mine(std::size_t(k), 0);
+  for (int c = 0; c < k; ++c) mine[std::size_t(c)] = ring_n > 0 && count[std::size_t(c)] >= 0.1 * ring_n;
+  cv::Mat region(img.size(), CV_8UC1, cv::Scalar(0));
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const int c = label.at<int>(y, x);
+      if (c >= 0 && mine[std::size_t(c)]) region.at<uchar>(y, x) = 255;
+    }
+  // Only the connected parts that touch the ring.
+  cv::Mat comp;
+  const int ncomp = cv::connectedComponents(region, comp, 8, CV_32S);
+  std::vector<char> touch(std::size_t(ncomp), 0);
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x)
+      if (ring.at<uchar>(y, x) && region.at<uchar>(y, x)) touch[std::size_t(comp.at<int>(y, x))] = 1;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x)
+      if (region.at<uchar>(y, x) && !touch[std::size_t(comp.at<int>(y, x))]) region.at<uchar>(y, x) = 0;
+  cv::Mat out;
+  if (s < 1.0)
+    cv::resize(region, out, image.size(), 0, 0, cv::INTER_NEAREST);
+  else
+    out = region;
+  out.setTo(0, hole_full);
+  return out;
 }
 
 }  // namespace retex

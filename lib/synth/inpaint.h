@@ -65,6 +65,12 @@ struct InpaintOptions {
   bool blend = true;        // Poisson (membrane) seam blending of the colour offset at the hole boundary, inside the hole
   float blend_falloff = 3.0f;  // the blended offset fades as exp(-depth² / 2 falloff²) into the hole, px; 0 = no fading
   float guide_weight = 3000.0f;  // with InpaintGuides: PatchMatch's weight of the squared guide difference (synthesizeTexture's default), >= 0
+  bool source_region = false;  // self-completion: copy only from the hole's own region (holeRegionMask), when it leaves enough patches
+  int region_clusters = 6;     // source_region: k-means clusters of the local colour/texture statistics, 2..16
+  bool periodic_start = false; // coarsest level: when the hole's surroundings repeat (detectPeriod), start from copies shifted by
+                               // lattice vectors (period and phase), chosen by the relabelling; the finest relabelling gets them too
+  bool anneal = false;      // Wexler 2007's annealing: the vote quantile falls from weight_percentile to fine_weight_percentile
+                            // step by step over the whole schedule (instead of jumping at the finest level)
   // Called after every step (a level's start, each EM iteration, the relabelling) with the
   // work done and the total, in units that weigh each step by its level's pixels (the
   // relabelling as three finest-level iterations); empty = not called. The CLI draws its
@@ -93,9 +99,13 @@ InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image, const cv::Mat& mas
 // label map k / (K - 1)); `source`: the same channels at source_image's size (required with a
 // source_image; ignored without one, where the image's own guide is the source's). Each
 // level's guides are the area-downsampled guides. Both empty = the unguided completion.
+// `source_mask` (CV_8UC1; the image's size in self-completion, source_image's otherwise):
+// nonzero = may be copied; a patch is a source only when all its pixels may be (and, in
+// self-completion, are known). Empty = every known pixel (every source pixel).
 struct InpaintGuides {
   cv::Mat target;  // guide of the image (and of its known part, the source in self-completion)
   cv::Mat source;  // guide of source_image (only with a source_image)
+  cv::Mat source_mask;  // which pixels may be copied (see above); empty = all
 };
 InpaintResult inpaint(cl::Context& ctx, const cv::Mat& image, const cv::Mat& mask, const InpaintOptions& options,
                       std::uint64_t seed, const cv::Mat& source_image, const InpaintGuides& guides);
@@ -113,6 +123,17 @@ InpaintResult inpaint(const cv::Mat& image, const cv::Mat& mask, const InpaintOp
 // CV_32FC1 of the field's size (distance into the hole, 0 on known pixels).
 cv::Mat completionWeights(const NnfMat& nnf, const cv::Mat& depth, float sigma2, float gamma);
 }  // namespace ref
+
+// The hole's own region (InpaintOptions::source_region): the known pixels that belong to
+// the texture regions around the hole. On a copy at most 256 px on the longer side, each
+// known pixel gets the local mean Lab colour and the local standard deviation of L
+// (normalized Gaussian windows over known pixels only, sigma 3 px); k-means (k-means++,
+// `clusters`, cv::RNG seeded by `seed`) clusters them; the clusters that hold at least 10%
+// of the ring of known pixels around the hole (as wide as the hole's largest depth, at
+// least 4 px) are the hole's; their pixels in connected components that touch the ring
+// form the region. Returns CV_8UC1 at the image's size, 255 = region (known pixels only).
+// `image` RGB(A) float/8/16-bit, `hole` CV_8UC1 nonzero = hole.
+cv::Mat holeRegionMask(const cv::Mat& image, const cv::Mat& hole, int clusters, std::uint64_t seed);
 
 // Device version of ref::completionWeights: one float per target pixel, for voteWeighted.
 cl::Buffer completionWeights(const Nnf& nnf, const cl::DeviceImage& depth, float sigma2, float gamma);

@@ -12,6 +12,7 @@
 #include "cl/device_image.h"
 #include "core/error.h"
 #include "core/rng.h"
+#include "synth/period.h"
 
 namespace retex {
 
@@ -43,6 +44,22 @@ QuiltGeometry quiltGeometry(cv::Size exemplar, const QuiltOptions& o) {
   g.overlap = o.overlap > 0 ? o.overlap : std::max(1, g.block / 6);
   RETEX_CHECK_ARG(g.overlap < g.block, "overlap", "overlap ({}) must be smaller than the block ({})", g.overlap, g.block);
   return g;
+}
+
+QuiltOptions resolveQuiltBlock(const cv::Mat& exemplar, const QuiltOptions& options) {
+  QuiltOptions o = options;
+  if (options.block_size != 0 || !options.period_block || exemplar.empty()) return o;
+  const int side = std::min(exemplar.cols, exemplar.rows);
+  if (side < 8) return o;
+  const PeriodEstimate e = detectPeriod(exemplar);
+  if (!e.periodic) return o;
+  const int rule = quiltGeometry(exemplar.size(), options).block;
+  const int want = int(std::ceil(1.25 * double(e.extent())));
+  if (want > rule) {
+    o.block_size = std::min(side, want);
+    if (o.overlap >= o.block_size) o.overlap = 0;
+  }
+  return o;
 }
 
 double QuiltResult::tilingShare(cv::Size ex) const {
@@ -456,8 +473,9 @@ cv::Mat quiltErrorMap(cl::Context& ctx, const cv::Mat& exemplar, const cv::Mat& 
   return d(target.isContinuous() ? target : target.clone(), overlap_left, overlap_top);
 }
 
-QuiltResult quilt(cl::Context& ctx, const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options) {
+QuiltResult quilt(cl::Context& ctx, const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options_in) {
   const cv::Mat ex = detail::quiltExemplar(exemplar);
+  const QuiltOptions options = resolveQuiltBlock(ex, options_in);
   const QuiltGeometry g = quiltGeometry(ex.size(), options);
   DeviceQuilt d(ctx, ex, g.block);
   return detail::quiltWith(ex, size, options,
@@ -474,9 +492,10 @@ cv::Mat quiltErrorMap(cl::Context& ctx, const cv::Mat& exemplar, const cv::Mat& 
   return d(target.isContinuous() ? target : target.clone(), overlap_left, overlap_top, guide.target_cells, guide_part);
 }
 
-QuiltResult quilt(cl::Context& ctx, const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options,
+QuiltResult quilt(cl::Context& ctx, const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options_in,
                   const QuiltGuides& guides) {
   const cv::Mat ex = detail::quiltExemplar(exemplar);
+  const QuiltOptions options = resolveQuiltBlock(ex, options_in);
   const QuiltGeometry g = quiltGeometry(ex.size(), options);
   const detail::PreparedGuides pg = detail::prepareGuides(guides, ex.size(), size, g);
   DeviceQuilt d(ctx, ex, g.block, pg.source_cells, pg.channels, pg.cell, pg.ncell, pg.weight, pg.skip_margin);

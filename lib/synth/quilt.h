@@ -67,6 +67,8 @@ struct QuiltOptions {
   bool prefer_unused = true;   // draw only among the candidates whose exemplar block was copied least so far
   float usage_slack = 0.1f;    // ... within this many uses per block pixel of the least used candidate, >= 0
   float max_offset_share = 0.2f;  // largest share of output pixels at one exemplar offset (mod its size), in (0, 1]
+  bool period_block = true;    // block_size 0: a regular exemplar (synth/period.h) gets a block of at least 1.25x its repeat
+                               // extent, at most its shorter side (issue 20 item 4: a grid stays a grid); false = size rule only
   std::uint64_t seed = 1;      // seed of the first-block and candidate draws
   // Called after each block with the blocks placed and their total; empty = not called
   // (the CLI draws its progress line from it).
@@ -90,6 +92,11 @@ struct QuiltGeometry {
   int step() const { return block - overlap; }
 };
 QuiltGeometry quiltGeometry(cv::Size exemplar, const QuiltOptions& options);
+// `options` with the automatic block resolved for this exemplar's content: with block_size 0
+// and period_block, when detectPeriod finds two lattice vectors (a 2-D repeating pattern),
+// block_size = max(the size rule's block, ceil(1.25 x extent)), at most the exemplar's
+// shorter side; otherwise `options` unchanged. Every quilt() entry point applies it.
+QuiltOptions resolveQuiltBlock(const cv::Mat& exemplar, const QuiltOptions& options);
 
 struct QuiltBlock {
   int x = 0, y = 0;    // top-left corner in the output canvas

@@ -81,15 +81,17 @@ cv::Mat quiltErrorMap(const cv::Mat& exemplar, const cv::Mat& target, int overla
   return errorMap(ex, target, overlap_left, overlap_top, &guide, guide_part);
 }
 
-QuiltResult quilt(const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options) {
+QuiltResult quilt(const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options_in) {
   const cv::Mat ex = detail::quiltExemplar(exemplar);
+  const QuiltOptions options = resolveQuiltBlock(ex, options_in);
   return detail::quiltWith(ex, size, options, [&](const cv::Mat& t, int ol, int ot, const cv::Mat&, cv::Mat*) {
     return quiltErrorMap(ex, t, ol, ot);
   });
 }
 
-QuiltResult quilt(const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options, const QuiltGuides& guides) {
+QuiltResult quilt(const cv::Mat& exemplar, cv::Size size, const QuiltOptions& options_in, const QuiltGuides& guides) {
   const cv::Mat ex = detail::quiltExemplar(exemplar);
+  const QuiltOptions options = resolveQuiltBlock(ex, options_in);
   const QuiltGeometry geo = quiltGeometry(ex.size(), options);
   const detail::PreparedGuides pg = detail::prepareGuides(guides, ex.size(), size, geo);
   detail::QuiltGuideTerm term;
