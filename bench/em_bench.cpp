@@ -289,9 +289,9 @@ std::vector<Case> emCases() {
                    }});
   cases.push_back({"synth_regular", [](cl::Context& ctx, int, const BenchConfig&) {
                      // Issue 20 item 4: the textures of ../shared/data/textures that detectPeriod
-                     // finds regular (short side 192, crop <= 256²), quilted and optimized to 2x
-                     // with the defaults (the period-aware quilt block) and with the size rule
-                     // only (period_block = false): tiling share, and the output's lattice
+                     // finds regular (as stored or RETEX_BENCH_REGULAR_SIDE, crop <= 320²), quilted
+                     // and optimized to 2x with the defaults, and quilted with the period-aware
+                     // block (period_block = true): tiling share, and the output's lattice
                      // against the exemplar's (largest relative error of the two basis lengths;
                      // 1 when the output is not found regular).
                      nlohmann::json j{{"name", "synth_regular"}};
@@ -308,8 +308,25 @@ std::vector<Case> emCases() {
                        const auto [a1, b1] = lengths(e);
                        return std::max(std::abs(a1 / a0 - 1), std::abs(b1 / b0 - 1));
                      };
-                     for (auto [name, t] : test::realTextures(dataDir(), 192)) {
-                       t = t(cv::Rect(0, 0, std::min(t.cols, 256), std::min(t.rows, 256))).clone();
+                     // RETEX_BENCH_REGULAR_SIDE: short side the textures are scaled to (default 0 =
+                     // as stored), then cropped to at most 320² from the top left.
+                     const char* side_env = std::getenv("RETEX_BENCH_REGULAR_SIDE");
+                     const int side = side_env ? std::atoi(side_env) : 0;
+                     std::vector<std::pair<std::string, cv::Mat>> textures;
+                     if (side > 0) {
+                       textures = test::realTextures(dataDir(), side);
+                     } else {
+                       std::vector<fs::path> files;
+                       for (const auto& e : fs::directory_iterator(dataDir() / "textures"))
+                         if (e.path().extension() == ".png" || e.path().extension() == ".jpg") files.push_back(e.path());
+                       std::sort(files.begin(), files.end());
+                       io::ImageReadOptions ro;
+                       ro.channels = 3;
+                       for (const auto& f : files) textures.emplace_back(f.filename().string(), io::readImage(f, ro));
+                     }
+                     j["short_side"] = side;
+                     for (auto [name, t] : textures) {
+                       t = t(cv::Rect(0, 0, std::min(t.cols, 320), std::min(t.rows, 320))).clone();
                        const PeriodEstimate e = detectPeriod(t);
                        nlohmann::json pc{{"texture", name}, {"periodic", e.periodic}, {"width", t.cols}, {"height", t.rows}};
                        if (e.periodic) {
@@ -322,7 +339,7 @@ std::vector<Case> emCases() {
                            QuiltOptions qo;
                            qo.period_block = variant == 0;
                            const QuiltResult q = quilt(ctx, t, out_size, qo);
-                           const char* key = variant == 0 ? "quilt" : "quilt_size_rule";
+                           const char* key = variant == 0 ? "quilt_period_block" : "quilt";
                            pc[key] = {{"block", q.geometry.block},
                                       {"tiling_share", q.tilingShare(t.size())},
                                       {"period_error", periodError(e, q.image)},

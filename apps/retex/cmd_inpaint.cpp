@@ -34,6 +34,7 @@ struct InpaintFlags {
   std::string source;              // --source: fill from this image instead (optional)
   std::string output;              // -o
   std::string keep_intermediates;  // --keep-intermediates DIR
+  std::string source_mask;         // --source-mask (white = may be copied)
   InpaintOptions options;          // --patch --levels --em-iterations --pm-iterations
   bool no_blend = false;           // --no-blend
 };
@@ -47,7 +48,8 @@ void runInpaint(const CommonFlags& common, InpaintFlags& f) {
     RETEX_CHECK_INPUT(!fs::exists(f.keep_intermediates) || fs::is_directory(f.keep_intermediates),
                       "--keep-intermediates", "'{}' exists and is not a directory", f.keep_intermediates);
   {
-    const std::vector<NamedPath> inputs{{f.image, "--image"}, {f.mask, "--mask"}, {f.source, "--source"}};
+    const std::vector<NamedPath> inputs{
+        {f.image, "--image"}, {f.mask, "--mask"}, {f.source, "--source"}, {f.source_mask, "--source-mask"}};
     checkOutputSparesInputs(f.output, "-o", inputs);
     checkOutputSparesInputs(f.keep_intermediates, "--keep-intermediates", inputs);
   }
@@ -73,6 +75,14 @@ void runInpaint(const CommonFlags& common, InpaintFlags& f) {
                     mask.rows, image.cols, image.rows);
   cv::Mat source;
   if (!f.source.empty()) source = io::readImage(f.source, ro);
+  InpaintGuides guides;
+  if (!f.source_mask.empty()) {
+    guides.source_mask = io::readMask(f.source_mask);
+    const cv::Size want = source.empty() ? image.size() : source.size();
+    RETEX_CHECK_INPUT(guides.source_mask.size() == want, f.source_mask, "source mask {}x{} differs from the {} {}x{} (--source-mask)",
+                      guides.source_mask.cols, guides.source_mask.rows, source.empty() ? "image" : "source", want.width,
+                      want.height);
+  }
   summary.addTiming("read", sw.ms());
   const double hole_share = double(cv::countNonZero(mask)) / double(mask.total());
 
@@ -84,12 +94,16 @@ void runInpaint(const CommonFlags& common, InpaintFlags& f) {
   ProgressFeed progress("inpaint");
   o.on_progress = std::ref(progress);
   try {
-    r = inpaint(*ctx, image, mask, o, common.seed, source);
+    r = inpaint(*ctx, image, mask, o, common.seed, source, guides);
     progress.finish();
   } catch (const InvalidInput& e) {
     // Name the flag of the input the library rejected.
     const std::string s = e.subject();
-    const std::string flag = s == "mask" ? f.mask : s == "source_image" ? f.source : s == "image" ? f.image : s;
+    const std::string flag = s == "mask"           ? f.mask
+                             : s == "source_image" ? f.source
+                             : s == "source_mask"  ? f.source_mask
+                             : s == "image"        ? f.image
+                                                   : s;
     throw InvalidInput(e.message(), flag);
   }
   summary.addTiming("inpaint", sw.ms());
@@ -148,7 +162,8 @@ void addInpaintCommand(CLI::App& app) {
           ->footer(
               "Example:\n  retex inpaint --image photo.png --mask hole.png -o filled.png\n"
               "  retex inpaint --image photo.png --mask hole.png --source other.png -o filled.png "
-              "--keep-intermediates steps/");
+              "--keep-intermediates steps/\n"
+              "  retex inpaint --image chair.png --mask hole.png --source-region --periodic-start -o filled.png");
   addCommonFlags(cmd, *common);
   cmd->add_option("--image", f->image, "Input image (PNG/JPEG/TIFF/EXR)")->required();
   cmd->add_option("--mask", f->mask, "Mask of the same size: white (> 0.5, or alpha) = fill")->required();
@@ -159,6 +174,12 @@ void addInpaintCommand(CLI::App& app) {
   cmd->add_option("--em-iterations", f->options.em_iterations, "EM iterations per level (default 0 = automatic)");
   cmd->add_option("--pm-iterations", f->options.pm_iterations, "PatchMatch iterations per EM step (default 0 = automatic)");
   cmd->add_flag("--no-blend", f->no_blend, "No Poisson blending of the seam inside the hole");
+  cmd->add_option("--source-mask", f->source_mask,
+                  "Only copy from the white part of this mask (image size; --source's size with --source)");
+  cmd->add_flag("--source-region", f->options.source_region,
+                "Copy only from the hole's own texture region (colour/texture clustering around the hole)");
+  cmd->add_flag("--periodic-start", f->options.periodic_start,
+                "Regular pattern around the hole: start from copies at its period and phase");
   cmd->add_option("--keep-intermediates", f->keep_intermediates,
                   "Write the filled image per level (scale_0.exr = coarsest) and the final NNF (nnf.exr) here");
   cmd->callback([common, f] { runInpaint(*common, *f); });

@@ -376,9 +376,24 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     const cv::Rect win = cv::Rect(bb.x - grow, bb.y - grow, bb.width + 2 * grow, bb.height + 2 * grow) &
                          cv::Rect(0, 0, image.cols, image.rows);
     if (cv::countNonZero(allow0(win)) >= 16) {
-      PeriodOptions po;
-      po.max_lag = std::max(4, std::min(win.width, win.height) / 2);
-      period = detectPeriod(image(win), allow0(win), po);
+      // Large windows are searched at most 512 px on the longer side (area-reduced; a pixel
+      // counts when all its fine pixels do); the vectors are scaled back.
+      const double f = std::min(1.0, 512.0 / double(std::max(win.width, win.height)));
+      cv::Mat wi = image(win), wv = allow0(win);
+      if (f < 1.0) {
+        cv::resize(image(win), wi, {}, f, f, cv::INTER_AREA);
+        cv::Mat vf;
+        allow0(win).convertTo(vf, CV_32F, 1.0 / 255.0);
+        cv::resize(vf, vf, wi.size(), 0, 0, cv::INTER_AREA);
+        wv = vf > 0.999f;
+      }
+      if (cv::countNonZero(wv) >= 16) {
+        PeriodOptions po;
+        po.max_lag = std::max(4, std::min(wi.cols, wi.rows) / 2);
+        period = detectPeriod(wi, wv, po);
+        period.t1 /= float(f);
+        period.t2 /= float(f);
+      }
     }
   }
   // Pyramids: image (hole zeroed), hole, source, copyable pixels.

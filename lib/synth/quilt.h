@@ -67,8 +67,9 @@ struct QuiltOptions {
   bool prefer_unused = true;   // draw only among the candidates whose exemplar block was copied least so far
   float usage_slack = 0.1f;    // ... within this many uses per block pixel of the least used candidate, >= 0
   float max_offset_share = 0.2f;  // largest share of output pixels at one exemplar offset (mod its size), in (0, 1]
-  bool period_block = true;    // block_size 0: a regular exemplar (synth/period.h) gets a block of at least 1.25x its repeat
-                               // extent, at most its shorter side (issue 20 item 4: a grid stays a grid); false = size rule only
+  bool period_block = false;   // block_size 0: a regular exemplar (synth/period.h) gets a block of at least 1.25x its repeat
+                               // extent, at most its shorter side; off by default: on the shared regular textures the size
+                               // rule already keeps the grid and the larger block lost BDS (bench/README.md, issue 20 item 4)
   std::uint64_t seed = 1;      // seed of the first-block and candidate draws
   // Called after each block with the blocks placed and their total; empty = not called
   // (the CLI draws its progress line from it).

@@ -99,19 +99,22 @@ TEST_CASE("detectPeriod finds no lattice in a stochastic texture and one vector 
 
 TEST_CASE("quilt's automatic block covers a regular exemplar's period", "[synth]") {
   auto& ctx = testContext();
-  // Period 41 px: the size rule alone gives min(64, max(8, 96 / 2)) = 48 < 1.25 x 41.
+  // Period 41 px: the size rule alone gives min(64, max(8, 96 / 2)) = 48 < 1.25 x 41 (with period_block).
   const cv::Mat ex = latticeImage({96, 96}, {41, 0}, {0, 41}, 6.0, 2);
   QuiltOptions o;
+  CHECK(resolveQuiltBlock(ex, o).block_size == 0);  // off by default
+  o.period_block = true;
   const QuiltOptions r = resolveQuiltBlock(ex, o);
   CHECK(r.block_size >= 51);
   CHECK(r.block_size <= 53);
   o.period_block = false;
   CHECK(resolveQuiltBlock(ex, o).block_size == 0);
   QuiltOptions fixed;
+  fixed.period_block = true;
   fixed.block_size = 20;
   CHECK(resolveQuiltBlock(ex, fixed).block_size == 20);
-  CHECK(resolveQuiltBlock(randomImage({96, 96}, 3, 1), QuiltOptions{}).block_size == 0);
-  const QuiltResult q = quilt(ctx, ex, {160, 160}, QuiltOptions{});
+  CHECK(resolveQuiltBlock(randomImage({96, 96}, 3, 1), o).block_size == 0);
+  const QuiltResult q = quilt(ctx, ex, {160, 160}, o);
   CHECK(q.geometry.block == r.block_size);
   // The output keeps the exemplar's grid.
   const PeriodEstimate e = detectPeriod(q.image);
