@@ -26,6 +26,9 @@ void writeInputs(const fs::path& dir) {
   io::writeImage(dir / "mask.png", mask);
   io::writeImage(dir / "empty_mask.png", cv::Mat::zeros(48, 64, CV_8UC1));
   io::writeImage(dir / "small_mask.png", cv::Mat(47, 64, CV_8UC1, cv::Scalar(255)));
+  cv::Mat left = cv::Mat::zeros(48, 64, CV_8UC1);
+  left(cv::Rect(0, 0, 36, 48)).setTo(255);
+  io::writeImage(dir / "left_mask.png", left);
   writeBytes(dir / "broken.png", "not a png");
 }
 
@@ -90,6 +93,25 @@ TEST_CASE("retex inpaint fills the mask and keeps every other pixel", "[cli]") {
   CHECK(readBytes(dir / "out.png") == readBytes(dir / "out2.png"));
 }
 
+TEST_CASE("retex inpaint --source-mask copies from the allowed part only", "[cli]") {
+  const fs::path dir = freshTempDir("inpaint_source_mask");
+  writeInputs(dir);
+  const CommandResult r = retexIn(dir, "inpaint --image image.png --mask mask.png --source-mask left_mask.png "
+                                       "--source-region --periodic-start -o out.png --keep-intermediates steps --quiet");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const io::ExrImage nnf = io::readExr(dir / "steps" / "nnf.exr");
+  const cv::Mat mx = nnf.channel("match.x");
+  const cv::Mat mask = io::readMask(dir / "mask.png");
+  for (int y = 0; y < mask.rows; ++y)
+    for (int x = 0; x < mask.cols; ++x)
+      if (mask.at<uchar>(y, x)) {
+        const float sx = mx.at<float>(y, x);
+        REQUIRE(sx >= 3);
+        REQUIRE(sx + 3 < 36);  // the whole 7x7 patch in the white part of the source mask
+      }
+}
+
 TEST_CASE("retex inpaint --help shows an example", "[cli]") {
   const CommandResult r = retex("inpaint --help");
   CHECK(r.exit_code == 0);
@@ -110,6 +132,9 @@ TEST_CASE("retex inpaint rejects bad input with exit 2 and writes nothing", "[cl
   requireBadInput(run("--image image.png --mask broken.png"), "broken.png", "");
   requireBadInput(run("--image image.png --mask mask.png --source missing.png"), "missing.png", "");
   requireBadInput(run("--image image.png --mask mask.png --patch 4"), "--patch", "odd");
+  requireBadInput(run("--image image.png --mask mask.png --source-mask small_mask.png"), "small_mask.png", "differs");
+  requireBadInput(run("--image image.png --mask mask.png --source-mask empty_mask.png"), "empty_mask.png", "");
+  requireBadInput(run("--image image.png --mask mask.png --source-mask missing.png"), "missing.png", "");
   const CommandResult ext = retexIn(dir, "inpaint --image image.png --mask mask.png -o out.xyz");
   requireBadInput(ext, "-o", "extension");
   CHECK(listDir(dir) == before);

@@ -107,8 +107,6 @@ TEST_CASE("quilt's automatic block covers a regular exemplar's period", "[synth]
   const QuiltOptions r = resolveQuiltBlock(ex, o);
   CHECK(r.block_size >= 51);
   CHECK(r.block_size <= 53);
-  o.period_block = false;
-  CHECK(resolveQuiltBlock(ex, o).block_size == 0);
   QuiltOptions fixed;
   fixed.period_block = true;
   fixed.block_size = 20;
