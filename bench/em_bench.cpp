@@ -9,6 +9,8 @@
 //                    retex vs Telea vs shift-map figures (n ignored)
 //   guided           384² two-region guided synthesis from a 384x192 source of two real textures:
 //                    time, region fidelity, per-region BDS (n ignored)
+//   inpaint_demo     retex demo's chair completion (issue 20 item 1): PSNR, far-colour share, dark IoU, seeds 1-8, Telea
+//   synth_regular    regular shared textures (detectPeriod): quilt / optimize tiling share and period kept (issue 20 item 4)
 // Run the fixed-size cases with --sizes 512 (they ignore n).
 #include <chrono>
 #include <ctime>

@@ -33,6 +33,10 @@
 // seam blend, whose offset fades with the depth into the hole (blend_falloff) so the
 // interior stays an exact copy of known texture.
 // The result's known pixels are copied from the input: exactly as they were.
+// Continuing a pattern (issue 20, options off by default, see bench/README.md): a source
+// mask (InpaintGuides::source_mask), the hole's own region (source_region, holeRegionMask),
+// a coarse start at the surroundings' lattice shifts (periodic_start, synth/period.h) that
+// the finest relabelling also gets as labels, and annealed vote weights (anneal).
 //
 //   cv::Mat mask = (hole_u8 > 0);                   // CV_8UC1, nonzero = fill
 //   InpaintResult r = inpaint(ctx, image, mask, InpaintOptions{}, seed);
