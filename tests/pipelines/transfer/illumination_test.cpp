@@ -137,6 +137,57 @@ TEST_CASE("sRGB decoding and encoding reach every channel of every pixel", "[pip
   }
 }
 
+TEST_CASE("silhouette alignment maps S's coverage onto the object mask", "[pipeline]") {
+  // The object: an ellipse; S's coverage: the same ellipse scaled by 1.06 / 0.95 and shifted.
+  // The fitted map (photo pixel -> render pixel) must carry the one onto the other.
+  const cv::Size size(161, 143);
+  const cv::Point2d c(80, 70);
+  cv::Mat mask(size, CV_8UC1, cv::Scalar(0)), coverage(size, CV_8UC1, cv::Scalar(0));
+  cv::ellipse(mask, cv::Point(int(c.x), int(c.y)), {40, 30}, 20, 0, 360, 255, cv::FILLED);
+  const double sx = 1.06, sy = 0.95, tx = 4, ty = -3;
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x) {
+      // coverage(q) = mask(A^-1 q) with A q = (s (q - c) + c + t)
+      const cv::Point2d q(x, y);
+      const cv::Point2d p((q.x - c.x - tx) / sx + c.x, (q.y - c.y - ty) / sy + c.y);
+      const cv::Point pi(int(std::lround(p.x)), int(std::lround(p.y)));
+      if (pi.inside(cv::Rect({}, size)) && mask.at<uchar>(pi)) coverage.at<uchar>(y, x) = 255;
+    }
+  transfer::IlluminationOptions o;
+  const transfer::SilhouetteAlignment a = transfer::alignSilhouette(coverage, mask, o);
+  CAPTURE(a.iou_before, a.iou_after, a.warp);
+  REQUIRE(a.applied);
+  CHECK(a.iou_before < 0.85);
+  CHECK(a.iou_after > 0.95);
+  // The warp takes photo pixel p to render pixel A p.
+  for (const cv::Point2d p : {c, c + cv::Point2d(30, 10), c + cv::Point2d(-20, 15)}) {
+    const cv::Point2d want(sx * (p.x - c.x) + c.x + tx, sy * (p.y - c.y) + c.y + ty);
+    const cv::Point2d got(a.warp(0, 0) * p.x + a.warp(0, 1) * p.y + a.warp(0, 2),
+                          a.warp(1, 0) * p.x + a.warp(1, 1) * p.y + a.warp(1, 2));
+    CHECK(cv::norm(got - want) < 1.0);
+  }
+  // alignImage resamples the render on the photo grid: the aligned coverage is the mask.
+  const cv::Mat aligned = transfer::alignImage(coverage, a, true);
+  CHECK(cv::countNonZero(aligned != mask) < 0.03 * cv::countNonZero(mask));
+
+  // Already aligned: nothing to gain, the identity.
+  const transfer::SilhouetteAlignment same = transfer::alignSilhouette(mask, mask, o);
+  CHECK_FALSE(same.applied);
+  CHECK(same.iou_after == Approx(1.0));
+  // Switched off, or more distortion than allowed: the render as it is.
+  o.align_silhouette = false;
+  CHECK_FALSE(transfer::alignSilhouette(coverage, mask, o).applied);
+  o.align_silhouette = true;
+  o.align_max_scale = 0.03;
+  CHECK_FALSE(transfer::alignSilhouette(coverage, mask, o).applied);
+  // Empty coverage: identity, no throw; wrong types: an error naming the input.
+  CHECK_FALSE(transfer::alignSilhouette(cv::Mat(size, CV_8UC1, cv::Scalar(0)), mask, {}).applied);
+  CHECK_THROWS_AS(transfer::alignSilhouette(cv::Mat(size, CV_32FC1, cv::Scalar(0)), mask, {}), InvalidInput);
+  o = {};
+  o.align_blur_fraction = 0;
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
+}
+
 TEST_CASE("illumination estimation recovers known lights on a textured sphere", "[pipeline]") {
   const SphereScene s = sphereScene();
   const int K = int(s.basis.images.size());
