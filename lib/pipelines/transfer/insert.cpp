@@ -203,21 +203,9 @@ cv::Vec3d castRay(cl::Context& ctx, const io::Mesh& shape, const geom::Camera& c
   return camera.unproject(x + 0.5, y + 0.5, maps.depth.at<float>(y, x));
 }
 
-cv::Mat decodeSrgb(const cv::Mat& srgb) {
-  RETEX_CHECK(srgb.depth() == CV_32F, "decodeSrgb needs a float image");
-  cv::Mat out = srgb.clone();
-  cv::Mat flat = out.reshape(1);  // every float, not only the first third of an RGB row
-  flat.forEach<float>([](float& v, const int*) { v = srgbDecode(v); });
-  return out;
-}
+cv::Mat decodeSrgb(const cv::Mat& srgb) { return srgbToLinear(srgb); }
 
-cv::Mat encodeSrgb(const cv::Mat& linear) {
-  RETEX_CHECK(linear.depth() == CV_32F, "encodeSrgb needs a float image");
-  cv::Mat out = linear.clone();
-  cv::Mat flat = out.reshape(1);
-  flat.forEach<float>([](float& v, const int*) { v = srgbEncode(v); });
-  return out;
-}
+cv::Mat encodeSrgb(const cv::Mat& linear) { return linearToSrgb(linear); }
 
 io::Mesh boxMesh(const cv::Vec3d& h) {
   RETEX_CHECK_ARG(h[0] > 0 && h[1] > 0 && h[2] > 0, "half_extents", "a box needs positive half extents");

@@ -135,9 +135,8 @@ io::Mesh placeObject(const io::Mesh& object, const cv::Vec3d& hit, const cv::Vec
 // pixel is outside the photo or S does not cover it).
 cv::Vec3d castRay(cl::Context& ctx, const io::Mesh& shape, const geom::Camera& camera, cv::Point2d at);
 
-// sRGB (IEC 61966-2-1) -> linear and back on every channel of every pixel, any channel count
-// (written when illumination.h's srgbToLinear / linearToSrgb still visited only the first third
-// of an RGB row; both now convert every channel).
+// sRGB (IEC 61966-2-1) -> linear and back on every channel of every pixel, any channel count:
+// illumination.h's srgbToLinear / linearToSrgb under the names insertion's callers use.
 cv::Mat decodeSrgb(const cv::Mat& srgb);
 cv::Mat encodeSrgb(const cv::Mat& linear);
 
