@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "imgproc/color.h"
+#include "vision/view.h"
 
 namespace retex::transfer {
 
@@ -46,21 +47,12 @@ void IlluminationOptions::check() const {
                   align_min_gain);
 }
 
-namespace {
-
-double maskIou(const cv::Mat& a, const cv::Mat& b) {
-  const double inter = cv::countNonZero(a & b), uni = cv::countNonZero(a | b);
-  return uni > 0 ? inter / uni : 0;
-}
-
-}  // namespace
-
 SilhouetteAlignment alignSilhouette(const cv::Mat& coverage, const cv::Mat& mask, const IlluminationOptions& o) {
   RETEX_CHECK_INPUT(coverage.type() == CV_8UC1 && mask.type() == CV_8UC1 && coverage.size() == mask.size(),
                     "coverage", "coverage and mask must be CV_8UC1 of one size");
   SilhouetteAlignment a;
   const cv::Mat cov = coverage != 0, obj = mask != 0;
-  a.iou_before = a.iou_after = maskIou(cov, obj);
+  a.iou_before = a.iou_after = vision::maskIou(cov, obj);
   if (!o.align_silhouette || cv::countNonZero(cov) < 16 || cv::countNonZero(obj) < 16) return a;
   const cv::Rect box = cv::boundingRect(obj) | cv::boundingRect(cov);
   const double sigma = std::max(1.0, o.align_blur_fraction * std::max(box.width, box.height));
@@ -88,7 +80,7 @@ SilhouetteAlignment alignSilhouette(const cv::Mat& coverage, const cv::Mat& mask
   SilhouetteAlignment trial = a;
   trial.warp = W;
   trial.applied = true;
-  const double iou = maskIou(alignImage(coverage, trial, true) != 0, obj);
+  const double iou = vision::maskIou(alignImage(coverage, trial, true), obj);
   if (iou < a.iou_before + o.align_min_gain) return a;
   trial.iou_after = iou;
   return trial;

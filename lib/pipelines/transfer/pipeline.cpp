@@ -298,13 +298,26 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   result.groups = int(grouping.groups.size());
 
   // ---- 5. illumination ----
+  IlluminationOptions io_opts = options.illumination;
+  io_opts.seed = options.seed;
+  // S's render moved onto the photo's outline: one affine map from S's coverage, which every
+  // basis shares (the basis rasterizes the same mesh with the same camera), applied to the
+  // basis images below and to the part map here.
+  const SilhouetteAlignment alignment = alignSilhouette(maps.face >= 0, mask, io_opts);
+  cv::Mat part_map = maps.part.clone();
+  part_map.setTo(-1, maps.face < 0);
+  if (alignment.applied) {
+    cv::Mat part_f;
+    part_map.convertTo(part_f, CV_32F);
+    alignImage(part_f, alignment, true, -1).convertTo(part_map, CV_32S);
+  }
   // Material regions for the stationarity sets: the photo's object pixels labelled by the
   // group of S's part under them.
   cv::Mat regions(photo.size(), CV_32SC1, cv::Scalar(-1));
   for (int y = 0; y < regions.rows; ++y)
     for (int x = 0; x < regions.cols; ++x) {
-      const int part = maps.part.at<int>(y, x);
-      if (!mask.at<uchar>(y, x) || maps.face.at<int>(y, x) < 0 || part < 0 || part >= mesh.partCount()) continue;
+      const int part = part_map.at<int>(y, x);
+      if (!mask.at<uchar>(y, x) || part < 0 || part >= mesh.partCount()) continue;
       regions.at<int>(y, x) = grouping.group_of_part[size_t(part)];
     }
   geom::ShadingOptions so = options.shading;
@@ -323,12 +336,8 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   bool illum_fallback = false;
   std::string basis_normals_used;
   json normal_energies = json::object();
-  IlluminationOptions io_opts = options.illumination;
-  io_opts.seed = options.seed;
   double shading_basis_ms = 0, illumination_ms = 0;
   std::vector<std::pair<std::string, std::vector<float>>> tried;  // (mode, corner normals) rendered so far
-  SilhouetteAlignment alignment;
-  bool alignment_done = false;
   for (const auto& [mode, crease] : normal_modes) {
     sw.reset();
     geom::MeshCorners corners = geom::flattenCorners(mesh, crease);
@@ -342,27 +351,6 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
     tried.push_back({mode, corners.normals});
     const geom::DeviceMesh bmesh = geom::DeviceMesh::upload(ctx, corners);
     geom::ShadingBasis b = geom::renderShadingBasis(ctx, bmesh, cam, so);
-    // S's render moved onto the photo's outline (one affine map for every mode: the
-    // coverage does not depend on the normals), and the material regions with it.
-    if (!alignment_done) {
-      alignment = alignSilhouette(b.coverage, mask, io_opts);
-      alignment_done = true;
-      if (alignment.applied) {
-        cv::Mat part_f;
-        cv::Mat part = maps.part.clone();
-        part.setTo(-1, maps.face < 0);
-        part.convertTo(part_f, CV_32F);
-        cv::Mat aligned_part;
-        alignImage(part_f, alignment, true, -1).convertTo(aligned_part, CV_32S);
-        regions.setTo(-1);
-        for (int y = 0; y < regions.rows; ++y)
-          for (int x = 0; x < regions.cols; ++x) {
-            const int pt = aligned_part.at<int>(y, x);
-            if (mask.at<uchar>(y, x) && pt >= 0 && pt < mesh.partCount())
-              regions.at<int>(y, x) = grouping.group_of_part[size_t(pt)];
-          }
-      }
-    }
     if (alignment.applied) {
       for (cv::Mat& img : b.images) img = alignImage(img, alignment, false, 0);
       b.coverage = alignImage(b.coverage, alignment, true, 0);
