@@ -7,6 +7,7 @@
 //   retex-bench --filter flow --sizes 1 --reps 5 --twin-reps 1
 // RETEX_FLOW_OPTIONS="warps=3,alpha=8,..." overrides retex's FlowOptions fields and
 // RETEX_FLOW_METHODS=retex,dis_medium runs only those methods (parameter studies).
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -149,8 +150,44 @@ nlohmann::json evaluate(cl::Context& ctx, const std::string& name, const cv::Mat
   j["methods"] = res;
   if (res.contains("retex")) j["kernel_ms"] = res["retex"]["ms"];
   if (res.contains("dis_medium")) j["opencv_ms"] = res["dis_medium"]["ms"];
-  if (res.contains("retex") && res.contains("dis_medium"))
-    j["retex_over_dis_medium_time"] = double(res["retex"]["ms"]) / double(res["dis_medium"]["ms"]);
+  if (res.contains("retex") && res.contains("dis_medium")) {
+    j["retex_over_dis_medium_time_sequential"] = double(res["retex"]["ms"]) / double(res["dis_medium"]["ms"]);
+    // The goal is a ratio of two wall times on a machine whose speed drifts between runs (a
+    // shared VM: DIS medium alone varies 1.7x between idle runs a minute apart), so the ratio
+    // is measured on interleaved pairs (retex, DIS medium, retex, ...; alternating which goes
+    // first) and reported as the median of the per-pair ratios.
+    const std::vector<Method> all = methods(ctx);
+    const Method* mr = nullptr;
+    const Method* md = nullptr;
+    for (const Method& m : all) {
+      if (m.name == "retex") mr = &m;
+      if (m.name == "dis_medium") md = &m;
+    }
+    std::vector<double> ratios, rt, dt;
+    const int pairs = std::max(cfg.reps, 1) * 2;
+    for (int i = 0; i < pairs; ++i) {
+      double a = 0.0, b = 0.0;
+      if (i % 2 == 0) {
+        a = wallMs([&] { mr->run(f0, f1); });
+        b = wallMs([&] { md->run(f0, f1); });
+      } else {
+        b = wallMs([&] { md->run(f0, f1); });
+        a = wallMs([&] { mr->run(f0, f1); });
+      }
+      ratios.push_back(a / b);
+      rt.push_back(a);
+      dt.push_back(b);
+    }
+    auto median = [](std::vector<double> v) {
+      std::sort(v.begin(), v.end());
+      return v[v.size() / 2];
+    };
+    j["paired_runs"] = pairs;
+    j["paired_retex_ms"] = median(rt);
+    j["paired_dis_medium_ms"] = median(dt);
+    j["paired_ratio_max"] = *std::max_element(ratios.begin(), ratios.end());
+    j["retex_over_dis_medium_time"] = median(ratios);
+  }
   if (twin && !only) {
     const video::FlowOptions o = tunedOptions();
     cv::Mat t;
