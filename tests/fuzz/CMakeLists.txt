@@ -14,6 +14,8 @@ list(APPEND RETEX_FUZZ_TARGETS fuzz_volume_model)
 list(APPEND RETEX_FUZZ_TARGETS fuzz_batch_manifest)
 # retex insert's JSON: the illumination.json basis record, --lights files (lib/pipelines/transfer).
 list(APPEND RETEX_FUZZ_TARGETS fuzz_insert_json)
+# A saved video track's JSON (lib/pipelines/retexture/video.h, parseVideoTrack).
+list(APPEND RETEX_FUZZ_TARGETS fuzz_video_track_json)
 foreach(target ${RETEX_FUZZ_TARGETS})
   add_executable(${target} fuzz_main.cpp)
   target_compile_definitions(${target} PRIVATE RETEX_FUZZ_ENTRY="${target}")
@@ -25,6 +27,7 @@ foreach(target ${RETEX_FUZZ_TARGETS})
   target_link_libraries(${target} PRIVATE retex_batch)  # fuzz_entries.h holds the batch manifest entry
 # Every entry is in one table (fuzz_entries.h), so every target links the insertion's parsers.
   target_link_libraries(${target} PRIVATE retex_transfer)
+  target_link_libraries(${target} PRIVATE retex_retexture)  # the saved video track's parser
 endforeach()
 add_custom_target(fuzz_targets DEPENDS ${RETEX_FUZZ_TARGETS})
 

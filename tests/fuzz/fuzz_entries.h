@@ -25,6 +25,7 @@
 #include "io/corrections_json.h"
 #include "io/video.h"
 #include "io/volume_model.h"
+#include "pipelines/retexture/video.h"
 #include "pipelines/transfer/insert.h"
 
 namespace retex::fuzz {
@@ -132,6 +133,10 @@ inline void insertJson(std::string_view bytes) {
   }
 }
 
+// A saved video track's video_track.json (`retex retexture video --keep-intermediates`) as
+// loadVideoTrack parses it before reading the EXR / PNG files it names (any key accepted).
+inline void videoTrackJson(std::string_view bytes) { (void)retexture::parseVideoTrack(bytes, "fuzz-video_track.json"); }
+
 struct Entry {
   const char* target;  // executable name and folder under tests/fuzz/corpus and tests/fuzz/regressions
   void (*run)(std::string_view bytes);
@@ -149,6 +154,7 @@ inline constexpr Entry kEntries[] = {
     {"fuzz_volume_model", volumeModel},
     {"fuzz_batch_manifest", batchManifest},
     {"fuzz_insert_json", insertJson},
+    {"fuzz_video_track_json", videoTrackJson},
 };
 
 }  // namespace retex::fuzz

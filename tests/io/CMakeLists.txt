@@ -22,3 +22,5 @@ retex_add_test(NAME fuzz_replay_tests
 target_link_libraries(fuzz_replay_tests PRIVATE retex_batch)  # the batch manifest entry
 # The fuzz entry of retex insert's JSON (illumination.json basis record, --lights files).
 target_link_libraries(fuzz_replay_tests PRIVATE retex_transfer)
+# The fuzz entry of a saved video track's JSON (retexture video --keep-intermediates).
+target_link_libraries(fuzz_replay_tests PRIVATE retex_retexture)

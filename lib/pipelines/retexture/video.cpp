@@ -1497,26 +1497,30 @@ void saveVideoTrack(const std::filesystem::path& dir, const VideoMeshTrack& trac
   writeFileAtomic(dir / "video_track.json", j.dump(1));
 }
 
-bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, VideoMeshTrack& track) {
-  const auto path = dir / "video_track.json";
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) return false;
-  const std::string subject = path.string();
+std::optional<VideoTrackRecord> parseVideoTrack(std::string_view text, const std::string& subject,
+                                                const std::string* key) {
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(readFile(path));
+    j = nlohmann::json::parse(text.begin(), text.end());
   } catch (const nlohmann::json::exception& e) {
     throw InvalidInput(fmt::format("not a video track file: {}", e.what()), subject);
   }
   try {
+    RETEX_CHECK_INPUT(j.is_object(), subject, "not a video track file (not a JSON object)");
     if (j.value("format", "") != "retex-video-track" || j.value("version", 0) != 1)
       throw InvalidInput("not a retex video track file (format/version)", subject);
-    if (j.value("key", "") != key) return false;  // other inputs or options: recompute
-    VideoMeshTrack r;
+    if (key && j.value("key", "") != *key) return std::nullopt;  // other inputs or options: recompute
+    VideoTrackRecord rec;
+    VideoMeshTrack& r = rec.track;
     const int F = j.at("frames").get<int>(), N = j.at("points").get<int>();
     RETEX_CHECK_INPUT(F > 0 && N > 0 && F < 10000000 && N < 10000000, subject, "bad frame or point count");
+    RETEX_CHECK_INPUT(int64_t(F) * int64_t(N) <= int64_t(1) << 31, subject,
+                      "{} frames x {} points is too large a track", F, N);
+    rec.frames = F;
+    rec.points = N;
     r.key_frames = j.at("key_frames").get<std::vector<int>>();
     RETEX_CHECK_INPUT(!r.key_frames.empty(), subject, "no key frame");
+    for (int k : r.key_frames) RETEX_CHECK_INPUT(k >= 0 && k < F, subject, "key frame {} out of range (0..{})", k, F - 1);
     r.base_key = j.value("base_key", 0);
     RETEX_CHECK_INPUT(r.base_key >= 0 && r.base_key < int(r.key_frames.size()), subject, "base key frame out of range");
     if (j.contains("plane")) {
@@ -1533,12 +1537,16 @@ bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, Vi
       for (int c = 0; c < 3; ++c) RETEX_CHECK_INPUT(tri[c] >= 0 && tri[c] < N, subject, "triangle vertex out of range");
       r.mesh.triangles.push_back(tri);
     }
-    for (const auto& e : j.at("edges")) r.mesh.edges.emplace_back(e.at(0).get<int>(), e.at(1).get<int>());
+    for (const auto& e : j.at("edges")) {
+      const cv::Vec2i edge(e.at(0).get<int>(), e.at(1).get<int>());
+      RETEX_CHECK_INPUT(edge[0] >= 0 && edge[0] < N && edge[1] >= 0 && edge[1] < N, subject, "edge vertex out of range");
+      r.mesh.edges.emplace_back(edge[0], edge[1]);
+    }
     r.mesh.boundary = j.at("boundary").get<std::vector<unsigned char>>();
     r.mesh.feature_points = j.at("feature_points").get<int>();
     r.mesh.seed_vertices = j.at("seed_vertices").get<std::vector<int>>();
     const auto& keys = j.at("keys");
-    RETEX_CHECK_INPUT(keys.size() == r.key_frames.size(), subject, "key frame lists disagree");
+    RETEX_CHECK_INPUT(keys.is_array() && keys.size() == r.key_frames.size(), subject, "key frame lists disagree");
     for (size_t k = 0; k < keys.size(); ++k) {
       std::vector<cv::Point2f> pk;
       std::vector<cv::Point2d> uk;
@@ -1547,47 +1555,25 @@ bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, Vi
       RETEX_CHECK_INPUT(int(pk.size()) == N && int(uk.size()) == N, subject, "key frame {} has the wrong vertex count", k);
       r.key_positions.push_back(pk);
       r.key_uv.push_back(uk);
-      const std::string stem = "key_" + std::to_string(r.key_frames[k]);
-      const io::ExrImage f = io::readExr(dir / (stem + "_uv.exr"));
-      cv::Mat uv;
-      cv::merge(std::vector<cv::Mat>{f.channel("u"), f.channel("v")}, uv);
-      r.key_fields.push_back(uv);
-      r.key_rois.push_back(io::readMask(dir / (stem + "_roi.png")));
     }
     const int n0 = j.value("mesh_vertices", N);
     RETEX_CHECK_INPUT(n0 > 0 && n0 <= N, subject, "mesh_vertices {} out of range (1..{})", n0, N);
+    rec.mesh_vertices = n0;
     r.mesh.vertices.resize(size_t(n0));
     // The mesh's own vertices are the base key frame's positions.
     for (int i = 0; i < n0; ++i) r.mesh.vertices[size_t(i)] = cv::Point2d(r.key_positions[size_t(r.base_key)][size_t(i)]);
-    const io::ExrImage tr = io::readExr(dir / "trajectories.exr");
-    RETEX_CHECK_INPUT(tr.width() == F && tr.height() == N, (dir / "trajectories.exr").string(),
-                      "trajectories are {}x{}, expected {}x{}", tr.width(), tr.height(), F, N);
-    const cv::Mat x = tr.channel("x"), y = tr.channel("y"), c = tr.channel("c");
-    r.trajectories = video::Trajectories(N, F);
-    r.confidence.assign(size_t(N) * size_t(F), 0);
-    for (int i = 0; i < N; ++i)
-      for (int t = 0; t < F; ++t) {
-        r.trajectories.at(i, t) = {x.at<float>(i, t), y.at<float>(i, t)};
-        r.confidence[size_t(i) * size_t(F) + size_t(t)] = c.at<float>(i, t);
-      }
     if (j.contains("origin")) {
       r.origin = j.at("origin").get<std::vector<int>>();
-      const auto first = j.at("first").get<std::vector<int>>(), last = j.at("last").get<std::vector<int>>();
-      RETEX_CHECK_INPUT(int(r.origin.size()) == N && int(first.size()) == N && int(last.size()) == N, subject,
+      rec.first = j.at("first").get<std::vector<int>>();
+      rec.last = j.at("last").get<std::vector<int>>();
+      RETEX_CHECK_INPUT(int(r.origin.size()) == N && int(rec.first.size()) == N && int(rec.last.size()) == N, subject,
                         "origin / first / last need one entry per point");
       for (int i = 0; i < N; ++i)
         RETEX_CHECK_INPUT(r.origin[size_t(i)] >= 0 && r.origin[size_t(i)] < n0 && (i >= n0 || r.origin[size_t(i)] == i),
                           subject, "point {} stands for a vertex out of range", i);
-      r.trajectories.first = first;
-      r.trajectories.last = last;
-      r.hidden.assign(size_t(F), cv::Mat());
-      for (int t : j.at("hidden_frames").get<std::vector<int>>()) {
-        RETEX_CHECK_INPUT(t >= 0 && t < F, subject, "hidden frame {} out of range", t);
-        r.hidden[size_t(t)] = io::readMask(dir / ("hidden_" + std::to_string(t) + ".png"));
-      }
+      rec.hidden_frames = j.at("hidden_frames").get<std::vector<int>>();
+      for (int t : rec.hidden_frames) RETEX_CHECK_INPUT(t >= 0 && t < F, subject, "hidden frame {} out of range", t);
     }
-    r.trajectories.check();
-    r.tracked = r.trajectories;
     const auto& rep = j.at("report");
     r.report.matches = rep.at("matches").get<std::vector<int>>();
     r.report.inliers = rep.at("inliers").get<std::vector<int>>();
@@ -1602,11 +1588,51 @@ bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, Vi
     r.report.insertions_refused = rep.value("insertions_refused", 0);
     r.report.insertions_unmatched = rep.value("insertions_unmatched", 0);
     r.report.hidden_frames = rep.value("hidden_frames", 0);
-    track = std::move(r);
-    return true;
+    return rec;
   } catch (const nlohmann::json::exception& e) {
     throw InvalidInput(fmt::format("malformed video track file: {}", e.what()), subject);
   }
+}
+
+bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, VideoMeshTrack& track) {
+  const auto path = dir / "video_track.json";
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return false;
+  const std::string subject = path.string();
+  std::optional<VideoTrackRecord> rec = parseVideoTrack(readFile(path), subject, &key);
+  if (!rec) return false;
+  VideoMeshTrack& r = rec->track;
+  const int F = rec->frames, N = rec->points;
+  // The files the JSON names: per key frame its uv field and ROI, the trajectories, the hidden masks.
+  for (int kf : r.key_frames) {
+    const std::string stem = "key_" + std::to_string(kf);
+    const io::ExrImage f = io::readExr(dir / (stem + "_uv.exr"));
+    cv::Mat uv;
+    cv::merge(std::vector<cv::Mat>{f.channel("u"), f.channel("v")}, uv);
+    r.key_fields.push_back(uv);
+    r.key_rois.push_back(io::readMask(dir / (stem + "_roi.png")));
+  }
+  const io::ExrImage tr = io::readExr(dir / "trajectories.exr");
+  RETEX_CHECK_INPUT(tr.width() == F && tr.height() == N, (dir / "trajectories.exr").string(),
+                    "trajectories are {}x{}, expected {}x{}", tr.width(), tr.height(), F, N);
+  const cv::Mat x = tr.channel("x"), y = tr.channel("y"), c = tr.channel("c");
+  r.trajectories = video::Trajectories(N, F);
+  r.confidence.assign(size_t(N) * size_t(F), 0);
+  for (int i = 0; i < N; ++i)
+    for (int t = 0; t < F; ++t) {
+      r.trajectories.at(i, t) = {x.at<float>(i, t), y.at<float>(i, t)};
+      r.confidence[size_t(i) * size_t(F) + size_t(t)] = c.at<float>(i, t);
+    }
+  if (!r.origin.empty()) {
+    r.trajectories.first = rec->first;
+    r.trajectories.last = rec->last;
+    r.hidden.assign(size_t(F), cv::Mat());
+    for (int t : rec->hidden_frames) r.hidden[size_t(t)] = io::readMask(dir / ("hidden_" + std::to_string(t) + ".png"));
+  }
+  r.trajectories.check();
+  r.tracked = r.trajectories;
+  track = std::move(r);
+  return true;
 }
 
 }  // namespace retex::retexture

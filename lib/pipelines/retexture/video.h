@@ -16,6 +16,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -169,5 +170,19 @@ void saveVideoTrack(const std::filesystem::path& dir, const VideoMeshTrack& trac
 // The track saved in `dir` when its key equals `key`; false when absent or for other inputs.
 // A damaged file is InvalidInput naming it.
 bool loadVideoTrack(const std::filesystem::path& dir, const std::string& key, VideoMeshTrack& track);
+
+// The JSON half of a saved track (video_track.json), before the EXR / PNG files it names are
+// read: `track` holds everything but key_fields, key_rois, trajectories, confidence and hidden.
+struct VideoTrackRecord {
+  VideoMeshTrack track;
+  int frames = 0, points = 0, mesh_vertices = 0;
+  std::vector<int> first, last;    // validity spans (visibility shifting), empty when absent
+  std::vector<int> hidden_frames;  // frames with a hidden_<t>.png mask
+};
+// Parses video_track.json's text (loadVideoTrack's first step; the fuzz target drives it).
+// `key` given and different from the file's: nullopt (other inputs). A damaged file is
+// InvalidInput naming `subject`.
+std::optional<VideoTrackRecord> parseVideoTrack(std::string_view text, const std::string& subject,
+                                                const std::string* key = nullptr);
 
 }  // namespace retex::retexture

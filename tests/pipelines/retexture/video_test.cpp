@@ -10,6 +10,7 @@
 
 #include "support/cl_support.h"
 #include "core/error.h"
+#include "core/fs.h"
 #include "pipelines/retexture/video.h"
 #include "support/test_support.h"
 
@@ -238,6 +239,26 @@ TEST_CASE("trackVideoMesh chooses key frames from the carried ROI, and the track
     CHECK(cv::norm(a == b, cv::NORM_L1) == cv::norm(a == a, cv::NORM_L1));  // equal where finite, NaN alike
   }
   CHECK_FALSE(rt::loadVideoTrack(dir / "absent", "abc", loaded));
+  // The JSON half alone (the fuzz target's entry): the same mesh and keys, no files read.
+  {
+    const std::string text = readFile(dir / "video_track.json");
+    const std::string other = "other";
+    CHECK_FALSE(rt::parseVideoTrack(text, "t.json", &other).has_value());
+    const auto rec = rt::parseVideoTrack(text, "t.json");
+    REQUIRE(rec.has_value());
+    CHECK(rec->frames == track.frames());
+    CHECK(rec->points == track.trajectories.points);
+    CHECK(rec->track.mesh.triangles == track.mesh.triangles);
+    CHECK(rec->track.key_positions == track.key_positions);
+    CHECK(rec->track.key_fields.empty());  // the files are loadVideoTrack's
+    // An edge to a vertex that does not exist is named, not followed.
+    std::string bad = text;
+    const size_t at = bad.find("\"edges\"");
+    REQUIRE(at != std::string::npos);
+    bad.insert(bad.find('[', at) + 1, "[0, 99999999],");
+    CHECK_THROWS_WITH(rt::parseVideoTrack(bad, "t.json"), Catch::Contains("edge vertex out of range"));
+    CHECK_THROWS_AS(rt::parseVideoTrack("[1, 2]", "t.json"), InvalidInput);
+  }
   writeBytes(dir / "video_track.json", "{\"format\": \"retex-video-track\", \"version\": 1, \"key\": \"abc\"");
   CHECK_THROWS_AS(rt::loadVideoTrack(dir, "abc", loaded), InvalidInput);
 }
