@@ -9,7 +9,6 @@
 // without recomputing anything.
 #include <filesystem>
 #include <iostream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -23,6 +22,7 @@
 #include "core/memory.h"
 #include "core/progress.h"
 #include "core/summary.h"
+#include "core/parse.h"
 #include "io/exr.h"
 #include "io/image.h"
 #include "pipelines/retexture/retexture.h"
@@ -97,14 +97,9 @@ void rejectUnusedFlags(const CLI::App& cmd, const RetextureImageOptions& o) {
 double parseAspect(const std::string& text) {
   const std::string form = "quad aspect must be W:H or a positive number (the rectangle's width / height on the surface)";
   auto number = [&](const std::string& item) {
-    try {
-      size_t used = 0;
-      const double v = std::stod(item, &used);
-      RETEX_CHECK_INPUT(used == item.size() && std::isfinite(v) && v > 0, "--quad-aspect", "{}, got '{}'", form, text);
-      return v;
-    } catch (const std::logic_error&) {
-      throw InvalidInput(fmt::format("{}, got '{}'", form, text), "--quad-aspect");
-    }
+    const std::optional<double> v = parseNumber(item);
+    RETEX_CHECK_INPUT(v && std::isfinite(*v) && *v > 0, "--quad-aspect", "{}, got '{}'", form, text);
+    return *v;
   };
   const size_t colon = text.find(':');
   const double a = colon == std::string::npos ? number(text) : number(text.substr(0, colon)) / number(text.substr(colon + 1));
@@ -119,20 +114,15 @@ rt::Occlusion parseOcclusion(const std::string& text) {
   RETEX_CHECK_INPUT(colon != std::string::npos, "--occlusion", "{} (a polyline, ':', the hidden length), got '{}'", form,
                     text);
   auto number = [&](const std::string& item) {
-    try {
-      size_t used = 0;
-      const double v = std::stod(item, &used);
-      RETEX_CHECK_INPUT(used == item.size() && std::isfinite(v), "--occlusion", "{}, got '{}'", form, text);
-      return v;
-    } catch (const std::logic_error&) {
-      throw InvalidInput(fmt::format("{}, got '{}'", form, text), "--occlusion");
-    }
+    const std::optional<double> v = parseNumber(item);
+    RETEX_CHECK_INPUT(v && std::isfinite(*v), "--occlusion", "{}, got '{}'", form, text);
+    return *v;
   };
   rt::Occlusion o;
-  std::vector<double> v;
-  std::stringstream ss(text.substr(0, colon));
-  std::string item;
-  while (std::getline(ss, item, ',')) v.push_back(number(item));
+  const std::optional<std::vector<double>> list = parseNumberList(text.substr(0, colon));
+  RETEX_CHECK_INPUT(list.has_value(), "--occlusion", "{}, got '{}'", form, text);
+  const std::vector<double>& v = *list;
+  for (double x : v) RETEX_CHECK_INPUT(std::isfinite(x), "--occlusion", "{}, got '{}'", form, text);
   RETEX_CHECK_INPUT(v.size() >= 4 && v.size() % 2 == 0, "--occlusion",
                     "{}: at least two points, an even count of coordinates, got '{}'", form, text);
   for (size_t i = 0; i < v.size(); i += 2) {
@@ -150,20 +140,9 @@ rt::Occlusion parseOcclusion(const std::string& text) {
 }
 
 cv::Vec3d parseLight(const std::string& text) {
-  std::vector<double> v;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stod(item, &used));
-      RETEX_CHECK_INPUT(used == item.size(), "--light", "light must be x,y,z, got '{}'", text);
-    } catch (const std::logic_error&) {
-      throw InvalidInput(fmt::format("light must be x,y,z, got '{}'", text), "--light");
-    }
-  }
-  RETEX_CHECK_INPUT(v.size() == 3, "--light", "light must be x,y,z, got '{}'", text);
-  cv::Vec3d l(v[0], v[1], v[2]);
+  const std::optional<std::vector<double>> v = parseNumberList(text);
+  RETEX_CHECK_INPUT(v && v->size() == 3, "--light", "light must be x,y,z, got '{}'", text);
+  cv::Vec3d l((*v)[0], (*v)[1], (*v)[2]);
   RETEX_CHECK_INPUT(cv::norm(l) > 1e-9 && std::isfinite(cv::norm(l)), "--light", "light must be a non-zero vector");
   l /= cv::norm(l);
   RETEX_CHECK_INPUT(l[2] < 0, "--light", "light must come from the camera side (z < 0, camera frame), got '{}'", text);

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -20,6 +19,7 @@
 #include "core/log.h"
 #include "core/memory.h"
 #include "core/summary.h"
+#include "core/parse.h"
 #include "geom/uv_charts.h"
 #include "io/export.h"
 #include "io/image.h"
@@ -52,21 +52,10 @@ std::string lowerExt(const fs::path& p) {
 
 // "x,y,z" -> a finite non-zero vector, else InvalidInput naming `flag`.
 cv::Vec3d parseVec3(const std::string& text, const std::string& flag) {
-  std::stringstream ss(text);
-  std::string item;
-  std::vector<double> v;
-  while (std::getline(ss, item, ',')) {
-    size_t used = 0;
-    double x = 0;
-    try {
-      x = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    RETEX_CHECK_INPUT(used > 0 && item.find_first_not_of(" \t", used) == std::string::npos && std::isfinite(x), flag,
-                      "expected three finite numbers x,y,z, got '{}'", text);
-    v.push_back(x);
-  }
+  const std::optional<std::vector<double>> list = parseNumberList(text);
+  RETEX_CHECK_INPUT(list.has_value(), flag, "expected three finite numbers x,y,z, got '{}'", text);
+  const std::vector<double>& v = *list;
+  for (double x : v) RETEX_CHECK_INPUT(std::isfinite(x), flag, "expected three finite numbers x,y,z, got '{}'", text);
   RETEX_CHECK_INPUT(v.size() == 3, flag, "expected three numbers x,y,z, got '{}'", text);
   const cv::Vec3d r(v[0], v[1], v[2]);
   RETEX_CHECK_INPUT(cv::norm(r) > 1e-12, flag, "direction must not be zero, got '{}'", text);

@@ -9,7 +9,6 @@
 #include <thread>
 #include <cmath>
 #include <iostream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -23,6 +22,7 @@
 #include "core/log.h"
 #include "core/progress.h"
 #include "core/summary.h"
+#include "core/parse.h"
 #include "io/image.h"
 #include "io/io_util.h"
 #include "pipelines/volume/cut_request.h"
@@ -50,20 +50,11 @@ struct VolumeCutFlags {
 };
 
 std::vector<double> parseNumbers(const std::string& text, const std::string& flag) {
-  std::vector<double> v;
-  std::stringstream ss(text);
-  for (std::string item; std::getline(ss, item, ',');) {
-    std::size_t used = 0;
-    double d = 0;
-    try {
-      d = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    RETEX_CHECK_INPUT(used == item.size() && !item.empty() && std::isfinite(d), flag, "'{}' is not a number", item);
-    v.push_back(d);
-  }
-  return v;
+  std::string bad;
+  const auto v = parseNumberList(text, &bad);
+  RETEX_CHECK_INPUT(v.has_value() && !v->empty(), flag, "'{}' is not a number", v ? text : bad);
+  for (double d : *v) RETEX_CHECK_INPUT(std::isfinite(d), flag, "'{}' is not a number", d);
+  return *v;
 }
 
 double parsePixelSize(const std::string& text) {

@@ -2,11 +2,11 @@
 
 #include <cctype>
 #include <cmath>
-#include <sstream>
 #include <vector>
 
 #include "core/error.h"
 #include "core/log.h"
+#include "core/parse.h"
 
 namespace retex::app {
 
@@ -35,21 +35,13 @@ cv::Vec3d parseUpDirection(const std::string& text, const std::string& flag) {
     if (axis == 'y') return {0, sign, 0};
     if (axis == 'z') return {0, 0, sign};
   }
-  std::stringstream ss(text);
-  std::string item;
-  std::vector<double> v;
-  while (std::getline(ss, item, ',')) {
-    size_t used = 0;
-    double x = 0;
-    try {
-      x = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    RETEX_CHECK_INPUT(used > 0 && used == item.size() && std::isfinite(x), flag,
+  const std::optional<std::vector<double>> list = parseNumberList(text);
+  RETEX_CHECK_INPUT(list.has_value(), flag,
+                    "expected auto, an axis (+z, -y, ...) or three finite numbers x,y,z, got '{}'", sanitized(text));
+  const std::vector<double>& v = *list;
+  for (double x : v)
+    RETEX_CHECK_INPUT(std::isfinite(x), flag,
                       "expected auto, an axis (+z, -y, ...) or three finite numbers x,y,z, got '{}'", sanitized(text));
-    v.push_back(x);
-  }
   RETEX_CHECK_INPUT(v.size() == 3, flag, "expected auto, an axis (+z, -y, ...) or three finite numbers x,y,z, got '{}'",
                     sanitized(text));
   const cv::Vec3d r(v[0], v[1], v[2]);

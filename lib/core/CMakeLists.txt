@@ -1,6 +1,7 @@
 add_library(retex_core
   error.cpp
   fs.cpp
+  parse.cpp
   interrupt.cpp
   memory.cpp
   log.cpp

@@ -1,7 +1,9 @@
+#include <cmath>
 #include <fstream>
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/parse.h"
 #include "core/rng.h"
 #include "core/summary.h"
 #include "support/test_support.h"
@@ -93,4 +95,29 @@ TEST_CASE("Summary records timings, quality, outputs and writes JSON", "[core]")
   CHECK(j["timings_ms"]["stage1"].get<double>() >= 0.0);
   CHECK(j["quality"]["err"] == 0.5);
   CHECK(j["outputs"]["image"] == "a.png");
+}
+
+TEST_CASE("parseNumber / parseNumberList: whole items only, commas between", "[core]") {
+  using retex::parseNumber;
+  using retex::parseNumberList;
+  CHECK(parseNumber("1.5") == 1.5);
+  CHECK(parseNumber(" -2e3\t") == -2000.0);
+  CHECK_FALSE(parseNumber("").has_value());
+  CHECK_FALSE(parseNumber("  ").has_value());
+  CHECK_FALSE(parseNumber("1.5x").has_value());
+  CHECK_FALSE(parseNumber("1 2").has_value());
+  CHECK_FALSE(parseNumber("x").has_value());
+  REQUIRE(parseNumber("inf").has_value());  // parses; callers check finiteness
+  CHECK_FALSE(std::isfinite(*parseNumber("inf")));
+  CHECK_FALSE(std::isfinite(*parseNumber("1e999")));  // overflow: not finite
+  const auto v = parseNumberList("1, 2 ,-3.25");
+  REQUIRE(v.has_value());
+  CHECK(*v == std::vector<double>{1.0, 2.0, -3.25});
+  CHECK(parseNumberList("")->empty());
+  std::string bad;
+  CHECK_FALSE(parseNumberList("1,,2", &bad).has_value());
+  CHECK(bad.empty());
+  CHECK_FALSE(parseNumberList("1,2,", &bad).has_value());  // a trailing comma is an empty item
+  CHECK_FALSE(parseNumberList("1,abc", &bad).has_value());
+  CHECK(bad == "abc");
 }

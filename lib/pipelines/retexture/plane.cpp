@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/parse.h"
 
 namespace retex::retexture {
 
@@ -179,19 +179,10 @@ cv::Mat quadMask(const std::array<cv::Point2d, 4>& corners, cv::Size size) {
 std::array<cv::Point2d, 4> parseQuad(const std::string& text, const std::string& subject) {
   const std::string form = "quad must be x1,y1,x2,y2,x3,y3,x4,y4 (image pixels: the texture's top-left, top-right, "
                            "bottom-right, bottom-left corners)";
-  std::vector<double> v;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    try {
-      size_t used = 0;
-      const double x = std::stod(item, &used);
-      RETEX_CHECK_INPUT(used == item.size() && std::isfinite(x) && std::abs(x) < 1e6, subject, "{}, got '{}'", form, text);
-      v.push_back(x);
-    } catch (const std::logic_error&) {
-      throw InvalidInput(fmt::format("{}, got '{}'", form, text), subject);
-    }
-  }
+  const std::optional<std::vector<double>> list = parseNumberList(text);
+  RETEX_CHECK_INPUT(list.has_value(), subject, "{}, got '{}'", form, text);
+  const std::vector<double>& v = *list;
+  for (double x : v) RETEX_CHECK_INPUT(std::isfinite(x) && std::abs(x) < 1e6, subject, "{}, got '{}'", form, text);
   RETEX_CHECK_INPUT(v.size() == 8, subject, "{}: eight numbers, got {} in '{}'", form, v.size(), text);
   std::array<cv::Point2d, 4> q;
   for (int i = 0; i < 4; ++i) q[i] = {v[2 * i], v[2 * i + 1]};
