@@ -194,8 +194,20 @@ NnfMat emptyField(cv::Size s) { return {cv::Mat(s, CV_32SC2), cv::Mat(s, CV_32FC
 
 }  // namespace
 
-// The value pm_pack stores (vstore_half_rte: round to nearest even) and the kernels read back.
-static float toHalfPrecision(float v) { return float(static_cast<_Float16>(v)); }
+// The value pm_pack stores (vstore_half_rte: round to nearest even) and the kernels read back:
+// binary16's 11 significant bits (subnormal below 2^-14, infinity from 65520 on), rounded in
+// software so that every compiler builds it (clang 14 has no _Float16 on x86-64; checked equal
+// to GCC's _Float16 conversion on every 7th float32 bit pattern).
+static float toHalfPrecision(float v) {
+  if (!std::isfinite(v)) return v;
+  const float a = std::fabs(v);
+  if (a >= 65520.0f) return std::copysign(INFINITY, v);
+  if (a < 6.103515625e-05f) return std::copysign(std::nearbyint(a * 16777216.0f) / 16777216.0f, v);  // step 2^-24
+  int e = 0;
+  (void)std::frexp(a, &e);  // a in [2^(e-1), 2^e): the step is 2^(e-11)
+  const float scale = std::ldexp(1.0f, 11 - e);
+  return std::copysign(std::nearbyint(a * scale) / scale, v);
+}
 
 cv::Mat patchFeatures(const cv::Mat& image_in, const cv::Mat& guide_in, const PatchMatchOptions& options, int nf4) {
   const cv::Mat image = asFloat(image_in), guide = asFloat(guide_in);
