@@ -55,7 +55,7 @@ std::vector<Case> volumeCases() {
                                {"synth_ms", s},         {"cut_total_ms", c + s}};
                      }});
   }
-  for (const char* which : {"isotropic", "layered"}) {
+  for (const char* which : {"isotropic", "layered", "oriented"}) {
     const std::string name = std::string("volume_ground_truth_") + which;
     cases.push_back({name, [name, which](cl::Context& ctx, int, const BenchConfig&) -> nlohmann::json {
                        const std::filesystem::path solid =

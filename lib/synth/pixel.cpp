@@ -1,6 +1,9 @@
 // OpenCL wrapper of kernels/synth/pixel.cl: uploads the host plan (lib/synth/pixel_plan.cpp)
 // once per level and runs the level loop (detail::runPixelSynth) with device passes.
+#include <memory>
 #include <string>
+
+#include "core/error.h"
 
 #include "cl/buffer.h"
 #include "synth/pixel.h"
@@ -98,18 +101,69 @@ class DeviceBackend final : public detail::PixelBackend {
   std::vector<DeviceLevel> levels_;
 };
 
+cl::Defines pixelDefines(const PixelSynthOptions& options, const PixelPlan& plan) {
+  return {{"DIMS", std::to_string(options.pca_dims)},
+          {"FRAMES", plan.frames ? "1" : "0"},
+          {"CONTROL", plan.control ? "1" : "0"},
+          {"MASK", plan.masked ? "1" : "0"}};
+}
+
 }  // namespace
 
 PixelSynthResult pixelSynth(cl::Context& ctx, const cv::Mat& exemplar, cv::Size size, const PixelSynthOptions& options,
                             Rng& rng, const PixelSynthInputs& inputs, const PixelLevelCallback& on_level) {
   const PixelPlan plan = detail::buildPixelPlan(exemplar, size, options, inputs);
   const std::uint32_t seed = rng.nextU32();
-  const cl::Defines defines{{"DIMS", std::to_string(options.pca_dims)},
-                            {"FRAMES", plan.frames ? "1" : "0"},
-                            {"CONTROL", plan.control ? "1" : "0"},
-                            {"MASK", plan.masked ? "1" : "0"}};
-  DeviceBackend backend(ctx, plan, defines);
+  DeviceBackend backend(ctx, plan, pixelDefines(options, plan));
   return detail::runPixelSynth(plan, options, seed, backend, on_level);
+}
+
+struct PixelSynthRun::Impl {
+  PixelPlan plan;
+  PixelSynthOptions options;
+  std::uint32_t seed = 0;
+  std::unique_ptr<DeviceBackend> backend;
+  int next = -1;
+  PixelSynthResult result;
+};
+
+PixelSynthRun::PixelSynthRun(cl::Context& ctx, PixelPlan plan, const PixelSynthOptions& options, Rng& rng)
+    : impl_(std::make_unique<Impl>()) {
+  options.check();
+  RETEX_CHECK_ARG(!plan.levels.empty() && int(plan.levels.size()) == options.levels &&
+                      plan.levels[0].tgt_size.area() > 0,
+                  "plan", "the plan must have options.levels levels and an attached target");
+  impl_->plan = std::move(plan);
+  impl_->options = options;
+  impl_->seed = rng.nextU32();
+  impl_->backend = std::make_unique<DeviceBackend>(ctx, impl_->plan, pixelDefines(options, impl_->plan));
+  impl_->next = int(impl_->plan.levels.size()) - 1;
+}
+
+PixelSynthRun::~PixelSynthRun() = default;
+PixelSynthRun::PixelSynthRun(PixelSynthRun&&) noexcept = default;
+PixelSynthRun& PixelSynthRun::operator=(PixelSynthRun&&) noexcept = default;
+
+int PixelSynthRun::levels() const { return int(impl_->plan.levels.size()); }
+int PixelSynthRun::nextLevel() const { return impl_->next; }
+
+PixelLevel PixelSynthRun::step() {
+  Impl& m = *impl_;
+  RETEX_CHECK_ARG(m.next >= 0, "step", "the synthesis is already finished");
+  const int l = m.next--;
+  detail::runPixelLevel(m.plan, m.options, m.seed, *m.backend, l);
+  PixelLevel lv = detail::pixelLevelResult(m.plan, *m.backend, l);
+  if (l == 0) {
+    m.result.coords = lv.coords;
+    m.result.image = lv.image;
+    m.result.levels = levels();
+  }
+  return lv;
+}
+
+PixelSynthResult PixelSynthRun::result() const {
+  RETEX_CHECK_ARG(impl_->next < 0, "step", "the synthesis has levels left to run");
+  return impl_->result;
 }
 
 }  // namespace retex

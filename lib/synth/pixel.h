@@ -32,6 +32,7 @@
 //   io::writeImage("out.png", r.image);
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -140,10 +141,26 @@ struct PixelPlan {
   bool frames = false;   // any rotated frame
   bool control = false;  // control bins in use (control maps, or an exemplar mask: ex_bin -1 = outside)
   bool masked = false;   // a target mask (tgt_mask) in use
+  bool maps = false;           // built with an exemplar control map (a target one must be attached)
+  bool exemplar_mask = false;  // built with an exemplar mask
+  bool orientation = false;    // built for an orientation field (one must be attached)
+  cv::Size exemplar_size;      // the full-resolution exemplar's size
+  int control_bins = 1;        // bins of ex_bin (options.control_bins with control maps, else 1)
 };
 
 PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynthOptions& options,
                          const PixelSynthInputs& inputs);
+
+// The plan in two halves, so the exemplar's (pyramid, Lab, PCA, features, similarity sets, bins:
+// the costly part) can be reused for many outputs: buildPixelPlan = attachPixelTarget(
+// buildPixelExemplarPlan(...)). The exemplar half reads inputs.exemplar_control,
+// inputs.exemplar_mask and whether inputs.orientation is given (not its values); the target
+// half adds the output size, target control map, orientation field and target mask, which
+// must match the exemplar half (InvalidArgument "inputs" / "options" otherwise).
+PixelPlan buildPixelExemplarPlan(const cv::Mat& exemplar, const PixelSynthOptions& options,
+                                 const PixelSynthInputs& inputs);
+PixelPlan attachPixelTarget(const PixelPlan& exemplar_plan, cv::Size size, const PixelSynthOptions& options,
+                            const PixelSynthInputs& inputs);
 
 // Random-number draw index of (level, pass, sub-pass, draw): the `c` word of hash32x4.
 inline std::uint32_t pixelDraw(int level, int pass, int sub, int draw) {
@@ -163,6 +180,12 @@ class PixelBackend {
   virtual cv::Mat coords(int level) = 0;                                  // CV_32SC2 current coordinates
 };
 
+// One step of the level loop: level l (levels - 1 = coarsest: init, else upsample from l + 1) and its passes.
+void runPixelLevel(const PixelPlan& plan, const PixelSynthOptions& options, std::uint32_t seed, PixelBackend& backend,
+                   int level);
+// The level's coordinates (masked) and colours, as the level callback gets them.
+PixelLevel pixelLevelResult(const PixelPlan& plan, PixelBackend& backend, int level);
+
 // The level loop shared by wrapper and twin.
 PixelSynthResult runPixelSynth(const PixelPlan& plan, const PixelSynthOptions& options, std::uint32_t seed,
                                PixelBackend& backend, const PixelLevelCallback& on_level);
@@ -171,6 +194,27 @@ PixelSynthResult runPixelSynth(const PixelPlan& plan, const PixelSynthOptions& o
 cv::Mat pixelLevelImage(const PixelLevelPlan& level, const cv::Mat& coords);
 
 }  // namespace detail
+
+// pixelSynth on a prepared plan (detail::buildPixelPlan, or an exemplar plan reused across
+// outputs through detail::attachPixelTarget), one level per step() — so a caller can
+// interleave several syntheses (every region's coarse levels before any fine one). Draws the
+// seed from rng at construction, as pixelSynth does after building its plan: the same plan,
+// options and rng state give the same levels and result as pixelSynth.
+class PixelSynthRun {
+ public:
+  PixelSynthRun(cl::Context& ctx, detail::PixelPlan plan, const PixelSynthOptions& options, Rng& rng);
+  ~PixelSynthRun();
+  PixelSynthRun(PixelSynthRun&&) noexcept;
+  PixelSynthRun& operator=(PixelSynthRun&&) noexcept;
+  int levels() const;      // pyramid levels of the plan
+  int nextLevel() const;   // the level step() runs next (levels() - 1 = coarsest ... 0), -1 when finished
+  PixelLevel step();       // runs the next level; returns it (level 0: the finished output's coords and colours)
+  PixelSynthResult result() const;  // after the last step (InvalidArgument "step" before)
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 namespace ref {
 

@@ -270,8 +270,21 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
   o.check();
   RETEX_CHECK_INPUT(size.width >= 1 && size.height >= 1 && size.width <= 16384 && size.height <= 16384, "size",
                     "output size must be 1..16384 on each side, got {}x{}", size.width, size.height);
+  checkInputs(in, toRgb3(exemplar).size(), size);
+  return attachPixelTarget(buildPixelExemplarPlan(exemplar, o, in), size, o, in);
+}
+
+PixelPlan buildPixelExemplarPlan(const cv::Mat& exemplar, const PixelSynthOptions& o, const PixelSynthInputs& in) {
+  o.check();
   const cv::Mat rgb = toRgb3(exemplar);
-  checkInputs(in, rgb.size(), size);
+  RETEX_CHECK_INPUT(in.exemplar_control.empty() ||
+                        (in.exemplar_control.type() == CV_32FC1 && in.exemplar_control.size() == rgb.size() &&
+                         cv::checkRange(in.exemplar_control)),
+                    "exemplar_control", "the exemplar control map must be one finite float channel of the exemplar's size {}x{}",
+                    rgb.cols, rgb.rows);
+  RETEX_CHECK_INPUT(in.exemplar_mask.empty() || (in.exemplar_mask.type() == CV_8UC1 && in.exemplar_mask.size() == rgb.size()),
+                    "exemplar_mask", "the exemplar mask must be one 8-bit channel of the exemplar's size {}x{}", rgb.cols,
+                    rgb.rows);
   PyramidOptions po;
   po.levels = o.levels;
   po.min_size = 1;
@@ -289,33 +302,20 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
   const bool maps = !in.exemplar_control.empty();
   const bool ex_mask = !in.exemplar_mask.empty();
   plan.control = maps || ex_mask;
-  plan.masked = !in.target_mask.empty();
-  const bool orient = !in.orientation.empty();
+  plan.maps = maps;
+  plan.exemplar_mask = ex_mask;
+  plan.orientation = !in.orientation.empty();
+  plan.exemplar_size = rgb.size();
+  plan.control_bins = maps ? o.control_bins : 1;
   const bool ex_rot = maps && o.rotate_by_control;
-  plan.frames = orient || ex_rot;
+  plan.frames = plan.orientation || ex_rot;
   std::vector<cv::Mat> ctl_pyr;
   if (maps) ctl_pyr = ref::gaussianPyramid(in.exemplar_control, po);
-  const int n_bins = maps ? o.control_bins : 1;
-  cv::Mat tmask = plan.masked ? in.target_mask : cv::Mat();  // the target mask at the current level
-  cv::Mat orient_dir;  // CV_32FC2 unit directions at the output size
-  if (orient) {
-    if (in.orientation.channels() == 1) {
-      orient_dir.create(size, CV_32FC2);
-      for (int y = 0; y < size.height; ++y)
-        for (int x = 0; x < size.width; ++x) {
-          const float a = in.orientation.at<float>(y, x);
-          orient_dir.at<cv::Vec2f>(y, x) = {std::cos(a), std::sin(a)};
-        }
-    } else {
-      orient_dir = in.orientation.clone();
-    }
-  }
+  const int n_bins = plan.control_bins;
 
-  cv::Size tgt = size;
   for (int l = 0; l < o.levels; ++l) {
     PixelLevelPlan L;
     L.ex_size = ex_pyr[l].size();
-    L.tgt_size = tgt;
     L.ex_rgb = ex_pyr[l];
     const bool coarsest_level = l == o.levels - 1;
     const int side = coarsest_level ? o.coarse_neighborhood : o.neighborhood;
@@ -338,10 +338,8 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
       }
 
     // Frames.
-    cv::Mat tgt_ctl;
     const cv::Mat emask = ex_mask ? maskAt(in.exemplar_mask, L.ex_size) : cv::Mat();
     if (plan.control) {
-      tgt_ctl = maps ? resizeArea(in.target_control, tgt) : cv::Mat(tgt, CV_32F, cv::Scalar(0.0f));
       L.ex_bin.resize(en);
       for (int y = 0; y < eh; ++y)
         for (int x = 0; x < ew; ++x)
@@ -350,30 +348,7 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
                                                      : 0;
       if (ex_rot) L.ex_frame = gradientFrames(ctl_pyr[l]);
     }
-    if (plan.masked) {
-      L.tgt_mask.resize(tgt.area());
-      for (int y = 0; y < tgt.height; ++y)
-        for (int x = 0; x < tgt.width; ++x) L.tgt_mask[std::size_t(y) * tgt.width + x] = tmask.at<unsigned char>(y, x) ? 1 : 0;
-    }
-    if (plan.frames) {
-      if (L.ex_frame.empty()) L.ex_frame.assign(en, cv::Vec2f(1, 0));
-      L.tgt_frame.assign(tgt.area(), cv::Vec2f(1, 0));
-      std::vector<cv::Vec2f> g;
-      if (ex_rot) g = gradientFrames(tgt_ctl);
-      cv::Mat od;
-      if (orient) od = resizeArea(orient_dir, tgt);
-      for (int y = 0; y < tgt.height; ++y)
-        for (int x = 0; x < tgt.width; ++x) {
-          const std::size_t i = std::size_t(y) * tgt.width + x;
-          float a = 0;
-          if (ex_rot) a += std::atan2(g[i][1], g[i][0]);
-          if (orient) {
-            const cv::Vec2f d = od.at<cv::Vec2f>(y, x);
-            if (d[0] * d[0] + d[1] * d[1] > 1e-12f) a += std::atan2(d[1], d[0]);
-          }
-          L.tgt_frame[i] = {std::cos(a), std::sin(a)};
-        }
-    }
+    if (plan.frames && L.ex_frame.empty()) L.ex_frame.assign(en, cv::Vec2f(1, 0));
 
     // Valid exemplar centres.
     std::vector<int> valid;
@@ -440,7 +415,7 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
       }
     }
 
-    // Control bins: per-bin valid pixel lists; target bins mapped to the nearest non-empty bin.
+    // Control bins: per-bin valid pixel lists.
     if (plan.control) {
       const int bins = n_bins;
       L.bin_start.assign(bins + 1, 0);
@@ -449,18 +424,6 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
       L.bin_pixels.resize(valid.size());
       std::vector<int> fill(L.bin_start.begin(), L.bin_start.end() - 1);
       for (int i : valid) L.bin_pixels[fill[L.ex_bin[i]]++] = i;
-      std::vector<int> remap(bins);
-      for (int b = 0; b < bins; ++b) {
-        int best = -1;
-        for (int d = 0; d < bins && best < 0; ++d)
-          for (int c : {b - d, b + d})
-            if (best < 0 && c >= 0 && c < bins && L.bin_start[c + 1] > L.bin_start[c]) best = c;
-        remap[b] = best;
-      }
-      L.tgt_bin.resize(tgt.area());
-      for (int y = 0; y < tgt.height; ++y)
-        for (int x = 0; x < tgt.width; ++x)
-          L.tgt_bin[std::size_t(y) * tgt.width + x] = remap[binOf(tgt_ctl.at<float>(y, x), bins)];
     }
 
     // Similarity sets: [0] = the pixel, then its k-1 nearest valid pixels in feature space
@@ -501,6 +464,87 @@ PixelPlan buildPixelPlan(const cv::Mat& exemplar, cv::Size size, const PixelSynt
       }
     }
     plan.levels.push_back(std::move(L));
+  }
+  return plan;
+}
+
+PixelPlan attachPixelTarget(const PixelPlan& exemplar_plan, cv::Size size, const PixelSynthOptions& o,
+                            const PixelSynthInputs& in) {
+  RETEX_CHECK_INPUT(size.width >= 1 && size.height >= 1 && size.width <= 16384 && size.height <= 16384, "size",
+                    "output size must be 1..16384 on each side, got {}x{}", size.width, size.height);
+  RETEX_CHECK_ARG(int(exemplar_plan.levels.size()) == o.levels && exemplar_plan.k == o.k &&
+                      exemplar_plan.control_bins == (exemplar_plan.maps ? o.control_bins : 1),
+                  "options", "the options differ from the ones the exemplar plan was built with");
+  RETEX_CHECK_ARG(exemplar_plan.maps == !in.target_control.empty() &&
+                      exemplar_plan.orientation == !in.orientation.empty(),
+                  "inputs", "the target control map / orientation field must be given exactly when the exemplar plan "
+                  "was built with an exemplar control map / an orientation field");
+  PixelSynthInputs check_in = in;  // the exemplar side was checked when the plan was built
+  check_in.exemplar_control = exemplar_plan.maps ? cv::Mat(exemplar_plan.exemplar_size, CV_32FC1, cv::Scalar(0)) : cv::Mat();
+  check_in.exemplar_mask = cv::Mat();
+  checkInputs(check_in, exemplar_plan.exemplar_size, size);
+  PixelPlan plan = exemplar_plan;
+  plan.masked = !in.target_mask.empty();
+  const bool maps = plan.maps, orient = plan.orientation;
+  const bool ex_rot = maps && o.rotate_by_control;
+  cv::Mat tmask = plan.masked ? in.target_mask : cv::Mat();  // the target mask at the current level
+  cv::Mat orient_dir;  // CV_32FC2 unit directions at the output size
+  if (orient) {
+    if (in.orientation.channels() == 1) {
+      orient_dir.create(size, CV_32FC2);
+      for (int y = 0; y < size.height; ++y)
+        for (int x = 0; x < size.width; ++x) {
+          const float a = in.orientation.at<float>(y, x);
+          orient_dir.at<cv::Vec2f>(y, x) = {std::cos(a), std::sin(a)};
+        }
+    } else {
+      orient_dir = in.orientation.clone();
+    }
+  }
+  cv::Size tgt = size;
+  for (PixelLevelPlan& L : plan.levels) {
+    L.tgt_size = tgt;
+    cv::Mat tgt_ctl;
+    if (plan.control) tgt_ctl = maps ? resizeArea(in.target_control, tgt) : cv::Mat(tgt, CV_32F, cv::Scalar(0.0f));
+    if (plan.masked) {
+      L.tgt_mask.resize(tgt.area());
+      for (int y = 0; y < tgt.height; ++y)
+        for (int x = 0; x < tgt.width; ++x) L.tgt_mask[std::size_t(y) * tgt.width + x] = tmask.at<unsigned char>(y, x) ? 1 : 0;
+    }
+    if (plan.frames) {
+      L.tgt_frame.assign(tgt.area(), cv::Vec2f(1, 0));
+      std::vector<cv::Vec2f> g;
+      if (ex_rot) g = gradientFrames(tgt_ctl);
+      cv::Mat od;
+      if (orient) od = resizeArea(orient_dir, tgt);
+      for (int y = 0; y < tgt.height; ++y)
+        for (int x = 0; x < tgt.width; ++x) {
+          const std::size_t i = std::size_t(y) * tgt.width + x;
+          float a = 0;
+          if (ex_rot) a += std::atan2(g[i][1], g[i][0]);
+          if (orient) {
+            const cv::Vec2f d = od.at<cv::Vec2f>(y, x);
+            if (d[0] * d[0] + d[1] * d[1] > 1e-12f) a += std::atan2(d[1], d[0]);
+          }
+          L.tgt_frame[i] = {std::cos(a), std::sin(a)};
+        }
+    }
+    // Target bins mapped to the nearest non-empty exemplar bin.
+    if (plan.control) {
+      const int bins = plan.control_bins;
+      std::vector<int> remap(bins);
+      for (int b = 0; b < bins; ++b) {
+        int best = -1;
+        for (int d = 0; d < bins && best < 0; ++d)
+          for (int c : {b - d, b + d})
+            if (best < 0 && c >= 0 && c < bins && L.bin_start[c + 1] > L.bin_start[c]) best = c;
+        remap[b] = best;
+      }
+      L.tgt_bin.resize(tgt.area());
+      for (int y = 0; y < tgt.height; ++y)
+        for (int x = 0; x < tgt.width; ++x)
+          L.tgt_bin[std::size_t(y) * tgt.width + x] = remap[binOf(tgt_ctl.at<float>(y, x), bins)];
+    }
     const cv::Size next = pyrDownSize(tgt);
     if (plan.masked) {  // a coarser pixel is inside when any of its children is
       cv::Mat down(next, CV_8UC1, cv::Scalar(0));
@@ -535,44 +579,46 @@ cv::Mat maskedCoords(const PixelLevelPlan& L, cv::Mat c) {
 }
 }  // namespace
 
+void runPixelLevel(const PixelPlan& plan, const PixelSynthOptions& o, std::uint32_t seed, PixelBackend& backend,
+                   int l) {
+  const int levels = int(plan.levels.size());
+  int passes = o.passes;
+  if (l == levels - 1) {
+    const PixelLevelPlan& c = plan.levels[l];
+    const int side = std::min(c.ex_size.width, c.ex_size.height) - 2 * c.margin;
+    const int block = o.init_block > 0.0f ? std::max(2, int(std::lround(o.init_block * float(side)))) : 0;
+    backend.init(l, seed, block);
+    passes = o.coarse_passes;
+  } else {
+    backend.upsample(l, seed, o.jitter);
+  }
+  const int n_random = plan.control ? std::max(1, o.random_candidates) : o.random_candidates;
+  for (int p = 0; p < passes; ++p)
+    for (int s = 0; s < o.sub_grid * o.sub_grid; ++s) backend.correct(l, p, s, o.sub_grid, seed, n_random, 1.0f + o.kappa);
+}
+
+PixelLevel pixelLevelResult(const PixelPlan& plan, PixelBackend& backend, int l) {
+  PixelLevel lv;
+  lv.level = l;
+  lv.coords = maskedCoords(plan.levels[l], backend.coords(l));
+  lv.image = pixelLevelImage(plan.levels[l], lv.coords);
+  lv.exemplar_size = plan.levels[l].ex_size;
+  return lv;
+}
+
 PixelSynthResult runPixelSynth(const PixelPlan& plan, const PixelSynthOptions& o, std::uint32_t seed,
                                PixelBackend& backend, const PixelLevelCallback& on_level) {
   const int levels = int(plan.levels.size());
   for (int l = levels - 1; l >= 0; --l) {
-    int passes = o.passes;
-    if (l == levels - 1) {
-      const PixelLevelPlan& c = plan.levels[l];
-      const int side = std::min(c.ex_size.width, c.ex_size.height) - 2 * c.margin;
-      const int block = o.init_block > 0.0f ? std::max(2, int(std::lround(o.init_block * float(side)))) : 0;
-      backend.init(l, seed, block);
-      passes = o.coarse_passes;
-    } else {
-      backend.upsample(l, seed, o.jitter);
-    }
-    const int n_random = plan.control ? std::max(1, o.random_candidates) : o.random_candidates;
-    for (int p = 0; p < passes; ++p)
-      for (int s = 0; s < o.sub_grid * o.sub_grid; ++s) backend.correct(l, p, s, o.sub_grid, seed, n_random, 1.0f + o.kappa);
-    if (on_level && l > 0) {
-      PixelLevel lv;
-      lv.level = l;
-      lv.coords = maskedCoords(plan.levels[l], backend.coords(l));
-      lv.image = pixelLevelImage(plan.levels[l], lv.coords);
-      lv.exemplar_size = plan.levels[l].ex_size;
-      on_level(lv);
-    }
+    runPixelLevel(plan, o, seed, backend, l);
+    if (on_level && l > 0) on_level(pixelLevelResult(plan, backend, l));
   }
+  const PixelLevel fin = pixelLevelResult(plan, backend, 0);
   PixelSynthResult r;
-  r.coords = maskedCoords(plan.levels[0], backend.coords(0));
-  r.image = pixelLevelImage(plan.levels[0], r.coords);
+  r.coords = fin.coords;
+  r.image = fin.image;
   r.levels = levels;
-  if (on_level) {
-    PixelLevel lv;
-    lv.level = 0;
-    lv.coords = r.coords;
-    lv.image = r.image;
-    lv.exemplar_size = plan.levels[0].ex_size;
-    on_level(lv);
-  }
+  if (on_level) on_level(fin);
   return r;
 }
 

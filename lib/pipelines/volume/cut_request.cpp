@@ -24,9 +24,9 @@ VolumeCut cutRequest(const VolumeModelData& model, const CutRequest& request) {
 
 SectionResult synthesizeRequest(cl::Context& ctx, const VolumeModelData& model, const VolumeCut& cut,
                                 const CutRequest& request, const SectionProgress& progress,
-                                const SectionFrameCallback& on_frame) {
+                                const SectionFrameCallback& on_frame, SectionCache* cache) {
   Rng rng(request.seed);
-  return synthesizeSection(ctx, model, cut, request.sectionOptions(), rng, progress, on_frame);
+  return synthesizeSection(ctx, model, cut, request.sectionOptions(), rng, progress, on_frame, cache);
 }
 
 }  // namespace retex::volume

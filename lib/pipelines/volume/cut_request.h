@@ -26,9 +26,10 @@ struct CutRequest {
 // The cut of `request` (cutVolume): InvalidInput("stroke" / "view" / "pixel_size") for a bad stroke or view.
 VolumeCut cutRequest(const VolumeModelData& model, const CutRequest& request);
 
-// Its cross-section (synthesizeSection with a fresh Rng(request.seed)).
+// Its cross-section (synthesizeSection with a fresh Rng(request.seed)); `cache` (optional: the
+// server's) keeps the regions' plans across cuts and does not change the image.
 SectionResult synthesizeRequest(cl::Context& ctx, const VolumeModelData& model, const VolumeCut& cut,
                                 const CutRequest& request, const SectionProgress& progress = {},
-                                const SectionFrameCallback& on_frame = {});
+                                const SectionFrameCallback& on_frame = {}, SectionCache* cache = nullptr);
 
 }  // namespace retex::volume

@@ -1,5 +1,6 @@
 #include "pipelines/volume/ground_truth.h"
 
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 
@@ -30,6 +31,22 @@ cv::Mat pasted(const cv::Mat& ref, int side, Rng& rng) {
   return out;
 }
 
+// The reference pasted at a random offset and a random rotation (tiled, nearest pixel: no
+// resampling blur) over a size x size square.
+cv::Mat pastedRotated(const cv::Mat& ref, int side, Rng& rng) {
+  const double a = rng.uniformDouble() * 2 * 3.14159265358979323846;
+  const double ox = rng.uniformDouble() * ref.cols, oy = rng.uniformDouble() * ref.rows;
+  const double c = std::cos(a), s = std::sin(a), h = 0.5 * side;
+  cv::Mat out(side, side, CV_32FC3);
+  for (int y = 0; y < side; ++y)
+    for (int x = 0; x < side; ++x) {
+      const double u = x + 0.5 - h, v = y + 0.5 - h;
+      const int sx = int(std::floor(c * u - s * v + ox)), sy = int(std::floor(s * u + c * v + oy));
+      out.at<cv::Vec3f>(y, x) = ref.at<cv::Vec3f>(((sy % ref.rows) + ref.rows) % ref.rows, ((sx % ref.cols) + ref.cols) % ref.cols);
+    }
+  return out;
+}
+
 }  // namespace
 
 bool povrayAvailable() { return std::system("povray -h >/dev/null 2>&1") == 0 || std::system("command -v povray >/dev/null 2>&1") == 0; }
@@ -47,9 +64,10 @@ cv::Mat renderPovSlice(const PovSolid& s, const fs::path& library, const cv::Vec
       "#version 3.7;\nglobal_settings {{ assumed_gamma 1.0 }}\n#default {{ finish {{ ambient 1 diffuse 0 }} }}\n"
       "{}#include \"{}\"\n"
       "camera {{ orthographic location {} direction {} right {} up {} }}\n"
-      "plane {{ {}, {:.9g} texture {{ {} scale {:.9g} rotate {} }} }}\n",
+      "plane {{ {}, {:.9g} texture {{ {} scale {:.9g} rotate {} translate {} }} }}\n",
       s.extra_includes.empty() ? "" : fmt::format("#include \"{}\"\n", s.extra_includes), s.include,
-      vec(centre - n), vec(n), vec(right), vec(up), vec(n), centre.dot(n), s.texture, s.scale, vec(s.rotate_deg));
+      vec(centre - n), vec(n), vec(right), vec(up), vec(n), centre.dot(n), s.texture, s.scale, vec(s.rotate_deg),
+      vec(s.translate));
   static int counter = 0;
   const std::string stem = fmt::format("slice_{}", counter++);
   const fs::path pov_file = work_dir / (stem + ".pov"), png = work_dir / (stem + ".png");
@@ -71,24 +89,45 @@ void GroundTruthOptions::check() const {
   RETEX_CHECK_ARG(crop_side >= 32 && crop_side <= 512, "crop_side", "crop_side must be in [32, 512]");
   RETEX_CHECK_ARG(pixel_size >= 1.0 / 400 && pixel_size <= 1.0 / 150, "pixel_size", "pixel_size must be in [1/400, 1/150]");
   RETEX_CHECK_ARG(patch_size >= 3 && patch_size <= 15 && patch_size % 2 == 1, "patch_size", "patch_size must be odd, 3..15");
+  RETEX_CHECK_ARG(std::isfinite(oriented_slant_deg) && oriented_slant_deg >= 10 && oriented_slant_deg <= 80,
+                  "oriented_slant_deg", "oriented_slant_deg must be in [10, 80]");
 }
 
 GroundTruthResult runGroundTruth(cl::Context& ctx, const std::string& which, const fs::path& solid_dir,
                                  const fs::path& work_dir, std::uint64_t seed, const GroundTruthOptions& o) {
   o.check();
-  RETEX_CHECK_ARG(which == "isotropic" || which == "layered", "which", "unknown ground-truth case '{}'", which);
-  const bool layered = which == "layered";
+  RETEX_CHECK_ARG(which == "isotropic" || which == "layered" || which == "oriented", "which",
+                  "unknown ground-truth case '{}' (isotropic, layered, oriented)", which);
+  const bool layered = which == "layered", oriented = which == "oriented";
   fs::create_directories(work_dir);
   const double px = o.pixel_size;
   PovSolid solid;
   io::VolumeModel m;
   io::VolumeRegion r;
-  r.name = layered ? "wood" : "stone";
+  r.name = layered ? "wood" : oriented ? "grain" : "stone";
   r.mesh = r.name + ".obj";
   r.image = r.name + ".png";
   GroundTruthResult out;
   double cut_y;  // the cut plane y = cut_y (front view, horizontal stroke)
-  if (!layered) {
+  geom::CutView view{0, 0};
+  if (oriented) {
+    // Wood along +Z with its rings' centre at (0, -2): across the model the rings are nearly
+    // straight bands along X, a stationary cross-section.
+    solid = {"povray_woods.inc", "T_Wood1", 1.0, {0, 0, 0}, "", {0, -2.0, 0}};
+    io::writeMesh(work_dir / r.mesh, ellipsoidMesh({0, 0, 0}, {0.5, 0.5, 0.5}, 24, 32));
+    const int n = o.reference_side;
+    // The reference: the slice across the axis (the top face of §4.3).
+    out.reference = renderPovSlice(solid, solid_dir, {-0.5 * n * px, 0.5 * n * px, 0.37}, {px, 0, 0}, {0, -px, 0}, {n, n},
+                                   work_dir);
+    r.type = io::VolumeTexture::Oriented;
+    for (const cv::Vec3f at : {cv::Vec3f(0.3f, 0, 0), cv::Vec3f(-0.3f, 0, 0), cv::Vec3f(0, 0.3f, 0), cv::Vec3f(0, -0.3f, 0),
+                               cv::Vec3f(0, 0, 0.3f), cv::Vec3f(0, 0, -0.3f)})
+      r.arrows.push_back({at, {0, 0, 1}});
+    // The cut through the centre, the horizontal stroke seen from `slant` above: its plane holds
+    // X and the view direction, at the slant to the axis.
+    view = {0, o.oriented_slant_deg};
+    cut_y = 0.0;
+  } else if (!layered) {
     solid = {"povray_stones2.inc", "T_Stone25", 0.5, {0, 0, 0}, "colors.inc"};
     io::writeMesh(work_dir / r.mesh, ellipsoidMesh({0, 0, 0}, {0.5, 0.5, 0.5}, 24, 32));
     const int n = o.reference_side;
@@ -120,12 +159,14 @@ GroundTruthResult runGroundTruth(cl::Context& ctx, const std::string& which, con
   geom::CutOptions co;
   co.pixel_size = px;
   const double sy = 0.5 - cut_y / geom::kCutScreenSide;  // screen y down = -Y
-  const VolumeCut cut = cutVolume(d, {{0.0, sy}, {1.0, sy}}, {0, 0}, co);
+  const VolumeCut cut = cutVolume(d, {{0.0, sy}, {1.0, sy}}, view, co);
   Rng rng(seed);
   const SectionResult sec = synthesizeSection(ctx, d, cut, SectionOptions{}, rng);
-  // The compared square, centred on the model's axis (x = z = 0).
+  // The compared square, centred on the model's axis (x = z = 0): depth 0 along the sweep, the
+  // stroke's middle.
   const int c = o.crop_side;
-  const int cx = int(std::lround(0.5 / px)) - c / 2, cy = int(std::lround((geom::kCutScreenSide / 2) / px)) - c / 2;
+  const int cx = int(std::lround(-cut.cut.depth_near / px)) - c / 2,
+            cy = int(std::lround((geom::kCutScreenSide / 2) / px)) - c / 2;
   const cv::Rect crop(cx, cy, c, c);
   RETEX_CHECK(cv::countNonZero(cut.labels(crop) == 0) == c * c, "the compared square leaves the model");
   std::vector<cv::Mat> ch(4);
@@ -134,7 +175,7 @@ GroundTruthResult runGroundTruth(cl::Context& ctx, const std::string& which, con
   const cv::Vec3d o0 = cut.cut.point(cx, cy), ox = cut.cut.point(cx + 1, cy) - o0, oy = cut.cut.point(cx, cy + 1) - o0;
   out.truth = renderPovSlice(solid, solid_dir, o0, ox, oy, {c, c}, work_dir);
   Rng brng(seed ^ 0x5eed);
-  out.baseline = pasted(out.reference, c, brng);
+  out.baseline = oriented ? pastedRotated(out.reference, c, brng) : pasted(out.reference, c, brng);
   BdsOptions bo;
   bo.patch_size = o.patch_size;
   out.bds = bidirectionalSimilarity(ctx, out.synthesized, out.truth, bo).bds;

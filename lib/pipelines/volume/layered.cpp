@@ -141,12 +141,8 @@ solve::ThinPlate layeredField(const VolumeModelData& model, int region, const Se
   return solve::fitThinPlate(pts, vals, 3, o.thin_plate);
 }
 
-cv::Mat synthesizeLayered(cl::Context& ctx, const VolumeModelData& model, int region, const VolumeCut& cut,
-                          const cv::Rect& box, const cv::Mat& mask, const SectionOptions& o, Rng& rng,
-                          cv::Mat* control_out, const PixelLevelCallback& on_level) {
-  const io::VolumeRegion& spec = model.spec.regions[std::size_t(region)];
-  const LayeredExemplar ex = layeredExemplar(model.regions[std::size_t(region)], spec, o);
-  const solve::ThinPlate field = layeredField(model, region, o);
+cv::Mat layeredTargetControl(const solve::ThinPlate& field, const VolumeCut& cut, const cv::Rect& box,
+                             const cv::Mat& mask) {
   cv::Mat target(box.size(), CV_32FC1, cv::Scalar(0));
   for (int y = 0; y < box.height; ++y)
     for (int x = 0; x < box.width; ++x) {
@@ -156,25 +152,28 @@ cv::Mat synthesizeLayered(cl::Context& ctx, const VolumeModelData& model, int re
     }
   // Outside the mask (not synthesized, not read) the control map only shapes the frames at the
   // region's edge: extend it by its nearest inside value so the gradients there stay the field's.
-  {
-    cv::Mat inv = mask == 0, dist, lab;
-    cv::distanceTransform(inv, dist, lab, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
-    std::vector<float> by_label(std::size_t(box.area()) + 1, 0.0f);
-    for (int y = 0; y < box.height; ++y)
-      for (int x = 0; x < box.width; ++x)
-        if (mask.at<unsigned char>(y, x)) by_label[std::size_t(lab.at<int>(y, x))] = target.at<float>(y, x);
-    for (int y = 0; y < box.height; ++y)
-      for (int x = 0; x < box.width; ++x)
-        if (!mask.at<unsigned char>(y, x)) target.at<float>(y, x) = by_label[std::size_t(lab.at<int>(y, x))];
-  }
-  PixelSynthInputs in;
-  in.exemplar_control = ex.control;
-  in.exemplar_mask = ex.mask;
-  in.target_control = target;
-  in.target_mask = mask;
-  const PixelSynthResult r = pixelSynth(ctx, ex.image, box.size(), o.layered_synth, rng, in, on_level);
-  if (control_out) *control_out = target;
-  return r.image;
+  cv::Mat inv = mask == 0, dist, lab;
+  cv::distanceTransform(inv, dist, lab, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  std::vector<float> by_label(std::size_t(box.area()) + 1, 0.0f);
+  for (int y = 0; y < box.height; ++y)
+    for (int x = 0; x < box.width; ++x)
+      if (mask.at<unsigned char>(y, x)) by_label[std::size_t(lab.at<int>(y, x))] = target.at<float>(y, x);
+  for (int y = 0; y < box.height; ++y)
+    for (int x = 0; x < box.width; ++x)
+      if (!mask.at<unsigned char>(y, x)) target.at<float>(y, x) = by_label[std::size_t(lab.at<int>(y, x))];
+  return target;
+}
+
+cv::Mat synthesizeLayered(cl::Context& ctx, const VolumeModelData& model, int region, const VolumeCut& cut,
+                          const cv::Rect& box, const cv::Mat& mask, const SectionOptions& o, Rng& rng,
+                          cv::Mat* control_out, const PixelLevelCallback& on_level) {
+  RETEX_CHECK_ARG(model.spec.regions[std::size_t(region)].type == io::VolumeTexture::Layered, "region",
+                  "region {} is not layered", region);
+  const RegionPlan plan = buildRegionPlan(ctx, model, region, o, rng);
+  RegionRun run = startRegion(ctx, model, plan, cut, box, mask, rng);
+  const cv::Mat rgb = finishRegion(run, on_level);
+  if (control_out) *control_out = run.control;
+  return rgb;
 }
 
 }  // namespace retex::volume

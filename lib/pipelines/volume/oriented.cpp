@@ -105,17 +105,12 @@ FlowField orientedFlow(const VolumeModelData& model, int region, const SectionOp
   return {fit(vx), fit(vy), fit(vz)};
 }
 
-cv::Mat synthesizeOriented(cl::Context& ctx, const VolumeModelData& model, int region, const VolumeCut& cut,
-                           const cv::Rect& box, const cv::Mat& mask, const SectionOptions& o, Rng& rng,
-                           cv::Mat* slant_out, const PixelLevelCallback& on_level) {
-  const FlowField flow = orientedFlow(model, region, o);
-  Rng atlas_rng = rng.fork(1);
-  const OrientedAtlas atlas = orientedAtlas(ctx, model.regions[std::size_t(region)], o, atlas_rng);
+void orientedTarget(const FlowField& flow, const VolumeCut& cut, const cv::Rect& box, const cv::Mat& mask,
+                    int n, std::uint32_t salt, cv::Mat& control, cv::Mat& orient, cv::Mat& slant) {
   const cv::Vec3d fv = cut.cut.view.forward(), right = cut.cut.view.right(), down = cut.cut.view.down();
-  cv::Mat control(box.size(), CV_32FC1, cv::Scalar(0.5f)), orient(box.size(), CV_32FC2, cv::Scalar(1, 0));
-  cv::Mat slant(box.size(), CV_32SC1, cv::Scalar(0));
-  const int n = o.slant_steps;
-  const std::uint32_t salt = rng.nextU32();
+  control = cv::Mat(box.size(), CV_32FC1, cv::Scalar(0.5f));
+  orient = cv::Mat(box.size(), CV_32FC2, cv::Scalar(1, 0));
+  slant = cv::Mat(box.size(), CV_32SC1, cv::Scalar(0));
   for (int y = 0; y < box.height; ++y) {
     cv::Vec2d t2;
     (void)cut.cut.strokeAt((box.y + y + 0.5) * cut.cut.pixel_size, &t2);
@@ -144,15 +139,18 @@ cv::Mat synthesizeOriented(cl::Context& ctx, const VolumeModelData& model, int r
       orient.at<cv::Vec2f>(y, x) = {float(py), float(-px)};
     }
   }
-  PixelSynthInputs in;
-  in.exemplar_control = atlas.control;
-  in.exemplar_mask = atlas.mask;
-  in.target_control = control;
-  in.target_mask = mask;
-  in.orientation = orient;
-  const PixelSynthResult r = pixelSynth(ctx, atlas.image, box.size(), o.oriented_synth, rng, in, on_level);
-  if (slant_out) *slant_out = slant;
-  return r.image;
+}
+
+cv::Mat synthesizeOriented(cl::Context& ctx, const VolumeModelData& model, int region, const VolumeCut& cut,
+                           const cv::Rect& box, const cv::Mat& mask, const SectionOptions& o, Rng& rng,
+                           cv::Mat* slant_out, const PixelLevelCallback& on_level) {
+  RETEX_CHECK_ARG(model.spec.regions[std::size_t(region)].type == io::VolumeTexture::Oriented, "region",
+                  "region {} is not oriented", region);
+  const RegionPlan plan = buildRegionPlan(ctx, model, region, o, rng);
+  RegionRun run = startRegion(ctx, model, plan, cut, box, mask, rng);
+  const cv::Mat rgb = finishRegion(run, on_level);
+  if (slant_out) *slant_out = run.slant;
+  return rgb;
 }
 
 }  // namespace retex::volume

@@ -82,9 +82,162 @@ cv::Mat sectionPreview(const VolumeModelData& model, const VolumeCut& cut) {
   return frame;
 }
 
+std::shared_ptr<const RegionPlan> SectionCache::get(const std::string& key, const std::function<RegionPlan()>& build) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = plans_.find(key);
+  if (it != plans_.end()) {
+    ++hits_;
+    return it->second;
+  }
+  ++misses_;
+  auto plan = std::make_shared<const RegionPlan>(build());
+  if (plans_.size() >= kMaxEntries) plans_.clear();
+  plans_.emplace(key, plan);
+  return plan;
+}
+
+void SectionCache::clear() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  plans_.clear();
+}
+
+std::size_t SectionCache::size() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return plans_.size();
+}
+
+int SectionCache::hits() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return hits_;
+}
+
+int SectionCache::misses() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return misses_;
+}
+
+namespace {
+
+const PixelSynthOptions& typeSynth(const SectionOptions& o, io::VolumeTexture t) {
+  switch (t) {
+    case io::VolumeTexture::Layered: return o.layered_synth;
+    case io::VolumeTexture::Oriented: return o.oriented_synth;
+    case io::VolumeTexture::Isotropic: break;
+  }
+  return o.synth;
+}
+
+std::string synthKey(const PixelSynthOptions& s) {
+  return fmt::format("{} {} {} {} {} {} {} {} {} {} {:.9g} {} {:.9g} {:.9g} {} {}", s.levels, s.neighborhood,
+                     s.coarse_neighborhood, int(s.shape), s.passes, s.coarse_passes, s.sub_grid, s.k, s.pca_dims,
+                     s.random_candidates, s.jitter, s.min_separation, s.init_block, s.kappa, s.control_bins,
+                     s.rotate_by_control ? 1 : 0);
+}
+
+}  // namespace
+
+std::string regionPlanKey(const VolumeModelData& model, int region, const SectionOptions& o, const Rng& rng) {
+  const io::VolumeRegion& spec = model.spec.regions[std::size_t(region)];
+  io::VolumeModel one;
+  one.regions.push_back(spec);
+  std::string key = fmt::format("{}\n{}\n{}\n{}\n", model.file.string(), region, io::formatVolumeModel(one),
+                                synthKey(typeSynth(o, spec.type)));
+  const cv::Rect& r = model.regions[std::size_t(region)].rect;
+  key += fmt::format("rect {} {} {} {}\n", r.x, r.y, r.width, r.height);
+  if (spec.type == io::VolumeTexture::Layered)
+    key += fmt::format("tp {} {:.9g} {:.9g} bounds {} spacing {:.9g}\n", o.thin_plate.max_points,
+                       o.thin_plate.regularization, o.thin_plate.merge_distance, o.bound_samples, o.stroke_spacing);
+  if (spec.type == io::VolumeTexture::Oriented) {
+    Rng atlas = rng.fork(1);
+    key += fmt::format("tp {} {:.9g} {:.9g} top {} slice {} slants {} gap {} {} stream {}\n", o.thin_plate.max_points,
+                       o.thin_plate.regularization, o.thin_plate.merge_distance, o.top_side, o.slice_side,
+                       o.slant_steps, o.atlas_gap, synthKey(o.synth), atlas.next());
+  }
+  return key;
+}
+
+RegionPlan buildRegionPlan(cl::Context& ctx, const VolumeModelData& model, int region, const SectionOptions& o,
+                           const Rng& rng) {
+  o.check();
+  RETEX_CHECK_ARG(region >= 0 && region < int(model.regions.size()), "region", "no region {}", region);
+  const LoadedRegion& g = model.regions[std::size_t(region)];
+  const io::VolumeRegion& spec = model.spec.regions[std::size_t(region)];
+  RegionPlan p;
+  p.region = region;
+  p.type = spec.type;
+  p.options = o;
+  p.synth = typeSynth(o, spec.type);
+  PixelSynthInputs in;
+  switch (spec.type) {
+    case io::VolumeTexture::Isotropic:
+      p.exemplar_plan = std::make_shared<const detail::PixelPlan>(detail::buildPixelExemplarPlan(g.image(g.rect), p.synth, in));
+      break;
+    case io::VolumeTexture::Layered: {
+      auto ex = std::make_shared<const LayeredExemplar>(layeredExemplar(g, spec, o));
+      p.field = std::make_shared<const solve::ThinPlate>(layeredField(model, region, o));
+      in.exemplar_control = ex->control;
+      in.exemplar_mask = ex->mask;
+      p.exemplar_plan = std::make_shared<const detail::PixelPlan>(detail::buildPixelExemplarPlan(ex->image, p.synth, in));
+      p.layered = std::move(ex);
+      break;
+    }
+    case io::VolumeTexture::Oriented: {
+      p.flow = std::make_shared<const FlowField>(orientedFlow(model, region, o));
+      Rng atlas_rng = rng.fork(1);
+      auto atlas = std::make_shared<const OrientedAtlas>(orientedAtlas(ctx, g, o, atlas_rng));
+      in.exemplar_control = atlas->control;
+      in.exemplar_mask = atlas->mask;
+      in.orientation = cv::Mat(1, 1, CV_32FC2, cv::Scalar(1, 0));  // an orientation field will be given
+      p.exemplar_plan = std::make_shared<const detail::PixelPlan>(detail::buildPixelExemplarPlan(atlas->image, p.synth, in));
+      p.atlas = std::move(atlas);
+      break;
+    }
+  }
+  return p;
+}
+
+RegionRun startRegion(cl::Context& ctx, const VolumeModelData& model, const RegionPlan& plan, const VolumeCut& cut,
+                      const cv::Rect& box, const cv::Mat& mask, Rng& rng) {
+  (void)model;
+  RETEX_CHECK_ARG(mask.type() == CV_8UC1 && mask.size() == box.size(), "mask", "the mask must be CV_8UC1 of the box's size");
+  RegionRun r;
+  r.box = box;
+  r.mask = mask;
+  PixelSynthInputs in;
+  in.target_mask = mask;
+  switch (plan.type) {
+    case io::VolumeTexture::Isotropic: break;
+    case io::VolumeTexture::Layered:
+      r.control = layeredTargetControl(*plan.field, cut, box, mask);
+      in.exemplar_control = plan.layered->control;
+      in.target_control = r.control;
+      break;
+    case io::VolumeTexture::Oriented: {
+      const std::uint32_t salt = rng.nextU32();
+      cv::Mat control, orient;
+      orientedTarget(*plan.flow, cut, box, mask, plan.options.slant_steps, salt, control, orient, r.slant);
+      in.exemplar_control = plan.atlas->control;
+      in.target_control = control;
+      in.orientation = orient;
+      break;
+    }
+  }
+  r.run = std::make_unique<PixelSynthRun>(ctx, detail::attachPixelTarget(*plan.exemplar_plan, box.size(), plan.synth, in),
+                                          plan.synth, rng);
+  return r;
+}
+
+cv::Mat finishRegion(RegionRun& run, const PixelLevelCallback& on_level) {
+  while (run.run->nextLevel() >= 0) {
+    const PixelLevel lv = run.run->step();
+    if (on_level) on_level(lv);
+  }
+  return run.run->result().image;
+}
+
 SectionResult synthesizeSection(cl::Context& ctx, const VolumeModelData& model, const VolumeCut& cut,
                                 const SectionOptions& options, Rng& rng, const SectionProgress& progress,
-                                const SectionFrameCallback& on_frame) {
+                                const SectionFrameCallback& on_frame, SectionCache* cache) {
   options.check();
   RETEX_CHECK_ARG(cut.labels.size() == cut.cut.size && cut.labels.type() == CV_32SC1, "labels",
                   "the labels must be CV_32SC1 of the cut's size");
@@ -101,66 +254,91 @@ SectionResult synthesizeSection(cl::Context& ctx, const VolumeModelData& model, 
     f.image = &frame;
     on_frame(f);
   }
+  // The regions on the cut, each with its own stream; started (plan, target) when first stepped.
+  struct Pending {
+    int region;
+    cv::Rect box;
+    cv::Mat mask;
+    Rng rng;
+    int next_level;  // the level it runs next (-1: done)
+    RegionRun run;
+    bool stepped = false;  // has run a level
+  };
+  std::vector<Pending> regions;
   for (int i = 0; i < int(model.regions.size()); ++i) {
     const cv::Mat region_mask = cut.labels == i;  // 255 inside
     if (cv::countNonZero(region_mask) == 0) continue;
     const cv::Rect box = cv::boundingRect(region_mask);
-    const cv::Mat mask = region_mask(box).clone();
-    Rng r = base.fork(std::uint64_t(i));
     const io::VolumeRegion& spec = model.spec.regions[std::size_t(i)];
-    cv::Mat rgb, control;
-    PixelLevelCallback on_level;
-    if (on_frame)
-      on_level = [&](const PixelLevel& lv) {
-        if (lv.level == 0) return;  // the finest level is painted below, with the final colours
-        cv::Mat up;
-        cv::resize(lv.image, up, box.size(), 0, 0, cv::INTER_NEAREST);
-        for (int y = 0; y < box.height; ++y)
-          for (int x = 0; x < box.width; ++x)
-            if (mask.at<unsigned char>(y, x)) {
-              const cv::Vec3f c = up.at<cv::Vec3f>(y, x);
-              frame.at<cv::Vec4f>(box.y + y, box.x + x) = {c[0], c[1], c[2], 1.0f};
-            }
-        SectionFrame f;
-        f.region = i;
-        f.level = lv.level;
-        f.image = &frame;
-        on_frame(f);
-      };
+    regions.push_back({i, box, region_mask(box).clone(), base.fork(std::uint64_t(i)),
+                       typeSynth(options, spec.type).levels - 1, {}, false});
+  }
+  auto withRegion = [&](const Pending& p, const auto& fn) {
     try {
-      switch (spec.type) {
-        case io::VolumeTexture::Isotropic:
-          rgb = synthesizeIsotropic(ctx, model.regions[std::size_t(i)], mask, options.synth, r, on_level);
-          break;
-        case io::VolumeTexture::Layered:
-          rgb = synthesizeLayered(ctx, model, i, cut, box, mask, options, r, &control, on_level);
-          break;
-        case io::VolumeTexture::Oriented:
-          rgb = synthesizeOriented(ctx, model, i, cut, box, mask, options, r, nullptr, on_level);
-          break;
-      }
+      fn();
     } catch (const InvalidInput& e) {
+      const io::VolumeRegion& spec = model.spec.regions[std::size_t(p.region)];
       if (e.subject() == model.file.string()) throw;
       throw InvalidInput(fmt::format("region '{}': {} ({})", spec.name, e.message(), e.subject()), model.file.string());
     }
-    for (int y = 0; y < box.height; ++y)
-      for (int x = 0; x < box.width; ++x) {
-        if (!mask.at<unsigned char>(y, x)) continue;
-        const cv::Vec3f c = rgb.at<cv::Vec3f>(y, x);
-        out.image.at<cv::Vec4f>(box.y + y, box.x + x) = {c[0], c[1], c[2], 1.0f};
-        if (on_frame) frame.at<cv::Vec4f>(box.y + y, box.x + x) = {c[0], c[1], c[2], 1.0f};
-        if (!control.empty()) out.target_control.at<float>(box.y + y, box.x + x) = control.at<float>(y, x);
+  };
+  auto paint = [](cv::Mat& dst, const Pending& p, const cv::Mat& rgb) {
+    for (int y = 0; y < p.box.height; ++y)
+      for (int x = 0; x < p.box.width; ++x)
+        if (p.mask.at<unsigned char>(y, x)) {
+          const cv::Vec3f c = rgb.at<cv::Vec3f>(y, x);
+          dst.at<cv::Vec4f>(p.box.y + y, p.box.x + x) = {c[0], c[1], c[2], 1.0f};
+        }
+  };
+  // Coarsest first across the regions: always step the region whose next level is the
+  // coarsest (ties: file order).
+  for (;;) {
+    Pending* p = nullptr;
+    for (Pending& q : regions)
+      if (q.next_level >= 0 && (!p || q.next_level > p->next_level)) p = &q;
+    if (!p) break;
+    PixelLevel lv;
+    withRegion(*p, [&] {
+      if (!p->run.run) {
+        const auto build = [&] { return buildRegionPlan(ctx, model, p->region, options, p->rng); };
+        const std::shared_ptr<const RegionPlan> plan =
+            cache ? cache->get(regionPlanKey(model, p->region, options, p->rng), build)
+                  : std::make_shared<const RegionPlan>(build());
+        p->run = startRegion(ctx, model, *plan, cut, p->box, p->mask, p->rng);
       }
-    out.regions_drawn.push_back(i);
-    if (progress) progress(i, out.image);
+      lv = p->run.run->step();
+    });
+    p->next_level = p->run.run->nextLevel();
+    p->stepped = true;
+    if (lv.level > 0) {
+      if (on_frame) {
+        cv::Mat up;
+        cv::resize(lv.image, up, p->box.size(), 0, 0, cv::INTER_NEAREST);
+        paint(frame, *p, up);
+      }
+    } else {
+      const cv::Mat rgb = p->run.run->result().image;
+      paint(out.image, *p, rgb);
+      if (on_frame) paint(frame, *p, rgb);
+      const cv::Mat& control = p->run.control;
+      if (!control.empty())
+        for (int y = 0; y < p->box.height; ++y)
+          for (int x = 0; x < p->box.width; ++x)
+            if (p->mask.at<unsigned char>(y, x)) out.target_control.at<float>(p->box.y + y, p->box.x + x) = control.at<float>(y, x);
+      out.regions_drawn.push_back(p->region);
+      p->run.run.reset();  // its device buffers
+      if (progress) progress(p->region, out.image);
+    }
     if (on_frame) {
       SectionFrame f;
-      f.region = i;
-      f.level = 0;
+      f.region = p->region;
+      f.level = lv.level;
+      f.covered = std::all_of(regions.begin(), regions.end(), [](const Pending& q) { return q.stepped; });
       f.image = &frame;
       on_frame(f);
     }
   }
+  std::sort(out.regions_drawn.begin(), out.regions_drawn.end());
   if (on_frame) {
     SectionFrame f;
     f.final = true;

@@ -6,6 +6,9 @@
 // and a 3D thin-plate field sampled on the cut (layered.cpp).
 #include <cstdint>
 #include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -50,14 +53,18 @@ struct SectionOptions {
 using SectionProgress = std::function<void(int region, const cv::Mat& image)>;
 
 // A progressive frame of the cross-section (what `retex volume serve` streams): after every
-// pyramid level of every region (coarsest first), the whole image so far.
+// pyramid level of every region, the whole image so far. The levels are scheduled coarsest
+// first across the regions: every region's coarsest level (in file order), then every
+// region's next level, ..., then every region's finest level — so the whole cut is coarse
+// early; the final image does not depend on this order (each region has its own stream).
 struct SectionFrame {
   int region = -1;   // the region whose level just finished (-1: the label preview, before any synthesis)
   int level = -1;    // its pyramid level (0 = finest; -1: the label preview)
   bool final = false;  // true once: the finished image (equal to SectionResult::image)
-  const cv::Mat* image = nullptr;  // CV_32FC4 RGBA of the cut's size: regions already finished at their finest
-                                   // level, the current one at `level` (nearest-upsampled), the others flat in
-                                   // their reference rectangle's mean colour; alpha 1 on the model
+  bool covered = false;  // every region on the cut is painted at some level (none is flat any more)
+  const cv::Mat* image = nullptr;  // CV_32FC4 RGBA of the cut's size: every region at its latest finished level
+                                   // (nearest-upsampled; the finest in its final colours), regions not started
+                                   // yet flat in their reference rectangle's mean colour; alpha 1 on the model
 };
 using SectionFrameCallback = std::function<void(const SectionFrame&)>;
 
@@ -71,13 +78,78 @@ struct SectionResult {
   cv::Mat target_control;            // CV_32FC1: the layered regions' sampled 3D field (NaN elsewhere)
 };
 
+struct LayeredExemplar;
+struct OrientedAtlas;
+struct FlowField;
+
+// The cut-independent part of a region's synthesis: the pixelSynth plan's exemplar half
+// (exemplar pyramid, PCA, k-coherence sets, control bins) and the type's own fits — layered:
+// the carved exemplar with its 2D control map and the 3D field; oriented: the flow field and
+// the slice atlas (the top face synthesized from the region's random stream).
+struct RegionPlan {
+  int region = -1;
+  io::VolumeTexture type = io::VolumeTexture::Isotropic;
+  SectionOptions options;                           // the section options it was built with
+  PixelSynthOptions synth;                          // the pixel-synthesis options of its type (one of options')
+  std::shared_ptr<const detail::PixelPlan> exemplar_plan;
+  std::shared_ptr<const LayeredExemplar> layered;   // layered only
+  std::shared_ptr<const solve::ThinPlate> field;    // layered only
+  std::shared_ptr<const FlowField> flow;            // oriented only
+  std::shared_ptr<const OrientedAtlas> atlas;       // oriented only
+};
+
+// Builds region `region`'s plan; `rng` is the region's stream (synthesizeSection's fork of
+// the seed): oriented regions take their atlas stream from it (rng.fork(1), rng unchanged).
+RegionPlan buildRegionPlan(cl::Context& ctx, const VolumeModelData& model, int region, const SectionOptions& options,
+                           const Rng& rng);
+
+// What a region's plan depends on: the model file, the region (index, its file syntax: type,
+// image, reference rectangle, strokes, bounds, arrows), the section options of its type and,
+// for oriented regions, its atlas stream.
+std::string regionPlanKey(const VolumeModelData& model, int region, const SectionOptions& options, const Rng& rng);
+
+// Region plans kept across cuts (`retex volume serve` holds one per loaded model and clears it
+// when the model changes; a one-off cut needs none). Thread-safe; at most kMaxEntries plans
+// (all dropped when full).
+class SectionCache {
+ public:
+  static constexpr std::size_t kMaxEntries = 64;
+  // The plan for `key`: the kept one, or build() kept.
+  std::shared_ptr<const RegionPlan> get(const std::string& key, const std::function<RegionPlan()>& build);
+  void clear();
+  std::size_t size() const;
+  int hits() const;    // get() calls answered from the cache
+  int misses() const;  // get() calls that built
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<const RegionPlan>> plans_;
+  int hits_ = 0, misses_ = 0;
+};
+
 // Synthesizes every region's pixels of `cut`. Draws one 64-bit seed from rng; regions get
-// independent streams (the same seed gives the same image).
-// `on_frame` (optional) receives the progressive frames; an exception it throws (a cancelled
-// request) stops the synthesis and propagates.
+// independent streams (the same seed gives the same image, with or without a cache, whatever
+// the level order). `on_frame` (optional) receives the progressive frames; an exception it
+// throws (a cancelled request) stops the synthesis and propagates. `cache` (optional) keeps
+// the regions' plans across calls.
 SectionResult synthesizeSection(cl::Context& ctx, const VolumeModelData& model, const VolumeCut& cut,
                                 const SectionOptions& options, Rng& rng, const SectionProgress& progress = {},
-                                const SectionFrameCallback& on_frame = {});
+                                const SectionFrameCallback& on_frame = {}, SectionCache* cache = nullptr);
+
+// A region's synthesis on one cut, ready to run level by level: the plan's target half
+// attached (the box's size, target mask, the type's target control / orientation), the
+// run's seed drawn from `rng` (the region's stream, after the type's own draws).
+struct RegionRun {
+  cv::Rect box;             // the region's bounding box on the cut
+  cv::Mat mask;             // CV_8UC1 over box: the region's pixels
+  cv::Mat control;          // layered: the sampled 3D field over the box (else empty)
+  cv::Mat slant;            // oriented: the slant bin per box pixel (else empty)
+  std::unique_ptr<PixelSynthRun> run;
+};
+RegionRun startRegion(cl::Context& ctx, const VolumeModelData& model, const RegionPlan& plan, const VolumeCut& cut,
+                      const cv::Rect& box, const cv::Mat& mask, Rng& rng);
+// Runs the remaining levels (on_level after each); the region's CV_32FC3 colours over its box.
+cv::Mat finishRegion(RegionRun& run, const PixelLevelCallback& on_level = {});
 
 // --- the per-type stages (isotropic.cpp, layered.cpp) ---
 
@@ -126,6 +198,17 @@ struct FlowField {
   cv::Vec3d at(const cv::Vec3d& p, std::uint32_t salt) const;
 };
 FlowField orientedFlow(const VolumeModelData& model, int region, const SectionOptions& options);
+
+// Layered: the field sampled at the cut's pixels of `mask` (over `box`), clamped to [0, 1], and
+// extended outside the mask by its nearest inside value (the target control map).
+cv::Mat layeredTargetControl(const solve::ThinPlate& field, const VolumeCut& cut, const cv::Rect& box,
+                             const cv::Mat& mask);
+
+// Oriented: the target control map (slant bin value), orientation field (the stretch axis along
+// the projected flow) and slant bin (1..slant_steps, 0 outside the mask) over `box`; `salt`
+// seeds the random directions at the flow's singular points.
+void orientedTarget(const FlowField& flow, const VolumeCut& cut, const cv::Rect& box, const cv::Mat& mask,
+                    int slant_steps, std::uint32_t salt, cv::Mat& control, cv::Mat& orientation, cv::Mat& slant);
 
 // Oriented: per pixel the slant of the flow to the cut surface selects its slice (control bin),
 // the flow projected on the cut orients its neighbourhood. `slant_out` (optional): the slant bin

@@ -121,6 +121,7 @@ struct CutJob {
   int frame_index = -1;   // newest frame
   int frame_level = -1, frame_region = -1;
   bool frame_final = false;
+  bool frame_covered = false;  // every region painted at some level
   double frame_ms = 0;    // server time from the POST to this frame
   cv::Mat frame;          // CV_8UC4 RGBA
   bool done = false;      // finished, failed or cancelled
@@ -139,6 +140,7 @@ struct VolumeServer::Impl {
   std::thread listener, worker;
   std::mutex model_m;  // guards model
   std::shared_ptr<const VolumeModelData> model;
+  SectionCache plans;  // the regions' synthesis plans across cuts (cleared when the model changes)
   std::mutex jobs_m;   // guards jobs, pending, next_id, stopping
   std::condition_variable jobs_cv;
   std::map<int, std::shared_ptr<CutJob>> jobs;
@@ -356,6 +358,7 @@ struct VolumeServer::Impl {
     res.set_header("X-Retex-Level", std::to_string(job->frame_level));
     res.set_header("X-Retex-Region", std::to_string(job->frame_region));
     res.set_header("X-Retex-Final", job->frame_final ? "1" : "0");
+    res.set_header("X-Retex-Covered", job->frame_covered ? "1" : "0");
     res.set_header("X-Retex-Ms", fmt::format("{:.1f}", job->frame_ms));
     l.unlock();
     res.set_content(pngBytes(frame, "frame"), "image/png");
@@ -372,13 +375,14 @@ struct VolumeServer::Impl {
         job->frame_level = f.level;
         job->frame_region = f.region;
         job->frame_final = f.final;
+        job->frame_covered = f.covered || f.final;
         job->frame_ms = std::chrono::duration<double, std::milli>(Clock::now() - job->posted).count();
       }
       job->cv.notify_all();
     };
     try {
       std::lock_guard<std::mutex> l(ctx_m);
-      (void)synthesizeRequest(ctx, *job->model, job->cut, job->request, {}, publish);
+      (void)synthesizeRequest(ctx, *job->model, job->cut, job->request, {}, publish, &plans);
       finishJob(*job, "");
     } catch (const Cancelled&) {
       finishJob(*job, "cancelled by a newer cut");
@@ -482,6 +486,7 @@ struct VolumeServer::Impl {
       std::lock_guard<std::mutex> l(model_m);
       model = next;
     }
+    plans.clear();
     res.set_content(modelJson(*next).dump(), "application/json");
   }
 
@@ -510,18 +515,20 @@ struct VolumeServer::Impl {
     const std::string face = req.matches[2].str();
     if (m->spec.regions[std::size_t(i)].type != io::VolumeTexture::Oriented)
       throw BadRequest{400, fmt::format("error: region {} is not oriented (cube)", i)};
-    // The reference volume of the cuts: the same random streams as synthesizeSection's.
+    // The reference volume of the cuts: the same random streams as synthesizeSection's (and
+    // the same cached region plan the cuts use).
     Rng r0(opt.seed);
     const Rng base(r0.next());
-    const Rng atlas_rng0 = base.fork(std::uint64_t(i));
-    Rng atlas_rng = atlas_rng0.fork(1);
+    const Rng region_rng = base.fork(std::uint64_t(i));
     CutRequest cr;
     cr.levels = opt.levels;
-    OrientedAtlas atlas;
+    const SectionOptions so = cr.sectionOptions();
+    std::shared_ptr<const RegionPlan> plan;
     {
       std::lock_guard<std::mutex> l(ctx_m);
-      atlas = orientedAtlas(ctx, m->regions[std::size_t(i)], cr.sectionOptions(), atlas_rng);
+      plan = plans.get(regionPlanKey(*m, i, so, region_rng), [&] { return buildRegionPlan(ctx, *m, i, so, region_rng); });
     }
+    const OrientedAtlas& atlas = *plan->atlas;
     const cv::Mat& top = atlas.top;  // the face perpendicular to the flow
     cv::Mat out;
     if (face == "top") {

@@ -13,7 +13,7 @@
 //   GET  /api/cube/<i>/<face>    oriented region i's reference volume faces (PNG, face = top | side)
 //   POST /api/cut                {"stroke": [[x, y], ...], "view": [yaw, pitch]} -> {"id", "width", "height"}
 //   GET  /api/cut/<id>/frame?after=N  long poll: the newest progressive frame after N (PNG;
-//                                headers X-Retex-Frame, -Level, -Region, -Final, -Ms)
+//                                headers X-Retex-Frame, -Level, -Region, -Final, -Covered, -Ms)
 //   GET  /api/cut/<id>/labels    region labels (8-bit PNG: 0 outside, region index + 1)
 //   GET  /api/cut/<id>/split     the cut model: kept part (cap with cut UVs) and removed part per top-level surface
 //   POST /api/cut/<id>/points    {"pixels": [[x, y], ...]} -> their 3D points (model and unit-box coordinates)

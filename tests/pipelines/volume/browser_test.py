@@ -132,6 +132,8 @@ def main():
         log(f"page ready (WebGL: {webgl})")
         overlay = driver.find_element("id", "overlay")
 
+        timings = []
+
         def stroke_cut(points, what):
             n = driver.execute_script("return window.retexState.cuts.length")
             drag(driver, overlay, points)
@@ -143,11 +145,28 @@ def main():
             assert c["frames"][-1]["final"], c["frames"]
             first = c["frames"][0]
             coarse = next((f for f in c["frames"] if f["level"] > 0), None)
+            covered = next((f for f in c["frames"] if f.get("covered")), None)
             fin = c["frames"][-1]
-            log(f"{what}: {c['width']}x{c['height']}, {len(c['frames'])} frames painted; from the stroke's release: "
-                f"first paint {first['ms']:.0f} ms (the label preview, with the cut's answer), first coarse level "
-                f"{coarse['ms'] if coarse else float('nan'):.0f} ms (level {coarse['level'] if coarse else '-'}), "
-                f"finest {fin['ms']:.0f} ms (server: {fin['server_ms']:.0f} ms); first frame's steps (ms): "
+            load = os.getloadavg()
+
+            def ms(f, key="ms"):
+                return f"{f[key]:.0f} ms" if f else "-"
+            t = {"what": what, "size": f"{c['width']}x{c['height']}", "frames": len(c["frames"]),
+                 "answer_ms": (c["marks"] or {}).get("answered"), "first_paint_ms": first["ms"],
+                 "first_coarse_ms": coarse["ms"] if coarse else None,
+                 "first_coarse_level": coarse["level"] if coarse else None,
+                 "first_coarse_server_ms": coarse["server_ms"] if coarse else None,
+                 "whole_cut_coarse_ms": covered["ms"] if covered else None,
+                 "whole_cut_coarse_server_ms": covered["server_ms"] if covered else None,
+                 "finest_ms": fin["ms"], "finest_server_ms": fin["server_ms"],
+                 "load_average": [round(v, 2) for v in load]}
+            timings.append(t)
+            log(f"{what}: {c['width']}x{c['height']}, {len(c['frames'])} frames painted (load average "
+                f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f}); from the stroke's release: first paint {first['ms']:.0f} ms "
+                f"(the label preview, with the cut's answer), first coarse level {ms(coarse)} (level "
+                f"{coarse['level'] if coarse else '-'}; server {ms(coarse, 'server_ms')} after the request), whole cut "
+                f"coarse {ms(covered)} (server {ms(covered, 'server_ms')}), finest {fin['ms']:.0f} ms (server: "
+                f"{fin['server_ms']:.0f} ms); first frame's steps (ms): "
                 + ", ".join(f"{k} {v:.0f}" for k, v in (c["marks"] or {}).items()))
             return c
 
@@ -171,7 +190,8 @@ def main():
                             "--pixel-size", pixel_size, "--seed", str(seed), "-o", cli_png, "--quiet"],
                            capture_output=True, text=True, env=env, timeout=300)
         assert r.returncode == 0, r.stderr
-        log(f"retex volume cut, same stroke/view/seed: {time.time() - t0:.2f} s as a whole process")
+        cli_s = time.time() - t0
+        log(f"retex volume cut, same stroke/view/seed: {cli_s:.2f} s as a whole process")
         with open(cli_png, "rb") as f:
             b64 = base64.b64encode(f.read()).decode()
         cmp = driver.execute_async_script("""
@@ -254,6 +274,19 @@ def main():
         wait_for(driver, "window.retexState && window.retexState.ready", 60, "the reloaded page")
         t = driver.execute_script(f"return window.retexState.model.model.regions[{flesh}].type")
         assert t == "layered", t
+        # The figures (bench/README.md "In the browser"), one line per cut; goals (issue 24 item 8):
+        # first coarse level < 150 ms, finest < 1 s after the stroke's release, CLI <= 1.5 s.
+        def f(v):
+            return "-" if v is None else f"{v:.0f}"
+        print("TIMINGS (ms from the stroke's release; server = from the cut request; load = 1/5/15-min load average)",
+              flush=True)
+        for t in timings:
+            print(f"TIMINGS {t['what']}: {t['size']} answer {f(t['answer_ms'])} first-paint {f(t['first_paint_ms'])} "
+                  f"first-coarse {f(t['first_coarse_ms'])} (level {t['first_coarse_level']}, server "
+                  f"{f(t['first_coarse_server_ms'])}) whole-cut-coarse {f(t['whole_cut_coarse_ms'])} (server "
+                  f"{f(t['whole_cut_coarse_server_ms'])}) finest {f(t['finest_ms'])} (server {f(t['finest_server_ms'])}) "
+                  f"load {' '.join(str(v) for v in t['load_average'])}", flush=True)
+        print(f"TIMINGS retex volume cut (cut 2, whole process): {cli_s * 1000:.0f} ms", flush=True)
         log("PASSED")
         return 0
     finally:

@@ -55,4 +55,26 @@ TEST_CASE("a synthesized layered cut is closer to the true slice than the pasted
   }
 }
 
+TEST_CASE("a synthesized oriented cut at a slant is closer to the true slice than the pasted, rotated reference",
+          "[volume][data][slow]") {
+  RETEX_REQUIRE_DATA(data, "solid/povray_woods.inc");
+  if (!volume::povrayAvailable()) {
+    WARN("SKIPPED: povray is not installed (setup.sh installs it)");
+    return;
+  }
+  auto& ctx = testContext();
+  // POV wood is constant along its axis: the cut at 30 degrees to it shows the cross-section's
+  // rings stretched by 2 along the projected axis (§4.3's slanted slice), which the pasted
+  // reference (random offset and rotation) does not.
+  const fs::path dir = freshTempDir("volume_gt_oriented");
+  const volume::GroundTruthResult r = volume::runGroundTruth(ctx, "oriented", data / "solid", dir, 1);
+  CAPTURE(r.bds, r.baseline_bds);
+  WARN("oriented: BDS " << r.bds << " vs pasted-rotated-reference baseline " << r.baseline_bds);
+  io::writeImage(dir / "synthesized.png", r.synthesized);
+  io::writeImage(dir / "truth.png", r.truth);
+  io::writeImage(dir / "baseline.png", r.baseline);
+  io::writeImage(dir / "reference.png", r.reference);
+  CHECK(r.bds < r.baseline_bds);
+}
+
 }  // namespace retex::test

@@ -298,10 +298,11 @@ TEST_CASE("oriented cross-sections follow the flow: stripes along it, dots acros
   const volume::SectionResult b = volume::synthesizeSection(ctx, d, across, so, r2);
   // Slants: in the plane of the fibres almost 0 (the first bins), across them pi/2 (the last).
   const cv::Rect box_a = cv::boundingRect(along.labels == fib), box_b = cv::boundingRect(across.labels == fib);
-  cv::Mat slant_a, slant_b;
-  Rng r3(4), r4(4);
-  (void)volume::synthesizeOriented(ctx, d, fib, along, box_a, (along.labels == fib)(box_a), so, r3, &slant_a);
-  (void)volume::synthesizeOriented(ctx, d, fib, across, box_b, (across.labels == fib)(box_b), so, r4, &slant_b);
+  cv::Mat slant_a, slant_b, control, orient;
+  const volume::FlowField flow = volume::orientedFlow(d, fib, so);
+  const cv::Mat in_a = along.labels == fib, in_b = across.labels == fib;
+  volume::orientedTarget(flow, along, box_a, in_a(box_a), so.slant_steps, 4, control, orient, slant_a);
+  volume::orientedTarget(flow, across, box_b, in_b(box_b), so.slant_steps, 4, control, orient, slant_b);
   const double mean_a = cv::mean(slant_a, slant_a > 0)[0], mean_b = cv::mean(slant_b, slant_b > 0)[0];
   CAPTURE(mean_a, mean_b);
   CHECK(mean_a < 4);
@@ -312,6 +313,95 @@ TEST_CASE("oriented cross-sections follow the flow: stripes along it, dots acros
   CHECK(ratio_along > 1.8);
   CHECK(ratio_across < 1.4);
   CHECK(ratio_across > 0.7);
+}
+
+TEST_CASE("cached region plans and the coarse-first schedule give the same cut as pixelSynth",
+          "[volume][pipeline]") {
+  auto& ctx = testContext();
+  const fs::path dir = freshTempDir("volume_cache");
+  // The log with its pith made oriented (arrows along the axis): all three types on one cut.
+  const fs::path file = volume::writeExampleModel("log", dir, 64);
+  io::VolumeModel spec = volume::loadVolumeModel(file).spec;
+  const volume::VolumeModelData log = volume::loadVolumeModel(file);
+  const int pith = log.findRegion("pith");
+  REQUIRE(pith >= 0);
+  spec.regions[std::size_t(pith)].type = io::VolumeTexture::Oriented;
+  spec.regions[std::size_t(pith)].arrows = {{{0, 0, 0}, {0, 1, 0.2f}}};
+  const volume::VolumeModelData d = volume::loadVolumeModel(spec, file);
+  geom::CutOptions co;
+  co.pixel_size = 1.0 / 150;
+  const volume::VolumeCut cut = volume::cutVolume(d, {{0.1, 0.45}, {0.9, 0.55}}, {20, 25}, co);
+  const volume::VolumeCut other = volume::cutVolume(d, {{0.3, 0.5}, {0.7, 0.52}}, {-10, 60}, co);
+  const volume::SectionOptions so;
+  // A cut through a cache, cold (every plan built), recording its frames' order.
+  volume::SectionCache cache;
+  std::vector<std::pair<int, int>> frames;  // (region, level) in order
+  bool covered_before_fine = false;
+  auto on_frame = [&](const volume::SectionFrame& f) {
+    if (f.final || f.region < 0) return;
+    frames.push_back({f.region, f.level});
+    if (f.covered && f.level > 0) covered_before_fine = true;
+  };
+  Rng cold_rng(9);
+  const volume::SectionResult cold = volume::synthesizeSection(ctx, d, cut, so, cold_rng, {}, on_frame, &cache);
+  REQUIRE(cold.regions_drawn.size() == 3);
+  CHECK(cache.misses() == 3);
+  CHECK(cache.hits() == 0);
+  // The isotropic region's pixels are pixelSynth's own (the exemplar plan + attached target +
+  // level-by-level run equal one pixelSynth call on the same stream).
+  {
+    const int iso = d.findRegion("bark");
+    REQUIRE(d.spec.regions[std::size_t(iso)].type == io::VolumeTexture::Isotropic);
+    Rng seed_rng(9);
+    const Rng base(seed_rng.next());
+    Rng r = base.fork(std::uint64_t(iso));
+    const cv::Mat full = cut.labels == iso;
+    const cv::Rect box = cv::boundingRect(full);
+    const cv::Mat mask = full(box).clone();
+    const cv::Mat direct = volume::synthesizeIsotropic(ctx, d.regions[std::size_t(iso)], mask, so.synth, r);
+    cv::Mat got(box.size(), CV_32FC3, cv::Scalar(0, 0, 0));
+    for (int y = 0; y < box.height; ++y)
+      for (int x = 0; x < box.width; ++x)
+        if (mask.at<unsigned char>(y, x)) {
+          const cv::Vec4f c = cold.image.at<cv::Vec4f>(box.y + y, box.x + x);
+          got.at<cv::Vec3f>(y, x) = {c[0], c[1], c[2]};
+        }
+    CHECK(maxAbsDiff(direct, got) == 0.0);
+  }
+  // The same cut again, warm (after another cut): the same image from the kept plans.
+  Rng other_rng(9);
+  (void)volume::synthesizeSection(ctx, d, other, so, other_rng, {}, {}, &cache);
+  CHECK(cache.hits() >= 1);
+  Rng warm_rng(9);
+  const int hits_before = cache.hits();
+  const volume::SectionResult warm = volume::synthesizeSection(ctx, d, cut, so, warm_rng, {}, {}, &cache);
+  CHECK(cache.hits() - hits_before == 3);
+  CHECK(cache.size() == 3);
+  CHECK(maxAbsDiff(cold.image, warm.image) == 0.0);
+  {
+    cv::Mat a = cold.target_control.clone(), b = warm.target_control.clone();  // NaN off the layered region
+    cv::patchNaNs(a, -1);
+    cv::patchNaNs(b, -1);
+    CHECK(maxAbsDiff(a, b) == 0.0);
+  }
+  CHECK(cold.regions_drawn == warm.regions_drawn);
+  // Coarse first across the regions: levels never increase along the frames, and the whole
+  // cut is covered before any region's finer levels.
+  REQUIRE(frames.size() == 3 * std::size_t(so.synth.levels));
+  for (std::size_t k = 1; k < frames.size(); ++k) CHECK(frames[k].second <= frames[k - 1].second);
+  CHECK(covered_before_fine);
+  // The keys: another seed gives the oriented region another atlas stream, the isotropic one
+  // the same plan; an edited rectangle another key.
+  const int bark = d.findRegion("bark");
+  const Rng s1(1), s2(2);
+  CHECK(volume::regionPlanKey(d, pith, so, s1) != volume::regionPlanKey(d, pith, so, s2));
+  CHECK(volume::regionPlanKey(d, bark, so, s1) == volume::regionPlanKey(d, bark, so, s2));
+  io::VolumeModel edited = spec;
+  edited.regions[std::size_t(bark)].rect = {0, 0, 40, 40};
+  const volume::VolumeModelData e = volume::loadVolumeModel(edited, file);
+  CHECK(volume::regionPlanKey(e, bark, so, s1) != volume::regionPlanKey(d, bark, so, s1));
+  cache.clear();
+  CHECK(cache.size() == 0);
 }
 
 }  // namespace retex::test

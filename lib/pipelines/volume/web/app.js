@@ -256,7 +256,7 @@ async function cut(stroke, released, view) {
   // Frame 0, the label preview, comes with the answer; the long poll takes the rest.
   const bytes = Uint8Array.from(atob(c.preview_png), (ch) => ch.charCodeAt(0));
   delete c.preview_png;
-  await paintFrame(c, new Blob([bytes], { type: 'image/png' }), { frame: 0, level: -1, region: -1, final: false, server_ms: NaN });
+  await paintFrame(c, new Blob([bytes], { type: 'image/png' }), { frame: 0, level: -1, region: -1, final: false, covered: false, server_ms: NaN });
   pollFrames(c);  // the split model (and the opening animation) follows the first frame painted
 }
 
@@ -344,8 +344,8 @@ async function pollFrames(c) {
     }
     const frame = +r.headers.get('X-Retex-Frame'), level = +r.headers.get('X-Retex-Level'),
           region = +r.headers.get('X-Retex-Region'), final = r.headers.get('X-Retex-Final') === '1',
-          server_ms = +r.headers.get('X-Retex-Ms');
-    if (!(await paintFrame(c, await r.blob(), { frame, level, region, final, server_ms }))) return;
+          server_ms = +r.headers.get('X-Retex-Ms'), covered = r.headers.get('X-Retex-Covered') === '1';
+    if (!(await paintFrame(c, await r.blob(), { frame, level, region, final, covered, server_ms }))) return;
     after = frame;
     if (final) { c.done = true; status('cut ' + c.id + ' done in ' + c.frames[c.frames.length - 1].ms.toFixed(0) + ' ms'); return; }
   }
