@@ -145,6 +145,9 @@ def main():
             assert c["frames"][-1]["final"], c["frames"]
             first = c["frames"][0]
             coarse = next((f for f in c["frames"] if f["level"] > 0), None)
+            # The first synthesized frame painted: a coarse level, or the final image when the
+            # synthesis finished before the page's first poll came back.
+            synth = next((f for f in c["frames"] if f["level"] >= 0 or f["final"]), None)
             covered = next((f for f in c["frames"] if f.get("covered")), None)
             fin = c["frames"][-1]
             load = os.getloadavg()
@@ -155,6 +158,9 @@ def main():
                  "answer_ms": (c["marks"] or {}).get("answered"), "first_paint_ms": first["ms"],
                  "first_coarse_ms": coarse["ms"] if coarse else None,
                  "first_coarse_level": coarse["level"] if coarse else None,
+                 "first_synth_ms": synth["ms"] if synth else None,
+                 "first_synth_server_ms": synth["server_ms"] if synth else None,
+                 "first_synth_level": (synth["level"] if synth and not synth["final"] else "final") if synth else None,
                  "first_coarse_server_ms": coarse["server_ms"] if coarse else None,
                  "whole_cut_coarse_ms": covered["ms"] if covered else None,
                  "whole_cut_coarse_server_ms": covered["server_ms"] if covered else None,
@@ -181,7 +187,9 @@ def main():
 
         # A warm-up cut (kernel builds), then the measured one compared with the CLI.
         stroke_cut([(120, 200), (200, 260), (300, 280), (400, 240)], "cut 1 (warm-up)")
-        c = stroke_cut([(60, 170), (160, 240), (256, 295), (350, 275), (450, 225)], "cut 2")
+        # Cut 2 (the plans kept from cut 1), then cut 3, the one compared with the CLI.
+        stroke_cut([(80, 180), (180, 250), (256, 300), (340, 280), (440, 230)], "cut 2")
+        c = stroke_cut([(60, 170), (160, 240), (256, 295), (350, 275), (450, 225)], "cut 3")
         stroke_arg = ",".join(repr(float(v)) for p in c["stroke"] for v in p)
         view_arg = ",".join(repr(float(v)) for v in c["view"])
         cli_png = os.path.join(work, "cli_cut.png")
@@ -275,7 +283,8 @@ def main():
         t = driver.execute_script(f"return window.retexState.model.model.regions[{flesh}].type")
         assert t == "layered", t
         # The figures (bench/README.md "In the browser"), one line per cut; goals (issue 24 item 8):
-        # first coarse level < 150 ms, finest < 1 s after the stroke's release, CLI <= 1.5 s.
+        # first coarse level < 150 ms, finest < 1 s after the stroke's release, CLI <= 1.5 s. Cut 1
+        # builds the regions' plans (and the kernels); cuts 2 and 3 reuse them.
         def f(v):
             return "-" if v is None else f"{v:.0f}"
         print("TIMINGS (ms from the stroke's release; server = from the cut request; load = 1/5/15-min load average)",
@@ -283,10 +292,11 @@ def main():
         for t in timings:
             print(f"TIMINGS {t['what']}: {t['size']} answer {f(t['answer_ms'])} first-paint {f(t['first_paint_ms'])} "
                   f"first-coarse {f(t['first_coarse_ms'])} (level {t['first_coarse_level']}, server "
-                  f"{f(t['first_coarse_server_ms'])}) whole-cut-coarse {f(t['whole_cut_coarse_ms'])} (server "
+                  f"{f(t['first_coarse_server_ms'])}) first-synthesized {f(t['first_synth_ms'])} ({t['first_synth_level']}, server "
+                  f"{f(t['first_synth_server_ms'])}) whole-cut-coarse {f(t['whole_cut_coarse_ms'])} (server "
                   f"{f(t['whole_cut_coarse_server_ms'])}) finest {f(t['finest_ms'])} (server {f(t['finest_server_ms'])}) "
                   f"load {' '.join(str(v) for v in t['load_average'])}", flush=True)
-        print(f"TIMINGS retex volume cut (cut 2, whole process): {cli_s * 1000:.0f} ms", flush=True)
+        print(f"TIMINGS retex volume cut (cut 3, whole process): {cli_s * 1000:.0f} ms", flush=True)
         log("PASSED")
         return 0
     finally:

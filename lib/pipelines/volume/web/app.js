@@ -232,7 +232,7 @@ function closeCut() {
 }
 
 async function cut(stroke, released, view) {
-  const c = { stroke, view: view || [state.view.yaw, state.view.pitch], released, frames: [], done: false };
+  const c = { stroke, view: view || [state.view.yaw, state.view.pitch], released, frames: [], done: false, shown: -1 };
   state.cuts.push(c);
   state.current = c;
   c.marks = { posted: performance.now() - released };
@@ -253,11 +253,12 @@ async function cut(stroke, released, view) {
   if (sectionTexture) sectionTexture.dispose();
   sectionTexture = new THREE.CanvasTexture(sec);
   loadLabels(c);
-  // Frame 0, the label preview, comes with the answer; the long poll takes the rest.
+  // Frame 0, the label preview, comes with the answer; the long poll for the rest starts at
+  // once, beside the preview's decoding (a synthesized frame that is painted first wins).
   const bytes = Uint8Array.from(atob(c.preview_png), (ch) => ch.charCodeAt(0));
   delete c.preview_png;
-  await paintFrame(c, new Blob([bytes], { type: 'image/png' }), { frame: 0, level: -1, region: -1, final: false, covered: false, server_ms: NaN });
   pollFrames(c);  // the split model (and the opening animation) follows the first frame painted
+  await paintFrame(c, new Blob([bytes], { type: 'image/png' }), { frame: 0, level: -1, region: -1, final: false, covered: false, server_ms: NaN });
 }
 
 async function loadLabels(c) {
@@ -316,6 +317,8 @@ async function paintFrame(c, blob, info) {
   const sec = $('section');
   const bmp = await createImageBitmap(blob, { premultiplyAlpha: 'none', colorSpaceConversion: 'none' });
   if (state.current !== c) return false;
+  if (info.frame <= c.shown) return true;  // a newer frame is already on the canvas
+  c.shown = info.frame;
   const g = sec.getContext('2d');
   g.clearRect(0, 0, sec.width, sec.height);
   g.drawImage(bmp, 0, 0);
