@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <functional>
 
 #include "bench.h"
 #include "core/rng.h"
@@ -55,19 +56,36 @@ std::vector<Case> volumeCases() {
                                {"synth_ms", s},         {"cut_total_ms", c + s}};
                      }});
   }
-  for (const char* which : {"isotropic", "layered", "oriented"}) {
-    const std::string name = std::string("volume_ground_truth_") + which;
-    cases.push_back({name, [name, which](cl::Context& ctx, int, const BenchConfig&) -> nlohmann::json {
+  // The ground truth: each case with the pipeline's defaults, and the variants bench/README.md
+  // discusses (a fourth pyramid level; a 7x7 neighbourhood for the isotropic stone).
+  struct GtCase {
+    const char* name;
+    const char* which;
+    std::function<void(volume::SectionOptions&)> edit;
+  };
+  const std::vector<GtCase> gt = {
+      {"isotropic", "isotropic", {}},
+      {"layered", "layered", {}},
+      {"oriented", "oriented", {}},
+      {"oriented_levels4", "oriented", [](volume::SectionOptions& s) { s.oriented_synth.levels = 4; }},
+      {"isotropic_levels4", "isotropic", [](volume::SectionOptions& s) { s.synth.levels = 4; }},
+      {"isotropic_neighborhood7", "isotropic", [](volume::SectionOptions& s) { s.synth.neighborhood = 7; }},
+  };
+  for (const GtCase& g : gt) {
+    const std::string name = std::string("volume_ground_truth_") + g.name;
+    cases.push_back({name, [name, g](cl::Context& ctx, int, const BenchConfig&) -> nlohmann::json {
                        const std::filesystem::path solid =
                            std::filesystem::path(RETEX_BENCH_SOURCE_DIR) / ".." / "shared" / "data" / "solid";
                        if (!std::filesystem::exists(solid) || !volume::povrayAvailable()) return nullptr;
                        const auto dir = std::filesystem::temp_directory_path() / ("retex_bench_" + name);
                        std::filesystem::remove_all(dir);
+                       volume::GroundTruthOptions go;
+                       if (g.edit) g.edit(go.section);
                        nlohmann::json per = nlohmann::json::array();
                        double sum = 0, base = 0;
                        int wins = 0;
                        for (std::uint64_t seed = 1; seed <= 3; ++seed) {
-                         const volume::GroundTruthResult r = volume::runGroundTruth(ctx, which, solid, dir, seed);
+                         const volume::GroundTruthResult r = volume::runGroundTruth(ctx, g.which, solid, dir, seed, go);
                          per.push_back({{"seed", seed}, {"bds", r.bds}, {"baseline_bds", r.baseline_bds}});
                          sum += r.bds;
                          base += r.baseline_bds;

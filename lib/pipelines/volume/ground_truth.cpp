@@ -91,6 +91,7 @@ void GroundTruthOptions::check() const {
   RETEX_CHECK_ARG(patch_size >= 3 && patch_size <= 15 && patch_size % 2 == 1, "patch_size", "patch_size must be odd, 3..15");
   RETEX_CHECK_ARG(std::isfinite(oriented_slant_deg) && oriented_slant_deg >= 10 && oriented_slant_deg <= 80,
                   "oriented_slant_deg", "oriented_slant_deg must be in [10, 80]");
+  section.check();
 }
 
 GroundTruthResult runGroundTruth(cl::Context& ctx, const std::string& which, const fs::path& solid_dir,
@@ -161,7 +162,7 @@ GroundTruthResult runGroundTruth(cl::Context& ctx, const std::string& which, con
   const double sy = 0.5 - cut_y / geom::kCutScreenSide;  // screen y down = -Y
   const VolumeCut cut = cutVolume(d, {{0.0, sy}, {1.0, sy}}, view, co);
   Rng rng(seed);
-  const SectionResult sec = synthesizeSection(ctx, d, cut, SectionOptions{}, rng);
+  const SectionResult sec = synthesizeSection(ctx, d, cut, o.section, rng);
   // The compared square, centred on the model's axis (x = z = 0): depth 0 along the sweep, the
   // stroke's middle.
   const int c = o.crop_side;

@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include "cl/context.h"
+#include "pipelines/volume/section.h"
 
 namespace retex::volume {
 
@@ -44,6 +45,7 @@ struct GroundTruthOptions {
   double pixel_size = 1.0 / 256;  // the cut's pixel size (unit-box units), as geom::CutOptions
   int patch_size = 7;          // BDS patch side
   double oriented_slant_deg = 30;  // oriented case: the angle between the wood's axis and the cut, 10..80 degrees
+  SectionOptions section;      // the cut's synthesis options (defaults: the pipeline's)
   void check() const;          // throws InvalidArgument naming the field
 };
 

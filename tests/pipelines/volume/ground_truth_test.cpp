@@ -3,12 +3,38 @@
 // baseline. Needs ../shared/data/solid and povray; skips with a message otherwise.
 #include <catch2/catch.hpp>
 
+#include "core/error.h"
 #include "io/image.h"
 #include "pipelines/volume/ground_truth.h"
 #include "support/cl_support.h"
 #include "support/test_support.h"
 
 namespace retex::test {
+
+TEST_CASE("ground-truth options and case names are checked", "[volume]") {
+  auto subject = [](const volume::GroundTruthOptions& o) {
+    try {
+      o.check();
+    } catch (const InvalidArgument& e) {
+      return e.subject();
+    }
+    return std::string("accepted");
+  };
+  volume::GroundTruthOptions o;
+  CHECK(subject(o) == "accepted");
+  o.oriented_slant_deg = 5;
+  CHECK(subject(o) == "oriented_slant_deg");
+  o = {};
+  o.section.top_side = 8;
+  CHECK(subject(o) == "top_side");
+  auto& ctx = testContext();
+  try {
+    (void)volume::runGroundTruth(ctx, "marble", "/nonexistent", freshTempDir("volume_gt_bad"), 1);
+    FAIL("accepted an unknown case");
+  } catch (const InvalidArgument& e) {
+    CHECK(e.subject() == "which");
+  }
+}
 
 TEST_CASE("POV-Ray slices are the solid's planar cross-sections", "[volume][data]") {
   RETEX_REQUIRE_DATA(data, "solid/povray_woods.inc");
