@@ -86,7 +86,8 @@ std::vector<Case> volumeCases() {
                        int wins = 0;
                        for (std::uint64_t seed = 1; seed <= 3; ++seed) {
                          const volume::GroundTruthResult r = volume::runGroundTruth(ctx, g.which, solid, dir, seed, go);
-                         per.push_back({{"seed", seed}, {"bds", r.bds}, {"baseline_bds", r.baseline_bds}});
+                         per.push_back({{"seed", seed}, {"bds", r.bds}, {"baseline_bds", r.baseline_bds},
+                                        {"render_ms", r.render_ms}, {"synth_ms", r.synth_ms}, {"bds_ms", r.bds_ms}});
                          sum += r.bds;
                          base += r.baseline_bds;
                          wins += r.bds < r.baseline_bds;

@@ -1,5 +1,6 @@
 #include "pipelines/volume/ground_truth.h"
 
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -45,6 +46,10 @@ cv::Mat pastedRotated(const cv::Mat& ref, int side, Rng& rng) {
       out.at<cv::Vec3f>(y, x) = ref.at<cv::Vec3f>(((sy % ref.rows) + ref.rows) % ref.rows, ((sx % ref.cols) + ref.cols) % ref.cols);
     }
   return out;
+}
+
+double msSince(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
 }
 
 }  // namespace
@@ -102,6 +107,7 @@ GroundTruthResult runGroundTruth(cl::Context& ctx, const std::string& which, con
   const bool layered = which == "layered", oriented = which == "oriented";
   fs::create_directories(work_dir);
   const double px = o.pixel_size;
+  const auto t_start = std::chrono::steady_clock::now();
   PovSolid solid;
   io::VolumeModel m;
   io::VolumeRegion r;
@@ -150,6 +156,7 @@ GroundTruthResult runGroundTruth(cl::Context& ctx, const std::string& which, con
     r.bound1.part = "side";
     cut_y = 0.0;
   }
+  out.render_ms = msSince(t_start);
   io::writeImage(work_dir / r.image, out.reference);
   m.regions.push_back(r);
   const fs::path file = work_dir / "model.json";
@@ -162,7 +169,9 @@ GroundTruthResult runGroundTruth(cl::Context& ctx, const std::string& which, con
   const double sy = 0.5 - cut_y / geom::kCutScreenSide;  // screen y down = -Y
   const VolumeCut cut = cutVolume(d, {{0.0, sy}, {1.0, sy}}, view, co);
   Rng rng(seed);
+  const auto t_synth = std::chrono::steady_clock::now();
   const SectionResult sec = synthesizeSection(ctx, d, cut, o.section, rng);
+  out.synth_ms = msSince(t_synth);
   // The compared square, centred on the model's axis (x = z = 0): depth 0 along the sweep, the
   // stroke's middle.
   const int c = o.crop_side;
@@ -174,13 +183,17 @@ GroundTruthResult runGroundTruth(cl::Context& ctx, const std::string& which, con
   cv::split(sec.image(crop), ch);
   cv::merge(std::vector<cv::Mat>{ch[0], ch[1], ch[2]}, out.synthesized);
   const cv::Vec3d o0 = cut.cut.point(cx, cy), ox = cut.cut.point(cx + 1, cy) - o0, oy = cut.cut.point(cx, cy + 1) - o0;
+  const auto t_truth = std::chrono::steady_clock::now();
   out.truth = renderPovSlice(solid, solid_dir, o0, ox, oy, {c, c}, work_dir);
+  out.render_ms += msSince(t_truth);
   Rng brng(seed ^ 0x5eed);
   out.baseline = oriented ? pastedRotated(out.reference, c, brng) : pasted(out.reference, c, brng);
   BdsOptions bo;
   bo.patch_size = o.patch_size;
+  const auto t_bds = std::chrono::steady_clock::now();
   out.bds = bidirectionalSimilarity(ctx, out.synthesized, out.truth, bo).bds;
   out.baseline_bds = bidirectionalSimilarity(ctx, out.baseline, out.truth, bo).bds;
+  out.bds_ms = msSince(t_bds);
   return out;
 }
 

@@ -53,6 +53,7 @@ struct GroundTruthResult {
   double bds = 0;           // synthesized cut vs the true slice
   double baseline_bds = 0;  // pasted reference vs the true slice
   cv::Mat reference, synthesized, baseline, truth;  // CV_32FC3, the compared crops and the reference
+  double render_ms = 0, synth_ms = 0, bds_ms = 0;   // wall time of the POV-Ray renders, the cut's synthesis, the two BDS
 };
 
 // "isotropic": POV stone in a sphere, the reference a slice at z = 0.37, the cut the plane y = -0.06.

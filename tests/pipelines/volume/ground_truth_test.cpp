@@ -73,7 +73,8 @@ TEST_CASE("a synthesized layered cut is closer to the true slice than the pasted
     const fs::path dir = freshTempDir(std::string("volume_gt_") + which);
     const volume::GroundTruthResult r = volume::runGroundTruth(ctx, which, data / "solid", dir, 1);
     CAPTURE(which, r.bds, r.baseline_bds);
-    WARN(which << ": BDS " << r.bds << " vs pasted-reference baseline " << r.baseline_bds);
+    WARN(which << ": BDS " << r.bds << " vs pasted-reference baseline " << r.baseline_bds << " (render " << r.render_ms
+               << " ms, synthesis " << r.synth_ms << " ms, BDS " << r.bds_ms << " ms)");
     io::writeImage(dir / "synthesized.png", r.synthesized);
     io::writeImage(dir / "truth.png", r.truth);
     io::writeImage(dir / "baseline.png", r.baseline);
@@ -93,9 +94,12 @@ TEST_CASE("a synthesized oriented cut at a slant is closer to the true slice tha
   // rings stretched by 2 along the projected axis (§4.3's slanted slice), which the pasted
   // reference (random offset and rotation) does not.
   const fs::path dir = freshTempDir("volume_gt_oriented");
-  const volume::GroundTruthResult r = volume::runGroundTruth(ctx, "oriented", data / "solid", dir, 1);
+  volume::GroundTruthOptions go;
+  go.crop_side = 64;  // the bench compares 128² (PatchMatch BDS); 64² is brute force and 4x cheaper
+  const volume::GroundTruthResult r = volume::runGroundTruth(ctx, "oriented", data / "solid", dir, 1, go);
   CAPTURE(r.bds, r.baseline_bds);
-  WARN("oriented: BDS " << r.bds << " vs pasted-rotated-reference baseline " << r.baseline_bds);
+  WARN("oriented: BDS " << r.bds << " vs pasted-rotated-reference baseline " << r.baseline_bds << " (render "
+                         << r.render_ms << " ms, synthesis " << r.synth_ms << " ms, BDS " << r.bds_ms << " ms)");
   io::writeImage(dir / "synthesized.png", r.synthesized);
   io::writeImage(dir / "truth.png", r.truth);
   io::writeImage(dir / "baseline.png", r.baseline);
