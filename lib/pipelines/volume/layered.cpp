@@ -170,7 +170,7 @@ cv::Mat synthesizeLayered(cl::Context& ctx, const VolumeModelData& model, int re
   RETEX_CHECK_ARG(model.spec.regions[std::size_t(region)].type == io::VolumeTexture::Layered, "region",
                   "region {} is not layered", region);
   const RegionPlan plan = buildRegionPlan(ctx, model, region, o, rng);
-  RegionRun run = startRegion(ctx, model, plan, cut, box, mask, rng);
+  RegionRun run = startRegion(ctx, plan, cut, box, mask, rng);
   const cv::Mat rgb = finishRegion(run, on_level);
   if (control_out) *control_out = run.control;
   return rgb;

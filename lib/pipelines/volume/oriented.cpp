@@ -147,7 +147,7 @@ cv::Mat synthesizeOriented(cl::Context& ctx, const VolumeModelData& model, int r
   RETEX_CHECK_ARG(model.spec.regions[std::size_t(region)].type == io::VolumeTexture::Oriented, "region",
                   "region {} is not oriented", region);
   const RegionPlan plan = buildRegionPlan(ctx, model, region, o, rng);
-  RegionRun run = startRegion(ctx, model, plan, cut, box, mask, rng);
+  RegionRun run = startRegion(ctx, plan, cut, box, mask, rng);
   const cv::Mat rgb = finishRegion(run, on_level);
   if (slant_out) *slant_out = run.slant;
   return rgb;

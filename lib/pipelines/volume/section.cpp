@@ -196,9 +196,8 @@ RegionPlan buildRegionPlan(cl::Context& ctx, const VolumeModelData& model, int r
   return p;
 }
 
-RegionRun startRegion(cl::Context& ctx, const VolumeModelData& model, const RegionPlan& plan, const VolumeCut& cut,
+RegionRun startRegion(cl::Context& ctx, const RegionPlan& plan, const VolumeCut& cut,
                       const cv::Rect& box, const cv::Mat& mask, Rng& rng) {
-  (void)model;
   RETEX_CHECK_ARG(mask.type() == CV_8UC1 && mask.size() == box.size(), "mask", "the mask must be CV_8UC1 of the box's size");
   RegionRun r;
   r.box = box;
@@ -304,7 +303,7 @@ SectionResult synthesizeSection(cl::Context& ctx, const VolumeModelData& model, 
         const std::shared_ptr<const RegionPlan> plan =
             cache ? cache->get(regionPlanKey(model, p->region, options, p->rng), build)
                   : std::make_shared<const RegionPlan>(build());
-        p->run = startRegion(ctx, model, *plan, cut, p->box, p->mask, p->rng);
+        p->run = startRegion(ctx, *plan, cut, p->box, p->mask, p->rng);
       }
       lv = p->run.run->step();
     });

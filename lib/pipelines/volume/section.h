@@ -87,11 +87,11 @@ struct FlowField;
 // the carved exemplar with its 2D control map and the 3D field; oriented: the flow field and
 // the slice atlas (the top face synthesized from the region's random stream).
 struct RegionPlan {
-  int region = -1;
-  io::VolumeTexture type = io::VolumeTexture::Isotropic;
+  int region = -1;                                  // the region's index in the model
+  io::VolumeTexture type = io::VolumeTexture::Isotropic;  // its texture type
   SectionOptions options;                           // the section options it was built with
   PixelSynthOptions synth;                          // the pixel-synthesis options of its type (one of options')
-  std::shared_ptr<const detail::PixelPlan> exemplar_plan;
+  std::shared_ptr<const detail::PixelPlan> exemplar_plan;  // detail::buildPixelExemplarPlan of the type's exemplar
   std::shared_ptr<const LayeredExemplar> layered;   // layered only
   std::shared_ptr<const solve::ThinPlate> field;    // layered only
   std::shared_ptr<const FlowField> flow;            // oriented only
@@ -144,9 +144,9 @@ struct RegionRun {
   cv::Mat mask;             // CV_8UC1 over box: the region's pixels
   cv::Mat control;          // layered: the sampled 3D field over the box (else empty)
   cv::Mat slant;            // oriented: the slant bin per box pixel (else empty)
-  std::unique_ptr<PixelSynthRun> run;
+  std::unique_ptr<PixelSynthRun> run;  // the region's synthesis, stepped level by level
 };
-RegionRun startRegion(cl::Context& ctx, const VolumeModelData& model, const RegionPlan& plan, const VolumeCut& cut,
+RegionRun startRegion(cl::Context& ctx, const RegionPlan& plan, const VolumeCut& cut,
                       const cv::Rect& box, const cv::Mat& mask, Rng& rng);
 // Runs the remaining levels (on_level after each); the region's CV_32FC3 colours over its box.
 cv::Mat finishRegion(RegionRun& run, const PixelLevelCallback& on_level = {});
