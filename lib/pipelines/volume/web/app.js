@@ -327,7 +327,9 @@ async function paintFrame(c, blob, info) {
   await new Promise((res) => requestAnimationFrame(() => res()));
   c.frames.push(Object.assign({ ms: performance.now() - c.released }, info));
   showTimings(c);
-  if (c.frames.length === 1) loadSplit(c);
+  // The split model (CGAL's clip on the server) and the opening animation (a render every
+  // frame) compete with the synthesis for the CPU: ask for them once the whole cut is coarse.
+  if (!c.split_asked && (info.covered || info.final)) { c.split_asked = true; loadSplit(c); }
   return true;
 }
 
