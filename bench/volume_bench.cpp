@@ -57,7 +57,8 @@ std::vector<Case> volumeCases() {
                      }});
   }
   // The ground truth: each case with the pipeline's defaults, and the variants bench/README.md
-  // discusses (a fourth pyramid level; a 7x7 neighbourhood for the isotropic stone).
+  // discusses (3 levels for the oriented region, the default before; a fourth level and a 7x7
+  // neighbourhood for the isotropic stone).
   struct GtCase {
     const char* name;
     const char* which;
@@ -67,7 +68,7 @@ std::vector<Case> volumeCases() {
       {"isotropic", "isotropic", {}},
       {"layered", "layered", {}},
       {"oriented", "oriented", {}},
-      {"oriented_levels4", "oriented", [](volume::SectionOptions& s) { s.oriented_synth.levels = 4; }},
+      {"oriented_levels3", "oriented", [](volume::SectionOptions& s) { s.oriented_synth.levels = 3; }},
       {"isotropic_levels4", "isotropic", [](volume::SectionOptions& s) { s.synth.levels = 4; }},
       {"isotropic_neighborhood7", "isotropic", [](volume::SectionOptions& s) { s.synth.neighborhood = 7; }},
   };

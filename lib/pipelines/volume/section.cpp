@@ -20,6 +20,10 @@ PixelSynthOptions SectionOptions::layeredDefaults() {
 
 PixelSynthOptions SectionOptions::orientedDefaults() {
   PixelSynthOptions o;
+  // A slice at slant theta stretches the top face by 1 / sin(theta): its features are coarser
+  // than the reference's, and a fourth level carries them (the ground truth's ring bands:
+  // bench/README.md, BDS 2.28 -> 2.09, lower on 3 of 3 seeds).
+  o.levels = 4;
   o.rotate_by_control = false;  // the control map is the slant bin, not a layer field
   o.control_bins = 16;
   return o;

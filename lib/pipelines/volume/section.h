@@ -39,7 +39,7 @@ struct SectionOptions {
   solve::ThinPlateOptions thin_plate;      // the 2D and 3D thin-plate fits
   int bound_samples = 300;                 // points per 3D bound (a surface's vertices subsampled), 8..5000
   float stroke_spacing = 2.0f;             // layered bound strokes resampled every this many image pixels, 0.5..64
-  PixelSynthOptions oriented_synth = orientedDefaults();  // of oriented regions (slant bins, flow-oriented frames)
+  PixelSynthOptions oriented_synth = orientedDefaults();  // of oriented regions (slant bins, flow-oriented frames, 4 levels)
   int top_side = 64;                       // oriented: side of the reference volume's top face, 32..256
   int slice_side = 45;                     // oriented: central square of each slanted slice, 16..128
   int slant_steps = 16;                    // oriented: slants k (pi/2) / slant_steps, k = 1..slant_steps (pi/32), 2..64

@@ -387,7 +387,7 @@ TEST_CASE("cached region plans and the coarse-first schedule give the same cut a
   CHECK(cold.regions_drawn == warm.regions_drawn);
   // Coarse first across the regions: levels never increase along the frames, and the whole
   // cut is covered before any region's finer levels.
-  REQUIRE(frames.size() == 3 * std::size_t(so.synth.levels));
+  REQUIRE(frames.size() == std::size_t(so.synth.levels + so.layered_synth.levels + so.oriented_synth.levels));
   for (std::size_t k = 1; k < frames.size(); ++k) CHECK(frames[k].second <= frames[k - 1].second);
   CHECK(covered_before_fine);
   // The keys: another seed gives the oriented region another atlas stream, the isotropic one
