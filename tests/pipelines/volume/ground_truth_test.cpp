@@ -3,12 +3,38 @@
 // baseline. Needs ../shared/data/solid and povray; skips with a message otherwise.
 #include <catch2/catch.hpp>
 
+#include "core/error.h"
 #include "io/image.h"
 #include "pipelines/volume/ground_truth.h"
 #include "support/cl_support.h"
 #include "support/test_support.h"
 
 namespace retex::test {
+
+TEST_CASE("ground-truth options and case names are checked", "[volume]") {
+  auto subject = [](const volume::GroundTruthOptions& o) {
+    try {
+      o.check();
+    } catch (const InvalidArgument& e) {
+      return e.subject();
+    }
+    return std::string("accepted");
+  };
+  volume::GroundTruthOptions o;
+  CHECK(subject(o) == "accepted");
+  o.oriented_slant_deg = 5;
+  CHECK(subject(o) == "oriented_slant_deg");
+  o = {};
+  o.section.top_side = 8;
+  CHECK(subject(o) == "top_side");
+  auto& ctx = testContext();
+  try {
+    (void)volume::runGroundTruth(ctx, "marble", "/nonexistent", freshTempDir("volume_gt_bad"), 1);
+    FAIL("accepted an unknown case");
+  } catch (const InvalidArgument& e) {
+    CHECK(e.subject() == "which");
+  }
+}
 
 TEST_CASE("POV-Ray slices are the solid's planar cross-sections", "[volume][data]") {
   RETEX_REQUIRE_DATA(data, "solid/povray_woods.inc");
@@ -47,12 +73,38 @@ TEST_CASE("a synthesized layered cut is closer to the true slice than the pasted
     const fs::path dir = freshTempDir(std::string("volume_gt_") + which);
     const volume::GroundTruthResult r = volume::runGroundTruth(ctx, which, data / "solid", dir, 1);
     CAPTURE(which, r.bds, r.baseline_bds);
-    WARN(which << ": BDS " << r.bds << " vs pasted-reference baseline " << r.baseline_bds);
+    WARN(which << ": BDS " << r.bds << " vs pasted-reference baseline " << r.baseline_bds << " (render " << r.render_ms
+               << " ms, synthesis " << r.synth_ms << " ms, BDS " << r.bds_ms << " ms)");
     io::writeImage(dir / "synthesized.png", r.synthesized);
     io::writeImage(dir / "truth.png", r.truth);
     io::writeImage(dir / "baseline.png", r.baseline);
     CHECK(r.bds < r.baseline_bds);
   }
+}
+
+TEST_CASE("a synthesized oriented cut at a slant is closer to the true slice than the pasted, rotated reference",
+          "[volume][data][slow]") {
+  RETEX_REQUIRE_DATA(data, "solid/povray_woods.inc");
+  if (!volume::povrayAvailable()) {
+    WARN("SKIPPED: povray is not installed (setup.sh installs it)");
+    return;
+  }
+  auto& ctx = testContext();
+  // POV wood is constant along its axis: the cut at 30 degrees to it shows the cross-section's
+  // rings stretched by 2 along the projected axis (§4.3's slanted slice), which the pasted
+  // reference (random offset and rotation) does not.
+  const fs::path dir = freshTempDir("volume_gt_oriented");
+  volume::GroundTruthOptions go;
+  go.crop_side = 64;  // the bench compares 128² (PatchMatch BDS); 64² is brute force and 4x cheaper
+  const volume::GroundTruthResult r = volume::runGroundTruth(ctx, "oriented", data / "solid", dir, 1, go);
+  CAPTURE(r.bds, r.baseline_bds);
+  WARN("oriented: BDS " << r.bds << " vs pasted-rotated-reference baseline " << r.baseline_bds << " (render "
+                         << r.render_ms << " ms, synthesis " << r.synth_ms << " ms, BDS " << r.bds_ms << " ms)");
+  io::writeImage(dir / "synthesized.png", r.synthesized);
+  io::writeImage(dir / "truth.png", r.truth);
+  io::writeImage(dir / "baseline.png", r.baseline);
+  io::writeImage(dir / "reference.png", r.reference);
+  CHECK(r.bds < r.baseline_bds);
 }
 
 }  // namespace retex::test

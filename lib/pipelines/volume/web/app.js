@@ -232,7 +232,7 @@ function closeCut() {
 }
 
 async function cut(stroke, released, view) {
-  const c = { stroke, view: view || [state.view.yaw, state.view.pitch], released, frames: [], done: false };
+  const c = { stroke, view: view || [state.view.yaw, state.view.pitch], released, frames: [], done: false, shown: -1 };
   state.cuts.push(c);
   state.current = c;
   c.marks = { posted: performance.now() - released };
@@ -253,11 +253,12 @@ async function cut(stroke, released, view) {
   if (sectionTexture) sectionTexture.dispose();
   sectionTexture = new THREE.CanvasTexture(sec);
   loadLabels(c);
-  // Frame 0, the label preview, comes with the answer; the long poll takes the rest.
+  // Frame 0, the label preview, comes with the answer; the long poll for the rest starts at
+  // once, beside the preview's decoding (a synthesized frame that is painted first wins).
   const bytes = Uint8Array.from(atob(c.preview_png), (ch) => ch.charCodeAt(0));
   delete c.preview_png;
-  await paintFrame(c, new Blob([bytes], { type: 'image/png' }), { frame: 0, level: -1, region: -1, final: false, server_ms: NaN });
   pollFrames(c);  // the split model (and the opening animation) follows the first frame painted
+  await paintFrame(c, new Blob([bytes], { type: 'image/png' }), { frame: 0, level: -1, region: -1, final: false, covered: false, server_ms: NaN });
 }
 
 async function loadLabels(c) {
@@ -316,6 +317,8 @@ async function paintFrame(c, blob, info) {
   const sec = $('section');
   const bmp = await createImageBitmap(blob, { premultiplyAlpha: 'none', colorSpaceConversion: 'none' });
   if (state.current !== c) return false;
+  if (info.frame <= c.shown) return true;  // a newer frame is already on the canvas
+  c.shown = info.frame;
   const g = sec.getContext('2d');
   g.clearRect(0, 0, sec.width, sec.height);
   g.drawImage(bmp, 0, 0);
@@ -324,7 +327,9 @@ async function paintFrame(c, blob, info) {
   await new Promise((res) => requestAnimationFrame(() => res()));
   c.frames.push(Object.assign({ ms: performance.now() - c.released }, info));
   showTimings(c);
-  if (c.frames.length === 1) loadSplit(c);
+  // The split model (CGAL's clip on the server) and the opening animation (a render every
+  // frame) compete with the synthesis for the CPU: ask for them once the whole cut is coarse.
+  if (!c.split_asked && (info.covered || info.final)) { c.split_asked = true; loadSplit(c); }
   return true;
 }
 
@@ -344,8 +349,8 @@ async function pollFrames(c) {
     }
     const frame = +r.headers.get('X-Retex-Frame'), level = +r.headers.get('X-Retex-Level'),
           region = +r.headers.get('X-Retex-Region'), final = r.headers.get('X-Retex-Final') === '1',
-          server_ms = +r.headers.get('X-Retex-Ms');
-    if (!(await paintFrame(c, await r.blob(), { frame, level, region, final, server_ms }))) return;
+          server_ms = +r.headers.get('X-Retex-Ms'), covered = r.headers.get('X-Retex-Covered') === '1';
+    if (!(await paintFrame(c, await r.blob(), { frame, level, region, final, covered, server_ms }))) return;
     after = frame;
     if (final) { c.done = true; status('cut ' + c.id + ' done in ' + c.frames[c.frames.length - 1].ms.toFixed(0) + ' ms'); return; }
   }
