@@ -118,6 +118,7 @@ void RecoveryOptions::check() const {
   RETEX_CHECK_ARG(scale_min > 0 && scale_max > scale_min, "scale_min",
                   "the scale range must satisfy 0 < scale_min < scale_max, got {}..{}", scale_min, scale_max);
   RETEX_CHECK_ARG(lag_radius >= 0, "lag_radius", "the lag radius must be >= 0, got {}", lag_radius);
+  RETEX_CHECK_ARG(acf_crop >= 0, "acf_crop", "the autocorrelation crop must be >= 0, got {}", acf_crop);
   bds.check();
 }
 
@@ -140,17 +141,22 @@ TruthFrame boxProjectedTruth(const cv::Mat& texture, double true_texels_per_unit
   if (!(cv::norm(us) > 1e-6)) throw InvalidInput("the face normal is parallel to up", "truth");
   us /= cv::norm(us);
   const cv::Vec3d rs = us.cross(n);  // right, seen from outside
-  // Blender's box projection: the texture plane is the one across the normal's dominant
-  // axis; its v axis is z on faces whose dominant axis is x or y (the vertical faces).
+  // Blender's box projection (Cycles' svm_node_tex_image_box): the texture plane is the one
+  // across the normal's dominant axis, unmirrored seen from outside on every side:
+  //   ±x faces (u, v) = (±y, z), ±y faces (∓x, z), ±z faces (∓y, x)
+  // — on the vertical faces v is z; on the horizontal ones v runs along x, not y (checked on
+  // torsby_brick: the bricks, long along v in the image, lie along the table's x).
   const int ax = std::abs(n[0]) >= std::abs(n[1]) && std::abs(n[0]) >= std::abs(n[2]) ? 0
                  : std::abs(n[1]) >= std::abs(n[2])                                  ? 1
                                                                                      : 2;
   cv::Vec3d pu, pv;
-  if (ax == 0) pu = {0, 1, 0}, pv = {0, 0, 1};
-  else if (ax == 1) pu = {1, 0, 0}, pv = {0, 0, 1};
-  else pu = {1, 0, 0}, pv = {0, 1, 0};
-  if (pv.dot(us) < 0) pv = -pv;  // texture up along the surface's up
-  if (pu.dot(rs) < 0) pu = -pu;  // unmirrored seen from outside
+  if (ax == 0) pu = {0, n[0] > 0 ? 1.0 : -1.0, 0}, pv = {0, 0, 1};
+  else if (ax == 1) pu = {n[1] > 0 ? -1.0 : 1.0, 0, 0}, pv = {0, 0, 1};
+  else pu = {0, n[2] > 0 ? -1.0 : 1.0, 0}, pv = {1, 0, 0};
+  // The frame's up can be anything on a face (a horizontal face's frame is the charts' forward):
+  // turn (pu, pv) by 180° when v runs against it, which keeps the texture unmirrored (the
+  // figures are modulo 180° anyway).
+  if (pv.dot(us) + 1e-9 * pu.dot(us) < 0) pu = -pu, pv = -pv;
   // Surface-frame texel (x right, y down) at `density` -> native texel (col right, row down).
   const double k = true_texels_per_unit / density;
   t.J = cv::Matx22d(k * pu.dot(rs), -k * pu.dot(us), -k * pv.dot(rs), k * pv.dot(us));
@@ -166,8 +172,9 @@ cv::Vec2d autocorrelationSimilarity(const cv::Mat& image, const TruthFrame& trut
   // The compared lags: 2 <= |τ| <= R.
   std::vector<cv::Point> lags;
   std::vector<double> rv;
-  for (int dy = -R; dy <= R; ++dy)
-    for (int dx = -R; dx <= R; ++dx) {
+  const int lag_step = std::max(1, R / 32);
+  for (int dy = -(R / lag_step) * lag_step; dy <= R; dy += lag_step)
+    for (int dx = -(R / lag_step) * lag_step; dx <= R; dx += lag_step) {
       const int r2 = dx * dx + dy * dy;
       if (r2 < 4 || r2 > R * R) continue;
       lags.push_back({dx, dy});
@@ -267,8 +274,11 @@ RecoveryFigures measureRecovery(cl::Context& ctx, const cv::Mat& recovered, cons
   RecoveryFigures r;
   r.crop = n;
   const cv::Mat rec = centreCrop(recovered, n);
-  const int R = options.lag_radius > 0 ? std::min(options.lag_radius, (n - 1) / 2) : n / 3;
-  const cv::Vec2d fp = autocorrelationSimilarity(rec, truth, R, options.scale_min, options.scale_max, &r.match);
+  // Scale and orientation from the autocorrelation of a (possibly larger) centre crop.
+  const int m = std::max(n, std::min({options.acf_crop > 0 ? options.acf_crop : n, recovered.cols, recovered.rows}));
+  const int R = options.lag_radius > 0 ? std::min(options.lag_radius, (m - 1) / 2) : m / 3;
+  const cv::Vec2d fp =
+      autocorrelationSimilarity(m == n ? rec : centreCrop(recovered, m), truth, R, options.scale_min, options.scale_max, &r.match);
   r.scale_ratio = fp[0];
   r.scale_error = std::abs(fp[0] - 1);
   r.symmetry_deg = truthSymmetryDeg(truth, R);
@@ -292,11 +302,15 @@ RecoveryFigures measureRecoveryOverCrops(cl::Context& ctx, const cv::Mat& recove
   const int n = std::min({options.crop, recovered.cols, recovered.rows});
   if (recovered.cols < 2 * n && recovered.rows < 2 * n)
     return measureRecovery(ctx, recovered, truth, claimed_rotation_deg, options);
+  // Each crop is the larger of the BDS and the autocorrelation crops, centred on the grid
+  // point (clamped into the image); measureRecovery takes both as its centre crops.
+  const int side = std::max(n, std::min({options.acf_crop, recovered.cols, recovered.rows}));
   std::vector<RecoveryFigures> all;
   for (int gy = 1; gy <= grid; ++gy)
     for (int gx = 1; gx <= grid; ++gx) {
       const int cx = gx * recovered.cols / (grid + 1), cy = gy * recovered.rows / (grid + 1);
-      const cv::Rect r(std::clamp(cx - n / 2, 0, recovered.cols - n), std::clamp(cy - n / 2, 0, recovered.rows - n), n, n);
+      const cv::Rect r(std::clamp(cx - side / 2, 0, recovered.cols - side), std::clamp(cy - side / 2, 0, recovered.rows - side),
+                       side, side);
       all.push_back(measureRecovery(ctx, recovered(r).clone(), truth, claimed_rotation_deg, options));
     }
   auto median = [&](auto get) {

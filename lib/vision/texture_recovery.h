@@ -16,8 +16,12 @@
 // texture is synthesized, not a copy): the normalized autocorrelation of the recovered
 // luminance (unbiased, from a zero-padded DFT) is compared with the autocorrelation of the
 // truth (circular: the truth tiles) transformed by a similarity (scale f, rotation φ), by
-// Pearson correlation over the lags 2 <= |τ| <= R; (f, φ) is the best over a log grid of f and
-// a 2° grid of φ, refined by a finer local grid. An autocorrelation is point-symmetric, so φ
+// Pearson correlation over the lags 2 <= |τ| <= R (on a grid of step max(1, R / 32) texels, so
+// the cost does not grow with R); (f, φ) is the best over a log grid of f and a 2° grid of φ,
+// refined by a finer local grid. The autocorrelation is taken on a centre crop of
+// RecoveryOptions::acf_crop (default: the BDS crop): with R = crop / 3 = 32 a period of 34
+// texels (lack_diamond's octagons) lies outside the compared lags and the search returns a
+// meaningless optimum (period ratio 1.83 for a texture whose period is right within 3%). An autocorrelation is point-symmetric, so φ
 // is known modulo 180° (modulo 90° for truths with that symmetry, truthSymmetryDeg); the
 // figures use the smallest equivalent angle.
 //   scale ratio      f: the recovered features are f times the size of the truth's at the
@@ -41,7 +45,8 @@ struct RecoveryOptions {
   int crop = 96;               // side of the centre crop of the recovered texture that is measured (>= 24)
   double scale_min = 0.5;      // smallest scale ratio searched (> 0)
   double scale_max = 2.0;      // largest scale ratio searched (> scale_min)
-  int lag_radius = 0;          // R, the largest autocorrelation lag compared; 0 = crop / 3
+  int lag_radius = 0;          // R, the largest autocorrelation lag compared; 0 = (the autocorrelation's crop) / 3
+  int acf_crop = 0;            // side of the centre crop whose autocorrelation gives scale and orientation (>= 0; 0 = crop; clamped to the image): R must reach past the period, which a 96² crop's 32 does not for large tiles
   BdsOptions bds;              // options of the BDS figure
   void check() const;          // throws InvalidArgument naming the field
 };
@@ -72,10 +77,13 @@ struct TruthFrame {
 TruthFrame truthAtDensity(const cv::Mat& texture, double true_texels_per_unit, double density);
 
 // The truth on a face of unit `normal` under Blender's box projection in object space
-// (the ground-truth scenes' mapping): the texture lies in the plane across the normal's
-// dominant axis (v = z for x- or y-dominant faces), so on a face tilted by θ from that
-// plane it is stretched by 1/cos θ along the tilt. The frame's up is `up` projected into
-// the face, its right up × normal (seen from outside, unmirrored).
+// (the ground-truth scenes' mapping, Cycles' svm_node_tex_image_box): the texture lies in
+// the plane across the normal's dominant axis, unmirrored seen from outside, with
+// (u, v) = (±y, z) on ±x faces, (∓x, z) on ±y faces and (∓y, x) on ±z faces (so on a table
+// top v runs along x; before 2026-12-25 this took (x, y) there, 90° off), and on a face
+// tilted by θ from that plane it is stretched by 1/cos θ along the tilt. The frame's up is
+// `up` projected into the face (on a horizontal face pass the direction the UV charts map
+// to +v there, their forward), its right up × normal (seen from outside, unmirrored).
 TruthFrame boxProjectedTruth(const cv::Mat& texture, double true_texels_per_unit, double density, const cv::Vec3d& normal,
                              const cv::Vec3d& up);
 

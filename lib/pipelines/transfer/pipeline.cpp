@@ -267,7 +267,9 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   std::string patch_normals = "vertex";
   const double patch_area_vertex = patchArea(ps);
   double patch_area_crease = -1;  // -1: not tried
-  if (ps.patches.empty() && options.crease_angle_deg >= 0 && !mesh.has_normals) {
+  // A mesh with its own normals (OBJ vn, e.g. a box's face normals) keeps them here: the vertex
+  // normals average them and bend every face as well (kitchen_walnut: 0 patches, both parts plain).
+  if (ps.patches.empty() && options.crease_angle_deg >= 0) {
     geom::RasterMaps crease_maps =
         geom::rasterize(geom::DeviceMesh::upload(ctx, mesh, options.crease_angle_deg), cam).download();
     PatchSet pc = extractPatches(photo, mask, crease_maps, cam, options.patches);
@@ -275,7 +277,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
     if (!pc.patches.empty()) {
       maps = std::move(crease_maps);
       ps = std::move(pc);
-      patch_normals = "crease";
+      patch_normals = mesh.has_normals ? "file" : "crease";
     }
   }
   stageDone("patches", sw.ms());

@@ -11,6 +11,7 @@
 
 #include "geom/camera.h"
 #include "geom/raster.h"
+#include "geom/uv_charts.h"
 #include "io/image.h"
 #include "io/mesh.h"
 #include "pipelines/transfer/evaluate.h"
@@ -21,8 +22,8 @@ namespace retex::test {
 
 // One group's texture as the texture-recovery figures judge it (evaluate_test, scenes_test):
 // `ours` the group's base texture (a flat crop of its colour for a plain group), the truth
-// on the face its texture came from (the reference patch's; for a horizontal reference the
-// naive square's face, else -y), the naive baseline for the proxy part `part`, the crop size
+// on the face its texture came from (the reference patch's, in the UV charts' frame of that
+// face: forward on a horizontal one), the naive baseline for the proxy part `part`, the crop size
 // (the naive square's side, at most 96) and the claimed rotation.
 struct GroupAgainstTruth {
   cv::Mat ours;
@@ -30,6 +31,7 @@ struct GroupAgainstTruth {
   transfer::NaiveTexture naive;
   transfer::RecoveryOptions ro;
   double alpha = 0, density = 0;
+  bool horizontal = false;  // judged on a face that maps the charts' forward direction (a horizontal reference)
 };
 
 // `g` one entry of groups.json, `patches` patches.json's "patches", `out` the transfer's
@@ -45,20 +47,40 @@ inline GroupAgainstTruth groupAgainstTruth(const nlohmann::json& g, const nlohma
     if (proxy.part_names[i] == part) ids.push_back(int(i));
   r.naive = transfer::naiveBaseTexture(rgb, mask, maps, ids, up);
   r.ro.crop = r.naive.image.empty() ? 96 : std::min(96, r.naive.image.cols);
+  // Scale and orientation from 256² crops where the texture has them (a 512² base texture):
+  // a 96² crop compares lags up to 32 only, shorter than lack_diamond's period (34.6 texels).
+  // The naive square (at most 96²) and the ideal crop keep their own size.
+  r.ro.acf_crop = 256;
   cv::Vec3d ref_normal = up;
+  bool reference = false;  // the reference patch's normal is known
   if (g["plain_color"].is_null()) {
     r.ours = io::readImage(out / "textures" / g["texture"].get<std::string>(), {3, false});
     for (const auto& p : patches)
-      if (p["index"] == g["reference_patch"])
+      if (p["index"] == g["reference_patch"]) {
         ref_normal = {p["normal"][0].get<double>(), p["normal"][1].get<double>(), p["normal"][2].get<double>()};
+        reference = true;
+      }
   } else {
     const auto& c = g["plain_color"];
     r.ours = cv::Mat(r.ro.crop, r.ro.crop, CV_32FC3, cv::Scalar(c[0].get<double>(), c[1].get<double>(), c[2].get<double>()));
   }
-  const cv::Vec3d tn =
-      std::abs(ref_normal.dot(up)) > 0.95 ? (r.naive.image.empty() ? cv::Vec3d(0, -1, 0) : r.naive.normal) : ref_normal;
-  r.truth = transfer::boxProjectedTruth(true_texture, true_texels_per_unit, r.density, tn, up);
-  r.alpha = g["texture_rotation_degrees"];
+  // The frame of the face the texture came from, as the UV charts orient it: the surface's up
+  // projected into the face, rotated by texture_rotation_degrees; on a face within the charts'
+  // up_fallback_deg of ±up (a seat, a table top) their forward direction, rotated by
+  // texture_rotation_forward_degrees (geom::UvChartOptions, transfer/orientation.h). A plain
+  // group (no reference) is judged on a vertical face: the naive square's, else -y.
+  geom::UvChartOptions charts;
+  charts.up = up;
+  const cv::Vec3d u = up / cv::norm(up);
+  if (reference && std::abs(ref_normal.dot(u)) > std::cos(charts.up_fallback_deg * CV_PI / 180)) {
+    r.truth = transfer::boxProjectedTruth(true_texture, true_texels_per_unit, r.density, ref_normal, charts.forwardDirection());
+    r.alpha = g.value("texture_rotation_forward_degrees", 0.0);
+    r.horizontal = true;
+  } else {
+    const cv::Vec3d tn = reference ? ref_normal : (r.naive.image.empty() ? cv::Vec3d(0, -1, 0) : r.naive.normal);
+    r.truth = transfer::boxProjectedTruth(true_texture, true_texels_per_unit, r.density, tn, up);
+    r.alpha = g["texture_rotation_degrees"];
+  }
   return r;
 }
 

@@ -1,6 +1,7 @@
 // The transfer on the ground-truth scenes (issue 17): shared ones and the repo's own.
 #include <catch2/catch.hpp>
 
+#include <fstream>
 #include <set>
 #include <sstream>
 
@@ -52,13 +53,13 @@ Eigen::VectorXd valuesAt(const cv::Mat& img, const std::vector<cv::Point>& px) {
 }
 
 // The scenes the hidden measuring tests loop over: every ground-truth scene whose shared
-// data is present, only $RETEX_SCENE when set, and without the held-out ones unless
+// data is present, only $RETEX_SCENE (a name or a comma-separated list) when set, and without the held-out ones unless
 // $RETEX_INCLUDE_HOLDOUT is set (they are measured by the asserting [scenes] tests only).
 std::vector<GtScene> measuredScenes() {
   const char* only = std::getenv("RETEX_SCENE");
   std::vector<GtScene> out;
   for (const fs::path& dir : gtSceneDirs()) {
-    if (only && dir.filename() != only) continue;
+    if (only && ("," + std::string(only) + ",").find("," + dir.filename().string() + ",") == std::string::npos) continue;
     auto s = loadGtScene(dir);
     if (!s || (s->holdout && !std::getenv("RETEX_INCLUDE_HOLDOUT"))) continue;
     out.push_back(std::move(*s));
@@ -178,6 +179,14 @@ SceneFigures transferFigures(const GtScene& s, const transfer::TransferOptions& 
   }
   const nlohmann::json groups = readJsonFile(out / "textures" / "groups.json");
   const nlohmann::json patches = readJsonFile(dir / "stages" / "patches.json")["patches"];
+  // Diagnostic: RETEX_EVAL_DUMP=<folder> keeps the run's outputs and stages there.
+  const char* dump = std::getenv("RETEX_EVAL_DUMP");
+  if (dump) {
+    const fs::path dd = fs::path(dump) / (s.name + tag);
+    fs::remove_all(dd);
+    fs::create_directories(dd);
+    fs::copy(dir, dd, fs::copy_options::recursive);
+  }
   cv::Mat rgb;
   cv::cvtColor(s.photo, rgb, cv::COLOR_RGBA2RGB);
   const cv::Vec3d up(0, 0, 1);
@@ -206,6 +215,20 @@ SceneFigures transferFigures(const GtScene& s, const transfer::TransferOptions& 
       const transfer::RecoveryOptions& ro = gt.ro;
       const transfer::TruthFrame& truth = gt.truth;
       pf.ours = transfer::measureRecoveryOverCrops(testContext(), gt.ours, truth, gt.alpha, ro);
+      if (dump) {
+        // truth in the claimed frame (turned by -α) | ours | naive, 96² each, 3× nearest.
+        auto panel = [](const cv::Mat& m) {
+          cv::Mat padded(96, 96, CV_32FC3, cv::Scalar(1, 0, 1)), big;
+          m(cv::Rect(0, 0, std::min(m.cols, 96), std::min(m.rows, 96))).copyTo(padded(cv::Rect(0, 0, std::min(m.cols, 96), std::min(m.rows, 96))));
+          cv::resize(padded, big, {}, 3, 3, cv::INTER_NEAREST);
+          return big;
+        };
+        cv::Mat row;
+        cv::hconcat(std::vector<cv::Mat>{panel(transfer::truthImage(truth, -gt.alpha, 1, 96)), panel(gt.ours),
+                                          panel(naive.image.empty() ? cv::Mat(96, 96, CV_32FC3, cv::Scalar(1, 0, 1)) : naive.image)},
+                    row);
+        io::writeImage(fs::path(dump) / (s.name + tag) / ("compare_" + part + ".png"), row);
+      }
       // The ideal: a shifted crop of the truth itself, in the same frame.
       const cv::Mat big = transfer::truthImage(truth, 0, 1, 3 * ro.crop);
       const cv::Mat ideal = big(cv::Rect(ro.crop / 2 + 7, ro.crop / 3 + 3, ro.crop, ro.crop)).clone();
@@ -233,6 +256,9 @@ void report(const GtScene& s, const SceneFigures& f, const std::string& tag) {
        << (p.has_naive ? std::to_string(p.naive.bds) : "-") << "; scale " << p.ours.scale_ratio << " orient "
        << p.ours.orientation_deg << " (mod " << p.ours.symmetry_deg << ")";
   WARN(os.str());
+  if (const char* dump = std::getenv("RETEX_EVAL_DUMP")) {
+    std::ofstream(fs::path(dump) / "figures.txt", std::ios::app) << os.str() << "\n";
+  }
 }
 
 }  // namespace
