@@ -252,7 +252,7 @@ ProjectScene projectScene(const cv::Mat& texture, double tpu, int size) {
       double u, v;  // right and up of the face seen from outside
       if (ax == 0) u = n[0] > 0 ? X[1] : -X[1], v = X[2];
       else if (ax == 1) u = n[1] > 0 ? -X[0] : X[0], v = X[2];
-      else u = X[0], v = n[2] > 0 ? X[1] : -X[1];
+      else u = n[2] > 0 ? -X[1] : X[1], v = X[0];  // Blender's ±z faces: (∓y, x) (texture_recovery.h)
       cv::Vec3d L = lp - X;
       const double d2 = L.dot(L);
       L /= std::sqrt(d2);
