@@ -127,7 +127,7 @@ GroundTruthResult runGroundTruth(cl::Context& ctx, const std::string& which, con
     out.reference = renderPovSlice(solid, solid_dir, {-0.5 * n * px, 0.5 * n * px, 0.37}, {px, 0, 0}, {0, -px, 0}, {n, n},
                                    work_dir);
     r.type = io::VolumeTexture::Oriented;
-    for (const cv::Vec3f at : {cv::Vec3f(0.3f, 0, 0), cv::Vec3f(-0.3f, 0, 0), cv::Vec3f(0, 0.3f, 0), cv::Vec3f(0, -0.3f, 0),
+    for (const cv::Vec3f& at : {cv::Vec3f(0.3f, 0, 0), cv::Vec3f(-0.3f, 0, 0), cv::Vec3f(0, 0.3f, 0), cv::Vec3f(0, -0.3f, 0),
                                cv::Vec3f(0, 0, 0.3f), cv::Vec3f(0, 0, -0.3f)})
       r.arrows.push_back({at, {0, 0, 1}});
     // The cut through the centre, the horizontal stroke seen from `slant` above: its plane holds
