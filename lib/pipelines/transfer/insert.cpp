@@ -93,6 +93,9 @@ void InsertOptions::check() const {
   RETEX_CHECK_ARG(std::isfinite(exposure) && exposure > 0, "exposure", "exposure must be > 0, got {}", exposure);
   RETEX_CHECK_ARG(min_coefficient >= 0 && min_coefficient < 1, "min_coefficient",
                   "min_coefficient must be in [0, 1), got {}", min_coefficient);
+  RETEX_CHECK_ARG(below_support == BelowSupport::shadowed || below_support == BelowSupport::unshadowed ||
+                      below_support == BelowSupport::ambient,
+                  "below_support", "below_support must be shadowed, unshadowed or ambient");
   RETEX_CHECK_ARG(exposure_rule == ExposureRule::fixed || exposure_rule == ExposureRule::white, "exposure_rule",
                   "exposure_rule must be fixed or white");
   RETEX_CHECK_ARG(std::isfinite(white_reflectance) && white_reflectance > 0 && white_reflectance <= 1,
@@ -310,28 +313,66 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
   geom::ShadingOptions so = src.basis.shading;
   const geom::DeviceMesh s_dev = geom::DeviceMesh::upload(ctx, s_corners);
   const geom::DeviceMesh e_dev = geom::DeviceMesh::upload(ctx, e_corners);
-  auto render = [&](const geom::DeviceMesh& mesh, const geom::MeshCorners* casters) {
-    geom::ShadingScene sc = scene;
+  // One render of `mesh` under the lights of `sc` (scene's indices or point lights) with
+  // `w` their weights, combined with `amb`; `coverage` (if given) gets the mesh's coverage.
+  auto render = [&](const geom::DeviceMesh& mesh, const geom::MeshCorners* casters, geom::ShadingScene sc,
+                    const std::vector<cv::Vec3f>& w, const cv::Vec3f& amb, cv::Mat* coverage) {
     sc.shadow_casters = casters;
-    if (weights.empty()) {  // no light at all: nothing but the ambient term
+    geom::ShadingBasis b;
+    if (w.empty()) {  // no light at all: nothing but the ambient term
       sc.lights = {0};
-      geom::ShadingBasis b = geom::renderShadingBasis(ctx, mesh, cam, so, sc);
+      sc.point_lights.clear();
+      b = geom::renderShadingBasis(ctx, mesh, cam, so, sc);
       b.images.clear();
-      return b;
+    } else {
+      try {
+        b = geom::renderShadingBasis(ctx, mesh, cam, so, sc);
+      } catch (const InvalidArgument& e) {
+        if (e.subject() != "light_distance") throw;
+        throw InvalidInput(fmt::format("the object is too large for the light rig: {}", e.message()), "scale");
+      }
     }
-    try {
-      return geom::renderShadingBasis(ctx, mesh, cam, so, sc);
-    } catch (const InvalidArgument& e) {
-      if (e.subject() != "light_distance") throw;
-      throw InvalidInput(fmt::format("the object is too large for the light rig: {}", e.message()), "scale");
-    }
+    if (coverage) *coverage = b.coverage;
+    return combine(b, w, amb);
   };
-  const geom::ShadingBasis bs = render(s_dev, nullptr);
-  const geom::ShadingBasis bs_star = render(s_dev, o.receive_shadows ? &e_corners : nullptr);
-  const geom::ShadingBasis be = render(e_dev, o.shadows_on_object ? &s_corners : nullptr);
-  r.shading_s = combine(bs, weights, o.ambient);
-  r.shading_s_star = combine(bs_star, weights, o.ambient);
-  r.shading_e = combine(be, weights, o.ambient);
+  // Lights below the support plane (the plane through the hit, normal up) of basis lights.
+  const cv::Vec3d up = src.basis.up / cv::norm(src.basis.up);
+  std::vector<char> below;  // per rendered basis light
+  if (!explicit_lights) {
+    const auto dirs = geom::wangLightDirections(src.basis.shading.lights);
+    for (int k : scene.lights) {
+      const cv::Vec3d d(dirs[size_t(k)]);
+      const bool point = so.light_distance > 0;
+      const cv::Vec3d p = point ? src.basis.rig.center + double(so.light_distance) * d : d;
+      below.push_back(point ? (p - r.hit).dot(up) <= 0 : d.dot(up) <= 0);
+    }
+  }
+  using Below = InsertOptions::BelowSupport;
+  const bool split = !explicit_lights && o.below_support != Below::shadowed &&
+                     std::find(below.begin(), below.end(), 1) != below.end();
+  cv::Mat s_coverage;
+  r.shading_s = render(s_dev, nullptr, scene, weights, o.ambient, &s_coverage);
+  r.shading_s_star = render(s_dev, o.receive_shadows ? &e_corners : nullptr, scene, weights, o.ambient, nullptr);
+  const geom::MeshCorners* e_casters = o.shadows_on_object ? &s_corners : nullptr;
+  if (!split) {
+    r.shading_e = render(e_dev, e_casters, scene, weights, o.ambient, nullptr);
+  } else {
+    geom::ShadingScene hi = scene, lo = scene;
+    hi.lights.clear();
+    lo.lights.clear();
+    std::vector<cv::Vec3f> w_hi, w_lo;
+    cv::Vec3f mass(0, 0, 0);
+    for (size_t i = 0; i < below.size(); ++i) {
+      (below[i] ? lo : hi).lights.push_back(scene.lights[i]);
+      (below[i] ? w_lo : w_hi).push_back(weights[i]);
+      if (below[i]) mass += weights[i];
+    }
+    if (o.below_support == Below::unshadowed) {
+      r.shading_e = render(e_dev, e_casters, hi, w_hi, o.ambient, nullptr) + render(e_dev, nullptr, lo, w_lo, {0, 0, 0}, nullptr);
+    } else {  // ambient: a uniform sky of the same total weight lights an open surface with Σ w / 4
+      r.shading_e = render(e_dev, e_casters, hi, w_hi, o.ambient + mass * 0.25f, nullptr);
+    }
+  }
 
   // Which of S and E the camera sees: the two together, E's faces after S's.
   const geom::MeshCorners both = geom::detail::concatCorners(s_corners, e_corners);
@@ -353,7 +394,7 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
   const float guard = float(o.min_shading);
   for (int y = 0; y < photo.rows; ++y)
     for (int x = 0; x < photo.cols; ++x) {
-      if (!bs.coverage.at<uchar>(y, x)) continue;
+      if (!s_coverage.at<uchar>(y, x)) continue;
       const cv::Vec3f a = r.shading_s.at<cv::Vec3f>(y, x), b = r.shading_s_star.at<cv::Vec3f>(y, x);
       cv::Vec3f& c = r.ratio.at<cv::Vec3f>(y, x);
       bool guarded = false, shadow = false;
@@ -383,7 +424,7 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
     cv::Vec3d sum(0, 0, 0);
     for (int y = 0; y < photo.rows; ++y)
       for (int x = 0; x < photo.cols; ++x)
-        if (bs.coverage.at<uchar>(y, x)) {
+        if (s_coverage.at<uchar>(y, x)) {
           sum += cv::Vec3d(r.shading_s.at<cv::Vec3f>(y, x));
           n += 1;
         }

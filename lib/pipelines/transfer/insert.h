@@ -16,7 +16,8 @@
 //       I_S*  = Σ_k c_k B_k(S | E casts only)   S with E present but unseen by the camera;
 //       I_E   = Σ_k c_k B_k(E | S casts only)   E, shadowed (and occluded, with AO) by S;
 //     per channel (c_k = the R, G, B coefficients, by default averaged over the channels:
-//     grey_lights), plus `ambient` (× the AO factor when the basis has AO).
+//     grey_lights), plus `ambient` (× the AO factor when the basis has AO). In I_E the basis
+//     lights below the support plane through the hit are not shadowed by S (below_support).
 //  3. The photo in linear light (sRGB decoded), multiplied by C = I_S* / I_S where I_S >=
 //     min_shading (else C = 1), so E's shadow and occlusion darken S as the lights would;
 //     then E's colour, albedo × I_E × exposure (albedo: the texture through E's UVs, sRGB
@@ -97,6 +98,17 @@ struct InsertOptions {
   bool shadows_on_object = true;  // false: E is rendered without S as a caster (no shadow of S on E)
   bool receive_shadows = true;    // false: C = 1 (the object is pasted without a shadow; a baseline)
   bool flat_object = false;       // true: E's shading is the mean of I_S over S's pixels, uniform (an "ambient only" baseline)
+  // Basis lights below the support plane (the plane through the hit point, normal up; point
+  // lights at or below it) in E's render. The photo shows their light only on S's sideways
+  // and downward faces (the up-facing support gets none), where a light at elevation -e and
+  // its mirror at +e give the same cosine: they stand for light the fit could not place
+  // above the plane (a weak fill, the lower sky). unshadowed (default) = E is lit by them
+  // without S as their caster (E's sideways faces get what S's do, E's top nothing, as S's
+  // top); shadowed = as they are, S blocks them from E; ambient = their total weight
+  // becomes a uniform term for E, Σ w / 4 (a sky of that weight on an open face). I_S and
+  // I_S* (the ratio C) always use the estimate as fitted. Measured, docs/transfer.md.
+  enum class BelowSupport { shadowed, unshadowed, ambient };
+  BelowSupport below_support = BelowSupport::unshadowed;
   bool grey_lights = true;        // basis lights: each light's three channel coefficients replaced by their mean (white lights: the estimate's channels are solved apart, each sums to 1; measured, docs)
   double min_coefficient = 0;     // basis lights whose largest channel coefficient is at most this fraction of the strongest light's are left out (0: every non-zero light, exact; [0, 1))
   std::string keep_intermediates; // "" = none; else a folder for I_S.exr, I_S_star.exr, C.exr, object.exr, object_mask.png

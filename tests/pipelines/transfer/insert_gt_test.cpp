@@ -13,6 +13,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <map>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -96,7 +97,10 @@ GtFigures measure(const fs::path& dir) {
   const cv::Mat photo = rgbOf(without_rgba);
   const io::Mesh mesh = io::readMesh(dir / "mesh.obj");
   const geom::Camera cam = geom::readCamera(dir / "camera.json");
-  const fs::path out = freshTempDir("insert_gt") / "transfer";
+  // RETEX_INSERT_GT_TRANSFER=DIR keeps the transfer's output in DIR/<scene> and reuses it when
+  // it is there (a development aid for the sweeps: the transfer is most of the run time).
+  const char* keep = std::getenv("RETEX_INSERT_GT_TRANSFER");
+  const fs::path out = keep ? fs::path(keep) / dir.filename() : freshTempDir("insert_gt") / "transfer";
   transfer::TransferOptions to;
   to.texture_size = 256;
   to.shading.lights = 64;
@@ -104,7 +108,7 @@ GtFigures measure(const fs::path& dir) {
   to.patches.grid = 30;
   to.up = {0, 0, 1};
   to.view.up = to.up;
-  transfer::runTransfer(ctx, without_rgba, mesh, &cam, to, out);
+  if (!keep || !fs::exists(out / "illumination.json")) transfer::runTransfer(ctx, without_rgba, mesh, &cam, to, out);
   const transfer::InsertSource src = transfer::loadInsertSource(out);
   const nlohmann::json& b = scene["box"];
   const io::Mesh box = transfer::boxMesh({b["half_extents"][0], b["half_extents"][1], b["half_extents"][2]});
@@ -163,7 +167,8 @@ GtFigures measure(const fs::path& dir) {
   g.object_est_fixed = mae(est_fixed.edited_linear, with, est.object_mask);
   g.object_flat_est_fixed = mae(fe_fixed.edited_linear, with, est.object_mask);
   g.auto_exposure = est.auto_exposure;
-  if (std::getenv("RETEX_INSERT_GT_SWEEP")) {  // the candidates the exposure rule was chosen from (docs/transfer.md)
+  const char* sweep = std::getenv("RETEX_INSERT_GT_SWEEP");  // "below": only the below-support candidates
+  if (sweep && std::string(sweep) != "below") {  // the candidates the exposure rule was chosen from (docs/transfer.md)
     for (double q : {99.0, 95.0, 90.0})
       for (double w : {1.0, 0.9, 0.8, 0.7}) {
         transfer::InsertOptions c = o;
@@ -198,6 +203,71 @@ GtFigures measure(const fs::path& dir) {
       io::writeImage(d / "estimated_shading_s.png", transfer::encodeSrgb(cv::min(est.shading_s * est.auto_exposure * 0.5, 1.0)));
       io::writeImage(d / "estimated_shading_e.png", transfer::encodeSrgb(cv::min(est.shading_e * est.auto_exposure * 0.5, 1.0)));
       io::writeImage(d / "true_shading_e.png", transfer::encodeSrgb(cv::min(tru.shading_e * 0.5, 1.0)));
+    }
+  }
+  if (sweep) {
+    {  // the handling of the basis lights below the support plane (insert.h BelowSupport)
+      using B = transfer::InsertOptions::BelowSupport;
+      const std::vector<std::pair<std::string, B>> modes{
+          {"shadowed", B::shadowed}, {"unshadowed", B::unshadowed}, {"ambient", B::ambient}};
+      for (const auto& [name, m] : modes) {
+        transfer::InsertOptions c = o;
+        c.below_support = m;
+        const transfer::InsertResult ce = transfer::insertObject(ctx, src, without_rgba, box, {}, c);
+        c.flat_object = true;
+        const transfer::InsertResult cf = transfer::insertObject(ctx, src, without_rgba, box, {}, c);
+        WARN(fmt::format("{} sweep: below support {}: exposure {:.3f}, object MAE {:.4f} (oracle exposure {:.4f}), ambient "
+                         "only {:.4f}, shadow region MAE {:.4f}",
+                         dir.filename().string(), name, ce.auto_exposure, mae(ce.edited_linear, with, est.object_mask),
+                         fittedMae(ce.edited_linear, with, est.object_mask), mae(cf.edited_linear, with, est.object_mask),
+                         mae(ce.edited_linear, with, region)));
+      }
+    }
+    // E's shading per visible face (E's pixels grouped by the face normal): the truth (the
+    // render with the object / its linear albedo), the estimated lights × g, the true lights.
+    {
+      const geom::RasterMaps em = geom::rasterize(ctx, est.object, cam);
+      std::map<std::array<int, 3>, std::array<cv::Vec3d, 4>> faces;
+      std::map<std::array<int, 3>, int> count;
+      const cv::Vec3d alb(b["base_color_linear"][0].get<double>(), b["base_color_linear"][1].get<double>(),
+                          b["base_color_linear"][2].get<double>());
+      for (int y = 0; y < with.rows; ++y)
+        for (int x = 0; x < with.cols; ++x) {
+          if (!est.object_mask.at<uchar>(y, x) || em.face.at<int>(y, x) < 0) continue;
+          const cv::Vec3f n = em.face_normal.at<cv::Vec3f>(y, x);
+          const std::array<int, 3> key{int(std::lround(n[0] * 2)), int(std::lround(n[1] * 2)), int(std::lround(n[2] * 2))};
+          auto& f = faces[key];
+          const cv::Vec3f w = with.at<cv::Vec3f>(y, x);
+          f[0] += cv::Vec3d(w[0] / alb[0], w[1] / alb[1], w[2] / alb[2]);
+          f[1] += cv::Vec3d(est.shading_e.at<cv::Vec3f>(y, x)) * est.auto_exposure;
+          f[2] += cv::Vec3d(tru.shading_e.at<cv::Vec3f>(y, x));
+          ++count[key];
+        }
+      for (auto& [key, f] : faces) {
+        const double n = count[key];
+        WARN(fmt::format("{} face n=({:.1f},{:.1f},{:.1f}) {} px: true shading ({:.3f},{:.3f},{:.3f}), estimated x g "
+                         "({:.3f},{:.3f},{:.3f}), true lights ({:.3f},{:.3f},{:.3f})",
+                         dir.filename().string(), key[0] / 2.0, key[1] / 2.0, key[2] / 2.0, count[key], f[0][0] / n,
+                         f[0][1] / n, f[0][2] / n, f[1][0] / n, f[1][1] / n, f[1][2] / n, f[2][0] / n, f[2][1] / n,
+                         f[2][2] / n));
+      }
+      const auto dirs = geom::wangLightDirections(src.basis.shading.lights);
+      for (size_t k = 0; k < dirs.size(); ++k) {
+        const double c = (src.lights.coefficients[0][k] + src.lights.coefficients[1][k] + src.lights.coefficients[2][k]) / 3;
+        if (c < 0.005) continue;
+        const cv::Vec3d p = src.basis.rig.center + double(src.basis.shading.light_distance) * cv::Vec3d(dirs[k]);
+        const cv::Vec3d d = p - est.hit;
+        WARN(fmt::format("{} light {}: c {:.3f} ({:.3f},{:.3f},{:.3f}), elevation at the hit {:.0f} deg, azimuth {:.0f} deg",
+                         dir.filename().string(), k, c, src.lights.coefficients[0][k], src.lights.coefficients[1][k],
+                         src.lights.coefficients[2][k], std::asin(d[2] / cv::norm(d)) * 180 / CV_PI,
+                         std::atan2(d[1], d[0]) * 180 / CV_PI));
+      }
+      for (const auto& l : scene["lights"]) {
+        const cv::Vec3d d = cv::Vec3d(l["position"][0], l["position"][1], l["position"][2]) - est.hit;
+        WARN(fmt::format("{} true light {} W: elevation at the hit {:.0f} deg, azimuth {:.0f} deg",
+                         dir.filename().string(), l["watts"].get<double>(), std::asin(d[2] / cv::norm(d)) * 180 / CV_PI,
+                         std::atan2(d[1], d[0]) * 180 / CV_PI));
+      }
     }
     // How much of the estimate sits in lights below the plane E stands on (they light S's
     // legs and sides; S blocks them from E).
@@ -259,8 +329,10 @@ TEST_CASE("insert ground truth 2 (tuning): a table, another texture and lights",
   const GtFigures g = measure(gtDir("insert_gt2"));
   CHECK(g.shadow_pixels > 50);
   CHECK(g.object_pixels > 50);
-  // What holds here: the shadow region below both baselines. (Not the object: its estimated
-  // shading's shape is off, above ambient only even with the oracle exposure; docs.)
+  // What holds here: the shadow region below both baselines; the object below ambient only at
+  // the same exposure since the lights below the table top light E unshadowed (0.054 against
+  // 0.055; not below the true lights' mean 0.049, not checked: the estimate's fill is weak; docs).
+  CHECK(g.object_est < g.object_flat_est);
   CHECK(g.shadow_est < g.shadow_paste);
   CHECK(g.shadow_est < g.shadow_uniform);
   CHECK(g.shadow_true < g.shadow_uniform);
@@ -273,12 +345,14 @@ TEST_CASE("insert ground truth 3 (held out): a chair, another texture and lights
   CHECK(g.shadow_pixels > 50);
   CHECK(g.object_pixels > 50);
   // Measured once the rule was fixed on the other two (docs): the shadow region below both
-  // baselines, the object below ambient only at the same exposure (level with the true
-  // lights' mean: 0.089 against 0.087, not checked).
+  // baselines, the object below ambient only at the same exposure and, since the lights below
+  // the support light E unshadowed (chosen on the other two), below the true lights' mean
+  // too (0.083 against 0.087; 0.089 before).
   CHECK(g.shadow_est < g.shadow_paste);
   CHECK(g.shadow_est < g.shadow_uniform);
   CHECK(g.shadow_true < g.shadow_uniform);
   CHECK(g.object_est < g.object_flat_est);
+  CHECK(g.object_est < g.object_flat_true);
   CHECK(g.object_true < g.object_flat_true);
 }
 

@@ -384,6 +384,9 @@ TEST_CASE("insert: bad input is InvalidInput naming it, options check", "[insert
   bad = o;
   bad.min_coefficient = 1;
   CHECK_THROWS_AS(bad.check(), InvalidArgument);
+  bad = o;
+  bad.below_support = transfer::InsertOptions::BelowSupport(7);
+  CHECK_THROWS_AS(bad.check(), InvalidArgument);
 
   // Point-light files.
   const cv::Vec3d c(0, 0, 0);
@@ -467,6 +470,78 @@ TEST_CASE("insert: a transfer records its basis, insert renders that basis, olde
   fs::remove(dir / "out" / "illumination.json");
   CHECK_THROWS_AS(transfer::loadInsertSource(dir / "out"), InvalidInput);
   CHECK_THROWS_AS(transfer::loadInsertSource(dir / "nothing"), InvalidInput);
+}
+
+}  // namespace retex::test
+
+namespace retex::test {
+
+TEST_CASE("insert: a basis light below the support lights E's sides unshadowed, S's ratio keeps it as fitted", "[insert]") {
+  auto& ctx = testContext();
+  const io::Mesh floor = floorScene();
+  // A light below the floor's plane, in front of the scene (towards the camera, -y).
+  const auto dirs = geom::wangLightDirections(kLights);
+  int light = -1;
+  for (int k = 0; k < kLights; ++k)
+    if (dirs[size_t(k)][2] < -0.25f && dirs[size_t(k)][2] > -0.7f && dirs[size_t(k)][1] < -0.5f) light = k;
+  REQUIRE(light >= 0);
+  const cv::Vec3d rgb(0.9, 0.7, 0.5);
+  const transfer::InsertSource src = floorSource(floor, light, rgb);
+  const geom::Camera& cam = src.camera;
+  transfer::InsertOptions o;
+  o.at = {80, 60};
+  o.color = {0.8f, 0.5f, 0.3f};
+  o.exposure_rule = transfer::InsertOptions::ExposureRule::fixed;
+  o.grey_lights = false;
+  CHECK(o.below_support == transfer::InsertOptions::BelowSupport::unshadowed);  // the default
+  const cv::Mat photo = greyPhoto(cam);
+  const io::Mesh box = transfer::boxMesh({0.15, 0.1, 0.2});
+  const transfer::InsertResult un = transfer::insertObject(ctx, src, photo, box, {}, o);
+  transfer::InsertOptions os = o;
+  os.below_support = transfer::InsertOptions::BelowSupport::shadowed;
+  const transfer::InsertResult sh = transfer::insertObject(ctx, src, photo, box, {}, os);
+  transfer::InsertOptions oa = o;
+  oa.below_support = transfer::InsertOptions::BelowSupport::ambient;
+  const transfer::InsertResult am = transfer::insertObject(ctx, src, photo, box, {}, oa);
+  // I_S, I_S* and the edited S are the same in every mode (the estimate as fitted).
+  for (const transfer::InsertResult* r : {&sh, &am}) {
+    CHECK(cv::norm(r->shading_s, un.shading_s, cv::NORM_INF) == 0);
+    CHECK(cv::norm(r->shading_s_star, un.shading_s_star, cv::NORM_INF) == 0);
+    CHECK(cv::norm(r->edited_linear, un.edited_linear, cv::NORM_INF, ~un.object_mask) == 0);
+  }
+  // E's front face (normal -y, facing the light): albedo × c × cos unshadowed, 0 shadowed by
+  // the floor, albedo × c / 4 as ambient; E's top (the light is below it): 0 unshadowed.
+  const cv::Vec3d lpos = src.basis.rig.center + double(src.basis.shading.light_distance) * cv::Vec3d(dirs[size_t(light)]);
+  const geom::RasterMaps em = geom::ref::rasterize(un.object, cam);
+  int front = 0, top = 0, wrong_un = 0, wrong_sh = 0, wrong_am = 0, wrong_top = 0;
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      if (!un.object_mask.at<uchar>(y, x)) continue;
+      const cv::Vec3f n = em.face_normal.at<cv::Vec3f>(y, x);
+      const cv::Vec3d p = cam.unproject(x + 0.5, y + 0.5, em.depth.at<float>(y, x));
+      if (std::abs(n[2]) > 0.99f) {
+        ++top;
+        for (int ch = 0; ch < 3; ++ch) wrong_top += std::abs(un.edited_linear.at<cv::Vec3f>(y, x)[ch]) > 2e-3;
+        continue;
+      }
+      // (away from the face's bottom and top edges, where the shadow maps' texels and bias let light through)
+      if (std::abs(n[1]) < 0.99f || p[2] < 0.03 || p[2] > 0.37) continue;
+      ++front;
+      const double cosl = cv::normalize(lpos - p)[1] * -1.0;
+      for (int ch = 0; ch < 3; ++ch) {
+        const double a = srgbDecode(o.color[ch]);
+        wrong_un += std::abs(un.edited_linear.at<cv::Vec3f>(y, x)[ch] - a * rgb[ch] * cosl) > 2e-3;
+        wrong_sh += std::abs(sh.edited_linear.at<cv::Vec3f>(y, x)[ch]) > 2e-3;
+        wrong_am += std::abs(am.edited_linear.at<cv::Vec3f>(y, x)[ch] - a * rgb[ch] / 4) > 2e-3;
+      }
+    }
+  CAPTURE(front, top, light);
+  CHECK(front > 300);
+  CHECK(top > 100);
+  CHECK(wrong_un == 0);
+  CHECK(wrong_sh == 0);
+  CHECK(wrong_am == 0);
+  CHECK(wrong_top == 0);
 }
 
 }  // namespace retex::test
