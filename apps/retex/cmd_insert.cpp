@@ -3,7 +3,6 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -16,6 +15,7 @@
 #include "core/log.h"
 #include "core/progress.h"
 #include "core/summary.h"
+#include "core/parse.h"
 #include "io/image.h"
 #include "io/mesh_io.h"
 #include "io/mtl.h"
@@ -48,21 +48,12 @@ struct InsertCommandOptions {
 
 // "a,b" or "a,b,c" -> numbers (n of them), else InvalidInput naming `flag`.
 std::vector<double> parseNumbers(const std::string& text, size_t n, const std::string& flag) {
-  std::vector<double> v;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stod(item, &used));
-      RETEX_CHECK_INPUT(used == item.size(), flag, "'{}' is not a number", item);
-    } catch (const std::logic_error&) {
-      throw InvalidInput(fmt::format("'{}' is not a number", item), flag);
-    }
-    RETEX_CHECK_INPUT(std::isfinite(v.back()), flag, "'{}' is not finite", item);
-  }
-  RETEX_CHECK_INPUT(v.size() == n, flag, "expected {} comma-separated numbers, got '{}'", n, text);
-  return v;
+  std::string bad;
+  const std::optional<std::vector<double>> v = parseNumberList(text, &bad);
+  RETEX_CHECK_INPUT(v.has_value(), flag, "'{}' is not a number", bad);
+  for (double x : *v) RETEX_CHECK_INPUT(std::isfinite(x), flag, "'{}' is not finite", x);
+  RETEX_CHECK_INPUT(v->size() == n, flag, "expected {} comma-separated numbers, got '{}'", n, text);
+  return *v;
 }
 
 std::string flagOf(const std::string& subject) {
