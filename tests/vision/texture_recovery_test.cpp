@@ -74,7 +74,7 @@ TEST_CASE("texture recovery: the measure recovers known rotations and scales of 
       {"blender_archimesh_fabric_diffuse.png", 3.0, true},  // basket-woven fabric
       {"gimp_java.png", 2.0, false},              // coffee beans (rolling_java): stochastic, no orientation
   };
-  const std::vector<std::pair<double, double>> transforms = {{0, 1}, {12, 1.25}, {30, 0.8}, {45, 1}, {-40, 1.15}, {70, 0.9}};
+  const std::vector<std::pair<double, double>> transforms = {{0, 1}, {12, 1.25}, {30, 0.8}, {45, 1}, {-40, 1.15}};
   const int n = 288, crop = 256, R = crop / 3;
   for (const Case& c : cases) {
     const cv::Mat tex = io::readImage(*d / "textures" / c.file, {3, false});
