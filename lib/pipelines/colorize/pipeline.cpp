@@ -14,6 +14,7 @@
 #include "geom/textured.h"
 #include "geom/textured_shape.h"
 #include "io/image.h"
+#include "pipelines/colorize/evaluate.h"
 #include "vision/object_mask.h"
 
 namespace retex::colorize {
@@ -21,6 +22,8 @@ namespace retex::colorize {
 void ColorizeOptions::check() const {
   RETEX_CHECK_ARG(std::isfinite(cv::norm(up)) && cv::norm(up) > 0, "up", "up must be a non-zero finite vector");
   view.check();
+  RETEX_CHECK_ARG(flip_iou_tolerance >= 0 && flip_iou_tolerance <= 1, "flip_iou_tolerance",
+                  "flip_iou_tolerance must be in [0, 1], got {}", flip_iou_tolerance);
   RETEX_CHECK_ARG(background_tolerance > 0 && background_tolerance < 1, "background_tolerance",
                   "background_tolerance must be in (0, 1), got {}", background_tolerance);
   RETEX_CHECK_ARG(analysis_side >= 32 && analysis_side <= 2048, "analysis_side", "analysis_side must be in [32, 2048], got {}",
@@ -163,17 +166,51 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
   stage("image_analysis", sw);
   // 4. segments and correspondence.
   const int segment_count = mesh.partCount();
-  res.segment_map = geom::rasterize(ctx, mesh, res.camera).part;
+  geom::RasterMaps photo_maps = geom::rasterize(ctx, mesh, res.camera);
+  res.segment_map = photo_maps.part;
   res.correspondence =
       matchRegions(ctx, res.segment_map, segment_count, res.regions.labels, res.regions.count, o.correspondence);
+  nlohmann::json flip_json;
+  if (res.camera_estimated && o.flip_check) {
+    // A front/back symmetric silhouette (and shading) cannot tell the camera from the one
+    // turned 180° about up through the mesh's centre; when that one's silhouette fits the
+    // photo as well (IoU within flip_iou_tolerance), the one whose segments land on the
+    // photo's regions more consistently (label_agreement of the correspondence) is kept.
+    const geom::Camera turned = turnedCameras(mesh, res.camera, o.up, 2)[1];
+    geom::RasterMaps tmaps = geom::rasterize(ctx, mesh, turned);
+    const double iou = vision::maskIou(photo_maps.face >= 0, res.mask);
+    const double tiou = vision::maskIou(tmaps.face >= 0, res.mask);
+    flip_json = {{"iou", iou}, {"turned_iou", tiou}, {"label_agreement", res.correspondence.label_agreement}, {"turned", false}};
+    if (tiou >= iou - o.flip_iou_tolerance) {
+      Correspondence tc = matchRegions(ctx, tmaps.part, segment_count, res.regions.labels, res.regions.count, o.correspondence);
+      flip_json["turned_label_agreement"] = tc.label_agreement;
+      if (tc.label_agreement > res.correspondence.label_agreement) {
+        res.camera = turned;
+        photo_maps = std::move(tmaps);
+        res.segment_map = photo_maps.part;
+        res.correspondence = std::move(tc);
+        flip_json["turned"] = true;
+      }
+    }
+  }
   stage("correspondence", sw);
   // 5. views, projection, seams.
   ViewSynthesisOptions vso = o.views;
-  res.views = synthesizeViews(ctx, mesh, res.camera, o.up, o.synthesize_from_reflectance ? res.flattening.reflectance : photo,
-                              res.regions.labels, res.regions.count, res.correspondence.segment_region, vso, o.seed);
+  const cv::Mat& texture_source = o.synthesize_from_reflectance ? res.flattening.reflectance : photo;
+  // The photo pixels the views keep (views.h photoKnownMask): seen, label-consistent, inside.
+  // Regions no segment was matched to join the segment they lie in (views.h).
+  const cv::Mat view_labels = o.absorb_unclaimed
+                                  ? absorbUnclaimedRegions(res.regions.labels, res.segment_map, res.correspondence.segment_region)
+                                  : res.regions.labels;
+  res.photo_known = photoKnownMask(view_labels, res.segment_map, res.correspondence.segment_region, vso.photo_margin);
+  res.views = synthesizeViews(ctx, mesh, res.camera, o.up, texture_source, view_labels, res.regions.count,
+                              res.correspondence.segment_region, vso, o.seed, res.photo_known);
   stage("view_synthesis", sw);
   std::vector<ProjectionView> pv;
   for (const SynthesizedView& v : res.views) pv.push_back({v.camera, &v.maps, v.image, v.trusted});
+  // The photo itself, first where it is known: its pixels at the photo's resolution (the
+  // estimated view holds the same pixels resampled to synthesis_size).
+  if (o.project_photo && vso.photo_known) pv.push_back({res.camera, &photo_maps, texture_source, res.photo_known, true});
   res.projection = projectViews(mesh, pv, o.up, o.projection);
   stage("projection", sw);
   res.seams = levelSeams(ctx, res.projection.texture, res.projection.texel_view, o.seams);
@@ -195,6 +232,7 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
                             {"silhouette_iou", res.view_estimate.silhouette_iou},
                             {"descriptor", o.view.descriptor == vision::ViewDescriptor::lambert ? "lambert" : "silhouette_edges"}};
   }
+  if (!flip_json.is_null()) j["flip_check"] = flip_json;
   j["image_analysis"] = {{"patches", res.patches.size()}, {"regions", res.regions.count}, {"region_area", res.regions.area}};
   nlohmann::json segs = nlohmann::json::array();
   for (int s = 0; s < segment_count; ++s)
@@ -292,6 +330,7 @@ void writeColorizeOutputs(cl::Context& ctx, ColorizeResult& r, const ColorizeOpt
       io::writeImage(keep_dir / ("guide_" + v.name + ".png"), labelImage(v.guide));
       if (!v.known.empty()) io::writeImage(keep_dir / ("known_" + v.name + ".png"), v.known);
     }
+    if (!r.photo_known.empty()) io::writeImage(keep_dir / "photo_known.png", r.photo_known);
     io::writeImage(keep_dir / "uv_layout.png", geom::uvLayoutImage(r.projection.uv_mesh, r.projection.atlas));
   }
   out("summary", "summary.json");

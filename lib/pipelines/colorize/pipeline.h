@@ -43,6 +43,9 @@ struct ColorizeOptions {
   cv::Vec3d up{0, 0, 1};                  // the mesh's up (also the view estimation's), non-zero
   vision::ViewEstimationOptions view;     // view estimation (its `up` is replaced by `up`); descriptor lambert here (measured better)
   ColorizeOptions() { view.descriptor = vision::ViewDescriptor::lambert; }
+  bool flip_check = true;                 // estimated camera: also try it turned 180° about up when that fits the silhouette as well;
+                                          // keep the one whose segments agree more with the photo's regions (pipeline.cpp)
+  double flip_iou_tolerance = 0.02;       // ... "as well": silhouette IoU at most this much below the estimate's, [0, 1]
   double background_tolerance = 0.08;     // objectMask's tolerance when no mask is given, (0, 1)
   int analysis_side = 256;                // longer side (px) of the object box during image analysis (32..2048)
   Segmentation segment = Segmentation::automatic;  // mesh segments: its parts when it has several, else sdf (segment.h)
@@ -51,6 +54,10 @@ struct ColorizeOptions {
   bool region_shading = false;            // after the regions: the shading smoothed and normalized per region (applyRegionShading;
                                           // measured worse in ΔE00 on the ground-truth scenes, docs/colorize.md)
   bool synthesize_from_reflectance = true;  // the views take their texture from the reflectance (false: the photo as it is)
+  bool absorb_unclaimed = true;           // image regions no segment was matched to join the segment they lie in, for the views
+                                          // (absorbUnclaimedRegions: a pattern's second colour stays in its texture)
+  bool project_photo = true;              // with views.photo_known: the photo's known pixels go onto the texels they see directly
+                                          // (the photo's resolution), before the six views
   QuadTreeOptions quadtree;               // patches
   IsomapOptions isomap;                   // 1-D embedding
   RegionOptions regions;                  // Eq. 2 and clustering
@@ -73,6 +80,7 @@ struct ColorizeResult {
   double analysis_scale = 1;          // analysis pixels per photo pixel
   ImageRegions regions;               // at the photo's size (field and labels)
   cv::Mat segment_map;                // CV_32SC1 the estimated view's segments (photo size)
+  cv::Mat photo_known;                // CV_8UC1 the photo pixels the views keep (photoKnownMask, photo size)
   MeshSegments segments;              // the mesh segments used (parts, or the SDF segmentation)
   Correspondence correspondence;
   std::vector<SynthesizedView> views;

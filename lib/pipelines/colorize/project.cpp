@@ -116,6 +116,12 @@ Projection projectViews(const io::Mesh& mesh, const std::vector<ProjectionView>&
               y0 = std::max(0, int(std::floor(std::min({t[0].y, t[1].y, t[2].y})))),
               y1 = std::min(H - 1, int(std::ceil(std::max({t[0].y, t[1].y, t[2].y}))));
     const double eps = 1e-6;
+    // The views to try: the `first` ones, then the ranking.
+    std::vector<int> order;
+    for (size_t v = 0; v < views.size(); ++v)
+      if (views[v].first && !views[v].trusted.empty()) order.push_back(int(v));
+    for (int v : rank[f])
+      if (!views[size_t(v)].first || views[size_t(v)].trusted.empty()) order.push_back(v);
     for (int y = y0; y <= y1; ++y)
       for (int x = x0; x <= x1; ++x) {
         const double px = x + 0.5, py = y + 0.5;
@@ -138,14 +144,14 @@ Projection projectViews(const io::Mesh& mesh, const std::vector<ProjectionView>&
               (pv.image.at<cv::Vec3f>(jy, ix) * (1 - fx) + pv.image.at<cv::Vec3f>(jy, jx) * fx) * fy;
           out.texel_view.at<int>(y, x) = v;
         };
-        for (int v : rank[f]) {
+        for (int v : order) {
           const ProjectionView& pv = views[size_t(v)];
           const cv::Vec3d q = pv.camera.project(P);
           if (!(q[2] > 0) || q[0] < 0 || q[1] < 0 || q[0] >= pv.camera.width || q[1] >= pv.camera.height) continue;
           const int qx = std::min(int(q[0]), pv.camera.width - 1), qy = std::min(int(q[1]), pv.camera.height - 1);
           if (pv.maps->face.at<int>(qy, qx) != int(f) && std::abs(pv.maps->depth.at<float>(qy, qx) - q[2]) > tol) continue;
           if (!pv.trusted.empty() && !pv.trusted.at<uchar>(qy, qx)) {
-            if (fallback < 0) fallback = v, fq = q;
+            if (fallback < 0 && !pv.first) fallback = v, fq = q;
             continue;
           }
           sampleAt(v, q);

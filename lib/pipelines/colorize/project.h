@@ -4,7 +4,8 @@
 // normal and the view ray, i.e. projected area x obliqueness), the mesh gets per-part UV
 // charts (geom::computeUvCharts), and each atlas texel of a face takes the colour of the
 // face's point in the best view where that point is visible (depth test) and trusted (the next
-// best view otherwise; the best visible view when none trusts it). Texels of faces no view sees take the nearest seen colour (dilation in the
+// best view otherwise; the best visible view when none trusts it); views marked `first` (the
+// photo, where it is known) are tried before the ranking. Texels of faces no view sees take the nearest seen colour (dilation in the
 // atlas), as do the chart margins.
 #include <string>
 #include <vector>
@@ -24,6 +25,7 @@ struct ProjectionView {
   const geom::RasterMaps* maps = nullptr;
   cv::Mat image;  // CV_32FC3, camera size
   cv::Mat trusted;  // CV_8UC1 or empty: pixels to use (a texel whose point falls on an untrusted pixel tries the next view)
+  bool first = false;  // tried before the ranked views where it sees the texel's point on a trusted pixel (the photo itself)
 };
 
 struct ProjectionOptions {

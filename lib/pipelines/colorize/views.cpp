@@ -19,6 +19,9 @@ void ViewSynthesisOptions::check() const {
   RETEX_CHECK_ARG(known_cos >= 0 && known_cos <= 1, "known_cos", "known_cos must be in [0, 1], got {}", known_cos);
   RETEX_CHECK_ARG(source_erode >= 0 && source_erode <= 16, "source_erode", "source_erode must be in [0, 16], got {}",
                   source_erode);
+  RETEX_CHECK_ARG(source_keep >= 0 && source_keep <= 1, "source_keep", "source_keep must be in [0, 1], got {}", source_keep);
+  RETEX_CHECK_ARG(photo_margin >= 0 && photo_margin <= 16, "photo_margin", "photo_margin must be in [0, 16], got {}",
+                  photo_margin);
   RETEX_CHECK_ARG(min_known_pixels >= 0, "min_known_pixels", "min_known_pixels must be >= 0, got {}", min_known_pixels);
   optimize.check();
   inpaint.check();
@@ -105,6 +108,67 @@ cv::Vec3f bilinear(const cv::Mat& img, double x, double y) {
 
 }  // namespace
 
+cv::Mat photoKnownMask(const cv::Mat& regions, const cv::Mat& segment_map, const std::vector<int>& segment_region,
+                       int margin) {
+  RETEX_CHECK_INPUT(regions.type() == CV_32SC1 && segment_map.type() == CV_32SC1 && regions.size() == segment_map.size(), "mask",
+                    "region labels and segment map must be int32 of one size");
+  RETEX_CHECK_ARG(margin >= 0, "photo_margin", "photo_margin must be >= 0, got {}", margin);
+  // Per pixel its agreed region (image region == its segment's matched region), else -1.
+  cv::Mat agreed(regions.size(), CV_32SC1, cv::Scalar(-1));
+  int K = 0;
+  for (int y = 0; y < regions.rows; ++y)
+    for (int x = 0; x < regions.cols; ++x) {
+      const int l = regions.at<int>(y, x), s = segment_map.at<int>(y, x);
+      if (l < 0 || s < 0 || s >= int(segment_region.size()) || segment_region[size_t(s)] != l) continue;
+      agreed.at<int>(y, x) = l;
+      K = std::max(K, l + 1);
+    }
+  cv::Mat out(regions.size(), CV_8UC1, cv::Scalar(0));
+  for (int l = 0; l < K; ++l) {
+    cv::Mat m = agreed == l;
+    if (margin > 0) cv::erode(m, m, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}), {-1, -1}, margin, cv::BORDER_CONSTANT, 0);
+    out |= m;
+  }
+  return out;
+}
+
+cv::Mat absorbUnclaimedRegions(const cv::Mat& regions, const cv::Mat& segment_map, const std::vector<int>& segment_region) {
+  RETEX_CHECK_INPUT(regions.type() == CV_32SC1 && segment_map.type() == CV_32SC1 && regions.size() == segment_map.size(), "mask",
+                    "region labels and segment map must be int32 of one size");
+  std::vector<char> claimed;
+  for (const int r : segment_region)
+    if (r >= 0) {
+      if (size_t(r) >= claimed.size()) claimed.resize(size_t(r) + 1, 0);
+      claimed[size_t(r)] = 1;
+    }
+  cv::Mat out = regions.clone();
+  for (int y = 0; y < out.rows; ++y)
+    for (int x = 0; x < out.cols; ++x) {
+      const int l = out.at<int>(y, x), s = segment_map.at<int>(y, x);
+      if (l < 0 || (size_t(l) < claimed.size() && claimed[size_t(l)])) continue;
+      if (s >= 0 && s < int(segment_region.size()) && segment_region[size_t(s)] >= 0) out.at<int>(y, x) = segment_region[size_t(s)];
+    }
+  return out;
+}
+
+cv::Mat erodeSourceLabels(const cv::Mat& labels, int K, int erode, double keep) {
+  cv::Mat out = labels.clone();
+  if (erode <= 0) return out;
+  // Chessboard distance of every object pixel to the background (label K).
+  cv::Mat obj = labels != K, dist;
+  cv::distanceTransform(obj, dist, cv::DIST_C, 3, CV_32F);
+  for (int l = 0; l < K; ++l) {
+    const cv::Mat region = labels == l;
+    const int n = cv::countNonZero(region);
+    if (n == 0) continue;
+    int e = erode;
+    // A pixel at distance d is kept by erosion e when d > e.
+    while (e > 0 && cv::countNonZero(region & (dist > float(e))) < keep * n) --e;
+    if (e > 0) out.setTo(K, region & (dist <= float(e)));
+  }
+  return out;
+}
+
 std::vector<geom::Camera> colorizationCameras(const io::Mesh& mesh, const geom::Camera& estimated, const cv::Vec3d& up_in,
                                               const ViewSynthesisOptions& o) {
   o.check();
@@ -130,11 +194,13 @@ std::vector<geom::Camera> colorizationCameras(const io::Mesh& mesh, const geom::
 std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& mesh, const geom::Camera& estimated,
                                              const cv::Vec3d& up, const cv::Mat& reflectance, const cv::Mat& regions,
                                              int K, const std::vector<int>& segment_region,
-                                             const ViewSynthesisOptions& o, std::uint64_t seed) {
+                                             const ViewSynthesisOptions& o, std::uint64_t seed, const cv::Mat& photo_known) {
   o.check();
   RETEX_CHECK_INPUT(!reflectance.empty() && reflectance.type() == CV_32FC3, "image", "reflectance must be RGB float");
   RETEX_CHECK_INPUT(regions.type() == CV_32SC1 && regions.size() == reflectance.size(), "mask",
                     "region labels must be int32 of the image's size");
+  RETEX_CHECK_INPUT(photo_known.empty() || (photo_known.type() == CV_8UC1 && photo_known.size() == regions.size()), "mask",
+                    "the photo-known mask must be 8-bit of the image's size");
   static const char* names[6] = {"estimated", "back", "top", "bottom", "left", "right"};
   const std::vector<geom::Camera> cams = colorizationCameras(mesh, estimated, up, o);
   const geom::DeviceMesh dm = geom::DeviceMesh::upload(ctx, mesh);
@@ -167,42 +233,136 @@ std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& m
   InpaintOptions inpaint_options = o.inpaint;
   if (o.optimize.guide_weight > 0) optimize.guide_weight = o.optimize.guide_weight * float(K) * float(K);
   if (o.inpaint.guide_weight > 0) inpaint_options.guide_weight = o.inpaint.guide_weight * float(K) * float(K);
+  if (o.periodic) inpaint_options.periodic_start = true;
   const cv::Size ssize(std::max(pmin, int(std::lround(crop.width * scale))), std::max(pmin, int(std::lround(crop.height * scale))));
   cv::Mat source, slabels;
   cv::resize(reflectance(crop), source, ssize, 0, 0, scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
   cv::resize(regions(crop), slabels, ssize, 0, 0, cv::INTER_NEAREST);
   slabels.setTo(K, slabels < 0);
-  if (o.source_erode > 0) {
-    cv::Mat obj = slabels < K, inner;
-    cv::erode(obj, inner, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}), {-1, -1}, o.source_erode);
-    if (cv::countNonZero(inner) > 0) slabels.setTo(K, obj & (inner == 0));
-  }
+  slabels = erodeSourceLabels(slabels, K, o.source_erode, o.source_keep);
   const cv::Mat sguide = toFloat(slabels);
-  // Estimated and back views: guided texture optimization.
-  for (int v = 0; v < 2; ++v) {
-    SynthesizedView& sv = views[size_t(v)];
-    const OptimizeResult r = synthesizeTexture(ctx, source, sv.maps.part.size(), optimize, seed + std::uint64_t(v), sguide,
-                                               toFloat(fillBackgroundLabels(sv.guide, K, -1)));
-    sv.image = r.image;
-    sv.image.setTo(cv::Scalar::all(0), sv.maps.face < 0);
-    sv.trusted = cv::Mat(sv.guide.size(), CV_8UC1, cv::Scalar(0));
-    long object = 0, faithful = 0, to_background = 0;
+  // Photo px -> source px.
+  const double sx = double(ssize.width) / crop.width, sy = double(ssize.height) / crop.height;
+  const double radius = geom::boundingSphere(mesh).radius;
+
+  // A view synthesized whole from the photo by guided texture optimization; `trusted` where
+  // the match lies on a source pixel of the target's label.
+  auto synthesizeWhole = [&](SynthesizedView& sv, std::uint64_t s, cv::Mat& trusted, NnfMat* field) {
+    const OptimizeResult r =
+        synthesizeTexture(ctx, source, sv.maps.part.size(), optimize, s, sguide, toFloat(fillBackgroundLabels(sv.guide, K, -1)));
+    trusted = cv::Mat(sv.guide.size(), CV_8UC1, cv::Scalar(0));
     for (int y = 0; y < sv.guide.rows; ++y)
       for (int x = 0; x < sv.guide.cols; ++x) {
-        if (sv.maps.face.at<int>(y, x) < 0) continue;
-        ++object;
         const cv::Vec2i m = r.nnf.match.at<cv::Vec2i>(y, x);
         const int ml = m[0] >= 0 ? slabels.at<int>(m[1], m[0]) : -1;
-        to_background += ml == K;
-        if (ml == sv.guide.at<int>(y, x)) sv.trusted.at<uchar>(y, x) = 255, ++faithful;
+        if (ml == sv.guide.at<int>(y, x)) trusted.at<uchar>(y, x) = 255;
       }
-    // Over the object's pixels (the background's guide is filled with object labels).
-    sv.guide_fidelity = object ? double(faithful) / double(object) : 1.0;
-    retex::log().debug("colorize view {}: fidelity {:.3f}, {} of {} object px matched to the background", sv.name,
-                       sv.guide_fidelity, to_background, object);
+    if (field) *field = r.nnf;
+    return r.image;
+  };
+  // The object pixels of `sv` not in sv.known (the background is known) completed: guided
+  // completion from the view's own known pixels, or — when a hole region has fewer than
+  // min_known_pixels known pixels of its label — the view synthesized whole from the photo
+  // (the known pixels stay). Sets sv.trusted: known pixels (and the background) and completed
+  // pixels whose match carries their label.
+  auto complete = [&](SynthesizedView& sv, std::uint64_t s) {
+    const cv::Mat hole = sv.known == 0;
+    sv.trusted = (sv.maps.face >= 0);
+    if (cv::countNonZero(hole) == 0) return;
+    // The background next to the object (within a patch side) joins the hole with its nearest
+    // object label (fillBackgroundLabels): it is no source then, and a hole patch over a thin
+    // part asks for its region on every pixel; the background beyond stays known, label K.
+    const int band = std::max(o.inpaint.patch_size, o.optimize.patch_size);
+    const cv::Mat filled = fillBackgroundLabels(sv.guide, K, band);
+    const cv::Mat work_hole = hole | ((sv.maps.face < 0) & (filled != K));
+    std::vector<int> known_count(size_t(K + 1), 0), hole_count(size_t(K + 1), 0);
+    for (int y = 0; y < sv.guide.rows; ++y)
+      for (int x = 0; x < sv.guide.cols; ++x) {
+        const int l = std::clamp(sv.guide.at<int>(y, x), 0, K);
+        (hole.at<uchar>(y, x) ? hole_count : known_count)[size_t(l)]++;
+      }
+    bool self = true;
+    for (int l = 0; l < K; ++l)
+      if (hole_count[size_t(l)] > 0 && known_count[size_t(l)] < o.min_known_pixels) self = false;
+    NnfMat field;
+    cv::Mat whole_trusted;
+    if (self) {
+      InpaintGuides guides;
+      guides.target = toFloat(filled) / std::max(1, K);  // scaled k / K as synthesizeTexture scales a label map
+      const InpaintResult r = inpaint(ctx, sv.image, work_hole, inpaint_options, s, {}, guides);
+      r.image.copyTo(sv.image, hole);
+      field = r.nnf;
+    } else {
+      synthesizeWhole(sv, s, whole_trusted, &field).copyTo(sv.image, hole);
+    }
+    for (int y = 0; y < sv.guide.rows; ++y)
+      for (int x = 0; x < sv.guide.cols; ++x) {
+        if (!hole.at<uchar>(y, x) || sv.maps.face.at<int>(y, x) < 0) continue;
+        const cv::Vec2i m = field.match.at<cv::Vec2i>(y, x);
+        const int ml = m[0] < 0 ? -1 : self ? sv.guide.at<int>(m[1], m[0]) : slabels.at<int>(m[1], m[0]);
+        if (ml != sv.guide.at<int>(y, x)) sv.trusted.at<uchar>(y, x) = 0;
+      }
+    retex::log().debug("colorize view {}: {} hole px, {}", sv.name, cv::countNonZero(hole), self ? "self" : "from the photo");
+  };
+  auto objectShare = [](const SynthesizedView& sv) {
+    const int object = cv::countNonZero(sv.maps.face >= 0);
+    return object ? double(cv::countNonZero(sv.trusted & (sv.maps.face >= 0))) / double(object) : 1.0;
+  };
+
+  // Estimated view: the photo's own reflectance where the photo sees the surface and agrees
+  // (photo_known), completed elsewhere; else (or when the photo gives no pixel) synthesized whole.
+  {
+    SynthesizedView& sv = views[0];
+    bool done = false;
+    if (o.photo_known && !photo_known.empty() && cv::countNonZero(photo_known) > 0) {
+      const geom::RasterMaps pmaps = geom::rasterize(dm, estimated).download();
+      sv.image = cv::Mat(sv.camera.height, sv.camera.width, CV_32FC3, cv::Scalar(0, 0, 0));
+      sv.known = cv::Mat(sv.camera.height, sv.camera.width, CV_8UC1, cv::Scalar(0));
+      long known_object = 0;
+      for (int y = 0; y < sv.camera.height; ++y)
+        for (int x = 0; x < sv.camera.width; ++x) {
+          if (sv.maps.face.at<int>(y, x) < 0) {
+            sv.known.at<uchar>(y, x) = 255;
+            continue;
+          }
+          const cv::Vec3d P = sv.camera.unproject(x + 0.5, y + 0.5, sv.maps.depth.at<float>(y, x));
+          const cv::Vec3d q = estimated.project(P);
+          if (!(q[2] > 0) || q[0] < 0 || q[1] < 0 || q[0] >= estimated.width || q[1] >= estimated.height) continue;
+          const int qx = int(q[0]), qy = int(q[1]);
+          if (!photo_known.at<uchar>(qy, qx)) continue;
+          if (pmaps.face.at<int>(qy, qx) != sv.maps.face.at<int>(y, x) &&
+              std::abs(pmaps.depth.at<float>(qy, qx) - q[2]) > 0.01 * radius)
+            continue;
+          sv.image.at<cv::Vec3f>(y, x) = bilinear(source, (q[0] - crop.x) * sx, (q[1] - crop.y) * sy);
+          sv.known.at<uchar>(y, x) = 255;
+          ++known_object;
+        }
+      if (known_object > 0) {
+        complete(sv, seed);
+        sv.guide_fidelity = objectShare(sv);
+        done = true;
+        retex::log().debug("colorize view estimated: {} px from the photo", known_object);
+      } else {
+        sv.known.release();
+      }
+    }
+    if (!done) {
+      sv.image = synthesizeWhole(sv, seed, sv.trusted, nullptr);
+      sv.trusted.setTo(0, sv.maps.face < 0);
+      sv.guide_fidelity = objectShare(sv);
+    }
+    sv.image.setTo(cv::Scalar::all(0), sv.maps.face < 0);
   }
-  // Extra views: known pixels from the done views, the rest by guided completion.
-  const double radius = geom::boundingSphere(mesh).radius;
+  // Back view: guided texture optimization from the photo (it sees what the photo does not).
+  {
+    SynthesizedView& sv = views[1];
+    sv.image = synthesizeWhole(sv, seed + 1, sv.trusted, nullptr);
+    sv.trusted.setTo(0, sv.maps.face < 0);
+    sv.image.setTo(cv::Scalar::all(0), sv.maps.face < 0);
+    sv.guide_fidelity = objectShare(sv);
+    retex::log().debug("colorize view back: fidelity {:.3f}", sv.guide_fidelity);
+  }
+  // Extra views: known pixels from the done views, the rest completed.
   for (int v = 2; v < count; ++v) {
     SynthesizedView& sv = views[size_t(v)];
     const int S = sv.camera.width;
@@ -233,50 +393,7 @@ std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& m
           sv.known.at<uchar>(y, x) = 255;
         }
       }
-    const cv::Mat hole = sv.known == 0;
-    sv.trusted = (sv.maps.face >= 0);
-    if (cv::countNonZero(hole) == 0) continue;
-    // The background next to the object (within a patch side) joins the hole with its nearest
-    // object label (fillBackgroundLabels): it is no source then, and a hole patch over a thin
-    // part asks for its region on every pixel; the background beyond stays known, label K.
-    const int band = std::max(o.inpaint.patch_size, o.optimize.patch_size);
-    const cv::Mat filled = fillBackgroundLabels(sv.guide, K, band);
-    const cv::Mat work_hole = hole | ((sv.maps.face < 0) & (filled != K));
-    // Self-completion unless a hole region lacks known pixels of its label.
-    std::vector<int> known_count(size_t(K + 1), 0), hole_count(size_t(K + 1), 0);
-    for (int y = 0; y < sv.guide.rows; ++y)
-      for (int x = 0; x < sv.guide.cols; ++x) {
-        const int l = std::clamp(sv.guide.at<int>(y, x), 0, K);
-        (hole.at<uchar>(y, x) ? hole_count : known_count)[size_t(l)]++;
-      }
-    bool self = true;
-    for (int l = 0; l < K; ++l)
-      if (hole_count[size_t(l)] > 0 && known_count[size_t(l)] < o.min_known_pixels) self = false;
-    // Guides scaled k / K (as synthesizeTexture scales a label map).
-    NnfMat field;
-    if (self) {
-      InpaintGuides guides;
-      guides.target = toFloat(filled) / std::max(1, K);
-      const InpaintResult r = inpaint(ctx, sv.image, work_hole, inpaint_options, seed + std::uint64_t(v), {}, guides);
-      r.image.copyTo(sv.image, hole);
-      field = r.nnf;
-    } else {
-      // A hole region has (almost) no known pixels of its label in this view: the hole takes a
-      // guided synthesis of the whole view from the photo (the known pixels stay).
-      const OptimizeResult r = synthesizeTexture(ctx, source, sv.maps.part.size(), optimize, seed + std::uint64_t(v), sguide,
-                                                 toFloat(fillBackgroundLabels(sv.guide, K, -1)));
-      r.image.copyTo(sv.image, hole);
-      field = r.nnf;
-    }
-    // Completed pixels are trusted where their match has their label.
-    for (int y = 0; y < sv.guide.rows; ++y)
-      for (int x = 0; x < sv.guide.cols; ++x) {
-        if (!hole.at<uchar>(y, x) || sv.maps.face.at<int>(y, x) < 0) continue;
-        const cv::Vec2i m = field.match.at<cv::Vec2i>(y, x);
-        const int ml = m[0] < 0 ? -1 : self ? sv.guide.at<int>(m[1], m[0]) : slabels.at<int>(m[1], m[0]);
-        if (ml != sv.guide.at<int>(y, x)) sv.trusted.at<uchar>(y, x) = 0;
-      }
-    retex::log().debug("colorize view {}: {} hole px, {}", sv.name, cv::countNonZero(hole), self ? "self" : "from the photo");
+    complete(sv, seed + std::uint64_t(v));
   }
   return views;
 }

@@ -42,7 +42,13 @@ struct ViewSynthesisOptions {
   int min_known_pixels = 200;     // extra views: fewer known pixels of a hole's region -> complete from the photo (>= 0)
   bool extra_views = true;        // synthesize the top, bottom and side views (false: estimated and back only)
   int source_erode = 2;           // source object pixels within this many px of the background count as background (their
-                                  // colours mix in the background's), 0..16
+                                  // colours mix in the background's), 0..16; per region at most as far as keeps source_keep of it
+  double source_keep = 0.5;       // a region's rim erosion stops short of leaving it fewer than this share of its pixels (thin
+                                  // wood frames keep their source pixels), [0, 1]
+  bool photo_known = true;        // estimated view: pixels the photo sees and agrees on (photoKnownMask) keep the photo's
+                                  // reflectance; only the rest is completed (false: the whole view synthesized, the paper's reading)
+  int photo_margin = 1;           // photo px: photo-known pixels lie at least this far inside the silhouette and their region, 0..16
+  bool periodic = true;           // completions start from the lattice shifts of a repeating surrounding (inpaint periodic_start)
   OptimizeOptions optimize;       // guided texture optimization (estimated and back views); guide_weight 3e4 per label step here
   InpaintOptions inpaint;         // guided completion (extra views); guide_weight 1e6 per label step here (see below)
   void check() const;             // throws InvalidArgument naming the field
@@ -61,13 +67,32 @@ struct ViewSynthesisOptions {
   }
 };
 
+// The photo pixels the estimated view may copy (CV_8UC1, photo size): object pixels whose
+// image region equals the region their rendered segment was matched to (`segment_map` the
+// proxy's segments rendered by the photo's camera, -1 background), at least `margin` px
+// (chessboard) from any pixel that is not such a pixel of the same region (so away from the
+// silhouette, from the region borders and from where the proxy's render and the photo disagree).
+cv::Mat photoKnownMask(const cv::Mat& regions, const cv::Mat& segment_map, const std::vector<int>& segment_region, int margin);
+
+// The photo's region labels with every region no segment was matched to ("unclaimed": a
+// pattern's second colour, e.g. the grout between tiles, or a shadow) absorbed by the segment
+// the pixel renders to (its pixels take that segment's region; left as they are where the
+// proxy's render shows background): such a region is part of the texture of the component it
+// lies in, so the source keeps the whole pattern under one label.
+cv::Mat absorbUnclaimedRegions(const cv::Mat& regions, const cv::Mat& segment_map, const std::vector<int>& segment_region);
+
+// The source labels with each region's rim (pixels within e px of the background, label K)
+// set to K, e the largest erosion <= `erode` that keeps >= `keep` of the region's pixels.
+cv::Mat erodeSourceLabels(const cv::Mat& labels, int K, int erode, double keep);
+
 struct SynthesizedView {
   std::string name;        // "estimated", "back", "top", "bottom", "left", "right"
   geom::Camera camera;     // synthesis_size² camera
   geom::RasterMaps maps;   // its raster (face, depth, normals)
   cv::Mat guide;           // CV_32SC1 region label per pixel (K = background)
   cv::Mat image;           // CV_32FC3 RGB, the synthesized view
-  cv::Mat known;           // extra views: CV_8UC1 pixels taken from earlier views (empty for the first two)
+  cv::Mat known;           // CV_8UC1 pixels taken from the photo (estimated view) or from earlier views (extra views);
+                           // empty for a view synthesized whole (the back view)
   cv::Mat trusted;         // CV_8UC1: object pixels whose colour came from a patch of their own region (the match's
                            // source label equals the guide; known pixels inherit their view's) - projection prefers these
   double guide_fidelity = 0;  // estimated / back: fraction of the object's pixels whose source patch has their label
@@ -78,10 +103,13 @@ std::vector<geom::Camera> colorizationCameras(const io::Mesh& mesh, const geom::
                                               const ViewSynthesisOptions& options);
 
 // `reflectance` CV_32FC3 (photo size), `regions` CV_32SC1 photo labels (-1 background),
-// `region_count` K, `segment_region` per segment id its region, `estimated` the photo's camera.
+// `region_count` K, `segment_region` per segment id its region, `estimated` the photo's camera;
+// `photo_known` (photoKnownMask, photo size) or empty: the photo pixels the estimated view keeps
+// (with options.photo_known).
 std::vector<SynthesizedView> synthesizeViews(cl::Context& ctx, const io::Mesh& mesh, const geom::Camera& estimated,
                                              const cv::Vec3d& up, const cv::Mat& reflectance, const cv::Mat& regions,
                                              int region_count, const std::vector<int>& segment_region,
-                                             const ViewSynthesisOptions& options, std::uint64_t seed);
+                                             const ViewSynthesisOptions& options, std::uint64_t seed,
+                                             const cv::Mat& photo_known = {});
 
 }  // namespace retex::colorize

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "geom/raster.h"
+#include "geom/sdf_segment.h"
 #include "pipelines/colorize/evaluate.h"
 #include "pipelines/colorize/pipeline.h"
 #include "support/cl_support.h"
@@ -40,6 +41,8 @@ struct GtSceneRow {
 inline const char* segmentName(colorize::Segmentation s) {
   switch (s) {
     case colorize::Segmentation::parts: return "parts";
+    case colorize::Segmentation::sdf: return "sdf";
+    case colorize::Segmentation::automatic: return "auto";
   }
   return "?";
 }
@@ -95,7 +98,17 @@ inline GtSceneRow colorizeGtScene(const GtScene& s, colorize::ColorizeOptions o,
     const auto t = s.truths.find(s.proxy_to_true.at(s.proxy.part_names[size_t(k)]));
     if (t != s.truths.end()) truths[size_t(k)] = {t->second.first, t->second.second};
   }
-  const std::vector<colorize::PartFigures> ours = colorize::evaluateAgainstTruth(testContext(), r.projection, truths, r.camera, o.up, go);
+  // The figures are per proxy part: with SDF segments the textured mesh's faces (the proxy's,
+  // in its order) get their proxy part back for the evaluation.
+  colorize::Projection judged = r.projection;
+  if (r.segments.used != colorize::Segmentation::parts) {
+    REQUIRE(judged.uv_mesh.faceCount() == s.proxy.faceCount());
+    std::vector<int> part_of;
+    for (auto f : s.proxy.tri.faces()) part_of.push_back(s.proxy.partOf(f));
+    judged.uv_mesh = geom::meshWithSegments(judged.uv_mesh, part_of, s.proxy.partCount());
+    judged.uv_mesh.part_names = s.proxy.part_names;
+  }
+  const std::vector<colorize::PartFigures> ours = colorize::evaluateAgainstTruth(testContext(), judged, truths, r.camera, o.up, go);
   const std::vector<colorize::PartFigures> base = colorize::evaluateAgainstTruth(testContext(), naive, truths, r.camera, o.up, go);
   for (int k = 0; k < s.proxy.partCount(); ++k) {
     if (truths[size_t(k)].texture.empty()) continue;
@@ -121,15 +134,18 @@ inline GtSceneRow colorizeGtScene(const GtScene& s, colorize::ColorizeOptions o,
     for (const auto& [m, c] : region_votes[size_t(l)])
       if (c > best) best = c, region_material[size_t(l)] = m;
   }
-  std::vector<int> segment_material;
-  for (const std::string& n : s.proxy.part_names) segment_material.push_back(materialIndex(materials, s.material_of.at(s.proxy_to_true.at(n))));
+  // The true material of each rendered pixel: its proxy part's (the proxy rendered by the
+  // same camera; with parts segmentation the segment is that part).
+  std::vector<int> part_material;
+  for (const std::string& n : s.proxy.part_names) part_material.push_back(materialIndex(materials, s.material_of.at(s.proxy_to_true.at(n))));
+  const cv::Mat proxy_part = geom::rasterize(testContext(), s.proxy, r.camera, {.attributes = false}).part;
   long n = 0, ok = 0, naive_ok = 0;
   for (int y = 0; y < r.segment_map.rows; ++y)
     for (int x = 0; x < r.segment_map.cols; ++x) {
-      const int seg = r.segment_map.at<int>(y, x);
-      if (seg < 0) continue;
+      const int seg = r.segment_map.at<int>(y, x), pp = proxy_part.at<int>(y, x);
+      if (seg < 0 || pp < 0) continue;
       ++n;
-      const int want = segment_material[size_t(seg)];
+      const int want = part_material[size_t(pp)];
       const int reg = r.correspondence.segment_region[size_t(seg)];
       ok += reg >= 0 && reg < K && region_material[size_t(reg)] == want;
       naive_ok += truth.at<int>(y, x) == want;

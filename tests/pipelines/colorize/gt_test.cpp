@@ -73,6 +73,7 @@ colorize::Segmentation segmentFromEnv() {
   const char* e = std::getenv("RETEX_COLORIZE_SEGMENT");
   const std::string s = e ? e : "parts";
   if (s == "parts") return colorize::Segmentation::parts;
+  if (s == "sdf") return colorize::Segmentation::sdf;
   FAIL("RETEX_COLORIZE_SEGMENT: unknown segmentation " << s);
   return colorize::Segmentation::parts;
 }
