@@ -94,14 +94,17 @@ std::vector<Case> colorizeCases() {
                      nlohmann::json j;
                      j["name"] = "colorize_view_descriptor";
                      for (const Scene& s : scenes())
-                       for (auto d : {vision::ViewDescriptor::silhouette_edges, vision::ViewDescriptor::lambert}) {
+                       for (auto d : {vision::ViewDescriptor::silhouette_edges, vision::ViewDescriptor::lambert,
+                                      vision::ViewDescriptor::lambert_edges}) {
                          vision::ViewEstimationOptions o;
                          o.descriptor = d;
                          const auto t0 = std::chrono::steady_clock::now();
                          const vision::ViewEstimate e = vision::estimateView(ctx, s.proxy, s.mask, s.photo, o);
                          const double ms =
                              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-                         const std::string key = d == vision::ViewDescriptor::lambert ? "lambert" : "silhouette_edges";
+                         const std::string key = d == vision::ViewDescriptor::lambert         ? "lambert"
+                                                 : d == vision::ViewDescriptor::lambert_edges ? "lambert_edges"
+                                                                                              : "silhouette_edges";
                          j[s.name][key] = {{"rotation_error_deg", vision::rotationErrorDegrees(e.camera, s.truth)},
                                            {"iou", e.silhouette_iou}, {"view", e.view_index}, {"ms", ms}};
                        }

@@ -52,8 +52,8 @@ void runColorizeCommand(const CommonFlags& flags, const ColorizeCommandOptions& 
   applyCommonFlags(flags);
   RETEX_CHECK_INPUT(!c.output.empty(), "-o", "an output folder is required");
   const colorize::Segmentation segment = colorize::parseSegmentation(c.segment, "--segment");
-  RETEX_CHECK_INPUT(c.descriptor == "silhouette_edges" || c.descriptor == "lambert", "--view-descriptor",
-                    "must be silhouette_edges or lambert, got '{}'", c.descriptor);
+  RETEX_CHECK_INPUT(c.descriptor == "silhouette_edges" || c.descriptor == "lambert" || c.descriptor == "lambert_edges",
+                    "--view-descriptor", "must be silhouette_edges, lambert or lambert_edges, got '{}'", c.descriptor);
   RETEX_CHECK_INPUT(c.view_size >= 64 && c.view_size <= 4096, "--view-size", "must be 64..4096, got {}", c.view_size);
   RETEX_CHECK_INPUT(c.atlas_size >= 64 && c.atlas_size <= 8192, "--atlas-size", "must be 64..8192, got {}", c.atlas_size);
   RETEX_CHECK_INPUT(c.regions >= 0 && c.regions <= 32, "--regions", "must be 0..32, got {}", c.regions);
@@ -69,7 +69,9 @@ void runColorizeCommand(const CommonFlags& flags, const ColorizeCommandOptions& 
   o.views.synthesis_size = c.view_size;
   o.projection.atlas_size = c.atlas_size;
   o.regions.regions = c.regions;
-  o.view.descriptor = c.descriptor == "lambert" ? vision::ViewDescriptor::lambert : vision::ViewDescriptor::silhouette_edges;
+  o.view.descriptor = c.descriptor == "lambert"         ? vision::ViewDescriptor::lambert
+                      : c.descriptor == "lambert_edges" ? vision::ViewDescriptor::lambert_edges
+                                                        : vision::ViewDescriptor::silhouette_edges;
   o.inputs = {{"image", c.image}, {"shape", c.shape}, {"mask", c.mask.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.mask)},
               {"camera", c.camera.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.camera)}, {"segment", c.segment}};
   const cv::Mat photo = readFor("--image", [&] { return io::readImage(c.image); });
@@ -134,7 +136,8 @@ void addColorizeCommand(CLI::App& app) {
                   "Also write the flattened image, shading, region field, patches and view guides here");
   addUpFlag(cmd, options->up, "the mesh's up (view search, back / top / bottom views, UV orientation)");
   cmd->add_option("--view-descriptor", options->descriptor,
-                  "View estimation HOG pair: lambert (default, the paper's, measured better) or silhouette_edges");
+                  "View estimation HOG pair: lambert (the paper's), silhouette_edges or lambert_edges (both cues); "
+                  "default: docs/colorize.md");
   cmd->add_option("--view-size", options->view_size, "Side of each synthesized view in pixels (default 512)");
   cmd->add_option("--atlas-size", options->atlas_size, "Target side of the texture atlas (default 1024)");
   cmd->add_option("--regions", options->regions, "Number of image regions (default 0: automatic)");

@@ -159,13 +159,15 @@ ShapeDescriptor describePhoto(const cv::Mat& mask, const cv::Mat& photo, const V
     canny.setTo(0, inner == 0);
     edges |= canny;
   }
-  if (options.descriptor == ViewDescriptor::lambert) {
-    RETEX_CHECK_INPUT(!photo.empty(), "photo", "the lambert view descriptor needs the photo");
+  if (options.descriptor != ViewDescriptor::silhouette_edges) {
+    RETEX_CHECK_INPUT(!photo.empty(), "photo", "the lambert view descriptors need the photo");
     cv::Mat gray, gray8;
     cv::cvtColor(photo, gray, cv::COLOR_RGB2GRAY);
     gray.convertTo(gray8, CV_8U, 255.0);
     gray8.setTo(0, m == 0);
-    return describeShaded(m, gray8, options);
+    ShapeDescriptor d = describeShaded(m, gray8, options);
+    if (options.descriptor == ViewDescriptor::lambert_edges) d.edges = describe(m, edges, options).edges;
+    return d;
   }
   return describe(m, edges, options);
 }
@@ -174,8 +176,9 @@ ShapeDescriptor describeRender(const cv::Mat& coverage, const cv::Mat& normal, c
                                const ViewEstimationOptions& options) {
   options.check();
   cv::Mat m = coverage != 0;
-  if (options.descriptor == ViewDescriptor::lambert) {
-    RETEX_CHECK(!normal.empty(), "the lambert view descriptor needs the render's normals");
+  ShapeDescriptor shaded;
+  if (options.descriptor != ViewDescriptor::silhouette_edges) {
+    RETEX_CHECK(!normal.empty(), "the lambert view descriptors need the render's normals");
     // Lambert shading under a headlight: the light at the camera, |n . v| per pixel.
     cv::Mat gray8(normal.size(), CV_8UC1, cv::Scalar(0));
     for (int y = 0; y < normal.rows; ++y)
@@ -187,7 +190,8 @@ ShapeDescriptor describeRender(const cv::Mat& coverage, const cv::Mat& normal, c
         const double s = 0.15 + 0.85 * std::abs(n[0] * v[0] + n[1] * v[1] + n[2] * v[2]);
         gray8.at<uchar>(y, x) = cv::saturate_cast<uchar>(255.0 * s);
       }
-    return describeShaded(m, gray8, options);
+    shaded = describeShaded(m, gray8, options);
+    if (options.descriptor == ViewDescriptor::lambert) return shaded;
   }
   cv::Mat edges = outline(m);
   if (!normal.empty()) {
@@ -208,7 +212,9 @@ ShapeDescriptor describeRender(const cv::Mat& coverage, const cv::Mat& normal, c
     canny.setTo(0, inner == 0);
     edges |= canny;
   }
-  return describe(m, edges, options);
+  ShapeDescriptor d = describe(m, edges, options);
+  if (options.descriptor == ViewDescriptor::lambert_edges) d.silhouette = std::move(shaded.silhouette);
+  return d;
 }
 
 double descriptorDistance(const ShapeDescriptor& a, const ShapeDescriptor& b, const ViewEstimationOptions& options) {
@@ -233,6 +239,59 @@ double maskIou(const cv::Mat& a, const cv::Mat& b) {
   const double inter = cv::countNonZero((a != 0) & (b != 0));
   const double uni = cv::countNonZero((a != 0) | (b != 0));
   return uni > 0 ? inter / uni : 0.0;
+}
+
+// The camera of rotation start.R fitted to the photo's mask: distance and lateral offset from
+// the mask's bounding box, then the local IoU search over scale and translation (fit_rounds).
+geom::Camera fitPose(const geom::DeviceMesh& dm, const geom::BoundingSphere& sphere, const cv::Mat& mask, Pose start,
+                     const ViewEstimationOptions& options) {
+  // Fit distance and offset to the photo at a working resolution of at most 512 px.
+  const int W = mask.cols, H = mask.rows;
+  const double ws = std::min(1.0, 512.0 / std::max(W, H));
+  const int w = std::max(8, int(std::lround(W * ws))), h = std::max(8, int(std::lround(H * ws)));
+  cv::Mat target_small;
+  cv::resize(mask != 0, target_small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  target_small = target_small > 127;
+  const cv::Rect pb = maskBounds(target_small);
+  RETEX_CHECK_INPUT(pb.area() > 0, "mask", "mask is empty at the working resolution");
+  Pose p = start;
+  for (int it = 0; it < 4; ++it) {
+    const cv::Mat cov = render(dm, poseCamera(p, sphere.center, w, h, options.fov_degrees)).coverage;
+    const cv::Rect rb = maskBounds(cov);
+    if (rb.area() == 0) {  // moved out of view: back to the centre
+      p.ox = p.oy = 0;
+      continue;
+    }
+    const double s = std::sqrt(double(pb.width) * pb.height / (double(rb.width) * rb.height));
+    p.d /= s;
+    const cv::Point2d pc(pb.x + pb.width / 2.0, pb.y + pb.height / 2.0), rc(rb.x + rb.width / 2.0, rb.y + rb.height / 2.0);
+    // The sphere centre projects at principal point + (ox, oy) whatever d is.
+    p.ox += pc.x - rc.x;
+    p.oy += pc.y - rc.y;
+  }
+  auto iouOf = [&](const Pose& q) {
+    return maskIou(render(dm, poseCamera(q, sphere.center, w, h, options.fov_degrees)).coverage, target_small);
+  };
+  double iou = iouOf(p);
+  double ds = 0.03, dt = 0.02 * std::max(pb.width, pb.height);
+  for (int round = 0; round < options.fit_rounds; ++round, ds /= 2, dt /= 2) {
+    for (int param = 0; param < 3; ++param)
+      for (double sign : {1.0, -1.0}) {
+        Pose q = p;
+        if (param == 0) q.d *= 1.0 + sign * ds;
+        if (param == 1) q.ox += sign * dt;
+        if (param == 2) q.oy += sign * dt;
+        const double v = iouOf(q);
+        if (v > iou) {
+          iou = v;
+          p = q;
+          break;
+        }
+      }
+  }
+  p.ox /= ws;
+  p.oy /= ws;
+  return poseCamera(p, sphere.center, W, H, options.fov_degrees);
 }
 
 ViewEstimate estimateView(cl::Context& ctx, const io::Mesh& mesh, const cv::Mat& mask, const cv::Mat& photo,
@@ -300,54 +359,7 @@ ViewEstimate estimateView(cl::Context& ctx, const io::Mesh& mesh, const cv::Mat&
     out.rotation_from_view_degrees = rotationErrorDegrees(a, b);
   }
 
-  // Fit distance and offset to the photo at a working resolution of at most 512 px.
-  const int W = mask.cols, H = mask.rows;
-  const double ws = std::min(1.0, 512.0 / std::max(W, H));
-  const int w = std::max(8, int(std::lround(W * ws))), h = std::max(8, int(std::lround(H * ws)));
-  cv::Mat target_small;
-  cv::resize(mask != 0, target_small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-  target_small = target_small > 127;
-  const cv::Rect pb = maskBounds(target_small);
-  RETEX_CHECK_INPUT(pb.area() > 0, "mask", "mask is empty at the working resolution");
-  Pose p = best_pose;
-  p.d = view_d;
-  for (int it = 0; it < 4; ++it) {
-    const cv::Mat cov = render(dm, poseCamera(p, sphere.center, w, h, options.fov_degrees)).coverage;
-    const cv::Rect rb = maskBounds(cov);
-    if (rb.area() == 0) {  // moved out of view: back to the centre
-      p.ox = p.oy = 0;
-      continue;
-    }
-    const double s = std::sqrt(double(pb.width) * pb.height / (double(rb.width) * rb.height));
-    p.d /= s;
-    const cv::Point2d pc(pb.x + pb.width / 2.0, pb.y + pb.height / 2.0), rc(rb.x + rb.width / 2.0, rb.y + rb.height / 2.0);
-    // The sphere centre projects at principal point + (ox, oy) whatever d is.
-    p.ox += pc.x - rc.x;
-    p.oy += pc.y - rc.y;
-  }
-  auto iouOf = [&](const Pose& q) {
-    return maskIou(render(dm, poseCamera(q, sphere.center, w, h, options.fov_degrees)).coverage, target_small);
-  };
-  double iou = iouOf(p);
-  double ds = 0.03, dt = 0.02 * std::max(pb.width, pb.height);
-  for (int round = 0; round < options.fit_rounds; ++round, ds /= 2, dt /= 2) {
-    for (int param = 0; param < 3; ++param)
-      for (double sign : {1.0, -1.0}) {
-        Pose q = p;
-        if (param == 0) q.d *= 1.0 + sign * ds;
-        if (param == 1) q.ox += sign * dt;
-        if (param == 2) q.oy += sign * dt;
-        const double v = iouOf(q);
-        if (v > iou) {
-          iou = v;
-          p = q;
-          break;
-        }
-      }
-  }
-  p.ox /= ws;
-  p.oy /= ws;
-  out.camera = poseCamera(p, sphere.center, W, H, options.fov_degrees);
+  out.camera = fitPose(dm, sphere, mask, Pose{best_pose.R, view_d, 0, 0}, options);
   out.silhouette_iou = maskIou(render(dm, out.camera).coverage, mask != 0);
   retex::log().debug("view estimate: view {} distance {:.3f} -> {:.3f}, IoU {:.3f}", out.view_index,
                        out.view_distance, out.distance, out.silhouette_iou);

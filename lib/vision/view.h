@@ -38,7 +38,11 @@ namespace fs = std::filesystem;
 //  - lambert: Liu et al. 2017 §2.1, Eq. 1: the photo's luminance inside the mask against the
 //    render's Lambert shading under a headlight (|n . v|, ambient 0.15), each cropped and
 //    blurred as above; D = |HOG(gray_photo) - HOG(lambert_render)| (edge_weight unused).
-enum class ViewDescriptor { silhouette_edges, lambert };
+//  - lambert_edges: both cues, D = |HOG(gray_photo) - HOG(lambert_render)| + edge_weight *
+//    |HOG(edge_photo) - HOG(edge_render)| with the edge images of silhouette_edges (the
+//    photo's interior edges tell a front from a back where the silhouette and the headlight
+//    shading are symmetric; measured in docs/colorize.md).
+enum class ViewDescriptor { silhouette_edges, lambert, lambert_edges };
 
 struct ViewEstimationOptions {
   ViewDescriptor descriptor = ViewDescriptor::silhouette_edges;  // the image pair HOG compares (see above)

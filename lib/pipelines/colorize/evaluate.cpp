@@ -10,6 +10,9 @@
 #include "geom/raster.h"
 #include "geom/textured.h"
 #include "geom/views.h"
+#include "core/fs.h"
+#include "io/image.h"
+#include <fmt/format.h>
 
 namespace retex::colorize {
 
@@ -182,11 +185,15 @@ std::vector<PartFigures> evaluateAgainstTruth(cl::Context& ctx, const Projection
     forward /= cv::norm(forward);
   }
   std::vector<std::vector<double>> bds(static_cast<size_t>(P)), scale(static_cast<size_t>(P)), orient(static_cast<size_t>(P));
+  int render_index = 0;
   for (const geom::Camera& cam : turnedCameras(p.uv_mesh, camera, up, o.azimuths)) {
     const geom::RasterMaps maps = geom::rasterize(dm, cam).download();
     const cv::Mat rgba = geom::renderTextured(ctx, dm, cam, p.texture, to);
     cv::Mat rgb;
     cv::cvtColor(rgba, rgb, cv::COLOR_RGBA2RGB);
+    cv::Mat shown;
+    std::string notes;
+    if (!o.dump_prefix.empty()) shown = rgb.clone();
     for (int k = 0; k < P; ++k) {
       const PartTruth& t = truths[size_t(k)];
       if (t.texture.empty()) continue;
@@ -207,11 +214,23 @@ std::vector<PartFigures> evaluateAgainstTruth(cl::Context& ctx, const Projection
         vision::RecoveryOptions ro = o.recovery;
         ro.crop = std::min(ro.crop, sq.width);
         const vision::RecoveryFigures f = vision::measureRecovery(ctx, rgb(sq).clone(), frame, 0, ro);
+        if (!shown.empty()) {
+          cv::rectangle(shown, sq, vertical ? cv::Scalar(1, 0, 0) : cv::Scalar(0, 0, 1));
+          notes += fmt::format("part {} {} square {}x{} at ({}, {}): bds {:.3f} scale {:.2f} orientation {:.0f}\n", k,
+                               vertical ? "vertical" : "horizontal", sq.width, sq.height, sq.x, sq.y, f.bds, f.scale_ratio,
+                               f.orientation_error_deg);
+        }
         bds[size_t(k)].push_back(f.bds);
         scale[size_t(k)].push_back(f.scale_ratio);
         orient[size_t(k)].push_back(f.orientation_error_deg);
       }
     }
+    if (!shown.empty()) {
+      const std::string base = fmt::format("{}_r{}", o.dump_prefix, render_index);
+      io::writeImage(base + ".png", shown);
+      writeFileAtomic(base + ".txt", notes);
+    }
+    ++render_index;
   }
   for (int k = 0; k < P; ++k) {
     PartFigures& f = out[size_t(k)];

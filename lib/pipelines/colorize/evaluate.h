@@ -16,6 +16,7 @@
 //   - colour: the part's mean texel colour (linear RGB) against the true texture's mean after
 //     one global gain shared by all measured parts (Σ truth / Σ recovered over the channels:
 //     the illumination scale is ambiguous), CIEDE2000.
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -40,6 +41,8 @@ struct GtFigureOptions {
   int azimuths = 4;                  // evaluation renders: the photo's camera turned by k·360°/azimuths about up (1..36)
   double max_tilt_deg = 30;          // squares only on faces within this angle of vertical, or of horizontal (1..89)
   int min_side = 24;                 // smallest square measured (>= 24, the recovery's least crop)
+  std::string dump_prefix;           // non-empty: every render written to <prefix>_r<k>.png with its squares outlined and their BDS
+                                     // in the file <prefix>_r<k>.txt (inspection)
   void check() const;                // throws InvalidArgument naming the field
 };
 

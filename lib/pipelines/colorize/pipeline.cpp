@@ -14,7 +14,6 @@
 #include "geom/textured.h"
 #include "geom/textured_shape.h"
 #include "io/image.h"
-#include "pipelines/colorize/evaluate.h"
 #include "vision/object_mask.h"
 
 namespace retex::colorize {
@@ -22,8 +21,8 @@ namespace retex::colorize {
 void ColorizeOptions::check() const {
   RETEX_CHECK_ARG(std::isfinite(cv::norm(up)) && cv::norm(up) > 0, "up", "up must be a non-zero finite vector");
   view.check();
-  RETEX_CHECK_ARG(flip_iou_tolerance >= 0 && flip_iou_tolerance <= 1, "flip_iou_tolerance",
-                  "flip_iou_tolerance must be in [0, 1], got {}", flip_iou_tolerance);
+  RETEX_CHECK_ARG(second_opinion_degrees >= 0 && second_opinion_degrees <= 180, "second_opinion_degrees",
+                  "second_opinion_degrees must be in [0, 180], got {}", second_opinion_degrees);
   RETEX_CHECK_ARG(background_tolerance > 0 && background_tolerance < 1, "background_tolerance",
                   "background_tolerance must be in (0, 1), got {}", background_tolerance);
   RETEX_CHECK_ARG(analysis_side >= 32 && analysis_side <= 2048, "analysis_side", "analysis_side must be in [32, 2048], got {}",
@@ -89,6 +88,7 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
     sw.reset();
   };
   Stopwatch sw;
+  nlohmann::json second_json;  // the second view estimate (summary "second_opinion")
   // 1. mask and camera.
   cv::Mat alpha;
   const cv::Mat photo = toRgbFloat(photo_in, &alpha);
@@ -110,6 +110,22 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
     vision::ViewEstimationOptions vo = o.view;
     vo.up = o.up;
     res.view_estimate = vision::estimateView(ctx, mesh, res.mask, photo, vo);
+    if (o.second_opinion && vo.descriptor != vision::ViewDescriptor::silhouette_edges) {
+      // A front/back symmetric silhouette with symmetric headlight shading leaves the Lambert
+      // descriptor two cameras 180° apart; the silhouette + interior-edge descriptor is the
+      // other cue. When the two estimates are that far apart (> second_opinion_degrees), the
+      // one whose fitted silhouette matches the photo's better (IoU) is kept.
+      vision::ViewEstimationOptions v2 = vo;
+      v2.descriptor = vision::ViewDescriptor::silhouette_edges;
+      const vision::ViewEstimate e2 = vision::estimateView(ctx, mesh, res.mask, photo, v2);
+      const double angle = vision::rotationErrorDegrees(res.view_estimate.camera, e2.camera);
+      second_json = {{"angle_deg", angle}, {"iou", res.view_estimate.silhouette_iou}, {"second_iou", e2.silhouette_iou},
+                     {"kept_second", false}};
+      if (angle > o.second_opinion_degrees && e2.silhouette_iou > res.view_estimate.silhouette_iou) {
+        res.view_estimate = e2;
+        second_json["kept_second"] = true;
+      }
+    }
     res.camera = res.view_estimate.camera;
     res.camera_estimated = true;
   }
@@ -166,33 +182,10 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
   stage("image_analysis", sw);
   // 4. segments and correspondence.
   const int segment_count = mesh.partCount();
-  geom::RasterMaps photo_maps = geom::rasterize(ctx, mesh, res.camera);
+  const geom::RasterMaps photo_maps = geom::rasterize(ctx, mesh, res.camera);
   res.segment_map = photo_maps.part;
   res.correspondence =
       matchRegions(ctx, res.segment_map, segment_count, res.regions.labels, res.regions.count, o.correspondence);
-  nlohmann::json flip_json;
-  if (res.camera_estimated && o.flip_check) {
-    // A front/back symmetric silhouette (and shading) cannot tell the camera from the one
-    // turned 180° about up through the mesh's centre; when that one's silhouette fits the
-    // photo as well (IoU within flip_iou_tolerance), the one whose segments land on the
-    // photo's regions more consistently (label_agreement of the correspondence) is kept.
-    const geom::Camera turned = turnedCameras(mesh, res.camera, o.up, 2)[1];
-    geom::RasterMaps tmaps = geom::rasterize(ctx, mesh, turned);
-    const double iou = vision::maskIou(photo_maps.face >= 0, res.mask);
-    const double tiou = vision::maskIou(tmaps.face >= 0, res.mask);
-    flip_json = {{"iou", iou}, {"turned_iou", tiou}, {"label_agreement", res.correspondence.label_agreement}, {"turned", false}};
-    if (tiou >= iou - o.flip_iou_tolerance) {
-      Correspondence tc = matchRegions(ctx, tmaps.part, segment_count, res.regions.labels, res.regions.count, o.correspondence);
-      flip_json["turned_label_agreement"] = tc.label_agreement;
-      if (tc.label_agreement > res.correspondence.label_agreement) {
-        res.camera = turned;
-        photo_maps = std::move(tmaps);
-        res.segment_map = photo_maps.part;
-        res.correspondence = std::move(tc);
-        flip_json["turned"] = true;
-      }
-    }
-  }
   stage("correspondence", sw);
   // 5. views, projection, seams.
   ViewSynthesisOptions vso = o.views;
@@ -230,9 +223,11 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
     j["view_estimation"] = {{"view_index", res.view_estimate.view_index},
                             {"distance", res.view_estimate.distance},
                             {"silhouette_iou", res.view_estimate.silhouette_iou},
-                            {"descriptor", o.view.descriptor == vision::ViewDescriptor::lambert ? "lambert" : "silhouette_edges"}};
+                            {"descriptor", o.view.descriptor == vision::ViewDescriptor::lambert         ? "lambert"
+                                          : o.view.descriptor == vision::ViewDescriptor::lambert_edges ? "lambert_edges"
+                                                                                                       : "silhouette_edges"}};
   }
-  if (!flip_json.is_null()) j["flip_check"] = flip_json;
+  if (!second_json.is_null()) j["second_opinion"] = second_json;
   j["image_analysis"] = {{"patches", res.patches.size()}, {"regions", res.regions.count}, {"region_area", res.regions.area}};
   nlohmann::json segs = nlohmann::json::array();
   for (int s = 0; s < segment_count; ++s)

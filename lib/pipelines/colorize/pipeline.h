@@ -43,9 +43,9 @@ struct ColorizeOptions {
   cv::Vec3d up{0, 0, 1};                  // the mesh's up (also the view estimation's), non-zero
   vision::ViewEstimationOptions view;     // view estimation (its `up` is replaced by `up`); descriptor lambert here (measured better)
   ColorizeOptions() { view.descriptor = vision::ViewDescriptor::lambert; }
-  bool flip_check = true;                 // estimated camera: also try it turned 180° about up when that fits the silhouette as well;
-                                          // keep the one whose segments agree more with the photo's regions (pipeline.cpp)
-  double flip_iou_tolerance = 0.02;       // ... "as well": silhouette IoU at most this much below the estimate's, [0, 1]
+  bool second_opinion = true;             // estimated camera: also estimate with silhouette_edges; when the two differ by more
+                                          // than second_opinion_degrees (a front/back confusion), keep the better silhouette IoU
+  double second_opinion_degrees = 90;     // ... that angle, [0, 180]
   double background_tolerance = 0.08;     // objectMask's tolerance when no mask is given, (0, 1)
   int analysis_side = 256;                // longer side (px) of the object box during image analysis (32..2048)
   Segmentation segment = Segmentation::automatic;  // mesh segments: its parts when it has several, else sdf (segment.h)

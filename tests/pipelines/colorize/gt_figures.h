@@ -4,6 +4,7 @@
 // colorize::evaluateAgainstTruth, plus the part-label accuracy of the projection in the
 // estimated view. The segmentation mode is a parameter (parts today; the sdf mode joins the
 // same harness).
+#include <cstdlib>
 #include <map>
 #include <set>
 #include <sstream>
@@ -108,8 +109,13 @@ inline GtSceneRow colorizeGtScene(const GtScene& s, colorize::ColorizeOptions o,
     judged.uv_mesh = geom::meshWithSegments(judged.uv_mesh, part_of, s.proxy.partCount());
     judged.uv_mesh.part_names = s.proxy.part_names;
   }
-  const std::vector<colorize::PartFigures> ours = colorize::evaluateAgainstTruth(testContext(), judged, truths, r.camera, o.up, go);
-  const std::vector<colorize::PartFigures> base = colorize::evaluateAgainstTruth(testContext(), naive, truths, r.camera, o.up, go);
+  colorize::GtFigureOptions go_ours = go, go_naive = go;
+  if (const char* d = std::getenv("RETEX_GT_DUMP")) {  // inspection: the evaluation renders with their squares
+    go_ours.dump_prefix = std::string(d) + "/" + s.name + "_ours";
+    go_naive.dump_prefix = std::string(d) + "/" + s.name + "_naive";
+  }
+  const std::vector<colorize::PartFigures> ours = colorize::evaluateAgainstTruth(testContext(), judged, truths, r.camera, o.up, go_ours);
+  const std::vector<colorize::PartFigures> base = colorize::evaluateAgainstTruth(testContext(), naive, truths, r.camera, o.up, go_naive);
   for (int k = 0; k < s.proxy.partCount(); ++k) {
     if (truths[size_t(k)].texture.empty()) continue;
     const std::string& n = s.proxy.part_names[size_t(k)];

@@ -186,6 +186,12 @@ TEST_CASE("colorize: ground-truth figures on every scene", "[.][gt]") {
     if (const char* v = std::getenv("RETEX_ATLAS_SIZE")) o.projection.atlas_size = std::atoi(v);
     if (std::getenv("RETEX_REGION_SHADING")) o.region_shading = true;
     if (std::getenv("RETEX_FROM_PHOTO")) o.synthesize_from_reflectance = false;
+    if (const char* v = std::getenv("RETEX_SHADING_SIGMA")) o.flatten.shading_sigma = std::atof(v);
+    if (const char* v = std::getenv("RETEX_SECOND_OPINION")) o.second_opinion = std::string(v) == "1";
+    if (const char* v = std::getenv("RETEX_VIEW_DESCRIPTOR"))
+      o.view.descriptor = std::string(v) == "lambert"         ? vision::ViewDescriptor::lambert
+                          : std::string(v) == "lambert_edges" ? vision::ViewDescriptor::lambert_edges
+                                                              : vision::ViewDescriptor::silhouette_edges;
     const GtSceneRow row = colorizeGtScene(*s, o, seg, std::getenv("RETEX_KNOWN_CAMERA") != nullptr);
     WARN(formatRow(row));
     if (out) {
@@ -202,11 +208,47 @@ TEST_CASE("colorize: ground-truth figures on every scene", "[.][gt]") {
                               {"naive_de00", p.naive.de00}});
       j["timings_ms"] = row.summary["timings_ms"];
       j["regions"] = row.summary["image_analysis"]["regions"];
+      if (row.summary.contains("second_opinion")) j["second_opinion"] = row.summary["second_opinion"];
       std::ofstream(out, std::ios::app) << j.dump() << "\n";
     }
     ++done;
   }
   if (!done) WARN("SKIPPED: no ground-truth scene with its shared data (../shared/data) found");
+}
+
+// The view descriptors on the known cameras of every ground-truth scene (issue 23 item 2 and
+// the front/back flip of item 8a): rotation error of estimateView's camera per descriptor, the
+// colorization's view options (hidden: `colorize_tests "[.][gt_view]"`, a few minutes).
+TEST_CASE("colorize: view descriptors on every ground-truth scene", "[.][gt_view]") {
+  const std::vector<std::pair<const char*, vision::ViewDescriptor>> kinds = {
+      {"silhouette_edges", vision::ViewDescriptor::silhouette_edges},
+      {"lambert", vision::ViewDescriptor::lambert},
+      {"lambert_edges", vision::ViewDescriptor::lambert_edges}};
+  std::map<std::string, std::vector<double>> errors;
+  for (const fs::path& dir : gtSceneDirs()) {
+    auto s = loadGtScene(dir);
+    if (!s || (s->holdout && !std::getenv("RETEX_WITH_HOLDOUT"))) continue;  // held out unless asked (measured once, at the end)
+    cv::Mat rgb;
+    cv::cvtColor(s->photo, rgb, cv::COLOR_RGBA2RGB);
+    std::string line = s->name + (s->holdout ? " (holdout)" : "") + ":";
+    for (const auto& [name, d] : kinds) {
+      colorize::ColorizeOptions co;  // the colorization's view options, descriptor replaced
+      vision::ViewEstimationOptions vo = co.view;
+      vo.up = co.up;
+      vo.descriptor = d;
+      const vision::ViewEstimate e = vision::estimateView(testContext(), s->proxy, s->mask, rgb, vo);
+      const double err = vision::rotationErrorDegrees(e.camera, s->camera);
+      if (!s->holdout) errors[name].push_back(err);
+      line += fmt::format(" {} {:.1f}° (IoU {:.3f})", name, err, e.silhouette_iou);
+    }
+    WARN(line);
+  }
+  for (const auto& [name, v] : errors) {
+    double sum = 0;
+    int over = 0;
+    for (double e : v) sum += e, over += e > 20;
+    WARN(fmt::format("{}: mean {:.2f}° over {} tuning scenes, {} above 20°", name, v.empty() ? 0.0 : sum / v.size(), v.size(), over));
+  }
 }
 
 }  // namespace retex::test
