@@ -57,6 +57,33 @@ TEST_CASE("view estimation recovers a camera between the standard views", "[pipe
   }
 }
 
+TEST_CASE("the lambert_edges descriptor is the Lambert HOG plus the edge HOG", "[pipeline]") {
+  const io::Mesh chair = chairMesh();
+  geom::ViewOptions vo;
+  vo.width = vo.height = 128;
+  const geom::Camera cam = geom::viewCamera(chair, 7, vo), other = geom::viewCamera(chair, 30, vo);
+  const auto [photo, mask] = photoOf(chair, cam);
+  const geom::RasterMaps maps = geom::rasterize(testContext(), chair, other);
+  vision::ViewEstimationOptions le, l, se;
+  le.descriptor = vision::ViewDescriptor::lambert_edges;
+  l.descriptor = vision::ViewDescriptor::lambert;
+  se.descriptor = vision::ViewDescriptor::silhouette_edges;
+  const cv::Mat cov = maps.face >= 0;
+  auto dist = [&](const vision::ViewEstimationOptions& o) {
+    return vision::descriptorDistance(vision::describePhoto(mask, photo, o), vision::describeRender(cov, maps.normal, other, o), o);
+  };
+  const vision::ShapeDescriptor a = vision::describePhoto(mask, photo, le), b = vision::describePhoto(mask, photo, l),
+                                c = vision::describePhoto(mask, photo, se);
+  CHECK(a.silhouette == b.silhouette);  // the Lambert (luminance) HOG
+  CHECK(a.edges == c.edges);            // the silhouette_edges edge HOG
+  CHECK(b.edges.empty());
+  // D = lambert's + edge_weight x the edge part of silhouette_edges'.
+  const vision::ShapeDescriptor re = vision::describeRender(cov, maps.normal, other, se);
+  double e2 = 0;
+  for (size_t i = 0; i < c.edges.size(); ++i) e2 += double(c.edges[i] - re.edges[i]) * (c.edges[i] - re.edges[i]);
+  CHECK(dist(le) == Approx(dist(l) + le.edge_weight * std::sqrt(e2)).epsilon(1e-6));
+}
+
 TEST_CASE("view estimation rejects an empty mask", "[pipeline]") {
   const io::Mesh chair = chairMesh();
   cv::Mat mask = cv::Mat::zeros(64, 64, CV_8UC1);

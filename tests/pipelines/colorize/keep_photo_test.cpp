@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "geom/raster.h"
 #include "io/mesh.h"
+#include "pipelines/colorize/pipeline.h"
 #include "pipelines/colorize/project.h"
 #include "pipelines/colorize/views.h"
 #include "support/cl_support.h"
@@ -116,6 +117,22 @@ TEST_CASE("colorize: the projection takes a first view's trusted pixels before t
   CHECK(s > 0.35);
   CHECK(s < 0.65);
   CHECK(share(true, cv::Mat(64, 64, CV_8UC1, cv::Scalar(0))) < 0.1);  // nothing trusted: the ranking as before
+}
+
+TEST_CASE("colorize: the photo-keeping options name their bad field", "[colorize]") {
+  colorize::ViewSynthesisOptions v;
+  v.source_keep = 1.5;
+  CHECK_THROWS_WITH(v.check(), Catch::Contains("source_keep"));
+  v = {};
+  v.photo_margin = -1;
+  CHECK_THROWS_WITH(v.check(), Catch::Contains("photo_margin"));
+  v.photo_margin = 17;
+  CHECK_THROWS_WITH(v.check(), Catch::Contains("photo_margin"));
+  colorize::ColorizeOptions o;
+  o.second_opinion_degrees = 200;
+  CHECK_THROWS_WITH(o.check(), Catch::Contains("second_opinion_degrees"));
+  o.second_opinion_degrees = -1;
+  CHECK_THROWS_WITH(o.check(), Catch::Contains("second_opinion_degrees"));
 }
 
 }  // namespace retex::test

@@ -60,6 +60,14 @@ TEST_CASE("colorize: the chair's parts get their photo colours", "[colorize][pip
     CAPTURE(p, m, t);
     CHECK(cv::norm(mc - tc) < 0.08);
   }
+  // The estimated view keeps the photo where it sees the surface (known camera: the view's
+  // direction is the photo's), and those pixels are the photo's reflectance.
+  REQUIRE(!r.views[0].known.empty());
+  const int object = cv::countNonZero(r.views[0].maps.face >= 0);
+  const int kept = cv::countNonZero(r.views[0].known & (r.views[0].maps.face >= 0));
+  CAPTURE(object, kept, cv::countNonZero(r.photo_known));
+  CHECK(kept > object / 3);
+  CHECK(r.views[0].guide_fidelity > 0.9);
   CHECK(r.seams.mean_jump_after <= r.seams.mean_jump_before + 1e-9);
   CHECK(r.summary["timings_ms"].contains("view_synthesis"));
   // Outputs.
@@ -82,6 +90,9 @@ TEST_CASE("colorize: estimated camera on the chair", "[colorize][pipeline]") {
   CHECK(r.camera_estimated);
   CHECK(r.view_estimate.silhouette_iou > 0.6);
   CHECK(r.views.size() == 2);
+  // The second opinion (silhouette + edges) was taken and recorded.
+  REQUIRE(r.summary.contains("second_opinion"));
+  CHECK(r.summary["second_opinion"]["angle_deg"].get<double>() >= 0);
 }
 
 TEST_CASE("colorize: bad inputs are refused before any work", "[colorize]") {
