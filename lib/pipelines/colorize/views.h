@@ -10,9 +10,11 @@
 // its own label K; the source (the photo's reflectance around the object, scaled so the object
 // has the size it has in the estimated view) carries its region labels, its background K (and
 // the object's rim of source_erode px, whose colours are mixed with the background's).
-// The estimated and the back view are synthesized by guided texture optimization
-// (synthesizeTexture); a pixel is trusted when its final match lies in a source pixel of its
-// own label. The extra views first take the colour of every pixel a done view sees well and
+// The estimated view keeps the photo's reflectance where the photo sees the surface and agrees
+// (photo_known: photoKnownMask, a depth test against the photo's raster) and is completed
+// elsewhere as the extra views are (below); without photo_known it is synthesized whole, as
+// the back view always is, by guided texture optimization (synthesizeTexture); a synthesized
+// pixel is trusted when its final match lies in a source pixel of its own label. The extra views first take the colour of every pixel a done view sees well and
 // trusts (visible there by depth, |cos| >= known_cos; the best such view); the rest of the
 // object is completed by guided inpainting (lib/synth inpaint with InpaintGuides) from the
 // view's own known pixels; when a hole region has fewer than min_known_pixels known pixels of
