@@ -21,6 +21,8 @@ namespace retex::colorize {
 void ColorizeOptions::check() const {
   RETEX_CHECK_ARG(std::isfinite(cv::norm(up)) && cv::norm(up) > 0, "up", "up must be a non-zero finite vector");
   view.check();
+  RETEX_CHECK_ARG(second_opinion_degrees >= 0 && second_opinion_degrees <= 180, "second_opinion_degrees",
+                  "second_opinion_degrees must be in [0, 180], got {}", second_opinion_degrees);
   RETEX_CHECK_ARG(background_tolerance > 0 && background_tolerance < 1, "background_tolerance",
                   "background_tolerance must be in (0, 1), got {}", background_tolerance);
   RETEX_CHECK_ARG(analysis_side >= 32 && analysis_side <= 2048, "analysis_side", "analysis_side must be in [32, 2048], got {}",
@@ -86,6 +88,7 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
     sw.reset();
   };
   Stopwatch sw;
+  nlohmann::json second_json;  // the second view estimate (summary "second_opinion")
   // 1. mask and camera.
   cv::Mat alpha;
   const cv::Mat photo = toRgbFloat(photo_in, &alpha);
@@ -107,6 +110,22 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
     vision::ViewEstimationOptions vo = o.view;
     vo.up = o.up;
     res.view_estimate = vision::estimateView(ctx, mesh, res.mask, photo, vo);
+    if (o.second_opinion && vo.descriptor != vision::ViewDescriptor::silhouette_edges) {
+      // A front/back symmetric silhouette with symmetric headlight shading leaves the Lambert
+      // descriptor two cameras 180° apart; the silhouette + interior-edge descriptor is the
+      // other cue. When the two estimates are that far apart (> second_opinion_degrees), the
+      // one whose fitted silhouette matches the photo's better (IoU) is kept.
+      vision::ViewEstimationOptions v2 = vo;
+      v2.descriptor = vision::ViewDescriptor::silhouette_edges;
+      const vision::ViewEstimate e2 = vision::estimateView(ctx, mesh, res.mask, photo, v2);
+      const double angle = vision::rotationErrorDegrees(res.view_estimate.camera, e2.camera);
+      second_json = {{"angle_deg", angle}, {"iou", res.view_estimate.silhouette_iou}, {"second_iou", e2.silhouette_iou},
+                     {"kept_second", false}};
+      if (angle > o.second_opinion_degrees && e2.silhouette_iou > res.view_estimate.silhouette_iou) {
+        res.view_estimate = e2;
+        second_json["kept_second"] = true;
+      }
+    }
     res.camera = res.view_estimate.camera;
     res.camera_estimated = true;
   }
@@ -163,17 +182,28 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
   stage("image_analysis", sw);
   // 4. segments and correspondence.
   const int segment_count = mesh.partCount();
-  res.segment_map = geom::rasterize(ctx, mesh, res.camera).part;
+  const geom::RasterMaps photo_maps = geom::rasterize(ctx, mesh, res.camera);
+  res.segment_map = photo_maps.part;
   res.correspondence =
       matchRegions(ctx, res.segment_map, segment_count, res.regions.labels, res.regions.count, o.correspondence);
   stage("correspondence", sw);
   // 5. views, projection, seams.
   ViewSynthesisOptions vso = o.views;
-  res.views = synthesizeViews(ctx, mesh, res.camera, o.up, o.synthesize_from_reflectance ? res.flattening.reflectance : photo,
-                              res.regions.labels, res.regions.count, res.correspondence.segment_region, vso, o.seed);
+  const cv::Mat& texture_source = o.synthesize_from_reflectance ? res.flattening.reflectance : photo;
+  // The photo pixels the views keep (views.h photoKnownMask): seen, label-consistent, inside.
+  // Regions no segment was matched to join the segment they lie in (views.h).
+  const cv::Mat view_labels = o.absorb_unclaimed
+                                  ? absorbUnclaimedRegions(res.regions.labels, res.segment_map, res.correspondence.segment_region)
+                                  : res.regions.labels;
+  res.photo_known = photoKnownMask(view_labels, res.segment_map, res.correspondence.segment_region, vso.photo_margin);
+  res.views = synthesizeViews(ctx, mesh, res.camera, o.up, texture_source, view_labels, res.regions.count,
+                              res.correspondence.segment_region, vso, o.seed, res.photo_known);
   stage("view_synthesis", sw);
   std::vector<ProjectionView> pv;
   for (const SynthesizedView& v : res.views) pv.push_back({v.camera, &v.maps, v.image, v.trusted});
+  // The photo itself, first where it is known: its pixels at the photo's resolution (the
+  // estimated view holds the same pixels resampled to synthesis_size).
+  if (o.project_photo && vso.photo_known) pv.push_back({res.camera, &photo_maps, texture_source, res.photo_known, true});
   res.projection = projectViews(mesh, pv, o.up, o.projection);
   stage("projection", sw);
   res.seams = levelSeams(ctx, res.projection.texture, res.projection.texel_view, o.seams);
@@ -193,8 +223,11 @@ ColorizeResult colorizeShape(cl::Context& ctx, const cv::Mat& photo_in, const cv
     j["view_estimation"] = {{"view_index", res.view_estimate.view_index},
                             {"distance", res.view_estimate.distance},
                             {"silhouette_iou", res.view_estimate.silhouette_iou},
-                            {"descriptor", o.view.descriptor == vision::ViewDescriptor::lambert ? "lambert" : "silhouette_edges"}};
+                            {"descriptor", o.view.descriptor == vision::ViewDescriptor::lambert         ? "lambert"
+                                          : o.view.descriptor == vision::ViewDescriptor::lambert_edges ? "lambert_edges"
+                                                                                                       : "silhouette_edges"}};
   }
+  if (!second_json.is_null()) j["second_opinion"] = second_json;
   j["image_analysis"] = {{"patches", res.patches.size()}, {"regions", res.regions.count}, {"region_area", res.regions.area}};
   nlohmann::json segs = nlohmann::json::array();
   for (int s = 0; s < segment_count; ++s)
@@ -292,6 +325,7 @@ void writeColorizeOutputs(cl::Context& ctx, ColorizeResult& r, const ColorizeOpt
       io::writeImage(keep_dir / ("guide_" + v.name + ".png"), labelImage(v.guide));
       if (!v.known.empty()) io::writeImage(keep_dir / ("known_" + v.name + ".png"), v.known);
     }
+    if (!r.photo_known.empty()) io::writeImage(keep_dir / "photo_known.png", r.photo_known);
     io::writeImage(keep_dir / "uv_layout.png", geom::uvLayoutImage(r.projection.uv_mesh, r.projection.atlas));
   }
   out("summary", "summary.json");
