@@ -39,6 +39,8 @@ void IlluminationOptions::check() const {
     start_sum += v;
   }
   RETEX_CHECK_ARG(start.empty() || start_sum > 0, "start", "start coefficients must not all be 0");
+  RETEX_CHECK_ARG(light_falloff == "auto" || light_falloff == "on" || light_falloff == "off", "light_falloff",
+                  "must be auto, on or off, got '{}'", light_falloff);
   RETEX_CHECK_ARG(std::isfinite(align_blur_fraction) && align_blur_fraction > 0, "align_blur_fraction",
                   "must be > 0, got {}", align_blur_fraction);
   RETEX_CHECK_ARG(std::isfinite(align_max_scale) && align_max_scale > 0, "align_max_scale", "must be > 0, got {}",
@@ -93,6 +95,32 @@ cv::Mat alignImage(const cv::Mat& img, const SilhouetteAlignment& alignment, boo
                  (nearest ? cv::INTER_NEAREST : cv::INTER_LINEAR) | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT,
                  cv::Scalar::all(fill));
   return out;
+}
+
+void applyInverseSquareFalloff(std::vector<cv::Mat>& images, const std::vector<cv::Vec3f>& positions,
+                               const cv::Mat& depth, const cv::Mat& coverage, const geom::Camera& camera,
+                               double reference) {
+  RETEX_CHECK_ARG(std::isfinite(reference) && reference > 0, "reference", "must be > 0, got {}", reference);
+  RETEX_CHECK_INPUT(images.size() == positions.size(), "positions", "{} light positions for {} basis images",
+                    positions.size(), images.size());
+  RETEX_CHECK_INPUT(depth.type() == CV_32FC1 && coverage.type() == CV_8UC1 && depth.size() == coverage.size(),
+                    "depth", "depth (CV_32FC1) and coverage (CV_8UC1) must have one size");
+  for (const cv::Mat& b : images)
+    RETEX_CHECK_INPUT(b.type() == CV_32FC1 && b.size() == depth.size(), "images",
+                      "every basis image must be CV_32FC1 of the depth map's size");
+  std::vector<cv::Point> px;
+  cv::findNonZero(coverage, px);
+  std::vector<cv::Vec3d> P(px.size());
+  for (size_t i = 0; i < px.size(); ++i)
+    P[i] = camera.unproject(px[i].x + 0.5, px[i].y + 0.5, depth.at<float>(px[i]));
+  const double r2 = reference * reference;
+  for (size_t k = 0; k < images.size(); ++k) {
+    const cv::Vec3d l(positions[k][0], positions[k][1], positions[k][2]);
+    for (size_t i = 0; i < px.size(); ++i) {
+      const cv::Vec3d d = l - P[i];
+      images[k].at<float>(px[i]) *= float(r2 / std::max(1e-12, d.dot(d)));
+    }
+  }
 }
 
 cv::Mat srgbToLinear(const cv::Mat& srgb) {
@@ -516,6 +544,7 @@ nlohmann::json basisSettingsJson(const BasisSettings& b) {
           {"shadow_slope_bias", o.shadow_slope_bias},
           {"normals", b.normals},
           {"crease_angle_deg", b.crease_angle_deg},
+          {"light_falloff", b.light_falloff},
           {"up", {b.up[0], b.up[1], b.up[2]}},
           {"light_rig", {{"center", {b.rig.center[0], b.rig.center[1], b.rig.center[2]}}, {"radius", b.rig.radius}}}};
 }
@@ -538,6 +567,7 @@ BasisSettings basisSettingsFromJson(const nlohmann::json& ill, const std::string
     o.shadow_slope_bias = j.at("shadow_slope_bias").get<float>();
     b.normals = j.at("normals").get<std::string>();
     b.crease_angle_deg = j.at("crease_angle_deg").get<double>();
+    b.light_falloff = j.value("light_falloff", false);
     const auto up = j.at("up").get<std::vector<double>>();
     const auto c = j.at("light_rig").at("center").get<std::vector<double>>();
     b.rig.radius = j.at("light_rig").at("radius").get<double>();

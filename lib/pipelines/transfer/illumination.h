@@ -37,11 +37,13 @@
 // The photo is sRGB-encoded ([0, 1]); it is linearized (srgbToLinear) before anything is divided.
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "geom/camera.h"
 #include "geom/shading.h"
 #include "pipelines/transfer/patches.h"
 #include "pipelines/transfer/register.h"
@@ -67,6 +69,9 @@ struct IlluminationOptions {
   std::uint64_t seed = 0;         // draws the stationarity samples
   bool pixel_relative_residual = true; // gain solver residuals relative to each pixel's intensity (true) or to its set's mean (false, measured: docs/transfer.md)
   std::vector<double> start;      // K coefficients (>= 0, any sum) the gain solver starts from, every channel; empty = the uniform mix
+  // Point lights' inverse-square falloff (applyInverseSquareFalloff; the transfer pipeline
+  // applies it to a point-light basis right after rendering it).
+  std::string light_falloff = "auto"; // "on": 1/r², "off": cos only (the basis before 2026-12-25 #4), "auto": both, the lower energy kept (docs/transfer.md)
   // Silhouette alignment of the basis (alignSilhouette; the transfer pipeline applies it
   // before the estimate): S's render is moved onto the photo's object outline by an affine map.
   bool align_silhouette = true;   // false: the basis is used as rendered
@@ -94,6 +99,18 @@ SilhouetteAlignment alignSilhouette(const cv::Mat& coverage, const cv::Mat& mask
 // `img` resampled on the photo grid through alignment.warp (bilinear, or nearest with
 // `nearest`; `fill` outside). Identity when the alignment is not applied.
 cv::Mat alignImage(const cv::Mat& img, const SilhouetteAlignment& alignment, bool nearest, double fill = 0);
+
+// Inverse-square falloff of point lights (beyond the paper, whose lights are far): every
+// basis image k is multiplied by (reference / |position_k - P|)², P the surface point under
+// the pixel (unprojected from `depth`, camera z), at covered pixels (`coverage` non-zero).
+// A real point light's irradiance falls off so; a basis of cos-only point lights cannot
+// represent the brightness gradient of a large flat face lit from a few units away
+// (docs/transfer.md §5). `positions` are the basis's light positions (mesh coordinates,
+// ShadingBasis::directions of a point-light basis), `reference` > 0 (the lights' distance
+// from S's centre keeps the images' scale).
+void applyInverseSquareFalloff(std::vector<cv::Mat>& images, const std::vector<cv::Vec3f>& positions,
+                               const cv::Mat& depth, const cv::Mat& coverage, const geom::Camera& camera,
+                               double reference);
 
 // Two photo pixels (column x, row y) believed to show the same reflectance.
 struct PixelPair {
@@ -144,6 +161,7 @@ struct BasisSettings {
   geom::ShadingOptions shading;   // lights, light_distance (world units; 0 = directional), shadows, shadow-map size, AO, AO directions, biases
   std::string normals = "flat";   // the normals of the basis the illumination kept: "flat", "crease" or "vertex"
   double crease_angle_deg = 0;    // flattenCorners' crease for those normals (geom::kVertexNormals for "vertex")
+  bool light_falloff = false;     // the point lights' images fall off as 1/r² (applyInverseSquareFalloff; absent in older records: false)
   cv::Vec3d up{0, 0, 1};          // the transfer's up direction (unit)
   geom::detail::LightRig rig;     // S's bounding-box centre and half diagonal
 };

@@ -326,9 +326,19 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
       throw InvalidInput(fmt::format("the object is too large for the light rig: {}", e.message()), "scale");
     }
   };
-  const geom::ShadingBasis bs = render(s_dev, nullptr);
-  const geom::ShadingBasis bs_star = render(s_dev, o.receive_shadows ? &e_corners : nullptr);
-  const geom::ShadingBasis be = render(e_dev, o.shadows_on_object ? &s_corners : nullptr);
+  geom::ShadingBasis bs = render(s_dev, nullptr);
+  geom::ShadingBasis bs_star = render(s_dev, o.receive_shadows ? &e_corners : nullptr);
+  geom::ShadingBasis be = render(e_dev, o.shadows_on_object ? &s_corners : nullptr);
+  // The transfer's basis lights fell off as 1/r² when its record says so: the same here.
+  if (src.basis.light_falloff && !explicit_lights && so.light_distance > 0 && !bs.images.empty()) {
+    geom::RasterOptions dro;
+    dro.attributes = false;
+    const cv::Mat ds = geom::rasterize(s_dev, cam, dro).download().depth;
+    const cv::Mat de = geom::rasterize(e_dev, cam, dro).download().depth;
+    applyInverseSquareFalloff(bs.images, bs.directions, ds, bs.coverage, cam, so.light_distance);
+    applyInverseSquareFalloff(bs_star.images, bs_star.directions, ds, bs_star.coverage, cam, so.light_distance);
+    applyInverseSquareFalloff(be.images, be.directions, de, be.coverage, cam, so.light_distance);
+  }
   r.shading_s = combine(bs, weights, o.ambient);
   r.shading_s_star = combine(bs_star, weights, o.ambient);
   r.shading_e = combine(be, weights, o.ambient);

@@ -336,6 +336,8 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   bool illum_fallback = false;
   std::string basis_normals_used;
   json normal_energies = json::object();
+  json basis_energies = json::object();  // per basis variant ("flat", "flat+falloff", ...)
+  bool basis_falloff = false;            // the kept basis has the 1/r² falloff
   double shading_basis_ms = 0, illumination_ms = 0;
   std::vector<std::pair<std::string, std::vector<float>>> tried;  // (mode, corner normals) rendered so far
   for (const auto& [mode, crease] : normal_modes) {
@@ -350,32 +352,51 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
     }
     tried.push_back({mode, corners.normals});
     const geom::DeviceMesh bmesh = geom::DeviceMesh::upload(ctx, corners);
-    geom::ShadingBasis b = geom::renderShadingBasis(ctx, bmesh, cam, so);
-    if (alignment.applied) {
-      for (cv::Mat& img : b.images) img = alignImage(img, alignment, false, 0);
-      b.coverage = alignImage(b.coverage, alignment, true, 0);
-      if (!b.ambient_occlusion.empty()) b.ambient_occlusion = alignImage(b.ambient_occlusion, alignment, false, 1);
-    }
+    const geom::ShadingBasis rendered = geom::renderShadingBasis(ctx, bmesh, cam, so);
     shading_basis_ms += sw.ms();
-    sw.reset();
-    try {
-      IlluminationEstimate e = estimateIllumination(photo, b.images, b.coverage, pairs, io_opts, regions);
-      normal_energies[mode] = e.energy;
-      if (basis_normals_used.empty() || illum_fallback || e.energy < illum.energy) {
-        illum = std::move(e);
+    // Point lights fall off as 1/r² (the photo's lights are real point lights), but the basis
+    // lights sit at a guessed distance (light_distance_radii), so the falloff's strength is
+    // a guess too: "auto" fits both bases and keeps the lower energy (docs/transfer.md §5,
+    // measured). Applied in S's own render frame, before the alignment moves the images.
+    std::vector<bool> falloffs;
+    if (so.light_distance > 0 && io_opts.light_falloff != "off") falloffs.push_back(true);
+    if (so.light_distance == 0 || io_opts.light_falloff != "on") falloffs.push_back(false);
+    for (const bool falloff : falloffs) {
+      sw.reset();
+      geom::ShadingBasis b = rendered;
+      for (cv::Mat& img : b.images) img = img.clone();
+      if (falloff) applyInverseSquareFalloff(b.images, b.directions, maps.depth, b.coverage, cam, so.light_distance);
+      if (alignment.applied) {
+        for (cv::Mat& img : b.images) img = alignImage(img, alignment, false, 0);
+        b.coverage = alignImage(b.coverage, alignment, true, 0);
+        if (!b.ambient_occlusion.empty()) b.ambient_occlusion = alignImage(b.ambient_occlusion, alignment, false, 1);
+      }
+      shading_basis_ms += sw.ms();
+      sw.reset();
+      const std::string variant = mode + (falloff ? "+falloff" : "");
+      try {
+        IlluminationEstimate e = estimateIllumination(photo, b.images, b.coverage, pairs, io_opts, regions);
+        basis_energies[variant] = e.energy;
+        if (!normal_energies.contains(mode) || e.energy < normal_energies[mode].get<double>())
+          normal_energies[mode] = e.energy;
+        if (basis_normals_used.empty() || illum_fallback || e.energy < illum.energy) {
+          illum = std::move(e);
+          basis = std::move(b);
+          basis_normals_used = mode;
+          basis_falloff = falloff;
+          illum_fallback = false;
+        }
+      } catch (const InvalidInput& e) {
+        if (!basis_normals_used.empty()) continue;
+        log().warn("illumination: {} -- using the uniform mix of the basis lights", e.message());
+        illum = uniformIllumination(photo, b);
         basis = std::move(b);
         basis_normals_used = mode;
-        illum_fallback = false;
+        basis_falloff = falloff;
+        illum_fallback = true;
       }
-    } catch (const InvalidInput& e) {
-      if (!basis_normals_used.empty()) continue;
-      log().warn("illumination: {} -- using the uniform mix of the basis lights", e.message());
-      illum = uniformIllumination(photo, b);
-      basis = std::move(b);
-      basis_normals_used = mode;
-      illum_fallback = true;
+      illumination_ms += sw.ms();
     }
-    illumination_ms += sw.ms();
   }
   stageDone("shading_basis", shading_basis_ms);
   stageDone("illumination", illumination_ms);
@@ -475,6 +496,8 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
   lights["basis_normals"] = basis_normals_used;
   lights["basis_normal_energies"] = normal_energies;
   lights["light_distance"] = so.light_distance;
+  lights["light_falloff"] = basis_falloff;
+  lights["basis_energies"] = basis_energies;
   lights["silhouette_alignment"] = {
       {"applied", alignment.applied},
       {"warp", {{alignment.warp(0, 0), alignment.warp(0, 1), alignment.warp(0, 2)},
@@ -486,6 +509,7 @@ TransferResult runTransfer(cl::Context& ctx, const cv::Mat& photo_in, const io::
     BasisSettings bs;
     bs.shading = so;
     bs.normals = basis_normals_used;
+    bs.light_falloff = basis_falloff;
     const auto used = std::find_if(normal_modes.begin(), normal_modes.end(),
                                    [&](const auto& m) { return m.first == basis_normals_used; });
     bs.crease_angle_deg = used != normal_modes.end() ? used->second : 0.0;

@@ -3,6 +3,9 @@
 
 #include <array>
 #include <map>
+#include <sstream>
+
+#include <Eigen/Dense>
 
 #include <opencv2/imgproc.hpp>
 
@@ -188,6 +191,37 @@ TEST_CASE("silhouette alignment maps S's coverage onto the object mask", "[pipel
   CHECK_THROWS_AS(o.check(), InvalidArgument);
 }
 
+TEST_CASE("inverse-square falloff of point-light basis images", "[pipeline]") {
+  // Identity camera at the origin looking down +z; a fronto-parallel plane at depth 2.
+  geom::Camera cam;
+  cam.width = 7;
+  cam.height = 5;
+  cam.K = cv::Matx33d(10, 0, 3.5, 0, 10, 2.5, 0, 0, 1);
+  cv::Mat depth(5, 7, CV_32FC1, cv::Scalar(2.0f)), coverage(5, 7, CV_8UC1, cv::Scalar(255));
+  coverage.at<uchar>(0, 0) = 0;
+  std::vector<cv::Mat> images{cv::Mat(5, 7, CV_32FC1, cv::Scalar(0.5f)), cv::Mat(5, 7, CV_32FC1, cv::Scalar(1.0f))};
+  const std::vector<cv::Vec3f> lights{{0, 0, 0}, {1, -1, 5}};
+  transfer::applyInverseSquareFalloff(images, lights, depth, coverage, cam, 3.0);
+  for (int y = 0; y < 5; ++y)
+    for (int x = 0; x < 7; ++x) {
+      CAPTURE(x, y);
+      const cv::Vec3d P = cam.unproject(x + 0.5, y + 0.5, 2.0);
+      for (size_t k = 0; k < 2; ++k) {
+        const cv::Vec3d d = cv::Vec3d(lights[k][0], lights[k][1], lights[k][2]) - P;
+        const double want = (k ? 1.0 : 0.5) * (x == 0 && y == 0 ? 1.0 : 9.0 / d.dot(d));
+        CHECK(images[k].at<float>(y, x) == Approx(want).epsilon(1e-5));
+      }
+    }
+  CHECK_THROWS_AS(transfer::applyInverseSquareFalloff(images, lights, depth, coverage, cam, 0.0), InvalidArgument);
+  CHECK_THROWS_AS(transfer::applyInverseSquareFalloff(images, {lights[0]}, depth, coverage, cam, 1.0), InvalidInput);
+  CHECK_THROWS_AS(transfer::applyInverseSquareFalloff(images, lights, depth(cv::Rect(0, 0, 3, 3)).clone(), coverage,
+                                                      cam, 1.0),
+                  InvalidInput);
+  transfer::IlluminationOptions o;
+  o.light_falloff = "sometimes";
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
+}
+
 TEST_CASE("illumination estimation recovers known lights on a textured sphere", "[pipeline]") {
   const SphereScene s = sphereScene();
   const int K = int(s.basis.images.size());
@@ -364,6 +398,177 @@ TEST_CASE("illumination on the ground-truth product photos against the true shad
                << "), reflectance error " << err_ours << " vs raw " << err_raw << "; lights " << lights["lights"].dump());
     CHECK(r > r_uniform);
     CHECK(err_ours < err_raw);
+  }
+}
+
+}  // namespace retex::test
+
+namespace retex::test {
+
+namespace {
+
+// min ||B c - s||² over c >= 0 (projected FISTA), B n x K.
+Eigen::VectorXd nnlsFit(const Eigen::MatrixXd& B, const Eigen::VectorXd& s, int iterations = 3000) {
+  const Eigen::MatrixXd A = B.transpose() * B;
+  const Eigen::VectorXd b = B.transpose() * s;
+  const double L = std::max(1e-300, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(A, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff());
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(B.cols()), y = x;
+  double t = 1;
+  for (int it = 0; it < iterations; ++it) {
+    const Eigen::VectorXd xn = (y - (A * y - b) / L).cwiseMax(0.0);
+    const double tn = (1 + std::sqrt(1 + 4 * t * t)) / 2;
+    y = xn + ((t - 1) / tn) * (xn - x);
+    x = xn;
+    t = tn;
+  }
+  return x;
+}
+
+// Normalized Gaussian mean of `img` inside `m` (0/255).
+cv::Mat meanInside(const cv::Mat& img, const cv::Mat& m, double sigma) {
+  cv::Mat w, num, den, out;
+  m.convertTo(w, CV_32F, 1.0 / 255);
+  cv::GaussianBlur(img.mul(w), num, cv::Size(0, 0), sigma, sigma, cv::BORDER_CONSTANT);
+  cv::GaussianBlur(w, den, cv::Size(0, 0), sigma, sigma, cv::BORDER_CONSTANT);
+  cv::divide(num, cv::max(den, 1e-6), out);
+  return out;
+}
+
+// Mean and standard deviation of log(img) over m.
+std::pair<double, double> logStats(const cv::Mat& img, const cv::Mat& m) {
+  double s = 0, ss = 0, n = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x)
+      if (m.at<uchar>(y, x) && img.at<float>(y, x) > 1e-6f) {
+        const double v = std::log(double(img.at<float>(y, x)));
+        s += v, ss += v * v, n += 1;
+      }
+  if (n < 2) return {0, 0};
+  return {s / n, std::sqrt(std::max(0.0, ss / n - s * s / n / n))};
+}
+
+}  // namespace
+
+// Diagnostic (issue 17 item 5): on each ground-truth scene, how much of the true shading's
+// variation the stationarity sets see against the texture's own slow variation, what the
+// estimator gives on the photo and on a photo of constant reflectance (0.5 x the true
+// shading), per part, and the oracle. RETEX_DIAG_PROXY=1: the proxy instead of the true
+// mesh; RETEX_DUMP=dir: images.
+TEST_CASE("scenes: illumination diagnostics per part", "[.][data]") {
+  const char* only = std::getenv("RETEX_SCENE");
+  for (const fs::path& dir : gtSceneDirs()) {
+    if (only && dir.filename() != only) continue;
+    auto sc = loadGtScene(dir);
+    if (!sc || (sc->holdout && !std::getenv("RETEX_INCLUDE_HOLDOUT"))) continue;
+    GtScene& s = *sc;
+    const bool proxy = std::getenv("RETEX_DIAG_PROXY") != nullptr;
+    const io::Mesh& mesh = proxy ? s.proxy : s.truth_mesh;
+    const geom::RasterMaps maps = geom::rasterize(testContext(), mesh, s.camera, {.attributes = false});
+    cv::Mat eval = s.mask & (maps.face >= 0);
+    cv::erode(eval, eval, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
+    geom::ShadingOptions so;
+    const auto [lo, hi] = mesh.bounds();
+    const double radii = std::getenv("RETEX_LIGHT_RADII") ? std::atof(std::getenv("RETEX_LIGHT_RADII")) : 4.0;
+    so.light_distance = float(radii * 0.5 * (hi - lo).norm());
+    const double radius = 0.5 * (hi - lo).norm();
+    const geom::ShadingBasis basis0 =
+        geom::renderShadingBasis(testContext(), geom::DeviceMesh::upload(testContext(), mesh, 0.0), s.camera, so);
+    geom::ShadingBasis basis1 = basis0;
+    for (cv::Mat& b : basis1.images) b = b.clone();
+    transfer::applyInverseSquareFalloff(basis1.images, basis1.directions, maps.depth, basis1.coverage, s.camera,
+                                        so.light_distance);
+    cv::Mat regions(maps.part.size(), CV_32SC1, cv::Scalar(-1));
+    maps.part.copyTo(regions, s.mask);
+    cv::Mat photo;
+    cv::cvtColor(s.photo, photo, cv::COLOR_RGBA2RGB);
+    const cv::Mat lin = transfer::srgbToLinear(photo);
+    const cv::Mat L = luminance(lin);
+    const cv::Mat& T = s.true_shading;
+    transfer::IlluminationOptions io;
+    if (const char* n = std::getenv("RETEX_ILLUM_REG")) io.regularization = std::atof(n);
+    if (const char* n = std::getenv("RETEX_STAT_SIGMA")) io.stationarity_sigma = std::atof(n);
+    cv::Mat flat_photo;  // constant reflectance 0.5 under the true shading (white albedo 0.8)
+    {
+      cv::Mat t3;
+      cv::merge(std::vector<cv::Mat>{T, T, T}, t3);
+      flat_photo = transfer::linearToSrgb(cv::min(t3 * (0.5 / 0.8), 1.0));
+    }
+    std::ostringstream os;
+    os << s.name << (proxy ? " proxy" : " truth") << ": radius " << radius << ", lights at " << so.light_distance
+       << ", sigma " << io.stationarity_sigma << ", log-std of T " << logStats(T, eval).second;
+    for (int fo = 0; fo < 2; ++fo) {
+      const geom::ShadingBasis& basis = fo ? basis1 : basis0;
+      const transfer::IlluminationEstimate est =
+          transfer::estimateIllumination(photo, basis.images, basis.coverage, {}, io, regions);
+      const transfer::IlluminationEstimate est_flat = std::getenv("RETEX_DIAG_FAST")
+          ? est : transfer::estimateIllumination(flat_photo, basis.images, basis.coverage, {}, io, regions);
+      const cv::Mat E = luminance(est.shading), EF = luminance(est_flat.shading);
+      std::vector<cv::Point> px;
+      cv::findNonZero(eval, px);
+      Eigen::MatrixXd B(px.size(), basis.images.size());
+      Eigen::VectorXd t(px.size());
+      for (size_t i = 0; i < px.size(); ++i) {
+        for (size_t k = 0; k < basis.images.size(); ++k) B(long(i), long(k)) = basis.images[k].at<float>(px[i]);
+        t(long(i)) = T.at<float>(px[i]);
+      }
+      const Eigen::VectorXd c = nnlsFit(B, t);
+      cv::Mat O(T.size(), CV_32F, cv::Scalar(0));
+      for (size_t i = 0; i < px.size(); ++i) O.at<float>(px[i]) = float(B.row(long(i)).dot(c));
+      os << "\n [" << (fo ? "falloff" : "cos only") << "] estimate r " << pearson(E, T, eval) << " E " << est.energy
+         << " (uniform " << est.energy_uniform << "), constant-reflectance r " << pearson(EF, T, eval) << ", oracle r "
+         << pearson(O, T, eval);
+      for (int p = 0; p < mesh.partCount(); ++p) {
+        const cv::Mat m = eval & (maps.part == p);
+        const int n = cv::countNonZero(m);
+        if (n < 20) {
+          if (fo == 0) os << "\n  part " << mesh.part_names[size_t(p)] << ": " << n << " eval px";
+          continue;
+        }
+        os << "\n  part " << mesh.part_names[size_t(p)];
+        if (fo == 0) {
+          cv::Mat reg = (regions == p);
+          cv::erode(reg, reg, cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
+          const cv::Mat reg_eval = reg & eval;
+          const cv::Mat Lm = meanInside(L, reg, io.stationarity_sigma), Tm = meanInside(T, reg, io.stationarity_sigma);
+          cv::Mat Rm, Rpx;
+          cv::divide(Lm, cv::max(Tm, 1e-6), Rm);
+          cv::divide(L, cv::max(T, 1e-6), Rpx);
+          const auto [tmu, tsd] = logStats(T, m);
+          os << " (" << s.material_of[s.proxy_to_true.count(mesh.part_names[size_t(p)]) ? s.proxy_to_true[mesh.part_names[size_t(p)]] : mesh.part_names[size_t(p)]] << "): " << n
+             << " eval px, T mean " << std::exp(tmu) << " log-std " << tsd << "; local means: log-std of T "
+             << logStats(Tm, reg_eval).second << ", of photo/T (texture's slow variation) " << logStats(Rm, reg_eval).second
+             << "; pixel photo/T log-std " << logStats(Rpx, m).second << ";";
+        }
+        os << " r estimate " << pearson(E, T, m) << ", constant-reflectance " << pearson(EF, T, m) << ", oracle "
+           << pearson(O, T, m);
+      }
+      if (const char* d = std::getenv("RETEX_DUMP")) {
+        const fs::path out = fs::path(d) / (s.name + (proxy ? "_proxy" : "_truth"));
+        fs::create_directories(out);
+        auto norm = [&](const cv::Mat& img, const cv::Mat& m) {
+          double mx = 0;
+          cv::Mat z = img.clone();
+          cv::patchNaNs(z, 0);
+          z.setTo(0, ~m);
+          cv::minMaxLoc(z, nullptr, &mx, nullptr, nullptr, m);
+          return cv::Mat(z / std::max(mx, 1e-9));
+        };
+        const cv::Mat obj = s.mask & (maps.face >= 0);
+        const std::string v = fo ? "_falloff" : "_cos";
+        io::writeImage(out / ("estimate" + v + ".png"), norm(E, obj));
+        io::writeImage(out / ("estimate_constant_reflectance" + v + ".png"), norm(EF, obj));
+        io::writeImage(out / ("oracle" + v + ".png"), norm(O, eval));
+        if (fo == 0) {
+          io::writeImage(out / "true_shading.png", norm(T, obj));
+          io::writeImage(out / "photo_linear.png", norm(L, obj));
+          cv::Mat R;
+          cv::divide(L, cv::max(T, 1e-6), R);
+          io::writeImage(out / "photo_over_truth.png", norm(R, eval));
+          io::writeImage(out / "eval.png", eval);
+        }
+      }
+    }
+    WARN(os.str());
   }
 }
 
