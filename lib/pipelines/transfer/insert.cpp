@@ -313,6 +313,14 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
   geom::ShadingOptions so = src.basis.shading;
   const geom::DeviceMesh s_dev = geom::DeviceMesh::upload(ctx, s_corners);
   const geom::DeviceMesh e_dev = geom::DeviceMesh::upload(ctx, e_corners);
+  const bool falloff = src.basis.light_falloff && !explicit_lights && so.light_distance > 0;
+  cv::Mat depth_s, depth_e;  // S's and E's depth from the camera, for the falloff
+  if (falloff) {
+    geom::RasterOptions dro;
+    dro.attributes = false;
+    depth_s = geom::rasterize(s_dev, cam, dro).download().depth;
+    depth_e = geom::rasterize(e_dev, cam, dro).download().depth;
+  }
   // One render of `mesh` under the lights of `sc` (scene's indices or point lights) with
   // `w` their weights, combined with `amb`; `coverage` (if given) gets the mesh's coverage.
   auto render = [&](const geom::DeviceMesh& mesh, const geom::MeshCorners* casters, geom::ShadingScene sc,
@@ -331,6 +339,11 @@ InsertResult insertObject(cl::Context& ctx, const InsertSource& src, const cv::M
         if (e.subject() != "light_distance") throw;
         throw InvalidInput(fmt::format("the object is too large for the light rig: {}", e.message()), "scale");
       }
+    }
+    // The transfer's basis lights fell off as 1/r² when its record says so: the same here.
+    if (falloff && !b.images.empty()) {
+      const cv::Mat& depth = &mesh == &s_dev ? depth_s : depth_e;
+      applyInverseSquareFalloff(b.images, b.directions, depth, b.coverage, cam, so.light_distance);
     }
     if (coverage) *coverage = b.coverage;
     return combine(b, w, amb);
