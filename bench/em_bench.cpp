@@ -93,6 +93,8 @@ InpaintOptions benchInpaintOptions() {
     else if (k == "anneal") o.anneal = v != 0;
     else if (k == "relabel_labels") o.relabel_labels = int(v);
     else if (k == "relabel_lambda") o.relabel_lambda = float(v);
+    else if (k == "relabel_band") o.relabel_band = int(v);
+    else if (k == "relabel_cycles") o.relabel_cycles = int(v);
     else if (k == "min_coarse_depth") o.min_coarse_depth = float(v);
     else if (k == "patch_size") o.patch_size = int(v);
     else if (k == "levels") o.levels = int(v);
@@ -263,6 +265,57 @@ std::vector<Case> emCases() {
                      j["telea"] = qualityJson(inpaintQuality(ctx, c.telea, img, mask));
                      j["shiftmap"] = qualityJson(inpaintQuality(ctx, c.shiftmap, img, mask));
                      j["timing"] = "kernel_ms: whole inpaint() call; twin_ms: ref::inpaint, the same driver on the host twins; opencv_ms: cv::inpaint Telea r=3 (8-bit); shiftmap_ms: cv::xphoto::inpaint SHIFTMAP (Lab float)";
+                     return j;
+                   }});
+  cases.push_back({"inpaint_speed", [](cl::Context& ctx, int, const BenchConfig& cfg) {
+                     // Issue 20 item 5: the `inpaint` case's 1024² plank and 458² square hole (20.0%),
+                     // retex only (no shift-map, no twin): in-process wall and process CPU time of
+                     // inpaint() (after a small warm-up call that compiles the kernels) and the
+                     // quality figures. RETEX_BENCH_INPAINT_DUMP=dir writes plank1024.png and
+                     // plank_mask.png for the whole-process run (`retex inpaint`, bench/README.md).
+                     cv::Mat img;
+                     const fs::path photo = dataDir() / "photos" / "mate_wood_plank.jpg";
+                     io::ImageReadOptions ro;
+                     ro.channels = 3;
+                     if (fs::exists(photo))
+                       cv::resize(io::readImage(photo, ro), img, {1024, 1024}, 0, 0, cv::INTER_AREA);
+                     else
+                       img = test::generatedTexture({1024, 1024}, 5);
+                     cv::Mat mask = cv::Mat::zeros(img.size(), CV_8UC1);
+                     mask(cv::Rect(282, 282, 458, 458)).setTo(255);
+                     if (const char* dump = std::getenv("RETEX_BENCH_INPAINT_DUMP")) {
+                       fs::create_directories(dump);
+                       cv::Mat u8;
+                       img.convertTo(u8, CV_8UC3, 255.0);
+                       io::writeImage(fs::path(dump) / "plank1024.png", u8);
+                       io::writeImage(fs::path(dump) / "plank_mask.png", mask);
+                     }
+                     const InpaintOptions o = benchInpaintOptions();
+                     (void)inpaint(ctx, img(cv::Rect(0, 0, 256, 256)).clone(), mask(cv::Rect(200, 200, 256, 256)).clone(), o, 1);
+                     double load[3] = {0, 0, 0};
+                     if (getloadavg(load, 3) < 1) load[0] = -1;
+                     InpaintResult r;
+                     std::vector<double> wall, cpu;
+                     for (int k = 0; k < std::max(1, std::min(cfg.reps, 3)); ++k) {
+                       const std::clock_t c0 = std::clock();
+                       wall.push_back(wallMs([&] { r = inpaint(ctx, img, mask, o, 1); }));
+                       cpu.push_back(1000.0 * double(std::clock() - c0) / CLOCKS_PER_SEC);
+                     }
+                     double load_after[3] = {0, 0, 0};
+                     if (getloadavg(load_after, 3) < 1) load_after[0] = -1;
+                     std::sort(wall.begin(), wall.end());
+                     std::sort(cpu.begin(), cpu.end());
+                     auto j = record("inpaint_speed", 1024, 1024, 3, ctx, wall[wall.size() / 2], 0, 0, 0);
+                     j.erase("twin_ms");
+                     j.erase("twin_over_kernel");
+                     j["image"] = fs::exists(photo) ? "mate_wood_plank.jpg at 1024x1024" : "generated";
+                     j["hole_share"] = double(cv::countNonZero(mask)) / double(mask.total());
+                     j["wall_ms_runs"] = wall;
+                     j["process_cpu_ms_runs"] = cpu;
+                     j["load_average_1min_before_after"] = {load[0], load_after[0]};
+                     j["retex"] = qualityJson(inpaintQuality(ctx, r.image, img, mask));
+                     j["goal"] = "1024^2 with a 20% hole in <= 10 s whole process (retex inpaint, bench/README.md)";
+                     j["timing"] = "kernel_ms: median wall time of whole inpaint() calls in process; process_cpu_ms: all threads";
                      return j;
                    }});
   cases.push_back({"optimize_quality", [](cl::Context& ctx, int, const BenchConfig&) {

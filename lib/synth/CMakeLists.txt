@@ -9,3 +9,4 @@ set_source_files_properties(patchmatch_ref.cpp quilt_ref.cpp PROPERTIES COMPILE_
 target_sources(retex_synth PRIVATE vote.cpp vote_ref.cpp optimize.cpp inpaint.cpp inpaint_ref.cpp)
 target_sources(retex_synth PRIVATE pixel.cpp pixel_ref.cpp pixel_plan.cpp)
 target_sources(retex_synth PRIVATE period.cpp)  # repeating-pattern detection (issue 20)
+target_sources(retex_synth PRIVATE maxflow.cpp)  # Boykov-Kolmogorov max-flow of the inpaint relabelling (issue 20 item 5)

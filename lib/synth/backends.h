@@ -44,6 +44,15 @@ struct DeviceBackend {
               const Field* init) const {
     return patchmatch(s, t, o, rng, in, init);
   }
+  // A source prepared once for several match calls (inpaint: one level's EM iterations).
+  using Source = PatchMatchSource;
+  Source prepare(const Image& s, const PatchMatchOptions& o, const Inputs& in) const {
+    return preparePatchMatchSource(s, o, in);
+  }
+  Field match(const Source& s, const Image& t, const PatchMatchOptions& o, Rng& rng, const Inputs& in,
+              const Field* init) const {
+    return patchmatch(s, t, o, rng, in, init);
+  }
   Image vote(const Image& s, const Field& f, const VoteOptions& o, const Image* base) const {
     return retex::vote(s, f, o, base);
   }
@@ -85,6 +94,14 @@ struct HostBackend {
   Field match(const Image& s, const Image& t, const PatchMatchOptions& o, Rng& rng, const Inputs& in,
               const Field* init) const {
     return ref::patchmatch(s, t, o, rng, in, init);
+  }
+  struct Source {
+    cv::Mat image;
+  };
+  Source prepare(const Image& s, const PatchMatchOptions&, const Inputs&) const { return {s}; }
+  Field match(const Source& s, const Image& t, const PatchMatchOptions& o, Rng& rng, const Inputs& in,
+              const Field* init) const {
+    return ref::patchmatch(s.image, t, o, rng, in, init);
   }
   Image vote(const Image& s, const Field& f, const VoteOptions& o, const Image* base) const {
     return ref::vote(s, f, o, base ? *base : cv::Mat());

@@ -2,15 +2,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <ctime>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 
 #include <opencv2/imgproc.hpp>
-#include <opencv2/imgproc/detail/gcgraph.hpp>
 #include <opencv2/photo.hpp>
 
 #include "core/error.h"
 #include "imgproc/pyramid.h"
 #include "synth/backends.h"
+#include "synth/maxflow.h"
 #include "synth/period.h"
 #include "synth/optimize.h"
 #include "synth/vote.h"
@@ -37,6 +40,7 @@ void InpaintOptions::check() const {
                   "relabel_labels must be in [1, 4096], got {}", relabel_labels);
   RETEX_CHECK_ARG(relabel_cycles >= 1 && relabel_cycles <= 100, "relabel_cycles",
                   "relabel_cycles must be in [1, 100], got {}", relabel_cycles);
+  RETEX_CHECK_ARG(relabel_band >= 0, "relabel_band", "relabel_band must be >= 0, got {}", relabel_band);
   RETEX_CHECK_ARG(std::isfinite(relabel_lambda) && relabel_lambda >= 0.0f, "relabel_lambda",
                   "relabel_lambda must be finite and >= 0, got {}", relabel_lambda);
   RETEX_CHECK_ARG(std::isfinite(guide_weight) && guide_weight >= 0.0f, "guide_weight",
@@ -160,8 +164,17 @@ std::vector<cv::Point> dominantOffsets(const NnfMat& field, int n) {
   return out;
 }
 
+// This thread's CPU time (RETEX_PROFILE's relabelling figures; wall time lies on a shared machine).
+double threadCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
 cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& usable, const NnfMat& field, int p,
-                        float wd, float wk, float lambda, const std::vector<cv::Point>& label_set, int cycles) {
+                        float wd, float wk, float lambda, const std::vector<cv::Point>& label_set, int cycles,
+                        int band) {
+  const double t_start = threadCpuSeconds();
   const int w = lab.cols, h = lab.rows, r = p / 2;
   auto L = [&](int x, int y) -> const cv::Vec3f& { return lab.at<cv::Vec3f>(y, x); };
   auto d2 = [](const cv::Vec3f& a, const cv::Vec3f& b) {
@@ -220,83 +233,175 @@ cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& 
     if (q.x + 1 < w && index.at<int>(q.y, q.x + 1) >= 0) edges.push_back({i, index.at<int>(q.y, q.x + 1)});
     if (q.y + 1 < h && index.at<int>(q.y + 1, q.x) >= 0) edges.push_back({i, index.at<int>(q.y + 1, q.x)});
   }
-  // The energy of offsets o whose unary terms are u (unary(i, o[i]), computed once per pixel
-  // and offset: the expansion loop keeps them for the current and the alpha offsets).
-  auto energy = [&](const std::vector<cv::Point>& o, const std::vector<double>& u) {
-    double e = 0;
-    for (int i = 0; i < n; ++i) e += u[std::size_t(i)];
-    for (const auto& [i, j] : edges)
-      e += pair(pts[std::size_t(i)], pts[std::size_t(j)] - pts[std::size_t(i)], o[std::size_t(i)], o[std::size_t(j)]);
-    return e;
-  };
+  // Alpha-expansion (Boykov et al. 2001) with the Boykov-Kolmogorov max-flow (synth/maxflow.h)
+  // on a graph built once. In each move only the pixels that can change take part: those
+  // that may take alpha (a usable source) and do not have it already; the others keep their
+  // offset, and their pair terms with the moving pixels are folded into those pixels' unary
+  // terms (exact). With band > 0 a move is further restricted (Pritch et al.'s and He & Sun's
+  // observation that the copies only change near their seams): to the pixels within `band` px
+  // of a seam of the current labelling (a 4-neighbour in the hole with another offset) or of a
+  // pixel whose patch reaches known pixels, and from the second cycle on to those within `band`
+  // px of pixels whose offset changed since the label's previous move (none changed: the move
+  // is skipped; it would return the same labelling). band = 0: every move over the whole hole.
   std::vector<double> u_cur(static_cast<std::size_t>(n)), u_alpha(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) u_cur[std::size_t(i)] = unary(i, off[std::size_t(i)]);
-  double e_cur = energy(off, u_cur);
+  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& rg) {
+    for (int i = rg.start; i < rg.end; ++i) u_cur[std::size_t(i)] = unary(i, off[std::size_t(i)]);
+  });
+  double e_cur = 0;
+  for (int i = 0; i < n; ++i) e_cur += u_cur[std::size_t(i)];
+  for (const auto& [i, j] : edges)
+    e_cur += pair(pts[std::size_t(i)], pts[std::size_t(j)] - pts[std::size_t(i)], off[std::size_t(i)], off[std::size_t(j)]);
   const double inf = 1e12;
   std::vector<double> c0(static_cast<std::size_t>(n)), c1(static_cast<std::size_t>(n));
-  std::vector<char> ok(static_cast<std::size_t>(n));
+  std::vector<char> act(static_cast<std::size_t>(n)), to_alpha(static_cast<std::size_t>(n));
+  std::vector<int> changed_at(static_cast<std::size_t>(n), 0), expanded_at(label_set.size(), -1);
+  synth_detail::MaxFlow graph(n, edges);
+  cv::Mat near_changed(h, w, CV_8UC1), near_seam(h, w, CV_8UC1);
+  bool seams_dirty = true;
+  const cv::Mat band_kernel = cv::getStructuringElement(cv::MORPH_RECT, {2 * band + 1, 2 * band + 1});
+  std::size_t band_nodes = 0;
+  const bool profile = std::getenv("RETEX_PROFILE") != nullptr;
+  double flow_s = 0;
+  int moves = 0, skipped = 0;
+  std::size_t moved_nodes = 0;
+  int counter = 0;
   for (int cycle = 0; cycle < cycles; ++cycle) {
     bool improved = false;
-    for (const cv::Point& alpha : label_set) {
-      cv::detail::GCGraph<double> g(unsigned(n), unsigned(2 * edges.size() + 2));
-      for (int i = 0; i < n; ++i) {
-        g.addVtx();
-        c0[std::size_t(i)] = u_cur[std::size_t(i)];
-        ok[std::size_t(i)] = off[std::size_t(i)] == alpha || valid(pts[std::size_t(i)], alpha);
-        u_alpha[std::size_t(i)] = off[std::size_t(i)] == alpha ? c0[std::size_t(i)]
-                                  : ok[std::size_t(i)]          ? unary(i, alpha)
-                                                                : inf;
-        c1[std::size_t(i)] = u_alpha[std::size_t(i)];
-      }
-      for (const auto& [i, j] : edges) {
-        const cv::Point a = pts[std::size_t(i)], d = pts[std::size_t(j)] - a;
-        const cv::Point fi = off[std::size_t(i)], fj = off[std::size_t(j)];
-        const bool vi = ok[std::size_t(i)] != 0, vj = ok[std::size_t(j)] != 0;
-        double A = pair(a, d, fi, fj);
-        const double B = vj ? pair(a, d, fi, alpha) : 0.0, C = vi ? pair(a, d, alpha, fj) : 0.0;
-        double K = B + C - A;
-        if (K < 0) {  // not submodular: truncate A (Rother et al. 2005)
-          A = B + C;
-          K = 0;
+    for (std::size_t k = 0; k < label_set.size(); ++k) {
+      const cv::Point alpha = label_set[k];
+      ++counter;
+      const bool banded = cycle > 0 && band > 0;
+      if (banded) {
+        near_changed.setTo(0);
+        bool anyc = false;
+        for (int i = 0; i < n; ++i)
+          if (changed_at[std::size_t(i)] > expanded_at[k]) {
+            near_changed.at<uchar>(pts[std::size_t(i)].y, pts[std::size_t(i)].x) = 255;
+            anyc = true;
+          }
+        if (!anyc) {
+          expanded_at[k] = counter;
+          ++skipped;
+          continue;
         }
-        c0[std::size_t(i)] += A;  // constant A on the pair: charged to "keep" of i and
-        c1[std::size_t(i)] += C;  // C - A + A to "switch" of i (E = A + (C-A) xi - C xj + K (1-xi) xj)
-        c1[std::size_t(j)] -= C;
-        g.addEdges(i, j, K, 0.0);
+        cv::dilate(near_changed, near_changed, band_kernel);
       }
-      // Without any pair (isolated hole pixels) each pixel's choice is independent: the
-      // cheaper of keep (c0) and switch (c1). GCGraph cannot take a graph without edges.
-      std::vector<char> to_alpha(std::size_t(n), 0);
-      if (edges.empty()) {
-        for (int i = 0; i < n; ++i) to_alpha[std::size_t(i)] = c1[std::size_t(i)] < c0[std::size_t(i)];
-      } else {
+      if (band > 0 && seams_dirty) {
+        near_seam.setTo(0);
         for (int i = 0; i < n; ++i) {
-          const double m = std::min(c0[std::size_t(i)], c1[std::size_t(i)]);
-          g.addTermWeights(i, c1[std::size_t(i)] - m, c0[std::size_t(i)] - m);
+          const cv::Point q = pts[std::size_t(i)];
+          bool seed = near_known.at<uchar>(q.y, q.x) != 0;
+          for (int k4 = 0; k4 < 4 && !seed; ++k4) {
+            const int qx = q.x + dx4[k4], qy = q.y + dy4[k4];
+            if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+            const int j = index.at<int>(qy, qx);
+            seed = j >= 0 && off[std::size_t(j)] != off[std::size_t(i)];
+          }
+          if (seed) near_seam.at<uchar>(q.y, q.x) = 255;
         }
-        g.maxFlow();
-        for (int i = 0; i < n; ++i) to_alpha[std::size_t(i)] = !g.inSourceSegment(i);
+        cv::dilate(near_seam, near_seam, band_kernel);
+        seams_dirty = false;
       }
-      std::vector<cv::Point> next = off;
-      std::vector<double> u_next = u_cur;
+      expanded_at[k] = counter;
+      cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& rg) {
+        for (int i = rg.start; i < rg.end; ++i) {
+          const std::size_t si = std::size_t(i);
+          const cv::Point q = pts[si];
+          act[si] = off[si] != alpha && valid(q, alpha) && (band <= 0 || near_seam.at<uchar>(q.y, q.x)) &&
+                    (!banded || near_changed.at<uchar>(q.y, q.x));
+          c0[si] = u_cur[si];
+          u_alpha[si] = act[si] ? unary(i, alpha) : inf;
+          c1[si] = u_alpha[si];
+        }
+      });
+      std::size_t n_act = 0;
+      for (int i = 0; i < n; ++i) n_act += act[std::size_t(i)] ? 1 : 0;
+      band_nodes += n_act;
+      if (n_act == 0) continue;
+      for (std::size_t e = 0; e < edges.size(); ++e) {
+        const int i = edges[e].first, j = edges[e].second;
+        const std::size_t si = std::size_t(i), sj = std::size_t(j);
+        const bool ai = act[si] != 0, aj = act[sj] != 0;
+        if (!ai && !aj) {
+          graph.setEdge(e, 0.0, 0.0);
+          continue;
+        }
+        const cv::Point a = pts[si], d = pts[sj] - a;
+        const cv::Point fi = off[si], fj = off[sj];
+        double A = pair(a, d, fi, fj);
+        if (ai && aj) {
+          const double B = pair(a, d, fi, alpha), C = pair(a, d, alpha, fj);
+          double K = B + C - A;
+          if (K < 0) {  // not submodular: truncate A (Rother et al. 2005)
+            A = B + C;
+            K = 0;
+          }
+          c0[si] += A;  // constant A on the pair: charged to "keep" of i and
+          c1[si] += C;  // C - A + A to "switch" of i (E = A + (C-A) xi - C xj + K (1-xi) xj)
+          c1[sj] -= C;
+          graph.setEdge(e, K, 0.0);
+        } else if (ai) {  // j keeps fj
+          c0[si] += A;
+          c1[si] += pair(a, d, alpha, fj);
+          graph.setEdge(e, 0.0, 0.0);
+        } else {  // i keeps fi
+          c0[sj] += A;
+          c1[sj] += pair(a, d, fi, alpha);
+          graph.setEdge(e, 0.0, 0.0);
+        }
+      }
+      for (int i = 0; i < n; ++i) {
+        const std::size_t si = std::size_t(i);
+        if (!act[si]) {
+          graph.setTerminal(i, 0.0, 0.0);
+          continue;
+        }
+        const double m = std::min(c0[si], c1[si]);
+        graph.setTerminal(i, c1[si] - m, c0[si] - m);
+      }
+      const double t0 = threadCpuSeconds();
+      graph.solve();
+      flow_s += threadCpuSeconds() - t0;
+      ++moves;
+      // The energy change of the move: the moved pixels' unary terms and their edges' pair terms.
+      double delta = 0;
       bool any = false;
-      for (int i = 0; i < n; ++i)
-        if (to_alpha[std::size_t(i)] && ok[std::size_t(i)] && next[std::size_t(i)] != alpha) {
-          next[std::size_t(i)] = alpha;
-          u_next[std::size_t(i)] = u_alpha[std::size_t(i)];
+      for (int i = 0; i < n; ++i) {
+        const std::size_t si = std::size_t(i);
+        to_alpha[si] = act[si] && !graph.inSourceSegment(i);
+        if (to_alpha[si]) {
+          delta += u_alpha[si] - u_cur[si];
           any = true;
         }
+      }
       if (!any) continue;
-      const double e_next = energy(next, u_next);
-      if (e_next < e_cur - 1e-9 * std::abs(e_cur)) {
-        off.swap(next);
-        u_cur.swap(u_next);
-        e_cur = e_next;
+      auto after = [&](std::size_t i) { return to_alpha[i] ? alpha : off[i]; };
+      for (const auto& [i, j] : edges) {
+        const std::size_t si = std::size_t(i), sj = std::size_t(j);
+        if (!to_alpha[si] && !to_alpha[sj]) continue;
+        const cv::Point a = pts[si], d = pts[sj] - a;
+        delta += pair(a, d, after(si), after(sj)) - pair(a, d, off[si], off[sj]);
+      }
+      if (delta < -1e-9 * std::abs(e_cur)) {
+        for (int i = 0; i < n; ++i) {
+          const std::size_t si = std::size_t(i);
+          if (!to_alpha[si]) continue;
+          off[si] = alpha;
+          u_cur[si] = u_alpha[si];
+          changed_at[si] = counter;
+          ++moved_nodes;
+        }
+        e_cur += delta;
         improved = true;
+        seams_dirty = true;
       }
     }
     if (!improved) break;
   }
+  if (profile)
+    std::fprintf(stderr, "relabel: %d hole pixels, %d labels, %d moves (%d skipped), %.0f moving pixels per move, %zu pixel changes, max-flow %.3f s CPU, all %.3f s CPU "
+                 "(this thread), energy %.6g\n",
+                 n, int(label_set.size()), moves, skipped, double(band_nodes) / std::max(1, moves + skipped), moved_nodes, flow_s, threadCpuSeconds() - t_start, e_cur);
   cv::Mat labels = field.match.clone();
   for (int i = 0; i < n; ++i)
     labels.at<cv::Vec2i>(pts[std::size_t(i)].y, pts[std::size_t(i)].x) = {pts[std::size_t(i)].x + off[std::size_t(i)].x,
@@ -531,6 +636,8 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     PatchMatchOptions pm;
     pm.patch_size = p;
     if (guided) pm.guide_weight = options.guide_weight;
+    // The level's source (features, usable centres) is packed once for all its match calls.
+    const typename B::Source psrc = be.prepare(dsrc, pm, in);
     const bool coarsest = l == L - 1;
     Image dimg;
     if (coarsest) {
@@ -545,7 +652,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
       // Matches of the smooth guess, each hole pixel copying its own match: a start
       // with texture (a mean vote of them stays smooth, and EM keeps it smooth).
       pm.iterations = 5;
-      nnf = be.match(dsrc, dimg, pm, rng, in, nullptr);
+      nnf = be.match(psrc, dimg, pm, rng, in, nullptr);
       const std::vector<cv::Point> lattice = latticeLabels(l, 256);
       if (!lattice.empty()) {
         // Repeating pattern: the relabelling chooses per hole pixel a lattice shift (the
@@ -556,7 +663,8 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
         NnfMat f = be.fieldMat(nnf);
         const cv::Mat usable = usableCentres(holeF(allow[std::size_t(l)]), ts, p);
         const cv::Mat labels =
-            expansionLabels(labc, hole[l], usable, f, p, 1.0f, 1.0f, options.relabel_lambda, lattice, options.relabel_cycles);
+            expansionLabels(labc, hole[l], usable, f, p, 1.0f, 1.0f, options.relabel_lambda, lattice, options.relabel_cycles,
+                            options.relabel_band);
         const cv::Mat base = current.clone();
         for (int y = 0; y < ts.height; ++y)
           for (int x = 0; x < ts.width; ++x)
@@ -568,7 +676,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
         dimg = be.upload(current);
         pm.iterations = 0;
         const typename B::Field init = be.field(f);
-        nnf = be.match(dsrc, dimg, pm, rng, in, &init);
+        nnf = be.match(psrc, dimg, pm, rng, in, &init);
       } else {
         VoteOptions copy;
         copy.patch_size = 1;
@@ -583,7 +691,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
       const NnfMat coarse_nnf = be.fieldMat(nnf);
       const typename B::Field init = be.field(upsampleNnf(coarse_nnf, ts, (self ? img[l] : src[l]).size(), p));
       pm.iterations = 0;
-      nnf = be.match(dsrc, dup, pm, rng, in, &init);
+      nnf = be.match(psrc, dup, pm, rng, in, &init);
       dimg = mstep(dup);
     }
     stepDone(unit[std::size_t(l)]);
@@ -591,7 +699,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
     for (int it = 0; it < em; ++it) {
       pm.iterations = options.pm_iterations > 0 ? options.pm_iterations : 2;
       pm.max_jump = 8;
-      nnf = be.match(dsrc, dimg, pm, rng, in, &nnf);
+      nnf = be.match(psrc, dimg, pm, rng, in, &nnf);
       dimg = mstep(dimg);
       stepDone(unit[std::size_t(l)]);
     }
@@ -615,7 +723,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
         for (const cv::Point& q : latticeLabels(0, 24))
           if (std::find(label_set.begin(), label_set.end(), q) == label_set.end()) label_set.push_back(q);
         const cv::Mat labels = expansionLabels(lab, hole[l], usable, f, p, 1.0f, 1.0f, options.relabel_lambda, label_set,
-                                               options.relabel_cycles);
+                                               options.relabel_cycles, options.relabel_band);
         const cv::Mat base = current.clone();
         for (int y = 0; y < ts.height; ++y)
           for (int x = 0; x < ts.width; ++x)

@@ -24,7 +24,8 @@
 // at the coarsest level starts the pyramid from a blurrier guess).
 // Finest level, last step (self-completion): a shift-map style relabelling of the field
 // (Pritch et al. 2009, labels = the field's dominant offsets as in He & Sun 2012):
-// alpha-expansion graph cuts (OpenCV's GCGraph max-flow) choose per hole pixel one offset
+// alpha-expansion graph cuts (Boykov-Kolmogorov max-flow, synth/maxflow.h; each move only over the
+// pixels that can change, later cycles only near the last changes) choose per hole pixel one offset
 // among its own and the `relabel_labels` most frequent ones, trading closeness to the EM
 // result against Kwatra-style seam costs between differing neighbour offsets and against
 // known neighbours (relabel_lambda); each hole pixel then copies its label, so the fill is
@@ -64,6 +65,8 @@ struct InpaintOptions {
   int relabel_labels = 32;  // labels of the relabelling: the field's most frequent offsets, >= 1
   int relabel_cycles = 2;   // alpha-expansion cycles over the labels (stops early when none improves), >= 1; a third
                             // changed the 16 bench cases by < 0.001 in every figure (bench/README.md)
+  int relabel_band = 16;    // cycles after the first: a label's expansion only over hole pixels within this many px of those
+                            // whose offset changed since its previous expansion (none: skipped); 0 = the whole hole, >= 0
   float relabel_lambda = 100.0f;  // weight of the seam costs against the stay-near-the-EM-result term, >= 0
   bool final_copy = true;   // without relabel: copy each hole pixel's own match after the last vote (sharper, less coherent)
   bool blend = true;        // Poisson (membrane) seam blending of the colour offset at the hole boundary, inside the hole

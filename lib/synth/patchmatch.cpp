@@ -239,24 +239,33 @@ struct DeviceProblem {
   cl::Defines defines;
 };
 
-// need_list: the usable-centre list (pm_init); descriptors: the lower-bound filter's (pm_exact).
-DeviceProblem prepare(const cl::DeviceImage& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
-                      const PatchMatchInputs& inputs, bool need_list, bool descriptors) {
+detail::FeatureLayout layoutOf(const cl::DeviceImage& source, const cl::DeviceImage& target,
+                               const PatchMatchOptions& options, const PatchMatchInputs& inputs) {
   options.check();
-  const detail::FeatureLayout layout = detail::checkProblem(
+  return detail::checkProblem(
       {detail::shapeOf(source), detail::shapeOf(target), detail::shapeOf(inputs.source_guide),
        detail::shapeOf(inputs.target_guide), detail::shapeOf(inputs.source_mask), detail::shapeOf(inputs.target_mask)},
       options);
+}
+
+// The source half of prepare(): features, usable centres (and their list).
+void prepareSourceSide(DeviceProblem& p, const cl::DeviceImage& source, const PatchMatchOptions& options,
+                       const PatchMatchInputs& inputs, const detail::FeatureLayout& layout, bool need_list) {
   cl::Context& ctx = source.context();
-  DeviceProblem p;
   p.sf = deviceFeatures(source, inputs.source_guide, options, layout);
-  p.tf = deviceFeatures(target, inputs.target_guide, options, layout);
   cv::Mat usable = usableCentres(inputs.source_mask.empty() ? cv::Mat() : inputs.source_mask.download(),
                                  source.size(), options.patch_size);
   std::vector<int> list = usableCentreList(usable);  // throws if none
   p.usable = uploadBytes(ctx, usable.data, usable.total());
   p.n_valid = int(list.size());
   if (need_list) p.list = uploadBytes(ctx, list.data(), list.size() * sizeof(int));
+}
+
+// The target half: features (padded), mask; defines.
+void prepareTargetSide(DeviceProblem& p, const cl::DeviceImage& target, const PatchMatchOptions& options,
+                       const PatchMatchInputs& inputs, const detail::FeatureLayout& layout) {
+  cl::Context& ctx = target.context();
+  p.tf = deviceFeatures(target, inputs.target_guide, options, layout);
   if (!inputs.target_mask.empty()) {
     cv::Mat t = targetMaskBytes(inputs.target_mask.download());
     p.tmask = uploadBytes(ctx, t.data, t.total());
@@ -271,6 +280,16 @@ DeviceProblem prepare(const cl::DeviceImage& source, const cl::DeviceImage& targ
   p.tpad = cl::Buffer(ctx, std::size_t(pw) * ph * 16 * layout.nf4);
   auto pad = ctx.kernel("synth/patchmatch", "pm_pad", p.defines);
   ctx.run(pad, {std::size_t(pw), std::size_t(ph)}, p.tf, target.width(), target.height(), p.tpad);
+}
+
+// need_list: the usable-centre list (pm_init); descriptors: the lower-bound filter's (pm_exact).
+DeviceProblem prepare(const cl::DeviceImage& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
+                      const PatchMatchInputs& inputs, bool need_list, bool descriptors) {
+  const detail::FeatureLayout layout = layoutOf(source, target, options, inputs);
+  cl::Context& ctx = source.context();
+  DeviceProblem p;
+  prepareSourceSide(p, source, options, inputs, layout, need_list);
+  prepareTargetSide(p, target, options, inputs, layout);
   if (descriptors) {
     p.sd = deviceDescriptors(ctx, p.sf, source.width(), source.height(), options.patch_size, layout.nf4, p.defines);
     p.td = deviceDescriptors(ctx, p.tf, target.width(), target.height(), options.patch_size, layout.nf4, p.defines);
@@ -289,16 +308,16 @@ Nnf emptyField(cl::Context& ctx, int w, int h) {
 
 }  // namespace
 
-Nnf patchmatch(const cl::DeviceImage& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
-               Rng& rng, const PatchMatchInputs& inputs, const Nnf* initial) {
-  DeviceProblem p = prepare(source, target, options, inputs, true, false);
+namespace {
+
+// The field passes on a prepared problem (pm_init, then the schedule's pm_pass launches).
+Nnf runPatchMatch(DeviceProblem& p, cl::Context& ctx, cv::Size ssize, int tw, int th, const PatchMatchOptions& options,
+                  Rng& rng, const Nnf* initial) {
   if (initial)
-    RETEX_CHECK_INPUT(initial->width == target.width() && initial->height == target.height(), "initial",
-                      "initial field {}x{} differs from target {}x{}", initial->width, initial->height, target.width(),
-                      target.height());
+    RETEX_CHECK_INPUT(initial->width == tw && initial->height == th, "initial",
+                      "initial field {}x{} differs from target {}x{}", initial->width, initial->height, tw, th);
   const std::uint32_t seed = rng.nextU32();
-  cl::Context& ctx = source.context();
-  const int sw = source.width(), sh = source.height(), tw = target.width(), th = target.height();
+  const int sw = ssize.width, sh = ssize.height;
   const cl::Range range{std::size_t(tw), std::size_t(th)};
   Nnf a = emptyField(ctx, tw, th), b = emptyField(ctx, tw, th);
   cl::Buffer dummy;
@@ -314,13 +333,64 @@ Nnf patchmatch(const cl::DeviceImage& source, const cl::DeviceImage& target, con
   cl::Buffer tested(ctx, std::size_t(tw) * th * sizeof(cl_uint));
   tested.fillZero();
   int index = 0;
-  for (const PatchMatchPass& s : patchMatchSchedule(options, source.size())) {
+  for (const PatchMatchPass& s : patchMatchSchedule(options, ssize)) {
     ctx.run(pass, range, p.tpad, tw, th, p.sf, sw, sh, p.usable, a.match, a.distance, b.match, b.distance, stamp_a,
             stamp_b, tested, s.jump, s.repeat_of, s.radius, s.n_random, s.local_radius, s.n_local, seed, index++);
     std::swap(a, b);
     std::swap(stamp_a, stamp_b);
   }
   return a;
+}
+
+}  // namespace
+
+Nnf patchmatch(const cl::DeviceImage& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
+               Rng& rng, const PatchMatchInputs& inputs, const Nnf* initial) {
+  DeviceProblem p = prepare(source, target, options, inputs, true, false);
+  return runPatchMatch(p, source.context(), source.size(), target.width(), target.height(), options, rng, initial);
+}
+
+PatchMatchSource preparePatchMatchSource(const cl::DeviceImage& source, const PatchMatchOptions& options,
+                                         const PatchMatchInputs& inputs) {
+  // Validated against the source itself as the target (the target's own checks come per call).
+  PatchMatchInputs src_only;
+  src_only.source_guide = inputs.source_guide;
+  src_only.target_guide = inputs.source_guide;
+  src_only.source_mask = inputs.source_mask;
+  const detail::FeatureLayout layout = layoutOf(source, source, options, src_only);
+  DeviceProblem p;
+  prepareSourceSide(p, source, options, inputs, layout, true);
+  PatchMatchSource s;
+  s.image = source;
+  s.source_guide = inputs.source_guide;
+  s.source_mask = inputs.source_mask;
+  s.features = p.sf;
+  s.usable = p.usable;
+  s.list = p.list;
+  s.n_valid = p.n_valid;
+  s.patch_size = options.patch_size;
+  s.convert_to_lab = options.convert_to_lab;
+  s.guide_weight = options.guide_weight;
+  return s;
+}
+
+Nnf patchmatch(const PatchMatchSource& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
+               Rng& rng, const PatchMatchInputs& inputs, const Nnf* initial) {
+  RETEX_CHECK_ARG(options.patch_size == source.patch_size && options.convert_to_lab == source.convert_to_lab &&
+                      options.guide_weight == source.guide_weight,
+                  "options", "patchmatch: patch_size, convert_to_lab and guide_weight must be the prepared source's");
+  PatchMatchInputs in = inputs;
+  in.source_guide = source.source_guide;
+  in.source_mask = source.source_mask;
+  const detail::FeatureLayout layout = layoutOf(source.image, target, options, in);
+  DeviceProblem p;
+  p.sf = source.features;
+  p.usable = source.usable;
+  p.list = source.list;
+  p.n_valid = source.n_valid;
+  prepareTargetSide(p, target, options, in, layout);
+  return runPatchMatch(p, target.context(), source.image.size(), target.width(), target.height(), options, rng,
+                       initial);
 }
 
 Nnf exactNnf(const cl::DeviceImage& source, const cl::DeviceImage& target, const PatchMatchOptions& options,

@@ -85,6 +85,26 @@ struct PatchMatchInputs {
 Nnf patchmatch(const cl::DeviceImage& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
                Rng& rng, const PatchMatchInputs& inputs = {}, const Nnf* initial = nullptr);
 
+// The source side of PatchMatch prepared once for several calls that share it (the same
+// source, source guide, source mask, patch_size, convert_to_lab and guide_weight; e.g. a
+// completion's EM iterations at one level): its features (Lab conversion, packing) and usable
+// centres. patchmatch(prepared, target, ...) then packs only the target and gives the same
+// field as patchmatch(source, target, ...) with the same inputs. Throws like patchmatch.
+struct PatchMatchSource {
+  cl::DeviceImage image, source_guide, source_mask;  // as given
+  cl::Buffer features, usable, list;                 // packed features, usable-centre bytes and list
+  int n_valid = 0;                                   // usable centres
+  int patch_size = 0;                                // the options it was prepared with
+  bool convert_to_lab = true;
+  float guide_weight = 0.0f;
+};
+PatchMatchSource preparePatchMatchSource(const cl::DeviceImage& source, const PatchMatchOptions& options,
+                                         const PatchMatchInputs& inputs = {});
+// inputs.source_guide / source_mask are ignored (the prepared ones are used); options must
+// have the prepared patch_size, convert_to_lab and guide_weight (InvalidArgument "options").
+Nnf patchmatch(const PatchMatchSource& source, const cl::DeviceImage& target, const PatchMatchOptions& options,
+               Rng& rng, const PatchMatchInputs& inputs = {}, const Nnf* initial = nullptr);
+
 // Exact nearest neighbours by brute force on the device (options.iterations and the
 // search fields are unused): every usable source patch in row-major order, the first
 // strict minimum wins. Cost: target pixels x source centres x patch².

@@ -9,3 +9,4 @@ retex_add_test(NAME pixel_tests SOURCES pixel_test.cpp LIBS retex_synth retex_io
 retex_add_test(NAME pixel_mask_tests SOURCES pixel_mask_test.cpp LIBS retex_synth retex_io)
 # Completion that continues the pattern, repeating-pattern detection (issue 20).
 retex_add_test(NAME inpaint_pattern_tests SOURCES period_test.cpp inpaint_demo_test.cpp LIBS retex_synth retex_io)
+retex_add_test(NAME relabel_tests SOURCES maxflow_test.cpp LIBS retex_synth)  # the inpaint relabelling max-flow (issue 20 item 5)

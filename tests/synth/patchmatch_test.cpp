@@ -296,6 +296,39 @@ TEST_CASE("patchmatch starts from an initial field", "[kernel][synth]") {
   CHECK(random.meanDistance() > 1.5 * exact.meanDistance());
 }
 
+TEST_CASE("patchmatch on a prepared source gives the same field as on the source", "[kernel][synth]") {
+  auto& ctx = testContext();
+  for (const cv::Size ts : {cv::Size(1, 1), cv::Size(23, 17), cv::Size(97, 61)}) {
+    CAPTURE(ts.width, ts.height, ctx.info().name);
+    const Pair p = cropsOf(generatedTexture({160, 120}, 7), {41, 37}, ts);
+    cv::Mat smask(p.source.size(), CV_32FC1, cv::Scalar(1.0f)), tmask(p.target.size(), CV_32FC1, cv::Scalar(1.0f));
+    cv::circle(smask, {20, 18}, 6, cv::Scalar(0.0f), cv::FILLED);
+    if (ts.width > 4) tmask(cv::Rect(0, 0, ts.width / 3, ts.height)).setTo(0.0f);
+    PatchMatchInputs in;
+    in.source_mask = cl::DeviceImage::upload(ctx, smask);
+    in.target_mask = cl::DeviceImage::upload(ctx, tmask);
+    const auto ds = cl::DeviceImage::upload(ctx, p.source), dt = cl::DeviceImage::upload(ctx, p.target);
+    PatchMatchOptions o;
+    o.iterations = 2;
+    const PatchMatchSource prepared = preparePatchMatchSource(ds, o, in);
+    Rng r1(5), r2(5);
+    const NnfMat a = patchmatch(ds, dt, o, r1, in).download();
+    const NnfMat b = patchmatch(prepared, dt, o, r2, in).download();
+    CHECK(a.sameMatchFraction(b) == 1.0);
+    CHECK(cv::norm(a.distance, b.distance, cv::NORM_INF) == 0.0);
+    // Another call on the same prepared source, from the first field.
+    o.max_jump = 4;
+    Rng r3(6), r4(6);
+    const Nnf fa = Nnf::upload(ctx, a);
+    CHECK(patchmatch(ds, dt, o, r3, in, &fa).download().sameMatchFraction(patchmatch(prepared, dt, o, r4, in, &fa).download()) ==
+          1.0);
+    PatchMatchOptions bad = o;
+    bad.patch_size = 5;
+    Rng r5(1);
+    CHECK_THROWS_AS(patchmatch(prepared, dt, bad, r5, in), InvalidArgument);
+  }
+}
+
 TEST_CASE("patchmatch options and inputs are checked", "[synth]") {
   PatchMatchOptions o;
   o.patch_size = 6;
