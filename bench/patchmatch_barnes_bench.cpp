@@ -17,6 +17,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <cstdlib>
+#include <string>
 #include <limits>
 #include <random>
 #include <vector>
@@ -188,13 +190,14 @@ std::vector<Case> patchmatchBarnesCases() {
                      // scored like the baseline; `reach_ms` = the first call at or below its 5-iteration distance.
                      const auto ds = cl::DeviceImage::upload(ctx, source), dt = cl::DeviceImage::upload(ctx, target);
                      auto retexCurve = [&](int max_it, int wide_search_passes, double& reach_ms, double& last_ms,
-                                           int* reach_it) {
+                                           int* reach_it, int max_jump = PatchMatchOptions{}.max_jump) {
                        nlohmann::json curve = nlohmann::json::array();
                        reach_ms = -1;
                        for (int it = 1; it <= max_it; ++it) {
                          PatchMatchOptions o;
                          o.iterations = it;
                          o.wide_search_passes = wide_search_passes;
+                         o.max_jump = max_jump;
                          Rng warm(1);
                          (void)patchmatch(ds, dt, o, warm);
                          ctx.finish();
@@ -220,7 +223,31 @@ std::vector<Case> patchmatchBarnesCases() {
                                                           &reach_it);
                      // Cheaper first iterations: one wide-search pass per iteration (the default has 2).
                      const nlohmann::json rx1 = retexCurve(2, 1, reach1_ms, unused_ms, nullptr);
+                     // Cheaper schedules for one or two iterations (issue 20 item 6: time-to-quality):
+                     // fewer jump-flood passes per iteration (max_jump 8: jumps 8, 4, 2, 1; 4: 4, 2, 1)
+                     // with one or two wide-search passes; the fastest that reaches the baseline wins.
+                     nlohmann::json schedules = nlohmann::json::array();
+                     double best_ms = reach_ms > 0 ? reach_ms : -1;
+                     std::string best_name = reach_ms > 0 ? "default" : "";
+                     for (const auto& [mj, wide] : std::vector<std::pair<int, int>>{{8, 1}, {8, 2}, {4, 1}, {4, 2}}) {
+                       double r_ms = -1, l_ms = 0;
+                       int r_it = -1;
+                       const nlohmann::json c = retexCurve(2, wide, r_ms, l_ms, &r_it, mj);
+                       const std::string name = "max_jump=" + std::to_string(mj) + ",wide_search_passes=" + std::to_string(wide);
+                       schedules.push_back({{"schedule", name}, {"curve", c}, {"ms_to_reach_baseline_5", r_ms},
+                                            {"over_baseline_time_to_quality", r_ms > 0 ? r_ms / barnes.ms.back() : -1.0}});
+                       if (r_ms > 0 && (best_ms < 0 || r_ms < best_ms)) {
+                         best_ms = r_ms;
+                         best_name = name;
+                       }
+                     }
                      auto j = record("patchmatch_barnes", n, n, 3, ctx, retex5_ms, barnes.ms.back(), 0, 0);
+                     j["retex_schedules"] = schedules;
+                     j["retex_fastest_schedule_to_reach_baseline_5"] = best_name;
+                     j["retex_fastest_over_baseline_time_to_quality"] = best_ms > 0 ? best_ms / barnes.ms.back() : -1.0;
+                     double load[3] = {0, 0, 0};
+                     if (getloadavg(load, 3) < 1) load[0] = -1;
+                     j["load_average_1min"] = load[0];
                      j["retex_one_wide_pass_curve"] = rx1;
                      j["retex_one_wide_pass_ms_to_reach_baseline_5"] = reach1_ms;
                      j["retex_one_wide_pass_over_baseline_time_to_quality"] = reach1_ms > 0 ? reach1_ms / barnes.ms.back() : -1.0;

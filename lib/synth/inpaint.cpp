@@ -257,6 +257,7 @@ cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& 
   std::vector<int> changed_at(static_cast<std::size_t>(n), 0), expanded_at(label_set.size(), -1);
   synth_detail::MaxFlow graph(n, edges);
   cv::Mat near_changed(h, w, CV_8UC1), near_seam(h, w, CV_8UC1);
+  const cv::Rect roi = cv::boundingRect(hole);  // the band maps are dilated only over the hole's box
   bool seams_dirty = true;
   const cv::Mat band_kernel = cv::getStructuringElement(cv::MORPH_RECT, {2 * band + 1, 2 * band + 1});
   std::size_t band_nodes = 0;
@@ -284,7 +285,7 @@ cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& 
           ++skipped;
           continue;
         }
-        cv::dilate(near_changed, near_changed, band_kernel);
+        cv::dilate(near_changed(roi), near_changed(roi), band_kernel);
       }
       if (band > 0 && seams_dirty) {
         near_seam.setTo(0);
@@ -299,7 +300,7 @@ cv::Mat expansionLabels(const cv::Mat& lab, const cv::Mat& hole, const cv::Mat& 
           }
           if (seed) near_seam.at<uchar>(q.y, q.x) = 255;
         }
-        cv::dilate(near_seam, near_seam, band_kernel);
+        cv::dilate(near_seam(roi), near_seam(roi), band_kernel);
         seams_dirty = false;
       }
       expanded_at[k] = counter;
