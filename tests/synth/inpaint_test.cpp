@@ -213,6 +213,14 @@ TEST_CASE("inpaint's relabelling makes the fill more coherent than the per-pixel
         REQUIRE(m[1] >= 3);
         CHECK(cv::countNonZero(mask(cv::Rect(m[0] - 3, m[1] - 3, 7, 7))) == 0);
       }
+  // Full moves over the whole hole (relabel_band = 0) instead of the seam band: also coherent.
+  InpaintOptions full;
+  full.relabel_band = 0;
+  const InpaintResult c = inpaint(ctx, img, mask, full, 5);
+  const InpaintQuality qc = inpaintQuality(ctx, c.image, img, mask);
+  CAPTURE(qc.coherence, qc.psnr);
+  CHECK(qc.known_unchanged);
+  CHECK(qc.coherence < qb.coherence);
   // Coherence split: every hole-centred patch is a seam or an interior one.
   CHECK(qa.coherence_seam >= 0);
   CHECK(std::min(qa.coherence_seam, qa.coherence_interior) <= qa.coherence + 1e-9);
@@ -246,6 +254,9 @@ TEST_CASE("inpaint rejects bad inputs", "[synth]") {
   CHECK_THROWS_AS(o.check(), InvalidArgument);
   o = {};
   o.relabel_lambda = -1.0f;
+  CHECK_THROWS_AS(o.check(), InvalidArgument);
+  o = {};
+  o.relabel_band = -1;
   CHECK_THROWS_AS(o.check(), InvalidArgument);
   o = {};
   o.min_coarse_depth = std::nanf("");
