@@ -34,8 +34,8 @@ std::string typeName(const ojson& v) {
 }
 
 void onlyKeys(const Ctx& c, const ojson& obj, const std::string& field, std::initializer_list<const char*> keys) {
-  for (const auto& [k, v] : obj.items()) {
-    (void)v;
+  for (const auto& item : obj.items()) {
+    const std::string& k = item.key();  // a named reference: clang 14 cannot capture a structured binding
     if (std::none_of(keys.begin(), keys.end(), [&](const char* a) { return k == a; }))
       c.fail(field + "." + sanitized(k, 40), fmt::format("unknown key '{}'", sanitized(k, 40)));
   }
