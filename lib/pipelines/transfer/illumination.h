@@ -71,7 +71,7 @@ struct IlluminationOptions {
   std::vector<double> start;      // K coefficients (>= 0, any sum) the gain solver starts from, every channel; empty = the uniform mix
   // Point lights' inverse-square falloff (applyInverseSquareFalloff; the transfer pipeline
   // applies it to a point-light basis right after rendering it).
-  std::string light_falloff = "auto"; // "on": 1/r², "off": cos only (the basis before 2026-12-25 #4), "auto": both, the lower energy kept (docs/transfer.md)
+  std::string light_falloff = "off";  // "on": 1/r², "off": cos only (the default: the energy's choice is not yet reliable, docs/transfer.md), "auto": both, the lower energy kept
   // Silhouette alignment of the basis (alignSilhouette; the transfer pipeline applies it
   // before the estimate): S's render is moved onto the photo's object outline by an affine map.
   bool align_silhouette = true;   // false: the basis is used as rendered

@@ -108,6 +108,8 @@ GtFigures measure(const fs::path& dir) {
   to.patches.grid = 30;
   to.up = {0, 0, 1};
   to.view.up = to.up;
+  // RETEX_INSERT_GT_FALLOFF=on|off|auto: the transfer's basis falloff (a study knob; default auto).
+  if (const char* f = std::getenv("RETEX_INSERT_GT_FALLOFF")) to.illumination.light_falloff = f;
   if (!keep || !fs::exists(out / "illumination.json")) transfer::runTransfer(ctx, without_rgba, mesh, &cam, to, out);
   const transfer::InsertSource src = transfer::loadInsertSource(out);
   const nlohmann::json& b = scene["box"];

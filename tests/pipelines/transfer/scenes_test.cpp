@@ -277,6 +277,7 @@ TEST_CASE("scenes: transfer figures on every ground-truth scene", "[.][data]") {
     if (const char* n = std::getenv("RETEX_LIGHT_RADII")) o.light_distance_radii = std::atof(n);
     if (const char* n = std::getenv("RETEX_STAT_SIGMA")) o.illumination.stationarity_sigma = std::atof(n);
     if (const char* n = std::getenv("RETEX_ILLUM_REG")) o.illumination.regularization = std::atof(n);
+    if (const char* n = std::getenv("RETEX_LIGHT_FALLOFF")) o.illumination.light_falloff = n;  // on | off | auto
     if (const char* n = std::getenv("RETEX_CREASE")) o.crease_angle_deg = std::atof(n);
     if (std::getenv("RETEX_NO_STATIONARITY_CHECK")) o.base.stationarity.enabled = false;
     report(*s, transferFigures(*s, o, ""), "");
