@@ -269,7 +269,7 @@ void addVolumeCommand(CLI::App& app) {
     cmd->add_option("--mesh-out", f->mesh_out, "The cut model (.glb or .obj), the cap textured with the cross-section");
     cmd->add_option("--labels-out", f->labels_out, "Region labels (8-bit: 0 outside, region index + 1)");
     cmd->add_option("--pixel-size", f->pixel_size, "Cross-section pixel, fraction of the unit box: 1/400..1/150 (default 1/256)");
-    cmd->add_option("--levels", f->levels, "Pixel-synthesis pyramid levels (default 3)");
+    cmd->add_option("--levels", f->levels, "Pixel-synthesis pyramid levels of isotropic and layered regions (default 3; oriented regions use 4)");
     cmd->callback([common, f] { runVolumeCut(*common, *f); });
   }
   {
@@ -295,7 +295,7 @@ void addVolumeCommand(CLI::App& app) {
     cmd->add_option("--port", f->port, "Port on 127.0.0.1 (default 0: a free port; the URL is printed)");
     cmd->add_option("--dir", f->dir, "Folder the server reads files from and saves into (default: the model's folder)");
     cmd->add_option("--pixel-size", f->pixel_size, "Cross-section pixel, fraction of the unit box: 1/400..1/150 (default 1/256)");
-    cmd->add_option("--levels", f->levels, "Pixel-synthesis pyramid levels (default 3)");
+    cmd->add_option("--levels", f->levels, "Pixel-synthesis pyramid levels of isotropic and layered regions (default 3; oriented regions use 4)");
     cmd->add_option("--three-dir", f->three_dir, "three.js folder (default /usr/share/javascript/three, Debian libjs-three)");
     cmd->add_option("--stop-after", f->stop_after, "Stop after this many seconds (default 0: until Ctrl-C / SIGTERM)");
     cmd->callback([common, f] { runVolumeServe(*common, *f); });
