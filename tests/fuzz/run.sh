@@ -13,6 +13,7 @@ targets=("$@")
 ((${#targets[@]})) || targets=(fuzz_image fuzz_exr fuzz_obj fuzz_ply fuzz_off fuzz_camera_json fuzz_mtl fuzz_colmap fuzz_flo
                                 fuzz_points_json fuzz_tracks_json fuzz_video)
 (($#)) || targets+=(fuzz_corrections_json)  # the default list, continued: retexture video --corrections
+(($#)) || targets+=(fuzz_volume_model fuzz_batch_manifest fuzz_insert_json fuzz_video_track_json)  # and the later readers
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
 status=0
 for t in "${targets[@]}"; do
