@@ -106,6 +106,27 @@ InpaintOptions benchInpaintOptions() {
 }
 
 // The three completions of one image/mask: retex, Telea (radius 3), shift-map.
+// The 1024² completion case of `inpaint` and `inpaint_speed`: the plank photo area-resized
+// (a generated texture without the shared data) and a centred 458² square hole (20.0%).
+struct PlankHole {
+  cv::Mat image, mask;
+  bool from_photo = false;
+};
+PlankHole plankHole() {
+  PlankHole c;
+  const fs::path photo = dataDir() / "photos" / "mate_wood_plank.jpg";
+  io::ImageReadOptions ro;
+  ro.channels = 3;
+  c.from_photo = fs::exists(photo);
+  if (c.from_photo)
+    cv::resize(io::readImage(photo, ro), c.image, {1024, 1024}, 0, 0, cv::INTER_AREA);
+  else
+    c.image = test::generatedTexture({1024, 1024}, 5);
+  c.mask = cv::Mat::zeros(c.image.size(), CV_8UC1);
+  c.mask(cv::Rect(282, 282, 458, 458)).setTo(255);  // 458² = 20.0% of 1024²
+  return c;
+}
+
 struct Compared {
   cv::Mat retex, telea, shiftmap;
   double retex_ms = 0, telea_ms = 0, shiftmap_ms = 0;
@@ -230,16 +251,8 @@ std::vector<Case> emCases() {
                      return j;
                    }});
   cases.push_back({"inpaint", [](cl::Context& ctx, int, const BenchConfig&) {
-                     cv::Mat img;
-                     const fs::path photo = dataDir() / "photos" / "mate_wood_plank.jpg";
-                     io::ImageReadOptions ro;
-                     ro.channels = 3;
-                     if (fs::exists(photo))
-                       cv::resize(io::readImage(photo, ro), img, {1024, 1024}, 0, 0, cv::INTER_AREA);
-                     else
-                       img = test::generatedTexture({1024, 1024}, 5);
-                     cv::Mat mask = cv::Mat::zeros(img.size(), CV_8UC1);
-                     mask(cv::Rect(282, 282, 458, 458)).setTo(255);  // 458² = 20.0% of 1024²
+                     const PlankHole ph = plankHole();
+                     const cv::Mat &img = ph.image, &mask = ph.mask;
                      (void)inpaint(ctx, img(cv::Rect(0, 0, 256, 256)).clone(), mask(cv::Rect(200, 200, 256, 256)).clone(), {}, 1);
                      const Compared c = complete(ctx, img, mask, true);
                      // The whole-pipeline twin (ref::inpaint: the same driver on the host twins,
@@ -257,7 +270,7 @@ std::vector<Case> emCases() {
                        j.erase("twin_ms");
                        j.erase("twin_over_kernel");
                      }
-                     j["image"] = fs::exists(photo) ? "mate_wood_plank.jpg at 1024x1024" : "generated";
+                     j["image"] = ph.from_photo ? "mate_wood_plank.jpg at 1024x1024" : "generated";
                      j["hole_share"] = double(cv::countNonZero(mask)) / double(mask.total());
                      j["telea_ms"] = c.telea_ms;
                      j["shiftmap_ms"] = c.shiftmap_ms;
@@ -273,16 +286,8 @@ std::vector<Case> emCases() {
                      // inpaint() (after a small warm-up call that compiles the kernels) and the
                      // quality figures. RETEX_BENCH_INPAINT_DUMP=dir writes plank1024.png and
                      // plank_mask.png for the whole-process run (`retex inpaint`, bench/README.md).
-                     cv::Mat img;
-                     const fs::path photo = dataDir() / "photos" / "mate_wood_plank.jpg";
-                     io::ImageReadOptions ro;
-                     ro.channels = 3;
-                     if (fs::exists(photo))
-                       cv::resize(io::readImage(photo, ro), img, {1024, 1024}, 0, 0, cv::INTER_AREA);
-                     else
-                       img = test::generatedTexture({1024, 1024}, 5);
-                     cv::Mat mask = cv::Mat::zeros(img.size(), CV_8UC1);
-                     mask(cv::Rect(282, 282, 458, 458)).setTo(255);
+                     const PlankHole ph = plankHole();
+                     const cv::Mat &img = ph.image, &mask = ph.mask;
                      if (const char* dump = std::getenv("RETEX_BENCH_INPAINT_DUMP")) {
                        fs::create_directories(dump);
                        cv::Mat u8;
@@ -308,7 +313,7 @@ std::vector<Case> emCases() {
                      auto j = record("inpaint_speed", 1024, 1024, 3, ctx, wall[wall.size() / 2], 0, 0, 0);
                      j.erase("twin_ms");
                      j.erase("twin_over_kernel");
-                     j["image"] = fs::exists(photo) ? "mate_wood_plank.jpg at 1024x1024" : "generated";
+                     j["image"] = ph.from_photo ? "mate_wood_plank.jpg at 1024x1024" : "generated";
                      j["hole_share"] = double(cv::countNonZero(mask)) / double(mask.total());
                      j["wall_ms_runs"] = wall;
                      j["process_cpu_ms_runs"] = cpu;

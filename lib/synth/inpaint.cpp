@@ -164,6 +164,17 @@ std::vector<cv::Point> dominantOffsets(const NnfMat& field, int n) {
   return out;
 }
 
+// Every hole pixel of `current` (RGB float) takes the pixel its label (x, y of the source) names
+// in `base`, the image as it was before any of them changed (a copy, not `current` itself).
+void copyFromLabels(cv::Mat& current, const cv::Mat& base, const cv::Mat& labels, const cv::Mat& hole) {
+  for (int y = 0; y < current.rows; ++y)
+    for (int x = 0; x < current.cols; ++x)
+      if (hole.at<uchar>(y, x)) {
+        const cv::Vec2i s = labels.at<cv::Vec2i>(y, x);
+        current.at<cv::Vec3f>(y, x) = base.at<cv::Vec3f>(s[1], s[0]);
+      }
+}
+
 // This thread's CPU time (RETEX_PROFILE's relabelling figures; wall time lies on a shared machine).
 double threadCpuSeconds() {
   timespec t{};
@@ -666,13 +677,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
         const cv::Mat labels =
             expansionLabels(labc, hole[l], usable, f, p, 1.0f, 1.0f, options.relabel_lambda, lattice, options.relabel_cycles,
                             options.relabel_band);
-        const cv::Mat base = current.clone();
-        for (int y = 0; y < ts.height; ++y)
-          for (int x = 0; x < ts.width; ++x)
-            if (hole[l].at<uchar>(y, x)) {
-              const cv::Vec2i s = labels.at<cv::Vec2i>(y, x);
-              current.at<cv::Vec3f>(y, x) = base.at<cv::Vec3f>(s[1], s[0]);
-            }
+        copyFromLabels(current, current.clone(), labels, hole[l]);
         labels.copyTo(f.match, hole[l]);
         dimg = be.upload(current);
         pm.iterations = 0;
@@ -726,12 +731,7 @@ InpaintResult inpaintWith(const B& be, const cv::Mat& image_in, const cv::Mat& m
         const cv::Mat labels = expansionLabels(lab, hole[l], usable, f, p, 1.0f, 1.0f, options.relabel_lambda, label_set,
                                                options.relabel_cycles, options.relabel_band);
         const cv::Mat base = current.clone();
-        for (int y = 0; y < ts.height; ++y)
-          for (int x = 0; x < ts.width; ++x)
-            if (hole[l].at<uchar>(y, x)) {
-              const cv::Vec2i s = labels.at<cv::Vec2i>(y, x);
-              current.at<cv::Vec3f>(y, x) = base.at<cv::Vec3f>(s[1], s[0]);
-            }
+        copyFromLabels(current, base, labels, hole[l]);
         labels.copyTo(f.match, hole[l]);
         nnf = be.field(f);
         stepDone(3 * unit[0]);

@@ -119,12 +119,16 @@ void MaxFlow::augment(int middle) {
 // A new parent for orphan i of the source tree: a neighbour j in the source tree with
 // residual capacity j -> i whose own path leads to the source (shortest such path, by
 // the timestamped distances); none: i becomes free and its children orphans.
-void MaxFlow::adoptSource(int i) {
+// The sink tree (in_sink) likewise, with a neighbour j of residual capacity i -> j.
+void MaxFlow::adopt(int i, bool in_sink) {
+  // The residual capacity that lets j's tree reach i through arc a0 (i -> j): j -> i for the
+  // source tree (the sister arc), i -> j for the sink tree.
+  auto towards = [&](int a0) { return cap_[std::size_t(in_sink ? a0 : sister_[std::size_t(a0)])]; };
   int best = -1, dmin = INT_MAX;
   for (int a0 = first_[std::size_t(i)]; a0 < first_[std::size_t(i) + 1]; ++a0) {
-    if (cap_[std::size_t(sister_[std::size_t(a0)])] <= 0) continue;
+    if (towards(a0) <= 0) continue;
     const int j = head_[std::size_t(a0)];
-    if (sink_[std::size_t(j)] || parent_[std::size_t(j)] == kNone) continue;
+    if (bool(sink_[std::size_t(j)]) != in_sink || parent_[std::size_t(j)] == kNone) continue;
     int d = 0, k = j;
     for (;;) {
       if (ts_[std::size_t(k)] == time_) {
@@ -164,63 +168,8 @@ void MaxFlow::adoptSource(int i) {
   for (int a0 = first_[std::size_t(i)]; a0 < first_[std::size_t(i) + 1]; ++a0) {
     const int j = head_[std::size_t(a0)];
     const int a = parent_[std::size_t(j)];
-    if (sink_[std::size_t(j)] || a == kNone) continue;
-    if (cap_[std::size_t(sister_[std::size_t(a0)])] > 0) setActive(j);
-    if (a >= 0 && head_[std::size_t(a)] == i) {
-      parent_[std::size_t(j)] = kOrphan;
-      orphans_.push_back(j);
-    }
-  }
-}
-
-// The same for the sink tree: a neighbour j with residual capacity i -> j.
-void MaxFlow::adoptSink(int i) {
-  int best = -1, dmin = INT_MAX;
-  for (int a0 = first_[std::size_t(i)]; a0 < first_[std::size_t(i) + 1]; ++a0) {
-    if (cap_[std::size_t(a0)] <= 0) continue;
-    const int j = head_[std::size_t(a0)];
-    if (!sink_[std::size_t(j)] || parent_[std::size_t(j)] == kNone) continue;
-    int d = 0, k = j;
-    for (;;) {
-      if (ts_[std::size_t(k)] == time_) {
-        d += dist_[std::size_t(k)];
-        break;
-      }
-      const int a = parent_[std::size_t(k)];
-      ++d;
-      if (a == kTerminal) {
-        ts_[std::size_t(k)] = time_;
-        dist_[std::size_t(k)] = 1;
-        break;
-      }
-      if (a == kOrphan) {
-        d = INT_MAX;
-        break;
-      }
-      k = head_[std::size_t(a)];
-    }
-    if (d == INT_MAX) continue;
-    if (d < dmin) {
-      best = a0;
-      dmin = d;
-    }
-    for (k = j; ts_[std::size_t(k)] != time_; k = head_[std::size_t(parent_[std::size_t(k)])]) {
-      ts_[std::size_t(k)] = time_;
-      dist_[std::size_t(k)] = d--;
-    }
-  }
-  if (best >= 0) {
-    parent_[std::size_t(i)] = best;
-    ts_[std::size_t(i)] = time_;
-    dist_[std::size_t(i)] = dmin + 1;
-    return;
-  }
-  parent_[std::size_t(i)] = kNone;
-  for (int a0 = first_[std::size_t(i)]; a0 < first_[std::size_t(i) + 1]; ++a0) {
-    const int j = head_[std::size_t(a0)];
-    const int a = parent_[std::size_t(j)];
-    if (!sink_[std::size_t(j)] || a == kNone) continue;
-    if (cap_[std::size_t(a0)] > 0) setActive(j);
+    if (bool(sink_[std::size_t(j)]) != in_sink || a == kNone) continue;
+    if (towards(a0) > 0) setActive(j);
     if (a >= 0 && head_[std::size_t(a)] == i) {
       parent_[std::size_t(j)] = kOrphan;
       orphans_.push_back(j);
@@ -299,8 +248,7 @@ double MaxFlow::solve() {
       augment(middle);
       for (std::size_t k = 0; k < orphans_.size(); ++k) {
         const int o = orphans_[k];
-        if (sink_[std::size_t(o)]) adoptSink(o);
-        else adoptSource(o);
+        adopt(o, bool(sink_[std::size_t(o)]));
       }
       orphans_.clear();
     }

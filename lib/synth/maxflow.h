@@ -47,8 +47,7 @@ class MaxFlow {
   void setActive(int i);
   int nextActive();
   void augment(int middle);
-  void adoptSource(int i);
-  void adoptSink(int i);
+  void adopt(int i, bool in_sink);  // orphan i of the source (false) or sink (true) tree
   int n_ = 0;
   std::vector<int> first_;     // CSR: node i's arcs are first_[i] .. first_[i + 1] - 1
   std::vector<int> head_;      // arc -> node it points to

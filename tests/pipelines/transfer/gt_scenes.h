@@ -1,11 +1,14 @@
 #pragma once
 // The transfer's view of the ground-truth scenes: the scene loader is tests/support/gt_scenes.h
 // (shared with the colorization's tests); here what judges one transfer group against them.
+#include <algorithm>
+#include <cmath>
 #include <map>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -19,6 +22,24 @@
 #include "support/test_support.h"
 
 namespace retex::test {
+
+// min ||B c - s||² over c >= 0 (projected FISTA), B n x K: the oracle fits of the shading basis.
+inline Eigen::VectorXd nnlsFit(const Eigen::MatrixXd& B, const Eigen::VectorXd& s, int iterations = 3000) {
+  const Eigen::MatrixXd A = B.transpose() * B;
+  const Eigen::VectorXd b = B.transpose() * s;
+  const double L = std::max(1e-300, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(A, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff());
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(B.cols()), y = x;
+  double t = 1;
+  for (int it = 0; it < iterations; ++it) {
+    const Eigen::VectorXd xn = (y - (A * y - b) / L).cwiseMax(0.0);
+    const double tn = (1 + std::sqrt(1 + 4 * t * t)) / 2;
+    y = xn + ((t - 1) / tn) * (xn - x);
+    x = xn;
+    t = tn;
+  }
+  return x;
+}
+
 
 // One group's texture as the texture-recovery figures judge it (evaluate_test, scenes_test):
 // `ours` the group's base texture (a flat crop of its colour for a plain group), the truth

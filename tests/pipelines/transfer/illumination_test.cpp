@@ -407,23 +407,6 @@ namespace retex::test {
 
 namespace {
 
-// min ||B c - s||² over c >= 0 (projected FISTA), B n x K.
-Eigen::VectorXd nnlsFit(const Eigen::MatrixXd& B, const Eigen::VectorXd& s, int iterations = 3000) {
-  const Eigen::MatrixXd A = B.transpose() * B;
-  const Eigen::VectorXd b = B.transpose() * s;
-  const double L = std::max(1e-300, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(A, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff());
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(B.cols()), y = x;
-  double t = 1;
-  for (int it = 0; it < iterations; ++it) {
-    const Eigen::VectorXd xn = (y - (A * y - b) / L).cwiseMax(0.0);
-    const double tn = (1 + std::sqrt(1 + 4 * t * t)) / 2;
-    y = xn + ((t - 1) / tn) * (xn - x);
-    x = xn;
-    t = tn;
-  }
-  return x;
-}
-
 // Normalized Gaussian mean of `img` inside `m` (0/255).
 cv::Mat meanInside(const cv::Mat& img, const cv::Mat& m, double sigma) {
   cv::Mat w, num, den, out;

@@ -19,23 +19,6 @@ namespace retex::test {
 
 namespace {
 
-// min ||B c - s||² over c >= 0 (FISTA, projected), B n x K.
-Eigen::VectorXd nnls(const Eigen::MatrixXd& B, const Eigen::VectorXd& s, int iterations = 3000) {
-  const Eigen::MatrixXd A = B.transpose() * B;
-  const Eigen::VectorXd b = B.transpose() * s;
-  const double L = std::max(1e-300, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(A, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff());
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(B.cols()), y = x;
-  double t = 1;
-  for (int it = 0; it < iterations; ++it) {
-    const Eigen::VectorXd xn = (y - (A * y - b) / L).cwiseMax(0.0);
-    const double tn = (1 + std::sqrt(1 + 4 * t * t)) / 2;
-    y = xn + ((t - 1) / tn) * (xn - x);
-    x = xn;
-    t = tn;
-  }
-  return x;
-}
-
 // The K basis values at each pixel of `px` (one row per pixel).
 Eigen::MatrixXd basisRows(const geom::ShadingBasis& basis, const std::vector<cv::Point>& px) {
   const int K = int(basis.images.size());
@@ -78,7 +61,7 @@ double oracleFit(const geom::ShadingBasis& basis, const cv::Mat& truth, const cv
     B.conservativeResize(Eigen::NoChange, B.cols() + 1);
     B.col(B.cols() - 1).setOnes();
   }
-  const Eigen::VectorXd c = nnls(B, valuesAt(truth, px));
+  const Eigen::VectorXd c = nnlsFit(B, valuesAt(truth, px));
   cv::Mat f(truth.size(), CV_32F, cv::Scalar(0));
   for (size_t i = 0; i < px.size(); ++i) f.at<float>(px[i]) = float(B.row(long(i)).dot(c));
   return pearsonOver(f, truth, eval);
@@ -426,7 +409,7 @@ TEST_CASE("scenes: illumination estimate against the oracle", "[.][data]") {
       std::vector<cv::Point> px;
       cv::findNonZero(eval, px);
       const int K = int(basis.images.size());
-      const Eigen::VectorXd cstar = nnls(basisRows(basis, px), valuesAt(s->true_shading, px));
+      const Eigen::VectorXd cstar = nnlsFit(basisRows(basis, px), valuesAt(s->true_shading, px));
       cv::Mat regions(maps.part.size(), CV_32SC1, cv::Scalar(-1));
       maps.part.copyTo(regions, s->mask);
       cv::Mat photo;
